@@ -1,0 +1,76 @@
+"""Typed failures. Every failure names the stage that raised it and the cause, in words.
+
+``SceneError`` is bad input (exit code 2 on the command line); ``PlanningError`` is a valid
+scene the planner could not solve (exit code 3). Neither should ever escape as a traceback.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+
+class AerialPnPError(Exception):
+    """Base class of every error this package raises on purpose."""
+
+
+class SceneError(AerialPnPError):
+    """A scene (or parameter) file that does not validate.
+
+    ``source`` is the file name (or ``"<scene>"``), ``location`` the field path such as
+    ``tasks[1].position``, ``problem`` what is wrong with it.
+    """
+
+    def __init__(self, source: str, location: str, problem: str):
+        self.source, self.location, self.problem = source, location, problem
+        where = f"{source}: {location}: " if location else f"{source}: "
+        super().__init__(where + problem)
+
+
+# Stage names, written once: the plan file, the studio and the tests use these strings.
+STAGES = (
+    "scene",
+    "workspace",
+    "grasp",
+    "grid",
+    "path",
+    "corridor",
+    "base_trajectory",
+    "ee_trajectory",
+    "collision",
+    "verify",
+)
+
+
+@dataclass(frozen=True)
+class Failure:
+    """A planning failure as data: ``stage`` (one of ``STAGES``), ``reason`` in words, and the
+    offending object where one is known (an obstacle name, a task index, a point [m])."""
+
+    stage: str
+    reason: str
+    obstacle: str | None = None
+    task: int | None = None
+    point: tuple[float, float, float] | None = None
+    details: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"stage": self.stage, "reason": self.reason}
+        if self.obstacle is not None:
+            d["obstacle"] = self.obstacle
+        if self.task is not None:
+            d["task"] = self.task
+        if self.point is not None:
+            d["point"] = [float(x) for x in self.point]
+        if self.details:
+            d["details"] = self.details
+        return d
+
+
+class PlanningError(AerialPnPError):
+    """Raised inside the pipeline; ``plan()`` turns it into a failed ``Plan`` carrying ``failure``."""
+
+    def __init__(self, stage: str, reason: str, **kw: Any):
+        assert stage in STAGES, stage
+        self.failure = Failure(stage=stage, reason=reason, **kw)
+        super().__init__(f"{stage}: {reason}")

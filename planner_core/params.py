@@ -1,0 +1,91 @@
+"""Planner parameters, with the paper's values (Sec. VI) as defaults.
+
+Units are SI and written in each field's description. Angles that people edit are in degrees
+(``*_deg``); the planner converts them once (``Params.grasp_cone`` and friends, in radians).
+A scene's ``params`` object overrides any subset of these fields by name.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+PAPER_W_MIN = (-0.06, -0.06, -0.60)
+PAPER_W_MAX = (0.06, 0.06, -0.40)
+
+
+def _f(default: float, desc: str, gt: float | None = 0.0, ge: float | None = None, le: float | None = None):
+    return Field(default, description=desc, gt=gt if ge is None else None, ge=ge, le=le, allow_inf_nan=False)
+
+
+class Params(BaseModel):
+    """Every tunable of the planner. Immutable; make a new one with ``model_copy(update=...)``."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    # Collision loop (Sec. V-C)
+    alpha: float = _f(3.0, "Gain of the collision weight update lambda += alpha ||T_L - T_R|| [1/m]")
+    r_S: float = _f(0.50, "Radius of the sphere that bounds the flying robot, and of the rotor disk [m]")
+    l_C: float = _f(0.06, "Size of the open gripper in the shape polyhedron's lower vertices [m]")
+    l_S: float = _f(0.20, "Margin of the local collision map box around base and object [m]")
+    collision_max_iterations: int = Field(25, ge=1, le=500, description="Cap on collision-loop QP iterations")
+    collision_sample_dt: float = _f(0.005, "Sampling step of the collision check along the EE trajectory [s]", le=0.05)
+
+    # Limits (Sec. VI)
+    base_v_max: float = _f(0.5, "Per-axis velocity limit of the quadcopter base [m/s]")
+    base_a_max: float = _f(1.0, "Per-axis acceleration limit of the quadcopter base [m/s^2]")
+    ee_v_max: float = _f(0.5, "Per-axis velocity limit of the end-effector [m/s]")
+    ee_a_max: float = _f(2.0, "Per-axis acceleration limit of the end-effector [m/s^2]")
+
+    # Manipulation
+    t_grip: float = _f(1.0, "Time the gripper needs to close or open, while the EE holds still [s]")
+    grasp_cone_deg: float = _f(30.0, "Half angle gamma of the grasp cone around the vertical [deg]", le=80.0)
+    tau_C: float = Field(0.6, gt=0.0, lt=1.0, description="Fraction of the reach after which the EE stays in the grasp cone")
+
+    # Workspace (Sec. III-B)
+    workspace: Literal["arm", "paper"] = Field(
+        "arm", description="'arm': revised workspace computed from the default Delta arm; 'paper': the paper's w_min, w_max")
+    tilt_max_deg: float = _f(8.0, "Roll and pitch bound used for the tilted workspaces [deg]", le=30.0)
+
+    # Trajectories (Sec. IV, V-B)
+    base_degree: int = Field(7, ge=5, le=11, description="Degree of each base Bezier segment (min jerk needs >= 5)")
+    ee_degree: int = Field(7, ge=5, le=11, description="Degree n_E of the end-effector Bezier")
+    time_alloc_fraction: float = Field(
+        0.6, gt=0.05, le=1.0, description="Fraction of the limits used by the trapezoidal time allocation")
+    time_retries: int = Field(6, ge=0, le=20, description="How often durations are lengthened after an infeasible QP")
+    time_growth: float = Field(1.3, gt=1.0, le=3.0, description="Factor applied to the durations on each retry")
+
+    # Corridor (Sec. IV-B)
+    corridor_overlap_radius: float = _f(0.05, "Radius of the ball consecutive corridor polyhedra must share [m]")
+    corridor_local_box: float = _f(1.5, "Half size of the local obstacle box around a path segment [m]")
+
+    # Verification
+    sample_dt: float = _f(0.01, "Sampling step of the plan samples and of the verifier [s]", le=0.01)
+    gravity: float = _f(9.81, "Gravitational acceleration [m/s^2]")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "Params":
+        if self.base_degree < 5:
+            raise ValueError("base_degree must be at least 5 for acceleration continuity under min jerk")
+        return self
+
+    # Derived values in radians; one place converts degrees.
+    @property
+    def grasp_cone(self) -> float:
+        """Grasp cone half angle gamma [rad]."""
+        return math.radians(self.grasp_cone_deg)
+
+    @property
+    def tilt_max(self) -> float:
+        """Roll/pitch bound [rad]."""
+        return math.radians(self.tilt_max_deg)
+
+    @property
+    def reach_time(self) -> float:
+        """Duration of the reach ``t_G - t_B = 2 v_Emax / a_Emax`` [s] (Sec. V); the retract takes the same."""
+        return 2.0 * self.ee_v_max / self.ee_a_max
+
+
+PAPER_PARAMS = Params()
