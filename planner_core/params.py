@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field
 
 PAPER_W_MIN = (-0.06, -0.06, -0.60)
 PAPER_W_MAX = (0.06, 0.06, -0.40)
@@ -52,6 +52,9 @@ class Params(BaseModel):
     # Trajectories (Sec. IV, V-B)
     base_degree: int = Field(7, ge=5, le=11, description="Degree of each base Bezier segment (min jerk needs >= 5)")
     ee_degree: int = Field(7, ge=5, le=11, description="Degree n_E of the end-effector Bezier")
+    base_qp_solver: Literal["clarabel", "osqp"] = Field(
+        "clarabel", description="Solver of the base corridor QP: 'clarabel' (interior point; 10x faster and "
+        "exact on these ill-conditioned QPs, see docs/performance.md) or 'osqp'")
     time_alloc_fraction: float = Field(
         0.6, gt=0.05, le=1.0, description="Fraction of the limits used by the trapezoidal time allocation")
     time_retries: int = Field(6, ge=0, le=20, description="How often durations are lengthened after an infeasible QP")
@@ -65,12 +68,6 @@ class Params(BaseModel):
     sample_dt: float = _f(0.01, "Sampling step of the plan samples and of the verifier [s]", le=0.01)
     gravity: float = _f(9.81, "Gravitational acceleration [m/s^2]")
 
-    @model_validator(mode="after")
-    def _consistent(self) -> "Params":
-        if self.base_degree < 5:
-            raise ValueError("base_degree must be at least 5 for acceleration continuity under min jerk")
-        return self
-
     # Derived values in radians; one place converts degrees.
     @property
     def grasp_cone(self) -> float:
@@ -82,10 +79,14 @@ class Params(BaseModel):
         """Roll/pitch bound [rad]."""
         return math.radians(self.tilt_max_deg)
 
-    @property
-    def reach_time(self) -> float:
-        """Duration of the reach ``t_G - t_B = 2 v_Emax / a_Emax`` [s] (Sec. V); the retract takes the same."""
-        return 2.0 * self.ee_v_max / self.ee_a_max
+    def reach_time(self, travel: float) -> float:
+        """Duration [s] of the reach ``t_G - t_B`` (and of the retract) for an arm travel of ``travel`` [m].
+
+        The paper's ``2 v_Emax / a_Emax`` (0.5 s) is kept as the lower bound. Limits imposed on
+        Bezier control points are conservative: a degree-7 curve from rest to rest covers only
+        about ``0.1 a T^2`` under them, so a 0.1 m reach at 2 m/s^2 needs ~0.75 s. We take
+        ``max(2 v/a, sqrt(16 travel / a))`` (docs/deviations.md)."""
+        return max(2.0 * self.ee_v_max / self.ee_a_max, math.sqrt(16.0 * max(travel, 0.0) / self.ee_a_max))
 
 
 PAPER_PARAMS = Params()

@@ -1,0 +1,264 @@
+"""Base trajectory (paper Sec. IV, after Gao et al. 2018): a piecewise Bezier in the corridor, as QPs.
+
+The whole task is flown as *legs* between rests: start -> the base position of task 0 -> ... -> end.
+The base is at rest at ``p_Bf`` during each grip, so consecutive legs share nothing but a point at
+rest and each leg is its own (smaller) QP. A leg is a chain of cells, one Bezier segment each:
+
+    [retract cell]  moving cell ... moving cell  [approach cell]
+
+The approach cell is the task's manipulation polyhedron over ``[t_B, t_G]`` (``t_G - t_B = 2 v_Emax /
+a_Emax``), ending at ``p_Bf`` at rest; the base then hovers at ``p_Bf`` for ``t_grip`` and leaves the
+manipulation polyhedron only after the retract cell (same length as the approach), while the arm
+returns to its top point. Moving cells are the corridor polyhedra of the A* path.
+
+QP of one leg, variables the control points ``c_{k,i}`` [m] of every segment ``k``:
+
+    min  sum_k  int_0^{s_k} ||d^3 p_k / dt^3||^2 dt            (exact, ``bezier.cost_hessian``)
+    s.t. A_k c_{k,i} <= b_k                     every control point in its cell (convex hull)
+         |D1 c_k / s_k|   <= v_max  per axis    velocity control points
+         |D2 c_k / s_k^2| <= a_max  per axis    acceleration control points
+         p, v, a continuous at every joint; rest (v = a = 0) at both ends of the leg.
+
+Durations come from a trapezoidal profile along the path at ``time_alloc_fraction`` of the limits;
+when a QP is infeasible the moving durations grow by ``time_growth`` and it is solved again, at most
+``time_retries`` times; then the failure names the constraint family that makes it infeasible.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import bezier
+from .errors import PlanningError
+from .params import Params
+from .qp import QPResult, solve_qp
+from .trajectory import PiecewiseBezier
+from .frames import flatness_attitude, wrap_angle, yaw_matrix  # noqa: F401  (re-exported)
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One segment's safe set ``A p <= b`` and what it is for."""
+
+    A: np.ndarray
+    b: np.ndarray
+    kind: str  # "moving" or "manipulation"
+    task: int | None = None  # the task index of a manipulation cell
+
+
+@dataclass(frozen=True)
+class Leg:
+    """From ``p_start`` at rest to ``p_end`` at rest through ``cells``.
+
+    ``path`` is the polyline the moving cells were built around (one moving cell per path
+    segment); it drives the time allocation.
+    """
+
+    p_start: np.ndarray
+    p_end: np.ndarray
+    cells: tuple[Cell, ...]
+    path: np.ndarray
+    fixed_durations: dict[int, float] = field(default_factory=dict)
+    """Cell index -> duration that the retries never change (approach and retract cells)."""
+
+
+@dataclass(frozen=True)
+class LegSolution:
+    curve: PiecewiseBezier
+    cells: tuple[Cell, ...]
+    retries: int
+    qp_iterations: int
+    qp_ms: float
+
+
+def trapezoid_time(distance: np.ndarray, v: float, a: float) -> np.ndarray:
+    """Time [s] to cover ``distance`` [m] from rest under a trapezoidal speed profile that ends at
+    rest at the total length (vectorised over cumulative distances)."""
+    distance = np.asarray(distance, float)
+    total = float(distance[-1]) if distance.size else 0.0
+    d_acc = v * v / (2 * a)
+    if total < 2 * d_acc:  # triangle profile
+        v_peak = math.sqrt(a * total) if total > 0 else 0.0
+        d_acc = total / 2
+    else:
+        v_peak = v
+    t_acc = v_peak / a if a > 0 else 0.0
+    t_cruise = (total - 2 * d_acc) / v_peak if v_peak > 0 else 0.0
+    out = np.empty_like(distance)
+    for i, d in enumerate(distance):
+        if d <= d_acc:
+            out[i] = math.sqrt(2 * d / a) if d > 0 else 0.0
+        elif d <= total - d_acc:
+            out[i] = t_acc + (d - d_acc) / v_peak
+        else:
+            rem = max(total - d, 0.0)
+            out[i] = 2 * t_acc + t_cruise - math.sqrt(2 * rem / a)
+    return out
+
+
+def allocate_durations(path: np.ndarray, params: Params, min_duration: float = 0.3) -> np.ndarray:
+    """Durations [s] of the path's segments from one rest-to-rest trapezoid over the whole polyline.
+
+    Speed and acceleration are ``time_alloc_fraction`` of the per-axis limits: the limit along a
+    diagonal is larger than per axis, so the fraction keeps every axis inside its box too.
+    """
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    f = params.time_alloc_fraction
+    t = trapezoid_time(cum, f * params.base_v_max, f * params.base_a_max)
+    return np.maximum(np.diff(t), min_duration)
+
+
+class _LegQP:
+    """The sparse QP of one leg for given durations; rows grouped by constraint family."""
+
+    def __init__(self, leg: Leg, durations: np.ndarray, params: Params):
+        n = params.base_degree
+        n1 = n + 1
+        K = len(leg.cells)
+        self.n, self.K = n, K
+        self.solver = params.base_qp_solver
+        nv = K * 3 * n1
+        D1 = bezier.derivative_matrix(n, 1)
+        D2 = bezier.derivative_matrix(n, 2)
+
+        def var(k, ax):
+            return (k * 3 + ax) * n1 + np.arange(n1)
+
+        # Cost: jerk Hessian per segment and axis; P is 2x the quadratic form (OSQP's 1/2).
+        blocks = []
+        for k in range(K):
+            H = bezier.cost_hessian(n, 3, float(durations[k]))
+            blocks += [2.0 * H] * 3
+        self.P = sp.block_diag(blocks, format="csc")
+        self.q = np.zeros(nv)
+
+        rows, cols, vals, lo, hi, fam = [], [], [], [], [], []
+        r = 0
+
+        def add(coef_cols, coef_vals, l, u, family):
+            nonlocal r
+            rows.append(np.full(len(coef_cols), r))
+            cols.append(np.asarray(coef_cols))
+            vals.append(np.asarray(coef_vals, float))
+            lo.append(l)
+            hi.append(u)
+            fam.append(family)
+            r += 1
+
+        # Safe sets: each control point, each half-space row (3 coefficients).
+        for k, cell in enumerate(leg.cells):
+            family = "corridor" if cell.kind == "moving" else "manipulation"
+            for j in range(n1):
+                idx = [var(k, ax)[j] for ax in range(3)]
+                for a_row, b_val in zip(cell.A, cell.b):
+                    add(idx, a_row, -np.inf, float(b_val), family)
+        # Velocity and acceleration control points, per axis.
+        for k in range(K):
+            s = float(durations[k])
+            for ax in range(3):
+                for i in range(n):
+                    add(var(k, ax), D1[i] / s, -params.base_v_max, params.base_v_max, "velocity")
+                for i in range(n - 1):
+                    add(var(k, ax), D2[i] / s**2, -params.base_a_max, params.base_a_max, "acceleration")
+        # Rest at both ends, positions given.
+        s0, sK = float(durations[0]), float(durations[-1])
+        for ax in range(3):
+            add([var(0, ax)[0]], [1.0], leg.p_start[ax], leg.p_start[ax], "endpoints")
+            add(var(0, ax), D1[0] / s0, 0.0, 0.0, "endpoints")
+            add(var(0, ax), D2[0] / s0**2, 0.0, 0.0, "endpoints")
+            add([var(K - 1, ax)[-1]], [1.0], leg.p_end[ax], leg.p_end[ax], "endpoints")
+            add(var(K - 1, ax), D1[-1] / sK, 0.0, 0.0, "endpoints")
+            add(var(K - 1, ax), D2[-1] / sK**2, 0.0, 0.0, "endpoints")
+        # Continuity of position, velocity and acceleration at each joint.
+        for k in range(K - 1):
+            sa, sb = float(durations[k]), float(durations[k + 1])
+            for ax in range(3):
+                a, b = var(k, ax), var(k + 1, ax)
+                add([a[-1], b[0]], [1.0, -1.0], 0.0, 0.0, "continuity")
+                add(np.concatenate([a, b]), np.concatenate([D1[-1] / sa, -D1[0] / sb]), 0.0, 0.0, "continuity")
+                add(np.concatenate([a, b]), np.concatenate([D2[-1] / sa**2, -D2[0] / sb**2]), 0.0, 0.0, "continuity")
+
+        self.A = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(r, nv))
+        self.l, self.u = np.array(lo), np.array(hi)
+        self.family = np.array(fam)
+
+    def solve(self, relax: str | None = None) -> QPResult:
+        l, u = self.l.copy(), self.u.copy()
+        if relax is not None:
+            m = self.family == relax
+            l[m], u[m] = -np.inf, np.inf
+        return solve_qp(self.P, self.q, self.A, l, u, solver=self.solver)
+
+    def curve(self, x: np.ndarray, t0: float, durations: np.ndarray) -> PiecewiseBezier:
+        ctrl = x.reshape(self.K, 3, self.n + 1).transpose(0, 2, 1)
+        return PiecewiseBezier(t0 + np.concatenate([[0.0], np.cumsum(durations)]), ctrl)
+
+
+def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution:
+    """Solve one leg, lengthening the moving durations after an infeasible QP."""
+    moving = allocate_durations(leg.path, params) if len(leg.path) > 1 else np.zeros(0)
+    durations = np.empty(len(leg.cells))
+    mi = 0
+    for i in range(len(leg.cells)):
+        if i in leg.fixed_durations:
+            durations[i] = leg.fixed_durations[i]
+        else:
+            durations[i] = moving[mi] if mi < len(moving) else 1.0
+            mi += 1
+    variable = np.array([i not in leg.fixed_durations for i in range(len(leg.cells))])
+    iters, ms = 0, 0.0
+    qp = None
+    for attempt in range(params.time_retries + 1):
+        qp = _LegQP(leg, durations, params)
+        res = qp.solve()
+        iters += res.iterations
+        ms += res.solve_ms
+        if res.ok:
+            return LegSolution(qp.curve(res.x, t0, durations), leg.cells, attempt, iters, ms)
+        durations = np.where(variable, durations * params.time_growth, durations)
+    # Which family makes it infeasible: the first whose removal lets the QP solve.
+    culprit = None
+    for family in ("manipulation", "corridor", "acceleration", "velocity"):
+        if np.any(qp.family == family) and qp.solve(relax=family).ok:
+            culprit = family
+            break
+    what = {
+        "manipulation": "the manipulation polyhedron (the base cannot come to rest at the grasp position "
+                        "inside the workspace box in the reach time)",
+        "corridor": "the corridor polyhedra (too thin an overlap or too little room)",
+        "acceleration": "the acceleration limits",
+        "velocity": "the velocity limits",
+    }.get(culprit, "the combination of corridor, limits and endpoints")
+    raise PlanningError("base_trajectory",
+                        f"no feasible base trajectory for {leg_name} after {params.time_retries} longer "
+                        f"time allocations; infeasible because of {what}",
+                        details={"family": culprit or "combined"})
+
+
+def smoothstep5(x: np.ndarray) -> np.ndarray:
+    """Quintic 0 -> 1 with zero first and second derivatives at both ends."""
+    x = np.clip(x, 0.0, 1.0)
+    return x**3 * (10 - 15 * x + 6 * x**2)
+
+
+@dataclass(frozen=True)
+class YawProfile:
+    """Piecewise yaw: constant pieces joined by quintic transitions; ``(t0, t1, psi0, psi1)`` rows."""
+
+    pieces: np.ndarray  # (m, 4)
+
+    def __call__(self, t) -> np.ndarray:
+        t = np.atleast_1d(np.asarray(t, float))
+        out = np.full(t.shape, self.pieces[0, 2])
+        for t0, t1, p0, p1 in self.pieces:
+            m = t >= t0
+            if t1 > t0:
+                out[m] = p0 + (p1 - p0) * smoothstep5((t[m] - t0) / (t1 - t0))
+            else:
+                out[m] = p1
+        return out

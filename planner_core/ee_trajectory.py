@@ -1,0 +1,226 @@
+"""End-effector trajectory (paper Sec. V-A, V-B): the initial condition and the Bezier QP.
+
+The reach is one Bezier of degree ``n_E`` on ``[t_B, t_G]``, ``tau = (t - t_B) / s_E``,
+``s_E = t_G - t_B``; the retract after the grip is planned the same way, mirrored in time (it
+starts at the object at rest and ends at the top point moving with the base).
+
+QP over the control points ``c_i`` [m] (``n_E + 1`` per axis):
+
+    min  J_J + J_O,   J_J = int_0^1 ||d^3 p / dtau^3||^2 dtau   (jerk in normalised time; the
+                                                                 physical integral is J_J / s_E^5)
+                      J_O = sum_k lambda_k sum_i ||c_i - p_M,k||^2  (collision term, Sec. V-C)
+    s.t. endpoints:   c_0 = p_0, D1 c / s_E = v_0, D2 c / s_E^2 = a_0; likewise at the other end
+         velocity:    |D1 c / s_E|     <= v_Emax  per axis
+         acceleration:|D2 c / s_E^2|   <= a_Emax  per axis
+         geometric feasibility:  w_min + e <= R_psi^T (c_i - c_B,i) <= w_max - e
+             with c_B the least-squares degree-n_E fit of the base on the window and e its
+             measured largest error, so the real base satisfies the box too (READING-NOTES 4, 5)
+         grasp cone: every control point d_j of the sub-curve near the object (de Casteljau
+             split at tau_C) satisfies, in the task's yaw frame l = R_psi^T (d_j - p_O),
+             |l_x| <= tan(gamma) l_z and |l_y| <= tan(gamma) l_z (READING-NOTES 9).
+
+The normalised-time jerk keeps the collision weights on the paper's scale (alpha = 3 moves the
+curve within a few iterations); only ``q`` and the Hessian's diagonal change between iterations,
+so the QP is set up once and warm-started.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import bezier
+from .errors import PlanningError
+from .frames import flatness_attitude, yaw_matrix
+from .params import Params
+from .qp import QP, QPResult
+from .trajectory import PiecewiseBezier
+
+FAMILIES = ("endpoints", "velocity", "acceleration", "geometric", "cone")
+
+
+def top_point(w_min: np.ndarray, w_max: np.ndarray, tilt_margin: float = 0.01) -> np.ndarray:
+    """``p_top^B`` [m]: the retracted EE position in the body frame while flying (eq. p_top_B with
+    the top read physically as ``w_z,max``, READING-NOTES 2), lowered by ``tilt_margin`` so that the
+    point stays inside the revised box when the base is tilted by a few degrees at ``t_B``."""
+    w_min, w_max = np.asarray(w_min, float), np.asarray(w_max, float)
+    return np.array([0.5 * (w_min[0] + w_max[0]), 0.5 * (w_min[1] + w_max[1]), w_max[2] - tilt_margin])
+
+
+def ee_from_base(base: PiecewiseBezier, yaw_fn, t: np.ndarray, p_top: np.ndarray, g: float) -> np.ndarray:
+    """EE positions [m] with the arm at ``p_top`` in the body frame: ``p_B + R_B p_top`` (eq. p_e_tb)."""
+    t = np.atleast_1d(np.asarray(t, float))
+    R = flatness_attitude(base.evaluate(t, 2), yaw_fn(t), g)
+    return base.evaluate(t) + R @ p_top
+
+
+def initial_condition(base: PiecewiseBezier, yaw_fn, t: float, p_top: np.ndarray, g: float,
+                      side: int = -1, delta: float = 1e-3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """EE position, velocity and acceleration at ``t`` (Sec. V-A) by differences of step ``delta``
+    [s] on the side ``side`` (-1: from the past, as the paper; +1: from the future, for the end of
+    a retract). One-sided because the base's jerk, and so the attitude rate, jumps at segment joints."""
+    ts = t + side * delta * np.arange(3)
+    p = ee_from_base(base, yaw_fn, ts, p_top, g)
+    v = side * (p[0] - p[1]) / delta
+    a = (p[0] - 2 * p[1] + p[2]) / delta**2
+    return p[0], v, a
+
+
+def fit_base(base: PiecewiseBezier, t0: float, t1: float, n: int, samples: int = 64) -> tuple[np.ndarray, float]:
+    """Least-squares degree-``n`` fit of the base on ``[t0, t1]`` and its largest error [m] over a
+    denser check (per axis, the quantity the geometric box is shrunk by)."""
+    tau = np.linspace(0.0, 1.0, samples)
+    ctrl = bezier.fit(tau, base.evaluate(t0 + tau * (t1 - t0)), n)
+    chk = np.linspace(0.0, 1.0, 4 * samples + 1)
+    err = np.abs(bezier.evaluate(ctrl, chk) - base.evaluate(t0 + chk * (t1 - t0)))
+    return ctrl, float(err.max())
+
+
+@dataclass(frozen=True)
+class EEProblem:
+    """One reach (``approach=True``: ends at the object) or retract (starts at the object)."""
+
+    t0: float
+    t1: float
+    p0: np.ndarray
+    v0: np.ndarray
+    a0: np.ndarray
+    p1: np.ndarray
+    v1: np.ndarray
+    a1: np.ndarray
+    base_ctrl: np.ndarray
+    fit_error: float
+    yaw: float
+    p_O: np.ndarray
+    approach: bool
+    w_min: np.ndarray
+    w_max: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        return self.t1 - self.t0
+
+
+class EEQP:
+    """The end-effector QP of one ``EEProblem``; ``families`` selects the constraint families
+    (all by default; tests drop one at a time to show each one matters)."""
+
+    def __init__(self, prob: EEProblem, params: Params, families: tuple[str, ...] = FAMILIES):
+        n = params.ee_degree
+        self.n, self.prob, self.params = n, prob, params
+        n1 = n + 1
+        s = prob.duration
+        D1, D2 = bezier.derivative_matrix(n, 1), bezier.derivative_matrix(n, 2)
+        self._H = 2.0 * bezier.cost_hessian(n, 3, 1.0)
+        self.lambdas: list[float] = []
+        self.mirrors: list[np.ndarray] = []
+        rows: list[np.ndarray] = []
+        lo: list[float] = []
+        hi: list[float] = []
+        fam: list[str] = []
+
+        def add(coef: np.ndarray, l: float, u: float, family: str):
+            rows.append(coef)
+            lo.append(l)
+            hi.append(u)
+            fam.append(family)
+
+        def axis_row(ax: int, c: np.ndarray) -> np.ndarray:
+            r = np.zeros(3 * n1)
+            r[ax * n1:(ax + 1) * n1] = c
+            return r
+
+        e0 = np.eye(n1)[0]
+        en = np.eye(n1)[-1]
+        if "endpoints" in families:
+            for ax in range(3):
+                add(axis_row(ax, e0), prob.p0[ax], prob.p0[ax], "endpoints")
+                add(axis_row(ax, D1[0] / s), prob.v0[ax], prob.v0[ax], "endpoints")
+                add(axis_row(ax, D2[0] / s**2), prob.a0[ax], prob.a0[ax], "endpoints")
+                add(axis_row(ax, en), prob.p1[ax], prob.p1[ax], "endpoints")
+                add(axis_row(ax, D1[-1] / s), prob.v1[ax], prob.v1[ax], "endpoints")
+                add(axis_row(ax, D2[-1] / s**2), prob.a1[ax], prob.a1[ax], "endpoints")
+        if "velocity" in families:
+            for ax in range(3):
+                for i in range(n):
+                    add(axis_row(ax, D1[i] / s), -params.ee_v_max, params.ee_v_max, "velocity")
+        if "acceleration" in families:
+            for ax in range(3):
+                for i in range(n - 1):
+                    add(axis_row(ax, D2[i] / s**2), -params.ee_a_max, params.ee_a_max, "acceleration")
+        Rt = yaw_matrix(prob.yaw).T
+        if "geometric" in families:
+            lo_box = np.asarray(prob.w_min) + prob.fit_error
+            hi_box = np.asarray(prob.w_max) - prob.fit_error
+            if np.any(lo_box > hi_box):
+                raise PlanningError("ee_trajectory", "the base fit error exceeds the revised workspace box")
+            for i in range(n1):
+                off = Rt @ prob.base_ctrl[i]
+                for r in range(3):
+                    coef = np.zeros(3 * n1)
+                    coef[np.arange(3) * n1 + i] = Rt[r]
+                    add(coef, lo_box[r] + off[r], hi_box[r] + off[r], "geometric")
+        if "cone" in families:
+            L, Rm = bezier.split_matrices(n, params.tau_C if prob.approach else 1.0 - params.tau_C)
+            S = Rm if prob.approach else L
+            tg = np.tan(params.grasp_cone)
+            # The three sub-curve points at the object equal p_O (rest there): rows 0 <= 0 that
+            # only make the problem degenerate for the solver's polishing step.
+            js = range(n1 - 3) if prob.approach else range(3, n1)
+            for j in js:
+                for ax in (0, 1):
+                    for sign in (1.0, -1.0):
+                        g = sign * Rt[ax] - tg * Rt[2]  # g . (d_j - p_O) <= 0
+                        coef = np.kron(g, S[j])
+                        add(coef, -np.inf, float(g @ prob.p_O), "cone")
+        self.A = sp.csc_matrix(np.array(rows)) if rows else sp.csc_matrix((0, 3 * n1))
+        self.l, self.u = np.array(lo, float), np.array(hi, float)
+        self.family = np.array(fam)
+        self._qp = QP(self._P(), self._q(), self.A, self.l, self.u)
+
+    def _P(self) -> sp.csc_matrix:
+        lam = float(sum(self.lambdas))
+        blk = self._H + 2.0 * lam * np.eye(self.n + 1)
+        return sp.csc_matrix(sp.block_diag([blk] * 3))
+
+    def _q(self) -> np.ndarray:
+        q = np.zeros(3 * (self.n + 1))
+        for lam, pm in zip(self.lambdas, self.mirrors):
+            q -= 2.0 * lam * np.repeat(pm, self.n + 1)
+        return q
+
+    def set_collision_terms(self, lambdas: list[float], mirrors: list[np.ndarray]) -> None:
+        """Replace the collision term's weights and mirror points; the next ``solve`` warm-starts."""
+        self.lambdas, self.mirrors = list(lambdas), [np.asarray(m, float) for m in mirrors]
+        self._qp.update(q=self._q(), P=self._P())
+
+    def solve(self) -> tuple[QPResult, np.ndarray | None]:
+        res = self._qp.solve()
+        ctrl = res.x.reshape(3, self.n + 1).T if res.ok else None
+        return res, ctrl
+
+    def curve(self, ctrl: np.ndarray) -> PiecewiseBezier:
+        return PiecewiseBezier(np.array([self.prob.t0, self.prob.t1]), ctrl[None])
+
+    def diagnose(self) -> str | None:
+        """The first constraint family whose removal makes the QP feasible, or None."""
+        for family in ("cone", "geometric", "acceleration", "velocity"):
+            m = self.family == family
+            if not m.any():
+                continue
+            l, u = self.l.copy(), self.u.copy()
+            l[m], u[m] = -np.inf, np.inf
+            if QP(self._P(), self._q(), self.A, l, u).solve().ok:
+                return family
+        return None
+
+
+FAMILY_WORDS = {
+    "cone": "the grasp cone (the approach cannot stay inside it)",
+    "geometric": "geometric feasibility (the EE cannot stay inside the revised workspace relative to the base)",
+    "acceleration": "the EE acceleration limits",
+    "velocity": "the EE velocity limits",
+    None: "the combination of endpoints, limits, workspace and cone",
+}

@@ -1,0 +1,165 @@
+"""The ``Plan``: the immutable result of ``pipeline.plan``, with every intermediate the views draw,
+and its file format ``aerial-pnp/plan@1`` (documented in docs/plan-format.md)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from .errors import Failure
+from .params import Params
+from .scene import Scene, atomic_write_text, scene_to_dict
+from .trajectory import PiecewiseBezier
+
+PLAN_FORMAT = "aerial-pnp/plan@1"
+
+
+def _frozen(a) -> np.ndarray:
+    a = np.array(a, float)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class CorridorSpan:
+    """One corridor polyhedron ``A p <= b`` [m] and the time span its segment covers [s]."""
+
+    A: np.ndarray
+    b: np.ndarray
+    t_start: float
+    t_end: float
+    kind: str  # "moving" | "manipulation"
+    leg: int
+    task: int | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"A": self.A.tolist(), "b": self.b.tolist(), "t_start": self.t_start, "t_end": self.t_end,
+                "kind": self.kind, "leg": self.leg, "task": self.task}
+
+
+@dataclass(frozen=True)
+class Manipulation:
+    """One pick or place: the timing of reach ``[t_B, t_G]``, grip ``[t_G, t_G + t_grip]`` and
+    retract ``[t_G + t_grip, t_retracted]`` [s], and the collision loop's outcome for the arm."""
+
+    index: int
+    kind: str
+    position: np.ndarray
+    yaw: float
+    base_position: np.ndarray
+    t_B: float
+    t_G: float
+    t_grip: float
+    t_retracted: float
+    collision_iterations: int = 0
+    collision_free: bool | None = None
+    collision_length_m: float = 0.0
+    colliding_obstacles: tuple[str, ...] = ()
+    mirror_points: tuple[tuple[float, float, float], ...] = ()
+    ee_stats: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "index": self.index, "kind": self.kind, "position": self.position.tolist(), "yaw": self.yaw,
+            "base_position": self.base_position.tolist(), "t_B": self.t_B, "t_G": self.t_G,
+            "t_grip": self.t_grip, "t_retracted": self.t_retracted,
+            "collision_iterations": self.collision_iterations, "collision_free": self.collision_free,
+            "collision_length_m": self.collision_length_m, "colliding_obstacles": list(self.colliding_obstacles),
+            "mirror_points": [list(p) for p in self.mirror_points], "ee": self.ee_stats,
+        }
+
+
+SAMPLE_KEYS = ("t", "base_position", "base_velocity", "base_acceleration", "base_yaw",
+               "ee_position", "ee_velocity", "ee_acceleration", "joint_angles")
+
+
+@dataclass(frozen=True)
+class Samples:
+    """The plan sampled every ``dt`` [s]: positions [m], velocities [m/s], accelerations [m/s^2],
+    yaw [rad], joint angles [rad] (one triple per sample; NaN where the IK has no solution),
+    and the phase of each sample ("flying", "reaching", "gripping", "retracting")."""
+
+    dt: float
+    t: np.ndarray
+    base_position: np.ndarray
+    base_velocity: np.ndarray
+    base_acceleration: np.ndarray
+    base_yaw: np.ndarray
+    ee_position: np.ndarray | None = None
+    ee_velocity: np.ndarray | None = None
+    ee_acceleration: np.ndarray | None = None
+    joint_angles: np.ndarray | None = None
+    phase: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"dt": self.dt}
+        for k in SAMPLE_KEYS:
+            v = getattr(self, k)
+            if v is not None:
+                d[k] = np.where(np.isfinite(v), np.round(v, 7), None).tolist() if k == "joint_angles" else np.round(v, 7).tolist()
+        d["phase"] = list(self.phase)
+        return d
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Everything ``plan(scene)`` produced. ``status`` is "ok" only when the verifier passed."""
+
+    status: str
+    failure: Failure | None
+    scene: Scene
+    params: Params
+    timings_ms: dict[str, float]
+    w_min: np.ndarray | None = None
+    w_max: np.ndarray | None = None
+    grid_stats: dict[str, Any] = field(default_factory=dict)
+    waypoints: np.ndarray | None = None
+    paths: tuple[np.ndarray, ...] = ()
+    corridor: tuple[CorridorSpan, ...] = ()
+    manipulations: tuple[Manipulation, ...] = ()
+    base: PiecewiseBezier | None = None
+    ee_pieces: tuple[tuple[float, float, PiecewiseBezier], ...] = ()
+    samples: Samples | None = None
+    verification: dict[str, Any] | None = None
+    no_avoidance: bool = False
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def duration(self) -> float:
+        return self.base.t_end if self.base is not None else 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        p = self.params.model_dump(mode="json")
+        if self.w_min is not None:
+            p["w_min"], p["w_max"] = self.w_min.tolist(), self.w_max.tolist()
+        return {
+            "format": PLAN_FORMAT,
+            "status": self.status,
+            "failure": self.failure.to_dict() if self.failure else None,
+            "timings_ms": {k: round(v, 3) for k, v in self.timings_ms.items()},
+            "params": p,
+            "scene": scene_to_dict(self.scene),
+            "grid": self.grid_stats,
+            "waypoints": self.waypoints.tolist() if self.waypoints is not None else [],
+            "paths": [q.tolist() for q in self.paths],
+            "manipulations": [m.to_dict() for m in self.manipulations],
+            "corridor": [c.to_dict() for c in self.corridor],
+            "base_trajectory": None if self.base is None else {
+                "knots": self.base.knots.tolist(), "control_points": self.base.ctrl.tolist()},
+            "samples": self.samples.to_dict() if self.samples is not None else None,
+            "verification": self.verification,
+            "no_avoidance": self.no_avoidance,
+        }
+
+    def save(self, path) -> None:
+        atomic_write_text(path, json.dumps(self.to_dict(), allow_nan=False) + "\n")
+
+
+def plan_fields() -> list[str]:
+    return [f.name for f in fields(Plan)]

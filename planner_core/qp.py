@@ -1,0 +1,121 @@
+"""One thin wrapper over the QP solver, with the status discipline written once.
+
+Problem form (OSQP's): minimise ``0.5 x^T P x + q^T x`` subject to ``l <= A x <= u``.
+A result is accepted only when the solver reports SOLVED *and* our own check finds every
+constraint met to ``feas_tol``; OSQP's ``x`` after an infeasible solve is garbage (~2e9), not NaN.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+_SETTINGS = dict(
+    verbose=False,
+    eps_abs=1e-6,
+    eps_rel=1e-6,
+    polishing=True,
+    max_iter=20000,
+    # Ruiz scaling and adaptive rho help; check_dualgap stays on (flat directions of min-jerk costs).
+    scaling=10,
+    adaptive_rho=True,
+)
+
+
+@dataclass(frozen=True)
+class QPResult:
+    ok: bool
+    x: np.ndarray | None
+    status: str
+    iterations: int
+    solve_ms: float
+    max_violation: float
+    polished: bool
+
+
+def _violation(A: sp.csc_matrix, x: np.ndarray, l: np.ndarray, u: np.ndarray) -> float:
+    ax = A @ x
+    return float(max(np.max(ax - u, initial=0.0), np.max(l - ax, initial=0.0)))
+
+
+class QP:
+    """A set-up QP that can be re-solved after changing ``q`` or the values of ``P`` (same pattern).
+
+    The end-effector collision loop changes only the linear term and the Hessian diagonal between
+    iterations, so it keeps one ``QP`` and warm-starts from the previous solution.
+    """
+
+    def __init__(self, P: sp.spmatrix, q: np.ndarray, A: sp.spmatrix, l: np.ndarray, u: np.ndarray,
+                 feas_tol: float = 1e-6, **settings):
+        self.P = sp.triu(sp.csc_matrix(P), format="csc")
+        self.P.sort_indices()
+        self.A = sp.csc_matrix(A)
+        self.l, self.u = np.asarray(l, float), np.asarray(u, float)
+        self.feas_tol = feas_tol
+        self._solver = osqp.OSQP()
+        self._solver.setup(self.P, np.asarray(q, float), self.A, self.l, self.u, **{**_SETTINGS, **settings})
+
+    def update(self, q: np.ndarray | None = None, P: sp.spmatrix | None = None) -> None:
+        kw = {}
+        if q is not None:
+            kw["q"] = np.asarray(q, float)
+        if P is not None:
+            Pu = sp.triu(sp.csc_matrix(P), format="csc")
+            Pu.sort_indices()
+            if Pu.nnz != self.P.nnz or not (np.array_equal(Pu.indices, self.P.indices)
+                                             and np.array_equal(Pu.indptr, self.P.indptr)):
+                raise ValueError("QP.update: P must keep its sparsity pattern")
+            self.P = Pu
+            kw["Px"] = Pu.data
+        if kw:
+            self._solver.update(**kw)
+
+    def solve(self) -> QPResult:
+        t0 = time.perf_counter()
+        r = self._solver.solve(raise_error=False)
+        ms = (time.perf_counter() - t0) * 1e3
+        solved = r.info.status_val == osqp.SolverStatus.OSQP_SOLVED
+        x = np.array(r.x, float) if solved else None
+        viol = _violation(self.A, x, self.l, self.u) if x is not None and np.all(np.isfinite(x)) else np.inf
+        ok = bool(solved and viol <= self.feas_tol)
+        return QPResult(ok=ok, x=x if ok else None, status=str(r.info.status), iterations=int(r.info.iter),
+                        solve_ms=ms, max_violation=viol, polished=r.info.status_polish == 1)
+
+
+def solve_clarabel(P, q, A, l, u, feas_tol: float = 1e-6) -> QPResult:
+    """The same problem with the interior-point solver Clarabel: rows with ``l == u`` go to the zero
+    cone, finite bounds to the nonnegative cone. Accepted only when Solved and our check passes."""
+    import clarabel
+
+    A = sp.csr_matrix(A)
+    l, u = np.asarray(l, float), np.asarray(u, float)
+    eq = np.isfinite(l) & (l == u)
+    up = ~eq & np.isfinite(u)
+    dn = ~eq & np.isfinite(l)
+    M = sp.vstack([A[eq], A[up], -A[dn]]).tocsc()
+    rhs = np.concatenate([u[eq], u[up], -l[dn]])
+    cones = [clarabel.ZeroConeT(int(eq.sum())), clarabel.NonnegativeConeT(int(up.sum() + dn.sum()))]
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    t0 = time.perf_counter()
+    sol = clarabel.DefaultSolver(sp.triu(sp.csc_matrix(P), format="csc"), np.asarray(q, float), M, rhs, cones, st).solve()
+    ms = (time.perf_counter() - t0) * 1e3
+    solved = str(sol.status) == "Solved"
+    x = np.array(sol.x, float) if solved else None
+    viol = _violation(sp.csc_matrix(A), x, l, u) if x is not None and np.all(np.isfinite(x)) else np.inf
+    ok = bool(solved and viol <= feas_tol)
+    return QPResult(ok=ok, x=x if ok else None, status=str(sol.status), iterations=int(sol.iterations),
+                    solve_ms=ms, max_violation=viol, polished=False)
+
+
+def solve_qp(P, q, A, l, u, feas_tol: float = 1e-6, solver: str = "osqp", **settings) -> QPResult:
+    """Set up and solve once, with ``solver`` "osqp" (default) or "clarabel"."""
+    if solver == "clarabel":
+        return solve_clarabel(P, q, A, l, u, feas_tol)
+    if solver != "osqp":
+        raise ValueError(f"unknown QP solver {solver!r}")
+    return QP(P, q, A, l, u, feas_tol=feas_tol, **settings).solve()

@@ -1,0 +1,511 @@
+"""The path search (Sec. IV-A): A* on the inflated occupancy grid, pruning, and the legs between
+the mission's waypoints.
+
+Conventions of this module, stated once:
+
+- ``free`` is an (nx, ny, nz) bool array, True where the robot's centre may be (usually
+  ``~grid.inflate(robot_radius)``). Cells are indexed as in ``planner_core.grid``.
+- Moves are 26-connected with exact step costs 1, sqrt(2), sqrt(3) [cells]; the heuristic is the
+  Euclidean distance (admissible and consistent), so paths have minimal cost.
+- No corner cutting (default): a diagonal move is allowed only when every cell of the unit cube it
+  spans is free, so the straight segment between consecutive cell centres stays inside free
+  cells; a diagonal staircase of occupied cells cannot be crossed. ``corner_cutting=True`` only
+  requires the target cell to be free.
+- Paths are (k, 3) int64 cell indices, start first; world paths are (m, 3) float [m].
+
+The A* kernel is compiled with numba (``cache=True``); call ``warm_up()`` once at start-up so the
+first real query does not pay the compile (about 1.5 s, 0.25 s from the on-disk cache).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+from numba import njit
+from scipy import ndimage
+
+from planner_core.errors import PlanningError
+from planner_core.grid import OccupancyGrid
+
+def _neighbour_table() -> tuple[np.ndarray, np.ndarray]:
+    offs, costs = [], []
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            for dz in (-1, 0, 1):
+                if dx == dy == dz == 0:
+                    continue
+                offs.append((dx, dy, dz))
+                costs.append(math.sqrt(dx * dx + dy * dy + dz * dz))
+    return np.array(offs, dtype=np.int64), np.array(costs, dtype=np.float64)
+
+
+_OFFSETS, _COSTS = _neighbour_table()
+
+
+# --------------------------------------------------------------------------- binary heap
+# An indexed min-heap held in arrays: position t holds node hn[t] with keys hf[t] = g + h and
+# hh[t] = h; pos[node] is the node's position, -1 when not in the heap. A node is pushed once and
+# its key lowered in place (decrease-key), so the heap never holds more than the grid's cells.
+# Ties on f go to the smaller h (the deeper node), which shortens searches in open space.
+
+
+@njit(cache=True, inline="always")
+def _before(hf, hh, a, b):
+    return hf[a] < hf[b] or (hf[a] == hf[b] and hh[a] < hh[b])
+
+
+@njit(cache=True, inline="always")
+def _swap(hn, hf, hh, pos, a, b):
+    na = hn[a]
+    nb = hn[b]
+    hn[a] = nb
+    hn[b] = na
+    pos[nb] = a
+    pos[na] = b
+    tf = hf[a]
+    hf[a] = hf[b]
+    hf[b] = tf
+    th = hh[a]
+    hh[a] = hh[b]
+    hh[b] = th
+
+
+@njit(cache=True)
+def _sift_up(hn, hf, hh, pos, t):
+    while t > 0:
+        p = (t - 1) >> 1
+        if _before(hf, hh, t, p):
+            _swap(hn, hf, hh, pos, t, p)
+            t = p
+        else:
+            break
+
+
+@njit(cache=True)
+def _sift_down(hn, hf, hh, pos, t, size):
+    while True:
+        c = 2 * t + 1
+        if c >= size:
+            break
+        if c + 1 < size and _before(hf, hh, c + 1, c):
+            c += 1
+        if _before(hf, hh, c, t):
+            _swap(hn, hf, hh, pos, t, c)
+            t = c
+        else:
+            break
+
+
+# --------------------------------------------------------------------------- A*
+
+
+@njit(cache=True)
+def _move_allowed(free, i, j, k, dx, dy, dz, corner_cutting):
+    if corner_cutting:
+        return True
+    # Every cell of the cube spanned by the move (the target is checked by the caller).
+    for a in range(2):
+        if a == 1 and dx == 0:
+            continue
+        for b in range(2):
+            if b == 1 and dy == 0:
+                continue
+            for c in range(2):
+                if c == 1 and dz == 0:
+                    continue
+                if a + b + c == 0:
+                    continue
+                if not free[i + a * dx, j + b * dy, k + c * dz]:
+                    return False
+    return True
+
+
+@njit(cache=True)
+def _astar_kernel(free, si, sj, sk, gi, gj, gk, offsets, costs, corner_cutting):
+    """Returns ((k, 3) int64 path, number of expanded nodes); the path is empty when none exists."""
+    nx, ny, nz = free.shape
+    n = nx * ny * nz
+    g = np.full(n, np.inf)
+    parent = np.full(n, -1, np.int64)
+    pos = np.full(n, -1, np.int64)  # heap position; -2 once closed
+    cap = min(n, 1 << 16)
+    hn = np.empty(cap, np.int64)
+    hf = np.empty(cap, np.float64)
+    hh = np.empty(cap, np.float64)
+    size = 0
+
+    start = (si * ny + sj) * nz + sk
+    goal = (gi * ny + gj) * nz + gk
+    h0 = math.sqrt(float((si - gi) ** 2 + (sj - gj) ** 2 + (sk - gk) ** 2))
+    g[start] = 0.0
+    hn[0] = start
+    hf[0] = h0
+    hh[0] = h0
+    pos[start] = 0
+    size = 1
+    expanded = 0
+    found = False
+    while size > 0:
+        node = hn[0]
+        pos[node] = -2
+        size -= 1
+        if size > 0:
+            hn[0] = hn[size]
+            hf[0] = hf[size]
+            hh[0] = hh[size]
+            pos[hn[0]] = 0
+            _sift_down(hn, hf, hh, pos, 0, size)
+        expanded += 1
+        if node == goal:
+            found = True
+            break
+        k = node % nz
+        j = (node // nz) % ny
+        i = node // (ny * nz)
+        gn = g[node]
+        for m in range(offsets.shape[0]):
+            dx = offsets[m, 0]
+            dy = offsets[m, 1]
+            dz = offsets[m, 2]
+            a = i + dx
+            b = j + dy
+            c = k + dz
+            if a < 0 or a >= nx or b < 0 or b >= ny or c < 0 or c >= nz:
+                continue
+            if not free[a, b, c]:
+                continue
+            nb = (a * ny + b) * nz + c
+            if pos[nb] == -2:
+                continue
+            ng = gn + costs[m]
+            if ng >= g[nb]:
+                continue
+            if not _move_allowed(free, i, j, k, dx, dy, dz, corner_cutting):
+                continue
+            g[nb] = ng
+            parent[nb] = node
+            h = math.sqrt(float((a - gi) ** 2 + (b - gj) ** 2 + (c - gk) ** 2))
+            t = pos[nb]
+            if t < 0:
+                if size == hn.shape[0]:  # grow by doubling (never beyond n)
+                    cap = min(n, 2 * size)
+                    hn2 = np.empty(cap, np.int64)
+                    hf2 = np.empty(cap, np.float64)
+                    hh2 = np.empty(cap, np.float64)
+                    hn2[:size] = hn[:size]
+                    hf2[:size] = hf[:size]
+                    hh2[:size] = hh[:size]
+                    hn, hf, hh = hn2, hf2, hh2
+                t = size
+                size += 1
+                hn[t] = nb
+                pos[nb] = t
+            hf[t] = ng + h
+            hh[t] = h
+            _sift_up(hn, hf, hh, pos, t)
+
+    if not found:
+        return np.zeros((0, 3), np.int64), expanded
+    length = 1
+    node = goal
+    while node != start:
+        node = parent[node]
+        length += 1
+    path = np.empty((length, 3), np.int64)
+    node = goal
+    for t in range(length - 1, -1, -1):
+        path[t, 0] = node // (ny * nz)
+        path[t, 1] = (node // nz) % ny
+        path[t, 2] = node % nz
+        node = parent[node]
+    return path, expanded
+
+
+def _check_cell(free: np.ndarray, idx: Sequence[int], what: str) -> tuple[int, int, int]:
+    t = tuple(int(v) for v in idx)
+    if len(t) != 3 or not all(0 <= t[d] < free.shape[d] for d in range(3)):
+        raise ValueError(f"astar: {what} cell {t} is outside the grid of shape {free.shape}")
+    return t  # type: ignore[return-value]
+
+
+def astar(free: np.ndarray, start: Sequence[int], goal: Sequence[int], corner_cutting: bool = False,
+          return_expanded: bool = False):
+    """Minimal-cost 26-connected path on ``free`` from cell ``start`` to cell ``goal``.
+
+    Returns a (k, 3) int64 array of cell indices, ``start`` first and ``goal`` last, or None when
+    no path exists (also when ``start`` or ``goal`` is not free). With ``return_expanded`` returns
+    ``(path, expanded_nodes)``. Raises ``ValueError`` for indices outside the array.
+    """
+    if free.ndim != 3:
+        raise ValueError(f"astar: free must be a 3D array, got shape {free.shape}")
+    f = np.ascontiguousarray(free, dtype=np.bool_)
+    s = _check_cell(f, start, "start")
+    t = _check_cell(f, goal, "goal")
+    if not (f[s] and f[t]):
+        return (None, 0) if return_expanded else None
+    path, expanded = _astar_kernel(f, s[0], s[1], s[2], t[0], t[1], t[2], _OFFSETS, _COSTS, bool(corner_cutting))
+    out = path if path.shape[0] > 0 else None
+    return (out, int(expanded)) if return_expanded else out
+
+
+def path_cost(path_idx: np.ndarray) -> float:
+    """Length of a cell path in cells (sum of the step lengths); multiply by the resolution for metres."""
+    p = np.asarray(path_idx, dtype=float)
+    if len(p) < 2:
+        return 0.0
+    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+
+
+# --------------------------------------------------------------------------- pruning
+
+
+def prune_path(points: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """Keep only the corner points of a polyline (k, 3): start, end and every point where the
+    direction changes. Repeated consecutive points are dropped. ``tol`` bounds the sine of the
+    turn angle treated as straight."""
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    if len(p) <= 2:
+        return p.copy()
+    keep = [0]
+    for i in range(1, len(p)):
+        if np.linalg.norm(p[i] - p[keep[-1]]) > 0.0:
+            keep.append(i)
+    if keep[-1] != len(p) - 1:  # the end coincides with an earlier point; keep the end itself
+        keep[-1] = len(p) - 1
+    q = p[keep]
+    if len(q) <= 2:
+        return q
+    out = [q[0]]
+    for i in range(1, len(q) - 1):
+        a = q[i] - out[-1]
+        b = q[i + 1] - q[i]
+        cross = np.linalg.norm(np.cross(a, b))
+        straight = cross <= tol * np.linalg.norm(a) * np.linalg.norm(b) and float(np.dot(a, b)) > 0.0
+        if not straight:
+            out.append(q[i])
+    out.append(q[-1])
+    return np.array(out)
+
+
+@njit(cache=True)
+def _segment_free(free, ax, ay, az, bx, by, bz):
+    """True when every cell touched by the segment a-b (continuous cell coordinates, cell (i,j,k)
+    spanning [i, i+1) etc.) is free. Conservative: samples every 1/4 cell and checks all cells
+    meeting a cube of half edge 1/8 around each sample, whose union covers the segment."""
+    nx, ny, nz = free.shape
+    length = math.sqrt((bx - ax) ** 2 + (by - ay) ** 2 + (bz - az) ** 2)
+    steps = int(math.ceil(length / 0.25))
+    if steps < 1:
+        steps = 1
+    w = 0.125 + 1e-9
+    for s in range(steps + 1):
+        t = s / steps
+        px = ax + t * (bx - ax)
+        py = ay + t * (by - ay)
+        pz = az + t * (bz - az)
+        i0 = int(math.floor(px - w))
+        i1 = int(math.floor(px + w))
+        j0 = int(math.floor(py - w))
+        j1 = int(math.floor(py + w))
+        k0 = int(math.floor(pz - w))
+        k1 = int(math.floor(pz + w))
+        for i in range(i0, i1 + 1):
+            if i < 0 or i >= nx:
+                return False
+            for j in range(j0, j1 + 1):
+                if j < 0 or j >= ny:
+                    return False
+                for k in range(k0, k1 + 1):
+                    if k < 0 or k >= nz:
+                        return False
+                    if not free[i, j, k]:
+                        return False
+    return True
+
+
+@njit(cache=True)
+def _shortcut_kernel(free, path):
+    n = path.shape[0]
+    keep = np.empty(n, np.int64)
+    m = 0
+    keep[m] = 0
+    m += 1
+    anchor = 0
+    while anchor < n - 1:
+        j = anchor + 1
+        # Extend while the straight segment from the anchor stays in free cells.
+        while j + 1 < n and _segment_free(free,
+                                          path[anchor, 0] + 0.5, path[anchor, 1] + 0.5, path[anchor, 2] + 0.5,
+                                          path[j + 1, 0] + 0.5, path[j + 1, 1] + 0.5, path[j + 1, 2] + 0.5):
+            j += 1
+        keep[m] = j
+        m += 1
+        anchor = j
+    out = np.empty((m, 3), np.int64)
+    for t in range(m):
+        out[t] = path[keep[t]]
+    return out
+
+
+def shortcut(free: np.ndarray, path_idx: np.ndarray) -> np.ndarray:
+    """Line-of-sight shortcut of a cell path (k, 3): greedily joins each kept cell to the farthest
+    later cell whose straight centre-to-centre segment touches only free cells. Returns the kept
+    cells (m, 3), first and last included. Consecutive A* cells (without corner cutting) always
+    pass the check, so the result is never longer than the input."""
+    p = np.ascontiguousarray(path_idx, dtype=np.int64).reshape(-1, 3)
+    if len(p) <= 2:
+        return p.copy()
+    return _shortcut_kernel(np.ascontiguousarray(free, dtype=np.bool_), p)
+
+
+# --------------------------------------------------------------------------- legs
+
+
+def plan_legs(
+    grid: OccupancyGrid,
+    free_inflated: np.ndarray,
+    waypoints: Sequence[Sequence[float]],
+    labels: Sequence[str],
+    robot_radius: float | None = None,
+    use_shortcut: bool = True,
+    corner_cutting: bool = False,
+) -> list[np.ndarray]:
+    """A path for each consecutive pair of ``waypoints`` (world points [m]).
+
+    ``free_inflated`` is the (nx, ny, nz) free-space mask the search runs on (True = free), e.g.
+    ``~grid.inflate(robot_radius)``; ``labels[i]`` names waypoint i in messages ("start", "the pick
+    at [0.00, 2.00, 1.72]"); ``robot_radius`` [m] is the inflation radius, quoted in messages.
+    Returns one (m, 3) world path per leg, pruned to its corners (and line-of-sight shortcut when
+    ``use_shortcut``), whose first and last points are exactly the leg's waypoints; interior points
+    are cell centres. Raises ``PlanningError("path", ...)`` naming the leg and, where it can, the
+    cause: a waypoint outside the bounds, inside an obstacle, within the robot radius of one, or
+    in free space not connected to the other end.
+    """
+    pts = [np.asarray(w, dtype=float).reshape(3) for w in waypoints]
+    if len(labels) != len(pts):
+        raise ValueError(f"plan_legs: {len(pts)} waypoints but {len(labels)} labels")
+    if free_inflated.shape != tuple(grid.shape):
+        raise ValueError(f"plan_legs: free mask of shape {free_inflated.shape} for a grid of shape {grid.shape}")
+    free = np.ascontiguousarray(free_inflated, dtype=np.bool_)
+    cells = [None] * len(pts)
+    legs: list[np.ndarray] = []
+    for leg in range(len(pts) - 1):
+        a, b = leg, leg + 1
+        for w in (a, b):
+            if cells[w] is None:
+                cells[w] = _waypoint_cell(grid, free, pts[w], labels[a], labels[b], labels[w], leg, robot_radius)
+        path = astar(free, cells[a], cells[b], corner_cutting=corner_cutting)
+        if path is None:
+            raise _disconnected_error(grid, free, pts, cells, labels, a, b, leg, robot_radius)
+        if use_shortcut:
+            path = shortcut(free, path)
+        world = prune_path(grid.center_of(path))
+        if len(world) < 2:
+            world = np.vstack([world, world])
+        world[0] = pts[a]
+        world[-1] = pts[b]
+        legs.append(world)
+    return legs
+
+
+def _waypoint_cell(grid: OccupancyGrid, free: np.ndarray, p: np.ndarray, la: str, lb: str, lw: str, leg: int,
+                   robot_radius: float | None) -> tuple[int, int, int]:
+    head = f"no path from {la} to {lb}"
+    point = tuple(float(x) for x in p)
+    details = {"leg": leg}
+    if not grid.contains(p):
+        raise PlanningError(
+            "path",
+            f"{head}: {lw} is outside the planning bounds {_fmt(grid.bounds_min)} .. {_fmt(grid.bounds_max)}",
+            point=point, details=details)
+    idx = grid.index_of(p)
+    if grid.occupied[idx]:
+        name = grid.obstacle_names[int(grid.owner[idx])]
+        dist = float(grid.obstacle_distances(p.reshape(1, 3))[0, int(grid.owner[idx])])
+        if dist <= 0.0:
+            why = f'{lw} is inside obstacle "{name}"'
+        else:
+            why = (f'{lw} is {dist:.2f} m from obstacle "{name}", in a grid cell the obstacle overlaps '
+                   f"(resolution {grid.resolution:g} m)")
+        raise PlanningError("path", f"{head}: {why}", obstacle=name, point=point, details=details)
+    if not free[idx]:
+        near, dist = grid.nearest_obstacle(p)
+        radius = f"the robot radius {robot_radius:g} m" if robot_radius is not None else "the inflation radius"
+        if near >= 0:
+            name = grid.obstacle_names[near]
+            if robot_radius is None or dist < robot_radius:
+                why = f'{lw} is within {radius} of obstacle "{name}" (clearance {dist:.2f} m)'
+            else:  # blocked by the cell-centre inflation, which can reach up to half a cell further
+                why = (f'{lw} is too close to obstacle "{name}" for {radius} on the {grid.resolution:g} m grid '
+                       f"(clearance {dist:.2f} m)")
+            raise PlanningError("path", f"{head}: {why}", obstacle=name, point=point,
+                                details={**details, "clearance": dist})
+        raise PlanningError("path", f"{head}: {lw} lies in a grid cell that is not free", point=point,
+                            details=details)
+    return idx
+
+
+def _disconnected_error(grid: OccupancyGrid, free: np.ndarray, pts, cells, labels, a: int, b: int, leg: int,
+                        robot_radius: float | None) -> PlanningError:
+    """Explain a failed search: which end is walled in, and by which obstacles."""
+    head = f"no path from {labels[a]} to {labels[b]}"
+    radius = f" with the robot radius {robot_radius:g} m" if robot_radius is not None else ""
+    comp, _ = ndimage.label(free, structure=np.ones((3, 3, 3), dtype=bool))
+    ca, cb = comp[cells[a]], comp[cells[b]]
+    if ca == cb:  # joined only through diagonal gaps a move may not squeeze through (no corner cutting)
+        return PlanningError(
+            "path", f"{head}: the free space{radius} joins them only through diagonal gaps narrower than a cell",
+            point=tuple(float(x) for x in pts[b]), details={"leg": leg})
+    size_a = int(np.count_nonzero(comp == ca))
+    size_b = int(np.count_nonzero(comp == cb))
+    enclosed = b if size_b <= size_a else a
+    other = a if enclosed == b else b
+    region = comp == comp[cells[enclosed]]
+    names = _enclosing_obstacles(grid, free, region)
+    by = ""
+    if names:
+        shown = 6
+        quoted = ", ".join(f'"{n}"' for n in names[:shown])
+        if len(names) > shown:
+            quoted += f" and {len(names) - shown} more"
+        by = f" by obstacle {quoted}" if len(names) == 1 else f" by obstacles {quoted}"
+    why = (f"{labels[enclosed]} is enclosed{by}{radius}: its free region ({int(region.sum())} cells) is not "
+           f"connected to {labels[other]}")
+    return PlanningError("path", f"{head}: {why}", obstacle=names[0] if names else None,
+                         point=tuple(float(x) for x in pts[enclosed]),
+                         details={"leg": leg, "enclosing_obstacles": names})
+
+
+def _enclosing_obstacles(grid: OccupancyGrid, free: np.ndarray, region: np.ndarray, limit: int = 50) -> list[str]:
+    """Names of the obstacles nearest to the blocked cells around ``region``, most frequent first."""
+    if len(grid.obstacle_names) == 0:
+        return []
+    rim = ndimage.binary_dilation(region, structure=np.ones((3, 3, 3), dtype=bool)) & ~free
+    idx = np.argwhere(rim)
+    if len(idx) == 0:
+        return []
+    if len(idx) > 4000:
+        idx = idx[np.linspace(0, len(idx) - 1, 4000).astype(int)]
+    d = grid.obstacle_distances(grid.center_of(idx))
+    nearest = np.argmin(d, axis=1)
+    counts = np.bincount(nearest, minlength=len(grid.obstacle_names))
+    order = [int(i) for i in np.argsort(-counts, kind="stable") if counts[i] > 0]
+    return [grid.obstacle_names[i] for i in order[:limit]]
+
+
+# --------------------------------------------------------------------------- start-up
+
+
+def warm_up() -> None:
+    """Compile (or load from the numba cache) every kernel of this module on a tiny grid."""
+    free = np.ones((3, 3, 3), dtype=bool)
+    free[1, 1, 1] = False
+    for cc in (False, True):
+        p = astar(free, (0, 0, 0), (2, 2, 2), corner_cutting=cc)
+    shortcut(free, p)
+
+
+def _fmt(p) -> str:
+    return "[" + ", ".join(f"{float(x):.2f}" for x in p) + "]"
