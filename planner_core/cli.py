@@ -56,6 +56,98 @@ def cmd_check(args) -> int:
     return EXIT_OK
 
 
+def _summary(plan) -> str:
+    lines = []
+    sc = plan.scene
+    head = f"{sc.title or 'scene'}: {plan.status.upper()}"
+    if plan.failure:
+        head += f" at stage '{plan.failure.stage}': {plan.failure.reason}"
+    lines.append(head)
+    if plan.base is not None:
+        lines.append(f"  duration {plan.duration:.2f} s, {len(plan.corridor)} corridor polyhedra, "
+                     f"{sum(len(p) - 1 for p in plan.paths)} path segments")
+    for m in plan.manipulations:
+        state = {True: "collision-free", False: f"COLLIDES over {m.collision_length_m:.3f} m with "
+                 + ", ".join(m.colliding_obstacles), None: "not planned"}[m.collision_free]
+        lines.append(f"  task {m.index} {m.kind} at [{', '.join(f'{x:.2f}' for x in m.position)}]: "
+                     f"t_B {m.t_B:.2f} s, t_G {m.t_G:.2f} s, {m.collision_iterations} collision iterations, {state}")
+    if plan.verification is not None:
+        v = plan.verification
+        bad = [k for k, c in v["checks"].items() if not c["ok"]]
+        lines.append(f"  verifier: {'all checks pass' if v['ok'] else 'FAILED ' + ', '.join(bad)}; "
+                     f"min clearance {v['min_clearance_m']:.3f} m")
+    lines.append("  timings [ms]: " + ", ".join(f"{k} {v:.1f}" for k, v in plan.timings_ms.items()))
+    return "\n".join(lines)
+
+
+def cmd_plan(args) -> int:
+    from .pipeline import plan as run_plan
+    from .scene import load_scene
+
+    scene = load_scene(args.scene)
+    p = run_plan(scene, avoidance=not args.no_avoidance)
+    if args.out:
+        p.save(args.out)
+    print(_summary(p))
+    if args.out:
+        print(f"  plan written to {args.out}")
+    if args.no_avoidance:
+        # The comparison run is for looking at the collision it leaves; it "succeeds" when it planned.
+        return EXIT_OK if p.base is not None and all(m.collision_free is not None for m in p.manipulations) \
+            and (p.failure is None or p.failure.stage in ("collision", "verify")) else EXIT_FAILED
+    return EXIT_OK if p.ok else EXIT_FAILED
+
+
+def cmd_bench(args) -> int:
+    import statistics
+    import time
+
+    from .pipeline import plan as run_plan
+    from .scene import load_scene
+    from .search import warm_up
+
+    warm_up()
+    paths = [Path(s) for s in args.scenes] or [SCENES_DIR / f"{n}.json" for n in PAPER_SCENES]
+    report = {"scenes": {}}
+    for path in paths:
+        scene = load_scene(path)
+        run_plan(scene)  # warm: caches, compiled code
+        runs = []
+        for _ in range(args.runs):
+            runs.append(run_plan(scene))
+        keys = sorted({k for r in runs for k in r.timings_ms})
+        med = {k: round(statistics.median(r.timings_ms.get(k, 0.0) for r in runs), 3) for k in keys}
+        base3 = statistics.median(sum(r.timings_ms.get(k, 0.0) for k in ("path", "corridor", "base_trajectory"))
+                                  for r in runs)
+        med["path+corridor+base_trajectory"] = round(base3, 3)
+        last = runs[-1]
+        iters = sum(m.collision_iterations for m in last.manipulations)
+        qp_ms = sum(st.get("qp_ms", 0.0) + st.get("check_ms", 0.0)
+                    for m in last.manipulations for st in m.ee_stats.values())
+        report["scenes"][path.stem] = {
+            "runs": args.runs, "status": last.status, "median_ms": med,
+            "collision_iterations": iters,
+            "ms_per_collision_iteration": round(qp_ms / iters, 3) if iters else None,
+        }
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        for name, r in report["scenes"].items():
+            m = r["median_ms"]
+            print(f"{name}: {r['status']}, median over {r['runs']} warm runs [ms]: "
+                  + ", ".join(f"{k} {v:.2f}" for k, v in m.items())
+                  + f"; {r['collision_iterations']} collision iterations")
+    return EXIT_OK
+
+
+def cmd_export(args) -> int:
+    from .export import export_csv
+
+    n = export_csv(args.plan, args.csv)
+    print(f"{args.csv}: {n} rows at 100 Hz")
+    return EXIT_OK
+
+
 def build_parser(extra=None) -> argparse.ArgumentParser:
     """The parser of the planning commands; ``extra(sub)`` may add more subcommands (the studio's
     front end adds ``studio`` and ``screenshot``: this package never imports it)."""
@@ -76,6 +168,24 @@ def build_parser(extra=None) -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="validate a scene file (exit 0 valid, 2 invalid)")
     c.add_argument("scene")
     c.set_defaults(func=cmd_check)
+
+    pl = sub.add_parser("plan", help="plan a scene (exit 0 planned, 2 invalid input, 3 planning failed)")
+    pl.add_argument("scene")
+    pl.add_argument("--out", help="write the plan as JSON (aerial-pnp/plan@1, docs/plan-format.md)")
+    pl.add_argument("--no-avoidance", action="store_true",
+                    help="one EE QP without the collision loop; report the collision it leaves")
+    pl.set_defaults(func=cmd_plan)
+
+    b = sub.add_parser("bench", help="median stage timings over warm runs (default: the paper scenes)")
+    b.add_argument("scenes", nargs="*")
+    b.add_argument("--runs", type=int, default=20)
+    b.add_argument("--json", action="store_true")
+    b.set_defaults(func=cmd_bench)
+
+    e = sub.add_parser("export", help="export a plan file as a 100 Hz CSV table for a flight stack")
+    e.add_argument("plan")
+    e.add_argument("--csv", required=True)
+    e.set_defaults(func=cmd_export)
     return p
 
 

@@ -33,7 +33,7 @@ import scipy.sparse as sp
 
 from . import bezier
 from .errors import PlanningError
-from .frames import flatness_attitude, yaw_matrix
+from .frames import yaw_matrix
 from .params import Params
 from .qp import QP, QPResult
 from .trajectory import PiecewiseBezier
@@ -41,31 +41,37 @@ from .trajectory import PiecewiseBezier
 FAMILIES = ("endpoints", "velocity", "acceleration", "geometric", "cone")
 
 
-def top_point(w_min: np.ndarray, w_max: np.ndarray, tilt_margin: float = 0.01) -> np.ndarray:
+def top_point(w_min: np.ndarray, w_max: np.ndarray, tilt_margin: float = 0.03) -> np.ndarray:
     """``p_top^B`` [m]: the retracted EE position in the body frame while flying (eq. p_top_B with
     the top read physically as ``w_z,max``, READING-NOTES 2), lowered by ``tilt_margin`` so that the
-    point stays inside the revised box when the base is tilted by a few degrees at ``t_B``."""
+    point stays inside the revised box when the base is tilted by a few degrees at ``t_B``, and the
+    retract, which must arrive there moving with the base, has room to settle without overshoot."""
     w_min, w_max = np.asarray(w_min, float), np.asarray(w_max, float)
     return np.array([0.5 * (w_min[0] + w_max[0]), 0.5 * (w_min[1] + w_max[1]), w_max[2] - tilt_margin])
 
 
-def ee_from_base(base: PiecewiseBezier, yaw_fn, t: np.ndarray, p_top: np.ndarray, g: float) -> np.ndarray:
-    """EE positions [m] with the arm at ``p_top`` in the body frame: ``p_B + R_B p_top`` (eq. p_e_tb)."""
+def ee_from_base(base: PiecewiseBezier, yaw_fn, t: np.ndarray, p_top: np.ndarray) -> np.ndarray:
+    """EE positions [m] while flying: ``p_B + R_psi p_top``.
+
+    The paper writes ``p_B + R_B p_top`` with the full flatness attitude (eq. p_e_tb). We hold the EE
+    at the top point in the *yaw* frame instead (the arm levels it under the tilting base): the
+    flatness tilt rate jumps wherever the base's jerk does, and the rigid model handed the reach an
+    initial EE velocity up to 0.3 m/s off the base's, which made it infeasible. The IK of the real
+    attitude still decides reachability (``W_R`` is inside every tilted workspace), and the
+    verifier checks it (docs/deviations.md)."""
     t = np.atleast_1d(np.asarray(t, float))
-    R = flatness_attitude(base.evaluate(t, 2), yaw_fn(t), g)
-    return base.evaluate(t) + R @ p_top
+    psi = yaw_fn(t)
+    c, s = np.cos(psi), np.sin(psi)
+    off = np.stack([c * p_top[0] - s * p_top[1], s * p_top[0] + c * p_top[1], np.full_like(psi, p_top[2])], axis=1)
+    return base.evaluate(t) + off
 
 
-def initial_condition(base: PiecewiseBezier, yaw_fn, t: float, p_top: np.ndarray, g: float,
-                      side: int = -1, delta: float = 1e-3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """EE position, velocity and acceleration at ``t`` (Sec. V-A) by differences of step ``delta``
-    [s] on the side ``side`` (-1: from the past, as the paper; +1: from the future, for the end of
-    a retract). One-sided because the base's jerk, and so the attitude rate, jumps at segment joints."""
-    ts = t + side * delta * np.arange(3)
-    p = ee_from_base(base, yaw_fn, ts, p_top, g)
-    v = side * (p[0] - p[1]) / delta
-    a = (p[0] - 2 * p[1] + p[2]) / delta**2
-    return p[0], v, a
+def initial_condition(base: PiecewiseBezier, yaw_fn, t: float, p_top: np.ndarray,
+                      delta: float = 1e-4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """EE position, velocity and acceleration at ``t`` (Sec. V-A): velocity and acceleration by
+    central differences of step ``delta`` [s] of ``ee_from_base`` (smooth: base and yaw are C2)."""
+    p = ee_from_base(base, yaw_fn, np.array([t - delta, t, t + delta]), p_top)
+    return p[1], (p[2] - p[0]) / (2 * delta), (p[2] - 2 * p[1] + p[0]) / delta**2
 
 
 def fit_base(base: PiecewiseBezier, t0: float, t1: float, n: int, samples: int = 64) -> tuple[np.ndarray, float]:

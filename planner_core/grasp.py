@@ -31,25 +31,56 @@ def box_distance(p: np.ndarray, ob: Obstacle) -> float:
     return float(outside if outside > 0 else np.max(q))
 
 
-def check_grasp_clearance(scene: Scene, task_index: int, p_Bf: np.ndarray, r_S: float, margin: float = 0.0) -> None:
-    """Fail clearly when the flying sphere (radius ``r_S`` plus the corridor's sampling ``margin``
-    [m]) at ``p_Bf`` meets an obstacle, or when ``p_Bf`` leaves the room."""
+def entry_point(p_Bf: np.ndarray, yaw: float, w_min: np.ndarray, w_max: np.ndarray, offset) -> np.ndarray:
+    """Where the moving stage ends for a task: ``p_Bf + R_psi (offset * h)``, ``h = (w_max - w_min) / 2``
+    the half extents of the manipulation polyhedron (the base positions from which the object lies
+    in W_R form a box of those half extents around ``p_Bf``, turned by the yaw). The base stays
+    sphere-safe until here; below, the shape polyhedron is what must be free. An offset with
+    positive z (from above) leaves the EE a shorter way to the object."""
+    h = 0.5 * (np.asarray(w_max, float) - np.asarray(w_min, float))
+    return np.asarray(p_Bf, float) + yaw_matrix(yaw) @ (np.asarray(offset, float) * h)
+
+
+def check_grasp_clearance(scene: Scene, task_index: int, p_Bf: np.ndarray, p_in: np.ndarray, params,
+                          margin: float = 0.0) -> None:
+    """Fail clearly when the task cannot be done by this method:
+
+    - ``p_Bf`` or the entry point ``p_in`` outside the room;
+    - the flying sphere (radius ``r_S`` plus the corridor's sampling ``margin`` [m]) at ``p_in``
+      meets an obstacle (READING-NOTES 12);
+    - the shape polyhedron at the grasp pose (base at ``p_Bf``, EE at the object) meets an obstacle:
+      no arm motion can avoid that one.
+    """
+    from .collision import ObstacleSet, colliding, shape_vertices
+
     task = scene.tasks[task_index]
     what = f"the {task.kind} at {_fmt(task.position)} (task {task_index})"
     lo, hi = np.asarray(scene.bounds.min), np.asarray(scene.bounds.max)
-    if np.any(p_Bf < lo) or np.any(p_Bf > hi):
-        raise PlanningError("grasp", f"the base position {_fmt(p_Bf)} for {what} is outside the room bounds",
-                            task=task_index, point=tuple(p_Bf))
+    for name, p in (("base position", p_Bf), ("entry point", p_in)):
+        if np.any(p < lo) or np.any(p > hi):
+            raise PlanningError("grasp", f"the {name} {_fmt(p)} for {what} is outside the room bounds",
+                                task=task_index, point=tuple(float(x) for x in p))
+    r_S = params.r_S
     for ob in scene.obstacles:
-        d = box_distance(p_Bf, ob)
+        d = box_distance(p_in, ob)
         if d < r_S + margin:
             inside = "is inside" if d <= 0 else f"is {d:.3f} m from"
             raise PlanningError(
                 "grasp",
-                f"the base position {_fmt(p_Bf)} for {what} {inside} obstacle {ob.name!r}; the flying robot "
+                f"the entry point {_fmt(p_in)} above {what} {inside} obstacle {ob.name!r}; the flying robot "
                 f"(a sphere of radius {r_S:.2f} m, plus {margin:.3f} m corridor margin) overlaps it by "
                 f"{r_S + margin - d:.3f} m",
-                obstacle=ob.name, task=task_index, point=tuple(p_Bf))
+                obstacle=ob.name, task=task_index, point=tuple(float(x) for x in p_in))
+    if scene.obstacles:
+        obs = ObstacleSet(scene.obstacles, list(range(len(scene.obstacles))))
+        verts = shape_vertices(p_Bf[None], np.asarray(task.position, float)[None], task.yaw, r_S, params.l_C)
+        hit = colliding(verts, obs)[0]
+        if hit.any():
+            name = obs.names[int(np.argmax(hit))]
+            raise PlanningError(
+                "grasp", f"at the grasp pose of {what} the arm's shape polyhedron (rotor disk to open gripper) "
+                f"overlaps obstacle {name!r}; no arm motion can avoid it", obstacle=name, task=task_index,
+                point=tuple(float(x) for x in task.position))
 
 
 def _fmt(p) -> str:

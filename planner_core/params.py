@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 PAPER_W_MIN = (-0.06, -0.06, -0.60)
 PAPER_W_MAX = (0.06, 0.06, -0.40)
@@ -41,6 +41,10 @@ class Params(BaseModel):
 
     # Manipulation
     t_grip: float = _f(1.0, "Time the gripper needs to close or open, while the EE holds still [s]")
+    approach_offset: tuple[float, float, float] = Field(
+        (0.0, 0.0, 0.8), description="Where the moving stage ends (the entry point), relative to p_Bf in the task's "
+        "yaw frame, as fractions of the manipulation polyhedron's half extents, each in [-0.95, 0.95] "
+        "((0, 0, 0): at p_Bf, as the paper; see docs/deviations.md)")
     grasp_cone_deg: float = _f(30.0, "Half angle gamma of the grasp cone around the vertical [deg]", le=80.0)
     tau_C: float = Field(0.6, gt=0.0, lt=1.0, description="Fraction of the reach after which the EE stays in the grasp cone")
 
@@ -51,7 +55,7 @@ class Params(BaseModel):
 
     # Trajectories (Sec. IV, V-B)
     base_degree: int = Field(7, ge=5, le=11, description="Degree of each base Bezier segment (min jerk needs >= 5)")
-    ee_degree: int = Field(7, ge=5, le=11, description="Degree n_E of the end-effector Bezier")
+    ee_degree: int = Field(10, ge=5, le=14, description="Degree n_E of the end-effector Bezier (rest at both ends fixes 6 of its control points: a low degree leaves the reach little freedom)")
     base_qp_solver: Literal["clarabel", "osqp"] = Field(
         "clarabel", description="Solver of the base corridor QP: 'clarabel' (interior point; 10x faster and "
         "exact on these ill-conditioned QPs, see docs/performance.md) or 'osqp'")
@@ -68,6 +72,13 @@ class Params(BaseModel):
     sample_dt: float = _f(0.01, "Sampling step of the plan samples and of the verifier [s]", le=0.01)
     gravity: float = _f(9.81, "Gravitational acceleration [m/s^2]")
 
+    @field_validator("approach_offset")
+    @classmethod
+    def _inside(cls, v):
+        if any(not math.isfinite(x) or abs(x) > 0.95 for x in v):
+            raise ValueError("each fraction must be finite and within [-0.95, 0.95]")
+        return v
+
     # Derived values in radians; one place converts degrees.
     @property
     def grasp_cone(self) -> float:
@@ -83,10 +94,10 @@ class Params(BaseModel):
         """Duration [s] of the reach ``t_G - t_B`` (and of the retract) for an arm travel of ``travel`` [m].
 
         The paper's ``2 v_Emax / a_Emax`` (0.5 s) is kept as the lower bound. Limits imposed on
-        Bezier control points are conservative: a degree-7 curve from rest to rest covers only
-        about ``0.1 a T^2`` under them, so a 0.1 m reach at 2 m/s^2 needs ~0.75 s. We take
-        ``max(2 v/a, sqrt(16 travel / a))`` (docs/deviations.md)."""
-        return max(2.0 * self.ee_v_max / self.ee_a_max, math.sqrt(16.0 * max(travel, 0.0) / self.ee_a_max))
+        Bezier control points are conservative: from rest to rest under them a 0.1 m reach at
+        2 m/s^2 needs 0.8 s at degree 7 and 0.7 s at degree 10 (exact min jerk: 0.54 s). We take
+        ``max(2 v/a, sqrt(12 travel / a))`` (docs/deviations.md)."""
+        return max(2.0 * self.ee_v_max / self.ee_a_max, math.sqrt(12.0 * max(travel, 0.0) / self.ee_a_max))
 
 
 PAPER_PARAMS = Params()

@@ -22,7 +22,7 @@ from .delta import DEFAULT_ARM
 from .ee_trajectory import FAMILY_WORDS, EEProblem, EEQP, ee_from_base, fit_base, initial_condition, top_point
 from .errors import Failure, PlanningError
 from .frames import flatness_attitude, wrap_angle
-from .grasp import check_grasp_clearance, grasp_base_position
+from .grasp import check_grasp_clearance, entry_point, grasp_base_position
 from .grid import grid_from_scene
 from .params import Params
 from .plan import CorridorSpan, Manipulation, Plan, Samples
@@ -91,24 +91,45 @@ def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoid
     h = 0.5 * scene.resolution
     margin = h / np.sqrt(2.0)
     r_fly = params.r_S + margin
+    # The moving stage of each task ends at its entry point p_in (above p_Bf, inside the
+    # manipulation polyhedron); the base descends to p_Bf while the arm reaches (docs/deviations.md).
     with timer.stage("grasp"):
-        grasp = []
+        grasp, entry = [], []
         for i, task in enumerate(scene.tasks):
             p_Bf = grasp_base_position(np.asarray(task.position), task.yaw, w_min, w_max)
-            check_grasp_clearance(scene, i, p_Bf, params.r_S, margin)
+            p_in = entry_point(p_Bf, task.yaw, w_min, w_max, params.approach_offset)
+            check_grasp_clearance(scene, i, p_Bf, p_in, params, margin)
             grasp.append(p_Bf)
-    waypoints = np.array([scene.start] + grasp + [scene.end], float)
+            entry.append(p_in)
+    rests = np.array([scene.start] + grasp + [scene.end], float)  # the base is at rest here
+    waypoints = np.array([scene.start] + entry + [scene.end], float)  # the A* legs join these
     out["waypoints"] = waypoints
-    labels = ["start"] + [f"the {t.kind} at {_fmt(g)}" for t, g in zip(scene.tasks, grasp)] + ["end"]
+    labels = ["start"] + [f"the {t.kind} at {_fmt(t.position)}" for t in scene.tasks] + ["end"]
 
     with timer.stage("path"):
         with timer.stage("grid"):
             grid = grid_from_scene(scene)
-            free = ~grid.inflate_exact(r_fly)
+            # The search keeps an extra overlap radius so consecutive corridor cells can share a ball.
+            free = ~grid.inflate_exact(r_fly + params.corridor_overlap_radius)
+            # The sphere stays in the room: block the cells within r_S of the walls, floor, ceiling.
+            centres = [grid.origin[a] + (np.arange(grid.shape[a]) + 0.5) * grid.resolution for a in range(3)]
+            lo, hi = np.asarray(scene.bounds.min), np.asarray(scene.bounds.max)
+            for a in range(3):
+                bad = (centres[a] < lo[a] + params.r_S) | (centres[a] > hi[a] - params.r_S)
+                idx = [slice(None)] * 3
+                idx[a] = bad
+                free[tuple(idx)] = False
+            for w, name in ((scene.start, "start"), (scene.end, "end")):
+                w = np.asarray(w, float)
+                if np.any(w < lo + params.r_S - 1e-9) or np.any(w > hi - params.r_S + 1e-9):
+                    raise PlanningError("path", f"the {name} {_fmt(w)} is closer than the robot radius "
+                                        f"{params.r_S:.2f} m to the room's walls, floor or ceiling",
+                                        point=tuple(float(x) for x in w))
             # A waypoint whose own clearance is enough may sit in a cell whose centre is not:
             # free that cell so the search starts from the exact point (the corridor re-checks).
             for w in waypoints:
-                if grid.contains(w) and grid.nearest_obstacle(w)[1] >= r_fly:
+                inside = np.all(w >= lo + params.r_S) and np.all(w <= hi - params.r_S)
+                if inside and grid.contains(w) and grid.nearest_obstacle(w)[1] >= r_fly:
                     free[grid.index_of(w)] = True
         out["grid_stats"] = grid.stats()
         paths = plan_legs(grid, free, waypoints, labels, robot_radius=r_fly)
@@ -136,8 +157,10 @@ def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoid
             leg_cells.append(cells)
 
     with timer.stage("base_trajectory"):
-        # The arm travels from its top point to the workspace centre (relative to the base).
-        travel = float(np.linalg.norm(top_point(w_min, w_max) - 0.5 * (w_min + w_max)))
+        # The arm travels from its top point to the workspace centre relative to the base, and the
+        # base descends from the entry point: the EE's travel in the world is about the sum.
+        travel = float(np.linalg.norm(top_point(w_min, w_max) - 0.5 * (w_min + w_max))) + max(
+            (float(np.linalg.norm(a - b)) for a, b in zip(entry, grasp)), default=0.0)
         reach = params.reach_time(travel)
         t = 0.0
         parts: list[PiecewiseBezier] = []
@@ -165,7 +188,7 @@ def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoid
                 cells.append(Cell(P.A, P.b, "manipulation", next_task))
             if not cells:  # start == end with nothing to do
                 continue
-            leg = Leg(waypoints[li], waypoints[li + 1], tuple(cells), paths[li], fixed)
+            leg = Leg(rests[li], rests[li + 1], tuple(cells), paths[li], fixed)
             sol = solve_leg(leg, params, t, f"{labels[li]} -> {labels[li + 1]}")
             curve = sol.curve
             parts.append(curve)
@@ -184,17 +207,17 @@ def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoid
             if next_task is not None:
                 task = scene.tasks[next_task]
                 t_G = t
-                parts.append(PiecewiseBezier.hold(waypoints[li + 1], t_G, t_G + params.t_grip, params.base_degree))
+                parts.append(PiecewiseBezier.hold(rests[li + 1], t_G, t_G + params.t_grip, params.base_degree))
                 spans.append(CorridorSpan(manip[next_task].A, manip[next_task].b, t_G, t_G + params.t_grip,
                                           "manipulation", li, next_task))
                 t = t_G + params.t_grip
                 manipulations.append(Manipulation(
                     index=next_task, kind=task.kind, position=np.asarray(task.position, float), yaw=task.yaw,
-                    base_position=waypoints[li + 1], t_B=t_G - reach, t_G=t_G, t_grip=params.t_grip,
+                    base_position=rests[li + 1], t_B=t_G - reach, t_G=t_G, t_grip=params.t_grip,
                     t_retracted=t + reach))
             t_G_prev = t
         if not parts:
-            parts.append(PiecewiseBezier.hold(waypoints[0], 0.0, 1.0, params.base_degree))
+            parts.append(PiecewiseBezier.hold(rests[0], 0.0, 1.0, params.base_degree))
         base = PiecewiseBezier.concatenate(parts)
         yaw = YawProfile(np.array(yaw_pieces if yaw_pieces else [(0.0, 0.0, yaw_now, yaw_now)], float))
     del t_G_prev
@@ -230,11 +253,11 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
         total_len, colliding, mirrors, iters, free = 0.0, set(), [], 0, True
         for phase, (t0, t1) in (("reach", (m.t_B, m.t_G)), ("retract", (t_rel, m.t_retracted))):
             if phase == "reach":
-                p0, v0, a0 = initial_condition(base, yaw, t0, p_top, g, side=-1)
+                p0, v0, a0 = initial_condition(base, yaw, t0, p_top)
                 p1, v1, a1 = m.position, np.zeros(3), np.zeros(3)
             else:
                 p0, v0, a0 = m.position, np.zeros(3), np.zeros(3)
-                p1, v1, a1 = initial_condition(base, yaw, t1, p_top, g, side=+1)
+                p1, v1, a1 = initial_condition(base, yaw, t1, p_top)
             c_B, fit_err = fit_base(base, t0, t1, params.ee_degree)
             prob = EEProblem(t0, t1, np.asarray(p0), np.asarray(v0), np.asarray(a0), np.asarray(p1),
                              np.asarray(v1), np.asarray(a1), c_B, fit_err, m.yaw, m.position, phase == "reach",
@@ -285,9 +308,9 @@ def _samples(params, base, yaw, manipulations, pieces, w_min, w_max) -> Samples:
     p_top = top_point(w_min, w_max)
     g = params.gravity
     h = 1e-4
-    pE = ee_from_base(base, yaw, ts, p_top, g)
-    vE = (ee_from_base(base, yaw, ts + h, p_top, g) - ee_from_base(base, yaw, ts - h, p_top, g)) / (2 * h)
-    aE = (ee_from_base(base, yaw, ts + h, p_top, g) - 2 * pE + ee_from_base(base, yaw, ts - h, p_top, g)) / h**2
+    pE = ee_from_base(base, yaw, ts, p_top)
+    vE = (ee_from_base(base, yaw, ts + h, p_top) - ee_from_base(base, yaw, ts - h, p_top)) / (2 * h)
+    aE = (ee_from_base(base, yaw, ts + h, p_top) - 2 * pE + ee_from_base(base, yaw, ts - h, p_top)) / h**2
     phase = np.array(["flying"] * len(ts), dtype=object)
     for m in manipulations:
         grip = (ts >= m.t_G) & (ts <= m.t_G + m.t_grip)

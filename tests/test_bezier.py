@@ -155,8 +155,8 @@ def test_derivative_order_zero_is_identity_and_beyond_degree_is_zero():
         np.testing.assert_array_equal(bz.derivative_matrix(3, k), np.zeros((1, 4)))
         np.testing.assert_array_equal(bz.derivative(c, k), np.zeros((1, 3)))
         np.testing.assert_array_equal(bz.evaluate(bz.derivative(c, k), [0.0, 0.5, 1.0]), np.zeros((3, 3)))
-    # k == n still is the constant n! (forward difference of order n).
-    np.testing.assert_allclose(bz.derivative(c, 3), [[0.0, 0.0, 0.0]], atol=1e-12)
+    # k == n is still a real (constant) derivative: d^3 tau^3 / dtau^3 = 6.
+    np.testing.assert_array_equal(bz.derivative(np.eye(4)[:, [3]], 3), [[6.0]])
 
 
 def test_cached_matrices_cannot_be_corrupted():
@@ -173,7 +173,7 @@ def test_cached_matrices_cannot_be_corrupted():
     H[0, 0] = -1.0
     assert bz.cost_hessian(5, 3)[0, 0] != -1.0
     L, R = bz.split_matrices(5, 0.5)
-    L[:] = 0.0
+    assert L.flags.writeable and R.flags.writeable
 
 
 # --- convex hull -------------------------------------------------------------------------------
