@@ -43,6 +43,7 @@ import json
 import math
 from dataclasses import dataclass, fields
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any, Iterator
 
 import numpy as np
@@ -172,8 +173,9 @@ class DeltaArm:
         if not ok[0]:
             raise PlanningError(
                 "workspace",
-                f"joint vector q = {np.round(q, 6).tolist()} rad is not a valid configuration "
-                f"(limits [{self.q_min:.4f}, {self.q_max:.4f}] rad, assembly, working mode)",
+                f"joint vector q = {np.round(np.degrees(q), 4).tolist()} deg is not a valid configuration: "
+                f"outside the limits [{math.degrees(self.q_min):.2f}, {math.degrees(self.q_max):.2f}] deg, "
+                f"unassembled, or outside the working mode",
             )
         return P[0]
 
@@ -184,7 +186,8 @@ class DeltaArm:
         Per chain, with ``s``, ``w``, ``t`` the platform joint's coordinates along ``u_i``, ``v_i``
         and ``e_z`` relative to the shoulder, the constraint reads ``A cos q + B sin q = C`` with
         ``A = s``, ``B = t``, ``C = (s^2 + w^2 + t^2 + l_U^2 - l_L^2) / (2 l_U)``; the elbow-out root
-        is ``q = atan2(B, A) - acos(C / sqrt(A^2 + B^2))``. A row is ``ok`` when every chain has a
+        is ``q = atan2(B, A) - acos(C / sqrt(A^2 + B^2))`` (evaluated through its cosine and sine,
+        without inverse trigonometry but one ``atan2``). A row is ``ok`` when every chain has a
         root, every joint is within limits and the platform lies below the elbow plane (the
         branch ``fk`` takes); other rows of ``Q`` are NaN.
         """
@@ -193,25 +196,23 @@ class DeltaArm:
         M = np.where(finite[:, None], P, 0.0) - self.l_g * _E_Z  # platform centre, (N, 3)
         s = M @ CHAIN_DIRS.T - (self.r_F - self.r_M)  # (N, 3 chains)
         w = M @ _CHAIN_PERP.T
-        t = M[:, 2:3] * np.ones((1, 3))
-        rho = np.hypot(s, t)
-        C = (s * s + w * w + t * t + self.l_U**2 - self.l_L**2) / (2.0 * self.l_U)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ratio = C / rho
-            reach = np.isfinite(ratio) & (np.abs(ratio) <= 1.0)
-            # acos via atan2 of (sqrt(rho^2 - C^2), C): accurate away from the singularity.
-            sin_g = np.sqrt(np.where(reach, (rho - C) * (rho + C), np.nan))
-            Q = np.arctan2(t, s) - np.arctan2(sin_g, C)
-        Q = np.where(Q < -math.pi, Q + 2.0 * math.pi, Q)  # keep q in (-pi, pi]
-        Q = np.where(Q > math.pi, Q - 2.0 * math.pi, Q)
-        ok = np.all(reach, axis=1) & finite
-        ok &= self.within_limits(np.where(np.isfinite(Q), Q, 0.0))
+        t = np.repeat(M[:, 2:3], 3, axis=1)
+        rho2 = s * s + t * t
+        C = (rho2 + w * w + self.l_U**2 - self.l_L**2) / (2.0 * self.l_U)
+        disc = rho2 - C * C  # rho^2 sin^2(gamma): negative when out of reach
+        reach = (disc >= 0.0) & (rho2 > 0.0)
+        S = np.sqrt(np.where(reach, disc, 0.0))
+        rho2 = np.where(reach, rho2, 1.0)
+        # q = atan2(t, s) - gamma with cos(gamma) = C / rho, sin(gamma) = S / rho >= 0 (elbow out)
+        cos_q = (s * C + t * S) / rho2
+        sin_q = (t * C - s * S) / rho2
+        Q = np.arctan2(sin_q, cos_q)  # in (-pi, pi]
+        ok = np.all(reach, axis=1) & finite & self.within_limits(Q)
         # Branch of fk: the platform must lie below the plane of the shifted elbows.
-        with np.errstate(invalid="ignore"):
-            H = self.elbows(np.where(np.isfinite(Q), Q, 0.0))
-            n = np.cross(H[:, 1] - H[:, 0], H[:, 2] - H[:, 0])
-            n *= np.where(n[:, 2] < 0.0, -1.0, 1.0)[:, None]
-            ok &= np.einsum("ij,ij->i", M - H[:, 0], n) > _MODE_TOL
+        H = (self.r_F - self.r_M + self.l_U * cos_q)[..., None] * CHAIN_DIRS + (self.l_U * sin_q)[..., None] * _E_Z
+        n = np.cross(H[:, 1] - H[:, 0], H[:, 2] - H[:, 0])
+        n *= np.where(n[:, 2] < 0.0, -1.0, 1.0)[:, None]
+        ok &= np.einsum("ij,ij->i", M - H[:, 0], n) > _MODE_TOL
         Q[~ok] = np.nan
         return Q, ok
 
@@ -285,8 +286,8 @@ class DeltaArm:
         """The arm as in its JSON file: lengths [m], ``p_C_B`` [m], joint limits in degrees."""
         d: dict[str, Any] = {name: getattr(self, name) for name in _LENGTH_FIELDS}
         d["p_C_B"] = list(self.p_C_B)
-        d["q_min_deg"] = math.degrees(self.q_min)
-        d["q_max_deg"] = math.degrees(self.q_max)
+        d["q_min_deg"] = round(math.degrees(self.q_min), 9)
+        d["q_max_deg"] = round(math.degrees(self.q_max), 9)
         return d
 
 
@@ -315,18 +316,18 @@ def _vec3(x: Any, name: str) -> np.ndarray:
     return a
 
 
-#: Default arm: a small Delta arm under a 0.65 m wheelbase quadcopter; chosen so that the
-#: computed revised workspace at 8 deg tilt comes close to the paper's w_min, w_max
-#: (docs/delta-arm.md explains the choice).
+#: Default arm: a Delta arm sized for a 0.65 m wheelbase quadcopter, chosen so that the
+#: computed revised workspace at 8 deg tilt lies within 2 cm of the paper's w_min, w_max and
+#: the whole joint box stays clear of singularities (docs/delta-arm.md explains the choice).
 DEFAULT_ARM = DeltaArm(
-    l_U=0.15,
-    l_L=0.30,
+    l_U=0.21,
+    l_L=0.41,
     r_F=0.09,
     r_M=0.035,
     l_g=0.06,
-    p_C_B=(0.0, 0.0, -0.08),
-    q_min=math.radians(-30.0),
-    q_max=math.radians(80.0),
+    p_C_B=(0.0, 0.0, -0.06),
+    q_min=math.radians(-40.0),
+    q_max=math.radians(66.0),
 )
 
 
@@ -373,12 +374,7 @@ def load_arm(path: str | Path) -> DeltaArm:
     values["q_min"] = math.radians(values.pop("q_min_deg"))
     values["q_max"] = math.radians(values.pop("q_max_deg"))
 
-    class _Raw:  # plain attribute holder for the checks before building the frozen arm
-        pass
-
-    raw = _Raw()
-    raw.__dict__.update(values)
-    for location, problem in _problems(raw):
+    for location, problem in _problems(SimpleNamespace(**values)):
         location = {"q_min": "q_min_deg", "q_max": "q_max_deg"}.get(location, location)
         raise SceneError(source, location, problem)
     return DeltaArm(**values)

@@ -6,8 +6,8 @@ starts at the object at rest and ends at the top point moving with the base).
 
 QP over the control points ``c_i`` [m] (``n_E + 1`` per axis):
 
-    min  J_J + J_O,   J_J = int_0^1 ||d^3 p / dtau^3||^2 dtau   (jerk in normalised time; the
-                                                                 physical integral is J_J / s_E^5)
+    min  J_J + J_O,   J_J = int_0^1 ||d^3 p / dtau^3||^2 dtau / h   (jerk in normalised time, over
+                      h, the mean diagonal of its Hessian; the physical integral is h J_J / s_E^5)
                       J_O = sum_k lambda_k sum_i ||c_i - p_M,k||^2  (collision term, Sec. V-C)
     s.t. endpoints:   c_0 = p_0, D1 c / s_E = v_0, D2 c / s_E^2 = a_0; likewise at the other end
          velocity:    |D1 c / s_E|     <= v_Emax  per axis
@@ -19,9 +19,11 @@ QP over the control points ``c_i`` [m] (``n_E + 1`` per axis):
              split at tau_C) satisfies, in the task's yaw frame l = R_psi^T (d_j - p_O),
              |l_x| <= tan(gamma) l_z and |l_y| <= tan(gamma) l_z (READING-NOTES 9).
 
-The normalised-time jerk keeps the collision weights on the paper's scale (alpha = 3 moves the
-curve within a few iterations); only ``q`` and the Hessian's diagonal change between iterations,
-so the QP is set up once and warm-started.
+Normalising the jerk term makes the collision weights mean the same for every degree and
+duration (the raw jerk Hessian of a degree-10 curve has entries of order 1e5, which no weight on
+the paper's scale could move); with alpha = 3 the loop clears an obstacle in a few iterations.
+Only ``q`` and the Hessian's diagonal change between iterations, so the QP is set up once and
+warm-started.
 """
 
 from __future__ import annotations
@@ -119,7 +121,8 @@ class EEQP:
         n1 = n + 1
         s = prob.duration
         D1, D2 = bezier.derivative_matrix(n, 1), bezier.derivative_matrix(n, 2)
-        self._H = 2.0 * bezier.cost_hessian(n, 3, 1.0)
+        H = bezier.cost_hessian(n, 3, 1.0)
+        self._H = 2.0 * H / np.mean(np.diag(H))
         self.lambdas: list[float] = []
         self.mirrors: list[np.ndarray] = []
         rows: list[np.ndarray] = []

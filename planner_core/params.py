@@ -17,7 +17,8 @@ PAPER_W_MAX = (0.06, 0.06, -0.40)
 
 
 def _f(default: float, desc: str, gt: float | None = 0.0, ge: float | None = None, le: float | None = None):
-    return Field(default, description=desc, gt=gt if ge is None else None, ge=ge, le=le, allow_inf_nan=False)
+    return Field(default, description=desc, gt=gt if ge is None else None, ge=ge, le=le, allow_inf_nan=False,
+                 strict=True)
 
 
 class Params(BaseModel):

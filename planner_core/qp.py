@@ -56,13 +56,15 @@ class QP:
         self.A = sp.csc_matrix(A)
         self.l, self.u = np.asarray(l, float), np.asarray(u, float)
         self.feas_tol = feas_tol
+        self._q = np.asarray(q, float)
         self._solver = osqp.OSQP()
-        self._solver.setup(self.P, np.asarray(q, float), self.A, self.l, self.u, **{**_SETTINGS, **settings})
+        self._solver.setup(self.P, self._q, self.A, self.l, self.u, **{**_SETTINGS, **settings})
 
     def update(self, q: np.ndarray | None = None, P: sp.spmatrix | None = None) -> None:
         kw = {}
         if q is not None:
-            kw["q"] = np.asarray(q, float)
+            self._q = np.asarray(q, float)
+            kw["q"] = self._q
         if P is not None:
             Pu = sp.triu(sp.csc_matrix(P), format="csc")
             Pu.sort_indices()
@@ -75,13 +77,21 @@ class QP:
             self._solver.update(**kw)
 
     def solve(self) -> QPResult:
+        """Solve (warm-started from the previous solution). When ADMM stops short of our tolerance
+        (its polishing can fail on degenerate active sets) the same problem goes to Clarabel once:
+        a result is never accepted on OSQP's word alone."""
         t0 = time.perf_counter()
         r = self._solver.solve(raise_error=False)
         ms = (time.perf_counter() - t0) * 1e3
-        solved = r.info.status_val == osqp.SolverStatus.OSQP_SOLVED
+        solved = r.info.status_val in (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
         x = np.array(r.x, float) if solved else None
         viol = _violation(self.A, x, self.l, self.u) if x is not None and np.all(np.isfinite(x)) else np.inf
-        ok = bool(solved and viol <= self.feas_tol)
+        ok = bool(r.info.status_val == osqp.SolverStatus.OSQP_SOLVED and viol <= self.feas_tol)
+        if solved and not ok:
+            fb = solve_clarabel(self.P, self._q, self.A, self.l, self.u, self.feas_tol)
+            return QPResult(ok=fb.ok, x=fb.x, status=f"osqp {r.info.status}; clarabel {fb.status}",
+                            iterations=int(r.info.iter) + fb.iterations, solve_ms=ms + fb.solve_ms,
+                            max_violation=fb.max_violation, polished=False)
         return QPResult(ok=ok, x=x if ok else None, status=str(r.info.status), iterations=int(r.info.iter),
                         solve_ms=ms, max_violation=viol, polished=r.info.status_polish == 1)
 

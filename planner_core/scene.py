@@ -97,8 +97,8 @@ class Scene(_Model):
     resolution: Annotated[float, Field(strict=True, gt=0.0, le=1.0, allow_inf_nan=False)] = 0.1
     start: Vec3
     end: Vec3
-    tasks: list[Task] = Field(default_factory=list)
-    obstacles: list[Obstacle] = Field(default_factory=list)
+    tasks: tuple[Task, ...] = ()
+    obstacles: tuple[Obstacle, ...] = ()
     params: dict[str, Any] = Field(default_factory=dict)
 
     @model_validator(mode="before")
@@ -143,7 +143,10 @@ class Scene(_Model):
     def planner_params(self, base: Params | None = None) -> Params:
         """The scene's parameter overrides applied on ``base`` (default: the paper's values)."""
         base = base or Params()
-        return base.model_copy(update=dict(self.params)) if self.params else base
+        if not self.params:
+            return base
+        # Validate the merged whole: model_copy(update=...) would let unconverted values through.
+        return Params.model_validate({**base.model_dump(), **self.params})
 
     def obstacle(self, name: str) -> Obstacle:
         for o in self.obstacles:
@@ -179,7 +182,7 @@ def _first_error(e: ValidationError) -> tuple[str, str]:
         loc = f"{prefix}.{ctx_err.location}" if prefix else ctx_err.location
         return loc, ctx_err.problem + more
     loc = _loc_str(tuple(err["loc"]))
-    msg = err["msg"]
+    msg = err["msg"].replace("a valid tuple", "a JSON array")  # tuples are Python's business
     if err["type"] == "missing":
         msg = "required field is missing"
     elif err["type"] == "extra_forbidden":
@@ -213,6 +216,8 @@ def load_scene(path: str | os.PathLike) -> Scene:
         text = path.read_text(encoding="utf-8")
     except OSError as e:
         raise SceneError(str(path), "", f"cannot read file: {e.strerror or e}") from None
+    except UnicodeDecodeError:
+        raise SceneError(str(path), "", "not UTF-8 text (a scene file is JSON)") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as e:
@@ -252,5 +257,7 @@ def save_scene(scene: Scene, path: str | os.PathLike) -> None:
 def scene_json_schema() -> dict[str, Any]:
     schema = Scene.model_json_schema()
     schema["$id"] = SCENE_FORMAT
+    # ``end`` may be left out: it defaults to ``start``.
+    schema["required"] = [r for r in schema.get("required", []) if r != "end"]
     schema["properties"]["params"]["description"] = "Overrides of planner parameters: " + ", ".join(Params.model_fields)
     return schema

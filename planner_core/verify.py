@@ -15,8 +15,8 @@ Checks (``CHECK_NAMES``), each ``{"ok", "worst", "at_t", "detail"}``. ``worst`` 
 over the bound (positive = violated by that much, zero or negative = slack) unless said otherwise;
 ``at_t`` [s] is the time of the worst sample (``None`` when no sample is in scope):
 
-- ``sample_step``: every step ``t[k+1] - t[k]`` lies in ``(0, 0.01 + 1e-9]`` s. worst = max step
-  - 0.01 [s].
+- ``sample_step``: every step ``t[k+1] - t[k]`` lies in ``(0, 0.01 + 1e-9]`` s. worst = the
+  largest step minus 0.01 s [s].
 - ``base_in_corridor``: each base sample ``p`` satisfies ``A p <= b + tol`` of at least one span
   whose ``[t_start, t_end]`` contains its time. The violation of a span is its largest row of
   ``(A p - b) / ||A_row||`` (a distance [m]); a sample takes its best covering span; a sample that
@@ -48,16 +48,27 @@ over the bound (positive = violated by that much, zero or negative = slack) unle
   ``>= -tol``); ``detail`` names the obstacle and the model (sphere or polyhedron).
 
 Collision distances. The sphere's signed distance is exact, in numpy (signed point-to-box distance
-of the base minus ``r_S``). For the polyhedron, numpy gives two bounds per (sample, obstacle) pair:
-a lower bound ``L`` (the gap between the box and the axis-aligned box of the vertices in the
-obstacle's own frame; 0 when they overlap) and an upper bound ``U`` (the smallest signed
-point-to-box distance of a vertex: a vertex at depth ``d`` inside needs a translation of at least
-``d`` to get out). python-fcl's signed distance (GJK / EPA) is then computed, in increasing ``L``,
-for every pair with ``L <= max(best, 0)``, ``best`` being the smallest distance known so far
-(initially the smallest ``U`` and sphere distance). Every pair that may touch (``L <= 0``) is so
-decided by fcl, and every pair left out has ``L > best``: ``min_clearance_m`` is the exact minimum
-over all samples and obstacles, not a prefiltered bound. It is ``None`` when the scene has no
-obstacles (then the collision check passes with worst ``None``), so that the report stays
+of the base minus ``r_S``). The polyhedron's is found in stages, each pruning with bounds
+``L <= signed distance <= U`` (negative = penetration); ``best`` is the smallest ``U`` (or sphere
+distance) known so far:
+
+1. every (sample, obstacle) pair, numpy: ``U`` = signed distance of the vertices' centroid (a
+   point of the polyhedron); ``L`` = the larger of that minus the vertices' radius about the
+   centroid and the gap between the world bounding boxes (signed: minus the smallest overlap
+   when they overlap; a translation by it separates the boxes, hence the shapes);
+2. the pairs with ``L < max(best, -tol)``, numpy: ``U`` = smallest signed distance of a vertex,
+   ``L`` = the gap of the polyhedron's bounding box in the obstacle's frame; then, for the pairs
+   still in play, ``L`` = the largest gap over every axis of the separating-axis theorem (face
+   normals of both, cross products of their edges). For an overlapping pair that is minus the
+   exact penetration depth, so contacts are decided and measured here;
+3. python-fcl's signed distance (``fcl.Convex`` vs ``fcl.Box``, GJK / EPA, clamped into
+   ``[L, U]``), in increasing ``L`` while ``L < best`` (branch and bound), which settles the
+   minimum where the closest features are not on a separating axis (a corner against an edge).
+
+Every pair left out has ``L >= best`` and ``L >= -tol``: ``min_clearance_m`` is the exact minimum
+over all samples and obstacles (no prefilter cap), and every contact is found. A grip repeats one
+shape: fcl results are cached per (obstacle, vertices). ``min_clearance_m`` is ``None`` when the
+scene has no obstacles (the collision check then passes with worst ``None``): the report stays
 JSON-safe.
 """
 
@@ -115,32 +126,110 @@ def yaw_rotation(psi: float) -> np.ndarray:
 
 def flatness_attitude(acceleration: np.ndarray, yaw: np.ndarray, gravity: float) -> np.ndarray:
     """Body attitudes ``R_B = [r1 r2 r3]`` (N, 3, 3) from base accelerations (N, 3) [m/s^2] and
-    yaws (N,) [rad] by differential flatness (z-up, gravity ``-g e3``)."""
+    yaws (N,) [rad] by differential flatness (z-up, gravity ``-g e3``): ``r3 = (a + g e3) /
+    ||a + g e3||`` (``e3`` in free fall), ``r2 = r3 x r_g / ||r3 x r_g||`` with ``r_g = [cos yaw,
+    sin yaw, 0]``, ``r1 = r2 x r3``."""
     a = np.atleast_2d(np.asarray(acceleration, float))
     yaw = np.broadcast_to(np.asarray(yaw, float), (len(a),))
-    f = a + np.array([0.0, 0.0, gravity])
-    norm = np.linalg.norm(f, axis=1, keepdims=True)
-    r3 = np.where(norm > 1e-9, f / np.where(norm > 1e-9, norm, 1.0), np.array([0.0, 0.0, 1.0]))
-    r_g = np.stack([np.cos(yaw), np.sin(yaw), np.zeros_like(yaw)], axis=1)
-    r2 = np.cross(r3, r_g)
-    r2 /= np.linalg.norm(r2, axis=1, keepdims=True)
-    r1 = np.cross(r2, r3)
-    return np.stack([r1, r2, r3], axis=2)
+    fx, fy, fz = a[:, 0], a[:, 1], a[:, 2] + gravity
+    n = np.sqrt(fx * fx + fy * fy + fz * fz)
+    free_fall = n <= 1e-9
+    n = np.where(free_fall, 1.0, n)
+    x, y, z = np.where(free_fall, 0.0, fx / n), np.where(free_fall, 0.0, fy / n), np.where(free_fall, 1.0, fz / n)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    ux, uy, uz = -z * sy, z * cy, x * sy - y * cy  # r3 x r_g
+    m = np.sqrt(ux * ux + uy * uy + uz * uz)
+    ux, uy, uz = ux / m, uy / m, uz / m
+    R = np.empty((len(a), 3, 3))
+    R[:, 0, 0], R[:, 1, 0], R[:, 2, 0] = uy * z - uz * y, uz * x - ux * z, ux * y - uy * x  # r1 = r2 x r3
+    R[:, 0, 1], R[:, 1, 1], R[:, 2, 1] = ux, uy, uz
+    R[:, 0, 2], R[:, 1, 2], R[:, 2, 2] = x, y, z
+    return R
 
 
 def point_box_signed_distance(points: np.ndarray, center: np.ndarray, half: np.ndarray, yaw: float) -> np.ndarray:
     """Signed distance [m] of points (..., 3) to the box ``center`` (3,), half edges ``half`` (3,),
     rotated by ``yaw`` [rad] about z: the Euclidean distance outside, minus the depth inside."""
-    R = yaw_rotation(yaw)
-    local = (np.asarray(points, float) - center) @ R  # rows: R^T (p - c)
-    return _box_sdf_local(local, np.asarray(half, float))
+    d = np.asarray(points, float) - np.asarray(center, float)
+    h = np.asarray(half, float)
+    return _box_sdf(d[..., 0], d[..., 1], d[..., 2], math.cos(yaw), math.sin(yaw), h[0], h[1], h[2])
 
 
-def _box_sdf_local(local: np.ndarray, half: np.ndarray) -> np.ndarray:
-    q = np.abs(local) - half
-    outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
-    inside = np.minimum(q.max(axis=-1), 0.0)
-    return outside + inside
+def _box_sdf(dx, dy, dz, cos, sin, hx, hy, hz) -> np.ndarray:
+    """Signed distance of the offsets ``(dx, dy, dz) = p - c`` [m] to boxes of half edges
+    ``(hx, hy, hz)`` turned by ``(cos, sin)`` of their yaw; every argument broadcasts."""
+    qx = np.abs(cos * dx + sin * dy) - hx  # |R^T (p - c)| - h, per axis
+    qy = np.abs(cos * dy - sin * dx) - hy
+    qz = np.abs(dz) - hz
+    ox, oy, oz = np.maximum(qx, 0.0), np.maximum(qy, 0.0), np.maximum(qz, 0.0)
+    return np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(np.maximum(np.maximum(qx, qy), qz), 0.0)
+
+
+def _points_to_boxes(P: np.ndarray, C: np.ndarray, H: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
+    """Signed distances (k, n) [m] of k points (k, 3) to n boxes (centres ``C``, half edges ``H``)."""
+    d = P[:, None, :] - C[None, :, :]
+    return _box_sdf(d[..., 0], d[..., 1], d[..., 2], cos, sin, H[:, 0], H[:, 1], H[:, 2])
+
+
+def _box_frame_bounds(V: np.ndarray, C: np.ndarray, H: np.ndarray, cos: np.ndarray, sin: np.ndarray,
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds ``lower <= signed distance <= upper`` [m] of c (polyhedron, box) pairs: vertices
+    ``V`` (c, 6, 3), and per pair a box: centre ``C`` (c, 3), half edges ``H`` (c, 3), yaw
+    ``cos``, ``sin`` (c,).
+
+    ``upper``: the smallest signed point-to-box distance of a vertex (a vertex at depth ``d`` needs
+    a translation of at least ``d`` to leave the box). ``lower``: the gaps along the box's three
+    axes between the projection intervals (negative: their overlap; a translation by the overlap
+    along an axis separates the shapes), combined into the Euclidean gap of the polyhedron's
+    bounding box in the box frame when one is positive, their largest otherwise.
+    """
+    Vx, Vy, Vz = V[..., 0], V[..., 1], V[..., 2]  # (c, 6) each
+    c, s = cos[:, None], sin[:, None]
+    dx, dy, dz = Vx - C[:, 0:1], Vy - C[:, 1:2], Vz - C[:, 2:3]
+    lx, ly, lz = c * dx + s * dy, c * dy - s * dx, dz  # vertices in the box frame
+    hx, hy, hz = H[:, 0:1], H[:, 1:2], H[:, 2:3]
+    qx, qy, qz = np.abs(lx) - hx, np.abs(ly) - hy, np.abs(lz) - hz
+    ox, oy, oz = np.maximum(qx, 0.0), np.maximum(qy, 0.0), np.maximum(qz, 0.0)
+    upper = (np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(np.maximum(np.maximum(qx, qy), qz), 0.0)).min(axis=1)
+    gx = np.maximum(lx.min(axis=1) - H[:, 0], -H[:, 0] - lx.max(axis=1))
+    gy = np.maximum(ly.min(axis=1) - H[:, 1], -H[:, 1] - ly.max(axis=1))
+    gz = np.maximum(lz.min(axis=1) - H[:, 2], -H[:, 2] - lz.max(axis=1))
+    sep = (gx > 0.0) | (gy > 0.0) | (gz > 0.0)
+    px, py, pz = np.maximum(gx, 0.0), np.maximum(gy, 0.0), np.maximum(gz, 0.0)
+    lower = np.where(sep, np.sqrt(px * px + py * py + pz * pz), np.maximum(np.maximum(gx, gy), gz))
+    return lower, upper
+
+
+def _separating_axes_lower(V: np.ndarray, C: np.ndarray, H: np.ndarray, cos: np.ndarray, sin: np.ndarray,
+                           ) -> np.ndarray:
+    """A lower bound (c,) [m] on the signed distance of the pairs of ``_box_frame_bounds``: the
+    largest projection gap over the remaining axes of the separating-axis theorem for the
+    polyhedron and the box (the box's axes, including the polyhedron's top/bottom normal e_z, are
+    ``_box_frame_bounds``' part): the three side normals ``(L_i - U_i) x (U_j - U_i)``, ``j = i + 1``;
+    the horizontal normals of the triangle edges, ``(U_j - U_i) x e_z``; and the lateral edges
+    ``L_i - U_i`` crossed with each box axis. Over all these axes the largest (negative) gap of
+    overlapping shapes is minus their penetration depth, exactly."""
+    Vx, Vy, Vz = V[..., 0], V[..., 1], V[..., 2]
+    c, s = cos[:, None], sin[:, None]
+    nxt = [1, 2, 0]
+    ax, ay, az = Vx[:, 3:6] - Vx[:, 0:3], Vy[:, 3:6] - Vy[:, 0:3], Vz[:, 3:6] - Vz[:, 0:3]  # lateral edges
+    bx, by, bz = Vx[:, nxt] - Vx[:, 0:3], Vy[:, nxt] - Vy[:, 0:3], Vz[:, nxt] - Vz[:, 0:3]  # top edges
+    zero = np.zeros_like(ax)
+    cc, ss = np.broadcast_to(c, ax.shape), np.broadcast_to(s, ax.shape)
+    parts = [(ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx), (by, -bx, zero),
+             (-az * ss, az * cc, ax * ss - ay * cc),  # lateral x box x axis [c, s, 0]
+             (-az * cc, -az * ss, ax * cc + ay * ss),  # lateral x box y axis [-s, c, 0]
+             (ay, -ax, zero)]  # lateral x e_z
+    nx, ny, nz = (np.concatenate([q[i] for q in parts], axis=1) for i in range(3))  # (c, 15)
+    norm = np.sqrt(nx * nx + ny * ny + nz * nz)
+    ok = norm > 1e-9
+    inv = 1.0 / np.where(ok, norm, 1.0)
+    nx, ny, nz = nx * inv, ny * inv, nz * inv
+    proj = np.matmul(np.stack([nx, ny, nz], axis=2), V.transpose(0, 2, 1))  # (c, 15, 6)
+    centre = nx * C[:, 0:1] + ny * C[:, 1:2] + nz * C[:, 2:3]
+    radius = np.abs(nx * c + ny * s) * H[:, 0:1] + np.abs(ny * c - nx * s) * H[:, 1:2] + np.abs(nz) * H[:, 2:3]
+    gap = np.maximum(centre - radius - proj.max(axis=2), proj.min(axis=2) - centre - radius)
+    return np.where(ok, gap, -np.inf).max(axis=1)
 
 
 def shape_polyhedron_vertices(p_B: np.ndarray, p_E: np.ndarray, yaw: np.ndarray, r_S: float, l_C: float) -> np.ndarray:
@@ -188,6 +277,17 @@ def _limit_check(values: np.ndarray, t: np.ndarray, mask: np.ndarray, limit: flo
     return _check(ok, peak - limit, t_k, detail)
 
 
+def _nonfinite(t: np.ndarray, **arrays: np.ndarray) -> dict[str, Any] | None:
+    """A failed check naming the first non-finite sample of ``arrays``, or ``None`` when all are finite."""
+    for name, a in arrays.items():
+        bad = ~np.isfinite(a.reshape(len(a), -1)).all(axis=1)
+        if bad.any():
+            k = int(np.argmax(bad))
+            return _check(False, None, float(t[k]), f"{int(bad.sum())} non-finite samples of {name}, "
+                                                    f"first at t = {t[k]:.3f} s")
+    return None
+
+
 def _missing_ee(manipulations: Sequence[Any]) -> dict[str, Any]:
     if manipulations:
         return _check(False, None, None, "no end-effector samples, but the plan has manipulations")
@@ -214,19 +314,29 @@ def _base_in_corridor(t: np.ndarray, p: np.ndarray, corridor: Sequence[Any], tol
         return _check(True, 0.0, None, "no samples")
     if not corridor:
         return _check(False, 0.0, None, "the corridor is empty")
-    best = np.full(len(t), np.inf)  # per sample: smallest violation over the spans covering it
-    any_span = np.full(len(t), np.inf)  # per sample: smallest violation over every span
+    spans = []
     for span in corridor:
         A = np.atleast_2d(np.asarray(span.A, float))
         b = np.asarray(span.b, float).reshape(-1)
         norms = np.linalg.norm(A, axis=1)
         norms = np.where(norms > 0.0, norms, 1.0)
-        viol = ((p @ A.T - b) / norms).max(axis=1) if len(b) else np.full(len(t), -np.inf)
-        any_span = np.minimum(any_span, viol)
-        inside = _window(t, float(span.t_start), float(span.t_end))
-        best[inside] = np.minimum(best[inside], viol[inside])
-    uncovered = ~np.isfinite(best) & (best > 0)
-    best = np.where(uncovered, any_span, best)
+        spans.append((A / norms[:, None], b / norms, float(span.t_start), float(span.t_end)))
+
+    def violation(A: np.ndarray, b: np.ndarray, P: np.ndarray) -> np.ndarray:
+        if len(b) == 0:
+            return np.full(len(P), -np.inf)
+        v = (P @ A.T - b).max(axis=1)
+        return np.where(np.isnan(v), np.inf, v)
+
+    best = np.full(len(t), np.inf)  # per sample: smallest violation over the spans covering it
+    for A, b, t0, t1 in spans:
+        inside = np.flatnonzero(_window(t, t0, t1))
+        if len(inside):
+            best[inside] = np.minimum(best[inside], violation(A, b, p[inside]))
+    uncovered = np.isposinf(best)
+    if uncovered.any():  # measured against every span, to keep the number finite and telling
+        rows = np.flatnonzero(uncovered)
+        best[rows] = np.min([violation(A, b, p[rows]) for A, b, _, _ in spans], axis=0)
     k = int(np.argmax(best))
     n_out = int((best > tol).sum())
     ok = n_out == 0 and not uncovered.any()
@@ -296,7 +406,8 @@ def _grasp_hold(t, p_E, v_E, manipulations) -> dict[str, Any]:
         return _check(True, 0.0, None, "no manipulations")
     if at_t is None:
         return _check(False, 0.0, None, f"no samples in the grip window of task(s) {empty}")
-    detail = f"worst excess {worst:.3g} at t = {at_t:.3f} s ({where}; limits {HOLD_POSITION_TOL:g} m, {HOLD_SPEED_TOL:g} m/s)"
+    detail = (f"worst excess {worst:.3g} at t = {at_t:.3f} s ({where}; "
+              f"limits {HOLD_POSITION_TOL:g} m, {HOLD_SPEED_TOL:g} m/s)")
     if n_bad:
         detail += f"; {n_bad} samples fail"
     if empty:
@@ -334,59 +445,99 @@ def _grasp_cone(t, p_E, manipulations, gamma: float, tau_C: float, tol: float) -
 
 def _collision(t, p_B, p_E, manip, yaw_manip, obstacles, r_S: float, l_C: float, tol: float,
                ) -> tuple[dict[str, Any], float | None, dict[str, Any]]:
-    """The collision check, ``min_clearance_m`` and statistics (fcl query count)."""
-    stats = {"fcl_queries": 0, "pairs": 0}
+    """The collision check, ``min_clearance_m`` and statistics (pairs refined, fcl queries)."""
+    stats = {"pairs": 0, "refined": 0, "separating_axes": 0, "fcl_queries": 0}
     if not obstacles:
         return _check(True, None, None, "no obstacles"), None, stats
     n_obs = len(obstacles)
     C = np.array([o.center for o in obstacles], float)  # (n, 3)
     H = 0.5 * np.array([o.size for o in obstacles], float)
     yaws = np.array([o.yaw for o in obstacles], float)
-    Rs = np.stack([yaw_rotation(y) for y in yaws])  # (n, 3, 3)
+    cos, sin = np.cos(yaws), np.sin(yaws)
     names = [o.name for o in obstacles]
 
-    d = np.full((len(t), n_obs), np.inf)  # exact signed distance per sample and obstacle
+    d = np.full((len(t), n_obs), np.inf)  # signed distance per sample and obstacle (exact where it matters)
     fly = ~manip
     if fly.any():  # sphere: exact, numpy
-        local = np.einsum("kni,nij->knj", p_B[fly][:, None, :] - C[None], Rs)
-        d[fly] = _box_sdf_local(local, H[None]) - r_S
+        d[fly] = _points_to_boxes(p_B[fly], C, H, cos, sin) - r_S
 
     idx = np.flatnonzero(manip)
     if len(idx):
         V = shape_polyhedron_vertices(p_B[idx], p_E[idx], yaw_manip[idx], r_S, l_C)  # (k, 6, 3)
-        local = np.einsum("kvi,nij->knvj", V, Rs) - np.einsum("ni,nij->nj", C, Rs)[None, :, None, :]
-        upper = _box_sdf_local(local, H[None, :, None, :]).min(axis=2)  # (k, n) upper bound
-        gap = np.maximum(np.maximum(local.min(axis=2) - H[None], -H[None] - local.max(axis=2)), 0.0)
-        lower = np.linalg.norm(gap, axis=2)  # (k, n) lower bound; 0 when the boxes overlap
-        best = min(float(upper.min()), float(np.min(d[fly])) if fly.any() else math.inf)
-        order = np.argsort(lower, axis=None, kind="stable")
-        flat_lower = lower.reshape(-1)
-        exact = upper.copy()  # replaced by fcl where computed; elsewhere lower > best
-        boxes = [fcl.CollisionObject(fcl.Box(*(2.0 * H[j])), fcl.Transform(Rs[j], C[j])) for j in range(n_obs)]
-        request = fcl.DistanceRequest(enable_signed_distance=True)
-        convex: dict[int, fcl.CollisionObject] = {}
-        cache: dict[tuple[int, bytes], float] = {}
-        for flat in order:
-            if flat_lower[flat] > max(best, 0.0):
-                break
-            k, j = divmod(int(flat), n_obs)
-            key = (j, np.round(V[k], 12).tobytes())
-            dist = cache.get(key)
-            if dist is None:
-                obj = convex.get(k)
-                if obj is None:
-                    obj = fcl.CollisionObject(fcl.Convex(V[k], len(_PRISM_TRIANGLES), _PRISM_FACES), fcl.Transform())
-                    convex[k] = obj
-                dist = float(fcl.distance(obj, boxes[j], request, fcl.DistanceResult()))
-                stats["fcl_queries"] += 1
-                cache[key] = dist
-            dist = min(dist, float(upper[k, j]))
-            if flat_lower[flat] > 0.0:
-                dist = max(dist, float(flat_lower[flat]))
-            exact[k, j] = dist
-            best = min(best, dist)
-        stats["pairs"] = int(lower.size)
-        d[idx] = exact
+        # Stage 1, every pair: the centroid is a point of the polyhedron (upper bound) and the
+        # polyhedron lies within ``rad`` of it (lower bound).
+        centroid = V.mean(axis=1)
+        rad = np.sqrt(((V - centroid[:, None, :]) ** 2).sum(axis=2)).max(axis=1)
+        upper0 = _points_to_boxes(centroid, C, H, cos, sin)  # (k, n)
+        # ... and its world bounding box keeps the gap to the box's world bounding box.
+        ext = np.stack([np.abs(cos) * H[:, 0] + np.abs(sin) * H[:, 1], np.abs(sin) * H[:, 0] + np.abs(cos) * H[:, 1],
+                        H[:, 2]], axis=1)  # (n, 3) half extents of the boxes' world bounding boxes
+        v_lo, v_hi = V.min(axis=1), V.max(axis=1)
+        g = [np.maximum(v_lo[:, a, None] - (C[:, a] + ext[:, a]), (C[:, a] - ext[:, a]) - v_hi[:, a, None])
+             for a in range(3)]  # (k, n) signed gap per world axis; all <= 0: overlap
+        sep = (g[0] > 0.0) | (g[1] > 0.0) | (g[2] > 0.0)
+        gap = np.where(sep, np.sqrt(sum(np.maximum(x, 0.0) ** 2 for x in g)), np.maximum(np.maximum(g[0], g[1]), g[2]))
+        lower0 = np.maximum(upper0 - rad[:, None], gap)
+        best = min(float(upper0.min()), float(d[fly].min()) if fly.any() else math.inf)
+        dm = upper0.copy()
+        stats["pairs"] = int(upper0.size)
+        # Stage 2, pairs that may matter for the minimum or may touch: tighter numpy bounds.
+        ks, js = np.nonzero(lower0 < max(best, -tol))
+        stats["refined"] = int(len(ks))
+        if len(ks):
+            lower, upper = _box_frame_bounds(V[ks], C[js], H[js], cos[js], sin[js])
+            lower = np.maximum(lower, lower0[ks, js])
+            upper = np.minimum(upper, upper0[ks, js])
+            dm[ks, js] = upper
+            best = min(best, float(upper.min()))
+            sat = np.flatnonzero(lower < max(best, -tol))  # still in play: every separating axis
+            if len(sat):
+                lower[sat] = np.maximum(lower[sat], _separating_axes_lower(
+                    V[ks[sat]], C[js[sat]], H[js[sat]], cos[js[sat]], sin[js[sat]]))
+            stats["separating_axes"] = int(len(sat))
+            # With every axis, a negative bound is minus the exact penetration depth: those pairs
+            # are decided (and their depth known) without fcl.
+            decided = np.zeros(len(ks), dtype=bool)
+            decided[sat] = True
+            overlap = decided & (lower < 0.0)
+            dm[ks[overlap], js[overlap]] = lower[overlap]
+            # Stage 3, fcl's signed distance (GJK / EPA), clamped to the exact bounds.
+            boxes = [fcl.CollisionObject(fcl.Box(*(2.0 * H[j])), fcl.Transform(yaw_rotation(yaws[j]), C[j]))
+                     for j in range(n_obs)]
+            request = fcl.DistanceRequest(enable_signed_distance=True)
+            convex: dict[int, fcl.CollisionObject] = {}
+            cache: dict[tuple[int, bytes], float] = {}
+            known = np.zeros(len(ks), dtype=bool)
+
+            def compute(i: int) -> float:
+                k, j = int(ks[i]), int(js[i])
+                key = (j, np.round(V[k], 12).tobytes())  # the grip repeats one shape many times
+                dist = cache.get(key)
+                if dist is None:
+                    obj = convex.get(k)
+                    if obj is None:
+                        obj = fcl.CollisionObject(fcl.Convex(V[k], len(_PRISM_TRIANGLES), _PRISM_FACES),
+                                                  fcl.Transform())
+                        convex[k] = obj
+                    dist = float(fcl.distance(obj, boxes[j], request, fcl.DistanceResult()))
+                    stats["fcl_queries"] += 1
+                    cache[key] = dist
+                dist = min(max(dist, float(lower[i])), float(upper[i]))
+                dm[k, j] = dist
+                known[i] = True
+                return dist
+
+            # Branch and bound for the minimum: a pair whose lower bound reaches the best known
+            # distance cannot lower it.
+            for i in np.argsort(lower, kind="stable"):
+                if lower[i] >= best:
+                    break
+                best = min(best, compute(int(i)))
+            # Every pair that may touch and is not decided by its bounds: decide it (a guard: the
+            # separating axes above have decided all of them).
+            for i in np.flatnonzero((lower < -tol) & (upper >= -tol) & ~known & ~decided):
+                compute(int(i))
+        d[idx] = dm
 
     k, j = np.unravel_index(int(np.argmin(d)), d.shape)
     worst = float(d[k, j])
@@ -423,6 +574,9 @@ def verify(scene, params, w_min, w_max, samples, manipulations, corridor, arm: D
     """
     t = np.asarray(samples.t, float).reshape(-1)
     m = len(t)
+    if m and not np.isfinite(t).all():
+        checks = {name: _check(False, None, None, "the sample times are not all finite") for name in CHECK_NAMES}
+        return {"ok": False, "checks": checks, "min_clearance_m": None}
     p_B = _array(samples.base_position, (3,), "base_position", m)
     v_B = _array(samples.base_velocity, (3,), "base_velocity", m)
     a_B = _array(samples.base_acceleration, (3,), "base_acceleration", m)
@@ -453,26 +607,45 @@ def verify(scene, params, w_min, w_max, samples, manipulations, corridor, arm: D
         assigned |= sel
     manip |= assigned
 
+    # A non-finite input fails every check that reads it (NaN would pass a comparison silently).
     checks: dict[str, dict[str, Any]] = {}
     checks["sample_step"] = _sample_step(t)
-    checks["base_in_corridor"] = _base_in_corridor(t, p_B, corridor, tol)
-    checks["base_velocity"] = _limit_check(v_B, t, np.ones(m, bool), params.base_v_max, tol, "v", "m/s", "")
-    checks["base_acceleration"] = _limit_check(a_B, t, np.ones(m, bool), params.base_a_max, tol, "a", "m/s^2", "")
+    checks["base_in_corridor"] = _nonfinite(t, base_position=p_B) or _base_in_corridor(t, p_B, corridor, tol)
+    everywhere = np.ones(m, bool)
+    checks["base_velocity"] = (_nonfinite(t, base_velocity=v_B)
+                               or _limit_check(v_B, t, everywhere, params.base_v_max, tol, "v", "m/s", ""))
+    checks["base_acceleration"] = (_nonfinite(t, base_acceleration=a_B)
+                                   or _limit_check(a_B, t, everywhere, params.base_a_max, tol, "a", "m/s^2", ""))
     if has_ee:
-        checks["ee_velocity"] = _limit_check(v_E, t, manip, params.ee_v_max, tol, "v_E", "m/s", "manipulation")
-        checks["ee_acceleration"] = _limit_check(a_E, t, manip, params.ee_a_max, tol, "a_E", "m/s^2", "manipulation")
-        checks["geometric_feasibility"] = _geometric_feasibility(t, p_B, p_E, manipulations, w_min, w_max, tol)
-        checks["reachability"] = _reachability(t, p_B, a_B, yaw_B, p_E, arm, params.gravity)
-        checks["grasp_hold"] = _grasp_hold(t, p_E, v_E, manipulations)
-        checks["grasp_cone"] = _grasp_cone(t, p_E, manipulations, params.grasp_cone, params.tau_C, tol)
+        tm = t[manip]
+        checks["ee_velocity"] = (_nonfinite(tm, ee_velocity=v_E[manip])
+                                 or _limit_check(v_E, t, manip, params.ee_v_max, tol, "v_E", "m/s", "manipulation"))
+        checks["ee_acceleration"] = (
+            _nonfinite(tm, ee_acceleration=a_E[manip])
+            or _limit_check(a_E, t, manip, params.ee_a_max, tol, "a_E", "m/s^2", "manipulation"))
+        checks["geometric_feasibility"] = (
+            _nonfinite(tm, base_position=p_B[manip], ee_position=p_E[manip])
+            or _geometric_feasibility(t, p_B, p_E, manipulations, w_min, w_max, tol))
+        checks["reachability"] = (_nonfinite(t, base_position=p_B, base_acceleration=a_B, base_yaw=yaw_B,
+                                             ee_position=p_E)
+                                  or _reachability(t, p_B, a_B, yaw_B, p_E, arm, params.gravity))
+        checks["grasp_hold"] = (_nonfinite(tm, ee_position=p_E[manip], ee_velocity=v_E[manip])
+                                or _grasp_hold(t, p_E, v_E, manipulations))
+        checks["grasp_cone"] = (_nonfinite(tm, ee_position=p_E[manip])
+                                or _grasp_cone(t, p_E, manipulations, params.grasp_cone, params.tau_C, tol))
     else:
         for name in ("ee_velocity", "ee_acceleration", "geometric_feasibility", "reachability", "grasp_hold",
                      "grasp_cone"):
             checks[name] = _missing_ee(manipulations)
-    if has_ee or not manip.any():
+    bad_input = _nonfinite(t, base_position=p_B, **({"ee_position": p_E[manip], "yaw": yaw_manip[manip]}
+                                                    if has_ee else {}))
+    if bad_input is not None and scene.obstacles:
+        checks["collision"], clearance = bad_input, None
+    elif has_ee or not manip.any():
         checks["collision"], clearance, _ = _collision(
             t, p_B, p_E if has_ee else p_B, manip, yaw_manip, list(scene.obstacles), params.r_S, params.l_C, tol)
     else:
-        checks["collision"], clearance = _check(False, None, None, "no end-effector samples for the shape polyhedron"), None
+        checks["collision"] = _check(False, None, None, "no end-effector samples for the shape polyhedron")
+        clearance = None
     return {"ok": all(c["ok"] for c in checks.values()), "checks": {k: checks[k] for k in CHECK_NAMES},
             "min_clearance_m": clearance}

@@ -13,9 +13,14 @@ Steps, each a function below:
 4. ``largest_cuboid``: the largest axis-aligned cuboid inscribed in ``W_I`` (maximum volume,
    solved as a small convex programme maximising ``sum log h`` over centre ``c`` and half-widths
    ``h`` subject to ``a . c + |a| . h <= b`` for every row ``a`` of ``W_I``).
-5. ``verify_cuboid``: because W is not convex, every point of a lattice of the cuboid is checked
-   with the exact inverse kinematics at the level attitude and at each tilt extreme; the cuboid
-   is shrunk about its centre until every point passes.
+5. ``shrink_cuboid``: because W is not convex (its hull bridges the lobes of a Delta workspace),
+   every point of a lattice of the cuboid is checked with the exact inverse kinematics at the
+   level attitude and at each tilt extreme (``unreachable_points``); the cuboid is shrunk about
+   its centre (one scale for all axes, by bisection) until every point passes.
+6. ``grow_cuboid``: the uniform shrink also gives away room on faces that were never the
+   problem; each face is then pushed back outwards in small steps for as long as the box stays
+   inside ``W_I`` and its lattice still passes (READING-NOTES 10: verify, never trust the
+   convex approximation alone).
 
 Tilt: ``R_{theta,phi} = R_y(theta) R_x(phi)``, pitch ``theta`` about the body y-axis, roll
 ``phi`` about the body x-axis. A tip position in the yaw-aligned body frame is
@@ -35,7 +40,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from planner_core.delta import DEFAULT_ARM, R_D_B, DeltaArm
 from planner_core.errors import PlanningError
-from planner_core.params import PAPER_W_MAX, PAPER_W_MIN
+from planner_core.params import PAPER_W_MAX, PAPER_W_MIN, Params
 
 #: Joint-grid points per joint for sampling W.
 GRID_PER_JOINT = 21
@@ -43,13 +48,12 @@ GRID_PER_JOINT = 21
 MERGE_ANGLE = math.radians(6.0)
 #: Lattice points per axis for the IK verification of the cuboid (corners included).
 LATTICE_PER_AXIS = 7
-#: Factor applied to the cuboid's half-widths on every failed verification.
-SHRINK_FACTOR = 0.98
-#: Cap on shrink iterations.
-MAX_SHRINK = 200
-#: Slide steps per half-width when a face is cut inwards (``face_cuts``), and cap on cutting rounds.
-CUT_STEPS = 25
-MAX_CUT_ROUNDS = 12
+#: Shrinking about the centre: precision of the scale, and the smallest scale tried.
+SHRINK_TOL = 1e-3
+MIN_SCALE = 1e-3
+#: Face moves while re-growing the verified cuboid: first step, smallest step [m].
+GROW_STEP = 0.004
+GROW_MIN_STEP = 0.001
 
 
 # --------------------------------------------------------------------- rotations
@@ -99,11 +103,15 @@ def merge_facets(equations: np.ndarray, areas: np.ndarray, points: np.ndarray,
     kept = np.empty_like(normals)
     k = 0
     cos_tol = math.cos(angle)
-    for nrm in normals:
-        if k and np.max(kept[:k] @ nrm) >= cos_tol:
-            continue
-        kept[k] = nrm
-        k += 1
+    for start in range(0, len(normals), 256):
+        chunk = normals[start:start + 256]
+        if k:  # drop, in one product, the facets already represented
+            chunk = chunk[(chunk @ kept[:k].T).max(axis=1) < cos_tol]
+        for nrm in chunk:
+            if k and np.max(kept[:k] @ nrm) >= cos_tol:
+                continue
+            kept[k] = nrm
+            k += 1
     A = kept[:k].copy()
     b = np.max(points @ A.T, axis=0)
     return A, b
@@ -138,8 +146,7 @@ def intersection_polyhedron(A_D: np.ndarray, b_D: np.ndarray, arm: DeltaArm, til
 
 
 # ----------------------------------------------------------------------- cuboid
-def largest_cuboid(A: np.ndarray, b: np.ndarray, start: tuple[np.ndarray, np.ndarray] | None = None,
-                   ) -> tuple[np.ndarray, np.ndarray]:
+def largest_cuboid(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Largest-volume axis-aligned box ``{c - h <= p <= c + h}`` inside ``A p <= b``.
 
     The box lies inside the half-space ``a . p <= b_k`` iff ``a . c + |a| . h <= b_k``. With
@@ -148,19 +155,16 @@ def largest_cuboid(A: np.ndarray, b: np.ndarray, start: tuple[np.ndarray, np.nda
         maximise  sum_j log h_j   subject to   G x <= b,
 
     concave with linear rows: solved by a log-barrier Newton method to a log-volume gap of
-    ``1e-6``, started strictly inside: from ``start = (c, h)`` when given (a box strictly inside
-    the polyhedron), else from half the largest inscribed cube (an LP). Returns ``(c, h)`` [m].
+    ``1e-6``, started strictly inside from half the largest inscribed cube (an LP). Returns
+    ``(c, h)`` [m]; raises ``PlanningError(stage="workspace")`` when the polyhedron holds no box.
     """
     G = np.hstack([A, np.abs(A)])
-    if start is not None and np.all(G @ np.concatenate(start) < b) and np.all(start[1] > 0.0):
-        x = np.concatenate(start).astype(float)
-    else:
-        G_cube = np.hstack([A, np.abs(A).sum(axis=1, keepdims=True)])
-        lp = linprog(np.array([0.0, 0.0, 0.0, -1.0]), A_ub=G_cube, b_ub=b,
-                     bounds=[(None, None)] * 3 + [(0.0, None)], method="highs")
-        if lp.status != 0 or lp.x[3] <= 1e-9:
-            raise PlanningError("workspace", "the intersection of the tilted workspaces W_I is empty; reduce tilt_max")
-        x = np.concatenate([lp.x[:3], np.full(3, 0.5 * lp.x[3])])
+    G_cube = np.hstack([A, np.abs(A).sum(axis=1, keepdims=True)])
+    lp = linprog(np.array([0.0, 0.0, 0.0, -1.0]), A_ub=G_cube, b_ub=b,
+                 bounds=[(None, None)] * 3 + [(0.0, None)], method="highs")
+    if lp.status != 0 or lp.x[3] <= 1e-9:
+        raise PlanningError("workspace", "the intersection of the tilted workspaces W_I holds no box; reduce tilt_max")
+    x = np.concatenate([lp.x[:3], np.full(3, 0.5 * lp.x[3])])
 
     def barrier(x: np.ndarray, t: float) -> float:
         s = b - G @ x
@@ -203,121 +207,98 @@ def lattice(w_min: np.ndarray, w_max: np.ndarray, n: int = LATTICE_PER_AXIS) -> 
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
 
 
+def attitudes(tilt_max: float) -> tuple[tuple[float, float], ...]:
+    """Attitudes ``(theta, phi)`` [rad] of the exact check: level, then the four extremes."""
+    return ((0.0, 0.0),) + tilt_extremes(tilt_max)
+
+
 def unreachable_points(arm: DeltaArm, points: np.ndarray, tilt_max: float) -> np.ndarray:
     """Mask (M,) of yaw-aligned body-frame points [m] that the arm cannot reach (exact IK, within
-    limits) at the level attitude or at any of the four tilt extremes."""
-    bad = np.zeros(len(points), dtype=bool)
-    for th, ph in ((0.0, 0.0),) + tilt_extremes(tilt_max):
-        R = tilt_rotation(th, ph)
-        _, ok = arm.ik_body_many(points @ R)  # rows: R^T p, the point in the tilted body frame
-        bad |= ~ok
-    return bad
+    the joint limits, working mode) at the level attitude or at any of the four tilt extremes.
+
+    At attitude ``R`` the point is ``R^T p`` in the tilted body frame (row form ``p @ R``)."""
+    points = np.asarray(points, dtype=float)
+    rotated = np.concatenate([points @ tilt_rotation(th, ph) for th, ph in attitudes(tilt_max)])
+    _, ok = arm.ik_body_many(rotated)
+    return ~ok.reshape(-1, len(points)).all(axis=0)
 
 
-def face_cuts(arm: DeltaArm, c: np.ndarray, h: np.ndarray, tilt_max: float,
-              n: int = LATTICE_PER_AXIS) -> tuple[np.ndarray, np.ndarray] | None:
-    """Axis-aligned cuts that move faces of the box ``c +/- h`` inwards past its unreachable
-    lattice points.
+def box_passes(arm: DeltaArm, A: np.ndarray, b: np.ndarray, w_min: np.ndarray, w_max: np.ndarray,
+               tilt_max: float, n: int = LATTICE_PER_AXIS) -> bool:
+    """The box ``[w_min, w_max]`` lies in ``A p <= b`` and every point of its lattice is reachable."""
+    c, h = 0.5 * (w_min + w_max), 0.5 * (w_max - w_min)
+    if np.any(A @ c + np.abs(A) @ h > b + 1e-12):
+        return False
+    return not unreachable_points(arm, lattice(w_min, w_max, n), tilt_max).any()
 
-    Each failing lattice point ``p`` is slid along each axis ``k`` towards the centre's side
-    (direction ``-sigma e_k``, ``sigma = sign(p_k - c_k)``), in steps of ``h_k / CUT_STEPS`` up to
-    the opposite face, until it is reachable at every attitude (``unreachable_points``) after a
-    slide ``t``. Moving face ``(k, sigma)`` to ``sigma x_k <= sigma p_k - t`` excludes ``p``; the
-    point picks the axis that costs the smallest fraction of the box's width. Visiting the points
-    from the cheapest, a point not yet excluded by the rows chosen so far tightens its face. Returns ``(A_cut, b_cut)`` (empty when every point passes), or
-    ``None`` when some point cannot be fixed that way (unreachable across the whole box).
+
+def shrink_cuboid(arm: DeltaArm, c: np.ndarray, h: np.ndarray, tilt_max: float,
+                  n: int = LATTICE_PER_AXIS) -> tuple[float, int, int]:
+    """Shrink the box ``c +/- h`` about its centre until its ``n^3`` lattice passes.
+
+    Finds the largest scale ``s`` in ``(0, 1]`` (to ``SHRINK_TOL``) for which the box
+    ``c +/- s h`` passes ``unreachable_points``: ``s = 1`` when the box passes as it is, else
+    halving until a scale passes, then bisection. Every returned scale was checked; a smaller
+    scale need not pass when W has holes, so the bisection only ever keeps checked scales.
+    Returns ``(s, checks, n_unreachable)`` with ``s = 0.0`` and the failures of the last box
+    tried when nothing down to ``MIN_SCALE`` passes.
     """
-    pts = lattice(c - h, c + h, n)
-    bad = unreachable_points(arm, pts, tilt_max)
-    if not bad.any():
-        return np.zeros((0, 3)), np.zeros(0)
-    P = pts[bad]
-    sigma = np.where(P >= c, 1.0, -1.0)
-    steps = np.arange(1, 2 * CUT_STEPS + 1) / CUT_STEPS  # slides in units of h_k
-    loss = np.full(P.shape, np.inf)  # fraction of the box's width lost on axis k
-    bound = np.full(P.shape, np.nan)
-    for k in range(3):
-        room = (sigma[:, k] * (P[:, k] - c[k]) + h[k]) / h[k]  # distance to the opposite face / h_k
-        slid = np.repeat(P[:, None, :], len(steps), axis=1)
-        slid[:, :, k] -= sigma[:, k, None] * steps[None, :] * h[k]
-        ok = ~unreachable_points(arm, slid.reshape(-1, 3), tilt_max).reshape(len(P), len(steps))
-        ok &= steps[None, :] < room[:, None]
-        first = np.argmax(ok, axis=1)
-        found = ok.any(axis=1)
-        t = steps[first] * h[k]
-        bound[:, k] = sigma[:, k] * P[:, k] - t
-        loss[:, k] = np.where(found, (sigma[:, k] * c[k] + h[k] - bound[:, k]) / (2.0 * h[k]), np.inf)
-    axis = np.argmin(loss, axis=1)
-    best = loss[np.arange(len(P)), axis]
-    if not np.all(np.isfinite(best)):
-        return None
-    # Cheapest points first; a point already excluded by an earlier cut needs none of its own.
-    rows: dict[tuple[int, float], float] = {}
-    for i in np.argsort(best, kind="stable"):
-        if any(sg * P[i, k] > bd for (k, sg), bd in rows.items()):
-            continue
-        key = (int(axis[i]), float(sigma[i, axis[i]]))
-        rows[key] = min(rows.get(key, math.inf), float(bound[i, axis[i]]))
-    A_cut = np.zeros((len(rows), 3))
-    b_cut = np.zeros(len(rows))
-    for i, ((k, sg), bd) in enumerate(sorted(rows.items())):
-        A_cut[i, k] = sg
-        b_cut[i] = bd
-    return A_cut, b_cut
+    def failures(scale: float) -> int:
+        return int(unreachable_points(arm, lattice(c - scale * h, c + scale * h, n), tilt_max).sum())
 
-
-def refine_cuboid(arm: DeltaArm, A: np.ndarray, b: np.ndarray, tilt_max: float, n: int = LATTICE_PER_AXIS,
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
-    """Largest cuboid in ``A p <= b`` whose lattice passes the exact IK check, by cutting planes.
-
-    Solve ``largest_cuboid``, add the ``face_cuts`` of its failing points to the rows, solve again
-    (the centre and the other faces move freely), until a box passes or ``MAX_CUT_ROUNDS`` is
-    reached. Returns ``(c, h, A_cut, b_cut, rounds)``; the last box may still fail (then
-    ``verify_cuboid`` shrinks it).
-    """
-    A_cut, b_cut = np.zeros((0, 3)), np.zeros(0)
-    c, h = largest_cuboid(A, b)
-    for rounds in range(1, MAX_CUT_ROUNDS + 1):
-        cuts = face_cuts(arm, c, h, tilt_max, n)
-        if cuts is None or len(cuts[1]) == 0:
-            return c, h, A_cut, b_cut, rounds - 1
-        A_cut, b_cut = np.vstack([A_cut, cuts[0]]), np.concatenate([b_cut, cuts[1]])
-        # Warm start: the old box with its cut faces pulled in, shrunk a little (strictly inside).
-        lo, hi = c - h, c + h
-        for row, bound in zip(cuts[0], cuts[1]):
-            k = int(np.flatnonzero(row)[0])
-            if row[k] > 0:
-                hi[k] = min(hi[k], bound)
-            else:
-                lo[k] = max(lo[k], -bound)
-        start = (0.5 * (lo + hi), 0.49 * (hi - lo)) if np.all(hi > lo) else None
-        c, h = largest_cuboid(np.vstack([A, A_cut]), np.concatenate([b, b_cut]), start)
-    return c, h, A_cut, b_cut, MAX_CUT_ROUNDS
-
-
-def verify_cuboid(arm: DeltaArm, c: np.ndarray, h: np.ndarray, tilt_max: float,
-                  n: int = LATTICE_PER_AXIS) -> tuple[np.ndarray, int, bool, int]:
-    """Shrink the box ``c +/- h`` about its centre ``c`` until every point of its ``n^3`` lattice
-    passes ``unreachable_points``.
-
-    Each iteration multiplies by ``SHRINK_FACTOR`` the half-widths of the axes on which the
-    failing points lie at the box's surface (for a failing point, the axes of its largest
-    normalised coordinate ``|p - c| / h``): a failure on the top face shrinks only the height.
-    Returns ``(h, iterations, verified, n_unreachable)`` with ``n_unreachable`` the failures of
-    the returned box (0 when verified).
-    """
-    h = np.array(h, dtype=float)
-    for it in range(MAX_SHRINK + 1):
-        pts = lattice(c - h, c + h, n)
-        bad = unreachable_points(arm, pts, tilt_max)
-        if not bad.any():
-            return h, it, True, 0
-        if it == MAX_SHRINK:
+    checks = 1
+    if failures(1.0) == 0:
+        return 1.0, checks, 0
+    lo = 0.5
+    while True:
+        checks += 1
+        n_bad = failures(lo)
+        if n_bad == 0:
             break
-        u = np.abs(pts[bad] - c) / h
-        axes = np.any(u >= u.max(axis=1, keepdims=True) - 1e-9, axis=0)
-        h[axes] *= SHRINK_FACTOR
-    return h, MAX_SHRINK, False, int(bad.sum())
+        if lo < MIN_SCALE:
+            return 0.0, checks, n_bad
+        lo *= 0.5
+    hi = 2.0 * lo
+    while hi - lo > SHRINK_TOL:
+        mid = 0.5 * (lo + hi)
+        checks += 1
+        if failures(mid) == 0:
+            lo = mid
+        else:
+            hi = mid
+    return lo, checks, 0
+
+
+def grow_cuboid(arm: DeltaArm, A: np.ndarray, b: np.ndarray, w_min: np.ndarray, w_max: np.ndarray,
+                tilt_max: float, n: int = LATTICE_PER_AXIS) -> tuple[np.ndarray, np.ndarray, int]:
+    """Push the faces of a passing box outwards while ``box_passes`` holds.
+
+    Faces are tried in turn (top, bottom, then x and y, both sides), each moving by ``step``
+    when the moved box passes; a face that fails is not tried again at this step. When every
+    face is blocked, ``step`` halves, from ``GROW_STEP`` down to ``GROW_MIN_STEP``. Small steps
+    taken in turn keep the growth balanced between faces.
+    Returns ``(w_min, w_max, moves)``.
+    """
+    lo, hi = np.array(w_min, dtype=float), np.array(w_max, dtype=float)
+    moves = 0
+    step = GROW_STEP
+    while step >= GROW_MIN_STEP - 1e-15:
+        faces = [(2, 1), (2, -1), (0, 1), (0, -1), (1, 1), (1, -1)]
+        while faces:  # a face that failed stays blocked at this step: the box only grows
+            for face in list(faces):
+                k, side = face
+                lo2, hi2 = lo.copy(), hi.copy()
+                if side > 0:
+                    hi2[k] += step
+                else:
+                    lo2[k] -= step
+                if box_passes(arm, A, b, lo2, hi2, tilt_max, n):
+                    lo, hi = lo2, hi2
+                    moves += 1
+                else:
+                    faces.remove(face)
+        step *= 0.5
+    return lo, hi, moves
 
 
 # ------------------------------------------------------------------------ result
@@ -327,14 +308,16 @@ class RevisedWorkspace:
     (z-up, origin at the CoG) [m], with the intermediates that produced it.
 
     - ``w_min``, ``w_max`` (3,) [m]; ``volume`` [m^3]
-    - ``verified``: every lattice point is reachable (exact IK, within joint limits) at the level
-      attitude and at every tilt extreme; ``n_unreachable`` counts the failures otherwise
+    - ``verified``: every point of the ``lattice_per_axis^3`` lattice is reachable (exact IK,
+      within the joint limits) at the level attitude and at every tilt extreme;
+      ``n_unreachable`` counts the failures otherwise
     - ``A_W``, ``b_W``: the convex approximation of W, ``A_W p^D <= b_W`` in the arm frame D
-    - ``A_I``, ``b_I``: ``W_I``, ``A_I p <= b_I`` in the yaw-aligned body frame
-    - ``A_cut``, ``b_cut``: the axis-aligned cuts (same frame as ``A_I``) that ``refine_cuboid``
-      added in ``cut_rounds`` rounds; the cuboid lies in ``W_I`` and in every cut
-    - ``lattice_per_axis``: lattice points per axis of the check (``lattice_per_axis^3`` points)
-    - ``shrink_iterations``: shrinks about the centre (``verify_cuboid``) after the cuts
+    - ``A_I``, ``b_I``: ``W_I``, ``A_I p <= b_I`` in the yaw-aligned body frame; the cuboid
+      lies inside it
+    - ``cuboid_min``, ``cuboid_max``: the largest cuboid of ``W_I`` before the exact check [m]
+    - ``shrink_scale``: the scale about its centre at which the cuboid of ``W_I`` first passed
+      (``shrink_cuboid``), found with ``shrink_checks`` lattice checks; ``grow_moves``: face
+      moves of ``grow_cuboid`` afterwards
     - ``tilt_max``: the roll and pitch bound [rad]; ``source``: ``"arm"`` or ``"paper"``
     """
 
@@ -346,11 +329,12 @@ class RevisedWorkspace:
     b_W: np.ndarray
     A_I: np.ndarray
     b_I: np.ndarray
-    A_cut: np.ndarray
-    b_cut: np.ndarray
-    cut_rounds: int
+    cuboid_min: np.ndarray
+    cuboid_max: np.ndarray
     lattice_per_axis: int
-    shrink_iterations: int
+    shrink_scale: float
+    shrink_checks: int
+    grow_moves: int
     tilt_max: float
     source: str
     n_unreachable: int = 0
@@ -360,25 +344,36 @@ class RevisedWorkspace:
         """Centre of the cuboid (3,) [m]."""
         return 0.5 * (self.w_min + self.w_max)
 
+    @property
+    def size(self) -> np.ndarray:
+        """Edge lengths of the cuboid (3,) [m]."""
+        return self.w_max - self.w_min
+
+    def corners(self) -> np.ndarray:
+        """The eight corners (8, 3) [m]."""
+        return np.array([[(self.w_min, self.w_max)[(i >> k) & 1][k] for k in range(3)] for i in range(8)])
+
     def to_dict(self) -> dict[str, Any]:
-        """JSON-friendly: lists of floats, angles also in degrees."""
+        """JSON-friendly: plain lists and numbers; the tilt bound also in degrees."""
         return {
             "source": self.source,
             "w_min": self.w_min.tolist(),
             "w_max": self.w_max.tolist(),
-            "size": (self.w_max - self.w_min).tolist(),
+            "size": self.size.tolist(),
             "volume": float(self.volume),
             "verified": bool(self.verified),
             "n_unreachable": int(self.n_unreachable),
             "lattice_per_axis": int(self.lattice_per_axis),
             "lattice_points": int(self.lattice_per_axis) ** 3,
-            "cut_rounds": int(self.cut_rounds),
-            "shrink_iterations": int(self.shrink_iterations),
+            "attitudes_checked": len(attitudes(self.tilt_max)),
+            "shrink_scale": float(self.shrink_scale),
+            "shrink_checks": int(self.shrink_checks),
+            "grow_moves": int(self.grow_moves),
             "tilt_max": float(self.tilt_max),
             "tilt_max_deg": math.degrees(self.tilt_max),
+            "cuboid_of_W_I": {"w_min": self.cuboid_min.tolist(), "w_max": self.cuboid_max.tolist()},
             "workspace_polyhedron": {"frame": "arm D (z down)", "A": self.A_W.tolist(), "b": self.b_W.tolist()},
             "intersection_polyhedron": {"frame": "yaw-aligned body (z up)", "A": self.A_I.tolist(), "b": self.b_I.tolist()},
-            "cuts": {"frame": "yaw-aligned body (z up)", "A": self.A_cut.tolist(), "b": self.b_cut.tolist()},
         }
 
 
@@ -391,6 +386,12 @@ def _frozen(*arrays: np.ndarray) -> list[np.ndarray]:
     return out
 
 
+def _check_lattice(n: int) -> int:
+    if int(n) != n or n < 2:
+        raise ValueError(f"lattice_per_axis must be an integer >= 2, got {n}")
+    return int(n)
+
+
 def _check_tilt(tilt_max: float) -> float:
     tilt_max = float(tilt_max)
     if not 0.0 <= tilt_max < math.pi / 4:
@@ -398,51 +399,74 @@ def _check_tilt(tilt_max: float) -> float:
     return tilt_max
 
 
-@functools.lru_cache(maxsize=32)
 def compute_revised_workspace(arm: DeltaArm = DEFAULT_ARM, tilt_max: float = math.radians(8.0),
                               lattice_per_axis: int = LATTICE_PER_AXIS) -> RevisedWorkspace:
     """The revised workspace of ``arm`` for roll and pitch within ``+/- tilt_max`` [rad].
 
-    Cached on the arguments (the result's arrays are read-only). Raises
-    ``PlanningError(stage="workspace")`` when ``W_I`` is empty or no cuboid verifies.
+    Steps 1-6 of the module docstring, checked on a ``lattice_per_axis^3`` lattice. Cached on
+    ``(arm, tilt_max, lattice_per_axis)`` however they are passed (the result's arrays are
+    read-only). Raises ``PlanningError(stage="workspace")`` when ``W_I`` is empty or no cuboid
+    passes the exact check.
     """
-    tilt_max = _check_tilt(tilt_max)
+    return _compute_revised_workspace(arm, _check_tilt(tilt_max), _check_lattice(lattice_per_axis))
+
+
+@functools.lru_cache(maxsize=32)
+def _compute_revised_workspace(arm: DeltaArm, tilt_max: float, lattice_per_axis: int) -> RevisedWorkspace:
     A_W, b_W = workspace_polyhedron(arm)
     A_I, b_I = intersection_polyhedron(A_W, b_W, arm, tilt_max)
-    c, h, A_cut, b_cut, rounds = refine_cuboid(arm, A_I, b_I, tilt_max, lattice_per_axis)
-    h, iterations, verified, n_bad = verify_cuboid(arm, c, h, tilt_max, lattice_per_axis)
-    if not verified:
+    c, h0 = largest_cuboid(A_I, b_I)
+    scale, checks, n_bad = shrink_cuboid(arm, c, h0, tilt_max, lattice_per_axis)
+    if scale == 0.0:
         raise PlanningError(
             "workspace",
-            f"no verified revised workspace: {n_bad} lattice points stay unreachable after {iterations} shrinks "
-            f"(tilt_max = {math.degrees(tilt_max):.1f} deg)")
-    w_min, w_max, A_W, b_W, A_I, b_I, A_cut, b_cut = _frozen(c - h, c + h, A_W, b_W, A_I, b_I, A_cut, b_cut)
-    return RevisedWorkspace(w_min=w_min, w_max=w_max, verified=True, volume=float(np.prod(2.0 * h)),
-                            A_W=A_W, b_W=b_W, A_I=A_I, b_I=b_I, A_cut=A_cut, b_cut=b_cut, cut_rounds=rounds,
-                            lattice_per_axis=lattice_per_axis, shrink_iterations=iterations,
-                            tilt_max=tilt_max, source="arm")
+            f"no verified revised workspace: even the box shrunk to {MIN_SCALE:g} of the largest cuboid of W_I "
+            f"has {n_bad} unreachable lattice points (tilt_max = {math.degrees(tilt_max):.1f} deg)")
+    h = scale * h0
+    w_min, w_max, moves = grow_cuboid(arm, A_I, b_I, c - h, c + h, tilt_max, lattice_per_axis)
+    w_min, w_max, A_W, b_W, A_I, b_I, c_min, c_max = _frozen(w_min, w_max, A_W, b_W, A_I, b_I, c - h0, c + h0)
+    return RevisedWorkspace(w_min=w_min, w_max=w_max, verified=True, volume=float(np.prod(w_max - w_min)),
+                            A_W=A_W, b_W=b_W, A_I=A_I, b_I=b_I, cuboid_min=c_min, cuboid_max=c_max,
+                            lattice_per_axis=lattice_per_axis, shrink_scale=scale, shrink_checks=checks,
+                            grow_moves=moves, tilt_max=tilt_max, source="arm")
+
+
+def paper_workspace(tilt_max: float = math.radians(8.0), lattice_per_axis: int = LATTICE_PER_AXIS) -> RevisedWorkspace:
+    """The preset "paper": the paper's ``w_min``, ``w_max`` (Sec. VI), checked, never shrunk,
+    against ``DEFAULT_ARM`` the same way as a computed workspace; ``verified`` says whether the
+    box lies in ``W_I`` and every lattice point is reachable, ``n_unreachable`` how many are not.
+    Cached like ``compute_revised_workspace``."""
+    return _paper_workspace(_check_tilt(tilt_max), _check_lattice(lattice_per_axis))
 
 
 @functools.lru_cache(maxsize=8)
-def paper_workspace(tilt_max: float = math.radians(8.0), lattice_per_axis: int = LATTICE_PER_AXIS) -> RevisedWorkspace:
-    """The preset "paper": the paper's ``w_min``, ``w_max`` (Sec. VI), checked, not shrunk, against
-    ``DEFAULT_ARM`` the same way as a computed workspace; ``verified`` says whether it passes."""
-    tilt_max = _check_tilt(tilt_max)
+def _paper_workspace(tilt_max: float, lattice_per_axis: int) -> RevisedWorkspace:
     arm = DEFAULT_ARM
     A_W, b_W = workspace_polyhedron(arm)
     A_I, b_I = intersection_polyhedron(A_W, b_W, arm, tilt_max)
+    c0, h0 = largest_cuboid(A_I, b_I)
     w_min, w_max = np.array(PAPER_W_MIN), np.array(PAPER_W_MAX)
+    c, h = 0.5 * (w_min + w_max), 0.5 * (w_max - w_min)
+    inside = bool(np.all(A_I @ c + np.abs(A_I) @ h <= b_I + 1e-12))
     n_bad = int(unreachable_points(arm, lattice(w_min, w_max, lattice_per_axis), tilt_max).sum())
-    w_min, w_max, A_W, b_W, A_I, b_I, A_cut, b_cut = _frozen(w_min, w_max, A_W, b_W, A_I, b_I, np.zeros((0, 3)), np.zeros(0))
-    return RevisedWorkspace(w_min=w_min, w_max=w_max, verified=n_bad == 0, volume=float(np.prod(w_max - w_min)),
-                            A_W=A_W, b_W=b_W, A_I=A_I, b_I=b_I, A_cut=A_cut, b_cut=b_cut, cut_rounds=0,
-                            lattice_per_axis=lattice_per_axis,
-                            shrink_iterations=0, tilt_max=tilt_max, source="paper", n_unreachable=n_bad)
+    w_min, w_max, A_W, b_W, A_I, b_I, c_min, c_max = _frozen(w_min, w_max, A_W, b_W, A_I, b_I, c0 - h0, c0 + h0)
+    return RevisedWorkspace(w_min=w_min, w_max=w_max, verified=inside and n_bad == 0,
+                            volume=float(np.prod(w_max - w_min)), A_W=A_W, b_W=b_W, A_I=A_I, b_I=b_I,
+                            cuboid_min=c_min, cuboid_max=c_max, lattice_per_axis=lattice_per_axis,
+                            shrink_scale=1.0, shrink_checks=0, grow_moves=0, tilt_max=tilt_max, source="paper",
+                            n_unreachable=n_bad)
 
 
-def revised_workspace(params: Any) -> RevisedWorkspace:
+def clear_cache() -> None:
+    """Forget every cached revised workspace (computed and preset)."""
+    _compute_revised_workspace.cache_clear()
+    _paper_workspace.cache_clear()
+
+
+def revised_workspace(params: Params) -> RevisedWorkspace:
     """The revised workspace a ``planner_core.params.Params`` asks for: ``params.workspace`` is
-    ``"arm"`` (computed from ``DEFAULT_ARM`` at ``params.tilt_max`` [rad]) or ``"paper"``."""
+    ``"arm"`` (computed from ``DEFAULT_ARM`` at ``params.tilt_max`` [rad]) or ``"paper"`` (the
+    preset, checked at the same tilt)."""
     if params.workspace == "arm":
         return compute_revised_workspace(DEFAULT_ARM, params.tilt_max)
     if params.workspace == "paper":

@@ -1,0 +1,95 @@
+"""Collision loop (Sec. V-C): the shape polyhedron, collision intervals, pinhole mirror points, and
+the iteration that moves the end-effector off an obstacle it would otherwise hit."""
+
+import numpy as np
+import pytest
+
+from planner_core.collision import (ObstacleSet, collision_loop, colliding, intervals, local_obstacles,
+                                    mirror_point, shape_vertices)
+from planner_core.ee_trajectory import EEQP, EEProblem
+from planner_core.params import Params
+from planner_core.scene import Obstacle
+from planner_core.trajectory import PiecewiseBezier
+
+P = Params()
+
+
+def box(name, center, size, yaw_deg=0.0):
+    return Obstacle(name=name, center=tuple(center), size=tuple(size), yaw_deg=yaw_deg)
+
+
+def test_shape_polyhedron_vertices():
+    v = shape_vertices(np.array([[0.0, 0.0, 2.0]]), np.array([[0.0, 0.0, 1.5]]), 0.3, P.r_S, P.l_C)[0]
+    up, low = v[:3], v[3:]
+    assert np.allclose(np.linalg.norm(up[:, :2], axis=1), P.r_S) and np.allclose(up[:, 2], 2.0)
+    assert np.allclose(np.linalg.norm(low[:, :2], axis=1), P.l_C) and np.allclose(low[:, 2], 1.5 - P.l_C)
+    ang = np.sort(np.mod(np.arctan2(up[:, 1], up[:, 0]) - 0.3, 2 * np.pi))
+    assert np.allclose(ang, [0, 2 * np.pi / 3, 4 * np.pi / 3])  # 120 degrees apart, turned by the yaw
+
+
+def test_gjk_against_boxes():
+    obs = ObstacleSet([box("a", (0.0, 0.0, 1.0), (0.1, 0.1, 0.1)), box("b", (3.0, 0.0, 1.0), (0.1, 0.1, 0.1))], [0, 1])
+    pB = np.array([[0.0, 0.0, 1.6], [1.0, 0.0, 1.6]])
+    pE = np.array([[0.0, 0.0, 1.1], [1.0, 0.0, 1.1]])
+    hit = colliding(shape_vertices(pB, pE, 0.0, P.r_S, P.l_C), obs)
+    # The gripper's lower vertices reach 1.04 m: into box "a" (top 1.05 m) over it, clear 1 m away.
+    assert hit.tolist() == [[True, False], [False, False]]
+
+
+def test_intervals_and_mirror_point():
+    obs = ObstacleSet([box("a", (0.0, 0.0, 0.0), (0.2, 0.2, 0.2))], [0])
+    hit = np.zeros((10, 1), bool)
+    hit[3:6, 0] = True
+    pE = np.column_stack([np.linspace(-1, 1, 10), np.zeros(10), np.full(10, 0.3)])
+    (iv,) = intervals(hit, pE, obs)
+    assert (iv.i0, iv.i1, iv.obstacle) == (3, 5, "a")
+    assert np.allclose(iv.T_L, pE[3]) and np.allclose(iv.T_R, pE[5])
+    assert iv.length == pytest.approx(np.linalg.norm(pE[5] - pE[3]))
+    # p_M = 2 p_P - O: the obstacle centre reflected through the pinhole.
+    assert np.allclose(mirror_point(iv, obs), 2 * iv.pinhole - np.zeros(3))
+
+
+def test_local_map_box_filters_obstacles():
+    obs = [box("near", (0.1, 0.0, 1.0), (0.1, 0.1, 0.1)), box("far", (2.0, 0.0, 1.0), (0.1, 0.1, 0.1))]
+    assert local_obstacles(obs, np.array([0.0, 0.0, 1.5]), np.array([0.0, 0.0, 1.0]), 0.2) == [0]
+
+
+def reach_problem():
+    """The base hovers at 1.9 m; the EE swings 0.5 m sideways and down to the object (limits on the
+    workspace box and cone left out so that the straight sweep is the natural solution)."""
+    p_O = np.array([0.0, 0.0, 1.0])
+    p_B = np.array([0.0, 0.0, 1.9])
+    n = P.ee_degree
+    base_ctrl = np.tile(p_B, (n + 1, 1))
+    p0 = np.array([0.5, 0.0, 1.35])
+    prob = EEProblem(0.0, 2.0, p0, np.zeros(3), np.zeros(3), p_O, np.zeros(3), np.zeros(3), base_ctrl, 0.0,
+                     0.0, p_O, True, np.array([-1.0, -1.0, -1.0]), np.array([1.0, 1.0, -0.2]))
+    base = PiecewiseBezier.hold(p_B, 0.0, 2.0, 7)
+    return prob, base
+
+
+def test_loop_moves_the_arm_off_an_obstacle_it_would_hit():
+    prob, base = reach_problem()
+    # A post beside the straight sweep, halfway; a slim robot (r_S = 0.1 m) so that only the arm
+    # and gripper can meet it.
+    obs = ObstacleSet([box("post", (0.25, -0.07, 1.05), (0.06, 0.06, 0.3))], [0])
+    params = P.model_copy(update={"collision_max_iterations": 40, "r_S": 0.1})
+    fams = ("endpoints", "velocity", "acceleration")
+    once = collision_loop(EEQP(prob, params, fams), base, obs, params, avoidance=False)
+    assert not once.collision_free and once.collision_length > 0.02 and once.colliding == ("post",)
+    loop = collision_loop(EEQP(prob, params, fams), base, obs, params, avoidance=True)
+    assert loop.collision_free, loop.history
+    assert 1 < loop.iterations <= 40
+    assert len(loop.mirrors) == 1 and loop.lambdas[0] > 0
+    # The weights grow by alpha ||T_L - T_R|| each colliding iteration; the stretch shrinks to zero.
+    assert loop.history[0] == pytest.approx(once.collision_length) and loop.history[-1] == 0.0
+
+
+def test_loop_reports_an_unavoidable_obstacle():
+    prob, base = reach_problem()
+    # A slab right over the object: the gripper must pass through it to arrive.
+    obs = ObstacleSet([box("slab", (0.0, 0.0, 1.1), (0.4, 0.4, 0.04))], [0])
+    params = P.model_copy(update={"collision_max_iterations": 5})
+    res = collision_loop(EEQP(prob, params, ("endpoints", "velocity", "acceleration")), base, obs, params)
+    assert not res.collision_free and res.colliding == ("slab",) and res.iterations == 5
+    assert res.ctrl is not None  # the best attempt is kept
