@@ -137,55 +137,50 @@ class _LegQP:
         self.P = sp.block_diag(blocks, format="csc")
         self.q = np.zeros(nv)
 
-        rows, cols, vals, lo, hi, fam = [], [], [], [], [], []
-        r = 0
-
-        def add(coef_cols, coef_vals, l, u, family):
-            nonlocal r
-            rows.append(np.full(len(coef_cols), r))
-            cols.append(np.asarray(coef_cols))
-            vals.append(np.asarray(coef_vals, float))
-            lo.append(l)
-            hi.append(u)
-            fam.append(family)
-            r += 1
-
-        # Safe sets: each control point, each half-space row (3 coefficients).
+        # Per segment, one block of inequality rows (variables ordered axis-major, then control
+        # point): every control point in its cell, kron(A_k, I); velocity and acceleration control
+        # points per axis, kron(I_3, D/s^r).
+        I3, In = np.eye(3), sp.identity(n1, format="csr")
+        blocks, lo, hi, fam = [], [], [], []
         for k, cell in enumerate(leg.cells):
-            family = "corridor" if cell.kind == "moving" else "manipulation"
-            for j in range(n1):
-                idx = [var(k, ax)[j] for ax in range(3)]
-                for a_row, b_val in zip(cell.A, cell.b):
-                    add(idx, a_row, -np.inf, float(b_val), family)
-        # Velocity and acceleration control points, per axis.
-        for k in range(K):
             s = float(durations[k])
-            for ax in range(3):
-                for i in range(n):
-                    add(var(k, ax), D1[i] / s, -params.base_v_max, params.base_v_max, "velocity")
-                for i in range(n - 1):
-                    add(var(k, ax), D2[i] / s**2, -params.base_a_max, params.base_a_max, "acceleration")
-        # Rest at both ends, positions given.
+            m = len(cell.b)
+            blocks.append(sp.vstack([sp.kron(sp.csr_matrix(cell.A), In), sp.csr_matrix(np.kron(I3, D1 / s)),
+                                     sp.csr_matrix(np.kron(I3, D2 / s**2))]))
+            lo += [np.full(m * n1, -np.inf), np.full(3 * n, -params.base_v_max), np.full(3 * (n - 1), -params.base_a_max)]
+            hi += [np.repeat(cell.b, n1), np.full(3 * n, params.base_v_max), np.full(3 * (n - 1), params.base_a_max)]
+            fam += ["corridor" if cell.kind == "moving" else "manipulation"] * (m * n1) + ["velocity"] * (3 * n) \
+                + ["acceleration"] * (3 * (n - 1))
+        ineq = sp.block_diag(blocks, format="csr")
+
+        # Equalities: rest at both ends with positions given; p, v, a continuous at each joint.
+        eq = np.zeros((9 * (K - 1) + 18, nv))
+        rhs = np.zeros(len(eq))
+        efam: list[str] = []
+        r = 0
         s0, sK = float(durations[0]), float(durations[-1])
         for ax in range(3):
-            add([var(0, ax)[0]], [1.0], leg.p_start[ax], leg.p_start[ax], "endpoints")
-            add(var(0, ax), D1[0] / s0, 0.0, 0.0, "endpoints")
-            add(var(0, ax), D2[0] / s0**2, 0.0, 0.0, "endpoints")
-            add([var(K - 1, ax)[-1]], [1.0], leg.p_end[ax], leg.p_end[ax], "endpoints")
-            add(var(K - 1, ax), D1[-1] / sK, 0.0, 0.0, "endpoints")
-            add(var(K - 1, ax), D2[-1] / sK**2, 0.0, 0.0, "endpoints")
-        # Continuity of position, velocity and acceleration at each joint.
+            for k, coefs, val in ((0, (np.eye(n1)[0], D1[0] / s0, D2[0] / s0**2), leg.p_start[ax]),
+                                  (K - 1, (np.eye(n1)[-1], D1[-1] / sK, D2[-1] / sK**2), leg.p_end[ax])):
+                for i, c in enumerate(coefs):
+                    eq[r, var(k, ax)] = c
+                    rhs[r] = val if i == 0 else 0.0
+                    efam.append("endpoints")
+                    r += 1
         for k in range(K - 1):
             sa, sb = float(durations[k]), float(durations[k + 1])
             for ax in range(3):
                 a, b = var(k, ax), var(k + 1, ax)
-                add([a[-1], b[0]], [1.0, -1.0], 0.0, 0.0, "continuity")
-                add(np.concatenate([a, b]), np.concatenate([D1[-1] / sa, -D1[0] / sb]), 0.0, 0.0, "continuity")
-                add(np.concatenate([a, b]), np.concatenate([D2[-1] / sa**2, -D2[0] / sb**2]), 0.0, 0.0, "continuity")
-
-        self.A = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(r, nv))
-        self.l, self.u = np.array(lo), np.array(hi)
-        self.family = np.array(fam)
+                for left, right in ((np.eye(n1)[-1], np.eye(n1)[0]), (D1[-1] / sa, D1[0] / sb),
+                                    (D2[-1] / sa**2, D2[0] / sb**2)):
+                    eq[r, a] = left
+                    eq[r, b] = -right
+                    efam.append("continuity")
+                    r += 1
+        self.A = sp.vstack([ineq, sp.csr_matrix(eq[:r])], format="csc")
+        self.l = np.concatenate(lo + [rhs[:r]])
+        self.u = np.concatenate(hi + [rhs[:r]])
+        self.family = np.array(fam + efam)
 
     def solve(self, relax: str | None = None) -> QPResult:
         l, u = self.l.copy(), self.u.copy()

@@ -111,6 +111,9 @@ def solve_clarabel(P, q, A, l, u, feas_tol: float = 1e-6) -> QPResult:
     cones = [clarabel.ZeroConeT(int(eq.sum())), clarabel.NonnegativeConeT(int(up.sum() + dn.sum()))]
     st = clarabel.DefaultSettings()
     st.verbose = False
+    # Without Ruiz equilibration these Bezier QPs take 11-13 iterations instead of 19-24 (measured on
+    # the paper scenes' legs), at the same accuracy (constraint violation ~1e-13).
+    st.equilibrate_enable = False
     t0 = time.perf_counter()
     sol = clarabel.DefaultSolver(sp.triu(sp.csc_matrix(P), format="csc"), np.asarray(q, float), M, rhs, cones, st).solve()
     ms = (time.perf_counter() - t0) * 1e3

@@ -90,6 +90,26 @@ def test_whole_joint_box_is_in_the_working_mode():
     assert ok.all()
 
 
+def test_default_limits_stay_clear_of_singularities():
+    """Lower arms at least 40 deg below the elbow plane, elbows at least 20 deg from straight."""
+    g = np.linspace(ARM.q_min, ARM.q_max, 11)
+    Q = np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1).reshape(-1, 3)
+    P, ok = ARM.fk_many(Q)
+    assert ok.all()
+    for q, p in zip(Q, P):
+        platform = p - np.array([0.0, 0.0, ARM.l_g])
+        elbows = [(ARM.r_F - ARM.r_M + ARM.l_U * math.cos(q[i])) * CHAIN_DIRS[i]
+                  + np.array([0.0, 0.0, ARM.l_U * math.sin(q[i])]) for i in range(3)]
+        normal = np.cross(elbows[1] - elbows[0], elbows[2] - elbows[0])
+        normal *= np.sign(normal[2]) / np.linalg.norm(normal)
+        assert (platform - elbows[0]) @ normal > ARM.l_L * math.sin(math.radians(40.0))
+        for i in range(3):
+            s = platform @ CHAIN_DIRS[i] - (ARM.r_F - ARM.r_M)
+            t = platform[2]
+            sin_gamma = (math.cos(q[i]) * t - math.sin(q[i]) * s) / math.hypot(s, t)
+            assert sin_gamma > math.sin(math.radians(20.0))
+
+
 def test_three_chains_are_120_degrees_apart():
     angles = np.degrees(np.arctan2(CHAIN_DIRS[:, 1], CHAIN_DIRS[:, 0])) % 360.0
     gaps = np.sort(np.diff(np.sort(angles)).tolist() + [360.0 - np.ptp(angles)])
@@ -195,11 +215,8 @@ def write(tmp_path, data, name="arm.json"):
 
 def test_load_arm_round_trip(tmp_path):
     arm = load_arm(write(tmp_path, ARM.to_dict()))
-    assert arm == ARM or all(
-        math.isclose(getattr(arm, f.name), getattr(ARM, f.name), abs_tol=1e-15)
-        for f in dataclasses.fields(ARM) if f.name != "p_C_B")
-    assert arm.p_C_B == ARM.p_C_B
-    assert ARM.to_dict()["q_max_deg"] == pytest.approx(math.degrees(ARM.q_max))
+    assert arm == ARM and hash(arm) == hash(ARM)
+    assert ARM.to_dict()["q_max_deg"] == 66.0 and ARM.to_dict()["q_min_deg"] == -40.0
 
 
 @pytest.mark.parametrize(

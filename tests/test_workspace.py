@@ -1,0 +1,214 @@
+"""Workspace and revised workspace (planner_core.workspace, paper Sec. III-B)."""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import time
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial import ConvexHull
+
+from planner_core import workspace as ws
+from planner_core.delta import DEFAULT_ARM, R_D_B
+from planner_core.errors import PlanningError
+from planner_core.params import PAPER_W_MAX, PAPER_W_MIN, Params
+
+TILT = math.radians(8.0)
+ARM = DEFAULT_ARM
+
+
+@pytest.fixture(scope="module")
+def rw() -> ws.RevisedWorkspace:
+    return ws.compute_revised_workspace(ARM, TILT)
+
+
+def rotation(theta: float, phi: float) -> np.ndarray:
+    """Pitch theta about y, then roll phi about x, written independently of the module."""
+    ct, st_, cp, sp = math.cos(theta), math.sin(theta), math.cos(phi), math.sin(phi)
+    R_y = np.array([[ct, 0, st_], [0, 1, 0], [-st_, 0, ct]])
+    R_x = np.array([[1, 0, 0], [0, cp, -sp], [0, sp, cp]])
+    return R_y @ R_x
+
+
+def reachable_everywhere(points: np.ndarray, tilt: float = TILT) -> np.ndarray:
+    """Each point, rotated back into the arm frame at every tilt extreme (and level), has an IK solution."""
+    ok = np.ones(len(points), dtype=bool)
+    for theta, phi in ((0, 0), (-tilt, 0), (tilt, 0), (0, -tilt), (0, tilt)):
+        R = rotation(theta, phi)
+        p_D = (R_D_B.T @ (R.T @ points.T - np.array(ARM.p_C_B)[:, None])).T
+        _, good = ARM.ik_many(p_D)
+        ok &= good
+    return ok
+
+
+# ------------------------------------------------------------------ the result
+def test_default_arm_matches_the_paper_within_2_cm(rw):
+    np.testing.assert_allclose(rw.w_min, PAPER_W_MIN, atol=0.02, rtol=0)
+    np.testing.assert_allclose(rw.w_max, PAPER_W_MAX, atol=0.02, rtol=0)
+    assert rw.volume == pytest.approx(float(np.prod(rw.w_max - rw.w_min)))
+    assert rw.source == "arm" and rw.tilt_max == TILT
+
+
+def test_verified_and_every_lattice_point_reachable(rw):
+    assert rw.verified and rw.n_unreachable == 0
+    n = rw.lattice_per_axis
+    assert n >= 7
+    pts = ws.lattice(rw.w_min, rw.w_max, n)
+    assert len(pts) == n**3
+    corners = rw.corners()
+    assert all(any(np.allclose(c, p) for p in pts) for c in corners)  # corners are lattice points
+    assert reachable_everywhere(pts).all()
+
+
+def test_denser_lattice_and_random_points_also_reachable(rw):
+    dense = ws.lattice(rw.w_min, rw.w_max, 13)
+    rng = np.random.default_rng(7)
+    inner = rw.w_min + (rw.w_max - rw.w_min) * rng.random((3000, 3))
+    assert reachable_everywhere(np.vstack([dense, inner])).all()
+
+
+def test_cuboid_inside_intersection(rw):
+    corners = rw.corners()
+    assert np.all(corners @ rw.A_I.T <= rw.b_I + 1e-9)
+    # and inside each tilted workspace, rebuilt from W by hand (eq. W_theta_phi)
+    for theta, phi in ((-TILT, 0), (TILT, 0), (0, -TILT), (0, TILT)):
+        R = rotation(theta, phi)
+        p_D = (R_D_B.T @ (R.T @ corners.T - np.array(ARM.p_C_B)[:, None])).T
+        assert np.all(p_D @ rw.A_W.T <= rw.b_W + 1e-9)
+
+
+def test_workspace_polyhedron_contains_the_samples_and_is_modest(rw):
+    samples = ws.sample_workspace(ARM)
+    assert np.all(samples @ rw.A_W.T <= rw.b_W + 1e-12)
+    rng = np.random.default_rng(1)
+    P, ok = ARM.fk_many(rng.uniform(ARM.q_min, ARM.q_max, (5000, 3)))
+    assert np.all(P[ok] @ rw.A_W.T <= rw.b_W + 2e-3)  # between grid samples: within 2 mm
+    assert len(rw.b_W) <= 400
+    np.testing.assert_allclose(np.linalg.norm(rw.A_W, axis=1), 1.0, atol=1e-9)
+    assert len(rw.b_I) == 4 * len(rw.b_W)
+
+
+def test_cuboid_of_W_I_is_the_starting_box(rw):
+    c, h = 0.5 * (rw.cuboid_min + rw.cuboid_max), 0.5 * (rw.cuboid_max - rw.cuboid_min)
+    assert np.all(rw.A_I @ c + np.abs(rw.A_I) @ h <= rw.b_I + 1e-9)
+    # the exact check only ever moved faces inside W_I; the hull's box is an upper bound on volume
+    assert rw.volume <= float(np.prod(2 * h)) + 1e-12
+
+
+def test_result_is_cached_and_read_only(rw):
+    assert ws.compute_revised_workspace(ARM, TILT) is rw
+    assert ws.compute_revised_workspace() is rw
+    with pytest.raises(ValueError):
+        rw.w_min[0] = 1.0
+
+
+def test_to_dict_is_json(rw):
+    d = json.loads(json.dumps(rw.to_dict()))
+    assert d["w_min"] == pytest.approx(rw.w_min.tolist())
+    assert d["verified"] is True and d["source"] == "arm"
+    assert d["lattice_points"] == rw.lattice_per_axis**3
+    assert d["tilt_max_deg"] == pytest.approx(8.0)
+    assert len(d["intersection_polyhedron"]["A"]) == len(d["intersection_polyhedron"]["b"])
+
+
+def test_cold_computation_is_fast(rw):
+    t0 = time.perf_counter()
+    again = ws._compute_revised_workspace.__wrapped__(ARM, TILT, ws.LATTICE_PER_AXIS)  # bypass the cache
+    assert time.perf_counter() - t0 < 2.0  # about 0.15 s on a laptop; generous for CI
+    np.testing.assert_array_equal(again.w_min, rw.w_min)  # deterministic
+    np.testing.assert_array_equal(again.w_max, rw.w_max)
+
+
+def test_no_tilt_gives_a_larger_box(rw):
+    level = ws.compute_revised_workspace(ARM, 0.0)
+    assert level.verified
+    assert level.volume > rw.volume
+
+
+def test_bad_tilt_raises():
+    with pytest.raises(ValueError):
+        ws.compute_revised_workspace(ARM, -0.1)
+
+
+# ----------------------------------------------------------- the paper preset
+def test_paper_preset_reports_honestly():
+    paper = ws.paper_workspace()
+    np.testing.assert_array_equal(paper.w_min, PAPER_W_MIN)
+    np.testing.assert_array_equal(paper.w_max, PAPER_W_MAX)
+    assert paper.source == "paper" and paper.shrink_checks == 0 and paper.shrink_scale == 1.0
+    pts = ws.lattice(paper.w_min, paper.w_max, paper.lattice_per_axis)
+    n_bad = int((~reachable_everywhere(pts)).sum())
+    assert paper.n_unreachable == n_bad
+    inside = np.all(paper.corners() @ paper.A_I.T <= paper.b_I + 1e-12)
+    assert paper.verified == (n_bad == 0 and inside)
+    assert paper.volume == pytest.approx(0.12 * 0.12 * 0.20)
+
+
+def test_paper_preset_fails_honestly_at_a_larger_tilt():
+    paper = ws.paper_workspace(math.radians(15.0))
+    assert not paper.verified and paper.n_unreachable > 0
+    pts = ws.lattice(paper.w_min, paper.w_max, paper.lattice_per_axis)
+    assert paper.n_unreachable == int((~reachable_everywhere(pts, math.radians(15.0))).sum())
+
+
+def test_revised_workspace_from_params(rw):
+    assert ws.revised_workspace(Params()) is rw
+    assert ws.revised_workspace(Params(workspace="paper")).source == "paper"
+    other = ws.revised_workspace(Params(tilt_max_deg=5.0))
+    assert other.tilt_max == pytest.approx(math.radians(5.0)) and other.verified
+
+
+# ------------------------------------------------------------ building blocks
+def test_largest_cuboid_of_a_box_is_the_box():
+    lo, hi = np.array([0.0, -1.0, 2.0]), np.array([2.0, 1.0, 5.0])
+    A = np.vstack([np.eye(3), -np.eye(3)])
+    b = np.concatenate([hi, -lo])
+    c, h = ws.largest_cuboid(A, b)
+    np.testing.assert_allclose(c - h, lo, atol=1e-5)
+    np.testing.assert_allclose(c + h, hi, atol=1e-5)
+
+
+def test_largest_cuboid_of_an_octahedron_is_a_cube():
+    # |x| + |y| + |z| <= 1: the largest box is the cube of half-width 1/3
+    A = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+    c, h = ws.largest_cuboid(A, np.ones(8))
+    np.testing.assert_allclose(c, 0.0, atol=1e-5)
+    np.testing.assert_allclose(h, 1.0 / 3.0, atol=1e-5)
+
+
+def test_largest_cuboid_of_an_empty_set_raises():
+    A = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, -1.0, 0], [0, 0, 1.0], [0, 0, -1.0]])
+    with pytest.raises(PlanningError) as e:
+        ws.largest_cuboid(A, np.array([-1.0, 0.0, 1.0, 1.0, 1.0, 1.0]))  # x <= -1 and x >= 0
+    assert e.value.failure.stage == "workspace"
+
+
+@functools.cache
+def polyhedron_and_samples():
+    return ws.workspace_polyhedron(ARM), ws.sample_workspace(ARM)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(0, 10**9), st.floats(-TILT, TILT), st.booleans())
+def test_tilted_workspace_contains_tilted_samples(index, angle, pitch):
+    """A sampled arm point, carried into the yaw-aligned frame at a tilt, satisfies that tilt's rows."""
+    (A_W, b_W), samples = polyhedron_and_samples()
+    p_D = samples[index % len(samples)]
+    theta, phi = (angle, 0.0) if pitch else (0.0, angle)
+    A, b = ws.tilted_polyhedron(A_W, b_W, ARM, theta, phi)
+    p = rotation(theta, phi) @ (R_D_B @ p_D + np.array(ARM.p_C_B))
+    assert np.all(A @ p <= b + 1e-9)
+
+
+def test_merge_keeps_every_point_inside():
+    rng = np.random.default_rng(0)
+    pts = rng.normal(size=(400, 3))
+    hull = ConvexHull(pts)
+    A, b = ws.merge_facets(hull.equations, np.ones(len(hull.equations)), pts, math.radians(20.0))
+    assert len(b) < len(hull.equations)
+    assert np.all(pts @ A.T <= b + 1e-12)
