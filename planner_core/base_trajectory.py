@@ -130,28 +130,35 @@ class _LegQP:
             return (k * 3 + ax) * n1 + np.arange(n1)
 
         # Cost: jerk Hessian per segment and axis; P is 2x the quadratic form (OSQP's 1/2).
-        blocks = []
+        P = np.zeros((nv, nv))
         for k in range(K):
-            H = bezier.cost_hessian(n, 3, float(durations[k]))
-            blocks += [2.0 * H] * 3
-        self.P = sp.block_diag(blocks, format="csc")
+            H = 2.0 * bezier.cost_hessian(n, 3, float(durations[k]))
+            for ax in range(3):
+                i = (k * 3 + ax) * n1
+                P[i:i + n1, i:i + n1] = H
+        self.P = sp.csc_matrix(P)
         self.q = np.zeros(nv)
 
         # Per segment, one block of inequality rows (variables ordered axis-major, then control
         # point): every control point in its cell, kron(A_k, I); velocity and acceleration control
-        # points per axis, kron(I_3, D/s^r).
-        I3, In = np.eye(3), sp.identity(n1, format="csr")
-        blocks, lo, hi, fam = [], [], [], []
+        # points per axis, kron(I_3, D/s^r). Assembled dense (a few hundred thousand entries) and
+        # converted once: many small scipy.sparse blocks cost more than the solve.
+        I3, In = np.eye(3), np.eye(n1)
+        lo, hi, fam = [], [], []
+        n_rows = sum(len(c.b) * n1 + 3 * n + 3 * (n - 1) for c in leg.cells)
+        ineq = np.zeros((n_rows, nv))
+        r = 0
         for k, cell in enumerate(leg.cells):
             s = float(durations[k])
             m = len(cell.b)
-            blocks.append(sp.vstack([sp.kron(sp.csr_matrix(cell.A), In), sp.csr_matrix(np.kron(I3, D1 / s)),
-                                     sp.csr_matrix(np.kron(I3, D2 / s**2))]))
+            cols = slice(k * 3 * n1, (k + 1) * 3 * n1)
+            blk = np.vstack([np.kron(cell.A, In), np.kron(I3, D1 / s), np.kron(I3, D2 / s**2)])
+            ineq[r:r + len(blk), cols] = blk
+            r += len(blk)
             lo += [np.full(m * n1, -np.inf), np.full(3 * n, -params.base_v_max), np.full(3 * (n - 1), -params.base_a_max)]
             hi += [np.repeat(cell.b, n1), np.full(3 * n, params.base_v_max), np.full(3 * (n - 1), params.base_a_max)]
             fam += ["corridor" if cell.kind == "moving" else "manipulation"] * (m * n1) + ["velocity"] * (3 * n) \
                 + ["acceleration"] * (3 * (n - 1))
-        ineq = sp.block_diag(blocks, format="csr")
 
         # Equalities: rest at both ends with positions given; p, v, a continuous at each joint.
         eq = np.zeros((9 * (K - 1) + 18, nv))
@@ -177,7 +184,7 @@ class _LegQP:
                     eq[r, b] = -right
                     efam.append("continuity")
                     r += 1
-        self.A = sp.vstack([ineq, sp.csr_matrix(eq[:r])], format="csc")
+        self.A = sp.csc_matrix(np.vstack([ineq, eq[:r]]))
         self.l = np.concatenate(lo + [rhs[:r]])
         self.u = np.concatenate(hi + [rhs[:r]])
         self.family = np.array(fam + efam)
@@ -247,13 +254,21 @@ class YawProfile:
 
     pieces: np.ndarray  # (m, 4)
 
-    def __call__(self, t) -> np.ndarray:
+    def __call__(self, t, order: int = 0) -> np.ndarray:
+        """Yaw [rad] (``order`` 0) or its first or second time derivative at ``t``."""
         t = np.atleast_1d(np.asarray(t, float))
-        out = np.full(t.shape, self.pieces[0, 2])
+        out = np.full(t.shape, self.pieces[0, 2] if order == 0 else 0.0)
         for t0, t1, p0, p1 in self.pieces:
             m = t >= t0
-            if t1 > t0:
-                out[m] = p0 + (p1 - p0) * smoothstep5((t[m] - t0) / (t1 - t0))
+            if t1 <= t0:
+                out[m] = p1 if order == 0 else 0.0
+                continue
+            d = t1 - t0
+            x = np.clip((t[m] - t0) / d, 0.0, 1.0)
+            if order == 0:
+                out[m] = p0 + (p1 - p0) * smoothstep5(x)
+            elif order == 1:
+                out[m] = (p1 - p0) * 30 * x**2 * (1 - x) ** 2 / d
             else:
-                out[m] = p1
+                out[m] = (p1 - p0) * 60 * x * (1 - x) * (1 - 2 * x) / d**2
         return out

@@ -68,12 +68,26 @@ def ee_from_base(base: PiecewiseBezier, yaw_fn, t: np.ndarray, p_top: np.ndarray
     return base.evaluate(t) + off
 
 
-def initial_condition(base: PiecewiseBezier, yaw_fn, t: float, p_top: np.ndarray,
-                      delta: float = 1e-4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """EE position, velocity and acceleration at ``t`` (Sec. V-A): velocity and acceleration by
-    central differences of step ``delta`` [s] of ``ee_from_base`` (smooth: base and yaw are C2)."""
-    p = ee_from_base(base, yaw_fn, np.array([t - delta, t, t + delta]), p_top)
-    return p[1], (p[2] - p[0]) / (2 * delta), (p[2] - 2 * p[1] + p[0]) / delta**2
+def ee_flight_states(pB, vB, aB, psi, dpsi, ddpsi, p_top):
+    """EE position, velocity, acceleration (m, 3) while flying, from the base's states and the yaw
+    with its rates: with ``o = R_psi p_top``, ``v = v_B + psi' e3 x o`` and
+    ``a = a_B + psi'' e3 x o - psi'^2 o_xy`` (the top point turns with the yaw about the base)."""
+    c, s = np.cos(psi), np.sin(psi)
+    ox, oy = c * p_top[0] - s * p_top[1], s * p_top[0] + c * p_top[1]
+    o = np.stack([ox, oy, np.full_like(psi, p_top[2])], axis=1)
+    perp = np.stack([-oy, ox, np.zeros_like(psi)], axis=1)  # e3 x o
+    flat = np.stack([ox, oy, np.zeros_like(psi)], axis=1)
+    return (pB + o, vB + dpsi[:, None] * perp,
+            aB + ddpsi[:, None] * perp - (dpsi**2)[:, None] * flat)
+
+
+def initial_condition(base: PiecewiseBezier, yaw_fn, t: float, p_top: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """EE position, velocity and acceleration at ``t`` (Sec. V-A), exactly (``ee_flight_states``);
+    the paper's differences would approximate the same quantities."""
+    tt = np.array([t])
+    p, v, a = ee_flight_states(base.evaluate(tt), base.evaluate(tt, 1), base.evaluate(tt, 2), yaw_fn(tt),
+                               yaw_fn(tt, 1), yaw_fn(tt, 2), p_top)
+    return p[0], v[0], a[0]
 
 
 def fit_base(base: PiecewiseBezier, t0: float, t1: float, n: int, samples: int = 64) -> tuple[np.ndarray, float]:

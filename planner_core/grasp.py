@@ -42,14 +42,16 @@ def entry_point(p_Bf: np.ndarray, yaw: float, w_min: np.ndarray, w_max: np.ndarr
 
 
 def check_grasp_clearance(scene: Scene, task_index: int, p_Bf: np.ndarray, p_in: np.ndarray, params,
-                          margin: float = 0.0) -> None:
-    """Fail clearly when the task cannot be done by this method:
+                          margin: float = 0.0) -> tuple[str, ...]:
+    """Fail clearly when the base cannot get to the task:
 
     - ``p_Bf`` or the entry point ``p_in`` outside the room;
     - the flying sphere (radius ``r_S`` plus the corridor's sampling ``margin`` [m]) at ``p_in``
-      meets an obstacle (READING-NOTES 12);
-    - the shape polyhedron at the grasp pose (base at ``p_Bf``, EE at the object) meets an obstacle:
-      no arm motion can avoid that one.
+      meets an obstacle (READING-NOTES 12).
+
+    Returns the obstacles that the shape polyhedron meets at the grasp pose (base at ``p_Bf``, EE at
+    the object): no arm motion can avoid those, but the plan goes on so that the collision loop
+    reports its best attempt and the views can show it.
     """
     from .collision import ObstacleSet, colliding, shape_vertices
 
@@ -71,16 +73,12 @@ def check_grasp_clearance(scene: Scene, task_index: int, p_Bf: np.ndarray, p_in:
                 f"(a sphere of radius {r_S:.2f} m, plus {margin:.3f} m corridor margin) overlaps it by "
                 f"{r_S + margin - d:.3f} m",
                 obstacle=ob.name, task=task_index, point=tuple(float(x) for x in p_in))
-    if scene.obstacles:
-        obs = ObstacleSet(scene.obstacles, list(range(len(scene.obstacles))))
-        verts = shape_vertices(p_Bf[None], np.asarray(task.position, float)[None], task.yaw, r_S, params.l_C)
-        hit = colliding(verts, obs)[0]
-        if hit.any():
-            name = obs.names[int(np.argmax(hit))]
-            raise PlanningError(
-                "grasp", f"at the grasp pose of {what} the arm's shape polyhedron (rotor disk to open gripper) "
-                f"overlaps obstacle {name!r}; no arm motion can avoid it", obstacle=name, task=task_index,
-                point=tuple(float(x) for x in task.position))
+    if not scene.obstacles:
+        return ()
+    obs = ObstacleSet(scene.obstacles, list(range(len(scene.obstacles))))
+    verts = shape_vertices(p_Bf[None], np.asarray(task.position, float)[None], task.yaw, r_S, params.l_C)
+    hit = colliding(verts, obs)[0]
+    return tuple(n for n, h in zip(obs.names, hit) if h)
 
 
 def _fmt(p) -> str:

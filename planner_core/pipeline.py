@@ -19,7 +19,7 @@ from . import corridor as corridor_mod
 from .base_trajectory import Cell, Leg, YawProfile, solve_leg
 from .collision import ObstacleSet, collision_loop, local_obstacles
 from .delta import DEFAULT_ARM
-from .ee_trajectory import FAMILY_WORDS, EEProblem, EEQP, ee_from_base, fit_base, initial_condition, top_point
+from .ee_trajectory import FAMILY_WORDS, EEProblem, EEQP, ee_flight_states, fit_base, initial_condition, top_point
 from .errors import Failure, PlanningError
 from .frames import flatness_attitude, wrap_angle
 from .grasp import check_grasp_clearance, entry_point, grasp_base_position
@@ -30,6 +30,12 @@ from .scene import Scene
 from .search import plan_legs
 from .trajectory import PiecewiseBezier
 from .workspace import revised_workspace
+
+
+CORRIDOR_POINT_SPACING = 0.5
+"""Spacing of the obstacle face points the corridor sees, in grid cells. 0.5 gives a 3.5 cm margin;
+1.0 quarters the points but doubles the margin (7.1 cm), which narrows the passages the A* must
+find and made the path stage slower on the paper scenes than the corridor saved."""
 
 
 class _Timer:
@@ -64,12 +70,13 @@ def plan(scene: Scene, params: Params | None = None, *, avoidance: bool = True) 
         failure = e.failure
     timer.ms["total"] = (time.perf_counter() - t_all) * 1e3
     verification = out.get("verification")
+    if failure is None and out.get("collision_failure") is not None:
+        failure = out["collision_failure"]  # the loop's own account names the obstacle and stretch
     if failure is None and verification is not None and not verification["ok"]:
         bad = [k for k, v in verification["checks"].items() if not v["ok"]]
-        failure = Failure("verify", "the independent verifier rejected the plan: " + ", ".join(bad) + " failed",
+        details = "; ".join(f"{k}: {verification['checks'][k].get('detail', '')}" for k in bad)
+        failure = Failure("verify", "the independent verifier rejected the plan: " + details,
                           details={"failed_checks": bad})
-    if failure is None and out.get("collision_failure") is not None:
-        failure = out["collision_failure"]
     return Plan(status="failed" if failure else "ok", failure=failure, scene=scene, params=params,
                 timings_ms=timer.ms, no_avoidance=not avoidance, **{k: v for k, v in out.items()
                                                                    if k in _PLAN_KEYS})
@@ -88,17 +95,17 @@ def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoid
     # The corridor treats the obstacles as points on their faces, ``h`` apart; any face point is within
     # ``margin = h / sqrt(2)`` of one, so the flying sphere needs ``r_S + margin`` of clearance from
     # the points everywhere: the A* inflation and the grasp check use the same radius.
-    h = 0.5 * scene.resolution
+    h = CORRIDOR_POINT_SPACING * scene.resolution
     margin = h / np.sqrt(2.0)
     r_fly = params.r_S + margin
     # The moving stage of each task ends at its entry point p_in (above p_Bf, inside the
     # manipulation polyhedron); the base descends to p_Bf while the arm reaches (docs/deviations.md).
     with timer.stage("grasp"):
-        grasp, entry = [], []
+        grasp, entry, blocked = [], [], []
         for i, task in enumerate(scene.tasks):
             p_Bf = grasp_base_position(np.asarray(task.position), task.yaw, w_min, w_max)
             p_in = entry_point(p_Bf, task.yaw, w_min, w_max, params.approach_offset)
-            check_grasp_clearance(scene, i, p_Bf, p_in, params, margin)
+            blocked.append(check_grasp_clearance(scene, i, p_Bf, p_in, params, margin))
             grasp.append(p_Bf)
             entry.append(p_in)
     rests = np.array([scene.start] + grasp + [scene.end], float)  # the base is at rest here
@@ -225,7 +232,7 @@ def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoid
 
 
     with timer.stage("ee_trajectory"):
-        manipulations = _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, out)
+        manipulations = _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, out, blocked)
     out["manipulations"] = tuple(manipulations)
 
     with timer.stage("samples"):
@@ -238,8 +245,11 @@ def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoid
                                      out["corridor"])
 
 
-def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, out):
-    """Reach and retract of every manipulation: EE QP plus the collision loop (Sec. V)."""
+def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, out, blocked):
+    """Reach and retract of every manipulation: EE QP plus the collision loop (Sec. V).
+
+    ``blocked[i]`` names the obstacles the shape polyhedron meets at task ``i``'s grasp pose: no
+    iteration can clear those, so that task gets one QP and a failure that says why."""
     p_top = top_point(w_min, w_max)
     g = params.gravity
     pieces = []
@@ -263,7 +273,7 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
                              np.asarray(v1), np.asarray(a1), c_B, fit_err, m.yaw, m.position, phase == "reach",
                              w_min, w_max)
             qp = EEQP(prob, params)
-            res = collision_loop(qp, base, obs, params, avoidance)
+            res = collision_loop(qp, base, obs, params, avoidance and not blocked[m.index])
             what = f"the {phase} of the {m.kind} at {_fmt(m.position)} (task {m.index})"
             if res.ctrl is None:
                 raise PlanningError("ee_trajectory", f"no feasible end-effector trajectory for {what}: infeasible "
@@ -281,10 +291,11 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
                             "collision_length_m": res.collision_length, "colliding": list(res.colliding),
                             "lambdas": list(res.lambdas), "history_m": list(res.history)}
             if not res.collision_free and avoidance and failure is None:
-                worst = res.colliding[0] if res.colliding else None
-                failure = Failure("collision", f"the arm still collides with obstacle {worst!r} over "
-                                  f"{res.collision_length:.3f} m during {what} after {res.iterations} "
-                                  f"collision-loop iterations", obstacle=worst, task=m.index,
+                worst = (blocked[m.index] or res.colliding or (None,))[0]
+                why = (f"at the grasp pose itself the arm's shape polyhedron overlaps {worst!r}, so no arm motion "
+                       f"can avoid it" if blocked[m.index] else f"after {res.iterations} collision-loop iterations")
+                failure = Failure("collision", f"the arm collides with obstacle {worst!r} over "
+                                  f"{res.collision_length:.3f} m during {what}: {why}", obstacle=worst, task=m.index,
                                   point=tuple(float(x) for x in m.position),
                                   details={"colliding": list(res.colliding)})
         done.append(replace(m, collision_iterations=iters, collision_free=free, collision_length_m=total_len,
@@ -307,10 +318,7 @@ def _samples(params, base, yaw, manipulations, pieces, w_min, w_max) -> Samples:
     psi = yaw(ts)
     p_top = top_point(w_min, w_max)
     g = params.gravity
-    h = 1e-4
-    pE = ee_from_base(base, yaw, ts, p_top)
-    vE = (ee_from_base(base, yaw, ts + h, p_top) - ee_from_base(base, yaw, ts - h, p_top)) / (2 * h)
-    aE = (ee_from_base(base, yaw, ts + h, p_top) - 2 * pE + ee_from_base(base, yaw, ts - h, p_top)) / h**2
+    pE, vE, aE = ee_flight_states(pB, vB, aB, psi, yaw(ts, 1), yaw(ts, 2), p_top)
     phase = np.array(["flying"] * len(ts), dtype=object)
     for m in manipulations:
         grip = (ts >= m.t_G) & (ts <= m.t_G + m.t_grip)

@@ -280,6 +280,8 @@ def _limit_check(values: np.ndarray, t: np.ndarray, mask: np.ndarray, limit: flo
 def _nonfinite(t: np.ndarray, **arrays: np.ndarray) -> dict[str, Any] | None:
     """A failed check naming the first non-finite sample of ``arrays``, or ``None`` when all are finite."""
     for name, a in arrays.items():
+        if a.size == 0:  # no samples of this kind (e.g. no manipulation): nothing to be non-finite
+            continue
         bad = ~np.isfinite(a.reshape(len(a), -1)).all(axis=1)
         if bad.any():
             k = int(np.argmax(bad))
