@@ -1,0 +1,30 @@
+"""The planning library never depends on the front end."""
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+CORE = Path(__file__).resolve().parent.parent / "planner_core"
+
+
+def test_planner_core_sources_import_no_viser_or_studio():
+    for path in CORE.glob("*.py"):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                names = [node.module]
+            for n in names:
+                assert n.split(".")[0] not in ("viser", "studio"), f"{path.name} imports {n}"
+
+
+def test_planning_a_scene_loads_no_viser():
+    code = ("import sys; from planner_core.pipeline import plan; from planner_core.scene import load_scene; "
+            f"plan(load_scene({str(CORE.parent / 'scenes' / 'aerial_retrieval.json')!r})); "
+            "bad = [m for m in sys.modules if m.split('.')[0] in ('viser', 'studio')]; print(bad); "
+            "sys.exit(1 if bad else 0)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
