@@ -139,67 +139,50 @@ class EEQP:
         self._H = 2.0 * H / np.mean(np.diag(H))
         self.lambdas: list[float] = []
         self.mirrors: list[np.ndarray] = []
-        rows: list[np.ndarray] = []
-        lo: list[float] = []
-        hi: list[float] = []
+        # Rows by family, built as dense blocks (variables axis-major: x's n+1 control points,
+        # then y's, then z's); kron(I_3, M) applies M to every axis.
+        I3 = np.eye(3)
+        blocks: list[np.ndarray] = []
+        lo: list[np.ndarray] = []
+        hi: list[np.ndarray] = []
         fam: list[str] = []
 
-        def add(coef: np.ndarray, l: float, u: float, family: str):
-            rows.append(coef)
-            lo.append(l)
-            hi.append(u)
-            fam.append(family)
+        def add(rows: np.ndarray, l, u, family: str):
+            blocks.append(rows)
+            lo.append(np.broadcast_to(np.asarray(l, float), len(rows)))
+            hi.append(np.broadcast_to(np.asarray(u, float), len(rows)))
+            fam.extend([family] * len(rows))
 
-        def axis_row(ax: int, c: np.ndarray) -> np.ndarray:
-            r = np.zeros(3 * n1)
-            r[ax * n1:(ax + 1) * n1] = c
-            return r
-
-        e0 = np.eye(n1)[0]
-        en = np.eye(n1)[-1]
         if "endpoints" in families:
-            for ax in range(3):
-                add(axis_row(ax, e0), prob.p0[ax], prob.p0[ax], "endpoints")
-                add(axis_row(ax, D1[0] / s), prob.v0[ax], prob.v0[ax], "endpoints")
-                add(axis_row(ax, D2[0] / s**2), prob.a0[ax], prob.a0[ax], "endpoints")
-                add(axis_row(ax, en), prob.p1[ax], prob.p1[ax], "endpoints")
-                add(axis_row(ax, D1[-1] / s), prob.v1[ax], prob.v1[ax], "endpoints")
-                add(axis_row(ax, D2[-1] / s**2), prob.a1[ax], prob.a1[ax], "endpoints")
+            E = np.vstack([np.eye(n1)[0], D1[0] / s, D2[0] / s**2, np.eye(n1)[-1], D1[-1] / s, D2[-1] / s**2])
+            vals = np.stack([prob.p0, prob.v0, prob.a0, prob.p1, prob.v1, prob.a1])  # (6, 3)
+            add(np.kron(I3, E), vals.T.ravel(), vals.T.ravel(), "endpoints")
         if "velocity" in families:
-            for ax in range(3):
-                for i in range(n):
-                    add(axis_row(ax, D1[i] / s), -params.ee_v_max, params.ee_v_max, "velocity")
+            add(np.kron(I3, D1 / s), -params.ee_v_max, params.ee_v_max, "velocity")
         if "acceleration" in families:
-            for ax in range(3):
-                for i in range(n - 1):
-                    add(axis_row(ax, D2[i] / s**2), -params.ee_a_max, params.ee_a_max, "acceleration")
+            add(np.kron(I3, D2 / s**2), -params.ee_a_max, params.ee_a_max, "acceleration")
         Rt = yaw_matrix(prob.yaw).T
         if "geometric" in families:
             lo_box = np.asarray(prob.w_min) + prob.fit_error
             hi_box = np.asarray(prob.w_max) - prob.fit_error
             if np.any(lo_box > hi_box):
                 raise PlanningError("ee_trajectory", "the base fit error exceeds the revised workspace box")
-            for i in range(n1):
-                off = Rt @ prob.base_ctrl[i]
-                for r in range(3):
-                    coef = np.zeros(3 * n1)
-                    coef[np.arange(3) * n1 + i] = Rt[r]
-                    add(coef, lo_box[r] + off[r], hi_box[r] + off[r], "geometric")
+            # Row (i, r): R^T[r] . c_i, for control point i and local axis r.
+            G = np.kron(Rt, np.eye(n1))  # rows (r, i)
+            off = (prob.base_ctrl @ Rt.T).T.ravel()  # (r, i): R^T[r] . c_B,i
+            add(G, np.repeat(lo_box, n1) + off, np.repeat(hi_box, n1) + off, "geometric")
         if "cone" in families:
             L, Rm = bezier.split_matrices(n, params.tau_C if prob.approach else 1.0 - params.tau_C)
             S = Rm if prob.approach else L
             tg = np.tan(params.grasp_cone)
             # The three sub-curve points at the object equal p_O (rest there): rows 0 <= 0 that
             # only make the problem degenerate for the solver's polishing step.
-            js = range(n1 - 3) if prob.approach else range(3, n1)
-            for j in js:
-                for ax in (0, 1):
-                    for sign in (1.0, -1.0):
-                        g = sign * Rt[ax] - tg * Rt[2]  # g . (d_j - p_O) <= 0
-                        coef = np.kron(g, S[j])
-                        add(coef, -np.inf, float(g @ prob.p_O), "cone")
-        self.A = sp.csc_matrix(np.array(rows)) if rows else sp.csc_matrix((0, 3 * n1))
-        self.l, self.u = np.array(lo, float), np.array(hi, float)
+            S = S[: n1 - 3] if prob.approach else S[3:]
+            g = np.array([sign * Rt[ax] - tg * Rt[2] for ax in (0, 1) for sign in (1.0, -1.0)])  # g . (d - p_O) <= 0
+            add(np.vstack([np.kron(gk, S) for gk in g]), -np.inf, np.repeat(g @ prob.p_O, len(S)), "cone")
+        self.A = sp.csc_matrix(np.vstack(blocks)) if blocks else sp.csc_matrix((0, 3 * n1))
+        self.l = np.concatenate(lo) if lo else np.zeros(0)
+        self.u = np.concatenate(hi) if hi else np.zeros(0)
         self.family = np.array(fam)
         # The solver works on y = c - p_O: centred on the object the numbers are centimetres,
         # not metres of world position, and OSQP needs 75-150 iterations instead of 7,000.

@@ -314,7 +314,7 @@ def _samples(params, base, yaw, manipulations, pieces, w_min, w_max) -> Samples:
     ts = np.arange(n) * dt
     if ts[-1] < base.t_end - 1e-9:
         ts = np.append(ts, base.t_end)
-    pB, vB, aB = base.evaluate(ts), base.evaluate(ts, 1), base.evaluate(ts, 2)
+    pB, vB, aB = base.evaluate_many(ts, (0, 1, 2))
     psi = yaw(ts)
     p_top = top_point(w_min, w_max)
     g = params.gravity
@@ -328,7 +328,7 @@ def _samples(params, base, yaw, manipulations, pieces, w_min, w_max) -> Samples:
         phase[(ts > m.t_G + m.t_grip) & (ts <= m.t_retracted)] = "retracting"
     for t0, t1, curve in pieces:
         sel = (ts >= t0) & (ts <= t1)
-        pE[sel], vE[sel], aE[sel] = curve.evaluate(ts[sel]), curve.evaluate(ts[sel], 1), curve.evaluate(ts[sel], 2)
+        pE[sel], vE[sel], aE[sel] = curve.evaluate_many(ts[sel], (0, 1, 2))
     R = flatness_attitude(aB, psi, g)
     local = np.einsum("mji,mj->mi", R, pE - pB)  # R_B^T (p_E - p_B)
     Q, ok = DEFAULT_ARM.ik_body_many(local)

@@ -71,6 +71,29 @@ class PiecewiseBezier:
             out[m] = bezier.bernstein(c.shape[0] - 1, tau) @ c
         return out
 
+    def evaluate_many(self, t, orders=(0, 1, 2)) -> list[np.ndarray]:
+        """``[evaluate(t, r) for r in orders]`` with one pass over the segments (the plan samples
+        position, velocity and acceleration at thousands of times)."""
+        t = np.atleast_1d(np.asarray(t, float))
+        n = self.degree
+        outs = [np.zeros((t.size, 3)) for _ in orders]
+        seg = self.segment_of(t)
+        s = self.durations
+        mats = [bezier.derivative_matrix(n, r) if 0 < r <= n else None for r in orders]
+        order_idx = np.argsort(seg, kind="stable")
+        bounds = np.searchsorted(seg[order_idx], np.arange(len(s) + 1))
+        for k in range(len(s)):
+            idx = order_idx[bounds[k]:bounds[k + 1]]
+            if idx.size == 0:
+                continue
+            tau = np.clip((t[idx] - self.knots[k]) / s[k], 0.0, 1.0)
+            for out, r, D in zip(outs, orders, mats):
+                if r > n:
+                    continue
+                c = self.ctrl[k] if D is None else (D @ self.ctrl[k]) / s[k] ** r
+                out[idx] = bezier.bernstein(c.shape[0] - 1, tau) @ c
+        return outs
+
     def derivative_ctrl(self, order: int) -> list[np.ndarray]:
         """Control points of each segment's ``order``-th time derivative (convex-hull bounds)."""
         D = bezier.derivative_matrix(self.degree, order)
