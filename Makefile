@@ -17,7 +17,7 @@ chromium:
 	@bash scripts/ensure-chromium.sh
 
 run: setup
-	$(BIN)/aerial-pnp workspace
+	$(BIN)/aerial-pnp studio
 
 test: setup chromium
 	$(BIN)/python -m pytest -q

@@ -38,6 +38,7 @@ STAGES = (
     "base_trajectory",
     "ee_trajectory",
     "collision",
+    "samples",
     "verify",
 )
 

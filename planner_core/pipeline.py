@@ -20,7 +20,7 @@ from .base_trajectory import Cell, Leg, YawProfile, solve_leg
 from .collision import ObstacleSet, collision_loop, local_obstacles
 from .delta import DEFAULT_ARM
 from .ee_trajectory import FAMILY_WORDS, EEProblem, EEQP, ee_flight_states, fit_base, initial_condition, top_point
-from .errors import Failure, PlanningError
+from .errors import STAGES, Failure, PlanningError
 from .frames import flatness_attitude, wrap_angle
 from .grasp import check_grasp_clearance, entry_point, grasp_base_position
 from .grid import grid_from_scene
@@ -41,14 +41,17 @@ find and made the path stage slower on the paper scenes than the corridor saved.
 class _Timer:
     def __init__(self):
         self.ms: dict[str, float] = {}
+        self.current: list[str] = []
 
     @contextmanager
     def stage(self, name: str):
         t0 = time.perf_counter()
+        self.current.append(name)
         try:
             yield
         finally:
             self.ms[name] = self.ms.get(name, 0.0) + (time.perf_counter() - t0) * 1e3
+        self.current.pop()
 
 
 def _fmt(p) -> str:
@@ -68,6 +71,10 @@ def plan(scene: Scene, params: Params | None = None, *, avoidance: bool = True) 
         _run(scene, params, timer, out, avoidance)
     except PlanningError as e:
         failure = e.failure
+    except Exception as e:  # a bug must not take the studio down: report it as a failure of its stage
+        stage = timer.current[-1] if timer.current and timer.current[-1] in STAGES else "verify"
+        failure = Failure(stage, f"internal error in stage '{stage}': {type(e).__name__}: {e} "
+                          "(please report it with the scene file)", details={"internal": True})
     timer.ms["total"] = (time.perf_counter() - t_all) * 1e3
     verification = out.get("verification")
     if failure is None and out.get("collision_failure") is not None:

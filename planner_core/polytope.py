@@ -169,7 +169,11 @@ class Polytope:
         if method == "highs":
             return self._chebyshev_highs()
         if method == "active_set":
-            return _chebyshev_active_set(self.A, self.b, self._norms, start)
+            try:
+                return _chebyshev_active_set(self.A, self.b, self._norms, start)
+            except np.linalg.LinAlgError:
+                # A degenerate active set (seen once in 300 random scenes): HiGHS decides instead.
+                return self._chebyshev_highs()
         raise ValueError(f"unknown method {method!r}")
 
     def _chebyshev_highs(self) -> tuple[np.ndarray, float]:

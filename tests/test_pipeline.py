@@ -118,3 +118,15 @@ def test_no_tasks_flies_start_to_end():
     p = plan(_scene(tasks=[], end=[1.5, 1.5, 2.0]))
     assert p.ok, p.failure
     assert np.allclose(p.samples.base_position[-1], [1.5, 1.5, 2.0])
+
+
+def test_an_internal_error_becomes_a_failure_of_its_stage(monkeypatch):
+    import planner_core.pipeline as pipeline
+
+    def broken(*a, **k):
+        raise ZeroDivisionError("boom")
+
+    monkeypatch.setattr(pipeline.corridor_mod, "decompose", broken)
+    p = plan(load_scene(SCENES / "aerial_retrieval.json"))
+    assert p.status == "failed" and p.failure.stage == "corridor"
+    assert "ZeroDivisionError" in p.failure.reason and p.paths  # what came before is kept

@@ -1,0 +1,82 @@
+"""The studio's subcommands of ``aerial-pnp``: ``studio`` and ``screenshot`` (``register(sub)`` is
+called by ``studio.cli`` with the argparse subparsers). Exit codes: 0 ok, 2 bad input, 3 plan failed."""
+
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from pathlib import Path
+
+DEFAULT_SCENE = Path(__file__).resolve().parent.parent / "scenes" / "aerial_transport.json"
+EXIT_OK, EXIT_INVALID, EXIT_FAILED = 0, 2, 3
+
+
+def _err(msg: str) -> None:
+    print(f"aerial-pnp studio: {msg}", file=sys.stderr)
+
+
+def cmd_studio(args) -> int:
+    from planner_core.errors import SceneError
+    from planner_core.scene import load_scene
+
+    from .app import PortBusyError, StudioServer, warn_if_public
+
+    path = Path(args.scene) if args.scene else DEFAULT_SCENE
+    try:
+        scene = load_scene(path)
+    except SceneError as e:
+        _err(str(e))
+        return EXIT_INVALID
+    if not 0 <= args.port <= 65535:
+        _err(f"--port {args.port} is not a port number (0 to 65535)")
+        return EXIT_INVALID
+    warn_if_public(args.host)
+    studio = StudioServer(scene, path)
+    try:
+        studio.start(args.host, args.port)
+    except PortBusyError as e:
+        _err(str(e))
+        return EXIT_INVALID
+    except OSError as e:
+        _err(f"cannot serve on {args.host}:{args.port}: {e}")
+        return EXIT_INVALID
+    print(f"aerial-pnp studio: {path} on {studio.url} (Ctrl-C stops)", flush=True)
+
+    def _interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    # Ctrl-C even when started in the background by a shell that ignores SIGINT; SIGTERM alike.
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        while True:
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        print("\naerial-pnp studio: stopping", flush=True)
+    finally:
+        studio.stop()
+    return EXIT_OK
+
+
+def register(sub) -> None:
+    """Add ``studio`` and ``screenshot`` to the ``aerial-pnp`` subparsers ``sub``."""
+    from .screenshot import cmd_screenshot
+
+    s = sub.add_parser("studio", help="serve the interactive studio in the browser (viser)")
+    s.add_argument("scene", nargs="?", help="scene file (default: scenes/aerial_transport.json)")
+    s.add_argument("--host", default="127.0.0.1",
+                   help="address to bind (default 127.0.0.1; anything else is reachable from the network)")
+    s.add_argument("--port", type=int, default=8080, help="port (default 8080; a busy port is an error)")
+    s.set_defaults(func=cmd_studio)
+
+    sh = sub.add_parser("screenshot", help="capture the studio page in headless Chromium")
+    sh.add_argument("scene", help="scene file")
+    sh.add_argument("--out", required=True, help="PNG file to write")
+    sh.add_argument("--edit", action="append", metavar="NAME=x,y,z",
+                    help="move NAME (an obstacle's name, start, end, or task-N) to x,y,z before the capture; "
+                         "repeatable")
+    sh.add_argument("--time", type=float, default=None, help="time of the plan to show [s]")
+    sh.add_argument("--size", default="1280x800", help="page size WIDTHxHEIGHT (default 1280x800)")
+    sh.add_argument("--gizmos", action="store_true", help="show the edit gizmos in the picture (hidden by default)")
+    sh.set_defaults(func=cmd_screenshot)

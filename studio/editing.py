@@ -1,0 +1,350 @@
+"""Edits of a scene: every edit builds a *new* ``Scene`` from ``scene_to_dict(scene)`` and validates
+it again with ``parse_scene``, so an invalid edit raises ``SceneError`` and the caller keeps the
+scene it had. Also the undo history and the transform gizmos that turn drags into edits.
+
+Edit targets are named as on the command line (``--edit NAME=x,y,z``):
+
+- ``start``, ``end``: the robot's start and end positions [m];
+- ``task-N``: the N-th task of the scene, counted from 0 (its ``position``, the object or target);
+- any obstacle's ``name``: the obstacle's ``center`` [m].
+
+The three reserved words win over an obstacle of the same name.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import threading
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from planner_core.scene import Scene, parse_scene, scene_to_dict
+
+EDIT_SOURCE = "<edit>"
+DEFAULT_OBSTACLE_SIZE = (0.4, 0.4, 0.4)
+
+
+class EditError(ValueError):
+    """An edit that names nothing in the scene, or whose numbers cannot be read."""
+
+
+@dataclass(frozen=True)
+class Target:
+    """What an edit name refers to: ``kind`` in start/end/task/obstacle, ``index`` for the last two."""
+
+    name: str
+    kind: str
+    index: int | None = None
+
+    @property
+    def has_yaw(self) -> bool:
+        return self.kind in ("task", "obstacle")
+
+
+_TASK_RE = re.compile(r"^task-(\d+)$")
+
+
+def edit_names(scene: Scene) -> list[str]:
+    """Every name an edit may use, in drawing order."""
+    return ["start", "end"] + [f"task-{i}" for i in range(len(scene.tasks))] + [o.name for o in scene.obstacles]
+
+
+def resolve(scene: Scene, name: str) -> Target:
+    """The target of ``name`` in ``scene``; ``EditError`` listing the valid names otherwise."""
+    if name in ("start", "end"):
+        return Target(name, name)
+    m = _TASK_RE.match(name)
+    if m:
+        i = int(m.group(1))
+        if i < len(scene.tasks):
+            return Target(name, "task", i)
+        raise EditError(f"no task {name!r}: the scene has {len(scene.tasks)} task(s)"
+                        + (f" (task-0 .. task-{len(scene.tasks) - 1})" if scene.tasks else ""))
+    for i, o in enumerate(scene.obstacles):
+        if o.name == name:
+            return Target(name, "obstacle", i)
+    raise EditError(f"unknown name {name!r}; valid names: {', '.join(edit_names(scene))}")
+
+
+def position_of(scene: Scene, name: str) -> np.ndarray:
+    """The current position [m] of the edit target ``name``."""
+    t = resolve(scene, name)
+    if t.kind == "start":
+        return np.array(scene.start, float)
+    if t.kind == "end":
+        return np.array(scene.end, float)
+    if t.kind == "task":
+        return np.array(scene.tasks[t.index].position, float)
+    return np.array(scene.obstacles[t.index].center, float)
+
+
+def yaw_deg_of(scene: Scene, name: str) -> float:
+    t = resolve(scene, name)
+    if t.kind == "task":
+        return float(scene.tasks[t.index].yaw_deg)
+    if t.kind == "obstacle":
+        return float(scene.obstacles[t.index].yaw_deg)
+    return 0.0
+
+
+def _vec3(xyz: Sequence[float], what: str) -> list[float]:
+    try:
+        v = [float(x) for x in xyz]
+    except (TypeError, ValueError):
+        raise EditError(f"{what} must be three numbers, got {xyz!r}") from None
+    if len(v) != 3 or not all(math.isfinite(x) for x in v):
+        raise EditError(f"{what} must be three finite numbers, got {xyz!r}")
+    return v
+
+
+def _reparse(d: dict[str, Any]) -> Scene:
+    return parse_scene(d, EDIT_SOURCE)
+
+
+def move(scene: Scene, name: str, xyz: Sequence[float], yaw_deg: float | None = None) -> Scene:
+    """``scene`` with ``name`` moved to ``xyz`` [m] (and turned to ``yaw_deg`` where it has a yaw).
+
+    Raises ``EditError`` for an unknown name or bad numbers, ``SceneError`` when the edited scene
+    does not validate (e.g. the point leaves the room)."""
+    t = resolve(scene, name)
+    p = _vec3(xyz, f"the position of {name!r}")
+    d = scene_to_dict(scene)
+    if t.kind in ("start", "end"):
+        d[t.kind] = p
+    elif t.kind == "task":
+        d["tasks"][t.index]["position"] = p
+    else:
+        d["obstacles"][t.index]["center"] = p
+    if yaw_deg is not None and t.has_yaw:
+        if not math.isfinite(float(yaw_deg)):
+            raise EditError(f"the yaw of {name!r} must be a finite number of degrees")
+        key = "tasks" if t.kind == "task" else "obstacles"
+        d[key][t.index]["yaw_deg"] = round(float(yaw_deg), 6)
+    return _reparse(d)
+
+
+def resize(scene: Scene, name: str, size: Sequence[float]) -> Scene:
+    """``scene`` with obstacle ``name`` given full edge lengths ``size`` [m]."""
+    t = resolve(scene, name)
+    if t.kind != "obstacle":
+        raise EditError(f"{name!r} is not an obstacle; only obstacles have a size")
+    d = scene_to_dict(scene)
+    d["obstacles"][t.index]["size"] = _vec3(size, f"the size of {name!r}")
+    return _reparse(d)
+
+
+def set_yaw(scene: Scene, name: str, yaw_deg: float) -> Scene:
+    t = resolve(scene, name)
+    if not t.has_yaw:
+        raise EditError(f"{name!r} has no yaw")
+    return move(scene, name, position_of(scene, name), yaw_deg)
+
+
+def _fresh_name(scene: Scene, stem: str) -> str:
+    taken = {o.name for o in scene.obstacles}
+    stem = re.sub(r"-\d+$", "", stem) or "obstacle"
+    k = 1
+    while f"{stem}-{k}" in taken:
+        k += 1
+    return f"{stem}-{k}"
+
+
+def add_obstacle(scene: Scene, center: Sequence[float] | None = None,
+                 size: Sequence[float] = DEFAULT_OBSTACLE_SIZE, kind: str = "obstacle") -> tuple[Scene, str]:
+    """``scene`` with a new box obstacle (at the room's centre unless ``center`` is given) and its name."""
+    lo, hi = np.array(scene.bounds.min), np.array(scene.bounds.max)
+    c = _vec3(center, "the centre") if center is not None else [float(x) for x in np.round((lo + hi) / 2, 3)]
+    name = _fresh_name(scene, "box")
+    d = scene_to_dict(scene)
+    d["obstacles"].append({"name": name, "center": c, "size": _vec3(size, "the size"), "yaw_deg": 0.0,
+                           "kind": kind})
+    return _reparse(d), name
+
+
+def remove_obstacle(scene: Scene, name: str) -> Scene:
+    t = resolve(scene, name)
+    if t.kind != "obstacle":
+        raise EditError(f"{name!r} is not an obstacle; only obstacles can be removed")
+    d = scene_to_dict(scene)
+    del d["obstacles"][t.index]
+    return _reparse(d)
+
+
+def duplicate_obstacle(scene: Scene, name: str, offset: Sequence[float] | None = None) -> tuple[Scene, str]:
+    """``scene`` with a copy of obstacle ``name`` shifted by ``offset`` [m] (default: one edge
+    length along x, or along -x when that leaves the room), and the copy's name."""
+    t = resolve(scene, name)
+    if t.kind != "obstacle":
+        raise EditError(f"{name!r} is not an obstacle; only obstacles can be duplicated")
+    o = scene.obstacles[t.index]
+    c = np.array(o.center)
+    if offset is None:
+        step = max(o.size[0], 0.1) + 0.1
+        shifted = c + [step, 0.0, 0.0]
+        if not scene.bounds.contains(tuple(shifted)):
+            shifted = c - [step, 0.0, 0.0]
+    else:
+        shifted = c + np.array(_vec3(offset, "the offset"))
+    new = _fresh_name(scene, o.name)
+    d = scene_to_dict(scene)
+    copy = dict(d["obstacles"][t.index], name=new, center=[float(x) for x in np.round(shifted, 6)])
+    d["obstacles"].insert(t.index + 1, copy)
+    return _reparse(d), new
+
+
+def parse_edit_arg(text: str) -> tuple[str, tuple[float, float, float]]:
+    """``"NAME=x,y,z"`` -> ``(NAME, (x, y, z))``; ``EditError`` in words otherwise."""
+    if "=" not in text:
+        raise EditError(f"edit {text!r} must look like NAME=x,y,z")
+    name, _, rest = text.rpartition("=")
+    name = name.strip()
+    if not name:
+        raise EditError(f"edit {text!r} has no name before '='")
+    parts = [p.strip() for p in rest.split(",")]
+    if len(parts) != 3:
+        raise EditError(f"edit {text!r}: expected three numbers x,y,z after '=', got {len(parts)}")
+    try:
+        xyz = tuple(float(p) for p in parts)
+    except ValueError:
+        raise EditError(f"edit {text!r}: {rest!r} are not three numbers") from None
+    if not all(math.isfinite(x) for x in xyz):
+        raise EditError(f"edit {text!r}: the numbers must be finite")
+    return name, xyz  # type: ignore[return-value]
+
+
+class History:
+    """Undo/redo stacks of scenes (bounded). A drag counts as one step: the caller pushes the
+    scene from before the gesture once, at its start."""
+
+    def __init__(self, limit: int = 200):
+        self._undo: list[Scene] = []
+        self._redo: list[Scene] = []
+        self._limit = limit
+        self._lock = threading.Lock()
+
+    def push(self, before: Scene) -> None:
+        with self._lock:
+            if self._undo and self._undo[-1] == before:
+                return
+            self._undo.append(before)
+            del self._undo[:-self._limit]
+            self._redo.clear()
+
+    def undo(self, current: Scene) -> Scene | None:
+        with self._lock:
+            if not self._undo:
+                return None
+            self._redo.append(current)
+            return self._undo.pop()
+
+    def redo(self, current: Scene) -> Scene | None:
+        with self._lock:
+            if not self._redo:
+                return None
+            self._undo.append(current)
+            return self._redo.pop()
+
+    @property
+    def can_undo(self) -> bool:
+        return bool(self._undo)
+
+    @property
+    def can_redo(self) -> bool:
+        return bool(self._redo)
+
+
+# ----------------------------------------------------------------------------- gizmos
+def yaw_to_wxyz(yaw: float) -> tuple[float, float, float, float]:
+    return (math.cos(yaw / 2.0), 0.0, 0.0, math.sin(yaw / 2.0))
+
+
+def wxyz_to_yaw(wxyz: Sequence[float]) -> float:
+    """Yaw [rad] of a quaternion ``wxyz`` (the heading of its rotated x axis in the xy plane)."""
+    w, x, y, z = (float(v) for v in wxyz)
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def _node_key(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_-]", "_", name)
+
+
+GizmoCallback = Callable[[str, str, np.ndarray, float | None, Any], None]
+"""``(edit name, phase "start"/"update"/"end", position [m], yaw [deg] or None, client)``."""
+
+
+class Gizmos:
+    """Transform gizmos on start, end, every task and every obstacle, kept in step with the scene.
+
+    A gizmo drag calls ``on_drag(name, phase, position, yaw_deg, client)``; the studio turns it
+    into an edit. Gizmos being dragged are never moved from Python (that would fight the mouse)."""
+
+    ROOT = "/gizmos"
+
+    def __init__(self, scene_api, on_drag: GizmoCallback, scale: float = 0.3):
+        self._api = scene_api
+        self._on_drag = on_drag
+        self._scale = scale
+        self._handles: dict[str, Any] = {}  # edit name -> handle
+        self._yawable: dict[str, bool] = {}
+        self.dragging: set[str] = set()
+        self._lock = threading.RLock()
+        self.root = scene_api.add_frame(self.ROOT, show_axes=False)
+
+    def node_name(self, name: str) -> str:
+        return f"{self.ROOT}/{_node_key(name)}"
+
+    def handle(self, name: str):
+        return self._handles.get(name)
+
+    def sync(self, scene: Scene, force: bool = False) -> None:
+        """Create, move or remove gizmos so that there is one per edit target of ``scene``."""
+        with self._lock:
+            wanted = edit_names(scene)
+            for name in list(self._handles):
+                if name not in wanted:
+                    self._handles.pop(name).remove()
+                    self.dragging.discard(name)
+            for name in wanted:
+                t = resolve(scene, name)
+                pos = position_of(scene, name)
+                wxyz = yaw_to_wxyz(math.radians(yaw_deg_of(scene, name)))
+                h = self._handles.get(name)
+                if h is None or self._yawable.get(name) != t.has_yaw:
+                    if h is not None:
+                        h.remove()
+                    h = self._make(name, t, pos, wxyz)
+                    self._handles[name] = h
+                    self._yawable[name] = t.has_yaw
+                elif force or name not in self.dragging:
+                    if not np.allclose(h.position, pos, atol=1e-9):
+                        h.position = pos
+                    if t.has_yaw and not np.allclose(h.wxyz, wxyz, atol=1e-9):
+                        h.wxyz = wxyz
+
+    def _make(self, name: str, t: Target, pos: np.ndarray, wxyz) -> Any:
+        # Translation on all axes; yaw only (rotation about z) where the target has one.
+        h = self._api.add_transform_controls(
+            self.node_name(name), scale=self._scale if t.kind != "obstacle" else self._scale * 1.2,
+            disable_rotations=not t.has_yaw, depth_test=False, line_width=3.0,
+            rotation_limits=((0.0, 0.0), (0.0, 0.0), (-1000.0, 1000.0)),
+            position=pos, wxyz=wxyz if t.has_yaw else (1.0, 0.0, 0.0, 0.0))
+
+        @h.on_update
+        def _(event, name=name, yawable=t.has_yaw) -> None:
+            g = event.target
+            yaw = math.degrees(wxyz_to_yaw(g.wxyz)) if yawable else None
+            if event.phase == "start":
+                self.dragging.add(name)
+            try:
+                self._on_drag(name, event.phase, np.array(g.position, float), yaw, event.client)
+            finally:
+                if event.phase == "end":
+                    self.dragging.discard(name)
+
+        return h
+
+    def set_visible(self, visible: bool) -> None:
+        self.root.visible = visible

@@ -1,0 +1,69 @@
+"""Colours of the studio, written once (RGB, uint8). The browser tests classify pixels with these.
+
+Hue families are kept apart so that each layer can be recognised in a render: the corridor is
+teal, the manipulation polyhedra violet, the base trajectory a blue-to-magenta ramp (speed),
+the end-effector trajectory an orange-to-yellow ramp, failures pure red.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def rgb(r: int, g: int, b: int) -> np.ndarray:
+    return np.array([r, g, b], dtype=np.uint8)
+
+
+BACKGROUND = rgb(255, 255, 255)
+
+ROOM_EDGES = rgb(120, 120, 120)
+GRID_CELL = rgb(215, 215, 215)
+GRID_SECTION = rgb(170, 170, 170)
+
+OBSTACLE = {"obstacle": rgb(150, 140, 130), "screen": rgb(125, 138, 160), "support": rgb(135, 120, 100)}
+OBJECT = rgb(235, 120, 20)
+TARGET = rgb(30, 140, 60)
+YAW_ARROW = rgb(40, 40, 40)
+START = rgb(20, 40, 150)
+END = rgb(90, 90, 90)
+
+PATH = rgb(70, 70, 70)
+WAYPOINT = rgb(70, 70, 70)
+CORRIDOR = rgb(0, 170, 140)
+CORRIDOR_OPACITY = 0.10
+MANIPULATION = rgb(150, 60, 210)
+MANIPULATION_OPACITY = 0.30
+
+# Speed ramps: slow -> fast.
+BASE_SLOW, BASE_FAST = rgb(30, 60, 235), rgb(235, 30, 150)
+EE_SLOW, EE_FAST = rgb(245, 110, 0), rgb(240, 210, 0)
+NO_AVOIDANCE = rgb(150, 150, 150)
+
+FAILURE = rgb(230, 0, 0)
+COLLISION = rgb(230, 0, 0)
+MIRROR = rgb(255, 0, 170)
+
+BODY = rgb(55, 55, 60)
+ROTOR_DISK = rgb(120, 150, 190)
+ARM_UPPER = rgb(20, 20, 20)
+ARM_LOWER = rgb(100, 100, 100)
+GRIPPER = rgb(200, 150, 0)
+GRIPPER_CLOSED = rgb(220, 60, 0)
+SHAPE = rgb(250, 200, 0)
+SHAPE_OPACITY = 0.22
+
+DIM_TOWARDS = rgb(225, 225, 225)
+DIM_MIX = 0.6  # fraction of DIM_TOWARDS in a dimmed colour
+DIM_OPACITY = 0.45  # factor on the opacity of dimmed meshes
+
+
+def dim(color: np.ndarray, amount: float = DIM_MIX) -> np.ndarray:
+    """``color`` (..., 3) moved ``amount`` of the way to the light grey of dimmed layers."""
+    c = np.asarray(color, dtype=float)
+    return np.round((1.0 - amount) * c + amount * DIM_TOWARDS.astype(float)).astype(np.uint8)
+
+
+def ramp(lo: np.ndarray, hi: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Colours (n, 3) uint8 interpolated from ``lo`` (s = 0) to ``hi`` (s = 1)."""
+    s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)[..., None]
+    return np.round((1.0 - s) * lo.astype(float) + s * hi.astype(float)).astype(np.uint8)

@@ -1,0 +1,187 @@
+"""The robot at one time of a plan, as world-frame geometry to draw (z-up, metres).
+
+- Quadcopter body: at the base position with the differential-flatness attitude ``R_B`` of the
+  base acceleration and yaw (``planner_core.frames.flatness_attitude``).
+- Delta arm: joint angles from the plan's samples, or from the exact IK
+  (``DEFAULT_ARM.ik_body_many``) of the end-effector expressed in the body frame,
+  ``p_E^B = R_B^T (p_E - p_B)``. The links are drawn from the joint angles: shoulder
+  ``r_F u_i``, elbow ``(r_F + l_U cos q_i) u_i + l_U sin q_i e_z``, platform joint
+  ``p_M + r_M u_i`` with ``p_M = p_E - l_g e_z`` (all in the arm frame D, z down).
+- Shape polyhedron (paper Sec. V-C): the hull of a horizontal triangle of radius ``r_S`` on the
+  rotor disk around the base and a triangle of radius ``l_C``, ``l_C`` below the end-effector,
+  both turned by the yaw.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from planner_core.delta import DEFAULT_ARM
+from planner_core.frames import flatness_attitude
+
+from .timeline import phase_at, sample_index
+
+_E_Z = np.array([0.0, 0.0, 1.0])
+
+
+@dataclass(frozen=True)
+class RobotPose:
+    t: float
+    phase: str
+    position: np.ndarray  # base [m]
+    R: np.ndarray  # body to world (3, 3)
+    yaw: float  # [rad]
+    ee: np.ndarray  # end-effector (gripper tip) [m]
+    ee_known: bool  # False when the plan has no end-effector trajectory (drawn at the rest point)
+    ik_ok: bool
+    upper_links: np.ndarray  # (3, 2, 3) shoulder -> elbow
+    lower_links: np.ndarray  # (6, 2, 3) elbow -> platform joint, two bars per parallelogram
+    platform: np.ndarray  # (3, 2, 3) triangle edges of the moving platform
+    gripper: np.ndarray  # (k, 2, 3) gripper jaws
+    base_plate: np.ndarray  # (3, 2, 3) triangle edges of the fixed base
+    shape_vertices: np.ndarray  # (6, 3) shape polyhedron
+    shape_faces: np.ndarray  # (8, 3) triangles, outward
+    rotor_radius: float  # r_S [m]
+
+
+def _chain_dirs(arm) -> np.ndarray:
+    """Outward unit vectors u_i (3, 3) of the chains in D, read off ``arm.elbows`` at q = 0."""
+    h = arm.elbows(np.zeros((1, 3)))[0]
+    return h / np.linalg.norm(h, axis=1, keepdims=True)
+
+
+def rest_point_body(plan, arm=DEFAULT_ARM) -> np.ndarray:
+    """Where the end-effector sits while flying when the plan says nothing: the top centre of
+    the revised workspace box (body frame) or, without it, the arm's mid-range pose."""
+    if getattr(plan, "w_min", None) is not None and plan.w_max is not None:
+        c = 0.5 * (np.asarray(plan.w_min) + np.asarray(plan.w_max))
+        return np.array([c[0], c[1], float(plan.w_max[2])])
+    q = np.full((1, 3), 0.5 * (arm.q_min + arm.q_max))
+    p, ok = arm.fk_body_many(q)
+    return p[0] if ok[0] else np.array([0.0, 0.0, -0.4])
+
+
+def shape_polyhedron(p_B: np.ndarray, p_E: np.ndarray, yaw: float, r_S: float,
+                     l_C: float) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (6, 3) and outward faces (8, 3) of the shape polyhedron."""
+    ang = yaw + np.array([0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0])
+    ring = np.stack([np.cos(ang), np.sin(ang), np.zeros(3)], axis=1)
+    up = np.asarray(p_B, float) + r_S * ring
+    low = np.asarray(p_E, float) + l_C * ring - [0.0, 0.0, l_C]
+    v = np.vstack([up, low])
+    faces = np.array([[0, 1, 2], [3, 5, 4], [0, 3, 4], [0, 4, 1], [1, 4, 5], [1, 5, 2], [2, 5, 3], [2, 3, 0]])
+    centre = v.mean(axis=0)
+    p0, p1, p2 = v[faces[:, 0]], v[faces[:, 1]], v[faces[:, 2]]
+    inward = np.einsum("ij,ij->i", np.cross(p1 - p0, p2 - p0), (p0 + p1 + p2) / 3.0 - centre) < 0
+    faces[inward] = faces[inward][:, [0, 2, 1]]
+    return v, faces
+
+
+def robot_pose(plan, t: float, arm=DEFAULT_ARM) -> RobotPose | None:
+    """The robot at time ``t`` [s] of ``plan``; None when the plan has no base trajectory."""
+    if plan is None:
+        return None
+    i = sample_index(plan, t)
+    params = plan.params
+    g = float(getattr(params, "gravity", 9.81))
+    if i is not None:
+        s = plan.samples
+        p_B = np.asarray(s.base_position[i], float)
+        a_B = np.asarray(s.base_acceleration[i], float)
+        yaw = float(s.base_yaw[i])
+        t = float(min(max(t, 0.0), s.t[-1]))
+    elif getattr(plan, "base", None) is not None:
+        t = float(min(max(t, 0.0), plan.base.t_end))
+        p_B = np.asarray(plan.base.evaluate(np.array([t]))[0], float)
+        a_B = np.asarray(plan.base.evaluate(np.array([t]), 2)[0], float)
+        yaw = 0.0
+    else:
+        return None
+    R = flatness_attitude(a_B[None], np.array([yaw]), g)[0]
+    if not np.all(np.isfinite(R)):
+        R = np.eye(3)
+
+    ee = None
+    if i is not None and plan.samples.ee_position is not None:
+        ee = np.asarray(plan.samples.ee_position[i], float)
+        if not np.all(np.isfinite(ee)):
+            ee = None
+    ee_known = ee is not None
+    if ee is None:
+        ee = p_B + R @ rest_point_body(plan, arm)
+
+    q = None
+    if ee_known and i is not None and plan.samples.joint_angles is not None:
+        q = np.asarray(plan.samples.joint_angles[i], float)
+        if not np.all(np.isfinite(q)):
+            q = None
+    if q is None:
+        Q, ok = arm.ik_body_many((R.T @ (ee - p_B))[None])
+        q = Q[0] if ok[0] else None
+    ik_ok = q is not None
+
+    def world(p_D: np.ndarray) -> np.ndarray:
+        return p_B + arm.to_body(np.atleast_2d(p_D)) @ R.T
+
+    u = _chain_dirs(arm)
+    shoulders_D = arm.r_F * u
+    if ik_ok:
+        elbows_D = (arm.r_F + arm.l_U * np.cos(q))[:, None] * u + (arm.l_U * np.sin(q))[:, None] * _E_Z
+        p_E_D = arm.to_arm((R.T @ (ee - p_B))[None])[0]
+    else:  # draw the arm straight down to the point it cannot reach
+        p_E_D = arm.to_arm((R.T @ (ee - p_B))[None])[0]
+        elbows_D = shoulders_D + 0.5 * (p_E_D - arm.l_g * _E_Z + arm.r_M * u - shoulders_D)
+    platform_D = p_E_D - arm.l_g * _E_Z
+    joints_D = platform_D + arm.r_M * u
+    S, E, J = world(shoulders_D), world(elbows_D), world(joints_D)
+    M, tip = world(platform_D[None])[0], world(p_E_D[None])[0]
+    upper = np.stack([S, E], axis=1)
+    # parallelogram: two bars, offset across the chain's plane
+    perp = np.cross(_E_Z, u) * 0.018
+    lower = np.concatenate([np.stack([world(elbows_D + perp), world(joints_D + perp)], axis=1),
+                            np.stack([world(elbows_D - perp), world(joints_D - perp)], axis=1)])
+    tri = lambda P: np.stack([P, np.roll(P, -1, axis=0)], axis=1)  # noqa: E731
+    phase = phase_at(plan, t)
+    closed = phase == "gripping" or _holding(plan, t)
+    jaw = 0.012 if closed else 0.035
+    side = R[:, 0]  # the body's x axis
+    gripper = np.array([[M, tip], [M + jaw * side, tip + jaw * side], [M - jaw * side, tip - jaw * side],
+                        [M + jaw * side, M - jaw * side]])
+    r_S = float(getattr(params, "r_S", 0.5))
+    l_C = float(getattr(params, "l_C", 0.06))
+    sv, sf = shape_polyhedron(p_B, ee, yaw, r_S, l_C)
+    return RobotPose(t=t, phase=phase, position=p_B, R=R, yaw=yaw, ee=ee, ee_known=ee_known, ik_ok=ik_ok,
+                     upper_links=upper, lower_links=lower, platform=tri(J), gripper=gripper, base_plate=tri(S),
+                     shape_vertices=sv, shape_faces=sf, rotor_radius=r_S)
+
+
+def _holding(plan, t: float) -> bool:
+    """Whether the gripper holds the object at ``t``: after a pick's grip and before the next place."""
+    holding = False
+    for m in sorted(getattr(plan, "manipulations", ()), key=lambda m: m.t_G):
+        if t >= m.t_G + m.t_grip:
+            holding = m.kind == "pick"
+    return holding
+
+
+def rotation_to_wxyz(R: np.ndarray) -> np.ndarray:
+    """Quaternion ``wxyz`` of a rotation matrix (Shepperd's method)."""
+    R = np.asarray(R, float)
+    tr = np.trace(R)
+    if tr > 0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+        q = [(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
+    elif R[1, 1] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
+        q = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s]
+    else:
+        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
+        q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
+    q = np.array(q)
+    return q / np.linalg.norm(q)

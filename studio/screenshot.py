@@ -1,0 +1,135 @@
+"""``aerial-pnp screenshot``: serve a scene on a free loopback port, apply edits through the same
+code path as a gizmo drag (``StudioServer.apply_edit``), wait for the replan, and capture the page
+in headless Chromium.
+
+Exit codes: 0 the plan is ok and the picture written; 2 bad input (scene, edit name, numbers,
+size; or no browser); 3 the plan failed (the picture is still written and shows the failure).
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from planner_core.errors import SceneError
+from planner_core.scene import Scene
+
+from . import browser, editing
+
+EXIT_OK, EXIT_INVALID, EXIT_FAILED = 0, 2, 3
+
+
+@dataclass
+class ShotResult:
+    code: int
+    message: str
+    path: Path | None = None
+    status: str = ""
+    timings_s: dict[str, float] = field(default_factory=dict)
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text or "")
+    if not m:
+        raise editing.EditError(f"--size {text!r} must look like WIDTHxHEIGHT, e.g. 1280x800")
+    w, h = int(m.group(1)), int(m.group(2))
+    if not (200 <= w <= 8000 and 200 <= h <= 8000):
+        raise editing.EditError(f"--size {text!r}: width and height must be between 200 and 8000 pixels")
+    return w, h
+
+
+def check_edits(scene: Scene, edits: list[tuple[str, tuple[float, float, float]]]) -> Scene:
+    """Apply ``edits`` to ``scene`` without a server, to refuse bad input before starting one."""
+    for name, xyz in edits:
+        scene = editing.move(scene, name, xyz)
+    return scene
+
+
+def take_screenshot(scene: Scene, out: str | Path, edits: list[str] = (), time_s: float | None = None,
+                    size: str | tuple[int, int] = (1280, 800), scene_path: str | Path | None = None,
+                    gizmos: bool = False, timeout: float = 120.0, browser_obj=None) -> ShotResult:
+    """Everything ``aerial-pnp screenshot`` does, as a function (no ``sys.exit``). ``browser_obj``:
+    an already launched Playwright browser to use (default: launch the system Chromium)."""
+    from .app import StudioServer
+
+    clock = time.perf_counter()
+    marks: dict[str, float] = {}
+    try:
+        w, h = parse_size(size) if isinstance(size, str) else (int(size[0]), int(size[1]))
+        parsed = [editing.parse_edit_arg(e) for e in edits]
+        check_edits(scene, parsed)
+        if time_s is not None and not (time_s == time_s and abs(time_s) != float("inf") and time_s >= 0):
+            raise editing.EditError(f"--time {time_s} must be a finite, non-negative number of seconds")
+    except (editing.EditError, SceneError) as e:
+        return ShotResult(EXIT_INVALID, str(e))
+    try:
+        browser.check_browser()
+    except browser.BrowserMissing as e:
+        return ShotResult(EXIT_INVALID, str(e))
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+
+    from playwright.sync_api import sync_playwright
+
+    studio = StudioServer(scene, scene_path, gizmos=gizmos)
+    studio.start("127.0.0.1", 0)
+    try:
+        if not studio.wait_drawn(timeout=timeout):
+            return ShotResult(EXIT_FAILED, "the first plan did not arrive in time")
+        marks["first_plan"] = time.perf_counter() - clock
+        for name, xyz in parsed:
+            if not studio.apply_edit(name, xyz, phase="end"):
+                return ShotResult(EXIT_INVALID, f"edit {name}={xyz} refused: {studio.refusal}")
+        if not studio.wait_drawn(timeout=timeout):
+            return ShotResult(EXIT_FAILED, "the replan did not arrive in time")
+        marks["replanned"] = time.perf_counter() - clock
+        if time_s is not None:
+            studio.set_time(time_s)
+        def capture(b) -> None:
+            page, client = browser.open_studio(b, studio, w, h)
+            try:
+                marks["page_loaded"] = time.perf_counter() - clock
+                studio.wait_drawn(timeout=timeout)
+                browser.barrier(client)
+                page.wait_for_timeout(150)  # let the GUI panel settle after the last status update
+                browser.barrier(client)
+                page.screenshot(path=str(out))
+            finally:
+                page.close()
+
+        if browser_obj is not None:
+            capture(browser_obj)
+        else:
+            with sync_playwright() as pw:
+                b = browser.launch(pw)
+                try:
+                    capture(b)
+                finally:
+                    b.close()
+        marks["captured"] = time.perf_counter() - clock
+        p = studio.plan
+        ok = p is not None and p.ok and studio.planner_error is None
+        return ShotResult(EXIT_OK if ok else EXIT_FAILED, f"wrote {out}", out, studio.status_text, marks)
+    finally:
+        studio.stop()
+
+
+def cmd_screenshot(args) -> int:
+    from planner_core.scene import load_scene
+
+    try:
+        scene = load_scene(args.scene)
+    except SceneError as e:
+        print(f"aerial-pnp screenshot: {e}", file=sys.stderr)
+        return EXIT_INVALID
+    res = take_screenshot(scene, args.out, args.edit or [], args.time, args.size, scene_path=args.scene,
+                          gizmos=args.gizmos)
+    stream = sys.stdout if res.code == EXIT_OK else sys.stderr
+    if res.path is not None:
+        print(f"aerial-pnp screenshot: {res.message} ({res.status})", file=stream)
+    else:
+        print(f"aerial-pnp screenshot: {res.message}", file=sys.stderr)
+    return res.code

@@ -1,0 +1,131 @@
+"""The status panel's words: outcome, failure (stage and cause), timings per stage, collision-loop
+iterations and the verifier's checks. Pure functions of a ``Plan``; no viser here."""
+
+from __future__ import annotations
+
+from typing import Any
+
+STAGE_WORDS = {
+    "scene": "reading the scene",
+    "workspace": "the arm's workspace",
+    "grasp": "choosing the grasp base positions",
+    "grid": "the occupancy grid",
+    "path": "the A* path search",
+    "corridor": "the flight corridor",
+    "base_trajectory": "the base trajectory",
+    "ee_trajectory": "the end-effector trajectory",
+    "collision": "the arm's collision loop",
+    "verify": "the independent verification",
+    "studio": "the studio",
+}
+STAGE_ORDER = ("workspace", "grasp", "grid", "path", "corridor", "base_trajectory", "ee_trajectory",
+               "collision", "samples", "verify")
+
+
+def stage_words(stage: str) -> str:
+    return STAGE_WORDS.get(stage, stage.replace("_", " "))
+
+
+def one_line(plan, counter: int, error: str | None = None) -> str:
+    """A short status line, e.g. ``ok: plan 4 in 83 ms`` or ``FAILED at grasp: ...``."""
+    if error is not None:
+        return f"FAILED in the planner (internal error): {error}"
+    if plan is None:
+        return "planning..."
+    total = plan.timings_ms.get("total")
+    took = f" in {total:.0f} ms" if total is not None else ""
+    if plan.ok:
+        return f"ok: plan {counter}{took}, {plan.duration:.1f} s of flight"
+    f = plan.failure
+    if f is None:
+        return f"FAILED: plan {counter}{took}"
+    return f"FAILED at {f.stage}: {f.reason}"
+
+
+def _fmt_check(name: str, c: Any) -> str:
+    if not isinstance(c, dict):
+        return f"- {'✓' if c else '✗'} {name}"
+    mark = "✓" if c.get("ok") else "✗"
+    extra = []
+    for k, v in c.items():
+        if k == "ok":
+            continue
+        if isinstance(v, float):
+            extra.append(f"{k} {v:.4g}")
+        elif isinstance(v, (int, str, bool)) and len(str(v)) < 30:
+            extra.append(f"{k} {v}")
+    more = f" ({', '.join(extra[:3])})" if extra else ""
+    return f"- {mark} {name}{more}"
+
+
+def details_markdown(plan, counter: int, *, shown_is_last_good: bool = False, error: str | None = None,
+                     refused: str | None = None, no_avoidance=None) -> str:
+    """The status panel in Markdown."""
+    out: list[str] = []
+    if refused:
+        out.append(f"**Edit refused:** {refused}  \nThe scene was kept as it was.\n")
+    if error is not None:
+        out.append(f"**Planner error** (a bug, please report): `{error}`")
+        if shown_is_last_good:
+            out.append("The last good plan stays on screen, dimmed.")
+        return "\n\n".join(out)
+    if plan is None:
+        out.append("Planning...")
+        return "\n\n".join(out)
+    if plan.ok:
+        out.append(f"**Plan {counter}: ok**, {plan.duration:.2f} s of flight, "
+                   f"{len(plan.manipulations)} manipulation(s).")
+    else:
+        f = plan.failure
+        out.append(f"**Plan {counter}: FAILED** at stage **{f.stage}** ({stage_words(f.stage)}).")
+        out.append(f"Cause: {f.reason}")
+        where = []
+        if f.obstacle:
+            where.append(f"obstacle **{f.obstacle}** (red)")
+        if f.task is not None:
+            where.append(f"task **task-{f.task}** (red ring)")
+        if f.point is not None:
+            where.append("point [" + ", ".join(f"{float(x):.2f}" for x in f.point) + "] (red ball)")
+        if where:
+            out.append("Offending: " + "; ".join(where) + ".")
+        out.append("The last good plan stays on screen, dimmed." if shown_is_last_good
+                   else "No good plan yet: what the planner computed before failing is drawn dimmed.")
+    t = plan.timings_ms
+    keys = [k for k in STAGE_ORDER if k in t] + [k for k in t if k not in STAGE_ORDER and k != "total"]
+    rows = " · ".join(f"{k} {t[k]:.1f}" for k in keys)
+    out.append(f"**Timings [ms]:** {rows}" + (f" · **total {t['total']:.1f}**" if "total" in t else ""))
+    if plan.manipulations:
+        parts = []
+        for m in plan.manipulations:
+            free = {True: "collision-free", False: "still colliding", None: "not checked"}[m.collision_free]
+            s = f"task-{m.index} ({m.kind}): {m.collision_iterations} iteration(s), {free}"
+            if m.colliding_obstacles:
+                s += f", fought {', '.join(m.colliding_obstacles)}"
+            parts.append(s)
+        out.append("**Collision loop:** " + "; ".join(parts))
+    if plan.verification is not None:
+        v = plan.verification
+        checks = v.get("checks", {}) if isinstance(v, dict) else {}
+        head = "passed" if v.get("ok") else "FAILED"
+        good = [k for k, c in checks.items() if (c.get("ok") if isinstance(c, dict) else c)]
+        bad = [_fmt_check(k, c) for k, c in checks.items() if k not in good]
+        text = f"**Verifier: {head}**" + (f" ({len(good)} of {len(checks)} checks passed)" if checks else "")
+        if good:
+            text += ": ✓ " + " · ✓ ".join(good)
+        if bad:
+            text += "\n" + "\n".join(bad)
+        out.append(text)
+    else:
+        out.append("**Verifier:** not run" + ("" if plan.ok else " (the plan failed before it)"))
+    if no_avoidance is not None:
+        free = [m.collision_free for m in no_avoidance.manipulations]
+        if free and all(x is True for x in free):
+            words = "collision-free"
+        elif any(x is False for x in free):
+            words = "collides (grey line, red stretches)"
+        else:
+            words = "drawn in grey"
+        out.append("**Without avoidance:** " + words)
+    if plan.samples is not None and plan.samples.ee_position is None:
+        out.append("_The end-effector trajectory is not in this plan yet: the arm is drawn at its rest point._")
+    return "\n\n".join(out)

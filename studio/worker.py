@@ -1,0 +1,228 @@
+"""One planning thread with a latest-wins mailbox.
+
+Each ``submit`` bumps a generation counter and *replaces* the pending job: there is never a queue.
+The thread always takes the newest pending job, plans it, and hands the result to ``on_result``
+(in the worker thread). A result is delivered only if no newer generation has been delivered
+already, so the drawing code never goes back in time. During a continuous drag this plans the
+first scene, then the latest scene at the moment that plan finished, and so on: the page gets a
+new plan as fast as the planner can make them, and the last one is always the final state.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import threading
+import time
+import traceback
+from pathlib import Path
+from dataclasses import dataclass, field
+from typing import Any, Callable, Generic, TypeVar
+
+J = TypeVar("J")
+R = TypeVar("R")
+
+
+@dataclass(frozen=True)
+class Job(Generic[J]):
+    generation: int
+    payload: J
+    submitted: float  # time.perf_counter() of the event that caused it [s]
+    meta: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Result(Generic[J, R]):
+    job: Job[J]
+    value: R | None
+    error: str | None  # the traceback's last line when the planning function raised
+    started: float
+    finished: float
+
+    @property
+    def generation(self) -> int:
+        return self.job.generation
+
+    @property
+    def elapsed_ms(self) -> float:
+        return (self.finished - self.started) * 1e3
+
+
+class LatestWorker(Generic[J, R]):
+    """Runs ``fn(payload)`` on one thread for the newest submitted payload only."""
+
+    def __init__(self, fn: Callable[[J], R], on_result: Callable[[Result[J, R]], None], name: str = "planner"):
+        self._fn = fn
+        self._on_result = on_result
+        self._cond = threading.Condition()
+        self._pending: Job[J] | None = None
+        self._generation = 0
+        self._delivered = 0
+        self._running: Job[J] | None = None
+        self._stop = False
+        self.calls = 0  # how many times ``fn`` ran (for tests and the benchmark)
+        self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
+        self._thread.start()
+
+    # ------------------------------------------------------------------ API
+    def submit(self, payload: J, *, submitted: float | None = None, **meta: Any) -> int:
+        """Replace the pending job by ``payload``; return its generation."""
+        with self._cond:
+            self._generation += 1
+            self._pending = Job(self._generation, payload, time.perf_counter() if submitted is None else submitted,
+                                meta)
+            self._cond.notify_all()
+            return self._generation
+
+    @property
+    def generation(self) -> int:
+        """The newest generation submitted."""
+        return self._generation
+
+    @property
+    def delivered(self) -> int:
+        """The newest generation whose result was handed to ``on_result``."""
+        return self._delivered
+
+    @property
+    def pending(self) -> bool:
+        return self._pending is not None
+
+    def idle(self) -> bool:
+        with self._cond:
+            return self._pending is None and self._running is None
+
+    def wait_idle(self, timeout: float | None = None) -> bool:
+        """Block until nothing is pending or running and the newest result was delivered."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        with self._cond:
+            while self._pending is not None or self._running is not None or self._delivered < self._generation:
+                if self._stop:
+                    return False
+                left = None if deadline is None else deadline - time.monotonic()
+                if left is not None and left <= 0:
+                    return False
+                self._cond.wait(left)
+            return True
+
+    def stop(self, timeout: float = 5.0) -> None:
+        with self._cond:
+            self._stop = True
+            self._pending = None
+            self._cond.notify_all()
+        if threading.current_thread() is not self._thread:
+            self._thread.join(timeout)
+
+    # ------------------------------------------------------------------ thread
+    def _loop(self) -> None:
+        while True:
+            with self._cond:
+                while self._pending is None and not self._stop:
+                    self._cond.wait()
+                if self._stop:
+                    return
+                job, self._pending = self._pending, None
+                self._running = job
+            started = time.perf_counter()
+            value, error = None, None
+            try:
+                self.calls += 1
+                value = self._fn(job.payload)
+            except Exception as e:  # the planner should never raise; if it does, say so on the page
+                error = f"{type(e).__name__}: {e}"
+                traceback.print_exc()
+            result = Result(job, value, error, started, time.perf_counter())
+            deliver = False
+            with self._cond:
+                if job.generation > self._delivered and not self._stop:
+                    deliver = True
+            if deliver:
+                try:
+                    self._on_result(result)
+                except Exception:
+                    traceback.print_exc()
+            with self._cond:
+                if deliver:
+                    self._delivered = max(self._delivered, job.generation)
+                self._running = None
+                self._cond.notify_all()
+
+
+# ----------------------------------------------------------------------------- planning process
+class PlannerProcess:
+    """``planner_core.pipeline.plan`` in a child process, called like the function itself.
+
+    The studio's own threads (drawing, viser's event loop) hold Python's global lock often; in a
+    process of its own the planner runs at full speed on another core. Scenes go and plans come
+    back pickled over the child's stdin/stdout (a plan is about a megabyte: a millisecond).
+    Calls are serialised (the planning worker makes one at a time). If the child dies, the call
+    raises ``RuntimeError`` and the next call starts a new child; after ``max_restarts`` deaths
+    the planner runs in this process instead."""
+
+    def __init__(self, max_restarts: int = 3):
+        self._lock = threading.Lock()
+        self._proc: subprocess.Popen | None = None
+        self._restarts = 0
+        self._max_restarts = max_restarts
+        self._in_process = None
+        self._start()
+
+    def _start(self) -> None:
+        root = str(Path(__file__).resolve().parent.parent)
+        env = dict(os.environ)
+        env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+        self._proc = subprocess.Popen([sys.executable, "-m", "studio._planner_child"], stdin=subprocess.PIPE,
+                                      stdout=subprocess.PIPE, env=env, cwd=root)
+
+    def __call__(self, scene, **kwargs):
+        from ._planner_child import read_message, write_message
+
+        with self._lock:
+            if self._in_process is not None:
+                return self._in_process(scene, **kwargs)
+            if self._proc is None or self._proc.poll() is not None:
+                self._restart()
+                if self._in_process is not None:
+                    return self._in_process(scene, **kwargs)
+            try:
+                write_message(self._proc.stdin, (scene, kwargs))
+                status, value = read_message(self._proc.stdout)
+            except (EOFError, OSError) as e:
+                code = self._proc.poll()
+                self._proc = None
+                raise RuntimeError(f"the planning process died (exit code {code}, {type(e).__name__}); "
+                                   "the next edit starts a new one") from None
+        if status == "error":
+            raise RuntimeError(value)
+        return value
+
+    def _restart(self) -> None:
+        self._kill()
+        self._restarts += 1
+        if self._restarts > self._max_restarts:
+            from planner_core.pipeline import plan
+
+            self._in_process = plan
+            return
+        self._start()
+
+    def _kill(self) -> None:
+        if self._proc is not None and self._proc.poll() is None:
+            self._proc.kill()
+            self._proc.wait(timeout=5)
+
+    def close(self) -> None:
+        with self._lock:
+            p, self._proc = self._proc, None
+            if p is None:
+                return
+            try:
+                p.stdin.close()  # the child ends on end of input
+                p.wait(timeout=3)
+            except Exception:  # noqa: BLE001
+                pass
+            if p.poll() is None:
+                p.kill()
+                p.wait(timeout=5)
+            p.stdout.close()

@@ -1,0 +1,152 @@
+"""Scene edits (studio.editing): every edit gives a new valid scene; invalid edits are refused and
+leave the scene as it was; names, --edit arguments, undo history, gizmo quaternions."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from planner_core.errors import SceneError
+from planner_core.scene import parse_scene, scene_to_dict
+from studio import editing
+from studio.editing import EditError, History
+
+
+@pytest.fixture()
+def scene(helpers):
+    d = helpers.simple_scene_dict()
+    d["tasks"].append({"kind": "place", "position": [1.0, 2.0, 1.0], "yaw_deg": 30.0, "name": "target"})
+    d["obstacles"].append({"name": "start", "center": [-1.0, -2.0, 0.5], "size": [0.2, 0.2, 1.0]})
+    return parse_scene(d, "<test>")
+
+
+def _roundtrip_ok(s):
+    assert parse_scene(scene_to_dict(s), "<again>") == s
+
+
+@pytest.mark.parametrize("name,field", [("start", "start"), ("end", "end")])
+def test_move_start_and_end(scene, name, field):
+    new = editing.move(scene, name, (0.5, -1.0, 2.0))
+    assert getattr(new, field) == (0.5, -1.0, 2.0)
+    assert getattr(scene, field) != (0.5, -1.0, 2.0), "the old scene is never mutated"
+    _roundtrip_ok(new)
+
+
+def test_move_a_task_and_its_yaw(scene):
+    new = editing.move(scene, "task-1", (1.5, 2.0, 1.2), yaw_deg=-45.0)
+    assert new.tasks[1].position == (1.5, 2.0, 1.2)
+    assert new.tasks[1].yaw_deg == -45.0 and new.tasks[0] == scene.tasks[0]
+    _roundtrip_ok(new)
+
+
+def test_move_an_obstacle_keeps_the_rest(scene):
+    new = editing.move(scene, "block", (0.0, 1.0, 1.0), yaw_deg=20.0)
+    o = new.obstacle("block")
+    assert o.center == (0.0, 1.0, 1.0) and o.yaw_deg == 20.0 and o.size == scene.obstacle("block").size
+    assert new.tasks == scene.tasks and new.start == scene.start
+
+
+def test_reserved_names_win_over_an_obstacle_called_start(scene):
+    assert editing.resolve(scene, "start").kind == "start"
+    new = editing.move(scene, "start", (0.0, 0.0, 1.0))
+    assert new.start == (0.0, 0.0, 1.0) and new.obstacle("start") == scene.obstacle("start")
+
+
+def test_start_and_end_ignore_a_yaw(scene):
+    assert editing.move(scene, "start", scene.start, yaw_deg=90.0) == scene
+
+
+@pytest.mark.parametrize("name", ["nothing", "task-2", "task-x", "Block", ""])
+def test_unknown_names_are_refused_with_the_valid_names(scene, name):
+    with pytest.raises(EditError) as e:
+        editing.move(scene, name, (0.0, 0.0, 1.0))
+    assert "task" in str(e.value)
+
+
+@pytest.mark.parametrize("xyz", [(0.0, 0.0), (0.0, 0.0, float("nan")), ("a", 0, 0), (0, 0, float("inf"))])
+def test_bad_numbers_are_refused(scene, xyz):
+    with pytest.raises(EditError):
+        editing.move(scene, "block", xyz)
+
+
+def test_an_edit_that_leaves_the_room_is_a_scene_error_naming_the_field(scene):
+    with pytest.raises(SceneError) as e:
+        editing.move(scene, "task-0", (9.0, 0.0, 1.0))
+    assert e.value.location == "tasks[0].position" and "outside bounds" in e.value.problem
+    assert scene.tasks[0].position == (2.0, 0.0, 1.0)
+
+
+def test_resize_and_its_refusals(scene):
+    new = editing.resize(scene, "block", (0.3, 0.4, 0.5))
+    assert new.obstacle("block").size == (0.3, 0.4, 0.5)
+    with pytest.raises(SceneError):
+        editing.resize(scene, "block", (0.3, 0.0, 0.5))
+    with pytest.raises(EditError):
+        editing.resize(scene, "task-0", (1, 1, 1))
+
+
+def test_add_duplicate_remove(scene):
+    s1, name = editing.add_obstacle(scene)
+    assert len(s1.obstacles) == len(scene.obstacles) + 1 and s1.obstacle(name).center == (0.0, 0.0, 1.5)
+    s2, copy = editing.duplicate_obstacle(s1, "block")
+    assert copy not in {o.name for o in s1.obstacles}
+    a, b = s2.obstacle("block"), s2.obstacle(copy)
+    assert a.size == b.size and a.center != b.center
+    s3, copy2 = editing.duplicate_obstacle(s2, "block")
+    assert len({o.name for o in s3.obstacles}) == len(s3.obstacles), "names stay unique"
+    s4 = editing.remove_obstacle(s3, copy2)
+    assert copy2 not in {o.name for o in s4.obstacles}
+    with pytest.raises(EditError):
+        editing.remove_obstacle(scene, "end")
+    for s in (s1, s2, s3, s4):
+        _roundtrip_ok(s)
+
+
+def test_duplicate_near_a_wall_stays_in_the_room(helpers):
+    d = helpers.simple_scene_dict()
+    d["obstacles"][0]["center"] = [2.9, 0.0, 1.4]
+    s, copy = editing.duplicate_obstacle(parse_scene(d), "block")
+    assert s.bounds.contains(s.obstacle(copy).center)
+
+
+@pytest.mark.parametrize("text,want", [
+    ("block=1,2,3", ("block", (1.0, 2.0, 3.0))),
+    ("task-0= -1.5, 0 ,2e-1", ("task-0", (-1.5, 0.0, 0.2))),
+    ("a=b=0,0,1", ("a=b", (0.0, 0.0, 1.0))),
+])
+def test_parse_edit_arg(text, want):
+    assert editing.parse_edit_arg(text) == want
+
+
+@pytest.mark.parametrize("text", ["block", "=1,2,3", "block=1,2", "block=1,2,x", "block=1,2,nan", "b=1,2,3,4"])
+def test_parse_edit_arg_refuses(text):
+    with pytest.raises(EditError):
+        editing.parse_edit_arg(text)
+
+
+def test_history_undo_redo(scene):
+    h = History()
+    s1 = editing.move(scene, "start", (0.0, 0.0, 1.0))
+    s2 = editing.move(s1, "start", (0.0, 0.0, 2.0))
+    h.push(scene)
+    h.push(s1)
+    assert h.undo(s2) == s1 and h.undo(s1) == scene and h.undo(scene) is None
+    assert h.redo(scene) == s1 and h.redo(s1) == s2 and h.redo(s2) is None
+    h.push(s1)
+    assert not h.can_redo, "a new edit clears the redo stack"
+
+
+@pytest.mark.parametrize("deg", [0.0, 30.0, -135.0, 179.0])
+def test_yaw_quaternion_roundtrip(deg):
+    q = editing.yaw_to_wxyz(math.radians(deg))
+    assert math.isclose(math.degrees(editing.wxyz_to_yaw(q)), deg, abs_tol=1e-9)
+    assert np.isclose(np.linalg.norm(q), 1.0)
+
+
+def test_edit_names_list_every_target(scene):
+    names = editing.edit_names(scene)
+    assert names[:4] == ["start", "end", "task-0", "task-1"] and "block" in names
+    for n in names:
+        editing.position_of(scene, n)

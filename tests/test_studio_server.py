@@ -1,0 +1,203 @@
+"""The studio server without a browser: edits replan through the planner, refused edits keep the
+scene, a failed plan keeps the last good one, a drag is one undo step, the port is checked, and
+the ``studio`` / ``screenshot`` commands give the documented exit codes and messages."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from studio import editing
+from studio.app import PortBusyError, check_port_free
+
+REPO = Path(__file__).resolve().parent.parent
+CLI = [sys.executable, "-c", "import sys; from studio.cli import main; sys.exit(main())"]
+
+
+def _wait(studio):
+    assert studio.wait_drawn(timeout=60), "no plan drawn in time"
+
+
+def test_an_edit_replans_through_the_planner(studio):
+    _wait(studio)
+    n = studio.plan_counter
+    assert studio.apply_edit("start", (-2.0, 0.5, 1.5))
+    _wait(studio)
+    assert studio.plan_counter == n + 1
+    assert studio.plan.scene.start == (-2.0, 0.5, 1.5) and studio.plan.ok
+    assert studio.gui["counter"].value == studio.plan_counter
+    assert studio.gui["status"].value == studio.status_text and studio.status_text.startswith("ok")
+    assert np.allclose(studio.gizmos.handle("start").position, (-2.0, 0.5, 1.5)), "the gizmo follows the edit"
+
+
+@pytest.mark.parametrize("name,xyz,words", [
+    ("task-0", (9.0, 0.0, 1.0), "tasks[0].position"),
+    ("nobody", (0.0, 0.0, 1.0), "unknown name"),
+])
+def test_a_refused_edit_keeps_the_scene_and_says_why(studio, name, xyz, words):
+    _wait(studio)
+    before = studio.scene
+    assert not studio.apply_edit(name, xyz)
+    assert studio.scene is before
+    assert words in studio.refusal
+    _wait(studio)
+    assert studio.status_text.startswith("edit refused") and words in studio.status_text
+    assert "Edit refused" in studio.gui["details"].content
+    assert studio.apply_edit("end", before.end)  # an accepted edit clears the refusal
+    _wait(studio)
+    assert studio.refusal is None
+
+
+def test_a_failed_plan_keeps_the_last_good_plan(studio):
+    _wait(studio)
+    good = studio.plan
+    assert good.ok
+    assert studio.apply_edit("block", (2.0, 0.0, 1.5))
+    _wait(studio)
+    try:
+        assert not studio.plan.ok
+        assert studio.good_plan is good and studio.shown_plan() is good
+        assert studio.status_text.startswith("FAILED at")
+        assert studio.drawer.node_names("base"), "the last good plan stays drawn"
+        assert studio.drawer.node_names("failure"), "the offending point is marked"
+    finally:
+        assert studio.undo()
+        _wait(studio)
+    assert studio.plan.ok and studio.scene.obstacle("block").center == (0.0, 0.0, 1.4)
+
+
+def test_a_drag_replans_while_moving_ends_on_the_final_state_and_is_one_undo_step(studio):
+    _wait(studio)
+    start = studio.scene
+    n = studio.plan_counter
+    studio.apply_edit("block", (0.0, 0.0, 1.4), phase="start")
+    for k in range(1, 21):  # 20 events in 1 s, as from a mouse
+        studio.apply_edit("block", (0.0, 0.02 * k, 1.4), phase="update")
+        time.sleep(0.05)
+    studio.apply_edit("block", (0.0, 0.4, 1.4), phase="end")
+    _wait(studio)
+    assert studio.plan_counter >= n + 3, "plans reach the page during the drag"
+    assert studio.plan_counter <= n + 22
+    assert studio.plan.scene.obstacle("block").center == (0.0, 0.4, 1.4)
+    assert studio.undo()
+    assert studio.scene == start
+    _wait(studio)
+
+
+def test_gui_edits_resize_yaw_duplicate(studio):
+    _wait(studio)
+    before = studio.scene
+    assert studio.edit(lambda s: editing.resize(s, "block", (0.5, 1.0, 1.0)))
+    assert studio.edit(lambda s: editing.set_yaw(s, "block", 15.0))
+    assert not studio.edit(lambda s: editing.resize(s, "block", (0.5, -1.0, 1.0)))
+    made = {}
+
+    def dup(s):
+        s2, made["name"] = editing.duplicate_obstacle(s, "block", offset=(0.0, 0.0, -0.9))
+        return s2
+
+    assert studio.edit(dup)
+    _wait(studio)
+    assert studio.scene.obstacle("block").size == (0.5, 1.0, 1.0)
+    assert made["name"] in studio.gui["obstacle"].options
+    assert studio.gizmos.handle(made["name"]) is not None
+    studio.set_scene(before)
+    _wait(studio)
+    assert studio.gizmos.handle(made["name"]) is None
+
+
+def test_the_no_avoidance_layer_plans_without_the_collision_loop(studio):
+    _wait(studio)
+    studio.set_toggle("no_avoidance", True)
+    try:
+        _wait(studio)
+        na = studio.no_avoidance_plan
+        assert na is not None and na.no_avoidance
+        assert studio.drawer.node_names("no_avoidance")
+    finally:
+        studio.set_toggle("no_avoidance", False)
+
+
+def test_a_busy_port_is_an_error_naming_it():
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    s.listen()
+    port = s.getsockname()[1]
+    try:
+        with pytest.raises(PortBusyError, match=str(port)):
+            check_port_free("127.0.0.1", port)
+        r = subprocess.run(CLI + ["studio", "--port", str(port)], cwd=REPO, capture_output=True, text=True,
+                           timeout=60)
+        assert r.returncode == 2
+        assert f"port {port}" in r.stderr and "busy" in r.stderr
+    finally:
+        s.close()
+
+
+def test_studio_command_defaults_binds_loopback_and_stops_on_ctrl_c(tmp_path):
+    p = subprocess.Popen(CLI + ["studio", "--port", "0"], cwd=REPO, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    try:
+        line = p.stdout.readline()
+        assert "aerial_transport.json" in line and "http://127.0.0.1:" in line, line
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=30)
+        assert p.returncode == 0, err
+        assert "stopping" in out and "Traceback" not in err
+    finally:
+        if p.poll() is None:
+            p.kill()
+
+
+def test_studio_command_warns_when_not_on_loopback(simple_scene_path):
+    p = subprocess.Popen(CLI + ["studio", str(simple_scene_path), "--host", "0.0.0.0", "--port", "0"], cwd=REPO,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        p.stdout.readline()
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=30)
+        assert "WARNING" in err and "0.0.0.0" in err
+    finally:
+        if p.poll() is None:
+            p.kill()
+
+
+@pytest.mark.parametrize("args,words", [
+    (["--edit", "nobody=1,2,3"], "unknown name 'nobody'"),
+    (["--edit", "block=1,2"], "three numbers"),
+    (["--edit", "block=1,2,x"], "not three numbers"),
+    (["--edit", "task-3=0,0,1"], "no task 'task-3'"),
+    (["--edit", "start=0,0,99"], "outside bounds"),
+    (["--size", "big"], "WIDTHxHEIGHT"),
+])
+def test_screenshot_refuses_bad_input_with_exit_2(simple_scene_path, tmp_path, args, words):
+    out = tmp_path / "shot.png"
+    r = subprocess.run(CLI + ["screenshot", str(simple_scene_path), "--out", str(out)] + args, cwd=REPO,
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert words in r.stderr
+    assert not out.exists()
+
+
+def test_screenshot_without_chromium_says_how_to_install_it(simple_scene_path, tmp_path):
+    env = dict(os.environ, AERIAL_PNP_CHROMIUM=str(tmp_path / "no-chromium"))
+    r = subprocess.run(CLI + ["screenshot", str(simple_scene_path), "--out", str(tmp_path / "x.png")], cwd=REPO,
+                       capture_output=True, text=True, timeout=60, env=env)
+    assert r.returncode == 2
+    assert "apt-get install chromium" in r.stderr
+
+
+def test_a_bad_scene_file_is_exit_2(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"bounds": {"min": [0, 0, 0], "max": [1, 1, 1]}, "start": [5, 0, 0]}')
+    for cmd in (["studio", str(bad), "--port", "0"], ["screenshot", str(bad), "--out", str(tmp_path / "x.png")]):
+        r = subprocess.run(CLI + cmd, cwd=REPO, capture_output=True, text=True, timeout=60)
+        assert r.returncode == 2 and "start" in r.stderr, r.stderr
