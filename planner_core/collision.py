@@ -149,6 +149,8 @@ class LoopResult:
     check_ms: float
     infeasible_family: str | None = None
     history: tuple[float, ...] = ()  # collision length per iteration [m]
+    stretches: tuple[dict, ...] = ()
+    """The best trajectory's collision intervals: obstacle, t_start, t_end [s], length [m], T_L, T_R."""
 
 
 def collision_loop(qp, base, obs: ObstacleSet, params, avoidance: bool = True) -> LoopResult:
@@ -193,7 +195,9 @@ def collision_loop(qp, base, obs: ObstacleSet, params, avoidance: bool = True) -
         names = tuple(sorted({iv.obstacle for iv in ivs}))
         score = (int(hit.any(axis=1).sum()), length)  # colliding samples first: a lone sample has length 0
         if best is None or score < best[3]:
-            best = (ctrl, length, names, score)
+            stretches = tuple({"obstacle": iv.obstacle, "t_start": float(ts[iv.i0]), "t_end": float(ts[iv.i1]),
+                               "length_m": iv.length, "T_L": iv.T_L.tolist(), "T_R": iv.T_R.tolist()} for iv in ivs)
+            best = (ctrl, length, names, score, stretches)
         if not ivs or not avoidance:
             break
         # One update per obstacle, from its longest interval this iteration.
@@ -207,8 +211,9 @@ def collision_loop(qp, base, obs: ObstacleSet, params, avoidance: bool = True) -
             weights[name] = weights.get(name, 0.0) + params.alpha * d
         order = sorted(weights)
         qp.set_collision_terms([weights[k] for k in order], [mirrors[k] for k in order])
-    ctrl, length, names, score = best
+    ctrl, length, names, score, stretches = best
     order = sorted(weights)
     return LoopResult(ctrl, it, score[0] == 0, length, names,
                       tuple(tuple(float(x) for x in mirrors[k]) for k in order),
-                      tuple(weights[k] for k in order), qp_ms, check_ms, history=tuple(history))
+                      tuple(weights[k] for k in order), qp_ms, check_ms, history=tuple(history),
+                      stretches=stretches)

@@ -267,7 +267,7 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
         obs = ObstacleSet(scene.obstacles, local_obstacles(scene.obstacles, base.evaluate(m.t_B)[0], m.position,
                                                            params.l_S))
         stats: dict[str, Any] = {}
-        total_len, colliding, mirrors, iters, free = 0.0, set(), [], 0, True
+        total_len, colliding, mirrors, iters, free, stretches = 0.0, set(), [], 0, True, []
         for phase, (t0, t1) in (("reach", (m.t_B, m.t_G)), ("retract", (t_rel, m.t_retracted))):
             if phase == "reach":
                 p0, v0, a0 = initial_condition(base, yaw, t0, p_top)
@@ -292,6 +292,7 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
             total_len += res.collision_length
             colliding |= set(res.colliding)
             mirrors += list(res.mirrors)
+            stretches += list(res.stretches)
             free &= res.collision_free
             stats[phase] = {"iterations": res.iterations, "qp_ms": round(res.qp_ms, 3),
                             "check_ms": round(res.check_ms, 3), "fit_error_m": fit_err,
@@ -307,6 +308,7 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
                                   details={"colliding": list(res.colliding)})
         done.append(replace(m, collision_iterations=iters, collision_free=free, collision_length_m=total_len,
                             colliding_obstacles=tuple(sorted(colliding)), mirror_points=tuple(mirrors),
+                            collision_stretches=tuple(stretches),
                             ee_stats=stats))
     out["ee_pieces"] = tuple(pieces)
     out["collision_failure"] = failure

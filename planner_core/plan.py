@@ -59,6 +59,8 @@ class Manipulation:
     collision_length_m: float = 0.0
     colliding_obstacles: tuple[str, ...] = ()
     mirror_points: tuple[tuple[float, float, float], ...] = ()
+    collision_stretches: tuple[dict[str, Any], ...] = ()
+    """What still collides in the final trajectory: obstacle, t_start, t_end [s], length_m, T_L, T_R."""
     ee_stats: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -68,7 +70,8 @@ class Manipulation:
             "t_grip": self.t_grip, "t_retracted": self.t_retracted,
             "collision_iterations": self.collision_iterations, "collision_free": self.collision_free,
             "collision_length_m": self.collision_length_m, "colliding_obstacles": list(self.colliding_obstacles),
-            "mirror_points": [list(p) for p in self.mirror_points], "ee": self.ee_stats,
+            "mirror_points": [list(p) for p in self.mirror_points],
+            "collision_stretches": list(self.collision_stretches), "ee": self.ee_stats,
         }
 
 

@@ -130,3 +130,16 @@ def test_an_internal_error_becomes_a_failure_of_its_stage(monkeypatch):
     p = plan(load_scene(SCENES / "aerial_retrieval.json"))
     assert p.status == "failed" and p.failure.stage == "corridor"
     assert "ZeroDivisionError" in p.failure.reason and p.paths  # what came before is kept
+
+
+def test_collision_stretches_are_in_the_plan():
+    d = scene_to_dict(load_scene(SCENES / "aerial_retrieval.json"))
+    o = d["tasks"][0]["position"]
+    d["obstacles"].append({"name": "lip", "center": [o[0] + 0.09, o[1], o[2] + 0.02], "size": [0.04, 0.3, 0.04]})
+    p = plan(parse_scene(d), avoidance=False)
+    (m,) = p.manipulations
+    assert m.collision_stretches and all(s["obstacle"] == "lip" for s in m.collision_stretches)
+    st = m.collision_stretches[0]
+    assert m.t_B <= st["t_start"] <= st["t_end"] <= m.t_retracted
+    assert sum(s["length_m"] for s in m.collision_stretches) == pytest.approx(m.collision_length_m)
+    assert json.loads(json.dumps(p.to_dict()))["manipulations"][0]["collision_stretches"]
