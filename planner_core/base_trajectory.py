@@ -37,7 +37,6 @@ from .errors import PlanningError
 from .params import Params
 from .qp import QPResult, solve_qp
 from .trajectory import PiecewiseBezier
-from .frames import flatness_attitude, wrap_angle, yaw_matrix  # noqa: F401  (re-exported)
 
 
 @dataclass(frozen=True)

@@ -100,7 +100,6 @@ def cmd_plan(args) -> int:
 
 def cmd_bench(args) -> int:
     import statistics
-    import time
 
     from .pipeline import plan as run_plan
     from .scene import load_scene

@@ -175,68 +175,9 @@ def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoid
         # base descends from the entry point: the EE's travel in the world is about the sum.
         travel = float(np.linalg.norm(top_point(w_min, w_max) - 0.5 * (w_min + w_max))) + max(
             (float(np.linalg.norm(a - b)) for a, b in zip(entry, grasp)), default=0.0)
-        reach = params.reach_time(travel)
-        t = 0.0
-        parts: list[PiecewiseBezier] = []
-        spans: list[CorridorSpan] = []
-        manipulations: list[Manipulation] = []
-        yaw_pieces: list[tuple[float, float, float, float]] = []
-        yaws = [task.yaw for task in scene.tasks]
-        yaw_now = yaws[0] if yaws else 0.0
-        t_G_prev = None
-        for li in range(len(paths)):
-            cells: list[Cell] = []
-            fixed: dict[int, float] = {}
-            kinds: list[tuple[str, int | None]] = []
-            prev_task = li - 1 if li >= 1 else None
-            next_task = li if li < len(scene.tasks) else None
-            if prev_task is not None:
-                P = manip[prev_task]
-                fixed[len(cells)] = reach
-                cells.append(Cell(P.A, P.b, "manipulation", prev_task))
-            for c in leg_cells[li]:
-                cells.append(Cell(c.polytope.A, c.polytope.b, "moving"))
-            if next_task is not None:
-                P = manip[next_task]
-                fixed[len(cells)] = reach
-                cells.append(Cell(P.A, P.b, "manipulation", next_task))
-            if not cells:  # start == end with nothing to do
-                continue
-            leg = Leg(rests[li], rests[li + 1], tuple(cells), paths[li], fixed)
-            sol = solve_leg(leg, params, t, f"{labels[li]} -> {labels[li + 1]}")
-            curve = sol.curve
-            parts.append(curve)
-            for k, cell in enumerate(cells):
-                spans.append(CorridorSpan(cell.A, cell.b, float(curve.knots[k]), float(curve.knots[k + 1]),
-                                          cell.kind, li, cell.task))
-            # Yaw turns smoothly over the moving cells only; constant while manipulating.
-            i0 = 1 if prev_task is not None else 0
-            i1 = len(cells) - (1 if next_task is not None else 0)
-            yaw_next = yaws[next_task] if next_task is not None else yaw_now
-            yaw_target = yaw_now + wrap_angle(yaw_next - yaw_now)
-            if i1 > i0:
-                yaw_pieces.append((float(curve.knots[i0]), float(curve.knots[i1]), yaw_now, yaw_target))
-            yaw_now = yaw_target
-            t = curve.t_end
-            if next_task is not None:
-                task = scene.tasks[next_task]
-                t_G = t
-                parts.append(PiecewiseBezier.hold(rests[li + 1], t_G, t_G + params.t_grip, params.base_degree))
-                spans.append(CorridorSpan(manip[next_task].A, manip[next_task].b, t_G, t_G + params.t_grip,
-                                          "manipulation", li, next_task))
-                t = t_G + params.t_grip
-                manipulations.append(Manipulation(
-                    index=next_task, kind=task.kind, position=np.asarray(task.position, float), yaw=task.yaw,
-                    base_position=rests[li + 1], t_B=t_G - reach, t_G=t_G, t_grip=params.t_grip,
-                    t_retracted=t + reach))
-            t_G_prev = t
-        if not parts:
-            parts.append(PiecewiseBezier.hold(rests[0], 0.0, 1.0, params.base_degree))
-        base = PiecewiseBezier.concatenate(parts)
-        yaw = YawProfile(np.array(yaw_pieces if yaw_pieces else [(0.0, 0.0, yaw_now, yaw_now)], float))
-    del t_G_prev
+        base, yaw, spans, manipulations = _plan_base(scene, params, rests, paths, leg_cells, manip, labels,
+                                                     params.reach_time(travel))
     out["corridor"], out["manipulations"], out["base"] = tuple(spans), tuple(manipulations), base
-
 
     with timer.stage("ee_trajectory"):
         manipulations = _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, out, blocked)
@@ -252,13 +193,69 @@ def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoid
                                      out["corridor"])
 
 
+def _plan_base(scene, params, rests, paths, leg_cells, manip, labels, reach):
+    """One QP per leg, joined by the holds at the grasps (Sec. IV, docs/deviations.md): returns the
+    base curve, its yaw profile, the corridor spans with their times and the manipulations' timing."""
+    t = 0.0
+    parts: list[PiecewiseBezier] = []
+    spans: list[CorridorSpan] = []
+    manipulations: list[Manipulation] = []
+    yaw_pieces: list[tuple[float, float, float, float]] = []
+    yaws = [task.yaw for task in scene.tasks]
+    yaw_now = yaws[0] if yaws else 0.0
+    for li in range(len(paths)):
+        cells: list[Cell] = []
+        fixed: dict[int, float] = {}
+        prev_task = li - 1 if li >= 1 else None
+        next_task = li if li < len(scene.tasks) else None
+        if prev_task is not None:  # the retract, inside the previous task's polyhedron
+            fixed[len(cells)] = reach
+            cells.append(Cell(manip[prev_task].A, manip[prev_task].b, "manipulation", prev_task))
+        cells += [Cell(c.polytope.A, c.polytope.b, "moving") for c in leg_cells[li]]
+        if next_task is not None:  # the approach, inside the next task's polyhedron
+            fixed[len(cells)] = reach
+            cells.append(Cell(manip[next_task].A, manip[next_task].b, "manipulation", next_task))
+        if not cells:  # start == end with nothing to do
+            continue
+        leg = Leg(rests[li], rests[li + 1], tuple(cells), paths[li], fixed)
+        curve = solve_leg(leg, params, t, f"{labels[li]} -> {labels[li + 1]}").curve
+        parts.append(curve)
+        for k, cell in enumerate(cells):
+            spans.append(CorridorSpan(cell.A, cell.b, float(curve.knots[k]), float(curve.knots[k + 1]),
+                                      cell.kind, li, cell.task))
+        # Yaw turns smoothly over the moving cells only; constant while manipulating.
+        i0 = 1 if prev_task is not None else 0
+        i1 = len(cells) - (1 if next_task is not None else 0)
+        yaw_next = yaws[next_task] if next_task is not None else yaw_now
+        yaw_target = yaw_now + wrap_angle(yaw_next - yaw_now)
+        if i1 > i0:
+            yaw_pieces.append((float(curve.knots[i0]), float(curve.knots[i1]), yaw_now, yaw_target))
+        yaw_now = yaw_target
+        t = curve.t_end
+        if next_task is not None:
+            task = scene.tasks[next_task]
+            t_G = t
+            parts.append(PiecewiseBezier.hold(rests[li + 1], t_G, t_G + params.t_grip, params.base_degree))
+            spans.append(CorridorSpan(manip[next_task].A, manip[next_task].b, t_G, t_G + params.t_grip,
+                                      "manipulation", li, next_task))
+            t = t_G + params.t_grip
+            manipulations.append(Manipulation(
+                index=next_task, kind=task.kind, position=np.asarray(task.position, float), yaw=task.yaw,
+                base_position=rests[li + 1], t_B=t_G - reach, t_G=t_G, t_grip=params.t_grip,
+                t_retracted=t + reach))
+    if not parts:
+        parts.append(PiecewiseBezier.hold(rests[0], 0.0, 1.0, params.base_degree))
+    base = PiecewiseBezier.concatenate(parts)
+    yaw = YawProfile(np.array(yaw_pieces if yaw_pieces else [(0.0, 0.0, yaw_now, yaw_now)], float))
+    return base, yaw, spans, manipulations
+
+
 def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, out, blocked):
     """Reach and retract of every manipulation: EE QP plus the collision loop (Sec. V).
 
     ``blocked[i]`` names the obstacles the shape polyhedron meets at task ``i``'s grasp pose: no
     iteration can clear those, so that task gets one QP and a failure that says why."""
     p_top = top_point(w_min, w_max)
-    g = params.gravity
     pieces = []
     done = []
     failure = None

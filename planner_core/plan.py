@@ -4,7 +4,7 @@ and its file format ``aerial-pnp/plan@1`` (documented in docs/plan-format.md).""
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -163,6 +163,3 @@ class Plan:
     def save(self, path) -> None:
         atomic_write_text(path, json.dumps(self.to_dict(), allow_nan=False) + "\n")
 
-
-def plan_fields() -> list[str]:
-    return [f.name for f in fields(Plan)]

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.optimize import linprog
@@ -192,12 +192,18 @@ def test_curve_stays_in_convex_hull(c, tau, seed):
 
 @settings(max_examples=20, deadline=None)
 @given(c=curves(min_degree=1, max_degree=7, max_dim=3), t=unit)
+@example(c=np.array([[7.8125e-03], [-1.0e-09]]), t=1.0)  # once tripped an exact-equality LP
 def test_curve_point_is_a_convex_combination(c, t):
-    # Exact membership: lambda >= 0, sum lambda = 1, c^T lambda = p has a solution.
+    # Membership: lambda >= 0, sum lambda = 1, c^T lambda = p up to a slack s+ - s- that the LP
+    # minimises; the slack must vanish to round-off (an exact equality LP trips on the solver's
+    # own tolerances with points a nanometre apart).
     p = bz.evaluate(c, t)[0]
-    A_eq = np.vstack([c.T, np.ones(c.shape[0])])
-    res = linprog(np.zeros(c.shape[0]), A_eq=A_eq, b_eq=np.append(p, 1.0), bounds=(0, None), method="highs")
+    m, d = c.shape
+    A_eq = np.vstack([np.hstack([c.T, np.eye(d), -np.eye(d)]), np.concatenate([np.ones(m), np.zeros(2 * d)])])
+    cost = np.concatenate([np.zeros(m), np.ones(2 * d)])
+    res = linprog(cost, A_eq=A_eq, b_eq=np.append(p, 1.0), bounds=(0, None), method="highs")
     assert res.status == 0, res.message
+    assert res.fun <= 1e-9 * max(1.0, float(np.abs(c).max()))
 
 
 # --- split and elevation -----------------------------------------------------------------------
