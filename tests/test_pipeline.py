@@ -143,3 +143,10 @@ def test_collision_stretches_are_in_the_plan():
     assert m.t_B <= st["t_start"] <= st["t_end"] <= m.t_retracted
     assert sum(s["length_m"] for s in m.collision_stretches) == pytest.approx(m.collision_length_m)
     assert json.loads(json.dumps(p.to_dict()))["manipulations"][0]["collision_stretches"]
+
+
+def test_the_yawed_scene_file_plans():
+    p = plan(load_scene(SCENES / "yawed_pick.json"))
+    assert p.ok, p.failure
+    assert p.manipulations[0].yaw == pytest.approx(math.radians(37.0))
+    assert p.verification["checks"]["geometric_feasibility"]["ok"]
