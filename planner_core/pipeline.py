@@ -123,28 +123,7 @@ def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoid
     with timer.stage("path"):
         with timer.stage("grid"):
             grid = grid_from_scene(scene)
-            # The search keeps an extra overlap radius so consecutive corridor cells can share a ball.
-            free = ~grid.inflate_exact(r_fly + params.corridor_overlap_radius)
-            # The sphere stays in the room: block the cells within r_S of the walls, floor, ceiling.
-            centres = [grid.origin[a] + (np.arange(grid.shape[a]) + 0.5) * grid.resolution for a in range(3)]
-            lo, hi = np.asarray(scene.bounds.min), np.asarray(scene.bounds.max)
-            for a in range(3):
-                bad = (centres[a] < lo[a] + params.r_S) | (centres[a] > hi[a] - params.r_S)
-                idx = [slice(None)] * 3
-                idx[a] = bad
-                free[tuple(idx)] = False
-            for w, name in ((scene.start, "start"), (scene.end, "end")):
-                w = np.asarray(w, float)
-                if np.any(w < lo + params.r_S - 1e-9) or np.any(w > hi - params.r_S + 1e-9):
-                    raise PlanningError("path", f"the {name} {_fmt(w)} is closer than the robot radius "
-                                        f"{params.r_S:.2f} m to the room's walls, floor or ceiling",
-                                        point=tuple(float(x) for x in w))
-            # A waypoint whose own clearance is enough may sit in a cell whose centre is not:
-            # free that cell so the search starts from the exact point (the corridor re-checks).
-            for w in waypoints:
-                inside = np.all(w >= lo + params.r_S) and np.all(w <= hi - params.r_S)
-                if inside and grid.contains(w) and grid.nearest_obstacle(w)[1] >= r_fly:
-                    free[grid.index_of(w)] = True
+            free = _free_space(scene, params, grid, waypoints, r_fly)
         out["grid_stats"] = grid.stats()
         paths = plan_legs(grid, free, waypoints, labels, robot_radius=r_fly)
     out["paths"] = tuple(paths)
@@ -191,6 +170,31 @@ def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoid
 
         out["verification"] = verify(scene, params, w_min, w_max, out["samples"], out["manipulations"],
                                      out["corridor"])
+
+
+def _free_space(scene: Scene, params: Params, grid, waypoints: np.ndarray, r_fly: float) -> np.ndarray:
+    """Cells the A* may use: clear of every box by ``r_fly`` plus the corridor overlap radius (so
+    consecutive cells can share a ball), and of the room's walls, floor and ceiling by ``r_S``."""
+    free = ~grid.inflate_exact(r_fly + params.corridor_overlap_radius)
+    centres = [grid.origin[a] + (np.arange(grid.shape[a]) + 0.5) * grid.resolution for a in range(3)]
+    lo, hi = np.asarray(scene.bounds.min), np.asarray(scene.bounds.max)
+    for a in range(3):
+        idx = [slice(None)] * 3
+        idx[a] = (centres[a] < lo[a] + params.r_S) | (centres[a] > hi[a] - params.r_S)
+        free[tuple(idx)] = False
+    for w, name in ((scene.start, "start"), (scene.end, "end")):
+        w = np.asarray(w, float)
+        if np.any(w < lo + params.r_S - 1e-9) or np.any(w > hi - params.r_S + 1e-9):
+            raise PlanningError("path", f"the {name} {_fmt(w)} is closer than the robot radius "
+                                f"{params.r_S:.2f} m to the room's walls, floor or ceiling",
+                                point=tuple(float(x) for x in w))
+    # A waypoint whose own clearance is enough may sit in a cell whose centre is not: free that
+    # cell so the search starts from the exact point (the corridor checks the segments again).
+    for w in waypoints:
+        inside = np.all(w >= lo + params.r_S) and np.all(w <= hi - params.r_S)
+        if inside and grid.contains(w) and grid.nearest_obstacle(w)[1] >= r_fly:
+            free[grid.index_of(w)] = True
+    return free
 
 
 def _plan_base(scene, params, rests, paths, leg_cells, manip, labels, reach):

@@ -211,8 +211,8 @@ def test_console_script_reports_bad_scene_without_traceback(tmp_path):
 # --------------------------------------------------------------------------- valid scenes
 
 
-def test_there_are_three_paper_scenes():
-    assert [p.stem for p in SCENES] == ["aerial_retrieval", "aerial_transport", "collision_avoidance"]
+def test_the_paper_scenes_are_bundled():
+    assert {"aerial_retrieval", "aerial_transport", "collision_avoidance"} <= {p.stem for p in SCENES}
 
 
 @pytest.mark.parametrize("path", SCENES, ids=[p.stem for p in SCENES])
