@@ -16,8 +16,10 @@ Threads, and who may touch what:
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import io
+import json
 import math
 import socket
 import sys
@@ -31,9 +33,9 @@ import numpy as np
 
 from planner_core.errors import SceneError
 from planner_core.pipeline import plan as plan_scene
-from planner_core.scene import Scene, save_scene
+from planner_core.scene import Scene, scene_to_dict
 
-from . import editing
+from . import editing, exports, files, parameters, plots
 from .editing import EditError, Gizmos, History
 from .layers import DEFAULT_TOGGLES, LAYERS, LayerDrawer
 from .robot import robot_pose
@@ -69,6 +71,25 @@ class PlanOutcome:
 
 
 @dataclass(frozen=True)
+class Snapshot:
+    """What undo and redo restore: the scene and the file it belongs to."""
+
+    scene: Scene
+    path: Path | None
+
+
+COALESCE_S = 1.5
+"""Parameter edits of one field closer than this [s] are one undo step."""
+PLAN_CACHE_SIZE = 64
+"""Plans kept by scene (about 1 MB each; the final states of edits, not a drag's intermediate
+states): undo and redo show the very plan of the restored scene."""
+
+
+def scene_key(scene: Scene) -> str:
+    return json.dumps(scene_to_dict(scene), sort_keys=True)
+
+
+@dataclass(frozen=True)
 class DrawnPlan:
     generation: int
     submitted: float  # perf_counter of the event that caused it
@@ -83,11 +104,21 @@ class StudioServer:
 
     def __init__(self, scene: Scene, scene_path: str | Path | None = None, *,
                  planner: Callable[..., Any] | None = None, toggles: dict[str, bool] | None = None,
-                 gizmos: bool = True, verbose: bool = False, planner_process: bool = True):
+                 gizmos: bool = True, verbose: bool = False, planner_process: bool = True,
+                 scenes_dir: str | Path | None = None, autosave: bool = True):
         """``planner`` defaults to ``planner_core.pipeline.plan`` (the command line's entry point),
-        run in a child process unless ``planner_process`` is False."""
+        run in a child process unless ``planner_process`` is False. ``scenes_dir``: the user folder
+        of saves and the autosave (default ``studio.files.user_scenes_dir()``); ``autosave`` False
+        writes nothing there unless asked (screenshots, demos)."""
         self.scene: Scene = scene
         self.scene_path = Path(scene_path) if scene_path is not None else None
+        self.scenes_dir = files.user_scenes_dir(scenes_dir)
+        self.autosave = autosave
+        # What each file known to this session holds on disk: unsaved changes differ from it.
+        self._on_disk: dict[Path, Scene] = {self.scene_path: scene} if self.scene_path is not None else {}
+        self.autosave_found: Scene | None = files.read_autosave(self.scenes_dir) if autosave else None
+        self._plan_cache: collections.OrderedDict[tuple[str, bool], PlanOutcome] = collections.OrderedDict()
+        self._cache_lock = threading.Lock()
         self._planner = planner
         self._planner_process = planner_process and planner is None
         self._process = None
@@ -112,6 +143,8 @@ class StudioServer:
         self._edit_lock = threading.RLock()  # one edit at a time
         self._wake = threading.Condition(self._lock)
         self._dirty: set[str] = set()
+        self._drawing = False  # the render thread is drawing changes it took from _dirty
+        self._last_edit: tuple[str | None, float] = (None, 0.0)
         self._new_result: Result | None = None
         self._drag_before: dict[str, Scene] = {}
         self._scene_drawn: tuple | None = None
@@ -124,6 +157,10 @@ class StudioServer:
         self.drawer: LayerDrawer | None = None
         self.gizmos: Gizmos | None = None
         self.gui: dict[str, Any] = {}
+        self.charts: list[plots.Chart] = []  # the charts of the plotted plan
+        self.plot_handles: dict[str, Any] = {}
+        self.show_plots = True
+        self._plots_drawn_at = 0.0
 
     # ================================================================= lifecycle
     def start(self, host: str = "127.0.0.1", port: int = 8080) -> int:
@@ -194,16 +231,34 @@ class StudioServer:
         self.server.initial_camera.up = (0.0, 0.0, 1.0)
 
     # ================================================================= planning
-    def _plan_job(self, payload: tuple[Scene, bool]) -> PlanOutcome:
-        scene, with_no_avoidance = payload
+    def _plan_job(self, payload: tuple[Scene, bool, bool, bool]) -> PlanOutcome:
+        scene, with_no_avoidance, force, keep = payload
+        key = (scene_key(scene), with_no_avoidance)
+        if not force:
+            with self._cache_lock:
+                hit = self._plan_cache.get(key)
+                if hit is not None:
+                    self._plan_cache.move_to_end(key)
+                    return hit
         p = self._planner(scene)
         na = None
         if with_no_avoidance and p.base is not None:
             na = self._planner(scene, avoidance=False)
-        return PlanOutcome(p, na)
+        out = PlanOutcome(p, na)
+        if not keep:  # an intermediate state of a drag: undo never comes back to it
+            return out
+        with self._cache_lock:
+            self._plan_cache[key] = out
+            while len(self._plan_cache) > PLAN_CACHE_SIZE:
+                self._plan_cache.popitem(last=False)
+        return out
 
-    def _submit(self, scene: Scene, submitted: float | None = None, **meta) -> int:
-        return self.worker.submit((scene, bool(self.toggles.get("no_avoidance"))), submitted=submitted, **meta)
+    def _submit(self, scene: Scene, submitted: float | None = None, force: bool = False, **meta) -> int:
+        """Plan ``scene`` (latest wins). ``force``: never from the plan cache. Plans of a drag's
+        intermediate states (``phase="update"``) are not kept in the cache."""
+        keep = meta.get("phase") != "update"
+        return self.worker.submit((scene, bool(self.toggles.get("no_avoidance")), force, keep),
+                                  submitted=submitted, **meta)
 
     def _on_result(self, result: Result) -> None:  # worker thread
         with self._lock:
@@ -212,16 +267,17 @@ class StudioServer:
             self._wake.notify_all()
 
     def replan(self) -> int:
-        """Plan the current scene again (the GUI's Replan button)."""
-        return self._submit(self.scene)
+        """Plan the current scene again (the GUI's Replan button), never from the plan cache."""
+        return self._submit(self.scene, force=True)
 
     def wait_drawn(self, generation: int | None = None, timeout: float = 60.0) -> bool:
-        """Block until the plan of ``generation`` (default: the newest submitted) was drawn."""
+        """Block until the plan of ``generation`` (default: the newest submitted) was drawn, and
+        every other change (status, GUI) too."""
         deadline = time.monotonic() + timeout
         with self._lock:
             while True:
                 want = self.worker.generation if generation is None else generation
-                if self.drawn_generation >= want and not self._dirty & {"plan"}:
+                if self.drawn_generation >= want and not self._dirty and not self._drawing:
                     return True
                 left = deadline - time.monotonic()
                 if left <= 0 or self._stop.is_set():
@@ -252,7 +308,7 @@ class StudioServer:
                 if phase == "end":  # keep the last valid state, put the gizmo back on it, replan it
                     before = self._drag_before.pop(name, cur)
                     if before != cur:
-                        self.history.push(before)
+                        self.history.push(Snapshot(before, self.scene_path))
                     with self._lock:
                         self._dirty.add("gizmos_force")
                         self._wake.notify_all()
@@ -261,7 +317,8 @@ class StudioServer:
             if phase == "end":
                 before = self._drag_before.pop(name, cur)
                 if before != new:
-                    self.history.push(before)
+                    self.history.push(Snapshot(before, self.scene_path))
+                self._last_edit = (None, 0.0)  # a parameter typed after a drag is a step of its own
             else:
                 self._drag_before.setdefault(name, cur)
                 if new == cur:
@@ -269,8 +326,11 @@ class StudioServer:
             self._accept(new, t0, phase=phase)
             return True
 
-    def edit(self, fn: Callable[[Scene], Scene], what: str = "edit") -> bool:
-        """Apply a discrete edit ``fn(scene) -> scene`` (GUI buttons); refused edits keep the scene."""
+    def edit(self, fn: Callable[[Scene], Scene], what: str = "edit", coalesce: str | None = None) -> bool:
+        """Apply a discrete edit ``fn(scene) -> scene`` (GUI buttons); refused edits keep the scene.
+
+        ``coalesce``: edits with the same key less than ``COALESCE_S`` apart are one undo step
+        (a number typed key by key into a parameter field)."""
         t0 = time.perf_counter()
         with self._edit_lock:
             cur = self.scene
@@ -279,41 +339,136 @@ class StudioServer:
             except (EditError, SceneError) as e:
                 self._refuse(e)
                 return False
-            self.history.push(cur)
+            if new == cur:
+                return True
+            last_key, last_t = self._last_edit
+            if coalesce is None or coalesce != last_key or t0 - last_t > COALESCE_S or not self.history.can_undo:
+                self.history.push(self.snapshot())
+            self._last_edit = (coalesce, t0)
             self._accept(new, t0, phase="end")
             return True
 
     def set_scene(self, scene: Scene, record: bool = True) -> None:
-        """Replace the whole scene (undo, redo, tests)."""
+        """Replace the whole scene (tests; files are opened with ``open_scene``)."""
         with self._edit_lock:
             if record:
-                self.history.push(self.scene)
+                self.history.push(self.snapshot())
             self._accept(scene, time.perf_counter(), phase="end")
 
+    def snapshot(self) -> Snapshot:
+        return Snapshot(self.scene, self.scene_path)
+
     def undo(self) -> bool:
+        """Go back one edit (drag, button, parameter, opened file); False when there is none."""
         with self._edit_lock:
-            s = self.history.undo(self.scene)
+            s = self.history.undo(self.snapshot())
             if s is None:
                 return False
-            self._accept(s, time.perf_counter(), phase="end")
+            self._restore(s)
             return True
 
     def redo(self) -> bool:
         with self._edit_lock:
-            s = self.history.redo(self.scene)
+            s = self.history.redo(self.snapshot())
             if s is None:
                 return False
-            self._accept(s, time.perf_counter(), phase="end")
+            self._restore(s)
             return True
+
+    def _restore(self, s: Snapshot) -> None:
+        self._last_edit = (None, 0.0)
+        path_changed = s.path != self.scene_path
+        self.scene_path = s.path
+        self._accept(s.scene, time.perf_counter(), phase="end")
+        if path_changed:
+            self._mark("title")
 
     def _accept(self, new: Scene, t0: float, phase: str) -> None:
         with self._lock:
             obstacles_changed = [o.name for o in new.obstacles] != [o.name for o in self.scene.obstacles]
             self.scene = new
             self.refusal = None
-            self._dirty |= {"scene"} | ({"gui_scene"} if obstacles_changed or phase == "end" else set())
+            self._dirty |= {"scene", "title"} | ({"gui_scene"} if obstacles_changed or phase == "end" else set())
             self._wake.notify_all()
         self._submit(new, t0, phase=phase)
+        if phase == "end":
+            self._write_autosave()
+
+    def _mark(self, *what: str) -> None:
+        with self._lock:
+            self._dirty |= set(what)
+            self._wake.notify_all()
+
+    # ================================================================= files
+    @property
+    def unsaved(self) -> bool:
+        """True when the working scene differs from its file, or has no file."""
+        return self.scene_path is None or self._on_disk.get(self.scene_path) != self.scene
+
+    def title(self) -> str:
+        name = self.scene_path.name if self.scene_path is not None else "(no file)"
+        return ("* " if self.unsaved else "") + name + (f": {self.scene.title}" if self.scene.title else "")
+
+    def _write_autosave(self) -> None:
+        if not self.autosave or not self.unsaved:
+            return
+        try:
+            files.write_autosave(self.scene, self.scenes_dir)
+        except OSError as e:  # a full disk must not stop editing; the status says so
+            self._refuse(RuntimeError(f"autosave failed: {e}"))
+
+    def open_scene(self, scene: Scene, path: str | Path | None) -> None:
+        """Make ``scene`` (read from ``path``, or None for a new or uploaded scene) the working
+        scene; undo goes back to the scene before."""
+        with self._edit_lock:
+            if Snapshot(scene, Path(path) if path else None) == self.snapshot():
+                return
+            self.history.push(self.snapshot())
+            self._last_edit = (None, 0.0)
+            self.scene_path = Path(path) if path is not None else None
+            if path is not None:
+                self._on_disk[Path(path)] = scene
+            self._accept(scene, time.perf_counter(), phase="end")
+            self._mark("title", "params")
+
+    def open_file(self, path: str | Path) -> bool:
+        """Open a scene file; a file that fails validation is refused with its message (False)."""
+        try:
+            scene = files.read_scene(Path(path))
+        except SceneError as e:
+            self._refuse_file(e)
+            return False
+        self.open_scene(scene, path)
+        return True
+
+    def open_upload(self, name: str, content: bytes) -> bool:
+        try:
+            scene = files.parse_upload(name, content)
+        except SceneError as e:
+            self._refuse_file(e)
+            return False
+        self.open_scene(scene, None)
+        return True
+
+    def new_scene(self) -> None:
+        self.open_scene(files.empty_scene(), None)
+
+    def _refuse_file(self, e: SceneError) -> None:
+        with self._lock:
+            self.refusal = str(e)
+            self._dirty.add("status")
+            self._wake.notify_all()
+
+    def restore_autosave(self) -> bool:
+        s = self.autosave_found or files.read_autosave(self.scenes_dir)
+        if s is None:
+            return False
+        self.open_scene(s, None)
+        self.autosave_found = None
+        b = self.gui.get("restore")
+        if b is not None:
+            b.visible = False
+        return True
 
     def _refuse(self, e: Exception) -> None:
         if isinstance(e, SceneError):  # without the "<edit>:" source prefix
@@ -322,14 +477,29 @@ class StudioServer:
             msg = str(e)
         with self._lock:
             self.refusal = msg
+            # The field keeps what was typed (forcing it back would fight a person typing "0." on the
+            # way to "0.8"); the next accepted edit or an undo shows the values in force again.
             self._dirty.add("status")
             self._wake.notify_all()
 
-    def save(self) -> str:
-        if self.scene_path is None:
-            return "no scene file to save to"
-        save_scene(self.scene, self.scene_path)
-        return f"saved {self.scene_path}"
+    def save(self, save_as: str | None = None) -> str:
+        """Save the working scene (atomically) and say where; a bundled scene or one without a
+        file goes to the user folder. ``save_as``: a file name in the user folder. A failed write
+        leaves every file as it was and the scene unsaved."""
+        with self._edit_lock:
+            try:
+                target = files.save_target(self.scene_path, self.scenes_dir, save_as)
+                files.write_scene(self.scene, target)
+            except (OSError, ValueError) as e:
+                msg = f"not saved: {e}"
+                self._refuse(RuntimeError(msg))
+                return msg
+            self.scene_path = target
+            self._on_disk[target] = self.scene
+            if self.autosave:
+                files.remove_autosave(self.scenes_dir)
+            self._mark("title", "files")
+            return f"saved {target}"
 
     # ================================================================= time
     def set_time(self, t: float, gui: bool = True) -> float:
@@ -344,6 +514,8 @@ class StudioServer:
 
     def play(self, on: bool = True) -> None:
         self.timeline.play() if on else self.timeline.pause()
+        if not on:
+            self._mark("time")  # the plots' cursor catches up with the last frame
         b = self.gui.get("play")
         if b is not None:
             b.label = "Pause" if on else "Play"
@@ -390,6 +562,7 @@ class StudioServer:
                 dirty, self._dirty = self._dirty, set()
                 result, self._new_result = self._new_result, None
                 scene = self.scene
+                self._drawing = True
             try:
                 self._draw(dirty, result, scene)
             except Exception:
@@ -400,6 +573,10 @@ class StudioServer:
                     with self._lock:
                         self.drawn_generation = max(self.drawn_generation, result.generation)
                         self._wake.notify_all()
+            finally:
+                with self._lock:
+                    self._drawing = False
+                    self._wake.notify_all()
 
     def _draw(self, dirty: set[str], result: Result | None, scene: Scene) -> None:
         server, drawer = self.server, self.drawer
@@ -439,11 +616,16 @@ class StudioServer:
                 drawer.draw_failure(failure, scene)
                 drawer.draw_no_avoidance(na if self.toggles.get("no_avoidance") else None)
                 self.timeline.set_duration(duration_of(shown))
+                plotted = latest if (latest is not None and latest.samples is not None) else shown
+                drawer.draw_violations(plots.violation_points(plotted) if plotted is not None else [])
+                self.charts = plots.plot_specs(plotted) if plotted is not None else []
             if new_plan or "time" in dirty:
                 pose = robot_pose(shown, self.timeline.t) if shown is not None else None
                 drawer.draw_robot(pose, dimmed=failed)
-            if new_plan or "status" in dirty or "time" in dirty or "gui_scene" in dirty:
+            if new_plan or dirty & {"status", "time", "gui_scene", "title", "params", "files"}:
                 self._update_gui(dirty, new_plan, latest, shown, counter, error, refusal, na, scene)
+            if new_plan or dirty & {"time", "plots"}:
+                self._draw_plots(force=new_plan or "plots" in dirty)
         server.flush()
         if result is not None:
             now = time.perf_counter()
@@ -479,6 +661,14 @@ class StudioServer:
         phase = phase_at(shown, self.timeline.t) if shown is not None else "-"
         if g["phase"].value != phase:
             g["phase"].value = phase
+        if dirty & {"title", "status", "gui_scene", "files"}:
+            t = f"**aerial-pnp studio**: {self.title()}"
+            if g["title"].content != t:
+                g["title"].content = t
+        if dirty & {"gui_scene", "params"}:
+            self._sync_params(scene)
+        if "files" in dirty:
+            self._sync_file_list()
         if "gui_scene" in dirty:
             names = [o.name for o in scene.obstacles] or ["(none)"]
             sel = g["obstacle"]
@@ -487,6 +677,82 @@ class StudioServer:
                 sel.options = names
             self._set_gui_value("obstacle", cur)
             self._show_obstacle_fields(scene, cur)
+
+    def _draw_plots(self, force: bool) -> None:
+        """The charts with the cursor at the timeline's time (while playing, at most 4 times a second)."""
+        now = time.monotonic()
+        if not force and self.timeline.playing and now - self._plots_drawn_at < 0.25:
+            return
+        if not self.show_plots and not force:
+            return
+        self._plots_drawn_at = now
+        folder = self.gui.get("plots_folder")
+        if folder is None:
+            return
+        keys = [c.key for c in self.charts]
+        if keys != list(self.plot_handles):
+            for h in self.plot_handles.values():
+                h.remove()
+            self.plot_handles = {}
+            with folder:
+                for c in self.charts:
+                    self.plot_handles[c.key] = self.server.gui.add_uplot(**plots.uplot_args(c, self.timeline.t),
+                                                                         aspect=1.6, visible=self.show_plots)
+            return
+        for c in self.charts:
+            h = self.plot_handles[c.key]
+            a = plots.uplot_args(c, self.timeline.t)
+            with self.server.atomic():
+                if force:
+                    h.series, h.title, h.scales = a["series"], a["title"], a["scales"]
+                h.data = a["data"]
+            if h.visible != self.show_plots:
+                h.visible = self.show_plots
+
+    def export(self, kind: str) -> tuple[str, bytes]:
+        """``(file name, content)`` of the shown plan as ``kind``: "json", "csv" or "html".
+        ``ValueError`` when there is no plan to export."""
+        with self._lock:
+            p = self.plan if self.plan is not None and self.plan.samples is not None else self.shown_plan()
+        if p is None:
+            raise ValueError("there is no plan to export yet")
+        stem = exports.file_stem(p)
+        if kind == "json":
+            return f"{stem}.plan.json", exports.plan_json(p).encode()
+        if kind == "csv":
+            return f"{stem}.csv", exports.plan_csv(p).encode()
+        if kind == "html":
+            return f"{stem}.html", exports.record_html(p).encode()
+        raise ValueError(f"unknown export {kind!r} (json, csv, html)")
+
+    def _download(self, kind: str, client) -> None:
+        try:
+            name, data = self.export(kind)
+        except Exception as e:  # noqa: BLE001 - said on the page, never a traceback
+            self.server.add_notification("Export", f"export failed: {e}", auto_close_seconds=5.0)
+            return
+        target = client if client is not None else self.server
+        target.send_file_download(name, data, save_immediately=True)
+
+    def _sync_params(self, scene: Scene) -> None:
+        vals = parameters.values(scene)
+        for spec in parameters.param_specs():
+            v = vals[spec.name]
+            self._set_gui_value(f"param:{spec.name}", tuple(float(x) for x in v) if spec.kind == "vec3" else v)
+
+    def file_choices(self) -> dict[str, Path]:
+        """The files the Open list offers: bundled scenes, then the user folder's."""
+        out = {f"bundled/{p.name}": p for p in files.bundled_scenes()}
+        out.update({f"mine/{p.name}": p for p in files.user_scenes(self.scenes_dir)})
+        return out
+
+    def _sync_file_list(self) -> None:
+        sel = self.gui.get("file")
+        if sel is None:
+            return
+        names = tuple(self.file_choices()) or ("(none)",)
+        if tuple(sel.options) != names:
+            sel.options = names
 
     def _show_obstacle_fields(self, scene: Scene, name: str) -> None:
         try:
@@ -504,8 +770,9 @@ class StudioServer:
     def _build_gui(self) -> None:
         gui = self.server.gui
         g = self.gui
-        title = self.scene.title or (self.scene_path.name if self.scene_path else "scene")
-        g["title"] = gui.add_markdown(f"**aerial-pnp studio**: {title}")
+        g["title"] = gui.add_markdown(f"**aerial-pnp studio**: {self.title()}")
+        g["restore"] = gui.add_button("Restore autosave", color="yellow", visible=self.autosave_found is not None,
+                                      hint=f"the working scene autosaved in {self.scenes_dir} before the last stop")
         with gui.add_folder("Status"):
             g["status"] = gui.add_text("Status", self.status_text, disabled=True)
             g["counter"] = gui.add_number("Plans drawn", 0, disabled=True)
@@ -519,7 +786,6 @@ class StudioServer:
             g["undo"] = gui.add_button("Undo")
             g["redo"] = gui.add_button("Redo")
             g["replan"] = gui.add_button("Replan")
-            g["save"] = gui.add_button("Save scene", disabled=self.scene_path is None)
             names = [o.name for o in self.scene.obstacles] or ["(none)"]
             g["obstacle"] = gui.add_dropdown("Obstacle", names, initial_value=names[0])
             o0 = self.scene.obstacles[0] if self.scene.obstacles else None
@@ -529,6 +795,16 @@ class StudioServer:
             g["add"] = gui.add_button("Add obstacle")
             g["duplicate"] = gui.add_button("Duplicate obstacle")
             g["remove"] = gui.add_button("Remove obstacle", color="red")
+        self._build_files_gui()
+        self._build_params_gui()
+        with gui.add_folder("Export", expand_by_default=False):
+            for kind, label in (("json", "Download plan (JSON)"), ("csv", "Download table (CSV, 100 Hz)"),
+                                ("html", "Download recording (HTML)")):
+                g[f"export:{kind}"] = gui.add_button(label)
+                g[f"export:{kind}"].on_click(lambda e, kind=kind: self._download(kind, e.client))
+        with gui.add_folder("Plots", expand_by_default=False) as folder:
+            g["plots_folder"] = folder
+            g["show_plots"] = gui.add_checkbox("Show plots", True)
         with gui.add_folder("Layers", expand_by_default=False):
             for spec in LAYERS:
                 cb = gui.add_checkbox(spec.label, self.toggles[spec.key])
@@ -553,11 +829,25 @@ class StudioServer:
         g["undo"].on_click(lambda _e: self.undo())
         g["redo"].on_click(lambda _e: self.redo())
         g["replan"].on_click(lambda _e: self.replan())
+        g["restore"].on_click(lambda _e: self.restore_autosave())
+        # Keyboard shortcuts (viser's command palette, Ctrl/Cmd+K, lists them too).
+        g["cmd_undo"] = gui.add_command("Undo", description="undo the last edit", hotkey="Z", modifier="cmd/ctrl")
+        g["cmd_redo"] = gui.add_command("Redo", description="redo", hotkey="Y", modifier="cmd/ctrl")
+        g["cmd_redo2"] = gui.add_command("Redo ", description="redo", hotkey="Z", modifier="cmd/ctrl+shift")
+        g["cmd_save"] = gui.add_command("Save scene", description="save the scene", hotkey="S", modifier="cmd/ctrl")
+        g["cmd_play"] = gui.add_command("Play / pause", description="the timeline", hotkey="P", modifier="alt")
+        g["cmd_undo"].on_trigger(lambda _e: self.undo())
+        g["cmd_redo"].on_trigger(lambda _e: self.redo())
+        g["cmd_redo2"].on_trigger(lambda _e: self.redo())
+        g["cmd_play"].on_trigger(lambda _e: self.play(not self.timeline.playing))
 
-        @g["save"].on_click
-        def _(_e) -> None:
-            msg = self.save()
+        def _save(_e=None, save_as: str | None = None) -> None:
+            msg = self.save(save_as)
             self.server.add_notification("Scene", msg, auto_close_seconds=3.0)
+
+        g["save"].on_click(_save)
+        g["cmd_save"].on_trigger(_save)
+        g["save_as"].on_click(lambda _e: _save(save_as=g["save_name"].value))
 
         @g["obstacle"].on_update
         def _(e) -> None:
@@ -611,10 +901,68 @@ class StudioServer:
                 self._dirty.add("replot")
                 self._wake.notify_all()
 
+        @g["show_plots"].on_update
+        def _(e) -> None:
+            self.show_plots = bool(e.target.value)
+            self._mark("plots")
+
         @g["gizmos"].on_update
         def _(e) -> None:
             self.show_gizmos = bool(e.target.value)
             self.gizmos.set_visible(self.show_gizmos)
+
+    def _build_files_gui(self) -> None:
+        gui, g = self.server.gui, self.gui
+        with gui.add_folder("Scene files", expand_by_default=False):
+            names = tuple(self.file_choices()) or ("(none)",)
+            g["file"] = gui.add_dropdown("File", names, initial_value=names[0])
+            g["open"] = gui.add_button("Open", hint="open the chosen file (undo goes back)")
+            g["new"] = gui.add_button("New empty scene")
+            g["upload"] = gui.add_upload_button("Open from computer...", mime_type="application/json")
+            g["save"] = gui.add_button("Save scene", hint=f"bundled scenes are saved into {self.scenes_dir}")
+            stem = self.scene_path.stem if self.scene_path is not None else "untitled"
+            g["save_name"] = gui.add_text("Save as name", stem)
+            g["save_as"] = gui.add_button("Save as", hint=f"into {self.scenes_dir}")
+
+        @g["open"].on_click
+        def _(_e) -> None:
+            path = self.file_choices().get(g["file"].value)
+            if path is not None:
+                self.open_file(path)
+
+        g["new"].on_click(lambda _e: self.new_scene())
+
+        @g["upload"].on_upload
+        def _(e) -> None:
+            f = e.target.value
+            self.open_upload(f.name, f.content)
+
+    def _build_params_gui(self) -> None:
+        gui, g = self.server.gui, self.gui
+        vals = parameters.values(self.scene)
+        specs = {s.name: s for s in parameters.param_specs()}
+        with gui.add_folder("Parameters", expand_by_default=False):
+            g["reset_params"] = gui.add_button("Reset to paper values")
+            for group, names in parameters.GROUPS:
+                with gui.add_folder(group, expand_by_default=group == "Limits"):
+                    for name in names:
+                        s = specs[name]
+                        v = vals[name]
+                        if s.kind == "choice":
+                            h = gui.add_dropdown(s.label, s.options, initial_value=v, hint=s.help)
+                        elif s.kind == "vec3":
+                            h = gui.add_vector3(s.label, tuple(float(x) for x in v), step=s.step, hint=s.help)
+                        else:
+                            h = gui.add_number(s.label, v, step=s.step, hint=s.help)
+                        g[f"param:{name}"] = h
+                        h.on_update(lambda e, name=name: self._on_param(e, name))
+        g["reset_params"].on_click(lambda _e: self.edit(parameters.reset_params, "reset parameters"))
+
+    def _on_param(self, e, name: str) -> None:
+        if self._from_python(e):
+            return
+        value = e.target.value
+        self.edit(lambda s: parameters.set_param(s, name, value), f"parameter {name}", coalesce=f"param:{name}")
 
     def _select_obstacle(self, name: str) -> None:
         with self._lock:

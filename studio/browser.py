@@ -39,6 +39,21 @@ def launch(playwright) -> Any:
     return playwright.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
 
 
+def with_browser(fn, browser_obj=None):
+    """``fn(browser)`` with ``browser_obj`` when given, else with a headless Chromium launched for
+    the call and closed after it."""
+    if browser_obj is not None:
+        return fn(browser_obj)
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as pw:
+        b = launch(pw)
+        try:
+            return fn(b)
+        finally:
+            b.close()
+
+
 def page_url(base_url: str) -> str:
     return base_url.rstrip("/") + "/?fixedDpr=1"
 

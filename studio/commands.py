@@ -1,4 +1,4 @@
-"""The studio's subcommands of ``aerial-pnp``: ``studio`` and ``screenshot`` (``register(sub)`` is
+"""The studio's subcommands of ``aerial-pnp``: ``studio``, ``screenshot`` and ``demos`` (``register(sub)`` is
 called by ``studio.cli`` with the argparse subparsers). Exit codes: 0 ok, 2 bad input, 3 plan failed."""
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ def cmd_studio(args) -> int:
         _err(f"--port {args.port} is not a port number (0 to 65535)")
         return EXIT_INVALID
     warn_if_public(args.host)
-    studio = StudioServer(scene, path)
+    studio = StudioServer(scene, path, scenes_dir=args.scenes_dir)
     try:
         studio.start(args.host, args.port)
     except PortBusyError as e:
@@ -68,6 +68,9 @@ def register(sub) -> None:
     s.add_argument("--host", default="127.0.0.1",
                    help="address to bind (default 127.0.0.1; anything else is reachable from the network)")
     s.add_argument("--port", type=int, default=8080, help="port (default 8080; a busy port is an error)")
+    s.add_argument("--scenes-dir", default=None, metavar="DIR",
+                   help="folder of your saved scenes and the autosave (default: $AERIAL_PNP_SCENES, else "
+                        "~/.aerial-pnp/scenes)")
     s.set_defaults(func=cmd_studio)
 
     sh = sub.add_parser("screenshot", help="capture the studio page in headless Chromium")
@@ -80,3 +83,7 @@ def register(sub) -> None:
     sh.add_argument("--size", default="1280x800", help="page size WIDTHxHEIGHT (default 1280x800)")
     sh.add_argument("--gizmos", action="store_true", help="show the edit gizmos in the picture (hidden by default)")
     sh.set_defaults(func=cmd_screenshot)
+
+    from .demos import register as register_demos
+
+    register_demos(sub)

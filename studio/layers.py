@@ -54,6 +54,7 @@ LAYERS: tuple[LayerSpec, ...] = (
     LayerSpec("collision", "Collision stretches and mirror points", "/plan/collision"),
     LayerSpec("no_avoidance", "No-avoidance trajectory", "/plan/no_avoidance", default=False),
     LayerSpec("robot", "Robot (body, rotor disk, arm, gripper)", "/robot/vehicle"),
+    LayerSpec("violations", "Verifier violations (red markers)", "/plan/violations"),
 )
 LAYER_KEYS = tuple(s.key for s in LAYERS)
 DEFAULT_TOGGLES = {s.key: s.default for s in LAYERS}
@@ -515,6 +516,14 @@ class LayerDrawer:
             L.label("label", f"failed: {failure.stage}", position=(p[0], p[1], p[2] + 0.15), anchor="bottom-center")
 
     # ------------------------------------------------------------------ robot
+    def draw_violations(self, points) -> None:
+        """A red marker and the check's name where each failed verifier check happened
+        (``points``: ``(name, position, t)`` from ``plots.violation_points``)."""
+        with self.layer("violations") as L:
+            for k, (name, p, t) in enumerate(points):
+                L.sphere(f"m{k}", radius=0.09, color=_t(P.FAILURE), position=tuple(float(x) for x in p))
+                L.label(f"l{k}", f"{name} at t = {t:.2f} s", position=tuple(float(x) for x in p + [0, 0, 0.2]))
+
     def draw_robot(self, pose: RobotPose | None, dimmed: bool = False) -> None:
         """The robot at one instant (body and rotor disk move as one frame; the arm is redrawn)."""
         c = (lambda col: P.dim(col)) if dimmed else (lambda col: _u8(col))  # noqa: E731

@@ -72,9 +72,7 @@ def take_screenshot(scene: Scene, out: str | Path, edits: list[str] = (), time_s
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
 
-    from playwright.sync_api import sync_playwright
-
-    studio = StudioServer(scene, scene_path, gizmos=gizmos)
+    studio = StudioServer(scene, scene_path, gizmos=gizmos, autosave=False)
     studio.start("127.0.0.1", 0)
     try:
         if not studio.wait_drawn(timeout=timeout):
@@ -100,15 +98,7 @@ def take_screenshot(scene: Scene, out: str | Path, edits: list[str] = (), time_s
             finally:
                 page.close()
 
-        if browser_obj is not None:
-            capture(browser_obj)
-        else:
-            with sync_playwright() as pw:
-                b = browser.launch(pw)
-                try:
-                    capture(b)
-                finally:
-                    b.close()
+        browser.with_browser(capture, browser_obj)
         marks["captured"] = time.perf_counter() - clock
         p = studio.plan
         ok = p is not None and p.ok and studio.planner_error is None

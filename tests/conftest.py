@@ -14,6 +14,36 @@ import pytest
 
 CHROMIUM = Path("/usr/lib/chromium/chromium")
 
+# Property tests: random examples on a developer's machine, the same fixed ones in CI (CI=true),
+# so that a submission's CI run cannot fail on an example nobody has seen.
+try:
+    import os as _os
+
+    from hypothesis import settings as _hsettings
+
+    _hsettings.register_profile("ci", derandomize=True, print_blob=True)
+    if _os.environ.get("CI"):
+        _hsettings.load_profile("ci")
+except ImportError:  # hypothesis is a test dependency; without it the property tests fail on import
+    pass
+
+
+# ----------------------------------------------------------------------------- user folder
+@pytest.fixture(scope="session", autouse=True)
+def user_scenes_folder(tmp_path_factory):
+    """Saves and autosaves of every test (and of the commands they start) go to a temporary
+    folder, never to ~/.aerial-pnp/scenes."""
+    import os
+
+    folder = tmp_path_factory.mktemp("user-scenes")
+    old = os.environ.get("AERIAL_PNP_SCENES")
+    os.environ["AERIAL_PNP_SCENES"] = str(folder)
+    yield folder
+    if old is None:
+        os.environ.pop("AERIAL_PNP_SCENES", None)
+    else:
+        os.environ["AERIAL_PNP_SCENES"] = old
+
 
 # ----------------------------------------------------------------------------- scenes
 def simple_scene_dict(**over) -> dict:
@@ -71,11 +101,12 @@ def browser():
 
 
 @pytest.fixture(scope="module")
-def studio(simple_scene, simple_scene_path):
-    """A studio on a free loopback port, on the simple scene, with its first plan drawn."""
+def studio(simple_scene, simple_scene_path, tmp_path_factory):
+    """A studio on a free loopback port, on the simple scene, with its first plan drawn; its user
+    folder (saves, autosave) is its own, so no module finds another one's autosave."""
     from studio.app import StudioServer
 
-    st = StudioServer(simple_scene, simple_scene_path)
+    st = StudioServer(simple_scene, simple_scene_path, scenes_dir=tmp_path_factory.mktemp("user"))
     st.start("127.0.0.1", 0)
     assert st.wait_drawn(timeout=120), "the first plan was not drawn"
     yield st

@@ -197,7 +197,7 @@ def test_drawer_removes_what_is_gone_and_marks_failures(drawer, simple_scene, fa
 def test_layer_toggles_cover_the_issue(drawer):
     keys = set(layers.LAYER_KEYS)
     assert {"room", "obstacles", "tasks", "start_end", "path", "corridor", "manipulation", "base", "ee", "shape",
-            "collision", "no_avoidance", "robot"} == keys
+            "collision", "no_avoidance", "robot", "violations"} == keys
     assert layers.DEFAULT_TOGGLES["no_avoidance"] is False
     drawer.set_visible("corridor", False)
     assert drawer.roots["corridor"].visible is False

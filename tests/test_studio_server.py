@@ -76,7 +76,7 @@ def test_a_failed_plan_keeps_the_last_good_plan(studio):
 
 def test_a_drag_replans_while_moving_ends_on_the_final_state_and_is_one_undo_step(studio):
     _wait(studio)
-    start = studio.scene
+    start, plan_before = studio.scene, studio.plan
     n = studio.plan_counter
     studio.apply_edit("block", (0.0, 0.0, 1.4), phase="start")
     for k in range(1, 21):  # 20 events in 1 s, as from a mouse
@@ -87,8 +87,15 @@ def test_a_drag_replans_while_moving_ends_on_the_final_state_and_is_one_undo_ste
     assert studio.plan_counter >= n + 3, "plans reach the page during the drag"
     assert studio.plan_counter <= n + 22
     assert studio.plan.scene.obstacle("block").center == (0.0, 0.4, 1.4)
+    after = studio.plan
     assert studio.undo()
     assert studio.scene == start
+    _wait(studio)
+    assert studio.plan.scene == start and studio.plan is plan_before, "undo brings back the very plan"
+    assert studio.redo()
+    _wait(studio)
+    assert studio.plan is after
+    assert studio.undo()
     _wait(studio)
 
 

@@ -1,0 +1,89 @@
+"""Exports of a plan: its JSON file (``aerial-pnp/plan@1``), the 100 Hz CSV table for a flight
+stack, and a self-contained HTML recording that plays offline from a file.
+
+The recording is drawn by a viser server of its own (a free loopback port, no browser needed):
+the scene and the plan are drawn once with the studio's ``LayerDrawer``, then viser's scene
+serializer records the robot at ``rate_hz`` with ``insert_sleep`` between poses. ``as_html()``
+gives one HTML file with play/pause and a scrub bar. Only the scene is recorded, not the GUI.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from planner_core.export import table_from_plan_dict, table_to_csv
+from planner_core.scene import atomic_write_text
+
+RECORDING_HZ = 8.0
+RECORDED_LAYERS = ("room", "obstacles", "tasks", "start_end", "path", "base", "ee", "robot", "violations")
+"""What a reviewer needs; the translucent polyhedra are left out (big and slow in software WebGL)."""
+
+
+def plan_json(plan) -> str:
+    return json.dumps(plan.to_dict(), allow_nan=False) + "\n"
+
+
+def plan_csv(plan, rate_hz: float = 100.0) -> str:
+    """The flight-stack table (``planner_core.export``) of ``plan`` at ``rate_hz``."""
+    return table_to_csv(table_from_plan_dict(plan.to_dict(), rate_hz))
+
+
+def file_stem(plan, fallback: str = "plan") -> str:
+    import re
+
+    t = (plan.scene.title or fallback).split("(")[0].strip().lower()
+    return re.sub(r"[^a-z0-9]+", "_", t).strip("_") or fallback
+
+
+def record_html(plan, rate_hz: float = RECORDING_HZ, layers: tuple[str, ...] = RECORDED_LAYERS) -> str:
+    """A self-contained HTML page replaying ``plan`` (the robot moving along it) in real time."""
+    import viser
+
+    from .app import _look_wxyz, _quiet, default_camera
+    from .layers import LAYERS, LayerDrawer
+    from .plots import violation_points
+    from .robot import robot_pose
+    from .timeline import duration_of
+
+    with _quiet(True):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        sc = server.scene
+        sc.set_up_direction("+z")
+        sc.configure_environment_map(None)
+        sc.add_light_hemisphere("/lights/sky", sky_color=(255, 255, 255), ground_color=(150, 150, 160),
+                                intensity=2.2)
+        sc.add_light_directional("/lights/sun", color=(255, 255, 255), intensity=1.2,
+                                 wxyz=_look_wxyz(np.array([0.6, -0.4, -1.0])), cast_shadow=False)
+        pos, look = default_camera(plan.scene)
+        server.initial_camera.position = tuple(pos)
+        server.initial_camera.look_at = tuple(look)
+        drawer = LayerDrawer(sc)
+        for spec in LAYERS:
+            drawer.set_visible(spec.key, spec.key in layers)
+        drawer.draw_scene(plan.scene)
+        drawer.draw_plan(plan, dimmed=not plan.ok)
+        drawer.draw_violations(violation_points(plan))
+        duration = duration_of(plan)
+        drawer.draw_robot(robot_pose(plan, 0.0))
+        rec = server.get_scene_serializer()
+        n = max(1, int(np.ceil(duration * rate_hz)))
+        for k in range(1, n + 1):
+            rec.insert_sleep(1.0 / rate_hz)
+            drawer.draw_robot(robot_pose(plan, min(k / rate_hz, duration)))
+        rec.insert_sleep(1.0)  # a moment at the end before the player loops
+        return rec.as_html()
+    finally:
+        with _quiet(True):
+            server.stop()
+
+
+def write_recording(plan, path: str | Path, rate_hz: float = RECORDING_HZ) -> int:
+    """Write the recording atomically; return its size in bytes."""
+    html = record_html(plan, rate_hz)
+    atomic_write_text(path, html)
+    Path(path).chmod(0o644)  # a file to publish (the temporary file it was renamed from is 0600)
+    return len(html.encode("utf-8"))

@@ -1,0 +1,140 @@
+"""Scene files of the studio: the bundled scenes (``scenes/*.json``, read-only), the user folder
+(default ``~/.aerial-pnp/scenes``; ``aerial-pnp studio --scenes-dir DIR`` or the environment
+variable ``AERIAL_PNP_SCENES`` override it), the autosave of the working scene, and uploads.
+
+Every write goes through ``planner_core.scene.save_scene`` (a temporary file, fsync, rename), so a
+write that fails half-way leaves the old file as it was. A bundled scene is never overwritten:
+saving it writes a file of the same name into the user folder.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from pathlib import Path
+
+from planner_core.errors import SceneError
+from planner_core.scene import Scene, load_scene, parse_scene, save_scene
+
+BUNDLED_DIR = Path(__file__).resolve().parent.parent / "scenes"
+SCENES_ENV = "AERIAL_PNP_SCENES"
+DEFAULT_USER_DIR = Path("~/.aerial-pnp/scenes")
+AUTOSAVE_NAME = ".autosave.json"
+UNTITLED = "untitled.json"
+
+
+def user_scenes_dir(override: str | os.PathLike | None = None) -> Path:
+    """The user folder: ``override``, else ``$AERIAL_PNP_SCENES``, else ``~/.aerial-pnp/scenes``."""
+    if override:
+        return Path(override).expanduser()
+    env = os.environ.get(SCENES_ENV)
+    if env:
+        return Path(env).expanduser()
+    return DEFAULT_USER_DIR.expanduser()
+
+
+def bundled_scenes() -> list[Path]:
+    return sorted(BUNDLED_DIR.glob("*.json"))
+
+
+def user_scenes(folder: Path) -> list[Path]:
+    """Scene files of the user folder (not the autosave or other hidden files)."""
+    if not folder.is_dir():
+        return []
+    return sorted(p for p in folder.glob("*.json") if not p.name.startswith("."))
+
+
+def is_bundled(path: str | os.PathLike | None) -> bool:
+    if path is None:
+        return False
+    try:
+        return Path(path).resolve().parent == BUNDLED_DIR
+    except OSError:
+        return False
+
+
+def safe_file_name(name: str) -> str:
+    """A file name for ``name`` typed by a person: letters, digits, ``-_.``; ``.json`` appended.
+    ``ValueError`` when nothing usable is left."""
+    stem = Path(str(name).strip()).name
+    if stem.lower().endswith(".json"):
+        stem = stem[:-5]
+    stem = re.sub(r"[^A-Za-z0-9_.-]+", "_", stem).strip("._")
+    if not stem:
+        raise ValueError(f"{name!r} is not a usable file name (use letters, digits, '-', '_')")
+    return stem + ".json"
+
+
+def save_target(path: Path | None, folder: Path, save_as: str | None = None) -> Path:
+    """Where Save (``save_as`` None) or Save as (``save_as`` a name) writes: a bundled scene or a
+    scene without a file goes to the user folder, under its own name or ``untitled.json``."""
+    if save_as is not None:
+        return folder / safe_file_name(save_as)
+    if path is None:
+        return folder / UNTITLED
+    if is_bundled(path):
+        return folder / Path(path).name
+    return Path(path)
+
+
+def write_scene(scene: Scene, path: Path) -> None:
+    """Save atomically (raises ``OSError`` with the old file intact)."""
+    save_scene(scene, path)
+
+
+def read_scene(path: Path) -> Scene:
+    return load_scene(path)
+
+
+def parse_upload(name: str, content: bytes) -> Scene:
+    """A scene from an uploaded file's bytes; ``SceneError`` naming the file otherwise."""
+    source = f"<upload {name}>"
+    try:
+        data = json.loads(content.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise SceneError(source, "", "not UTF-8 text (a scene file is JSON)") from None
+    except json.JSONDecodeError as e:
+        raise SceneError(source, "", f"not valid JSON: {e.msg} at line {e.lineno} column {e.colno}") from None
+    return parse_scene(data, source)
+
+
+def empty_scene() -> Scene:
+    """A new scene: a 6 x 6 x 3 m room, the robot in the middle, no task and no obstacle."""
+    return parse_scene({
+        "title": "new scene",
+        "bounds": {"min": [-3.0, -3.0, 0.0], "max": [3.0, 3.0, 3.0]},
+        "resolution": 0.1,
+        "start": [-1.5, 0.0, 1.5],
+        "end": [1.5, 0.0, 1.5],
+        "tasks": [],
+        "obstacles": [],
+        "params": {},
+    }, "<new scene>")
+
+
+# ----------------------------------------------------------------------------- autosave
+def autosave_path(folder: Path) -> Path:
+    return folder / AUTOSAVE_NAME
+
+
+def write_autosave(scene: Scene, folder: Path) -> None:
+    save_scene(scene, autosave_path(folder))
+
+
+def read_autosave(folder: Path) -> Scene | None:
+    """The autosaved scene, or None when there is none or it does not validate."""
+    p = autosave_path(folder)
+    if not p.is_file():
+        return None
+    try:
+        return load_scene(p)
+    except SceneError:
+        return None
+
+
+def remove_autosave(folder: Path) -> None:
+    try:
+        autosave_path(folder).unlink()
+    except FileNotFoundError:
+        pass

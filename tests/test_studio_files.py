@@ -1,0 +1,174 @@
+"""Scene files (studio.files and the server's open/save/autosave): the user folder and its
+overrides, bundled scenes never overwritten, atomic saves (a write that raises half-way leaves the
+old file and the unsaved state), refused files leave the scene untouched, undoable opens, the
+autosave written after each edit and offered on the next start."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+from planner_core.errors import SceneError
+from planner_core.scene import load_scene, save_scene
+from studio import editing, files
+
+
+def test_user_folder_override_env_and_default(tmp_path, monkeypatch):
+    monkeypatch.setenv(files.SCENES_ENV, str(tmp_path / "env"))
+    assert files.user_scenes_dir() == tmp_path / "env"
+    assert files.user_scenes_dir(tmp_path / "arg") == tmp_path / "arg"
+    monkeypatch.delenv(files.SCENES_ENV)
+    assert files.user_scenes_dir() == Path("~/.aerial-pnp/scenes").expanduser()
+
+
+def test_save_targets_never_a_bundled_file(tmp_path):
+    bundled = files.bundled_scenes()
+    assert {p.name for p in bundled} >= {"aerial_retrieval.json", "aerial_transport.json", "collision_avoidance.json"}
+    assert files.save_target(bundled[0], tmp_path) == tmp_path / bundled[0].name
+    mine = tmp_path / "mine.json"
+    assert files.save_target(mine, tmp_path / "other") == mine
+    assert files.save_target(None, tmp_path) == tmp_path / files.UNTITLED
+    assert files.save_target(mine, tmp_path, "My scene 2") == tmp_path / "My_scene_2.json"
+    with pytest.raises(ValueError):
+        files.safe_file_name(" ../ ")
+
+
+def test_upload_parsing_refuses_with_the_message():
+    with pytest.raises(SceneError, match="not valid JSON"):
+        files.parse_upload("x.json", b"{nope")
+    with pytest.raises(SceneError, match="start"):
+        files.parse_upload("x.json", json.dumps({"bounds": {"min": [0, 0, 0], "max": [1, 1, 1]},
+                                                  "start": [5, 0, 0]}).encode())
+
+
+@pytest.fixture()
+def local_studio(simple_scene, tmp_path):
+    """A studio of its own with the planner in-process (fast to start), saving into tmp_path."""
+    from studio.app import StudioServer
+
+    path = tmp_path / "work" / "simple.json"
+    save_scene(simple_scene, path)
+    st = StudioServer(simple_scene, path, planner_process=False, scenes_dir=tmp_path / "user")
+    st.start("127.0.0.1", 0)
+    assert st.wait_drawn(timeout=120)
+    yield st
+    st.stop()
+
+
+def test_unsaved_marker_save_and_autosave(local_studio, tmp_path):
+    st = local_studio
+    assert not st.unsaved and not st.title().startswith("*")
+    assert st.apply_edit("start", (-2.0, 0.5, 1.5))
+    assert st.unsaved and st.title().startswith("* ")
+    auto = files.autosave_path(st.scenes_dir)
+    assert load_scene(auto) == st.scene, "the autosave follows each edit"
+    assert st.wait_drawn()
+    assert st.gui["title"].content.endswith(st.title())
+    msg = st.save()
+    assert msg == f"saved {st.scene_path}" and st.scene_path == tmp_path / "work" / "simple.json"
+    assert load_scene(st.scene_path) == st.scene and not st.unsaved
+    assert not auto.exists(), "a save removes the autosave"
+
+
+def test_a_save_killed_half_way_leaves_the_old_file(local_studio, monkeypatch):
+    st = local_studio
+    path = st.scene_path
+    before = path.read_bytes()
+    assert st.apply_edit("start", (-2.0, -0.5, 1.5))
+
+    def boom(*a, **k):
+        raise OSError("disk pulled out")
+
+    monkeypatch.setattr(os, "replace", boom)  # the rename at the end of the atomic write fails
+    msg = st.save()
+    monkeypatch.undo()
+    assert msg.startswith("not saved") and "disk pulled out" in msg
+    assert path.read_bytes() == before, "the old file is intact"
+    load_scene(path)
+    assert st.unsaved
+    assert not [p for p in path.parent.iterdir() if p.name.endswith(".tmp")], "no temporary file left"
+
+    class Half:  # a write that dies after writing part of the file
+        def __init__(self, f):
+            self.f = f
+
+        def __getattr__(self, k):
+            return getattr(self.f, k)
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *e):
+            self.f.close()
+
+        def write(self, text):
+            self.f.write(text[: len(text) // 2])
+            raise OSError("killed")
+
+    real_fdopen = os.fdopen
+    monkeypatch.setattr(os, "fdopen", lambda *a, **k: Half(real_fdopen(*a, **k)))
+    msg = st.save()
+    monkeypatch.undo()
+    assert "killed" in msg and path.read_bytes() == before
+
+
+def test_saving_a_bundled_scene_goes_to_the_user_folder(tmp_path):
+    from studio.app import StudioServer
+
+    src = files.BUNDLED_DIR / "aerial_retrieval.json"
+    original = src.read_bytes()
+    st = StudioServer(load_scene(src), src, planner_process=False, scenes_dir=tmp_path / "user")
+    st.start("127.0.0.1", 0)
+    try:
+        assert st.edit(lambda s: editing.move(s, "start", (s.start[0], s.start[1], s.start[2] - 0.1)))
+        msg = st.save()
+        assert st.scene_path == tmp_path / "user" / "aerial_retrieval.json" and "user" in msg
+        assert src.read_bytes() == original
+        assert "mine/aerial_retrieval.json" in st.file_choices()
+        st.save("copy of it")
+        assert (tmp_path / "user" / "copy_of_it.json").is_file()
+    finally:
+        st.stop()
+
+
+def test_open_refuses_a_bad_file_and_is_undoable(local_studio, tmp_path):
+    st = local_studio
+    before = st.snapshot()
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"bounds": {"min": [0, 0, 0], "max": [1, 1, 1]}, "start": [5, 0, 0]}')
+    assert not st.open_file(bad)
+    assert st.snapshot() == before and "start" in st.refusal and str(bad) in st.refusal
+    assert not st.open_upload("up.json", b"[1, 2]")
+    assert st.snapshot() == before and "JSON object" in st.refusal
+    plan0 = st.plan
+    other = files.BUNDLED_DIR / "collision_avoidance.json"
+    assert st.open_file(other)
+    assert st.wait_drawn(timeout=120)
+    assert st.scene_path == other and not st.unsaved and st.plan.scene == st.scene
+    assert st.undo()
+    assert st.snapshot() == before
+    assert st.wait_drawn()
+    assert st.plan is plan0, "undo shows the very plan of the restored scene"
+    st.new_scene()
+    assert st.scene_path is None and not st.scene.tasks and st.unsaved
+
+
+def test_the_autosave_is_offered_on_the_next_start(simple_scene, tmp_path):
+    from studio.app import StudioServer
+
+    folder = tmp_path / "user"
+    edited = editing.move(simple_scene, "start", (-2.0, 1.0, 1.5))
+    files.write_autosave(edited, folder)  # what a crashed server left behind
+    st = StudioServer(simple_scene, None, planner_process=False, scenes_dir=folder)
+    st.start("127.0.0.1", 0)
+    try:
+        assert st.autosave_found == edited and st.gui["restore"].visible
+        assert st.restore_autosave()
+        assert st.scene == edited and not st.gui["restore"].visible
+        assert st.undo() and st.scene == simple_scene
+    finally:
+        st.stop()
+    assert StudioServer(simple_scene, autosave=False, scenes_dir=folder).autosave_found is None

@@ -1,0 +1,156 @@
+"""The studio's panels of issue 6 in a real browser (headless Debian Chromium): a parameter typed
+into the panel replans (an invalid one is refused on the page), Ctrl+Z / Ctrl+Y undo and redo
+(Alt+P plays),
+the Open button and an upload, the plots with their moving cursor, and a download button.
+One page for the module."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+
+from studio import files
+from studio.browser import barrier, open_studio
+
+VIEW = (1000, 900)
+
+
+@pytest.fixture(scope="module")
+def page_client(browser, studio):
+    page, client = open_studio(browser, studio, *VIEW)
+    page.set_default_timeout(15000)
+    yield page, client
+    page.close()
+
+
+def _input(page, label: str):
+    return page.locator(f"xpath=//label[normalize-space()='{label}']/ancestor::div[contains(@class,"
+                        f"'mantine-Flex-root')][1]//input").first
+
+
+def _until(cond, timeout: float = 20.0, what: str = "condition"):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        v = cond()
+        if v:
+            return v
+        time.sleep(0.05)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def _open_folder(page, name: str) -> None:
+    page.get_by_text(name, exact=True).first.click()
+
+
+def _settle(studio, client):
+    assert studio.wait_drawn(timeout=60)
+    barrier(client)
+
+
+def test_a_parameter_typed_into_the_panel_replans_and_a_bad_one_is_refused(studio, page_client):
+    page, client = page_client
+    _settle(studio, client)
+    scene0, n0 = studio.scene, studio.plan_counter
+    _open_folder(page, "Parameters")
+    box = _input(page, "base_v_max [m/s]")
+    box.fill("0.7")
+    box.press("Enter")
+    _until(lambda: studio.scene.params.get("base_v_max") == 0.7, what="the parameter edit")
+    _settle(studio, client)
+    assert studio.plan_counter > n0 and studio.plan.params.base_v_max == 0.7
+    _open_folder(page, "Robot and collision loop")
+    r = _input(page, "r_S [m]")
+    r.fill("-2")
+    r.press("Enter")
+    _until(lambda: "params.r_S" in (studio.refusal or ""), what="the refusal")
+    _settle(studio, client)
+    assert studio.scene.params == {"base_v_max": 0.7}
+    _until(lambda: "edit refused" in _input(page, "Status").input_value(), what="the refusal on the page")
+    _open_folder(page, "Robot and collision loop")
+    _open_folder(page, "Parameters")
+    studio.set_scene(scene0)
+    _settle(studio, client)
+
+
+def test_ctrl_z_and_ctrl_y_undo_and_redo(studio, page_client):
+    page, client = page_client
+    _settle(studio, client)
+    scene0, plan0 = studio.scene, studio.plan
+    assert studio.apply_edit("start", (-2.0, 0.6, 1.5))
+    _settle(studio, client)
+    scene1, plan1 = studio.scene, studio.plan
+    page.mouse.move(40, 40)  # over the 3D view, away from any input (keys go to the page)
+    page.keyboard.press("Control+z")
+    _until(lambda: studio.scene == scene0, what="undo by Ctrl+Z")
+    _settle(studio, client)
+    assert studio.plan is plan0
+    page.keyboard.press("Control+y")
+    _until(lambda: studio.scene == scene1, what="redo by Ctrl+Y")
+    _settle(studio, client)
+    assert studio.plan is plan1
+    assert studio.undo()
+    _settle(studio, client)
+    page.keyboard.press("Alt+p")
+    _until(lambda: studio.timeline.playing, what="play by Alt+P")
+    page.keyboard.press("Alt+p")
+    _until(lambda: not studio.timeline.playing, what="pause by Alt+P")
+
+
+def test_open_a_bundled_scene_and_refuse_a_bad_upload(studio, page_client, tmp_path):
+    page, client = page_client
+    _settle(studio, client)
+    before = studio.snapshot()
+    _open_folder(page, "Scene files")
+    studio.gui["file"].value = "bundled/collision_avoidance.json"
+    page.get_by_role("button", name="Open", exact=True).click()
+    _until(lambda: studio.scene_path == files.BUNDLED_DIR / "collision_avoidance.json", what="the file opened")
+    _settle(studio, client)
+    assert studio.plan.scene == studio.scene and studio.plan.ok
+    assert "collision_avoidance.json" in page.inner_text("body")
+    assert studio.undo()
+    _until(lambda: studio.snapshot() == before, what="undo of the open")
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"bounds": {"min": [0, 0, 0], "max": [1, 1, 1]}, "start": [5, 0, 0]}))
+    page.locator("input[type=file]").first.set_input_files(str(bad))
+    _until(lambda: studio.refusal and "bad.json" in studio.refusal, what="the refused upload")
+    assert studio.snapshot() == before, "a refused file leaves the scene untouched"
+    _until(lambda: "outside bounds" in _input(page, "Status").input_value(), what="the message on the page")
+    _open_folder(page, "Scene files")
+    _settle(studio, client)
+
+
+def test_the_plots_show_and_their_cursor_follows_the_timeline(studio, page_client):
+    page, client = page_client
+    _settle(studio, client)
+    _open_folder(page, "Plots")
+    charts = page.locator(".uplot")
+    _until(lambda: charts.count() == 6, what="six charts")
+    first = charts.first
+    first.scroll_into_view_if_needed()
+    studio.set_time(1.0)
+    _settle(studio, client)
+    page.wait_for_timeout(300)
+    a = np.frombuffer(first.screenshot(), np.uint8).copy()
+    studio.set_time(0.8 * studio.plan.duration)
+    _settle(studio, client)
+    page.wait_for_timeout(300)
+    b = np.frombuffer(first.screenshot(), np.uint8).copy()
+    assert a.size != b.size or np.any(a != b), "the cursor did not move"
+    assert studio.plot_handles["base_velocity"].data[-1][np.isfinite(studio.plot_handles["base_velocity"]
+                                                                     .data[-1])].size == 2
+    _open_folder(page, "Plots")
+
+
+def test_the_download_button_sends_the_plan_file(studio, page_client):
+    page, client = page_client
+    _settle(studio, client)
+    _open_folder(page, "Export")
+    with page.expect_download(timeout=30000) as dl:
+        page.get_by_role("button", name="Download plan (JSON)").click()
+    path = dl.value.path()
+    d = json.loads(open(path, encoding="utf-8").read())
+    assert d["format"] == "aerial-pnp/plan@1" and dl.value.suggested_filename.endswith(".plan.json")
+    _open_folder(page, "Export")
