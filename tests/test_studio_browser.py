@@ -192,7 +192,9 @@ def test_timeline_moves_the_robot_and_shows_the_phase(studio, page_client, helpe
     t0 = studio.timeline.t
     time.sleep(0.6)
     assert studio.timeline.t > t0, "play does not advance the time"
-    page.get_by_role("button", name="Pause").click()
+    # While playing, the panel's live values re-flow it every frame, so Playwright's "element is
+    # stable" wait may never settle: click where the button is without that wait.
+    page.get_by_role("button", name="Pause").click(force=True)
     deadline = time.monotonic() + 10
     while studio.timeline.playing and time.monotonic() < deadline:
         time.sleep(0.05)
