@@ -11,3 +11,27 @@ This package never imports viser or the studio.
 """
 
 __version__ = "0.1.0"
+
+_PUBLIC = {
+    "plan": ("planner_core.pipeline", "plan"),
+    "Plan": ("planner_core.plan", "Plan"),
+    "Scene": ("planner_core.scene", "Scene"),
+    "load_scene": ("planner_core.scene", "load_scene"),
+    "parse_scene": ("planner_core.scene", "parse_scene"),
+    "save_scene": ("planner_core.scene", "save_scene"),
+    "Params": ("planner_core.params", "Params"),
+    "SceneError": ("planner_core.errors", "SceneError"),
+    "Failure": ("planner_core.errors", "Failure"),
+}
+__all__ = sorted(_PUBLIC)
+
+
+def __getattr__(name: str):
+    """``from planner_core import plan, load_scene, ...`` without importing the solvers until used
+    (``aerial-pnp check`` and ``schema`` stay quick)."""
+    if name in _PUBLIC:
+        import importlib
+
+        module, attr = _PUBLIC[name]
+        return getattr(importlib.import_module(module), attr)
+    raise AttributeError(f"module 'planner_core' has no attribute {name!r}")

@@ -28,3 +28,11 @@ def test_planning_a_scene_loads_no_viser():
             "sys.exit(1 if bad else 0)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_the_package_exposes_the_entry_point():
+    import planner_core
+
+    scene = planner_core.load_scene(CORE.parent / "scenes" / "aerial_retrieval.json")
+    assert isinstance(scene, planner_core.Scene)
+    assert callable(planner_core.plan) and planner_core.Params().alpha == 3.0
