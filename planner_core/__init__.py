@@ -12,8 +12,9 @@ This package never imports viser or the studio.
 
 __version__ = "0.1.0"
 
+# The entry point is ``planner_core.pipeline.plan``: the name ``plan`` at the package level is the
+# submodule ``planner_core.plan`` (the Plan record), which Python binds there once imported.
 _PUBLIC = {
-    "plan": ("planner_core.pipeline", "plan"),
     "Plan": ("planner_core.plan", "Plan"),
     "Scene": ("planner_core.scene", "Scene"),
     "load_scene": ("planner_core.scene", "load_scene"),

@@ -35,4 +35,7 @@ def test_the_package_exposes_the_entry_point():
 
     scene = planner_core.load_scene(CORE.parent / "scenes" / "aerial_retrieval.json")
     assert isinstance(scene, planner_core.Scene)
-    assert callable(planner_core.plan) and planner_core.Params().alpha == 3.0
+    assert planner_core.Params().alpha == 3.0
+    from planner_core.pipeline import plan
+
+    assert isinstance(plan(scene), planner_core.Plan)
