@@ -52,8 +52,9 @@ def top_point(w_min: np.ndarray, w_max: np.ndarray, tilt_margin: float = 0.03) -
     return np.array([0.5 * (w_min[0] + w_max[0]), 0.5 * (w_min[1] + w_max[1]), w_max[2] - tilt_margin])
 
 
-def ee_from_base(base: PiecewiseBezier, yaw_fn, t: np.ndarray, p_top: np.ndarray) -> np.ndarray:
-    """EE positions [m] while flying: ``p_B + R_psi p_top``.
+def ee_flight_states(pB, vB, aB, psi, dpsi, ddpsi, p_top):
+    """EE position, velocity, acceleration (m, 3) while flying: ``p_E = p_B + R_psi p_top``, so with
+    ``o = R_psi p_top``, ``v = v_B + psi' e3 x o`` and ``a = a_B + psi'' e3 x o - psi'^2 o_xy``.
 
     The paper writes ``p_B + R_B p_top`` with the full flatness attitude (eq. p_e_tb). We hold the EE
     at the top point in the *yaw* frame instead (the arm levels it under the tilting base): the
@@ -61,17 +62,6 @@ def ee_from_base(base: PiecewiseBezier, yaw_fn, t: np.ndarray, p_top: np.ndarray
     initial EE velocity up to 0.3 m/s off the base's, which made it infeasible. The IK of the real
     attitude still decides reachability (``W_R`` is inside every tilted workspace), and the
     verifier checks it (docs/deviations.md)."""
-    t = np.atleast_1d(np.asarray(t, float))
-    psi = yaw_fn(t)
-    c, s = np.cos(psi), np.sin(psi)
-    off = np.stack([c * p_top[0] - s * p_top[1], s * p_top[0] + c * p_top[1], np.full_like(psi, p_top[2])], axis=1)
-    return base.evaluate(t) + off
-
-
-def ee_flight_states(pB, vB, aB, psi, dpsi, ddpsi, p_top):
-    """EE position, velocity, acceleration (m, 3) while flying, from the base's states and the yaw
-    with its rates: with ``o = R_psi p_top``, ``v = v_B + psi' e3 x o`` and
-    ``a = a_B + psi'' e3 x o - psi'^2 o_xy`` (the top point turns with the yaw about the base)."""
     c, s = np.cos(psi), np.sin(psi)
     ox, oy = c * p_top[0] - s * p_top[1], s * p_top[0] + c * p_top[1]
     o = np.stack([ox, oy, np.full_like(psi, p_top[2])], axis=1)

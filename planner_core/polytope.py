@@ -310,7 +310,6 @@ def _chebyshev_active_set(
         A, b, norms = A[ok], b[ok], norms[ok]
     G = np.hstack([A / norms[:, None], np.ones((A.shape[0], 1))])
     h = b / norms
-    m = G.shape[0]
     c = np.array([0.0, 0.0, 0.0, 1.0])
     x0 = np.zeros(3) if start is None else np.asarray(start, dtype=float).reshape(3)
     slack0 = h - G[:, :3] @ x0

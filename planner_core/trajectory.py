@@ -94,14 +94,6 @@ class PiecewiseBezier:
                 out[idx] = bezier.bernstein(c.shape[0] - 1, tau) @ c
         return outs
 
-    def derivative_ctrl(self, order: int) -> list[np.ndarray]:
-        """Control points of each segment's ``order``-th time derivative (convex-hull bounds)."""
-        D = bezier.derivative_matrix(self.degree, order)
-        return [(D @ self.ctrl[k]) / s ** order for k, s in enumerate(self.durations)]
-
-    def shifted(self, dt: float) -> "PiecewiseBezier":
-        return PiecewiseBezier(self.knots + dt, self.ctrl)
-
     @staticmethod
     def concatenate(parts: list["PiecewiseBezier"]) -> "PiecewiseBezier":
         """Join trajectories that follow each other in time (each starts where the last ends)."""
