@@ -4,12 +4,12 @@ The whole task is flown as *legs* between rests: start -> the base position of t
 The base is at rest at ``p_Bf`` during each grip, so consecutive legs share nothing but a point at
 rest and each leg is its own (smaller) QP. A leg is a chain of cells, one Bezier segment each:
 
-    [retract cell]  moving cell ... moving cell  [approach cell]
+    [departure tube]  moving cell ... moving cell  [approach tube]
 
-The approach cell is the task's manipulation polyhedron over ``[t_B, t_G]`` (``t_G - t_B = 2 v_Emax /
-a_Emax``), ending at ``p_Bf`` at rest; the base then hovers at ``p_Bf`` for ``t_grip`` and leaves the
-manipulation polyhedron only after the retract cell (same length as the approach), while the arm
-returns to its top point. Moving cells are the corridor polyhedra of the A* path.
+The approach tube (``approach.py``) is the straight way from the task's hover point to the base
+grasp position, flown over ``[t_B, t_G]`` while the arm reaches and lasting at least a reach time;
+it ends at rest; the base then hovers for ``t_grip`` and flies out along the departure tube while
+the arm retracts. Moving cells are the corridor polyhedra of the A* path.
 
 QP of one leg, variables the control points ``c_{k,i}`` [m] of every segment ``k``:
 
@@ -17,7 +17,8 @@ QP of one leg, variables the control points ``c_{k,i}`` [m] of every segment ``k
     s.t. A_k c_{k,i} <= b_k                     every control point in its cell (convex hull)
          |D1 c_k / s_k|   <= v_max  per axis    velocity control points
          |D2 c_k / s_k^2| <= a_max  per axis    acceleration control points
-         p, v, a continuous at every joint; rest (v = a = 0) at both ends of the leg.
+         p, v, a continuous at every joint; rest (v = a = 0) at both ends of the leg;
+         the approach tube starts at the hover point, the departure tube ends at its point.
 
 Durations come from a trapezoidal profile along the path at ``time_alloc_fraction`` of the limits;
 when a QP is infeasible the moving durations grow by ``time_growth`` and it is solved again, at most
@@ -62,7 +63,11 @@ class Leg:
     cells: tuple[Cell, ...]
     path: np.ndarray
     fixed_durations: dict[int, float] = field(default_factory=dict)
-    """Cell index -> duration that the retries never change (approach and retract cells)."""
+    """Cell index -> duration that the retries never change."""
+    min_durations: dict[int, float] = field(default_factory=dict)
+    """Cell index -> shortest duration [s] (the approach and departure tubes last at least a reach)."""
+    via: dict[int, np.ndarray] = field(default_factory=dict)
+    """Cell index -> the point [m] its segment starts at (a task's hover point begins its tube)."""
 
 
 @dataclass(frozen=True)
@@ -156,11 +161,11 @@ class _LegQP:
             r += len(blk)
             lo += [np.full(m * n1, -np.inf), np.full(3 * n, -params.base_v_max), np.full(3 * (n - 1), -params.base_a_max)]
             hi += [np.repeat(cell.b, n1), np.full(3 * n, params.base_v_max), np.full(3 * (n - 1), params.base_a_max)]
-            fam += ["corridor" if cell.kind == "moving" else "manipulation"] * (m * n1) + ["velocity"] * (3 * n) \
+            fam += [{"moving": "corridor", "approach": "approach"}.get(cell.kind, "manipulation")] * (m * n1) + ["velocity"] * (3 * n) \
                 + ["acceleration"] * (3 * (n - 1))
 
         # Equalities: rest at both ends with positions given; p, v, a continuous at each joint.
-        eq = np.zeros((9 * (K - 1) + 18, nv))
+        eq = np.zeros((9 * (K - 1) + 18 + 3 * len(leg.via), nv))
         rhs = np.zeros(len(eq))
         efam: list[str] = []
         r = 0
@@ -173,6 +178,12 @@ class _LegQP:
                     rhs[r] = val if i == 0 else 0.0
                     efam.append("endpoints")
                     r += 1
+        for k, point in leg.via.items():
+            for ax in range(3):
+                eq[r, var(k, ax)[0]] = 1.0
+                rhs[r] = float(point[ax])
+                efam.append("endpoints")
+                r += 1
         for k in range(K - 1):
             sa, sb = float(durations[k]), float(durations[k + 1])
             for ax in range(3):
@@ -209,7 +220,7 @@ def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution
         if i in leg.fixed_durations:
             durations[i] = leg.fixed_durations[i]
         else:
-            durations[i] = moving[mi] if mi < len(moving) else 1.0
+            durations[i] = max(moving[mi] if mi < len(moving) else 1.0, leg.min_durations.get(i, 0.0))
             mi += 1
     variable = np.array([i not in leg.fixed_durations for i in range(len(leg.cells))])
     iters, ms = 0, 0.0
@@ -224,13 +235,15 @@ def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution
         durations = np.where(variable, durations * params.time_growth, durations)
     # Which family makes it infeasible: the first whose removal lets the QP solve.
     culprit = None
-    for family in ("manipulation", "corridor", "acceleration", "velocity"):
+    for family in ("approach", "manipulation", "corridor", "acceleration", "velocity"):
         if np.any(qp.family == family) and qp.solve(relax=family).ok:
             culprit = family
             break
     what = {
         "manipulation": "the manipulation polyhedron (the base cannot come to rest at the grasp position "
                         "inside the workspace box in the reach time)",
+        "approach": "the straight approach or departure tube of a task (the base cannot fly it from the "
+                    "corridor in the time allocated)",
         "corridor": "the corridor polyhedra (too thin an overlap or too little room)",
         "acceleration": "the acceleration limits",
         "velocity": "the velocity limits",

@@ -71,11 +71,23 @@ def _summary(plan) -> str:
                  + ", ".join(m.colliding_obstacles), None: "not planned"}[m.collision_free]
         lines.append(f"  task {m.index} {m.kind} at [{', '.join(f'{x:.2f}' for x in m.position)}]: "
                      f"t_B {m.t_B:.2f} s, t_G {m.t_G:.2f} s, {m.collision_iterations} collision iterations, {state}")
+        for st in m.collision_stretches:
+            lines.append(f"    collision stretch: {st['length_m']:.3f} m against {st['obstacle']!r} "
+                         f"from t = {st['t_start']:.2f} s to {st['t_end']:.2f} s")
+        if m.approach_direction is not None:
+            bc = m.base_choice
+            lines.append(f"    near the task (real shape) from t = {m.t_approach:.2f} s to {m.t_depart:.2f} s; "
+                         f"approach from [{', '.join(f'{x:.2f}' for x in m.approach_direction)}], "
+                         f"base at [{', '.join(f'{x:.2f}' for x in m.base_position)}]; "
+                         f"base choice: {bc.get('reason', 'default')}")
     if plan.verification is not None:
         v = plan.verification
         bad = [k for k, c in v["checks"].items() if not c["ok"]]
-        lines.append(f"  verifier: {'all checks pass' if v['ok'] else 'FAILED ' + ', '.join(bad)}; "
-                     f"min clearance {v['min_clearance_m']:.3f} m")
+        by = v.get("min_clearance_by_phase") or {}
+        phases = ", ".join(f"{k.replace('_', ' ')} {c:.3f} m" for k, c in by.items() if c is not None)
+        clear = "no obstacles" if v.get("min_clearance_m") is None else (
+            f"min clearance {v['min_clearance_m']:.3f} m" + (f" ({phases})" if phases else ""))
+        lines.append(f"  verifier: {'all checks pass' if v['ok'] else 'FAILED ' + ', '.join(bad)}; {clear}")
     lines.append("  timings [ms]: " + ", ".join(f"{k} {v:.1f}" for k, v in plan.timings_ms.items()))
     return "\n".join(lines)
 
@@ -85,7 +97,7 @@ def cmd_plan(args) -> int:
     from .scene import load_scene
 
     scene = load_scene(args.scene)
-    p = run_plan(scene, avoidance=not args.no_avoidance)
+    p = run_plan(scene, avoidance=not args.no_avoidance, base_helps=not args.no_base_helps)
     if args.out:
         p.save(args.out)
     print(_summary(p))
@@ -173,6 +185,9 @@ def build_parser(extra=None) -> argparse.ArgumentParser:
     pl.add_argument("--out", help="write the plan as JSON (aerial-pnp/plan@1, docs/plan-format.md)")
     pl.add_argument("--no-avoidance", action="store_true",
                     help="one EE QP without the collision loop; report the collision it leaves")
+    pl.add_argument("--no-base-helps", action="store_true",
+                    help="leave the base at p_Bf with the first valid approach and the task's yaw, even when the "
+                    "arm alone cannot clear an obstacle (the paper's limit)")
     pl.set_defaults(func=cmd_plan)
 
     b = sub.add_parser("bench", help="median stage timings over warm runs (default: the paper scenes)")

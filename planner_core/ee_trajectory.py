@@ -109,10 +109,19 @@ class EEProblem:
     approach: bool
     w_min: np.ndarray
     w_max: np.ndarray
+    cone_time: float | None = None
+    """How long [s] the EE stays in the grasp cone next to the object (None: the last
+    ``1 - tau_C`` of the window, as the paper's fraction)."""
 
     @property
     def duration(self) -> float:
         return self.t1 - self.t0
+
+    def cone_split(self, tau_C: float) -> float:
+        """Where, in normalised time, the cone part of the window begins (reach) or ends
+        (retract): a reach longer than its cone time keeps the cone for that time only."""
+        share = 1.0 - tau_C if self.cone_time is None else min(1.0 - tau_C, self.cone_time / self.duration)
+        return 1.0 - share if self.approach else share
 
 
 class EEQP:
@@ -162,7 +171,7 @@ class EEQP:
             off = (prob.base_ctrl @ Rt.T).T.ravel()  # (r, i): R^T[r] . c_B,i
             add(G, np.repeat(lo_box, n1) + off, np.repeat(hi_box, n1) + off, "geometric")
         if "cone" in families:
-            L, Rm = bezier.split_matrices(n, params.tau_C if prob.approach else 1.0 - params.tau_C)
+            L, Rm = bezier.split_matrices(n, prob.cone_split(params.tau_C))
             S = Rm if prob.approach else L
             tg = np.tan(params.grasp_cone)
             # The three sub-curve points at the object equal p_O (rest there): rows 0 <= 0 that

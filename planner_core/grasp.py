@@ -1,9 +1,9 @@
 """Feasible grasping position (paper Sec. IV-A, eq. pid1), z-up.
 
 With the base at yaw ``psi_O`` and level, the end-effector sits at the centre of the revised
-workspace when the base is at ``p_Bf = p_O - 0.5 R_psi (w_min + w_max)``. While flying the robot is a
-sphere of radius ``r_S`` about the base; if that sphere already meets an obstacle at ``p_Bf`` the task
-is infeasible for this method (READING-NOTES 12), and we say which obstacle and by how much.
+workspace when the base is at ``p_Bf = p_O - 0.5 R_psi (w_min + w_max)``. Near a task the robot is
+its real shape (``approach.py``); if the shape polyhedron meets an obstacle at the grasp pose itself
+no arm motion can avoid it, and the plan says which obstacle (READING-NOTES 12).
 """
 
 from __future__ import annotations
@@ -31,52 +31,32 @@ def box_distance(p: np.ndarray, ob: Obstacle) -> float:
     return float(outside if outside > 0 else np.max(q))
 
 
-def entry_point(p_Bf: np.ndarray, yaw: float, w_min: np.ndarray, w_max: np.ndarray, offset) -> np.ndarray:
-    """Where the moving stage ends for a task: ``p_Bf + R_psi (offset * h)``, ``h = (w_max - w_min) / 2``
-    the half extents of the manipulation polyhedron (the base positions from which the object lies
-    in W_R form a box of those half extents around ``p_Bf``, turned by the yaw). The base stays
-    sphere-safe until here; below, the shape polyhedron is what must be free. An offset with
-    positive z (from above) leaves the EE a shorter way to the object."""
-    h = 0.5 * (np.asarray(w_max, float) - np.asarray(w_min, float))
-    return np.asarray(p_Bf, float) + yaw_matrix(yaw) @ (np.asarray(offset, float) * h)
-
-
-def check_grasp_clearance(scene: Scene, task_index: int, p_Bf: np.ndarray, p_in: np.ndarray, params,
-                          margin: float = 0.0) -> tuple[str, ...]:
-    """Fail clearly when the base cannot get to the task:
-
-    - ``p_Bf`` or the entry point ``p_in`` outside the room;
-    - the flying sphere (radius ``r_S`` plus the corridor's sampling ``margin`` [m]) at ``p_in``
-      meets an obstacle (READING-NOTES 12).
-
-    Returns the obstacles that the shape polyhedron meets at the grasp pose (base at ``p_Bf``, EE at
-    the object): no arm motion can avoid those, but the plan goes on so that the collision loop
-    reports its best attempt and the views can show it.
-    """
+def check_grasp_clearance(scene: Scene, task_index: int, p_G: np.ndarray, params, yaw: float | None = None,
+                          ) -> tuple[str, ...]:
+    """Fail clearly when the base grasp position ``p_G`` [m] lies outside the room; return the
+    obstacles that the shape polyhedron meets at the grasp pose (base at ``p_G``, EE at the object,
+    yaw ``yaw`` [rad], default the task's): no arm motion can avoid those, but the plan goes on so
+    that the collision loop reports its best attempt and the views can show it. Whether the robot
+    can get there at all (the rotor disk and the retracted arm on the way in) is
+    ``approach.find_approach``'s question."""
     from .collision import ObstacleSet, colliding, shape_vertices
 
     task = scene.tasks[task_index]
+    yaw = task.yaw if yaw is None else yaw
     what = f"the {task.kind} at {_fmt(task.position)} (task {task_index})"
     lo, hi = np.asarray(scene.bounds.min), np.asarray(scene.bounds.max)
-    for name, p in (("base position", p_Bf), ("entry point", p_in)):
-        if np.any(p < lo) or np.any(p > hi):
-            raise PlanningError("grasp", f"the {name} {_fmt(p)} for {what} is outside the room bounds",
-                                task=task_index, point=tuple(float(x) for x in p))
-    r_S = params.r_S
+    if np.any(p_G < lo) or np.any(p_G > hi):
+        raise PlanningError("grasp", f"the base position {_fmt(p_G)} for {what} is outside the room bounds",
+                            task=task_index, point=tuple(float(x) for x in p_G))
     for ob in scene.obstacles:
-        d = box_distance(p_in, ob)
-        if d < r_S + margin:
-            inside = "is inside" if d <= 0 else f"is {d:.3f} m from"
-            raise PlanningError(
-                "grasp",
-                f"the entry point {_fmt(p_in)} above {what} {inside} obstacle {ob.name!r}; the flying robot "
-                f"(a sphere of radius {r_S:.2f} m, plus {margin:.3f} m corridor margin) overlaps it by "
-                f"{r_S + margin - d:.3f} m",
-                obstacle=ob.name, task=task_index, point=tuple(float(x) for x in p_in))
+        d = box_distance(p_G, ob)
+        if d <= 0.0:
+            raise PlanningError("grasp", f"the base position {_fmt(p_G)} for {what} is inside obstacle {ob.name!r}",
+                                obstacle=ob.name, task=task_index, point=tuple(float(x) for x in p_G))
     if not scene.obstacles:
         return ()
     obs = ObstacleSet(scene.obstacles, list(range(len(scene.obstacles))))
-    verts = shape_vertices(p_Bf[None], np.asarray(task.position, float)[None], task.yaw, r_S, params.l_C)
+    verts = shape_vertices(p_G[None], np.asarray(task.position, float)[None], yaw, params.r_S, params.l_C)
     hit = colliding(verts, obs)[0]
     return tuple(n for n, h in zip(obs.names, hit) if h)
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field
 
 PAPER_W_MIN = (-0.06, -0.06, -0.60)
 PAPER_W_MAX = (0.06, 0.06, -0.40)
@@ -29,6 +29,9 @@ class Params(BaseModel):
     # Collision loop (Sec. V-C)
     alpha: float = _f(3.0, "Gain of the collision weight update lambda += alpha ||T_L - T_R|| [1/m]")
     r_S: float = _f(0.50, "Radius of the sphere that bounds the flying robot, and of the rotor disk [m]")
+    rotor_thickness: float = _f(0.10, "Thickness of the rotor disk (a cylinder of radius r_S centred on the base, "
+                                "normal to the thrust) that with the shape polyhedron is the robot near a task [m]",
+                                le=1.0)
     l_C: float = _f(0.06, "Size of the open gripper in the shape polyhedron's lower vertices [m]")
     l_S: float = _f(0.20, "Margin of the local collision map box around base and object [m]")
     collision_max_iterations: int = Field(25, ge=1, le=500, description="Cap on collision-loop QP iterations")
@@ -42,10 +45,15 @@ class Params(BaseModel):
 
     # Manipulation
     t_grip: float = _f(1.0, "Time the gripper needs to close or open, while the EE holds still [s]")
-    approach_offset: tuple[float, float, float] = Field(
-        (0.0, 0.0, 0.8), description="Where the moving stage ends (the entry point), relative to p_Bf in the task's "
-        "yaw frame, as fractions of the manipulation polyhedron's half extents, each in [-0.95, 0.95] "
-        "((0, 0, 0): at p_Bf, as the paper; see docs/deviations.md)")
+    approach_elevation_deg: float = _f(
+        20.0, "Elevation above the horizontal of a side approach: the base comes in along its flight direction, "
+        "raised by this angle [deg] (docs/deviations.md, 'Near a task')", ge=0.0, le=90.0)
+    hover_distance_max: float = _f(1.5, "Furthest the hover point (where the robot model switches from the "
+                                   "sphere to its real shape) may lie from the base's grasp position [m]")
+    approach_tube_halfwidth: float = _f(0.02, "Half width of the straight tube the base flies in between the "
+                                        "hover point and its grasp position [m]", le=0.2)
+    base_helps_candidates: int = Field(20, ge=0, le=200, description="How many other base grasp positions, "
+                                       "approach directions and yaws the base-helps step may try per task (0: off)")
     grasp_cone_deg: float = _f(30.0, "Half angle gamma of the grasp cone around the vertical [deg]", le=80.0)
     tau_C: float = Field(0.6, gt=0.0, lt=1.0, description="Fraction of the reach after which the EE stays in the grasp cone")
 
@@ -73,18 +81,23 @@ class Params(BaseModel):
     sample_dt: float = _f(0.01, "Sampling step of the plan samples and of the verifier [s]", le=0.01)
     gravity: float = _f(9.81, "Gravitational acceleration [m/s^2]")
 
-    @field_validator("approach_offset")
-    @classmethod
-    def _inside(cls, v):
-        if any(not math.isfinite(x) or abs(x) > 0.95 for x in v):
-            raise ValueError("each fraction must be finite and within [-0.95, 0.95]")
-        return v
-
     # Derived values in radians; one place converts degrees.
     @property
     def grasp_cone(self) -> float:
         """Grasp cone half angle gamma [rad]."""
         return math.radians(self.grasp_cone_deg)
+
+    @property
+    def approach_elevation(self) -> float:
+        """Elevation of a side approach [rad]."""
+        return math.radians(self.approach_elevation_deg)
+
+    @property
+    def tilt_bound(self) -> float:
+        """Largest tilt [rad] the base's acceleration limits allow: ``atan(sqrt 2 a / (g - a))``
+        (both horizontal axes at ``a``, falling at ``a``); the rotor disk never tilts more."""
+        a = self.base_a_max
+        return math.atan2(math.sqrt(2.0) * a, max(self.gravity - a, 1e-9))
 
     @property
     def tilt_max(self) -> float:

@@ -8,6 +8,7 @@ computed so far (the studio draws them; the plan file records them).
 
 from __future__ import annotations
 
+import math
 import time
 from contextlib import contextmanager
 from dataclasses import replace
@@ -22,7 +23,8 @@ from .delta import DEFAULT_ARM
 from .ee_trajectory import FAMILY_WORDS, EEProblem, EEQP, ee_flight_states, fit_base, initial_condition, top_point
 from .errors import STAGES, Failure, PlanningError
 from .frames import flatness_attitude, wrap_angle
-from .grasp import check_grasp_clearance, entry_point, grasp_base_position
+from .approach import BaseChoice, base_grasp_position, find_approach, helper_choices
+from .grasp import check_grasp_clearance
 from .grid import grid_from_scene
 from .params import Params
 from .plan import CorridorSpan, Manipulation, Plan, Samples
@@ -58,17 +60,90 @@ def _fmt(p) -> str:
     return "[" + ", ".join(f"{float(x):.2f}" for x in p) + "]"
 
 
-def plan(scene: Scene, params: Params | None = None, *, avoidance: bool = True) -> Plan:
+def plan(scene: Scene, params: Params | None = None, *, avoidance: bool = True, base_helps: bool = True) -> Plan:
     """Plan the whole task of ``scene``. ``params`` (default: the paper's) is overridden by the
     scene's own ``params``. ``avoidance=False`` runs the end-effector QP once, without the collision
-    loop (for comparison, as in the paper's example 1). Never raises for a valid scene."""
+    loop (for comparison, as in the paper's example 1). ``base_helps=False`` leaves the base where
+    the paper puts it (``p_Bf``, the first valid approach, the task's yaw) even when the arm alone
+    cannot clear an obstacle. Never raises for a valid scene."""
+    t_all = time.perf_counter()
+    params = scene.planner_params(params)
+    result = _attempt(scene, params, avoidance, {})
+    tries = 0
+    if base_helps and avoidance and params.base_helps_candidates > 0:
+        result, tries = _base_helps(scene, params, result)
+    timings = dict(result.timings_ms)
+    timings["total"] = (time.perf_counter() - t_all) * 1e3
+    if tries:
+        timings["base_helps"] = timings["total"] - result.timings_ms.get("total", 0.0)
+    return replace(result, timings_ms=timings)
+
+
+_HELPABLE = {"grasp", "ee_trajectory", "collision", "verify"}
+
+
+def _base_helps(scene: Scene, params: Params, first: Plan) -> tuple[Plan, int]:
+    """Beyond the paper (its conclusion names the limit): when a task fails because the arm alone
+    cannot clear an obstacle, or no straight way in is clear, move the base: other approach
+    directions, other base positions inside the manipulation polyhedron, other yaws within the
+    task's ``yaw_tolerance_deg``. Among the candidates that verify, the one with the largest
+    clearance near the task wins; each task that fails is helped in turn, keeping earlier choices.
+    Returns the plan (the first one, its reason extended, when nothing helps) and the tries."""
+    result, choices, tries = first, {}, 0
+    helped: set[int] = set()
+    while result.failure is not None and result.failure.stage in _HELPABLE and result.failure.task is not None:
+        k = result.failure.task
+        if k in helped or not 0 <= k < len(scene.tasks):
+            break
+        if result.failure.details.get("under_the_gripper") and scene.tasks[k].yaw_tolerance == 0.0:
+            break  # the gripper itself meets it at the object: no base position or approach can help
+        helped.add(k)
+        verified: list[tuple[float, Plan, dict]] = []
+        moved_on: list[tuple[Plan, dict]] = []  # task k fixed, a later one fails
+        for cand in helper_choices(scene.tasks[k], params, choices.get(k, BaseChoice())):
+            trial = {**choices, k: replace(cand, reason=f"base helps: {cand.reason}")}
+            attempt = _attempt(scene, params, True, trial)
+            tries += 1
+            if attempt.failure is None:
+                verified.append((_near_task_clearance(attempt), attempt, trial))
+                if len(verified) >= 3:
+                    break
+            elif attempt.failure.task is not None and attempt.failure.task != k:
+                moved_on.append((attempt, trial))
+        if verified:
+            clear, best, choices = max(verified, key=lambda c: c[0])
+            note = (f"{len(verified)} of {tries} candidates verified; this one keeps the largest clearance near "
+                    f"the task ({clear:.3f} m)")
+        elif moved_on:
+            best, choices = moved_on[0]
+            note = f"task {k} clears; another task still fails"
+        else:
+            failure = replace(result.failure, reason=result.failure.reason + (
+                f"; the base-helps step tried {tries} other base positions, approaches and yaws: none verified"),
+                details={**result.failure.details, "base_helps_tried": tries})
+            return replace(result, status="failed", failure=failure), tries
+        mans = list(best.manipulations)
+        why = f"{mans[k].base_choice.get('reason', '')}, because with the paper's choice: {result.failure.reason}"
+        mans[k] = replace(mans[k], base_choice={**mans[k].base_choice, "reason": why, "note": note,
+                                                "candidates_tried": tries})
+        result = replace(best, manipulations=tuple(mans))
+    return result, tries
+
+
+def _near_task_clearance(p: Plan) -> float:
+    v = p.verification or {}
+    by = v.get("min_clearance_by_phase") or {}
+    c = by.get("near_task", v.get("min_clearance_m"))
+    return math.inf if c is None else float(c)
+
+
+def _attempt(scene: Scene, params: Params, avoidance: bool, choices: dict[int, BaseChoice]) -> Plan:
     timer = _Timer()
     out: dict[str, Any] = {}
     t_all = time.perf_counter()
-    params = scene.planner_params(params)
     failure: Failure | None = None
     try:
-        _run(scene, params, timer, out, avoidance)
+        _run(scene, params, timer, out, avoidance, choices)
     except PlanningError as e:
         failure = e.failure
     except Exception as e:  # a bug must not take the studio down: report it as a failure of its stage
@@ -82,18 +157,34 @@ def plan(scene: Scene, params: Params | None = None, *, avoidance: bool = True) 
     if failure is None and verification is not None and not verification["ok"]:
         bad = [k for k, v in verification["checks"].items() if not v["ok"]]
         details = "; ".join(f"{k}: {verification['checks'][k].get('detail', '')}" for k in bad)
-        failure = Failure("verify", "the independent verifier rejected the plan: " + details,
+        task = _failing_task(verification, out.get("manipulations", ()))
+        failure = Failure("verify", "the independent verifier rejected the plan: " + details, task=task,
                           details={"failed_checks": bad})
     return Plan(status="failed" if failure else "ok", failure=failure, scene=scene, params=params,
                 timings_ms=timer.ms, no_avoidance=not avoidance, **{k: v for k, v in out.items()
                                                                    if k in _PLAN_KEYS})
 
 
+def _failing_task(verification: dict, manipulations) -> int | None:
+    """The task whose near-task window holds the verifier's worst collision, if it is there."""
+    c = verification["checks"].get("collision", {})
+    t = c.get("at_t")
+    if c.get("ok", True) or t is None:
+        return None
+    for m in manipulations:
+        t0 = m.t_approach if m.t_approach is not None else m.t_B
+        t1 = m.t_depart if m.t_depart is not None else m.t_retracted
+        if t0 - 1e-9 <= t <= t1 + 1e-9:
+            return m.index
+    return None
+
+
 _PLAN_KEYS = {"w_min", "w_max", "grid_stats", "waypoints", "paths", "corridor", "manipulations", "base",
               "ee_pieces", "samples", "verification"}
 
 
-def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoidance: bool) -> None:
+def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoidance: bool,
+         choices: dict[int, BaseChoice]) -> None:
     with timer.stage("workspace"):
         ws = revised_workspace(params)
         w_min, w_max = np.asarray(ws.w_min, float), np.asarray(ws.w_max, float)
@@ -101,37 +192,54 @@ def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoid
 
     # The corridor treats the obstacles as points on their faces, ``h`` apart; any face point is within
     # ``margin = h / sqrt(2)`` of one, so the flying sphere needs ``r_S + margin`` of clearance from
-    # the points everywhere: the A* inflation and the grasp check use the same radius.
+    # the points everywhere: the A* inflation and the hover points use the same radius.
     h = CORRIDOR_POINT_SPACING * scene.resolution
     margin = h / np.sqrt(2.0)
     r_fly = params.r_S + margin
-    # The moving stage of each task ends at its entry point p_in (above p_Bf, inside the
-    # manipulation polyhedron); the base descends to p_Bf while the arm reaches (docs/deviations.md).
+    p_top = top_point(w_min, w_max)
+    # Near a task the robot is its real shape (approach.py): the flight ends at a hover point where
+    # the sphere is clear, and the base flies straight in from there (docs/deviations.md).
     with timer.stage("grasp"):
-        grasp, entry, blocked = [], [], []
-        for i, task in enumerate(scene.tasks):
-            p_Bf = grasp_base_position(np.asarray(task.position), task.yaw, w_min, w_max)
-            p_in = entry_point(p_Bf, task.yaw, w_min, w_max, params.approach_offset)
-            blocked.append(check_grasp_clearance(scene, i, p_Bf, p_in, params, margin))
-            grasp.append(p_Bf)
-            entry.append(p_in)
-    rests = np.array([scene.start] + grasp + [scene.end], float)  # the base is at rest here
-    waypoints = np.array([scene.start] + entry + [scene.end], float)  # the A* legs join these
-    out["waypoints"] = waypoints
+        yaws = [choices.get(i, BaseChoice()).yaw for i in range(len(scene.tasks))]
+        yaws = [t.yaw if y is None else y for t, y in zip(scene.tasks, yaws)]
+        grasp = [base_grasp_position(np.asarray(t.position), yaws[i], w_min, w_max,
+                                     choices.get(i, BaseChoice()).offset) for i, t in enumerate(scene.tasks)]
+        rests = [np.asarray(scene.start, float)] + grasp + [np.asarray(scene.end, float)]
+        # The hover point is an A* waypoint: clear of the inflated grid by a cell more.
+        r_hover = r_fly + params.corridor_overlap_radius + scene.resolution
+        ins, outs, blocked = [], [], []
+        for i in range(len(scene.tasks)):
+            blocked.append(check_grasp_clearance(scene, i, grasp[i], params, yaws[i]))
+            rank = choices.get(i, BaseChoice()).direction_rank
+            ins.append(find_approach(scene, i, grasp[i], yaws[i], rests[i], p_top, params, r_hover, rank,
+                                     "approach", blocked[i]))
+            # Coming from and going to the same place (start == end, say): the same way out.
+            same = rank == 0 and np.allclose(rests[i + 2][:2] - grasp[i][:2], rests[i][:2] - grasp[i][:2])
+            outs.append(ins[i] if same else find_approach(scene, i, grasp[i], yaws[i], rests[i + 2], p_top,
+                                                          params, r_hover, 0, "leave", blocked[i]))
+    rests_arr = np.array(rests, float)  # the base is at rest here
+    # The A* legs join: start -> hover of task 0, departure point of task i -> hover of task i + 1, ...
+    leg_ends = [(rests_arr[0] if i == 0 else outs[i - 1].p_H,
+                 rests_arr[-1] if i == len(scene.tasks) else ins[i].p_H) for i in range(len(scene.tasks) + 1)]
+    out["waypoints"] = np.array([p for pair in leg_ends for p in pair], float)
     labels = ["start"] + [f"the {t.kind} at {_fmt(t.position)}" for t in scene.tasks] + ["end"]
 
     with timer.stage("path"):
         with timer.stage("grid"):
             grid = grid_from_scene(scene)
-            free = _free_space(scene, params, grid, waypoints, r_fly)
+            free = _free_space(scene, params, grid, out["waypoints"], r_fly)
         out["grid_stats"] = grid.stats()
-        paths = plan_legs(grid, free, waypoints, labels, robot_radius=r_fly)
+        paths = []
+        for li, (a, b) in enumerate(leg_ends):
+            la = labels[li] if li == 0 else f"the departure from {labels[li]}"
+            lb = labels[li + 1] if li == len(scene.tasks) else f"the hover point above {labels[li + 1]}"
+            paths += plan_legs(grid, free, [a, b], [la, lb], robot_radius=r_fly)
     out["paths"] = tuple(paths)
 
     with timer.stage("corridor"):
         obstacle_points = grid.surface_points(h)
-        manip = [corridor_mod.manipulation_polytope(np.asarray(t.position), t.yaw, w_min, w_max)
-                 for t in scene.tasks]
+        manip = [corridor_mod.manipulation_polytope(np.asarray(t.position), yaws[i], w_min, w_max)
+                 for i, t in enumerate(scene.tasks)]
         leg_cells = []
         for li, path in enumerate(paths):
             if len(path) < 2 or np.linalg.norm(path[-1] - path[0]) < 1e-9:
@@ -151,11 +259,10 @@ def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoid
 
     with timer.stage("base_trajectory"):
         # The arm travels from its top point to the workspace centre relative to the base, and the
-        # base descends from the entry point: the EE's travel in the world is about the sum.
-        travel = float(np.linalg.norm(top_point(w_min, w_max) - 0.5 * (w_min + w_max))) + max(
-            (float(np.linalg.norm(a - b)) for a, b in zip(entry, grasp)), default=0.0)
-        base, yaw, spans, manipulations = _plan_base(scene, params, rests, paths, leg_cells, manip, labels,
-                                                     params.reach_time(travel))
+        # base comes in while it does: the EE's travel in the world is about the sum.
+        travel = float(np.linalg.norm(p_top - 0.5 * (w_min + w_max))) + REACH_BASE_TRAVEL
+        base, yaw, spans, manipulations = _plan_base(scene, params, rests_arr, paths, leg_cells, manip, labels,
+                                                     params.reach_time(travel), yaws, ins, outs, choices)
     out["corridor"], out["manipulations"], out["base"] = tuple(spans), tuple(manipulations), base
 
     with timer.stage("ee_trajectory"):
@@ -170,6 +277,11 @@ def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoid
 
         out["verification"] = verify(scene, params, w_min, w_max, out["samples"], out["manipulations"],
                                      out["corridor"])
+
+
+REACH_BASE_TRAVEL = 0.08
+"""How far [m] the reach time allows the base to come in while the arm reaches (with the arm's own
+travel, it sets ``Params.reach_time``)."""
 
 
 def _free_space(scene: Scene, params: Params, grid, waypoints: np.ndarray, r_fly: float) -> np.ndarray:
@@ -197,44 +309,63 @@ def _free_space(scene: Scene, params: Params, grid, waypoints: np.ndarray, r_fly
     return free
 
 
-def _plan_base(scene, params, rests, paths, leg_cells, manip, labels, reach):
+def _plan_base(scene, params, rests, paths, leg_cells, manip, labels, reach, yaws, ins, outs, choices):
     """One QP per leg, joined by the holds at the grasps (Sec. IV, docs/deviations.md): returns the
-    base curve, its yaw profile, the corridor spans with their times and the manipulations' timing."""
+    base curve, its yaw profile, the corridor spans with their times and the manipulations' timing.
+
+    A leg into task ``i`` ends with one segment in its approach tube: the base flies in from the
+    hover point, for at least ``reach`` [s], while the arm reaches (one Bezier segment, so the EE
+    QP's fit of the base is exact); a leg out of it starts with one segment in its departure tube,
+    flown while the arm retracts. So the arm works over the whole window in which the robot is its
+    real shape, ``[t_approach, t_depart] = [t_B, t_retracted]``; the grasp cone holds over the last
+    ``(1 - tau_C) reach`` seconds of the reach (``t_cone_reach``) and the first of the retract."""
     t = 0.0
     parts: list[PiecewiseBezier] = []
     spans: list[CorridorSpan] = []
     manipulations: list[Manipulation] = []
     yaw_pieces: list[tuple[float, float, float, float]] = []
-    yaws = [task.yaw for task in scene.tasks]
     yaw_now = yaws[0] if yaws else 0.0
+    pending: dict[int, float] = {}  # task -> t_depart, filled by the leg after it
     for li in range(len(paths)):
         cells: list[Cell] = []
-        fixed: dict[int, float] = {}
+        minimum: dict[int, float] = {}
+        via: dict[int, np.ndarray] = {}
         prev_task = li - 1 if li >= 1 else None
         next_task = li if li < len(scene.tasks) else None
-        if prev_task is not None:  # the retract, inside the previous task's polyhedron
-            fixed[len(cells)] = reach
-            cells.append(Cell(manip[prev_task].A, manip[prev_task].b, "manipulation", prev_task))
+        polyline = [np.asarray(p, float) for p in paths[li]]
+        if prev_task is not None:  # the way out while the arm retracts, in the departure tube
+            minimum[len(cells)] = reach
+            cells.append(Cell(outs[prev_task].A, outs[prev_task].b, "approach", prev_task))
+            via[len(cells)] = outs[prev_task].p_H
+            polyline = [rests[li]] + polyline
         cells += [Cell(c.polytope.A, c.polytope.b, "moving") for c in leg_cells[li]]
-        if next_task is not None:  # the approach, inside the next task's polyhedron
-            fixed[len(cells)] = reach
-            cells.append(Cell(manip[next_task].A, manip[next_task].b, "manipulation", next_task))
+        if next_task is not None:  # the way in while the arm reaches, in the approach tube
+            minimum[len(cells)] = reach
+            via[len(cells)] = ins[next_task].p_H
+            cells.append(Cell(ins[next_task].A, ins[next_task].b, "approach", next_task))
+            polyline = polyline + [rests[li + 1]]
         if not cells:  # start == end with nothing to do
             continue
-        leg = Leg(rests[li], rests[li + 1], tuple(cells), paths[li], fixed)
+        leg = Leg(rests[li], rests[li + 1], tuple(cells), _dedupe(np.array(polyline)), min_durations=minimum,
+                  via={k: v for k, v in via.items() if k < len(cells)})
         curve = solve_leg(leg, params, t, f"{labels[li]} -> {labels[li + 1]}").curve
         parts.append(curve)
         for k, cell in enumerate(cells):
             spans.append(CorridorSpan(cell.A, cell.b, float(curve.knots[k]), float(curve.knots[k + 1]),
                                       cell.kind, li, cell.task))
-        # Yaw turns smoothly over the moving cells only; constant while manipulating.
+        # Yaw turns smoothly over the moving cells only; constant near a task.
         i0 = 1 if prev_task is not None else 0
         i1 = len(cells) - (1 if next_task is not None else 0)
         yaw_next = yaws[next_task] if next_task is not None else yaw_now
         yaw_target = yaw_now + wrap_angle(yaw_next - yaw_now)
         if i1 > i0:
             yaw_pieces.append((float(curve.knots[i0]), float(curve.knots[i1]), yaw_now, yaw_target))
+        elif abs(yaw_target - yaw_now) > 1e-12:
+            raise PlanningError("base_trajectory", f"no moving stage between {labels[li]} and {labels[li + 1]} "
+                                "to turn the base's yaw in", task=next_task)
         yaw_now = yaw_target
+        if prev_task is not None:
+            pending[prev_task] = float(curve.knots[1])
         t = curve.t_end
         if next_task is not None:
             task = scene.tasks[next_task]
@@ -243,15 +374,30 @@ def _plan_base(scene, params, rests, paths, leg_cells, manip, labels, reach):
             spans.append(CorridorSpan(manip[next_task].A, manip[next_task].b, t_G, t_G + params.t_grip,
                                       "manipulation", li, next_task))
             t = t_G + params.t_grip
+            choice = choices.get(next_task, BaseChoice())
             manipulations.append(Manipulation(
-                index=next_task, kind=task.kind, position=np.asarray(task.position, float), yaw=task.yaw,
-                base_position=rests[li + 1], t_B=t_G - reach, t_G=t_G, t_grip=params.t_grip,
-                t_retracted=t + reach))
+                index=next_task, kind=task.kind, position=np.asarray(task.position, float), yaw=yaws[next_task],
+                base_position=rests[li + 1], t_B=float(curve.knots[-2]), t_G=t_G, t_grip=params.t_grip,
+                t_retracted=math.nan, t_approach=float(curve.knots[-2]),
+                t_cone_reach=t_G - (1.0 - params.tau_C) * reach, t_cone_retract=t + (1.0 - params.tau_C) * reach,
+                hover_point=ins[next_task].p_H, depart_point=outs[next_task].p_H,
+                approach_direction=ins[next_task].direction, depart_direction=outs[next_task].direction,
+                base_choice={**choice.describe(), "base_position": [float(x) for x in rests[li + 1]],
+                             "approach_direction": [float(x) for x in ins[next_task].direction],
+                             "approach_clearance_m": ins[next_task].clearance,
+                             "depart_clearance_m": outs[next_task].clearance}))
+    # The retract lasts the flight out along the departure tube, known from the next leg.
+    manipulations = [replace(m, t_retracted=pending[m.index], t_depart=pending[m.index]) for m in manipulations]
     if not parts:
         parts.append(PiecewiseBezier.hold(rests[0], 0.0, 1.0, params.base_degree))
     base = PiecewiseBezier.concatenate(parts)
     yaw = YawProfile(np.array(yaw_pieces if yaw_pieces else [(0.0, 0.0, yaw_now, yaw_now)], float))
     return base, yaw, spans, manipulations
+
+
+def _dedupe(polyline: np.ndarray) -> np.ndarray:
+    keep = [0] + [i for i in range(1, len(polyline)) if np.linalg.norm(polyline[i] - polyline[i - 1]) > 1e-9]
+    return polyline[keep] if len(keep) > 1 else polyline[:2]
 
 
 def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, out, blocked):
@@ -277,9 +423,10 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
                 p0, v0, a0 = m.position, np.zeros(3), np.zeros(3)
                 p1, v1, a1 = initial_condition(base, yaw, t1, p_top)
             c_B, fit_err = fit_base(base, t0, t1, params.ee_degree)
+            cone = (m.t_G - m.t_cone_reach) if phase == "reach" else (m.t_cone_retract - t_rel)
             prob = EEProblem(t0, t1, np.asarray(p0), np.asarray(v0), np.asarray(a0), np.asarray(p1),
                              np.asarray(v1), np.asarray(a1), c_B, fit_err, m.yaw, m.position, phase == "reach",
-                             w_min, w_max)
+                             w_min, w_max, cone_time=cone)
             qp = EEQP(prob, params)
             res = collision_loop(qp, base, obs, params, avoidance and not blocked[m.index])
             what = f"the {phase} of the {m.kind} at {_fmt(m.position)} (task {m.index})"
@@ -306,7 +453,8 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
                 failure = Failure("collision", f"the arm collides with obstacle {worst!r} over "
                                   f"{res.collision_length:.3f} m during {what}: {why}", obstacle=worst, task=m.index,
                                   point=tuple(float(x) for x in m.position),
-                                  details={"colliding": list(res.colliding)})
+                                  details={"colliding": list(res.colliding),
+                                           "under_the_gripper": _under_gripper(scene, m, params)})
         done.append(replace(m, collision_iterations=iters, collision_free=free, collision_length_m=total_len,
                             colliding_obstacles=tuple(sorted(colliding)), mirror_points=tuple(mirrors),
                             collision_stretches=tuple(stretches),
@@ -314,6 +462,17 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
     out["ee_pieces"] = tuple(pieces)
     out["collision_failure"] = failure
     return done
+
+
+def _under_gripper(scene, m, params) -> list[str]:
+    """Obstacles that reach into the open gripper at the object itself (a point of the gripper
+    triangle, or the object, inside them): no base position helps against those."""
+    from .grasp import box_distance
+
+    phi = m.yaw + 2.0 * np.pi * np.arange(3) / 3.0
+    tri = m.position + np.stack([params.l_C * np.cos(phi), params.l_C * np.sin(phi), np.full(3, -params.l_C)], 1)
+    pts = np.vstack([m.position[None], tri, 0.5 * (tri + np.roll(tri, 1, axis=0)), tri.mean(axis=0)[None]])
+    return [ob.name for ob in scene.obstacles if min(box_distance(p, ob) for p in pts) <= 0.0]
 
 
 def _samples(params, base, yaw, manipulations, pieces, w_min, w_max) -> Samples:

@@ -23,6 +23,10 @@ def _frozen(a) -> np.ndarray:
     return a
 
 
+def _list(a) -> list[float] | None:
+    return None if a is None else [float(x) for x in a]
+
+
 @dataclass(frozen=True)
 class CorridorSpan:
     """One corridor polyhedron ``A p <= b`` [m] and the time span its segment covers [s]."""
@@ -43,7 +47,15 @@ class CorridorSpan:
 @dataclass(frozen=True)
 class Manipulation:
     """One pick or place: the timing of reach ``[t_B, t_G]``, grip ``[t_G, t_G + t_grip]`` and
-    retract ``[t_G + t_grip, t_retracted]`` [s], and the collision loop's outcome for the arm."""
+    retract ``[t_G + t_grip, t_retracted]`` [s], and the collision loop's outcome for the arm.
+
+    Near the task the robot is its real shape (rotor disk plus shape polyhedron) over
+    ``[t_approach, t_depart]`` [s]: the base leaves the hover point ``hover_point`` [m] at
+    ``t_approach`` and flies straight to ``base_position`` (from the direction
+    ``approach_direction``, a unit vector pointing from ``base_position`` towards the hover point),
+    and after the retract flies straight out to ``depart_point`` along ``depart_direction``, reached
+    at ``t_depart``. Outside that window it is the flying sphere. ``base_choice`` records which
+    base position, approach and yaw were chosen, and why."""
 
     index: int
     kind: str
@@ -54,6 +66,17 @@ class Manipulation:
     t_G: float
     t_grip: float
     t_retracted: float
+    t_approach: float | None = None
+    t_depart: float | None = None
+    hover_point: np.ndarray | None = None
+    depart_point: np.ndarray | None = None
+    approach_direction: np.ndarray | None = None
+    depart_direction: np.ndarray | None = None
+    base_choice: dict[str, Any] = field(default_factory=dict)
+    t_cone_reach: float | None = None
+    """From here to ``t_G`` [s] the EE stays in the grasp cone (None: ``t_B + tau_C (t_G - t_B)``)."""
+    t_cone_retract: float | None = None
+    """From ``t_G + t_grip`` to here [s] the EE stays in the grasp cone on the way out."""
     collision_iterations: int = 0
     collision_free: bool | None = None
     collision_length_m: float = 0.0
@@ -68,6 +91,11 @@ class Manipulation:
             "index": self.index, "kind": self.kind, "position": self.position.tolist(), "yaw": self.yaw,
             "base_position": self.base_position.tolist(), "t_B": self.t_B, "t_G": self.t_G,
             "t_grip": self.t_grip, "t_retracted": self.t_retracted,
+            "t_approach": self.t_approach, "t_depart": self.t_depart,
+            "hover_point": _list(self.hover_point), "depart_point": _list(self.depart_point),
+            "approach_direction": _list(self.approach_direction), "depart_direction": _list(self.depart_direction),
+            "base_choice": self.base_choice, "t_cone_reach": self.t_cone_reach,
+            "t_cone_retract": self.t_cone_retract,
             "collision_iterations": self.collision_iterations, "collision_free": self.collision_free,
             "collision_length_m": self.collision_length_m, "colliding_obstacles": list(self.colliding_obstacles),
             "mirror_points": [list(p) for p in self.mirror_points],

@@ -65,12 +65,20 @@ class Task(_Model):
     kind: Literal["pick", "place"]
     position: Vec3
     yaw_deg: Finite = 0.0
+    yaw_tolerance_deg: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0, le=180.0)] = 0.0
+    """How far the base's yaw may differ from ``yaw_deg`` at this task [deg] (0: exactly; the
+    base-helps step may turn the base within it when the arm alone cannot clear an obstacle)."""
     name: str | None = None
 
     @property
     def yaw(self) -> float:
         """Task yaw psi_O [rad]."""
         return math.radians(self.yaw_deg)
+
+    @property
+    def yaw_tolerance(self) -> float:
+        """Yaw tolerance [rad]."""
+        return math.radians(self.yaw_tolerance_deg)
 
 
 class Obstacle(_Model):
@@ -226,7 +234,11 @@ def load_scene(path: str | os.PathLike) -> Scene:
 
 
 def scene_to_dict(scene: Scene) -> dict[str, Any]:
-    return scene.model_dump(mode="json")
+    d = scene.model_dump(mode="json")
+    for t in d.get("tasks", []):  # an optional field at its default stays out of the file people edit
+        if t.get("yaw_tolerance_deg") == 0.0:
+            del t["yaw_tolerance_deg"]
+    return d
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:

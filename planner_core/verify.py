@@ -3,13 +3,18 @@
 It shares no code with the constraint builders (corridor, trajectories, collision loop): it reads
 only the scene, the parameters, the Delta arm kinematics and the plan's *samples* (the true base and
 end-effector curves, not the Bezier fits the QPs used), and re-derives everything else itself (the
-flatness attitude, the yaw rotation, the shape polyhedron, point-to-box distances). A plan is "ok"
-only if every check below passes; the report goes into the plan (``Plan.verification``).
+flatness attitude, the yaw rotation, the rotor disk, the shape polyhedron, point-to-box distances).
+A plan is "ok" only if every check below passes; the report goes into the plan
+(``Plan.verification``).
 
 Conventions: world frame z-up, SI units, yaw in radians, half-spaces ``A p <= b``.
-``R_psi`` is the rotation by the task yaw ``psi`` about z. The *manipulation samples* are those
-whose phase is "reaching", "gripping" or "retracting", or whose time lies in some manipulation's
-``[t_B, t_retracted]``; every other sample is *flying*.
+``R_psi`` is the rotation by the task yaw ``psi`` about z. The *manipulation samples* (the arm
+moves) are those whose phase is "reaching", "gripping" or "retracting", or whose time lies in some
+manipulation's ``[t_B, t_retracted]``. The *near-task samples* (the robot is its real shape) are
+those whose phase is one of these or "approaching" or "departing", or whose time lies in some
+manipulation's near-task window ``[t_approach, t_depart]`` (``t_B``, ``t_retracted`` standing in
+for a time that is missing or ``None``, as in older plans); every other sample is *flying*. The
+"approaching" and "departing" samples are not manipulation samples: the arm is retracted then.
 
 Checks (``CHECK_NAMES``), each ``{"ok", "worst", "at_t", "detail"}``. ``worst`` is the *excess*
 over the bound (positive = violated by that much, zero or negative = slack) unless said otherwise;
@@ -37,20 +42,51 @@ over the bound (positive = violated by that much, zero or negative = slack) unle
   failing samples; ``at_t`` the first failure.
 - ``grasp_hold``: over ``[t_G, t_G + t_grip]``: ``||p_E - p_O|| <= 1e-3`` m and
   ``||v_E|| <= 1e-3`` m/s. worst = max of (position error - 1e-3, speed - 1e-3) [m resp. m/s].
-- ``grasp_cone``: over ``[t_B + tau_C (t_G - t_B), t_G]`` and the mirrored retract window
-  ``[t_G + t_grip, t_G + t_grip + (1 - tau_C)(t_retracted - t_G - t_grip)]``, with
+- ``grasp_cone``: over the manipulation's cone windows ``[t_cone_reach, t_G]`` and
+  ``[t_G + t_grip, t_cone_retract]`` (when the plan does not state them: ``[t_B + tau_C (t_G - t_B),
+  t_G]`` and the mirrored retract window ``[t_G + t_grip, t_G + t_grip + (1 - tau_C)(t_retracted -
+  t_G - t_grip)]``); a stated window is never taken shorter than ``(1 - tau_C) 2 v_Emax / a_Emax``
+  (the paper's reach time's share), so a plan cannot drop the check by its own word; with
   ``l = R_psi^T (p_E - p_O)``: ``|l_x| <= tan(gamma) l_z + tol`` and the same for ``l_y``.
   worst = max of ``|l_x| - tan(gamma) l_z`` and ``|l_y| - tan(gamma) l_z`` [m].
-- ``collision``: flying samples: the sphere of radius ``r_S`` about the base; manipulation
-  samples: the shape polyhedron (upper vertices ``p_B + R_psi [r_S cos phi_i, r_S sin phi_i, 0]``,
-  lower ``p_E + R_psi [l_C cos phi_i, l_C sin phi_i, -l_C]``, ``phi_i = 2 (i-1) pi / 3``), against
-  every obstacle box. worst = the minimum signed distance [m] (negative = penetration; passes when
-  ``>= -tol``); ``detail`` names the obstacle and the model (sphere or polyhedron).
+- ``collision``: flying samples: the sphere of radius ``r_S`` about the base; near-task samples:
+  the robot's real shape, the *rotor disk* (a solid cylinder of radius ``r_S`` and thickness
+  ``rotor_thickness`` centred on the base, its axis the thrust direction ``r3`` of the sampled base
+  acceleration, as for ``reachability``) and the *shape polyhedron* (upper vertices
+  ``p_B + R_psi [r_S cos phi_i, r_S sin phi_i, 0]``, lower ``p_E + R_psi [l_C cos phi_i,
+  l_C sin phi_i, -l_C]``, ``phi_i = 2 (i-1) pi / 3``, with the task's yaw and the sampled
+  end-effector), whose distance is the smaller of the two parts'; against every obstacle box.
+  worst = the minimum signed distance [m] (negative = penetration; passes when ``>= -tol``);
+  ``detail`` names the obstacle and the model ("sphere", "rotor disk" or "shape polyhedron") of the
+  worst sample. The report's ``min_clearance_by_phase`` holds the minimum over the flying and over
+  the near-task samples (``None`` for a phase without samples, or without obstacles).
 
 Collision distances. The sphere's signed distance is exact, in numpy (signed point-to-box distance
-of the base minus ``r_S``). The polyhedron's is found in stages, each pruning with bounds
-``L <= signed distance <= U`` (negative = penetration); ``best`` is the smallest ``U`` (or sphere
-distance) known so far:
+of the base minus ``r_S``). The real shape's is found in stages, each pruning with bounds
+``L <= signed distance <= U`` (negative = penetration); ``best`` is the smallest ``U`` known so far
+over the near-task samples (not the flying ones, so that both minima are exact). The rotor disk
+first (a run of equal disks, as in a hover, is computed once), in each box's frame:
+
+D1. every (sample, obstacle) pair, numpy: ``U`` = signed distance of the disk's centre and of its
+    closest point to the box's centre; ``L`` = the largest of the centre's distance minus
+    ``sqrt(r_S^2 + (thickness/2)^2)``, the gap between the disk's exact bounding box in the box
+    frame (half width ``r_S sqrt(1 - n_k^2) + (thickness/2) |n_k|`` along box axis ``k``, for the
+    disk axis ``n``; tighter than the world bounding boxes for a yawed box) and the box, and the
+    gap along ``n``;
+D2. the pairs with ``L < max(best, -tol)``: alternating projections (the box's closest point to a
+    disk point, then the disk's closest point to that, the disk being a circle times a segment):
+    ``U`` = signed distance of each disk point and of the disk's support point towards the box,
+    ``L`` = the gap along the line between the two closest points, which becomes the distance as
+    they converge; bounds closer than ``DISK_EXACT_TOL`` settle the pair;
+D3. python-fcl (``fcl.Cylinder`` posed by ``disk_rotation``, along its local z, against
+    ``fcl.Box``), in batches of increasing ``L`` while ``L < best``, then for every pair still
+    undecided with ``L < -tol <= U``: ``fcl.collide`` decides contact where the bounds leave it
+    open, the signed distance (GJK / EPA) is clamped into ``[L, U]``, and its closest point starts
+    more alternating projections that tighten ``[L, U]`` (fcl's GJK on a cylinder stopped up to
+    1.5e-4 m off in trials; so bounded, distances agree with an independent optimisation to 1e-7 m
+    and penetration depths to 1e-6 m).
+
+Then the polyhedron:
 
 1. every (sample, obstacle) pair, numpy: ``U`` = signed distance of the vertices' centroid (a
    point of the polyhedron); ``L`` = the larger of that minus the vertices' radius about the
@@ -65,11 +101,11 @@ distance) known so far:
    ``[L, U]``), in increasing ``L`` while ``L < best`` (branch and bound), which settles the
    minimum where the closest features are not on a separating axis (a corner against an edge).
 
-Every pair left out has ``L >= best`` and ``L >= -tol``: ``min_clearance_m`` is the exact minimum
-over all samples and obstacles (no prefilter cap), and every contact is found. A grip repeats one
-shape: fcl results are cached per (obstacle, vertices). ``min_clearance_m`` is ``None`` when the
-scene has no obstacles (the collision check then passes with worst ``None``): the report stays
-JSON-safe.
+Every pair left out has ``L >= best`` and ``L >= -tol``: ``min_clearance_m`` and both
+``min_clearance_by_phase`` values are the exact minima over their samples and every obstacle (no
+prefilter cap), and every contact is found. A grip repeats one shape: fcl results are cached per
+(obstacle, vertices). ``min_clearance_m`` is ``None`` when the scene has no obstacles (the
+collision check then passes with worst ``None``): the report stays JSON-safe.
 """
 
 from __future__ import annotations
@@ -108,6 +144,15 @@ HOLD_SPEED_TOL = 1e-3
 """Largest end-effector speed while gripping [m/s]."""
 
 MANIPULATION_PHASES = frozenset({"reaching", "gripping", "retracting"})
+"""Phases in which the arm moves: the end-effector checks apply to them."""
+NEAR_TASK_PHASES = MANIPULATION_PHASES | {"approaching", "departing"}
+"""Phases in which the robot is its real shape (rotor disk and shape polyhedron) for the collision check."""
+DISK_EXACT_TOL = 1e-10
+"""Bounds of a rotor disk's distance this close together [m] settle it without fcl."""
+DISK_ITERATIONS = 8
+"""Alternating projections between a rotor disk and a box, for the pairs that may matter."""
+FCL_BATCH = 8
+"""Rotor-disk pairs settled by fcl per round of the branch and bound."""
 
 _PHI = 2.0 * np.pi * np.arange(3) / 3.0
 # Faces of the shape polyhedron, outward, as fcl wants them: [3, i, j, k, ...]. Vertices 0..2 are
@@ -131,11 +176,7 @@ def flatness_attitude(acceleration: np.ndarray, yaw: np.ndarray, gravity: float)
     sin yaw, 0]``, ``r1 = r2 x r3``."""
     a = np.atleast_2d(np.asarray(acceleration, float))
     yaw = np.broadcast_to(np.asarray(yaw, float), (len(a),))
-    fx, fy, fz = a[:, 0], a[:, 1], a[:, 2] + gravity
-    n = np.sqrt(fx * fx + fy * fy + fz * fz)
-    free_fall = n <= 1e-9
-    n = np.where(free_fall, 1.0, n)
-    x, y, z = np.where(free_fall, 0.0, fx / n), np.where(free_fall, 0.0, fy / n), np.where(free_fall, 1.0, fz / n)
+    x, y, z = thrust_axis(a, gravity).T
     cy, sy = np.cos(yaw), np.sin(yaw)
     ux, uy, uz = -z * sy, z * cy, x * sy - y * cy  # r3 x r_g
     m = np.sqrt(ux * ux + uy * uy + uz * uz)
@@ -145,6 +186,29 @@ def flatness_attitude(acceleration: np.ndarray, yaw: np.ndarray, gravity: float)
     R[:, 0, 1], R[:, 1, 1], R[:, 2, 1] = ux, uy, uz
     R[:, 0, 2], R[:, 1, 2], R[:, 2, 2] = x, y, z
     return R
+
+
+def thrust_axis(acceleration: np.ndarray, gravity: float) -> np.ndarray:
+    """Thrust directions ``r3 = (a + g e3) / ||a + g e3||`` (N, 3) of base accelerations (N, 3)
+    [m/s^2] (z-up, gravity ``-g e3``; ``e3`` in free fall): the body z axis, the rotor disk's axis."""
+    a = np.atleast_2d(np.asarray(acceleration, float))
+    f = a + np.array([0.0, 0.0, gravity])
+    n = np.sqrt((f * f).sum(axis=1))
+    free_fall = n <= 1e-9
+    axis = f / np.where(free_fall, 1.0, n)[:, None]
+    axis[free_fall] = [0.0, 0.0, 1.0]
+    return axis
+
+
+def disk_rotation(axis: np.ndarray) -> np.ndarray:
+    """A rotation (3, 3) whose third column is the unit ``axis`` (3,): the smallest turn from
+    ``e_z`` to it. fcl's ``Cylinder`` lies along its local z, so ``fcl.Transform(disk_rotation(n),
+    p)`` poses a rotor disk about ``p`` normal to ``n``."""
+    x, y, z = (float(v) for v in axis)
+    if z <= -1.0 + 1e-12:
+        return np.diag([1.0, -1.0, -1.0])
+    k = 1.0 / (1.0 + z)
+    return np.array([[1.0 - k * x * x, -k * x * y, x], [-k * x * y, 1.0 - k * y * y, y], [-x, -y, z]])
 
 
 def point_box_signed_distance(points: np.ndarray, center: np.ndarray, half: np.ndarray, yaw: float) -> np.ndarray:
@@ -243,6 +307,93 @@ def shape_polyhedron_vertices(p_B: np.ndarray, p_E: np.ndarray, yaw: np.ndarray,
     upper = p_B[:, None, :] + r_S * ring
     lower = p_E[:, None, :] + l_C * ring + np.array([0.0, 0.0, -l_C])
     return np.concatenate([upper, lower], axis=1)
+
+
+# Rotor disks against boxes, in each box's frame (the box centred at 0, half edges ``H``). Points
+# and axes are triples of arrays (x, y, z components) that broadcast together: ``l`` the disk's
+# centre (the base), ``nb`` its unit axis, ``r`` its radius, ``ht`` its half thickness.
+def _disk_half_width(cn, r: float, ht: float):
+    """Half width [m] of a disk's projection onto a unit axis at cosine ``cn`` with its axis."""
+    return r * np.sqrt(np.maximum(1.0 - cn * cn, 0.0)) + ht * np.abs(cn)
+
+
+def _local_sdf(x, H):
+    """Signed distance [m] of the points ``x`` to the boxes."""
+    return _box_sdf(x[0], x[1], x[2], 1.0, 0.0, H[0], H[1], H[2])
+
+
+def _disk_gap(l, nb, H, u, r: float, ht: float):
+    """Gap [m] between the projections of disk and box onto the unit axis ``u`` (negative: their
+    overlap): a lower bound on the signed distance (a translation by it along ``u`` separates)."""
+    centre = u[0] * l[0] + u[1] * l[1] + u[2] * l[2]
+    cn = u[0] * nb[0] + u[1] * nb[1] + u[2] * nb[2]
+    return (np.abs(centre) - _disk_half_width(cn, r, ht)
+            - (np.abs(u[0]) * H[0] + np.abs(u[1]) * H[1] + np.abs(u[2]) * H[2]))
+
+
+def _disk_closest(l, nb, y, r: float, ht: float):
+    """The disk's closest points to the points ``y``: the disk is a product of a circle and a
+    segment along the axis, so it is clamped radially to ``r`` and axially to ``ht``."""
+    w = (y[0] - l[0], y[1] - l[1], y[2] - l[2])
+    z = w[0] * nb[0] + w[1] * nb[1] + w[2] * nb[2]
+    q = (w[0] - z * nb[0], w[1] - z * nb[1], w[2] - z * nb[2])
+    rho = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2])
+    f = np.minimum(1.0, r / np.maximum(rho, 1e-300))
+    zc = np.minimum(np.maximum(z, -ht), ht)
+    return tuple(l[a] + f * q[a] + zc * nb[a] for a in range(3))
+
+
+def _disk_support(l, nb, v, r: float, ht: float):
+    """The disk's points furthest along the directions ``v``."""
+    cn = v[0] * nb[0] + v[1] * nb[1] + v[2] * nb[2]
+    q = (v[0] - cn * nb[0], v[1] - cn * nb[1], v[2] - cn * nb[2])
+    qn = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2])
+    f = np.where(qn > 1e-12, r / np.maximum(qn, 1e-300), 0.0)
+    e = ht * np.sign(cn)
+    return tuple(l[a] + f * q[a] + e * nb[a] for a in range(3))
+
+
+def _disk_initial_bounds(l, nb, H, r: float, ht: float):
+    """Bounds ``lower <= signed distance <= upper`` [m] of disks and boxes. ``upper``: the signed
+    distance of the disk's centre and of its closest point to the box's centre (points of the
+    disk; the second finds most contacts). ``lower``: the largest of the centre's distance minus
+    the disk's radius about it, ``sqrt(r^2 + ht^2)``; the gaps along the box's axes (the disk's
+    exact bounding box in the box frame: half width ``r sqrt(1 - n_k^2) + ht |n_k|`` on axis
+    ``k``), combined into their Euclidean norm when one is positive; and the gap along the disk's
+    axis."""
+    centre = _local_sdf(l, H)
+    g = [np.abs(l[a]) - H[a] - _disk_half_width(nb[a], r, ht) for a in range(3)]
+    sep = (g[0] > 0.0) | (g[1] > 0.0) | (g[2] > 0.0)
+    box_gap = np.where(sep, np.sqrt(sum(np.maximum(x, 0.0) ** 2 for x in g)), np.maximum(np.maximum(g[0], g[1]), g[2]))
+    axis_gap = _disk_gap(l, nb, H, nb, r, ht)
+    zero = np.zeros_like(centre)
+    inner = _local_sdf(_disk_closest(l, nb, (zero, zero, zero), r, ht), H)
+    return np.maximum(np.maximum(centre - math.hypot(r, ht), box_gap), axis_gap), np.minimum(centre, inner)
+
+
+def _disk_alternate(l, nb, H, x, r: float, ht: float, iterations: int):
+    """Bounds ``(lower, upper)`` [m] of disks and boxes by alternating projections from the
+    points ``x``: each round takes the box's closest point ``y`` to ``x`` and the disk's closest
+    point to ``y`` as the new ``x``. ``upper``: the signed distance of ``x`` and of the disk's
+    support point towards the box (both points of the disk); ``lower``: the gap along ``x - y``,
+    which tends to the distance as the rounds converge to the closest points."""
+    lower = np.full(np.broadcast(l[0], H[0]).shape, -np.inf)
+    upper = np.full_like(lower, np.inf)
+    for _ in range(iterations):
+        y = tuple(np.minimum(np.maximum(x[a], -H[a]), H[a]) for a in range(3))
+        x = _disk_closest(l, nb, y, r, ht)
+        y = tuple(np.minimum(np.maximum(x[a], -H[a]), H[a]) for a in range(3))
+        d = (x[0] - y[0], x[1] - y[1], x[2] - y[2])
+        norm = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        outside = norm > 1e-12
+        inv = 1.0 / np.where(outside, norm, 1.0)
+        u = (d[0] * inv, d[1] * inv, d[2] * inv)
+        s = _disk_support(l, nb, (-u[0], -u[1], -u[2]), r, ht)
+        upper = np.minimum(upper, np.minimum(_local_sdf(x, H), np.where(outside, _local_sdf(s, H), np.inf)))
+        lower = np.maximum(lower, np.where(outside, _disk_gap(l, nb, H, u, r, ht), -np.inf))
+        if (upper - lower <= DISK_EXACT_TOL).all():
+            break
+    return lower, upper
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -417,13 +568,25 @@ def _grasp_hold(t, p_E, v_E, manipulations) -> dict[str, Any]:
     return _check(n_bad == 0 and not empty, worst, at_t, detail)
 
 
-def _grasp_cone(t, p_E, manipulations, gamma: float, tau_C: float, tol: float) -> dict[str, Any]:
+def _cone_windows(m, tau_C: float, least: float) -> tuple[tuple[str, float, float], ...]:
+    """The approach and departure cone windows [s] of manipulation ``m``: from its stated
+    ``t_cone_reach`` to ``t_G`` and from ``t_G + t_grip`` to ``t_cone_retract`` (else the fractions
+    ``tau_C`` of the reach and retract), never shorter than ``least`` [s] nor than the arm's window."""
+    t_open = m.t_G + m.t_grip
+    lo = getattr(m, "t_cone_reach", None)
+    hi = getattr(m, "t_cone_retract", None)
+    lo = m.t_B + tau_C * (m.t_G - m.t_B) if lo is None else float(lo)
+    hi = t_open + (1.0 - tau_C) * (m.t_retracted - t_open) if hi is None else float(hi)
+    lo = max(min(lo, m.t_G - least), m.t_B)
+    hi = min(max(hi, t_open + least), m.t_retracted)
+    return (("approach", lo, m.t_G), ("departure", t_open, hi))
+
+
+def _grasp_cone(t, p_E, manipulations, gamma: float, tau_C: float, tol: float, least: float) -> dict[str, Any]:
     tan_g = math.tan(gamma)
     worst, at_t, where, n_bad, n_in = -math.inf, None, "", 0, 0
     for m in manipulations:
-        t_open = m.t_G + m.t_grip
-        windows = (("approach", m.t_B + tau_C * (m.t_G - m.t_B), m.t_G),
-                   ("departure", t_open, t_open + (1.0 - tau_C) * (m.t_retracted - t_open)))
+        windows = _cone_windows(m, tau_C, least)
         R = yaw_rotation(m.yaw)
         for name, lo, hi in windows:
             sel = _window(t, lo, hi)
@@ -445,116 +608,231 @@ def _grasp_cone(t, p_E, manipulations, gamma: float, tau_C: float, tol: float) -
     return _check(n_bad == 0, worst, at_t, detail)
 
 
-def _collision(t, p_B, p_E, manip, yaw_manip, obstacles, r_S: float, l_C: float, tol: float,
-               ) -> tuple[dict[str, Any], float | None, dict[str, Any]]:
-    """The collision check, ``min_clearance_m`` and statistics (pairs refined, fcl queries)."""
-    stats = {"pairs": 0, "refined": 0, "separating_axes": 0, "fcl_queries": 0}
-    if not obstacles:
-        return _check(True, None, None, "no obstacles"), None, stats
-    n_obs = len(obstacles)
-    C = np.array([o.center for o in obstacles], float)  # (n, 3)
-    H = 0.5 * np.array([o.size for o in obstacles], float)
-    yaws = np.array([o.yaw for o in obstacles], float)
-    cos, sin = np.cos(yaws), np.sin(yaws)
-    names = [o.name for o in obstacles]
+class _Boxes:
+    """The obstacles as arrays: centres ``C`` (n, 3), half edges ``H`` (n, 3), yaws and their
+    cosines and sines (n,), and fcl objects made when first asked for."""
 
-    d = np.full((len(t), n_obs), np.inf)  # signed distance per sample and obstacle (exact where it matters)
-    fly = ~manip
-    if fly.any():  # sphere: exact, numpy
-        d[fly] = _points_to_boxes(p_B[fly], C, H, cos, sin) - r_S
+    def __init__(self, obstacles: Sequence[Any]):
+        self.names = [o.name for o in obstacles]
+        self.C = np.array([o.center for o in obstacles], float)
+        self.H = 0.5 * np.array([o.size for o in obstacles], float)
+        self.yaw = np.array([o.yaw for o in obstacles], float)
+        self.cos, self.sin = np.cos(self.yaw), np.sin(self.yaw)
+        self._fcl: dict[int, fcl.CollisionObject] = {}
 
-    idx = np.flatnonzero(manip)
-    if len(idx):
-        V = shape_polyhedron_vertices(p_B[idx], p_E[idx], yaw_manip[idx], r_S, l_C)  # (k, 6, 3)
-        # Stage 1, every pair: the centroid is a point of the polyhedron (upper bound) and the
-        # polyhedron lies within ``rad`` of it (lower bound).
-        centroid = V.mean(axis=1)
-        rad = np.sqrt(((V - centroid[:, None, :]) ** 2).sum(axis=2)).max(axis=1)
-        upper0 = _points_to_boxes(centroid, C, H, cos, sin)  # (k, n)
-        # ... and its world bounding box keeps the gap to the box's world bounding box.
-        ext = np.stack([np.abs(cos) * H[:, 0] + np.abs(sin) * H[:, 1], np.abs(sin) * H[:, 0] + np.abs(cos) * H[:, 1],
-                        H[:, 2]], axis=1)  # (n, 3) half extents of the boxes' world bounding boxes
-        v_lo, v_hi = V.min(axis=1), V.max(axis=1)
-        g = [np.maximum(v_lo[:, a, None] - (C[:, a] + ext[:, a]), (C[:, a] - ext[:, a]) - v_hi[:, a, None])
-             for a in range(3)]  # (k, n) signed gap per world axis; all <= 0: overlap
-        sep = (g[0] > 0.0) | (g[1] > 0.0) | (g[2] > 0.0)
-        gap = np.where(sep, np.sqrt(sum(np.maximum(x, 0.0) ** 2 for x in g)), np.maximum(np.maximum(g[0], g[1]), g[2]))
-        lower0 = np.maximum(upper0 - rad[:, None], gap)
-        best = min(float(upper0.min()), float(d[fly].min()) if fly.any() else math.inf)
-        dm = upper0.copy()
-        stats["pairs"] = int(upper0.size)
-        # Stage 2, pairs that may matter for the minimum or may touch: tighter numpy bounds.
-        ks, js = np.nonzero(lower0 < max(best, -tol))
-        stats["refined"] = int(len(ks))
-        if len(ks):
-            lower, upper = _box_frame_bounds(V[ks], C[js], H[js], cos[js], sin[js])
-            lower = np.maximum(lower, lower0[ks, js])
-            upper = np.minimum(upper, upper0[ks, js])
-            dm[ks, js] = upper
-            best = min(best, float(upper.min()))
-            sat = np.flatnonzero(lower < max(best, -tol))  # still in play: every separating axis
-            if len(sat):
-                lower[sat] = np.maximum(lower[sat], _separating_axes_lower(
-                    V[ks[sat]], C[js[sat]], H[js[sat]], cos[js[sat]], sin[js[sat]]))
-            stats["separating_axes"] = int(len(sat))
-            # With every axis, a negative bound is minus the exact penetration depth: those pairs
-            # are decided (and their depth known) without fcl.
-            decided = np.zeros(len(ks), dtype=bool)
-            decided[sat] = True
-            overlap = decided & (lower < 0.0)
-            dm[ks[overlap], js[overlap]] = lower[overlap]
-            # Stage 3, fcl's signed distance (GJK / EPA), clamped to the exact bounds.
-            boxes = [fcl.CollisionObject(fcl.Box(*(2.0 * H[j])), fcl.Transform(yaw_rotation(yaws[j]), C[j]))
-                     for j in range(n_obs)]
-            request = fcl.DistanceRequest(enable_signed_distance=True)
-            convex: dict[int, fcl.CollisionObject] = {}
-            cache: dict[tuple[int, bytes], float] = {}
-            known = np.zeros(len(ks), dtype=bool)
+    def fcl(self, j: int) -> fcl.CollisionObject:
+        obj = self._fcl.get(j)
+        if obj is None:
+            obj = fcl.CollisionObject(fcl.Box(*(2.0 * self.H[j])), fcl.Transform(yaw_rotation(self.yaw[j]), self.C[j]))
+            self._fcl[j] = obj
+        return obj
 
-            def compute(i: int) -> float:
+
+def _polyhedron_distances(V: np.ndarray, boxes: _Boxes, best: float, tol: float, stats: dict[str, int],
+                          ) -> tuple[np.ndarray, float]:
+    """Signed distances (k, n) [m] of k shape polyhedra (vertices ``V`` (k, 6, 3)) to the boxes,
+    exact wherever they may be below ``best`` (a distance known to be reached) or below ``-tol``
+    (upper bounds elsewhere), and the new ``best``: stages 1 to 3 of the module docstring."""
+    C, H, cos, sin = boxes.C, boxes.H, boxes.cos, boxes.sin
+    # Stage 1, every pair: the centroid is a point of the polyhedron (upper bound) and the
+    # polyhedron lies within ``rad`` of it (lower bound).
+    centroid = V.mean(axis=1)
+    rad = np.sqrt(((V - centroid[:, None, :]) ** 2).sum(axis=2)).max(axis=1)
+    upper0 = _points_to_boxes(centroid, C, H, cos, sin)  # (k, n)
+    # ... and its world bounding box keeps the gap to the box's world bounding box.
+    ext = np.stack([np.abs(cos) * H[:, 0] + np.abs(sin) * H[:, 1], np.abs(sin) * H[:, 0] + np.abs(cos) * H[:, 1],
+                    H[:, 2]], axis=1)  # (n, 3) half extents of the boxes' world bounding boxes
+    v_lo, v_hi = V.min(axis=1), V.max(axis=1)
+    g = [np.maximum(v_lo[:, a, None] - (C[:, a] + ext[:, a]), (C[:, a] - ext[:, a]) - v_hi[:, a, None])
+         for a in range(3)]  # (k, n) signed gap per world axis; all <= 0: overlap
+    sep = (g[0] > 0.0) | (g[1] > 0.0) | (g[2] > 0.0)
+    gap = np.where(sep, np.sqrt(sum(np.maximum(x, 0.0) ** 2 for x in g)), np.maximum(np.maximum(g[0], g[1]), g[2]))
+    lower0 = np.maximum(upper0 - rad[:, None], gap)
+    best = min(best, float(upper0.min()))
+    dm = upper0.copy()
+    stats["pairs"] += int(upper0.size)
+    # Stage 2, pairs that may matter for the minimum or may touch: tighter numpy bounds.
+    ks, js = np.nonzero(lower0 < max(best, -tol))
+    stats["refined"] += int(len(ks))
+    if not len(ks):
+        return dm, best
+    lower, upper = _box_frame_bounds(V[ks], C[js], H[js], cos[js], sin[js])
+    lower = np.maximum(lower, lower0[ks, js])
+    upper = np.minimum(upper, upper0[ks, js])
+    dm[ks, js] = upper
+    best = min(best, float(upper.min()))
+    sat = np.flatnonzero(lower < max(best, -tol))  # still in play: every separating axis
+    if len(sat):
+        lower[sat] = np.maximum(lower[sat], _separating_axes_lower(
+            V[ks[sat]], C[js[sat]], H[js[sat]], cos[js[sat]], sin[js[sat]]))
+    stats["separating_axes"] += int(len(sat))
+    # With every axis, a negative bound is minus the exact penetration depth: those pairs are
+    # decided (and their depth known) without fcl.
+    decided = np.zeros(len(ks), dtype=bool)
+    decided[sat] = True
+    overlap = decided & (lower < 0.0)
+    dm[ks[overlap], js[overlap]] = lower[overlap]
+    # Stage 3, fcl's signed distance (GJK / EPA), clamped to the exact bounds.
+    request = fcl.DistanceRequest(enable_signed_distance=True)
+    convex: dict[int, fcl.CollisionObject] = {}
+    cache: dict[tuple[int, bytes], float] = {}
+    known = np.zeros(len(ks), dtype=bool)
+
+    def compute(i: int) -> float:
+        k, j = int(ks[i]), int(js[i])
+        key = (j, np.round(V[k], 12).tobytes())  # the grip repeats one shape many times
+        dist = cache.get(key)
+        if dist is None:
+            obj = convex.get(k)
+            if obj is None:
+                obj = fcl.CollisionObject(fcl.Convex(V[k], len(_PRISM_TRIANGLES), _PRISM_FACES), fcl.Transform())
+                convex[k] = obj
+            dist = float(fcl.distance(obj, boxes.fcl(j), request, fcl.DistanceResult()))
+            stats["fcl_queries"] += 1
+            cache[key] = dist
+        dist = min(max(dist, float(lower[i])), float(upper[i]))
+        dm[k, j] = dist
+        known[i] = True
+        return dist
+
+    # Branch and bound for the minimum: a pair whose lower bound reaches the best known distance
+    # cannot lower it.
+    for i in np.argsort(lower, kind="stable"):
+        if lower[i] >= best:
+            break
+        best = min(best, compute(int(i)))
+    # Every pair that may touch and is not decided by its bounds: decide it (a guard: the
+    # separating axes above have decided all of them).
+    for i in np.flatnonzero((lower < -tol) & (upper >= -tol) & ~known & ~decided):
+        compute(int(i))
+    return dm, best
+
+
+def _disk_distances(P: np.ndarray, N: np.ndarray, boxes: _Boxes, r: float, ht: float, best: float, tol: float,
+                    stats: dict[str, int]) -> tuple[np.ndarray, float]:
+    """Signed distances (k, n) [m] of k rotor disks (centres ``P`` (k, 3), unit axes ``N`` (k, 3),
+    radius ``r``, half thickness ``ht``) to the boxes, exact wherever they may be below ``best`` or
+    below ``-tol`` (upper bounds elsewhere), and the new ``best``: stages D1 to D3 of the module
+    docstring."""
+    # A hover repeats one disk many times: a run of equal disks once.
+    key = np.round(np.hstack([P, N]), 12)
+    new = np.concatenate([[True], (key[1:] != key[:-1]).any(axis=1)])
+    inverse = np.cumsum(new) - 1
+    P, N = P[new], N[new]
+    C, H, cos, sin = boxes.C, boxes.H, boxes.cos, boxes.sin
+    # Stage D1, every pair, in each box's frame.
+    d = P[:, None, :] - C[None, :, :]  # (k, n, 3)
+    l = (cos * d[..., 0] + sin * d[..., 1], cos * d[..., 1] - sin * d[..., 0], d[..., 2])
+    nb = (cos * N[:, 0:1] + sin * N[:, 1:2], cos * N[:, 1:2] - sin * N[:, 0:1],
+          np.broadcast_to(N[:, 2:3], l[0].shape))
+    Hb = (H[:, 0], H[:, 1], H[:, 2])
+    lower0, upper0 = _disk_initial_bounds(l, nb, Hb, r, ht)
+    best = min(best, float(upper0.min()))
+    dd = upper0.copy()
+    stats["disk_pairs"] += int(upper0.size)
+    # Stage D2, the pairs that may matter: more rounds of alternating projections.
+    ks, js = np.nonzero(lower0 < max(best, -tol))
+    stats["disk_refined"] += int(len(ks))
+    if len(ks):
+        l, nb = (tuple(c[ks, js] for c in v) for v in (l, nb))
+        Hb = (H[js, 0], H[js, 1], H[js, 2])
+        lo, up = _disk_alternate(l, nb, Hb, l, r, ht, DISK_ITERATIONS)
+        lower, upper = np.maximum(lower0[ks, js], lo), np.minimum(upper0[ks, js], up)
+        dd[ks, js] = upper
+        best = min(best, float(upper.min()))
+        known = upper - lower <= DISK_EXACT_TOL  # settled: the upper bound is the distance
+        # Stage D3, fcl: contact by ``collide`` where the bounds leave it open, the distance by
+        # GJK / EPA (its closest point starts more alternating projections), clamped to the bounds.
+        request = fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=True)
+        disks: dict[int, fcl.CollisionObject] = {}
+
+        def settle(batch: np.ndarray) -> None:
+            lo_b, hi_b = lower[batch].copy(), upper[batch].copy()
+            found, points = np.empty(len(batch)), np.empty((len(batch), 3))
+            for b, i in enumerate(batch):
                 k, j = int(ks[i]), int(js[i])
-                key = (j, np.round(V[k], 12).tobytes())  # the grip repeats one shape many times
-                dist = cache.get(key)
-                if dist is None:
-                    obj = convex.get(k)
-                    if obj is None:
-                        obj = fcl.CollisionObject(fcl.Convex(V[k], len(_PRISM_TRIANGLES), _PRISM_FACES),
-                                                  fcl.Transform())
-                        convex[k] = obj
-                    dist = float(fcl.distance(obj, boxes[j], request, fcl.DistanceResult()))
-                    stats["fcl_queries"] += 1
-                    cache[key] = dist
-                dist = min(max(dist, float(lower[i])), float(upper[i]))
-                dm[k, j] = dist
-                known[i] = True
-                return dist
+                obj = disks.get(k)
+                if obj is None:
+                    obj = fcl.CollisionObject(fcl.Cylinder(r, 2.0 * ht), fcl.Transform(disk_rotation(N[k]), P[k]))
+                    disks[k] = obj
+                if lo_b[b] < 0.0 <= hi_b[b]:
+                    hit = fcl.collide(obj, boxes.fcl(j), fcl.CollisionRequest(), fcl.CollisionResult()) > 0
+                    stats["fcl_collide"] += 1
+                    lo_b[b], hi_b[b] = (lo_b[b], min(hi_b[b], 0.0)) if hit else (0.0, hi_b[b])
+                result = fcl.DistanceResult()
+                found[b] = fcl.distance(obj, boxes.fcl(j), request, result)
+                points[b] = result.nearest_points[0]
+                stats["fcl_queries"] += 1
+            j = js[batch]
+            q = points - C[j]
+            x = (cos[j] * q[:, 0] + sin[j] * q[:, 1], cos[j] * q[:, 1] - sin[j] * q[:, 0], q[:, 2])
+            lo, up = _disk_alternate(tuple(c[batch] for c in l), tuple(c[batch] for c in nb),
+                                     tuple(c[batch] for c in Hb), x, r, ht, DISK_ITERATIONS)
+            lo_b, hi_b = np.maximum(lo_b, lo), np.minimum(hi_b, up)
+            lower[batch], upper[batch] = lo_b, hi_b
+            # (Should rounding cross the bounds, the upper one wins: a distance the disk reaches.)
+            dd[ks[batch], js[batch]] = np.minimum(np.maximum(found, lo_b), hi_b)
+            known[batch] = True
 
-            # Branch and bound for the minimum: a pair whose lower bound reaches the best known
-            # distance cannot lower it.
-            for i in np.argsort(lower, kind="stable"):
-                if lower[i] >= best:
-                    break
-                best = min(best, compute(int(i)))
-            # Every pair that may touch and is not decided by its bounds: decide it (a guard: the
-            # separating axes above have decided all of them).
-            for i in np.flatnonzero((lower < -tol) & (upper >= -tol) & ~known & ~decided):
-                compute(int(i))
-        d[idx] = dm
+        # Branch and bound for the minimum, a batch at a time in increasing lower bound.
+        while True:
+            open_ = np.flatnonzero(~known & (lower < best))
+            if not len(open_):
+                break
+            batch = open_[np.argsort(lower[open_], kind="stable")[:FCL_BATCH]]
+            settle(batch)
+            best = min(best, float(dd[ks[batch], js[batch]].min()))
+        # Every pair that may touch and is not settled: settle it.
+        open_ = np.flatnonzero(~known & (lower < -tol) & (upper >= -tol))
+        if len(open_):
+            settle(open_)
+    return dd[inverse], best
+
+
+def _collision(t, p_B, p_E, axis, near, yaw_near, obstacles, r_S: float, l_C: float, thickness: float,
+               tol: float) -> tuple[dict[str, Any], float | None, dict[str, float | None], dict[str, int]]:
+    """The collision check, ``min_clearance_m``, ``min_clearance_by_phase`` and statistics (pairs
+    refined, fcl queries). ``axis`` (k, 3): the thrust axes of the ``near`` samples."""
+    stats = dict.fromkeys(("pairs", "refined", "separating_axes", "disk_pairs", "disk_refined", "fcl_collide",
+                           "fcl_queries"), 0)
+    by_phase: dict[str, float | None] = {"flying": None, "near_task": None}
+    if not obstacles:
+        return _check(True, None, None, "no obstacles"), None, by_phase, stats
+    boxes = _Boxes(obstacles)
+    d = np.full((len(t), len(boxes.names)), np.inf)  # signed distance per sample and obstacle (exact where it matters)
+    fly = ~near
+    if fly.any():  # sphere: exact, numpy
+        d[fly] = _points_to_boxes(p_B[fly], boxes.C, boxes.H, boxes.cos, boxes.sin) - r_S
+        by_phase["flying"] = float(d[fly].min())
+    idx = np.flatnonzero(near)
+    if len(idx):  # the real shape: the smaller of the rotor disk's and the shape polyhedron's distance
+        # ``best`` starts from the near samples only, so that the near-task minimum is exact too.
+        dd, best = _disk_distances(p_B[idx], axis, boxes, r_S, 0.5 * thickness, math.inf, tol, stats)
+        V = shape_polyhedron_vertices(p_B[idx], p_E[idx], yaw_near[idx], r_S, l_C)  # (k, 6, 3)
+        dp, _ = _polyhedron_distances(V, boxes, best, tol, stats)
+        d[idx] = np.minimum(dd, dp)
+        by_phase["near_task"] = float(d[idx].min())
 
     k, j = np.unravel_index(int(np.argmin(d)), d.shape)
     worst = float(d[k, j])
-    model = "shape polyhedron" if manip[k] else "sphere"
+    if near[k]:
+        i = int(np.searchsorted(idx, k))
+        model = "rotor disk" if dd[i, j] <= dp[i, j] else "shape polyhedron"
+    else:
+        model = "sphere"
+    names = boxes.names
+    phases = "; by phase: " + ", ".join(f"{name} {'-' if v is None else f'{v:.4f} m'}" for name, v in by_phase.items())
+    queries = f"; {stats['fcl_queries']} fcl distance queries"
     colliding = d < -tol
     if not colliding.any():
-        detail = (f"free: min clearance {worst:.4f} m to '{names[j]}' ({model}) at t = {t[k]:.3f} s; "
-                  f"{stats['fcl_queries']} fcl distance queries")
-        return _check(True, worst, t[k], detail), worst, stats
+        detail = f"free: min clearance {worst:.4f} m to '{names[j]}' ({model}) at t = {t[k]:.3f} s{phases}{queries}"
+        return _check(True, worst, t[k], detail), worst, by_phase, stats
     hit = [names[i] for i in np.flatnonzero(colliding.any(axis=0))]
     rows = np.flatnonzero(colliding.any(axis=1))
     detail = (f"collision with '{names[j]}' ({model}): depth {-worst:.4f} m at t = {t[k]:.3f} s; "
               f"{len(rows)} colliding samples from t = {t[rows[0]]:.3f} s to {t[rows[-1]]:.3f} s; "
-              f"obstacles hit: {', '.join(hit)}")
-    return _check(False, worst, t[k], detail), worst, stats
+              f"obstacles hit: {', '.join(hit)}{phases}{queries}")
+    return _check(False, worst, t[k], detail), worst, by_phase, stats
 
 
 # ------------------------------------------------------------------------------ verify
@@ -568,17 +846,19 @@ def verify(scene, params, w_min, w_max, samples, manipulations, corridor, arm: D
     ``base_acceleration`` (m, 3), ``base_yaw`` (m,) [rad], ``ee_position``, ``ee_velocity``,
     ``ee_acceleration`` (m, 3) or ``None``, ``phase`` (m strings, or empty); ``manipulations``: objects
     with ``index``, ``kind``, ``position`` (3,), ``yaw`` [rad], ``t_B``, ``t_G``, ``t_grip``,
-    ``t_retracted`` [s]; ``corridor``: spans with ``A`` (r, 3), ``b`` (r,), ``t_start``, ``t_end`` [s],
+    ``t_retracted`` [s] and optionally ``t_approach``, ``t_depart`` [s] (missing or ``None``: ``t_B``,
+    ``t_retracted``); ``corridor``: spans with ``A`` (r, 3), ``b`` (r,), ``t_start``, ``t_end`` [s],
     ``kind``. ``tol`` is the tolerance of the limit, workspace, corridor, cone and collision checks.
 
-    Returns ``{"ok", "checks": {name: {"ok", "worst", "at_t", "detail"}}, "min_clearance_m"}``,
-    JSON-safe; ``ok`` is the conjunction of the checks' ``ok``.
+    Returns ``{"ok", "checks": {name: {"ok", "worst", "at_t", "detail"}}, "min_clearance_m",
+    "min_clearance_by_phase": {"flying", "near_task"}}``, JSON-safe; ``ok`` is the conjunction of
+    the checks' ``ok``.
     """
     t = np.asarray(samples.t, float).reshape(-1)
     m = len(t)
     if m and not np.isfinite(t).all():
         checks = {name: _check(False, None, None, "the sample times are not all finite") for name in CHECK_NAMES}
-        return {"ok": False, "checks": checks, "min_clearance_m": None}
+        return _report(checks, None, None)
     p_B = _array(samples.base_position, (3,), "base_position", m)
     v_B = _array(samples.base_velocity, (3,), "base_velocity", m)
     a_B = _array(samples.base_acceleration, (3,), "base_acceleration", m)
@@ -592,22 +872,27 @@ def verify(scene, params, w_min, w_max, samples, manipulations, corridor, arm: D
     corridor = list(corridor)
     if m == 0:
         checks = {name: _check(False, None, None, "the plan has no samples") for name in CHECK_NAMES}
-        return {"ok": False, "checks": checks, "min_clearance_m": None}
+        return _report(checks, None, None)
     w_min = np.asarray(w_min, float)
     w_max = np.asarray(w_max, float)
 
-    # Manipulation samples: by phase label or by time; their yaw is the task's.
+    # Manipulation samples (the arm moves) and near-task samples (the real shape), by phase label
+    # or by time; a near-task sample's yaw is its task's.
     phase = tuple(getattr(samples, "phase", ()) or ())
-    manip = np.zeros(m, dtype=bool)
+    manip, near = np.zeros(m, dtype=bool), np.zeros(m, dtype=bool)
     if len(phase) == m:
         manip |= np.array([ph in MANIPULATION_PHASES for ph in phase], dtype=bool)
-    yaw_manip = yaw_B.copy()
-    assigned = np.zeros(m, dtype=bool)
+        near |= np.array([ph in NEAR_TASK_PHASES for ph in phase], dtype=bool)
     for mp in manipulations:
-        sel = _window(t, mp.t_B, mp.t_retracted) & ~assigned
-        yaw_manip[sel] = mp.yaw
-        assigned |= sel
-    manip |= assigned
+        manip |= _window(t, mp.t_B, mp.t_retracted)
+    yaw_near = yaw_B.copy()
+    assigned = np.zeros(m, dtype=bool)
+    for window in (lambda mp: (mp.t_B, mp.t_retracted), _near_task_window):  # the arm's windows first
+        for mp in manipulations:
+            sel = _window(t, *window(mp)) & ~assigned
+            yaw_near[sel] = mp.yaw
+            assigned |= sel
+    near |= assigned | manip
 
     # A non-finite input fails every check that reads it (NaN would pass a comparison silently).
     checks: dict[str, dict[str, Any]] = {}
@@ -634,20 +919,38 @@ def verify(scene, params, w_min, w_max, samples, manipulations, corridor, arm: D
         checks["grasp_hold"] = (_nonfinite(tm, ee_position=p_E[manip], ee_velocity=v_E[manip])
                                 or _grasp_hold(t, p_E, v_E, manipulations))
         checks["grasp_cone"] = (_nonfinite(tm, ee_position=p_E[manip])
-                                or _grasp_cone(t, p_E, manipulations, params.grasp_cone, params.tau_C, tol))
+                                or _grasp_cone(t, p_E, manipulations, params.grasp_cone, params.tau_C, tol,
+                                               (1.0 - params.tau_C) * 2.0 * params.ee_v_max / params.ee_a_max))
     else:
         for name in ("ee_velocity", "ee_acceleration", "geometric_feasibility", "reachability", "grasp_hold",
                      "grasp_cone"):
             checks[name] = _missing_ee(manipulations)
-    bad_input = _nonfinite(t, base_position=p_B, **({"ee_position": p_E[manip], "yaw": yaw_manip[manip]}
-                                                    if has_ee else {}))
+    tn = t[near]
+    bad_input = _nonfinite(t, base_position=p_B) or _nonfinite(
+        tn, base_acceleration=a_B[near], yaw=yaw_near[near], **({"ee_position": p_E[near]} if has_ee else {}))
+    clearance, by_phase = None, None
     if bad_input is not None and scene.obstacles:
-        checks["collision"], clearance = bad_input, None
-    elif has_ee or not manip.any():
-        checks["collision"], clearance, _ = _collision(
-            t, p_B, p_E if has_ee else p_B, manip, yaw_manip, list(scene.obstacles), params.r_S, params.l_C, tol)
+        checks["collision"] = bad_input
+    elif has_ee or not near.any():
+        checks["collision"], clearance, by_phase, _ = _collision(
+            t, p_B, p_E if has_ee else p_B, thrust_axis(a_B[near], params.gravity), near, yaw_near,
+            list(scene.obstacles), params.r_S, params.l_C, params.rotor_thickness, tol)
     else:
         checks["collision"] = _check(False, None, None, "no end-effector samples for the shape polyhedron")
-        clearance = None
+    return _report(checks, clearance, by_phase)
+
+
+def _near_task_window(m: Any) -> tuple[float, float]:
+    """``[t_approach, t_depart]`` [s] of a manipulation, ``t_B`` and ``t_retracted`` standing in
+    for a time that is missing or ``None`` (and the window never shorter than the arm's)."""
+    t0, t1 = getattr(m, "t_approach", None), getattr(m, "t_depart", None)
+    lo = m.t_B if t0 is None else min(float(t0), m.t_B)
+    hi = m.t_retracted if t1 is None else max(float(t1), m.t_retracted)
+    return lo, hi
+
+
+def _report(checks: dict[str, dict[str, Any]], clearance: float | None, by_phase: dict[str, float | None] | None,
+            ) -> dict[str, Any]:
     return {"ok": all(c["ok"] for c in checks.values()), "checks": {k: checks[k] for k in CHECK_NAMES},
-            "min_clearance_m": clearance}
+            "min_clearance_m": clearance,
+            "min_clearance_by_phase": by_phase or {"flying": None, "near_task": None}}

@@ -37,8 +37,8 @@ from planner_core.scene import Scene, scene_to_dict
 
 from . import editing, exports, files, parameters, plots
 from .editing import EditError, Gizmos, History
-from .layers import DEFAULT_TOGGLES, LAYERS, LayerDrawer
-from .robot import robot_pose
+from .layers import LAYERS, LayerDrawer, default_toggles
+from .robot import collision_model, robot_pose
 from .status import details_markdown, one_line
 from .timeline import SPEEDS, Timeline, duration_of, phase_at
 from .worker import LatestWorker, PlannerProcess, Result
@@ -122,7 +122,9 @@ class StudioServer:
         self._planner = planner
         self._planner_process = planner_process and planner is None
         self._process = None
-        self.toggles: dict[str, bool] = dict(DEFAULT_TOGGLES, **(toggles or {}))
+        self.toggles: dict[str, bool] = dict(default_toggles(scene), **(toggles or {}))
+        # Toggles set by hand (or passed in) stay; the others follow the scene's defaults.
+        self._toggles_set: set[str] = set(toggles or {})
         self.speed_as_color = True
         self.show_gizmos = gizmos
         self.verbose = verbose
@@ -390,6 +392,7 @@ class StudioServer:
             self.refusal = None
             self._dirty |= {"scene", "title"} | ({"gui_scene"} if obstacles_changed or phase == "end" else set())
             self._wake.notify_all()
+        self._follow_scene_defaults(new)
         self._submit(new, t0, phase=phase)
         if phase == "end":
             self._write_autosave()
@@ -522,13 +525,31 @@ class StudioServer:
             b.icon = None
 
     def set_toggle(self, key: str, on: bool) -> None:
+        """Show or hide a layer (a checkbox of *Layers*); from then on it no longer follows the
+        scene's defaults (``layers.default_toggles``)."""
+        with self._lock:
+            self._toggles_set.add(key)
+        if self._apply_toggle(key, on) and key == "no_avoidance" and on:
+            self._submit(self.scene)
+
+    def _apply_toggle(self, key: str, on: bool) -> bool:
+        """Set a toggle, the layer's visibility and its checkbox; True when it changed."""
         with self._lock:
             was = self.toggles.get(key)
             self.toggles[key] = bool(on)
         if self.drawer is not None:
             self.drawer.set_visible(key, bool(on))
-        if key == "no_avoidance" and on and not was:
-            self._submit(self.scene)
+        self._set_gui_value(f"layer:{key}", bool(on))
+        if was != bool(on):
+            self._mark("status")  # the status names the no-avoidance plan only while it is shown
+        return was != bool(on)
+
+    def _follow_scene_defaults(self, scene: Scene) -> None:
+        """The toggles nobody set take the defaults of ``scene`` (before it is submitted, so that
+        the no-avoidance comparison is planned with it)."""
+        for key, on in default_toggles(scene).items():
+            if key not in self._toggles_set and self.toggles.get(key) != on:
+                self._apply_toggle(key, on)
 
     def _player_loop(self) -> None:
         last_gui = 0.0
@@ -622,6 +643,7 @@ class StudioServer:
             if new_plan or "time" in dirty:
                 pose = robot_pose(shown, self.timeline.t) if shown is not None else None
                 drawer.draw_robot(pose, dimmed=failed)
+                drawer.draw_collision_model(collision_model(shown, self.timeline.t), dimmed=failed)
             if new_plan or dirty & {"status", "time", "gui_scene", "title", "params", "files"}:
                 self._update_gui(dirty, new_plan, latest, shown, counter, error, refusal, na, scene)
             if new_plan or dirty & {"time", "plots"}:
@@ -661,6 +683,9 @@ class StudioServer:
         phase = phase_at(shown, self.timeline.t) if shown is not None else "-"
         if g["phase"].value != phase:
             g["phase"].value = phase
+        model = model_words(shown, self.timeline.t)
+        if g["model"].value != model:
+            g["model"].value = model
         if dirty & {"title", "status", "gui_scene", "files"}:
             t = f"**aerial-pnp studio**: {self.title()}"
             if g["title"].content != t:
@@ -782,6 +807,9 @@ class StudioServer:
             g["time"] = gui.add_slider("Time [s]", min=0.0, max=1.0, step=0.01, initial_value=0.0)
             g["speed"] = gui.add_dropdown("Speed", SPEEDS, initial_value="1")
             g["phase"] = gui.add_text("Phase", "-", disabled=True)
+            g["model"] = gui.add_text("Collision model", "-", disabled=True,
+                                      hint="what the verifier checks now: the flying sphere, or near a task "
+                                           "(t_approach to t_depart) the rotor disk and the shape polyhedron")
         with gui.add_folder("Edit"):
             g["undo"] = gui.add_button("Undo")
             g["redo"] = gui.add_button("Redo")
@@ -809,7 +837,8 @@ class StudioServer:
             for spec in LAYERS:
                 cb = gui.add_checkbox(spec.label, self.toggles[spec.key])
                 g[f"layer:{spec.key}"] = cb
-                cb.on_update(lambda e, key=spec.key: self.set_toggle(key, e.target.value))
+                cb.on_update(lambda e, key=spec.key: None if self._from_python(e) else self.set_toggle(
+                    key, e.target.value))
             g["speed_color"] = gui.add_checkbox("Speed as colour", True)
             g["gizmos"] = gui.add_checkbox("Edit gizmos", self.show_gizmos)
 
@@ -981,6 +1010,16 @@ def _quiet(on: bool):
         return
     with contextlib.redirect_stdout(io.StringIO()):
         yield
+
+
+def model_words(plan, t: float) -> str:
+    """The *Collision model* field: which model the verifier checks at ``t`` [s]."""
+    cm = collision_model(plan, t)
+    if cm is None:
+        return "-"
+    if cm.kind == "sphere":
+        return "flying sphere (radius r_S)"
+    return "rotor disk + shape polyhedron" + (f" (task-{cm.task})" if cm.task is not None else "")
 
 
 def default_camera(scene: Scene) -> tuple[np.ndarray, np.ndarray]:

@@ -55,7 +55,8 @@ def plots_screenshot(b, scene, out: Path, width: int = 1280, height: int = 1500,
 
     # the 3D view is not in the picture: no translucent polyhedra to render, the planner in-process
     st = StudioServer(scene, scene_path, gizmos=False, autosave=False, planner_process=False,
-                      toggles={"corridor": False, "manipulation": False, "shape": False})
+                      toggles={"corridor": False, "manipulation": False, "approach_tubes": False,
+                               "collision_model": False})
     st.start("127.0.0.1", 0)
     try:
         st.wait_drawn(timeout=120)

@@ -18,7 +18,8 @@ from planner_core.export import table_from_plan_dict, table_to_csv
 from planner_core.scene import atomic_write_text
 
 RECORDING_HZ = 8.0
-RECORDED_LAYERS = ("room", "obstacles", "tasks", "start_end", "path", "base", "ee", "robot", "violations")
+RECORDED_LAYERS = ("room", "obstacles", "tasks", "start_end", "path", "approach", "base", "ee", "robot",
+                   "violations")
 """What a reviewer needs; the translucent polyhedra are left out (big and slow in software WebGL)."""
 
 

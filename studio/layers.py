@@ -8,9 +8,17 @@ render thread) wraps the calls in ``server.atomic()`` and flushes once.
 Node names (the layers' roots):
 
 - ``/scene/room``, ``/scene/obstacles``, ``/scene/tasks``, ``/scene/start_end``
-- ``/plan/path``, ``/plan/corridor``, ``/plan/manipulation``, ``/plan/base``, ``/plan/ee``,
+- ``/plan/path``, ``/plan/corridor``, ``/plan/manipulation``, ``/plan/approach`` (hover and
+  depart points, the ways in and out), ``/plan/approach_tubes``, ``/plan/base``, ``/plan/ee``,
   ``/plan/collision``, ``/plan/no_avoidance``, ``/plan/failure``
-- ``/robot/vehicle`` (body, rotor disk, arm, gripper), ``/robot/shape``
+- ``/robot/vehicle`` (body, rotor disk, arm, gripper), ``/robot/collision_model`` (the verifier's
+  model now: the flying sphere, or the rotor disk and the shape polyhedron near a task)
+
+Defaults: ``DEFAULT_TOGGLES``, and per scene ``default_toggles(scene)`` (the no-avoidance
+comparison is on when the scene's description mentions ``--no-avoidance``).
+
+The pure geometry (box edges, disk and cylinder meshes, arrows) is in ``geometry.py``; colours in
+``palette.py``.
 
 Line segments always carry per-vertex colours (N, 2, 3) uint8 (a node that switches between one
 colour and per-vertex colours draws grey in viser 1.1).
@@ -21,7 +29,7 @@ from __future__ import annotations
 import math
 from collections import OrderedDict
 from dataclasses import dataclass
-from typing import Any, Iterable
+from typing import Any
 
 import numpy as np
 
@@ -29,7 +37,9 @@ from planner_core.polytope import Polytope
 
 from . import palette as P
 from .editing import yaw_to_wxyz
-from .robot import RobotPose, rotation_to_wxyz
+from .geometry import (arrow_segments, box_edges, cylinder_mesh, disk_mesh, merge_meshes, obstacle_box_edges,
+                       points_in_obstacles, segments_of)
+from .robot import CollisionModel, RobotPose, rotation_to_wxyz
 
 
 @dataclass(frozen=True)
@@ -48,9 +58,11 @@ LAYERS: tuple[LayerSpec, ...] = (
     LayerSpec("path", "A* path", "/plan/path"),
     LayerSpec("corridor", "Moving-stage corridor", "/plan/corridor"),
     LayerSpec("manipulation", "Manipulation polyhedra", "/plan/manipulation"),
+    LayerSpec("approach", "Approach: hover points and directions", "/plan/approach"),
+    LayerSpec("approach_tubes", "Approach tubes (straight ways in and out)", "/plan/approach_tubes"),
     LayerSpec("base", "Base trajectory", "/plan/base"),
     LayerSpec("ee", "End-effector trajectory", "/plan/ee"),
-    LayerSpec("shape", "Shape polyhedron (now)", "/robot/shape"),
+    LayerSpec("collision_model", "Collision model (now)", "/robot/collision_model"),
     LayerSpec("collision", "Collision stretches and mirror points", "/plan/collision"),
     LayerSpec("no_avoidance", "No-avoidance trajectory", "/plan/no_avoidance", default=False),
     LayerSpec("robot", "Robot (body, rotor disk, arm, gripper)", "/robot/vehicle"),
@@ -59,18 +71,24 @@ LAYERS: tuple[LayerSpec, ...] = (
 LAYER_KEYS = tuple(s.key for s in LAYERS)
 DEFAULT_TOGGLES = {s.key: s.default for s in LAYERS}
 FAILURE_ROOT = "/plan/failure"
+NO_AVOIDANCE_HINT = "--no-avoidance"
+"""A scene whose description mentions this shows the no-avoidance comparison by default."""
+
+
+def default_toggles(scene) -> dict[str, bool]:
+    """The layers shown by default for ``scene``: ``DEFAULT_TOGGLES``, with the no-avoidance
+    comparison on when the scene's description mentions ``--no-avoidance`` (the scene invites the
+    reader to compare, e.g. the paper's example 1)."""
+    out = dict(DEFAULT_TOGGLES)
+    if NO_AVOIDANCE_HINT in (getattr(scene, "description", "") or ""):
+        out["no_avoidance"] = True
+    return out
 
 MAX_LINE_POINTS = 400
 
 
 def _u8(c) -> np.ndarray:
     return np.asarray(c, dtype=np.uint8)
-
-
-def segments_of(polyline: np.ndarray) -> np.ndarray:
-    """Consecutive points (m, 3) -> segments (m-1, 2, 3)."""
-    p = np.asarray(polyline, float)
-    return np.stack([p[:-1], p[1:]], axis=1)
 
 
 def decimate(n: int, keep: np.ndarray | None = None, limit: int = MAX_LINE_POINTS) -> np.ndarray:
@@ -97,37 +115,6 @@ def speed_colors(v: np.ndarray, lo: np.ndarray, hi: np.ndarray, v_ref: float | N
 
 def solid_colors(n_segments: int, color: np.ndarray) -> np.ndarray:
     return np.broadcast_to(_u8(color), (n_segments, 2, 3)).copy()
-
-
-def box_edges(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """The 12 edges (12, 2, 3) of the axis-aligned box ``lo .. hi``."""
-    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    c = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], float)
-    corners = lo + c * (hi - lo)
-    edges = [(i, j) for i in range(8) for j in range(i + 1, 8) if np.sum(np.abs(c[i] - c[j])) == 1]
-    return np.array([[corners[i], corners[j]] for i, j in edges])
-
-
-def obstacle_box_edges(o) -> np.ndarray:
-    """Edges (12, 2, 3) of a yawed box obstacle, in the world frame."""
-    h = 0.5 * np.asarray(o.size, float)
-    e = box_edges(-h, h)
-    c, s = math.cos(o.yaw), math.sin(o.yaw)
-    Rz = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
-    return e @ Rz.T + np.asarray(o.center, float)
-
-
-def points_in_obstacles(points: np.ndarray, obstacles: Iterable, margin: float = 0.0) -> np.ndarray:
-    """For points (n, 3): the index of an obstacle box (inflated by ``margin``) each lies in, or -1."""
-    pts = np.atleast_2d(np.asarray(points, float))
-    out = np.full(len(pts), -1)
-    for k, o in enumerate(obstacles):
-        c, s = math.cos(o.yaw), math.sin(o.yaw)
-        d = pts - np.asarray(o.center, float)
-        local = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]], axis=1)
-        inside = np.all(np.abs(local) <= 0.5 * np.asarray(o.size) + margin, axis=1)
-        out[(out < 0) & inside] = k
-    return out
 
 
 def collision_stretches(plan, ee: np.ndarray, windows: np.ndarray, n_along: int = 6) -> np.ndarray:
@@ -181,23 +168,16 @@ class _MeshCache:
         return out
 
 
-def disk_mesh(radius: float, z: float, n: int = 40) -> tuple[np.ndarray, np.ndarray]:
-    """A flat disk of ``radius`` [m] at height ``z`` [m]: vertices (n+1, 3), faces (n, 3)."""
-    a = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
-    v = np.vstack([[0.0, 0.0, z], np.stack([radius * np.cos(a), radius * np.sin(a), np.full(n, z)], axis=1)])
-    f = np.array([[0, 1 + k, 1 + (k + 1) % n] for k in range(n)])
-    return v, f
-
-
-def merge_meshes(meshes: Iterable[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray] | None:
-    vs, fs, off = [], [], 0
-    for v, f in meshes:
-        vs.append(v)
-        fs.append(f + off)
-        off += len(v)
-    if not vs:
-        return None
-    return np.vstack(vs), np.vstack(fs)
+def approach_arrows(m) -> tuple[np.ndarray, np.ndarray]:
+    """The ways in and out of a manipulation ``m``, segments (k, 2, 3) each: the arrow from the
+    hover point to the base grasp position ``base_position`` (the base flies in), and the arrow from
+    ``base_position`` to the depart point (it flies out). Empty without the points."""
+    none = np.zeros((0, 2, 3))
+    p = np.asarray(m.base_position, float)
+    h, d = getattr(m, "hover_point", None), getattr(m, "depart_point", None)
+    way_in = arrow_segments(np.asarray(h, float), p) if h is not None else none
+    way_out = arrow_segments(p, np.asarray(d, float)) if d is not None else none
+    return way_in, way_out
 
 
 _STRUCTURAL = {"wireframe", "side", "flat_shading", "material", "cast_shadow", "receive_shadow", "point_shape",
@@ -397,7 +377,7 @@ class LayerDrawer:
 
     # ------------------------------------------------------------------ plan
     def clear_plan(self) -> None:
-        for key in ("path", "corridor", "manipulation", "base", "ee", "collision"):
+        for key in ("path", "corridor", "manipulation", "approach", "approach_tubes", "base", "ee", "collision"):
             with self.layer(key):
                 pass
 
@@ -417,7 +397,8 @@ class LayerDrawer:
 
         # corridor polyhedra: one batched (merged) mesh per kind, duplicates drawn once
         for kind, key, color, opacity in (("moving", "corridor", P.CORRIDOR, P.CORRIDOR_OPACITY),
-                                          ("manipulation", "manipulation", P.MANIPULATION, P.MANIPULATION_OPACITY)):
+                                          ("manipulation", "manipulation", P.MANIPULATION, P.MANIPULATION_OPACITY),
+                                          ("approach", "approach_tubes", P.APPROACH, P.APPROACH_OPACITY)):
             seen, meshes = set(), []
             for span in plan.corridor:
                 if span.kind != kind:
@@ -435,6 +416,7 @@ class LayerDrawer:
                     L.mesh("mesh", merged[0], merged[1], color=_t(c(color)), opacity=opacity * op,
                            flat_shading=True, side="front", cast_shadow=False, receive_shadow=False)
 
+        self.draw_approach(plan, dimmed)
         s = plan.samples
         man = manipulation_mask(plan)
         with self.layer("base") as L:
@@ -460,6 +442,29 @@ class LayerDrawer:
                     L.lines("line", segments_of(ee[idx]), c(cols), thickness=0.025)
         self.draw_collision(plan, dimmed)
 
+    def draw_approach(self, plan, dimmed: bool = False) -> None:
+        """Per manipulation: a marker at the hover point (solid, where the base switches from the
+        sphere to its real shape on the way in) and at the depart point (a ring, where it switches
+        back), and arrows along the straight ways in and out of ``base_position``."""
+        c = (lambda col: P.dim(col)) if dimmed else (lambda col: _u8(col))  # noqa: E731
+        with self.layer("approach") as L:
+            ins, outs = [], []
+            for k, m in enumerate(plan.manipulations):
+                way_in, way_out = approach_arrows(m)
+                ins.append(way_in)
+                outs.append(way_out)
+                if getattr(m, "hover_point", None) is not None:
+                    L.sphere(f"hover{k}", radius=0.045, color=_t(c(P.APPROACH)),
+                             position=tuple(float(x) for x in m.hover_point), cast_shadow=False, receive_shadow=False)
+                if getattr(m, "depart_point", None) is not None:
+                    L.sphere(f"depart{k}", radius=0.075, color=_t(c(P.DEPART)), wireframe=True,
+                             position=tuple(float(x) for x in m.depart_point), cast_shadow=False,
+                             receive_shadow=False)
+            for name, segs, color in (("way_in", ins, P.APPROACH), ("way_out", outs, P.DEPART)):
+                e = np.concatenate(segs) if segs else np.zeros((0, 2, 3))
+                if len(e):
+                    L.lines(name, e, solid_colors(len(e), c(color)), thickness=0.016)
+
     def draw_collision(self, plan, dimmed: bool = False) -> None:
         """The collision loop of ``plan``: arm-obstacle stretches along its end-effector trajectory,
         the mirror points, and the obstacles the loop fought with."""
@@ -480,21 +485,35 @@ class LayerDrawer:
                 L.lines("obstacles", e, solid_colors(len(e), c(P.MIRROR)), thickness=0.012)
 
     def draw_no_avoidance(self, plan) -> None:
-        """The end-effector trajectory planned without the collision loop, for comparison."""
+        """The end-effector trajectory planned without the collision loop, for comparison (grey),
+        and where it collides: the planner's ``collision_stretches`` of each manipulation, thick
+        red from ``T_L`` to ``T_R`` along the trajectory, their ends marked, and the obstacle named."""
         with self.layer("no_avoidance") as L:
             s = getattr(plan, "samples", None) if plan is not None else None
             if s is None or s.ee_position is None:
                 return
             ee = np.asarray(s.ee_position)
-            win = manipulation_mask(plan) & np.all(np.isfinite(ee), axis=1)
-            idx = np.flatnonzero(win)
-            if len(idx) < 2:
-                return
-            seg = np.stack([ee[idx[:-1]], ee[idx[1:]]], axis=1)[np.diff(idx) == 1]
-            L.lines("line", seg, solid_colors(len(seg), P.NO_AVOIDANCE), thickness=0.012)
-            st = collision_stretches(plan, ee, win)
-            if len(st):
-                L.lines("stretches", st, solid_colors(len(st), P.COLLISION), thickness=0.024)
+            finite = np.all(np.isfinite(ee), axis=1)
+            idx = np.flatnonzero(manipulation_mask(plan) & finite)
+            if len(idx) >= 2:
+                seg = np.stack([ee[idx[:-1]], ee[idx[1:]]], axis=1)[np.diff(idx) == 1]
+                L.lines("line", seg, solid_colors(len(seg), P.NO_AVOIDANCE), thickness=0.02)
+            hits, ends, named = [], [], {}  # named: obstacle -> (where to label it, the time spans)
+            for st in (x for m in plan.manipulations for x in getattr(m, "collision_stretches", ())):
+                t0, t1 = float(st["t_start"]), float(st["t_end"])
+                inside = ee[(s.t > t0) & (s.t < t1) & finite]
+                pts = np.vstack([np.reshape(st["T_L"], (1, 3)), inside, np.reshape(st["T_R"], (1, 3))])
+                hits.append(segments_of(pts))
+                ends += [st["T_L"], st["T_R"]]
+                named.setdefault(str(st["obstacle"]), (pts[len(pts) // 2], []))[1].append(f"{t0:.2f}-{t1:.2f} s")
+            for k, (name, (p, spans)) in enumerate(named.items()):  # one label per obstacle
+                L.label(f"hit{k}", f"no avoidance: hits {name} (t {', '.join(spans)})",
+                        position=tuple(float(x) for x in p + [0.0, 0.0, 0.12]))
+            if hits:
+                e = np.concatenate(hits)
+                L.lines("stretches", e, solid_colors(len(e), P.COLLISION), thickness=0.05)
+                L.points("stretch_ends", np.asarray(ends, float), P.COLLISION, point_size=0.05,
+                         point_shape="circle")
 
     def draw_failure(self, failure, scene) -> None:
         """The offending point of a failed plan (the obstacle and task are highlighted by draw_scene)."""
@@ -529,8 +548,6 @@ class LayerDrawer:
         c = (lambda col: P.dim(col)) if dimmed else (lambda col: _u8(col))  # noqa: E731
         with self.layer("robot") as L:
             if pose is None:
-                with self.layer("shape"):
-                    pass
                 return
             L.frame("body", position=tuple(pose.position), wxyz=tuple(rotation_to_wxyz(pose.R)))
             arms = np.array([[[-0.17, -0.17, 0.0], [0.17, 0.17, 0.0]], [[-0.17, 0.17, 0.0], [0.17, -0.17, 0.0]]])
@@ -546,6 +563,26 @@ class LayerDrawer:
                 solid_colors(len(pose.platform), c(P.ARM_UPPER)),
                 solid_colors(len(pose.gripper), c(P.GRIPPER_CLOSED if pose.phase == "gripping" else P.GRIPPER))])
             L.lines("links", links, cols, thickness=0.012)
-        with self.layer("shape") as L:
-            L.mesh("mesh", pose.shape_vertices, pose.shape_faces, color=_t(P.SHAPE), opacity=P.SHAPE_OPACITY,
-                   flat_shading=True, side="double", cast_shadow=False, receive_shadow=False)
+
+    def draw_collision_model(self, model: CollisionModel | None, dimmed: bool = False) -> None:
+        """The robot as the verifier checks it now (``robot.collision_model``): the translucent
+        sphere of radius ``r_S`` about the base while flying; near a task the rotor disk (a cylinder
+        ``r_S`` x ``rotor_thickness`` centred on the base, tilted with the flatness attitude) and the
+        shape polyhedron. Crossing ``t_approach`` or ``t_depart`` swaps the nodes."""
+        c = (lambda col: P.dim(col)) if dimmed else (lambda col: _u8(col))  # noqa: E731
+        op = P.DIM_OPACITY if dimmed else 1.0
+        with self.layer("collision_model") as L:
+            if model is None:
+                return
+            centre = tuple(float(x) for x in model.center)
+            if model.kind == "sphere":
+                L.sphere("sphere", radius=float(model.radius), color=_t(c(P.SHAPE)), position=centre,
+                         opacity=P.SPHERE_OPACITY * op, cast_shadow=False, receive_shadow=False)
+                return
+            v, f = cylinder_mesh(model.radius, model.thickness)
+            L.mesh("disk", v, f, color=_t(c(P.SHAPE)), opacity=P.SHAPE_OPACITY * op, position=centre,
+                   wxyz=tuple(float(x) for x in rotation_to_wxyz(model.R)), flat_shading=True, side="double",
+                   cast_shadow=False, receive_shadow=False)
+            L.mesh("polyhedron", model.shape_vertices, model.shape_faces, color=_t(c(P.SHAPE)),
+                   opacity=P.SHAPE_OPACITY * op, flat_shading=True, side="double", cast_shadow=False,
+                   receive_shadow=False)

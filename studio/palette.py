@@ -1,8 +1,9 @@
 """Colours of the studio, written once (RGB, uint8). The browser tests classify pixels with these.
 
 Hue families are kept apart so that each layer can be recognised in a render: the corridor is
-teal, the manipulation polyhedra violet, the base trajectory a blue-to-magenta ramp (speed),
-the end-effector trajectory an orange-to-yellow ramp, failures pure red.
+teal, the manipulation polyhedra violet, the approach (hover points, directions, tubes) lime green,
+the base trajectory a blue-to-magenta ramp (speed), the end-effector trajectory an orange-to-yellow
+ramp, the collision model yellow, failures and collisions pure red.
 """
 
 from __future__ import annotations
@@ -33,11 +34,14 @@ CORRIDOR = rgb(0, 170, 140)
 CORRIDOR_OPACITY = 0.10
 MANIPULATION = rgb(150, 60, 210)
 MANIPULATION_OPACITY = 0.30
+APPROACH = rgb(100, 190, 20)  # hover point, the way in, the approach tubes
+DEPART = rgb(50, 115, 10)  # depart point, the way out
+APPROACH_OPACITY = 0.22
 
 # Speed ramps: slow -> fast.
 BASE_SLOW, BASE_FAST = rgb(30, 60, 235), rgb(235, 30, 150)
 EE_SLOW, EE_FAST = rgb(245, 110, 0), rgb(240, 210, 0)
-NO_AVOIDANCE = rgb(150, 150, 150)
+NO_AVOIDANCE = rgb(120, 120, 120)
 
 FAILURE = rgb(230, 0, 0)
 COLLISION = rgb(230, 0, 0)
@@ -51,6 +55,7 @@ GRIPPER = rgb(200, 150, 0)
 GRIPPER_CLOSED = rgb(220, 60, 0)
 SHAPE = rgb(250, 200, 0)
 SHAPE_OPACITY = 0.22
+SPHERE_OPACITY = 0.12  # the flying sphere of the collision model
 
 DIM_TOWARDS = rgb(225, 225, 225)
 DIM_MIX = 0.6  # fraction of DIM_TOWARDS in a dimmed colour

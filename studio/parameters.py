@@ -23,7 +23,9 @@ from .editing import EditError, _reparse
 GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("Limits", ("base_v_max", "base_a_max", "ee_v_max", "ee_a_max")),
     ("Robot and collision loop", ("r_S", "l_C", "l_S", "alpha", "collision_max_iterations", "collision_sample_dt")),
-    ("Manipulation", ("t_grip", "grasp_cone_deg", "tau_C", "approach_offset")),
+    ("Manipulation", ("t_grip", "grasp_cone_deg", "tau_C")),
+    ("Near a task", ("rotor_thickness", "approach_elevation_deg", "hover_distance_max", "approach_tube_halfwidth",
+                     "base_helps_candidates")),
     ("Workspace", ("workspace", "tilt_max_deg")),
     ("Trajectories", ("base_degree", "ee_degree", "base_qp_solver", "time_alloc_fraction", "time_retries",
                       "time_growth")),
@@ -78,7 +80,7 @@ def param_specs() -> list[ParamSpec]:
             out.append(ParamSpec(name, "int", unit_of(desc), desc, default, step=1))
         elif ann is float:
             out.append(ParamSpec(name, "float", unit_of(desc), desc, default, step=_step(default)))
-        else:  # the one vector: approach_offset, fractions
+        else:  # a vector field (none today; the panel keeps a three-number editor for one)
             out.append(ParamSpec(name, "vec3", "", desc, tuple(default), step=0.05))
     return out
 

@@ -7,9 +7,12 @@
   ``p_E^B = R_B^T (p_E - p_B)``. The links are drawn from the joint angles: shoulder
   ``r_F u_i``, elbow ``(r_F + l_U cos q_i) u_i + l_U sin q_i e_z``, platform joint
   ``p_M + r_M u_i`` with ``p_M = p_E - l_g e_z`` (all in the arm frame D, z down).
-- Shape polyhedron (paper Sec. V-C): the hull of a horizontal triangle of radius ``r_S`` on the
-  rotor disk around the base and a triangle of radius ``l_C``, ``l_C`` below the end-effector,
-  both turned by the yaw.
+- Collision model (``collision_model``), the one ``planner_core.verify`` checks at that sample:
+  outside every near-task window ``[t_approach, t_depart]`` the sphere of radius ``r_S`` about the
+  base; inside, the rotor disk (a cylinder of radius ``r_S`` and thickness ``rotor_thickness``
+  centred on the base, its axis the thrust direction ``r3 = R_B e_z``) and the shape polyhedron
+  (paper Sec. V-C): the hull of a horizontal triangle of radius ``r_S`` around the base and a
+  triangle of radius ``l_C``, ``l_C`` below the end-effector, both turned by the task's yaw.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ import numpy as np
 from planner_core.delta import DEFAULT_ARM
 from planner_core.frames import flatness_attitude
 
-from .timeline import phase_at, sample_index
+from .timeline import model_at, near_task_at, phase_at, sample_index
 
 _E_Z = np.array([0.0, 0.0, 1.0])
 
@@ -42,9 +45,28 @@ class RobotPose:
     platform: np.ndarray  # (3, 2, 3) triangle edges of the moving platform
     gripper: np.ndarray  # (k, 2, 3) gripper jaws
     base_plate: np.ndarray  # (3, 2, 3) triangle edges of the fixed base
-    shape_vertices: np.ndarray  # (6, 3) shape polyhedron
-    shape_faces: np.ndarray  # (8, 3) triangles, outward
     rotor_radius: float  # r_S [m]
+
+
+@dataclass(frozen=True)
+class CollisionModel:
+    """The robot as the verifier checks it at the sample ``t`` [s]: ``kind`` "sphere" (flying) or
+    "shape" (near task ``task``: rotor disk and shape polyhedron)."""
+
+    t: float
+    kind: str
+    task: int | None  # the task index of the near-task window, None while flying
+    center: np.ndarray  # base [m]: the sphere's and the rotor disk's centre
+    R: np.ndarray  # body to world (3, 3); its third column is the rotor disk's axis
+    radius: float  # r_S [m]
+    thickness: float  # of the rotor disk [m]
+    shape_vertices: np.ndarray | None  # (6, 3) near a task
+    shape_faces: np.ndarray | None  # (8, 3) triangles, outward
+
+    @property
+    def axis(self) -> np.ndarray:
+        """The rotor disk's axis, the thrust direction r3 (unit)."""
+        return self.R[:, 2]
 
 
 def _chain_dirs(arm) -> np.ndarray:
@@ -80,13 +102,11 @@ def shape_polyhedron(p_B: np.ndarray, p_E: np.ndarray, yaw: float, r_S: float,
     return v, faces
 
 
-def robot_pose(plan, t: float, arm=DEFAULT_ARM) -> RobotPose | None:
-    """The robot at time ``t`` [s] of ``plan``; None when the plan has no base trajectory."""
-    if plan is None:
-        return None
+def _state(plan, t: float, arm=DEFAULT_ARM):
+    """``(t, i, p_B, R, yaw, ee, ee_known)`` at time ``t`` [s] of ``plan`` (``i`` the sample drawn,
+    or None), or None when the plan has no base trajectory."""
     i = sample_index(plan, t)
-    params = plan.params
-    g = float(getattr(params, "gravity", 9.81))
+    g = float(getattr(plan.params, "gravity", 9.81))
     if i is not None:
         s = plan.samples
         p_B = np.asarray(s.base_position[i], float)
@@ -103,7 +123,6 @@ def robot_pose(plan, t: float, arm=DEFAULT_ARM) -> RobotPose | None:
     R = flatness_attitude(a_B[None], np.array([yaw]), g)[0]
     if not np.all(np.isfinite(R)):
         R = np.eye(3)
-
     ee = None
     if i is not None and plan.samples.ee_position is not None:
         ee = np.asarray(plan.samples.ee_position[i], float)
@@ -112,6 +131,40 @@ def robot_pose(plan, t: float, arm=DEFAULT_ARM) -> RobotPose | None:
     ee_known = ee is not None
     if ee is None:
         ee = p_B + R @ rest_point_body(plan, arm)
+    return t, i, p_B, R, yaw, ee, ee_known
+
+
+def collision_model(plan, t: float) -> CollisionModel | None:
+    """The verifier's model of the robot at the sample drawn at ``t`` [s] (see the module
+    docstring); None when the plan has no base trajectory. Without end-effector samples the
+    polyhedron's lower triangle hangs at the arm's rest point (a drawing aid)."""
+    if plan is None:
+        return None
+    st = _state(plan, t)
+    if st is None:
+        return None
+    t, i, p_B, R, yaw, ee, _ = st
+    params = plan.params
+    r_S = float(getattr(params, "r_S", 0.5))
+    thickness = float(getattr(params, "rotor_thickness", 0.10))
+    t_model = float(plan.samples.t[i]) if i is not None else t
+    if model_at(plan, t) == "sphere":
+        return CollisionModel(t_model, "sphere", None, p_B, R, r_S, thickness, None, None)
+    m = near_task_at(plan, t)  # None: near a task by the sample's phase label only (the base's yaw then)
+    yaw_shape = float(m.yaw) if m is not None else yaw
+    sv, sf = shape_polyhedron(p_B, ee, yaw_shape, r_S, float(getattr(params, "l_C", 0.06)))
+    return CollisionModel(t_model, "shape", m.index if m is not None else None, p_B, R, r_S, thickness, sv, sf)
+
+
+def robot_pose(plan, t: float, arm=DEFAULT_ARM) -> RobotPose | None:
+    """The robot at time ``t`` [s] of ``plan``; None when the plan has no base trajectory."""
+    if plan is None:
+        return None
+    st = _state(plan, t, arm)
+    if st is None:
+        return None
+    t, i, p_B, R, yaw, ee, ee_known = st
+    params = plan.params
 
     q = None
     if ee_known and i is not None and plan.samples.joint_angles is not None:
@@ -150,12 +203,9 @@ def robot_pose(plan, t: float, arm=DEFAULT_ARM) -> RobotPose | None:
     side = R[:, 0]  # the body's x axis
     gripper = np.array([[M, tip], [M + jaw * side, tip + jaw * side], [M - jaw * side, tip - jaw * side],
                         [M + jaw * side, M - jaw * side]])
-    r_S = float(getattr(params, "r_S", 0.5))
-    l_C = float(getattr(params, "l_C", 0.06))
-    sv, sf = shape_polyhedron(p_B, ee, yaw, r_S, l_C)
     return RobotPose(t=t, phase=phase, position=p_B, R=R, yaw=yaw, ee=ee, ee_known=ee_known, ik_ok=ik_ok,
                      upper_links=upper, lower_links=lower, platform=tri(J), gripper=gripper, base_plate=tri(S),
-                     shape_vertices=sv, shape_faces=sf, rotor_radius=r_S)
+                     rotor_radius=float(getattr(params, "r_S", 0.5)))
 
 
 def _holding(plan, t: float) -> bool:

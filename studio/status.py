@@ -1,5 +1,6 @@
 """The status panel's words: outcome, failure (stage and cause), timings per stage, collision-loop
-iterations and the verifier's checks. Pure functions of a ``Plan``; no viser here."""
+iterations, each manipulation's base choice, the verifier's checks and its minimum clearance per
+phase. Pure functions of a ``Plan``; no viser here."""
 
 from __future__ import annotations
 
@@ -58,6 +59,42 @@ def _fmt_check(name: str, c: Any) -> str:
     return f"- {mark} {name}{more}"
 
 
+def _m(x) -> str:
+    return "-" if x is None else f"{float(x):.3f} m"
+
+
+def base_choice_words(m) -> str:
+    """One manipulation's base choice: why (``"default"`` or the base-helps step's sentence), the
+    offset and yaw when they are not the default, and the clearances of the swept ways in and out."""
+    bc = getattr(m, "base_choice", None) or {}
+    reason = str(bc.get("reason") or "default")
+    out = f"task-{m.index} ({m.kind}): {reason}"
+    more = []
+    offset = bc.get("offset")
+    if offset is not None and any(abs(float(x)) > 1e-12 for x in offset):
+        more.append("offset [" + ", ".join(f"{float(x):.2f}" for x in offset) + "]")
+    if bc.get("yaw_deg") is not None:
+        more.append(f"yaw {float(bc['yaw_deg']):.1f} deg")
+    if bc.get("direction_rank"):
+        more.append(f"approach direction no. {int(bc['direction_rank']) + 1}")
+    if "approach_clearance_m" in bc or "depart_clearance_m" in bc:
+        more.append(f"swept clearance in {_m(bc.get('approach_clearance_m'))}, out {_m(bc.get('depart_clearance_m'))}")
+    if bc.get("note"):
+        more.append(str(bc["note"]))
+    return out + (f" ({'; '.join(more)})" if more else "")
+
+
+def clearance_words(verification) -> str | None:
+    """``min clearance: flying 0.099 m, near task 0.017 m`` from ``min_clearance_by_phase``."""
+    if not isinstance(verification, dict):
+        return None
+    by = verification.get("min_clearance_by_phase")
+    if not isinstance(by, dict):
+        return None
+    return f"**Min clearance:** flying (sphere) {_m(by.get('flying'))} · near task (rotor disk + shape " \
+           f"polyhedron) {_m(by.get('near_task'))}"
+
+
 def details_markdown(plan, counter: int, *, shown_is_last_good: bool = False, error: str | None = None,
                      refused: str | None = None, no_avoidance=None) -> str:
     """The status panel in Markdown."""
@@ -103,6 +140,7 @@ def details_markdown(plan, counter: int, *, shown_is_last_good: bool = False, er
                 s += f", fought {', '.join(m.colliding_obstacles)}"
             parts.append(s)
         out.append("**Collision loop:** " + "; ".join(parts))
+        out.append("**Base choice:** " + "; ".join(base_choice_words(m) for m in plan.manipulations))
     if plan.verification is not None:
         v = plan.verification
         checks = v.get("checks", {}) if isinstance(v, dict) else {}
@@ -115,14 +153,19 @@ def details_markdown(plan, counter: int, *, shown_is_last_good: bool = False, er
         if bad:
             text += "\n" + "\n".join(bad)
         out.append(text)
+        clear = clearance_words(v)
+        if clear:
+            out.append(clear)
     else:
         out.append("**Verifier:** not run" + ("" if plan.ok else " (the plan failed before it)"))
     if no_avoidance is not None:
         free = [m.collision_free for m in no_avoidance.manipulations]
+        hits = [f"{st['obstacle']} ({float(st['length_m']):.2f} m at t {float(st['t_start']):.2f} s)"
+                for m in no_avoidance.manipulations for st in getattr(m, "collision_stretches", ())]
         if free and all(x is True for x in free):
             words = "collision-free"
-        elif any(x is False for x in free):
-            words = "collides (grey line, red stretches)"
+        elif any(x is False for x in free) or hits:
+            words = "collides (grey line, red stretches)" + (": " + ", ".join(hits) if hits else "")
         else:
             words = "drawn in grey"
         out.append("**Without avoidance:** " + words)

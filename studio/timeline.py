@@ -1,6 +1,12 @@
-"""The timeline: the current time of the shown plan, play/pause, playback speed, and the phase
-(flying, reaching, gripping, retracting) at a time. Pure functions of a ``Plan`` plus a small
-clock object; the studio's player thread calls ``Timeline.tick``."""
+"""The timeline: the current time of the shown plan, play/pause, playback speed, the phase
+(flying, reaching, gripping, retracting) at a time, and which collision model the verifier uses
+then. Pure functions of a ``Plan`` plus a small clock object; the studio's player thread calls
+``Timeline.tick``.
+
+The phase follows the arm (``[t_B, t_retracted]``); the collision model follows the wider
+near-task window ``[t_approach, t_depart]`` of each manipulation (the base flies its straight
+tube in and out): outside every window the robot is the flying sphere, inside it is its real
+shape (rotor disk and shape polyhedron), as in ``planner_core.verify``."""
 
 from __future__ import annotations
 
@@ -10,6 +16,10 @@ import time
 import numpy as np
 
 PHASES = ("flying", "reaching", "gripping", "retracting")
+NEAR_TASK_PHASES = frozenset({"reaching", "gripping", "retracting", "approaching", "departing"})
+"""Sample phase labels the verifier checks with the real shape (``planner_core.verify``)."""
+TIME_TOL = 1e-9
+"""Tolerance on the ends of the near-task windows [s], the verifier's."""
 SPEEDS = ("0.25", "0.5", "1", "2", "4", "8")
 
 
@@ -39,6 +49,47 @@ def phase_at(plan, t: float) -> str:
         if m.t_G + m.t_grip < t <= m.t_retracted:
             return "retracting"
     return "flying"
+
+
+def near_task_window(m) -> tuple[float, float]:
+    """``[t_approach, t_depart]`` [s] of a manipulation; ``t_B`` and ``t_retracted`` stand in for a
+    missing time, and the window is never shorter than the arm's (the verifier's rule)."""
+    t0, t1 = getattr(m, "t_approach", None), getattr(m, "t_depart", None)
+    return (m.t_B if t0 is None else min(float(t0), m.t_B),
+            m.t_retracted if t1 is None else max(float(t1), m.t_retracted))
+
+
+def model_time(plan, t: float) -> float:
+    """The time [s] whose robot is drawn at ``t``: the sample at or before it, else ``t``."""
+    i = sample_index(plan, t)
+    return float(plan.samples.t[i]) if i is not None else float(t)
+
+
+def near_task_at(plan, t: float):
+    """The manipulation whose near-task window holds the drawn sample at ``t`` [s] (the first one,
+    as the verifier assigns them), or None while flying."""
+    if plan is None:
+        return None
+    ts = model_time(plan, t)
+    for m in getattr(plan, "manipulations", ()):
+        t0, t1 = near_task_window(m)
+        if t0 - TIME_TOL <= ts <= t1 + TIME_TOL:
+            return m
+    return None
+
+
+def model_at(plan, t: float) -> str:
+    """``"shape"`` (rotor disk and shape polyhedron) when the drawn sample at ``t`` [s] is near a
+    task (its window, or a near-task phase label), else ``"sphere"``."""
+    if plan is None:
+        return "sphere"
+    if near_task_at(plan, t) is not None:
+        return "shape"
+    i = sample_index(plan, t)
+    s = getattr(plan, "samples", None)
+    if i is not None and s.phase and len(s.phase) == len(s.t) and s.phase[i] in NEAR_TASK_PHASES:
+        return "shape"
+    return "sphere"
 
 
 def duration_of(plan) -> float:

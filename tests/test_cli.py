@@ -161,8 +161,8 @@ def test_plan_file_corridor(plan_dict):
         assert len(c["A"]) == len(c["b"]) >= 4
         assert all(len(row) == 3 for row in c["A"])
         assert 0.0 <= c["t_start"] <= c["t_end"]
-        assert c["kind"] in ("moving", "manipulation")
-    assert {c["kind"] for c in spans} == {"moving", "manipulation"}
+        assert c["kind"] in ("moving", "approach", "manipulation")
+    assert {c["kind"] for c in spans} == {"moving", "approach", "manipulation"}
     duration = plan_dict["samples"]["t"][-1]
     assert min(c["t_start"] for c in spans) == 0.0
     assert max(c["t_end"] for c in spans) == pytest.approx(duration, abs=1e-6)
@@ -228,20 +228,21 @@ def test_plan_missing_file_exits_2(tmp_path):
 # --------------------------------------------------------------------------- plan: failures
 
 
-def test_plan_grasp_inside_obstacle_exits_3(tmp_path):
+def test_plan_with_the_object_covered_exits_3_naming_the_cover(tmp_path):
     path = _write(tmp_path, "covered.json", _covered_scene())
     out = tmp_path / "covered.plan.json"
     rc, stdout, stderr = _run(["plan", str(path), "--out", str(out)])
     assert rc == EXIT_FAILED
     assert stderr == ""
     head = stdout.splitlines()[0]
-    assert "FAILED at stage 'grasp'" in head
+    assert "FAILED at stage 'collision'" in head  # the shape at the grasp pose itself meets it
     assert "(task 0)" in head and "obstacle 'cover'" in head
     d = _strict_json(out.read_text(encoding="utf-8"))  # a failed plan is still written, for the studio
     assert d["status"] == "failed"
     f = d["failure"]
-    assert (f["stage"], f["obstacle"], f["task"]) == ("grasp", "cover", 0)
-    assert d["samples"] is None and d["manipulations"] == []
+    assert (f["stage"], f["obstacle"], f["task"]) == ("collision", "cover", 0)
+    assert f["details"]["under_the_gripper"] == ["cover"]
+    assert d["manipulations"][0]["collision_free"] is False  # the best attempt is kept, for the views
 
 
 def test_plan_walled_in_goal_exits_3(tmp_path):
@@ -251,7 +252,7 @@ def test_plan_walled_in_goal_exits_3(tmp_path):
     assert rc == EXIT_FAILED
     head = stdout.splitlines()[0]
     assert "FAILED at stage 'path'" in head
-    assert "no path from start to the pick at [0.00, -1.00, 1.00]" in head  # the leg
+    assert "no path from start to the hover point above the pick at [0.00, -1.00, 1.00]" in head  # the leg
     assert "enclosed by obstacles" in head  # the cause
     for wall in ("wall-north", "wall-south", "wall-east", "wall-west"):
         assert f'"{wall}"' in head
@@ -271,7 +272,8 @@ def test_walled_scene_grasp_pose_is_clear(tmp_path):
     p = plan(parse_scene(d))
     assert p.failure.stage == "path"
     assert p.manipulations == ()
-    assert p.waypoints is not None and len(p.waypoints) == 3  # start, entry point, end: the grasp passed
+    # start, hover point; departure point, end: the grasp passed
+    assert p.waypoints is not None and len(p.waypoints) == 4
 
 
 def test_console_script_planning_failure_has_no_traceback(tmp_path):

@@ -55,9 +55,11 @@ INVALID = {
     "fractional collision iterations": {"collision_max_iterations": 2.5},
     "coarse collision sampling": {"collision_sample_dt": 0.1},
     "sample dt above 10 ms": {"sample_dt": 0.02},
-    "approach offset out of the box": {"approach_offset": (0.0, 0.0, 1.0)},
-    "approach offset NaN": {"approach_offset": (0.0, math.nan, 0.5)},
-    "approach offset two values": {"approach_offset": (0.0, 0.5)},
+    "approach elevation above 90 deg": {"approach_elevation_deg": 95.0},
+    "approach elevation NaN": {"approach_elevation_deg": math.nan},
+    "rotor thickness 0": {"rotor_thickness": 0.0},
+    "negative hover distance": {"hover_distance_max": -1.0},
+    "negative base-helps candidates": {"base_helps_candidates": -1},
     "unknown workspace": {"workspace": "cad"},
     "unknown solver": {"base_qp_solver": "gurobi"},
     "base degree 4": {"base_degree": 4},
@@ -79,8 +81,8 @@ def test_invalid_values_are_rejected(kw):
 
 
 def test_valid_overrides_are_kept():
-    p = Params(alpha=5.0, approach_offset=(0.0, 0.0, 0.0), grasp_cone_deg=45.0, base_qp_solver="osqp")
-    assert (p.alpha, p.approach_offset, p.grasp_cone_deg, p.base_qp_solver) == (5.0, (0.0, 0.0, 0.0), 45.0, "osqp")
+    p = Params(alpha=5.0, approach_elevation_deg=0.0, grasp_cone_deg=45.0, base_qp_solver="osqp")
+    assert (p.alpha, p.approach_elevation, p.grasp_cone_deg, p.base_qp_solver) == (5.0, 0.0, 45.0, "osqp")
 
 
 def test_params_are_frozen():

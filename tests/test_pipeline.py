@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from planner_core.frames import yaw_matrix
+from planner_core.params import Params
 from planner_core.pipeline import plan
 from planner_core.scene import load_scene, parse_scene, scene_to_dict
 
@@ -48,10 +49,19 @@ def test_rest_at_start_and_end_and_at_the_grasp(paper_plan):
     for m in paper_plan.manipulations:
         assert np.linalg.norm(base.evaluate([m.t_G])[0] - m.base_position) < 1e-3
         assert np.abs(base.evaluate([m.t_G], 1)).max() < 1e-6
-        # Inside the designed polyhedron over [t_B, t_G + t_grip] (and the retract):
-        ts = np.linspace(m.t_B, m.t_retracted, 400)
+        # Inside the designed polyhedron over the grip:
+        ts = np.linspace(m.t_G, m.t_G + m.t_grip, 100)
         local = (m.position - base.evaluate(ts)) @ yaw_matrix(m.yaw)
         assert np.all(local >= paper_plan.w_min - 1e-6) and np.all(local <= paper_plan.w_max + 1e-6)
+        # ... and on the straight line from the hover point before it, from the departure point after.
+        for t0, t1, p_far in ((m.t_B, m.t_G, m.hover_point), (m.t_G + m.t_grip, m.t_retracted, m.depart_point)):
+            ts = np.linspace(t0, t1, 200)
+            d = base.evaluate(ts) - m.base_position
+            u = (p_far - m.base_position) / np.linalg.norm(p_far - m.base_position)
+            across = d - np.outer(d @ u, u)
+            assert np.linalg.norm(across, axis=1).max() <= paper_plan.params.approach_tube_halfwidth * np.sqrt(2) + 1e-6
+        assert np.allclose(base.evaluate([m.t_B])[0], m.hover_point, atol=1e-6)
+        assert np.allclose(base.evaluate([m.t_retracted])[0], m.depart_point, atol=1e-6)
         # The EE holds the object during the grip.
         grip = (s.t >= m.t_G) & (s.t <= m.t_G + m.t_grip)
         assert np.abs(s.ee_position[grip] - m.position).max() < 1e-6
@@ -150,3 +160,113 @@ def test_the_yawed_scene_file_plans():
     assert p.ok, p.failure
     assert p.manipulations[0].yaw == pytest.approx(math.radians(37.0))
     assert p.verification["checks"]["geometric_feasibility"]["ok"]
+
+
+# ----------------------------------------------------------------- near a task: the real shape
+def _sphere_overlap(p, scene, r_S):
+    """How deep the flying sphere at ``p`` would reach into the nearest obstacle [m] (positive: overlap)."""
+    from planner_core.grasp import box_distance
+
+    return max(r_S - box_distance(p, ob) for ob in scene.obstacles)
+
+
+def test_example_1_collides_without_avoidance_and_not_with_it():
+    scene = load_scene(SCENES / "collision_avoidance.json")
+    bare = plan(scene, avoidance=False)
+    (m,) = bare.manipulations
+    stretches = [s for s in m.collision_stretches if s["obstacle"] != "screen-1"]
+    assert stretches and max(s["length_m"] for s in stretches) >= 0.05  # the paper's is 0.26 m
+    assert {s["obstacle"] for s in stretches} <= {"ledge-1", "block-2", "block-3", "block-4"}
+    avoided = plan(scene)
+    (a,) = avoided.manipulations
+    assert avoided.ok, avoided.failure
+    assert a.collision_free and a.collision_iterations > 2  # the loop had work to do
+    # The obstacle is inside the flying sphere at the base position: only the real shape allows it.
+    assert _sphere_overlap(a.base_position, scene, avoided.params.r_S) > 0.0
+    assert avoided.verification["min_clearance_by_phase"]["near_task"] > 0.0
+
+
+@pytest.mark.parametrize("name", ["bin_pick", "cups_pick"])
+def test_picks_in_clutter_plan_and_verify(name):
+    scene = load_scene(SCENES / f"{name}.json")
+    p = plan(scene)
+    assert p.ok, p.failure
+    m = p.manipulations[0]
+    # The clutter is within the sphere at the base position and at the hover point it is clear.
+    assert _sphere_overlap(m.base_position, scene, p.params.r_S) > 0.05
+    assert _sphere_overlap(m.hover_point, scene, p.params.r_S) < 0.0
+    assert m.t_approach <= m.t_B < m.t_G < m.t_retracted <= m.t_depart
+    assert np.linalg.norm(m.approach_direction) == pytest.approx(1.0)
+    assert m.base_choice["reason"] == "default"
+
+
+def test_a_ledge_under_the_gripper_still_fails_naming_it():
+    d = scene_to_dict(load_scene(SCENES / "cups_pick.json"))
+    o = d["tasks"][0]["position"]
+    d["obstacles"].append({"name": "ledge", "center": [o[0], o[1], o[2] - 0.05], "size": [0.3, 0.3, 0.04]})
+    p = plan(parse_scene(d))
+    assert p.failure.stage == "collision" and p.failure.obstacle == "ledge" and p.failure.task == 0
+    assert "grasp pose" in p.failure.reason
+
+
+def _shelf_edge_scene():
+    """A shelf edge 0.14 m below the rotor plane beside the grasp: with the base at p_Bf the rotor
+    disk and the arm cannot pass it; 6 cm higher in the manipulation polyhedron they can."""
+    return parse_scene({
+        "format": "aerial-pnp/scene@1", "title": "shelf edge", "bounds": {"min": [-2, -2, 0], "max": [2, 2, 3]},
+        "resolution": 0.1, "start": [-1.2, 0.0, 1.6], "end": [-1.2, 0.0, 1.6],
+        "tasks": [{"kind": "pick", "position": [0.0, 0.0, 1.0]}],
+        "obstacles": [{"name": "post", "center": [0, 0, 0.46], "size": [0.1, 0.1, 0.92], "kind": "support"},
+                      {"name": "shelf-edge", "center": [0.49, 0.0, 1.26], "size": [0.2, 0.6, 0.2]}]})
+
+
+def test_the_base_helps_where_the_arm_alone_cannot():
+    scene = _shelf_edge_scene()
+    alone = plan(scene, base_helps=False)
+    assert not alone.ok and alone.failure.obstacle == "shelf-edge" and alone.failure.task == 0
+    helped = plan(scene)
+    assert helped.ok, helped.failure
+    m = helped.manipulations[0]
+    assert m.base_choice["reason"].startswith("base helps:") and "shelf-edge" in m.base_choice["reason"]
+    assert m.base_choice["candidates_tried"] >= 1
+    p_Bf = np.array([0.0, 0.0, 1.0]) - 0.5 * (helped.w_min + helped.w_max)
+    assert np.linalg.norm(m.base_position - p_Bf) > 0.01  # the base grasps from elsewhere
+    local = (m.position - m.base_position) @ yaw_matrix(m.yaw)
+    assert np.all(local >= helped.w_min) and np.all(local <= helped.w_max)  # the object still in W_R
+    assert "base_helps" in helped.timings_ms
+    saved = json.loads(json.dumps(helped.to_dict()))["manipulations"][0]
+    assert saved["base_choice"]["offset"] == list(m.base_choice["offset"])
+    assert {"t_approach", "t_depart", "approach_direction", "hover_point"} <= set(saved)
+
+
+def test_a_yaw_tolerance_lets_the_base_turn():
+    from planner_core.approach import BaseChoice, helper_choices
+    from planner_core.scene import Task
+
+    t = Task(kind="pick", position=(0.0, 0.0, 1.0), yaw_deg=10.0, yaw_tolerance_deg=30.0)
+    yaws = sorted(round(math.degrees(c.yaw), 6) for c in helper_choices(t, Params(), BaseChoice())
+                  if c.reason == "another yaw")
+    assert yaws == [-20.0, -5.0, 25.0, 40.0]
+    assert not [c for c in helper_choices(Task(kind="pick", position=(0, 0, 1.0)), Params(), BaseChoice())
+                if c.reason == "another yaw"]
+    assert len(helper_choices(t, Params(base_helps_candidates=5), BaseChoice())) == 5
+
+
+def test_a_rotor_strike_near_the_task_is_caught():
+    """A hand-broken plan: a verified pick, then a small box put where only the rotor disk is, at
+    the grip (0.45 m from the base between two arms of the rotor triangle, at rotor height): the
+    shape polyhedron misses it, the verifier does not."""
+    from planner_core.verify import verify
+
+    p = plan(load_scene(SCENES / "cups_pick.json"))
+    assert p.ok, p.failure
+    m = p.manipulations[0]
+    ang = m.yaw + math.pi / 3
+    c = m.base_position + 0.45 * np.array([math.cos(ang), math.sin(ang), 0.0])
+    d = scene_to_dict(p.scene)
+    d["obstacles"].append({"name": "strut", "center": c.tolist(), "size": [0.04, 0.04, 0.04]})
+    broken = parse_scene(d)
+    v = verify(broken, p.params, p.w_min, p.w_max, p.samples, p.manipulations, p.corridor)
+    col = v["checks"]["collision"]
+    assert not col["ok"] and "strut" in col["detail"] and "rotor disk" in col["detail"]
+    assert m.t_approach <= col["at_t"] <= m.t_depart

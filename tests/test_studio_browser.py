@@ -53,7 +53,7 @@ def _wait_page_value(page, label: str, want, timeout: float = 20.0) -> str:
 
 def _traj_render(studio, client, helpers) -> np.ndarray:
     """A full-size render with the translucent polyhedra hidden, so the lines show their own colours."""
-    hidden = [k for k in ("corridor", "manipulation", "shape") if studio.toggles[k]]
+    hidden = [k for k in ("corridor", "manipulation", "approach_tubes", "collision_model") if studio.toggles[k]]
     for k in hidden:
         studio.set_toggle(k, False)
     try:
@@ -190,7 +190,9 @@ def test_timeline_moves_the_robot_and_shows_the_phase(studio, page_client, helpe
     while not studio.timeline.playing and time.monotonic() < deadline:
         time.sleep(0.05)
     t0 = studio.timeline.t
-    time.sleep(0.6)
+    deadline = time.monotonic() + 10
+    while studio.timeline.t <= t0 and time.monotonic() < deadline:
+        time.sleep(0.05)
     assert studio.timeline.t > t0, "play does not advance the time"
     # While playing, the panel's live values re-flow it every frame, so Playwright's "element is
     # stable" wait may never settle: click where the button is without that wait.

@@ -1,6 +1,8 @@
 """Drawing without a browser: the robot's geometry at a time (exact IK links, flatness attitude,
-shape polyhedron), the timeline's phases, the status words, the pure layer helpers, and the
-layer drawer against a real (browser-less) viser server."""
+shape polyhedron), the verifier's collision model and its switch across the near-task window,
+the timeline's phases, the status words, the pure layer helpers, and the layer drawer against a
+real (browser-less) viser server, on the simple scene and on the paper's example 1 (approach
+points and tubes, the no-avoidance comparison and its collision stretches)."""
 
 from __future__ import annotations
 
@@ -10,9 +12,9 @@ import numpy as np
 import pytest
 
 from planner_core.delta import DEFAULT_ARM as ARM
-from studio import editing, layers, status
-from studio.robot import robot_pose, rotation_to_wxyz, shape_polyhedron
-from studio.timeline import Timeline, duration_of, phase_at, sample_index
+from studio import editing, files, layers, status
+from studio.robot import collision_model, robot_pose, rotation_to_wxyz, shape_polyhedron
+from studio.timeline import Timeline, duration_of, model_at, near_task_at, near_task_window, phase_at, sample_index
 
 
 @pytest.fixture(scope="module")
@@ -22,6 +24,18 @@ def ok_plan(simple_scene):
     p = plan(simple_scene)
     assert p.ok, p.failure
     return p
+
+
+@pytest.fixture(scope="module")
+def example1():
+    """The paper's example 1 (``scenes/collision_avoidance.json``), planned with and without the
+    collision loop."""
+    from planner_core.pipeline import plan
+
+    scene = files.read_scene(files.BUNDLED_DIR / "collision_avoidance.json")
+    p, na = plan(scene), plan(scene, avoidance=False)
+    assert p.ok, p.failure
+    return p, na
 
 
 @pytest.fixture(scope="module")
@@ -76,6 +90,53 @@ def test_robot_pose_without_an_end_effector_trajectory_uses_the_rest_point(ok_pl
     assert not pose.ee_known and np.all(np.isfinite(pose.upper_links))
 
 
+# ----------------------------------------------------------------------------- collision model
+def _across(plan, t_edge: float) -> tuple[float, float]:
+    """The sample times just before and at or after ``t_edge`` [s]."""
+    t = plan.samples.t
+    i = int(np.searchsorted(t, t_edge + 1e-9))
+    j = int(np.searchsorted(t, t_edge - 1e-9)) - 1
+    return float(t[j]), float(t[min(i, len(t) - 1)])
+
+
+def test_the_collision_model_switches_at_t_approach_and_t_depart(ok_plan):
+    from planner_core.collision import shape_vertices
+
+    m = ok_plan.manipulations[0]
+    t0, t1 = near_task_window(m)
+    assert (t0, t1) == (m.t_approach, m.t_depart)
+    before, inside = _across(ok_plan, t0)
+    last, after = _across(ok_plan, t1)
+    assert before < t0 <= inside and last <= t1 < after
+    for t, kind in ((0.0, "sphere"), (before, "sphere"), (inside, "shape"), (0.5 * (m.t_G + m.t_retracted), "shape"),
+                    (last, "shape"), (after, "sphere")):
+        cm = collision_model(ok_plan, t)
+        assert cm.kind == kind == model_at(ok_plan, t), t
+        assert (near_task_at(ok_plan, t) is m) == (kind == "shape")
+        i = sample_index(ok_plan, t)
+        assert np.allclose(cm.center, ok_plan.samples.base_position[i])
+        assert cm.radius == ok_plan.params.r_S and cm.thickness == ok_plan.params.rotor_thickness
+        if kind == "sphere":
+            assert cm.shape_vertices is None and cm.task is None
+            continue
+        assert cm.task == m.index
+        thrust = ok_plan.samples.base_acceleration[i] + [0.0, 0.0, ok_plan.params.gravity]
+        assert np.allclose(cm.axis, thrust / np.linalg.norm(thrust), atol=1e-9), "the disk tilts with the thrust"
+        want = shape_vertices(ok_plan.samples.base_position[i], ok_plan.samples.ee_position[i], m.yaw,
+                              ok_plan.params.r_S, ok_plan.params.l_C)[0]
+        assert np.allclose(cm.shape_vertices, want), "the verifier's polyhedron, turned by the task's yaw"
+
+
+def test_the_near_task_window_falls_back_to_the_arms_window(ok_plan):
+    from dataclasses import replace
+
+    m = replace(ok_plan.manipulations[0], t_approach=None, t_depart=None)
+    assert near_task_window(m) == (m.t_B, m.t_retracted)
+    m = replace(m, t_approach=m.t_B - 1.0, t_depart=m.t_retracted + 2.0)
+    assert near_task_window(m) == (m.t_B - 1.0, m.t_retracted + 2.0)
+    assert near_task_at(None, 1.0) is None and collision_model(None, 1.0) is None
+
+
 # ----------------------------------------------------------------------------- timeline
 def test_phases_follow_the_manipulation_windows(ok_plan):
     m = ok_plan.manipulations[0]
@@ -117,6 +178,29 @@ def test_status_of_a_failed_plan_says_stage_cause_and_culprit(failed_plan):
         assert f.obstacle in md
 
 
+def test_status_shows_the_base_choice_and_the_clearance_by_phase(ok_plan, example1):
+    from dataclasses import replace
+
+    md = status.details_markdown(ok_plan, 1)
+    assert "**Base choice:** task-0 (pick): default" in md
+    by = ok_plan.verification["min_clearance_by_phase"]
+    assert "**Min clearance:**" in md
+    for v in by.values():
+        assert v is None or f"{v:.3f} m" in md
+    helped = replace(ok_plan.manipulations[0], base_choice={
+        "reason": "base helps: moved 0.2 m back so that the arm clears the rim", "offset": [-0.5, 0.0, 0.0],
+        "yaw_deg": 30.0, "direction_rank": 1, "approach_clearance_m": 0.04, "depart_clearance_m": 0.05})
+    words = status.base_choice_words(helped)
+    assert words.startswith("task-0 (pick): base helps: moved 0.2 m back")
+    assert "offset [-0.50, 0.00, 0.00]" in words and "yaw 30.0 deg" in words and "direction no. 2" in words
+    assert "in 0.040 m, out 0.050 m" in words
+    assert status.base_choice_words(replace(helped, base_choice={})) == "task-0 (pick): default"
+    p, na = example1
+    md = status.details_markdown(p, 2, no_avoidance=na)
+    assert "**Without avoidance:** collides" in md
+    assert na.manipulations[0].collision_stretches[0]["obstacle"] in md
+
+
 def test_status_of_a_refused_edit_and_a_planner_error(ok_plan):
     assert "Edit refused" in status.details_markdown(ok_plan, 1, refused="tasks[0].position: outside")
     assert "internal error" in status.one_line(None, 1, error="ValueError: x")
@@ -147,6 +231,26 @@ def test_box_edges_and_points_in_a_yawed_box(simple_scene):
     assert list(layers.points_in_obstacles(pts, [o])) == [0, -1, -1]
 
 
+def test_cylinder_mesh_is_closed_and_outward():
+    v, f = layers.cylinder_mesh(0.5, 0.1, n=24)
+    assert v.shape == (50, 3) and f.shape == (96, 3)
+    vol = sum(np.dot(v[a], np.cross(v[b], v[c])) for a, b, c in f) / 6.0
+    assert vol == pytest.approx(math.pi * 0.25 * 0.1 * (24 / (2 * math.pi)) * math.sin(2 * math.pi / 24))
+    assert np.allclose(np.abs(v[:, 2]), 0.05) and np.isclose(np.linalg.norm(v[:24, :2], axis=1).max(), 0.5)
+
+
+def test_arrows_of_the_ways_in_and_out(ok_plan):
+    a = layers.arrow_segments([0, 0, 0], [0, 0, 1.0])  # vertical: the head still has a width
+    assert a.shape == (3, 2, 3) and np.allclose(a[0], [[0, 0, 0], [0, 0, 1]])
+    assert np.allclose(a[1:, 0], [0, 0, 1]) and np.all(a[1:, 1, 2] < 1) and not np.allclose(a[1, 1], a[2, 1])
+    m = ok_plan.manipulations[0]
+    way_in, way_out = layers.approach_arrows(m)
+    assert np.allclose(way_in[0], [m.hover_point, m.base_position]), "in: from the hover point to the base"
+    assert np.allclose(way_out[0], [m.base_position, m.depart_point]), "out: from the base to the depart point"
+    d = way_in[0, 0] - way_in[0, 1]
+    assert np.allclose(d / np.linalg.norm(d), m.approach_direction, atol=1e-6)
+
+
 def test_merge_meshes_offsets_faces():
     v1, f1 = np.zeros((3, 3)), np.array([[0, 1, 2]])
     v, f = layers.merge_meshes([(v1, f1), (v1 + 1, f1)])
@@ -168,8 +272,9 @@ def test_drawer_fills_every_layer_and_updates_in_place(drawer, simple_scene, ok_
     drawer.draw_scene(simple_scene)
     drawer.draw_plan(ok_plan)
     drawer.draw_robot(robot_pose(ok_plan, 3.0))
-    for key in ("room", "obstacles", "tasks", "start_end", "path", "corridor", "manipulation", "base", "ee",
-                "robot", "shape"):
+    drawer.draw_collision_model(collision_model(ok_plan, 3.0))
+    for key in ("room", "obstacles", "tasks", "start_end", "path", "corridor", "manipulation", "approach",
+                "approach_tubes", "base", "ee", "robot", "collision_model"):
         assert drawer.node_names(key), f"layer {key} is empty"
     line = drawer.handle("base", "line")
     box = drawer.handle("obstacles", "o0")
@@ -194,11 +299,98 @@ def test_drawer_removes_what_is_gone_and_marks_failures(drawer, simple_scene, fa
     assert drawer.node_names("base") == [] and drawer.node_names("corridor") == []
 
 
+def test_the_drawn_collision_model_switches_across_the_window(drawer, ok_plan):
+    m = ok_plan.manipulations[0]
+    before, inside = _across(ok_plan, m.t_approach)
+    last, after = _across(ok_plan, m.t_depart)
+    for t, names in ((before, ["sphere"]), (inside, ["disk", "polyhedron"]), (last, ["disk", "polyhedron"]),
+                     (after, ["sphere"])):
+        cm = collision_model(ok_plan, t)
+        drawer.draw_collision_model(cm)
+        assert drawer.node_names("collision_model") == names, t
+        if names == ["sphere"]:
+            h = drawer.handle("collision_model", "sphere")
+            assert h.radius == pytest.approx(ok_plan.params.r_S) and np.allclose(h.position, cm.center)
+            assert h.opacity < 0.5, "translucent"
+        else:
+            disk = drawer.handle("collision_model", "disk")
+            w, x, y, z = (float(q) for q in disk.wxyz)
+            axis = [2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)]  # R e_z
+            assert np.allclose(axis, cm.axis, atol=1e-6) and np.allclose(disk.position, cm.center)
+            v = np.asarray(disk.vertices, float)
+            assert np.isclose(np.ptp(v[:, 2]), ok_plan.params.rotor_thickness, atol=1e-6)
+            assert np.isclose(np.linalg.norm(v[:, :2], axis=1).max(), ok_plan.params.r_S, atol=1e-6)
+            poly = drawer.handle("collision_model", "polyhedron")
+            assert np.allclose(poly.vertices, cm.shape_vertices, atol=1e-6)
+    drawer.draw_collision_model(None)
+    assert drawer.node_names("collision_model") == []
+
+
+def test_the_approach_layer_marks_hover_and_depart_points(drawer, example1):
+    p, _ = example1
+    drawer.draw_plan(p)
+    names = drawer.node_names("approach")
+    for k, m in enumerate(p.manipulations):
+        assert {f"hover{k}", f"depart{k}"} <= set(names)
+        assert np.allclose(drawer.handle("approach", f"hover{k}").position, m.hover_point, atol=1e-6)
+        assert np.allclose(drawer.handle("approach", f"depart{k}").position, m.depart_point, atol=1e-6)
+    way_in = np.asarray(drawer.handle("approach", "way_in").points, float)
+    assert np.allclose(way_in[0], [p.manipulations[0].hover_point, p.manipulations[0].base_position], atol=1e-6)
+    assert np.array_equal(drawer.handle("approach", "way_in").colors[0, 0], layers.P.APPROACH)
+    tubes = [c for c in p.corridor if c.kind == "approach"]
+    assert tubes and all(c.task is not None for c in tubes)
+    mesh = drawer.handle("approach_tubes", "mesh")
+    v = np.asarray(mesh.vertices, float)
+    A, b = tubes[0].A, tubes[0].b
+    assert np.any(np.all(v @ A.T <= b + 1e-4, axis=1)), "the tube mesh is the approach polyhedra"
+    manip = np.asarray(drawer.handle("manipulation", "mesh").vertices, float)
+    only = [c for c in p.corridor if c.kind == "manipulation"]
+    assert all(np.all(manip @ c.A.T <= c.b + 1e-4, axis=1).any() for c in only)
+    assert not np.any(np.all(manip @ A.T <= b - 1e-3, axis=1)), "the tubes are not in the manipulation mesh"
+
+
+def test_the_no_avoidance_layer_draws_the_planners_collision_stretches(drawer, example1):
+    _, na = example1
+    stretches = [st for m in na.manipulations for st in m.collision_stretches]
+    assert stretches, "example 1 without avoidance hits the ledge"
+    drawer.draw_no_avoidance(na)
+    names = drawer.node_names("no_avoidance")
+    assert {"line", "stretches", "stretch_ends", "hit0"} <= set(names)
+    h = drawer.handle("no_avoidance", "stretches")
+    segs = np.asarray(h.points, float)
+    assert np.allclose(segs[0, 0], stretches[0]["T_L"], atol=1e-6), "a stretch starts at T_L"
+    assert np.array_equal(h.colors[0, 0], layers.P.COLLISION) and h.thickness >= 0.04, "thick red"
+    ends = np.asarray(drawer.handle("no_avoidance", "stretch_ends").points, float)
+    for st in stretches:
+        assert np.min(np.linalg.norm(ends - np.asarray(st["T_R"]), axis=1)) < 2e-3  # float16 in viser
+    assert stretches[0]["obstacle"] in drawer.handle("no_avoidance", "hit0").text
+    drawer.draw_no_avoidance(None)
+    assert drawer.node_names("no_avoidance") == []
+
+
+def test_the_no_avoidance_default_follows_the_scene_description(simple_scene):
+    assert layers.DEFAULT_TOGGLES["no_avoidance"] is False
+    assert layers.default_toggles(simple_scene)["no_avoidance"] is False
+    hinted = simple_scene.model_copy(update={"description": "Run with --no-avoidance to see the arm hit it."})
+    assert layers.default_toggles(hinted) == dict(layers.DEFAULT_TOGGLES, no_avoidance=True)
+    for path in files.bundled_scenes():
+        scene = files.read_scene(path)
+        want = "--no-avoidance" in scene.description
+        assert layers.default_toggles(scene)["no_avoidance"] is want, path.name
+    example = files.read_scene(files.BUNDLED_DIR / "collision_avoidance.json")
+    assert layers.default_toggles(example)["no_avoidance"] is True, "example 1 shows the comparison"
+
+
 def test_layer_toggles_cover_the_issue(drawer):
     keys = set(layers.LAYER_KEYS)
-    assert {"room", "obstacles", "tasks", "start_end", "path", "corridor", "manipulation", "base", "ee", "shape",
-            "collision", "no_avoidance", "robot", "violations"} == keys
+    assert {"room", "obstacles", "tasks", "start_end", "path", "corridor", "manipulation", "approach",
+            "approach_tubes", "base", "ee", "collision_model", "collision", "no_avoidance", "robot",
+            "violations"} == keys
     assert layers.DEFAULT_TOGGLES["no_avoidance"] is False
+    assert layers.DEFAULT_TOGGLES["approach"] and layers.DEFAULT_TOGGLES["collision_model"]
+    labels = {s.key: s.label for s in layers.LAYERS}
+    assert labels["approach"] == "Approach: hover points and directions"
+    assert labels["collision_model"] == "Collision model (now)"
     drawer.set_visible("corridor", False)
     assert drawer.roots["corridor"].visible is False
     drawer.set_visible("corridor", True)

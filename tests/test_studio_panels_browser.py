@@ -45,6 +45,31 @@ def _open_folder(page, name: str) -> None:
     page.get_by_text(name, exact=True).first.click()
 
 
+def _shot(locator) -> bytes | None:
+    """A screenshot of ``locator``, or None while its element is being re-mounted (uPlot makes its
+    chart again when the folder opens and its width settles)."""
+    from playwright.sync_api import Error
+
+    try:
+        locator.scroll_into_view_if_needed(timeout=2000)
+        return locator.screenshot(timeout=2000)
+    except Error:
+        return None
+
+
+def _stable_shot(locator, timeout: float = 20.0) -> bytes:
+    """A screenshot once two in a row agree: the chart has finished drawing."""
+    last: list[bytes | None] = [None]
+
+    def same() -> bytes | None:
+        cur = _shot(locator)
+        agree = cur is not None and cur == last[0]
+        last[0] = cur
+        return cur if agree else None
+
+    return _until(same, timeout, what="a chart that stays the same")
+
+
 def _settle(studio, client):
     assert studio.wait_drawn(timeout=60)
     barrier(client)
@@ -129,16 +154,12 @@ def test_the_plots_show_and_their_cursor_follows_the_timeline(studio, page_clien
     charts = page.locator(".uplot")
     _until(lambda: charts.count() == 6, what="six charts")
     first = charts.first
-    first.scroll_into_view_if_needed()
     studio.set_time(1.0)
     _settle(studio, client)
-    page.wait_for_timeout(300)
-    a = np.frombuffer(first.screenshot(), np.uint8).copy()
+    a = _stable_shot(first)
     studio.set_time(0.8 * studio.plan.duration)
     _settle(studio, client)
-    page.wait_for_timeout(300)
-    b = np.frombuffer(first.screenshot(), np.uint8).copy()
-    assert a.size != b.size or np.any(a != b), "the cursor did not move"
+    _until(lambda: _shot(first) not in (None, a), what="the cursor to move")
     assert studio.plot_handles["base_velocity"].data[-1][np.isfinite(studio.plot_handles["base_velocity"]
                                                                      .data[-1])].size == 2
     _open_folder(page, "Plots")

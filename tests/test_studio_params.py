@@ -20,7 +20,7 @@ def test_every_parameter_has_a_spec_with_its_unit():
     assert specs["r_S"].unit == "m" and specs["t_grip"].unit == "s" and specs["grasp_cone_deg"].unit == "deg"
     assert specs["base_a_max"].unit == "m/s^2" and specs["alpha"].unit == "1/m"
     assert specs["ee_degree"].kind == "int" and specs["workspace"].kind == "choice"
-    assert specs["workspace"].options == ("arm", "paper") and specs["approach_offset"].kind == "vec3"
+    assert specs["workspace"].options == ("arm", "paper") and specs["rotor_thickness"].unit == "m"
     grouped = [n for _, names in parameters.GROUPS for n in names]
     assert sorted(grouped) == sorted(Params.model_fields), "every field sits in one group"
 
@@ -35,8 +35,8 @@ def test_set_param_validates_and_keeps_defaults_out_of_the_file(simple_scene):
     assert parameters.set_param(s2, "workspace", "paper").planner_params().workspace == "paper"
     assert parameters.reset_params(s2).params == {}
     for name, bad, words in (("r_S", -0.1, "params.r_S"), ("ee_degree", 99, "params.ee_degree"),
-                             ("workspace", "moon", "params.workspace"), ("approach_offset", (0, 0, 2.0),
-                                                                         "params.approach_offset")):
+                             ("workspace", "moon", "params.workspace"),
+                             ("approach_elevation_deg", 120.0, "params.approach_elevation_deg")):
         with pytest.raises(SceneError) as e:
             parameters.set_param(s2, name, bad)
         assert words in str(e.value)

@@ -133,6 +133,60 @@ def test_the_no_avoidance_layer_plans_without_the_collision_loop(studio):
         studio.set_toggle("no_avoidance", False)
 
 
+def test_the_timeline_switches_the_collision_model_at_t_approach_and_t_depart(studio):
+    _wait(studio)
+    p = studio.plan
+    m = p.manipulations[0]
+    t = p.samples.t
+    before = float(t[np.searchsorted(t, m.t_approach - 1e-9) - 1])
+    inside = float(t[np.searchsorted(t, m.t_approach + 1e-9)])
+    after = float(t[np.searchsorted(t, m.t_depart + 1e-9)])
+    try:
+        for when, names, words in ((before, ["sphere"], "flying sphere"),
+                                   (inside, ["disk", "polyhedron"], f"rotor disk + shape polyhedron (task-{m.index})"),
+                                   (after, ["sphere"], "flying sphere")):
+            studio.set_time(when)
+            _wait(studio)
+            assert studio.drawer.node_names("collision_model") == names, when
+            assert studio.gui["model"].value.startswith(words)
+            assert studio.gui["phase"].value in ("flying", "reaching", "gripping", "retracting")
+    finally:
+        studio.set_time(0.0)
+        _wait(studio)
+
+
+def test_example_1_shows_the_no_avoidance_comparison_by_default(tmp_path, simple_scene):
+    from studio import files
+    from studio.app import StudioServer
+
+    path = files.BUNDLED_DIR / "collision_avoidance.json"
+    st = StudioServer(files.read_scene(path), path, scenes_dir=tmp_path, planner_process=False, autosave=False)
+    assert st.toggles["no_avoidance"], "the scene's description mentions --no-avoidance"
+    st.start("127.0.0.1", 0)
+    try:
+        _wait(st)
+        assert st.gui["layer:no_avoidance"].value and st.drawer.roots["no_avoidance"].visible
+        na = st.no_avoidance_plan
+        assert na is not None and na.no_avoidance
+        assert {"line", "stretches", "hit0"} <= set(st.drawer.node_names("no_avoidance"))
+        assert "Without avoidance:** collides" in st.gui["details"].content
+        st.open_scene(simple_scene, None)  # a scene that does not ask for it: the default follows
+        _wait(st)
+        assert not st.toggles["no_avoidance"] and not st.gui["layer:no_avoidance"].value
+        assert st.drawer.node_names("no_avoidance") == []
+        assert st.undo()  # back to example 1: on again
+        _wait(st)
+        assert st.toggles["no_avoidance"] and st.drawer.node_names("no_avoidance")
+        st.set_toggle("no_avoidance", False)  # set by hand: it stays as set
+        st.open_scene(simple_scene, None)
+        _wait(st)
+        assert st.undo()
+        _wait(st)
+        assert not st.toggles["no_avoidance"] and not st.gui["layer:no_avoidance"].value
+    finally:
+        st.stop()
+
+
 def test_a_busy_port_is_an_error_naming_it():
     s = socket.socket()
     s.bind(("127.0.0.1", 0))

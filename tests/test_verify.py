@@ -4,7 +4,9 @@ A synthetic plan written out by hand: the base flies a straight line (quintic, r
 the grasp position, hovers, the end-effector reaches straight down to the object (quintic), holds
 it for ``t_grip``, retracts, and the base hovers on. While flying the end-effector is rigid at the
 top point of the workspace in the body frame. This valid plan passes every check; each test then
-breaks it in one way and asserts that exactly the matching check fails.
+breaks it in one way and asserts that exactly the matching check fails. Its manipulation is an
+old-style object (no ``t_approach``, ``t_depart``): the robot is its real shape over
+``[t_B, t_retracted]`` only; ``near_task`` widens that window as the pipeline's plans do.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.optimize import minimize
 from scipy.spatial import ConvexHull
 
 import planner_core.verify as verify_mod
@@ -98,7 +101,7 @@ def box_span(lo, hi, t0, t1, kind):
               kind=kind)
 
 
-def build(t_fly: float = 8.0, t_after: float = 0.4) -> NS:
+def build(t_fly: float = 8.0, t_after: float = 0.4, start: np.ndarray = START) -> NS:
     """The valid plan: samples, manipulations, corridor (plain namespaces)."""
     t_B = t_fly
     t_G = t_B + T_REACH
@@ -110,12 +113,12 @@ def build(t_fly: float = 8.0, t_after: float = 0.4) -> NS:
     pB, vB, aB = np.zeros((m, 3)), np.zeros((m, 3)), np.zeros((m, 3))
     pE, vE, aE = np.zeros((m, 3)), np.zeros((m, 3)), np.zeros((m, 3))
     phase = []
-    D = P_BF - START
+    D = P_BF - start
     down = OBJ_BODY - TOP
     for k, tk in enumerate(t):
         if tk < t_B:
             s, ds, dds = quintic(tk / t_fly)
-            pB[k], vB[k], aB[k] = START + s * D, ds / t_fly * D, dds / t_fly**2 * D
+            pB[k], vB[k], aB[k] = start + s * D, ds / t_fly * D, dds / t_fly**2 * D
         else:
             pB[k] = P_BF
         if tk < t_B - 1e-9 or tk > t_ret + 1e-9:
@@ -141,11 +144,23 @@ def build(t_fly: float = 8.0, t_after: float = 0.4) -> NS:
                  ee_position=pE, ee_velocity=vE, ee_acceleration=aE, phase=tuple(phase))
     manip = NS(index=0, kind="pick", position=P_O.copy(), yaw=YAW, t_B=t_B, t_G=t_G, t_grip=T_GRIP,
                t_retracted=t_ret)
-    lo, hi = np.minimum(START, P_BF) - 0.3, np.maximum(START, P_BF) + 0.3
+    lo, hi = np.minimum(start, P_BF) - 0.3, np.maximum(start, P_BF) + 0.3
     corridor = [box_span(lo, hi, 0.0, t_B, "moving"),
                 box_span(P_BF - 0.05, P_BF + 0.05, t_B, t_ret, "manipulation"),
                 box_span(P_BF - 0.3, P_BF + 0.3, t_ret, t_end, "moving")]
     return NS(samples=samples, manipulations=[manip], corridor=corridor, scene=scene_with())
+
+
+def near_task(plan: NS, before: float, after: float) -> NS:
+    """Give the manipulation a near-task window ``[t_B - before, t_retracted + after]`` and label
+    its samples "approaching" and "departing", as the pipeline does."""
+    m = plan.manipulations[0]
+    m.t_approach, m.t_depart = m.t_B - before, m.t_retracted + after
+    plan.samples.phase = tuple(
+        "approaching" if m.t_approach - 1e-9 <= t < m.t_B - 1e-9 else
+        "departing" if m.t_retracted + 1e-9 < t <= m.t_depart + 1e-9 else ph
+        for t, ph in zip(plan.samples.t, plan.samples.phase))
+    return plan
 
 
 def run(plan: NS) -> dict:
@@ -186,12 +201,16 @@ def test_workspace_of_the_fixture_is_reachable():
 
 
 def test_min_clearance_is_exact_for_the_sphere():
-    """The hovering sphere faces the crate CRATE_GAP away; the polyhedron at the same base stays
-    farther (its rotor vertices are 60 deg off that direction)."""
+    """The hovering sphere (flying, after the retract) faces the crate CRATE_GAP away, and so does
+    the level rotor disk at the same base while manipulating; the polyhedron stays farther (its
+    rotor vertices are 60 deg off that direction)."""
     report = run(VALID)
     assert report["min_clearance_m"] == pytest.approx(CRATE_GAP, abs=1e-9)
-    assert "crate" in report["checks"]["collision"]["detail"]
-    assert "sphere" in report["checks"]["collision"]["detail"]
+    by_phase = report["min_clearance_by_phase"]
+    assert by_phase["flying"] == pytest.approx(CRATE_GAP, abs=1e-9)
+    assert by_phase["near_task"] == pytest.approx(CRATE_GAP, abs=1e-9)
+    detail = report["checks"]["collision"]["detail"]
+    assert "crate" in detail and ("(sphere)" in detail or "(rotor disk)" in detail)
 
 
 def test_min_clearance_is_exact_for_the_polyhedron(plan):
@@ -251,22 +270,24 @@ def test_clearance_to_a_side_face_is_exact(plan):
 
 
 def test_clearance_from_an_edge_to_a_corner_is_exact(plan):
-    """A box corner 3 cm off the middle of a rotor-disk edge, along a direction between the top
-    and the side normal: no vertex and no separating axis gives the distance, only fcl does."""
+    """A box corner 3 cm off the middle of a gripper-triangle edge, along a direction between the
+    bottom and the side normal: no vertex and no separating axis gives the distance, only fcl does.
+    (A rotor-triangle edge lies inside the rotor disk, which would be nearer.)"""
     plan = grip_only(plan)
     V = grip_polyhedron()
-    side = np.cross(V[3] - V[0], V[1] - V[0])
-    u = side / np.linalg.norm(side) + [0.0, 0.0, 1.0]
+    side = np.cross(V[3] - V[0], V[1] - V[0])  # the side face through upper 0, 1 and lower 1, 0
+    u = side / np.linalg.norm(side) + [0.0, 0.0, -1.0]
     u /= np.linalg.norm(u)
     yaw_box, h = -0.7, 0.05
-    centre = 0.5 * (V[0] + V[1]) + 0.03 * u + sum(h * np.sign(u @ e) * e for e in rot_z(yaw_box).T)
+    centre = 0.5 * (V[3] + V[4]) + 0.03 * u + sum(h * np.sign(u @ e) * e for e in rot_z(yaw_box).T)
     plan.scene = scene_with({"name": "corner", "center": list(centre), "size": [2 * h] * 3,
                              "yaw_deg": math.degrees(yaw_box)})
     report = run(plan)
     assert failing(report) == set()
     assert report["min_clearance_m"] == pytest.approx(0.03, abs=1e-6)
     detail = report["checks"]["collision"]["detail"]
-    assert "'corner'" in detail and int(detail.split("; ")[-1].split()[0]) > 0  # fcl was asked
+    assert "'corner'" in detail and "(shape polyhedron)" in detail
+    assert int(detail.split("; ")[-1].split()[0]) > 0  # fcl was asked
 
 
 def test_obstacle_inside_the_polyhedron_without_a_vertex_in_it_fails_collision(plan):
@@ -494,6 +515,365 @@ def test_accepts_the_plan_dataclasses():
     assert report["ok"], failing(report)
 
 
+# ------------------------------------------------------------- near the task: the real shape
+SIDE_START = P_BF + R_PSI @ [0.0, -2.2, 0.0] + [0.0, 0.0, 0.3]  # flies in along the task's y axis
+BETWEEN = R_PSI @ [-1.0, 0.0, 0.0]  # halfway between two rotor vertices (yaw + 180 deg), across that way in
+T_PASS = 5.5  # [s] when the base passes the boxes below on its way in (t_B = 8 s)
+
+
+def side_plan(window: bool = True) -> NS:
+    """The valid plan flown in from the side; with ``window`` the near-task window runs from 3.5 s
+    before ``t_B`` to the end (else the old-style ``[t_B, t_retracted]``)."""
+    plan = build(start=SIDE_START)
+    return near_task(plan, 3.5, 0.4) if window else plan
+
+
+SIDE = side_plan(window=False)
+
+
+def base_at(plan: NS, t: float) -> np.ndarray:
+    return plan.samples.base_position[k_at(plan, t)]
+
+
+def strut() -> dict:
+    """A 4 cm box level with the passing base, 0.45 m from it across the way in, a face towards it:
+    inside the rotor disk, 0.18 m beyond the polyhedron's rotor edge (0.25 m from the base there)."""
+    return {"name": "strut", "center": list(base_at(SIDE, T_PASS) + 0.45 * BETWEEN), "size": [0.04] * 3,
+            "yaw_deg": math.degrees(YAW)}
+
+
+def lantern() -> dict:
+    """A 4 cm box 0.3 m above the passing base's plane and 0.3 m across: inside the sphere, clear of
+    the rotor disk (by 0.23 m) and of the shape polyhedron."""
+    return {"name": "lantern", "center": list(base_at(SIDE, T_PASS) + 0.3 * BETWEEN + [0.0, 0.0, 0.3]),
+            "size": [0.04] * 3, "yaw_deg": math.degrees(YAW)}
+
+
+def sphere_distances(plan: NS, box: dict) -> np.ndarray:
+    """The sphere's signed distance [m] to ``box`` at every sample, written out again."""
+    return point_box_signed_distance(plan.samples.base_position, box["center"], 0.5 * np.array(box["size"]),
+                                     math.radians(box["yaw_deg"])) - PARAMS.r_S
+
+
+def test_side_plan_passes_and_only_its_window_comes_near_the_boxes():
+    assert failing(run(side_plan())) == set() and failing(run(side_plan(window=False))) == set()
+    plan = side_plan()
+    m, s = plan.manipulations[0], plan.samples
+    inside = (s.t >= m.t_approach - 1e-9) & (s.t <= m.t_depart + 1e-9)
+    assert inside.sum() > 300 and inside[k_at(plan, T_PASS)] and not inside.all()
+    for box in (strut(), lantern()):
+        sphere = sphere_distances(plan, box)
+        assert sphere[~inside].min() > 0.05 and sphere[inside].min() < -0.05
+
+
+def test_rotor_strike_near_the_task_fails_collision_as_the_rotor_disk():
+    plan = side_plan()
+    plan.scene = scene_with(strut())
+    report = run(plan)
+    assert failing(report) == {"collision"}
+    c = report["checks"]["collision"]
+    m = plan.manipulations[0]
+    assert "'strut'" in c["detail"] and "(rotor disk)" in c["detail"]
+    assert m.t_approach <= c["at_t"] < m.t_B
+    assert c["worst"] == pytest.approx(-0.07, abs=0.005)  # the rim 7 cm past the box's face
+    assert report["min_clearance_by_phase"]["near_task"] == c["worst"] == report["min_clearance_m"]
+    assert report["min_clearance_by_phase"]["flying"] > 0.0
+
+
+def test_rotor_strike_outside_the_window_fails_collision_as_the_sphere():
+    plan = side_plan(window=False)  # old-style: the approach is flown as the sphere
+    plan.scene = scene_with(strut())
+    report = run(plan)
+    assert failing(report) == {"collision"}
+    c = report["checks"]["collision"]
+    assert "'strut'" in c["detail"] and "(sphere)" in c["detail"]
+    assert c["worst"] == pytest.approx(0.43 - PARAMS.r_S, abs=1e-9) == sphere_distances(plan, strut()).min()
+    assert abs(c["at_t"] - T_PASS) < 0.2
+
+
+def test_box_inside_the_sphere_but_clear_of_the_real_shape_passes_only_near_the_task():
+    plan = side_plan()
+    plan.scene = scene_with(lantern())
+    assert failing(run(plan)) == set()
+    plan = side_plan(window=False)
+    plan.scene = scene_with(lantern())
+    report = run(plan)
+    c = report["checks"]["collision"]
+    assert failing(report) == {"collision"} and "'lantern'" in c["detail"] and "(sphere)" in c["detail"]
+    assert c["worst"] == pytest.approx(sphere_distances(plan, lantern()).min(), abs=1e-12) and c["worst"] < -0.09
+
+
+@pytest.mark.parametrize("source", ["times", "phases"])
+def test_near_task_window_comes_from_the_times_or_the_phases(source):
+    """The times alone (phases that say "flying" on the way in) or the phase labels alone (an
+    old-style manipulation) make the approach near the task."""
+    plan = side_plan()
+    if source == "times":
+        plan.samples.phase = SIDE.samples.phase
+        assert "approaching" not in plan.samples.phase
+    else:
+        del plan.manipulations[0].t_approach, plan.manipulations[0].t_depart
+    plan.scene = scene_with(strut())
+    c = run(plan)["checks"]["collision"]
+    assert not c["ok"] and "(rotor disk)" in c["detail"]
+
+
+@pytest.mark.parametrize("side", ["above", "below"])
+def test_the_disk_tilts_with_the_sampled_acceleration(plan, side):
+    """Boxes near the rotor disk's rim, halfway between two rotor vertices, while gripping: one
+    1 cm above the level disk (clear), one 1 cm into its underside (a strike). With the base
+    accelerating at 0.9 m/s^2 away from them the disk tilts by 5.2 deg and its rim under the boxes
+    rises by about 4 cm, into the first and clear of the second."""
+    plan = grip_only(plan)
+    ht = PARAMS.rotor_thickness / 2
+    z = ht + 0.01 + 0.05 if side == "above" else -(ht - 0.01) - 0.05
+    plan.scene = scene_with({"name": "lid", "center": list(P_BF + 0.4 * BETWEEN + [0.0, 0.0, z]),
+                             "size": [0.1, 0.1, 0.1], "yaw_deg": math.degrees(YAW)})
+    level = run(plan)["checks"]["collision"]
+    assert "'lid'" in level["detail"] and "(rotor disk)" in level["detail"]
+    assert level["worst"] == pytest.approx(0.01 if side == "above" else -0.01, abs=1e-9)
+    plan.samples.base_acceleration[:] = -0.9 * BETWEEN  # (the velocity is not checked against it)
+    tilted = run(plan)
+    c = tilted["checks"]["collision"]
+    assert "'lid'" in c["detail"] and "(rotor disk)" in c["detail"]
+    if side == "above":
+        assert failing(tilted) == {"collision"} and c["worst"] < -0.02
+    else:
+        assert failing(tilted) == set() and c["worst"] > 0.015
+
+
+def test_approaching_and_departing_are_not_manipulation_phases(plan):
+    """The arm is retracted on the way in and out: the EE limits do not apply there (the base's do)."""
+    plan = near_task(plan, 3.5, 0.4)
+    m, s = plan.manipulations[0], plan.samples
+    for t in (m.t_B - 0.5, m.t_retracted + 0.2):
+        k = k_at(plan, t)
+        assert s.phase[k] in ("approaching", "departing")
+        s.ee_velocity[k, 0] = 0.9
+        s.ee_acceleration[k, 1] = 2.5
+    assert failing(run(plan)) == set()
+
+
+def hover(obstacles: list[dict], t_approach: float | None, acceleration=(0.0, 0.0, 0.0), base_yaw: float = YAW,
+          t_B: float = 0.03) -> dict:
+    """Five samples (0 to 0.04 s) of a base hovering at (0, 0, 1) (level, or tilted by
+    ``acceleration``; turned by ``base_yaw``) with the arm at its top point; the manipulation
+    (yaw YAW) is over ``[t_B, t_B + 0.01]`` s, its near-task window from ``t_approach``."""
+    t = np.arange(5) * DT
+    p = np.array([0.0, 0.0, 1.0])
+    n = len(t)
+    zeros = np.zeros((n, 3))
+    samples = NS(dt=DT, t=t, base_position=np.tile(p, (n, 1)), base_velocity=zeros,
+                 base_acceleration=np.tile(acceleration, (n, 1)), base_yaw=np.full(n, base_yaw),
+                 ee_position=np.tile(p + R_PSI @ TOP, (n, 1)), ee_velocity=zeros, ee_acceleration=zeros, phase=())
+    manip = NS(index=0, kind="pick", position=p + R_PSI @ TOP, yaw=YAW, t_B=t_B, t_G=t_B, t_grip=0.0,
+               t_retracted=t_B + 0.01, t_approach=t_approach, t_depart=None)
+    scene = Scene.model_validate({"bounds": {"min": [-5.0, -5.0, 0.0], "max": [5.0, 5.0, 4.0]}, "start": list(p),
+                                  "obstacles": obstacles})
+    return verify(scene, PARAMS, W_MIN, W_MAX, samples, [manip], [box_span(p - 0.1, p + 0.1, 0.0, 0.04, "moving")])
+
+
+ROOF = {"name": "roof", "center": [0.0, 0.0, 1.3], "size": [0.2, 0.2, 0.2]}  # 0.2 m above the base
+
+
+@pytest.mark.parametrize("t_approach, flying, near, model", [
+    (0.01, 0.2 - 0.5, 0.2 - 0.05, "sphere"),  # one flying sample, four near the task
+    (None, 0.2 - 0.5, 0.2 - 0.05, "sphere"),  # three flying (until t_B), two near
+    (0.0, None, 0.2 - 0.05, "rotor disk"),  # all near the task
+])
+def test_min_clearance_by_phase(t_approach, flying, near, model):
+    """The roof is 0.2 m above the base: the sphere is 0.3 m into it, the rotor disk's top 0.15 m
+    below it (the polyhedron's top 0.2 m)."""
+    report = hover([ROOF], t_approach)
+    by_phase = report["min_clearance_by_phase"]
+    assert set(by_phase) == {"flying", "near_task"}
+    assert by_phase["near_task"] == pytest.approx(near, abs=1e-12)
+    assert by_phase["flying"] == (None if flying is None else pytest.approx(flying, abs=1e-12))
+    c = report["checks"]["collision"]
+    assert c["ok"] == (flying is None) and f"({model})" in c["detail"]
+    assert report["min_clearance_m"] == pytest.approx(min(v for v in (flying, near) if v is not None), abs=1e-12)
+    json.dumps(report, allow_nan=False)
+
+
+def test_min_clearance_by_phase_is_exact_for_each_phase():
+    """The flying sample is 0.3 m into the roof; near the task the tilted disk's rim passes 2.5 cm
+    from an edge of a yawed shelf: the near-task minimum is that distance exactly, found although
+    a much smaller one is known (the first bounds are 1.5 cm off here)."""
+    a = np.array([-0.86, 0.91, 0.0])
+    shelf = {"name": "shelf", "center": list([0.0, 0.0, 1.0] + 0.47 * BETWEEN + [0.0, 0.0, -0.15]),
+             "size": [0.26, 0.33, 0.07], "yaw_deg": -51.57}
+    report = hover([ROOF, shelf], 0.01, a)
+    n = a + [0.0, 0.0, PARAMS.gravity]
+    n /= np.linalg.norm(n)
+    expected = reference_distance(np.array([0.0, 0.0, 1.0]), n, np.array(shelf["center"]),
+                                  0.5 * np.array(shelf["size"]), math.radians(shelf["yaw_deg"]))
+    assert 0.015 < expected < 0.035
+    assert report["min_clearance_by_phase"]["near_task"] == pytest.approx(expected, abs=1e-7)
+    assert report["min_clearance_by_phase"]["flying"] == pytest.approx(-0.3, abs=1e-12)
+    assert "'roof' (sphere)" in report["checks"]["collision"]["detail"]
+
+
+def test_near_the_task_the_polyhedron_takes_the_tasks_yaw():
+    """While approaching (before t_B) the polyhedron is turned by the task's yaw, not the sampled
+    base yaw: a box corner 1 cm under and outside a gripper vertex at the task's yaw is 1 cm away
+    (turned by the base yaw, 0.7 rad off, the polyhedron would be 1.9 cm away)."""
+    vertex = np.array([0.0, 0.0, 1.0]) + R_PSI @ (TOP + [PARAMS.l_C, 0.0, -PARAMS.l_C])
+    u = R_PSI @ [0.3, 0.0, -1.0]
+    u /= np.linalg.norm(u)  # between the bottom face's normal and the side faces'
+    h = 0.02
+    centre = vertex + 0.01 * u + sum(h * np.sign(u @ e) * e for e in R_PSI.T)
+    box = {"name": "peg", "center": list(centre), "size": [2 * h] * 3, "yaw_deg": math.degrees(YAW)}
+    report = hover([box], 0.0, base_yaw=YAW + 0.7, t_B=0.1)  # every sample approaching
+    assert report["min_clearance_by_phase"] == {"flying": None, "near_task": pytest.approx(0.01, abs=1e-9)}
+    assert "'peg' (shape polyhedron)" in report["checks"]["collision"]["detail"]
+
+
+def test_shallow_contact_of_an_edge_with_the_rim_is_found():
+    """A box corner 0.5 mm inside the rim, obliquely (between the top face and the side): no disk
+    point the bounds try lies inside the box, so fcl decides the contact and measures it. The
+    depth is the corner's, 0.5 / sqrt 2 mm to the side or the top; 0.5 mm outside, the distance
+    is 0.5 mm."""
+    r, ht = PARAMS.r_S, PARAMS.rotor_thickness / 2
+    p, n = np.array([0.3, -0.2, 1.1]), np.array([0.0, 0.0, 1.0])
+    radial = np.array([math.cos(1.0), math.sin(1.0), 0.0])
+    u = (radial + n) / math.sqrt(2.0)  # in the normal cone of the top rim at ``radial``
+    yaw, h = 0.35, 0.05
+    for gap in (-5e-4, 5e-4):
+        corner = p + r * radial + ht * n + gap * u
+        centre = corner + sum(h * np.sign(u @ e) * e for e in rot_z(yaw).T)
+        d, stats = disk_distance(p, n, centre, [h] * 3, yaw)
+        assert d == pytest.approx(gap if gap > 0.0 else gap / math.sqrt(2.0), abs=1e-7 if gap > 0.0 else 1e-6)
+        if gap < 0.0:
+            assert stats["fcl_collide"] > 0
+
+
+def test_min_clearance_by_phase_without_obstacles_or_samples(plan):
+    assert hover([], 0.01)["min_clearance_by_phase"] == {"flying": None, "near_task": None}
+    s = plan.samples
+    for name in ("t", "base_position", "base_velocity", "base_acceleration", "base_yaw", "ee_position",
+                 "ee_velocity", "ee_acceleration"):
+        setattr(s, name, getattr(s, name)[:0])
+    s.phase = ()
+    report = run(plan)
+    assert not report["ok"] and report["min_clearance_by_phase"] == {"flying": None, "near_task": None}
+
+
+def test_old_style_manipulations_verify_as_before():
+    """No ``t_approach`` / ``t_depart`` (older plan files, hand-built objects), both ``None``, or the
+    dataclass with its defaults: the same report; the real shape over ``[t_B, t_retracted]`` only."""
+    from planner_core.plan import Manipulation
+
+    m = VALID.manipulations[0]
+    scene = scene_with(bump(0.01))
+    dataclass = Manipulation(index=0, kind="pick", position=P_O, yaw=YAW, base_position=P_BF, t_B=m.t_B,
+                             t_G=m.t_G, t_grip=m.t_grip, t_retracted=m.t_retracted)
+    reports = [verify(scene, PARAMS, W_MIN, W_MAX, VALID.samples, [manip], VALID.corridor)
+               for manip in (m, NS(**vars(m), t_approach=None, t_depart=None), dataclass)]
+    assert reports[0] == reports[1] == reports[2]
+    report = reports[0]
+    assert report["ok"] and report["min_clearance_m"] == pytest.approx(0.01, abs=1e-6)  # the bump, polyhedron
+    assert report["min_clearance_by_phase"]["flying"] == pytest.approx(CRATE_GAP, abs=1e-9)  # the last hover
+
+
+def test_fcl_cylinder_lies_along_its_local_z():
+    """``disk_rotation`` turns e_z onto the axis; so posed, fcl's ``Cylinder(radius, length)`` is a
+    disk normal to the axis: boxes 1 cm off its face (along the axis) and 1 cm off its rim (across)
+    are 1 cm away in fcl and in the verifier. Were the cylinder along its local x or y, the first
+    box would be deep inside."""
+    import fcl
+
+    r, th = PARAMS.r_S, PARAMS.rotor_thickness
+    p = np.array([1.0, 2.0, 3.0])
+    for axis in ([0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.3, -0.2, 0.9], [0.0, 0.0, -1.0], [0.0, 1e-9, -1.0]):
+        n = np.array(axis) / np.linalg.norm(axis)
+        R = verify_mod.disk_rotation(n)
+        assert np.allclose(R.T @ R, np.eye(3), atol=1e-9) and np.linalg.det(R) == pytest.approx(1.0)
+        assert np.allclose(R[:, 2], n, atol=1e-9)
+        disk = fcl.CollisionObject(fcl.Cylinder(r, th), fcl.Transform(R, p))
+        for offset, direction in ((th / 2 + 0.01 + 0.05, R[:, 2]), (r + 0.01 + 0.05, R[:, 0])):
+            centre = p + offset * direction
+            box = fcl.CollisionObject(fcl.Box(0.1, 0.1, 0.1), fcl.Transform(R, centre))
+            assert fcl.distance(disk, box, fcl.DistanceRequest(), fcl.DistanceResult()) == pytest.approx(0.01, abs=1e-6)
+    # the verifier, against a box yawed in the world (its boxes turn about z only)
+    n = np.array([0.1, 0.05, 1.0]) / np.linalg.norm([0.1, 0.05, 1.0])
+    R = verify_mod.disk_rotation(n)
+    yaw = math.atan2(R[1, 0], R[0, 0])
+    level = verify_mod.disk_rotation([0.0, 0.0, 1.0])
+    assert np.allclose(level, np.eye(3))
+    d, _ = disk_distance(p, [0.0, 0.0, 1.0], p + [0.0, 0.0, th / 2 + 0.01 + 0.05], [0.05] * 3, yaw)
+    assert d == pytest.approx(0.01, abs=1e-9)
+    d, _ = disk_distance(p, [0.0, 0.0, 1.0], p + (r + 0.01 + 0.05) * np.array([math.cos(yaw), math.sin(yaw), 0.0]),
+                         [0.05] * 3, yaw)
+    assert d == pytest.approx(0.01, abs=1e-9)
+
+
+def disk_distance(p, axis, centre, half, yaw) -> tuple[float, dict]:
+    """The verifier's signed distance [m] of one rotor disk (centre ``p``, axis ``axis``) to one box."""
+    from collections import defaultdict
+
+    stats = defaultdict(int)
+    boxes = verify_mod._Boxes([NS(name="box", center=np.asarray(centre, float), size=2.0 * np.asarray(half, float),
+                                  yaw=yaw)])
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    d, _ = verify_mod._disk_distances(np.atleast_2d(np.asarray(p, float)), axis[None], boxes, PARAMS.r_S,
+                                      PARAMS.rotor_thickness / 2, math.inf, 1e-6, stats)
+    return float(d[0, 0]), stats
+
+
+def reference_distance(p, n, centre, half, yaw) -> float:
+    """Smallest box distance over the disk's points: a grid in (radius, angle, height), then a local
+    optimisation from its best point."""
+    r, ht = PARAMS.r_S, PARAMS.rotor_thickness / 2
+    R = verify_mod.disk_rotation(n)
+
+    def points(q):
+        return p + np.stack([q[..., 0] * np.cos(q[..., 1]), q[..., 0] * np.sin(q[..., 1]), q[..., 2]], -1) @ R.T
+
+    grid = np.stack(np.meshgrid(np.linspace(0, r, 11), np.linspace(0, 2 * np.pi, 360, endpoint=False),
+                                np.linspace(-ht, ht, 5), indexing="ij"), -1).reshape(-1, 3)
+    d = point_box_signed_distance(points(grid), centre, half, yaw)
+    res = minimize(lambda q: float(point_box_signed_distance(points(q), centre, half, yaw)), grid[np.argmin(d)],
+                   method="L-BFGS-B", bounds=[(0, r), (None, None), (-ht, ht)], options={"ftol": 1e-15, "gtol": 1e-13})
+    return min(float(res.fun), float(d.min()))
+
+
+def reference_depth(p, n, centre, half, yaw) -> float:
+    """Minus the penetration depth: the smallest overlap of the projections of disk and box over
+    all directions (their support functions), by Nelder-Mead from the box's axes and the disk's."""
+    r, ht = PARAMS.r_S, PARAMS.rotor_thickness / 2
+    Rb = rot_z(yaw)
+
+    def overlap(u):
+        u = u / np.linalg.norm(u)
+        cn = n @ u
+        return r * math.sqrt(max(0.0, 1.0 - cn * cn)) + ht * abs(cn) + np.abs(Rb.T @ u) @ half - abs((centre - p) @ u)
+
+    starts = [*Rb.T, n, Rb.T[0] + Rb.T[2], Rb.T[1] + Rb.T[2], Rb.T[0] + Rb.T[1]]
+    return -min(minimize(overlap, u0, method="Nelder-Mead", options={"xatol": 1e-11, "fatol": 1e-13}).fun
+                for u0 in starts)
+
+
+def test_rotor_disk_distance_matches_an_independent_computation():
+    """Disks tilted up to 17 deg against yawed boxes: separated, the verifier's distance is the
+    smallest box distance over the disk's points; overlapping, minus the penetration depth (which
+    fcl's EPA gives). Some of these need fcl, clamped and refined (its GJK alone is up to 1e-4 m off)."""
+    rng = np.random.default_rng(7)
+    separated = overlapping = queries = 0
+    while separated < 12 or overlapping < 4:
+        tilt, azimuth = rng.uniform(0.0, 0.3), rng.uniform(0.0, 2 * np.pi)
+        n = np.array([math.sin(tilt) * math.cos(azimuth), math.sin(tilt) * math.sin(azimuth), math.cos(tilt)])
+        half, yaw, centre = rng.uniform(0.02, 0.4, 3), rng.uniform(-3.0, 3.0), rng.normal(size=3) * 0.5
+        d, stats = disk_distance(np.zeros(3), n, centre, half, yaw)
+        if d > 1e-4 and separated < 12:
+            separated += 1
+            queries += stats["fcl_queries"]
+            assert d == pytest.approx(reference_distance(np.zeros(3), n, centre, half, yaw), abs=1e-7)
+        elif d < -1e-4 and overlapping < 4:
+            overlapping += 1
+            assert d == pytest.approx(reference_depth(np.zeros(3), n, centre, half, yaw), abs=2e-6)
+    assert queries > 0  # fcl settled some
+
+
 # ------------------------------------------------------------------------ pieces
 def test_point_box_signed_distance_of_a_yawed_box():
     c, half, yaw = np.array([1.0, 2.0, 0.5]), np.array([0.5, 0.1, 0.5]), math.pi / 2  # long side along y
@@ -545,3 +925,17 @@ def test_sixty_second_plan_with_ten_obstacles_is_fast():
         best = min(best, time.perf_counter() - t0)
     assert report["ok"], failing(report)
     assert best < 0.1, f"{best * 1e3:.1f} ms"  # about 10 ms on the reference machine; loose for CI
+
+
+def test_the_cone_window_is_the_plans_but_never_shorter_than_the_papers_share():
+    from types import SimpleNamespace
+
+    from planner_core.verify import _cone_windows
+
+    m = SimpleNamespace(t_B=10.0, t_G=12.0, t_grip=1.0, t_retracted=15.0, t_cone_reach=11.6, t_cone_retract=13.4)
+    assert _cone_windows(m, 0.6, 0.2) == (("approach", 11.6, 12.0), ("departure", 13.0, 13.4))
+    doctored = SimpleNamespace(**{**vars(m), "t_cone_reach": 12.0, "t_cone_retract": 13.0})
+    assert _cone_windows(doctored, 0.6, 0.2) == (("approach", 11.8, 12.0), ("departure", 13.0, 13.2))
+    old = SimpleNamespace(t_B=10.0, t_G=12.0, t_grip=1.0, t_retracted=15.0)  # no stated windows: tau_C
+    lo = _cone_windows(old, 0.6, 0.2)
+    assert lo[0][1] == pytest.approx(11.2) and lo[1][2] == pytest.approx(13.8)

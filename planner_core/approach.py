@@ -1,0 +1,312 @@
+"""Near a task: where the robot stops being a sphere (READING-NOTES 12, paper Sec. VI-A).
+
+While flying between tasks the robot is the sphere of radius ``r_S`` about the base and the
+corridor keeps it clear. Near a task it is its real shape: the **rotor disk** (a cylinder of radius
+``r_S`` and thickness ``rotor_thickness`` about the base, normal to the thrust) plus the paper's
+**shape polyhedron** (rotor-plane triangle and gripper triangle about the EE). So obstacles inside
+the sphere but clear of that shape (a bin's rim, cups beside the object) are legal near a task,
+and the arm must avoid them (Sec. V-C).
+
+Geometry of one task, for a *base choice* (offset ``f``, yaw ``psi``, direction rank):
+
+- base grasp position ``p_G = p_Bf + R_psi (f * h)`` [m], ``h = (w_max - w_min) / 2``: any ``|f_k| < 1``
+  keeps the object inside ``W_R`` (``f = 0``: the paper's ``p_Bf``);
+- approach direction ``d`` (unit, pointing from ``p_G`` to where the base comes from) and hover
+  point ``p_H = p_G + s d``: the nearest point along ``d`` where the flying sphere is clear again;
+- the base flies straight from ``p_H`` to ``p_G`` inside the **tube** ``{p : -e <= u.(p - p_G) <=
+  s + e_H, |w_i.(p - p_G)| <= delta}`` (``u = d``, ``w_i`` perpendicular), and out again along the
+  departure direction after the retract.
+
+The shape must be clear wherever the base may be in the tube. The robot with the arm retracted is
+rigid in the yaw frame; its convex hull ``S`` holds a level cylinder of radius
+``r_S + (t/2) sin(theta_max)`` and half thickness ``t/2 + r_S sin(theta_max)`` (every disk tilted by
+at most ``theta_max``, the tilt the base's acceleration limits allow, lies in it) and the gripper triangle at the top point. For a
+convex set of base positions with vertices ``c_j`` (the tube is a box) the swept set is
+``conv(S + c_j)``. The disk and the polyhedron are swept apart (the robot is their union, not their
+hull), so two convex hulls and a GJK distance per obstacle decide a whole approach, conservatively; the reach itself (the arm moving)
+is the collision loop's work, and the verifier checks every sample exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import fcl
+import numpy as np
+from scipy.spatial import ConvexHull
+
+from .errors import PlanningError
+from .frames import yaw_matrix
+from .grasp import grasp_base_position
+
+DISK_SIDES = 16
+"""Sides of the polygon circumscribing the rotor disk in the swept-shape check."""
+HOVER_STEP = 0.05
+"""Step [m] of the search for the hover point along a direction."""
+HOVER_MIN = 0.10
+"""Shortest approach [m]: even in open space the base comes in along a straight tube this long."""
+TUBE_END = 0.05
+"""The tube runs on this far [m] past the hover point, so that the last corridor cell and the tube
+share more than a point."""
+SWEEP_MARGIN = 0.01
+"""Clearance [m] the swept rotor disk must keep from every obstacle."""
+ARM_DODGE = 0.03
+"""How deep [m] the retracted arm swept along a tube may meet an obstacle for the direction still to
+be tried: the arm reaches while the base flies the tube and can pass above (``p_top`` lies 3 cm
+below the top of ``W_R``) or beside it; the collision loop decides, and the base-helps step tries
+the next direction when it cannot."""
+
+
+@dataclass(frozen=True)
+class BaseChoice:
+    """Where the base grasps from: offset ``f`` (fractions of the manipulation polyhedron's half
+    extents, in the yaw frame), yaw [rad], and how many valid approach directions to pass over
+    (0: the first, in the order of ``direction_candidates``)."""
+
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    yaw: float | None = None  # None: the task's yaw
+    direction_rank: int = 0
+    reason: str = "default"
+
+    def describe(self) -> dict:
+        return {"offset": list(self.offset), "yaw_deg": None if self.yaw is None else math.degrees(self.yaw),
+                "direction_rank": self.direction_rank, "reason": self.reason}
+
+
+@dataclass(frozen=True)
+class Approach:
+    """A straight way in or out between the base grasp position and a hover point."""
+
+    p_G: np.ndarray
+    p_H: np.ndarray
+    direction: np.ndarray  # unit, from p_G towards p_H
+    length: float  # s [m]
+    A: np.ndarray  # the tube, A p <= b
+    b: np.ndarray
+    clearance: float  # of the swept shape [m]
+    tried: tuple[str, ...] = field(default_factory=tuple)  # why earlier directions were refused
+
+
+def robot_parts(yaw: float, p_top: np.ndarray, params) -> tuple[np.ndarray, np.ndarray]:
+    """Two point sets (k, 3) [m], relative to the base, whose convex hulls hold the robot near a
+    task with the arm retracted at ``p_top`` (yaw frame): the rotor disk, as a circumscribed polygon
+    at the top and bottom of a level cylinder thick enough for every tilt up to
+    ``params.tilt_bound``; and the shape polyhedron (rotor triangle at the base, gripper triangle
+    ``l_C`` about and below the EE). Their union, not their hull, is the robot."""
+    R = yaw_matrix(yaw)
+    ang = yaw + 2.0 * math.pi * np.arange(DISK_SIDES) / DISK_SIDES
+    # A disk tilted by theta reaches r cos(theta) + (t/2) sin(theta) sideways, r sin(theta) + (t/2) cos(theta) up.
+    tilt = params.tilt_bound
+    r = (params.r_S + 0.5 * params.rotor_thickness * math.sin(tilt)) / math.cos(math.pi / DISK_SIDES)
+    half = 0.5 * params.rotor_thickness + params.r_S * math.sin(tilt)
+    ring = np.stack([r * np.cos(ang), r * np.sin(ang), np.zeros(DISK_SIDES)], axis=1)
+    disk = np.vstack([ring + [0.0, 0.0, half], ring - [0.0, 0.0, half]])
+    phi = yaw + 2.0 * math.pi * np.arange(3) / 3.0
+    ee = R @ np.asarray(p_top, float)
+    rotor = np.stack([params.r_S * np.cos(phi), params.r_S * np.sin(phi), np.zeros(3)], axis=1)
+    grip = ee + np.stack([params.l_C * np.cos(phi), params.l_C * np.sin(phi), np.full(3, -params.l_C)], axis=1)
+    return disk, np.vstack([rotor, grip])
+
+
+def _convex(points: np.ndarray) -> fcl.CollisionObject:
+    """The convex hull of ``points`` as an fcl object (faces outward, as fcl wants them)."""
+    hull = ConvexHull(points)
+    remap = np.full(len(points), -1, dtype=np.int64)
+    remap[hull.vertices] = np.arange(len(hull.vertices))
+    tri = remap[hull.simplices]
+    a, b, c = (points[hull.simplices[:, k]] for k in range(3))
+    inward = np.einsum("ij,ij->i", np.cross(b - a, c - a), hull.equations[:, :3]) < 0.0
+    tri[inward] = tri[inward][:, [0, 2, 1]]
+    faces = np.hstack([np.full((len(tri), 1), 3), tri]).astype(np.int32).ravel()
+    return fcl.CollisionObject(fcl.Convex(points[hull.vertices], len(tri), faces), fcl.Transform())
+
+
+def swept_clearance(corners: np.ndarray, parts, obstacles) -> tuple[float, str | None]:
+    """Smallest distance [m] between the robot swept over the convex hull of the base positions
+    ``corners`` (k, 3) (convex ``parts``: point sets relative to the base; the sweep of each is
+    ``conv(part + corners)``) and the obstacles, with the obstacle that gives it (negative: they
+    overlap; ``(inf, None)`` without obstacles)."""
+    best, name = math.inf, None
+    if not obstacles:
+        return best, name
+    request = fcl.DistanceRequest(enable_signed_distance=True)
+    boxes = [(ob, np.asarray(ob.center, float), 0.5 * float(np.linalg.norm(ob.size))) for ob in obstacles]
+    for shape in parts:
+        pts = (shape[None, :, :] + corners[:, None, :]).reshape(-1, 3)
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        hull = None
+        for ob, c, reach in boxes:
+            gap = np.max(np.maximum(lo - (c + reach), (c - reach) - hi))
+            if gap > best:  # the box's bounding ball cannot come closer than the best so far
+                continue
+            if hull is None:
+                hull = _convex(pts)
+            box = fcl.CollisionObject(fcl.Box(*map(float, ob.size)), fcl.Transform(yaw_matrix(ob.yaw), c))
+            d = float(fcl.distance(hull, box, request, fcl.DistanceResult()))
+            if fcl.collide(hull, box, fcl.CollisionRequest(), fcl.CollisionResult()):
+                d = min(d, -1e-6)  # a contact, however fcl's depth turns out
+            if d < best:
+                best, name = d, ob.name
+    return best, name
+
+
+def _tube_axes(d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    d = np.asarray(d, float) / np.linalg.norm(d)
+    helper = np.array([0.0, 0.0, 1.0]) if abs(d[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    w1 = np.cross(d, helper)
+    w1 /= np.linalg.norm(w1)
+    return d, w1, np.cross(d, w1)
+
+
+def tube_corners(p_G: np.ndarray, d: np.ndarray, length: float, halfwidth: float) -> np.ndarray:
+    """The 8 vertices (8, 3) [m] of ``tube(p_G, d, length, halfwidth)``."""
+    d, w1, w2 = _tube_axes(d)
+    return np.array([p_G + a * d + b * w1 + c * w2 for a in (-halfwidth, length + TUBE_END)
+                     for b in (-halfwidth, halfwidth) for c in (-halfwidth, halfwidth)])
+
+
+def tube(p_G: np.ndarray, d: np.ndarray, length: float, halfwidth: float) -> tuple[np.ndarray, np.ndarray]:
+    """The tube ``A p <= b`` around ``[p_G, p_G + length d]``: along ``d`` from ``-halfwidth`` to
+    ``length + TUBE_END``, ``halfwidth`` across (two unit normals perpendicular to ``d``)."""
+    d, w1, w2 = _tube_axes(d)
+    A = np.vstack([d, -d, w1, -w1, w2, -w2])
+    o = A @ np.asarray(p_G, float)
+    b = o + np.array([length + TUBE_END, halfwidth, halfwidth, halfwidth, halfwidth, halfwidth])
+    return A, b
+
+
+def direction_candidates(p_G: np.ndarray, other: np.ndarray | None, elevation: float) -> list[np.ndarray]:
+    """Approach directions to try, best first: along the flight direction (horizontally towards
+    ``other``, the rest the base comes from or goes to, raised by ``elevation`` [rad]); straight
+    up; the eight compass directions at that elevation, nearest the flight direction first; the
+    same at 45 degrees."""
+    ce, se = math.cos(elevation), math.sin(elevation)
+    out: list[np.ndarray] = []
+    heading = None
+    if other is not None:
+        h = np.asarray(other, float)[:2] - np.asarray(p_G, float)[:2]
+        if np.linalg.norm(h) > 1e-6:
+            heading = math.atan2(h[1], h[0])
+            out.append(np.array([ce * math.cos(heading), ce * math.sin(heading), se]))
+    out.append(np.array([0.0, 0.0, 1.0]))
+    compass = [k * math.pi / 4 for k in range(8)]
+    if heading is not None:
+        compass.sort(key=lambda a: abs(math.remainder(a - heading, 2 * math.pi)))
+    for el in (elevation, math.radians(45.0)):
+        c, s = math.cos(el), math.sin(el)
+        for a in compass:
+            v = np.array([c * math.cos(a), c * math.sin(a), s])
+            if all(np.dot(v, u) < 0.999 for u in out):
+                out.append(v)
+    return out
+
+
+def find_approach(scene, task_index: int, p_G: np.ndarray, yaw: float, other: np.ndarray | None, p_top,
+                  params, r_clear: float, rank: int = 0, what: str = "approach",
+                  at_grasp: tuple[str, ...] = ()) -> Approach:
+    """The ``rank``-th valid straight way between ``p_G`` and a hover point (see the module
+    docstring): the hover point inside the room (``r_S`` from its walls) and ``r_clear`` [m] from
+    every obstacle (the flying sphere with the corridor's margins), the swept shape along the tube
+    ``SWEEP_MARGIN`` clear, the retracted arm's no deeper than ``ARM_DODGE`` into an obstacle other
+    than those of ``at_grasp`` (they meet the shape at the grasp pose itself, the collision stage's
+    matter). Raises ``PlanningError("grasp")`` naming the obstacle that stopped the best direction
+    when there is none."""
+    task = scene.tasks[task_index]
+    lo = np.asarray(scene.bounds.min, float) + params.r_S
+    hi = np.asarray(scene.bounds.max, float) - params.r_S
+    obstacles = list(scene.obstacles)
+    arm_obstacles = [ob for ob in obstacles if ob.name not in at_grasp]
+    shape = robot_parts(yaw, p_top, params)
+    delta = params.approach_tube_halfwidth
+    steps = np.arange(HOVER_MIN, params.hover_distance_max + 1e-9, HOVER_STEP)
+    boxes = _Boxes(obstacles)
+    tried: list[str] = []
+    nearest: tuple[float, str | None] = (math.inf, None)
+    valid = 0
+    for d in direction_candidates(p_G, other, params.approach_elevation):
+        cand = p_G[None, :] + steps[:, None] * d[None, :]
+        inside = np.all((cand >= lo) & (cand <= hi), axis=1)
+        ok = np.flatnonzero(inside & (boxes.distance(cand) >= r_clear))
+        if not len(ok):
+            tried.append(f"{_fmt(d)}: no hover point within {params.hover_distance_max:.2f} m")
+            continue
+        k = int(ok[0])
+        s = float(steps[k])
+        A, b = tube(p_G, d, s, delta)
+        corners = tube_corners(p_G, d, s, delta)
+        disk, disk_name = swept_clearance(corners, shape[:1], obstacles)
+        arm, arm_name = swept_clearance(corners, shape[1:], arm_obstacles)
+        if disk < SWEEP_MARGIN or arm < -ARM_DODGE:
+            dist, name = (disk, disk_name) if disk < SWEEP_MARGIN else (arm, arm_name)
+            part = "rotor disk" if disk < SWEEP_MARGIN else "retracted arm"
+            tried.append(f"{_fmt(d)}: the {part} meets {name!r} on the way ({dist:.3f} m)")
+            if dist < nearest[0]:
+                nearest = (dist, name)
+            continue
+        dist = min(disk, arm)
+        if valid < rank:
+            valid += 1
+            continue
+        return Approach(p_G.copy(), cand[k].copy(), d.copy(), s, A, b, dist, tuple(tried))
+    label = f"the {task.kind} at {_fmt(task.position)} (task {task_index})"
+    if rank and valid:
+        raise PlanningError("grasp", f"{label} has only {valid} way(s) to {what} (asked for another)",
+                            task=task_index, details={"tried": tried})
+    obstacle = nearest[1]
+    why = (f"the robot's real shape (rotor disk and arm) meets obstacle {obstacle!r} from every direction "
+           f"before the flying sphere is clear" if obstacle else
+           f"no point within {params.hover_distance_max:.2f} m in any direction leaves the flying sphere clear")
+    raise PlanningError("grasp", f"no way to {what} {label}: {why} ({len(tried)} directions tried)",
+                        obstacle=obstacle, task=task_index, point=tuple(float(x) for x in p_G),
+                        details={"tried": tried})
+
+
+class _Boxes:
+    """The obstacles as arrays, for distances of many points at once."""
+
+    def __init__(self, obstacles):
+        self.c = np.array([ob.center for ob in obstacles], float).reshape(-1, 3)
+        self.h = 0.5 * np.array([ob.size for ob in obstacles], float).reshape(-1, 3)
+        yaw = np.array([ob.yaw for ob in obstacles], float)
+        self.cos, self.sin = np.cos(yaw), np.sin(yaw)
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """(k,) distance [m] of each point (k, 3) to its nearest box (0 inside; inf without boxes)."""
+        if not len(self.c):
+            return np.full(len(points), math.inf)
+        d = points[:, None, :] - self.c[None]
+        u = np.abs(self.cos * d[..., 0] + self.sin * d[..., 1]) - self.h[:, 0]
+        v = np.abs(-self.sin * d[..., 0] + self.cos * d[..., 1]) - self.h[:, 1]
+        w = np.abs(d[..., 2]) - self.h[:, 2]
+        out = np.sqrt(np.maximum(u, 0) ** 2 + np.maximum(v, 0) ** 2 + np.maximum(w, 0) ** 2)
+        return out.min(axis=1)
+
+
+def base_grasp_position(p_O: np.ndarray, yaw: float, w_min: np.ndarray, w_max: np.ndarray,
+                        offset) -> np.ndarray:
+    """``p_G = p_Bf + R_psi (f * h)`` [m]: a base position from which the object still lies in
+    ``W_R`` when every ``|f_k| < 1``."""
+    h = 0.5 * (np.asarray(w_max, float) - np.asarray(w_min, float))
+    return grasp_base_position(p_O, yaw, w_min, w_max) + yaw_matrix(yaw) @ (np.asarray(offset, float) * h)
+
+
+def helper_choices(task, params, first: BaseChoice) -> list[BaseChoice]:
+    """The other base choices the base-helps step tries for a task, in order: the next approach
+    directions; other yaws within the task's tolerance; other base positions inside the
+    manipulation polyhedron (0.6 of its half extents along and between the yaw frame's axes).
+    At most ``params.base_helps_candidates``."""
+    out = [BaseChoice(first.offset, first.yaw, r, "another approach direction") for r in (1, 2, 3)]
+    tol = task.yaw_tolerance
+    if tol > 0:
+        for frac in (1.0, -1.0, 0.5, -0.5):
+            out.append(BaseChoice(first.offset, task.yaw + frac * tol, 0, "another yaw"))
+    f = 0.6
+    for off in ((f, 0, 0), (-f, 0, 0), (0, f, 0), (0, -f, 0), (0, 0, f), (0, 0, -f),
+                (f, f, 0), (-f, f, 0), (f, -f, 0), (-f, -f, 0)):
+        out.append(BaseChoice(tuple(float(x) for x in off), first.yaw, 0, "another base position"))
+    return out[: params.base_helps_candidates]
+
+
+def _fmt(p) -> str:
+    return "[" + ", ".join(f"{float(x):.2f}" for x in p) + "]"

@@ -1,0 +1,97 @@
+"""Pure geometry for drawing (numpy only, world frame z-up, metres): polylines to segments, box
+edges, points in yawed boxes, disk and cylinder meshes, arrows, merged meshes. No viser here."""
+
+from __future__ import annotations
+
+import math
+from typing import Iterable
+
+import numpy as np
+
+
+def segments_of(polyline: np.ndarray) -> np.ndarray:
+    """Consecutive points (m, 3) -> segments (m-1, 2, 3)."""
+    p = np.asarray(polyline, float)
+    return np.stack([p[:-1], p[1:]], axis=1)
+
+
+def box_edges(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The 12 edges (12, 2, 3) of the axis-aligned box ``lo .. hi``."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    c = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], float)
+    corners = lo + c * (hi - lo)
+    edges = [(i, j) for i in range(8) for j in range(i + 1, 8) if np.sum(np.abs(c[i] - c[j])) == 1]
+    return np.array([[corners[i], corners[j]] for i, j in edges])
+
+
+def obstacle_box_edges(o) -> np.ndarray:
+    """Edges (12, 2, 3) of a yawed box obstacle, in the world frame."""
+    h = 0.5 * np.asarray(o.size, float)
+    e = box_edges(-h, h)
+    c, s = math.cos(o.yaw), math.sin(o.yaw)
+    Rz = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+    return e @ Rz.T + np.asarray(o.center, float)
+
+
+def points_in_obstacles(points: np.ndarray, obstacles: Iterable, margin: float = 0.0) -> np.ndarray:
+    """For points (n, 3): the index of an obstacle box (inflated by ``margin``) each lies in, or -1."""
+    pts = np.atleast_2d(np.asarray(points, float))
+    out = np.full(len(pts), -1)
+    for k, o in enumerate(obstacles):
+        c, s = math.cos(o.yaw), math.sin(o.yaw)
+        d = pts - np.asarray(o.center, float)
+        local = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]], axis=1)
+        inside = np.all(np.abs(local) <= 0.5 * np.asarray(o.size) + margin, axis=1)
+        out[(out < 0) & inside] = k
+    return out
+
+
+def disk_mesh(radius: float, z: float, n: int = 40) -> tuple[np.ndarray, np.ndarray]:
+    """A flat disk of ``radius`` [m] at height ``z`` [m]: vertices (n+1, 3), faces (n, 3)."""
+    a = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
+    v = np.vstack([[0.0, 0.0, z], np.stack([radius * np.cos(a), radius * np.sin(a), np.full(n, z)], axis=1)])
+    f = np.array([[0, 1 + k, 1 + (k + 1) % n] for k in range(n)])
+    return v, f
+
+
+def cylinder_mesh(radius: float, height: float, n: int = 32) -> tuple[np.ndarray, np.ndarray]:
+    """A closed cylinder of ``radius`` and ``height`` [m] centred on the origin, its axis z:
+    vertices (2n+2, 3), faces (4n, 3) wound outward."""
+    a = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
+    ring = np.stack([radius * np.cos(a), radius * np.sin(a), np.zeros(n)], axis=1)
+    h = 0.5 * height
+    v = np.vstack([ring + [0.0, 0.0, h], ring - [0.0, 0.0, h], [[0.0, 0.0, h], [0.0, 0.0, -h]]])
+    k = np.arange(n)
+    k1 = (k + 1) % n
+    top, bottom = 2 * n, 2 * n + 1
+    f = np.vstack([np.stack([np.full(n, top), k, k1], axis=1), np.stack([np.full(n, bottom), n + k1, n + k], axis=1),
+                   np.stack([k, n + k, n + k1], axis=1), np.stack([k, n + k1, k1], axis=1)])
+    return v, f
+
+
+def arrow_segments(a: np.ndarray, b: np.ndarray, head: float = 0.08) -> np.ndarray:
+    """Segments (3, 2, 3) of an arrow from ``a`` to ``b`` [m]: the shaft and two strokes of the head
+    at ``b``, in a vertical plane (a horizontal one for a vertical arrow)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    d = b - a
+    n = float(np.linalg.norm(d))
+    if n < 1e-9:
+        return np.stack([a, b])[None].repeat(3, axis=0)
+    d /= n
+    side = np.cross(d, [0.0, 0.0, 1.0])
+    if np.linalg.norm(side) < 1e-6:
+        side = np.array([1.0, 0.0, 0.0])
+    side /= np.linalg.norm(side)
+    h = min(head, 0.5 * n)
+    return np.array([[a, b], [b, b - h * d + 0.5 * h * side], [b, b - h * d - 0.5 * h * side]])
+
+
+def merge_meshes(meshes: Iterable[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray] | None:
+    vs, fs, off = [], [], 0
+    for v, f in meshes:
+        vs.append(v)
+        fs.append(f + off)
+        off += len(v)
+    if not vs:
+        return None
+    return np.vstack(vs), np.vstack(fs)
