@@ -51,6 +51,8 @@ TUBE_END = 0.05
 share more than a point."""
 SWEEP_MARGIN = 0.01
 """Clearance [m] the swept rotor disk must keep from every obstacle."""
+CLEARANCE_ENOUGH = 0.10
+"""Swept clearances are exact below this [m]; above it they are lower bounds (bounding boxes)."""
 ARM_DODGE = 0.03
 """How deep [m] the retracted arm swept along a tube may meet an obstacle for the direction still to
 be tried: the arm reaches while the base flies the tube and can pass above (``p_top`` lies 3 cm
@@ -84,7 +86,8 @@ class Approach:
     length: float  # s [m]
     A: np.ndarray  # the tube, A p <= b
     b: np.ndarray
-    clearance: float  # of the swept shape [m]
+    clearance: float  # of the swept rotor disk [m] (>= SWEEP_MARGIN)
+    arm_clearance: float  # of the swept retracted arm [m] (>= -ARM_DODGE: the collision loop decides)
     tried: tuple[str, ...] = field(default_factory=tuple)  # why earlier directions were refused
 
 
@@ -122,27 +125,40 @@ def _convex(points: np.ndarray) -> fcl.CollisionObject:
     return fcl.CollisionObject(fcl.Convex(points[hull.vertices], len(tri), faces), fcl.Transform())
 
 
-def swept_clearance(corners: np.ndarray, parts, obstacles) -> tuple[float, str | None]:
+def swept_clearance(corners: np.ndarray, parts, obstacles, enough: float = math.inf) -> tuple[float, str | None]:
     """Smallest distance [m] between the robot swept over the convex hull of the base positions
     ``corners`` (k, 3) (convex ``parts``: point sets relative to the base; the sweep of each is
     ``conv(part + corners)``) and the obstacles, with the obstacle that gives it (negative: they
-    overlap; ``(inf, None)`` without obstacles)."""
+    overlap; ``(inf, None)`` without obstacles).
+
+    An obstacle whose bounding box keeps at least ``enough`` [m] from the sweep's is not looked at
+    closer: it contributes that gap, a lower bound of its distance (what a yes-or-no question at a
+    threshold below ``enough`` needs, without a convex hull)."""
     best, name = math.inf, None
     if not obstacles:
         return best, name
     request = fcl.DistanceRequest(enable_signed_distance=True)
-    boxes = [(ob, np.asarray(ob.center, float), 0.5 * float(np.linalg.norm(ob.size))) for ob in obstacles]
+    boxes = []
+    for ob in obstacles:
+        c, h = np.asarray(ob.center, float), 0.5 * np.asarray(ob.size, float)
+        ca, sa = abs(math.cos(ob.yaw)), abs(math.sin(ob.yaw))
+        ext = np.array([h[0] * ca + h[1] * sa, h[0] * sa + h[1] * ca, h[2]])
+        boxes.append((ob, c, ext))
     for shape in parts:
         pts = (shape[None, :, :] + corners[:, None, :]).reshape(-1, 3)
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         hull = None
-        for ob, c, reach in boxes:
-            gap = np.max(np.maximum(lo - (c + reach), (c - reach) - hi))
-            if gap > best:  # the box's bounding ball cannot come closer than the best so far
+        for ob, c, ext in boxes:
+            g = np.maximum(np.maximum(lo - (c + ext), (c - ext) - hi), 0.0)
+            gap = float(np.sqrt(g @ g))  # between the bounding boxes: at most the distance
+            if gap >= min(best, enough):
+                if gap < best:
+                    best, name = gap, ob.name
                 continue
             if hull is None:
                 hull = _convex(pts)
-            box = fcl.CollisionObject(fcl.Box(*map(float, ob.size)), fcl.Transform(yaw_matrix(ob.yaw), c))
+            box = fcl.CollisionObject(fcl.Box(*map(float, ob.size)),
+                                      fcl.Transform(yaw_matrix(ob.yaw), c))
             d = float(fcl.distance(hull, box, request, fcl.DistanceResult()))
             if fcl.collide(hull, box, fcl.CollisionRequest(), fcl.CollisionResult()):
                 d = min(d, -1e-6)  # a contact, however fcl's depth turns out
@@ -235,8 +251,8 @@ def find_approach(scene, task_index: int, p_G: np.ndarray, yaw: float, other: np
         s = float(steps[k])
         A, b = tube(p_G, d, s, delta)
         corners = tube_corners(p_G, d, s, delta)
-        disk, disk_name = swept_clearance(corners, shape[:1], obstacles)
-        arm, arm_name = swept_clearance(corners, shape[1:], arm_obstacles)
+        disk, disk_name = swept_clearance(corners, shape[:1], obstacles, CLEARANCE_ENOUGH)
+        arm, arm_name = swept_clearance(corners, shape[1:], arm_obstacles, CLEARANCE_ENOUGH)
         if disk < SWEEP_MARGIN or arm < -ARM_DODGE:
             dist, name = (disk, disk_name) if disk < SWEEP_MARGIN else (arm, arm_name)
             part = "rotor disk" if disk < SWEEP_MARGIN else "retracted arm"
@@ -244,11 +260,10 @@ def find_approach(scene, task_index: int, p_G: np.ndarray, yaw: float, other: np
             if dist < nearest[0]:
                 nearest = (dist, name)
             continue
-        dist = min(disk, arm)
         if valid < rank:
             valid += 1
             continue
-        return Approach(p_G.copy(), cand[k].copy(), d.copy(), s, A, b, dist, tuple(tried))
+        return Approach(p_G.copy(), cand[k].copy(), d.copy(), s, A, b, disk, arm, tuple(tried))
     label = f"the {task.kind} at {_fmt(task.position)} (task {task_index})"
     if rank and valid:
         raise PlanningError("grasp", f"{label} has only {valid} way(s) to {what} (asked for another)",

@@ -385,7 +385,9 @@ def _plan_base(scene, params, rests, paths, leg_cells, manip, labels, reach, yaw
                 base_choice={**choice.describe(), "base_position": [float(x) for x in rests[li + 1]],
                              "approach_direction": [float(x) for x in ins[next_task].direction],
                              "approach_clearance_m": ins[next_task].clearance,
-                             "depart_clearance_m": outs[next_task].clearance}))
+                             "depart_clearance_m": outs[next_task].clearance,
+                             "approach_arm_sweep_m": ins[next_task].arm_clearance,
+                             "depart_arm_sweep_m": outs[next_task].arm_clearance}))
     # The retract lasts the flight out along the departure tube, known from the next leg.
     manipulations = [replace(m, t_retracted=pending[m.index], t_depart=pending[m.index]) for m in manipulations]
     if not parts:

@@ -78,7 +78,8 @@ def base_choice_words(m) -> str:
     if bc.get("direction_rank"):
         more.append(f"approach direction no. {int(bc['direction_rank']) + 1}")
     if "approach_clearance_m" in bc or "depart_clearance_m" in bc:
-        more.append(f"swept clearance in {_m(bc.get('approach_clearance_m'))}, out {_m(bc.get('depart_clearance_m'))}")
+        more.append(f"rotor disk swept clear by {_m(bc.get('approach_clearance_m'))} in, "
+                    f"{_m(bc.get('depart_clearance_m'))} out")
     if bc.get("note"):
         more.append(str(bc["note"]))
     return out + (f" ({'; '.join(more)})" if more else "")
