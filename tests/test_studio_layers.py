@@ -193,7 +193,7 @@ def test_status_shows_the_base_choice_and_the_clearance_by_phase(ok_plan, exampl
     words = status.base_choice_words(helped)
     assert words.startswith("task-0 (pick): base helps: moved 0.2 m back")
     assert "offset [-0.50, 0.00, 0.00]" in words and "yaw 30.0 deg" in words and "direction no. 2" in words
-    assert "in 0.040 m, out 0.050 m" in words
+    assert "rotor disk swept clear by 0.040 m in, 0.050 m out" in words
     assert status.base_choice_words(replace(helped, base_choice={})) == "task-0 (pick): default"
     p, na = example1
     md = status.details_markdown(p, 2, no_avoidance=na)
