@@ -5,7 +5,9 @@
   gripper, ``p_L,i = p_E + R_psi [l_C cos phi_i, l_C sin phi_i, -l_C]``; ``phi_i = 2 (i-1) pi / 3``.
   Both triangles are horizontal and turned alike, so the hull is a triangular frustum with a fixed
   face list (8 triangles) and no hull computation per sample.
-- **Local map** (eq. box): only obstacles meeting ``[min(p_B(t_B), p_O) - l_S, max(...) + l_S]``.
+- **Local map** (eq. box, grown): only obstacles meeting the bounding box of the base over the
+  reach (or retract) and the object, grown by ``l_S + r_S`` (the paper's ``l_S`` alone left out
+  obstacles the rotor triangle, ``r_S`` from the base, can touch).
 - **GJK**: python-fcl (libccd) ``collide`` of the frustum against each local box, after a cheap
   bounding-box prefilter vectorised over all samples.
 - **Pinhole mapping**: for each obstacle ``i`` the colliding samples form an interval with end points
@@ -48,10 +50,15 @@ def _box_aabb(ob: Obstacle) -> tuple[np.ndarray, np.ndarray]:
     return c - ext, c + ext
 
 
-def local_obstacles(obstacles, p_B_tB: np.ndarray, p_O: np.ndarray, l_S: float) -> list[int]:
-    """Indices of the obstacles that meet the local map box (eq. box)."""
-    lo = np.minimum(p_B_tB, p_O) - l_S
-    hi = np.maximum(p_B_tB, p_O) + l_S
+def local_obstacles(obstacles, points: np.ndarray, margin: float) -> list[int]:
+    """Indices of the obstacles that meet the local map box: the bounding box of ``points`` (m, 3)
+    [m] grown by ``margin`` [m]. The paper's box (eq. box) spans the base at ``t_B`` and the object
+    grown by ``l_S``; the shape polyhedron reaches ``r_S`` beyond the base, so the pipeline passes
+    the base over the whole window and the object, grown by ``l_S + r_S``: every obstacle the shape
+    can touch is in the map."""
+    pts = np.atleast_2d(np.asarray(points, float))
+    lo = pts.min(axis=0) - margin
+    hi = pts.max(axis=0) + margin
     out = []
     for i, ob in enumerate(obstacles):
         a, b = _box_aabb(ob)

@@ -413,9 +413,12 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
     failure = None
     for m in manipulations:
         t_rel = m.t_G + m.t_grip
-        obs = ObstacleSet(scene.obstacles, local_obstacles(scene.obstacles, base.evaluate(m.t_B)[0], m.position,
-                                                           params.l_S))
-        stats: dict[str, Any] = {}
+        # Everything the shape can touch: the base over the reach and the retract, the object, + l_S + r_S.
+        window = np.concatenate([np.linspace(m.t_B, m.t_G, 50), np.linspace(t_rel, m.t_retracted, 50)])
+        local = local_obstacles(scene.obstacles, np.vstack([base.evaluate(window), m.position[None]]),
+                                params.l_S + params.r_S)
+        obs = ObstacleSet(scene.obstacles, local)
+        stats: dict[str, Any] = {"local_map": list(obs.names)}
         total_len, colliding, mirrors, iters, free, stretches = 0.0, set(), [], 0, True, []
         for phase, (t0, t1) in (("reach", (m.t_B, m.t_G)), ("retract", (t_rel, m.t_retracted))):
             if phase == "reach":

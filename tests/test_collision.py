@@ -51,7 +51,25 @@ def test_intervals_and_mirror_point():
 
 def test_local_map_box_filters_obstacles():
     obs = [box("near", (0.1, 0.0, 1.0), (0.1, 0.1, 0.1)), box("far", (2.0, 0.0, 1.0), (0.1, 0.1, 0.1))]
-    assert local_obstacles(obs, np.array([0.0, 0.0, 1.5]), np.array([0.0, 0.0, 1.0]), 0.2) == [0]
+    assert local_obstacles(obs, np.array([[0.0, 0.0, 1.5], [0.0, 0.0, 1.0]]), 0.2) == [0]
+    assert local_obstacles(obs, np.array([[0.0, 0.0, 1.5], [0.0, 0.0, 1.0]]), 2.0) == [0, 1]
+
+
+def test_the_local_map_holds_what_the_shape_can_touch():
+    """Example 1: the blocks beside and behind the object lie outside the paper's box (base at t_B
+    and object, + l_S) but within the rotor triangle's reach; the loop must see them."""
+    from pathlib import Path
+
+    from planner_core.pipeline import plan
+    from planner_core.scene import load_scene
+
+    p = plan(load_scene(Path(__file__).resolve().parent.parent / "scenes" / "collision_avoidance.json"))
+    m = p.manipulations[0]
+    names = set(m.ee_stats["local_map"])
+    assert {"ledge-1", "block-2", "block-3", "block-4"} <= names
+    paper = local_obstacles(p.scene.obstacles, np.vstack([p.base.evaluate([m.t_B]), m.position[None]]),
+                            p.params.l_S)
+    assert {"block-2", "block-3"} - {p.scene.obstacles[i].name for i in paper}  # the paper's box misses some
 
 
 def reach_problem():
