@@ -66,6 +66,10 @@ def _summary(plan) -> str:
     if plan.base is not None:
         lines.append(f"  duration {plan.duration:.2f} s, {len(plan.corridor)} corridor polyhedra, "
                      f"{sum(len(p) - 1 for p in plan.paths)} path segments")
+    q = plan.quality
+    if q and q.get("bound_ratio"):
+        lines.append(f"  flight {q['flight_s']:.2f} s against a time-optimal bound of {q['bound_s']:.2f} s: "
+                     f"ratio {q['bound_ratio']:.2f}")
     for m in plan.manipulations:
         state = {True: "collision-free", False: f"COLLIDES over {m.collision_length_m:.3f} m with "
                  + ", ".join(m.colliding_obstacles), None: "not planned"}[m.collision_free]
@@ -134,11 +138,13 @@ def cmd_bench(args) -> int:
         last = runs[-1]
         iters = sum(m.collision_iterations for m in last.manipulations)
         qp_ms = sum(st.get("qp_ms", 0.0) + st.get("check_ms", 0.0)
-                    for m in last.manipulations for st in m.ee_stats.values())
+                    for m in last.manipulations for st in m.ee_stats.values() if isinstance(st, dict))
         report["scenes"][path.stem] = {
             "runs": args.runs, "status": last.status, "median_ms": med,
             "collision_iterations": iters,
             "ms_per_collision_iteration": round(qp_ms / iters, 3) if iters else None,
+            "flight_s": (last.quality or {}).get("flight_s"),
+            "bound_ratio": (last.quality or {}).get("bound_ratio"),
         }
     if args.json:
         print(json.dumps(report, indent=2))

@@ -28,6 +28,7 @@ from .grasp import check_grasp_clearance
 from .grid import grid_from_scene
 from .params import Params
 from .plan import CorridorSpan, Manipulation, Plan, Samples
+from .quality import flight_quality
 from .scene import Scene
 from .search import plan_legs
 from .trajectory import PiecewiseBezier
@@ -180,7 +181,7 @@ def _failing_task(verification: dict, manipulations) -> int | None:
 
 
 _PLAN_KEYS = {"w_min", "w_max", "grid_stats", "waypoints", "paths", "corridor", "manipulations", "base",
-              "ee_pieces", "samples", "verification"}
+              "ee_pieces", "samples", "verification", "quality"}
 
 
 def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoidance: bool,
@@ -271,6 +272,7 @@ def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoid
 
     with timer.stage("samples"):
         out["samples"] = _samples(params, base, yaw, manipulations, out["ee_pieces"], w_min, w_max)
+        out["quality"] = flight_quality(out["samples"], manipulations, params, scene.start, scene.end)
 
     with timer.stage("verify"):
         from .verify import verify

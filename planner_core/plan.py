@@ -155,6 +155,8 @@ class Plan:
     ee_pieces: tuple[tuple[float, float, PiecewiseBezier], ...] = ()
     samples: Samples | None = None
     verification: dict[str, Any] | None = None
+    quality: dict[str, Any] | None = None
+    """Flight time against the time-optimal bound and the limits used (``quality.flight_quality``)."""
     no_avoidance: bool = False
 
     @property
@@ -185,6 +187,7 @@ class Plan:
                 "knots": self.base.knots.tolist(), "control_points": self.base.ctrl.tolist()},
             "samples": self.samples.to_dict() if self.samples is not None else None,
             "verification": self.verification,
+            "quality": self.quality,
             "no_avoidance": self.no_avoidance,
         }
 

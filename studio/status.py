@@ -111,7 +111,10 @@ def details_markdown(plan, counter: int, *, shown_is_last_good: bool = False, er
         out.append("Planning...")
         return "\n\n".join(out)
     if plan.ok:
-        out.append(f"**Plan {counter}: ok**, {plan.duration:.2f} s of flight, "
+        q = plan.quality or {}
+        ratio = (f" ({q['flight_s']:.1f} s flying, {q['bound_ratio']:.2f} x the time-optimal bound)"
+                 if q.get("bound_ratio") else "")
+        out.append(f"**Plan {counter}: ok**, {plan.duration:.2f} s in all{ratio}, "
                    f"{len(plan.manipulations)} manipulation(s).")
     else:
         f = plan.failure
