@@ -17,12 +17,6 @@ from .trajectory import PiecewiseBezier
 PLAN_FORMAT = "aerial-pnp/plan@1"
 
 
-def _frozen(a) -> np.ndarray:
-    a = np.array(a, float)
-    a.setflags(write=False)
-    return a
-
-
 def _list(a) -> list[float] | None:
     return None if a is None else [float(x) for x in a]
 

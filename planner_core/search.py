@@ -498,13 +498,14 @@ def _enclosing_obstacles(grid: OccupancyGrid, free: np.ndarray, region: np.ndarr
 # --------------------------------------------------------------------------- start-up
 
 
-def warm_up() -> None:
-    """Compile (or load from the numba cache) every kernel of this module on a tiny grid."""
+def warm_up() -> int:
+    """Compile (or load from the numba cache) every kernel of this module on a tiny grid; returns
+    the cells of the shortcut path around the blocked centre (2: its two ends)."""
     free = np.ones((3, 3, 3), dtype=bool)
     free[1, 1, 1] = False
     for cc in (False, True):
         p = astar(free, (0, 0, 0), (2, 2, 2), corner_cutting=cc)
-    shortcut(free, p)
+    return len(shortcut(free, p))
 
 
 def _fmt(p) -> str:

@@ -457,12 +457,6 @@ def _paper_workspace(tilt_max: float, lattice_per_axis: int) -> RevisedWorkspace
                             n_unreachable=n_bad)
 
 
-def clear_cache() -> None:
-    """Forget every cached revised workspace (computed and preset)."""
-    _compute_revised_workspace.cache_clear()
-    _paper_workspace.cache_clear()
-
-
 def revised_workspace(params: Params) -> RevisedWorkspace:
     """The revised workspace a ``planner_core.params.Params`` asks for: ``params.workspace`` is
     ``"arm"`` (computed from ``DEFAULT_ARM`` at ``params.tilt_max`` [rad]) or ``"paper"`` (the

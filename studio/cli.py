@@ -8,10 +8,8 @@ from planner_core import cli as core_cli
 
 
 def _register(sub) -> None:
-    try:
-        from . import commands
-    except ImportError:  # the studio's commands are added as they are built
-        return
+    from . import commands  # a broken import must fail loudly, not drop the studio's subcommands
+
     commands.register(sub)
 
 

@@ -17,7 +17,7 @@ import math
 import re
 import threading
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Generic, Sequence, TypeVar
 
 import numpy as np
 
@@ -215,17 +215,21 @@ def parse_edit_arg(text: str) -> tuple[str, tuple[float, float, float]]:
     return name, xyz  # type: ignore[return-value]
 
 
-class History:
-    """Undo/redo stacks of scenes (bounded). A drag counts as one step: the caller pushes the
-    scene from before the gesture once, at its start."""
+T = TypeVar("T")
+
+
+class History(Generic[T]):
+    """Undo/redo stacks of states (bounded; the studio keeps snapshots: a scene and its file). A
+    drag counts as one step: the caller pushes the state from before the gesture once, at its
+    start."""
 
     def __init__(self, limit: int = 200):
-        self._undo: list[Scene] = []
-        self._redo: list[Scene] = []
+        self._undo: list[T] = []
+        self._redo: list[T] = []
         self._limit = limit
         self._lock = threading.Lock()
 
-    def push(self, before: Scene) -> None:
+    def push(self, before: T) -> None:
         with self._lock:
             if self._undo and self._undo[-1] == before:
                 return
@@ -233,14 +237,14 @@ class History:
             del self._undo[:-self._limit]
             self._redo.clear()
 
-    def undo(self, current: Scene) -> Scene | None:
+    def undo(self, current: T) -> T | None:
         with self._lock:
             if not self._undo:
                 return None
             self._redo.append(current)
             return self._undo.pop()
 
-    def redo(self, current: Scene) -> Scene | None:
+    def redo(self, current: T) -> T | None:
         with self._lock:
             if not self._redo:
                 return None

@@ -15,7 +15,6 @@ def rgb(r: int, g: int, b: int) -> np.ndarray:
     return np.array([r, g, b], dtype=np.uint8)
 
 
-BACKGROUND = rgb(255, 255, 255)
 
 ROOM_EDGES = rgb(120, 120, 120)
 GRID_CELL = rgb(215, 215, 215)

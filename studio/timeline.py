@@ -15,7 +15,6 @@ import time
 
 import numpy as np
 
-PHASES = ("flying", "reaching", "gripping", "retracting")
 NEAR_TASK_PHASES = frozenset({"reaching", "gripping", "retracting", "approaching", "departing"})
 """Sample phase labels the verifier checks with the real shape (``planner_core.verify``)."""
 TIME_TOL = 1e-9

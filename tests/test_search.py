@@ -65,7 +65,8 @@ def _check_path(free, path, start, goal, corner_cutting):
 
 
 def test_warm_up_runs():
-    warm_up()
+    # The shortcut of a path around the blocked centre of a 3x3x3 grid keeps its ends and the corner it needs.
+    assert 2 <= warm_up() <= 4
 
 
 def test_known_costs_in_empty_grid():
