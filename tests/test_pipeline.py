@@ -270,3 +270,21 @@ def test_a_rotor_strike_near_the_task_is_caught():
     col = v["checks"]["collision"]
     assert not col["ok"] and "strut" in col["detail"] and "rotor disk" in col["detail"]
     assert m.t_approach <= col["at_t"] <= m.t_depart
+
+
+def test_the_base_turns_where_the_arm_alone_meets_a_lip():
+    """A lip 8 cm from the object reaches into the arm's shape at the grasp pose (a corner of the
+    gripper triangle points at it): the collision loop cannot help, turning the base by 60 degrees
+    (the task allows it) puts a side of the triangle there instead."""
+    d = scene_to_dict(load_scene(SCENES / "aerial_retrieval.json"))
+    o = d["tasks"][0]["position"]
+    d["tasks"][0]["yaw_tolerance_deg"] = 60.0
+    d["obstacles"].append({"name": "lip", "center": [o[0] + 0.10, o[1], o[2] + 0.015], "size": [0.04, 0.3, 0.03]})
+    scene = parse_scene(d)
+    alone = plan(scene, base_helps=False)
+    assert alone.failure.stage == "collision" and alone.failure.obstacle == "lip"
+    helped = plan(scene)
+    assert helped.ok, helped.failure
+    m = helped.manipulations[0]
+    assert abs(abs(math.degrees(m.yaw)) - 60.0) < 1e-6 and "another yaw" in m.base_choice["reason"]
+    assert m.collision_free and helped.verification["checks"]["collision"]["ok"]
