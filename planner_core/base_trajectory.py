@@ -35,6 +35,7 @@ import scipy.sparse as sp
 
 from . import bezier
 from .errors import PlanningError
+from .limits import MAX_PLAN_DURATION, MAX_PLAN_SAMPLES
 from .params import Params
 from .qp import QPResult, solve_qp
 from .trajectory import PiecewiseBezier
@@ -226,6 +227,7 @@ def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution
     iters, ms = 0, 0.0
     qp = None
     for attempt in range(params.time_retries + 1):
+        _check_duration(t0 + float(durations.sum()), params, leg_name)
         qp = _LegQP(leg, durations, params)
         res = qp.solve()
         iters += res.iterations
@@ -252,6 +254,17 @@ def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution
                         f"no feasible base trajectory for {leg_name} after {params.time_retries} longer "
                         f"time allocations; infeasible because of {what}",
                         details={"family": culprit or "combined"})
+
+
+def _check_duration(t_end: float, params: Params, leg_name: str) -> None:
+    """Refuse a plan longer than ``limits.MAX_PLAN_DURATION`` or ``limits.MAX_PLAN_SAMPLES``
+    samples (the scene's loader refuses what even a straight flight makes too long)."""
+    longest = min(MAX_PLAN_DURATION, MAX_PLAN_SAMPLES * params.sample_dt)
+    if not t_end <= longest:
+        raise PlanningError("base_trajectory",
+                            f"the plan would last {t_end:,.0f} s by the end of {leg_name}, beyond the limit of "
+                            f"{longest:,.0f} s ({MAX_PLAN_DURATION:,.0f} s and {MAX_PLAN_SAMPLES:,} samples of "
+                            f"{params.sample_dt:g} s, docs/scene-format.md)", details={"duration_s": t_end})
 
 
 def smoothstep5(x: np.ndarray) -> np.ndarray:

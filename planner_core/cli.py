@@ -7,7 +7,8 @@ import json
 import sys
 from pathlib import Path
 
-from .errors import AerialPnPError, SceneError
+from .errors import AerialPnPError, OutputError, SceneError
+from .output import TERMINATED_EXIT, Terminated
 
 EXIT_OK, EXIT_INVALID, EXIT_FAILED = 0, 2, 3
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -96,17 +97,45 @@ def _summary(plan) -> str:
     return "\n".join(lines)
 
 
+def _write_output(option: str, out: str, text: str) -> None:
+    """``text`` to standard output (``-``) or atomically to the file ``out`` (``output.py``)."""
+    from .output import STDOUT, atomic_write_text
+
+    if out == STDOUT:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+        return
+    try:
+        atomic_write_text(out, text)
+    except OSError as e:
+        raise OutputError(option, out, f"cannot be written: {e.strerror or e}") from None
+
+
 def cmd_plan(args) -> int:
+    from .output import STDOUT, check_output_path, terminate_cleanly
+
+    # The output path is checked before any work; with ``--out -`` the plan goes to standard
+    # output and the summary to standard error. A refused scene still replaces the file at
+    # ``--out`` (a failed plan at stage "scene"), so that an older plan never looks current.
+    out = None if args.out is None else check_output_path("--out", args.out, [args.scene])
     from .pipeline import plan as run_plan
+    from .plan import plan_json, refused_plan_dict
     from .scene import load_scene
 
-    scene = load_scene(args.scene)
-    p = run_plan(scene, avoidance=not args.no_avoidance, base_helps=not args.no_base_helps)
-    if args.out:
-        p.save(args.out)
-    print(_summary(p))
-    if args.out:
-        print(f"  plan written to {args.out}")
+    say = sys.stderr if out == STDOUT else sys.stdout
+    with terminate_cleanly():  # SIGTERM: the temporary file goes, exit 143
+        try:
+            scene = load_scene(args.scene)
+        except SceneError as e:
+            if out is not None:
+                _write_output("--out", out, plan_json(refused_plan_dict(e, args.no_avoidance)))
+            raise
+        p = run_plan(scene, avoidance=not args.no_avoidance, base_helps=not args.no_base_helps)
+        if out is not None:
+            _write_output("--out", out, plan_json(p.to_dict()))
+    print(_summary(p), file=say)
+    if out is not None and out != STDOUT:
+        print(f"  plan written to {out}", file=say)
     if args.no_avoidance:
         # The comparison run is for looking at the collision it leaves; it "succeeds" when it planned.
         return EXIT_OK if p.base is not None and all(m.collision_free is not None for m in p.manipulations) \
@@ -158,11 +187,39 @@ def cmd_bench(args) -> int:
 
 
 def cmd_export(args) -> int:
-    from .export import export_csv
+    from .export import csv_text
+    from .output import STDOUT, check_output_path, terminate_cleanly
 
-    n = export_csv(args.plan, args.csv)
-    print(f"{args.csv}: {n} rows at 100 Hz")
+    out = check_output_path("--csv", args.csv, [args.plan])  # ``-``: the table on standard output
+    with terminate_cleanly():
+        text, n = csv_text(args.plan)
+        _write_output("--csv", out, text)
+    print(f"{args.csv}: {n} rows at 100 Hz", file=sys.stderr if out == STDOUT else sys.stdout)
     return EXIT_OK
+
+
+def cmd_verify(args) -> int:
+    from .scene import load_scene
+    from .verify import CHECK_UNITS, verify_plan_file
+
+    report = verify_plan_file(args.plan, load_scene(args.scene) if args.scene else None)
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return EXIT_OK if report["ok"] else EXIT_FAILED
+    checks = report["checks"]
+    bad = [name for name, c in checks.items() if not c["ok"]]
+    if not bad:
+        clear = report.get("min_clearance_m")
+        print(f"{args.plan}: verified, all {len(checks)} checks pass"
+              + ("" if clear is None else f"; min clearance {clear:.3f} m"))
+        return EXIT_OK
+    print(f"{args.plan}: REJECTED, {len(bad)} of {len(checks)} checks fail")
+    for name in bad:
+        c = checks[name]
+        worst = "-" if c["worst"] is None else f"{c['worst']:.4g} {CHECK_UNITS.get(name, '')}".rstrip()
+        at = "" if c["at_t"] is None else f" at t = {c['at_t']:.3f} s"
+        print(f"  {name}: worst {worst}{at}: {c['detail']}")
+    return EXIT_FAILED
 
 
 def build_parser(extra=None) -> argparse.ArgumentParser:
@@ -188,7 +245,8 @@ def build_parser(extra=None) -> argparse.ArgumentParser:
 
     pl = sub.add_parser("plan", help="plan a scene (exit 0 planned, 2 invalid input, 3 planning failed)")
     pl.add_argument("scene")
-    pl.add_argument("--out", help="write the plan as JSON (aerial-pnp/plan@1, docs/plan-format.md)")
+    pl.add_argument("--out", help="write the plan as JSON (aerial-pnp/plan@1, docs/plan-format.md); '-': to "
+                    "standard output (the summary then goes to standard error)")
     pl.add_argument("--no-avoidance", action="store_true",
                     help="one EE QP without the collision loop; report the collision it leaves")
     pl.add_argument("--no-base-helps", action="store_true",
@@ -204,16 +262,25 @@ def build_parser(extra=None) -> argparse.ArgumentParser:
 
     e = sub.add_parser("export", help="export a plan file as a 100 Hz CSV table for a flight stack")
     e.add_argument("plan")
-    e.add_argument("--csv", required=True)
+    e.add_argument("--csv", required=True, help="the CSV file to write; '-': standard output")
     e.set_defaults(func=cmd_export)
+
+    v = sub.add_parser("verify", help="verify a plan file on its own (exit 0 verified, 2 unreadable, 3 rejected)")
+    v.add_argument("plan")
+    v.add_argument("--scene", help="verify against this scene file instead of the one the plan embeds")
+    v.add_argument("--json", action="store_true", help="print the verifier's report as JSON")
+    v.set_defaults(func=cmd_verify)
     return p
 
 
 def main(argv: list[str] | None = None, extra=None) -> int:
     args = build_parser(extra).parse_args(argv)
+    for stream in (sys.stdout, sys.stderr):  # a name no terminal can show is escaped, never a crash
+        if hasattr(stream, "reconfigure"):
+            stream.reconfigure(errors="backslashreplace")
     try:
         return args.func(args)
-    except SceneError as e:
+    except (SceneError, OutputError) as e:
         _err(str(e))
         return EXIT_INVALID
     except AerialPnPError as e:
@@ -221,6 +288,9 @@ def main(argv: list[str] | None = None, extra=None) -> int:
         return EXIT_FAILED
     except KeyboardInterrupt:
         return 130
+    except Terminated:  # SIGTERM while writing: the temporary file is gone, the old file intact
+        _err("terminated")
+        return TERMINATED_EXIT
     except BrokenPipeError:  # the reader went away (``| head``): stop quietly, as Unix tools do
         import os
 

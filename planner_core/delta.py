@@ -334,6 +334,10 @@ DEFAULT_ARM = DeltaArm(
 _JSON_FIELDS = {f.name for f in fields(DeltaArm) if f.name not in ("q_min", "q_max")} | {"q_min_deg", "q_max_deg"}
 
 
+MAX_ARM_BYTES = 1_000_000
+"""Largest arm file [bytes] (one is about 300)."""
+
+
 def load_arm(path: str | Path) -> DeltaArm:
     """Read a ``DeltaArm`` from a JSON object with the field names of the dataclass.
 
@@ -341,15 +345,20 @@ def load_arm(path: str | Path) -> DeltaArm:
     ``q_max_deg``). Every key is required and no other key is allowed. Raises ``SceneError``
     naming the file, the field and the problem.
     """
+    from .jsonfile import check_decoded, read_text
+
     source = str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as e:
-        raise SceneError(source, "", f"cannot read the arm file ({e.strerror or e})") from None
+        text = read_text(path, MAX_ARM_BYTES, "arm")  # a regular file, not /dev/zero or a pipe
+    except SceneError as e:
+        raise SceneError(source, "", e.problem.replace("cannot read file", "cannot read the arm file")) from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as e:
         raise SceneError(source, f"line {e.lineno} column {e.colno}", f"invalid JSON: {e.msg}") from None
+    except (RecursionError, ValueError) as e:  # nested too deep; an integer of thousands of digits
+        raise SceneError(source, "", f"invalid JSON: {str(e).split(';')[0]}") from None
+    check_decoded(data, source)
     if not isinstance(data, dict):
         raise SceneError(source, "", f"expected a JSON object with the fields {sorted(_JSON_FIELDS)}")
     unknown = sorted(set(data) - _JSON_FIELDS)

@@ -1,7 +1,8 @@
 """Typed failures. Every failure names the stage that raised it and the cause, in words.
 
-``SceneError`` is bad input (exit code 2 on the command line); ``PlanningError`` is a valid
-scene the planner could not solve (exit code 3). Neither should ever escape as a traceback.
+``SceneError`` is bad input and ``OutputError`` an output path that cannot be written (exit code 2
+on the command line); ``PlanningError`` is a valid scene the planner could not solve (exit code 3).
+None should ever escape as a traceback.
 """
 
 from __future__ import annotations
@@ -25,6 +26,27 @@ class SceneError(AerialPnPError):
         self.source, self.location, self.problem = source, location, problem
         where = f"{source}: {location}: " if location else f"{source}: "
         super().__init__(where + problem)
+
+
+class FieldProblem(ValueError):
+    """Raised inside a model validator that knows the field path of the problem; the loader turns
+    it into a ``SceneError`` at that path (pydantic alone would name the whole model)."""
+
+    def __init__(self, location: str, problem: str):
+        self.location, self.problem = location, problem
+        super().__init__(f"{location}: {problem}")
+
+
+class OutputError(AerialPnPError):
+    """An output path the command may not write (a folder, a missing folder, the input file, ...):
+    refused before any work, exit code 2 on the command line like bad input.
+
+    ``option`` is the command-line option (``--out``), ``path`` the path as given, ``problem``
+    what is wrong with it."""
+
+    def __init__(self, option: str, path: str, problem: str):
+        self.option, self.path, self.problem = option, path, problem
+        super().__init__(f"{option} {path}: {problem}")
 
 
 # Stage names, written once: the plan file, the studio and the tests use these strings.

@@ -10,14 +10,14 @@ from __future__ import annotations
 
 import csv
 import io
-import json
-from pathlib import Path
 
 import numpy as np
 
 from .errors import SceneError
+from .jsonfile import read_json
+from .limits import MAX_PLAN_BYTES
+from .output import atomic_write_text
 from .plan import PLAN_FORMAT
-from .scene import atomic_write_text
 
 COLUMNS = (["t"] + [f"{q}{a}" for q in ("p", "v", "a") for a in "xyz"] + ["yaw"]
            + [f"ee_{q}{a}" for q in ("p", "v", "a") for a in "xyz"] + ["q1", "q2", "q3"])
@@ -56,18 +56,31 @@ def table_to_csv(table: np.ndarray) -> str:
     return buf.getvalue()
 
 
-def export_csv(plan_path, csv_path, rate_hz: float = 100.0) -> int:
-    """Read a plan file and write its CSV table atomically; returns the row count."""
-    plan_path = Path(plan_path)
+def read_plan_file(plan_path) -> dict:
+    """The decoded plan file (``jsonfile.read_json``: a regular file of at most
+    ``limits.MAX_PLAN_BYTES``); ``SceneError`` naming the file when it cannot be read or is no plan."""
+    source = str(plan_path)
     try:
-        d = json.loads(plan_path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise SceneError(str(plan_path), "", f"cannot read plan: {e}") from None
+        d = read_json(plan_path, MAX_PLAN_BYTES, "plan")
+    except SceneError as e:
+        raise SceneError(source, e.location, f"cannot read plan: {e.problem}") from None
     if not isinstance(d, dict) or d.get("format") != PLAN_FORMAT:
-        raise SceneError(str(plan_path), "format", f"not a plan file (expected {PLAN_FORMAT!r})")
-    table = table_from_plan_dict(d, rate_hz, str(plan_path))
+        raise SceneError(source, "format", f"not a plan file (expected {PLAN_FORMAT!r})")
+    return d
+
+
+def csv_text(plan_path, rate_hz: float = 100.0) -> tuple[str, int]:
+    """A plan file's CSV table as text, and its row count."""
+    table = table_from_plan_dict(read_plan_file(plan_path), rate_hz, str(plan_path))
+    return table_to_csv(table), len(table)
+
+
+def export_csv(plan_path, csv_path, rate_hz: float = 100.0) -> int:
+    """Read a plan file and write its CSV table atomically (``output.atomic_write_text``); returns
+    the row count."""
+    text, rows = csv_text(plan_path, rate_hz)
     try:
-        atomic_write_text(csv_path, table_to_csv(table))
+        atomic_write_text(csv_path, text)
     except OSError as e:
         raise SceneError(str(csv_path), "", f"cannot write the CSV: {e.strerror or e}") from None
-    return len(table)
+    return rows

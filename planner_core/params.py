@@ -10,7 +10,9 @@ from __future__ import annotations
 import math
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from .errors import FieldProblem
 
 PAPER_W_MIN = (-0.06, -0.06, -0.60)
 PAPER_W_MAX = (0.06, 0.06, -0.40)
@@ -24,32 +26,36 @@ def _f(default: float, desc: str, gt: float | None = 0.0, ge: float | None = Non
 class Params(BaseModel):
     """Every tunable of the planner. Immutable; make a new one with ``model_copy(update=...)``."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    # Strict: "5" is not 5, 7.0 is not the integer 7, true is not 1 (a file says what it means).
+    model_config = ConfigDict(frozen=True, extra="forbid", strict=True)
 
     # Collision loop (Sec. V-C)
-    alpha: float = _f(3.0, "Gain of the collision weight update lambda += alpha ||T_L - T_R|| [1/m]")
-    r_S: float = _f(0.50, "Radius of the sphere that bounds the flying robot, and of the rotor disk [m]")
+    alpha: float = _f(3.0, "Gain of the collision weight update lambda += alpha ||T_L - T_R|| [1/m]", le=1000.0)
+    r_S: float = _f(0.50, "Radius of the sphere that bounds the flying robot, and of the rotor disk [m]", le=5.0)
     rotor_thickness: float = _f(0.10, "Thickness of the rotor disk (a cylinder of radius r_S centred on the base, "
                                 "normal to the thrust) that with the shape polyhedron is the robot near a task [m]",
                                 le=1.0)
-    l_C: float = _f(0.06, "Size of the open gripper in the shape polyhedron's lower vertices [m]")
-    l_S: float = _f(0.20, "Margin of the local collision map box around base and object [m]")
+    l_C: float = _f(0.06, "Size of the open gripper in the shape polyhedron's lower vertices [m]", le=0.5)
+    l_S: float = _f(0.20, "Margin of the local collision map box around base and object [m]", le=5.0)
     collision_max_iterations: int = Field(25, ge=1, le=500, description="Cap on collision-loop QP iterations")
-    collision_sample_dt: float = _f(0.005, "Sampling step of the collision check along the EE trajectory [s]", le=0.05)
+    collision_sample_dt: float = _f(0.005, "Sampling step of the collision check along the EE trajectory [s]", ge=0.001,
+                                     le=0.05)
 
     # Limits (Sec. VI)
-    base_v_max: float = _f(0.5, "Per-axis velocity limit of the quadcopter base [m/s]")
-    base_a_max: float = _f(1.0, "Per-axis acceleration limit of the quadcopter base [m/s^2]")
-    ee_v_max: float = _f(0.5, "Per-axis velocity limit of the end-effector [m/s]")
-    ee_a_max: float = _f(2.0, "Per-axis acceleration limit of the end-effector [m/s^2]")
+    base_v_max: float = _f(0.5, "Per-axis velocity limit of the quadcopter base [m/s]", ge=0.05, le=20.0)
+    base_a_max: float = _f(1.0, "Per-axis acceleration limit of the quadcopter base, below gravity (the thrust "
+                             "cannot pull downwards) [m/s^2]", ge=0.05, le=20.0)
+    ee_v_max: float = _f(0.5, "Per-axis velocity limit of the end-effector [m/s]", ge=0.01, le=10.0)
+    ee_a_max: float = _f(2.0, "Per-axis acceleration limit of the end-effector [m/s^2]", ge=0.05, le=50.0)
 
     # Manipulation
-    t_grip: float = _f(1.0, "Time the gripper needs to close or open, while the EE holds still [s]")
+    t_grip: float = _f(1.0, "Time the gripper needs to close or open, while the EE holds still [s]", ge=0.01,
+                     le=60.0)
     approach_elevation_deg: float = _f(
         20.0, "Elevation above the horizontal of a side approach: the base comes in along its flight direction, "
         "raised by this angle [deg] (docs/deviations.md, 'Near a task')", ge=0.0, le=90.0)
     hover_distance_max: float = _f(1.5, "Furthest the hover point (where the robot model switches from the "
-                                   "sphere to its real shape) may lie from the base's grasp position [m]")
+                                   "sphere to its real shape) may lie from the base's grasp position [m]", le=10.0)
     approach_tube_halfwidth: float = _f(0.02, "Half width of the straight tube the base flies in between the "
                                         "hover point and its grasp position [m]", le=0.2)
     base_helps_candidates: int = Field(20, ge=0, le=200, description="How many other base grasp positions, "
@@ -74,12 +80,19 @@ class Params(BaseModel):
     time_growth: float = Field(1.3, gt=1.0, le=3.0, description="Factor applied to the durations on each retry")
 
     # Corridor (Sec. IV-B)
-    corridor_overlap_radius: float = _f(0.05, "Radius of the ball consecutive corridor polyhedra must share [m]")
-    corridor_local_box: float = _f(1.5, "Half size of the local obstacle box around a path segment [m]")
+    corridor_overlap_radius: float = _f(0.05, "Radius of the ball consecutive corridor polyhedra must share [m]", le=0.5)
+    corridor_local_box: float = _f(1.5, "Half size of the local obstacle box around a path segment [m]", ge=0.1, le=20.0)
 
     # Verification
-    sample_dt: float = _f(0.01, "Sampling step of the plan samples and of the verifier [s]", le=0.01)
-    gravity: float = _f(9.81, "Gravitational acceleration [m/s^2]")
+    sample_dt: float = _f(0.01, "Sampling step of the plan samples and of the verifier [s]", ge=0.005, le=0.01)
+    gravity: float = _f(9.81, "Gravitational acceleration [m/s^2]", ge=1.0, le=30.0)
+
+    @model_validator(mode="after")
+    def _thrust_pulls_up(self) -> "Params":
+        if self.base_a_max >= self.gravity:
+            raise FieldProblem("base_a_max", f"{self.base_a_max:g} m/s^2 must be below gravity {self.gravity:g} "
+                               "m/s^2: the base cannot accelerate downwards faster than it falls")
+        return self
 
     # Derived values in radians; one place converts degrees.
     @property

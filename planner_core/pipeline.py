@@ -278,7 +278,7 @@ def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoid
         from .verify import verify
 
         out["verification"] = verify(scene, params, w_min, w_max, out["samples"], out["manipulations"],
-                                     out["corridor"])
+                                     out["corridor"], base_trajectory=base)
 
 
 REACH_BASE_TRAVEL = 0.08

@@ -4,17 +4,35 @@ and its file format ``aerial-pnp/plan@1`` (documented in docs/plan-format.md).""
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from .errors import Failure
+from .errors import Failure, SceneError
+from .output import atomic_write_text
 from .params import Params
-from .scene import Scene, atomic_write_text, scene_to_dict
+from .scene import Scene, scene_to_dict
 from .trajectory import PiecewiseBezier
 
 PLAN_FORMAT = "aerial-pnp/plan@1"
+
+
+def json_safe(x: Any) -> Any:
+    """``x`` with every non-finite float as ``None`` and numpy values as Python ones: a plan file
+    is standard JSON (an unbounded clearance, without obstacles, is ``null``)."""
+    if isinstance(x, float):
+        return float(x) if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [json_safe(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return json_safe(x.tolist())
+    if isinstance(x, np.generic):
+        return json_safe(x.item())
+    return x
 
 
 def _list(a) -> list[float] | None:
@@ -165,7 +183,7 @@ class Plan:
         p = self.params.model_dump(mode="json")
         if self.w_min is not None:
             p["w_min"], p["w_max"] = self.w_min.tolist(), self.w_max.tolist()
-        return {
+        return json_safe({
             "format": PLAN_FORMAT,
             "status": self.status,
             "failure": self.failure.to_dict() if self.failure else None,
@@ -183,8 +201,29 @@ class Plan:
             "verification": self.verification,
             "quality": self.quality,
             "no_avoidance": self.no_avoidance,
-        }
+        })
 
     def save(self, path) -> None:
-        atomic_write_text(path, json.dumps(self.to_dict(), allow_nan=False) + "\n")
+        """Write the plan file atomically (``output.atomic_write_text``)."""
+        atomic_write_text(path, plan_json(self.to_dict()))
+
+
+def plan_json(d: dict[str, Any]) -> str:
+    """A plan's dict as the text of its file."""
+    return json.dumps(d, allow_nan=False) + "\n"
+
+
+def refused_plan_dict(error: SceneError, no_avoidance: bool = False) -> dict[str, Any]:
+    """The plan file of a run that refused its scene (exit code 2): status "failed" at stage
+    "scene", the problem in words and in ``details`` (file, field, problem); nothing planned, so
+    ``scene`` and ``params`` are ``null`` and the lists empty. Written over ``--out`` so that an
+    older plan there never looks current."""
+    failure = Failure("scene", str(error), details={"file": error.source, "field": error.location,
+                                                    "problem": error.problem})
+    return json_safe({
+        "format": PLAN_FORMAT, "status": "failed", "failure": failure.to_dict(), "timings_ms": {},
+        "params": None, "scene": None, "grid": {}, "waypoints": [], "paths": [], "manipulations": [],
+        "corridor": [], "base_trajectory": None, "samples": None, "verification": None, "quality": None,
+        "no_avoidance": no_avoidance,
+    })
 

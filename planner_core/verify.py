@@ -1,37 +1,104 @@
-"""The independent verifier: does the sampled plan do what the paper promises?
+"""The independent verifier: does the plan do what the paper promises, whatever it says of itself?
 
 It shares no code with the constraint builders (corridor, trajectories, collision loop): it reads
 only the scene, the parameters, the Delta arm kinematics and the plan's *samples* (the true base and
 end-effector curves, not the Bezier fits the QPs used), and re-derives everything else itself (the
 flatness attitude, the yaw rotation, the rotor disk, the shape polyhedron, point-to-box distances).
-A plan is "ok" only if every check below passes; the report goes into the plan
-(``Plan.verification``).
+It trusts nothing the plan states: the base curve is evaluated again from its control points, every
+stated velocity and acceleration is checked against differences of the sampled positions, and
+every limit is checked on the stated values, on the values derived from the positions and on the
+curve's. A plan is "ok" only if every check below passes; the report goes into the plan
+(``Plan.verification``). ``verify_plan_file`` does the same from a plan file alone (its embedded
+scene, that scene's parameters; ``aerial-pnp verify``), so it verifies plans of other planners too.
 
-Conventions: world frame z-up, SI units, yaw in radians, half-spaces ``A p <= b``.
-``R_psi`` is the rotation by the task yaw ``psi`` about z. The *manipulation samples* (the arm
-moves) are those whose phase is "reaching", "gripping" or "retracting", or whose time lies in some
-manipulation's ``[t_B, t_retracted]``. The *near-task samples* (the robot is its real shape) are
-those whose phase is one of these or "approaching" or "departing", or whose time lies in some
-manipulation's near-task window ``[t_approach, t_depart]`` (``t_B``, ``t_retracted`` standing in
-for a time that is missing or ``None``, as in older plans); every other sample is *flying*. The
-"approaching" and "departing" samples are not manipulation samples: the arm is retracted then.
+Conventions: world frame z-up, SI units, yaw in radians (degrees in the report where it says so),
+half-spaces ``A p <= b``. ``R_psi`` is the rotation by the task yaw ``psi`` about z. The
+*manipulation samples* (the arm moves) are those whose phase is "reaching", "gripping" or
+"retracting", or whose time lies in some manipulation's *arm window* ``[t_B, t_retracted]``. The
+*near-task samples* (the robot is its real shape) are those whose phase is one of these or
+"approaching" or "departing", or whose time lies in some manipulation's near-task window
+``[t_approach, t_depart]`` (``t_B``, ``t_retracted`` standing in for a time that is missing or
+``None``, as in older plans); every other sample is *flying*. The "approaching" and "departing"
+samples are not manipulation samples: the arm is retracted then. Phase labels only ever add
+samples to the stricter scope of a check (never excuse the end-effector from being retracted).
 
-Checks (``CHECK_NAMES``), each ``{"ok", "worst", "at_t", "detail"}``. ``worst`` is the *excess*
-over the bound (positive = violated by that much, zero or negative = slack) unless said otherwise;
-``at_t`` [s] is the time of the worst sample (``None`` when no sample is in scope):
+Derived values. At each sample ``k`` with neighbours ``L < k < R``, the nearest samples at least
+``MIN_STENCIL_STEP`` (5 ms) before and after (so that a short last step, or a finer sampling, does
+not magnify the file's rounding of the positions to 1e-7 m), the positions alone give: the
+derivative of the parabola through the three (second order), the mean velocity
+``(p_R - p_L) / (t_R - t_L)`` and the second divided difference ``2 p[t_L, t_k, t_R]``. The last two
+are, per axis, the velocity and the acceleration of *any* twice differentiable curve through the
+samples somewhere in ``[t_L, t_R]``: a valid plan never exceeds a limit with them (beyond the
+rounding allowances ``DERIVED_VELOCITY_TOL`` = 1e-4 m/s and ``DERIVED_ACCELERATION_TOL`` = 1e-2
+m/s^2), and a plan whose positions move faster than it says does.
+
+Checks (``CHECK_NAMES``; the unit of each ``worst`` in ``CHECK_UNITS``), each ``{"ok", "worst",
+"at_t", "detail"}``. ``worst`` is the *excess* over the bound (positive = violated by that much,
+zero or negative = slack) unless said otherwise; ``at_t`` [s] is the time of the worst sample
+(``None`` when no sample is in scope). Where a check compares several quantities, ``worst`` is the
+largest error as a multiple of its tolerance, minus 1 ("tolerances"):
 
 - ``sample_step``: every step ``t[k+1] - t[k]`` lies in ``(0, 0.01 + 1e-9]`` s. worst = the
   largest step minus 0.01 s [s].
+- ``base_trajectory``: the plan's own base curve (``knots`` K+1, ``control_points`` K x (n+1) x 3,
+  the piecewise Bezier of docs/plan-format.md), evaluated here again at the sample times, the
+  midpoints between them and its knots: every base sample within ``TRAJECTORY_TOL`` (1e-5 m) of the
+  curve at its time, and the samples spanning the curve's ``[knots[0], knots[-1]]`` (within
+  ``TIME_TOL``). worst = the largest distance minus the tolerance [m]. Fails when a plan file states
+  no curve or a malformed one; passes, saying so, when ``verify`` is called without one (the
+  curve's values then drop out of the limit checks below).
+- ``base_derivatives``, ``ee_derivatives``: at every sample with both neighbours, the stated
+  velocity within ``VELOCITY_AGREEMENT_TOL`` (2e-3 m/s) of the positions' derivative and the stated
+  acceleration within ``ACCELERATION_AGREEMENT_TOL`` (0.05 m/s^2) of their second divided difference
+  (Euclidean norms; the parabola's error is ``h^2/6`` times the jerk, the second difference's
+  ``h/3`` times a jump of the jerk: 1e-4 m/s and 0.012 m/s^2 on the bundled plans). This catches a
+  plan played faster than its stated velocities, stated values changed alone, and jumps.
+  worst [tolerances].
+- ``start_end``: the base at the scene's ``start`` at the first sample and at its ``end`` at the
+  last, within ``REST_POSITION_TOL`` (1e-4 m), at rest there: stated speed and the speed from the
+  positions over the first (last) step within ``REST_SPEED_TOL`` (1e-3 m/s), stated acceleration
+  within ``REST_ACCELERATION_TOL`` (1e-2 m/s^2). worst [tolerances].
+- ``tasks``: one manipulation per task of the scene, in order (``index`` i for the i-th), of the
+  task's ``kind`` and at its ``position`` (within ``TASK_POSITION_TOL``, 1e-6 m); its times finite
+  and in order (``t_B <= t_G``, ``t_G + t_grip <= t_retracted``, after the previous manipulation's
+  ``t_retracted``) and within the samples; ``t_grip`` at least the gripper's (``params.t_grip``);
+  its near-task window within ``hover_distance_max`` (plus ``sqrt 3`` tube half widths) of the
+  base's grasp position (the real shape is for near the task only); no sample labelled with a
+  manipulation or near-task phase outside every manipulation's window. worst = the *number* of
+  problems; ``at_t`` the first's.
 - ``base_in_corridor``: each base sample ``p`` satisfies ``A p <= b + tol`` of at least one span
   whose ``[t_start, t_end]`` contains its time. The violation of a span is its largest row of
   ``(A p - b) / ||A_row||`` (a distance [m]); a sample takes its best covering span; a sample that
   no span covers fails (its violation is then measured against every span, so it stays finite).
   worst = max violation [m].
-- ``base_velocity``, ``base_acceleration``: every sample, per axis ``|v_k| <= base_v_max + tol``,
-  ``|a_k| <= base_a_max + tol``. worst = max ``|component|`` - limit [m/s, m/s^2].
-- ``ee_velocity``, ``ee_acceleration``: the same with ``ee_v_max``, ``ee_a_max``, over the
-  manipulation samples only: while flying the arm is held rigid at its top point, so the
-  end-effector moves with the base and the base limits govern it.
+- ``base_velocity``, ``base_acceleration``: per axis ``|v| <= base_v_max``, ``|a| <= base_a_max``
+  for every stated sample (``+ tol``), every mean velocity and second difference of the positions
+  (``+`` the rounding allowances above) and the curve at its resampling (``+ tol``). worst = max
+  ``|component|`` - limit [m/s, m/s^2]; ``detail`` says which source it is.
+- ``ee_velocity``, ``ee_acceleration``: the same with ``ee_v_max``, ``ee_a_max``, stated and from
+  the end-effector's positions, over the manipulation samples only: while flying the arm is held
+  at its top point, so the end-effector moves with the base and the base limits govern it.
+- ``grip_base_at_rest``: over ``[t_G, t_G + t_grip]`` of each manipulation the base's speed, stated,
+  mean over each stencil inside the window and the curve's, within ``REST_SPEED_TOL`` (1e-3 m/s).
+  worst = max speed - the tolerance [m/s].
+- ``yaw``: over each manipulation's near-task window (which holds its arm window) the sampled yaw
+  within ``YAW_TOL`` (1e-4 rad) of the manipulation's ``yaw``, and that within the task's
+  ``yaw_tolerance_deg`` of the scene task's yaw (both wrapped to (-pi, pi]). worst = the larger
+  excess [deg].
+- ``tilt``: wherever the arm works (the manipulation samples; the curve over the arm windows) the
+  tilt of the flatness attitude, ``acos(r3 . e3)`` with ``r3 = (a + g e3)/||a + g e3||``, at most
+  ``params.tilt_max_deg``: the bound the revised workspace was verified for. From the stated
+  accelerations (``+ tol``), the positions' second differences (``+ DERIVED_TILT_TOL``, 0.1 deg) and
+  the curve's (``+ tol``). worst = max tilt - the bound [deg].
+- ``arm_retracted``: at every sample outside every arm window (by time: a phase label does not
+  excuse it) the end-effector at its retracted point in the yaw frame, ``p_E = p_B + R_psi p_top``
+  with ``psi`` the sampled yaw and ``p_top = [(w_min + w_max)_x / 2, (w_min + w_max)_y / 2,
+  w_max_z - 0.03]`` (docs/deviations.md, "The arm while flying"), within ``RETRACTED_TOL``
+  (1e-4 m). worst = the largest distance minus the tolerance [m].
+- ``gripper_in_sphere``: at the same samples the open gripper (the shape polyhedron's lower
+  vertices, ``p_E + R_psi [l_C cos phi_i, l_C sin phi_i, -l_C]``) within ``r_S + tol`` of the base:
+  its upper vertices lie on the sphere, so the whole polyhedron is inside the flying model. worst =
+  the largest distance - ``r_S`` [m].
 - ``geometric_feasibility``: over ``[t_B, t_retracted]`` of each manipulation,
   ``w_min - tol <= R_psi^T (p_E - p_B) <= w_max + tol`` with the true sampled base. worst = max
   excess over the box [m].
@@ -40,15 +107,18 @@ over the bound (positive = violated by that much, zero or negative = slack) unle
   (``r3 = (a + g e3)/||a + g e3||``, ``r_g = [cos yaw, sin yaw, 0]``, ``r2 = r3 x r_g`` normalised,
   ``r1 = r2 x r3``), has an exact IK solution within the joint limits. worst = the *number* of
   failing samples; ``at_t`` the first failure.
-- ``grasp_hold``: over ``[t_G, t_G + t_grip]``: ``||p_E - p_O|| <= 1e-3`` m and
-  ``||v_E|| <= 1e-3`` m/s. worst = max of (position error - 1e-3, speed - 1e-3) [m resp. m/s].
+- ``grasp_hold``: over ``[t_G, t_G + t_grip]``: ``||p_E - p_O|| <= 1e-3`` m and the speed, stated
+  and mean over each stencil inside the window, ``<= 1e-3`` m/s. worst = max of (position error -
+  1e-3, speed - 1e-3) [m resp. m/s].
 - ``grasp_cone``: over the manipulation's cone windows ``[t_cone_reach, t_G]`` and
   ``[t_G + t_grip, t_cone_retract]`` (when the plan does not state them: ``[t_B + tau_C (t_G - t_B),
   t_G]`` and the mirrored retract window ``[t_G + t_grip, t_G + t_grip + (1 - tau_C)(t_retracted -
   t_G - t_grip)]``); a stated window is never taken shorter than ``(1 - tau_C) 2 v_Emax / a_Emax``
   (the paper's reach time's share), so a plan cannot drop the check by its own word; with
-  ``l = R_psi^T (p_E - p_O)``: ``|l_x| <= tan(gamma) l_z + tol`` and the same for ``l_y``.
-  worst = max of ``|l_x| - tan(gamma) l_z`` and ``|l_y| - tan(gamma) l_z`` [m].
+  ``l = R_psi^T (p_E - p_O)``: ``|l_x| <= tan(gamma) l_z + tol`` and the same for ``l_y``. worst =
+  the real margin, as an angle: the largest ``atan2(max(|l_x|, |l_y|), l_z)`` over the samples at
+  least ``CONE_APEX_RADIUS`` (1 mm) from the object, minus ``gamma`` [deg] (at the apex, where the
+  metric excess is always about 0, the angle is not defined; the metric test alone decides there).
 - ``collision``: flying samples: the sphere of radius ``r_S`` about the base; near-task samples:
   the robot's real shape, the *rotor disk* (a solid cylinder of radius ``r_S`` and thickness
   ``rotor_thickness`` centred on the base, its axis the thrust direction ``r3`` of the sampled base
@@ -110,21 +180,35 @@ collision check then passes with worst ``None``): the report stays JSON-safe.
 
 from __future__ import annotations
 
+import json
 import math
+import os
+from types import SimpleNamespace
 from typing import Any, Sequence
 
 import fcl
 import numpy as np
 
 from planner_core.delta import DEFAULT_ARM, DeltaArm
+from planner_core.scene import Scene, SceneError, load_scene, parse_scene
 
 CHECK_NAMES = (
     "sample_step",
+    "base_trajectory",
+    "base_derivatives",
+    "ee_derivatives",
+    "start_end",
+    "tasks",
     "base_in_corridor",
     "base_velocity",
     "base_acceleration",
     "ee_velocity",
     "ee_acceleration",
+    "grip_base_at_rest",
+    "yaw",
+    "tilt",
+    "arm_retracted",
+    "gripper_in_sphere",
     "geometric_feasibility",
     "reachability",
     "grasp_hold",
@@ -132,16 +216,58 @@ CHECK_NAMES = (
     "collision",
 )
 
+CHECK_UNITS = {
+    "sample_step": "s", "base_trajectory": "m", "base_derivatives": "tolerances",
+    "ee_derivatives": "tolerances", "start_end": "tolerances", "tasks": "problems", "base_in_corridor": "m",
+    "base_velocity": "m/s", "base_acceleration": "m/s^2", "ee_velocity": "m/s", "ee_acceleration": "m/s^2",
+    "grip_base_at_rest": "m/s", "yaw": "deg", "tilt": "deg", "arm_retracted": "m", "gripper_in_sphere": "m",
+    "geometric_feasibility": "m", "reachability": "samples", "grasp_hold": "m or m/s", "grasp_cone": "deg",
+    "collision": "m",
+}
+"""The unit of each check's ``worst`` ("tolerances": the error as a multiple of its tolerance, minus 1)."""
+
 MAX_SAMPLE_DT = 0.01
 """Largest allowed step between samples [s]."""
 STEP_TOL = 1e-9
 """Tolerance on the sample step [s]."""
-TIME_TOL = 1e-9
-"""Tolerance on the ends of time windows and corridor spans [s]."""
+TIME_TOL = 1e-6
+"""Tolerance on the ends of time windows and corridor spans, and between the first and last sample
+times and the base curve's ends [s] (the plan file rounds times to 1e-7 s)."""
 HOLD_POSITION_TOL = 1e-3
 """Largest distance of the end-effector from the object while gripping [m]."""
 HOLD_SPEED_TOL = 1e-3
 """Largest end-effector speed while gripping [m/s]."""
+TRAJECTORY_TOL = 1e-5
+"""Largest distance of a base sample from the plan's base curve at its time [m]."""
+MIN_STENCIL_STEP = 0.005
+"""Shortest step of a difference stencil either side of its sample [s]: shorter steps (the last
+one, a finer sampling) would magnify the positions' rounding (1e-7 m in the plan file)."""
+VELOCITY_AGREEMENT_TOL = 2e-3
+"""Largest difference between a stated velocity and the sampled positions' derivative [m/s]."""
+ACCELERATION_AGREEMENT_TOL = 0.05
+"""Largest difference between a stated acceleration and the positions' second derivative [m/s^2]."""
+DERIVED_VELOCITY_TOL = 1e-4
+"""Allowance of a velocity derived from the positions over its limit: their rounding [m/s]."""
+DERIVED_ACCELERATION_TOL = 1e-2
+"""Allowance of an acceleration derived from the positions over its limit: their rounding [m/s^2]."""
+REST_POSITION_TOL = 1e-4
+"""Largest distance of the base from the scene's start and end [m]."""
+REST_SPEED_TOL = 1e-3
+"""Largest base speed at the start, at the end and while gripping [m/s]."""
+REST_ACCELERATION_TOL = 1e-2
+"""Largest base acceleration at the start and at the end [m/s^2]."""
+TASK_POSITION_TOL = 1e-6
+"""Largest distance of a manipulation's object position from its task's [m]."""
+YAW_TOL = 1e-4
+"""Largest difference of the sampled yaw from the manipulation's near its task [rad]."""
+DERIVED_TILT_TOL = math.radians(0.1)
+"""Allowance of a tilt from the positions' second differences over its bound: their rounding [rad]."""
+RETRACTED_TOL = 1e-4
+"""Largest distance of the end-effector from its retracted point while the arm does not work [m]."""
+TOP_POINT_DROP = 0.03
+"""The retracted point lies this far below the revised workspace's top (docs/deviations.md) [m]."""
+CONE_APEX_RADIUS = 1e-3
+"""Within this distance of the object the cone's angle is not measured (the EE is at the object) [m]."""
 
 MANIPULATION_PHASES = frozenset({"reaching", "gripping", "retracting"})
 """Phases in which the arm moves: the end-effector checks apply to them."""
@@ -413,22 +539,12 @@ def _array(x: Any, shape_tail: tuple[int, ...], name: str, m: int) -> np.ndarray
     return a
 
 
-def _limit_check(values: np.ndarray, t: np.ndarray, mask: np.ndarray, limit: float, tol: float,
-                 what: str, unit: str, scope: str) -> dict[str, Any]:
-    if not mask.any():
-        return _check(True, -limit, None, f"no {scope} samples")
-    mag = np.abs(values[mask])
-    k, axis = np.unravel_index(int(np.argmax(mag)), mag.shape)
-    peak = float(mag[k, axis])
-    t_k = float(t[mask][k])
-    n_bad = int(np.any(mag > limit + tol, axis=1).sum())
-    ok = n_bad == 0
-    detail = (f"max |{what}_{'xyz'[axis]}| = {peak:.4g} {unit} at t = {t_k:.3f} s (limit {limit:g} {unit})"
-              + ("" if ok else f"; {n_bad} samples over the limit"))
-    return _check(ok, peak - limit, t_k, detail)
+def _all_finite(t: np.ndarray, **arrays: np.ndarray) -> None:
+    """``_nonfinite_samples`` when every sample is known to be finite."""
+    return None
 
 
-def _nonfinite(t: np.ndarray, **arrays: np.ndarray) -> dict[str, Any] | None:
+def _nonfinite_samples(t: np.ndarray, **arrays: np.ndarray) -> dict[str, Any] | None:
     """A failed check naming the first non-finite sample of ``arrays``, or ``None`` when all are finite."""
     for name, a in arrays.items():
         if a.size == 0:  # no samples of this kind (e.g. no manipulation): nothing to be non-finite
@@ -481,9 +597,11 @@ def _base_in_corridor(t: np.ndarray, p: np.ndarray, corridor: Sequence[Any], tol
         v = (P @ A.T - b).max(axis=1)
         return np.where(np.isnan(v), np.inf, v)
 
+    order = np.argsort(t, kind="stable")
+    ts = t[order]
     best = np.full(len(t), np.inf)  # per sample: smallest violation over the spans covering it
     for A, b, t0, t1 in spans:
-        inside = np.flatnonzero(_window(t, t0, t1))
+        inside = order[np.searchsorted(ts, t0 - TIME_TOL, side="left"):np.searchsorted(ts, t1 + TIME_TOL, side="right")]
         if len(inside):
             best[inside] = np.minimum(best[inside], violation(A, b, p[inside]))
     uncovered = np.isposinf(best)
@@ -539,21 +657,27 @@ def _reachability(t, p_B, a_B, yaw_B, p_E, arm: DeltaArm, gravity: float) -> dic
                   f"with the body-frame point {np.round(body[k], 4).tolist()} m")
 
 
-def _grasp_hold(t, p_E, v_E, manipulations) -> dict[str, Any]:
+def _grasp_hold(t, p_E, v_E, manipulations, k, L, R, v_mean) -> dict[str, Any]:
+    """``v_mean`` (len(k), 3): the mean velocities from the positions over the stencils ``L, k, R``;
+    a sample's speed is the larger of its stated one and that, where its stencil is in the window."""
     worst, at_t, where, n_bad = -math.inf, None, "", 0
     empty = []
+    derived = np.zeros(len(t))
     for m in manipulations:
         sel = _window(t, m.t_G, m.t_G + m.t_grip)
         if not sel.any():
             empty.append(m.index)
             continue
+        inside = sel[L] & sel[R]
+        derived[:] = 0.0
+        derived[k[inside]] = np.linalg.norm(v_mean[inside], axis=1)
         err = np.linalg.norm(p_E[sel] - np.asarray(m.position, float), axis=1)
-        speed = np.linalg.norm(v_E[sel], axis=1)
+        speed = np.maximum(np.linalg.norm(v_E[sel], axis=1), derived[sel])
         excess = np.maximum(err - HOLD_POSITION_TOL, speed - HOLD_SPEED_TOL)
         n_bad += int((excess > 0.0).sum())
-        k = int(np.argmax(excess))
-        if excess[k] > worst:
-            worst, at_t = float(excess[k]), float(t[sel][k])
+        j = int(np.argmax(excess))
+        if excess[j] > worst:
+            worst, at_t = float(excess[j]), float(t[sel][j])
             where = f"task {m.index}: max |p_E - p_O| = {err.max():.3g} m, max |v_E| = {speed.max():.3g} m/s"
     if not manipulations:
         return _check(True, 0.0, None, "no manipulations")
@@ -584,7 +708,7 @@ def _cone_windows(m, tau_C: float, least: float) -> tuple[tuple[str, float, floa
 
 def _grasp_cone(t, p_E, manipulations, gamma: float, tau_C: float, tol: float, least: float) -> dict[str, Any]:
     tan_g = math.tan(gamma)
-    worst, at_t, where, n_bad, n_in = -math.inf, None, "", 0, 0
+    worst, at_t, where, n_bad, n_in, deepest = -math.inf, None, "", 0, 0, None
     for m in manipulations:
         windows = _cone_windows(m, tau_C, least)
         R = yaw_rotation(m.yaw)
@@ -593,19 +717,32 @@ def _grasp_cone(t, p_E, manipulations, gamma: float, tau_C: float, tol: float, l
             if not sel.any():
                 continue
             local = (p_E[sel] - np.asarray(m.position, float)) @ R  # rows: R_psi^T (p_E - p_O)
-            excess = np.maximum(np.abs(local[:, 0]), np.abs(local[:, 1])) - tan_g * local[:, 2]
+            side = np.maximum(np.abs(local[:, 0]), np.abs(local[:, 1]))
+            excess = side - tan_g * local[:, 2]  # [m]: positive outside the cone
             n_in += int(sel.sum())
-            n_bad += int((excess > tol).sum())
-            k = int(np.argmax(excess))
-            if excess[k] > worst:
-                worst, at_t = float(excess[k]), float(t[sel][k])
+            bad = excess > tol
+            n_bad += int(bad.sum())
+            if bad.any() and deepest is None:
+                deepest = f"first outside at t = {t[sel][int(np.argmax(bad))]:.3f} s"
+            # The margin is an angle: off the axis, per axis of the yaw frame; at the apex (within
+            # CONE_APEX_RADIUS of the object) it is not defined, and the metric test alone decides.
+            far = np.sqrt((local * local).sum(axis=1)) >= CONE_APEX_RADIUS
+            if not far.any():
+                continue
+            angle = np.where(far, np.arctan2(side, local[:, 2]), -np.inf)
+            k = int(np.argmax(angle))
+            if angle[k] - gamma > worst:
+                worst, at_t = float(angle[k] - gamma), float(t[sel][k])
                 where = f"task {m.index}, {name}, local {np.round(local[k], 4).tolist()} m"
     if n_in == 0:
-        return _check(not manipulations, 0.0, None, "no samples in any cone window")
-    detail = f"max excess {worst:.3g} m at t = {at_t:.3f} s ({where}; gamma = {math.degrees(gamma):.1f} deg)"
+        return _check(not manipulations, None, None, "no samples in any cone window")
+    if at_t is None:
+        return _check(n_bad == 0, None, None, f"every cone sample within {CONE_APEX_RADIUS:g} m of the object")
+    detail = (f"max angle off the vertical {math.degrees(worst + gamma):.2f} deg at t = {at_t:.3f} s ({where}; "
+              f"gamma = {math.degrees(gamma):.1f} deg: margin {-math.degrees(worst):.2f} deg)")
     if n_bad:
-        detail += f"; {n_bad} samples outside the cone"
-    return _check(n_bad == 0, worst, at_t, detail)
+        detail += f"; {n_bad} samples outside the cone, {deepest}"
+    return _check(n_bad == 0, math.degrees(worst), at_t, detail)
 
 
 class _Boxes:
@@ -835,20 +972,390 @@ def _collision(t, p_B, p_E, axis, near, yaw_near, obstacles, r_S: float, l_C: fl
     return _check(False, worst, t[k], detail), worst, by_phase, stats
 
 
+# ------------------------------------------------------------------ the plan's own statements
+def bezier_evaluate(knots: np.ndarray, control_points: np.ndarray, t: np.ndarray, orders: Sequence[int] = (0,),
+                    ) -> list[np.ndarray]:
+    """The piecewise Bezier curve of ``knots`` (K+1,) [s] and ``control_points`` (K, n+1, 3) [m],
+    and its time derivatives of the given ``orders``, at the increasing times ``t`` (m,) [s]
+    (clamped to its span): each (m, 3). Segment ``k`` is ``sum_i c_{k,i} B_{i,n}(tau)``,
+    ``tau = (t - t_k) / s_k``, ``B_{i,n}(tau) = C(n, i) tau^i (1 - tau)^(n-i)``; in powers of tau
+    its coefficients are ``a_j = sum_{i <= j} C(n, j) C(j, i) (-1)^(j-i) c_i`` (Horner's scheme
+    evaluates them), and a time derivative of order ``r`` is the tau-derivative over ``s_k^r``.
+    Written out again here: the verifier shares no code with the planner's Bezier toolkit."""
+    knots = np.asarray(knots, float)
+    ctrl = np.asarray(control_points, float)
+    t = np.atleast_1d(np.asarray(t, float))
+    n = ctrl.shape[1] - 1
+    s = np.diff(knots)
+    M = np.array([[math.comb(n, j) * math.comb(j, i) * (-1) ** (j - i) if i <= j else 0 for i in range(n + 1)]
+                  for j in range(n + 1)], float)
+    power = np.einsum("ji,kic->kjc", M, ctrl)  # (K, n+1, 3): coefficients of tau^j
+    seg = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(s) - 1)
+    tau = np.clip((t - knots[seg]) / s[seg], 0.0, 1.0)[:, None]
+    outs = []
+    for r in orders:
+        if r > n:
+            outs.append(np.zeros((len(t), 3)))
+            continue
+        falling = np.array([math.perm(j, r) for j in range(r, n + 1)], float)
+        coef = power[:, r:] * falling[None, :, None] / (s ** r)[:, None, None]  # (K, n-r+1, 3)
+        per_sample = coef[seg]  # (m, n-r+1, 3)
+        acc = per_sample[:, -1].copy()
+        for j in range(n - r - 1, -1, -1):
+            acc *= tau
+            acc += per_sample[:, j]
+        outs.append(acc)
+    return outs
+
+
+def _curve_arrays(curve: Any) -> tuple[np.ndarray, np.ndarray] | str:
+    """``(knots, control_points)`` of a stated base curve (an object with ``knots`` and ``ctrl`` or
+    ``control_points``, or such a mapping), or what is wrong with it."""
+    get = curve.get if isinstance(curve, dict) else lambda key, default=None: getattr(curve, key, default)
+    knots, ctrl = get("knots"), get("control_points", get("ctrl"))
+    if knots is None or ctrl is None:
+        return "the plan states no base trajectory (knots and control points)"
+    try:
+        knots, ctrl = np.asarray(knots, float), np.asarray(ctrl, float)
+    except (TypeError, ValueError):
+        return "the base trajectory's knots or control points are not arrays of numbers"
+    if (knots.ndim != 1 or len(knots) < 2 or ctrl.ndim != 3 or ctrl.shape[0] != len(knots) - 1
+            or ctrl.shape[1] < 1 or ctrl.shape[2] != 3):
+        return (f"the base trajectory has {knots.shape} knots and {ctrl.shape} control points "
+                "(want K+1 knots and K x (n+1) x 3 control points)")
+    if not (np.isfinite(knots).all() and np.isfinite(ctrl).all()):
+        return "the base trajectory's knots or control points are not all finite"
+    if (np.diff(knots) <= 0.0).any():
+        return "the base trajectory's knots do not increase"
+    return knots, ctrl
+
+
+def _base_trajectory(t: np.ndarray, p_B: np.ndarray, curve: Any) -> tuple[dict[str, Any], tuple | None]:
+    """The ``base_trajectory`` check and, when the curve is sound, the curve resampled at the
+    sample times, the midpoints between them and its knots: ``(t, position, velocity,
+    acceleration)``."""
+    if curve is None:
+        return _check(True, None, None, "no base trajectory given: the samples are checked against their own "
+                                        "differences only"), None
+    parsed = _curve_arrays(curve)
+    if isinstance(parsed, str):
+        return _check(False, None, None, parsed), None
+    knots, ctrl = parsed
+    t_f = np.union1d(np.concatenate([t, 0.5 * (t[1:] + t[:-1])]), knots)
+    fine = (t_f, *bezier_evaluate(knots, ctrl, t_f, (0, 1, 2)))
+    at_samples = fine[1][np.searchsorted(t_f, t)]
+    err = np.sqrt(((at_samples - p_B) ** 2).sum(axis=1))
+    k = int(np.argmax(err))
+    span_ok = abs(t[0] - knots[0]) <= TIME_TOL and abs(t[-1] - knots[-1]) <= TIME_TOL
+    n_bad = int((err > TRAJECTORY_TOL).sum())
+    detail = (f"{len(knots) - 1} segments of degree {ctrl.shape[1] - 1}: max distance of a base sample from the "
+              f"curve {err[k]:.3g} m at t = {t[k]:.3f} s (tolerance {TRAJECTORY_TOL:g} m)")
+    if n_bad:
+        detail += f"; {n_bad} samples off the curve"
+    if not span_ok:
+        detail += f"; the samples span [{t[0]:.6g}, {t[-1]:.6g}] s, the curve [{knots[0]:.6g}, {knots[-1]:.6g}] s"
+    return _check(n_bad == 0 and span_ok, err[k] - TRAJECTORY_TOL, t[k], detail), fine
+
+
+def _stencils(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Samples ``k`` and neighbours ``L < k < R`` for differences: the nearest samples at least
+    ``MIN_STENCIL_STEP`` before and after (so that a short last step, or a finer sampling, does
+    not magnify the rounding of the positions); samples without both are left out."""
+    if len(t) < 3 or (np.diff(t) <= 0.0).any():
+        return (np.zeros(0, int),) * 3
+    L = np.searchsorted(t, t - MIN_STENCIL_STEP, side="right") - 1
+    R = np.searchsorted(t, t + MIN_STENCIL_STEP, side="left")
+    k = np.flatnonzero((L >= 0) & (R <= len(t) - 1))
+    return k, L[k], R[k]
+
+
+def _differences(t: np.ndarray, p: np.ndarray, k: np.ndarray, L: np.ndarray, R: np.ndarray,
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """From the positions ``p`` (m, 3) alone, at the samples ``k``: the derivative of the parabola
+    through the samples ``L, k, R`` (second order), the mean velocity ``(p_R - p_L) / (t_R - t_L)``
+    and the second divided difference ``2 p[t_L, t_k, t_R]``, each (len(k), 3). The last two are
+    the velocity and the acceleration of any twice differentiable curve through the samples
+    somewhere in ``[t_L, t_R]`` (mean value theorem, per axis): their maxima never exceed the
+    curve's."""
+    if len(k) == len(t) - 2 > 0 and (L == k - 1).all() and (R == k + 1).all():  # (then k is 1 .. m-2)
+        steps = np.diff(t)[:, None]  # the usual stencils: slices, no copies
+        dp = np.diff(p, axis=0) / steps
+        h1, h2, left, right = steps[:-1], steps[1:], dp[:-1], dp[1:]
+        span = h1 + h2
+        return (h2 * left + h1 * right) / span, (p[2:] - p[:-2]) / span, 2.0 * (right - left) / span
+    h1, h2 = (t[k] - t[L])[:, None], (t[R] - t[k])[:, None]
+    left, right = (p[k] - p[L]) / h1, (p[R] - p[k]) / h2
+    return (h2 * left + h1 * right) / (h1 + h2), (p[R] - p[L]) / (h1 + h2), 2.0 * (right - left) / (h1 + h2)
+
+
+def _derivative_agreement(t: np.ndarray, k: np.ndarray, v_fd: np.ndarray, a_fd: np.ndarray, v: np.ndarray,
+                          a: np.ndarray, body: str) -> dict[str, Any]:
+    if len(t) >= 2 and (np.diff(t) <= 0.0).any():
+        return _check(False, None, None, "the sample times do not increase: no differences")
+    if not len(k):
+        return _check(True, None, None, f"{len(t)} samples: too few for differences")
+    ev = np.sqrt(((v[k] - v_fd) ** 2).sum(axis=1))
+    ea = np.sqrt(((a[k] - a_fd) ** 2).sum(axis=1))
+    ratio = np.maximum(ev / VELOCITY_AGREEMENT_TOL, ea / ACCELERATION_AGREEMENT_TOL)
+    i, iv, ia = int(np.argmax(ratio)), int(np.argmax(ev)), int(np.argmax(ea))
+    n_bad = int((ratio > 1.0).sum())
+    detail = (f"stated {body} velocity against the positions' derivative: max {ev[iv]:.3g} m/s off at "
+              f"t = {t[k[iv]]:.3f} s (tolerance {VELOCITY_AGREEMENT_TOL:g}); acceleration against their second "
+              f"derivative: max {ea[ia]:.3g} m/s^2 off at t = {t[k[ia]]:.3f} s (tolerance "
+              f"{ACCELERATION_AGREEMENT_TOL:g})")
+    if n_bad:
+        detail += f"; {n_bad} samples disagree, first at t = {t[k[int(np.argmax(ratio > 1.0))]]:.3f} s"
+    return _check(n_bad == 0, ratio[i] - 1.0, t[k[i]], detail)
+
+
+def _limits(sources: Sequence[tuple[str, np.ndarray, np.ndarray, float]], limit: float, what: str, unit: str,
+            scope: str) -> dict[str, Any]:
+    """Per axis ``|value| <= limit + allowance`` for each source ``(label, times (k,), values (k, 3),
+    allowance)``: the stated samples, the values derived from the positions, the plan's curve.
+    worst = the largest ``|component| - limit``."""
+    worst, at_t, where, counts = -math.inf, None, "", []
+    for label, times, values, allowance in sources:
+        if not len(values):
+            continue
+        mag = np.abs(values)
+        k, axis = np.unravel_index(int(np.argmax(mag)), mag.shape)
+        n_bad = int((mag > limit + allowance).any(axis=1).sum())
+        if n_bad:
+            counts.append(f"{n_bad} {label}")
+        if mag[k, axis] - limit > worst:
+            worst, at_t = float(mag[k, axis] - limit), float(times[k])
+            where = f"max |{what}_{'xyz'[axis]}| = {mag[k, axis]:.4g} {unit} at t = {times[k]:.3f} s ({label})"
+    if at_t is None:
+        return _check(True, -limit, None, f"no {scope} samples")
+    detail = f"{where}; limit {limit:g} {unit}" + (f"; over the limit: {', '.join(counts)}" if counts else "")
+    return _check(not counts, worst, at_t, detail)
+
+
+def _start_end(t: np.ndarray, p_B: np.ndarray, v_B: np.ndarray, a_B: np.ndarray, scene) -> dict[str, Any]:
+    items = []  # (error / tolerance, time, what)
+    for name, i, j, target in (("start", 0, 1, scene.start), ("end", len(t) - 1, len(t) - 2, scene.end)):
+        while 0 < j < len(t) - 1 and abs(t[j] - t[i]) < MIN_STENCIL_STEP:  # over a short last step
+            j += 1 if j > i else -1
+        dist = float(np.linalg.norm(p_B[i] - np.asarray(target, float)))
+        items += [(dist / REST_POSITION_TOL, t[i], f"the base {dist:.3g} m from the scene's {name}"),
+                  (float(np.linalg.norm(v_B[i])) / REST_SPEED_TOL, t[i],
+                   f"speed {np.linalg.norm(v_B[i]):.3g} m/s at the {name}"),
+                  (float(np.linalg.norm(a_B[i])) / REST_ACCELERATION_TOL, t[i],
+                   f"acceleration {np.linalg.norm(a_B[i]):.3g} m/s^2 at the {name}")]
+        if 0 <= j < len(t) and j != i and t[j] != t[i]:
+            speed = float(np.linalg.norm(p_B[j] - p_B[i]) / abs(t[j] - t[i]))
+            items.append((speed / REST_SPEED_TOL, t[i], f"speed {speed:.3g} m/s from the positions at the {name}"))
+    items = [(r if math.isfinite(r) else math.inf, tk, what) for r, tk, what in items]
+    worst = max(items, key=lambda x: x[0])
+    bad = [what for r, _, what in items if r > 1.0]
+    detail = (f"at rest at the scene's start and end (tolerances {REST_POSITION_TOL:g} m, {REST_SPEED_TOL:g} m/s, "
+              f"{REST_ACCELERATION_TOL:g} m/s^2): " + ("; ".join(bad) if bad else f"worst {worst[2]}"))
+    return _check(not bad, worst[0] - 1.0, worst[1], detail)
+
+
+def _tasks(t: np.ndarray, p_B: np.ndarray, phase: tuple[str, ...], manipulations: Sequence[Any], scene,
+           params) -> dict[str, Any]:
+    tasks = list(scene.tasks)
+    problems: list[tuple[float | None, str]] = []
+    if len(manipulations) != len(tasks):
+        problems.append((None, f"{len(manipulations)} manipulations for {len(tasks)} tasks"))
+    reach = params.hover_distance_max + math.sqrt(3.0) * params.approach_tube_halfwidth
+    windows = []
+    previous = -math.inf
+    for i, m in enumerate(manipulations):
+        times = {name: getattr(m, name, None) for name in ("t_B", "t_G", "t_grip", "t_retracted")}
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in times.values()):
+            problems.append((None, f"manipulation {i}: its times are not all finite numbers"))
+            continue
+        t_B, t_G, t_grip, t_ret = (float(v) for v in times.values())
+        if m.index != i:
+            problems.append((t_B, f"manipulation {i} is for task {m.index} (one per task, in order)"))
+        task = tasks[i] if i < len(tasks) else None
+        if task is not None:
+            if m.kind != task.kind:
+                problems.append((t_B, f"manipulation {i} is a {m.kind}, task {i} a {task.kind}"))
+            dist = float(np.linalg.norm(np.asarray(m.position, float) - np.asarray(task.position, float)))
+            if not dist <= TASK_POSITION_TOL:
+                problems.append((t_G, f"manipulation {i} is {dist:.3g} m from its task's position"))
+        if not (previous - TIME_TOL <= t_B <= t_G + TIME_TOL and t_G + t_grip <= t_ret + TIME_TOL):
+            problems.append((t_B, f"manipulation {i}: its times are out of order (t_B {t_B:.3f}, t_G {t_G:.3f}, "
+                                  f"t_grip {t_grip:.3f}, t_retracted {t_ret:.3f} s, the last one before "
+                                  f"{previous:.3f} s)"))
+        if t_grip < params.t_grip - TIME_TOL:
+            problems.append((t_G, f"manipulation {i} grips for {t_grip:.3f} s, the gripper needs {params.t_grip:g} s"))
+        if t_B < t[0] - TIME_TOL or t_ret > t[-1] + TIME_TOL:
+            problems.append((t_B, f"manipulation {i} lies outside the samples"))
+        previous = t_ret
+        lo, hi = _near_task_window(m)
+        windows.append((lo, hi))
+        near = _window(t, lo, hi)
+        k_G = int(np.searchsorted(t, t_G - TIME_TOL))
+        if near.any() and k_G < len(t):
+            dist = np.linalg.norm(p_B[near] - p_B[k_G], axis=1)
+            j = int(np.argmax(dist))
+            if not dist[j] <= reach:
+                problems.append((float(t[near][j]), f"manipulation {i}: its near-task window reaches {dist[j]:.3f} m "
+                                 f"from the grasp position (hover_distance_max {params.hover_distance_max:g} m)"))
+    if len(phase) == len(t):
+        labelled = np.array([ph in NEAR_TASK_PHASES for ph in phase], dtype=bool)
+        for lo, hi in windows:
+            labelled &= ~_window(t, lo, hi)
+        if labelled.any():
+            k = int(np.argmax(labelled))
+            problems.append((float(t[k]), f"{int(labelled.sum())} samples labelled '{phase[k]}' outside every "
+                                          f"manipulation's window, first at t = {t[k]:.3f} s"))
+    if not problems:
+        return _check(True, 0.0, None, f"{len(tasks)} tasks, one manipulation each, in order, at the task's position")
+    at = next((tp for tp, _ in problems if tp is not None), None)
+    return _check(False, float(len(problems)), at, "; ".join(what for _, what in problems[:4])
+                  + (f"; and {len(problems) - 4} more" if len(problems) > 4 else ""))
+
+
+def _grip_base_at_rest(t, v_B, k, L, R, v_mean, fine, manipulations) -> dict[str, Any]:
+    """The base's speed over each grip window: stated, the mean over each stencil ``L, k, R``
+    inside the window (from the positions) and the curve's, within ``REST_SPEED_TOL``."""
+    worst, at_t, where, n_bad = -math.inf, None, "", 0
+    t_k = t[k]
+    sources = [("stated", t, v_B, t, t), ("from the positions", t_k, v_mean, t[L], t[R])]
+    if fine is not None:
+        sources.append(("curve", fine[0], fine[2], fine[0], fine[0]))
+    for m in manipulations:
+        lo, hi = m.t_G, m.t_G + m.t_grip
+        for label, times, v, first, last in sources:
+            sel = np.flatnonzero(_window(first, lo, hi) & _window(last, lo, hi))
+            if not len(sel):
+                continue
+            speed = np.sqrt((v[sel] ** 2).sum(axis=1))
+            j = int(np.argmax(speed))
+            n_bad += int((speed > REST_SPEED_TOL).sum())
+            if speed[j] - REST_SPEED_TOL > worst:
+                worst, at_t = float(speed[j] - REST_SPEED_TOL), float(times[sel[j]])
+                where = f"task {m.index}: base speed {speed[j]:.3g} m/s ({label})"
+    if at_t is None:
+        return _check(True, None, None, "no samples in a grip window")
+    detail = f"{where} at t = {at_t:.3f} s (limit {REST_SPEED_TOL:g} m/s)" + (f"; {n_bad} values over" if n_bad else "")
+    return _check(n_bad == 0, worst, at_t, detail)
+
+
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    return (np.asarray(angle, float) + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _yaw(t: np.ndarray, yaw_B: np.ndarray, manipulations: Sequence[Any], scene) -> dict[str, Any]:
+    tasks = list(scene.tasks)
+    worst, at_t, where, bad = -math.inf, None, "", []
+    for i, m in enumerate(manipulations):
+        sel = _window(t, *_near_task_window(m))
+        if sel.any():
+            dev = np.abs(_wrap(yaw_B[sel] - m.yaw))
+            j = int(np.argmax(dev))
+            if dev[j] - YAW_TOL > worst:
+                worst, at_t = float(dev[j] - YAW_TOL), float(t[sel][j])
+                where = f"task {m.index}: the base's yaw {math.degrees(dev[j]):.3g} deg off the manipulation's"
+            if dev[j] > YAW_TOL:
+                bad.append(f"task {m.index}: {int((dev > YAW_TOL).sum())} samples off the manipulation's yaw")
+        index = int(m.index) if isinstance(m.index, (int, np.integer)) else -1
+        task = tasks[index] if 0 <= index < len(tasks) else None
+        if task is not None:
+            dev = abs(float(_wrap(m.yaw - task.yaw)))
+            if dev - task.yaw_tolerance > worst:
+                worst, at_t = dev - task.yaw_tolerance, m.t_B
+                where = (f"task {m.index}: the manipulation's yaw {math.degrees(dev):.3g} deg off the task's "
+                         f"(tolerance {task.yaw_tolerance_deg:g} deg)")
+            if dev > task.yaw_tolerance + 1e-9:
+                bad.append(f"task {m.index}: yaw outside the task's tolerance")
+    if at_t is None:
+        return _check(True, None, None, "no manipulations")
+    detail = (f"worst {where} at t = {at_t:.3f} s (the samples within {math.degrees(YAW_TOL):.2g} deg of it near "
+              "the task)" + (f"; {'; '.join(bad)}" if bad else ""))
+    return _check(not bad, math.degrees(worst), at_t, detail)
+
+
+def _tilt(sources: Sequence[tuple[str, np.ndarray, np.ndarray, float]], bound: float, gravity: float,
+          ) -> dict[str, Any]:
+    """The tilt ``acos(r3 . e3)`` of the flatness attitude, ``r3 = (a + g e3) / ||a + g e3||``, for
+    each source ``(label, times, accelerations, allowance [rad])``, within ``bound`` [rad]."""
+    worst, at_t, where, counts = -math.inf, None, "", []
+    for label, times, a, allowance in sources:
+        if not len(a):
+            continue
+        tilt = np.arctan2(np.hypot(a[:, 0], a[:, 1]), a[:, 2] + gravity)
+        j = int(np.argmax(tilt))
+        n_bad = int((tilt > bound + allowance).sum())
+        if n_bad:
+            counts.append(f"{n_bad} {label}")
+        if tilt[j] - bound > worst:
+            worst, at_t = float(tilt[j] - bound), float(times[j])
+            where = f"max tilt {math.degrees(tilt[j]):.3f} deg at t = {times[j]:.3f} s ({label})"
+    if at_t is None:
+        return _check(True, None, None, "no samples while the arm works")
+    detail = (f"{where} while the arm works; bound {math.degrees(bound):g} deg (tilt_max_deg, the revised "
+              "workspace's)" + (f"; over it: {', '.join(counts)}" if counts else ""))
+    return _check(not counts, math.degrees(worst), at_t, detail)
+
+
+def top_point(w_min: np.ndarray, w_max: np.ndarray) -> np.ndarray:
+    """The retracted end-effector point ``p_top`` (3,) [m] in the yaw frame, from the revised
+    workspace ``[w_min, w_max]``: its centre in x and y, ``TOP_POINT_DROP`` below its top."""
+    w_min, w_max = np.asarray(w_min, float), np.asarray(w_max, float)
+    return np.array([0.5 * (w_min[0] + w_max[0]), 0.5 * (w_min[1] + w_max[1]), w_max[2] - TOP_POINT_DROP])
+
+
+def _yaw_frame_points(yaw: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """``R_psi p`` (m, 3) for yaws (m,) [rad] and one point ``p`` (3,)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([c * p[0] - s * p[1], s * p[0] + c * p[1], np.full_like(yaw, p[2])], axis=1)
+
+
+def _arm_retracted(t, p_B, p_E, yaw_B, free, p_top) -> dict[str, Any]:
+    if not free.any():
+        return _check(True, None, None, "the arm works at every sample")
+    err = np.sqrt(((p_E[free] - p_B[free] - _yaw_frame_points(yaw_B[free], p_top)) ** 2).sum(axis=1))
+    j = int(np.argmax(err))
+    n_bad = int((err > RETRACTED_TOL).sum())
+    tj = float(t[free][j])
+    detail = (f"max distance of the end-effector from p_B + R_psi p_top {err[j]:.3g} m at t = {tj:.3f} s "
+              f"(p_top {np.round(p_top, 4).tolist()} m, tolerance {RETRACTED_TOL:g} m)"
+              + (f"; {n_bad} samples away from it" if n_bad else ""))
+    return _check(n_bad == 0, err[j] - RETRACTED_TOL, tj, detail)
+
+
+def _gripper_in_sphere(t, p_B, p_E, yaw_B, free, r_S, l_C, tol) -> dict[str, Any]:
+    if not free.any():
+        return _check(True, None, None, "the arm works at every sample")
+    # The open gripper's vertices about the base: d + l_C R_psi [cos phi_i, sin phi_i, -1], d = p_E - p_B;
+    # their squared distance is |d|^2 + 2 l_C^2 + 2 l_C (u . [cos phi_i, sin phi_i] - d_z), u = R_psi^T d.
+    d = p_E[free] - p_B[free]
+    c, s = np.cos(yaw_B[free]), np.sin(yaw_B[free])
+    ux, uy = c * d[:, 0] + s * d[:, 1], c * d[:, 1] - s * d[:, 0]
+    along = np.max(ux[:, None] * np.cos(_PHI) + uy[:, None] * np.sin(_PHI), axis=1)
+    reach = np.sqrt(np.maximum((d * d).sum(axis=1) + 2.0 * l_C * l_C + 2.0 * l_C * (along - d[:, 2]), 0.0))
+    j = int(np.argmax(reach))
+    n_bad = int((reach > r_S + tol).sum())
+    tj = float(t[free][j])
+    detail = (f"the open gripper reaches {reach[j]:.4f} m from the base at t = {tj:.3f} s (the flying sphere: "
+              f"{r_S:g} m)" + (f"; {n_bad} samples outside the sphere" if n_bad else ""))
+    return _check(n_bad == 0, reach[j] - r_S, tj, detail)
+
+
 # ------------------------------------------------------------------------------ verify
 def verify(scene, params, w_min, w_max, samples, manipulations, corridor, arm: DeltaArm = DEFAULT_ARM,
-           tol: float = 1e-6) -> dict[str, Any]:
+           tol: float = 1e-6, base_trajectory: Any = None) -> dict[str, Any]:
     """Check the sampled plan against every requirement; see the module docstring for each check.
 
-    ``scene``: a ``planner_core.scene.Scene`` (its obstacles); ``params``: a
-    ``planner_core.params.Params``; ``w_min``, ``w_max`` (3,): the revised workspace in the
-    yaw-aligned body frame [m]; ``samples``: ``t`` (m,) [s], ``base_position``, ``base_velocity``,
-    ``base_acceleration`` (m, 3), ``base_yaw`` (m,) [rad], ``ee_position``, ``ee_velocity``,
-    ``ee_acceleration`` (m, 3) or ``None``, ``phase`` (m strings, or empty); ``manipulations``: objects
-    with ``index``, ``kind``, ``position`` (3,), ``yaw`` [rad], ``t_B``, ``t_G``, ``t_grip``,
-    ``t_retracted`` [s] and optionally ``t_approach``, ``t_depart`` [s] (missing or ``None``: ``t_B``,
-    ``t_retracted``); ``corridor``: spans with ``A`` (r, 3), ``b`` (r,), ``t_start``, ``t_end`` [s],
-    ``kind``. ``tol`` is the tolerance of the limit, workspace, corridor, cone and collision checks.
+    ``scene``: a ``planner_core.scene.Scene`` (its start, end, tasks and obstacles); ``params``: a
+    ``planner_core.params.Params`` (the limits); ``w_min``, ``w_max`` (3,): the revised workspace in
+    the yaw-aligned body frame [m]; ``samples``: ``t`` (m,) [s], ``base_position``,
+    ``base_velocity``, ``base_acceleration`` (m, 3), ``base_yaw`` (m,) [rad], ``ee_position``,
+    ``ee_velocity``, ``ee_acceleration`` (m, 3) or ``None``, ``phase`` (m strings, or empty);
+    ``manipulations``: objects with ``index``, ``kind``, ``position`` (3,), ``yaw`` [rad], ``t_B``,
+    ``t_G``, ``t_grip``, ``t_retracted`` [s] and optionally ``t_approach``, ``t_depart``,
+    ``t_cone_reach``, ``t_cone_retract`` [s] (missing or ``None``: see the checks); ``corridor``:
+    spans with ``A`` (r, 3), ``b`` (r,), ``t_start``, ``t_end`` [s], ``kind``; ``base_trajectory``:
+    the plan's own base curve, an object with ``knots`` (K+1,) [s] and ``ctrl`` (K, n+1, 3) [m] (a
+    ``PiecewiseBezier``) or a mapping with ``knots`` and ``control_points`` (the plan file's), or
+    ``None`` (not given: the check ``base_trajectory`` passes, saying so). ``tol`` is the tolerance
+    of the limit, workspace, corridor, cone, sphere and collision checks.
 
     Returns ``{"ok", "checks": {name: {"ok", "worst", "at_t", "detail"}}, "min_clearance_m",
     "min_clearance_by_phase": {"flying", "near_task"}}``, JSON-safe; ``ok`` is the conjunction of
@@ -877,14 +1384,17 @@ def verify(scene, params, w_min, w_max, samples, manipulations, corridor, arm: D
     w_max = np.asarray(w_max, float)
 
     # Manipulation samples (the arm moves) and near-task samples (the real shape), by phase label
-    # or by time; a near-task sample's yaw is its task's.
+    # or by time; a near-task sample's yaw is its task's. ``arm`` is by time only: a label cannot
+    # excuse the end-effector from being retracted.
     phase = tuple(getattr(samples, "phase", ()) or ())
     manip, near = np.zeros(m, dtype=bool), np.zeros(m, dtype=bool)
     if len(phase) == m:
         manip |= np.array([ph in MANIPULATION_PHASES for ph in phase], dtype=bool)
         near |= np.array([ph in NEAR_TASK_PHASES for ph in phase], dtype=bool)
+    arm_t = np.zeros(m, dtype=bool)
     for mp in manipulations:
-        manip |= _window(t, mp.t_B, mp.t_retracted)
+        arm_t |= _window(t, mp.t_B, mp.t_retracted)
+    manip |= arm_t
     yaw_near = yaw_B.copy()
     assigned = np.zeros(m, dtype=bool)
     for window in (lambda mp: (mp.t_B, mp.t_retracted), _near_task_window):  # the arm's windows first
@@ -894,39 +1404,92 @@ def verify(scene, params, w_min, w_max, samples, manipulations, corridor, arm: D
             assigned |= sel
     near |= assigned | manip
 
-    # A non-finite input fails every check that reads it (NaN would pass a comparison silently).
+    # A non-finite input fails every check that reads it (NaN would pass a comparison silently);
+    # when every input is finite (as it should be) none needs looking at again.
+    arrays = (p_B, v_B, a_B, yaw_B, yaw_near) + ((p_E, v_E, a_E) if has_ee else ())
+    nonfinite = _nonfinite_samples if not all(np.isfinite(a).all() for a in arrays) else _all_finite
+
+    # What the plan states is checked against what the verifier derives: the base curve from its
+    # control points, every derivative from the sampled positions.
     checks: dict[str, dict[str, Any]] = {}
     checks["sample_step"] = _sample_step(t)
-    checks["base_in_corridor"] = _nonfinite(t, base_position=p_B) or _base_in_corridor(t, p_B, corridor, tol)
-    everywhere = np.ones(m, bool)
-    checks["base_velocity"] = (_nonfinite(t, base_velocity=v_B)
-                               or _limit_check(v_B, t, everywhere, params.base_v_max, tol, "v", "m/s", ""))
-    checks["base_acceleration"] = (_nonfinite(t, base_acceleration=a_B)
-                                   or _limit_check(a_B, t, everywhere, params.base_a_max, tol, "a", "m/s^2", ""))
+    bad_position = nonfinite(t, base_position=p_B)
+    checks["base_trajectory"], fine = ((bad_position, None) if bad_position is not None
+                                       else _base_trajectory(t, p_B, base_trajectory))
+    k, L, R = _stencils(t)
+    vB_fd, vB_mean, aB_fd = _differences(t, p_B, k, L, R)
+    checks["base_derivatives"] = (nonfinite(t, base_position=p_B, base_velocity=v_B, base_acceleration=a_B)
+                                  or _derivative_agreement(t, k, vB_fd, aB_fd, v_B, a_B, "base"))
+    ends = [0, 1, m - 2, m - 1] if m > 1 else [0]  # (a short last step: the one before too)
+    ends = sorted(set(ends + ([2, m - 3] if m > 5 else [])))
+    checks["start_end"] = (nonfinite(t[ends], base_position=p_B[ends], base_velocity=v_B[ends],
+                                      base_acceleration=a_B[ends]) or _start_end(t, p_B, v_B, a_B, scene))
+    checks["tasks"] = nonfinite(t, base_position=p_B) or _tasks(t, p_B, phase, manipulations, scene, params)
+    checks["base_in_corridor"] = nonfinite(t, base_position=p_B) or _base_in_corridor(t, p_B, corridor, tol)
+    curve = [] if fine is None else [("curve", fine[0], fine[2], tol)]
+    checks["base_velocity"] = (nonfinite(t, base_velocity=v_B, base_position=p_B) or _limits(
+        [("stated", t, v_B, tol), ("from the positions", t[k], vB_mean, DERIVED_VELOCITY_TOL), *curve],
+        params.base_v_max, "v", "m/s", ""))
+    curve = [] if fine is None else [("curve", fine[0], fine[3], tol)]
+    checks["base_acceleration"] = (nonfinite(t, base_acceleration=a_B, base_position=p_B) or _limits(
+        [("stated", t, a_B, tol), ("from the positions", t[k], aB_fd, DERIVED_ACCELERATION_TOL), *curve],
+        params.base_a_max, "a", "m/s^2", ""))
+    mk = manip[k]
     if has_ee:
+        vE_fd, vE_mean, aE_fd = _differences(t, p_E, k, L, R)
+        checks["ee_derivatives"] = (nonfinite(t, ee_position=p_E, ee_velocity=v_E, ee_acceleration=a_E)
+                                    or _derivative_agreement(t, k, vE_fd, aE_fd, v_E, a_E, "end-effector"))
         tm = t[manip]
-        checks["ee_velocity"] = (_nonfinite(tm, ee_velocity=v_E[manip])
-                                 or _limit_check(v_E, t, manip, params.ee_v_max, tol, "v_E", "m/s", "manipulation"))
-        checks["ee_acceleration"] = (
-            _nonfinite(tm, ee_acceleration=a_E[manip])
-            or _limit_check(a_E, t, manip, params.ee_a_max, tol, "a_E", "m/s^2", "manipulation"))
+        checks["ee_velocity"] = (nonfinite(tm, ee_velocity=v_E[manip], ee_position=p_E[manip]) or _limits(
+            [("stated", tm, v_E[manip], tol), ("from the positions", t[k][mk], vE_mean[mk], DERIVED_VELOCITY_TOL)],
+            params.ee_v_max, "v_E", "m/s", "manipulation"))
+        checks["ee_acceleration"] = (nonfinite(tm, ee_acceleration=a_E[manip], ee_position=p_E[manip]) or _limits(
+            [("stated", tm, a_E[manip], tol), ("from the positions", t[k][mk], aE_fd[mk], DERIVED_ACCELERATION_TOL)],
+            params.ee_a_max, "a_E", "m/s^2", "manipulation"))
+    else:
+        for name in ("ee_derivatives", "ee_velocity", "ee_acceleration"):
+            checks[name] = _missing_ee(manipulations)
+    grip = np.zeros(m, dtype=bool)
+    for mp in manipulations:
+        grip |= _window(t, mp.t_G - MIN_STENCIL_STEP, mp.t_G + mp.t_grip + MIN_STENCIL_STEP)
+    checks["grip_base_at_rest"] = (nonfinite(t[grip], base_position=p_B[grip], base_velocity=v_B[grip])
+                                   or _grip_base_at_rest(t, v_B, k, L, R, vB_mean, fine, manipulations))
+    checks["yaw"] = nonfinite(t, base_yaw=yaw_B) or _yaw(t, yaw_B, manipulations, scene)
+    if fine is not None:
+        arm_f = np.zeros(len(fine[0]), dtype=bool)
+        for mp in manipulations:
+            arm_f |= _window(fine[0], mp.t_B, mp.t_retracted)
+        curve = [("curve", fine[0][arm_f], fine[3][arm_f], tol)]
+    else:
+        curve = []
+    checks["tilt"] = (nonfinite(t[manip], base_acceleration=a_B[manip], base_position=p_B[manip]) or _tilt(
+        [("stated", t[manip], a_B[manip], tol), ("from the positions", t[k][mk], aB_fd[mk], DERIVED_TILT_TOL),
+         *curve], params.tilt_max, params.gravity))
+    if has_ee:
+        free = ~arm_t
+        tf = t[free]
+        bad = nonfinite(tf, base_position=p_B[free], ee_position=p_E[free], base_yaw=yaw_B[free])
+        checks["arm_retracted"] = bad or _arm_retracted(t, p_B, p_E, yaw_B, free, top_point(w_min, w_max))
+        checks["gripper_in_sphere"] = bad or _gripper_in_sphere(t, p_B, p_E, yaw_B, free, params.r_S, params.l_C,
+                                                                tol)
+        tm = t[manip]
         checks["geometric_feasibility"] = (
-            _nonfinite(tm, base_position=p_B[manip], ee_position=p_E[manip])
+            nonfinite(tm, base_position=p_B[manip], ee_position=p_E[manip])
             or _geometric_feasibility(t, p_B, p_E, manipulations, w_min, w_max, tol))
-        checks["reachability"] = (_nonfinite(t, base_position=p_B, base_acceleration=a_B, base_yaw=yaw_B,
+        checks["reachability"] = (nonfinite(t, base_position=p_B, base_acceleration=a_B, base_yaw=yaw_B,
                                              ee_position=p_E)
                                   or _reachability(t, p_B, a_B, yaw_B, p_E, arm, params.gravity))
-        checks["grasp_hold"] = (_nonfinite(tm, ee_position=p_E[manip], ee_velocity=v_E[manip])
-                                or _grasp_hold(t, p_E, v_E, manipulations))
-        checks["grasp_cone"] = (_nonfinite(tm, ee_position=p_E[manip])
+        checks["grasp_hold"] = (nonfinite(tm, ee_position=p_E[manip], ee_velocity=v_E[manip])
+                                or _grasp_hold(t, p_E, v_E, manipulations, k, L, R, vE_mean))
+        checks["grasp_cone"] = (nonfinite(tm, ee_position=p_E[manip])
                                 or _grasp_cone(t, p_E, manipulations, params.grasp_cone, params.tau_C, tol,
                                                (1.0 - params.tau_C) * 2.0 * params.ee_v_max / params.ee_a_max))
     else:
-        for name in ("ee_velocity", "ee_acceleration", "geometric_feasibility", "reachability", "grasp_hold",
+        for name in ("arm_retracted", "gripper_in_sphere", "geometric_feasibility", "reachability", "grasp_hold",
                      "grasp_cone"):
             checks[name] = _missing_ee(manipulations)
     tn = t[near]
-    bad_input = _nonfinite(t, base_position=p_B) or _nonfinite(
+    bad_input = nonfinite(t, base_position=p_B) or nonfinite(
         tn, base_acceleration=a_B[near], yaw=yaw_near[near], **({"ee_position": p_E[near]} if has_ee else {}))
     clearance, by_phase = None, None
     if bad_input is not None and scene.obstacles:
@@ -954,3 +1517,157 @@ def _report(checks: dict[str, dict[str, Any]], clearance: float | None, by_phase
     return {"ok": all(c["ok"] for c in checks.values()), "checks": {k: checks[k] for k in CHECK_NAMES},
             "min_clearance_m": clearance,
             "min_clearance_by_phase": by_phase or {"flying": None, "near_task": None}}
+
+
+# ------------------------------------------------------------------------- the plan file
+PLAN_FORMAT = "aerial-pnp/plan@1"
+"""The plan file's ``format`` (docs/plan-format.md); written again here, as everything the verifier reads."""
+_TIME_FIELDS = ("t_B", "t_G", "t_grip", "t_retracted")
+_OPTIONAL_TIME_FIELDS = ("t_approach", "t_depart", "t_cone_reach", "t_cone_retract")
+
+
+class PlanFileError(SceneError):
+    """A plan file that cannot be read or is not in the documented format (exit code 2). Its
+    message names the file, the field and what is wrong."""
+
+    def __init__(self, source: str | os.PathLike, location: str, problem: str):
+        super().__init__(os.fspath(source), location, problem)
+
+
+def read_plan_file(path: str | os.PathLike, scene: Scene | str | os.PathLike | None = None) -> SimpleNamespace:
+    """What ``verify`` needs from a plan file (``aerial-pnp/plan@1``, docs/plan-format.md), read
+    from the file alone: ``scene`` (the one it embeds, or ``scene``: a ``Scene`` or a scene file),
+    ``params`` (the scene's: its ``params`` over the defaults; the limits are the scene's, not the
+    plan's own statement of them), ``w_min``, ``w_max`` (the plan's revised workspace),
+    ``samples``, ``manipulations``, ``corridor`` (plain namespaces) and ``base_trajectory`` (the
+    stated knots and control points; ``{}`` when the plan states none, which fails its check).
+
+    Raises ``PlanFileError`` (a ``SceneError``) for a file that cannot be read, is not JSON, is not
+    a plan file or holds a field of the wrong type or shape; a plan that is merely wrong reads fine
+    and fails ``verify``. A plan without samples or manipulations reads as empty ones."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
+    except OSError as e:
+        raise PlanFileError(path, "", f"cannot read the plan file: {e.strerror or e}") from None
+    except UnicodeDecodeError as e:
+        raise PlanFileError(path, "", f"not a text file: {e.reason}") from None
+    try:
+        d = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise PlanFileError(path, "", f"not JSON: {e.msg} at line {e.lineno} column {e.colno}") from None
+    if not isinstance(d, dict):
+        raise PlanFileError(path, "", f"not a plan file: a JSON {type(d).__name__}, not an object")
+    if d.get("format") != PLAN_FORMAT:
+        raise PlanFileError(path, "format", f"{d.get('format')!r}: not a plan file ({PLAN_FORMAT!r})")
+    if scene is None:
+        if not isinstance(d.get("scene"), dict):
+            raise PlanFileError(path, "scene", "missing: the plan embeds no scene (give one with --scene)")
+        scene = parse_scene(d["scene"], f"{os.fspath(path)}: scene")
+    elif not isinstance(scene, Scene):
+        scene = load_scene(scene)
+    try:
+        params = scene.planner_params()
+    except Exception as e:  # a scene whose parameters no longer validate
+        raise PlanFileError(path, "scene.params", f"invalid parameters: {e}") from None
+    stated = d.get("params") if isinstance(d.get("params"), dict) else {}
+    w_min, w_max = (_numbers(path, f"params.{key}", stated.get(key), (3,)) for key in ("w_min", "w_max"))
+    curve = d.get("base_trajectory")
+    if curve is not None and not isinstance(curve, dict):
+        raise PlanFileError(path, "base_trajectory", "not an object with knots and control_points")
+    return SimpleNamespace(
+        scene=scene, params=params, w_min=w_min, w_max=w_max, samples=_read_samples(path, d.get("samples")),
+        manipulations=[_read_manipulation(path, i, m) for i, m in enumerate(_list(path, "manipulations", d))],
+        corridor=[_read_span(path, i, c) for i, c in enumerate(_list(path, "corridor", d))],
+        base_trajectory={} if curve is None else curve)
+
+
+def verify_plan_file(path: str | os.PathLike, scene: Scene | str | os.PathLike | None = None,
+                     arm: DeltaArm = DEFAULT_ARM) -> dict[str, Any]:
+    """``verify`` a plan file on its own (``read_plan_file``): the report of ``verify``, the base
+    trajectory checked against the file's knots and control points. Raises ``PlanFileError`` for
+    a file that is not a readable plan file."""
+    plan = read_plan_file(path, scene)
+    try:
+        return verify(plan.scene, plan.params, plan.w_min, plan.w_max, plan.samples, plan.manipulations,
+                      plan.corridor, arm=arm, base_trajectory=plan.base_trajectory)
+    except ValueError as e:  # a sample array of the wrong shape
+        raise PlanFileError(path, "samples", str(e)) from None
+
+
+def _list(path, key: str, d: dict) -> list:
+    value = d.get(key)
+    if value is None:
+        return []
+    if not isinstance(value, list) or not all(isinstance(x, dict) for x in value):
+        raise PlanFileError(path, key, "not a list of objects")
+    return value
+
+
+def _numbers(path, where: str, value: Any, shape: tuple[int, ...] | None = None) -> np.ndarray:
+    """``value`` as a float array (``null`` inside it: NaN, which fails the checks that read it)."""
+    if isinstance(value, (str, bool, dict)) or value is None:
+        raise PlanFileError(path, where, f"{'missing' if value is None else repr(value)[:40]}: not numbers")
+    try:
+        a = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise PlanFileError(path, where, "not an array of numbers (of one shape)") from None
+    if shape is not None and (a.ndim != len(shape) or any(w not in (-1, n) for w, n in zip(shape, a.shape))):
+        raise PlanFileError(path, where, f"shape {a.shape}, want {tuple('any' if w < 0 else w for w in shape)}")
+    return a
+
+
+def _read_samples(path, s: Any) -> SimpleNamespace:
+    if s is None:
+        empty = np.zeros((0, 3))
+        return SimpleNamespace(t=np.zeros(0), base_position=empty, base_velocity=empty, base_acceleration=empty,
+                               base_yaw=np.zeros(0), ee_position=None, ee_velocity=None, ee_acceleration=None,
+                               phase=())
+    if not isinstance(s, dict):
+        raise PlanFileError(path, "samples", "not an object")
+    t = _numbers(path, "samples.t", s.get("t"), (-1,))
+    m = len(t)
+    out = {"t": t, "base_yaw": _numbers(path, "samples.base_yaw", s.get("base_yaw"), (m,))}
+    for key in ("base_position", "base_velocity", "base_acceleration"):
+        out[key] = _numbers(path, f"samples.{key}", s.get(key), (m, 3))
+    ee = [key for key in ("ee_position", "ee_velocity", "ee_acceleration") if s.get(key) is not None]
+    if ee and len(ee) < 3:
+        raise PlanFileError(path, "samples", f"has {', '.join(ee)} but not all three end-effector arrays")
+    for key in ("ee_position", "ee_velocity", "ee_acceleration"):
+        out[key] = _numbers(path, f"samples.{key}", s.get(key), (m, 3)) if ee else None
+    phase = s.get("phase") or []
+    if not isinstance(phase, list) or not all(isinstance(x, str) for x in phase) or len(phase) not in (0, m):
+        raise PlanFileError(path, "samples.phase", f"not a list of {m} strings")
+    out["phase"] = tuple(phase)
+    return SimpleNamespace(**out)
+
+
+def _read_manipulation(path, i: int, m: dict) -> SimpleNamespace:
+    where = f"manipulations[{i}]"
+    index = m.get("index")
+    if not isinstance(index, int) or isinstance(index, bool):
+        raise PlanFileError(path, f"{where}.index", f"{index!r}: not an integer")
+    if not isinstance(m.get("kind"), str):
+        raise PlanFileError(path, f"{where}.kind", f"{m.get('kind')!r}: not a string")
+    fields: dict[str, Any] = {"index": index, "kind": m["kind"],
+                              "position": _numbers(path, f"{where}.position", m.get("position"), (3,)),
+                              "yaw": float(_numbers(path, f"{where}.yaw", m.get("yaw"), ()))}
+    for key in _TIME_FIELDS:
+        value = m.get(key, np.nan)  # null (a stage that failed): NaN, which fails the checks
+        fields[key] = float(_numbers(path, f"{where}.{key}", np.nan if value is None else value, ()))
+    for key in _OPTIONAL_TIME_FIELDS:
+        value = m.get(key)
+        fields[key] = None if value is None else float(_numbers(path, f"{where}.{key}", value, ()))
+    if m.get("base_position") is not None:
+        fields["base_position"] = _numbers(path, f"{where}.base_position", m["base_position"], (3,))
+    return SimpleNamespace(**fields)
+
+
+def _read_span(path, i: int, c: dict) -> SimpleNamespace:
+    where = f"corridor[{i}]"
+    A = _numbers(path, f"{where}.A", c.get("A"), (-1, 3)) if c.get("A") != [] else np.zeros((0, 3))
+    b = _numbers(path, f"{where}.b", c.get("b"), (len(A),)) if c.get("b") != [] else np.zeros(0)
+    if len(b) != len(A):
+        raise PlanFileError(path, f"{where}.b", f"{len(b)} entries for {len(A)} rows of A")
+    return SimpleNamespace(A=A, b=b, t_start=float(_numbers(path, f"{where}.t_start", c.get("t_start"), ())),
+                           t_end=float(_numbers(path, f"{where}.t_end", c.get("t_end"), ())), kind=c.get("kind"))

@@ -209,7 +209,11 @@ def test_plan_malformed_scene_exits_2(tmp_path):
     assert rc == EXIT_INVALID
     assert stdout == ""
     assert stderr.strip() == f"aerial-pnp: {path}: obstacles[0].size[1]: Input should be a valid number (got 'thin')"
-    assert not out.exists()
+    d = _strict_json(out.read_text(encoding="utf-8"))  # a refused run leaves a failed plan, never an old one
+    assert (d["format"], d["status"], d["scene"], d["samples"]) == ("aerial-pnp/plan@1", "failed", None, None)
+    assert d["failure"]["stage"] == "scene"
+    assert d["failure"]["details"] == {"file": str(path), "field": "obstacles[0].size[1]",
+                                       "problem": "Input should be a valid number (got 'thin')"}
 
 
 def test_plan_invalid_json_exits_2(tmp_path):
@@ -308,3 +312,36 @@ def test_bench_invalid_scene_exits_2(tmp_path, capsys):
     _, err = capsys.readouterr()
     assert rc == EXIT_INVALID
     assert f"{path}: start: required field is missing" in err
+
+
+# --------------------------------------------------------------------------- issue 17 regressions
+
+
+def _empty_room() -> dict:
+    return {"title": "no obstacles", "bounds": {"min": [-3.0, -3.0, 0.0], "max": [3.0, 3.0, 3.0]},
+            "start": [-2.0, 0.0, 1.5], "tasks": [{"kind": "pick", "position": [2.0, 0.0, 1.0]}]}
+
+
+def test_plan_without_obstacles_prints_its_summary_and_writes_standard_json(tmp_path):
+    """Finding 1: the summary printing failed on the empty clearance (TypeError, exit 1), and the
+    plan file on the unbounded clearances of the approach (infinity is not JSON)."""
+    path = _write(tmp_path, "empty.json", _empty_room())
+    out = tmp_path / "empty.plan.json"
+    rc, stdout, stderr = _run(["plan", str(path), "--out", str(out)])
+    assert rc == EXIT_OK, stdout + stderr
+    assert stderr == ""
+    assert stdout.splitlines()[0] == "no obstacles: OK"
+    assert "verifier: all checks pass; no obstacles" in stdout
+    d = _strict_json(out.read_text(encoding="utf-8"))
+    assert d["status"] == "ok" and d["verification"]["min_clearance_m"] is None
+    assert d["manipulations"][0]["base_choice"]["approach_clearance_m"] is None  # unbounded: null
+
+
+def test_console_script_prints_names_any_terminal_can_show(tmp_path):
+    """A title no ASCII terminal can show is escaped, not a UnicodeEncodeError."""
+    path = _write(tmp_path, "caf\u00e9.json", {**_empty_room(), "title": "caf\u00e9 \u2192 \u4e2d"})
+    r = subprocess.run([str(CONSOLE), "plan", str(path)], capture_output=True, text=True, timeout=120,
+                       env={**__import__("os").environ, "PYTHONIOENCODING": "ascii"}, errors="replace")
+    assert r.returncode == EXIT_OK, r.stderr
+    assert "Traceback" not in r.stderr
+    assert r.stdout.splitlines()[0] == "caf\\xe9 \\u2192 \\u4e2d: OK"

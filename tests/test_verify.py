@@ -1,12 +1,14 @@
 """The independent verifier (planner_core.verify).
 
-A synthetic plan written out by hand: the base flies a straight line (quintic, rest to rest) to
-the grasp position, hovers, the end-effector reaches straight down to the object (quintic), holds
-it for ``t_grip``, retracts, and the base hovers on. While flying the end-effector is rigid at the
-top point of the workspace in the body frame. This valid plan passes every check; each test then
-breaks it in one way and asserts that exactly the matching check fails. Its manipulation is an
-old-style object (no ``t_approach``, ``t_depart``): the robot is its real shape over
-``[t_B, t_retracted]`` only; ``near_task`` widens that window as the pipeline's plans do.
+A synthetic plan written out by hand: the base flies a straight line (quintic, rest to rest, one
+Bezier segment of degree 5, then a hold) from the scene's start to the grasp position, hovers, the
+end-effector reaches straight down to the object (quintic), holds it for ``t_grip``, retracts, and
+the base hovers on where the scene ends. While flying the end-effector is at the top point in the
+yaw frame (``p_B + R_psi p_top``). This valid plan passes every check; each test then breaks it in
+one way and asserts that exactly the matching checks fail (a stated value changed alone also
+disagrees with the sampled positions: ``base_derivatives`` or ``ee_derivatives`` fail with it).
+Its manipulation is an old-style object (no ``t_approach``, ``t_depart``): the robot is its real
+shape over ``[t_B, t_retracted]`` only; ``near_task`` widens that window as the pipeline's plans do.
 """
 
 from __future__ import annotations
@@ -32,13 +34,14 @@ from planner_core.delta import DEFAULT_ARM
 from planner_core.params import Params
 from planner_core.scene import Scene
 from planner_core.verify import CHECK_NAMES, flatness_attitude, point_box_signed_distance, verify
+from planner_core.verify import HOLD_SPEED_TOL as HOLD_SPEED
 from planner_core.workspace import compute_revised_workspace
 
 PARAMS = Params()
 WS = compute_revised_workspace()
 W_MIN, W_MAX = np.array(WS.w_min, float), np.array(WS.w_max, float)
 CENTRE = 0.5 * (W_MIN + W_MAX)
-TOP = np.array([CENTRE[0], CENTRE[1], W_MAX[2]])  # retracted end-effector, body frame [m]
+TOP = np.array([CENTRE[0], CENTRE[1], W_MAX[2] - 0.03])  # retracted end-effector, yaw frame [m]
 OBJ_BODY = np.array([CENTRE[0], CENTRE[1], W_MIN[2] + 0.01])  # object in the yaw frame at the grasp
 YAW = 0.4  # task yaw [rad]
 P_O = np.array([1.0, 0.5, 1.0])
@@ -75,7 +78,9 @@ def quintic(tau: float) -> tuple[float, float, float]:
             60 * tau - 180 * tau**2 + 120 * tau**3)
 
 
-def scene_with(*extra: dict) -> Scene:
+def scene_with(*extra: dict, start: np.ndarray = START, end: np.ndarray = P_BF, fixtures: bool = True) -> Scene:
+    """The fixture's scene: one pick at ``P_O`` (yaw ``YAW``), from ``start`` to ``end``, among a
+    pillar and a crate (unless not ``fixtures``) and the ``extra`` boxes."""
     obstacles = [
         # far from everything, turned 30 deg
         {"name": "pillar", "center": list(P_BF + [0.3, 1.6, -0.5]), "size": [0.3, 0.3, 2.0], "yaw_deg": 30.0},
@@ -84,9 +89,10 @@ def scene_with(*extra: dict) -> Scene:
         {"name": "crate", "center": list(P_BF + (PARAMS.r_S + CRATE_GAP + 0.1) * CRATE_DIR),
          "size": [0.2, 0.2, 0.2], "yaw_deg": math.degrees(YAW) + 60.0},
         *extra,
-    ]
+    ][0 if fixtures else 2:]
     return Scene.model_validate({"bounds": {"min": [-5.0, -5.0, 0.0], "max": [5.0, 5.0, 4.0]},
-                                 "start": list(START), "obstacles": obstacles})
+                                 "start": list(start), "end": list(end), "obstacles": obstacles,
+                                 "tasks": [{"kind": "pick", "position": list(P_O), "yaw_deg": math.degrees(YAW)}]})
 
 
 def bump(gap: float) -> dict:
@@ -123,7 +129,7 @@ def build(t_fly: float = 8.0, t_after: float = 0.4, start: np.ndarray = START) -
             pB[k] = P_BF
         if tk < t_B - 1e-9 or tk > t_ret + 1e-9:
             phase.append("flying")
-            pE[k] = pB[k] + attitude(aB[k], YAW) @ TOP
+            pE[k] = pB[k] + R_PSI @ TOP
             vE[k], aE[k] = vB[k], aB[k]
         elif tk < t_G - 1e-9:
             phase.append("reaching")
@@ -148,7 +154,12 @@ def build(t_fly: float = 8.0, t_after: float = 0.4, start: np.ndarray = START) -
     corridor = [box_span(lo, hi, 0.0, t_B, "moving"),
                 box_span(P_BF - 0.05, P_BF + 0.05, t_B, t_ret, "manipulation"),
                 box_span(P_BF - 0.3, P_BF + 0.3, t_ret, t_end, "moving")]
-    return NS(samples=samples, manipulations=[manip], corridor=corridor, scene=scene_with())
+    # The base's own curve: the quintic is the degree-5 Bezier with control points 0, 0, 0, 1, 1, 1
+    # along the way, then a hold.
+    ctrl = np.stack([start + np.outer([0.0, 0.0, 0.0, 1.0, 1.0, 1.0], D), np.tile(P_BF, (6, 1))])
+    curve = NS(knots=np.array([0.0, t_fly, t[-1]]), ctrl=ctrl)
+    return NS(samples=samples, manipulations=[manip], corridor=corridor, scene=scene_with(start=start),
+              base_trajectory=curve)
 
 
 def near_task(plan: NS, before: float, after: float) -> NS:
@@ -163,8 +174,31 @@ def near_task(plan: NS, before: float, after: float) -> NS:
     return plan
 
 
+def displace(plan: NS, t0: float, t1: float, offset, base: bool = True, ee: bool = True) -> NS:
+    """Move the base and (or) the end-effector by ``offset * b(s)``, ``b = 256 f^4``, ``f = s (1 - s)``
+    over ``s = (t - t0) / (t1 - t0)`` in [0, 1] (a smooth bump, 1 at its middle, its jerk 0 at
+    both ends; peak speed 3.8 |offset| / T, peak acceleration 32 |offset| / T^2), their stated
+    velocities and accelerations with it: an edit every difference agrees with. The base's curve
+    is dropped (the samples alone are the plan)."""
+    s = plan.samples
+    T = t1 - t0
+    u = np.clip((s.t - t0) / T, 0.0, 1.0)
+    f, df = u * (1.0 - u), 1.0 - 2.0 * u
+    b = 256.0 * f**4
+    db = 1024.0 * f**3 * df / T
+    ddb = 1024.0 * f**2 * (3.0 * df**2 - 2.0 * f) / T**2
+    offset = np.asarray(offset, float)
+    for name, on in (("base", base), ("ee", ee)):
+        if on:
+            for key, f in (("position", b), ("velocity", db), ("acceleration", ddb)):
+                getattr(s, f"{name}_{key}")[:] += f[:, None] * offset
+    plan.base_trajectory = None
+    return plan
+
+
 def run(plan: NS) -> dict:
-    return verify(plan.scene, PARAMS, W_MIN, W_MAX, plan.samples, plan.manipulations, plan.corridor)
+    return verify(plan.scene, PARAMS, W_MIN, W_MAX, plan.samples, plan.manipulations, plan.corridor,
+                  base_trajectory=plan.base_trajectory)
 
 
 def failing(report: dict) -> set[str]:
@@ -237,6 +271,7 @@ def grip_only(plan: NS) -> NS:
         setattr(s, name, getattr(s, name)[keep])
     s.phase = tuple(p for p, k in zip(s.phase, keep) if k)
     m.t_B, m.t_retracted = m.t_G, m.t_G + m.t_grip
+    plan.base_trajectory = None  # (the curve spans the whole plan)
     return plan
 
 
@@ -261,7 +296,7 @@ def test_clearance_to_a_side_face_is_exact(plan):
     axes = rot_z(yaw_box).T  # rows: the box's axes
     centre = F + 0.03 * n + sum(h * np.sign(n @ e) * e for e in axes)
     plan.scene = scene_with({"name": "corner", "center": list(centre), "size": [2 * h] * 3,
-                             "yaw_deg": math.degrees(yaw_box)})
+                             "yaw_deg": math.degrees(yaw_box)}, start=P_BF)
     report = run(plan)
     assert failing(report) == set()
     assert report["min_clearance_m"] == pytest.approx(0.03, abs=1e-6)
@@ -281,7 +316,7 @@ def test_clearance_from_an_edge_to_a_corner_is_exact(plan):
     yaw_box, h = -0.7, 0.05
     centre = 0.5 * (V[3] + V[4]) + 0.03 * u + sum(h * np.sign(u @ e) * e for e in rot_z(yaw_box).T)
     plan.scene = scene_with({"name": "corner", "center": list(centre), "size": [2 * h] * 3,
-                             "yaw_deg": math.degrees(yaw_box)})
+                             "yaw_deg": math.degrees(yaw_box)}, start=P_BF)
     report = run(plan)
     assert failing(report) == set()
     assert report["min_clearance_m"] == pytest.approx(0.03, abs=1e-6)
@@ -295,7 +330,7 @@ def test_obstacle_inside_the_polyhedron_without_a_vertex_in_it_fails_collision(p
     can see it; the separating-axis bounds and fcl must."""
     plan = grip_only(plan)
     centre = P_BF + R_PSI @ [0.0, 0.0, -0.25]
-    plan.scene = scene_with({"name": "rod", "center": list(centre), "size": [0.02, 0.2, 0.02]})
+    plan.scene = scene_with({"name": "rod", "center": list(centre), "size": [0.02, 0.2, 0.02]}, start=P_BF)
     assert point_box_signed_distance(grip_polyhedron(), centre, [0.01, 0.1, 0.01], 0.0).min() > 0.1
     report = run(plan)
     assert failing(report) == {"collision"}
@@ -308,8 +343,8 @@ def test_obstacle_inside_the_polyhedron_without_a_vertex_in_it_fails_collision(p
 
 
 def test_no_obstacles_gives_no_clearance(plan):
-    plan.scene = Scene.model_validate({"bounds": {"min": [-5.0, -5.0, 0.0], "max": [5.0, 5.0, 4.0]},
-                                       "start": list(START)})
+    plan.scene = scene_with(fixtures=False)
+    assert not plan.scene.obstacles
     report = run(plan)
     assert report["ok"] and report["min_clearance_m"] is None
     json.dumps(report, allow_nan=False)
@@ -331,13 +366,11 @@ def test_time_gap_fails_sample_step(plan):
 
 
 def test_base_outside_corridor_fails_base_in_corridor(plan):
-    k = k_at(plan, 3.0)
-    plan.samples.base_position[k] += [0.0, 0.0, 0.6]  # the EE moves with it: same body-frame point
-    plan.samples.ee_position[k] += [0.0, 0.0, 0.6]
+    displace(plan, 0.0, 6.0, [0.0, 0.0, 0.6])  # the EE moves with it: the same yaw-frame point
     report = run(plan)
     assert failing(report) == {"base_in_corridor"}
     c = report["checks"]["base_in_corridor"]
-    assert c["at_t"] == pytest.approx(3.0) and c["worst"] > 0.1
+    assert abs(c["at_t"] - 3.0) < 0.5 and c["worst"] > 0.1
 
 
 def test_sample_covered_by_no_span_fails_base_in_corridor(plan):
@@ -348,9 +381,9 @@ def test_sample_covered_by_no_span_fails_base_in_corridor(plan):
 
 
 def test_velocity_spike_fails_base_velocity(plan):
-    plan.samples.base_velocity[k_at(plan, 2.0), 0] = 0.8
+    plan.samples.base_velocity[k_at(plan, 2.0), 0] = 0.8  # the stated velocity alone: not the positions'
     report = run(plan)
-    assert failing(report) == {"base_velocity"}
+    assert failing(report) == {"base_velocity", "base_derivatives"}
     c = report["checks"]["base_velocity"]
     assert c["worst"] == pytest.approx(0.8 - PARAMS.base_v_max) and c["at_t"] == pytest.approx(2.0)
 
@@ -358,35 +391,37 @@ def test_velocity_spike_fails_base_velocity(plan):
 def test_acceleration_spike_fails_base_acceleration(plan):
     plan.samples.base_acceleration[k_at(plan, plan.manipulations[0].t_retracted + 0.2), 2] = 1.5  # hovering
     report = run(plan)
-    assert failing(report) == {"base_acceleration"}
+    assert failing(report) == {"base_acceleration", "base_derivatives"}
     assert report["checks"]["base_acceleration"]["worst"] == pytest.approx(1.5 - PARAMS.base_a_max)
 
 
 def test_ee_velocity_spike_fails_ee_velocity(plan):
     plan.samples.ee_velocity[k_at(plan, plan.manipulations[0].t_B + 0.2), 1] += 0.7
     report = run(plan)
-    assert failing(report) == {"ee_velocity"}
+    assert failing(report) == {"ee_velocity", "ee_derivatives"}
 
 
 def test_ee_acceleration_spike_fails_ee_acceleration(plan):
     plan.samples.ee_acceleration[k_at(plan, plan.manipulations[0].t_B + 0.2), 0] = 2.5
     report = run(plan)
-    assert failing(report) == {"ee_acceleration"}
+    assert failing(report) == {"ee_acceleration", "ee_derivatives"}
 
 
 def test_ee_limits_are_not_applied_while_flying(plan):
     plan.samples.ee_velocity[k_at(plan, 2.0), 0] = 0.9  # arm rigid at the top point: base limits rule
-    assert failing(run(plan)) == set()
+    assert failing(run(plan)) == {"ee_derivatives"}  # (the positions disagree with it)
 
 
 def test_ee_outside_workspace_fails_geometric_feasibility(plan):
-    k = k_at(plan, plan.manipulations[0].t_B + 0.1)  # before the cone window
-    below = np.array([CENTRE[0], CENTRE[1], W_MIN[2] - 0.02])
-    assert DEFAULT_ARM.ik_body_many(below)[1][0]  # reachable by the arm, outside W_R
-    plan.samples.ee_position[k] = P_BF + R_PSI @ below
-    report = run(plan)
+    """The workspace box's floor raised by 3 cm: the object, 1 cm above the true floor, is 2 cm
+    below it while gripping (and reachable by the arm)."""
+    w_min = W_MIN + [0.0, 0.0, 0.03]
+    report = verify(plan.scene, PARAMS, w_min, W_MAX, plan.samples, plan.manipulations, plan.corridor,
+                    base_trajectory=plan.base_trajectory)
     assert failing(report) == {"geometric_feasibility"}
-    assert report["checks"]["geometric_feasibility"]["worst"] == pytest.approx(0.02, abs=1e-9)
+    c = report["checks"]["geometric_feasibility"]
+    m = plan.manipulations[0]
+    assert c["worst"] == pytest.approx(0.02, abs=1e-9) and m.t_G - 0.05 <= c["at_t"] <= m.t_G + m.t_grip + 0.05
 
 
 def test_unreachable_ee_fails_reachability(plan):
@@ -396,7 +431,7 @@ def test_unreachable_ee_fails_reachability(plan):
     s = plan.samples
     s.ee_position[k] = s.base_position[k] + attitude(s.base_acceleration[k], YAW) @ close
     report = run(plan)
-    assert failing(report) == {"reachability"}
+    assert failing(report) == {"reachability", "arm_retracted", "ee_derivatives"}  # (a jump, off the top point)
     c = report["checks"]["reachability"]
     assert c["worst"] == 1.0 and c["at_t"] == pytest.approx(5.0)
 
@@ -421,29 +456,33 @@ def test_ee_drifting_while_gripping_fails_grasp_hold(plan):
     m = plan.manipulations[0]
     plan.samples.ee_position[k_at(plan, m.t_G + 0.5)] += R_PSI @ [0.002, 0.0, 0.0]
     report = run(plan)
-    assert failing(report) == {"grasp_hold"}
-    assert report["checks"]["grasp_hold"]["worst"] == pytest.approx(0.001, abs=1e-9)
+    assert failing(report) == {"grasp_hold", "ee_derivatives", "ee_acceleration"}  # a jump: 40 m/s^2
+    c = report["checks"]["grasp_hold"]
+    assert c["worst"] == pytest.approx(0.1 - HOLD_SPEED, abs=1e-9)  # its speed over the differences
+    assert "max |p_E - p_O| = 0.002 m" in c["detail"]
 
 
 def test_ee_moving_while_gripping_fails_grasp_hold(plan):
     m = plan.manipulations[0]
     plan.samples.ee_velocity[k_at(plan, m.t_G + 0.5)] = [0.0, 0.002, 0.0]
-    assert failing(run(plan)) == {"grasp_hold"}
+    assert failing(run(plan)) == {"grasp_hold"}  # (2 mm/s off the positions' is within their agreement)
 
 
 def test_ee_outside_cone_fails_grasp_cone(plan):
+    """A sideways bump of 8 mm over the cone window, where the EE is 1 cm above the object at its
+    middle: outside the cone (by far the most near its end, a few mm above the object)."""
     m = plan.manipulations[0]
-    k = k_at(plan, m.t_B + 0.875 * T_REACH)  # in the cone window, about 2 mm above the object
-    plan.samples.ee_position[k] += R_PSI @ [0.0, 0.01, 0.0]
+    displace(plan, m.t_B + 0.6 * T_REACH, m.t_G, R_PSI @ [0.0, 0.008, 0.0], base=False)
     report = run(plan)
     assert failing(report) == {"grasp_cone"}
-    assert "approach" in report["checks"]["grasp_cone"]["detail"]
+    c = report["checks"]["grasp_cone"]
+    assert "approach" in c["detail"] and c["worst"] > 3.0  # [deg] past the cone
 
 
 def test_ee_outside_cone_on_the_retract_fails_grasp_cone(plan):
     m = plan.manipulations[0]
-    k = k_at(plan, m.t_G + m.t_grip + 0.125 * T_REACH)  # mirrored window of the retract
-    plan.samples.ee_position[k] += R_PSI @ [0.01, 0.0, 0.0]
+    t_open = m.t_G + m.t_grip  # the mirrored window of the retract
+    displace(plan, t_open, t_open + 0.4 * T_REACH, R_PSI @ [0.008, 0.0, 0.0], base=False)
     report = run(plan)
     assert failing(report) == {"grasp_cone"}
     assert "departure" in report["checks"]["grasp_cone"]["detail"]
@@ -451,8 +490,7 @@ def test_ee_outside_cone_on_the_retract_fails_grasp_cone(plan):
 
 def test_cone_is_not_applied_before_tau_C(plan):
     m = plan.manipulations[0]
-    k = k_at(plan, m.t_B + 0.3 * T_REACH)
-    plan.samples.ee_position[k] += R_PSI @ [0.0, 0.04, 0.0]  # still inside W_R
+    displace(plan, m.t_B, m.t_B + 0.6 * T_REACH, R_PSI @ [0.0, 0.015, 0.0], base=False)  # still inside W_R
     assert failing(run(plan)) == set()
 
 
@@ -490,14 +528,14 @@ def test_missing_ee_samples_fail_when_there_are_manipulations(plan):
 def test_non_finite_velocity_fails_base_velocity(plan):
     plan.samples.base_velocity[k_at(plan, 2.0), 1] = np.nan  # NaN would pass a plain comparison
     report = run(plan)
-    assert failing(report) == {"base_velocity"}
+    assert failing(report) == {"base_velocity", "base_derivatives"}
     assert "non-finite" in report["checks"]["base_velocity"]["detail"]
     json.dumps(report, allow_nan=False)
 
 
-def test_non_finite_ee_in_flight_fails_only_reachability(plan):
+def test_non_finite_ee_in_flight_fails_the_checks_that_read_it(plan):
     plan.samples.ee_position[k_at(plan, 2.0)] = np.nan
-    assert failing(run(plan)) == {"reachability"}
+    assert failing(run(plan)) == {"reachability", "ee_derivatives", "arm_retracted", "gripper_in_sphere"}
 
 
 def test_accepts_the_plan_dataclasses():
@@ -568,7 +606,7 @@ def test_side_plan_passes_and_only_its_window_comes_near_the_boxes():
 
 def test_rotor_strike_near_the_task_fails_collision_as_the_rotor_disk():
     plan = side_plan()
-    plan.scene = scene_with(strut())
+    plan.scene = scene_with(strut(), start=SIDE_START)
     report = run(plan)
     assert failing(report) == {"collision"}
     c = report["checks"]["collision"]
@@ -582,7 +620,7 @@ def test_rotor_strike_near_the_task_fails_collision_as_the_rotor_disk():
 
 def test_rotor_strike_outside_the_window_fails_collision_as_the_sphere():
     plan = side_plan(window=False)  # old-style: the approach is flown as the sphere
-    plan.scene = scene_with(strut())
+    plan.scene = scene_with(strut(), start=SIDE_START)
     report = run(plan)
     assert failing(report) == {"collision"}
     c = report["checks"]["collision"]
@@ -593,10 +631,10 @@ def test_rotor_strike_outside_the_window_fails_collision_as_the_sphere():
 
 def test_box_inside_the_sphere_but_clear_of_the_real_shape_passes_only_near_the_task():
     plan = side_plan()
-    plan.scene = scene_with(lantern())
+    plan.scene = scene_with(lantern(), start=SIDE_START)
     assert failing(run(plan)) == set()
     plan = side_plan(window=False)
-    plan.scene = scene_with(lantern())
+    plan.scene = scene_with(lantern(), start=SIDE_START)
     report = run(plan)
     c = report["checks"]["collision"]
     assert failing(report) == {"collision"} and "'lantern'" in c["detail"] and "(sphere)" in c["detail"]
@@ -613,7 +651,7 @@ def test_near_task_window_comes_from_the_times_or_the_phases(source):
         assert "approaching" not in plan.samples.phase
     else:
         del plan.manipulations[0].t_approach, plan.manipulations[0].t_depart
-    plan.scene = scene_with(strut())
+    plan.scene = scene_with(strut(), start=SIDE_START)
     c = run(plan)["checks"]["collision"]
     assert not c["ok"] and "(rotor disk)" in c["detail"]
 
@@ -628,18 +666,19 @@ def test_the_disk_tilts_with_the_sampled_acceleration(plan, side):
     ht = PARAMS.rotor_thickness / 2
     z = ht + 0.01 + 0.05 if side == "above" else -(ht - 0.01) - 0.05
     plan.scene = scene_with({"name": "lid", "center": list(P_BF + 0.4 * BETWEEN + [0.0, 0.0, z]),
-                             "size": [0.1, 0.1, 0.1], "yaw_deg": math.degrees(YAW)})
+                             "size": [0.1, 0.1, 0.1], "yaw_deg": math.degrees(YAW)}, start=P_BF)
     level = run(plan)["checks"]["collision"]
     assert "'lid'" in level["detail"] and "(rotor disk)" in level["detail"]
     assert level["worst"] == pytest.approx(0.01 if side == "above" else -0.01, abs=1e-9)
-    plan.samples.base_acceleration[:] = -0.9 * BETWEEN  # (the velocity is not checked against it)
+    plan.samples.base_acceleration[:] = -0.9 * BETWEEN
     tilted = run(plan)
     c = tilted["checks"]["collision"]
     assert "'lid'" in c["detail"] and "(rotor disk)" in c["detail"]
+    stated_only = {"base_derivatives", "start_end"}  # the positions say the base is at rest
     if side == "above":
-        assert failing(tilted) == {"collision"} and c["worst"] < -0.02
+        assert failing(tilted) == {"collision"} | stated_only and c["worst"] < -0.02
     else:
-        assert failing(tilted) == set() and c["worst"] > 0.015
+        assert failing(tilted) == stated_only and c["worst"] > 0.015
 
 
 def test_approaching_and_departing_are_not_manipulation_phases(plan):
@@ -651,7 +690,7 @@ def test_approaching_and_departing_are_not_manipulation_phases(plan):
         assert s.phase[k] in ("approaching", "departing")
         s.ee_velocity[k, 0] = 0.9
         s.ee_acceleration[k, 1] = 2.5
-    assert failing(run(plan)) == set()
+    assert failing(run(plan)) == {"ee_derivatives"}  # (the positions disagree with them)
 
 
 def hover(obstacles: list[dict], t_approach: float | None, acceleration=(0.0, 0.0, 0.0), base_yaw: float = YAW,
@@ -898,7 +937,7 @@ def test_flatness_attitude_is_a_rotation_with_thrust_along_r3_and_the_heading_of
 
 def test_verifier_imports_only_what_it_may():
     tree = ast.parse(Path(verify_mod.__file__).read_text())
-    allowed = {"__future__", "math", "typing", "numpy", "scipy", "fcl", "planner_core.scene",
+    allowed = {"__future__", "json", "math", "os", "types", "typing", "numpy", "scipy", "fcl", "planner_core.scene",
                "planner_core.params", "planner_core.delta"}
     seen = set()
     for node in ast.walk(tree):
@@ -939,3 +978,207 @@ def test_the_cone_window_is_the_plans_but_never_shorter_than_the_papers_share():
     old = SimpleNamespace(t_B=10.0, t_G=12.0, t_grip=1.0, t_retracted=15.0)  # no stated windows: tau_C
     lo = _cone_windows(old, 0.6, 0.2)
     assert lo[0][1] == pytest.approx(11.2) and lo[1][2] == pytest.approx(13.8)
+
+
+# ---------------------------------------------------- what the plan states, against what it does
+def test_the_fixtures_curve_agrees_with_its_samples():
+    c = run(VALID)["checks"]["base_trajectory"]
+    assert c["ok"] and "2 segments of degree 5" in c["detail"] and c["worst"] < -0.99 * verify_mod.TRAJECTORY_TOL
+
+
+def test_a_moved_control_point_fails_base_trajectory(plan):
+    ctrl = plan.base_trajectory.ctrl.copy()
+    ctrl[0, 3] += [0.0, 0.0, 0.05]  # the samples are left as they were
+    plan.base_trajectory = NS(knots=plan.base_trajectory.knots, ctrl=ctrl)
+    report = run(plan)
+    assert failing(report) == {"base_trajectory"}
+    c = report["checks"]["base_trajectory"]
+    assert 0.01 < c["worst"] < 0.05 and 0.0 < c["at_t"] < 8.0
+
+
+def test_a_curve_shorter_than_the_samples_fails_base_trajectory(plan):
+    knots = plan.base_trajectory.knots.copy()
+    knots[-1] -= 0.2  # the last hold ends early: the samples after it are the curve clamped
+    plan.base_trajectory = NS(knots=knots, ctrl=plan.base_trajectory.ctrl)
+    c = run(plan)["checks"]["base_trajectory"]
+    assert not c["ok"] and "the samples span" in c["detail"]
+
+
+@pytest.mark.parametrize("curve, problem", [
+    ({}, "states no base trajectory"),
+    ({"knots": [0.0, 1.0], "control_points": [[[0.0, 0.0]]]}, "control points"),
+    ({"knots": [1.0, 0.0], "control_points": [[[0.0, 0.0, 0.0]] * 2]}, "do not increase"),
+])
+def test_a_malformed_curve_fails_base_trajectory(plan, curve, problem):
+    plan.base_trajectory = curve
+    c = run(plan)["checks"]["base_trajectory"]
+    assert not c["ok"] and problem in c["detail"]
+
+
+def test_without_a_curve_base_trajectory_passes_saying_so(plan):
+    plan.base_trajectory = None
+    report = run(plan)
+    assert report["ok"] and "no base trajectory given" in report["checks"]["base_trajectory"]["detail"]
+
+
+def test_bezier_evaluate_matches_the_planners_curve():
+    from planner_core.trajectory import PiecewiseBezier
+
+    rng = np.random.default_rng(3)
+    curve = PiecewiseBezier(np.cumsum(rng.uniform(0.3, 2.0, 6)), rng.normal(size=(5, 8, 3)))
+    t = np.sort(np.concatenate([rng.uniform(curve.t_start, curve.t_end, 500), curve.knots]))
+    for mine, theirs in zip(verify_mod.bezier_evaluate(curve.knots, curve.ctrl, t, (0, 1, 2, 3)),
+                            curve.evaluate_many(t, (0, 1, 2, 3))):
+        assert np.allclose(mine, theirs, rtol=1e-9, atol=1e-9)
+
+
+def test_differences_are_exact_for_a_parabola_and_skip_a_short_last_step():
+    t = np.concatenate([np.arange(11) * DT, [0.1 + 1e-4]])  # a last step of 0.1 ms
+    k, L, R = verify_mod._stencils(t)
+    assert 10 not in k and k.tolist() == list(range(1, 10))  # the sample before the short step has no right
+    p = np.stack([1.0 + 2.0 * t - 3.0 * t**2, t**2, np.zeros_like(t)], axis=1)
+    v, mean, a = verify_mod._differences(t, p, k, L, R)
+    assert np.allclose(v, np.stack([2.0 - 6.0 * t[k], 2.0 * t[k], 0.0 * t[k]], axis=1), atol=1e-12)
+    assert np.allclose(a, [[-6.0, 2.0, 0.0]] * len(k), atol=1e-9)
+    assert np.allclose(mean, v, atol=1e-12)  # over equal steps a parabola's mean velocity is its middle's
+
+
+def test_a_plan_played_faster_fails_the_derivative_checks(plan):
+    s = plan.samples
+    s.t = s.t / 1.5
+    for m in plan.manipulations:
+        m.t_B, m.t_G, m.t_grip, m.t_retracted = m.t_B / 1.5, m.t_G / 1.5, m.t_grip / 1.5, m.t_retracted / 1.5
+    for c in plan.corridor:
+        c.t_start, c.t_end = c.t_start / 1.5, c.t_end / 1.5
+    plan.base_trajectory = None
+    bad = failing(run(plan))
+    assert {"base_derivatives", "ee_derivatives"} <= bad
+    assert "tasks" in bad  # (the grip is shorter than the gripper needs)
+
+
+def test_positions_faster_than_the_limit_fail_base_velocity_by_the_differences():
+    """The base flies 0.1 % over the speed limit while the stated velocities, 0.2 % lower, stay
+    under it and within the agreement of the positions' derivative: the speed derived from the
+    positions (and the curve's) is over the limit."""
+    t_fly = 1.875 * 2.0 / 0.5005  # the quintic's peak speed along x: 0.5005 m/s
+    plan = build(t_fly=t_fly)
+    plan.samples.base_velocity *= 0.998
+    plan.samples.ee_velocity *= 0.998
+    assert np.abs(plan.samples.base_velocity).max() < PARAMS.base_v_max
+    report = run(plan)
+    assert failing(report) == {"base_velocity"}
+    c = report["checks"]["base_velocity"]
+    assert c["worst"] == pytest.approx(0.0005, abs=2e-5) and "(curve)" in c["detail"]
+    plan.base_trajectory = None
+    c = run(plan)["checks"]["base_velocity"]
+    assert not c["ok"] and "(from the positions)" in c["detail"] and c["worst"] == pytest.approx(0.0005, abs=2e-5)
+
+
+def test_ending_elsewhere_fails_start_end(plan):
+    plan.scene = scene_with(end=P_BF + [0.0, 0.0, 0.3])
+    report = run(plan)
+    assert failing(report) == {"start_end"}
+    c = report["checks"]["start_end"]
+    assert "0.3 m from the scene's end" in c["detail"] and c["worst"] == pytest.approx(0.3 / 1e-4 - 1.0)
+
+
+def test_starting_in_motion_fails_start_end(plan):
+    plan.samples.base_velocity[0] = [0.01, 0.0, 0.0]
+    assert "start_end" in failing(run(plan))
+
+
+def test_the_scenes_tasks(plan):
+    assert run(plan)["checks"]["tasks"]["ok"]
+    m = plan.manipulations[0]
+    cases = {
+        "no manipulation": lambda p: setattr(p, "manipulations", []),
+        "another task's": lambda p: setattr(p.manipulations[0], "index", 1),
+        "another position": lambda p: setattr(p.manipulations[0], "position", P_O + [0.0, 0.0, 0.01]),
+        "a place": lambda p: setattr(p.manipulations[0], "kind", "place"),
+        "a short grip": lambda p: setattr(p.manipulations[0], "t_grip", 0.5),
+        "out of order": lambda p: setattr(p.manipulations[0], "t_retracted", m.t_G + 0.5),
+        "a window far from the task": lambda p: setattr(p.manipulations[0], "t_approach", 0.0),
+        "labels outside every window": lambda p: setattr(p.samples, "phase", ("approaching",) + p.samples.phase[1:]),
+    }
+    for name, edit in cases.items():
+        broken = copy.deepcopy(plan)
+        edit(broken)
+        c = run(broken)["checks"]["tasks"]
+        assert not c["ok"] and c["worst"] >= 1.0, name
+    plan.manipulations = []
+    assert "0 manipulations for 1 tasks" in run(plan)["checks"]["tasks"]["detail"]
+
+
+def test_the_base_drifting_while_gripping_fails_grip_base_at_rest(plan):
+    m = plan.manipulations[0]
+    displace(plan, m.t_G, m.t_G + m.t_grip, -0.01 * CRATE_DIR, ee=False)  # the EE holds the object
+    report = run(plan)
+    assert failing(report) == {"grip_base_at_rest"}
+    c = report["checks"]["grip_base_at_rest"]
+    assert c["worst"] == pytest.approx(0.01 * 3.808 - HOLD_SPEED, rel=0.01)
+
+
+def test_the_yaw_while_the_arm_works(plan):
+    m = plan.manipulations[0]
+    s = plan.samples
+    arm = (s.t >= m.t_B - 1e-9) & (s.t <= m.t_retracted + 1e-9)
+    s.base_yaw[arm] += 0.01  # [rad]
+    report = run(plan)
+    assert failing(report) == {"yaw"}
+    assert report["checks"]["yaw"]["worst"] == pytest.approx(math.degrees(0.01 - verify_mod.YAW_TOL), rel=1e-6)
+
+
+@pytest.mark.parametrize("tolerance_deg, ok", [(5.0, True), (3.0, False)])
+def test_the_manipulations_yaw_within_the_tasks_tolerance(plan, tolerance_deg, ok):
+    """The manipulation (and the samples near it) turned by 4 degrees: within a tolerance of 5
+    degrees, not of 3."""
+    m = plan.manipulations[0]
+    s = plan.samples
+    arm = (s.t >= m.t_B - 1e-9) & (s.t <= m.t_retracted + 1e-9)
+    m.yaw += math.radians(4.0)
+    s.base_yaw[arm] = m.yaw
+    d = plan.scene.model_dump()
+    d["tasks"][0]["yaw_tolerance_deg"] = tolerance_deg
+    plan.scene = Scene.model_validate(d)
+    c = run(plan)["checks"]["yaw"]
+    assert c["ok"] == ok
+    assert c["worst"] == pytest.approx(max(4.0 - tolerance_deg, -math.degrees(verify_mod.YAW_TOL)), abs=1e-6)
+
+
+def test_a_tilt_past_the_workspaces_bound_while_gripping_fails_tilt(plan):
+    m = plan.manipulations[0]
+    s = plan.samples
+    grip = (s.t >= m.t_G - 1e-9) & (s.t <= m.t_G + m.t_grip + 1e-9)
+    s.base_acceleration[grip] = [1.0, 1.0, 0.0]  # within the per-axis limits, 8.2 degrees of tilt
+    report = run(plan)
+    assert failing(report) == {"tilt", "base_derivatives"}  # (the positions say the base is at rest)
+    c = report["checks"]["tilt"]
+    assert c["worst"] == pytest.approx(math.degrees(math.atan2(math.sqrt(2.0), PARAMS.gravity)) - 8.0, abs=1e-6)
+
+
+def test_the_ee_hanging_low_while_flying_fails_arm_retracted_and_gripper_in_sphere(plan):
+    displace(plan, 1.0, 6.0, [0.0, 0.0, -0.15], base=False)
+    report = run(plan)
+    assert failing(report) == {"arm_retracted", "gripper_in_sphere"}
+    assert report["checks"]["arm_retracted"]["worst"] == pytest.approx(0.15 - verify_mod.RETRACTED_TOL, abs=1e-6)
+    reach = math.hypot(PARAMS.l_C + abs(TOP[0]), 0.15 - TOP[2] + PARAMS.l_C)  # the lowest gripper vertex
+    assert report["checks"]["gripper_in_sphere"]["worst"] == pytest.approx(reach - PARAMS.r_S, abs=2e-3)
+
+
+def test_a_gripper_too_large_for_the_sphere_fails_gripper_in_sphere():
+    params = PARAMS.model_copy(update={"l_C": 0.1})
+    report = verify(VALID.scene, params, W_MIN, W_MAX, VALID.samples, VALID.manipulations, VALID.corridor,
+                    base_trajectory=VALID.base_trajectory)
+    assert "gripper_in_sphere" in failing(report) and "arm_retracted" not in failing(report)
+
+
+def test_the_cone_margin_is_an_angle_away_from_the_apex():
+    """The fixture's reach comes straight down: the margin is the whole 30 degrees, although the
+    metric excess at the apex is zero."""
+    c = run(VALID)["checks"]["grasp_cone"]
+    assert c["ok"] and c["worst"] == pytest.approx(-30.0, abs=0.1) and "margin 30" in c["detail"]
+
+
+def test_the_report_lists_every_check_with_its_unit():
+    assert set(verify_mod.CHECK_UNITS) == set(CHECK_NAMES)
+    assert tuple(run(VALID)["checks"]) == CHECK_NAMES
