@@ -183,6 +183,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from stat import S_ISREG
 from types import SimpleNamespace
 from typing import Any, Sequence
 
@@ -1534,6 +1535,11 @@ class PlanFileError(SceneError):
         super().__init__(os.fspath(source), location, problem)
 
 
+MAX_PLAN_FILE_BYTES = 1_000_000_000
+"""Largest plan file ``read_plan_file`` reads [bytes] (the loader's own limit, stated here again so
+that the verifier stays independent of the planner's modules)."""
+
+
 def read_plan_file(path: str | os.PathLike, scene: Scene | str | os.PathLike | None = None) -> SimpleNamespace:
     """What ``verify`` needs from a plan file (``aerial-pnp/plan@1``, docs/plan-format.md), read
     from the file alone: ``scene`` (the one it embeds, or ``scene``: a ``Scene`` or a scene file),
@@ -1546,8 +1552,14 @@ def read_plan_file(path: str | os.PathLike, scene: Scene | str | os.PathLike | N
     a plan file or holds a field of the wrong type or shape; a plan that is merely wrong reads fine
     and fails ``verify``. A plan without samples or manipulations reads as empty ones."""
     try:
+        info = os.stat(path)
+        if not S_ISREG(info.st_mode):  # /dev/zero, a pipe, a folder: never read without end
+            raise PlanFileError(path, "", "not a regular file")
+        if info.st_size > MAX_PLAN_FILE_BYTES:
+            raise PlanFileError(path, "", f"{info.st_size:,} bytes, more than a plan file may have "
+                                f"({MAX_PLAN_FILE_BYTES:,})")
         with open(path, encoding="utf-8") as f:
-            text = f.read()
+            text = f.read(MAX_PLAN_FILE_BYTES + 1)
     except OSError as e:
         raise PlanFileError(path, "", f"cannot read the plan file: {e.strerror or e}") from None
     except UnicodeDecodeError as e:

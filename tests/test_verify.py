@@ -937,7 +937,7 @@ def test_flatness_attitude_is_a_rotation_with_thrust_along_r3_and_the_heading_of
 
 def test_verifier_imports_only_what_it_may():
     tree = ast.parse(Path(verify_mod.__file__).read_text())
-    allowed = {"__future__", "json", "math", "os", "types", "typing", "numpy", "scipy", "fcl", "planner_core.scene",
+    allowed = {"__future__", "json", "math", "os", "stat", "types", "typing", "numpy", "scipy", "fcl", "planner_core.scene",
                "planner_core.params", "planner_core.delta"}
     seen = set()
     for node in ast.walk(tree):

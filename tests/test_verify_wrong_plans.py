@@ -301,3 +301,12 @@ def test_the_installed_command(good, tmp_path):
     assert runs["good"].returncode == 0, runs["good"].stderr
     assert runs["yawed"].returncode == 3 and "  yaw: worst 29.99 deg" in runs["yawed"].stdout, runs["yawed"].stdout
     assert runs["broken"].returncode == 2 and "broken.json" in runs["broken"].stderr
+
+
+def test_a_device_or_a_folder_is_refused_without_reading_it(tmp_path):
+    from planner_core.verify import PlanFileError, read_plan_file
+
+    for path in ("/dev/zero", tmp_path):
+        with pytest.raises(PlanFileError) as e:
+            read_plan_file(path)
+        assert "not a regular file" in str(e.value)
