@@ -115,10 +115,9 @@ def test_without_the_disk_a_rotor_strike_passes(monkeypatch):
 
 def test_the_retracted_arm_may_graze_but_not_plough():
     # A block 2 cm into the retracted arm's way leaves the direction to the collision loop; 6 cm does not.
-    for depth, refused in ((0.02, False), (0.06, True)):
+    for depth, refused in ((ARM_DODGE - 0.01, False), (ARM_DODGE + 0.03, True)):
         top = 1.5 - 0.49 + depth  # the retracted gripper's bottom is 0.49 m below the base
         s = _scene([_box("crate", (-0.25, 0.0, top - 0.1), (0.2, 0.5, 0.2))])
         a = _find(s, (0.0, 0.0, 1.5))
         first = direction_candidates(np.zeros(3), np.array([-1.5, 0, 0]), P.approach_elevation)[0]
         assert np.allclose(a.direction, first) != refused, depth
-    assert ARM_DODGE == pytest.approx(0.03)

@@ -338,25 +338,37 @@ sys.exit(main(["plan", sys.argv[1], "--out", sys.argv[2]]))
 """
 
 
-def test_sigterm_of_the_command_line_leaves_no_temporary_file(tmp_path):
+def _terminate_when_ready(tmp_path, script: str, midway=None) -> tuple[int, str, str, Path]:
+    """Run ``script`` (a slowed-down ``aerial-pnp plan`` over an old plan file), SIGTERM it once it
+    touches its ready file (after ``midway()``, checked at that moment), return code, stdout,
+    stderr and the ``--out`` path."""
     scene = _empty_room(tmp_path)
     out = tmp_path / "p.json"
     out.write_text('{"status": "ok", "old": true}\n', encoding="utf-8")
     ready = tmp_path / "ready"
-    proc = subprocess.Popen([str(PYTHON), "-c", _SLOW_WRITE, str(scene), str(out), str(ready)],
+    proc = subprocess.Popen([str(PYTHON), "-c", script, str(scene), str(out), str(ready)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
     try:
         deadline = time.time() + 120
         while not ready.exists() and time.time() < deadline and proc.poll() is None:
-            time.sleep(0.05)
+            time.sleep(0.05)  # polling for the condition (the ready file), not a fixed wait
         assert ready.exists(), proc.communicate(timeout=10)
-        assert len(_temporaries(tmp_path)) == 1  # mid-write
+        if midway is not None:
+            midway()
         proc.send_signal(signal.SIGTERM)
         stdout, stderr = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == TERMINATED_EXIT, stderr
+    return proc.returncode, stdout, stderr, out
+
+
+def test_sigterm_of_the_command_line_leaves_no_temporary_file(tmp_path):
+    def one_temporary():
+        assert len(_temporaries(tmp_path)) == 1  # mid-write
+
+    rc, _, stderr, out = _terminate_when_ready(tmp_path, _SLOW_WRITE, one_temporary)
+    assert rc == TERMINATED_EXIT, stderr
     assert stderr.strip() == "aerial-pnp: terminated" and "Traceback" not in stderr
     assert _temporaries(tmp_path) == []
     assert json.loads(out.read_text(encoding="utf-8")) == {"status": "ok", "old": True}  # intact, whole
@@ -377,23 +389,8 @@ sys.exit(main(["plan", sys.argv[1], "--out", sys.argv[2]]))
 
 
 def test_sigterm_while_planning_exits_143_and_leaves_the_old_plan(tmp_path):
-    scene = _empty_room(tmp_path)
-    out = tmp_path / "p.json"
-    out.write_text('{"status": "ok", "old": true}\n', encoding="utf-8")
-    ready = tmp_path / "ready"
-    proc = subprocess.Popen([str(PYTHON), "-c", _SLOW_PLAN, str(scene), str(out), str(ready)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
-    try:
-        deadline = time.time() + 120
-        while not ready.exists() and time.time() < deadline and proc.poll() is None:
-            time.sleep(0.05)
-        assert ready.exists(), proc.communicate(timeout=10)
-        proc.send_signal(signal.SIGTERM)
-        stdout, stderr = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == TERMINATED_EXIT, stderr
+    rc, stdout, stderr, out = _terminate_when_ready(tmp_path, _SLOW_PLAN)
+    assert rc == TERMINATED_EXIT, stderr
     assert stderr.strip() == "aerial-pnp: terminated" and stdout == ""
     assert _temporaries(tmp_path) == []
     assert json.loads(out.read_text(encoding="utf-8")) == {"status": "ok", "old": True}
