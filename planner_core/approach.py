@@ -39,6 +39,7 @@ from scipy.spatial import ConvexHull
 from .errors import PlanningError
 from .frames import yaw_matrix
 from .grasp import grasp_base_position
+from .grid import box_distances
 
 DISK_SIDES = 16
 """Sides of the polygon circumscribing the rotor disk in the swept-shape check."""
@@ -236,14 +237,17 @@ def find_approach(scene, task_index: int, p_G: np.ndarray, yaw: float, other: np
     shape = robot_parts(yaw, p_top, params)
     delta = params.approach_tube_halfwidth
     steps = np.arange(HOVER_MIN, params.hover_distance_max + 1e-9, HOVER_STEP)
-    boxes = _Boxes(obstacles)
+    centres = np.array([ob.center for ob in obstacles], float).reshape(-1, 3)
+    halves = 0.5 * np.array([ob.size for ob in obstacles], float).reshape(-1, 3)
+    yaws = np.array([ob.yaw for ob in obstacles], float)
     tried: list[str] = []
     nearest: tuple[float, str | None] = (math.inf, None)
     valid = 0
     for d in direction_candidates(p_G, other, params.approach_elevation):
         cand = p_G[None, :] + steps[:, None] * d[None, :]
         inside = np.all((cand >= lo) & (cand <= hi), axis=1)
-        ok = np.flatnonzero(inside & (boxes.distance(cand) >= r_clear))
+        dist = box_distances(cand, centres, halves, yaws)
+        ok = np.flatnonzero(inside & (dist.min(axis=1, initial=math.inf) >= r_clear))
         if not len(ok):
             tried.append(f"{_fmt(d)}: no hover point within {params.hover_distance_max:.2f} m")
             continue
@@ -275,27 +279,6 @@ def find_approach(scene, task_index: int, p_G: np.ndarray, yaw: float, other: np
     raise PlanningError("grasp", f"no way to {what} {label}: {why} ({len(tried)} directions tried)",
                         obstacle=obstacle, task=task_index, point=tuple(float(x) for x in p_G),
                         details={"tried": tried})
-
-
-class _Boxes:
-    """The obstacles as arrays, for distances of many points at once."""
-
-    def __init__(self, obstacles):
-        self.c = np.array([ob.center for ob in obstacles], float).reshape(-1, 3)
-        self.h = 0.5 * np.array([ob.size for ob in obstacles], float).reshape(-1, 3)
-        yaw = np.array([ob.yaw for ob in obstacles], float)
-        self.cos, self.sin = np.cos(yaw), np.sin(yaw)
-
-    def distance(self, points: np.ndarray) -> np.ndarray:
-        """(k,) distance [m] of each point (k, 3) to its nearest box (0 inside; inf without boxes)."""
-        if not len(self.c):
-            return np.full(len(points), math.inf)
-        d = points[:, None, :] - self.c[None]
-        u = np.abs(self.cos * d[..., 0] + self.sin * d[..., 1]) - self.h[:, 0]
-        v = np.abs(-self.sin * d[..., 0] + self.cos * d[..., 1]) - self.h[:, 1]
-        w = np.abs(d[..., 2]) - self.h[:, 2]
-        out = np.sqrt(np.maximum(u, 0) ** 2 + np.maximum(v, 0) ** 2 + np.maximum(w, 0) ** 2)
-        return out.min(axis=1)
 
 
 def base_grasp_position(p_O: np.ndarray, yaw: float, w_min: np.ndarray, w_max: np.ndarray,

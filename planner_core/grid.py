@@ -187,16 +187,7 @@ class OccupancyGrid:
     # ----------------------------------------------------------------- obstacles
     def obstacle_distances(self, points: np.ndarray) -> np.ndarray:
         """(P, M) Euclidean distance [m] from each point (P, 3) to each obstacle box (0 inside)."""
-        pts = np.atleast_2d(np.asarray(points, dtype=float))
-        if len(self.obstacle_names) == 0:
-            return np.zeros((len(pts), 0))
-        rel = pts[:, None, :] - self.box_centers[None, :, :]
-        c, s = np.cos(self.box_yaw)[None, :], np.sin(self.box_yaw)[None, :]
-        u = c * rel[..., 0] + s * rel[..., 1]  # box frame: R^T (q - c)
-        v = -s * rel[..., 0] + c * rel[..., 1]
-        local = np.stack([u, v, rel[..., 2]], axis=-1)
-        out = np.maximum(np.abs(local) - self.box_half[None, :, :], 0.0)
-        return np.linalg.norm(out, axis=-1)
+        return box_distances(points, self.box_centers, self.box_half, self.box_yaw)
 
     def nearest_obstacle(self, p: Sequence[float]) -> tuple[int, float]:
         """(index, distance [m]) of the obstacle box nearest to world point ``p``; the distance is
@@ -334,3 +325,19 @@ def _rasterise_box(lo: np.ndarray, res: float, shape: tuple[int, int, int], c: n
 
 def _fmt(p: Iterable[float]) -> str:
     return "[" + ", ".join(f"{float(x):.2f}" for x in p) + "]"
+
+
+def box_distances(points: np.ndarray, centers: np.ndarray, half: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """(P, M) Euclidean distance [m] from each point (P, 3) to each box (0 inside): centres (M, 3),
+    half edge lengths (M, 3) [m], yaws (M,) [rad] about z."""
+    pts = np.atleast_2d(np.asarray(points, dtype=float))
+    centers = np.asarray(centers, float).reshape(-1, 3)
+    if len(centers) == 0:
+        return np.zeros((len(pts), 0))
+    rel = pts[:, None, :] - centers[None, :, :]
+    c, s = np.cos(yaw)[None, :], np.sin(yaw)[None, :]
+    u = c * rel[..., 0] + s * rel[..., 1]  # box frame: R^T (q - c)
+    v = -s * rel[..., 0] + c * rel[..., 1]
+    local = np.stack([u, v, rel[..., 2]], axis=-1)
+    out = np.maximum(np.abs(local) - np.asarray(half, float).reshape(-1, 3)[None, :, :], 0.0)
+    return np.linalg.norm(out, axis=-1)
