@@ -1,28 +1,46 @@
-"""Base trajectory (paper Sec. IV, after Gao et al. 2018): a piecewise Bezier in the corridor, as QPs.
+"""Base trajectory (paper Sec. IV, after Gao et al. 2018): a piecewise Bezier in the corridor, as QPs,
+timed as fast as its limits allow.
 
 The whole task is flown as *legs* between rests: start -> the base position of task 0 -> ... -> end.
 The base is at rest at ``p_Bf`` during each grip, so consecutive legs share nothing but a point at
-rest and each leg is its own (smaller) QP. A leg is a chain of cells, one Bezier segment each:
+rest and each leg is its own (smaller) QP. A leg is a chain of cells, one or more Bezier segments
+each:
 
     [departure tube]  moving cell ... moving cell  [approach tube]
 
 The approach tube (``approach.py``) is the straight way from the task's hover point to the base
-grasp position, flown over ``[t_B, t_G]`` while the arm reaches and lasting at least a reach time;
-it ends at rest; the base then hovers for ``t_grip`` and flies out along the departure tube while
-the arm retracts. Moving cells are the corridor polyhedra of the A* path.
+grasp position, flown in one segment over ``[t_B, t_G]`` while the arm reaches and lasting at least
+a reach time; it ends at rest; the base then hovers for ``t_grip`` and flies out along the
+departure tube while the arm retracts. Moving cells are the corridor polyhedra of the A* path; a
+moving cell holds several segments where the flight accelerates, cruises and brakes in it.
 
-QP of one leg, variables the control points ``c_{k,i}`` [m] of every segment ``k``:
+QP of one leg for given durations ``s_k``, variables the control points ``c_{k,i}`` [m]:
 
     min  sum_k  int_0^{s_k} ||d^3 p_k / dt^3||^2 dt            (exact, ``bezier.cost_hessian``)
     s.t. A_k c_{k,i} <= b_k                     every control point in its cell (convex hull)
-         |D1 c_k / s_k|   <= v_max  per axis    velocity control points
-         |D2 c_k / s_k^2| <= a_max  per axis    acceleration control points
+         |H_v D1 c_k / s_k|   <= v_k  per axis  velocity: control points of the derivative curve
+         |H_a D2 c_k / s_k^2| <= a_k  per axis  acceleration   split into ``LIMIT_PIECES`` pieces
          p, v, a continuous at every joint; rest (v = a = 0) at both ends of the leg;
          the approach tube starts at the hover point, the departure tube ends at its point.
 
-Durations come from a trapezoidal profile along the path at ``time_alloc_fraction`` of the limits;
-when a QP is infeasible the moving durations grow by ``time_growth`` and it is solved again, at most
-``time_retries`` times; then the failure names the constraint family that makes it infeasible.
+``H_v``, ``H_a`` map a derivative curve's control points to those of its ``LIMIT_PIECES`` de
+Casteljau pieces: still a sufficient bound on the true curve (each piece lies in the hull of its
+control points), but much closer to it than the curve's own control points, so the flight can use
+nearly all of each limit. ``v_k = speed_fraction * base_v_max``; ``a_k`` likewise, and in a tube,
+where the arm works, also at most ``a_tilt`` (``tilt_limited_acceleration``) so that the attitude
+stays within the tilt the revised workspace was verified for, and both at most ``TUBE_EE_SHARE``
+of the end-effector's limits (the EE moves with the base there).
+
+Timing (``solve_leg``): the durations start from the time-optimal speed profile along the path
+(``speed_profile``: bang-coast-bang at the limits, per axis, so faster along diagonals, slower
+where the path turns) and are scaled by one factor ``alpha`` per leg. Scaling every duration by
+``alpha`` only scales the limit rows' bounds (by ``alpha``, ``alpha^2``), so the QP is built once
+and solved for each scaling: grown by ``time_growth`` until feasible (at most ``time_retries``
+times), then bisected to within ``TIME_TOLERANCE`` of the shortest feasible scaling; after each
+feasible solve, the same control points are flown as fast as their limit rows allow (exact, free).
+A moving path segment is split at the profile's accelerate/cruise/brake changes and into pieces
+of at most ``MAX_PIECE_S``, so a long stretch gets a cruise. When no scaling is feasible, the
+failure names the constraint family that makes it infeasible.
 """
 
 from __future__ import annotations
@@ -41,22 +59,41 @@ from .qp import QPResult, solve_qp
 from .trajectory import PiecewiseBezier
 
 
+LIMIT_PIECES = 2
+"""De Casteljau pieces whose control points bound each derivative curve (1: the curve's own)."""
+TIME_TOLERANCE = 1.03
+"""The bisection of a leg's time scaling stops when the feasible and the infeasible scaling are
+within this ratio: the flight is at most 3 % slower than the shortest feasible one of its shape."""
+MAX_PIECE_S = 4.0
+"""Longest segment [s] of a moving cell: longer stretches are split so the QP can cruise."""
+TUBE_EE_SHARE = 0.7
+"""Share of the end-effector's velocity and acceleration limits the base may use in a tube: the EE
+moves with the base there, and the other share is left to the arm's own reach relative to it."""
+FIRST_SCALING = 1.1
+"""The first scaling tried: the profile itself (1) is the time-optimal bound of a straight leg,
+which no smooth curve flies, so it is taken as infeasible without a solve."""
+MIN_PIECE_S = 0.3
+"""Shortest piece [s] a moving cell is cut into at a change of the speed profile."""
+MIN_SEGMENT_S = 0.05
+"""Shortest segment duration [s] the profile allocates (a degenerate path segment)."""
+
+
 @dataclass(frozen=True)
 class Cell:
     """One segment's safe set ``A p <= b`` and what it is for."""
 
     A: np.ndarray
     b: np.ndarray
-    kind: str  # "moving" or "manipulation"
-    task: int | None = None  # the task index of a manipulation cell
+    kind: str  # "moving", "approach" or "manipulation"
+    task: int | None = None  # the task index of a manipulation or approach cell
 
 
 @dataclass(frozen=True)
 class Leg:
     """From ``p_start`` at rest to ``p_end`` at rest through ``cells``.
 
-    ``path`` is the polyline the moving cells were built around (one moving cell per path
-    segment); it drives the time allocation.
+    ``path`` is the polyline the cells were built around (one cell per path segment); it drives
+    the time allocation.
     """
 
     p_start: np.ndarray
@@ -64,72 +101,111 @@ class Leg:
     cells: tuple[Cell, ...]
     path: np.ndarray
     fixed_durations: dict[int, float] = field(default_factory=dict)
-    """Cell index -> duration that the retries never change."""
+    """Cell index -> duration that the search never changes (one segment)."""
     min_durations: dict[int, float] = field(default_factory=dict)
     """Cell index -> shortest duration [s] (the approach and departure tubes last at least a reach)."""
     via: dict[int, np.ndarray] = field(default_factory=dict)
-    """Cell index -> the point [m] its segment starts at (a task's hover point begins its tube)."""
+    """Cell index -> the point [m] its first segment starts at (a task's hover point begins its tube)."""
 
 
 @dataclass(frozen=True)
 class LegSolution:
     curve: PiecewiseBezier
     cells: tuple[Cell, ...]
+    """The cell of each segment of ``curve`` (a moving cell may hold several)."""
+    cell_of_segment: tuple[int, ...]
+    """Index into the leg's cells of each segment."""
     retries: int
+    """QP solves it took beyond the first."""
     qp_iterations: int
     qp_ms: float
+    scaling: float
+    """The time scaling ``alpha`` flown (1: the time-optimal profile of the path itself)."""
 
 
-def trapezoid_time(distance: np.ndarray, v: float, a: float) -> np.ndarray:
-    """Time [s] to cover ``distance`` [m] from rest under a trapezoidal speed profile that ends at
-    rest at the total length (vectorised over cumulative distances)."""
-    distance = np.asarray(distance, float)
-    total = float(distance[-1]) if distance.size else 0.0
-    d_acc = v * v / (2 * a)
-    if total < 2 * d_acc:  # triangle profile
-        v_peak = math.sqrt(a * total) if total > 0 else 0.0
-        d_acc = total / 2
-    else:
-        v_peak = v
-    t_acc = v_peak / a if a > 0 else 0.0
-    t_cruise = (total - 2 * d_acc) / v_peak if v_peak > 0 else 0.0
-    out = np.empty_like(distance)
-    for i, d in enumerate(distance):
-        if d <= d_acc:
-            out[i] = math.sqrt(2 * d / a) if d > 0 else 0.0
-        elif d <= total - d_acc:
-            out[i] = t_acc + (d - d_acc) / v_peak
-        else:
-            rem = max(total - d, 0.0)
-            out[i] = 2 * t_acc + t_cruise - math.sqrt(2 * rem / a)
-    return out
+@dataclass(frozen=True)
+class SpeedProfile:
+    """The time-optimal speed along a polyline under per-segment speed caps and accelerations
+    (bang-coast-bang between vertex speeds): ``t`` [s] at each vertex, ``w`` [m/s] the speed there,
+    ``ramp_end`` / ``brake_start`` [s] each segment's change from accelerating to cruising and from
+    cruising to braking (relative to its start)."""
+
+    t: np.ndarray
+    w: np.ndarray
+    ramp_end: np.ndarray
+    brake_start: np.ndarray
 
 
-def allocate_durations(path: np.ndarray, params: Params, min_duration: float = 0.3) -> np.ndarray:
-    """Durations [s] of the path's segments from one rest-to-rest trapezoid over the whole polyline.
+def speed_profile(path: np.ndarray, v: np.ndarray, a: np.ndarray, corner: bool = True) -> SpeedProfile:
+    """Fastest rest-to-rest traversal of ``path`` (m+1, 3) [m] when segment ``j`` may be flown at
+    speed ``v[j]`` [m/s] and accelerate at ``a[j]`` [m/s^2] (``axis_limits`` turns per-axis limits
+    into these). Vertex speeds are capped by both neighbours' ``v`` and, where the path turns by
+    ``theta``, by ``(1 + cos theta) / 2`` of it (``corner``): the curve must turn there within the
+    corridor. A forward and a backward pass then make every change of speed reachable:
+    ``w_{j+1}^2 <= w_j^2 + 2 a_j L_j`` and the same backwards.
 
-    Speed and acceleration are ``time_alloc_fraction`` of the per-axis limits: the limit along a
-    diagonal is larger than per axis, so the fraction keeps every axis inside its box too.
-    """
-    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    f = params.time_alloc_fraction
-    t = trapezoid_time(cum, f * params.base_v_max, f * params.base_a_max)
-    return np.maximum(np.diff(t), min_duration)
+    For one straight segment this is the bound of ``quality.rest_to_rest_bound``."""
+    path = np.asarray(path, float)
+    d = np.diff(path, axis=0)
+    L = np.linalg.norm(d, axis=1)
+    m = len(L)
+    v, a = np.broadcast_to(np.asarray(v, float), (m,)), np.broadcast_to(np.asarray(a, float), (m,))
+    w = np.zeros(m + 1)
+    for j in range(1, m):
+        cap = min(v[j - 1], v[j])
+        if corner and L[j - 1] > 1e-9 and L[j] > 1e-9:
+            cos = float(d[j - 1] @ d[j]) / (L[j - 1] * L[j])
+            cap *= max(0.25, 0.5 * (1.0 + cos))
+        w[j] = cap
+    for j in range(m):  # forward: what the acceleration allows
+        w[j + 1] = min(w[j + 1], math.sqrt(w[j] ** 2 + 2.0 * a[j] * L[j]))
+    for j in range(m - 1, -1, -1):  # backward: what the braking allows
+        w[j] = min(w[j], math.sqrt(w[j + 1] ** 2 + 2.0 * a[j] * L[j]))
+    dur, ramp, brake = np.zeros(m), np.zeros(m), np.zeros(m)
+    for j in range(m):
+        wa, wb = w[j], w[j + 1]
+        peak = min(v[j], math.sqrt(max(a[j] * L[j] + 0.5 * (wa * wa + wb * wb), 0.0)))
+        t_up, t_down = max(peak - wa, 0.0) / a[j], max(peak - wb, 0.0) / a[j]
+        cruise = L[j] - (peak * peak - wa * wa) / (2 * a[j]) - (peak * peak - wb * wb) / (2 * a[j])
+        dur[j] = t_up + t_down + (max(cruise, 0.0) / peak if peak > 0 else 0.0)
+        ramp[j], brake[j] = t_up, dur[j] - t_down
+    return SpeedProfile(np.concatenate([[0.0], np.cumsum(dur)]), w, ramp, brake)
+
+
+def axis_limits(path: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-segment speed and acceleration [m/s, m/s^2] along ``path`` that keep every axis within
+    the per-axis limits ``v``, ``a``: along a unit direction ``u`` the box allows ``v / max|u_i|``
+    (up to sqrt 3 times more along a diagonal)."""
+    d = np.diff(np.asarray(path, float), axis=0)
+    n = np.linalg.norm(d, axis=1)
+    m = np.where(n > 1e-9, np.abs(d).max(axis=1) / np.maximum(n, 1e-12), 1.0)
+    m = np.maximum(m, 1.0 / math.sqrt(3.0))
+    return np.asarray(v, float) / m, np.asarray(a, float) / m
+
+
+def tilt_limited_acceleration(params: Params) -> float:
+    """Per-axis acceleration [m/s^2] that keeps the flatness attitude within ``tilt_max``:
+    ``tan(tilt) = |a_xy| / (g + a_z) <= sqrt 2 a / (g - a)``, so ``a = g tan(theta) / (sqrt 2 + tan(theta))``."""
+    tan = math.tan(params.tilt_max)
+    return params.gravity * tan / (math.sqrt(2.0) + tan)
 
 
 class _LegQP:
-    """The sparse QP of one leg for given durations; rows grouped by constraint family."""
+    """The sparse QP of one leg for given durations and per-segment limits; rows grouped by
+    constraint family. ``cells[k]`` is segment ``k``'s cell; ``via`` maps a segment to the point
+    it starts at."""
 
-    def __init__(self, leg: Leg, durations: np.ndarray, params: Params):
+    def __init__(self, p_start, p_end, cells, durations, v_lim, a_lim, via, params: Params):
         n = params.base_degree
         n1 = n + 1
-        K = len(leg.cells)
+        K = len(cells)
         self.n, self.K = n, K
         self.solver = params.base_qp_solver
         nv = K * 3 * n1
         D1 = bezier.derivative_matrix(n, 1)
         D2 = bezier.derivative_matrix(n, 2)
+        V = bezier.hull_matrix(n - 1, LIMIT_PIECES) @ D1
+        Acc = bezier.hull_matrix(n - 2, LIMIT_PIECES) @ D2
 
         def var(k, ax):
             return (k * 3 + ax) * n1 + np.arange(n1)
@@ -145,41 +221,41 @@ class _LegQP:
         self.q = np.zeros(nv)
 
         # Per segment, one block of inequality rows (variables ordered axis-major, then control
-        # point): every control point in its cell, kron(A_k, I); velocity and acceleration control
-        # points per axis, kron(I_3, D/s^r). Assembled dense (a few hundred thousand entries) and
+        # point): every control point in its cell, kron(A_k, I); velocity and acceleration pieces
+        # per axis, kron(I_3, H D / s^r). Assembled dense (a few hundred thousand entries) and
         # converted once: many small scipy.sparse blocks cost more than the solve.
         I3, In = np.eye(3), np.eye(n1)
         lo, hi, fam = [], [], []
-        n_rows = sum(len(c.b) * n1 + 3 * n + 3 * (n - 1) for c in leg.cells)
+        n_rows = sum(len(c.b) * n1 + 3 * (len(V) + len(Acc)) for c in cells)
         ineq = np.zeros((n_rows, nv))
         r = 0
-        for k, cell in enumerate(leg.cells):
+        for k, cell in enumerate(cells):
             s = float(durations[k])
             m = len(cell.b)
             cols = slice(k * 3 * n1, (k + 1) * 3 * n1)
-            blk = np.vstack([np.kron(cell.A, In), np.kron(I3, D1 / s), np.kron(I3, D2 / s**2)])
+            blk = np.vstack([np.kron(cell.A, In), np.kron(I3, V / s), np.kron(I3, Acc / s**2)])
             ineq[r:r + len(blk), cols] = blk
             r += len(blk)
-            lo += [np.full(m * n1, -np.inf), np.full(3 * n, -params.base_v_max), np.full(3 * (n - 1), -params.base_a_max)]
-            hi += [np.repeat(cell.b, n1), np.full(3 * n, params.base_v_max), np.full(3 * (n - 1), params.base_a_max)]
-            fam += [{"moving": "corridor", "approach": "approach"}.get(cell.kind, "manipulation")] * (m * n1) + ["velocity"] * (3 * n) \
-                + ["acceleration"] * (3 * (n - 1))
+            lo += [np.full(m * n1, -np.inf), np.full(3 * len(V), -v_lim[k]), np.full(3 * len(Acc), -a_lim[k])]
+            hi += [np.repeat(cell.b, n1), np.full(3 * len(V), v_lim[k]), np.full(3 * len(Acc), a_lim[k])]
+            fam += [{"moving": "corridor", "approach": "approach"}.get(cell.kind, "manipulation")] * (m * n1) + \
+                ["velocity"] * (3 * len(V)) + ["acceleration"] * (3 * len(Acc))
 
         # Equalities: rest at both ends with positions given; p, v, a continuous at each joint.
-        eq = np.zeros((9 * (K - 1) + 18 + 3 * len(leg.via), nv))
+        eq = np.zeros((9 * (K - 1) + 18 + 3 * len(via), nv))
         rhs = np.zeros(len(eq))
         efam: list[str] = []
         r = 0
         s0, sK = float(durations[0]), float(durations[-1])
         for ax in range(3):
-            for k, coefs, val in ((0, (np.eye(n1)[0], D1[0] / s0, D2[0] / s0**2), leg.p_start[ax]),
-                                  (K - 1, (np.eye(n1)[-1], D1[-1] / sK, D2[-1] / sK**2), leg.p_end[ax])):
+            for k, coefs, val in ((0, (np.eye(n1)[0], D1[0] / s0, D2[0] / s0**2), p_start[ax]),
+                                  (K - 1, (np.eye(n1)[-1], D1[-1] / sK, D2[-1] / sK**2), p_end[ax])):
                 for i, c in enumerate(coefs):
                     eq[r, var(k, ax)] = c
                     rhs[r] = val if i == 0 else 0.0
                     efam.append("endpoints")
                     r += 1
-        for k, point in leg.via.items():
+        for k, point in via.items():
             for ax in range(3):
                 eq[r, var(k, ax)[0]] = 1.0
                 rhs[r] = float(point[ax])
@@ -200,42 +276,165 @@ class _LegQP:
         self.u = np.concatenate(hi + [rhs[:r]])
         self.family = np.array(fam + efam)
 
-    def solve(self, relax: str | None = None) -> QPResult:
+    def solve(self, relax: str | None = None, scale: float = 1.0) -> QPResult:
+        """Solve; ``scale`` ``alpha`` solves the same leg flown ``alpha`` times slower instead: the
+        velocity rows' bounds grow by ``alpha``, the acceleration rows' by ``alpha^2``, and since the
+        continuity and rest rows are homogeneous and the jerk cost only scales by ``alpha^-5``, the
+        control points that solve it are those of the QP built at ``alpha`` times the durations."""
         l, u = self.l.copy(), self.u.copy()
+        if scale != 1.0:
+            for family, f in (("velocity", scale), ("acceleration", scale * scale)):
+                m = self.family == family
+                l[m] *= f
+                u[m] *= f
         if relax is not None:
             m = self.family == relax
             l[m], u[m] = -np.inf, np.inf
         return solve_qp(self.P, self.q, self.A, l, u, solver=self.solver)
+
+    def usage(self, x: np.ndarray, scale: float = 1.0) -> float:
+        """The slowest uniform time scaling of the solution ``x`` (solved at ``scale``) that keeps
+        its limit rows within their bounds, as a factor of ``scale``: at most 1, and less when no
+        limit is active (the same control points then fly the leg faster, exactly)."""
+        ax = self.A @ x
+        worst = 0.0
+        for family, power in (("velocity", 1.0), ("acceleration", 2.0)):
+            m = self.family == family
+            if m.any():
+                bound = self.u[m] * scale**power
+                worst = max(worst, float(np.max(np.abs(ax[m]) / bound)) ** (1.0 / power))
+        return worst
 
     def curve(self, x: np.ndarray, t0: float, durations: np.ndarray) -> PiecewiseBezier:
         ctrl = x.reshape(self.K, 3, self.n + 1).transpose(0, 2, 1)
         return PiecewiseBezier(t0 + np.concatenate([[0.0], np.cumsum(durations)]), ctrl)
 
 
-def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution:
-    """Solve one leg, lengthening the moving durations after an infeasible QP."""
-    moving = allocate_durations(leg.path, params) if len(leg.path) > 1 else np.zeros(0)
-    durations = np.empty(len(leg.cells))
-    mi = 0
-    for i in range(len(leg.cells)):
+@dataclass(frozen=True)
+class _Profile:
+    """A leg cut into segments: each segment's cell index, its duration at scaling 1, whether the
+    scaling applies to it, its shortest duration and its limits."""
+
+    cell: np.ndarray
+    base: np.ndarray
+    variable: np.ndarray
+    minimum: np.ndarray
+    v_lim: np.ndarray
+    a_lim: np.ndarray
+
+    def durations(self, alpha: float) -> np.ndarray:
+        return np.where(self.variable, np.maximum(alpha * self.base, self.minimum), self.base)
+
+    def uniform(self, alpha: float) -> bool:
+        """Whether ``durations(alpha)`` is ``alpha * base`` throughout (every segment scales)."""
+        return bool(self.variable.all() and np.all(alpha * self.base >= self.minimum - 1e-12))
+
+
+def _profile(leg: Leg, params: Params) -> _Profile:
+    """Durations at the time-optimal speed profile of the path (``speed_profile``), with moving
+    cells split where the profile changes from accelerating to cruising to braking (when both
+    pieces last at least ``MIN_PIECE_S``) and into pieces of at most ``MAX_PIECE_S``. Cells and path
+    segments correspond in order, fixed cells aside."""
+    f = params.speed_fraction
+    v_tube = min(f * params.base_v_max, TUBE_EE_SHARE * params.ee_v_max)
+    a_tube = min(f * params.base_a_max, tilt_limited_acceleration(params), TUBE_EE_SHARE * params.ee_a_max)
+    limits = [(v_tube, a_tube) if c.kind == "approach" else (f * params.base_v_max, f * params.base_a_max)
+              for c in leg.cells]
+    free = [i for i in range(len(leg.cells)) if i not in leg.fixed_durations]
+    path = np.asarray(leg.path, float)
+    n_seg = max(len(path) - 1, 0)
+    prof = None
+    if n_seg:
+        per_seg = [limits[free[j]] if j < len(free) else limits[-1] for j in range(n_seg)]
+        v, a = axis_limits(path, np.array([x[0] for x in per_seg]), np.array([x[1] for x in per_seg]))
+        prof = speed_profile(path, v, a)
+    cell, base, variable, minimum, v_lim, a_lim = [], [], [], [], [], []
+    j = 0  # path segment of the next cell that is not fixed
+    for i, c in enumerate(leg.cells):
         if i in leg.fixed_durations:
-            durations[i] = leg.fixed_durations[i]
+            pieces, var = [float(leg.fixed_durations[i])], False
+        elif prof is not None and j < n_seg:
+            span = float(prof.t[j + 1] - prof.t[j])
+            pieces, var = [span], True
+            if c.kind == "moving":
+                cuts = [0.0] + [x for x in (float(prof.ramp_end[j]), float(prof.brake_start[j]))
+                                if MIN_PIECE_S <= x <= span - MIN_PIECE_S] + [span]
+                cuts = [x for k, x in enumerate(cuts) if k == 0 or x - cuts[k - 1] >= MIN_PIECE_S or k == len(cuts) - 1]
+                pieces = []
+                for u0, u1 in zip(cuts, cuts[1:]):
+                    k = max(1, math.ceil((u1 - u0) / MAX_PIECE_S - 1e-9))
+                    pieces += [(u1 - u0) / k] * k
+            j += 1
         else:
-            durations[i] = max(moving[mi] if mi < len(moving) else 1.0, leg.min_durations.get(i, 0.0))
-            mi += 1
-    variable = np.array([i not in leg.fixed_durations for i in range(len(leg.cells))])
-    iters, ms = 0, 0.0
+            pieces, var = [1.0], True
+        least = leg.min_durations.get(i, 0.0) if len(pieces) == 1 else 0.0
+        for d in pieces:
+            cell.append(i)
+            base.append(max(d, MIN_SEGMENT_S, least if var else 0.0))
+            variable.append(var)
+            minimum.append(least)
+            v_lim.append(limits[i][0])
+            a_lim.append(limits[i][1])
+    return _Profile(*(np.array(x) for x in (cell, base, variable, minimum, v_lim, a_lim)))
+
+
+def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution:
+    """Solve one leg at the shortest time scaling whose QP is feasible (to ``TIME_TOLERANCE``)."""
+    prof = _profile(leg, params)
+    cells = tuple(leg.cells[i] for i in prof.cell)
+    first = {int(i): k for k, i in reversed(list(enumerate(prof.cell)))}
+    via = {first[i]: p for i, p in leg.via.items() if i in first}
+    iters, ms, solves = 0, 0.0, 0
     qp = None
-    for attempt in range(params.time_retries + 1):
+    # Built once at the profile's durations: a scaling of all of them is a change of bounds only.
+    shared = _LegQP(leg.p_start, leg.p_end, cells, prof.base, prof.v_lim, prof.a_lim, via, params) \
+        if prof.uniform(1.0) else None
+
+    def attempt(alpha: float):
+        """(curve, the scaling it flies at) or None."""
+        nonlocal iters, ms, solves, qp
+        durations = prof.durations(alpha)
         _check_duration(t0 + float(durations.sum()), params, leg_name)
-        qp = _LegQP(leg, durations, params)
-        res = qp.solve()
+        if shared is not None and prof.uniform(alpha):
+            qp, scale = shared, alpha
+            durations = alpha * prof.base
+        else:
+            qp, scale = _LegQP(leg.p_start, leg.p_end, cells, durations, prof.v_lim, prof.a_lim, via, params), 1.0
+        res = qp.solve(scale=scale)
         iters += res.iterations
         ms += res.solve_ms
-        if res.ok:
-            return LegSolution(qp.curve(res.x, t0, durations), leg.cells, attempt, iters, ms)
-        durations = np.where(variable, durations * params.time_growth, durations)
-    # Which family makes it infeasible: the first whose removal lets the QP solve.
+        solves += 1
+        if not res.ok:
+            return None
+        # Where no limit is active the same control points fly faster: shrink for free.
+        if qp is shared:
+            shrink = max(qp.usage(res.x, scale), float(np.max(prof.minimum / (alpha * prof.base))))
+            if shrink < 1.0:
+                alpha, durations = alpha * shrink, alpha * shrink * prof.base
+        return qp.curve(res.x, t0, durations), alpha
+
+    alpha, lo, best = FIRST_SCALING, 1.0, None
+    for _ in range(params.time_retries + 1):
+        best = attempt(alpha)
+        if best is not None:
+            break
+        lo, alpha = alpha, alpha * params.time_growth
+    if best is not None:
+        hi = best[1]
+        lo = min(lo, hi)
+        while hi / lo > TIME_TOLERANCE:
+            mid = math.sqrt(lo * hi)
+            found = attempt(mid)
+            if found is None:
+                lo = mid
+            else:
+                best, hi = found, found[1]
+        return LegSolution(best[0], cells, tuple(int(i) for i in prof.cell), solves - 1, iters, ms, hi)
+    raise _infeasible(qp, leg_name, params)
+
+
+def _infeasible(qp: _LegQP, leg_name: str, params: Params) -> PlanningError:
+    """Which family makes the longest allocation infeasible: the first whose removal lets it solve."""
     culprit = None
     for family in ("approach", "manipulation", "corridor", "acceleration", "velocity"):
         if np.any(qp.family == family) and qp.solve(relax=family).ok:
@@ -250,10 +449,10 @@ def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution
         "acceleration": "the acceleration limits",
         "velocity": "the velocity limits",
     }.get(culprit, "the combination of corridor, limits and endpoints")
-    raise PlanningError("base_trajectory",
-                        f"no feasible base trajectory for {leg_name} after {params.time_retries} longer "
-                        f"time allocations; infeasible because of {what}",
-                        details={"family": culprit or "combined"})
+    return PlanningError("base_trajectory",
+                         f"no feasible base trajectory for {leg_name} after {params.time_retries} longer "
+                         f"time allocations; infeasible because of {what}",
+                         details={"family": culprit or "combined"})
 
 
 def _check_duration(t_end: float, params: Params, leg_name: str) -> None:

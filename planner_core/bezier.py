@@ -41,6 +41,7 @@ __all__ = [
     "split_matrices",
     "cost_hessian",
     "elevate_matrix",
+    "hull_matrix",
     "fit_matrix",
     "fit",
 ]
@@ -144,6 +145,18 @@ def _elevate_matrix(n: int) -> NDArray[np.float64]:
 # --- public API --------------------------------------------------------------------------------
 
 
+@lru_cache(maxsize=None)
+def _hull_matrix(n: int, pieces: int) -> NDArray[np.float64]:
+    rows = []
+    rest = np.eye(n + 1)  # the curve still to cut, [j / pieces, 1], as a map of the original
+    for j in range(pieces, 0, -1):
+        L, R = split_matrices(n, 1.0 / j)
+        piece = L @ rest
+        rows.append(piece if j == 1 else piece[:-1])
+        rest = R @ rest
+    return _readonly(np.vstack(rows))
+
+
 def bernstein(n: int, tau: ArrayLike) -> NDArray[np.float64]:
     """Bernstein basis of degree ``n`` at ``tau``.
 
@@ -237,6 +250,18 @@ def elevate_matrix(n: int) -> NDArray[np.float64]:
     ``c'_i = (i / (n+1)) c_{i-1} + (1 - i / (n+1)) c_i``. Cached and read-only.
     """
     return _elevate_matrix(_check_int(n, "n", 0))
+
+
+def hull_matrix(n: int, pieces: int) -> NDArray[np.float64]:
+    """Rows mapping a degree-``n`` curve's control points to those of its ``pieces`` equal de
+    Casteljau pieces, each joint once, as a ``(pieces * n + 1, n + 1)`` map.
+
+    Every point of the curve lies in the convex hull of one piece's rows, so bounding the rows
+    bounds the curve (a sufficient condition, like bounding the control points, which is
+    ``pieces = 1``), and the rows converge to the curve as ``pieces`` grows: a limit imposed on
+    them costs much less of the limit. Cached and read-only.
+    """
+    return _hull_matrix(_check_int(n, "n", 0), _check_int(pieces, "pieces", 1))
 
 
 def fit_matrix(tau: ArrayLike, n: int) -> NDArray[np.float64]:

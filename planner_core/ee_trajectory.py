@@ -22,12 +22,14 @@ QP over the control points ``c_i`` [m] (``n_E + 1`` per axis):
 Normalising the jerk term makes the collision weights mean the same for every degree and
 duration (the raw jerk Hessian of a degree-10 curve has entries of order 1e5, which no weight on
 the paper's scale could move); with alpha = 3 the loop clears an obstacle in a few iterations.
-Only ``q`` and the Hessian's diagonal change between iterations, so the QP is set up once and
-warm-started.
+Only ``q`` and the Hessian's diagonal change between iterations. Solved by Clarabel (docs/deviations.md,
+"Base QP solver").
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,10 +39,18 @@ from . import bezier
 from .errors import PlanningError
 from .frames import yaw_matrix
 from .params import Params
-from .qp import QP, QPResult
+from .qp import QPResult, solve_clarabel
 from .trajectory import PiecewiseBezier
 
-FAMILIES = ("endpoints", "velocity", "acceleration", "geometric", "cone")
+FAMILIES = ("endpoints", "jerk_step", "velocity", "acceleration", "geometric", "cone")
+LIMIT_PIECES = 4
+"""De Casteljau pieces whose control points bound the EE's velocity and acceleration curves."""
+JERK_STEP = 10.0
+"""Largest step [m/s^3] per axis of the EE's jerk where a reach or retract meets the grip or the
+flight. Position, velocity and acceleration are continuous there; an unbounded jerk step would
+make a short, fast reach kink: the samples' second differences then stray from the stated
+acceleration by ``step * dt / 6`` (0.017 m/s^2 at this step and 10 ms, a third of the verifier's
+``ACCELERATION_AGREEMENT_TOL``)."""
 
 
 def top_point(w_min: np.ndarray, w_max: np.ndarray, tilt_margin: float = 0.03) -> np.ndarray:
@@ -112,6 +122,12 @@ class EEProblem:
     cone_time: float | None = None
     """How long [s] the EE stays in the grasp cone next to the object (None: the last
     ``1 - tau_C`` of the window, as the paper's fraction)."""
+    j0: np.ndarray | None = None
+    """Jerk [m/s^3] of the motion before ``t0`` (None: free): the window's jerk starts within
+    ``JERK_STEP`` of it per axis. The pipeline gives zero at the object (the grip holds still) and
+    the base's where the arm hands over to flight."""
+    j1: np.ndarray | None = None
+    """Jerk [m/s^3] of the motion after ``t1``, likewise."""
 
     @property
     def duration(self) -> float:
@@ -156,10 +172,22 @@ class EEQP:
             E = np.vstack([np.eye(n1)[0], D1[0] / s, D2[0] / s**2, np.eye(n1)[-1], D1[-1] / s, D2[-1] / s**2])
             vals = np.stack([prob.p0, prob.v0, prob.a0, prob.p1, prob.v1, prob.a1])  # (6, 3)
             add(np.kron(I3, E), vals.T.ravel(), vals.T.ravel(), "endpoints")
+        if "jerk_step" in families:
+            D3 = bezier.derivative_matrix(n, 3)
+            for jerk, row in ((prob.j0, D3[0]), (prob.j1, D3[-1])):
+                if jerk is not None:
+                    # Rows of unit norm: the raw ones (entries ~ n^3 / s^3) slow ADMM tenfold.
+                    k = float(np.linalg.norm(row)) / s**3
+                    j = np.asarray(jerk, float)
+                    add(np.kron(I3, row[None] / (s**3 * k)), (j - JERK_STEP) / k, (j + JERK_STEP) / k, "jerk_step")
+        # Limits on the control points of the derivative curves' de Casteljau pieces: sufficient
+        # like the paper's bound on their own control points, and much closer to the curve.
         if "velocity" in families:
-            add(np.kron(I3, D1 / s), -params.ee_v_max, params.ee_v_max, "velocity")
+            V = bezier.hull_matrix(n - 1, LIMIT_PIECES) @ D1
+            add(np.kron(I3, V / s), -params.ee_v_max, params.ee_v_max, "velocity")
         if "acceleration" in families:
-            add(np.kron(I3, D2 / s**2), -params.ee_a_max, params.ee_a_max, "acceleration")
+            Acc = bezier.hull_matrix(n - 2, LIMIT_PIECES) @ D2
+            add(np.kron(I3, Acc / s**2), -params.ee_a_max, params.ee_a_max, "acceleration")
         Rt = yaw_matrix(prob.yaw).T
         if "geometric" in families:
             lo_box = np.asarray(prob.w_min) + prob.fit_error
@@ -187,7 +215,8 @@ class EEQP:
         # not metres of world position, and OSQP needs 75-150 iterations instead of 7,000.
         self._shift = np.repeat(np.asarray(prob.p_O, float), n1)
         As = self.A @ self._shift
-        self._qp = QP(self._P(), self._q_shifted(), self.A, self.l - As, self.u - As)
+        self._l, self._u = self.l - As, self.u - As
+        self._Pm, self._qv = self._P(), self._q_shifted()
 
     def _P(self) -> sp.csc_matrix:
         lam = float(sum(self.lambdas))
@@ -204,34 +233,82 @@ class EEQP:
         return self._q() + self._P() @ self._shift
 
     def set_collision_terms(self, lambdas: list[float], mirrors: list[np.ndarray]) -> None:
-        """Replace the collision term's weights and mirror points; the next ``solve`` warm-starts."""
+        """Replace the collision term's weights and mirror points for the next ``solve``."""
         self.lambdas, self.mirrors = list(lambdas), [np.asarray(m, float) for m in mirrors]
-        self._qp.update(q=self._q_shifted(), P=self._P())
+        self._Pm, self._qv = self._P(), self._q_shifted()
 
     def solve(self) -> tuple[QPResult, np.ndarray | None]:
-        res = self._qp.solve()
+        res = solve_clarabel(self._Pm, self._qv, self.A, self._l, self._u)
         ctrl = (res.x + self._shift).reshape(3, self.n + 1).T if res.ok else None
         return res, ctrl
+
+    def feasible(self) -> bool:
+        """Whether the QP as it stands has a solution, by the interior-point solver: it proves
+        infeasibility in a few iterations where ADMM may take thousands (``shortest_window``)."""
+        return self.solve()[0].ok
 
     def curve(self, ctrl: np.ndarray) -> PiecewiseBezier:
         return PiecewiseBezier(np.array([self.prob.t0, self.prob.t1]), ctrl[None])
 
     def diagnose(self) -> str | None:
         """The first constraint family whose removal makes the QP feasible, or None."""
-        for family in ("cone", "geometric", "acceleration", "velocity"):
+        for family in ("cone", "geometric", "acceleration", "velocity", "jerk_step"):
             m = self.family == family
             if not m.any():
                 continue
             As = self.A @ self._shift
             l, u = self.l - As, self.u - As
             l[m], u[m] = -np.inf, np.inf
-            if QP(self._P(), self._q_shifted(), self.A, l, u).solve().ok:
+            if solve_clarabel(self._P(), self._q_shifted(), self.A, l, u).ok:
                 return family
         return None
 
 
+ARM_WINDOW_TOLERANCE = 1.04
+FIRST_WINDOW = 1.25
+"""``shortest_window`` tries this multiple of its lower bound first."""
+"""``shortest_window`` stops when the feasible and the infeasible duration are within this ratio."""
+
+
+def shortest_window(feasible, lo: float, hi: float, tol: float = ARM_WINDOW_TOLERANCE) -> float:
+    """The shortest duration ``s`` [s] in ``(lo, hi]`` with ``feasible(s)``, by bisection to within
+    the ratio ``tol``: the reach and the retract last as long as their constraints need (the
+    pipeline asks whether the EE QP of that window, every family, has a solution), not as a formula
+    says. ``lo`` is a lower bound, taken as infeasible; ``hi`` is returned untested when nothing
+    shorter is feasible (the caller's solve then reports why). Feasibility must grow with the
+    duration (more time for the same motion)."""
+    if not lo < hi:
+        return hi
+    # A feasible window is usually within a quarter above the bound ``lo``: try there first.
+    guess = min(FIRST_WINDOW * lo, hi)
+    if guess < hi:
+        if feasible(guess):
+            hi = guess
+        else:
+            lo = guess
+    while hi / lo > tol:
+        mid = math.sqrt(lo * hi)
+        if feasible(mid):
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+def qp_feasible(qp_of: Callable[[float], "EEQP"]) -> Callable[[float], bool]:
+    """``s -> `` whether the EE QP ``qp_of(s)`` has a solution (a fit of the base that leaves no
+    room in the workspace box counts as none)."""
+    def feasible(s: float) -> bool:
+        try:
+            return qp_of(s).feasible()
+        except PlanningError:
+            return False
+    return feasible
+
+
 FAMILY_WORDS = {
     "cone": "the grasp cone (the approach cannot stay inside it)",
+    "jerk_step": "the bound on the EE's jerk step where the arm meets the grip or the flight",
     "geometric": "geometric feasibility (the EE cannot stay inside the revised workspace relative to the base)",
     "acceleration": "the EE acceleration limits",
     "velocity": "the EE velocity limits",

@@ -74,10 +74,13 @@ class Params(BaseModel):
     base_qp_solver: Literal["clarabel", "osqp"] = Field(
         "clarabel", description="Solver of the base corridor QP: 'clarabel' (interior point; 10x faster and "
         "exact on these ill-conditioned QPs, see docs/performance.md) or 'osqp'")
-    time_alloc_fraction: float = Field(
-        0.6, gt=0.05, le=1.0, description="Fraction of the limits used by the trapezoidal time allocation")
-    time_retries: int = Field(6, ge=0, le=20, description="How often durations are lengthened after an infeasible QP")
-    time_growth: float = Field(1.3, gt=1.0, le=3.0, description="Factor applied to the durations on each retry")
+    speed_fraction: float = Field(
+        1.0, gt=0.05, le=1.0, strict=True, allow_inf_nan=False,
+        description="Fraction of the base's velocity and acceleration limits a flight may use: 1 flies as fast as "
+        "the limits allow, 0.6 gives gentle flights (the planner's style before 2026-12-15)")
+    time_retries: int = Field(6, ge=0, le=20, description="How often a leg's durations are lengthened after an "
+                              "infeasible QP before the plan fails")
+    time_growth: float = Field(1.3, gt=1.0, le=3.0, description="Factor applied to a leg's durations on each retry")
 
     # Corridor (Sec. IV-B)
     corridor_overlap_radius: float = _f(0.05, "Radius of the ball consecutive corridor polyhedra must share [m]", le=0.5)
@@ -86,6 +89,19 @@ class Params(BaseModel):
     # Verification
     sample_dt: float = _f(0.01, "Sampling step of the plan samples and of the verifier [s]", ge=0.005, le=0.01)
     gravity: float = _f(9.81, "Gravitational acceleration [m/s^2]", ge=1.0, le=30.0)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _renamed(cls, data):
+        # ``time_alloc_fraction`` (the trapezoid's share of the limits) became ``speed_fraction``:
+        # the same number asks for the same gentleness, so old scene files keep their meaning.
+        if isinstance(data, dict) and "time_alloc_fraction" in data:
+            data = dict(data)
+            old = data.pop("time_alloc_fraction")
+            if "speed_fraction" in data:
+                raise FieldProblem("time_alloc_fraction", "is the old name of speed_fraction; give only one of them")
+            data["speed_fraction"] = old
+        return data
 
     @model_validator(mode="after")
     def _thrust_pulls_up(self) -> "Params":

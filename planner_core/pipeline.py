@@ -18,9 +18,10 @@ import numpy as np
 
 from . import corridor as corridor_mod
 from .base_trajectory import Cell, Leg, YawProfile, solve_leg
-from .collision import ObstacleSet, collision_loop, local_obstacles
+from .collision import ObstacleSet, collision_loop, colliding, local_obstacles, shape_vertices
 from .delta import DEFAULT_ARM
-from .ee_trajectory import FAMILY_WORDS, EEProblem, EEQP, ee_flight_states, fit_base, initial_condition, top_point
+from .ee_trajectory import (FAMILY_WORDS, EEProblem, EEQP, ee_flight_states, fit_base, initial_condition,
+                            qp_feasible, shortest_window, top_point)
 from .errors import STAGES, Failure, PlanningError
 from .frames import flatness_attitude, wrap_angle
 from .approach import BaseChoice, base_grasp_position, find_approach, helper_choices
@@ -28,7 +29,7 @@ from .grasp import check_grasp_clearance
 from .grid import grid_from_scene
 from .params import Params
 from .plan import CorridorSpan, Manipulation, Plan, Samples
-from .quality import flight_quality
+from .quality import axis_bound_from, flight_quality
 from .scene import Scene
 from .search import plan_legs
 from .trajectory import PiecewiseBezier
@@ -281,6 +282,10 @@ def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoid
                                      out["corridor"], base_trajectory=base)
 
 
+QUICK_LOOP_ITERATIONS = 6
+"""Collision-loop iterations an arm window shorter than its tube gets before a longer one is tried."""
+WINDOW_GROWTH = 1.6
+"""Factor by which an arm window grows when the collision loop could not clear it."""
 REACH_BASE_TRAVEL = 0.08
 """How far [m] the reach time allows the base to come in while the arm reaches (with the arm's own
 travel, it sets ``Params.reach_time``)."""
@@ -350,14 +355,19 @@ def _plan_base(scene, params, rests, paths, leg_cells, manip, labels, reach, yaw
             continue
         leg = Leg(rests[li], rests[li + 1], tuple(cells), _dedupe(np.array(polyline)), min_durations=minimum,
                   via={k: v for k, v in via.items() if k < len(cells)})
-        curve = solve_leg(leg, params, t, f"{labels[li]} -> {labels[li + 1]}").curve
+        sol = solve_leg(leg, params, t, f"{labels[li]} -> {labels[li + 1]}")
+        curve = sol.curve
         parts.append(curve)
+        # One span per cell over all its segments (a moving cell may hold an accelerate, a cruise
+        # and a brake segment).
+        owner = np.asarray(sol.cell_of_segment)
         for k, cell in enumerate(cells):
-            spans.append(CorridorSpan(cell.A, cell.b, float(curve.knots[k]), float(curve.knots[k + 1]),
+            segs = np.flatnonzero(owner == k)
+            spans.append(CorridorSpan(cell.A, cell.b, float(curve.knots[segs[0]]), float(curve.knots[segs[-1] + 1]),
                                       cell.kind, li, cell.task))
         # Yaw turns smoothly over the moving cells only; constant near a task.
         i0 = 1 if prev_task is not None else 0
-        i1 = len(cells) - (1 if next_task is not None else 0)
+        i1 = len(sol.cells) - (1 if next_task is not None else 0)
         yaw_next = yaws[next_task] if next_task is not None else yaw_now
         yaw_target = yaw_now + wrap_angle(yaw_next - yaw_now)
         if i1 > i0:
@@ -416,26 +426,76 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
     for m in manipulations:
         t_rel = m.t_G + m.t_grip
         # Everything the shape can touch: the base over the reach and the retract, the object, + l_S + r_S.
-        window = np.concatenate([np.linspace(m.t_B, m.t_G, 50), np.linspace(t_rel, m.t_retracted, 50)])
+        window = np.concatenate([np.linspace(m.t_approach, m.t_G, 50), np.linspace(t_rel, m.t_depart, 50)])
         local = local_obstacles(scene.obstacles, np.vstack([base.evaluate(window), m.position[None]]),
                                 params.l_S + params.r_S)
         obs = ObstacleSet(scene.obstacles, local)
         stats: dict[str, Any] = {"local_map": list(obs.names)}
         total_len, colliding, mirrors, iters, free, stretches = 0.0, set(), [], 0, True, []
-        for phase, (t0, t1) in (("reach", (m.t_B, m.t_G)), ("retract", (t_rel, m.t_retracted))):
-            if phase == "reach":
-                p0, v0, a0 = initial_condition(base, yaw, t0, p_top)
-                p1, v1, a1 = m.position, np.zeros(3), np.zeros(3)
-            else:
-                p0, v0, a0 = m.position, np.zeros(3), np.zeros(3)
-                p1, v1, a1 = initial_condition(base, yaw, t1, p_top)
-            c_B, fit_err = fit_base(base, t0, t1, params.ee_degree)
-            cone = (m.t_G - m.t_cone_reach) if phase == "reach" else (m.t_cone_retract - t_rel)
-            prob = EEProblem(t0, t1, np.asarray(p0), np.asarray(v0), np.asarray(a0), np.asarray(p1),
-                             np.asarray(v1), np.asarray(a1), c_B, fit_err, m.yaw, m.position, phase == "reach",
-                             w_min, w_max, cone_time=cone)
-            qp = EEQP(prob, params)
-            res = collision_loop(qp, base, obs, params, avoidance and not blocked[m.index])
+        times, cones = {}, {}
+        for phase in ("reach", "retract"):
+            reach = phase == "reach"
+            longest = (m.t_G - m.t_approach) if reach else (m.t_depart - t_rel)
+            sweep = m.base_choice.get("approach_arm_sweep_m" if reach else "depart_arm_sweep_m", 0.0)
+            # The cone holds over the last (1 - tau_C) of the window, never longer than it would
+            # over a reach of the formula's length (``_plan_base`` set that), nor shorter than the
+            # paper's shortest reach gives it.
+            cone_most = (m.t_G - m.t_cone_reach) if reach else (m.t_cone_retract - t_rel)
+            cone_least = (1.0 - params.tau_C) * params.reach_time(0.0)
+
+            def problem(s, reach=reach):
+                t0, t1 = (m.t_G - s, m.t_G) if reach else (t_rel, t_rel + s)
+                if reach:
+                    p0, v0, a0 = initial_condition(base, yaw, t0, p_top)
+                    p1, v1, a1 = m.position, np.zeros(3), np.zeros(3)
+                else:
+                    p0, v0, a0 = m.position, np.zeros(3), np.zeros(3)
+                    p1, v1, a1 = initial_condition(base, yaw, t1, p_top)
+                c_B, fit_err = fit_base(base, t0, t1, params.ee_degree)
+                # The yaw is constant near a task, so the EE's jerk while flying is the base's.
+                j_fly = base.evaluate([t0 if reach else t1], 3)[0]
+                return EEProblem(t0, t1, np.asarray(p0), np.asarray(v0), np.asarray(a0), np.asarray(p1),
+                                 np.asarray(v1), np.asarray(a1), c_B, fit_err, m.yaw, m.position, reach,
+                                 w_min, w_max, cone_time=min(max((1.0 - params.tau_C) * s, cone_least), cone_most, s),
+                                 j0=j_fly if reach else np.zeros(3), j1=np.zeros(3) if reach else j_fly)
+
+            # The arm works over the shortest window whose QP is feasible; the base flies the rest of
+            # the tube with it retracted, which must then touch nothing (checked when the approach's
+            # sweep of the retracted arm dipped into an obstacle somewhere along the tube).
+            qp_ok = qp_feasible(lambda d: EEQP(problem(d), params))
+
+            def feasible(d, reach=reach, sweep=sweep, qp_ok=qp_ok):
+                if sweep < 0.0:
+                    t0, t1 = (m.t_approach, m.t_G - d) if reach else (t_rel + d, m.t_depart)
+                    if not _retracted_clear(base, m.yaw, t0, t1, obs, params, p_top):
+                        return False
+                return qp_ok(d)
+
+            # No window is shorter than the EE's own per-axis bound from where it starts: begin at
+            # the longest window that equals its bound (from the whole tube down, a few steps).
+            lo = longest
+            for _ in range(6):
+                t_move = m.t_G - lo if reach else t_rel + lo
+                p_move, v_move, _ = initial_condition(base, yaw, t_move, p_top)
+                bound = _arm_bound(p_move, v_move if reach else -v_move, m.position, params)
+                if bound >= 0.98 * lo:
+                    break
+                lo = bound
+            s = shortest_window(feasible, max(0.5 * params.reach_time(0.0), min(lo, longest)), longest)
+            loop_avoid = avoidance and not blocked[m.index]
+            # Dodging an obstacle may need a longer window: try longer ones, each with a few loop
+            # iterations (the loop clears what it can in 2-4), then the whole tube with all of them.
+            quick = params.model_copy(update={"collision_max_iterations": min(QUICK_LOOP_ITERATIONS,
+                                                                                params.collision_max_iterations)})
+            while True:
+                last = s >= longest or not loop_avoid
+                qp = EEQP(problem(s), params)
+                res = collision_loop(qp, base, obs, params if last else quick, loop_avoid)
+                if last or (res.ctrl is not None and res.collision_free):
+                    break
+                s = min(WINDOW_GROWTH * s, longest)
+            t0, t1 = qp.prob.t0, qp.prob.t1
+            times[phase], cones[phase], fit_err = (t0, t1), qp.prob.cone_time, qp.prob.fit_error
             what = f"the {phase} of the {m.kind} at {_fmt(m.position)} (task {m.index})"
             if res.ctrl is None:
                 raise PlanningError("ee_trajectory", f"no feasible end-effector trajectory for {what}: infeasible "
@@ -462,13 +522,35 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
                                   point=tuple(float(x) for x in m.position),
                                   details={"colliding": list(res.colliding),
                                            "under_the_gripper": _under_gripper(scene, m, params)})
-        done.append(replace(m, collision_iterations=iters, collision_free=free, collision_length_m=total_len,
+        (t_B, _), (_, t_ret) = times["reach"], times["retract"]
+        done.append(replace(m, t_B=t_B, t_retracted=t_ret, t_cone_reach=m.t_G - cones["reach"],
+                            t_cone_retract=t_rel + cones["retract"],
+                            collision_iterations=iters, collision_free=free, collision_length_m=total_len,
                             colliding_obstacles=tuple(sorted(colliding)), mirror_points=tuple(mirrors),
                             collision_stretches=tuple(stretches),
                             ee_stats=stats))
     out["ee_pieces"] = tuple(pieces)
     out["collision_failure"] = failure
     return done
+
+
+def _arm_bound(p, v, target, params) -> float:
+    """Per-axis lower bound [s] on an arm motion from ``p`` moving at ``v`` to rest at ``target``
+    (``quality.axis_bound_from``) under the EE's limits; a retract is that motion backwards."""
+    return max(axis_bound_from(float(target[k] - p[k]), float(v[k]), params.ee_v_max, params.ee_a_max)
+               for k in range(3))
+
+
+def _retracted_clear(base, yaw: float, t0: float, t1: float, obs, params, p_top) -> bool:
+    """Whether the shape polyhedron with the arm retracted (the EE at ``p_top`` in the yaw frame)
+    meets no obstacle while the base flies ``[t0, t1]`` [s], sampled every ``collision_sample_dt``."""
+    if t1 <= t0:
+        return True
+    ts = np.linspace(t0, t1, max(2, int(math.ceil((t1 - t0) / params.collision_sample_dt)) + 1))
+    p_B = base.evaluate(ts)
+    c, s = math.cos(yaw), math.sin(yaw)
+    p_E = p_B + np.array([c * p_top[0] - s * p_top[1], s * p_top[0] + c * p_top[1], p_top[2]])
+    return not colliding(shape_vertices(p_B, p_E, yaw, params.r_S, params.l_C), obs).any()
 
 
 def _under_gripper(scene, m, params) -> list[str]:

@@ -43,11 +43,8 @@ def _violation(A: sp.csc_matrix, x: np.ndarray, l: np.ndarray, u: np.ndarray) ->
 
 
 class QP:
-    """A set-up QP that can be re-solved after changing ``q`` or the values of ``P`` (same pattern).
-
-    The end-effector collision loop changes only the linear term and the Hessian diagonal between
-    iterations, so it keeps one ``QP`` and warm-starts from the previous solution.
-    """
+    """A set-up OSQP problem that can be re-solved after changing ``q`` or the values of ``P``
+    (same pattern), warm-started from the previous solution (``base_qp_solver = "osqp"``)."""
 
     def __init__(self, P: sp.spmatrix, q: np.ndarray, A: sp.spmatrix, l: np.ndarray, u: np.ndarray,
                  feas_tol: float = 1e-6, **settings):
@@ -96,9 +93,19 @@ class QP:
                         solve_ms=ms, max_violation=viol, polished=r.info.status_polish == 1)
 
 
+REFINE = False
+
+
 def solve_clarabel(P, q, A, l, u, feas_tol: float = 1e-6) -> QPResult:
     """The same problem with the interior-point solver Clarabel: rows with ``l == u`` go to the zero
-    cone, finite bounds to the nonnegative cone. Accepted only when Solved and our check passes."""
+    cone, finite bounds to the nonnegative cone. Accepted when Solved, or AlmostSolved (the reduced
+    tolerances Clarabel falls back to near the edge of feasibility), and our own check of every
+    constraint passes.
+
+    Solved first without iterative refinement of the KKT solves, which halves the time (base and
+    EE QPs of the paper scenes: same iterations, violations below 1e-12); a solve that ends
+    neither accepted nor with an infeasibility certificate (InsufficientProgress on a feasible
+    0.6 s reach, for one) is repeated with it."""
     import clarabel
 
     A = sp.csr_matrix(A)
@@ -109,19 +116,29 @@ def solve_clarabel(P, q, A, l, u, feas_tol: float = 1e-6) -> QPResult:
     M = sp.vstack([A[eq], A[up], -A[dn]]).tocsc()
     rhs = np.concatenate([u[eq], u[up], -l[dn]])
     cones = [clarabel.ZeroConeT(int(eq.sum())), clarabel.NonnegativeConeT(int(up.sum() + dn.sum()))]
-    st = clarabel.DefaultSettings()
-    st.verbose = False
-    # Without Ruiz equilibration these Bezier QPs take 11-13 iterations instead of 19-24 (measured on
-    # the paper scenes' legs), at the same accuracy (constraint violation ~1e-13).
-    st.equilibrate_enable = False
+    Pu = sp.triu(sp.csc_matrix(P), format="csc")
+    q = np.asarray(q, float)
+    Ac = sp.csc_matrix(A)
     t0 = time.perf_counter()
-    sol = clarabel.DefaultSolver(sp.triu(sp.csc_matrix(P), format="csc"), np.asarray(q, float), M, rhs, cones, st).solve()
+    iterations = 0
+    for refine in (False, True):
+        st = clarabel.DefaultSettings()
+        st.verbose = False
+        # Without Ruiz equilibration these Bezier QPs take 11-13 iterations instead of 19-24
+        # (measured on the paper scenes' legs), at the same accuracy (violation ~1e-13).
+        st.equilibrate_enable = False
+        st.iterative_refinement_enable = refine
+        sol = clarabel.DefaultSolver(Pu, q, M, rhs, cones, st).solve()
+        iterations += int(sol.iterations)
+        status = str(sol.status)
+        solved = status in ("Solved", "AlmostSolved")
+        x = np.array(sol.x, float) if solved else None
+        viol = _violation(Ac, x, l, u) if x is not None and np.all(np.isfinite(x)) else np.inf
+        ok = bool(solved and viol <= feas_tol)
+        if ok or status in ("PrimalInfeasible", "DualInfeasible"):
+            break
     ms = (time.perf_counter() - t0) * 1e3
-    solved = str(sol.status) == "Solved"
-    x = np.array(sol.x, float) if solved else None
-    viol = _violation(sp.csc_matrix(A), x, l, u) if x is not None and np.all(np.isfinite(x)) else np.inf
-    ok = bool(solved and viol <= feas_tol)
-    return QPResult(ok=ok, x=x if ok else None, status=str(sol.status), iterations=int(sol.iterations),
+    return QPResult(ok=ok, x=x if ok else None, status=status, iterations=iterations,
                     solve_ms=ms, max_violation=viol, polished=False)
 
 

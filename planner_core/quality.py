@@ -29,6 +29,22 @@ def axis_bound(d: float, v: float, a: float) -> float:
     return d / v + v / a if d >= v * v / a else 2.0 * math.sqrt(d / a)
 
 
+def axis_bound_from(d: float, v0: float, v: float, a: float) -> float:
+    """Shortest time [s] to move ``d`` [m] along one axis starting at speed ``v0`` [m/s] (``|v0| <= v``)
+    and ending at rest, under ``v``, ``a``: brake first if moving away or too fast to stop in
+    ``d``, then the rest-to-rest bound for what is left, else accelerate, cruise and brake."""
+    d, v0 = float(d), float(v0)
+    if d < 0.0:
+        d, v0 = -d, -v0
+    v0 = max(-v, min(v, v0))
+    stop = v0 * abs(v0) / (2.0 * a)  # where braking at once comes to rest
+    if v0 < 0.0 or stop > d:
+        return abs(v0) / a + axis_bound(d - stop, v, a)
+    peak = min(v, math.sqrt(a * d + 0.5 * v0 * v0))
+    cruise = d - (peak * peak - v0 * v0) / (2.0 * a) - peak * peak / (2.0 * a)
+    return (peak - v0) / a + peak / a + (cruise / peak if peak > 0 else 0.0)
+
+
 def rest_to_rest_bound(p0, p1, v: float, a: float) -> float:
     """Lower bound [s] on any rest-to-rest motion from ``p0`` to ``p1`` [m] under per-axis limits."""
     return max(axis_bound(x1 - x0, v, a) for x0, x1 in zip(p0, p1))
@@ -38,7 +54,9 @@ def flight_quality(samples, manipulations, params, start, end) -> dict[str, Any]
     """The plan's ``quality``: ``flight_s`` (duration without the grips), ``bound_s`` (the summed
     rest-to-rest bounds), ``bound_ratio`` and per leg its span [s], bound [s] and the peak fraction
     of the base's velocity and acceleration limits it uses (largest per-axis magnitude over the
-    limit); per manipulation the peak fractions of the EE's limits over the reach and retract."""
+    limit); per manipulation the reach and retract durations, their per-axis lower bounds from the
+    EE's state where the arm starts (or ends) moving (``axis_bound_from``), the ratios, and the
+    peak fractions of the EE's limits over them."""
     t = np.asarray(samples.t, float)
     rests = [np.asarray(start, float)] + [np.asarray(m.base_position, float) for m in manipulations] + \
         [np.asarray(end, float)]
@@ -57,13 +75,32 @@ def flight_quality(samples, manipulations, params, start, end) -> dict[str, Any]
     arm = []
     for m in manipulations:
         sel = ((t >= m.t_B) & (t <= m.t_G)) | ((t >= m.t_G + m.t_grip) & (t <= m.t_retracted))
-        arm.append({"task": m.index,
+        reach, retract = m.t_G - m.t_B, m.t_retracted - m.t_G - m.t_grip
+        # The reach starts moving with the base and ends at rest at the object; the retract is the
+        # same motion backwards in time (from its end state, velocity reversed).
+        reach_bound = _ee_bound(samples, m.t_B, m.position, 1.0, params)
+        retract_bound = _ee_bound(samples, m.t_retracted, m.position, -1.0, params)
+        arm.append({"task": m.index, "reach_s": reach, "retract_s": retract,
+                    "reach_bound_s": reach_bound, "retract_bound_s": retract_bound,
+                    "reach_ratio": reach / reach_bound if reach_bound else None,
+                    "retract_ratio": retract / retract_bound if retract_bound else None,
                     "peak_velocity_fraction": _peak(samples.ee_velocity, sel, params.ee_v_max),
                     "peak_acceleration_fraction": _peak(samples.ee_acceleration, sel, params.ee_a_max)})
     flight = sum(leg["duration_s"] for leg in legs)
     bound = sum(leg["bound_s"] for leg in legs)
     return {"flight_s": flight, "bound_s": bound, "bound_ratio": flight / bound if bound > 0 else None,
             "duration_s": float(t[-1]), "legs": legs, "arm": arm}
+
+
+def _ee_bound(samples, t_at: float, target, sign: float, params) -> float | None:
+    """Per-axis lower bound [s] on an arm motion between the EE's state at ``t_at`` (the sample
+    nearest it; velocity times ``sign``) and rest at ``target``, under the EE's limits."""
+    if samples.ee_position is None or samples.ee_velocity is None:
+        return None
+    i = int(np.argmin(np.abs(np.asarray(samples.t, float) - t_at)))
+    p, v = np.asarray(samples.ee_position)[i], sign * np.asarray(samples.ee_velocity)[i]
+    return max(axis_bound_from(float(target[k]) - float(p[k]), float(v[k]), params.ee_v_max, params.ee_a_max)
+               for k in range(3))
 
 
 def _peak(x, sel: np.ndarray, limit: float) -> float | None:

@@ -27,7 +27,7 @@ GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("Near a task", ("rotor_thickness", "approach_elevation_deg", "hover_distance_max", "approach_tube_halfwidth",
                      "base_helps_candidates")),
     ("Workspace", ("workspace", "tilt_max_deg")),
-    ("Trajectories", ("base_degree", "ee_degree", "base_qp_solver", "time_alloc_fraction", "time_retries",
+    ("Trajectories", ("base_degree", "ee_degree", "base_qp_solver", "speed_fraction", "time_retries",
                       "time_growth")),
     ("Corridor", ("corridor_overlap_radius", "corridor_local_box")),
     ("Verification", ("sample_dt", "gravity")),

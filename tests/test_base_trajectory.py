@@ -4,11 +4,16 @@ solution violates it once the family is removed."""
 import numpy as np
 import pytest
 
-from planner_core.base_trajectory import Cell, Leg, _LegQP, allocate_durations, solve_leg, trapezoid_time
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planner_core import base_trajectory as bt
+from planner_core.base_trajectory import Cell, Leg, _LegQP, axis_limits, solve_leg, speed_profile
 from planner_core.errors import PlanningError
 from planner_core.frames import flatness_attitude
 from planner_core.params import Params
 from planner_core.polytope import Polytope
+from planner_core.quality import rest_to_rest_bound
 
 P = Params()
 
@@ -24,9 +29,15 @@ def straight_leg(length, duration, cells=None):
     return Leg(a, b, tuple(cells), np.array([a, b]), {i: duration / len(cells) for i in range(len(cells))})
 
 
+def leg_qp(leg, durations, params=P):
+    K = len(leg.cells)
+    return _LegQP(leg.p_start, leg.p_end, leg.cells, durations, np.full(K, params.base_v_max),
+                  np.full(K, params.base_a_max), leg.via, params)
+
+
 def solve(leg, relax=None):
     durations = np.array([leg.fixed_durations[i] for i in range(len(leg.cells))])
-    qp = _LegQP(leg, durations, P)
+    qp = leg_qp(leg, durations)
     res = qp.solve(relax=relax)
     assert res.ok, res.status
     return qp.curve(res.x, 0.0, durations)
@@ -111,13 +122,119 @@ def test_infeasible_leg_names_the_family():
     assert "start -> end" in e.value.failure.reason and "corridor" in e.value.failure.reason
 
 
-def test_trapezoid_allocation_respects_limits():
-    d = np.linspace(0, 3.0, 31)
-    t = trapezoid_time(d, 0.5, 1.0)
-    assert t[0] == 0 and np.all(np.diff(t) > 0)
-    assert t[-1] == pytest.approx(3.0 / 0.5 + 0.5 / 1.0)
-    durations = allocate_durations(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0.0]]), P)
-    assert durations.shape == (2,) and np.all(durations > 0)
+def test_speed_profile_of_a_straight_segment_is_the_time_optimal_bound():
+    for d in (0.1, 0.25, 1.0, 3.0):
+        prof = speed_profile(np.array([[0, 0, 0], [d, 0, 0.0]]), np.array([0.5]), np.array([1.0]))
+        assert prof.t[-1] == pytest.approx(rest_to_rest_bound([0, 0, 0], [d, 0, 0], 0.5, 1.0))
+        assert 0.0 <= prof.ramp_end[0] <= prof.brake_start[0] <= prof.t[-1]
+
+
+@settings(max_examples=40, deadline=None)
+@given(pts=st.lists(st.tuples(*[st.floats(-3, 3)] * 3), min_size=2, max_size=7),
+       v=st.floats(0.1, 2.0), a=st.floats(0.1, 3.0))
+def test_speed_profile_laws(pts, v, a):
+    path = np.array(pts, float)
+    vs, acc = axis_limits(path, np.full(len(path) - 1, v), np.full(len(path) - 1, a))
+    prof = speed_profile(path, vs, acc)
+    assert prof.w[0] == 0.0 and prof.w[-1] == 0.0
+    assert np.all(np.diff(prof.t) >= 0)
+    # Every vertex speed within both neighbours' caps, every change of speed reachable.
+    L = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    assert np.all(prof.w[1:-1] <= np.minimum(vs[:-1], vs[1:]) + 1e-9)
+    assert np.all(np.abs(np.diff(prof.w ** 2)) <= 2 * acc * L + 1e-9)
+    # Flying it backwards takes as long; no leg is faster than the straight rest-to-rest bound.
+    back = speed_profile(path[::-1], vs[::-1], acc[::-1])
+    assert back.t[-1] == pytest.approx(prof.t[-1], rel=1e-9, abs=1e-12)
+    assert prof.t[-1] >= rest_to_rest_bound(path[0], path[-1], v, a) - 1e-9
+
+
+HOPS = [(u, d) for u in ((1, 0, 0), (1, 1, 0)) for d in (0.5, 1.0, 3.0, 6.0)]
+
+
+def _hop(u, d, params=P):
+    u = np.asarray(u, float) / np.linalg.norm(u)
+    a, b = np.array([0.0, 0.0, 2.0]), np.array([0.0, 0.0, 2.0]) + d * u
+    room = Polytope.box(np.array([-10.0, -10, 0]), np.array([10.0, 10, 10]))
+    leg = Leg(a, b, (Cell(room.A, room.b, "moving"),), np.array([a, b]))
+    return leg, solve_leg(leg, params, 0.0, "hop")
+
+
+@pytest.mark.parametrize("u,d", HOPS)
+def test_a_hop_in_an_empty_room_flies_near_the_time_optimal_bound(u, d):
+    leg, sol = _hop(u, d)
+    bound = rest_to_rest_bound(leg.p_start, leg.p_end, P.base_v_max, P.base_a_max)
+    ratio = sol.curve.t_end / bound
+    print(f"hop {d} m along {u}: {sol.curve.t_end:.2f} s, bound {bound:.2f} s, ratio {ratio:.3f}")
+    assert ratio <= 1.15
+    # Exact limits: the true curve, not only its control points, stays within them.
+    assert np.abs(dense(sol.curve, 1)).max() <= P.base_v_max + 1e-6
+    assert np.abs(dense(sol.curve, 2)).max() <= P.base_a_max + 1e-6
+
+
+def test_the_hull_pieces_are_what_lets_a_short_hop_come_near_the_bound(monkeypatch):
+    _, tight = _hop((1, 1, 0), 0.5)
+    monkeypatch.setattr(bt, "LIMIT_PIECES", 1)
+    _, loose = _hop((1, 1, 0), 0.5)
+    assert loose.curve.t_end > 1.04 * tight.curve.t_end
+
+
+def test_a_too_short_duration_is_detected_and_repaired(monkeypatch):
+    # Start the search at half the time-optimal bound: that QP is infeasible, the durations grow
+    # until one is feasible, and the flight returned keeps every limit.
+    monkeypatch.setattr(bt, "FIRST_SCALING", 0.5)
+    leg, sol = _hop((1, 0, 0), 1.0)
+    assert sol.retries >= 1 and sol.scaling >= 1.0
+    bound = rest_to_rest_bound(leg.p_start, leg.p_end, P.base_v_max, P.base_a_max)
+    assert sol.curve.t_end >= bound
+    assert np.abs(dense(sol.curve, 1)).max() <= P.base_v_max + 1e-6
+    assert np.abs(dense(sol.curve, 2)).max() <= P.base_a_max + 1e-6
+    # And a QP at too short durations never returns a curve.
+    assert not leg_qp(leg, np.array([0.9 * bound])).solve().ok
+
+
+def test_speed_fraction_asks_for_gentler_flights():
+    gentle = P.model_copy(update={"speed_fraction": 0.6})
+    _, fast = _hop((1, 0, 0), 3.0)
+    _, slow = _hop((1, 0, 0), 3.0, gentle)
+    assert slow.curve.t_end > 1.4 * fast.curve.t_end
+    assert np.abs(dense(slow.curve, 1)).max() <= 0.6 * P.base_v_max + 1e-6
+    assert np.abs(dense(slow.curve, 2)).max() <= 0.6 * P.base_a_max + 1e-6
+
+
+def _tube_leg():
+    """A fast flight that ends in a short approach tube: braking hard in it would tilt the base."""
+    a, h, b = np.array([0.0, 0.0, 2.0]), np.array([3.0, 0.0, 2.0]), np.array([3.3, 0.0, 2.0])
+    room = Polytope.box(np.array([-1.0, -1, 1]), np.array([4.0, 1, 3]))
+    tube = Polytope.box(np.array([2.95, -0.02, 1.98]), np.array([3.35, 0.02, 2.02]))
+    cells = (Cell(room.A, room.b, "moving"), Cell(tube.A, tube.b, "approach", 0))
+    return Leg(a, b, cells, np.array([a, h, b]), min_durations={1: 0.5}, via={1: h})
+
+
+def _tilt_in_tube(sol):
+    k = [i for i, c in enumerate(sol.cells) if c.kind == "approach"][0]
+    t = np.linspace(sol.curve.knots[k], sol.curve.knots[k + 1], 400)
+    acc = sol.curve.evaluate(t, 2)
+    return np.degrees(np.arctan2(np.hypot(acc[:, 0], acc[:, 1]), acc[:, 2] + P.gravity)).max()
+
+
+def test_the_base_keeps_the_workspace_tilt_where_the_arm_works(monkeypatch):
+    loose = P.model_copy(update={"ee_a_max": 20.0, "ee_v_max": 5.0, "base_a_max": 3.0})
+    assert _tilt_in_tube(solve_leg(_tube_leg(), loose, 0.0, "in")) <= loose.tilt_max_deg + 1e-6
+    monkeypatch.setattr(bt, "tilt_limited_acceleration", lambda params: 1e3)
+    assert _tilt_in_tube(solve_leg(_tube_leg(), loose, 0.0, "in")) > loose.tilt_max_deg + 0.5
+
+
+def test_the_base_leaves_the_arm_a_share_of_its_limits_in_a_tube(monkeypatch):
+    share = bt.TUBE_EE_SHARE
+
+    def tube_speed(sol):
+        k = [i for i, c in enumerate(sol.cells) if c.kind == "approach"][0]
+        t = np.linspace(sol.curve.knots[k], sol.curve.knots[k + 1], 400)
+        return np.abs(sol.curve.evaluate(t, 1)).max()
+
+    assert tube_speed(solve_leg(_tube_leg(), P, 0.0, "in")) <= share * P.ee_v_max + 1e-6
+    monkeypatch.setattr(bt, "TUBE_EE_SHARE", 10.0)
+    assert tube_speed(solve_leg(_tube_leg(), P, 0.0, "in")) > share * P.ee_v_max + 0.01
 
 
 def test_flatness_attitude_is_a_rotation_with_thrust_along_r3():

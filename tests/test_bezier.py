@@ -349,3 +349,13 @@ def test_invalid_arguments_raise_value_error(call, match):
 
 def test_numpy_integers_are_accepted():
     np.testing.assert_array_equal(bz.derivative_matrix(np.int64(4), np.int32(2)), bz.derivative_matrix(4, 2))
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), m=st.integers(1, 9), pieces=st.integers(1, 4))
+def test_hull_rows_bound_the_curve_and_tighten_with_pieces(seed, m, pieces):
+    ctrl = np.random.default_rng(seed).normal(size=(m + 1, 1))
+    curve = bz.evaluate(ctrl, np.linspace(0, 1, 401))
+    rows = bz.hull_matrix(m, pieces) @ ctrl
+    assert np.abs(curve).max() <= np.abs(rows).max() + 1e-12  # sufficient: the bound holds the curve
+    assert np.abs(rows).max() <= np.abs(ctrl).max() + 1e-12  # and never looser than the control points

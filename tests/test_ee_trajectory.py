@@ -2,6 +2,7 @@
 lets the solution violate it. Yaws off the axes are exact (READING-NOTES 4)."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -75,14 +76,25 @@ def test_velocity_family_binds():
 
 
 def test_acceleration_family_binds():
-    # 0.1 m from rest to rest in 0.62 s: min jerk would peak at 1.5 m/s^2, but the control
-    # points of the acceleration exceed 2 m/s^2 unless constrained.
-    prob = problem(p0_rel=(0.0, 0.0, 0.1), duration=0.62, base_shift=(0, 0, 0))
+    # 0.1 m from rest to rest in 0.5 s: min jerk would peak at 5.77 * 0.1 / 0.25 = 2.3 m/s^2; the
+    # bound on the acceleration pieces keeps the true curve within 2 m/s^2.
+    prob = problem(p0_rel=(0.0, 0.0, 0.1), duration=0.5, base_shift=(0, 0, 0))
     c = EEQP(prob, P, ("endpoints", "acceleration")).solve()[1]
     c_free = EEQP(prob, P, ("endpoints",)).solve()[1]
-    D2 = bezier.derivative_matrix(P.ee_degree, 2) / prob.duration**2
-    assert np.abs(D2 @ c).max() <= P.ee_a_max + 1e-6
-    assert np.abs(D2 @ c_free).max() > P.ee_a_max + 0.05
+    assert np.abs(sample(c, prob, 2)[0]).max() <= P.ee_a_max + 1e-6
+    assert np.abs(sample(c_free, prob, 2)[0]).max() > P.ee_a_max + 0.2
+
+
+def test_jerk_step_family_binds():
+    # A fast 0.1 m reach: the jerk where it leaves the flight and where it meets the grip stays
+    # within JERK_STEP of the neighbours' (here zero); without the family it is far larger.
+    from planner_core.ee_trajectory import JERK_STEP
+    prob = replace(problem(p0_rel=(0.0, 0.0, 0.1), duration=0.6, base_shift=(0, 0, 0)), j0=np.zeros(3), j1=np.zeros(3))
+    D3 = bezier.derivative_matrix(P.ee_degree, 3) / prob.duration**3
+    fams = ("endpoints", "velocity", "acceleration")
+    for c, ok in ((EEQP(prob, P, fams + ("jerk_step",)).solve()[1], True), (EEQP(prob, P, fams).solve()[1], False)):
+        ends = np.abs((D3 @ c)[[0, -1]]).max()
+        assert (ends <= JERK_STEP + 1e-6) if ok else (ends > 2 * JERK_STEP)
 
 
 @pytest.mark.parametrize("yaw_deg", [0.0, 37.0, -121.0])

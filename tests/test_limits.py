@@ -148,7 +148,7 @@ def test_a_lone_surrogate_in_the_title_no_longer_crashes_plan(tmp_path):
     ("collision_max_iterations", "5", ["valid integer", "'5'"]),
     ("collision_max_iterations", 5.0, ["valid integer"]),
     ("base_helps_candidates", True, ["valid integer"]),
-    ("time_alloc_fraction", "0.5", ["valid number", "'0.5'"]),
+    ("speed_fraction", "0.5", ["valid number", "'0.5'"]),
     ("tau_C", "0.6", ["valid number"]),
     ("time_growth", "1.3", ["valid number"]),
     ("base_degree", "7", ["valid integer"]),

@@ -67,7 +67,8 @@ INVALID = {
     "ee degree 50": {"ee_degree": 50},
     "time growth 1": {"time_growth": 1.0},
     "negative retries": {"time_retries": -1},
-    "time fraction 0": {"time_alloc_fraction": 0.0},
+    "speed fraction 0": {"speed_fraction": 0.0},
+    "speed fraction above 1": {"speed_fraction": 1.5},
     "not a number": {"alpha": "fast"},
     "unknown field": {"beta": 1.0},
 }
@@ -125,3 +126,15 @@ def test_reach_time_strictly_grows_above_the_bound():
     p = Params()
     times = [p.reach_time(x) for x in (0.05, 0.1, 0.2, 0.4, 1.0)]
     assert all(t1 > t0 for t0, t1 in zip(times, times[1:]))
+
+
+def test_the_old_time_alloc_fraction_still_means_the_same_gentleness():
+    # Scene files written before speed_fraction existed keep planning as gently as they asked.
+    assert Params.model_validate({"time_alloc_fraction": 0.6}).speed_fraction == 0.6
+    assert Params().speed_fraction == 1.0
+
+
+def test_the_old_and_the_new_name_together_are_refused():
+    with pytest.raises(ValidationError) as info:
+        Params.model_validate({"time_alloc_fraction": 0.6, "speed_fraction": 0.6})
+    assert "old name of speed_fraction" in str(info.value)
