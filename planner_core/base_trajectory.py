@@ -55,7 +55,7 @@ from . import bezier
 from .errors import PlanningError
 from .limits import MAX_PLAN_DURATION, MAX_PLAN_SAMPLES
 from .params import Params
-from .qp import QPResult, solve_qp
+from .qp import ClarabelQP, QPResult, solve_qp
 from .trajectory import PiecewiseBezier
 
 
@@ -275,6 +275,7 @@ class _LegQP:
         self.l = np.concatenate(lo + [rhs[:r]])
         self.u = np.concatenate(hi + [rhs[:r]])
         self.family = np.array(fam + efam)
+        self._clarabel: ClarabelQP | None = None
 
     def solve(self, relax: str | None = None, scale: float = 1.0) -> QPResult:
         """Solve; ``scale`` ``alpha`` solves the same leg flown ``alpha`` times slower instead: the
@@ -290,7 +291,13 @@ class _LegQP:
         if relax is not None:
             m = self.family == relax
             l[m], u[m] = -np.inf, np.inf
-        return solve_qp(self.P, self.q, self.A, l, u, solver=self.solver)
+            return solve_qp(self.P, self.q, self.A, l, u, solver=self.solver)
+        if self.solver != "clarabel":
+            return solve_qp(self.P, self.q, self.A, l, u, solver=self.solver)
+        if self._clarabel is None:  # set up once, re-solved at each time scaling
+            self._clarabel = ClarabelQP(self.P, self.q, self.A, l, u)
+            return self._clarabel.solve()
+        return self._clarabel.solve(l=l, u=u)
 
     def usage(self, x: np.ndarray, scale: float = 1.0) -> float:
         """The slowest uniform time scaling of the solution ``x`` (solved at ``scale``) that keeps

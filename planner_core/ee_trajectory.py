@@ -39,7 +39,7 @@ from . import bezier
 from .errors import PlanningError
 from .frames import yaw_matrix
 from .params import Params
-from .qp import QPResult, solve_clarabel
+from .qp import ClarabelQP, QPResult, solve_clarabel
 from .trajectory import PiecewiseBezier
 
 FAMILIES = ("endpoints", "jerk_step", "velocity", "acceleration", "geometric", "cone")
@@ -216,7 +216,8 @@ class EEQP:
         self._shift = np.repeat(np.asarray(prob.p_O, float), n1)
         As = self.A @ self._shift
         self._l, self._u = self.l - As, self.u - As
-        self._Pm, self._qv = self._P(), self._q_shifted()
+        self._qp = ClarabelQP(self._P(), self._q_shifted(), self.A, self._l, self._u)
+        self._pending = False  # collision terms changed since the last solve
 
     def _P(self) -> sp.csc_matrix:
         lam = float(sum(self.lambdas))
@@ -235,10 +236,11 @@ class EEQP:
     def set_collision_terms(self, lambdas: list[float], mirrors: list[np.ndarray]) -> None:
         """Replace the collision term's weights and mirror points for the next ``solve``."""
         self.lambdas, self.mirrors = list(lambdas), [np.asarray(m, float) for m in mirrors]
-        self._Pm, self._qv = self._P(), self._q_shifted()
+        self._pending = True
 
     def solve(self) -> tuple[QPResult, np.ndarray | None]:
-        res = solve_clarabel(self._Pm, self._qv, self.A, self._l, self._u)
+        res = self._qp.solve(q=self._q_shifted(), P=self._P()) if self._pending else self._qp.solve()
+        self._pending = False
         ctrl = (res.x + self._shift).reshape(3, self.n + 1).T if res.ok else None
         return res, ctrl
 

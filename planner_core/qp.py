@@ -96,50 +96,100 @@ class QP:
 REFINE = False
 
 
-def solve_clarabel(P, q, A, l, u, feas_tol: float = 1e-6) -> QPResult:
-    """The same problem with the interior-point solver Clarabel: rows with ``l == u`` go to the zero
-    cone, finite bounds to the nonnegative cone. Accepted when Solved, or AlmostSolved (the reduced
-    tolerances Clarabel falls back to near the edge of feasibility), and our own check of every
-    constraint passes.
+class ClarabelQP:
+    """The problem (OSQP's form) for the interior-point solver Clarabel, set up once: rows with
+    ``l == u`` go to the zero cone, finite bounds to the nonnegative cone. ``solve`` may change
+    the bounds (with the same pattern of finite and equal ones), ``q`` and the values of ``P``
+    (same pattern): Clarabel then keeps its setup (a leg solved at several time scalings, the
+    collision loop's iterations), which costs about as much as a solve.
 
-    Solved first without iterative refinement of the KKT solves, which halves the time (base and
-    EE QPs of the paper scenes: same iterations, violations below 1e-12); a solve that ends
-    neither accepted nor with an infeasibility certificate (InsufficientProgress on a feasible
-    0.6 s reach, for one) is repeated with it."""
-    import clarabel
+    A result is accepted when Solved, or AlmostSolved (the reduced tolerances Clarabel falls back
+    to near the edge of feasibility), and our own check of every constraint passes. Solves run
+    without iterative refinement of the KKT solves, which halves their time (base and EE QPs of
+    the paper scenes: same iterations, violations below 1e-12); a solve that ends neither accepted
+    nor with an infeasibility certificate (InsufficientProgress on a feasible 0.6 s reach, for
+    one) is repeated with it."""
 
-    A = sp.csr_matrix(A)
-    l, u = np.asarray(l, float), np.asarray(u, float)
-    eq = np.isfinite(l) & (l == u)
-    up = ~eq & np.isfinite(u)
-    dn = ~eq & np.isfinite(l)
-    M = sp.vstack([A[eq], A[up], -A[dn]]).tocsc()
-    rhs = np.concatenate([u[eq], u[up], -l[dn]])
-    cones = [clarabel.ZeroConeT(int(eq.sum())), clarabel.NonnegativeConeT(int(up.sum() + dn.sum()))]
-    Pu = sp.triu(sp.csc_matrix(P), format="csc")
-    q = np.asarray(q, float)
-    Ac = sp.csc_matrix(A)
-    t0 = time.perf_counter()
-    iterations = 0
-    for refine in (False, True):
+    def __init__(self, P, q, A, l, u, feas_tol: float = 1e-6):
+        self.A = sp.csc_matrix(A)
+        self.l, self.u = np.asarray(l, float), np.asarray(u, float)
+        self.feas_tol = feas_tol
+        eq = np.isfinite(self.l) & (self.l == self.u)
+        up = ~eq & np.isfinite(self.u)
+        dn = ~eq & np.isfinite(self.l)
+        self._pattern = (eq, up, dn)
+        rows = np.concatenate([np.flatnonzero(eq), np.flatnonzero(up), np.flatnonzero(dn)])
+        sign = np.concatenate([np.ones(int(eq.sum() + up.sum())), -np.ones(int(dn.sum()))])
+        M = sp.csr_matrix(A)[rows]
+        M.data *= np.repeat(sign, np.diff(M.indptr))
+        self._M = M.tocsc()
+        self._cones = (int(eq.sum()), int(up.sum() + dn.sum()))
+        self._P = sp.triu(sp.csc_matrix(P), format="csc")
+        self._P.sort_indices()
+        self._q = np.asarray(q, float)
+        self._solver = None
+
+    def _rhs(self) -> np.ndarray:
+        eq, up, dn = self._pattern
+        return np.concatenate([self.u[eq], self.u[up], -self.l[dn]])
+
+    def _new_solver(self, refine: bool):
+        import clarabel
+
         st = clarabel.DefaultSettings()
         st.verbose = False
         # Without Ruiz equilibration these Bezier QPs take 11-13 iterations instead of 19-24
         # (measured on the paper scenes' legs), at the same accuracy (violation ~1e-13).
         st.equilibrate_enable = False
         st.iterative_refinement_enable = refine
-        sol = clarabel.DefaultSolver(Pu, q, M, rhs, cones, st).solve()
-        iterations += int(sol.iterations)
-        status = str(sol.status)
-        solved = status in ("Solved", "AlmostSolved")
-        x = np.array(sol.x, float) if solved else None
-        viol = _violation(Ac, x, l, u) if x is not None and np.all(np.isfinite(x)) else np.inf
-        ok = bool(solved and viol <= feas_tol)
-        if ok or status in ("PrimalInfeasible", "DualInfeasible"):
-            break
-    ms = (time.perf_counter() - t0) * 1e3
-    return QPResult(ok=ok, x=x if ok else None, status=status, iterations=iterations,
-                    solve_ms=ms, max_violation=viol, polished=False)
+        cones = [clarabel.ZeroConeT(self._cones[0]), clarabel.NonnegativeConeT(self._cones[1])]
+        return clarabel.DefaultSolver(self._P, self._q, self._M, self._rhs(), cones, st)
+
+    def solve(self, l: np.ndarray | None = None, u: np.ndarray | None = None, q: np.ndarray | None = None,
+              P: sp.spmatrix | None = None) -> QPResult:
+        t0 = time.perf_counter()
+        update: dict[str, np.ndarray] = {}
+        if l is not None or u is not None:
+            l = self.l if l is None else np.asarray(l, float)
+            u = self.u if u is None else np.asarray(u, float)
+            eq = np.isfinite(l) & (l == u)
+            if not (np.array_equal(eq, self._pattern[0]) and np.array_equal(~eq & np.isfinite(u), self._pattern[1])
+                    and np.array_equal(~eq & np.isfinite(l), self._pattern[2])):
+                return ClarabelQP(self._P, self._q, self.A, l, u, self.feas_tol).solve()
+            self.l, self.u = l, u
+            update["b"] = self._rhs()
+        if q is not None:
+            self._q = np.asarray(q, float)
+            update["q"] = self._q
+        if P is not None:
+            Pu = sp.triu(sp.csc_matrix(P), format="csc")
+            Pu.sort_indices()
+            if Pu.nnz != self._P.nnz or not np.array_equal(Pu.indices, self._P.indices):
+                raise ValueError("ClarabelQP.solve: P must keep its sparsity pattern")
+            self._P = Pu
+            update["P"] = Pu
+        if self._solver is None:
+            self._solver = self._new_solver(refine=False)
+        elif update:
+            self._solver.update(**update)
+        iterations = 0
+        for solver in (self._solver, None):
+            sol = (solver or self._new_solver(refine=True)).solve()
+            iterations += int(sol.iterations)
+            status = str(sol.status)
+            x = np.array(sol.x, float) if status in ("Solved", "AlmostSolved") else None
+            viol = _violation(self.A, x, self.l, self.u) if x is not None and np.all(np.isfinite(x)) else np.inf
+            ok = bool(x is not None and viol <= self.feas_tol)
+            if ok or status in ("PrimalInfeasible", "DualInfeasible"):
+                break
+        ms = (time.perf_counter() - t0) * 1e3
+        return QPResult(ok=ok, x=x if ok else None, status=status, iterations=iterations,
+                        solve_ms=ms, max_violation=viol, polished=False)
+
+
+def solve_clarabel(P, q, A, l, u, feas_tol: float = 1e-6) -> QPResult:
+    """Set up and solve once with Clarabel (``ClarabelQP``)."""
+    return ClarabelQP(P, q, A, l, u, feas_tol).solve()
 
 
 def solve_qp(P, q, A, l, u, feas_tol: float = 1e-6, solver: str = "osqp", **settings) -> QPResult:
