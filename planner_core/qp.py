@@ -42,6 +42,15 @@ def _violation(A: sp.csc_matrix, x: np.ndarray, l: np.ndarray, u: np.ndarray) ->
     return float(max(np.max(ax - u, initial=0.0), np.max(l - ax, initial=0.0)))
 
 
+def _same_pattern(P: sp.spmatrix, old: sp.csc_matrix, who: str) -> sp.csc_matrix:
+    """The upper triangle of ``P`` (sorted CSC), which must have ``old``'s sparsity pattern."""
+    Pu = sp.triu(sp.csc_matrix(P), format="csc")
+    Pu.sort_indices()
+    if Pu.nnz != old.nnz or not (np.array_equal(Pu.indices, old.indices) and np.array_equal(Pu.indptr, old.indptr)):
+        raise ValueError(f"{who}: P must keep its sparsity pattern")
+    return Pu
+
+
 class QP:
     """A set-up OSQP problem that can be re-solved after changing ``q`` or the values of ``P``
     (same pattern), warm-started from the previous solution (``base_qp_solver = "osqp"``)."""
@@ -63,11 +72,7 @@ class QP:
             self._q = np.asarray(q, float)
             kw["q"] = self._q
         if P is not None:
-            Pu = sp.triu(sp.csc_matrix(P), format="csc")
-            Pu.sort_indices()
-            if Pu.nnz != self.P.nnz or not (np.array_equal(Pu.indices, self.P.indices)
-                                             and np.array_equal(Pu.indptr, self.P.indptr)):
-                raise ValueError("QP.update: P must keep its sparsity pattern")
+            Pu = _same_pattern(P, self.P, "QP.update")
             self.P = Pu
             kw["Px"] = Pu.data
         if kw:
@@ -162,10 +167,7 @@ class ClarabelQP:
             self._q = np.asarray(q, float)
             update["q"] = self._q
         if P is not None:
-            Pu = sp.triu(sp.csc_matrix(P), format="csc")
-            Pu.sort_indices()
-            if Pu.nnz != self._P.nnz or not np.array_equal(Pu.indices, self._P.indices):
-                raise ValueError("ClarabelQP.solve: P must keep its sparsity pattern")
+            Pu = _same_pattern(P, self._P, "ClarabelQP.solve")
             self._P = Pu
             update["P"] = Pu
         if self._solver is None:
