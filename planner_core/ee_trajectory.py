@@ -28,8 +28,6 @@ Only ``q`` and the Hessian's diagonal change between iterations. Solved by Clara
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -218,6 +216,7 @@ class EEQP:
         self._l, self._u = self.l - As, self.u - As
         self._qp = ClarabelQP(self._P(), self._q_shifted(), self.A, self._l, self._u)
         self._pending = False  # collision terms changed since the last solve
+        self._last: tuple[QPResult, np.ndarray | None] | None = None
 
     def _P(self) -> sp.csc_matrix:
         lam = float(sum(self.lambdas))
@@ -239,15 +238,12 @@ class EEQP:
         self._pending = True
 
     def solve(self) -> tuple[QPResult, np.ndarray | None]:
-        res = self._qp.solve(q=self._q_shifted(), P=self._P()) if self._pending else self._qp.solve()
-        self._pending = False
-        ctrl = (res.x + self._shift).reshape(3, self.n + 1).T if res.ok else None
-        return res, ctrl
-
-    def feasible(self) -> bool:
-        """Whether the QP as it stands has a solution, by the interior-point solver: it proves
-        infeasibility in a few iterations where ADMM may take thousands (``shortest_window``)."""
-        return self.solve()[0].ok
+        """Solve (the result is kept until the collision terms change: a second call is free)."""
+        if self._last is None or self._pending:
+            res = self._qp.solve(q=self._q_shifted(), P=self._P()) if self._pending else self._qp.solve()
+            self._pending = False
+            self._last = (res, (res.x + self._shift).reshape(3, self.n + 1).T if res.ok else None)
+        return self._last
 
     def curve(self, ctrl: np.ndarray) -> PiecewiseBezier:
         return PiecewiseBezier(np.array([self.prob.t0, self.prob.t1]), ctrl[None])
@@ -264,48 +260,6 @@ class EEQP:
             if solve_clarabel(self._P(), self._q_shifted(), self.A, l, u).ok:
                 return family
         return None
-
-
-ARM_WINDOW_TOLERANCE = 1.04
-FIRST_WINDOW = 1.25
-"""``shortest_window`` tries this multiple of its lower bound first."""
-"""``shortest_window`` stops when the feasible and the infeasible duration are within this ratio."""
-
-
-def shortest_window(feasible, lo: float, hi: float, tol: float = ARM_WINDOW_TOLERANCE) -> float:
-    """The shortest duration ``s`` [s] in ``(lo, hi]`` with ``feasible(s)``, by bisection to within
-    the ratio ``tol``: the reach and the retract last as long as their constraints need (the
-    pipeline asks whether the EE QP of that window, every family, has a solution), not as a formula
-    says. ``lo`` is a lower bound, taken as infeasible; ``hi`` is returned untested when nothing
-    shorter is feasible (the caller's solve then reports why). Feasibility must grow with the
-    duration (more time for the same motion)."""
-    if not lo < hi:
-        return hi
-    # A feasible window is usually within a quarter above the bound ``lo``: try there first.
-    guess = min(FIRST_WINDOW * lo, hi)
-    if guess < hi:
-        if feasible(guess):
-            hi = guess
-        else:
-            lo = guess
-    while hi / lo > tol:
-        mid = math.sqrt(lo * hi)
-        if feasible(mid):
-            hi = mid
-        else:
-            lo = mid
-    return hi
-
-
-def qp_feasible(qp_of: Callable[[float], "EEQP"]) -> Callable[[float], bool]:
-    """``s -> `` whether the EE QP ``qp_of(s)`` has a solution (a fit of the base that leaves no
-    room in the workspace box counts as none)."""
-    def feasible(s: float) -> bool:
-        try:
-            return qp_of(s).feasible()
-        except PlanningError:
-            return False
-    return feasible
 
 
 FAMILY_WORDS = {

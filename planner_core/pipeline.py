@@ -20,8 +20,7 @@ from . import corridor as corridor_mod
 from .base_trajectory import Cell, Leg, YawProfile, solve_leg
 from .collision import ObstacleSet, collision_loop, colliding, local_obstacles, shape_vertices
 from .delta import DEFAULT_ARM
-from .ee_trajectory import (FAMILY_WORDS, EEProblem, EEQP, ee_flight_states, fit_base, initial_condition,
-                            qp_feasible, shortest_window, top_point)
+from .ee_trajectory import FAMILY_WORDS, EEProblem, EEQP, ee_flight_states, fit_base, initial_condition, top_point
 from .errors import STAGES, Failure, PlanningError
 from .frames import flatness_attitude, wrap_angle
 from .approach import BaseChoice, base_grasp_position, find_approach, helper_choices
@@ -282,10 +281,14 @@ def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoid
                                      out["corridor"], base_trajectory=base)
 
 
+FIRST_WINDOW = 1.3
+"""The first arm window tried, as a multiple of the EE's per-axis bound (the QPs become feasible at
+about 1.29 times it on the paper's scenes, with the limits on 4 de Casteljau pieces)."""
+WINDOW_GROWTH = 1.2
+"""Factor by which an arm window grows when its QP is infeasible or the collision loop could not
+clear it."""
 QUICK_LOOP_ITERATIONS = 6
 """Collision-loop iterations an arm window shorter than its tube gets before a longer one is tried."""
-WINDOW_GROWTH = 1.6
-"""Factor by which an arm window grows when the collision loop could not clear it."""
 REACH_BASE_TRAVEL = 0.08
 """How far [m] the reach time allows the base to come in while the arm reaches (with the arm's own
 travel, it sets ``Params.reach_time``)."""
@@ -462,17 +465,8 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
             # The arm works over the shortest window whose QP is feasible; the base flies the rest of
             # the tube with it retracted, which must then touch nothing (checked when the approach's
             # sweep of the retracted arm dipped into an obstacle somewhere along the tube).
-            qp_ok = qp_feasible(lambda d: EEQP(problem(d), params))
-
-            def feasible(d, reach=reach, sweep=sweep, qp_ok=qp_ok):
-                if sweep < 0.0:
-                    t0, t1 = (m.t_approach, m.t_G - d) if reach else (t_rel + d, m.t_depart)
-                    if not _retracted_clear(base, m.yaw, t0, t1, obs, params, p_top):
-                        return False
-                return qp_ok(d)
-
-            # No window is shorter than the EE's own per-axis bound from where it starts: begin at
-            # the longest window that equals its bound (from the whole tube down, a few steps).
+            # No window is shorter than the EE's own per-axis bound from where it starts: the bound
+            # at the longest window that equals its bound (from the whole tube down, a few steps).
             lo = longest
             for _ in range(6):
                 t_move = m.t_G - lo if reach else t_rel + lo
@@ -481,18 +475,32 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
                 if bound >= 0.98 * lo:
                     break
                 lo = bound
-            s = shortest_window(feasible, max(0.5 * params.reach_time(0.0), min(lo, longest)), longest)
             loop_avoid = avoidance and not blocked[m.index]
-            # Dodging an obstacle may need a longer window: try longer ones, each with a few loop
-            # iterations (the loop clears what it can in 2-4), then the whole tube with all of them.
+            # Windows from FIRST_WINDOW times that bound, growing, up to the whole tube: the first
+            # whose QP is feasible (and, when the approach's sweep of the retracted arm dipped into
+            # an obstacle, whose retracted stretch before it touches nothing), and that the collision
+            # loop clears in a few iterations; the whole tube gets all of them.
             quick = params.model_copy(update={"collision_max_iterations": min(QUICK_LOOP_ITERATIONS,
                                                                                 params.collision_max_iterations)})
+            s = min(max(FIRST_WINDOW * lo, params.reach_time(0.0) * 0.5), longest)
             while True:
-                last = s >= longest or not loop_avoid
-                qp = EEQP(problem(s), params)
-                res = collision_loop(qp, base, obs, params if last else quick, loop_avoid)
-                if last or (res.ctrl is not None and res.collision_free):
-                    break
+                last = s >= longest
+                if not last and sweep < 0.0:
+                    t0, t1 = (m.t_approach, m.t_G - s) if reach else (t_rel + s, m.t_depart)
+                    if not _retracted_clear(base, m.yaw, t0, t1, obs, params, p_top):
+                        s = min(WINDOW_GROWTH * s, longest)
+                        continue
+                try:
+                    qp = EEQP(problem(s), params)
+                except PlanningError:
+                    if last:
+                        raise
+                    s = min(WINDOW_GROWTH * s, longest)
+                    continue
+                if last or qp.solve()[0].ok:
+                    res = collision_loop(qp, base, obs, params if last or not loop_avoid else quick, loop_avoid)
+                    if last or not loop_avoid or (res.ctrl is not None and res.collision_free):
+                        break
                 s = min(WINDOW_GROWTH * s, longest)
             t0, t1 = qp.prob.t0, qp.prob.t1
             times[phase], cones[phase], fit_err = (t0, t1), qp.prob.cone_time, qp.prob.fit_error

@@ -7,24 +7,26 @@ Steps, each a function below:
 2. ``workspace_polyhedron``: W approximated as a convex polyhedron ``A_D p <= b_D`` (eq.
    workspace), from the convex hull of the samples with near-coplanar facets merged.
 3. ``tilted_polyhedron`` / ``intersection_polyhedron``: the tilted workspaces ``W_{theta,phi}``
-   (eq. W_theta_phi) at ``theta = +/- tilt_max, phi = 0`` and ``theta = 0, phi = +/- tilt_max``,
-   expressed in the yaw-aligned body frame (z-up, origin at the CoG), and their intersection
-   ``W_I`` (eq. intersection).
+   (eq. W_theta_phi) at ``tilt_max`` towards ``TILT_AZIMUTHS`` directions (``tilt_ring``; the
+   paper's four, roll and pitch each alone, are among them), expressed in the yaw-aligned body
+   frame (z-up, origin at the CoG), and their intersection ``W_I`` (eq. intersection). The
+   planner bounds the total tilt in every direction, so every direction counts.
 4. ``largest_cuboid``: the largest axis-aligned cuboid inscribed in ``W_I`` (maximum volume,
    solved as a small convex programme maximising ``sum log h`` over centre ``c`` and half-widths
    ``h`` subject to ``a . c + |a| . h <= b`` for every row ``a`` of ``W_I``).
 5. ``shrink_cuboid``: because W is not convex (its hull bridges the lobes of a Delta workspace),
    every point of a lattice of the cuboid is checked with the exact inverse kinematics at the
-   level attitude and at each tilt extreme (``unreachable_points``); the cuboid is shrunk about
+   ``attitudes`` (level, ``TILT_MARGIN`` times the bound towards ``TILT_AZIMUTHS`` directions,
+   half the bound towards half as many; ``unreachable_points``); the cuboid is shrunk about
    its centre (one scale for all axes, by bisection) until every point passes.
 6. ``grow_cuboid``: the uniform shrink also gives away room on faces that were never the
    problem; each face is then pushed back outwards in small steps for as long as the box stays
    inside ``W_I`` and its lattice still passes (READING-NOTES 10: verify, never trust the
    convex approximation alone).
 
-Tilt: ``R_{theta,phi} = R_y(theta) R_x(phi)``, pitch ``theta`` about the body y-axis, roll
-``phi`` about the body x-axis. A tip position in the yaw-aligned body frame is
-``p = R_{theta,phi} (R_D^B p^D + p_C^B)``, so ``p^D = R_D^B^T (R_{theta,phi}^T p - p_C^B)``.
+Tilt: an attitude ``R`` tilts the body about a horizontal axis (``axis_tilt``; the paper's
+``R_{theta,phi} = R_y(theta) R_x(phi)``, pitch then roll, is ``tilt_rotation``). A tip position in
+the yaw-aligned body frame is ``p = R (R_D^B p^D + p_C^B)``, so ``p^D = R_D^B^T (R^T p - p_C^B)``.
 """
 
 from __future__ import annotations
@@ -51,6 +53,11 @@ LATTICE_PER_AXIS = 7
 #: Shrinking about the centre: precision of the scale, and the smallest scale tried.
 SHRINK_TOL = 1e-3
 MIN_SCALE = 1e-3
+#: Azimuths of the tilt checked on the bound (every 22.5 deg); half as many at half the bound.
+TILT_AZIMUTHS = 16
+#: The ring is checked this much beyond the bound: between its azimuths a lattice point can be
+#: out of reach at the bound itself (found at 128 azimuths without it).
+TILT_MARGIN = 1.05
 #: Face moves while re-growing the verified cuboid: first step, smallest step [m].
 GROW_STEP = 0.004
 GROW_MIN_STEP = 0.001
@@ -74,9 +81,18 @@ def tilt_rotation(theta: float, phi: float) -> np.ndarray:
     return rot_y(theta) @ rot_x(phi)
 
 
-def tilt_extremes(tilt_max: float) -> tuple[tuple[float, float], ...]:
-    """The four attitudes ``(theta, phi)`` [rad] of eq. intersection: each bound alone."""
-    return ((-tilt_max, 0.0), (tilt_max, 0.0), (0.0, -tilt_max), (0.0, tilt_max))
+def axis_tilt(tilt: float, azimuth: float) -> np.ndarray:
+    """Rotation by ``tilt`` [rad] about the horizontal axis at ``azimuth`` [rad] from x (Rodrigues):
+    the body's z axis then leans ``tilt`` away from the vertical. Azimuths 0 and 90 deg are the
+    paper's roll and pitch alone."""
+    k = np.array([math.cos(azimuth), math.sin(azimuth), 0.0])
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(tilt) * K + (1.0 - math.cos(tilt)) * (K @ K)
+
+
+def tilt_ring(tilt: float, n: int = TILT_AZIMUTHS) -> tuple[np.ndarray, ...]:
+    """The attitudes tilted by ``tilt`` [rad] towards ``n`` evenly spaced azimuths."""
+    return tuple(axis_tilt(tilt, 2.0 * math.pi * k / n) for k in range(n))
 
 
 # ------------------------------------------------------------------ W by sampling
@@ -132,16 +148,18 @@ def workspace_polyhedron(arm: DeltaArm, n: int = GRID_PER_JOINT, angle: float = 
 
 
 # ------------------------------------------------------------- tilted workspaces
-def tilted_polyhedron(A_D: np.ndarray, b_D: np.ndarray, arm: DeltaArm, theta: float, phi: float) -> tuple[np.ndarray, np.ndarray]:
-    """``W_{theta,phi}`` in the yaw-aligned body frame (eq. W_theta_phi):
-    ``A_D (R_{theta,phi} R_D^B)^T p <= b_D + A_D R_D^B^T p_C^B``."""
-    R = tilt_rotation(theta, phi) @ R_D_B
+def tilted_polyhedron(A_D: np.ndarray, b_D: np.ndarray, arm: DeltaArm, R_tilt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The workspace at the attitude ``R_tilt`` in the yaw-aligned body frame (eq. W_theta_phi with
+    ``R_{theta,phi}`` any tilt): ``A_D (R_tilt R_D^B)^T p <= b_D + A_D R_D^B^T p_C^B``."""
+    R = np.asarray(R_tilt, float) @ R_D_B
     return A_D @ R.T, b_D + A_D @ R_D_B.T @ arm.p_C
 
 
 def intersection_polyhedron(A_D: np.ndarray, b_D: np.ndarray, arm: DeltaArm, tilt_max: float) -> tuple[np.ndarray, np.ndarray]:
-    """``W_I``, the intersection of the four tilted workspaces (eq. intersection), rows stacked."""
-    parts = [tilted_polyhedron(A_D, b_D, arm, th, ph) for th, ph in tilt_extremes(tilt_max)]
+    """``W_I``, the intersection of the tilted workspaces (eq. intersection) at the bound towards
+    every azimuth of ``tilt_ring`` (the paper's four, each bound alone, are among them), rows
+    stacked."""
+    parts = [tilted_polyhedron(A_D, b_D, arm, R) for R in tilt_ring(tilt_max)]
     return np.vstack([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
 
@@ -207,18 +225,22 @@ def lattice(w_min: np.ndarray, w_max: np.ndarray, n: int = LATTICE_PER_AXIS) -> 
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
 
 
-def attitudes(tilt_max: float) -> tuple[tuple[float, float], ...]:
-    """Attitudes ``(theta, phi)`` [rad] of the exact check: level, then the four extremes."""
-    return ((0.0, 0.0),) + tilt_extremes(tilt_max)
+def attitudes(tilt_max: float) -> tuple[np.ndarray, ...]:
+    """Attitudes (3, 3) of the exact check: level, the bound towards ``TILT_AZIMUTHS`` azimuths
+    and half the bound towards half as many. The planner bounds the total tilt (the angle of the
+    thrust from the vertical) where the arm works, in any direction, so every direction counts."""
+    if tilt_max == 0.0:
+        return (np.eye(3),)
+    return (np.eye(3),) + tilt_ring(TILT_MARGIN * tilt_max) + tilt_ring(0.5 * tilt_max, TILT_AZIMUTHS // 2)
 
 
 def unreachable_points(arm: DeltaArm, points: np.ndarray, tilt_max: float) -> np.ndarray:
     """Mask (M,) of yaw-aligned body-frame points [m] that the arm cannot reach (exact IK, within
-    the joint limits, working mode) at the level attitude or at any of the four tilt extremes.
+    the joint limits, working mode) at any of the ``attitudes``.
 
     At attitude ``R`` the point is ``R^T p`` in the tilted body frame (row form ``p @ R``)."""
     points = np.asarray(points, dtype=float)
-    rotated = np.concatenate([points @ tilt_rotation(th, ph) for th, ph in attitudes(tilt_max)])
+    rotated = np.concatenate([points @ R for R in attitudes(tilt_max)])
     _, ok = arm.ik_body_many(rotated)
     return ~ok.reshape(-1, len(points)).all(axis=0)
 
@@ -309,7 +331,7 @@ class RevisedWorkspace:
 
     - ``w_min``, ``w_max`` (3,) [m]; ``volume`` [m^3]
     - ``verified``: every point of the ``lattice_per_axis^3`` lattice is reachable (exact IK,
-      within the joint limits) at the level attitude and at every tilt extreme;
+      within the joint limits) at every one of the ``attitudes``;
       ``n_unreachable`` counts the failures otherwise
     - ``A_W``, ``b_W``: the convex approximation of W, ``A_W p^D <= b_W`` in the arm frame D
     - ``A_I``, ``b_I``: ``W_I``, ``A_I p <= b_I`` in the yaw-aligned body frame; the cuboid

@@ -35,11 +35,24 @@ def rotation(theta: float, phi: float) -> np.ndarray:
     return R_y @ R_x
 
 
-def reachable_everywhere(points: np.ndarray, tilt: float = TILT) -> np.ndarray:
-    """Each point, rotated back into the arm frame at every tilt extreme (and level), has an IK solution."""
+def tilted(tilt: float, azimuth: float) -> np.ndarray:
+    """Tilt by ``tilt`` about the horizontal axis at ``azimuth``, written independently of the module."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_rotvec(tilt * np.array([math.cos(azimuth), math.sin(azimuth), 0.0])).as_matrix()
+
+
+def module_rings(tilt: float) -> tuple[tuple[float, int], ...]:
+    """The rings of tilt the module checks (``(tilt, azimuths)``): 5 % beyond the bound, and half."""
+    return ((ws.TILT_MARGIN * tilt, ws.TILT_AZIMUTHS), (0.5 * tilt, ws.TILT_AZIMUTHS // 2))
+
+
+def reachable_everywhere(points: np.ndarray, tilt: float = TILT, rings=None) -> np.ndarray:
+    """Each point, rotated back into the arm frame level and at each ring's tilt towards its
+    number of evenly spaced azimuths (by default the module's rings), has an IK solution."""
     ok = np.ones(len(points), dtype=bool)
-    for theta, phi in ((0, 0), (-tilt, 0), (tilt, 0), (0, -tilt), (0, tilt)):
-        R = rotation(theta, phi)
+    rots = [np.eye(3)] + [tilted(t, 2 * math.pi * k / n) for t, n in (rings or module_rings(tilt)) for k in range(n)]
+    for R in rots:
         p_D = (R_D_B.T @ (R.T @ points.T - np.array(ARM.p_C_B)[:, None])).T
         _, good = ARM.ik_many(p_D)
         ok &= good
@@ -47,9 +60,11 @@ def reachable_everywhere(points: np.ndarray, tilt: float = TILT) -> np.ndarray:
 
 
 # ------------------------------------------------------------------ the result
-def test_default_arm_matches_the_paper_within_2_cm(rw):
-    np.testing.assert_allclose(rw.w_min, PAPER_W_MIN, atol=0.02, rtol=0)
-    np.testing.assert_allclose(rw.w_max, PAPER_W_MAX, atol=0.02, rtol=0)
+def test_default_arm_matches_the_paper_within_2_5_cm(rw):
+    # Verified at every tilt direction (the paper checks roll and pitch alone), W_R is wider in x
+    # and shallower in z than the paper's box: 2.2 cm off at most.
+    np.testing.assert_allclose(rw.w_min, PAPER_W_MIN, atol=0.025, rtol=0)
+    np.testing.assert_allclose(rw.w_max, PAPER_W_MAX, atol=0.025, rtol=0)
     assert rw.volume == pytest.approx(float(np.prod(rw.w_max - rw.w_min)))
     assert rw.source == "arm" and rw.tilt_max == TILT
 
@@ -72,6 +87,13 @@ def test_denser_lattice_and_random_points_also_reachable(rw):
     assert reachable_everywhere(np.vstack([dense, inner])).all()
 
 
+def test_reachable_at_tilts_between_the_checked_ones(rw):
+    # Eight times the azimuths and four tilt levels up to the bound, none of them checked as such.
+    pts = ws.lattice(rw.w_min, rw.w_max, rw.lattice_per_axis)
+    ok = reachable_everywhere(pts, rings=[(f * TILT, 128) for f in (1.0, 0.75, 0.5, 0.25)])
+    assert ok.all(), f"{int((~ok).sum())} of {len(pts)} points unreachable"
+
+
 def test_cuboid_inside_intersection(rw):
     corners = rw.corners()
     assert np.all(corners @ rw.A_I.T <= rw.b_I + 1e-9)
@@ -90,7 +112,7 @@ def test_workspace_polyhedron_contains_the_samples_and_is_modest(rw):
     assert np.all(P[ok] @ rw.A_W.T <= rw.b_W + 2e-3)  # between grid samples: within 2 mm
     assert len(rw.b_W) <= 400
     np.testing.assert_allclose(np.linalg.norm(rw.A_W, axis=1), 1.0, atol=1e-9)
-    assert len(rw.b_I) == 4 * len(rw.b_W)
+    assert len(rw.b_I) == ws.TILT_AZIMUTHS * len(rw.b_W)
 
 
 def test_cuboid_of_W_I_is_the_starting_box(rw):
@@ -200,7 +222,7 @@ def test_tilted_workspace_contains_tilted_samples(index, angle, pitch):
     (A_W, b_W), samples = polyhedron_and_samples()
     p_D = samples[index % len(samples)]
     theta, phi = (angle, 0.0) if pitch else (0.0, angle)
-    A, b = ws.tilted_polyhedron(A_W, b_W, ARM, theta, phi)
+    A, b = ws.tilted_polyhedron(A_W, b_W, ARM, ws.tilt_rotation(theta, phi))
     p = rotation(theta, phi) @ (R_D_B @ p_D + np.array(ARM.p_C_B))
     assert np.all(A @ p <= b + 1e-9)
 
