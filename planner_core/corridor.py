@@ -9,7 +9,7 @@ safe positions of the robot's *centre* (the robot is a ball of radius ``robot_ra
 Conventions: z-up world, metres; a half-space row ``(a, b)`` means ``a . x <= b``; every row
 of the returned polytopes is a unit normal.
 
-How one cell is built (``_fit_segment``, ``_cut``), for the segment ``p1 p2``:
+How one cell is built (compiled: ``corridor_kernel.cells``), for the segment ``p1 p2``:
 
 1. Local points: the obstacle points inside the box aligned with the segment, ``local_box``
    across (half size) and ``local_box`` past each end, enlarged on every side by the clearance
@@ -51,11 +51,18 @@ its other overlap; pairs are re-checked until none fails (each pair is repaired 
 The repair needs the shared path point to keep ``d + overlap_radius`` from the obstacle points
 (roughly): a path searched on a grid inflated by just ``d`` can fail it in a tight passage.
 
-Cost (2-core machine, shared with other jobs): 6 segments among 4,500 to 8,000 points, one
-repair included, 5 to 8 ms; without ``prune`` 4.5 to 6 ms. Per segment about 0.25 ms for the
-local points and the ellipsoid, 0.2 ms for the cutting, 0.3 ms for pruning (qhull); 0.15 ms per
-overlap LP (the in-house active-set solver; ``linprog`` costs 1.4 ms). Solid obstacles cost in
-proportion to their voxel count: ``surface_points`` keeps only their surface.
+Pruning. With ``prune`` a cell keeps only the rows that support a facet (three vertices or
+more on the plane; ``polytope_kernel.prune_rows``, checked, all rows kept when the check
+fails): the same set, fewer constraints for the trajectory QP. Overlaps are measured on the
+pruned cells (the same sets, fewer rows), and only the overlaps of rebuilt cells are measured
+again.
+
+Cost (the 2-core machine, shared with other jobs; ``docs/performance.md``): the paper scenes,
+10 to 18 segments among 6,000 to 11,000 points, about 1 to 3 ms per ``decompose`` of a whole
+path set (the C++ reference DecompUtil takes 1 to 4 ms on the same inputs), of which the
+cutting (point blocks, ellipsoids, planes) is about 60 %, pruning 10 % and the Python around
+it (checks, the ``Polytope`` records) 25 %. Solid obstacles cost in proportion to their voxel
+count: ``surface_points`` keeps only their surface.
 """
 
 from __future__ import annotations
@@ -65,12 +72,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .corridor_kernel import cells, overlap_radii
 from .errors import PlanningError
 from .polytope import Polytope
 
 __all__ = ["CorridorCell", "decompose", "manipulation_polytope", "clearance_certificate", "surface_points"]
-
-_R_FLOOR = 1e-6  # smallest ellipsoid semi-axis [m]
 
 
 @dataclass(frozen=True, eq=False)
@@ -91,77 +97,6 @@ class CorridorCell:
     repaired: bool = False
 
 
-# --------------------------------------------------------------------------- geometry helpers
-def _perpendicular(u: np.ndarray) -> np.ndarray:
-    """A unit vector perpendicular to unit ``u``, horizontal when ``u`` is not vertical."""
-    w = np.array([-u[1], u[0], 0.0])  # e_z x u
-    if w[0] * w[0] + w[1] * w[1] < 0.01:
-        w = np.array([0.0, -u[2], u[1]])  # e_x x u
-    return w / math.sqrt(float(w @ w))
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
-@dataclass(frozen=True)
-class _Protected:
-    """``K = conv(B(a, ra) ∪ B(b, rb))``, ``ra, rb >= 0``: the set a cell must contain."""
-
-    a: np.ndarray
-    ra: float
-    b: np.ndarray
-    rb: float
-
-    def support(self, n: np.ndarray) -> float:
-        """``max_{x in K} n . x`` for a unit ``n``."""
-        return max(float(n @ self.a) + self.ra, float(n @ self.b) + self.rb)
-
-    def supports(self, N: np.ndarray) -> np.ndarray:
-        """``support`` for every unit row of ``N`` ``(m, 3)``."""
-        return np.maximum(N @ self.a + self.ra, N @ self.b + self.rb)
-
-    def closest(self, q: np.ndarray) -> tuple[np.ndarray, float]:
-        """Closest point of ``K`` to ``q`` and the distance (0 and ``q`` itself when inside).
-
-        Works in the plane through the axis and ``q``: the boundary is an arc of each ball and
-        the common tangent line between them, whose outward normal is ``m = (-c, sqrt(1-c^2))``
-        with ``c = (rb - ra)/L`` (axial, radial coordinates).
-        """
-        a, b, ra, rb = self.a, self.b, self.ra, self.rb
-        ab = b - a
-        L = math.sqrt(float(ab @ ab))
-        if L <= abs(ra - rb) + 1e-15:  # one ball holds the other
-            centre, rad = (a, ra) if ra >= rb else (b, rb)
-            return _closest_on_ball(q, centre, rad)
-        u = ab / L
-        rel = q - a
-        s = float(rel @ u)
-        radial = rel - s * u
-        w = math.sqrt(float(radial @ radial))
-        v = radial / w if w > 1e-15 else _perpendicular(u)
-        c = (rb - ra) / L
-        sq = math.sqrt(max(1.0 - c * c, 0.0))
-        tau = s * sq + w * c  # coordinate along the tangent line, from the tangent point on ball a
-        if tau < 0.0:
-            return _closest_on_ball(q, a, ra)
-        if tau > L * sq:
-            return _closest_on_ball(q, b, rb)
-        signed = -c * s + sq * w - ra
-        if signed <= 0.0:
-            return q.copy(), 0.0
-        m3 = -c * u + sq * v
-        return q - signed * m3, signed
-
-
-def _closest_on_ball(q: np.ndarray, centre: np.ndarray, rad: float) -> tuple[np.ndarray, float]:
-    diff = q - centre
-    dist = math.sqrt(float(diff @ diff))
-    if dist <= rad:
-        return q.copy(), 0.0
-    return centre + diff * (rad / dist), dist - rad
-
-
 def clearance_certificate(polytope: Polytope, points: np.ndarray) -> float:
     """A lower bound [m] on the distance between the polytope and the nearest of ``points``:
     ``min_q max_i (a_i . q - b_i)/||a_i||`` (each point is at least that far beyond some face).
@@ -170,141 +105,6 @@ def clearance_certificate(polytope: Polytope, points: np.ndarray) -> float:
     if pts.shape[0] == 0:
         return math.inf
     return float((-polytope.residuals(pts)).max(axis=1).min())
-
-
-# --------------------------------------------------------------------------- one segment
-@dataclass(frozen=True, eq=False)
-class _SegmentFit:
-    """Everything about one segment that does not depend on the protected set."""
-
-    p1: np.ndarray
-    p2: np.ndarray
-    centre: np.ndarray
-    E: np.ndarray  # ellipsoid shape matrix: x in ellipsoid iff (x-c)^T E (x-c) <= 1
-    e2: np.ndarray  # second ellipsoid axis (fallback normal)
-    points_T: np.ndarray  # local obstacle points, (3, n)
-    metric: np.ndarray  # their squared ellipsoid metric (n,): the cutting order
-    box_A: np.ndarray
-    box_b: np.ndarray
-    box_corners_T: np.ndarray  # (3, 8)
-
-
-def _fit_segment(p1: np.ndarray, p2: np.ndarray, obstacles_T: np.ndarray, local_box: float, d: float) -> _SegmentFit:
-    """Local points and ellipsoid of the segment ``p1 p2`` (steps 1 and 2 of the module doc).
-
-    Point sets are kept as ``(3, n)`` arrays: every per-point operation is then on contiguous
-    rows, several times faster than on ``(n, 3)`` columns.
-    """
-    centre = 0.5 * (p1 + p2)
-    seg = p2 - p1
-    length = math.sqrt(float(seg @ seg))
-    u = seg / length if length > 1e-12 else np.array([1.0, 0.0, 0.0])
-    r1 = max(0.5 * length, _R_FLOOR)
-    eb = _perpendicular(u)
-    ec = _cross(u, eb)
-    frame_T = np.stack([u, eb, ec])  # rows: the box axes
-    half = np.array([r1 + local_box, local_box, local_box])
-
-    # 1. local points (box enlarged by the clearance d)
-    rel_T = obstacles_T - centre[:, None]
-    loc_T = frame_T @ rel_T
-    lim = half + d
-    sel = np.abs(loc_T[0]) <= lim[0]
-    sel &= np.abs(loc_T[1]) <= lim[1]
-    sel &= np.abs(loc_T[2]) <= lim[2]
-    Q_T = obstacles_T[:, sel]
-    t, yb, zb = loc_T[:, sel]
-
-    # 2. ellipsoid with the segment as fixed long axis: first both short axes (a spheroid)
-    # against the point that limits them most, then the third axis alone
-    along = (t / r1) ** 2
-    within = along < 1.0
-    r2, r3 = r1, r1
-    e2 = eb
-    if within.any():
-        rho = np.sqrt(yb * yb + zb * zb)
-        s_req = np.full(t.shape, np.inf)
-        s_req[within] = rho[within] / np.sqrt(1.0 - along[within])
-        k = int(np.argmin(s_req))
-        if s_req[k] < r1:
-            r2 = max(float(s_req[k]), _R_FLOOR)
-            if rho[k] > 1e-12:
-                e2 = (yb[k] * eb + zb[k] * ec) / rho[k]
-    e3 = _cross(u, e2)
-    R_T = np.stack([u, e2, e3])  # rows: the ellipsoid axes
-    if within.any():
-        # coordinates in the turned frame, from the box frame coordinates
-        c2, c3 = float(e2 @ eb), float(e2 @ ec)
-        y = c2 * yb + c3 * zb
-        z = -c3 * yb + c2 * zb  # e3 = u x e2 = c2 ec - c3 eb in the (eb, ec) plane
-        dd = 1.0 - along - (y / r2) ** 2
-        cand = within & (dd > 1e-12)
-        if cand.any():
-            r3 = max(float(min(r1, np.min(np.abs(z[cand]) / np.sqrt(dd[cand])))), _R_FLOOR)
-    radii = np.array([r1, r2, r3])
-    E = (R_T.T / radii**2) @ R_T
-
-    # 3. squared ellipsoid metric of every local point (the cutting order)
-    v = (R_T @ (Q_T - centre[:, None])) / radii[:, None]
-    metric = (v * v).sum(axis=0)
-
-    box_A = np.vstack([frame_T, -frame_T])
-    box_b = np.concatenate([frame_T @ centre + half, -(frame_T @ centre) + half])
-    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
-    corners_T = centre[:, None] + frame_T.T @ (signs * half).T
-    return _SegmentFit(p1=p1, p2=p2, centre=centre, E=E, e2=e2, points_T=Q_T, metric=metric,
-                       box_A=box_A, box_b=box_b, box_corners_T=corners_T)
-
-
-def _cut(
-    fit: _SegmentFit, K: _Protected, d: float, room_A: np.ndarray, room_b: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, float]:
-    """Half-spaces of one cell for protected set ``K`` (step 3): returns ``(A, b, deficit)``."""
-    rows_A: list[np.ndarray] = []
-    rows_b: list[float] = []
-    deficit = 0.0
-    rem_T = fit.points_T
-    rem_metric = fit.metric
-    while rem_metric.shape[0]:
-        k = int(np.argmin(rem_metric))
-        q = rem_T[:, k]
-        nv = fit.E @ (q - fit.centre)
-        nn = math.sqrt(float(nv @ nv))
-        n = nv / nn if nn > 1e-15 else fit.e2
-        b = float(n @ q) - d
-        clear = d
-        if K.support(n) > b + 1e-12:
-            x_k, delta = K.closest(q)
-            if delta > 1e-12:
-                n = (q - x_k) / delta
-                clear = min(d, delta)
-                b = float(n @ q) - clear
-            else:  # the obstacle point lies in K: no plane can separate them
-                b = K.support(n)
-                clear = float(n @ q) - b
-        rows_A.append(n)
-        rows_b.append(b)
-        deficit = max(deficit, d - clear)
-        keep = n @ rem_T < b + clear - 1e-12
-        keep[k] = False
-        rem_T = rem_T[:, keep]
-        rem_metric = rem_metric[keep]
-    # room faces that leave the whole local box inside are redundant (the cell is in the box)
-    cut_box = (room_A @ fit.box_corners_T > room_b[:, None]).any(axis=1)
-    room_A, room_b = room_A[cut_box], room_b[cut_box]
-    A = np.vstack([np.asarray(rows_A).reshape(-1, 3), fit.box_A, room_A])
-    bb = np.concatenate([np.asarray(rows_b, dtype=float), fit.box_b, room_b])
-    nb = len(rows_b)
-    nbox = fit.box_b.size
-    h = K.supports(A[nb:])
-    # box faces hold K by construction (local_box > overlap_radius); guard round-off only
-    bb[nb:nb + nbox] = np.maximum(bb[nb:nb + nbox], h[:nbox])
-    # room faces: moved out to K where needed, with a recorded deficit
-    over = h[nbox:] - bb[nb + nbox:]
-    if over.max(initial=0.0) > 0.0:
-        deficit = max(deficit, float(over.max()))
-        bb[nb + nbox:] = np.maximum(bb[nb + nbox:], h[nbox:])
-    return A, bb, float(deficit)
 
 
 # --------------------------------------------------------------------------- decomposition
@@ -353,32 +153,36 @@ def decompose(
         raise ValueError("local_box must exceed overlap_radius")
 
     d = float(robot_radius) + 0.5 * math.sqrt(3.0) * float(voxel)
-    room = Polytope.box(lo + robot_radius, hi - robot_radius) if np.all(hi - lo > 2 * robot_radius) else None
-    if room is None:
+    if not np.all(hi - lo > 2 * robot_radius):
         raise PlanningError("corridor", f"the room is narrower than the robot (radius {robot_radius:.3f} m)",
                             details={"bounds_min": lo.tolist(), "bounds_max": hi.tolist()})
-    room_A, room_b = np.array(room.A), np.array(room.b)
 
     n_cells = path.shape[0] - 1
-    obs_T = np.ascontiguousarray(obs.T)  # (3, N)
-    fits = [_fit_segment(path[i], path[i + 1], obs_T, local_box, d) for i in range(n_cells)]
+    # the kernels take writable C arrays (numba compiles, and caches, one version per array kind)
+    ends = (np.array(path[:-1], order="C"), np.array(path[1:], order="C"))
+    if not (obs.flags.c_contiguous and obs.flags.writeable):
+        obs = np.array(obs, order="C")
     # ball radius protected at the start / end of each cell (0: the bare segment)
-    r_start = [0.0] * n_cells
-    r_end = [0.0] * n_cells
+    r_start = np.zeros(n_cells)
+    r_end = np.zeros(n_cells)
 
-    def build(i: int) -> tuple[Polytope, float]:
-        K = _Protected(path[i], r_start[i], path[i + 1], r_end[i])
-        A, b, deficit = _cut(fits[i], K, d, room_A, room_b)
-        return Polytope(A, b), deficit
+    def build(idx: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The cells ``idx`` packed as ``(A, b, off, deficit, worst)`` (``corridor_kernel.cells``)."""
+        return cells(obs, ends[0][idx], ends[1][idx], r_start[idx], r_end[idx], float(local_box), d,
+                     lo + robot_radius, hi - robot_radius, bool(prune))
 
-    cells = [build(i) for i in range(n_cells)]
+    A, b, off, deficit, worst = build(np.arange(n_cells))
+
+    def overlaps(pairs: list[int]) -> list[float]:
+        """Chebyshev radius of cell ``i`` ∩ cell ``i + 1`` for each ``i`` of ``pairs``."""
+        rad, ok = overlap_radii(A, b, off, np.asarray(pairs, np.int64), ends[1])
+        for t in np.flatnonzero(~ok):  # the active-set method gave up: HiGHS decides
+            i = pairs[t]
+            rad[t] = Polytope(A[off[i]:off[i + 2]], b[off[i]:off[i + 2]]).chebyshev_ball(method="highs")[1]
+        return [float(r) for r in rad]
+
     repaired = [False] * n_cells
-
-    def overlap(i: int) -> float:
-        inter = cells[i][0].intersect(cells[i + 1][0])
-        return inter.chebyshev_ball(method="active_set", start=path[i + 1])[1]
-
-    radii = [overlap(i) for i in range(n_cells - 1)]
+    radii = overlaps(list(range(n_cells - 1)))
     tol = 1e-9
     pending = [i for i in range(n_cells - 1) if radii[i] < overlap_radius - tol]
     while pending:
@@ -388,12 +192,11 @@ def decompose(
         p = path[i + 1]
         if r_end[i] >= overlap_radius and r_start[i + 1] >= overlap_radius:  # pragma: no cover
             raise PlanningError("corridor", "overlap repair did not widen the overlap", point=tuple(map(float, p)))
-        before = (cells[i][1], cells[i + 1][1])
         r_end[i] = overlap_radius
         r_start[i + 1] = overlap_radius
-        new_i, new_j = build(i), build(i + 1)
-        if new_i[1] > before[0] + tol or new_j[1] > before[1] + tol:
-            short = max(new_i[1] - before[0], new_j[1] - before[1])
+        nA, nb, noff, ndef, nworst = build(np.array([i, i + 1]))
+        if ndef[0] > deficit[i] + tol or ndef[1] > deficit[i + 1] + tol:
+            short = max(ndef[0] - deficit[i], ndef[1] - deficit[i + 1])
             raise PlanningError(
                 "corridor",
                 f"cells {i} and {i + 1} overlap only by a ball of radius {max(radii[i], 0.0):.3f} m "
@@ -403,27 +206,29 @@ def decompose(
                 details={"cells": [i, i + 1], "overlap_radius": float(radii[i]),
                          "required": float(overlap_radius), "clearance_shortfall": float(short)},
             )
-        cells[i], cells[i + 1] = new_i, new_j
+        # splice the two new cells into the packed rows
+        A = np.concatenate([A[:off[i]], nA, A[off[i + 2]:]])
+        b = np.concatenate([b[:off[i]], nb, b[off[i + 2]:]])
+        off = np.concatenate([off[:i + 1], off[i] + noff[1:], off[i + 3:] + (noff[2] - (off[i + 2] - off[i]))])
+        deficit[i:i + 2], worst[i:i + 2] = ndef, nworst
         repaired[i] = repaired[i + 1] = True
-        for j in (i - 1, i, i + 1):
-            if 0 <= j < n_cells - 1:
-                radii[j] = overlap(j)
-                if radii[j] < overlap_radius - tol and j not in pending:
-                    pending.append(j)
+        # only the overlaps of the two new cells change
+        near = [j for j in (i - 1, i, i + 1) if 0 <= j < n_cells - 1]
+        for j, r in zip(near, overlaps(near)):
+            radii[j] = r
+            if r < overlap_radius - tol and j not in pending:
+                pending.append(j)
 
     out: list[CorridorCell] = []
-    for i, (P, deficit) in enumerate(cells):
-        if prune:
-            P = P.pruned(interior_point=0.5 * (path[i] + path[i + 1]))
+    for i in range(n_cells):
+        if worst[i] < -1e-9:  # pragma: no cover - guaranteed by construction; guard against bugs
+            raise PlanningError("corridor", f"cell {i} does not contain its segment (by {-worst[i]:.2e} m)",
+                                point=tuple(float(x) for x in path[i]))
         seg = np.array([path[i], path[i + 1]])
         seg.setflags(write=False)
-        worst = float(np.min(P.margin(seg)))
-        if worst < -1e-9:  # pragma: no cover - guaranteed by construction; guard against bugs
-            raise PlanningError("corridor", f"cell {i} does not contain its segment (by {-worst:.2e} m)",
-                                point=tuple(float(x) for x in path[i]))
         out.append(CorridorCell(
-            polytope=P, segment=seg, deficit=float(deficit),
-            overlap_radius_next=float(radii[i]) if i < n_cells - 1 else None,
+            polytope=Polytope(A[off[i]:off[i + 1]], b[off[i]:off[i + 1]]), segment=seg, deficit=float(deficit[i]),
+            overlap_radius_next=radii[i] if i < n_cells - 1 else None,
             repaired=repaired[i],
         ))
     return out

@@ -7,8 +7,10 @@ along each row's unit normal, whatever the scale of the rows.
 
 Two Chebyshev-ball solvers are provided: ``method="highs"`` (``scipy.optimize.linprog``, the
 reference) and ``method="active_set"``, a small exact primal active-set (simplex) method for
-this four-variable LP, about ten times cheaper than a ``linprog`` call (whose cost is mostly
-its Python set-up, about 1.7 ms). The corridor uses the second; the tests check that both agree.
+this four-variable LP, compiled (``polytope_kernel``), a few microseconds against about 1.7 ms
+for a ``linprog`` call (mostly its Python set-up). The corridor uses the second; the tests
+check that both agree. ``pruned()`` is compiled too; the kernels are imported on first use,
+so importing this module does not load numba.
 """
 
 from __future__ import annotations
@@ -169,11 +171,7 @@ class Polytope:
         if method == "highs":
             return self._chebyshev_highs()
         if method == "active_set":
-            try:
-                return _chebyshev_active_set(self.A, self.b, self._norms, start)
-            except np.linalg.LinAlgError:
-                # A degenerate active set (seen once in 300 random scenes): HiGHS decides instead.
-                return self._chebyshev_highs()
+            return _chebyshev_active_set(self.A, self.b, self._norms, start)
         raise ValueError(f"unknown method {method!r}")
 
     def _chebyshev_highs(self) -> tuple[np.ndarray, float]:
@@ -247,36 +245,25 @@ class Polytope:
         faces[inward] = faces[inward][:, [0, 2, 1]]
         return v, faces
 
-    def pruned(self, interior_point: np.ndarray | None = None, tol: float = 1e-7) -> "Polytope":
+    def pruned(self, interior_point: np.ndarray | None = None) -> "Polytope":
         """The same set without redundant rows (unit rows): a row is kept when at least three
-        vertices lie on its plane (within ``tol`` [m]), i.e. when it supports a facet.
+        distinct vertices lie on its plane (within 1e-7 m), i.e. when it supports a facet; of
+        identical rows only the first. The vertices are those of every triple of planes
+        (compiled: ``polytope_kernel.prune_rows``).
 
-        Safe by check: the vertices of the pruned polytope must satisfy every dropped row
+        Safe by check: the kept rows must bound a set whose vertices satisfy every dropped row
         (within 1e-9 m), else nothing is dropped. Returns ``self.normalized()`` unchanged when
-        the vertices cannot be computed (flat or empty).
+        the set is empty, flat or unbounded. ``interior_point`` is accepted for compatibility
+        and not needed.
         """
+        from .polytope_kernel import prune_rows
+
         P = self.normalized()
-        try:
-            v, x0 = P._vertices_and_point(interior_point, 1e-9)
-        except ValueError:
+        keep = np.ones(P.n_rows, dtype=bool)
+        # writable copies: numba compiles (and caches) one version per array kind
+        if P.n_rows < 4 or not prune_rows(np.array(P.A), np.array(P.b), 0, P.n_rows, keep) or keep.all():
             return P
-        keep = (np.abs(v @ P.A.T - P.b[None, :]) <= tol).sum(axis=0) >= 3
-        idx = np.flatnonzero(keep)
-        if idx.size > 1:  # keep only the first of identical rows
-            rows = np.hstack([P.A[idx], P.b[idx, None]])
-            same = np.abs(rows[:, None, :] - rows[None, :, :]).max(axis=2) <= 1e-12
-            dup = np.triu(same, k=1).any(axis=0)
-            keep[idx[dup]] = False
-        if keep.all():
-            return P
-        Q = Polytope(P.A[keep], P.b[keep])
-        try:
-            vq = Q._vertices_from(x0, 1e-9)
-        except (QhullError, ValueError):
-            return P
-        if np.any(vq @ P.A[~keep].T > P.b[~keep][None, :] + 1e-9):
-            return P
-        return Q
+        return Polytope(P.A[keep], P.b[keep])
 
 
 def _dedupe(pts: np.ndarray, tol: float) -> np.ndarray:
@@ -289,18 +276,12 @@ def _dedupe(pts: np.ndarray, tol: float) -> np.ndarray:
 
 
 def _chebyshev_active_set(
-    A: np.ndarray, b: np.ndarray, norms: np.ndarray, start: np.ndarray | None, max_iter: int = 200,
+    A: np.ndarray, b: np.ndarray, norms: np.ndarray, start: np.ndarray | None,
 ) -> tuple[np.ndarray, float]:
-    """Exact Chebyshev ball by a primal active-set method on ``max r`` s.t. ``G z <= b``,
-    ``z = (x, r)``, ``G = [A, ||a||]``.
+    """Exact Chebyshev ball by the compiled primal active-set method (``polytope_kernel.chebyshev``)
+    on the unit rows, started at ``start`` (default the origin); HiGHS when it gives up."""
+    from .polytope_kernel import chebyshev
 
-    Starts feasible at ``(start, margin(start))``; keeps a linearly independent working set
-    ``W`` of active rows; moves along the projection of the objective onto the null space of
-    ``G_W`` until a new row blocks (added to ``W``); where that projection vanishes, the
-    multipliers of ``W`` decide: all non-negative is optimal, otherwise the row with a negative
-    multiplier is dropped (Bland's smallest-index rule for entering and leaving rows, so no
-    cycling). Falls back to HiGHS if the iteration cap is reached.
-    """
     ok = norms > _ZERO_ROW
     if not np.all(ok):
         if np.any(b[~ok] < 0):
@@ -308,45 +289,8 @@ def _chebyshev_active_set(
             # through those rows, and they do not involve r, so it is infeasible.
             raise ValueError("polytope has a row 0 . x <= b with b < 0 (empty)")
         A, b, norms = A[ok], b[ok], norms[ok]
-    G = np.hstack([A / norms[:, None], np.ones((A.shape[0], 1))])
-    h = b / norms
-    c = np.array([0.0, 0.0, 0.0, 1.0])
-    x0 = np.zeros(3) if start is None else np.asarray(start, dtype=float).reshape(3)
-    slack0 = h - G[:, :3] @ x0
-    j0 = int(np.argmin(slack0))
-    z = np.append(x0, slack0[j0])
-    W = [j0]
-    eps = 1e-12
-    for _ in range(max_iter):
-        GW = G[W]
-        if len(W) < 4:
-            # projection of c onto null(G_W)
-            M = GW @ GW.T
-            mu = np.linalg.solve(M, GW @ c)
-            d = c - GW.T @ mu
-        else:
-            d = np.zeros(4)
-            mu = np.linalg.solve(GW.T, c)
-        dn = float(np.linalg.norm(d))
-        if dn > 1e-8:  # c is a unit vector: dn is the sine of its angle to the rows of W
-            d = d / dn
-            gd = G @ d
-            slack = np.maximum(h - G @ z, 0.0)
-            cand = gd > eps
-            cand[W] = False
-            if not cand.any():  # unbounded, or lost to round-off: let HiGHS decide
-                return Polytope(A, b)._chebyshev_highs()
-            idx = np.flatnonzero(cand)
-            alpha = slack[idx] / gd[idx]
-            amin = alpha.min()
-            enter = int(idx[np.flatnonzero(alpha <= amin + 1e-14)[0]])
-            z = z + amin * d
-            W.append(enter)
-            continue
-        neg = np.flatnonzero(mu < -1e-11)
-        if neg.size == 0:
-            return z[:3].copy(), float(z[3])
-        # Bland: leave the working row with the smallest constraint index among the negative
-        leave_pos = min(neg, key=lambda k: W[k])
-        W.pop(int(leave_pos))
-    return Polytope(A, b)._chebyshev_highs()  # pragma: no cover
+    x0 = np.zeros(3) if start is None else np.array(start, dtype=float).reshape(3)
+    c, r, done = chebyshev(np.ascontiguousarray(A / norms[:, None]), np.ascontiguousarray(b / norms), x0)
+    if not done:  # unbounded, a singular working set or the iteration cap: HiGHS decides
+        return Polytope(A, b)._chebyshev_highs()
+    return c, float(r)

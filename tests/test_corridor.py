@@ -19,6 +19,7 @@ from planner_core.corridor import (
     manipulation_polytope,
     surface_points,
 )
+from planner_core.corridor_kernel import cells, protected_closest, warm_up
 from planner_core.errors import PlanningError
 from planner_core.polytope import Polytope
 
@@ -308,6 +309,34 @@ def test_decompose_is_fast(room_points):
     assert min(times) < 0.08
 
 
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(min_value=0, max_value=2**31 - 1), edge=st.sampled_from([0.13, 0.4, 1.1]))
+def test_blocks_give_the_cells_of_a_plain_scan(seed, edge):
+    """The kernel looks into a block of points only when a bound says it must: its cells are
+    those of a scan of every point (edge inf: one block), to the last bit, ties included (grid
+    points, symmetric about the segments), with protected balls and without pruning."""
+    rng = np.random.default_rng(seed)
+    lo, hi = np.full(3, -1.8), np.full(3, 1.8)
+    pts = rng.uniform(-2.5, 2.5, size=(int(rng.integers(0, 2500)), 3))  # some outside the room
+    if seed % 2:
+        pts = np.round(pts / 0.1) * 0.1 + 0.05
+    k = int(rng.integers(1, 6))
+    path = np.round(rng.uniform(-1.5, 1.5, size=(k + 1, 3)), 1)
+    if seed % 5 == 0:
+        path[1] = path[0]
+    RA, RB = rng.choice([0.0, 0.05], size=k), rng.choice([0.0, 0.05], size=k)
+    d, lb, prune = float(rng.uniform(0.0, 0.4)), float(rng.uniform(0.2, 1.5)), bool(seed % 3)
+    args = (np.ascontiguousarray(pts), path[:-1].copy(), path[1:].copy(), RA, RB, lb, d, lo, hi, prune)
+    plain = cells(*args, np.inf)
+    blocked = cells(*args, edge)
+    for a, b in zip(plain, blocked):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_kernel_warm_up():
+    assert warm_up() > 0
+
+
 def test_input_errors():
     pts = np.zeros((0, 3))
     with pytest.raises(ValueError):
@@ -394,13 +423,10 @@ def test_manipulation_polytope_centre_and_errors():
 )
 def test_protected_set_closest_point_matches_brute_force(seed, ra, rb):
     """conv(B(a, ra) ∪ B(b, rb)) is the union of the balls B(a + t(b-a), ra + t(rb-ra))."""
-    from planner_core.corridor import _Protected
-
     rng = np.random.default_rng(seed)
     a, b = rng.normal(size=3), rng.normal(size=3) * rng.choice([0.01, 1.0])
     q = rng.normal(size=3) * 1.5
-    K = _Protected(a, ra, b, rb)
-    x, dist = K.closest(q)
+    x, dist = protected_closest(a, ra, b, rb, q)
     t = np.linspace(0.0, 1.0, 20001)[:, None]
     gaps = np.linalg.norm(q - (a + t * (b - a)), axis=1) - (ra + t[:, 0] * (rb - ra))
     brute = max(float(gaps.min()), 0.0)
@@ -408,4 +434,5 @@ def test_protected_set_closest_point_matches_brute_force(seed, ra, rb):
     assert np.linalg.norm(q - x) == pytest.approx(dist, abs=1e-9)
     if dist > 1e-9:  # x is on K and the plane through x facing q supports K
         n = (q - x) / dist
-        assert K.support(n) == pytest.approx(float(n @ x), abs=1e-9)
+        support = max(float(n @ a) + ra, float(n @ b) + rb)
+        assert support == pytest.approx(float(n @ x), abs=1e-9)

@@ -204,6 +204,35 @@ def test_pruned_drops_redundant_rows():
     np.testing.assert_array_equal(Q.contains(pts), P.contains(pts))
 
 
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(min_value=0, max_value=2**31 - 1), m=st.integers(min_value=1, max_value=30))
+def test_pruned_keeps_the_set_and_only_facets(seed, m):
+    """A box cut by random planes (some through its corners, some repeated): the pruned polytope
+    is the same set, and every row it keeps holds a facet (three vertices or more on it)."""
+    rng = np.random.default_rng(seed)
+    P = box()
+    n = rng.normal(size=(m, 3))
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    corners = np.array(list(itertools.product(*zip(LO, HI))))
+    through = np.einsum("ij,ij->i", n, corners[rng.integers(0, 8, size=m)])
+    b = np.where(rng.random(m) < 0.3, through, n @ (0.5 * (LO + HI)) + rng.uniform(0.05, 1.5, size=m))
+    if m > 2:
+        n[-1], b[-1] = n[0], b[0]  # an identical row
+    C = P.intersect(Polytope(n, b))
+    Q = C.pruned()
+    assert Q.n_rows <= C.n_rows
+    v = C.vertices(0.5 * (LO + HI)) if C.chebyshev_ball()[1] > 1e-4 else None
+    pts = rng.uniform(LO - 0.3, HI + 0.3, size=(2000, 3))
+    m1, m2 = C.margin(pts), Q.margin(pts)
+    away = np.abs(m1) > 1e-7
+    np.testing.assert_array_equal((m1 >= 0)[away], (m2 >= 0)[away])
+    if v is not None and Q.n_rows < C.n_rows:
+        on = np.abs(v @ Q.A.T - Q.b[None, :]) <= 1e-7
+        assert np.all(on.sum(axis=0) >= 3)
+        rows = np.hstack([Q.A, Q.b[:, None]])
+        assert len({tuple(np.round(r, 12)) for r in rows}) == Q.n_rows  # no row twice
+
+
 def test_pruned_keeps_flat_polytope_unchanged():
     flat = Polytope.box([0, 0, 0], [1, 1, 0])
     assert flat.pruned().n_rows == 6
