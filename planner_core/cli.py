@@ -1,24 +1,69 @@
-"""The ``aerial-pnp`` command line. Exit codes: 0 done, 2 invalid input, 3 planning failed."""
+"""The ``aerial-pnp`` command line. Exit codes: 0 done, 2 invalid input, 3 planning failed.
+
+A scene argument is a file, or the name of a bundled scene (``aerial_transport``). ``-v``/``-q``
+(before or after the command) set how much is logged to standard error; this is the only place
+that configures ``logging``: the library only logs, under the ``planner_core`` logger.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
-from pathlib import Path
 
+from . import __version__
+from .bundled import bundled_scenes_dir, resolve_scene
 from .errors import AerialPnPError, OutputError, SceneError
 from .output import TERMINATED_EXIT, Terminated
 
 EXIT_OK, EXIT_INVALID, EXIT_FAILED = 0, 2, 3
-REPO_ROOT = Path(__file__).resolve().parent.parent
-SCENES_DIR = REPO_ROOT / "scenes"
+SCENES_DIR = bundled_scenes_dir()
 PAPER_SCENES = ("collision_avoidance", "aerial_retrieval", "aerial_transport")
 DEFAULT_SCENE = SCENES_DIR / "aerial_transport.json"
+LOGGERS = ("planner_core", "studio")
+"""The loggers ``-v`` makes talkative; other libraries stay at WARNING."""
+log = logging.getLogger(__name__)
 
 
 def _err(msg: str) -> None:
     print(f"aerial-pnp: {msg}", file=sys.stderr)
+
+
+class _StderrHandler(logging.StreamHandler):
+    """Writes to ``sys.stderr`` as it is at each record (tests and callers may redirect it)."""
+
+    def __init__(self):
+        super().__init__(sys.stderr)
+
+    @property
+    def stream(self):
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value) -> None:
+        pass
+
+
+def configure_logging(verbose: int = 0, quiet: bool = False) -> None:
+    """Log records to standard error as ``aerial-pnp: LEVEL: message``: warnings and errors by
+    default, also INFO (``-v``) and DEBUG (``-vv``) of this project's loggers, only errors with
+    ``-q``. Calling it again replaces the earlier configuration."""
+    level = logging.ERROR if quiet else {0: logging.WARNING, 1: logging.INFO}.get(verbose, logging.DEBUG)
+    root = logging.getLogger()
+    for h in [h for h in root.handlers if isinstance(h, _StderrHandler)]:
+        root.removeHandler(h)
+    handler = _StderrHandler()
+    handler.setFormatter(logging.Formatter("aerial-pnp: %(levelname)s: %(message)s"))
+    root.addHandler(handler)
+    root.setLevel(logging.ERROR if quiet else logging.WARNING)
+    for name in LOGGERS:
+        logging.getLogger(name).setLevel(level)
+
+
+def show_progress(args) -> bool:
+    """Whether the command may draw a progress bar (``planner_core.progress``): not under ``-q``."""
+    return not getattr(args, "quiet", False)
 
 
 def cmd_workspace(args) -> int:
@@ -51,7 +96,7 @@ def cmd_schema(args) -> int:
 def cmd_check(args) -> int:
     from .scene import load_scene
 
-    scene = load_scene(args.scene)
+    scene = load_scene(resolve_scene(args.scene))
     print(f"{args.scene}: valid ({len(scene.tasks)} tasks, {len(scene.obstacles)} obstacles, "
           f"{scene.grid_cells():,} grid cells)")
     return EXIT_OK
@@ -117,7 +162,8 @@ def cmd_plan(args) -> int:
     # The output path is checked before any work; with ``--out -`` the plan goes to standard
     # output and the summary to standard error. A refused scene still replaces the file at
     # ``--out`` (a failed plan at stage "scene"), so that an older plan never looks current.
-    out = None if args.out is None else check_output_path("--out", args.out, [args.scene])
+    scene_path = resolve_scene(args.scene)
+    out = None if args.out is None else check_output_path("--out", args.out, [scene_path])
     from .pipeline import plan as run_plan
     from .plan import plan_json, refused_plan_dict
     from .scene import load_scene
@@ -125,11 +171,12 @@ def cmd_plan(args) -> int:
     say = sys.stderr if out == STDOUT else sys.stdout
     with terminate_cleanly():  # SIGTERM: the temporary file goes, exit 143
         try:
-            scene = load_scene(args.scene)
+            scene = load_scene(scene_path)
         except SceneError as e:
             if out is not None:
                 _write_output("--out", out, plan_json(refused_plan_dict(e, args.no_avoidance)))
             raise
+        log.info("planning %s (%d tasks, %d obstacles)", scene_path, len(scene.tasks), len(scene.obstacles))
         p = run_plan(scene, avoidance=not args.no_avoidance, base_helps=not args.no_base_helps)
         if out is not None:
             _write_output("--out", out, plan_json(p.to_dict()))
@@ -143,38 +190,47 @@ def cmd_plan(args) -> int:
     return EXIT_OK if p.ok else EXIT_FAILED
 
 
-def cmd_bench(args) -> int:
+def _bench_entry(runs) -> dict:
+    """The report of one scene's warm runs: median stage timings and the last run's figures."""
     import statistics
 
-    from .pipeline import plan as run_plan
-    from .scene import load_scene
-    from .search import warm_up
+    keys = sorted({k for r in runs for k in r.timings_ms})
+    med = {k: round(statistics.median(r.timings_ms.get(k, 0.0) for r in runs), 3) for k in keys}
+    base3 = statistics.median(sum(r.timings_ms.get(k, 0.0) for k in ("path", "corridor", "base_trajectory"))
+                              for r in runs)
+    med["path+corridor+base_trajectory"] = round(base3, 3)
+    last = runs[-1]
+    iters = sum(m.collision_iterations for m in last.manipulations)
+    qp_ms = sum(st.get("qp_ms", 0.0) + st.get("check_ms", 0.0)
+                for m in last.manipulations for st in m.ee_stats.values() if isinstance(st, dict))
+    return {
+        "runs": len(runs), "status": last.status, "median_ms": med,
+        "collision_iterations": iters,
+        "ms_per_collision_iteration": round(qp_ms / iters, 3) if iters else None,
+        "flight_s": (last.quality or {}).get("flight_s"),
+        "bound_ratio": (last.quality or {}).get("bound_ratio"),
+    }
 
+
+def cmd_bench(args) -> int:
+    from .pipeline import plan as run_plan
+    from .pipeline import warm_up
+    from .progress import Progress
+    from .scene import load_scene
+
+    paths = [resolve_scene(s) for s in args.scenes] or [SCENES_DIR / f"{n}.json" for n in PAPER_SCENES]
+    scenes = [(path, load_scene(path)) for path in paths]  # every scene valid before any run
     warm_up()
-    paths = [Path(s) for s in args.scenes] or [SCENES_DIR / f"{n}.json" for n in PAPER_SCENES]
     report = {"scenes": {}}
-    for path in paths:
-        scene = load_scene(path)
-        run_plan(scene)  # warm: caches, compiled code
-        runs = []
-        for _ in range(args.runs):
-            runs.append(run_plan(scene))
-        keys = sorted({k for r in runs for k in r.timings_ms})
-        med = {k: round(statistics.median(r.timings_ms.get(k, 0.0) for r in runs), 3) for k in keys}
-        base3 = statistics.median(sum(r.timings_ms.get(k, 0.0) for k in ("path", "corridor", "base_trajectory"))
-                                  for r in runs)
-        med["path+corridor+base_trajectory"] = round(base3, 3)
-        last = runs[-1]
-        iters = sum(m.collision_iterations for m in last.manipulations)
-        qp_ms = sum(st.get("qp_ms", 0.0) + st.get("check_ms", 0.0)
-                    for m in last.manipulations for st in m.ee_stats.values() if isinstance(st, dict))
-        report["scenes"][path.stem] = {
-            "runs": args.runs, "status": last.status, "median_ms": med,
-            "collision_iterations": iters,
-            "ms_per_collision_iteration": round(qp_ms / iters, 3) if iters else None,
-            "flight_s": (last.quality or {}).get("flight_s"),
-            "bound_ratio": (last.quality or {}).get("bound_ratio"),
-        }
+    with Progress(len(paths) * (args.runs + 1), "bench", enabled=show_progress(args)) as bar:
+        for path, scene in scenes:
+            run_plan(scene)  # warm: caches, compiled code
+            bar.step(f"{path.stem} warm-up")
+            runs = []
+            for i in range(args.runs):
+                runs.append(run_plan(scene))
+                bar.step(f"{path.stem} run {i + 1}/{args.runs}")
+            report["scenes"][path.stem] = _bench_entry(runs)
     if args.json:
         print(json.dumps(report, indent=2))
     else:
@@ -192,7 +248,7 @@ def cmd_export(args) -> int:
 
     out = check_output_path("--csv", args.csv, [args.plan])  # ``-``: the table on standard output
     with terminate_cleanly():
-        text, n = csv_text(args.plan)
+        text, n = csv_text(args.plan, frame=args.frame, comment=args.comment)
         _write_output("--csv", out, text)
     print(f"{args.csv}: {n} rows at 100 Hz", file=sys.stderr if out == STDOUT else sys.stdout)
     return EXIT_OK
@@ -202,7 +258,7 @@ def cmd_verify(args) -> int:
     from .scene import load_scene
     from .verify import CHECK_UNITS, verify_plan_file
 
-    report = verify_plan_file(args.plan, load_scene(args.scene) if args.scene else None)
+    report = verify_plan_file(args.plan, load_scene(resolve_scene(args.scene)) if args.scene else None)
     if args.json:
         print(json.dumps(report, indent=2))
         return EXIT_OK if report["ok"] else EXIT_FAILED
@@ -225,7 +281,10 @@ def cmd_verify(args) -> int:
 def build_parser(extra=None) -> argparse.ArgumentParser:
     """The parser of the planning commands; ``extra(sub)`` may add more subcommands (the studio's
     front end adds ``studio`` and ``screenshot``: this package never imports it)."""
-    p = argparse.ArgumentParser(prog="aerial-pnp", description=__doc__)
+    p = argparse.ArgumentParser(prog="aerial-pnp", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version", version=f"aerial-pnp {__version__}")
+    _add_verbosity(p, None)
     sub = p.add_subparsers(dest="command", required=True)
     if extra is not None:
         extra(sub)
@@ -263,6 +322,11 @@ def build_parser(extra=None) -> argparse.ArgumentParser:
     e = sub.add_parser("export", help="export a plan file as a 100 Hz CSV table for a flight stack")
     e.add_argument("plan")
     e.add_argument("--csv", required=True, help="the CSV file to write; '-': standard output")
+    e.add_argument("--frame", choices=("enu", "ned"), default="enu",
+                   help="enu (default): the world frame as it is, z up (x east, y north); ned: x north, y east, "
+                   "z down, yaw from north clockwise (PX4)")
+    e.add_argument("--comment", action="store_true",
+                   help="begin the file with '#' lines stating the frame, the units and the codes")
     e.set_defaults(func=cmd_export)
 
     v = sub.add_parser("verify", help="verify a plan file on its own (exit 0 verified, 2 unreadable, 3 rejected)")
@@ -270,11 +334,23 @@ def build_parser(extra=None) -> argparse.ArgumentParser:
     v.add_argument("--scene", help="verify against this scene file instead of the one the plan embeds")
     v.add_argument("--json", action="store_true", help="print the verifier's report as JSON")
     v.set_defaults(func=cmd_verify)
+    for command in sub.choices.values():  # ``aerial-pnp plan -v`` as well as ``aerial-pnp -v plan``
+        _add_verbosity(command, argparse.SUPPRESS)
     return p
+
+
+def _add_verbosity(parser: argparse.ArgumentParser, default) -> None:
+    """``-v``/``-q`` on ``parser``; a subcommand's copy has no default of its own (``SUPPRESS``), so
+    that it never overrides the flags given before the subcommand."""
+    parser.add_argument("-v", "--verbose", action="count", default=0 if default is None else default,
+                        help="log more to standard error (-v: each step, -vv: debugging)")
+    parser.add_argument("-q", "--quiet", action="store_true", default=False if default is None else default,
+                        help="only errors on standard error: no progress, no warnings")
 
 
 def main(argv: list[str] | None = None, extra=None) -> int:
     args = build_parser(extra).parse_args(argv)
+    configure_logging(args.verbose, args.quiet)
     for stream in (sys.stdout, sys.stderr):  # a name no terminal can show is escaped, never a crash
         if hasattr(stream, "reconfigure"):
             stream.reconfigure(errors="backslashreplace")

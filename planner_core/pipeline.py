@@ -289,6 +289,15 @@ WINDOW_GROWTH = 1.2
 clear it."""
 QUICK_LOOP_ITERATIONS = 6
 """Collision-loop iterations an arm window shorter than its tube gets before a longer one is tried."""
+def warm_up() -> None:
+    """Load every compiled kernel (the A*, the corridor) from numba's cache, or compile it once, so
+    the first plan after start-up does not pay for it."""
+    from . import corridor_kernel, search
+
+    search.warm_up()
+    corridor_kernel.warm_up()
+
+
 REACH_BASE_TRAVEL = 0.08
 """How far [m] the reach time allows the base to come in while the arm reaches (with the arm's own
 travel, it sets ``Params.reach_time``)."""

@@ -1,10 +1,11 @@
 """The studio: a browser front end (viser) that draws ``planner_core`` plans and turns mouse edits
 into new scenes.
 
-Data flows one way: a ``Scene`` goes to the planning worker (``worker.py``), the resulting
-``Plan`` comes back and is drawn by one render thread (``app.py``) through the pure drawing
-functions of ``layers.py``. Edits (``editing.py``) never mutate a scene; they build a new one and
-re-validate it with ``planner_core.scene.parse_scene``.
+Data flows one way: an edit of the session (``session.py``, built by ``editing.py``: a new scene,
+validated again) goes to the planning service (``planning.py``, its worker thread in
+``worker.py``); the resulting ``Plan`` comes back and is drawn by one render thread
+(``render.py``) through the layers (``layers.py``, ``plan_layers.py``) and the sidebar
+(``gui_sync.py``). ``app.py`` wires the parts; ``docs/architecture.md`` names each hop.
 
 ``planner_core`` never imports this package.
 """

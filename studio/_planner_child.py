@@ -36,8 +36,9 @@ def main() -> int:
     inp = sys.stdin.buffer
     out = os.fdopen(os.dup(sys.stdout.fileno()), "wb")
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())  # stray prints go to stderr, not into the pipe
-    from planner_core.pipeline import plan
+    from planner_core.pipeline import plan, warm_up
 
+    warm_up()  # the compiled kernels load while the studio starts, not on the first edit
     while True:
         try:
             msg = read_message(inp)

@@ -22,8 +22,10 @@ from typing import Callable
 
 import numpy as np
 
+from planner_core.bundled import bundled_scenes_dir
+
 PAPER_SCENES = ("collision_avoidance", "aerial_retrieval", "aerial_transport")
-SCENES_DIR = Path(__file__).resolve().parent.parent / "scenes"
+SCENES_DIR = bundled_scenes_dir()
 TARGET_P95_MS = 150.0
 TARGET_RATE_HZ = 10.0
 DRAG_EVENT_HZ = 20.0  # viser's client throttles gizmo updates to one per 50 ms

@@ -87,6 +87,19 @@ def barrier(client, timeout: float = 30.0) -> None:
     client.get_render(8, 8, timeout=timeout)
 
 
+PANEL_VALUE_JS = """([label, value]) => {
+  const xp = `//label[normalize-space()='${label}']/ancestor::div[contains(@class,'mantine-Flex-root')][1]//input`;
+  const el = document.evaluate(xp, document, null, XPathResult.FIRST_ORDERED_NODE_TYPE, null).singleNodeValue;
+  return el !== null && el.value === value;
+}"""
+
+
+def wait_panel_value(page, label: str, value: str, timeout: float = 30.0) -> None:
+    """Wait until the sidebar's input labelled ``label`` shows ``value``: the panel has drawn
+    the last update sent to it (its label is not tied to the input, so found by the row)."""
+    page.wait_for_function(PANEL_VALUE_JS, arg=[label, value], timeout=timeout * 1000)
+
+
 def open_studio(browser, studio, width: int = 1280, height: int = 800) -> tuple[Any, Any]:
     """Open the studio in a new page of ``browser``; return ``(page, client)`` once the page drew
     the current scene."""

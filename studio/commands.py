@@ -6,9 +6,10 @@ from __future__ import annotations
 import signal
 import sys
 import time
-from pathlib import Path
 
-DEFAULT_SCENE = Path(__file__).resolve().parent.parent / "scenes" / "aerial_transport.json"
+from planner_core.bundled import bundled_scenes_dir, resolve_scene
+
+DEFAULT_SCENE = bundled_scenes_dir() / "aerial_transport.json"
 EXIT_OK, EXIT_INVALID, EXIT_FAILED = 0, 2, 3
 
 
@@ -22,7 +23,7 @@ def cmd_studio(args) -> int:
 
     from .app import PortBusyError, StudioServer, warn_if_public
 
-    path = Path(args.scene) if args.scene else DEFAULT_SCENE
+    path = resolve_scene(args.scene) if args.scene else DEFAULT_SCENE
     try:
         scene = load_scene(path)
     except SceneError as e:
@@ -32,24 +33,26 @@ def cmd_studio(args) -> int:
         _err(f"--port {args.port} is not a port number (0 to 65535)")
         return EXIT_INVALID
     warn_if_public(args.host)
-    studio = StudioServer(scene, path, scenes_dir=args.scenes_dir)
-    try:
-        studio.start(args.host, args.port)
-    except PortBusyError as e:
-        _err(str(e))
-        return EXIT_INVALID
-    except OSError as e:
-        _err(f"cannot serve on {args.host}:{args.port}: {e}")
-        return EXIT_INVALID
-    print(f"aerial-pnp studio: {path} on {studio.url} (Ctrl-C stops)", flush=True)
 
     def _interrupt(signum, frame):
         raise KeyboardInterrupt
 
     # Ctrl-C even when started in the background by a shell that ignores SIGINT; SIGTERM alike.
+    # Installed before the studio starts and says so: a Ctrl-C right after that line must stop it
+    # cleanly (under Python's default handler it would escape as exit 130).
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
+    studio = StudioServer(scene, path, scenes_dir=args.scenes_dir)
     try:
+        try:
+            studio.start(args.host, args.port)
+        except PortBusyError as e:
+            _err(str(e))
+            return EXIT_INVALID
+        except OSError as e:
+            _err(f"cannot serve on {args.host}:{args.port}: {e}")
+            return EXIT_INVALID
+        print(f"aerial-pnp studio: {path} on {studio.url} (Ctrl-C stops)", flush=True)
         while True:
             time.sleep(0.5)
     except KeyboardInterrupt:
@@ -70,7 +73,7 @@ def register(sub) -> None:
     s.add_argument("--port", type=int, default=8080, help="port (default 8080; a busy port is an error)")
     s.add_argument("--scenes-dir", default=None, metavar="DIR",
                    help="folder of your saved scenes and the autosave (default: $AERIAL_PNP_SCENES, else "
-                        "~/.aerial-pnp/scenes)")
+                        "the scenes folder in the platform's data folder, ~/.local/share/aerial-pnp on Linux)")
     s.set_defaults(func=cmd_studio)
 
     sh = sub.add_parser("screenshot", help="capture the studio page in headless Chromium")

@@ -31,7 +31,7 @@ class DemoResult:
     messages: list[str] = field(default_factory=list)
 
 
-def make_recordings(out: Path) -> DemoResult:
+def make_recordings(out: Path, step=lambda what: None) -> DemoResult:
     from planner_core.pipeline import plan
 
     res = DemoResult(EXIT_OK)
@@ -46,6 +46,7 @@ def make_recordings(out: Path) -> DemoResult:
         size = exports.write_recording(p, target)
         res.written.append(target)
         res.messages.append(f"wrote {target} ({size / 1e6:.1f} MB, {p.duration:.1f} s of flight)")
+        step(target.name)
     return res
 
 
@@ -76,13 +77,17 @@ def plots_screenshot(b, scene, out: Path, width: int = 1280, height: int = 1500,
         st.stop()
 
 
-def make_demos(out: str | Path = "static", browser_obj=None) -> DemoResult:
-    """Write every demo file into ``out``; see the module docstring."""
+DEMO_STEPS = len(PAPER_SCENES) + 2
+"""The files ``make_demos`` writes, for a progress bar: the recordings and the two pictures."""
+
+
+def make_demos(out: str | Path = "static", browser_obj=None, step=lambda what: None) -> DemoResult:
+    """Write every demo file into ``out``; see the module docstring. ``step(name)`` after each file."""
     from .screenshot import take_screenshot
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    res = make_recordings(out)
+    res = make_recordings(out, step)
     try:
         browser.check_browser()
     except browser.BrowserMissing as e:
@@ -99,8 +104,10 @@ def make_demos(out: str | Path = "static", browser_obj=None) -> DemoResult:
             res.code = max(res.code, shot.code)
         res.messages.append(f"{shot.message} ({shot.status})")
         res.written.append(out / "studio.png")
+        step("studio.png")
         plots_screenshot(b, scene, out / "plots.png", scene_path=scene_path)
         res.written.append(out / "plots.png")
+        step("plots.png")
         res.messages.append(f"wrote {out / 'plots.png'}")
 
     browser.with_browser(shots, browser_obj)
@@ -108,8 +115,12 @@ def make_demos(out: str | Path = "static", browser_obj=None) -> DemoResult:
 
 
 def cmd_demos(args) -> int:
+    from planner_core.cli import show_progress
+    from planner_core.progress import Progress
+
     t0 = time.perf_counter()
-    res = make_demos(args.out)
+    with Progress(DEMO_STEPS, "demos", enabled=show_progress(args)) as bar:  # on a terminal's stderr
+        res = make_demos(args.out, step=bar.step)
     for m in res.messages:
         print(f"aerial-pnp demos: {m}", file=sys.stdout if res.code == EXIT_OK else sys.stderr)
     print(f"aerial-pnp demos: {len(res.written)} files in {time.perf_counter() - t0:.1f} s", flush=True)

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from planner_core.export import table_from_plan_dict, table_to_csv
+from planner_core.plan import Plan
 from planner_core.scene import atomic_write_text
 
 RECORDING_HZ = 8.0
@@ -23,45 +24,52 @@ RECORDED_LAYERS = ("room", "obstacles", "tasks", "start_end", "path", "approach"
 """What a reviewer needs; the translucent polyhedra are left out (big and slow in software WebGL)."""
 
 
-def plan_json(plan) -> str:
+def plan_json(plan: Plan) -> str:
     return json.dumps(plan.to_dict(), allow_nan=False) + "\n"
 
 
-def plan_csv(plan, rate_hz: float = 100.0) -> str:
+def plan_csv(plan: Plan, rate_hz: float = 100.0) -> str:
     """The flight-stack table (``planner_core.export``) of ``plan`` at ``rate_hz``."""
     return table_to_csv(table_from_plan_dict(plan.to_dict(), rate_hz))
 
 
-def file_stem(plan, fallback: str = "plan") -> str:
+def file_stem(plan: Plan, fallback: str = "plan") -> str:
     import re
 
     t = (plan.scene.title or fallback).split("(")[0].strip().lower()
     return re.sub(r"[^a-z0-9]+", "_", t).strip("_") or fallback
 
 
-def record_html(plan, rate_hz: float = RECORDING_HZ, layers: tuple[str, ...] = RECORDED_LAYERS) -> str:
+def export(plan: Plan | None, kind: str) -> tuple[str, bytes]:
+    """``(file name, content)`` of ``plan`` as ``kind``: "json", "csv" or "html". ``ValueError``
+    when there is no plan to export."""
+    if plan is None:
+        raise ValueError("there is no plan to export yet")
+    stem = file_stem(plan)
+    if kind == "json":
+        return f"{stem}.plan.json", plan_json(plan).encode()
+    if kind == "csv":
+        return f"{stem}.csv", plan_csv(plan).encode()
+    if kind == "html":
+        return f"{stem}.html", record_html(plan).encode()
+    raise ValueError(f"unknown export {kind!r} (json, csv, html)")
+
+
+def record_html(plan: Plan, rate_hz: float = RECORDING_HZ, layers: tuple[str, ...] = RECORDED_LAYERS) -> str:
     """A self-contained HTML page replaying ``plan`` (the robot moving along it) in real time."""
     import viser
 
-    from .app import _look_wxyz, _quiet, default_camera
     from .layers import LAYERS, LayerDrawer
     from .plots import violation_points
     from .robot import robot_pose
+    from .stage import quiet, set_up
     from .timeline import duration_of
 
-    with _quiet(True):
+    with quiet():
         server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
+        set_up(server, plan.scene)
         sc = server.scene
-        sc.set_up_direction("+z")
-        sc.configure_environment_map(None)
-        sc.add_light_hemisphere("/lights/sky", sky_color=(255, 255, 255), ground_color=(150, 150, 160),
-                                intensity=2.2)
-        sc.add_light_directional("/lights/sun", color=(255, 255, 255), intensity=1.2,
-                                 wxyz=_look_wxyz(np.array([0.6, -0.4, -1.0])), cast_shadow=False)
-        pos, look = default_camera(plan.scene)
-        server.initial_camera.position = tuple(pos)
-        server.initial_camera.look_at = tuple(look)
         drawer = LayerDrawer(sc)
         for spec in LAYERS:
             drawer.set_visible(spec.key, spec.key in layers)
@@ -78,11 +86,11 @@ def record_html(plan, rate_hz: float = RECORDING_HZ, layers: tuple[str, ...] = R
         rec.insert_sleep(1.0)  # a moment at the end before the player loops
         return rec.as_html()
     finally:
-        with _quiet(True):
+        with quiet():
             server.stop()
 
 
-def write_recording(plan, path: str | Path, rate_hz: float = RECORDING_HZ) -> int:
+def write_recording(plan: Plan, path: str | Path, rate_hz: float = RECORDING_HZ) -> int:
     """Write the recording atomically; return its size in bytes."""
     html = record_html(plan, rate_hz)
     atomic_write_text(path, html)

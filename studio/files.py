@@ -14,10 +14,12 @@ import os
 import re
 from pathlib import Path
 
+from planner_core.bundled import bundled_scenes_dir
 from planner_core.errors import SceneError
 from planner_core.scene import Scene, load_scene, parse_scene, save_scene
+from planner_core.userdirs import user_data_dir
 
-BUNDLED_DIR = Path(__file__).resolve().parent.parent / "scenes"
+BUNDLED_DIR = bundled_scenes_dir()  # scenes/ of the source tree, or the installed package data
 SCENES_ENV = "AERIAL_PNP_SCENES"
 DEFAULT_USER_DIR = Path("~/.aerial-pnp/scenes")
 AUTOSAVE_NAME = ".autosave.json"
@@ -31,7 +33,7 @@ def user_scenes_dir(override: str | os.PathLike | None = None) -> Path:
     env = os.environ.get(SCENES_ENV)
     if env:
         return Path(env).expanduser()
-    return DEFAULT_USER_DIR.expanduser()
+    return user_data_dir() / "scenes"  # the platform's data folder; moves ~/.aerial-pnp there once
 
 
 def bundled_scenes() -> list[Path]:

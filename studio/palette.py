@@ -8,12 +8,13 @@ ramp, the collision model yellow, failures and collisions pure red.
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 
 
 def rgb(r: int, g: int, b: int) -> np.ndarray:
     return np.array([r, g, b], dtype=np.uint8)
-
 
 
 ROOM_EDGES = rgb(120, 120, 120)
@@ -71,3 +72,22 @@ def ramp(lo: np.ndarray, hi: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Colours (n, 3) uint8 interpolated from ``lo`` (s = 0) to ``hi`` (s = 1)."""
     s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)[..., None]
     return np.round((1.0 - s) * lo.astype(float) + s * hi.astype(float)).astype(np.uint8)
+
+
+def u8(color) -> np.ndarray:
+    return np.asarray(color, dtype=np.uint8)
+
+
+def rgb_tuple(color) -> tuple[int, int, int]:
+    """A colour as the ``(r, g, b)`` ints viser's meshes and boxes take."""
+    return tuple(int(x) for x in np.asarray(color).reshape(3))  # type: ignore[return-value]
+
+
+def shade(dimmed: bool) -> Callable[[np.ndarray], np.ndarray]:
+    """The colour function of a layer: ``dim`` for a superseded plan, else the colour as it is."""
+    return dim if dimmed else u8
+
+
+def solid_colors(n_segments: int, color: np.ndarray) -> np.ndarray:
+    """Per-vertex colours (n, 2, 3) uint8 of ``n_segments`` line segments in one ``color``."""
+    return np.broadcast_to(u8(color), (n_segments, 2, 3)).copy()

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from planner_core.plan import Plan
 from planner_core.verify import point_box_signed_distance
 
 MAX_PLOT_POINTS = 600
@@ -85,14 +86,14 @@ def _limit_chart(key, title, t, v, mask, limit, unit) -> Chart:
     return c
 
 
-def manipulation_windows(plan, t: np.ndarray) -> np.ndarray:
+def manipulation_windows(plan: Plan, t: np.ndarray) -> np.ndarray:
     m = np.zeros(len(t), bool)
     for mp in plan.manipulations:
         m |= (t >= mp.t_B - 1e-9) & (t <= mp.t_retracted + 1e-9)
     return m
 
 
-def ee_in_task_frame(plan, t: np.ndarray, p_B: np.ndarray, p_E: np.ndarray, yaw_B: np.ndarray) -> np.ndarray:
+def ee_in_task_frame(plan: Plan, t: np.ndarray, p_B: np.ndarray, p_E: np.ndarray, yaw_B: np.ndarray) -> np.ndarray:
     """``R_z(psi)^T (p_E - p_B)`` [m]: ``psi`` is the task's yaw ``psi_O`` during each
     manipulation and the base's yaw elsewhere."""
     psi = np.asarray(yaw_B, float).copy()
@@ -112,7 +113,7 @@ def clearance(scene, points: np.ndarray) -> np.ndarray:
     return d
 
 
-def plot_specs(plan) -> list[Chart]:
+def plot_specs(plan: Plan) -> list[Chart]:
     """The charts of ``plan`` (none without samples)."""
     s = plan.samples
     if s is None or len(s.t) < 2:
@@ -220,7 +221,7 @@ def _interp(x: np.ndarray, y: np.ndarray, k: int, tc: float) -> float:
     return float(a + w * (b - a))
 
 
-def violation_points(plan) -> list[tuple[str, np.ndarray, float]]:
+def violation_points(plan: Plan) -> list[tuple[str, np.ndarray, float]]:
     """``(check name, position [m], t [s])`` of every failed verifier check with a time: on the
     end-effector trajectory for the arm's checks, on the base trajectory for the others."""
     v = plan.verification or {}

@@ -24,6 +24,7 @@ import numpy as np
 
 from planner_core.delta import DEFAULT_ARM
 from planner_core.frames import flatness_attitude
+from planner_core.plan import Plan
 
 from .timeline import model_at, near_task_at, phase_at, sample_index
 
@@ -75,7 +76,7 @@ def _chain_dirs(arm) -> np.ndarray:
     return h / np.linalg.norm(h, axis=1, keepdims=True)
 
 
-def rest_point_body(plan, arm=DEFAULT_ARM) -> np.ndarray:
+def rest_point_body(plan: Plan, arm=DEFAULT_ARM) -> np.ndarray:
     """Where the end-effector sits while flying when the plan says nothing: the top centre of
     the revised workspace box (body frame) or, without it, the arm's mid-range pose."""
     if getattr(plan, "w_min", None) is not None and plan.w_max is not None:
@@ -102,7 +103,7 @@ def shape_polyhedron(p_B: np.ndarray, p_E: np.ndarray, yaw: float, r_S: float,
     return v, faces
 
 
-def _state(plan, t: float, arm=DEFAULT_ARM):
+def _state(plan: Plan, t: float, arm=DEFAULT_ARM):
     """``(t, i, p_B, R, yaw, ee, ee_known)`` at time ``t`` [s] of ``plan`` (``i`` the sample drawn,
     or None), or None when the plan has no base trajectory."""
     i = sample_index(plan, t)
@@ -134,7 +135,7 @@ def _state(plan, t: float, arm=DEFAULT_ARM):
     return t, i, p_B, R, yaw, ee, ee_known
 
 
-def collision_model(plan, t: float) -> CollisionModel | None:
+def collision_model(plan: Plan | None, t: float) -> CollisionModel | None:
     """The verifier's model of the robot at the sample drawn at ``t`` [s] (see the module
     docstring); None when the plan has no base trajectory. Without end-effector samples the
     polyhedron's lower triangle hangs at the arm's rest point (a drawing aid)."""
@@ -156,7 +157,7 @@ def collision_model(plan, t: float) -> CollisionModel | None:
     return CollisionModel(t_model, "shape", m.index if m is not None else None, p_B, R, r_S, thickness, sv, sf)
 
 
-def robot_pose(plan, t: float, arm=DEFAULT_ARM) -> RobotPose | None:
+def robot_pose(plan: Plan | None, t: float, arm=DEFAULT_ARM) -> RobotPose | None:
     """The robot at time ``t`` [s] of ``plan``; None when the plan has no base trajectory."""
     if plan is None:
         return None
@@ -208,7 +209,7 @@ def robot_pose(plan, t: float, arm=DEFAULT_ARM) -> RobotPose | None:
                      rotor_radius=float(getattr(params, "r_S", 0.5)))
 
 
-def _holding(plan, t: float) -> bool:
+def _holding(plan: Plan, t: float) -> bool:
     """Whether the gripper holds the object at ``t``: after a pick's grip and before the next place."""
     holding = False
     for m in sorted(getattr(plan, "manipulations", ()), key=lambda m: m.t_G):

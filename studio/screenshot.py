@@ -91,8 +91,8 @@ def take_screenshot(scene: Scene, out: str | Path, edits: list[str] = (), time_s
             try:
                 marks["page_loaded"] = time.perf_counter() - clock
                 studio.wait_drawn(timeout=timeout)
-                browser.barrier(client)
-                page.wait_for_timeout(150)  # let the GUI panel settle after the last status update
+                browser.wait_panel_value(page, "Status", studio.status_text, timeout)
+                browser.wait_panel_value(page, "Plans drawn", str(studio.plan_counter), timeout)
                 browser.barrier(client)
                 page.screenshot(path=str(out))
             finally:

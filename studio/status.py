@@ -6,6 +6,9 @@ from __future__ import annotations
 
 from typing import Any
 
+from planner_core.errors import STAGES
+from planner_core.plan import Plan
+
 STAGE_WORDS = {
     "scene": "reading the scene",
     "workspace": "the arm's workspace",
@@ -19,15 +22,13 @@ STAGE_WORDS = {
     "verify": "the independent verification",
     "studio": "the studio",
 }
-STAGE_ORDER = ("workspace", "grasp", "grid", "path", "corridor", "base_trajectory", "ee_trajectory",
-               "collision", "samples", "verify")
 
 
 def stage_words(stage: str) -> str:
     return STAGE_WORDS.get(stage, stage.replace("_", " "))
 
 
-def one_line(plan, counter: int, error: str | None = None) -> str:
+def one_line(plan: Plan | None, counter: int, error: str | None = None) -> str:
     """A short status line, e.g. ``ok: plan 4 in 83 ms`` or ``FAILED at grasp: ...``."""
     if error is not None:
         return f"FAILED in the planner (internal error): {error}"
@@ -96,7 +97,7 @@ def clearance_words(verification) -> str | None:
            f"polyhedron) {_m(by.get('near_task'))}"
 
 
-def details_markdown(plan, counter: int, *, shown_is_last_good: bool = False, error: str | None = None,
+def details_markdown(plan: Plan | None, counter: int, *, shown_is_last_good: bool = False, error: str | None = None,
                      refused: str | None = None, no_avoidance=None) -> str:
     """The status panel in Markdown."""
     out: list[str] = []
@@ -132,7 +133,7 @@ def details_markdown(plan, counter: int, *, shown_is_last_good: bool = False, er
         out.append("The last good plan stays on screen, dimmed." if shown_is_last_good
                    else "No good plan yet: what the planner computed before failing is drawn dimmed.")
     t = plan.timings_ms
-    keys = [k for k in STAGE_ORDER if k in t] + [k for k in t if k not in STAGE_ORDER and k != "total"]
+    keys = [k for k in STAGES if k in t] + [k for k in t if k not in STAGES and k != "total"]
     rows = " · ".join(f"{k} {t[k]:.1f}" for k in keys)
     out.append(f"**Timings [ms]:** {rows}" + (f" · **total {t['total']:.1f}**" if "total" in t else ""))
     if plan.manipulations:

@@ -15,6 +15,8 @@ import time
 
 import numpy as np
 
+from planner_core.plan import Plan
+
 NEAR_TASK_PHASES = frozenset({"reaching", "gripping", "retracting", "approaching", "departing"})
 """Sample phase labels the verifier checks with the real shape (``planner_core.verify``)."""
 TIME_TOL = 1e-9
@@ -22,7 +24,7 @@ TIME_TOL = 1e-9
 SPEEDS = ("0.25", "0.5", "1", "2", "4", "8")
 
 
-def sample_index(plan, t: float) -> int | None:
+def sample_index(plan: Plan | None, t: float) -> int | None:
     """Index of the plan sample at or just before ``t`` [s]; None without samples."""
     s = getattr(plan, "samples", None)
     if s is None or len(s.t) == 0:
@@ -31,7 +33,7 @@ def sample_index(plan, t: float) -> int | None:
     return min(max(i, 0), len(s.t) - 1)
 
 
-def phase_at(plan, t: float) -> str:
+def phase_at(plan: Plan | None, t: float) -> str:
     """The phase at ``t`` [s]: from the samples when the plan has them, else from the
     manipulations' time windows (reach ``[t_B, t_G)``, grip, retract ``(.., t_retracted]``)."""
     if plan is None:
@@ -58,13 +60,13 @@ def near_task_window(m) -> tuple[float, float]:
             m.t_retracted if t1 is None else max(float(t1), m.t_retracted))
 
 
-def model_time(plan, t: float) -> float:
+def model_time(plan: Plan, t: float) -> float:
     """The time [s] whose robot is drawn at ``t``: the sample at or before it, else ``t``."""
     i = sample_index(plan, t)
     return float(plan.samples.t[i]) if i is not None else float(t)
 
 
-def near_task_at(plan, t: float):
+def near_task_at(plan: Plan | None, t: float):
     """The manipulation whose near-task window holds the drawn sample at ``t`` [s] (the first one,
     as the verifier assigns them), or None while flying."""
     if plan is None:
@@ -77,7 +79,7 @@ def near_task_at(plan, t: float):
     return None
 
 
-def model_at(plan, t: float) -> str:
+def model_at(plan: Plan | None, t: float) -> str:
     """``"shape"`` (rotor disk and shape polyhedron) when the drawn sample at ``t`` [s] is near a
     task (its window, or a near-task phase label), else ``"sphere"``."""
     if plan is None:
@@ -91,7 +93,7 @@ def model_at(plan, t: float) -> str:
     return "sphere"
 
 
-def duration_of(plan) -> float:
+def duration_of(plan: Plan | None) -> float:
     if plan is None:
         return 0.0
     s = getattr(plan, "samples", None)

@@ -150,6 +150,10 @@ class LatestWorker(Generic[J, R]):
 
 
 # ----------------------------------------------------------------------------- planning process
+CLOSE_WAIT_S = 3.0
+"""How long ``PlannerProcess.close`` lets the child finish its plan before killing it [s]."""
+
+
 class PlannerProcess:
     """``planner_core.pipeline.plan`` in a child process, called like the function itself.
 
@@ -166,6 +170,7 @@ class PlannerProcess:
         self._restarts = 0
         self._max_restarts = max_restarts
         self._in_process = None
+        self._closed = False
         self._start()
 
     def _start(self) -> None:
@@ -179,18 +184,22 @@ class PlannerProcess:
         from ._planner_child import read_message, write_message
 
         with self._lock:
+            if self._closed:
+                raise RuntimeError("the planning process was closed")
             if self._in_process is not None:
                 return self._in_process(scene, **kwargs)
             if self._proc is None or self._proc.poll() is not None:
                 self._restart()
                 if self._in_process is not None:
                     return self._in_process(scene, **kwargs)
+            proc = self._proc
             try:
-                write_message(self._proc.stdin, (scene, kwargs))
-                status, value = read_message(self._proc.stdout)
-            except (EOFError, OSError) as e:
-                code = self._proc.poll()
-                self._proc = None
+                write_message(proc.stdin, (scene, kwargs))
+                status, value = read_message(proc.stdout)
+            except (EOFError, OSError, ValueError) as e:  # ValueError: closed by ``close`` meanwhile
+                code = proc.poll()
+                if self._proc is proc:
+                    self._proc = None
                 raise RuntimeError(f"the planning process died (exit code {code}, {type(e).__name__}); "
                                    "the next edit starts a new one") from None
         if status == "error":
@@ -213,16 +222,21 @@ class PlannerProcess:
             self._proc.wait(timeout=5)
 
     def close(self) -> None:
-        with self._lock:
-            p, self._proc = self._proc, None
-            if p is None:
-                return
-            try:
-                p.stdin.close()  # the child ends on end of input
-                p.wait(timeout=3)
-            except Exception:  # noqa: BLE001
-                pass
-            if p.poll() is None:
-                p.kill()
-                p.wait(timeout=5)
+        """End the child: on end of input it exits once its plan in flight is done, or it is
+        killed after ``CLOSE_WAIT_S``. Never waits for a call in flight (that call holds the lock
+        until the child answers, which may take a first plan's seconds): it fails instead."""
+        self._closed = True
+        p, self._proc = self._proc, None
+        if p is None:
+            return
+        try:
+            p.stdin.close()
+        except OSError:
+            pass
+        try:
+            p.wait(timeout=CLOSE_WAIT_S)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(timeout=5)
+        with self._lock:  # a call in flight has read the end of the child's output by now
             p.stdout.close()

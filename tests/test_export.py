@@ -13,13 +13,14 @@ import numpy as np
 import pytest
 
 from planner_core.cli import EXIT_INVALID, EXIT_OK, main
-from planner_core.export import COLUMNS, table_from_plan_dict
+from planner_core.export import COLUMNS, PHASE_CODES, table_from_plan_dict
 from planner_core.plan import PLAN_FORMAT
 
 REPO = Path(__file__).resolve().parent.parent
 RETRIEVAL = REPO / "scenes" / "aerial_retrieval.json"
 CONSOLE = REPO / ".venv" / "bin" / "aerial-pnp"
-HEADER = ("t,px,py,pz,vx,vy,vz,ax,ay,az,yaw,ee_px,ee_py,ee_pz,ee_vx,ee_vy,ee_vz,ee_ax,ee_ay,ee_az,q1,q2,q3")
+LEGACY_HEADER = "t,px,py,pz,vx,vy,vz,ax,ay,az,yaw,ee_px,ee_py,ee_pz,ee_vx,ee_vy,ee_vz,ee_ax,ee_ay,ee_az,q1,q2,q3"
+HEADER = LEGACY_HEADER + ",yaw_rate,phase,gripper"  # appended: the first 23 columns keep their places
 
 
 def _run(argv: list[str]) -> tuple[int, str, str]:
@@ -76,7 +77,7 @@ def test_export_exits_0_and_writes_the_header(exported):
 def test_export_rows_are_every_10_ms_over_the_plan(exported, plan_file):
     _, _, _, csv_path = exported
     header, table = _read_csv(csv_path)
-    assert len(header) == table.shape[1] == 23
+    assert len(header) == table.shape[1] == 26
     t = table[:, 0]
     k = np.arange(len(t))
     assert np.all(np.abs(t - 0.01 * k) < 5e-7)  # exactly 0.01 s steps (to the 6 decimals written)
@@ -93,7 +94,7 @@ def test_export_values_match_the_plan_samples(exported, plan_file):
     _, table = _read_csv(csv_path)
     s = json.loads(plan_file.read_text(encoding="utf-8"))["samples"]
     n = min(len(table), len(s["t"]) - 1)  # the plan's last sample may fall between ticks
-    table = table[:n]
+    table = table[:n, :23]
     ref = np.column_stack([np.asarray(s["t"][:n])]
                           + [np.asarray(s[k][:n], float).reshape(n, -1) for k in
                              ("base_position", "base_velocity", "base_acceleration", "base_yaw", "ee_position",
@@ -129,6 +130,73 @@ def test_export_synthetic_plan_file(tmp_path):
     assert lines[0] == HEADER
     assert [ln.split(",")[0] for ln in lines[1:]] == [f"{0.01 * k:.6f}" for k in range(11)]
     assert "11 rows" in stdout
+
+
+# --------------------------------------------------------------------------- the appended columns, the frame
+
+
+def test_phase_and_gripper_follow_the_plan(exported, plan_file):
+    _, _, _, csv_path = exported
+    _, table = _read_csv(csv_path)
+    d = json.loads(plan_file.read_text(encoding="utf-8"))
+    s, (m,) = d["samples"], d["manipulations"]  # aerial retrieval: one pick
+    t, phase, gripper = table[:, 0], table[:, COLUMNS.index("phase")], table[:, COLUMNS.index("gripper")]
+    n = min(len(table), len(s["t"]))
+    assert [PHASE_CODES[p] for p in s["phase"][:n]] == phase[:n].astype(int).tolist()  # samples at 0.01 s too
+    assert set(phase.astype(int)) == {PHASE_CODES[p] for p in ("flying", "reaching", "gripping", "retracting")}
+    assert np.all(gripper[t < m["t_G"] - 1e-6] == 0) and np.all(gripper[t >= m["t_G"]] == 1)
+    assert np.all(phase[(t >= m["t_G"] + 0.005) & (t < m["t_G"] + m["t_grip"] - 0.005)] == PHASE_CODES["gripping"])
+
+
+def test_yaw_rate_is_the_derivative_of_the_yaw(exported):
+    _, _, _, csv_path = exported
+    _, table = _read_csv(csv_path)
+    yaw, rate = np.unwrap(table[:, COLUMNS.index("yaw")]), table[:, COLUMNS.index("yaw_rate")]
+    assert np.allclose(np.gradient(yaw, 0.01), rate, atol=2e-3)
+
+
+def test_synthetic_plan_yaw_rate_and_a_plan_without_phases():
+    table = table_from_plan_dict(_synthetic_plan(1.0))
+    assert np.allclose(table[:, 23], 0.5)  # yaw = 0.5 t
+    assert np.all(table[:, 24] == -1) and np.all(table[:, 25] == 0)  # no phases stated, no task: open
+
+
+def test_gripper_of_a_place_first_plan_starts_closed():
+    d = _synthetic_plan(1.0)
+    d["manipulations"] = [{"kind": "place", "t_G": 0.3}, {"kind": "pick", "t_G": 0.7}]
+    g = table_from_plan_dict(d)[:, 25]
+    t = np.arange(len(g)) / 100
+    assert np.all(g[t < 0.3 - 1e-9] == 1) and np.all(g[(t >= 0.3 - 1e-9) & (t < 0.7 - 1e-9)] == 0)
+    assert np.all(g[t >= 0.7 - 1e-9] == 1)
+
+
+def test_ned_swaps_x_and_y_negates_z_and_turns_the_yaw():
+    d = _synthetic_plan(1.0)
+    enu, ned = table_from_plan_dict(d), table_from_plan_dict(d, frame="ned")
+    for j in (1, 4, 7, 11, 14, 17):  # every position, velocity and acceleration triple
+        assert np.array_equal(ned[:, j], enu[:, j + 1]) and np.array_equal(ned[:, j + 1], enu[:, j])
+        assert np.array_equal(ned[:, j + 2], -enu[:, j + 2])
+    expected = np.angle(np.exp(1j * (np.pi / 2 - enu[:, 10])))
+    assert np.allclose(np.exp(1j * ned[:, 10]), np.exp(1j * expected)) and np.all(np.abs(ned[:, 10]) <= np.pi)
+    assert np.array_equal(ned[:, 23], -enu[:, 23])
+    assert np.array_equal(ned[:, [0, 20, 21, 22, 24, 25]], enu[:, [0, 20, 21, 22, 24, 25]])
+    with pytest.raises(ValueError):
+        table_from_plan_dict(d, frame="nwu")
+
+
+def test_cli_frame_and_comment(tmp_path):
+    plan = tmp_path / "p.json"
+    plan.write_text(json.dumps(_synthetic_plan(0.1)), encoding="utf-8")
+    rc, stdout, stderr = _run(["export", str(plan), "--csv", "-", "--frame", "ned", "--comment"])
+    assert rc == EXIT_OK and "11 rows" in stderr
+    lines = stdout.splitlines()
+    assert lines[0].startswith("# aerial-pnp plan table; frame NED: x north, y east, z down")
+    assert lines[1].startswith("# units: s, m") and lines[2] == HEADER
+    rows = list(csv.reader(ln for ln in lines if not ln.startswith("#")))
+    assert [float(x) for x in rows[1][1:4]] == [1.0, 0.0, 0.0]  # ENU (0, 1, 0) is NED (1, 0, 0)
+    assert [float(x) for x in rows[2][1:4]] == [1.01, 0.01, 0.01]  # ENU (0.01, 1.01, -0.01)
+    rc, stdout, _ = _run(["export", str(plan), "--csv", "-"])
+    assert stdout.splitlines()[0] == HEADER  # no comment unless asked: row 0 stays the header
 
 
 # --------------------------------------------------------------------------- bad input

@@ -265,6 +265,25 @@ def test_cli_plan_file_has_the_usual_permissions(tmp_path):
     assert stat.S_IMODE((tmp_path / "p.json").stat().st_mode) == 0o644
 
 
+def test_csv_and_scene_files_have_the_usual_permissions(tmp_path):
+    """Every file the command line and the studio write, not just plans: 0644 under umask 022,
+    0640 under 027 (the umask decides, never the temporary file's 0600)."""
+    from planner_core.scene import load_scene, save_scene
+
+    scene = _empty_room(tmp_path)
+    assert _run(["plan", str(scene), "--out", str(tmp_path / "p.json")])[0] == EXIT_OK
+    old = os.umask(0o022)
+    try:
+        assert _run(["export", str(tmp_path / "p.json"), "--csv", str(tmp_path / "p.csv")])[0] == EXIT_OK
+        save_scene(load_scene(scene), tmp_path / "saved.json")
+        os.umask(0o027)
+        assert _run(["export", str(tmp_path / "p.json"), "--csv", str(tmp_path / "q.csv")])[0] == EXIT_OK
+    finally:
+        os.umask(old)
+    modes = {n: stat.S_IMODE((tmp_path / n).stat().st_mode) for n in ("p.csv", "saved.json", "q.csv")}
+    assert modes == {"p.csv": 0o644, "saved.json": 0o644, "q.csv": 0o640}
+
+
 # --------------------------------------------------------------------------- temporary files
 
 

@@ -164,7 +164,7 @@ def test_gui_buttons_add_and_remove_an_obstacle(studio, page_client):
     assert len(added) == 1
     _settle(studio, client)
     assert studio.plan_counter > n0
-    assert studio.gui["obstacle"].value == added[0]
+    assert studio.gui.edit.obstacle.value == added[0]
     page.get_by_role("button", name="Remove obstacle").click()
     deadline = time.monotonic() + 20
     while len(studio.scene.obstacles) != len(names0) and time.monotonic() < deadline:
@@ -194,9 +194,10 @@ def test_timeline_moves_the_robot_and_shows_the_phase(studio, page_client, helpe
     while studio.timeline.t <= t0 and time.monotonic() < deadline:
         time.sleep(0.05)
     assert studio.timeline.t > t0, "play does not advance the time"
-    # While playing, the panel's live values re-flow it every frame, so Playwright's "element is
-    # stable" wait may never settle: click where the button is without that wait.
-    page.get_by_role("button", name="Pause").click(force=True)
+    # While playing, the panel's live values re-flow it every frame: a click that waits for the
+    # button to stand still may wait for ever, one that does not may land beside it. The click
+    # event goes to the button itself.
+    page.get_by_role("button", name="Pause").dispatch_event("click")
     deadline = time.monotonic() + 10
     while studio.timeline.playing and time.monotonic() < deadline:
         time.sleep(0.05)

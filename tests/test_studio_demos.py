@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +23,26 @@ def _png(data: bytes) -> np.ndarray:
     from PIL import Image
 
     return np.asarray(Image.open(io.BytesIO(data)).convert("RGB"))
+
+
+def _until(make, what: str, timeout: float = 30.0):
+    """The first non-None ``make()``, tried until ``timeout`` [s]."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        got = make()
+        if got is not None:
+            return got
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def _drawn(img: np.ndarray) -> np.ndarray | None:
+    """``img`` when more than 5 % of the canvas is drawn (not blank)."""
+    return img if (np.abs(img.astype(int) - 255).sum(axis=2) > 60).mean() > 0.05 else None
+
+
+def _moved(a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+    """``b`` when more than 20 pixels changed since ``a`` (the playback moved the robot)."""
+    return b if (np.abs(a.astype(int) - b.astype(int)).sum(axis=2) > 60).sum() > 20 else None
 
 
 @pytest.fixture(scope="module")
@@ -64,14 +85,9 @@ def test_a_recording_plays_offline_from_a_file(demos, browser, name):
         page.add_style_tag(content=".mantine-Notifications-root{display:none !important}")
         canvas = page.locator("canvas").first
         canvas.wait_for(timeout=30000)
-        page.wait_for_timeout(1500)
-        a = _png(canvas.screenshot())
-        page.wait_for_timeout(1500)
-        b = _png(canvas.screenshot())
+        a = _until(lambda: _drawn(_png(canvas.screenshot())), "the recording's first frame")
+        b = _until(lambda: _moved(a, _png(canvas.screenshot())), "the robot to move in the playback")
     finally:
         page.close()
-    drawn = (np.abs(a.astype(int) - 255).sum(axis=2) > 60).mean()
-    assert drawn > 0.05, f"the canvas is nearly blank ({drawn:.1%} drawn)"
-    moved = (np.abs(a.astype(int) - b.astype(int)).sum(axis=2) > 60).sum()
-    assert moved > 20, f"nothing moved in 1.5 s of playback ({moved} px)"
+    del b  # drawn, then moved: both waits above are the checks
     assert not [u for u in requests if not u.startswith(("file:", "data:", "blob:"))], "it reached the network"

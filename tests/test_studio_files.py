@@ -21,7 +21,9 @@ def test_user_folder_override_env_and_default(tmp_path, monkeypatch):
     assert files.user_scenes_dir() == tmp_path / "env"
     assert files.user_scenes_dir(tmp_path / "arg") == tmp_path / "arg"
     monkeypatch.delenv(files.SCENES_ENV)
-    assert files.user_scenes_dir() == Path("~/.aerial-pnp/scenes").expanduser()
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))  # never the real home: its ~/.aerial-pnp would move
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "data"))
+    assert files.user_scenes_dir() == tmp_path / "data" / "aerial-pnp" / "scenes"  # planner_core.userdirs
 
 
 def test_save_targets_never_a_bundled_file(tmp_path):
@@ -66,7 +68,7 @@ def test_unsaved_marker_save_and_autosave(local_studio, tmp_path):
     auto = files.autosave_path(st.scenes_dir)
     assert load_scene(auto) == st.scene, "the autosave follows each edit"
     assert st.wait_drawn()
-    assert st.gui["title"].content.endswith(st.title())
+    assert st.gui.status.title.content.endswith(st.title())
     msg = st.save()
     assert msg == f"saved {st.scene_path}" and st.scene_path == tmp_path / "work" / "simple.json"
     assert load_scene(st.scene_path) == st.scene and not st.unsaved
@@ -165,9 +167,9 @@ def test_the_autosave_is_offered_on_the_next_start(simple_scene, tmp_path):
     st = StudioServer(simple_scene, None, planner_process=False, scenes_dir=folder)
     st.start("127.0.0.1", 0)
     try:
-        assert st.autosave_found == edited and st.gui["restore"].visible
+        assert st.autosave_found == edited and st.gui.status.restore.visible
         assert st.restore_autosave()
-        assert st.scene == edited and not st.gui["restore"].visible
+        assert st.scene == edited and not st.gui.status.restore.visible
         assert st.undo() and st.scene == simple_scene
     finally:
         st.stop()

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from planner_core.delta import DEFAULT_ARM as ARM
-from studio import editing, files, layers, status
+from studio import editing, files, geometry, layers, palette, plan_layers, status
 from studio.robot import collision_model, robot_pose, rotation_to_wxyz, shape_polyhedron
 from studio.timeline import Timeline, duration_of, model_at, near_task_at, near_task_window, phase_at, sample_index
 
@@ -210,29 +210,29 @@ def test_status_of_a_refused_edit_and_a_planner_error(ok_plan):
 def test_decimate_keeps_the_last_sample_and_the_windows():
     keep = np.zeros(10_000, bool)
     keep[5000:5100] = True
-    idx = layers.decimate(10_000, keep=keep, limit=400)
+    idx = plan_layers.decimate(10_000, keep=keep, limit=400)
     assert idx[-1] == 9999 and len(idx) < 700
     assert np.sum((idx >= 5000) & (idx < 5100)) >= 90
 
 
 def test_speed_colours_are_per_vertex_uint8():
     v = np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0]], float)
-    c = layers.speed_colors(v, layers.P.BASE_SLOW, layers.P.BASE_FAST)
+    c = plan_layers.speed_colors(v, palette.BASE_SLOW, palette.BASE_FAST)
     assert c.shape == (2, 2, 3) and c.dtype == np.uint8
-    assert np.array_equal(c[0, 0], layers.P.BASE_SLOW) and np.array_equal(c[-1, -1], layers.P.BASE_FAST)
+    assert np.array_equal(c[0, 0], palette.BASE_SLOW) and np.array_equal(c[-1, -1], palette.BASE_FAST)
 
 
 def test_box_edges_and_points_in_a_yawed_box(simple_scene):
-    e = layers.box_edges([0, 0, 0], [1, 2, 3])
+    e = geometry.box_edges([0, 0, 0], [1, 2, 3])
     assert e.shape == (12, 2, 3)
     assert sorted(np.round(np.linalg.norm(e[:, 1] - e[:, 0], axis=1), 9)) == [1.0] * 4 + [2.0] * 4 + [3.0] * 4
     o = editing.set_yaw(simple_scene, "block", 90.0).obstacle("block")  # 0.6 x 1.2 turned: 1.2 along x
     pts = np.array([[0.5, 0.0, 1.4], [0.0, 0.5, 1.4], [0.0, 0.0, 2.5]])
-    assert list(layers.points_in_obstacles(pts, [o])) == [0, -1, -1]
+    assert list(geometry.points_in_obstacles(pts, [o])) == [0, -1, -1]
 
 
 def test_cylinder_mesh_is_closed_and_outward():
-    v, f = layers.cylinder_mesh(0.5, 0.1, n=24)
+    v, f = geometry.cylinder_mesh(0.5, 0.1, n=24)
     assert v.shape == (50, 3) and f.shape == (96, 3)
     vol = sum(np.dot(v[a], np.cross(v[b], v[c])) for a, b, c in f) / 6.0
     assert vol == pytest.approx(math.pi * 0.25 * 0.1 * (24 / (2 * math.pi)) * math.sin(2 * math.pi / 24))
@@ -240,11 +240,11 @@ def test_cylinder_mesh_is_closed_and_outward():
 
 
 def test_arrows_of_the_ways_in_and_out(ok_plan):
-    a = layers.arrow_segments([0, 0, 0], [0, 0, 1.0])  # vertical: the head still has a width
+    a = geometry.arrow_segments([0, 0, 0], [0, 0, 1.0])  # vertical: the head still has a width
     assert a.shape == (3, 2, 3) and np.allclose(a[0], [[0, 0, 0], [0, 0, 1]])
     assert np.allclose(a[1:, 0], [0, 0, 1]) and np.all(a[1:, 1, 2] < 1) and not np.allclose(a[1, 1], a[2, 1])
     m = ok_plan.manipulations[0]
-    way_in, way_out = layers.approach_arrows(m)
+    way_in, way_out = plan_layers.approach_arrows(m)
     assert np.allclose(way_in[0], [m.hover_point, m.base_position]), "in: from the hover point to the base"
     assert np.allclose(way_out[0], [m.base_position, m.depart_point]), "out: from the base to the depart point"
     d = way_in[0, 0] - way_in[0, 1]
@@ -253,9 +253,9 @@ def test_arrows_of_the_ways_in_and_out(ok_plan):
 
 def test_merge_meshes_offsets_faces():
     v1, f1 = np.zeros((3, 3)), np.array([[0, 1, 2]])
-    v, f = layers.merge_meshes([(v1, f1), (v1 + 1, f1)])
+    v, f = geometry.merge_meshes([(v1, f1), (v1 + 1, f1)])
     assert v.shape == (6, 3) and f.tolist() == [[0, 1, 2], [3, 4, 5]]
-    assert layers.merge_meshes([]) is None
+    assert geometry.merge_meshes([]) is None
 
 
 # ----------------------------------------------------------------------------- drawer
@@ -284,7 +284,7 @@ def test_drawer_fills_every_layer_and_updates_in_place(drawer, simple_scene, ok_
     assert drawer.handle("obstacles", "o0") is box, "a moved obstacle is updated, not re-created"
     assert np.allclose(box.position, (0.0, 0.5, 1.4))
     assert drawer.handle("base", "line") is line
-    assert not np.array_equal(line.colors[0, 0], layers.P.BASE_SLOW), "a dimmed plan is drawn in pale colours"
+    assert not np.array_equal(line.colors[0, 0], palette.BASE_SLOW), "a dimmed plan is drawn in pale colours"
 
 
 def test_drawer_removes_what_is_gone_and_marks_failures(drawer, simple_scene, failed_plan):
@@ -336,7 +336,7 @@ def test_the_approach_layer_marks_hover_and_depart_points(drawer, example1):
         assert np.allclose(drawer.handle("approach", f"depart{k}").position, m.depart_point, atol=1e-6)
     way_in = np.asarray(drawer.handle("approach", "way_in").points, float)
     assert np.allclose(way_in[0], [p.manipulations[0].hover_point, p.manipulations[0].base_position], atol=1e-6)
-    assert np.array_equal(drawer.handle("approach", "way_in").colors[0, 0], layers.P.APPROACH)
+    assert np.array_equal(drawer.handle("approach", "way_in").colors[0, 0], palette.APPROACH)
     tubes = [c for c in p.corridor if c.kind == "approach"]
     assert tubes and all(c.task is not None for c in tubes)
     mesh = drawer.handle("approach_tubes", "mesh")
@@ -359,7 +359,7 @@ def test_the_no_avoidance_layer_draws_the_planners_collision_stretches(drawer, e
     h = drawer.handle("no_avoidance", "stretches")
     segs = np.asarray(h.points, float)
     assert np.allclose(segs[0, 0], stretches[0]["T_L"], atol=1e-6), "a stretch starts at T_L"
-    assert np.array_equal(h.colors[0, 0], layers.P.COLLISION) and h.thickness >= 0.04, "thick red"
+    assert np.array_equal(h.colors[0, 0], palette.COLLISION) and h.thickness >= 0.04, "thick red"
     ends = np.asarray(drawer.handle("no_avoidance", "stretch_ends").points, float)
     for st in stretches:
         assert np.min(np.linalg.norm(ends - np.asarray(st["T_R"]), axis=1)) < 2e-3  # float16 in viser

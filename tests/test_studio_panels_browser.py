@@ -16,12 +16,15 @@ from studio import files
 from studio.browser import barrier, open_studio
 
 VIEW = (1000, 900)
+DEADLINE_S = 90.0
+"""How long a wait may last before it fails: a deadline, not a pause (each wait returns as soon as
+its condition holds). Generous: under load a software-WebGL page takes seconds per frame."""
 
 
 @pytest.fixture(scope="module")
 def page_client(browser, studio):
     page, client = open_studio(browser, studio, *VIEW)
-    page.set_default_timeout(15000)
+    page.set_default_timeout(DEADLINE_S * 1000)
     yield page, client
     page.close()
 
@@ -31,7 +34,7 @@ def _input(page, label: str):
                         f"'mantine-Flex-root')][1]//input").first
 
 
-def _until(cond, timeout: float = 20.0, what: str = "condition"):
+def _until(cond, timeout: float = DEADLINE_S, what: str = "condition"):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         v = cond()
@@ -45,29 +48,34 @@ def _open_folder(page, name: str) -> None:
     page.get_by_text(name, exact=True).first.click()
 
 
-def _shot(locator) -> bytes | None:
-    """A screenshot of ``locator``, or None while its element is being re-mounted (uPlot makes its
-    chart again when the folder opens and its width settles)."""
-    from playwright.sync_api import Error
+CURSOR_JS = """() => {
+  const u = document.querySelector('.uplot');
+  const c = u && u.querySelector('canvas'), o = u && u.querySelector('.u-over');
+  if (!c || !o || !c.width) return null;
+  const sx = c.width / c.getBoundingClientRect().width;
+  const left = parseFloat(o.style.left) * sx, top = parseFloat(o.style.top) * sx;
+  const w = parseFloat(o.style.width) * sx, h = parseFloat(o.style.height) * sx;
+  const img = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+  let best = -1, most = 0;
+  for (let x = Math.ceil(left); x < Math.floor(left + w); x++) {
+    let n = 0;
+    for (let y = Math.ceil(top); y < Math.floor(top + h); y++) {
+      const i = 4 * (y * c.width + x), hi = Math.max(img[i], img[i + 1], img[i + 2]);
+      if (img[i + 3] > 100 && hi < 140 && hi - Math.min(img[i], img[i + 1], img[i + 2]) < 30) n++;
+    }
+    if (n > most) { most = n; best = x; }
+  }
+  return most > 0.9 * (Math.floor(top + h) - Math.ceil(top)) ? (best - left) / w : null;
+}"""
+"""Where the first chart's canvas draws its cursor, as a fraction of the plot's width: the one
+column that is dark grey (``plots.CURSOR``) from the bottom of the plot to its top; None while
+the chart is not drawn. Read in one call in the page, so a chart that re-renders is never
+caught half way (a Playwright element would be, "not attached to the DOM")."""
 
-    try:
-        locator.scroll_into_view_if_needed(timeout=2000)
-        return locator.screenshot(timeout=2000)
-    except Error:
-        return None
 
-
-def _stable_shot(locator, timeout: float = 20.0) -> bytes:
-    """A screenshot once two in a row agree: the chart has finished drawing."""
-    last: list[bytes | None] = [None]
-
-    def same() -> bytes | None:
-        cur = _shot(locator)
-        agree = cur is not None and cur == last[0]
-        last[0] = cur
-        return cur if agree else None
-
-    return _until(same, timeout, what="a chart that stays the same")
+def _cursor_at(page, fraction: float, tol: float = 0.02) -> float | None:
+    x = page.evaluate(CURSOR_JS)
+    return x if x is not None and abs(x - fraction) <= tol else None
 
 
 def _settle(studio, client):
@@ -129,7 +137,7 @@ def test_open_a_bundled_scene_and_refuse_a_bad_upload(studio, page_client, tmp_p
     _settle(studio, client)
     before = studio.snapshot()
     _open_folder(page, "Scene files")
-    studio.gui["file"].value = "bundled/collision_avoidance.json"
+    studio.gui.files.file.value = "bundled/collision_avoidance.json"
     page.get_by_role("button", name="Open", exact=True).click()
     _until(lambda: studio.scene_path == files.BUNDLED_DIR / "collision_avoidance.json", what="the file opened")
     _settle(studio, client)
@@ -153,13 +161,11 @@ def test_the_plots_show_and_their_cursor_follows_the_timeline(studio, page_clien
     _open_folder(page, "Plots")
     charts = page.locator(".uplot")
     _until(lambda: charts.count() == 6, what="six charts")
-    first = charts.first
-    studio.set_time(1.0)
-    _settle(studio, client)
-    a = _stable_shot(first)
-    studio.set_time(0.8 * studio.plan.duration)
-    _settle(studio, client)
-    _until(lambda: _shot(first) not in (None, a), what="the cursor to move")
+    t_end = float(studio.plan.samples.t[-1])  # the charts' x axis runs over the samples
+    for t in (1.0, 0.8 * t_end):
+        studio.set_time(t)
+        _settle(studio, client)
+        _until(lambda t=t: _cursor_at(page, t / t_end), what=f"the cursor drawn at t = {t:.2f} s")
     assert studio.plot_handles["base_velocity"].data[-1][np.isfinite(studio.plot_handles["base_velocity"]
                                                                      .data[-1])].size == 2
     _open_folder(page, "Plots")
@@ -169,7 +175,7 @@ def test_the_download_button_sends_the_plan_file(studio, page_client):
     page, client = page_client
     _settle(studio, client)
     _open_folder(page, "Export")
-    with page.expect_download(timeout=30000) as dl:
+    with page.expect_download(timeout=DEADLINE_S * 1000) as dl:
         page.get_by_role("button", name="Download plan (JSON)").click()
     path = dl.value.path()
     d = json.loads(open(path, encoding="utf-8").read())

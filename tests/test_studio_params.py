@@ -56,18 +56,18 @@ def test_a_parameter_edit_replans_is_refused_when_invalid_and_undo_restores_scen
     _wait(studio)
     plan1 = studio.plan
     assert plan1.params.base_v_max == 0.8 and plan1.duration < plan0.duration, "faster flight"
-    assert studio.gui["param:base_v_max"].value == 0.8
+    assert studio.gui.params.fields["base_v_max"].value == 0.8
     # refused: message, scene and plan untouched, the panel shows the value in force
     scene1 = studio.scene
     assert not studio.edit(lambda s: parameters.set_param(s, "r_S", -1.0))
     assert studio.scene is scene1 and "params.r_S" in studio.refusal
     _wait(studio)
-    assert studio.status_text.startswith("edit refused") and studio.gui["param:r_S"].value == 0.5
+    assert studio.status_text.startswith("edit refused") and studio.gui.params.fields["r_S"].value == 0.5
     # undo / redo: the same scene and the very same plan objects
     assert studio.undo()
     _wait(studio)
     assert studio.scene == scene0 and studio.plan is plan0
-    assert studio.gui["param:base_v_max"].value == 0.5
+    assert studio.gui.params.fields["base_v_max"].value == 0.5
     assert studio.redo()
     _wait(studio)
     assert studio.scene == scene1 and studio.plan is plan1

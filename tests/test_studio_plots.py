@@ -105,7 +105,7 @@ def test_violation_markers_are_a_layer_of_the_3d_view(studio):
         assert len(names) == 2  # the red ball and its label
     finally:
         studio.drawer.draw_violations([])
-    assert "violations" in studio.toggles and studio.gui["layer:violations"].value
+    assert "violations" in studio.toggles and studio.gui.layers.checkboxes["violations"].value
 
 
 def test_the_studio_command_takes_a_scenes_folder():

@@ -20,6 +20,12 @@ from studio.app import PortBusyError, check_port_free
 
 REPO = Path(__file__).resolve().parent.parent
 CLI = [sys.executable, "-c", "import sys; from studio.cli import main; sys.exit(main())"]
+SLOW_HANDLERS = [sys.executable, "-c", "import signal, sys, time; install = signal.signal; "
+                 "signal.signal = lambda *a: (time.sleep(0.5), install(*a))[1]; "
+                 "from studio.cli import main; sys.exit(main())"]
+"""The command with each signal handler installed half a second late: were Ctrl-C's handler set
+after the line that says the studio is up, a SIGINT sent on reading that line would always find
+Python's default handler (exit 130), not only now and then under load."""
 
 
 def _wait(studio):
@@ -33,8 +39,8 @@ def test_an_edit_replans_through_the_planner(studio):
     _wait(studio)
     assert studio.plan_counter == n + 1
     assert studio.plan.scene.start == (-2.0, 0.5, 1.5) and studio.plan.ok
-    assert studio.gui["counter"].value == studio.plan_counter
-    assert studio.gui["status"].value == studio.status_text and studio.status_text.startswith("ok")
+    assert studio.gui.status.counter.value == studio.plan_counter
+    assert studio.gui.status.status.value == studio.status_text and studio.status_text.startswith("ok")
     assert np.allclose(studio.gizmos.handle("start").position, (-2.0, 0.5, 1.5)), "the gizmo follows the edit"
 
 
@@ -50,7 +56,7 @@ def test_a_refused_edit_keeps_the_scene_and_says_why(studio, name, xyz, words):
     assert words in studio.refusal
     _wait(studio)
     assert studio.status_text.startswith("edit refused") and words in studio.status_text
-    assert "Edit refused" in studio.gui["details"].content
+    assert "Edit refused" in studio.gui.status.details.content
     assert studio.apply_edit("end", before.end)  # an accepted edit clears the refusal
     _wait(studio)
     assert studio.refusal is None
@@ -79,13 +85,17 @@ def test_a_drag_replans_while_moving_ends_on_the_final_state_and_is_one_undo_ste
     start, plan_before = studio.scene, studio.plan
     n = studio.plan_counter
     studio.apply_edit("block", (0.0, 0.0, 1.4), phase="start")
-    for k in range(1, 21):  # 20 events in 1 s, as from a mouse
-        studio.apply_edit("block", (0.0, 0.02 * k, 1.4), phase="update")
+    k, deadline = 0, time.monotonic() + 120
+    # 20 events a second, as from a mouse, for at least a second and until two plans arrived
+    # during the drag (however slow the planner is under load)
+    while (k < 20 or studio.plan_counter < n + 2) and time.monotonic() < deadline:
+        k += 1
+        studio.apply_edit("block", (0.0, 0.02 * (k % 20 + 1), 1.4), phase="update")
         time.sleep(0.05)
     studio.apply_edit("block", (0.0, 0.4, 1.4), phase="end")
     _wait(studio)
     assert studio.plan_counter >= n + 3, "plans reach the page during the drag"
-    assert studio.plan_counter <= n + 22
+    assert studio.plan_counter <= n + k + 1, "latest wins: never more plans than events"
     assert studio.plan.scene.obstacle("block").center == (0.0, 0.4, 1.4)
     after = studio.plan
     assert studio.undo()
@@ -114,7 +124,7 @@ def test_gui_edits_resize_yaw_duplicate(studio):
     assert studio.edit(dup)
     _wait(studio)
     assert studio.scene.obstacle("block").size == (0.5, 1.0, 1.0)
-    assert made["name"] in studio.gui["obstacle"].options
+    assert made["name"] in studio.gui.edit.obstacle.options
     assert studio.gizmos.handle(made["name"]) is not None
     studio.set_scene(before)
     _wait(studio)
@@ -148,8 +158,8 @@ def test_the_timeline_switches_the_collision_model_at_t_approach_and_t_depart(st
             studio.set_time(when)
             _wait(studio)
             assert studio.drawer.node_names("collision_model") == names, when
-            assert studio.gui["model"].value.startswith(words)
-            assert studio.gui["phase"].value in ("flying", "reaching", "gripping", "retracting")
+            assert studio.gui.timeline.model.value.startswith(words)
+            assert studio.gui.timeline.phase.value in ("flying", "reaching", "gripping", "retracting")
     finally:
         studio.set_time(0.0)
         _wait(studio)
@@ -165,14 +175,14 @@ def test_example_1_shows_the_no_avoidance_comparison_by_default(tmp_path, simple
     st.start("127.0.0.1", 0)
     try:
         _wait(st)
-        assert st.gui["layer:no_avoidance"].value and st.drawer.roots["no_avoidance"].visible
+        assert st.gui.layers.checkboxes["no_avoidance"].value and st.drawer.roots["no_avoidance"].visible
         na = st.no_avoidance_plan
         assert na is not None and na.no_avoidance
         assert {"line", "stretches", "hit0"} <= set(st.drawer.node_names("no_avoidance"))
-        assert "Without avoidance:** collides" in st.gui["details"].content
+        assert "Without avoidance:** collides" in st.gui.status.details.content
         st.open_scene(simple_scene, None)  # a scene that does not ask for it: the default follows
         _wait(st)
-        assert not st.toggles["no_avoidance"] and not st.gui["layer:no_avoidance"].value
+        assert not st.toggles["no_avoidance"] and not st.gui.layers.checkboxes["no_avoidance"].value
         assert st.drawer.node_names("no_avoidance") == []
         assert st.undo()  # back to example 1: on again
         _wait(st)
@@ -182,7 +192,7 @@ def test_example_1_shows_the_no_avoidance_comparison_by_default(tmp_path, simple
         _wait(st)
         assert st.undo()
         _wait(st)
-        assert not st.toggles["no_avoidance"] and not st.gui["layer:no_avoidance"].value
+        assert not st.toggles["no_avoidance"] and not st.gui.layers.checkboxes["no_avoidance"].value
     finally:
         st.stop()
 
@@ -204,7 +214,7 @@ def test_a_busy_port_is_an_error_naming_it():
 
 
 def test_studio_command_defaults_binds_loopback_and_stops_on_ctrl_c(tmp_path):
-    p = subprocess.Popen(CLI + ["studio", "--port", "0"], cwd=REPO, stdout=subprocess.PIPE,
+    p = subprocess.Popen(SLOW_HANDLERS + ["studio", "--port", "0"], cwd=REPO, stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True)
     try:
         line = p.stdout.readline()

@@ -1,0 +1,78 @@
+"""The user's data folder: the platform's own, no longer ``~/.aerial-pnp``.
+
+- Linux and other Unix: ``$XDG_DATA_HOME/aerial-pnp`` (an absolute ``XDG_DATA_HOME`` only, as the
+  XDG spec says), else ``~/.local/share/aerial-pnp``;
+- macOS: ``~/Library/Application Support/aerial-pnp``;
+- Windows: ``%APPDATA%\\aerial-pnp`` (the roaming profile), else ``~\\AppData\\Roaming\\aerial-pnp``.
+
+Earlier versions kept everything in ``~/.aerial-pnp``. ``user_data_dir()`` moves that folder to
+the new place the first time it is asked (one rename: nothing copied, nothing half-moved) and logs
+a warning saying so. When the rename cannot be done (another file system, no permission) the old
+folder stays in use and a warning says why; when both exist the new one is used and a warning
+names the old one, which is left untouched. Each warning is logged once per process.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+from pathlib import Path
+from typing import Mapping
+
+APP_NAME = "aerial-pnp"
+LEGACY_NAME = ".aerial-pnp"
+log = logging.getLogger(__name__)
+_said: set[str] = set()
+
+
+def _once(message: str, *args) -> None:
+    text = message % args
+    if text not in _said:
+        _said.add(text)
+        log.warning(text)
+
+
+def platform_data_dir(platform: str | None = None, env: Mapping[str, str] | None = None,
+                      home: str | os.PathLike | None = None) -> Path:
+    """Where the platform keeps an application's user data (see the module docstring); the
+    arguments default to this machine's ``sys.platform``, ``os.environ`` and home folder."""
+    platform = sys.platform if platform is None else platform
+    env = os.environ if env is None else env
+    home = Path.home() if home is None else Path(home)
+    if platform.startswith(("win", "cygwin")):
+        base = Path(env["APPDATA"]) if env.get("APPDATA") else home / "AppData" / "Roaming"
+    elif platform == "darwin":
+        base = home / "Library" / "Application Support"
+    else:
+        xdg = env.get("XDG_DATA_HOME", "")
+        base = Path(xdg) if xdg and os.path.isabs(xdg) else home / ".local" / "share"
+    return base / APP_NAME
+
+
+def legacy_data_dir(home: str | os.PathLike | None = None) -> Path:
+    """The folder of earlier versions, ``~/.aerial-pnp``."""
+    return (Path.home() if home is None else Path(home)) / LEGACY_NAME
+
+
+def user_data_dir(platform: str | None = None, env: Mapping[str, str] | None = None,
+                  home: str | os.PathLike | None = None) -> Path:
+    """The user's data folder, after moving an existing ``~/.aerial-pnp`` there once (see the
+    module docstring). The folder itself is not created: the first write does that."""
+    new = platform_data_dir(platform, env, home)
+    old = legacy_data_dir(home)
+    if not old.is_dir() or old.is_symlink():
+        return new
+    if new.exists():
+        _once("%s is no longer read: %s is used; move what you need from the old folder into it", old, new)
+        return new
+    try:
+        new.parent.mkdir(parents=True, exist_ok=True)
+        os.rename(old, new)
+    except OSError as e:
+        if new.is_dir() and not old.exists():  # another process moved it just now
+            return new
+        _once("reading %s: it could not be moved to %s (%s); move it there by hand", old, new, e.strerror or e)
+        return old
+    _once("moved %s to %s (the platform's data folder)", old, new)
+    return new

@@ -1,0 +1,161 @@
+"""The planning service of the studio: scenes in, plans out, latest wins.
+
+``Planning.submit`` hands a scene to one ``worker.LatestWorker`` thread, which plans it with
+``planner_core.pipeline.plan`` in a child process (``worker.PlannerProcess``) or from the plan
+cache, and passes each result to ``on_result`` (the renderer). ``Plans`` is what the renderer
+made of the results: the latest plan, the last good one, the no-avoidance comparison.
+"""
+
+from __future__ import annotations
+
+import collections
+import json
+import threading
+from dataclasses import dataclass
+from typing import Callable
+
+from planner_core.pipeline import plan as plan_scene
+from planner_core.plan import Plan
+from planner_core.scene import Scene, scene_to_dict
+
+from .worker import LatestWorker, PlannerProcess, Result
+
+PLAN_CACHE_SIZE = 64
+"""Plans kept by scene (about 1 MB each; the final states of edits, not a drag's intermediate
+states): undo and redo show the very plan of the restored scene."""
+
+Planner = Callable[..., Plan]
+"""``planner(scene, avoidance=True) -> Plan``, like ``planner_core.pipeline.plan``."""
+
+
+@dataclass(frozen=True)
+class PlanOutcome:
+    plan: Plan
+    no_avoidance: Plan | None  # the same scene planned without the collision loop, when asked for
+
+
+@dataclass(frozen=True)
+class PlanJob:
+    """What the worker plans: the scene, whether to plan the no-avoidance comparison too, whether
+    to skip the cache (Replan) and whether to keep the plan in it (not a drag's intermediate state)."""
+
+    scene: Scene
+    no_avoidance: bool
+    force: bool
+    keep: bool
+
+
+PlanResult = Result[PlanJob, PlanOutcome]
+
+
+def scene_key(scene: Scene) -> str:
+    return json.dumps(scene_to_dict(scene), sort_keys=True)
+
+
+class Planning:
+    """``planner`` defaults to ``planner_core.pipeline.plan`` (the command line's entry point), run
+    in a child process unless ``in_process``. ``start(on_result)`` starts the worker."""
+
+    def __init__(self, planner: Planner | None = None, in_process: bool = False):
+        self._planner = planner
+        self._use_process = planner is None and not in_process
+        self._process: PlannerProcess | None = None
+        self._cache: collections.OrderedDict[tuple[str, bool], PlanOutcome] = collections.OrderedDict()
+        self._cache_lock = threading.Lock()
+        self.worker: LatestWorker[PlanJob, PlanOutcome] | None = None
+
+    def start(self, on_result: Callable[[PlanResult], None]) -> None:
+        if self._planner is None:
+            if self._use_process:
+                self._process = PlannerProcess()
+                self._planner = self._process
+            else:
+                self._planner = plan_scene
+        self.worker = LatestWorker(self._plan, on_result)
+
+    def stop(self) -> None:
+        if self.worker is not None:
+            self.worker.stop()
+        if self._process is not None:
+            self._process.close()
+
+    @property
+    def generation(self) -> int:
+        """The newest generation submitted (0 before the first)."""
+        return self.worker.generation if self.worker is not None else 0
+
+    def submit(self, scene: Scene, no_avoidance: bool, submitted: float | None = None, force: bool = False,
+               **meta) -> int:
+        """Plan ``scene`` (latest wins). ``force``: never from the plan cache. Plans of a drag's
+        intermediate states (``phase="update"``) are not kept in the cache."""
+        assert self.worker is not None, "start() first"
+        job = PlanJob(scene, bool(no_avoidance), force, meta.get("phase") != "update")
+        return self.worker.submit(job, submitted=submitted, **meta)
+
+    def _plan(self, job: PlanJob) -> PlanOutcome:  # the worker thread
+        key = (scene_key(job.scene), job.no_avoidance)
+        if not job.force:
+            with self._cache_lock:
+                hit = self._cache.get(key)
+                if hit is not None:
+                    self._cache.move_to_end(key)
+                    return hit
+        assert self._planner is not None
+        p = self._planner(job.scene)
+        na = None
+        if job.no_avoidance and p.base is not None:
+            na = self._planner(job.scene, avoidance=False)
+        out = PlanOutcome(p, na)
+        if not job.keep:  # an intermediate state of a drag: undo never comes back to it
+            return out
+        with self._cache_lock:
+            self._cache[key] = out
+            while len(self._cache) > PLAN_CACHE_SIZE:
+                self._cache.popitem(last=False)
+        return out
+
+
+class Plans:
+    """The plans drawn so far (written by the render thread, read by anyone)."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self.latest: Plan | None = None  # latest plan delivered (ok or failed)
+        self.good: Plan | None = None  # latest ok plan
+        self.no_avoidance: Plan | None = None
+        self.error: str | None = None  # the planner raised (the message), until the next plan
+        self.counter = 0  # number of plans drawn
+
+    def take(self, result: PlanResult) -> None:
+        with self._lock:
+            if result.error is not None or result.value is None:
+                self.error = result.error
+            else:
+                self.error = None
+                p = result.value.plan
+                self.latest = p
+                if p.ok:
+                    self.good = p
+                self.no_avoidance = result.value.no_avoidance
+            self.counter += 1
+
+    def shown(self) -> Plan | None:
+        """The plan on screen: the latest one, or the last good one when the latest failed."""
+        with self._lock:
+            return self._shown()
+
+    def _shown(self) -> Plan | None:
+        if self.latest is not None and not self.latest.ok and self.good is not None:
+            return self.good
+        return self.latest
+
+    def snapshot(self) -> tuple[Plan | None, Plan | None, str | None, int, Plan | None]:
+        """``(latest, shown, error, counter, no_avoidance)`` at one instant."""
+        with self._lock:
+            return self.latest, self._shown(), self.error, self.counter, self.no_avoidance
+
+    def exported(self) -> Plan | None:
+        """The plan the Export folder writes: the one on screen, or the latest one when it failed
+        (and has samples)."""
+        p = self.latest
+        return p if p is not None and p.samples is not None else self.shown()

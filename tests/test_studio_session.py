@@ -1,0 +1,59 @@
+"""The session without a server (studio.session): an edit records what to redraw and hands the
+new scene to planning, a refused edit keeps the scene and says why, a drag is one undo step, and
+a refused drag's end puts the gizmos back and replans the scene it kept."""
+
+from __future__ import annotations
+
+import pytest
+
+from studio import editing
+from studio.changes import Change
+from studio.session import Session
+
+
+@pytest.fixture()
+def session(simple_scene, tmp_path):
+    marks: list[Change] = []
+    planned: list[tuple] = []
+    s = Session(simple_scene, None, tmp_path, False, marks.append,
+                lambda scene, t0, phase: planned.append((scene, phase)))
+    return s, marks, planned
+
+
+def test_an_edit_marks_the_scene_and_plans_it(session):
+    s, marks, planned = session
+    assert s.apply_edit("start", (-2.0, 0.5, 1.5))
+    assert s.scene.start == (-2.0, 0.5, 1.5) and s.refusal is None
+    assert planned == [(s.scene, "end")]
+    assert marks[-1] == Change.SCENE | Change.TITLE | Change.FIELDS
+    assert s.undo() and s.scene.start == (-2.0, 0.0, 1.5)
+
+
+def test_a_refused_edit_keeps_the_scene_and_plans_nothing(session):
+    s, marks, planned = session
+    before = s.scene
+    assert not s.edit(lambda sc: editing.resize(sc, "block", (0.5, -1.0, 1.0)))
+    assert s.scene is before and "size" in s.refusal
+    assert marks == [Change.STATUS] and planned == []
+
+
+def test_a_drag_is_one_undo_step_and_its_updates_keep_the_fields(session):
+    s, marks, planned = session
+    before = s.scene
+    s.apply_edit("block", (0.0, 0.0, 1.4), phase="start")
+    for k in range(1, 4):
+        assert s.apply_edit("block", (0.0, 0.1 * k, 1.4), phase="update")
+    assert Change.FIELDS not in marks[-1], "the fields follow at the end of a drag, not during it"
+    assert s.apply_edit("block", (0.0, 0.4, 1.4), phase="end")
+    assert [p for _, p in planned] == ["update"] * 3 + ["end"]
+    assert s.undo() and s.scene == before and not s.history.can_undo
+
+
+def test_a_refused_drag_end_puts_the_gizmos_back_and_replans_the_kept_scene(session):
+    s, marks, planned = session
+    s.apply_edit("block", (0.0, 0.0, 1.4), phase="start")
+    assert s.apply_edit("block", (0.0, 0.3, 1.4), phase="update")
+    kept = s.scene
+    assert not s.apply_edit("block", (0.0, 99.0, 1.4), phase="end")
+    assert s.scene is kept and marks[-2:] == [Change.STATUS, Change.GIZMOS] and planned[-1] == (kept, "end")
+    assert s.undo() and s.scene.obstacle("block").center == (0.0, 0.0, 1.4)
