@@ -1,5 +1,6 @@
 """Scene files of the studio: the bundled scenes (``scenes/*.json``, read-only), the user folder
-(default ``~/.aerial-pnp/scenes``; ``aerial-pnp studio --scenes-dir DIR`` or the environment
+(default ``scenes`` in the platform's data folder, ``planner_core.userdirs.user_data_dir``, where
+an old ``~/.aerial-pnp`` is moved once; ``aerial-pnp studio --scenes-dir DIR`` or the environment
 variable ``AERIAL_PNP_SCENES`` override it), the autosave of the working scene, and uploads.
 
 Every write goes through ``planner_core.scene.save_scene`` (a temporary file, fsync, rename), so a
@@ -21,13 +22,13 @@ from planner_core.userdirs import user_data_dir
 
 BUNDLED_DIR = bundled_scenes_dir()  # scenes/ of the source tree, or the installed package data
 SCENES_ENV = "AERIAL_PNP_SCENES"
-DEFAULT_USER_DIR = Path("~/.aerial-pnp/scenes")
 AUTOSAVE_NAME = ".autosave.json"
 UNTITLED = "untitled.json"
 
 
 def user_scenes_dir(override: str | os.PathLike | None = None) -> Path:
-    """The user folder: ``override``, else ``$AERIAL_PNP_SCENES``, else ``~/.aerial-pnp/scenes``."""
+    """The user folder: ``override``, else ``$AERIAL_PNP_SCENES``, else ``scenes`` in the platform's
+    data folder."""
     if override:
         return Path(override).expanduser()
     env = os.environ.get(SCENES_ENV)
