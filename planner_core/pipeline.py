@@ -22,13 +22,13 @@ from .collision import ObstacleSet, collision_loop, colliding, local_obstacles, 
 from .delta import DEFAULT_ARM
 from .ee_trajectory import FAMILY_WORDS, EEProblem, EEQP, ee_flight_states, fit_base, initial_condition, top_point
 from .errors import STAGES, Failure, PlanningError
-from .frames import flatness_attitude, wrap_angle
+from .frames import flatness_attitude, wrap_angle, yaw_matrix
 from .approach import BaseChoice, base_grasp_position, find_approach, helper_choices
 from .grasp import check_grasp_clearance
 from .grid import grid_from_scene
 from .params import Params
 from .plan import CorridorSpan, Manipulation, Plan, Samples
-from .quality import axis_bound_from, flight_quality
+from .quality import arm_bound, flight_quality
 from .scene import Scene
 from .search import plan_legs
 from .trajectory import PiecewiseBezier
@@ -285,10 +285,12 @@ FIRST_WINDOW = 1.3
 """The first arm window tried, as a multiple of the EE's per-axis bound (the QPs become feasible at
 about 1.29 times it on the paper's scenes, with the limits on 4 de Casteljau pieces)."""
 WINDOW_GROWTH = 1.2
-"""Factor by which an arm window grows when its QP is infeasible or the collision loop could not
-clear it."""
+"""Factor by which an arm window grows when its QP is infeasible, its retracted stretch touches
+something, or the collision loop could not clear it."""
 QUICK_LOOP_ITERATIONS = 6
 """Collision-loop iterations an arm window shorter than its tube gets before a longer one is tried."""
+
+
 def warm_up() -> None:
     """Load every compiled kernel (the A*, the corridor) from numba's cache, or compile it once, so
     the first plan after start-up does not pay for it."""
@@ -432,6 +434,9 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
     ``blocked[i]`` names the obstacles the shape polyhedron meets at task ``i``'s grasp pose: no
     iteration can clear those, so that task gets one QP and a failure that says why."""
     p_top = top_point(w_min, w_max)
+    # A window shorter than its tube gets a few collision-loop iterations, the whole tube all of them.
+    quick = params.model_copy(update={"collision_max_iterations": min(QUICK_LOOP_ITERATIONS,
+                                                                        params.collision_max_iterations)})
     pieces = []
     done = []
     failure = None
@@ -471,16 +476,14 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
                                  w_min, w_max, cone_time=min(max((1.0 - params.tau_C) * s, cone_least), cone_most, s),
                                  j0=j_fly if reach else np.zeros(3), j1=np.zeros(3) if reach else j_fly)
 
-            # The arm works over the shortest window whose QP is feasible; the base flies the rest of
-            # the tube with it retracted, which must then touch nothing (checked when the approach's
-            # sweep of the retracted arm dipped into an obstacle somewhere along the tube).
-            # No window is shorter than the EE's own per-axis bound from where it starts: the bound
-            # at the longest window that equals its bound (from the whole tube down, a few steps).
+            # The arm works over the last part of the tube, retracted before it. No window is shorter
+            # than the EE's own per-axis bound from where it starts: the bound at the longest window
+            # that equals its bound (from the whole tube down, a few steps).
             lo = longest
             for _ in range(6):
                 t_move = m.t_G - lo if reach else t_rel + lo
                 p_move, v_move, _ = initial_condition(base, yaw, t_move, p_top)
-                bound = _arm_bound(p_move, v_move if reach else -v_move, m.position, params)
+                bound = arm_bound(p_move, v_move if reach else -v_move, m.position, params.ee_v_max, params.ee_a_max)
                 if bound >= 0.98 * lo:
                     break
                 lo = bound
@@ -489,8 +492,6 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
             # whose QP is feasible (and, when the approach's sweep of the retracted arm dipped into
             # an obstacle, whose retracted stretch before it touches nothing), and that the collision
             # loop clears in a few iterations; the whole tube gets all of them.
-            quick = params.model_copy(update={"collision_max_iterations": min(QUICK_LOOP_ITERATIONS,
-                                                                                params.collision_max_iterations)})
             s = min(max(FIRST_WINDOW * lo, params.reach_time(0.0) * 0.5), longest)
             while True:
                 last = s >= longest
@@ -551,13 +552,6 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
     return done
 
 
-def _arm_bound(p, v, target, params) -> float:
-    """Per-axis lower bound [s] on an arm motion from ``p`` moving at ``v`` to rest at ``target``
-    (``quality.axis_bound_from``) under the EE's limits; a retract is that motion backwards."""
-    return max(axis_bound_from(float(target[k] - p[k]), float(v[k]), params.ee_v_max, params.ee_a_max)
-               for k in range(3))
-
-
 def _retracted_clear(base, yaw: float, t0: float, t1: float, obs, params, p_top) -> bool:
     """Whether the shape polyhedron with the arm retracted (the EE at ``p_top`` in the yaw frame)
     meets no obstacle while the base flies ``[t0, t1]`` [s], sampled every ``collision_sample_dt``."""
@@ -565,8 +559,7 @@ def _retracted_clear(base, yaw: float, t0: float, t1: float, obs, params, p_top)
         return True
     ts = np.linspace(t0, t1, max(2, int(math.ceil((t1 - t0) / params.collision_sample_dt)) + 1))
     p_B = base.evaluate(ts)
-    c, s = math.cos(yaw), math.sin(yaw)
-    p_E = p_B + np.array([c * p_top[0] - s * p_top[1], s * p_top[0] + c * p_top[1], p_top[2]])
+    p_E = p_B + yaw_matrix(yaw) @ np.asarray(p_top, float)
     return not colliding(shape_vertices(p_B, p_E, yaw, params.r_S, params.l_C), obs).any()
 
 

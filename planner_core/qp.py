@@ -101,6 +101,12 @@ class QP:
 REFINE = False
 
 
+def _bound_pattern(l: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows that are equalities, have a finite upper bound, have a finite lower bound (not equal)."""
+    eq = np.isfinite(l) & (l == u)
+    return eq, ~eq & np.isfinite(u), ~eq & np.isfinite(l)
+
+
 class ClarabelQP:
     """The problem (OSQP's form) for the interior-point solver Clarabel, set up once: rows with
     ``l == u`` go to the zero cone, finite bounds to the nonnegative cone. ``solve`` may change
@@ -119,10 +125,7 @@ class ClarabelQP:
         self.A = sp.csc_matrix(A)
         self.l, self.u = np.asarray(l, float), np.asarray(u, float)
         self.feas_tol = feas_tol
-        eq = np.isfinite(self.l) & (self.l == self.u)
-        up = ~eq & np.isfinite(self.u)
-        dn = ~eq & np.isfinite(self.l)
-        self._pattern = (eq, up, dn)
+        self._pattern = eq, up, dn = _bound_pattern(self.l, self.u)
         rows = np.concatenate([np.flatnonzero(eq), np.flatnonzero(up), np.flatnonzero(dn)])
         sign = np.concatenate([np.ones(int(eq.sum() + up.sum())), -np.ones(int(dn.sum()))])
         M = sp.csr_matrix(A)[rows]
@@ -157,9 +160,7 @@ class ClarabelQP:
         if l is not None or u is not None:
             l = self.l if l is None else np.asarray(l, float)
             u = self.u if u is None else np.asarray(u, float)
-            eq = np.isfinite(l) & (l == u)
-            if not (np.array_equal(eq, self._pattern[0]) and np.array_equal(~eq & np.isfinite(u), self._pattern[1])
-                    and np.array_equal(~eq & np.isfinite(l), self._pattern[2])):
+            if not all(np.array_equal(a, b) for a, b in zip(_bound_pattern(l, u), self._pattern)):
                 return ClarabelQP(self._P, self._q, self.A, l, u, self.feas_tol).solve()
             self.l, self.u = l, u
             update["b"] = self._rhs()

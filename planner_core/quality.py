@@ -45,6 +45,13 @@ def axis_bound_from(d: float, v0: float, v: float, a: float) -> float:
     return (peak - v0) / a + peak / a + (cruise / peak if peak > 0 else 0.0)
 
 
+def arm_bound(p, v, target, v_max: float, a_max: float) -> float:
+    """Per-axis lower bound [s] on an arm motion from ``p`` [m] moving at ``v`` [m/s] to rest at
+    ``target`` under ``v_max``, ``a_max`` (``axis_bound_from``, the largest axis); a retract is that
+    motion backwards in time, its end velocity reversed."""
+    return max(axis_bound_from(float(target[k]) - float(p[k]), float(v[k]), v_max, a_max) for k in range(3))
+
+
 def rest_to_rest_bound(p0, p1, v: float, a: float) -> float:
     """Lower bound [s] on any rest-to-rest motion from ``p0`` to ``p1`` [m] under per-axis limits."""
     return max(axis_bound(x1 - x0, v, a) for x0, x1 in zip(p0, p1))
@@ -99,8 +106,7 @@ def _ee_bound(samples, t_at: float, target, sign: float, params) -> float | None
         return None
     i = int(np.argmin(np.abs(np.asarray(samples.t, float) - t_at)))
     p, v = np.asarray(samples.ee_position)[i], sign * np.asarray(samples.ee_velocity)[i]
-    return max(axis_bound_from(float(target[k]) - float(p[k]), float(v[k]), params.ee_v_max, params.ee_a_max)
-               for k in range(3))
+    return arm_bound(p, v, target, params.ee_v_max, params.ee_a_max)
 
 
 def _peak(x, sel: np.ndarray, limit: float) -> float | None:

@@ -44,3 +44,22 @@ def test_a_plan_reports_its_quality_and_no_leg_beats_the_bound():
     assert all(0.0 < a["peak_velocity_fraction"] <= 1.0 + 1e-6 for a in q["arm"])
     assert p.to_dict()["quality"]["bound_ratio"] == q["bound_ratio"]
     assert np.isfinite(q["bound_s"])
+
+
+@settings(max_examples=60, deadline=None)
+@given(d=st.floats(-3.0, 3.0), v0=st.floats(-0.5, 0.5))
+def test_the_bound_from_a_moving_start(d, v0):
+    from planner_core.quality import arm_bound, axis_bound, axis_bound_from
+
+    v, a = 0.5, 2.0
+    assert axis_bound_from(d, 0.0, v, a) == pytest.approx(axis_bound(d, v, a))  # from rest: the rest-to-rest bound
+    assert axis_bound_from(-d, -v0, v, a) == pytest.approx(axis_bound_from(d, v0, v, a))  # mirror symmetry
+    # Moving towards the target, with room to stop, never costs time; moving away costs at least
+    # the braking.
+    toward = abs(v0) if d >= 0 else -abs(v0)
+    if abs(d) >= v0 * v0 / (2 * a):
+        assert axis_bound_from(d, toward, v, a) <= axis_bound(d, v, a) + 1e-12
+    assert axis_bound_from(d, -toward, v, a) >= abs(v0) / a - 1e-12
+    # The arm's bound is the slowest axis: a motion along x alone is bounded by x alone.
+    p, vel = np.array([0.0, 0.1, -0.2]), np.array([v0, 0.0, 0.0])
+    assert arm_bound(p, vel, p + [d, 0.0, 0.0], v, a) == pytest.approx(axis_bound_from(d, v0, v, a))
