@@ -8,8 +8,10 @@
 - **Local map** (eq. box, grown): only obstacles meeting the bounding box of the base over the
   reach (or retract) and the object, grown by ``l_S + r_S`` (the paper's ``l_S`` alone left out
   obstacles the rotor triangle, ``r_S`` from the base, can touch).
-- **GJK**: python-fcl (libccd) ``collide`` of the frustum against each local box, after a cheap
-  bounding-box prefilter vectorised over all samples.
+- **GJK**: python-fcl (libccd) ``collide`` of the frustum against each local box. Before it, a
+  compiled cull over all pairs (``collision_kernel``): bounding boxes, then separating axes. A pair
+  whose projections on some axis are apart by more than ``SEPARATION_EPS`` cannot meet, so GJK only
+  sees the pairs that may (on example 1, about 450 of 5,300 bounding-box candidates per plan).
 - **Pinhole mapping**: for each obstacle ``i`` the colliding samples form an interval with end points
   ``T_L``, ``T_R`` (EE positions); pinhole ``p_P = (T_L + T_R) / 2``; mirror ``p_M = 2 p_P - O_i``;
   weight ``lambda_i += alpha ||T_L - T_R||``. A one-sample interval has ``T_L = T_R``; its step is
@@ -24,6 +26,7 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 
+from .collision_kernel import may_meet
 from .scene import Obstacle
 
 _PHI = np.array([2.0 * i * math.pi / 3.0 for i in range(3)])
@@ -31,6 +34,11 @@ _PHI = np.array([2.0 * i * math.pi / 3.0 for i in range(3)])
 _FACES = np.array([[0, 2, 1], [3, 4, 5],
                    [0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4], [2, 0, 3], [2, 3, 5]])
 _FACES_FLAT = np.hstack([np.full((len(_FACES), 1), 3), _FACES]).ravel().tolist()
+_CORNER_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+
+SEPARATION_EPS = 1e-6
+"""Gap [m] beyond which a separating axis decides "apart" without GJK: well above libccd's own
+tolerance, so a pair the cull drops is one fcl would also call apart."""
 
 
 def shape_vertices(p_B: np.ndarray, p_E: np.ndarray, yaw: np.ndarray | float, r_S: float, l_C: float) -> np.ndarray:
@@ -75,10 +83,17 @@ class ObstacleSet:
         self.names = [ob.name for ob in self.obstacles]
         self.centers = np.array([ob.center for ob in self.obstacles], float).reshape(-1, 3)
         self.aabb = [_box_aabb(ob) for ob in self.obstacles]
+        self.aabb_lo = np.array([a for a, _ in self.aabb]).reshape(-1, 3)
+        self.aabb_hi = np.array([b for _, b in self.aabb]).reshape(-1, 3)
+        # Per box: its axes (rows, world frame) and corners (8, 3), for the separating-axis cull.
+        self.axes = np.zeros((len(self.obstacles), 3, 3))
+        self.corners = np.zeros((len(self.obstacles), 8, 3))
         self.objects = []
-        for ob in self.obstacles:
+        for k, ob in enumerate(self.obstacles):
             c, s = math.cos(ob.yaw), math.sin(ob.yaw)
             R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            self.axes[k] = R.T
+            self.corners[k] = np.asarray(ob.center, float) + (_CORNER_SIGNS * (0.5 * np.asarray(ob.size, float))) @ R.T
             tf = fcl.Transform(R, np.asarray(ob.center, float))
             self.objects.append(fcl.CollisionObject(fcl.Box(*map(float, ob.size)), tf))
 
@@ -92,14 +107,13 @@ def colliding(verts: np.ndarray, obs: ObstacleSet) -> np.ndarray:
     hit = np.zeros((m, len(obs)), bool)
     if m == 0 or len(obs) == 0:
         return hit
-    vmin, vmax = verts.min(axis=1), verts.max(axis=1)
-    for i, (lo, hi) in enumerate(obs.aabb):
-        cand = np.nonzero(np.all(vmin <= hi, axis=1) & np.all(vmax >= lo, axis=1))[0]
-        for j in cand:
-            shape = fcl.Convex(verts[j], len(_FACES), _FACES_FLAT)
-            res = fcl.CollisionResult()
-            if fcl.collide(fcl.CollisionObject(shape), obs.objects[i], fcl.CollisionRequest(), res):
-                hit[j, i] = True
+    may = may_meet(np.ascontiguousarray(verts, float), obs.aabb_lo, obs.aabb_hi, obs.corners, obs.axes,
+                   SEPARATION_EPS)
+    for j, i in zip(*np.nonzero(may)):
+        shape = fcl.Convex(verts[j], len(_FACES), _FACES_FLAT)
+        res = fcl.CollisionResult()
+        if fcl.collide(fcl.CollisionObject(shape), obs.objects[i], fcl.CollisionRequest(), res):
+            hit[j, i] = True
     return hit
 
 

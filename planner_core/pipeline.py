@@ -292,12 +292,13 @@ QUICK_LOOP_ITERATIONS = 6
 
 
 def warm_up() -> None:
-    """Load every compiled kernel (the A*, the corridor) from numba's cache, or compile it once, so
+    """Load every compiled kernel (the A*, the corridor, the collision cull) from numba's cache, or compile it once, so
     the first plan after start-up does not pay for it."""
-    from . import corridor_kernel, search
+    from . import collision_kernel, corridor_kernel, search
 
     search.warm_up()
     corridor_kernel.warm_up()
+    collision_kernel.warm_up()
 
 
 REACH_BASE_TRAVEL = 0.08

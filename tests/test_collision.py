@@ -1,9 +1,13 @@
 """Collision loop (Sec. V-C): the shape polyhedron, collision intervals, pinhole mirror points, and
 the iteration that moves the end-effector off an obstacle it would otherwise hit."""
 
+import fcl
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
+from planner_core import collision
 from planner_core.collision import (ObstacleSet, collision_loop, colliding, intervals, local_obstacles,
                                     mirror_point, shape_vertices)
 from planner_core.ee_trajectory import EEQP, EEProblem
@@ -34,6 +38,45 @@ def test_gjk_against_boxes():
     hit = colliding(shape_vertices(pB, pE, 0.0, P.r_S, P.l_C), obs)
     # The gripper's lower vertices reach 1.04 m: into box "a" (top 1.05 m) over it, clear 1 m away.
     assert hit.tolist() == [[True, False], [False, False]]
+
+
+def _fcl_only(verts, obs):
+    """The hit table by GJK on every pair, no cull: the reference the culled ``colliding`` must match."""
+    hit = np.zeros((len(verts), len(obs)), bool)
+    for j, v in enumerate(verts):
+        shape = fcl.CollisionObject(fcl.Convex(v, len(collision._FACES), collision._FACES_FLAT))
+        for i, o in enumerate(obs.objects):
+            hit[j, i] = fcl.collide(shape, o, fcl.CollisionRequest(), fcl.CollisionResult()) > 0
+    return hit
+
+
+_coord = st.floats(-0.8, 0.8)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(_coord, _coord, _coord, st.floats(0.02, 0.6), st.floats(0.02, 0.6),
+                          st.floats(0.02, 0.6), st.floats(-180, 180)), min_size=1, max_size=4),
+       st.integers(0, 2**31 - 1))
+def test_the_separating_axis_cull_never_changes_what_gjk_finds(boxes, seed):
+    rng = np.random.default_rng(seed)
+    obs = ObstacleSet([box(f"b{i}", (x, y, z), (a, b, c), w) for i, (x, y, z, a, b, c, w) in enumerate(boxes)],
+                      list(range(len(boxes))))
+    pB = rng.uniform(-0.6, 0.6, (40, 3)) + [0.0, 0.0, 0.5]
+    pE = pB + rng.uniform([-0.1, -0.1, -0.6], [0.1, 0.1, -0.35], (40, 3))
+    verts = shape_vertices(pB, pE, rng.uniform(-np.pi, np.pi, 40), P.r_S, P.l_C)
+    assert np.array_equal(colliding(verts, obs), _fcl_only(verts, obs))
+
+
+def test_the_cull_leaves_gjk_only_the_pairs_that_may_meet(monkeypatch):
+    # A yawed slab beside the arm: its world bounding box overlaps every sample's, its own axes do not.
+    obs = ObstacleSet([box("slab", (1.4, 0.0, 1.0), (0.05, 3.0, 2.0), 45.0)], [0])
+    pB = np.column_stack([np.zeros(30), np.linspace(-0.5, 0.5, 30), np.full(30, 1.6)])
+    verts = shape_vertices(pB, pB - [0.0, 0.0, 0.5], 0.0, P.r_S, P.l_C)
+    calls = []
+    real = fcl.collide
+    monkeypatch.setattr(collision.fcl, "collide", lambda *a: calls.append(1) or real(*a))
+    assert not colliding(verts, obs).any()
+    assert len(calls) < 30
 
 
 def test_intervals_and_mirror_point():
