@@ -18,7 +18,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
 
 __all__ = ["Polytope"]
@@ -175,6 +174,8 @@ class Polytope:
         raise ValueError(f"unknown method {method!r}")
 
     def _chebyshev_highs(self) -> tuple[np.ndarray, float]:
+        from scipy.optimize import linprog  # the corridor's path needs no HiGHS: kept off the import
+
         G = np.hstack([self.A, self._norms[:, None]])
         res = linprog(
             c=np.array([0.0, 0.0, 0.0, -1.0]), A_ub=G, b_ub=self.b,

@@ -11,7 +11,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import osqp
 import scipy.sparse as sp
 
 _SETTINGS = dict(
@@ -63,6 +62,8 @@ class QP:
         self.l, self.u = np.asarray(l, float), np.asarray(u, float)
         self.feas_tol = feas_tol
         self._q = np.asarray(q, float)
+        import osqp  # only when asked for: its import costs about 20 ms of a cold start
+
         self._solver = osqp.OSQP()
         self._solver.setup(self.P, self._q, self.A, self.l, self.u, **{**_SETTINGS, **settings})
 
@@ -82,6 +83,8 @@ class QP:
         """Solve (warm-started from the previous solution). When ADMM stops short of our tolerance
         (its polishing can fail on degenerate active sets) the same problem goes to Clarabel once:
         a result is never accepted on OSQP's word alone."""
+        import osqp
+
         t0 = time.perf_counter()
         r = self._solver.solve(raise_error=False)
         ms = (time.perf_counter() - t0) * 1e3

@@ -76,3 +76,28 @@ def user_data_dir(platform: str | None = None, env: Mapping[str, str] | None = N
         return old
     _once("moved %s to %s (the platform's data folder)", old, new)
     return new
+
+
+CACHE_ENV = "AERIAL_PNP_CACHE"
+"""Environment variable: the folder for cached results (the revised workspace), or ``off``."""
+
+
+def user_cache_dir(platform: str | None = None, env: Mapping[str, str] | None = None,
+                   home: str | os.PathLike | None = None) -> Path | None:
+    """Where results worth keeping between runs go (they can always be recomputed): ``$AERIAL_PNP_CACHE``
+    when set (``off`` or empty: no cache, ``None``), else the platform's cache folder
+    (``$XDG_CACHE_HOME`` or ``~/.cache``; ``~/Library/Caches``; ``%LOCALAPPDATA%``) ``/aerial-pnp``."""
+    platform = sys.platform if platform is None else platform
+    env = os.environ if env is None else env
+    home = Path.home() if home is None else Path(home)
+    if CACHE_ENV in env:
+        value = env[CACHE_ENV].strip()
+        return None if value.lower() in ("", "off", "0", "no", "false") else Path(value)
+    if platform.startswith(("win", "cygwin")):
+        base = Path(env["LOCALAPPDATA"]) if env.get("LOCALAPPDATA") else home / "AppData" / "Local"
+    elif platform == "darwin":
+        base = home / "Library" / "Caches"
+    else:
+        xdg = env.get("XDG_CACHE_HOME", "")
+        base = Path(xdg) if xdg and os.path.isabs(xdg) else home / ".cache"
+    return base / APP_NAME

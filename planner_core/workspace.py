@@ -24,6 +24,11 @@ Steps, each a function below:
    inside ``W_I`` and its lattice still passes (READING-NOTES 10: verify, never trust the
    convex approximation alone).
 
+Disk cache: steps 1-6 take about half a second, so a computed W_R is kept in the user's cache
+folder (``userdirs.user_cache_dir``), keyed by the arm, the tilt bound, the lattice and a hash of
+the code that computes it. A cached box is never trusted: on load its lattice is checked again at
+every attitude (a few ms), and a box that fails, or a file that does not read, is recomputed.
+
 Tilt: an attitude ``R`` tilts the body about a horizontal axis (``axis_tilt``; the paper's
 ``R_{theta,phi} = R_y(theta) R_x(phi)``, pitch then roll, is ``tilt_rotation``). A tip position in
 the yaw-aligned body frame is ``p = R (R_D^B p^D + p_C^B)``, so ``p^D = R_D^B^T (R^T p - p_C^B)``.
@@ -32,17 +37,25 @@ the yaw-aligned body frame is ``p = R (R_D^B p^D + p_C^B)``, so ``p^D = R_D^B^T 
 from __future__ import annotations
 
 import functools
+import hashlib
+import json
+import logging
 import math
-from dataclasses import dataclass
+import os
+import tempfile
+from dataclasses import dataclass, fields
+from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, QhullError
 
 from planner_core.delta import DEFAULT_ARM, R_D_B, DeltaArm
 from planner_core.errors import PlanningError
 from planner_core.params import PAPER_W_MAX, PAPER_W_MIN, Params
+from planner_core.userdirs import user_cache_dir
+
+log = logging.getLogger(__name__)
 
 #: Joint-grid points per joint for sampling W.
 GRID_PER_JOINT = 21
@@ -176,6 +189,8 @@ def largest_cuboid(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray
     ``1e-6``, started strictly inside from half the largest inscribed cube (an LP). Returns
     ``(c, h)`` [m]; raises ``PlanningError(stage="workspace")`` when the polyhedron holds no box.
     """
+    from scipy.optimize import linprog  # only when W_R is computed, not when it is read from the cache
+
     G = np.hstack([A, np.abs(A)])
     G_cube = np.hstack([A, np.abs(A).sum(axis=1, keepdims=True)])
     lp = linprog(np.array([0.0, 0.0, 0.0, -1.0]), A_ub=G_cube, b_ub=b,
@@ -435,6 +450,16 @@ def compute_revised_workspace(arm: DeltaArm = DEFAULT_ARM, tilt_max: float = mat
 
 @functools.lru_cache(maxsize=32)
 def _compute_revised_workspace(arm: DeltaArm, tilt_max: float, lattice_per_axis: int) -> RevisedWorkspace:
+    key = _cache_key("arm", arm, tilt_max, lattice_per_axis)
+    cached = _load_cached(key, arm)
+    if cached is not None:
+        return cached
+    ws = _revised_from_scratch(arm, tilt_max, lattice_per_axis)
+    _store_cached(key, ws)
+    return ws
+
+
+def _revised_from_scratch(arm: DeltaArm, tilt_max: float, lattice_per_axis: int) -> RevisedWorkspace:
     A_W, b_W = workspace_polyhedron(arm)
     A_I, b_I = intersection_polyhedron(A_W, b_W, arm, tilt_max)
     c, h0 = largest_cuboid(A_I, b_I)
@@ -477,6 +502,77 @@ def _paper_workspace(tilt_max: float, lattice_per_axis: int) -> RevisedWorkspace
                             cuboid_min=c_min, cuboid_max=c_max, lattice_per_axis=lattice_per_axis,
                             shrink_scale=1.0, shrink_checks=0, grow_moves=0, tilt_max=tilt_max, source="paper",
                             n_unreachable=n_bad)
+
+
+# -------------------------------------------------------------------- disk cache
+_ARRAYS = ("w_min", "w_max", "A_W", "b_W", "A_I", "b_I", "cuboid_min", "cuboid_max")
+_CODE = ("workspace.py", "delta.py")  # the code a cached W_R depends on
+
+
+@functools.lru_cache(maxsize=1)
+def _code_hash() -> str:
+    h = hashlib.sha256()
+    for name in _CODE:
+        h.update((Path(__file__).parent / name).read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _cache_key(source: str, arm: DeltaArm, tilt_max: float, lattice_per_axis: int) -> str:
+    text = json.dumps([source, repr(arm), float(tilt_max).hex(), int(lattice_per_axis), _code_hash()])
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def _cache_path(key: str) -> Path | None:
+    folder = user_cache_dir()
+    return None if folder is None else folder / f"revised-workspace-{key}.npz"
+
+
+def _load_cached(key: str, arm: DeltaArm) -> RevisedWorkspace | None:
+    """The cached W_R for ``key`` after its lattice passed again, else ``None`` (missing, unreadable,
+    another key, or a box that no longer passes: then it is recomputed and the file replaced)."""
+    path = _cache_path(key)
+    if path is None or not path.is_file():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            meta = json.loads(str(f["meta"]))
+            arrays = {name: np.array(f[name], dtype=float) for name in _ARRAYS}
+        if meta.pop("key") != key:
+            raise ValueError("the file holds another key")
+        names = {fl.name for fl in fields(RevisedWorkspace)}
+        if set(meta) | set(arrays) != names:
+            raise ValueError("fields differ from RevisedWorkspace's")
+        ws = RevisedWorkspace(**dict(zip(_ARRAYS, _frozen(*arrays.values()))), **meta)
+    except (OSError, ValueError, KeyError, TypeError, json.JSONDecodeError) as e:
+        log.warning("ignoring the cached revised workspace %s: %s", path, e)
+        return None
+    n_bad = int(unreachable_points(arm, lattice(ws.w_min, ws.w_max, ws.lattice_per_axis), ws.tilt_max).sum())
+    if n_bad or not ws.verified:
+        log.warning("the cached revised workspace %s fails its lattice check (%d points); recomputing", path, n_bad)
+        return None
+    return ws
+
+
+def _store_cached(key: str, ws: RevisedWorkspace) -> None:
+    """Write ``ws`` for ``key`` atomically; a cache that cannot be written is only logged."""
+    path = _cache_path(key)
+    if path is None:
+        return
+    meta = {fl.name: getattr(ws, fl.name) for fl in fields(RevisedWorkspace) if fl.name not in _ARRAYS}
+    meta["key"] = key
+    tmp = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".ws-", suffix=".npz", dir=path.parent)
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, meta=np.array(json.dumps(meta)), **{name: getattr(ws, name) for name in _ARRAYS})
+        os.replace(tmp, path)
+        tmp = None
+    except OSError as e:
+        log.debug("the revised workspace is not cached (%s): %s", path, e)
+    finally:
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
 
 
 def revised_workspace(params: Params) -> RevisedWorkspace:

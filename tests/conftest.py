@@ -45,6 +45,22 @@ def user_scenes_folder(tmp_path_factory):
         os.environ["AERIAL_PNP_SCENES"] = old
 
 
+@pytest.fixture(scope="session", autouse=True)
+def cache_folder(tmp_path_factory):
+    """The revised workspace's disk cache of every test (and of the commands they start) goes to a
+    temporary folder, never to the user's cache."""
+    import os
+
+    folder = tmp_path_factory.mktemp("cache")
+    old = os.environ.get("AERIAL_PNP_CACHE")
+    os.environ["AERIAL_PNP_CACHE"] = str(folder)
+    yield folder
+    if old is None:
+        os.environ.pop("AERIAL_PNP_CACHE", None)
+    else:
+        os.environ["AERIAL_PNP_CACHE"] = old
+
+
 # ----------------------------------------------------------------------------- scenes
 def simple_scene_dict(**over) -> dict:
     """A 6 x 6 x 3 m room: start at x = -2, one pick at x = +2, a block in between."""

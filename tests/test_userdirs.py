@@ -88,3 +88,17 @@ def test_a_symlinked_old_folder_is_not_moved(tmp_path):
     env = {"XDG_DATA_HOME": str(tmp_path / "data")}
     assert user_data_dir("linux", env, tmp_path) == tmp_path / "data" / "aerial-pnp"
     assert legacy_data_dir(tmp_path).is_symlink() and target.is_dir()
+
+
+def test_cache_folder_per_platform_and_the_override(tmp_path):
+    from planner_core.userdirs import user_cache_dir
+
+    home = tmp_path
+    assert user_cache_dir("linux", {}, home) == home / ".cache" / "aerial-pnp"
+    assert user_cache_dir("linux", {"XDG_CACHE_HOME": "/x/c"}, home) == Path("/x/c/aerial-pnp")
+    assert user_cache_dir("linux", {"XDG_CACHE_HOME": "rel"}, home) == home / ".cache" / "aerial-pnp"
+    assert user_cache_dir("darwin", {}, home) == home / "Library" / "Caches" / "aerial-pnp"
+    assert user_cache_dir("win32", {"LOCALAPPDATA": "C:/L"}, home) == Path("C:/L") / "aerial-pnp"
+    assert user_cache_dir("linux", {"AERIAL_PNP_CACHE": "/tmp/c"}, home) == Path("/tmp/c")
+    for off in ("off", "", "0"):
+        assert user_cache_dir("linux", {"AERIAL_PNP_CACHE": off}, home) is None

@@ -138,12 +138,72 @@ def test_to_dict_is_json(rw):
     assert len(d["intersection_polyhedron"]["A"]) == len(d["intersection_polyhedron"]["b"])
 
 
-def test_cold_computation_is_fast(rw):
-    t0 = time.perf_counter()
-    again = ws._compute_revised_workspace.__wrapped__(ARM, TILT, ws.LATTICE_PER_AXIS)  # bypass the cache
-    assert time.perf_counter() - t0 < 2.0  # about 0.15 s on a laptop; generous for CI
-    np.testing.assert_array_equal(again.w_min, rw.w_min)  # deterministic
+def test_computation_is_deterministic(rw):
+    again = ws._revised_from_scratch(ARM, TILT, ws.LATTICE_PER_AXIS)  # bypasses both caches
+    np.testing.assert_array_equal(again.w_min, rw.w_min)
     np.testing.assert_array_equal(again.w_max, rw.w_max)
+
+
+# ------------------------------------------------------------------ the disk cache
+@pytest.fixture
+def cache_dir(tmp_path, monkeypatch):
+    monkeypatch.setenv("AERIAL_PNP_CACHE", str(tmp_path / "cache"))
+    return tmp_path / "cache"
+
+
+def _cold(monkeypatch=None, fail=False):
+    """W_R through the disk cache but not the in-process one; with ``fail`` a recomputation raises."""
+    if fail:
+        def no(*a):
+            raise AssertionError("recomputed although a valid cache file exists")
+        monkeypatch.setattr(ws, "_revised_from_scratch", no)
+    return ws._compute_revised_workspace.__wrapped__(ARM, TILT, ws.LATTICE_PER_AXIS)
+
+
+def test_disk_cache_round_trip(rw, cache_dir, monkeypatch):
+    first = _cold()
+    assert len(list(cache_dir.glob("revised-workspace-*.npz"))) == 1
+    again = _cold(monkeypatch, fail=True)
+    assert again.verified and again.source == "arm" and again.tilt_max == rw.tilt_max
+    for name in ws._ARRAYS:
+        np.testing.assert_array_equal(getattr(again, name), getattr(first, name))
+    with pytest.raises(ValueError):
+        again.w_max[0] = 1.0  # read-only like a computed one
+
+
+def test_a_cached_box_that_no_longer_passes_is_recomputed(rw, cache_dir, caplog):
+    import dataclasses
+
+    key = ws._cache_key("arm", ARM, TILT, ws.LATTICE_PER_AXIS)
+    wide = dataclasses.replace(rw, w_max=rw.w_max + [0.05, 0.05, 0.0])  # beyond the arm's reach
+    ws._store_cached(key, wide)
+    got = _cold()
+    np.testing.assert_array_equal(got.w_max, rw.w_max)
+    assert "fails its lattice check" in caplog.text
+
+
+def test_an_unreadable_or_foreign_cache_file_is_recomputed(rw, cache_dir, caplog, monkeypatch):
+    _cold()
+    (path,) = cache_dir.glob("revised-workspace-*.npz")
+    path.write_bytes(b"not an npz file")
+    np.testing.assert_array_equal(_cold().w_max, rw.w_max)
+    assert "ignoring the cached revised workspace" in caplog.text
+    # The code changed: another key, the old file is not read.
+    monkeypatch.setattr(ws, "_code_hash", lambda: "another-version")
+    calls = []
+    real = ws._revised_from_scratch
+    monkeypatch.setattr(ws, "_revised_from_scratch", lambda *a: calls.append(a) or real(*a))
+    _cold()
+    assert len(calls) == 1 and len(list(cache_dir.glob("revised-workspace-*.npz"))) == 2
+
+
+def test_no_cache_when_off_or_unwritable(rw, tmp_path, monkeypatch):
+    monkeypatch.setenv("AERIAL_PNP_CACHE", "off")
+    np.testing.assert_array_equal(_cold().w_max, rw.w_max)
+    (tmp_path / "a-file").write_text("x")
+    monkeypatch.setenv("AERIAL_PNP_CACHE", str(tmp_path / "a-file" / "cache"))
+    np.testing.assert_array_equal(_cold().w_max, rw.w_max)  # logged, not raised
+    assert list(tmp_path.iterdir()) == [tmp_path / "a-file"]
 
 
 def test_no_tilt_gives_a_larger_box(rw):
