@@ -37,16 +37,24 @@ def platform_data_dir(platform: str | None = None, env: Mapping[str, str] | None
                       home: str | os.PathLike | None = None) -> Path:
     """Where the platform keeps an application's user data (see the module docstring); the
     arguments default to this machine's ``sys.platform``, ``os.environ`` and home folder."""
+    return _platform_folder(platform, env, home, ("APPDATA", "AppData/Roaming"),
+                            "Library/Application Support", ("XDG_DATA_HOME", ".local/share"))
+
+
+def _platform_folder(platform, env, home, windows: tuple[str, str], mac: str, xdg: tuple[str, str]) -> Path:
+    """``APP_NAME`` in the platform's folder of one kind: on Windows the variable ``windows[0]`` or
+    ``home/windows[1]``; on macOS ``home/mac``; elsewhere the XDG variable ``xdg[0]`` when absolute,
+    or ``home/xdg[1]``."""
     platform = sys.platform if platform is None else platform
     env = os.environ if env is None else env
     home = Path.home() if home is None else Path(home)
     if platform.startswith(("win", "cygwin")):
-        base = Path(env["APPDATA"]) if env.get("APPDATA") else home / "AppData" / "Roaming"
+        base = Path(env[windows[0]]) if env.get(windows[0]) else home / windows[1]
     elif platform == "darwin":
-        base = home / "Library" / "Application Support"
+        base = home / mac
     else:
-        xdg = env.get("XDG_DATA_HOME", "")
-        base = Path(xdg) if xdg and os.path.isabs(xdg) else home / ".local" / "share"
+        value = env.get(xdg[0], "")
+        base = Path(value) if value and os.path.isabs(value) else home / xdg[1]
     return base / APP_NAME
 
 
@@ -87,17 +95,9 @@ def user_cache_dir(platform: str | None = None, env: Mapping[str, str] | None = 
     """Where results worth keeping between runs go (they can always be recomputed): ``$AERIAL_PNP_CACHE``
     when set (``off`` or empty: no cache, ``None``), else the platform's cache folder
     (``$XDG_CACHE_HOME`` or ``~/.cache``; ``~/Library/Caches``; ``%LOCALAPPDATA%``) ``/aerial-pnp``."""
-    platform = sys.platform if platform is None else platform
     env = os.environ if env is None else env
-    home = Path.home() if home is None else Path(home)
     if CACHE_ENV in env:
         value = env[CACHE_ENV].strip()
         return None if value.lower() in ("", "off", "0", "no", "false") else Path(value)
-    if platform.startswith(("win", "cygwin")):
-        base = Path(env["LOCALAPPDATA"]) if env.get("LOCALAPPDATA") else home / "AppData" / "Local"
-    elif platform == "darwin":
-        base = home / "Library" / "Caches"
-    else:
-        xdg = env.get("XDG_CACHE_HOME", "")
-        base = Path(xdg) if xdg and os.path.isabs(xdg) else home / ".cache"
-    return base / APP_NAME
+    return _platform_folder(platform, env, home, ("LOCALAPPDATA", "AppData/Local"), "Library/Caches",
+                            ("XDG_CACHE_HOME", ".cache"))

@@ -29,36 +29,32 @@ except ImportError:  # hypothesis is a test dependency; without it the property 
 
 
 # ----------------------------------------------------------------------------- user folder
+def _temporary_folder_in(tmp_path_factory, variable: str, name: str):
+    """Point ``variable`` at a fresh temporary folder for the whole session, then restore it."""
+    import os
+
+    folder = tmp_path_factory.mktemp(name)
+    old = os.environ.get(variable)
+    os.environ[variable] = str(folder)
+    yield folder
+    if old is None:
+        os.environ.pop(variable, None)
+    else:
+        os.environ[variable] = old
+
+
 @pytest.fixture(scope="session", autouse=True)
 def user_scenes_folder(tmp_path_factory):
     """Saves and autosaves of every test (and of the commands they start) go to a temporary
     folder, never to ~/.aerial-pnp/scenes."""
-    import os
-
-    folder = tmp_path_factory.mktemp("user-scenes")
-    old = os.environ.get("AERIAL_PNP_SCENES")
-    os.environ["AERIAL_PNP_SCENES"] = str(folder)
-    yield folder
-    if old is None:
-        os.environ.pop("AERIAL_PNP_SCENES", None)
-    else:
-        os.environ["AERIAL_PNP_SCENES"] = old
+    yield from _temporary_folder_in(tmp_path_factory, "AERIAL_PNP_SCENES", "user-scenes")
 
 
 @pytest.fixture(scope="session", autouse=True)
 def cache_folder(tmp_path_factory):
     """The revised workspace's disk cache of every test (and of the commands they start) goes to a
     temporary folder, never to the user's cache."""
-    import os
-
-    folder = tmp_path_factory.mktemp("cache")
-    old = os.environ.get("AERIAL_PNP_CACHE")
-    os.environ["AERIAL_PNP_CACHE"] = str(folder)
-    yield folder
-    if old is None:
-        os.environ.pop("AERIAL_PNP_CACHE", None)
-    else:
-        os.environ["AERIAL_PNP_CACHE"] = old
+    yield from _temporary_folder_in(tmp_path_factory, "AERIAL_PNP_CACHE", "cache")
 
 
 # ----------------------------------------------------------------------------- scenes
