@@ -121,6 +121,9 @@ class LegSolution:
     qp_ms: float
     scaling: float
     """The time scaling ``alpha`` flown (1: the time-optimal profile of the path itself)."""
+    longest_tried: float = 0.0
+    """The longest leg duration [s] any solve tried: a leg started later must still pass the plan's
+    length limit with it (``check_duration``) to fly the same solution."""
 
 
 @dataclass(frozen=True)
@@ -386,12 +389,14 @@ def _profile(leg: Leg, params: Params) -> _Profile:
 
 
 def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution:
-    """Solve one leg at the shortest time scaling whose QP is feasible (to ``TIME_TOLERANCE``)."""
+    """Solve one leg at the shortest time scaling whose QP is feasible (to ``TIME_TOLERANCE``),
+    starting at ``t0`` [s]. The leg is solved from 0 and shifted to ``t0``: the solution does not
+    depend on when the leg is flown, only on the plan's length limit (``longest_tried``)."""
     prof = _profile(leg, params)
     cells = tuple(leg.cells[i] for i in prof.cell)
     first = {int(i): k for k, i in reversed(list(enumerate(prof.cell)))}
     via = {first[i]: p for i, p in leg.via.items() if i in first}
-    iters, ms, solves = 0, 0.0, 0
+    iters, ms, solves, longest = 0, 0.0, 0, 0.0
     qp = None
     # Built once at the profile's durations: a scaling of all of them is a change of bounds only.
     shared = _LegQP(leg.p_start, leg.p_end, cells, prof.base, prof.v_lim, prof.a_lim, via, params) \
@@ -399,9 +404,10 @@ def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution
 
     def attempt(alpha: float):
         """(curve, the scaling it flies at) or None."""
-        nonlocal iters, ms, solves, qp
+        nonlocal iters, ms, solves, qp, longest
         durations = prof.durations(alpha)
-        _check_duration(t0 + float(durations.sum()), params, leg_name)
+        longest = max(longest, float(durations.sum()))
+        check_duration(t0 + float(durations.sum()), params, leg_name)
         if shared is not None and prof.uniform(alpha):
             qp, scale = shared, alpha
             durations = alpha * prof.base
@@ -418,7 +424,7 @@ def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution
             shrink = max(qp.usage(res.x, scale), float(np.max(prof.minimum / (alpha * prof.base))))
             if shrink < 1.0:
                 alpha, durations = alpha * shrink, alpha * shrink * prof.base
-        return qp.curve(res.x, t0, durations), alpha
+        return qp.curve(res.x, 0.0, durations), alpha
 
     alpha, lo, best = FIRST_SCALING, 1.0, None
     for _ in range(params.time_retries + 1):
@@ -436,7 +442,8 @@ def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution
                 lo = mid
             else:
                 best, hi = found, found[1]
-        return LegSolution(best[0], cells, tuple(int(i) for i in prof.cell), solves - 1, iters, ms, hi)
+        return LegSolution(best[0].shifted(t0), cells, tuple(int(i) for i in prof.cell), solves - 1, iters, ms, hi,
+                           longest)
     raise _infeasible(qp, leg_name, params)
 
 
@@ -462,7 +469,7 @@ def _infeasible(qp: _LegQP, leg_name: str, params: Params) -> PlanningError:
                          details={"family": culprit or "combined"})
 
 
-def _check_duration(t_end: float, params: Params, leg_name: str) -> None:
+def check_duration(t_end: float, params: Params, leg_name: str) -> None:
     """Refuse a plan longer than ``limits.MAX_PLAN_DURATION`` or ``limits.MAX_PLAN_SAMPLES``
     samples (the scene's loader refuses what even a straight flight makes too long)."""
     longest = min(MAX_PLAN_DURATION, MAX_PLAN_SAMPLES * params.sample_dt)

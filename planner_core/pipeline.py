@@ -11,14 +11,14 @@ from __future__ import annotations
 import math
 import time
 from contextlib import contextmanager
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from . import corridor as corridor_mod
-from .base_trajectory import Cell, Leg, YawProfile, solve_leg
-from .collision import ObstacleSet, collision_loop, colliding, local_obstacles, shape_vertices
+from .base_trajectory import Cell, Leg, YawProfile, check_duration, solve_leg
+from .collision import LoopResult, ObstacleSet, collision_loop, colliding, local_obstacles, shape_vertices
 from .delta import DEFAULT_ARM
 from .ee_trajectory import FAMILY_WORDS, EEProblem, EEQP, ee_flight_states, fit_base, initial_condition, top_point
 from .errors import STAGES, Failure, PlanningError
@@ -28,6 +28,7 @@ from .grasp import check_grasp_clearance
 from .grid import grid_from_scene
 from .params import Params
 from .plan import CorridorSpan, Manipulation, Plan, Samples
+from .plan_cache import NO_CACHE, PlanCache, digest, frozen
 from .quality import arm_bound, flight_quality
 from .scene import Scene
 from .search import plan_legs
@@ -61,18 +62,22 @@ def _fmt(p) -> str:
     return "[" + ", ".join(f"{float(x):.2f}" for x in p) + "]"
 
 
-def plan(scene: Scene, params: Params | None = None, *, avoidance: bool = True, base_helps: bool = True) -> Plan:
+def plan(scene: Scene, params: Params | None = None, *, avoidance: bool = True, base_helps: bool = True,
+         cache: PlanCache | None = None) -> Plan:
     """Plan the whole task of ``scene``. ``params`` (default: the paper's) is overridden by the
     scene's own ``params``. ``avoidance=False`` runs the end-effector QP once, without the collision
     loop (for comparison, as in the paper's example 1). ``base_helps=False`` leaves the base where
     the paper puts it (``p_Bf``, the first valid approach, the task's yaw) even when the arm alone
-    cannot clear an obstacle. Never raises for a valid scene."""
+    cannot clear an obstacle. ``cache`` (a ``plan_cache.PlanCache`` kept between calls) reuses the
+    legs and arm phases whose inputs an edit left alone: the plan is the same as without it. Never
+    raises for a valid scene."""
+    cache = NO_CACHE if cache is None else cache
     t_all = time.perf_counter()
     params = scene.planner_params(params)
-    result = _attempt(scene, params, avoidance, {})
+    result = _attempt(scene, params, avoidance, {}, cache)
     tries = 0
     if base_helps and avoidance and params.base_helps_candidates > 0:
-        result, tries = _base_helps(scene, params, result)
+        result, tries = _base_helps(scene, params, result, cache)
     timings = dict(result.timings_ms)
     timings["total"] = (time.perf_counter() - t_all) * 1e3
     if tries:
@@ -83,7 +88,7 @@ def plan(scene: Scene, params: Params | None = None, *, avoidance: bool = True, 
 _HELPABLE = {"grasp", "ee_trajectory", "collision", "verify"}
 
 
-def _base_helps(scene: Scene, params: Params, first: Plan) -> tuple[Plan, int]:
+def _base_helps(scene: Scene, params: Params, first: Plan, cache: PlanCache) -> tuple[Plan, int]:
     """Beyond the paper (its conclusion names the limit): when a task fails because the arm alone
     cannot clear an obstacle, or no straight way in is clear, move the base: other approach
     directions, other base positions inside the manipulation polyhedron, other yaws within the
@@ -103,7 +108,7 @@ def _base_helps(scene: Scene, params: Params, first: Plan) -> tuple[Plan, int]:
         moved_on: list[tuple[Plan, dict]] = []  # task k fixed, a later one fails
         for cand in helper_choices(scene.tasks[k], params, choices.get(k, BaseChoice())):
             trial = {**choices, k: replace(cand, reason=f"base helps: {cand.reason}")}
-            attempt = _attempt(scene, params, True, trial)
+            attempt = _attempt(scene, params, True, trial, cache)
             tries += 1
             if attempt.failure is None:
                 verified.append((_near_task_clearance(attempt), attempt, trial))
@@ -138,13 +143,14 @@ def _near_task_clearance(p: Plan) -> float:
     return math.inf if c is None else float(c)
 
 
-def _attempt(scene: Scene, params: Params, avoidance: bool, choices: dict[int, BaseChoice]) -> Plan:
+def _attempt(scene: Scene, params: Params, avoidance: bool, choices: dict[int, BaseChoice],
+             cache: PlanCache) -> Plan:
     timer = _Timer()
     out: dict[str, Any] = {}
     t_all = time.perf_counter()
     failure: Failure | None = None
     try:
-        _run(scene, params, timer, out, avoidance, choices)
+        _run(scene, params, timer, out, avoidance, choices, cache)
     except PlanningError as e:
         failure = e.failure
     except Exception as e:  # a bug must not take the studio down: report it as a failure of its stage
@@ -185,7 +191,7 @@ _PLAN_KEYS = {"w_min", "w_max", "grid_stats", "waypoints", "paths", "corridor", 
 
 
 def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoidance: bool,
-         choices: dict[int, BaseChoice]) -> None:
+         choices: dict[int, BaseChoice], cache: PlanCache) -> None:
     with timer.stage("workspace"):
         ws = revised_workspace(params)
         w_min, w_max = np.asarray(ws.w_min, float), np.asarray(ws.w_max, float)
@@ -230,26 +236,34 @@ def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoid
             grid = grid_from_scene(scene)
             free = _free_space(scene, params, grid, out["waypoints"], r_fly)
         out["grid_stats"] = grid.stats()
+        free_key = digest(free, grid.origin, grid.resolution)
         paths = []
         for li, (a, b) in enumerate(leg_ends):
             la = labels[li] if li == 0 else f"the departure from {labels[li]}"
             lb = labels[li + 1] if li == len(scene.tasks) else f"the hover point above {labels[li + 1]}"
-            paths += plan_legs(grid, free, [a, b], [la, lb], robot_radius=r_fly)
+            # A success reads the free mask and, at the two ends, the occupancy (a failure is not kept).
+            ends_occupied = [bool(grid.occupied[grid.index_of(p)]) if grid.contains(p) else None for p in (a, b)]
+            key = digest("path", free_key, a, b, la, lb, r_fly, ends_occupied)
+            paths += cache.get("path", key, lambda: [frozen(q) for q in plan_legs(grid, free, [a, b], [la, lb],
+                                                                                   robot_radius=r_fly)])
     out["paths"] = tuple(paths)
 
     with timer.stage("corridor"):
         obstacle_points = grid.surface_points(h)
         manip = [corridor_mod.manipulation_polytope(np.asarray(t.position), yaws[i], w_min, w_max)
                  for i, t in enumerate(scene.tasks)]
+        points_key = digest(obstacle_points)
         leg_cells = []
         for li, path in enumerate(paths):
             if len(path) < 2 or np.linalg.norm(path[-1] - path[0]) < 1e-9:
                 leg_cells.append([])
                 continue
-            cells = corridor_mod.decompose(
-                # decompose() adds sqrt(3)/2 * voxel to the radius: pass the voxel that makes it ``margin``.
-                path, obstacle_points, scene.bounds.min, scene.bounds.max, params.r_S, 2.0 * margin / np.sqrt(3.0),
-                local_box=params.corridor_local_box, overlap_radius=params.corridor_overlap_radius)
+            # decompose() adds sqrt(3)/2 * voxel to the radius: pass the voxel that makes it ``margin``.
+            voxel = 2.0 * margin / np.sqrt(3.0)
+            args = (path, obstacle_points, scene.bounds.min, scene.bounds.max, params.r_S, voxel)
+            kw = {"local_box": params.corridor_local_box, "overlap_radius": params.corridor_overlap_radius}
+            key = digest("corridor", path, points_key, *args[2:], kw)
+            cells = cache.get("corridor", key, lambda: corridor_mod.decompose(*args, **kw))
             for c in cells:
                 if c.deficit > 1e-9:
                     raise PlanningError(
@@ -263,11 +277,12 @@ def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoid
         # base comes in while it does: the EE's travel in the world is about the sum.
         travel = float(np.linalg.norm(p_top - 0.5 * (w_min + w_max))) + REACH_BASE_TRAVEL
         base, yaw, spans, manipulations = _plan_base(scene, params, rests_arr, paths, leg_cells, manip, labels,
-                                                     params.reach_time(travel), yaws, ins, outs, choices)
+                                                     params.reach_time(travel), yaws, ins, outs, choices, cache)
     out["corridor"], out["manipulations"], out["base"] = tuple(spans), tuple(manipulations), base
 
     with timer.stage("ee_trajectory"):
-        manipulations = _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, out, blocked)
+        manipulations = _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, out, blocked,
+                                  cache)
     out["manipulations"] = tuple(manipulations)
 
     with timer.stage("samples"):
@@ -331,7 +346,8 @@ def _free_space(scene: Scene, params: Params, grid, waypoints: np.ndarray, r_fly
     return free
 
 
-def _plan_base(scene, params, rests, paths, leg_cells, manip, labels, reach, yaws, ins, outs, choices):
+def _plan_base(scene, params, rests, paths, leg_cells, manip, labels, reach, yaws, ins, outs, choices,
+               cache: PlanCache):
     """One QP per leg, joined by the holds at the grasps (Sec. IV, docs/deviations.md): returns the
     base curve, its yaw profile, the corridor spans with their times and the manipulations' timing.
 
@@ -370,8 +386,11 @@ def _plan_base(scene, params, rests, paths, leg_cells, manip, labels, reach, yaw
             continue
         leg = Leg(rests[li], rests[li + 1], tuple(cells), _dedupe(np.array(polyline)), min_durations=minimum,
                   via={k: v for k, v in via.items() if k < len(cells)})
-        sol = solve_leg(leg, params, t, f"{labels[li]} -> {labels[li + 1]}")
-        curve = sol.curve
+        name = f"{labels[li]} -> {labels[li + 1]}"
+        # Solved from t = 0 and kept so; flown from t (the same solution whenever the leg starts).
+        sol = cache.get("leg", _leg_key(leg, params, name), lambda: solve_leg(leg, params, 0.0, name))
+        check_duration(t + sol.longest_tried, params, name)
+        curve = sol.curve.shifted(t)
         parts.append(curve)
         # One span per cell over all its segments (a moving cell may hold an accelerate, a cruise
         # and a brake segment).
@@ -424,12 +443,18 @@ def _plan_base(scene, params, rests, paths, leg_cells, manip, labels, reach, yaw
     return base, yaw, spans, manipulations
 
 
+def _leg_key(leg: Leg, params: Params, name: str) -> bytes:
+    """Everything ``solve_leg`` reads (the name appears in its messages)."""
+    return digest("leg", leg.p_start, leg.p_end, [(c.A, c.b, c.kind, c.task) for c in leg.cells], leg.path,
+                  leg.fixed_durations, leg.min_durations, leg.via, params, name)
+
+
 def _dedupe(polyline: np.ndarray) -> np.ndarray:
     keep = [0] + [i for i in range(1, len(polyline)) if np.linalg.norm(polyline[i] - polyline[i - 1]) > 1e-9]
     return polyline[keep] if len(keep) > 1 else polyline[:2]
 
 
-def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, out, blocked):
+def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, out, blocked, cache: PlanCache):
     """Reach and retract of every manipulation: EE QP plus the collision loop (Sec. V).
 
     ``blocked[i]`` names the obstacles the shape polyhedron meets at task ``i``'s grasp pose: no
@@ -452,76 +477,13 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
         total_len, colliding, mirrors, iters, free, stretches = 0.0, set(), [], 0, True, []
         times, cones = {}, {}
         for phase in ("reach", "retract"):
-            reach = phase == "reach"
-            longest = (m.t_G - m.t_approach) if reach else (m.t_depart - t_rel)
-            sweep = m.base_choice.get("approach_arm_sweep_m" if reach else "depart_arm_sweep_m", 0.0)
-            # The cone holds over the last (1 - tau_C) of the window, never longer than it would
-            # over a reach of the formula's length (``_plan_base`` set that), nor shorter than the
-            # paper's shortest reach gives it.
-            cone_most = (m.t_G - m.t_cone_reach) if reach else (m.t_cone_retract - t_rel)
-            cone_least = (1.0 - params.tau_C) * params.reach_time(0.0)
-
-            def problem(s, reach=reach):
-                t0, t1 = (m.t_G - s, m.t_G) if reach else (t_rel, t_rel + s)
-                if reach:
-                    p0, v0, a0 = initial_condition(base, yaw, t0, p_top)
-                    p1, v1, a1 = m.position, np.zeros(3), np.zeros(3)
-                else:
-                    p0, v0, a0 = m.position, np.zeros(3), np.zeros(3)
-                    p1, v1, a1 = initial_condition(base, yaw, t1, p_top)
-                c_B, fit_err = fit_base(base, t0, t1, params.ee_degree)
-                # The yaw is constant near a task, so the EE's jerk while flying is the base's.
-                j_fly = base.evaluate([t0 if reach else t1], 3)[0]
-                return EEProblem(t0, t1, np.asarray(p0), np.asarray(v0), np.asarray(a0), np.asarray(p1),
-                                 np.asarray(v1), np.asarray(a1), c_B, fit_err, m.yaw, m.position, reach,
-                                 w_min, w_max, cone_time=min(max((1.0 - params.tau_C) * s, cone_least), cone_most, s),
-                                 j0=j_fly if reach else np.zeros(3), j1=np.zeros(3) if reach else j_fly)
-
-            # The arm works over the last part of the tube, retracted before it. No window is shorter
-            # than the EE's own per-axis bound from where it starts: the bound at the longest window
-            # that equals its bound (from the whole tube down, a few steps).
-            lo = longest
-            for _ in range(6):
-                t_move = m.t_G - lo if reach else t_rel + lo
-                p_move, v_move, _ = initial_condition(base, yaw, t_move, p_top)
-                bound = arm_bound(p_move, v_move if reach else -v_move, m.position, params.ee_v_max, params.ee_a_max)
-                if bound >= 0.98 * lo:
-                    break
-                lo = bound
-            loop_avoid = avoidance and not blocked[m.index]
-            # Windows from FIRST_WINDOW times that bound, growing, up to the whole tube: the first
-            # whose QP is feasible (and, when the approach's sweep of the retracted arm dipped into
-            # an obstacle, whose retracted stretch before it touches nothing), and that the collision
-            # loop clears in a few iterations; the whole tube gets all of them.
-            s = min(max(FIRST_WINDOW * lo, params.reach_time(0.0) * 0.5), longest)
-            while True:
-                last = s >= longest
-                if not last and sweep < 0.0:
-                    t0, t1 = (m.t_approach, m.t_G - s) if reach else (t_rel + s, m.t_depart)
-                    if not _retracted_clear(base, m.yaw, t0, t1, obs, params, p_top):
-                        s = min(WINDOW_GROWTH * s, longest)
-                        continue
-                try:
-                    qp = EEQP(problem(s), params)
-                except PlanningError:
-                    if last:
-                        raise
-                    s = min(WINDOW_GROWTH * s, longest)
-                    continue
-                if last or qp.solve()[0].ok:
-                    res = collision_loop(qp, base, obs, params if last or not loop_avoid else quick, loop_avoid)
-                    if last or not loop_avoid or (res.ctrl is not None and res.collision_free):
-                        break
-                s = min(WINDOW_GROWTH * s, longest)
-            t0, t1 = qp.prob.t0, qp.prob.t1
-            times[phase], cones[phase], fit_err = (t0, t1), qp.prob.cone_time, qp.prob.fit_error
+            key = _arm_key(phase, base, yaw, m, obs, params, w_min, w_max, avoidance, blocked[m.index])
+            ph = cache.get("arm", key, lambda: _arm_phase(phase, base, yaw, m, obs, params, quick, w_min, w_max,
+                                                         p_top, avoidance and not blocked[m.index]))
+            res = ph.loop
+            times[phase], cones[phase] = (ph.t0, ph.t1), ph.cone_time
             what = f"the {phase} of the {m.kind} at {_fmt(m.position)} (task {m.index})"
-            if res.ctrl is None:
-                raise PlanningError("ee_trajectory", f"no feasible end-effector trajectory for {what}: infeasible "
-                                    f"because of {FAMILY_WORDS.get(res.infeasible_family, res.infeasible_family)}",
-                                    task=m.index, point=tuple(m.position),
-                                    details={"family": res.infeasible_family})
-            pieces.append((t0, t1, qp.curve(res.ctrl)))
+            pieces.append((ph.t0, ph.t1, ph.curve))
             iters += res.iterations
             total_len += res.collision_length
             colliding |= set(res.colliding)
@@ -529,7 +491,7 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
             stretches += list(res.stretches)
             free &= res.collision_free
             stats[phase] = {"iterations": res.iterations, "qp_ms": round(res.qp_ms, 3),
-                            "check_ms": round(res.check_ms, 3), "fit_error_m": fit_err,
+                            "check_ms": round(res.check_ms, 3), "fit_error_m": ph.fit_error,
                             "collision_length_m": res.collision_length, "colliding": list(res.colliding),
                             "lambdas": list(res.lambdas), "history_m": list(res.history)}
             if not res.collision_free and avoidance and failure is None:
@@ -551,6 +513,115 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
     out["ee_pieces"] = tuple(pieces)
     out["collision_failure"] = failure
     return done
+
+
+@dataclass(frozen=True)
+class _ArmPhase:
+    """One reach or retract: its window [s], the EE curve, the collision loop's account."""
+
+    t0: float
+    t1: float
+    curve: PiecewiseBezier
+    loop: LoopResult
+    cone_time: float
+    fit_error: float
+
+
+def _arm_phase(phase: str, base, yaw, m: Manipulation, obs: ObstacleSet, params: Params, quick: Params,
+               w_min, w_max, p_top, loop_avoid: bool) -> _ArmPhase:
+    """The reach (``phase == "reach"``) or the retract of manipulation ``m``: the shortest window
+    whose EE QP is feasible and whose collision loop clears it (Sec. V). Reads the base and its yaw
+    over the phase's tube only (``_arm_key`` lists what it reads)."""
+    reach = phase == "reach"
+    t_rel = m.t_G + m.t_grip
+    longest = (m.t_G - m.t_approach) if reach else (m.t_depart - t_rel)
+    sweep = m.base_choice.get("approach_arm_sweep_m" if reach else "depart_arm_sweep_m", 0.0)
+    # The cone holds over the last (1 - tau_C) of the window, never longer than it would over a
+    # reach of the formula's length (``_plan_base`` set that), nor shorter than the paper's
+    # shortest reach gives it.
+    cone_most = (m.t_G - m.t_cone_reach) if reach else (m.t_cone_retract - t_rel)
+    cone_least = (1.0 - params.tau_C) * params.reach_time(0.0)
+
+    def problem(s):
+        t0, t1 = (m.t_G - s, m.t_G) if reach else (t_rel, t_rel + s)
+        if reach:
+            p0, v0, a0 = initial_condition(base, yaw, t0, p_top)
+            p1, v1, a1 = m.position, np.zeros(3), np.zeros(3)
+        else:
+            p0, v0, a0 = m.position, np.zeros(3), np.zeros(3)
+            p1, v1, a1 = initial_condition(base, yaw, t1, p_top)
+        c_B, fit_err = fit_base(base, t0, t1, params.ee_degree)
+        # The yaw is constant near a task, so the EE's jerk while flying is the base's.
+        j_fly = base.evaluate([t0 if reach else t1], 3)[0]
+        return EEProblem(t0, t1, np.asarray(p0), np.asarray(v0), np.asarray(a0), np.asarray(p1),
+                         np.asarray(v1), np.asarray(a1), c_B, fit_err, m.yaw, m.position, reach,
+                         w_min, w_max, cone_time=min(max((1.0 - params.tau_C) * s, cone_least), cone_most, s),
+                         j0=j_fly if reach else np.zeros(3), j1=np.zeros(3) if reach else j_fly)
+
+    # The arm works over the last part of the tube, retracted before it. No window is shorter than
+    # the EE's own per-axis bound from where it starts: the bound at the longest window that equals
+    # its bound (from the whole tube down, a few steps).
+    lo = longest
+    for _ in range(6):
+        t_move = m.t_G - lo if reach else t_rel + lo
+        p_move, v_move, _ = initial_condition(base, yaw, t_move, p_top)
+        bound = arm_bound(p_move, v_move if reach else -v_move, m.position, params.ee_v_max, params.ee_a_max)
+        if bound >= 0.98 * lo:
+            break
+        lo = bound
+    # Windows from FIRST_WINDOW times that bound, growing, up to the whole tube: the first whose QP
+    # is feasible (and, when the approach's sweep of the retracted arm dipped into an obstacle, whose
+    # retracted stretch before it touches nothing), and that the collision loop clears in a few
+    # iterations; the whole tube gets all of them.
+    s = min(max(FIRST_WINDOW * lo, params.reach_time(0.0) * 0.5), longest)
+    while True:
+        last = s >= longest
+        if not last and sweep < 0.0:
+            t0, t1 = (m.t_approach, m.t_G - s) if reach else (t_rel + s, m.t_depart)
+            if not _retracted_clear(base, m.yaw, t0, t1, obs, params, p_top):
+                s = min(WINDOW_GROWTH * s, longest)
+                continue
+        try:
+            qp = EEQP(problem(s), params)
+        except PlanningError:
+            if last:
+                raise
+            s = min(WINDOW_GROWTH * s, longest)
+            continue
+        if last or qp.solve()[0].ok:
+            res = collision_loop(qp, base, obs, params if last or not loop_avoid else quick, loop_avoid)
+            if last or not loop_avoid or (res.ctrl is not None and res.collision_free):
+                break
+        s = min(WINDOW_GROWTH * s, longest)
+    if res.ctrl is None:
+        what = f"the {phase} of the {m.kind} at {_fmt(m.position)} (task {m.index})"
+        raise PlanningError("ee_trajectory", f"no feasible end-effector trajectory for {what}: infeasible "
+                            f"because of {FAMILY_WORDS.get(res.infeasible_family, res.infeasible_family)}",
+                            task=m.index, point=tuple(m.position), details={"family": res.infeasible_family})
+    return _ArmPhase(qp.prob.t0, qp.prob.t1, qp.curve(res.ctrl), res, qp.prob.cone_time, qp.prob.fit_error)
+
+
+def _window(curve: PiecewiseBezier, t0: float, t1: float) -> tuple:
+    """The knots and control points of the segments of ``curve`` that meet ``[t0, t1]``: all that
+    evaluating it there reads."""
+    k = np.flatnonzero((curve.knots[1:] >= t0) & (curve.knots[:-1] <= t1))
+    return curve.knots[k], curve.knots[k + 1], curve.ctrl[k]
+
+
+def _arm_key(phase: str, base, yaw, m: Manipulation, obs: ObstacleSet, params: Params, w_min, w_max,
+             avoidance: bool, blocked: list[str]) -> bytes:
+    """What ``_arm_phase`` reads: the base and the yaw over the phase's tube, the manipulation's
+    times, pose and sweep for this phase, the local obstacles, the parameters, the revised workspace."""
+    reach = phase == "reach"
+    t0, t1 = (m.t_approach, m.t_G) if reach else (m.t_G + m.t_grip, m.t_depart)
+    p = yaw.pieces
+    yaw_near = p[(p[:, 1] >= t0) & (p[:, 0] <= t1)]  # pieces that turn within the tube
+    return digest("arm", phase, _window(base, t0, t1), yaw(np.array([t0]), 0), yaw(np.array([t0]), 1),
+                  yaw(np.array([t0]), 2), yaw_near,
+                  m.t_G, m.t_grip, m.t_approach if reach else m.t_depart, m.t_cone_reach if reach else m.t_cone_retract,
+                  m.base_choice.get("approach_arm_sweep_m" if reach else "depart_arm_sweep_m", 0.0),
+                  m.position, m.yaw, m.kind, m.index, tuple(obs.obstacles), params, w_min, w_max, avoidance,
+                  tuple(blocked))
 
 
 def _retracted_clear(base, yaw: float, t0: float, t1: float, obs, params, p_top) -> bool:

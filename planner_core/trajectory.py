@@ -94,6 +94,10 @@ class PiecewiseBezier:
                 out[idx] = bezier.bernstein(c.shape[0] - 1, tau) @ c
         return outs
 
+    def shifted(self, dt: float) -> "PiecewiseBezier":
+        """The same curve ``dt`` [s] later (knots ``+ dt``, control points shared)."""
+        return PiecewiseBezier(self.knots + float(dt), self.ctrl)
+
     @staticmethod
     def concatenate(parts: list["PiecewiseBezier"]) -> "PiecewiseBezier":
         """Join trajectories that follow each other in time (each starts where the last ends)."""

@@ -37,8 +37,10 @@ def main() -> int:
     out = os.fdopen(os.dup(sys.stdout.fileno()), "wb")
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())  # stray prints go to stderr, not into the pipe
     from planner_core.pipeline import plan, warm_up
+    from planner_core.plan_cache import PlanCache
 
     warm_up()  # the compiled kernels load while the studio starts, not on the first edit
+    cache = PlanCache()  # legs and arm phases an edit left alone are reused (identical plans)
     while True:
         try:
             msg = read_message(inp)
@@ -48,7 +50,7 @@ def main() -> int:
             return 0
         scene, kwargs = msg
         try:
-            answer = ("ok", plan(scene, **kwargs))
+            answer = ("ok", plan(scene, cache=cache, **kwargs))
         except Exception as e:  # noqa: BLE001 - reported to the studio in words
             answer = ("error", f"{type(e).__name__}: {e}")
         try:
