@@ -27,7 +27,7 @@ from .approach import BaseChoice, base_grasp_position, find_approach, helper_cho
 from .grasp import check_grasp_clearance
 from .grid import grid_from_scene
 from .params import Params
-from .plan import CorridorSpan, Manipulation, Plan, Samples
+from .plan import CorridorSpan, Manipulation, Phase, Plan, Samples, Verification
 from .plan_cache import NO_CACHE, PlanCache, digest, frozen
 from .quality import arm_bound, flight_quality
 from .scene import Scene
@@ -146,11 +146,11 @@ def _near_task_clearance(p: Plan) -> float:
 def _attempt(scene: Scene, params: Params, avoidance: bool, choices: dict[int, BaseChoice],
              cache: PlanCache) -> Plan:
     timer = _Timer()
-    out: dict[str, Any] = {}
+    done = _Progress()
     t_all = time.perf_counter()
     failure: Failure | None = None
     try:
-        _run(scene, params, timer, out, avoidance, choices, cache)
+        _run(scene, params, timer, done, avoidance, choices, cache)
     except PlanningError as e:
         failure = e.failure
     except Exception as e:  # a bug must not take the studio down: report it as a failure of its stage
@@ -158,18 +158,17 @@ def _attempt(scene: Scene, params: Params, avoidance: bool, choices: dict[int, B
         failure = Failure(stage, f"internal error in stage '{stage}': {type(e).__name__}: {e} "
                           "(please report it with the scene file)", details={"internal": True})
     timer.ms["total"] = (time.perf_counter() - t_all) * 1e3
-    verification = out.get("verification")
-    if failure is None and out.get("collision_failure") is not None:
-        failure = out["collision_failure"]  # the loop's own account names the obstacle and stretch
-    if failure is None and verification is not None and not verification["ok"]:
-        bad = [k for k, v in verification["checks"].items() if not v["ok"]]
-        details = "; ".join(f"{k}: {verification['checks'][k].get('detail', '')}" for k in bad)
-        task = _failing_task(verification, out.get("manipulations", ()))
+    verification = done.verification
+    if failure is None and done.arm is not None and done.arm.failure is not None:
+        failure = done.arm.failure  # the loop's own account names the obstacle and stretch
+    if failure is None and verification is not None and not verification.ok:
+        bad = verification.failed
+        details = "; ".join(f"{k}: {verification.checks[k].get('detail', '')}" for k in bad)
+        task = _failing_task(verification, done.manipulations)
         failure = Failure("verify", "the independent verifier rejected the plan: " + details, task=task,
                           details={"failed_checks": bad})
     return Plan(status="failed" if failure else "ok", failure=failure, scene=scene, params=params,
-                timings_ms=timer.ms, no_avoidance=not avoidance, **{k: v for k, v in out.items()
-                                                                   if k in _PLAN_KEYS})
+                timings_ms=timer.ms, no_avoidance=not avoidance, **done.plan_fields())
 
 
 def _failing_task(verification: dict, manipulations) -> int | None:
@@ -186,16 +185,92 @@ def _failing_task(verification: dict, manipulations) -> int | None:
     return None
 
 
-_PLAN_KEYS = {"w_min", "w_max", "grid_stats", "waypoints", "paths", "corridor", "manipulations", "base",
-              "ee_pieces", "samples", "verification", "quality"}
+# ------------------------------------------------------------------ stage results
+@dataclass(frozen=True)
+class _Grasps:
+    """Per task: its yaw [rad], the base grasp position [m], the obstacles the arm's shape meets at
+    the grasp pose, the way in and the way out (``approach.find_approach``)."""
+
+    yaws: tuple[float, ...]
+    positions: tuple[np.ndarray, ...]
+    blocked: tuple[list[str], ...]
+    ins: tuple[Any, ...]
+    outs: tuple[Any, ...]
 
 
-def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoidance: bool,
+@dataclass(frozen=True)
+class _Paths:
+    """The A* legs: the waypoints in pairs (start of leg, end of leg), the grid's statistics, the
+    paths [m], and the free space the search used."""
+
+    waypoints: np.ndarray
+    grid_stats: dict[str, Any]
+    paths: tuple[np.ndarray, ...]
+    grid: Any  # grid.OccupancyGrid
+    free: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Base:
+    """The base trajectory, its yaw, the corridor spans with their times and the manipulations'
+    timing (``_plan_base``)."""
+
+    curve: PiecewiseBezier
+    yaw: YawProfile
+    spans: tuple[CorridorSpan, ...]
+    manipulations: tuple[Manipulation, ...]
+
+
+@dataclass(frozen=True)
+class _Arm:
+    """Reach and retract of every manipulation (``_plan_arm``): the manipulations with their arm
+    timing and collision accounts, the EE curves ``(t0, t1, curve)``, and the collision failure the
+    loop reported, if any."""
+
+    manipulations: tuple[Manipulation, ...]
+    pieces: tuple[tuple[float, float, PiecewiseBezier], ...]
+    failure: Failure | None
+
+
+@dataclass
+class _Progress:
+    """What the stages have produced so far, each stage's own result (a failed plan keeps them)."""
+
+    workspace: Any = None  # workspace.RevisedWorkspace
+    grasps: _Grasps | None = None
+    paths: _Paths | None = None
+    leg_cells: tuple[list, ...] | None = None
+    base: _Base | None = None
+    arm: _Arm | None = None
+    samples: Samples | None = None
+    quality: dict[str, Any] | None = None
+    verification: Verification | None = None
+
+    @property
+    def manipulations(self) -> tuple[Manipulation, ...]:
+        return self.arm.manipulations if self.arm else self.base.manipulations if self.base else ()
+
+    def plan_fields(self) -> dict[str, Any]:
+        """The ``Plan`` fields the stages so far give."""
+        ws, pa, base, arm = self.workspace, self.paths, self.base, self.arm
+        return {
+            "w_min": None if ws is None else np.asarray(ws.w_min, float),
+            "w_max": None if ws is None else np.asarray(ws.w_max, float),
+            "grid_stats": pa.grid_stats if pa else {}, "waypoints": pa.waypoints if pa else None,
+            "paths": pa.paths if pa else (), "corridor": base.spans if base else (),
+            "manipulations": self.manipulations, "base": base.curve if base else None,
+            "ee_pieces": arm.pieces if arm else (), "samples": self.samples, "verification": self.verification,
+            "quality": self.quality,
+        }
+
+
+# ------------------------------------------------------------------------- stages
+def _run(scene: Scene, params: Params, timer: _Timer, done: _Progress, avoidance: bool,
          choices: dict[int, BaseChoice], cache: PlanCache) -> None:
+    """The stages in order, each result kept in ``done`` as soon as it exists."""
     with timer.stage("workspace"):
-        ws = revised_workspace(params)
+        done.workspace = ws = revised_workspace(params)
         w_min, w_max = np.asarray(ws.w_min, float), np.asarray(ws.w_max, float)
-    out["w_min"], out["w_max"] = w_min, w_max
 
     # The corridor treats the obstacles as points on their faces, ``h`` apart; any face point is within
     # ``margin = h / sqrt(2)`` of one, so the flying sphere needs ``r_S + margin`` of clearance from
@@ -203,97 +278,116 @@ def _run(scene: Scene, params: Params, timer: _Timer, out: dict[str, Any], avoid
     h = CORRIDOR_POINT_SPACING * scene.resolution
     margin = h / np.sqrt(2.0)
     r_fly = params.r_S + margin
-    p_top = top_point(w_min, w_max)
-    # Near a task the robot is its real shape (approach.py): the flight ends at a hover point where
-    # the sphere is clear, and the base flies straight in from there (docs/deviations.md).
-    with timer.stage("grasp"):
-        yaws = [choices.get(i, BaseChoice()).yaw for i in range(len(scene.tasks))]
-        yaws = [t.yaw if y is None else y for t, y in zip(scene.tasks, yaws)]
-        grasp = [base_grasp_position(np.asarray(t.position), yaws[i], w_min, w_max,
-                                     choices.get(i, BaseChoice()).offset) for i, t in enumerate(scene.tasks)]
-        rests = [np.asarray(scene.start, float)] + grasp + [np.asarray(scene.end, float)]
-        # The hover point is an A* waypoint: clear of the inflated grid by a cell more.
-        r_hover = r_fly + params.corridor_overlap_radius + scene.resolution
-        ins, outs, blocked = [], [], []
-        for i in range(len(scene.tasks)):
-            blocked.append(check_grasp_clearance(scene, i, grasp[i], params, yaws[i]))
-            rank = choices.get(i, BaseChoice()).direction_rank
-            ins.append(find_approach(scene, i, grasp[i], yaws[i], rests[i], p_top, params, r_hover, rank,
-                                     "approach", blocked[i]))
-            # Coming from and going to the same place (start == end, say): the same way out.
-            same = rank == 0 and np.allclose(rests[i + 2][:2] - grasp[i][:2], rests[i][:2] - grasp[i][:2])
-            outs.append(ins[i] if same else find_approach(scene, i, grasp[i], yaws[i], rests[i + 2], p_top,
-                                                          params, r_hover, 0, "leave", blocked[i]))
-    rests_arr = np.array(rests, float)  # the base is at rest here
-    # The A* legs join: start -> hover of task 0, departure point of task i -> hover of task i + 1, ...
-    leg_ends = [(rests_arr[0] if i == 0 else outs[i - 1].p_H,
-                 rests_arr[-1] if i == len(scene.tasks) else ins[i].p_H) for i in range(len(scene.tasks) + 1)]
-    out["waypoints"] = np.array([p for pair in leg_ends for p in pair], float)
     labels = ["start"] + [f"the {t.kind} at {_fmt(t.position)}" for t in scene.tasks] + ["end"]
-
+    with timer.stage("grasp"):
+        done.grasps = g = _grasp_stage(scene, params, choices, w_min, w_max, r_fly)
+    rests = np.array([scene.start, *g.positions, scene.end], float)  # the base is at rest here
     with timer.stage("path"):
-        with timer.stage("grid"):
-            grid = grid_from_scene(scene)
-            free = _free_space(scene, params, grid, out["waypoints"], r_fly)
-        out["grid_stats"] = grid.stats()
-        free_key = digest(free, grid.origin, grid.resolution)
-        paths = []
-        for li, (a, b) in enumerate(leg_ends):
-            la = labels[li] if li == 0 else f"the departure from {labels[li]}"
-            lb = labels[li + 1] if li == len(scene.tasks) else f"the hover point above {labels[li + 1]}"
-            # A success reads the free mask and, at the two ends, the occupancy (a failure is not kept).
-            ends_occupied = [bool(grid.occupied[grid.index_of(p)]) if grid.contains(p) else None for p in (a, b)]
-            key = digest("path", free_key, a, b, la, lb, r_fly, ends_occupied)
-            paths += cache.get("path", key, lambda: [frozen(q) for q in plan_legs(grid, free, [a, b], [la, lb],
-                                                                                   robot_radius=r_fly)])
-    out["paths"] = tuple(paths)
-
+        done.paths = _search_space(scene, params, timer, g, rests, r_fly)  # kept if the search fails
+        done.paths = replace(done.paths, paths=_search_legs(done.paths, labels, r_fly, cache))
     with timer.stage("corridor"):
-        obstacle_points = grid.surface_points(h)
-        manip = [corridor_mod.manipulation_polytope(np.asarray(t.position), yaws[i], w_min, w_max)
+        done.leg_cells = _corridor_stage(scene, params, done.paths, labels, h, margin, cache)
+        manip = [corridor_mod.manipulation_polytope(np.asarray(t.position), g.yaws[i], w_min, w_max)
                  for i, t in enumerate(scene.tasks)]
-        points_key = digest(obstacle_points)
-        leg_cells = []
-        for li, path in enumerate(paths):
-            if len(path) < 2 or np.linalg.norm(path[-1] - path[0]) < 1e-9:
-                leg_cells.append([])
-                continue
-            # decompose() adds sqrt(3)/2 * voxel to the radius: pass the voxel that makes it ``margin``.
-            voxel = 2.0 * margin / np.sqrt(3.0)
-            args = (path, obstacle_points, scene.bounds.min, scene.bounds.max, params.r_S, voxel)
-            kw = {"local_box": params.corridor_local_box, "overlap_radius": params.corridor_overlap_radius}
-            key = digest("corridor", path, points_key, *args[2:], kw)
-            cells = cache.get("corridor", key, lambda: corridor_mod.decompose(*args, **kw))
-            for c in cells:
-                if c.deficit > 1e-9:
-                    raise PlanningError(
-                        "corridor", f"the corridor around {labels[li]} -> {labels[li + 1]} is too thin for the "
-                        f"robot sphere near {_fmt(c.segment[0])} (short by {c.deficit:.3f} m)",
-                        point=tuple(c.segment[0]))
-            leg_cells.append(cells)
-
     with timer.stage("base_trajectory"):
         # The arm travels from its top point to the workspace centre relative to the base, and the
         # base comes in while it does: the EE's travel in the world is about the sum.
-        travel = float(np.linalg.norm(p_top - 0.5 * (w_min + w_max))) + REACH_BASE_TRAVEL
-        base, yaw, spans, manipulations = _plan_base(scene, params, rests_arr, paths, leg_cells, manip, labels,
-                                                     params.reach_time(travel), yaws, ins, outs, choices, cache)
-    out["corridor"], out["manipulations"], out["base"] = tuple(spans), tuple(manipulations), base
-
+        travel = float(np.linalg.norm(top_point(w_min, w_max) - 0.5 * (w_min + w_max))) + REACH_BASE_TRAVEL
+        done.base = base = _plan_base(scene, params, rests, done.paths.paths, done.leg_cells, manip, labels,
+                                      params.reach_time(travel), g, choices, cache)
     with timer.stage("ee_trajectory"):
-        manipulations = _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, out, blocked,
-                                  cache)
-    out["manipulations"] = tuple(manipulations)
-
+        done.arm = arm = _plan_arm(scene, params, base, w_min, w_max, avoidance, list(g.blocked), cache)
     with timer.stage("samples"):
-        out["samples"] = _samples(params, base, yaw, manipulations, out["ee_pieces"], w_min, w_max)
-        out["quality"] = flight_quality(out["samples"], manipulations, params, scene.start, scene.end)
-
+        done.samples = _samples(params, base.curve, base.yaw, arm.manipulations, arm.pieces, w_min, w_max)
+        done.quality = flight_quality(done.samples, arm.manipulations, params, scene.start, scene.end)
     with timer.stage("verify"):
         from .verify import verify
 
-        out["verification"] = verify(scene, params, w_min, w_max, out["samples"], out["manipulations"],
-                                     out["corridor"], base_trajectory=base)
+        done.verification = Verification(verify(scene, params, w_min, w_max, done.samples, arm.manipulations,
+                                                base.spans, base_trajectory=base.curve))
+
+
+def _grasp_stage(scene: Scene, params: Params, choices: dict[int, BaseChoice], w_min, w_max,
+                 r_fly: float) -> _Grasps:
+    """Near a task the robot is its real shape (approach.py): the flight ends at a hover point where
+    the sphere is clear, and the base flies straight in from there (docs/deviations.md)."""
+    p_top = top_point(w_min, w_max)
+    yaws = [choices.get(i, BaseChoice()).yaw for i in range(len(scene.tasks))]
+    yaws = [t.yaw if y is None else y for t, y in zip(scene.tasks, yaws)]
+    grasp = [base_grasp_position(np.asarray(t.position), yaws[i], w_min, w_max,
+                                 choices.get(i, BaseChoice()).offset) for i, t in enumerate(scene.tasks)]
+    rests = [np.asarray(scene.start, float)] + grasp + [np.asarray(scene.end, float)]
+    # The hover point is an A* waypoint: clear of the inflated grid by a cell more.
+    r_hover = r_fly + params.corridor_overlap_radius + scene.resolution
+    ins, outs, blocked = [], [], []
+    for i in range(len(scene.tasks)):
+        blocked.append(check_grasp_clearance(scene, i, grasp[i], params, yaws[i]))
+        rank = choices.get(i, BaseChoice()).direction_rank
+        ins.append(find_approach(scene, i, grasp[i], yaws[i], rests[i], p_top, params, r_hover, rank,
+                                 "approach", blocked[i]))
+        # Coming from and going to the same place (start == end, say): the same way out.
+        same = rank == 0 and np.allclose(rests[i + 2][:2] - grasp[i][:2], rests[i][:2] - grasp[i][:2])
+        outs.append(ins[i] if same else find_approach(scene, i, grasp[i], yaws[i], rests[i + 2], p_top,
+                                                      params, r_hover, 0, "leave", blocked[i]))
+    return _Grasps(tuple(yaws), tuple(grasp), tuple(blocked), tuple(ins), tuple(outs))
+
+
+def _search_space(scene: Scene, params: Params, timer: _Timer, g: _Grasps, rests: np.ndarray,
+                  r_fly: float) -> _Paths:
+    """The A* legs' ends (start -> hover of task 0, departure point of task i -> hover of task i + 1,
+    ...), the grid and its free space; no paths yet."""
+    n = len(scene.tasks)
+    leg_ends = [(rests[0] if i == 0 else g.outs[i - 1].p_H, rests[-1] if i == n else g.ins[i].p_H)
+                for i in range(n + 1)]
+    waypoints = np.array([p for pair in leg_ends for p in pair], float)
+    with timer.stage("grid"):
+        grid = grid_from_scene(scene)
+        free = _free_space(scene, params, grid, waypoints, r_fly)
+    return _Paths(waypoints, grid.stats(), (), grid, free)
+
+
+def _search_legs(sp: _Paths, labels: list[str], r_fly: float, cache: PlanCache) -> tuple[np.ndarray, ...]:
+    """One A* path per leg between consecutive pairs of ``sp.waypoints``."""
+    grid, free, n = sp.grid, sp.free, len(sp.waypoints) // 2 - 1
+    free_key = digest(free, grid.origin, grid.resolution)
+    paths = []
+    for li in range(n + 1):
+        a, b = sp.waypoints[2 * li], sp.waypoints[2 * li + 1]
+        la = labels[li] if li == 0 else f"the departure from {labels[li]}"
+        lb = labels[li + 1] if li == n else f"the hover point above {labels[li + 1]}"
+        # A success reads the free mask and, at the two ends, the occupancy (a failure is not kept).
+        ends_occupied = [bool(grid.occupied[grid.index_of(p)]) if grid.contains(p) else None for p in (a, b)]
+        key = digest("path", free_key, a, b, la, lb, r_fly, ends_occupied)
+        paths += cache.get("path", key, lambda: [frozen(q) for q in plan_legs(grid, free, [a, b], [la, lb],
+                                                                               robot_radius=r_fly)])
+    return tuple(paths)
+
+
+def _corridor_stage(scene: Scene, params: Params, pa: _Paths, labels: list[str], h: float, margin: float,
+                    cache: PlanCache) -> tuple[list, ...]:
+    """The corridor cells of every leg (``corridor.decompose``); a cell too thin for the robot's
+    sphere fails the stage, naming the leg and the place."""
+    obstacle_points = pa.grid.surface_points(h)
+    points_key = digest(obstacle_points)
+    leg_cells = []
+    for li, path in enumerate(pa.paths):
+        if len(path) < 2 or np.linalg.norm(path[-1] - path[0]) < 1e-9:
+            leg_cells.append([])
+            continue
+        # decompose() adds sqrt(3)/2 * voxel to the radius: pass the voxel that makes it ``margin``.
+        voxel = 2.0 * margin / np.sqrt(3.0)
+        args = (path, obstacle_points, scene.bounds.min, scene.bounds.max, params.r_S, voxel)
+        kw = {"local_box": params.corridor_local_box, "overlap_radius": params.corridor_overlap_radius}
+        key = digest("corridor", path, points_key, *args[2:], kw)
+        cells = cache.get("corridor", key, lambda: corridor_mod.decompose(*args, **kw))
+        for c in cells:
+            if c.deficit > 1e-9:
+                raise PlanningError(
+                    "corridor", f"the corridor around {labels[li]} -> {labels[li + 1]} is too thin for the "
+                    f"robot sphere near {_fmt(c.segment[0])} (short by {c.deficit:.3f} m)",
+                    point=tuple(c.segment[0]))
+        leg_cells.append(cells)
+    return tuple(leg_cells)
 
 
 FIRST_WINDOW = 1.3
@@ -346,8 +440,8 @@ def _free_space(scene: Scene, params: Params, grid, waypoints: np.ndarray, r_fly
     return free
 
 
-def _plan_base(scene, params, rests, paths, leg_cells, manip, labels, reach, yaws, ins, outs, choices,
-               cache: PlanCache):
+def _plan_base(scene, params, rests, paths, leg_cells, manip, labels, reach, g: _Grasps, choices,
+               cache: PlanCache) -> _Base:
     """One QP per leg, joined by the holds at the grasps (Sec. IV, docs/deviations.md): returns the
     base curve, its yaw profile, the corridor spans with their times and the manipulations' timing.
 
@@ -362,6 +456,7 @@ def _plan_base(scene, params, rests, paths, leg_cells, manip, labels, reach, yaw
     spans: list[CorridorSpan] = []
     manipulations: list[Manipulation] = []
     yaw_pieces: list[tuple[float, float, float, float]] = []
+    yaws, ins, outs = g.yaws, g.ins, g.outs
     yaw_now = yaws[0] if yaws else 0.0
     pending: dict[int, float] = {}  # task -> t_depart, filled by the leg after it
     for li in range(len(paths)):
@@ -440,7 +535,7 @@ def _plan_base(scene, params, rests, paths, leg_cells, manip, labels, reach, yaw
         parts.append(PiecewiseBezier.hold(rests[0], 0.0, 1.0, params.base_degree))
     base = PiecewiseBezier.concatenate(parts)
     yaw = YawProfile(np.array(yaw_pieces if yaw_pieces else [(0.0, 0.0, yaw_now, yaw_now)], float))
-    return base, yaw, spans, manipulations
+    return _Base(base, yaw, tuple(spans), tuple(manipulations))
 
 
 def _leg_key(leg: Leg, params: Params, name: str) -> bytes:
@@ -454,7 +549,7 @@ def _dedupe(polyline: np.ndarray) -> np.ndarray:
     return polyline[keep] if len(keep) > 1 else polyline[:2]
 
 
-def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, out, blocked, cache: PlanCache):
+def _plan_arm(scene, params, flight: _Base, w_min, w_max, avoidance, blocked, cache: PlanCache) -> _Arm:
     """Reach and retract of every manipulation: EE QP plus the collision loop (Sec. V).
 
     ``blocked[i]`` names the obstacles the shape polyhedron meets at task ``i``'s grasp pose: no
@@ -463,10 +558,11 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
     # A window shorter than its tube gets a few collision-loop iterations, the whole tube all of them.
     quick = params.model_copy(update={"collision_max_iterations": min(QUICK_LOOP_ITERATIONS,
                                                                         params.collision_max_iterations)})
+    base, yaw = flight.curve, flight.yaw
     pieces = []
     done = []
     failure = None
-    for m in manipulations:
+    for m in flight.manipulations:
         t_rel = m.t_G + m.t_grip
         # Everything the shape can touch: the base over the reach and the retract, the object, + l_S + r_S.
         window = np.concatenate([np.linspace(m.t_approach, m.t_G, 50), np.linspace(t_rel, m.t_depart, 50)])
@@ -510,9 +606,7 @@ def _plan_arm(scene, params, base, yaw, manipulations, w_min, w_max, avoidance, 
                             colliding_obstacles=tuple(sorted(colliding)), mirror_points=tuple(mirrors),
                             collision_stretches=tuple(stretches),
                             ee_stats=stats))
-    out["ee_pieces"] = tuple(pieces)
-    out["collision_failure"] = failure
-    return done
+    return _Arm(tuple(done), tuple(pieces), failure)
 
 
 @dataclass(frozen=True)
@@ -659,13 +753,13 @@ def _samples(params, base, yaw, manipulations, pieces, w_min, w_max) -> Samples:
     p_top = top_point(w_min, w_max)
     g = params.gravity
     pE, vE, aE = ee_flight_states(pB, vB, aB, psi, yaw(ts, 1), yaw(ts, 2), p_top)
-    phase = np.array(["flying"] * len(ts), dtype=object)
+    phase = np.full(len(ts), Phase.FLYING, dtype=object)
     for m in manipulations:
         grip = (ts >= m.t_G) & (ts <= m.t_G + m.t_grip)
         pE[grip], vE[grip], aE[grip] = m.position, 0.0, 0.0
-        phase[(ts >= m.t_B) & (ts < m.t_G)] = "reaching"
-        phase[grip] = "gripping"
-        phase[(ts > m.t_G + m.t_grip) & (ts <= m.t_retracted)] = "retracting"
+        phase[(ts >= m.t_B) & (ts < m.t_G)] = Phase.REACHING
+        phase[grip] = Phase.GRIPPING
+        phase[(ts > m.t_G + m.t_grip) & (ts <= m.t_retracted)] = Phase.RETRACTING
     for t0, t1, curve in pieces:
         sel = (ts >= t0) & (ts <= t1)
         pE[sel], vE[sel], aE[sel] = curve.evaluate_many(ts[sel], (0, 1, 2))

@@ -1,10 +1,18 @@
 """The ``Plan``: the immutable result of ``pipeline.plan``, with every intermediate the views draw,
-and its file format ``aerial-pnp/plan@1`` (documented in docs/plan-format.md)."""
+and its file format ``aerial-pnp/plan@1`` (documented in docs/plan-format.md).
+
+Immutable means it: every array a plan holds is read-only, and its accounts (the verifier's
+``Verification`` and its ``Check`` entries, the grid's and the arm's statistics, the base choice)
+are read-only mappings (``Record``), so a plan cannot say "ok" while its verification says
+otherwise. ``Phase`` names the phases of the samples.
+"""
 
 from __future__ import annotations
 
+import enum
 import json
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -17,6 +25,120 @@ from .scene import Scene, scene_to_dict
 from .trajectory import PiecewiseBezier
 
 PLAN_FORMAT = "aerial-pnp/plan@1"
+
+
+class Phase(str, enum.Enum):
+    """What the robot does at a sample. The samples hold the first four; a view may split flying
+    into approaching and departing (the straight tubes near a task). A ``str``: it compares equal
+    to its value and is written as it."""
+
+    FLYING = "flying"
+    REACHING = "reaching"
+    GRIPPING = "gripping"
+    RETRACTING = "retracting"
+    APPROACHING = "approaching"
+    DEPARTING = "departing"
+
+    def __str__(self) -> str:
+        return self.value
+
+
+def _frozen_value(x: Any) -> Any:
+    if isinstance(x, Record):
+        return x
+    if isinstance(x, dict):
+        return Record(x)
+    if isinstance(x, np.ndarray):
+        return _read_only(x)
+    if isinstance(x, list):
+        return [_frozen_value(v) for v in x]
+    if isinstance(x, tuple):
+        return tuple(_frozen_value(v) for v in x)
+    return x
+
+
+def _read_only(a: np.ndarray | None) -> np.ndarray | None:
+    if a is not None and a.flags.writeable:
+        a.setflags(write=False)
+    return a
+
+
+class Record(dict):
+    """A read-only dict whose keys are also attributes (``r["ok"]`` is ``r.ok``): nested dicts
+    become records, arrays read-only. A dict everywhere one is expected (``isinstance``, JSON,
+    ``{**r}``); only changing it raises ``TypeError``. ``to_dict`` gives a plain, mutable copy."""
+
+    __slots__ = ()
+
+    def __init__(self, items: Mapping[str, Any] = ()):
+        super().__init__({k: _frozen_value(v) for k, v in dict(items).items()})
+
+    def _read_only(self, *args, **kwargs):
+        raise TypeError(f"{type(self).__name__} is read-only (a plan's accounts do not change)")
+
+    __setitem__ = __delitem__ = __ior__ = _read_only
+    clear = pop = popitem = setdefault = update = _read_only
+
+    def __getattr__(self, key: str) -> Any:
+        try:
+            return self[key]
+        except KeyError:
+            raise AttributeError(f"{type(self).__name__} has no {key!r}") from None
+
+    def __setattr__(self, key: str, value: Any) -> None:
+        raise AttributeError(f"{type(self).__name__} is read-only")
+
+    def __reduce__(self):
+        return type(self), (self.to_dict(),)
+
+    def __copy__(self):
+        return self
+
+    def __deepcopy__(self, memo):
+        return self
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({dict.__repr__(self)})"
+
+    def to_dict(self) -> dict[str, Any]:
+        """A plain, mutable copy (nested records too)."""
+        def thaw(x):
+            if isinstance(x, Record):
+                return {k: thaw(v) for k, v in x.items()}
+            if isinstance(x, list):
+                return [thaw(v) for v in x]
+            return x
+        return thaw(self)
+
+
+class Check(Record):
+    """One check of the verifier: ``ok``, ``detail`` (words), and what it measured."""
+
+    __slots__ = ()
+
+
+class Verification(Record):
+    """The independent verifier's account (``verify.verify``): ``ok`` and one ``Check`` per
+    name in ``checks``, with the clearances and the models it used."""
+
+    __slots__ = ()
+
+    def __init__(self, items: Mapping[str, Any] = ()):
+        items = dict(items)
+        items["checks"] = Record({k: v if isinstance(v, Check) else Check(v)
+                                  for k, v in dict(items.get("checks") or {}).items()})
+        super().__init__(items)
+
+    @property
+    def failed(self) -> list[str]:
+        """The names of the checks that failed."""
+        return [k for k, c in self["checks"].items() if not c["ok"]]
+
+
+def _freeze_fields(obj: Any, names: tuple[str, ...]) -> None:
+    """Make the fields ``names`` of a frozen dataclass read-only (arrays) or records (dicts)."""
+    for name in names:
+        object.__setattr__(obj, name, _frozen_value(getattr(obj, name)))
 
 
 def json_safe(x: Any) -> Any:
@@ -50,6 +172,9 @@ class CorridorSpan:
     kind: str  # "moving" | "manipulation"
     leg: int
     task: int | None = None
+
+    def __post_init__(self) -> None:
+        _freeze_fields(self, ("A", "b"))
 
     def to_dict(self) -> dict[str, Any]:
         return {"A": self.A.tolist(), "b": self.b.tolist(), "t_start": self.t_start, "t_end": self.t_end,
@@ -98,6 +223,10 @@ class Manipulation:
     """What still collides in the final trajectory: obstacle, t_start, t_end [s], length_m, T_L, T_R."""
     ee_stats: dict[str, Any] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        _freeze_fields(self, ("position", "base_position", "hover_point", "depart_point", "approach_direction",
+                              "depart_direction", "base_choice", "collision_stretches", "ee_stats"))
+
     def to_dict(self) -> dict[str, Any]:
         return {
             "index": self.index, "kind": self.kind, "position": self.position.tolist(), "yaw": self.yaw,
@@ -123,7 +252,7 @@ SAMPLE_KEYS = ("t", "base_position", "base_velocity", "base_acceleration", "base
 class Samples:
     """The plan sampled every ``dt`` [s]: positions [m], velocities [m/s], accelerations [m/s^2],
     yaw [rad], joint angles [rad] (one triple per sample; NaN where the IK has no solution),
-    and the phase of each sample ("flying", "reaching", "gripping", "retracting")."""
+    and the phase of each sample (``Phase``: flying, reaching, gripping, retracting)."""
 
     dt: float
     t: np.ndarray
@@ -135,7 +264,10 @@ class Samples:
     ee_velocity: np.ndarray | None = None
     ee_acceleration: np.ndarray | None = None
     joint_angles: np.ndarray | None = None
-    phase: tuple[str, ...] = ()
+    phase: tuple[Phase, ...] = ()
+
+    def __post_init__(self) -> None:
+        _freeze_fields(self, SAMPLE_KEYS)
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {"dt": self.dt}
@@ -143,7 +275,7 @@ class Samples:
             v = getattr(self, k)
             if v is not None:
                 d[k] = np.where(np.isfinite(v), np.round(v, 7), None).tolist() if k == "joint_angles" else np.round(v, 7).tolist()
-        d["phase"] = list(self.phase)
+        d["phase"] = [getattr(p, "value", p) for p in self.phase]
         return d
 
 
@@ -166,10 +298,15 @@ class Plan:
     base: PiecewiseBezier | None = None
     ee_pieces: tuple[tuple[float, float, PiecewiseBezier], ...] = ()
     samples: Samples | None = None
-    verification: dict[str, Any] | None = None
+    verification: Verification | None = None
     quality: dict[str, Any] | None = None
     """Flight time against the time-optimal bound and the limits used (``quality.flight_quality``)."""
     no_avoidance: bool = False
+
+    def __post_init__(self) -> None:
+        _freeze_fields(self, ("w_min", "w_max", "grid_stats", "waypoints", "paths", "quality"))
+        if self.verification is not None and not isinstance(self.verification, Verification):
+            object.__setattr__(self, "verification", Verification(self.verification))
 
     @property
     def ok(self) -> bool:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 
 import numpy as np
 import pytest
@@ -61,7 +62,7 @@ def differences(a, b, where="plan", out=None) -> list[str]:
             np.array_equal(a, b, equal_nan=a.dtype.kind == "f") if a.dtype != object else a.tolist() == b.tolist())
         if not same:
             out.append(f"{where}: arrays differ")
-    elif isinstance(a, dict) and isinstance(b, dict):
+    elif isinstance(a, Mapping) and isinstance(b, Mapping):
         if set(a) != set(b):
             out.append(f"{where}: keys {sorted(set(a) ^ set(b))}")
         for k in set(a) & set(b):
