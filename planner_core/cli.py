@@ -142,16 +142,25 @@ def _summary(plan) -> str:
     return "\n".join(lines)
 
 
-def _write_output(option: str, out: str, text: str) -> None:
-    """``text`` to standard output (``-``) or atomically to the file ``out`` (``output.py``)."""
-    from .output import STDOUT, atomic_write_text
+def _write_output(option: str, out: str, data: str | bytes) -> None:
+    """``data`` (text, or the bytes of a binary file) to standard output (``-``) or atomically to
+    the file ``out`` (``output.py``)."""
+    from .output import STDOUT, atomic_write_bytes, atomic_write_text
 
     if out == STDOUT:
-        sys.stdout.write(text)
-        sys.stdout.flush()
+        if isinstance(data, bytes):
+            sys.stdout.flush()
+            sys.stdout.buffer.write(data)
+            sys.stdout.buffer.flush()
+        else:
+            sys.stdout.write(data)
+            sys.stdout.flush()
         return
     try:
-        atomic_write_text(out, text)
+        if isinstance(data, bytes):
+            atomic_write_bytes(out, data)
+        else:
+            atomic_write_text(out, data)
     except OSError as e:
         raise OutputError(option, out, f"cannot be written: {e.strerror or e}") from None
 
@@ -242,15 +251,51 @@ def cmd_bench(args) -> int:
     return EXIT_OK
 
 
-def cmd_export(args) -> int:
-    from .export import csv_text
-    from .output import STDOUT, check_output_path, terminate_cleanly
+def _export_outputs(args) -> tuple[str | None, str | None]:
+    """``--csv`` and ``--mcap`` checked before any work (``output.check_output_path``): at least one,
+    at most one on standard output, never the same file, the MCAP never to a terminal."""
+    import os
 
-    out = check_output_path("--csv", args.csv, [args.plan])  # ``-``: the table on standard output
+    from .output import STDOUT, check_output_path
+
+    if args.csv is None and args.mcap is None:
+        args.usage_error("give --csv FILE, --mcap FILE or both")
+    if args.csv is None and (args.frame is not None or args.comment):
+        args.usage_error("--frame and --comment apply to --csv only (the MCAP is in the world frame, z up)")
+    if args.csv == STDOUT and args.mcap == STDOUT:
+        raise OutputError("--mcap", STDOUT, "--csv already writes to standard output; give a file name")
+    csv = None if args.csv is None else check_output_path("--csv", args.csv, [args.plan])
+    mcap = None if args.mcap is None else check_output_path("--mcap", args.mcap, [args.plan])
+    if mcap == STDOUT and sys.stdout.isatty():
+        raise OutputError("--mcap", STDOUT, "standard output is a terminal: give a file name or redirect it")
+    if csv not in (None, STDOUT) and mcap not in (None, STDOUT) \
+            and os.path.realpath(csv) == os.path.realpath(mcap):
+        raise OutputError("--mcap", mcap, "is the --csv file too; give each its own file")
+    return csv, mcap
+
+
+def cmd_export(args) -> int:
+    from .export import csv_text, read_plan_file
+    from .output import STDOUT, terminate_cleanly
+
+    csv, mcap = _export_outputs(args)  # ``-``: that output on standard output
+    say = sys.stderr if STDOUT in (csv, mcap) else sys.stdout
     with terminate_cleanly():
-        text, n = csv_text(args.plan, frame=args.frame, comment=args.comment)
-        _write_output("--csv", out, text)
-    print(f"{args.csv}: {n} rows at 100 Hz", file=sys.stderr if out == STDOUT else sys.stdout)
+        plan = read_plan_file(args.plan)
+        # Both made before either is written: a plan one of them refuses leaves no file behind.
+        table = None if csv is None else csv_text(args.plan, frame=args.frame or "enu", comment=args.comment,
+                                                  plan=plan)
+        if mcap is not None:
+            from .mcap_export import TOPICS, mcap_bytes
+
+            log_file = mcap_bytes(plan, str(args.plan))
+        if table is not None:
+            _write_output("--csv", csv, table[0])
+            print(f"{args.csv}: {table[1]} rows at 100 Hz", file=say)
+        if mcap is not None:
+            _write_output("--mcap", mcap, log_file[0])
+            print(f"{args.mcap}: {log_file[1]} messages on {len(TOPICS)} channels (MCAP, Foxglove schemas)",
+                  file=say)
     return EXIT_OK
 
 
@@ -319,15 +364,18 @@ def build_parser(extra=None) -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=cmd_bench)
 
-    e = sub.add_parser("export", help="export a plan file as a 100 Hz CSV table for a flight stack")
+    e = sub.add_parser("export", help="export a plan file: a 100 Hz CSV table for a flight stack, an MCAP file "
+                       "for a log viewer (Foxglove)")
     e.add_argument("plan")
-    e.add_argument("--csv", required=True, help="the CSV file to write; '-': standard output")
-    e.add_argument("--frame", choices=("enu", "ned"), default="enu",
-                   help="enu (default): the world frame as it is, z up (x east, y north); ned: x north, y east, "
-                   "z down, yaw from north clockwise (PX4)")
+    e.add_argument("--csv", metavar="FILE", help="the CSV file to write; '-': standard output")
+    e.add_argument("--mcap", metavar="FILE", help="the MCAP file to write: poses over time, paths, obstacles and "
+                   "corridor as Foxglove messages (docs/plan-format.md); '-': standard output (not a terminal)")
+    e.add_argument("--frame", choices=("enu", "ned"), default=None,
+                   help="of the CSV: enu (default): the world frame as it is, z up (x east, y north); ned: x north, "
+                   "y east, z down, yaw from north clockwise (PX4)")
     e.add_argument("--comment", action="store_true",
-                   help="begin the file with '#' lines stating the frame, the units and the codes")
-    e.set_defaults(func=cmd_export)
+                   help="begin the CSV with '#' lines stating the frame, the units and the codes")
+    e.set_defaults(func=cmd_export, usage_error=e.error)
 
     v = sub.add_parser("verify", help="verify a plan file on its own (exit 0 verified, 2 unreadable, 3 rejected)")
     v.add_argument("plan")

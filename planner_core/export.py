@@ -145,9 +145,12 @@ def read_plan_file(plan_path) -> dict:
     return d
 
 
-def csv_text(plan_path, rate_hz: float = 100.0, frame: str = "enu", comment: bool = False) -> tuple[str, int]:
-    """A plan file's CSV table as text, and its row count."""
-    table = table_from_plan_dict(read_plan_file(plan_path), rate_hz, str(plan_path), frame)
+def csv_text(plan_path, rate_hz: float = 100.0, frame: str = "enu", comment: bool = False,
+             plan: dict | None = None) -> tuple[str, int]:
+    """A plan file's CSV table as text, and its row count; ``plan``: the file already read
+    (``read_plan_file``), ``plan_path`` then only names it in messages."""
+    d = read_plan_file(plan_path) if plan is None else plan
+    table = table_from_plan_dict(d, rate_hz, str(plan_path), frame)
     return table_to_csv(table, frame, comment), len(table)
 
 

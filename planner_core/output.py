@@ -7,16 +7,16 @@ left half-written, and no leftover piles up.
   for root, ACLs and read-only file systems), an existing device, pipe or socket, and the same file
   as one of the inputs (also through a symlink, a hard link or another spelling of the path).
   ``"-"`` (``STDOUT``) passes: the caller writes to standard output.
-- ``atomic_write_text(path, text)`` writes through a temporary file ``.NAME.XXXXXXXX.tmp`` in the
-  target's folder: write, fsync, rename over the target, fsync the folder. A reader sees the old
-  file or the new one, never a part. A symlink at ``path`` is written through: its target is
-  replaced and the link kept. The new file keeps the mode (and, for root, the owner) of the file
-  it replaces; a new file gets ``0o666`` less the umask, like any file a program creates (never
-  the ``0o600`` of ``tempfile.mkstemp``). The temporary file is removed on every exit path: an
-  error, Ctrl-C, and SIGTERM (in the main thread a handler turns SIGTERM into ``Terminated`` for
-  the duration, so that every ``finally`` runs). What only SIGKILL or a power cut can leave is
-  swept by the next write to the same target: files of exactly that pattern, ours, older than
-  ``STALE_TEMPORARY_S``.
+- ``atomic_write_text(path, text)`` (``atomic_write_bytes(path, data)`` for binary files) writes
+  through a temporary file ``.NAME.XXXXXXXX.tmp`` in the target's folder: write, fsync, rename
+  over the target, fsync the folder. A reader sees the old file or the new one, never a part. A
+  symlink at ``path`` is written through: its target is replaced and the link kept. The new file
+  keeps the mode (and, for root, the owner) of the file it replaces; a new file gets ``0o666``
+  less the umask, like any file a program creates (never the ``0o600`` of ``tempfile.mkstemp``).
+  The temporary file is removed on every exit path: an error, Ctrl-C, and SIGTERM (in the main
+  thread a handler turns SIGTERM into ``Terminated`` for the duration, so that every ``finally``
+  runs). What only SIGKILL or a power cut can leave is swept by the next write to the same
+  target: files of exactly that pattern, ours, older than ``STALE_TEMPORARY_S``.
 - ``terminate_cleanly()`` installs that SIGTERM handler around a longer piece of work (a plan and
   its write): the command line then exits with 143 after cleaning up.
 """
@@ -180,6 +180,12 @@ def check_output_path(option: str, out: str, inputs: Sequence[str | os.PathLike]
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     """Write ``text`` (UTF-8) to ``path`` atomically, through a symlink, with the old file's mode
     (or ``0o666`` less the umask); creates missing folders. See the module docstring."""
+    # as a file opened in text mode writes it: "\n" becomes the platform's line separator
+    atomic_write_bytes(path, text.replace("\n", os.linesep).encode("utf-8"))
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    """``atomic_write_text`` for binary files (an MCAP log): ``data`` as it is."""
     link = Path(path)
     target = Path(os.path.realpath(link))
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -195,7 +201,7 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
         try:
             with _signals_blocked():
                 fd, tmp = _create_temporary(target.parent, target.name)
-            with os.fdopen(fd, "w", encoding="utf-8") as f:
+            with os.fdopen(fd, "wb") as f:
                 if old is not None and stat.S_ISREG(old.st_mode):
                     os.fchmod(f.fileno(), stat.S_IMODE(old.st_mode))
                     if os.getuid() == 0 and (old.st_uid, old.st_gid) != (0, 0):
@@ -203,7 +209,7 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
                             os.fchown(f.fileno(), old.st_uid, old.st_gid)
                         except OSError:
                             pass
-                f.write(text)
+                f.write(data)
                 f.flush()
                 os.fsync(f.fileno())
             os.replace(tmp, target)

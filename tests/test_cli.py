@@ -6,8 +6,6 @@ module (``plan_run``); the failing scenes fail in early stages and are quick.
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import math
 import subprocess
@@ -17,17 +15,14 @@ import pytest
 
 from planner_core.cli import EXIT_FAILED, EXIT_INVALID, EXIT_OK, main
 from planner_core.params import PAPER_W_MAX, PAPER_W_MIN
+from cli_run import run_cli
 
 REPO = Path(__file__).resolve().parent.parent
 RETRIEVAL = REPO / "scenes" / "aerial_retrieval.json"
 CONSOLE = REPO / ".venv" / "bin" / "aerial-pnp"
 
 
-def _run(argv: list[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        rc = main(argv)
-    return rc, out.getvalue(), err.getvalue()
+_run = run_cli
 
 
 def _strict_json(text: str):

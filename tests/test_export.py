@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import contextlib
 import csv
-import io
 import json
 import subprocess
 from pathlib import Path
@@ -12,9 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from planner_core.cli import EXIT_INVALID, EXIT_OK, main
+from planner_core.cli import EXIT_INVALID, EXIT_OK
 from planner_core.export import COLUMNS, PHASE_CODES, table_from_plan_dict
 from planner_core.plan import PLAN_FORMAT
+from cli_run import run_cli
 
 REPO = Path(__file__).resolve().parent.parent
 RETRIEVAL = REPO / "scenes" / "aerial_retrieval.json"
@@ -23,11 +22,7 @@ LEGACY_HEADER = "t,px,py,pz,vx,vy,vz,ax,ay,az,yaw,ee_px,ee_py,ee_pz,ee_vx,ee_vy,
 HEADER = LEGACY_HEADER + ",yaw_rate,phase,gripper"  # appended: the first 23 columns keep their places
 
 
-def _run(argv: list[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        rc = main(argv)
-    return rc, out.getvalue(), err.getvalue()
+_run = run_cli
 
 
 @pytest.fixture(scope="module")

@@ -9,8 +9,6 @@ included; a refused or failed run replaces an older plan at ``--out``.
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import os
 import signal
@@ -21,7 +19,9 @@ from pathlib import Path
 
 import pytest
 
-from planner_core.cli import EXIT_FAILED, EXIT_INVALID, EXIT_OK, main
+from planner_core.cli import EXIT_FAILED, EXIT_INVALID, EXIT_OK
+
+from cli_run import run_cli
 from planner_core.errors import OutputError
 from planner_core.output import (STALE_TEMPORARY_S, TERMINATED_EXIT, Terminated, atomic_write_text,
                                  check_output_path, sweep_stale_temporaries, terminate_cleanly)
@@ -31,11 +31,7 @@ RETRIEVAL = REPO / "scenes" / "aerial_retrieval.json"
 PYTHON = REPO / ".venv" / "bin" / "python"
 
 
-def _run(argv: list[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        rc = main(argv)
-    return rc, out.getvalue(), err.getvalue()
+_run = run_cli
 
 
 def _scene(tmp_path: Path, name: str = "scene.json") -> Path:
