@@ -27,6 +27,7 @@ import fcl
 import numpy as np
 
 from .collision_kernel import may_meet
+from .frames import yaw_matrix
 from .scene import Obstacle
 
 _PHI = np.array([2.0 * i * math.pi / 3.0 for i in range(3)])
@@ -90,8 +91,7 @@ class ObstacleSet:
         self.corners = np.zeros((len(self.obstacles), 8, 3))
         self.objects = []
         for k, ob in enumerate(self.obstacles):
-            c, s = math.cos(ob.yaw), math.sin(ob.yaw)
-            R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            R = yaw_matrix(ob.yaw)
             self.axes[k] = R.T
             self.corners[k] = np.asarray(ob.center, float) + (_CORNER_SIGNS * (0.5 * np.asarray(ob.size, float))) @ R.T
             tf = fcl.Transform(R, np.asarray(ob.center, float))

@@ -38,7 +38,7 @@ import numpy as np
 
 T = TypeVar("T")
 
-STAGES = ("path", "corridor", "leg", "arm")
+CACHED_STAGES = ("path", "corridor", "leg", "arm")
 
 
 def _feed(h, x: Any) -> None:
@@ -91,9 +91,9 @@ class PlanCache:
     computes, which is how ``pipeline.plan`` runs without a cache."""
 
     max_entries: int = 64
-    hits: dict[str, int] = field(default_factory=lambda: dict.fromkeys(STAGES, 0))
-    misses: dict[str, int] = field(default_factory=lambda: dict.fromkeys(STAGES, 0))
-    _store: dict[str, OrderedDict] = field(default_factory=lambda: {s: OrderedDict() for s in STAGES})
+    hits: dict[str, int] = field(default_factory=lambda: dict.fromkeys(CACHED_STAGES, 0))
+    misses: dict[str, int] = field(default_factory=lambda: dict.fromkeys(CACHED_STAGES, 0))
+    _store: dict[str, OrderedDict] = field(default_factory=lambda: {s: OrderedDict() for s in CACHED_STAGES})
 
     def get(self, stage: str, key: bytes, compute: Callable[[], T]) -> T:
         """The result stored under ``key`` for ``stage``, else ``compute()`` (stored when it returns)."""
@@ -115,7 +115,7 @@ class PlanCache:
 
     def stats(self) -> dict[str, dict[str, int]]:
         """Hits, misses and entries per stage."""
-        return {s: {"hits": self.hits[s], "misses": self.misses[s], "entries": len(self._store[s])} for s in STAGES}
+        return {s: {"hits": self.hits[s], "misses": self.misses[s], "entries": len(self._store[s])} for s in CACHED_STAGES}
 
 
 NO_CACHE = PlanCache(max_entries=0)
