@@ -36,10 +36,10 @@ import fcl
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from .errors import PlanningError
+from .errors import Margin, PlanningError
 from .frames import yaw_matrix
 from .grasp import grasp_base_position
-from .grid import box_distances
+from .grid import box_arrays, box_distances
 
 DISK_SIDES = 16
 """Sides of the polygon circumscribing the rotor disk in the swept-shape check."""
@@ -126,7 +126,8 @@ def _convex(points: np.ndarray) -> fcl.CollisionObject:
     return fcl.CollisionObject(fcl.Convex(points[hull.vertices], len(tri), faces), fcl.Transform())
 
 
-def swept_clearance(corners: np.ndarray, parts, obstacles, enough: float = math.inf) -> tuple[float, str | None]:
+def swept_clearance(corners: np.ndarray, parts, obstacles, enough: float = math.inf, bounds=None,
+                    ) -> tuple[float, str | None]:
     """Smallest distance [m] between the robot swept over the convex hull of the base positions
     ``corners`` (k, 3) (convex ``parts``: point sets relative to the base; the sweep of each is
     ``conv(part + corners)``) and the obstacles, with the obstacle that gives it (negative: they
@@ -134,38 +135,47 @@ def swept_clearance(corners: np.ndarray, parts, obstacles, enough: float = math.
 
     An obstacle whose bounding box keeps at least ``enough`` [m] from the sweep's is not looked at
     closer: it contributes that gap, a lower bound of its distance (what a yes-or-no question at a
-    threshold below ``enough`` needs, without a convex hull)."""
+    threshold below ``enough`` needs, without a convex hull). The others are measured (GJK) in
+    increasing gap while the gap is below the smallest distance found: a gap is at most the
+    distance, so the rest cannot lower it. The result is the same as measuring each of them.
+    ``bounds``: ``_box_bounds(obstacles)`` when the caller has it."""
     best, name = math.inf, None
     if not obstacles:
         return best, name
     request = fcl.DistanceRequest(enable_signed_distance=True)
-    boxes = []
-    for ob in obstacles:
-        c, h = np.asarray(ob.center, float), 0.5 * np.asarray(ob.size, float)
-        ca, sa = abs(math.cos(ob.yaw)), abs(math.sin(ob.yaw))
-        ext = np.array([h[0] * ca + h[1] * sa, h[0] * sa + h[1] * ca, h[2]])
-        boxes.append((ob, c, ext))
+    centres, lo_box, hi_box = _box_bounds(obstacles) if bounds is None else bounds
     for shape in parts:
         pts = (shape[None, :, :] + corners[:, None, :]).reshape(-1, 3)
         lo, hi = pts.min(axis=0), pts.max(axis=0)
+        g = np.maximum(np.maximum(lo - hi_box, lo_box - hi), 0.0)
+        gaps = np.sqrt((g * g).sum(axis=1))  # between the bounding boxes: at most the distance
+        far = np.flatnonzero(gaps >= enough)
+        if len(far):
+            i = int(far[np.argmin(gaps[far])])
+            if gaps[i] < best:
+                best, name = float(gaps[i]), obstacles[i].name
         hull = None
-        for ob, c, ext in boxes:
-            g = np.maximum(np.maximum(lo - (c + ext), (c - ext) - hi), 0.0)
-            gap = float(np.sqrt(g @ g))  # between the bounding boxes: at most the distance
-            if gap >= min(best, enough):
-                if gap < best:
-                    best, name = gap, ob.name
-                continue
+        close = np.flatnonzero(gaps < enough)
+        for i in close[np.argsort(gaps[close], kind="stable")]:
+            if gaps[i] >= best:
+                break
+            ob = obstacles[int(i)]
             if hull is None:
                 hull = _convex(pts)
             box = fcl.CollisionObject(fcl.Box(*map(float, ob.size)),
-                                      fcl.Transform(yaw_matrix(ob.yaw), c))
+                                      fcl.Transform(yaw_matrix(ob.yaw), centres[i]))
             d = float(fcl.distance(hull, box, request, fcl.DistanceResult()))
             if fcl.collide(hull, box, fcl.CollisionRequest(), fcl.CollisionResult()):
                 d = min(d, -1e-6)  # a contact, however fcl's depth turns out
             if d < best:
                 best, name = d, ob.name
     return best, name
+
+
+def _box_bounds(obstacles) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Centres (M, 3) [m] and world bounding boxes ``lo``, ``hi`` (M, 3) [m] of the boxes."""
+    b = box_arrays(obstacles)
+    return b.C, b.lo, b.hi
 
 
 def _tube_axes(d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -220,49 +230,67 @@ def direction_candidates(p_G: np.ndarray, other: np.ndarray | None, elevation: f
 
 
 def find_approach(scene, task_index: int, p_G: np.ndarray, yaw: float, other: np.ndarray | None, p_top,
-                  params, r_clear: float, rank: int = 0, what: str = "approach",
+                  params, r_clear: float | Margin, rank: int = 0, what: str = "approach",
                   at_grasp: tuple[str, ...] = ()) -> Approach:
     """The ``rank``-th valid straight way between ``p_G`` and a hover point (see the module
     docstring): the hover point inside the room (``r_S`` from its walls) and ``r_clear`` [m] from
-    every obstacle (the flying sphere with the corridor's margins), the swept shape along the tube
-    ``SWEEP_MARGIN`` clear, the retracted arm's no deeper than ``ARM_DODGE`` into an obstacle other
-    than those of ``at_grasp`` (they meet the shape at the grasp pose itself, the collision stage's
-    matter). Raises ``PlanningError("grasp")`` naming the obstacle that stopped the best direction
-    when there is none."""
+    every obstacle (the flying sphere with the corridor's margins; a ``Margin`` says of what), the
+    swept shape along the tube ``SWEEP_MARGIN`` clear, the retracted arm's no deeper than
+    ``ARM_DODGE`` into an obstacle other than those of ``at_grasp`` (they meet the shape at the
+    grasp pose itself, the collision stage's matter). Raises ``PlanningError("grasp")`` when there is none, naming the obstacle that stopped
+    the best direction and by how much (the swept shape's clearance, or the clearest hover point's
+    against ``r_clear``)."""
     task = scene.tasks[task_index]
     lo = np.asarray(scene.bounds.min, float) + params.r_S
     hi = np.asarray(scene.bounds.max, float) - params.r_S
     obstacles = list(scene.obstacles)
-    arm_obstacles = [ob for ob in obstacles if ob.name not in at_grasp]
+    bounds = _box_bounds(scene.obstacles)
+    if at_grasp:
+        arm = np.array([ob.name not in at_grasp for ob in obstacles], dtype=bool)
+        arm_obstacles = [ob for ob, keep in zip(obstacles, arm) if keep]
+        arm_bounds = tuple(x[arm] for x in bounds)
+    else:
+        arm_obstacles, arm_bounds = obstacles, bounds
     shape = robot_parts(yaw, p_top, params)
     delta = params.approach_tube_halfwidth
     steps = np.arange(HOVER_MIN, params.hover_distance_max + 1e-9, HOVER_STEP)
-    centres = np.array([ob.center for ob in obstacles], float).reshape(-1, 3)
-    halves = 0.5 * np.array([ob.size for ob in obstacles], float).reshape(-1, 3)
-    yaws = np.array([ob.yaw for ob in obstacles], float)
+    # Every hover point lies within ``steps[-1]`` of ``p_G``: a box whose bounding box keeps more
+    # than ``r_clear`` from that cube cannot stop one, so only the others are measured.
+    _, lo_box, hi_box = bounds
+    need = float(r_clear)
+    reach = (steps[-1] if len(steps) else 0.0) + need
+    near = np.flatnonzero(np.all((lo_box <= p_G + reach) & (hi_box >= p_G - reach), axis=1))
+    b = box_arrays(scene.obstacles)
+    centres, halves, yaws = b.C[near], b.H[near], b.yaw[near]
     tried: list[str] = []
-    nearest: tuple[float, str | None] = (math.inf, None)
+    nearest: tuple[float, str | None, str] = (math.inf, None, "")
+    best_hover: tuple[float, np.ndarray | None, str | None] = (-math.inf, None, None)  # the clearest blocked one
     valid = 0
     for d in direction_candidates(p_G, other, params.approach_elevation):
         cand = p_G[None, :] + steps[:, None] * d[None, :]
         inside = np.all((cand >= lo) & (cand <= hi), axis=1)
         dist = box_distances(cand, centres, halves, yaws)
-        ok = np.flatnonzero(inside & (dist.min(axis=1, initial=math.inf) >= r_clear))
+        clear = dist.min(axis=1, initial=math.inf)
+        ok = np.flatnonzero(inside & (clear >= need))
         if not len(ok):
             tried.append(f"{_fmt(d)}: no hover point within {params.hover_distance_max:.2f} m")
+            if inside.any():
+                k = int(np.flatnonzero(inside)[np.argmax(clear[inside])])
+                if clear[k] > best_hover[0]:
+                    best_hover = (float(clear[k]), cand[k].copy(), obstacles[int(near[np.argmin(dist[k])])].name)
             continue
         k = int(ok[0])
         s = float(steps[k])
         A, b = tube(p_G, d, s, delta)
         corners = tube_corners(p_G, d, s, delta)
-        disk, disk_name = swept_clearance(corners, shape[:1], obstacles, CLEARANCE_ENOUGH)
-        arm, arm_name = swept_clearance(corners, shape[1:], arm_obstacles, CLEARANCE_ENOUGH)
+        disk, disk_name = swept_clearance(corners, shape[:1], obstacles, CLEARANCE_ENOUGH, bounds)
+        arm, arm_name = swept_clearance(corners, shape[1:], arm_obstacles, CLEARANCE_ENOUGH, arm_bounds)
         if disk < SWEEP_MARGIN or arm < -ARM_DODGE:
             dist, name = (disk, disk_name) if disk < SWEEP_MARGIN else (arm, arm_name)
             part = "rotor disk" if disk < SWEEP_MARGIN else "retracted arm"
             tried.append(f"{_fmt(d)}: the {part} meets {name!r} on the way ({dist:.3f} m)")
             if dist < nearest[0]:
-                nearest = (dist, name)
+                nearest = (dist, name, part)
             continue
         if valid < rank:
             valid += 1
@@ -273,9 +301,26 @@ def find_approach(scene, task_index: int, p_G: np.ndarray, yaw: float, other: np
         raise PlanningError("grasp", f"{label} has only {valid} way(s) to {what} (asked for another)",
                             task=task_index, details={"tried": tried})
     obstacle = nearest[1]
-    why = (f"the robot's real shape (rotor disk and arm) meets obstacle {obstacle!r} from every direction "
-           f"before the flying sphere is clear" if obstacle else
-           f"no point within {params.hover_distance_max:.2f} m in any direction leaves the flying sphere clear")
+    hover = Margin.of(r_clear, "the hover clearance").describe()
+    if obstacle:
+        dist, _, part = nearest
+        if part == "retracted arm":
+            bound = f"reaches {-dist:.3f} m into it, more than the {ARM_DODGE:.3f} m the arm can dodge"
+        elif dist < 0.0:
+            bound = f"overlaps it by {-dist:.3f} m, where it must keep {SWEEP_MARGIN:.3f} m clear"
+        else:
+            bound = f"keeps only {dist:.3f} m of the {SWEEP_MARGIN:.3f} m it must"
+        why = (f"the robot's real shape (rotor disk and arm) meets obstacle {obstacle!r} from every direction "
+               f"before the flying sphere is clear (at best the swept {part} {bound})")
+    elif best_hover[1] is not None:
+        obstacle = best_hover[2]
+        why = (f"no point within {params.hover_distance_max:.2f} m of the base position {_fmt(p_G)} in any direction "
+               f"leaves the flying sphere clear: the clearest, {_fmt(best_hover[1])}, is {best_hover[0]:.3f} m from "
+               f"obstacle {obstacle!r}, short of {hover} by {need - best_hover[0]:.3f} m")
+    else:
+        why = (f"no point within {params.hover_distance_max:.2f} m of the base position {_fmt(p_G)} in any direction "
+               f"lies in the room {_fmt(lo - params.r_S)} .. {_fmt(hi + params.r_S)} at least r_S "
+               f"{params.r_S:.3f} m from its walls")
     raise PlanningError("grasp", f"no way to {what} {label}: {why} ({len(tried)} directions tried)",
                         obstacle=obstacle, task=task_index, point=tuple(float(x) for x in p_G),
                         details={"tried": tried})

@@ -69,6 +69,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 
@@ -76,7 +77,8 @@ from .corridor_kernel import cells, overlap_radii
 from .errors import PlanningError
 from .polytope import Polytope
 
-__all__ = ["CorridorCell", "decompose", "manipulation_polytope", "clearance_certificate", "surface_points"]
+__all__ = ["CorridorCell", "decompose", "manipulation_polytope", "clearance_certificate", "surface_points",
+           "nearest_obstacles"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -118,6 +120,8 @@ def decompose(
     local_box: float = 1.5,
     overlap_radius: float = 0.05,
     prune: bool = True,
+    point_owner: np.ndarray | None = None,
+    obstacle_names: Sequence[str] = (),
 ) -> list[CorridorCell]:
     """Safe flight corridor around ``path``: one convex cell per segment (``k - 1`` cells).
 
@@ -126,7 +130,10 @@ def decompose(
     ball of ``robot_radius`` [m]; ``voxel`` [m] is the edge of the voxels the points stand for.
     ``local_box`` [m] is the half size of the local obstacle box across the segment and its
     extension past each end; consecutive cells must share a ball of ``overlap_radius`` [m].
-    ``prune`` drops redundant rows (fewer constraints for the trajectory QP).
+    ``prune`` drops redundant rows (fewer constraints for the trajectory QP). ``point_owner``
+    ``(N,)`` (optional) is the obstacle of each point, an index into ``obstacle_names``
+    (``OccupancyGrid.surface_point_owners``), so that a failure names the obstacles, not only
+    their points.
 
     Each cell's polytope holds the robot's centre at ``robot_radius + sqrt(3)/2 voxel - deficit``
     or more from every obstacle point and ``robot_radius - deficit`` inside the room (see the
@@ -147,14 +154,21 @@ def decompose(
         raise ValueError("path, obstacle points and bounds must be finite")
     if np.any(lo >= hi):
         raise ValueError(f"bounds_min must be below bounds_max, got {lo}, {hi}")
+    if point_owner is not None and len(point_owner) != len(obs):
+        raise ValueError(f"point_owner has {len(point_owner)} entries for {len(obs)} obstacle points")
     if robot_radius < 0 or voxel < 0 or overlap_radius < 0:
         raise ValueError("robot_radius, voxel and overlap_radius must be non-negative")
     if local_box <= overlap_radius:
         raise ValueError("local_box must exceed overlap_radius")
 
     d = float(robot_radius) + 0.5 * math.sqrt(3.0) * float(voxel)
+    clearance = (f"{d:.3f} m (robot radius {robot_radius:.3f} m + {d - robot_radius:.3f} m for the spacing of the "
+                 "obstacle points)")
     if not np.all(hi - lo > 2 * robot_radius):
-        raise PlanningError("corridor", f"the room is narrower than the robot (radius {robot_radius:.3f} m)",
+        a = int(np.argmin(hi - lo))
+        raise PlanningError("corridor", f"the room {_fmt(lo)} .. {_fmt(hi)} is {hi[a] - lo[a]:.3f} m wide along "
+                            f"{'xyz'[a]}, no wider than the robot's {2 * robot_radius:.3f} m (twice its radius "
+                            f"{robot_radius:.3f} m)",
                             details={"bounds_min": lo.tolist(), "bounds_max": hi.tolist()})
 
     n_cells = path.shape[0] - 1
@@ -197,14 +211,22 @@ def decompose(
         nA, nb, noff, ndef, nworst = build(np.array([i, i + 1]))
         if ndef[0] > deficit[i] + tol or ndef[1] > deficit[i + 1] + tol:
             short = max(ndef[0] - deficit[i], ndef[1] - deficit[i + 1])
+            near = nearest_obstacles(p, obs, point_owner, obstacle_names)
+            names = [n for n, _, _ in near if n is not None]
+            bound = ", ".join((f'"{n}" {dist:.3f} m away (at {_fmt(q)})' if n is not None else
+                               f"an obstacle point {dist:.3f} m away (at {_fmt(q)})") for n, dist, q in near)
             raise PlanningError(
                 "corridor",
-                f"cells {i} and {i + 1} overlap only by a ball of radius {max(radii[i], 0.0):.3f} m "
-                f"(need {overlap_radius:.3f} m) at path point {i + 1}, and a ball of that radius "
-                f"there is {short:.3f} m short of the clearance {d:.3f} m from the obstacles",
-                point=tuple(float(x) for x in p),
+                f"the corridor is too narrow at {_fmt(p)} (path point {i + 1}, where cells {i} and {i + 1} meet): "
+                f"they share a ball of radius {max(radii[i], 0.0):.3f} m, not the {overlap_radius:.3f} m "
+                f"(corridor_overlap_radius) the trajectory needs, and widening it there would come {short:.3f} m "
+                f"closer than the clearance {clearance} to {bound or 'the room'}; the point needs about "
+                f"{d + overlap_radius:.3f} m",
+                point=tuple(float(x) for x in p), obstacle=names[0] if names else None,
                 details={"cells": [i, i + 1], "overlap_radius": float(radii[i]),
-                         "required": float(overlap_radius), "clearance_shortfall": float(short)},
+                         "required": float(overlap_radius), "clearance_shortfall": float(short),
+                         "clearance": d, "obstacles": names,
+                         "nearest_points": [[float(x) for x in q] for _, _, q in near]},
             )
         # splice the two new cells into the packed rows
         A = np.concatenate([A[:off[i]], nA, A[off[i + 2]:]])
@@ -232,6 +254,42 @@ def decompose(
             repaired=repaired[i],
         ))
     return out
+
+
+def nearest_obstacles(where: np.ndarray, obs: np.ndarray, owner: np.ndarray | None = None,
+                      names: Sequence[str] = (), count: int = 3) -> list[tuple[str | None, float, np.ndarray]]:
+    """The ``count`` obstacles nearest to ``where`` (a point (3,) or a segment (2, 3) [m]) by
+    their points ``obs`` (N, 3) [m]: ``(name, distance [m], nearest point)``, nearest first, one
+    per obstacle (``owner`` (N,): each point's index into ``names``); without owners the nearest
+    points (name ``None``). For messages: which obstacles bound a narrow place, and where."""
+    if not len(obs):
+        return []
+    where = np.asarray(where, float).reshape(-1, 3)
+    a, b = where[0], where[-1]
+    ab = b - a
+    t = np.clip((obs - a) @ ab / max(float(ab @ ab), 1e-300), 0.0, 1.0)  # closest point of the segment
+    dist = np.sqrt(((obs - (a + t[:, None] * ab)) ** 2).sum(axis=1))
+    first = min(len(dist), 512)  # enough points for a few distinct obstacles, else all of them
+    order = np.argpartition(dist, first - 1)[:first]
+    order = order[np.argsort(dist[order], kind="stable")]
+    if owner is not None and len(np.unique(owner[order])) < min(count, len(np.unique(owner))):
+        order = np.argsort(dist, kind="stable")
+    out: list[tuple[str | None, float, np.ndarray]] = []
+    seen: set[int] = set()
+    for k in order:  # distinct obstacles, nearest point of each
+        who = -1 if owner is None else int(owner[k])
+        if who >= 0 and who in seen:
+            continue
+        seen.add(who)
+        name = names[who] if 0 <= who < len(names) else None
+        out.append((name, float(dist[k]), obs[k].copy()))
+        if len(out) == count:
+            break
+    return out
+
+
+def _fmt(p) -> str:
+    return "[" + ", ".join(f"{float(x):.2f}" for x in p) + "]"
 
 
 # --------------------------------------------------------------------------- manipulation stage

@@ -7,8 +7,9 @@ None should ever escape as a traceback.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Sequence
 
 
 class AerialPnPError(Exception):
@@ -88,6 +89,43 @@ class Failure:
         if self.details:
             d["details"] = self.details
         return d
+
+
+@dataclass(frozen=True)
+class Margin:
+    """A clearance [m] and what it is made of, so that a message can say why it is not the
+    robot's radius: ``parts`` are ``(what, metres)`` and sum to ``total``, e.g. the sphere
+    ``r_S`` 0.5 m + half the diagonal of the corridor's face-point lattice 0.0354 m + the
+    corridor's overlap radius 0.05 m. ``float(margin)`` is the total."""
+
+    parts: tuple[tuple[str, float], ...]
+
+    @classmethod
+    def of(cls, value: "float | Margin", what: str = "the robot radius") -> "Margin":
+        """``value`` itself when a ``Margin``, else a one-part margin named ``what``."""
+        return value if isinstance(value, Margin) else cls(((what, float(value)),))
+
+    @property
+    def total(self) -> float:
+        return math.fsum(v for _, v in self.parts)
+
+    def __float__(self) -> float:
+        return self.total
+
+    def describe(self) -> str:
+        """In words: ``the robot radius 0.300 m`` for one part, ``the clearance of 0.621 m the
+        path keeps (r_S 0.500 m + ... 0.050 m)`` for several."""
+        if len(self.parts) == 1:
+            what, v = self.parts[0]
+            return f"{what} {v:.3f} m"
+        return (f"the clearance of {self.total:.3f} m the path keeps ("
+                + " + ".join(f"{what} {v:.3f} m" for what, v in self.parts) + ")")
+
+
+def names_list(names: Sequence[str], shown: int = 6) -> str:
+    """Obstacle names for a message: ``"a", "b" and 3 more``."""
+    quoted = ", ".join(f'"{n}"' for n in names[:shown])
+    return quoted + (f" and {len(names) - shown} more" if len(names) > shown else "")
 
 
 class PlanningError(AerialPnPError):

@@ -11,8 +11,12 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import PlanningError
-from .scene import Obstacle, Scene
 from .frames import yaw_matrix
+from .grid import box_arrays, box_distances
+from .scene import Obstacle, Scene
+
+NEAR_MARGIN = 1e-3
+"""Growth [m] of the shape polyhedron's bounding box when picking the boxes GJK looks at."""
 
 
 def grasp_base_position(p_O: np.ndarray, yaw: float, w_min: np.ndarray, w_max: np.ndarray) -> np.ndarray:
@@ -46,17 +50,26 @@ def check_grasp_clearance(scene: Scene, task_index: int, p_G: np.ndarray, params
     what = f"the {task.kind} at {_fmt(task.position)} (task {task_index})"
     lo, hi = np.asarray(scene.bounds.min), np.asarray(scene.bounds.max)
     if np.any(p_G < lo) or np.any(p_G > hi):
-        raise PlanningError("grasp", f"the base position {_fmt(p_G)} for {what} is outside the room bounds",
-                            task=task_index, point=tuple(float(x) for x in p_G))
-    for ob in scene.obstacles:
-        d = box_distance(p_G, ob)
-        if d <= 0.0:
-            raise PlanningError("grasp", f"the base position {_fmt(p_G)} for {what} is inside obstacle {ob.name!r}",
-                                obstacle=ob.name, task=task_index, point=tuple(float(x) for x in p_G))
+        out = float(np.max(np.maximum(lo - p_G, p_G - hi)))
+        raise PlanningError("grasp", f"the base position {_fmt(p_G)} for {what} is outside the room {_fmt(lo)} .. "
+                            f"{_fmt(hi)} (by {out:.3f} m)", task=task_index, point=tuple(float(x) for x in p_G))
     if not scene.obstacles:
         return ()
-    obs = ObstacleSet(scene.obstacles, list(range(len(scene.obstacles))))
+    boxes = box_arrays(scene.obstacles)
+    depth = -box_distances(p_G[None], boxes.C, boxes.H, boxes.yaw, signed=True)[0]
+    inside = np.flatnonzero(depth >= 0.0)
+    if len(inside):
+        i = int(inside[0])
+        ob = scene.obstacles[i]
+        raise PlanningError("grasp", f"the base position {_fmt(p_G)} for {what} is inside obstacle {ob.name!r} "
+                            f"({depth[i]:.3f} m deep)", obstacle=ob.name, task=task_index,
+                            point=tuple(float(x) for x in p_G), details={"depth": float(depth[i])})
     verts = shape_vertices(p_G[None], np.asarray(task.position, float)[None], yaw, params.r_S, params.l_C)
+    # Only the boxes whose bounding box meets the polyhedron's (grown by a millimetre, far beyond
+    # GJK's tolerance) can touch it: the others never reach the GJK test.
+    lo, hi = verts[0].min(axis=0) - NEAR_MARGIN, verts[0].max(axis=0) + NEAR_MARGIN
+    near = np.flatnonzero(np.all((boxes.lo <= hi) & (boxes.hi >= lo), axis=1))
+    obs = ObstacleSet(scene.obstacles, [int(i) for i in near])
     hit = colliding(verts, obs)[0]
     return tuple(n for n, h in zip(obs.names, hit) if h)
 

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from typing import Any, Iterable, Sequence
 
 import numpy as np
+from numba import njit
 from scipy import ndimage
 
 from planner_core.errors import PlanningError
@@ -89,10 +90,11 @@ class OccupancyGrid:
         """
         q = np.asarray(p, dtype=float).reshape(3)
         if not clip and not self.contains(q):
+            out = float(np.max(np.maximum(self.origin - q, q - self.bounds_max)))
             raise PlanningError(
                 "grid",
-                f"point {_fmt(q)} is outside the planning bounds {_fmt(self.origin)} .. {_fmt(self.bounds_max)}",
-                point=tuple(float(x) for x in q),
+                f"point {_fmt(q)} is outside the room {_fmt(self.origin)} .. {_fmt(self.bounds_max)} (by {out:.3f} m)",
+                point=tuple(float(x) for x in q), details={"outside_by": out},
             )
         idx = np.floor((q - self.origin) / self.resolution).astype(np.int64)
         idx = np.clip(idx, 0, np.asarray(self.shape) - 1)
@@ -137,57 +139,60 @@ class OccupancyGrid:
         """(nx, ny, nz) bool: True where a cell's centre lies within ``radius`` [m] of an obstacle
         box's true surface or inside it (occupied cells included). Unlike ``inflate`` this measures
         to the boxes themselves, so a free cell has clearance of at least ``radius``; it costs one
-        vectorised distance per box over the box's bounding block grown by ``radius``."""
+        distance per cell of each box's bounding block grown by ``radius`` (compiled: the cells
+        near a box, never the whole grid per box)."""
         out = self.occupied.copy()
-        lo, res = self.origin, self.resolution
-        for c, h, yaw in zip(self.box_centers, self.box_half, self.box_yaw):
-            cy, sy = abs(math.cos(yaw)), abs(math.sin(yaw))
-            ext = np.array([h[0] * cy + h[1] * sy, h[0] * sy + h[1] * cy, h[2]]) + radius
-            i0 = np.maximum(np.floor((c - ext - lo) / res).astype(np.int64), 0)
-            i1 = np.minimum(np.ceil((c + ext - lo) / res).astype(np.int64) + 1, np.asarray(self.shape))
-            if np.any(i1 <= i0):
-                continue
-            axes = [lo[a] + (np.arange(i0[a], i1[a]) + 0.5) * res - c[a] for a in range(3)]
-            X, Y, Z = np.meshgrid(*axes, indexing="ij")
-            ca, sa = math.cos(yaw), math.sin(yaw)
-            u = np.abs(ca * X + sa * Y) - h[0]
-            v = np.abs(-sa * X + ca * Y) - h[1]
-            w = np.abs(Z) - h[2]
-            d2 = np.maximum(u, 0) ** 2 + np.maximum(v, 0) ** 2 + np.maximum(w, 0) ** 2
-            blk = (slice(i0[0], i1[0]), slice(i0[1], i1[1]), slice(i0[2], i1[2]))
-            out[blk] |= d2 < radius * radius
+        if len(self.box_centers):
+            _inflate_kernel(self.origin, float(self.resolution), np.asarray(self.shape, np.int64), self.box_centers,
+                            self.box_half, self.box_yaw, float(radius), out)
         return out
 
     def surface_points(self, spacing: float) -> np.ndarray:
         """(N, 3) points [m] on the obstacle boxes' faces, on a square lattice of at most ``spacing``
         per face (edges included). Every point of a box's surface lies within ``spacing / sqrt(2)``
-        of one of them: the margin a consumer adds when it treats the points as the obstacles."""
+        of one of them: the margin a consumer adds when it treats the points as the obstacles.
+        Box by box in order, per box the faces ``-x, +x, -y, +y, -z, +z`` of its own frame
+        (``surface_point_owners`` says whose each point is)."""
         key = ("surface_points", float(spacing))
         pts = self._cache.get(key)
         if pts is not None:
             return pts
-        chunks = []
-        for c, h, yaw in zip(self.box_centers, self.box_half, self.box_yaw):
-            ca, sa = math.cos(yaw), math.sin(yaw)
-            R = np.array([[ca, -sa, 0.0], [sa, ca, 0.0], [0.0, 0.0, 1.0]])
-            lin = [np.linspace(-h[a], h[a], max(2, int(math.ceil(2 * h[a] / spacing)) + 1)) for a in range(3)]
-            for a in range(3):
-                b, d = [x for x in range(3) if x != a]
-                B, D = np.meshgrid(lin[b], lin[d], indexing="ij")
-                for sign in (-1.0, 1.0):
-                    face = np.empty((B.size, 3))
-                    face[:, a] = sign * h[a]
-                    face[:, b], face[:, d] = B.ravel(), D.ravel()
-                    chunks.append(face @ R.T + c)
-        pts = np.concatenate(chunks) if chunks else np.zeros((0, 3))  # edge duplicates are harmless
+        counts = self._lattice_counts(spacing)
+        per_box = 2 * (counts[:, 1] * counts[:, 2] + counts[:, 0] * counts[:, 2] + counts[:, 0] * counts[:, 1])
+        start = np.concatenate([[0], np.cumsum(per_box)])
+        pts = np.empty((int(start[-1]), 3))  # edge duplicates are harmless
+        if len(pts):
+            _surface_kernel(self.box_centers, self.box_half, self.box_yaw, counts, start, pts)
         pts.setflags(write=False)
         self._cache[key] = pts
+        owners = np.repeat(np.arange(len(per_box), dtype=np.int32), per_box)
+        owners.setflags(write=False)
+        self._cache[("surface_point_owners", float(spacing))] = owners
         return pts
+
+    def surface_point_owners(self, spacing: float) -> np.ndarray:
+        """(N,) int32: the obstacle (index into ``obstacle_names``) of each of
+        ``surface_points(spacing)``, so that a stage that sees only the points can name the box."""
+        self.surface_points(spacing)
+        return self._cache[("surface_point_owners", float(spacing))]
+
+    def _lattice_counts(self, spacing: float) -> np.ndarray:
+        """(M, 3) int64: the lattice points along each edge of each box, ``max(2, ceil(2 h / spacing) + 1)``."""
+        if not len(self.box_half):
+            return np.zeros((0, 3), np.int64)
+        return np.maximum(2, np.ceil(2.0 * self.box_half / spacing).astype(np.int64) + 1)
 
     # ----------------------------------------------------------------- obstacles
     def obstacle_distances(self, points: np.ndarray) -> np.ndarray:
         """(P, M) Euclidean distance [m] from each point (P, 3) to each obstacle box (0 inside)."""
         return box_distances(points, self.box_centers, self.box_half, self.box_yaw)
+
+    def signed_distance(self, p: Sequence[float], i: int) -> float:
+        """Signed distance [m] from world point ``p`` to obstacle box ``i``: the Euclidean
+        distance outside, minus the depth inside."""
+        one = slice(i, i + 1)
+        return float(box_distances(np.asarray(p, float).reshape(1, 3), self.box_centers[one], self.box_half[one],
+                                   self.box_yaw[one], signed=True)[0, 0])
 
     def nearest_obstacle(self, p: Sequence[float]) -> tuple[int, float]:
         """(index, distance [m]) of the obstacle box nearest to world point ``p``; the distance is
@@ -249,23 +254,16 @@ def build_grid(
         )
     shape = (int(shape_f[0]), int(shape_f[1]), int(shape_f[2]))
 
-    obstacles = list(obstacles)
+    obstacles = obstacles if isinstance(obstacles, tuple) else list(obstacles)
     m = len(obstacles)
     names = tuple(str(o.name) for o in obstacles)
-    centers = np.array([np.asarray(o.center, dtype=float).reshape(3) for o in obstacles]).reshape(m, 3)
-    half = np.array([np.asarray(o.size, dtype=float).reshape(3) / 2.0 for o in obstacles]).reshape(m, 3)
-    yaw = np.array([float(o.yaw) for o in obstacles], dtype=float).reshape(m)
+    boxes = box_arrays(obstacles)
+    centers, half, yaw = boxes.C, boxes.H, boxes.yaw
 
     occupied = np.zeros(shape, dtype=bool)
     owner = np.full(shape, -1, dtype=np.int32)
-    for n in range(m):
-        sub = _rasterise_box(lo, res, shape, centers[n], half[n], yaw[n])
-        if sub is None:
-            continue
-        (si, sj, sk), mask = sub
-        block_owner = owner[si, sj, sk]
-        block_owner[mask & (block_owner < 0)] = n  # first obstacle listed keeps the cell
-        occupied[si, sj, sk] |= mask
+    if m:  # compiled: the cells of each box's bounding block, the first obstacle listed keeps a cell
+        _rasterise_kernel(lo, res, np.asarray(shape, np.int64), centers, half, yaw, _TOUCH_EPS, occupied, owner)
 
     for a in (occupied, owner, centers, half, yaw, lo, hi):
         a.setflags(write=False)
@@ -323,13 +321,127 @@ def _rasterise_box(lo: np.ndarray, res: float, shape: tuple[int, int, int], c: n
     return (slice(i0[0], i1[0]), slice(i0[1], i1[1]), slice(i0[2], i1[2])), mask
 
 
+
+# --------------------------------------------------------------------------- compiled
+# The loops over the boxes (numba, ``cache=True``): per box only the cells of its bounding block,
+# with the same arithmetic as ``_rasterise_box`` (kept as the readable reference, and for tests).
+@njit(cache=True, error_model="numpy")
+def _rasterise_kernel(lo, res, shape, C, H, yaw, eps, occupied, owner):
+    """Mark in ``occupied`` every cell that overlaps a box with positive volume (separating axes
+    x, y, z, u, v; a reach of less than ``eps`` [m] into a cell does not count), and set
+    ``owner`` of a cell to the first box that does."""
+    hc = 0.5 * res
+    for n in range(C.shape[0]):
+        cy, sy = math.cos(yaw[n]), math.sin(yaw[n])
+        acy, asy = abs(cy), abs(sy)
+        h0, h1, h2 = H[n, 0], H[n, 1], H[n, 2]
+        ext = (h0 * acy + h1 * asy, h0 * asy + h1 * acy, h2)
+        i0 = np.empty(3, np.int64)
+        i1 = np.empty(3, np.int64)
+        for a in range(3):
+            i0[a] = max(int(math.floor((C[n, a] - ext[a] - lo[a]) / res)), 0)
+            i1[a] = min(int(math.ceil((C[n, a] + ext[a] - lo[a]) / res)), shape[a])
+        cell_on_uv = hc * (acy + asy)
+        for i in range(i0[0], i1[0]):
+            dx = lo[0] + (i + 0.5) * res - C[n, 0]
+            if not abs(dx) < ext[0] + hc - eps:
+                continue
+            for j in range(i0[1], i1[1]):
+                dy = lo[1] + (j + 0.5) * res - C[n, 1]
+                if not (abs(dy) < ext[1] + hc - eps and abs(cy * dx + sy * dy) < h0 + cell_on_uv - eps
+                        and abs(-sy * dx + cy * dy) < h1 + cell_on_uv - eps):
+                    continue
+                for k in range(i0[2], i1[2]):
+                    dz = lo[2] + (k + 0.5) * res - C[n, 2]
+                    if abs(dz) < h2 + hc - eps:
+                        occupied[i, j, k] = True
+                        if owner[i, j, k] < 0:
+                            owner[i, j, k] = n
+
+
+@njit(cache=True, error_model="numpy")
+def _inflate_kernel(lo, res, shape, C, H, yaw, radius, out):
+    """Set ``out`` where a cell's centre lies within ``radius`` [m] of a box (inside included)."""
+    r2 = radius * radius
+    for n in range(C.shape[0]):
+        ca, sa = math.cos(yaw[n]), math.sin(yaw[n])
+        cy, sy = abs(ca), abs(sa)
+        h0, h1, h2 = H[n, 0], H[n, 1], H[n, 2]
+        ext = (h0 * cy + h1 * sy + radius, h0 * sy + h1 * cy + radius, h2 + radius)
+        i0 = np.empty(3, np.int64)
+        i1 = np.empty(3, np.int64)
+        for a in range(3):
+            i0[a] = max(int(math.floor((C[n, a] - ext[a] - lo[a]) / res)), 0)
+            i1[a] = min(int(math.ceil((C[n, a] + ext[a] - lo[a]) / res)) + 1, shape[a])
+        for i in range(i0[0], i1[0]):
+            X = lo[0] + (i + 0.5) * res - C[n, 0]
+            for j in range(i0[1], i1[1]):
+                Y = lo[1] + (j + 0.5) * res - C[n, 1]
+                u = max(abs(ca * X + sa * Y) - h0, 0.0)
+                v = max(abs(-sa * X + ca * Y) - h1, 0.0)
+                uv = u * u + v * v
+                if uv >= r2:
+                    continue
+                for k in range(i0[2], i1[2]):
+                    w = max(abs(lo[2] + (k + 0.5) * res - C[n, 2]) - h2, 0.0)
+                    if uv + w * w < r2:
+                        out[i, j, k] = True
+
+
+@njit(cache=True, error_model="numpy")
+def _surface_kernel(C, H, yaw, counts, start, out):
+    """Fill ``out[start[n]:start[n + 1]]`` with box ``n``'s face lattice: per face (axis ``a``,
+    sign), the points ``lin_b[p] , lin_d[q]`` row-major, ``lin`` spaced as ``np.linspace(-h, h,
+    count)``, turned by the box's yaw and moved to its centre."""
+    for n in range(C.shape[0]):
+        ca, sa = math.cos(yaw[n]), math.sin(yaw[n])
+        t = start[n]
+        for a in range(3):
+            b, d = (1, 2) if a == 0 else ((0, 2) if a == 1 else (0, 1))
+            nb, nd = counts[n, b], counts[n, d]
+            step_b = (H[n, b] + H[n, b]) / (nb - 1)
+            step_d = (H[n, d] + H[n, d]) / (nd - 1)
+            for sign in (-1.0, 1.0):
+                fa = sign * H[n, a]
+                for p in range(nb):
+                    vb = H[n, b] if p == nb - 1 else p * step_b - H[n, b]
+                    for q in range(nd):
+                        vd = H[n, d] if q == nd - 1 else q * step_d - H[n, d]
+                        if a == 0:
+                            f0, f1, f2 = fa, vb, vd
+                        elif a == 1:
+                            f0, f1, f2 = vb, fa, vd
+                        else:
+                            f0, f1, f2 = vb, vd, fa
+                        out[t, 0] = f0 * ca - f1 * sa + C[n, 0]
+                        out[t, 1] = f0 * sa + f1 * ca + C[n, 1]
+                        out[t, 2] = f2 + C[n, 2]
+                        t += 1
+
+
+def warm_up() -> None:
+    """Load this module's kernels from numba's cache (or compile them once) on a one-box grid."""
+    g = build_grid([0.0, 0.0, 0.0], [0.3, 0.3, 0.3], 0.1, [_WarmBox()])
+    g.inflate_exact(0.1)
+    g.surface_points(0.1)
+
+
+@dataclass(frozen=True)
+class _WarmBox:
+    name: str = "warm-up"
+    center: tuple[float, float, float] = (0.15, 0.15, 0.15)
+    size: tuple[float, float, float] = (0.1, 0.1, 0.1)
+    yaw: float = 0.3
+
+
 def _fmt(p: Iterable[float]) -> str:
     return "[" + ", ".join(f"{float(x):.2f}" for x in p) + "]"
 
 
-def box_distances(points: np.ndarray, centers: np.ndarray, half: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-    """(P, M) Euclidean distance [m] from each point (P, 3) to each box (0 inside): centres (M, 3),
-    half edge lengths (M, 3) [m], yaws (M,) [rad] about z."""
+def box_distances(points: np.ndarray, centers: np.ndarray, half: np.ndarray, yaw: np.ndarray,
+                  signed: bool = False) -> np.ndarray:
+    """(P, M) Euclidean distance [m] from each point (P, 3) to each box (0 inside; minus the depth
+    when ``signed``): centres (M, 3), half edge lengths (M, 3) [m], yaws (M,) [rad] about z."""
     pts = np.atleast_2d(np.asarray(points, dtype=float))
     centers = np.asarray(centers, float).reshape(-1, 3)
     if len(centers) == 0:
@@ -339,5 +451,122 @@ def box_distances(points: np.ndarray, centers: np.ndarray, half: np.ndarray, yaw
     u = c * rel[..., 0] + s * rel[..., 1]  # box frame: R^T (q - c)
     v = -s * rel[..., 0] + c * rel[..., 1]
     local = np.stack([u, v, rel[..., 2]], axis=-1)
-    out = np.maximum(np.abs(local) - np.asarray(half, float).reshape(-1, 3)[None, :, :], 0.0)
-    return np.linalg.norm(out, axis=-1)
+    q = np.abs(local) - np.asarray(half, float).reshape(-1, 3)[None, :, :]
+    out = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
+    return out + np.minimum(q.max(axis=-1), 0.0) if signed else out
+
+
+@dataclass(frozen=True, eq=False)
+class BoxArrays:
+    """Boxes as arrays: centres ``C`` (M, 3) [m], half edges ``H`` (M, 3) [m], yaws (M,) [rad],
+    world bounding boxes ``lo``, ``hi`` (M, 3) [m]. Read-only."""
+
+    C: np.ndarray
+    H: np.ndarray
+    yaw: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+
+
+_BOX_ARRAYS: list[tuple[Any, BoxArrays]] = []
+
+
+def box_arrays(obstacles: Sequence[Any]) -> BoxArrays:
+    """``obstacles`` (objects with ``.center``, ``.size`` [m], ``.yaw`` [rad]) as ``BoxArrays``.
+    A scene's obstacles tuple is immutable and read by several stages: the arrays of the last
+    few tuples are kept (by identity, the tuple held so that its id is not reused)."""
+    for key, arrays in _BOX_ARRAYS:
+        if key is obstacles:
+            return arrays
+    m = len(obstacles)
+    C = np.array([o.center for o in obstacles], float).reshape(m, 3)
+    H = 0.5 * np.array([o.size for o in obstacles], float).reshape(m, 3)
+    yaw = np.array([o.yaw for o in obstacles], float).reshape(m)
+    ca, sa = np.abs(np.cos(yaw)), np.abs(np.sin(yaw))
+    ext = np.stack([ca * H[:, 0] + sa * H[:, 1], sa * H[:, 0] + ca * H[:, 1], H[:, 2]], axis=1)
+    arrays = BoxArrays(C, H, yaw, C - ext, C + ext)
+    for a in (arrays.C, arrays.H, arrays.yaw, arrays.lo, arrays.hi):
+        a.setflags(write=False)
+    if isinstance(obstacles, tuple):  # (a list may change under us: not kept)
+        _BOX_ARRAYS.insert(0, (obstacles, arrays))
+        del _BOX_ARRAYS[4:]
+    return arrays
+
+
+NEAREST_GROUP = 64
+"""Consecutive points whose joint bounding box ``nearest_box_distances`` tests first."""
+NEAREST_FIRST = 4
+"""Boxes per group (the nearest by bounding box) whose exact distances start the upper bounds."""
+
+
+def nearest_box_distances(points: np.ndarray, centers: np.ndarray, half: np.ndarray, yaw: np.ndarray,
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """For each point (P, 3) [m] the signed distance [m] to the nearest box (negative inside) and
+    that box's index (the first of equals); ``(inf, -1)`` without boxes. Exact, at a cost that
+    grows with the boxes near each point rather than with all of them (a plot of the clearance
+    along a plan's samples: consecutive points close together make it cheap, any order is right).
+
+    Per group of ``NEAREST_GROUP`` consecutive points, the exact distances to the
+    ``NEAREST_FIRST`` boxes nearest the group's bounding box give each point an upper bound
+    ``U``; a box whose bounding box lies farther than ``max(U, 0)`` from the point is farther than
+    ``U`` from it, so only the others are measured (groups first, by their joint box)."""
+    pts = np.atleast_2d(np.asarray(points, float)).reshape(-1, 3)
+    centers = np.asarray(centers, float).reshape(-1, 3)
+    half = np.asarray(half, float).reshape(-1, 3)
+    yaw = np.asarray(yaw, float).reshape(-1)
+    m, n = len(pts), len(centers)
+    best = np.full(m, np.inf)
+    which = np.full(m, -1, np.int64)
+    if n == 0 or m == 0:
+        return best, which
+    ca, sa = np.abs(np.cos(yaw)), np.abs(np.sin(yaw))
+    ext = np.stack([ca * half[:, 0] + sa * half[:, 1], sa * half[:, 0] + ca * half[:, 1], half[:, 2]], axis=1)
+    box_lo, box_hi = centers - ext, centers + ext
+
+    def gaps(lo, hi, blo, bhi):  # Euclidean gaps between axis-aligned boxes, 0 where they overlap
+        g = np.maximum(np.maximum(blo - hi, lo - bhi), 0.0)
+        return np.sqrt((g * g).sum(axis=-1))
+
+    def measure(rows: np.ndarray, cols: np.ndarray) -> None:
+        if not len(rows):
+            return
+        d = box_distances_pairs(pts[rows], centers[cols], half[cols], yaw[cols])
+        order = np.lexsort((cols, d, rows))  # per point: the smallest distance, then the first box
+        rows, cols, d = rows[order], cols[order], d[order]
+        first = np.concatenate([[True], rows[1:] != rows[:-1]])
+        r, c, v = rows[first], cols[first], d[first]
+        better = (v < best[r]) | ((v == best[r]) & (c < which[r]))
+        best[r[better]], which[r[better]] = v[better], c[better]
+
+    starts = np.arange(0, m, NEAREST_GROUP)
+    sizes = np.diff(np.append(starts, m))
+    member = np.repeat(np.arange(len(starts)), sizes)
+    glo, ghi = np.minimum.reduceat(pts, starts, axis=0), np.maximum.reduceat(pts, starts, axis=0)
+    step = max(1, 4_000_000 // n)
+    for g0 in range(0, len(starts), step):
+        g1 = min(g0 + step, len(starts))
+        G = gaps(glo[g0:g1, None], ghi[g0:g1, None], box_lo[None], box_hi[None])  # (groups, n)
+        k = min(NEAREST_FIRST, n)
+        first = np.argpartition(G, k - 1, axis=1)[:, :k] if k < n else np.broadcast_to(np.arange(n), (g1 - g0, n))
+        rows = np.arange(starts[g0], starts[g1] if g1 < len(starts) else m)
+        measure(np.repeat(rows, k), first[member[rows] - g0].ravel())
+        limit = np.maximum(best[rows], 0.0)
+        group_limit = np.maximum.reduceat(limit, starts[g0:g1] - starts[g0])
+        gi, gj = np.nonzero(G <= group_limit[:, None] + 1e-9)
+        cnt = sizes[g0 + gi]
+        rr = np.repeat(starts[g0 + gi], cnt) + np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        jj = np.repeat(gj, cnt)
+        keep = gaps(pts[rr], pts[rr], box_lo[jj], box_hi[jj]) <= np.maximum(best[rr], 0.0) + 1e-9
+        measure(rr[keep], jj[keep])
+    return best, which
+
+
+def box_distances_pairs(points: np.ndarray, centers: np.ndarray, half: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """(P,) signed distance [m] of each point (P, 3) to its own box (``centers``, ``half`` (P, 3),
+    ``yaw`` (P,)): the Euclidean distance outside, minus the depth inside."""
+    rel = np.asarray(points, float) - centers
+    c, s = np.cos(yaw), np.sin(yaw)
+    local = np.stack([c * rel[:, 0] + s * rel[:, 1], -s * rel[:, 0] + c * rel[:, 1], rel[:, 2]], axis=1)
+    q = np.abs(local) - half
+    return np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(q.max(axis=1), 0.0)
+

@@ -10,19 +10,22 @@ from __future__ import annotations
 
 # ----------------------------------------------------------------------------- files
 MAX_SCENE_BYTES = 20_000_000
-"""Largest scene file [bytes] (20 MB; 2,000 obstacles take about 0.3 MB)."""
+"""Largest scene file [bytes] (20 MB; 10,000 obstacles take about 2 MB, 4 MB indented)."""
 MAX_PLAN_BYTES = 1_000_000_000
 """Largest plan file ``aerial-pnp export`` reads [bytes] (a 600 s plan at 200 Hz is about 40 MB)."""
 MAX_NESTING = 32
 """Deepest nesting of arrays and objects in a JSON file (a scene nests 4 deep, a plan 7)."""
 MAX_INT_DIGITS = 30
 """Most digits of an integer literal (a float64 holds about 16 significant digits)."""
-MAX_ITEMS = 2_000
+MAX_ITEMS = 10_000
 """Most entries of any one array or object of a scene (the obstacles are the largest)."""
 
 # ----------------------------------------------------------------------------- scene
-MAX_OBSTACLES = 2_000
-"""Most obstacle boxes in a scene."""
+MAX_OBSTACLES = 10_000
+"""Most obstacle boxes in a scene. The stages that look at every box do so once, compiled or
+vectorised (the grid, the face points), and the others measure only the boxes near the robot
+(broad phases by bounding box): ``scripts/clutter_scene.py --obstacles 10000`` plans in about 2 s
+and 0.5 GB here (docs/scene-format.md, "Limits", has the figures)."""
 MAX_TASKS = 50
 """Most picks and places in a scene."""
 MAX_COORDINATE = 1_000.0
@@ -58,11 +61,15 @@ trajectory stage (exit 3) when the planned flight does."""
 MAX_PLAN_SAMPLES = 60_000
 """Most samples of a plan, its duration over ``sample_dt`` (600 s at the default 0.01 s, 300 s at
 the finest 0.005 s): the samples, the verifier and the plan file grow with it."""
-MAX_SAMPLE_OBSTACLE_PAIRS = 5_000_000
+MAX_SAMPLE_OBSTACLE_PAIRS = 100_000_000
 """Most plan samples times obstacles, the samples estimated at load time as for the plan length
-(the straight tour at full speed, and each task's grip, reach and retract): the verifier checks
-every sample against every box, about 0.2 to 0.8 kB per pair at its peak (2,000 obstacles allow
-a plan of about 25 s; 100 obstacles, 500 s). To be raised when the verifier culls by distance."""
+(the straight tour at full speed, and each task's grip, reach and retract): 10,000 obstacles
+allow a plan of about 100 s, 2,000 about 500 s. The verifier's broad phase measures only the
+pairs within its horizon (the minimum clearance), so its cost grows with the obstacles near the
+robot (a box listed twice is measured once). This bounds its worst case, distinct boxes stacked
+along the whole flight, every one within the horizon of every sample: about 0.25 us per flying
+pair and up to 7 us per near-task pair (the separating axes), so 25 s to about 10 min at this
+limit, in at most about 0.3 GB (it holds ``verify.PAIR_CHUNK`` pairs at once)."""
 MAX_GRASP_DISTANCE = 2.0
 """Farthest the base may be from the object it grasps [m] (the arm reaches 0.6 m): the straight
 tour's lower bound on the flight subtracts it at each task."""

@@ -26,8 +26,9 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
-from planner_core.errors import PlanningError
+from planner_core.errors import Margin, PlanningError, names_list
 from planner_core.grid import OccupancyGrid
+
 
 def _neighbour_table() -> tuple[np.ndarray, np.ndarray]:
     offs, costs = [], []
@@ -368,7 +369,7 @@ def plan_legs(
     free_inflated: np.ndarray,
     waypoints: Sequence[Sequence[float]],
     labels: Sequence[str],
-    robot_radius: float | None = None,
+    robot_radius: float | Margin | None = None,
     use_shortcut: bool = True,
     corner_cutting: bool = False,
 ) -> list[np.ndarray]:
@@ -376,12 +377,16 @@ def plan_legs(
 
     ``free_inflated`` is the (nx, ny, nz) free-space mask the search runs on (True = free), e.g.
     ``~grid.inflate(robot_radius)``; ``labels[i]`` names waypoint i in messages ("start", "the pick
-    at [0.00, 2.00, 1.72]"); ``robot_radius`` [m] is the inflation radius, quoted in messages.
+    at [0.00, 2.00, 1.72]"); ``robot_radius`` [m] is the clearance the free mask keeps, quoted in
+    messages: a ``Margin`` says what it is made of (the robot's sphere and the margins on top of
+    it), a plain number is called "the robot radius".
     Returns one (m, 3) world path per leg, pruned to its corners (and line-of-sight shortcut when
     ``use_shortcut``), whose first and last points are exactly the leg's waypoints; interior points
     are cell centres. Raises ``PlanningError("path", ...)`` naming the leg and, where it can, the
-    cause: a waypoint outside the bounds, inside an obstacle, within the robot radius of one, or
-    in free space not connected to the other end.
+    cause, with the waypoint's coordinates and the numbers: a waypoint outside the room (by how
+    much), inside an obstacle (how deep), closer to one than the clearance (how close, how short,
+    what the clearance is made of), or in free space not connected to the other end (the
+    obstacles around it, where its region lies).
     """
     pts = [np.asarray(w, dtype=float).reshape(3) for w in waypoints]
     if len(labels) != len(pts):
@@ -410,53 +415,70 @@ def plan_legs(
     return legs
 
 
+def _where(label: str, p: np.ndarray) -> str:
+    """A waypoint in a message: its label and, unless the label holds them, its coordinates [m]."""
+    return label if "[" in label else f"{label} {_fmt(p)}"
+
+
+def _margin_words(robot_radius: float | Margin | None) -> str:
+    return "the inflation radius" if robot_radius is None else Margin.of(robot_radius).describe()
+
+
 def _waypoint_cell(grid: OccupancyGrid, free: np.ndarray, p: np.ndarray, la: str, lb: str, lw: str, leg: int,
-                   robot_radius: float | None) -> tuple[int, int, int]:
+                   robot_radius: float | Margin | None) -> tuple[int, int, int]:
     head = f"no path from {la} to {lb}"
     point = tuple(float(x) for x in p)
     details = {"leg": leg}
+    where = _where(lw, p)
     if not grid.contains(p):
+        lo, hi = grid.bounds_min, grid.bounds_max
+        out = float(np.max(np.maximum(lo - p, p - hi)))
         raise PlanningError(
-            "path",
-            f"{head}: {lw} is outside the planning bounds {_fmt(grid.bounds_min)} .. {_fmt(grid.bounds_max)}",
-            point=point, details=details)
+            "path", f"{head}: {where} is outside the room {_fmt(lo)} .. {_fmt(hi)} (by {out:.3f} m)",
+            point=point, details={**details, "outside_by": out})
     idx = grid.index_of(p)
     if grid.occupied[idx]:
-        name = grid.obstacle_names[int(grid.owner[idx])]
-        dist = float(grid.obstacle_distances(p.reshape(1, 3))[0, int(grid.owner[idx])])
+        owner = int(grid.owner[idx])
+        name = grid.obstacle_names[owner]
+        dist = grid.signed_distance(p, owner)
         if dist <= 0.0:
-            why = f'{lw} is inside obstacle "{name}"'
+            why = f'{where} is inside obstacle "{name}" ({-dist:.3f} m deep)'
         else:
-            why = (f'{lw} is {dist:.2f} m from obstacle "{name}", in a grid cell the obstacle overlaps '
-                   f"(resolution {grid.resolution:g} m)")
-        raise PlanningError("path", f"{head}: {why}", obstacle=name, point=point, details=details)
+            why = (f'{where} is {dist:.3f} m from obstacle "{name}", in a {grid.resolution:g} m grid cell the '
+                   "obstacle overlaps (the search runs on whole cells)")
+        raise PlanningError("path", f"{head}: {why}", obstacle=name, point=point,
+                            details={**details, "clearance": dist})
     if not free[idx]:
         near, dist = grid.nearest_obstacle(p)
-        radius = f"the robot radius {robot_radius:g} m" if robot_radius is not None else "the inflation radius"
         if near >= 0:
             name = grid.obstacle_names[near]
-            if robot_radius is None or dist < robot_radius:
-                why = f'{lw} is within {radius} of obstacle "{name}" (clearance {dist:.2f} m)'
+            need = None if robot_radius is None else float(robot_radius)
+            if need is None or dist < need:
+                short = "" if need is None else f", {need - dist:.3f} m short"
+                why = (f'{where} is {dist:.3f} m from obstacle "{name}", closer than '
+                       f"{_margin_words(robot_radius)}{short}")
             else:  # blocked by the cell-centre inflation, which can reach up to half a cell further
-                why = (f'{lw} is too close to obstacle "{name}" for {radius} on the {grid.resolution:g} m grid '
-                       f"(clearance {dist:.2f} m)")
+                why = (f'{where} is {dist:.3f} m from obstacle "{name}", clear of {_margin_words(robot_radius)}, but '
+                       f"the centre of its {grid.resolution:g} m grid cell is not (the search runs on cell centres): "
+                       f"move it up to {grid.half_diagonal:.3f} m further away")
             raise PlanningError("path", f"{head}: {why}", obstacle=name, point=point,
-                                details={**details, "clearance": dist})
-        raise PlanningError("path", f"{head}: {lw} lies in a grid cell that is not free", point=point,
+                                details={**details, "clearance": dist, **({} if need is None else {"required": need})})
+        raise PlanningError("path", f"{head}: {where} lies in a grid cell that is not free", point=point,
                             details=details)
     return idx
 
 
 def _disconnected_error(grid: OccupancyGrid, free: np.ndarray, pts, cells, labels, a: int, b: int, leg: int,
-                        robot_radius: float | None) -> PlanningError:
-    """Explain a failed search: which end is walled in, and by which obstacles."""
+                        robot_radius: float | Margin | None) -> PlanningError:
+    """Explain a failed search: which end is walled in, where, and by which obstacles."""
     head = f"no path from {labels[a]} to {labels[b]}"
-    radius = f" with the robot radius {robot_radius:g} m" if robot_radius is not None else ""
+    radius = "" if robot_radius is None else f" keeping {_margin_words(robot_radius)}"
     comp, _ = ndimage.label(free, structure=np.ones((3, 3, 3), dtype=bool))
     ca, cb = comp[cells[a]], comp[cells[b]]
     if ca == cb:  # joined only through diagonal gaps a move may not squeeze through (no corner cutting)
         return PlanningError(
-            "path", f"{head}: the free space{radius} joins them only through diagonal gaps narrower than a cell",
+            "path", f"{head}: the free space{radius} joins {_where(labels[a], pts[a])} and {_where(labels[b], pts[b])} "
+            f"only through diagonal gaps narrower than a {grid.resolution:g} m cell",
             point=tuple(float(x) for x in pts[b]), details={"leg": leg})
     size_a = int(np.count_nonzero(comp == ca))
     size_b = int(np.count_nonzero(comp == cb))
@@ -466,16 +488,14 @@ def _disconnected_error(grid: OccupancyGrid, free: np.ndarray, pts, cells, label
     names = _enclosing_obstacles(grid, free, region)
     by = ""
     if names:
-        shown = 6
-        quoted = ", ".join(f'"{n}"' for n in names[:shown])
-        if len(names) > shown:
-            quoted += f" and {len(names) - shown} more"
-        by = f" by obstacle {quoted}" if len(names) == 1 else f" by obstacles {quoted}"
-    why = (f"{labels[enclosed]} is enclosed{by}{radius}: its free region ({int(region.sum())} cells) is not "
-           f"connected to {labels[other]}")
+        by = f" by obstacle {names_list(names)}" if len(names) == 1 else f" by obstacles {names_list(names)}"
+    lo, hi = grid.center_of(np.argwhere(region)[[0, -1]]) if region.any() else (pts[enclosed], pts[enclosed])
+    why = (f"{_where(labels[enclosed], pts[enclosed])} is enclosed{by}{radius}: its free region ({int(region.sum())} "
+           f"cells, from {_fmt(lo)} to {_fmt(hi)}) is not connected to {_where(labels[other], pts[other])}")
     return PlanningError("path", f"{head}: {why}", obstacle=names[0] if names else None,
                          point=tuple(float(x) for x in pts[enclosed]),
-                         details={"leg": leg, "enclosing_obstacles": names})
+                         details={"leg": leg, "enclosing_obstacles": names,
+                                  **({} if robot_radius is None else {"required": float(robot_radius)})})
 
 
 def _enclosing_obstacles(grid: OccupancyGrid, free: np.ndarray, region: np.ndarray, limit: int = 50) -> list[str]:

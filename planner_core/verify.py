@@ -131,14 +131,34 @@ largest error as a multiple of its tolerance, minus 1 ("tolerances"):
   worst sample. The report's ``min_clearance_by_phase`` holds the minimum over the flying and over
   the near-task samples (``None`` for a phase without samples, or without obstacles).
 
+Broad phase. Cost grows with the obstacles near the robot, not with all of them, and the result
+is the same as over every pair. Per phase (flying, near-task), each sample's robot lies in a
+known axis-aligned box: the base point grown by ``r_S`` for the sphere; for the real shape the
+rotor disk's exact bounding box about the base (half width ``r_S sqrt(1 - n_a^2) + (thickness/2)
+|n_a|`` along world axis ``a``) joined with the polyhedron's vertices'. The Euclidean gap ``g``
+between that box and an obstacle's world bounding box is at most their signed distance whenever
+``g > 0``. The horizon is ``h = max(U, 0) + CULL_SLACK`` (1e-9 m, the rounding of the gaps), with
+``U`` an upper bound of the phase's minimum: the exact distance from the base (a point of every
+model) to the ``CULL_NEAREST`` obstacles nearest each group of ``CULL_GROUP`` consecutive samples
+by gap, less ``r_S`` for the sphere. A pair with ``g > h`` (less ``r_S`` for the sphere) then has a
+distance above ``h``: above the phase's minimum and above 0, so it changes neither
+``min_clearance_by_phase``, nor the worst pair, nor any contact, and is left out. Groups are
+culled first by the gap of their joint box (at most every member's), then each sample; a box listed
+more than once (same centre, size and yaw: a stack of copies) is measured once, as its first
+listing, which is the one a tie names anyway, and every listing counts as hit. What stays
+is measured exactly, below, in chunks of at most ``PAIR_CHUNK`` pairs (the branch and bound's
+``best`` carried from chunk to chunk, ties of the minimum broken by sample then obstacle order),
+so memory is bounded too. ``tests/test_verify_broad_phase.py`` checks the report equals the one
+over every pair on random scenes and plans.
+
 Collision distances. The sphere's signed distance is exact, in numpy (signed point-to-box distance
 of the base minus ``r_S``). The real shape's is found in stages, each pruning with bounds
 ``L <= signed distance <= U`` (negative = penetration); ``best`` is the smallest ``U`` known so far
 over the near-task samples (not the flying ones, so that both minima are exact). The rotor disk
 first (a run of equal disks, as in a hover, is computed once), in each box's frame:
 
-D1. every (sample, obstacle) pair, numpy: ``U`` = signed distance of the disk's centre and of its
-    closest point to the box's centre; ``L`` = the largest of the centre's distance minus
+D1. every (sample, obstacle) pair the broad phase keeps, numpy: ``U`` = signed distance of the
+    disk's centre and of its closest point to the box's centre; ``L`` = the largest of the centre's distance minus
     ``sqrt(r_S^2 + (thickness/2)^2)``, the gap between the disk's exact bounding box in the box
     frame (half width ``r_S sqrt(1 - n_k^2) + (thickness/2) |n_k|`` along box axis ``k``, for the
     disk axis ``n``; tighter than the world bounding boxes for a yawed box) and the box, and the
@@ -158,8 +178,8 @@ D3. python-fcl (``fcl.Cylinder`` posed by ``disk_rotation``, along its local z, 
 
 Then the polyhedron:
 
-1. every (sample, obstacle) pair, numpy: ``U`` = signed distance of the vertices' centroid (a
-   point of the polyhedron); ``L`` = the larger of that minus the vertices' radius about the
+1. every (sample, obstacle) pair the broad phase keeps, numpy: ``U`` = signed distance of the
+   vertices' centroid (a point of the polyhedron); ``L`` = the larger of that minus the vertices' radius about the
    centroid and the gap between the world bounding boxes (signed: minus the smallest overlap
    when they overlap; a translation by it separates the boxes, hence the shapes);
 2. the pairs with ``L < max(best, -tol)``, numpy: ``U`` = smallest signed distance of a vertex,
@@ -171,7 +191,7 @@ Then the polyhedron:
    ``[L, U]``), in increasing ``L`` while ``L < best`` (branch and bound), which settles the
    minimum where the closest features are not on a separating axis (a corner against an edge).
 
-Every pair left out has ``L >= best`` and ``L >= -tol``: ``min_clearance_m`` and both
+Every pair left out has ``L >= best`` and ``L >= -tol`` (or a gap beyond the horizon): ``min_clearance_m`` and both
 ``min_clearance_by_phase`` values are the exact minima over their samples and every obstacle (no
 prefilter cap), and every contact is found. A grip repeats one shape: fcl results are cached per
 (obstacle, vertices). ``min_clearance_m`` is ``None`` when the scene has no obstacles (the
@@ -280,6 +300,20 @@ DISK_ITERATIONS = 8
 """Alternating projections between a rotor disk and a box, for the pairs that may matter."""
 FCL_BATCH = 8
 """Rotor-disk pairs settled by fcl per round of the branch and bound."""
+CULL_GROUP = 64
+"""Consecutive samples of one phase whose joint bounding box the broad phase tests first."""
+CULL_NEAREST = 3
+"""Obstacles per group (the nearest by bounding box) whose exact distances give the broad phase's horizon."""
+CULL_SLACK = 1e-9
+"""Allowance [m] on the horizon for the rounding of bounding-box gaps (about 1e-12 m at coordinates
+of a few km)."""
+BROAD_BLOCK = 4_000_000
+"""Most (group, obstacle) gaps the broad phase holds at once."""
+PAIR_CHUNK = 200_000
+"""Most (sample, obstacle) pairs the exact distances hold at once (about 1 kB each at the peak):
+memory stays bounded however many obstacles crowd the robot."""
+BROAD_PHASE = True
+"""Whether ``verify`` culls pairs by the broad phase (the tests turn it off to compare)."""
 
 _PHI = 2.0 * np.pi * np.arange(3) / 3.0
 # Faces of the shape polyhedron, outward, as fcl wants them: [3, i, j, k, ...]. Vertices 0..2 are
@@ -354,12 +388,6 @@ def _box_sdf(dx, dy, dz, cos, sin, hx, hy, hz) -> np.ndarray:
     qz = np.abs(dz) - hz
     ox, oy, oz = np.maximum(qx, 0.0), np.maximum(qy, 0.0), np.maximum(qz, 0.0)
     return np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(np.maximum(np.maximum(qx, qy), qz), 0.0)
-
-
-def _points_to_boxes(P: np.ndarray, C: np.ndarray, H: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
-    """Signed distances (k, n) [m] of k points (k, 3) to n boxes (centres ``C``, half edges ``H``)."""
-    d = P[:, None, :] - C[None, :, :]
-    return _box_sdf(d[..., 0], d[..., 1], d[..., 2], cos, sin, H[:, 0], H[:, 1], H[:, 2])
 
 
 def _box_frame_bounds(V: np.ndarray, C: np.ndarray, H: np.ndarray, cos: np.ndarray, sin: np.ndarray,
@@ -748,15 +776,23 @@ def _grasp_cone(t, p_E, manipulations, gamma: float, tau_C: float, tol: float, l
 
 class _Boxes:
     """The obstacles as arrays: centres ``C`` (n, 3), half edges ``H`` (n, 3), yaws and their
-    cosines and sines (n,), and fcl objects made when first asked for."""
+    cosines and sines (n,), world bounding boxes ``lo``, ``hi`` (n, 3), and fcl objects made when
+    first asked for."""
 
     def __init__(self, obstacles: Sequence[Any]):
         self.names = [o.name for o in obstacles]
-        self.C = np.array([o.center for o in obstacles], float)
-        self.H = 0.5 * np.array([o.size for o in obstacles], float)
+        self.C = np.array([o.center for o in obstacles], float).reshape(-1, 3)
+        self.H = 0.5 * np.array([o.size for o in obstacles], float).reshape(-1, 3)
         self.yaw = np.array([o.yaw for o in obstacles], float)
         self.cos, self.sin = np.cos(self.yaw), np.sin(self.yaw)
+        ac, as_ = np.abs(self.cos), np.abs(self.sin)
+        ext = np.stack([ac * self.H[:, 0] + as_ * self.H[:, 1], as_ * self.H[:, 0] + ac * self.H[:, 1], self.H[:, 2]],
+                       axis=1)  # half extents of the world bounding boxes
+        self.lo, self.hi = self.C - ext, self.C + ext
         self._fcl: dict[int, fcl.CollisionObject] = {}
+
+    def __len__(self) -> int:
+        return len(self.names)
 
     def fcl(self, j: int) -> fcl.CollisionObject:
         obj = self._fcl.get(j)
@@ -766,38 +802,124 @@ class _Boxes:
         return obj
 
 
-def _polyhedron_distances(V: np.ndarray, boxes: _Boxes, best: float, tol: float, stats: dict[str, int],
-                          ) -> tuple[np.ndarray, float]:
-    """Signed distances (k, n) [m] of k shape polyhedra (vertices ``V`` (k, 6, 3)) to the boxes,
-    exact wherever they may be below ``best`` (a distance known to be reached) or below ``-tol``
-    (upper bounds elsewhere), and the new ``best``: stages 1 to 3 of the module docstring."""
+def _aabb_gaps(lo: np.ndarray, hi: np.ndarray, box_lo: np.ndarray, box_hi: np.ndarray) -> np.ndarray:
+    """Euclidean gaps [m] between axis-aligned boxes ``lo``, ``hi`` (..., 3) and ``box_lo``,
+    ``box_hi`` (..., 3) (broadcasting; 0 where they overlap): at most the distance of any shapes
+    inside them."""
+    s = None
+    for a in range(3):
+        g = np.subtract(box_lo[..., a], hi[..., a])
+        np.maximum(g, lo[..., a] - box_hi[..., a], out=g)
+        np.maximum(g, 0.0, out=g)
+        np.multiply(g, g, out=g)
+        s = g if s is None else np.add(s, g, out=s)
+    return np.sqrt(s, out=s)
+
+
+def _group_gaps(glo: np.ndarray, ghi: np.ndarray, boxes: _Boxes):
+    """The gaps (g, n) [m] of ``g`` group bounding boxes to every obstacle's, a block of groups at a
+    time: yields ``(first group, gaps)`` with at most ``BROAD_BLOCK`` gaps each."""
+    step = max(1, BROAD_BLOCK // max(len(boxes), 1))
+    for g0 in range(0, len(glo), step):
+        yield g0, _aabb_gaps(glo[g0:g0 + step, None], ghi[g0:g0 + step, None], boxes.lo[None], boxes.hi[None])
+
+
+def _candidate_pairs(p: np.ndarray, lo: np.ndarray, hi: np.ndarray, reach: float, boxes: _Boxes, cull: bool):
+    """The broad phase of one phase's samples: the robot of sample ``k`` lies within ``reach`` [m]
+    of the box ``lo[k] .. hi[k]`` (a point and ``r_S`` for the sphere; the exact bounding box of
+    rotor disk and shape polyhedron, and 0, near a task), and ``p[k]`` is a point of it (the base).
+
+    The horizon ``h = max(U, 0) + CULL_SLACK`` with ``U`` an upper bound of the phase's minimum
+    signed distance: the distance from the base to the nearest few obstacles of each group of
+    ``CULL_GROUP`` consecutive samples (by bounding-box gap), less ``reach``. A pair whose gap,
+    less ``reach``, exceeds ``h`` has a signed distance above ``h``, so above the phase's minimum
+    and above 0 (no contact): it cannot change the minimum, its place or any collision, and is
+    left out (groups first, by their joint bounding box, then samples). ``cull=False`` keeps every
+    pair (``h`` infinite). Yields chunks ``(k, j)`` of at most about ``PAIR_CHUNK`` pairs."""
+    m, n = len(p), len(boxes)
+    starts = np.arange(0, m, CULL_GROUP)
+    sizes = np.diff(np.append(starts, m))
+    glo, ghi = np.minimum.reduceat(lo, starts, axis=0), np.maximum.reduceat(hi, starts, axis=0)
+    blocks = _group_gaps(glo, ghi, boxes)
+    if len(glo) * n <= BROAD_BLOCK:  # one block: computed once for both passes
+        blocks = list(blocks)
+    if cull:
+        upper = math.inf
+        near = min(CULL_NEAREST, n)
+        for g0, gaps in blocks if isinstance(blocks, list) else _group_gaps(glo, ghi, boxes):
+            js = np.argpartition(gaps, near - 1, axis=1)[:, :near] if near < n else np.broadcast_to(
+                np.arange(n), (len(gaps), n))
+            g = g0 + np.arange(len(gaps))
+            k = np.repeat(starts[g], sizes[g])  # every sample of the groups, against their nearest boxes
+            k = k + np.arange(len(k)) - np.repeat(np.cumsum(sizes[g]) - sizes[g], sizes[g])
+            jj = np.repeat(js, sizes[g], axis=0)  # (samples, near)
+            d = _sdf_pairs(p[k][:, None, :], boxes, jj)
+            upper = min(upper, float(d.min()) - reach)
+        limit = max(upper, 0.0) + CULL_SLACK + reach
+    else:
+        limit = math.inf
+    pending_k: list[np.ndarray] = []
+    pending_j: list[np.ndarray] = []
+    count = 0
+    for g0, gaps in blocks:
+        gi, gj = np.nonzero(gaps <= limit)
+        gi += g0
+        # (group, obstacle) pairs into (sample, obstacle) pairs, at most about PAIR_CHUNK at once
+        cut = np.searchsorted(np.cumsum(sizes[gi]), np.arange(PAIR_CHUNK, int(sizes[gi].sum()), PAIR_CHUNK))
+        for part_i, part_j in zip(np.split(gi, cut), np.split(gj, cut)):
+            cnt = sizes[part_i]
+            kk = np.repeat(starts[part_i], cnt) + np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+            jj = np.repeat(part_j, cnt)
+            keep = _aabb_gaps(lo[kk], hi[kk], boxes.lo[jj], boxes.hi[jj]) <= limit
+            pending_k.append(kk[keep])
+            pending_j.append(jj[keep])
+            count += int(keep.sum())
+            if count >= PAIR_CHUNK:
+                yield np.concatenate(pending_k), np.concatenate(pending_j)
+                pending_k, pending_j, count = [], [], 0
+    if count:
+        yield np.concatenate(pending_k), np.concatenate(pending_j)
+
+
+def _sdf_pairs(P: np.ndarray, boxes: _Boxes, j: np.ndarray) -> np.ndarray:
+    """Signed distances [m] of the points ``P`` (..., 3) to the boxes ``j`` (...) (broadcasting)."""
+    d = P - boxes.C[j]
+    return _box_sdf(d[..., 0], d[..., 1], d[..., 2], boxes.cos[j], boxes.sin[j], boxes.H[j, 0], boxes.H[j, 1],
+                    boxes.H[j, 2])
+
+
+def _polyhedron_distances(V: np.ndarray, boxes: _Boxes, pk: np.ndarray, pj: np.ndarray, best: float, tol: float,
+                          stats: dict[str, int]) -> tuple[np.ndarray, float]:
+    """Signed distances (c,) [m] of the pairs ``(pk, pj)`` of shape polyhedra (vertices ``V``
+    (k, 6, 3)) and boxes, exact wherever they may be below ``best`` (a distance known to be
+    reached) or below ``-tol`` (upper bounds elsewhere), and the new ``best``: stages 1 to 3 of the
+    module docstring."""
     C, H, cos, sin = boxes.C, boxes.H, boxes.cos, boxes.sin
     # Stage 1, every pair: the centroid is a point of the polyhedron (upper bound) and the
-    # polyhedron lies within ``rad`` of it (lower bound).
+    # polyhedron lies within ``rad`` of it (lower bound) ...
     centroid = V.mean(axis=1)
     rad = np.sqrt(((V - centroid[:, None, :]) ** 2).sum(axis=2)).max(axis=1)
-    upper0 = _points_to_boxes(centroid, C, H, cos, sin)  # (k, n)
-    # ... and its world bounding box keeps the gap to the box's world bounding box.
-    ext = np.stack([np.abs(cos) * H[:, 0] + np.abs(sin) * H[:, 1], np.abs(sin) * H[:, 0] + np.abs(cos) * H[:, 1],
-                    H[:, 2]], axis=1)  # (n, 3) half extents of the boxes' world bounding boxes
-    v_lo, v_hi = V.min(axis=1), V.max(axis=1)
-    g = [np.maximum(v_lo[:, a, None] - (C[:, a] + ext[:, a]), (C[:, a] - ext[:, a]) - v_hi[:, a, None])
-         for a in range(3)]  # (k, n) signed gap per world axis; all <= 0: overlap
+    upper0 = _sdf_pairs(centroid[pk], boxes, pj)
+    # ... and its world bounding box keeps the gap to the box's world bounding box (signed: minus
+    # the smallest overlap when they overlap).
+    v_lo, v_hi = V.min(axis=1)[pk], V.max(axis=1)[pk]
+    g = [np.maximum(v_lo[:, a] - boxes.hi[pj, a], boxes.lo[pj, a] - v_hi[:, a]) for a in range(3)]
     sep = (g[0] > 0.0) | (g[1] > 0.0) | (g[2] > 0.0)
     gap = np.where(sep, np.sqrt(sum(np.maximum(x, 0.0) ** 2 for x in g)), np.maximum(np.maximum(g[0], g[1]), g[2]))
-    lower0 = np.maximum(upper0 - rad[:, None], gap)
-    best = min(best, float(upper0.min()))
+    lower0 = np.maximum(upper0 - rad[pk], gap)
+    best = min(best, float(upper0.min(initial=math.inf)))
     dm = upper0.copy()
     stats["pairs"] += int(upper0.size)
     # Stage 2, pairs that may matter for the minimum or may touch: tighter numpy bounds.
-    ks, js = np.nonzero(lower0 < max(best, -tol))
-    stats["refined"] += int(len(ks))
-    if not len(ks):
+    sel = np.flatnonzero(lower0 < max(best, -tol))
+    stats["refined"] += int(len(sel))
+    if not len(sel):
         return dm, best
+    ks, js = pk[sel], pj[sel]
     lower, upper = _box_frame_bounds(V[ks], C[js], H[js], cos[js], sin[js])
-    lower = np.maximum(lower, lower0[ks, js])
-    upper = np.minimum(upper, upper0[ks, js])
-    dm[ks, js] = upper
+    lower = np.maximum(lower, lower0[sel])
+    upper = np.minimum(upper, upper0[sel])
+    dm[sel] = upper
     best = min(best, float(upper.min()))
     sat = np.flatnonzero(lower < max(best, -tol))  # still in play: every separating axis
     if len(sat):
@@ -806,15 +928,15 @@ def _polyhedron_distances(V: np.ndarray, boxes: _Boxes, best: float, tol: float,
     stats["separating_axes"] += int(len(sat))
     # With every axis, a negative bound is minus the exact penetration depth: those pairs are
     # decided (and their depth known) without fcl.
-    decided = np.zeros(len(ks), dtype=bool)
+    decided = np.zeros(len(sel), dtype=bool)
     decided[sat] = True
     overlap = decided & (lower < 0.0)
-    dm[ks[overlap], js[overlap]] = lower[overlap]
+    dm[sel[overlap]] = lower[overlap]
     # Stage 3, fcl's signed distance (GJK / EPA), clamped to the exact bounds.
     request = fcl.DistanceRequest(enable_signed_distance=True)
     convex: dict[int, fcl.CollisionObject] = {}
     cache: dict[tuple[int, bytes], float] = {}
-    known = np.zeros(len(ks), dtype=bool)
+    known = np.zeros(len(sel), dtype=bool)
 
     def compute(i: int) -> float:
         k, j = int(ks[i]), int(js[i])
@@ -829,7 +951,7 @@ def _polyhedron_distances(V: np.ndarray, boxes: _Boxes, best: float, tol: float,
             stats["fcl_queries"] += 1
             cache[key] = dist
         dist = min(max(dist, float(lower[i])), float(upper[i]))
-        dm[k, j] = dist
+        dm[sel[i]] = dist
         known[i] = True
         return dist
 
@@ -846,37 +968,38 @@ def _polyhedron_distances(V: np.ndarray, boxes: _Boxes, best: float, tol: float,
     return dm, best
 
 
-def _disk_distances(P: np.ndarray, N: np.ndarray, boxes: _Boxes, r: float, ht: float, best: float, tol: float,
-                    stats: dict[str, int]) -> tuple[np.ndarray, float]:
-    """Signed distances (k, n) [m] of k rotor disks (centres ``P`` (k, 3), unit axes ``N`` (k, 3),
-    radius ``r``, half thickness ``ht``) to the boxes, exact wherever they may be below ``best`` or
-    below ``-tol`` (upper bounds elsewhere), and the new ``best``: stages D1 to D3 of the module
-    docstring."""
-    # A hover repeats one disk many times: a run of equal disks once.
+def _disk_distances(P: np.ndarray, N: np.ndarray, boxes: _Boxes, pk: np.ndarray, pj: np.ndarray, r: float,
+                    ht: float, best: float, tol: float, stats: dict[str, int]) -> tuple[np.ndarray, float]:
+    """Signed distances (c,) [m] of the pairs ``(pk, pj)`` of rotor disks (centres ``P`` (k, 3),
+    unit axes ``N`` (k, 3), radius ``r``, half thickness ``ht``) and boxes, exact wherever they may
+    be below ``best`` or below ``-tol`` (upper bounds elsewhere), and the new ``best``: stages D1 to
+    D3 of the module docstring."""
+    # A hover repeats one disk many times: a run of equal disks once, and each of its pairs once.
     key = np.round(np.hstack([P, N]), 12)
-    new = np.concatenate([[True], (key[1:] != key[:-1]).any(axis=1)])
-    inverse = np.cumsum(new) - 1
-    P, N = P[new], N[new]
+    disk = np.cumsum(np.concatenate([[True], (key[1:] != key[:-1]).any(axis=1)])) - 1
+    pair, inverse = np.unique(disk[pk] * len(boxes) + pj, return_inverse=True)
+    first = np.searchsorted(disk, np.arange(disk[-1] + 1)) if len(disk) else disk  # a sample of each disk
+    uk, js_all = first[pair // len(boxes)], pair % len(boxes)
     C, H, cos, sin = boxes.C, boxes.H, boxes.cos, boxes.sin
     # Stage D1, every pair, in each box's frame.
-    d = P[:, None, :] - C[None, :, :]  # (k, n, 3)
-    l = (cos * d[..., 0] + sin * d[..., 1], cos * d[..., 1] - sin * d[..., 0], d[..., 2])
-    nb = (cos * N[:, 0:1] + sin * N[:, 1:2], cos * N[:, 1:2] - sin * N[:, 0:1],
-          np.broadcast_to(N[:, 2:3], l[0].shape))
-    Hb = (H[:, 0], H[:, 1], H[:, 2])
+    d = P[uk] - C[js_all]
+    c, s = cos[js_all], sin[js_all]
+    l = (c * d[:, 0] + s * d[:, 1], c * d[:, 1] - s * d[:, 0], d[:, 2])
+    nb = (c * N[uk, 0] + s * N[uk, 1], c * N[uk, 1] - s * N[uk, 0], N[uk, 2])
+    Hb = (H[js_all, 0], H[js_all, 1], H[js_all, 2])
     lower0, upper0 = _disk_initial_bounds(l, nb, Hb, r, ht)
-    best = min(best, float(upper0.min()))
+    best = min(best, float(upper0.min(initial=math.inf)))
     dd = upper0.copy()
     stats["disk_pairs"] += int(upper0.size)
     # Stage D2, the pairs that may matter: more rounds of alternating projections.
-    ks, js = np.nonzero(lower0 < max(best, -tol))
-    stats["disk_refined"] += int(len(ks))
-    if len(ks):
-        l, nb = (tuple(c[ks, js] for c in v) for v in (l, nb))
-        Hb = (H[js, 0], H[js, 1], H[js, 2])
+    sel = np.flatnonzero(lower0 < max(best, -tol))
+    stats["disk_refined"] += int(len(sel))
+    if len(sel):
+        ks, js = uk[sel], js_all[sel]
+        l, nb, Hb = (tuple(x[sel] for x in v) for v in (l, nb, Hb))
         lo, up = _disk_alternate(l, nb, Hb, l, r, ht, DISK_ITERATIONS)
-        lower, upper = np.maximum(lower0[ks, js], lo), np.minimum(upper0[ks, js], up)
-        dd[ks, js] = upper
+        lower, upper = np.maximum(lower0[sel], lo), np.minimum(upper0[sel], up)
+        dd[sel] = upper
         best = min(best, float(upper.min()))
         known = upper - lower <= DISK_EXACT_TOL  # settled: the upper bound is the distance
         # Stage D3, fcl: contact by ``collide`` where the bounds leave it open, the distance by
@@ -909,7 +1032,7 @@ def _disk_distances(P: np.ndarray, N: np.ndarray, boxes: _Boxes, r: float, ht: f
             lo_b, hi_b = np.maximum(lo_b, lo), np.minimum(hi_b, up)
             lower[batch], upper[batch] = lo_b, hi_b
             # (Should rounding cross the bounds, the upper one wins: a distance the disk reaches.)
-            dd[ks[batch], js[batch]] = np.minimum(np.maximum(found, lo_b), hi_b)
+            dd[sel[batch]] = np.minimum(np.maximum(found, lo_b), hi_b)
             known[batch] = True
 
         # Branch and bound for the minimum, a batch at a time in increasing lower bound.
@@ -919,7 +1042,7 @@ def _disk_distances(P: np.ndarray, N: np.ndarray, boxes: _Boxes, r: float, ht: f
                 break
             batch = open_[np.argsort(lower[open_], kind="stable")[:FCL_BATCH]]
             settle(batch)
-            best = min(best, float(dd[ks[batch], js[batch]].min()))
+            best = min(best, float(dd[sel[batch]].min()))
         # Every pair that may touch and is not settled: settle it.
         open_ = np.flatnonzero(~known & (lower < -tol) & (upper >= -tol))
         if len(open_):
@@ -927,46 +1050,94 @@ def _disk_distances(P: np.ndarray, N: np.ndarray, boxes: _Boxes, r: float, ht: f
     return dd[inverse], best
 
 
+class _Minimum:
+    """The smallest signed distance over pairs seen chunk by chunk, and its pair: the first in
+    (sample, obstacle) order among equal values, whatever the order of the chunks."""
+
+    def __init__(self):
+        self.value, self.k, self.j, self.model = math.inf, -1, -1, ""
+
+    def add(self, value: np.ndarray, k: np.ndarray, j: np.ndarray, model: np.ndarray | str) -> None:
+        if not len(value):
+            return
+        v = float(value.min())
+        at = np.flatnonzero(value == v)
+        i = int(at[np.lexsort((j[at], k[at]))[0]])
+        if (v, int(k[i]), int(j[i])) < (self.value, self.k, self.j):
+            self.value, self.k, self.j = v, int(k[i]), int(j[i])
+            self.model = model if isinstance(model, str) else str(model[i])
+
+
+def _first_listings(obstacles: Sequence[Any]) -> np.ndarray:
+    """For each obstacle the index of the first one with the same centre, size and yaw."""
+    key = np.array([[*o.center, *o.size, o.yaw] for o in obstacles], float).reshape(len(obstacles), 7)
+    _, index, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    return index[inverse.reshape(-1)]
+
+
 def _collision(t, p_B, p_E, axis, near, yaw_near, obstacles, r_S: float, l_C: float, thickness: float,
-               tol: float) -> tuple[dict[str, Any], float | None, dict[str, float | None], dict[str, int]]:
+               tol: float, cull: bool = True,
+               ) -> tuple[dict[str, Any], float | None, dict[str, float | None], dict[str, int]]:
     """The collision check, ``min_clearance_m``, ``min_clearance_by_phase`` and statistics (pairs
-    refined, fcl queries). ``axis`` (k, 3): the thrust axes of the ``near`` samples."""
-    stats = dict.fromkeys(("pairs", "refined", "separating_axes", "disk_pairs", "disk_refined", "fcl_collide",
-                           "fcl_queries"), 0)
+    refined, fcl queries). ``axis`` (k, 3): the thrust axes of the ``near`` samples. The pairs go
+    through the broad phase (``_candidate_pairs``; every pair when ``cull`` is False) and then the
+    exact distances, a chunk at a time."""
+    stats = dict.fromkeys(("candidates", "pairs", "refined", "separating_axes", "disk_pairs", "disk_refined",
+                           "fcl_collide", "fcl_queries"), 0)
     by_phase: dict[str, float | None] = {"flying": None, "near_task": None}
     if not obstacles:
         return _check(True, None, None, "no obstacles"), None, by_phase, stats
-    boxes = _Boxes(obstacles)
-    d = np.full((len(t), len(boxes.names)), np.inf)  # signed distance per sample and obstacle (exact where it matters)
-    fly = ~near
-    if fly.any():  # sphere: exact, numpy
-        d[fly] = _points_to_boxes(p_B[fly], boxes.C, boxes.H, boxes.cos, boxes.sin) - r_S
-        by_phase["flying"] = float(d[fly].min())
+    # Boxes listed more than once (same centre, size and yaw) are measured once, as their first
+    # listing: equal distances, so the first in obstacle order is the one a tie names anyway.
+    first = _first_listings(obstacles) if cull else np.arange(len(obstacles))
+    rep = np.unique(first)  # the boxes measured, in obstacle order
+    boxes = _Boxes([obstacles[i] for i in rep])
+    n = len(boxes)
+    row_hit = np.zeros(len(t), dtype=bool)  # samples in contact
+    box_hit = np.zeros(n, dtype=bool)  # measured boxes in contact
+    minima = {"flying": _Minimum(), "near_task": _Minimum()}
+    fly = np.flatnonzero(~near)
+    if len(fly):  # sphere: exact, numpy
+        p = p_B[fly]
+        for k, j in _candidate_pairs(p, p, p, r_S, boxes, cull):
+            stats["candidates"] += len(k)
+            d = _sdf_pairs(p[k], boxes, j) - r_S
+            minima["flying"].add(d, fly[k], j, "sphere")
+            hit = d < -tol
+            row_hit[fly[k[hit]]], box_hit[j[hit]] = True, True
     idx = np.flatnonzero(near)
     if len(idx):  # the real shape: the smaller of the rotor disk's and the shape polyhedron's distance
-        # ``best`` starts from the near samples only, so that the near-task minimum is exact too.
-        dd, best = _disk_distances(p_B[idx], axis, boxes, r_S, 0.5 * thickness, math.inf, tol, stats)
-        V = shape_polyhedron_vertices(p_B[idx], p_E[idx], yaw_near[idx], r_S, l_C)  # (k, 6, 3)
-        dp, _ = _polyhedron_distances(V, boxes, best, tol, stats)
-        d[idx] = np.minimum(dd, dp)
-        by_phase["near_task"] = float(d[idx].min())
-
-    k, j = np.unravel_index(int(np.argmin(d)), d.shape)
-    worst = float(d[k, j])
-    if near[k]:
-        i = int(np.searchsorted(idx, k))
-        model = "rotor disk" if dd[i, j] <= dp[i, j] else "shape polyhedron"
-    else:
-        model = "sphere"
-    names = boxes.names
+        P = p_B[idx]
+        V = shape_polyhedron_vertices(P, p_E[idx], yaw_near[idx], r_S, l_C)  # (k, 6, 3)
+        ht = 0.5 * thickness
+        half = _disk_half_width(axis, r_S, ht)  # the disk's exact bounding box about the base
+        lo, hi = np.minimum(P - half, V.min(axis=1)), np.maximum(P + half, V.max(axis=1))
+        # ``best`` runs over the near samples only, so that the near-task minimum is exact too.
+        best = math.inf
+        for k, j in _candidate_pairs(P, lo, hi, 0.0, boxes, cull):
+            stats["candidates"] += len(k)
+            dd, best = _disk_distances(P, axis, boxes, k, j, r_S, ht, best, tol, stats)
+            dp, best_p = _polyhedron_distances(V, boxes, k, j, best, tol, stats)
+            best = min(best, best_p)
+            d = np.minimum(dd, dp)
+            minima["near_task"].add(d, idx[k], j, np.where(dd <= dp, "rotor disk", "shape polyhedron"))
+            hit = d < -tol
+            row_hit[idx[k[hit]]], box_hit[j[hit]] = True, True
+    for name, mn in minima.items():
+        if mn.k >= 0:
+            by_phase[name] = mn.value
+    worst_min = min(minima.values(), key=lambda mn: (mn.value, mn.k, mn.j))
+    worst, k, j, model = worst_min.value, worst_min.k, worst_min.j, worst_min.model
+    names = [o.name for o in obstacles]
+    j = int(rep[j])
+    box_hit = box_hit[np.searchsorted(rep, first)]  # every listing of a box in contact
     phases = "; by phase: " + ", ".join(f"{name} {'-' if v is None else f'{v:.4f} m'}" for name, v in by_phase.items())
     queries = f"; {stats['fcl_queries']} fcl distance queries"
-    colliding = d < -tol
-    if not colliding.any():
+    if not row_hit.any():
         detail = f"free: min clearance {worst:.4f} m to '{names[j]}' ({model}) at t = {t[k]:.3f} s{phases}{queries}"
         return _check(True, worst, t[k], detail), worst, by_phase, stats
-    hit = [names[i] for i in np.flatnonzero(colliding.any(axis=0))]
-    rows = np.flatnonzero(colliding.any(axis=1))
+    hit = [names[i] for i in np.flatnonzero(box_hit)]
+    rows = np.flatnonzero(row_hit)
     detail = (f"collision with '{names[j]}' ({model}): depth {-worst:.4f} m at t = {t[k]:.3f} s; "
               f"{len(rows)} colliding samples from t = {t[rows[0]]:.3f} s to {t[rows[-1]]:.3f} s; "
               f"obstacles hit: {', '.join(hit)}{phases}{queries}")
@@ -1498,7 +1669,7 @@ def verify(scene, params, w_min, w_max, samples, manipulations, corridor, arm: D
     elif has_ee or not near.any():
         checks["collision"], clearance, by_phase, _ = _collision(
             t, p_B, p_E if has_ee else p_B, thrust_axis(a_B[near], params.gravity), near, yaw_near,
-            list(scene.obstacles), params.r_S, params.l_C, params.rotor_thickness, tol)
+            list(scene.obstacles), params.r_S, params.l_C, params.rotor_thickness, tol, BROAD_PHASE)
     else:
         checks["collision"] = _check(False, None, None, "no end-effector samples for the shape polyhedron")
     return _report(checks, clearance, by_phase)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -11,8 +12,17 @@ from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
 from planner_core import approach
-from planner_core.approach import (ARM_DODGE, HOVER_MIN, SWEEP_MARGIN, direction_candidates, find_approach,
-                                   robot_parts, swept_clearance, tube, tube_corners)
+from planner_core.approach import (
+    ARM_DODGE,
+    HOVER_MIN,
+    SWEEP_MARGIN,
+    direction_candidates,
+    find_approach,
+    robot_parts,
+    swept_clearance,
+    tube,
+    tube_corners,
+)
 from planner_core.errors import PlanningError
 from planner_core.frames import flatness_attitude
 from planner_core.params import Params
@@ -121,3 +131,36 @@ def test_the_retracted_arm_may_graze_but_not_plough():
         a = _find(s, (0.0, 0.0, 1.5))
         first = direction_candidates(np.zeros(3), np.array([-1.5, 0, 0]), P.approach_elevation)[0]
         assert np.allclose(a.direction, first) != refused, depth
+
+
+def test_a_slab_names_the_number_that_failed():
+    """Issue 17: the failure says how close the swept disk comes, against what it must keep."""
+    s = _scene([_box("slab", (0.0, 0.0, 1.62), (3.0, 3.0, 0.05))])
+    with pytest.raises(PlanningError) as e:
+        _find(s, (0.0, 0.0, 1.5))
+    reason = e.value.failure.reason
+    assert reason.startswith("no way to approach the pick at [0.00, 0.00, 1.00] (task 0): the robot's real shape")
+    assert re.search(r"\(at best the swept rotor disk overlaps it by 0\.\d{3} m, where it must keep "
+                     + f"{SWEEP_MARGIN:.3f} m clear\\)", reason), reason
+
+
+def test_a_shaft_without_a_hover_point_names_the_clearest_and_the_margin():
+    """Walls 0.6 m from the base position on every side and above: no hover point within 1.5 m keeps
+    the 0.685 m; the failure names the clearest candidate, its obstacle, and what the clearance is
+    made of when given as a ``Margin``."""
+    from planner_core.errors import Margin
+
+    t = 1.0
+    walls = [_box("wall-e", (0.6 + t, 0, 1.5), (2 * t, 4.8, 3.0)), _box("wall-w", (-0.6 - t, 0, 1.5), (2 * t, 4.8, 3)),
+             _box("wall-n", (0, 0.6 + t, 1.5), (1.2, 2 * t, 3.0)), _box("wall-s", (0, -0.6 - t, 1.5), (1.2, 2 * t, 3)),
+             _box("lid", (0, 0, 2.55), (1.2, 1.2, 0.9))]
+    s = _scene(walls, start=(0.0, 0.0, 1.5))
+    margin = Margin((("r_S", 0.5), ("the corridor's margins", 0.185)))
+    with pytest.raises(PlanningError) as e:
+        find_approach(s, 0, np.array([0.0, 0.0, 1.5]), 0.0, None, P_TOP, P, margin)
+    f = e.value.failure
+    assert f.obstacle in {w["name"] for w in walls}
+    assert re.search(r"the clearest, \[[-0-9., ]+\], is 0\.\d{3} m from obstacle '(wall-[ewns]|lid)', short of the "
+                     r"clearance of 0\.685 m the path keeps \(r_S 0\.500 m \+ the corridor's margins 0\.185 m\) by "
+                     r"0\.\d{3} m", f.reason), f.reason
+    assert "of the base position [0.00, 0.00, 1.50]" in f.reason

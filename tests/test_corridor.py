@@ -4,6 +4,7 @@ and repair, deficits, and the manipulation polytope."""
 from __future__ import annotations
 
 import math
+import re
 import time
 
 import numpy as np
@@ -232,9 +233,44 @@ def test_unrepairable_overlap_names_the_path_point():
     assert f.stage == "corridor"
     np.testing.assert_allclose(f.point, path[1])
     assert "path point 1" in f.reason
+    # issue 17: the place in metres, the numbers and what the clearance is made of; without owners
+    # the obstacle points that bound it
+    assert f.reason.startswith("the corridor is too narrow at [0.05, 0.05, 1.55] (path point 1, where cells 0 and 1 "
+                               "meet): they share a ball of radius ")
+    assert "not the 0.050 m (corridor_overlap_radius)" in f.reason
+    clearance = f"the clearance {0.2 + HALF_DIAG:.3f} m (robot radius 0.200 m + {HALF_DIAG:.3f} m for the spacing"
+    assert clearance in f.reason
+    assert "an obstacle point 0.300 m away (at [" in f.reason and f.obstacle is None
     # a smaller required ball is fine
     cells = decompose(path, pts, [-3, -3, 0], [3, 3, 3], 0.2, VOXEL, overlap_radius=0.005)
     assert cells[0].overlap_radius_next >= 0.005
+
+
+def test_unrepairable_overlap_names_the_obstacles_that_bound_it():
+    """Given each point's obstacle, the failure names the obstacles nearest the narrow place,
+    nearest first, each with its distance and nearest point, and sets ``obstacle``."""
+    pts, path = _window(0.30)
+    above = pts[:, 2] > 1.55  # the wall in two named halves, and a post farther off
+    post = raster_box((0.5, 0.45, 1.45), (0.6, 0.55, 1.65))
+    owner = np.concatenate([np.where(above, 0, 1), np.full(len(post), 2)]).astype(np.int32)
+    pts = np.vstack([pts, post])
+    with pytest.raises(PlanningError) as info:
+        decompose(path, pts, [-3, -3, 0], [3, 3, 3], 0.2, VOXEL, overlap_radius=0.05, point_owner=owner,
+                  obstacle_names=["lintel", "sill", "post"])
+    f = info.value.failure
+    assert f.obstacle in ("lintel", "sill") and set(f.details["obstacles"][:2]) == {"lintel", "sill"}
+    assert f.details["obstacles"][2] == "post"
+    assert re.search(r'"(lintel|sill)" 0\.300 m away \(at \[0\.05, [-0-9.]+, [0-9.]+\]\)', f.reason), f.reason
+    assert '"post" ' in f.reason and "the point needs about 0.337 m" in f.reason
+    with pytest.raises(ValueError, match="point_owner"):
+        decompose(path, pts, [-3, -3, 0], [3, 3, 3], 0.2, VOXEL, point_owner=owner[:-1])
+
+
+def test_a_room_narrower_than_the_robot_is_named():
+    with pytest.raises(PlanningError) as info:
+        decompose(np.full((2, 3), 0.5), np.zeros((0, 3)), [0, 0, 0], [1, 2, 2], 0.6, VOXEL)
+    assert info.value.failure.reason == ("the room [0.00, 0.00, 0.00] .. [1.00, 2.00, 2.00] is 1.000 m wide along x, "
+                                         "no wider than the robot's 1.200 m (twice its radius 0.600 m)")
 
 
 def test_deficit_when_the_segment_passes_too_close():
@@ -436,3 +472,16 @@ def test_protected_set_closest_point_matches_brute_force(seed, ra, rb):
         n = (q - x) / dist
         support = max(float(n @ a) + ra, float(n @ b) + rb)
         assert support == pytest.approx(float(n @ x), abs=1e-9)
+
+
+def test_nearest_obstacles_of_a_segment_are_distinct_and_ordered():
+    from planner_core.corridor import nearest_obstacles
+
+    pts = np.array([[0.5, 1.0, 0.0], [0.5, 1.1, 0.0], [2.0, 0.0, 0.3], [-1.0, 0.0, 0.0], [0.2, -0.4, 0.0]])
+    owner = np.array([0, 0, 1, 2, 3], np.int32)
+    near = nearest_obstacles(np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]), pts, owner, ["a", "b", "c", "d"])
+    assert [n for n, _, _ in near] == ["d", "a", "c"]
+    assert [round(d, 6) for _, d, _ in near] == [0.4, 1.0, 1.0]
+    np.testing.assert_allclose(near[1][2], [0.5, 1.0, 0.0])
+    assert [n for n, _, _ in nearest_obstacles(np.zeros(3), pts)] == [None, None, None]
+    assert nearest_obstacles(np.zeros(3), np.zeros((0, 3))) == []

@@ -124,7 +124,8 @@ def test_index_center_and_bounds():
     assert g.index_of((0.04, -0.04, 0.5)) == (10, 9, 5)
     assert np.allclose(g.center_of((10, 9, 5)), (0.05, -0.05, 0.55))
     assert g.center_of(np.array([[0, 0, 0], [1, 2, 3]])).shape == (2, 3)
-    with pytest.raises(PlanningError, match="outside the planning bounds"):
+    with pytest.raises(PlanningError, match=r"point \[1\.50, 0\.00, 0\.00\] is outside the room "
+                                            r"\[-1\.00, -1\.00, 0\.00\] \.\. \[1\.00, 1\.00, 0\.95\] \(by 0\.500 m\)"):
         g.index_of((1.5, 0, 0))
     assert g.index_of((1.5, 0, -3), clip=True) == (19, 10, 0)
     assert g.contains((1, 1, 0.95)) and not g.contains((0, 0, 0.96))
@@ -168,3 +169,103 @@ def test_grid_from_scene_uses_yaw_in_degrees():
     assert not g.occupied[g.index_of((1.3, 0.7, 0.5))]
     with pytest.raises(PlanningError, match="cap of 100"):
         grid_from_scene(scene, max_cells=100)
+
+
+# --------------------------------------------------------------------------- the compiled loops
+def _random_boxes(seed: int, n: int, room=(2.0, 1.5, 1.0)):
+    rng = np.random.default_rng(seed)
+    out = [box(f"b{i}", rng.uniform(-0.2, np.array(room) + 0.2), rng.uniform(0.005, 0.6, 3), rng.uniform(-3.2, 3.2))
+           for i in range(n)]
+    out.append(box("copy", out[0].center, out[0].size, out[0].yaw))  # the first listed keeps its cells
+    return out
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_rasterisation_equals_the_box_by_box_reference(seed):
+    """The kernel marks the cells and owners ``_rasterise_box`` (the readable reference) gives,
+    box by box in order, boxes partly outside the room included."""
+    from planner_core.grid import _rasterise_box
+
+    boxes = _random_boxes(seed, 30)
+    lo, res = np.zeros(3), 0.1
+    g = build_grid(lo, (2.0, 1.5, 1.0), res, boxes)
+    occupied = np.zeros(g.shape, bool)
+    owner = np.full(g.shape, -1, np.int32)
+    for n, b in enumerate(boxes):
+        sub = _rasterise_box(lo, res, g.shape, np.asarray(b.center, float), 0.5 * np.asarray(b.size, float), b.yaw)
+        if sub is not None:
+            (si, sj, sk), mask = sub
+            block = owner[si, sj, sk]
+            block[mask & (block < 0)] = n
+            occupied[si, sj, sk] |= mask
+    assert np.array_equal(g.occupied, occupied) and np.array_equal(g.owner, owner)
+    assert g.occupied.any() and not (g.owner == len(boxes) - 1).any()
+
+
+@pytest.mark.parametrize("radius", [0.0, 0.07, 0.3, 0.62])
+def test_exact_inflation_equals_the_distance_to_every_box(radius):
+    """A cell is inflated exactly when its centre lies within ``radius`` of some box (or is occupied)."""
+    from planner_core.grid import box_distances
+
+    boxes = _random_boxes(7, 12)
+    g = build_grid((0, 0, 0), (2.0, 1.5, 1.0), 0.1, boxes)
+    centres = g.center_of(np.argwhere(np.ones(g.shape, dtype=bool)))
+    d = box_distances(centres, g.box_centers, g.box_half, g.box_yaw).min(axis=1).reshape(g.shape)
+    expect = g.occupied | (d < radius)
+    got = g.inflate_exact(radius)
+    # (a centre at the radius to within rounding may go either way)
+    assert np.array_equal(got, expect) or np.all((got == expect) | (np.abs(d - radius) < 1e-12))
+
+
+def test_surface_points_lie_on_the_faces_in_a_lattice_with_their_owners():
+    """Box by box, six faces of ``max(2, ceil(edge / spacing) + 1)`` points a side, on the box's
+    surface; every face point within ``spacing / sqrt 2`` of one; each point's owner its box."""
+    from planner_core.grid import box_distances
+
+    boxes = _random_boxes(11, 8)
+    g = build_grid((0, 0, 0), (2.0, 1.5, 1.0), 0.1, boxes)
+    spacing = 0.05
+    pts, owner = g.surface_points(spacing), g.surface_point_owners(spacing)
+    assert len(pts) == len(owner) and not pts.flags.writeable and not owner.flags.writeable
+    for i, b in enumerate(boxes):
+        mine = pts[owner == i]
+        n = [max(2, math.ceil(s / spacing) + 1) for s in b.size]
+        assert len(mine) == 2 * (n[0] * n[1] + n[1] * n[2] + n[0] * n[2])
+        d = box_distances(mine, g.box_centers[i:i + 1], g.box_half[i:i + 1], g.box_yaw[i:i + 1], signed=True)
+        assert np.abs(d).max() < 1e-12  # on the surface
+        rng = np.random.default_rng(i)  # random surface points are near a lattice point
+        u = rng.uniform(-1, 1, (200, 3)) * g.box_half[i]
+        face = rng.integers(0, 3, 200)
+        u[np.arange(200), face] = np.sign(u[np.arange(200), face]) * g.box_half[i][face]
+        c, s = math.cos(b.yaw), math.sin(b.yaw)
+        world = u @ np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]]) + g.box_centers[i]
+        gap = np.linalg.norm(world[:, None, :] - mine[None, :, :], axis=2).min(axis=1)
+        assert gap.max() <= spacing / math.sqrt(2.0) + 1e-12
+    assert g.surface_points(spacing) is pts  # cached
+
+
+def test_signed_distance_is_negative_inside():
+    g = build_grid((0, 0, 0), (2, 2, 2), 0.1, [box("b", (1.0, 1.0, 1.0), (0.4, 0.6, 0.2), 0.3)])
+    assert g.signed_distance((1.0, 1.0, 1.0), 0) == pytest.approx(-0.1)
+    assert g.signed_distance((1.0, 1.0, 1.5), 0) == pytest.approx(0.4)
+
+
+def test_nearest_box_distances_equal_the_distance_to_every_box():
+    """The culled nearest-box query (for clearance plots) gives each point's exact minimum over
+    every box and its first box, with a few large boxes among many small ones."""
+    from planner_core.grid import box_distances, nearest_box_distances
+
+    rng = np.random.default_rng(5)
+    n = 400
+    centers = rng.uniform(-5, 5, (n, 3))
+    half = rng.uniform(0.02, 0.3, (n, 3))
+    half[:6] = rng.uniform(1.0, 4.0, (6, 3))  # walls
+    yaw = rng.uniform(-3, 3, n)
+    pts = rng.uniform(-6, 6, (300, 3))
+    pts[:5] = centers[10:15]  # inside small boxes
+    d, j = nearest_box_distances(pts, centers, half, yaw)
+    full = box_distances(pts, centers, half, yaw, signed=True)
+    assert np.allclose(d, full.min(axis=1), atol=1e-12)
+    assert np.all(full[np.arange(len(pts)), j] == d) and (d[:5] < 0).all()
+    empty = nearest_box_distances(pts, np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
+    assert np.isinf(empty[0]).all() and (empty[1] == -1).all()

@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import math
 import os
 import threading
 from pathlib import Path
@@ -195,13 +196,15 @@ def test_values_the_planner_cannot_afford_are_refused(mutate, location, words, t
 
 
 def _boxes(n: int) -> list[dict]:
-    return [{"name": f"b{i}", "center": [-2.5 + 0.002 * i, 2.5, 2.5], "size": [0.001, 0.001, 0.001]} for i in range(n)]
+    """``n`` millimetre boxes on a lattice of 5 mm near a corner of the room."""
+    return [{"name": f"b{i}", "center": [-2.5 + 0.005 * (i % 200), 2.5 - 0.005 * (i // 200), 2.5],
+             "size": [0.001, 0.001, 0.001]} for i in range(n)]
 
 
 def test_more_obstacles_than_the_limit_are_refused_at_once(tmp_path):
     d = _base()
-    d["obstacles"] = _boxes(10_000)
-    _refused(_write(tmp_path, d), "obstacles", "10,000 obstacles is beyond the limit of 2,000")
+    d["obstacles"] = _boxes(limits.MAX_OBSTACLES + 1)
+    _refused(_write(tmp_path, d), "obstacles", "10,001 obstacles is beyond the limit of 10,000")
 
 
 def test_the_limit_of_obstacles_itself_loads(tmp_path):
@@ -257,15 +260,17 @@ def test_many_long_grips_are_refused_at_the_door():
 
 def test_many_obstacles_against_a_long_plan_are_refused_at_the_door():
     """Found by scripts/fuzz: 2,000 boxes stacked where 50 picks are made took more than 20 GB in
-    the verifier (every sample against every box); the product is bounded at load time."""
+    the verifier (every sample against every box). The verifier now measures only the boxes near
+    the robot (and a box listed twice once), but a stack of distinct boxes along the whole plan
+    is still its worst case: the product is bounded at load time."""
     d = json.loads((REPO / "scenes" / "bin_pick.json").read_text(encoding="utf-8"))
-    proto = d["obstacles"][0]
+    proto = {**d["obstacles"][0], "size": [0.2, 0.2, 0.2]}  # (a table 10,000 times has too many faces)
     d["obstacles"] = [{**proto, "name": f"copy-{i}"} for i in range(limits.MAX_OBSTACLES)]
     d["tasks"] = [d["tasks"][0]] * limits.MAX_TASKS
     with pytest.raises(SceneError) as e:
         parse_scene(d, "stacked.json")
     assert e.value.location == "obstacles"
-    assert "sample-obstacle pairs" in e.value.problem and "beyond the limit of 5,000,000" in e.value.problem
+    assert "sample-obstacle pairs" in e.value.problem and "beyond the limit of 100,000,000" in e.value.problem
     d["tasks"] = d["tasks"][:5]  # a short plan with as many boxes is fine
     assert len(parse_scene(d).obstacles) == limits.MAX_OBSTACLES
 
@@ -363,3 +368,42 @@ def test_bytes_in_memory_are_decoded_within_the_same_limits():
     with pytest.raises(SceneError, match="beyond the limit|more than 10 bytes"):
         decode_json(b'{"title": "long enough"}', "<upload>", 10)
     assert decode_json('{"a": [1, 2.5]}', "<upload>", 100) == {"a": [1, 2.5]}
+
+
+# --------------------------------------------------------------------------- finding 4: 10,000 obstacles
+def _clutter(n: int) -> dict:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("clutter_scene", REPO / "scripts" / "clutter_scene.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.clutter_scene(n)
+
+
+def test_the_clutter_generator_makes_valid_scenes_clear_of_the_start_and_the_tasks():
+    d = _clutter(3_000)
+    assert d == _clutter(3_000)  # seeded
+    scene = parse_scene(d)
+    assert len(scene.obstacles) == 3_000
+    import numpy as np
+
+    keep = np.array([scene.start[:2]] + [t.position[:2] for t in scene.tasks])
+    for o in scene.obstacles:
+        if o.kind == "support":
+            continue
+        reach = 0.5 * math.hypot(o.size[0], o.size[1])
+        assert np.hypot(*(keep - o.center[:2]).T).min() >= 1.3 + reach - 1e-9, o.name
+
+
+def test_ten_thousand_obstacles_plan_and_verify_in_seconds():
+    """Issue 17, finding 4: 10,000 obstacles planned in 20 s and 4.4 GB, 15.6 s of it in the
+    verifier. With the broad phases the plan of scripts/clutter_scene.py --obstacles 10000 is ok
+    and its verification takes a fraction of a second (bounds generous for a shared machine)."""
+    from planner_core.pipeline import plan
+
+    scene = parse_scene(_clutter(limits.MAX_OBSTACLES))
+    p = plan(scene)
+    assert p.status == "ok", p.failure
+    assert p.verification["ok"] and p.verification["min_clearance_m"] > 0.0
+    assert p.timings_ms["verify"] < 3_000, p.timings_ms
+    assert p.timings_ms["total"] < 30_000, p.timings_ms

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import heapq
 import math
+import re
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from planner_core.errors import PlanningError
+from planner_core.errors import Margin, PlanningError
 from planner_core.grid import build_grid
 from planner_core.search import astar, path_cost, plan_legs, prune_path, shortcut, warm_up
 
@@ -214,40 +216,46 @@ def _fail(room, wps, labels=("start", "the pick at [0.00, 2.00, 1.72]"), radius=
 
 def test_error_goal_inside_an_obstacle(room):
     f = _fail(room, [(0.5, 0.5, 1.0), (1.0, 3.0, 1.0)])
-    assert f.reason == 'no path from start to the pick at [0.00, 2.00, 1.72]: the pick at [0.00, 2.00, 1.72] is inside obstacle "pillar"'
+    assert f.reason == ('no path from start to the pick at [0.00, 2.00, 1.72]: the pick at [0.00, 2.00, 1.72] is '
+                        'inside obstacle "pillar" (0.200 m deep)')
     assert f.obstacle == "pillar" and f.point == (1.0, 3.0, 1.0)
 
 
 def test_error_goal_within_the_robot_radius(room):
     f = _fail(room, [(0.5, 0.5, 1.0), (1.0, 2.6, 1.0)])
     assert f.obstacle == "pillar"
-    assert 'is within the robot radius 0.3 m of obstacle "pillar" (clearance' in f.reason
+    c = f.details["clearance"]
+    assert 0.0 < c < R and f.details["required"] == R
+    assert f'is {c:.3f} m from obstacle "pillar", closer than the robot radius 0.300 m, {R - c:.3f} m short' in f.reason
     assert f.reason.startswith("no path from start to the pick at")
-    assert 0.0 < f.details["clearance"] < R
 
 
 def test_error_walled_off_goal(room):
     f = _fail(room, [(0.5, 0.5, 1.0), (3.2, 3.2, 1.0)], labels=("the place at [0.50, 0.50, 1.00]", "end"))
-    assert f.reason.startswith("no path from the place at [0.50, 0.50, 1.00] to end: end is enclosed by obstacles ")
-    assert "with the robot radius 0.3 m" in f.reason and "not connected to the place" in f.reason
+    assert f.reason.startswith("no path from the place at [0.50, 0.50, 1.00] to end: end [3.20, 3.20, 1.00] is enclosed "
+                               "by obstacles ")
+    assert "keeping the robot radius 0.300 m: its free region" in f.reason
+    assert "not connected to the place at [0.50, 0.50, 1.00]" in f.reason
+    assert re.search(r"cells, from \[[-0-9., ]+\] to \[[-0-9., ]+\]\)", f.reason), f.reason
     assert set(f.details["enclosing_obstacles"]) == {"cage-floor", "cage-roof", "cage-w", "cage-e", "cage-s", "cage-n"}
     assert '"cage-s"' in f.reason and '"cage-n"' in f.reason
     assert f.obstacle.startswith("cage-") and f.point == (3.2, 3.2, 1.0)
     # The same leg the other way round names the enclosed end again.
     f = _fail(room, [(3.2, 3.2, 1.0), (0.5, 0.5, 1.0)])
-    assert "start is enclosed" in f.reason
+    assert "start [3.20, 3.20, 1.00] is enclosed" in f.reason
 
 
 def test_error_outside_the_bounds(room):
     f = _fail(room, [(0.5, 0.5, 1.0), (0.5, 0.5, 1.0), (4.5, 1.0, 1.0)], labels=("start", "a", "end"))
-    assert f.reason.startswith("no path from a to end: end is outside the planning bounds [0.00, 0.00, 0.00] .. [4.00, 4.00, 2.00]")
+    assert f.reason == ("no path from a to end: end [4.50, 1.00, 1.00] is outside the room [0.00, 0.00, 0.00] .. "
+                        "[4.00, 4.00, 2.00] (by 0.500 m)")
     assert f.point == (4.5, 1.0, 1.0) and f.details["leg"] == 1
 
 
 def test_error_start_inside_an_obstacle_and_bad_arguments(room):
     g, free = room
     f = _fail(room, [(2.0, 0.5, 1.0), (0.5, 0.5, 1.0)])
-    assert 'start is inside obstacle "wall-a"' in f.reason
+    assert 'start [2.00, 0.50, 1.00] is inside obstacle "wall-a" (0.050 m deep)' in f.reason
     with pytest.raises(ValueError):
         plan_legs(g, free, [(0.5, 0.5, 1.0)] * 2, ["start"])
 
@@ -258,4 +266,26 @@ def test_error_blocked_by_the_cell_centre_inflation_beyond_the_radius():
     g = build_grid((0, 0, 0), (2, 1, 1), 0.1, [box("slab", (0.51, 0.5, 0.5), (1.02, 1.0, 1.0))])
     with pytest.raises(PlanningError) as e:
         plan_legs(g, ~g.inflate(0.3), [(1.8, 0.5, 0.5), (1.39, 0.5, 0.5)], ["start", "end"], robot_radius=0.3)
-    assert 'end is too close to obstacle "slab" for the robot radius 0.3 m on the 0.1 m grid (clearance 0.37 m)' in str(e.value)
+    assert ('end [1.39, 0.50, 0.50] is 0.370 m from obstacle "slab", clear of the robot radius 0.300 m, but the centre '
+            "of its 0.1 m grid cell is not") in str(e.value)
+
+
+def test_a_margin_says_what_it_is_made_of():
+    """Issue 17: the pipeline's search keeps r_S plus the corridor's margins, and a message that
+    called that sum "the robot radius 0.570711 m" contradicted the documented 0.50 m. Given a
+    ``Margin``, the message names each part and the number that failed."""
+    g = build_grid((0, 0, 0), (4, 2, 2), 0.2, [box("crate", (2.0, 1.0, 1.0), (0.4, 0.4, 0.4))])
+    margin = Margin((("the robot's sphere r_S", 0.5), ("half the diagonal of the 0.1 m face-point lattice",
+                                                      0.1 / math.sqrt(2.0)), ("the corridor overlap radius", 0.05)))
+    assert margin.total == pytest.approx(0.620711, abs=1e-6) and float(margin) == margin.total
+    free = ~g.inflate_exact(margin.total)
+    with pytest.raises(PlanningError) as e:
+        plan_legs(g, free, [(0.5, 1.0, 1.0), (2.0, 1.0, 1.55)], ["start", "the hover point above the pick"],
+                  robot_radius=margin)
+    f = e.value.failure
+    reason = f.reason
+    assert "0.570711" not in reason and "0.620711" not in reason
+    assert ('the hover point above the pick [2.00, 1.00, 1.55] is 0.350 m from obstacle "crate", closer than the '
+            "clearance of 0.621 m the path keeps (the robot's sphere r_S 0.500 m + half the diagonal of the 0.1 m "
+            "face-point lattice 0.071 m + the corridor overlap radius 0.050 m), 0.271 m short") in reason, reason
+    assert f.obstacle == "crate" and f.details["required"] == pytest.approx(margin.total)

@@ -854,9 +854,10 @@ def disk_distance(p, axis, centre, half, yaw) -> tuple[float, dict]:
     boxes = verify_mod._Boxes([NS(name="box", center=np.asarray(centre, float), size=2.0 * np.asarray(half, float),
                                   yaw=yaw)])
     axis = np.asarray(axis, float) / np.linalg.norm(axis)
-    d, _ = verify_mod._disk_distances(np.atleast_2d(np.asarray(p, float)), axis[None], boxes, PARAMS.r_S,
+    one = np.zeros(1, dtype=np.int64)
+    d, _ = verify_mod._disk_distances(np.atleast_2d(np.asarray(p, float)), axis[None], boxes, one, one, PARAMS.r_S,
                                       PARAMS.rotor_thickness / 2, math.inf, 1e-6, stats)
-    return float(d[0, 0]), stats
+    return float(d[0]), stats
 
 
 def reference_distance(p, n, centre, half, yaw) -> float:
