@@ -28,6 +28,7 @@ import numpy as np
 
 from .collision_kernel import may_meet
 from .frames import yaw_matrix
+from .grid import box_arrays
 from .scene import Obstacle
 
 _PHI = np.array([2.0 * i * math.pi / 3.0 for i in range(3)])
@@ -52,13 +53,6 @@ def shape_vertices(p_B: np.ndarray, p_E: np.ndarray, yaw: np.ndarray | float, r_
     return np.concatenate([p_B[:, None, :] + up, p_E[:, None, :] + low], axis=1)
 
 
-def _box_aabb(ob: Obstacle) -> tuple[np.ndarray, np.ndarray]:
-    c, h = np.asarray(ob.center, float), 0.5 * np.asarray(ob.size, float)
-    ca, sa = abs(math.cos(ob.yaw)), abs(math.sin(ob.yaw))
-    ext = np.array([h[0] * ca + h[1] * sa, h[0] * sa + h[1] * ca, h[2]])
-    return c - ext, c + ext
-
-
 def local_obstacles(obstacles, points: np.ndarray, margin: float) -> list[int]:
     """Indices of the obstacles that meet the local map box: the bounding box of ``points`` (m, 3)
     [m] grown by ``margin`` [m]. The paper's box (eq. box) spans the base at ``t_B`` and the object
@@ -68,12 +62,8 @@ def local_obstacles(obstacles, points: np.ndarray, margin: float) -> list[int]:
     pts = np.atleast_2d(np.asarray(points, float))
     lo = pts.min(axis=0) - margin
     hi = pts.max(axis=0) + margin
-    out = []
-    for i, ob in enumerate(obstacles):
-        a, b = _box_aabb(ob)
-        if np.all(a <= hi) and np.all(b >= lo):
-            out.append(i)
-    return out
+    boxes = box_arrays(obstacles)  # one test over all boxes: 10,000 of them cost no Python loop
+    return np.flatnonzero(np.all(boxes.lo <= hi, axis=1) & np.all(boxes.hi >= lo, axis=1)).tolist()
 
 
 class ObstacleSet:
@@ -83,9 +73,8 @@ class ObstacleSet:
         self.obstacles = [obstacles[i] for i in indices]
         self.names = [ob.name for ob in self.obstacles]
         self.centers = np.array([ob.center for ob in self.obstacles], float).reshape(-1, 3)
-        self.aabb = [_box_aabb(ob) for ob in self.obstacles]
-        self.aabb_lo = np.array([a for a, _ in self.aabb]).reshape(-1, 3)
-        self.aabb_hi = np.array([b for _, b in self.aabb]).reshape(-1, 3)
+        boxes = box_arrays(tuple(self.obstacles))
+        self.aabb_lo, self.aabb_hi = boxes.lo, boxes.hi
         # Per box: its axes (rows, world frame) and corners (8, 3), for the separating-axis cull.
         self.axes = np.zeros((len(self.obstacles), 3, 3))
         self.corners = np.zeros((len(self.obstacles), 8, 3))

@@ -21,7 +21,7 @@ from .base_trajectory import Cell, Leg, YawProfile, check_duration, solve_leg
 from .collision import LoopResult, ObstacleSet, collision_loop, colliding, local_obstacles, shape_vertices
 from .delta import DEFAULT_ARM
 from .ee_trajectory import FAMILY_WORDS, EEProblem, EEQP, ee_flight_states, fit_base, initial_condition, top_point
-from .errors import STAGES, Failure, PlanningError
+from .errors import STAGES, Failure, Margin, PlanningError
 from .frames import flatness_attitude, wrap_angle, yaw_matrix
 from .approach import BaseChoice, base_grasp_position, find_approach, helper_choices
 from .grasp import check_grasp_clearance
@@ -278,13 +278,17 @@ def _run(scene: Scene, params: Params, timer: _Timer, done: _Progress, avoidance
     h = CORRIDOR_POINT_SPACING * scene.resolution
     margin = h / np.sqrt(2.0)
     r_fly = params.r_S + margin
+    # What the A* keeps from every box, in parts, so that a failure can say why it is not r_S.
+    clearance = Margin((("the robot's sphere r_S", params.r_S),
+                        (f"half the diagonal of the {h:g} m face-point lattice", margin),
+                        ("the corridor overlap radius", params.corridor_overlap_radius)))
     labels = ["start"] + [f"the {t.kind} at {_fmt(t.position)}" for t in scene.tasks] + ["end"]
     with timer.stage("grasp"):
-        done.grasps = g = _grasp_stage(scene, params, choices, w_min, w_max, r_fly)
+        done.grasps = g = _grasp_stage(scene, params, choices, w_min, w_max, clearance)
     rests = np.array([scene.start, *g.positions, scene.end], float)  # the base is at rest here
     with timer.stage("path"):
         done.paths = _search_space(scene, params, timer, g, rests, r_fly)  # kept if the search fails
-        done.paths = replace(done.paths, paths=_search_legs(done.paths, labels, r_fly, cache))
+        done.paths = replace(done.paths, paths=_search_legs(done.paths, labels, clearance, cache))
     with timer.stage("corridor"):
         done.leg_cells = _corridor_stage(scene, params, done.paths, labels, h, margin, cache)
         manip = [corridor_mod.manipulation_polytope(np.asarray(t.position), g.yaws[i], w_min, w_max)
@@ -308,7 +312,7 @@ def _run(scene: Scene, params: Params, timer: _Timer, done: _Progress, avoidance
 
 
 def _grasp_stage(scene: Scene, params: Params, choices: dict[int, BaseChoice], w_min, w_max,
-                 r_fly: float) -> _Grasps:
+                 clearance: Margin) -> _Grasps:
     """Near a task the robot is its real shape (approach.py): the flight ends at a hover point where
     the sphere is clear, and the base flies straight in from there (docs/deviations.md)."""
     p_top = top_point(w_min, w_max)
@@ -318,7 +322,7 @@ def _grasp_stage(scene: Scene, params: Params, choices: dict[int, BaseChoice], w
                                  choices.get(i, BaseChoice()).offset) for i, t in enumerate(scene.tasks)]
     rests = [np.asarray(scene.start, float)] + grasp + [np.asarray(scene.end, float)]
     # The hover point is an A* waypoint: clear of the inflated grid by a cell more.
-    r_hover = r_fly + params.corridor_overlap_radius + scene.resolution
+    r_hover = Margin(clearance.parts + (("a grid cell", scene.resolution),))
     ins, outs, blocked = [], [], []
     for i in range(len(scene.tasks)):
         blocked.append(check_grasp_clearance(scene, i, grasp[i], params, yaws[i]))
@@ -346,7 +350,7 @@ def _search_space(scene: Scene, params: Params, timer: _Timer, g: _Grasps, rests
     return _Paths(waypoints, grid.stats(), (), grid, free)
 
 
-def _search_legs(sp: _Paths, labels: list[str], r_fly: float, cache: PlanCache) -> tuple[np.ndarray, ...]:
+def _search_legs(sp: _Paths, labels: list[str], clearance: Margin, cache: PlanCache) -> tuple[np.ndarray, ...]:
     """One A* path per leg between consecutive pairs of ``sp.waypoints``."""
     grid, free, n = sp.grid, sp.free, len(sp.waypoints) // 2 - 1
     free_key = digest(free, grid.origin, grid.resolution)
@@ -357,9 +361,9 @@ def _search_legs(sp: _Paths, labels: list[str], r_fly: float, cache: PlanCache) 
         lb = labels[li + 1] if li == n else f"the hover point above {labels[li + 1]}"
         # A success reads the free mask and, at the two ends, the occupancy (a failure is not kept).
         ends_occupied = [bool(grid.occupied[grid.index_of(p)]) if grid.contains(p) else None for p in (a, b)]
-        key = digest("path", free_key, a, b, la, lb, r_fly, ends_occupied)
+        key = digest("path", free_key, a, b, la, lb, clearance.parts, ends_occupied)
         paths += cache.get("path", key, lambda: [frozen(q) for q in plan_legs(grid, free, [a, b], [la, lb],
-                                                                               robot_radius=r_fly)])
+                                                                               robot_radius=clearance)])
     return tuple(paths)
 
 
@@ -368,7 +372,8 @@ def _corridor_stage(scene: Scene, params: Params, pa: _Paths, labels: list[str],
     """The corridor cells of every leg (``corridor.decompose``); a cell too thin for the robot's
     sphere fails the stage, naming the leg and the place."""
     obstacle_points = pa.grid.surface_points(h)
-    points_key = digest(obstacle_points)
+    owners = pa.grid.surface_point_owners(h)  # so that a failure can name the obstacles
+    points_key = digest(obstacle_points, owners, pa.grid.obstacle_names)
     leg_cells = []
     for li, path in enumerate(pa.paths):
         if len(path) < 2 or np.linalg.norm(path[-1] - path[0]) < 1e-9:
@@ -377,8 +382,10 @@ def _corridor_stage(scene: Scene, params: Params, pa: _Paths, labels: list[str],
         # decompose() adds sqrt(3)/2 * voxel to the radius: pass the voxel that makes it ``margin``.
         voxel = 2.0 * margin / np.sqrt(3.0)
         args = (path, obstacle_points, scene.bounds.min, scene.bounds.max, params.r_S, voxel)
-        kw = {"local_box": params.corridor_local_box, "overlap_radius": params.corridor_overlap_radius}
-        key = digest("corridor", path, points_key, *args[2:], kw)
+        kw = {"local_box": params.corridor_local_box, "overlap_radius": params.corridor_overlap_radius,
+              "point_owner": owners, "obstacle_names": tuple(pa.grid.obstacle_names)}
+        key = digest("corridor", path, points_key, *args[2:],
+                     {k: v for k, v in kw.items() if k not in ("point_owner", "obstacle_names")})
         cells = cache.get("corridor", key, lambda: corridor_mod.decompose(*args, **kw))
         for c in cells:
             if c.deficit > 1e-9:
@@ -401,10 +408,11 @@ QUICK_LOOP_ITERATIONS = 6
 
 
 def warm_up() -> None:
-    """Load every compiled kernel (the A*, the corridor, the collision cull) from numba's cache, or compile it once, so
+    """Load every compiled kernel (the grid, the A*, the corridor, the collision cull) from numba's cache, or compile it once, so
     the first plan after start-up does not pay for it."""
-    from . import collision_kernel, corridor_kernel, search
+    from . import collision_kernel, corridor_kernel, grid, search
 
+    grid.warm_up()
     search.warm_up()
     corridor_kernel.warm_up()
     collision_kernel.warm_up()

@@ -291,3 +291,15 @@ def test_the_base_turns_where_the_arm_alone_meets_a_lip():
     m = helped.manipulations[0]
     assert abs(abs(math.degrees(m.yaw)) - 60.0) < 1e-6 and "another yaw" in m.base_choice["reason"]
     assert m.collision_free and helped.verification["checks"]["collision"]["ok"]
+
+
+def test_a_start_too_near_a_box_is_refused_with_the_margin_in_parts():
+    d = scene_to_dict(load_scene(SCENES / "aerial_retrieval.json"))
+    x, y, z = d["start"]
+    d["obstacles"].append({"name": "crate", "center": [x + 0.69, y, z], "size": [0.4, 0.4, 0.4]})
+    p = plan(parse_scene(d))
+    assert not p.ok and p.failure.stage == "path" and p.failure.obstacle == "crate"
+    why = p.failure.reason
+    # 0.49 m from the crate's face: the message says what the clearance the path keeps is made of.
+    assert "0.490 m" in why and "r_S 0.500 m" in why and "face-point lattice" in why, why
+    assert "corridor overlap radius 0.050 m" in why and "0.585 m" in why, why
