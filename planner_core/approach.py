@@ -243,8 +243,9 @@ def find_approach(scene, task_index: int, p_G: np.ndarray, yaw: float, other: np
     task = scene.tasks[task_index]
     lo = np.asarray(scene.bounds.min, float) + params.r_S
     hi = np.asarray(scene.bounds.max, float) - params.r_S
-    obstacles = list(scene.obstacles)
-    bounds = _box_bounds(scene.obstacles)
+    boxes_in = scene.planning_boxes()  # a mesh as its cover of boxes, each named after it
+    obstacles = list(boxes_in)
+    bounds = _box_bounds(boxes_in)
     if at_grasp:
         arm = np.array([ob.name not in at_grasp for ob in obstacles], dtype=bool)
         arm_obstacles = [ob for ob, keep in zip(obstacles, arm) if keep]
@@ -260,7 +261,7 @@ def find_approach(scene, task_index: int, p_G: np.ndarray, yaw: float, other: np
     need = float(r_clear)
     reach = (steps[-1] if len(steps) else 0.0) + need
     near = np.flatnonzero(np.all((lo_box <= p_G + reach) & (hi_box >= p_G - reach), axis=1))
-    b = box_arrays(scene.obstacles)
+    b = box_arrays(boxes_in)
     centres, halves, yaws = b.C[near], b.H[near], b.yaw[near]
     tried: list[str] = []
     nearest: tuple[float, str | None, str] = (math.inf, None, "")

@@ -122,6 +122,11 @@ class Margin:
                 + " + ".join(f"{what} {v:.3f} m" for what, v in self.parts) + ")")
 
 
+def point_words(p: Sequence[float], digits: int = 2) -> str:
+    """A point [m] for a message: ``[0.50, -1.20, 1.00]`` (``digits`` decimals)."""
+    return "[" + ", ".join(f"{float(x):.{digits}f}" for x in p) + "]"
+
+
 def names_list(names: Sequence[str], shown: int = 6) -> str:
     """Obstacle names for a message: ``"a", "b" and 3 more``."""
     quoted = ", ".join(f'"{n}"' for n in names[:shown])

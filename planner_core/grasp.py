@@ -53,14 +53,15 @@ def check_grasp_clearance(scene: Scene, task_index: int, p_G: np.ndarray, params
         out = float(np.max(np.maximum(lo - p_G, p_G - hi)))
         raise PlanningError("grasp", f"the base position {_fmt(p_G)} for {what} is outside the room {_fmt(lo)} .. "
                             f"{_fmt(hi)} (by {out:.3f} m)", task=task_index, point=tuple(float(x) for x in p_G))
-    if not scene.obstacles:
+    obstacles = scene.planning_boxes()  # a mesh as its cover of boxes, each named after it
+    if not obstacles:
         return ()
-    boxes = box_arrays(scene.obstacles)
+    boxes = box_arrays(obstacles)
     depth = -box_distances(p_G[None], boxes.C, boxes.H, boxes.yaw, signed=True)[0]
     inside = np.flatnonzero(depth >= 0.0)
     if len(inside):
         i = int(inside[0])
-        ob = scene.obstacles[i]
+        ob = obstacles[i]
         raise PlanningError("grasp", f"the base position {_fmt(p_G)} for {what} is inside obstacle {ob.name!r} "
                             f"({depth[i]:.3f} m deep)", obstacle=ob.name, task=task_index,
                             point=tuple(float(x) for x in p_G), details={"depth": float(depth[i])})
@@ -69,9 +70,9 @@ def check_grasp_clearance(scene: Scene, task_index: int, p_G: np.ndarray, params
     # GJK's tolerance) can touch it: the others never reach the GJK test.
     lo, hi = verts[0].min(axis=0) - NEAR_MARGIN, verts[0].max(axis=0) + NEAR_MARGIN
     near = np.flatnonzero(np.all((boxes.lo <= hi) & (boxes.hi >= lo), axis=1))
-    obs = ObstacleSet(scene.obstacles, [int(i) for i in near])
+    obs = ObstacleSet(obstacles, [int(i) for i in near])
     hit = colliding(verts, obs)[0]
-    return tuple(n for n, h in zip(obs.names, hit) if h)
+    return tuple(dict.fromkeys(n for n, h in zip(obs.names, hit) if h))  # a mesh's boxes: its name once
 
 
 def _fmt(p) -> str:

@@ -9,6 +9,7 @@ Conventions of this module, stated once:
 - Arrays are indexed ``[i, j, k]`` (x, y, z); shapes are ``(nx, ny, nz)``.
 - Obstacles are boxes: ``center`` [m], ``size`` (full edge lengths) [m], ``yaw`` [rad] (rotation
   about world z). In the box frame a point ``q`` is inside when ``|R(yaw)^T (q - c)| <= size/2``.
+  A scene's mesh obstacles come as the boxes that cover them (``Scene.planning_boxes``).
 
 Rasterisation is conservative: a cell is occupied when its box overlaps the obstacle box with
 positive volume (exact separating-axis test; a yawed box against an axis-aligned cell needs the
@@ -283,8 +284,9 @@ def build_grid(
 
 def grid_from_scene(scene: Any, max_cells: int = 4_000_000) -> OccupancyGrid:
     """``build_grid`` on ``scene.bounds.min``, ``scene.bounds.max``, ``scene.resolution`` and
-    ``scene.obstacles``."""
-    return build_grid(scene.bounds.min, scene.bounds.max, scene.resolution, scene.obstacles, max_cells=max_cells)
+    ``scene.planning_boxes()`` (the box obstacles and the boxes covering the meshes)."""
+    return build_grid(scene.bounds.min, scene.bounds.max, scene.resolution, scene.planning_boxes(),
+                      max_cells=max_cells)
 
 
 def _rasterise_box(lo: np.ndarray, res: float, shape: tuple[int, int, int], c: np.ndarray, h: np.ndarray,

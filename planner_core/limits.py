@@ -52,6 +52,34 @@ MAX_TITLE_CHARS = 200
 """Longest title [characters]."""
 MAX_DESCRIPTION_CHARS = 10_000
 """Longest description [characters]."""
+MAX_PATH_CHARS = 4_096
+"""Longest mesh reference or ``mesh_dir`` [characters] (Linux's ``PATH_MAX``)."""
+
+# ----------------------------------------------------------------------------- mesh obstacles
+MAX_MESH_BYTES = 64_000_000
+"""Largest mesh file [bytes]: an ASCII STL of about 250,000 triangles, a binary one of 1.3 million
+(the face limit below refuses those after reading)."""
+MAX_MESH_VERTICES = 200_000
+"""Most vertices of one mesh (after trimesh merges the duplicates an STL file lists)."""
+MAX_MESH_FACES = 200_000
+"""Most triangles of one mesh: a CAD shelf has thousands, a decimated room scan 100,000. The
+verifier's inside test of a watertight mesh costs one pass over its triangles per sample inside
+its bounding box that touches nothing, so this bounds it (about 5 ms a sample here)."""
+MAX_SCENE_MESH_FACES = 1_000_000
+"""Most triangles of all mesh obstacles together (an obstacle counts its mesh whole, however many
+obstacles share the file): the verifier holds each obstacle's triangles in world coordinates."""
+MAX_MESH_SCALE = 10_000.0
+"""Largest ``scale`` factor of a mesh obstacle (a file in micrometres needs 1e-6, one in
+kilometres 1,000); each factor is more than 0."""
+MAX_COVER_BOXES = 20_000
+"""Most boxes the planner's stages see: the box obstacles plus the boxes that cover the meshes
+(``meshes.cover``). Twice ``MAX_OBSTACLES``: a cover box is small, and the stages cost about
+linearly in boxes (10,000 of them plan in about 2 s)."""
+MAX_COVER_TESTS = 200_000_000
+"""Most triangle-cell tests of all the covers together: each triangle is tested against the cells
+of its bounding block in the mesh's lattice (about 1 s for 100 million here, compiled). Bounds the
+voxelisation of a mesh of large slanted triangles at a fine resolution; the lattice of each mesh
+obstacle is also at most ``MAX_GRID_CELLS`` cells."""
 
 # ----------------------------------------------------------------------------- plan
 MAX_PLAN_DURATION = 600.0

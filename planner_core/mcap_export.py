@@ -16,8 +16,9 @@ channels (``TOPICS``, docs/plan-format.md, "The MCAP export"):
   (``R_B^T (p_E - p_B)``), so that panels can follow either frame.
 - ``/paths/base``, ``/paths/ee`` (``PosesInFrame``), one at t = 0: every sampled pose, the whole
   flown path of each.
-- ``/scene/obstacles`` (``SceneUpdate``), at t = 0: one entity per box obstacle (a cube and its
-  name), id ``obstacle/<name>``.
+- ``/scene/obstacles`` (``SceneUpdate``), at t = 0: one entity per obstacle, id
+  ``obstacle/<name>``: a box as a cube, a mesh as a triangle list (its file read again, where the
+  plan's scene says: ``mesh_dir``, else the plan file's folder), and its name.
 - ``/scene/astar`` (``SceneUpdate``), at t = 0: the pruned A* polylines, one line strip per leg.
 - ``/scene/corridor`` (``SceneUpdate``): each corridor span as a triangle mesh of ``A x <= b``
   (``Polytope.mesh``), published at its ``t_start`` with a lifetime of ``t_end - t_start``: only
@@ -31,6 +32,7 @@ import io
 import json
 import logging
 import math
+import os
 from typing import Any
 
 import numpy as np
@@ -235,11 +237,56 @@ def _quaternions(R: np.ndarray) -> np.ndarray:
 
 # --------------------------------------------------------------------------- the messages
 
+def _mesh_entity(scene: dict, i: int, o: dict, source: str) -> dict | None:
+    """The entity of a mesh obstacle: its triangles in the world and a label; ``None`` (with a
+    warning) when its file cannot be read, holds another mesh than the plan's, or its pose is not
+    numbers."""
+    from .meshes import MeshError, read_mesh, world_vertices
+    from .scene import mesh_path
+
+    try:
+        mesh_dir = scene.get("mesh_dir") if isinstance(scene.get("mesh_dir"), str) else None
+        base = os.path.dirname(os.path.abspath(source)) if not source.startswith("<") else os.getcwd()
+        path = mesh_path(str(o["mesh"]), mesh_dir, base)
+        position = np.asarray(o["position"], float)
+        yaw, name, kind = math.radians(float(o.get("yaw_deg", 0.0))), str(o["name"]), o.get("kind", "obstacle")
+        scale = np.broadcast_to(np.asarray(o.get("scale", 1.0), float), (3,))
+        if position.shape != (3,) or not (np.all(np.isfinite(position)) and np.all(scale > 0)):
+            raise ValueError
+    except (KeyError, TypeError, ValueError):
+        log.warning("%s: scene.obstacles[%d]: not a mesh obstacle (name, mesh, position, yaw_deg, scale): not exported",
+                    source, i)
+        return None
+    try:
+        g = read_mesh(path)
+    except MeshError as e:
+        log.warning("%s: scene.obstacles[%d]: %s: %s: not exported", source, i, path, e.problem)
+        return None
+    if o.get("digest") not in (None, g.digest):
+        log.warning("%s: scene.obstacles[%d]: %s holds another mesh than the plan's (its digest differs): not exported",
+                    source, i, path)
+        return None
+    W = world_vertices(g, position, yaw, scale)
+    label = [0.5 * (W[:, 0].min() + W[:, 0].max()), 0.5 * (W[:, 1].min() + W[:, 1].max()), W[:, 2].max() + 0.1]
+    return _entity(0, f"obstacle/{name}", metadata={"name": name, "kind": str(kind), "mesh": str(o["mesh"])},
+                   triangles=[{"pose": _pose((0, 0, 0)), "points": [_xyz(p) for p in W],
+                               "color": _color(OBSTACLE_COLORS.get(kind, _OTHER_COLOR)), "colors": [],
+                               "indices": g.faces.reshape(-1).tolist()}],
+                   texts=[{"pose": _pose(label), "billboard": True, "font_size": 14.0, "scale_invariant": True,
+                           "color": _color((1, 1, 1, 1)), "text": name}])
+
+
 def _obstacle_entities(d: dict, source: str) -> list[dict]:
-    """One entity per box obstacle of the plan's scene (a cube and a label); others are skipped."""
+    """One entity per obstacle of the plan's scene: a box as a cube, a mesh as its triangles
+    (``_mesh_entity``), each with a label; what is neither is skipped with a warning."""
     scene = d.get("scene") if isinstance(d.get("scene"), dict) else {}
     out = []
     for i, o in enumerate(scene.get("obstacles") or []):
+        if isinstance(o, dict) and "mesh" in o:
+            e = _mesh_entity(scene, i, o, source)
+            if e is not None:
+                out.append(e)
+            continue
         try:
             center, size = np.asarray(o["center"], float), np.asarray(o["size"], float)
             yaw, name, kind = math.radians(float(o.get("yaw_deg", 0.0))), str(o["name"]), o.get("kind", "obstacle")

@@ -21,7 +21,7 @@ from .base_trajectory import Cell, Leg, YawProfile, check_duration, solve_leg
 from .collision import LoopResult, ObstacleSet, collision_loop, colliding, local_obstacles, shape_vertices
 from .delta import DEFAULT_ARM
 from .ee_trajectory import FAMILY_WORDS, EEProblem, EEQP, ee_flight_states, fit_base, initial_condition, top_point
-from .errors import STAGES, Failure, Margin, PlanningError
+from .errors import STAGES, Failure, Margin, PlanningError, point_words
 from .frames import flatness_attitude, wrap_angle, yaw_matrix
 from .approach import BaseChoice, base_grasp_position, find_approach, helper_choices
 from .grasp import check_grasp_clearance
@@ -58,8 +58,7 @@ class _Timer:
         self.current.pop()
 
 
-def _fmt(p) -> str:
-    return "[" + ", ".join(f"{float(x):.2f}" for x in p) + "]"
+_fmt = point_words
 
 
 def plan(scene: Scene, params: Params | None = None, *, avoidance: bool = True, base_helps: bool = True,
@@ -574,10 +573,10 @@ def _plan_arm(scene, params, flight: _Base, w_min, w_max, avoidance, blocked, ca
         t_rel = m.t_G + m.t_grip
         # Everything the shape can touch: the base over the reach and the retract, the object, + l_S + r_S.
         window = np.concatenate([np.linspace(m.t_approach, m.t_G, 50), np.linspace(t_rel, m.t_depart, 50)])
-        local = local_obstacles(scene.obstacles, np.vstack([base.evaluate(window), m.position[None]]),
-                                params.l_S + params.r_S)
-        obs = ObstacleSet(scene.obstacles, local)
-        stats: dict[str, Any] = {"local_map": list(obs.names)}
+        boxes = scene.planning_boxes()  # a mesh as its cover of boxes, each named after it
+        local = local_obstacles(boxes, np.vstack([base.evaluate(window), m.position[None]]), params.l_S + params.r_S)
+        obs = ObstacleSet(boxes, local)
+        stats: dict[str, Any] = {"local_map": list(dict.fromkeys(obs.names))}
         total_len, colliding, mirrors, iters, free, stretches = 0.0, set(), [], 0, True, []
         times, cones = {}, {}
         for phase in ("reach", "retract"):
@@ -745,7 +744,7 @@ def _under_gripper(scene, m, params) -> list[str]:
     phi = m.yaw + 2.0 * np.pi * np.arange(3) / 3.0
     tri = m.position + np.stack([params.l_C * np.cos(phi), params.l_C * np.sin(phi), np.full(3, -params.l_C)], 1)
     pts = np.vstack([m.position[None], tri, 0.5 * (tri + np.roll(tri, 1, axis=0)), tri.mean(axis=0)[None]])
-    return [ob.name for ob in scene.obstacles if min(box_distance(p, ob) for p in pts) <= 0.0]
+    return list(dict.fromkeys(ob.name for ob in scene.planning_boxes() if min(box_distance(p, ob) for p in pts) <= 0.0))
 
 
 def _samples(params, base, yaw, manipulations, pieces, w_min, w_max) -> Samples:

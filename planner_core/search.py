@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
-from planner_core.errors import Margin, PlanningError, names_list
+from planner_core.errors import Margin, PlanningError, names_list, point_words
 from planner_core.grid import OccupancyGrid
 
 
@@ -528,5 +528,4 @@ def warm_up() -> int:
     return len(shortcut(free, p))
 
 
-def _fmt(p) -> str:
-    return "[" + ", ".join(f"{float(x):.2f}" for x in p) + "]"
+_fmt = point_words

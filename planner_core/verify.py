@@ -125,7 +125,9 @@ largest error as a multiple of its tolerance, minus 1 ("tolerances"):
   acceleration, as for ``reachability``) and the *shape polyhedron* (upper vertices
   ``p_B + R_psi [r_S cos phi_i, r_S sin phi_i, 0]``, lower ``p_E + R_psi [l_C cos phi_i,
   l_C sin phi_i, -l_C]``, ``phi_i = 2 (i-1) pi / 3``, with the task's yaw and the sampled
-  end-effector), whose distance is the smaller of the two parts'; against every obstacle box.
+  end-effector), whose distance is the smaller of the two parts'; against every obstacle box, and
+  every mesh obstacle measured to the mesh itself, not the planner's cover of boxes
+  (``verify_mesh``: fcl's triangle tree, the inside of a solid mesh by its winding number).
   worst = the minimum signed distance [m] (negative = penetration; passes when ``>= -tol``);
   ``detail`` names the obstacle and the model ("sphere", "rotor disk" or "shape polyhedron") of the
   worst sample. The report's ``min_clearance_by_phase`` holds the minimum over the flying and over
@@ -194,7 +196,8 @@ Then the polyhedron:
 Every pair left out has ``L >= best`` and ``L >= -tol`` (or a gap beyond the horizon): ``min_clearance_m`` and both
 ``min_clearance_by_phase`` values are the exact minima over their samples and every obstacle (no
 prefilter cap), and every contact is found. A grip repeats one shape: fcl results are cached per
-(obstacle, vertices). ``min_clearance_m`` is ``None`` when the scene has no obstacles (the
+(obstacle, vertices). Mesh obstacles come after the boxes, from the minima the boxes left, in
+branch and bound by bounding box (``verify_mesh``): the minima stay exact over both. ``min_clearance_m`` is ``None`` when the scene has no obstacles (the
 collision check then passes with worst ``None``): the report stays JSON-safe.
 """
 
@@ -212,6 +215,7 @@ import numpy as np
 
 from planner_core.delta import DEFAULT_ARM, DeltaArm
 from planner_core.scene import Scene, SceneError, load_scene, parse_scene
+from planner_core.verify_mesh import MeshSet, shape_distances, sphere_distances
 
 CHECK_NAMES = (
     "sample_step",
@@ -1075,68 +1079,99 @@ def _first_listings(obstacles: Sequence[Any]) -> np.ndarray:
     return index[inverse.reshape(-1)]
 
 
+def _is_mesh(o: Any) -> bool:
+    """A mesh obstacle (it carries the geometry its scene read); every other one is a box."""
+    return getattr(o, "geometry", None) is not None
+
+
 def _collision(t, p_B, p_E, axis, near, yaw_near, obstacles, r_S: float, l_C: float, thickness: float,
                tol: float, cull: bool = True,
                ) -> tuple[dict[str, Any], float | None, dict[str, float | None], dict[str, int]]:
     """The collision check, ``min_clearance_m``, ``min_clearance_by_phase`` and statistics (pairs
     refined, fcl queries). ``axis`` (k, 3): the thrust axes of the ``near`` samples. The pairs go
     through the broad phase (``_candidate_pairs``; every pair when ``cull`` is False) and then the
-    exact distances, a chunk at a time."""
+    exact distances, a chunk at a time; mesh obstacles are measured to the mesh itself, after the
+    boxes (``verify_mesh``: branch and bound by bounding box from the minimum the boxes left)."""
     stats = dict.fromkeys(("candidates", "pairs", "refined", "separating_axes", "disk_pairs", "disk_refined",
-                           "fcl_collide", "fcl_queries"), 0)
+                           "fcl_collide", "fcl_queries", "mesh_pairs"), 0)
     by_phase: dict[str, float | None] = {"flying": None, "near_task": None}
     if not obstacles:
         return _check(True, None, None, "no obstacles"), None, by_phase, stats
-    # Boxes listed more than once (same centre, size and yaw) are measured once, as their first
-    # listing: equal distances, so the first in obstacle order is the one a tie names anyway.
-    first = _first_listings(obstacles) if cull else np.arange(len(obstacles))
-    rep = np.unique(first)  # the boxes measured, in obstacle order
-    boxes = _Boxes([obstacles[i] for i in rep])
-    n = len(boxes)
+    is_mesh = np.array([_is_mesh(o) for o in obstacles], dtype=bool)
+    box_index = np.flatnonzero(~is_mesh)  # the boxes' places among the obstacles
+    box_list = [obstacles[i] for i in box_index]
     row_hit = np.zeros(len(t), dtype=bool)  # samples in contact
-    box_hit = np.zeros(n, dtype=bool)  # measured boxes in contact
+    hit_obstacle = np.zeros(len(obstacles), dtype=bool)
     minima = {"flying": _Minimum(), "near_task": _Minimum()}
     fly = np.flatnonzero(~near)
-    if len(fly):  # sphere: exact, numpy
-        p = p_B[fly]
-        for k, j in _candidate_pairs(p, p, p, r_S, boxes, cull):
-            stats["candidates"] += len(k)
-            d = _sdf_pairs(p[k], boxes, j) - r_S
-            minima["flying"].add(d, fly[k], j, "sphere")
-            hit = d < -tol
-            row_hit[fly[k[hit]]], box_hit[j[hit]] = True, True
     idx = np.flatnonzero(near)
-    if len(idx):  # the real shape: the smaller of the rotor disk's and the shape polyhedron's distance
+    if len(idx):
         P = p_B[idx]
         V = shape_polyhedron_vertices(P, p_E[idx], yaw_near[idx], r_S, l_C)  # (k, 6, 3)
         ht = 0.5 * thickness
         half = _disk_half_width(axis, r_S, ht)  # the disk's exact bounding box about the base
         lo, hi = np.minimum(P - half, V.min(axis=1)), np.maximum(P + half, V.max(axis=1))
-        # ``best`` runs over the near samples only, so that the near-task minimum is exact too.
-        best = math.inf
-        for k, j in _candidate_pairs(P, lo, hi, 0.0, boxes, cull):
-            stats["candidates"] += len(k)
-            dd, best = _disk_distances(P, axis, boxes, k, j, r_S, ht, best, tol, stats)
-            dp, best_p = _polyhedron_distances(V, boxes, k, j, best, tol, stats)
-            best = min(best, best_p)
-            d = np.minimum(dd, dp)
-            minima["near_task"].add(d, idx[k], j, np.where(dd <= dp, "rotor disk", "shape polyhedron"))
-            hit = d < -tol
-            row_hit[idx[k[hit]]], box_hit[j[hit]] = True, True
+    if box_list:
+        # Boxes listed more than once (same centre, size and yaw) are measured once, as their first
+        # listing: equal distances, so the first in obstacle order is the one a tie names anyway.
+        first = _first_listings(box_list) if cull else np.arange(len(box_list))
+        rep = np.unique(first)  # the boxes measured, in obstacle order
+        boxes = _Boxes([box_list[i] for i in rep])
+        where = box_index[rep]  # each measured box's index among the obstacles
+        box_hit = np.zeros(len(boxes), dtype=bool)  # measured boxes in contact
+        if len(fly):  # sphere: exact, numpy
+            p = p_B[fly]
+            for k, j in _candidate_pairs(p, p, p, r_S, boxes, cull):
+                stats["candidates"] += len(k)
+                d = _sdf_pairs(p[k], boxes, j) - r_S
+                minima["flying"].add(d, fly[k], where[j], "sphere")
+                hit = d < -tol
+                row_hit[fly[k[hit]]], box_hit[j[hit]] = True, True
+        if len(idx):  # the real shape: the smaller of the rotor disk's and the shape polyhedron's distance
+            # ``best`` runs over the near samples only, so that the near-task minimum is exact too.
+            best = math.inf
+            for k, j in _candidate_pairs(P, lo, hi, 0.0, boxes, cull):
+                stats["candidates"] += len(k)
+                dd, best = _disk_distances(P, axis, boxes, k, j, r_S, ht, best, tol, stats)
+                dp, best_p = _polyhedron_distances(V, boxes, k, j, best, tol, stats)
+                best = min(best, best_p)
+                d = np.minimum(dd, dp)
+                minima["near_task"].add(d, idx[k], where[j], np.where(dd <= dp, "rotor disk", "shape polyhedron"))
+                hit = d < -tol
+                row_hit[idx[k[hit]]], box_hit[j[hit]] = True, True
+        hit_obstacle[box_index] = box_hit[np.searchsorted(rep, first)]  # every listing of a box in contact
+    if is_mesh.any():
+        mesh_index = np.flatnonzero(is_mesh)
+        mset = MeshSet([obstacles[i] for i in mesh_index])
+        rotations = np.array([disk_rotation(n) for n in axis]) if len(idx) else None
+        for j, where_j in enumerate(mesh_index):
+            if len(fly):
+                k, d = sphere_distances(mset, j, p_B[fly], r_S, minima["flying"].value, tol, stats)
+                minima["flying"].add(d, fly[k], np.full(len(k), where_j), "sphere")
+                row_hit[fly[k[d < -tol]]] = True
+                hit_obstacle[where_j] |= bool((d < -tol).any())
+            if len(idx):
+                k, dd, dp = shape_distances(mset, j, P, axis, V, rotations, lo, hi, r_S, ht, _PRISM_FACES,
+                                            minima["near_task"].value, tol, stats)
+                d = np.minimum(dd, dp)
+                minima["near_task"].add(d, idx[k], np.full(len(k), where_j),
+                                        np.where(dd <= dp, "rotor disk", "shape polyhedron"))
+                row_hit[idx[k[d < -tol]]] = True
+                hit_obstacle[where_j] |= bool((d < -tol).any())
     for name, mn in minima.items():
         if mn.k >= 0:
             by_phase[name] = mn.value
     worst_min = min(minima.values(), key=lambda mn: (mn.value, mn.k, mn.j))
     worst, k, j, model = worst_min.value, worst_min.k, worst_min.j, worst_min.model
     names = [o.name for o in obstacles]
-    j = int(rep[j])
-    box_hit = box_hit[np.searchsorted(rep, first)]  # every listing of a box in contact
     phases = "; by phase: " + ", ".join(f"{name} {'-' if v is None else f'{v:.4f} m'}" for name, v in by_phase.items())
     queries = f"; {stats['fcl_queries']} fcl distance queries"
+    if k < 0:  # every obstacle beyond every horizon: a mesh far from every sample
+        return _check(True, None, None, f"free: no obstacle near the robot{phases}{queries}"), None, by_phase, stats
     if not row_hit.any():
         detail = f"free: min clearance {worst:.4f} m to '{names[j]}' ({model}) at t = {t[k]:.3f} s{phases}{queries}"
         return _check(True, worst, t[k], detail), worst, by_phase, stats
-    hit = [names[i] for i in np.flatnonzero(box_hit)]
+    hit = [names[i] for i in np.flatnonzero(hit_obstacle)]
     rows = np.flatnonzero(row_hit)
     detail = (f"collision with '{names[j]}' ({model}): depth {-worst:.4f} m at t = {t[k]:.3f} s; "
               f"{len(rows)} colliding samples from t = {t[rows[0]]:.3f} s to {t[rows[-1]]:.3f} s; "
@@ -1713,7 +1748,8 @@ that the verifier stays independent of the planner's modules)."""
 
 def read_plan_file(path: str | os.PathLike, scene: Scene | str | os.PathLike | None = None) -> SimpleNamespace:
     """What ``verify`` needs from a plan file (``aerial-pnp/plan@1``, docs/plan-format.md), read
-    from the file alone: ``scene`` (the one it embeds, or ``scene``: a ``Scene`` or a scene file),
+    from the file alone: ``scene`` (the one it embeds, its mesh files where its ``mesh_dir`` says,
+    else beside the plan file; or ``scene``: a ``Scene`` or a scene file),
     ``params`` (the scene's: its ``params`` over the defaults; the limits are the scene's, not the
     plan's own statement of them), ``w_min``, ``w_max`` (the plan's revised workspace),
     ``samples``, ``manipulations``, ``corridor`` (plain namespaces) and ``base_trajectory`` (the
@@ -1746,7 +1782,9 @@ def read_plan_file(path: str | os.PathLike, scene: Scene | str | os.PathLike | N
     if scene is None:
         if not isinstance(d.get("scene"), dict):
             raise PlanFileError(path, "scene", "missing: the plan embeds no scene (give one with --scene)")
-        scene = parse_scene(d["scene"], f"{os.fspath(path)}: scene")
+        # A mesh reference resolves in the scene's ``mesh_dir`` (absolute in the plans this planner
+        # writes), else beside the plan file.
+        scene = parse_scene(d["scene"], f"{os.fspath(path)}: scene", os.path.dirname(os.path.abspath(path)))
     elif not isinstance(scene, Scene):
         scene = load_scene(scene)
     try:

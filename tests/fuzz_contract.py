@@ -35,10 +35,14 @@ from planner_core import limits
 from planner_core.cli import main
 from planner_core.errors import STAGES, SceneError
 from planner_core.params import Params
+from planner_core.scene import load_scene, scene_to_dict
 
 REPO = Path(__file__).resolve().parent.parent
 CONSOLE = REPO / ".venv" / "bin" / "aerial-pnp"
-BASE_SCENES = {p.stem: json.loads(p.read_text(encoding="utf-8")) for p in sorted((REPO / "scenes").glob("*.json"))}
+# As ``scene_to_dict`` writes them: a mesh scene's references resolve (its absolute ``mesh_dir``)
+# wherever the fuzz writes the case, so its mesh fields are what gets broken; the box scenes are
+# their files exactly (the round trip is tested in test_scene.py).
+BASE_SCENES = {p.stem: scene_to_dict(load_scene(p)) for p in sorted((REPO / "scenes").glob("*.json"))}
 FILE_LEVEL_PROBLEMS = ("cannot read file", "not UTF-8", "not valid JSON", "nested deeper", "must be a JSON object",
                        "bytes, beyond the limit", "more than")
 

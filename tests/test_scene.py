@@ -12,13 +12,14 @@ import os
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from planner_core.cli import EXIT_INVALID, EXIT_OK, main
 from planner_core.errors import SceneError
 from planner_core.params import Params
 from planner_core.scene import (MAX_GRID_CELLS, SCENE_FORMAT, Scene, atomic_write_text, load_scene, parse_scene,
-                                save_scene, scene_json_schema)
+                                save_scene, scene_json_schema, scene_to_dict)
 
 REPO = Path(__file__).resolve().parent.parent
 SCENES = sorted((REPO / "scenes").glob("*.json"))
@@ -443,3 +444,95 @@ def test_schema_command_prints_the_json_schema(capsys):
 
 def test_schema_does_not_require_end():
     assert "end" not in scene_json_schema()["required"]
+
+
+# --------------------------------------------------------------------------- mesh obstacles
+RACK = REPO / "scenes" / "rack_pick.json"
+
+
+def _rack_copy(tmp_path: Path, **change) -> Path:
+    """The rack scene and its mesh copied to ``tmp_path`` (``meshes/rack.stl`` beside the scene)."""
+    (tmp_path / "meshes").mkdir(parents=True, exist_ok=True)
+    (tmp_path / "meshes" / "rack.stl").write_bytes((REPO / "scenes" / "meshes" / "rack.stl").read_bytes())
+    d = json.loads(RACK.read_text(encoding="utf-8"))
+    d["obstacles"][0].update(change)
+    path = tmp_path / "rack.json"
+    path.write_text(json.dumps(d, indent=2) + "\n", encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize("scale", [1.0, [1.0, 0.5, 0.75]], ids=["one factor", "per axis"])
+def test_saving_a_mesh_scene_writes_the_reference_back_unchanged(tmp_path, scale):
+    path = _rack_copy(tmp_path, scale=scale, yaw_deg=370.0)
+    scene = load_scene(path)
+    save_scene(scene, path)
+    saved = json.loads(path.read_text(encoding="utf-8"))
+    ob = saved["obstacles"][0]
+    assert ob["mesh"] == "meshes/rack.stl" and ob["scale"] == scale and ob["yaw_deg"] == 10.0
+    assert "mesh_dir" not in saved and "digest" not in ob and "geometry" not in ob  # beside it: as it was
+    assert set(ob) == {"name", "mesh", "position", "yaw_deg", "scale"}  # the fields given, no defaults added
+    assert load_scene(path) == scene
+
+
+def test_a_mesh_scene_saved_elsewhere_still_finds_its_mesh(tmp_path):
+    scene = load_scene(_rack_copy(tmp_path / "a"))
+    out = tmp_path / "b" / "c" / "copy.json"
+    save_scene(scene, out)
+    saved = json.loads(out.read_text(encoding="utf-8"))
+    assert saved["mesh_dir"] == os.path.join("..", "..", "a") and saved["obstacles"][0]["mesh"] == "meshes/rack.stl"
+    assert load_scene(out) == scene  # the same absolute mesh folder, the same geometry
+    save_scene(load_scene(out), tmp_path / "a" / "back.json")
+    assert "mesh_dir" not in json.loads((tmp_path / "a" / "back.json").read_text(encoding="utf-8"))
+
+
+def test_a_mesh_reference_resolves_in_the_scene_files_folder_or_its_mesh_dir(tmp_path, monkeypatch):
+    path = _rack_copy(tmp_path / "here")
+    monkeypatch.chdir(tmp_path)  # not the scene's folder
+    scene = load_scene(path)
+    assert scene.mesh_dir == str(tmp_path / "here")
+    d = json.loads(path.read_text(encoding="utf-8"))
+    with pytest.raises(SceneError, match=r"obstacles\[0\]\.mesh: .*/meshes/rack.stl: file not found"):
+        parse_scene(d, "<upload>")  # a scene of no file: the current folder
+    assert parse_scene(d, "<upload>", base_dir=tmp_path / "here") == scene
+    assert parse_scene({**d, "mesh_dir": "here"}, "<upload>") == scene  # mesh_dir relative to the base folder
+    # the dict of a loaded scene validates anywhere: the studio's edits re-validate it
+    assert parse_scene(scene_to_dict(scene), "<edit>") == scene
+
+
+def test_an_obj_ply_or_glb_file_is_a_mesh_obstacle_and_glb_is_y_up(tmp_path):
+    import trimesh
+
+    box = trimesh.creation.box(extents=(0.2, 0.4, 0.8))
+    sizes = {}
+    for suffix in ("obj", "ply", "glb"):
+        m = box.copy()
+        if suffix == "glb":  # glTF is y up: the file holds z as y and -y as z
+            m.vertices = np.stack([m.vertices[:, 0], m.vertices[:, 2], -m.vertices[:, 1]], axis=1)
+        data = m.export(file_type=suffix)
+        (tmp_path / f"box.{suffix}").write_bytes(data.encode() if isinstance(data, str) else data)
+        scene = load_scene(_rack_copy(tmp_path, mesh=f"box.{suffix}", position=[0.0, 1.8, 0.4]))
+        sizes[suffix] = scene.obstacles[0].size
+    for suffix, size in sizes.items():
+        assert np.allclose(size, (0.2, 0.4, 0.8), atol=1e-6), (suffix, size)
+
+
+def test_the_schema_describes_mesh_obstacles():
+    schema = scene_json_schema()
+    mesh = schema["$defs"]["MeshObstacle"]
+    assert {"name", "mesh", "position"} <= set(mesh["required"]) and "geometry" not in mesh["properties"]
+    assert mesh["properties"]["scale"]["anyOf"][0]["exclusiveMinimum"] == 0
+    assert "mesh_dir" in schema["properties"]
+
+
+def test_the_planning_boxes_follow_a_copy_with_other_obstacles():
+    """``Scene.planning_boxes`` is kept with the obstacles it was made of: a ``model_copy`` that
+    moves an obstacle (tests and tools do) plans with the moved one, not the kept boxes."""
+    scene = load_scene(RETRIEVAL)
+    assert scene.planning_boxes() is scene.obstacles  # no mesh: the obstacles themselves
+    moved = scene.obstacles[0].model_copy(update={"center": (0.6, -1.0, 1.5)})
+    copy = scene.model_copy(update={"obstacles": (moved, *scene.obstacles[1:])})
+    assert copy.planning_boxes()[0].center == (0.6, -1.0, 1.5)
+    rack = load_scene(RACK)
+    finer = rack.model_copy(update={"resolution": 0.05})
+    assert max(b.size[2] for b in rack.planning_boxes() if b.size[0] > 1.0) > 0.099  # shelves in 0.1 m cells
+    assert max(b.size[2] for b in finer.planning_boxes() if b.size[0] > 1.0) < 0.1  # shelves in 0.05 m cells

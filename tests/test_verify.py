@@ -936,17 +936,25 @@ def test_flatness_attitude_is_a_rotation_with_thrust_along_r3_and_the_heading_of
     assert R[:, 0] @ [math.cos(yaw), math.sin(yaw), 0.0] > 0.0  # r1 heads along the yaw
 
 
-def test_verifier_imports_only_what_it_may():
-    tree = ast.parse(Path(verify_mod.__file__).read_text())
-    allowed = {"__future__", "json", "math", "os", "stat", "types", "typing", "numpy", "scipy", "fcl", "planner_core.scene",
-               "planner_core.params", "planner_core.delta"}
+def _imports(path: str) -> set[str]:
     seen = set()
-    for node in ast.walk(tree):
+    for node in ast.walk(ast.parse(Path(path).read_text())):
         if isinstance(node, ast.Import):
             seen |= {a.name for a in node.names}
         elif isinstance(node, ast.ImportFrom):
             seen.add(("." * node.level) + (node.module or ""))
+    return seen
+
+
+def test_verifier_imports_only_what_it_may():
+    import planner_core.verify_mesh as verify_mesh
+
+    allowed = {"__future__", "json", "math", "os", "stat", "types", "typing", "numpy", "scipy", "fcl", "planner_core.scene",
+               "planner_core.params", "planner_core.delta", "planner_core.verify_mesh"}
+    seen = _imports(verify_mod.__file__)
     assert seen <= allowed, seen - allowed
+    # its mesh distances: the scene's geometry measured with fcl, nothing of the planner's cover
+    assert _imports(verify_mesh.__file__) <= {"__future__", "math", "typing", "numpy", "fcl"}
 
 
 def test_sixty_second_plan_with_ten_obstacles_is_fast():

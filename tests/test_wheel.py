@@ -72,6 +72,8 @@ def test_the_wheel_holds_the_scenes(installed):
     names = zipfile.ZipFile(installed.wheel).namelist()
     bundled = sorted(p.name for p in (REPO / "scenes").glob("*.json"))
     assert bundled and all(f"planner_core/scenes/{n}" in names for n in bundled)
+    meshes = sorted(p.relative_to(REPO / "scenes").as_posix() for p in (REPO / "scenes").rglob("*.stl"))
+    assert "meshes/rack.stl" in meshes and all(f"planner_core/scenes/{n}" in names for n in meshes)
     assert not any(n.startswith(("scenes/", "tests/")) for n in names)
     assert installed.install_s < 30
 
@@ -91,6 +93,8 @@ def test_version_check_and_plan_a_bundled_scene_from_another_folder(installed):
     assert _cli(installed, "--version").stdout.strip() == f"aerial-pnp {__version__}"
     r = _cli(installed, "check", "aerial_transport")
     assert r.stdout.startswith("aerial_transport: valid (2 tasks")
+    r = _cli(installed, "check", "rack_pick")  # its mesh is package data beside it
+    assert r.stdout.startswith("rack_pick: valid (1 tasks, 1 obstacles")
     r = _cli(installed, "plan", "yawed_pick.json", "--out", "-", "-q")
     plan = json.loads(r.stdout)
     assert plan["format"] == "aerial-pnp/plan@1" and plan["status"] == "ok"
