@@ -323,6 +323,155 @@ def cmd_verify(args) -> int:
     return EXIT_FAILED
 
 
+def _suite_text(outcome) -> str:
+    """The suite's figures in a few lines (``results.json`` and ``report.html`` have them all)."""
+    lines = []
+    for name, f in outcome.summary["configurations"].items():
+        pm, fl, br, mc, ci = (f[k] for k in ("planning_ms", "flight_s", "bound_ratio", "min_clearance_m",
+                                                 "collision_iterations"))
+        num = lambda x, fmt: "-" if x is None else fmt.format(x)  # noqa: E731
+        lines.append(f"{name}: {f['ok']}/{f['records']} verified ({num(f['success_rate'] and 100 * f['success_rate'], '{:.1f}')} %); "
+                     f"planning p50 {num(pm['p50'], '{:.0f}')} ms, p95 {num(pm['p95'], '{:.0f}')} ms, max "
+                     f"{num(pm['max'], '{:.0f}')} ms; flight p50 {num(fl['p50'], '{:.2f}')} s, flight/bound p50 "
+                     f"{num(br['p50'], '{:.3f}')}, p95 {num(br['p95'], '{:.3f}')}; min clearance "
+                     f"{num(mc['min'], '{:.3f}')} m; collision iterations p50 {num(ci['p50'], '{:.0f}')}, max "
+                     f"{num(ci['max'], '{:.0f}')}")
+        for cause, c in f["failures_by_cause"].items():
+            lines.append(f"  failed {c}x at {cause}")
+    lines.append(f"{outcome.computed} planned now, {outcome.reused} from the journal, in {outcome.wall_s:.1f} s; "
+                 f"wrote {outcome.results} and {outcome.report}")
+    return "\n".join(lines)
+
+
+def cmd_suite(args) -> int:
+    import os
+
+    # One BLAS thread per planning process, as a Dask nanny gives its workers: on a shared 2-core
+    # machine a second BLAS thread only contends (the records are the same either way). Effective
+    # when numpy is not loaded yet, as on the command line.
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    from .output import terminate_cleanly
+    from .suite import SuiteOptions, run_suite
+
+    if args.workers is not None or args.scheduler is not None:
+        _dask_logging(args)
+    opts = SuiteOptions(out=args.out, n=args.n, seed=args.seed, scenes=tuple(args.scenes), ablate=args.ablate,
+                        sweeps=tuple(args.sweep), workers=args.workers, scheduler=args.scheduler,
+                        density=args.density, room=args.room, max_tasks=args.max_tasks,
+                        progress=show_progress(args))
+    with terminate_cleanly():  # SIGTERM: the journal keeps every finished record, exit 143
+        outcome = run_suite(opts)
+    print(_suite_text(outcome))
+    for e in outcome.errors:
+        _err(f"not computed (rerun to retry): {e}")
+    return EXIT_FAILED if outcome.errors else EXIT_OK
+
+
+def _dask_logging(args) -> None:
+    """Dask's loggers at WARNING (INFO with ``-vv``): it sets them to INFO when imported, and its
+    cluster's start and stop would fill standard error."""
+    try:
+        import distributed  # noqa: F401  (its import sets the levels that are replaced here)
+    except ImportError:
+        return  # the suite says what to install
+    level = logging.ERROR if args.quiet else logging.INFO if args.verbose >= 2 else logging.WARNING
+    for name in [n for n in logging.root.manager.loggerDict if n.split(".")[0] == "distributed"] + ["distributed"]:
+        logging.getLogger(name).setLevel(level)
+
+
+def _suite_parser(sub) -> None:
+    """``aerial-pnp suite``: bad options are one line on standard error and exit 2."""
+    from .suite import ABLATIONS, MAX_SCENES, NO_SWITCH, parse_ablations, parse_sweep
+    from .suite_journal import SuiteError
+
+    def typed(kind, lo=None, hi=None, what="value"):
+        def parse(text):
+            try:
+                v = kind(text)
+            except ValueError:
+                raise argparse.ArgumentTypeError(f"{text!r} is not {'an integer' if kind is int else 'a number'}")
+            if v != v or (lo is not None and v < lo) or (hi is not None and v > hi):
+                raise argparse.ArgumentTypeError(f"{text} is not within {lo} to {hi}")
+            return v
+        return parse
+
+    def from_suite(fn):
+        def parse(text):
+            try:
+                return fn(text)
+            except SuiteError as e:
+                raise argparse.ArgumentTypeError(e.problem)
+        return parse
+
+    su = sub.add_parser(
+        "suite", help="plan many generated scenes (and scene files), verify each, report the figures",
+        description="Plan N seeded generated scenes (planner_core/scenegen.py) and any SCENE files, each verified; "
+        "write DIR/scenes/*.json, DIR/results.json, DIR/report.html and the resumable DIR/journal.jsonl (a rerun "
+        "with the same --out plans only what is missing). Exit 0 done, 2 bad input, 3 when records could not be "
+        "computed on the cluster (rerun to retry them). See docs/suite.md.")
+    su.add_argument("scenes", nargs="*", metavar="SCENE", help="scene files (or bundled scene names) to plan too")
+    su.add_argument("--n", type=typed(int, 0, MAX_SCENES), default=0, help="generated scenes (default 0)")
+    su.add_argument("--seed", type=typed(int, 0, 2**63 - 1), default=0, help="generator seed (default 0)")
+    su.add_argument("--out", required=True, metavar="DIR", help="output folder (made if its parent exists)")
+    su.add_argument("--ablate", type=from_suite(parse_ablations), default=(), metavar="LIST",
+                    help=f"also plan every scene without: {', '.join(ABLATIONS)} (comma-separated). "
+                    f"shape-model is refused: {NO_SWITCH['shape-model']}")
+    su.add_argument("--sweep", type=from_suite(parse_sweep), action="append", default=[], metavar="NAME=V1,V2",
+                    help="plan every scene at each value of planner parameter NAME (repeatable: the cartesian "
+                    "product), a params override checked against planner_core/params.py before any work")
+    where = su.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=typed(int, 1, 256), default=None,
+                       help="plan on a local Dask cluster of this many processes (127.0.0.1 only), started and "
+                       "stopped here")
+    where.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None,
+                       help="plan on the existing Dask cluster at this scheduler address")
+    su.add_argument("--density", type=typed(float, 0.0, 1.0), default=None,
+                    help="clutter density of every generated scene, 0 to 1 (default: drawn per scene)")
+    su.add_argument("--room", type=typed(float, 4.0, 20.0), default=None,
+                    help="room width along x and y [m], 4 to 20 (default: drawn per scene from 5 to 8)")
+    su.add_argument("--max-tasks", type=typed(int, 1, 4), default=4, help="most tasks per generated scene, 1 to 4")
+    su.set_defaults(func=cmd_suite)
+
+    def one_line(message: str):
+        _err(f"suite: {message} (see aerial-pnp suite --help)")
+        raise SystemExit(EXIT_INVALID)
+
+    def known_only(args=None, namespace=None):  # an unknown option is this parser's one line too
+        ns, extra = parse_known(args, namespace)
+        if extra:
+            one_line(f"unrecognized arguments: {' '.join(extra)}")
+        return ns, extra
+
+    parse_known = su.parse_known_args
+    su.error, su.parse_known_args = one_line, known_only
+
+
+def cmd_reproduce(args) -> int:
+    from .output import STDOUT, check_output_path, terminate_cleanly
+    from .pipeline import warm_up
+    from .progress import Progress
+    from .reproduce import reproduce
+
+    try:
+        examples = sorted({int(x) for x in args.examples.split(",")})
+    except ValueError:
+        examples = []
+    if not examples or not set(examples) <= {1, 2, 3}:
+        raise OutputError("--examples", args.examples, "give paper examples among 1, 2, 3, comma-separated")
+    if args.runs < 1:
+        raise OutputError("--runs", str(args.runs), "give at least one run")
+    out = check_output_path("--out", args.out)
+    with terminate_cleanly():
+        warm_up()
+        with Progress(len(examples), "reproduce", enabled=show_progress(args)) as bar:
+            page, ok = reproduce(examples, args.runs, bar)
+        _write_output("--out", out, page)
+    if out != STDOUT:
+        print(f"{out}: the paper's examples {', '.join(map(str, examples))} side by side with ours")
+    return EXIT_OK if ok else EXIT_FAILED
+
+
 def build_parser(extra=None) -> argparse.ArgumentParser:
     """The parser of the planning commands; ``extra(sub)`` may add more subcommands (the studio's
     front end adds ``studio`` and ``screenshot``: this package never imports it)."""
@@ -382,6 +531,16 @@ def build_parser(extra=None) -> argparse.ArgumentParser:
     v.add_argument("--scene", help="verify against this scene file instead of the one the plan embeds")
     v.add_argument("--json", action="store_true", help="print the verifier's report as JSON")
     v.set_defaults(func=cmd_verify)
+
+    _suite_parser(sub)
+
+    r = sub.add_parser("reproduce", help="plan the paper's examples and write our figures next to the paper's "
+                       "(docs/reproduction.md)")
+    r.add_argument("--out", default="docs/reproduction.md", help="the Markdown file (default docs/reproduction.md); "
+                   "'-': standard output")
+    r.add_argument("--examples", default="1,2,3", help="the paper's examples to run (default 1,2,3)")
+    r.add_argument("--runs", type=int, default=9, help="warm timed runs per example (default 9; medians)")
+    r.set_defaults(func=cmd_reproduce)
     for command in sub.choices.values():  # ``aerial-pnp plan -v`` as well as ``aerial-pnp -v plan``
         _add_verbosity(command, argparse.SUPPRESS)
     return p
