@@ -153,6 +153,11 @@ def _attempt(scene: Scene, params: Params, avoidance: bool, choices: dict[int, B
     except PlanningError as e:
         failure = e.failure
     except Exception as e:  # a bug must not take the studio down: report it as a failure of its stage
+        cause = e.__cause__ or e.__context__
+        if isinstance(cause, BaseException) and not isinstance(cause, Exception):
+            # Ctrl-C or a SIGTERM handler's exit that surfaced in compiled code as a SystemError: it
+            # must stop the command, not become a failed plan.
+            raise cause from None
         stage = timer.current[-1] if timer.current and timer.current[-1] in STAGES else "verify"
         failure = Failure(stage, f"internal error in stage '{stage}': {type(e).__name__}: {e} "
                           "(please report it with the scene file)", details={"internal": True})

@@ -303,3 +303,22 @@ def test_a_start_too_near_a_box_is_refused_with_the_margin_in_parts():
     # 0.49 m from the crate's face: the message says what the clearance the path keeps is made of.
     assert "0.490 m" in why and "r_S 0.500 m" in why and "face-point lattice" in why, why
     assert "corridor overlap radius 0.050 m" in why and "0.585 m" in why, why
+
+
+def test_a_signal_inside_compiled_code_stops_the_plan(monkeypatch):
+    """numba turns a KeyboardInterrupt raised during a kernel into a SystemError: it must still stop
+    the plan, not end as an 'internal error' failure."""
+    import planner_core.pipeline as pl
+
+    def interrupted(*a, **k):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as e:
+            raise SystemError("<built-in function astar> returned a result with an exception set") from e
+
+    monkeypatch.setattr(pl, "plan_legs", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        plan(load_scene(SCENES / "aerial_retrieval.json"))
+    monkeypatch.setattr(pl, "plan_legs", lambda *a, **k: 1 / 0)  # a bug still becomes a failed plan
+    p = plan(load_scene(SCENES / "aerial_retrieval.json"))
+    assert not p.ok and "internal error" in p.failure.reason
