@@ -28,11 +28,12 @@ from planner_core.plan import Plan
 from planner_core.scene import Scene
 
 from . import controls, exports, stage
-from .changes import Change, Pending
+from .changes import Change, Handled, Pending
 from .editing import Gizmos
 from .gui import Gui, build_gui
 from .gui_sync import PanelSync, PlotPanel
 from .layers import LayerDrawer
+from .notify import Notifier, quiet_aborted_handshakes
 from .planning import Planner, Planning, Plans
 from .render import Renderer
 from .session import Session, Snapshot
@@ -76,6 +77,8 @@ class StudioServer:
         self.view = View(scene, toggles, gizmos, self.pending.mark)
         self.planning = Planning(planner, in_process=not planner_process)
         self.plans = Plans()
+        self.handled = Handled()  # browser events handled, by kind (the soak and tests wait on it)
+        self.notifier = Notifier()
         self.server = None
         self.port: int | None = None
         self.host: str | None = None
@@ -90,9 +93,11 @@ class StudioServer:
         import viser
 
         check_port_free(host, port)
+        quiet_aborted_handshakes()  # a bare TCP connect/close would print a websockets traceback
         self.planning.start(self.pending.deliver)  # the planning process starts while viser does
         with stage.quiet(not self.verbose):  # viser prints a banner; the command prints its own line
             self.server = server = viser.ViserServer(host=host, port=port, verbose=self.verbose)
+        self.notifier.server = server
         self.host, self.port = host, server.get_port()
         if port != 0 and self.port != port:  # lost a race for the port after our own check
             server.stop()
@@ -103,7 +108,7 @@ class StudioServer:
         server.gui.configure_theme(control_width="large", show_share_button=False, show_logo=False)
         server.gui.main_panel.dock_right()  # a sidebar: the canvas keeps the rest of the page
         drawer = LayerDrawer(server.scene)
-        gizmos = Gizmos(server.scene, self.session.drag)
+        gizmos = Gizmos(server.scene, self._drag)
         gizmos.set_visible(self.view.show_gizmos)
         s = self.session
         self.gui = gui = build_gui(
@@ -167,11 +172,20 @@ class StudioServer:
             self._submit(self.scene)
 
     def restore_autosave(self) -> bool:
-        if not self.session.restore_autosave():
-            return False
-        if self.gui is not None:
-            self.gui.status.restore.visible = False
-        return True
+        """Open the newest autosave an earlier session left (the buttons follow on the page)."""
+        return self.session.restore_autosave()
+
+    def discard_autosave(self) -> bool:
+        return self.session.discard_autosave()
+
+    def _drag(self, name: str, phase: str, position, yaw_deg: float | None, client) -> None:
+        """A gizmo's callback: the session's edit; a refused release is said in a toast too."""
+        try:
+            ok = self.session.drag(name, phase, position, yaw_deg, client)
+            if phase == "end" and not ok:
+                self.notify_refusal()
+        finally:
+            self.handled.add(f"drag_{phase}")
 
     def export(self, kind: str) -> tuple[str, bytes]:
         """``(file name, content)`` of the shown plan as ``kind``: "json", "csv" or "html".
@@ -182,13 +196,21 @@ class StudioServer:
         try:
             name, data = self.export(kind)
         except Exception as e:  # noqa: BLE001 - said on the page, never a traceback
-            self.notify("Export", f"export failed: {e}", 5.0)
+            self.notify("Export", f"export failed: {e}", 6.0, color="red")
             return
         target = client if client is not None else self.server
         target.send_file_download(name, data, save_immediately=True)
 
-    def notify(self, title: str, message: str, seconds: float) -> None:
-        self.server.add_notification(title, message, auto_close_seconds=seconds)
+    def notify(self, title: str, message: str, seconds: float | None = 5.0, color: str | None = None,
+               key: str | None = None) -> int:
+        """A toast in every connected browser (``notify.Notifier``); never raises. Returns how
+        many browsers it went to."""
+        return self.notifier.send(title, message, seconds, color, key)
+
+    def notify_refusal(self) -> None:
+        """The reason of the last refused edit, replacing the previous refusal toast."""
+        if self.session.refusal:
+            self.notify("Edit refused", self.session.refusal, 8.0, color="red", key="refusal")
 
     # ================================================================= the parts' state, read here
     # (read-only views of the part that owns each value)

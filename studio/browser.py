@@ -6,6 +6,7 @@ Shared by ``aerial-pnp screenshot``, the benchmark and the browser tests."""
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from pathlib import Path
@@ -17,6 +18,7 @@ INSTALL_HINT = ("headless Chromium is needed: install Debian's build with `sudo 
 CHROMIUM_ARGS = ["--disable-background-networking", "--disable-component-update", "--disable-sync",
                  "--no-first-run", "--disable-quic"]
 HIDE_TOASTS = ".mantine-Notifications-root{display:none !important}"
+HIDE_TOASTS_ID = "aerial-pnp-hide-toasts"
 
 
 class BrowserMissing(RuntimeError):
@@ -100,14 +102,86 @@ def wait_panel_value(page, label: str, value: str, timeout: float = 30.0) -> Non
     page.wait_for_function(PANEL_VALUE_JS, arg=[label, value], timeout=timeout * 1000)
 
 
-def open_studio(browser, studio, width: int = 1280, height: int = 800) -> tuple[Any, Any]:
+SHOW_TOASTS_JS = """([id, css, show]) => {
+  const old = document.getElementById(id);
+  if (old) old.remove();
+  if (!show) {
+    const s = document.createElement('style');
+    s.id = id;
+    s.textContent = css;
+    document.head.appendChild(s);
+  }
+}"""
+
+
+def show_toasts(page, show: bool = True) -> None:
+    """Show or hide the notification toasts of ``page`` (hidden for stable pictures: SwiftShader
+    always raises "Software WebGL rendering detected")."""
+    page.evaluate(SHOW_TOASTS_JS, [HIDE_TOASTS_ID, HIDE_TOASTS, show])
+
+
+def open_studio(browser, studio, width: int = 1280, height: int = 800, toasts: bool = False,
+                timeout: float = 30.0) -> tuple[Any, Any]:
     """Open the studio in a new page of ``browser``; return ``(page, client)`` once the page drew
-    the current scene."""
+    the current scene (each wait at most ``timeout`` [s]). ``toasts`` False hides the notification
+    toasts (``show_toasts``)."""
     known = set(studio.server.get_clients())
     page = browser.new_page(viewport={"width": width, "height": height})
-    page.goto(page_url(studio.url))
-    client = wait_for_new_client(studio.server, known)
-    page.add_style_tag(content=HIDE_TOASTS)
-    wait_camera(client)
-    barrier(client)
+    page.goto(page_url(studio.url), timeout=timeout * 1000)
+    client = wait_for_new_client(studio.server, known, timeout)
+    show_toasts(page, toasts)
+    wait_camera(client, timeout)
+    barrier(client, timeout)
     return page, client
+
+
+# ----------------------------------------------------------------------------- a person's mouse
+def _wxyz_matrix(wxyz) -> Any:
+    import numpy as np
+
+    w, x, y, z = (float(v) for v in wxyz)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def page_point(page, client, p) -> tuple[float, float] | None:
+    """World point ``p`` [m] -> page pixels, from the client's camera (OpenCV axes); None when it
+    lies behind the camera."""
+    import numpy as np
+
+    cam = client.camera
+    pc = _wxyz_matrix(cam.wxyz).T @ (np.asarray(p, float) - np.asarray(cam.position, float))
+    if pc[2] <= 1e-6:
+        return None
+    H, W = cam.image_height, cam.image_width
+    f = (H / 2.0) / math.tan(cam.fov / 2.0)
+    box = page.locator("canvas").first.bounding_box()
+    u, v = f * pc[0] / pc[2] + W / 2.0, f * pc[1] / pc[2] + H / 2.0
+    return box["x"] + u * box["width"] / W, box["y"] + v * box["height"] / H
+
+
+def gizmo_drag_points(page, client, gizmo, axis: int, metres: float, margin: float = 8.0):
+    """Page pixels where a drag of ``gizmo``'s translation arrow ``axis`` (0 x, 1 y, 2 z) by about
+    ``metres`` starts and ends (grabbed near the arrow's tip, beyond the rotation arcs), or None
+    when either lies off the canvas."""
+    import numpy as np
+
+    d = _wxyz_matrix(gizmo.wxyz)[:, axis]
+    grab = np.asarray(gizmo.position, float) + 0.88 * gizmo.scale * d
+    a, b = page_point(page, client, grab), page_point(page, client, grab + metres * d)
+    box = page.locator("canvas").first.bounding_box()
+    for p in (a, b):
+        if p is None or not (box["x"] + margin < p[0] < box["x"] + box["width"] - margin
+                             and box["y"] + margin < p[1] < box["y"] + box["height"] - margin):
+            return None
+    return a, b
+
+
+def mouse_drag(page, a, b, steps: int = 8) -> None:
+    """Press at ``a``, move to ``b`` in ``steps`` mouse events, release (page pixels)."""
+    page.bring_to_front()  # a background page gets few animation frames: its mouse events crawl
+    page.mouse.move(*a)
+    page.mouse.down()
+    page.mouse.move(*b, steps=steps)
+    page.mouse.up()

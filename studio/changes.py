@@ -71,3 +71,28 @@ class Pending:
         changes, self._changes = self._changes, Change.NONE
         result, self._result = self._result, None
         return changes, result
+
+
+class Handled:
+    """How many browser events (a click, a typed value, a gizmo drag's phases) the studio has
+    handled, by kind: the soak and the tests wait on it instead of sleeping."""
+
+    def __init__(self) -> None:
+        self.cond = threading.Condition()
+        self.counts: dict[str, int] = {}
+
+    def add(self, kind: str) -> None:
+        with self.cond:
+            self.counts[kind] = self.counts.get(kind, 0) + 1
+            self.cond.notify_all()
+
+    def total(self, *kinds: str) -> int:
+        """Events of ``kinds`` (all kinds when none is given)."""
+        with self.cond:
+            return sum(v for k, v in self.counts.items() if not kinds or k in kinds)
+
+    def wait_total(self, above: int, *kinds: str, timeout: float = 30.0) -> bool:
+        """Block until ``total(*kinds)`` exceeds ``above``; False after ``timeout`` [s]."""
+        with self.cond:
+            return self.cond.wait_for(lambda: sum(v for k, v in self.counts.items()
+                                                  if not kinds or k in kinds) > above, timeout)

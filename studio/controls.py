@@ -1,11 +1,15 @@
 """The sidebar's callbacks: each turns a click, a typed value or a shortcut into one action of the
 studio (an edit of the session, a toggle or the time of the view, a replan, a download). None of
 them draws: the action records what changed and the render thread redraws it. Values set from
-Python fire the same callbacks with no client; those are not edits (``gui.from_python``)."""
+Python fire the same callbacks with no client; those are not edits (``gui.from_python``).
+
+Every callback is registered through ``on(handle_method, fn)``, which counts the browser events
+handled (``StudioServer.handled``, what the soak and the tests wait on). A refused edit from the
+sidebar is said in a toast as well as in the status line (``_said``)."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Callable
 
 from . import editing, parameters
 from .gui import Gui, from_python
@@ -14,56 +18,84 @@ from .gui_sync import select_obstacle, show_obstacle_fields
 if TYPE_CHECKING:
     from .app import StudioServer
 
+Callback = Callable[[Any], Any]
+
+
+def counted(st: StudioServer, fn: Callback) -> Callback:
+    """``fn`` as a callback that counts each browser event once it was handled, whatever came of
+    it (values set from Python are not counted)."""
+    def cb(e: Any) -> None:
+        try:
+            fn(e)
+        finally:
+            if getattr(e, "client", None) is not None:
+                st.handled.add("gui")
+    return cb
+
+
+def _said(st: StudioServer, accepted: bool) -> bool:
+    """A refused edit typed or clicked in the sidebar: its reason in a toast too, since the status
+    line may be scrolled out of sight."""
+    if not accepted:
+        st.notify_refusal()
+    return accepted
+
 
 def bind(gui: Gui, st: StudioServer) -> None:
-    _bind_timeline(gui, st)
-    _bind_edit(gui, st)
-    _bind_files(gui, st)
-    _bind_params(gui, st)
-    _bind_views(gui, st)
+    def on(register: Callable[[Callback], Any], fn: Callback) -> None:
+        register(counted(st, fn))
+
+    _bind_timeline(gui, st, on)
+    _bind_edit(gui, st, on)
+    _bind_files(gui, st, on)
+    _bind_params(gui, st, on)
+    _bind_views(gui, st, on)
     for kind, button in gui.exports.items():
-        button.on_click(lambda e, kind=kind: st.download(kind, e.client))
+        on(button.on_click, lambda e, kind=kind: st.download(kind, e.client))
 
 
-def _bind_timeline(gui: Gui, st: StudioServer) -> None:
+def _bind_timeline(gui: Gui, st: StudioServer, on) -> None:
     t, view = gui.timeline, st.view
-    t.play.on_click(lambda _e: view.play(not view.timeline.playing))
-    gui.commands.play.on_trigger(lambda _e: view.play(not view.timeline.playing))
+    on(t.play.on_click, lambda _e: view.play(not view.timeline.playing))
+    on(gui.commands.play.on_trigger, lambda _e: view.play(not view.timeline.playing))
 
-    @t.time.on_update
-    def _(e) -> None:
+    def time_typed(e) -> None:
         if not from_python(e):
             view.set_time(float(e.target.value), gui=False)
 
-    @t.speed.on_update
-    def _(e) -> None:
+    on(t.time.on_update, time_typed)
+
+    def speed(e) -> None:
         view.timeline.speed = float(e.target.value)
 
+    on(t.speed.on_update, speed)
 
-def _bind_edit(gui: Gui, st: StudioServer) -> None:
+
+def _bind_edit(gui: Gui, st: StudioServer, on) -> None:
     ed, session = gui.edit, st.session
     for undo in (ed.undo.on_click, gui.commands.undo.on_trigger):
-        undo(lambda _e: session.undo())
+        on(undo, lambda _e: session.undo())
     for redo in (ed.redo.on_click, gui.commands.redo.on_trigger, gui.commands.redo_shift.on_trigger):
-        redo(lambda _e: session.redo())
-    ed.replan.on_click(lambda _e: st.replan())
+        on(redo, lambda _e: session.redo())
+    on(ed.replan.on_click, lambda _e: st.replan())
 
-    @ed.obstacle.on_update
-    def _(e) -> None:
+    def picked(e) -> None:
         if not from_python(e):
             show_obstacle_fields(gui, session.scene, e.target.value)
 
-    @ed.size.on_update
-    def _(e) -> None:
+    def size(e) -> None:
         if not from_python(e):
             name = ed.obstacle.value
-            session.edit(lambda s: editing.resize(s, name, e.target.value), "resize")
+            _said(st, session.edit(lambda s: editing.resize(s, name, e.target.value), "resize"))
 
-    @ed.yaw.on_update
-    def _(e) -> None:
+    def yaw(e) -> None:
         if not from_python(e):
             name = ed.obstacle.value
-            session.edit(lambda s: editing.set_yaw(s, name, float(e.target.value)), "yaw")
+            _said(st, session.edit(lambda s: editing.set_yaw(s, name, e.target.value), "yaw"))
+
+    on(ed.obstacle.on_update, picked)
+    on(ed.size.on_update, size)
+    on(ed.yaw.on_update, yaw)
 
     def add_and_select(make, what: str) -> None:
         """An edit that makes an obstacle (``make(scene) -> (scene, name)``), then picks it."""
@@ -72,69 +104,75 @@ def _bind_edit(gui: Gui, st: StudioServer) -> None:
         def fn(s):
             s2, made["name"] = make(s)
             return s2
-        if session.edit(fn, what):
+        if _said(st, session.edit(fn, what)):
             select_obstacle(gui, session.scene, made["name"])
 
-    ed.add.on_click(lambda _e: add_and_select(editing.add_obstacle, "add"))
+    on(ed.add.on_click, lambda _e: add_and_select(editing.add_obstacle, "add"))
 
-    @ed.duplicate.on_click
-    def _(_e) -> None:
+    def duplicate(_e) -> None:
         name = ed.obstacle.value
         add_and_select(lambda s: editing.duplicate_obstacle(s, name), "duplicate")
 
-    @ed.remove.on_click
-    def _(_e) -> None:
+    def remove(_e) -> None:
         name = ed.obstacle.value
-        session.edit(lambda s: editing.remove_obstacle(s, name), "remove")
+        _said(st, session.edit(lambda s: editing.remove_obstacle(s, name), "remove"))
+
+    on(ed.duplicate.on_click, duplicate)
+    on(ed.remove.on_click, remove)
 
 
-def _bind_files(gui: Gui, st: StudioServer) -> None:
+def _bind_files(gui: Gui, st: StudioServer, on) -> None:
     f, session = gui.files, st.session
 
     def save(save_as: str | None = None) -> None:
-        st.notify("Scene", session.save(save_as), 3.0)
+        msg = session.save(save_as)
+        st.notify("Scene", msg, 4.0, color="green" if msg.startswith("saved") else "red")
 
-    f.save.on_click(lambda _e: save())
-    gui.commands.save.on_trigger(lambda _e: save())
-    f.save_as.on_click(lambda _e: save(f.save_name.value))
-    gui.status.restore.on_click(lambda _e: st.restore_autosave())
+    on(f.save.on_click, lambda _e: save())
+    on(gui.commands.save.on_trigger, lambda _e: save())
+    on(f.save_as.on_click, lambda _e: save(f.save_name.value))
+    on(gui.status.restore.on_click, lambda _e: st.restore_autosave())
+    on(gui.status.discard.on_click, lambda _e: st.discard_autosave())
 
-    @f.open.on_click
-    def _(_e) -> None:
+    def open_chosen(_e) -> None:
         path = session.file_choices().get(f.file.value)
         if path is not None:
-            session.open_file(path)
+            _said(st, session.open_file(path))
 
-    f.new.on_click(lambda _e: session.new_scene())
+    on(f.open.on_click, open_chosen)
+    on(f.new.on_click, lambda _e: session.new_scene())
 
-    @f.upload.on_upload
-    def _(e) -> None:
+    def upload(e) -> None:
         up = e.target.value
-        session.open_upload(up.name, up.content)
+        _said(st, session.open_upload(up.name, up.content))
+
+    on(f.upload.on_upload, upload)
 
 
-def _bind_params(gui: Gui, st: StudioServer) -> None:
+def _bind_params(gui: Gui, st: StudioServer, on) -> None:
     session = st.session
 
     def on_param(e: Any, name: str) -> None:
         if from_python(e):
             return
         value = e.target.value
-        session.edit(lambda s: parameters.set_param(s, name, value), f"parameter {name}", coalesce=f"param:{name}")
+        _said(st, session.edit(lambda s: parameters.set_param(s, name, value), f"parameter {name}",
+                               coalesce=f"param:{name}"))
 
     for name, h in gui.params.fields.items():
-        h.on_update(lambda e, name=name: on_param(e, name))
-    gui.params.reset.on_click(lambda _e: session.edit(parameters.reset_params, "reset parameters"))
+        on(h.on_update, lambda e, name=name: on_param(e, name))
+    on(gui.params.reset.on_click, lambda _e: session.edit(parameters.reset_params, "reset parameters"))
 
 
-def _bind_views(gui: Gui, st: StudioServer) -> None:
+def _bind_views(gui: Gui, st: StudioServer, on) -> None:
     lay, view = gui.layers, st.view
     for key, cb in lay.checkboxes.items():
-        cb.on_update(lambda e, key=key: None if from_python(e) else st.set_toggle(key, e.target.value))
-    lay.speed_color.on_update(lambda e: view.set_speed_as_color(e.target.value))
-    gui.plots.show.on_update(lambda e: view.set_show_plots(e.target.value))
+        on(cb.on_update, lambda e, key=key: None if from_python(e) else st.set_toggle(key, e.target.value))
+    on(lay.speed_color.on_update, lambda e: view.set_speed_as_color(e.target.value))
+    on(gui.plots.show.on_update, lambda e: view.set_show_plots(e.target.value))
 
-    @lay.gizmos.on_update
-    def _(e) -> None:
+    def gizmos(e) -> None:
         view.show_gizmos = bool(e.target.value)
         st.gizmos.set_visible(view.show_gizmos)
+
+    on(lay.gizmos.on_update, gizmos)

@@ -21,7 +21,10 @@ from typing import Any, Callable, Generic, Sequence, TypeVar
 
 import numpy as np
 
-from planner_core.scene import Scene, parse_scene, scene_to_dict
+from planner_core.errors import SceneError
+from planner_core.scene import Scene, normalise_yaw_deg, parse_scene, scene_to_dict
+
+from . import room
 
 EDIT_SOURCE = "<edit>"
 DEFAULT_OBSTACLE_SIZE = (0.4, 0.4, 0.4)
@@ -104,6 +107,17 @@ def _reparse(d: dict[str, Any]) -> Scene:
     return parse_scene(d, EDIT_SOURCE)
 
 
+def _yaw(yaw_deg: Any, name: str) -> float:
+    """A typed or dragged yaw [deg] as the same direction in (-180, 180] (-1e6 is 80)."""
+    try:
+        y = float(yaw_deg)
+    except (TypeError, ValueError):
+        raise EditError(f"the yaw of {name!r} must be a number of degrees, got {yaw_deg!r}") from None
+    if not math.isfinite(y):
+        raise EditError(f"the yaw of {name!r} must be a finite number of degrees")
+    return round(normalise_yaw_deg(y), 6)
+
+
 def move(scene: Scene, name: str, xyz: Sequence[float], yaw_deg: float | None = None) -> Scene:
     """``scene`` with ``name`` moved to ``xyz`` [m] (and turned to ``yaw_deg`` where it has a yaw).
 
@@ -116,13 +130,22 @@ def move(scene: Scene, name: str, xyz: Sequence[float], yaw_deg: float | None = 
         d[t.kind] = p
     elif t.kind == "task":
         d["tasks"][t.index]["position"] = p
-    else:
+    elif "mesh" not in d["obstacles"][t.index]:
         d["obstacles"][t.index]["center"] = p
     if yaw_deg is not None and t.has_yaw:
-        if not math.isfinite(float(yaw_deg)):
-            raise EditError(f"the yaw of {name!r} must be a finite number of degrees")
         key = "tasks" if t.kind == "task" else "obstacles"
-        d[key][t.index]["yaw_deg"] = round(float(yaw_deg), 6)
+        d[key][t.index]["yaw_deg"] = _yaw(yaw_deg, name)
+    if t.kind != "obstacle":
+        return _reparse(d)
+    new = _place_mesh(d, t.index, p) if "mesh" in d["obstacles"][t.index] else _reparse(d)
+    return room.check_in_room(scene, new, name, "center", EDIT_SOURCE)
+
+
+def _place_mesh(d: dict[str, Any], i: int, p: list[float]) -> Scene:
+    """A mesh obstacle stands where its file's frame is (``position``); its gizmo, at the centre of
+    its bounding box. The frame is shifted so that this centre lands on ``p`` [m]."""
+    c = np.array(_reparse(d).obstacles[i].center)
+    d["obstacles"][i]["position"] = [float(x) for x in np.round(np.array(d["obstacles"][i]["position"]) + p - c, 9)]
     return _reparse(d)
 
 
@@ -132,8 +155,11 @@ def resize(scene: Scene, name: str, size: Sequence[float]) -> Scene:
     if t.kind != "obstacle":
         raise EditError(f"{name!r} is not an obstacle; only obstacles have a size")
     d = scene_to_dict(scene)
+    if "mesh" in d["obstacles"][t.index]:
+        raise EditError(f"{name!r} is a mesh obstacle: its size is its mesh's times its scale; change \"scale\" "
+                        "in the scene file")
     d["obstacles"][t.index]["size"] = _vec3(size, f"the size of {name!r}")
-    return _reparse(d)
+    return room.check_in_room(scene, _reparse(d), name, "size", EDIT_SOURCE)
 
 
 def set_yaw(scene: Scene, name: str, yaw_deg: float) -> Scene:
@@ -161,7 +187,7 @@ def add_obstacle(scene: Scene, center: Sequence[float] | None = None,
     d = scene_to_dict(scene)
     d["obstacles"].append({"name": name, "center": c, "size": _vec3(size, "the size"), "yaw_deg": 0.0,
                            "kind": kind})
-    return _reparse(d), name
+    return room.check_in_room(scene, _reparse(d), name, "size", EDIT_SOURCE), name
 
 
 def remove_obstacle(scene: Scene, name: str) -> Scene:
@@ -175,24 +201,30 @@ def remove_obstacle(scene: Scene, name: str) -> Scene:
 
 def duplicate_obstacle(scene: Scene, name: str, offset: Sequence[float] | None = None) -> tuple[Scene, str]:
     """``scene`` with a copy of obstacle ``name`` shifted by ``offset`` [m] (default: one edge
-    length along x, or along -x when that leaves the room), and the copy's name."""
+    length along x, else -x, y or -y: the first where the whole copy stays in the room), and the
+    copy's name."""
     t = resolve(scene, name)
     if t.kind != "obstacle":
         raise EditError(f"{name!r} is not an obstacle; only obstacles can be duplicated")
     o = scene.obstacles[t.index]
-    c = np.array(o.center)
     if offset is None:
-        step = max(o.size[0], 0.1) + 0.1
-        shifted = c + [step, 0.0, 0.0]
-        if not scene.bounds.contains(tuple(shifted)):
-            shifted = c - [step, 0.0, 0.0]
+        sx, sy = max(o.size[0], 0.1) + 0.1, max(o.size[1], 0.1) + 0.1
+        shifts = [(sx, 0.0, 0.0), (-sx, 0.0, 0.0), (0.0, sy, 0.0), (0.0, -sy, 0.0)]
     else:
-        shifted = c + np.array(_vec3(offset, "the offset"))
+        shifts = [tuple(_vec3(offset, "the offset"))]
     new = _fresh_name(scene, o.name)
-    d = scene_to_dict(scene)
-    copy = dict(d["obstacles"][t.index], name=new, center=[float(x) for x in np.round(shifted, 6)])
-    d["obstacles"].insert(t.index + 1, copy)
-    return _reparse(d), new
+    first: SceneError | None = None
+    for shift in shifts:
+        d = scene_to_dict(scene)
+        src = d["obstacles"][t.index]
+        key = "position" if "mesh" in src else "center"  # a mesh moves with its frame
+        c = np.round(np.array(src[key]) + shift, 6)
+        d["obstacles"].insert(t.index + 1, {**src, "name": new, key: [float(x) for x in c]})
+        try:
+            return room.check_in_room(scene, _reparse(d), new, "center", EDIT_SOURCE), new
+        except SceneError as e:
+            first = first or e
+    raise first  # type: ignore[misc]
 
 
 def parse_edit_arg(text: str) -> tuple[str, tuple[float, float, float]]:

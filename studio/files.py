@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import time
 from pathlib import Path
 
 from planner_core.bundled import bundled_scenes_dir
@@ -42,7 +43,7 @@ def bundled_scenes() -> list[Path]:
 
 
 def user_scenes(folder: Path) -> list[Path]:
-    """Scene files of the user folder (not the autosave or other hidden files)."""
+    """Scene files of the user folder (not the autosaves or other hidden files)."""
     if not folder.is_dir():
         return []
     return sorted(p for p in folder.glob("*.json") if not p.name.startswith("."))
@@ -117,6 +118,13 @@ def empty_scene() -> Scene:
 
 
 # ----------------------------------------------------------------------------- autosave
+# The working scene is autosaved to AUTOSAVE_NAME after each edit. A studio that starts and finds
+# that file (the last one stopped with unsaved changes, or died) first moves it aside to a file of
+# its own, CRASHED_PREFIX + the time it was written, which nothing overwrites: it stays until the
+# person restores or discards it, however many edits, stops and crashes come in between.
+CRASHED_PREFIX = ".autosave-"
+
+
 def autosave_path(folder: Path) -> Path:
     return folder / AUTOSAVE_NAME
 
@@ -125,19 +133,64 @@ def write_autosave(scene: Scene, folder: Path) -> None:
     save_scene(scene, autosave_path(folder))
 
 
-def read_autosave(folder: Path) -> Scene | None:
-    """The autosaved scene, or None when there is none or it does not validate."""
-    p = autosave_path(folder)
-    if not p.is_file():
+def read_autosave(path: Path) -> Scene | None:
+    """The scene of an autosave file, or None when it is gone or does not validate."""
+    if not path.is_file():
         return None
     try:
-        return load_scene(p)
+        return load_scene(path)
     except SceneError:
         return None
 
 
-def remove_autosave(folder: Path) -> None:
+def set_aside_autosave(folder: Path) -> Path | None:
+    """Move the autosave a previous studio left into a file of its own (named by when it was
+    written) and return that file; None when there was none. The same content as the newest
+    file already set aside is not kept twice."""
+    live = autosave_path(folder)
     try:
-        autosave_path(folder).unlink()
+        st = live.stat()
+    except OSError:
+        return None
+    older = crashed_autosaves(folder)
+    if older and _same_bytes(older[0], live):
+        live.unlink()
+        return older[0]
+    stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime(st.st_mtime))
+    target, k = folder / f"{CRASHED_PREFIX}{stamp}.json", 1
+    while target.exists():
+        k += 1
+        target = folder / f"{CRASHED_PREFIX}{stamp}-{k}.json"
+    os.replace(live, target)
+    return target
+
+
+def crashed_autosaves(folder: Path) -> list[Path]:
+    """The autosaves set aside, newest first."""
+    if not folder.is_dir():
+        return []
+    found = []
+    for p in folder.glob(f"{CRASHED_PREFIX}*.json"):
+        try:
+            found.append((p.stat().st_mtime, p.name, p))
+        except OSError:  # removed meanwhile (another studio restored it)
+            continue
+    return [p for *_, p in sorted(found, reverse=True)]
+
+
+def _same_bytes(a: Path, b: Path) -> bool:
+    try:
+        return a.read_bytes() == b.read_bytes()
+    except OSError:
+        return False
+
+
+def remove_file(path: Path) -> None:
+    try:
+        path.unlink()
     except FileNotFoundError:
         pass
+
+
+def remove_autosave(folder: Path) -> None:
+    remove_file(autosave_path(folder))

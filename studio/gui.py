@@ -43,6 +43,7 @@ def title_markdown(title: str) -> str:
 class StatusPanel:
     title: Handle
     restore: Handle
+    discard: Handle
     status: Handle
     counter: Handle
     details: Handle
@@ -127,9 +128,12 @@ class Gui:
 def build_status(gui, title: str, status_text: str, autosave_found: bool, scenes_dir: Path) -> StatusPanel:
     t = gui.add_markdown(title_markdown(title))
     restore = gui.add_button("Restore autosave", color="yellow", visible=autosave_found,
-                             hint=f"the working scene autosaved in {scenes_dir} before the last stop")
+                             hint=f"the working scene autosaved in {scenes_dir} before the last stop "
+                                  "(kept aside until you restore or discard it; undo goes back)")
+    discard = gui.add_button("Discard autosave", visible=autosave_found,
+                             hint="delete that autosave (the next one, if an earlier stop left more, is offered then)")
     with gui.add_folder("Status"):
-        return StatusPanel(t, restore, gui.add_text("Status", status_text, disabled=True),
+        return StatusPanel(t, restore, discard, gui.add_text("Status", status_text, disabled=True),
                            gui.add_number("Plans drawn", 0, disabled=True), gui.add_markdown("Planning..."))
 
 
@@ -154,9 +158,21 @@ def build_edit(gui, scene: Scene) -> EditPanel:
             gui.add_button("Undo"), gui.add_button("Redo"), gui.add_button("Replan"),
             gui.add_dropdown("Obstacle", names, initial_value=names[0]),
             gui.add_vector3("Size [m]", size, step=0.05, min=(0.01, 0.01, 0.01)),
-            gui.add_number("Yaw [deg]", yaw, step=5.0),
+            yaw_field(gui, yaw),
             gui.add_button("Add obstacle"), gui.add_button("Duplicate obstacle"),
             gui.add_button("Remove obstacle", color="red"))
+
+
+YAW_STEP_DEG = 5.0
+"""The yaw field's arrows turn by this [deg]; it shows and takes tenths of a degree."""
+
+
+def yaw_field(gui, yaw: float) -> Handle:
+    # viser derives the decimals shown (and kept from typing) from the step: 5 would round
+    # -105.5 to -105. One decimal, with arrows that still step by 5.
+    h = gui.add_number("Yaw [deg]", yaw, step=YAW_STEP_DEG, hint="turned about z; normalised into (-180, 180]")
+    h.precision = 1
+    return h
 
 
 def build_files(gui, file_names: tuple[str, ...], scenes_dir: Path, stem: str) -> FilesPanel:
@@ -186,9 +202,9 @@ def build_params(gui, scene: Scene) -> ParamsPanel:
                         fields[name] = gui.add_dropdown(s.label, s.options, initial_value=v, hint=s.help)
                     elif s.kind == "vec3":
                         fields[name] = gui.add_vector3(s.label, tuple(float(x) for x in v), step=s.step,
-                                                       hint=s.help)
+                                                       hint=s.hint)
                     else:
-                        fields[name] = gui.add_number(s.label, v, step=s.step, hint=s.help)
+                        fields[name] = gui.add_number(s.label, v, step=s.step, hint=s.hint)
     return ParamsPanel(reset, fields)
 
 

@@ -38,6 +38,7 @@ class Frame:
     refusal: str | None
     no_avoidance: Plan | None  # only while its layer is shown
     t: float
+    autosave_found: bool = False  # an earlier session's autosave waits to be restored or discarded
 
     @property
     def failed(self) -> bool:
@@ -118,6 +119,9 @@ class PanelSync:
             names = tuple(self._file_names()) or ("(none)",)
             if tuple(g.files.file.options) != names:
                 g.files.file.options = names
+            for button in (g.status.restore, g.status.discard):
+                if button.visible != f.autosave_found:
+                    button.visible = f.autosave_found
         if Change.FIELDS in changes:
             names = [o.name for o in f.scene.obstacles] or ["(none)"]
             cur = g.edit.obstacle.value

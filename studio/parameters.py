@@ -15,10 +15,11 @@ import typing
 from dataclasses import dataclass
 from typing import Any
 
+from planner_core.errors import SceneError
 from planner_core.params import PAPER_PARAMS, Params
 from planner_core.scene import Scene, scene_to_dict
 
-from .editing import EditError, _reparse
+from .editing import EDIT_SOURCE, EditError, _reparse
 
 GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("Limits", ("base_v_max", "base_a_max", "ee_v_max", "ee_a_max")),
@@ -35,6 +36,44 @@ GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
 
 
 @dataclass(frozen=True)
+class Range:
+    """A parameter's documented range, read from its ``Params`` field (``ge``/``gt``, ``le``/``lt``);
+    None where it has no bound."""
+
+    lo: float | None = None
+    lo_open: bool = False  # ``gt``: the bound itself is outside
+    hi: float | None = None
+    hi_open: bool = False
+
+    def contains(self, v: float) -> bool:
+        return ((self.lo is None or (v > self.lo if self.lo_open else v >= self.lo))
+                and (self.hi is None or (v < self.hi if self.hi_open else v <= self.hi)))
+
+    def words(self, unit: str = "") -> str:
+        """``above 0 and at most 5 m``, ``from 0.05 to 20 m/s``, ... (empty without bounds)."""
+        u = f" {unit}" if unit else ""
+        if self.lo is not None and self.hi is not None and not self.lo_open and not self.hi_open:
+            return f"from {self.lo:g} to {self.hi:g}{u}"
+        parts = []
+        if self.lo is not None:
+            parts.append(f"{'above' if self.lo_open else 'at least'} {self.lo:g}")
+        if self.hi is not None:
+            parts.append(f"{'below' if self.hi_open else 'at most'} {self.hi:g}")
+        return " and ".join(parts) + (u if parts else "")
+
+
+def range_of(name: str) -> Range:
+    """The range ``Params`` states for field ``name`` (the one place the limits are written)."""
+    r: dict[str, Any] = {}
+    for m in Params.model_fields[name].metadata:
+        for attr, key, open_ in (("ge", "lo", False), ("gt", "lo", True), ("le", "hi", False), ("lt", "hi", True)):
+            v = getattr(m, attr, None)
+            if v is not None:
+                r[key], r[f"{key}_open"] = float(v), open_
+    return Range(**r)
+
+
+@dataclass(frozen=True)
 class ParamSpec:
     name: str
     kind: str  # "float" | "int" | "choice" | "vec3"
@@ -43,10 +82,17 @@ class ParamSpec:
     default: Any
     options: tuple[str, ...] = ()
     step: float = 0.01
+    range: Range = Range()
 
     @property
     def label(self) -> str:
         return f"{self.name} [{self.unit}]" if self.unit else self.name
+
+    @property
+    def hint(self) -> str:
+        """The hover hint: the field's description and its range."""
+        words = self.range.words(self.unit)
+        return f"{self.help} (range: {words})" if words else self.help
 
 
 _UNIT_RE = re.compile(r"\[([^\[\]]+)\]\s*$")
@@ -77,9 +123,10 @@ def param_specs() -> list[ParamSpec]:
         if typing.get_origin(ann) is typing.Literal:
             out.append(ParamSpec(name, "choice", "", desc, default, tuple(typing.get_args(ann))))
         elif ann is int:
-            out.append(ParamSpec(name, "int", unit_of(desc), desc, default, step=1))
+            out.append(ParamSpec(name, "int", unit_of(desc), desc, default, step=1, range=range_of(name)))
         elif ann is float:
-            out.append(ParamSpec(name, "float", unit_of(desc), desc, default, step=_step(default)))
+            out.append(ParamSpec(name, "float", unit_of(desc), desc, default, step=_step(default),
+                                 range=range_of(name)))
         else:  # a vector field (none today; the panel keeps a three-number editor for one)
             out.append(ParamSpec(name, "vec3", "", desc, tuple(default), step=0.05))
     return out
@@ -116,10 +163,23 @@ def _equal(a: Any, b: Any) -> bool:
     return a == b
 
 
+def check_range(s: ParamSpec, v: Any) -> None:
+    """``SceneError`` at ``params.<name>`` naming the value with its unit and the documented range
+    when a number lies outside it (the scene's own check would say only "less than or equal to")."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        return  # not a number at all: the scene's validation names the type
+    if not s.range.contains(float(v)):
+        unit = f" {s.unit}" if s.unit else ""
+        raise SceneError(EDIT_SOURCE, f"params.{s.name}", f"{v:g}{unit} is outside its range, "
+                         f"{s.range.words(s.unit)}")
+
+
 def set_param(scene: Scene, name: str, value: Any) -> Scene:
-    """``scene`` with parameter ``name`` set to ``value`` (the paper's value: no override)."""
+    """``scene`` with parameter ``name`` set to ``value`` (the paper's value: no override).
+    ``SceneError`` naming ``params.<name>`` for a value out of range or one the scene refuses."""
     s = spec(name)
     v = _coerce(s, value)
+    check_range(s, v)
     d = scene_to_dict(scene)
     params = dict(d.get("params") or {})
     if _equal(v, s.default):

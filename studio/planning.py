@@ -73,6 +73,11 @@ class Planning:
                 self._planner = plan_scene
         self.worker = LatestWorker(self._plan, on_result)
 
+    @property
+    def child_pid(self) -> int | None:
+        """The process id of the planning process now (None when planning in this process)."""
+        return self._process.pid if self._process is not None else None
+
     def stop(self) -> None:
         if self.worker is not None:
             self.worker.stop()

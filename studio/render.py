@@ -114,7 +114,7 @@ class Renderer:
         s, p, v = self._session, self._plans, self._view
         latest, shown, error, counter, na = p.snapshot()
         return Frame(s.scene, s.title(), latest, shown, counter, error, s.refusal,
-                     na if v.toggles.get("no_avoidance") else None, v.timeline.t)
+                     na if v.toggles.get("no_avoidance") else None, v.timeline.t, s.autosave_found is not None)
 
     def _draw_scene(self, changes: Change, new_plan: bool, f: Frame) -> None:
         failure = f.failure

@@ -8,6 +8,7 @@ edit keeps the scene and says why (``refusal``). Nothing here draws or plans. On
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from dataclasses import dataclass
@@ -22,6 +23,8 @@ from planner_core.scene import Scene
 from . import editing, files
 from .changes import Change
 from .editing import EditError, History
+
+log = logging.getLogger(__name__)
 
 COALESCE_S = 1.5
 """Parameter edits of one field closer than this [s] are one undo step."""
@@ -47,9 +50,12 @@ class Session:
         self.scene_path = Path(scene_path) if scene_path is not None else None
         self.scenes_dir = files.user_scenes_dir(scenes_dir)
         self.autosave = autosave
-        self.autosave_found: Scene | None = files.read_autosave(self.scenes_dir) if autosave else None
+        # An autosave found at the start is moved aside first, so this session's own autosave
+        # never overwrites it (files.set_aside_autosave); it is offered until restored or discarded.
+        self._crashed: list[tuple[Path, Scene]] = self._find_crashed() if autosave else []
         self.history: History[Snapshot] = History()
         self.refusal: str | None = None  # why the last edit was refused, until the next accepted edit
+        self.refusals = 0  # how many edits and files were refused (the soak reads it)
         # What each file known to this session holds on disk: unsaved changes differ from it.
         self._on_disk: dict[Path, Scene] = {self.scene_path: scene} if self.scene_path is not None else {}
         self._changed, self._plan = changed, plan
@@ -58,9 +64,9 @@ class Session:
         self._drag_before: dict[str, Scene] = {}
 
     # ------------------------------------------------------------------ edits
-    def drag(self, name: str, phase: str, position: np.ndarray, yaw_deg: float | None, _client) -> None:
-        """A gizmo's callback (``editing.GizmoCallback``)."""
-        self.apply_edit(name, position, yaw_deg, phase=phase)
+    def drag(self, name: str, phase: str, position: np.ndarray, yaw_deg: float | None, _client) -> bool:
+        """A gizmo's event (``editing.GizmoCallback``, through the server); False when refused."""
+        return self.apply_edit(name, position, yaw_deg, phase=phase)
 
     def apply_edit(self, name: str, xyz, yaw_deg: float | None = None, *, phase: str = "end",
                    submitted: float | None = None) -> bool:
@@ -169,6 +175,7 @@ class Session:
             self.refusal = f"{e.location}: {e.problem}" if e.location else e.problem
         else:
             self.refusal = str(e)
+        self.refusals += 1
         self._changed(Change.STATUS)
 
     # ------------------------------------------------------------------ files
@@ -187,13 +194,16 @@ class Session:
         out.update({f"mine/{p.name}": p for p in files.user_scenes(self.scenes_dir)})
         return out
 
-    def _write_autosave(self) -> None:
+    def _write_autosave(self) -> bool:
+        """Autosave the working scene when it has unsaved changes; False when the write failed."""
         if not self.autosave or not self.unsaved:
-            return
+            return True
         try:
             files.write_autosave(self.scene, self.scenes_dir)
         except OSError as e:  # a full disk must not stop editing; the status says so
             self.refuse(RuntimeError(f"autosave failed: {e}"))
+            return False
+        return True
 
     def open_scene(self, scene: Scene, path: str | Path | None) -> None:
         """Make ``scene`` (read from ``path``, or None for a new or uploaded scene) the working
@@ -233,15 +243,58 @@ class Session:
 
     def _refuse_file(self, e: SceneError) -> None:
         self.refusal = str(e)
+        self.refusals += 1
         self._changed(Change.STATUS)
 
+    # ------------------------------------------------------------------ autosaves of earlier sessions
+    def _find_crashed(self) -> list[tuple[Path, Scene]]:
+        try:
+            files.set_aside_autosave(self.scenes_dir)
+        except OSError as e:  # a folder we cannot write: this session's autosave will fail and say so
+            log.warning("could not move the autosave in %s aside: %s", self.scenes_dir, e)
+        out = []
+        for p in files.crashed_autosaves(self.scenes_dir):
+            scene = files.read_autosave(p)
+            if scene is None:  # kept on disk (never delete what a person may want), not offered
+                log.warning("autosave %s does not validate; it is left where it is", p)
+            else:
+                out.append((p, scene))
+        return out
+
+    @property
+    def autosave_found(self) -> Scene | None:
+        """The newest autosave an earlier session left and nobody restored or discarded yet."""
+        return self._crashed[0][1] if self._crashed else None
+
     def restore_autosave(self) -> bool:
-        s = self.autosave_found or files.read_autosave(self.scenes_dir)
-        if s is None:
-            return False
-        self.open_scene(s, None)
-        self.autosave_found = None
-        return True
+        """Open the newest earlier autosave (undo goes back). Its file is removed only once the
+        working scene's own autosave holds it, so a crash right after loses nothing."""
+        with self._edit_lock:
+            if not self._crashed:
+                return False
+            path, scene = self._crashed[0]
+            self.open_scene(scene, None)
+            if self._write_autosave():
+                self._crashed.pop(0)
+                self._remove(path)
+            self._changed(Change.FILES)
+            return True
+
+    def discard_autosave(self) -> bool:
+        """Delete the newest earlier autosave without opening it; False when there is none."""
+        with self._edit_lock:
+            if not self._crashed:
+                return False
+            path, _ = self._crashed.pop(0)
+            self._remove(path)
+            self._changed(Change.FILES)
+            return True
+
+    def _remove(self, path: Path) -> None:
+        try:
+            files.remove_file(path)
+        except OSError as e:  # not offered again in this session; the file stays, and the status says so
+            self.refuse(RuntimeError(f"could not delete {path}: {e}"))
 
     def save(self, save_as: str | None = None) -> str:
         """Save the working scene (atomically) and say where; a bundled scene or one without a

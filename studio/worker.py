@@ -206,6 +206,11 @@ class PlannerProcess:
             raise RuntimeError(value)
         return value
 
+    @property
+    def pid(self) -> int | None:
+        p = self._proc
+        return p.pid if p is not None and p.poll() is None else None
+
     def _restart(self) -> None:
         self._kill()
         self._restarts += 1

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from planner_core.errors import SceneError
-from planner_core.scene import parse_scene, scene_to_dict
-from studio import editing
+from planner_core.scene import normalise_yaw_deg, parse_scene, scene_to_dict
+from studio import editing, room
 from studio.editing import EditError, History
 
 
@@ -106,9 +106,64 @@ def test_add_duplicate_remove(scene):
 
 def test_duplicate_near_a_wall_stays_in_the_room(helpers):
     d = helpers.simple_scene_dict()
-    d["obstacles"][0]["center"] = [2.9, 0.0, 1.4]
+    d["obstacles"][0]["center"] = [2.9, 0.0, 1.4]  # the file's box reaches through the wall to x 3.2
     s, copy = editing.duplicate_obstacle(parse_scene(d), "block")
-    assert s.bounds.contains(s.obstacle(copy).center)
+    lo, hi = room.box_extent(s.obstacle(copy))
+    assert (lo >= np.array(s.bounds.min)).all() and (hi <= np.array(s.bounds.max)).all(), (lo, hi)
+
+
+def _in_room(s):
+    return parse_scene(scene_to_dict(s), "<again>")
+
+
+@pytest.mark.parametrize("size,words", [
+    ((1000.0, 1.2, 1.2), "'block' would reach x -500 .. 500 m, out of the room's -3 .. 3 m by 497 m"),
+    ((0.6, 1.2, 6.0), "'block' would reach z -1.6 .. 4.4 m, out of the room's 0 .. 3 m by 1.6 m"),
+])
+def test_a_size_that_leaves_the_room_is_refused_for_the_whole_box(scene, size, words):
+    with pytest.raises(SceneError) as e:
+        editing.resize(scene, "block", size)  # its centre stays inside: the scene file alone allows it
+    assert e.value.location == "obstacles[0].size" and words in e.value.problem, e.value.problem
+    _in_room(editing.resize(scene, "block", (0.6, 1.2, 2.8)))  # 0 .. 2.8 m: inside, accepted
+
+
+def test_moves_and_yaws_keep_the_whole_box_in_the_room(scene, helpers):
+    with pytest.raises(SceneError) as e:
+        editing.move(scene, "block", (2.8, 0.0, 1.4))  # the centre inside, the box 0.1 m through the wall
+    assert e.value.location == "obstacles[0].center" and "by 0.1 m" in e.value.problem
+    slab = editing.resize(scene, "block", (5.8, 5.8, 0.2))
+    assert editing.set_yaw(slab, "block", 90.0).obstacle("block").yaw_deg == 90.0
+    with pytest.raises(SceneError, match="the whole box must stay inside the room"):
+        editing.set_yaw(slab, "block", 45.0)  # turned, its corners reach 4.1 m from the centre
+    d = helpers.simple_scene_dict()
+    d["obstacles"][0]["center"] = [2.9, 0.0, 1.4]  # a file's box through the wall to x 3.2
+    wall = parse_scene(d, "<file>")
+    assert editing.move(wall, "block", (2.85, 0.5, 1.4)).obstacle("block").center == (2.85, 0.5, 1.4)
+    with pytest.raises(SceneError):
+        editing.move(wall, "block", (2.95, 0.0, 1.4)), "never further out than it was"
+
+
+def test_a_new_obstacle_must_fit_the_room(helpers):
+    d = helpers.simple_scene_dict(bounds={"min": [0.0, 0.0, 0.0], "max": [0.3, 3.0, 3.0]}, start=[0.1, 0.5, 1.0],
+                                  end=[0.1, 0.5, 1.0], tasks=[], obstacles=[])
+    with pytest.raises(SceneError, match="would reach x"):
+        editing.add_obstacle(parse_scene(d, "<narrow room>"))  # the default 0.4 m box in a 0.3 m wide room
+
+
+@pytest.mark.parametrize("typed,kept", [(-105.5, -105.5), (-1e6, 80.0), (725.25, 5.25), (-180.0, 180.0),
+                                        (1e308, round(normalise_yaw_deg(1e308), 6))])
+def test_a_typed_yaw_is_normalised_and_keeps_its_tenths(scene, typed, kept):
+    for name in ("block", "task-1"):
+        s = editing.set_yaw(scene, name, typed)
+        y = s.obstacle(name).yaw_deg if name == "block" else s.tasks[1].yaw_deg
+        assert y == kept and -180.0 < y <= 180.0
+        _roundtrip_ok(s)
+
+
+def test_a_yaw_that_is_no_number_is_refused(scene):
+    for bad in ("north", float("nan"), float("inf")):
+        with pytest.raises(EditError, match="yaw of 'block'"):
+            editing.set_yaw(scene, "block", bad)
 
 
 @pytest.mark.parametrize("text,want", [
@@ -150,3 +205,27 @@ def test_edit_names_list_every_target(scene):
     assert names[:4] == ["start", "end", "task-0", "task-1"] and "block" in names
     for n in names:
         editing.position_of(scene, n)
+
+
+CUBE_OBJ = "\n".join(["v 0 0 0", "v 1 0 0", "v 1 1 0", "v 0 1 0", "v 0 0 1", "v 1 0 1", "v 1 1 1", "v 0 1 1",
+                      "f 1 3 2", "f 1 4 3", "f 5 6 7", "f 5 7 8", "f 1 2 6", "f 1 6 5", "f 2 3 7", "f 2 7 6",
+                      "f 3 4 8", "f 3 8 7", "f 4 1 5", "f 4 5 8"]) + "\n"
+
+
+def test_a_mesh_obstacle_moves_by_its_frame_and_its_size_is_refused_in_words(helpers, tmp_path):
+    (tmp_path / "cube.obj").write_text(CUBE_OBJ)
+    d = helpers.simple_scene_dict(obstacles=[{"name": "crate", "mesh": "cube.obj", "position": [0.0, 0.0, 0.0],
+                                              "scale": 0.5}])
+    s = parse_scene(dict(d, mesh_dir=str(tmp_path)), "<mesh scene>")
+    crate = s.obstacle("crate")
+    assert np.allclose(editing.position_of(s, "crate"), (0.25, 0.25, 0.25)), "the gizmo sits on the box's centre"
+    moved = editing.move(s, "crate", (1.25, 0.25, 1.0)).obstacle("crate")
+    assert np.allclose(moved.position, (1.0, 0.0, 0.75)) and np.allclose(moved.center, (1.25, 0.25, 1.0))
+    turned = editing.set_yaw(s, "crate", 90.0).obstacle("crate")
+    assert np.allclose(turned.center, crate.center), "turned about its gizmo, which stays where it was"
+    with pytest.raises(EditError, match="'crate' is a mesh obstacle: its size is its mesh's times its scale"):
+        editing.resize(s, "crate", (1.0, 1.0, 1.0))
+    with pytest.raises(SceneError, match="the whole box must stay inside the room"):
+        editing.move(s, "crate", (2.9, 0.25, 1.0))
+    s2, copy = editing.duplicate_obstacle(s, "crate")
+    assert np.allclose(np.array(s2.obstacle(copy).center) - crate.center, (0.6, 0.0, 0.0))

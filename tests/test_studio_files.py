@@ -167,10 +167,60 @@ def test_the_autosave_is_offered_on_the_next_start(simple_scene, tmp_path):
     st = StudioServer(simple_scene, None, planner_process=False, scenes_dir=folder)
     st.start("127.0.0.1", 0)
     try:
-        assert st.autosave_found == edited and st.gui.status.restore.visible
+        assert st.wait_drawn(timeout=120)
+        assert st.autosave_found == edited and st.gui.status.restore.visible and st.gui.status.discard.visible
         assert st.restore_autosave()
-        assert st.scene == edited and not st.gui.status.restore.visible
+        assert st.scene == edited and st.autosave_found is None
+        assert st.wait_drawn()
+        assert not st.gui.status.restore.visible and not st.gui.status.discard.visible
+        assert load_scene(files.autosave_path(folder)) == edited, "the working scene's own autosave holds it"
+        assert files.crashed_autosaves(folder) == [], "and only then the file set aside is removed"
         assert st.undo() and st.scene == simple_scene
     finally:
         st.stop()
     assert StudioServer(simple_scene, autosave=False, scenes_dir=folder).autosave_found is None
+
+
+def _session(scene, folder):
+    """A studio session on ``folder`` as a (re)started server makes it, without the server."""
+    from studio.session import Session
+
+    return Session(scene, None, folder, True, lambda _c: None, lambda *_a: None)
+
+
+def test_edits_before_restoring_never_overwrite_the_crashed_autosave(simple_scene, tmp_path):
+    folder = tmp_path / "user"
+    first = _session(simple_scene, folder)
+    assert first.apply_edit("start", (-2.0, 1.0, 1.5))
+    lost_work = first.scene
+    del first  # the crash: nothing of the session runs any more, its autosave stays
+    second = _session(simple_scene, folder)
+    assert second.autosave_found == lost_work
+    for y in (0.2, 0.4, -0.6):  # edits made before anybody clicked Restore autosave
+        assert second.apply_edit("end", (-2.0, y, 1.5))
+    assert load_scene(files.autosave_path(folder)) == second.scene, "the new session autosaves as before"
+    assert second.autosave_found == lost_work, "the crashed session's autosave is still there"
+    del second  # a second crash
+    third = _session(simple_scene, folder)
+    newest = third.scene
+    assert third.autosave_found is not None and third.autosave_found.end == (-2.0, -0.6, 1.5)
+    assert third.discard_autosave(), "the second session's edits: not wanted"
+    assert third.autosave_found == lost_work, "the first session's edits are offered next"
+    assert third.restore_autosave() and third.scene == lost_work and third.autosave_found is None
+    assert third.undo() and third.scene == newest
+    assert files.crashed_autosaves(folder) == [] and not files.user_scenes(folder)
+
+
+def test_an_autosave_set_aside_twice_is_kept_once_and_a_broken_one_is_left_alone(simple_scene, tmp_path):
+    folder = tmp_path / "user"
+    edited = editing.move(simple_scene, "start", (-2.0, 1.0, 1.5))
+    files.write_autosave(edited, folder)
+    aside = files.set_aside_autosave(folder)
+    assert aside is not None and aside.name.startswith(files.CRASHED_PREFIX)
+    files.write_autosave(edited, folder)  # the same scene again (restored, then a crash)
+    assert files.set_aside_autosave(folder) == aside and files.crashed_autosaves(folder) == [aside]
+    broken = folder / f"{files.CRASHED_PREFIX}19990101-000000.json"
+    broken.write_text("{ not json")
+    s = _session(simple_scene, folder)
+    assert s.autosave_found == edited and s.restore_autosave() and s.autosave_found is None
+    assert broken.read_text() == "{ not json", "a file that does not validate is never deleted"

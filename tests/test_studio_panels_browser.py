@@ -1,8 +1,8 @@
-"""The studio's panels of issue 6 in a real browser (headless Debian Chromium): a parameter typed
-into the panel replans (an invalid one is refused on the page), Ctrl+Z / Ctrl+Y undo and redo
-(Alt+P plays),
-the Open button and an upload, the plots with their moving cursor, and a download button.
-One page for the module."""
+"""The studio's panels in a real browser (headless Debian Chromium): a parameter typed into the
+panel replans (an invalid one is refused on the page), Ctrl+Z / Ctrl+Y undo and redo (Alt+P
+plays), the Open button and an upload, the plots with their moving cursor, a download button,
+Save with its confirmation toast, and typed sizes, yaws and parameters checked like a scene file
+(refusals said in a toast and the status line). One page for the module."""
 
 from __future__ import annotations
 
@@ -12,8 +12,9 @@ import time
 import numpy as np
 import pytest
 
-from studio import files
-from studio.browser import barrier, open_studio
+from planner_core.scene import load_scene
+from studio import files, parameters
+from studio.browser import barrier, open_studio, show_toasts
 
 VIEW = (1000, 900)
 DEADLINE_S = 90.0
@@ -29,9 +30,9 @@ def page_client(browser, studio):
     page.close()
 
 
-def _input(page, label: str):
+def _input(page, label: str, nth: int = 0):
     return page.locator(f"xpath=//label[normalize-space()='{label}']/ancestor::div[contains(@class,"
-                        f"'mantine-Flex-root')][1]//input").first
+                        f"'mantine-Flex-root')][1]//input").nth(nth)
 
 
 def _until(cond, timeout: float = DEADLINE_S, what: str = "condition"):
@@ -181,3 +182,63 @@ def test_the_download_button_sends_the_plan_file(studio, page_client):
     d = json.loads(open(path, encoding="utf-8").read())
     assert d["format"] == "aerial-pnp/plan@1" and dl.value.suggested_filename.endswith(".plan.json")
     _open_folder(page, "Export")
+
+
+def _toast(page, words: str):
+    """Wait until a toast saying ``words`` is visible on the page; return its text."""
+    t = page.locator(".mantine-Notifications-root").get_by_text(words).first
+    t.wait_for(state="visible", timeout=DEADLINE_S * 1000)
+    return t.inner_text()
+
+
+def test_save_shows_its_confirmation_on_the_page(studio, page_client):
+    page, client = page_client
+    _settle(studio, client)
+    before = studio.snapshot()
+    studio.open_scene(studio.scene, None)  # no file: Save writes untitled.json into the studio's own folder
+    target = studio.scenes_dir / files.UNTITLED
+    show_toasts(page, True)
+    try:
+        _open_folder(page, "Scene files")
+        page.get_by_role("button", name="Save scene").dispatch_event("click")
+        assert _toast(page, f"saved {target}") == f"saved {target}"
+        assert load_scene(target) == studio.scene and studio.scene_path == target
+        _input(page, "Save as name").fill("/// ")
+        page.get_by_role("button", name="Save as", exact=True).dispatch_event("click")
+        assert "is not a usable file name" in _toast(page, "not saved")
+        _open_folder(page, "Scene files")
+    finally:
+        show_toasts(page, False)
+        assert studio.undo() and studio.snapshot() == before
+        _settle(studio, client)
+
+
+def test_typed_values_are_checked_like_a_scene_file_and_refusals_shown(studio, page_client):
+    page, client = page_client
+    _settle(studio, client)
+    scene0 = studio.scene
+    yaw = _input(page, "Yaw [deg]")
+    yaw.fill("-105.5")
+    _until(lambda: studio.scene.obstacle("block").yaw_deg == -105.5, what="a yaw to a tenth of a degree")
+    assert yaw.input_value() == "-105.5"
+    yaw.fill("-1000000")
+    _until(lambda: studio.scene.obstacle("block").yaw_deg == 80.0, what="the yaw normalised")
+    _until(lambda: yaw.input_value() == "80", what="the field showing the normalised yaw")
+    kept = studio.scene
+    show_toasts(page, True)
+    try:
+        _input(page, "Size [m]", 2).fill("6")  # 6 m tall in a 3 m room (its centre stays inside)
+        assert "the whole box must stay inside the room" in _toast(page, "would reach z")
+        _until(lambda: "edit refused: obstacles[0].size" in _input(page, "Status").input_value(),
+               what="the refusal in the status line")
+        assert studio.scene is kept
+        _open_folder(page, "Parameters")
+        _input(page, "base_v_max [m/s]").fill("1000000000")
+        words = f"1e+09 m/s is outside its range, {parameters.range_of('base_v_max').words('m/s')}"
+        assert words in _toast(page, "params.base_v_max")
+        assert studio.scene is kept and studio.scene.params == {}
+        _open_folder(page, "Parameters")
+    finally:
+        show_toasts(page, False)
+        studio.set_scene(scene0)
+        _settle(studio, client)

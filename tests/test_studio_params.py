@@ -44,6 +44,29 @@ def test_set_param_validates_and_keeps_defaults_out_of_the_file(simple_scene):
         parameters.set_param(s2, "nothing", 1.0)
 
 
+def test_every_number_out_of_its_documented_range_is_refused_naming_the_range(simple_scene):
+    """The ranges are Params' own (read from its fields, never written again here or in the studio)."""
+    checked = 0
+    for s in parameters.param_specs():
+        if s.kind not in ("float", "int"):
+            continue
+        r = s.range
+        assert r == parameters.range_of(s.name) and (r.lo is not None or r.hi is not None), s.name
+        assert f"range: {r.words(s.unit)}" in s.hint
+        for bad in ([r.hi * 10 + 1] if r.hi is not None else []) + ([r.lo - 1] if r.lo is not None else []):
+            bad = int(bad) if s.kind == "int" else float(bad)
+            with pytest.raises(SceneError) as e:
+                parameters.set_param(simple_scene, s.name, bad)
+            assert e.value.location == f"params.{s.name}" and r.words(s.unit) in e.value.problem, e.value
+            checked += 1
+    assert checked >= 2 * 20
+    with pytest.raises(SceneError) as e:
+        parameters.set_param(simple_scene, "base_v_max", 1e9)
+    hi = Params.model_fields["base_v_max"].metadata
+    assert str(e.value).endswith(f"1e+09 m/s is outside its range, {parameters.range_of('base_v_max').words('m/s')}")
+    assert any(getattr(m, "le", None) == parameters.range_of("base_v_max").hi for m in hi)
+
+
 def _wait(st):
     assert st.wait_drawn(timeout=120)
 

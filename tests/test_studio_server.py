@@ -272,3 +272,98 @@ def test_a_bad_scene_file_is_exit_2(tmp_path):
     for cmd in (["studio", str(bad), "--port", "0"], ["screenshot", str(bad), "--out", str(tmp_path / "x.png")]):
         r = subprocess.run(CLI + cmd, cwd=REPO, capture_output=True, text=True, timeout=60)
         assert r.returncode == 2 and "start" in r.stderr, r.stderr
+
+
+class _Client:
+    """A browser as the notifier sees it: ``add_notification`` returns a handle or raises."""
+
+    def __init__(self, fails: bool = False):
+        self.fails, self.shown, self.removed = fails, [], 0
+
+    def add_notification(self, title, body, auto_close_seconds=None, color=None):
+        if self.fails:
+            raise RuntimeError("the websocket closed")
+        me = self
+
+        class Handle:
+            def remove(self):
+                me.removed += 1
+        self.shown.append((title, body, color))
+        return Handle()
+
+
+def test_a_toast_goes_to_every_browser_and_never_raises():
+    from studio.notify import Notifier
+
+    ok, gone = _Client(), _Client(fails=True)
+    server = type("S", (), {"get_clients": lambda self: {1: ok, 2: gone}})()
+    n = Notifier(server)
+    assert n.send("Scene", "saved x.json", 3.0, color="green") == 1, "the failing browser is skipped"
+    assert ok.shown == [("Scene", "saved x.json", "green")]
+    n.send("Edit refused", "params.r_S: ...", key="refusal")
+    n.send("Edit refused", "obstacles[0].size: ...", key="refusal")
+    assert ok.removed == 1, "a keyed toast replaces the one before it"
+    assert Notifier(None).send("Scene", "saved") == 0
+    broken = type("S", (), {"get_clients": lambda self: (_ for _ in ()).throw(RuntimeError("stopping"))})()
+    assert Notifier(broken).send("Scene", "saved") == 0
+
+
+def test_the_studio_notifies_each_client_and_says_a_refusal(studio, monkeypatch):
+    """viser 1.x has no server-wide ``add_notification``: the studio goes through each client's."""
+    _wait(studio)
+    browser = _Client()
+    monkeypatch.setattr(studio.server, "get_clients", lambda: {7: browser})
+    assert studio.notify("Scene", "saved somewhere", 1.0) == 1
+    assert not studio.edit(lambda s: editing.resize(s, "block", (1000.0, 1.2, 1.2)))
+    studio.notify_refusal()
+    title, body, color = browser.shown[-1]
+    assert title == "Edit refused" and color == "red" and body.startswith("obstacles[0].size: 'block' would reach")
+    monkeypatch.setattr(studio.session, "refusal", None)
+
+
+def test_an_aborted_connection_logs_nothing_and_other_handshake_failures_still_do(studio):
+    import logging
+
+    from studio.notify import ABORTED_HANDSHAKE, WEBSOCKETS_LOGGER, AbortedHandshakes, quiet_aborted_handshakes
+
+    _wait(studio)
+    installed = [f for f in logging.getLogger(WEBSOCKETS_LOGGER).filters if isinstance(f, AbortedHandshakes)]
+    assert len(installed) == 1, "the studio's start installs the filter"
+    quiet = quiet_aborted_handshakes()
+    assert quiet is installed[0], "once per process"
+    seen: list[logging.LogRecord] = []
+    catch = logging.Handler()
+    catch.emit = seen.append
+    logger = logging.getLogger(WEBSOCKETS_LOGGER)
+    logger.addHandler(catch)
+    try:
+        dropped = quiet.dropped
+        for payload in (b"", b"GET / HTTP/1.1\r\nHost: x\r\n"):  # closed before, and within, the request
+            with socket.create_connection(("127.0.0.1", studio.port)) as s:
+                s.sendall(payload)
+        deadline = time.monotonic() + 30
+        while quiet.dropped < dropped + 2 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert quiet.dropped == dropped + 2, "both aborted handshakes reached the filter"
+        assert not [r for r in seen if r.getMessage() == ABORTED_HANDSHAKE]
+    finally:
+        logger.removeHandler(catch)
+
+    def record(exc: BaseException, msg: str = ABORTED_HANDSHAKE) -> logging.LogRecord:
+        try:
+            raise exc
+        except BaseException:
+            import sys
+            return logging.LogRecord(WEBSOCKETS_LOGGER, logging.ERROR, __file__, 1, msg, None, sys.exc_info())
+
+    def caused_by(cause: BaseException) -> BaseException:
+        e = ValueError("did not receive a valid HTTP request")
+        e.__cause__ = cause
+        return e
+
+    f = AbortedHandshakes()
+    assert not f.filter(record(caused_by(EOFError("stream ends after 0 bytes"))))
+    assert not f.filter(record(caused_by(ConnectionResetError())))
+    assert f.filter(record(caused_by(ValueError("unsupported HTTP method")))), "a malformed request is still logged"
+    assert f.filter(record(caused_by(EOFError()), "connection handler failed")), "and any other message"
+    assert f.filter(logging.LogRecord(WEBSOCKETS_LOGGER, logging.ERROR, __file__, 1, ABORTED_HANDSHAKE, None, None))
