@@ -73,8 +73,12 @@ class BaseChoice:
     reason: str = "default"
 
     def describe(self) -> dict:
-        return {"offset": list(self.offset), "yaw_deg": None if self.yaw is None else math.degrees(self.yaw),
-                "direction_rank": self.direction_rank, "reason": self.reason}
+        return {
+            "offset": list(self.offset),
+            "yaw_deg": None if self.yaw is None else math.degrees(self.yaw),
+            "direction_rank": self.direction_rank,
+            "reason": self.reason,
+        }
 
 
 @dataclass(frozen=True)
@@ -88,7 +92,9 @@ class Approach:
     A: np.ndarray  # the tube, A p <= b
     b: np.ndarray
     clearance: float  # of the swept rotor disk [m] (>= SWEEP_MARGIN)
-    arm_clearance: float  # of the swept retracted arm [m] (>= -ARM_DODGE: the collision loop decides)
+    arm_clearance: (
+        float  # of the swept retracted arm [m] (>= -ARM_DODGE: the collision loop decides)
+    )
     tried: tuple[str, ...] = field(default_factory=tuple)  # why earlier directions were refused
 
 
@@ -102,14 +108,18 @@ def robot_parts(yaw: float, p_top: np.ndarray, params) -> tuple[np.ndarray, np.n
     ang = yaw + 2.0 * math.pi * np.arange(DISK_SIDES) / DISK_SIDES
     # A disk tilted by theta reaches r cos(theta) + (t/2) sin(theta) sideways, r sin(theta) + (t/2) cos(theta) up.
     tilt = params.tilt_bound
-    r = (params.r_S + 0.5 * params.rotor_thickness * math.sin(tilt)) / math.cos(math.pi / DISK_SIDES)
+    r = (params.r_S + 0.5 * params.rotor_thickness * math.sin(tilt)) / math.cos(
+        math.pi / DISK_SIDES
+    )
     half = 0.5 * params.rotor_thickness + params.r_S * math.sin(tilt)
     ring = np.stack([r * np.cos(ang), r * np.sin(ang), np.zeros(DISK_SIDES)], axis=1)
     disk = np.vstack([ring + [0.0, 0.0, half], ring - [0.0, 0.0, half]])
     phi = yaw + 2.0 * math.pi * np.arange(3) / 3.0
     ee = R @ np.asarray(p_top, float)
     rotor = np.stack([params.r_S * np.cos(phi), params.r_S * np.sin(phi), np.zeros(3)], axis=1)
-    grip = ee + np.stack([params.l_C * np.cos(phi), params.l_C * np.sin(phi), np.full(3, -params.l_C)], axis=1)
+    grip = ee + np.stack(
+        [params.l_C * np.cos(phi), params.l_C * np.sin(phi), np.full(3, -params.l_C)], axis=1
+    )
     return disk, np.vstack([rotor, grip])
 
 
@@ -126,8 +136,13 @@ def _convex(points: np.ndarray) -> fcl.CollisionObject:
     return fcl.CollisionObject(fcl.Convex(points[hull.vertices], len(tri), faces), fcl.Transform())
 
 
-def swept_clearance(corners: np.ndarray, parts, obstacles, enough: float = math.inf, bounds=None,
-                    ) -> tuple[float, str | None]:
+def swept_clearance(
+    corners: np.ndarray,
+    parts,
+    obstacles,
+    enough: float = math.inf,
+    bounds=None,
+) -> tuple[float, str | None]:
     """Smallest distance [m] between the robot swept over the convex hull of the base positions
     ``corners`` (k, 3) (convex ``parts``: point sets relative to the base; the sweep of each is
     ``conv(part + corners)``) and the obstacles, with the obstacle that gives it (negative: they
@@ -162,8 +177,9 @@ def swept_clearance(corners: np.ndarray, parts, obstacles, enough: float = math.
             ob = obstacles[int(i)]
             if hull is None:
                 hull = _convex(pts)
-            box = fcl.CollisionObject(fcl.Box(*map(float, ob.size)),
-                                      fcl.Transform(yaw_matrix(ob.yaw), centres[i]))
+            box = fcl.CollisionObject(
+                fcl.Box(*map(float, ob.size)), fcl.Transform(yaw_matrix(ob.yaw), centres[i])
+            )
             d = float(fcl.distance(hull, box, request, fcl.DistanceResult()))
             if fcl.collide(hull, box, fcl.CollisionRequest(), fcl.CollisionResult()):
                 d = min(d, -1e-6)  # a contact, however fcl's depth turns out
@@ -189,11 +205,19 @@ def _tube_axes(d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def tube_corners(p_G: np.ndarray, d: np.ndarray, length: float, halfwidth: float) -> np.ndarray:
     """The 8 vertices (8, 3) [m] of ``tube(p_G, d, length, halfwidth)``."""
     d, w1, w2 = _tube_axes(d)
-    return np.array([p_G + a * d + b * w1 + c * w2 for a in (-halfwidth, length + TUBE_END)
-                     for b in (-halfwidth, halfwidth) for c in (-halfwidth, halfwidth)])
+    return np.array(
+        [
+            p_G + a * d + b * w1 + c * w2
+            for a in (-halfwidth, length + TUBE_END)
+            for b in (-halfwidth, halfwidth)
+            for c in (-halfwidth, halfwidth)
+        ]
+    )
 
 
-def tube(p_G: np.ndarray, d: np.ndarray, length: float, halfwidth: float) -> tuple[np.ndarray, np.ndarray]:
+def tube(
+    p_G: np.ndarray, d: np.ndarray, length: float, halfwidth: float
+) -> tuple[np.ndarray, np.ndarray]:
     """The tube ``A p <= b`` around ``[p_G, p_G + length d]``: along ``d`` from ``-halfwidth`` to
     ``length + TUBE_END``, ``halfwidth`` across (two unit normals perpendicular to ``d``)."""
     d, w1, w2 = _tube_axes(d)
@@ -203,7 +227,9 @@ def tube(p_G: np.ndarray, d: np.ndarray, length: float, halfwidth: float) -> tup
     return A, b
 
 
-def direction_candidates(p_G: np.ndarray, other: np.ndarray | None, elevation: float) -> list[np.ndarray]:
+def direction_candidates(
+    p_G: np.ndarray, other: np.ndarray | None, elevation: float
+) -> list[np.ndarray]:
     """Approach directions to try, best first: along the flight direction (horizontally towards
     ``other``, the rest the base comes from or goes to, raised by ``elevation`` [rad]); straight
     up; the eight compass directions at that elevation, nearest the flight direction first; the
@@ -229,9 +255,19 @@ def direction_candidates(p_G: np.ndarray, other: np.ndarray | None, elevation: f
     return out
 
 
-def find_approach(scene, task_index: int, p_G: np.ndarray, yaw: float, other: np.ndarray | None, p_top,
-                  params, r_clear: float | Margin, rank: int = 0, what: str = "approach",
-                  at_grasp: tuple[str, ...] = ()) -> Approach:
+def find_approach(
+    scene,
+    task_index: int,
+    p_G: np.ndarray,
+    yaw: float,
+    other: np.ndarray | None,
+    p_top,
+    params,
+    r_clear: float | Margin,
+    rank: int = 0,
+    what: str = "approach",
+    at_grasp: tuple[str, ...] = (),
+) -> Approach:
     """The ``rank``-th valid straight way between ``p_G`` and a hover point (see the module
     docstring): the hover point inside the room (``r_S`` from its walls) and ``r_clear`` [m] from
     every obstacle (the flying sphere with the corridor's margins; a ``Margin`` says of what), the
@@ -265,7 +301,11 @@ def find_approach(scene, task_index: int, p_G: np.ndarray, yaw: float, other: np
     centres, halves, yaws = b.C[near], b.H[near], b.yaw[near]
     tried: list[str] = []
     nearest: tuple[float, str | None, str] = (math.inf, None, "")
-    best_hover: tuple[float, np.ndarray | None, str | None] = (-math.inf, None, None)  # the clearest blocked one
+    best_hover: tuple[float, np.ndarray | None, str | None] = (
+        -math.inf,
+        None,
+        None,
+    )  # the clearest blocked one
     valid = 0
     for d in direction_candidates(p_G, other, params.approach_elevation):
         cand = p_G[None, :] + steps[:, None] * d[None, :]
@@ -278,14 +318,20 @@ def find_approach(scene, task_index: int, p_G: np.ndarray, yaw: float, other: np
             if inside.any():
                 k = int(np.flatnonzero(inside)[np.argmax(clear[inside])])
                 if clear[k] > best_hover[0]:
-                    best_hover = (float(clear[k]), cand[k].copy(), obstacles[int(near[np.argmin(dist[k])])].name)
+                    best_hover = (
+                        float(clear[k]),
+                        cand[k].copy(),
+                        obstacles[int(near[np.argmin(dist[k])])].name,
+                    )
             continue
         k = int(ok[0])
         s = float(steps[k])
         A, b = tube(p_G, d, s, delta)
         corners = tube_corners(p_G, d, s, delta)
         disk, disk_name = swept_clearance(corners, shape[:1], obstacles, CLEARANCE_ENOUGH, bounds)
-        arm, arm_name = swept_clearance(corners, shape[1:], arm_obstacles, CLEARANCE_ENOUGH, arm_bounds)
+        arm, arm_name = swept_clearance(
+            corners, shape[1:], arm_obstacles, CLEARANCE_ENOUGH, arm_bounds
+        )
         if disk < SWEEP_MARGIN or arm < -ARM_DODGE:
             dist, name = (disk, disk_name) if disk < SWEEP_MARGIN else (arm, arm_name)
             part = "rotor disk" if disk < SWEEP_MARGIN else "retracted arm"
@@ -299,40 +345,60 @@ def find_approach(scene, task_index: int, p_G: np.ndarray, yaw: float, other: np
         return Approach(p_G.copy(), cand[k].copy(), d.copy(), s, A, b, disk, arm, tuple(tried))
     label = f"the {task.kind} at {_fmt(task.position)} (task {task_index})"
     if rank and valid:
-        raise PlanningError("grasp", f"{label} has only {valid} way(s) to {what} (asked for another)",
-                            task=task_index, details={"tried": tried})
+        raise PlanningError(
+            "grasp",
+            f"{label} has only {valid} way(s) to {what} (asked for another)",
+            task=task_index,
+            details={"tried": tried},
+        )
     obstacle = nearest[1]
     hover = Margin.of(r_clear, "the hover clearance").describe()
     if obstacle:
         dist, _, part = nearest
         if part == "retracted arm":
-            bound = f"reaches {-dist:.3f} m into it, more than the {ARM_DODGE:.3f} m the arm can dodge"
+            bound = (
+                f"reaches {-dist:.3f} m into it, more than the {ARM_DODGE:.3f} m the arm can dodge"
+            )
         elif dist < 0.0:
             bound = f"overlaps it by {-dist:.3f} m, where it must keep {SWEEP_MARGIN:.3f} m clear"
         else:
             bound = f"keeps only {dist:.3f} m of the {SWEEP_MARGIN:.3f} m it must"
-        why = (f"the robot's real shape (rotor disk and arm) meets obstacle {obstacle!r} from every direction "
-               f"before the flying sphere is clear (at best the swept {part} {bound})")
+        why = (
+            f"the robot's real shape (rotor disk and arm) meets obstacle {obstacle!r} from every direction "
+            f"before the flying sphere is clear (at best the swept {part} {bound})"
+        )
     elif best_hover[1] is not None:
         obstacle = best_hover[2]
-        why = (f"no point within {params.hover_distance_max:.2f} m of the base position {_fmt(p_G)} in any direction "
-               f"leaves the flying sphere clear: the clearest, {_fmt(best_hover[1])}, is {best_hover[0]:.3f} m from "
-               f"obstacle {obstacle!r}, short of {hover} by {need - best_hover[0]:.3f} m")
+        why = (
+            f"no point within {params.hover_distance_max:.2f} m of the base position {_fmt(p_G)} in any direction "
+            f"leaves the flying sphere clear: the clearest, {_fmt(best_hover[1])}, is {best_hover[0]:.3f} m from "
+            f"obstacle {obstacle!r}, short of {hover} by {need - best_hover[0]:.3f} m"
+        )
     else:
-        why = (f"no point within {params.hover_distance_max:.2f} m of the base position {_fmt(p_G)} in any direction "
-               f"lies in the room {_fmt(lo - params.r_S)} .. {_fmt(hi + params.r_S)} at least r_S "
-               f"{params.r_S:.3f} m from its walls")
-    raise PlanningError("grasp", f"no way to {what} {label}: {why} ({len(tried)} directions tried)",
-                        obstacle=obstacle, task=task_index, point=tuple(float(x) for x in p_G),
-                        details={"tried": tried})
+        why = (
+            f"no point within {params.hover_distance_max:.2f} m of the base position {_fmt(p_G)} in any direction "
+            f"lies in the room {_fmt(lo - params.r_S)} .. {_fmt(hi + params.r_S)} at least r_S "
+            f"{params.r_S:.3f} m from its walls"
+        )
+    raise PlanningError(
+        "grasp",
+        f"no way to {what} {label}: {why} ({len(tried)} directions tried)",
+        obstacle=obstacle,
+        task=task_index,
+        point=tuple(float(x) for x in p_G),
+        details={"tried": tried},
+    )
 
 
-def base_grasp_position(p_O: np.ndarray, yaw: float, w_min: np.ndarray, w_max: np.ndarray,
-                        offset) -> np.ndarray:
+def base_grasp_position(
+    p_O: np.ndarray, yaw: float, w_min: np.ndarray, w_max: np.ndarray, offset
+) -> np.ndarray:
     """``p_G = p_Bf + R_psi (f * h)`` [m]: a base position from which the object still lies in
     ``W_R`` when every ``|f_k| < 1``."""
     h = 0.5 * (np.asarray(w_max, float) - np.asarray(w_min, float))
-    return grasp_base_position(p_O, yaw, w_min, w_max) + yaw_matrix(yaw) @ (np.asarray(offset, float) * h)
+    return grasp_base_position(p_O, yaw, w_min, w_max) + yaw_matrix(yaw) @ (
+        np.asarray(offset, float) * h
+    )
 
 
 def helper_choices(task, params, first: BaseChoice) -> list[BaseChoice]:
@@ -346,8 +412,18 @@ def helper_choices(task, params, first: BaseChoice) -> list[BaseChoice]:
         for frac in (1.0, -1.0, 0.5, -0.5):
             out.append(BaseChoice(first.offset, task.yaw + frac * tol, 0, "another yaw"))
     f = 0.6
-    for off in ((f, 0, 0), (-f, 0, 0), (0, f, 0), (0, -f, 0), (0, 0, f), (0, 0, -f),
-                (f, f, 0), (-f, f, 0), (f, -f, 0), (-f, -f, 0)):
+    for off in (
+        (f, 0, 0),
+        (-f, 0, 0),
+        (0, f, 0),
+        (0, -f, 0),
+        (0, 0, f),
+        (0, 0, -f),
+        (f, f, 0),
+        (-f, f, 0),
+        (f, -f, 0),
+        (-f, -f, 0),
+    ):
         out.append(BaseChoice(tuple(float(x) for x in off), first.yaw, 0, "another base position"))
     return out[: params.base_helps_candidates]
 

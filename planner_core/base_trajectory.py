@@ -58,7 +58,6 @@ from .params import Params
 from .qp import ClarabelQP, QPResult, solve_qp
 from .trajectory import PiecewiseBezier
 
-
 LIMIT_PIECES = 2
 """De Casteljau pieces whose control points bound each derivative curve (1: the curve's own)."""
 TIME_TOLERANCE = 1.03
@@ -139,7 +138,9 @@ class SpeedProfile:
     brake_start: np.ndarray
 
 
-def speed_profile(path: np.ndarray, v: np.ndarray, a: np.ndarray, corner: bool = True) -> SpeedProfile:
+def speed_profile(
+    path: np.ndarray, v: np.ndarray, a: np.ndarray, corner: bool = True
+) -> SpeedProfile:
     """Fastest rest-to-rest traversal of ``path`` (m+1, 3) [m] when segment ``j`` may be flown at
     speed ``v[j]`` [m/s] and accelerate at ``a[j]`` [m/s^2] (``axis_limits`` turns per-axis limits
     into these). Vertex speeds are capped by both neighbours' ``v`` and, where the path turns by
@@ -219,7 +220,7 @@ class _LegQP:
             H = 2.0 * bezier.cost_hessian(n, 3, float(durations[k]))
             for ax in range(3):
                 i = (k * 3 + ax) * n1
-                P[i:i + n1, i:i + n1] = H
+                P[i : i + n1, i : i + n1] = H
         self.P = sp.csc_matrix(P)
         self.q = np.zeros(nv)
 
@@ -237,12 +238,24 @@ class _LegQP:
             m = len(cell.b)
             cols = slice(k * 3 * n1, (k + 1) * 3 * n1)
             blk = np.vstack([np.kron(cell.A, In), np.kron(I3, V / s), np.kron(I3, Acc / s**2)])
-            ineq[r:r + len(blk), cols] = blk
+            ineq[r : r + len(blk), cols] = blk
             r += len(blk)
-            lo += [np.full(m * n1, -np.inf), np.full(3 * len(V), -v_lim[k]), np.full(3 * len(Acc), -a_lim[k])]
-            hi += [np.repeat(cell.b, n1), np.full(3 * len(V), v_lim[k]), np.full(3 * len(Acc), a_lim[k])]
-            fam += [{"moving": "corridor", "approach": "approach"}.get(cell.kind, "manipulation")] * (m * n1) + \
-                ["velocity"] * (3 * len(V)) + ["acceleration"] * (3 * len(Acc))
+            lo += [
+                np.full(m * n1, -np.inf),
+                np.full(3 * len(V), -v_lim[k]),
+                np.full(3 * len(Acc), -a_lim[k]),
+            ]
+            hi += [
+                np.repeat(cell.b, n1),
+                np.full(3 * len(V), v_lim[k]),
+                np.full(3 * len(Acc), a_lim[k]),
+            ]
+            fam += (
+                [{"moving": "corridor", "approach": "approach"}.get(cell.kind, "manipulation")]
+                * (m * n1)
+                + ["velocity"] * (3 * len(V))
+                + ["acceleration"] * (3 * len(Acc))
+            )
 
         # Equalities: rest at both ends with positions given; p, v, a continuous at each joint.
         eq = np.zeros((9 * (K - 1) + 18 + 3 * len(via), nv))
@@ -251,8 +264,10 @@ class _LegQP:
         r = 0
         s0, sK = float(durations[0]), float(durations[-1])
         for ax in range(3):
-            for k, coefs, val in ((0, (np.eye(n1)[0], D1[0] / s0, D2[0] / s0**2), p_start[ax]),
-                                  (K - 1, (np.eye(n1)[-1], D1[-1] / sK, D2[-1] / sK**2), p_end[ax])):
+            for k, coefs, val in (
+                (0, (np.eye(n1)[0], D1[0] / s0, D2[0] / s0**2), p_start[ax]),
+                (K - 1, (np.eye(n1)[-1], D1[-1] / sK, D2[-1] / sK**2), p_end[ax]),
+            ):
                 for i, c in enumerate(coefs):
                     eq[r, var(k, ax)] = c
                     rhs[r] = val if i == 0 else 0.0
@@ -268,8 +283,11 @@ class _LegQP:
             sa, sb = float(durations[k]), float(durations[k + 1])
             for ax in range(3):
                 a, b = var(k, ax), var(k + 1, ax)
-                for left, right in ((np.eye(n1)[-1], np.eye(n1)[0]), (D1[-1] / sa, D1[0] / sb),
-                                    (D2[-1] / sa**2, D2[0] / sb**2)):
+                for left, right in (
+                    (np.eye(n1)[-1], np.eye(n1)[0]),
+                    (D1[-1] / sa, D1[0] / sb),
+                    (D2[-1] / sa**2, D2[0] / sb**2),
+                ):
                     eq[r, a] = left
                     eq[r, b] = -right
                     efam.append("continuity")
@@ -347,16 +365,22 @@ def _profile(leg: Leg, params: Params) -> _Profile:
     segments correspond in order, fixed cells aside."""
     f = params.speed_fraction
     v_tube = min(f * params.base_v_max, TUBE_EE_SHARE * params.ee_v_max)
-    a_tube = min(f * params.base_a_max, tilt_limited_acceleration(params), TUBE_EE_SHARE * params.ee_a_max)
-    limits = [(v_tube, a_tube) if c.kind == "approach" else (f * params.base_v_max, f * params.base_a_max)
-              for c in leg.cells]
+    a_tube = min(
+        f * params.base_a_max, tilt_limited_acceleration(params), TUBE_EE_SHARE * params.ee_a_max
+    )
+    limits = [
+        (v_tube, a_tube) if c.kind == "approach" else (f * params.base_v_max, f * params.base_a_max)
+        for c in leg.cells
+    ]
     free = [i for i in range(len(leg.cells)) if i not in leg.fixed_durations]
     path = np.asarray(leg.path, float)
     n_seg = max(len(path) - 1, 0)
     prof = None
     if n_seg:
         per_seg = [limits[free[j]] if j < len(free) else limits[-1] for j in range(n_seg)]
-        v, a = axis_limits(path, np.array([x[0] for x in per_seg]), np.array([x[1] for x in per_seg]))
+        v, a = axis_limits(
+            path, np.array([x[0] for x in per_seg]), np.array([x[1] for x in per_seg])
+        )
         prof = speed_profile(path, v, a)
     cell, base, variable, minimum, v_lim, a_lim = [], [], [], [], [], []
     j = 0  # path segment of the next cell that is not fixed
@@ -367,9 +391,20 @@ def _profile(leg: Leg, params: Params) -> _Profile:
             span = float(prof.t[j + 1] - prof.t[j])
             pieces, var = [span], True
             if c.kind == "moving":
-                cuts = [0.0] + [x for x in (float(prof.ramp_end[j]), float(prof.brake_start[j]))
-                                if MIN_PIECE_S <= x <= span - MIN_PIECE_S] + [span]
-                cuts = [x for k, x in enumerate(cuts) if k == 0 or x - cuts[k - 1] >= MIN_PIECE_S or k == len(cuts) - 1]
+                cuts = (
+                    [0.0]
+                    + [
+                        x
+                        for x in (float(prof.ramp_end[j]), float(prof.brake_start[j]))
+                        if MIN_PIECE_S <= x <= span - MIN_PIECE_S
+                    ]
+                    + [span]
+                )
+                cuts = [
+                    x
+                    for k, x in enumerate(cuts)
+                    if k == 0 or x - cuts[k - 1] >= MIN_PIECE_S or k == len(cuts) - 1
+                ]
                 pieces = []
                 for u0, u1 in zip(cuts, cuts[1:]):
                     k = max(1, math.ceil((u1 - u0) / MAX_PIECE_S - 1e-9))
@@ -399,8 +434,11 @@ def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution
     iters, ms, solves, longest = 0, 0.0, 0, 0.0
     qp = None
     # Built once at the profile's durations: a scaling of all of them is a change of bounds only.
-    shared = _LegQP(leg.p_start, leg.p_end, cells, prof.base, prof.v_lim, prof.a_lim, via, params) \
-        if prof.uniform(1.0) else None
+    shared = (
+        _LegQP(leg.p_start, leg.p_end, cells, prof.base, prof.v_lim, prof.a_lim, via, params)
+        if prof.uniform(1.0)
+        else None
+    )
 
     def attempt(alpha: float):
         """(curve, the scaling it flies at) or None."""
@@ -412,7 +450,12 @@ def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution
             qp, scale = shared, alpha
             durations = alpha * prof.base
         else:
-            qp, scale = _LegQP(leg.p_start, leg.p_end, cells, durations, prof.v_lim, prof.a_lim, via, params), 1.0
+            qp, scale = (
+                _LegQP(
+                    leg.p_start, leg.p_end, cells, durations, prof.v_lim, prof.a_lim, via, params
+                ),
+                1.0,
+            )
         res = qp.solve(scale=scale)
         iters += res.iterations
         ms += res.solve_ms
@@ -442,8 +485,16 @@ def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution
                 lo = mid
             else:
                 best, hi = found, found[1]
-        return LegSolution(best[0].shifted(t0), cells, tuple(int(i) for i in prof.cell), solves - 1, iters, ms, hi,
-                           longest)
+        return LegSolution(
+            best[0].shifted(t0),
+            cells,
+            tuple(int(i) for i in prof.cell),
+            solves - 1,
+            iters,
+            ms,
+            hi,
+            longest,
+        )
     raise _infeasible(qp, leg_name, params)
 
 
@@ -456,17 +507,19 @@ def _infeasible(qp: _LegQP, leg_name: str, params: Params) -> PlanningError:
             break
     what = {
         "manipulation": "the manipulation polyhedron (the base cannot come to rest at the grasp position "
-                        "inside the workspace box in the reach time)",
+        "inside the workspace box in the reach time)",
         "approach": "the straight approach or departure tube of a task (the base cannot fly it from the "
-                    "corridor in the time allocated)",
+        "corridor in the time allocated)",
         "corridor": "the corridor polyhedra (too thin an overlap or too little room)",
         "acceleration": "the acceleration limits",
         "velocity": "the velocity limits",
     }.get(culprit, "the combination of corridor, limits and endpoints")
-    return PlanningError("base_trajectory",
-                         f"no feasible base trajectory for {leg_name} after {params.time_retries} longer "
-                         f"time allocations; infeasible because of {what}",
-                         details={"family": culprit or "combined"})
+    return PlanningError(
+        "base_trajectory",
+        f"no feasible base trajectory for {leg_name} after {params.time_retries} longer "
+        f"time allocations; infeasible because of {what}",
+        details={"family": culprit or "combined"},
+    )
 
 
 def check_duration(t_end: float, params: Params, leg_name: str) -> None:
@@ -474,10 +527,13 @@ def check_duration(t_end: float, params: Params, leg_name: str) -> None:
     samples (the scene's loader refuses what even a straight flight makes too long)."""
     longest = min(MAX_PLAN_DURATION, MAX_PLAN_SAMPLES * params.sample_dt)
     if not t_end <= longest:
-        raise PlanningError("base_trajectory",
-                            f"the plan would last {t_end:,.0f} s by the end of {leg_name}, beyond the limit of "
-                            f"{longest:,.0f} s ({MAX_PLAN_DURATION:,.0f} s and {MAX_PLAN_SAMPLES:,} samples of "
-                            f"{params.sample_dt:g} s, docs/scene-format.md)", details={"duration_s": t_end})
+        raise PlanningError(
+            "base_trajectory",
+            f"the plan would last {t_end:,.0f} s by the end of {leg_name}, beyond the limit of "
+            f"{longest:,.0f} s ({MAX_PLAN_DURATION:,.0f} s and {MAX_PLAN_SAMPLES:,} samples of "
+            f"{params.sample_dt:g} s, docs/scene-format.md)",
+            details={"duration_s": t_end},
+        )
 
 
 def smoothstep5(x: np.ndarray) -> np.ndarray:

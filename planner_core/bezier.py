@@ -87,7 +87,8 @@ def _check_ctrl(ctrl: ArrayLike) -> NDArray[np.float64]:
     if c.ndim != 2 or c.shape[0] < 1 or c.shape[1] < 1:
         raise ValueError(
             f"ctrl must have shape (n + 1, d) with n >= 0, d >= 1, got shape {c.shape}"
-            " (use ctrl.reshape(-1, 1) for a scalar curve)")
+            " (use ctrl.reshape(-1, 1) for a scalar curve)"
+        )
     return c
 
 
@@ -102,7 +103,9 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 @lru_cache(maxsize=None)
 def _pascal(n: int) -> NDArray[np.float64]:
     """Binomial coefficients ``P[i, j] = C(i, j)`` for ``0 <= i, j <= n`` (zero for ``j > i``)."""
-    return _readonly(np.array([[math.comb(i, j) for j in range(n + 1)] for i in range(n + 1)], dtype=float))
+    return _readonly(
+        np.array([[math.comb(i, j) for j in range(n + 1)] for i in range(n + 1)], dtype=float)
+    )
 
 
 @lru_cache(maxsize=None)
@@ -278,7 +281,8 @@ def fit_matrix(tau: ArrayLike, n: int) -> NDArray[np.float64]:
     U, sv, Vt = np.linalg.svd(B, full_matrices=False)
     if sv[-1] <= _FIT_RCOND * sv[0]:
         raise ValueError(
-            f"fitting degree {n} needs at least {n + 1} distinct tau; the samples are (nearly) degenerate")
+            f"fitting degree {n} needs at least {n + 1} distinct tau; the samples are (nearly) degenerate"
+        )
     return (Vt.T / sv) @ U.T
 
 
@@ -292,5 +296,7 @@ def fit(tau: ArrayLike, values: ArrayLike, n: int) -> NDArray[np.float64]:
         raise ValueError(f"values must have shape (m, d), got shape {v.shape}")
     t = np.atleast_1d(np.asarray(tau, dtype=float))
     if t.shape[0] != v.shape[0]:
-        raise ValueError(f"tau and values need the same number of samples, got {t.shape[0]} and {v.shape[0]}")
+        raise ValueError(
+            f"tau and values need the same number of samples, got {t.shape[0]} and {v.shape[0]}"
+        )
     return fit_matrix(t, n) @ v

@@ -49,7 +49,11 @@ def configure_logging(verbose: int = 0, quiet: bool = False) -> None:
     """Log records to standard error as ``aerial-pnp: LEVEL: message``: warnings and errors by
     default, also INFO (``-v``) and DEBUG (``-vv``) of this project's loggers, only errors with
     ``-q``. Calling it again replaces the earlier configuration."""
-    level = logging.ERROR if quiet else {0: logging.WARNING, 1: logging.INFO}.get(verbose, logging.DEBUG)
+    level = (
+        logging.ERROR
+        if quiet
+        else {0: logging.WARNING, 1: logging.INFO}.get(verbose, logging.DEBUG)
+    )
     root = logging.getLogger()
     for h in [h for h in root.handlers if isinstance(h, _StderrHandler)]:
         root.removeHandler(h)
@@ -67,8 +71,9 @@ def show_progress(args) -> bool:
 
 
 def cmd_workspace(args) -> int:
-    from . import delta, workspace
     import math
+
+    from . import delta, workspace
 
     arm = delta.load_arm(args.arm) if args.arm else delta.DEFAULT_ARM
     ws = workspace.compute_revised_workspace(arm, math.radians(args.tilt_deg))
@@ -77,12 +82,16 @@ def cmd_workspace(args) -> int:
         print(json.dumps(d, indent=2))
     else:
         f = lambda v: "[" + ", ".join(f"{x:+.4f}" for x in v) + "]"  # noqa: E731
-        print(f"revised workspace of the {'arm in ' + args.arm if args.arm else 'default Delta arm'} "
-              f"at roll/pitch +/-{args.tilt_deg:g} deg (body frame, z up, m)")
+        print(
+            f"revised workspace of the {'arm in ' + args.arm if args.arm else 'default Delta arm'} "
+            f"at roll/pitch +/-{args.tilt_deg:g} deg (body frame, z up, m)"
+        )
         print(f"  w_min   {f(d['w_min'])}")
         print(f"  w_max   {f(d['w_max'])}")
         print(f"  volume  {d['volume']:.6f} m^3")
-        print(f"  verified by exact IK on the lattice at every tilt extreme: {'yes' if d['verified'] else 'NO'}")
+        print(
+            f"  verified by exact IK on the lattice at every tilt extreme: {'yes' if d['verified'] else 'NO'}"
+        )
     return EXIT_OK if ws.verified else EXIT_FAILED
 
 
@@ -97,8 +106,10 @@ def cmd_check(args) -> int:
     from .scene import load_scene
 
     scene = load_scene(resolve_scene(args.scene))
-    print(f"{args.scene}: valid ({len(scene.tasks)} tasks, {len(scene.obstacles)} obstacles, "
-          f"{scene.grid_cells():,} grid cells)")
+    print(
+        f"{args.scene}: valid ({len(scene.tasks)} tasks, {len(scene.obstacles)} obstacles, "
+        f"{scene.grid_cells():,} grid cells)"
+    )
     return EXIT_OK
 
 
@@ -110,34 +121,57 @@ def _summary(plan) -> str:
         head += f" at stage '{plan.failure.stage}': {plan.failure.reason}"
     lines.append(head)
     if plan.base is not None:
-        lines.append(f"  duration {plan.duration:.2f} s, {len(plan.corridor)} corridor polyhedra, "
-                     f"{sum(len(p) - 1 for p in plan.paths)} path segments")
+        lines.append(
+            f"  duration {plan.duration:.2f} s, {len(plan.corridor)} corridor polyhedra, "
+            f"{sum(len(p) - 1 for p in plan.paths)} path segments"
+        )
     q = plan.quality
     if q and q.get("bound_ratio"):
-        lines.append(f"  flight {q['flight_s']:.2f} s against a time-optimal bound of {q['bound_s']:.2f} s: "
-                     f"ratio {q['bound_ratio']:.2f}")
+        lines.append(
+            f"  flight {q['flight_s']:.2f} s against a time-optimal bound of {q['bound_s']:.2f} s: "
+            f"ratio {q['bound_ratio']:.2f}"
+        )
     for m in plan.manipulations:
-        state = {True: "collision-free", False: f"COLLIDES over {m.collision_length_m:.3f} m with "
-                 + ", ".join(m.colliding_obstacles), None: "not planned"}[m.collision_free]
-        lines.append(f"  task {m.index} {m.kind} at [{', '.join(f'{x:.2f}' for x in m.position)}]: "
-                     f"t_B {m.t_B:.2f} s, t_G {m.t_G:.2f} s, {m.collision_iterations} collision iterations, {state}")
+        state = {
+            True: "collision-free",
+            False: f"COLLIDES over {m.collision_length_m:.3f} m with "
+            + ", ".join(m.colliding_obstacles),
+            None: "not planned",
+        }[m.collision_free]
+        lines.append(
+            f"  task {m.index} {m.kind} at [{', '.join(f'{x:.2f}' for x in m.position)}]: "
+            f"t_B {m.t_B:.2f} s, t_G {m.t_G:.2f} s, {m.collision_iterations} collision iterations, {state}"
+        )
         for st in m.collision_stretches:
-            lines.append(f"    collision stretch: {st['length_m']:.3f} m against {st['obstacle']!r} "
-                         f"from t = {st['t_start']:.2f} s to {st['t_end']:.2f} s")
+            lines.append(
+                f"    collision stretch: {st['length_m']:.3f} m against {st['obstacle']!r} "
+                f"from t = {st['t_start']:.2f} s to {st['t_end']:.2f} s"
+            )
         if m.approach_direction is not None:
             bc = m.base_choice
-            lines.append(f"    near the task (real shape) from t = {m.t_approach:.2f} s to {m.t_depart:.2f} s; "
-                         f"approach from [{', '.join(f'{x:.2f}' for x in m.approach_direction)}], "
-                         f"base at [{', '.join(f'{x:.2f}' for x in m.base_position)}]; "
-                         f"base choice: {bc.get('reason', 'default')}")
+            lines.append(
+                f"    near the task (real shape) from t = {m.t_approach:.2f} s to {m.t_depart:.2f} s; "
+                f"approach from [{', '.join(f'{x:.2f}' for x in m.approach_direction)}], "
+                f"base at [{', '.join(f'{x:.2f}' for x in m.base_position)}]; "
+                f"base choice: {bc.get('reason', 'default')}"
+            )
     if plan.verification is not None:
         v = plan.verification
         bad = [k for k, c in v["checks"].items() if not c["ok"]]
         by = v.get("min_clearance_by_phase") or {}
-        phases = ", ".join(f"{k.replace('_', ' ')} {c:.3f} m" for k, c in by.items() if c is not None)
-        clear = "no obstacles" if v.get("min_clearance_m") is None else (
-            f"min clearance {v['min_clearance_m']:.3f} m" + (f" ({phases})" if phases else ""))
-        lines.append(f"  verifier: {'all checks pass' if v['ok'] else 'FAILED ' + ', '.join(bad)}; {clear}")
+        phases = ", ".join(
+            f"{k.replace('_', ' ')} {c:.3f} m" for k, c in by.items() if c is not None
+        )
+        clear = (
+            "no obstacles"
+            if v.get("min_clearance_m") is None
+            else (
+                f"min clearance {v['min_clearance_m']:.3f} m" + (f" ({phases})" if phases else "")
+            )
+        )
+        lines.append(
+            f"  verifier: {'all checks pass' if v['ok'] else 'FAILED ' + ', '.join(bad)}; {clear}"
+        )
     lines.append("  timings [ms]: " + ", ".join(f"{k} {v:.1f}" for k, v in plan.timings_ms.items()))
     return "\n".join(lines)
 
@@ -185,7 +219,12 @@ def cmd_plan(args) -> int:
             if out is not None:
                 _write_output("--out", out, plan_json(refused_plan_dict(e, args.no_avoidance)))
             raise
-        log.info("planning %s (%d tasks, %d obstacles)", scene_path, len(scene.tasks), len(scene.obstacles))
+        log.info(
+            "planning %s (%d tasks, %d obstacles)",
+            scene_path,
+            len(scene.tasks),
+            len(scene.obstacles),
+        )
         p = run_plan(scene, avoidance=not args.no_avoidance, base_helps=not args.no_base_helps)
         if out is not None:
             _write_output("--out", out, plan_json(p.to_dict()))
@@ -194,8 +233,13 @@ def cmd_plan(args) -> int:
         print(f"  plan written to {out}", file=say)
     if args.no_avoidance:
         # The comparison run is for looking at the collision it leaves; it "succeeds" when it planned.
-        return EXIT_OK if p.base is not None and all(m.collision_free is not None for m in p.manipulations) \
-            and (p.failure is None or p.failure.stage in ("collision", "verify")) else EXIT_FAILED
+        return (
+            EXIT_OK
+            if p.base is not None
+            and all(m.collision_free is not None for m in p.manipulations)
+            and (p.failure is None or p.failure.stage in ("collision", "verify"))
+            else EXIT_FAILED
+        )
     return EXIT_OK if p.ok else EXIT_FAILED
 
 
@@ -205,15 +249,22 @@ def _bench_entry(runs) -> dict:
 
     keys = sorted({k for r in runs for k in r.timings_ms})
     med = {k: round(statistics.median(r.timings_ms.get(k, 0.0) for r in runs), 3) for k in keys}
-    base3 = statistics.median(sum(r.timings_ms.get(k, 0.0) for k in ("path", "corridor", "base_trajectory"))
-                              for r in runs)
+    base3 = statistics.median(
+        sum(r.timings_ms.get(k, 0.0) for k in ("path", "corridor", "base_trajectory")) for r in runs
+    )
     med["path+corridor+base_trajectory"] = round(base3, 3)
     last = runs[-1]
     iters = sum(m.collision_iterations for m in last.manipulations)
-    qp_ms = sum(st.get("qp_ms", 0.0) + st.get("check_ms", 0.0)
-                for m in last.manipulations for st in m.ee_stats.values() if isinstance(st, dict))
+    qp_ms = sum(
+        st.get("qp_ms", 0.0) + st.get("check_ms", 0.0)
+        for m in last.manipulations
+        for st in m.ee_stats.values()
+        if isinstance(st, dict)
+    )
     return {
-        "runs": len(runs), "status": last.status, "median_ms": med,
+        "runs": len(runs),
+        "status": last.status,
+        "median_ms": med,
         "collision_iterations": iters,
         "ms_per_collision_iteration": round(qp_ms / iters, 3) if iters else None,
         "flight_s": (last.quality or {}).get("flight_s"),
@@ -227,7 +278,9 @@ def cmd_bench(args) -> int:
     from .progress import Progress
     from .scene import load_scene
 
-    paths = [resolve_scene(s) for s in args.scenes] or [SCENES_DIR / f"{n}.json" for n in PAPER_SCENES]
+    paths = [resolve_scene(s) for s in args.scenes] or [
+        SCENES_DIR / f"{n}.json" for n in PAPER_SCENES
+    ]
     scenes = [(path, load_scene(path)) for path in paths]  # every scene valid before any run
     warm_up()
     report = {"scenes": {}}
@@ -245,9 +298,11 @@ def cmd_bench(args) -> int:
     else:
         for name, r in report["scenes"].items():
             m = r["median_ms"]
-            print(f"{name}: {r['status']}, median over {r['runs']} warm runs [ms]: "
-                  + ", ".join(f"{k} {v:.2f}" for k, v in m.items())
-                  + f"; {r['collision_iterations']} collision iterations")
+            print(
+                f"{name}: {r['status']}, median over {r['runs']} warm runs [ms]: "
+                + ", ".join(f"{k} {v:.2f}" for k, v in m.items())
+                + f"; {r['collision_iterations']} collision iterations"
+            )
     return EXIT_OK
 
 
@@ -261,15 +316,24 @@ def _export_outputs(args) -> tuple[str | None, str | None]:
     if args.csv is None and args.mcap is None:
         args.usage_error("give --csv FILE, --mcap FILE or both")
     if args.csv is None and (args.frame is not None or args.comment):
-        args.usage_error("--frame and --comment apply to --csv only (the MCAP is in the world frame, z up)")
+        args.usage_error(
+            "--frame and --comment apply to --csv only (the MCAP is in the world frame, z up)"
+        )
     if args.csv == STDOUT and args.mcap == STDOUT:
-        raise OutputError("--mcap", STDOUT, "--csv already writes to standard output; give a file name")
+        raise OutputError(
+            "--mcap", STDOUT, "--csv already writes to standard output; give a file name"
+        )
     csv = None if args.csv is None else check_output_path("--csv", args.csv, [args.plan])
     mcap = None if args.mcap is None else check_output_path("--mcap", args.mcap, [args.plan])
     if mcap == STDOUT and sys.stdout.isatty():
-        raise OutputError("--mcap", STDOUT, "standard output is a terminal: give a file name or redirect it")
-    if csv not in (None, STDOUT) and mcap not in (None, STDOUT) \
-            and os.path.realpath(csv) == os.path.realpath(mcap):
+        raise OutputError(
+            "--mcap", STDOUT, "standard output is a terminal: give a file name or redirect it"
+        )
+    if (
+        csv not in (None, STDOUT)
+        and mcap not in (None, STDOUT)
+        and os.path.realpath(csv) == os.path.realpath(mcap)
+    ):
         raise OutputError("--mcap", mcap, "is the --csv file too; give each its own file")
     return csv, mcap
 
@@ -283,8 +347,11 @@ def cmd_export(args) -> int:
     with terminate_cleanly():
         plan = read_plan_file(args.plan)
         # Both made before either is written: a plan one of them refuses leaves no file behind.
-        table = None if csv is None else csv_text(args.plan, frame=args.frame or "enu", comment=args.comment,
-                                                  plan=plan)
+        table = (
+            None
+            if csv is None
+            else csv_text(args.plan, frame=args.frame or "enu", comment=args.comment, plan=plan)
+        )
         if mcap is not None:
             from .mcap_export import TOPICS, mcap_bytes
 
@@ -294,8 +361,10 @@ def cmd_export(args) -> int:
             print(f"{args.csv}: {table[1]} rows at 100 Hz", file=say)
         if mcap is not None:
             _write_output("--mcap", mcap, log_file[0])
-            print(f"{args.mcap}: {log_file[1]} messages on {len(TOPICS)} channels (MCAP, Foxglove schemas)",
-                  file=say)
+            print(
+                f"{args.mcap}: {log_file[1]} messages on {len(TOPICS)} channels (MCAP, Foxglove schemas)",
+                file=say,
+            )
     return EXIT_OK
 
 
@@ -303,7 +372,9 @@ def cmd_verify(args) -> int:
     from .scene import load_scene
     from .verify import CHECK_UNITS, verify_plan_file
 
-    report = verify_plan_file(args.plan, load_scene(resolve_scene(args.scene)) if args.scene else None)
+    report = verify_plan_file(
+        args.plan, load_scene(resolve_scene(args.scene)) if args.scene else None
+    )
     if args.json:
         print(json.dumps(report, indent=2))
         return EXIT_OK if report["ok"] else EXIT_FAILED
@@ -311,13 +382,17 @@ def cmd_verify(args) -> int:
     bad = [name for name, c in checks.items() if not c["ok"]]
     if not bad:
         clear = report.get("min_clearance_m")
-        print(f"{args.plan}: verified, all {len(checks)} checks pass"
-              + ("" if clear is None else f"; min clearance {clear:.3f} m"))
+        print(
+            f"{args.plan}: verified, all {len(checks)} checks pass"
+            + ("" if clear is None else f"; min clearance {clear:.3f} m")
+        )
         return EXIT_OK
     print(f"{args.plan}: REJECTED, {len(bad)} of {len(checks)} checks fail")
     for name in bad:
         c = checks[name]
-        worst = "-" if c["worst"] is None else f"{c['worst']:.4g} {CHECK_UNITS.get(name, '')}".rstrip()
+        worst = (
+            "-" if c["worst"] is None else f"{c['worst']:.4g} {CHECK_UNITS.get(name, '')}".rstrip()
+        )
         at = "" if c["at_t"] is None else f" at t = {c['at_t']:.3f} s"
         print(f"  {name}: worst {worst}{at}: {c['detail']}")
     return EXIT_FAILED
@@ -327,19 +402,31 @@ def _suite_text(outcome) -> str:
     """The suite's figures in a few lines (``results.json`` and ``report.html`` have them all)."""
     lines = []
     for name, f in outcome.summary["configurations"].items():
-        pm, fl, br, mc, ci = (f[k] for k in ("planning_ms", "flight_s", "bound_ratio", "min_clearance_m",
-                                                 "collision_iterations"))
+        pm, fl, br, mc, ci = (
+            f[k]
+            for k in (
+                "planning_ms",
+                "flight_s",
+                "bound_ratio",
+                "min_clearance_m",
+                "collision_iterations",
+            )
+        )
         num = lambda x, fmt: "-" if x is None else fmt.format(x)  # noqa: E731
-        lines.append(f"{name}: {f['ok']}/{f['records']} verified ({num(f['success_rate'] and 100 * f['success_rate'], '{:.1f}')} %); "
-                     f"planning p50 {num(pm['p50'], '{:.0f}')} ms, p95 {num(pm['p95'], '{:.0f}')} ms, max "
-                     f"{num(pm['max'], '{:.0f}')} ms; flight p50 {num(fl['p50'], '{:.2f}')} s, flight/bound p50 "
-                     f"{num(br['p50'], '{:.3f}')}, p95 {num(br['p95'], '{:.3f}')}; min clearance "
-                     f"{num(mc['min'], '{:.3f}')} m; collision iterations p50 {num(ci['p50'], '{:.0f}')}, max "
-                     f"{num(ci['max'], '{:.0f}')}")
+        lines.append(
+            f"{name}: {f['ok']}/{f['records']} verified ({num(f['success_rate'] and 100 * f['success_rate'], '{:.1f}')} %); "
+            f"planning p50 {num(pm['p50'], '{:.0f}')} ms, p95 {num(pm['p95'], '{:.0f}')} ms, max "
+            f"{num(pm['max'], '{:.0f}')} ms; flight p50 {num(fl['p50'], '{:.2f}')} s, flight/bound p50 "
+            f"{num(br['p50'], '{:.3f}')}, p95 {num(br['p95'], '{:.3f}')}; min clearance "
+            f"{num(mc['min'], '{:.3f}')} m; collision iterations p50 {num(ci['p50'], '{:.0f}')}, max "
+            f"{num(ci['max'], '{:.0f}')}"
+        )
         for cause, c in f["failures_by_cause"].items():
             lines.append(f"  failed {c}x at {cause}")
-    lines.append(f"{outcome.computed} planned now, {outcome.reused} from the journal, in {outcome.wall_s:.1f} s; "
-                 f"wrote {outcome.results} and {outcome.report}")
+    lines.append(
+        f"{outcome.computed} planned now, {outcome.reused} from the journal, in {outcome.wall_s:.1f} s; "
+        f"wrote {outcome.results} and {outcome.report}"
+    )
     return "\n".join(lines)
 
 
@@ -356,10 +443,20 @@ def cmd_suite(args) -> int:
 
     if args.workers is not None or args.scheduler is not None:
         _dask_logging(args)
-    opts = SuiteOptions(out=args.out, n=args.n, seed=args.seed, scenes=tuple(args.scenes), ablate=args.ablate,
-                        sweeps=tuple(args.sweep), workers=args.workers, scheduler=args.scheduler,
-                        density=args.density, room=args.room, max_tasks=args.max_tasks,
-                        progress=show_progress(args))
+    opts = SuiteOptions(
+        out=args.out,
+        n=args.n,
+        seed=args.seed,
+        scenes=tuple(args.scenes),
+        ablate=args.ablate,
+        sweeps=tuple(args.sweep),
+        workers=args.workers,
+        scheduler=args.scheduler,
+        density=args.density,
+        room=args.room,
+        max_tasks=args.max_tasks,
+        progress=show_progress(args),
+    )
     with terminate_cleanly():  # SIGTERM: the journal keeps every finished record, exit 143
         outcome = run_suite(opts)
     print(_suite_text(outcome))
@@ -376,7 +473,9 @@ def _dask_logging(args) -> None:
     except ImportError:
         return  # the suite says what to install
     level = logging.ERROR if args.quiet else logging.INFO if args.verbose >= 2 else logging.WARNING
-    for name in [n for n in logging.root.manager.loggerDict if n.split(".")[0] == "distributed"] + ["distributed"]:
+    for name in [n for n in logging.root.manager.loggerDict if n.split(".")[0] == "distributed"] + [
+        "distributed"
+    ]:
         logging.getLogger(name).setLevel(level)
 
 
@@ -390,10 +489,13 @@ def _suite_parser(sub) -> None:
             try:
                 v = kind(text)
             except ValueError:
-                raise argparse.ArgumentTypeError(f"{text!r} is not {'an integer' if kind is int else 'a number'}")
+                raise argparse.ArgumentTypeError(
+                    f"{text!r} is not {'an integer' if kind is int else 'a number'}"
+                )
             if v != v or (lo is not None and v < lo) or (hi is not None and v > hi):
                 raise argparse.ArgumentTypeError(f"{text} is not within {lo} to {hi}")
             return v
+
         return parse
 
     def from_suite(fn):
@@ -402,35 +504,81 @@ def _suite_parser(sub) -> None:
                 return fn(text)
             except SuiteError as e:
                 raise argparse.ArgumentTypeError(e.problem)
+
         return parse
 
     su = sub.add_parser(
-        "suite", help="plan many generated scenes (and scene files), verify each, report the figures",
+        "suite",
+        help="plan many generated scenes (and scene files), verify each, report the figures",
         description="Plan N seeded generated scenes (planner_core/scenegen.py) and any SCENE files, each verified; "
         "write DIR/scenes/*.json, DIR/results.json, DIR/report.html and the resumable DIR/journal.jsonl (a rerun "
         "with the same --out plans only what is missing). Exit 0 done, 2 bad input, 3 when records could not be "
-        "computed on the cluster (rerun to retry them). See docs/suite.md.")
-    su.add_argument("scenes", nargs="*", metavar="SCENE", help="scene files (or bundled scene names) to plan too")
-    su.add_argument("--n", type=typed(int, 0, MAX_SCENES), default=0, help="generated scenes (default 0)")
-    su.add_argument("--seed", type=typed(int, 0, 2**63 - 1), default=0, help="generator seed (default 0)")
-    su.add_argument("--out", required=True, metavar="DIR", help="output folder (made if its parent exists)")
-    su.add_argument("--ablate", type=from_suite(parse_ablations), default=(), metavar="LIST",
-                    help=f"also plan every scene without: {', '.join(ABLATIONS)} (comma-separated). "
-                    f"shape-model is refused: {NO_SWITCH['shape-model']}")
-    su.add_argument("--sweep", type=from_suite(parse_sweep), action="append", default=[], metavar="NAME=V1,V2",
-                    help="plan every scene at each value of planner parameter NAME (repeatable: the cartesian "
-                    "product), a params override checked against planner_core/params.py before any work")
+        "computed on the cluster (rerun to retry them). See docs/suite.md.",
+    )
+    su.add_argument(
+        "scenes",
+        nargs="*",
+        metavar="SCENE",
+        help="scene files (or bundled scene names) to plan too",
+    )
+    su.add_argument(
+        "--n", type=typed(int, 0, MAX_SCENES), default=0, help="generated scenes (default 0)"
+    )
+    su.add_argument(
+        "--seed", type=typed(int, 0, 2**63 - 1), default=0, help="generator seed (default 0)"
+    )
+    su.add_argument(
+        "--out", required=True, metavar="DIR", help="output folder (made if its parent exists)"
+    )
+    su.add_argument(
+        "--ablate",
+        type=from_suite(parse_ablations),
+        default=(),
+        metavar="LIST",
+        help=f"also plan every scene without: {', '.join(ABLATIONS)} (comma-separated). "
+        f"shape-model is refused: {NO_SWITCH['shape-model']}",
+    )
+    su.add_argument(
+        "--sweep",
+        type=from_suite(parse_sweep),
+        action="append",
+        default=[],
+        metavar="NAME=V1,V2",
+        help="plan every scene at each value of planner parameter NAME (repeatable: the cartesian "
+        "product), a params override checked against planner_core/params.py before any work",
+    )
     where = su.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=typed(int, 1, 256), default=None,
-                       help="plan on a local Dask cluster of this many processes (127.0.0.1 only), started and "
-                       "stopped here")
-    where.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None,
-                       help="plan on the existing Dask cluster at this scheduler address")
-    su.add_argument("--density", type=typed(float, 0.0, 1.0), default=None,
-                    help="clutter density of every generated scene, 0 to 1 (default: drawn per scene)")
-    su.add_argument("--room", type=typed(float, 4.0, 20.0), default=None,
-                    help="room width along x and y [m], 4 to 20 (default: drawn per scene from 5 to 8)")
-    su.add_argument("--max-tasks", type=typed(int, 1, 4), default=4, help="most tasks per generated scene, 1 to 4")
+    where.add_argument(
+        "--workers",
+        type=typed(int, 1, 256),
+        default=None,
+        help="plan on a local Dask cluster of this many processes (127.0.0.1 only), started and "
+        "stopped here",
+    )
+    where.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        default=None,
+        help="plan on the existing Dask cluster at this scheduler address",
+    )
+    su.add_argument(
+        "--density",
+        type=typed(float, 0.0, 1.0),
+        default=None,
+        help="clutter density of every generated scene, 0 to 1 (default: drawn per scene)",
+    )
+    su.add_argument(
+        "--room",
+        type=typed(float, 4.0, 20.0),
+        default=None,
+        help="room width along x and y [m], 4 to 20 (default: drawn per scene from 5 to 8)",
+    )
+    su.add_argument(
+        "--max-tasks",
+        type=typed(int, 1, 4),
+        default=4,
+        help="most tasks per generated scene, 1 to 4",
+    )
     su.set_defaults(func=cmd_suite)
 
     def one_line(message: str):
@@ -458,7 +606,9 @@ def cmd_reproduce(args) -> int:
     except ValueError:
         examples = []
     if not examples or not set(examples) <= {1, 2, 3}:
-        raise OutputError("--examples", args.examples, "give paper examples among 1, 2, 3, comma-separated")
+        raise OutputError(
+            "--examples", args.examples, "give paper examples among 1, 2, 3, comma-separated"
+        )
     if args.runs < 1:
         raise OutputError("--runs", str(args.runs), "give at least one run")
     out = check_output_path("--out", args.out)
@@ -475,8 +625,9 @@ def cmd_reproduce(args) -> int:
 def build_parser(extra=None) -> argparse.ArgumentParser:
     """The parser of the planning commands; ``extra(sub)`` may add more subcommands (the studio's
     front end adds ``studio`` and ``screenshot``: this package never imports it)."""
-    p = argparse.ArgumentParser(prog="aerial-pnp", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="aerial-pnp", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--version", action="version", version=f"aerial-pnp {__version__}")
     _add_verbosity(p, None)
     sub = p.add_subparsers(dest="command", required=True)
@@ -484,7 +635,9 @@ def build_parser(extra=None) -> argparse.ArgumentParser:
         extra(sub)
 
     w = sub.add_parser("workspace", help="compute and verify the Delta arm's revised workspace")
-    w.add_argument("--arm", help="arm dimensions as JSON (see docs/delta-arm.md); default: the built-in arm")
+    w.add_argument(
+        "--arm", help="arm dimensions as JSON (see docs/delta-arm.md); default: the built-in arm"
+    )
     w.add_argument("--tilt-deg", type=float, default=8.0, help="roll/pitch bound [deg] (default 8)")
     w.add_argument("--json", action="store_true", help="print JSON")
     w.set_defaults(func=cmd_workspace)
@@ -496,50 +649,91 @@ def build_parser(extra=None) -> argparse.ArgumentParser:
     c.add_argument("scene")
     c.set_defaults(func=cmd_check)
 
-    pl = sub.add_parser("plan", help="plan a scene (exit 0 planned, 2 invalid input, 3 planning failed)")
+    pl = sub.add_parser(
+        "plan", help="plan a scene (exit 0 planned, 2 invalid input, 3 planning failed)"
+    )
     pl.add_argument("scene")
-    pl.add_argument("--out", help="write the plan as JSON (aerial-pnp/plan@1, docs/plan-format.md); '-': to "
-                    "standard output (the summary then goes to standard error)")
-    pl.add_argument("--no-avoidance", action="store_true",
-                    help="one EE QP without the collision loop; report the collision it leaves")
-    pl.add_argument("--no-base-helps", action="store_true",
-                    help="leave the base at p_Bf with the first valid approach and the task's yaw, even when the "
-                    "arm alone cannot clear an obstacle (the paper's limit)")
+    pl.add_argument(
+        "--out",
+        help="write the plan as JSON (aerial-pnp/plan@1, docs/plan-format.md); '-': to "
+        "standard output (the summary then goes to standard error)",
+    )
+    pl.add_argument(
+        "--no-avoidance",
+        action="store_true",
+        help="one EE QP without the collision loop; report the collision it leaves",
+    )
+    pl.add_argument(
+        "--no-base-helps",
+        action="store_true",
+        help="leave the base at p_Bf with the first valid approach and the task's yaw, even when the "
+        "arm alone cannot clear an obstacle (the paper's limit)",
+    )
     pl.set_defaults(func=cmd_plan)
 
-    b = sub.add_parser("bench", help="median stage timings over warm runs (default: the paper scenes)")
+    b = sub.add_parser(
+        "bench", help="median stage timings over warm runs (default: the paper scenes)"
+    )
     b.add_argument("scenes", nargs="*")
     b.add_argument("--runs", type=int, default=20)
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=cmd_bench)
 
-    e = sub.add_parser("export", help="export a plan file: a 100 Hz CSV table for a flight stack, an MCAP file "
-                       "for a log viewer (Foxglove)")
+    e = sub.add_parser(
+        "export",
+        help="export a plan file: a 100 Hz CSV table for a flight stack, an MCAP file "
+        "for a log viewer (Foxglove)",
+    )
     e.add_argument("plan")
     e.add_argument("--csv", metavar="FILE", help="the CSV file to write; '-': standard output")
-    e.add_argument("--mcap", metavar="FILE", help="the MCAP file to write: poses over time, paths, obstacles and "
-                   "corridor as Foxglove messages (docs/plan-format.md); '-': standard output (not a terminal)")
-    e.add_argument("--frame", choices=("enu", "ned"), default=None,
-                   help="of the CSV: enu (default): the world frame as it is, z up (x east, y north); ned: x north, "
-                   "y east, z down, yaw from north clockwise (PX4)")
-    e.add_argument("--comment", action="store_true",
-                   help="begin the CSV with '#' lines stating the frame, the units and the codes")
+    e.add_argument(
+        "--mcap",
+        metavar="FILE",
+        help="the MCAP file to write: poses over time, paths, obstacles and "
+        "corridor as Foxglove messages (docs/plan-format.md); '-': standard output (not a terminal)",
+    )
+    e.add_argument(
+        "--frame",
+        choices=("enu", "ned"),
+        default=None,
+        help="of the CSV: enu (default): the world frame as it is, z up (x east, y north); ned: x north, "
+        "y east, z down, yaw from north clockwise (PX4)",
+    )
+    e.add_argument(
+        "--comment",
+        action="store_true",
+        help="begin the CSV with '#' lines stating the frame, the units and the codes",
+    )
     e.set_defaults(func=cmd_export, usage_error=e.error)
 
-    v = sub.add_parser("verify", help="verify a plan file on its own (exit 0 verified, 2 unreadable, 3 rejected)")
+    v = sub.add_parser(
+        "verify", help="verify a plan file on its own (exit 0 verified, 2 unreadable, 3 rejected)"
+    )
     v.add_argument("plan")
-    v.add_argument("--scene", help="verify against this scene file instead of the one the plan embeds")
+    v.add_argument(
+        "--scene", help="verify against this scene file instead of the one the plan embeds"
+    )
     v.add_argument("--json", action="store_true", help="print the verifier's report as JSON")
     v.set_defaults(func=cmd_verify)
 
     _suite_parser(sub)
 
-    r = sub.add_parser("reproduce", help="plan the paper's examples and write our figures next to the paper's "
-                       "(docs/reproduction.md)")
-    r.add_argument("--out", default="docs/reproduction.md", help="the Markdown file (default docs/reproduction.md); "
-                   "'-': standard output")
-    r.add_argument("--examples", default="1,2,3", help="the paper's examples to run (default 1,2,3)")
-    r.add_argument("--runs", type=int, default=9, help="warm timed runs per example (default 9; medians)")
+    r = sub.add_parser(
+        "reproduce",
+        help="plan the paper's examples and write our figures next to the paper's "
+        "(docs/reproduction.md)",
+    )
+    r.add_argument(
+        "--out",
+        default="docs/reproduction.md",
+        help="the Markdown file (default docs/reproduction.md); '-': standard output",
+    )
+    r.add_argument(
+        "--examples", default="1,2,3", help="the paper's examples to run (default 1,2,3)"
+    )
+    r.add_argument(
+        "--runs", type=int, default=9, help="warm timed runs per example (default 9; medians)"
+    )
     r.set_defaults(func=cmd_reproduce)
     for command in sub.choices.values():  # ``aerial-pnp plan -v`` as well as ``aerial-pnp -v plan``
         _add_verbosity(command, argparse.SUPPRESS)
@@ -549,10 +743,20 @@ def build_parser(extra=None) -> argparse.ArgumentParser:
 def _add_verbosity(parser: argparse.ArgumentParser, default) -> None:
     """``-v``/``-q`` on ``parser``; a subcommand's copy has no default of its own (``SUPPRESS``), so
     that it never overrides the flags given before the subcommand."""
-    parser.add_argument("-v", "--verbose", action="count", default=0 if default is None else default,
-                        help="log more to standard error (-v: each step, -vv: debugging)")
-    parser.add_argument("-q", "--quiet", action="store_true", default=False if default is None else default,
-                        help="only errors on standard error: no progress, no warnings")
+    parser.add_argument(
+        "-v",
+        "--verbose",
+        action="count",
+        default=0 if default is None else default,
+        help="log more to standard error (-v: each step, -vv: debugging)",
+    )
+    parser.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        default=False if default is None else default,
+        help="only errors on standard error: no progress, no warnings",
+    )
 
 
 def main(argv: list[str] | None = None, extra=None) -> int:

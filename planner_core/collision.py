@@ -29,21 +29,25 @@ import numpy as np
 from .collision_kernel import may_meet
 from .frames import yaw_matrix
 from .grid import box_arrays
-from .scene import Obstacle
 
 _PHI = np.array([2.0 * i * math.pi / 3.0 for i in range(3)])
 # Frustum faces over vertices 0-2 (upper) and 3-5 (lower), outward for a lower triangle below.
-_FACES = np.array([[0, 2, 1], [3, 4, 5],
-                   [0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4], [2, 0, 3], [2, 3, 5]])
+_FACES = np.array(
+    [[0, 2, 1], [3, 4, 5], [0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4], [2, 0, 3], [2, 3, 5]]
+)
 _FACES_FLAT = np.hstack([np.full((len(_FACES), 1), 3), _FACES]).ravel().tolist()
-_CORNER_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+_CORNER_SIGNS = np.array(
+    [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float
+)
 
 SEPARATION_EPS = 1e-6
 """Gap [m] beyond which a separating axis decides "apart" without GJK: well above libccd's own
 tolerance, so a pair the cull drops is one fcl would also call apart."""
 
 
-def shape_vertices(p_B: np.ndarray, p_E: np.ndarray, yaw: np.ndarray | float, r_S: float, l_C: float) -> np.ndarray:
+def shape_vertices(
+    p_B: np.ndarray, p_E: np.ndarray, yaw: np.ndarray | float, r_S: float, l_C: float
+) -> np.ndarray:
     """Vertices (m, 6, 3) [m] of the shape polyhedron for bases ``p_B`` and EEs ``p_E`` (m, 3)."""
     p_B, p_E = np.atleast_2d(p_B), np.atleast_2d(p_E)
     yaw = np.broadcast_to(np.asarray(yaw, float), (p_B.shape[0],))
@@ -82,7 +86,10 @@ class ObstacleSet:
         for k, ob in enumerate(self.obstacles):
             R = yaw_matrix(ob.yaw)
             self.axes[k] = R.T
-            self.corners[k] = np.asarray(ob.center, float) + (_CORNER_SIGNS * (0.5 * np.asarray(ob.size, float))) @ R.T
+            self.corners[k] = (
+                np.asarray(ob.center, float)
+                + (_CORNER_SIGNS * (0.5 * np.asarray(ob.size, float))) @ R.T
+            )
             tf = fcl.Transform(R, np.asarray(ob.center, float))
             self.objects.append(fcl.CollisionObject(fcl.Box(*map(float, ob.size)), tf))
 
@@ -96,8 +103,14 @@ def colliding(verts: np.ndarray, obs: ObstacleSet) -> np.ndarray:
     hit = np.zeros((m, len(obs)), bool)
     if m == 0 or len(obs) == 0:
         return hit
-    may = may_meet(np.ascontiguousarray(verts, float), obs.aabb_lo, obs.aabb_hi, obs.corners, obs.axes,
-                   SEPARATION_EPS)
+    may = may_meet(
+        np.ascontiguousarray(verts, float),
+        obs.aabb_lo,
+        obs.aabb_hi,
+        obs.corners,
+        obs.axes,
+        SEPARATION_EPS,
+    )
     for j, i in zip(*np.nonzero(may)):
         shape = fcl.Convex(verts[j], len(_FACES), _FACES_FLAT)
         res = fcl.CollisionResult()
@@ -134,8 +147,17 @@ def intervals(hit: np.ndarray, p_E: np.ndarray, obs: ObstacleSet) -> list[Collis
         d = np.diff(np.concatenate([[0], h, [0]]))
         starts, ends = np.nonzero(d == 1)[0], np.nonzero(d == -1)[0] - 1
         for a, b in zip(starts, ends):
-            out.append(CollisionInterval(obs.names[i], i, int(a), int(b), p_E[a].copy(), p_E[b].copy(),
-                                         float(seg[a:b].sum())))
+            out.append(
+                CollisionInterval(
+                    obs.names[i],
+                    i,
+                    int(a),
+                    int(b),
+                    p_E[a].copy(),
+                    p_E[b].copy(),
+                    float(seg[a:b].sum()),
+                )
+            )
     return out
 
 
@@ -194,7 +216,18 @@ def collision_loop(qp, base, obs: ObstacleSet, params, avoidance: bool = True) -
             fam = qp.diagnose()
             if best is not None:
                 break
-            return LoopResult(None, it, False, math.inf, (), (), (), qp_ms, check_ms, infeasible_family=fam or "combined")
+            return LoopResult(
+                None,
+                it,
+                False,
+                math.inf,
+                (),
+                (),
+                (),
+                qp_ms,
+                check_ms,
+                infeasible_family=fam or "combined",
+            )
         t0 = time.perf_counter()
         p_E = B @ ctrl
         hit = colliding(shape_vertices(p_B, p_E, prob.yaw, params.r_S, params.l_C), obs)
@@ -203,10 +236,22 @@ def collision_loop(qp, base, obs: ObstacleSet, params, avoidance: bool = True) -
         length = float(sum(iv.length for iv in ivs))
         history.append(length)
         names = tuple(sorted({iv.obstacle for iv in ivs}))
-        score = (int(hit.any(axis=1).sum()), length)  # colliding samples first: a lone sample has length 0
+        score = (
+            int(hit.any(axis=1).sum()),
+            length,
+        )  # colliding samples first: a lone sample has length 0
         if best is None or score < best[3]:
-            stretches = tuple({"obstacle": iv.obstacle, "t_start": float(ts[iv.i0]), "t_end": float(ts[iv.i1]),
-                               "length_m": iv.length, "T_L": iv.T_L.tolist(), "T_R": iv.T_R.tolist()} for iv in ivs)
+            stretches = tuple(
+                {
+                    "obstacle": iv.obstacle,
+                    "t_start": float(ts[iv.i0]),
+                    "t_end": float(ts[iv.i1]),
+                    "length_m": iv.length,
+                    "T_L": iv.T_L.tolist(),
+                    "T_R": iv.T_R.tolist(),
+                }
+                for iv in ivs
+            )
             best = (ctrl, length, names, score, stretches)
         if not ivs or not avoidance:
             break
@@ -223,7 +268,16 @@ def collision_loop(qp, base, obs: ObstacleSet, params, avoidance: bool = True) -
         qp.set_collision_terms([weights[k] for k in order], [mirrors[k] for k in order])
     ctrl, length, names, score, stretches = best
     order = sorted(weights)
-    return LoopResult(ctrl, it, score[0] == 0, length, names,
-                      tuple(tuple(float(x) for x in mirrors[k]) for k in order),
-                      tuple(weights[k] for k in order), qp_ms, check_ms, history=tuple(history),
-                      stretches=stretches)
+    return LoopResult(
+        ctrl,
+        it,
+        score[0] == 0,
+        length,
+        names,
+        tuple(tuple(float(x) for x in mirrors[k]) for k in order),
+        tuple(weights[k] for k in order),
+        qp_ms,
+        check_ms,
+        history=tuple(history),
+        stretches=stretches,
+    )

@@ -88,8 +88,14 @@ def may_meet(verts, lo, hi, corners, axes, eps):
                     d = edges[e]
                     for a in range(3):
                         b = A[a]
-                        if _apart(d[1] * b[2] - d[2] * b[1], d[2] * b[0] - d[0] * b[2],
-                                  d[0] * b[1] - d[1] * b[0], v, C, eps):
+                        if _apart(
+                            d[1] * b[2] - d[2] * b[1],
+                            d[2] * b[0] - d[0] * b[2],
+                            d[0] * b[1] - d[1] * b[0],
+                            v,
+                            C,
+                            eps,
+                        ):
                             apart = True
                             break
                     if apart:

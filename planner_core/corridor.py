@@ -77,8 +77,14 @@ from .corridor_kernel import cells, overlap_radii
 from .errors import PlanningError
 from .polytope import Polytope
 
-__all__ = ["CorridorCell", "decompose", "manipulation_polytope", "clearance_certificate", "surface_points",
-           "nearest_obstacles"]
+__all__ = [
+    "CorridorCell",
+    "decompose",
+    "manipulation_polytope",
+    "clearance_certificate",
+    "surface_points",
+    "nearest_obstacles",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -155,21 +161,28 @@ def decompose(
     if np.any(lo >= hi):
         raise ValueError(f"bounds_min must be below bounds_max, got {lo}, {hi}")
     if point_owner is not None and len(point_owner) != len(obs):
-        raise ValueError(f"point_owner has {len(point_owner)} entries for {len(obs)} obstacle points")
+        raise ValueError(
+            f"point_owner has {len(point_owner)} entries for {len(obs)} obstacle points"
+        )
     if robot_radius < 0 or voxel < 0 or overlap_radius < 0:
         raise ValueError("robot_radius, voxel and overlap_radius must be non-negative")
     if local_box <= overlap_radius:
         raise ValueError("local_box must exceed overlap_radius")
 
     d = float(robot_radius) + 0.5 * math.sqrt(3.0) * float(voxel)
-    clearance = (f"{d:.3f} m (robot radius {robot_radius:.3f} m + {d - robot_radius:.3f} m for the spacing of the "
-                 "obstacle points)")
+    clearance = (
+        f"{d:.3f} m (robot radius {robot_radius:.3f} m + {d - robot_radius:.3f} m for the spacing of the "
+        "obstacle points)"
+    )
     if not np.all(hi - lo > 2 * robot_radius):
         a = int(np.argmin(hi - lo))
-        raise PlanningError("corridor", f"the room {_fmt(lo)} .. {_fmt(hi)} is {hi[a] - lo[a]:.3f} m wide along "
-                            f"{'xyz'[a]}, no wider than the robot's {2 * robot_radius:.3f} m (twice its radius "
-                            f"{robot_radius:.3f} m)",
-                            details={"bounds_min": lo.tolist(), "bounds_max": hi.tolist()})
+        raise PlanningError(
+            "corridor",
+            f"the room {_fmt(lo)} .. {_fmt(hi)} is {hi[a] - lo[a]:.3f} m wide along "
+            f"{'xyz'[a]}, no wider than the robot's {2 * robot_radius:.3f} m (twice its radius "
+            f"{robot_radius:.3f} m)",
+            details={"bounds_min": lo.tolist(), "bounds_max": hi.tolist()},
+        )
 
     n_cells = path.shape[0] - 1
     # the kernels take writable C arrays (numba compiles, and caches, one version per array kind)
@@ -182,8 +195,18 @@ def decompose(
 
     def build(idx: np.ndarray) -> tuple[np.ndarray, ...]:
         """The cells ``idx`` packed as ``(A, b, off, deficit, worst)`` (``corridor_kernel.cells``)."""
-        return cells(obs, ends[0][idx], ends[1][idx], r_start[idx], r_end[idx], float(local_box), d,
-                     lo + robot_radius, hi - robot_radius, bool(prune))
+        return cells(
+            obs,
+            ends[0][idx],
+            ends[1][idx],
+            r_start[idx],
+            r_end[idx],
+            float(local_box),
+            d,
+            lo + robot_radius,
+            hi - robot_radius,
+            bool(prune),
+        )
 
     A, b, off, deficit, worst = build(np.arange(n_cells))
 
@@ -192,7 +215,9 @@ def decompose(
         rad, ok = overlap_radii(A, b, off, np.asarray(pairs, np.int64), ends[1])
         for t in np.flatnonzero(~ok):  # the active-set method gave up: HiGHS decides
             i = pairs[t]
-            rad[t] = Polytope(A[off[i]:off[i + 2]], b[off[i]:off[i + 2]]).chebyshev_ball(method="highs")[1]
+            rad[t] = Polytope(A[off[i] : off[i + 2]], b[off[i] : off[i + 2]]).chebyshev_ball(
+                method="highs"
+            )[1]
         return [float(r) for r in rad]
 
     repaired = [False] * n_cells
@@ -205,7 +230,9 @@ def decompose(
             continue
         p = path[i + 1]
         if r_end[i] >= overlap_radius and r_start[i + 1] >= overlap_radius:  # pragma: no cover
-            raise PlanningError("corridor", "overlap repair did not widen the overlap", point=tuple(map(float, p)))
+            raise PlanningError(
+                "corridor", "overlap repair did not widen the overlap", point=tuple(map(float, p))
+            )
         r_end[i] = overlap_radius
         r_start[i + 1] = overlap_radius
         nA, nb, noff, ndef, nworst = build(np.array([i, i + 1]))
@@ -213,8 +240,14 @@ def decompose(
             short = max(ndef[0] - deficit[i], ndef[1] - deficit[i + 1])
             near = nearest_obstacles(p, obs, point_owner, obstacle_names)
             names = [n for n, _, _ in near if n is not None]
-            bound = ", ".join((f'"{n}" {dist:.3f} m away (at {_fmt(q)})' if n is not None else
-                               f"an obstacle point {dist:.3f} m away (at {_fmt(q)})") for n, dist, q in near)
+            bound = ", ".join(
+                (
+                    f'"{n}" {dist:.3f} m away (at {_fmt(q)})'
+                    if n is not None
+                    else f"an obstacle point {dist:.3f} m away (at {_fmt(q)})"
+                )
+                for n, dist, q in near
+            )
             raise PlanningError(
                 "corridor",
                 f"the corridor is too narrow at {_fmt(p)} (path point {i + 1}, where cells {i} and {i + 1} meet): "
@@ -222,17 +255,25 @@ def decompose(
                 f"(corridor_overlap_radius) the trajectory needs, and widening it there would come {short:.3f} m "
                 f"closer than the clearance {clearance} to {bound or 'the room'}; the point needs about "
                 f"{d + overlap_radius:.3f} m",
-                point=tuple(float(x) for x in p), obstacle=names[0] if names else None,
-                details={"cells": [i, i + 1], "overlap_radius": float(radii[i]),
-                         "required": float(overlap_radius), "clearance_shortfall": float(short),
-                         "clearance": d, "obstacles": names,
-                         "nearest_points": [[float(x) for x in q] for _, _, q in near]},
+                point=tuple(float(x) for x in p),
+                obstacle=names[0] if names else None,
+                details={
+                    "cells": [i, i + 1],
+                    "overlap_radius": float(radii[i]),
+                    "required": float(overlap_radius),
+                    "clearance_shortfall": float(short),
+                    "clearance": d,
+                    "obstacles": names,
+                    "nearest_points": [[float(x) for x in q] for _, _, q in near],
+                },
             )
         # splice the two new cells into the packed rows
-        A = np.concatenate([A[:off[i]], nA, A[off[i + 2]:]])
-        b = np.concatenate([b[:off[i]], nb, b[off[i + 2]:]])
-        off = np.concatenate([off[:i + 1], off[i] + noff[1:], off[i + 3:] + (noff[2] - (off[i + 2] - off[i]))])
-        deficit[i:i + 2], worst[i:i + 2] = ndef, nworst
+        A = np.concatenate([A[: off[i]], nA, A[off[i + 2] :]])
+        b = np.concatenate([b[: off[i]], nb, b[off[i + 2] :]])
+        off = np.concatenate(
+            [off[: i + 1], off[i] + noff[1:], off[i + 3 :] + (noff[2] - (off[i + 2] - off[i]))]
+        )
+        deficit[i : i + 2], worst[i : i + 2] = ndef, nworst
         repaired[i] = repaired[i + 1] = True
         # only the overlaps of the two new cells change
         near = [j for j in (i - 1, i, i + 1) if 0 <= j < n_cells - 1]
@@ -244,20 +285,32 @@ def decompose(
     out: list[CorridorCell] = []
     for i in range(n_cells):
         if worst[i] < -1e-9:  # pragma: no cover - guaranteed by construction; guard against bugs
-            raise PlanningError("corridor", f"cell {i} does not contain its segment (by {-worst[i]:.2e} m)",
-                                point=tuple(float(x) for x in path[i]))
+            raise PlanningError(
+                "corridor",
+                f"cell {i} does not contain its segment (by {-worst[i]:.2e} m)",
+                point=tuple(float(x) for x in path[i]),
+            )
         seg = np.array([path[i], path[i + 1]])
         seg.setflags(write=False)
-        out.append(CorridorCell(
-            polytope=Polytope(A[off[i]:off[i + 1]], b[off[i]:off[i + 1]]), segment=seg, deficit=float(deficit[i]),
-            overlap_radius_next=radii[i] if i < n_cells - 1 else None,
-            repaired=repaired[i],
-        ))
+        out.append(
+            CorridorCell(
+                polytope=Polytope(A[off[i] : off[i + 1]], b[off[i] : off[i + 1]]),
+                segment=seg,
+                deficit=float(deficit[i]),
+                overlap_radius_next=radii[i] if i < n_cells - 1 else None,
+                repaired=repaired[i],
+            )
+        )
     return out
 
 
-def nearest_obstacles(where: np.ndarray, obs: np.ndarray, owner: np.ndarray | None = None,
-                      names: Sequence[str] = (), count: int = 3) -> list[tuple[str | None, float, np.ndarray]]:
+def nearest_obstacles(
+    where: np.ndarray,
+    obs: np.ndarray,
+    owner: np.ndarray | None = None,
+    names: Sequence[str] = (),
+    count: int = 3,
+) -> list[tuple[str | None, float, np.ndarray]]:
     """The ``count`` obstacles nearest to ``where`` (a point (3,) or a segment (2, 3) [m]) by
     their points ``obs`` (N, 3) [m]: ``(name, distance [m], nearest point)``, nearest first, one
     per obstacle (``owner`` (N,): each point's index into ``names``); without owners the nearest
@@ -267,7 +320,9 @@ def nearest_obstacles(where: np.ndarray, obs: np.ndarray, owner: np.ndarray | No
     where = np.asarray(where, float).reshape(-1, 3)
     a, b = where[0], where[-1]
     ab = b - a
-    t = np.clip((obs - a) @ ab / max(float(ab @ ab), 1e-300), 0.0, 1.0)  # closest point of the segment
+    t = np.clip(
+        (obs - a) @ ab / max(float(ab @ ab), 1e-300), 0.0, 1.0
+    )  # closest point of the segment
     dist = np.sqrt(((obs - (a + t[:, None] * ab)) ** 2).sum(axis=1))
     first = min(len(dist), 512)  # enough points for a few distinct obstacles, else all of them
     order = np.argpartition(dist, first - 1)[:first]
@@ -293,7 +348,9 @@ def _fmt(p) -> str:
 
 
 # --------------------------------------------------------------------------- manipulation stage
-def manipulation_polytope(p_O: np.ndarray, yaw: float, w_min: np.ndarray, w_max: np.ndarray) -> Polytope:
+def manipulation_polytope(
+    p_O: np.ndarray, yaw: float, w_min: np.ndarray, w_max: np.ndarray
+) -> Polytope:
     """Base positions ``p`` from which the object at ``p_O`` [m] lies in the revised workspace:
     ``w_min <= R_psi^T (p_O - p) <= w_max`` [m], ``R_psi`` the rotation about z by ``yaw`` [rad].
 

@@ -39,7 +39,9 @@ from .polytope_kernel import chebyshev, prune_rows
 __all__ = ["cells", "overlap_radii", "protected_closest", "warm_up"]
 
 R_FLOOR = 1e-6  # smallest ellipsoid semi-axis [m]
-BLOCK_EDGE = 0.4  # edge of the grid cubes the obstacle points are sorted into [m] (0.3 to 0.5 alike)
+BLOCK_EDGE = (
+    0.4  # edge of the grid cubes the obstacle points are sorted into [m] (0.3 to 0.5 alike)
+)
 
 
 # --------------------------------------------------------------------------- small geometry
@@ -61,7 +63,11 @@ def _comb(s, a, t, b):
 @njit(cache=True, error_model="numpy")
 def _cross(a, b):
     out = np.empty(3)
-    out[0], out[1], out[2] = a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
+    out[0], out[1], out[2] = (
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    )
     return out
 
 
@@ -189,7 +195,9 @@ def _short_axes(blk, fr, lim, r1, cand, BT, BR, LB):
     nc = cand.size
     for w in range(nc):
         j = cand[w]
-        LB[w] = (max(abs(BT[j, 1]) - BR[j, 1], 0.0) ** 2 + max(abs(BT[j, 2]) - BR[j, 2], 0.0) ** 2) * (1.0 - 1e-9)
+        LB[w] = (
+            max(abs(BT[j, 1]) - BR[j, 1], 0.0) ** 2 + max(abs(BT[j, 2]) - BR[j, 2], 0.0) ** 2
+        ) * (1.0 - 1e-9)
     best, bi, byb, bzb = np.inf, -1, 0.0, 0.0
     for w in order(LB, nc):
         if LB[w] > best:
@@ -213,7 +221,9 @@ def _short_axes(blk, fr, lim, r1, cand, BT, BR, LB):
     e3 = _cross(fr[1], e2)
     for w in range(nc):
         j = cand[w]
-        LB[w] = max(abs(-c3 * BT[j, 1] + c2 * BT[j, 2]) - reach(half, j, e3), 0.0) ** 2 * (1.0 - 1e-9)
+        LB[w] = max(abs(-c3 * BT[j, 1] + c2 * BT[j, 2]) - reach(half, j, e3), 0.0) ** 2 * (
+            1.0 - 1e-9
+        )
     lim3 = np.inf
     for w in order(LB, nc):
         if LB[w] >= lim3:
@@ -258,7 +268,9 @@ def _plane(q, centre, axes, inv, p1, ra, p2, rb, d):
 
 
 @njit(cache=True, error_model="numpy")
-def _cut_one(obs, blk, p1, p2, ra, rb, local_box, d, room_A, room_b, S, idx, U, LB, out_A, out_b, o):
+def _cut_one(
+    obs, blk, p1, p2, ra, rb, local_box, d, room_A, room_b, S, idx, U, LB, out_A, out_b, o
+):
     """One cell into ``out_A[o:]``, ``out_b[o:]`` (room enough); returns ``(rows, deficit)``.
 
     The same planes as a scan of every point would give, found with the blocks ``blk`` of
@@ -293,11 +305,17 @@ def _cut_one(obs, blk, p1, p2, ra, rb, local_box, d, room_A, room_b, S, idx, U, 
     nU, nc = 0, 0
     for j in range(nb):
         for c in range(3):
-            BT[j, c] = (bc[j, 0] - centre[0]) * fr[c + 1, 0] + (bc[j, 1] - centre[1]) * fr[c + 1, 1] \
+            BT[j, c] = (
+                (bc[j, 0] - centre[0]) * fr[c + 1, 0]
+                + (bc[j, 1] - centre[1]) * fr[c + 1, 1]
                 + (bc[j, 2] - centre[2]) * fr[c + 1, 2]
+            )
             BR[j, c] = reach(half, j, fr[c + 1])
-        if abs(BT[j, 0]) - BR[j, 0] <= lim[0] and abs(BT[j, 1]) - BR[j, 1] <= lim[1] \
-                and abs(BT[j, 2]) - BR[j, 2] <= lim[2]:
+        if (
+            abs(BT[j, 0]) - BR[j, 0] <= lim[0]
+            and abs(BT[j, 1]) - BR[j, 1] <= lim[1]
+            and abs(BT[j, 2]) - BR[j, 2] <= lim[2]
+        ):
             U[nU] = j
             nU += 1
             nc += abs(BT[j, 0]) - BR[j, 0] < r1
@@ -322,9 +340,11 @@ def _cut_one(obs, blk, p1, p2, ra, rb, local_box, d, room_A, room_b, S, idx, U, 
         j = U[w]
         y = c2 * BT[j, 1] + c3 * BT[j, 2]
         z = -c3 * BT[j, 1] + c2 * BT[j, 2]
-        LB[w] = (max(abs(BT[j, 0]) - BR[j, 0], 0.0) ** 2 * inv[0]
-                 + max(abs(y) - reach(half, j, axes[1]), 0.0) ** 2 * inv[1]
-                 + max(abs(z) - reach(half, j, axes[2]), 0.0) ** 2 * inv[2]) * (1.0 - 1e-9)
+        LB[w] = (
+            max(abs(BT[j, 0]) - BR[j, 0], 0.0) ** 2 * inv[0]
+            + max(abs(y) - reach(half, j, axes[1]), 0.0) ** 2 * inv[1]
+            + max(abs(z) - reach(half, j, axes[2]), 0.0) ** 2 * inv[2]
+        ) * (1.0 - 1e-9)
     srt = order(LB, nU)
     Us, LBs = np.empty(nU, np.int64), np.empty(nU)
     for w in range(nU):
@@ -442,12 +462,29 @@ def cells(obs, P1, P2, RA, RB, local_box, d, room_lo, room_hi, prune, edge=BLOCK
             for r in range(o):
                 A2[r, 0], A2[r, 1], A2[r, 2], b2[r] = A[r, 0], A[r, 1], A[r, 2], b[r]
             A, b = A2, b2
-        m, deficit[s] = _cut_one(obs, blk, P1[s], P2[s], RA[s], RB[s], local_box, d, room_A, room_b, S, idx, U, LB,
-                                 A, b, o)
+        m, deficit[s] = _cut_one(
+            obs,
+            blk,
+            P1[s],
+            P2[s],
+            RA[s],
+            RB[s],
+            local_box,
+            d,
+            room_A,
+            room_b,
+            S,
+            idx,
+            U,
+            LB,
+            A,
+            b,
+            o,
+        )
         for r in range(m):
             keep[r] = True
         if prune:
-            prune_rows(A[o:o + m], b[o:o + m], 0, m, keep)
+            prune_rows(A[o : o + m], b[o : o + m], 0, m, keep)
         kept = o
         for r in range(o, o + m):
             if keep[r - o]:
@@ -458,7 +495,7 @@ def cells(obs, P1, P2, RA, RB, local_box, d, room_lo, room_hi, prune, edge=BLOCK
         for r in range(o, kept):
             w = min(w, b[r] - _dot(A[r], P1[s]), b[r] - _dot(A[r], P2[s]))
         worst[s] = w
-    return A[:off[k]], b[:off[k]], off, deficit, worst
+    return A[: off[k]], b[: off[k]], off, deficit, worst
 
 
 # --------------------------------------------------------------------------- overlap
@@ -470,7 +507,7 @@ def overlap_radii(A, b, off, pairs, points):
     ok = np.empty(pairs.size, np.bool_)
     for t in range(pairs.size):
         i = pairs[t]
-        _, rad[t], ok[t] = chebyshev(A[off[i]:off[i + 2]], b[off[i]:off[i + 2]], points[i])
+        _, rad[t], ok[t] = chebyshev(A[off[i] : off[i + 2]], b[off[i] : off[i + 2]], points[i])
     return rad, ok
 
 
@@ -480,7 +517,9 @@ def warm_up() -> int:
     obs = np.array([[0.5, 0.6, 0.0], [1.5, -0.6, 0.2]])
     P = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.1, 0.0]])
     zero = np.zeros(2)
-    A, b, off, _, _ = cells(obs, P[:-1], P[1:], zero, zero, 1.0, 0.2, np.full(3, -1.5), np.full(3, 1.5), True)
+    A, b, off, _, _ = cells(
+        obs, P[:-1], P[1:], zero, zero, 1.0, 0.2, np.full(3, -1.5), np.full(3, 1.5), True
+    )
     overlap_radii(A, b, off, np.arange(1), P[1:])
     protected_closest(P[0], 0.1, P[1], 0.2, obs[0])
     return int(off[-1])

@@ -150,7 +150,9 @@ class DeltaArm:
         aa = np.einsum("ij,ij->i", a, a)
         bb = np.einsum("ij,ij->i", b, b)
         with np.errstate(invalid="ignore", divide="ignore"):
-            centre = H[:, 0] + (np.cross(n, a) * bb[:, None] + np.cross(b, n) * aa[:, None]) / (2.0 * nn[:, None])
+            centre = H[:, 0] + (np.cross(n, a) * bb[:, None] + np.cross(b, n) * aa[:, None]) / (
+                2.0 * nn[:, None]
+            )
             R2 = np.einsum("ij,ij->i", centre - H[:, 0], centre - H[:, 0])
             depth2 = self.l_L**2 - R2
             normal = n / np.sqrt(nn)[:, None]
@@ -209,7 +211,9 @@ class DeltaArm:
         Q = np.arctan2(sin_q, cos_q)  # in (-pi, pi]
         ok = np.all(reach, axis=1) & finite & self.within_limits(Q)
         # Branch of fk: the platform must lie below the plane of the shifted elbows.
-        H = (self.r_F - self.r_M + self.l_U * cos_q)[..., None] * CHAIN_DIRS + (self.l_U * sin_q)[..., None] * _E_Z
+        H = (self.r_F - self.r_M + self.l_U * cos_q)[..., None] * CHAIN_DIRS + (self.l_U * sin_q)[
+            ..., None
+        ] * _E_Z
         n = np.cross(H[:, 1] - H[:, 0], H[:, 2] - H[:, 0])
         n *= np.where(n[:, 2] < 0.0, -1.0, 1.0)[:, None]
         ok &= np.einsum("ij,ij->i", M - H[:, 0], n) > _MODE_TOL
@@ -224,7 +228,9 @@ class DeltaArm:
         p = _vec3(p, "p")
         Q, ok = self.ik_many(p[None])
         if not ok[0]:
-            raise PlanningError("workspace", self._why_unreachable(p), point=tuple(float(x) for x in p))
+            raise PlanningError(
+                "workspace", self._why_unreachable(p), point=tuple(float(x) for x in p)
+            )
         return Q[0]
 
     def fk_body_many(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -247,8 +253,10 @@ class DeltaArm:
             return self.ik(self.to_arm(p_B))
         except PlanningError as e:
             raise PlanningError(
-                "workspace", f"body-frame point {np.round(p_B, 6).tolist()} m: {e.failure.reason}",
-                point=tuple(float(x) for x in p_B)) from None
+                "workspace",
+                f"body-frame point {np.round(p_B, 6).tolist()} m: {e.failure.reason}",
+                point=tuple(float(x) for x in p_B),
+            ) from None
 
     # ---------------------------------------------------------------- helpers
     def _elbow_out(self, Q: np.ndarray, platform: np.ndarray) -> np.ndarray:
@@ -278,8 +286,10 @@ class DeltaArm:
         q = (q + math.pi) % (2.0 * math.pi) - math.pi
         for i in range(3):
             if not self.q_min - _LIMIT_TOL <= q[i] <= self.q_max + _LIMIT_TOL:
-                return (f"{where} needs q_{i + 1} = {math.degrees(q[i]):.2f} deg, outside the joint limits "
-                        f"[{math.degrees(self.q_min):.2f}, {math.degrees(self.q_max):.2f}] deg")
+                return (
+                    f"{where} needs q_{i + 1} = {math.degrees(q[i]):.2f} deg, outside the joint limits "
+                    f"[{math.degrees(self.q_min):.2f}, {math.degrees(self.q_max):.2f}] deg"
+                )
         return f"{where} would put the platform above the plane of the elbows (outside the working mode)"
 
     def to_dict(self) -> dict[str, Any]:
@@ -302,9 +312,15 @@ def _problems(arm: Any) -> Iterator[tuple[str, str]]:
     for name in ("q_min", "q_max"):
         v = getattr(arm, name)
         if not math.isfinite(v) or abs(v) >= math.pi:
-            yield name, f"must be a finite angle within (-180, 180) degrees, got {math.degrees(v)} deg"
+            yield (
+                name,
+                f"must be a finite angle within (-180, 180) degrees, got {math.degrees(v)} deg",
+            )
     if arm.q_min >= arm.q_max:
-        yield "q_min", f"must be below q_max ({math.degrees(arm.q_min)} >= {math.degrees(arm.q_max)} deg)"
+        yield (
+            "q_min",
+            f"must be below q_max ({math.degrees(arm.q_min)} >= {math.degrees(arm.q_max)} deg)",
+        )
     if arm.r_M >= arm.r_F:
         yield "r_M", f"the platform ({arm.r_M} m) must be smaller than the base (r_F = {arm.r_F} m)"
 
@@ -331,7 +347,10 @@ DEFAULT_ARM = DeltaArm(
 )
 
 
-_JSON_FIELDS = {f.name for f in fields(DeltaArm) if f.name not in ("q_min", "q_max")} | {"q_min_deg", "q_max_deg"}
+_JSON_FIELDS = {f.name for f in fields(DeltaArm) if f.name not in ("q_min", "q_max")} | {
+    "q_min_deg",
+    "q_max_deg",
+}
 
 
 MAX_ARM_BYTES = 1_000_000
@@ -351,25 +370,37 @@ def load_arm(path: str | Path) -> DeltaArm:
     try:
         text = read_text(path, MAX_ARM_BYTES, "arm")  # a regular file, not /dev/zero or a pipe
     except SceneError as e:
-        raise SceneError(source, "", e.problem.replace("cannot read file", "cannot read the arm file")) from None
+        raise SceneError(
+            source, "", e.problem.replace("cannot read file", "cannot read the arm file")
+        ) from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as e:
-        raise SceneError(source, f"line {e.lineno} column {e.colno}", f"invalid JSON: {e.msg}") from None
+        raise SceneError(
+            source, f"line {e.lineno} column {e.colno}", f"invalid JSON: {e.msg}"
+        ) from None
     except (RecursionError, ValueError) as e:  # nested too deep; an integer of thousands of digits
         raise SceneError(source, "", f"invalid JSON: {str(e).split(';')[0]}") from None
     check_decoded(data, source)
     if not isinstance(data, dict):
-        raise SceneError(source, "", f"expected a JSON object with the fields {sorted(_JSON_FIELDS)}")
+        raise SceneError(
+            source, "", f"expected a JSON object with the fields {sorted(_JSON_FIELDS)}"
+        )
     unknown = sorted(set(data) - _JSON_FIELDS)
     if unknown:
-        raise SceneError(source, unknown[0], f"unknown field; the fields are {sorted(_JSON_FIELDS)}")
+        raise SceneError(
+            source, unknown[0], f"unknown field; the fields are {sorted(_JSON_FIELDS)}"
+        )
     missing = sorted(_JSON_FIELDS - set(data))
     if missing:
         raise SceneError(source, missing[0], "missing field")
 
     def number(key: str, value: Any) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+        ):
             raise SceneError(source, key, f"must be a finite number, got {json.dumps(value)}")
         return float(value)
 
@@ -378,7 +409,9 @@ def load_arm(path: str | Path) -> DeltaArm:
         values[key] = number(key, data[key])
     p = data["p_C_B"]
     if not isinstance(p, list) or len(p) != 3:
-        raise SceneError(source, "p_C_B", f"must be a list of three numbers [m], got {json.dumps(p)}")
+        raise SceneError(
+            source, "p_C_B", f"must be a list of three numbers [m], got {json.dumps(p)}"
+        )
     values["p_C_B"] = tuple(number(f"p_C_B[{i}]", x) for i, x in enumerate(p))
     values["q_min"] = math.radians(values.pop("q_min_deg"))
     values["q_max"] = math.radians(values.pop("q_max_deg"))

@@ -57,7 +57,9 @@ def top_point(w_min: np.ndarray, w_max: np.ndarray, tilt_margin: float = 0.03) -
     point stays inside the revised box when the base is tilted by a few degrees at ``t_B``, and the
     retract, which must arrive there moving with the base, has room to settle without overshoot."""
     w_min, w_max = np.asarray(w_min, float), np.asarray(w_max, float)
-    return np.array([0.5 * (w_min[0] + w_max[0]), 0.5 * (w_min[1] + w_max[1]), w_max[2] - tilt_margin])
+    return np.array(
+        [0.5 * (w_min[0] + w_max[0]), 0.5 * (w_min[1] + w_max[1]), w_max[2] - tilt_margin]
+    )
 
 
 def ee_flight_states(pB, vB, aB, psi, dpsi, ddpsi, p_top):
@@ -75,20 +77,34 @@ def ee_flight_states(pB, vB, aB, psi, dpsi, ddpsi, p_top):
     o = np.stack([ox, oy, np.full_like(psi, p_top[2])], axis=1)
     perp = np.stack([-oy, ox, np.zeros_like(psi)], axis=1)  # e3 x o
     flat = np.stack([ox, oy, np.zeros_like(psi)], axis=1)
-    return (pB + o, vB + dpsi[:, None] * perp,
-            aB + ddpsi[:, None] * perp - (dpsi**2)[:, None] * flat)
+    return (
+        pB + o,
+        vB + dpsi[:, None] * perp,
+        aB + ddpsi[:, None] * perp - (dpsi**2)[:, None] * flat,
+    )
 
 
-def initial_condition(base: PiecewiseBezier, yaw_fn, t: float, p_top: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def initial_condition(
+    base: PiecewiseBezier, yaw_fn, t: float, p_top: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """EE position, velocity and acceleration at ``t`` (Sec. V-A), exactly (``ee_flight_states``);
     the paper's differences would approximate the same quantities."""
     tt = np.array([t])
-    p, v, a = ee_flight_states(base.evaluate(tt), base.evaluate(tt, 1), base.evaluate(tt, 2), yaw_fn(tt),
-                               yaw_fn(tt, 1), yaw_fn(tt, 2), p_top)
+    p, v, a = ee_flight_states(
+        base.evaluate(tt),
+        base.evaluate(tt, 1),
+        base.evaluate(tt, 2),
+        yaw_fn(tt),
+        yaw_fn(tt, 1),
+        yaw_fn(tt, 2),
+        p_top,
+    )
     return p[0], v[0], a[0]
 
 
-def fit_base(base: PiecewiseBezier, t0: float, t1: float, n: int, samples: int = 64) -> tuple[np.ndarray, float]:
+def fit_base(
+    base: PiecewiseBezier, t0: float, t1: float, n: int, samples: int = 64
+) -> tuple[np.ndarray, float]:
     """Least-squares degree-``n`` fit of the base on ``[t0, t1]`` and its largest error [m] over a
     denser check (per axis, the quantity the geometric box is shrunk by)."""
     tau = np.linspace(0.0, 1.0, samples)
@@ -134,7 +150,11 @@ class EEProblem:
     def cone_split(self, tau_C: float) -> float:
         """Where, in normalised time, the cone part of the window begins (reach) or ends
         (retract): a reach longer than its cone time keeps the cone for that time only."""
-        share = 1.0 - tau_C if self.cone_time is None else min(1.0 - tau_C, self.cone_time / self.duration)
+        share = (
+            1.0 - tau_C
+            if self.cone_time is None
+            else min(1.0 - tau_C, self.cone_time / self.duration)
+        )
         return 1.0 - share if self.approach else share
 
 
@@ -167,7 +187,9 @@ class EEQP:
             fam.extend([family] * len(rows))
 
         if "endpoints" in families:
-            E = np.vstack([np.eye(n1)[0], D1[0] / s, D2[0] / s**2, np.eye(n1)[-1], D1[-1] / s, D2[-1] / s**2])
+            E = np.vstack(
+                [np.eye(n1)[0], D1[0] / s, D2[0] / s**2, np.eye(n1)[-1], D1[-1] / s, D2[-1] / s**2]
+            )
             vals = np.stack([prob.p0, prob.v0, prob.a0, prob.p1, prob.v1, prob.a1])  # (6, 3)
             add(np.kron(I3, E), vals.T.ravel(), vals.T.ravel(), "endpoints")
         if "jerk_step" in families:
@@ -177,7 +199,12 @@ class EEQP:
                     # Rows of unit norm: the raw ones (entries ~ n^3 / s^3) slow ADMM tenfold.
                     k = float(np.linalg.norm(row)) / s**3
                     j = np.asarray(jerk, float)
-                    add(np.kron(I3, row[None] / (s**3 * k)), (j - JERK_STEP) / k, (j + JERK_STEP) / k, "jerk_step")
+                    add(
+                        np.kron(I3, row[None] / (s**3 * k)),
+                        (j - JERK_STEP) / k,
+                        (j + JERK_STEP) / k,
+                        "jerk_step",
+                    )
         # Limits on the control points of the derivative curves' de Casteljau pieces: sufficient
         # like the paper's bound on their own control points, and much closer to the curve.
         if "velocity" in families:
@@ -191,7 +218,9 @@ class EEQP:
             lo_box = np.asarray(prob.w_min) + prob.fit_error
             hi_box = np.asarray(prob.w_max) - prob.fit_error
             if np.any(lo_box > hi_box):
-                raise PlanningError("ee_trajectory", "the base fit error exceeds the revised workspace box")
+                raise PlanningError(
+                    "ee_trajectory", "the base fit error exceeds the revised workspace box"
+                )
             # Row (i, r): R^T[r] . c_i, for control point i and local axis r.
             G = np.kron(Rt, np.eye(n1))  # rows (r, i)
             off = (prob.base_ctrl @ Rt.T).T.ravel()  # (r, i): R^T[r] . c_B,i
@@ -203,8 +232,15 @@ class EEQP:
             # The three sub-curve points at the object equal p_O (rest there): rows 0 <= 0 that
             # only make the problem degenerate for the solver's polishing step.
             S = S[: n1 - 3] if prob.approach else S[3:]
-            g = np.array([sign * Rt[ax] - tg * Rt[2] for ax in (0, 1) for sign in (1.0, -1.0)])  # g . (d - p_O) <= 0
-            add(np.vstack([np.kron(gk, S) for gk in g]), -np.inf, np.repeat(g @ prob.p_O, len(S)), "cone")
+            g = np.array(
+                [sign * Rt[ax] - tg * Rt[2] for ax in (0, 1) for sign in (1.0, -1.0)]
+            )  # g . (d - p_O) <= 0
+            add(
+                np.vstack([np.kron(gk, S) for gk in g]),
+                -np.inf,
+                np.repeat(g @ prob.p_O, len(S)),
+                "cone",
+            )
         self.A = sp.csc_matrix(np.vstack(blocks)) if blocks else sp.csc_matrix((0, 3 * n1))
         self.l = np.concatenate(lo) if lo else np.zeros(0)
         self.u = np.concatenate(hi) if hi else np.zeros(0)
@@ -240,7 +276,11 @@ class EEQP:
     def solve(self) -> tuple[QPResult, np.ndarray | None]:
         """Solve (the result is kept until the collision terms change: a second call is free)."""
         if self._last is None or self._pending:
-            res = self._qp.solve(q=self._q_shifted(), P=self._P()) if self._pending else self._qp.solve()
+            res = (
+                self._qp.solve(q=self._q_shifted(), P=self._P())
+                if self._pending
+                else self._qp.solve()
+            )
             self._pending = False
             self._last = (res, (res.x + self._shift).reshape(3, self.n + 1).T if res.ok else None)
         return self._last

@@ -118,8 +118,11 @@ class Margin:
         if len(self.parts) == 1:
             what, v = self.parts[0]
             return f"{what} {v:.3f} m"
-        return (f"the clearance of {self.total:.3f} m the path keeps ("
-                + " + ".join(f"{what} {v:.3f} m" for what, v in self.parts) + ")")
+        return (
+            f"the clearance of {self.total:.3f} m the path keeps ("
+            + " + ".join(f"{what} {v:.3f} m" for what, v in self.parts)
+            + ")"
+        )
 
 
 def point_words(p: Sequence[float], digits: int = 2) -> str:

@@ -25,17 +25,44 @@ from .limits import MAX_PLAN_BYTES
 from .output import atomic_write_text
 from .plan import PLAN_FORMAT
 
-COLUMNS = (["t"] + [f"{q}{a}" for q in ("p", "v", "a") for a in "xyz"] + ["yaw"]
-           + [f"ee_{q}{a}" for q in ("p", "v", "a") for a in "xyz"] + ["q1", "q2", "q3"]
-           + ["yaw_rate", "phase", "gripper"])
-_KEYS = ("base_position", "base_velocity", "base_acceleration", "base_yaw",
-         "ee_position", "ee_velocity", "ee_acceleration", "joint_angles")
-PHASE_CODES = {"flying": 0, "approaching": 1, "reaching": 2, "gripping": 3, "retracting": 4, "departing": 5}
+COLUMNS = (
+    ["t"]
+    + [f"{q}{a}" for q in ("p", "v", "a") for a in "xyz"]
+    + ["yaw"]
+    + [f"ee_{q}{a}" for q in ("p", "v", "a") for a in "xyz"]
+    + ["q1", "q2", "q3"]
+    + ["yaw_rate", "phase", "gripper"]
+)
+_KEYS = (
+    "base_position",
+    "base_velocity",
+    "base_acceleration",
+    "base_yaw",
+    "ee_position",
+    "ee_velocity",
+    "ee_acceleration",
+    "joint_angles",
+)
+PHASE_CODES = {
+    "flying": 0,
+    "approaching": 1,
+    "reaching": 2,
+    "gripping": 3,
+    "retracting": 4,
+    "departing": 5,
+}
 """The ``phase`` column: the plan's phase names as integers (our planner writes 0, 2, 3, 4; the
 others are those the verifier accepts from other planners); -1: the plan states none."""
 UNKNOWN_PHASE = -1
 FRAMES = ("enu", "ned")
-_POSITION_LIKE = [slice(1, 4), slice(4, 7), slice(7, 10), slice(11, 14), slice(14, 17), slice(17, 20)]
+_POSITION_LIKE = [
+    slice(1, 4),
+    slice(4, 7),
+    slice(7, 10),
+    slice(11, 14),
+    slice(14, 17),
+    slice(17, 20),
+]
 YAW, YAW_RATE, PHASE, GRIPPER = 10, 23, 24, 25
 """Column indices of the table."""
 
@@ -45,8 +72,10 @@ def _phase_codes(s: dict, t: np.ndarray, tt: np.ndarray) -> np.ndarray:
     names = s.get("phase")
     if not isinstance(names, list) or len(names) != len(t):
         return np.full(len(tt), UNKNOWN_PHASE, float)
-    codes = np.array([PHASE_CODES.get(n, UNKNOWN_PHASE) if isinstance(n, str) else UNKNOWN_PHASE for n in names],
-                     float)
+    codes = np.array(
+        [PHASE_CODES.get(n, UNKNOWN_PHASE) if isinstance(n, str) else UNKNOWN_PHASE for n in names],
+        float,
+    )
     i = np.clip(np.searchsorted(t, tt + 1e-9, side="right") - 1, 0, len(t) - 1)
     return codes[i]
 
@@ -70,7 +99,9 @@ def gripper_command(d: dict, tt: np.ndarray) -> np.ndarray:
     return out
 
 
-def table_from_plan_dict(d: dict, rate_hz: float = 100.0, source: str = "<plan>", frame: str = "enu") -> np.ndarray:
+def table_from_plan_dict(
+    d: dict, rate_hz: float = 100.0, source: str = "<plan>", frame: str = "enu"
+) -> np.ndarray:
     """(rows, 26) array at ``rate_hz`` from a plan file's decoded JSON, in ``frame`` (``FRAMES``);
     rows at exact ticks, the last one at or just after the plan's end (holding its final rest state)."""
     if frame not in FRAMES:
@@ -92,8 +123,11 @@ def table_from_plan_dict(d: dict, rate_hz: float = 100.0, source: str = "<plan>"
     # rest, so that last row holds the final state (interpolation clamps past the end).
     n = int(np.ceil(t[-1] * rate_hz - 1e-9)) + 1
     tt = np.arange(n) / rate_hz
-    out = np.column_stack([tt] + [np.interp(tt, t, data[:, j]) for j in range(data.shape[1])]
-                          + [np.interp(tt, t, yaw_rate), _phase_codes(s, t, tt), gripper_command(d, tt)])
+    out = np.column_stack(
+        [tt]
+        + [np.interp(tt, t, data[:, j]) for j in range(data.shape[1])]
+        + [np.interp(tt, t, yaw_rate), _phase_codes(s, t, tt), gripper_command(d, tt)]
+    )
     return to_ned(out) if frame == "ned" else out
 
 
@@ -111,12 +145,17 @@ def to_ned(table: np.ndarray) -> np.ndarray:
 
 def header_comment(frame: str = "enu") -> str:
     """The ``#`` lines ``table_to_csv(..., comment=True)`` begins with."""
-    axes = ("ENU: world frame z-up, x east, y north, z up; yaw from x (east), counter-clockwise" if frame == "enu"
-            else "NED: x north, y east, z down; yaw from north, clockwise seen from above")
+    axes = (
+        "ENU: world frame z-up, x east, y north, z up; yaw from x (east), counter-clockwise"
+        if frame == "enu"
+        else "NED: x north, y east, z down; yaw from north, clockwise seen from above"
+    )
     codes = ", ".join(f"{v} {k}" for k, v in PHASE_CODES.items())
-    return (f"# aerial-pnp plan table; frame {axes}\n"
-            "# units: s, m, m/s, m/s^2, rad, rad/s; q1..q3: Delta arm joint angles (body frame); "
-            f"phase: {codes}, {UNKNOWN_PHASE} unknown; gripper: 1 closed, 0 open\n")
+    return (
+        f"# aerial-pnp plan table; frame {axes}\n"
+        "# units: s, m, m/s, m/s^2, rad, rad/s; q1..q3: Delta arm joint angles (body frame); "
+        f"phase: {codes}, {UNKNOWN_PHASE} unknown; gripper: 1 closed, 0 open\n"
+    )
 
 
 def table_to_csv(table: np.ndarray, frame: str = "enu", comment: bool = False) -> str:
@@ -128,7 +167,9 @@ def table_to_csv(table: np.ndarray, frame: str = "enu", comment: bool = False) -
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(COLUMNS)
     for row in table:
-        w.writerow([f"{x:.6f}" for x in row[:PHASE]] + [f"{int(row[PHASE])}", f"{int(row[GRIPPER])}"])
+        w.writerow(
+            [f"{x:.6f}" for x in row[:PHASE]] + [f"{int(row[PHASE])}", f"{int(row[GRIPPER])}"]
+        )
     return buf.getvalue()
 
 
@@ -145,8 +186,13 @@ def read_plan_file(plan_path) -> dict:
     return d
 
 
-def csv_text(plan_path, rate_hz: float = 100.0, frame: str = "enu", comment: bool = False,
-             plan: dict | None = None) -> tuple[str, int]:
+def csv_text(
+    plan_path,
+    rate_hz: float = 100.0,
+    frame: str = "enu",
+    comment: bool = False,
+    plan: dict | None = None,
+) -> tuple[str, int]:
     """A plan file's CSV table as text, and its row count; ``plan``: the file already read
     (``read_plan_file``), ``plan_path`` then only names it in messages."""
     d = read_plan_file(plan_path) if plan is None else plan
@@ -154,7 +200,9 @@ def csv_text(plan_path, rate_hz: float = 100.0, frame: str = "enu", comment: boo
     return table_to_csv(table, frame, comment), len(table)
 
 
-def export_csv(plan_path, csv_path, rate_hz: float = 100.0, frame: str = "enu", comment: bool = False) -> int:
+def export_csv(
+    plan_path, csv_path, rate_hz: float = 100.0, frame: str = "enu", comment: bool = False
+) -> int:
     """Read a plan file and write its CSV table atomically (``output.atomic_write_text``); returns
     the row count."""
     text, rows = csv_text(plan_path, rate_hz, frame, comment)

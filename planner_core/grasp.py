@@ -19,7 +19,9 @@ NEAR_MARGIN = 1e-3
 """Growth [m] of the shape polyhedron's bounding box when picking the boxes GJK looks at."""
 
 
-def grasp_base_position(p_O: np.ndarray, yaw: float, w_min: np.ndarray, w_max: np.ndarray) -> np.ndarray:
+def grasp_base_position(
+    p_O: np.ndarray, yaw: float, w_min: np.ndarray, w_max: np.ndarray
+) -> np.ndarray:
     """``p_Bf`` [m] for an object at ``p_O`` [m] grasped at yaw ``yaw`` [rad]."""
     return np.asarray(p_O, float) - 0.5 * yaw_matrix(yaw) @ (np.asarray(w_min) + np.asarray(w_max))
 
@@ -35,8 +37,13 @@ def box_distance(p: np.ndarray, ob: Obstacle) -> float:
     return float(outside if outside > 0 else np.max(q))
 
 
-def check_grasp_clearance(scene: Scene, task_index: int, p_G: np.ndarray, params, yaw: float | None = None,
-                          ) -> tuple[str, ...]:
+def check_grasp_clearance(
+    scene: Scene,
+    task_index: int,
+    p_G: np.ndarray,
+    params,
+    yaw: float | None = None,
+) -> tuple[str, ...]:
     """Fail clearly when the base grasp position ``p_G`` [m] lies outside the room; return the
     obstacles that the shape polyhedron meets at the grasp pose (base at ``p_G``, EE at the object,
     yaw ``yaw`` [rad], default the task's): no arm motion can avoid those, but the plan goes on so
@@ -51,8 +58,13 @@ def check_grasp_clearance(scene: Scene, task_index: int, p_G: np.ndarray, params
     lo, hi = np.asarray(scene.bounds.min), np.asarray(scene.bounds.max)
     if np.any(p_G < lo) or np.any(p_G > hi):
         out = float(np.max(np.maximum(lo - p_G, p_G - hi)))
-        raise PlanningError("grasp", f"the base position {_fmt(p_G)} for {what} is outside the room {_fmt(lo)} .. "
-                            f"{_fmt(hi)} (by {out:.3f} m)", task=task_index, point=tuple(float(x) for x in p_G))
+        raise PlanningError(
+            "grasp",
+            f"the base position {_fmt(p_G)} for {what} is outside the room {_fmt(lo)} .. "
+            f"{_fmt(hi)} (by {out:.3f} m)",
+            task=task_index,
+            point=tuple(float(x) for x in p_G),
+        )
     obstacles = scene.planning_boxes()  # a mesh as its cover of boxes, each named after it
     if not obstacles:
         return ()
@@ -62,17 +74,27 @@ def check_grasp_clearance(scene: Scene, task_index: int, p_G: np.ndarray, params
     if len(inside):
         i = int(inside[0])
         ob = obstacles[i]
-        raise PlanningError("grasp", f"the base position {_fmt(p_G)} for {what} is inside obstacle {ob.name!r} "
-                            f"({depth[i]:.3f} m deep)", obstacle=ob.name, task=task_index,
-                            point=tuple(float(x) for x in p_G), details={"depth": float(depth[i])})
-    verts = shape_vertices(p_G[None], np.asarray(task.position, float)[None], yaw, params.r_S, params.l_C)
+        raise PlanningError(
+            "grasp",
+            f"the base position {_fmt(p_G)} for {what} is inside obstacle {ob.name!r} "
+            f"({depth[i]:.3f} m deep)",
+            obstacle=ob.name,
+            task=task_index,
+            point=tuple(float(x) for x in p_G),
+            details={"depth": float(depth[i])},
+        )
+    verts = shape_vertices(
+        p_G[None], np.asarray(task.position, float)[None], yaw, params.r_S, params.l_C
+    )
     # Only the boxes whose bounding box meets the polyhedron's (grown by a millimetre, far beyond
     # GJK's tolerance) can touch it: the others never reach the GJK test.
     lo, hi = verts[0].min(axis=0) - NEAR_MARGIN, verts[0].max(axis=0) + NEAR_MARGIN
     near = np.flatnonzero(np.all((boxes.lo <= hi) & (boxes.hi >= lo), axis=1))
     obs = ObstacleSet(obstacles, [int(i) for i in near])
     hit = colliding(verts, obs)[0]
-    return tuple(dict.fromkeys(n for n, h in zip(obs.names, hit) if h))  # a mesh's boxes: its name once
+    return tuple(
+        dict.fromkeys(n for n, h in zip(obs.names, hit) if h)
+    )  # a mesh's boxes: its name once
 
 
 def _fmt(p) -> str:

@@ -95,7 +95,8 @@ class OccupancyGrid:
             raise PlanningError(
                 "grid",
                 f"point {_fmt(q)} is outside the room {_fmt(self.origin)} .. {_fmt(self.bounds_max)} (by {out:.3f} m)",
-                point=tuple(float(x) for x in q), details={"outside_by": out},
+                point=tuple(float(x) for x in q),
+                details={"outside_by": out},
             )
         idx = np.floor((q - self.origin) / self.resolution).astype(np.int64)
         idx = np.clip(idx, 0, np.asarray(self.shape) - 1)
@@ -144,8 +145,16 @@ class OccupancyGrid:
         near a box, never the whole grid per box)."""
         out = self.occupied.copy()
         if len(self.box_centers):
-            _inflate_kernel(self.origin, float(self.resolution), np.asarray(self.shape, np.int64), self.box_centers,
-                            self.box_half, self.box_yaw, float(radius), out)
+            _inflate_kernel(
+                self.origin,
+                float(self.resolution),
+                np.asarray(self.shape, np.int64),
+                self.box_centers,
+                self.box_half,
+                self.box_yaw,
+                float(radius),
+                out,
+            )
         return out
 
     def surface_points(self, spacing: float) -> np.ndarray:
@@ -159,7 +168,9 @@ class OccupancyGrid:
         if pts is not None:
             return pts
         counts = self._lattice_counts(spacing)
-        per_box = 2 * (counts[:, 1] * counts[:, 2] + counts[:, 0] * counts[:, 2] + counts[:, 0] * counts[:, 1])
+        per_box = 2 * (
+            counts[:, 1] * counts[:, 2] + counts[:, 0] * counts[:, 2] + counts[:, 0] * counts[:, 1]
+        )
         start = np.concatenate([[0], np.cumsum(per_box)])
         pts = np.empty((int(start[-1]), 3))  # edge duplicates are harmless
         if len(pts):
@@ -192,8 +203,15 @@ class OccupancyGrid:
         """Signed distance [m] from world point ``p`` to obstacle box ``i``: the Euclidean
         distance outside, minus the depth inside."""
         one = slice(i, i + 1)
-        return float(box_distances(np.asarray(p, float).reshape(1, 3), self.box_centers[one], self.box_half[one],
-                                   self.box_yaw[one], signed=True)[0, 0])
+        return float(
+            box_distances(
+                np.asarray(p, float).reshape(1, 3),
+                self.box_centers[one],
+                self.box_half[one],
+                self.box_yaw[one],
+                signed=True,
+            )[0, 0]
+        )
 
     def nearest_obstacle(self, p: Sequence[float]) -> tuple[int, float]:
         """(index, distance [m]) of the obstacle box nearest to world point ``p``; the distance is
@@ -236,9 +254,13 @@ def build_grid(
     hi = np.asarray(bounds_max, dtype=float).reshape(3)
     res = float(resolution)
     if not (math.isfinite(res) and res > 0.0):
-        raise PlanningError("grid", f"the grid resolution must be a positive number of metres, got {resolution!r}")
+        raise PlanningError(
+            "grid", f"the grid resolution must be a positive number of metres, got {resolution!r}"
+        )
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)):
-        raise PlanningError("grid", f"the bounds must satisfy min < max on every axis, got {_fmt(lo)} .. {_fmt(hi)}")
+        raise PlanningError(
+            "grid", f"the bounds must satisfy min < max on every axis, got {_fmt(lo)} .. {_fmt(hi)}"
+        )
 
     shape_f = np.maximum(np.ceil((hi - lo) / res - 1e-9), 1.0)
     cells = float(np.prod(shape_f))
@@ -251,7 +273,11 @@ def build_grid(
             f"({int(shape_f[0])} x {int(shape_f[1])} x {int(shape_f[2])} at {res:g} m), "
             f"more than the cap of {max_cells:,}; use a coarser resolution (about {suggest:.2f} m "
             f"or more) or smaller bounds",
-            details={"cells": int(cells), "max_cells": int(max_cells), "suggested_resolution": suggest},
+            details={
+                "cells": int(cells),
+                "max_cells": int(max_cells),
+                "suggested_resolution": suggest,
+            },
         )
     shape = (int(shape_f[0]), int(shape_f[1]), int(shape_f[2]))
 
@@ -263,8 +289,12 @@ def build_grid(
 
     occupied = np.zeros(shape, dtype=bool)
     owner = np.full(shape, -1, dtype=np.int32)
-    if m:  # compiled: the cells of each box's bounding block, the first obstacle listed keeps a cell
-        _rasterise_kernel(lo, res, np.asarray(shape, np.int64), centers, half, yaw, _TOUCH_EPS, occupied, owner)
+    if (
+        m
+    ):  # compiled: the cells of each box's bounding block, the first obstacle listed keeps a cell
+        _rasterise_kernel(
+            lo, res, np.asarray(shape, np.int64), centers, half, yaw, _TOUCH_EPS, occupied, owner
+        )
 
     for a in (occupied, owner, centers, half, yaw, lo, hi):
         a.setflags(write=False)
@@ -285,12 +315,23 @@ def build_grid(
 def grid_from_scene(scene: Any, max_cells: int = 4_000_000) -> OccupancyGrid:
     """``build_grid`` on ``scene.bounds.min``, ``scene.bounds.max``, ``scene.resolution`` and
     ``scene.planning_boxes()`` (the box obstacles and the boxes covering the meshes)."""
-    return build_grid(scene.bounds.min, scene.bounds.max, scene.resolution, scene.planning_boxes(),
-                      max_cells=max_cells)
+    return build_grid(
+        scene.bounds.min,
+        scene.bounds.max,
+        scene.resolution,
+        scene.planning_boxes(),
+        max_cells=max_cells,
+    )
 
 
-def _rasterise_box(lo: np.ndarray, res: float, shape: tuple[int, int, int], c: np.ndarray, h: np.ndarray,
-                   yaw: float) -> tuple[tuple[slice, slice, slice], np.ndarray] | None:
+def _rasterise_box(
+    lo: np.ndarray,
+    res: float,
+    shape: tuple[int, int, int],
+    c: np.ndarray,
+    h: np.ndarray,
+    yaw: float,
+) -> tuple[tuple[slice, slice, slice], np.ndarray] | None:
     """Cells of the box's bounding-box block that overlap the yawed box (separating axes).
 
     Returns the block's slices and its (ni, nj, nk) bool mask, or None when the box misses the grid.
@@ -323,7 +364,6 @@ def _rasterise_box(lo: np.ndarray, res: float, shape: tuple[int, int, int], c: n
     return (slice(i0[0], i1[0]), slice(i0[1], i1[1]), slice(i0[2], i1[2])), mask
 
 
-
 # --------------------------------------------------------------------------- compiled
 # The loops over the boxes (numba, ``cache=True``): per box only the cells of its bounding block,
 # with the same arithmetic as ``_rasterise_box`` (kept as the readable reference, and for tests).
@@ -350,8 +390,11 @@ def _rasterise_kernel(lo, res, shape, C, H, yaw, eps, occupied, owner):
                 continue
             for j in range(i0[1], i1[1]):
                 dy = lo[1] + (j + 0.5) * res - C[n, 1]
-                if not (abs(dy) < ext[1] + hc - eps and abs(cy * dx + sy * dy) < h0 + cell_on_uv - eps
-                        and abs(-sy * dx + cy * dy) < h1 + cell_on_uv - eps):
+                if not (
+                    abs(dy) < ext[1] + hc - eps
+                    and abs(cy * dx + sy * dy) < h0 + cell_on_uv - eps
+                    and abs(-sy * dx + cy * dy) < h1 + cell_on_uv - eps
+                ):
                     continue
                 for k in range(i0[2], i1[2]):
                     dz = lo[2] + (k + 0.5) * res - C[n, 2]
@@ -440,8 +483,9 @@ def _fmt(p: Iterable[float]) -> str:
     return "[" + ", ".join(f"{float(x):.2f}" for x in p) + "]"
 
 
-def box_distances(points: np.ndarray, centers: np.ndarray, half: np.ndarray, yaw: np.ndarray,
-                  signed: bool = False) -> np.ndarray:
+def box_distances(
+    points: np.ndarray, centers: np.ndarray, half: np.ndarray, yaw: np.ndarray, signed: bool = False
+) -> np.ndarray:
     """(P, M) Euclidean distance [m] from each point (P, 3) to each box (0 inside; minus the depth
     when ``signed``): centres (M, 3), half edge lengths (M, 3) [m], yaws (M,) [rad] about z."""
     pts = np.atleast_2d(np.asarray(points, dtype=float))
@@ -501,8 +545,12 @@ NEAREST_FIRST = 4
 """Boxes per group (the nearest by bounding box) whose exact distances start the upper bounds."""
 
 
-def nearest_box_distances(points: np.ndarray, centers: np.ndarray, half: np.ndarray, yaw: np.ndarray,
-                          ) -> tuple[np.ndarray, np.ndarray]:
+def nearest_box_distances(
+    points: np.ndarray,
+    centers: np.ndarray,
+    half: np.ndarray,
+    yaw: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
     """For each point (P, 3) [m] the signed distance [m] to the nearest box (negative inside) and
     that box's index (the first of equals); ``(inf, -1)`` without boxes. Exact, at a cost that
     grows with the boxes near each point rather than with all of them (a plot of the clearance
@@ -522,7 +570,9 @@ def nearest_box_distances(points: np.ndarray, centers: np.ndarray, half: np.ndar
     if n == 0 or m == 0:
         return best, which
     ca, sa = np.abs(np.cos(yaw)), np.abs(np.sin(yaw))
-    ext = np.stack([ca * half[:, 0] + sa * half[:, 1], sa * half[:, 0] + ca * half[:, 1], half[:, 2]], axis=1)
+    ext = np.stack(
+        [ca * half[:, 0] + sa * half[:, 1], sa * half[:, 0] + ca * half[:, 1], half[:, 2]], axis=1
+    )
     box_lo, box_hi = centers - ext, centers + ext
 
     def gaps(lo, hi, blo, bhi):  # Euclidean gaps between axis-aligned boxes, 0 where they overlap
@@ -549,26 +599,37 @@ def nearest_box_distances(points: np.ndarray, centers: np.ndarray, half: np.ndar
         g1 = min(g0 + step, len(starts))
         G = gaps(glo[g0:g1, None], ghi[g0:g1, None], box_lo[None], box_hi[None])  # (groups, n)
         k = min(NEAREST_FIRST, n)
-        first = np.argpartition(G, k - 1, axis=1)[:, :k] if k < n else np.broadcast_to(np.arange(n), (g1 - g0, n))
+        first = (
+            np.argpartition(G, k - 1, axis=1)[:, :k]
+            if k < n
+            else np.broadcast_to(np.arange(n), (g1 - g0, n))
+        )
         rows = np.arange(starts[g0], starts[g1] if g1 < len(starts) else m)
         measure(np.repeat(rows, k), first[member[rows] - g0].ravel())
         limit = np.maximum(best[rows], 0.0)
         group_limit = np.maximum.reduceat(limit, starts[g0:g1] - starts[g0])
         gi, gj = np.nonzero(G <= group_limit[:, None] + 1e-9)
         cnt = sizes[g0 + gi]
-        rr = np.repeat(starts[g0 + gi], cnt) + np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        rr = (
+            np.repeat(starts[g0 + gi], cnt)
+            + np.arange(int(cnt.sum()))
+            - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        )
         jj = np.repeat(gj, cnt)
         keep = gaps(pts[rr], pts[rr], box_lo[jj], box_hi[jj]) <= np.maximum(best[rr], 0.0) + 1e-9
         measure(rr[keep], jj[keep])
     return best, which
 
 
-def box_distances_pairs(points: np.ndarray, centers: np.ndarray, half: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+def box_distances_pairs(
+    points: np.ndarray, centers: np.ndarray, half: np.ndarray, yaw: np.ndarray
+) -> np.ndarray:
     """(P,) signed distance [m] of each point (P, 3) to its own box (``centers``, ``half`` (P, 3),
     ``yaw`` (P,)): the Euclidean distance outside, minus the depth inside."""
     rel = np.asarray(points, float) - centers
     c, s = np.cos(yaw), np.sin(yaw)
-    local = np.stack([c * rel[:, 0] + s * rel[:, 1], -s * rel[:, 0] + c * rel[:, 1], rel[:, 2]], axis=1)
+    local = np.stack(
+        [c * rel[:, 0] + s * rel[:, 1], -s * rel[:, 0] + c * rel[:, 1], rel[:, 2]], axis=1
+    )
     q = np.abs(local) - half
     return np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(q.max(axis=1), 0.0)
-

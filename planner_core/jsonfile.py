@@ -34,7 +34,9 @@ class _Refused:
 
 def _parse_int(s: str) -> Any:
     if len(s.lstrip("-")) > MAX_INT_DIGITS:
-        return _Refused(f"an integer of {len(s.lstrip('-')):,} digits is beyond the limit of {MAX_INT_DIGITS} digits")
+        return _Refused(
+            f"an integer of {len(s.lstrip('-')):,} digits is beyond the limit of {MAX_INT_DIGITS} digits"
+        )
     return int(s)
 
 
@@ -80,23 +82,37 @@ def check_decoded(data: Any, source: str, max_items: int | None = None) -> None:
         value, path, depth = stack.pop()
         if isinstance(value, (dict, list)):
             if depth > MAX_NESTING:
-                raise SceneError(source, field_path(path), f"nested deeper than the limit of {MAX_NESTING} levels")
+                raise SceneError(
+                    source,
+                    field_path(path),
+                    f"nested deeper than the limit of {MAX_NESTING} levels",
+                )
             if max_items is not None and len(value) > max_items:
                 kind = "an object of" if isinstance(value, dict) else "an array of"
-                raise SceneError(source, field_path(path), f"{kind} {len(value):,} entries is beyond the limit of "
-                                 f"{max_items:,}")
+                raise SceneError(
+                    source,
+                    field_path(path),
+                    f"{kind} {len(value):,} entries is beyond the limit of {max_items:,}",
+                )
             if isinstance(value, dict):
                 for k, v in value.items():
                     if _SURROGATE.search(k):
-                        raise SceneError(source, field_path(path + (k,)),
-                                         "the name holds a lone UTF-16 surrogate, which is no character")
+                        raise SceneError(
+                            source,
+                            field_path(path + (k,)),
+                            "the name holds a lone UTF-16 surrogate, which is no character",
+                        )
                     stack.append((v, path + (k,), depth + 1))
             else:
                 stack.extend((v, path + (i,), depth + 1) for i, v in enumerate(value))
         elif isinstance(value, str):
             if _SURROGATE.search(value):
-                raise SceneError(source, field_path(path), f"holds a lone UTF-16 surrogate, which is no character "
-                                 f"(got {printable(value)})")
+                raise SceneError(
+                    source,
+                    field_path(path),
+                    f"holds a lone UTF-16 surrogate, which is no character "
+                    f"(got {printable(value)})",
+                )
         elif isinstance(value, _Refused):
             raise SceneError(source, field_path(path), value.problem)
 
@@ -112,13 +128,25 @@ def read_text(path: str | os.PathLike, max_bytes: int, what: str = "file") -> st
     try:
         st = os.fstat(fd)
         if not stat.S_ISREG(st.st_mode):
-            kind = ("a folder" if stat.S_ISDIR(st.st_mode) else "a named pipe" if stat.S_ISFIFO(st.st_mode)
-                    else "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
-                    else "a socket" if stat.S_ISSOCK(st.st_mode) else "something else")
+            kind = (
+                "a folder"
+                if stat.S_ISDIR(st.st_mode)
+                else "a named pipe"
+                if stat.S_ISFIFO(st.st_mode)
+                else "a device"
+                if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
+                else "a socket"
+                if stat.S_ISSOCK(st.st_mode)
+                else "something else"
+            )
             raise SceneError(source, "", f"cannot read file: it is {kind}, not a regular file")
         if st.st_size > max_bytes:
-            raise SceneError(source, "", f"the file has {st.st_size:,} bytes, beyond the limit of {max_bytes:,} "
-                             f"for a {what} file")
+            raise SceneError(
+                source,
+                "",
+                f"the file has {st.st_size:,} bytes, beyond the limit of {max_bytes:,} "
+                f"for a {what} file",
+            )
         with os.fdopen(fd, "rb", closefd=True) as f:
             fd = -1
             raw = f.read(max_bytes + 1)  # a file that grew while we read is still capped
@@ -132,36 +160,59 @@ def read_text(path: str | os.PathLike, max_bytes: int, what: str = "file") -> st
 
 def _text(raw: bytes, source: str, max_bytes: int, what: str) -> str:
     if len(raw) > max_bytes:
-        raise SceneError(source, "", f"the file has more than {max_bytes:,} bytes, the limit for a {what} file")
+        raise SceneError(
+            source, "", f"the file has more than {max_bytes:,} bytes, the limit for a {what} file"
+        )
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError:
         raise SceneError(source, "", f"not UTF-8 text (a {what} file is JSON)") from None
 
 
-def decode_json(raw: bytes | str, source: str, max_bytes: int, what: str = "file", max_items: int | None = None,
-                check: bool = True) -> Any:
+def decode_json(
+    raw: bytes | str,
+    source: str,
+    max_bytes: int,
+    what: str = "file",
+    max_items: int | None = None,
+    check: bool = True,
+) -> Any:
     """Bytes (or text) already in memory, an upload say, decoded as ``read_json`` decodes a file."""
     if isinstance(raw, str):
         if len(raw) > max_bytes:
-            raise SceneError(source, "", f"the text has more than {max_bytes:,} characters, the limit for a {what} file")
+            raise SceneError(
+                source,
+                "",
+                f"the text has more than {max_bytes:,} characters, the limit for a {what} file",
+            )
         text = raw
     else:
         text = _text(raw, source, max_bytes, what)
     try:
         data = json.loads(text, parse_int=_parse_int, parse_float=_parse_float)
     except json.JSONDecodeError as e:
-        raise SceneError(source, "", f"not valid JSON: {e.msg} at line {e.lineno} column {e.colno}") from None
+        raise SceneError(
+            source, "", f"not valid JSON: {e.msg} at line {e.lineno} column {e.colno}"
+        ) from None
     except RecursionError:
-        raise SceneError(source, "", f"nested deeper than the limit of {MAX_NESTING} levels") from None
+        raise SceneError(
+            source, "", f"nested deeper than the limit of {MAX_NESTING} levels"
+        ) from None
     if check:
         check_decoded(data, source, max_items)
     return data
 
 
-def read_json(path: str | os.PathLike, max_bytes: int, what: str = "file", max_items: int | None = None,
-              check: bool = True) -> Any:
+def read_json(
+    path: str | os.PathLike,
+    max_bytes: int,
+    what: str = "file",
+    max_items: int | None = None,
+    check: bool = True,
+) -> Any:
     """The decoded JSON of the file at ``path``, within the limits (see the module docstring);
     ``what`` names the kind of file in the messages ("scene", "plan"). ``check=False`` leaves the
     walk of ``check_decoded`` to the caller (who must then make it: refused numbers are left in)."""
-    return decode_json(read_text(path, max_bytes, what), str(path), max_bytes, what, max_items, check)
+    return decode_json(
+        read_text(path, max_bytes, what), str(path), max_bytes, what, max_items, check
+    )

@@ -53,6 +53,7 @@ _NS = 1_000_000_000
 # JSON Schemas of the Foxglove message types used here, field for field as Foxglove defines them
 # (docs.foxglove.dev, "Message schemas"); the viewer recognises a type by the schema's name.
 
+
 def _obj(title: str, props: dict[str, Any]) -> dict[str, Any]:
     return {"title": title, "type": "object", "properties": props, "required": list(props)}
 
@@ -69,65 +70,177 @@ _NUM, _BOOL, _STR = {"type": "number"}, {"type": "boolean"}, {"type": "string"}
 _UINT = {"type": "integer", "minimum": 0}
 _NSEC = {"type": "integer", "minimum": 0, "maximum": _NS - 1}
 _TIME = {"title": "time", "type": "object", "properties": {"sec": _UINT, "nsec": _NSEC}}
-_DURATION = {"title": "duration", "type": "object", "properties": {"sec": {"type": "integer"}, "nsec": _NSEC}}
+_DURATION = {
+    "title": "duration",
+    "type": "object",
+    "properties": {"sec": {"type": "integer"}, "nsec": _NSEC},
+}
 _XYZ = {"x": _NUM, "y": _NUM, "z": _NUM}
 _VECTOR3, _POINT3 = _obj("foxglove.Vector3", _XYZ), _obj("foxglove.Point3", _XYZ)
 _QUATERNION = _obj("foxglove.Quaternion", {**_XYZ, "w": _NUM})
 _POSE = _obj("foxglove.Pose", {"position": _VECTOR3, "orientation": _QUATERNION})
 _COLOR = _obj("foxglove.Color", {"r": _NUM, "g": _NUM, "b": _NUM, "a": _NUM})
-_SCENE_ENTITY = _obj("foxglove.SceneEntity", {
-    "timestamp": _TIME, "frame_id": _STR, "id": _STR, "lifetime": _DURATION, "frame_locked": _BOOL,
-    "metadata": _arr(_obj("foxglove.KeyValuePair", {"key": _STR, "value": _STR})),
-    "arrows": _arr(_obj("foxglove.ArrowPrimitive", {
-        "pose": _POSE, "shaft_length": _NUM, "shaft_diameter": _NUM, "head_length": _NUM,
-        "head_diameter": _NUM, "color": _COLOR})),
-    "cubes": _arr(_obj("foxglove.CubePrimitive", {"pose": _POSE, "size": _VECTOR3, "color": _COLOR})),
-    "spheres": _arr(_obj("foxglove.SpherePrimitive", {"pose": _POSE, "size": _VECTOR3, "color": _COLOR})),
-    "cylinders": _arr(_obj("foxglove.CylinderPrimitive", {
-        "pose": _POSE, "size": _VECTOR3, "bottom_scale": _NUM, "top_scale": _NUM, "color": _COLOR})),
-    "lines": _arr(_obj("foxglove.LinePrimitive", {
-        "type": _enum("foxglove.LineType", "LINE_STRIP", "LINE_LOOP", "LINE_LIST"), "pose": _POSE, "thickness": _NUM,
-        "scale_invariant": _BOOL, "points": _arr(_POINT3), "color": _COLOR, "colors": _arr(_COLOR),
-        "indices": _arr(_UINT)})),
-    "triangles": _arr(_obj("foxglove.TriangleListPrimitive", {
-        "pose": _POSE, "points": _arr(_POINT3), "color": _COLOR, "colors": _arr(_COLOR),
-        "indices": _arr(_UINT)})),
-    "texts": _arr(_obj("foxglove.TextPrimitive", {
-        "pose": _POSE, "billboard": _BOOL, "font_size": _NUM, "scale_invariant": _BOOL, "color": _COLOR,
-        "text": _STR})),
-    "models": _arr(_obj("foxglove.ModelPrimitive", {
-        "pose": _POSE, "scale": _VECTOR3, "color": _COLOR, "override_color": _BOOL, "url": _STR,
-        "media_type": _STR, "data": {"type": "string", "contentEncoding": "base64"}})),
-})
-_FRAME_TRANSFORM = _obj("foxglove.FrameTransform", {
-    "timestamp": _TIME, "parent_frame_id": _STR, "child_frame_id": _STR, "translation": _VECTOR3,
-    "rotation": _QUATERNION})
+_SCENE_ENTITY = _obj(
+    "foxglove.SceneEntity",
+    {
+        "timestamp": _TIME,
+        "frame_id": _STR,
+        "id": _STR,
+        "lifetime": _DURATION,
+        "frame_locked": _BOOL,
+        "metadata": _arr(_obj("foxglove.KeyValuePair", {"key": _STR, "value": _STR})),
+        "arrows": _arr(
+            _obj(
+                "foxglove.ArrowPrimitive",
+                {
+                    "pose": _POSE,
+                    "shaft_length": _NUM,
+                    "shaft_diameter": _NUM,
+                    "head_length": _NUM,
+                    "head_diameter": _NUM,
+                    "color": _COLOR,
+                },
+            )
+        ),
+        "cubes": _arr(
+            _obj("foxglove.CubePrimitive", {"pose": _POSE, "size": _VECTOR3, "color": _COLOR})
+        ),
+        "spheres": _arr(
+            _obj("foxglove.SpherePrimitive", {"pose": _POSE, "size": _VECTOR3, "color": _COLOR})
+        ),
+        "cylinders": _arr(
+            _obj(
+                "foxglove.CylinderPrimitive",
+                {
+                    "pose": _POSE,
+                    "size": _VECTOR3,
+                    "bottom_scale": _NUM,
+                    "top_scale": _NUM,
+                    "color": _COLOR,
+                },
+            )
+        ),
+        "lines": _arr(
+            _obj(
+                "foxglove.LinePrimitive",
+                {
+                    "type": _enum("foxglove.LineType", "LINE_STRIP", "LINE_LOOP", "LINE_LIST"),
+                    "pose": _POSE,
+                    "thickness": _NUM,
+                    "scale_invariant": _BOOL,
+                    "points": _arr(_POINT3),
+                    "color": _COLOR,
+                    "colors": _arr(_COLOR),
+                    "indices": _arr(_UINT),
+                },
+            )
+        ),
+        "triangles": _arr(
+            _obj(
+                "foxglove.TriangleListPrimitive",
+                {
+                    "pose": _POSE,
+                    "points": _arr(_POINT3),
+                    "color": _COLOR,
+                    "colors": _arr(_COLOR),
+                    "indices": _arr(_UINT),
+                },
+            )
+        ),
+        "texts": _arr(
+            _obj(
+                "foxglove.TextPrimitive",
+                {
+                    "pose": _POSE,
+                    "billboard": _BOOL,
+                    "font_size": _NUM,
+                    "scale_invariant": _BOOL,
+                    "color": _COLOR,
+                    "text": _STR,
+                },
+            )
+        ),
+        "models": _arr(
+            _obj(
+                "foxglove.ModelPrimitive",
+                {
+                    "pose": _POSE,
+                    "scale": _VECTOR3,
+                    "color": _COLOR,
+                    "override_color": _BOOL,
+                    "url": _STR,
+                    "media_type": _STR,
+                    "data": {"type": "string", "contentEncoding": "base64"},
+                },
+            )
+        ),
+    },
+)
+_FRAME_TRANSFORM = _obj(
+    "foxglove.FrameTransform",
+    {
+        "timestamp": _TIME,
+        "parent_frame_id": _STR,
+        "child_frame_id": _STR,
+        "translation": _VECTOR3,
+        "rotation": _QUATERNION,
+    },
+)
 SCHEMAS: dict[str, dict[str, Any]] = {
-    "foxglove.PoseInFrame": _obj("foxglove.PoseInFrame", {"timestamp": _TIME, "frame_id": _STR, "pose": _POSE}),
-    "foxglove.PosesInFrame": _obj("foxglove.PosesInFrame", {"timestamp": _TIME, "frame_id": _STR,
-                                                            "poses": _arr(_POSE)}),
-    "foxglove.FrameTransforms": _obj("foxglove.FrameTransforms", {"transforms": _arr(_FRAME_TRANSFORM)}),
-    "foxglove.SceneUpdate": _obj("foxglove.SceneUpdate", {
-        "deletions": _arr(_obj("foxglove.SceneEntityDeletion", {
-            "timestamp": _TIME, "type": _enum("foxglove.SceneEntityDeletionType", "MATCHING_ID", "ALL"), "id": _STR})),
-        "entities": _arr(_SCENE_ENTITY)}),
+    "foxglove.PoseInFrame": _obj(
+        "foxglove.PoseInFrame", {"timestamp": _TIME, "frame_id": _STR, "pose": _POSE}
+    ),
+    "foxglove.PosesInFrame": _obj(
+        "foxglove.PosesInFrame", {"timestamp": _TIME, "frame_id": _STR, "poses": _arr(_POSE)}
+    ),
+    "foxglove.FrameTransforms": _obj(
+        "foxglove.FrameTransforms", {"transforms": _arr(_FRAME_TRANSFORM)}
+    ),
+    "foxglove.SceneUpdate": _obj(
+        "foxglove.SceneUpdate",
+        {
+            "deletions": _arr(
+                _obj(
+                    "foxglove.SceneEntityDeletion",
+                    {
+                        "timestamp": _TIME,
+                        "type": _enum("foxglove.SceneEntityDeletionType", "MATCHING_ID", "ALL"),
+                        "id": _STR,
+                    },
+                )
+            ),
+            "entities": _arr(_SCENE_ENTITY),
+        },
+    ),
 }
 TOPICS = {
-    "/base/pose": "foxglove.PoseInFrame", "/ee/pose": "foxglove.PoseInFrame", "/tf": "foxglove.FrameTransforms",
-    "/paths/base": "foxglove.PosesInFrame", "/paths/ee": "foxglove.PosesInFrame",
-    "/scene/obstacles": "foxglove.SceneUpdate", "/scene/astar": "foxglove.SceneUpdate",
-    "/scene/corridor": "foxglove.SceneUpdate", "/scene/corridor_all": "foxglove.SceneUpdate",
+    "/base/pose": "foxglove.PoseInFrame",
+    "/ee/pose": "foxglove.PoseInFrame",
+    "/tf": "foxglove.FrameTransforms",
+    "/paths/base": "foxglove.PosesInFrame",
+    "/paths/ee": "foxglove.PosesInFrame",
+    "/scene/obstacles": "foxglove.SceneUpdate",
+    "/scene/astar": "foxglove.SceneUpdate",
+    "/scene/corridor": "foxglove.SceneUpdate",
+    "/scene/corridor_all": "foxglove.SceneUpdate",
 }
 """Topic -> schema name, in the order the channels are registered."""
 
-OBSTACLE_COLORS = {"obstacle": (0.55, 0.57, 0.62, 0.9), "screen": (0.45, 0.62, 0.85, 0.5),
-                   "support": (0.60, 0.47, 0.33, 0.9)}
-CORRIDOR_COLORS = {"moving": (0.20, 0.55, 0.95, 0.18), "approach": (0.95, 0.60, 0.15, 0.22),
-                   "manipulation": (0.25, 0.80, 0.35, 0.25)}
+OBSTACLE_COLORS = {
+    "obstacle": (0.55, 0.57, 0.62, 0.9),
+    "screen": (0.45, 0.62, 0.85, 0.5),
+    "support": (0.60, 0.47, 0.33, 0.9),
+}
+CORRIDOR_COLORS = {
+    "moving": (0.20, 0.55, 0.95, 0.18),
+    "approach": (0.95, 0.60, 0.15, 0.22),
+    "manipulation": (0.25, 0.80, 0.35, 0.25),
+}
 _OTHER_COLOR = (0.7, 0.7, 0.7, 0.3)
 
 
 # --------------------------------------------------------------------------- message pieces
+
 
 def stamp(t: float) -> int:
     """Plan time ``t`` [s] as nanoseconds from 0."""
@@ -161,12 +274,32 @@ def _yaw_quat(yaw: np.ndarray) -> np.ndarray:
     return np.column_stack([z, z, np.sin(yaw / 2), np.cos(yaw / 2)])
 
 
-def _entity(ns: int, eid: str, lifetime_ns: int = 0, metadata: dict[str, str] | None = None,
-            **primitives: list) -> dict[str, Any]:
+def _entity(
+    ns: int,
+    eid: str,
+    lifetime_ns: int = 0,
+    metadata: dict[str, str] | None = None,
+    **primitives: list,
+) -> dict[str, Any]:
     """A ``SceneEntity`` in ``world``, every primitive list present (empty unless given)."""
-    e = {"timestamp": _time(ns), "frame_id": FRAME, "id": eid, "lifetime": _time(lifetime_ns),
-         "frame_locked": False, "metadata": [{"key": k, "value": v} for k, v in (metadata or {}).items()]}
-    for kind in ("arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts", "models"):
+    e = {
+        "timestamp": _time(ns),
+        "frame_id": FRAME,
+        "id": eid,
+        "lifetime": _time(lifetime_ns),
+        "frame_locked": False,
+        "metadata": [{"key": k, "value": v} for k, v in (metadata or {}).items()],
+    }
+    for kind in (
+        "arrows",
+        "cubes",
+        "spheres",
+        "cylinders",
+        "lines",
+        "triangles",
+        "texts",
+        "models",
+    ):
         e[kind] = primitives.pop(kind, [])
     if primitives:
         raise TypeError(f"unknown primitives {sorted(primitives)}")
@@ -174,6 +307,7 @@ def _entity(ns: int, eid: str, lifetime_ns: int = 0, metadata: dict[str, str] | 
 
 
 # --------------------------------------------------------------------------- reading the plan
+
 
 def _array(source: str, where: str, value: Any, n: int | None, width: int | None) -> np.ndarray:
     """``value`` as finite floats of shape ``(n,)`` (``width`` None) or ``(n, width)``."""
@@ -183,8 +317,11 @@ def _array(source: str, where: str, value: Any, n: int | None, width: int | None
         a = np.array(value, dtype=float)
     except (TypeError, ValueError):
         raise SceneError(source, where, "not an array of numbers") from None
-    shape_ok = a.ndim == (1 if width is None else 2) and (width is None or a.shape[1] == width) \
+    shape_ok = (
+        a.ndim == (1 if width is None else 2)
+        and (width is None or a.shape[1] == width)
         and (n is None or a.shape[0] == n)
+    )
     if not shape_ok:
         want = f"({n if n is not None else 'n'}{'' if width is None else f', {width}'})"
         raise SceneError(source, where, f"shape {a.shape}, expected {want}")
@@ -203,9 +340,12 @@ def _samples(d: dict, source: str) -> dict[str, np.ndarray]:
     if len(t) < 1 or t[0] < 0 or np.any(np.diff(t) <= 0):
         raise SceneError(source, "samples.t", "sample times must start at 0 or later and increase")
     n = len(t)
-    out = {"t": t, "base_position": _array(source, "samples.base_position", s["base_position"], n, 3),
-           "base_yaw": _array(source, "samples.base_yaw", s["base_yaw"], n, None),
-           "ee_position": _array(source, "samples.ee_position", s["ee_position"], n, 3)}
+    out = {
+        "t": t,
+        "base_position": _array(source, "samples.base_position", s["base_position"], n, 3),
+        "base_yaw": _array(source, "samples.base_yaw", s["base_yaw"], n, None),
+        "ee_position": _array(source, "samples.ee_position", s["ee_position"], n, 3),
+    }
     if s.get("base_acceleration") is not None:
         acc = _array(source, "samples.base_acceleration", s["base_acceleration"], n, 3)
         out["R_B"] = flatness_attitude(acc, out["base_yaw"], _gravity(d))
@@ -237,6 +377,7 @@ def _quaternions(R: np.ndarray) -> np.ndarray:
 
 # --------------------------------------------------------------------------- the messages
 
+
 def _mesh_entity(scene: dict, i: int, o: dict, source: str) -> dict | None:
     """The entity of a mesh obstacle: its triangles in the world and a label; ``None`` (with a
     warning) when its file cannot be read, holds another mesh than the plan's, or its pose is not
@@ -246,16 +387,25 @@ def _mesh_entity(scene: dict, i: int, o: dict, source: str) -> dict | None:
 
     try:
         mesh_dir = scene.get("mesh_dir") if isinstance(scene.get("mesh_dir"), str) else None
-        base = os.path.dirname(os.path.abspath(source)) if not source.startswith("<") else os.getcwd()
+        base = (
+            os.path.dirname(os.path.abspath(source)) if not source.startswith("<") else os.getcwd()
+        )
         path = mesh_path(str(o["mesh"]), mesh_dir, base)
         position = np.asarray(o["position"], float)
-        yaw, name, kind = math.radians(float(o.get("yaw_deg", 0.0))), str(o["name"]), o.get("kind", "obstacle")
+        yaw, name, kind = (
+            math.radians(float(o.get("yaw_deg", 0.0))),
+            str(o["name"]),
+            o.get("kind", "obstacle"),
+        )
         scale = np.broadcast_to(np.asarray(o.get("scale", 1.0), float), (3,))
         if position.shape != (3,) or not (np.all(np.isfinite(position)) and np.all(scale > 0)):
             raise ValueError
     except (KeyError, TypeError, ValueError):
-        log.warning("%s: scene.obstacles[%d]: not a mesh obstacle (name, mesh, position, yaw_deg, scale): not exported",
-                    source, i)
+        log.warning(
+            "%s: scene.obstacles[%d]: not a mesh obstacle (name, mesh, position, yaw_deg, scale): not exported",
+            source,
+            i,
+        )
         return None
     try:
         g = read_mesh(path)
@@ -263,17 +413,43 @@ def _mesh_entity(scene: dict, i: int, o: dict, source: str) -> dict | None:
         log.warning("%s: scene.obstacles[%d]: %s: %s: not exported", source, i, path, e.problem)
         return None
     if o.get("digest") not in (None, g.digest):
-        log.warning("%s: scene.obstacles[%d]: %s holds another mesh than the plan's (its digest differs): not exported",
-                    source, i, path)
+        log.warning(
+            "%s: scene.obstacles[%d]: %s holds another mesh than the plan's (its digest differs): not exported",
+            source,
+            i,
+            path,
+        )
         return None
     W = world_vertices(g, position, yaw, scale)
-    label = [0.5 * (W[:, 0].min() + W[:, 0].max()), 0.5 * (W[:, 1].min() + W[:, 1].max()), W[:, 2].max() + 0.1]
-    return _entity(0, f"obstacle/{name}", metadata={"name": name, "kind": str(kind), "mesh": str(o["mesh"])},
-                   triangles=[{"pose": _pose((0, 0, 0)), "points": [_xyz(p) for p in W],
-                               "color": _color(OBSTACLE_COLORS.get(kind, _OTHER_COLOR)), "colors": [],
-                               "indices": g.faces.reshape(-1).tolist()}],
-                   texts=[{"pose": _pose(label), "billboard": True, "font_size": 14.0, "scale_invariant": True,
-                           "color": _color((1, 1, 1, 1)), "text": name}])
+    label = [
+        0.5 * (W[:, 0].min() + W[:, 0].max()),
+        0.5 * (W[:, 1].min() + W[:, 1].max()),
+        W[:, 2].max() + 0.1,
+    ]
+    return _entity(
+        0,
+        f"obstacle/{name}",
+        metadata={"name": name, "kind": str(kind), "mesh": str(o["mesh"])},
+        triangles=[
+            {
+                "pose": _pose((0, 0, 0)),
+                "points": [_xyz(p) for p in W],
+                "color": _color(OBSTACLE_COLORS.get(kind, _OTHER_COLOR)),
+                "colors": [],
+                "indices": g.faces.reshape(-1).tolist(),
+            }
+        ],
+        texts=[
+            {
+                "pose": _pose(label),
+                "billboard": True,
+                "font_size": 14.0,
+                "scale_invariant": True,
+                "color": _color((1, 1, 1, 1)),
+                "text": name,
+            }
+        ],
+    )
 
 
 def _obstacle_entities(d: dict, source: str) -> list[dict]:
@@ -289,19 +465,46 @@ def _obstacle_entities(d: dict, source: str) -> list[dict]:
             continue
         try:
             center, size = np.asarray(o["center"], float), np.asarray(o["size"], float)
-            yaw, name, kind = math.radians(float(o.get("yaw_deg", 0.0))), str(o["name"]), o.get("kind", "obstacle")
+            yaw, name, kind = (
+                math.radians(float(o.get("yaw_deg", 0.0))),
+                str(o["name"]),
+                o.get("kind", "obstacle"),
+            )
             if center.shape != (3,) or size.shape != (3,):
                 raise ValueError
         except (KeyError, TypeError, ValueError):
-            log.warning("%s: scene.obstacles[%d]: not a box (name, center, size, yaw_deg): not exported", source, i)
+            log.warning(
+                "%s: scene.obstacles[%d]: not a box (name, center, size, yaw_deg): not exported",
+                source,
+                i,
+            )
             continue
         q = _yaw_quat(np.array([yaw]))[0]
         label = center + [0.0, 0.0, size[2] / 2 + 0.1]
-        out.append(_entity(0, f"obstacle/{name}", metadata={"name": name, "kind": str(kind)},
-                           cubes=[{"pose": _pose(center, q), "size": _xyz(size),
-                                   "color": _color(OBSTACLE_COLORS.get(kind, _OTHER_COLOR))}],
-                           texts=[{"pose": _pose(label), "billboard": True, "font_size": 14.0,
-                                   "scale_invariant": True, "color": _color((1, 1, 1, 1)), "text": name}]))
+        out.append(
+            _entity(
+                0,
+                f"obstacle/{name}",
+                metadata={"name": name, "kind": str(kind)},
+                cubes=[
+                    {
+                        "pose": _pose(center, q),
+                        "size": _xyz(size),
+                        "color": _color(OBSTACLE_COLORS.get(kind, _OTHER_COLOR)),
+                    }
+                ],
+                texts=[
+                    {
+                        "pose": _pose(label),
+                        "billboard": True,
+                        "font_size": 14.0,
+                        "scale_invariant": True,
+                        "color": _color((1, 1, 1, 1)),
+                        "text": name,
+                    }
+                ],
+            )
+        )
     return out
 
 
@@ -313,9 +516,25 @@ def _astar_entities(d: dict, source: str) -> list[dict]:
     out = []
     for i, leg in enumerate(paths):
         pts = _array(source, f"paths[{i}]", leg, None, 3)
-        out.append(_entity(0, f"astar/{i}", metadata={"leg": str(i)}, lines=[{
-            "type": 0, "pose": _pose((0, 0, 0)), "thickness": 0.02, "scale_invariant": False,
-            "points": [_xyz(p) for p in pts], "color": _color((1.0, 0.85, 0.1, 1.0)), "colors": [], "indices": []}]))
+        out.append(
+            _entity(
+                0,
+                f"astar/{i}",
+                metadata={"leg": str(i)},
+                lines=[
+                    {
+                        "type": 0,
+                        "pose": _pose((0, 0, 0)),
+                        "thickness": 0.02,
+                        "scale_invariant": False,
+                        "points": [_xyz(p) for p in pts],
+                        "color": _color((1.0, 0.85, 0.1, 1.0)),
+                        "colors": [],
+                        "indices": [],
+                    }
+                ],
+            )
+        )
     return out
 
 
@@ -338,7 +557,9 @@ def _corridor_entities(d: dict, source: str, smp: dict[str, np.ndarray]) -> list
         except (KeyError, TypeError, ValueError):
             raise SceneError(source, where, "t_start and t_end must be numbers") from None
         if not (math.isfinite(t0) and math.isfinite(t1) and 0 <= t0 <= t1):
-            raise SceneError(source, where, f"window [{t0}, {t1}] s: finite, from 0 or later, in order")
+            raise SceneError(
+                source, where, f"window [{t0}, {t1}] s: finite, from 0 or later, in order"
+            )
         # The base samples of the span's window lie in it (the verifier checks so): their mean is a
         # free interior point for qhull, which saves the Chebyshev LP.
         inside = smp["base_position"][(smp["t"] >= t0) & (smp["t"] <= t1)]
@@ -352,9 +573,26 @@ def _corridor_entities(d: dict, source: str, smp: dict[str, np.ndarray]) -> list
         meta.update({k: str(c[k]) for k in ("leg", "task") if c.get(k) is not None})
         ns0 = stamp(t0)
         # lifetime 0 would mean "for good": a span of no duration still lasts 1 ns
-        out.append((ns0, _entity(ns0, f"corridor/{i}", max(stamp(t1) - ns0, 1), meta, triangles=[{
-            "pose": _pose((0, 0, 0)), "points": [_xyz(p) for p in v], "color": _color(CORRIDOR_COLORS.get(
-                kind, _OTHER_COLOR)), "colors": [], "indices": faces.reshape(-1).tolist()}])))
+        out.append(
+            (
+                ns0,
+                _entity(
+                    ns0,
+                    f"corridor/{i}",
+                    max(stamp(t1) - ns0, 1),
+                    meta,
+                    triangles=[
+                        {
+                            "pose": _pose((0, 0, 0)),
+                            "points": [_xyz(p) for p in v],
+                            "color": _color(CORRIDOR_COLORS.get(kind, _OTHER_COLOR)),
+                            "colors": [],
+                            "indices": faces.reshape(-1).tolist(),
+                        }
+                    ],
+                ),
+            )
+        )
     return out
 
 
@@ -364,10 +602,28 @@ def mcap_messages(d: dict, source: str = "<plan>") -> list[tuple[str, int, dict]
     ns = [stamp(t) for t in smp["t"]]
     q = _quaternions(smp["R_B"])
     pb, pe = smp["base_position"], smp["ee_position"]
-    rel = np.einsum("nji,nj->ni", smp["R_B"], pe - pb)  # R_B^T (p_E - p_B): the EE in the base frame
+    rel = np.einsum(
+        "nji,nj->ni", smp["R_B"], pe - pb
+    )  # R_B^T (p_E - p_B): the EE in the base frame
     msgs: list[tuple[str, int, dict]] = [
-        ("/paths/base", 0, {"timestamp": _time(0), "frame_id": FRAME, "poses": [_pose(p, r) for p, r in zip(pb, q)]}),
-        ("/paths/ee", 0, {"timestamp": _time(0), "frame_id": FRAME, "poses": [_pose(p, r) for p, r in zip(pe, q)]}),
+        (
+            "/paths/base",
+            0,
+            {
+                "timestamp": _time(0),
+                "frame_id": FRAME,
+                "poses": [_pose(p, r) for p, r in zip(pb, q)],
+            },
+        ),
+        (
+            "/paths/ee",
+            0,
+            {
+                "timestamp": _time(0),
+                "frame_id": FRAME,
+                "poses": [_pose(p, r) for p, r in zip(pe, q)],
+            },
+        ),
         ("/scene/obstacles", 0, {"deletions": [], "entities": _obstacle_entities(d, source)}),
         ("/scene/astar", 0, {"deletions": [], "entities": _astar_entities(d, source)}),
     ]
@@ -377,13 +633,36 @@ def mcap_messages(d: dict, source: str = "<plan>") -> list[tuple[str, int, dict]
     msgs += [("/scene/corridor", t, {"deletions": [], "entities": [e]}) for t, e in corridor]
     for k, t in enumerate(ns):
         stamp_k = _time(t)
-        msgs.append(("/base/pose", t, {"timestamp": stamp_k, "frame_id": FRAME, "pose": _pose(pb[k], q[k])}))
-        msgs.append(("/ee/pose", t, {"timestamp": stamp_k, "frame_id": FRAME, "pose": _pose(pe[k], q[k])}))
-        msgs.append(("/tf", t, {"transforms": [
-            {"timestamp": stamp_k, "parent_frame_id": FRAME, "child_frame_id": BASE_FRAME,
-             "translation": _xyz(pb[k]), "rotation": _quat(q[k])},
-            {"timestamp": stamp_k, "parent_frame_id": BASE_FRAME, "child_frame_id": EE_FRAME,
-             "translation": _xyz(rel[k]), "rotation": _quat((0.0, 0.0, 0.0, 1.0))}]}))
+        msgs.append(
+            ("/base/pose", t, {"timestamp": stamp_k, "frame_id": FRAME, "pose": _pose(pb[k], q[k])})
+        )
+        msgs.append(
+            ("/ee/pose", t, {"timestamp": stamp_k, "frame_id": FRAME, "pose": _pose(pe[k], q[k])})
+        )
+        msgs.append(
+            (
+                "/tf",
+                t,
+                {
+                    "transforms": [
+                        {
+                            "timestamp": stamp_k,
+                            "parent_frame_id": FRAME,
+                            "child_frame_id": BASE_FRAME,
+                            "translation": _xyz(pb[k]),
+                            "rotation": _quat(q[k]),
+                        },
+                        {
+                            "timestamp": stamp_k,
+                            "parent_frame_id": BASE_FRAME,
+                            "child_frame_id": EE_FRAME,
+                            "translation": _xyz(rel[k]),
+                            "rotation": _quat((0.0, 0.0, 0.0, 1.0)),
+                        },
+                    ]
+                },
+            )
+        )
     msgs.sort(key=lambda m: m[1])  # stable: at equal times the order above
     return msgs
 
@@ -397,18 +676,32 @@ def mcap_bytes(d: dict, source: str = "<plan>") -> tuple[bytes, int]:
     buf = io.BytesIO()
     w = Writer(buf)
     w.start(profile="", library=f"aerial-pnp {__version__}")
-    schema_ids = {name: w.register_schema(name=name, encoding="jsonschema", data=json.dumps(s).encode())
-                  for name, s in SCHEMAS.items()}
-    channels = {topic: w.register_channel(topic=topic, message_encoding="json", schema_id=schema_ids[name])
-                for topic, name in TOPICS.items()}
-    w.add_metadata("aerial-pnp", {
-        "exporter": f"aerial-pnp {__version__}", "plan_format": str(d.get("format", PLAN_FORMAT)),
-        "status": str(d.get("status")), "source": source,
-        "frame": f"{FRAME}: z up; metres; quaternions x, y, z, w",
-        "time": "plan time t [s] as round(t * 1e9) ns from 0 (not the Unix epoch)"})
+    schema_ids = {
+        name: w.register_schema(name=name, encoding="jsonschema", data=json.dumps(s).encode())
+        for name, s in SCHEMAS.items()
+    }
+    channels = {
+        topic: w.register_channel(topic=topic, message_encoding="json", schema_id=schema_ids[name])
+        for topic, name in TOPICS.items()
+    }
+    w.add_metadata(
+        "aerial-pnp",
+        {
+            "exporter": f"aerial-pnp {__version__}",
+            "plan_format": str(d.get("format", PLAN_FORMAT)),
+            "status": str(d.get("status")),
+            "source": source,
+            "frame": f"{FRAME}: z up; metres; quaternions x, y, z, w",
+            "time": "plan time t [s] as round(t * 1e9) ns from 0 (not the Unix epoch)",
+        },
+    )
     for seq, (topic, t, m) in enumerate(msgs):
-        w.add_message(channels[topic], log_time=t, publish_time=t, sequence=seq,
-                      data=json.dumps(m, separators=(",", ":"), allow_nan=False).encode())
+        w.add_message(
+            channels[topic],
+            log_time=t,
+            publish_time=t,
+            sequence=seq,
+            data=json.dumps(m, separators=(",", ":"), allow_nan=False).encode(),
+        )
     w.finish()
     return buf.getvalue(), len(msgs)
-

@@ -131,10 +131,14 @@ def make_geometry(vertices, faces) -> MeshGeometry:
     if not np.isfinite(V).all():
         raise MeshError("a vertex coordinate is not a finite number")
     if F.min() < 0 or F.max() >= len(V):
-        raise MeshError(f"a face refers to a vertex that does not exist (vertices 0 .. {len(V) - 1})")
+        raise MeshError(
+            f"a face refers to a vertex that does not exist (vertices 0 .. {len(V) - 1})"
+        )
     if np.abs(V).max() > limits.MAX_SIZE:
-        raise MeshError(f"a vertex lies {np.abs(V).max():,.0f} m from the file's origin, beyond the limit of "
-                        f"{limits.MAX_SIZE:,.0f} m")
+        raise MeshError(
+            f"a vertex lies {np.abs(V).max():,.0f} m from the file's origin, beyond the limit of "
+            f"{limits.MAX_SIZE:,.0f} m"
+        )
     closed, problem = _closed(F)
     if closed and _signed_volume(V, F) < 0.0:
         F = F[:, ::-1].copy()  # closed but inside out: turned outward (the inside is the same)
@@ -156,7 +160,10 @@ def _closed(F: np.ndarray) -> tuple[bool, str | None]:
     if np.any(counts != 2):
         return False, None
     if len(np.unique(directed)) != len(directed):  # an edge run the same way by both its faces
-        return True, "its faces are not consistently oriented (an edge runs the same way in both of its faces)"
+        return (
+            True,
+            "its faces are not consistently oriented (an edge runs the same way in both of its faces)",
+        )
     return True, None
 
 
@@ -171,7 +178,8 @@ def closed_problem(geometry: MeshGeometry) -> str:
     one, many = open_edges(geometry.faces)
     if one or many:
         parts = ([f"{one:,} edges lie in one face only (a hole)"] if one else []) + (
-            [f"{many:,} edges in more than two faces"] if many else [])
+            [f"{many:,} edges in more than two faces"] if many else []
+        )
         return "not watertight: " + " and ".join(parts)
     return _closed(geometry.faces)[1] or "not watertight"
 
@@ -190,8 +198,10 @@ def read_mesh(path: str) -> MeshGeometry:
     ``limits.MAX_SIZE``."""
     suffix = os.path.splitext(path)[1].lower()
     if suffix not in SUFFIXES:
-        raise MeshError(f"unsupported mesh format {suffix or '(no suffix)'!r}: STL, OBJ, PLY or GLB "
-                        "(.stl, .obj, .ply, .glb)")
+        raise MeshError(
+            f"unsupported mesh format {suffix or '(no suffix)'!r}: STL, OBJ, PLY or GLB "
+            "(.stl, .obj, .ply, .glb)"
+        )
     try:
         info = os.stat(path)
     except FileNotFoundError:
@@ -203,7 +213,9 @@ def read_mesh(path: str) -> MeshGeometry:
     if info.st_size == 0:
         raise MeshError("empty file")
     if info.st_size > limits.MAX_MESH_BYTES:
-        raise MeshError(f"{info.st_size:,} bytes, beyond the limit of {limits.MAX_MESH_BYTES:,} for a mesh file")
+        raise MeshError(
+            f"{info.st_size:,} bytes, beyond the limit of {limits.MAX_MESH_BYTES:,} for a mesh file"
+        )
     key = (path, info.st_size, info.st_mtime_ns, info.st_ino)
     with _lock:
         if key in _files:
@@ -232,7 +244,9 @@ def parse_mesh(data: bytes, file_type: str) -> MeshGeometry:
     try:
         mesh = trimesh.load(io.BytesIO(data), file_type=file_type, force="mesh", process=True)
     except Exception as e:  # noqa: BLE001 - trimesh's loaders raise anything on a damaged file
-        raise MeshError(f"not a readable {name} file ({type(e).__name__}: {_one_line(e)})") from None
+        raise MeshError(
+            f"not a readable {name} file ({type(e).__name__}: {_one_line(e)})"
+        ) from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise MeshError(f"holds no triangles (not a mesh in {name} format, or an empty one)")
     V = np.asarray(mesh.vertices, dtype=np.float64)
@@ -277,7 +291,9 @@ def cover_tests(geometry: MeshGeometry, scale: np.ndarray, h: float) -> int:
     return int(np.prod(i1 - i0 + 1, axis=1).sum())
 
 
-def cover(geometry: MeshGeometry, scale, h: float, solid: bool, max_boxes: int = limits.MAX_COVER_BOXES) -> Cover:
+def cover(
+    geometry: MeshGeometry, scale, h: float, solid: bool, max_boxes: int = limits.MAX_COVER_BOXES
+) -> Cover:
     """The cover of the mesh scaled by ``scale`` (3,) at resolution ``h`` [m] (module docstring),
     at most ``max_boxes + 1`` boxes (more means: beyond the limit). Solid meshes must be closed."""
     scale = np.asarray(scale, float).reshape(3)
@@ -289,7 +305,9 @@ def cover(geometry: MeshGeometry, scale, h: float, solid: bool, max_boxes: int =
     V = geometry.vertices * scale
     origin, n = lattice(geometry, scale, h)
     top = origin + n * h
-    V = np.clip(V, origin, top)  # at most TOUCH h: the boxes on the lattice's faces reach out again below
+    V = np.clip(
+        V, origin, top
+    )  # at most TOUCH h: the boxes on the lattice's faces reach out again below
     occ = np.zeros(tuple(int(k) for k in n), dtype=np.bool_)
     half = 0.5 * h * (1.0 - 2.0 * TOUCH if solid else 1.0 + 2.0 * TOUCH)
     _surface_cells(V, geometry.faces, origin, float(h), half, occ)
@@ -299,7 +317,10 @@ def cover(geometry: MeshGeometry, scale, h: float, solid: bool, max_boxes: int =
     boxes = boxes[:count]
     lo = origin + boxes[:, :3] * h
     hi = origin + boxes[:, 3:] * h
-    mesh_lo, mesh_hi = (geometry.vertices * scale).min(axis=0), (geometry.vertices * scale).max(axis=0)
+    mesh_lo, mesh_hi = (
+        (geometry.vertices * scale).min(axis=0),
+        (geometry.vertices * scale).max(axis=0),
+    )
     lo = np.where(boxes[:, :3] == 0, np.minimum(lo, mesh_lo), lo)
     hi = np.where(boxes[:, 3:] == n, np.maximum(hi, mesh_hi), hi)
     c = Cover(0.5 * (lo + hi), hi - lo, int(occ.size), int(occ.sum()))
@@ -316,8 +337,9 @@ def world_vertices(geometry: MeshGeometry, position, yaw: float, scale) -> np.nd
     """(n, 3) [m]: ``position + R_z(yaw) (scale * v)`` for the mesh's vertices."""
     V = geometry.vertices * np.asarray(scale, float).reshape(3)
     c, s = math.cos(yaw), math.sin(yaw)
-    return np.stack([c * V[:, 0] - s * V[:, 1], s * V[:, 0] + c * V[:, 1], V[:, 2]], axis=1) + np.asarray(
-        position, float)
+    return np.stack(
+        [c * V[:, 0] - s * V[:, 1], s * V[:, 0] + c * V[:, 1], V[:, 2]], axis=1
+    ) + np.asarray(position, float)
 
 
 @njit(cache=True)
@@ -387,8 +409,21 @@ def _surface_cells(V, F, origin, h, hb, occ):
                     if occ[i, j, k]:
                         continue
                     cz = origin[2] + (k + 0.5) * h
-                    if _tri_box(cx, cy, cz, hb, V[a, 0], V[a, 1], V[a, 2], V[b, 0], V[b, 1], V[b, 2],
-                                V[d, 0], V[d, 1], V[d, 2]):
+                    if _tri_box(
+                        cx,
+                        cy,
+                        cz,
+                        hb,
+                        V[a, 0],
+                        V[a, 1],
+                        V[a, 2],
+                        V[b, 0],
+                        V[b, 1],
+                        V[b, 2],
+                        V[d, 0],
+                        V[d, 1],
+                        V[d, 2],
+                    ):
                         occ[i, j, k] = True
 
 
@@ -455,8 +490,8 @@ def _fill_inside(V, F, origin, h, occ):
         m = count[c]
         if m == 0:
             continue
-        z = zs[start[c]:start[c] + m]
-        s = signs[start[c]:start[c] + m]
+        z = zs[start[c] : start[c] + m]
+        s = signs[start[c] : start[c] + m]
         order = np.argsort(z)
         above = 0  # the winding number at the bottom of the column: every crossing is above
         for q in range(m):
@@ -524,6 +559,21 @@ def _merge(occ, cap):
 def warm_up() -> None:
     """Load the cover kernels from numba's cache (or compile them once) on a unit cube."""
     V = np.array([[x, y, z] for x in (0.0, 1.0) for y in (0.0, 1.0) for z in (0.0, 1.0)])
-    F = np.array([[1, 3, 0], [4, 1, 0], [0, 3, 2], [2, 4, 0], [1, 7, 3], [5, 1, 4], [5, 7, 1], [3, 7, 2],
-                  [6, 4, 2], [2, 7, 6], [6, 5, 4], [7, 5, 6]], np.int64)
+    F = np.array(
+        [
+            [1, 3, 0],
+            [4, 1, 0],
+            [0, 3, 2],
+            [2, 4, 0],
+            [1, 7, 3],
+            [5, 1, 4],
+            [5, 7, 1],
+            [3, 7, 2],
+            [6, 4, 2],
+            [2, 7, 6],
+            [6, 5, 4],
+            [7, 5, 6],
+        ],
+        np.int64,
+    )
     cover(make_geometry(V, F), np.ones(3), 0.5, True)

@@ -94,7 +94,9 @@ def _create_temporary(folder: Path, name: str) -> tuple[int, Path]:
     for _ in range(100):
         tmp = folder / f".{name}.{secrets.token_hex(4)}.tmp"
         try:
-            return os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o666), tmp
+            return os.open(
+                tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o666
+            ), tmp
         except FileExistsError:
             continue
     raise FileExistsError(f"no free temporary name in {folder}")
@@ -113,7 +115,11 @@ def sweep_stale_temporaries(target: Path) -> int:
             continue
         try:
             st = e.stat(follow_symlinks=False)
-            if stat.S_ISREG(st.st_mode) and st.st_uid == os.getuid() and now - st.st_mtime > STALE_TEMPORARY_S:
+            if (
+                stat.S_ISREG(st.st_mode)
+                and st.st_uid == os.getuid()
+                and now - st.st_mtime > STALE_TEMPORARY_S
+            ):
                 os.unlink(e.path)
                 removed += 1
         except OSError:
@@ -148,21 +154,29 @@ def check_output_path(option: str, out: str, inputs: Sequence[str | os.PathLike]
         raise refuse(f"cannot be written: {e.strerror or e}") from None
     if st is not None:
         if not stat.S_ISREG(st.st_mode):
-            raise refuse("exists and is not a regular file (a device, a pipe or a socket); it is not replaced")
+            raise refuse(
+                "exists and is not a regular file (a device, a pipe or a socket); it is not replaced"
+            )
         for src in inputs:
             try:
                 ist = os.stat(src)
             except OSError:
                 continue
             if (st.st_dev, st.st_ino) == (ist.st_dev, ist.st_ino):
-                raise refuse(f"is the input file {_shown(str(src))}; writing it would replace the input")
+                raise refuse(
+                    f"is the input file {_shown(str(src))}; writing it would replace the input"
+                )
     target = Path(os.path.realpath(out))
     folder = target.parent
     probe = folder
     while not probe.exists() and probe != probe.parent:
         probe = probe.parent
     if probe != folder:
-        what = "does not exist" if probe.is_dir() else f"cannot be made: {_shown(str(probe))} is a file, not a folder"
+        what = (
+            "does not exist"
+            if probe.is_dir()
+            else f"cannot be made: {_shown(str(probe))} is a file, not a folder"
+        )
         raise refuse(f"its folder {_shown(str(folder))} {what}")
     if not folder.is_dir():
         raise refuse(f"{_shown(str(folder))} is a file, not a folder")
@@ -173,7 +187,9 @@ def check_output_path(option: str, out: str, inputs: Sequence[str | os.PathLike]
         os.close(fd)
         os.unlink(tmp)
     except OSError as e:
-        raise refuse(f"cannot write in the folder {_shown(str(folder))}: {e.strerror or e}") from None
+        raise refuse(
+            f"cannot write in the folder {_shown(str(folder))}: {e.strerror or e}"
+        ) from None
     return out
 
 

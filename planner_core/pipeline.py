@@ -17,13 +17,28 @@ from typing import Any
 import numpy as np
 
 from . import corridor as corridor_mod
+from .approach import BaseChoice, base_grasp_position, find_approach, helper_choices
 from .base_trajectory import Cell, Leg, YawProfile, check_duration, solve_leg
-from .collision import LoopResult, ObstacleSet, collision_loop, colliding, local_obstacles, shape_vertices
+from .collision import (
+    LoopResult,
+    ObstacleSet,
+    colliding,
+    collision_loop,
+    local_obstacles,
+    shape_vertices,
+)
 from .delta import DEFAULT_ARM
-from .ee_trajectory import FAMILY_WORDS, EEProblem, EEQP, ee_flight_states, fit_base, initial_condition, top_point
+from .ee_trajectory import (
+    EEQP,
+    FAMILY_WORDS,
+    EEProblem,
+    ee_flight_states,
+    fit_base,
+    initial_condition,
+    top_point,
+)
 from .errors import STAGES, Failure, Margin, PlanningError, point_words
 from .frames import flatness_attitude, wrap_angle, yaw_matrix
-from .approach import BaseChoice, base_grasp_position, find_approach, helper_choices
 from .grasp import check_grasp_clearance
 from .grid import grid_from_scene
 from .params import Params
@@ -34,7 +49,6 @@ from .scene import Scene
 from .search import plan_legs
 from .trajectory import PiecewiseBezier
 from .workspace import revised_workspace
-
 
 CORRIDOR_POINT_SPACING = 0.5
 """Spacing of the obstacle face points the corridor sees, in grid cells. 0.5 gives a 3.5 cm margin;
@@ -61,8 +75,14 @@ class _Timer:
 _fmt = point_words
 
 
-def plan(scene: Scene, params: Params | None = None, *, avoidance: bool = True, base_helps: bool = True,
-         cache: PlanCache | None = None) -> Plan:
+def plan(
+    scene: Scene,
+    params: Params | None = None,
+    *,
+    avoidance: bool = True,
+    base_helps: bool = True,
+    cache: PlanCache | None = None,
+) -> Plan:
     """Plan the whole task of ``scene``. ``params`` (default: the paper's) is overridden by the
     scene's own ``params``. ``avoidance=False`` runs the end-effector QP once, without the collision
     loop (for comparison, as in the paper's example 1). ``base_helps=False`` leaves the base where
@@ -96,7 +116,11 @@ def _base_helps(scene: Scene, params: Params, first: Plan, cache: PlanCache) -> 
     Returns the plan (the first one, its reason extended, when nothing helps) and the tries."""
     result, choices, tries = first, {}, 0
     helped: set[int] = set()
-    while result.failure is not None and result.failure.stage in _HELPABLE and result.failure.task is not None:
+    while (
+        result.failure is not None
+        and result.failure.stage in _HELPABLE
+        and result.failure.task is not None
+    ):
         k = result.failure.task
         if k in helped or not 0 <= k < len(scene.tasks):
             break
@@ -117,20 +141,34 @@ def _base_helps(scene: Scene, params: Params, first: Plan, cache: PlanCache) -> 
                 moved_on.append((attempt, trial))
         if verified:
             clear, best, choices = max(verified, key=lambda c: c[0])
-            note = (f"{len(verified)} of {tries} candidates verified; this one keeps the largest clearance near "
-                    f"the task ({clear:.3f} m)")
+            note = (
+                f"{len(verified)} of {tries} candidates verified; this one keeps the largest clearance near "
+                f"the task ({clear:.3f} m)"
+            )
         elif moved_on:
             best, choices = moved_on[0]
             note = f"task {k} clears; another task still fails"
         else:
-            failure = replace(result.failure, reason=result.failure.reason + (
-                f"; the base-helps step tried {tries} other base positions, approaches and yaws: none verified"),
-                details={**result.failure.details, "base_helps_tried": tries})
+            failure = replace(
+                result.failure,
+                reason=result.failure.reason
+                + (
+                    f"; the base-helps step tried {tries} other base positions, approaches and yaws: none verified"
+                ),
+                details={**result.failure.details, "base_helps_tried": tries},
+            )
             return replace(result, status="failed", failure=failure), tries
         mans = list(best.manipulations)
         why = f"{mans[k].base_choice.get('reason', '')}, because with the paper's choice: {result.failure.reason}"
-        mans[k] = replace(mans[k], base_choice={**mans[k].base_choice, "reason": why, "note": note,
-                                                "candidates_tried": tries})
+        mans[k] = replace(
+            mans[k],
+            base_choice={
+                **mans[k].base_choice,
+                "reason": why,
+                "note": note,
+                "candidates_tried": tries,
+            },
+        )
         result = replace(best, manipulations=tuple(mans))
     return result, tries
 
@@ -142,8 +180,9 @@ def _near_task_clearance(p: Plan) -> float:
     return math.inf if c is None else float(c)
 
 
-def _attempt(scene: Scene, params: Params, avoidance: bool, choices: dict[int, BaseChoice],
-             cache: PlanCache) -> Plan:
+def _attempt(
+    scene: Scene, params: Params, avoidance: bool, choices: dict[int, BaseChoice], cache: PlanCache
+) -> Plan:
     timer = _Timer()
     done = _Progress()
     t_all = time.perf_counter()
@@ -152,15 +191,21 @@ def _attempt(scene: Scene, params: Params, avoidance: bool, choices: dict[int, B
         _run(scene, params, timer, done, avoidance, choices, cache)
     except PlanningError as e:
         failure = e.failure
-    except Exception as e:  # a bug must not take the studio down: report it as a failure of its stage
+    except (
+        Exception
+    ) as e:  # a bug must not take the studio down: report it as a failure of its stage
         cause = e.__cause__ or e.__context__
         if isinstance(cause, BaseException) and not isinstance(cause, Exception):
             # Ctrl-C or a SIGTERM handler's exit that surfaced in compiled code as a SystemError: it
             # must stop the command, not become a failed plan.
             raise cause from None
         stage = timer.current[-1] if timer.current and timer.current[-1] in STAGES else "verify"
-        failure = Failure(stage, f"internal error in stage '{stage}': {type(e).__name__}: {e} "
-                          "(please report it with the scene file)", details={"internal": True})
+        failure = Failure(
+            stage,
+            f"internal error in stage '{stage}': {type(e).__name__}: {e} "
+            "(please report it with the scene file)",
+            details={"internal": True},
+        )
     timer.ms["total"] = (time.perf_counter() - t_all) * 1e3
     verification = done.verification
     if failure is None and done.arm is not None and done.arm.failure is not None:
@@ -169,10 +214,21 @@ def _attempt(scene: Scene, params: Params, avoidance: bool, choices: dict[int, B
         bad = verification.failed
         details = "; ".join(f"{k}: {verification.checks[k].get('detail', '')}" for k in bad)
         task = _failing_task(verification, done.manipulations)
-        failure = Failure("verify", "the independent verifier rejected the plan: " + details, task=task,
-                          details={"failed_checks": bad})
-    return Plan(status="failed" if failure else "ok", failure=failure, scene=scene, params=params,
-                timings_ms=timer.ms, no_avoidance=not avoidance, **done.plan_fields())
+        failure = Failure(
+            "verify",
+            "the independent verifier rejected the plan: " + details,
+            task=task,
+            details={"failed_checks": bad},
+        )
+    return Plan(
+        status="failed" if failure else "ok",
+        failure=failure,
+        scene=scene,
+        params=params,
+        timings_ms=timer.ms,
+        no_avoidance=not avoidance,
+        **done.plan_fields(),
+    )
 
 
 def _failing_task(verification: dict, manipulations) -> int | None:
@@ -260,17 +316,29 @@ class _Progress:
         return {
             "w_min": None if ws is None else np.asarray(ws.w_min, float),
             "w_max": None if ws is None else np.asarray(ws.w_max, float),
-            "grid_stats": pa.grid_stats if pa else {}, "waypoints": pa.waypoints if pa else None,
-            "paths": pa.paths if pa else (), "corridor": base.spans if base else (),
-            "manipulations": self.manipulations, "base": base.curve if base else None,
-            "ee_pieces": arm.pieces if arm else (), "samples": self.samples, "verification": self.verification,
+            "grid_stats": pa.grid_stats if pa else {},
+            "waypoints": pa.waypoints if pa else None,
+            "paths": pa.paths if pa else (),
+            "corridor": base.spans if base else (),
+            "manipulations": self.manipulations,
+            "base": base.curve if base else None,
+            "ee_pieces": arm.pieces if arm else (),
+            "samples": self.samples,
+            "verification": self.verification,
             "quality": self.quality,
         }
 
 
 # ------------------------------------------------------------------------- stages
-def _run(scene: Scene, params: Params, timer: _Timer, done: _Progress, avoidance: bool,
-         choices: dict[int, BaseChoice], cache: PlanCache) -> None:
+def _run(
+    scene: Scene,
+    params: Params,
+    timer: _Timer,
+    done: _Progress,
+    avoidance: bool,
+    choices: dict[int, BaseChoice],
+    cache: PlanCache,
+) -> None:
     """The stages in order, each result kept in ``done`` as soon as it exists."""
     with timer.stage("workspace"):
         done.workspace = ws = revised_workspace(params)
@@ -283,47 +351,90 @@ def _run(scene: Scene, params: Params, timer: _Timer, done: _Progress, avoidance
     margin = h / np.sqrt(2.0)
     r_fly = params.r_S + margin
     # What the A* keeps from every box, in parts, so that a failure can say why it is not r_S.
-    clearance = Margin((("the robot's sphere r_S", params.r_S),
-                        (f"half the diagonal of the {h:g} m face-point lattice", margin),
-                        ("the corridor overlap radius", params.corridor_overlap_radius)))
+    clearance = Margin(
+        (
+            ("the robot's sphere r_S", params.r_S),
+            (f"half the diagonal of the {h:g} m face-point lattice", margin),
+            ("the corridor overlap radius", params.corridor_overlap_radius),
+        )
+    )
     labels = ["start"] + [f"the {t.kind} at {_fmt(t.position)}" for t in scene.tasks] + ["end"]
     with timer.stage("grasp"):
         done.grasps = g = _grasp_stage(scene, params, choices, w_min, w_max, clearance)
     rests = np.array([scene.start, *g.positions, scene.end], float)  # the base is at rest here
     with timer.stage("path"):
-        done.paths = _search_space(scene, params, timer, g, rests, r_fly)  # kept if the search fails
+        done.paths = _search_space(
+            scene, params, timer, g, rests, r_fly
+        )  # kept if the search fails
         done.paths = replace(done.paths, paths=_search_legs(done.paths, labels, clearance, cache))
     with timer.stage("corridor"):
         done.leg_cells = _corridor_stage(scene, params, done.paths, labels, h, margin, cache)
-        manip = [corridor_mod.manipulation_polytope(np.asarray(t.position), g.yaws[i], w_min, w_max)
-                 for i, t in enumerate(scene.tasks)]
+        manip = [
+            corridor_mod.manipulation_polytope(np.asarray(t.position), g.yaws[i], w_min, w_max)
+            for i, t in enumerate(scene.tasks)
+        ]
     with timer.stage("base_trajectory"):
         # The arm travels from its top point to the workspace centre relative to the base, and the
         # base comes in while it does: the EE's travel in the world is about the sum.
-        travel = float(np.linalg.norm(top_point(w_min, w_max) - 0.5 * (w_min + w_max))) + REACH_BASE_TRAVEL
-        done.base = base = _plan_base(scene, params, rests, done.paths.paths, done.leg_cells, manip, labels,
-                                      params.reach_time(travel), g, choices, cache)
+        travel = (
+            float(np.linalg.norm(top_point(w_min, w_max) - 0.5 * (w_min + w_max)))
+            + REACH_BASE_TRAVEL
+        )
+        done.base = base = _plan_base(
+            scene,
+            params,
+            rests,
+            done.paths.paths,
+            done.leg_cells,
+            manip,
+            labels,
+            params.reach_time(travel),
+            g,
+            choices,
+            cache,
+        )
     with timer.stage("ee_trajectory"):
-        done.arm = arm = _plan_arm(scene, params, base, w_min, w_max, avoidance, list(g.blocked), cache)
+        done.arm = arm = _plan_arm(
+            scene, params, base, w_min, w_max, avoidance, list(g.blocked), cache
+        )
     with timer.stage("samples"):
-        done.samples = _samples(params, base.curve, base.yaw, arm.manipulations, arm.pieces, w_min, w_max)
-        done.quality = flight_quality(done.samples, arm.manipulations, params, scene.start, scene.end)
+        done.samples = _samples(
+            params, base.curve, base.yaw, arm.manipulations, arm.pieces, w_min, w_max
+        )
+        done.quality = flight_quality(
+            done.samples, arm.manipulations, params, scene.start, scene.end
+        )
     with timer.stage("verify"):
         from .verify import verify
 
-        done.verification = Verification(verify(scene, params, w_min, w_max, done.samples, arm.manipulations,
-                                                base.spans, base_trajectory=base.curve))
+        done.verification = Verification(
+            verify(
+                scene,
+                params,
+                w_min,
+                w_max,
+                done.samples,
+                arm.manipulations,
+                base.spans,
+                base_trajectory=base.curve,
+            )
+        )
 
 
-def _grasp_stage(scene: Scene, params: Params, choices: dict[int, BaseChoice], w_min, w_max,
-                 clearance: Margin) -> _Grasps:
+def _grasp_stage(
+    scene: Scene, params: Params, choices: dict[int, BaseChoice], w_min, w_max, clearance: Margin
+) -> _Grasps:
     """Near a task the robot is its real shape (approach.py): the flight ends at a hover point where
     the sphere is clear, and the base flies straight in from there (docs/deviations.md)."""
     p_top = top_point(w_min, w_max)
     yaws = [choices.get(i, BaseChoice()).yaw for i in range(len(scene.tasks))]
     yaws = [t.yaw if y is None else y for t, y in zip(scene.tasks, yaws)]
-    grasp = [base_grasp_position(np.asarray(t.position), yaws[i], w_min, w_max,
-                                 choices.get(i, BaseChoice()).offset) for i, t in enumerate(scene.tasks)]
+    grasp = [
+        base_grasp_position(
+            np.asarray(t.position), yaws[i], w_min, w_max, choices.get(i, BaseChoice()).offset
+        )
+        for i, t in enumerate(scene.tasks)
+    ]
     rests = [np.asarray(scene.start, float)] + grasp + [np.asarray(scene.end, float)]
     # The hover point is an A* waypoint: clear of the inflated grid by a cell more.
     r_hover = Margin(clearance.parts + (("a grid cell", scene.resolution),))
@@ -331,22 +442,55 @@ def _grasp_stage(scene: Scene, params: Params, choices: dict[int, BaseChoice], w
     for i in range(len(scene.tasks)):
         blocked.append(check_grasp_clearance(scene, i, grasp[i], params, yaws[i]))
         rank = choices.get(i, BaseChoice()).direction_rank
-        ins.append(find_approach(scene, i, grasp[i], yaws[i], rests[i], p_top, params, r_hover, rank,
-                                 "approach", blocked[i]))
+        ins.append(
+            find_approach(
+                scene,
+                i,
+                grasp[i],
+                yaws[i],
+                rests[i],
+                p_top,
+                params,
+                r_hover,
+                rank,
+                "approach",
+                blocked[i],
+            )
+        )
         # Coming from and going to the same place (start == end, say): the same way out.
-        same = rank == 0 and np.allclose(rests[i + 2][:2] - grasp[i][:2], rests[i][:2] - grasp[i][:2])
-        outs.append(ins[i] if same else find_approach(scene, i, grasp[i], yaws[i], rests[i + 2], p_top,
-                                                      params, r_hover, 0, "leave", blocked[i]))
+        same = rank == 0 and np.allclose(
+            rests[i + 2][:2] - grasp[i][:2], rests[i][:2] - grasp[i][:2]
+        )
+        outs.append(
+            ins[i]
+            if same
+            else find_approach(
+                scene,
+                i,
+                grasp[i],
+                yaws[i],
+                rests[i + 2],
+                p_top,
+                params,
+                r_hover,
+                0,
+                "leave",
+                blocked[i],
+            )
+        )
     return _Grasps(tuple(yaws), tuple(grasp), tuple(blocked), tuple(ins), tuple(outs))
 
 
-def _search_space(scene: Scene, params: Params, timer: _Timer, g: _Grasps, rests: np.ndarray,
-                  r_fly: float) -> _Paths:
+def _search_space(
+    scene: Scene, params: Params, timer: _Timer, g: _Grasps, rests: np.ndarray, r_fly: float
+) -> _Paths:
     """The A* legs' ends (start -> hover of task 0, departure point of task i -> hover of task i + 1,
     ...), the grid and its free space; no paths yet."""
     n = len(scene.tasks)
-    leg_ends = [(rests[0] if i == 0 else g.outs[i - 1].p_H, rests[-1] if i == n else g.ins[i].p_H)
-                for i in range(n + 1)]
+    leg_ends = [
+        (rests[0] if i == 0 else g.outs[i - 1].p_H, rests[-1] if i == n else g.ins[i].p_H)
+        for i in range(n + 1)
+    ]
     waypoints = np.array([p for pair in leg_ends for p in pair], float)
     with timer.stage("grid"):
         grid = grid_from_scene(scene)
@@ -354,7 +498,9 @@ def _search_space(scene: Scene, params: Params, timer: _Timer, g: _Grasps, rests
     return _Paths(waypoints, grid.stats(), (), grid, free)
 
 
-def _search_legs(sp: _Paths, labels: list[str], clearance: Margin, cache: PlanCache) -> tuple[np.ndarray, ...]:
+def _search_legs(
+    sp: _Paths, labels: list[str], clearance: Margin, cache: PlanCache
+) -> tuple[np.ndarray, ...]:
     """One A* path per leg between consecutive pairs of ``sp.waypoints``."""
     grid, free, n = sp.grid, sp.free, len(sp.waypoints) // 2 - 1
     free_key = digest(free, grid.origin, grid.resolution)
@@ -364,15 +510,29 @@ def _search_legs(sp: _Paths, labels: list[str], clearance: Margin, cache: PlanCa
         la = labels[li] if li == 0 else f"the departure from {labels[li]}"
         lb = labels[li + 1] if li == n else f"the hover point above {labels[li + 1]}"
         # A success reads the free mask and, at the two ends, the occupancy (a failure is not kept).
-        ends_occupied = [bool(grid.occupied[grid.index_of(p)]) if grid.contains(p) else None for p in (a, b)]
+        ends_occupied = [
+            bool(grid.occupied[grid.index_of(p)]) if grid.contains(p) else None for p in (a, b)
+        ]
         key = digest("path", free_key, a, b, la, lb, clearance.parts, ends_occupied)
-        paths += cache.get("path", key, lambda: [frozen(q) for q in plan_legs(grid, free, [a, b], [la, lb],
-                                                                               robot_radius=clearance)])
+        paths += cache.get(
+            "path",
+            key,
+            lambda: [
+                frozen(q) for q in plan_legs(grid, free, [a, b], [la, lb], robot_radius=clearance)
+            ],
+        )
     return tuple(paths)
 
 
-def _corridor_stage(scene: Scene, params: Params, pa: _Paths, labels: list[str], h: float, margin: float,
-                    cache: PlanCache) -> tuple[list, ...]:
+def _corridor_stage(
+    scene: Scene,
+    params: Params,
+    pa: _Paths,
+    labels: list[str],
+    h: float,
+    margin: float,
+    cache: PlanCache,
+) -> tuple[list, ...]:
     """The corridor cells of every leg (``corridor.decompose``); a cell too thin for the robot's
     sphere fails the stage, naming the leg and the place."""
     obstacle_points = pa.grid.surface_points(h)
@@ -386,17 +546,28 @@ def _corridor_stage(scene: Scene, params: Params, pa: _Paths, labels: list[str],
         # decompose() adds sqrt(3)/2 * voxel to the radius: pass the voxel that makes it ``margin``.
         voxel = 2.0 * margin / np.sqrt(3.0)
         args = (path, obstacle_points, scene.bounds.min, scene.bounds.max, params.r_S, voxel)
-        kw = {"local_box": params.corridor_local_box, "overlap_radius": params.corridor_overlap_radius,
-              "point_owner": owners, "obstacle_names": tuple(pa.grid.obstacle_names)}
-        key = digest("corridor", path, points_key, *args[2:],
-                     {k: v for k, v in kw.items() if k not in ("point_owner", "obstacle_names")})
+        kw = {
+            "local_box": params.corridor_local_box,
+            "overlap_radius": params.corridor_overlap_radius,
+            "point_owner": owners,
+            "obstacle_names": tuple(pa.grid.obstacle_names),
+        }
+        key = digest(
+            "corridor",
+            path,
+            points_key,
+            *args[2:],
+            {k: v for k, v in kw.items() if k not in ("point_owner", "obstacle_names")},
+        )
         cells = cache.get("corridor", key, lambda: corridor_mod.decompose(*args, **kw))
         for c in cells:
             if c.deficit > 1e-9:
                 raise PlanningError(
-                    "corridor", f"the corridor around {labels[li]} -> {labels[li + 1]} is too thin for the "
+                    "corridor",
+                    f"the corridor around {labels[li]} -> {labels[li + 1]} is too thin for the "
                     f"robot sphere near {_fmt(c.segment[0])} (short by {c.deficit:.3f} m)",
-                    point=tuple(c.segment[0]))
+                    point=tuple(c.segment[0]),
+                )
         leg_cells.append(cells)
     return tuple(leg_cells)
 
@@ -427,11 +598,15 @@ REACH_BASE_TRAVEL = 0.08
 travel, it sets ``Params.reach_time``)."""
 
 
-def _free_space(scene: Scene, params: Params, grid, waypoints: np.ndarray, r_fly: float) -> np.ndarray:
+def _free_space(
+    scene: Scene, params: Params, grid, waypoints: np.ndarray, r_fly: float
+) -> np.ndarray:
     """Cells the A* may use: clear of every box by ``r_fly`` plus the corridor overlap radius (so
     consecutive cells can share a ball), and of the room's walls, floor and ceiling by ``r_S``."""
     free = ~grid.inflate_exact(r_fly + params.corridor_overlap_radius)
-    centres = [grid.origin[a] + (np.arange(grid.shape[a]) + 0.5) * grid.resolution for a in range(3)]
+    centres = [
+        grid.origin[a] + (np.arange(grid.shape[a]) + 0.5) * grid.resolution for a in range(3)
+    ]
     lo, hi = np.asarray(scene.bounds.min), np.asarray(scene.bounds.max)
     for a in range(3):
         idx = [slice(None)] * 3
@@ -440,9 +615,12 @@ def _free_space(scene: Scene, params: Params, grid, waypoints: np.ndarray, r_fly
     for w, name in ((scene.start, "start"), (scene.end, "end")):
         w = np.asarray(w, float)
         if np.any(w < lo + params.r_S - 1e-9) or np.any(w > hi - params.r_S + 1e-9):
-            raise PlanningError("path", f"the {name} {_fmt(w)} is closer than the robot radius "
-                                f"{params.r_S:.2f} m to the room's walls, floor or ceiling",
-                                point=tuple(float(x) for x in w))
+            raise PlanningError(
+                "path",
+                f"the {name} {_fmt(w)} is closer than the robot radius "
+                f"{params.r_S:.2f} m to the room's walls, floor or ceiling",
+                point=tuple(float(x) for x in w),
+            )
     # A waypoint whose own clearance is enough may sit in a cell whose centre is not: free that
     # cell so the search starts from the exact point (the corridor checks the segments again).
     for w in waypoints:
@@ -452,8 +630,19 @@ def _free_space(scene: Scene, params: Params, grid, waypoints: np.ndarray, r_fly
     return free
 
 
-def _plan_base(scene, params, rests, paths, leg_cells, manip, labels, reach, g: _Grasps, choices,
-               cache: PlanCache) -> _Base:
+def _plan_base(
+    scene,
+    params,
+    rests,
+    paths,
+    leg_cells,
+    manip,
+    labels,
+    reach,
+    g: _Grasps,
+    choices,
+    cache: PlanCache,
+) -> _Base:
     """One QP per leg, joined by the holds at the grasps (Sec. IV, docs/deviations.md): returns the
     base curve, its yaw profile, the corridor spans with their times and the manipulations' timing.
 
@@ -491,11 +680,19 @@ def _plan_base(scene, params, rests, paths, leg_cells, manip, labels, reach, g: 
             polyline = polyline + [rests[li + 1]]
         if not cells:  # start == end with nothing to do
             continue
-        leg = Leg(rests[li], rests[li + 1], tuple(cells), _dedupe(np.array(polyline)), min_durations=minimum,
-                  via={k: v for k, v in via.items() if k < len(cells)})
+        leg = Leg(
+            rests[li],
+            rests[li + 1],
+            tuple(cells),
+            _dedupe(np.array(polyline)),
+            min_durations=minimum,
+            via={k: v for k, v in via.items() if k < len(cells)},
+        )
         name = f"{labels[li]} -> {labels[li + 1]}"
         # Solved from t = 0 and kept so; flown from t (the same solution whenever the leg starts).
-        sol = cache.get("leg", _leg_key(leg, params, name), lambda: solve_leg(leg, params, 0.0, name))
+        sol = cache.get(
+            "leg", _leg_key(leg, params, name), lambda: solve_leg(leg, params, 0.0, name)
+        )
         check_duration(t + sol.longest_tried, params, name)
         curve = sol.curve.shifted(t)
         parts.append(curve)
@@ -504,8 +701,17 @@ def _plan_base(scene, params, rests, paths, leg_cells, manip, labels, reach, g: 
         owner = np.asarray(sol.cell_of_segment)
         for k, cell in enumerate(cells):
             segs = np.flatnonzero(owner == k)
-            spans.append(CorridorSpan(cell.A, cell.b, float(curve.knots[segs[0]]), float(curve.knots[segs[-1] + 1]),
-                                      cell.kind, li, cell.task))
+            spans.append(
+                CorridorSpan(
+                    cell.A,
+                    cell.b,
+                    float(curve.knots[segs[0]]),
+                    float(curve.knots[segs[-1] + 1]),
+                    cell.kind,
+                    li,
+                    cell.task,
+                )
+            )
         # Yaw turns smoothly over the moving cells only; constant near a task.
         i0 = 1 if prev_task is not None else 0
         i1 = len(sol.cells) - (1 if next_task is not None else 0)
@@ -514,8 +720,12 @@ def _plan_base(scene, params, rests, paths, leg_cells, manip, labels, reach, g: 
         if i1 > i0:
             yaw_pieces.append((float(curve.knots[i0]), float(curve.knots[i1]), yaw_now, yaw_target))
         elif abs(yaw_target - yaw_now) > 1e-12:
-            raise PlanningError("base_trajectory", f"no moving stage between {labels[li]} and {labels[li + 1]} "
-                                "to turn the base's yaw in", task=next_task)
+            raise PlanningError(
+                "base_trajectory",
+                f"no moving stage between {labels[li]} and {labels[li + 1]} "
+                "to turn the base's yaw in",
+                task=next_task,
+            )
         yaw_now = yaw_target
         if prev_task is not None:
             pending[prev_task] = float(curve.knots[1])
@@ -523,26 +733,55 @@ def _plan_base(scene, params, rests, paths, leg_cells, manip, labels, reach, g: 
         if next_task is not None:
             task = scene.tasks[next_task]
             t_G = t
-            parts.append(PiecewiseBezier.hold(rests[li + 1], t_G, t_G + params.t_grip, params.base_degree))
-            spans.append(CorridorSpan(manip[next_task].A, manip[next_task].b, t_G, t_G + params.t_grip,
-                                      "manipulation", li, next_task))
+            parts.append(
+                PiecewiseBezier.hold(rests[li + 1], t_G, t_G + params.t_grip, params.base_degree)
+            )
+            spans.append(
+                CorridorSpan(
+                    manip[next_task].A,
+                    manip[next_task].b,
+                    t_G,
+                    t_G + params.t_grip,
+                    "manipulation",
+                    li,
+                    next_task,
+                )
+            )
             t = t_G + params.t_grip
             choice = choices.get(next_task, BaseChoice())
-            manipulations.append(Manipulation(
-                index=next_task, kind=task.kind, position=np.asarray(task.position, float), yaw=yaws[next_task],
-                base_position=rests[li + 1], t_B=float(curve.knots[-2]), t_G=t_G, t_grip=params.t_grip,
-                t_retracted=math.nan, t_approach=float(curve.knots[-2]),
-                t_cone_reach=t_G - (1.0 - params.tau_C) * reach, t_cone_retract=t + (1.0 - params.tau_C) * reach,
-                hover_point=ins[next_task].p_H, depart_point=outs[next_task].p_H,
-                approach_direction=ins[next_task].direction, depart_direction=outs[next_task].direction,
-                base_choice={**choice.describe(), "base_position": [float(x) for x in rests[li + 1]],
-                             "approach_direction": [float(x) for x in ins[next_task].direction],
-                             "approach_clearance_m": ins[next_task].clearance,
-                             "depart_clearance_m": outs[next_task].clearance,
-                             "approach_arm_sweep_m": ins[next_task].arm_clearance,
-                             "depart_arm_sweep_m": outs[next_task].arm_clearance}))
+            manipulations.append(
+                Manipulation(
+                    index=next_task,
+                    kind=task.kind,
+                    position=np.asarray(task.position, float),
+                    yaw=yaws[next_task],
+                    base_position=rests[li + 1],
+                    t_B=float(curve.knots[-2]),
+                    t_G=t_G,
+                    t_grip=params.t_grip,
+                    t_retracted=math.nan,
+                    t_approach=float(curve.knots[-2]),
+                    t_cone_reach=t_G - (1.0 - params.tau_C) * reach,
+                    t_cone_retract=t + (1.0 - params.tau_C) * reach,
+                    hover_point=ins[next_task].p_H,
+                    depart_point=outs[next_task].p_H,
+                    approach_direction=ins[next_task].direction,
+                    depart_direction=outs[next_task].direction,
+                    base_choice={
+                        **choice.describe(),
+                        "base_position": [float(x) for x in rests[li + 1]],
+                        "approach_direction": [float(x) for x in ins[next_task].direction],
+                        "approach_clearance_m": ins[next_task].clearance,
+                        "depart_clearance_m": outs[next_task].clearance,
+                        "approach_arm_sweep_m": ins[next_task].arm_clearance,
+                        "depart_arm_sweep_m": outs[next_task].arm_clearance,
+                    },
+                )
+            )
     # The retract lasts the flight out along the departure tube, known from the next leg.
-    manipulations = [replace(m, t_retracted=pending[m.index], t_depart=pending[m.index]) for m in manipulations]
+    manipulations = [
+        replace(m, t_retracted=pending[m.index], t_depart=pending[m.index]) for m in manipulations
+    ]
     if not parts:
         parts.append(PiecewiseBezier.hold(rests[0], 0.0, 1.0, params.base_degree))
     base = PiecewiseBezier.concatenate(parts)
@@ -552,24 +791,41 @@ def _plan_base(scene, params, rests, paths, leg_cells, manip, labels, reach, g: 
 
 def _leg_key(leg: Leg, params: Params, name: str) -> bytes:
     """Everything ``solve_leg`` reads (the name appears in its messages)."""
-    return digest("leg", leg.p_start, leg.p_end, [(c.A, c.b, c.kind, c.task) for c in leg.cells], leg.path,
-                  leg.fixed_durations, leg.min_durations, leg.via, params, name)
+    return digest(
+        "leg",
+        leg.p_start,
+        leg.p_end,
+        [(c.A, c.b, c.kind, c.task) for c in leg.cells],
+        leg.path,
+        leg.fixed_durations,
+        leg.min_durations,
+        leg.via,
+        params,
+        name,
+    )
 
 
 def _dedupe(polyline: np.ndarray) -> np.ndarray:
-    keep = [0] + [i for i in range(1, len(polyline)) if np.linalg.norm(polyline[i] - polyline[i - 1]) > 1e-9]
+    keep = [0] + [
+        i for i in range(1, len(polyline)) if np.linalg.norm(polyline[i] - polyline[i - 1]) > 1e-9
+    ]
     return polyline[keep] if len(keep) > 1 else polyline[:2]
 
 
-def _plan_arm(scene, params, flight: _Base, w_min, w_max, avoidance, blocked, cache: PlanCache) -> _Arm:
+def _plan_arm(
+    scene, params, flight: _Base, w_min, w_max, avoidance, blocked, cache: PlanCache
+) -> _Arm:
     """Reach and retract of every manipulation: EE QP plus the collision loop (Sec. V).
 
     ``blocked[i]`` names the obstacles the shape polyhedron meets at task ``i``'s grasp pose: no
     iteration can clear those, so that task gets one QP and a failure that says why."""
     p_top = top_point(w_min, w_max)
     # A window shorter than its tube gets a few collision-loop iterations, the whole tube all of them.
-    quick = params.model_copy(update={"collision_max_iterations": min(QUICK_LOOP_ITERATIONS,
-                                                                        params.collision_max_iterations)})
+    quick = params.model_copy(
+        update={
+            "collision_max_iterations": min(QUICK_LOOP_ITERATIONS, params.collision_max_iterations)
+        }
+    )
     base, yaw = flight.curve, flight.yaw
     pieces = []
     done = []
@@ -577,17 +833,38 @@ def _plan_arm(scene, params, flight: _Base, w_min, w_max, avoidance, blocked, ca
     for m in flight.manipulations:
         t_rel = m.t_G + m.t_grip
         # Everything the shape can touch: the base over the reach and the retract, the object, + l_S + r_S.
-        window = np.concatenate([np.linspace(m.t_approach, m.t_G, 50), np.linspace(t_rel, m.t_depart, 50)])
+        window = np.concatenate(
+            [np.linspace(m.t_approach, m.t_G, 50), np.linspace(t_rel, m.t_depart, 50)]
+        )
         boxes = scene.planning_boxes()  # a mesh as its cover of boxes, each named after it
-        local = local_obstacles(boxes, np.vstack([base.evaluate(window), m.position[None]]), params.l_S + params.r_S)
+        local = local_obstacles(
+            boxes, np.vstack([base.evaluate(window), m.position[None]]), params.l_S + params.r_S
+        )
         obs = ObstacleSet(boxes, local)
         stats: dict[str, Any] = {"local_map": list(dict.fromkeys(obs.names))}
         total_len, colliding, mirrors, iters, free, stretches = 0.0, set(), [], 0, True, []
         times, cones = {}, {}
         for phase in ("reach", "retract"):
-            key = _arm_key(phase, base, yaw, m, obs, params, w_min, w_max, avoidance, blocked[m.index])
-            ph = cache.get("arm", key, lambda: _arm_phase(phase, base, yaw, m, obs, params, quick, w_min, w_max,
-                                                         p_top, avoidance and not blocked[m.index]))
+            key = _arm_key(
+                phase, base, yaw, m, obs, params, w_min, w_max, avoidance, blocked[m.index]
+            )
+            ph = cache.get(
+                "arm",
+                key,
+                lambda: _arm_phase(
+                    phase,
+                    base,
+                    yaw,
+                    m,
+                    obs,
+                    params,
+                    quick,
+                    w_min,
+                    w_max,
+                    p_top,
+                    avoidance and not blocked[m.index],
+                ),
+            )
             res = ph.loop
             times[phase], cones[phase] = (ph.t0, ph.t1), ph.cone_time
             what = f"the {phase} of the {m.kind} at {_fmt(m.position)} (task {m.index})"
@@ -598,26 +875,53 @@ def _plan_arm(scene, params, flight: _Base, w_min, w_max, avoidance, blocked, ca
             mirrors += list(res.mirrors)
             stretches += list(res.stretches)
             free &= res.collision_free
-            stats[phase] = {"iterations": res.iterations, "qp_ms": round(res.qp_ms, 3),
-                            "check_ms": round(res.check_ms, 3), "fit_error_m": ph.fit_error,
-                            "collision_length_m": res.collision_length, "colliding": list(res.colliding),
-                            "lambdas": list(res.lambdas), "history_m": list(res.history)}
+            stats[phase] = {
+                "iterations": res.iterations,
+                "qp_ms": round(res.qp_ms, 3),
+                "check_ms": round(res.check_ms, 3),
+                "fit_error_m": ph.fit_error,
+                "collision_length_m": res.collision_length,
+                "colliding": list(res.colliding),
+                "lambdas": list(res.lambdas),
+                "history_m": list(res.history),
+            }
             if not res.collision_free and avoidance and failure is None:
                 worst = (blocked[m.index] or res.colliding or (None,))[0]
-                why = (f"at the grasp pose itself the arm's shape polyhedron overlaps {worst!r}, so no arm motion "
-                       f"can avoid it" if blocked[m.index] else f"after {res.iterations} collision-loop iterations")
-                failure = Failure("collision", f"the arm collides with obstacle {worst!r} over "
-                                  f"{res.collision_length:.3f} m during {what}: {why}", obstacle=worst, task=m.index,
-                                  point=tuple(float(x) for x in m.position),
-                                  details={"colliding": list(res.colliding),
-                                           "under_the_gripper": _under_gripper(scene, m, params)})
+                why = (
+                    f"at the grasp pose itself the arm's shape polyhedron overlaps {worst!r}, so no arm motion "
+                    f"can avoid it"
+                    if blocked[m.index]
+                    else f"after {res.iterations} collision-loop iterations"
+                )
+                failure = Failure(
+                    "collision",
+                    f"the arm collides with obstacle {worst!r} over "
+                    f"{res.collision_length:.3f} m during {what}: {why}",
+                    obstacle=worst,
+                    task=m.index,
+                    point=tuple(float(x) for x in m.position),
+                    details={
+                        "colliding": list(res.colliding),
+                        "under_the_gripper": _under_gripper(scene, m, params),
+                    },
+                )
         (t_B, _), (_, t_ret) = times["reach"], times["retract"]
-        done.append(replace(m, t_B=t_B, t_retracted=t_ret, t_cone_reach=m.t_G - cones["reach"],
-                            t_cone_retract=t_rel + cones["retract"],
-                            collision_iterations=iters, collision_free=free, collision_length_m=total_len,
-                            colliding_obstacles=tuple(sorted(colliding)), mirror_points=tuple(mirrors),
-                            collision_stretches=tuple(stretches),
-                            ee_stats=stats))
+        done.append(
+            replace(
+                m,
+                t_B=t_B,
+                t_retracted=t_ret,
+                t_cone_reach=m.t_G - cones["reach"],
+                t_cone_retract=t_rel + cones["retract"],
+                collision_iterations=iters,
+                collision_free=free,
+                collision_length_m=total_len,
+                colliding_obstacles=tuple(sorted(colliding)),
+                mirror_points=tuple(mirrors),
+                collision_stretches=tuple(stretches),
+                ee_stats=stats,
+            )
+        )
     return _Arm(tuple(done), tuple(pieces), failure)
 
 
@@ -633,8 +937,19 @@ class _ArmPhase:
     fit_error: float
 
 
-def _arm_phase(phase: str, base, yaw, m: Manipulation, obs: ObstacleSet, params: Params, quick: Params,
-               w_min, w_max, p_top, loop_avoid: bool) -> _ArmPhase:
+def _arm_phase(
+    phase: str,
+    base,
+    yaw,
+    m: Manipulation,
+    obs: ObstacleSet,
+    params: Params,
+    quick: Params,
+    w_min,
+    w_max,
+    p_top,
+    loop_avoid: bool,
+) -> _ArmPhase:
     """The reach (``phase == "reach"``) or the retract of manipulation ``m``: the shortest window
     whose EE QP is feasible and whose collision loop clears it (Sec. V). Reads the base and its yaw
     over the phase's tube only (``_arm_key`` lists what it reads)."""
@@ -659,10 +974,26 @@ def _arm_phase(phase: str, base, yaw, m: Manipulation, obs: ObstacleSet, params:
         c_B, fit_err = fit_base(base, t0, t1, params.ee_degree)
         # The yaw is constant near a task, so the EE's jerk while flying is the base's.
         j_fly = base.evaluate([t0 if reach else t1], 3)[0]
-        return EEProblem(t0, t1, np.asarray(p0), np.asarray(v0), np.asarray(a0), np.asarray(p1),
-                         np.asarray(v1), np.asarray(a1), c_B, fit_err, m.yaw, m.position, reach,
-                         w_min, w_max, cone_time=min(max((1.0 - params.tau_C) * s, cone_least), cone_most, s),
-                         j0=j_fly if reach else np.zeros(3), j1=np.zeros(3) if reach else j_fly)
+        return EEProblem(
+            t0,
+            t1,
+            np.asarray(p0),
+            np.asarray(v0),
+            np.asarray(a0),
+            np.asarray(p1),
+            np.asarray(v1),
+            np.asarray(a1),
+            c_B,
+            fit_err,
+            m.yaw,
+            m.position,
+            reach,
+            w_min,
+            w_max,
+            cone_time=min(max((1.0 - params.tau_C) * s, cone_least), cone_most, s),
+            j0=j_fly if reach else np.zeros(3),
+            j1=np.zeros(3) if reach else j_fly,
+        )
 
     # The arm works over the last part of the tube, retracted before it. No window is shorter than
     # the EE's own per-axis bound from where it starts: the bound at the longest window that equals
@@ -671,7 +1002,9 @@ def _arm_phase(phase: str, base, yaw, m: Manipulation, obs: ObstacleSet, params:
     for _ in range(6):
         t_move = m.t_G - lo if reach else t_rel + lo
         p_move, v_move, _ = initial_condition(base, yaw, t_move, p_top)
-        bound = arm_bound(p_move, v_move if reach else -v_move, m.position, params.ee_v_max, params.ee_a_max)
+        bound = arm_bound(
+            p_move, v_move if reach else -v_move, m.position, params.ee_v_max, params.ee_a_max
+        )
         if bound >= 0.98 * lo:
             break
         lo = bound
@@ -695,16 +1028,25 @@ def _arm_phase(phase: str, base, yaw, m: Manipulation, obs: ObstacleSet, params:
             s = min(WINDOW_GROWTH * s, longest)
             continue
         if last or qp.solve()[0].ok:
-            res = collision_loop(qp, base, obs, params if last or not loop_avoid else quick, loop_avoid)
+            res = collision_loop(
+                qp, base, obs, params if last or not loop_avoid else quick, loop_avoid
+            )
             if last or not loop_avoid or (res.ctrl is not None and res.collision_free):
                 break
         s = min(WINDOW_GROWTH * s, longest)
     if res.ctrl is None:
         what = f"the {phase} of the {m.kind} at {_fmt(m.position)} (task {m.index})"
-        raise PlanningError("ee_trajectory", f"no feasible end-effector trajectory for {what}: infeasible "
-                            f"because of {FAMILY_WORDS.get(res.infeasible_family, res.infeasible_family)}",
-                            task=m.index, point=tuple(m.position), details={"family": res.infeasible_family})
-    return _ArmPhase(qp.prob.t0, qp.prob.t1, qp.curve(res.ctrl), res, qp.prob.cone_time, qp.prob.fit_error)
+        raise PlanningError(
+            "ee_trajectory",
+            f"no feasible end-effector trajectory for {what}: infeasible "
+            f"because of {FAMILY_WORDS.get(res.infeasible_family, res.infeasible_family)}",
+            task=m.index,
+            point=tuple(m.position),
+            details={"family": res.infeasible_family},
+        )
+    return _ArmPhase(
+        qp.prob.t0, qp.prob.t1, qp.curve(res.ctrl), res, qp.prob.cone_time, qp.prob.fit_error
+    )
 
 
 def _window(curve: PiecewiseBezier, t0: float, t1: float) -> tuple:
@@ -714,20 +1056,48 @@ def _window(curve: PiecewiseBezier, t0: float, t1: float) -> tuple:
     return curve.knots[k], curve.knots[k + 1], curve.ctrl[k]
 
 
-def _arm_key(phase: str, base, yaw, m: Manipulation, obs: ObstacleSet, params: Params, w_min, w_max,
-             avoidance: bool, blocked: list[str]) -> bytes:
+def _arm_key(
+    phase: str,
+    base,
+    yaw,
+    m: Manipulation,
+    obs: ObstacleSet,
+    params: Params,
+    w_min,
+    w_max,
+    avoidance: bool,
+    blocked: list[str],
+) -> bytes:
     """What ``_arm_phase`` reads: the base and the yaw over the phase's tube, the manipulation's
     times, pose and sweep for this phase, the local obstacles, the parameters, the revised workspace."""
     reach = phase == "reach"
     t0, t1 = (m.t_approach, m.t_G) if reach else (m.t_G + m.t_grip, m.t_depart)
     p = yaw.pieces
     yaw_near = p[(p[:, 1] >= t0) & (p[:, 0] <= t1)]  # pieces that turn within the tube
-    return digest("arm", phase, _window(base, t0, t1), yaw(np.array([t0]), 0), yaw(np.array([t0]), 1),
-                  yaw(np.array([t0]), 2), yaw_near,
-                  m.t_G, m.t_grip, m.t_approach if reach else m.t_depart, m.t_cone_reach if reach else m.t_cone_retract,
-                  m.base_choice.get("approach_arm_sweep_m" if reach else "depart_arm_sweep_m", 0.0),
-                  m.position, m.yaw, m.kind, m.index, tuple(obs.obstacles), params, w_min, w_max, avoidance,
-                  tuple(blocked))
+    return digest(
+        "arm",
+        phase,
+        _window(base, t0, t1),
+        yaw(np.array([t0]), 0),
+        yaw(np.array([t0]), 1),
+        yaw(np.array([t0]), 2),
+        yaw_near,
+        m.t_G,
+        m.t_grip,
+        m.t_approach if reach else m.t_depart,
+        m.t_cone_reach if reach else m.t_cone_retract,
+        m.base_choice.get("approach_arm_sweep_m" if reach else "depart_arm_sweep_m", 0.0),
+        m.position,
+        m.yaw,
+        m.kind,
+        m.index,
+        tuple(obs.obstacles),
+        params,
+        w_min,
+        w_max,
+        avoidance,
+        tuple(blocked),
+    )
 
 
 def _retracted_clear(base, yaw: float, t0: float, t1: float, obs, params, p_top) -> bool:
@@ -747,9 +1117,17 @@ def _under_gripper(scene, m, params) -> list[str]:
     from .grasp import box_distance
 
     phi = m.yaw + 2.0 * np.pi * np.arange(3) / 3.0
-    tri = m.position + np.stack([params.l_C * np.cos(phi), params.l_C * np.sin(phi), np.full(3, -params.l_C)], 1)
-    pts = np.vstack([m.position[None], tri, 0.5 * (tri + np.roll(tri, 1, axis=0)), tri.mean(axis=0)[None]])
-    return list(dict.fromkeys(ob.name for ob in scene.planning_boxes() if min(box_distance(p, ob) for p in pts) <= 0.0))
+    tri = m.position + np.stack(
+        [params.l_C * np.cos(phi), params.l_C * np.sin(phi), np.full(3, -params.l_C)], 1
+    )
+    pts = np.vstack(
+        [m.position[None], tri, 0.5 * (tri + np.roll(tri, 1, axis=0)), tri.mean(axis=0)[None]]
+    )
+    return list(
+        dict.fromkeys(
+            ob.name for ob in scene.planning_boxes() if min(box_distance(p, ob) for p in pts) <= 0.0
+        )
+    )
 
 
 def _samples(params, base, yaw, manipulations, pieces, w_min, w_max) -> Samples:
@@ -779,5 +1157,16 @@ def _samples(params, base, yaw, manipulations, pieces, w_min, w_max) -> Samples:
     local = np.einsum("mji,mj->mi", R, pE - pB)  # R_B^T (p_E - p_B)
     Q, ok = DEFAULT_ARM.ik_body_many(local)
     Q = np.where(ok[:, None], Q, np.nan)
-    return Samples(dt=dt, t=ts, base_position=pB, base_velocity=vB, base_acceleration=aB, base_yaw=psi,
-                   ee_position=pE, ee_velocity=vE, ee_acceleration=aE, joint_angles=Q, phase=tuple(phase))
+    return Samples(
+        dt=dt,
+        t=ts,
+        base_position=pB,
+        base_velocity=vB,
+        base_acceleration=aB,
+        base_yaw=psi,
+        ee_position=pE,
+        ee_velocity=vE,
+        ee_acceleration=aE,
+        joint_angles=Q,
+        phase=tuple(phase),
+    )

@@ -102,12 +102,14 @@ class Record(dict):
 
     def to_dict(self) -> dict[str, Any]:
         """A plain, mutable copy (nested records too)."""
+
         def thaw(x):
             if isinstance(x, Record):
                 return {k: thaw(v) for k, v in x.items()}
             if isinstance(x, list):
                 return [thaw(v) for v in x]
             return x
+
         return thaw(self)
 
 
@@ -125,8 +127,12 @@ class Verification(Record):
 
     def __init__(self, items: Mapping[str, Any] = ()):
         items = dict(items)
-        items["checks"] = Record({k: v if isinstance(v, Check) else Check(v)
-                                  for k, v in dict(items.get("checks") or {}).items()})
+        items["checks"] = Record(
+            {
+                k: v if isinstance(v, Check) else Check(v)
+                for k, v in dict(items.get("checks") or {}).items()
+            }
+        )
         super().__init__(items)
 
     @property
@@ -177,8 +183,15 @@ class CorridorSpan:
         _freeze_fields(self, ("A", "b"))
 
     def to_dict(self) -> dict[str, Any]:
-        return {"A": self.A.tolist(), "b": self.b.tolist(), "t_start": self.t_start, "t_end": self.t_end,
-                "kind": self.kind, "leg": self.leg, "task": self.task}
+        return {
+            "A": self.A.tolist(),
+            "b": self.b.tolist(),
+            "t_start": self.t_start,
+            "t_end": self.t_end,
+            "kind": self.kind,
+            "leg": self.leg,
+            "task": self.task,
+        }
 
 
 @dataclass(frozen=True)
@@ -224,28 +237,62 @@ class Manipulation:
     ee_stats: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        _freeze_fields(self, ("position", "base_position", "hover_point", "depart_point", "approach_direction",
-                              "depart_direction", "base_choice", "collision_stretches", "ee_stats"))
+        _freeze_fields(
+            self,
+            (
+                "position",
+                "base_position",
+                "hover_point",
+                "depart_point",
+                "approach_direction",
+                "depart_direction",
+                "base_choice",
+                "collision_stretches",
+                "ee_stats",
+            ),
+        )
 
     def to_dict(self) -> dict[str, Any]:
         return {
-            "index": self.index, "kind": self.kind, "position": self.position.tolist(), "yaw": self.yaw,
-            "base_position": self.base_position.tolist(), "t_B": self.t_B, "t_G": self.t_G,
-            "t_grip": self.t_grip, "t_retracted": self.t_retracted,
-            "t_approach": self.t_approach, "t_depart": self.t_depart,
-            "hover_point": _list(self.hover_point), "depart_point": _list(self.depart_point),
-            "approach_direction": _list(self.approach_direction), "depart_direction": _list(self.depart_direction),
-            "base_choice": self.base_choice, "t_cone_reach": self.t_cone_reach,
+            "index": self.index,
+            "kind": self.kind,
+            "position": self.position.tolist(),
+            "yaw": self.yaw,
+            "base_position": self.base_position.tolist(),
+            "t_B": self.t_B,
+            "t_G": self.t_G,
+            "t_grip": self.t_grip,
+            "t_retracted": self.t_retracted,
+            "t_approach": self.t_approach,
+            "t_depart": self.t_depart,
+            "hover_point": _list(self.hover_point),
+            "depart_point": _list(self.depart_point),
+            "approach_direction": _list(self.approach_direction),
+            "depart_direction": _list(self.depart_direction),
+            "base_choice": self.base_choice,
+            "t_cone_reach": self.t_cone_reach,
             "t_cone_retract": self.t_cone_retract,
-            "collision_iterations": self.collision_iterations, "collision_free": self.collision_free,
-            "collision_length_m": self.collision_length_m, "colliding_obstacles": list(self.colliding_obstacles),
+            "collision_iterations": self.collision_iterations,
+            "collision_free": self.collision_free,
+            "collision_length_m": self.collision_length_m,
+            "colliding_obstacles": list(self.colliding_obstacles),
             "mirror_points": [list(p) for p in self.mirror_points],
-            "collision_stretches": list(self.collision_stretches), "ee": self.ee_stats,
+            "collision_stretches": list(self.collision_stretches),
+            "ee": self.ee_stats,
         }
 
 
-SAMPLE_KEYS = ("t", "base_position", "base_velocity", "base_acceleration", "base_yaw",
-               "ee_position", "ee_velocity", "ee_acceleration", "joint_angles")
+SAMPLE_KEYS = (
+    "t",
+    "base_position",
+    "base_velocity",
+    "base_acceleration",
+    "base_yaw",
+    "ee_position",
+    "ee_velocity",
+    "ee_acceleration",
+    "joint_angles",
+)
 
 
 @dataclass(frozen=True)
@@ -274,7 +321,11 @@ class Samples:
         for k in SAMPLE_KEYS:
             v = getattr(self, k)
             if v is not None:
-                d[k] = np.where(np.isfinite(v), np.round(v, 7), None).tolist() if k == "joint_angles" else np.round(v, 7).tolist()
+                d[k] = (
+                    np.where(np.isfinite(v), np.round(v, 7), None).tolist()
+                    if k == "joint_angles"
+                    else np.round(v, 7).tolist()
+                )
         d["phase"] = [getattr(p, "value", p) for p in self.phase]
         return d
 
@@ -320,25 +371,28 @@ class Plan:
         p = self.params.model_dump(mode="json")
         if self.w_min is not None:
             p["w_min"], p["w_max"] = self.w_min.tolist(), self.w_max.tolist()
-        return json_safe({
-            "format": PLAN_FORMAT,
-            "status": self.status,
-            "failure": self.failure.to_dict() if self.failure else None,
-            "timings_ms": {k: round(v, 3) for k, v in self.timings_ms.items()},
-            "params": p,
-            "scene": scene_to_dict(self.scene),
-            "grid": self.grid_stats,
-            "waypoints": self.waypoints.tolist() if self.waypoints is not None else [],
-            "paths": [q.tolist() for q in self.paths],
-            "manipulations": [m.to_dict() for m in self.manipulations],
-            "corridor": [c.to_dict() for c in self.corridor],
-            "base_trajectory": None if self.base is None else {
-                "knots": self.base.knots.tolist(), "control_points": self.base.ctrl.tolist()},
-            "samples": self.samples.to_dict() if self.samples is not None else None,
-            "verification": self.verification,
-            "quality": self.quality,
-            "no_avoidance": self.no_avoidance,
-        })
+        return json_safe(
+            {
+                "format": PLAN_FORMAT,
+                "status": self.status,
+                "failure": self.failure.to_dict() if self.failure else None,
+                "timings_ms": {k: round(v, 3) for k, v in self.timings_ms.items()},
+                "params": p,
+                "scene": scene_to_dict(self.scene),
+                "grid": self.grid_stats,
+                "waypoints": self.waypoints.tolist() if self.waypoints is not None else [],
+                "paths": [q.tolist() for q in self.paths],
+                "manipulations": [m.to_dict() for m in self.manipulations],
+                "corridor": [c.to_dict() for c in self.corridor],
+                "base_trajectory": None
+                if self.base is None
+                else {"knots": self.base.knots.tolist(), "control_points": self.base.ctrl.tolist()},
+                "samples": self.samples.to_dict() if self.samples is not None else None,
+                "verification": self.verification,
+                "quality": self.quality,
+                "no_avoidance": self.no_avoidance,
+            }
+        )
 
     def save(self, path) -> None:
         """Write the plan file atomically (``output.atomic_write_text``)."""
@@ -355,12 +409,28 @@ def refused_plan_dict(error: SceneError, no_avoidance: bool = False) -> dict[str
     "scene", the problem in words and in ``details`` (file, field, problem); nothing planned, so
     ``scene`` and ``params`` are ``null`` and the lists empty. Written over ``--out`` so that an
     older plan there never looks current."""
-    failure = Failure("scene", str(error), details={"file": error.source, "field": error.location,
-                                                    "problem": error.problem})
-    return json_safe({
-        "format": PLAN_FORMAT, "status": "failed", "failure": failure.to_dict(), "timings_ms": {},
-        "params": None, "scene": None, "grid": {}, "waypoints": [], "paths": [], "manipulations": [],
-        "corridor": [], "base_trajectory": None, "samples": None, "verification": None, "quality": None,
-        "no_avoidance": no_avoidance,
-    })
-
+    failure = Failure(
+        "scene",
+        str(error),
+        details={"file": error.source, "field": error.location, "problem": error.problem},
+    )
+    return json_safe(
+        {
+            "format": PLAN_FORMAT,
+            "status": "failed",
+            "failure": failure.to_dict(),
+            "timings_ms": {},
+            "params": None,
+            "scene": None,
+            "grid": {},
+            "waypoints": [],
+            "paths": [],
+            "manipulations": [],
+            "corridor": [],
+            "base_trajectory": None,
+            "samples": None,
+            "verification": None,
+            "quality": None,
+            "no_avoidance": no_avoidance,
+        }
+    )

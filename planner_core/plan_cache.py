@@ -93,7 +93,9 @@ class PlanCache:
     max_entries: int = 64
     hits: dict[str, int] = field(default_factory=lambda: dict.fromkeys(CACHED_STAGES, 0))
     misses: dict[str, int] = field(default_factory=lambda: dict.fromkeys(CACHED_STAGES, 0))
-    _store: dict[str, OrderedDict] = field(default_factory=lambda: {s: OrderedDict() for s in CACHED_STAGES})
+    _store: dict[str, OrderedDict] = field(
+        default_factory=lambda: {s: OrderedDict() for s in CACHED_STAGES}
+    )
 
     def get(self, stage: str, key: bytes, compute: Callable[[], T]) -> T:
         """The result stored under ``key`` for ``stage``, else ``compute()`` (stored when it returns)."""
@@ -115,7 +117,10 @@ class PlanCache:
 
     def stats(self) -> dict[str, dict[str, int]]:
         """Hits, misses and entries per stage."""
-        return {s: {"hits": self.hits[s], "misses": self.misses[s], "entries": len(self._store[s])} for s in CACHED_STAGES}
+        return {
+            s: {"hits": self.hits[s], "misses": self.misses[s], "entries": len(self._store[s])}
+            for s in CACHED_STAGES
+        }
 
 
 NO_CACHE = PlanCache(max_entries=0)

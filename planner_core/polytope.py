@@ -153,7 +153,9 @@ class Polytope:
         return Polytope(self.A, self.b + self.A @ t)
 
     # ----------------------------------------------------------------- Chebyshev ball
-    def chebyshev_ball(self, method: str = "highs", start: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+    def chebyshev_ball(
+        self, method: str = "highs", start: np.ndarray | None = None
+    ) -> tuple[np.ndarray, float]:
         """Centre and radius [m] of the largest ball inside ``P``: ``max r`` s.t.
         ``a_i . c + ||a_i|| r <= b_i``, with ``r`` free.
 
@@ -174,12 +176,17 @@ class Polytope:
         raise ValueError(f"unknown method {method!r}")
 
     def _chebyshev_highs(self) -> tuple[np.ndarray, float]:
-        from scipy.optimize import linprog  # the corridor's path needs no HiGHS: kept off the import
+        from scipy.optimize import (
+            linprog,
+        )  # the corridor's path needs no HiGHS: kept off the import
 
         G = np.hstack([self.A, self._norms[:, None]])
         res = linprog(
-            c=np.array([0.0, 0.0, 0.0, -1.0]), A_ub=G, b_ub=self.b,
-            bounds=[(None, None)] * 4, method="highs",
+            c=np.array([0.0, 0.0, 0.0, -1.0]),
+            A_ub=G,
+            b_ub=self.b,
+            bounds=[(None, None)] * 4,
+            method="highs",
         )
         if res.status == 3:
             raise ValueError("polytope contains arbitrarily large balls (unbounded)")
@@ -200,11 +207,15 @@ class Polytope:
         """
         return self.normalized()._vertices_and_point(interior_point, tol)[0]
 
-    def _vertices_and_point(self, interior_point: np.ndarray | None, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    def _vertices_and_point(
+        self, interior_point: np.ndarray | None, tol: float
+    ) -> tuple[np.ndarray, np.ndarray]:
         """``vertices()`` for unit rows, and the interior point qhull was given."""
         if self.n_rows < 4:
             raise ValueError("a bounded polytope in R^3 needs at least 4 half-spaces")
-        hint = None if interior_point is None else np.asarray(interior_point, dtype=float).reshape(3)
+        hint = (
+            None if interior_point is None else np.asarray(interior_point, dtype=float).reshape(3)
+        )
         if hint is not None and self.margin(hint) >= 1e-4:
             try:
                 return self._vertices_from(hint, tol), hint
@@ -225,7 +236,9 @@ class Polytope:
             raise ValueError("polytope is unbounded")
         return _dedupe(pts, tol)
 
-    def bounding_box(self, interior_point: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def bounding_box(
+        self, interior_point: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned bounding box ``(lo, hi)`` [m] of the vertices."""
         v = self.vertices(interior_point)
         return v.min(axis=0), v.max(axis=0)
@@ -262,7 +275,11 @@ class Polytope:
         P = self.normalized()
         keep = np.ones(P.n_rows, dtype=bool)
         # writable copies: numba compiles (and caches) one version per array kind
-        if P.n_rows < 4 or not prune_rows(np.array(P.A), np.array(P.b), 0, P.n_rows, keep) or keep.all():
+        if (
+            P.n_rows < 4
+            or not prune_rows(np.array(P.A), np.array(P.b), 0, P.n_rows, keep)
+            or keep.all()
+        ):
             return P
         return Polytope(P.A[keep], P.b[keep])
 
@@ -277,7 +294,10 @@ def _dedupe(pts: np.ndarray, tol: float) -> np.ndarray:
 
 
 def _chebyshev_active_set(
-    A: np.ndarray, b: np.ndarray, norms: np.ndarray, start: np.ndarray | None,
+    A: np.ndarray,
+    b: np.ndarray,
+    norms: np.ndarray,
+    start: np.ndarray | None,
 ) -> tuple[np.ndarray, float]:
     """Exact Chebyshev ball by the compiled primal active-set method (``polytope_kernel.chebyshev``)
     on the unit rows, started at ``start`` (default the origin); HiGHS when it gives up."""
@@ -291,7 +311,9 @@ def _chebyshev_active_set(
             raise ValueError("polytope has a row 0 . x <= b with b < 0 (empty)")
         A, b, norms = A[ok], b[ok], norms[ok]
     x0 = np.zeros(3) if start is None else np.array(start, dtype=float).reshape(3)
-    c, r, done = chebyshev(np.ascontiguousarray(A / norms[:, None]), np.ascontiguousarray(b / norms), x0)
+    c, r, done = chebyshev(
+        np.ascontiguousarray(A / norms[:, None]), np.ascontiguousarray(b / norms), x0
+    )
     if not done:  # unbounded, a singular working set or the iteration cap: HiGHS decides
         return Polytope(A, b)._chebyshev_highs()
     return c, float(r)

@@ -67,8 +67,11 @@ def _vertices(A, b, m):
                     continue
                 dup = False
                 for t in range(nv):
-                    if abs(V[t, 0] - x0) <= _SAME_TOL and abs(V[t, 1] - x1) <= _SAME_TOL \
-                            and abs(V[t, 2] - x2) <= _SAME_TOL:
+                    if (
+                        abs(V[t, 0] - x0) <= _SAME_TOL
+                        and abs(V[t, 1] - x1) <= _SAME_TOL
+                        and abs(V[t, 2] - x2) <= _SAME_TOL
+                    ):
                         dup = True
                         break
                 if dup:
@@ -136,8 +139,13 @@ def prune_rows(A, b, lo, hi, keep):
             continue
         same = False
         for s in range(r):  # keep only the first of identical rows
-            if sel[s] and abs(An[s, 0] - An[r, 0]) <= 1e-12 and abs(An[s, 1] - An[r, 1]) <= 1e-12 \
-                    and abs(An[s, 2] - An[r, 2]) <= 1e-12 and abs(bn[s] - bn[r]) <= 1e-12:
+            if (
+                sel[s]
+                and abs(An[s, 0] - An[r, 0]) <= 1e-12
+                and abs(An[s, 1] - An[r, 1]) <= 1e-12
+                and abs(An[s, 2] - An[r, 2]) <= 1e-12
+                and abs(bn[s] - bn[r]) <= 1e-12
+            ):
                 same = True
                 break
         sel[r] = not same
@@ -159,7 +167,10 @@ def prune_rows(A, b, lo, hi, keep):
     for r in range(m):
         if not sel[r]:
             for t in range(Vq.shape[0]):
-                if An[r, 0] * Vq[t, 0] + An[r, 1] * Vq[t, 1] + An[r, 2] * Vq[t, 2] > bn[r] + _FEAS_TOL:
+                if (
+                    An[r, 0] * Vq[t, 0] + An[r, 1] * Vq[t, 1] + An[r, 2] * Vq[t, 2]
+                    > bn[r] + _FEAS_TOL
+                ):
                     return False
     for r in range(m):
         keep[lo + r] = sel[r]

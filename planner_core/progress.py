@@ -28,7 +28,9 @@ class Progress:
 
     @property
     def stream(self) -> TextIO:
-        return self._stream if self._stream is not None else sys.stderr  # as it is now (tests redirect it)
+        return (
+            self._stream if self._stream is not None else sys.stderr
+        )  # as it is now (tests redirect it)
 
     def _is_terminal(self) -> bool:
         try:
@@ -43,8 +45,10 @@ class Progress:
         if not self.enabled:
             return
         filled = BAR_WIDTH * self.done // self.total
-        line = (f"\r{self.label} [{'#' * filled}{'.' * (BAR_WIDTH - filled)}] {self.done}/{self.total} "
-                f"{elapsed:5.1f} s {what}")[:120]
+        line = (
+            f"\r{self.label} [{'#' * filled}{'.' * (BAR_WIDTH - filled)}] {self.done}/{self.total} "
+            f"{elapsed:5.1f} s {what}"
+        )[:120]
         self.stream.write(line.ljust(121))
         self.stream.flush()
         self._drawn = True

@@ -45,7 +45,9 @@ def _same_pattern(P: sp.spmatrix, old: sp.csc_matrix, who: str) -> sp.csc_matrix
     """The upper triangle of ``P`` (sorted CSC), which must have ``old``'s sparsity pattern."""
     Pu = sp.triu(sp.csc_matrix(P), format="csc")
     Pu.sort_indices()
-    if Pu.nnz != old.nnz or not (np.array_equal(Pu.indices, old.indices) and np.array_equal(Pu.indptr, old.indptr)):
+    if Pu.nnz != old.nnz or not (
+        np.array_equal(Pu.indices, old.indices) and np.array_equal(Pu.indptr, old.indptr)
+    ):
         raise ValueError(f"{who}: P must keep its sparsity pattern")
     return Pu
 
@@ -54,8 +56,16 @@ class QP:
     """A set-up OSQP problem that can be re-solved after changing ``q`` or the values of ``P``
     (same pattern), warm-started from the previous solution (``base_qp_solver = "osqp"``)."""
 
-    def __init__(self, P: sp.spmatrix, q: np.ndarray, A: sp.spmatrix, l: np.ndarray, u: np.ndarray,
-                 feas_tol: float = 1e-6, **settings):
+    def __init__(
+        self,
+        P: sp.spmatrix,
+        q: np.ndarray,
+        A: sp.spmatrix,
+        l: np.ndarray,
+        u: np.ndarray,
+        feas_tol: float = 1e-6,
+        **settings,
+    ):
         self.P = sp.triu(sp.csc_matrix(P), format="csc")
         self.P.sort_indices()
         self.A = sp.csc_matrix(A)
@@ -88,17 +98,37 @@ class QP:
         t0 = time.perf_counter()
         r = self._solver.solve(raise_error=False)
         ms = (time.perf_counter() - t0) * 1e3
-        solved = r.info.status_val in (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
+        solved = r.info.status_val in (
+            osqp.SolverStatus.OSQP_SOLVED,
+            osqp.SolverStatus.OSQP_SOLVED_INACCURATE,
+        )
         x = np.array(r.x, float) if solved else None
-        viol = _violation(self.A, x, self.l, self.u) if x is not None and np.all(np.isfinite(x)) else np.inf
+        viol = (
+            _violation(self.A, x, self.l, self.u)
+            if x is not None and np.all(np.isfinite(x))
+            else np.inf
+        )
         ok = bool(r.info.status_val == osqp.SolverStatus.OSQP_SOLVED and viol <= self.feas_tol)
         if solved and not ok:
             fb = solve_clarabel(self.P, self._q, self.A, self.l, self.u, self.feas_tol)
-            return QPResult(ok=fb.ok, x=fb.x, status=f"osqp {r.info.status}; clarabel {fb.status}",
-                            iterations=int(r.info.iter) + fb.iterations, solve_ms=ms + fb.solve_ms,
-                            max_violation=fb.max_violation, polished=False)
-        return QPResult(ok=ok, x=x if ok else None, status=str(r.info.status), iterations=int(r.info.iter),
-                        solve_ms=ms, max_violation=viol, polished=r.info.status_polish == 1)
+            return QPResult(
+                ok=fb.ok,
+                x=fb.x,
+                status=f"osqp {r.info.status}; clarabel {fb.status}",
+                iterations=int(r.info.iter) + fb.iterations,
+                solve_ms=ms + fb.solve_ms,
+                max_violation=fb.max_violation,
+                polished=False,
+            )
+        return QPResult(
+            ok=ok,
+            x=x if ok else None,
+            status=str(r.info.status),
+            iterations=int(r.info.iter),
+            solve_ms=ms,
+            max_violation=viol,
+            polished=r.info.status_polish == 1,
+        )
 
 
 REFINE = False
@@ -156,8 +186,13 @@ class ClarabelQP:
         cones = [clarabel.ZeroConeT(self._cones[0]), clarabel.NonnegativeConeT(self._cones[1])]
         return clarabel.DefaultSolver(self._P, self._q, self._M, self._rhs(), cones, st)
 
-    def solve(self, l: np.ndarray | None = None, u: np.ndarray | None = None, q: np.ndarray | None = None,
-              P: sp.spmatrix | None = None) -> QPResult:
+    def solve(
+        self,
+        l: np.ndarray | None = None,
+        u: np.ndarray | None = None,
+        q: np.ndarray | None = None,
+        P: sp.spmatrix | None = None,
+    ) -> QPResult:
         t0 = time.perf_counter()
         update: dict[str, np.ndarray] = {}
         if l is not None or u is not None:
@@ -184,13 +219,24 @@ class ClarabelQP:
             iterations += int(sol.iterations)
             status = str(sol.status)
             x = np.array(sol.x, float) if status in ("Solved", "AlmostSolved") else None
-            viol = _violation(self.A, x, self.l, self.u) if x is not None and np.all(np.isfinite(x)) else np.inf
+            viol = (
+                _violation(self.A, x, self.l, self.u)
+                if x is not None and np.all(np.isfinite(x))
+                else np.inf
+            )
             ok = bool(x is not None and viol <= self.feas_tol)
             if ok or status in ("PrimalInfeasible", "DualInfeasible"):
                 break
         ms = (time.perf_counter() - t0) * 1e3
-        return QPResult(ok=ok, x=x if ok else None, status=status, iterations=iterations,
-                        solve_ms=ms, max_violation=viol, polished=False)
+        return QPResult(
+            ok=ok,
+            x=x if ok else None,
+            status=status,
+            iterations=iterations,
+            solve_ms=ms,
+            max_violation=viol,
+            polished=False,
+        )
 
 
 def solve_clarabel(P, q, A, l, u, feas_tol: float = 1e-6) -> QPResult:

@@ -49,7 +49,9 @@ def arm_bound(p, v, target, v_max: float, a_max: float) -> float:
     """Per-axis lower bound [s] on an arm motion from ``p`` [m] moving at ``v`` [m/s] to rest at
     ``target`` under ``v_max``, ``a_max`` (``axis_bound_from``, the largest axis); a retract is that
     motion backwards in time, its end velocity reversed."""
-    return max(axis_bound_from(float(target[k]) - float(p[k]), float(v[k]), v_max, a_max) for k in range(3))
+    return max(
+        axis_bound_from(float(target[k]) - float(p[k]), float(v[k]), v_max, a_max) for k in range(3)
+    )
 
 
 def rest_to_rest_bound(p0, p1, v: float, a: float) -> float:
@@ -65,20 +67,32 @@ def flight_quality(samples, manipulations, params, start, end) -> dict[str, Any]
     EE's state where the arm starts (or ends) moving (``axis_bound_from``), the ratios, and the
     peak fractions of the EE's limits over them."""
     t = np.asarray(samples.t, float)
-    rests = [np.asarray(start, float)] + [np.asarray(m.base_position, float) for m in manipulations] + \
-        [np.asarray(end, float)]
-    bounds_t = [0.0] + [x for m in manipulations for x in (m.t_G, m.t_G + m.t_grip)] + [float(t[-1])]
+    rests = (
+        [np.asarray(start, float)]
+        + [np.asarray(m.base_position, float) for m in manipulations]
+        + [np.asarray(end, float)]
+    )
+    bounds_t = (
+        [0.0] + [x for m in manipulations for x in (m.t_G, m.t_G + m.t_grip)] + [float(t[-1])]
+    )
     legs = []
     for i in range(len(rests) - 1):
         t0, t1 = bounds_t[2 * i], bounds_t[2 * i + 1]
         sel = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
         bound = rest_to_rest_bound(rests[i], rests[i + 1], params.base_v_max, params.base_a_max)
-        legs.append({
-            "t_start": t0, "t_end": t1, "duration_s": t1 - t0, "bound_s": bound,
-            "ratio": (t1 - t0) / bound if bound > 0 else None,
-            "peak_velocity_fraction": _peak(samples.base_velocity, sel, params.base_v_max),
-            "peak_acceleration_fraction": _peak(samples.base_acceleration, sel, params.base_a_max),
-        })
+        legs.append(
+            {
+                "t_start": t0,
+                "t_end": t1,
+                "duration_s": t1 - t0,
+                "bound_s": bound,
+                "ratio": (t1 - t0) / bound if bound > 0 else None,
+                "peak_velocity_fraction": _peak(samples.base_velocity, sel, params.base_v_max),
+                "peak_acceleration_fraction": _peak(
+                    samples.base_acceleration, sel, params.base_a_max
+                ),
+            }
+        )
     arm = []
     for m in manipulations:
         sel = ((t >= m.t_B) & (t <= m.t_G)) | ((t >= m.t_G + m.t_grip) & (t <= m.t_retracted))
@@ -87,16 +101,29 @@ def flight_quality(samples, manipulations, params, start, end) -> dict[str, Any]
         # same motion backwards in time (from its end state, velocity reversed).
         reach_bound = _ee_bound(samples, m.t_B, m.position, 1.0, params)
         retract_bound = _ee_bound(samples, m.t_retracted, m.position, -1.0, params)
-        arm.append({"task": m.index, "reach_s": reach, "retract_s": retract,
-                    "reach_bound_s": reach_bound, "retract_bound_s": retract_bound,
-                    "reach_ratio": reach / reach_bound if reach_bound else None,
-                    "retract_ratio": retract / retract_bound if retract_bound else None,
-                    "peak_velocity_fraction": _peak(samples.ee_velocity, sel, params.ee_v_max),
-                    "peak_acceleration_fraction": _peak(samples.ee_acceleration, sel, params.ee_a_max)})
+        arm.append(
+            {
+                "task": m.index,
+                "reach_s": reach,
+                "retract_s": retract,
+                "reach_bound_s": reach_bound,
+                "retract_bound_s": retract_bound,
+                "reach_ratio": reach / reach_bound if reach_bound else None,
+                "retract_ratio": retract / retract_bound if retract_bound else None,
+                "peak_velocity_fraction": _peak(samples.ee_velocity, sel, params.ee_v_max),
+                "peak_acceleration_fraction": _peak(samples.ee_acceleration, sel, params.ee_a_max),
+            }
+        )
     flight = sum(leg["duration_s"] for leg in legs)
     bound = sum(leg["bound_s"] for leg in legs)
-    return {"flight_s": flight, "bound_s": bound, "bound_ratio": flight / bound if bound > 0 else None,
-            "duration_s": float(t[-1]), "legs": legs, "arm": arm}
+    return {
+        "flight_s": flight,
+        "bound_s": bound,
+        "bound_ratio": flight / bound if bound > 0 else None,
+        "duration_s": float(t[-1]),
+        "legs": legs,
+        "arm": arm,
+    }
 
 
 def _ee_bound(samples, t_at: float, target, sign: float, params) -> float | None:

@@ -39,19 +39,43 @@ class PaperExample:
 
 
 PAPER_EXAMPLES = (
-    PaperExample(1, "collision_avoidance", "VI-A, \"Example 1: Collision avoidance\"", 46.3, 36.4, None, 0.26,
-                 "the aerial manipulator collides with one of these obstacles in the resulting trajectory without the "
-                 "collision avoidance method ... its length is 0.26 m ... The total computational time for calculating "
-                 "the path, flight corridor, and trajectory of the quadcopter in the collision avoidance task is 46.3 ms, "
-                 "while the computational time for calculating the trajectory of the end-effector is 36.4 ms."),
-    PaperExample(2, "aerial_retrieval", "VI-B, \"Example 2: Aerial retrieval\"", 43.9, 25.7, 58.0, None,
-                 "The span time of the experiment is 58 s. ... The computational time for calculating the path, flight "
-                 "corridor, and trajectory of the quadcopter in the aerial retrieval task is 43.9 ms, while the "
-                 "computational time for calculating the trajectory of the end-effector is 25.7 ms."),
-    PaperExample(3, "aerial_transport", "VI-C, \"Example 3: Aerial transport\"", 45.6, 32.8, 88.0, None,
-                 "The span time of the experiment is 88 s. ... The computational time for calculating the trajectory of "
-                 "the quadcopter in the aerial transport task is 45.6 ms, while the computational time for calculating "
-                 "the trajectory of the end-effector is 32.8 ms."),
+    PaperExample(
+        1,
+        "collision_avoidance",
+        'VI-A, "Example 1: Collision avoidance"',
+        46.3,
+        36.4,
+        None,
+        0.26,
+        "the aerial manipulator collides with one of these obstacles in the resulting trajectory without the "
+        "collision avoidance method ... its length is 0.26 m ... The total computational time for calculating "
+        "the path, flight corridor, and trajectory of the quadcopter in the collision avoidance task is 46.3 ms, "
+        "while the computational time for calculating the trajectory of the end-effector is 36.4 ms.",
+    ),
+    PaperExample(
+        2,
+        "aerial_retrieval",
+        'VI-B, "Example 2: Aerial retrieval"',
+        43.9,
+        25.7,
+        58.0,
+        None,
+        "The span time of the experiment is 58 s. ... The computational time for calculating the path, flight "
+        "corridor, and trajectory of the quadcopter in the aerial retrieval task is 43.9 ms, while the "
+        "computational time for calculating the trajectory of the end-effector is 25.7 ms.",
+    ),
+    PaperExample(
+        3,
+        "aerial_transport",
+        'VI-C, "Example 3: Aerial transport"',
+        45.6,
+        32.8,
+        88.0,
+        None,
+        "The span time of the experiment is 88 s. ... The computational time for calculating the trajectory of "
+        "the quadcopter in the aerial transport task is 45.6 ms, while the computational time for calculating "
+        "the trajectory of the end-effector is 32.8 ms.",
+    ),
 )
 PAPER_MACHINE = "an onboard Intel NUC i7 computer with ROS (Sec. VI), in C++"
 BASE_STAGES = ("path", "corridor", "base_trajectory")
@@ -62,11 +86,19 @@ def machine() -> dict[str, Any]:
     model = platform.processor() or "unknown CPU"
     try:
         with open("/proc/cpuinfo", encoding="utf-8") as f:
-            model = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), model)
+            model = next(
+                (line.split(":", 1)[1].strip() for line in f if line.startswith("model name")),
+                model,
+            )
     except OSError:
         pass
-    return {"cpu": model, "cores": os.cpu_count(), "load": [round(x, 2) for x in os.getloadavg()],
-            "python": platform.python_version(), "platform": platform.platform()}
+    return {
+        "cpu": model,
+        "cores": os.cpu_count(),
+        "load": [round(x, 2) for x in os.getloadavg()],
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+    }
 
 
 def run_example(ex: PaperExample, runs: int) -> dict[str, Any]:
@@ -81,13 +113,20 @@ def run_example(ex: PaperExample, runs: int) -> dict[str, Any]:
     bare = plan(scene, avoidance=False)
     med = lambda keys: statistics.median(sum(p.timings_ms.get(k, 0.0) for k in keys) for p in timed)  # noqa: E731
     out: dict[str, Any] = {
-        "status": last.status, "failure": None if last.failure is None else f"{last.failure.stage}: {last.failure.reason}",
-        "base_ms": med(BASE_STAGES), "ee_ms": med(("ee_trajectory",)), "total_ms": med(("total",)),
+        "status": last.status,
+        "failure": None if last.failure is None else f"{last.failure.stage}: {last.failure.reason}",
+        "base_ms": med(BASE_STAGES),
+        "ee_ms": med(("ee_trajectory",)),
+        "total_ms": med(("total",)),
         "stages_ms": {k: med((k,)) for k in sorted(last.timings_ms) if k != "total"},
         "w_min": None if last.w_min is None else [float(x) for x in last.w_min],
         "w_max": None if last.w_max is None else [float(x) for x in last.w_max],
         "collision_without_m": sum(m.collision_length_m for m in bare.manipulations),
-        "stretches_without": [(s["obstacle"], s["length_m"]) for m in bare.manipulations for s in m.collision_stretches],
+        "stretches_without": [
+            (s["obstacle"], s["length_m"])
+            for m in bare.manipulations
+            for s in m.collision_stretches
+        ],
         "collision_with_m": sum(m.collision_length_m for m in last.manipulations),
         "collision_free": all(m.collision_free for m in last.manipulations),
         "span_s": last.duration if last.base is not None else None,
@@ -118,8 +157,8 @@ def markdown(results: dict[int, dict], runs: int, m: dict[str, Any], started: st
         f"medians over {runs} warm run{'s' if runs != 1 else ''} in one process (`pipeline.plan`, verification included in the total) on "
         f"{m['cpu']}, {m['cores']} cores shared with other work (load average {m['load'][0]:.2f} / {m['load'][1]:.2f} "
         f"/ {m['load'][2]:.2f} over 1 / 5 / 15 min at the end), Python {m['python']}. The paper's: {PAPER_MACHINE}; "
-        "its workspace bounds are those it sets in Sec. VI (\"The bounds of the geometric feasibility constraints "
-        "are set as w_min = [-0.06, -0.06, -0.60]^T and w_max = [0.06, 0.06, -0.40]^T\").",
+        'its workspace bounds are those it sets in Sec. VI ("The bounds of the geometric feasibility constraints '
+        'are set as w_min = [-0.06, -0.06, -0.60]^T and w_max = [0.06, 0.06, -0.40]^T").',
         "",
         "What differs by design (docs/deviations.md): our base flies each leg at the shortest time scaling whose QP "
         "is feasible, so our spans are shorter than the paper's experiments (which include tracking on the real "
@@ -131,28 +170,62 @@ def markdown(results: dict[int, dict], runs: int, m: dict[str, Any], started: st
         r = results.get(ex.number)
         if r is None:
             continue
-        lines += [f"## Example {ex.number}: `scenes/{ex.scene}.json` (paper Sec. {ex.section})", "",
-                  f"> {ex.quote}", ""]
+        lines += [
+            f"## Example {ex.number}: `scenes/{ex.scene}.json` (paper Sec. {ex.section})",
+            "",
+            f"> {ex.quote}",
+            "",
+        ]
         if r["failure"]:
             lines += [f"**Our plan failed**: {r['failure']}", ""]
-        stretches = ", ".join(f"{o} {length:.3f} m" for o, length in r["stretches_without"]) or "none"
+        stretches = (
+            ", ".join(f"{o} {length:.3f} m" for o, length in r["stretches_without"]) or "none"
+        )
         rows = [
             ("path + corridor + base trajectory [ms]", f"{ex.base_ms:.1f}", f"{r['base_ms']:.1f}"),
-            ("end-effector trajectory with the collision loop [ms]", f"{ex.ee_ms:.1f}", f"{r['ee_ms']:.1f}"),
+            (
+                "end-effector trajectory with the collision loop [ms]",
+                f"{ex.ee_ms:.1f}",
+                f"{r['ee_ms']:.1f}",
+            ),
             ("whole plan, verification included [ms]", "not stated", f"{r['total_ms']:.1f}"),
             ("revised workspace w_min [m] (body frame, z up)", _vec(PAPER_W_MIN), _vec(r["w_min"])),
             ("revised workspace w_max [m]", _vec(PAPER_W_MAX), _vec(r["w_max"])),
-            ("collision stretch without avoidance [m]", _v(ex.collision_without_m, "{:.2f}"),
-             f"{r['collision_without_m']:.3f} ({stretches})"),
-            ("collision stretch with avoidance [m]", "0 (collision-free)" if ex.number == 1 else "not stated",
-             f"{r['collision_with_m']:.3f} ({'collision-free' if r['collision_free'] else 'COLLIDES'})"),
-            ("span [s]", _v(ex.span_s, "{:.0f} (the experiment)"), _v(r["span_s"], "{:.2f} (the plan)")),
-            ("base mean speed [m/s]", "not stated", _v(r.get("mean_speed"), "{:.3f}") +
-             ("" if r.get("path_m") is None else f" ({r['path_m']:.2f} m flown)")),
-            ("flight over the time-optimal bound", "not stated", _v(r.get("bound_ratio"), "{:.3f}")),
+            (
+                "collision stretch without avoidance [m]",
+                _v(ex.collision_without_m, "{:.2f}"),
+                f"{r['collision_without_m']:.3f} ({stretches})",
+            ),
+            (
+                "collision stretch with avoidance [m]",
+                "0 (collision-free)" if ex.number == 1 else "not stated",
+                f"{r['collision_with_m']:.3f} ({'collision-free' if r['collision_free'] else 'COLLIDES'})",
+            ),
+            (
+                "span [s]",
+                _v(ex.span_s, "{:.0f} (the experiment)"),
+                _v(r["span_s"], "{:.2f} (the plan)"),
+            ),
+            (
+                "base mean speed [m/s]",
+                "not stated",
+                _v(r.get("mean_speed"), "{:.3f}")
+                + ("" if r.get("path_m") is None else f" ({r['path_m']:.2f} m flown)"),
+            ),
+            (
+                "flight over the time-optimal bound",
+                "not stated",
+                _v(r.get("bound_ratio"), "{:.3f}"),
+            ),
         ]
-        lines += ["| figure | paper | ours |", "|---|---|---|"] + [f"| {a} | {b} | {c} |" for a, b, c in rows]
-        lines += ["", "Our stages [ms]: " + ", ".join(f"{k} {v:.1f}" for k, v in r["stages_ms"].items()), ""]
+        lines += ["| figure | paper | ours |", "|---|---|---|"] + [
+            f"| {a} | {b} | {c} |" for a, b, c in rows
+        ]
+        lines += [
+            "",
+            "Our stages [ms]: " + ", ".join(f"{k} {v:.1f}" for k, v in r["stages_ms"].items()),
+            "",
+        ]
     return "\n".join(lines).rstrip() + "\n"
 
 

@@ -23,8 +23,20 @@ import os
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import (AfterValidator, BaseModel, BeforeValidator, ConfigDict, Discriminator, Field, PrivateAttr, Tag,
-                      ValidationError, ValidationInfo, WithJsonSchema, model_validator)
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Discriminator,
+    Field,
+    PrivateAttr,
+    Tag,
+    ValidationError,
+    ValidationInfo,
+    WithJsonSchema,
+    model_validator,
+)
 from pydantic.json_schema import SkipJsonSchema
 
 from . import limits, meshes
@@ -35,9 +47,23 @@ from .output import atomic_write_text
 from .params import Params
 
 SCENE_FORMAT = "aerial-pnp/scene@1"
-__all__ = ["MAX_GRID_CELLS", "SCENE_FORMAT", "Scene", "Task", "Obstacle", "MeshObstacle", "Bounds",
-           "atomic_write_text", "load_scene", "mesh_path", "parse_scene", "save_scene", "scene_json_schema",
-           "scene_to_dict", "normalise_yaw_deg"]
+__all__ = [
+    "MAX_GRID_CELLS",
+    "SCENE_FORMAT",
+    "Scene",
+    "Task",
+    "Obstacle",
+    "MeshObstacle",
+    "Bounds",
+    "atomic_write_text",
+    "load_scene",
+    "mesh_path",
+    "parse_scene",
+    "save_scene",
+    "scene_json_schema",
+    "scene_to_dict",
+    "normalise_yaw_deg",
+]
 
 
 def normalise_yaw_deg(yaw: float) -> float:
@@ -51,17 +77,26 @@ def normalise_yaw_deg(yaw: float) -> float:
 
 
 # Strict: a string where a number belongs is an error, not a silent conversion.
-Coordinate = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-limits.MAX_COORDINATE,
-                                    le=limits.MAX_COORDINATE)]
+Coordinate = Annotated[
+    float,
+    Field(strict=True, allow_inf_nan=False, ge=-limits.MAX_COORDINATE, le=limits.MAX_COORDINATE),
+]
 Vec3 = tuple[Coordinate, Coordinate, Coordinate]
 Edge = Annotated[float, Field(strict=True, gt=0.0, le=limits.MAX_SIZE, allow_inf_nan=False)]
-YawDeg = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-limits.MAX_YAW_DEG, le=limits.MAX_YAW_DEG),
-                   AfterValidator(normalise_yaw_deg)]
+YawDeg = Annotated[
+    float,
+    Field(strict=True, allow_inf_nan=False, ge=-limits.MAX_YAW_DEG, le=limits.MAX_YAW_DEG),
+    AfterValidator(normalise_yaw_deg),
+]
 """A yaw [deg] as people write it (at most ten turns), kept normalised into (-180, 180]."""
 # Names and titles are printed on one line: no control characters (a newline would split a message).
-Name = Annotated[str, Field(min_length=1, max_length=limits.MAX_NAME_CHARS, pattern=r"^[^\x00-\x1f\x7f]*$")]
+Name = Annotated[
+    str, Field(min_length=1, max_length=limits.MAX_NAME_CHARS, pattern=r"^[^\x00-\x1f\x7f]*$")
+]
 Title = Annotated[str, Field(max_length=limits.MAX_TITLE_CHARS, pattern=r"^[^\x00-\x1f\x7f]*$")]
-PathText = Annotated[str, Field(min_length=1, max_length=limits.MAX_PATH_CHARS, pattern=r"^[^\x00-\x1f\x7f]*$")]
+PathText = Annotated[
+    str, Field(min_length=1, max_length=limits.MAX_PATH_CHARS, pattern=r"^[^\x00-\x1f\x7f]*$")
+]
 
 
 def _scale(value: Any) -> float | tuple[float, float, float]:
@@ -69,17 +104,34 @@ def _scale(value: Any) -> float | tuple[float, float, float]:
     many = isinstance(value, (list, tuple))
     items = list(value) if many else [value]
     ok = (not many or len(items) == 3) and all(
-        isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-        and 0.0 < x <= limits.MAX_MESH_SCALE for x in items)
+        isinstance(x, (int, float))
+        and not isinstance(x, bool)
+        and math.isfinite(x)
+        and 0.0 < x <= limits.MAX_MESH_SCALE
+        for x in items
+    )
     if not ok:
-        raise FieldProblem("", f"must be a number or three numbers, each more than 0 and at most "
-                           f"{limits.MAX_MESH_SCALE:,.0f} (got {_shown(value)})")
+        raise FieldProblem(
+            "",
+            f"must be a number or three numbers, each more than 0 and at most "
+            f"{limits.MAX_MESH_SCALE:,.0f} (got {_shown(value)})",
+        )
     return tuple(float(x) for x in items) if many else float(value)
 
 
 _FACTOR_SCHEMA = {"type": "number", "exclusiveMinimum": 0, "maximum": limits.MAX_MESH_SCALE}
-Scale = Annotated[float | tuple[float, float, float], BeforeValidator(_scale), WithJsonSchema({"anyOf": [
-    _FACTOR_SCHEMA, {"type": "array", "items": _FACTOR_SCHEMA, "minItems": 3, "maxItems": 3}]})]
+Scale = Annotated[
+    float | tuple[float, float, float],
+    BeforeValidator(_scale),
+    WithJsonSchema(
+        {
+            "anyOf": [
+                _FACTOR_SCHEMA,
+                {"type": "array", "items": _FACTOR_SCHEMA, "minItems": 3, "maxItems": 3},
+            ]
+        }
+    ),
+]
 ObstacleKind = Literal["obstacle", "screen", "support"]
 
 
@@ -97,7 +149,9 @@ class Bounds(_Model):
     def _ordered(self) -> "Bounds":
         for i, axis in enumerate("xyz"):
             if not self.min[i] < self.max[i]:
-                raise FieldProblem(f"max[{i}]", f"{axis}: max {self.max[i]} must exceed min {self.min[i]}")
+                raise FieldProblem(
+                    f"max[{i}]", f"{axis}: max {self.max[i]} must exceed min {self.min[i]}"
+                )
         return self
 
     def contains(self, p: tuple[float, float, float]) -> bool:
@@ -110,7 +164,9 @@ class Task(_Model):
     kind: Literal["pick", "place"]
     position: Vec3
     yaw_deg: YawDeg = 0.0
-    yaw_tolerance_deg: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0, le=180.0)] = 0.0
+    yaw_tolerance_deg: Annotated[
+        float, Field(strict=True, allow_inf_nan=False, ge=0.0, le=180.0)
+    ] = 0.0
     """How far the base's yaw may differ from ``yaw_deg`` at this task [deg] (0: exactly; the
     base-helps step may turn the base within it when the arm alone cannot clear an obstacle)."""
     name: Name | None = None
@@ -158,15 +214,20 @@ class MeshObstacle(_Model):
     solid: Annotated[bool, Field(strict=True)] = True
     kind: ObstacleKind = "obstacle"
     digest: Annotated[str, Field(pattern=r"^[0-9a-f]{64}$")] | None = None
-    geometry: SkipJsonSchema[meshes.MeshGeometry | None] = Field(default=None, exclude=True, repr=False)
+    geometry: SkipJsonSchema[meshes.MeshGeometry | None] = Field(
+        default=None, exclude=True, repr=False
+    )
 
     @model_validator(mode="after")
     def _extent(self) -> "MeshObstacle":
         if self.geometry is not None:
             reach = float(np.abs(self.geometry.vertices * self.scale3).max())
             if reach > limits.MAX_SIZE:
-                raise FieldProblem("scale", f"the scaled mesh reaches {reach:,.0f} m from its position, beyond the "
-                                   f"limit of {limits.MAX_SIZE:,.0f} m")
+                raise FieldProblem(
+                    "scale",
+                    f"the scaled mesh reaches {reach:,.0f} m from its position, beyond the "
+                    f"limit of {limits.MAX_SIZE:,.0f} m",
+                )
         return self
 
     @property
@@ -180,7 +241,9 @@ class MeshObstacle(_Model):
 
     def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
         if self.geometry is None:
-            raise ValueError(f"mesh obstacle {self.name!r}: its mesh was not read (build scenes with parse_scene)")
+            raise ValueError(
+                f"mesh obstacle {self.name!r}: its mesh was not read (build scenes with parse_scene)"
+            )
         V = self.geometry.vertices * self.scale3
         return V.min(axis=0), V.max(axis=0)
 
@@ -214,8 +277,10 @@ def _obstacle_tag(v: Any) -> str:
 
 
 _BOX_TAG, _MESH_TAG = "box-obstacle", "mesh-obstacle"
-AnyObstacle = Annotated[Annotated[Obstacle, Tag(_BOX_TAG)] | Annotated[MeshObstacle, Tag(_MESH_TAG)],
-                        Discriminator(_obstacle_tag)]
+AnyObstacle = Annotated[
+    Annotated[Obstacle, Tag(_BOX_TAG)] | Annotated[MeshObstacle, Tag(_MESH_TAG)],
+    Discriminator(_obstacle_tag),
+]
 
 
 def _resolve(folder: str, ref: str) -> str:
@@ -246,7 +311,11 @@ def _read_meshes(data: dict, base_dir: str) -> dict:
     folder = _mesh_folder(base_dir, given)
     out, relative = [], False
     for i, o in enumerate(obstacles):
-        raw = o.model_dump(exclude={"geometry"}, exclude_unset=True) if isinstance(o, MeshObstacle) else o
+        raw = (
+            o.model_dump(exclude={"geometry"}, exclude_unset=True)
+            if isinstance(o, MeshObstacle)
+            else o
+        )
         ref = raw.get("mesh") if isinstance(raw, dict) else None
         if isinstance(o, MeshObstacle) and o.geometry is not None:
             relative |= not os.path.isabs(os.path.expanduser(o.mesh))
@@ -268,11 +337,17 @@ def _read_one(i: int, o: dict, folder: str) -> dict[str, Any]:
     except meshes.MeshError as e:
         raise FieldProblem(f"obstacles[{i}].mesh", f"{path}: {e.problem}") from None
     if o.get("solid", True) is True and not g.closed:
-        raise FieldProblem(f"obstacles[{i}].mesh", f"{path}: {meshes.closed_problem(g)}; a solid obstacle needs an "
-                           "inside: close the mesh, or give \"solid\": false to make only its surface an obstacle")
+        raise FieldProblem(
+            f"obstacles[{i}].mesh",
+            f"{path}: {meshes.closed_problem(g)}; a solid obstacle needs an "
+            'inside: close the mesh, or give "solid": false to make only its surface an obstacle',
+        )
     if "digest" in o and o["digest"] != g.digest:
-        raise FieldProblem(f"obstacles[{i}].digest", f"{path} holds another mesh than the digest {_shown(o['digest'])} "
-                           f"(it is {g.digest[:16]}...): the file changed since this scene or plan was written")
+        raise FieldProblem(
+            f"obstacles[{i}].digest",
+            f"{path} holds another mesh than the digest {_shown(o['digest'])} "
+            f"(it is {g.digest[:16]}...): the file changed since this scene or plan was written",
+        )
     return {"geometry": g, "digest": g.digest}
 
 
@@ -283,7 +358,9 @@ class Scene(_Model):
     title: Title = ""
     description: Annotated[str, Field(max_length=limits.MAX_DESCRIPTION_CHARS)] = ""
     bounds: Bounds
-    resolution: Annotated[float, Field(strict=True, ge=limits.MIN_RESOLUTION, le=1.0, allow_inf_nan=False)] = 0.1
+    resolution: Annotated[
+        float, Field(strict=True, ge=limits.MIN_RESOLUTION, le=1.0, allow_inf_nan=False)
+    ] = 0.1
     start: Vec3
     end: Vec3
     tasks: Annotated[tuple[Task, ...], Field(max_length=limits.MAX_TASKS)] = ()
@@ -309,22 +386,34 @@ class Scene(_Model):
     @model_validator(mode="after")
     def _semantics(self) -> "Scene":
         b = self.bounds
-        for loc, p in [("start", self.start), ("end", self.end)] + [
-            (f"tasks[{i}].position", t.position) for i, t in enumerate(self.tasks)
-        ] + [(f"obstacles[{i}].position", o.position) if isinstance(o, MeshObstacle)
-             else (f"obstacles[{i}].center", o.center) for i, o in enumerate(self.obstacles)]:
+        for loc, p in (
+            [("start", self.start), ("end", self.end)]
+            + [(f"tasks[{i}].position", t.position) for i, t in enumerate(self.tasks)]
+            + [
+                (f"obstacles[{i}].position", o.position)
+                if isinstance(o, MeshObstacle)
+                else (f"obstacles[{i}].center", o.center)
+                for i, o in enumerate(self.obstacles)
+            ]
+        ):
             if not b.contains(p):
-                raise FieldProblem(loc, f"{_fmt(p)} is outside bounds {_fmt(b.min)} .. {_fmt(b.max)}")
+                raise FieldProblem(
+                    loc, f"{_fmt(p)} is outside bounds {_fmt(b.min)} .. {_fmt(b.max)}"
+                )
         cells = self.grid_cells()
         if cells > MAX_GRID_CELLS:
             raise FieldProblem(
                 "resolution",
                 f"a grid of {cells:,} cells at {self.resolution} m exceeds the cap of {MAX_GRID_CELLS:,}; "
-                "use a coarser resolution or smaller bounds")
+                "use a coarser resolution or smaller bounds",
+            )
         seen: dict[str, int] = {}
         for i, o in enumerate(self.obstacles):
             if o.name in seen:
-                raise FieldProblem(f"obstacles[{i}].name", f"duplicate name {o.name!r} (also obstacles[{seen[o.name]}])")
+                raise FieldProblem(
+                    f"obstacles[{i}].name",
+                    f"duplicate name {o.name!r} (also obstacles[{seen[o.name]}])",
+                )
             seen[o.name] = i
         self._affordable()
         return self
@@ -341,40 +430,71 @@ class Scene(_Model):
                 out.append(o)
                 continue
             if o.geometry is None:
-                raise FieldProblem(f"obstacles[{i}].mesh", "the mesh was not read (a scene is made by parse_scene)")
+                raise FieldProblem(
+                    f"obstacles[{i}].mesh", "the mesh was not read (a scene is made by parse_scene)"
+                )
             faces += len(o.geometry.faces)
             if faces > limits.MAX_SCENE_MESH_FACES:
-                raise FieldProblem(f"obstacles[{i}].mesh", f"the mesh obstacles have {faces:,} triangles together, "
-                                   f"beyond the limit of {limits.MAX_SCENE_MESH_FACES:,}")
+                raise FieldProblem(
+                    f"obstacles[{i}].mesh",
+                    f"the mesh obstacles have {faces:,} triangles together, "
+                    f"beyond the limit of {limits.MAX_SCENE_MESH_FACES:,}",
+                )
             scale = o.scale3
             _, n = meshes.lattice(o.geometry, scale, self.resolution)
             cells = int(np.prod(n))
             if cells > MAX_GRID_CELLS:
-                raise FieldProblem(f"obstacles[{i}].mesh", f"covering the mesh at {self.resolution:g} m takes a "
-                                   f"lattice of {cells:,} cells, beyond the cap of {MAX_GRID_CELLS:,}; use a coarser "
-                                   "resolution or a smaller scale")
+                raise FieldProblem(
+                    f"obstacles[{i}].mesh",
+                    f"covering the mesh at {self.resolution:g} m takes a "
+                    f"lattice of {cells:,} cells, beyond the cap of {MAX_GRID_CELLS:,}; use a coarser "
+                    "resolution or a smaller scale",
+                )
             key = (o.geometry.digest, tuple(scale))
-            if key not in seen:  # a cover already made is kept (meshes.cover): it costs nothing again
+            if (
+                key not in seen
+            ):  # a cover already made is kept (meshes.cover): it costs nothing again
                 seen.add(key)
                 tests += meshes.cover_tests(o.geometry, scale, self.resolution)
                 if tests > limits.MAX_COVER_TESTS:
-                    raise FieldProblem(f"obstacles[{i}].mesh", f"covering the meshes at {self.resolution:g} m "
-                                       f"takes {tests:,} triangle-cell tests, beyond the limit of "
-                                       f"{limits.MAX_COVER_TESTS:,}; use a coarser resolution or simpler meshes")
+                    raise FieldProblem(
+                        f"obstacles[{i}].mesh",
+                        f"covering the meshes at {self.resolution:g} m "
+                        f"takes {tests:,} triangle-cell tests, beyond the limit of "
+                        f"{limits.MAX_COVER_TESTS:,}; use a coarser resolution or simpler meshes",
+                    )
             room = limits.MAX_COVER_BOXES - len(out)
-            c = meshes.cover(o.geometry, scale, self.resolution, o.solid)  # (one cap: the cover is kept)
+            c = meshes.cover(
+                o.geometry, scale, self.resolution, o.solid
+            )  # (one cap: the cover is kept)
             if len(c.centers) > room:
-                raise FieldProblem(f"obstacles[{i}].mesh", f"the obstacles and the boxes that cover the meshes at "
-                                   f"{self.resolution:g} m are more than {limits.MAX_COVER_BOXES:,}; use a coarser "
-                                   "resolution or simpler meshes")
+                raise FieldProblem(
+                    f"obstacles[{i}].mesh",
+                    f"the obstacles and the boxes that cover the meshes at "
+                    f"{self.resolution:g} m are more than {limits.MAX_COVER_BOXES:,}; use a coarser "
+                    "resolution or simpler meshes",
+                )
             cy, sy = math.cos(o.yaw), math.sin(o.yaw)
             p = np.asarray(o.position, float)
-            world = p + np.stack([cy * c.centers[:, 0] - sy * c.centers[:, 1],
-                                  sy * c.centers[:, 0] + cy * c.centers[:, 1], c.centers[:, 2]], axis=1)
+            world = p + np.stack(
+                [
+                    cy * c.centers[:, 0] - sy * c.centers[:, 1],
+                    sy * c.centers[:, 0] + cy * c.centers[:, 1],
+                    c.centers[:, 2],
+                ],
+                axis=1,
+            )
             # Built without validation: the numbers are the cover's, the limits were checked above.
-            out += [Obstacle.model_construct(name=o.name, center=tuple(float(x) for x in w),
-                                             size=tuple(float(x) for x in e), yaw_deg=o.yaw_deg, kind=o.kind)
-                    for w, e in zip(world, c.sizes)]
+            out += [
+                Obstacle.model_construct(
+                    name=o.name,
+                    center=tuple(float(x) for x in w),
+                    size=tuple(float(x) for x in e),
+                    yaw_deg=o.yaw_deg,
+                    kind=o.kind,
+                )
+                for w, e in zip(world, c.sizes)
+            ]
         return tuple(out)
 
     def planning_boxes(self) -> tuple[Obstacle, ...]:
@@ -395,17 +515,22 @@ class Scene(_Model):
         boxes = self.planning_boxes()
         index = _obstacle_index(self.obstacles, boxes)
         for i, o in enumerate(boxes):
-            n = [max(2, math.ceil(s / spacing) + 1) for s in o.size]  # as grid.surface_points lays them
+            n = [
+                max(2, math.ceil(s / spacing) + 1) for s in o.size
+            ]  # as grid.surface_points lays them
             k = 2 * (n[0] * n[1] + n[1] * n[2] + n[0] * n[2])
             points += k
             worst = max(worst, (k, index[i]))
         if points > limits.MAX_SURFACE_POINTS:
             k, i = worst
             raise FieldProblem(
-                f"obstacles[{i}].size" if isinstance(self.obstacles[i], Obstacle) else f"obstacles[{i}].mesh",
+                f"obstacles[{i}].size"
+                if isinstance(self.obstacles[i], Obstacle)
+                else f"obstacles[{i}].mesh",
                 f"the obstacles' faces make {points:,} corridor points at resolution {self.resolution:g} m "
                 f"({k:,} of them on this box), beyond the limit of {limits.MAX_SURFACE_POINTS:,}; use smaller "
-                "boxes (only what lies in the room matters) or a coarser resolution")
+                "boxes (only what lies in the room matters) or a coarser resolution",
+            )
         try:
             params = Params(**self.params)
         except ValidationError as e:
@@ -416,29 +541,42 @@ class Scene(_Model):
         # A lower bound of the plan's duration: the straight tour at full speed (less the base's
         # distance from each object), and each task's grip, reach and retract.
         stops = [self.start] + [t.position for t in self.tasks] + [self.end]
-        tour = sum(max(0.0, math.dist(a, b) - limits.MAX_GRASP_DISTANCE * ((i > 0) + (i < len(stops) - 2)))
-                   for i, (a, b) in enumerate(zip(stops, stops[1:])))
+        tour = sum(
+            max(0.0, math.dist(a, b) - limits.MAX_GRASP_DISTANCE * ((i > 0) + (i < len(stops) - 2)))
+            for i, (a, b) in enumerate(zip(stops, stops[1:]))
+        )
         fly = tour / params.base_v_max
         work = len(self.tasks) * (params.t_grip + 2.0 * params.reach_time(0.0))
         longest = min(limits.MAX_PLAN_DURATION, limits.MAX_PLAN_SAMPLES * params.sample_dt)
         pairs = (fly + work) / params.sample_dt * len(boxes)  # a mesh counts as its cover's boxes
         if fly + work <= longest and pairs > limits.MAX_SAMPLE_OBSTACLE_PAIRS:
             raise FieldProblem(
-                "obstacles", f"{len(boxes):,} obstacle boxes against the at least "
+                "obstacles",
+                f"{len(boxes):,} obstacle boxes against the at least "
                 f"{(fly + work) / params.sample_dt:,.0f} "
                 f"samples of the plan make {pairs:,.0f} sample-obstacle pairs for the verifier, beyond the limit of "
-                f"{limits.MAX_SAMPLE_OBSTACLE_PAIRS:,}; use fewer obstacles (or fewer or shorter tasks)")
+                f"{limits.MAX_SAMPLE_OBSTACLE_PAIRS:,}; use fewer obstacles (or fewer or shorter tasks)",
+            )
         if fly + work > longest:
-            where = "params.base_v_max" if fly >= work else ("params.t_grip" if "t_grip" in self.params else "tasks")
+            where = (
+                "params.base_v_max"
+                if fly >= work
+                else ("params.t_grip" if "t_grip" in self.params else "tasks")
+            )
             raise FieldProblem(
-                where, f"the plan would last at least {fly + work:,.0f} s ({tour:,.0f} m of straight flight at "
+                where,
+                f"the plan would last at least {fly + work:,.0f} s ({tour:,.0f} m of straight flight at "
                 f"{params.base_v_max:g} m/s, {len(self.tasks)} tasks of at least "
                 f"{params.t_grip + 2.0 * params.reach_time(0.0):.2f} s each), beyond the limit of {longest:,.0f} s "
                 f"({limits.MAX_PLAN_DURATION:,.0f} s and {limits.MAX_PLAN_SAMPLES:,} samples of "
-                f"{params.sample_dt:g} s)")
+                f"{params.sample_dt:g} s)",
+            )
 
     def grid_cells(self) -> int:
-        n = [max(1.0, math.ceil((self.bounds.max[i] - self.bounds.min[i]) / self.resolution - 1e-9)) for i in range(3)]
+        n = [
+            max(1.0, math.ceil((self.bounds.max[i] - self.bounds.min[i]) / self.resolution - 1e-9))
+            for i in range(3)
+        ]
         return math.prod(int(k) for k in n)
 
     def planner_params(self, base: Params | None = None) -> Params:
@@ -481,8 +619,13 @@ def _loc_str(loc: tuple) -> str:
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        elif part in ("function-after[_semantics()]", "function-before[_default_end()]", "function-after[_extent()]",
-                      _BOX_TAG, _MESH_TAG):
+        elif part in (
+            "function-after[_semantics()]",
+            "function-before[_default_end()]",
+            "function-after[_extent()]",
+            _BOX_TAG,
+            _MESH_TAG,
+        ):
             continue
         else:
             out += ("." if out else "") + field_key(part)
@@ -494,10 +637,18 @@ def _first_error(e: ValidationError) -> tuple[str, str]:
     errs = e.errors()
     err = errs[0]
     ctx_err = (err.get("ctx") or {}).get("error")
-    more = f" (and {len(errs) - 1} more problem{'s' if len(errs) > 2 else ''})" if len(errs) > 1 else ""
+    more = (
+        f" (and {len(errs) - 1} more problem{'s' if len(errs) > 2 else ''})"
+        if len(errs) > 1
+        else ""
+    )
     if isinstance(ctx_err, FieldProblem):
         prefix = _loc_str(tuple(err["loc"]))
-        loc = (f"{prefix}.{ctx_err.location}" if ctx_err.location else prefix) if prefix else ctx_err.location
+        loc = (
+            (f"{prefix}.{ctx_err.location}" if ctx_err.location else prefix)
+            if prefix
+            else ctx_err.location
+        )
         return loc, ctx_err.problem + more
     loc = _loc_str(tuple(err["loc"]))
     msg = err["msg"].replace("a valid tuple", "a JSON array")  # tuples are Python's business
@@ -514,7 +665,9 @@ def _first_error(e: ValidationError) -> tuple[str, str]:
     return loc, msg + more
 
 
-def parse_scene(data: Any, source: str = "<scene>", base_dir: str | os.PathLike | None = None) -> Scene:
+def parse_scene(
+    data: Any, source: str = "<scene>", base_dir: str | os.PathLike | None = None
+) -> Scene:
     """Validate a decoded JSON object into a ``Scene``; raise ``SceneError`` naming the field.
 
     The limits of ``limits.py`` come first (the counts before anything is validated, so that a
@@ -525,14 +678,18 @@ def parse_scene(data: Any, source: str = "<scene>", base_dir: str | os.PathLike 
         raise SceneError(source, "", f"a scene must be a JSON object, got {type(data).__name__}")
     fmt = data.get("format", SCENE_FORMAT)
     if fmt != SCENE_FORMAT:
-        raise SceneError(source, "format", f"unsupported format {_shown(fmt)}; expected {SCENE_FORMAT!r}")
+        raise SceneError(
+            source, "format", f"unsupported format {_shown(fmt)}; expected {SCENE_FORMAT!r}"
+        )
     for key, cap in (("obstacles", limits.MAX_OBSTACLES), ("tasks", limits.MAX_TASKS)):
         v = data.get(key)
         if isinstance(v, (list, tuple)) and len(v) > cap:
             raise SceneError(source, key, f"{len(v):,} {key} is beyond the limit of {cap:,}")
     check_decoded(data, source, max_items=limits.MAX_ITEMS)
     try:
-        return Scene.model_validate(data, context={"base_dir": os.fspath(base_dir) if base_dir else os.getcwd()})
+        return Scene.model_validate(
+            data, context={"base_dir": os.fspath(base_dir) if base_dir else os.getcwd()}
+        )
     except ValidationError as e:
         loc, problem = _first_error(e)
         raise SceneError(source, loc, problem) from None
@@ -540,7 +697,9 @@ def parse_scene(data: Any, source: str = "<scene>", base_dir: str | os.PathLike 
 
 def load_scene(path: str | os.PathLike) -> Scene:
     """Read and validate a scene file (at most ``limits.MAX_SCENE_BYTES``, a regular file)."""
-    data = read_json(path, limits.MAX_SCENE_BYTES, "scene", check=False)  # parse_scene checks the rest
+    data = read_json(
+        path, limits.MAX_SCENE_BYTES, "scene", check=False
+    )  # parse_scene checks the rest
     return parse_scene(data, str(path), os.path.dirname(os.path.abspath(path)))
 
 
@@ -549,12 +708,19 @@ def scene_to_dict(scene: Scene) -> dict[str, Any]:
     given, with the absolute ``mesh_dir`` they are resolved in and each mesh's ``digest`` (the
     plan file embeds this; a studio edit validates it again). ``save_scene`` writes it for a file."""
     d = scene.model_dump(mode="json")
-    for t in d.get("tasks", []):  # an optional field at its default stays out of the file people edit
+    for t in d.get(
+        "tasks", []
+    ):  # an optional field at its default stays out of the file people edit
         if t.get("yaw_tolerance_deg") == 0.0:
             del t["yaw_tolerance_deg"]
     for i, o in enumerate(scene.obstacles):
-        if isinstance(o, MeshObstacle):  # the fields given, as given (a scale of one number stays one)
-            d["obstacles"][i] = {**o.model_dump(mode="json", exclude_unset=True), "digest": o.digest}
+        if isinstance(
+            o, MeshObstacle
+        ):  # the fields given, as given (a scale of one number stays one)
+            d["obstacles"][i] = {
+                **o.model_dump(mode="json", exclude_unset=True),
+                "digest": o.digest,
+            }
     if d.get("mesh_dir") is None:
         d.pop("mesh_dir", None)
     return d
@@ -585,7 +751,11 @@ def scene_json_schema() -> dict[str, Any]:
     schema["$id"] = SCENE_FORMAT
     # ``end`` may be left out: it defaults to ``start``.
     schema["required"] = [r for r in schema.get("required", []) if r != "end"]
-    schema["properties"]["params"]["description"] = "Overrides of planner parameters: " + ", ".join(Params.model_fields)
-    schema["properties"]["mesh_dir"]["description"] = ("The folder relative mesh references are resolved in "
-                                                       "(relative to the scene file's folder; default: that folder)")
+    schema["properties"]["params"]["description"] = "Overrides of planner parameters: " + ", ".join(
+        Params.model_fields
+    )
+    schema["properties"]["mesh_dir"]["description"] = (
+        "The folder relative mesh references are resolved in "
+        "(relative to the scene file's folder; default: that folder)"
+    )
     return schema

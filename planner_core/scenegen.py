@@ -121,7 +121,9 @@ def shape_cone(z: float, params: Params) -> float:
     return params.l_C + (params.r_S - params.l_C) * min(max(t, 0.0), 1.0)
 
 
-def clearance_problems(scene: Scene, params: Params | None = None, squeeze: float = CLUTTER_SQUEEZE) -> list[str]:
+def clearance_problems(
+    scene: Scene, params: Params | None = None, squeeze: float = CLUTTER_SQUEEZE
+) -> list[str]:
     """What breaks the generator's promises in ``scene`` (empty: none), in words: ``start``/``end``
     too near a box or a wall, a box too near an object or inside its shape cone shrunk by
     ``1 - squeeze``, furniture too near a task. Measured with ``grid.box_distances``; ``params``
@@ -139,10 +141,14 @@ def clearance_problems(scene: Scene, params: Params | None = None, squeeze: floa
     for name, p in (("start", scene.start), ("end", scene.end)):
         d = box_distances(np.asarray(p)[None], C, H, Y)[0]
         if d.min() < need - 1e-9:
-            out.append(f"{name} is {d.min():.3f} m from {obs[int(d.argmin())].name}, less than {need:.3f} m")
+            out.append(
+                f"{name} is {d.min():.3f} m from {obs[int(d.argmin())].name}, less than {need:.3f} m"
+            )
         wall = min(np.min(np.asarray(p) - lo), np.min(hi - np.asarray(p)))
         if wall < params.r_S + scene.resolution - 1e-9:
-            out.append(f"{name} is {wall:.3f} m from a wall, less than {params.r_S + scene.resolution:.3f} m")
+            out.append(
+                f"{name} is {wall:.3f} m from a wall, less than {params.r_S + scene.resolution:.3f} m"
+            )
     top, bottom = C[:, 2] + H[:, 2], C[:, 2] - H[:, 2]
     for i, t in enumerate(scene.tasks):
         p = np.asarray(t.position, float)
@@ -154,16 +160,26 @@ def clearance_problems(scene: Scene, params: Params | None = None, squeeze: floa
         inside = (z >= -params.l_C) & (bottom - p[2] <= z)
         for k in np.flatnonzero(inside):
             q = np.array([p[0], p[1], p[2] + z[k]])
-            dk = box_distances(q[None], C[k:k + 1], H[k:k + 1], Y[k:k + 1])[0, 0]
+            dk = box_distances(q[None], C[k : k + 1], H[k : k + 1], Y[k : k + 1])[0, 0]
             if dk < (1.0 - squeeze) * shape_cone(z[k], params) + SHAPE_MARGIN - 1e-9:
-                out.append(f"task {i}: {obs[k].name} enters the shape cone ({dk:.3f} m from the object's "
-                           f"vertical at {z[k]:+.3f} m)")
+                out.append(
+                    f"task {i}: {obs[k].name} enters the shape cone ({dk:.3f} m from the object's "
+                    f"vertical at {z[k]:+.3f} m)"
+                )
         base = p + np.array([0.0, 0.0, BASE_HEIGHT_MIN])
-        furniture = [k for k, o in enumerate(obs) if o.kind == "screen" or o.name.startswith(("pillar", "shelf"))]
+        furniture = [
+            k
+            for k, o in enumerate(obs)
+            if o.kind == "screen" or o.name.startswith(("pillar", "shelf"))
+        ]
         for k in furniture:
-            dk = min(box_distances(np.array([p, base]), C[k:k + 1], H[k:k + 1], Y[k:k + 1])[:, 0])
+            dk = min(
+                box_distances(np.array([p, base]), C[k : k + 1], H[k : k + 1], Y[k : k + 1])[:, 0]
+            )
             if dk < FURNITURE_CLEAR - 1e-9:
-                out.append(f"task {i}: {obs[k].name} is {dk:.3f} m from the task, less than {FURNITURE_CLEAR} m")
+                out.append(
+                    f"task {i}: {obs[k].name} is {dk:.3f} m from the task, less than {FURNITURE_CLEAR} m"
+                )
     return out
 
 
@@ -175,15 +191,29 @@ class _Builder:
         self.rng, self.params = rng, params
         self.half = (0.5 * width[0], 0.5 * width[1])
         self.boxes: list[dict[str, Any]] = []
-        self.footprints: list[tuple[np.ndarray, np.ndarray, float]] = []  # centre xy, half xy, yaw of supports, furniture
+        self.footprints: list[
+            tuple[np.ndarray, np.ndarray, float]
+        ] = []  # centre xy, half xy, yaw of supports, furniture
 
-    def add(self, name: str, center, size, yaw_deg: float, kind: str, footprint: bool = False) -> dict:
-        box = {"name": name, "center": [_mm(x) for x in center], "size": [_mm(x) for x in size],
-               "yaw_deg": round(float(yaw_deg), 1) + 0.0, "kind": kind}
+    def add(
+        self, name: str, center, size, yaw_deg: float, kind: str, footprint: bool = False
+    ) -> dict:
+        box = {
+            "name": name,
+            "center": [_mm(x) for x in center],
+            "size": [_mm(x) for x in size],
+            "yaw_deg": round(float(yaw_deg), 1) + 0.0,
+            "kind": kind,
+        }
         self.boxes.append(box)
         if footprint:
-            self.footprints.append((np.array(box["center"][:2]), 0.5 * np.array(box["size"][:2]),
-                                    math.radians(box["yaw_deg"])))
+            self.footprints.append(
+                (
+                    np.array(box["center"][:2]),
+                    0.5 * np.array(box["size"][:2]),
+                    math.radians(box["yaw_deg"]),
+                )
+            )
         return box
 
     def arrays(self, boxes=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -194,7 +224,11 @@ class _Builder:
 
     def free_footprint(self, c, half, yaw_deg: float) -> bool:
         """No overlap (with ``FURNITURE_GAP``) with a support's or a furniture's footprint."""
-        a = (np.asarray(c, float)[:2], np.asarray(half, float)[:2] + FURNITURE_GAP, math.radians(yaw_deg))
+        a = (
+            np.asarray(c, float)[:2],
+            np.asarray(half, float)[:2] + FURNITURE_GAP,
+            math.radians(yaw_deg),
+        )
         return not any(_rectangles_overlap(a, b) for b in self.footprints)
 
     def inside_room(self, c, half, yaw_deg: float, inset: float = 0.0) -> bool:
@@ -248,11 +282,24 @@ def _support(b: _Builder, i: int, p: np.ndarray) -> dict:
         xy = p[:2] - np.array([c * off[0] - s * off[1], s * off[0] + c * off[1]])
         height = p[2] - SUPPORT_GAP
         if b.inside_room(xy, 0.5 * size, yaw) and b.free_footprint(xy, 0.5 * size, yaw):
-            return b.add(f"table-{i + 1}", (xy[0], xy[1], 0.5 * height), (size[0], size[1], height), yaw,
-                         "support", footprint=True)
+            return b.add(
+                f"table-{i + 1}",
+                (xy[0], xy[1], 0.5 * height),
+                (size[0], size[1], height),
+                yaw,
+                "support",
+                footprint=True,
+            )
     # Beyond hope of a yawed table: an axis-aligned one centred under the object always fits the room.
     height = p[2] - SUPPORT_GAP
-    return b.add(f"table-{i + 1}", (p[0], p[1], 0.5 * height), (0.5, 0.5, height), 0.0, "support", footprint=True)
+    return b.add(
+        f"table-{i + 1}",
+        (p[0], p[1], 0.5 * height),
+        (0.5, 0.5, height),
+        0.0,
+        "support",
+        footprint=True,
+    )
 
 
 def _clutter(b: _Builder, i: int, p: np.ndarray, table: dict, count: int, squeeze: float) -> int:
@@ -266,19 +313,30 @@ def _clutter(b: _Builder, i: int, p: np.ndarray, table: dict, count: int, squeez
             top = rng.uniform(0.0, CLUTTER_TOP)  # above the object
             height = p[2] + top - (Ct[0, 2] + Ht[0, 2])
             r, ang = rng.uniform(0.1, CLUTTER_REACH), rng.uniform(0.0, 2.0 * math.pi)
-            c = np.array([p[0] + r * math.cos(ang), p[1] + r * math.sin(ang), Ct[0, 2] + Ht[0, 2] + 0.5 * height])
+            c = np.array(
+                [
+                    p[0] + r * math.cos(ang),
+                    p[1] + r * math.sin(ang),
+                    Ct[0, 2] + Ht[0, 2] + 0.5 * height,
+                ]
+            )
             yaw = rng.uniform(-180.0, 180.0)
             # standing on the table: its centre over the table top
             if box_distances(np.array([[c[0], c[1], Ct[0, 2]]]), Ct, Ht, Yt)[0, 0] > 0.0:
                 continue
-            box = {"center": [_mm(x) for x in c], "size": [_mm(edge[0]), _mm(edge[1]), _mm(height)],
-                   "yaw_deg": round(yaw, 1)}
+            box = {
+                "center": [_mm(x) for x in c],
+                "size": [_mm(edge[0]), _mm(edge[1]), _mm(height)],
+                "yaw_deg": round(yaw, 1),
+            }
             C, H, Y = b.arrays([box])
             z = min(C[0, 2] + H[0, 2], p[2] + BASE_HEIGHT_MIN) - p[2]
             d = box_distances(np.array([[p[0], p[1], p[2] + z]]), C, H, Y)[0, 0]
             if d < (1.0 - squeeze) * shape_cone(z, b.params) + SHAPE_MARGIN:
                 continue
-            b.add(f"clutter-{i + 1}-{j + 1}", box["center"], box["size"], box["yaw_deg"], "obstacle")
+            b.add(
+                f"clutter-{i + 1}-{j + 1}", box["center"], box["size"], box["yaw_deg"], "obstacle"
+            )
             made += 1
             break
     return made
@@ -293,13 +351,17 @@ def _rest(b: _Builder, need: float) -> np.ndarray | None:
     """A start or end: ``need`` from every box, ``r_S`` and a cell from the walls."""
     rng, wall = b.rng, b.params.r_S + RESOLUTION
     for _ in range(PLACEMENT_TRIES * 4):
-        p = np.array([_mm(rng.uniform(-h + wall, h - wall)) for h in b.half] + [_mm(rng.uniform(*START_Z))])
+        p = np.array(
+            [_mm(rng.uniform(-h + wall, h - wall)) for h in b.half] + [_mm(rng.uniform(*START_Z))]
+        )
         if not b.boxes or _far_from(b, b.boxes, p[None], need):
             return p
     return None
 
 
-def _furniture(b: _Builder, kind: str, k: int, protected: np.ndarray, rests: np.ndarray, need: float) -> bool:
+def _furniture(
+    b: _Builder, kind: str, k: int, protected: np.ndarray, rests: np.ndarray, need: float
+) -> bool:
     """One screen, shelf or pillar (named ``kind-k``) clear of the tasks and the rests."""
     rng = b.rng
     for _ in range(PLACEMENT_TRIES):
@@ -307,13 +369,23 @@ def _furniture(b: _Builder, kind: str, k: int, protected: np.ndarray, rests: np.
             e = rng.uniform(0.2, 0.4)
             half, yaw = np.array([0.5 * e, 0.5 * e]), rng.uniform(-180.0, 180.0)
             xy = np.array([rng.uniform(-h, h) for h in b.half])
-            parts = [(f"pillar-{k}", (xy[0], xy[1], 0.5 * ROOM_HEIGHT), (e, e, ROOM_HEIGHT), yaw, "obstacle")]
+            parts = [
+                (
+                    f"pillar-{k}",
+                    (xy[0], xy[1], 0.5 * ROOM_HEIGHT),
+                    (e, e, ROOM_HEIGHT),
+                    yaw,
+                    "obstacle",
+                )
+            ]
         elif kind == "screen":
             length = rng.uniform(1.2, max(1.2, min(3.0, 0.5 * min(2 * h for h in b.half))))
             height = rng.uniform(1.6, 2.2)
             half, yaw = np.array([0.5 * length, 0.025]), rng.uniform(-180.0, 180.0)
             xy = np.array([rng.uniform(-h, h) for h in b.half])
-            parts = [(f"screen-{k}", (xy[0], xy[1], 0.5 * height), (length, 0.05, height), yaw, "screen")]
+            parts = [
+                (f"screen-{k}", (xy[0], xy[1], 0.5 * height), (length, 0.05, height), yaw, "screen")
+            ]
         else:  # a shelf against a wall: two sides and three or four boards, its length along the wall
             length, depth, height = rng.uniform(1.0, 2.0), 0.35, rng.uniform(1.4, 2.0)
             wall = int(rng.integers(4))  # +y, +x, -y, -x
@@ -322,24 +394,46 @@ def _furniture(b: _Builder, kind: str, k: int, protected: np.ndarray, rests: np.
             along = np.array([1.0, 0.0]) if normal == 1 else np.array([0.0, 1.0])
             xy = np.zeros(2)
             xy[normal] = sign * (b.half[normal] - 0.5 * depth - 0.02)
-            xy[1 - normal] = rng.uniform(-1.0, 1.0) * max(0.0, b.half[1 - normal] - 0.5 * length - 0.05)
+            xy[1 - normal] = rng.uniform(-1.0, 1.0) * max(
+                0.0, b.half[1 - normal] - 0.5 * length - 0.05
+            )
             yaw = 0.0  # of the footprint, in world axes
-            half = np.array([0.5 * length, 0.5 * depth]) if normal == 1 else np.array([0.5 * depth, 0.5 * length])
+            half = (
+                np.array([0.5 * length, 0.5 * depth])
+                if normal == 1
+                else np.array([0.5 * depth, 0.5 * length])
+            )
             part_yaw = 0.0 if normal == 1 else 90.0  # the boards' length along the wall
             parts = []
             for side in (-1, 1):
                 off = side * (0.5 * length - 0.015) * along
-                parts.append((f"shelf-{k}-side-{'ab'[side > 0]}", (xy[0] + off[0], xy[1] + off[1], 0.5 * height),
-                              (0.03, depth, height), part_yaw, "obstacle"))
+                parts.append(
+                    (
+                        f"shelf-{k}-side-{'ab'[side > 0]}",
+                        (xy[0] + off[0], xy[1] + off[1], 0.5 * height),
+                        (0.03, depth, height),
+                        part_yaw,
+                        "obstacle",
+                    )
+                )
             boards = int(rng.integers(3, 5))
             for j in range(boards):
                 z = 0.1 + j * (height - 0.12) / (boards - 1)
-                parts.append((f"shelf-{k}-board-{j + 1}", (xy[0], xy[1], z), (length - 0.06, depth, 0.03), part_yaw,
-                              "obstacle"))
+                parts.append(
+                    (
+                        f"shelf-{k}-board-{j + 1}",
+                        (xy[0], xy[1], z),
+                        (length - 0.06, depth, 0.03),
+                        part_yaw,
+                        "obstacle",
+                    )
+                )
         if not b.inside_room(xy, half, yaw) or not b.free_footprint(xy, half, yaw):
             continue
-        boxes = [{"center": [_mm(x) for x in c_], "size": [_mm(x) for x in s_], "yaw_deg": round(y_, 1)}
-                 for _, c_, s_, y_, _ in parts]
+        boxes = [
+            {"center": [_mm(x) for x in c_], "size": [_mm(x) for x in s_], "yaw_deg": round(y_, 1)}
+            for _, c_, s_, y_, _ in parts
+        ]
         if len(protected) and not _far_from(b, boxes, protected, FURNITURE_CLEAR):
             continue
         if not _far_from(b, boxes, rests, need):
@@ -351,8 +445,14 @@ def _furniture(b: _Builder, kind: str, k: int, protected: np.ndarray, rests: np.
     return False
 
 
-def generate_scene(seed: int, index: int = 0, *, density: float | None = None, room: float | None = None,
-                   max_tasks: int = 4) -> GeneratedScene:
+def generate_scene(
+    seed: int,
+    index: int = 0,
+    *,
+    density: float | None = None,
+    room: float | None = None,
+    max_tasks: int = 4,
+) -> GeneratedScene:
     """Scene ``index`` of ``seed``: ``density`` in [0, 1] (None: drawn uniformly per scene),
     ``room`` the width along x and y [m] (None: drawn from ``ROOM_WIDTH`` per axis), one to
     ``max_tasks`` (1 to 4) tasks, alternately picks and places, at any yaw. Raises ``ValueError``
@@ -362,7 +462,9 @@ def generate_scene(seed: int, index: int = 0, *, density: float | None = None, r
     if density is not None and not 0.0 <= density <= 1.0:
         raise ValueError(f"density {density} is not within [0, 1]")
     if room is not None and not ROOM_WIDTH_LIMITS[0] <= room <= ROOM_WIDTH_LIMITS[1]:
-        raise ValueError(f"room width {room} m is not within {ROOM_WIDTH_LIMITS[0]:g} to {ROOM_WIDTH_LIMITS[1]:g} m")
+        raise ValueError(
+            f"room width {room} m is not within {ROOM_WIDTH_LIMITS[0]:g} to {ROOM_WIDTH_LIMITS[1]:g} m"
+        )
     if not 1 <= max_tasks <= 4:
         raise ValueError(f"max_tasks {max_tasks} is not within 1 to 4")
     rng = np.random.default_rng(np.random.SeedSequence([seed, index]))
@@ -381,43 +483,76 @@ def generate_scene(seed: int, index: int = 0, *, density: float | None = None, r
         kind = "pick" if i % 2 == 0 else "place"
         yaw = round(float(rng.uniform(-180.0, 180.0)), 1) + 0.0
         tol = float(rng.choice([0.0, 30.0]))
-        task = {"kind": kind, "position": [float(x) for x in p], "yaw_deg": yaw, "name": f"{kind}-{i + 1}"}
+        task = {
+            "kind": kind,
+            "position": [float(x) for x in p],
+            "yaw_deg": yaw,
+            "name": f"{kind}-{i + 1}",
+        }
         if tol:
             task["yaw_tolerance_deg"] = tol
         tasks.append(task)
     tables = [_support(b, i, p) for i, p in enumerate(objects)]
-    clutter = sum(_clutter(b, i, p, tables[i], int(rng.binomial(CLUTTER_MAX, d)), CLUTTER_SQUEEZE * d)
-                  for i, p in enumerate(objects))
+    clutter = sum(
+        _clutter(b, i, p, tables[i], int(rng.binomial(CLUTTER_MAX, d)), CLUTTER_SQUEEZE * d)
+        for i, p in enumerate(objects)
+    )
     need = fly_clearance(params)
     start = _rest(b, need)
     end = start if rng.uniform() < 0.5 else _rest(b, need)
-    if start is None or end is None:  # the clutter left no room for a start: place it before the clutter
+    if (
+        start is None or end is None
+    ):  # the clutter left no room for a start: place it before the clutter
         raise RuntimeError(f"seed {seed}, scene {index}: no clear start found (a generator bug)")
     rests = np.array([start, end])
-    protected = np.array([q for p in objects for q in (p, p + np.array([0.0, 0.0, BASE_HEIGHT_MIN]))]).reshape(-1, 3)
+    protected = np.array(
+        [q for p in objects for q in (p, p + np.array([0.0, 0.0, BASE_HEIGHT_MIN]))]
+    ).reshape(-1, 3)
     counts = {"screens": 0, "shelves": 0, "pillars": 0}
-    for kind, key, cap in (("screen", "screens", SCREENS_MAX), ("shelf", "shelves", SHELVES_MAX),
-                           ("pillar", "pillars", PILLARS_MAX)):
+    for kind, key, cap in (
+        ("screen", "screens", SCREENS_MAX),
+        ("shelf", "shelves", SHELVES_MAX),
+        ("pillar", "pillars", PILLARS_MAX),
+    ):
         for _ in range(int(rng.binomial(cap, d))):
             counts[key] += _furniture(b, kind, counts[key] + 1, protected, rests, need)
-    counts.update(tasks=len(tasks), picks=sum(t["kind"] == "pick" for t in tasks),
-                  places=sum(t["kind"] == "place" for t in tasks), clutter=clutter, obstacles=len(b.boxes))
+    counts.update(
+        tasks=len(tasks),
+        picks=sum(t["kind"] == "pick" for t in tasks),
+        places=sum(t["kind"] == "place" for t in tasks),
+        clutter=clutter,
+        obstacles=len(b.boxes),
+    )
     data = {
         "format": SCENE_FORMAT,
         "title": f"Generated scene {index} (seed {seed}, density {d:.2f})",
-        "description": (f"{GENERATOR}: {counts['tasks']} task(s) ({counts['picks']} pick, {counts['places']} place), "
-                        f"{counts['screens']} screen(s), {counts['shelves']} shelf(s), {counts['pillars']} pillar(s), "
-                        f"{clutter} clutter box(es) near the objects, in a {width[0]:g} m x {width[1]:g} m x "
-                        f"{ROOM_HEIGHT:g} m room."),
-        "bounds": {"min": [-0.5 * width[0], -0.5 * width[1], 0.0], "max": [0.5 * width[0], 0.5 * width[1], ROOM_HEIGHT]},
+        "description": (
+            f"{GENERATOR}: {counts['tasks']} task(s) ({counts['picks']} pick, {counts['places']} place), "
+            f"{counts['screens']} screen(s), {counts['shelves']} shelf(s), {counts['pillars']} pillar(s), "
+            f"{clutter} clutter box(es) near the objects, in a {width[0]:g} m x {width[1]:g} m x "
+            f"{ROOM_HEIGHT:g} m room."
+        ),
+        "bounds": {
+            "min": [-0.5 * width[0], -0.5 * width[1], 0.0],
+            "max": [0.5 * width[0], 0.5 * width[1], ROOM_HEIGHT],
+        },
         "resolution": RESOLUTION,
-        "start": [float(x) for x in start], "end": [float(x) for x in end],
-        "tasks": tasks, "obstacles": b.boxes, "params": {},
+        "start": [float(x) for x in start],
+        "end": [float(x) for x in end],
+        "tasks": tasks,
+        "obstacles": b.boxes,
+        "params": {},
     }
     scene = parse_scene(data, f"<{GENERATOR} seed {seed} scene {index}>")
     problems = clearance_problems(scene, params)
     if problems:  # a broken promise is the generator's bug, never a scene handed on
         raise RuntimeError(f"seed {seed}, scene {index}: " + "; ".join(problems))
-    meta = {"generator": GENERATOR, "seed": seed, "index": index, "density": d, "room_m": list(width),
-            "counts": counts}
+    meta = {
+        "generator": GENERATOR,
+        "seed": seed,
+        "index": index,
+        "density": d,
+        "room_m": list(width),
+        "counts": counts,
+    }
     return GeneratedScene(scene, meta)

@@ -231,8 +231,13 @@ def _check_cell(free: np.ndarray, idx: Sequence[int], what: str) -> tuple[int, i
     return t  # type: ignore[return-value]
 
 
-def astar(free: np.ndarray, start: Sequence[int], goal: Sequence[int], corner_cutting: bool = False,
-          return_expanded: bool = False):
+def astar(
+    free: np.ndarray,
+    start: Sequence[int],
+    goal: Sequence[int],
+    corner_cutting: bool = False,
+    return_expanded: bool = False,
+):
     """Minimal-cost 26-connected path on ``free`` from cell ``start`` to cell ``goal``.
 
     Returns a (k, 3) int64 array of cell indices, ``start`` first and ``goal`` last, or None when
@@ -246,7 +251,9 @@ def astar(free: np.ndarray, start: Sequence[int], goal: Sequence[int], corner_cu
     t = _check_cell(f, goal, "goal")
     if not (f[s] and f[t]):
         return (None, 0) if return_expanded else None
-    path, expanded = _astar_kernel(f, s[0], s[1], s[2], t[0], t[1], t[2], _OFFSETS, _COSTS, bool(corner_cutting))
+    path, expanded = _astar_kernel(
+        f, s[0], s[1], s[2], t[0], t[1], t[2], _OFFSETS, _COSTS, bool(corner_cutting)
+    )
     out = path if path.shape[0] > 0 else None
     return (out, int(expanded)) if return_expanded else out
 
@@ -283,7 +290,9 @@ def prune_path(points: np.ndarray, tol: float = 1e-9) -> np.ndarray:
         a = q[i] - out[-1]
         b = q[i + 1] - q[i]
         cross = np.linalg.norm(np.cross(a, b))
-        straight = cross <= tol * np.linalg.norm(a) * np.linalg.norm(b) and float(np.dot(a, b)) > 0.0
+        straight = (
+            cross <= tol * np.linalg.norm(a) * np.linalg.norm(b) and float(np.dot(a, b)) > 0.0
+        )
         if not straight:
             out.append(q[i])
     out.append(q[-1])
@@ -337,9 +346,15 @@ def _shortcut_kernel(free, path):
     while anchor < n - 1:
         j = anchor + 1
         # Extend while the straight segment from the anchor stays in free cells.
-        while j + 1 < n and _segment_free(free,
-                                          path[anchor, 0] + 0.5, path[anchor, 1] + 0.5, path[anchor, 2] + 0.5,
-                                          path[j + 1, 0] + 0.5, path[j + 1, 1] + 0.5, path[j + 1, 2] + 0.5):
+        while j + 1 < n and _segment_free(
+            free,
+            path[anchor, 0] + 0.5,
+            path[anchor, 1] + 0.5,
+            path[anchor, 2] + 0.5,
+            path[j + 1, 0] + 0.5,
+            path[j + 1, 1] + 0.5,
+            path[j + 1, 2] + 0.5,
+        ):
             j += 1
         keep[m] = j
         m += 1
@@ -392,7 +407,9 @@ def plan_legs(
     if len(labels) != len(pts):
         raise ValueError(f"plan_legs: {len(pts)} waypoints but {len(labels)} labels")
     if free_inflated.shape != tuple(grid.shape):
-        raise ValueError(f"plan_legs: free mask of shape {free_inflated.shape} for a grid of shape {grid.shape}")
+        raise ValueError(
+            f"plan_legs: free mask of shape {free_inflated.shape} for a grid of shape {grid.shape}"
+        )
     free = np.ascontiguousarray(free_inflated, dtype=np.bool_)
     cells = [None] * len(pts)
     legs: list[np.ndarray] = []
@@ -400,7 +417,9 @@ def plan_legs(
         a, b = leg, leg + 1
         for w in (a, b):
             if cells[w] is None:
-                cells[w] = _waypoint_cell(grid, free, pts[w], labels[a], labels[b], labels[w], leg, robot_radius)
+                cells[w] = _waypoint_cell(
+                    grid, free, pts[w], labels[a], labels[b], labels[w], leg, robot_radius
+                )
         path = astar(free, cells[a], cells[b], corner_cutting=corner_cutting)
         if path is None:
             raise _disconnected_error(grid, free, pts, cells, labels, a, b, leg, robot_radius)
@@ -424,8 +443,16 @@ def _margin_words(robot_radius: float | Margin | None) -> str:
     return "the inflation radius" if robot_radius is None else Margin.of(robot_radius).describe()
 
 
-def _waypoint_cell(grid: OccupancyGrid, free: np.ndarray, p: np.ndarray, la: str, lb: str, lw: str, leg: int,
-                   robot_radius: float | Margin | None) -> tuple[int, int, int]:
+def _waypoint_cell(
+    grid: OccupancyGrid,
+    free: np.ndarray,
+    p: np.ndarray,
+    la: str,
+    lb: str,
+    lw: str,
+    leg: int,
+    robot_radius: float | Margin | None,
+) -> tuple[int, int, int]:
     head = f"no path from {la} to {lb}"
     point = tuple(float(x) for x in p)
     details = {"leg": leg}
@@ -434,8 +461,11 @@ def _waypoint_cell(grid: OccupancyGrid, free: np.ndarray, p: np.ndarray, la: str
         lo, hi = grid.bounds_min, grid.bounds_max
         out = float(np.max(np.maximum(lo - p, p - hi)))
         raise PlanningError(
-            "path", f"{head}: {where} is outside the room {_fmt(lo)} .. {_fmt(hi)} (by {out:.3f} m)",
-            point=point, details={**details, "outside_by": out})
+            "path",
+            f"{head}: {where} is outside the room {_fmt(lo)} .. {_fmt(hi)} (by {out:.3f} m)",
+            point=point,
+            details={**details, "outside_by": out},
+        )
     idx = grid.index_of(p)
     if grid.occupied[idx]:
         owner = int(grid.owner[idx])
@@ -444,10 +474,17 @@ def _waypoint_cell(grid: OccupancyGrid, free: np.ndarray, p: np.ndarray, la: str
         if dist <= 0.0:
             why = f'{where} is inside obstacle "{name}" ({-dist:.3f} m deep)'
         else:
-            why = (f'{where} is {dist:.3f} m from obstacle "{name}", in a {grid.resolution:g} m grid cell the '
-                   "obstacle overlaps (the search runs on whole cells)")
-        raise PlanningError("path", f"{head}: {why}", obstacle=name, point=point,
-                            details={**details, "clearance": dist})
+            why = (
+                f'{where} is {dist:.3f} m from obstacle "{name}", in a {grid.resolution:g} m grid cell the '
+                "obstacle overlaps (the search runs on whole cells)"
+            )
+        raise PlanningError(
+            "path",
+            f"{head}: {why}",
+            obstacle=name,
+            point=point,
+            details={**details, "clearance": dist},
+        )
     if not free[idx]:
         near, dist = grid.nearest_obstacle(p)
         if near >= 0:
@@ -455,31 +492,62 @@ def _waypoint_cell(grid: OccupancyGrid, free: np.ndarray, p: np.ndarray, la: str
             need = None if robot_radius is None else float(robot_radius)
             if need is None or dist < need:
                 short = "" if need is None else f", {need - dist:.3f} m short"
-                why = (f'{where} is {dist:.3f} m from obstacle "{name}", closer than '
-                       f"{_margin_words(robot_radius)}{short}")
+                why = (
+                    f'{where} is {dist:.3f} m from obstacle "{name}", closer than '
+                    f"{_margin_words(robot_radius)}{short}"
+                )
             else:  # blocked by the cell-centre inflation, which can reach up to half a cell further
-                why = (f'{where} is {dist:.3f} m from obstacle "{name}", clear of {_margin_words(robot_radius)}, but '
-                       f"the centre of its {grid.resolution:g} m grid cell is not (the search runs on cell centres): "
-                       f"move it up to {grid.half_diagonal:.3f} m further away")
-            raise PlanningError("path", f"{head}: {why}", obstacle=name, point=point,
-                                details={**details, "clearance": dist, **({} if need is None else {"required": need})})
-        raise PlanningError("path", f"{head}: {where} lies in a grid cell that is not free", point=point,
-                            details=details)
+                why = (
+                    f'{where} is {dist:.3f} m from obstacle "{name}", clear of {_margin_words(robot_radius)}, but '
+                    f"the centre of its {grid.resolution:g} m grid cell is not (the search runs on cell centres): "
+                    f"move it up to {grid.half_diagonal:.3f} m further away"
+                )
+            raise PlanningError(
+                "path",
+                f"{head}: {why}",
+                obstacle=name,
+                point=point,
+                details={
+                    **details,
+                    "clearance": dist,
+                    **({} if need is None else {"required": need}),
+                },
+            )
+        raise PlanningError(
+            "path",
+            f"{head}: {where} lies in a grid cell that is not free",
+            point=point,
+            details=details,
+        )
     return idx
 
 
-def _disconnected_error(grid: OccupancyGrid, free: np.ndarray, pts, cells, labels, a: int, b: int, leg: int,
-                        robot_radius: float | Margin | None) -> PlanningError:
+def _disconnected_error(
+    grid: OccupancyGrid,
+    free: np.ndarray,
+    pts,
+    cells,
+    labels,
+    a: int,
+    b: int,
+    leg: int,
+    robot_radius: float | Margin | None,
+) -> PlanningError:
     """Explain a failed search: which end is walled in, where, and by which obstacles."""
     head = f"no path from {labels[a]} to {labels[b]}"
     radius = "" if robot_radius is None else f" keeping {_margin_words(robot_radius)}"
     comp, _ = ndimage.label(free, structure=np.ones((3, 3, 3), dtype=bool))
     ca, cb = comp[cells[a]], comp[cells[b]]
-    if ca == cb:  # joined only through diagonal gaps a move may not squeeze through (no corner cutting)
+    if (
+        ca == cb
+    ):  # joined only through diagonal gaps a move may not squeeze through (no corner cutting)
         return PlanningError(
-            "path", f"{head}: the free space{radius} joins {_where(labels[a], pts[a])} and {_where(labels[b], pts[b])} "
+            "path",
+            f"{head}: the free space{radius} joins {_where(labels[a], pts[a])} and {_where(labels[b], pts[b])} "
             f"only through diagonal gaps narrower than a {grid.resolution:g} m cell",
-            point=tuple(float(x) for x in pts[b]), details={"leg": leg})
+            point=tuple(float(x) for x in pts[b]),
+            details={"leg": leg},
+        )
     size_a = int(np.count_nonzero(comp == ca))
     size_b = int(np.count_nonzero(comp == cb))
     enclosed = b if size_b <= size_a else a
@@ -488,17 +556,36 @@ def _disconnected_error(grid: OccupancyGrid, free: np.ndarray, pts, cells, label
     names = _enclosing_obstacles(grid, free, region)
     by = ""
     if names:
-        by = f" by obstacle {names_list(names)}" if len(names) == 1 else f" by obstacles {names_list(names)}"
-    lo, hi = grid.center_of(np.argwhere(region)[[0, -1]]) if region.any() else (pts[enclosed], pts[enclosed])
-    why = (f"{_where(labels[enclosed], pts[enclosed])} is enclosed{by}{radius}: its free region ({int(region.sum())} "
-           f"cells, from {_fmt(lo)} to {_fmt(hi)}) is not connected to {_where(labels[other], pts[other])}")
-    return PlanningError("path", f"{head}: {why}", obstacle=names[0] if names else None,
-                         point=tuple(float(x) for x in pts[enclosed]),
-                         details={"leg": leg, "enclosing_obstacles": names,
-                                  **({} if robot_radius is None else {"required": float(robot_radius)})})
+        by = (
+            f" by obstacle {names_list(names)}"
+            if len(names) == 1
+            else f" by obstacles {names_list(names)}"
+        )
+    lo, hi = (
+        grid.center_of(np.argwhere(region)[[0, -1]])
+        if region.any()
+        else (pts[enclosed], pts[enclosed])
+    )
+    why = (
+        f"{_where(labels[enclosed], pts[enclosed])} is enclosed{by}{radius}: its free region ({int(region.sum())} "
+        f"cells, from {_fmt(lo)} to {_fmt(hi)}) is not connected to {_where(labels[other], pts[other])}"
+    )
+    return PlanningError(
+        "path",
+        f"{head}: {why}",
+        obstacle=names[0] if names else None,
+        point=tuple(float(x) for x in pts[enclosed]),
+        details={
+            "leg": leg,
+            "enclosing_obstacles": names,
+            **({} if robot_radius is None else {"required": float(robot_radius)}),
+        },
+    )
 
 
-def _enclosing_obstacles(grid: OccupancyGrid, free: np.ndarray, region: np.ndarray, limit: int = 50) -> list[str]:
+def _enclosing_obstacles(
+    grid: OccupancyGrid, free: np.ndarray, region: np.ndarray, limit: int = 50
+) -> list[str]:
     """Names of the obstacles nearest to the blocked cells around ``region``, most frequent first."""
     if len(grid.obstacle_names) == 0:
         return []

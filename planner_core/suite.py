@@ -41,9 +41,11 @@ log = logging.getLogger(__name__)
 
 ABLATIONS = {"avoidance": {"avoidance": False}, "base-helps": {"base_helps": False}}
 """What ``--ablate NAME`` switches off: keyword arguments of ``pipeline.plan``."""
-NO_SWITCH = {"shape-model": "the planner has no switch for its near-task shape model (rotor disk plus shape "
-             "polyhedron instead of the flying sphere): neither pipeline.plan nor Params offers one, so it cannot "
-             "be ablated without changing the planner"}
+NO_SWITCH = {
+    "shape-model": "the planner has no switch for its near-task shape model (rotor disk plus shape "
+    "polyhedron instead of the flying sphere): neither pipeline.plan nor Params offers one, so it cannot "
+    "be ablated without changing the planner"
+}
 MAX_SCENES = 100_000
 MAX_RECORDS = 1_000_000
 STATS_DIGITS = 6
@@ -100,12 +102,16 @@ def parse_ablations(text: str) -> tuple[str, ...]:
     """``avoidance,base-helps`` -> the names, checked (``SuiteError`` naming the bad one)."""
     names = [t.strip() for t in text.split(",") if t.strip()]
     if not names:
-        raise SuiteError("--ablate", "give one or more of " + ", ".join(list(ABLATIONS) + list(NO_SWITCH)))
+        raise SuiteError(
+            "--ablate", "give one or more of " + ", ".join(list(ABLATIONS) + list(NO_SWITCH))
+        )
     for name in names:
         if name in NO_SWITCH:
             raise SuiteError("--ablate", f"{name}: {NO_SWITCH[name]}")
         if name not in ABLATIONS:
-            raise SuiteError("--ablate", f"{name!r} is not an ablation; choose from {', '.join(ABLATIONS)}")
+            raise SuiteError(
+                "--ablate", f"{name!r} is not an ablation; choose from {', '.join(ABLATIONS)}"
+            )
     if len(set(names)) != len(names):
         raise SuiteError("--ablate", f"{text!r} names an ablation twice")
     return tuple(names)
@@ -117,18 +123,26 @@ def parse_sweep(text: str) -> tuple[str, tuple]:
     name, eq, values = text.partition("=")
     name = name.strip()
     if not eq or not name or not values.strip():
-        raise SuiteError("--sweep", f"{text!r}: write NAME=VALUE,VALUE,... (a parameter of planner_core/params.py)")
+        raise SuiteError(
+            "--sweep",
+            f"{text!r}: write NAME=VALUE,VALUE,... (a parameter of planner_core/params.py)",
+        )
     fields = Params.model_fields
     if name not in fields:
-        raise SuiteError("--sweep", f"{name!r} is not a planner parameter; see docs/scene-format.md (e.g. "
-                         "r_S, base_v_max, alpha)")
+        raise SuiteError(
+            "--sweep",
+            f"{name!r} is not a planner parameter; see docs/scene-format.md (e.g. "
+            "r_S, base_v_max, alpha)",
+        )
     kind = fields[name].annotation
     out = []
     for raw in (v.strip() for v in values.split(",")):
         try:
             value: Any = int(raw) if kind is int else float(raw) if kind is float else raw
         except ValueError:
-            raise SuiteError("--sweep", f"{name}={raw!r}: not {'an integer' if kind is int else 'a number'}") from None
+            raise SuiteError(
+                "--sweep", f"{name}={raw!r}: not {'an integer' if kind is int else 'a number'}"
+            ) from None
         if isinstance(value, float) and not math.isfinite(value):
             raise SuiteError("--sweep", f"{name}={raw}: not a finite number")
         try:
@@ -150,19 +164,27 @@ def _validation_words(e: Exception) -> str:
     return str(getattr(e, "problem", e))
 
 
-def configurations(ablate: Iterable[str], sweeps: Iterable[tuple[str, tuple]]) -> list[Configuration]:
+def configurations(
+    ablate: Iterable[str], sweeps: Iterable[tuple[str, tuple]]
+) -> list[Configuration]:
     """The full planner and each ablation, at every point of the sweeps' cartesian product; each
     point validated as a whole (``Params``: ``base_a_max`` below ``gravity`` and the like)."""
     sweeps = list(sweeps)
     names = [n for n, _ in sweeps]
     if len(set(names)) != len(names):
-        raise SuiteError("--sweep", "a parameter is swept twice; give all its values in one --sweep")
-    points = [tuple(zip(names, combo)) for combo in itertools.product(*(v for _, v in sweeps))] or [()]
+        raise SuiteError(
+            "--sweep", "a parameter is swept twice; give all its values in one --sweep"
+        )
+    points = [tuple(zip(names, combo)) for combo in itertools.product(*(v for _, v in sweeps))] or [
+        ()
+    ]
     for point in points:
         try:
             Params(**dict(point))
         except Exception as e:
-            raise SuiteError("--sweep", " ".join(f"{k}={v}" for k, v in point) + f": {_validation_words(e)}") from None
+            raise SuiteError(
+                "--sweep", " ".join(f"{k}={v}" for k, v in point) + f": {_validation_words(e)}"
+            ) from None
     return [Configuration(ab, point) for point in points for ab in (None, *ablate)]
 
 
@@ -170,8 +192,15 @@ def configurations(ablate: Iterable[str], sweeps: Iterable[tuple[str, tuple]]) -
 def identity(opts: SuiteOptions) -> dict[str, Any]:
     """What makes two runs the same suite (the journal's header): N, the ablations, the sweeps and
     the scene files may change between runs (records are keyed by their content), these may not."""
-    return {"record": RECORD_FORMAT, "generator": GENERATOR, "seed": opts.seed, "density": opts.density, "room_m": opts.room,
-            "max_tasks": opts.max_tasks, "planner": __version__}
+    return {
+        "record": RECORD_FORMAT,
+        "generator": GENERATOR,
+        "seed": opts.seed,
+        "density": opts.density,
+        "room_m": opts.room,
+        "max_tasks": opts.max_tasks,
+        "planner": __version__,
+    }
 
 
 def _scenes(opts: SuiteOptions) -> list[dict[str, Any]]:
@@ -181,7 +210,9 @@ def _scenes(opts: SuiteOptions) -> list[dict[str, Any]]:
 
     out = []
     for i in range(opts.n):
-        g = generate_scene(opts.seed, i, density=opts.density, room=opts.room, max_tasks=opts.max_tasks)
+        g = generate_scene(
+            opts.seed, i, density=opts.density, room=opts.room, max_tasks=opts.max_tasks
+        )
         out.append({"id": f"gen-{i:05d}", "scene": g.scene, "meta": g.meta, "source": "generated"})
     taken = {s["id"] for s in out}
     for arg in opts.scenes:
@@ -193,10 +224,20 @@ def _scenes(opts: SuiteOptions) -> list[dict[str, Any]]:
             sid, k = f"{stem}-{k}", k + 1
         taken.add(sid)
         counts = {"tasks": len(scene.tasks), "obstacles": len(scene.obstacles)}
-        out.append({"id": sid, "scene": scene, "source": str(path),
-                    "meta": {"generator": None, "density": None, "counts": counts}})
+        out.append(
+            {
+                "id": sid,
+                "scene": scene,
+                "source": str(path),
+                "meta": {"generator": None, "density": None, "counts": counts},
+            }
+        )
     for s in out:  # a scene file given stays where it is (its mesh files may lie beside it)
-        s["file"] = f"scenes/{s['id']}.json" if s["source"] == "generated" else str(Path(s["source"]).resolve())
+        s["file"] = (
+            f"scenes/{s['id']}.json"
+            if s["source"] == "generated"
+            else str(Path(s["source"]).resolve())
+        )
     return out
 
 
@@ -212,14 +253,31 @@ def work_items(scenes: list[dict], configs: list[Configuration]) -> list[dict[st
                 parse_scene(d, s["id"])
             except SceneError as e:
                 where = " ".join(f"{k}={v}" for k, v in c.params) or "the scene"
-                raise SuiteError(f"--sweep {where}", f"{s['id']}: {e.location}: {e.problem}") from None
-            key = checksum({"id": s["id"], "scene": d, "ablation": c.ablation, "planner": __version__})[:24]
-            items.append({"key": key, "scene_id": s["id"], "file": s["file"], "source": s["source"],
-                          "meta": s["meta"], "configuration": c.name, "ablation": c.ablation,
-                          "params": dict(c.params), "scene": d})
+                raise SuiteError(
+                    f"--sweep {where}", f"{s['id']}: {e.location}: {e.problem}"
+                ) from None
+            key = checksum(
+                {"id": s["id"], "scene": d, "ablation": c.ablation, "planner": __version__}
+            )[:24]
+            items.append(
+                {
+                    "key": key,
+                    "scene_id": s["id"],
+                    "file": s["file"],
+                    "source": s["source"],
+                    "meta": s["meta"],
+                    "configuration": c.name,
+                    "ablation": c.ablation,
+                    "params": dict(c.params),
+                    "scene": d,
+                }
+            )
     if len(items) > MAX_RECORDS:
-        raise SuiteError("--n", f"{len(items):,} records ({len(scenes):,} scenes x {len(configs)} configurations) are "
-                         f"beyond the limit of {MAX_RECORDS:,}")
+        raise SuiteError(
+            "--n",
+            f"{len(items):,} records ({len(scenes):,} scenes x {len(configs)} configurations) are "
+            f"beyond the limit of {MAX_RECORDS:,}",
+        )
     return items
 
 
@@ -263,17 +321,34 @@ def record_of(item: dict[str, Any], p) -> dict[str, Any]:
     mans = p.manipulations
     helped = sum(str(m.base_choice.get("reason", "")).startswith("base helps") for m in mans)
     return {
-        "key": item["key"], "scene": item["scene_id"], "file": item["file"], "source": item["source"],
-        "density": item["meta"].get("density"), "counts": item["meta"].get("counts"),
-        "planner": "ours", "configuration": item["configuration"], "ablation": item["ablation"],
+        "key": item["key"],
+        "scene": item["scene_id"],
+        "file": item["file"],
+        "source": item["source"],
+        "density": item["meta"].get("density"),
+        "counts": item["meta"].get("counts"),
+        "planner": "ours",
+        "configuration": item["configuration"],
+        "ablation": item["ablation"],
         "params": item["params"],
         "status": p.status,
-        "failure": None if f is None else {"stage": f.stage, "cause": failure_cause(f), "reason": f.reason[:400],
-                                           "task": f.task, "obstacle": f.obstacle},
-        "flight_s": _r(q.get("flight_s")), "bound_s": _r(q.get("bound_s")), "bound_ratio": _r(q.get("bound_ratio")),
+        "failure": None
+        if f is None
+        else {
+            "stage": f.stage,
+            "cause": failure_cause(f),
+            "reason": f.reason[:400],
+            "task": f.task,
+            "obstacle": f.obstacle,
+        },
+        "flight_s": _r(q.get("flight_s")),
+        "bound_s": _r(q.get("bound_s")),
+        "bound_ratio": _r(q.get("bound_ratio")),
         "duration_s": _r(q.get("duration_s")),
         "min_clearance_m": _r(v.get("min_clearance_m")),
-        "min_clearance_by_phase": {k: _r(c) for k, c in (v.get("min_clearance_by_phase") or {}).items()},
+        "min_clearance_by_phase": {
+            k: _r(c) for k, c in (v.get("min_clearance_by_phase") or {}).items()
+        },
         "verified": None if not v else bool(v.get("ok")),
         "failed_checks": sorted(k for k, c in (v.get("checks") or {}).items() if not c.get("ok")),
         "collision_iterations": int(sum(m.collision_iterations for m in mans)),
@@ -281,9 +356,12 @@ def record_of(item: dict[str, Any], p) -> dict[str, Any]:
         "colliding_tasks": sum(m.collision_free is False for m in mans),
         "collision_length_m": _r(sum(m.collision_length_m for m in mans)),
         "base_helped_tasks": int(helped),
-        "timing": {"planning_ms": _r(p.timings_ms.get("total"), 3),
-                   "stages_ms": {k: _r(t, 3) for k, t in p.timings_ms.items() if k != "total"},
-                   "worker": f"{socket.gethostname()}:{os.getpid()}", "run": RUN_ID},
+        "timing": {
+            "planning_ms": _r(p.timings_ms.get("total"), 3),
+            "stages_ms": {k: _r(t, 3) for k, t in p.timings_ms.items() if k != "total"},
+            "worker": f"{socket.gethostname()}:{os.getpid()}",
+            "run": RUN_ID,
+        },
     }
 
 
@@ -291,19 +369,36 @@ RUN_ID = uuid.uuid4().hex[:12]
 """This process's run: a record's ``timing.run`` says which run computed it."""
 
 _CAUSES = {
-    "grasp": (("outside the room", "base outside the room"), ("inside obstacle", "base inside an obstacle"),
-              ("no way to", "no clear approach"), ("way(s) to", "no other approach")),
-    "path": (("walls, floor or ceiling", "rest too near a wall"), ("is enclosed", "enclosed: no path"),
-             ("diagonal gaps", "only diagonal gaps"), ("outside the room", "waypoint outside the room"),
-             ("inside obstacle", "waypoint inside an obstacle"), ("closer than", "waypoint too near an obstacle"),
-             ("grid cell", "waypoint in an occupied cell")),
-    "corridor": (("too thin", "corridor too thin"), ("too narrow", "corridor overlap too narrow"),
-                 ("no wider than", "room too narrow")),
-    "base_trajectory": (("would last", "plan too long"), ("no moving stage", "no stage to turn the yaw"),
-                        ("infeasible because of", "base QP infeasible")),
+    "grasp": (
+        ("outside the room", "base outside the room"),
+        ("inside obstacle", "base inside an obstacle"),
+        ("no way to", "no clear approach"),
+        ("way(s) to", "no other approach"),
+    ),
+    "path": (
+        ("walls, floor or ceiling", "rest too near a wall"),
+        ("is enclosed", "enclosed: no path"),
+        ("diagonal gaps", "only diagonal gaps"),
+        ("outside the room", "waypoint outside the room"),
+        ("inside obstacle", "waypoint inside an obstacle"),
+        ("closer than", "waypoint too near an obstacle"),
+        ("grid cell", "waypoint in an occupied cell"),
+    ),
+    "corridor": (
+        ("too thin", "corridor too thin"),
+        ("too narrow", "corridor overlap too narrow"),
+        ("no wider than", "room too narrow"),
+    ),
+    "base_trajectory": (
+        ("would last", "plan too long"),
+        ("no moving stage", "no stage to turn the yaw"),
+        ("infeasible because of", "base QP infeasible"),
+    ),
     "ee_trajectory": (("infeasible because of", "EE QP infeasible"),),
-    "collision": (("at the grasp pose itself", "shape meets an obstacle at the grasp"),
-                  ("collision-loop iterations", "arm collides after the loop")),
+    "collision": (
+        ("at the grasp pose itself", "shape meets an obstacle at the grasp"),
+        ("collision-loop iterations", "arm collides after the loop"),
+    ),
 }
 
 
@@ -349,8 +444,15 @@ def _interrupts_noted():
         if old is not signal.SIG_IGN and old is not None:
             signal.signal(sig, noted)
     try:
-        yield lambda: (None if not seen else Terminated(seen[0]) if seen[0] == signal.SIGTERM
-                       else KeyboardInterrupt())
+        yield (
+            lambda: (
+                None
+                if not seen
+                else Terminated(seen[0])
+                if seen[0] == signal.SIGTERM
+                else KeyboardInterrupt()
+            )
+        )
     finally:
         for sig, old in olds.items():
             if old is not None:
@@ -373,7 +475,7 @@ def _reachable(address: str) -> None:
     """Refuse at once (``SuiteError``) a scheduler nobody listens at, rather than wait for a timeout."""
     if not address.startswith("tcp://"):
         raise SuiteError("--scheduler", f"{address!r}: give tcp://HOST:PORT")
-    host, _, port = address[len("tcp://"):].rpartition(":")
+    host, _, port = address[len("tcp://") :].rpartition(":")
     host = host.strip("[]")
     if not host or not port.isdigit():
         raise SuiteError("--scheduler", f"{address!r}: give tcp://HOST:PORT")
@@ -392,11 +494,20 @@ def local_cluster(workers: int):
     # The workers' statistical profiler samples the running task's stack every 10 ms: on the
     # planner's deep Python stacks that made each plan about 25 % slower than in one process.
     with dask.config.set({"distributed.worker.profile.enabled": False}):
-        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                            scheduler_port=0, dashboard_address="127.0.0.1:0", worker_dashboard_address=None)
+        return LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            scheduler_port=0,
+            dashboard_address="127.0.0.1:0",
+            worker_dashboard_address=None,
+        )
 
 
-def _dask(items: list[dict], on_record: Callable[[dict], None], workers: int | None, scheduler: str | None) -> list[str]:
+def _dask(
+    items: list[dict], on_record: Callable[[dict], None], workers: int | None, scheduler: str | None
+) -> list[str]:
     """Plan ``items`` on Dask: a local cluster of ``workers`` started and stopped here, or the
     cluster at ``scheduler``. At most a few items per worker thread are in flight (memory stays
     flat for any N); results are handed to ``on_record`` as they finish. Returns the errors of
@@ -404,8 +515,10 @@ def _dask(items: list[dict], on_record: Callable[[dict], None], workers: int | N
     try:
         from distributed import Client, as_completed
     except ImportError:
-        raise SuiteError("--workers" if scheduler is None else "--scheduler",
-                         "needs the Python package distributed: pip install 'aerial-pnp-studio[dask]'") from None
+        raise SuiteError(
+            "--workers" if scheduler is None else "--scheduler",
+            "needs the Python package distributed: pip install 'aerial-pnp-studio[dask]'",
+        ) from None
     cluster = None if scheduler is not None else local_cluster(workers or 1)
     try:
         try:
@@ -416,31 +529,51 @@ def _dask(items: list[dict], on_record: Callable[[dict], None], workers: int | N
             try:
                 client.wait_for_workers(1, timeout=60)
             except TimeoutError:
-                raise SuiteError("--scheduler", f"{scheduler}: no worker joined within 60 s") from None
+                raise SuiteError(
+                    "--scheduler", f"{scheduler}: no worker joined within 60 s"
+                ) from None
             try:
                 versions = client.run(_warm)
-            except Exception as e:  # what a worker without this package raises depends on where it fails
-                raise SuiteError("--scheduler", f"the workers cannot import planner_core ({e}): install this package "
-                                 "on every worker") from None
+            except (
+                Exception
+            ) as e:  # what a worker without this package raises depends on where it fails
+                raise SuiteError(
+                    "--scheduler",
+                    f"the workers cannot import planner_core ({e}): install this package "
+                    "on every worker",
+                ) from None
             wrong = {a: v for a, v in versions.items() if v != __version__}
             if wrong:
-                raise SuiteError("--scheduler", f"workers run another planner version ({wrong}); this is {__version__}")
+                raise SuiteError(
+                    "--scheduler",
+                    f"workers run another planner version ({wrong}); this is {__version__}",
+                )
             threads = max(1, sum(client.nthreads().values()))
             todo = iter(items)
             pending = as_completed()
             for item in itertools.islice(todo, 2 * threads + 2):
-                pending.add(client.submit(plan_record, item, key=f"suite-{item['key']}", pure=False, retries=1))
+                pending.add(
+                    client.submit(
+                        plan_record, item, key=f"suite-{item['key']}", pure=False, retries=1
+                    )
+                )
             errors = []
             for fut in pending:
                 try:
                     on_record(fut.result())
-                except Exception as e:  # a worker lost, a bug on the worker: the record stays missing
+                except (
+                    Exception
+                ) as e:  # a worker lost, a bug on the worker: the record stays missing
                     errors.append(f"{fut.key}: {type(e).__name__}: {e}")
                 finally:
                     fut.release()
                 nxt = next(todo, None)
                 if nxt is not None:
-                    pending.add(client.submit(plan_record, nxt, key=f"suite-{nxt['key']}", pure=False, retries=1))
+                    pending.add(
+                        client.submit(
+                            plan_record, nxt, key=f"suite-{nxt['key']}", pure=False, retries=1
+                        )
+                    )
             return errors
     finally:
         if cluster is not None:
@@ -491,7 +624,10 @@ def run_suite(opts: SuiteOptions) -> SuiteOutcome:
     if opts.n == 0 and not opts.scenes:
         raise SuiteError("suite", "nothing to plan: give --n N (generated scenes) or scene files")
     if opts.room is not None and not ROOM_WIDTH_LIMITS[0] <= opts.room <= ROOM_WIDTH_LIMITS[1]:
-        raise SuiteError("--room", f"{opts.room:g} m is not within {ROOM_WIDTH_LIMITS[0]:g} to {ROOM_WIDTH_LIMITS[1]:g} m")
+        raise SuiteError(
+            "--room",
+            f"{opts.room:g} m is not within {ROOM_WIDTH_LIMITS[0]:g} to {ROOM_WIDTH_LIMITS[1]:g} m",
+        )
     if opts.scheduler is not None:
         _reachable(opts.scheduler)  # before any work, like every other option
     configs = configurations(opts.ablate, opts.sweeps)
@@ -501,7 +637,9 @@ def run_suite(opts: SuiteOptions) -> SuiteOutcome:
     ident = identity(opts)
     notes = []
     t0, load0 = time.perf_counter(), os.getloadavg()
-    check_results_file(folder, ident, move=False)  # a foreign results.json: refused before the journal is made
+    check_results_file(
+        folder, ident, move=False
+    )  # a foreign results.json: refused before the journal is made
     with Journal(folder, ident) as journal:
         notes += journal.notes
         note = check_results_file(folder, ident)
@@ -512,7 +650,13 @@ def run_suite(opts: SuiteOptions) -> SuiteOutcome:
         _write_scenes(folder, scenes)
         todo = [it for it in items if it["key"] not in journal.records]
         reused = len(items) - len(todo)
-        log.info("suite: %d records in %s, %d already in its journal, %d to plan", len(items), folder, reused, len(todo))
+        log.info(
+            "suite: %d records in %s, %d already in its journal, %d to plan",
+            len(items),
+            folder,
+            reused,
+            len(todo),
+        )
         with Progress(len(items), "suite", enabled=opts.progress) as bar:
             bar.done = reused
 
@@ -527,17 +671,45 @@ def run_suite(opts: SuiteOptions) -> SuiteOutcome:
         records = [journal.records[it["key"]] for it in items if it["key"] in journal.records]
     wall = time.perf_counter() - t0
     summary = summarise(records, configs)
-    machine = {"cpus": os.cpu_count(), "load_average_start": [round(x, 2) for x in load0],
-               "load_average_end": [round(x, 2) for x in os.getloadavg()], "python": platform.python_version(),
-               "platform": platform.platform(), "host": socket.gethostname()}
-    run = {"wall_s": round(wall, 3), "computed": len(todo) - len(errors), "reused": reused,
-           "missing": len(items) - len(records), "workers": opts.workers, "scheduler": opts.scheduler,
-           "run": RUN_ID, "errors": errors[:50]}
-    suite = {"n": opts.n, "seed": opts.seed, "scene_files": list(opts.scenes), "ablate": list(opts.ablate),
-             "sweeps": {k: list(v) for k, v in opts.sweeps}, "configurations": [c.name for c in configs],
-             "density": opts.density, "room_m": opts.room, "max_tasks": opts.max_tasks}
-    content = {"identity": ident, "suite": suite, "machine": machine, "run": run, "summary": summary,
-               "records": records}
+    machine = {
+        "cpus": os.cpu_count(),
+        "load_average_start": [round(x, 2) for x in load0],
+        "load_average_end": [round(x, 2) for x in os.getloadavg()],
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "host": socket.gethostname(),
+    }
+    run = {
+        "wall_s": round(wall, 3),
+        "computed": len(todo) - len(errors),
+        "reused": reused,
+        "missing": len(items) - len(records),
+        "workers": opts.workers,
+        "scheduler": opts.scheduler,
+        "run": RUN_ID,
+        "errors": errors[:50],
+    }
+    suite = {
+        "n": opts.n,
+        "seed": opts.seed,
+        "scene_files": list(opts.scenes),
+        "ablate": list(opts.ablate),
+        "sweeps": {k: list(v) for k, v in opts.sweeps},
+        "configurations": [c.name for c in configs],
+        "density": opts.density,
+        "room_m": opts.room,
+        "max_tasks": opts.max_tasks,
+    }
+    content = {
+        "identity": ident,
+        "suite": suite,
+        "machine": machine,
+        "run": run,
+        "summary": summary,
+        "records": records,
+    }
     results = write_results(folder, content)
     report = write_report(folder, content)
-    return SuiteOutcome(results, report, summary, len(todo) - len(errors), reused, wall, notes, errors)
+    return SuiteOutcome(
+        results, report, summary, len(todo) - len(errors), reused, wall, notes, errors
+    )

@@ -71,7 +71,11 @@ def _aside(path: Path) -> Path:
 
 def _identity_difference(theirs: dict, ours: dict) -> str:
     keys = sorted(set(theirs) | set(ours))
-    return ", ".join(f"{k} {theirs.get(k)!r} (this run: {ours.get(k)!r})" for k in keys if theirs.get(k) != ours.get(k))
+    return ", ".join(
+        f"{k} {theirs.get(k)!r} (this run: {ours.get(k)!r})"
+        for k in keys
+        if theirs.get(k) != ours.get(k)
+    )
 
 
 class Journal:
@@ -94,8 +98,11 @@ class Journal:
         except OSError:
             os.close(self._lock)
             self._lock = None
-            raise SuiteError(str(self.folder), "another aerial-pnp suite is writing in this folder; wait for it or "
-                             "choose another --out") from None
+            raise SuiteError(
+                str(self.folder),
+                "another aerial-pnp suite is writing in this folder; wait for it or "
+                "choose another --out",
+            ) from None
         try:
             self._load()
             self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | getattr(os, "O_CLOEXEC", 0))
@@ -121,21 +128,29 @@ class Journal:
             atomic_write_text(self.path, canonical(self._header()) + "\n")
             return
         if not self.path.is_file():
-            raise SuiteError(str(self.path), "is not a regular file; move it away or choose another --out")
+            raise SuiteError(
+                str(self.path), "is not a regular file; move it away or choose another --out"
+            )
         data = self.path.read_bytes()
         lines = data.split(b"\n")
         tail = lines.pop()  # after the last newline: empty unless a write was cut short
         header = self._read_header(lines[0] if lines else tail)
         if tail and lines:
-            self.notes.append(f"{self.path}: dropped an unfinished last line ({len(tail)} bytes, a run killed while "
-                              "writing it); that record is computed again")
+            self.notes.append(
+                f"{self.path}: dropped an unfinished last line ({len(tail)} bytes, a run killed while "
+                "writing it); that record is computed again"
+            )
             with open(self.path, "r+b") as f:
                 f.truncate(len(data) - len(tail))
                 f.flush()
                 os.fsync(f.fileno())
         if header != self.identity:
-            raise SuiteError(str(self.path), "belongs to another suite (" + _identity_difference(header, self.identity)
-                             + "); use another --out, or remove the folder's journal.jsonl and results.json")
+            raise SuiteError(
+                str(self.path),
+                "belongs to another suite ("
+                + _identity_difference(header, self.identity)
+                + "); use another --out, or remove the folder's journal.jsonl and results.json",
+            )
         bad: list[str] = []
         for number, raw in enumerate(lines[1:], start=2):
             problem = self._read_record(raw)
@@ -146,28 +161,46 @@ class Journal:
             os.replace(self.path, aside)
             kept = self.records
             self.records = {}
-            atomic_write_text(self.path, canonical(self._header()) + "\n" + "".join(
-                canonical({"key": k, "record": r, "sha256": checksum({"key": k, "record": r})}) + "\n"
-                for k, r in kept.items()))
+            atomic_write_text(
+                self.path,
+                canonical(self._header())
+                + "\n"
+                + "".join(
+                    canonical({"key": k, "record": r, "sha256": checksum({"key": k, "record": r})})
+                    + "\n"
+                    for k, r in kept.items()
+                ),
+            )
             self.records = kept
-            self.notes.append(f"{self.path}: {len(bad)} corrupted line(s), not trusted ({'; '.join(bad[:3])}"
-                              f"{'; ...' if len(bad) > 3 else ''}): the file is kept as {aside.name}; the "
-                              f"{len(kept)} record(s) that verify are kept, the rest computed again")
+            self.notes.append(
+                f"{self.path}: {len(bad)} corrupted line(s), not trusted ({'; '.join(bad[:3])}"
+                f"{'; ...' if len(bad) > 3 else ''}): the file is kept as {aside.name}; the "
+                f"{len(kept)} record(s) that verify are kept, the rest computed again"
+            )
 
     def _read_header(self, raw: bytes) -> dict:
         where = str(self.path)
         try:
             head = json.loads(raw.decode("utf-8"))
         except (UnicodeDecodeError, ValueError):
-            raise SuiteError(where, "is not a suite journal (its first line is not JSON); it is not read or "
-                             "replaced: move it away or choose another --out") from None
+            raise SuiteError(
+                where,
+                "is not a suite journal (its first line is not JSON); it is not read or "
+                "replaced: move it away or choose another --out",
+            ) from None
         if not isinstance(head, dict) or head.get("format") != JOURNAL_FORMAT:
-            raise SuiteError(where, f"is not a suite journal (no {JOURNAL_FORMAT!r} header); it is not read or "
-                             "replaced: move it away or choose another --out")
+            raise SuiteError(
+                where,
+                f"is not a suite journal (no {JOURNAL_FORMAT!r} header); it is not read or "
+                "replaced: move it away or choose another --out",
+            )
         body = {k: v for k, v in head.items() if k != "sha256"}
         if head.get("sha256") != checksum(body) or not isinstance(head.get("identity"), dict):
-            raise SuiteError(where, "its header fails its checksum (corrupted): nothing in it is trusted; move it "
-                             "away (the suite then starts afresh) or choose another --out")
+            raise SuiteError(
+                where,
+                "its header fails its checksum (corrupted): nothing in it is trusted; move it "
+                "away (the suite then starts afresh) or choose another --out",
+            )
         return head["identity"]
 
     def _read_record(self, raw: bytes) -> str | None:
@@ -178,7 +211,11 @@ class Journal:
             line = json.loads(raw.decode("utf-8"))
         except (UnicodeDecodeError, ValueError) as e:
             return f"not JSON ({type(e).__name__})"
-        if not (isinstance(line, dict) and isinstance(line.get("key"), str) and isinstance(line.get("record"), dict)):
+        if not (
+            isinstance(line, dict)
+            and isinstance(line.get("key"), str)
+            and isinstance(line.get("record"), dict)
+        ):
             return "not a record"
         if line.get("sha256") != checksum({"key": line["key"], "record": line["record"]}):
             return f"checksum mismatch for record {line['key']}"
@@ -193,12 +230,16 @@ class Journal:
     # ---------------------------------------------------------------- writing
     def append(self, key: str, record: dict) -> None:
         """One line, written in one ``write`` and fsync'd: after this returns the record survives a crash."""
-        line = (canonical({"key": key, "record": record, "sha256": checksum({"key": key, "record": record})})
-                + "\n").encode("utf-8")
+        line = (
+            canonical(
+                {"key": key, "record": record, "sha256": checksum({"key": key, "record": record})}
+            )
+            + "\n"
+        ).encode("utf-8")
         assert self._fd is not None, "the journal is not open"
         view = memoryview(line)
         while view:
-            view = view[os.write(self._fd, view):]
+            view = view[os.write(self._fd, view) :]
         os.fsync(self._fd)
         self.records[key] = record
 
@@ -216,19 +257,28 @@ def check_results_file(folder: Path, identity: dict[str, Any], move: bool = True
     except (OSError, UnicodeDecodeError, ValueError):
         data = None
     if not isinstance(data, dict) or data.get("format") != RESULTS_FORMAT:
-        raise SuiteError(where, f"is not a suite results file ({RESULTS_FORMAT!r}); it is not replaced: move it away "
-                         "or choose another --out")
+        raise SuiteError(
+            where,
+            f"is not a suite results file ({RESULTS_FORMAT!r}); it is not replaced: move it away "
+            "or choose another --out",
+        )
     body = {k: v for k, v in data.items() if k != "sha256"}
     if data.get("sha256") != checksum(body):
         if not move:
             return None
         aside = _aside(path)
         os.replace(path, aside)
-        return (f"{where}: fails its checksum (corrupted or edited), not trusted: kept as {aside.name}, rewritten "
-                "from the journal")
+        return (
+            f"{where}: fails its checksum (corrupted or edited), not trusted: kept as {aside.name}, rewritten "
+            "from the journal"
+        )
     if data.get("identity") != identity:
-        raise SuiteError(where, "belongs to another suite (" + _identity_difference(data.get("identity") or {}, identity)
-                         + "); use another --out")
+        raise SuiteError(
+            where,
+            "belongs to another suite ("
+            + _identity_difference(data.get("identity") or {}, identity)
+            + "); use another --out",
+        )
     return None
 
 
@@ -236,5 +286,7 @@ def write_results(folder: Path, content: dict[str, Any]) -> Path:
     """``results.json`` with its checksum, atomically."""
     body = {"format": RESULTS_FORMAT, **content}
     path = Path(folder) / RESULTS_NAME
-    atomic_write_text(path, json.dumps({**body, "sha256": checksum(body)}, indent=1, allow_nan=False) + "\n")
+    atomic_write_text(
+        path, json.dumps({**body, "sha256": checksum(body)}, indent=1, allow_nan=False) + "\n"
+    )
     return path

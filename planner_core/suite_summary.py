@@ -24,8 +24,12 @@ def percentiles(values: Iterable[float | None], qs=(50, 95)) -> dict[str, float 
     v = np.asarray([x for x in values if x is not None], float)
     if not len(v):
         return {**{f"p{q}": None for q in qs}, "max": None, "mean": None, "n": 0}
-    return {**{f"p{q}": _r(np.percentile(v, q)) for q in qs}, "max": _r(v.max()), "mean": _r(v.mean()),
-            "n": int(len(v))}
+    return {
+        **{f"p{q}": _r(np.percentile(v, q)) for q in qs},
+        "max": _r(v.max()),
+        "mean": _r(v.mean()),
+        "n": int(len(v)),
+    }
 
 
 def density_bin(d: float | None) -> int | None:
@@ -45,21 +49,32 @@ def _one(recs: list[dict]) -> dict[str, Any]:
     by_density = []
     for b in range(len(DENSITY_BINS) - 1):
         rb = [r for r in recs if density_bin(r.get("density")) == b]
-        by_density.append({"bin": [DENSITY_BINS[b], DENSITY_BINS[b + 1]], "records": len(rb),
-                           "ok": sum(r["status"] == "ok" for r in rb),
-                           "success_rate": _r(sum(r["status"] == "ok" for r in rb) / len(rb)) if rb else None,
-                           "planning_ms_p50": percentiles(planning_ms(r) for r in rb)["p50"]})
+        by_density.append(
+            {
+                "bin": [DENSITY_BINS[b], DENSITY_BINS[b + 1]],
+                "records": len(rb),
+                "ok": sum(r["status"] == "ok" for r in rb),
+                "success_rate": _r(sum(r["status"] == "ok" for r in rb) / len(rb)) if rb else None,
+                "planning_ms_p50": percentiles(planning_ms(r) for r in rb)["p50"],
+            }
+        )
     clear = [r["min_clearance_m"] for r in ok]
     return {
-        "records": len(recs), "ok": len(ok), "success_rate": _r(len(ok) / len(recs)) if recs else None,
+        "records": len(recs),
+        "ok": len(ok),
+        "success_rate": _r(len(ok) / len(recs)) if recs else None,
         "failures_by_stage": dict(Counter(f["stage"] for f in fails).most_common()),
-        "failures_by_cause": dict(Counter(f"{f['stage']}: {f['cause']}" for f in fails).most_common()),
+        "failures_by_cause": dict(
+            Counter(f"{f['stage']}: {f['cause']}" for f in fails).most_common()
+        ),
         "planning_ms": percentiles(planning_ms(r) for r in recs),
         "planning_ms_ok": percentiles(planning_ms(r) for r in ok),
         "flight_s": percentiles(r["flight_s"] for r in ok),
         "bound_ratio": percentiles(r["bound_ratio"] for r in ok),
-        "min_clearance_m": {"min": _r(min((c for c in clear if c is not None), default=None)),
-                            **{k: v for k, v in percentiles(clear, (5, 50)).items() if k in ("p5", "p50", "n")}},
+        "min_clearance_m": {
+            "min": _r(min((c for c in clear if c is not None), default=None)),
+            **{k: v for k, v in percentiles(clear, (5, 50)).items() if k in ("p5", "p50", "n")},
+        },
         "collision_iterations": percentiles(r["collision_iterations"] for r in recs),
         "base_helped_tasks": sum(r.get("base_helped_tasks", 0) for r in recs),
         "colliding_tasks": sum(r.get("colliding_tasks", 0) for r in recs),
@@ -82,10 +97,13 @@ def summarise(records: list[dict], configs) -> dict[str, Any]:
         full = {r["scene"]: r["status"] == "ok" for r in by_conf.get(full_name, [])}
         mine = {r["scene"]: r["status"] == "ok" for r in by_conf.get(c.name, [])}
         both = sorted(set(full) & set(mine))
-        against[c.name] = {"against": full_name, "scenes": len(both),
-                           "both_ok": sum(full[s] and mine[s] for s in both),
-                           "only_full_ok": sum(full[s] and not mine[s] for s in both),
-                           "only_ablated_ok": sum(mine[s] and not full[s] for s in both),
-                           "both_failed": sum(not full[s] and not mine[s] for s in both)}
+        against[c.name] = {
+            "against": full_name,
+            "scenes": len(both),
+            "both_ok": sum(full[s] and mine[s] for s in both),
+            "only_full_ok": sum(full[s] and not mine[s] for s in both),
+            "only_ablated_ok": sum(mine[s] and not full[s] for s in both),
+            "both_failed": sum(not full[s] and not mine[s] for s in both),
+        }
     out["against_full"] = against
     return out

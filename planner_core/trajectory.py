@@ -25,7 +25,9 @@ class PiecewiseBezier:
         knots = np.asarray(self.knots, float)
         ctrl = np.asarray(self.ctrl, float)
         if ctrl.ndim != 3 or ctrl.shape[0] != knots.shape[0] - 1:
-            raise ValueError(f"PiecewiseBezier: {ctrl.shape} control points for {knots.shape[0]} knots")
+            raise ValueError(
+                f"PiecewiseBezier: {ctrl.shape} control points for {knots.shape[0]} knots"
+            )
         if np.any(np.diff(knots) <= 0):
             raise ValueError("PiecewiseBezier: knots must increase strictly")
         knots.setflags(write=False)
@@ -83,7 +85,7 @@ class PiecewiseBezier:
         order_idx = np.argsort(seg, kind="stable")
         bounds = np.searchsorted(seg[order_idx], np.arange(len(s) + 1))
         for k in range(len(s)):
-            idx = order_idx[bounds[k]:bounds[k + 1]]
+            idx = order_idx[bounds[k] : bounds[k + 1]]
             if idx.size == 0:
                 continue
             tau = np.clip((t[idx] - self.knots[k]) / s[k], 0.0, 1.0)
@@ -110,4 +112,6 @@ class PiecewiseBezier:
     @staticmethod
     def hold(p: np.ndarray, t0: float, t1: float, degree: int) -> "PiecewiseBezier":
         """A segment that stays at ``p`` over ``[t0, t1]``."""
-        return PiecewiseBezier(np.array([t0, t1]), np.tile(np.asarray(p, float), (1, degree + 1, 1)))
+        return PiecewiseBezier(
+            np.array([t0, t1]), np.tile(np.asarray(p, float), (1, degree + 1, 1))
+        )

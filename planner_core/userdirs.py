@@ -33,15 +33,26 @@ def _once(message: str, *args) -> None:
         log.warning(text)
 
 
-def platform_data_dir(platform: str | None = None, env: Mapping[str, str] | None = None,
-                      home: str | os.PathLike | None = None) -> Path:
+def platform_data_dir(
+    platform: str | None = None,
+    env: Mapping[str, str] | None = None,
+    home: str | os.PathLike | None = None,
+) -> Path:
     """Where the platform keeps an application's user data (see the module docstring); the
     arguments default to this machine's ``sys.platform``, ``os.environ`` and home folder."""
-    return _platform_folder(platform, env, home, ("APPDATA", "AppData/Roaming"),
-                            "Library/Application Support", ("XDG_DATA_HOME", ".local/share"))
+    return _platform_folder(
+        platform,
+        env,
+        home,
+        ("APPDATA", "AppData/Roaming"),
+        "Library/Application Support",
+        ("XDG_DATA_HOME", ".local/share"),
+    )
 
 
-def _platform_folder(platform, env, home, windows: tuple[str, str], mac: str, xdg: tuple[str, str]) -> Path:
+def _platform_folder(
+    platform, env, home, windows: tuple[str, str], mac: str, xdg: tuple[str, str]
+) -> Path:
     """``APP_NAME`` in the platform's folder of one kind: on Windows the variable ``windows[0]`` or
     ``home/windows[1]``; on macOS ``home/mac``; elsewhere the XDG variable ``xdg[0]`` when absolute,
     or ``home/xdg[1]``."""
@@ -63,8 +74,11 @@ def legacy_data_dir(home: str | os.PathLike | None = None) -> Path:
     return (Path.home() if home is None else Path(home)) / LEGACY_NAME
 
 
-def user_data_dir(platform: str | None = None, env: Mapping[str, str] | None = None,
-                  home: str | os.PathLike | None = None) -> Path:
+def user_data_dir(
+    platform: str | None = None,
+    env: Mapping[str, str] | None = None,
+    home: str | os.PathLike | None = None,
+) -> Path:
     """The user's data folder, after moving an existing ``~/.aerial-pnp`` there once (see the
     module docstring). The folder itself is not created: the first write does that."""
     new = platform_data_dir(platform, env, home)
@@ -72,7 +86,11 @@ def user_data_dir(platform: str | None = None, env: Mapping[str, str] | None = N
     if not old.is_dir() or old.is_symlink():
         return new
     if new.exists():
-        _once("%s is no longer read: %s is used; move what you need from the old folder into it", old, new)
+        _once(
+            "%s is no longer read: %s is used; move what you need from the old folder into it",
+            old,
+            new,
+        )
         return new
     try:
         new.parent.mkdir(parents=True, exist_ok=True)
@@ -80,7 +98,12 @@ def user_data_dir(platform: str | None = None, env: Mapping[str, str] | None = N
     except OSError as e:
         if new.is_dir() and not old.exists():  # another process moved it just now
             return new
-        _once("reading %s: it could not be moved to %s (%s); move it there by hand", old, new, e.strerror or e)
+        _once(
+            "reading %s: it could not be moved to %s (%s); move it there by hand",
+            old,
+            new,
+            e.strerror or e,
+        )
         return old
     _once("moved %s to %s (the platform's data folder)", old, new)
     return new
@@ -90,8 +113,11 @@ CACHE_ENV = "AERIAL_PNP_CACHE"
 """Environment variable: the folder for cached results (the revised workspace), or ``off``."""
 
 
-def user_cache_dir(platform: str | None = None, env: Mapping[str, str] | None = None,
-                   home: str | os.PathLike | None = None) -> Path | None:
+def user_cache_dir(
+    platform: str | None = None,
+    env: Mapping[str, str] | None = None,
+    home: str | os.PathLike | None = None,
+) -> Path | None:
     """Where results worth keeping between runs go (they can always be recomputed): ``$AERIAL_PNP_CACHE``
     when set (``off`` or empty: no cache, ``None``), else the platform's cache folder
     (``$XDG_CACHE_HOME`` or ``~/.cache``; ``~/Library/Caches``; ``%LOCALAPPDATA%``) ``/aerial-pnp``."""
@@ -99,5 +125,11 @@ def user_cache_dir(platform: str | None = None, env: Mapping[str, str] | None = 
     if CACHE_ENV in env:
         value = env[CACHE_ENV].strip()
         return None if value.lower() in ("", "off", "0", "no", "false") else Path(value)
-    return _platform_folder(platform, env, home, ("LOCALAPPDATA", "AppData/Local"), "Library/Caches",
-                            ("XDG_CACHE_HOME", ".cache"))
+    return _platform_folder(
+        platform,
+        env,
+        home,
+        ("LOCALAPPDATA", "AppData/Local"),
+        "Library/Caches",
+        ("XDG_CACHE_HOME", ".cache"),
+    )

@@ -242,11 +242,26 @@ CHECK_NAMES = (
 )
 
 CHECK_UNITS = {
-    "sample_step": "s", "base_trajectory": "m", "base_derivatives": "tolerances",
-    "ee_derivatives": "tolerances", "start_end": "tolerances", "tasks": "problems", "base_in_corridor": "m",
-    "base_velocity": "m/s", "base_acceleration": "m/s^2", "ee_velocity": "m/s", "ee_acceleration": "m/s^2",
-    "grip_base_at_rest": "m/s", "yaw": "deg", "tilt": "deg", "arm_retracted": "m", "gripper_in_sphere": "m",
-    "geometric_feasibility": "m", "reachability": "samples", "grasp_hold": "m or m/s", "grasp_cone": "deg",
+    "sample_step": "s",
+    "base_trajectory": "m",
+    "base_derivatives": "tolerances",
+    "ee_derivatives": "tolerances",
+    "start_end": "tolerances",
+    "tasks": "problems",
+    "base_in_corridor": "m",
+    "base_velocity": "m/s",
+    "base_acceleration": "m/s^2",
+    "ee_velocity": "m/s",
+    "ee_acceleration": "m/s^2",
+    "grip_base_at_rest": "m/s",
+    "yaw": "deg",
+    "tilt": "deg",
+    "arm_retracted": "m",
+    "gripper_in_sphere": "m",
+    "geometric_feasibility": "m",
+    "reachability": "samples",
+    "grasp_hold": "m or m/s",
+    "grasp_cone": "deg",
     "collision": "m",
 }
 """The unit of each check's ``worst`` ("tolerances": the error as a multiple of its tolerance, minus 1)."""
@@ -323,7 +338,10 @@ _PHI = 2.0 * np.pi * np.arange(3) / 3.0
 # Faces of the shape polyhedron, outward, as fcl wants them: [3, i, j, k, ...]. Vertices 0..2 are
 # the upper triangle, 3..5 the lower one, both in counter-clockwise order seen from above.
 _PRISM_TRIANGLES = [(0, 1, 2), (3, 5, 4)] + [
-    tri for i in range(3) for tri in ((i, 3 + i, (i + 1) % 3), ((i + 1) % 3, 3 + i, 3 + (i + 1) % 3))]
+    tri
+    for i in range(3)
+    for tri in ((i, 3 + i, (i + 1) % 3), ((i + 1) % 3, 3 + i, 3 + (i + 1) % 3))
+]
 _PRISM_FACES = [x for tri in _PRISM_TRIANGLES for x in (3, *tri)]
 
 
@@ -347,7 +365,11 @@ def flatness_attitude(acceleration: np.ndarray, yaw: np.ndarray, gravity: float)
     m = np.sqrt(ux * ux + uy * uy + uz * uz)
     ux, uy, uz = ux / m, uy / m, uz / m
     R = np.empty((len(a), 3, 3))
-    R[:, 0, 0], R[:, 1, 0], R[:, 2, 0] = uy * z - uz * y, uz * x - ux * z, ux * y - uy * x  # r1 = r2 x r3
+    R[:, 0, 0], R[:, 1, 0], R[:, 2, 0] = (
+        uy * z - uz * y,
+        uz * x - ux * z,
+        ux * y - uy * x,
+    )  # r1 = r2 x r3
     R[:, 0, 1], R[:, 1, 1], R[:, 2, 1] = ux, uy, uz
     R[:, 0, 2], R[:, 1, 2], R[:, 2, 2] = x, y, z
     return R
@@ -373,10 +395,14 @@ def disk_rotation(axis: np.ndarray) -> np.ndarray:
     if z <= -1.0 + 1e-12:
         return np.diag([1.0, -1.0, -1.0])
     k = 1.0 / (1.0 + z)
-    return np.array([[1.0 - k * x * x, -k * x * y, x], [-k * x * y, 1.0 - k * y * y, y], [-x, -y, z]])
+    return np.array(
+        [[1.0 - k * x * x, -k * x * y, x], [-k * x * y, 1.0 - k * y * y, y], [-x, -y, z]]
+    )
 
 
-def point_box_signed_distance(points: np.ndarray, center: np.ndarray, half: np.ndarray, yaw: float) -> np.ndarray:
+def point_box_signed_distance(
+    points: np.ndarray, center: np.ndarray, half: np.ndarray, yaw: float
+) -> np.ndarray:
     """Signed distance [m] of points (..., 3) to the box ``center`` (3,), half edges ``half`` (3,),
     rotated by ``yaw`` [rad] about z: the Euclidean distance outside, minus the depth inside."""
     d = np.asarray(points, float) - np.asarray(center, float)
@@ -391,11 +417,18 @@ def _box_sdf(dx, dy, dz, cos, sin, hx, hy, hz) -> np.ndarray:
     qy = np.abs(cos * dy - sin * dx) - hy
     qz = np.abs(dz) - hz
     ox, oy, oz = np.maximum(qx, 0.0), np.maximum(qy, 0.0), np.maximum(qz, 0.0)
-    return np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(np.maximum(np.maximum(qx, qy), qz), 0.0)
+    return np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(
+        np.maximum(np.maximum(qx, qy), qz), 0.0
+    )
 
 
-def _box_frame_bounds(V: np.ndarray, C: np.ndarray, H: np.ndarray, cos: np.ndarray, sin: np.ndarray,
-                      ) -> tuple[np.ndarray, np.ndarray]:
+def _box_frame_bounds(
+    V: np.ndarray,
+    C: np.ndarray,
+    H: np.ndarray,
+    cos: np.ndarray,
+    sin: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
     """Bounds ``lower <= signed distance <= upper`` [m] of c (polyhedron, box) pairs: vertices
     ``V`` (c, 6, 3), and per pair a box: centre ``C`` (c, 3), half edges ``H`` (c, 3), yaw
     ``cos``, ``sin`` (c,).
@@ -413,7 +446,9 @@ def _box_frame_bounds(V: np.ndarray, C: np.ndarray, H: np.ndarray, cos: np.ndarr
     hx, hy, hz = H[:, 0:1], H[:, 1:2], H[:, 2:3]
     qx, qy, qz = np.abs(lx) - hx, np.abs(ly) - hy, np.abs(lz) - hz
     ox, oy, oz = np.maximum(qx, 0.0), np.maximum(qy, 0.0), np.maximum(qz, 0.0)
-    upper = (np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(np.maximum(np.maximum(qx, qy), qz), 0.0)).min(axis=1)
+    upper = (
+        np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(np.maximum(np.maximum(qx, qy), qz), 0.0)
+    ).min(axis=1)
     gx = np.maximum(lx.min(axis=1) - H[:, 0], -H[:, 0] - lx.max(axis=1))
     gy = np.maximum(ly.min(axis=1) - H[:, 1], -H[:, 1] - ly.max(axis=1))
     gz = np.maximum(lz.min(axis=1) - H[:, 2], -H[:, 2] - lz.max(axis=1))
@@ -423,8 +458,13 @@ def _box_frame_bounds(V: np.ndarray, C: np.ndarray, H: np.ndarray, cos: np.ndarr
     return lower, upper
 
 
-def _separating_axes_lower(V: np.ndarray, C: np.ndarray, H: np.ndarray, cos: np.ndarray, sin: np.ndarray,
-                           ) -> np.ndarray:
+def _separating_axes_lower(
+    V: np.ndarray,
+    C: np.ndarray,
+    H: np.ndarray,
+    cos: np.ndarray,
+    sin: np.ndarray,
+) -> np.ndarray:
     """A lower bound (c,) [m] on the signed distance of the pairs of ``_box_frame_bounds``: the
     largest projection gap over the remaining axes of the separating-axis theorem for the
     polyhedron and the box (the box's axes, including the polyhedron's top/bottom normal e_z, are
@@ -435,14 +475,25 @@ def _separating_axes_lower(V: np.ndarray, C: np.ndarray, H: np.ndarray, cos: np.
     Vx, Vy, Vz = V[..., 0], V[..., 1], V[..., 2]
     c, s = cos[:, None], sin[:, None]
     nxt = [1, 2, 0]
-    ax, ay, az = Vx[:, 3:6] - Vx[:, 0:3], Vy[:, 3:6] - Vy[:, 0:3], Vz[:, 3:6] - Vz[:, 0:3]  # lateral edges
-    bx, by, bz = Vx[:, nxt] - Vx[:, 0:3], Vy[:, nxt] - Vy[:, 0:3], Vz[:, nxt] - Vz[:, 0:3]  # top edges
+    ax, ay, az = (
+        Vx[:, 3:6] - Vx[:, 0:3],
+        Vy[:, 3:6] - Vy[:, 0:3],
+        Vz[:, 3:6] - Vz[:, 0:3],
+    )  # lateral edges
+    bx, by, bz = (
+        Vx[:, nxt] - Vx[:, 0:3],
+        Vy[:, nxt] - Vy[:, 0:3],
+        Vz[:, nxt] - Vz[:, 0:3],
+    )  # top edges
     zero = np.zeros_like(ax)
     cc, ss = np.broadcast_to(c, ax.shape), np.broadcast_to(s, ax.shape)
-    parts = [(ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx), (by, -bx, zero),
-             (-az * ss, az * cc, ax * ss - ay * cc),  # lateral x box x axis [c, s, 0]
-             (-az * cc, -az * ss, ax * cc + ay * ss),  # lateral x box y axis [-s, c, 0]
-             (ay, -ax, zero)]  # lateral x e_z
+    parts = [
+        (ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx),
+        (by, -bx, zero),
+        (-az * ss, az * cc, ax * ss - ay * cc),  # lateral x box x axis [c, s, 0]
+        (-az * cc, -az * ss, ax * cc + ay * ss),  # lateral x box y axis [-s, c, 0]
+        (ay, -ax, zero),
+    ]  # lateral x e_z
     nx, ny, nz = (np.concatenate([q[i] for q in parts], axis=1) for i in range(3))  # (c, 15)
     norm = np.sqrt(nx * nx + ny * ny + nz * nz)
     ok = norm > 1e-9
@@ -450,12 +501,18 @@ def _separating_axes_lower(V: np.ndarray, C: np.ndarray, H: np.ndarray, cos: np.
     nx, ny, nz = nx * inv, ny * inv, nz * inv
     proj = np.matmul(np.stack([nx, ny, nz], axis=2), V.transpose(0, 2, 1))  # (c, 15, 6)
     centre = nx * C[:, 0:1] + ny * C[:, 1:2] + nz * C[:, 2:3]
-    radius = np.abs(nx * c + ny * s) * H[:, 0:1] + np.abs(ny * c - nx * s) * H[:, 1:2] + np.abs(nz) * H[:, 2:3]
+    radius = (
+        np.abs(nx * c + ny * s) * H[:, 0:1]
+        + np.abs(ny * c - nx * s) * H[:, 1:2]
+        + np.abs(nz) * H[:, 2:3]
+    )
     gap = np.maximum(centre - radius - proj.max(axis=2), proj.min(axis=2) - centre - radius)
     return np.where(ok, gap, -np.inf).max(axis=1)
 
 
-def shape_polyhedron_vertices(p_B: np.ndarray, p_E: np.ndarray, yaw: np.ndarray, r_S: float, l_C: float) -> np.ndarray:
+def shape_polyhedron_vertices(
+    p_B: np.ndarray, p_E: np.ndarray, yaw: np.ndarray, r_S: float, l_C: float
+) -> np.ndarray:
     """Vertices (N, 6, 3) [m] of the shape polyhedron: the upper triangle (rotor disk of radius
     ``r_S`` about the base ``p_B``) then the lower one (``l_C`` about and ``l_C`` below the
     end-effector ``p_E``), both turned by ``yaw`` (N,) [rad]."""
@@ -486,8 +543,11 @@ def _disk_gap(l, nb, H, u, r: float, ht: float):
     overlap): a lower bound on the signed distance (a translation by it along ``u`` separates)."""
     centre = u[0] * l[0] + u[1] * l[1] + u[2] * l[2]
     cn = u[0] * nb[0] + u[1] * nb[1] + u[2] * nb[2]
-    return (np.abs(centre) - _disk_half_width(cn, r, ht)
-            - (np.abs(u[0]) * H[0] + np.abs(u[1]) * H[1] + np.abs(u[2]) * H[2]))
+    return (
+        np.abs(centre)
+        - _disk_half_width(cn, r, ht)
+        - (np.abs(u[0]) * H[0] + np.abs(u[1]) * H[1] + np.abs(u[2]) * H[2])
+    )
 
 
 def _disk_closest(l, nb, y, r: float, ht: float):
@@ -523,11 +583,17 @@ def _disk_initial_bounds(l, nb, H, r: float, ht: float):
     centre = _local_sdf(l, H)
     g = [np.abs(l[a]) - H[a] - _disk_half_width(nb[a], r, ht) for a in range(3)]
     sep = (g[0] > 0.0) | (g[1] > 0.0) | (g[2] > 0.0)
-    box_gap = np.where(sep, np.sqrt(sum(np.maximum(x, 0.0) ** 2 for x in g)), np.maximum(np.maximum(g[0], g[1]), g[2]))
+    box_gap = np.where(
+        sep,
+        np.sqrt(sum(np.maximum(x, 0.0) ** 2 for x in g)),
+        np.maximum(np.maximum(g[0], g[1]), g[2]),
+    )
     axis_gap = _disk_gap(l, nb, H, nb, r, ht)
     zero = np.zeros_like(centre)
     inner = _local_sdf(_disk_closest(l, nb, (zero, zero, zero), r, ht), H)
-    return np.maximum(np.maximum(centre - math.hypot(r, ht), box_gap), axis_gap), np.minimum(centre, inner)
+    return np.maximum(np.maximum(centre - math.hypot(r, ht), box_gap), axis_gap), np.minimum(
+        centre, inner
+    )
 
 
 def _disk_alternate(l, nb, H, x, r: float, ht: float, iterations: int):
@@ -548,7 +614,9 @@ def _disk_alternate(l, nb, H, x, r: float, ht: float, iterations: int):
         inv = 1.0 / np.where(outside, norm, 1.0)
         u = (d[0] * inv, d[1] * inv, d[2] * inv)
         s = _disk_support(l, nb, (-u[0], -u[1], -u[2]), r, ht)
-        upper = np.minimum(upper, np.minimum(_local_sdf(x, H), np.where(outside, _local_sdf(s, H), np.inf)))
+        upper = np.minimum(
+            upper, np.minimum(_local_sdf(x, H), np.where(outside, _local_sdf(s, H), np.inf))
+        )
         lower = np.maximum(lower, np.where(outside, _disk_gap(l, nb, H, u, r, ht), -np.inf))
         if (upper - lower <= DISK_EXACT_TOL).all():
             break
@@ -557,8 +625,12 @@ def _disk_alternate(l, nb, H, x, r: float, ht: float, iterations: int):
 
 # ------------------------------------------------------------------------------ helpers
 def _check(ok: bool, worst: float | None, at_t: float | None, detail: str) -> dict[str, Any]:
-    return {"ok": bool(ok), "worst": None if worst is None else float(worst),
-            "at_t": None if at_t is None else float(at_t), "detail": detail}
+    return {
+        "ok": bool(ok),
+        "worst": None if worst is None else float(worst),
+        "at_t": None if at_t is None else float(at_t),
+        "detail": detail,
+    }
 
 
 def _window(t: np.ndarray, lo: float, hi: float) -> np.ndarray:
@@ -585,15 +657,21 @@ def _nonfinite_samples(t: np.ndarray, **arrays: np.ndarray) -> dict[str, Any] | 
         bad = ~np.isfinite(a.reshape(len(a), -1)).all(axis=1)
         if bad.any():
             k = int(np.argmax(bad))
-            return _check(False, None, float(t[k]), f"{int(bad.sum())} non-finite samples of {name}, "
-                                                    f"first at t = {t[k]:.3f} s")
+            return _check(
+                False,
+                None,
+                float(t[k]),
+                f"{int(bad.sum())} non-finite samples of {name}, first at t = {t[k]:.3f} s",
+            )
     return None
 
 
 def _missing_ee(manipulations: Sequence[Any]) -> dict[str, Any]:
     if manipulations:
         return _check(False, None, None, "no end-effector samples, but the plan has manipulations")
-    return _check(True, None, None, "no end-effector samples and no manipulations: nothing to check")
+    return _check(
+        True, None, None, "no end-effector samples and no manipulations: nothing to check"
+    )
 
 
 # ------------------------------------------------------------------------------- checks
@@ -611,7 +689,9 @@ def _sample_step(t: np.ndarray) -> dict[str, Any]:
     return _check(ok, dt[k] - MAX_SAMPLE_DT, t[k], detail)
 
 
-def _base_in_corridor(t: np.ndarray, p: np.ndarray, corridor: Sequence[Any], tol: float) -> dict[str, Any]:
+def _base_in_corridor(
+    t: np.ndarray, p: np.ndarray, corridor: Sequence[Any], tol: float
+) -> dict[str, Any]:
     if len(t) == 0:
         return _check(True, 0.0, None, "no samples")
     if not corridor:
@@ -634,7 +714,11 @@ def _base_in_corridor(t: np.ndarray, p: np.ndarray, corridor: Sequence[Any], tol
     ts = t[order]
     best = np.full(len(t), np.inf)  # per sample: smallest violation over the spans covering it
     for A, b, t0, t1 in spans:
-        inside = order[np.searchsorted(ts, t0 - TIME_TOL, side="left"):np.searchsorted(ts, t1 + TIME_TOL, side="right")]
+        inside = order[
+            np.searchsorted(ts, t0 - TIME_TOL, side="left") : np.searchsorted(
+                ts, t1 + TIME_TOL, side="right"
+            )
+        ]
         if len(inside):
             best[inside] = np.minimum(best[inside], violation(A, b, p[inside]))
     uncovered = np.isposinf(best)
@@ -685,9 +769,13 @@ def _reachability(t, p_B, a_B, yaw_B, p_E, arm: DeltaArm, gravity: float) -> dic
     if n_bad == 0:
         return _check(True, 0.0, None, f"all {len(t)} samples reachable within the joint limits")
     k = int(np.argmax(bad))
-    return _check(False, float(n_bad), t[k],
-                  f"{n_bad} samples unreachable (exact IK, joint limits), first at t = {t[k]:.3f} s "
-                  f"with the body-frame point {np.round(body[k], 4).tolist()} m")
+    return _check(
+        False,
+        float(n_bad),
+        t[k],
+        f"{n_bad} samples unreachable (exact IK, joint limits), first at t = {t[k]:.3f} s "
+        f"with the body-frame point {np.round(body[k], 4).tolist()} m",
+    )
 
 
 def _grasp_hold(t, p_E, v_E, manipulations, k, L, R, v_mean) -> dict[str, Any]:
@@ -716,8 +804,10 @@ def _grasp_hold(t, p_E, v_E, manipulations, k, L, R, v_mean) -> dict[str, Any]:
         return _check(True, 0.0, None, "no manipulations")
     if at_t is None:
         return _check(False, 0.0, None, f"no samples in the grip window of task(s) {empty}")
-    detail = (f"worst excess {worst:.3g} at t = {at_t:.3f} s ({where}; "
-              f"limits {HOLD_POSITION_TOL:g} m, {HOLD_SPEED_TOL:g} m/s)")
+    detail = (
+        f"worst excess {worst:.3g} at t = {at_t:.3f} s ({where}; "
+        f"limits {HOLD_POSITION_TOL:g} m, {HOLD_SPEED_TOL:g} m/s)"
+    )
     if n_bad:
         detail += f"; {n_bad} samples fail"
     if empty:
@@ -739,7 +829,9 @@ def _cone_windows(m, tau_C: float, least: float) -> tuple[tuple[str, float, floa
     return (("approach", lo, m.t_G), ("departure", t_open, hi))
 
 
-def _grasp_cone(t, p_E, manipulations, gamma: float, tau_C: float, tol: float, least: float) -> dict[str, Any]:
+def _grasp_cone(
+    t, p_E, manipulations, gamma: float, tau_C: float, tol: float, least: float
+) -> dict[str, Any]:
     tan_g = math.tan(gamma)
     worst, at_t, where, n_bad, n_in, deepest = -math.inf, None, "", 0, 0, None
     for m in manipulations:
@@ -770,9 +862,13 @@ def _grasp_cone(t, p_E, manipulations, gamma: float, tau_C: float, tol: float, l
     if n_in == 0:
         return _check(not manipulations, None, None, "no samples in any cone window")
     if at_t is None:
-        return _check(n_bad == 0, None, None, f"every cone sample within {CONE_APEX_RADIUS:g} m of the object")
-    detail = (f"max angle off the vertical {math.degrees(worst + gamma):.2f} deg at t = {at_t:.3f} s ({where}; "
-              f"gamma = {math.degrees(gamma):.1f} deg: margin {-math.degrees(worst):.2f} deg)")
+        return _check(
+            n_bad == 0, None, None, f"every cone sample within {CONE_APEX_RADIUS:g} m of the object"
+        )
+    detail = (
+        f"max angle off the vertical {math.degrees(worst + gamma):.2f} deg at t = {at_t:.3f} s ({where}; "
+        f"gamma = {math.degrees(gamma):.1f} deg: margin {-math.degrees(worst):.2f} deg)"
+    )
     if n_bad:
         detail += f"; {n_bad} samples outside the cone, {deepest}"
     return _check(n_bad == 0, math.degrees(worst), at_t, detail)
@@ -790,8 +886,14 @@ class _Boxes:
         self.yaw = np.array([o.yaw for o in obstacles], float)
         self.cos, self.sin = np.cos(self.yaw), np.sin(self.yaw)
         ac, as_ = np.abs(self.cos), np.abs(self.sin)
-        ext = np.stack([ac * self.H[:, 0] + as_ * self.H[:, 1], as_ * self.H[:, 0] + ac * self.H[:, 1], self.H[:, 2]],
-                       axis=1)  # half extents of the world bounding boxes
+        ext = np.stack(
+            [
+                ac * self.H[:, 0] + as_ * self.H[:, 1],
+                as_ * self.H[:, 0] + ac * self.H[:, 1],
+                self.H[:, 2],
+            ],
+            axis=1,
+        )  # half extents of the world bounding boxes
         self.lo, self.hi = self.C - ext, self.C + ext
         self._fcl: dict[int, fcl.CollisionObject] = {}
 
@@ -801,12 +903,16 @@ class _Boxes:
     def fcl(self, j: int) -> fcl.CollisionObject:
         obj = self._fcl.get(j)
         if obj is None:
-            obj = fcl.CollisionObject(fcl.Box(*(2.0 * self.H[j])), fcl.Transform(yaw_rotation(self.yaw[j]), self.C[j]))
+            obj = fcl.CollisionObject(
+                fcl.Box(*(2.0 * self.H[j])), fcl.Transform(yaw_rotation(self.yaw[j]), self.C[j])
+            )
             self._fcl[j] = obj
         return obj
 
 
-def _aabb_gaps(lo: np.ndarray, hi: np.ndarray, box_lo: np.ndarray, box_hi: np.ndarray) -> np.ndarray:
+def _aabb_gaps(
+    lo: np.ndarray, hi: np.ndarray, box_lo: np.ndarray, box_hi: np.ndarray
+) -> np.ndarray:
     """Euclidean gaps [m] between axis-aligned boxes ``lo``, ``hi`` (..., 3) and ``box_lo``,
     ``box_hi`` (..., 3) (broadcasting; 0 where they overlap): at most the distance of any shapes
     inside them."""
@@ -825,10 +931,17 @@ def _group_gaps(glo: np.ndarray, ghi: np.ndarray, boxes: _Boxes):
     time: yields ``(first group, gaps)`` with at most ``BROAD_BLOCK`` gaps each."""
     step = max(1, BROAD_BLOCK // max(len(boxes), 1))
     for g0 in range(0, len(glo), step):
-        yield g0, _aabb_gaps(glo[g0:g0 + step, None], ghi[g0:g0 + step, None], boxes.lo[None], boxes.hi[None])
+        yield (
+            g0,
+            _aabb_gaps(
+                glo[g0 : g0 + step, None], ghi[g0 : g0 + step, None], boxes.lo[None], boxes.hi[None]
+            ),
+        )
 
 
-def _candidate_pairs(p: np.ndarray, lo: np.ndarray, hi: np.ndarray, reach: float, boxes: _Boxes, cull: bool):
+def _candidate_pairs(
+    p: np.ndarray, lo: np.ndarray, hi: np.ndarray, reach: float, boxes: _Boxes, cull: bool
+):
     """The broad phase of one phase's samples: the robot of sample ``k`` lies within ``reach`` [m]
     of the box ``lo[k] .. hi[k]`` (a point and ``r_S`` for the sphere; the exact bounding box of
     rotor disk and shape polyhedron, and 0, near a task), and ``p[k]`` is a point of it (the base).
@@ -851,10 +964,15 @@ def _candidate_pairs(p: np.ndarray, lo: np.ndarray, hi: np.ndarray, reach: float
         upper = math.inf
         near = min(CULL_NEAREST, n)
         for g0, gaps in blocks if isinstance(blocks, list) else _group_gaps(glo, ghi, boxes):
-            js = np.argpartition(gaps, near - 1, axis=1)[:, :near] if near < n else np.broadcast_to(
-                np.arange(n), (len(gaps), n))
+            js = (
+                np.argpartition(gaps, near - 1, axis=1)[:, :near]
+                if near < n
+                else np.broadcast_to(np.arange(n), (len(gaps), n))
+            )
             g = g0 + np.arange(len(gaps))
-            k = np.repeat(starts[g], sizes[g])  # every sample of the groups, against their nearest boxes
+            k = np.repeat(
+                starts[g], sizes[g]
+            )  # every sample of the groups, against their nearest boxes
             k = k + np.arange(len(k)) - np.repeat(np.cumsum(sizes[g]) - sizes[g], sizes[g])
             jj = np.repeat(js, sizes[g], axis=0)  # (samples, near)
             d = _sdf_pairs(p[k][:, None, :], boxes, jj)
@@ -869,10 +987,16 @@ def _candidate_pairs(p: np.ndarray, lo: np.ndarray, hi: np.ndarray, reach: float
         gi, gj = np.nonzero(gaps <= limit)
         gi += g0
         # (group, obstacle) pairs into (sample, obstacle) pairs, at most about PAIR_CHUNK at once
-        cut = np.searchsorted(np.cumsum(sizes[gi]), np.arange(PAIR_CHUNK, int(sizes[gi].sum()), PAIR_CHUNK))
+        cut = np.searchsorted(
+            np.cumsum(sizes[gi]), np.arange(PAIR_CHUNK, int(sizes[gi].sum()), PAIR_CHUNK)
+        )
         for part_i, part_j in zip(np.split(gi, cut), np.split(gj, cut)):
             cnt = sizes[part_i]
-            kk = np.repeat(starts[part_i], cnt) + np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+            kk = (
+                np.repeat(starts[part_i], cnt)
+                + np.arange(int(cnt.sum()))
+                - np.repeat(np.cumsum(cnt) - cnt, cnt)
+            )
             jj = np.repeat(part_j, cnt)
             keep = _aabb_gaps(lo[kk], hi[kk], boxes.lo[jj], boxes.hi[jj]) <= limit
             pending_k.append(kk[keep])
@@ -888,12 +1012,27 @@ def _candidate_pairs(p: np.ndarray, lo: np.ndarray, hi: np.ndarray, reach: float
 def _sdf_pairs(P: np.ndarray, boxes: _Boxes, j: np.ndarray) -> np.ndarray:
     """Signed distances [m] of the points ``P`` (..., 3) to the boxes ``j`` (...) (broadcasting)."""
     d = P - boxes.C[j]
-    return _box_sdf(d[..., 0], d[..., 1], d[..., 2], boxes.cos[j], boxes.sin[j], boxes.H[j, 0], boxes.H[j, 1],
-                    boxes.H[j, 2])
+    return _box_sdf(
+        d[..., 0],
+        d[..., 1],
+        d[..., 2],
+        boxes.cos[j],
+        boxes.sin[j],
+        boxes.H[j, 0],
+        boxes.H[j, 1],
+        boxes.H[j, 2],
+    )
 
 
-def _polyhedron_distances(V: np.ndarray, boxes: _Boxes, pk: np.ndarray, pj: np.ndarray, best: float, tol: float,
-                          stats: dict[str, int]) -> tuple[np.ndarray, float]:
+def _polyhedron_distances(
+    V: np.ndarray,
+    boxes: _Boxes,
+    pk: np.ndarray,
+    pj: np.ndarray,
+    best: float,
+    tol: float,
+    stats: dict[str, int],
+) -> tuple[np.ndarray, float]:
     """Signed distances (c,) [m] of the pairs ``(pk, pj)`` of shape polyhedra (vertices ``V``
     (k, 6, 3)) and boxes, exact wherever they may be below ``best`` (a distance known to be
     reached) or below ``-tol`` (upper bounds elsewhere), and the new ``best``: stages 1 to 3 of the
@@ -909,7 +1048,11 @@ def _polyhedron_distances(V: np.ndarray, boxes: _Boxes, pk: np.ndarray, pj: np.n
     v_lo, v_hi = V.min(axis=1)[pk], V.max(axis=1)[pk]
     g = [np.maximum(v_lo[:, a] - boxes.hi[pj, a], boxes.lo[pj, a] - v_hi[:, a]) for a in range(3)]
     sep = (g[0] > 0.0) | (g[1] > 0.0) | (g[2] > 0.0)
-    gap = np.where(sep, np.sqrt(sum(np.maximum(x, 0.0) ** 2 for x in g)), np.maximum(np.maximum(g[0], g[1]), g[2]))
+    gap = np.where(
+        sep,
+        np.sqrt(sum(np.maximum(x, 0.0) ** 2 for x in g)),
+        np.maximum(np.maximum(g[0], g[1]), g[2]),
+    )
     lower0 = np.maximum(upper0 - rad[pk], gap)
     best = min(best, float(upper0.min(initial=math.inf)))
     dm = upper0.copy()
@@ -927,8 +1070,10 @@ def _polyhedron_distances(V: np.ndarray, boxes: _Boxes, pk: np.ndarray, pj: np.n
     best = min(best, float(upper.min()))
     sat = np.flatnonzero(lower < max(best, -tol))  # still in play: every separating axis
     if len(sat):
-        lower[sat] = np.maximum(lower[sat], _separating_axes_lower(
-            V[ks[sat]], C[js[sat]], H[js[sat]], cos[js[sat]], sin[js[sat]]))
+        lower[sat] = np.maximum(
+            lower[sat],
+            _separating_axes_lower(V[ks[sat]], C[js[sat]], H[js[sat]], cos[js[sat]], sin[js[sat]]),
+        )
     stats["separating_axes"] += int(len(sat))
     # With every axis, a negative bound is minus the exact penetration depth: those pairs are
     # decided (and their depth known) without fcl.
@@ -949,7 +1094,9 @@ def _polyhedron_distances(V: np.ndarray, boxes: _Boxes, pk: np.ndarray, pj: np.n
         if dist is None:
             obj = convex.get(k)
             if obj is None:
-                obj = fcl.CollisionObject(fcl.Convex(V[k], len(_PRISM_TRIANGLES), _PRISM_FACES), fcl.Transform())
+                obj = fcl.CollisionObject(
+                    fcl.Convex(V[k], len(_PRISM_TRIANGLES), _PRISM_FACES), fcl.Transform()
+                )
                 convex[k] = obj
             dist = float(fcl.distance(obj, boxes.fcl(j), request, fcl.DistanceResult()))
             stats["fcl_queries"] += 1
@@ -972,8 +1119,18 @@ def _polyhedron_distances(V: np.ndarray, boxes: _Boxes, pk: np.ndarray, pj: np.n
     return dm, best
 
 
-def _disk_distances(P: np.ndarray, N: np.ndarray, boxes: _Boxes, pk: np.ndarray, pj: np.ndarray, r: float,
-                    ht: float, best: float, tol: float, stats: dict[str, int]) -> tuple[np.ndarray, float]:
+def _disk_distances(
+    P: np.ndarray,
+    N: np.ndarray,
+    boxes: _Boxes,
+    pk: np.ndarray,
+    pj: np.ndarray,
+    r: float,
+    ht: float,
+    best: float,
+    tol: float,
+    stats: dict[str, int],
+) -> tuple[np.ndarray, float]:
     """Signed distances (c,) [m] of the pairs ``(pk, pj)`` of rotor disks (centres ``P`` (k, 3),
     unit axes ``N`` (k, 3), radius ``r``, half thickness ``ht``) and boxes, exact wherever they may
     be below ``best`` or below ``-tol`` (upper bounds elsewhere), and the new ``best``: stages D1 to
@@ -982,7 +1139,9 @@ def _disk_distances(P: np.ndarray, N: np.ndarray, boxes: _Boxes, pk: np.ndarray,
     key = np.round(np.hstack([P, N]), 12)
     disk = np.cumsum(np.concatenate([[True], (key[1:] != key[:-1]).any(axis=1)])) - 1
     pair, inverse = np.unique(disk[pk] * len(boxes) + pj, return_inverse=True)
-    first = np.searchsorted(disk, np.arange(disk[-1] + 1)) if len(disk) else disk  # a sample of each disk
+    first = (
+        np.searchsorted(disk, np.arange(disk[-1] + 1)) if len(disk) else disk
+    )  # a sample of each disk
     uk, js_all = first[pair // len(boxes)], pair % len(boxes)
     C, H, cos, sin = boxes.C, boxes.H, boxes.cos, boxes.sin
     # Stage D1, every pair, in each box's frame.
@@ -1018,10 +1177,17 @@ def _disk_distances(P: np.ndarray, N: np.ndarray, boxes: _Boxes, pk: np.ndarray,
                 k, j = int(ks[i]), int(js[i])
                 obj = disks.get(k)
                 if obj is None:
-                    obj = fcl.CollisionObject(fcl.Cylinder(r, 2.0 * ht), fcl.Transform(disk_rotation(N[k]), P[k]))
+                    obj = fcl.CollisionObject(
+                        fcl.Cylinder(r, 2.0 * ht), fcl.Transform(disk_rotation(N[k]), P[k])
+                    )
                     disks[k] = obj
                 if lo_b[b] < 0.0 <= hi_b[b]:
-                    hit = fcl.collide(obj, boxes.fcl(j), fcl.CollisionRequest(), fcl.CollisionResult()) > 0
+                    hit = (
+                        fcl.collide(
+                            obj, boxes.fcl(j), fcl.CollisionRequest(), fcl.CollisionResult()
+                        )
+                        > 0
+                    )
                     stats["fcl_collide"] += 1
                     lo_b[b], hi_b[b] = (lo_b[b], min(hi_b[b], 0.0)) if hit else (0.0, hi_b[b])
                 result = fcl.DistanceResult()
@@ -1031,8 +1197,15 @@ def _disk_distances(P: np.ndarray, N: np.ndarray, boxes: _Boxes, pk: np.ndarray,
             j = js[batch]
             q = points - C[j]
             x = (cos[j] * q[:, 0] + sin[j] * q[:, 1], cos[j] * q[:, 1] - sin[j] * q[:, 0], q[:, 2])
-            lo, up = _disk_alternate(tuple(c[batch] for c in l), tuple(c[batch] for c in nb),
-                                     tuple(c[batch] for c in Hb), x, r, ht, DISK_ITERATIONS)
+            lo, up = _disk_alternate(
+                tuple(c[batch] for c in l),
+                tuple(c[batch] for c in nb),
+                tuple(c[batch] for c in Hb),
+                x,
+                r,
+                ht,
+                DISK_ITERATIONS,
+            )
             lo_b, hi_b = np.maximum(lo_b, lo), np.minimum(hi_b, up)
             lower[batch], upper[batch] = lo_b, hi_b
             # (Should rounding cross the bounds, the upper one wins: a distance the disk reaches.)
@@ -1074,7 +1247,9 @@ class _Minimum:
 
 def _first_listings(obstacles: Sequence[Any]) -> np.ndarray:
     """For each obstacle the index of the first one with the same centre, size and yaw."""
-    key = np.array([[*o.center, *o.size, o.yaw] for o in obstacles], float).reshape(len(obstacles), 7)
+    key = np.array([[*o.center, *o.size, o.yaw] for o in obstacles], float).reshape(
+        len(obstacles), 7
+    )
     _, index, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
     return index[inverse.reshape(-1)]
 
@@ -1084,16 +1259,39 @@ def _is_mesh(o: Any) -> bool:
     return getattr(o, "geometry", None) is not None
 
 
-def _collision(t, p_B, p_E, axis, near, yaw_near, obstacles, r_S: float, l_C: float, thickness: float,
-               tol: float, cull: bool = True,
-               ) -> tuple[dict[str, Any], float | None, dict[str, float | None], dict[str, int]]:
+def _collision(
+    t,
+    p_B,
+    p_E,
+    axis,
+    near,
+    yaw_near,
+    obstacles,
+    r_S: float,
+    l_C: float,
+    thickness: float,
+    tol: float,
+    cull: bool = True,
+) -> tuple[dict[str, Any], float | None, dict[str, float | None], dict[str, int]]:
     """The collision check, ``min_clearance_m``, ``min_clearance_by_phase`` and statistics (pairs
     refined, fcl queries). ``axis`` (k, 3): the thrust axes of the ``near`` samples. The pairs go
     through the broad phase (``_candidate_pairs``; every pair when ``cull`` is False) and then the
     exact distances, a chunk at a time; mesh obstacles are measured to the mesh itself, after the
     boxes (``verify_mesh``: branch and bound by bounding box from the minimum the boxes left)."""
-    stats = dict.fromkeys(("candidates", "pairs", "refined", "separating_axes", "disk_pairs", "disk_refined",
-                           "fcl_collide", "fcl_queries", "mesh_pairs"), 0)
+    stats = dict.fromkeys(
+        (
+            "candidates",
+            "pairs",
+            "refined",
+            "separating_axes",
+            "disk_pairs",
+            "disk_refined",
+            "fcl_collide",
+            "fcl_queries",
+            "mesh_pairs",
+        ),
+        0,
+    )
     by_phase: dict[str, float | None] = {"flying": None, "near_task": None}
     if not obstacles:
         return _check(True, None, None, "no obstacles"), None, by_phase, stats
@@ -1127,7 +1325,9 @@ def _collision(t, p_B, p_E, axis, near, yaw_near, obstacles, r_S: float, l_C: fl
                 minima["flying"].add(d, fly[k], where[j], "sphere")
                 hit = d < -tol
                 row_hit[fly[k[hit]]], box_hit[j[hit]] = True, True
-        if len(idx):  # the real shape: the smaller of the rotor disk's and the shape polyhedron's distance
+        if len(
+            idx
+        ):  # the real shape: the smaller of the rotor disk's and the shape polyhedron's distance
             # ``best`` runs over the near samples only, so that the near-task minimum is exact too.
             best = math.inf
             for k, j in _candidate_pairs(P, lo, hi, 0.0, boxes, cull):
@@ -1136,10 +1336,14 @@ def _collision(t, p_B, p_E, axis, near, yaw_near, obstacles, r_S: float, l_C: fl
                 dp, best_p = _polyhedron_distances(V, boxes, k, j, best, tol, stats)
                 best = min(best, best_p)
                 d = np.minimum(dd, dp)
-                minima["near_task"].add(d, idx[k], where[j], np.where(dd <= dp, "rotor disk", "shape polyhedron"))
+                minima["near_task"].add(
+                    d, idx[k], where[j], np.where(dd <= dp, "rotor disk", "shape polyhedron")
+                )
                 hit = d < -tol
                 row_hit[idx[k[hit]]], box_hit[j[hit]] = True, True
-        hit_obstacle[box_index] = box_hit[np.searchsorted(rep, first)]  # every listing of a box in contact
+        hit_obstacle[box_index] = box_hit[
+            np.searchsorted(rep, first)
+        ]  # every listing of a box in contact
     if is_mesh.any():
         mesh_index = np.flatnonzero(is_mesh)
         mset = MeshSet([obstacles[i] for i in mesh_index])
@@ -1151,11 +1355,29 @@ def _collision(t, p_B, p_E, axis, near, yaw_near, obstacles, r_S: float, l_C: fl
                 row_hit[fly[k[d < -tol]]] = True
                 hit_obstacle[where_j] |= bool((d < -tol).any())
             if len(idx):
-                k, dd, dp = shape_distances(mset, j, P, axis, V, rotations, lo, hi, r_S, ht, _PRISM_FACES,
-                                            minima["near_task"].value, tol, stats)
+                k, dd, dp = shape_distances(
+                    mset,
+                    j,
+                    P,
+                    axis,
+                    V,
+                    rotations,
+                    lo,
+                    hi,
+                    r_S,
+                    ht,
+                    _PRISM_FACES,
+                    minima["near_task"].value,
+                    tol,
+                    stats,
+                )
                 d = np.minimum(dd, dp)
-                minima["near_task"].add(d, idx[k], np.full(len(k), where_j),
-                                        np.where(dd <= dp, "rotor disk", "shape polyhedron"))
+                minima["near_task"].add(
+                    d,
+                    idx[k],
+                    np.full(len(k), where_j),
+                    np.where(dd <= dp, "rotor disk", "shape polyhedron"),
+                )
                 row_hit[idx[k[d < -tol]]] = True
                 hit_obstacle[where_j] |= bool((d < -tol).any())
     for name, mn in minima.items():
@@ -1164,24 +1386,37 @@ def _collision(t, p_B, p_E, axis, near, yaw_near, obstacles, r_S: float, l_C: fl
     worst_min = min(minima.values(), key=lambda mn: (mn.value, mn.k, mn.j))
     worst, k, j, model = worst_min.value, worst_min.k, worst_min.j, worst_min.model
     names = [o.name for o in obstacles]
-    phases = "; by phase: " + ", ".join(f"{name} {'-' if v is None else f'{v:.4f} m'}" for name, v in by_phase.items())
+    phases = "; by phase: " + ", ".join(
+        f"{name} {'-' if v is None else f'{v:.4f} m'}" for name, v in by_phase.items()
+    )
     queries = f"; {stats['fcl_queries']} fcl distance queries"
     if k < 0:  # every obstacle beyond every horizon: a mesh far from every sample
-        return _check(True, None, None, f"free: no obstacle near the robot{phases}{queries}"), None, by_phase, stats
+        return (
+            _check(True, None, None, f"free: no obstacle near the robot{phases}{queries}"),
+            None,
+            by_phase,
+            stats,
+        )
     if not row_hit.any():
         detail = f"free: min clearance {worst:.4f} m to '{names[j]}' ({model}) at t = {t[k]:.3f} s{phases}{queries}"
         return _check(True, worst, t[k], detail), worst, by_phase, stats
     hit = [names[i] for i in np.flatnonzero(hit_obstacle)]
     rows = np.flatnonzero(row_hit)
-    detail = (f"collision with '{names[j]}' ({model}): depth {-worst:.4f} m at t = {t[k]:.3f} s; "
-              f"{len(rows)} colliding samples from t = {t[rows[0]]:.3f} s to {t[rows[-1]]:.3f} s; "
-              f"obstacles hit: {', '.join(hit)}{phases}{queries}")
+    detail = (
+        f"collision with '{names[j]}' ({model}): depth {-worst:.4f} m at t = {t[k]:.3f} s; "
+        f"{len(rows)} colliding samples from t = {t[rows[0]]:.3f} s to {t[rows[-1]]:.3f} s; "
+        f"obstacles hit: {', '.join(hit)}{phases}{queries}"
+    )
     return _check(False, worst, t[k], detail), worst, by_phase, stats
 
 
 # ------------------------------------------------------------------ the plan's own statements
-def bezier_evaluate(knots: np.ndarray, control_points: np.ndarray, t: np.ndarray, orders: Sequence[int] = (0,),
-                    ) -> list[np.ndarray]:
+def bezier_evaluate(
+    knots: np.ndarray,
+    control_points: np.ndarray,
+    t: np.ndarray,
+    orders: Sequence[int] = (0,),
+) -> list[np.ndarray]:
     """The piecewise Bezier curve of ``knots`` (K+1,) [s] and ``control_points`` (K, n+1, 3) [m],
     and its time derivatives of the given ``orders``, at the increasing times ``t`` (m,) [s]
     (clamped to its span): each (m, 3). Segment ``k`` is ``sum_i c_{k,i} B_{i,n}(tau)``,
@@ -1194,8 +1429,16 @@ def bezier_evaluate(knots: np.ndarray, control_points: np.ndarray, t: np.ndarray
     t = np.atleast_1d(np.asarray(t, float))
     n = ctrl.shape[1] - 1
     s = np.diff(knots)
-    M = np.array([[math.comb(n, j) * math.comb(j, i) * (-1) ** (j - i) if i <= j else 0 for i in range(n + 1)]
-                  for j in range(n + 1)], float)
+    M = np.array(
+        [
+            [
+                math.comb(n, j) * math.comb(j, i) * (-1) ** (j - i) if i <= j else 0
+                for i in range(n + 1)
+            ]
+            for j in range(n + 1)
+        ],
+        float,
+    )
     power = np.einsum("ji,kic->kjc", M, ctrl)  # (K, n+1, 3): coefficients of tau^j
     seg = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(s) - 1)
     tau = np.clip((t - knots[seg]) / s[seg], 0.0, 1.0)[:, None]
@@ -1205,7 +1448,7 @@ def bezier_evaluate(knots: np.ndarray, control_points: np.ndarray, t: np.ndarray
             outs.append(np.zeros((len(t), 3)))
             continue
         falling = np.array([math.perm(j, r) for j in range(r, n + 1)], float)
-        coef = power[:, r:] * falling[None, :, None] / (s ** r)[:, None, None]  # (K, n-r+1, 3)
+        coef = power[:, r:] * falling[None, :, None] / (s**r)[:, None, None]  # (K, n-r+1, 3)
         per_sample = coef[seg]  # (m, n-r+1, 3)
         acc = per_sample[:, -1].copy()
         for j in range(n - r - 1, -1, -1):
@@ -1218,7 +1461,11 @@ def bezier_evaluate(knots: np.ndarray, control_points: np.ndarray, t: np.ndarray
 def _curve_arrays(curve: Any) -> tuple[np.ndarray, np.ndarray] | str:
     """``(knots, control_points)`` of a stated base curve (an object with ``knots`` and ``ctrl`` or
     ``control_points``, or such a mapping), or what is wrong with it."""
-    get = curve.get if isinstance(curve, dict) else lambda key, default=None: getattr(curve, key, default)
+    get = (
+        curve.get
+        if isinstance(curve, dict)
+        else lambda key, default=None: getattr(curve, key, default)
+    )
     knots, ctrl = get("knots"), get("control_points", get("ctrl"))
     if knots is None or ctrl is None:
         return "the plan states no base trajectory (knots and control points)"
@@ -1226,10 +1473,18 @@ def _curve_arrays(curve: Any) -> tuple[np.ndarray, np.ndarray] | str:
         knots, ctrl = np.asarray(knots, float), np.asarray(ctrl, float)
     except (TypeError, ValueError):
         return "the base trajectory's knots or control points are not arrays of numbers"
-    if (knots.ndim != 1 or len(knots) < 2 or ctrl.ndim != 3 or ctrl.shape[0] != len(knots) - 1
-            or ctrl.shape[1] < 1 or ctrl.shape[2] != 3):
-        return (f"the base trajectory has {knots.shape} knots and {ctrl.shape} control points "
-                "(want K+1 knots and K x (n+1) x 3 control points)")
+    if (
+        knots.ndim != 1
+        or len(knots) < 2
+        or ctrl.ndim != 3
+        or ctrl.shape[0] != len(knots) - 1
+        or ctrl.shape[1] < 1
+        or ctrl.shape[2] != 3
+    ):
+        return (
+            f"the base trajectory has {knots.shape} knots and {ctrl.shape} control points "
+            "(want K+1 knots and K x (n+1) x 3 control points)"
+        )
     if not (np.isfinite(knots).all() and np.isfinite(ctrl).all()):
         return "the base trajectory's knots or control points are not all finite"
     if (np.diff(knots) <= 0.0).any():
@@ -1237,13 +1492,19 @@ def _curve_arrays(curve: Any) -> tuple[np.ndarray, np.ndarray] | str:
     return knots, ctrl
 
 
-def _base_trajectory(t: np.ndarray, p_B: np.ndarray, curve: Any) -> tuple[dict[str, Any], tuple | None]:
+def _base_trajectory(
+    t: np.ndarray, p_B: np.ndarray, curve: Any
+) -> tuple[dict[str, Any], tuple | None]:
     """The ``base_trajectory`` check and, when the curve is sound, the curve resampled at the
     sample times, the midpoints between them and its knots: ``(t, position, velocity,
     acceleration)``."""
     if curve is None:
-        return _check(True, None, None, "no base trajectory given: the samples are checked against their own "
-                                        "differences only"), None
+        return _check(
+            True,
+            None,
+            None,
+            "no base trajectory given: the samples are checked against their own differences only",
+        ), None
     parsed = _curve_arrays(curve)
     if isinstance(parsed, str):
         return _check(False, None, None, parsed), None
@@ -1255,8 +1516,10 @@ def _base_trajectory(t: np.ndarray, p_B: np.ndarray, curve: Any) -> tuple[dict[s
     k = int(np.argmax(err))
     span_ok = abs(t[0] - knots[0]) <= TIME_TOL and abs(t[-1] - knots[-1]) <= TIME_TOL
     n_bad = int((err > TRAJECTORY_TOL).sum())
-    detail = (f"{len(knots) - 1} segments of degree {ctrl.shape[1] - 1}: max distance of a base sample from the "
-              f"curve {err[k]:.3g} m at t = {t[k]:.3f} s (tolerance {TRAJECTORY_TOL:g} m)")
+    detail = (
+        f"{len(knots) - 1} segments of degree {ctrl.shape[1] - 1}: max distance of a base sample from the "
+        f"curve {err[k]:.3g} m at t = {t[k]:.3f} s (tolerance {TRAJECTORY_TOL:g} m)"
+    )
     if n_bad:
         detail += f"; {n_bad} samples off the curve"
     if not span_ok:
@@ -1276,15 +1539,22 @@ def _stencils(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return k, L[k], R[k]
 
 
-def _differences(t: np.ndarray, p: np.ndarray, k: np.ndarray, L: np.ndarray, R: np.ndarray,
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _differences(
+    t: np.ndarray,
+    p: np.ndarray,
+    k: np.ndarray,
+    L: np.ndarray,
+    R: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """From the positions ``p`` (m, 3) alone, at the samples ``k``: the derivative of the parabola
     through the samples ``L, k, R`` (second order), the mean velocity ``(p_R - p_L) / (t_R - t_L)``
     and the second divided difference ``2 p[t_L, t_k, t_R]``, each (len(k), 3). The last two are
     the velocity and the acceleration of any twice differentiable curve through the samples
     somewhere in ``[t_L, t_R]`` (mean value theorem, per axis): their maxima never exceed the
     curve's."""
-    if len(k) == len(t) - 2 > 0 and (L == k - 1).all() and (R == k + 1).all():  # (then k is 1 .. m-2)
+    if (
+        len(k) == len(t) - 2 > 0 and (L == k - 1).all() and (R == k + 1).all()
+    ):  # (then k is 1 .. m-2)
         steps = np.diff(t)[:, None]  # the usual stencils: slices, no copies
         dp = np.diff(p, axis=0) / steps
         h1, h2, left, right = steps[:-1], steps[1:], dp[:-1], dp[1:]
@@ -1292,11 +1562,22 @@ def _differences(t: np.ndarray, p: np.ndarray, k: np.ndarray, L: np.ndarray, R: 
         return (h2 * left + h1 * right) / span, (p[2:] - p[:-2]) / span, 2.0 * (right - left) / span
     h1, h2 = (t[k] - t[L])[:, None], (t[R] - t[k])[:, None]
     left, right = (p[k] - p[L]) / h1, (p[R] - p[k]) / h2
-    return (h2 * left + h1 * right) / (h1 + h2), (p[R] - p[L]) / (h1 + h2), 2.0 * (right - left) / (h1 + h2)
+    return (
+        (h2 * left + h1 * right) / (h1 + h2),
+        (p[R] - p[L]) / (h1 + h2),
+        2.0 * (right - left) / (h1 + h2),
+    )
 
 
-def _derivative_agreement(t: np.ndarray, k: np.ndarray, v_fd: np.ndarray, a_fd: np.ndarray, v: np.ndarray,
-                          a: np.ndarray, body: str) -> dict[str, Any]:
+def _derivative_agreement(
+    t: np.ndarray,
+    k: np.ndarray,
+    v_fd: np.ndarray,
+    a_fd: np.ndarray,
+    v: np.ndarray,
+    a: np.ndarray,
+    body: str,
+) -> dict[str, Any]:
     if len(t) >= 2 and (np.diff(t) <= 0.0).any():
         return _check(False, None, None, "the sample times do not increase: no differences")
     if not len(k):
@@ -1306,17 +1587,26 @@ def _derivative_agreement(t: np.ndarray, k: np.ndarray, v_fd: np.ndarray, a_fd: 
     ratio = np.maximum(ev / VELOCITY_AGREEMENT_TOL, ea / ACCELERATION_AGREEMENT_TOL)
     i, iv, ia = int(np.argmax(ratio)), int(np.argmax(ev)), int(np.argmax(ea))
     n_bad = int((ratio > 1.0).sum())
-    detail = (f"stated {body} velocity against the positions' derivative: max {ev[iv]:.3g} m/s off at "
-              f"t = {t[k[iv]]:.3f} s (tolerance {VELOCITY_AGREEMENT_TOL:g}); acceleration against their second "
-              f"derivative: max {ea[ia]:.3g} m/s^2 off at t = {t[k[ia]]:.3f} s (tolerance "
-              f"{ACCELERATION_AGREEMENT_TOL:g})")
+    detail = (
+        f"stated {body} velocity against the positions' derivative: max {ev[iv]:.3g} m/s off at "
+        f"t = {t[k[iv]]:.3f} s (tolerance {VELOCITY_AGREEMENT_TOL:g}); acceleration against their second "
+        f"derivative: max {ea[ia]:.3g} m/s^2 off at t = {t[k[ia]]:.3f} s (tolerance "
+        f"{ACCELERATION_AGREEMENT_TOL:g})"
+    )
     if n_bad:
-        detail += f"; {n_bad} samples disagree, first at t = {t[k[int(np.argmax(ratio > 1.0))]]:.3f} s"
+        detail += (
+            f"; {n_bad} samples disagree, first at t = {t[k[int(np.argmax(ratio > 1.0))]]:.3f} s"
+        )
     return _check(n_bad == 0, ratio[i] - 1.0, t[k[i]], detail)
 
 
-def _limits(sources: Sequence[tuple[str, np.ndarray, np.ndarray, float]], limit: float, what: str, unit: str,
-            scope: str) -> dict[str, Any]:
+def _limits(
+    sources: Sequence[tuple[str, np.ndarray, np.ndarray, float]],
+    limit: float,
+    what: str,
+    unit: str,
+    scope: str,
+) -> dict[str, Any]:
     """Per axis ``|value| <= limit + allowance`` for each source ``(label, times (k,), values (k, 3),
     allowance)``: the stated samples, the values derived from the positions, the plan's curve.
     worst = the largest ``|component| - limit``."""
@@ -1334,34 +1624,63 @@ def _limits(sources: Sequence[tuple[str, np.ndarray, np.ndarray, float]], limit:
             where = f"max |{what}_{'xyz'[axis]}| = {mag[k, axis]:.4g} {unit} at t = {times[k]:.3f} s ({label})"
     if at_t is None:
         return _check(True, -limit, None, f"no {scope} samples")
-    detail = f"{where}; limit {limit:g} {unit}" + (f"; over the limit: {', '.join(counts)}" if counts else "")
+    detail = f"{where}; limit {limit:g} {unit}" + (
+        f"; over the limit: {', '.join(counts)}" if counts else ""
+    )
     return _check(not counts, worst, at_t, detail)
 
 
-def _start_end(t: np.ndarray, p_B: np.ndarray, v_B: np.ndarray, a_B: np.ndarray, scene) -> dict[str, Any]:
+def _start_end(
+    t: np.ndarray, p_B: np.ndarray, v_B: np.ndarray, a_B: np.ndarray, scene
+) -> dict[str, Any]:
     items = []  # (error / tolerance, time, what)
-    for name, i, j, target in (("start", 0, 1, scene.start), ("end", len(t) - 1, len(t) - 2, scene.end)):
+    for name, i, j, target in (
+        ("start", 0, 1, scene.start),
+        ("end", len(t) - 1, len(t) - 2, scene.end),
+    ):
         while 0 < j < len(t) - 1 and abs(t[j] - t[i]) < MIN_STENCIL_STEP:  # over a short last step
             j += 1 if j > i else -1
         dist = float(np.linalg.norm(p_B[i] - np.asarray(target, float)))
-        items += [(dist / REST_POSITION_TOL, t[i], f"the base {dist:.3g} m from the scene's {name}"),
-                  (float(np.linalg.norm(v_B[i])) / REST_SPEED_TOL, t[i],
-                   f"speed {np.linalg.norm(v_B[i]):.3g} m/s at the {name}"),
-                  (float(np.linalg.norm(a_B[i])) / REST_ACCELERATION_TOL, t[i],
-                   f"acceleration {np.linalg.norm(a_B[i]):.3g} m/s^2 at the {name}")]
+        items += [
+            (dist / REST_POSITION_TOL, t[i], f"the base {dist:.3g} m from the scene's {name}"),
+            (
+                float(np.linalg.norm(v_B[i])) / REST_SPEED_TOL,
+                t[i],
+                f"speed {np.linalg.norm(v_B[i]):.3g} m/s at the {name}",
+            ),
+            (
+                float(np.linalg.norm(a_B[i])) / REST_ACCELERATION_TOL,
+                t[i],
+                f"acceleration {np.linalg.norm(a_B[i]):.3g} m/s^2 at the {name}",
+            ),
+        ]
         if 0 <= j < len(t) and j != i and t[j] != t[i]:
             speed = float(np.linalg.norm(p_B[j] - p_B[i]) / abs(t[j] - t[i]))
-            items.append((speed / REST_SPEED_TOL, t[i], f"speed {speed:.3g} m/s from the positions at the {name}"))
+            items.append(
+                (
+                    speed / REST_SPEED_TOL,
+                    t[i],
+                    f"speed {speed:.3g} m/s from the positions at the {name}",
+                )
+            )
     items = [(r if math.isfinite(r) else math.inf, tk, what) for r, tk, what in items]
     worst = max(items, key=lambda x: x[0])
     bad = [what for r, _, what in items if r > 1.0]
-    detail = (f"at rest at the scene's start and end (tolerances {REST_POSITION_TOL:g} m, {REST_SPEED_TOL:g} m/s, "
-              f"{REST_ACCELERATION_TOL:g} m/s^2): " + ("; ".join(bad) if bad else f"worst {worst[2]}"))
+    detail = (
+        f"at rest at the scene's start and end (tolerances {REST_POSITION_TOL:g} m, {REST_SPEED_TOL:g} m/s, "
+        f"{REST_ACCELERATION_TOL:g} m/s^2): " + ("; ".join(bad) if bad else f"worst {worst[2]}")
+    )
     return _check(not bad, worst[0] - 1.0, worst[1], detail)
 
 
-def _tasks(t: np.ndarray, p_B: np.ndarray, phase: tuple[str, ...], manipulations: Sequence[Any], scene,
-           params) -> dict[str, Any]:
+def _tasks(
+    t: np.ndarray,
+    p_B: np.ndarray,
+    phase: tuple[str, ...],
+    manipulations: Sequence[Any],
+    scene,
+    params,
+) -> dict[str, Any]:
     tasks = list(scene.tasks)
     problems: list[tuple[float | None, str]] = []
     if len(manipulations) != len(tasks):
@@ -1376,20 +1695,34 @@ def _tasks(t: np.ndarray, p_B: np.ndarray, phase: tuple[str, ...], manipulations
             continue
         t_B, t_G, t_grip, t_ret = (float(v) for v in times.values())
         if m.index != i:
-            problems.append((t_B, f"manipulation {i} is for task {m.index} (one per task, in order)"))
+            problems.append(
+                (t_B, f"manipulation {i} is for task {m.index} (one per task, in order)")
+            )
         task = tasks[i] if i < len(tasks) else None
         if task is not None:
             if m.kind != task.kind:
                 problems.append((t_B, f"manipulation {i} is a {m.kind}, task {i} a {task.kind}"))
-            dist = float(np.linalg.norm(np.asarray(m.position, float) - np.asarray(task.position, float)))
+            dist = float(
+                np.linalg.norm(np.asarray(m.position, float) - np.asarray(task.position, float))
+            )
             if not dist <= TASK_POSITION_TOL:
                 problems.append((t_G, f"manipulation {i} is {dist:.3g} m from its task's position"))
         if not (previous - TIME_TOL <= t_B <= t_G + TIME_TOL and t_G + t_grip <= t_ret + TIME_TOL):
-            problems.append((t_B, f"manipulation {i}: its times are out of order (t_B {t_B:.3f}, t_G {t_G:.3f}, "
-                                  f"t_grip {t_grip:.3f}, t_retracted {t_ret:.3f} s, the last one before "
-                                  f"{previous:.3f} s)"))
+            problems.append(
+                (
+                    t_B,
+                    f"manipulation {i}: its times are out of order (t_B {t_B:.3f}, t_G {t_G:.3f}, "
+                    f"t_grip {t_grip:.3f}, t_retracted {t_ret:.3f} s, the last one before "
+                    f"{previous:.3f} s)",
+                )
+            )
         if t_grip < params.t_grip - TIME_TOL:
-            problems.append((t_G, f"manipulation {i} grips for {t_grip:.3f} s, the gripper needs {params.t_grip:g} s"))
+            problems.append(
+                (
+                    t_G,
+                    f"manipulation {i} grips for {t_grip:.3f} s, the gripper needs {params.t_grip:g} s",
+                )
+            )
         if t_B < t[0] - TIME_TOL or t_ret > t[-1] + TIME_TOL:
             problems.append((t_B, f"manipulation {i} lies outside the samples"))
         previous = t_ret
@@ -1401,21 +1734,41 @@ def _tasks(t: np.ndarray, p_B: np.ndarray, phase: tuple[str, ...], manipulations
             dist = np.linalg.norm(p_B[near] - p_B[k_G], axis=1)
             j = int(np.argmax(dist))
             if not dist[j] <= reach:
-                problems.append((float(t[near][j]), f"manipulation {i}: its near-task window reaches {dist[j]:.3f} m "
-                                 f"from the grasp position (hover_distance_max {params.hover_distance_max:g} m)"))
+                problems.append(
+                    (
+                        float(t[near][j]),
+                        f"manipulation {i}: its near-task window reaches {dist[j]:.3f} m "
+                        f"from the grasp position (hover_distance_max {params.hover_distance_max:g} m)",
+                    )
+                )
     if len(phase) == len(t):
         labelled = np.array([ph in NEAR_TASK_PHASES for ph in phase], dtype=bool)
         for lo, hi in windows:
             labelled &= ~_window(t, lo, hi)
         if labelled.any():
             k = int(np.argmax(labelled))
-            problems.append((float(t[k]), f"{int(labelled.sum())} samples labelled '{phase[k]}' outside every "
-                                          f"manipulation's window, first at t = {t[k]:.3f} s"))
+            problems.append(
+                (
+                    float(t[k]),
+                    f"{int(labelled.sum())} samples labelled '{phase[k]}' outside every "
+                    f"manipulation's window, first at t = {t[k]:.3f} s",
+                )
+            )
     if not problems:
-        return _check(True, 0.0, None, f"{len(tasks)} tasks, one manipulation each, in order, at the task's position")
+        return _check(
+            True,
+            0.0,
+            None,
+            f"{len(tasks)} tasks, one manipulation each, in order, at the task's position",
+        )
     at = next((tp for tp, _ in problems if tp is not None), None)
-    return _check(False, float(len(problems)), at, "; ".join(what for _, what in problems[:4])
-                  + (f"; and {len(problems) - 4} more" if len(problems) > 4 else ""))
+    return _check(
+        False,
+        float(len(problems)),
+        at,
+        "; ".join(what for _, what in problems[:4])
+        + (f"; and {len(problems) - 4} more" if len(problems) > 4 else ""),
+    )
 
 
 def _grip_base_at_rest(t, v_B, k, L, R, v_mean, fine, manipulations) -> dict[str, Any]:
@@ -1440,7 +1793,9 @@ def _grip_base_at_rest(t, v_B, k, L, R, v_mean, fine, manipulations) -> dict[str
                 where = f"task {m.index}: base speed {speed[j]:.3g} m/s ({label})"
     if at_t is None:
         return _check(True, None, None, "no samples in a grip window")
-    detail = f"{where} at t = {at_t:.3f} s (limit {REST_SPEED_TOL:g} m/s)" + (f"; {n_bad} values over" if n_bad else "")
+    detail = f"{where} at t = {at_t:.3f} s (limit {REST_SPEED_TOL:g} m/s)" + (
+        f"; {n_bad} values over" if n_bad else ""
+    )
     return _check(n_bad == 0, worst, at_t, detail)
 
 
@@ -1460,26 +1815,35 @@ def _yaw(t: np.ndarray, yaw_B: np.ndarray, manipulations: Sequence[Any], scene) 
                 worst, at_t = float(dev[j] - YAW_TOL), float(t[sel][j])
                 where = f"task {m.index}: the base's yaw {math.degrees(dev[j]):.3g} deg off the manipulation's"
             if dev[j] > YAW_TOL:
-                bad.append(f"task {m.index}: {int((dev > YAW_TOL).sum())} samples off the manipulation's yaw")
+                bad.append(
+                    f"task {m.index}: {int((dev > YAW_TOL).sum())} samples off the manipulation's yaw"
+                )
         index = int(m.index) if isinstance(m.index, (int, np.integer)) else -1
         task = tasks[index] if 0 <= index < len(tasks) else None
         if task is not None:
             dev = abs(float(_wrap(m.yaw - task.yaw)))
             if dev - task.yaw_tolerance > worst:
                 worst, at_t = dev - task.yaw_tolerance, m.t_B
-                where = (f"task {m.index}: the manipulation's yaw {math.degrees(dev):.3g} deg off the task's "
-                         f"(tolerance {task.yaw_tolerance_deg:g} deg)")
+                where = (
+                    f"task {m.index}: the manipulation's yaw {math.degrees(dev):.3g} deg off the task's "
+                    f"(tolerance {task.yaw_tolerance_deg:g} deg)"
+                )
             if dev > task.yaw_tolerance + 1e-9:
                 bad.append(f"task {m.index}: yaw outside the task's tolerance")
     if at_t is None:
         return _check(True, None, None, "no manipulations")
-    detail = (f"worst {where} at t = {at_t:.3f} s (the samples within {math.degrees(YAW_TOL):.2g} deg of it near "
-              "the task)" + (f"; {'; '.join(bad)}" if bad else ""))
+    detail = (
+        f"worst {where} at t = {at_t:.3f} s (the samples within {math.degrees(YAW_TOL):.2g} deg of it near "
+        "the task)" + (f"; {'; '.join(bad)}" if bad else "")
+    )
     return _check(not bad, math.degrees(worst), at_t, detail)
 
 
-def _tilt(sources: Sequence[tuple[str, np.ndarray, np.ndarray, float]], bound: float, gravity: float,
-          ) -> dict[str, Any]:
+def _tilt(
+    sources: Sequence[tuple[str, np.ndarray, np.ndarray, float]],
+    bound: float,
+    gravity: float,
+) -> dict[str, Any]:
     """The tilt ``acos(r3 . e3)`` of the flatness attitude, ``r3 = (a + g e3) / ||a + g e3||``, for
     each source ``(label, times, accelerations, allowance [rad])``, within ``bound`` [rad]."""
     worst, at_t, where, counts = -math.inf, None, "", []
@@ -1496,8 +1860,10 @@ def _tilt(sources: Sequence[tuple[str, np.ndarray, np.ndarray, float]], bound: f
             where = f"max tilt {math.degrees(tilt[j]):.3f} deg at t = {times[j]:.3f} s ({label})"
     if at_t is None:
         return _check(True, None, None, "no samples while the arm works")
-    detail = (f"{where} while the arm works; bound {math.degrees(bound):g} deg (tilt_max_deg, the revised "
-              "workspace's)" + (f"; over it: {', '.join(counts)}" if counts else ""))
+    detail = (
+        f"{where} while the arm works; bound {math.degrees(bound):g} deg (tilt_max_deg, the revised "
+        "workspace's)" + (f"; over it: {', '.join(counts)}" if counts else "")
+    )
     return _check(not counts, math.degrees(worst), at_t, detail)
 
 
@@ -1505,7 +1871,9 @@ def top_point(w_min: np.ndarray, w_max: np.ndarray) -> np.ndarray:
     """The retracted end-effector point ``p_top`` (3,) [m] in the yaw frame, from the revised
     workspace ``[w_min, w_max]``: its centre in x and y, ``TOP_POINT_DROP`` below its top."""
     w_min, w_max = np.asarray(w_min, float), np.asarray(w_max, float)
-    return np.array([0.5 * (w_min[0] + w_max[0]), 0.5 * (w_min[1] + w_max[1]), w_max[2] - TOP_POINT_DROP])
+    return np.array(
+        [0.5 * (w_min[0] + w_max[0]), 0.5 * (w_min[1] + w_max[1]), w_max[2] - TOP_POINT_DROP]
+    )
 
 
 def _yaw_frame_points(yaw: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -1517,13 +1885,17 @@ def _yaw_frame_points(yaw: np.ndarray, p: np.ndarray) -> np.ndarray:
 def _arm_retracted(t, p_B, p_E, yaw_B, free, p_top) -> dict[str, Any]:
     if not free.any():
         return _check(True, None, None, "the arm works at every sample")
-    err = np.sqrt(((p_E[free] - p_B[free] - _yaw_frame_points(yaw_B[free], p_top)) ** 2).sum(axis=1))
+    err = np.sqrt(
+        ((p_E[free] - p_B[free] - _yaw_frame_points(yaw_B[free], p_top)) ** 2).sum(axis=1)
+    )
     j = int(np.argmax(err))
     n_bad = int((err > RETRACTED_TOL).sum())
     tj = float(t[free][j])
-    detail = (f"max distance of the end-effector from p_B + R_psi p_top {err[j]:.3g} m at t = {tj:.3f} s "
-              f"(p_top {np.round(p_top, 4).tolist()} m, tolerance {RETRACTED_TOL:g} m)"
-              + (f"; {n_bad} samples away from it" if n_bad else ""))
+    detail = (
+        f"max distance of the end-effector from p_B + R_psi p_top {err[j]:.3g} m at t = {tj:.3f} s "
+        f"(p_top {np.round(p_top, 4).tolist()} m, tolerance {RETRACTED_TOL:g} m)"
+        + (f"; {n_bad} samples away from it" if n_bad else "")
+    )
     return _check(n_bad == 0, err[j] - RETRACTED_TOL, tj, detail)
 
 
@@ -1536,18 +1908,32 @@ def _gripper_in_sphere(t, p_B, p_E, yaw_B, free, r_S, l_C, tol) -> dict[str, Any
     c, s = np.cos(yaw_B[free]), np.sin(yaw_B[free])
     ux, uy = c * d[:, 0] + s * d[:, 1], c * d[:, 1] - s * d[:, 0]
     along = np.max(ux[:, None] * np.cos(_PHI) + uy[:, None] * np.sin(_PHI), axis=1)
-    reach = np.sqrt(np.maximum((d * d).sum(axis=1) + 2.0 * l_C * l_C + 2.0 * l_C * (along - d[:, 2]), 0.0))
+    reach = np.sqrt(
+        np.maximum((d * d).sum(axis=1) + 2.0 * l_C * l_C + 2.0 * l_C * (along - d[:, 2]), 0.0)
+    )
     j = int(np.argmax(reach))
     n_bad = int((reach > r_S + tol).sum())
     tj = float(t[free][j])
-    detail = (f"the open gripper reaches {reach[j]:.4f} m from the base at t = {tj:.3f} s (the flying sphere: "
-              f"{r_S:g} m)" + (f"; {n_bad} samples outside the sphere" if n_bad else ""))
+    detail = (
+        f"the open gripper reaches {reach[j]:.4f} m from the base at t = {tj:.3f} s (the flying sphere: "
+        f"{r_S:g} m)" + (f"; {n_bad} samples outside the sphere" if n_bad else "")
+    )
     return _check(n_bad == 0, reach[j] - r_S, tj, detail)
 
 
 # ------------------------------------------------------------------------------ verify
-def verify(scene, params, w_min, w_max, samples, manipulations, corridor, arm: DeltaArm = DEFAULT_ARM,
-           tol: float = 1e-6, base_trajectory: Any = None) -> dict[str, Any]:
+def verify(
+    scene,
+    params,
+    w_min,
+    w_max,
+    samples,
+    manipulations,
+    corridor,
+    arm: DeltaArm = DEFAULT_ARM,
+    tol: float = 1e-6,
+    base_trajectory: Any = None,
+) -> dict[str, Any]:
     """Check the sampled plan against every requirement; see the module docstring for each check.
 
     ``scene``: a ``planner_core.scene.Scene`` (its start, end, tasks and obstacles); ``params``: a
@@ -1571,7 +1957,10 @@ def verify(scene, params, w_min, w_max, samples, manipulations, corridor, arm: D
     t = np.asarray(samples.t, float).reshape(-1)
     m = len(t)
     if m and not np.isfinite(t).all():
-        checks = {name: _check(False, None, None, "the sample times are not all finite") for name in CHECK_NAMES}
+        checks = {
+            name: _check(False, None, None, "the sample times are not all finite")
+            for name in CHECK_NAMES
+        }
         return _report(checks, None, None)
     p_B = _array(samples.base_position, (3,), "base_position", m)
     v_B = _array(samples.base_velocity, (3,), "base_velocity", m)
@@ -1585,7 +1974,9 @@ def verify(scene, params, w_min, w_max, samples, manipulations, corridor, arm: D
     manipulations = list(manipulations)
     corridor = list(corridor)
     if m == 0:
-        checks = {name: _check(False, None, None, "the plan has no samples") for name in CHECK_NAMES}
+        checks = {
+            name: _check(False, None, None, "the plan has no samples") for name in CHECK_NAMES
+        }
         return _report(checks, None, None)
     w_min = np.asarray(w_min, float)
     w_max = np.asarray(w_max, float)
@@ -1604,7 +1995,10 @@ def verify(scene, params, w_min, w_max, samples, manipulations, corridor, arm: D
     manip |= arm_t
     yaw_near = yaw_B.copy()
     assigned = np.zeros(m, dtype=bool)
-    for window in (lambda mp: (mp.t_B, mp.t_retracted), _near_task_window):  # the arm's windows first
+    for window in (
+        lambda mp: (mp.t_B, mp.t_retracted),
+        _near_task_window,
+    ):  # the arm's windows first
         for mp in manipulations:
             sel = _window(t, *window(mp)) & ~assigned
             yaw_near[sel] = mp.yaw
@@ -1621,46 +2015,91 @@ def verify(scene, params, w_min, w_max, samples, manipulations, corridor, arm: D
     checks: dict[str, dict[str, Any]] = {}
     checks["sample_step"] = _sample_step(t)
     bad_position = nonfinite(t, base_position=p_B)
-    checks["base_trajectory"], fine = ((bad_position, None) if bad_position is not None
-                                       else _base_trajectory(t, p_B, base_trajectory))
+    checks["base_trajectory"], fine = (
+        (bad_position, None)
+        if bad_position is not None
+        else _base_trajectory(t, p_B, base_trajectory)
+    )
     k, L, R = _stencils(t)
     vB_fd, vB_mean, aB_fd = _differences(t, p_B, k, L, R)
-    checks["base_derivatives"] = (nonfinite(t, base_position=p_B, base_velocity=v_B, base_acceleration=a_B)
-                                  or _derivative_agreement(t, k, vB_fd, aB_fd, v_B, a_B, "base"))
+    checks["base_derivatives"] = nonfinite(
+        t, base_position=p_B, base_velocity=v_B, base_acceleration=a_B
+    ) or _derivative_agreement(t, k, vB_fd, aB_fd, v_B, a_B, "base")
     ends = [0, 1, m - 2, m - 1] if m > 1 else [0]  # (a short last step: the one before too)
     ends = sorted(set(ends + ([2, m - 3] if m > 5 else [])))
-    checks["start_end"] = (nonfinite(t[ends], base_position=p_B[ends], base_velocity=v_B[ends],
-                                      base_acceleration=a_B[ends]) or _start_end(t, p_B, v_B, a_B, scene))
-    checks["tasks"] = nonfinite(t, base_position=p_B) or _tasks(t, p_B, phase, manipulations, scene, params)
-    checks["base_in_corridor"] = nonfinite(t, base_position=p_B) or _base_in_corridor(t, p_B, corridor, tol)
+    checks["start_end"] = nonfinite(
+        t[ends], base_position=p_B[ends], base_velocity=v_B[ends], base_acceleration=a_B[ends]
+    ) or _start_end(t, p_B, v_B, a_B, scene)
+    checks["tasks"] = nonfinite(t, base_position=p_B) or _tasks(
+        t, p_B, phase, manipulations, scene, params
+    )
+    checks["base_in_corridor"] = nonfinite(t, base_position=p_B) or _base_in_corridor(
+        t, p_B, corridor, tol
+    )
     curve = [] if fine is None else [("curve", fine[0], fine[2], tol)]
-    checks["base_velocity"] = (nonfinite(t, base_velocity=v_B, base_position=p_B) or _limits(
-        [("stated", t, v_B, tol), ("from the positions", t[k], vB_mean, DERIVED_VELOCITY_TOL), *curve],
-        params.base_v_max, "v", "m/s", ""))
+    checks["base_velocity"] = nonfinite(t, base_velocity=v_B, base_position=p_B) or _limits(
+        [
+            ("stated", t, v_B, tol),
+            ("from the positions", t[k], vB_mean, DERIVED_VELOCITY_TOL),
+            *curve,
+        ],
+        params.base_v_max,
+        "v",
+        "m/s",
+        "",
+    )
     curve = [] if fine is None else [("curve", fine[0], fine[3], tol)]
-    checks["base_acceleration"] = (nonfinite(t, base_acceleration=a_B, base_position=p_B) or _limits(
-        [("stated", t, a_B, tol), ("from the positions", t[k], aB_fd, DERIVED_ACCELERATION_TOL), *curve],
-        params.base_a_max, "a", "m/s^2", ""))
+    checks["base_acceleration"] = nonfinite(t, base_acceleration=a_B, base_position=p_B) or _limits(
+        [
+            ("stated", t, a_B, tol),
+            ("from the positions", t[k], aB_fd, DERIVED_ACCELERATION_TOL),
+            *curve,
+        ],
+        params.base_a_max,
+        "a",
+        "m/s^2",
+        "",
+    )
     mk = manip[k]
     if has_ee:
         vE_fd, vE_mean, aE_fd = _differences(t, p_E, k, L, R)
-        checks["ee_derivatives"] = (nonfinite(t, ee_position=p_E, ee_velocity=v_E, ee_acceleration=a_E)
-                                    or _derivative_agreement(t, k, vE_fd, aE_fd, v_E, a_E, "end-effector"))
+        checks["ee_derivatives"] = nonfinite(
+            t, ee_position=p_E, ee_velocity=v_E, ee_acceleration=a_E
+        ) or _derivative_agreement(t, k, vE_fd, aE_fd, v_E, a_E, "end-effector")
         tm = t[manip]
-        checks["ee_velocity"] = (nonfinite(tm, ee_velocity=v_E[manip], ee_position=p_E[manip]) or _limits(
-            [("stated", tm, v_E[manip], tol), ("from the positions", t[k][mk], vE_mean[mk], DERIVED_VELOCITY_TOL)],
-            params.ee_v_max, "v_E", "m/s", "manipulation"))
-        checks["ee_acceleration"] = (nonfinite(tm, ee_acceleration=a_E[manip], ee_position=p_E[manip]) or _limits(
-            [("stated", tm, a_E[manip], tol), ("from the positions", t[k][mk], aE_fd[mk], DERIVED_ACCELERATION_TOL)],
-            params.ee_a_max, "a_E", "m/s^2", "manipulation"))
+        checks["ee_velocity"] = nonfinite(
+            tm, ee_velocity=v_E[manip], ee_position=p_E[manip]
+        ) or _limits(
+            [
+                ("stated", tm, v_E[manip], tol),
+                ("from the positions", t[k][mk], vE_mean[mk], DERIVED_VELOCITY_TOL),
+            ],
+            params.ee_v_max,
+            "v_E",
+            "m/s",
+            "manipulation",
+        )
+        checks["ee_acceleration"] = nonfinite(
+            tm, ee_acceleration=a_E[manip], ee_position=p_E[manip]
+        ) or _limits(
+            [
+                ("stated", tm, a_E[manip], tol),
+                ("from the positions", t[k][mk], aE_fd[mk], DERIVED_ACCELERATION_TOL),
+            ],
+            params.ee_a_max,
+            "a_E",
+            "m/s^2",
+            "manipulation",
+        )
     else:
         for name in ("ee_derivatives", "ee_velocity", "ee_acceleration"):
             checks[name] = _missing_ee(manipulations)
     grip = np.zeros(m, dtype=bool)
     for mp in manipulations:
         grip |= _window(t, mp.t_G - MIN_STENCIL_STEP, mp.t_G + mp.t_grip + MIN_STENCIL_STEP)
-    checks["grip_base_at_rest"] = (nonfinite(t[grip], base_position=p_B[grip], base_velocity=v_B[grip])
-                                   or _grip_base_at_rest(t, v_B, k, L, R, vB_mean, fine, manipulations))
+    checks["grip_base_at_rest"] = nonfinite(
+        t[grip], base_position=p_B[grip], base_velocity=v_B[grip]
+    ) or _grip_base_at_rest(t, v_B, k, L, R, vB_mean, fine, manipulations)
     checks["yaw"] = nonfinite(t, base_yaw=yaw_B) or _yaw(t, yaw_B, manipulations, scene)
     if fine is not None:
         arm_f = np.zeros(len(fine[0]), dtype=bool)
@@ -1669,44 +2108,85 @@ def verify(scene, params, w_min, w_max, samples, manipulations, corridor, arm: D
         curve = [("curve", fine[0][arm_f], fine[3][arm_f], tol)]
     else:
         curve = []
-    checks["tilt"] = (nonfinite(t[manip], base_acceleration=a_B[manip], base_position=p_B[manip]) or _tilt(
-        [("stated", t[manip], a_B[manip], tol), ("from the positions", t[k][mk], aB_fd[mk], DERIVED_TILT_TOL),
-         *curve], params.tilt_max, params.gravity))
+    checks["tilt"] = nonfinite(
+        t[manip], base_acceleration=a_B[manip], base_position=p_B[manip]
+    ) or _tilt(
+        [
+            ("stated", t[manip], a_B[manip], tol),
+            ("from the positions", t[k][mk], aB_fd[mk], DERIVED_TILT_TOL),
+            *curve,
+        ],
+        params.tilt_max,
+        params.gravity,
+    )
     if has_ee:
         free = ~arm_t
         tf = t[free]
         bad = nonfinite(tf, base_position=p_B[free], ee_position=p_E[free], base_yaw=yaw_B[free])
-        checks["arm_retracted"] = bad or _arm_retracted(t, p_B, p_E, yaw_B, free, top_point(w_min, w_max))
-        checks["gripper_in_sphere"] = bad or _gripper_in_sphere(t, p_B, p_E, yaw_B, free, params.r_S, params.l_C,
-                                                                tol)
+        checks["arm_retracted"] = bad or _arm_retracted(
+            t, p_B, p_E, yaw_B, free, top_point(w_min, w_max)
+        )
+        checks["gripper_in_sphere"] = bad or _gripper_in_sphere(
+            t, p_B, p_E, yaw_B, free, params.r_S, params.l_C, tol
+        )
         tm = t[manip]
-        checks["geometric_feasibility"] = (
-            nonfinite(tm, base_position=p_B[manip], ee_position=p_E[manip])
-            or _geometric_feasibility(t, p_B, p_E, manipulations, w_min, w_max, tol))
-        checks["reachability"] = (nonfinite(t, base_position=p_B, base_acceleration=a_B, base_yaw=yaw_B,
-                                             ee_position=p_E)
-                                  or _reachability(t, p_B, a_B, yaw_B, p_E, arm, params.gravity))
-        checks["grasp_hold"] = (nonfinite(tm, ee_position=p_E[manip], ee_velocity=v_E[manip])
-                                or _grasp_hold(t, p_E, v_E, manipulations, k, L, R, vE_mean))
-        checks["grasp_cone"] = (nonfinite(tm, ee_position=p_E[manip])
-                                or _grasp_cone(t, p_E, manipulations, params.grasp_cone, params.tau_C, tol,
-                                               (1.0 - params.tau_C) * 2.0 * params.ee_v_max / params.ee_a_max))
+        checks["geometric_feasibility"] = nonfinite(
+            tm, base_position=p_B[manip], ee_position=p_E[manip]
+        ) or _geometric_feasibility(t, p_B, p_E, manipulations, w_min, w_max, tol)
+        checks["reachability"] = nonfinite(
+            t, base_position=p_B, base_acceleration=a_B, base_yaw=yaw_B, ee_position=p_E
+        ) or _reachability(t, p_B, a_B, yaw_B, p_E, arm, params.gravity)
+        checks["grasp_hold"] = nonfinite(
+            tm, ee_position=p_E[manip], ee_velocity=v_E[manip]
+        ) or _grasp_hold(t, p_E, v_E, manipulations, k, L, R, vE_mean)
+        checks["grasp_cone"] = nonfinite(tm, ee_position=p_E[manip]) or _grasp_cone(
+            t,
+            p_E,
+            manipulations,
+            params.grasp_cone,
+            params.tau_C,
+            tol,
+            (1.0 - params.tau_C) * 2.0 * params.ee_v_max / params.ee_a_max,
+        )
     else:
-        for name in ("arm_retracted", "gripper_in_sphere", "geometric_feasibility", "reachability", "grasp_hold",
-                     "grasp_cone"):
+        for name in (
+            "arm_retracted",
+            "gripper_in_sphere",
+            "geometric_feasibility",
+            "reachability",
+            "grasp_hold",
+            "grasp_cone",
+        ):
             checks[name] = _missing_ee(manipulations)
     tn = t[near]
     bad_input = nonfinite(t, base_position=p_B) or nonfinite(
-        tn, base_acceleration=a_B[near], yaw=yaw_near[near], **({"ee_position": p_E[near]} if has_ee else {}))
+        tn,
+        base_acceleration=a_B[near],
+        yaw=yaw_near[near],
+        **({"ee_position": p_E[near]} if has_ee else {}),
+    )
     clearance, by_phase = None, None
     if bad_input is not None and scene.obstacles:
         checks["collision"] = bad_input
     elif has_ee or not near.any():
         checks["collision"], clearance, by_phase, _ = _collision(
-            t, p_B, p_E if has_ee else p_B, thrust_axis(a_B[near], params.gravity), near, yaw_near,
-            list(scene.obstacles), params.r_S, params.l_C, params.rotor_thickness, tol, BROAD_PHASE)
+            t,
+            p_B,
+            p_E if has_ee else p_B,
+            thrust_axis(a_B[near], params.gravity),
+            near,
+            yaw_near,
+            list(scene.obstacles),
+            params.r_S,
+            params.l_C,
+            params.rotor_thickness,
+            tol,
+            BROAD_PHASE,
+        )
     else:
-        checks["collision"] = _check(False, None, None, "no end-effector samples for the shape polyhedron")
+        checks["collision"] = _check(
+            False, None, None, "no end-effector samples for the shape polyhedron"
+        )
     return _report(checks, clearance, by_phase)
 
 
@@ -1719,11 +2199,17 @@ def _near_task_window(m: Any) -> tuple[float, float]:
     return lo, hi
 
 
-def _report(checks: dict[str, dict[str, Any]], clearance: float | None, by_phase: dict[str, float | None] | None,
-            ) -> dict[str, Any]:
-    return {"ok": all(c["ok"] for c in checks.values()), "checks": {k: checks[k] for k in CHECK_NAMES},
-            "min_clearance_m": clearance,
-            "min_clearance_by_phase": by_phase or {"flying": None, "near_task": None}}
+def _report(
+    checks: dict[str, dict[str, Any]],
+    clearance: float | None,
+    by_phase: dict[str, float | None] | None,
+) -> dict[str, Any]:
+    return {
+        "ok": all(c["ok"] for c in checks.values()),
+        "checks": {k: checks[k] for k in CHECK_NAMES},
+        "min_clearance_m": clearance,
+        "min_clearance_by_phase": by_phase or {"flying": None, "near_task": None},
+    }
 
 
 # ------------------------------------------------------------------------- the plan file
@@ -1746,7 +2232,9 @@ MAX_PLAN_FILE_BYTES = 1_000_000_000
 that the verifier stays independent of the planner's modules)."""
 
 
-def read_plan_file(path: str | os.PathLike, scene: Scene | str | os.PathLike | None = None) -> SimpleNamespace:
+def read_plan_file(
+    path: str | os.PathLike, scene: Scene | str | os.PathLike | None = None
+) -> SimpleNamespace:
     """What ``verify`` needs from a plan file (``aerial-pnp/plan@1``, docs/plan-format.md), read
     from the file alone: ``scene`` (the one it embeds, its mesh files where its ``mesh_dir`` says,
     else beside the plan file; or ``scene``: a ``Scene`` or a scene file),
@@ -1763,8 +2251,11 @@ def read_plan_file(path: str | os.PathLike, scene: Scene | str | os.PathLike | N
         if not S_ISREG(info.st_mode):  # /dev/zero, a pipe, a folder: never read without end
             raise PlanFileError(path, "", "not a regular file")
         if info.st_size > MAX_PLAN_FILE_BYTES:
-            raise PlanFileError(path, "", f"{info.st_size:,} bytes, more than a plan file may have "
-                                f"({MAX_PLAN_FILE_BYTES:,})")
+            raise PlanFileError(
+                path,
+                "",
+                f"{info.st_size:,} bytes, more than a plan file may have ({MAX_PLAN_FILE_BYTES:,})",
+            )
         with open(path, encoding="utf-8") as f:
             text = f.read(MAX_PLAN_FILE_BYTES + 1)
     except OSError as e:
@@ -1774,17 +2265,25 @@ def read_plan_file(path: str | os.PathLike, scene: Scene | str | os.PathLike | N
     try:
         d = json.loads(text)
     except json.JSONDecodeError as e:
-        raise PlanFileError(path, "", f"not JSON: {e.msg} at line {e.lineno} column {e.colno}") from None
+        raise PlanFileError(
+            path, "", f"not JSON: {e.msg} at line {e.lineno} column {e.colno}"
+        ) from None
     if not isinstance(d, dict):
         raise PlanFileError(path, "", f"not a plan file: a JSON {type(d).__name__}, not an object")
     if d.get("format") != PLAN_FORMAT:
-        raise PlanFileError(path, "format", f"{d.get('format')!r}: not a plan file ({PLAN_FORMAT!r})")
+        raise PlanFileError(
+            path, "format", f"{d.get('format')!r}: not a plan file ({PLAN_FORMAT!r})"
+        )
     if scene is None:
         if not isinstance(d.get("scene"), dict):
-            raise PlanFileError(path, "scene", "missing: the plan embeds no scene (give one with --scene)")
+            raise PlanFileError(
+                path, "scene", "missing: the plan embeds no scene (give one with --scene)"
+            )
         # A mesh reference resolves in the scene's ``mesh_dir`` (absolute in the plans this planner
         # writes), else beside the plan file.
-        scene = parse_scene(d["scene"], f"{os.fspath(path)}: scene", os.path.dirname(os.path.abspath(path)))
+        scene = parse_scene(
+            d["scene"], f"{os.fspath(path)}: scene", os.path.dirname(os.path.abspath(path))
+        )
     elif not isinstance(scene, Scene):
         scene = load_scene(scene)
     try:
@@ -1792,26 +2291,47 @@ def read_plan_file(path: str | os.PathLike, scene: Scene | str | os.PathLike | N
     except Exception as e:  # a scene whose parameters no longer validate
         raise PlanFileError(path, "scene.params", f"invalid parameters: {e}") from None
     stated = d.get("params") if isinstance(d.get("params"), dict) else {}
-    w_min, w_max = (_numbers(path, f"params.{key}", stated.get(key), (3,)) for key in ("w_min", "w_max"))
+    w_min, w_max = (
+        _numbers(path, f"params.{key}", stated.get(key), (3,)) for key in ("w_min", "w_max")
+    )
     curve = d.get("base_trajectory")
     if curve is not None and not isinstance(curve, dict):
         raise PlanFileError(path, "base_trajectory", "not an object with knots and control_points")
     return SimpleNamespace(
-        scene=scene, params=params, w_min=w_min, w_max=w_max, samples=_read_samples(path, d.get("samples")),
-        manipulations=[_read_manipulation(path, i, m) for i, m in enumerate(_list(path, "manipulations", d))],
+        scene=scene,
+        params=params,
+        w_min=w_min,
+        w_max=w_max,
+        samples=_read_samples(path, d.get("samples")),
+        manipulations=[
+            _read_manipulation(path, i, m) for i, m in enumerate(_list(path, "manipulations", d))
+        ],
         corridor=[_read_span(path, i, c) for i, c in enumerate(_list(path, "corridor", d))],
-        base_trajectory={} if curve is None else curve)
+        base_trajectory={} if curve is None else curve,
+    )
 
 
-def verify_plan_file(path: str | os.PathLike, scene: Scene | str | os.PathLike | None = None,
-                     arm: DeltaArm = DEFAULT_ARM) -> dict[str, Any]:
+def verify_plan_file(
+    path: str | os.PathLike,
+    scene: Scene | str | os.PathLike | None = None,
+    arm: DeltaArm = DEFAULT_ARM,
+) -> dict[str, Any]:
     """``verify`` a plan file on its own (``read_plan_file``): the report of ``verify``, the base
     trajectory checked against the file's knots and control points. Raises ``PlanFileError`` for
     a file that is not a readable plan file."""
     plan = read_plan_file(path, scene)
     try:
-        return verify(plan.scene, plan.params, plan.w_min, plan.w_max, plan.samples, plan.manipulations,
-                      plan.corridor, arm=arm, base_trajectory=plan.base_trajectory)
+        return verify(
+            plan.scene,
+            plan.params,
+            plan.w_min,
+            plan.w_max,
+            plan.samples,
+            plan.manipulations,
+            plan.corridor,
+            arm=arm,
+            base_trajectory=plan.base_trajectory,
+        )
     except ValueError as e:  # a sample array of the wrong shape
         raise PlanFileError(path, "samples", str(e)) from None
 
@@ -1828,22 +2348,36 @@ def _list(path, key: str, d: dict) -> list:
 def _numbers(path, where: str, value: Any, shape: tuple[int, ...] | None = None) -> np.ndarray:
     """``value`` as a float array (``null`` inside it: NaN, which fails the checks that read it)."""
     if isinstance(value, (str, bool, dict)) or value is None:
-        raise PlanFileError(path, where, f"{'missing' if value is None else repr(value)[:40]}: not numbers")
+        raise PlanFileError(
+            path, where, f"{'missing' if value is None else repr(value)[:40]}: not numbers"
+        )
     try:
         a = np.array(value, dtype=float)
     except (TypeError, ValueError):
         raise PlanFileError(path, where, "not an array of numbers (of one shape)") from None
-    if shape is not None and (a.ndim != len(shape) or any(w not in (-1, n) for w, n in zip(shape, a.shape))):
-        raise PlanFileError(path, where, f"shape {a.shape}, want {tuple('any' if w < 0 else w for w in shape)}")
+    if shape is not None and (
+        a.ndim != len(shape) or any(w not in (-1, n) for w, n in zip(shape, a.shape))
+    ):
+        raise PlanFileError(
+            path, where, f"shape {a.shape}, want {tuple('any' if w < 0 else w for w in shape)}"
+        )
     return a
 
 
 def _read_samples(path, s: Any) -> SimpleNamespace:
     if s is None:
         empty = np.zeros((0, 3))
-        return SimpleNamespace(t=np.zeros(0), base_position=empty, base_velocity=empty, base_acceleration=empty,
-                               base_yaw=np.zeros(0), ee_position=None, ee_velocity=None, ee_acceleration=None,
-                               phase=())
+        return SimpleNamespace(
+            t=np.zeros(0),
+            base_position=empty,
+            base_velocity=empty,
+            base_acceleration=empty,
+            base_yaw=np.zeros(0),
+            ee_position=None,
+            ee_velocity=None,
+            ee_acceleration=None,
+            phase=(),
+        )
     if not isinstance(s, dict):
         raise PlanFileError(path, "samples", "not an object")
     t = _numbers(path, "samples.t", s.get("t"), (-1,))
@@ -1851,13 +2385,21 @@ def _read_samples(path, s: Any) -> SimpleNamespace:
     out = {"t": t, "base_yaw": _numbers(path, "samples.base_yaw", s.get("base_yaw"), (m,))}
     for key in ("base_position", "base_velocity", "base_acceleration"):
         out[key] = _numbers(path, f"samples.{key}", s.get(key), (m, 3))
-    ee = [key for key in ("ee_position", "ee_velocity", "ee_acceleration") if s.get(key) is not None]
+    ee = [
+        key for key in ("ee_position", "ee_velocity", "ee_acceleration") if s.get(key) is not None
+    ]
     if ee and len(ee) < 3:
-        raise PlanFileError(path, "samples", f"has {', '.join(ee)} but not all three end-effector arrays")
+        raise PlanFileError(
+            path, "samples", f"has {', '.join(ee)} but not all three end-effector arrays"
+        )
     for key in ("ee_position", "ee_velocity", "ee_acceleration"):
         out[key] = _numbers(path, f"samples.{key}", s.get(key), (m, 3)) if ee else None
     phase = s.get("phase") or []
-    if not isinstance(phase, list) or not all(isinstance(x, str) for x in phase) or len(phase) not in (0, m):
+    if (
+        not isinstance(phase, list)
+        or not all(isinstance(x, str) for x in phase)
+        or len(phase) not in (0, m)
+    ):
         raise PlanFileError(path, "samples.phase", f"not a list of {m} strings")
     out["phase"] = tuple(phase)
     return SimpleNamespace(**out)
@@ -1870,12 +2412,17 @@ def _read_manipulation(path, i: int, m: dict) -> SimpleNamespace:
         raise PlanFileError(path, f"{where}.index", f"{index!r}: not an integer")
     if not isinstance(m.get("kind"), str):
         raise PlanFileError(path, f"{where}.kind", f"{m.get('kind')!r}: not a string")
-    fields: dict[str, Any] = {"index": index, "kind": m["kind"],
-                              "position": _numbers(path, f"{where}.position", m.get("position"), (3,)),
-                              "yaw": float(_numbers(path, f"{where}.yaw", m.get("yaw"), ()))}
+    fields: dict[str, Any] = {
+        "index": index,
+        "kind": m["kind"],
+        "position": _numbers(path, f"{where}.position", m.get("position"), (3,)),
+        "yaw": float(_numbers(path, f"{where}.yaw", m.get("yaw"), ())),
+    }
     for key in _TIME_FIELDS:
         value = m.get(key, np.nan)  # null (a stage that failed): NaN, which fails the checks
-        fields[key] = float(_numbers(path, f"{where}.{key}", np.nan if value is None else value, ()))
+        fields[key] = float(
+            _numbers(path, f"{where}.{key}", np.nan if value is None else value, ())
+        )
     for key in _OPTIONAL_TIME_FIELDS:
         value = m.get(key)
         fields[key] = None if value is None else float(_numbers(path, f"{where}.{key}", value, ()))
@@ -1890,5 +2437,10 @@ def _read_span(path, i: int, c: dict) -> SimpleNamespace:
     b = _numbers(path, f"{where}.b", c.get("b"), (len(A),)) if c.get("b") != [] else np.zeros(0)
     if len(b) != len(A):
         raise PlanFileError(path, f"{where}.b", f"{len(b)} entries for {len(A)} rows of A")
-    return SimpleNamespace(A=A, b=b, t_start=float(_numbers(path, f"{where}.t_start", c.get("t_start"), ())),
-                           t_end=float(_numbers(path, f"{where}.t_end", c.get("t_end"), ())), kind=c.get("kind"))
+    return SimpleNamespace(
+        A=A,
+        b=b,
+        t_start=float(_numbers(path, f"{where}.t_start", c.get("t_start"), ())),
+        t_end=float(_numbers(path, f"{where}.t_end", c.get("t_end"), ())),
+        kind=c.get("kind"),
+    )

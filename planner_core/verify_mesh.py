@@ -52,10 +52,13 @@ class MeshSet:
         self.names = [o.name for o in obstacles]
         self.W, self.F, self.solid = [], [], []
         for o in obstacles:
-            V = np.asarray(o.geometry.vertices, float) * np.broadcast_to(np.asarray(o.scale, float), (3,))
+            V = np.asarray(o.geometry.vertices, float) * np.broadcast_to(
+                np.asarray(o.scale, float), (3,)
+            )
             c, s = math.cos(math.radians(o.yaw_deg)), math.sin(math.radians(o.yaw_deg))
-            W = np.stack([c * V[:, 0] - s * V[:, 1], s * V[:, 0] + c * V[:, 1], V[:, 2]], axis=1) + np.asarray(
-                o.position, float)
+            W = np.stack(
+                [c * V[:, 0] - s * V[:, 1], s * V[:, 0] + c * V[:, 1], V[:, 2]], axis=1
+            ) + np.asarray(o.position, float)
             self.W.append(W)
             self.F.append(np.asarray(o.geometry.faces, np.int64))
             self.solid.append(bool(o.solid))
@@ -86,12 +89,20 @@ class MeshSet:
         rays = self._rays.get(j)
         if rays is None:
             T = self.W[j][self.F[j]]  # (m, 3, 3)
-            area = ((T[:, 1, 0] - T[:, 0, 0]) * (T[:, 2, 1] - T[:, 0, 1])
-                    - (T[:, 1, 1] - T[:, 0, 1]) * (T[:, 2, 0] - T[:, 0, 0]))
+            area = (T[:, 1, 0] - T[:, 0, 0]) * (T[:, 2, 1] - T[:, 0, 1]) - (
+                T[:, 1, 1] - T[:, 0, 1]
+            ) * (T[:, 2, 0] - T[:, 0, 0])
             keep = area != 0.0  # vertical faces: the ray runs along them
             T, area = T[keep], area[keep]
-            rays = (T, np.sign(area), T[:, :, 0].min(1), T[:, :, 0].max(1), T[:, :, 1].min(1), T[:, :, 1].max(1),
-                    T[:, :, 2].max(1))
+            rays = (
+                T,
+                np.sign(area),
+                T[:, :, 0].min(1),
+                T[:, :, 0].max(1),
+                T[:, :, 1].min(1),
+                T[:, :, 1].max(1),
+                T[:, :, 2].max(1),
+            )
             self._rays[j] = rays
         T, sgn, x0, x1, y0, y1, z1 = rays
         out = np.zeros(len(pts), dtype=bool)
@@ -99,7 +110,7 @@ class MeshSet:
             return out
         step = max(1, INSIDE_CHUNK // len(T))
         for a in range(0, len(pts), step):
-            P = pts[a:a + step]
+            P = pts[a : a + step]
             px, py, pz = P[:, 0:1] + RAY_OFFSET[0], P[:, 1:2] + RAY_OFFSET[1], P[:, 2:3]
             k, t = np.nonzero((x0 <= px) & (px <= x1) & (y0 <= py) & (py <= y1) & (z1 > pz))
             if not len(k):
@@ -115,14 +126,16 @@ class MeshSet:
             up = hit & (z > P[k, 2])
             winding = np.zeros(len(P), np.int64)
             np.add.at(winding, k[up], s[up].astype(np.int64))
-            out[a:a + step] = winding != 0
+            out[a : a + step] = winding != 0
         return out
 
 
 def _depth(a: fcl.CollisionObject, b: fcl.CollisionObject) -> float | None:
     """The deepest penetration [m] fcl reports between ``a`` and ``b``, ``None`` without contact."""
     result = fcl.CollisionResult()
-    if not fcl.collide(a, b, fcl.CollisionRequest(num_max_contacts=MAX_CONTACTS, enable_contact=True), result):
+    if not fcl.collide(
+        a, b, fcl.CollisionRequest(num_max_contacts=MAX_CONTACTS, enable_contact=True), result
+    ):
         return None
     return max((abs(float(c.penetration_depth)) for c in result.contacts), default=0.0)
 
@@ -133,21 +146,28 @@ def _gaps(lo: np.ndarray, hi: np.ndarray, mlo: np.ndarray, mhi: np.ndarray) -> n
     return np.sqrt((g * g).sum(axis=1))
 
 
-def sphere_distances(meshes: MeshSet, j: int, P: np.ndarray, r: float, best: float, tol: float,
-                     stats: dict[str, int]) -> tuple[np.ndarray, np.ndarray]:
+def sphere_distances(
+    meshes: MeshSet, j: int, P: np.ndarray, r: float, best: float, tol: float, stats: dict[str, int]
+) -> tuple[np.ndarray, np.ndarray]:
     """Signed distances [m] of spheres (centres ``P`` (k, 3), radius ``r``) to mesh ``j`` for the
     samples that may matter (below ``best`` or in contact): ``(indices into P, distances)``."""
     lower = _gaps(P, P, meshes.lo[j], meshes.hi[j]) - r
     point = fcl.CollisionObject(fcl.Sphere(0.0), fcl.Transform())
     ks, ds = [], []
     for k in np.argsort(lower, kind="stable"):
-        if lower[k] >= max(best, -tol) and lower[k] > -r:  # beyond the minimum, and the sphere's box clear
+        if (
+            lower[k] >= max(best, -tol) and lower[k] > -r
+        ):  # beyond the minimum, and the sphere's box clear
             break
         point.setTranslation(P[k].astype(float))
         d = float(fcl.distance(meshes.fcl(j), point, fcl.DistanceRequest(), fcl.DistanceResult()))
         stats["fcl_queries"] += 1
-        if meshes.solid[j] and np.all(P[k] >= meshes.lo[j]) and np.all(P[k] <= meshes.hi[j]) and meshes.inside(
-                j, P[k:k + 1])[0]:
+        if (
+            meshes.solid[j]
+            and np.all(P[k] >= meshes.lo[j])
+            and np.all(P[k] <= meshes.hi[j])
+            and meshes.inside(j, P[k : k + 1])[0]
+        ):
             d = -d
         ks.append(int(k))
         ds.append(d - r)
@@ -156,9 +176,22 @@ def sphere_distances(meshes: MeshSet, j: int, P: np.ndarray, r: float, best: flo
     return np.array(ks, np.int64), np.array(ds, float)
 
 
-def shape_distances(meshes: MeshSet, j: int, P: np.ndarray, N: np.ndarray, V: np.ndarray, rotations: np.ndarray,
-                    lo: np.ndarray, hi: np.ndarray, r: float, ht: float, faces: list[int], best: float, tol: float,
-                    stats: dict[str, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def shape_distances(
+    meshes: MeshSet,
+    j: int,
+    P: np.ndarray,
+    N: np.ndarray,
+    V: np.ndarray,
+    rotations: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    r: float,
+    ht: float,
+    faces: list[int],
+    best: float,
+    tol: float,
+    stats: dict[str, int],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Signed distances [m] of the near-task robot (rotor disks about ``P`` (k, 3) normal to ``N``,
     posed by ``rotations`` (k, 3, 3); shape polyhedra ``V`` (k, 6, 3) with fcl face list ``faces``;
     the models' bounding boxes ``lo``, ``hi``) to mesh ``j``, for the samples that may matter:
@@ -183,8 +216,12 @@ def shape_distances(meshes: MeshSet, j: int, P: np.ndarray, N: np.ndarray, V: np
             d = float(fcl.distance(mesh, obj, request, fcl.DistanceResult()))
             stats["fcl_queries"] += 1
             if inside is None:
-                inside = bool(meshes.solid[j] and np.all(P[k] >= meshes.lo[j]) and np.all(P[k] <= meshes.hi[j])
-                              and meshes.inside(j, P[k:k + 1])[0])
+                inside = bool(
+                    meshes.solid[j]
+                    and np.all(P[k] >= meshes.lo[j])
+                    and np.all(P[k] <= meshes.hi[j])
+                    and meshes.inside(j, P[k : k + 1])[0]
+                )
             out.append(-d if inside else d)
         ks.append(int(k))
         dd.append(out[0])

@@ -118,8 +118,9 @@ def sample_workspace(arm: DeltaArm, n: int = GRID_PER_JOINT) -> np.ndarray:
     return P[ok]
 
 
-def merge_facets(equations: np.ndarray, areas: np.ndarray, points: np.ndarray,
-                 angle: float = MERGE_ANGLE) -> tuple[np.ndarray, np.ndarray]:
+def merge_facets(
+    equations: np.ndarray, areas: np.ndarray, points: np.ndarray, angle: float = MERGE_ANGLE
+) -> tuple[np.ndarray, np.ndarray]:
     """Merge near-coplanar half-spaces into a modest set of rows ``A p <= b``.
 
     ``equations`` (F, 4) rows ``[n, d]`` with ``n . p + d <= 0`` (scipy's ``ConvexHull``), unit
@@ -133,7 +134,7 @@ def merge_facets(equations: np.ndarray, areas: np.ndarray, points: np.ndarray,
     k = 0
     cos_tol = math.cos(angle)
     for start in range(0, len(normals), 256):
-        chunk = normals[start:start + 256]
+        chunk = normals[start : start + 256]
         if k:  # drop, in one product, the facets already represented
             chunk = chunk[(chunk @ kept[:k].T).max(axis=1) < cos_tol]
         for nrm in chunk:
@@ -146,29 +147,39 @@ def merge_facets(equations: np.ndarray, areas: np.ndarray, points: np.ndarray,
     return A, b
 
 
-def workspace_polyhedron(arm: DeltaArm, n: int = GRID_PER_JOINT, angle: float = MERGE_ANGLE) -> tuple[np.ndarray, np.ndarray]:
+def workspace_polyhedron(
+    arm: DeltaArm, n: int = GRID_PER_JOINT, angle: float = MERGE_ANGLE
+) -> tuple[np.ndarray, np.ndarray]:
     """Convex polyhedron ``A_D p^D <= b_D`` approximating W in the arm frame D [m]."""
     pts = sample_workspace(arm, n)
     if len(pts) < 4:
-        raise PlanningError("workspace", f"the arm reaches only {len(pts)} grid configurations; check its geometry")
+        raise PlanningError(
+            "workspace", f"the arm reaches only {len(pts)} grid configurations; check its geometry"
+        )
     try:
         hull = ConvexHull(pts)
     except QhullError as e:
-        raise PlanningError("workspace", f"the sampled workspace is degenerate (flat): {str(e).splitlines()[0]}") from None
+        raise PlanningError(
+            "workspace", f"the sampled workspace is degenerate (flat): {str(e).splitlines()[0]}"
+        ) from None
     tri = hull.points[hull.simplices]  # (F, 3 vertices, 3)
     areas = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
     return merge_facets(hull.equations, areas, pts[hull.vertices], angle)
 
 
 # ------------------------------------------------------------- tilted workspaces
-def tilted_polyhedron(A_D: np.ndarray, b_D: np.ndarray, arm: DeltaArm, R_tilt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def tilted_polyhedron(
+    A_D: np.ndarray, b_D: np.ndarray, arm: DeltaArm, R_tilt: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """The workspace at the attitude ``R_tilt`` in the yaw-aligned body frame (eq. W_theta_phi with
     ``R_{theta,phi}`` any tilt): ``A_D (R_tilt R_D^B)^T p <= b_D + A_D R_D^B^T p_C^B``."""
     R = np.asarray(R_tilt, float) @ R_D_B
     return A_D @ R.T, b_D + A_D @ R_D_B.T @ arm.p_C
 
 
-def intersection_polyhedron(A_D: np.ndarray, b_D: np.ndarray, arm: DeltaArm, tilt_max: float) -> tuple[np.ndarray, np.ndarray]:
+def intersection_polyhedron(
+    A_D: np.ndarray, b_D: np.ndarray, arm: DeltaArm, tilt_max: float
+) -> tuple[np.ndarray, np.ndarray]:
     """``W_I``, the intersection of the tilted workspaces (eq. intersection) at the bound towards
     every azimuth of ``tilt_ring`` (the paper's four, each bound alone, are among them), rows
     stacked."""
@@ -189,14 +200,24 @@ def largest_cuboid(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray
     ``1e-6``, started strictly inside from half the largest inscribed cube (an LP). Returns
     ``(c, h)`` [m]; raises ``PlanningError(stage="workspace")`` when the polyhedron holds no box.
     """
-    from scipy.optimize import linprog  # only when W_R is computed, not when it is read from the cache
+    from scipy.optimize import (
+        linprog,
+    )  # only when W_R is computed, not when it is read from the cache
 
     G = np.hstack([A, np.abs(A)])
     G_cube = np.hstack([A, np.abs(A).sum(axis=1, keepdims=True)])
-    lp = linprog(np.array([0.0, 0.0, 0.0, -1.0]), A_ub=G_cube, b_ub=b,
-                 bounds=[(None, None)] * 3 + [(0.0, None)], method="highs")
+    lp = linprog(
+        np.array([0.0, 0.0, 0.0, -1.0]),
+        A_ub=G_cube,
+        b_ub=b,
+        bounds=[(None, None)] * 3 + [(0.0, None)],
+        method="highs",
+    )
     if lp.status != 0 or lp.x[3] <= 1e-9:
-        raise PlanningError("workspace", "the intersection of the tilted workspaces W_I holds no box; reduce tilt_max")
+        raise PlanningError(
+            "workspace",
+            "the intersection of the tilted workspaces W_I holds no box; reduce tilt_max",
+        )
     x = np.concatenate([lp.x[:3], np.full(3, 0.5 * lp.x[3])])
 
     def barrier(x: np.ndarray, t: float) -> float:
@@ -246,7 +267,11 @@ def attitudes(tilt_max: float) -> tuple[np.ndarray, ...]:
     thrust from the vertical) where the arm works, in any direction, so every direction counts."""
     if tilt_max == 0.0:
         return (np.eye(3),)
-    return (np.eye(3),) + tilt_ring(TILT_MARGIN * tilt_max) + tilt_ring(0.5 * tilt_max, TILT_AZIMUTHS // 2)
+    return (
+        (np.eye(3),)
+        + tilt_ring(TILT_MARGIN * tilt_max)
+        + tilt_ring(0.5 * tilt_max, TILT_AZIMUTHS // 2)
+    )
 
 
 def unreachable_points(arm: DeltaArm, points: np.ndarray, tilt_max: float) -> np.ndarray:
@@ -260,8 +285,15 @@ def unreachable_points(arm: DeltaArm, points: np.ndarray, tilt_max: float) -> np
     return ~ok.reshape(-1, len(points)).all(axis=0)
 
 
-def box_passes(arm: DeltaArm, A: np.ndarray, b: np.ndarray, w_min: np.ndarray, w_max: np.ndarray,
-               tilt_max: float, n: int = LATTICE_PER_AXIS) -> bool:
+def box_passes(
+    arm: DeltaArm,
+    A: np.ndarray,
+    b: np.ndarray,
+    w_min: np.ndarray,
+    w_max: np.ndarray,
+    tilt_max: float,
+    n: int = LATTICE_PER_AXIS,
+) -> bool:
     """The box ``[w_min, w_max]`` lies in ``A p <= b`` and every point of its lattice is reachable."""
     c, h = 0.5 * (w_min + w_max), 0.5 * (w_max - w_min)
     if np.any(A @ c + np.abs(A) @ h > b + 1e-12):
@@ -269,8 +301,9 @@ def box_passes(arm: DeltaArm, A: np.ndarray, b: np.ndarray, w_min: np.ndarray, w
     return not unreachable_points(arm, lattice(w_min, w_max, n), tilt_max).any()
 
 
-def shrink_cuboid(arm: DeltaArm, c: np.ndarray, h: np.ndarray, tilt_max: float,
-                  n: int = LATTICE_PER_AXIS) -> tuple[float, int, int]:
+def shrink_cuboid(
+    arm: DeltaArm, c: np.ndarray, h: np.ndarray, tilt_max: float, n: int = LATTICE_PER_AXIS
+) -> tuple[float, int, int]:
     """Shrink the box ``c +/- h`` about its centre until its ``n^3`` lattice passes.
 
     Finds the largest scale ``s`` in ``(0, 1]`` (to ``SHRINK_TOL``) for which the box
@@ -280,8 +313,11 @@ def shrink_cuboid(arm: DeltaArm, c: np.ndarray, h: np.ndarray, tilt_max: float,
     Returns ``(s, checks, n_unreachable)`` with ``s = 0.0`` and the failures of the last box
     tried when nothing down to ``MIN_SCALE`` passes.
     """
+
     def failures(scale: float) -> int:
-        return int(unreachable_points(arm, lattice(c - scale * h, c + scale * h, n), tilt_max).sum())
+        return int(
+            unreachable_points(arm, lattice(c - scale * h, c + scale * h, n), tilt_max).sum()
+        )
 
     checks = 1
     if failures(1.0) == 0:
@@ -306,8 +342,15 @@ def shrink_cuboid(arm: DeltaArm, c: np.ndarray, h: np.ndarray, tilt_max: float,
     return lo, checks, 0
 
 
-def grow_cuboid(arm: DeltaArm, A: np.ndarray, b: np.ndarray, w_min: np.ndarray, w_max: np.ndarray,
-                tilt_max: float, n: int = LATTICE_PER_AXIS) -> tuple[np.ndarray, np.ndarray, int]:
+def grow_cuboid(
+    arm: DeltaArm,
+    A: np.ndarray,
+    b: np.ndarray,
+    w_min: np.ndarray,
+    w_max: np.ndarray,
+    tilt_max: float,
+    n: int = LATTICE_PER_AXIS,
+) -> tuple[np.ndarray, np.ndarray, int]:
     """Push the faces of a passing box outwards while ``box_passes`` holds.
 
     Faces are tried in turn (top, bottom, then x and y, both sides), each moving by ``step``
@@ -388,7 +431,9 @@ class RevisedWorkspace:
 
     def corners(self) -> np.ndarray:
         """The eight corners (8, 3) [m]."""
-        return np.array([[(self.w_min, self.w_max)[(i >> k) & 1][k] for k in range(3)] for i in range(8)])
+        return np.array(
+            [[(self.w_min, self.w_max)[(i >> k) & 1][k] for k in range(3)] for i in range(8)]
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly: plain lists and numbers; the tilt bound also in degrees."""
@@ -409,8 +454,16 @@ class RevisedWorkspace:
             "tilt_max": float(self.tilt_max),
             "tilt_max_deg": math.degrees(self.tilt_max),
             "cuboid_of_W_I": {"w_min": self.cuboid_min.tolist(), "w_max": self.cuboid_max.tolist()},
-            "workspace_polyhedron": {"frame": "arm D (z down)", "A": self.A_W.tolist(), "b": self.b_W.tolist()},
-            "intersection_polyhedron": {"frame": "yaw-aligned body (z up)", "A": self.A_I.tolist(), "b": self.b_I.tolist()},
+            "workspace_polyhedron": {
+                "frame": "arm D (z down)",
+                "A": self.A_W.tolist(),
+                "b": self.b_W.tolist(),
+            },
+            "intersection_polyhedron": {
+                "frame": "yaw-aligned body (z up)",
+                "A": self.A_I.tolist(),
+                "b": self.b_I.tolist(),
+            },
         }
 
 
@@ -436,8 +489,11 @@ def _check_tilt(tilt_max: float) -> float:
     return tilt_max
 
 
-def compute_revised_workspace(arm: DeltaArm = DEFAULT_ARM, tilt_max: float = math.radians(8.0),
-                              lattice_per_axis: int = LATTICE_PER_AXIS) -> RevisedWorkspace:
+def compute_revised_workspace(
+    arm: DeltaArm = DEFAULT_ARM,
+    tilt_max: float = math.radians(8.0),
+    lattice_per_axis: int = LATTICE_PER_AXIS,
+) -> RevisedWorkspace:
     """The revised workspace of ``arm`` for roll and pitch within ``+/- tilt_max`` [rad].
 
     Steps 1-6 of the module docstring, checked on a ``lattice_per_axis^3`` lattice. Cached on
@@ -449,7 +505,9 @@ def compute_revised_workspace(arm: DeltaArm = DEFAULT_ARM, tilt_max: float = mat
 
 
 @functools.lru_cache(maxsize=32)
-def _compute_revised_workspace(arm: DeltaArm, tilt_max: float, lattice_per_axis: int) -> RevisedWorkspace:
+def _compute_revised_workspace(
+    arm: DeltaArm, tilt_max: float, lattice_per_axis: int
+) -> RevisedWorkspace:
     key = _cache_key("arm", arm, tilt_max, lattice_per_axis)
     cached = _load_cached(key, arm)
     if cached is not None:
@@ -459,7 +517,9 @@ def _compute_revised_workspace(arm: DeltaArm, tilt_max: float, lattice_per_axis:
     return ws
 
 
-def _revised_from_scratch(arm: DeltaArm, tilt_max: float, lattice_per_axis: int) -> RevisedWorkspace:
+def _revised_from_scratch(
+    arm: DeltaArm, tilt_max: float, lattice_per_axis: int
+) -> RevisedWorkspace:
     A_W, b_W = workspace_polyhedron(arm)
     A_I, b_I = intersection_polyhedron(A_W, b_W, arm, tilt_max)
     c, h0 = largest_cuboid(A_I, b_I)
@@ -468,17 +528,36 @@ def _revised_from_scratch(arm: DeltaArm, tilt_max: float, lattice_per_axis: int)
         raise PlanningError(
             "workspace",
             f"no verified revised workspace: even the box shrunk to {MIN_SCALE:g} of the largest cuboid of W_I "
-            f"has {n_bad} unreachable lattice points (tilt_max = {math.degrees(tilt_max):.1f} deg)")
+            f"has {n_bad} unreachable lattice points (tilt_max = {math.degrees(tilt_max):.1f} deg)",
+        )
     h = scale * h0
     w_min, w_max, moves = grow_cuboid(arm, A_I, b_I, c - h, c + h, tilt_max, lattice_per_axis)
-    w_min, w_max, A_W, b_W, A_I, b_I, c_min, c_max = _frozen(w_min, w_max, A_W, b_W, A_I, b_I, c - h0, c + h0)
-    return RevisedWorkspace(w_min=w_min, w_max=w_max, verified=True, volume=float(np.prod(w_max - w_min)),
-                            A_W=A_W, b_W=b_W, A_I=A_I, b_I=b_I, cuboid_min=c_min, cuboid_max=c_max,
-                            lattice_per_axis=lattice_per_axis, shrink_scale=scale, shrink_checks=checks,
-                            grow_moves=moves, tilt_max=tilt_max, source="arm")
+    w_min, w_max, A_W, b_W, A_I, b_I, c_min, c_max = _frozen(
+        w_min, w_max, A_W, b_W, A_I, b_I, c - h0, c + h0
+    )
+    return RevisedWorkspace(
+        w_min=w_min,
+        w_max=w_max,
+        verified=True,
+        volume=float(np.prod(w_max - w_min)),
+        A_W=A_W,
+        b_W=b_W,
+        A_I=A_I,
+        b_I=b_I,
+        cuboid_min=c_min,
+        cuboid_max=c_max,
+        lattice_per_axis=lattice_per_axis,
+        shrink_scale=scale,
+        shrink_checks=checks,
+        grow_moves=moves,
+        tilt_max=tilt_max,
+        source="arm",
+    )
 
 
-def paper_workspace(tilt_max: float = math.radians(8.0), lattice_per_axis: int = LATTICE_PER_AXIS) -> RevisedWorkspace:
+def paper_workspace(
+    tilt_max: float = math.radians(8.0), lattice_per_axis: int = LATTICE_PER_AXIS
+) -> RevisedWorkspace:
     """The preset "paper": the paper's ``w_min``, ``w_max`` (Sec. VI), checked, never shrunk,
     against ``DEFAULT_ARM`` the same way as a computed workspace; ``verified`` says whether the
     box lies in ``W_I`` and every lattice point is reachable, ``n_unreachable`` how many are not.
@@ -496,12 +575,28 @@ def _paper_workspace(tilt_max: float, lattice_per_axis: int) -> RevisedWorkspace
     c, h = 0.5 * (w_min + w_max), 0.5 * (w_max - w_min)
     inside = bool(np.all(A_I @ c + np.abs(A_I) @ h <= b_I + 1e-12))
     n_bad = int(unreachable_points(arm, lattice(w_min, w_max, lattice_per_axis), tilt_max).sum())
-    w_min, w_max, A_W, b_W, A_I, b_I, c_min, c_max = _frozen(w_min, w_max, A_W, b_W, A_I, b_I, c0 - h0, c0 + h0)
-    return RevisedWorkspace(w_min=w_min, w_max=w_max, verified=inside and n_bad == 0,
-                            volume=float(np.prod(w_max - w_min)), A_W=A_W, b_W=b_W, A_I=A_I, b_I=b_I,
-                            cuboid_min=c_min, cuboid_max=c_max, lattice_per_axis=lattice_per_axis,
-                            shrink_scale=1.0, shrink_checks=0, grow_moves=0, tilt_max=tilt_max, source="paper",
-                            n_unreachable=n_bad)
+    w_min, w_max, A_W, b_W, A_I, b_I, c_min, c_max = _frozen(
+        w_min, w_max, A_W, b_W, A_I, b_I, c0 - h0, c0 + h0
+    )
+    return RevisedWorkspace(
+        w_min=w_min,
+        w_max=w_max,
+        verified=inside and n_bad == 0,
+        volume=float(np.prod(w_max - w_min)),
+        A_W=A_W,
+        b_W=b_W,
+        A_I=A_I,
+        b_I=b_I,
+        cuboid_min=c_min,
+        cuboid_max=c_max,
+        lattice_per_axis=lattice_per_axis,
+        shrink_scale=1.0,
+        shrink_checks=0,
+        grow_moves=0,
+        tilt_max=tilt_max,
+        source="paper",
+        n_unreachable=n_bad,
+    )
 
 
 # -------------------------------------------------------------------- disk cache
@@ -518,7 +613,9 @@ def _code_hash() -> str:
 
 
 def _cache_key(source: str, arm: DeltaArm, tilt_max: float, lattice_per_axis: int) -> str:
-    text = json.dumps([source, repr(arm), float(tilt_max).hex(), int(lattice_per_axis), _code_hash()])
+    text = json.dumps(
+        [source, repr(arm), float(tilt_max).hex(), int(lattice_per_axis), _code_hash()]
+    )
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
@@ -546,9 +643,15 @@ def _load_cached(key: str, arm: DeltaArm) -> RevisedWorkspace | None:
     except (OSError, ValueError, KeyError, TypeError, json.JSONDecodeError) as e:
         log.warning("ignoring the cached revised workspace %s: %s", path, e)
         return None
-    n_bad = int(unreachable_points(arm, lattice(ws.w_min, ws.w_max, ws.lattice_per_axis), ws.tilt_max).sum())
+    n_bad = int(
+        unreachable_points(arm, lattice(ws.w_min, ws.w_max, ws.lattice_per_axis), ws.tilt_max).sum()
+    )
     if n_bad or not ws.verified:
-        log.warning("the cached revised workspace %s fails its lattice check (%d points); recomputing", path, n_bad)
+        log.warning(
+            "the cached revised workspace %s fails its lattice check (%d points); recomputing",
+            path,
+            n_bad,
+        )
         return None
     return ws
 
@@ -558,14 +661,18 @@ def _store_cached(key: str, ws: RevisedWorkspace) -> None:
     path = _cache_path(key)
     if path is None:
         return
-    meta = {fl.name: getattr(ws, fl.name) for fl in fields(RevisedWorkspace) if fl.name not in _ARRAYS}
+    meta = {
+        fl.name: getattr(ws, fl.name) for fl in fields(RevisedWorkspace) if fl.name not in _ARRAYS
+    }
     meta["key"] = key
     tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=".ws-", suffix=".npz", dir=path.parent)
         with os.fdopen(fd, "wb") as f:
-            np.savez(f, meta=np.array(json.dumps(meta)), **{name: getattr(ws, name) for name in _ARRAYS})
+            np.savez(
+                f, meta=np.array(json.dumps(meta)), **{name: getattr(ws, name) for name in _ARRAYS}
+            )
         os.replace(tmp, path)
         tmp = None
     except OSError as e:

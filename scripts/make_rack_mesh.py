@@ -37,7 +37,9 @@ OUT = Path(__file__).resolve().parent.parent / "scenes" / "meshes" / "rack.stl"
 
 
 def _box(size, center) -> trimesh.Trimesh:
-    return trimesh.creation.box(extents=size, transform=trimesh.transformations.translation_matrix(center))
+    return trimesh.creation.box(
+        extents=size, transform=trimesh.transformations.translation_matrix(center)
+    )
 
 
 def rack() -> trimesh.Trimesh:
@@ -60,7 +62,9 @@ def main(argv: list[str] | None = None) -> int:
     assert mesh.is_watertight and np.all(np.abs(mesh.bounds[1, :2] + mesh.bounds[0, :2]) < 1e-12)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_bytes(mesh.export(file_type="stl"))
-    print(f"{args.out}: {len(mesh.faces)} triangles, {WIDTH} x {DEPTH} x {HEIGHT} m", file=sys.stderr)
+    print(
+        f"{args.out}: {len(mesh.faces)} triangles, {WIDTH} x {DEPTH} x {HEIGHT} m", file=sys.stderr
+    )
     return 0
 
 

@@ -35,7 +35,9 @@ def main() -> int:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C belongs to the studio, which closes us
     inp = sys.stdin.buffer
     out = os.fdopen(os.dup(sys.stdout.fileno()), "wb")
-    os.dup2(sys.stderr.fileno(), sys.stdout.fileno())  # stray prints go to stderr, not into the pipe
+    os.dup2(
+        sys.stderr.fileno(), sys.stdout.fileno()
+    )  # stray prints go to stderr, not into the pipe
     from planner_core.pipeline import plan, warm_up
     from planner_core.plan_cache import PlanCache
 

@@ -56,24 +56,37 @@ def check_port_free(host: str, port: int) -> None:
         try:
             s.bind((host, port))
         except OSError as e:
-            raise PortBusyError(f"port {port} on {host} is busy ({e.strerror or e}); stop the program using it "
-                                f"or pass another --port") from None
+            raise PortBusyError(
+                f"port {port} on {host} is busy ({e.strerror or e}); stop the program using it "
+                f"or pass another --port"
+            ) from None
 
 
 class StudioServer:
     """The studio for one scene. ``start()`` serves it; edits replan in the background."""
 
-    def __init__(self, scene: Scene, scene_path: str | Path | None = None, *,
-                 planner: Planner | None = None, toggles: dict[str, bool] | None = None,
-                 gizmos: bool = True, verbose: bool = False, planner_process: bool = True,
-                 scenes_dir: str | Path | None = None, autosave: bool = True):
+    def __init__(
+        self,
+        scene: Scene,
+        scene_path: str | Path | None = None,
+        *,
+        planner: Planner | None = None,
+        toggles: dict[str, bool] | None = None,
+        gizmos: bool = True,
+        verbose: bool = False,
+        planner_process: bool = True,
+        scenes_dir: str | Path | None = None,
+        autosave: bool = True,
+    ):
         """``planner`` defaults to ``planner_core.pipeline.plan`` (the command line's entry point),
         run in a child process unless ``planner_process`` is False. ``scenes_dir``: the user folder
         of saves and the autosave (default ``studio.files.user_scenes_dir()``); ``autosave`` False
         writes nothing there unless asked (screenshots, demos)."""
         self.verbose = verbose
         self.pending = Pending()
-        self.session = Session(scene, scene_path, scenes_dir, autosave, self.pending.mark, self._plan)
+        self.session = Session(
+            scene, scene_path, scenes_dir, autosave, self.pending.mark, self._plan
+        )
         self.view = View(scene, toggles, gizmos, self.pending.mark)
         self.planning = Planning(planner, in_process=not planner_process)
         self.plans = Plans()
@@ -95,7 +108,9 @@ class StudioServer:
         check_port_free(host, port)
         quiet_aborted_handshakes()  # a bare TCP connect/close would print a websockets traceback
         self.planning.start(self.pending.deliver)  # the planning process starts while viser does
-        with stage.quiet(not self.verbose):  # viser prints a banner; the command prints its own line
+        with stage.quiet(
+            not self.verbose
+        ):  # viser prints a banner; the command prints its own line
             self.server = server = viser.ViserServer(host=host, port=port, verbose=self.verbose)
         self.notifier.server = server
         self.host, self.port = host, server.get_port()
@@ -103,7 +118,9 @@ class StudioServer:
             server.stop()
             self.server = None
             self.planning.stop()
-            raise PortBusyError(f"port {port} on {host} is busy; stop the program using it or pass another --port")
+            raise PortBusyError(
+                f"port {port} on {host} is busy; stop the program using it or pass another --port"
+            )
         stage.set_up(server, self.scene)
         server.gui.configure_theme(control_width="large", show_share_button=False, show_logo=False)
         server.gui.main_panel.dock_right()  # a sidebar: the canvas keeps the rest of the page
@@ -112,17 +129,35 @@ class StudioServer:
         gizmos.set_visible(self.view.show_gizmos)
         s = self.session
         self.gui = gui = build_gui(
-            server.gui, title=s.title(), status_text="planning...", autosave_found=s.autosave_found is not None,
-            scenes_dir=s.scenes_dir, scene=s.scene, file_names=tuple(s.file_choices()),
-            stem=s.scene_path.stem if s.scene_path is not None else "untitled", toggles=self.view.toggles,
-            show_gizmos=self.view.show_gizmos)
+            server.gui,
+            title=s.title(),
+            status_text="planning...",
+            autosave_found=s.autosave_found is not None,
+            scenes_dir=s.scenes_dir,
+            scene=s.scene,
+            file_names=tuple(s.file_choices()),
+            stem=s.scene_path.stem if s.scene_path is not None else "untitled",
+            toggles=self.view.toggles,
+            show_gizmos=self.view.show_gizmos,
+        )
         self.view.attach(drawer, gui)
-        self.renderer = Renderer(server, self.pending, drawer, gizmos, PanelSync(gui, s.file_choices),
-                                 PlotPanel(server, gui.plots.folder), s, self.plans, self.view)
+        self.renderer = Renderer(
+            server,
+            self.pending,
+            drawer,
+            gizmos,
+            PanelSync(gui, s.file_choices),
+            PlotPanel(server, gui.plots.folder),
+            s,
+            self.plans,
+            self.view,
+        )
         controls.bind(gui, self)
         self.pending.mark(Change.SCENE | Change.FIELDS)
         for target, name in ((self.renderer.loop, "render"), (self.view.player_loop, "player")):
-            th = threading.Thread(target=target, args=(self._stop,), name=f"studio-{name}", daemon=True)
+            th = threading.Thread(
+                target=target, args=(self._stop,), name=f"studio-{name}", daemon=True
+            )
             th.start()
             self._threads.append(th)
         self._submit(self.scene)
@@ -150,8 +185,12 @@ class StudioServer:
         self.view.follow_scene_defaults(scene)
         self._submit(scene, submitted, phase=phase)
 
-    def _submit(self, scene: Scene, submitted: float | None = None, force: bool = False, **meta) -> int:
-        return self.planning.submit(scene, bool(self.view.toggles.get("no_avoidance")), submitted, force, **meta)
+    def _submit(
+        self, scene: Scene, submitted: float | None = None, force: bool = False, **meta
+    ) -> int:
+        return self.planning.submit(
+            scene, bool(self.view.toggles.get("no_avoidance")), submitted, force, **meta
+        )
 
     def replan(self) -> int:
         """Plan the current scene again (the GUI's Replan button), never from the plan cache."""
@@ -160,6 +199,7 @@ class StudioServer:
     def wait_drawn(self, generation: int | None = None, timeout: float = 60.0) -> bool:
         """Block until the plan of ``generation`` (default: the newest submitted) was drawn, and
         every other change (status, GUI) too."""
+
         def want() -> int:
             return self.planning.generation if generation is None else generation
 
@@ -201,8 +241,14 @@ class StudioServer:
         target = client if client is not None else self.server
         target.send_file_download(name, data, save_immediately=True)
 
-    def notify(self, title: str, message: str, seconds: float | None = 5.0, color: str | None = None,
-               key: str | None = None) -> int:
+    def notify(
+        self,
+        title: str,
+        message: str,
+        seconds: float | None = 5.0,
+        color: str | None = None,
+        key: str | None = None,
+    ) -> int:
         """A toast in every connected browser (``notify.Notifier``); never raises. Returns how
         many browsers it went to."""
         return self.notifier.send(title, message, seconds, color, key)
@@ -233,18 +279,29 @@ class StudioServer:
     gizmos = property(lambda self: self.renderer.gizmos)
     drawn = property(lambda self: self.renderer.drawn)
     plot_handles = property(lambda self: self.renderer.charts.handles)
-    status_text = property(lambda self: self.renderer.panel.status_text if self.renderer else "planning...")
+    status_text = property(
+        lambda self: self.renderer.panel.status_text if self.renderer else "planning..."
+    )
 
     def shown_plan(self) -> Plan | None:
         return self.plans.shown()
 
     # ================================================================= the session's edits
-    def apply_edit(self, name: str, xyz, yaw_deg: float | None = None, *, phase: str = "end",
-                   submitted: float | None = None) -> bool:
+    def apply_edit(
+        self,
+        name: str,
+        xyz,
+        yaw_deg: float | None = None,
+        *,
+        phase: str = "end",
+        submitted: float | None = None,
+    ) -> bool:
         """The code path of a gizmo drag (``Session.apply_edit``)."""
         return self.session.apply_edit(name, xyz, yaw_deg, phase=phase, submitted=submitted)
 
-    def edit(self, fn: Callable[[Scene], Scene], what: str = "edit", coalesce: str | None = None) -> bool:
+    def edit(
+        self, fn: Callable[[Scene], Scene], what: str = "edit", coalesce: str | None = None
+    ) -> bool:
         return self.session.edit(fn, what, coalesce)
 
     def set_scene(self, scene: Scene, record: bool = True) -> None:
@@ -290,5 +347,8 @@ class StudioServer:
 
 def warn_if_public(host: str) -> None:
     if host not in LOOPBACK:
-        print(f"aerial-pnp studio: WARNING: serving on {host}: anyone who can reach this machine can view and "
-              f"edit the scene (there is no login). Use --host 127.0.0.1 to keep it local.", file=sys.stderr)
+        print(
+            f"aerial-pnp studio: WARNING: serving on {host}: anyone who can reach this machine can view and "
+            f"edit the scene (there is no login). Use --host 127.0.0.1 to keep it local.",
+            file=sys.stderr,
+        )

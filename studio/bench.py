@@ -48,8 +48,11 @@ class SceneFigures:
 
     @property
     def meets_targets(self) -> bool:
-        return self.single_p95_ms <= TARGET_P95_MS and self.drag_p95_ms <= TARGET_P95_MS and \
-            self.drag_rate_hz >= TARGET_RATE_HZ
+        return (
+            self.single_p95_ms <= TARGET_P95_MS
+            and self.drag_p95_ms <= TARGET_P95_MS
+            and self.drag_rate_hz >= TARGET_RATE_HZ
+        )
 
 
 def _pct(xs, q) -> float:
@@ -63,8 +66,14 @@ def _drag_target(scene) -> str:
     return scene.obstacles[0].name if scene.obstacles else ("task-0" if scene.tasks else "end")
 
 
-def bench_scene(path: Path, *, edits: int = 20, drag_seconds: float = 4.0, amplitude: float = 0.03,
-                browser_page=None) -> SceneFigures:
+def bench_scene(
+    path: Path,
+    *,
+    edits: int = 20,
+    drag_seconds: float = 4.0,
+    amplitude: float = 0.03,
+    browser_page=None,
+) -> SceneFigures:
     """Figures of one scene: ``edits`` single edits with the planner idle, then a continuous drag
     of ``drag_seconds`` at ``DRAG_EVENT_HZ`` moving the target by up to ``amplitude`` [m]."""
     from planner_core.scene import load_scene
@@ -107,7 +116,9 @@ def bench_scene(path: Path, *, edits: int = 20, drag_seconds: float = 4.0, ampli
             if now - t_start >= drag_seconds:
                 break
             s = math.sin(2.0 * math.pi * (now - t_start) / 2.0)
-            studio.apply_edit(name, p0 + [amplitude * s, 0.0, 0.0], yaw, phase="update", submitted=now)
+            studio.apply_edit(
+                name, p0 + [amplitude * s, 0.0, 0.0], yaw, phase="update", submitted=now
+            )
             k += 1
             time.sleep(max(0.0, t_start + k * period - time.perf_counter()))
         t_end = time.perf_counter()
@@ -116,27 +127,40 @@ def bench_scene(path: Path, *, edits: int = 20, drag_seconds: float = 4.0, ampli
         during = [d for d in studio.drawn[n_before:] if d.flushed <= t_end]
         drag_lat = [(d.flushed - d.submitted) * 1e3 for d in during]
         last = studio.drawn[-1]
-        drawn_all = studio.drawn[n_before - edits:]
+        drawn_all = studio.drawn[n_before - edits :]
         ok = all(d.ok for d in drawn_all)
         return SceneFigures(
-            scene=path.stem, target=name, plans_ok=ok,
-            single_p50_ms=_pct(single, 50), single_p95_ms=_pct(single, 95),
-            drag_p50_ms=_pct(drag_lat, 50), drag_p95_ms=_pct(drag_lat, 95),
+            scene=path.stem,
+            target=name,
+            plans_ok=ok,
+            single_p50_ms=_pct(single, 50),
+            single_p95_ms=_pct(single, 95),
+            drag_p50_ms=_pct(drag_lat, 50),
+            drag_p95_ms=_pct(drag_lat, 95),
             drag_rate_hz=len(during) / (t_end - t_start),
             drag_end_ms=(last.flushed - last.submitted) * 1e3,
             plan_p50_ms=_pct([d.planned_ms for d in drawn_all], 50),
             draw_p50_ms=_pct([(d.flushed - d.planned) * 1e3 for d in drawn_all], 50),
-            with_browser=page is not None)
+            with_browser=page is not None,
+        )
     finally:
         if page is not None:
             page.close()
         studio.stop()
 
 
-def run_benchmark(scenes: list[str | Path] | None = None, *, edits: int = 20, drag_seconds: float = 4.0,
-                  browser: bool = True, out: Callable[[str], None] = print) -> list[SceneFigures]:
+def run_benchmark(
+    scenes: list[str | Path] | None = None,
+    *,
+    edits: int = 20,
+    drag_seconds: float = 4.0,
+    browser: bool = True,
+    out: Callable[[str], None] = print,
+) -> list[SceneFigures]:
     """Benchmark ``scenes`` (default: the three paper scenes) and print a table with ``out``."""
-    paths = [Path(s) for s in scenes] if scenes else [SCENES_DIR / f"{n}.json" for n in PAPER_SCENES]
+    paths = (
+        [Path(s) for s in scenes] if scenes else [SCENES_DIR / f"{n}.json" for n in PAPER_SCENES]
+    )
     figures: list[SceneFigures] = []
     ctx = None
     b = None
@@ -164,17 +188,24 @@ def run_benchmark(scenes: list[str | Path] | None = None, *, edits: int = 20, dr
 
 
 def format_table(figures: list[SceneFigures]) -> str:
-    head = (f"{'scene':22} {'dragged':10} {'edit p50':>9} {'edit p95':>9} {'drag p50':>9} {'drag p95':>9} "
-            f"{'replans/s':>9} {'plan p50':>9} {'draw p50':>9}  verdict")
-    lines = ["studio edit loop: drag event -> new plan flushed to the clients [ms]; "
-             f"targets: p95 <= {TARGET_P95_MS:.0f} ms, >= {TARGET_RATE_HZ:.0f} replans/s", head]
+    head = (
+        f"{'scene':22} {'dragged':10} {'edit p50':>9} {'edit p95':>9} {'drag p50':>9} {'drag p95':>9} "
+        f"{'replans/s':>9} {'plan p50':>9} {'draw p50':>9}  verdict"
+    )
+    lines = [
+        "studio edit loop: drag event -> new plan flushed to the clients [ms]; "
+        f"targets: p95 <= {TARGET_P95_MS:.0f} ms, >= {TARGET_RATE_HZ:.0f} replans/s",
+        head,
+    ]
     for f in figures:
         verdict = "meets targets" if f.meets_targets else "MISSES targets"
         if not f.plans_ok:
             verdict += " (some plans failed)"
-        lines.append(f"{f.scene:22} {f.target:10} {f.single_p50_ms:9.1f} {f.single_p95_ms:9.1f} "
-                     f"{f.drag_p50_ms:9.1f} {f.drag_p95_ms:9.1f} {f.drag_rate_hz:9.1f} {f.plan_p50_ms:9.1f} "
-                     f"{f.draw_p50_ms:9.1f}  {verdict}")
+        lines.append(
+            f"{f.scene:22} {f.target:10} {f.single_p50_ms:9.1f} {f.single_p95_ms:9.1f} "
+            f"{f.drag_p50_ms:9.1f} {f.drag_p95_ms:9.1f} {f.drag_rate_hz:9.1f} {f.plan_p50_ms:9.1f} "
+            f"{f.draw_p50_ms:9.1f}  {verdict}"
+        )
     if figures and not figures[0].with_browser:
         lines.append("(no browser was connected: the flush went to no client)")
     return "\n".join(lines)
@@ -184,11 +215,17 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="studio-bench", description=__doc__.split("\n\n")[0])
     ap.add_argument("scenes", nargs="*", help="scene files (default: the paper scenes)")
     ap.add_argument("--edits", type=int, default=20, help="single edits per scene (default 20)")
-    ap.add_argument("--drag-seconds", type=float, default=4.0, help="length of the continuous drag [s]")
-    ap.add_argument("--no-browser", action="store_true", help="do not connect a headless Chromium page")
+    ap.add_argument(
+        "--drag-seconds", type=float, default=4.0, help="length of the continuous drag [s]"
+    )
+    ap.add_argument(
+        "--no-browser", action="store_true", help="do not connect a headless Chromium page"
+    )
     ap.add_argument("--json", action="store_true", help="print the figures as JSON as well")
     a = ap.parse_args(argv)
-    figs = run_benchmark(a.scenes, edits=a.edits, drag_seconds=a.drag_seconds, browser=not a.no_browser)
+    figs = run_benchmark(
+        a.scenes, edits=a.edits, drag_seconds=a.drag_seconds, browser=not a.no_browser
+    )
     if a.json:
         import json
 

@@ -13,10 +13,17 @@ from pathlib import Path
 from typing import Any
 
 CHROMIUM = os.environ.get("AERIAL_PNP_CHROMIUM", "/usr/lib/chromium/chromium")
-INSTALL_HINT = ("headless Chromium is needed: install Debian's build with `sudo apt-get install chromium` "
-                "(or `make chromium`); never `playwright install`")
-CHROMIUM_ARGS = ["--disable-background-networking", "--disable-component-update", "--disable-sync",
-                 "--no-first-run", "--disable-quic"]
+INSTALL_HINT = (
+    "headless Chromium is needed: install Debian's build with `sudo apt-get install chromium` "
+    "(or `make chromium`); never `playwright install`"
+)
+CHROMIUM_ARGS = [
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-quic",
+]
 HIDE_TOASTS = ".mantine-Notifications-root{display:none !important}"
 HIDE_TOASTS_ID = "aerial-pnp-hide-toasts"
 
@@ -31,8 +38,10 @@ def check_browser() -> None:
     try:
         import playwright.sync_api  # noqa: F401
     except ImportError:
-        raise BrowserMissing("the Python package playwright is missing: pip install playwright "
-                             "(the package only; the browser is Debian's chromium)") from None
+        raise BrowserMissing(
+            "the Python package playwright is missing: pip install playwright "
+            "(the package only; the browser is Debian's chromium)"
+        ) from None
 
 
 def launch(playwright) -> Any:
@@ -120,8 +129,14 @@ def show_toasts(page, show: bool = True) -> None:
     page.evaluate(SHOW_TOASTS_JS, [HIDE_TOASTS_ID, HIDE_TOASTS, show])
 
 
-def open_studio(browser, studio, width: int = 1280, height: int = 800, toasts: bool = False,
-                timeout: float = 30.0) -> tuple[Any, Any]:
+def open_studio(
+    browser,
+    studio,
+    width: int = 1280,
+    height: int = 800,
+    toasts: bool = False,
+    timeout: float = 30.0,
+) -> tuple[Any, Any]:
     """Open the studio in a new page of ``browser``; return ``(page, client)`` once the page drew
     the current scene (each wait at most ``timeout`` [s]). ``toasts`` False hides the notification
     toasts (``show_toasts``)."""
@@ -140,9 +155,13 @@ def _wxyz_matrix(wxyz) -> Any:
     import numpy as np
 
     w, x, y, z = (float(v) for v in wxyz)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def page_point(page, client, p) -> tuple[float, float] | None:
@@ -172,8 +191,10 @@ def gizmo_drag_points(page, client, gizmo, axis: int, metres: float, margin: flo
     a, b = page_point(page, client, grab), page_point(page, client, grab + metres * d)
     box = page.locator("canvas").first.bounding_box()
     for p in (a, b):
-        if p is None or not (box["x"] + margin < p[0] < box["x"] + box["width"] - margin
-                             and box["y"] + margin < p[1] < box["y"] + box["height"] - margin):
+        if p is None or not (
+            box["x"] + margin < p[0] < box["x"] + box["width"] - margin
+            and box["y"] + margin < p[1] < box["y"] + box["height"] - margin
+        ):
             return None
     return a, b
 

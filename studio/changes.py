@@ -94,5 +94,7 @@ class Handled:
     def wait_total(self, above: int, *kinds: str, timeout: float = 30.0) -> bool:
         """Block until ``total(*kinds)`` exceeds ``above``; False after ``timeout`` [s]."""
         with self.cond:
-            return self.cond.wait_for(lambda: sum(v for k, v in self.counts.items()
-                                                  if not kinds or k in kinds) > above, timeout)
+            return self.cond.wait_for(
+                lambda: sum(v for k, v in self.counts.items() if not kinds or k in kinds) > above,
+                timeout,
+            )

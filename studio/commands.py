@@ -68,23 +68,40 @@ def register(sub) -> None:
 
     s = sub.add_parser("studio", help="serve the interactive studio in the browser (viser)")
     s.add_argument("scene", nargs="?", help="scene file (default: scenes/aerial_transport.json)")
-    s.add_argument("--host", default="127.0.0.1",
-                   help="address to bind (default 127.0.0.1; anything else is reachable from the network)")
-    s.add_argument("--port", type=int, default=8080, help="port (default 8080; a busy port is an error)")
-    s.add_argument("--scenes-dir", default=None, metavar="DIR",
-                   help="folder of your saved scenes and the autosave (default: $AERIAL_PNP_SCENES, else "
-                        "the scenes folder in the platform's data folder, ~/.local/share/aerial-pnp on Linux)")
+    s.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address to bind (default 127.0.0.1; anything else is reachable from the network)",
+    )
+    s.add_argument(
+        "--port", type=int, default=8080, help="port (default 8080; a busy port is an error)"
+    )
+    s.add_argument(
+        "--scenes-dir",
+        default=None,
+        metavar="DIR",
+        help="folder of your saved scenes and the autosave (default: $AERIAL_PNP_SCENES, else "
+        "the scenes folder in the platform's data folder, ~/.local/share/aerial-pnp on Linux)",
+    )
     s.set_defaults(func=cmd_studio)
 
     sh = sub.add_parser("screenshot", help="capture the studio page in headless Chromium")
     sh.add_argument("scene", help="scene file")
     sh.add_argument("--out", required=True, help="PNG file to write")
-    sh.add_argument("--edit", action="append", metavar="NAME=x,y,z",
-                    help="move NAME (an obstacle's name, start, end, or task-N) to x,y,z before the capture; "
-                         "repeatable")
+    sh.add_argument(
+        "--edit",
+        action="append",
+        metavar="NAME=x,y,z",
+        help="move NAME (an obstacle's name, start, end, or task-N) to x,y,z before the capture; "
+        "repeatable",
+    )
     sh.add_argument("--time", type=float, default=None, help="time of the plan to show [s]")
     sh.add_argument("--size", default="1280x800", help="page size WIDTHxHEIGHT (default 1280x800)")
-    sh.add_argument("--gizmos", action="store_true", help="show the edit gizmos in the picture (hidden by default)")
+    sh.add_argument(
+        "--gizmos",
+        action="store_true",
+        help="show the edit gizmos in the picture (hidden by default)",
+    )
     sh.set_defaults(func=cmd_screenshot)
 
     from .demos import register as register_demos

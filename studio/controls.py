@@ -24,12 +24,14 @@ Callback = Callable[[Any], Any]
 def counted(st: StudioServer, fn: Callback) -> Callback:
     """``fn`` as a callback that counts each browser event once it was handled, whatever came of
     it (values set from Python are not counted)."""
+
     def cb(e: Any) -> None:
         try:
             fn(e)
         finally:
             if getattr(e, "client", None) is not None:
                 st.handled.add("gui")
+
     return cb
 
 
@@ -75,7 +77,11 @@ def _bind_edit(gui: Gui, st: StudioServer, on) -> None:
     ed, session = gui.edit, st.session
     for undo in (ed.undo.on_click, gui.commands.undo.on_trigger):
         on(undo, lambda _e: session.undo())
-    for redo in (ed.redo.on_click, gui.commands.redo.on_trigger, gui.commands.redo_shift.on_trigger):
+    for redo in (
+        ed.redo.on_click,
+        gui.commands.redo.on_trigger,
+        gui.commands.redo_shift.on_trigger,
+    ):
         on(redo, lambda _e: session.redo())
     on(ed.replan.on_click, lambda _e: st.replan())
 
@@ -104,6 +110,7 @@ def _bind_edit(gui: Gui, st: StudioServer, on) -> None:
         def fn(s):
             s2, made["name"] = make(s)
             return s2
+
         if _said(st, session.edit(fn, what)):
             select_obstacle(gui, session.scene, made["name"])
 
@@ -156,18 +163,30 @@ def _bind_params(gui: Gui, st: StudioServer, on) -> None:
         if from_python(e):
             return
         value = e.target.value
-        _said(st, session.edit(lambda s: parameters.set_param(s, name, value), f"parameter {name}",
-                               coalesce=f"param:{name}"))
+        _said(
+            st,
+            session.edit(
+                lambda s: parameters.set_param(s, name, value),
+                f"parameter {name}",
+                coalesce=f"param:{name}",
+            ),
+        )
 
     for name, h in gui.params.fields.items():
         on(h.on_update, lambda e, name=name: on_param(e, name))
-    on(gui.params.reset.on_click, lambda _e: session.edit(parameters.reset_params, "reset parameters"))
+    on(
+        gui.params.reset.on_click,
+        lambda _e: session.edit(parameters.reset_params, "reset parameters"),
+    )
 
 
 def _bind_views(gui: Gui, st: StudioServer, on) -> None:
     lay, view = gui.layers, st.view
     for key, cb in lay.checkboxes.items():
-        on(cb.on_update, lambda e, key=key: None if from_python(e) else st.set_toggle(key, e.target.value))
+        on(
+            cb.on_update,
+            lambda e, key=key: None if from_python(e) else st.set_toggle(key, e.target.value),
+        )
     on(lay.speed_color.on_update, lambda e: view.set_speed_as_color(e.target.value))
     on(gui.plots.show.on_update, lambda e: view.set_show_plots(e.target.value))
 

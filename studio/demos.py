@@ -40,8 +40,10 @@ def make_recordings(out: Path, step=lambda what: None) -> DemoResult:
         p = plan(scene)
         if not p.ok:
             res.code = EXIT_FAILED
-            res.messages.append(f"{path.name}: the plan failed ({p.failure.stage if p.failure else p.status}); "
-                                "recorded anyway")
+            res.messages.append(
+                f"{path.name}: the plan failed ({p.failure.stage if p.failure else p.status}); "
+                "recorded anyway"
+            )
         target = out / f"{path.stem}.html"
         size = exports.write_recording(p, target)
         res.written.append(target)
@@ -50,14 +52,26 @@ def make_recordings(out: Path, step=lambda what: None) -> DemoResult:
     return res
 
 
-def plots_screenshot(b, scene, out: Path, width: int = 1280, height: int = 1500, scene_path: Path | None = None) -> None:
+def plots_screenshot(
+    b, scene, out: Path, width: int = 1280, height: int = 1500, scene_path: Path | None = None
+) -> None:
     """The plots panel of the studio on ``scene`` at ``SHOT_TIME_S`` (other folders closed)."""
     from .app import StudioServer
 
     # the 3D view is not in the picture: no translucent polyhedra to render, the planner in-process
-    st = StudioServer(scene, scene_path, gizmos=False, autosave=False, planner_process=False,
-                      toggles={"corridor": False, "manipulation": False, "approach_tubes": False,
-                               "collision_model": False})
+    st = StudioServer(
+        scene,
+        scene_path,
+        gizmos=False,
+        autosave=False,
+        planner_process=False,
+        toggles={
+            "corridor": False,
+            "manipulation": False,
+            "approach_tubes": False,
+            "collision_model": False,
+        },
+    )
     st.start("127.0.0.1", 0)
     try:
         st.wait_drawn(timeout=120)
@@ -70,7 +84,9 @@ def plots_screenshot(b, scene, out: Path, width: int = 1280, height: int = 1500,
             page.wait_for_timeout(600)
             canvas = page.locator("canvas").first.bounding_box()
             x0 = int(canvas["width"])
-            page.screenshot(path=str(out), clip={"x": x0, "y": 0, "width": width - x0, "height": height})
+            page.screenshot(
+                path=str(out), clip={"x": x0, "y": 0, "width": width - x0, "height": height}
+            )
         finally:
             page.close()
     finally:
@@ -98,8 +114,14 @@ def make_demos(out: str | Path = "static", browser_obj=None, step=lambda what: N
     scene = files.read_scene(scene_path)
 
     def shots(b) -> None:
-        shot = take_screenshot(scene, out / "studio.png", time_s=SHOT_TIME_S, size=(1280, 800),
-                               scene_path=scene_path, browser_obj=b)
+        shot = take_screenshot(
+            scene,
+            out / "studio.png",
+            time_s=SHOT_TIME_S,
+            size=(1280, 800),
+            scene_path=scene_path,
+            browser_obj=b,
+        )
         if shot.code != 0:
             res.code = max(res.code, shot.code)
         res.messages.append(f"{shot.message} ({shot.status})")
@@ -119,15 +141,22 @@ def cmd_demos(args) -> int:
     from planner_core.progress import Progress
 
     t0 = time.perf_counter()
-    with Progress(DEMO_STEPS, "demos", enabled=show_progress(args)) as bar:  # on a terminal's stderr
+    with Progress(
+        DEMO_STEPS, "demos", enabled=show_progress(args)
+    ) as bar:  # on a terminal's stderr
         res = make_demos(args.out, step=bar.step)
     for m in res.messages:
         print(f"aerial-pnp demos: {m}", file=sys.stdout if res.code == EXIT_OK else sys.stderr)
-    print(f"aerial-pnp demos: {len(res.written)} files in {time.perf_counter() - t0:.1f} s", flush=True)
+    print(
+        f"aerial-pnp demos: {len(res.written)} files in {time.perf_counter() - t0:.1f} s",
+        flush=True,
+    )
     return res.code
 
 
 def register(sub) -> None:
-    d = sub.add_parser("demos", help="write the reviewers' recordings and README images (headless Chromium)")
+    d = sub.add_parser(
+        "demos", help="write the reviewers' recordings and README images (headless Chromium)"
+    )
     d.add_argument("--out", default="static", help="folder to write into (default: static)")
     d.set_defaults(func=cmd_demos)

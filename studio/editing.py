@@ -52,7 +52,11 @@ _TASK_RE = re.compile(r"^task-(\d+)$")
 
 def edit_names(scene: Scene) -> list[str]:
     """Every name an edit may use, in drawing order."""
-    return ["start", "end"] + [f"task-{i}" for i in range(len(scene.tasks))] + [o.name for o in scene.obstacles]
+    return (
+        ["start", "end"]
+        + [f"task-{i}" for i in range(len(scene.tasks))]
+        + [o.name for o in scene.obstacles]
+    )
 
 
 def resolve(scene: Scene, name: str) -> Target:
@@ -64,8 +68,10 @@ def resolve(scene: Scene, name: str) -> Target:
         i = int(m.group(1))
         if i < len(scene.tasks):
             return Target(name, "task", i)
-        raise EditError(f"no task {name!r}: the scene has {len(scene.tasks)} task(s)"
-                        + (f" (task-0 .. task-{len(scene.tasks) - 1})" if scene.tasks else ""))
+        raise EditError(
+            f"no task {name!r}: the scene has {len(scene.tasks)} task(s)"
+            + (f" (task-0 .. task-{len(scene.tasks) - 1})" if scene.tasks else "")
+        )
     for i, o in enumerate(scene.obstacles):
         if o.name == name:
             return Target(name, "obstacle", i)
@@ -112,7 +118,9 @@ def _yaw(yaw_deg: Any, name: str) -> float:
     try:
         y = float(yaw_deg)
     except (TypeError, ValueError):
-        raise EditError(f"the yaw of {name!r} must be a number of degrees, got {yaw_deg!r}") from None
+        raise EditError(
+            f"the yaw of {name!r} must be a number of degrees, got {yaw_deg!r}"
+        ) from None
     if not math.isfinite(y):
         raise EditError(f"the yaw of {name!r} must be a finite number of degrees")
     return round(normalise_yaw_deg(y), 6)
@@ -145,7 +153,9 @@ def _place_mesh(d: dict[str, Any], i: int, p: list[float]) -> Scene:
     """A mesh obstacle stands where its file's frame is (``position``); its gizmo, at the centre of
     its bounding box. The frame is shifted so that this centre lands on ``p`` [m]."""
     c = np.array(_reparse(d).obstacles[i].center)
-    d["obstacles"][i]["position"] = [float(x) for x in np.round(np.array(d["obstacles"][i]["position"]) + p - c, 9)]
+    d["obstacles"][i]["position"] = [
+        float(x) for x in np.round(np.array(d["obstacles"][i]["position"]) + p - c, 9)
+    ]
     return _reparse(d)
 
 
@@ -156,8 +166,10 @@ def resize(scene: Scene, name: str, size: Sequence[float]) -> Scene:
         raise EditError(f"{name!r} is not an obstacle; only obstacles have a size")
     d = scene_to_dict(scene)
     if "mesh" in d["obstacles"][t.index]:
-        raise EditError(f"{name!r} is a mesh obstacle: its size is its mesh's times its scale; change \"scale\" "
-                        "in the scene file")
+        raise EditError(
+            f'{name!r} is a mesh obstacle: its size is its mesh\'s times its scale; change "scale" '
+            "in the scene file"
+        )
     d["obstacles"][t.index]["size"] = _vec3(size, f"the size of {name!r}")
     return room.check_in_room(scene, _reparse(d), name, "size", EDIT_SOURCE)
 
@@ -178,15 +190,24 @@ def _fresh_name(scene: Scene, stem: str) -> str:
     return f"{stem}-{k}"
 
 
-def add_obstacle(scene: Scene, center: Sequence[float] | None = None,
-                 size: Sequence[float] = DEFAULT_OBSTACLE_SIZE, kind: str = "obstacle") -> tuple[Scene, str]:
+def add_obstacle(
+    scene: Scene,
+    center: Sequence[float] | None = None,
+    size: Sequence[float] = DEFAULT_OBSTACLE_SIZE,
+    kind: str = "obstacle",
+) -> tuple[Scene, str]:
     """``scene`` with a new box obstacle (at the room's centre unless ``center`` is given) and its name."""
     lo, hi = np.array(scene.bounds.min), np.array(scene.bounds.max)
-    c = _vec3(center, "the centre") if center is not None else [float(x) for x in np.round((lo + hi) / 2, 3)]
+    c = (
+        _vec3(center, "the centre")
+        if center is not None
+        else [float(x) for x in np.round((lo + hi) / 2, 3)]
+    )
     name = _fresh_name(scene, "box")
     d = scene_to_dict(scene)
-    d["obstacles"].append({"name": name, "center": c, "size": _vec3(size, "the size"), "yaw_deg": 0.0,
-                           "kind": kind})
+    d["obstacles"].append(
+        {"name": name, "center": c, "size": _vec3(size, "the size"), "yaw_deg": 0.0, "kind": kind}
+    )
     return room.check_in_room(scene, _reparse(d), name, "size", EDIT_SOURCE), name
 
 
@@ -199,7 +220,9 @@ def remove_obstacle(scene: Scene, name: str) -> Scene:
     return _reparse(d)
 
 
-def duplicate_obstacle(scene: Scene, name: str, offset: Sequence[float] | None = None) -> tuple[Scene, str]:
+def duplicate_obstacle(
+    scene: Scene, name: str, offset: Sequence[float] | None = None
+) -> tuple[Scene, str]:
     """``scene`` with a copy of obstacle ``name`` shifted by ``offset`` [m] (default: one edge
     length along x, else -x, y or -y: the first where the whole copy stays in the room), and the
     copy's name."""
@@ -266,7 +289,7 @@ class History(Generic[T]):
             if self._undo and self._undo[-1] == before:
                 return
             self._undo.append(before)
-            del self._undo[:-self._limit]
+            del self._undo[: -self._limit]
             self._redo.clear()
 
     def undo(self, current: T) -> T | None:
@@ -363,10 +386,15 @@ class Gizmos:
     def _make(self, name: str, t: Target, pos: np.ndarray, wxyz) -> Any:
         # Translation on all axes; yaw only (rotation about z) where the target has one.
         h = self._api.add_transform_controls(
-            self.node_name(name), scale=self._scale if t.kind != "obstacle" else self._scale * 1.2,
-            disable_rotations=not t.has_yaw, depth_test=False, line_width=3.0,
+            self.node_name(name),
+            scale=self._scale if t.kind != "obstacle" else self._scale * 1.2,
+            disable_rotations=not t.has_yaw,
+            depth_test=False,
+            line_width=3.0,
             rotation_limits=((0.0, 0.0), (0.0, 0.0), (-1000.0, 1000.0)),
-            position=pos, wxyz=wxyz if t.has_yaw else (1.0, 0.0, 0.0, 0.0))
+            position=pos,
+            wxyz=wxyz if t.has_yaw else (1.0, 0.0, 0.0, 0.0),
+        )
 
         @h.on_update
         def _(event, name=name, yawable=t.has_yaw) -> None:

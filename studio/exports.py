@@ -19,8 +19,18 @@ from planner_core.plan import Plan
 from planner_core.scene import atomic_write_text
 
 RECORDING_HZ = 8.0
-RECORDED_LAYERS = ("room", "obstacles", "tasks", "start_end", "path", "approach", "base", "ee", "robot",
-                   "violations")
+RECORDED_LAYERS = (
+    "room",
+    "obstacles",
+    "tasks",
+    "start_end",
+    "path",
+    "approach",
+    "base",
+    "ee",
+    "robot",
+    "violations",
+)
 """What a reviewer needs; the translucent polyhedra are left out (big and slow in software WebGL)."""
 
 
@@ -55,7 +65,9 @@ def export(plan: Plan | None, kind: str) -> tuple[str, bytes]:
     raise ValueError(f"unknown export {kind!r} (json, csv, html)")
 
 
-def record_html(plan: Plan, rate_hz: float = RECORDING_HZ, layers: tuple[str, ...] = RECORDED_LAYERS) -> str:
+def record_html(
+    plan: Plan, rate_hz: float = RECORDING_HZ, layers: tuple[str, ...] = RECORDED_LAYERS
+) -> str:
     """A self-contained HTML page replaying ``plan`` (the robot moving along it) in real time."""
     import viser
 

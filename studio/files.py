@@ -99,22 +99,27 @@ def parse_upload(name: str, content: bytes) -> Scene:
     except UnicodeDecodeError:
         raise SceneError(source, "", "not UTF-8 text (a scene file is JSON)") from None
     except json.JSONDecodeError as e:
-        raise SceneError(source, "", f"not valid JSON: {e.msg} at line {e.lineno} column {e.colno}") from None
+        raise SceneError(
+            source, "", f"not valid JSON: {e.msg} at line {e.lineno} column {e.colno}"
+        ) from None
     return parse_scene(data, source)
 
 
 def empty_scene() -> Scene:
     """A new scene: a 6 x 6 x 3 m room, the robot in the middle, no task and no obstacle."""
-    return parse_scene({
-        "title": "new scene",
-        "bounds": {"min": [-3.0, -3.0, 0.0], "max": [3.0, 3.0, 3.0]},
-        "resolution": 0.1,
-        "start": [-1.5, 0.0, 1.5],
-        "end": [1.5, 0.0, 1.5],
-        "tasks": [],
-        "obstacles": [],
-        "params": {},
-    }, "<new scene>")
+    return parse_scene(
+        {
+            "title": "new scene",
+            "bounds": {"min": [-3.0, -3.0, 0.0], "max": [3.0, 3.0, 3.0]},
+            "resolution": 0.1,
+            "start": [-1.5, 0.0, 1.5],
+            "end": [1.5, 0.0, 1.5],
+            "tasks": [],
+            "obstacles": [],
+            "params": {},
+        },
+        "<new scene>",
+    )
 
 
 # ----------------------------------------------------------------------------- autosave

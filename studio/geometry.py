@@ -49,7 +49,9 @@ def points_in_obstacles(points: np.ndarray, obstacles: Iterable, margin: float =
 def disk_mesh(radius: float, z: float, n: int = 40) -> tuple[np.ndarray, np.ndarray]:
     """A flat disk of ``radius`` [m] at height ``z`` [m]: vertices (n+1, 3), faces (n, 3)."""
     a = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
-    v = np.vstack([[0.0, 0.0, z], np.stack([radius * np.cos(a), radius * np.sin(a), np.full(n, z)], axis=1)])
+    v = np.vstack(
+        [[0.0, 0.0, z], np.stack([radius * np.cos(a), radius * np.sin(a), np.full(n, z)], axis=1)]
+    )
     f = np.array([[0, 1 + k, 1 + (k + 1) % n] for k in range(n)])
     return v, f
 
@@ -64,8 +66,14 @@ def cylinder_mesh(radius: float, height: float, n: int = 32) -> tuple[np.ndarray
     k = np.arange(n)
     k1 = (k + 1) % n
     top, bottom = 2 * n, 2 * n + 1
-    f = np.vstack([np.stack([np.full(n, top), k, k1], axis=1), np.stack([np.full(n, bottom), n + k1, n + k], axis=1),
-                   np.stack([k, n + k, n + k1], axis=1), np.stack([k, n + k1, k1], axis=1)])
+    f = np.vstack(
+        [
+            np.stack([np.full(n, top), k, k1], axis=1),
+            np.stack([np.full(n, bottom), n + k1, n + k], axis=1),
+            np.stack([k, n + k, n + k1], axis=1),
+            np.stack([k, n + k1, k1], axis=1),
+        ]
+    )
     return v, f
 
 
@@ -86,7 +94,9 @@ def arrow_segments(a: np.ndarray, b: np.ndarray, head: float = 0.08) -> np.ndarr
     return np.array([[a, b], [b, b - h * d + 0.5 * h * side], [b, b - h * d - 0.5 * h * side]])
 
 
-def merge_meshes(meshes: Iterable[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray] | None:
+def merge_meshes(
+    meshes: Iterable[tuple[np.ndarray, np.ndarray]],
+) -> tuple[np.ndarray, np.ndarray] | None:
     vs, fs, off = [], [], 0
     for v, f in meshes:
         vs.append(v)

@@ -19,8 +19,11 @@ from .layers import LAYERS
 from .timeline import SPEEDS
 
 Handle = Any  # a viser GUI handle (viser's handle classes are generic and private)
-EXPORTS = (("json", "Download plan (JSON)"), ("csv", "Download table (CSV, 100 Hz)"),
-           ("html", "Download recording (HTML)"))
+EXPORTS = (
+    ("json", "Download plan (JSON)"),
+    ("csv", "Download table (CSV, 100 Hz)"),
+    ("html", "Download recording (HTML)"),
+)
 DEFAULT_OBSTACLE_FIELDS = ((0.4, 0.4, 0.4), 0.0)
 
 
@@ -125,16 +128,31 @@ class Gui:
     commands: Commands
 
 
-def build_status(gui, title: str, status_text: str, autosave_found: bool, scenes_dir: Path) -> StatusPanel:
+def build_status(
+    gui, title: str, status_text: str, autosave_found: bool, scenes_dir: Path
+) -> StatusPanel:
     t = gui.add_markdown(title_markdown(title))
-    restore = gui.add_button("Restore autosave", color="yellow", visible=autosave_found,
-                             hint=f"the working scene autosaved in {scenes_dir} before the last stop "
-                                  "(kept aside until you restore or discard it; undo goes back)")
-    discard = gui.add_button("Discard autosave", visible=autosave_found,
-                             hint="delete that autosave (the next one, if an earlier stop left more, is offered then)")
+    restore = gui.add_button(
+        "Restore autosave",
+        color="yellow",
+        visible=autosave_found,
+        hint=f"the working scene autosaved in {scenes_dir} before the last stop "
+        "(kept aside until you restore or discard it; undo goes back)",
+    )
+    discard = gui.add_button(
+        "Discard autosave",
+        visible=autosave_found,
+        hint="delete that autosave (the next one, if an earlier stop left more, is offered then)",
+    )
     with gui.add_folder("Status"):
-        return StatusPanel(t, restore, discard, gui.add_text("Status", status_text, disabled=True),
-                           gui.add_number("Plans drawn", 0, disabled=True), gui.add_markdown("Planning..."))
+        return StatusPanel(
+            t,
+            restore,
+            discard,
+            gui.add_text("Status", status_text, disabled=True),
+            gui.add_number("Plans drawn", 0, disabled=True),
+            gui.add_markdown("Planning..."),
+        )
 
 
 def build_timeline(gui) -> TimelinePanel:
@@ -144,9 +162,14 @@ def build_timeline(gui) -> TimelinePanel:
             gui.add_slider("Time [s]", min=0.0, max=1.0, step=0.01, initial_value=0.0),
             gui.add_dropdown("Speed", SPEEDS, initial_value="1"),
             gui.add_text("Phase", "-", disabled=True),
-            gui.add_text("Collision model", "-", disabled=True,
-                         hint="what the verifier checks now: the flying sphere, or near a task "
-                              "(t_approach to t_depart) the rotor disk and the shape polyhedron"))
+            gui.add_text(
+                "Collision model",
+                "-",
+                disabled=True,
+                hint="what the verifier checks now: the flying sphere, or near a task "
+                "(t_approach to t_depart) the rotor disk and the shape polyhedron",
+            ),
+        )
 
 
 def build_edit(gui, scene: Scene) -> EditPanel:
@@ -155,12 +178,16 @@ def build_edit(gui, scene: Scene) -> EditPanel:
     size, yaw = (tuple(o0.size), float(o0.yaw_deg)) if o0 else DEFAULT_OBSTACLE_FIELDS
     with gui.add_folder("Edit"):
         return EditPanel(
-            gui.add_button("Undo"), gui.add_button("Redo"), gui.add_button("Replan"),
+            gui.add_button("Undo"),
+            gui.add_button("Redo"),
+            gui.add_button("Replan"),
             gui.add_dropdown("Obstacle", names, initial_value=names[0]),
             gui.add_vector3("Size [m]", size, step=0.05, min=(0.01, 0.01, 0.01)),
             yaw_field(gui, yaw),
-            gui.add_button("Add obstacle"), gui.add_button("Duplicate obstacle"),
-            gui.add_button("Remove obstacle", color="red"))
+            gui.add_button("Add obstacle"),
+            gui.add_button("Duplicate obstacle"),
+            gui.add_button("Remove obstacle", color="red"),
+        )
 
 
 YAW_STEP_DEG = 5.0
@@ -170,7 +197,9 @@ YAW_STEP_DEG = 5.0
 def yaw_field(gui, yaw: float) -> Handle:
     # viser derives the decimals shown (and kept from typing) from the step: 5 would round
     # -105.5 to -105. One decimal, with arrows that still step by 5.
-    h = gui.add_number("Yaw [deg]", yaw, step=YAW_STEP_DEG, hint="turned about z; normalised into (-180, 180]")
+    h = gui.add_number(
+        "Yaw [deg]", yaw, step=YAW_STEP_DEG, hint="turned about z; normalised into (-180, 180]"
+    )
     h.precision = 1
     return h
 
@@ -185,7 +214,8 @@ def build_files(gui, file_names: tuple[str, ...], scenes_dir: Path, stem: str) -
             gui.add_upload_button("Open from computer...", mime_type="application/json"),
             gui.add_button("Save scene", hint=f"bundled scenes are saved into {scenes_dir}"),
             gui.add_text("Save as name", stem),
-            gui.add_button("Save as", hint=f"into {scenes_dir}"))
+            gui.add_button("Save as", hint=f"into {scenes_dir}"),
+        )
 
 
 def build_params(gui, scene: Scene) -> ParamsPanel:
@@ -199,10 +229,13 @@ def build_params(gui, scene: Scene) -> ParamsPanel:
                 for name in names:
                     s, v = specs[name], vals[name]
                     if s.kind == "choice":
-                        fields[name] = gui.add_dropdown(s.label, s.options, initial_value=v, hint=s.help)
+                        fields[name] = gui.add_dropdown(
+                            s.label, s.options, initial_value=v, hint=s.help
+                        )
                     elif s.kind == "vec3":
-                        fields[name] = gui.add_vector3(s.label, tuple(float(x) for x in v), step=s.step,
-                                                       hint=s.hint)
+                        fields[name] = gui.add_vector3(
+                            s.label, tuple(float(x) for x in v), step=s.step, hint=s.hint
+                        )
                     else:
                         fields[name] = gui.add_number(s.label, v, step=s.step, hint=s.hint)
     return ParamsPanel(reset, fields)
@@ -221,8 +254,11 @@ def build_plots(gui) -> PlotsPanel:
 def build_layers(gui, toggles: dict[str, bool], show_gizmos: bool) -> LayersPanel:
     with gui.add_folder("Layers", expand_by_default=False):
         boxes = {spec.key: gui.add_checkbox(spec.label, toggles[spec.key]) for spec in LAYERS}
-        return LayersPanel(boxes, gui.add_checkbox("Speed as colour", True),
-                           gui.add_checkbox("Edit gizmos", show_gizmos))
+        return LayersPanel(
+            boxes,
+            gui.add_checkbox("Speed as colour", True),
+            gui.add_checkbox("Edit gizmos", show_gizmos),
+        )
 
 
 def build_commands(gui) -> Commands:
@@ -230,12 +266,26 @@ def build_commands(gui) -> Commands:
         gui.add_command("Undo", description="undo the last edit", hotkey="Z", modifier="cmd/ctrl"),
         gui.add_command("Redo", description="redo", hotkey="Y", modifier="cmd/ctrl"),
         gui.add_command("Redo ", description="redo", hotkey="Z", modifier="cmd/ctrl+shift"),
-        gui.add_command("Save scene", description="save the scene", hotkey="S", modifier="cmd/ctrl"),
-        gui.add_command("Play / pause", description="the timeline", hotkey="P", modifier="alt"))
+        gui.add_command(
+            "Save scene", description="save the scene", hotkey="S", modifier="cmd/ctrl"
+        ),
+        gui.add_command("Play / pause", description="the timeline", hotkey="P", modifier="alt"),
+    )
 
 
-def build_gui(gui, *, title: str, status_text: str, autosave_found: bool, scenes_dir: Path, scene: Scene,
-              file_names: tuple[str, ...], stem: str, toggles: dict[str, bool], show_gizmos: bool) -> Gui:
+def build_gui(
+    gui,
+    *,
+    title: str,
+    status_text: str,
+    autosave_found: bool,
+    scenes_dir: Path,
+    scene: Scene,
+    file_names: tuple[str, ...],
+    stem: str,
+    toggles: dict[str, bool],
+    show_gizmos: bool,
+) -> Gui:
     """The whole sidebar, top to bottom, in the order ``docs/studio.md`` describes it."""
     status = build_status(gui, title, status_text, autosave_found, scenes_dir)
     timeline = build_timeline(gui)

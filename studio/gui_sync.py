@@ -90,7 +90,9 @@ def show_params(gui: Gui, scene: Scene) -> None:
     vals = parameters.values(scene)
     for spec in parameters.param_specs():
         v = vals[spec.name]
-        set_value(gui.params.fields[spec.name], tuple(float(x) for x in v) if spec.kind == "vec3" else v)
+        set_value(
+            gui.params.fields[spec.name], tuple(float(x) for x in v) if spec.kind == "vec3" else v
+        )
 
 
 class PanelSync:
@@ -129,12 +131,21 @@ class PanelSync:
 
     def _status(self, f: Frame) -> None:
         s = self.gui.status
-        self.status_text = one_line(f.latest, f.counter, f.error) if not f.refusal else \
-            f"edit refused: {f.refusal}"
+        self.status_text = (
+            one_line(f.latest, f.counter, f.error)
+            if not f.refusal
+            else f"edit refused: {f.refusal}"
+        )
         s.status.value = self.status_text
         s.counter.value = f.counter
-        s.details.content = details_markdown(f.latest, f.counter, shown_is_last_good=f.shown is not f.latest,
-                                             error=f.error, refused=f.refusal, no_avoidance=f.no_avoidance)
+        s.details.content = details_markdown(
+            f.latest,
+            f.counter,
+            shown_is_last_good=f.shown is not f.latest,
+            error=f.error,
+            refused=f.refusal,
+            no_avoidance=f.no_avoidance,
+        )
 
 
 class PlotPanel:
@@ -165,8 +176,9 @@ class PlotPanel:
             self.handles = {}
             with self._folder:
                 for c in self.charts:
-                    self.handles[c.key] = self._server.gui.add_uplot(**plots.uplot_args(c, t), aspect=1.6,
-                                                                     visible=show)
+                    self.handles[c.key] = self._server.gui.add_uplot(
+                        **plots.uplot_args(c, t), aspect=1.6, visible=show
+                    )
             return
         for c in self.charts:
             h = self.handles[c.key]

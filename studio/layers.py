@@ -64,7 +64,9 @@ LAYERS: tuple[LayerSpec, ...] = (
     LayerSpec("corridor", "Moving-stage corridor", "/plan/corridor"),
     LayerSpec("manipulation", "Manipulation polyhedra", "/plan/manipulation"),
     LayerSpec("approach", "Approach: hover points and directions", "/plan/approach"),
-    LayerSpec("approach_tubes", "Approach tubes (straight ways in and out)", "/plan/approach_tubes"),
+    LayerSpec(
+        "approach_tubes", "Approach tubes (straight ways in and out)", "/plan/approach_tubes"
+    ),
     LayerSpec("base", "Base trajectory", "/plan/base"),
     LayerSpec("ee", "End-effector trajectory", "/plan/ee"),
     LayerSpec("collision_model", "Collision model (now)", "/robot/collision_model"),
@@ -101,7 +103,9 @@ class LayerDrawer(PlanLayers):
         for top in ("/scene", "/plan", "/robot"):
             self.api.add_frame(top, show_axes=False)
         for spec in LAYERS:
-            self.roots[spec.key] = self.api.add_frame(spec.root, show_axes=False, visible=spec.default)
+            self.roots[spec.key] = self.api.add_frame(
+                spec.root, show_axes=False, visible=spec.default
+            )
             self._nodes[spec.key] = {}
         self.roots["failure"] = self.api.add_frame(FAILURE_ROOT, show_axes=False)
         self._nodes["failure"] = {}
@@ -124,8 +128,9 @@ class LayerDrawer(PlanLayers):
         return n.handle if n is not None else None
 
     # ------------------------------------------------------------------ scene
-    def draw_scene(self, scene: Scene, highlight_obstacle: str | None = None,
-                   highlight_task: int | None = None) -> None:
+    def draw_scene(
+        self, scene: Scene, highlight_obstacle: str | None = None, highlight_task: int | None = None
+    ) -> None:
         self._draw_room(scene)
         self._draw_obstacles(scene, highlight_obstacle)
         self._draw_tasks(scene, highlight_task)
@@ -137,10 +142,22 @@ class LayerDrawer(PlanLayers):
             e = box_edges(lo, hi)
             L.lines("edges", e, solid_colors(len(e), P.ROOM_EDGES), thickness=0.012)
             key = (tuple(lo), tuple(hi))
-            L.raw(f"grid_{abs(hash(key))}", "grid", lambda path: self.api.add_grid(
-                path, width=float(hi[0] - lo[0]), height=float(hi[1] - lo[1]), plane="xy", cell_size=0.5,
-                section_size=1.0, cell_color=_t(P.GRID_CELL), section_color=_t(P.GRID_SECTION), shadow_opacity=0.0,
-                position=((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2] + 1e-3)))
+            L.raw(
+                f"grid_{abs(hash(key))}",
+                "grid",
+                lambda path: self.api.add_grid(
+                    path,
+                    width=float(hi[0] - lo[0]),
+                    height=float(hi[1] - lo[1]),
+                    plane="xy",
+                    cell_size=0.5,
+                    section_size=1.0,
+                    cell_color=_t(P.GRID_CELL),
+                    section_color=_t(P.GRID_SECTION),
+                    shadow_opacity=0.0,
+                    position=((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2] + 1e-3),
+                ),
+            )
 
     def _draw_obstacles(self, scene: Scene, highlight: str | None) -> None:
         with self.layer("obstacles") as L:
@@ -149,11 +166,23 @@ class LayerDrawer(PlanLayers):
                 bad = o.name == highlight
                 color = P.FAILURE if bad else P.OBSTACLE.get(o.kind, P.OBSTACLE["obstacle"])
                 opacity = 0.55 if (o.kind == "screen" and not bad) else None
-                L.box(key, color=_t(color), dimensions=tuple(float(x) for x in o.size), position=tuple(o.center),
-                      wxyz=yaw_to_wxyz(o.yaw), opacity=opacity, cast_shadow=False, receive_shadow=False)
+                L.box(
+                    key,
+                    color=_t(color),
+                    dimensions=tuple(float(x) for x in o.size),
+                    position=tuple(o.center),
+                    wxyz=yaw_to_wxyz(o.yaw),
+                    opacity=opacity,
+                    cast_shadow=False,
+                    receive_shadow=False,
+                )
                 e = obstacle_box_edges(o)
-                L.lines(key + "_edges", e, solid_colors(len(e), P.FAILURE if bad else P.dim(color, -0.35)),
-                        thickness=0.02 if bad else 0.006)
+                L.lines(
+                    key + "_edges",
+                    e,
+                    solid_colors(len(e), P.FAILURE if bad else P.dim(color, -0.35)),
+                    thickness=0.02 if bad else 0.006,
+                )
 
     def _draw_tasks(self, scene: Scene, highlight: int | None) -> None:
         with self.layer("tasks") as L:
@@ -161,22 +190,53 @@ class LayerDrawer(PlanLayers):
                 key = f"task{i}"
                 p = np.array(t.position, float)
                 if t.kind == "pick":
-                    L.box(key + "_pick", color=_t(P.OBJECT), dimensions=(0.1, 0.06, 0.06), position=tuple(p),
-                          wxyz=yaw_to_wxyz(t.yaw), cast_shadow=False)
+                    L.box(
+                        key + "_pick",
+                        color=_t(P.OBJECT),
+                        dimensions=(0.1, 0.06, 0.06),
+                        position=tuple(p),
+                        wxyz=yaw_to_wxyz(t.yaw),
+                        cast_shadow=False,
+                    )
                 else:
-                    L.box(key + "_place", color=_t(P.TARGET), dimensions=(0.16, 0.12, 0.012),
-                          position=tuple(p - [0, 0, 0.03]), wxyz=yaw_to_wxyz(t.yaw), opacity=0.8, cast_shadow=False)
+                    L.box(
+                        key + "_place",
+                        color=_t(P.TARGET),
+                        dimensions=(0.16, 0.12, 0.012),
+                        position=tuple(p - [0, 0, 0.03]),
+                        wxyz=yaw_to_wxyz(t.yaw),
+                        opacity=0.8,
+                        cast_shadow=False,
+                    )
                 d = np.array([math.cos(t.yaw), math.sin(t.yaw), 0.0])
                 tip = p + 0.3 * d
                 side = np.array([-d[1], d[0], 0.0])
-                arrow = np.array([[p, tip], [tip, tip - 0.07 * d + 0.04 * side], [tip, tip - 0.07 * d - 0.04 * side]])
+                arrow = np.array(
+                    [
+                        [p, tip],
+                        [tip, tip - 0.07 * d + 0.04 * side],
+                        [tip, tip - 0.07 * d - 0.04 * side],
+                    ]
+                )
                 L.lines(key + "_yaw", arrow, solid_colors(3, P.YAW_ARROW), thickness=0.012)
                 if highlight == i:
-                    L.sphere(key + "_bad", radius=0.14, color=_t(P.FAILURE), position=tuple(p), wireframe=True)
+                    L.sphere(
+                        key + "_bad",
+                        radius=0.14,
+                        color=_t(P.FAILURE),
+                        position=tuple(p),
+                        wireframe=True,
+                    )
 
     def _draw_start_end(self, scene: Scene) -> None:
         with self.layer("start_end") as L:
-            L.sphere("start", radius=0.07, color=_t(P.START), position=tuple(scene.start), cast_shadow=False)
+            L.sphere(
+                "start",
+                radius=0.07,
+                color=_t(P.START),
+                position=tuple(scene.start),
+                cast_shadow=False,
+            )
             L.sphere("end", radius=0.09, color=_t(P.END), wireframe=True, position=tuple(scene.end))
 
     # ------------------------------------------------------------------ plan
@@ -196,8 +256,20 @@ class LayerDrawer(PlanLayers):
             if point is None:
                 return
             p = tuple(float(x) for x in point)
-            L.sphere("point", radius=0.08, color=_t(P.FAILURE), position=p, opacity=0.85, cast_shadow=False)
-            L.label("label", f"failed: {failure.stage}", position=(p[0], p[1], p[2] + 0.15), anchor="bottom-center")
+            L.sphere(
+                "point",
+                radius=0.08,
+                color=_t(P.FAILURE),
+                position=p,
+                opacity=0.85,
+                cast_shadow=False,
+            )
+            L.label(
+                "label",
+                f"failed: {failure.stage}",
+                position=(p[0], p[1], p[2] + 0.15),
+                anchor="bottom-center",
+            )
 
     # ------------------------------------------------------------------ robot
     def draw_violations(self, points) -> None:
@@ -205,8 +277,14 @@ class LayerDrawer(PlanLayers):
         (``points``: ``(name, position, t)`` from ``plots.violation_points``)."""
         with self.layer("violations") as L:
             for k, (name, p, t) in enumerate(points):
-                L.sphere(f"m{k}", radius=0.09, color=_t(P.FAILURE), position=tuple(float(x) for x in p))
-                L.label(f"l{k}", f"{name} at t = {t:.2f} s", position=tuple(float(x) for x in p + [0, 0, 0.2]))
+                L.sphere(
+                    f"m{k}", radius=0.09, color=_t(P.FAILURE), position=tuple(float(x) for x in p)
+                )
+                L.label(
+                    f"l{k}",
+                    f"{name} at t = {t:.2f} s",
+                    position=tuple(float(x) for x in p + [0, 0, 0.2]),
+                )
 
     def draw_robot(self, pose: RobotPose | None, dimmed: bool = False) -> None:
         """The robot at one instant (body and rotor disk move as one frame; the arm is redrawn)."""
@@ -215,18 +293,41 @@ class LayerDrawer(PlanLayers):
             if pose is None:
                 return
             L.frame("body", position=tuple(pose.position), wxyz=tuple(rotation_to_wxyz(pose.R)))
-            arms = np.array([[[-0.17, -0.17, 0.0], [0.17, 0.17, 0.0]], [[-0.17, 0.17, 0.0], [0.17, -0.17, 0.0]]])
-            L.box("body/hull", color=_t(c(P.BODY)), dimensions=(0.16, 0.16, 0.06), cast_shadow=False)
+            arms = np.array(
+                [[[-0.17, -0.17, 0.0], [0.17, 0.17, 0.0]], [[-0.17, 0.17, 0.0], [0.17, -0.17, 0.0]]]
+            )
+            L.box(
+                "body/hull", color=_t(c(P.BODY)), dimensions=(0.16, 0.16, 0.06), cast_shadow=False
+            )
             L.lines("body/arms", arms, solid_colors(2, c(P.BODY)), thickness=0.02)
             v, f = disk_mesh(pose.rotor_radius, 0.04)
-            L.mesh("body/disk", v, f, color=_t(c(P.ROTOR_DISK)), opacity=0.3 * (0.6 if dimmed else 1.0),
-                   side="double", cast_shadow=False, receive_shadow=False)
-            links = np.concatenate([pose.base_plate, pose.upper_links, pose.lower_links, pose.platform, pose.gripper])
-            cols = np.concatenate([
-                solid_colors(len(pose.base_plate), c(P.ARM_UPPER)), solid_colors(len(pose.upper_links), c(P.ARM_UPPER)),
-                solid_colors(len(pose.lower_links), c(P.ARM_LOWER) if pose.ik_ok else c(P.FAILURE)),
-                solid_colors(len(pose.platform), c(P.ARM_UPPER)),
-                solid_colors(len(pose.gripper), c(P.GRIPPER_CLOSED if pose.phase == "gripping" else P.GRIPPER))])
+            L.mesh(
+                "body/disk",
+                v,
+                f,
+                color=_t(c(P.ROTOR_DISK)),
+                opacity=0.3 * (0.6 if dimmed else 1.0),
+                side="double",
+                cast_shadow=False,
+                receive_shadow=False,
+            )
+            links = np.concatenate(
+                [pose.base_plate, pose.upper_links, pose.lower_links, pose.platform, pose.gripper]
+            )
+            cols = np.concatenate(
+                [
+                    solid_colors(len(pose.base_plate), c(P.ARM_UPPER)),
+                    solid_colors(len(pose.upper_links), c(P.ARM_UPPER)),
+                    solid_colors(
+                        len(pose.lower_links), c(P.ARM_LOWER) if pose.ik_ok else c(P.FAILURE)
+                    ),
+                    solid_colors(len(pose.platform), c(P.ARM_UPPER)),
+                    solid_colors(
+                        len(pose.gripper),
+                        c(P.GRIPPER_CLOSED if pose.phase == "gripping" else P.GRIPPER),
+                    ),
+                ]
+            )
             L.lines("links", links, cols, thickness=0.012)
 
     def draw_collision_model(self, model: CollisionModel | None, dimmed: bool = False) -> None:
@@ -241,13 +342,38 @@ class LayerDrawer(PlanLayers):
                 return
             centre = tuple(float(x) for x in model.center)
             if model.kind == "sphere":
-                L.sphere("sphere", radius=float(model.radius), color=_t(c(P.SHAPE)), position=centre,
-                         opacity=P.SPHERE_OPACITY * op, cast_shadow=False, receive_shadow=False)
+                L.sphere(
+                    "sphere",
+                    radius=float(model.radius),
+                    color=_t(c(P.SHAPE)),
+                    position=centre,
+                    opacity=P.SPHERE_OPACITY * op,
+                    cast_shadow=False,
+                    receive_shadow=False,
+                )
                 return
             v, f = cylinder_mesh(model.radius, model.thickness)
-            L.mesh("disk", v, f, color=_t(c(P.SHAPE)), opacity=P.SHAPE_OPACITY * op, position=centre,
-                   wxyz=tuple(float(x) for x in rotation_to_wxyz(model.R)), flat_shading=True, side="double",
-                   cast_shadow=False, receive_shadow=False)
-            L.mesh("polyhedron", model.shape_vertices, model.shape_faces, color=_t(c(P.SHAPE)),
-                   opacity=P.SHAPE_OPACITY * op, flat_shading=True, side="double", cast_shadow=False,
-                   receive_shadow=False)
+            L.mesh(
+                "disk",
+                v,
+                f,
+                color=_t(c(P.SHAPE)),
+                opacity=P.SHAPE_OPACITY * op,
+                position=centre,
+                wxyz=tuple(float(x) for x in rotation_to_wxyz(model.R)),
+                flat_shading=True,
+                side="double",
+                cast_shadow=False,
+                receive_shadow=False,
+            )
+            L.mesh(
+                "polyhedron",
+                model.shape_vertices,
+                model.shape_faces,
+                color=_t(c(P.SHAPE)),
+                opacity=P.SHAPE_OPACITY * op,
+                flat_shading=True,
+                side="double",
+                cast_shadow=False,
+                receive_shadow=False,
+            )

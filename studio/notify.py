@@ -27,8 +27,14 @@ class Notifier:
         self._keyed: dict[tuple[int, str], Any] = {}  # (client id, key) -> its shown toast
         self._lock = threading.Lock()
 
-    def send(self, title: str, body: str, seconds: float | None = 5.0, color: str | None = None,
-             key: str | None = None) -> int:
+    def send(
+        self,
+        title: str,
+        body: str,
+        seconds: float | None = 5.0,
+        color: str | None = None,
+        key: str | None = None,
+    ) -> int:
         """Show ``title`` / ``body`` for ``seconds`` [s] (None: until closed); return how many
         browsers it was sent to."""
         if self.server is None:
@@ -47,7 +53,9 @@ class Notifier:
                     old = self._keyed.pop((cid, key), None) if key is not None else None
                     if old is not None:
                         old.remove()
-                    h = client.add_notification(title, body, auto_close_seconds=seconds, color=color)
+                    h = client.add_notification(
+                        title, body, auto_close_seconds=seconds, color=color
+                    )
                 except Exception:  # noqa: BLE001 - this browser went away; the others still get it
                     log.debug("toast to client %s failed", cid, exc_info=True)
                     continue

@@ -21,7 +21,11 @@ ROOM_EDGES = rgb(120, 120, 120)
 GRID_CELL = rgb(215, 215, 215)
 GRID_SECTION = rgb(170, 170, 170)
 
-OBSTACLE = {"obstacle": rgb(150, 140, 130), "screen": rgb(125, 138, 160), "support": rgb(135, 120, 100)}
+OBSTACLE = {
+    "obstacle": rgb(150, 140, 130),
+    "screen": rgb(125, 138, 160),
+    "support": rgb(135, 120, 100),
+}
 OBJECT = rgb(235, 120, 20)
 TARGET = rgb(30, 140, 60)
 YAW_ARROW = rgb(40, 40, 40)

@@ -23,13 +23,33 @@ from .editing import EDIT_SOURCE, EditError, _reparse
 
 GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("Limits", ("base_v_max", "base_a_max", "ee_v_max", "ee_a_max")),
-    ("Robot and collision loop", ("r_S", "l_C", "l_S", "alpha", "collision_max_iterations", "collision_sample_dt")),
+    (
+        "Robot and collision loop",
+        ("r_S", "l_C", "l_S", "alpha", "collision_max_iterations", "collision_sample_dt"),
+    ),
     ("Manipulation", ("t_grip", "grasp_cone_deg", "tau_C")),
-    ("Near a task", ("rotor_thickness", "approach_elevation_deg", "hover_distance_max", "approach_tube_halfwidth",
-                     "base_helps_candidates")),
+    (
+        "Near a task",
+        (
+            "rotor_thickness",
+            "approach_elevation_deg",
+            "hover_distance_max",
+            "approach_tube_halfwidth",
+            "base_helps_candidates",
+        ),
+    ),
     ("Workspace", ("workspace", "tilt_max_deg")),
-    ("Trajectories", ("base_degree", "ee_degree", "base_qp_solver", "speed_fraction", "time_retries",
-                      "time_growth")),
+    (
+        "Trajectories",
+        (
+            "base_degree",
+            "ee_degree",
+            "base_qp_solver",
+            "speed_fraction",
+            "time_retries",
+            "time_growth",
+        ),
+    ),
     ("Corridor", ("corridor_overlap_radius", "corridor_local_box")),
     ("Verification", ("sample_dt", "gravity")),
 )
@@ -46,8 +66,9 @@ class Range:
     hi_open: bool = False
 
     def contains(self, v: float) -> bool:
-        return ((self.lo is None or (v > self.lo if self.lo_open else v >= self.lo))
-                and (self.hi is None or (v < self.hi if self.hi_open else v <= self.hi)))
+        return (self.lo is None or (v > self.lo if self.lo_open else v >= self.lo)) and (
+            self.hi is None or (v < self.hi if self.hi_open else v <= self.hi)
+        )
 
     def words(self, unit: str = "") -> str:
         """``above 0 and at most 5 m``, ``from 0.05 to 20 m/s``, ... (empty without bounds)."""
@@ -66,7 +87,12 @@ def range_of(name: str) -> Range:
     """The range ``Params`` states for field ``name`` (the one place the limits are written)."""
     r: dict[str, Any] = {}
     for m in Params.model_fields[name].metadata:
-        for attr, key, open_ in (("ge", "lo", False), ("gt", "lo", True), ("le", "hi", False), ("lt", "hi", True)):
+        for attr, key, open_ in (
+            ("ge", "lo", False),
+            ("gt", "lo", True),
+            ("le", "hi", False),
+            ("lt", "hi", True),
+        ):
             v = getattr(m, attr, None)
             if v is not None:
                 r[key], r[f"{key}_open"] = float(v), open_
@@ -113,7 +139,9 @@ def _step(default: float) -> float:
 def param_specs() -> list[ParamSpec]:
     """Every ``Params`` field, in the order of ``GROUPS`` (fields not grouped come last)."""
     fields = Params.model_fields
-    order = [n for _, names in GROUPS for n in names] + [n for n in fields if not any(n in g for _, g in GROUPS)]
+    order = [n for _, names in GROUPS for n in names] + [
+        n for n in fields if not any(n in g for _, g in GROUPS)
+    ]
     out = []
     for name in order:
         f = fields[name]
@@ -123,10 +151,21 @@ def param_specs() -> list[ParamSpec]:
         if typing.get_origin(ann) is typing.Literal:
             out.append(ParamSpec(name, "choice", "", desc, default, tuple(typing.get_args(ann))))
         elif ann is int:
-            out.append(ParamSpec(name, "int", unit_of(desc), desc, default, step=1, range=range_of(name)))
+            out.append(
+                ParamSpec(name, "int", unit_of(desc), desc, default, step=1, range=range_of(name))
+            )
         elif ann is float:
-            out.append(ParamSpec(name, "float", unit_of(desc), desc, default, step=_step(default),
-                                 range=range_of(name)))
+            out.append(
+                ParamSpec(
+                    name,
+                    "float",
+                    unit_of(desc),
+                    desc,
+                    default,
+                    step=_step(default),
+                    range=range_of(name),
+                )
+            )
         else:  # a vector field (none today; the panel keeps a three-number editor for one)
             out.append(ParamSpec(name, "vec3", "", desc, tuple(default), step=0.05))
     return out
@@ -146,7 +185,11 @@ def _coerce(s: ParamSpec, value: Any) -> Any:
             return int(value)
         return value
     if s.kind == "float":
-        return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else value
+        return (
+            float(value)
+            if isinstance(value, (int, float)) and not isinstance(value, bool)
+            else value
+        )
     if s.kind == "vec3":
         try:
             return [float(x) for x in value]
@@ -170,8 +213,11 @@ def check_range(s: ParamSpec, v: Any) -> None:
         return  # not a number at all: the scene's validation names the type
     if not s.range.contains(float(v)):
         unit = f" {s.unit}" if s.unit else ""
-        raise SceneError(EDIT_SOURCE, f"params.{s.name}", f"{v:g}{unit} is outside its range, "
-                         f"{s.range.words(s.unit)}")
+        raise SceneError(
+            EDIT_SOURCE,
+            f"params.{s.name}",
+            f"{v:g}{unit} is outside its range, {s.range.words(s.unit)}",
+        )
 
 
 def set_param(scene: Scene, name: str, value: Any) -> Scene:
@@ -200,5 +246,7 @@ def reset_params(scene: Scene) -> Scene:
 def values(scene: Scene) -> dict[str, Any]:
     """Every parameter's value in ``scene`` (its overrides on the paper's values)."""
     p = scene.planner_params()
-    return {n: (tuple(getattr(p, n)) if isinstance(getattr(p, n), tuple) else getattr(p, n))
-            for n in Params.model_fields}
+    return {
+        n: (tuple(getattr(p, n)) if isinstance(getattr(p, n), tuple) else getattr(p, n))
+        for n in Params.model_fields
+    }

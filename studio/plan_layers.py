@@ -13,15 +13,23 @@ import numpy as np
 from planner_core.plan import Manipulation, Plan
 
 from . import palette as P
-from .geometry import arrow_segments, merge_meshes, obstacle_box_edges, points_in_obstacles, segments_of
+from .geometry import (
+    arrow_segments,
+    merge_meshes,
+    obstacle_box_edges,
+    points_in_obstacles,
+    segments_of,
+)
 from .palette import rgb_tuple as _t
 from .palette import shade, solid_colors
 from .retained import Batch, MeshCache
 
 MAX_LINE_POINTS = 400
-CORRIDOR_KINDS = (("moving", "corridor", P.CORRIDOR, P.CORRIDOR_OPACITY),
-                  ("manipulation", "manipulation", P.MANIPULATION, P.MANIPULATION_OPACITY),
-                  ("approach", "approach_tubes", P.APPROACH, P.APPROACH_OPACITY))
+CORRIDOR_KINDS = (
+    ("moving", "corridor", P.CORRIDOR, P.CORRIDOR_OPACITY),
+    ("manipulation", "manipulation", P.MANIPULATION, P.MANIPULATION_OPACITY),
+    ("approach", "approach_tubes", P.APPROACH, P.APPROACH_OPACITY),
+)
 """Corridor spans by ``kind``: the layer that draws them, its colour and opacity."""
 
 
@@ -39,7 +47,9 @@ def decimate(n: int, keep: np.ndarray | None = None, limit: int = MAX_LINE_POINT
     return np.flatnonzero(mask)
 
 
-def speed_colors(v: np.ndarray, lo: np.ndarray, hi: np.ndarray, v_ref: float | None = None) -> np.ndarray:
+def speed_colors(
+    v: np.ndarray, lo: np.ndarray, hi: np.ndarray, v_ref: float | None = None
+) -> np.ndarray:
     """Per-vertex colours (m-1, 2, 3) of a polyline from speeds ``|v|`` (m,), slow ``lo`` to fast ``hi``."""
     s = np.linalg.norm(np.asarray(v, float), axis=1)
     ref = v_ref if v_ref else max(float(s.max()) if len(s) else 0.0, 1e-6)
@@ -47,7 +57,9 @@ def speed_colors(v: np.ndarray, lo: np.ndarray, hi: np.ndarray, v_ref: float | N
     return np.stack([c[:-1], c[1:]], axis=1)
 
 
-def collision_stretches(plan: Plan, ee: np.ndarray, windows: np.ndarray, n_along: int = 6) -> np.ndarray:
+def collision_stretches(
+    plan: Plan, ee: np.ndarray, windows: np.ndarray, n_along: int = 6
+) -> np.ndarray:
     """Segments (k, 2, 3) of the end-effector trajectory ``ee`` (samples of ``plan``) along which
     the arm, approximated by the segment from the base to the end-effector, meets an obstacle.
 
@@ -97,7 +109,16 @@ class PlanLayers:
         raise NotImplementedError
 
     def clear_plan(self) -> None:
-        for key in ("path", "corridor", "manipulation", "approach", "approach_tubes", "base", "ee", "collision"):
+        for key in (
+            "path",
+            "corridor",
+            "manipulation",
+            "approach",
+            "approach_tubes",
+            "base",
+            "ee",
+            "collision",
+        ):
             with self.layer(key):
                 pass
 
@@ -119,8 +140,13 @@ class PlanLayers:
                 s = np.concatenate(segs)
                 L.lines("lines", s, solid_colors(len(s), c(P.PATH)), thickness=0.012)
             if plan.waypoints is not None and len(plan.waypoints) > 2:
-                L.points("waypoints", np.asarray(plan.waypoints[1:-1]), c(P.WAYPOINT), point_size=0.06,
-                         point_shape="circle")
+                L.points(
+                    "waypoints",
+                    np.asarray(plan.waypoints[1:-1]),
+                    c(P.WAYPOINT),
+                    point_size=0.06,
+                    point_shape="circle",
+                )
 
     def _draw_corridor(self, plan: Plan, dimmed: bool) -> None:
         """The corridor polyhedra: one batched (merged) mesh per kind, duplicates drawn once."""
@@ -139,9 +165,20 @@ class PlanLayers:
                     meshes.append(m)
             merged = merge_meshes(meshes)
             with self.layer(key) as L:
-                if merged is not None:  # side="front": "double" halves the frame rate in software WebGL
-                    L.mesh("mesh", merged[0], merged[1], color=_t(c(color)), opacity=opacity * op,
-                           flat_shading=True, side="front", cast_shadow=False, receive_shadow=False)
+                if (
+                    merged is not None
+                ):  # side="front": "double" halves the frame rate in software WebGL
+                    L.mesh(
+                        "mesh",
+                        merged[0],
+                        merged[1],
+                        color=_t(c(color)),
+                        opacity=opacity * op,
+                        flat_shading=True,
+                        side="front",
+                        cast_shadow=False,
+                        receive_shadow=False,
+                    )
 
     def _draw_base(self, plan: Plan, dimmed: bool, speed_as_color: bool) -> None:
         c, s = shade(dimmed), plan.samples
@@ -149,12 +186,20 @@ class PlanLayers:
             if s is not None and len(s.t) >= 2:
                 idx = decimate(len(s.t))
                 pts = s.base_position[idx]
-                cols = speed_colors(s.base_velocity[idx], P.BASE_SLOW, P.BASE_FAST) if speed_as_color else \
-                    solid_colors(len(idx) - 1, P.BASE_SLOW)
+                cols = (
+                    speed_colors(s.base_velocity[idx], P.BASE_SLOW, P.BASE_FAST)
+                    if speed_as_color
+                    else solid_colors(len(idx) - 1, P.BASE_SLOW)
+                )
                 L.lines("line", segments_of(pts), c(cols), thickness=0.04)
             elif plan.base is not None:
                 pts = plan.base.evaluate(np.linspace(0.0, plan.base.t_end, 400))
-                L.lines("line", segments_of(pts), c(solid_colors(len(pts) - 1, P.BASE_SLOW)), thickness=0.04)
+                L.lines(
+                    "line",
+                    segments_of(pts),
+                    c(solid_colors(len(pts) - 1, P.BASE_SLOW)),
+                    thickness=0.04,
+                )
 
     def _draw_ee(self, plan: Plan, dimmed: bool, speed_as_color: bool) -> None:
         """The end-effector trajectory, the manipulation windows at full resolution."""
@@ -166,8 +211,11 @@ class PlanLayers:
                 idx = idx[np.all(np.isfinite(ee[idx]), axis=1)]
                 if len(idx) >= 2:
                     v = s.ee_velocity[idx] if s.ee_velocity is not None else np.zeros((len(idx), 3))
-                    cols = speed_colors(v, P.EE_SLOW, P.EE_FAST) if speed_as_color else \
-                        solid_colors(len(idx) - 1, P.EE_SLOW)
+                    cols = (
+                        speed_colors(v, P.EE_SLOW, P.EE_FAST)
+                        if speed_as_color
+                        else solid_colors(len(idx) - 1, P.EE_SLOW)
+                    )
                     L.lines("line", segments_of(ee[idx]), c(cols), thickness=0.025)
 
     def draw_approach(self, plan: Plan, dimmed: bool = False) -> None:
@@ -182,12 +230,24 @@ class PlanLayers:
                 ins.append(way_in)
                 outs.append(way_out)
                 if getattr(m, "hover_point", None) is not None:
-                    L.sphere(f"hover{k}", radius=0.045, color=_t(c(P.APPROACH)),
-                             position=tuple(float(x) for x in m.hover_point), cast_shadow=False, receive_shadow=False)
+                    L.sphere(
+                        f"hover{k}",
+                        radius=0.045,
+                        color=_t(c(P.APPROACH)),
+                        position=tuple(float(x) for x in m.hover_point),
+                        cast_shadow=False,
+                        receive_shadow=False,
+                    )
                 if getattr(m, "depart_point", None) is not None:
-                    L.sphere(f"depart{k}", radius=0.075, color=_t(c(P.DEPART)), wireframe=True,
-                             position=tuple(float(x) for x in m.depart_point), cast_shadow=False,
-                             receive_shadow=False)
+                    L.sphere(
+                        f"depart{k}",
+                        radius=0.075,
+                        color=_t(c(P.DEPART)),
+                        wireframe=True,
+                        position=tuple(float(x) for x in m.depart_point),
+                        cast_shadow=False,
+                        receive_shadow=False,
+                    )
             for name, segs, color in (("way_in", ins, P.APPROACH), ("way_out", outs, P.DEPART)):
                 e = np.concatenate(segs) if segs else np.zeros((0, 2, 3))
                 if len(e):
@@ -200,12 +260,25 @@ class PlanLayers:
         s = plan.samples
         with self.layer("collision") as L:
             if s is not None and s.ee_position is not None and len(s.t) >= 2:
-                stretches = collision_stretches(plan, np.asarray(s.ee_position), manipulation_mask(plan))
+                stretches = collision_stretches(
+                    plan, np.asarray(s.ee_position), manipulation_mask(plan)
+                )
                 if len(stretches):
-                    L.lines("stretches", stretches, solid_colors(len(stretches), c(P.COLLISION)), thickness=0.03)
+                    L.lines(
+                        "stretches",
+                        stretches,
+                        solid_colors(len(stretches), c(P.COLLISION)),
+                        thickness=0.03,
+                    )
             mirrors = [p for m in plan.manipulations for p in m.mirror_points]
             if mirrors:
-                L.points("mirrors", np.asarray(mirrors), c(P.MIRROR), point_size=0.05, point_shape="diamond")
+                L.points(
+                    "mirrors",
+                    np.asarray(mirrors),
+                    c(P.MIRROR),
+                    point_size=0.05,
+                    point_shape="diamond",
+                )
             names = {n for m in plan.manipulations for n in m.colliding_obstacles}
             boxes = [obstacle_box_edges(o) for o in plan.scene.obstacles if o.name in names]
             if boxes:
@@ -227,18 +300,32 @@ class PlanLayers:
                 seg = np.stack([ee[idx[:-1]], ee[idx[1:]]], axis=1)[np.diff(idx) == 1]
                 L.lines("line", seg, solid_colors(len(seg), P.NO_AVOIDANCE), thickness=0.02)
             hits, ends, named = [], [], {}  # named: obstacle -> (where to label it, the time spans)
-            for st in (x for m in plan.manipulations for x in getattr(m, "collision_stretches", ())):
+            for st in (
+                x for m in plan.manipulations for x in getattr(m, "collision_stretches", ())
+            ):
                 t0, t1 = float(st["t_start"]), float(st["t_end"])
                 inside = ee[(s.t > t0) & (s.t < t1) & finite]
-                pts = np.vstack([np.reshape(st["T_L"], (1, 3)), inside, np.reshape(st["T_R"], (1, 3))])
+                pts = np.vstack(
+                    [np.reshape(st["T_L"], (1, 3)), inside, np.reshape(st["T_R"], (1, 3))]
+                )
                 hits.append(segments_of(pts))
                 ends += [st["T_L"], st["T_R"]]
-                named.setdefault(str(st["obstacle"]), (pts[len(pts) // 2], []))[1].append(f"{t0:.2f}-{t1:.2f} s")
+                named.setdefault(str(st["obstacle"]), (pts[len(pts) // 2], []))[1].append(
+                    f"{t0:.2f}-{t1:.2f} s"
+                )
             for k, (name, (p, spans)) in enumerate(named.items()):  # one label per obstacle
-                L.label(f"hit{k}", f"no avoidance: hits {name} (t {', '.join(spans)})",
-                        position=tuple(float(x) for x in p + [0.0, 0.0, 0.12]))
+                L.label(
+                    f"hit{k}",
+                    f"no avoidance: hits {name} (t {', '.join(spans)})",
+                    position=tuple(float(x) for x in p + [0.0, 0.0, 0.12]),
+                )
             if hits:
                 e = np.concatenate(hits)
                 L.lines("stretches", e, solid_colors(len(e), P.COLLISION), thickness=0.05)
-                L.points("stretch_ends", np.asarray(ends, float), P.COLLISION, point_size=0.05,
-                         point_shape="circle")
+                L.points(
+                    "stretch_ends",
+                    np.asarray(ends, float),
+                    P.COLLISION,
+                    point_size=0.05,
+                    point_shape="circle",
+                )

@@ -60,7 +60,9 @@ class Planning:
         self._planner = planner
         self._use_process = planner is None and not in_process
         self._process: PlannerProcess | None = None
-        self._cache: collections.OrderedDict[tuple[str, bool], PlanOutcome] = collections.OrderedDict()
+        self._cache: collections.OrderedDict[tuple[str, bool], PlanOutcome] = (
+            collections.OrderedDict()
+        )
         self._cache_lock = threading.Lock()
         self.worker: LatestWorker[PlanJob, PlanOutcome] | None = None
 
@@ -89,8 +91,14 @@ class Planning:
         """The newest generation submitted (0 before the first)."""
         return self.worker.generation if self.worker is not None else 0
 
-    def submit(self, scene: Scene, no_avoidance: bool, submitted: float | None = None, force: bool = False,
-               **meta) -> int:
+    def submit(
+        self,
+        scene: Scene,
+        no_avoidance: bool,
+        submitted: float | None = None,
+        force: bool = False,
+        **meta,
+    ) -> int:
         """Plan ``scene`` (latest wins). ``force``: never from the plan cache. Plans of a drag's
         intermediate states (``phase="update"``) are not kept in the cache."""
         assert self.worker is not None, "start() first"

@@ -30,8 +30,15 @@ OVER = "#e02020"
 CURSOR = "#222222"
 AXIS_COLORS = ("#d9534f", "#3a9d3a", "#2f6fd6")  # x, y, z
 NORM_COLOR = "#111111"
-EE_CHECKS = ("ee_velocity", "ee_acceleration", "geometric_feasibility", "reachability", "grasp_hold",
-             "grasp_cone", "collision")
+EE_CHECKS = (
+    "ee_velocity",
+    "ee_acceleration",
+    "geometric_feasibility",
+    "reachability",
+    "grasp_hold",
+    "grasp_cone",
+    "collision",
+)
 
 
 @dataclass
@@ -73,14 +80,23 @@ def _limit_chart(key, title, t, v, mask, limit, unit) -> Chart:
     c = Chart(key, f"{title} [{unit}]", t)
     for i, a in enumerate("xyz"):
         c.lines.append(Line(f"{a}", v[:, i], AXIS_COLORS[i]))
-    c.lines.append(Line("|v|" if "velocity" in key else "|a|", np.linalg.norm(v, axis=1), NORM_COLOR, 1.0,
-                        (4.0, 3.0)))
+    c.lines.append(
+        Line(
+            "|v|" if "velocity" in key else "|a|",
+            np.linalg.norm(v, axis=1),
+            NORM_COLOR,
+            1.0,
+            (4.0, 3.0),
+        )
+    )
     bad = bool(over.any())
     col = LIMIT_BAD if bad else LIMIT_OK
     c.lines.append(Line(f"+limit {limit:g}", np.full(len(t), limit), col, 1.5, (6.0, 4.0), "limit"))
     c.lines.append(Line("-limit", np.full(len(t), -limit), col, 1.5, (6.0, 4.0), "limit"))
     j = np.argmax(np.where(np.isfinite(v), np.abs(v), -1.0), axis=1)
-    peak = np.where(over, v[np.arange(len(t)), j], np.nan)  # the worst axis of each sample over the limit
+    peak = np.where(
+        over, v[np.arange(len(t)), j], np.nan
+    )  # the worst axis of each sample over the limit
     c.lines.append(Line("over limit", peak, OVER, 0.0, None, "over"))
     c.violated = bad
     return c
@@ -93,7 +109,9 @@ def manipulation_windows(plan: Plan, t: np.ndarray) -> np.ndarray:
     return m
 
 
-def ee_in_task_frame(plan: Plan, t: np.ndarray, p_B: np.ndarray, p_E: np.ndarray, yaw_B: np.ndarray) -> np.ndarray:
+def ee_in_task_frame(
+    plan: Plan, t: np.ndarray, p_B: np.ndarray, p_E: np.ndarray, yaw_B: np.ndarray
+) -> np.ndarray:
     """``R_z(psi)^T (p_E - p_B)`` [m]: ``psi`` is the task's yaw ``psi_O`` during each
     manipulation and the base's yaw elsewhere."""
     psi = np.asarray(yaw_B, float).copy()
@@ -109,7 +127,9 @@ def clearance(scene, points: np.ndarray) -> np.ndarray:
     d = np.full(len(points), np.inf)
     for o in scene.obstacles:
         half = 0.5 * np.asarray(o.size, float)
-        d = np.minimum(d, point_box_signed_distance(points, np.asarray(o.center, float), half, o.yaw))
+        d = np.minimum(
+            d, point_box_signed_distance(points, np.asarray(o.center, float), half, o.yaw)
+        )
     return d
 
 
@@ -122,19 +142,58 @@ def plot_specs(plan: Plan) -> list[Chart]:
     p = plan.params
     every = np.ones(len(t), bool)
     man = manipulation_windows(plan, t)
-    charts = [_limit_chart("base_velocity", "Base velocity", t, np.asarray(s.base_velocity), every, p.base_v_max,
-                           "m/s"),
-              _limit_chart("base_acceleration", "Base acceleration", t, np.asarray(s.base_acceleration), every,
-                           p.base_a_max, "m/s^2")]
+    charts = [
+        _limit_chart(
+            "base_velocity",
+            "Base velocity",
+            t,
+            np.asarray(s.base_velocity),
+            every,
+            p.base_v_max,
+            "m/s",
+        ),
+        _limit_chart(
+            "base_acceleration",
+            "Base acceleration",
+            t,
+            np.asarray(s.base_acceleration),
+            every,
+            p.base_a_max,
+            "m/s^2",
+        ),
+    ]
     has_ee = s.ee_position is not None
     if has_ee:
-        charts.append(_limit_chart("ee_velocity", "EE velocity (limit while manipulating)", t, np.asarray(s.ee_velocity), man,
-                                   p.ee_v_max, "m/s"))
-        charts.append(_limit_chart("ee_acceleration", "EE acceleration (limit while manipulating)", t,
-                                   np.asarray(s.ee_acceleration), man, p.ee_a_max, "m/s^2"))
+        charts.append(
+            _limit_chart(
+                "ee_velocity",
+                "EE velocity (limit while manipulating)",
+                t,
+                np.asarray(s.ee_velocity),
+                man,
+                p.ee_v_max,
+                "m/s",
+            )
+        )
+        charts.append(
+            _limit_chart(
+                "ee_acceleration",
+                "EE acceleration (limit while manipulating)",
+                t,
+                np.asarray(s.ee_acceleration),
+                man,
+                p.ee_a_max,
+                "m/s^2",
+            )
+        )
         if plan.w_min is not None and plan.manipulations:
-            rel = ee_in_task_frame(plan, t, np.asarray(s.base_position), np.asarray(s.ee_position),
-                                   np.asarray(s.base_yaw))
+            rel = ee_in_task_frame(
+                plan,
+                t,
+                np.asarray(s.base_position),
+                np.asarray(s.ee_position),
+                np.asarray(s.base_yaw),
+            )
             c = Chart("workspace", "EE - base in the task's yaw frame vs w_min, w_max [m]", t)
             lo, hi = np.asarray(plan.w_min, float), np.asarray(plan.w_max, float)
             over = np.zeros(len(t), bool)
@@ -144,9 +203,17 @@ def plot_specs(plan: Plan) -> list[Chart]:
                 bad_i = man & ((rel[:, i] < lo[i] - 1e-6) | (rel[:, i] > hi[i] + 1e-6))
                 over |= bad_i
                 col = LIMIT_BAD if bad_i.any() else AXIS_COLORS[i]
-                c.lines.append(Line(f"w_min {a}", np.full(len(t), lo[i]), col, 1.0, (6.0, 4.0), "limit"))
-                c.lines.append(Line(f"w_max {a}", np.full(len(t), hi[i]), col, 1.0, (6.0, 4.0), "limit"))
-            worst = np.where(over, rel[np.arange(len(t)), np.argmax(np.maximum(lo - rel, rel - hi), axis=1)], np.nan)
+                c.lines.append(
+                    Line(f"w_min {a}", np.full(len(t), lo[i]), col, 1.0, (6.0, 4.0), "limit")
+                )
+                c.lines.append(
+                    Line(f"w_max {a}", np.full(len(t), hi[i]), col, 1.0, (6.0, 4.0), "limit")
+                )
+            worst = np.where(
+                over,
+                rel[np.arange(len(t)), np.argmax(np.maximum(lo - rel, rel - hi), axis=1)],
+                np.nan,
+            )
             c.lines.append(Line("outside", worst, OVER, 0.0, None, "over"))
             c.violated = bool(over.any())
             charts.append(c)
@@ -165,8 +232,16 @@ def plot_specs(plan: Plan) -> list[Chart]:
         low = np.min(np.where(np.isfinite(lows), lows, np.inf), axis=0)
         over = low < -1e-6
         c.violated = bool(over.any())
-        c.lines.append(Line("zero", np.zeros(len(t)), LIMIT_BAD if c.violated else LIMIT_OK, 1.5, (6.0, 4.0),
-                            "limit"))
+        c.lines.append(
+            Line(
+                "zero",
+                np.zeros(len(t)),
+                LIMIT_BAD if c.violated else LIMIT_OK,
+                1.5,
+                (6.0, 4.0),
+                "limit",
+            )
+        )
         c.lines.append(Line("in contact", np.where(over, low, np.nan), OVER, 0.0, None, "over"))
         charts.append(c)
     return charts
@@ -203,8 +278,12 @@ def uplot_args(chart: Chart, t_cursor: float | None) -> dict:
         series.append(sd)
     series.append({"label": "now", "stroke": CURSOR, "width": 1.5})
     data = tuple(np.asarray(a, float) for a in [x, *ys, cur])
-    return {"data": data, "series": tuple(series), "title": chart.title + ("  (VIOLATED)" if chart.violated else ""),
-            "scales": {"x": {"time": False}, "y": {"auto": False, "range": (lo, hi)}}}
+    return {
+        "data": data,
+        "series": tuple(series),
+        "title": chart.title + ("  (VIOLATED)" if chart.violated else ""),
+        "scales": {"x": {"time": False}, "y": {"auto": False, "range": (lo, hi)}},
+    }
 
 
 def _interp(x: np.ndarray, y: np.ndarray, k: int, tc: float) -> float:

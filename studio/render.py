@@ -40,8 +40,18 @@ class DrawnPlan:
 
 
 class Renderer:
-    def __init__(self, server, pending: Pending, drawer: LayerDrawer, gizmos: Gizmos, panel: PanelSync,
-                 charts: PlotPanel, session: Session, plans: Plans, view: View):
+    def __init__(
+        self,
+        server,
+        pending: Pending,
+        drawer: LayerDrawer,
+        gizmos: Gizmos,
+        panel: PanelSync,
+        charts: PlotPanel,
+        session: Session,
+        plans: Plans,
+        view: View,
+    ):
         self._server, self._pending = server, pending
         self.drawer, self.gizmos, self.panel, self.charts = drawer, gizmos, panel, charts
         self._session, self._plans, self._view = session, plans, view
@@ -73,13 +83,19 @@ class Renderer:
                     self._drawing = False
                     cond.notify_all()
 
-    def wait_drawn(self, generation: Callable[[], int], stop: threading.Event, timeout: float = 60.0) -> bool:
+    def wait_drawn(
+        self, generation: Callable[[], int], stop: threading.Event, timeout: float = 60.0
+    ) -> bool:
         """Block until the plan of ``generation()`` was drawn, and every other change too."""
         deadline = time.monotonic() + timeout
         cond = self._pending.cond
         with cond:
             while True:
-                if self.drawn_generation >= generation() and self._pending.empty and not self._drawing:
+                if (
+                    self.drawn_generation >= generation()
+                    and self._pending.empty
+                    and not self._drawing
+                ):
                     return True
                 left = deadline - time.monotonic()
                 if left <= 0 or stop.is_set():
@@ -98,14 +114,20 @@ class Renderer:
                 self._draw_plan(f)
                 f = dataclasses.replace(f, t=self._view.timeline.t)  # clamped to the new duration
             if new_plan or Change.TIME in changes:
-                self.drawer.draw_robot(robot_pose(f.shown, f.t) if f.shown is not None else None, dimmed=f.failed)
+                self.drawer.draw_robot(
+                    robot_pose(f.shown, f.t) if f.shown is not None else None, dimmed=f.failed
+                )
                 self.drawer.draw_collision_model(collision_model(f.shown, f.t), dimmed=f.failed)
             if new_plan or changes & PANEL:
                 self.panel.update(changes, new_plan, f)
             if new_plan or changes & (Change.TIME | Change.PLOTS):
                 v = self._view
-                self.charts.draw(v.timeline.t, force=new_plan or Change.PLOTS in changes,
-                                 playing=v.timeline.playing, show=v.show_plots)
+                self.charts.draw(
+                    v.timeline.t,
+                    force=new_plan or Change.PLOTS in changes,
+                    playing=v.timeline.playing,
+                    show=v.show_plots,
+                )
         self._server.flush()
         if result is not None:
             self._record(result, f)
@@ -113,8 +135,18 @@ class Renderer:
     def _frame(self) -> Frame:
         s, p, v = self._session, self._plans, self._view
         latest, shown, error, counter, na = p.snapshot()
-        return Frame(s.scene, s.title(), latest, shown, counter, error, s.refusal,
-                     na if v.toggles.get("no_avoidance") else None, v.timeline.t, s.autosave_found is not None)
+        return Frame(
+            s.scene,
+            s.title(),
+            latest,
+            shown,
+            counter,
+            error,
+            s.refusal,
+            na if v.toggles.get("no_avoidance") else None,
+            v.timeline.t,
+            s.autosave_found is not None,
+        )
 
     def _draw_scene(self, changes: Change, new_plan: bool, f: Frame) -> None:
         failure = f.failure
@@ -129,8 +161,11 @@ class Renderer:
         d, shown, latest = self.drawer, f.shown, f.latest
         if shown is not None:
             d.draw_plan(shown, dimmed=f.failed, speed_as_color=self._view.speed_as_color)
-            if latest is not shown and latest is not None and any(
-                    m.mirror_points or m.colliding_obstacles for m in latest.manipulations):
+            if (
+                latest is not shown
+                and latest is not None
+                and any(m.mirror_points or m.colliding_obstacles for m in latest.manipulations)
+            ):
                 d.draw_collision(latest)  # why the new plan failed, over the dimmed old one
         else:
             d.clear_plan()
@@ -145,8 +180,16 @@ class Renderer:
         now = time.perf_counter()
         ok = bool(f.latest is not None and f.latest.ok and f.error is None)
         with self._pending.cond:
-            self.drawn.append(DrawnPlan(result.generation, result.job.submitted, result.finished, now,
-                                        result.elapsed_ms, ok))
+            self.drawn.append(
+                DrawnPlan(
+                    result.generation,
+                    result.job.submitted,
+                    result.finished,
+                    now,
+                    result.elapsed_ms,
+                    ok,
+                )
+            )
             del self.drawn[:-DRAWN_KEPT]
             self.drawn_generation = max(self.drawn_generation, result.generation)
             self._pending.cond.notify_all()

@@ -20,7 +20,11 @@ class MeshCache:
         self._size = size
 
     def mesh(self, A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-        key = np.ascontiguousarray(A, float).tobytes() + b"|" + np.ascontiguousarray(b, float).tobytes()
+        key = (
+            np.ascontiguousarray(A, float).tobytes()
+            + b"|"
+            + np.ascontiguousarray(b, float).tobytes()
+        )
         if key in self._d:
             self._d.move_to_end(key)
             return self._d[key]
@@ -34,8 +38,19 @@ class MeshCache:
         return out
 
 
-_STRUCTURAL = {"wireframe", "side", "flat_shading", "material", "cast_shadow", "receive_shadow", "point_shape",
-               "anchor", "show_axes", "plane", "thickness_units"}
+_STRUCTURAL = {
+    "wireframe",
+    "side",
+    "flat_shading",
+    "material",
+    "cast_shadow",
+    "receive_shadow",
+    "point_shape",
+    "anchor",
+    "show_axes",
+    "plane",
+    "thickness_units",
+}
 
 
 class _Node:
@@ -77,7 +92,9 @@ class Batch:
         self.new[name] = n
         return n.handle
 
-    def _add(self, method: str, name: str, shape_keys: tuple, args: tuple, kw: dict[str, Any]) -> Any:
+    def _add(
+        self, method: str, name: str, shape_keys: tuple, args: tuple, kw: dict[str, Any]
+    ) -> Any:
         path = f"{self.root}/{name}"
         structural = tuple(sorted((k, v) for k, v in kw.items() if k in _STRUCTURAL))
         shape = (structural,) + tuple(np.shape(a) for a in shape_keys)
@@ -111,8 +128,11 @@ class Batch:
         h = self._add("add_point_cloud", name, (points,), (points, colors), kw)
         if self.old.get(name) is self.new[name]:
             h.points = points
-            h.colors = np.broadcast_to(np.asarray(colors, np.uint8), points.shape).copy() \
-                if np.shape(colors) == (3,) else np.asarray(colors, np.uint8)
+            h.colors = (
+                np.broadcast_to(np.asarray(colors, np.uint8), points.shape).copy()
+                if np.shape(colors) == (3,)
+                else np.asarray(colors, np.uint8)
+            )
         return h
 
     def label(self, name: str, text: str, **kw) -> Any:

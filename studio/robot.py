@@ -87,15 +87,18 @@ def rest_point_body(plan: Plan, arm=DEFAULT_ARM) -> np.ndarray:
     return p[0] if ok[0] else np.array([0.0, 0.0, -0.4])
 
 
-def shape_polyhedron(p_B: np.ndarray, p_E: np.ndarray, yaw: float, r_S: float,
-                     l_C: float) -> tuple[np.ndarray, np.ndarray]:
+def shape_polyhedron(
+    p_B: np.ndarray, p_E: np.ndarray, yaw: float, r_S: float, l_C: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Vertices (6, 3) and outward faces (8, 3) of the shape polyhedron."""
     ang = yaw + np.array([0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0])
     ring = np.stack([np.cos(ang), np.sin(ang), np.zeros(3)], axis=1)
     up = np.asarray(p_B, float) + r_S * ring
     low = np.asarray(p_E, float) + l_C * ring - [0.0, 0.0, l_C]
     v = np.vstack([up, low])
-    faces = np.array([[0, 1, 2], [3, 5, 4], [0, 3, 4], [0, 4, 1], [1, 4, 5], [1, 5, 2], [2, 5, 3], [2, 3, 0]])
+    faces = np.array(
+        [[0, 1, 2], [3, 5, 4], [0, 3, 4], [0, 4, 1], [1, 4, 5], [1, 5, 2], [2, 5, 3], [2, 3, 0]]
+    )
     centre = v.mean(axis=0)
     p0, p1, p2 = v[faces[:, 0]], v[faces[:, 1]], v[faces[:, 2]]
     inward = np.einsum("ij,ij->i", np.cross(p1 - p0, p2 - p0), (p0 + p1 + p2) / 3.0 - centre) < 0
@@ -151,10 +154,14 @@ def collision_model(plan: Plan | None, t: float) -> CollisionModel | None:
     t_model = float(plan.samples.t[i]) if i is not None else t
     if model_at(plan, t) == "sphere":
         return CollisionModel(t_model, "sphere", None, p_B, R, r_S, thickness, None, None)
-    m = near_task_at(plan, t)  # None: near a task by the sample's phase label only (the base's yaw then)
+    m = near_task_at(
+        plan, t
+    )  # None: near a task by the sample's phase label only (the base's yaw then)
     yaw_shape = float(m.yaw) if m is not None else yaw
     sv, sf = shape_polyhedron(p_B, ee, yaw_shape, r_S, float(getattr(params, "l_C", 0.06)))
-    return CollisionModel(t_model, "shape", m.index if m is not None else None, p_B, R, r_S, thickness, sv, sf)
+    return CollisionModel(
+        t_model, "shape", m.index if m is not None else None, p_B, R, r_S, thickness, sv, sf
+    )
 
 
 def robot_pose(plan: Plan | None, t: float, arm=DEFAULT_ARM) -> RobotPose | None:
@@ -183,7 +190,9 @@ def robot_pose(plan: Plan | None, t: float, arm=DEFAULT_ARM) -> RobotPose | None
     u = _chain_dirs(arm)
     shoulders_D = arm.r_F * u
     if ik_ok:
-        elbows_D = (arm.r_F + arm.l_U * np.cos(q))[:, None] * u + (arm.l_U * np.sin(q))[:, None] * _E_Z
+        elbows_D = (arm.r_F + arm.l_U * np.cos(q))[:, None] * u + (arm.l_U * np.sin(q))[
+            :, None
+        ] * _E_Z
         p_E_D = arm.to_arm((R.T @ (ee - p_B))[None])[0]
     else:  # draw the arm straight down to the point it cannot reach
         p_E_D = arm.to_arm((R.T @ (ee - p_B))[None])[0]
@@ -195,18 +204,41 @@ def robot_pose(plan: Plan | None, t: float, arm=DEFAULT_ARM) -> RobotPose | None
     upper = np.stack([S, E], axis=1)
     # parallelogram: two bars, offset across the chain's plane
     perp = np.cross(_E_Z, u) * 0.018
-    lower = np.concatenate([np.stack([world(elbows_D + perp), world(joints_D + perp)], axis=1),
-                            np.stack([world(elbows_D - perp), world(joints_D - perp)], axis=1)])
+    lower = np.concatenate(
+        [
+            np.stack([world(elbows_D + perp), world(joints_D + perp)], axis=1),
+            np.stack([world(elbows_D - perp), world(joints_D - perp)], axis=1),
+        ]
+    )
     tri = lambda P: np.stack([P, np.roll(P, -1, axis=0)], axis=1)  # noqa: E731
     phase = phase_at(plan, t)
     closed = phase == "gripping" or _holding(plan, t)
     jaw = 0.012 if closed else 0.035
     side = R[:, 0]  # the body's x axis
-    gripper = np.array([[M, tip], [M + jaw * side, tip + jaw * side], [M - jaw * side, tip - jaw * side],
-                        [M + jaw * side, M - jaw * side]])
-    return RobotPose(t=t, phase=phase, position=p_B, R=R, yaw=yaw, ee=ee, ee_known=ee_known, ik_ok=ik_ok,
-                     upper_links=upper, lower_links=lower, platform=tri(J), gripper=gripper, base_plate=tri(S),
-                     rotor_radius=float(getattr(params, "r_S", 0.5)))
+    gripper = np.array(
+        [
+            [M, tip],
+            [M + jaw * side, tip + jaw * side],
+            [M - jaw * side, tip - jaw * side],
+            [M + jaw * side, M - jaw * side],
+        ]
+    )
+    return RobotPose(
+        t=t,
+        phase=phase,
+        position=p_B,
+        R=R,
+        yaw=yaw,
+        ee=ee,
+        ee_known=ee_known,
+        ik_ok=ik_ok,
+        upper_links=upper,
+        lower_links=lower,
+        platform=tri(J),
+        gripper=gripper,
+        base_plate=tri(S),
+        rotor_radius=float(getattr(params, "r_S", 0.5)),
+    )
 
 
 def _holding(plan: Plan, t: float) -> bool:

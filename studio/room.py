@@ -28,11 +28,14 @@ def box_extent(o: Obstacle) -> tuple[np.ndarray, np.ndarray]:
 def _protrusion(scene: Scene, o: Obstacle) -> np.ndarray:
     """How far [m] the box of ``o`` reaches out of ``scene``'s room, per axis (0 inside)."""
     lo, hi = box_extent(o)
-    return np.maximum(0.0, np.maximum(np.array(scene.bounds.min) - lo, hi - np.array(scene.bounds.max)))
+    return np.maximum(
+        0.0, np.maximum(np.array(scene.bounds.min) - lo, hi - np.array(scene.bounds.max))
+    )
 
 
-def check_in_room(before: Scene | None, after: Scene, name: str, what: str = "size",
-                  source: str = "<edit>") -> Scene:
+def check_in_room(
+    before: Scene | None, after: Scene, name: str, what: str = "size", source: str = "<edit>"
+) -> Scene:
     """``after`` when obstacle ``name``'s whole box lies in the room, or reaches out of it no
     further than in ``before`` (a file may hold such a box; an edit never makes it worse).
     Otherwise ``SceneError`` at ``obstacles[i].<what>`` naming its extent and the room's."""
@@ -48,7 +51,10 @@ def check_in_room(before: Scene | None, after: Scene, name: str, what: str = "si
         k = int(np.argmax(out))
         lo, hi = box_extent(o)
         b = after.bounds
-        raise SceneError(source, f"obstacles[{i}].{what}",
-                         f"{name!r} would reach {'xyz'[k]} {lo[k]:.4g} .. {hi[k]:.4g} m, out of the room's "
-                         f"{b.min[k]:g} .. {b.max[k]:g} m by {out[k]:.4g} m; the whole box must stay inside the room")
+        raise SceneError(
+            source,
+            f"obstacles[{i}].{what}",
+            f"{name!r} would reach {'xyz'[k]} {lo[k]:.4g} .. {hi[k]:.4g} m, out of the room's "
+            f"{b.min[k]:g} .. {b.max[k]:g} m by {out[k]:.4g} m; the whole box must stay inside the room",
+        )
     return after

@@ -37,7 +37,9 @@ def parse_size(text: str) -> tuple[int, int]:
         raise editing.EditError(f"--size {text!r} must look like WIDTHxHEIGHT, e.g. 1280x800")
     w, h = int(m.group(1)), int(m.group(2))
     if not (200 <= w <= 8000 and 200 <= h <= 8000):
-        raise editing.EditError(f"--size {text!r}: width and height must be between 200 and 8000 pixels")
+        raise editing.EditError(
+            f"--size {text!r}: width and height must be between 200 and 8000 pixels"
+        )
     return w, h
 
 
@@ -48,9 +50,17 @@ def check_edits(scene: Scene, edits: list[tuple[str, tuple[float, float, float]]
     return scene
 
 
-def take_screenshot(scene: Scene, out: str | Path, edits: list[str] = (), time_s: float | None = None,
-                    size: str | tuple[int, int] = (1280, 800), scene_path: str | Path | None = None,
-                    gizmos: bool = False, timeout: float = 120.0, browser_obj=None) -> ShotResult:
+def take_screenshot(
+    scene: Scene,
+    out: str | Path,
+    edits: list[str] = (),
+    time_s: float | None = None,
+    size: str | tuple[int, int] = (1280, 800),
+    scene_path: str | Path | None = None,
+    gizmos: bool = False,
+    timeout: float = 120.0,
+    browser_obj=None,
+) -> ShotResult:
     """Everything ``aerial-pnp screenshot`` does, as a function (no ``sys.exit``). ``browser_obj``:
     an already launched Playwright browser to use (default: launch the system Chromium)."""
     from .app import StudioServer
@@ -61,8 +71,12 @@ def take_screenshot(scene: Scene, out: str | Path, edits: list[str] = (), time_s
         w, h = parse_size(size) if isinstance(size, str) else (int(size[0]), int(size[1]))
         parsed = [editing.parse_edit_arg(e) for e in edits]
         check_edits(scene, parsed)
-        if time_s is not None and not (time_s == time_s and abs(time_s) != float("inf") and time_s >= 0):
-            raise editing.EditError(f"--time {time_s} must be a finite, non-negative number of seconds")
+        if time_s is not None and not (
+            time_s == time_s and abs(time_s) != float("inf") and time_s >= 0
+        ):
+            raise editing.EditError(
+                f"--time {time_s} must be a finite, non-negative number of seconds"
+            )
     except (editing.EditError, SceneError) as e:
         return ShotResult(EXIT_INVALID, str(e))
     try:
@@ -86,6 +100,7 @@ def take_screenshot(scene: Scene, out: str | Path, edits: list[str] = (), time_s
         marks["replanned"] = time.perf_counter() - clock
         if time_s is not None:
             studio.set_time(time_s)
+
         def capture(b) -> None:
             page, client = browser.open_studio(b, studio, w, h)
             try:
@@ -102,7 +117,9 @@ def take_screenshot(scene: Scene, out: str | Path, edits: list[str] = (), time_s
         marks["captured"] = time.perf_counter() - clock
         p = studio.plan
         ok = p is not None and p.ok and studio.planner_error is None
-        return ShotResult(EXIT_OK if ok else EXIT_FAILED, f"wrote {out}", out, studio.status_text, marks)
+        return ShotResult(
+            EXIT_OK if ok else EXIT_FAILED, f"wrote {out}", out, studio.status_text, marks
+        )
     finally:
         studio.stop()
 
@@ -115,8 +132,15 @@ def cmd_screenshot(args) -> int:
     except SceneError as e:
         print(f"aerial-pnp screenshot: {e}", file=sys.stderr)
         return EXIT_INVALID
-    res = take_screenshot(scene, args.out, args.edit or [], args.time, args.size, scene_path=args.scene,
-                          gizmos=args.gizmos)
+    res = take_screenshot(
+        scene,
+        args.out,
+        args.edit or [],
+        args.time,
+        args.size,
+        scene_path=args.scene,
+        gizmos=args.gizmos,
+    )
     stream = sys.stdout if res.code == EXIT_OK else sys.stderr
     if res.path is not None:
         print(f"aerial-pnp screenshot: {res.message} ({res.status})", file=stream)

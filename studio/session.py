@@ -44,8 +44,15 @@ PlanHook = Callable[[Scene, float, str], None]
 
 
 class Session:
-    def __init__(self, scene: Scene, scene_path: str | Path | None, scenes_dir: str | Path | None,
-                 autosave: bool, changed: Changed, plan: PlanHook):
+    def __init__(
+        self,
+        scene: Scene,
+        scene_path: str | Path | None,
+        scenes_dir: str | Path | None,
+        autosave: bool,
+        changed: Changed,
+        plan: PlanHook,
+    ):
         self.scene: Scene = scene
         self.scene_path = Path(scene_path) if scene_path is not None else None
         self.scenes_dir = files.user_scenes_dir(scenes_dir)
@@ -54,22 +61,35 @@ class Session:
         # never overwrites it (files.set_aside_autosave); it is offered until restored or discarded.
         self._crashed: list[tuple[Path, Scene]] = self._find_crashed() if autosave else []
         self.history: History[Snapshot] = History()
-        self.refusal: str | None = None  # why the last edit was refused, until the next accepted edit
+        self.refusal: str | None = (
+            None  # why the last edit was refused, until the next accepted edit
+        )
         self.refusals = 0  # how many edits and files were refused (the soak reads it)
         # What each file known to this session holds on disk: unsaved changes differ from it.
-        self._on_disk: dict[Path, Scene] = {self.scene_path: scene} if self.scene_path is not None else {}
+        self._on_disk: dict[Path, Scene] = (
+            {self.scene_path: scene} if self.scene_path is not None else {}
+        )
         self._changed, self._plan = changed, plan
         self._edit_lock = threading.RLock()
         self._last_edit: tuple[str | None, float] = (None, 0.0)
         self._drag_before: dict[str, Scene] = {}
 
     # ------------------------------------------------------------------ edits
-    def drag(self, name: str, phase: str, position: np.ndarray, yaw_deg: float | None, _client) -> bool:
+    def drag(
+        self, name: str, phase: str, position: np.ndarray, yaw_deg: float | None, _client
+    ) -> bool:
         """A gizmo's event (``editing.GizmoCallback``, through the server); False when refused."""
         return self.apply_edit(name, position, yaw_deg, phase=phase)
 
-    def apply_edit(self, name: str, xyz, yaw_deg: float | None = None, *, phase: str = "end",
-                   submitted: float | None = None) -> bool:
+    def apply_edit(
+        self,
+        name: str,
+        xyz,
+        yaw_deg: float | None = None,
+        *,
+        phase: str = "end",
+        submitted: float | None = None,
+    ) -> bool:
         """Move ``name`` (start, end, task-N or an obstacle) to ``xyz`` [m], turned to ``yaw_deg``.
 
         This is the code path of a gizmo drag: ``phase`` "start" remembers the scene for undo,
@@ -105,7 +125,9 @@ class Session:
         if before != new:
             self.history.push(Snapshot(before, self.scene_path))
 
-    def edit(self, fn: Callable[[Scene], Scene], what: str = "edit", coalesce: str | None = None) -> bool:
+    def edit(
+        self, fn: Callable[[Scene], Scene], what: str = "edit", coalesce: str | None = None
+    ) -> bool:
         """Apply a discrete edit ``fn(scene) -> scene`` (GUI buttons); refused edits keep the scene.
 
         ``coalesce``: edits with the same key less than ``COALESCE_S`` apart are one undo step
@@ -121,7 +143,12 @@ class Session:
             if new == cur:
                 return True
             last_key, last_t = self._last_edit
-            if coalesce is None or coalesce != last_key or t0 - last_t > COALESCE_S or not self.history.can_undo:
+            if (
+                coalesce is None
+                or coalesce != last_key
+                or t0 - last_t > COALESCE_S
+                or not self.history.can_undo
+            ):
                 self.history.push(self.snapshot())
             self._last_edit = (coalesce, t0)
             self._accept(new, t0, "end")
@@ -158,7 +185,9 @@ class Session:
         return True
 
     def _accept(self, new: Scene, t0: float, phase: str) -> None:
-        obstacles_changed = [o.name for o in new.obstacles] != [o.name for o in self.scene.obstacles]
+        obstacles_changed = [o.name for o in new.obstacles] != [
+            o.name for o in self.scene.obstacles
+        ]
         self.scene = new
         self.refusal = None
         fields = Change.FIELDS if obstacles_changed or phase == "end" else Change.NONE
@@ -186,7 +215,11 @@ class Session:
 
     def title(self) -> str:
         name = self.scene_path.name if self.scene_path is not None else "(no file)"
-        return ("* " if self.unsaved else "") + name + (f": {self.scene.title}" if self.scene.title else "")
+        return (
+            ("* " if self.unsaved else "")
+            + name
+            + (f": {self.scene.title}" if self.scene.title else "")
+        )
 
     def file_choices(self) -> dict[str, Path]:
         """The files the Open list offers: bundled scenes, then the user folder's."""
@@ -250,7 +283,9 @@ class Session:
     def _find_crashed(self) -> list[tuple[Path, Scene]]:
         try:
             files.set_aside_autosave(self.scenes_dir)
-        except OSError as e:  # a folder we cannot write: this session's autosave will fail and say so
+        except (
+            OSError
+        ) as e:  # a folder we cannot write: this session's autosave will fail and say so
             log.warning("could not move the autosave in %s aside: %s", self.scenes_dir, e)
         out = []
         for p in files.crashed_autosaves(self.scenes_dir):
@@ -293,7 +328,9 @@ class Session:
     def _remove(self, path: Path) -> None:
         try:
             files.remove_file(path)
-        except OSError as e:  # not offered again in this session; the file stays, and the status says so
+        except (
+            OSError
+        ) as e:  # not offered again in this session; the file stays, and the status says so
             self.refuse(RuntimeError(f"could not delete {path}: {e}"))
 
     def save(self, save_as: str | None = None) -> str:

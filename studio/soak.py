@@ -40,8 +40,19 @@ EVENT_DEADLINE_S = 60.0
 """Longest wait for the studio to handle one browser event [s] (a deadline: waits end at once)."""
 CONVERGE_DEADLINE_S = 180.0
 """Longest wait for the last plan to reach every page [s]."""
-KINDS = {"move": 20, "resize": 13, "yaw": 9, "invalid": 15, "undo": 9, "redo": 7, "param": 13,
-         "open": 5, "add": 3, "duplicate": 3, "remove": 3}
+KINDS = {
+    "move": 20,
+    "resize": 13,
+    "yaw": 9,
+    "invalid": 15,
+    "undo": 9,
+    "redo": 7,
+    "param": 13,
+    "open": 5,
+    "add": 3,
+    "duplicate": 3,
+    "remove": 3,
+}
 """Relative weights of the edits."""
 DRAG_STEPS = 3
 """Mouse moves of a drag: each costs a software-WebGL frame (about a second on two busy cores)."""
@@ -64,8 +75,10 @@ def _until(cond, timeout: float = EVENT_DEADLINE_S) -> bool:
 
 
 def _input(page, label: str, nth: int = 0):
-    return page.locator(f"xpath=//label[normalize-space()='{label}']/ancestor::div[contains(@class,"
-                        f"'mantine-Flex-root')][1]//input").nth(nth)
+    return page.locator(
+        f"xpath=//label[normalize-space()='{label}']/ancestor::div[contains(@class,"
+        f"'mantine-Flex-root')][1]//input"
+    ).nth(nth)
 
 
 def _number(text: str) -> float | None:
@@ -77,7 +90,9 @@ def _number(text: str) -> float | None:
 
 def _pose(client) -> np.ndarray:
     """The client's camera as seven numbers: position [m] and orientation ``wxyz``."""
-    return np.concatenate([np.asarray(client.camera.position, float), np.asarray(client.camera.wxyz, float)])
+    return np.concatenate(
+        [np.asarray(client.camera.position, float), np.asarray(client.camera.wxyz, float)]
+    )
 
 
 def _fmt(v: float, decimals: int) -> str:
@@ -94,7 +109,9 @@ class Soak:
         self.fig = SoakFigures(clients, 0)
         self._doing = ""  # the step of the edit under way, for the notes
         self._bad = Path(studio.scenes_dir) / ".soak-upload.json"  # hidden: not in the Open list
-        self._bad.write_text(json.dumps({"bounds": {"min": [0, 0, 0], "max": [1, 1, 1]}, "start": [5, 0, 0]}))
+        self._bad.write_text(
+            json.dumps({"bounds": {"min": [0, 0, 0], "max": [1, 1, 1]}, "start": [5, 0, 0]})
+        )
 
     def _new_page(self):
         from .browser import open_studio
@@ -116,7 +133,9 @@ class Soak:
         """One random edit in one random page (a move that grabbed nothing is not counted)."""
         kind = self.rng.choices(list(KINDS), weights=list(KINDS.values()))[0]
         n = len(self.st.scene.obstacles)
-        if (kind in ("resize", "yaw", "duplicate", "remove") and n == 0) or (kind == "remove" and n < 2):
+        if (kind in ("resize", "yaw", "duplicate", "remove") and n == 0) or (
+            kind == "remove" and n < 2
+        ):
             kind = "add"
         if kind in ("add", "duplicate") and n >= 8:
             kind = "remove"
@@ -133,7 +152,9 @@ class Soak:
         self.fig.by_kind[kind] = self.fig.by_kind.get(kind, 0) + 1
         if isinstance(handled, Exception):
             self.fig.driver_errors += 1
-            self._note(f"edit {self.fig.edits} ({self._doing}) in a page failed: {type(handled).__name__}: {handled}")
+            self._note(
+                f"edit {self.fig.edits} ({self._doing}) in a page failed: {type(handled).__name__}: {handled}"
+            )
             return
         if not handled:
             self.fig.lost += 1
@@ -143,8 +164,10 @@ class Soak:
         self.fig.refused += refused
         if kind == "invalid" and (self.st.scene is not before or not refused):
             self.fig.invalid_accepted += 1
-            self._note(f"edit {self.fig.edits} ({self._doing}) was not refused: refusal {self.st.refusal!r}, "
-                       f"scene {'changed' if self.st.scene is not before else 'kept'}")
+            self._note(
+                f"edit {self.fig.edits} ({self._doing}) was not refused: refusal {self.st.refusal!r}, "
+                f"scene {'changed' if self.st.scene is not before else 'kept'}"
+            )
 
     def _note(self, words: str) -> None:
         logging.getLogger(__name__).warning("%s", words[:600])
@@ -160,7 +183,9 @@ class Soak:
     def _click(self, page, name: str) -> bool:
         # dispatched to the button itself: new plans re-flow the sidebar, a click by position may miss
         self._doing = f"clicking {name!r}"
-        return self._gui(lambda: page.get_by_role("button", name=name, exact=True).first.dispatch_event("click"))
+        return self._gui(
+            lambda: page.get_by_role("button", name=name, exact=True).first.dispatch_event("click")
+        )
 
     def _type(self, page, client, label: str, draw, handle, nth: int = 0) -> bool:
         """Type a value ``draw()`` into the field ``label`` (its ``nth`` input). Drawn again while
@@ -195,11 +220,18 @@ class Soak:
         if handle.value == option:
             return True
         self._doing = f"choosing {option!r} in {label!r}"
+        # An obstacle just added (in another page) is in the scene before the render thread puts
+        # it in the dropdown's options, and those reach this page later still: a person picks
+        # what the list shows, so wait for the studio's options, then for this page to have them.
+        if not _until(lambda: option in tuple(handle.options)):
+            self._doing += f"; never among the studio's options {tuple(handle.options)}"
+            return False
+        barrier(client)
         box = _input(page, label)
-        if box.input_value() == option:  # the studio changed it since: picking what the page shows
-            barrier(client)  # would deselect it (no event), so let the page catch up first
         box.fill(option)  # the dropdown is searchable: the option is the one left
-        click = lambda: page.get_by_role("option", name=option, exact=True).first.dispatch_event("click")  # noqa: E731
+        def click() -> None:
+            page.get_by_role("option", name=option, exact=True).first.dispatch_event("click")
+
         if counted:
             return self._gui(click) and handle.value == option
         click()
@@ -207,7 +239,11 @@ class Soak:
 
     def _obstacle(self, page, client) -> str | None:
         name = self.rng.choice([o.name for o in self.st.scene.obstacles])
-        return name if self._choose(page, client, "Obstacle", name, self.st.gui.edit.obstacle, True) else None
+        return (
+            name
+            if self._choose(page, client, "Obstacle", name, self.st.gui.edit.obstacle, True)
+            else None
+        )
 
     def _move(self, page, client) -> bool | None:
         from .browser import barrier, gizmo_drag_points, mouse_drag
@@ -217,8 +253,13 @@ class Soak:
         self.rng.shuffle(names)
         for name in names:
             g = self.st.gizmos.handle(name)
-            pts = g and gizmo_drag_points(page, client, g, self.rng.randrange(3),
-                                          self.rng.choice((-1, 1)) * self.rng.uniform(0.15, 0.5))
+            pts = g and gizmo_drag_points(
+                page,
+                client,
+                g,
+                self.rng.randrange(3),
+                self.rng.choice((-1, 1)) * self.rng.uniform(0.15, 0.5),
+            )
             if pts:
                 break
         else:
@@ -241,8 +282,14 @@ class Soak:
     def _resize(self, page, client) -> bool:
         if self._obstacle(page, client) is None:
             return False
-        return self._type(page, client, "Size [m]", lambda: _fmt(self.rng.uniform(0.1, 1.5), 2),
-                          self.st.gui.edit.size, self.rng.randrange(3))
+        return self._type(
+            page,
+            client,
+            "Size [m]",
+            lambda: _fmt(self.rng.uniform(0.1, 1.5), 2),
+            self.st.gui.edit.size,
+            self.rng.randrange(3),
+        )
 
     def _yaw(self, page, client) -> bool:
         if self._obstacle(page, client) is None:
@@ -255,37 +302,77 @@ class Soak:
         room = [hi - lo for lo, hi in zip(self.st.scene.bounds.min, self.st.scene.bounds.max)]
         k = self.rng.randrange(4 if self.st.scene.obstacles else 2)
         if k == 0:
-            return self._type(page, client, "base_v_max [m/s]", lambda: _fmt(10 ** self.rng.uniform(3, 9), 0),
-                              self.st.gui.params.fields["base_v_max"])
-        if k == 1:  # as the button does: the input emptied first, else the same file again uploads nothing
+            return self._type(
+                page,
+                client,
+                "base_v_max [m/s]",
+                lambda: _fmt(10 ** self.rng.uniform(3, 9), 0),
+                self.st.gui.params.fields["base_v_max"],
+            )
+        if (
+            k == 1
+        ):  # as the button does: the input emptied first, else the same file again uploads nothing
             self._doing = "uploading a bad file"
             up = page.locator("input[type=file]").first
-            return self._gui(lambda: (up.evaluate("el => { el.value = ''; }"), up.set_input_files(str(self._bad))))
+            return self._gui(
+                lambda: (
+                    up.evaluate("el => { el.value = ''; }"),
+                    up.set_input_files(str(self._bad)),
+                )
+            )
         if self._obstacle(page, client) is None:
             return False
         axis = self.rng.randrange(3)
-        return self._type(page, client, "Size [m]", lambda: _fmt(room[axis] * self.rng.uniform(2.0, 100.0), 2),
-                          self.st.gui.edit.size, axis)
+        return self._type(
+            page,
+            client,
+            "Size [m]",
+            lambda: _fmt(room[axis] * self.rng.uniform(2.0, 100.0), 2),
+            self.st.gui.edit.size,
+            axis,
+        )
 
     def _param(self, page, client) -> bool:
-        name, lo, hi = self.rng.choice((("base_v_max", 0.3, 1.0), ("base_a_max", 0.5, 2.5),
-                                        ("ee_v_max", 0.3, 0.8), ("ee_a_max", 1.0, 3.0)))
+        name, lo, hi = self.rng.choice(
+            (
+                ("base_v_max", 0.3, 1.0),
+                ("base_a_max", 0.5, 2.5),
+                ("ee_v_max", 0.3, 0.8),
+                ("ee_a_max", 1.0, 3.0),
+            )
+        )
         from .parameters import spec
 
-        return self._type(page, client, spec(name).label, lambda: _fmt(self.rng.uniform(lo, hi), 2),
-                          self.st.gui.params.fields[name])
+        return self._type(
+            page,
+            client,
+            spec(name).label,
+            lambda: _fmt(self.rng.uniform(lo, hi), 2),
+            self.st.gui.params.fields[name],
+        )
 
     def _open(self, page, client) -> bool:
         from .files import bundled_scenes
 
         choice = f"bundled/{self.rng.choice(bundled_scenes()).name}"
-        return self._choose(page, client, "File", choice, self.st.gui.files.file, False) and self._click(page, "Open")
+        return self._choose(
+            page, client, "File", choice, self.st.gui.files.file, False
+        ) and self._click(page, "Open")
 
-    def _undo(self, page, client) -> bool: return self._click(page, "Undo")  # noqa: E704
-    def _redo(self, page, client) -> bool: return self._click(page, "Redo")  # noqa: E704
-    def _add(self, page, client) -> bool: return self._click(page, "Add obstacle")  # noqa: E704
-    def _duplicate(self, page, client) -> bool: return self._click(page, "Duplicate obstacle")  # noqa: E704
-    def _remove(self, page, client) -> bool: return self._click(page, "Remove obstacle")  # noqa: E704
+    def _undo(self, page, client) -> bool:
+        return self._click(page, "Undo")  # noqa: E704
+
+    def _redo(self, page, client) -> bool:
+        return self._click(page, "Redo")  # noqa: E704
+
+    def _add(self, page, client) -> bool:
+        return self._click(page, "Add obstacle")  # noqa: E704
+
+    def _duplicate(self, page, client) -> bool:
+        return self._click(page, "Duplicate obstacle")  # noqa: E704
+
+    def _remove(self, page, client) -> bool:
+        return self._click(page, "Remove obstacle")  # noqa: E704
 
     # ------------------------------------------------------------------ the end
     def converge(self) -> bool:
@@ -293,7 +380,9 @@ class Soak:
         from .browser import barrier, wait_panel_value
 
         st = self.st
-        if not (st.worker.wait_idle(CONVERGE_DEADLINE_S) and st.wait_drawn(timeout=CONVERGE_DEADLINE_S)):
+        if not (
+            st.worker.wait_idle(CONVERGE_DEADLINE_S) and st.wait_drawn(timeout=CONVERGE_DEADLINE_S)
+        ):
             self._note("the studio never finished planning and drawing the last edit")
             return False
         self.fig.final_status = st.status_text
@@ -310,8 +399,16 @@ class Soak:
         return True
 
 
-def run_soak(clients: int = 4, edits: int = 1000, scene: str | None = None, seed: int = 0,
-             size=PAGE_SIZE, progress=None, browser=None, stop: threading.Event | None = None) -> SoakFigures:
+def run_soak(
+    clients: int = 4,
+    edits: int = 1000,
+    scene: str | None = None,
+    seed: int = 0,
+    size=PAGE_SIZE,
+    progress=None,
+    browser=None,
+    stop: threading.Event | None = None,
+) -> SoakFigures:
     """Serve ``scene`` (default the bundled ``aerial_transport``) with its planning process, open
     ``clients`` pages (in ``browser``, else a headless Chromium of its own) and make ``edits``
     random edits; the studio's user folder is a temporary one. ``stop`` set: no more edits, the
@@ -329,9 +426,18 @@ def run_soak(clients: int = 4, edits: int = 1000, scene: str | None = None, seed
         st.start("127.0.0.1", 0)
         try:
             if not st.wait_drawn(timeout=CONVERGE_DEADLINE_S):
-                raise RuntimeError(f"the first plan of {path} was not drawn in {CONVERGE_DEADLINE_S:.0f} s")
-            fig = with_browser(lambda b: _drive(Soak(st, b, clients, random.Random(seed), size), edits, progress,
-                                                stop or threading.Event()), browser)
+                raise RuntimeError(
+                    f"the first plan of {path} was not drawn in {CONVERGE_DEADLINE_S:.0f} s"
+                )
+            fig = with_browser(
+                lambda b: _drive(
+                    Soak(st, b, clients, random.Random(seed), size),
+                    edits,
+                    progress,
+                    stop or threading.Event(),
+                ),
+                browser,
+            )
         finally:
             st.stop()
         fig.exceptions, fig.first_exception = errors.count, errors.first
@@ -343,7 +449,9 @@ def _drive(soak: Soak, edits: int, progress, stop: threading.Event) -> SoakFigur
     st, fig = soak.st, soak.fig
     try:
         tries = 0
-        while fig.edits < edits and tries < 3 * edits and not stop.is_set():  # moves that grabbed nothing: again
+        while (
+            fig.edits < edits and tries < 3 * edits and not stop.is_set()
+        ):  # moves that grabbed nothing: again
             tries, done = tries + 1, fig.edits
             soak.edit()
             if fig.edits == done:
@@ -370,7 +478,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m studio.soak", description=__doc__.split("\n\n")[0])
     ap.add_argument("--clients", type=int, default=4, help="browser pages (default 4)")
     ap.add_argument("--edits", type=int, default=1000, help="random edits (default 1000)")
-    ap.add_argument("--scene", default=None, help="scene file or bundled name (default aerial_transport)")
+    ap.add_argument(
+        "--scene", default=None, help="scene file or bundled name (default aerial_transport)"
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", action="store_true", help="print the figures as JSON")
     args = ap.parse_args(argv)
@@ -381,7 +491,9 @@ def main(argv: list[str] | None = None) -> int:
         if i % 50 == 0 or i == n:
             print(f"soak: {i}/{n} edits", file=sys.stderr, flush=True)
 
-    stop = threading.Event()  # Ctrl-C: no more edits; the pages converge and the figures are printed
+    stop = (
+        threading.Event()
+    )  # Ctrl-C: no more edits; the pages converge and the figures are printed
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     fig = run_soak(args.clients, args.edits, args.scene, args.seed, progress=progress, stop=stop)
     print(json.dumps(asdict(fig), indent=2) if args.json else fig.table())

@@ -39,20 +39,34 @@ class SoakFigures:
     def table(self) -> str:
         rss = self.server_rss_mb
         kinds = ", ".join(f"{k} {v}" for k, v in sorted(self.by_kind.items()))
-        rows = [("clients", self.clients), ("edits", f"{self.edits} ({kinds})"),
-                ("refused", self.refused), ("drags that missed", self.missed_drags), ("lost events", self.lost),
-                ("page errors", self.driver_errors),
-                ("invalid edits accepted", self.invalid_accepted), ("page reconnects", self.reconnects),
-                ("server exceptions", self.exceptions), ("plans drawn", self.plans_drawn),
-                ("peak memory, server", f"{self.server_peak_mb:.0f} MB (RSS {rss[0]:.0f} -> {rss[-1]:.0f} MB)"
-                 if rss else f"{self.server_peak_mb:.0f} MB"),
-                ("peak memory, planning child", f"{self.child_peak_mb:.0f} MB"),
-                ("every page converged", f"{self.converged} ({self.final_status})"), ("took", f"{self.seconds:.0f} s")]
+        rows = [
+            ("clients", self.clients),
+            ("edits", f"{self.edits} ({kinds})"),
+            ("refused", self.refused),
+            ("drags that missed", self.missed_drags),
+            ("lost events", self.lost),
+            ("page errors", self.driver_errors),
+            ("invalid edits accepted", self.invalid_accepted),
+            ("page reconnects", self.reconnects),
+            ("server exceptions", self.exceptions),
+            ("plans drawn", self.plans_drawn),
+            (
+                "peak memory, server",
+                f"{self.server_peak_mb:.0f} MB (RSS {rss[0]:.0f} -> {rss[-1]:.0f} MB)"
+                if rss
+                else f"{self.server_peak_mb:.0f} MB",
+            ),
+            ("peak memory, planning child", f"{self.child_peak_mb:.0f} MB"),
+            ("every page converged", f"{self.converged} ({self.final_status})"),
+            ("took", f"{self.seconds:.0f} s"),
+        ]
         return "\n".join(f"{k:>28}  {v}" for k, v in rows)
 
     @property
     def clean(self) -> bool:
-        return self.converged and not (self.lost or self.invalid_accepted or self.exceptions or self.driver_errors)
+        return self.converged and not (
+            self.lost or self.invalid_accepted or self.exceptions or self.driver_errors
+        )
 
 
 # ----------------------------------------------------------------------------- what went wrong
@@ -70,7 +84,9 @@ class ErrorsSeen(logging.Handler):
 
     def emit(self, record: logging.LogRecord) -> None:
         if record.levelno >= logging.ERROR:
-            self._seen(self.format(record) if record.exc_info else f"{record.name}: {record.getMessage()}")
+            self._seen(
+                self.format(record) if record.exc_info else f"{record.name}: {record.getMessage()}"
+            )
         self._stderr.write(self.format(record) + "\n")
 
     def _seen(self, text: str) -> None:

@@ -30,7 +30,9 @@ def default_camera(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
     c = 0.5 * (lo + hi)
     ext = hi - lo
     look = np.array([c[0], c[1], lo[2] + 0.35 * ext[2]])
-    pos = look + 0.78 * np.array([1.0 * ext[0], -0.5 * ext[1], 0.8 * ext[2] + 0.3 * max(ext[0], ext[1])])
+    pos = look + 0.78 * np.array(
+        [1.0 * ext[0], -0.5 * ext[1], 0.8 * ext[2] + 0.3 * max(ext[0], ext[1])]
+    )
     return pos, look
 
 
@@ -53,9 +55,16 @@ def set_up(server, scene: Scene) -> None:
     sc = server.scene
     sc.set_up_direction("+z")
     sc.configure_environment_map(None)
-    sc.add_light_hemisphere("/lights/sky", sky_color=(255, 255, 255), ground_color=(150, 150, 160), intensity=2.2)
-    sc.add_light_directional("/lights/sun", color=(255, 255, 255), intensity=1.2,
-                             wxyz=look_wxyz(np.array([0.6, -0.4, -1.0])), cast_shadow=False)
+    sc.add_light_hemisphere(
+        "/lights/sky", sky_color=(255, 255, 255), ground_color=(150, 150, 160), intensity=2.2
+    )
+    sc.add_light_directional(
+        "/lights/sun",
+        color=(255, 255, 255),
+        intensity=1.2,
+        wxyz=look_wxyz(np.array([0.6, -0.4, -1.0])),
+        cast_shadow=False,
+    )
     pos, look = default_camera(scene)
     server.initial_camera.position = tuple(pos)
     server.initial_camera.look_at = tuple(look)

@@ -79,8 +79,10 @@ def base_choice_words(m) -> str:
     if bc.get("direction_rank"):
         more.append(f"approach direction no. {int(bc['direction_rank']) + 1}")
     if "approach_clearance_m" in bc or "depart_clearance_m" in bc:
-        more.append(f"rotor disk swept clear by {_m(bc.get('approach_clearance_m'))} in, "
-                    f"{_m(bc.get('depart_clearance_m'))} out")
+        more.append(
+            f"rotor disk swept clear by {_m(bc.get('approach_clearance_m'))} in, "
+            f"{_m(bc.get('depart_clearance_m'))} out"
+        )
     if bc.get("note"):
         more.append(str(bc["note"]))
     return out + (f" ({'; '.join(more)})" if more else "")
@@ -93,12 +95,21 @@ def clearance_words(verification) -> str | None:
     by = verification.get("min_clearance_by_phase")
     if not isinstance(by, dict):
         return None
-    return f"**Min clearance:** flying (sphere) {_m(by.get('flying'))} · near task (rotor disk + shape " \
-           f"polyhedron) {_m(by.get('near_task'))}"
+    return (
+        f"**Min clearance:** flying (sphere) {_m(by.get('flying'))} · near task (rotor disk + shape "
+        f"polyhedron) {_m(by.get('near_task'))}"
+    )
 
 
-def details_markdown(plan: Plan | None, counter: int, *, shown_is_last_good: bool = False, error: str | None = None,
-                     refused: str | None = None, no_avoidance=None) -> str:
+def details_markdown(
+    plan: Plan | None,
+    counter: int,
+    *,
+    shown_is_last_good: bool = False,
+    error: str | None = None,
+    refused: str | None = None,
+    no_avoidance=None,
+) -> str:
     """The status panel in Markdown."""
     out: list[str] = []
     if refused:
@@ -113,10 +124,15 @@ def details_markdown(plan: Plan | None, counter: int, *, shown_is_last_good: boo
         return "\n\n".join(out)
     if plan.ok:
         q = plan.quality or {}
-        ratio = (f" ({q['flight_s']:.1f} s flying, {q['bound_ratio']:.2f} x the time-optimal bound)"
-                 if q.get("bound_ratio") else "")
-        out.append(f"**Plan {counter}: ok**, {plan.duration:.2f} s in all{ratio}, "
-                   f"{len(plan.manipulations)} manipulation(s).")
+        ratio = (
+            f" ({q['flight_s']:.1f} s flying, {q['bound_ratio']:.2f} x the time-optimal bound)"
+            if q.get("bound_ratio")
+            else ""
+        )
+        out.append(
+            f"**Plan {counter}: ok**, {plan.duration:.2f} s in all{ratio}, "
+            f"{len(plan.manipulations)} manipulation(s)."
+        )
     else:
         f = plan.failure
         out.append(f"**Plan {counter}: FAILED** at stage **{f.stage}** ({stage_words(f.stage)}).")
@@ -130,29 +146,40 @@ def details_markdown(plan: Plan | None, counter: int, *, shown_is_last_good: boo
             where.append("point [" + ", ".join(f"{float(x):.2f}" for x in f.point) + "] (red ball)")
         if where:
             out.append("Offending: " + "; ".join(where) + ".")
-        out.append("The last good plan stays on screen, dimmed." if shown_is_last_good
-                   else "No good plan yet: what the planner computed before failing is drawn dimmed.")
+        out.append(
+            "The last good plan stays on screen, dimmed."
+            if shown_is_last_good
+            else "No good plan yet: what the planner computed before failing is drawn dimmed."
+        )
     t = plan.timings_ms
     keys = [k for k in STAGES if k in t] + [k for k in t if k not in STAGES and k != "total"]
     rows = " · ".join(f"{k} {t[k]:.1f}" for k in keys)
-    out.append(f"**Timings [ms]:** {rows}" + (f" · **total {t['total']:.1f}**" if "total" in t else ""))
+    out.append(
+        f"**Timings [ms]:** {rows}" + (f" · **total {t['total']:.1f}**" if "total" in t else "")
+    )
     if plan.manipulations:
         parts = []
         for m in plan.manipulations:
-            free = {True: "collision-free", False: "still colliding", None: "not checked"}[m.collision_free]
+            free = {True: "collision-free", False: "still colliding", None: "not checked"}[
+                m.collision_free
+            ]
             s = f"task-{m.index} ({m.kind}): {m.collision_iterations} iteration(s), {free}"
             if m.colliding_obstacles:
                 s += f", fought {', '.join(m.colliding_obstacles)}"
             parts.append(s)
         out.append("**Collision loop:** " + "; ".join(parts))
-        out.append("**Base choice:** " + "; ".join(base_choice_words(m) for m in plan.manipulations))
+        out.append(
+            "**Base choice:** " + "; ".join(base_choice_words(m) for m in plan.manipulations)
+        )
     if plan.verification is not None:
         v = plan.verification
         checks = v.get("checks", {}) if isinstance(v, dict) else {}
         head = "passed" if v.get("ok") else "FAILED"
         good = [k for k, c in checks.items() if (c.get("ok") if isinstance(c, dict) else c)]
         bad = [_fmt_check(k, c) for k, c in checks.items() if k not in good]
-        text = f"**Verifier: {head}**" + (f" ({len(good)} of {len(checks)} checks passed)" if checks else "")
+        text = f"**Verifier: {head}**" + (
+            f" ({len(good)} of {len(checks)} checks passed)" if checks else ""
+        )
         if good:
             text += ": ✓ " + " · ✓ ".join(good)
         if bad:
@@ -165,8 +192,11 @@ def details_markdown(plan: Plan | None, counter: int, *, shown_is_last_good: boo
         out.append("**Verifier:** not run" + ("" if plan.ok else " (the plan failed before it)"))
     if no_avoidance is not None:
         free = [m.collision_free for m in no_avoidance.manipulations]
-        hits = [f"{st['obstacle']} ({float(st['length_m']):.2f} m at t {float(st['t_start']):.2f} s)"
-                for m in no_avoidance.manipulations for st in getattr(m, "collision_stretches", ())]
+        hits = [
+            f"{st['obstacle']} ({float(st['length_m']):.2f} m at t {float(st['t_start']):.2f} s)"
+            for m in no_avoidance.manipulations
+            for st in getattr(m, "collision_stretches", ())
+        ]
         if free and all(x is True for x in free):
             words = "collision-free"
         elif any(x is False for x in free) or hits:
@@ -175,5 +205,7 @@ def details_markdown(plan: Plan | None, counter: int, *, shown_is_last_good: boo
             words = "drawn in grey"
         out.append("**Without avoidance:** " + words)
     if plan.samples is not None and plan.samples.ee_position is None:
-        out.append("_The end-effector trajectory is not in this plan yet: the arm is drawn at its rest point._")
+        out.append(
+            "_The end-effector trajectory is not in this plan yet: the arm is drawn at its rest point._"
+        )
     return "\n\n".join(out)

@@ -56,8 +56,10 @@ def near_task_window(m) -> tuple[float, float]:
     """``[t_approach, t_depart]`` [s] of a manipulation; ``t_B`` and ``t_retracted`` stand in for a
     missing time, and the window is never shorter than the arm's (the verifier's rule)."""
     t0, t1 = getattr(m, "t_approach", None), getattr(m, "t_depart", None)
-    return (m.t_B if t0 is None else min(float(t0), m.t_B),
-            m.t_retracted if t1 is None else max(float(t1), m.t_retracted))
+    return (
+        m.t_B if t0 is None else min(float(t0), m.t_B),
+        m.t_retracted if t1 is None else max(float(t1), m.t_retracted),
+    )
 
 
 def model_time(plan: Plan, t: float) -> float:

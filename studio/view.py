@@ -25,8 +25,13 @@ SLIDER_EVERY_S = 0.2
 
 
 class View:
-    def __init__(self, scene: Scene, toggles: dict[str, bool] | None, gizmos: bool,
-                 changed: Callable[[Change], None]):
+    def __init__(
+        self,
+        scene: Scene,
+        toggles: dict[str, bool] | None,
+        gizmos: bool,
+        changed: Callable[[Change], None],
+    ):
         self.toggles: dict[str, bool] = dict(default_toggles(scene), **(toggles or {}))
         # Toggles set by hand (or passed in) stay; the others follow the scene's defaults.
         self._toggles_set: set[str] = set(toggles or {})
@@ -96,7 +101,9 @@ class View:
         if self._gui is not None:
             set_value(self._gui.layers.checkboxes.get(key), bool(on))
         if was != bool(on):
-            self._changed(Change.STATUS)  # the status names the no-avoidance plan only while it is shown
+            self._changed(
+                Change.STATUS
+            )  # the status names the no-avoidance plan only while it is shown
         return was != bool(on)
 
     def follow_scene_defaults(self, scene: Scene) -> None:

@@ -16,8 +16,8 @@ import sys
 import threading
 import time
 import traceback
-from pathlib import Path
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Callable, Generic, TypeVar
 
 J = TypeVar("J")
@@ -52,7 +52,9 @@ class Result(Generic[J, R]):
 class LatestWorker(Generic[J, R]):
     """Runs ``fn(payload)`` on one thread for the newest submitted payload only."""
 
-    def __init__(self, fn: Callable[[J], R], on_result: Callable[[Result[J, R]], None], name: str = "planner"):
+    def __init__(
+        self, fn: Callable[[J], R], on_result: Callable[[Result[J, R]], None], name: str = "planner"
+    ):
         self._fn = fn
         self._on_result = on_result
         self._cond = threading.Condition()
@@ -70,8 +72,12 @@ class LatestWorker(Generic[J, R]):
         """Replace the pending job by ``payload``; return its generation."""
         with self._cond:
             self._generation += 1
-            self._pending = Job(self._generation, payload, time.perf_counter() if submitted is None else submitted,
-                                meta)
+            self._pending = Job(
+                self._generation,
+                payload,
+                time.perf_counter() if submitted is None else submitted,
+                meta,
+            )
             self._cond.notify_all()
             return self._generation
 
@@ -97,7 +103,11 @@ class LatestWorker(Generic[J, R]):
         """Block until nothing is pending or running and the newest result was delivered."""
         deadline = None if timeout is None else time.monotonic() + timeout
         with self._cond:
-            while self._pending is not None or self._running is not None or self._delivered < self._generation:
+            while (
+                self._pending is not None
+                or self._running is not None
+                or self._delivered < self._generation
+            ):
                 if self._stop:
                     return False
                 left = None if deadline is None else deadline - time.monotonic()
@@ -177,8 +187,13 @@ class PlannerProcess:
         root = str(Path(__file__).resolve().parent.parent)
         env = dict(os.environ)
         env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-        self._proc = subprocess.Popen([sys.executable, "-m", "studio._planner_child"], stdin=subprocess.PIPE,
-                                      stdout=subprocess.PIPE, env=env, cwd=root)
+        self._proc = subprocess.Popen(
+            [sys.executable, "-m", "studio._planner_child"],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            env=env,
+            cwd=root,
+        )
 
     def __call__(self, scene, **kwargs):
         from ._planner_child import read_message, write_message
@@ -196,12 +211,18 @@ class PlannerProcess:
             try:
                 write_message(proc.stdin, (scene, kwargs))
                 status, value = read_message(proc.stdout)
-            except (EOFError, OSError, ValueError) as e:  # ValueError: closed by ``close`` meanwhile
+            except (
+                EOFError,
+                OSError,
+                ValueError,
+            ) as e:  # ValueError: closed by ``close`` meanwhile
                 code = proc.poll()
                 if self._proc is proc:
                     self._proc = None
-                raise RuntimeError(f"the planning process died (exit code {code}, {type(e).__name__}); "
-                                   "the next edit starts a new one") from None
+                raise RuntimeError(
+                    f"the planning process died (exit code {code}, {type(e).__name__}); "
+                    "the next edit starts a new one"
+                ) from None
         if status == "error":
             raise RuntimeError(value)
         return value

@@ -68,8 +68,15 @@ def simple_scene_dict(**over) -> dict:
         "start": [-2.0, 0.0, 1.5],
         "end": [-2.0, 0.0, 1.5],
         "tasks": [{"kind": "pick", "position": [2.0, 0.0, 1.0], "yaw_deg": 0.0, "name": "object"}],
-        "obstacles": [{"name": "block", "center": [0.0, 0.0, 1.4], "size": [0.6, 1.2, 1.2], "yaw_deg": 0.0,
-                       "kind": "obstacle"}],
+        "obstacles": [
+            {
+                "name": "block",
+                "center": [0.0, 0.0, 1.4],
+                "size": [0.6, 1.2, 1.2],
+                "yaw_deg": 0.0,
+                "kind": "obstacle",
+            }
+        ],
         "params": {},
     }
     d.update(over)
@@ -97,13 +104,17 @@ def simple_scene_path(tmp_path_factory, simple_scene) -> Path:
 def browser():
     """Headless Debian Chromium. Missing browser = a failure that says how to install it."""
     if not CHROMIUM.exists():
-        pytest.fail(f"{CHROMIUM} is missing: the browser tests need Debian's Chromium. Install it with "
-                    f"`sudo apt-get install chromium` or `make chromium` (never `playwright install`).",
-                    pytrace=False)
+        pytest.fail(
+            f"{CHROMIUM} is missing: the browser tests need Debian's Chromium. Install it with "
+            f"`sudo apt-get install chromium` or `make chromium` (never `playwright install`).",
+            pytrace=False,
+        )
     try:
         from playwright.sync_api import sync_playwright
     except ImportError:
-        pytest.fail("the Python package playwright is missing: pip install -e '.[test]'", pytrace=False)
+        pytest.fail(
+            "the Python package playwright is missing: pip install -e '.[test]'", pytrace=False
+        )
     from studio import browser as sb
 
     with sync_playwright() as pw:
@@ -128,9 +139,13 @@ def studio(simple_scene, simple_scene_path, tmp_path_factory):
 # ----------------------------------------------------------------------------- helpers
 def wxyz_to_matrix(wxyz) -> np.ndarray:
     w, x, y, z = (float(v) for v in wxyz)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def project(client, p) -> np.ndarray:
@@ -146,11 +161,15 @@ def project(client, p) -> np.ndarray:
 def page_point(page, client, p) -> tuple[float, float]:
     box = page.locator("canvas").first.bounding_box()
     u, v = project(client, p)
-    return (box["x"] + u * box["width"] / client.camera.image_width,
-            box["y"] + v * box["height"] / client.camera.image_height)
+    return (
+        box["x"] + u * box["width"] / client.camera.image_width,
+        box["y"] + v * box["height"] / client.camera.image_height,
+    )
 
 
-def drag_gizmo(page, client, studio, name: str, axis: int, metres: float, steps: int = 12, pause: float = 0.06):
+def drag_gizmo(
+    page, client, studio, name: str, axis: int, metres: float, steps: int = 12, pause: float = 0.06
+):
     """Drag the translation arrow ``axis`` (0 x, 1 y, 2 z) of gizmo ``name`` by about ``metres``
     with the real mouse: press near the arrow's tip, move in steps, release."""
     page.bring_to_front()  # a background page gets few animation frames: its mouse events crawl
@@ -158,7 +177,9 @@ def drag_gizmo(page, client, studio, name: str, axis: int, metres: float, steps:
     c = np.array(g.position, float)
     R = wxyz_to_matrix(g.wxyz)
     d = R[:, axis]
-    grab = c + 0.88 * g.scale * d  # beyond the rotation arcs (which meet the arrows nearer the centre)
+    grab = (
+        c + 0.88 * g.scale * d
+    )  # beyond the rotation arcs (which meet the arrows nearer the centre)
     a = np.array(page_point(page, client, grab))
     b = np.array(page_point(page, client, grab + metres * d))
     page.mouse.move(*a)
@@ -215,8 +236,9 @@ def calibrate(studio, client, colors: dict) -> dict:
         a, b = ahead + y * R[:, 1] - 0.15 * R[:, 0], ahead + y * R[:, 1] + 0.15 * R[:, 0]
         segs.append([a, b])
         cols.append([colors[name], colors[name]])
-    h = studio.server.scene.add_line_segments("/calibration", np.array(segs), np.array(cols, dtype=np.uint8),
-                                              thickness=0.03)
+    h = studio.server.scene.add_line_segments(
+        "/calibration", np.array(segs), np.array(cols, dtype=np.uint8), thickness=0.03
+    )
     try:
         from studio.browser import barrier
 
@@ -227,13 +249,21 @@ def calibrate(studio, client, colors: dict) -> dict:
     out = {}
     for (a, b), name in zip(segs, names):
         u, v = project(client, 0.5 * (np.asarray(a) + np.asarray(b)))
-        patch = img[int(v) - 1:int(v) + 2, int(u) - 3:int(u) + 4].reshape(-1, 3)
+        patch = img[int(v) - 1 : int(v) + 2, int(u) - 3 : int(u) + 4].reshape(-1, 3)
         out[name] = np.median(patch, axis=0)
     return out
 
 
 @pytest.fixture(scope="session")
 def helpers():
-    return SimpleNamespace(project=project, page_point=page_point, drag_gizmo=drag_gizmo, render=render,
-                           ramp_mask=ramp_mask, color_mask=color_mask, corridor_mask=corridor_mask,
-                           simple_scene_dict=simple_scene_dict, calibrate=calibrate)
+    return SimpleNamespace(
+        project=project,
+        page_point=page_point,
+        drag_gizmo=drag_gizmo,
+        render=render,
+        ramp_mask=ramp_mask,
+        color_mask=color_mask,
+        corridor_mask=corridor_mask,
+        simple_scene_dict=simple_scene_dict,
+        calibrate=calibrate,
+    )

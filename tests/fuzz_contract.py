@@ -42,9 +42,18 @@ CONSOLE = REPO / ".venv" / "bin" / "aerial-pnp"
 # As ``scene_to_dict`` writes them: a mesh scene's references resolve (its absolute ``mesh_dir``)
 # wherever the fuzz writes the case, so its mesh fields are what gets broken; the box scenes are
 # their files exactly (the round trip is tested in test_scene.py).
-BASE_SCENES = {p.stem: scene_to_dict(load_scene(p)) for p in sorted((REPO / "scenes").glob("*.json"))}
-FILE_LEVEL_PROBLEMS = ("cannot read file", "not UTF-8", "not valid JSON", "nested deeper", "must be a JSON object",
-                       "bytes, beyond the limit", "more than")
+BASE_SCENES = {
+    p.stem: scene_to_dict(load_scene(p)) for p in sorted((REPO / "scenes").glob("*.json"))
+}
+FILE_LEVEL_PROBLEMS = (
+    "cannot read file",
+    "not UTF-8",
+    "not valid JSON",
+    "nested deeper",
+    "must be a JSON object",
+    "bytes, beyond the limit",
+    "more than",
+)
 
 
 @dataclass
@@ -139,7 +148,9 @@ def plan_file_problems(d: dict, rc: int) -> tuple[list[str], bool]:
         else:
             if "\n" in failure.get("reason", ""):
                 bad.append("a failure reason of several lines")
-            if (failure.get("details") or {}).get("internal") or "internal error" in failure.get("reason", ""):
+            if (failure.get("details") or {}).get("internal") or "internal error" in failure.get(
+                "reason", ""
+            ):
                 bad.append(f"internal error: {failure.get('reason', '')[:300]}")
     disagrees = False
     if status == "ok":
@@ -147,8 +158,10 @@ def plan_file_problems(d: dict, rc: int) -> tuple[list[str], bool]:
         if not report["ok"]:
             disagrees = True
             failed = [k for k, c in report["checks"].items() if not c["ok"]]
-            bad.append("the verifier rejects the plan file: " + "; ".join(
-                f"{k}: {report['checks'][k].get('detail', '')}" for k in failed)[:500])
+            bad.append(
+                "the verifier rejects the plan file: "
+                + "; ".join(f"{k}: {report['checks'][k].get('detail', '')}" for k in failed)[:500]
+            )
     return bad, disagrees
 
 
@@ -179,22 +192,69 @@ def _verify_plan_dict_here(d: dict) -> dict:
 
     def arr(key):
         v = s.get(key)
-        return None if v is None else np.array([[math.nan if x is None else x for x in row] if isinstance(row, list)
-                                                 else (math.nan if row is None else row) for row in v], float)
+        return (
+            None
+            if v is None
+            else np.array(
+                [
+                    [math.nan if x is None else x for x in row]
+                    if isinstance(row, list)
+                    else (math.nan if row is None else row)
+                    for row in v
+                ],
+                float,
+            )
+        )
 
-    samples = NS(t=np.array(s["t"], float), base_position=arr("base_position"), base_velocity=arr("base_velocity"),
-                 base_acceleration=arr("base_acceleration"), base_yaw=arr("base_yaw"),
-                 ee_position=arr("ee_position"), ee_velocity=arr("ee_velocity"),
-                 ee_acceleration=arr("ee_acceleration"), phase=tuple(s.get("phase") or ()))
-    manipulations = [NS(**{**m, "position": np.array(m["position"], float),
-                           "base_position": np.array(m["base_position"], float)}) for m in d["manipulations"]]
-    corridor = [NS(A=np.array(c["A"], float), b=np.array(c["b"], float), t_start=c["t_start"], t_end=c["t_end"],
-                   kind=c["kind"], task=c.get("task"), leg=c.get("leg")) for c in d["corridor"]]
+    samples = NS(
+        t=np.array(s["t"], float),
+        base_position=arr("base_position"),
+        base_velocity=arr("base_velocity"),
+        base_acceleration=arr("base_acceleration"),
+        base_yaw=arr("base_yaw"),
+        ee_position=arr("ee_position"),
+        ee_velocity=arr("ee_velocity"),
+        ee_acceleration=arr("ee_acceleration"),
+        phase=tuple(s.get("phase") or ()),
+    )
+    manipulations = [
+        NS(
+            **{
+                **m,
+                "position": np.array(m["position"], float),
+                "base_position": np.array(m["base_position"], float),
+            }
+        )
+        for m in d["manipulations"]
+    ]
+    corridor = [
+        NS(
+            A=np.array(c["A"], float),
+            b=np.array(c["b"], float),
+            t_start=c["t_start"],
+            t_end=c["t_end"],
+            kind=c["kind"],
+            task=c.get("task"),
+            leg=c.get("leg"),
+        )
+        for c in d["corridor"]
+    ]
     kw = {}
-    if "base_trajectory" in inspect.signature(verify).parameters and d.get("base_trajectory") is not None:
+    if (
+        "base_trajectory" in inspect.signature(verify).parameters
+        and d.get("base_trajectory") is not None
+    ):
         kw["base_trajectory"] = d["base_trajectory"]
-    return verify(scene, params, np.array(d["params"]["w_min"], float), np.array(d["params"]["w_max"], float),
-                  samples, manipulations, corridor, **kw)
+    return verify(
+        scene,
+        params,
+        np.array(d["params"]["w_min"], float),
+        np.array(d["params"]["w_max"], float),
+        samples,
+        manipulations,
+        corridor,
+        **kw,
+    )
 
 
 def run_plan_in_process(scene_dict: dict, fast_base_helps: bool = False) -> Outcome:
@@ -235,8 +295,12 @@ def run_console(scene_path: Path, out: Path, timeout: float = 600.0) -> Outcome:
     """The real console script: ``aerial-pnp plan SCENE --out PLAN``."""
     o = Outcome("console")
     try:
-        r = subprocess.run([str(CONSOLE), "plan", str(scene_path), "--out", str(out)], capture_output=True,
-                           text=True, timeout=timeout)
+        r = subprocess.run(
+            [str(CONSOLE), "plan", str(scene_path), "--out", str(out)],
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+        )
     except subprocess.TimeoutExpired:
         o.violations.append(f"no answer within {timeout:.0f} s")
         return o
@@ -255,17 +319,69 @@ def run_console(scene_path: Path, out: Path, timeout: float = 600.0) -> Outcome:
 
 
 # ----------------------------------------------------------------------------- malformed files
-_ODD_FLOATS = [0.0, -0.0, 5e-324, 1e-300, 1e-9, 0.005, 0.5, 1.0, 59.99, 60.01, 180.0, -180.0, 999.9, 1000.0,
-               1000.0001, 2000.0, 2000.5, 3600.0, 3600.5, 1e4, 1e6, 1e30, 1e308, -1e308]
-_ODD_STRINGS = ["", "x", "5", "0.5", "1e3", "NaN", "\ud800", "\udc80x", "a\nb", "tab\there", "\x00", "é",
-                "x" * 101, "x" * 10_001, "pick", "place", "obstacle", "paper", "clarabel"]
+_ODD_FLOATS = [
+    0.0,
+    -0.0,
+    5e-324,
+    1e-300,
+    1e-9,
+    0.005,
+    0.5,
+    1.0,
+    59.99,
+    60.01,
+    180.0,
+    -180.0,
+    999.9,
+    1000.0,
+    1000.0001,
+    2000.0,
+    2000.5,
+    3600.0,
+    3600.5,
+    1e4,
+    1e6,
+    1e30,
+    1e308,
+    -1e308,
+]
+_ODD_STRINGS = [
+    "",
+    "x",
+    "5",
+    "0.5",
+    "1e3",
+    "NaN",
+    "\ud800",
+    "\udc80x",
+    "a\nb",
+    "tab\there",
+    "\x00",
+    "é",
+    "x" * 101,
+    "x" * 10_001,
+    "pick",
+    "place",
+    "obstacle",
+    "paper",
+    "clarabel",
+]
 
 json_leaves = st.one_of(
-    st.none(), st.booleans(), st.integers(-10**6, 10**6), st.integers(10**29, 10**40),
-    st.floats(allow_nan=True, allow_infinity=True), st.sampled_from(_ODD_FLOATS),
-    st.text(max_size=12), st.sampled_from(_ODD_STRINGS))
-json_values = st.recursive(json_leaves, lambda ch: st.lists(ch, max_size=4)
-                           | st.dictionaries(st.text(max_size=8), ch, max_size=4), max_leaves=8)
+    st.none(),
+    st.booleans(),
+    st.integers(-(10**6), 10**6),
+    st.integers(10**29, 10**40),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from(_ODD_FLOATS),
+    st.text(max_size=12),
+    st.sampled_from(_ODD_STRINGS),
+)
+json_values = st.recursive(
+    json_leaves,
+    lambda ch: st.lists(ch, max_size=4) | st.dictionaries(st.text(max_size=8), ch, max_size=4),
+    max_leaves=8,
+)
 
 
 def _paths(d, prefix=()):
@@ -296,8 +412,21 @@ def mutated_scene(draw) -> dict:
     parameter set to anything."""
     d = json.loads(json.dumps(BASE_SCENES[draw(st.sampled_from(sorted(BASE_SCENES)))]))
     for _ in range(draw(st.integers(1, 3))):
-        op = draw(st.sampled_from(["replace", "replace", "replace", "delete", "add", "param", "param", "grow",
-                                   "scale"]))
+        op = draw(
+            st.sampled_from(
+                [
+                    "replace",
+                    "replace",
+                    "replace",
+                    "delete",
+                    "add",
+                    "param",
+                    "param",
+                    "grow",
+                    "scale",
+                ]
+            )
+        )
         paths = _paths(d)
         if op == "param":
             if not isinstance(d.get("params"), dict):
@@ -313,14 +442,22 @@ def mutated_scene(draw) -> dict:
                 cap = limits.MAX_OBSTACLES if lst == "obstacles" else limits.MAX_TASKS
                 n = draw(st.sampled_from([cap, cap + 1, 3 * cap]))
                 proto = d[lst][0]
-                d[lst] = [({**proto, "name": f"g{i}"} if lst == "obstacles" and isinstance(proto, dict) else proto)
-                          for i in range(n)]
+                d[lst] = [
+                    (
+                        {**proto, "name": f"g{i}"}
+                        if lst == "obstacles" and isinstance(proto, dict)
+                        else proto
+                    )
+                    for i in range(n)
+                ]
         elif op == "scale" and paths:
             path = draw(st.sampled_from(paths))
             parent = _get_parent(d, path)
             v = parent[path[-1]]
             if isinstance(v, (int, float)) and not isinstance(v, bool):
-                parent[path[-1]] = v * draw(st.sampled_from([-1.0, 0.0, 1e-3, 10.0, 1e3, 1e6, 1e300]))
+                parent[path[-1]] = v * draw(
+                    st.sampled_from([-1.0, 0.0, 1e-3, 10.0, 1e3, 1e6, 1e300])
+                )
         elif paths:
             path = draw(st.sampled_from(paths))
             parent = _get_parent(d, path)
@@ -335,18 +472,53 @@ def mutated_scene(draw) -> dict:
 def malformed_text(draw) -> bytes:
     """A scene file's bytes broken below JSON: truncated, a stray character, a number literal
     too long or out of range, deep nesting, NaN literals, another encoding, a surrogate escape."""
-    d = draw(mutated_scene()) if draw(st.booleans()) else BASE_SCENES[draw(st.sampled_from(sorted(BASE_SCENES)))]
+    d = (
+        draw(mutated_scene())
+        if draw(st.booleans())
+        else BASE_SCENES[draw(st.sampled_from(sorted(BASE_SCENES)))]
+    )
     text = json.dumps(d, indent=draw(st.sampled_from([None, 2])))
-    op = draw(st.sampled_from(["truncate", "insert", "number", "deep", "deep_field", "constant", "latin1", "bom",
-                               "surrogate", "empty", "nul"]))
+    op = draw(
+        st.sampled_from(
+            [
+                "truncate",
+                "insert",
+                "number",
+                "deep",
+                "deep_field",
+                "constant",
+                "latin1",
+                "bom",
+                "surrogate",
+                "empty",
+                "nul",
+            ]
+        )
+    )
     if op == "truncate":
         text = text[: draw(st.integers(0, max(0, len(text) - 1)))]
     elif op == "insert":
         i = draw(st.integers(0, len(text)))
-        text = text[:i] + draw(st.sampled_from(list('{}[]",:\\') + ["\x00", "\ufeff", "\u2028"])) + text[i:]
+        text = (
+            text[:i]
+            + draw(st.sampled_from(list('{}[]",:\\') + ["\x00", "\ufeff", "\u2028"]))
+            + text[i:]
+        )
     elif op == "number":
-        lit = draw(st.sampled_from(["1" * 5000, "-" + "9" * 31, "1" * 30, "1e999", "-1e400", "1" * 400 + ".5",
-                                    "0." + "0" * 5000 + "1", "1e-400"]))
+        lit = draw(
+            st.sampled_from(
+                [
+                    "1" * 5000,
+                    "-" + "9" * 31,
+                    "1" * 30,
+                    "1e999",
+                    "-1e400",
+                    "1" * 400 + ".5",
+                    "0." + "0" * 5000 + "1",
+                    "1e-400",
+                ]
+            )
+        )
         text = text.replace("0.1", lit, 1) if "0.1" in text else text.replace("0", lit, 1)
     elif op == "deep":
         n = draw(st.sampled_from([31, 32, 33, 999, 1000, 5000, 100_000]))
@@ -388,7 +560,13 @@ def _param_ranges() -> dict[str, tuple[float, float, str]]:
 PARAM_RANGES = _param_ranges()
 # Parameters whose range edges make one plan cost many times the default (more QPs, more samples):
 # a CI run keeps them near the defaults, a long run takes them anywhere.
-_COSTLY = {"base_helps_candidates", "collision_max_iterations", "time_retries", "ee_degree", "base_degree"}
+_COSTLY = {
+    "base_helps_candidates",
+    "collision_max_iterations",
+    "time_retries",
+    "ee_degree",
+    "base_degree",
+}
 
 
 @st.composite
@@ -403,7 +581,9 @@ def param_overrides(draw, fast: bool) -> dict:
             out[name] = draw(st.integers(int(math.ceil(lo)), int(hi)))
         else:
             eps = 1e-9 * max(1.0, abs(hi))
-            v = draw(st.one_of(st.floats(lo, hi), st.sampled_from([lo + eps, hi - eps, 0.5 * (lo + hi)])))
+            v = draw(
+                st.one_of(st.floats(lo, hi), st.sampled_from([lo + eps, hi - eps, 0.5 * (lo + hi)]))
+            )
             out[name] = float(min(max(v, lo + eps), hi - (eps if name in ("tau_C",) else 0.0)))
     if fast:
         out.setdefault("base_helps_candidates", draw(st.integers(0, 3)))
@@ -423,33 +603,68 @@ def valid_scene(draw, fast: bool = True) -> dict:
     drawn where a plan is likely (points clear of the walls, few small boxes, the paper's
     parameters), so that the verifier sees many "ok" plans."""
     likely = draw(st.booleans())
-    ext = [draw(st.floats(3.0, 8.0 if fast or likely else 30.0)) for _ in range(2)] + [draw(st.floats(2.5, 4.0))]
+    ext = [draw(st.floats(3.0, 8.0 if fast or likely else 30.0)) for _ in range(2)] + [
+        draw(st.floats(2.5, 4.0))
+    ]
     lo = [draw(st.floats(-20.0, 20.0)) for _ in range(2)] + [draw(st.floats(-2.0, 2.0))]
     hi = [a + e for a, e in zip(lo, ext)]
-    res = draw(st.sampled_from([0.1, 0.15, 0.2, 0.25] if fast or likely else [0.05, 0.1, 0.2, 0.5, 1.0]))
+    res = draw(
+        st.sampled_from([0.1, 0.15, 0.2, 0.25] if fast or likely else [0.05, 0.1, 0.2, 0.5, 1.0])
+    )
 
     def point(margin=(0.0, 0.0, 0.0, 0.0)):
         """A point ``margin`` (sides, floor, ceiling) inside the room when a plan is likely."""
         side, floor, ceiling = margin[:3] if likely else (0.0, 0.0, 0.0)
-        return [draw(st.floats(lo[0] + side, hi[0] - side)), draw(st.floats(lo[1] + side, hi[1] - side)),
-                draw(st.floats(lo[2] + floor, hi[2] - ceiling))]
+        return [
+            draw(st.floats(lo[0] + side, hi[0] - side)),
+            draw(st.floats(lo[1] + side, hi[1] - side)),
+            draw(st.floats(lo[2] + floor, hi[2] - ceiling)),
+        ]
 
     def yaw():
-        return draw(st.one_of(st.sampled_from([0.0, 90.0, 180.0, -180.0, 270.0, 3600.0, -3600.0]),
-                              st.floats(-limits.MAX_YAW_DEG, limits.MAX_YAW_DEG)))
+        return draw(
+            st.one_of(
+                st.sampled_from([0.0, 90.0, 180.0, -180.0, 270.0, 3600.0, -3600.0]),
+                st.floats(-limits.MAX_YAW_DEG, limits.MAX_YAW_DEG),
+            )
+        )
 
     obstacles = []
     for i in range(draw(st.integers(0, 3 if likely else 6 if fast else 40))):
-        size = [draw(st.floats(0.05, 0.6)) if likely else
-                draw(st.one_of(st.floats(0.02, 2.0), st.sampled_from([0.01, 5.0, 20.0]))) for _ in range(3)]
-        obstacles.append({"name": f"box-{i}", "center": point(), "size": size, "yaw_deg": yaw(),
-                          "kind": draw(st.sampled_from(["obstacle", "screen", "support"]))})
-    tasks = [{"kind": draw(st.sampled_from(["pick", "place"])), "position": point((1.2, 0.2, 1.6)),
-              "yaw_deg": yaw(), "yaw_tolerance_deg": draw(st.sampled_from([0.0, 0.0, 15.0, 180.0]))}
-             for _ in range(draw(st.integers(0, 2 if likely else 3)))]
-    d = {"format": "aerial-pnp/scene@1", "title": draw(st.text(max_size=20).filter(str.isprintable)),
-         "bounds": {"min": lo, "max": hi}, "resolution": res, "start": point((0.8, 0.8, 0.8)), "tasks": tasks,
-         "obstacles": obstacles, "params": draw(param_overrides(fast)) if not likely or draw(st.booleans()) else {}}
+        size = [
+            draw(st.floats(0.05, 0.6))
+            if likely
+            else draw(st.one_of(st.floats(0.02, 2.0), st.sampled_from([0.01, 5.0, 20.0])))
+            for _ in range(3)
+        ]
+        obstacles.append(
+            {
+                "name": f"box-{i}",
+                "center": point(),
+                "size": size,
+                "yaw_deg": yaw(),
+                "kind": draw(st.sampled_from(["obstacle", "screen", "support"])),
+            }
+        )
+    tasks = [
+        {
+            "kind": draw(st.sampled_from(["pick", "place"])),
+            "position": point((1.2, 0.2, 1.6)),
+            "yaw_deg": yaw(),
+            "yaw_tolerance_deg": draw(st.sampled_from([0.0, 0.0, 15.0, 180.0])),
+        }
+        for _ in range(draw(st.integers(0, 2 if likely else 3)))
+    ]
+    d = {
+        "format": "aerial-pnp/scene@1",
+        "title": draw(st.text(max_size=20).filter(str.isprintable)),
+        "bounds": {"min": lo, "max": hi},
+        "resolution": res,
+        "start": point((0.8, 0.8, 0.8)),
+        "tasks": tasks,
+        "obstacles": obstacles,
+        "params": draw(param_overrides(fast)) if not likely or draw(st.booleans()) else {},
+    }
     if draw(st.booleans()):
         d["end"] = point((0.8, 0.8, 0.8))
     return d

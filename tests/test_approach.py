@@ -32,10 +32,23 @@ P = Params()
 P_TOP = np.array([0.0, 0.0, -0.43])
 
 
-def _scene(obstacles, start=(-1.5, 0.0, 1.6), task=(0.0, 0.0, 1.0), bounds=((-2.5, -2.5, 0.0), (2.5, 2.5, 3.0))):
-    return parse_scene({"format": "aerial-pnp/scene@1", "bounds": {"min": list(bounds[0]), "max": list(bounds[1])},
-                        "resolution": 0.1, "start": list(start), "end": list(start),
-                        "tasks": [{"kind": "pick", "position": list(task)}], "obstacles": obstacles})
+def _scene(
+    obstacles,
+    start=(-1.5, 0.0, 1.6),
+    task=(0.0, 0.0, 1.0),
+    bounds=((-2.5, -2.5, 0.0), (2.5, 2.5, 3.0)),
+):
+    return parse_scene(
+        {
+            "format": "aerial-pnp/scene@1",
+            "bounds": {"min": list(bounds[0]), "max": list(bounds[1])},
+            "resolution": 0.1,
+            "start": list(start),
+            "end": list(start),
+            "tasks": [{"kind": "pick", "position": list(task)}],
+            "obstacles": obstacles,
+        }
+    )
 
 
 def _box(name, c, s):
@@ -43,7 +56,9 @@ def _box(name, c, s):
 
 
 def _find(scene, p_G, **kw):
-    return find_approach(scene, 0, np.asarray(p_G, float), 0.0, np.asarray(scene.start), P_TOP, P, 0.685, **kw)
+    return find_approach(
+        scene, 0, np.asarray(p_G, float), 0.0, np.asarray(scene.start), P_TOP, P, 0.685, **kw
+    )
 
 
 def test_a_point_swept_along_a_segment_is_the_segment():
@@ -51,7 +66,9 @@ def test_a_point_swept_along_a_segment_is_the_segment():
         name, center, size, yaw = "b", (1.0, 0.5, 0.0), (0.2, 0.2, 0.2), 0.0
 
     corners = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
-    shape = np.array([[0.0, 0.0, 0.0], [1e-4, 0.0, 0.0], [0.0, 1e-4, 0.0], [0.0, 0.0, 1e-4]])  # a tiny tetrahedron
+    shape = np.array(
+        [[0.0, 0.0, 0.0], [1e-4, 0.0, 0.0], [0.0, 1e-4, 0.0], [0.0, 0.0, 1e-4]]
+    )  # a tiny tetrahedron
     d, name = swept_clearance(corners, [shape], [Box()])
     assert name == "b" and d == pytest.approx(0.4, abs=2e-4)  # the box's face at y = 0.4
 
@@ -65,7 +82,9 @@ def test_the_swept_disk_holds_every_tilted_disk(ax, ay, yaw):
     R = flatness_attitude(np.array([[ax, ay, -1.0]]), np.array([yaw]), P.gravity)[0]
     ang = np.linspace(0.0, 2 * math.pi, 64)
     for z in (-0.5 * P.rotor_thickness, 0.5 * P.rotor_thickness):
-        rim = np.stack([P.r_S * np.cos(ang), P.r_S * np.sin(ang), np.full_like(ang, z)], axis=1) @ R.T
+        rim = (
+            np.stack([P.r_S * np.cos(ang), P.r_S * np.sin(ang), np.full_like(ang, z)], axis=1) @ R.T
+        )
         assert np.all(hull.equations[:, :3] @ rim.T + hull.equations[:, 3:4] <= 1e-9)
 
 
@@ -83,22 +102,33 @@ def test_directions_start_along_the_flight_then_up_and_are_unit():
     assert np.allclose(dirs[1], [0.0, 0.0, 1.0])
     assert np.allclose(np.linalg.norm(dirs, axis=1), 1.0)
     assert len({tuple(np.round(d, 6)) for d in dirs}) == len(dirs)
-    assert np.allclose(direction_candidates(np.zeros(3), np.zeros(3), 0.3)[0], [0, 0, 1])  # straight below
+    assert np.allclose(
+        direction_candidates(np.zeros(3), np.zeros(3), 0.3)[0], [0, 0, 1]
+    )  # straight below
 
 
 def test_open_space_takes_the_flight_direction_at_the_shortest_hover():
     a = _find(_scene([]), (0.0, 0.0, 1.5))
-    assert np.allclose(a.direction, direction_candidates(np.zeros(3), np.array([-1.5, 0, 0]), P.approach_elevation)[0])
+    assert np.allclose(
+        a.direction,
+        direction_candidates(np.zeros(3), np.array([-1.5, 0, 0]), P.approach_elevation)[0],
+    )
     assert a.length == pytest.approx(HOVER_MIN) and a.tried == ()
 
 
 def test_a_bin_rim_sends_the_robot_straight_down():
-    rims = [_box("rim-n", (0, 0.26, 1.05), (0.62, 0.02, 0.3)), _box("rim-s", (0, -0.26, 1.05), (0.62, 0.02, 0.3)),
-            _box("rim-e", (0.31, 0, 1.05), (0.02, 0.5, 0.3)), _box("rim-w", (-0.31, 0, 1.05), (0.02, 0.5, 0.3))]
+    rims = [
+        _box("rim-n", (0, 0.26, 1.05), (0.62, 0.02, 0.3)),
+        _box("rim-s", (0, -0.26, 1.05), (0.62, 0.02, 0.3)),
+        _box("rim-e", (0.31, 0, 1.05), (0.02, 0.5, 0.3)),
+        _box("rim-w", (-0.31, 0, 1.05), (0.02, 0.5, 0.3)),
+    ]
     a = _find(_scene(rims), (0.0, 0.0, 1.5))
     assert np.allclose(a.direction, [0, 0, 1]) and a.clearance >= SWEEP_MARGIN
     assert "rim" in a.tried[0]  # the flight direction was refused by the rims
-    assert np.min([np.linalg.norm(a.p_H - np.asarray(r["center"])) for r in rims]) > 0.685 - 0.3  # clear sphere
+    assert (
+        np.min([np.linalg.norm(a.p_H - np.asarray(r["center"])) for r in rims]) > 0.685 - 0.3
+    )  # clear sphere
 
 
 def test_a_slab_just_above_the_rotors_leaves_no_way_in_and_is_named():
@@ -118,7 +148,9 @@ def test_without_the_disk_a_rotor_strike_passes(monkeypatch):
     a = _find(s, (0.0, 0.0, 1.5))
     assert "rotor disk meets 'bar'" in a.tried[0] and not np.allclose(a.direction, [0, 0, 1])
     real = approach.robot_parts
-    monkeypatch.setattr(approach, "robot_parts", lambda *args: (real(*args)[1][:1],) + real(*args)[1:])
+    monkeypatch.setattr(
+        approach, "robot_parts", lambda *args: (real(*args)[1][:1],) + real(*args)[1:]
+    )
     b = _find(s, (0.0, 0.0, 1.5))
     assert b.tried == () and np.allclose(b.direction, [0, 0, 1])
 
@@ -139,9 +171,14 @@ def test_a_slab_names_the_number_that_failed():
     with pytest.raises(PlanningError) as e:
         _find(s, (0.0, 0.0, 1.5))
     reason = e.value.failure.reason
-    assert reason.startswith("no way to approach the pick at [0.00, 0.00, 1.00] (task 0): the robot's real shape")
-    assert re.search(r"\(at best the swept rotor disk overlaps it by 0\.\d{3} m, where it must keep "
-                     + f"{SWEEP_MARGIN:.3f} m clear\\)", reason), reason
+    assert reason.startswith(
+        "no way to approach the pick at [0.00, 0.00, 1.00] (task 0): the robot's real shape"
+    )
+    assert re.search(
+        r"\(at best the swept rotor disk overlaps it by 0\.\d{3} m, where it must keep "
+        + f"{SWEEP_MARGIN:.3f} m clear\\)",
+        reason,
+    ), reason
 
 
 def test_a_shaft_without_a_hover_point_names_the_clearest_and_the_margin():
@@ -151,16 +188,23 @@ def test_a_shaft_without_a_hover_point_names_the_clearest_and_the_margin():
     from planner_core.errors import Margin
 
     t = 1.0
-    walls = [_box("wall-e", (0.6 + t, 0, 1.5), (2 * t, 4.8, 3.0)), _box("wall-w", (-0.6 - t, 0, 1.5), (2 * t, 4.8, 3)),
-             _box("wall-n", (0, 0.6 + t, 1.5), (1.2, 2 * t, 3.0)), _box("wall-s", (0, -0.6 - t, 1.5), (1.2, 2 * t, 3)),
-             _box("lid", (0, 0, 2.55), (1.2, 1.2, 0.9))]
+    walls = [
+        _box("wall-e", (0.6 + t, 0, 1.5), (2 * t, 4.8, 3.0)),
+        _box("wall-w", (-0.6 - t, 0, 1.5), (2 * t, 4.8, 3)),
+        _box("wall-n", (0, 0.6 + t, 1.5), (1.2, 2 * t, 3.0)),
+        _box("wall-s", (0, -0.6 - t, 1.5), (1.2, 2 * t, 3)),
+        _box("lid", (0, 0, 2.55), (1.2, 1.2, 0.9)),
+    ]
     s = _scene(walls, start=(0.0, 0.0, 1.5))
     margin = Margin((("r_S", 0.5), ("the corridor's margins", 0.185)))
     with pytest.raises(PlanningError) as e:
         find_approach(s, 0, np.array([0.0, 0.0, 1.5]), 0.0, None, P_TOP, P, margin)
     f = e.value.failure
     assert f.obstacle in {w["name"] for w in walls}
-    assert re.search(r"the clearest, \[[-0-9., ]+\], is 0\.\d{3} m from obstacle '(wall-[ewns]|lid)', short of the "
-                     r"clearance of 0\.685 m the path keeps \(r_S 0\.500 m \+ the corridor's margins 0\.185 m\) by "
-                     r"0\.\d{3} m", f.reason), f.reason
+    assert re.search(
+        r"the clearest, \[[-0-9., ]+\], is 0\.\d{3} m from obstacle '(wall-[ewns]|lid)', short of the "
+        r"clearance of 0\.685 m the path keeps \(r_S 0\.500 m \+ the corridor's margins 0\.185 m\) by "
+        r"0\.\d{3} m",
+        f.reason,
+    ), f.reason
     assert "of the base position [0.00, 0.00, 1.50]" in f.reason

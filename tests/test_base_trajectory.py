@@ -3,7 +3,6 @@ solution violates it once the family is removed."""
 
 import numpy as np
 import pytest
-
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -26,13 +25,23 @@ def box_cell(lo, hi, kind="moving"):
 def straight_leg(length, duration, cells=None):
     a, b = np.array([0.0, 0.0, 1.0]), np.array([length, 0.0, 1.0])
     cells = cells or (box_cell([-1, -1, 0], [length + 1, 1, 2]),)
-    return Leg(a, b, tuple(cells), np.array([a, b]), {i: duration / len(cells) for i in range(len(cells))})
+    return Leg(
+        a, b, tuple(cells), np.array([a, b]), {i: duration / len(cells) for i in range(len(cells))}
+    )
 
 
 def leg_qp(leg, durations, params=P):
     K = len(leg.cells)
-    return _LegQP(leg.p_start, leg.p_end, leg.cells, durations, np.full(K, params.base_v_max),
-                  np.full(K, params.base_a_max), leg.via, params)
+    return _LegQP(
+        leg.p_start,
+        leg.p_end,
+        leg.cells,
+        durations,
+        np.full(K, params.base_v_max),
+        np.full(K, params.base_a_max),
+        leg.via,
+        params,
+    )
 
 
 def solve(leg, relax=None):
@@ -64,7 +73,10 @@ def test_acceleration_family_binds():
 
 def l_shaped_leg():
     a, m, b = np.array([0.0, 0.0, 1.0]), np.array([2.0, 0.0, 1.0]), np.array([2.0, 2.0, 1.0])
-    cells = (box_cell([-0.3, -0.3, 0.7], [2.3, 0.3, 1.3]), box_cell([1.7, -0.3, 0.7], [2.3, 2.3, 1.3]))
+    cells = (
+        box_cell([-0.3, -0.3, 0.7], [2.3, 0.3, 1.3]),
+        box_cell([1.7, -0.3, 0.7], [2.3, 2.3, 1.3]),
+    )
     return Leg(a, b, cells, np.array([a, m, b]), {0: 6.0, 1: 6.0})
 
 
@@ -88,7 +100,10 @@ def test_corridor_family_binds():
 def test_manipulation_family_binds():
     a, b = np.array([0.0, 0.0, 1.5]), np.array([1.0, 0.0, 1.0])
     # Unconstrained, min jerk is at z = 1.018 at the joint (t = 3 of 3.6 s): above the thin box.
-    cells = (box_cell([-1, -1, 0], [3, 1, 2]), box_cell([0.9, -0.05, 0.99], [1.1, 0.05, 1.01], "manipulation"))
+    cells = (
+        box_cell([-1, -1, 0], [3, 1, 2]),
+        box_cell([0.9, -0.05, 0.99], [1.1, 0.05, 1.01], "manipulation"),
+    )
     leg = Leg(a, b, cells, np.array([a, b]), {0: 3.0, 1: 0.6})
     assert _outside(solve(leg), leg) <= 1e-6
     assert _outside(solve(leg, relax="manipulation"), leg) > 1e-3
@@ -102,19 +117,29 @@ def test_continuity_and_rest_families_bind():
         left = c.evaluate([t - 1e-9], order)[0]
         right = c.evaluate([t + 1e-9], order)[0]
         assert np.allclose(left, right, atol=1e-6)
-    assert np.allclose(c.evaluate([0.0], 1), 0, atol=1e-9) and np.allclose(c.evaluate([c.t_end], 2), 0, atol=1e-9)
+    assert np.allclose(c.evaluate([0.0], 1), 0, atol=1e-9) and np.allclose(
+        c.evaluate([c.t_end], 2), 0, atol=1e-9
+    )
     broken = solve(leg, relax="continuity")
-    jumps = [np.abs(broken.evaluate([t - 1e-9], o)[0] - broken.evaluate([t + 1e-9], o)[0]).max() for o in (0, 1, 2)]
+    jumps = [
+        np.abs(broken.evaluate([t - 1e-9], o)[0] - broken.evaluate([t + 1e-9], o)[0]).max()
+        for o in (0, 1, 2)
+    ]
     assert max(jumps) > 1e-3
     free_ends = solve(leg, relax="endpoints")
-    assert np.linalg.norm(free_ends.evaluate([0.0])[0] - leg.p_start) > 1e-3 or \
-        np.abs(free_ends.evaluate([0.0], 1)).max() > 1e-3
+    assert (
+        np.linalg.norm(free_ends.evaluate([0.0])[0] - leg.p_start) > 1e-3
+        or np.abs(free_ends.evaluate([0.0], 1)).max() > 1e-3
+    )
 
 
 def test_infeasible_leg_names_the_family():
     # Half a metre of corridor for 2 m of travel: the durations keep growing, then it fails.
     a, b = np.array([0.0, 0.0, 1.0]), np.array([2.0, 0.0, 1.0])
-    cells = (box_cell([-0.1, -0.1, 0.9], [0.5, 0.1, 1.1]), box_cell([1.5, -0.1, 0.9], [2.1, 0.1, 1.1]))
+    cells = (
+        box_cell([-0.1, -0.1, 0.9], [0.5, 0.1, 1.1]),
+        box_cell([1.5, -0.1, 0.9], [2.1, 0.1, 1.1]),
+    )
     leg = Leg(a, b, cells, np.array([a, [1.0, 0.0, 1.0], b]))
     with pytest.raises(PlanningError) as e:
         solve_leg(leg, P.model_copy(update={"time_retries": 1}), 0.0, "start -> end")
@@ -130,8 +155,11 @@ def test_speed_profile_of_a_straight_segment_is_the_time_optimal_bound():
 
 
 @settings(max_examples=40, deadline=None)
-@given(pts=st.lists(st.tuples(*[st.floats(-3, 3)] * 3), min_size=2, max_size=7),
-       v=st.floats(0.1, 2.0), a=st.floats(0.1, 3.0))
+@given(
+    pts=st.lists(st.tuples(*[st.floats(-3, 3)] * 3), min_size=2, max_size=7),
+    v=st.floats(0.1, 2.0),
+    a=st.floats(0.1, 3.0),
+)
 def test_speed_profile_laws(pts, v, a):
     path = np.array(pts, float)
     vs, acc = axis_limits(path, np.full(len(path) - 1, v), np.full(len(path) - 1, a))
@@ -141,7 +169,7 @@ def test_speed_profile_laws(pts, v, a):
     # Every vertex speed within both neighbours' caps, every change of speed reachable.
     L = np.linalg.norm(np.diff(path, axis=0), axis=1)
     assert np.all(prof.w[1:-1] <= np.minimum(vs[:-1], vs[1:]) + 1e-9)
-    assert np.all(np.abs(np.diff(prof.w ** 2)) <= 2 * acc * L + 1e-9)
+    assert np.all(np.abs(np.diff(prof.w**2)) <= 2 * acc * L + 1e-9)
     # Flying it backwards takes as long; no leg is faster than the straight rest-to-rest bound.
     back = speed_profile(path[::-1], vs[::-1], acc[::-1])
     assert back.t[-1] == pytest.approx(prof.t[-1], rel=1e-9, abs=1e-12)

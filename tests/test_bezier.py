@@ -75,7 +75,9 @@ def test_tau_within_tolerance_is_clipped():
 def test_degree_one_is_linear_interpolation():
     c = np.array([[0.0, 1.0, -2.0], [4.0, -1.0, 2.0]])
     t = np.linspace(0.0, 1.0, 11)
-    np.testing.assert_allclose(bz.evaluate(c, t), (1 - t)[:, None] * c[0] + t[:, None] * c[1], atol=1e-15)
+    np.testing.assert_allclose(
+        bz.evaluate(c, t), (1 - t)[:, None] * c[0] + t[:, None] * c[1], atol=1e-15
+    )
     np.testing.assert_array_equal(bz.derivative(c), [c[1] - c[0]])
     assert bz.evaluate(c, 0.5).shape == (1, 3)
 
@@ -110,8 +112,11 @@ FD_STENCIL = {  # second-order central differences: offsets (in h) and weights (
 
 
 @SETTINGS
-@given(c=curves(max_degree=9), k=st.sampled_from([1, 2, 3]),
-       tau=arrays(np.float64, st.integers(1, 10), elements=st.floats(0.01, 0.99)))
+@given(
+    c=curves(max_degree=9),
+    k=st.sampled_from([1, 2, 3]),
+    tau=arrays(np.float64, st.integers(1, 10), elements=st.floats(0.01, 0.99)),
+)
 def test_derivative_matches_central_finite_differences(c, k, tau):
     n, h = c.shape[0] - 1, FD_STEP[k]
     offsets, weights = FD_STENCIL[k]
@@ -129,8 +134,12 @@ def test_derivative_of_identity_and_of_monomial():
     mono = np.eye(n + 1)[:, [n]]  # p(tau) = tau^n
     t = np.linspace(0.0, 1.0, 9)
     for k in range(n + 1):
-        np.testing.assert_allclose(bz.evaluate(bz.derivative(mono, k), t)[:, 0],
-                                   math.perm(n, k) * t ** (n - k), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(
+            bz.evaluate(bz.derivative(mono, k), t)[:, 0],
+            math.perm(n, k) * t ** (n - k),
+            rtol=1e-12,
+            atol=1e-12,
+        )
 
 
 @SETTINGS
@@ -154,7 +163,9 @@ def test_derivative_order_zero_is_identity_and_beyond_degree_is_zero():
     for k in (4, 5, 9):
         np.testing.assert_array_equal(bz.derivative_matrix(3, k), np.zeros((1, 4)))
         np.testing.assert_array_equal(bz.derivative(c, k), np.zeros((1, 3)))
-        np.testing.assert_array_equal(bz.evaluate(bz.derivative(c, k), [0.0, 0.5, 1.0]), np.zeros((3, 3)))
+        np.testing.assert_array_equal(
+            bz.evaluate(bz.derivative(c, k), [0.0, 0.5, 1.0]), np.zeros((3, 3))
+        )
     # k == n is still a real (constant) derivative: d^3 tau^3 / dtau^3 = 6.
     np.testing.assert_array_equal(bz.derivative(np.eye(4)[:, [3]], 3), [[6.0]])
 
@@ -199,7 +210,9 @@ def test_curve_point_is_a_convex_combination(c, t):
     # own tolerances with points a nanometre apart).
     p = bz.evaluate(c, t)[0]
     m, d = c.shape
-    A_eq = np.vstack([np.hstack([c.T, np.eye(d), -np.eye(d)]), np.concatenate([np.ones(m), np.zeros(2 * d)])])
+    A_eq = np.vstack(
+        [np.hstack([c.T, np.eye(d), -np.eye(d)]), np.concatenate([np.ones(m), np.zeros(2 * d)])]
+    )
     cost = np.concatenate([np.zeros(m), np.ones(2 * d)])
     res = linprog(cost, A_eq=A_eq, b_eq=np.append(p, 1.0), bounds=(0, None), method="highs")
     assert res.status == 0, res.message
@@ -218,7 +231,9 @@ def test_split_reproduces_both_halves(c, tau_s, u):
     left, right = L @ c, R @ c
     atol = 1e-11 * C_MAX
     np.testing.assert_allclose(bz.evaluate(left, u), bz.evaluate(c, tau_s * u), rtol=0, atol=atol)
-    np.testing.assert_allclose(bz.evaluate(right, u), bz.evaluate(c, tau_s + (1 - tau_s) * u), rtol=0, atol=atol)
+    np.testing.assert_allclose(
+        bz.evaluate(right, u), bz.evaluate(c, tau_s + (1 - tau_s) * u), rtol=0, atol=atol
+    )
     # The halves meet at p(tau_s) and keep the end points.
     np.testing.assert_allclose(left[-1], right[0], rtol=0, atol=atol)
     np.testing.assert_allclose(left[-1], bz.evaluate(c, tau_s)[0], rtol=0, atol=atol)
@@ -240,7 +255,9 @@ def test_elevation_keeps_the_curve(c, tau):
     n = c.shape[0] - 1
     E = bz.elevate_matrix(n)
     assert E.shape == (n + 2, n + 1)
-    np.testing.assert_allclose(bz.evaluate(E @ c, tau), bz.evaluate(c, tau), rtol=0, atol=1e-11 * C_MAX)
+    np.testing.assert_allclose(
+        bz.evaluate(E @ c, tau), bz.evaluate(c, tau), rtol=0, atol=1e-11 * C_MAX
+    )
 
 
 # --- cost Hessian ------------------------------------------------------------------------------
@@ -319,36 +336,41 @@ def test_fit_is_least_squares_on_noisy_samples():
 # --- invalid arguments -------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("call,match", [
-    (lambda: bz.bernstein(-1, 0.5), "n must be an integer >= 0"),
-    (lambda: bz.bernstein(2.5, 0.5), "n must be an integer"),
-    (lambda: bz.bernstein(True, 0.5), "n must be an integer"),
-    (lambda: bz.bernstein(3, 1.1), r"tau must lie in \[0, 1\]"),
-    (lambda: bz.bernstein(3, [0.2, -0.01]), r"tau must lie in \[0, 1\]"),
-    (lambda: bz.bernstein(3, np.nan), r"tau must lie in \[0, 1\]"),
-    (lambda: bz.bernstein(3, np.zeros((2, 2))), "tau must be a scalar or a 1-D array"),
-    (lambda: bz.evaluate(np.zeros(4), 0.5), r"ctrl must have shape \(n \+ 1, d\)"),
-    (lambda: bz.evaluate(np.zeros((0, 3)), 0.5), r"ctrl must have shape"),
-    (lambda: bz.derivative(np.zeros((4, 2)), -1), "k must be an integer >= 0"),
-    (lambda: bz.derivative_matrix(3, 1.5), "k must be an integer"),
-    (lambda: bz.split_matrices(3, 1.5), r"tau_s must lie in \[0, 1\]"),
-    (lambda: bz.split_matrices(3, [0.5]), "tau_s must be a scalar"),
-    (lambda: bz.cost_hessian(5, 3, 0.0), "s must be a finite duration > 0"),
-    (lambda: bz.cost_hessian(5, 3, np.inf), "s must be a finite duration > 0"),
-    (lambda: bz.cost_hessian(5, -1), "k must be an integer >= 0"),
-    (lambda: bz.elevate_matrix(-2), "n must be an integer >= 0"),
-    (lambda: bz.fit([0.0, 1.0], np.zeros((2, 1)), 3), "needs at least 4 samples"),
-    (lambda: bz.fit([0.5] * 6, np.zeros((6, 1)), 3), "needs at least 4 distinct tau"),
-    (lambda: bz.fit([0.0, 0.5, 1.0], np.zeros((2, 1)), 1), "same number of samples"),
-    (lambda: bz.fit([0.0, 0.5, 1.0], np.zeros(3), 1), r"values must have shape \(m, d\)"),
-])
+@pytest.mark.parametrize(
+    "call,match",
+    [
+        (lambda: bz.bernstein(-1, 0.5), "n must be an integer >= 0"),
+        (lambda: bz.bernstein(2.5, 0.5), "n must be an integer"),
+        (lambda: bz.bernstein(True, 0.5), "n must be an integer"),
+        (lambda: bz.bernstein(3, 1.1), r"tau must lie in \[0, 1\]"),
+        (lambda: bz.bernstein(3, [0.2, -0.01]), r"tau must lie in \[0, 1\]"),
+        (lambda: bz.bernstein(3, np.nan), r"tau must lie in \[0, 1\]"),
+        (lambda: bz.bernstein(3, np.zeros((2, 2))), "tau must be a scalar or a 1-D array"),
+        (lambda: bz.evaluate(np.zeros(4), 0.5), r"ctrl must have shape \(n \+ 1, d\)"),
+        (lambda: bz.evaluate(np.zeros((0, 3)), 0.5), r"ctrl must have shape"),
+        (lambda: bz.derivative(np.zeros((4, 2)), -1), "k must be an integer >= 0"),
+        (lambda: bz.derivative_matrix(3, 1.5), "k must be an integer"),
+        (lambda: bz.split_matrices(3, 1.5), r"tau_s must lie in \[0, 1\]"),
+        (lambda: bz.split_matrices(3, [0.5]), "tau_s must be a scalar"),
+        (lambda: bz.cost_hessian(5, 3, 0.0), "s must be a finite duration > 0"),
+        (lambda: bz.cost_hessian(5, 3, np.inf), "s must be a finite duration > 0"),
+        (lambda: bz.cost_hessian(5, -1), "k must be an integer >= 0"),
+        (lambda: bz.elevate_matrix(-2), "n must be an integer >= 0"),
+        (lambda: bz.fit([0.0, 1.0], np.zeros((2, 1)), 3), "needs at least 4 samples"),
+        (lambda: bz.fit([0.5] * 6, np.zeros((6, 1)), 3), "needs at least 4 distinct tau"),
+        (lambda: bz.fit([0.0, 0.5, 1.0], np.zeros((2, 1)), 1), "same number of samples"),
+        (lambda: bz.fit([0.0, 0.5, 1.0], np.zeros(3), 1), r"values must have shape \(m, d\)"),
+    ],
+)
 def test_invalid_arguments_raise_value_error(call, match):
     with pytest.raises(ValueError, match=match):
         call()
 
 
 def test_numpy_integers_are_accepted():
-    np.testing.assert_array_equal(bz.derivative_matrix(np.int64(4), np.int32(2)), bz.derivative_matrix(4, 2))
+    np.testing.assert_array_equal(
+        bz.derivative_matrix(np.int64(4), np.int32(2)), bz.derivative_matrix(4, 2)
+    )
 
 
 @settings(max_examples=40, deadline=None)
@@ -357,5 +379,9 @@ def test_hull_rows_bound_the_curve_and_tighten_with_pieces(seed, m, pieces):
     ctrl = np.random.default_rng(seed).normal(size=(m + 1, 1))
     curve = bz.evaluate(ctrl, np.linspace(0, 1, 401))
     rows = bz.hull_matrix(m, pieces) @ ctrl
-    assert np.abs(curve).max() <= np.abs(rows).max() + 1e-12  # sufficient: the bound holds the curve
-    assert np.abs(rows).max() <= np.abs(ctrl).max() + 1e-12  # and never looser than the control points
+    assert (
+        np.abs(curve).max() <= np.abs(rows).max() + 1e-12
+    )  # sufficient: the bound holds the curve
+    assert (
+        np.abs(rows).max() <= np.abs(ctrl).max() + 1e-12
+    )  # and never looser than the control points

@@ -12,10 +12,10 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from cli_run import run_cli
 
 from planner_core.cli import EXIT_FAILED, EXIT_INVALID, EXIT_OK, main
 from planner_core.params import PAPER_W_MAX, PAPER_W_MIN
-from cli_run import run_cli
 
 REPO = Path(__file__).resolve().parent.parent
 RETRIEVAL = REPO / "scenes" / "aerial_retrieval.json"
@@ -27,8 +27,10 @@ _run = run_cli
 
 def _strict_json(text: str):
     """Decode JSON refusing NaN and Infinity (a plan file must be standard JSON)."""
+
     def bad(c):
         raise ValueError(f"non-standard JSON constant {c}")
+
     return json.loads(text, parse_constant=bad)
 
 
@@ -131,8 +133,19 @@ def test_plan_file_manipulations(plan_dict):
     ms = plan_dict["manipulations"]
     assert len(ms) == 1
     m = ms[0]
-    for k in ("kind", "position", "yaw", "base_position", "t_B", "t_G", "t_grip", "collision_iterations",
-              "collision_free", "collision_length_m", "mirror_points"):
+    for k in (
+        "kind",
+        "position",
+        "yaw",
+        "base_position",
+        "t_B",
+        "t_G",
+        "t_grip",
+        "collision_iterations",
+        "collision_free",
+        "collision_length_m",
+        "mirror_points",
+    ):
         assert k in m, k
     assert m["kind"] == "pick"
     assert m["position"] == pytest.approx([0.0, -2.0, 1.24])
@@ -165,8 +178,18 @@ def test_plan_file_corridor(plan_dict):
 
 def test_plan_file_samples(plan_dict):
     s = plan_dict["samples"]
-    for k in ("dt", "t", "base_position", "base_velocity", "base_acceleration", "base_yaw", "ee_position",
-              "ee_velocity", "ee_acceleration", "joint_angles"):
+    for k in (
+        "dt",
+        "t",
+        "base_position",
+        "base_velocity",
+        "base_acceleration",
+        "base_yaw",
+        "ee_position",
+        "ee_velocity",
+        "ee_acceleration",
+        "joint_angles",
+    ):
         assert k in s, k
     assert s["dt"] == 0.01
     n = len(s["t"])
@@ -175,8 +198,15 @@ def test_plan_file_samples(plan_dict):
     steps = [b - a for a, b in zip(s["t"], s["t"][1:])]
     assert all(abs(h - 0.01) < 1e-6 for h in steps[:-1])
     assert 0.0 < steps[-1] <= 0.01 + 1e-6
-    for k in ("base_position", "base_velocity", "base_acceleration", "ee_position", "ee_velocity",
-              "ee_acceleration", "joint_angles"):
+    for k in (
+        "base_position",
+        "base_velocity",
+        "base_acceleration",
+        "ee_position",
+        "ee_velocity",
+        "ee_acceleration",
+        "joint_angles",
+    ):
         assert len(s[k]) == n and all(len(v) == 3 for v in s[k]), k
     assert len(s["base_yaw"]) == n
     assert s["base_position"][0] == pytest.approx([0.0, 0.0, 2.0])
@@ -203,12 +233,25 @@ def test_plan_malformed_scene_exits_2(tmp_path):
     rc, stdout, stderr = _run(["plan", str(path), "--out", str(out)])
     assert rc == EXIT_INVALID
     assert stdout == ""
-    assert stderr.strip() == f"aerial-pnp: {path}: obstacles[0].size[1]: Input should be a valid number (got 'thin')"
-    d = _strict_json(out.read_text(encoding="utf-8"))  # a refused run leaves a failed plan, never an old one
-    assert (d["format"], d["status"], d["scene"], d["samples"]) == ("aerial-pnp/plan@1", "failed", None, None)
+    assert (
+        stderr.strip()
+        == f"aerial-pnp: {path}: obstacles[0].size[1]: Input should be a valid number (got 'thin')"
+    )
+    d = _strict_json(
+        out.read_text(encoding="utf-8")
+    )  # a refused run leaves a failed plan, never an old one
+    assert (d["format"], d["status"], d["scene"], d["samples"]) == (
+        "aerial-pnp/plan@1",
+        "failed",
+        None,
+        None,
+    )
     assert d["failure"]["stage"] == "scene"
-    assert d["failure"]["details"] == {"file": str(path), "field": "obstacles[0].size[1]",
-                                       "problem": "Input should be a valid number (got 'thin')"}
+    assert d["failure"]["details"] == {
+        "file": str(path),
+        "field": "obstacles[0].size[1]",
+        "problem": "Input should be a valid number (got 'thin')",
+    }
 
 
 def test_plan_invalid_json_exits_2(tmp_path):
@@ -236,12 +279,16 @@ def test_plan_with_the_object_covered_exits_3_naming_the_cover(tmp_path):
     head = stdout.splitlines()[0]
     assert "FAILED at stage 'collision'" in head  # the shape at the grasp pose itself meets it
     assert "(task 0)" in head and "obstacle 'cover'" in head
-    d = _strict_json(out.read_text(encoding="utf-8"))  # a failed plan is still written, for the studio
+    d = _strict_json(
+        out.read_text(encoding="utf-8")
+    )  # a failed plan is still written, for the studio
     assert d["status"] == "failed"
     f = d["failure"]
     assert (f["stage"], f["obstacle"], f["task"]) == ("collision", "cover", 0)
     assert f["details"]["under_the_gripper"] == ["cover"]
-    assert d["manipulations"][0]["collision_free"] is False  # the best attempt is kept, for the views
+    assert (
+        d["manipulations"][0]["collision_free"] is False
+    )  # the best attempt is kept, for the views
 
 
 def test_plan_walled_in_goal_exits_3(tmp_path):
@@ -251,14 +298,21 @@ def test_plan_walled_in_goal_exits_3(tmp_path):
     assert rc == EXIT_FAILED
     head = stdout.splitlines()[0]
     assert "FAILED at stage 'path'" in head
-    assert "no path from start to the hover point above the pick at [0.00, -1.00, 1.00]" in head  # the leg
+    assert (
+        "no path from start to the hover point above the pick at [0.00, -1.00, 1.00]" in head
+    )  # the leg
     assert "enclosed by obstacles" in head  # the cause
     for wall in ("wall-north", "wall-south", "wall-east", "wall-west"):
         assert f'"{wall}"' in head
     f = _strict_json(out.read_text(encoding="utf-8"))["failure"]
     assert f["stage"] == "path"
     assert f["details"]["leg"] == 0
-    assert set(f["details"]["enclosing_obstacles"]) == {"wall-north", "wall-south", "wall-east", "wall-west"}
+    assert set(f["details"]["enclosing_obstacles"]) == {
+        "wall-north",
+        "wall-south",
+        "wall-east",
+        "wall-west",
+    }
 
 
 def test_walled_scene_grasp_pose_is_clear(tmp_path):
@@ -277,7 +331,9 @@ def test_walled_scene_grasp_pose_is_clear(tmp_path):
 
 def test_console_script_planning_failure_has_no_traceback(tmp_path):
     path = _write(tmp_path, "walled.json", _walled_scene())
-    r = subprocess.run([str(CONSOLE), "plan", str(path)], capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [str(CONSOLE), "plan", str(path)], capture_output=True, text=True, timeout=120
+    )
     assert r.returncode == EXIT_FAILED
     assert "Traceback" not in r.stdout + r.stderr
     assert "FAILED at stage 'path'" in r.stdout and "no path from start" in r.stdout
@@ -297,7 +353,10 @@ def test_bench_json(capsys):
     med = r["median_ms"]
     for k in ("path", "corridor", "base_trajectory", "ee_trajectory", "total"):
         assert isinstance(med[k], (int, float)) and med[k] >= 0.0, k
-    assert med["total"] >= med["path"] + med["corridor"] + med["base_trajectory"] + med["ee_trajectory"] - 1e-3
+    assert (
+        med["total"]
+        >= med["path"] + med["corridor"] + med["base_trajectory"] + med["ee_trajectory"] - 1e-3
+    )
     assert r["collision_iterations"] >= 1
 
 
@@ -313,8 +372,12 @@ def test_bench_invalid_scene_exits_2(tmp_path, capsys):
 
 
 def _empty_room() -> dict:
-    return {"title": "no obstacles", "bounds": {"min": [-3.0, -3.0, 0.0], "max": [3.0, 3.0, 3.0]},
-            "start": [-2.0, 0.0, 1.5], "tasks": [{"kind": "pick", "position": [2.0, 0.0, 1.0]}]}
+    return {
+        "title": "no obstacles",
+        "bounds": {"min": [-3.0, -3.0, 0.0], "max": [3.0, 3.0, 3.0]},
+        "start": [-2.0, 0.0, 1.5],
+        "tasks": [{"kind": "pick", "position": [2.0, 0.0, 1.0]}],
+    }
 
 
 def test_plan_without_obstacles_prints_its_summary_and_writes_standard_json(tmp_path):
@@ -335,8 +398,14 @@ def test_plan_without_obstacles_prints_its_summary_and_writes_standard_json(tmp_
 def test_console_script_prints_names_any_terminal_can_show(tmp_path):
     """A title no ASCII terminal can show is escaped, not a UnicodeEncodeError."""
     path = _write(tmp_path, "caf\u00e9.json", {**_empty_room(), "title": "caf\u00e9 \u2192 \u4e2d"})
-    r = subprocess.run([str(CONSOLE), "plan", str(path)], capture_output=True, text=True, timeout=120,
-                       env={**__import__("os").environ, "PYTHONIOENCODING": "ascii"}, errors="replace")
+    r = subprocess.run(
+        [str(CONSOLE), "plan", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**__import__("os").environ, "PYTHONIOENCODING": "ascii"},
+        errors="replace",
+    )
     assert r.returncode == EXIT_OK, r.stderr
     assert "Traceback" not in r.stderr
     assert r.stdout.splitlines()[0] == "caf\\xe9 \\u2192 \\u4e2d: OK"

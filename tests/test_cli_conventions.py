@@ -23,11 +23,13 @@ CONSOLE = REPO / ".venv" / "bin" / "aerial-pnp"
 @pytest.fixture
 def run(capsys):
     """``run(argv)``: the exit code, standard output and standard error of ``main(argv)``."""
+
     def _main(argv: list[str]) -> tuple[int, str, str]:
         capsys.readouterr()
         rc = main(argv)
         captured = capsys.readouterr()
         return rc, captured.out, captured.err
+
     return _main
 
 
@@ -59,9 +61,18 @@ def test_the_version_is_the_packages():
 
 def test_the_bundled_scenes_are_found_in_the_source_tree():
     assert bundled.bundled_scenes_dir() == (REPO / "scenes").resolve()
-    assert bundled.bundled_scene("aerial_transport") == bundled.bundled_scene("aerial_transport.json") \
+    assert (
+        bundled.bundled_scene("aerial_transport")
+        == bundled.bundled_scene("aerial_transport.json")
         == (REPO / "scenes" / "aerial_transport.json").resolve()
-    for name in ("nope", "", "../scenes/aerial_transport", "scenes/aerial_transport.json", ".autosave"):
+    )
+    for name in (
+        "nope",
+        "",
+        "../scenes/aerial_transport",
+        "scenes/aerial_transport.json",
+        ".autosave",
+    ):
         assert bundled.bundled_scene(name) is None
 
 
@@ -94,9 +105,13 @@ def test_verbose_logs_the_steps_and_quiet_only_errors(run):
 
 
 def test_the_levels(capsys):
-    for argv, level in ((["check", "x"], logging.WARNING), (["-v", "check", "x"], logging.INFO),
-                        (["check", "x", "-vv"], logging.DEBUG), (["check", "x", "-q"], logging.ERROR),
-                        (["-q", "check", "x", "-v"], logging.ERROR)):
+    for argv, level in (
+        (["check", "x"], logging.WARNING),
+        (["-v", "check", "x"], logging.INFO),
+        (["check", "x", "-vv"], logging.DEBUG),
+        (["check", "x", "-q"], logging.ERROR),
+        (["-q", "check", "x", "-v"], logging.ERROR),
+    ):
         main(argv)
         assert logging.getLogger("planner_core").level == level, argv
         assert logging.getLogger("studio").level == level, argv
@@ -115,8 +130,11 @@ def test_one_handler_however_often_configured():
 def test_the_library_never_configures_logging():
     """Only planner_core/cli.py touches handlers or levels; the other modules only log."""
     words = ("basicConfig", "addHandler", "setLevel", "logging.config")
-    offenders = [p.name for p in (REPO / "planner_core").glob("*.py") if p.name != "cli.py"
-                 and any(w in p.read_text(encoding="utf-8") for w in words)]
+    offenders = [
+        p.name
+        for p in (REPO / "planner_core").glob("*.py")
+        if p.name != "cli.py" and any(w in p.read_text(encoding="utf-8") for w in words)
+    ]
     assert offenders == []
 
 
@@ -141,7 +159,10 @@ def test_progress_is_silent_off_a_terminal_and_when_disabled(caplog):
         with Progress(2, "demos", enabled=False, stream=tty) as bar:
             bar.step("y.html")
     assert pipe.getvalue() == "" and tty.getvalue() == ""
-    assert [r.getMessage().split(" (")[0] for r in caplog.records] == ["demos: 1/2 x.html", "demos: 1/2 y.html"]
+    assert [r.getMessage().split(" (")[0] for r in caplog.records] == [
+        "demos: 1/2 x.html",
+        "demos: 1/2 y.html",
+    ]
 
 
 def test_bench_shows_progress_on_a_terminal_unless_quiet(monkeypatch):
@@ -160,23 +181,37 @@ def test_demos_report_each_file_to_the_bar(monkeypatch, tmp_path):
     from studio import demos
 
     steps = []
-    monkeypatch.setattr(demos.exports, "write_recording", lambda p, target: target.write_text("x") or 1)
-    monkeypatch.setattr(demos.browser, "check_browser", lambda: (_ for _ in ()).throw(demos.browser.BrowserMissing("x")))
+    monkeypatch.setattr(
+        demos.exports, "write_recording", lambda p, target: target.write_text("x") or 1
+    )
+    monkeypatch.setattr(
+        demos.browser,
+        "check_browser",
+        lambda: (_ for _ in ()).throw(demos.browser.BrowserMissing("x")),
+    )
 
     class _P:
         ok, duration, failure, status = True, 1.0, None, "ok"
 
     monkeypatch.setattr("planner_core.pipeline.plan", lambda scene: _P())
     res = demos.make_demos(tmp_path, step=steps.append)
-    assert steps == [f"{Path(n).stem}.html" for n in demos.PAPER_SCENES] and res.code == demos.EXIT_INVALID
+    assert (
+        steps == [f"{Path(n).stem}.html" for n in demos.PAPER_SCENES]
+        and res.code == demos.EXIT_INVALID
+    )
 
 
 # --------------------------------------------------------------------------- standard output
 
 
 def test_console_script_plan_to_stdout_pipes_valid_json(tmp_path):
-    r = subprocess.run([str(CONSOLE), "plan", "yawed_pick", "--out", "-", "-q"], capture_output=True, text=True,
-                       cwd=tmp_path, timeout=300)
+    r = subprocess.run(
+        [str(CONSOLE), "plan", "yawed_pick", "--out", "-", "-q"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=300,
+    )
     assert r.returncode == EXIT_OK, r.stderr
     assert json.loads(r.stdout)["status"] == "ok"
     assert not (tmp_path / "-").exists()

@@ -8,8 +8,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner_core import collision
-from planner_core.collision import (ObstacleSet, collision_loop, colliding, intervals, local_obstacles,
-                                    mirror_point, shape_vertices)
+from planner_core.collision import (
+    ObstacleSet,
+    colliding,
+    collision_loop,
+    intervals,
+    local_obstacles,
+    mirror_point,
+    shape_vertices,
+)
 from planner_core.ee_trajectory import EEQP, EEProblem
 from planner_core.params import Params
 from planner_core.scene import Obstacle
@@ -23,16 +30,25 @@ def box(name, center, size, yaw_deg=0.0):
 
 
 def test_shape_polyhedron_vertices():
-    v = shape_vertices(np.array([[0.0, 0.0, 2.0]]), np.array([[0.0, 0.0, 1.5]]), 0.3, P.r_S, P.l_C)[0]
+    v = shape_vertices(np.array([[0.0, 0.0, 2.0]]), np.array([[0.0, 0.0, 1.5]]), 0.3, P.r_S, P.l_C)[
+        0
+    ]
     up, low = v[:3], v[3:]
     assert np.allclose(np.linalg.norm(up[:, :2], axis=1), P.r_S) and np.allclose(up[:, 2], 2.0)
-    assert np.allclose(np.linalg.norm(low[:, :2], axis=1), P.l_C) and np.allclose(low[:, 2], 1.5 - P.l_C)
+    assert np.allclose(np.linalg.norm(low[:, :2], axis=1), P.l_C) and np.allclose(
+        low[:, 2], 1.5 - P.l_C
+    )
     ang = np.sort(np.mod(np.arctan2(up[:, 1], up[:, 0]) - 0.3, 2 * np.pi))
-    assert np.allclose(ang, [0, 2 * np.pi / 3, 4 * np.pi / 3])  # 120 degrees apart, turned by the yaw
+    assert np.allclose(
+        ang, [0, 2 * np.pi / 3, 4 * np.pi / 3]
+    )  # 120 degrees apart, turned by the yaw
 
 
 def test_gjk_against_boxes():
-    obs = ObstacleSet([box("a", (0.0, 0.0, 1.0), (0.1, 0.1, 0.1)), box("b", (3.0, 0.0, 1.0), (0.1, 0.1, 0.1))], [0, 1])
+    obs = ObstacleSet(
+        [box("a", (0.0, 0.0, 1.0), (0.1, 0.1, 0.1)), box("b", (3.0, 0.0, 1.0), (0.1, 0.1, 0.1))],
+        [0, 1],
+    )
     pB = np.array([[0.0, 0.0, 1.6], [1.0, 0.0, 1.6]])
     pE = np.array([[0.0, 0.0, 1.1], [1.0, 0.0, 1.1]])
     hit = colliding(shape_vertices(pB, pE, 0.0, P.r_S, P.l_C), obs)
@@ -54,13 +70,28 @@ _coord = st.floats(-0.8, 0.8)
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.lists(st.tuples(_coord, _coord, _coord, st.floats(0.02, 0.6), st.floats(0.02, 0.6),
-                          st.floats(0.02, 0.6), st.floats(-180, 180)), min_size=1, max_size=4),
-       st.integers(0, 2**31 - 1))
+@given(
+    st.lists(
+        st.tuples(
+            _coord,
+            _coord,
+            _coord,
+            st.floats(0.02, 0.6),
+            st.floats(0.02, 0.6),
+            st.floats(0.02, 0.6),
+            st.floats(-180, 180),
+        ),
+        min_size=1,
+        max_size=4,
+    ),
+    st.integers(0, 2**31 - 1),
+)
 def test_the_separating_axis_cull_never_changes_what_gjk_finds(boxes, seed):
     rng = np.random.default_rng(seed)
-    obs = ObstacleSet([box(f"b{i}", (x, y, z), (a, b, c), w) for i, (x, y, z, a, b, c, w) in enumerate(boxes)],
-                      list(range(len(boxes))))
+    obs = ObstacleSet(
+        [box(f"b{i}", (x, y, z), (a, b, c), w) for i, (x, y, z, a, b, c, w) in enumerate(boxes)],
+        list(range(len(boxes))),
+    )
     pB = rng.uniform(-0.6, 0.6, (40, 3)) + [0.0, 0.0, 0.5]
     pE = pB + rng.uniform([-0.1, -0.1, -0.6], [0.1, 0.1, -0.35], (40, 3))
     verts = shape_vertices(pB, pE, rng.uniform(-np.pi, np.pi, 40), P.r_S, P.l_C)
@@ -93,7 +124,10 @@ def test_intervals_and_mirror_point():
 
 
 def test_local_map_box_filters_obstacles():
-    obs = [box("near", (0.1, 0.0, 1.0), (0.1, 0.1, 0.1)), box("far", (2.0, 0.0, 1.0), (0.1, 0.1, 0.1))]
+    obs = [
+        box("near", (0.1, 0.0, 1.0), (0.1, 0.1, 0.1)),
+        box("far", (2.0, 0.0, 1.0), (0.1, 0.1, 0.1)),
+    ]
     assert local_obstacles(obs, np.array([[0.0, 0.0, 1.5], [0.0, 0.0, 1.0]]), 0.2) == [0]
     assert local_obstacles(obs, np.array([[0.0, 0.0, 1.5], [0.0, 0.0, 1.0]]), 2.0) == [0, 1]
 
@@ -106,13 +140,18 @@ def test_the_local_map_holds_what_the_shape_can_touch():
     from planner_core.pipeline import plan
     from planner_core.scene import load_scene
 
-    p = plan(load_scene(Path(__file__).resolve().parent.parent / "scenes" / "collision_avoidance.json"))
+    p = plan(
+        load_scene(Path(__file__).resolve().parent.parent / "scenes" / "collision_avoidance.json")
+    )
     m = p.manipulations[0]
     names = set(m.ee_stats["local_map"])
     assert {"ledge-1", "block-2", "block-3", "block-4"} <= names
-    paper = local_obstacles(p.scene.obstacles, np.vstack([p.base.evaluate([m.t_B]), m.position[None]]),
-                            p.params.l_S)
-    assert {"block-2", "block-3"} - {p.scene.obstacles[i].name for i in paper}  # the paper's box misses some
+    paper = local_obstacles(
+        p.scene.obstacles, np.vstack([p.base.evaluate([m.t_B]), m.position[None]]), p.params.l_S
+    )
+    assert {"block-2", "block-3"} - {
+        p.scene.obstacles[i].name for i in paper
+    }  # the paper's box misses some
 
 
 def reach_problem():
@@ -123,8 +162,23 @@ def reach_problem():
     n = P.ee_degree
     base_ctrl = np.tile(p_B, (n + 1, 1))
     p0 = np.array([0.5, 0.0, 1.35])
-    prob = EEProblem(0.0, 2.0, p0, np.zeros(3), np.zeros(3), p_O, np.zeros(3), np.zeros(3), base_ctrl, 0.0,
-                     0.0, p_O, True, np.array([-1.0, -1.0, -1.0]), np.array([1.0, 1.0, -0.2]))
+    prob = EEProblem(
+        0.0,
+        2.0,
+        p0,
+        np.zeros(3),
+        np.zeros(3),
+        p_O,
+        np.zeros(3),
+        np.zeros(3),
+        base_ctrl,
+        0.0,
+        0.0,
+        p_O,
+        True,
+        np.array([-1.0, -1.0, -1.0]),
+        np.array([1.0, 1.0, -0.2]),
+    )
     base = PiecewiseBezier.hold(p_B, 0.0, 2.0, 7)
     return prob, base
 
@@ -151,6 +205,8 @@ def test_loop_reports_an_unavoidable_obstacle():
     # A slab right over the object: the gripper must pass through it to arrive.
     obs = ObstacleSet([box("slab", (0.0, 0.0, 1.1), (0.4, 0.4, 0.04))], [0])
     params = P.model_copy(update={"collision_max_iterations": 5})
-    res = collision_loop(EEQP(prob, params, ("endpoints", "velocity", "acceleration")), base, obs, params)
+    res = collision_loop(
+        EEQP(prob, params, ("endpoints", "velocity", "acceleration")), base, obs, params
+    )
     assert not res.collision_free and res.colliding == ("slab",) and res.iterations == 5
     assert res.ctrl is not None  # the best attempt is kept

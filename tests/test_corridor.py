@@ -71,7 +71,7 @@ def assert_cell_safe(cell: CorridorCell, tree: cKDTree, boxes, robot_radius, rng
 def assert_corridor_invariants(cells, path, overlap_radius):
     assert len(cells) == len(path) - 1
     for i, cell in enumerate(cells):
-        np.testing.assert_allclose(cell.segment, path[i:i + 2])
+        np.testing.assert_allclose(cell.segment, path[i : i + 2])
         assert np.all(cell.polytope.contains(cell.segment, tol=1e-9)), f"cell {i} lost its segment"
         np.testing.assert_allclose(cell.polytope.row_norms, 1.0, atol=1e-12)
         if i < len(cells) - 1:
@@ -93,10 +93,17 @@ ROOM_BOXES = [
     ((0.0, 1.5, 0.0), (0.6, 2.5, 1.5)),
     ((4.4, 2.0, 1.6), (5.4, 3.0, 2.5)),
 ]
-ROOM_PATH = np.array([
-    [0.2, 0.0, 1.2], [0.7, 1.0, 1.3], [2.0, 1.3, 1.4], [2.2, 0.5, 1.5],
-    [3.4, 0.6, 1.6], [4.0, 1.0, 1.4], [5.0, 0.8, 1.2],
-])
+ROOM_PATH = np.array(
+    [
+        [0.2, 0.0, 1.2],
+        [0.7, 1.0, 1.3],
+        [2.0, 1.3, 1.4],
+        [2.2, 0.5, 1.5],
+        [3.4, 0.6, 1.6],
+        [4.0, 1.0, 1.4],
+        [5.0, 0.8, 1.2],
+    ]
+)
 
 
 @pytest.fixture(scope="module")
@@ -235,8 +242,10 @@ def test_unrepairable_overlap_names_the_path_point():
     assert "path point 1" in f.reason
     # issue 17: the place in metres, the numbers and what the clearance is made of; without owners
     # the obstacle points that bound it
-    assert f.reason.startswith("the corridor is too narrow at [0.05, 0.05, 1.55] (path point 1, where cells 0 and 1 "
-                               "meet): they share a ball of radius ")
+    assert f.reason.startswith(
+        "the corridor is too narrow at [0.05, 0.05, 1.55] (path point 1, where cells 0 and 1 "
+        "meet): they share a ball of radius "
+    )
     assert "not the 0.050 m (corridor_overlap_radius)" in f.reason
     clearance = f"the clearance {0.2 + HALF_DIAG:.3f} m (robot radius 0.200 m + {HALF_DIAG:.3f} m for the spacing"
     assert clearance in f.reason
@@ -255,12 +264,26 @@ def test_unrepairable_overlap_names_the_obstacles_that_bound_it():
     owner = np.concatenate([np.where(above, 0, 1), np.full(len(post), 2)]).astype(np.int32)
     pts = np.vstack([pts, post])
     with pytest.raises(PlanningError) as info:
-        decompose(path, pts, [-3, -3, 0], [3, 3, 3], 0.2, VOXEL, overlap_radius=0.05, point_owner=owner,
-                  obstacle_names=["lintel", "sill", "post"])
+        decompose(
+            path,
+            pts,
+            [-3, -3, 0],
+            [3, 3, 3],
+            0.2,
+            VOXEL,
+            overlap_radius=0.05,
+            point_owner=owner,
+            obstacle_names=["lintel", "sill", "post"],
+        )
     f = info.value.failure
-    assert f.obstacle in ("lintel", "sill") and set(f.details["obstacles"][:2]) == {"lintel", "sill"}
+    assert f.obstacle in ("lintel", "sill") and set(f.details["obstacles"][:2]) == {
+        "lintel",
+        "sill",
+    }
     assert f.details["obstacles"][2] == "post"
-    assert re.search(r'"(lintel|sill)" 0\.300 m away \(at \[0\.05, [-0-9.]+, [0-9.]+\]\)', f.reason), f.reason
+    assert re.search(
+        r'"(lintel|sill)" 0\.300 m away \(at \[0\.05, [-0-9.]+, [0-9.]+\]\)', f.reason
+    ), f.reason
     assert '"post" ' in f.reason and "the point needs about 0.337 m" in f.reason
     with pytest.raises(ValueError, match="point_owner"):
         decompose(path, pts, [-3, -3, 0], [3, 3, 3], 0.2, VOXEL, point_owner=owner[:-1])
@@ -269,8 +292,10 @@ def test_unrepairable_overlap_names_the_obstacles_that_bound_it():
 def test_a_room_narrower_than_the_robot_is_named():
     with pytest.raises(PlanningError) as info:
         decompose(np.full((2, 3), 0.5), np.zeros((0, 3)), [0, 0, 0], [1, 2, 2], 0.6, VOXEL)
-    assert info.value.failure.reason == ("the room [0.00, 0.00, 0.00] .. [1.00, 2.00, 2.00] is 1.000 m wide along x, "
-                                         "no wider than the robot's 1.200 m (twice its radius 0.600 m)")
+    assert info.value.failure.reason == (
+        "the room [0.00, 0.00, 0.00] .. [1.00, 2.00, 2.00] is 1.000 m wide along x, "
+        "no wider than the robot's 1.200 m (twice its radius 0.600 m)"
+    )
 
 
 def test_deficit_when_the_segment_passes_too_close():
@@ -317,7 +342,9 @@ def test_zero_length_segment():
 def test_surface_points_give_the_same_safety(room_points):
     surf = surface_points(room_points, VOXEL)
     assert 0 < len(surf) < len(room_points)
-    assert len(surface_points(raster_box((0, 0, 0), (0.3, 0.3, 0.3)), VOXEL)) == 26  # 27 minus the centre
+    assert (
+        len(surface_points(raster_box((0, 0, 0), (0.3, 0.3, 0.3)), VOXEL)) == 26
+    )  # 27 minus the centre
     cells = decompose(ROOM_PATH, surf, ROOM_LO, ROOM_HI, 0.3, VOXEL)
     tree = cKDTree(room_points)  # all the voxels, inner ones included
     rng = np.random.default_rng(5)
@@ -362,7 +389,18 @@ def test_blocks_give_the_cells_of_a_plain_scan(seed, edge):
         path[1] = path[0]
     RA, RB = rng.choice([0.0, 0.05], size=k), rng.choice([0.0, 0.05], size=k)
     d, lb, prune = float(rng.uniform(0.0, 0.4)), float(rng.uniform(0.2, 1.5)), bool(seed % 3)
-    args = (np.ascontiguousarray(pts), path[:-1].copy(), path[1:].copy(), RA, RB, lb, d, lo, hi, prune)
+    args = (
+        np.ascontiguousarray(pts),
+        path[:-1].copy(),
+        path[1:].copy(),
+        RA,
+        RB,
+        lb,
+        d,
+        lo,
+        hi,
+        prune,
+    )
     plain = cells(*args, np.inf)
     blocked = cells(*args, edge)
     for a, b in zip(plain, blocked):
@@ -406,8 +444,12 @@ unit = st.floats(min_value=0.0, max_value=1.0, allow_nan=False)
 
 @pytest.mark.parametrize("yaw", [0.0, math.radians(37.0)])
 @settings(max_examples=80, deadline=None)
-@given(p_O=st.tuples(coords, coords, coords), u=st.tuples(unit, unit, unit),
-       axis=st.integers(0, 2), side=st.sampled_from([-1.0, 1.0]))
+@given(
+    p_O=st.tuples(coords, coords, coords),
+    u=st.tuples(unit, unit, unit),
+    axis=st.integers(0, 2),
+    side=st.sampled_from([-1.0, 1.0]),
+)
 def test_manipulation_polytope(yaw, p_O, u, axis, side):
     p_O = np.array(p_O)
     P = manipulation_polytope(p_O, yaw, W_MIN, W_MAX)
@@ -425,8 +467,10 @@ def test_manipulation_polytope(yaw, p_O, u, axis, side):
 
 
 @settings(max_examples=60, deadline=None)
-@given(yaw=st.floats(min_value=-math.pi, max_value=math.pi, allow_nan=False),
-       p=st.tuples(coords, coords, coords))
+@given(
+    yaw=st.floats(min_value=-math.pi, max_value=math.pi, allow_nan=False),
+    p=st.tuples(coords, coords, coords),
+)
 def test_manipulation_polytope_is_exact_for_any_yaw(yaw, p):
     p_O = np.array([0.3, -1.2, 1.0])
     p = p_O + np.array(p) * 0.3
@@ -477,9 +521,13 @@ def test_protected_set_closest_point_matches_brute_force(seed, ra, rb):
 def test_nearest_obstacles_of_a_segment_are_distinct_and_ordered():
     from planner_core.corridor import nearest_obstacles
 
-    pts = np.array([[0.5, 1.0, 0.0], [0.5, 1.1, 0.0], [2.0, 0.0, 0.3], [-1.0, 0.0, 0.0], [0.2, -0.4, 0.0]])
+    pts = np.array(
+        [[0.5, 1.0, 0.0], [0.5, 1.1, 0.0], [2.0, 0.0, 0.3], [-1.0, 0.0, 0.0], [0.2, -0.4, 0.0]]
+    )
     owner = np.array([0, 0, 1, 2, 3], np.int32)
-    near = nearest_obstacles(np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]), pts, owner, ["a", "b", "c", "d"])
+    near = nearest_obstacles(
+        np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]), pts, owner, ["a", "b", "c", "d"]
+    )
     assert [n for n, _, _ in near] == ["d", "a", "c"]
     assert [round(d, 6) for _, d, _ in near] == [0.4, 1.0, 1.0]
     np.testing.assert_allclose(near[1][2], [0.5, 1.0, 0.0])

@@ -27,7 +27,9 @@ def residuals(arm: DeltaArm, q: np.ndarray, p: np.ndarray) -> np.ndarray:
     out = []
     for i in range(3):
         u = CHAIN_DIRS[i]
-        h = (arm.r_F - arm.r_M + arm.l_U * math.cos(q[i])) * u + np.array([0.0, 0.0, arm.l_U * math.sin(q[i])])
+        h = (arm.r_F - arm.r_M + arm.l_U * math.cos(q[i])) * u + np.array(
+            [0.0, 0.0, arm.l_U * math.sin(q[i])]
+        )
         out.append(np.sum((p - np.array([0.0, 0.0, arm.l_g]) - h) ** 2) - arm.l_L**2)
     return np.array(out)
 
@@ -43,7 +45,9 @@ def test_ik_of_fk_is_identity(q):
 
 
 @PROPERTY
-@given(st.tuples(st.floats(-0.15, 0.15), st.floats(-0.15, 0.15), st.floats(0.15, 0.70)).map(np.array))
+@given(
+    st.tuples(st.floats(-0.15, 0.15), st.floats(-0.15, 0.15), st.floats(0.15, 0.70)).map(np.array)
+)
 def test_fk_of_ik_is_identity_where_reachable(p):
     Q, ok = ARM.ik_many(p[None])
     if ok[0]:
@@ -62,7 +66,9 @@ def test_body_frame_wrappers(q):
     p_D = ARM.fk(q)
     p_B = ARM.fk_body(q)
     np.testing.assert_allclose(p_B, R_D_B @ p_D + np.array(ARM.p_C_B), atol=1e-15)
-    assert p_B[2] < ARM.p_C_B[2] < 0.0  # z-up body frame: the tip hangs below the base, below the CoG
+    assert (
+        p_B[2] < ARM.p_C_B[2] < 0.0
+    )  # z-up body frame: the tip hangs below the base, below the CoG
     np.testing.assert_allclose(ARM.ik_body(p_B), q, atol=1e-9, rtol=0)
     np.testing.assert_allclose(ARM.to_arm(p_B), p_D, atol=1e-15)
 
@@ -98,8 +104,11 @@ def test_default_limits_stay_clear_of_singularities():
     assert ok.all()
     for q, p in zip(Q, P):
         platform = p - np.array([0.0, 0.0, ARM.l_g])
-        elbows = [(ARM.r_F - ARM.r_M + ARM.l_U * math.cos(q[i])) * CHAIN_DIRS[i]
-                  + np.array([0.0, 0.0, ARM.l_U * math.sin(q[i])]) for i in range(3)]
+        elbows = [
+            (ARM.r_F - ARM.r_M + ARM.l_U * math.cos(q[i])) * CHAIN_DIRS[i]
+            + np.array([0.0, 0.0, ARM.l_U * math.sin(q[i])])
+            for i in range(3)
+        ]
         normal = np.cross(elbows[1] - elbows[0], elbows[2] - elbows[0])
         normal *= np.sign(normal[2]) / np.linalg.norm(normal)
         assert (platform - elbows[0]) @ normal > ARM.l_L * math.sin(math.radians(40.0))
@@ -127,14 +136,16 @@ def test_symmetric_pose_is_on_the_axis():
 
 # --------------------------------------------------------- unreachable and limits
 def test_unreachable_points_are_flagged_not_nan_silently():
-    P = np.array([
-        [0.0, 0.0, 2.0],     # far below: longer than both arms
-        [0.0, 0.0, -0.3],    # above the base
-        [0.0, 0.0, 0.0],     # the base centre
-        [0.8, 0.0, 0.3],     # far to the side
-        [np.nan, 0.0, 0.4],  # not a number
-        [0.0, 0.0, np.inf],
-    ])
+    P = np.array(
+        [
+            [0.0, 0.0, 2.0],  # far below: longer than both arms
+            [0.0, 0.0, -0.3],  # above the base
+            [0.0, 0.0, 0.0],  # the base centre
+            [0.8, 0.0, 0.3],  # far to the side
+            [np.nan, 0.0, 0.4],  # not a number
+            [0.0, 0.0, np.inf],
+        ]
+    )
     Q, ok = ARM.ik_many(P)
     assert not ok.any()
     assert np.isnan(Q).all()

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from planner_core import bezier
-from planner_core.ee_trajectory import FAMILIES, EEQP, EEProblem, fit_base, top_point
+from planner_core.ee_trajectory import EEQP, FAMILIES, EEProblem, fit_base, top_point
 from planner_core.frames import yaw_matrix
 from planner_core.params import PAPER_W_MAX, PAPER_W_MIN, Params
 from planner_core.trajectory import PiecewiseBezier
@@ -18,8 +18,15 @@ W_MIN, W_MAX = np.array(PAPER_W_MIN), np.array(PAPER_W_MAX)
 P_O = np.array([0.3, -0.2, 1.0])
 
 
-def problem(p0_rel=(0.0, 0.0, 0.15), duration=1.0, yaw=0.0, base_shift=(0.0, 0.0, -0.08), v0=(0, 0, 0), n=P.ee_degree,
-            early=False):
+def problem(
+    p0_rel=(0.0, 0.0, 0.15),
+    duration=1.0,
+    yaw=0.0,
+    base_shift=(0.0, 0.0, -0.08),
+    v0=(0, 0, 0),
+    n=P.ee_degree,
+    early=False,
+):
     """A reach to P_O from ``P_O + R p0_rel``; the base moves by ``base_shift`` (task frame) and
     ends at rest at p_Bf. In the task frame the EE starts at ``p0_rel + base_shift + w_centre``
     relative to the base (here 8 cm below the box top by default)."""
@@ -32,8 +39,23 @@ def problem(p0_rel=(0.0, 0.0, 0.15), duration=1.0, yaw=0.0, base_shift=(0.0, 0.0
     if early:  # the base gets there in the first third of the reach
         ctrl[3:] = p_Bf
     p0 = P_O + R @ np.asarray(p0_rel, float)
-    return EEProblem(0.0, duration, p0, np.asarray(v0, float), np.zeros(3), P_O.copy(), np.zeros(3), np.zeros(3),
-                     ctrl, 0.0, yaw, P_O.copy(), True, W_MIN, W_MAX)
+    return EEProblem(
+        0.0,
+        duration,
+        p0,
+        np.asarray(v0, float),
+        np.zeros(3),
+        P_O.copy(),
+        np.zeros(3),
+        np.zeros(3),
+        ctrl,
+        0.0,
+        yaw,
+        P_O.copy(),
+        True,
+        W_MIN,
+        W_MAX,
+    )
 
 
 def solve(prob, drop=None, params=P):
@@ -89,10 +111,18 @@ def test_jerk_step_family_binds():
     # A fast 0.1 m reach: the jerk where it leaves the flight and where it meets the grip stays
     # within JERK_STEP of the neighbours' (here zero); without the family it is far larger.
     from planner_core.ee_trajectory import JERK_STEP
-    prob = replace(problem(p0_rel=(0.0, 0.0, 0.1), duration=0.6, base_shift=(0, 0, 0)), j0=np.zeros(3), j1=np.zeros(3))
+
+    prob = replace(
+        problem(p0_rel=(0.0, 0.0, 0.1), duration=0.6, base_shift=(0, 0, 0)),
+        j0=np.zeros(3),
+        j1=np.zeros(3),
+    )
     D3 = bezier.derivative_matrix(P.ee_degree, 3) / prob.duration**3
     fams = ("endpoints", "velocity", "acceleration")
-    for c, ok in ((EEQP(prob, P, fams + ("jerk_step",)).solve()[1], True), (EEQP(prob, P, fams).solve()[1], False)):
+    for c, ok in (
+        (EEQP(prob, P, fams + ("jerk_step",)).solve()[1], True),
+        (EEQP(prob, P, fams).solve()[1], False),
+    ):
         ends = np.abs((D3 @ c)[[0, -1]]).max()
         assert (ends <= JERK_STEP + 1e-6) if ok else (ends > 2 * JERK_STEP)
 
@@ -102,7 +132,9 @@ def test_geometric_family_binds_for_any_yaw(yaw_deg):
     yaw = math.radians(yaw_deg)
     # The base slides 12 cm and drops 12 cm early in the reach while the EE starts at rest: a
     # plain min-jerk EE lags behind and leaves the box (limits loosened to isolate this family).
-    prob = problem(p0_rel=(-0.1, 0.0, 0.2), duration=1.0, yaw=yaw, base_shift=(0.12, 0.0, -0.12), early=True)
+    prob = problem(
+        p0_rel=(-0.1, 0.0, 0.2), duration=1.0, yaw=yaw, base_shift=(0.12, 0.0, -0.12), early=True
+    )
     loose = P.model_copy(update={"ee_v_max": 50.0, "ee_a_max": 50.0})
     loc = rel_local(solve(prob, params=loose), prob)
     assert np.all(loc >= W_MIN - 1e-6) and np.all(loc <= W_MAX + 1e-6)
@@ -121,7 +153,9 @@ def in_cone_violation(ctrl, prob, params=P):
 @pytest.mark.parametrize("yaw_deg", [0.0, 50.0])
 def test_cone_family_binds(yaw_deg):
     # Starting low and to the side, the natural approach comes in sideways.
-    prob = problem(p0_rel=(0.05, 0.0, 0.02), duration=1.0, yaw=math.radians(yaw_deg), base_shift=(0, 0, 0.0))
+    prob = problem(
+        p0_rel=(0.05, 0.0, 0.02), duration=1.0, yaw=math.radians(yaw_deg), base_shift=(0, 0, 0.0)
+    )
     assert in_cone_violation(solve(prob), prob) <= 1e-6
     assert in_cone_violation(solve(prob, "cone"), prob) > 1e-3
 

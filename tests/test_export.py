@@ -9,17 +9,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_run import run_cli
 
 from planner_core.cli import EXIT_INVALID, EXIT_OK
 from planner_core.export import COLUMNS, PHASE_CODES, table_from_plan_dict
 from planner_core.plan import PLAN_FORMAT
-from cli_run import run_cli
 
 REPO = Path(__file__).resolve().parent.parent
 RETRIEVAL = REPO / "scenes" / "aerial_retrieval.json"
 CONSOLE = REPO / ".venv" / "bin" / "aerial-pnp"
 LEGACY_HEADER = "t,px,py,pz,vx,vy,vz,ax,ay,az,yaw,ee_px,ee_py,ee_pz,ee_vx,ee_vy,ee_vz,ee_ax,ee_ay,ee_az,q1,q2,q3"
-HEADER = LEGACY_HEADER + ",yaw_rate,phase,gripper"  # appended: the first 23 columns keep their places
+HEADER = (
+    LEGACY_HEADER + ",yaw_rate,phase,gripper"
+)  # appended: the first 23 columns keep their places
 
 
 _run = run_cli
@@ -50,10 +52,21 @@ def _synthetic_plan(duration: float, dt: float = 0.005) -> dict:
     """A plan file's minimum for export: samples of linear functions of t, so interpolation is exact."""
     t = np.append(np.arange(0.0, duration - 1e-9, dt), duration)
     col = lambda k: np.column_stack([k * t, k * t + 1.0, -k * t]).tolist()  # noqa: E731
-    return {"format": PLAN_FORMAT, "samples": {
-        "dt": dt, "t": t.tolist(), "base_position": col(1.0), "base_velocity": col(2.0),
-        "base_acceleration": col(3.0), "base_yaw": (0.5 * t).tolist(), "ee_position": col(4.0),
-        "ee_velocity": col(5.0), "ee_acceleration": col(6.0), "joint_angles": col(0.1)}}
+    return {
+        "format": PLAN_FORMAT,
+        "samples": {
+            "dt": dt,
+            "t": t.tolist(),
+            "base_position": col(1.0),
+            "base_velocity": col(2.0),
+            "base_acceleration": col(3.0),
+            "base_yaw": (0.5 * t).tolist(),
+            "ee_position": col(4.0),
+            "ee_velocity": col(5.0),
+            "ee_acceleration": col(6.0),
+            "joint_angles": col(0.1),
+        },
+    }
 
 
 # --------------------------------------------------------------------------- the real plan
@@ -90,10 +103,22 @@ def test_export_values_match_the_plan_samples(exported, plan_file):
     s = json.loads(plan_file.read_text(encoding="utf-8"))["samples"]
     n = min(len(table), len(s["t"]) - 1)  # the plan's last sample may fall between ticks
     table = table[:n, :23]
-    ref = np.column_stack([np.asarray(s["t"][:n])]
-                          + [np.asarray(s[k][:n], float).reshape(n, -1) for k in
-                             ("base_position", "base_velocity", "base_acceleration", "base_yaw", "ee_position",
-                              "ee_velocity", "ee_acceleration", "joint_angles")])
+    ref = np.column_stack(
+        [np.asarray(s["t"][:n])]
+        + [
+            np.asarray(s[k][:n], float).reshape(n, -1)
+            for k in (
+                "base_position",
+                "base_velocity",
+                "base_acceleration",
+                "base_yaw",
+                "ee_position",
+                "ee_velocity",
+                "ee_acceleration",
+                "joint_angles",
+            )
+        ]
+    )
     assert np.allclose(table, ref, atol=2e-6)
     assert table[0, 1:4] == pytest.approx([0.0, 0.0, 2.0])  # px py pz start at the scene's start
 
@@ -111,7 +136,11 @@ def test_table_resamples_at_exact_steps(duration):
     assert len(t) == int(np.ceil(duration / 0.01 - 1e-9)) + 1
     # linear samples: the interpolation is exact (and holds the end past it)
     table, t = table[t <= duration + 1e-12], t[t <= duration + 1e-12]
-    assert np.allclose(table[:, 1], t) and np.allclose(table[:, 2], t + 1.0) and np.allclose(table[:, 10], 0.5 * t)
+    assert (
+        np.allclose(table[:, 1], t)
+        and np.allclose(table[:, 2], t + 1.0)
+        and np.allclose(table[:, 10], 0.5 * t)
+    )
     assert np.allclose(table[:, 20:23], np.column_stack([0.1 * t, 0.1 * t + 1.0, -0.1 * t]))
 
 
@@ -135,12 +164,23 @@ def test_phase_and_gripper_follow_the_plan(exported, plan_file):
     _, table = _read_csv(csv_path)
     d = json.loads(plan_file.read_text(encoding="utf-8"))
     s, (m,) = d["samples"], d["manipulations"]  # aerial retrieval: one pick
-    t, phase, gripper = table[:, 0], table[:, COLUMNS.index("phase")], table[:, COLUMNS.index("gripper")]
+    t, phase, gripper = (
+        table[:, 0],
+        table[:, COLUMNS.index("phase")],
+        table[:, COLUMNS.index("gripper")],
+    )
     n = min(len(table), len(s["t"]))
-    assert [PHASE_CODES[p] for p in s["phase"][:n]] == phase[:n].astype(int).tolist()  # samples at 0.01 s too
-    assert set(phase.astype(int)) == {PHASE_CODES[p] for p in ("flying", "reaching", "gripping", "retracting")}
+    assert [PHASE_CODES[p] for p in s["phase"][:n]] == phase[:n].astype(
+        int
+    ).tolist()  # samples at 0.01 s too
+    assert set(phase.astype(int)) == {
+        PHASE_CODES[p] for p in ("flying", "reaching", "gripping", "retracting")
+    }
     assert np.all(gripper[t < m["t_G"] - 1e-6] == 0) and np.all(gripper[t >= m["t_G"]] == 1)
-    assert np.all(phase[(t >= m["t_G"] + 0.005) & (t < m["t_G"] + m["t_grip"] - 0.005)] == PHASE_CODES["gripping"])
+    assert np.all(
+        phase[(t >= m["t_G"] + 0.005) & (t < m["t_G"] + m["t_grip"] - 0.005)]
+        == PHASE_CODES["gripping"]
+    )
 
 
 def test_yaw_rate_is_the_derivative_of_the_yaw(exported):
@@ -153,7 +193,9 @@ def test_yaw_rate_is_the_derivative_of_the_yaw(exported):
 def test_synthetic_plan_yaw_rate_and_a_plan_without_phases():
     table = table_from_plan_dict(_synthetic_plan(1.0))
     assert np.allclose(table[:, 23], 0.5)  # yaw = 0.5 t
-    assert np.all(table[:, 24] == -1) and np.all(table[:, 25] == 0)  # no phases stated, no task: open
+    assert np.all(table[:, 24] == -1) and np.all(
+        table[:, 25] == 0
+    )  # no phases stated, no task: open
 
 
 def test_gripper_of_a_place_first_plan_starts_closed():
@@ -172,7 +214,9 @@ def test_ned_swaps_x_and_y_negates_z_and_turns_the_yaw():
         assert np.array_equal(ned[:, j], enu[:, j + 1]) and np.array_equal(ned[:, j + 1], enu[:, j])
         assert np.array_equal(ned[:, j + 2], -enu[:, j + 2])
     expected = np.angle(np.exp(1j * (np.pi / 2 - enu[:, 10])))
-    assert np.allclose(np.exp(1j * ned[:, 10]), np.exp(1j * expected)) and np.all(np.abs(ned[:, 10]) <= np.pi)
+    assert np.allclose(np.exp(1j * ned[:, 10]), np.exp(1j * expected)) and np.all(
+        np.abs(ned[:, 10]) <= np.pi
+    )
     assert np.array_equal(ned[:, 23], -enu[:, 23])
     assert np.array_equal(ned[:, [0, 20, 21, 22, 24, 25]], enu[:, [0, 20, 21, 22, 24, 25]])
     with pytest.raises(ValueError):
@@ -202,7 +246,10 @@ def test_export_of_a_scene_file_exits_2(tmp_path):
     rc, stdout, stderr = _run(["export", str(RETRIEVAL), "--csv", str(out)])
     assert rc == EXIT_INVALID
     assert stdout == ""
-    assert stderr.strip() == f"aerial-pnp: {RETRIEVAL}: format: not a plan file (expected '{PLAN_FORMAT}')"
+    assert (
+        stderr.strip()
+        == f"aerial-pnp: {RETRIEVAL}: format: not a plan file (expected '{PLAN_FORMAT}')"
+    )
     assert not out.exists()
 
 
@@ -214,7 +261,9 @@ def test_export_failure_leaves_an_existing_csv_alone(tmp_path):
     assert out.read_text(encoding="utf-8") == "old\n"
 
 
-@pytest.mark.parametrize("text,words", [("{not json", "cannot read plan"), ('{"format": "x"}', "not a plan file")])
+@pytest.mark.parametrize(
+    "text,words", [("{not json", "cannot read plan"), ('{"format": "x"}', "not a plan file")]
+)
 def test_export_of_a_non_plan_file_exits_2(text, words, tmp_path):
     plan = tmp_path / "plan.json"
     plan.write_text(text, encoding="utf-8")
@@ -224,14 +273,18 @@ def test_export_of_a_non_plan_file_exits_2(text, words, tmp_path):
 
 
 def test_export_of_a_missing_file_exits_2(tmp_path):
-    rc, _, stderr = _run(["export", str(tmp_path / "absent.json"), "--csv", str(tmp_path / "o.csv")])
+    rc, _, stderr = _run(
+        ["export", str(tmp_path / "absent.json"), "--csv", str(tmp_path / "o.csv")]
+    )
     assert rc == EXIT_INVALID
     assert "absent.json" in stderr and "cannot read plan" in stderr
 
 
 def test_export_of_a_plan_without_samples_exits_2(tmp_path):
     plan = tmp_path / "failed.plan.json"
-    plan.write_text(json.dumps({"format": PLAN_FORMAT, "status": "failed", "samples": None}), encoding="utf-8")
+    plan.write_text(
+        json.dumps({"format": PLAN_FORMAT, "status": "failed", "samples": None}), encoding="utf-8"
+    )
     rc, _, stderr = _run(["export", str(plan), "--csv", str(tmp_path / "o.csv")])
     assert rc == EXIT_INVALID
     assert "samples" in stderr and "no end-effector samples" in stderr
@@ -239,15 +292,21 @@ def test_export_of_a_plan_without_samples_exits_2(tmp_path):
 
 def test_export_of_a_plan_without_samples_names_the_file(tmp_path):
     plan = tmp_path / "failed.plan.json"
-    plan.write_text(json.dumps({"format": PLAN_FORMAT, "status": "failed", "samples": None}), encoding="utf-8")
+    plan.write_text(
+        json.dumps({"format": PLAN_FORMAT, "status": "failed", "samples": None}), encoding="utf-8"
+    )
     _, _, stderr = _run(["export", str(plan), "--csv", str(tmp_path / "o.csv")])
     assert str(plan) in stderr
 
 
-@pytest.mark.parametrize("content", [
-    [1, 2, 3],
-    {"format": PLAN_FORMAT, "samples": {"ee_position": [[0, 0, 0]]}},
-], ids=["list", "samples without t"])
+@pytest.mark.parametrize(
+    "content",
+    [
+        [1, 2, 3],
+        {"format": PLAN_FORMAT, "samples": {"ee_position": [[0, 0, 0]]}},
+    ],
+    ids=["list", "samples without t"],
+)
 def test_export_of_a_malformed_plan_exits_2(content, tmp_path):
     plan = tmp_path / "odd.json"
     plan.write_text(json.dumps(content), encoding="utf-8")
@@ -257,8 +316,12 @@ def test_export_of_a_malformed_plan_exits_2(content, tmp_path):
 
 
 def test_console_script_export_of_a_non_plan_has_no_traceback(tmp_path):
-    r = subprocess.run([str(CONSOLE), "export", str(RETRIEVAL), "--csv", str(tmp_path / "o.csv")],
-                       capture_output=True, text=True, timeout=60)
+    r = subprocess.run(
+        [str(CONSOLE), "export", str(RETRIEVAL), "--csv", str(tmp_path / "o.csv")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode == EXIT_INVALID
     assert "Traceback" not in r.stdout + r.stderr
     assert "not a plan file" in r.stderr and str(RETRIEVAL) in r.stderr

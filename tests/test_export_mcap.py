@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_run import run_cli
 from mcap.reader import make_reader
 from scipy.spatial.transform import Rotation
 
@@ -22,7 +23,6 @@ from planner_core.cli import EXIT_INVALID, EXIT_OK, main
 from planner_core.frames import flatness_attitude
 from planner_core.mcap_export import SCHEMAS, TOPICS, mcap_bytes, stamp
 from planner_core.plan import PLAN_FORMAT, plan_json
-from cli_run import run_cli
 
 REPO = Path(__file__).resolve().parent.parent
 RETRIEVAL = REPO / "scenes" / "aerial_retrieval.json"
@@ -59,7 +59,9 @@ def _read(data: bytes):
     r = make_reader(io.BytesIO(data))
     by_topic: dict[str, list] = {}
     for _, channel, m in r.iter_messages(log_time_order=False):
-        by_topic.setdefault(channel.topic, []).append((m.log_time, m.publish_time, json.loads(m.data)))
+        by_topic.setdefault(channel.topic, []).append(
+            (m.log_time, m.publish_time, json.loads(m.data))
+        )
     return r.get_summary(), list(r.iter_metadata()), by_topic
 
 
@@ -80,12 +82,22 @@ def _validate(value, schema: dict, where: str = "$") -> None:
     """The JSON Schema keywords the Foxglove schemas use: type, properties, required, items, oneOf
     of consts, minimum, maximum."""
     kind = schema.get("type")
-    types = {"object": dict, "array": list, "string": str, "boolean": bool, "number": (int, float), "integer": int}
+    types = {
+        "object": dict,
+        "array": list,
+        "string": str,
+        "boolean": bool,
+        "number": (int, float),
+        "integer": int,
+    }
     if kind is not None:
-        assert isinstance(value, types[kind]) and (kind in ("boolean",) or not isinstance(value, bool)), \
-            f"{where}: {value!r:.60} is not {kind}"
+        assert isinstance(value, types[kind]) and (
+            kind in ("boolean",) or not isinstance(value, bool)
+        ), f"{where}: {value!r:.60} is not {kind}"
     if "oneOf" in schema:
-        assert value in [o["const"] for o in schema["oneOf"]], f"{where}: {value!r} not one of the consts"
+        assert value in [o["const"] for o in schema["oneOf"]], (
+            f"{where}: {value!r} not one of the consts"
+        )
     if "minimum" in schema:
         assert value >= schema["minimum"], where
     if "maximum" in schema:
@@ -110,7 +122,9 @@ def test_export_reports_what_it_wrote(exported, content):
     summary = content[0]
     assert stderr == ""
     n = summary.statistics.message_count
-    assert stdout.strip() == f"{path}: {n} messages on {len(TOPICS)} channels (MCAP, Foxglove schemas)"
+    assert (
+        stdout.strip() == f"{path}: {n} messages on {len(TOPICS)} channels (MCAP, Foxglove schemas)"
+    )
 
 
 def test_channels_schemas_and_encodings(content):
@@ -121,17 +135,32 @@ def test_channels_schemas_and_encodings(content):
         s = summary.schemas[c.schema_id]
         assert (c.message_encoding, s.encoding, s.name) == ("json", "jsonschema", TOPICS[topic])
         assert json.loads(s.data) == SCHEMAS[s.name]
-    assert {s.name for s in summary.schemas.values()} == {"foxglove.PoseInFrame", "foxglove.PosesInFrame",
-                                                           "foxglove.FrameTransforms", "foxglove.SceneUpdate"}
+    assert {s.name for s in summary.schemas.values()} == {
+        "foxglove.PoseInFrame",
+        "foxglove.PosesInFrame",
+        "foxglove.FrameTransforms",
+        "foxglove.SceneUpdate",
+    }
 
 
 def test_message_counts(content, plan):
     summary, _, by_topic = content
     n = len(plan["samples"]["t"])
-    counts = {c.topic: summary.statistics.channel_message_counts[cid] for cid, c in summary.channels.items()}
-    assert counts == {"/base/pose": n, "/ee/pose": n, "/tf": n, "/paths/base": 1, "/paths/ee": 1,
-                      "/scene/obstacles": 1, "/scene/astar": 1, "/scene/corridor": len(plan["corridor"]),
-                      "/scene/corridor_all": 1}
+    counts = {
+        c.topic: summary.statistics.channel_message_counts[cid]
+        for cid, c in summary.channels.items()
+    }
+    assert counts == {
+        "/base/pose": n,
+        "/ee/pose": n,
+        "/tf": n,
+        "/paths/base": 1,
+        "/paths/ee": 1,
+        "/scene/obstacles": 1,
+        "/scene/astar": 1,
+        "/scene/corridor": len(plan["corridor"]),
+        "/scene/corridor_all": 1,
+    }
     assert {k: len(v) for k, v in by_topic.items()} == counts  # the statistics tell the truth
     assert summary.statistics.message_start_time == 0
     assert summary.statistics.message_end_time == stamp(plan["samples"]["t"][-1])
@@ -144,8 +173,12 @@ def test_every_message_fits_its_schema_and_times_agree(content):
         for log_time, publish_time, m in msgs:
             _validate(m, schema, topic)
             assert log_time == publish_time
-            stamps = [m["timestamp"]] if "timestamp" in m else \
-                [tf["timestamp"] for tf in m.get("transforms", [])] + [e["timestamp"] for e in m.get("entities", [])]
+            stamps = (
+                [m["timestamp"]]
+                if "timestamp" in m
+                else [tf["timestamp"] for tf in m.get("transforms", [])]
+                + [e["timestamp"] for e in m.get("entities", [])]
+            )
             assert stamps and all(s["sec"] * 10**9 + s["nsec"] == log_time for s in stamps), topic
 
 
@@ -166,7 +199,9 @@ def test_poses_are_the_samples_with_the_flatness_attitude(content, plan):
     assert first["frame_id"] == "world" and first["timestamp"] == {"sec": 0, "nsec": 0}
     assert _xyz(first["pose"]["position"]) == s["base_position"][0]
     assert [lt for lt, _, _ in base] == [stamp(t) for t in s["t"]]
-    R = flatness_attitude(np.array(s["base_acceleration"]), np.array(s["base_yaw"]), plan["params"]["gravity"])
+    R = flatness_attitude(
+        np.array(s["base_acceleration"]), np.array(s["base_yaw"]), plan["params"]["gravity"]
+    )
     pb, pe = np.array(s["base_position"]), np.array(s["ee_position"])
     tilted = 0
     for k in range(0, len(s["t"]), 37):
@@ -180,7 +215,9 @@ def test_poses_are_the_samples_with_the_flatness_attitude(content, plan):
         assert (base_ee["parent_frame_id"], base_ee["child_frame_id"]) == ("base", "ee")
         assert np.allclose(_xyz(world_base["translation"]), pb[k], atol=1e-12)
         # base -> ee composed with world -> base gives the EE in the world
-        assert np.allclose(pb[k] + _matrix(world_base["rotation"]) @ _xyz(base_ee["translation"]), pe[k], atol=1e-9)
+        assert np.allclose(
+            pb[k] + _matrix(world_base["rotation"]) @ _xyz(base_ee["translation"]), pe[k], atol=1e-9
+        )
     assert tilted > 3
 
 
@@ -197,7 +234,9 @@ def test_paths_hold_every_sample(content, plan):
 def test_obstacles_are_the_scene_boxes(content, plan):
     ((log_time, _, m),) = content[2]["/scene/obstacles"]
     obstacles = plan["scene"]["obstacles"]
-    assert log_time == 0 and [e["id"] for e in m["entities"]] == [f"obstacle/{o['name']}" for o in obstacles]
+    assert log_time == 0 and [e["id"] for e in m["entities"]] == [
+        f"obstacle/{o['name']}" for o in obstacles
+    ]
     for e, o in zip(m["entities"], obstacles):
         (cube,) = e["cubes"]
         assert _xyz(cube["pose"]["position"]) == pytest.approx(o["center"])
@@ -207,7 +246,9 @@ def test_obstacles_are_the_scene_boxes(content, plan):
         assert e["texts"][0]["text"] == o["name"] and e["lifetime"] == {"sec": 0, "nsec": 0}
 
 
-def test_corridor_spans_are_closed_meshes_of_their_half_spaces_shown_over_their_windows(content, plan):
+def test_corridor_spans_are_closed_meshes_of_their_half_spaces_shown_over_their_windows(
+    content, plan
+):
     spans, by_topic = plan["corridor"], content[2]
     timed = by_topic["/scene/corridor"]
     ((_, _, forever),) = by_topic["/scene/corridor_all"]
@@ -230,7 +271,9 @@ def test_corridor_spans_are_closed_meshes_of_their_half_spaces_shown_over_their_
         for f in faces:
             for a, c in ((f[0], f[1]), (f[1], f[2]), (f[2], f[0])):
                 edges[(a, c)] = edges.get((a, c), 0) + 1
-        assert all(n == 1 and edges.get((c, a)) == 1 for (a, c), n in edges.items())  # closed, oriented
+        assert all(
+            n == 1 and edges.get((c, a)) == 1 for (a, c), n in edges.items()
+        )  # closed, oriented
         assert dict(item.values() for item in e["metadata"])["kind"] == span["kind"]
 
 
@@ -240,8 +283,12 @@ def test_corridor_spans_are_closed_meshes_of_their_half_spaces_shown_over_their_
 def _synthetic_plan(with_acceleration: bool) -> dict:
     t = np.linspace(0.0, 1.0, 11)
     yaw = 0.3 * t
-    s = {"t": t.tolist(), "base_position": np.column_stack([t, 0 * t, 1 + 0 * t]).tolist(),
-         "base_yaw": yaw.tolist(), "ee_position": np.column_stack([t, 0 * t, 0.6 + 0 * t]).tolist()}
+    s = {
+        "t": t.tolist(),
+        "base_position": np.column_stack([t, 0 * t, 1 + 0 * t]).tolist(),
+        "base_yaw": yaw.tolist(),
+        "ee_position": np.column_stack([t, 0 * t, 0.6 + 0 * t]).tolist(),
+    }
     if with_acceleration:
         s["base_acceleration"] = np.column_stack([np.ones_like(t), 0 * t, 0 * t]).tolist()
     return {"format": PLAN_FORMAT, "samples": s}
@@ -250,12 +297,16 @@ def _synthetic_plan(with_acceleration: bool) -> dict:
 def test_a_plan_without_accelerations_gets_its_yaw_only():
     _, _, by_topic = _read(mcap_bytes(_synthetic_plan(False))[0])
     for k, (_, _, m) in enumerate(by_topic["/base/pose"]):
-        assert np.allclose(_matrix(m["pose"]["orientation"]), Rotation.from_euler("z", 0.3 * k / 10).as_matrix())
+        assert np.allclose(
+            _matrix(m["pose"]["orientation"]), Rotation.from_euler("z", 0.3 * k / 10).as_matrix()
+        )
     # with them, the flatness attitude leans into the acceleration (g from the defaults: 9.81)
     _, _, by_topic = _read(mcap_bytes(_synthetic_plan(True))[0])
     r3 = _matrix(by_topic["/base/pose"][0][2]["pose"]["orientation"])[:, 2]
     assert r3 == pytest.approx(np.array([1.0, 0.0, 9.81]) / math.hypot(1.0, 9.81))
-    assert by_topic["/scene/obstacles"][0][2]["entities"] == [] and "/scene/corridor" not in by_topic  # none
+    assert (
+        by_topic["/scene/obstacles"][0][2]["entities"] == [] and "/scene/corridor" not in by_topic
+    )  # none
 
 
 def test_an_empty_span_and_a_shape_that_is_no_box_are_left_out_with_a_warning(plan, caplog):
@@ -264,11 +315,16 @@ def test_an_empty_span_and_a_shape_that_is_no_box_are_left_out_with_a_warning(pl
     d["scene"]["obstacles"][0] = {"name": "shelf", "mesh": "shelf.stl"}
     with caplog.at_level("WARNING", "planner_core"):
         _, _, by_topic = _read(mcap_bytes(d, "odd.json")[0])
-    assert [e["entities"][0]["id"] for _, _, e in by_topic["/scene/corridor"]] == \
-        [f"corridor/{i}" for i in range(len(plan["corridor"])) if i != 1]
-    assert len(by_topic["/scene/obstacles"][0][2]["entities"]) == len(plan["scene"]["obstacles"]) - 1
-    assert [r.getMessage().split(": not")[0] for r in caplog.records] == ["odd.json: scene.obstacles[0]",
-                                                                          "odd.json: corridor[1]"]
+    assert [e["entities"][0]["id"] for _, _, e in by_topic["/scene/corridor"]] == [
+        f"corridor/{i}" for i in range(len(plan["corridor"])) if i != 1
+    ]
+    assert (
+        len(by_topic["/scene/obstacles"][0][2]["entities"]) == len(plan["scene"]["obstacles"]) - 1
+    )
+    assert [r.getMessage().split(": not")[0] for r in caplog.records] == [
+        "odd.json: scene.obstacles[0]",
+        "odd.json: corridor[1]",
+    ]
 
 
 def test_csv_and_mcap_in_one_run(plan_file, tmp_path):
@@ -295,21 +351,28 @@ def test_mcap_is_written_with_the_umask_and_replaced_atomically(plan_file, tmp_p
 
 
 def test_mcap_dash_goes_to_stdout_never_to_a_terminal(plan_file, tmp_path):
-    r = subprocess.run([str(CONSOLE), "export", str(plan_file), "--mcap", "-"], capture_output=True, timeout=120)
+    r = subprocess.run(
+        [str(CONSOLE), "export", str(plan_file), "--mcap", "-"], capture_output=True, timeout=120
+    )
     assert r.returncode == EXIT_OK, r.stderr
     summary, _, _ = _read(r.stdout)
     assert [c.topic for c in summary.channels.values()] == list(TOPICS)
     assert b"messages on" in r.stderr
     leader, follower = pty.openpty()
     try:
-        r = subprocess.run([str(CONSOLE), "export", str(plan_file), "--mcap", "-"], stdout=follower,
-                           stderr=subprocess.PIPE, timeout=120)
+        r = subprocess.run(
+            [str(CONSOLE), "export", str(plan_file), "--mcap", "-"],
+            stdout=follower,
+            stderr=subprocess.PIPE,
+            timeout=120,
+        )
     finally:
         os.close(leader)
         os.close(follower)
     assert r.returncode == EXIT_INVALID
-    assert r.stderr.decode().strip() == ("aerial-pnp: --mcap -: standard output is a terminal: give a file name "
-                                         "or redirect it")
+    assert r.stderr.decode().strip() == (
+        "aerial-pnp: --mcap -: standard output is a terminal: give a file name or redirect it"
+    )
 
 
 # --------------------------------------------------------------------------- bad input
@@ -318,7 +381,11 @@ def test_mcap_dash_goes_to_stdout_never_to_a_terminal(plan_file, tmp_path):
 def test_a_missing_plan_file_exits_2_naming_it(tmp_path):
     missing, out = tmp_path / "none.json", tmp_path / "o.mcap"
     rc, _, stderr = _run(["export", str(missing), "--mcap", str(out)])
-    assert rc == EXIT_INVALID and stderr.startswith(f"aerial-pnp: {missing}: ") and len(stderr.splitlines()) == 1
+    assert (
+        rc == EXIT_INVALID
+        and stderr.startswith(f"aerial-pnp: {missing}: ")
+        and len(stderr.splitlines()) == 1
+    )
     assert not out.exists()
 
 
@@ -326,27 +393,53 @@ def test_a_file_that_is_no_plan_exits_2_naming_it(tmp_path):
     out = tmp_path / "o.mcap"
     rc, _, stderr = _run(["export", str(RETRIEVAL), "--mcap", str(out)])  # a scene, not a plan
     assert rc == EXIT_INVALID
-    assert stderr.strip() == f"aerial-pnp: {RETRIEVAL}: format: not a plan file (expected {PLAN_FORMAT!r})"
+    assert (
+        stderr.strip()
+        == f"aerial-pnp: {RETRIEVAL}: format: not a plan file (expected {PLAN_FORMAT!r})"
+    )
     assert not out.exists()
 
 
-@pytest.mark.parametrize("out,words", [("DIR/none/x.mcap", "does not exist"), ("DIR", "is a folder"),
-                                       ("PLAN", "is the input file")])
+@pytest.mark.parametrize(
+    "out,words",
+    [("DIR/none/x.mcap", "does not exist"), ("DIR", "is a folder"), ("PLAN", "is the input file")],
+)
 def test_an_unwritable_mcap_path_exits_2_before_any_work(out, words, plan_file, tmp_path):
     path = out.replace("DIR", str(tmp_path)).replace("PLAN", str(plan_file))
     rc, _, stderr = _run(["export", str(plan_file), "--mcap", path])
     assert rc == EXIT_INVALID
-    assert stderr.startswith(f"aerial-pnp: --mcap {path}: ") and words in stderr and len(stderr.splitlines()) == 1
+    assert (
+        stderr.startswith(f"aerial-pnp: --mcap {path}: ")
+        and words in stderr
+        and len(stderr.splitlines()) == 1
+    )
     assert sorted(p.name for p in tmp_path.iterdir()) == []
 
 
-@pytest.mark.parametrize("field,value,where", [
-    ("corridor", [{"A": "x", "b": [1.0], "t_start": 0, "t_end": 1}], "corridor[0].A: not an array of numbers"),
-    ("corridor", [{"A": [[1, 0, 0]], "b": [1.0], "t_start": 2, "t_end": 1}], "corridor[0]: window"),
-    ("samples.t", [0.0, 0.5, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5], "samples.t: sample times must"),
-    ("samples.ee_position", None, "samples.ee_position: missing"),
-])
-def test_a_malformed_plan_exits_2_naming_the_field_and_writes_nothing(field, value, where, tmp_path):
+@pytest.mark.parametrize(
+    "field,value,where",
+    [
+        (
+            "corridor",
+            [{"A": "x", "b": [1.0], "t_start": 0, "t_end": 1}],
+            "corridor[0].A: not an array of numbers",
+        ),
+        (
+            "corridor",
+            [{"A": [[1, 0, 0]], "b": [1.0], "t_start": 2, "t_end": 1}],
+            "corridor[0]: window",
+        ),
+        (
+            "samples.t",
+            [0.0, 0.5, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5],
+            "samples.t: sample times must",
+        ),
+        ("samples.ee_position", None, "samples.ee_position: missing"),
+    ],
+)
+def test_a_malformed_plan_exits_2_naming_the_field_and_writes_nothing(
+    field, value, where, tmp_path
+):
     d = _synthetic_plan(True)
     if field.startswith("samples."):
         d["samples"][field.split(".")[1]] = value
@@ -364,15 +457,27 @@ def test_a_plan_the_mcap_refuses_leaves_no_csv_either(plan, tmp_path):
     d = {**plan, "corridor": [{**plan["corridor"][0], "b": plan["corridor"][0]["b"][:-1]}]}
     p = tmp_path / "bad.plan.json"
     p.write_text(json.dumps(d), encoding="utf-8")
-    rc, _, stderr = _run(["export", str(p), "--csv", str(tmp_path / "o.csv"), "--mcap", str(tmp_path / "o.mcap")])
+    rc, _, stderr = _run(
+        ["export", str(p), "--csv", str(tmp_path / "o.csv"), "--mcap", str(tmp_path / "o.mcap")]
+    )
     assert rc == EXIT_INVALID
-    assert stderr.startswith(f"aerial-pnp: {p}: corridor[0].b: shape (") and len(stderr.splitlines()) == 1
-    assert sorted(x.name for x in tmp_path.iterdir()) == ["bad.plan.json"]  # the CSV was fine, yet not written
+    assert (
+        stderr.startswith(f"aerial-pnp: {p}: corridor[0].b: shape (")
+        and len(stderr.splitlines()) == 1
+    )
+    assert sorted(x.name for x in tmp_path.iterdir()) == [
+        "bad.plan.json"
+    ]  # the CSV was fine, yet not written
 
 
-@pytest.mark.parametrize("argv,words", [([], "give --csv FILE, --mcap FILE or both"),
-                                        (["--mcap", "o.mcap", "--frame", "ned"], "apply to --csv only"),
-                                        (["--csv", "-", "--mcap", "-"], "--csv already writes to standard output")])
+@pytest.mark.parametrize(
+    "argv,words",
+    [
+        ([], "give --csv FILE, --mcap FILE or both"),
+        (["--mcap", "o.mcap", "--frame", "ned"], "apply to --csv only"),
+        (["--csv", "-", "--mcap", "-"], "--csv already writes to standard output"),
+    ],
+)
 def test_export_option_mistakes_exit_2(argv, words, plan_file, capsys):
     try:
         rc = main(["export", str(plan_file)] + argv)

@@ -12,14 +12,18 @@ from __future__ import annotations
 import json
 import os
 
+import fuzz_contract as fc
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import fuzz_contract as fc
-
-CI_SETTINGS = dict(derandomize=True, database=None, deadline=None, print_blob=True,
-                   suppress_health_check=list(HealthCheck))
+CI_SETTINGS = dict(
+    derandomize=True,
+    database=None,
+    deadline=None,
+    print_blob=True,
+    suppress_health_check=list(HealthCheck),
+)
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +79,9 @@ def test_the_console_script_keeps_the_contract(folder, d):
     assert not o.violations, o.violations
 
 
-@pytest.mark.parametrize("kind", ["folder", "fifo", "dev-zero", "missing", "symlink-loop", "empty", "stdin"])
+@pytest.mark.parametrize(
+    "kind", ["folder", "fifo", "dev-zero", "missing", "symlink-loop", "empty", "stdin"]
+)
 def test_files_that_are_no_scene_files(kind, tmp_path):
     p = tmp_path / "scene.json"
     if kind == "folder":

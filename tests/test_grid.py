@@ -50,7 +50,8 @@ def test_yawed_box_cells_inside_and_outside():
     # Lower bound: a cell with any of 6^3 sample points inside the box must be occupied.
     offs = (np.arange(6) + 0.5) / 6 - 0.5
     samples = centres[:, None, :] + g.resolution * np.stack(
-        np.meshgrid(offs, offs, offs, indexing="ij"), axis=-1).reshape(1, -1, 3)
+        np.meshgrid(offs, offs, offs, indexing="ij"), axis=-1
+    ).reshape(1, -1, 3)
     touched = _inside_box(samples, center, size, yaw).any(axis=1).reshape(g.shape)
     assert np.all(g.occupied[touched])
     # Upper bound: a cell whose centre is farther than half a diagonal from the box is free.
@@ -94,21 +95,38 @@ def test_bad_resolution_and_bounds_raise():
 
 def test_inflation_matches_brute_force():
     rng = np.random.default_rng(3)
-    g = build_grid((0, 0, 0), (1.2, 1.0, 0.8), 0.1, [
-        box(f"b{i}", rng.uniform(0, 1, 3), rng.uniform(0.05, 0.2, 3), rng.uniform(0, 3)) for i in range(4)])
+    g = build_grid(
+        (0, 0, 0),
+        (1.2, 1.0, 0.8),
+        0.1,
+        [
+            box(f"b{i}", rng.uniform(0, 1, 3), rng.uniform(0.05, 0.2, 3), rng.uniform(0, 3))
+            for i in range(4)
+        ],
+    )
     assert g.occupied.any()
     centres = g.center_of(np.argwhere(np.ones(g.shape, dtype=bool)))
     occ = g.occupied_centers()
-    dmin = np.linalg.norm(centres[:, None, :] - occ[None, :, :], axis=-1).min(axis=1).reshape(g.shape)
+    dmin = (
+        np.linalg.norm(centres[:, None, :] - occ[None, :, :], axis=-1).min(axis=1).reshape(g.shape)
+    )
     for r in (0.0, 0.1, 0.25, 0.3, 0.5):
         assert np.array_equal(g.inflate(r), dmin <= r + 1e-9), r
 
 
 def test_inflation_of_one_cell_is_a_ball():
-    g = build_grid((0, 0, 0), (1.1, 1.1, 1.1), 0.1, [box("dot", (0.55, 0.55, 0.55), (0.01, 0.01, 0.01))])
+    g = build_grid(
+        (0, 0, 0), (1.1, 1.1, 1.1), 0.1, [box("dot", (0.55, 0.55, 0.55), (0.01, 0.01, 0.01))]
+    )
     assert g.occupied.sum() == 1
     r_cells = 3
-    n = sum(1 for a in range(-3, 4) for b in range(-3, 4) for c in range(-3, 4) if a * a + b * b + c * c <= 9)
+    n = sum(
+        1
+        for a in range(-3, 4)
+        for b in range(-3, 4)
+        for c in range(-3, 4)
+        if a * a + b * b + c * c <= 9
+    )
     inflated = g.inflate(r_cells * 0.1)
     assert inflated.sum() == n and inflated[5, 5, 5]
     assert inflated is not g.inflate(0.3)  # a fresh array each time
@@ -124,15 +142,23 @@ def test_index_center_and_bounds():
     assert g.index_of((0.04, -0.04, 0.5)) == (10, 9, 5)
     assert np.allclose(g.center_of((10, 9, 5)), (0.05, -0.05, 0.55))
     assert g.center_of(np.array([[0, 0, 0], [1, 2, 3]])).shape == (2, 3)
-    with pytest.raises(PlanningError, match=r"point \[1\.50, 0\.00, 0\.00\] is outside the room "
-                                            r"\[-1\.00, -1\.00, 0\.00\] \.\. \[1\.00, 1\.00, 0\.95\] \(by 0\.500 m\)"):
+    with pytest.raises(
+        PlanningError,
+        match=r"point \[1\.50, 0\.00, 0\.00\] is outside the room "
+        r"\[-1\.00, -1\.00, 0\.00\] \.\. \[1\.00, 1\.00, 0\.95\] \(by 0\.500 m\)",
+    ):
         g.index_of((1.5, 0, 0))
     assert g.index_of((1.5, 0, -3), clip=True) == (19, 10, 0)
     assert g.contains((1, 1, 0.95)) and not g.contains((0, 0, 0.96))
 
 
 def test_obstacles_outside_or_across_the_bounds():
-    g = build_grid((0, 0, 0), (1, 1, 1), 0.1, [box("far", (5, 5, 5), (1, 1, 1)), box("edge", (0, 0.5, 0.5), (0.4, 0.2, 0.2))])
+    g = build_grid(
+        (0, 0, 0),
+        (1, 1, 1),
+        0.1,
+        [box("far", (5, 5, 5), (1, 1, 1)), box("edge", (0, 0.5, 0.5), (0.4, 0.2, 0.2))],
+    )
     assert np.all(g.owner[g.occupied] == 1)
     assert g.occupied.sum() == 2 * 2 * 2  # x 0..0.2 inside, y 0.4..0.6, z 0.4..0.6
     idx, d = g.nearest_obstacle((0.9, 0.5, 0.5))
@@ -149,19 +175,29 @@ def test_grid_is_read_only_and_caches():
         g.resolution = 0.2  # type: ignore[misc]
     c = g.occupied_centers()
     assert c is g.occupied_centers() and c.shape == (8, 3)
-    assert g.stats() == {"shape": (10, 10, 10), "cells": 1000, "occupied": 8, "resolution": 0.1, "obstacles": 1}
+    assert g.stats() == {
+        "shape": (10, 10, 10),
+        "cells": 1000,
+        "occupied": 8,
+        "resolution": 0.1,
+        "obstacles": 1,
+    }
     assert isinstance(g, OccupancyGrid)
 
 
 def test_grid_from_scene_uses_yaw_in_degrees():
     from planner_core.scene import Scene
 
-    scene = Scene.model_validate({
-        "bounds": {"min": [0, 0, 0], "max": [2, 2, 1]},
-        "resolution": 0.1,
-        "start": [0.2, 0.2, 0.5],
-        "obstacles": [{"name": "diag", "center": [1, 1, 0.5], "size": [1.2, 0.1, 0.4], "yaw_deg": 45}],
-    })
+    scene = Scene.model_validate(
+        {
+            "bounds": {"min": [0, 0, 0], "max": [2, 2, 1]},
+            "resolution": 0.1,
+            "start": [0.2, 0.2, 0.5],
+            "obstacles": [
+                {"name": "diag", "center": [1, 1, 0.5], "size": [1.2, 0.1, 0.4], "yaw_deg": 45}
+            ],
+        }
+    )
     g = grid_from_scene(scene)
     assert g.obstacle_names == ("diag",) and g.shape == (20, 20, 10)
     assert g.box_yaw[0] == pytest.approx(math.pi / 4)
@@ -174,9 +210,18 @@ def test_grid_from_scene_uses_yaw_in_degrees():
 # --------------------------------------------------------------------------- the compiled loops
 def _random_boxes(seed: int, n: int, room=(2.0, 1.5, 1.0)):
     rng = np.random.default_rng(seed)
-    out = [box(f"b{i}", rng.uniform(-0.2, np.array(room) + 0.2), rng.uniform(0.005, 0.6, 3), rng.uniform(-3.2, 3.2))
-           for i in range(n)]
-    out.append(box("copy", out[0].center, out[0].size, out[0].yaw))  # the first listed keeps its cells
+    out = [
+        box(
+            f"b{i}",
+            rng.uniform(-0.2, np.array(room) + 0.2),
+            rng.uniform(0.005, 0.6, 3),
+            rng.uniform(-3.2, 3.2),
+        )
+        for i in range(n)
+    ]
+    out.append(
+        box("copy", out[0].center, out[0].size, out[0].yaw)
+    )  # the first listed keeps its cells
     return out
 
 
@@ -192,7 +237,9 @@ def test_compiled_rasterisation_equals_the_box_by_box_reference(seed):
     occupied = np.zeros(g.shape, bool)
     owner = np.full(g.shape, -1, np.int32)
     for n, b in enumerate(boxes):
-        sub = _rasterise_box(lo, res, g.shape, np.asarray(b.center, float), 0.5 * np.asarray(b.size, float), b.yaw)
+        sub = _rasterise_box(
+            lo, res, g.shape, np.asarray(b.center, float), 0.5 * np.asarray(b.size, float), b.yaw
+        )
         if sub is not None:
             (si, sj, sk), mask = sub
             block = owner[si, sj, sk]
@@ -231,7 +278,9 @@ def test_surface_points_lie_on_the_faces_in_a_lattice_with_their_owners():
         mine = pts[owner == i]
         n = [max(2, math.ceil(s / spacing) + 1) for s in b.size]
         assert len(mine) == 2 * (n[0] * n[1] + n[1] * n[2] + n[0] * n[2])
-        d = box_distances(mine, g.box_centers[i:i + 1], g.box_half[i:i + 1], g.box_yaw[i:i + 1], signed=True)
+        d = box_distances(
+            mine, g.box_centers[i : i + 1], g.box_half[i : i + 1], g.box_yaw[i : i + 1], signed=True
+        )
         assert np.abs(d).max() < 1e-12  # on the surface
         rng = np.random.default_rng(i)  # random surface points are near a lattice point
         u = rng.uniform(-1, 1, (200, 3)) * g.box_half[i]

@@ -69,7 +69,9 @@ def _write(tmp_path: Path, content, name: str = "scene.json") -> Path:
 def test_bounds_of_1e308_are_refused_not_an_overflow(command, tmp_path):
     d = _base()
     d["bounds"] = {"min": [-1e308, -3.0, 0.0], "max": [1e308, 3.0, 3.0]}
-    _refused(_write(tmp_path, d), "bounds.min[0]", "greater than or equal to -1000", command=command)
+    _refused(
+        _write(tmp_path, d), "bounds.min[0]", "greater than or equal to -1000", command=command
+    )
 
 
 @pytest.mark.parametrize("command", ["check", "plan"])
@@ -81,7 +83,9 @@ def test_a_resolution_of_5e_324_is_refused_not_an_overflow(command, tmp_path):
 
 @pytest.mark.parametrize("depth", [2_000, 100_000])
 def test_deep_nesting_is_refused_not_a_recursion_error(depth, tmp_path):
-    _refused(_write(tmp_path, "[" * depth + "]" * depth), "", "nested deeper than the limit of 32 levels")
+    _refused(
+        _write(tmp_path, "[" * depth + "]" * depth), "", "nested deeper than the limit of 32 levels"
+    )
 
 
 def test_deep_nesting_in_a_field_names_the_field(tmp_path):
@@ -91,7 +95,9 @@ def test_deep_nesting_in_a_field_names_the_field(tmp_path):
 
 def test_a_5000_digit_integer_is_refused_not_a_value_error(tmp_path):
     text = json.dumps(_base()).replace('"resolution": 0.1', '"resolution": ' + "1" * 5000)
-    _refused(_write(tmp_path, text), "resolution", "an integer of 5,000 digits", "limit of 30 digits")
+    _refused(
+        _write(tmp_path, text), "resolution", "an integer of 5,000 digits", "limit of 30 digits"
+    )
 
 
 def test_a_float_literal_beyond_float64_is_refused_with_its_field(tmp_path):
@@ -145,15 +151,18 @@ def test_a_lone_surrogate_in_the_title_no_longer_crashes_plan(tmp_path):
     _refused(_write(tmp_path, json.dumps(d)), "title", "surrogate", command="plan")
 
 
-@pytest.mark.parametrize("name,value,words", [
-    ("collision_max_iterations", "5", ["valid integer", "'5'"]),
-    ("collision_max_iterations", 5.0, ["valid integer"]),
-    ("base_helps_candidates", True, ["valid integer"]),
-    ("speed_fraction", "0.5", ["valid number", "'0.5'"]),
-    ("tau_C", "0.6", ["valid number"]),
-    ("time_growth", "1.3", ["valid number"]),
-    ("base_degree", "7", ["valid integer"]),
-])
+@pytest.mark.parametrize(
+    "name,value,words",
+    [
+        ("collision_max_iterations", "5", ["valid integer", "'5'"]),
+        ("collision_max_iterations", 5.0, ["valid integer"]),
+        ("base_helps_candidates", True, ["valid integer"]),
+        ("speed_fraction", "0.5", ["valid number", "'0.5'"]),
+        ("tau_C", "0.6", ["valid number"]),
+        ("time_growth", "1.3", ["valid number"]),
+        ("base_degree", "7", ["valid integer"]),
+    ],
+)
 def test_strings_are_refused_in_params(name, value, words, tmp_path):
     d = _base()
     d["params"] = {name: value}
@@ -175,19 +184,61 @@ def test_an_unknown_key_with_a_form_feed_stays_on_one_line(tmp_path):
 # --------------------------------------------------------------------------- finding 4: what the planner cannot afford
 
 
-@pytest.mark.parametrize("mutate,location,words", [
-    (lambda d: d["params"].update(t_grip=1e4), "params.t_grip", ["less than or equal to 60"]),
-    (lambda d: d["params"].update(t_grip=0.0), "params.t_grip", ["greater than or equal to 0.01"]),
-    (lambda d: d["obstacles"][0].update(size=[1e30, 1.0, 1.0]), "obstacles[0].size[0]", ["less than or equal to 2000"]),
-    (lambda d: d["tasks"][0].update(yaw_deg=1e308), "tasks[0].yaw_deg", ["less than or equal to 3600"]),
-    (lambda d: d["obstacles"][0].update(yaw_deg=-1e6), "obstacles[0].yaw_deg", ["greater than or equal to -3600"]),
-    (lambda d: d["params"].update(base_v_max=1e9), "params.base_v_max", ["less than or equal to 20"]),
-    (lambda d: d["params"].update(sample_dt=1e-9), "params.sample_dt", ["greater than or equal to 0.005"]),
-    (lambda d: d["params"].update(collision_sample_dt=1e-9), "params.collision_sample_dt", ["0.001"]),
-    (lambda d: d["params"].update(base_a_max=12.0), "params.base_a_max", ["below gravity"]),
-    (lambda d: d.update(start=[0.0, 0.0, 1e4]), "start[2]", ["less than or equal to 1000"]),
-], ids=["t_grip 1e4", "t_grip 0", "size 1e30", "task yaw 1e308", "obstacle yaw -1e6", "base_v_max 1e9",
-        "sample_dt 1e-9", "collision_sample_dt 1e-9", "base_a_max above g", "start 10 km up"])
+@pytest.mark.parametrize(
+    "mutate,location,words",
+    [
+        (lambda d: d["params"].update(t_grip=1e4), "params.t_grip", ["less than or equal to 60"]),
+        (
+            lambda d: d["params"].update(t_grip=0.0),
+            "params.t_grip",
+            ["greater than or equal to 0.01"],
+        ),
+        (
+            lambda d: d["obstacles"][0].update(size=[1e30, 1.0, 1.0]),
+            "obstacles[0].size[0]",
+            ["less than or equal to 2000"],
+        ),
+        (
+            lambda d: d["tasks"][0].update(yaw_deg=1e308),
+            "tasks[0].yaw_deg",
+            ["less than or equal to 3600"],
+        ),
+        (
+            lambda d: d["obstacles"][0].update(yaw_deg=-1e6),
+            "obstacles[0].yaw_deg",
+            ["greater than or equal to -3600"],
+        ),
+        (
+            lambda d: d["params"].update(base_v_max=1e9),
+            "params.base_v_max",
+            ["less than or equal to 20"],
+        ),
+        (
+            lambda d: d["params"].update(sample_dt=1e-9),
+            "params.sample_dt",
+            ["greater than or equal to 0.005"],
+        ),
+        (
+            lambda d: d["params"].update(collision_sample_dt=1e-9),
+            "params.collision_sample_dt",
+            ["0.001"],
+        ),
+        (lambda d: d["params"].update(base_a_max=12.0), "params.base_a_max", ["below gravity"]),
+        (lambda d: d.update(start=[0.0, 0.0, 1e4]), "start[2]", ["less than or equal to 1000"]),
+    ],
+    ids=[
+        "t_grip 1e4",
+        "t_grip 0",
+        "size 1e30",
+        "task yaw 1e308",
+        "obstacle yaw -1e6",
+        "base_v_max 1e9",
+        "sample_dt 1e-9",
+        "collision_sample_dt 1e-9",
+        "base_a_max above g",
+        "start 10 km up",
+    ],
+)
 def test_values_the_planner_cannot_afford_are_refused(mutate, location, words, tmp_path):
     d = _base()
     d.setdefault("params", {})
@@ -197,8 +248,14 @@ def test_values_the_planner_cannot_afford_are_refused(mutate, location, words, t
 
 def _boxes(n: int) -> list[dict]:
     """``n`` millimetre boxes on a lattice of 5 mm near a corner of the room."""
-    return [{"name": f"b{i}", "center": [-2.5 + 0.005 * (i % 200), 2.5 - 0.005 * (i // 200), 2.5],
-             "size": [0.001, 0.001, 0.001]} for i in range(n)]
+    return [
+        {
+            "name": f"b{i}",
+            "center": [-2.5 + 0.005 * (i % 200), 2.5 - 0.005 * (i // 200), 2.5],
+            "size": [0.001, 0.001, 0.001],
+        }
+        for i in range(n)
+    ]
 
 
 def test_more_obstacles_than_the_limit_are_refused_at_once(tmp_path):
@@ -233,7 +290,9 @@ def test_huge_obstacle_faces_are_refused_naming_the_box():
     with pytest.raises(SceneError) as e:
         parse_scene(d, "s.json")
     assert e.value.location == "obstacles[2].size"
-    assert "corridor points" in e.value.problem and "beyond the limit of 4,000,000" in e.value.problem
+    assert (
+        "corridor points" in e.value.problem and "beyond the limit of 4,000,000" in e.value.problem
+    )
 
 
 def test_a_plan_that_would_last_too_long_is_refused_at_the_door():
@@ -246,7 +305,10 @@ def test_a_plan_that_would_last_too_long_is_refused_at_the_door():
     with pytest.raises(SceneError) as e:
         parse_scene(d, "s.json")
     assert e.value.location == "params.base_v_max"
-    assert "the plan would last at least" in e.value.problem and "beyond the limit of 600 s" in e.value.problem
+    assert (
+        "the plan would last at least" in e.value.problem
+        and "beyond the limit of 600 s" in e.value.problem
+    )
 
 
 def test_many_long_grips_are_refused_at_the_door():
@@ -264,13 +326,19 @@ def test_many_obstacles_against_a_long_plan_are_refused_at_the_door():
     the robot (and a box listed twice once), but a stack of distinct boxes along the whole plan
     is still its worst case: the product is bounded at load time."""
     d = json.loads((REPO / "scenes" / "bin_pick.json").read_text(encoding="utf-8"))
-    proto = {**d["obstacles"][0], "size": [0.2, 0.2, 0.2]}  # (a table 10,000 times has too many faces)
+    proto = {
+        **d["obstacles"][0],
+        "size": [0.2, 0.2, 0.2],
+    }  # (a table 10,000 times has too many faces)
     d["obstacles"] = [{**proto, "name": f"copy-{i}"} for i in range(limits.MAX_OBSTACLES)]
     d["tasks"] = [d["tasks"][0]] * limits.MAX_TASKS
     with pytest.raises(SceneError) as e:
         parse_scene(d, "stacked.json")
     assert e.value.location == "obstacles"
-    assert "sample-obstacle pairs" in e.value.problem and "beyond the limit of 100,000,000" in e.value.problem
+    assert (
+        "sample-obstacle pairs" in e.value.problem
+        and "beyond the limit of 100,000,000" in e.value.problem
+    )
     d["tasks"] = d["tasks"][:5]  # a short plan with as many boxes is fine
     assert len(parse_scene(d).obstacles) == limits.MAX_OBSTACLES
 
@@ -309,9 +377,22 @@ def test_surface_point_count_matches_the_grid():
 # --------------------------------------------------------------------------- yaw normalisation
 
 
-@pytest.mark.parametrize("raw,norm", [(0.0, 0.0), (37.0, 37.0), (180.0, 180.0), (-180.0, 180.0), (270.0, -90.0),
-                                      (-270.0, 90.0), (540.0, 180.0), (3600.0, 0.0), (-0.0, 0.0), (-105.5, -105.5),
-                                      (359.9, -0.1)])
+@pytest.mark.parametrize(
+    "raw,norm",
+    [
+        (0.0, 0.0),
+        (37.0, 37.0),
+        (180.0, 180.0),
+        (-180.0, 180.0),
+        (270.0, -90.0),
+        (-270.0, 90.0),
+        (540.0, 180.0),
+        (3600.0, 0.0),
+        (-0.0, 0.0),
+        (-105.5, -105.5),
+        (359.9, -0.1),
+    ],
+)
 def test_yaw_is_normalised(raw, norm):
     assert normalise_yaw_deg(raw) == pytest.approx(norm, abs=1e-9)
     assert -180.0 < normalise_yaw_deg(raw) <= 180.0
@@ -340,7 +421,11 @@ def test_params_defaults_are_within_their_ranges():
 
 
 def test_plan_files_are_read_within_their_own_limit(tmp_path):
-    p = _write(tmp_path, '{"format": "aerial-pnp/plan@1", "samples": ' + "[" * 50 + "]" * 50 + "}", "p.json")
+    p = _write(
+        tmp_path,
+        '{"format": "aerial-pnp/plan@1", "samples": ' + "[" * 50 + "]" * 50 + "}",
+        "p.json",
+    )
     rc, _, stderr = _run(["export", str(p), "--csv", str(tmp_path / "o.csv")])
     assert rc == EXIT_INVALID and "cannot read plan: nested deeper" in stderr
     with pytest.raises(SceneError, match="a device"):
@@ -350,7 +435,10 @@ def test_plan_files_are_read_within_their_own_limit(tmp_path):
 def test_an_arm_file_is_read_within_limits(tmp_path):
     rc, _, stderr = _run(["workspace", "--arm", "/dev/zero"])
     assert rc == EXIT_INVALID
-    assert stderr.strip() == "aerial-pnp: /dev/zero: cannot read the arm file: it is a device, not a regular file"
+    assert (
+        stderr.strip()
+        == "aerial-pnp: /dev/zero: cannot read the arm file: it is a device, not a regular file"
+    )
     deep = _write(tmp_path, "[" * 100_000 + "]" * 100_000, "arm.json")
     rc, _, stderr = _run(["workspace", "--arm", str(deep)])
     assert rc == EXIT_INVALID and "invalid JSON" in stderr and len(stderr.strip().splitlines()) == 1
@@ -374,7 +462,9 @@ def test_bytes_in_memory_are_decoded_within_the_same_limits():
 def _clutter(n: int) -> dict:
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("clutter_scene", REPO / "scripts" / "clutter_scene.py")
+    spec = importlib.util.spec_from_file_location(
+        "clutter_scene", REPO / "scripts" / "clutter_scene.py"
+    )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module.clutter_scene(n)

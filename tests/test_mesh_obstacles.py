@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import pickle
 import subprocess
 import sys
@@ -21,8 +20,8 @@ import fcl
 import numpy as np
 import pytest
 import trimesh
-
 from cli_run import run_cli
+
 from planner_core import limits, meshes, verify_mesh
 from planner_core.params import Params
 from planner_core.pipeline import plan
@@ -42,7 +41,9 @@ def write_mesh(path: Path, mesh: trimesh.Trimesh) -> Path:
     """``mesh`` (z up) written to ``path``, its format by suffix; a GLB turned to glTF's y up first."""
     if path.suffix == ".glb":
         mesh = mesh.copy()
-        mesh.vertices = np.stack([mesh.vertices[:, 0], mesh.vertices[:, 2], -mesh.vertices[:, 1]], axis=1)
+        mesh.vertices = np.stack(
+            [mesh.vertices[:, 0], mesh.vertices[:, 2], -mesh.vertices[:, 1]], axis=1
+        )
     data = mesh.export(file_type=path.suffix[1:])
     path.write_bytes(data.encode() if isinstance(data, str) else data)
     return path
@@ -62,15 +63,22 @@ def swapped(path: Path, name: str, size=None, yaw_deg: float | None = None) -> t
     o["yaw_deg"] = o["yaw_deg"] if yaw_deg is None else yaw_deg
     box_mesh(path, o["size"])
     mesh = json.loads(json.dumps(box))
-    mesh["obstacles"][i] = {"name": name, "mesh": str(path), "position": o["center"], "yaw_deg": o["yaw_deg"],
-                            "kind": o["kind"]}
+    mesh["obstacles"][i] = {
+        "name": name,
+        "mesh": str(path),
+        "position": o["center"],
+        "yaw_deg": o["yaw_deg"],
+        "kind": o["kind"],
+    }
     return box, mesh
 
 
 def path_at(p, n: int = 400) -> np.ndarray:
     """The base's positions at ``n`` equal fractions of the plan's duration (n, 3) [m]."""
     u = np.linspace(0.0, 1.0, n) * p.samples.t[-1]
-    return np.stack([np.interp(u, p.samples.t, p.samples.base_position[:, a]) for a in range(3)], axis=1)
+    return np.stack(
+        [np.interp(u, p.samples.t, p.samples.base_position[:, a]) for a in range(3)], axis=1
+    )
 
 
 def in_boxes(points: np.ndarray, boxes, tol: float) -> np.ndarray:
@@ -111,7 +119,9 @@ def test_a_mesh_box_of_whole_cells_plans_exactly_as_the_box(tmp_path, suffix, ya
     assert pb.status == pm.status == "ok"
     assert pm.duration == pytest.approx(pb.duration, abs=1e-9)
     assert np.abs(path_at(pm) - path_at(pb)).max() < 1e-9
-    assert pm.verification["min_clearance_m"] == pytest.approx(pb.verification["min_clearance_m"], abs=1e-9)
+    assert pm.verification["min_clearance_m"] == pytest.approx(
+        pb.verification["min_clearance_m"], abs=1e-9
+    )
 
 
 @pytest.mark.parametrize("suffix, yaw_deg", [(".stl", 0.0), (".ply", 0.0), (".glb", -20.0)])
@@ -134,9 +144,16 @@ def test_a_mesh_plans_as_its_cover_and_close_to_the_equal_box(tmp_path):
     scene = parse_scene(mesh)
     cover = json.loads(json.dumps(box))
     i = [o["name"] for o in cover["obstacles"]].index("screen-1")
-    cover["obstacles"][i:i + 1] = [{"name": f"cover-{k}", "center": list(b.center), "size": list(b.size),
-                                    "yaw_deg": b.yaw_deg, "kind": b.kind}
-                                   for k, b in enumerate(b for b in scene.planning_boxes() if b.name == "screen-1")]
+    cover["obstacles"][i : i + 1] = [
+        {
+            "name": f"cover-{k}",
+            "center": list(b.center),
+            "size": list(b.size),
+            "yaw_deg": b.yaw_deg,
+            "kind": b.kind,
+        }
+        for k, b in enumerate(b for b in scene.planning_boxes() if b.name == "screen-1")
+    ]
     pm, pc, pb = plan(scene), plan(parse_scene(cover)), plan(parse_scene(box))
     assert pm.status == pc.status == pb.status == "ok"
     assert pm.duration == pytest.approx(pc.duration, abs=1e-9)
@@ -151,8 +168,12 @@ def _covers():
     cylinder = trimesh.creation.cylinder(radius=0.3, height=0.9, sections=48)
     torus = trimesh.creation.torus(major_radius=0.5, minor_radius=0.12)
     rack = trimesh.load(REPO / "scenes" / "meshes" / "rack.stl", force="mesh")
-    return [("sphere", sphere, (1.0, 1.0, 1.0), 0.1), ("cylinder", cylinder, (1.0, 2.0, 0.7), 0.05),
-            ("torus", torus, (1.0, 1.0, 1.0), 0.05), ("rack", rack, (1.0, 1.0, 1.0), 0.1)]
+    return [
+        ("sphere", sphere, (1.0, 1.0, 1.0), 0.1),
+        ("cylinder", cylinder, (1.0, 2.0, 0.7), 0.05),
+        ("torus", torus, (1.0, 1.0, 1.0), 0.05),
+        ("rack", rack, (1.0, 1.0, 1.0), 0.1),
+    ]
 
 
 @pytest.mark.parametrize("name, mesh, scale, h", _covers(), ids=[c[0] for c in _covers()])
@@ -170,7 +191,9 @@ def test_the_cover_contains_the_mesh_and_stays_within_a_cell_of_it(name, mesh, s
     tol = meshes.TOUCH * h + 1e-12
     assert in_boxes(scaled.vertices, boxes, tol).all()
     assert in_boxes(surface, boxes, tol).all()
-    inner = verify_mesh.MeshSet([NS(name=name, geometry=g, scale=scale, yaw_deg=0.0, position=(0, 0, 0), solid=True)])
+    inner = verify_mesh.MeshSet(
+        [NS(name=name, geometry=g, scale=scale, yaw_deg=0.0, position=(0, 0, 0), solid=True)]
+    )
     probe = rng.uniform(scaled.bounds[0], scaled.bounds[1], size=(4000, 3))
     inside = inner.inside(0, probe)
     assert inside.any() and in_boxes(probe[inside], boxes, tol).all()
@@ -185,27 +208,45 @@ def test_the_cover_contains_the_mesh_and_stays_within_a_cell_of_it(name, mesh, s
 
 
 def test_a_box_mesh_is_its_own_cover_and_a_surface_covers_only_its_surface():
-    g = meshes.make_geometry(*(lambda m: (m.vertices, m.faces))(trimesh.creation.box(extents=(0.4, 0.6, 1.0))))
+    g = meshes.make_geometry(
+        *(lambda m: (m.vertices, m.faces))(trimesh.creation.box(extents=(0.4, 0.6, 1.0)))
+    )
     c = meshes.cover(g, np.ones(3), 0.1, True)
-    assert len(c.centers) == 1 and np.allclose(c.sizes[0], [0.4, 0.6, 1.0]) and np.allclose(c.centers[0], 0.0)
+    assert (
+        len(c.centers) == 1
+        and np.allclose(c.sizes[0], [0.4, 0.6, 1.0])
+        and np.allclose(c.centers[0], 0.0)
+    )
     hollow = meshes.cover(g, np.ones(3), 0.1, False)  # its surface only: the inside is free
     assert hollow.occupied == c.occupied - 2 * 4 * 8  # the 2 x 4 x 8 cells inside are left out
     probe = np.array([[0.0, 0.0, 0.0], [0.1, 0.1, 0.3]])
-    assert not in_boxes(probe, [NS(center=x, size=s, yaw=0.0) for x, s in zip(hollow.centers, hollow.sizes)], 0.0).any()
+    assert not in_boxes(
+        probe, [NS(center=x, size=s, yaw=0.0) for x, s in zip(hollow.centers, hollow.sizes)], 0.0
+    ).any()
 
 
 def test_the_cover_of_a_yawed_scaled_mesh_holds_its_world_vertices(tmp_path):
     """The world boxes: the cover turned by the yaw and moved to the position, named after the mesh."""
-    path = write_mesh(tmp_path / "thing.obj", trimesh.creation.icosphere(subdivisions=2, radius=0.3))
+    path = write_mesh(
+        tmp_path / "thing.obj", trimesh.creation.icosphere(subdivisions=2, radius=0.3)
+    )
     d = json.loads(json.dumps(RETRIEVAL))
-    d["obstacles"].append({"name": "thing", "mesh": str(path), "position": [1.5, 1.0, 1.0], "yaw_deg": 37.0,
-                           "scale": [1.5, 0.7, 1.2]})
+    d["obstacles"].append(
+        {
+            "name": "thing",
+            "mesh": str(path),
+            "position": [1.5, 1.0, 1.0],
+            "yaw_deg": 37.0,
+            "scale": [1.5, 0.7, 1.2],
+        }
+    )
     scene = parse_scene(d)
     cover = [b for b in scene.planning_boxes() if b.name == "thing"]
     assert len(cover) > 1 and all(b.yaw_deg == 37.0 for b in cover)
     assert in_boxes(scene.obstacles[-1].world_vertices(), cover, 1e-9).all()
-    assert [b.name for b in scene.planning_boxes()][:len(RETRIEVAL["obstacles"])] == \
-        [o["name"] for o in RETRIEVAL["obstacles"]]
+    assert [b.name for b in scene.planning_boxes()][: len(RETRIEVAL["obstacles"])] == [
+        o["name"] for o in RETRIEVAL["obstacles"]
+    ]
 
 
 # --------------------------------------------------------------------------- refused mesh files
@@ -218,7 +259,9 @@ def _scene_with(tmp_path: Path, **mesh) -> Path:
 
 
 def _refused(path: Path, *words: str, command: str = "check") -> str:
-    argv = [command, str(path)] + (["--out", str(path.parent / "plan.json")] if command == "plan" else [])
+    argv = [command, str(path)] + (
+        ["--out", str(path.parent / "plan.json")] if command == "plan" else []
+    )
     rc, _, err = run_cli(argv)
     lines = err.strip().splitlines()
     assert rc == 2 and "Traceback" not in err, err
@@ -247,11 +290,23 @@ def _folder(path: Path) -> Path:
 BAD_FILES = {
     "missing": (lambda p: p / "nowhere.stl", ["file not found"]),
     "empty": (lambda p: _file(p / "empty.stl", b""), ["empty file"]),
-    "not a mesh": (lambda p: _file(p / "notes.stl", "shopping list\n" * 30), ["holds no triangles"]),
-    "damaged ply": (lambda p: _file(p / "broken.ply", "ply\nformat nonsense\n"), ["not a readable PLY file"]),
-    "not watertight": (lambda p: _open_box(p / "open.stl"), ["not watertight", "in one face only", '"solid": false']),
+    "not a mesh": (
+        lambda p: _file(p / "notes.stl", "shopping list\n" * 30),
+        ["holds no triangles"],
+    ),
+    "damaged ply": (
+        lambda p: _file(p / "broken.ply", "ply\nformat nonsense\n"),
+        ["not a readable PLY file"],
+    ),
+    "not watertight": (
+        lambda p: _open_box(p / "open.stl"),
+        ["not watertight", "in one face only", '"solid": false'],
+    ),
     "folder": (lambda p: _folder(p / "folder.obj"), ["not a regular file"]),
-    "other format": (lambda p: _file(p / "model.dae", "<COLLADA/>"), ["unsupported mesh format '.dae'"]),
+    "other format": (
+        lambda p: _file(p / "model.dae", "<COLLADA/>"),
+        ["unsupported mesh format '.dae'"],
+    ),
 }
 
 
@@ -267,21 +322,43 @@ def test_a_bad_mesh_file_is_refused_naming_the_file(tmp_path, case):
 def test_a_mesh_beyond_the_limits_is_refused(tmp_path, monkeypatch, command):
     rack = REPO / "scenes" / "meshes" / "rack.stl"
     monkeypatch.setattr(limits, "MAX_MESH_BYTES", rack.stat().st_size - 1)
-    _refused(_scene_with(tmp_path, mesh=str(rack)), str(rack), "bytes, beyond the limit", command=command)
+    _refused(
+        _scene_with(tmp_path, mesh=str(rack)), str(rack), "bytes, beyond the limit", command=command
+    )
     monkeypatch.undo()
     monkeypatch.setattr(limits, "MAX_MESH_FACES", 83)
-    big = write_mesh(tmp_path / "big.stl", trimesh.load(rack, force="mesh"))  # a new file: not read before
-    _refused(_scene_with(tmp_path, mesh=big.name), "84 triangles, beyond the limit of 83", command=command)
+    big = write_mesh(
+        tmp_path / "big.stl", trimesh.load(rack, force="mesh")
+    )  # a new file: not read before
+    _refused(
+        _scene_with(tmp_path, mesh=big.name),
+        "84 triangles, beyond the limit of 83",
+        command=command,
+    )
 
 
 def test_a_mesh_too_large_for_the_room_or_its_cover_is_refused(tmp_path, monkeypatch):
     rack = str(REPO / "scenes" / "meshes" / "rack.stl")
-    _refused(_scene_with(tmp_path, mesh=rack, scale=1000.0), "obstacles[0].scale", "beyond the limit of 2,000 m")
-    _refused(_scene_with(tmp_path, mesh=rack, scale=[60.0, 60.0, 1.0]), "obstacles[0].mesh", "lattice",
-             "beyond the cap")
+    _refused(
+        _scene_with(tmp_path, mesh=rack, scale=1000.0),
+        "obstacles[0].scale",
+        "beyond the limit of 2,000 m",
+    )
+    _refused(
+        _scene_with(tmp_path, mesh=rack, scale=[60.0, 60.0, 1.0]),
+        "obstacles[0].mesh",
+        "lattice",
+        "beyond the cap",
+    )
     _refused(_scene_with(tmp_path, mesh=rack, scale=0.0), "obstacles[0].scale", "more than 0")
-    _refused(_scene_with(tmp_path, mesh=rack, scale=[1.0, 2.0]), "obstacles[0].scale", "three numbers")
-    _refused(_scene_with(tmp_path, mesh=rack, position=[0.0, 9.0, 0.0]), "obstacles[0].position", "outside bounds")
+    _refused(
+        _scene_with(tmp_path, mesh=rack, scale=[1.0, 2.0]), "obstacles[0].scale", "three numbers"
+    )
+    _refused(
+        _scene_with(tmp_path, mesh=rack, position=[0.0, 9.0, 0.0]),
+        "obstacles[0].position",
+        "outside bounds",
+    )
     monkeypatch.setattr(limits, "MAX_COVER_BOXES", 12)  # the rack's cover is 13 boxes
     _refused(_scene_with(tmp_path, mesh=rack), "obstacles[0].mesh", "more than 12")
 
@@ -311,16 +388,47 @@ def hover(obstacles: list[dict], near: bool) -> dict:
     p = np.array([0.0, 0.0, 1.0])
     n = len(t)
     zeros = np.zeros((n, 3))
-    samples = NS(dt=0.01, t=t, base_position=np.tile(p, (n, 1)), base_velocity=zeros, base_acceleration=zeros,
-                 base_yaw=np.zeros(n), ee_position=np.tile(p + TOP, (n, 1)), ee_velocity=zeros,
-                 ee_acceleration=zeros, phase=())
+    samples = NS(
+        dt=0.01,
+        t=t,
+        base_position=np.tile(p, (n, 1)),
+        base_velocity=zeros,
+        base_acceleration=zeros,
+        base_yaw=np.zeros(n),
+        ee_position=np.tile(p + TOP, (n, 1)),
+        ee_velocity=zeros,
+        ee_acceleration=zeros,
+        phase=(),
+    )
     t_B = 0.03 if near else 1.0
-    manip = NS(index=0, kind="pick", position=p + TOP, yaw=0.0, t_B=t_B, t_G=t_B, t_grip=0.0, t_retracted=t_B + 0.01,
-               t_approach=0.0 if near else None, t_depart=None)
-    corridor = [NS(A=np.vstack([np.eye(3), -np.eye(3)]), b=np.concatenate([p + 0.1, 0.1 - p]), t_start=0.0,
-                   t_end=0.04, kind="moving")]
-    scene = parse_scene({"bounds": {"min": [-5.0, -5.0, 0.0], "max": [5.0, 5.0, 4.0]}, "start": list(p),
-                         "obstacles": obstacles})
+    manip = NS(
+        index=0,
+        kind="pick",
+        position=p + TOP,
+        yaw=0.0,
+        t_B=t_B,
+        t_G=t_B,
+        t_grip=0.0,
+        t_retracted=t_B + 0.01,
+        t_approach=0.0 if near else None,
+        t_depart=None,
+    )
+    corridor = [
+        NS(
+            A=np.vstack([np.eye(3), -np.eye(3)]),
+            b=np.concatenate([p + 0.1, 0.1 - p]),
+            t_start=0.0,
+            t_end=0.04,
+            kind="moving",
+        )
+    ]
+    scene = parse_scene(
+        {
+            "bounds": {"min": [-5.0, -5.0, 0.0], "max": [5.0, 5.0, 4.0]},
+            "start": list(p),
+            "obstacles": obstacles,
+        }
+    )
     return verify(scene, PARAMS, W_MIN, W_MAX, samples, [manip], corridor)
 
 
@@ -337,10 +445,15 @@ def test_the_verifier_measures_a_mesh_as_the_equal_box(tmp_path, near):
     for _ in range(6):
         c = rng.uniform([-1.2, -1.2, 0.3], [1.2, 1.2, 1.9])
         yaw = float(rng.uniform(-180, 180))
-        box = hover([{"name": "crate", "center": list(c), "size": [0.6, 0.3, 0.4], "yaw_deg": yaw}], near)
+        box = hover(
+            [{"name": "crate", "center": list(c), "size": [0.6, 0.3, 0.4], "yaw_deg": yaw}], near
+        )
         mesh = hover([{"name": "crate", "mesh": path, "position": list(c), "yaw_deg": yaw}], near)
         a, b = box["min_clearance_m"], mesh["min_clearance_m"]
-        assert (box["checks"]["collision"]["ok"], a < 0) == (mesh["checks"]["collision"]["ok"], b < 0)
+        assert (box["checks"]["collision"]["ok"], a < 0) == (
+            mesh["checks"]["collision"]["ok"],
+            b < 0,
+        )
         if a > 0:
             assert b == pytest.approx(a, abs=5e-5 if near else 1e-9), (c, yaw)
         else:
@@ -357,15 +470,23 @@ def test_the_verifier_finds_the_robot_inside_a_solid_mesh_and_not_inside_a_surfa
     assert "'hangar' (sphere)" in solid["checks"]["collision"]["detail"]
     near = hover([{"name": "hangar", "mesh": path, "position": [0.0, 0.0, 1.0]}], near=True)
     assert not near["checks"]["collision"]["ok"] and near["min_clearance_m"] < -1.0
-    shell = hover([{"name": "hangar", "mesh": path, "position": [0.0, 0.0, 1.0], "solid": False}], near=False)
-    assert shell["checks"]["collision"]["ok"] and shell["min_clearance_m"] == pytest.approx(1.5, abs=1e-9)
+    shell = hover(
+        [{"name": "hangar", "mesh": path, "position": [0.0, 0.0, 1.0], "solid": False}], near=False
+    )
+    assert shell["checks"]["collision"]["ok"] and shell["min_clearance_m"] == pytest.approx(
+        1.5, abs=1e-9
+    )
 
 
 def test_the_verifier_names_the_mesh_the_rotor_disk_strikes(tmp_path):
-    roof = _crate(tmp_path, (0.3, 0.3, 0.1))  # its underside 0.02 m above the base: in the disk's thickness
+    roof = _crate(
+        tmp_path, (0.3, 0.3, 0.1)
+    )  # its underside 0.02 m above the base: in the disk's thickness
     report = hover([{"name": "beam", "mesh": roof, "position": [0.3, 0.0, 1.07]}], near=True)
     c = report["checks"]["collision"]
-    assert not c["ok"] and "'beam' (rotor disk)" in c["detail"] and report["min_clearance_m"] < -0.01
+    assert (
+        not c["ok"] and "'beam' (rotor disk)" in c["detail"] and report["min_clearance_m"] < -0.01
+    )
 
 
 def test_the_rack_plan_clears_the_mesh_by_at_least_its_cover_clearance():
@@ -378,22 +499,48 @@ def test_the_rack_plan_clears_the_mesh_by_at_least_its_cover_clearance():
     assert p.status == "ok"
     boxes = scene_to_dict(scene)
     del boxes["mesh_dir"]
-    as_cover = {**boxes, "obstacles": [{"name": f"cover-{k}", "center": list(b.center), "size": list(b.size),
-                                        "yaw_deg": b.yaw_deg} for k, b in enumerate(scene.planning_boxes())]}
+    as_cover = {
+        **boxes,
+        "obstacles": [
+            {
+                "name": f"cover-{k}",
+                "center": list(b.center),
+                "size": list(b.size),
+                "yaw_deg": b.yaw_deg,
+            }
+            for k, b in enumerate(scene.planning_boxes())
+        ],
+    }
     rack = scene.obstacles[0]
-    as_bbox = {**boxes, "obstacles": [{"name": "bbox", "center": list(rack.center), "size": list(rack.size)}]}
+    as_bbox = {
+        **boxes,
+        "obstacles": [{"name": "bbox", "center": list(rack.center), "size": list(rack.size)}],
+    }
 
     def clearance(s):
-        return verify(parse_scene(s), p.params, p.w_min, p.w_max, p.samples, p.manipulations, p.corridor,
-                      base_trajectory=p.base)
+        return verify(
+            parse_scene(s),
+            p.params,
+            p.w_min,
+            p.w_max,
+            p.samples,
+            p.manipulations,
+            p.corridor,
+            base_trajectory=p.base,
+        )
+
     cover, bbox = clearance(as_cover), clearance(as_bbox)
     mesh = p.verification
     assert cover["ok"] and cover["min_clearance_m"] > 0.0
     assert mesh["min_clearance_m"] >= cover["min_clearance_m"] - 2e-5
     for phase in ("flying", "near_task"):
-        assert mesh["min_clearance_by_phase"][phase] >= cover["min_clearance_by_phase"][phase] - 2e-5
+        assert (
+            mesh["min_clearance_by_phase"][phase] >= cover["min_clearance_by_phase"][phase] - 2e-5
+        )
     # in flight the nearest shelf edge is 0.04 m thick, its cover 0.1 m: the mesh is farther
-    assert mesh["min_clearance_by_phase"]["flying"] > cover["min_clearance_by_phase"]["flying"] + 0.01
+    assert (
+        mesh["min_clearance_by_phase"]["flying"] > cover["min_clearance_by_phase"]["flying"] + 0.01
+    )
     assert not bbox["checks"]["collision"]["ok"]
 
 
@@ -409,12 +556,19 @@ def test_the_rack_scene_plans_verifies_and_reads_back_from_its_plan_file(tmp_pat
     assert ob["digest"] == load_scene(RACK).obstacles[0].digest
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
-    r = subprocess.run([sys.executable, "-m", "planner_core.cli", "verify", str(out)], cwd=elsewhere,
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "planner_core.cli", "verify", str(out)],
+        cwd=elsewhere,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0 and "verified, all 21 checks pass" in r.stdout, r.stdout + r.stderr
     # another planner's plan, the mesh beside it and no mesh_dir: found beside the plan file
     (elsewhere / "meshes").mkdir()
-    (elsewhere / "meshes" / "rack.stl").write_bytes((RACK.parent / "meshes" / "rack.stl").read_bytes())
+    (elsewhere / "meshes" / "rack.stl").write_bytes(
+        (RACK.parent / "meshes" / "rack.stl").read_bytes()
+    )
     del d["scene"]["mesh_dir"]
     (elsewhere / "other.json").write_text(json.dumps(d), encoding="utf-8")
     assert run_cli(["verify", str(elsewhere / "other.json")])[0] == 0
@@ -427,23 +581,41 @@ def test_the_rack_mesh_is_the_scripts_and_the_mcap_draws_it(tmp_path):
     """scripts/make_rack_mesh.py writes the committed file byte for byte; the MCAP export draws the
     rack as its triangles (a TriangleListPrimitive), not a cube; the CSV export reads the plan."""
     out = tmp_path / "rack.stl"
-    subprocess.run([sys.executable, str(REPO / "scripts" / "make_rack_mesh.py"), "--out", str(out)], check=True,
-                   capture_output=True, timeout=120)
+    subprocess.run(
+        [sys.executable, str(REPO / "scripts" / "make_rack_mesh.py"), "--out", str(out)],
+        check=True,
+        capture_output=True,
+        timeout=120,
+    )
     assert out.read_bytes() == (REPO / "scenes" / "meshes" / "rack.stl").read_bytes()
     plan_file = tmp_path / "plan.json"
     assert run_cli(["plan", str(RACK), "--out", str(plan_file)])[0] == 0
-    rc, _, err = run_cli(["export", str(plan_file), "--mcap", str(tmp_path / "rack.mcap"),
-                          "--csv", str(tmp_path / "rack.csv")])
+    rc, _, err = run_cli(
+        [
+            "export",
+            str(plan_file),
+            "--mcap",
+            str(tmp_path / "rack.mcap"),
+            "--csv",
+            str(tmp_path / "rack.csv"),
+        ]
+    )
     assert rc == 0, err
     from mcap.reader import make_reader
 
     with open(tmp_path / "rack.mcap", "rb") as f:
-        (msg,) = [json.loads(m.data) for _, _, m in make_reader(f).iter_messages(topics=["/scene/obstacles"])]
+        (msg,) = [
+            json.loads(m.data)
+            for _, _, m in make_reader(f).iter_messages(topics=["/scene/obstacles"])
+        ]
     (entity,) = msg["entities"]
     g = load_scene(RACK).obstacles[0]
     tri = entity["triangles"][0]
     assert entity["id"] == "obstacle/rack" and not entity["cubes"]
-    assert len(tri["points"]) == len(g.geometry.vertices) and tri["indices"] == g.geometry.faces.reshape(-1).tolist()
+    assert (
+        len(tri["points"]) == len(g.geometry.vertices)
+        and tri["indices"] == g.geometry.faces.reshape(-1).tolist()
+    )
     pts = np.array([[q["x"], q["y"], q["z"]] for q in tri["points"]])
     assert np.allclose(pts, g.world_vertices())
     assert len((tmp_path / "rack.csv").read_text().splitlines()) > 100
@@ -461,16 +633,25 @@ def test_the_digest_of_a_mesh_obstacle_sees_its_file_pose_and_scale(tmp_path):
     turns, scales or its file holds another mesh under the same reference; not when nothing changes."""
     scene = load_scene(RACK)
     (tmp_path / "meshes").mkdir()
-    write_mesh(tmp_path / "meshes" / "rack.stl",
-               trimesh.load(REPO / "scenes" / "meshes" / "rack.stl", force="mesh").apply_scale(1.01))
-    changed = {"moved": _moved(scene, position=[0.0, 1.85, 0.0]), "turned": _moved(scene, yaw_deg=5.0),
-               "scaled": _moved(scene, scale=[1.0, 1.0, 0.98]),
-               "content": parse_scene(json.loads(RACK.read_text(encoding="utf-8")), base_dir=tmp_path)}
+    write_mesh(
+        tmp_path / "meshes" / "rack.stl",
+        trimesh.load(REPO / "scenes" / "meshes" / "rack.stl", force="mesh").apply_scale(1.01),
+    )
+    changed = {
+        "moved": _moved(scene, position=[0.0, 1.85, 0.0]),
+        "turned": _moved(scene, yaw_deg=5.0),
+        "scaled": _moved(scene, scale=[1.0, 1.0, 0.98]),
+        "content": parse_scene(json.loads(RACK.read_text(encoding="utf-8")), base_dir=tmp_path),
+    }
     assert changed["content"].obstacles[0].mesh == scene.obstacles[0].mesh
-    assert digest(_moved(scene).obstacles[0]) == digest(scene.obstacles[0]) and _moved(scene) == scene
+    assert (
+        digest(_moved(scene).obstacles[0]) == digest(scene.obstacles[0]) and _moved(scene) == scene
+    )
     keys = {name: digest(s.obstacles[0]) for name, s in changed.items()}
     assert len(set(keys.values()) | {digest(scene.obstacles[0])}) == 5, keys
-    assert all(s != scene and s.model_dump_json() != scene.model_dump_json() for s in changed.values())
+    assert all(
+        s != scene and s.model_dump_json() != scene.model_dump_json() for s in changed.values()
+    )
 
 
 def test_moving_the_mesh_misses_the_plan_cache_and_plans_as_from_scratch():
@@ -479,7 +660,9 @@ def test_moving_the_mesh_misses_the_plan_cache_and_plans_as_from_scratch():
     plan(scene, cache=cache)
     again = {s: v["misses"] for s, v in cache.stats().items()}
     plan(scene, cache=cache)
-    assert {s: v["misses"] for s, v in cache.stats().items()} == again  # the same scene: every stage a hit
+    assert {
+        s: v["misses"] for s, v in cache.stats().items()
+    } == again  # the same scene: every stage a hit
     moved = _moved(scene, position=[0.0, 1.9, 0.0])
     cached = plan(moved, cache=cache)
     misses = {s: v["misses"] - again[s] for s, v in cache.stats().items()}
@@ -495,5 +678,8 @@ def test_a_mesh_scene_pickles_with_its_geometry_and_cover():
     again = pickle.loads(pickle.dumps(scene))
     assert again == scene and again.planning_boxes() == scene.planning_boxes()
     g = again.obstacles[0].geometry
-    assert np.array_equal(g.faces, scene.obstacles[0].geometry.faces) and not g.vertices.flags.writeable
+    assert (
+        np.array_equal(g.faces, scene.obstacles[0].geometry.faces)
+        and not g.vertices.flags.writeable
+    )
     assert isinstance(again.obstacles[0], MeshObstacle) and again.obstacles[0].digest == g.digest

@@ -18,13 +18,19 @@ import time
 from pathlib import Path
 
 import pytest
+from cli_run import run_cli
 
 from planner_core.cli import EXIT_FAILED, EXIT_INVALID, EXIT_OK
-
-from cli_run import run_cli
 from planner_core.errors import OutputError
-from planner_core.output import (STALE_TEMPORARY_S, TERMINATED_EXIT, Terminated, atomic_write_text,
-                                 check_output_path, sweep_stale_temporaries, terminate_cleanly)
+from planner_core.output import (
+    STALE_TEMPORARY_S,
+    TERMINATED_EXIT,
+    Terminated,
+    atomic_write_text,
+    check_output_path,
+    sweep_stale_temporaries,
+    terminate_cleanly,
+)
 
 REPO = Path(__file__).resolve().parent.parent
 RETRIEVAL = REPO / "scenes" / "aerial_retrieval.json"
@@ -46,8 +52,11 @@ def _temporaries(folder: Path) -> list[str]:
 
 def _empty_room(tmp_path: Path) -> Path:
     """A scene without obstacles: plans in well under a second."""
-    d = {"bounds": {"min": [-3, -3, 0], "max": [3, 3, 3]}, "start": [-2, 0, 1.5],
-         "tasks": [{"kind": "pick", "position": [2, 0, 1.0]}]}
+    d = {
+        "bounds": {"min": [-3, -3, 0], "max": [3, 3, 3]},
+        "start": [-2, 0, 1.5],
+        "tasks": [{"kind": "pick", "position": [2, 0, 1.0]}],
+    }
     p = tmp_path / "empty-room.json"
     p.write_text(json.dumps(d), encoding="utf-8")
     return p
@@ -96,7 +105,9 @@ def test_out_under_a_missing_folder_is_refused(tmp_path):
 def test_out_under_a_regular_file_is_refused(tmp_path):
     (tmp_path / "afile").write_text("x", encoding="utf-8")
     _refused(tmp_path, str(tmp_path / "afile" / "p.json"), "afile", "is a file, not a folder")
-    _refused(tmp_path, str(tmp_path / "afile" / "deeper" / "p.json"), "afile", "is a file, not a folder")
+    _refused(
+        tmp_path, str(tmp_path / "afile" / "deeper" / "p.json"), "afile", "is a file, not a folder"
+    )
 
 
 def test_empty_out_is_refused(tmp_path):
@@ -111,7 +122,9 @@ def test_out_in_a_folder_that_cannot_be_written_is_refused(tmp_path):
         ro.mkdir()
         ro.chmod(0o555)
         try:
-            _refused(tmp_path, str(ro / "p.json"), "cannot write in the folder", "Permission denied")
+            _refused(
+                tmp_path, str(ro / "p.json"), "cannot write in the folder", "Permission denied"
+            )
         finally:
             ro.chmod(0o755)
 
@@ -127,8 +140,13 @@ def test_out_that_is_a_device_is_refused(tmp_path):
 def test_out_that_is_the_input_scene_is_refused(spelling, tmp_path, monkeypatch):
     scene = _scene(tmp_path)
     (tmp_path / "sub").mkdir()
-    out = {"same": str(scene), "dotted": str(tmp_path / "sub" / ".." / "." / "scene.json"),
-           "relative": "scene.json", "symlink": str(tmp_path / "link.json"), "hardlink": str(tmp_path / "hard.json")}
+    out = {
+        "same": str(scene),
+        "dotted": str(tmp_path / "sub" / ".." / "." / "scene.json"),
+        "relative": "scene.json",
+        "symlink": str(tmp_path / "link.json"),
+        "hardlink": str(tmp_path / "hard.json"),
+    }
     if spelling == "symlink":
         (tmp_path / "link.json").symlink_to(scene)
     if spelling == "hardlink":
@@ -142,16 +160,25 @@ def test_export_csv_onto_its_plan_file_is_refused(tmp_path):
     plan.write_text('{"format": "aerial-pnp/plan@1"}', encoding="utf-8")
     rc, _, stderr = _run(["export", str(plan), "--csv", str(plan)])
     assert rc == EXIT_INVALID
-    assert stderr.strip() == f"aerial-pnp: --csv {plan}: is the input file {plan}; writing it would replace the input"
+    assert (
+        stderr.strip()
+        == f"aerial-pnp: --csv {plan}: is the input file {plan}; writing it would replace the input"
+    )
     assert plan.read_text(encoding="utf-8") == '{"format": "aerial-pnp/plan@1"}'
 
 
-@pytest.mark.parametrize("out,words", [("", "the path is empty"), ("DIR", "is a folder"),
-                                       ("DIR/none/x.csv", "does not exist")])
+@pytest.mark.parametrize(
+    "out,words",
+    [("", "the path is empty"), ("DIR", "is a folder"), ("DIR/none/x.csv", "does not exist")],
+)
 def test_export_csv_paths_are_refused(out, words, tmp_path):
     rc, _, stderr = _run(["export", str(RETRIEVAL), "--csv", out.replace("DIR", str(tmp_path))])
     assert rc == EXIT_INVALID
-    assert stderr.startswith("aerial-pnp: --csv ") and words in stderr and len(stderr.strip().splitlines()) == 1
+    assert (
+        stderr.startswith("aerial-pnp: --csv ")
+        and words in stderr
+        and len(stderr.strip().splitlines()) == 1
+    )
 
 
 def test_check_output_path_raises_output_error(tmp_path):
@@ -270,13 +297,21 @@ def test_csv_and_scene_files_have_the_usual_permissions(tmp_path):
     assert _run(["plan", str(scene), "--out", str(tmp_path / "p.json")])[0] == EXIT_OK
     old = os.umask(0o022)
     try:
-        assert _run(["export", str(tmp_path / "p.json"), "--csv", str(tmp_path / "p.csv")])[0] == EXIT_OK
+        assert (
+            _run(["export", str(tmp_path / "p.json"), "--csv", str(tmp_path / "p.csv")])[0]
+            == EXIT_OK
+        )
         save_scene(load_scene(scene), tmp_path / "saved.json")
         os.umask(0o027)
-        assert _run(["export", str(tmp_path / "p.json"), "--csv", str(tmp_path / "q.csv")])[0] == EXIT_OK
+        assert (
+            _run(["export", str(tmp_path / "p.json"), "--csv", str(tmp_path / "q.csv")])[0]
+            == EXIT_OK
+        )
     finally:
         os.umask(old)
-    modes = {n: stat.S_IMODE((tmp_path / n).stat().st_mode) for n in ("p.csv", "saved.json", "q.csv")}
+    modes = {
+        n: stat.S_IMODE((tmp_path / n).stat().st_mode) for n in ("p.csv", "saved.json", "q.csv")
+    }
     assert modes == {"p.csv": 0o644, "saved.json": 0o644, "q.csv": 0o640}
 
 
@@ -361,8 +396,13 @@ def _terminate_when_ready(tmp_path, script: str, midway=None) -> tuple[int, str,
     out = tmp_path / "p.json"
     out.write_text('{"status": "ok", "old": true}\n', encoding="utf-8")
     ready = tmp_path / "ready"
-    proc = subprocess.Popen([str(PYTHON), "-c", script, str(scene), str(out), str(ready)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+    proc = subprocess.Popen(
+        [str(PYTHON), "-c", script, str(scene), str(out), str(ready)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=REPO,
+    )
     try:
         deadline = time.time() + 120
         while not ready.exists() and time.time() < deadline and proc.poll() is None:
@@ -386,7 +426,10 @@ def test_sigterm_of_the_command_line_leaves_no_temporary_file(tmp_path):
     assert rc == TERMINATED_EXIT, stderr
     assert stderr.strip() == "aerial-pnp: terminated" and "Traceback" not in stderr
     assert _temporaries(tmp_path) == []
-    assert json.loads(out.read_text(encoding="utf-8")) == {"status": "ok", "old": True}  # intact, whole
+    assert json.loads(out.read_text(encoding="utf-8")) == {
+        "status": "ok",
+        "old": True,
+    }  # intact, whole
 
 
 _SLOW_PLAN = """
@@ -420,5 +463,8 @@ def test_write_failure_after_planning_exits_2_with_one_line(tmp_path, monkeypatc
     monkeypatch.setattr(os, "replace", full)
     rc, _, stderr = _run(["plan", str(scene), "--out", str(tmp_path / "p.json")])
     assert rc == EXIT_INVALID
-    assert stderr.strip() == f"aerial-pnp: --out {tmp_path / 'p.json'}: cannot be written: No space left on device"
+    assert (
+        stderr.strip()
+        == f"aerial-pnp: --out {tmp_path / 'p.json'}: cannot be written: No space left on device"
+    )
     assert _temporaries(tmp_path) == []

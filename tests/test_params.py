@@ -83,7 +83,12 @@ def test_invalid_values_are_rejected(kw):
 
 def test_valid_overrides_are_kept():
     p = Params(alpha=5.0, approach_elevation_deg=0.0, grasp_cone_deg=45.0, base_qp_solver="osqp")
-    assert (p.alpha, p.approach_elevation, p.grasp_cone_deg, p.base_qp_solver) == (5.0, 0.0, 45.0, "osqp")
+    assert (p.alpha, p.approach_elevation, p.grasp_cone_deg, p.base_qp_solver) == (
+        5.0,
+        0.0,
+        45.0,
+        "osqp",
+    )
 
 
 def test_params_are_frozen():
@@ -109,12 +114,15 @@ def test_reach_time_lower_bound_is_the_papers():
     assert lower == 0.5
     assert p.reach_time(0.0) == pytest.approx(lower)
     assert p.reach_time(-1.0) == pytest.approx(lower)  # a negative travel is treated as none
-    assert p.reach_time(0.1) > lower  # a 0.1 m reach takes longer than the paper's bound (docs/deviations.md)
+    assert (
+        p.reach_time(0.1) > lower
+    )  # a 0.1 m reach takes longer than the paper's bound (docs/deviations.md)
 
 
 @settings(max_examples=60, deadline=None)
-@given(a=st.floats(0.0, 5.0), b=st.floats(0.0, 5.0),
-       v=st.floats(0.05, 3.0), acc=st.floats(0.1, 10.0))
+@given(
+    a=st.floats(0.0, 5.0), b=st.floats(0.0, 5.0), v=st.floats(0.05, 3.0), acc=st.floats(0.1, 10.0)
+)
 def test_reach_time_grows_with_travel(a, b, v, acc):
     p = Params(ee_v_max=v, ee_a_max=acc)
     lo, hi = min(a, b), max(a, b)

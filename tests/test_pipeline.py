@@ -43,8 +43,12 @@ def test_base_stays_in_its_corridor_and_limits(paper_plan):
 def test_rest_at_start_and_end_and_at_the_grasp(paper_plan):
     s = paper_plan.samples
     for i in (0, -1):
-        assert np.abs(s.base_velocity[i]).max() < 1e-9 and np.abs(s.base_acceleration[i]).max() < 1e-9
-    assert np.allclose(s.base_position[0], paper_plan.scene.start) and np.allclose(s.base_position[-1], paper_plan.scene.end)
+        assert (
+            np.abs(s.base_velocity[i]).max() < 1e-9 and np.abs(s.base_acceleration[i]).max() < 1e-9
+        )
+    assert np.allclose(s.base_position[0], paper_plan.scene.start) and np.allclose(
+        s.base_position[-1], paper_plan.scene.end
+    )
     base = paper_plan.base
     for m in paper_plan.manipulations:
         assert np.linalg.norm(base.evaluate([m.t_G])[0] - m.base_position) < 1e-3
@@ -54,16 +58,25 @@ def test_rest_at_start_and_end_and_at_the_grasp(paper_plan):
         local = (m.position - base.evaluate(ts)) @ yaw_matrix(m.yaw)
         assert np.all(local >= paper_plan.w_min - 1e-6) and np.all(local <= paper_plan.w_max + 1e-6)
         # ... and on the straight line from the hover point before it, from the departure point after.
-        for t0, t1, p_far in ((m.t_approach, m.t_G, m.hover_point), (m.t_G + m.t_grip, m.t_depart, m.depart_point)):
+        for t0, t1, p_far in (
+            (m.t_approach, m.t_G, m.hover_point),
+            (m.t_G + m.t_grip, m.t_depart, m.depart_point),
+        ):
             ts = np.linspace(t0, t1, 200)
             d = base.evaluate(ts) - m.base_position
             u = (p_far - m.base_position) / np.linalg.norm(p_far - m.base_position)
             across = d - np.outer(d @ u, u)
-            assert np.linalg.norm(across, axis=1).max() <= paper_plan.params.approach_tube_halfwidth * np.sqrt(2) + 1e-6
+            assert (
+                np.linalg.norm(across, axis=1).max()
+                <= paper_plan.params.approach_tube_halfwidth * np.sqrt(2) + 1e-6
+            )
         assert np.allclose(base.evaluate([m.t_approach])[0], m.hover_point, atol=1e-6)
         assert np.allclose(base.evaluate([m.t_depart])[0], m.depart_point, atol=1e-6)
         # The arm works within the tube's flight: it reaches no earlier than the base enters it.
-        assert m.t_approach - 1e-9 <= m.t_B < m.t_G and m.t_G + m.t_grip < m.t_retracted <= m.t_depart + 1e-9
+        assert (
+            m.t_approach - 1e-9 <= m.t_B < m.t_G
+            and m.t_G + m.t_grip < m.t_retracted <= m.t_depart + 1e-9
+        )
         # The EE holds the object during the grip.
         grip = (s.t >= m.t_G) & (s.t <= m.t_G + m.t_grip)
         assert np.abs(s.ee_position[grip] - m.position).max() < 1e-6
@@ -105,11 +118,15 @@ def test_yaw_off_the_axes_is_exactly_feasible(yaw_deg):
 def test_obstacle_at_the_grasp_pose_fails_naming_it_and_keeps_the_attempt():
     d = scene_to_dict(load_scene(SCENES / "aerial_retrieval.json"))
     o = d["tasks"][0]["position"]
-    d["obstacles"].append({"name": "lip", "center": [o[0] + 0.09, o[1], o[2] + 0.02], "size": [0.04, 0.3, 0.04]})
+    d["obstacles"].append(
+        {"name": "lip", "center": [o[0] + 0.09, o[1], o[2] + 0.02], "size": [0.04, 0.3, 0.04]}
+    )
     p = plan(parse_scene(d))
     assert not p.ok and p.failure.stage == "collision" and p.failure.obstacle == "lip"
     assert "lip" in p.failure.reason and p.failure.task == 0
-    assert p.samples is not None and p.manipulations[0].collision_free is False  # the best attempt is kept
+    assert (
+        p.samples is not None and p.manipulations[0].collision_free is False
+    )  # the best attempt is kept
 
 
 def test_no_avoidance_runs_one_qp_per_phase():
@@ -120,7 +137,9 @@ def test_no_avoidance_runs_one_qp_per_phase():
 def test_grasp_inside_an_obstacle_fails_at_the_grasp_stage():
     d = scene_to_dict(load_scene(SCENES / "aerial_retrieval.json"))
     o = d["tasks"][0]["position"]
-    d["obstacles"].append({"name": "cover", "center": [o[0], o[1], o[2] + 0.5], "size": [0.6, 0.6, 0.3]})
+    d["obstacles"].append(
+        {"name": "cover", "center": [o[0], o[1], o[2] + 0.5], "size": [0.6, 0.6, 0.3]}
+    )
     p = plan(parse_scene(d))
     assert p.failure.stage == "grasp" and p.failure.obstacle == "cover" and p.failure.task == 0
     assert p.base is None
@@ -147,7 +166,9 @@ def test_an_internal_error_becomes_a_failure_of_its_stage(monkeypatch):
 def test_collision_stretches_are_in_the_plan():
     d = scene_to_dict(load_scene(SCENES / "aerial_retrieval.json"))
     o = d["tasks"][0]["position"]
-    d["obstacles"].append({"name": "lip", "center": [o[0] + 0.09, o[1], o[2] + 0.02], "size": [0.04, 0.3, 0.04]})
+    d["obstacles"].append(
+        {"name": "lip", "center": [o[0] + 0.09, o[1], o[2] + 0.02], "size": [0.04, 0.3, 0.04]}
+    )
     p = plan(parse_scene(d), avoidance=False)
     (m,) = p.manipulations
     assert m.collision_stretches and all(s["obstacle"] == "lip" for s in m.collision_stretches)
@@ -206,7 +227,9 @@ def test_picks_in_clutter_plan_and_verify(name):
 def test_a_ledge_under_the_gripper_still_fails_naming_it():
     d = scene_to_dict(load_scene(SCENES / "cups_pick.json"))
     o = d["tasks"][0]["position"]
-    d["obstacles"].append({"name": "ledge", "center": [o[0], o[1], o[2] - 0.05], "size": [0.3, 0.3, 0.04]})
+    d["obstacles"].append(
+        {"name": "ledge", "center": [o[0], o[1], o[2] - 0.05], "size": [0.3, 0.3, 0.04]}
+    )
     p = plan(parse_scene(d))
     assert p.failure.stage == "collision" and p.failure.obstacle == "ledge" and p.failure.task == 0
     assert "grasp pose" in p.failure.reason
@@ -215,12 +238,26 @@ def test_a_ledge_under_the_gripper_still_fails_naming_it():
 def _shelf_edge_scene():
     """A shelf edge 0.14 m below the rotor plane beside the grasp: with the base at p_Bf the rotor
     disk and the arm cannot pass it; 6 cm higher in the manipulation polyhedron they can."""
-    return parse_scene({
-        "format": "aerial-pnp/scene@1", "title": "shelf edge", "bounds": {"min": [-2, -2, 0], "max": [2, 2, 3]},
-        "resolution": 0.1, "start": [-1.2, 0.0, 1.6], "end": [-1.2, 0.0, 1.6],
-        "tasks": [{"kind": "pick", "position": [0.0, 0.0, 1.0]}],
-        "obstacles": [{"name": "post", "center": [0, 0, 0.46], "size": [0.1, 0.1, 0.92], "kind": "support"},
-                      {"name": "shelf-edge", "center": [0.49, 0.0, 1.26], "size": [0.2, 0.6, 0.2]}]})
+    return parse_scene(
+        {
+            "format": "aerial-pnp/scene@1",
+            "title": "shelf edge",
+            "bounds": {"min": [-2, -2, 0], "max": [2, 2, 3]},
+            "resolution": 0.1,
+            "start": [-1.2, 0.0, 1.6],
+            "end": [-1.2, 0.0, 1.6],
+            "tasks": [{"kind": "pick", "position": [0.0, 0.0, 1.0]}],
+            "obstacles": [
+                {
+                    "name": "post",
+                    "center": [0, 0, 0.46],
+                    "size": [0.1, 0.1, 0.92],
+                    "kind": "support",
+                },
+                {"name": "shelf-edge", "center": [0.49, 0.0, 1.26], "size": [0.2, 0.6, 0.2]},
+            ],
+        }
+    )
 
 
 def test_the_base_helps_where_the_arm_alone_cannot():
@@ -230,12 +267,17 @@ def test_the_base_helps_where_the_arm_alone_cannot():
     helped = plan(scene)
     assert helped.ok, helped.failure
     m = helped.manipulations[0]
-    assert m.base_choice["reason"].startswith("base helps:") and "shelf-edge" in m.base_choice["reason"]
+    assert (
+        m.base_choice["reason"].startswith("base helps:")
+        and "shelf-edge" in m.base_choice["reason"]
+    )
     assert m.base_choice["candidates_tried"] >= 1
     p_Bf = np.array([0.0, 0.0, 1.0]) - 0.5 * (helped.w_min + helped.w_max)
     assert np.linalg.norm(m.base_position - p_Bf) > 0.01  # the base grasps from elsewhere
     local = (m.position - m.base_position) @ yaw_matrix(m.yaw)
-    assert np.all(local >= helped.w_min) and np.all(local <= helped.w_max)  # the object still in W_R
+    assert np.all(local >= helped.w_min) and np.all(
+        local <= helped.w_max
+    )  # the object still in W_R
     assert "base_helps" in helped.timings_ms
     saved = json.loads(json.dumps(helped.to_dict()))["manipulations"][0]
     assert saved["base_choice"]["offset"] == list(m.base_choice["offset"])
@@ -247,11 +289,17 @@ def test_a_yaw_tolerance_lets_the_base_turn():
     from planner_core.scene import Task
 
     t = Task(kind="pick", position=(0.0, 0.0, 1.0), yaw_deg=10.0, yaw_tolerance_deg=30.0)
-    yaws = sorted(round(math.degrees(c.yaw), 6) for c in helper_choices(t, Params(), BaseChoice())
-                  if c.reason == "another yaw")
+    yaws = sorted(
+        round(math.degrees(c.yaw), 6)
+        for c in helper_choices(t, Params(), BaseChoice())
+        if c.reason == "another yaw"
+    )
     assert yaws == [-20.0, -5.0, 25.0, 40.0]
-    assert not [c for c in helper_choices(Task(kind="pick", position=(0, 0, 1.0)), Params(), BaseChoice())
-                if c.reason == "another yaw"]
+    assert not [
+        c
+        for c in helper_choices(Task(kind="pick", position=(0, 0, 1.0)), Params(), BaseChoice())
+        if c.reason == "another yaw"
+    ]
     assert len(helper_choices(t, Params(base_helps_candidates=5), BaseChoice())) == 5
 
 
@@ -282,7 +330,9 @@ def test_the_base_turns_where_the_arm_alone_meets_a_lip():
     d = scene_to_dict(load_scene(SCENES / "aerial_retrieval.json"))
     o = d["tasks"][0]["position"]
     d["tasks"][0]["yaw_tolerance_deg"] = 60.0
-    d["obstacles"].append({"name": "lip", "center": [o[0] + 0.10, o[1], o[2] + 0.015], "size": [0.04, 0.3, 0.03]})
+    d["obstacles"].append(
+        {"name": "lip", "center": [o[0] + 0.10, o[1], o[2] + 0.015], "size": [0.04, 0.3, 0.03]}
+    )
     scene = parse_scene(d)
     alone = plan(scene, base_helps=False)
     assert alone.failure.stage == "collision" and alone.failure.obstacle == "lip"
@@ -314,7 +364,9 @@ def test_a_signal_inside_compiled_code_stops_the_plan(monkeypatch):
         try:
             raise KeyboardInterrupt
         except KeyboardInterrupt as e:
-            raise SystemError("<built-in function astar> returned a result with an exception set") from e
+            raise SystemError(
+                "<built-in function astar> returned a result with an exception set"
+            ) from e
 
     monkeypatch.setattr(pl, "plan_legs", interrupted)
     with pytest.raises(KeyboardInterrupt):

@@ -22,8 +22,19 @@ def plan():
 
 def test_every_array_of_a_plan_is_read_only(plan):
     s = plan.samples
-    arrays = [plan.w_min, plan.w_max, plan.waypoints, *plan.paths, s.t, s.base_position, s.ee_position,
-              s.joint_angles, plan.base.knots, plan.corridor[0].A, plan.manipulations[0].position]
+    arrays = [
+        plan.w_min,
+        plan.w_max,
+        plan.waypoints,
+        *plan.paths,
+        s.t,
+        s.base_position,
+        s.ee_position,
+        s.joint_angles,
+        plan.base.knots,
+        plan.corridor[0].A,
+        plan.manipulations[0].position,
+    ]
     for a in arrays:
         with pytest.raises(ValueError):
             a.flat[0] = 1.0
@@ -52,12 +63,17 @@ def test_records_equal_pickle_and_write_as_dicts(plan):
     assert pickle.loads(pickle.dumps(r)) == r
     back = pickle.loads(pickle.dumps(plan))
     assert isinstance(back.verification, Verification) and back.verification == plan.verification
-    assert json.loads(plan_json(plan.to_dict()))["verification"]["checks"]["collision"]["ok"] is True
+    assert (
+        json.loads(plan_json(plan.to_dict()))["verification"]["checks"]["collision"]["ok"] is True
+    )
 
 
 def test_phases_are_an_enum_written_as_words(plan):
     phases = set(plan.samples.phase)
-    assert phases <= set(Phase) and {Phase.FLYING, Phase.REACHING, Phase.GRIPPING, Phase.RETRACTING} <= phases
+    assert (
+        phases <= set(Phase)
+        and {Phase.FLYING, Phase.REACHING, Phase.GRIPPING, Phase.RETRACTING} <= phases
+    )
     assert Phase.GRIPPING == "gripping" and str(Phase.GRIPPING) == "gripping"
     written = json.loads(plan_json(plan.to_dict()))["samples"]["phase"]
     assert set(written) == {"flying", "reaching", "gripping", "retracting"}

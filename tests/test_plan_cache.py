@@ -58,8 +58,15 @@ def differences(a, b, where="plan", out=None) -> list[str]:
                 differences(getattr(a, f.name), getattr(b, f.name), f"{where}.{f.name}", out)
     elif isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
         a, b = np.asarray(a), np.asarray(b)
-        same = a.shape == b.shape and a.dtype == b.dtype and (
-            np.array_equal(a, b, equal_nan=a.dtype.kind == "f") if a.dtype != object else a.tolist() == b.tolist())
+        same = (
+            a.shape == b.shape
+            and a.dtype == b.dtype
+            and (
+                np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
+                if a.dtype != object
+                else a.tolist() == b.tolist()
+            )
+        )
         if not same:
             out.append(f"{where}: arrays differ")
     elif isinstance(a, Mapping) and isinstance(b, Mapping):
@@ -103,9 +110,17 @@ def _with_params(scene, **update):
 
 
 edit = st.one_of(
-    st.tuples(st.just("task"), st.integers(0, 1), st.sampled_from([-0.06, 0.04]), st.sampled_from([-0.05, 0.05])),
+    st.tuples(
+        st.just("task"),
+        st.integers(0, 1),
+        st.sampled_from([-0.06, 0.04]),
+        st.sampled_from([-0.05, 0.05]),
+    ),
     st.tuples(st.just("obstacle"), st.integers(0, 8), st.sampled_from([-0.04, 0.03])),
-    st.tuples(st.just("params"), st.sampled_from([("ee_v_max", 0.45), ("tau_C", 0.55), ("base_v_max", 0.45)])),
+    st.tuples(
+        st.just("params"),
+        st.sampled_from([("ee_v_max", 0.45), ("tau_C", 0.55), ("base_v_max", 0.45)]),
+    ),
     st.tuples(st.just("undo")),
     st.tuples(st.just("avoidance")),
 )
@@ -146,7 +161,9 @@ def test_moving_the_second_task_reuses_the_first_leg_and_reach():
     moved = _moved_task(TRANSPORT, 1, 0.05, 0.0)
     cached = pipeline.plan(moved, cache=cache)
     hits = {s: v["hits"] - before[s] for s, v in cache.stats().items()}
-    assert hits["path"] >= 1 and hits["corridor"] >= 1 and hits["leg"] >= 1 and hits["arm"] >= 1, hits
+    assert hits["path"] >= 1 and hits["corridor"] >= 1 and hits["leg"] >= 1 and hits["arm"] >= 1, (
+        hits
+    )
     assert differences(cached, pipeline.plan(moved)) == []
 
 

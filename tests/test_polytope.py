@@ -78,7 +78,9 @@ def test_vertices_merge_degenerate_apex():
 
 
 def test_vertices_errors():
-    empty = Polytope.box([0, 0, 0], [1, 1, 1]).intersect(Polytope(np.array([[1.0, 0, 0]]), np.array([-1.0])))
+    empty = Polytope.box([0, 0, 0], [1, 1, 1]).intersect(
+        Polytope(np.array([[1.0, 0, 0]]), np.array([-1.0]))
+    )
     with pytest.raises(ValueError):
         empty.vertices()
     flat = Polytope.box([0, 0, 0], [1, 1, 0])
@@ -104,7 +106,9 @@ def test_contains_and_margin_scalar_and_vectorised():
 
 def test_margin_is_scale_invariant():
     P = box()
-    Q = Polytope(P.A * np.array([1, 2, 3, 4, 5, 6.0])[:, None], P.b * np.array([1, 2, 3, 4, 5, 6.0]))
+    Q = Polytope(
+        P.A * np.array([1, 2, 3, 4, 5, 6.0])[:, None], P.b * np.array([1, 2, 3, 4, 5, 6.0])
+    )
     pts = np.random.default_rng(0).uniform(LO - 0.5, HI + 0.5, size=(50, 3))
     np.testing.assert_allclose(P.margin(pts), Q.margin(pts), atol=1e-12)
     np.testing.assert_allclose(Q.normalized().A, P.A, atol=1e-15)
@@ -150,7 +154,8 @@ def test_chebyshev_ball_of_a_box(method):
 def test_chebyshev_ball_empty_and_unbounded(method):
     # x <= 0 and x >= 1 inside a big box: empty; radius -0.5 (push both faces by 0.5)
     P = Polytope.box([-5, -5, -5], [5, 5, 5]).intersect(
-        Polytope(np.array([[1.0, 0, 0], [-1.0, 0, 0]]), np.array([0.0, -1.0])))
+        Polytope(np.array([[1.0, 0, 0], [-1.0, 0, 0]]), np.array([0.0, -1.0]))
+    )
     _, r = P.chebyshev_ball(method=method)
     assert r == pytest.approx(-0.5, abs=1e-9)
     with pytest.raises(ValueError):
@@ -189,7 +194,11 @@ def test_mesh_is_closed_and_outward():
     n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
     assert np.all(np.einsum("ij,ij->i", n, v[f].mean(axis=1) - centre) > 0)
     # every directed edge appears once and its reverse once: closed and consistently oriented
-    edges = [(int(a), int(b)) for tri in f for a, b in ((tri[0], tri[1]), (tri[1], tri[2]), (tri[2], tri[0]))]
+    edges = [
+        (int(a), int(b))
+        for tri in f
+        for a, b in ((tri[0], tri[1]), (tri[1], tri[2]), (tri[2], tri[0]))
+    ]
     assert len(set(edges)) == len(edges)
     assert all((b, a) in set(edges) for a, b in edges)
     assert _signed_volume(v, f) == pytest.approx(float(np.prod(HI - LO)) - t**3 / 6.0, rel=1e-9)
@@ -197,7 +206,9 @@ def test_mesh_is_closed_and_outward():
 
 def test_pruned_drops_redundant_rows():
     P = box()
-    extra = Polytope(np.array([[1.0, 0, 0], [0, 1.0, 1.0], [1.0, 0, 0]]), np.array([10.0, 100.0, HI[0]]))
+    extra = Polytope(
+        np.array([[1.0, 0, 0], [0, 1.0, 1.0], [1.0, 0, 0]]), np.array([10.0, 100.0, HI[0]])
+    )
     Q = P.intersect(extra).pruned()
     assert Q.n_rows == 6  # the far planes and the duplicate of x <= HI[0] are gone
     pts = np.random.default_rng(1).uniform(LO - 0.3, HI + 0.3, size=(500, 3))
@@ -215,7 +226,9 @@ def test_pruned_keeps_the_set_and_only_facets(seed, m):
     n /= np.linalg.norm(n, axis=1)[:, None]
     corners = np.array(list(itertools.product(*zip(LO, HI))))
     through = np.einsum("ij,ij->i", n, corners[rng.integers(0, 8, size=m)])
-    b = np.where(rng.random(m) < 0.3, through, n @ (0.5 * (LO + HI)) + rng.uniform(0.05, 1.5, size=m))
+    b = np.where(
+        rng.random(m) < 0.3, through, n @ (0.5 * (LO + HI)) + rng.uniform(0.05, 1.5, size=m)
+    )
     if m > 2:
         n[-1], b[-1] = n[0], b[0]  # an identical row
     C = P.intersect(Polytope(n, b))

@@ -18,7 +18,9 @@ SCENES = Path(__file__).resolve().parent.parent / "scenes"
 def test_the_bound_for_a_3_m_hop_is_6_5_s():
     assert axis_bound(3.0, 0.5, 1.0) == pytest.approx(6.5)  # 3 / 0.5 + 0.5 / 1
     assert axis_bound(0.1, 0.5, 1.0) == pytest.approx(2.0 * math.sqrt(0.1))  # never reaches 0.5 m/s
-    assert axis_bound(-3.0, 0.5, 1.0) == axis_bound(3.0, 0.5, 1.0) and axis_bound(0.0, 0.5, 1.0) == 0.0
+    assert (
+        axis_bound(-3.0, 0.5, 1.0) == axis_bound(3.0, 0.5, 1.0) and axis_bound(0.0, 0.5, 1.0) == 0.0
+    )
     assert rest_to_rest_bound((0, 0, 0), (3.0, 1.0, 0.0), 0.5, 1.0) == pytest.approx(6.5)
 
 
@@ -28,7 +30,9 @@ def test_the_bound_is_continuous_and_grows_with_distance(d, v, a):
     """The two branches meet at d = v^2 / a, and a longer hop never takes less time."""
     assert axis_bound(d + 0.01, v, a) >= axis_bound(d, v, a)
     knee = v * v / a
-    assert axis_bound(knee * (1 + 1e-9), v, a) == pytest.approx(axis_bound(knee * (1 - 1e-9), v, a), rel=1e-6)
+    assert axis_bound(knee * (1 + 1e-9), v, a) == pytest.approx(
+        axis_bound(knee * (1 - 1e-9), v, a), rel=1e-6
+    )
 
 
 def test_a_plan_reports_its_quality_and_no_leg_beats_the_bound():
@@ -52,8 +56,12 @@ def test_the_bound_from_a_moving_start(d, v0):
     from planner_core.quality import arm_bound, axis_bound, axis_bound_from
 
     v, a = 0.5, 2.0
-    assert axis_bound_from(d, 0.0, v, a) == pytest.approx(axis_bound(d, v, a))  # from rest: the rest-to-rest bound
-    assert axis_bound_from(-d, -v0, v, a) == pytest.approx(axis_bound_from(d, v0, v, a))  # mirror symmetry
+    assert axis_bound_from(d, 0.0, v, a) == pytest.approx(
+        axis_bound(d, v, a)
+    )  # from rest: the rest-to-rest bound
+    assert axis_bound_from(-d, -v0, v, a) == pytest.approx(
+        axis_bound_from(d, v0, v, a)
+    )  # mirror symmetry
     # Moving towards the target, with room to stop, never costs time; moving away costs at least
     # the braking.
     toward = abs(v0) if d >= 0 else -abs(v0)

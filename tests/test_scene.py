@@ -18,8 +18,17 @@ import pytest
 from planner_core.cli import EXIT_INVALID, EXIT_OK, main
 from planner_core.errors import SceneError
 from planner_core.params import Params
-from planner_core.scene import (MAX_GRID_CELLS, SCENE_FORMAT, Scene, atomic_write_text, load_scene, parse_scene,
-                                save_scene, scene_json_schema, scene_to_dict)
+from planner_core.scene import (
+    MAX_GRID_CELLS,
+    SCENE_FORMAT,
+    Scene,
+    atomic_write_text,
+    load_scene,
+    parse_scene,
+    save_scene,
+    scene_json_schema,
+    scene_to_dict,
+)
 
 REPO = Path(__file__).resolve().parent.parent
 SCENES = sorted((REPO / "scenes").glob("*.json"))
@@ -61,6 +70,7 @@ def _drop(*keys):
         for k in keys[:-1]:
             target = target[k]
         del target[keys[-1]]
+
     return mutate
 
 
@@ -70,53 +80,110 @@ def _set(value, *keys):
         for k in keys[:-1]:
             target = target[k]
         target[keys[-1]] = value
+
     return mutate
 
 
 def _append_obstacle(**ob):
     def mutate(d):
         d["obstacles"].append({"center": [1.0, 1.0, 1.0], "size": [0.2, 0.2, 0.2], **ob})
+
     return mutate
 
 
 BAD_CASES = {
     # name: (mutation, field path, words of the problem)
     "missing start": (_drop("start"), "start", ["required field is missing"]),
-    "missing task kind": (_drop("tasks", 0, "kind"), "tasks[0].kind", ["required field is missing"]),
+    "missing task kind": (
+        _drop("tasks", 0, "kind"),
+        "tasks[0].kind",
+        ["required field is missing"],
+    ),
     "missing bounds": (_drop("bounds"), "bounds", ["required field is missing"]),
-    "missing obstacle size": (_drop("obstacles", 0, "size"), "obstacles[0].size", ["required field is missing"]),
+    "missing obstacle size": (
+        _drop("obstacles", 0, "size"),
+        "obstacles[0].size",
+        ["required field is missing"],
+    ),
     "start with two coordinates": (_set([0.0, 0.0], "start"), "start[2]", ["missing"]),
     "string coordinate": (_set("high", "start", 2), "start[2]", ["valid number", "'high'"]),
     "numeric string is not coerced": (_set("0.1", "resolution"), "resolution", ["valid number"]),
-    "bool coordinate": (_set(True, "tasks", 0, "position", 0), "tasks[0].position[0]", ["valid number"]),
+    "bool coordinate": (
+        _set(True, "tasks", 0, "position", 0),
+        "tasks[0].position[0]",
+        ["valid number"],
+    ),
     "tasks not a list": (_set({}, "tasks"), "tasks", ["a JSON array"]),
-    "negative size": (_set(-1.0, "obstacles", 0, "size", 0), "obstacles[0].size[0]", ["greater than 0", "-1"]),
+    "negative size": (
+        _set(-1.0, "obstacles", 0, "size", 0),
+        "obstacles[0].size[0]",
+        ["greater than 0", "-1"],
+    ),
     "zero size": (_set(0.0, "obstacles", 2, "size", 1), "obstacles[2].size[1]", ["greater than 0"]),
-    "task outside bounds": (_set([10.0, -2.0, 1.24], "tasks", 0, "position"), "tasks[0].position",
-                            ["outside bounds", "[10, -2, 1.24]"]),
+    "task outside bounds": (
+        _set([10.0, -2.0, 1.24], "tasks", 0, "position"),
+        "tasks[0].position",
+        ["outside bounds", "[10, -2, 1.24]"],
+    ),
     "start outside bounds": (_set([0.0, 0.0, 5.0], "start"), "start", ["outside bounds"]),
     "end outside bounds": (_set([0.0, -4.0, 2.0], "end"), "end", ["outside bounds"]),
-    "obstacle outside bounds": (_set([9.0, 0.0, 1.0], "obstacles", 1, "center"), "obstacles[1].center",
-                                ["outside bounds"]),
-    "unknown task kind": (_set("throw", "tasks", 0, "kind"), "tasks[0].kind", ["'pick' or 'place'", "'throw'"]),
-    "unknown obstacle kind": (_set("wall", "obstacles", 0, "kind"), "obstacles[0].kind", ["'obstacle'", "'wall'"]),
-    "grid over the cap": (_set(0.02, "resolution"), "resolution", ["exceeds the cap", f"{MAX_GRID_CELLS:,}"]),
-    "zero resolution": (_set(0.0, "resolution"), "resolution", ["greater than or equal to 0.01", "got 0.0"]),
+    "obstacle outside bounds": (
+        _set([9.0, 0.0, 1.0], "obstacles", 1, "center"),
+        "obstacles[1].center",
+        ["outside bounds"],
+    ),
+    "unknown task kind": (
+        _set("throw", "tasks", 0, "kind"),
+        "tasks[0].kind",
+        ["'pick' or 'place'", "'throw'"],
+    ),
+    "unknown obstacle kind": (
+        _set("wall", "obstacles", 0, "kind"),
+        "obstacles[0].kind",
+        ["'obstacle'", "'wall'"],
+    ),
+    "grid over the cap": (
+        _set(0.02, "resolution"),
+        "resolution",
+        ["exceeds the cap", f"{MAX_GRID_CELLS:,}"],
+    ),
+    "zero resolution": (
+        _set(0.0, "resolution"),
+        "resolution",
+        ["greater than or equal to 0.01", "got 0.0"],
+    ),
     "resolution above 1 m": (_set(2.0, "resolution"), "resolution", ["less than or equal to 1"]),
     "unknown top-level field": (_set(1, "colour"), "colour", ["unknown field"]),
     "unknown task field": (_set(1, "tasks", 0, "speed"), "tasks[0].speed", ["unknown field"]),
-    "duplicate obstacle names": (_set("screen-1", "obstacles", 1, "name"), "obstacles[1].name",
-                                 ["duplicate name 'screen-1'", "obstacles[0]"]),
-    "empty obstacle name": (_set("", "obstacles", 0, "name"), "obstacles[0].name", ["at least 1 character"]),
+    "duplicate obstacle names": (
+        _set("screen-1", "obstacles", 1, "name"),
+        "obstacles[1].name",
+        ["duplicate name 'screen-1'", "obstacles[0]"],
+    ),
+    "empty obstacle name": (
+        _set("", "obstacles", 0, "name"),
+        "obstacles[0].name",
+        ["at least 1 character"],
+    ),
     "invalid params override": (_set({"alpha": -1}, "params"), "params.alpha", ["greater than 0"]),
     "unknown params override": (_set({"gain": 1.0}, "params"), "params.gain", ["unknown field"]),
     "params not an object": (_set([1, 2], "params"), "params", ["valid dictionary"]),
-    "bounds max equal to min": (_set([-3.0, 3.0, 3.0], "bounds", "max"), "bounds.max[0]",
-                                ["x: max -3.0 must exceed min -3.0"]),
-    "bounds max below min": (_set([3.0, 3.0, -1.0], "bounds", "max"), "bounds.max[2]",
-                             ["z: max -1.0 must exceed min 0.0"]),
+    "bounds max equal to min": (
+        _set([-3.0, 3.0, 3.0], "bounds", "max"),
+        "bounds.max[0]",
+        ["x: max -3.0 must exceed min -3.0"],
+    ),
+    "bounds max below min": (
+        _set([3.0, 3.0, -1.0], "bounds", "max"),
+        "bounds.max[2]",
+        ["z: max -1.0 must exceed min 0.0"],
+    ),
     "wrong format": (_set("aerial-pnp/scene@2", "format"), "format", ["unsupported format"]),
-    "a plan file is not a scene": (_set("aerial-pnp/plan@1", "format"), "format", ["unsupported format"]),
+    "a plan file is not a scene": (
+        _set("aerial-pnp/plan@1", "format"),
+        "format",
+        ["unsupported format"],
+    ),
 }
 
 
@@ -151,7 +218,9 @@ def test_check_rejects_nan_in_obstacle_size(tmp_path, capsys):
 
 
 def test_check_rejects_invalid_json(tmp_path, capsys):
-    rc, _, err, path = _check(tmp_path, capsys, '{"bounds": {"min": [0, 0, 0],\n  "max": [1, 1, 1]\n')
+    rc, _, err, path = _check(
+        tmp_path, capsys, '{"bounds": {"min": [0, 0, 0],\n  "max": [1, 1, 1]\n'
+    )
     assert rc == EXIT_INVALID
     _assert_one_clear_message(err, path, "", "not valid JSON", "line ")
 
@@ -171,7 +240,9 @@ def test_check_rejects_a_directory(tmp_path, capsys):
     _assert_one_clear_message(err, tmp_path, "", "cannot read file")
 
 
-@pytest.mark.parametrize("text,kind", [("[1, 2, 3]", "list"), ('"scene"', "str"), ("42", "int"), ("null", "NoneType")])
+@pytest.mark.parametrize(
+    "text,kind", [("[1, 2, 3]", "list"), ('"scene"', "str"), ("42", "int"), ("null", "NoneType")]
+)
 def test_check_rejects_non_object_json(text, kind, tmp_path, capsys):
     rc, _, err, path = _check(tmp_path, capsys, text)
     assert rc == EXIT_INVALID
@@ -201,19 +272,24 @@ def test_console_script_reports_bad_scene_without_traceback(tmp_path):
     d["tasks"][0]["kind"] = "throw"
     path = tmp_path / "bad kind.json"
     path.write_text(json.dumps(d), encoding="utf-8")
-    r = subprocess.run([str(CONSOLE), "check", str(path)], capture_output=True, text=True, timeout=60)
+    r = subprocess.run(
+        [str(CONSOLE), "check", str(path)], capture_output=True, text=True, timeout=60
+    )
     assert r.returncode == EXIT_INVALID
     assert "Traceback" not in r.stderr + r.stdout
     assert r.stdout == ""
-    assert r.stderr.strip() == (f"aerial-pnp: {path}: tasks[0].kind: "
-                                "Input should be 'pick' or 'place' (got 'throw')")
+    assert r.stderr.strip() == (
+        f"aerial-pnp: {path}: tasks[0].kind: Input should be 'pick' or 'place' (got 'throw')"
+    )
 
 
 # --------------------------------------------------------------------------- valid scenes
 
 
 def test_the_paper_scenes_are_bundled():
-    assert {"aerial_retrieval", "aerial_transport", "collision_avoidance"} <= {p.stem for p in SCENES}
+    assert {"aerial_retrieval", "aerial_transport", "collision_avoidance"} <= {
+        p.stem for p in SCENES
+    }
 
 
 @pytest.mark.parametrize("path", SCENES, ids=[p.stem for p in SCENES])
@@ -223,7 +299,9 @@ def test_paper_scenes_pass_check(path, capsys):
     assert rc == EXIT_OK
     assert err == ""
     scene = load_scene(path)
-    assert out.startswith(f"{path}: valid ({len(scene.tasks)} tasks, {len(scene.obstacles)} obstacles")
+    assert out.startswith(
+        f"{path}: valid ({len(scene.tasks)} tasks, {len(scene.obstacles)} obstacles"
+    )
     assert scene.tasks and scene.obstacles
     assert scene.grid_cells() <= MAX_GRID_CELLS
 
@@ -283,7 +361,9 @@ def test_params_override_reaches_the_planner():
 
 def test_params_override_is_validated_like_the_scene():
     d = _base()
-    d["params"] = {"t_grip": "1.0"}  # a string where a number belongs: refused, as in the scene itself
+    d["params"] = {
+        "t_grip": "1.0"
+    }  # a string where a number belongs: refused, as in the scene itself
     with pytest.raises(SceneError) as e:
         parse_scene(d)
     assert e.value.location == "params.t_grip"
@@ -344,7 +424,9 @@ def test_save_crash_at_rename_keeps_the_old_file(tmp_path, monkeypatch):
     with pytest.raises(OSError, match="simulated crash"):
         save_scene(_edited_scene(), path)
     assert path.read_text(encoding="utf-8") == old
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.json"]  # the temporary file is gone
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "scene.json"
+    ]  # the temporary file is gone
 
 
 def test_save_crash_mid_write_keeps_the_old_file(tmp_path, monkeypatch):
@@ -410,7 +492,9 @@ def test_save_writes_a_temporary_file_then_renames(tmp_path, monkeypatch):
     assert dst == path
     assert src.parent == path.parent and src != path  # same folder: the rename is atomic
     assert dst_text == old  # until the rename the target still held the old scene
-    assert parse_scene(json.loads(src_text)) == scene  # and the temporary file held the whole new one
+    assert (
+        parse_scene(json.loads(src_text)) == scene
+    )  # and the temporary file held the whole new one
     assert load_scene(path) == scene
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.json"]
 
@@ -453,7 +537,9 @@ RACK = REPO / "scenes" / "rack_pick.json"
 def _rack_copy(tmp_path: Path, **change) -> Path:
     """The rack scene and its mesh copied to ``tmp_path`` (``meshes/rack.stl`` beside the scene)."""
     (tmp_path / "meshes").mkdir(parents=True, exist_ok=True)
-    (tmp_path / "meshes" / "rack.stl").write_bytes((REPO / "scenes" / "meshes" / "rack.stl").read_bytes())
+    (tmp_path / "meshes" / "rack.stl").write_bytes(
+        (REPO / "scenes" / "meshes" / "rack.stl").read_bytes()
+    )
     d = json.loads(RACK.read_text(encoding="utf-8"))
     d["obstacles"][0].update(change)
     path = tmp_path / "rack.json"
@@ -469,8 +555,16 @@ def test_saving_a_mesh_scene_writes_the_reference_back_unchanged(tmp_path, scale
     saved = json.loads(path.read_text(encoding="utf-8"))
     ob = saved["obstacles"][0]
     assert ob["mesh"] == "meshes/rack.stl" and ob["scale"] == scale and ob["yaw_deg"] == 10.0
-    assert "mesh_dir" not in saved and "digest" not in ob and "geometry" not in ob  # beside it: as it was
-    assert set(ob) == {"name", "mesh", "position", "yaw_deg", "scale"}  # the fields given, no defaults added
+    assert (
+        "mesh_dir" not in saved and "digest" not in ob and "geometry" not in ob
+    )  # beside it: as it was
+    assert set(ob) == {
+        "name",
+        "mesh",
+        "position",
+        "yaw_deg",
+        "scale",
+    }  # the fields given, no defaults added
     assert load_scene(path) == scene
 
 
@@ -479,7 +573,10 @@ def test_a_mesh_scene_saved_elsewhere_still_finds_its_mesh(tmp_path):
     out = tmp_path / "b" / "c" / "copy.json"
     save_scene(scene, out)
     saved = json.loads(out.read_text(encoding="utf-8"))
-    assert saved["mesh_dir"] == os.path.join("..", "..", "a") and saved["obstacles"][0]["mesh"] == "meshes/rack.stl"
+    assert (
+        saved["mesh_dir"] == os.path.join("..", "..", "a")
+        and saved["obstacles"][0]["mesh"] == "meshes/rack.stl"
+    )
     assert load_scene(out) == scene  # the same absolute mesh folder, the same geometry
     save_scene(load_scene(out), tmp_path / "a" / "back.json")
     assert "mesh_dir" not in json.loads((tmp_path / "a" / "back.json").read_text(encoding="utf-8"))
@@ -491,10 +588,14 @@ def test_a_mesh_reference_resolves_in_the_scene_files_folder_or_its_mesh_dir(tmp
     scene = load_scene(path)
     assert scene.mesh_dir == str(tmp_path / "here")
     d = json.loads(path.read_text(encoding="utf-8"))
-    with pytest.raises(SceneError, match=r"obstacles\[0\]\.mesh: .*/meshes/rack.stl: file not found"):
+    with pytest.raises(
+        SceneError, match=r"obstacles\[0\]\.mesh: .*/meshes/rack.stl: file not found"
+    ):
         parse_scene(d, "<upload>")  # a scene of no file: the current folder
     assert parse_scene(d, "<upload>", base_dir=tmp_path / "here") == scene
-    assert parse_scene({**d, "mesh_dir": "here"}, "<upload>") == scene  # mesh_dir relative to the base folder
+    assert (
+        parse_scene({**d, "mesh_dir": "here"}, "<upload>") == scene
+    )  # mesh_dir relative to the base folder
     # the dict of a loaded scene validates anywhere: the studio's edits re-validate it
     assert parse_scene(scene_to_dict(scene), "<edit>") == scene
 
@@ -519,7 +620,9 @@ def test_an_obj_ply_or_glb_file_is_a_mesh_obstacle_and_glb_is_y_up(tmp_path):
 def test_the_schema_describes_mesh_obstacles():
     schema = scene_json_schema()
     mesh = schema["$defs"]["MeshObstacle"]
-    assert {"name", "mesh", "position"} <= set(mesh["required"]) and "geometry" not in mesh["properties"]
+    assert {"name", "mesh", "position"} <= set(mesh["required"]) and "geometry" not in mesh[
+        "properties"
+    ]
     assert mesh["properties"]["scale"]["anyOf"][0]["exclusiveMinimum"] == 0
     assert "mesh_dir" in schema["properties"]
 
@@ -534,5 +637,9 @@ def test_the_planning_boxes_follow_a_copy_with_other_obstacles():
     assert copy.planning_boxes()[0].center == (0.6, -1.0, 1.5)
     rack = load_scene(RACK)
     finer = rack.model_copy(update={"resolution": 0.05})
-    assert max(b.size[2] for b in rack.planning_boxes() if b.size[0] > 1.0) > 0.099  # shelves in 0.1 m cells
-    assert max(b.size[2] for b in finer.planning_boxes() if b.size[0] > 1.0) < 0.1  # shelves in 0.05 m cells
+    assert (
+        max(b.size[2] for b in rack.planning_boxes() if b.size[0] > 1.0) > 0.099
+    )  # shelves in 0.1 m cells
+    assert (
+        max(b.size[2] for b in finer.planning_boxes() if b.size[0] > 1.0) < 0.1
+    )  # shelves in 0.05 m cells

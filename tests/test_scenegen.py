@@ -11,8 +11,15 @@ import pytest
 from planner_core.grid import box_distances
 from planner_core.params import Params
 from planner_core.scene import load_scene, save_scene, scene_to_dict
-from planner_core.scenegen import (BASE_HEIGHT_MIN, FURNITURE_CLEAR, GENERATOR, clearance_problems, fly_clearance,
-                                   generate_scene, shape_cone)
+from planner_core.scenegen import (
+    BASE_HEIGHT_MIN,
+    FURNITURE_CLEAR,
+    GENERATOR,
+    clearance_problems,
+    fly_clearance,
+    generate_scene,
+    shape_cone,
+)
 
 SEEDS = [(seed, i) for seed in (0, 1, 7) for i in range(8)]
 
@@ -37,7 +44,10 @@ def test_every_scene_loads_and_keeps_its_distances(tmp_path, seed, index):
     assert fly_clearance(p) == pytest.approx(need)
     for q in (scene.start, scene.end):
         assert box_distances(np.array([q]), C, H, Y).min() >= need - 1e-9
-        assert min(np.min(np.subtract(q, scene.bounds.min)), np.min(np.subtract(scene.bounds.max, q))) >= p.r_S
+        assert (
+            min(np.min(np.subtract(q, scene.bounds.min)), np.min(np.subtract(scene.bounds.max, q)))
+            >= p.r_S
+        )
     for t in scene.tasks:
         d = box_distances(np.array([t.position]), C, H, Y, signed=True)[0]
         assert d.min() >= p.l_C  # nothing inside the open gripper at the object
@@ -65,34 +75,64 @@ def test_a_box_outside_the_shape_cone_never_meets_the_shape():
             o = np.asarray(t.position)
             z = np.minimum(C[:, 2] + H[:, 2], o[2] + BASE_HEIGHT_MIN) - o[2]
             axis = np.stack([np.full(len(C), o[0]), np.full(len(C), o[1]), o[2] + z], axis=1)
-            d = np.array([box_distances(axis[j:j + 1], C[j:j + 1], H[j:j + 1], Y[j:j + 1])[0, 0] for j in range(len(C))])
+            d = np.array(
+                [
+                    box_distances(axis[j : j + 1], C[j : j + 1], H[j : j + 1], Y[j : j + 1])[0, 0]
+                    for j in range(len(C))
+                ]
+            )
             keep = [j for j in range(len(C)) if z[j] < -p.l_C or d[j] >= shape_cone(z[j], p)]
             outside += len(keep)
             inside += len(C) - len(keep)
-            only = parse_scene(dict(scene_to_dict(scene), obstacles=[scene_to_dict(scene)["obstacles"][j] for j in keep]))
+            only = parse_scene(
+                dict(
+                    scene_to_dict(scene),
+                    obstacles=[scene_to_dict(scene)["obstacles"][j] for j in keep],
+                )
+            )
             for yaw in (t.yaw, t.yaw + 1.0, t.yaw + 2.5):
                 p_G = grasp_base_position(o, yaw, w_min, w_max)
                 assert p_G[2] - o[2] >= BASE_HEIGHT_MIN
                 assert check_grasp_clearance(only, k, p_G, p, yaw) == ()
-    assert outside > 20 and inside > 0  # dense clutter comes into the cone: the test sees both kinds
+    assert (
+        outside > 20 and inside > 0
+    )  # dense clutter comes into the cone: the test sees both kinds
 
 
 def test_clearance_problems_sees_a_broken_promise():
     scene = generate_scene(1, 0).scene
     d = scene_to_dict(scene)
     t = d["tasks"][0]["position"]
-    too_near = dict(d, start=[t[0], t[1], t[2] + 0.5])  # on top of the task: too near its table or clutter
+    too_near = dict(
+        d, start=[t[0], t[1], t[2] + 0.5]
+    )  # on top of the task: too near its table or clutter
     from planner_core.scene import parse_scene
 
     assert any(m.startswith("start") for m in clearance_problems(parse_scene(too_near)))
-    cup = {"name": "cup", "center": [t[0] + 0.1, t[1], t[2] + 0.05], "size": [0.05, 0.05, 0.2], "yaw_deg": 0.0,
-           "kind": "obstacle"}
-    assert any("cup enters the shape cone" in m for m in clearance_problems(parse_scene(dict(d, obstacles=d["obstacles"] + [cup]))))
+    cup = {
+        "name": "cup",
+        "center": [t[0] + 0.1, t[1], t[2] + 0.05],
+        "size": [0.05, 0.05, 0.2],
+        "yaw_deg": 0.0,
+        "kind": "obstacle",
+    }
+    assert any(
+        "cup enters the shape cone" in m
+        for m in clearance_problems(parse_scene(dict(d, obstacles=d["obstacles"] + [cup])))
+    )
     assert shape_cone(-Params().l_C, Params()) == pytest.approx(Params().l_C)
     assert shape_cone(BASE_HEIGHT_MIN, Params()) == pytest.approx(Params().r_S)
-    wall = {"name": "screen-9", "center": [t[0] + FURNITURE_CLEAR - 0.2, t[1], 1.0], "size": [0.05, 0.05, 2.0],
-            "yaw_deg": 0.0, "kind": "screen"}
-    assert any("screen-9" in m for m in clearance_problems(parse_scene(dict(d, obstacles=d["obstacles"] + [wall]))))
+    wall = {
+        "name": "screen-9",
+        "center": [t[0] + FURNITURE_CLEAR - 0.2, t[1], 1.0],
+        "size": [0.05, 0.05, 2.0],
+        "yaw_deg": 0.0,
+        "kind": "screen",
+    }
+    assert any(
+        "screen-9" in m
+        for m in clearance_problems(parse_scene(dict(d, obstacles=d["obstacles"] + [wall])))
+    )
 
 
 def test_same_seed_same_file_other_seed_other_file(tmp_path):

@@ -16,7 +16,9 @@ from planner_core.errors import Margin, PlanningError
 from planner_core.grid import build_grid
 from planner_core.search import astar, path_cost, plan_legs, prune_path, shortcut, warm_up
 
-OFFSETS = [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1) if (a, b, c) != (0, 0, 0)]
+OFFSETS = [
+    (a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1) if (a, b, c) != (0, 0, 0)
+]
 
 
 def box(name, center, size, yaw=0.0):
@@ -128,7 +130,9 @@ def test_astar_cost_matches_dijkstra(shape, density, seed, corner_cutting):
 def test_prune_keeps_endpoints_and_corners_only():
     line = np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0]], dtype=float)
     assert prune_path(line).tolist() == [[0, 0, 0], [3, 0, 0]]
-    ell = np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0], [2, 1, 0], [2, 2, 0], [3, 3, 1], [4, 4, 2]], dtype=float)
+    ell = np.array(
+        [[0, 0, 0], [1, 0, 0], [2, 0, 0], [2, 1, 0], [2, 2, 0], [3, 3, 1], [4, 4, 2]], dtype=float
+    )
     assert prune_path(ell).tolist() == [[0, 0, 0], [2, 0, 0], [2, 2, 0], [4, 4, 2]]
     dup = np.array([[0, 0, 0], [0, 0, 0], [1, 1, 1], [2, 2, 2], [2, 2, 2]], dtype=float)
     assert prune_path(dup).tolist() == [[0, 0, 0], [2, 2, 2]]
@@ -159,7 +163,9 @@ def test_shortcut_keeps_ends_and_stays_free():
     assert all(tuple(r) in rows for r in short.tolist())
     for a, b in zip(short[:-1], short[1:]):
         assert not _segment_hits(free, a, b)
-    assert shortcut(np.ones((9, 9, 9), dtype=bool), astar(np.ones((9, 9, 9), dtype=bool), (0, 0, 0), (8, 3, 5))).shape == (2, 3)
+    assert shortcut(
+        np.ones((9, 9, 9), dtype=bool), astar(np.ones((9, 9, 9), dtype=bool), (0, 0, 0), (8, 3, 5))
+    ).shape == (2, 3)
 
 
 # --------------------------------------------------------------------------- plan_legs
@@ -191,7 +197,9 @@ def room():
 def test_plan_legs_paths_start_and_end_at_the_waypoints(room):
     g, free = room
     wps = [(0.5, 0.5, 1.0), (3.0, 0.8, 0.9), (0.43, 1.27, 1.31)]
-    legs = plan_legs(g, free, wps, ["start", "the pick at [3.00, 0.80, 0.90]", "end"], robot_radius=R)
+    legs = plan_legs(
+        g, free, wps, ["start", "the pick at [3.00, 0.80, 0.90]", "end"], robot_radius=R
+    )
     assert len(legs) == 2
     for leg, a, b in zip(legs, wps[:-1], wps[1:]):
         assert leg.shape[1] == 3 and len(leg) >= 3  # the wall forces a detour through the door
@@ -216,8 +224,10 @@ def _fail(room, wps, labels=("start", "the pick at [0.00, 2.00, 1.72]"), radius=
 
 def test_error_goal_inside_an_obstacle(room):
     f = _fail(room, [(0.5, 0.5, 1.0), (1.0, 3.0, 1.0)])
-    assert f.reason == ('no path from start to the pick at [0.00, 2.00, 1.72]: the pick at [0.00, 2.00, 1.72] is '
-                        'inside obstacle "pillar" (0.200 m deep)')
+    assert f.reason == (
+        "no path from start to the pick at [0.00, 2.00, 1.72]: the pick at [0.00, 2.00, 1.72] is "
+        'inside obstacle "pillar" (0.200 m deep)'
+    )
     assert f.obstacle == "pillar" and f.point == (1.0, 3.0, 1.0)
 
 
@@ -226,18 +236,32 @@ def test_error_goal_within_the_robot_radius(room):
     assert f.obstacle == "pillar"
     c = f.details["clearance"]
     assert 0.0 < c < R and f.details["required"] == R
-    assert f'is {c:.3f} m from obstacle "pillar", closer than the robot radius 0.300 m, {R - c:.3f} m short' in f.reason
+    assert (
+        f'is {c:.3f} m from obstacle "pillar", closer than the robot radius 0.300 m, {R - c:.3f} m short'
+        in f.reason
+    )
     assert f.reason.startswith("no path from start to the pick at")
 
 
 def test_error_walled_off_goal(room):
-    f = _fail(room, [(0.5, 0.5, 1.0), (3.2, 3.2, 1.0)], labels=("the place at [0.50, 0.50, 1.00]", "end"))
-    assert f.reason.startswith("no path from the place at [0.50, 0.50, 1.00] to end: end [3.20, 3.20, 1.00] is enclosed "
-                               "by obstacles ")
+    f = _fail(
+        room, [(0.5, 0.5, 1.0), (3.2, 3.2, 1.0)], labels=("the place at [0.50, 0.50, 1.00]", "end")
+    )
+    assert f.reason.startswith(
+        "no path from the place at [0.50, 0.50, 1.00] to end: end [3.20, 3.20, 1.00] is enclosed "
+        "by obstacles "
+    )
     assert "keeping the robot radius 0.300 m: its free region" in f.reason
     assert "not connected to the place at [0.50, 0.50, 1.00]" in f.reason
     assert re.search(r"cells, from \[[-0-9., ]+\] to \[[-0-9., ]+\]\)", f.reason), f.reason
-    assert set(f.details["enclosing_obstacles"]) == {"cage-floor", "cage-roof", "cage-w", "cage-e", "cage-s", "cage-n"}
+    assert set(f.details["enclosing_obstacles"]) == {
+        "cage-floor",
+        "cage-roof",
+        "cage-w",
+        "cage-e",
+        "cage-s",
+        "cage-n",
+    }
     assert '"cage-s"' in f.reason and '"cage-n"' in f.reason
     assert f.obstacle.startswith("cage-") and f.point == (3.2, 3.2, 1.0)
     # The same leg the other way round names the enclosed end again.
@@ -246,9 +270,13 @@ def test_error_walled_off_goal(room):
 
 
 def test_error_outside_the_bounds(room):
-    f = _fail(room, [(0.5, 0.5, 1.0), (0.5, 0.5, 1.0), (4.5, 1.0, 1.0)], labels=("start", "a", "end"))
-    assert f.reason == ("no path from a to end: end [4.50, 1.00, 1.00] is outside the room [0.00, 0.00, 0.00] .. "
-                        "[4.00, 4.00, 2.00] (by 0.500 m)")
+    f = _fail(
+        room, [(0.5, 0.5, 1.0), (0.5, 0.5, 1.0), (4.5, 1.0, 1.0)], labels=("start", "a", "end")
+    )
+    assert f.reason == (
+        "no path from a to end: end [4.50, 1.00, 1.00] is outside the room [0.00, 0.00, 0.00] .. "
+        "[4.00, 4.00, 2.00] (by 0.500 m)"
+    )
     assert f.point == (4.5, 1.0, 1.0) and f.details["leg"] == 1
 
 
@@ -265,9 +293,17 @@ def test_error_blocked_by_the_cell_centre_inflation_beyond_the_radius():
     # although the point 1.39 m lies 0.37 m from the box: the message must not claim "within".
     g = build_grid((0, 0, 0), (2, 1, 1), 0.1, [box("slab", (0.51, 0.5, 0.5), (1.02, 1.0, 1.0))])
     with pytest.raises(PlanningError) as e:
-        plan_legs(g, ~g.inflate(0.3), [(1.8, 0.5, 0.5), (1.39, 0.5, 0.5)], ["start", "end"], robot_radius=0.3)
-    assert ('end [1.39, 0.50, 0.50] is 0.370 m from obstacle "slab", clear of the robot radius 0.300 m, but the centre '
-            "of its 0.1 m grid cell is not") in str(e.value)
+        plan_legs(
+            g,
+            ~g.inflate(0.3),
+            [(1.8, 0.5, 0.5), (1.39, 0.5, 0.5)],
+            ["start", "end"],
+            robot_radius=0.3,
+        )
+    assert (
+        'end [1.39, 0.50, 0.50] is 0.370 m from obstacle "slab", clear of the robot radius 0.300 m, but the centre '
+        "of its 0.1 m grid cell is not"
+    ) in str(e.value)
 
 
 def test_a_margin_says_what_it_is_made_of():
@@ -275,17 +311,29 @@ def test_a_margin_says_what_it_is_made_of():
     called that sum "the robot radius 0.570711 m" contradicted the documented 0.50 m. Given a
     ``Margin``, the message names each part and the number that failed."""
     g = build_grid((0, 0, 0), (4, 2, 2), 0.2, [box("crate", (2.0, 1.0, 1.0), (0.4, 0.4, 0.4))])
-    margin = Margin((("the robot's sphere r_S", 0.5), ("half the diagonal of the 0.1 m face-point lattice",
-                                                      0.1 / math.sqrt(2.0)), ("the corridor overlap radius", 0.05)))
+    margin = Margin(
+        (
+            ("the robot's sphere r_S", 0.5),
+            ("half the diagonal of the 0.1 m face-point lattice", 0.1 / math.sqrt(2.0)),
+            ("the corridor overlap radius", 0.05),
+        )
+    )
     assert margin.total == pytest.approx(0.620711, abs=1e-6) and float(margin) == margin.total
     free = ~g.inflate_exact(margin.total)
     with pytest.raises(PlanningError) as e:
-        plan_legs(g, free, [(0.5, 1.0, 1.0), (2.0, 1.0, 1.55)], ["start", "the hover point above the pick"],
-                  robot_radius=margin)
+        plan_legs(
+            g,
+            free,
+            [(0.5, 1.0, 1.0), (2.0, 1.0, 1.55)],
+            ["start", "the hover point above the pick"],
+            robot_radius=margin,
+        )
     f = e.value.failure
     reason = f.reason
     assert "0.570711" not in reason and "0.620711" not in reason
-    assert ('the hover point above the pick [2.00, 1.00, 1.55] is 0.350 m from obstacle "crate", closer than the '
-            "clearance of 0.621 m the path keeps (the robot's sphere r_S 0.500 m + half the diagonal of the 0.1 m "
-            "face-point lattice 0.071 m + the corridor overlap radius 0.050 m), 0.271 m short") in reason, reason
+    assert (
+        'the hover point above the pick [2.00, 1.00, 1.55] is 0.350 m from obstacle "crate", closer than the '
+        "clearance of 0.621 m the path keeps (the robot's sphere r_S 0.500 m + half the diagonal of the 0.1 m "
+        "face-point lattice 0.071 m + the corridor overlap radius 0.050 m), 0.271 m short"
+    ) in reason, reason
     assert f.obstacle == "crate" and f.details["required"] == pytest.approx(margin.total)

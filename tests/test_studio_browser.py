@@ -27,16 +27,27 @@ def page_client(browser, studio):
 def shown(studio, page_client, helpers):
     """The palette as the browser draws it (see ``calibrate``)."""
     _, client = page_client
-    return helpers.calibrate(studio, client, {
-        "base_slow": P.BASE_SLOW, "base_fast": P.BASE_FAST, "ee_slow": P.EE_SLOW, "ee_fast": P.EE_FAST,
-        "dim_base_slow": P.dim(P.BASE_SLOW), "dim_base_fast": P.dim(P.BASE_FAST)})
+    return helpers.calibrate(
+        studio,
+        client,
+        {
+            "base_slow": P.BASE_SLOW,
+            "base_fast": P.BASE_FAST,
+            "ee_slow": P.EE_SLOW,
+            "ee_fast": P.EE_FAST,
+            "dim_base_slow": P.dim(P.BASE_SLOW),
+            "dim_base_fast": P.dim(P.BASE_FAST),
+        },
+    )
 
 
 def _gui_value(page, label: str) -> str:
     """The value of the GUI input labelled ``label`` (by the row layout: viser's text inputs do
     not tie their label to the input)."""
-    row = page.locator(f"xpath=//label[normalize-space()='{label}']/ancestor::div[contains(@class,"
-                       f"'mantine-Flex-root')][1]//input").first
+    row = page.locator(
+        f"xpath=//label[normalize-space()='{label}']/ancestor::div[contains(@class,"
+        f"'mantine-Flex-root')][1]//input"
+    ).first
     return row.input_value()
 
 
@@ -45,7 +56,7 @@ def _wait_page_value(page, label: str, want, timeout: float = 20.0) -> str:
     v = None
     while time.monotonic() < deadline:
         v = _gui_value(page, label)
-        if (want(v) if callable(want) else v == str(want)):
+        if want(v) if callable(want) else v == str(want):
             return v
         time.sleep(0.1)
     raise AssertionError(f"the page's {label!r} shows {v!r}")
@@ -53,7 +64,11 @@ def _wait_page_value(page, label: str, want, timeout: float = 20.0) -> str:
 
 def _traj_render(studio, client, helpers) -> np.ndarray:
     """A full-size render with the translucent polyhedra hidden, so the lines show their own colours."""
-    hidden = [k for k in ("corridor", "manipulation", "approach_tubes", "collision_model") if studio.toggles[k]]
+    hidden = [
+        k
+        for k in ("corridor", "manipulation", "approach_tubes", "collision_model")
+        if studio.toggles[k]
+    ]
     for k in hidden:
         studio.set_toggle(k, False)
     try:
@@ -109,16 +124,22 @@ def test_mouse_drag_of_an_obstacle_gizmo_replans(studio, page_client, helpers, s
     assert z1 > z0 + 0.15, f"the block did not follow the mouse: z {z0} -> {z1}"
     assert studio.plan_counter >= n0 + 2, "a drag replans while moving and once more at the end"
     assert studio.status_text != status0
-    assert studio.plan.scene.obstacle("block").center[2] == z1, "the last plan is of the final state"
+    assert studio.plan.scene.obstacle("block").center[2] == z1, (
+        "the last plan is of the final state"
+    )
     _wait_page_value(page, "Plans drawn", studio.plan_counter)
     after_base = base_of(_traj_render(studio, client, helpers))
     moved = np.logical_xor(before_base, after_base).sum()
-    assert moved > 0.2 * before_base.sum(), f"trajectory pixels barely moved ({moved} of {before_base.sum()})"
+    assert moved > 0.2 * before_base.sum(), (
+        f"trajectory pixels barely moved ({moved} of {before_base.sum()})"
+    )
     assert studio.plan.ok and abs(studio.plan.duration - duration0) > 1e-6
     assert studio.history.can_undo
 
 
-def test_infeasible_edit_shows_the_failure_and_keeps_the_last_good_plan(studio, page_client, helpers, shown):
+def test_infeasible_edit_shows_the_failure_and_keeps_the_last_good_plan(
+    studio, page_client, helpers, shown
+):
     page, client = page_client
     _settle(studio, client)
     good = studio.good_plan
@@ -184,7 +205,9 @@ def test_timeline_moves_the_robot_and_shows_the_phase(studio, page_client, helpe
     _wait_page_value(page, "Phase", "gripping")
     barrier(client)
     img1 = helpers.render(client)
-    assert (np.abs(img0.astype(int) - img1.astype(int)).sum(axis=2) > 60).sum() > 50, "the robot did not move"
+    assert (np.abs(img0.astype(int) - img1.astype(int)).sum(axis=2) > 60).sum() > 50, (
+        "the robot did not move"
+    )
     page.get_by_role("button", name="Play").click()
     deadline = time.monotonic() + 10
     while not studio.timeline.playing and time.monotonic() < deadline:

@@ -49,7 +49,9 @@ def _moved(a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
 def demos(browser, tmp_path_factory):
     del browser  # fails clearly when Chromium is missing
     out = tmp_path_factory.mktemp("demos")
-    r = subprocess.run(CLI + ["demos", "--out", str(out)], cwd=REPO, capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        CLI + ["demos", "--out", str(out)], cwd=REPO, capture_output=True, text=True, timeout=300
+    )
     assert r.returncode == 0, r.stderr
     return out, r
 
@@ -86,8 +88,12 @@ def test_a_recording_plays_offline_from_a_file(demos, browser, name):
         canvas = page.locator("canvas").first
         canvas.wait_for(timeout=30000)
         a = _until(lambda: _drawn(_png(canvas.screenshot())), "the recording's first frame")
-        b = _until(lambda: _moved(a, _png(canvas.screenshot())), "the robot to move in the playback")
+        b = _until(
+            lambda: _moved(a, _png(canvas.screenshot())), "the robot to move in the playback"
+        )
     finally:
         page.close()
     del b  # drawn, then moved: both waits above are the checks
-    assert not [u for u in requests if not u.startswith(("file:", "data:", "blob:"))], "it reached the network"
+    assert not [u for u in requests if not u.startswith(("file:", "data:", "blob:"))], (
+        "it reached the network"
+    )

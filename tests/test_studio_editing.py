@@ -17,7 +17,9 @@ from studio.editing import EditError, History
 @pytest.fixture()
 def scene(helpers):
     d = helpers.simple_scene_dict()
-    d["tasks"].append({"kind": "place", "position": [1.0, 2.0, 1.0], "yaw_deg": 30.0, "name": "target"})
+    d["tasks"].append(
+        {"kind": "place", "position": [1.0, 2.0, 1.0], "yaw_deg": 30.0, "name": "target"}
+    )
     d["obstacles"].append({"name": "start", "center": [-1.0, -2.0, 0.5], "size": [0.2, 0.2, 1.0]})
     return parse_scene(d, "<test>")
 
@@ -44,7 +46,9 @@ def test_move_a_task_and_its_yaw(scene):
 def test_move_an_obstacle_keeps_the_rest(scene):
     new = editing.move(scene, "block", (0.0, 1.0, 1.0), yaw_deg=20.0)
     o = new.obstacle("block")
-    assert o.center == (0.0, 1.0, 1.0) and o.yaw_deg == 20.0 and o.size == scene.obstacle("block").size
+    assert (
+        o.center == (0.0, 1.0, 1.0) and o.yaw_deg == 20.0 and o.size == scene.obstacle("block").size
+    )
     assert new.tasks == scene.tasks and new.start == scene.start
 
 
@@ -65,7 +69,9 @@ def test_unknown_names_are_refused_with_the_valid_names(scene, name):
     assert "task" in str(e.value)
 
 
-@pytest.mark.parametrize("xyz", [(0.0, 0.0), (0.0, 0.0, float("nan")), ("a", 0, 0), (0, 0, float("inf"))])
+@pytest.mark.parametrize(
+    "xyz", [(0.0, 0.0), (0.0, 0.0, float("nan")), ("a", 0, 0), (0, 0, float("inf"))]
+)
 def test_bad_numbers_are_refused(scene, xyz):
     with pytest.raises(EditError):
         editing.move(scene, "block", xyz)
@@ -89,7 +95,11 @@ def test_resize_and_its_refusals(scene):
 
 def test_add_duplicate_remove(scene):
     s1, name = editing.add_obstacle(scene)
-    assert len(s1.obstacles) == len(scene.obstacles) + 1 and s1.obstacle(name).center == (0.0, 0.0, 1.5)
+    assert len(s1.obstacles) == len(scene.obstacles) + 1 and s1.obstacle(name).center == (
+        0.0,
+        0.0,
+        1.5,
+    )
     s2, copy = editing.duplicate_obstacle(s1, "block")
     assert copy not in {o.name for o in s1.obstacles}
     a, b = s2.obstacle("block"), s2.obstacle(copy)
@@ -106,7 +116,11 @@ def test_add_duplicate_remove(scene):
 
 def test_duplicate_near_a_wall_stays_in_the_room(helpers):
     d = helpers.simple_scene_dict()
-    d["obstacles"][0]["center"] = [2.9, 0.0, 1.4]  # the file's box reaches through the wall to x 3.2
+    d["obstacles"][0]["center"] = [
+        2.9,
+        0.0,
+        1.4,
+    ]  # the file's box reaches through the wall to x 3.2
     s, copy = editing.duplicate_obstacle(parse_scene(d), "block")
     lo, hi = room.box_extent(s.obstacle(copy))
     assert (lo >= np.array(s.bounds.min)).all() and (hi <= np.array(s.bounds.max)).all(), (lo, hi)
@@ -116,20 +130,33 @@ def _in_room(s):
     return parse_scene(scene_to_dict(s), "<again>")
 
 
-@pytest.mark.parametrize("size,words", [
-    ((1000.0, 1.2, 1.2), "'block' would reach x -500 .. 500 m, out of the room's -3 .. 3 m by 497 m"),
-    ((0.6, 1.2, 6.0), "'block' would reach z -1.6 .. 4.4 m, out of the room's 0 .. 3 m by 1.6 m"),
-])
+@pytest.mark.parametrize(
+    "size,words",
+    [
+        (
+            (1000.0, 1.2, 1.2),
+            "'block' would reach x -500 .. 500 m, out of the room's -3 .. 3 m by 497 m",
+        ),
+        (
+            (0.6, 1.2, 6.0),
+            "'block' would reach z -1.6 .. 4.4 m, out of the room's 0 .. 3 m by 1.6 m",
+        ),
+    ],
+)
 def test_a_size_that_leaves_the_room_is_refused_for_the_whole_box(scene, size, words):
     with pytest.raises(SceneError) as e:
-        editing.resize(scene, "block", size)  # its centre stays inside: the scene file alone allows it
+        editing.resize(
+            scene, "block", size
+        )  # its centre stays inside: the scene file alone allows it
     assert e.value.location == "obstacles[0].size" and words in e.value.problem, e.value.problem
     _in_room(editing.resize(scene, "block", (0.6, 1.2, 2.8)))  # 0 .. 2.8 m: inside, accepted
 
 
 def test_moves_and_yaws_keep_the_whole_box_in_the_room(scene, helpers):
     with pytest.raises(SceneError) as e:
-        editing.move(scene, "block", (2.8, 0.0, 1.4))  # the centre inside, the box 0.1 m through the wall
+        editing.move(
+            scene, "block", (2.8, 0.0, 1.4)
+        )  # the centre inside, the box 0.1 m through the wall
     assert e.value.location == "obstacles[0].center" and "by 0.1 m" in e.value.problem
     slab = editing.resize(scene, "block", (5.8, 5.8, 0.2))
     assert editing.set_yaw(slab, "block", 90.0).obstacle("block").yaw_deg == 90.0
@@ -138,20 +165,39 @@ def test_moves_and_yaws_keep_the_whole_box_in_the_room(scene, helpers):
     d = helpers.simple_scene_dict()
     d["obstacles"][0]["center"] = [2.9, 0.0, 1.4]  # a file's box through the wall to x 3.2
     wall = parse_scene(d, "<file>")
-    assert editing.move(wall, "block", (2.85, 0.5, 1.4)).obstacle("block").center == (2.85, 0.5, 1.4)
+    assert editing.move(wall, "block", (2.85, 0.5, 1.4)).obstacle("block").center == (
+        2.85,
+        0.5,
+        1.4,
+    )
     with pytest.raises(SceneError):
         editing.move(wall, "block", (2.95, 0.0, 1.4)), "never further out than it was"
 
 
 def test_a_new_obstacle_must_fit_the_room(helpers):
-    d = helpers.simple_scene_dict(bounds={"min": [0.0, 0.0, 0.0], "max": [0.3, 3.0, 3.0]}, start=[0.1, 0.5, 1.0],
-                                  end=[0.1, 0.5, 1.0], tasks=[], obstacles=[])
+    d = helpers.simple_scene_dict(
+        bounds={"min": [0.0, 0.0, 0.0], "max": [0.3, 3.0, 3.0]},
+        start=[0.1, 0.5, 1.0],
+        end=[0.1, 0.5, 1.0],
+        tasks=[],
+        obstacles=[],
+    )
     with pytest.raises(SceneError, match="would reach x"):
-        editing.add_obstacle(parse_scene(d, "<narrow room>"))  # the default 0.4 m box in a 0.3 m wide room
+        editing.add_obstacle(
+            parse_scene(d, "<narrow room>")
+        )  # the default 0.4 m box in a 0.3 m wide room
 
 
-@pytest.mark.parametrize("typed,kept", [(-105.5, -105.5), (-1e6, 80.0), (725.25, 5.25), (-180.0, 180.0),
-                                        (1e308, round(normalise_yaw_deg(1e308), 6))])
+@pytest.mark.parametrize(
+    "typed,kept",
+    [
+        (-105.5, -105.5),
+        (-1e6, 80.0),
+        (725.25, 5.25),
+        (-180.0, 180.0),
+        (1e308, round(normalise_yaw_deg(1e308), 6)),
+    ],
+)
 def test_a_typed_yaw_is_normalised_and_keeps_its_tenths(scene, typed, kept):
     for name in ("block", "task-1"):
         s = editing.set_yaw(scene, name, typed)
@@ -166,16 +212,21 @@ def test_a_yaw_that_is_no_number_is_refused(scene):
             editing.set_yaw(scene, "block", bad)
 
 
-@pytest.mark.parametrize("text,want", [
-    ("block=1,2,3", ("block", (1.0, 2.0, 3.0))),
-    ("task-0= -1.5, 0 ,2e-1", ("task-0", (-1.5, 0.0, 0.2))),
-    ("a=b=0,0,1", ("a=b", (0.0, 0.0, 1.0))),
-])
+@pytest.mark.parametrize(
+    "text,want",
+    [
+        ("block=1,2,3", ("block", (1.0, 2.0, 3.0))),
+        ("task-0= -1.5, 0 ,2e-1", ("task-0", (-1.5, 0.0, 0.2))),
+        ("a=b=0,0,1", ("a=b", (0.0, 0.0, 1.0))),
+    ],
+)
 def test_parse_edit_arg(text, want):
     assert editing.parse_edit_arg(text) == want
 
 
-@pytest.mark.parametrize("text", ["block", "=1,2,3", "block=1,2", "block=1,2,x", "block=1,2,nan", "b=1,2,3,4"])
+@pytest.mark.parametrize(
+    "text", ["block", "=1,2,3", "block=1,2", "block=1,2,x", "block=1,2,nan", "b=1,2,3,4"]
+)
 def test_parse_edit_arg_refuses(text):
     with pytest.raises(EditError):
         editing.parse_edit_arg(text)
@@ -207,23 +258,56 @@ def test_edit_names_list_every_target(scene):
         editing.position_of(scene, n)
 
 
-CUBE_OBJ = "\n".join(["v 0 0 0", "v 1 0 0", "v 1 1 0", "v 0 1 0", "v 0 0 1", "v 1 0 1", "v 1 1 1", "v 0 1 1",
-                      "f 1 3 2", "f 1 4 3", "f 5 6 7", "f 5 7 8", "f 1 2 6", "f 1 6 5", "f 2 3 7", "f 2 7 6",
-                      "f 3 4 8", "f 3 8 7", "f 4 1 5", "f 4 5 8"]) + "\n"
+CUBE_OBJ = (
+    "\n".join(
+        [
+            "v 0 0 0",
+            "v 1 0 0",
+            "v 1 1 0",
+            "v 0 1 0",
+            "v 0 0 1",
+            "v 1 0 1",
+            "v 1 1 1",
+            "v 0 1 1",
+            "f 1 3 2",
+            "f 1 4 3",
+            "f 5 6 7",
+            "f 5 7 8",
+            "f 1 2 6",
+            "f 1 6 5",
+            "f 2 3 7",
+            "f 2 7 6",
+            "f 3 4 8",
+            "f 3 8 7",
+            "f 4 1 5",
+            "f 4 5 8",
+        ]
+    )
+    + "\n"
+)
 
 
 def test_a_mesh_obstacle_moves_by_its_frame_and_its_size_is_refused_in_words(helpers, tmp_path):
     (tmp_path / "cube.obj").write_text(CUBE_OBJ)
-    d = helpers.simple_scene_dict(obstacles=[{"name": "crate", "mesh": "cube.obj", "position": [0.0, 0.0, 0.0],
-                                              "scale": 0.5}])
+    d = helpers.simple_scene_dict(
+        obstacles=[{"name": "crate", "mesh": "cube.obj", "position": [0.0, 0.0, 0.0], "scale": 0.5}]
+    )
     s = parse_scene(dict(d, mesh_dir=str(tmp_path)), "<mesh scene>")
     crate = s.obstacle("crate")
-    assert np.allclose(editing.position_of(s, "crate"), (0.25, 0.25, 0.25)), "the gizmo sits on the box's centre"
+    assert np.allclose(editing.position_of(s, "crate"), (0.25, 0.25, 0.25)), (
+        "the gizmo sits on the box's centre"
+    )
     moved = editing.move(s, "crate", (1.25, 0.25, 1.0)).obstacle("crate")
-    assert np.allclose(moved.position, (1.0, 0.0, 0.75)) and np.allclose(moved.center, (1.25, 0.25, 1.0))
+    assert np.allclose(moved.position, (1.0, 0.0, 0.75)) and np.allclose(
+        moved.center, (1.25, 0.25, 1.0)
+    )
     turned = editing.set_yaw(s, "crate", 90.0).obstacle("crate")
-    assert np.allclose(turned.center, crate.center), "turned about its gizmo, which stays where it was"
-    with pytest.raises(EditError, match="'crate' is a mesh obstacle: its size is its mesh's times its scale"):
+    assert np.allclose(turned.center, crate.center), (
+        "turned about its gizmo, which stays where it was"
+    )
+    with pytest.raises(
+        EditError, match="'crate' is a mesh obstacle: its size is its mesh's times its scale"
+    ):
         editing.resize(s, "crate", (1.0, 1.0, 1.0))
     with pytest.raises(SceneError, match="the whole box must stay inside the room"):
         editing.move(s, "crate", (2.9, 0.25, 1.0))

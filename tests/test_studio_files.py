@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import json
 import os
-from pathlib import Path
 
 import pytest
 
@@ -21,14 +20,22 @@ def test_user_folder_override_env_and_default(tmp_path, monkeypatch):
     assert files.user_scenes_dir() == tmp_path / "env"
     assert files.user_scenes_dir(tmp_path / "arg") == tmp_path / "arg"
     monkeypatch.delenv(files.SCENES_ENV)
-    monkeypatch.setenv("HOME", str(tmp_path / "home"))  # never the real home: its ~/.aerial-pnp would move
+    monkeypatch.setenv(
+        "HOME", str(tmp_path / "home")
+    )  # never the real home: its ~/.aerial-pnp would move
     monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "data"))
-    assert files.user_scenes_dir() == tmp_path / "data" / "aerial-pnp" / "scenes"  # planner_core.userdirs
+    assert (
+        files.user_scenes_dir() == tmp_path / "data" / "aerial-pnp" / "scenes"
+    )  # planner_core.userdirs
 
 
 def test_save_targets_never_a_bundled_file(tmp_path):
     bundled = files.bundled_scenes()
-    assert {p.name for p in bundled} >= {"aerial_retrieval.json", "aerial_transport.json", "collision_avoidance.json"}
+    assert {p.name for p in bundled} >= {
+        "aerial_retrieval.json",
+        "aerial_transport.json",
+        "collision_avoidance.json",
+    }
     assert files.save_target(bundled[0], tmp_path) == tmp_path / bundled[0].name
     mine = tmp_path / "mine.json"
     assert files.save_target(mine, tmp_path / "other") == mine
@@ -42,8 +49,12 @@ def test_upload_parsing_refuses_with_the_message():
     with pytest.raises(SceneError, match="not valid JSON"):
         files.parse_upload("x.json", b"{nope")
     with pytest.raises(SceneError, match="start"):
-        files.parse_upload("x.json", json.dumps({"bounds": {"min": [0, 0, 0], "max": [1, 1, 1]},
-                                                  "start": [5, 0, 0]}).encode())
+        files.parse_upload(
+            "x.json",
+            json.dumps(
+                {"bounds": {"min": [0, 0, 0], "max": [1, 1, 1]}, "start": [5, 0, 0]}
+            ).encode(),
+        )
 
 
 @pytest.fixture()
@@ -91,7 +102,9 @@ def test_a_save_killed_half_way_leaves_the_old_file(local_studio, monkeypatch):
     assert path.read_bytes() == before, "the old file is intact"
     load_scene(path)
     assert st.unsaved
-    assert not [p for p in path.parent.iterdir() if p.name.endswith(".tmp")], "no temporary file left"
+    assert not [p for p in path.parent.iterdir() if p.name.endswith(".tmp")], (
+        "no temporary file left"
+    )
 
     class Half:  # a write that dies after writing part of the file
         def __init__(self, f):
@@ -125,7 +138,9 @@ def test_saving_a_bundled_scene_goes_to_the_user_folder(tmp_path):
     st = StudioServer(load_scene(src), src, planner_process=False, scenes_dir=tmp_path / "user")
     st.start("127.0.0.1", 0)
     try:
-        assert st.edit(lambda s: editing.move(s, "start", (s.start[0], s.start[1], s.start[2] - 0.1)))
+        assert st.edit(
+            lambda s: editing.move(s, "start", (s.start[0], s.start[1], s.start[2] - 0.1))
+        )
         msg = st.save()
         assert st.scene_path == tmp_path / "user" / "aerial_retrieval.json" and "user" in msg
         assert src.read_bytes() == original
@@ -168,12 +183,18 @@ def test_the_autosave_is_offered_on_the_next_start(simple_scene, tmp_path):
     st.start("127.0.0.1", 0)
     try:
         assert st.wait_drawn(timeout=120)
-        assert st.autosave_found == edited and st.gui.status.restore.visible and st.gui.status.discard.visible
+        assert (
+            st.autosave_found == edited
+            and st.gui.status.restore.visible
+            and st.gui.status.discard.visible
+        )
         assert st.restore_autosave()
         assert st.scene == edited and st.autosave_found is None
         assert st.wait_drawn()
         assert not st.gui.status.restore.visible and not st.gui.status.discard.visible
-        assert load_scene(files.autosave_path(folder)) == edited, "the working scene's own autosave holds it"
+        assert load_scene(files.autosave_path(folder)) == edited, (
+            "the working scene's own autosave holds it"
+        )
         assert files.crashed_autosaves(folder) == [], "and only then the file set aside is removed"
         assert st.undo() and st.scene == simple_scene
     finally:
@@ -198,7 +219,9 @@ def test_edits_before_restoring_never_overwrite_the_crashed_autosave(simple_scen
     assert second.autosave_found == lost_work
     for y in (0.2, 0.4, -0.6):  # edits made before anybody clicked Restore autosave
         assert second.apply_edit("end", (-2.0, y, 1.5))
-    assert load_scene(files.autosave_path(folder)) == second.scene, "the new session autosaves as before"
+    assert load_scene(files.autosave_path(folder)) == second.scene, (
+        "the new session autosaves as before"
+    )
     assert second.autosave_found == lost_work, "the crashed session's autosave is still there"
     del second  # a second crash
     third = _session(simple_scene, folder)
@@ -211,7 +234,9 @@ def test_edits_before_restoring_never_overwrite_the_crashed_autosave(simple_scen
     assert files.crashed_autosaves(folder) == [] and not files.user_scenes(folder)
 
 
-def test_an_autosave_set_aside_twice_is_kept_once_and_a_broken_one_is_left_alone(simple_scene, tmp_path):
+def test_an_autosave_set_aside_twice_is_kept_once_and_a_broken_one_is_left_alone(
+    simple_scene, tmp_path
+):
     folder = tmp_path / "user"
     edited = editing.move(simple_scene, "start", (-2.0, 1.0, 1.5))
     files.write_autosave(edited, folder)

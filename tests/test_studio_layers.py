@@ -14,7 +14,15 @@ import pytest
 from planner_core.delta import DEFAULT_ARM as ARM
 from studio import editing, files, geometry, layers, palette, plan_layers, status
 from studio.robot import collision_model, robot_pose, rotation_to_wxyz, shape_polyhedron
-from studio.timeline import Timeline, duration_of, model_at, near_task_at, near_task_window, phase_at, sample_index
+from studio.timeline import (
+    Timeline,
+    duration_of,
+    model_at,
+    near_task_at,
+    near_task_window,
+    phase_at,
+    sample_index,
+)
 
 
 @pytest.fixture(scope="module")
@@ -85,7 +93,10 @@ def test_shape_polyhedron_is_closed_and_outward():
 def test_robot_pose_without_an_end_effector_trajectory_uses_the_rest_point(ok_plan):
     from dataclasses import replace
 
-    p = replace(ok_plan, samples=replace(ok_plan.samples, ee_position=None, ee_velocity=None, joint_angles=None))
+    p = replace(
+        ok_plan,
+        samples=replace(ok_plan.samples, ee_position=None, ee_velocity=None, joint_angles=None),
+    )
     pose = robot_pose(p, 1.0)
     assert not pose.ee_known and np.all(np.isfinite(pose.upper_links))
 
@@ -108,8 +119,14 @@ def test_the_collision_model_switches_at_t_approach_and_t_depart(ok_plan):
     before, inside = _across(ok_plan, t0)
     last, after = _across(ok_plan, t1)
     assert before < t0 <= inside and last <= t1 < after
-    for t, kind in ((0.0, "sphere"), (before, "sphere"), (inside, "shape"), (0.5 * (m.t_G + m.t_retracted), "shape"),
-                    (last, "shape"), (after, "sphere")):
+    for t, kind in (
+        (0.0, "sphere"),
+        (before, "sphere"),
+        (inside, "shape"),
+        (0.5 * (m.t_G + m.t_retracted), "shape"),
+        (last, "shape"),
+        (after, "sphere"),
+    ):
         cm = collision_model(ok_plan, t)
         assert cm.kind == kind == model_at(ok_plan, t), t
         assert (near_task_at(ok_plan, t) is m) == (kind == "shape")
@@ -121,10 +138,19 @@ def test_the_collision_model_switches_at_t_approach_and_t_depart(ok_plan):
             continue
         assert cm.task == m.index
         thrust = ok_plan.samples.base_acceleration[i] + [0.0, 0.0, ok_plan.params.gravity]
-        assert np.allclose(cm.axis, thrust / np.linalg.norm(thrust), atol=1e-9), "the disk tilts with the thrust"
-        want = shape_vertices(ok_plan.samples.base_position[i], ok_plan.samples.ee_position[i], m.yaw,
-                              ok_plan.params.r_S, ok_plan.params.l_C)[0]
-        assert np.allclose(cm.shape_vertices, want), "the verifier's polyhedron, turned by the task's yaw"
+        assert np.allclose(cm.axis, thrust / np.linalg.norm(thrust), atol=1e-9), (
+            "the disk tilts with the thrust"
+        )
+        want = shape_vertices(
+            ok_plan.samples.base_position[i],
+            ok_plan.samples.ee_position[i],
+            m.yaw,
+            ok_plan.params.r_S,
+            ok_plan.params.l_C,
+        )[0]
+        assert np.allclose(cm.shape_vertices, want), (
+            "the verifier's polyhedron, turned by the task's yaw"
+        )
 
 
 def test_the_near_task_window_falls_back_to_the_arms_window(ok_plan):
@@ -164,7 +190,14 @@ def test_status_of_an_ok_plan(ok_plan):
     line = status.one_line(ok_plan, 3)
     assert line.startswith("ok: plan 3")
     md = status.details_markdown(ok_plan, 3)
-    for word in ("Timings [ms]", "path", "corridor", "Collision loop", "iteration", "Verifier: passed"):
+    for word in (
+        "Timings [ms]",
+        "path",
+        "corridor",
+        "Collision loop",
+        "iteration",
+        "Verifier: passed",
+    ):
         assert word in md
 
 
@@ -187,12 +220,24 @@ def test_status_shows_the_base_choice_and_the_clearance_by_phase(ok_plan, exampl
     assert "**Min clearance:**" in md
     for v in by.values():
         assert v is None or f"{v:.3f} m" in md
-    helped = replace(ok_plan.manipulations[0], base_choice={
-        "reason": "base helps: moved 0.2 m back so that the arm clears the rim", "offset": [-0.5, 0.0, 0.0],
-        "yaw_deg": 30.0, "direction_rank": 1, "approach_clearance_m": 0.04, "depart_clearance_m": 0.05})
+    helped = replace(
+        ok_plan.manipulations[0],
+        base_choice={
+            "reason": "base helps: moved 0.2 m back so that the arm clears the rim",
+            "offset": [-0.5, 0.0, 0.0],
+            "yaw_deg": 30.0,
+            "direction_rank": 1,
+            "approach_clearance_m": 0.04,
+            "depart_clearance_m": 0.05,
+        },
+    )
     words = status.base_choice_words(helped)
     assert words.startswith("task-0 (pick): base helps: moved 0.2 m back")
-    assert "offset [-0.50, 0.00, 0.00]" in words and "yaw 30.0 deg" in words and "direction no. 2" in words
+    assert (
+        "offset [-0.50, 0.00, 0.00]" in words
+        and "yaw 30.0 deg" in words
+        and "direction no. 2" in words
+    )
     assert "rotor disk swept clear by 0.040 m in, 0.050 m out" in words
     assert status.base_choice_words(replace(helped, base_choice={})) == "task-0 (pick): default"
     p, na = example1
@@ -202,7 +247,9 @@ def test_status_shows_the_base_choice_and_the_clearance_by_phase(ok_plan, exampl
 
 
 def test_status_of_a_refused_edit_and_a_planner_error(ok_plan):
-    assert "Edit refused" in status.details_markdown(ok_plan, 1, refused="tasks[0].position: outside")
+    assert "Edit refused" in status.details_markdown(
+        ok_plan, 1, refused="tasks[0].position: outside"
+    )
     assert "internal error" in status.one_line(None, 1, error="ValueError: x")
 
 
@@ -219,14 +266,21 @@ def test_speed_colours_are_per_vertex_uint8():
     v = np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0]], float)
     c = plan_layers.speed_colors(v, palette.BASE_SLOW, palette.BASE_FAST)
     assert c.shape == (2, 2, 3) and c.dtype == np.uint8
-    assert np.array_equal(c[0, 0], palette.BASE_SLOW) and np.array_equal(c[-1, -1], palette.BASE_FAST)
+    assert np.array_equal(c[0, 0], palette.BASE_SLOW) and np.array_equal(
+        c[-1, -1], palette.BASE_FAST
+    )
 
 
 def test_box_edges_and_points_in_a_yawed_box(simple_scene):
     e = geometry.box_edges([0, 0, 0], [1, 2, 3])
     assert e.shape == (12, 2, 3)
-    assert sorted(np.round(np.linalg.norm(e[:, 1] - e[:, 0], axis=1), 9)) == [1.0] * 4 + [2.0] * 4 + [3.0] * 4
-    o = editing.set_yaw(simple_scene, "block", 90.0).obstacle("block")  # 0.6 x 1.2 turned: 1.2 along x
+    assert (
+        sorted(np.round(np.linalg.norm(e[:, 1] - e[:, 0], axis=1), 9))
+        == [1.0] * 4 + [2.0] * 4 + [3.0] * 4
+    )
+    o = editing.set_yaw(simple_scene, "block", 90.0).obstacle(
+        "block"
+    )  # 0.6 x 1.2 turned: 1.2 along x
     pts = np.array([[0.5, 0.0, 1.4], [0.0, 0.5, 1.4], [0.0, 0.0, 2.5]])
     assert list(geometry.points_in_obstacles(pts, [o])) == [0, -1, -1]
 
@@ -235,18 +289,30 @@ def test_cylinder_mesh_is_closed_and_outward():
     v, f = geometry.cylinder_mesh(0.5, 0.1, n=24)
     assert v.shape == (50, 3) and f.shape == (96, 3)
     vol = sum(np.dot(v[a], np.cross(v[b], v[c])) for a, b, c in f) / 6.0
-    assert vol == pytest.approx(math.pi * 0.25 * 0.1 * (24 / (2 * math.pi)) * math.sin(2 * math.pi / 24))
-    assert np.allclose(np.abs(v[:, 2]), 0.05) and np.isclose(np.linalg.norm(v[:24, :2], axis=1).max(), 0.5)
+    assert vol == pytest.approx(
+        math.pi * 0.25 * 0.1 * (24 / (2 * math.pi)) * math.sin(2 * math.pi / 24)
+    )
+    assert np.allclose(np.abs(v[:, 2]), 0.05) and np.isclose(
+        np.linalg.norm(v[:24, :2], axis=1).max(), 0.5
+    )
 
 
 def test_arrows_of_the_ways_in_and_out(ok_plan):
     a = geometry.arrow_segments([0, 0, 0], [0, 0, 1.0])  # vertical: the head still has a width
     assert a.shape == (3, 2, 3) and np.allclose(a[0], [[0, 0, 0], [0, 0, 1]])
-    assert np.allclose(a[1:, 0], [0, 0, 1]) and np.all(a[1:, 1, 2] < 1) and not np.allclose(a[1, 1], a[2, 1])
+    assert (
+        np.allclose(a[1:, 0], [0, 0, 1])
+        and np.all(a[1:, 1, 2] < 1)
+        and not np.allclose(a[1, 1], a[2, 1])
+    )
     m = ok_plan.manipulations[0]
     way_in, way_out = plan_layers.approach_arrows(m)
-    assert np.allclose(way_in[0], [m.hover_point, m.base_position]), "in: from the hover point to the base"
-    assert np.allclose(way_out[0], [m.base_position, m.depart_point]), "out: from the base to the depart point"
+    assert np.allclose(way_in[0], [m.hover_point, m.base_position]), (
+        "in: from the hover point to the base"
+    )
+    assert np.allclose(way_out[0], [m.base_position, m.depart_point]), (
+        "out: from the base to the depart point"
+    )
     d = way_in[0, 0] - way_in[0, 1]
     assert np.allclose(d / np.linalg.norm(d), m.approach_direction, atol=1e-6)
 
@@ -273,8 +339,21 @@ def test_drawer_fills_every_layer_and_updates_in_place(drawer, simple_scene, ok_
     drawer.draw_plan(ok_plan)
     drawer.draw_robot(robot_pose(ok_plan, 3.0))
     drawer.draw_collision_model(collision_model(ok_plan, 3.0))
-    for key in ("room", "obstacles", "tasks", "start_end", "path", "corridor", "manipulation", "approach",
-                "approach_tubes", "base", "ee", "robot", "collision_model"):
+    for key in (
+        "room",
+        "obstacles",
+        "tasks",
+        "start_end",
+        "path",
+        "corridor",
+        "manipulation",
+        "approach",
+        "approach_tubes",
+        "base",
+        "ee",
+        "robot",
+        "collision_model",
+    ):
         assert drawer.node_names(key), f"layer {key} is empty"
     line = drawer.handle("base", "line")
     box = drawer.handle("obstacles", "o0")
@@ -284,7 +363,9 @@ def test_drawer_fills_every_layer_and_updates_in_place(drawer, simple_scene, ok_
     assert drawer.handle("obstacles", "o0") is box, "a moved obstacle is updated, not re-created"
     assert np.allclose(box.position, (0.0, 0.5, 1.4))
     assert drawer.handle("base", "line") is line
-    assert not np.array_equal(line.colors[0, 0], palette.BASE_SLOW), "a dimmed plan is drawn in pale colours"
+    assert not np.array_equal(line.colors[0, 0], palette.BASE_SLOW), (
+        "a dimmed plan is drawn in pale colours"
+    )
 
 
 def test_drawer_removes_what_is_gone_and_marks_failures(drawer, simple_scene, failed_plan):
@@ -303,14 +384,20 @@ def test_the_drawn_collision_model_switches_across_the_window(drawer, ok_plan):
     m = ok_plan.manipulations[0]
     before, inside = _across(ok_plan, m.t_approach)
     last, after = _across(ok_plan, m.t_depart)
-    for t, names in ((before, ["sphere"]), (inside, ["disk", "polyhedron"]), (last, ["disk", "polyhedron"]),
-                     (after, ["sphere"])):
+    for t, names in (
+        (before, ["sphere"]),
+        (inside, ["disk", "polyhedron"]),
+        (last, ["disk", "polyhedron"]),
+        (after, ["sphere"]),
+    ):
         cm = collision_model(ok_plan, t)
         drawer.draw_collision_model(cm)
         assert drawer.node_names("collision_model") == names, t
         if names == ["sphere"]:
             h = drawer.handle("collision_model", "sphere")
-            assert h.radius == pytest.approx(ok_plan.params.r_S) and np.allclose(h.position, cm.center)
+            assert h.radius == pytest.approx(ok_plan.params.r_S) and np.allclose(
+                h.position, cm.center
+            )
             assert h.opacity < 0.5, "translucent"
         else:
             disk = drawer.handle("collision_model", "disk")
@@ -332,10 +419,16 @@ def test_the_approach_layer_marks_hover_and_depart_points(drawer, example1):
     names = drawer.node_names("approach")
     for k, m in enumerate(p.manipulations):
         assert {f"hover{k}", f"depart{k}"} <= set(names)
-        assert np.allclose(drawer.handle("approach", f"hover{k}").position, m.hover_point, atol=1e-6)
-        assert np.allclose(drawer.handle("approach", f"depart{k}").position, m.depart_point, atol=1e-6)
+        assert np.allclose(
+            drawer.handle("approach", f"hover{k}").position, m.hover_point, atol=1e-6
+        )
+        assert np.allclose(
+            drawer.handle("approach", f"depart{k}").position, m.depart_point, atol=1e-6
+        )
     way_in = np.asarray(drawer.handle("approach", "way_in").points, float)
-    assert np.allclose(way_in[0], [p.manipulations[0].hover_point, p.manipulations[0].base_position], atol=1e-6)
+    assert np.allclose(
+        way_in[0], [p.manipulations[0].hover_point, p.manipulations[0].base_position], atol=1e-6
+    )
     assert np.array_equal(drawer.handle("approach", "way_in").colors[0, 0], palette.APPROACH)
     tubes = [c for c in p.corridor if c.kind == "approach"]
     assert tubes and all(c.task is not None for c in tubes)
@@ -346,7 +439,9 @@ def test_the_approach_layer_marks_hover_and_depart_points(drawer, example1):
     manip = np.asarray(drawer.handle("manipulation", "mesh").vertices, float)
     only = [c for c in p.corridor if c.kind == "manipulation"]
     assert all(np.all(manip @ c.A.T <= c.b + 1e-4, axis=1).any() for c in only)
-    assert not np.any(np.all(manip @ A.T <= b - 1e-3, axis=1)), "the tubes are not in the manipulation mesh"
+    assert not np.any(np.all(manip @ A.T <= b - 1e-3, axis=1)), (
+        "the tubes are not in the manipulation mesh"
+    )
 
 
 def test_the_no_avoidance_layer_draws_the_planners_collision_stretches(drawer, example1):
@@ -362,7 +457,9 @@ def test_the_no_avoidance_layer_draws_the_planners_collision_stretches(drawer, e
     assert np.array_equal(h.colors[0, 0], palette.COLLISION) and h.thickness >= 0.04, "thick red"
     ends = np.asarray(drawer.handle("no_avoidance", "stretch_ends").points, float)
     for st in stretches:
-        assert np.min(np.linalg.norm(ends - np.asarray(st["T_R"]), axis=1)) < 2e-3  # float16 in viser
+        assert (
+            np.min(np.linalg.norm(ends - np.asarray(st["T_R"]), axis=1)) < 2e-3
+        )  # float16 in viser
     assert stretches[0]["obstacle"] in drawer.handle("no_avoidance", "hit0").text
     drawer.draw_no_avoidance(None)
     assert drawer.node_names("no_avoidance") == []
@@ -371,7 +468,9 @@ def test_the_no_avoidance_layer_draws_the_planners_collision_stretches(drawer, e
 def test_the_no_avoidance_default_follows_the_scene_description(simple_scene):
     assert layers.DEFAULT_TOGGLES["no_avoidance"] is False
     assert layers.default_toggles(simple_scene)["no_avoidance"] is False
-    hinted = simple_scene.model_copy(update={"description": "Run with --no-avoidance to see the arm hit it."})
+    hinted = simple_scene.model_copy(
+        update={"description": "Run with --no-avoidance to see the arm hit it."}
+    )
     assert layers.default_toggles(hinted) == dict(layers.DEFAULT_TOGGLES, no_avoidance=True)
     for path in files.bundled_scenes():
         scene = files.read_scene(path)
@@ -383,9 +482,24 @@ def test_the_no_avoidance_default_follows_the_scene_description(simple_scene):
 
 def test_layer_toggles_cover_the_issue(drawer):
     keys = set(layers.LAYER_KEYS)
-    assert {"room", "obstacles", "tasks", "start_end", "path", "corridor", "manipulation", "approach",
-            "approach_tubes", "base", "ee", "collision_model", "collision", "no_avoidance", "robot",
-            "violations"} == keys
+    assert {
+        "room",
+        "obstacles",
+        "tasks",
+        "start_end",
+        "path",
+        "corridor",
+        "manipulation",
+        "approach",
+        "approach_tubes",
+        "base",
+        "ee",
+        "collision_model",
+        "collision",
+        "no_avoidance",
+        "robot",
+        "violations",
+    } == keys
     assert layers.DEFAULT_TOGGLES["no_avoidance"] is False
     assert layers.DEFAULT_TOGGLES["approach"] and layers.DEFAULT_TOGGLES["collision_model"]
     labels = {s.key: s.label for s in layers.LAYERS}

@@ -31,8 +31,10 @@ def page_client(browser, studio):
 
 
 def _input(page, label: str, nth: int = 0):
-    return page.locator(f"xpath=//label[normalize-space()='{label}']/ancestor::div[contains(@class,"
-                        f"'mantine-Flex-root')][1]//input").nth(nth)
+    return page.locator(
+        f"xpath=//label[normalize-space()='{label}']/ancestor::div[contains(@class,"
+        f"'mantine-Flex-root')][1]//input"
+    ).nth(nth)
 
 
 def _until(cond, timeout: float = DEADLINE_S, what: str = "condition"):
@@ -102,7 +104,10 @@ def test_a_parameter_typed_into_the_panel_replans_and_a_bad_one_is_refused(studi
     _until(lambda: "params.r_S" in (studio.refusal or ""), what="the refusal")
     _settle(studio, client)
     assert studio.scene.params == {"base_v_max": 0.7}
-    _until(lambda: "edit refused" in _input(page, "Status").input_value(), what="the refusal on the page")
+    _until(
+        lambda: "edit refused" in _input(page, "Status").input_value(),
+        what="the refusal on the page",
+    )
     _open_folder(page, "Robot and collision loop")
     _open_folder(page, "Parameters")
     studio.set_scene(scene0)
@@ -140,7 +145,10 @@ def test_open_a_bundled_scene_and_refuse_a_bad_upload(studio, page_client, tmp_p
     _open_folder(page, "Scene files")
     studio.gui.files.file.value = "bundled/collision_avoidance.json"
     page.get_by_role("button", name="Open", exact=True).click()
-    _until(lambda: studio.scene_path == files.BUNDLED_DIR / "collision_avoidance.json", what="the file opened")
+    _until(
+        lambda: studio.scene_path == files.BUNDLED_DIR / "collision_avoidance.json",
+        what="the file opened",
+    )
     _settle(studio, client)
     assert studio.plan.scene == studio.scene and studio.plan.ok
     assert "collision_avoidance.json" in page.inner_text("body")
@@ -151,7 +159,10 @@ def test_open_a_bundled_scene_and_refuse_a_bad_upload(studio, page_client, tmp_p
     page.locator("input[type=file]").first.set_input_files(str(bad))
     _until(lambda: studio.refusal and "bad.json" in studio.refusal, what="the refused upload")
     assert studio.snapshot() == before, "a refused file leaves the scene untouched"
-    _until(lambda: "outside bounds" in _input(page, "Status").input_value(), what="the message on the page")
+    _until(
+        lambda: "outside bounds" in _input(page, "Status").input_value(),
+        what="the message on the page",
+    )
     _open_folder(page, "Scene files")
     _settle(studio, client)
 
@@ -167,8 +178,12 @@ def test_the_plots_show_and_their_cursor_follows_the_timeline(studio, page_clien
         studio.set_time(t)
         _settle(studio, client)
         _until(lambda t=t: _cursor_at(page, t / t_end), what=f"the cursor drawn at t = {t:.2f} s")
-    assert studio.plot_handles["base_velocity"].data[-1][np.isfinite(studio.plot_handles["base_velocity"]
-                                                                     .data[-1])].size == 2
+    assert (
+        studio.plot_handles["base_velocity"]
+        .data[-1][np.isfinite(studio.plot_handles["base_velocity"].data[-1])]
+        .size
+        == 2
+    )
     _open_folder(page, "Plots")
 
 
@@ -195,7 +210,9 @@ def test_save_shows_its_confirmation_on_the_page(studio, page_client):
     page, client = page_client
     _settle(studio, client)
     before = studio.snapshot()
-    studio.open_scene(studio.scene, None)  # no file: Save writes untitled.json into the studio's own folder
+    studio.open_scene(
+        studio.scene, None
+    )  # no file: Save writes untitled.json into the studio's own folder
     target = studio.scenes_dir / files.UNTITLED
     show_toasts(page, True)
     try:
@@ -219,7 +236,10 @@ def test_typed_values_are_checked_like_a_scene_file_and_refusals_shown(studio, p
     scene0 = studio.scene
     yaw = _input(page, "Yaw [deg]")
     yaw.fill("-105.5")
-    _until(lambda: studio.scene.obstacle("block").yaw_deg == -105.5, what="a yaw to a tenth of a degree")
+    _until(
+        lambda: studio.scene.obstacle("block").yaw_deg == -105.5,
+        what="a yaw to a tenth of a degree",
+    )
     assert yaw.input_value() == "-105.5"
     yaw.fill("-1000000")
     _until(lambda: studio.scene.obstacle("block").yaw_deg == 80.0, what="the yaw normalised")
@@ -229,8 +249,10 @@ def test_typed_values_are_checked_like_a_scene_file_and_refusals_shown(studio, p
     try:
         _input(page, "Size [m]", 2).fill("6")  # 6 m tall in a 3 m room (its centre stays inside)
         assert "the whole box must stay inside the room" in _toast(page, "would reach z")
-        _until(lambda: "edit refused: obstacles[0].size" in _input(page, "Status").input_value(),
-               what="the refusal in the status line")
+        _until(
+            lambda: "edit refused: obstacles[0].size" in _input(page, "Status").input_value(),
+            what="the refusal in the status line",
+        )
         assert studio.scene is kept
         _open_folder(page, "Parameters")
         _input(page, "base_v_max [m/s]").fill("1000000000")

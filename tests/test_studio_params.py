@@ -17,7 +17,11 @@ def test_every_parameter_has_a_spec_with_its_unit():
     specs = {s.name: s for s in parameters.param_specs()}
     assert set(specs) == set(Params.model_fields)
     assert specs["base_v_max"].label == "base_v_max [m/s]"
-    assert specs["r_S"].unit == "m" and specs["t_grip"].unit == "s" and specs["grasp_cone_deg"].unit == "deg"
+    assert (
+        specs["r_S"].unit == "m"
+        and specs["t_grip"].unit == "s"
+        and specs["grasp_cone_deg"].unit == "deg"
+    )
     assert specs["base_a_max"].unit == "m/s^2" and specs["alpha"].unit == "1/m"
     assert specs["ee_degree"].kind == "int" and specs["workspace"].kind == "choice"
     assert specs["workspace"].options == ("arm", "paper") and specs["rotor_thickness"].unit == "m"
@@ -31,12 +35,17 @@ def test_set_param_validates_and_keeps_defaults_out_of_the_file(simple_scene):
     assert parse_scene(scene_to_dict(s1)) == s1
     s2 = parameters.set_param(s1, "ee_degree", 8.0)  # a number box gives floats
     assert s2.params["ee_degree"] == 8 and isinstance(s2.params["ee_degree"], int)
-    assert parameters.set_param(s2, "r_S", 0.5).params == {"ee_degree": 8}, "the paper value is no override"
+    assert parameters.set_param(s2, "r_S", 0.5).params == {"ee_degree": 8}, (
+        "the paper value is no override"
+    )
     assert parameters.set_param(s2, "workspace", "paper").planner_params().workspace == "paper"
     assert parameters.reset_params(s2).params == {}
-    for name, bad, words in (("r_S", -0.1, "params.r_S"), ("ee_degree", 99, "params.ee_degree"),
-                             ("workspace", "moon", "params.workspace"),
-                             ("approach_elevation_deg", 120.0, "params.approach_elevation_deg")):
+    for name, bad, words in (
+        ("r_S", -0.1, "params.r_S"),
+        ("ee_degree", 99, "params.ee_degree"),
+        ("workspace", "moon", "params.workspace"),
+        ("approach_elevation_deg", 120.0, "params.approach_elevation_deg"),
+    ):
         with pytest.raises(SceneError) as e:
             parameters.set_param(s2, name, bad)
         assert words in str(e.value)
@@ -53,17 +62,23 @@ def test_every_number_out_of_its_documented_range_is_refused_naming_the_range(si
         r = s.range
         assert r == parameters.range_of(s.name) and (r.lo is not None or r.hi is not None), s.name
         assert f"range: {r.words(s.unit)}" in s.hint
-        for bad in ([r.hi * 10 + 1] if r.hi is not None else []) + ([r.lo - 1] if r.lo is not None else []):
+        for bad in ([r.hi * 10 + 1] if r.hi is not None else []) + (
+            [r.lo - 1] if r.lo is not None else []
+        ):
             bad = int(bad) if s.kind == "int" else float(bad)
             with pytest.raises(SceneError) as e:
                 parameters.set_param(simple_scene, s.name, bad)
-            assert e.value.location == f"params.{s.name}" and r.words(s.unit) in e.value.problem, e.value
+            assert e.value.location == f"params.{s.name}" and r.words(s.unit) in e.value.problem, (
+                e.value
+            )
             checked += 1
     assert checked >= 2 * 20
     with pytest.raises(SceneError) as e:
         parameters.set_param(simple_scene, "base_v_max", 1e9)
     hi = Params.model_fields["base_v_max"].metadata
-    assert str(e.value).endswith(f"1e+09 m/s is outside its range, {parameters.range_of('base_v_max').words('m/s')}")
+    assert str(e.value).endswith(
+        f"1e+09 m/s is outside its range, {parameters.range_of('base_v_max').words('m/s')}"
+    )
     assert any(getattr(m, "le", None) == parameters.range_of("base_v_max").hi for m in hi)
 
 
@@ -85,7 +100,10 @@ def test_a_parameter_edit_replans_is_refused_when_invalid_and_undo_restores_scen
     assert not studio.edit(lambda s: parameters.set_param(s, "r_S", -1.0))
     assert studio.scene is scene1 and "params.r_S" in studio.refusal
     _wait(studio)
-    assert studio.status_text.startswith("edit refused") and studio.gui.params.fields["r_S"].value == 0.5
+    assert (
+        studio.status_text.startswith("edit refused")
+        and studio.gui.params.fields["r_S"].value == 0.5
+    )
     # undo / redo: the same scene and the very same plan objects
     assert studio.undo()
     _wait(studio)
@@ -97,7 +115,9 @@ def test_a_parameter_edit_replans_is_refused_when_invalid_and_undo_restores_scen
     # reset to paper values is one undoable edit
     assert studio.edit(parameters.reset_params)
     _wait(studio)
-    assert studio.scene.params == {} and studio.plan is plan0, "same scene as before: the cached plan"
+    assert studio.scene.params == {} and studio.plan is plan0, (
+        "same scene as before: the cached plan"
+    )
     assert studio.undo()
     _wait(studio)
     assert studio.scene.params == {"base_v_max": 0.8}
@@ -129,7 +149,9 @@ def test_a_number_typed_key_by_key_is_one_undo_step(studio):
     _wait(studio)
     scene0 = studio.scene
     for v in (0.6, 0.65, 0.652):
-        assert studio.edit(lambda s, v=v: parameters.set_param(s, "ee_v_max", v), coalesce="param:ee_v_max")
+        assert studio.edit(
+            lambda s, v=v: parameters.set_param(s, "ee_v_max", v), coalesce="param:ee_v_max"
+        )
     assert studio.scene.params == {"ee_v_max": 0.652}
     assert studio.undo() and studio.scene == scene0, "one step back to before the typing"
     _wait(studio)

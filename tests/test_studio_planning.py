@@ -16,6 +16,7 @@ def _planner(calls: list):
     def plan(scene, avoidance=True):
         calls.append((scene.start, avoidance))
         return SimpleNamespace(base=object(), ok=True, avoidance=avoidance)
+
     return plan
 
 
@@ -34,7 +35,9 @@ def test_the_cache_serves_a_known_scene_and_replan_skips_it(simple_scene):
     try:
         first = _run(p, simple_scene, no_avoidance=False)
         assert _run(p, simple_scene, no_avoidance=False) is first and len(calls) == 1
-        assert _run(p, simple_scene, no_avoidance=False, force=True) is not first and len(calls) == 2
+        assert (
+            _run(p, simple_scene, no_avoidance=False, force=True) is not first and len(calls) == 2
+        )
         both = _run(p, simple_scene, no_avoidance=True)
         assert both.no_avoidance.avoidance is False
         assert calls[-2:] == [(simple_scene.start, True), (simple_scene.start, False)]

@@ -27,8 +27,14 @@ def plan(simple_scene):
 
 def test_the_charts_of_a_good_plan_stay_within_their_limits(plan):
     charts = {c.key: c for c in plots.plot_specs(plan)}
-    assert list(charts) == ["base_velocity", "base_acceleration", "ee_velocity", "ee_acceleration", "workspace",
-                            "clearance"]
+    assert list(charts) == [
+        "base_velocity",
+        "base_acceleration",
+        "ee_velocity",
+        "ee_acceleration",
+        "workspace",
+        "clearance",
+    ]
     for c in charts.values():
         assert not c.violated and c.over_count() == 0, c.key
         assert all(len(ln.y) == len(c.t) for ln in c.lines)
@@ -44,12 +50,21 @@ def test_the_charts_of_a_good_plan_stay_within_their_limits(plan):
 def test_a_violation_is_visible_in_the_chart_and_in_3d(plan):
     """The same plan judged against a tighter limit: samples over it become red points, the limit
     line turns red; a failed verifier check gives a red marker where it failed."""
-    tight = plan.params.model_copy(update={"base_v_max": 0.6 * float(np.abs(plan.samples.base_velocity).max())})
+    tight = plan.params.model_copy(
+        update={"base_v_max": 0.6 * float(np.abs(plan.samples.base_velocity).max())}
+    )
     t_bad = float(plan.samples.t[len(plan.samples.t) // 2])
     checks = dict(plan.verification["checks"])
     checks["base_velocity"] = {"ok": False, "worst": 0.1, "at_t": t_bad, "detail": "over"}
-    checks["grasp_cone"] = {"ok": False, "worst": 0.1, "at_t": plan.manipulations[0].t_G, "detail": "out"}
-    bad = dataclasses.replace(plan, params=tight, verification=dict(plan.verification, ok=False, checks=checks))
+    checks["grasp_cone"] = {
+        "ok": False,
+        "worst": 0.1,
+        "at_t": plan.manipulations[0].t_G,
+        "detail": "out",
+    }
+    bad = dataclasses.replace(
+        plan, params=tight, verification=dict(plan.verification, ok=False, checks=checks)
+    )
     c = next(c for c in plots.plot_specs(bad) if c.key == "base_velocity")
     assert c.violated and c.over_count() > 10
     assert all(ln.color == plots.LIMIT_BAD for ln in c.lines if ln.kind == "limit")
@@ -61,7 +76,9 @@ def test_a_violation_is_visible_in_the_chart_and_in_3d(plan):
     k = int(np.searchsorted(plan.samples.t, t_bad))
     assert np.allclose(marks["base_velocity"][0], plan.samples.base_position[k])
     kg = int(np.searchsorted(plan.samples.t, plan.manipulations[0].t_G))
-    assert np.allclose(marks["grasp_cone"][0], plan.samples.ee_position[kg]), "arm checks mark the EE"
+    assert np.allclose(marks["grasp_cone"][0], plan.samples.ee_position[kg]), (
+        "arm checks mark the EE"
+    )
     assert plots.violation_points(plan) == []
 
 
@@ -75,7 +92,9 @@ def test_the_cursor_is_a_vertical_series_at_the_time(plan):
     lo, hi = a["scales"]["y"]["range"]
     assert cur[k[0]] == lo and cur[k[1]] == hi
     vx = a["data"][1]
-    assert vx[k[0]] == pytest.approx(np.interp(3.0, plan.samples.t, plan.samples.base_velocity[:, 0]), abs=1e-3)
+    assert vx[k[0]] == pytest.approx(
+        np.interp(3.0, plan.samples.t, plan.samples.base_velocity[:, 0]), abs=1e-3
+    )
     assert len(a["series"]) == len(a["data"]) and a["scales"]["x"]["time"] is False
 
 
@@ -112,7 +131,9 @@ def test_the_studio_command_takes_a_scenes_folder():
     from planner_core import cli as core_cli
     from studio.cli import _register
 
-    args = core_cli.build_parser(extra=_register).parse_args(["studio", "--scenes-dir", "/tmp/x", "--port", "0"])
+    args = core_cli.build_parser(extra=_register).parse_args(
+        ["studio", "--scenes-dir", "/tmp/x", "--port", "0"]
+    )
     assert args.scenes_dir == "/tmp/x"
     args = core_cli.build_parser(extra=_register).parse_args(["demos"])
     assert args.out == "static"

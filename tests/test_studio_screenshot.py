@@ -21,13 +21,30 @@ def _png(path: Path) -> np.ndarray:
     return np.asarray(Image.open(path).convert("RGB"))
 
 
-def test_screenshot_of_an_infeasible_edit_exits_3_and_shows_the_failure(browser, simple_scene_path, tmp_path,
-                                                                          helpers):
+def test_screenshot_of_an_infeasible_edit_exits_3_and_shows_the_failure(
+    browser, simple_scene_path, tmp_path, helpers
+):
     del browser  # the fixture fails the test clearly when Chromium is missing
     out = tmp_path / "fail.png"
-    r = subprocess.run(CLI + ["screenshot", str(simple_scene_path), "--out", str(out), "--edit", "block=2,0,1.5",
-                              "--time", "5", "--size", "900x600"], cwd=REPO, capture_output=True, text=True,
-                       timeout=180)
+    r = subprocess.run(
+        CLI
+        + [
+            "screenshot",
+            str(simple_scene_path),
+            "--out",
+            str(out),
+            "--edit",
+            "block=2,0,1.5",
+            "--time",
+            "5",
+            "--size",
+            "900x600",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert r.returncode == 3, r.stderr
     assert "FAILED at" in r.stderr and str(out) in r.stderr
     img = _png(out)
@@ -40,6 +57,8 @@ def test_screenshot_in_process_exit_0(browser, simple_scene, tmp_path):
     from studio.screenshot import take_screenshot
 
     out = tmp_path / "ok.png"
-    res = take_screenshot(simple_scene, out, ["task-0=2,0.3,1.0"], time_s=0.0, size="640x480", browser_obj=browser)
+    res = take_screenshot(
+        simple_scene, out, ["task-0=2,0.3,1.0"], time_s=0.0, size="640x480", browser_obj=browser
+    )
     assert res.code == 0, res.message
     assert res.status.startswith("ok") and _png(out).shape == (480, 640, 3)

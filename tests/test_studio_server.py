@@ -20,9 +20,13 @@ from studio.app import PortBusyError, check_port_free
 
 REPO = Path(__file__).resolve().parent.parent
 CLI = [sys.executable, "-c", "import sys; from studio.cli import main; sys.exit(main())"]
-SLOW_HANDLERS = [sys.executable, "-c", "import signal, sys, time; install = signal.signal; "
-                 "signal.signal = lambda *a: (time.sleep(0.5), install(*a))[1]; "
-                 "from studio.cli import main; sys.exit(main())"]
+SLOW_HANDLERS = [
+    sys.executable,
+    "-c",
+    "import signal, sys, time; install = signal.signal; "
+    "signal.signal = lambda *a: (time.sleep(0.5), install(*a))[1]; "
+    "from studio.cli import main; sys.exit(main())",
+]
 """The command with each signal handler installed half a second late: were Ctrl-C's handler set
 after the line that says the studio is up, a SIGINT sent on reading that line would always find
 Python's default handler (exit 130), not only now and then under load."""
@@ -40,14 +44,21 @@ def test_an_edit_replans_through_the_planner(studio):
     assert studio.plan_counter == n + 1
     assert studio.plan.scene.start == (-2.0, 0.5, 1.5) and studio.plan.ok
     assert studio.gui.status.counter.value == studio.plan_counter
-    assert studio.gui.status.status.value == studio.status_text and studio.status_text.startswith("ok")
-    assert np.allclose(studio.gizmos.handle("start").position, (-2.0, 0.5, 1.5)), "the gizmo follows the edit"
+    assert studio.gui.status.status.value == studio.status_text and studio.status_text.startswith(
+        "ok"
+    )
+    assert np.allclose(studio.gizmos.handle("start").position, (-2.0, 0.5, 1.5)), (
+        "the gizmo follows the edit"
+    )
 
 
-@pytest.mark.parametrize("name,xyz,words", [
-    ("task-0", (9.0, 0.0, 1.0), "tasks[0].position"),
-    ("nobody", (0.0, 0.0, 1.0), "unknown name"),
-])
+@pytest.mark.parametrize(
+    "name,xyz,words",
+    [
+        ("task-0", (9.0, 0.0, 1.0), "tasks[0].position"),
+        ("nobody", (0.0, 0.0, 1.0), "unknown name"),
+    ],
+)
 def test_a_refused_edit_keeps_the_scene_and_says_why(studio, name, xyz, words):
     _wait(studio)
     before = studio.scene
@@ -101,7 +112,9 @@ def test_a_drag_replans_while_moving_ends_on_the_final_state_and_is_one_undo_ste
     assert studio.undo()
     assert studio.scene == start
     _wait(studio)
-    assert studio.plan.scene == start and studio.plan is plan_before, "undo brings back the very plan"
+    assert studio.plan.scene == start and studio.plan is plan_before, (
+        "undo brings back the very plan"
+    )
     assert studio.redo()
     _wait(studio)
     assert studio.plan is after
@@ -152,14 +165,21 @@ def test_the_timeline_switches_the_collision_model_at_t_approach_and_t_depart(st
     inside = float(t[np.searchsorted(t, m.t_approach + 1e-9)])
     after = float(t[np.searchsorted(t, m.t_depart + 1e-9)])
     try:
-        for when, names, words in ((before, ["sphere"], "flying sphere"),
-                                   (inside, ["disk", "polyhedron"], f"rotor disk + shape polyhedron (task-{m.index})"),
-                                   (after, ["sphere"], "flying sphere")):
+        for when, names, words in (
+            (before, ["sphere"], "flying sphere"),
+            (inside, ["disk", "polyhedron"], f"rotor disk + shape polyhedron (task-{m.index})"),
+            (after, ["sphere"], "flying sphere"),
+        ):
             studio.set_time(when)
             _wait(studio)
             assert studio.drawer.node_names("collision_model") == names, when
             assert studio.gui.timeline.model.value.startswith(words)
-            assert studio.gui.timeline.phase.value in ("flying", "reaching", "gripping", "retracting")
+            assert studio.gui.timeline.phase.value in (
+                "flying",
+                "reaching",
+                "gripping",
+                "retracting",
+            )
     finally:
         studio.set_time(0.0)
         _wait(studio)
@@ -170,12 +190,17 @@ def test_example_1_shows_the_no_avoidance_comparison_by_default(tmp_path, simple
     from studio.app import StudioServer
 
     path = files.BUNDLED_DIR / "collision_avoidance.json"
-    st = StudioServer(files.read_scene(path), path, scenes_dir=tmp_path, planner_process=False, autosave=False)
+    st = StudioServer(
+        files.read_scene(path), path, scenes_dir=tmp_path, planner_process=False, autosave=False
+    )
     assert st.toggles["no_avoidance"], "the scene's description mentions --no-avoidance"
     st.start("127.0.0.1", 0)
     try:
         _wait(st)
-        assert st.gui.layers.checkboxes["no_avoidance"].value and st.drawer.roots["no_avoidance"].visible
+        assert (
+            st.gui.layers.checkboxes["no_avoidance"].value
+            and st.drawer.roots["no_avoidance"].visible
+        )
         na = st.no_avoidance_plan
         assert na is not None and na.no_avoidance
         assert {"line", "stretches", "hit0"} <= set(st.drawer.node_names("no_avoidance"))
@@ -205,8 +230,13 @@ def test_a_busy_port_is_an_error_naming_it():
     try:
         with pytest.raises(PortBusyError, match=str(port)):
             check_port_free("127.0.0.1", port)
-        r = subprocess.run(CLI + ["studio", "--port", str(port)], cwd=REPO, capture_output=True, text=True,
-                           timeout=60)
+        r = subprocess.run(
+            CLI + ["studio", "--port", str(port)],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         assert r.returncode == 2
         assert f"port {port}" in r.stderr and "busy" in r.stderr
     finally:
@@ -214,8 +244,13 @@ def test_a_busy_port_is_an_error_naming_it():
 
 
 def test_studio_command_defaults_binds_loopback_and_stops_on_ctrl_c(tmp_path):
-    p = subprocess.Popen(SLOW_HANDLERS + ["studio", "--port", "0"], cwd=REPO, stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        SLOW_HANDLERS + ["studio", "--port", "0"],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         line = p.stdout.readline()
         assert "aerial_transport.json" in line and "http://127.0.0.1:" in line, line
@@ -229,8 +264,13 @@ def test_studio_command_defaults_binds_loopback_and_stops_on_ctrl_c(tmp_path):
 
 
 def test_studio_command_warns_when_not_on_loopback(simple_scene_path):
-    p = subprocess.Popen(CLI + ["studio", str(simple_scene_path), "--host", "0.0.0.0", "--port", "0"], cwd=REPO,
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        CLI + ["studio", str(simple_scene_path), "--host", "0.0.0.0", "--port", "0"],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         p.stdout.readline()
         p.send_signal(signal.SIGINT)
@@ -241,18 +281,26 @@ def test_studio_command_warns_when_not_on_loopback(simple_scene_path):
             p.kill()
 
 
-@pytest.mark.parametrize("args,words", [
-    (["--edit", "nobody=1,2,3"], "unknown name 'nobody'"),
-    (["--edit", "block=1,2"], "three numbers"),
-    (["--edit", "block=1,2,x"], "not three numbers"),
-    (["--edit", "task-3=0,0,1"], "no task 'task-3'"),
-    (["--edit", "start=0,0,99"], "outside bounds"),
-    (["--size", "big"], "WIDTHxHEIGHT"),
-])
+@pytest.mark.parametrize(
+    "args,words",
+    [
+        (["--edit", "nobody=1,2,3"], "unknown name 'nobody'"),
+        (["--edit", "block=1,2"], "three numbers"),
+        (["--edit", "block=1,2,x"], "not three numbers"),
+        (["--edit", "task-3=0,0,1"], "no task 'task-3'"),
+        (["--edit", "start=0,0,99"], "outside bounds"),
+        (["--size", "big"], "WIDTHxHEIGHT"),
+    ],
+)
 def test_screenshot_refuses_bad_input_with_exit_2(simple_scene_path, tmp_path, args, words):
     out = tmp_path / "shot.png"
-    r = subprocess.run(CLI + ["screenshot", str(simple_scene_path), "--out", str(out)] + args, cwd=REPO,
-                       capture_output=True, text=True, timeout=60)
+    r = subprocess.run(
+        CLI + ["screenshot", str(simple_scene_path), "--out", str(out)] + args,
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode == 2, r.stderr
     assert words in r.stderr
     assert not out.exists()
@@ -260,8 +308,14 @@ def test_screenshot_refuses_bad_input_with_exit_2(simple_scene_path, tmp_path, a
 
 def test_screenshot_without_chromium_says_how_to_install_it(simple_scene_path, tmp_path):
     env = dict(os.environ, AERIAL_PNP_CHROMIUM=str(tmp_path / "no-chromium"))
-    r = subprocess.run(CLI + ["screenshot", str(simple_scene_path), "--out", str(tmp_path / "x.png")], cwd=REPO,
-                       capture_output=True, text=True, timeout=60, env=env)
+    r = subprocess.run(
+        CLI + ["screenshot", str(simple_scene_path), "--out", str(tmp_path / "x.png")],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=env,
+    )
     assert r.returncode == 2
     assert "apt-get install chromium" in r.stderr
 
@@ -269,7 +323,10 @@ def test_screenshot_without_chromium_says_how_to_install_it(simple_scene_path, t
 def test_a_bad_scene_file_is_exit_2(tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text('{"bounds": {"min": [0, 0, 0], "max": [1, 1, 1]}, "start": [5, 0, 0]}')
-    for cmd in (["studio", str(bad), "--port", "0"], ["screenshot", str(bad), "--out", str(tmp_path / "x.png")]):
+    for cmd in (
+        ["studio", str(bad), "--port", "0"],
+        ["screenshot", str(bad), "--out", str(tmp_path / "x.png")],
+    ):
         r = subprocess.run(CLI + cmd, cwd=REPO, capture_output=True, text=True, timeout=60)
         assert r.returncode == 2 and "start" in r.stderr, r.stderr
 
@@ -288,6 +345,7 @@ class _Client:
         class Handle:
             def remove(self):
                 me.removed += 1
+
         self.shown.append((title, body, color))
         return Handle()
 
@@ -298,13 +356,17 @@ def test_a_toast_goes_to_every_browser_and_never_raises():
     ok, gone = _Client(), _Client(fails=True)
     server = type("S", (), {"get_clients": lambda self: {1: ok, 2: gone}})()
     n = Notifier(server)
-    assert n.send("Scene", "saved x.json", 3.0, color="green") == 1, "the failing browser is skipped"
+    assert n.send("Scene", "saved x.json", 3.0, color="green") == 1, (
+        "the failing browser is skipped"
+    )
     assert ok.shown == [("Scene", "saved x.json", "green")]
     n.send("Edit refused", "params.r_S: ...", key="refusal")
     n.send("Edit refused", "obstacles[0].size: ...", key="refusal")
     assert ok.removed == 1, "a keyed toast replaces the one before it"
     assert Notifier(None).send("Scene", "saved") == 0
-    broken = type("S", (), {"get_clients": lambda self: (_ for _ in ()).throw(RuntimeError("stopping"))})()
+    broken = type(
+        "S", (), {"get_clients": lambda self: (_ for _ in ()).throw(RuntimeError("stopping"))}
+    )()
     assert Notifier(broken).send("Scene", "saved") == 0
 
 
@@ -317,17 +379,28 @@ def test_the_studio_notifies_each_client_and_says_a_refusal(studio, monkeypatch)
     assert not studio.edit(lambda s: editing.resize(s, "block", (1000.0, 1.2, 1.2)))
     studio.notify_refusal()
     title, body, color = browser.shown[-1]
-    assert title == "Edit refused" and color == "red" and body.startswith("obstacles[0].size: 'block' would reach")
+    assert (
+        title == "Edit refused"
+        and color == "red"
+        and body.startswith("obstacles[0].size: 'block' would reach")
+    )
     monkeypatch.setattr(studio.session, "refusal", None)
 
 
 def test_an_aborted_connection_logs_nothing_and_other_handshake_failures_still_do(studio):
     import logging
 
-    from studio.notify import ABORTED_HANDSHAKE, WEBSOCKETS_LOGGER, AbortedHandshakes, quiet_aborted_handshakes
+    from studio.notify import (
+        ABORTED_HANDSHAKE,
+        WEBSOCKETS_LOGGER,
+        AbortedHandshakes,
+        quiet_aborted_handshakes,
+    )
 
     _wait(studio)
-    installed = [f for f in logging.getLogger(WEBSOCKETS_LOGGER).filters if isinstance(f, AbortedHandshakes)]
+    installed = [
+        f for f in logging.getLogger(WEBSOCKETS_LOGGER).filters if isinstance(f, AbortedHandshakes)
+    ]
     assert len(installed) == 1, "the studio's start installs the filter"
     quiet = quiet_aborted_handshakes()
     assert quiet is installed[0], "once per process"
@@ -338,7 +411,10 @@ def test_an_aborted_connection_logs_nothing_and_other_handshake_failures_still_d
     logger.addHandler(catch)
     try:
         dropped = quiet.dropped
-        for payload in (b"", b"GET / HTTP/1.1\r\nHost: x\r\n"):  # closed before, and within, the request
+        for payload in (
+            b"",
+            b"GET / HTTP/1.1\r\nHost: x\r\n",
+        ):  # closed before, and within, the request
             with socket.create_connection(("127.0.0.1", studio.port)) as s:
                 s.sendall(payload)
         deadline = time.monotonic() + 30
@@ -354,7 +430,10 @@ def test_an_aborted_connection_logs_nothing_and_other_handshake_failures_still_d
             raise exc
         except BaseException:
             import sys
-            return logging.LogRecord(WEBSOCKETS_LOGGER, logging.ERROR, __file__, 1, msg, None, sys.exc_info())
+
+            return logging.LogRecord(
+                WEBSOCKETS_LOGGER, logging.ERROR, __file__, 1, msg, None, sys.exc_info()
+            )
 
     def caused_by(cause: BaseException) -> BaseException:
         e = ValueError("did not receive a valid HTTP request")
@@ -364,6 +443,14 @@ def test_an_aborted_connection_logs_nothing_and_other_handshake_failures_still_d
     f = AbortedHandshakes()
     assert not f.filter(record(caused_by(EOFError("stream ends after 0 bytes"))))
     assert not f.filter(record(caused_by(ConnectionResetError())))
-    assert f.filter(record(caused_by(ValueError("unsupported HTTP method")))), "a malformed request is still logged"
-    assert f.filter(record(caused_by(EOFError()), "connection handler failed")), "and any other message"
-    assert f.filter(logging.LogRecord(WEBSOCKETS_LOGGER, logging.ERROR, __file__, 1, ABORTED_HANDSHAKE, None, None))
+    assert f.filter(record(caused_by(ValueError("unsupported HTTP method")))), (
+        "a malformed request is still logged"
+    )
+    assert f.filter(record(caused_by(EOFError()), "connection handler failed")), (
+        "and any other message"
+    )
+    assert f.filter(
+        logging.LogRecord(
+            WEBSOCKETS_LOGGER, logging.ERROR, __file__, 1, ABORTED_HANDSHAKE, None, None
+        )
+    )

@@ -15,8 +15,14 @@ from studio.session import Session
 def session(simple_scene, tmp_path):
     marks: list[Change] = []
     planned: list[tuple] = []
-    s = Session(simple_scene, None, tmp_path, False, marks.append,
-                lambda scene, t0, phase: planned.append((scene, phase)))
+    s = Session(
+        simple_scene,
+        None,
+        tmp_path,
+        False,
+        marks.append,
+        lambda scene, t0, phase: planned.append((scene, phase)),
+    )
     return s, marks, planned
 
 
@@ -55,5 +61,9 @@ def test_a_refused_drag_end_puts_the_gizmos_back_and_replans_the_kept_scene(sess
     assert s.apply_edit("block", (0.0, 0.3, 1.4), phase="update")
     kept = s.scene
     assert not s.apply_edit("block", (0.0, 99.0, 1.4), phase="end")
-    assert s.scene is kept and marks[-2:] == [Change.STATUS, Change.GIZMOS] and planned[-1] == (kept, "end")
+    assert (
+        s.scene is kept
+        and marks[-2:] == [Change.STATUS, Change.GIZMOS]
+        and planned[-1] == (kept, "end")
+    )
     assert s.undo() and s.scene.obstacle("block").center == (0.0, 0.0, 1.4)

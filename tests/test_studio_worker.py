@@ -127,7 +127,6 @@ def test_stop_ends_the_thread_and_wait_idle_returns():
 @pytest.mark.parametrize("n", [1, 2])
 def test_planner_process_plans_like_the_function(simple_scene, n):
     from planner_core.pipeline import plan
-
     from studio.worker import PlannerProcess
 
     proc = PlannerProcess()

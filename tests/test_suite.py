@@ -63,8 +63,22 @@ def serial(tmp_path_factory, simple_scene_path) -> Path:
     out = tmp_path_factory.mktemp("serial") / "suite"
     err = io.StringIO()
     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
-        rc = main(["-q", "suite", "--n", "3", "--seed", SEED, "--out", str(out), *SMALL, "--ablate", "avoidance",
-                   str(simple_scene_path)])
+        rc = main(
+            [
+                "-q",
+                "suite",
+                "--n",
+                "3",
+                "--seed",
+                SEED,
+                "--out",
+                str(out),
+                *SMALL,
+                "--ablate",
+                "avoidance",
+                str(simple_scene_path),
+            ]
+        )
     assert rc == EXIT_OK, err.getvalue()
     return out
 
@@ -76,7 +90,18 @@ def copy_of(folder: Path, tmp_path: Path) -> Path:
 
 
 def args_of(folder: Path, simple_scene_path) -> list[str]:
-    return ["--n", "3", "--seed", SEED, "--out", str(folder), *SMALL, "--ablate", "avoidance", str(simple_scene_path)]
+    return [
+        "--n",
+        "3",
+        "--seed",
+        SEED,
+        "--out",
+        str(folder),
+        *SMALL,
+        "--ablate",
+        "avoidance",
+        str(simple_scene_path),
+    ]
 
 
 # --------------------------------------------------------------------------- records, summary, report
@@ -85,20 +110,30 @@ def test_a_small_suite_writes_its_records_summary_and_report(serial):
     recs = data["records"]
     assert data["format"] == "aerial-pnp/suite-results@1"
     assert [(r["scene"], r["configuration"]) for r in recs] == [
-        (s, c) for s in ("gen-00000", "gen-00001", "gen-00002", "file-simple") for c in ("full", "no-avoidance")]
+        (s, c)
+        for s in ("gen-00000", "gen-00001", "gen-00002", "file-simple")
+        for c in ("full", "no-avoidance")
+    ]
     for r in recs:
         assert (serial / r["file"]).is_file()
         assert r["status"] in ("ok", "failed") and (r["failure"] is None) == (r["status"] == "ok")
         assert r["timing"]["planning_ms"] > 0 and "verify" in r["timing"]["stages_ms"]
         if r["status"] == "ok":
-            assert r["verified"] and r["flight_s"] > 0 and r["bound_ratio"] >= 1.0 and r["min_clearance_m"] >= 0
+            assert (
+                r["verified"]
+                and r["flight_s"] > 0
+                and r["bound_ratio"] >= 1.0
+                and r["min_clearance_m"] >= 0
+            )
     full = [r for r in recs if r["configuration"] == "full"]
     assert all(r["status"] == "ok" for r in full), [r["failure"] for r in full]
     assert sum(r["collision_iterations"] for r in full) > 0
     # no avoidance: one EE QP, no loop; where the arm would hit something it fails at "collision"
     for r in recs:
         if r["configuration"] == "no-avoidance" and r["failure"]:
-            assert r["failure"]["stage"] in ("collision", "verify") and r["colliding_tasks"] + len(r["failed_checks"])
+            assert r["failure"]["stage"] in ("collision", "verify") and r["colliding_tasks"] + len(
+                r["failed_checks"]
+            )
     s = data["summary"]["configurations"]
     assert set(s) == {"full", "no-avoidance"}
     f = s["full"]
@@ -107,8 +142,12 @@ def test_a_small_suite_writes_its_records_summary_and_report(serial):
     assert f["planning_ms"]["p50"] == pytest.approx(np.percentile(times, 50), abs=1e-3)
     assert f["planning_ms"]["p95"] == pytest.approx(np.percentile(times, 95), abs=1e-3)
     assert f["planning_ms"]["max"] == pytest.approx(max(times), abs=1e-3)
-    assert f["bound_ratio"]["p50"] == pytest.approx(np.median([r["bound_ratio"] for r in full]), abs=1e-6)
-    assert f["min_clearance_m"]["min"] == pytest.approx(min(r["min_clearance_m"] for r in full), abs=1e-6)
+    assert f["bound_ratio"]["p50"] == pytest.approx(
+        np.median([r["bound_ratio"] for r in full]), abs=1e-6
+    )
+    assert f["min_clearance_m"]["min"] == pytest.approx(
+        min(r["min_clearance_m"] for r in full), abs=1e-6
+    )
     na = s["no-avoidance"]
     assert sum(na["failures_by_stage"].values()) == na["records"] - na["ok"]
     assert sum(na["failures_by_cause"].values()) == na["records"] - na["ok"]
@@ -117,7 +156,9 @@ def test_a_small_suite_writes_its_records_summary_and_report(serial):
     # the scenes are ordinary scene files
     from planner_core.scene import load_scene
 
-    assert len(list((serial / "scenes").glob("*.json"))) == 3  # the scene file given is linked, not copied
+    assert (
+        len(list((serial / "scenes").glob("*.json"))) == 3
+    )  # the scene file given is linked, not copied
     assert recs[-1]["file"] == str(Path(recs[-1]["source"]).resolve())
     load_scene(serial / "scenes" / "gen-00002.json")
     # the journal: its header and one line per record
@@ -130,16 +171,24 @@ def test_the_report_is_self_contained(serial):
     assert "<script" not in page and "<link" not in page and "src=" not in page
     assert "http://" not in page.replace('xmlns="http://www.w3.org/2000/svg"', "")
     assert "https://" not in page
-    for words in ("Success rate against clutter density", "Planning time against clutter density",
-                  "Failures by stage and cause", "Flight time over the time-optimal bound", "Minimum clearance",
-                  "Collision-loop iterations", "scenes/gen-00000.json"):
+    for words in (
+        "Success rate against clutter density",
+        "Planning time against clutter density",
+        "Failures by stage and cause",
+        "Flight time over the time-optimal bound",
+        "Minimum clearance",
+        "Collision-loop iterations",
+        "scenes/gen-00000.json",
+    ):
         assert words in page
     for r in results(serial)["records"]:  # every failure is listed, with a link to its scene file
         if r["failure"]:
             assert f"href='{r['file']}'" in page
 
 
-def test_a_rerun_plans_nothing_and_a_larger_n_only_the_new_scenes(serial, tmp_path, capsys, simple_scene_path):
+def test_a_rerun_plans_nothing_and_a_larger_n_only_the_new_scenes(
+    serial, tmp_path, capsys, simple_scene_path
+):
     folder = copy_of(serial, tmp_path)
     before = results(folder)["records"]
     rc, out, err = suite(args_of(folder, simple_scene_path), capsys)
@@ -153,7 +202,9 @@ def test_a_rerun_plans_nothing_and_a_larger_n_only_the_new_scenes(serial, tmp_pa
     assert [r["scene"] for r in results(folder)["records"]].count("gen-00003") == 2
 
 
-def test_the_progress_bar_is_drawn_on_a_terminal_and_counts_what_is_reused(serial, tmp_path, simple_scene_path):
+def test_the_progress_bar_is_drawn_on_a_terminal_and_counts_what_is_reused(
+    serial, tmp_path, simple_scene_path
+):
     import contextlib
     import io
 
@@ -165,7 +216,9 @@ def test_the_progress_bar_is_drawn_on_a_terminal_and_counts_what_is_reused(seria
 
     folder = copy_of(serial, tmp_path)
     lines = journal_lines(folder)
-    (folder / "journal.jsonl").write_text("\n".join(lines[:-1]) + "\n", encoding="utf-8")  # one record to plan again
+    (folder / "journal.jsonl").write_text(
+        "\n".join(lines[:-1]) + "\n", encoding="utf-8"
+    )  # one record to plan again
     argv = args_of(folder, simple_scene_path)
     err = Tty()
     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
@@ -185,8 +238,13 @@ def test_a_killed_suite_resumes_without_planning_again(serial, tmp_path, capsys,
     out = tmp_path / "killed"
     argv = ["--n", "4", "--seed", SEED, "--out", str(out), *SMALL]
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    proc = subprocess.Popen([sys.executable, "-m", "planner_core.cli", "-q", "suite", *argv], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "planner_core.cli", "-q", "suite", *argv],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.monotonic() + 120
     try:
         while time.monotonic() < deadline:
@@ -212,7 +270,11 @@ def test_a_killed_suite_resumes_without_planning_again(serial, tmp_path, capsys,
     for r in kept:  # the killed run's records, as it wrote them (its run id, its timings)
         assert recs[r["key"]] == r
     assert len({r["timing"]["run"] for r in recs.values()}) == 2
-    clean = [r for r in results(serial)["records"] if r["configuration"] == "full" and r["source"] == "generated"]
+    clean = [
+        r
+        for r in results(serial)["records"]
+        if r["configuration"] == "full" and r["source"] == "generated"
+    ]
     assert strip(clean) == strip(list(recs.values())[:3])
 
 
@@ -234,13 +296,15 @@ def test_a_signal_the_planner_swallows_still_stops_the_suite():
 
 
 # --------------------------------------------------------------------------- untrusted files
-def test_an_unfinished_last_line_is_dropped_and_that_record_alone_planned_again(serial, tmp_path, capsys,
-                                                                               simple_scene_path):
+def test_an_unfinished_last_line_is_dropped_and_that_record_alone_planned_again(
+    serial, tmp_path, capsys, simple_scene_path
+):
     folder = copy_of(serial, tmp_path)
     lines = journal_lines(folder)
     # what a kill during a write leaves: the last record cut short, no newline
-    (folder / "journal.jsonl").write_text("\n".join(lines[:-1]) + "\n" + lines[-1][: len(lines[-1]) // 2],
-                                          encoding="utf-8")
+    (folder / "journal.jsonl").write_text(
+        "\n".join(lines[:-1]) + "\n" + lines[-1][: len(lines[-1]) // 2], encoding="utf-8"
+    )
     rc, out, err = suite(args_of(folder, simple_scene_path), capsys)
     assert rc == EXIT_OK and "1 planned now, 7 from the journal" in out, out + err
     assert len(journal_lines(folder)) == len(lines)
@@ -254,19 +318,29 @@ def test_a_corrupted_record_is_not_trusted(serial, tmp_path, capsys, simple_scen
     line["record"]["flight_s"] = 1.0  # valid JSON, a plausible value: only the checksum can tell
     lines[3] = json.dumps(line)
     (folder / "journal.jsonl").write_text("\n".join(lines) + "\n", encoding="utf-8")
-    rc, out, err = suite(args_of(folder, simple_scene_path), capsys, quiet=False)  # the warning is shown
+    rc, out, err = suite(
+        args_of(folder, simple_scene_path), capsys, quiet=False
+    )  # the warning is shown
     assert rc == EXIT_OK
     assert "line 4: checksum mismatch" in err and "journal.jsonl.corrupt-1" in err
     assert "1 planned now, 7 from the journal" in out
-    assert (folder / "journal.jsonl.corrupt-1").read_text(encoding="utf-8").splitlines()[3] == lines[3]
+    assert (folder / "journal.jsonl.corrupt-1").read_text(encoding="utf-8").splitlines()[
+        3
+    ] == lines[3]
     fixed = {r["key"]: r for r in results(folder)["records"]}
     assert fixed[line["key"]]["flight_s"] != 1.0
 
 
-@pytest.mark.parametrize("content,words", [
-    ("not a journal\n", "is not a suite journal"),
-    ('{"format": "aerial-pnp/suite-journal@1", "identity": {}, "sha256": "0"}\n', "fails its checksum"),
-])
+@pytest.mark.parametrize(
+    "content,words",
+    [
+        ("not a journal\n", "is not a suite journal"),
+        (
+            '{"format": "aerial-pnp/suite-journal@1", "identity": {}, "sha256": "0"}\n',
+            "fails its checksum",
+        ),
+    ],
+)
 def test_a_foreign_or_broken_journal_is_refused_and_left_alone(tmp_path, capsys, content, words):
     folder = tmp_path / "d"
     folder.mkdir()
@@ -285,7 +359,9 @@ def test_another_suites_folder_is_refused(serial, tmp_path, capsys):
     assert (folder / "journal.jsonl").read_bytes() == before
 
 
-def test_results_json_edited_is_moved_aside_and_rewritten(serial, tmp_path, capsys, simple_scene_path):
+def test_results_json_edited_is_moved_aside_and_rewritten(
+    serial, tmp_path, capsys, simple_scene_path
+):
     folder = copy_of(serial, tmp_path)
     data = results(folder)
     data["summary"]["configurations"]["full"]["success_rate"] = 0.5
@@ -317,16 +393,35 @@ def test_two_suites_never_write_one_folder(tmp_path, capsys):
     folder = tmp_path / "d"
     folder.mkdir()
     argv = ["--n", "1", "--seed", SEED, "--out", str(folder), *SMALL]
-    with Journal(folder, identity(SuiteOptions(out=folder, n=1, seed=int(SEED), room=4.5, max_tasks=2))):
+    with Journal(
+        folder, identity(SuiteOptions(out=folder, n=1, seed=int(SEED), room=4.5, max_tasks=2))
+    ):
         rc, out, err = suite(argv, capsys)
     assert rc == EXIT_INVALID and "another aerial-pnp suite is writing in this folder" in err
 
 
 # --------------------------------------------------------------------------- Dask
-def test_two_local_dask_workers_give_the_serial_records(serial, tmp_path, capsys, simple_scene_path):
+def test_two_local_dask_workers_give_the_serial_records(
+    serial, tmp_path, capsys, simple_scene_path
+):
     folder = tmp_path / "dask"
-    rc, out, err = suite(["--n", "2", "--seed", SEED, "--out", str(folder), *SMALL, "--ablate", "avoidance",
-                          str(simple_scene_path), "--workers", "2"], capsys)
+    rc, out, err = suite(
+        [
+            "--n",
+            "2",
+            "--seed",
+            SEED,
+            "--out",
+            str(folder),
+            *SMALL,
+            "--ablate",
+            "avoidance",
+            str(simple_scene_path),
+            "--workers",
+            "2",
+        ],
+        capsys,
+    )
     assert rc == EXIT_OK, err
     mine, theirs = results(folder)["records"], results(serial)["records"]
     assert strip(mine) == strip(theirs[:4] + theirs[6:])  # gen-00000, gen-00001 and the scene file
@@ -344,13 +439,31 @@ def test_an_existing_cluster_gets_the_same_work_on_loopback_only(serial, tmp_pat
     cluster = local_cluster(1)
     try:
         me = psutil.Process()
-        listening = [c.laddr for p in [me, *me.children(recursive=True)] for c in p.net_connections("inet")
-                     if c.status == psutil.CONN_LISTEN]
+        listening = [
+            c.laddr
+            for p in [me, *me.children(recursive=True)]
+            for c in p.net_connections("inet")
+            if c.status == psutil.CONN_LISTEN
+        ]
         assert listening and all(a.ip == "127.0.0.1" for a in listening), listening
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
         folder = tmp_path / "remote"
-        rc, out, err = suite(["--n", "1", "--seed", SEED, "--out", str(folder), *SMALL, "--ablate", "avoidance",
-                              "--scheduler", cluster.scheduler_address], capsys)
+        rc, out, err = suite(
+            [
+                "--n",
+                "1",
+                "--seed",
+                SEED,
+                "--out",
+                str(folder),
+                *SMALL,
+                "--ablate",
+                "avoidance",
+                "--scheduler",
+                cluster.scheduler_address,
+            ],
+            capsys,
+        )
         assert rc == EXIT_OK, err
         with Client(cluster) as c:
             (worker_pid,) = c.run(os.getpid).values()
@@ -365,18 +478,38 @@ def test_a_scheduler_nobody_listens_at_is_one_line(tmp_path, capsys):
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]  # free once closed
-    rc, out, err = suite(["--n", "1", "--out", str(tmp_path / "d"), "--scheduler", f"tcp://127.0.0.1:{port}"], capsys)
+    rc, out, err = suite(
+        ["--n", "1", "--out", str(tmp_path / "d"), "--scheduler", f"tcp://127.0.0.1:{port}"], capsys
+    )
     assert rc == EXIT_INVALID and "cannot connect" in err and len(err.strip().splitlines()) == 1
 
 
 # --------------------------------------------------------------------------- sweeps and options
 def test_a_sweep_plans_the_cartesian_product_with_its_overrides(tmp_path, capsys):
     folder = tmp_path / "sweep"
-    rc, out, err = suite(["--n", "1", "--seed", SEED, "--out", str(folder), *SMALL, "--max-tasks", "1",
-                          "--sweep", "base_v_max=0.5,1.0", "--sweep", "r_S=0.45,0.5"], capsys)
+    rc, out, err = suite(
+        [
+            "--n",
+            "1",
+            "--seed",
+            SEED,
+            "--out",
+            str(folder),
+            *SMALL,
+            "--max-tasks",
+            "1",
+            "--sweep",
+            "base_v_max=0.5,1.0",
+            "--sweep",
+            "r_S=0.45,0.5",
+        ],
+        capsys,
+    )
     assert rc == EXIT_OK, err
     recs = results(folder)["records"]
-    assert [r["params"] for r in recs] == [{"base_v_max": v, "r_S": r} for v in (0.5, 1.0) for r in (0.45, 0.5)]
+    assert [r["params"] for r in recs] == [
+        {"base_v_max": v, "r_S": r} for v in (0.5, 1.0) for r in (0.45, 0.5)
+    ]
     assert [r["configuration"] for r in recs][0] == "full base_v_max=0.5 r_S=0.45"
     assert len({r["key"] for r in recs}) == 4
     ok = [r for r in recs if r["status"] == "ok"]
@@ -385,34 +518,53 @@ def test_a_sweep_plans_the_cartesian_product_with_its_overrides(tmp_path, capsys
     assert slow and fast and min(slow) > max(fast)  # the override reached the planner
 
 
-@pytest.mark.parametrize("argv,words", [
-    (["--out", "{d}"], "nothing to plan"),
-    (["--n", "-1", "--out", "{d}"], "argument --n: -1 is not within 0 to 100000"),
-    (["--n", "x", "--out", "{d}"], "argument --n: 'x' is not an integer"),
-    (["--n", "2"], "the following arguments are required: --out"),
-    (["--n", "1", "--out", "{d}", "--ablate", "shape-model"], "no switch for its near-task shape model"),
-    (["--n", "1", "--out", "{d}", "--ablate", "speed"], "is not an ablation"),
-    (["--n", "1", "--out", "{d}", "--sweep", "r_S=abc"], "r_S='abc': not a number"),
-    (["--n", "1", "--out", "{d}", "--sweep", "nope=1"], "'nope' is not a planner parameter"),
-    (["--n", "1", "--out", "{d}", "--sweep", "r_S=9"], "r_S=9: Input should be less than or equal to 5"),
-    (["--n", "1", "--out", "{d}", "--sweep", "base_a_max=12"], "must be below gravity"),
-    (["--n", "1", "--out", "{d}", "--sweep", "collision_max_iterations=2.5"], "not an integer"),
-    (["--n", "1", "--out", "{d}", "--sweep", "r_S=0.5", "--sweep", "r_S=0.4"], "swept twice"),
-    (["--n", "1", "--out", "{d}", "--workers", "0"], "argument --workers: 0 is not within 1 to 256"),
-    (["--n", "1", "--out", "{d}", "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "not allowed with"),
-    (["--n", "1", "--out", "{d}", "--scheduler", "127.0.0.1:8786"], "give tcp://HOST:PORT"),
-    (["--n", "1", "--out", "{d}", "--density", "2"], "argument --density: 2 is not within"),
-    (["--n", "1", "--out", "{d}", "--room", "3"], "argument --room: 3 is not within"),
-    (["--n", "1", "--out", "{d}", "--max-tasks", "5"], "argument --max-tasks: 5 is not within"),
-    (["--n", "1", "--out", "{f}"], "is a file, not a folder"),
-    (["--n", "1", "--out", "{d}/missing/deeper"], "does not exist"),
-    (["--out", "{d}", "{bad}"], "bad.json"),
-    (["--n", "1", "--out", "{d}", "--bogus"], "unrecognized arguments: --bogus"),
-])
+@pytest.mark.parametrize(
+    "argv,words",
+    [
+        (["--out", "{d}"], "nothing to plan"),
+        (["--n", "-1", "--out", "{d}"], "argument --n: -1 is not within 0 to 100000"),
+        (["--n", "x", "--out", "{d}"], "argument --n: 'x' is not an integer"),
+        (["--n", "2"], "the following arguments are required: --out"),
+        (
+            ["--n", "1", "--out", "{d}", "--ablate", "shape-model"],
+            "no switch for its near-task shape model",
+        ),
+        (["--n", "1", "--out", "{d}", "--ablate", "speed"], "is not an ablation"),
+        (["--n", "1", "--out", "{d}", "--sweep", "r_S=abc"], "r_S='abc': not a number"),
+        (["--n", "1", "--out", "{d}", "--sweep", "nope=1"], "'nope' is not a planner parameter"),
+        (
+            ["--n", "1", "--out", "{d}", "--sweep", "r_S=9"],
+            "r_S=9: Input should be less than or equal to 5",
+        ),
+        (["--n", "1", "--out", "{d}", "--sweep", "base_a_max=12"], "must be below gravity"),
+        (["--n", "1", "--out", "{d}", "--sweep", "collision_max_iterations=2.5"], "not an integer"),
+        (["--n", "1", "--out", "{d}", "--sweep", "r_S=0.5", "--sweep", "r_S=0.4"], "swept twice"),
+        (
+            ["--n", "1", "--out", "{d}", "--workers", "0"],
+            "argument --workers: 0 is not within 1 to 256",
+        ),
+        (
+            ["--n", "1", "--out", "{d}", "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"],
+            "not allowed with",
+        ),
+        (["--n", "1", "--out", "{d}", "--scheduler", "127.0.0.1:8786"], "give tcp://HOST:PORT"),
+        (["--n", "1", "--out", "{d}", "--density", "2"], "argument --density: 2 is not within"),
+        (["--n", "1", "--out", "{d}", "--room", "3"], "argument --room: 3 is not within"),
+        (["--n", "1", "--out", "{d}", "--max-tasks", "5"], "argument --max-tasks: 5 is not within"),
+        (["--n", "1", "--out", "{f}"], "is a file, not a folder"),
+        (["--n", "1", "--out", "{d}/missing/deeper"], "does not exist"),
+        (["--out", "{d}", "{bad}"], "bad.json"),
+        (["--n", "1", "--out", "{d}", "--bogus"], "unrecognized arguments: --bogus"),
+    ],
+)
 def test_bad_options_are_one_line_and_exit_2_before_any_work(tmp_path, capsys, argv, words):
     (tmp_path / "file").write_text("x", encoding="utf-8")
     (tmp_path / "bad.json").write_text('{"bounds": 1}', encoding="utf-8")
-    subs = {"d": str(tmp_path / "d"), "f": str(tmp_path / "file"), "bad": str(tmp_path / "bad.json")}
+    subs = {
+        "d": str(tmp_path / "d"),
+        "f": str(tmp_path / "file"),
+        "bad": str(tmp_path / "bad.json"),
+    }
     rc, out, err = suite([a.format(**subs) for a in argv], capsys)
     assert rc == EXIT_INVALID, (out, err)
     assert words in err and len(err.strip().splitlines()) == 1, err
@@ -428,8 +580,11 @@ def test_reproduce_writes_the_paper_side_by_side_for_one_example(tmp_path, capsy
     page = out.read_text(encoding="utf-8")
     assert "## Example 1: `scenes/collision_avoidance.json` (paper Sec. VI-A" in page
     assert "Example 2" not in page and "Intel NUC i7" in page and "load average" in page
-    cells = [[c.strip() for c in line.strip().strip("|").split(" | ")] for line in page.splitlines()
-             if line.startswith("| ")]
+    cells = [
+        [c.strip() for c in line.strip().strip("|").split(" | ")]
+        for line in page.splitlines()
+        if line.startswith("| ")
+    ]
     rows = {c[0]: c[1:] for c in cells}
     paper, ours = rows["path + corridor + base trajectory [ms]"]
     assert paper == "46.3" and float(ours) > 0

@@ -17,15 +17,22 @@ def _fresh_warnings(monkeypatch):
     monkeypatch.setattr(userdirs, "_said", set())
 
 
-@pytest.mark.parametrize("platform, env, expected", [
-    ("linux", {}, "H/.local/share/aerial-pnp"),
-    ("linux", {"XDG_DATA_HOME": "/xdg"}, "/xdg/aerial-pnp"),
-    ("linux", {"XDG_DATA_HOME": "relative"}, "H/.local/share/aerial-pnp"),  # the XDG spec: absolute only
-    ("freebsd13", {"XDG_DATA_HOME": ""}, "H/.local/share/aerial-pnp"),
-    ("darwin", {"XDG_DATA_HOME": "/xdg"}, "H/Library/Application Support/aerial-pnp"),
-    ("win32", {"APPDATA": "/appdata"}, "/appdata/aerial-pnp"),
-    ("win32", {}, "H/AppData/Roaming/aerial-pnp"),
-])
+@pytest.mark.parametrize(
+    "platform, env, expected",
+    [
+        ("linux", {}, "H/.local/share/aerial-pnp"),
+        ("linux", {"XDG_DATA_HOME": "/xdg"}, "/xdg/aerial-pnp"),
+        (
+            "linux",
+            {"XDG_DATA_HOME": "relative"},
+            "H/.local/share/aerial-pnp",
+        ),  # the XDG spec: absolute only
+        ("freebsd13", {"XDG_DATA_HOME": ""}, "H/.local/share/aerial-pnp"),
+        ("darwin", {"XDG_DATA_HOME": "/xdg"}, "H/Library/Application Support/aerial-pnp"),
+        ("win32", {"APPDATA": "/appdata"}, "/appdata/aerial-pnp"),
+        ("win32", {}, "H/AppData/Roaming/aerial-pnp"),
+    ],
+)
 def test_the_platforms_data_folder(platform, env, expected, tmp_path):
     home = tmp_path / "H"
     got = platform_data_dir(platform, env, home)
@@ -47,11 +54,15 @@ def test_the_old_folder_is_moved_once_with_its_files(tmp_path, caplog):
     env = {"XDG_DATA_HOME": str(tmp_path / "data")}
     with caplog.at_level(logging.WARNING, "planner_core"):
         new = user_data_dir("linux", env, tmp_path)
-        assert user_data_dir("linux", env, tmp_path) == new  # the second call: nothing more to do or say
+        assert (
+            user_data_dir("linux", env, tmp_path) == new
+        )  # the second call: nothing more to do or say
     assert new == tmp_path / "data" / "aerial-pnp" and not old.exists()
     assert (new / "scenes" / "mine.json").read_text(encoding="utf-8") == "{}"
     assert (new / "scenes" / ".autosave.json").is_file()
-    assert [r.getMessage() for r in caplog.records] == [f"moved {old} to {new} (the platform's data folder)"]
+    assert [r.getMessage() for r in caplog.records] == [
+        f"moved {old} to {new} (the platform's data folder)"
+    ]
 
 
 def test_when_both_exist_the_new_one_is_used_and_the_old_one_named(tmp_path, caplog):
@@ -96,7 +107,9 @@ def test_cache_folder_per_platform_and_the_override(tmp_path):
     home = tmp_path
     assert user_cache_dir("linux", {}, home) == home / ".cache" / "aerial-pnp"
     assert user_cache_dir("linux", {"XDG_CACHE_HOME": "/x/c"}, home) == Path("/x/c/aerial-pnp")
-    assert user_cache_dir("linux", {"XDG_CACHE_HOME": "rel"}, home) == home / ".cache" / "aerial-pnp"
+    assert (
+        user_cache_dir("linux", {"XDG_CACHE_HOME": "rel"}, home) == home / ".cache" / "aerial-pnp"
+    )
     assert user_cache_dir("darwin", {}, home) == home / "Library" / "Caches" / "aerial-pnp"
     assert user_cache_dir("win32", {"LOCALAPPDATA": "C:/L"}, home) == Path("C:/L") / "aerial-pnp"
     assert user_cache_dir("linux", {"AERIAL_PNP_CACHE": "/tmp/c"}, home) == Path("/tmp/c")

@@ -74,25 +74,45 @@ def attitude(a: np.ndarray, yaw: float, g: float = PARAMS.gravity) -> np.ndarray
 def quintic(tau: float) -> tuple[float, float, float]:
     """Rest-to-rest profile s, ds/dtau, d2s/dtau2 on [0, 1]."""
     tau = min(max(tau, 0.0), 1.0)
-    return (10 * tau**3 - 15 * tau**4 + 6 * tau**5, 30 * tau**2 - 60 * tau**3 + 30 * tau**4,
-            60 * tau - 180 * tau**2 + 120 * tau**3)
+    return (
+        10 * tau**3 - 15 * tau**4 + 6 * tau**5,
+        30 * tau**2 - 60 * tau**3 + 30 * tau**4,
+        60 * tau - 180 * tau**2 + 120 * tau**3,
+    )
 
 
-def scene_with(*extra: dict, start: np.ndarray = START, end: np.ndarray = P_BF, fixtures: bool = True) -> Scene:
+def scene_with(
+    *extra: dict, start: np.ndarray = START, end: np.ndarray = P_BF, fixtures: bool = True
+) -> Scene:
     """The fixture's scene: one pick at ``P_O`` (yaw ``YAW``), from ``start`` to ``end``, among a
     pillar and a crate (unless not ``fixtures``) and the ``extra`` boxes."""
     obstacles = [
         # far from everything, turned 30 deg
-        {"name": "pillar", "center": list(P_BF + [0.3, 1.6, -0.5]), "size": [0.3, 0.3, 2.0], "yaw_deg": 30.0},
+        {
+            "name": "pillar",
+            "center": list(P_BF + [0.3, 1.6, -0.5]),
+            "size": [0.3, 0.3, 2.0],
+            "yaw_deg": 30.0,
+        },
         # level with the hovering base at the grasp, 60 deg off the task's x axis (between two rotor
         # vertices), a face turned towards the base: the sphere clears it by CRATE_GAP
-        {"name": "crate", "center": list(P_BF + (PARAMS.r_S + CRATE_GAP + 0.1) * CRATE_DIR),
-         "size": [0.2, 0.2, 0.2], "yaw_deg": math.degrees(YAW) + 60.0},
+        {
+            "name": "crate",
+            "center": list(P_BF + (PARAMS.r_S + CRATE_GAP + 0.1) * CRATE_DIR),
+            "size": [0.2, 0.2, 0.2],
+            "yaw_deg": math.degrees(YAW) + 60.0,
+        },
         *extra,
-    ][0 if fixtures else 2:]
-    return Scene.model_validate({"bounds": {"min": [-5.0, -5.0, 0.0], "max": [5.0, 5.0, 4.0]},
-                                 "start": list(start), "end": list(end), "obstacles": obstacles,
-                                 "tasks": [{"kind": "pick", "position": list(P_O), "yaw_deg": math.degrees(YAW)}]})
+    ][0 if fixtures else 2 :]
+    return Scene.model_validate(
+        {
+            "bounds": {"min": [-5.0, -5.0, 0.0], "max": [5.0, 5.0, 4.0]},
+            "start": list(start),
+            "end": list(end),
+            "obstacles": obstacles,
+            "tasks": [{"kind": "pick", "position": list(P_O), "yaw_deg": math.degrees(YAW)}],
+        }
+    )
 
 
 def bump(gap: float) -> dict:
@@ -103,8 +123,13 @@ def bump(gap: float) -> dict:
 
 def box_span(lo, hi, t0, t1, kind):
     A = np.vstack([np.eye(3), -np.eye(3)])
-    return NS(A=A, b=np.concatenate([np.asarray(hi, float), -np.asarray(lo, float)]), t_start=t0, t_end=t1,
-              kind=kind)
+    return NS(
+        A=A,
+        b=np.concatenate([np.asarray(hi, float), -np.asarray(lo, float)]),
+        t_start=t0,
+        t_end=t1,
+        kind=kind,
+    )
 
 
 def build(t_fly: float = 8.0, t_after: float = 0.4, start: np.ndarray = START) -> NS:
@@ -146,20 +171,45 @@ def build(t_fly: float = 8.0, t_after: float = 0.4, start: np.ndarray = START) -
             pE[k] = P_BF + R_PSI @ (OBJ_BODY - s * down)
             vE[k] = -R_PSI @ down * ds / T_REACH
             aE[k] = -R_PSI @ down * dds / T_REACH**2
-    samples = NS(dt=DT, t=t, base_position=pB, base_velocity=vB, base_acceleration=aB, base_yaw=np.full(m, YAW),
-                 ee_position=pE, ee_velocity=vE, ee_acceleration=aE, phase=tuple(phase))
-    manip = NS(index=0, kind="pick", position=P_O.copy(), yaw=YAW, t_B=t_B, t_G=t_G, t_grip=T_GRIP,
-               t_retracted=t_ret)
+    samples = NS(
+        dt=DT,
+        t=t,
+        base_position=pB,
+        base_velocity=vB,
+        base_acceleration=aB,
+        base_yaw=np.full(m, YAW),
+        ee_position=pE,
+        ee_velocity=vE,
+        ee_acceleration=aE,
+        phase=tuple(phase),
+    )
+    manip = NS(
+        index=0,
+        kind="pick",
+        position=P_O.copy(),
+        yaw=YAW,
+        t_B=t_B,
+        t_G=t_G,
+        t_grip=T_GRIP,
+        t_retracted=t_ret,
+    )
     lo, hi = np.minimum(start, P_BF) - 0.3, np.maximum(start, P_BF) + 0.3
-    corridor = [box_span(lo, hi, 0.0, t_B, "moving"),
-                box_span(P_BF - 0.05, P_BF + 0.05, t_B, t_ret, "manipulation"),
-                box_span(P_BF - 0.3, P_BF + 0.3, t_ret, t_end, "moving")]
+    corridor = [
+        box_span(lo, hi, 0.0, t_B, "moving"),
+        box_span(P_BF - 0.05, P_BF + 0.05, t_B, t_ret, "manipulation"),
+        box_span(P_BF - 0.3, P_BF + 0.3, t_ret, t_end, "moving"),
+    ]
     # The base's own curve: the quintic is the degree-5 Bezier with control points 0, 0, 0, 1, 1, 1
     # along the way, then a hold.
     ctrl = np.stack([start + np.outer([0.0, 0.0, 0.0, 1.0, 1.0, 1.0], D), np.tile(P_BF, (6, 1))])
     curve = NS(knots=np.array([0.0, t_fly, t[-1]]), ctrl=ctrl)
-    return NS(samples=samples, manipulations=[manip], corridor=corridor, scene=scene_with(start=start),
-              base_trajectory=curve)
+    return NS(
+        samples=samples,
+        manipulations=[manip],
+        corridor=corridor,
+        scene=scene_with(start=start),
+        base_trajectory=curve,
+    )
 
 
 def near_task(plan: NS, before: float, after: float) -> NS:
@@ -168,9 +218,13 @@ def near_task(plan: NS, before: float, after: float) -> NS:
     m = plan.manipulations[0]
     m.t_approach, m.t_depart = m.t_B - before, m.t_retracted + after
     plan.samples.phase = tuple(
-        "approaching" if m.t_approach - 1e-9 <= t < m.t_B - 1e-9 else
-        "departing" if m.t_retracted + 1e-9 < t <= m.t_depart + 1e-9 else ph
-        for t, ph in zip(plan.samples.t, plan.samples.phase))
+        "approaching"
+        if m.t_approach - 1e-9 <= t < m.t_B - 1e-9
+        else "departing"
+        if m.t_retracted + 1e-9 < t <= m.t_depart + 1e-9
+        else ph
+        for t, ph in zip(plan.samples.t, plan.samples.phase)
+    )
     return plan
 
 
@@ -197,8 +251,16 @@ def displace(plan: NS, t0: float, t1: float, offset, base: bool = True, ee: bool
 
 
 def run(plan: NS) -> dict:
-    return verify(plan.scene, PARAMS, W_MIN, W_MAX, plan.samples, plan.manipulations, plan.corridor,
-                  base_trajectory=plan.base_trajectory)
+    return verify(
+        plan.scene,
+        PARAMS,
+        W_MIN,
+        W_MAX,
+        plan.samples,
+        plan.manipulations,
+        plan.corridor,
+        base_trajectory=plan.base_trajectory,
+    )
 
 
 def failing(report: dict) -> set[str]:
@@ -221,7 +283,9 @@ VALID = build()
 def test_valid_plan_passes_every_check():
     report = run(VALID)
     assert tuple(report["checks"]) == CHECK_NAMES
-    assert failing(report) == set(), {k: v["detail"] for k, v in report["checks"].items() if not v["ok"]}
+    assert failing(report) == set(), {
+        k: v["detail"] for k, v in report["checks"].items() if not v["ok"]
+    }
     assert report["ok"] is True
     for c in report["checks"].values():
         assert set(c) == {"ok", "worst", "at_t", "detail"} and isinstance(c["detail"], str)
@@ -266,8 +330,16 @@ def grip_only(plan: NS) -> NS:
     m = plan.manipulations[0]
     s = plan.samples
     keep = (s.t >= m.t_G - 1e-9) & (s.t <= m.t_G + m.t_grip + 1e-9)
-    for name in ("t", "base_position", "base_velocity", "base_acceleration", "base_yaw", "ee_position",
-                 "ee_velocity", "ee_acceleration"):
+    for name in (
+        "t",
+        "base_position",
+        "base_velocity",
+        "base_acceleration",
+        "base_yaw",
+        "ee_position",
+        "ee_velocity",
+        "ee_acceleration",
+    ):
         setattr(s, name, getattr(s, name)[keep])
     s.phase = tuple(p for p, k in zip(s.phase, keep) if k)
     m.t_B, m.t_retracted = m.t_G, m.t_G + m.t_grip
@@ -295,8 +367,15 @@ def test_clearance_to_a_side_face_is_exact(plan):
     yaw_box, h = 0.3, 0.05
     axes = rot_z(yaw_box).T  # rows: the box's axes
     centre = F + 0.03 * n + sum(h * np.sign(n @ e) * e for e in axes)
-    plan.scene = scene_with({"name": "corner", "center": list(centre), "size": [2 * h] * 3,
-                             "yaw_deg": math.degrees(yaw_box)}, start=P_BF)
+    plan.scene = scene_with(
+        {
+            "name": "corner",
+            "center": list(centre),
+            "size": [2 * h] * 3,
+            "yaw_deg": math.degrees(yaw_box),
+        },
+        start=P_BF,
+    )
     report = run(plan)
     assert failing(report) == set()
     assert report["min_clearance_m"] == pytest.approx(0.03, abs=1e-6)
@@ -315,8 +394,15 @@ def test_clearance_from_an_edge_to_a_corner_is_exact(plan):
     u /= np.linalg.norm(u)
     yaw_box, h = -0.7, 0.05
     centre = 0.5 * (V[3] + V[4]) + 0.03 * u + sum(h * np.sign(u @ e) * e for e in rot_z(yaw_box).T)
-    plan.scene = scene_with({"name": "corner", "center": list(centre), "size": [2 * h] * 3,
-                             "yaw_deg": math.degrees(yaw_box)}, start=P_BF)
+    plan.scene = scene_with(
+        {
+            "name": "corner",
+            "center": list(centre),
+            "size": [2 * h] * 3,
+            "yaw_deg": math.degrees(yaw_box),
+        },
+        start=P_BF,
+    )
     report = run(plan)
     assert failing(report) == set()
     assert report["min_clearance_m"] == pytest.approx(0.03, abs=1e-6)
@@ -330,14 +416,18 @@ def test_obstacle_inside_the_polyhedron_without_a_vertex_in_it_fails_collision(p
     can see it; the separating-axis bounds and fcl must."""
     plan = grip_only(plan)
     centre = P_BF + R_PSI @ [0.0, 0.0, -0.25]
-    plan.scene = scene_with({"name": "rod", "center": list(centre), "size": [0.02, 0.2, 0.02]}, start=P_BF)
+    plan.scene = scene_with(
+        {"name": "rod", "center": list(centre), "size": [0.02, 0.2, 0.02]}, start=P_BF
+    )
     assert point_box_signed_distance(grip_polyhedron(), centre, [0.01, 0.1, 0.01], 0.0).min() > 0.1
     report = run(plan)
     assert failing(report) == {"collision"}
     c = report["checks"]["collision"]
     assert "'rod'" in c["detail"] and "polyhedron" in c["detail"] and c["worst"] < -0.1
     # Penetration depth, independently: the origin's distance to the Minkowski difference's boundary.
-    corners = np.array([centre + np.array(sg) * [0.01, 0.1, 0.01] for sg in itertools.product((-1, 1), repeat=3)])
+    corners = np.array(
+        [centre + np.array(sg) * [0.01, 0.1, 0.01] for sg in itertools.product((-1, 1), repeat=3)]
+    )
     hull = ConvexHull(np.array([v - q for v in grip_polyhedron() for q in corners]))
     assert c["worst"] == pytest.approx(-float((-hull.equations[:, 3]).min()), abs=1e-6)
 
@@ -355,8 +445,16 @@ def test_time_gap_fails_sample_step(plan):
     s = plan.samples
     keep = np.ones(len(s.t), bool)
     keep[k_at(plan, 4.0)] = False
-    for name in ("t", "base_position", "base_velocity", "base_acceleration", "base_yaw", "ee_position",
-                 "ee_velocity", "ee_acceleration"):
+    for name in (
+        "t",
+        "base_position",
+        "base_velocity",
+        "base_acceleration",
+        "base_yaw",
+        "ee_position",
+        "ee_velocity",
+        "ee_acceleration",
+    ):
         setattr(s, name, getattr(s, name)[keep])
     s.phase = tuple(p for p, k in zip(s.phase, keep) if k)
     report = run(plan)
@@ -381,7 +479,9 @@ def test_sample_covered_by_no_span_fails_base_in_corridor(plan):
 
 
 def test_velocity_spike_fails_base_velocity(plan):
-    plan.samples.base_velocity[k_at(plan, 2.0), 0] = 0.8  # the stated velocity alone: not the positions'
+    plan.samples.base_velocity[k_at(plan, 2.0), 0] = (
+        0.8  # the stated velocity alone: not the positions'
+    )
     report = run(plan)
     assert failing(report) == {"base_velocity", "base_derivatives"}
     c = report["checks"]["base_velocity"]
@@ -389,7 +489,9 @@ def test_velocity_spike_fails_base_velocity(plan):
 
 
 def test_acceleration_spike_fails_base_acceleration(plan):
-    plan.samples.base_acceleration[k_at(plan, plan.manipulations[0].t_retracted + 0.2), 2] = 1.5  # hovering
+    plan.samples.base_acceleration[k_at(plan, plan.manipulations[0].t_retracted + 0.2), 2] = (
+        1.5  # hovering
+    )
     report = run(plan)
     assert failing(report) == {"base_acceleration", "base_derivatives"}
     assert report["checks"]["base_acceleration"]["worst"] == pytest.approx(1.5 - PARAMS.base_a_max)
@@ -408,7 +510,9 @@ def test_ee_acceleration_spike_fails_ee_acceleration(plan):
 
 
 def test_ee_limits_are_not_applied_while_flying(plan):
-    plan.samples.ee_velocity[k_at(plan, 2.0), 0] = 0.9  # arm rigid at the top point: base limits rule
+    plan.samples.ee_velocity[k_at(plan, 2.0), 0] = (
+        0.9  # arm rigid at the top point: base limits rule
+    )
     assert failing(run(plan)) == {"ee_derivatives"}  # (the positions disagree with it)
 
 
@@ -416,12 +520,23 @@ def test_ee_outside_workspace_fails_geometric_feasibility(plan):
     """The workspace box's floor raised by 3 cm: the object, 1 cm above the true floor, is 2 cm
     below it while gripping (and reachable by the arm)."""
     w_min = W_MIN + [0.0, 0.0, 0.03]
-    report = verify(plan.scene, PARAMS, w_min, W_MAX, plan.samples, plan.manipulations, plan.corridor,
-                    base_trajectory=plan.base_trajectory)
+    report = verify(
+        plan.scene,
+        PARAMS,
+        w_min,
+        W_MAX,
+        plan.samples,
+        plan.manipulations,
+        plan.corridor,
+        base_trajectory=plan.base_trajectory,
+    )
     assert failing(report) == {"geometric_feasibility"}
     c = report["checks"]["geometric_feasibility"]
     m = plan.manipulations[0]
-    assert c["worst"] == pytest.approx(0.02, abs=1e-9) and m.t_G - 0.05 <= c["at_t"] <= m.t_G + m.t_grip + 0.05
+    assert (
+        c["worst"] == pytest.approx(0.02, abs=1e-9)
+        and m.t_G - 0.05 <= c["at_t"] <= m.t_G + m.t_grip + 0.05
+    )
 
 
 def test_unreachable_ee_fails_reachability(plan):
@@ -431,7 +546,11 @@ def test_unreachable_ee_fails_reachability(plan):
     s = plan.samples
     s.ee_position[k] = s.base_position[k] + attitude(s.base_acceleration[k], YAW) @ close
     report = run(plan)
-    assert failing(report) == {"reachability", "arm_retracted", "ee_derivatives"}  # (a jump, off the top point)
+    assert failing(report) == {
+        "reachability",
+        "arm_retracted",
+        "ee_derivatives",
+    }  # (a jump, off the top point)
     c = report["checks"]["reachability"]
     assert c["worst"] == 1.0 and c["at_t"] == pytest.approx(5.0)
 
@@ -443,7 +562,9 @@ def test_tilt_is_taken_from_the_sampled_acceleration(plan):
     s = plan.samples
     k = k_at(plan, 0.5)
     assert np.linalg.norm(s.base_acceleration[k]) > 0.05
-    s.ee_position[k] = s.base_position[k] + R_PSI @ (TOP + [0.0, 0.0, 0.2])  # unreachable when level
+    s.ee_position[k] = s.base_position[k] + R_PSI @ (
+        TOP + [0.0, 0.0, 0.2]
+    )  # unreachable when level
     c = run(plan)["checks"]["reachability"]
     assert not c["ok"]
     reported = np.array(json.loads(c["detail"].split("point ")[1].split(" m")[0]))
@@ -456,7 +577,11 @@ def test_ee_drifting_while_gripping_fails_grasp_hold(plan):
     m = plan.manipulations[0]
     plan.samples.ee_position[k_at(plan, m.t_G + 0.5)] += R_PSI @ [0.002, 0.0, 0.0]
     report = run(plan)
-    assert failing(report) == {"grasp_hold", "ee_derivatives", "ee_acceleration"}  # a jump: 40 m/s^2
+    assert failing(report) == {
+        "grasp_hold",
+        "ee_derivatives",
+        "ee_acceleration",
+    }  # a jump: 40 m/s^2
     c = report["checks"]["grasp_hold"]
     assert c["worst"] == pytest.approx(0.1 - HOLD_SPEED, abs=1e-9)  # its speed over the differences
     assert "max |p_E - p_O| = 0.002 m" in c["detail"]
@@ -465,7 +590,9 @@ def test_ee_drifting_while_gripping_fails_grasp_hold(plan):
 def test_ee_moving_while_gripping_fails_grasp_hold(plan):
     m = plan.manipulations[0]
     plan.samples.ee_velocity[k_at(plan, m.t_G + 0.5)] = [0.0, 0.002, 0.0]
-    assert failing(run(plan)) == {"grasp_hold"}  # (2 mm/s off the positions' is within their agreement)
+    assert failing(run(plan)) == {
+        "grasp_hold"
+    }  # (2 mm/s off the positions' is within their agreement)
 
 
 def test_ee_outside_cone_fails_grasp_cone(plan):
@@ -490,7 +617,9 @@ def test_ee_outside_cone_on_the_retract_fails_grasp_cone(plan):
 
 def test_cone_is_not_applied_before_tau_C(plan):
     m = plan.manipulations[0]
-    displace(plan, m.t_B, m.t_B + 0.6 * T_REACH, R_PSI @ [0.0, 0.015, 0.0], base=False)  # still inside W_R
+    displace(
+        plan, m.t_B, m.t_B + 0.6 * T_REACH, R_PSI @ [0.0, 0.015, 0.0], base=False
+    )  # still inside W_R
     assert failing(run(plan)) == set()
 
 
@@ -509,7 +638,12 @@ def test_obstacle_through_the_arm_fails_collision(plan):
 
 def test_obstacle_through_the_sphere_fails_collision(plan):
     mid = START + 0.5 * (P_BF - START)  # the base's position at t = 4 s
-    net = {"name": "net", "center": list(mid + [0.0, 0.0, 0.35]), "size": [0.2, 0.2, 0.2], "yaw_deg": 10.0}
+    net = {
+        "name": "net",
+        "center": list(mid + [0.0, 0.0, 0.35]),
+        "size": [0.2, 0.2, 0.2],
+        "yaw_deg": 10.0,
+    }
     plan.scene = scene_with(net)
     report = run(plan)
     assert failing(report) == {"collision"}
@@ -535,7 +669,12 @@ def test_non_finite_velocity_fails_base_velocity(plan):
 
 def test_non_finite_ee_in_flight_fails_the_checks_that_read_it(plan):
     plan.samples.ee_position[k_at(plan, 2.0)] = np.nan
-    assert failing(run(plan)) == {"reachability", "ee_derivatives", "arm_retracted", "gripper_in_sphere"}
+    assert failing(run(plan)) == {
+        "reachability",
+        "ee_derivatives",
+        "arm_retracted",
+        "gripper_in_sphere",
+    }
 
 
 def test_accepts_the_plan_dataclasses():
@@ -543,19 +682,43 @@ def test_accepts_the_plan_dataclasses():
     from planner_core.plan import CorridorSpan, Manipulation, Samples
 
     s, m = VALID.samples, VALID.manipulations[0]
-    samples = Samples(dt=s.dt, t=s.t, base_position=s.base_position, base_velocity=s.base_velocity,
-                      base_acceleration=s.base_acceleration, base_yaw=s.base_yaw, ee_position=s.ee_position,
-                      ee_velocity=s.ee_velocity, ee_acceleration=s.ee_acceleration, phase=s.phase)
-    manip = Manipulation(index=0, kind="pick", position=P_O, yaw=YAW, base_position=P_BF, t_B=m.t_B, t_G=m.t_G,
-                         t_grip=m.t_grip, t_retracted=m.t_retracted)
-    corridor = tuple(CorridorSpan(c.A, c.b, c.t_start, c.t_end, c.kind, leg=0) for c in VALID.corridor)
+    samples = Samples(
+        dt=s.dt,
+        t=s.t,
+        base_position=s.base_position,
+        base_velocity=s.base_velocity,
+        base_acceleration=s.base_acceleration,
+        base_yaw=s.base_yaw,
+        ee_position=s.ee_position,
+        ee_velocity=s.ee_velocity,
+        ee_acceleration=s.ee_acceleration,
+        phase=s.phase,
+    )
+    manip = Manipulation(
+        index=0,
+        kind="pick",
+        position=P_O,
+        yaw=YAW,
+        base_position=P_BF,
+        t_B=m.t_B,
+        t_G=m.t_G,
+        t_grip=m.t_grip,
+        t_retracted=m.t_retracted,
+    )
+    corridor = tuple(
+        CorridorSpan(c.A, c.b, c.t_start, c.t_end, c.kind, leg=0) for c in VALID.corridor
+    )
     report = verify(VALID.scene, PARAMS, W_MIN, W_MAX, samples, (manip,), corridor)
     assert report["ok"], failing(report)
 
 
 # ------------------------------------------------------------- near the task: the real shape
 SIDE_START = P_BF + R_PSI @ [0.0, -2.2, 0.0] + [0.0, 0.0, 0.3]  # flies in along the task's y axis
-BETWEEN = R_PSI @ [-1.0, 0.0, 0.0]  # halfway between two rotor vertices (yaw + 180 deg), across that way in
+BETWEEN = R_PSI @ [
+    -1.0,
+    0.0,
+    0.0,
+]  # halfway between two rotor vertices (yaw + 180 deg), across that way in
 T_PASS = 5.5  # [s] when the base passes the boxes below on its way in (t_B = 8 s)
 
 
@@ -576,21 +739,36 @@ def base_at(plan: NS, t: float) -> np.ndarray:
 def strut() -> dict:
     """A 4 cm box level with the passing base, 0.45 m from it across the way in, a face towards it:
     inside the rotor disk, 0.18 m beyond the polyhedron's rotor edge (0.25 m from the base there)."""
-    return {"name": "strut", "center": list(base_at(SIDE, T_PASS) + 0.45 * BETWEEN), "size": [0.04] * 3,
-            "yaw_deg": math.degrees(YAW)}
+    return {
+        "name": "strut",
+        "center": list(base_at(SIDE, T_PASS) + 0.45 * BETWEEN),
+        "size": [0.04] * 3,
+        "yaw_deg": math.degrees(YAW),
+    }
 
 
 def lantern() -> dict:
     """A 4 cm box 0.3 m above the passing base's plane and 0.3 m across: inside the sphere, clear of
     the rotor disk (by 0.23 m) and of the shape polyhedron."""
-    return {"name": "lantern", "center": list(base_at(SIDE, T_PASS) + 0.3 * BETWEEN + [0.0, 0.0, 0.3]),
-            "size": [0.04] * 3, "yaw_deg": math.degrees(YAW)}
+    return {
+        "name": "lantern",
+        "center": list(base_at(SIDE, T_PASS) + 0.3 * BETWEEN + [0.0, 0.0, 0.3]),
+        "size": [0.04] * 3,
+        "yaw_deg": math.degrees(YAW),
+    }
 
 
 def sphere_distances(plan: NS, box: dict) -> np.ndarray:
     """The sphere's signed distance [m] to ``box`` at every sample, written out again."""
-    return point_box_signed_distance(plan.samples.base_position, box["center"], 0.5 * np.array(box["size"]),
-                                     math.radians(box["yaw_deg"])) - PARAMS.r_S
+    return (
+        point_box_signed_distance(
+            plan.samples.base_position,
+            box["center"],
+            0.5 * np.array(box["size"]),
+            math.radians(box["yaw_deg"]),
+        )
+        - PARAMS.r_S
+    )
 
 
 def test_side_plan_passes_and_only_its_window_comes_near_the_boxes():
@@ -625,7 +803,11 @@ def test_rotor_strike_outside_the_window_fails_collision_as_the_sphere():
     assert failing(report) == {"collision"}
     c = report["checks"]["collision"]
     assert "'strut'" in c["detail"] and "(sphere)" in c["detail"]
-    assert c["worst"] == pytest.approx(0.43 - PARAMS.r_S, abs=1e-9) == sphere_distances(plan, strut()).min()
+    assert (
+        c["worst"]
+        == pytest.approx(0.43 - PARAMS.r_S, abs=1e-9)
+        == sphere_distances(plan, strut()).min()
+    )
     assert abs(c["at_t"] - T_PASS) < 0.2
 
 
@@ -637,8 +819,15 @@ def test_box_inside_the_sphere_but_clear_of_the_real_shape_passes_only_near_the_
     plan.scene = scene_with(lantern(), start=SIDE_START)
     report = run(plan)
     c = report["checks"]["collision"]
-    assert failing(report) == {"collision"} and "'lantern'" in c["detail"] and "(sphere)" in c["detail"]
-    assert c["worst"] == pytest.approx(sphere_distances(plan, lantern()).min(), abs=1e-12) and c["worst"] < -0.09
+    assert (
+        failing(report) == {"collision"}
+        and "'lantern'" in c["detail"]
+        and "(sphere)" in c["detail"]
+    )
+    assert (
+        c["worst"] == pytest.approx(sphere_distances(plan, lantern()).min(), abs=1e-12)
+        and c["worst"] < -0.09
+    )
 
 
 @pytest.mark.parametrize("source", ["times", "phases"])
@@ -665,8 +854,15 @@ def test_the_disk_tilts_with_the_sampled_acceleration(plan, side):
     plan = grip_only(plan)
     ht = PARAMS.rotor_thickness / 2
     z = ht + 0.01 + 0.05 if side == "above" else -(ht - 0.01) - 0.05
-    plan.scene = scene_with({"name": "lid", "center": list(P_BF + 0.4 * BETWEEN + [0.0, 0.0, z]),
-                             "size": [0.1, 0.1, 0.1], "yaw_deg": math.degrees(YAW)}, start=P_BF)
+    plan.scene = scene_with(
+        {
+            "name": "lid",
+            "center": list(P_BF + 0.4 * BETWEEN + [0.0, 0.0, z]),
+            "size": [0.1, 0.1, 0.1],
+            "yaw_deg": math.degrees(YAW),
+        },
+        start=P_BF,
+    )
     level = run(plan)["checks"]["collision"]
     assert "'lid'" in level["detail"] and "(rotor disk)" in level["detail"]
     assert level["worst"] == pytest.approx(0.01 if side == "above" else -0.01, abs=1e-9)
@@ -693,8 +889,13 @@ def test_approaching_and_departing_are_not_manipulation_phases(plan):
     assert failing(run(plan)) == {"ee_derivatives"}  # (the positions disagree with them)
 
 
-def hover(obstacles: list[dict], t_approach: float | None, acceleration=(0.0, 0.0, 0.0), base_yaw: float = YAW,
-          t_B: float = 0.03) -> dict:
+def hover(
+    obstacles: list[dict],
+    t_approach: float | None,
+    acceleration=(0.0, 0.0, 0.0),
+    base_yaw: float = YAW,
+    t_B: float = 0.03,
+) -> dict:
     """Five samples (0 to 0.04 s) of a base hovering at (0, 0, 1) (level, or tilted by
     ``acceleration``; turned by ``base_yaw``) with the arm at its top point; the manipulation
     (yaw YAW) is over ``[t_B, t_B + 0.01]`` s, its near-task window from ``t_approach``."""
@@ -702,24 +903,59 @@ def hover(obstacles: list[dict], t_approach: float | None, acceleration=(0.0, 0.
     p = np.array([0.0, 0.0, 1.0])
     n = len(t)
     zeros = np.zeros((n, 3))
-    samples = NS(dt=DT, t=t, base_position=np.tile(p, (n, 1)), base_velocity=zeros,
-                 base_acceleration=np.tile(acceleration, (n, 1)), base_yaw=np.full(n, base_yaw),
-                 ee_position=np.tile(p + R_PSI @ TOP, (n, 1)), ee_velocity=zeros, ee_acceleration=zeros, phase=())
-    manip = NS(index=0, kind="pick", position=p + R_PSI @ TOP, yaw=YAW, t_B=t_B, t_G=t_B, t_grip=0.0,
-               t_retracted=t_B + 0.01, t_approach=t_approach, t_depart=None)
-    scene = Scene.model_validate({"bounds": {"min": [-5.0, -5.0, 0.0], "max": [5.0, 5.0, 4.0]}, "start": list(p),
-                                  "obstacles": obstacles})
-    return verify(scene, PARAMS, W_MIN, W_MAX, samples, [manip], [box_span(p - 0.1, p + 0.1, 0.0, 0.04, "moving")])
+    samples = NS(
+        dt=DT,
+        t=t,
+        base_position=np.tile(p, (n, 1)),
+        base_velocity=zeros,
+        base_acceleration=np.tile(acceleration, (n, 1)),
+        base_yaw=np.full(n, base_yaw),
+        ee_position=np.tile(p + R_PSI @ TOP, (n, 1)),
+        ee_velocity=zeros,
+        ee_acceleration=zeros,
+        phase=(),
+    )
+    manip = NS(
+        index=0,
+        kind="pick",
+        position=p + R_PSI @ TOP,
+        yaw=YAW,
+        t_B=t_B,
+        t_G=t_B,
+        t_grip=0.0,
+        t_retracted=t_B + 0.01,
+        t_approach=t_approach,
+        t_depart=None,
+    )
+    scene = Scene.model_validate(
+        {
+            "bounds": {"min": [-5.0, -5.0, 0.0], "max": [5.0, 5.0, 4.0]},
+            "start": list(p),
+            "obstacles": obstacles,
+        }
+    )
+    return verify(
+        scene,
+        PARAMS,
+        W_MIN,
+        W_MAX,
+        samples,
+        [manip],
+        [box_span(p - 0.1, p + 0.1, 0.0, 0.04, "moving")],
+    )
 
 
 ROOF = {"name": "roof", "center": [0.0, 0.0, 1.3], "size": [0.2, 0.2, 0.2]}  # 0.2 m above the base
 
 
-@pytest.mark.parametrize("t_approach, flying, near, model", [
-    (0.01, 0.2 - 0.5, 0.2 - 0.05, "sphere"),  # one flying sample, four near the task
-    (None, 0.2 - 0.5, 0.2 - 0.05, "sphere"),  # three flying (until t_B), two near
-    (0.0, None, 0.2 - 0.05, "rotor disk"),  # all near the task
-])
+@pytest.mark.parametrize(
+    "t_approach, flying, near, model",
+    [
+        (0.01, 0.2 - 0.5, 0.2 - 0.05, "sphere"),  # one flying sample, four near the task
+        (None, 0.2 - 0.5, 0.2 - 0.05, "sphere"),  # three flying (until t_B), two near
+        (0.0, None, 0.2 - 0.05, "rotor disk"),  # all near the task
+    ],
+)
 def test_min_clearance_by_phase(t_approach, flying, near, model):
     """The roof is 0.2 m above the base: the sphere is 0.3 m into it, the rotor disk's top 0.15 m
     below it (the polyhedron's top 0.2 m)."""
@@ -730,7 +966,9 @@ def test_min_clearance_by_phase(t_approach, flying, near, model):
     assert by_phase["flying"] == (None if flying is None else pytest.approx(flying, abs=1e-12))
     c = report["checks"]["collision"]
     assert c["ok"] == (flying is None) and f"({model})" in c["detail"]
-    assert report["min_clearance_m"] == pytest.approx(min(v for v in (flying, near) if v is not None), abs=1e-12)
+    assert report["min_clearance_m"] == pytest.approx(
+        min(v for v in (flying, near) if v is not None), abs=1e-12
+    )
     json.dumps(report, allow_nan=False)
 
 
@@ -739,13 +977,22 @@ def test_min_clearance_by_phase_is_exact_for_each_phase():
     from an edge of a yawed shelf: the near-task minimum is that distance exactly, found although
     a much smaller one is known (the first bounds are 1.5 cm off here)."""
     a = np.array([-0.86, 0.91, 0.0])
-    shelf = {"name": "shelf", "center": list([0.0, 0.0, 1.0] + 0.47 * BETWEEN + [0.0, 0.0, -0.15]),
-             "size": [0.26, 0.33, 0.07], "yaw_deg": -51.57}
+    shelf = {
+        "name": "shelf",
+        "center": list([0.0, 0.0, 1.0] + 0.47 * BETWEEN + [0.0, 0.0, -0.15]),
+        "size": [0.26, 0.33, 0.07],
+        "yaw_deg": -51.57,
+    }
     report = hover([ROOF, shelf], 0.01, a)
     n = a + [0.0, 0.0, PARAMS.gravity]
     n /= np.linalg.norm(n)
-    expected = reference_distance(np.array([0.0, 0.0, 1.0]), n, np.array(shelf["center"]),
-                                  0.5 * np.array(shelf["size"]), math.radians(shelf["yaw_deg"]))
+    expected = reference_distance(
+        np.array([0.0, 0.0, 1.0]),
+        n,
+        np.array(shelf["center"]),
+        0.5 * np.array(shelf["size"]),
+        math.radians(shelf["yaw_deg"]),
+    )
     assert 0.015 < expected < 0.035
     assert report["min_clearance_by_phase"]["near_task"] == pytest.approx(expected, abs=1e-7)
     assert report["min_clearance_by_phase"]["flying"] == pytest.approx(-0.3, abs=1e-12)
@@ -763,7 +1010,10 @@ def test_near_the_task_the_polyhedron_takes_the_tasks_yaw():
     centre = vertex + 0.01 * u + sum(h * np.sign(u @ e) * e for e in R_PSI.T)
     box = {"name": "peg", "center": list(centre), "size": [2 * h] * 3, "yaw_deg": math.degrees(YAW)}
     report = hover([box], 0.0, base_yaw=YAW + 0.7, t_B=0.1)  # every sample approaching
-    assert report["min_clearance_by_phase"] == {"flying": None, "near_task": pytest.approx(0.01, abs=1e-9)}
+    assert report["min_clearance_by_phase"] == {
+        "flying": None,
+        "near_task": pytest.approx(0.01, abs=1e-9),
+    }
     assert "'peg' (shape polyhedron)" in report["checks"]["collision"]["detail"]
 
 
@@ -781,7 +1031,9 @@ def test_shallow_contact_of_an_edge_with_the_rim_is_found():
         corner = p + r * radial + ht * n + gap * u
         centre = corner + sum(h * np.sign(u @ e) * e for e in rot_z(yaw).T)
         d, stats = disk_distance(p, n, centre, [h] * 3, yaw)
-        assert d == pytest.approx(gap if gap > 0.0 else gap / math.sqrt(2.0), abs=1e-7 if gap > 0.0 else 1e-6)
+        assert d == pytest.approx(
+            gap if gap > 0.0 else gap / math.sqrt(2.0), abs=1e-7 if gap > 0.0 else 1e-6
+        )
         if gap < 0.0:
             assert stats["fcl_collide"] > 0
 
@@ -789,12 +1041,23 @@ def test_shallow_contact_of_an_edge_with_the_rim_is_found():
 def test_min_clearance_by_phase_without_obstacles_or_samples(plan):
     assert hover([], 0.01)["min_clearance_by_phase"] == {"flying": None, "near_task": None}
     s = plan.samples
-    for name in ("t", "base_position", "base_velocity", "base_acceleration", "base_yaw", "ee_position",
-                 "ee_velocity", "ee_acceleration"):
+    for name in (
+        "t",
+        "base_position",
+        "base_velocity",
+        "base_acceleration",
+        "base_yaw",
+        "ee_position",
+        "ee_velocity",
+        "ee_acceleration",
+    ):
         setattr(s, name, getattr(s, name)[:0])
     s.phase = ()
     report = run(plan)
-    assert not report["ok"] and report["min_clearance_by_phase"] == {"flying": None, "near_task": None}
+    assert not report["ok"] and report["min_clearance_by_phase"] == {
+        "flying": None,
+        "near_task": None,
+    }
 
 
 def test_old_style_manipulations_verify_as_before():
@@ -804,14 +1067,29 @@ def test_old_style_manipulations_verify_as_before():
 
     m = VALID.manipulations[0]
     scene = scene_with(bump(0.01))
-    dataclass = Manipulation(index=0, kind="pick", position=P_O, yaw=YAW, base_position=P_BF, t_B=m.t_B,
-                             t_G=m.t_G, t_grip=m.t_grip, t_retracted=m.t_retracted)
-    reports = [verify(scene, PARAMS, W_MIN, W_MAX, VALID.samples, [manip], VALID.corridor)
-               for manip in (m, NS(**vars(m), t_approach=None, t_depart=None), dataclass)]
+    dataclass = Manipulation(
+        index=0,
+        kind="pick",
+        position=P_O,
+        yaw=YAW,
+        base_position=P_BF,
+        t_B=m.t_B,
+        t_G=m.t_G,
+        t_grip=m.t_grip,
+        t_retracted=m.t_retracted,
+    )
+    reports = [
+        verify(scene, PARAMS, W_MIN, W_MAX, VALID.samples, [manip], VALID.corridor)
+        for manip in (m, NS(**vars(m), t_approach=None, t_depart=None), dataclass)
+    ]
     assert reports[0] == reports[1] == reports[2]
     report = reports[0]
-    assert report["ok"] and report["min_clearance_m"] == pytest.approx(0.01, abs=1e-6)  # the bump, polyhedron
-    assert report["min_clearance_by_phase"]["flying"] == pytest.approx(CRATE_GAP, abs=1e-9)  # the last hover
+    assert report["ok"] and report["min_clearance_m"] == pytest.approx(
+        0.01, abs=1e-6
+    )  # the bump, polyhedron
+    assert report["min_clearance_by_phase"]["flying"] == pytest.approx(
+        CRATE_GAP, abs=1e-9
+    )  # the last hover
 
 
 def test_fcl_cylinder_lies_along_its_local_z():
@@ -823,7 +1101,13 @@ def test_fcl_cylinder_lies_along_its_local_z():
 
     r, th = PARAMS.r_S, PARAMS.rotor_thickness
     p = np.array([1.0, 2.0, 3.0])
-    for axis in ([0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.3, -0.2, 0.9], [0.0, 0.0, -1.0], [0.0, 1e-9, -1.0]):
+    for axis in (
+        [0.0, 0.0, 1.0],
+        [1.0, 0.0, 0.0],
+        [0.3, -0.2, 0.9],
+        [0.0, 0.0, -1.0],
+        [0.0, 1e-9, -1.0],
+    ):
         n = np.array(axis) / np.linalg.norm(axis)
         R = verify_mod.disk_rotation(n)
         assert np.allclose(R.T @ R, np.eye(3), atol=1e-9) and np.linalg.det(R) == pytest.approx(1.0)
@@ -832,7 +1116,9 @@ def test_fcl_cylinder_lies_along_its_local_z():
         for offset, direction in ((th / 2 + 0.01 + 0.05, R[:, 2]), (r + 0.01 + 0.05, R[:, 0])):
             centre = p + offset * direction
             box = fcl.CollisionObject(fcl.Box(0.1, 0.1, 0.1), fcl.Transform(R, centre))
-            assert fcl.distance(disk, box, fcl.DistanceRequest(), fcl.DistanceResult()) == pytest.approx(0.01, abs=1e-6)
+            assert fcl.distance(
+                disk, box, fcl.DistanceRequest(), fcl.DistanceResult()
+            ) == pytest.approx(0.01, abs=1e-6)
     # the verifier, against a box yawed in the world (its boxes turn about z only)
     n = np.array([0.1, 0.05, 1.0]) / np.linalg.norm([0.1, 0.05, 1.0])
     R = verify_mod.disk_rotation(n)
@@ -841,8 +1127,13 @@ def test_fcl_cylinder_lies_along_its_local_z():
     assert np.allclose(level, np.eye(3))
     d, _ = disk_distance(p, [0.0, 0.0, 1.0], p + [0.0, 0.0, th / 2 + 0.01 + 0.05], [0.05] * 3, yaw)
     assert d == pytest.approx(0.01, abs=1e-9)
-    d, _ = disk_distance(p, [0.0, 0.0, 1.0], p + (r + 0.01 + 0.05) * np.array([math.cos(yaw), math.sin(yaw), 0.0]),
-                         [0.05] * 3, yaw)
+    d, _ = disk_distance(
+        p,
+        [0.0, 0.0, 1.0],
+        p + (r + 0.01 + 0.05) * np.array([math.cos(yaw), math.sin(yaw), 0.0]),
+        [0.05] * 3,
+        yaw,
+    )
     assert d == pytest.approx(0.01, abs=1e-9)
 
 
@@ -851,12 +1142,30 @@ def disk_distance(p, axis, centre, half, yaw) -> tuple[float, dict]:
     from collections import defaultdict
 
     stats = defaultdict(int)
-    boxes = verify_mod._Boxes([NS(name="box", center=np.asarray(centre, float), size=2.0 * np.asarray(half, float),
-                                  yaw=yaw)])
+    boxes = verify_mod._Boxes(
+        [
+            NS(
+                name="box",
+                center=np.asarray(centre, float),
+                size=2.0 * np.asarray(half, float),
+                yaw=yaw,
+            )
+        ]
+    )
     axis = np.asarray(axis, float) / np.linalg.norm(axis)
     one = np.zeros(1, dtype=np.int64)
-    d, _ = verify_mod._disk_distances(np.atleast_2d(np.asarray(p, float)), axis[None], boxes, one, one, PARAMS.r_S,
-                                      PARAMS.rotor_thickness / 2, math.inf, 1e-6, stats)
+    d, _ = verify_mod._disk_distances(
+        np.atleast_2d(np.asarray(p, float)),
+        axis[None],
+        boxes,
+        one,
+        one,
+        PARAMS.r_S,
+        PARAMS.rotor_thickness / 2,
+        math.inf,
+        1e-6,
+        stats,
+    )
     return float(d[0]), stats
 
 
@@ -867,13 +1176,31 @@ def reference_distance(p, n, centre, half, yaw) -> float:
     R = verify_mod.disk_rotation(n)
 
     def points(q):
-        return p + np.stack([q[..., 0] * np.cos(q[..., 1]), q[..., 0] * np.sin(q[..., 1]), q[..., 2]], -1) @ R.T
+        return (
+            p
+            + np.stack(
+                [q[..., 0] * np.cos(q[..., 1]), q[..., 0] * np.sin(q[..., 1]), q[..., 2]], -1
+            )
+            @ R.T
+        )
 
-    grid = np.stack(np.meshgrid(np.linspace(0, r, 11), np.linspace(0, 2 * np.pi, 360, endpoint=False),
-                                np.linspace(-ht, ht, 5), indexing="ij"), -1).reshape(-1, 3)
+    grid = np.stack(
+        np.meshgrid(
+            np.linspace(0, r, 11),
+            np.linspace(0, 2 * np.pi, 360, endpoint=False),
+            np.linspace(-ht, ht, 5),
+            indexing="ij",
+        ),
+        -1,
+    ).reshape(-1, 3)
     d = point_box_signed_distance(points(grid), centre, half, yaw)
-    res = minimize(lambda q: float(point_box_signed_distance(points(q), centre, half, yaw)), grid[np.argmin(d)],
-                   method="L-BFGS-B", bounds=[(0, r), (None, None), (-ht, ht)], options={"ftol": 1e-15, "gtol": 1e-13})
+    res = minimize(
+        lambda q: float(point_box_signed_distance(points(q), centre, half, yaw)),
+        grid[np.argmin(d)],
+        method="L-BFGS-B",
+        bounds=[(0, r), (None, None), (-ht, ht)],
+        options={"ftol": 1e-15, "gtol": 1e-13},
+    )
     return min(float(res.fun), float(d.min()))
 
 
@@ -886,11 +1213,18 @@ def reference_depth(p, n, centre, half, yaw) -> float:
     def overlap(u):
         u = u / np.linalg.norm(u)
         cn = n @ u
-        return r * math.sqrt(max(0.0, 1.0 - cn * cn)) + ht * abs(cn) + np.abs(Rb.T @ u) @ half - abs((centre - p) @ u)
+        return (
+            r * math.sqrt(max(0.0, 1.0 - cn * cn))
+            + ht * abs(cn)
+            + np.abs(Rb.T @ u) @ half
+            - abs((centre - p) @ u)
+        )
 
     starts = [*Rb.T, n, Rb.T[0] + Rb.T[2], Rb.T[1] + Rb.T[2], Rb.T[0] + Rb.T[1]]
-    return -min(minimize(overlap, u0, method="Nelder-Mead", options={"xatol": 1e-11, "fatol": 1e-13}).fun
-                for u0 in starts)
+    return -min(
+        minimize(overlap, u0, method="Nelder-Mead", options={"xatol": 1e-11, "fatol": 1e-13}).fun
+        for u0 in starts
+    )
 
 
 def test_rotor_disk_distance_matches_an_independent_computation():
@@ -901,13 +1235,21 @@ def test_rotor_disk_distance_matches_an_independent_computation():
     separated = overlapping = queries = 0
     while separated < 12 or overlapping < 4:
         tilt, azimuth = rng.uniform(0.0, 0.3), rng.uniform(0.0, 2 * np.pi)
-        n = np.array([math.sin(tilt) * math.cos(azimuth), math.sin(tilt) * math.sin(azimuth), math.cos(tilt)])
-        half, yaw, centre = rng.uniform(0.02, 0.4, 3), rng.uniform(-3.0, 3.0), rng.normal(size=3) * 0.5
+        n = np.array(
+            [math.sin(tilt) * math.cos(azimuth), math.sin(tilt) * math.sin(azimuth), math.cos(tilt)]
+        )
+        half, yaw, centre = (
+            rng.uniform(0.02, 0.4, 3),
+            rng.uniform(-3.0, 3.0),
+            rng.normal(size=3) * 0.5,
+        )
         d, stats = disk_distance(np.zeros(3), n, centre, half, yaw)
         if d > 1e-4 and separated < 12:
             separated += 1
             queries += stats["fcl_queries"]
-            assert d == pytest.approx(reference_distance(np.zeros(3), n, centre, half, yaw), abs=1e-7)
+            assert d == pytest.approx(
+                reference_distance(np.zeros(3), n, centre, half, yaw), abs=1e-7
+            )
         elif d < -1e-4 and overlapping < 4:
             overlapping += 1
             assert d == pytest.approx(reference_depth(np.zeros(3), n, centre, half, yaw), abs=2e-6)
@@ -916,11 +1258,19 @@ def test_rotor_disk_distance_matches_an_independent_computation():
 
 # ------------------------------------------------------------------------ pieces
 def test_point_box_signed_distance_of_a_yawed_box():
-    c, half, yaw = np.array([1.0, 2.0, 0.5]), np.array([0.5, 0.1, 0.5]), math.pi / 2  # long side along y
-    pts = np.array([[1.0, 2.0 + 0.5 + 0.3, 0.5],  # 0.3 beyond the long side's end
-                    [1.0 + 0.1 + 0.2, 2.0, 0.5],  # 0.2 beyond the thin side
-                    [1.0, 2.0, 0.5],  # centre: depth 0.1
-                    [1.3, 2.8, 1.4]])  # corner region: (0.2, 0.3, 0.4)
+    c, half, yaw = (
+        np.array([1.0, 2.0, 0.5]),
+        np.array([0.5, 0.1, 0.5]),
+        math.pi / 2,
+    )  # long side along y
+    pts = np.array(
+        [
+            [1.0, 2.0 + 0.5 + 0.3, 0.5],  # 0.3 beyond the long side's end
+            [1.0 + 0.1 + 0.2, 2.0, 0.5],  # 0.2 beyond the thin side
+            [1.0, 2.0, 0.5],  # centre: depth 0.1
+            [1.3, 2.8, 1.4],
+        ]
+    )  # corner region: (0.2, 0.3, 0.4)
     d = point_box_signed_distance(pts, c, half, yaw)
     assert np.allclose(d, [0.3, 0.2, -0.1, math.sqrt(0.04 + 0.09 + 0.16)])
 
@@ -949,8 +1299,22 @@ def _imports(path: str) -> set[str]:
 def test_verifier_imports_only_what_it_may():
     import planner_core.verify_mesh as verify_mesh
 
-    allowed = {"__future__", "json", "math", "os", "stat", "types", "typing", "numpy", "scipy", "fcl", "planner_core.scene",
-               "planner_core.params", "planner_core.delta", "planner_core.verify_mesh"}
+    allowed = {
+        "__future__",
+        "json",
+        "math",
+        "os",
+        "stat",
+        "types",
+        "typing",
+        "numpy",
+        "scipy",
+        "fcl",
+        "planner_core.scene",
+        "planner_core.params",
+        "planner_core.delta",
+        "planner_core.verify_mesh",
+    }
     seen = _imports(verify_mod.__file__)
     assert seen <= allowed, seen - allowed
     # its mesh distances: the scene's geometry measured with fcl, nothing of the planner's cover
@@ -961,8 +1325,13 @@ def test_sixty_second_plan_with_ten_obstacles_is_fast():
     plan = build(t_fly=55.0, t_after=2.4)  # 6001 samples
     assert len(plan.samples.t) > 6000
     extra = [bump(0.01)] + [
-        {"name": f"box{i}", "center": list(START + (P_BF - START) * f + [0.0, 0.0, 0.8]), "size": [0.4, 0.4, 0.4]}
-        for i, f in enumerate(np.linspace(0.05, 0.9, 7))]
+        {
+            "name": f"box{i}",
+            "center": list(START + (P_BF - START) * f + [0.0, 0.0, 0.8]),
+            "size": [0.4, 0.4, 0.4],
+        }
+        for i, f in enumerate(np.linspace(0.05, 0.9, 7))
+    ]
     plan.scene = scene_with(*extra)
     assert len(plan.scene.obstacles) == 10
     run(plan)  # warm up
@@ -980,11 +1349,18 @@ def test_the_cone_window_is_the_plans_but_never_shorter_than_the_papers_share():
 
     from planner_core.verify import _cone_windows
 
-    m = SimpleNamespace(t_B=10.0, t_G=12.0, t_grip=1.0, t_retracted=15.0, t_cone_reach=11.6, t_cone_retract=13.4)
+    m = SimpleNamespace(
+        t_B=10.0, t_G=12.0, t_grip=1.0, t_retracted=15.0, t_cone_reach=11.6, t_cone_retract=13.4
+    )
     assert _cone_windows(m, 0.6, 0.2) == (("approach", 11.6, 12.0), ("departure", 13.0, 13.4))
     doctored = SimpleNamespace(**{**vars(m), "t_cone_reach": 12.0, "t_cone_retract": 13.0})
-    assert _cone_windows(doctored, 0.6, 0.2) == (("approach", 11.8, 12.0), ("departure", 13.0, 13.2))
-    old = SimpleNamespace(t_B=10.0, t_G=12.0, t_grip=1.0, t_retracted=15.0)  # no stated windows: tau_C
+    assert _cone_windows(doctored, 0.6, 0.2) == (
+        ("approach", 11.8, 12.0),
+        ("departure", 13.0, 13.2),
+    )
+    old = SimpleNamespace(
+        t_B=10.0, t_G=12.0, t_grip=1.0, t_retracted=15.0
+    )  # no stated windows: tau_C
     lo = _cone_windows(old, 0.6, 0.2)
     assert lo[0][1] == pytest.approx(11.2) and lo[1][2] == pytest.approx(13.8)
 
@@ -992,7 +1368,11 @@ def test_the_cone_window_is_the_plans_but_never_shorter_than_the_papers_share():
 # ---------------------------------------------------- what the plan states, against what it does
 def test_the_fixtures_curve_agrees_with_its_samples():
     c = run(VALID)["checks"]["base_trajectory"]
-    assert c["ok"] and "2 segments of degree 5" in c["detail"] and c["worst"] < -0.99 * verify_mod.TRAJECTORY_TOL
+    assert (
+        c["ok"]
+        and "2 segments of degree 5" in c["detail"]
+        and c["worst"] < -0.99 * verify_mod.TRAJECTORY_TOL
+    )
 
 
 def test_a_moved_control_point_fails_base_trajectory(plan):
@@ -1013,11 +1393,14 @@ def test_a_curve_shorter_than_the_samples_fails_base_trajectory(plan):
     assert not c["ok"] and "the samples span" in c["detail"]
 
 
-@pytest.mark.parametrize("curve, problem", [
-    ({}, "states no base trajectory"),
-    ({"knots": [0.0, 1.0], "control_points": [[[0.0, 0.0]]]}, "control points"),
-    ({"knots": [1.0, 0.0], "control_points": [[[0.0, 0.0, 0.0]] * 2]}, "do not increase"),
-])
+@pytest.mark.parametrize(
+    "curve, problem",
+    [
+        ({}, "states no base trajectory"),
+        ({"knots": [0.0, 1.0], "control_points": [[[0.0, 0.0]]]}, "control points"),
+        ({"knots": [1.0, 0.0], "control_points": [[[0.0, 0.0, 0.0]] * 2]}, "do not increase"),
+    ],
+)
 def test_a_malformed_curve_fails_base_trajectory(plan, curve, problem):
     plan.base_trajectory = curve
     c = run(plan)["checks"]["base_trajectory"]
@@ -1027,7 +1410,9 @@ def test_a_malformed_curve_fails_base_trajectory(plan, curve, problem):
 def test_without_a_curve_base_trajectory_passes_saying_so(plan):
     plan.base_trajectory = None
     report = run(plan)
-    assert report["ok"] and "no base trajectory given" in report["checks"]["base_trajectory"]["detail"]
+    assert (
+        report["ok"] and "no base trajectory given" in report["checks"]["base_trajectory"]["detail"]
+    )
 
 
 def test_bezier_evaluate_matches_the_planners_curve():
@@ -1036,27 +1421,38 @@ def test_bezier_evaluate_matches_the_planners_curve():
     rng = np.random.default_rng(3)
     curve = PiecewiseBezier(np.cumsum(rng.uniform(0.3, 2.0, 6)), rng.normal(size=(5, 8, 3)))
     t = np.sort(np.concatenate([rng.uniform(curve.t_start, curve.t_end, 500), curve.knots]))
-    for mine, theirs in zip(verify_mod.bezier_evaluate(curve.knots, curve.ctrl, t, (0, 1, 2, 3)),
-                            curve.evaluate_many(t, (0, 1, 2, 3))):
+    for mine, theirs in zip(
+        verify_mod.bezier_evaluate(curve.knots, curve.ctrl, t, (0, 1, 2, 3)),
+        curve.evaluate_many(t, (0, 1, 2, 3)),
+    ):
         assert np.allclose(mine, theirs, rtol=1e-9, atol=1e-9)
 
 
 def test_differences_are_exact_for_a_parabola_and_skip_a_short_last_step():
     t = np.concatenate([np.arange(11) * DT, [0.1 + 1e-4]])  # a last step of 0.1 ms
     k, L, R = verify_mod._stencils(t)
-    assert 10 not in k and k.tolist() == list(range(1, 10))  # the sample before the short step has no right
+    assert 10 not in k and k.tolist() == list(
+        range(1, 10)
+    )  # the sample before the short step has no right
     p = np.stack([1.0 + 2.0 * t - 3.0 * t**2, t**2, np.zeros_like(t)], axis=1)
     v, mean, a = verify_mod._differences(t, p, k, L, R)
     assert np.allclose(v, np.stack([2.0 - 6.0 * t[k], 2.0 * t[k], 0.0 * t[k]], axis=1), atol=1e-12)
     assert np.allclose(a, [[-6.0, 2.0, 0.0]] * len(k), atol=1e-9)
-    assert np.allclose(mean, v, atol=1e-12)  # over equal steps a parabola's mean velocity is its middle's
+    assert np.allclose(
+        mean, v, atol=1e-12
+    )  # over equal steps a parabola's mean velocity is its middle's
 
 
 def test_a_plan_played_faster_fails_the_derivative_checks(plan):
     s = plan.samples
     s.t = s.t / 1.5
     for m in plan.manipulations:
-        m.t_B, m.t_G, m.t_grip, m.t_retracted = m.t_B / 1.5, m.t_G / 1.5, m.t_grip / 1.5, m.t_retracted / 1.5
+        m.t_B, m.t_G, m.t_grip, m.t_retracted = (
+            m.t_B / 1.5,
+            m.t_G / 1.5,
+            m.t_grip / 1.5,
+            m.t_retracted / 1.5,
+        )
     for c in plan.corridor:
         c.t_start, c.t_end = c.t_start / 1.5, c.t_end / 1.5
     plan.base_trajectory = None
@@ -1080,7 +1476,11 @@ def test_positions_faster_than_the_limit_fail_base_velocity_by_the_differences()
     assert c["worst"] == pytest.approx(0.0005, abs=2e-5) and "(curve)" in c["detail"]
     plan.base_trajectory = None
     c = run(plan)["checks"]["base_velocity"]
-    assert not c["ok"] and "(from the positions)" in c["detail"] and c["worst"] == pytest.approx(0.0005, abs=2e-5)
+    assert (
+        not c["ok"]
+        and "(from the positions)" in c["detail"]
+        and c["worst"] == pytest.approx(0.0005, abs=2e-5)
+    )
 
 
 def test_ending_elsewhere_fails_start_end(plan):
@@ -1088,7 +1488,9 @@ def test_ending_elsewhere_fails_start_end(plan):
     report = run(plan)
     assert failing(report) == {"start_end"}
     c = report["checks"]["start_end"]
-    assert "0.3 m from the scene's end" in c["detail"] and c["worst"] == pytest.approx(0.3 / 1e-4 - 1.0)
+    assert "0.3 m from the scene's end" in c["detail"] and c["worst"] == pytest.approx(
+        0.3 / 1e-4 - 1.0
+    )
 
 
 def test_starting_in_motion_fails_start_end(plan):
@@ -1102,12 +1504,16 @@ def test_the_scenes_tasks(plan):
     cases = {
         "no manipulation": lambda p: setattr(p, "manipulations", []),
         "another task's": lambda p: setattr(p.manipulations[0], "index", 1),
-        "another position": lambda p: setattr(p.manipulations[0], "position", P_O + [0.0, 0.0, 0.01]),
+        "another position": lambda p: setattr(
+            p.manipulations[0], "position", P_O + [0.0, 0.0, 0.01]
+        ),
         "a place": lambda p: setattr(p.manipulations[0], "kind", "place"),
         "a short grip": lambda p: setattr(p.manipulations[0], "t_grip", 0.5),
         "out of order": lambda p: setattr(p.manipulations[0], "t_retracted", m.t_G + 0.5),
         "a window far from the task": lambda p: setattr(p.manipulations[0], "t_approach", 0.0),
-        "labels outside every window": lambda p: setattr(p.samples, "phase", ("approaching",) + p.samples.phase[1:]),
+        "labels outside every window": lambda p: setattr(
+            p.samples, "phase", ("approaching",) + p.samples.phase[1:]
+        ),
     }
     for name, edit in cases.items():
         broken = copy.deepcopy(plan)
@@ -1134,7 +1540,9 @@ def test_the_yaw_while_the_arm_works(plan):
     s.base_yaw[arm] += 0.01  # [rad]
     report = run(plan)
     assert failing(report) == {"yaw"}
-    assert report["checks"]["yaw"]["worst"] == pytest.approx(math.degrees(0.01 - verify_mod.YAW_TOL), rel=1e-6)
+    assert report["checks"]["yaw"]["worst"] == pytest.approx(
+        math.degrees(0.01 - verify_mod.YAW_TOL), rel=1e-6
+    )
 
 
 @pytest.mark.parametrize("tolerance_deg, ok", [(5.0, True), (3.0, False)])
@@ -1151,7 +1559,9 @@ def test_the_manipulations_yaw_within_the_tasks_tolerance(plan, tolerance_deg, o
     plan.scene = Scene.model_validate(d)
     c = run(plan)["checks"]["yaw"]
     assert c["ok"] == ok
-    assert c["worst"] == pytest.approx(max(4.0 - tolerance_deg, -math.degrees(verify_mod.YAW_TOL)), abs=1e-6)
+    assert c["worst"] == pytest.approx(
+        max(4.0 - tolerance_deg, -math.degrees(verify_mod.YAW_TOL)), abs=1e-6
+    )
 
 
 def test_a_tilt_past_the_workspaces_bound_while_gripping_fails_tilt(plan):
@@ -1160,24 +1570,43 @@ def test_a_tilt_past_the_workspaces_bound_while_gripping_fails_tilt(plan):
     grip = (s.t >= m.t_G - 1e-9) & (s.t <= m.t_G + m.t_grip + 1e-9)
     s.base_acceleration[grip] = [1.0, 1.0, 0.0]  # within the per-axis limits, 8.2 degrees of tilt
     report = run(plan)
-    assert failing(report) == {"tilt", "base_derivatives"}  # (the positions say the base is at rest)
+    assert failing(report) == {
+        "tilt",
+        "base_derivatives",
+    }  # (the positions say the base is at rest)
     c = report["checks"]["tilt"]
-    assert c["worst"] == pytest.approx(math.degrees(math.atan2(math.sqrt(2.0), PARAMS.gravity)) - 8.0, abs=1e-6)
+    assert c["worst"] == pytest.approx(
+        math.degrees(math.atan2(math.sqrt(2.0), PARAMS.gravity)) - 8.0, abs=1e-6
+    )
 
 
 def test_the_ee_hanging_low_while_flying_fails_arm_retracted_and_gripper_in_sphere(plan):
     displace(plan, 1.0, 6.0, [0.0, 0.0, -0.15], base=False)
     report = run(plan)
     assert failing(report) == {"arm_retracted", "gripper_in_sphere"}
-    assert report["checks"]["arm_retracted"]["worst"] == pytest.approx(0.15 - verify_mod.RETRACTED_TOL, abs=1e-6)
-    reach = math.hypot(PARAMS.l_C + abs(TOP[0]), 0.15 - TOP[2] + PARAMS.l_C)  # the lowest gripper vertex
-    assert report["checks"]["gripper_in_sphere"]["worst"] == pytest.approx(reach - PARAMS.r_S, abs=2e-3)
+    assert report["checks"]["arm_retracted"]["worst"] == pytest.approx(
+        0.15 - verify_mod.RETRACTED_TOL, abs=1e-6
+    )
+    reach = math.hypot(
+        PARAMS.l_C + abs(TOP[0]), 0.15 - TOP[2] + PARAMS.l_C
+    )  # the lowest gripper vertex
+    assert report["checks"]["gripper_in_sphere"]["worst"] == pytest.approx(
+        reach - PARAMS.r_S, abs=2e-3
+    )
 
 
 def test_a_gripper_too_large_for_the_sphere_fails_gripper_in_sphere():
     params = PARAMS.model_copy(update={"l_C": 0.1})
-    report = verify(VALID.scene, params, W_MIN, W_MAX, VALID.samples, VALID.manipulations, VALID.corridor,
-                    base_trajectory=VALID.base_trajectory)
+    report = verify(
+        VALID.scene,
+        params,
+        W_MIN,
+        W_MAX,
+        VALID.samples,
+        VALID.manipulations,
+        VALID.corridor,
+        base_trajectory=VALID.base_trajectory,
+    )
     assert "gripper_in_sphere" in failing(report) and "arm_retracted" not in failing(report)
 
 

@@ -35,7 +35,10 @@ def _masked(detail: str) -> str:
 
 
 def _numbers(detail: str) -> list[float]:
-    return [float(x) for x in re.findall(r"-?\d+\.\d+", re.sub(r"; \d+ fcl distance queries", "", detail))]
+    return [
+        float(x)
+        for x in re.findall(r"-?\d+\.\d+", re.sub(r"; \d+ fcl distance queries", "", detail))
+    ]
 
 
 def assert_same_collision(a, b) -> None:
@@ -70,7 +73,7 @@ def samples_and_boxes(draw):
     near = np.zeros(m, dtype=bool)
     for _ in range(draw(st.integers(0, 3))):
         a = int(rng.integers(0, m))
-        near[a:a + int(rng.integers(1, 40))] = True
+        near[a : a + int(rng.integers(1, 40))] = True
     yaw = np.repeat(rng.uniform(-math.pi, math.pi, size=max(1, m // 10 + 1)), 10)[:m]
     acc = rng.normal(scale=draw(st.sampled_from([0.0, 0.5, 3.0])), size=(m, 3))
     n = draw(st.integers(0, 40))
@@ -82,10 +85,15 @@ def samples_and_boxes(draw):
         offset = {"through": 0.2, "graze": 0.55, "near": 1.0, "far": 4.0, "large": 3.0}[where]
         direction = rng.normal(size=3)
         direction /= np.linalg.norm(direction) + 1e-12
-        centre = (p_E[k] if rng.random() < 0.5 else p_B[k]) + offset * rng.uniform(0.5, 1.5) * direction
-        boxes.append(NS(name=f"box-{i}", center=centre, size=size,
-                                                yaw=float(rng.uniform(-math.pi, math.pi))))
-    for i in range(draw(st.integers(0, 4)) if boxes else 0):  # a box listed again (the fuzzer's stacks)
+        centre = (p_E[k] if rng.random() < 0.5 else p_B[k]) + offset * rng.uniform(
+            0.5, 1.5
+        ) * direction
+        boxes.append(
+            NS(name=f"box-{i}", center=centre, size=size, yaw=float(rng.uniform(-math.pi, math.pi)))
+        )
+    for i in range(
+        draw(st.integers(0, 4)) if boxes else 0
+    ):  # a box listed again (the fuzzer's stacks)
         b = boxes[int(rng.integers(0, len(boxes)))]
         copy = NS(name=f"copy-{i}", center=b.center, size=b.size, yaw=b.yaw)
         boxes.insert(int(rng.integers(0, len(boxes) + 1)), copy)
@@ -96,15 +104,30 @@ def samples_and_boxes(draw):
 def _run_collision(data, cull: bool):
     t, p_B, p_E, acc, near, yaw, boxes = data
     axis = verify_mod.thrust_axis(acc[near], PARAMS.gravity)
-    return verify_mod._collision(t, p_B, p_E, axis, near, yaw, boxes, PARAMS.r_S, PARAMS.l_C,
-                                 PARAMS.rotor_thickness, 1e-6, cull)
+    return verify_mod._collision(
+        t,
+        p_B,
+        p_E,
+        axis,
+        near,
+        yaw,
+        boxes,
+        PARAMS.r_S,
+        PARAMS.l_C,
+        PARAMS.rotor_thickness,
+        1e-6,
+        cull,
+    )
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(samples_and_boxes(), st.sampled_from([(64, 200_000), (4, 7), (1, 1), (3, 50)]))
 def test_culled_collision_check_equals_the_check_over_every_pair(data, sizes):
     group, chunk = sizes
-    with mock.patch.object(verify_mod, "CULL_GROUP", group), mock.patch.object(verify_mod, "PAIR_CHUNK", chunk):
+    with (
+        mock.patch.object(verify_mod, "CULL_GROUP", group),
+        mock.patch.object(verify_mod, "PAIR_CHUNK", chunk),
+    ):
         culled = _run_collision(data, True)
     full = _run_collision(data, False)
     assert_same_collision(culled, full)
@@ -133,10 +156,17 @@ def test_culled_verifier_report_equals_the_unculled_one(seed, count, near_window
     extra = []
     for i in range(count):
         k = int(rng.integers(0, len(s.t)))
-        centre = (s.base_position[k] if rng.random() < 0.6 else s.ee_position[k]) + rng.normal(scale=0.7, size=3)
-        extra.append({"name": f"x{i}", "center": [float(c) for c in np.clip(centre, [-4.9, -4.9, 0.1], 4.9)],
-                      "size": [float(x) for x in rng.uniform(0.03, 0.6, 3)],
-                      "yaw_deg": float(rng.uniform(-180.0, 180.0))})
+        centre = (s.base_position[k] if rng.random() < 0.6 else s.ee_position[k]) + rng.normal(
+            scale=0.7, size=3
+        )
+        extra.append(
+            {
+                "name": f"x{i}",
+                "center": [float(c) for c in np.clip(centre, [-4.9, -4.9, 0.1], 4.9)],
+                "size": [float(x) for x in rng.uniform(0.03, 0.6, 3)],
+                "yaw_deg": float(rng.uniform(-180.0, 180.0)),
+            }
+        )
     plan.scene = tv.scene_with(*extra)
     a, b = _verify_plan(plan, True), _verify_plan(plan, False)
     assert a["ok"] == b["ok"]
@@ -161,18 +191,41 @@ def test_far_obstacles_are_culled_and_near_ones_kept():
     t = np.arange(m) * 0.01
     p_B = np.column_stack([np.linspace(0.0, 5.0, m), np.zeros(m), np.full(m, 2.0)])
     rng = np.random.default_rng(1)
-    boxes = [NS(name=f"floor-{i}", center=np.array([*rng.uniform(-20, 20, 2), 0.2]),
-                                        size=np.full(3, 0.2), yaw=float(rng.uniform(-3, 3))) for i in range(10_000)]
-    boxes.append(NS(name="lamp", center=np.array([2.5, 0.0, 2.0 + 0.5 + 0.05 + 0.1]),
-                                            size=np.full(3, 0.2), yaw=0.0))
+    boxes = [
+        NS(
+            name=f"floor-{i}",
+            center=np.array([*rng.uniform(-20, 20, 2), 0.2]),
+            size=np.full(3, 0.2),
+            yaw=float(rng.uniform(-3, 3)),
+        )
+        for i in range(10_000)
+    ]
+    boxes.append(
+        NS(
+            name="lamp",
+            center=np.array([2.5, 0.0, 2.0 + 0.5 + 0.05 + 0.1]),
+            size=np.full(3, 0.2),
+            yaw=0.0,
+        )
+    )
     near = np.zeros(m, dtype=bool)
     t0 = time.perf_counter()
     check, clearance, by_phase, stats = verify_mod._collision(
-        t, p_B, p_B, np.zeros((0, 3)), near, np.zeros(m), boxes, PARAMS.r_S, PARAMS.l_C, PARAMS.rotor_thickness,
-        1e-6, True)
+        t,
+        p_B,
+        p_B,
+        np.zeros((0, 3)),
+        near,
+        np.zeros(m),
+        boxes,
+        PARAMS.r_S,
+        PARAMS.l_C,
+        PARAMS.rotor_thickness,
+        1e-6,
+        True,
+    )
     seconds = time.perf_counter() - t0
     assert check["ok"] and abs(clearance - 0.05) < 1e-12
     assert "'lamp' (sphere)" in check["detail"] and by_phase["flying"] == clearance
     assert stats["candidates"] < 0.001 * m * len(boxes), stats
     assert seconds < 2.0, seconds
-

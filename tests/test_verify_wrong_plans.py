@@ -79,7 +79,9 @@ def assert_rejected(tmp_path: Path, d: dict, capsys, *checks: str) -> set[str]:
 def test_the_good_plan_verifies(good, tmp_path, capsys):
     code, out, err = verify_cli(write(tmp_path, good), capsys)
     assert code == 0 and "verified, all 21 checks pass" in out and not err
-    assert tuple(good["verification"]["checks"]) == CHECK_NAMES  # the plan's own report lists every check
+    assert (
+        tuple(good["verification"]["checks"]) == CHECK_NAMES
+    )  # the plan's own report lists every check
 
 
 @pytest.mark.parametrize("scene", sorted(p.stem for p in SCENES.glob("*.json")))
@@ -90,12 +92,17 @@ def test_every_bundled_scenes_plan_verifies_from_its_file(scene, tmp_path):
     p.save(path)
     report = verify_plan_file(path)
     assert report["ok"], {k: c["detail"] for k, c in report["checks"].items() if not c["ok"]}
-    assert report["checks"]["base_trajectory"]["ok"] and "segments" in report["checks"]["base_trajectory"]["detail"]
+    assert (
+        report["checks"]["base_trajectory"]["ok"]
+        and "segments" in report["checks"]["base_trajectory"]["detail"]
+    )
 
 
 # ----------------------------------------------------------------------- the issue's table
 @pytest.mark.parametrize("also_the_manipulation", [False, True])
-def test_yaw_30_degrees_off_through_reach_grip_and_retract(good, tmp_path, capsys, also_the_manipulation):
+def test_yaw_30_degrees_off_through_reach_grip_and_retract(
+    good, tmp_path, capsys, also_the_manipulation
+):
     """The samples' yaw turned 30 degrees over [t_B, t_retracted] (and, in the second case, the
     manipulation's stated yaw with it: then the task's tolerance, 0 degrees, rejects it)."""
     d = copy.deepcopy(good)
@@ -109,7 +116,9 @@ def test_yaw_30_degrees_off_through_reach_grip_and_retract(good, tmp_path, capsy
         d["manipulations"][0]["yaw"] += math.radians(30.0)
     assert_rejected(tmp_path, d, capsys, "yaw")
     report = verify_plan_file(tmp_path / "plan.json")
-    assert report["checks"]["yaw"]["worst"] == pytest.approx(30.0, abs=0.01)  # [deg] over the tolerance
+    assert report["checks"]["yaw"]["worst"] == pytest.approx(
+        30.0, abs=0.01
+    )  # [deg] over the tolerance
 
 
 def test_ee_15_cm_below_its_top_point_while_flying(good, tmp_path, capsys):
@@ -139,21 +148,33 @@ def test_the_plan_played_faster_with_its_stated_velocities(good, tmp_path, capsy
     s["t"] = (np.array(s["t"]) / factor).tolist()
     s["dt"] /= factor
     for m in d["manipulations"]:
-        for key in ("t_B", "t_G", "t_grip", "t_retracted", "t_approach", "t_depart", "t_cone_reach", "t_cone_retract"):
+        for key in (
+            "t_B",
+            "t_G",
+            "t_grip",
+            "t_retracted",
+            "t_approach",
+            "t_depart",
+            "t_cone_reach",
+            "t_cone_retract",
+        ):
             if m.get(key) is not None:
                 m[key] /= factor
     for c in d["corridor"]:
         c["t_start"] /= factor
         c["t_end"] /= factor
     d["base_trajectory"]["knots"] = (np.array(d["base_trajectory"]["knots"]) / factor).tolist()
-    named = assert_rejected(tmp_path, d, capsys, "base_derivatives", "ee_derivatives", "base_velocity")
+    named = assert_rejected(
+        tmp_path, d, capsys, "base_derivatives", "ee_derivatives", "base_velocity"
+    )
     assert "base_trajectory" not in named  # the same curve, played faster: its positions agree
     report = verify_plan_file(tmp_path / "plan.json")
     v = report["checks"]["base_velocity"]
     assert "from the positions" in v["detail"] or "curve" in v["detail"]
     true_speed = 0.5 + v["worst"]
-    assert true_speed == pytest.approx(factor * (0.5 + good["verification"]["checks"]["base_velocity"]["worst"]),
-                                       rel=1e-3)
+    assert true_speed == pytest.approx(
+        factor * (0.5 + good["verification"]["checks"]["base_velocity"]["worst"]), rel=1e-3
+    )
 
 
 def test_ee_jumps_2_cm_sideways_during_the_reach(good, tmp_path, capsys):
@@ -209,12 +230,14 @@ def test_the_manipulation_list_left_out(good, tmp_path, capsys, how):
 
 def test_the_base_control_points_moved_half_a_metre(good, tmp_path, capsys):
     d = copy.deepcopy(good)
-    d["base_trajectory"]["control_points"] = (np.array(d["base_trajectory"]["control_points"])
-                                              + [0.5, 0.0, 0.0]).tolist()
+    d["base_trajectory"]["control_points"] = (
+        np.array(d["base_trajectory"]["control_points"]) + [0.5, 0.0, 0.0]
+    ).tolist()
     named = assert_rejected(tmp_path, d, capsys, "base_trajectory")
     assert named == {"base_trajectory"}  # the samples themselves are untouched
-    assert verify_plan_file(tmp_path / "plan.json")["checks"]["base_trajectory"]["worst"] == pytest.approx(
-        0.5 - 1e-5, abs=1e-6)
+    assert verify_plan_file(tmp_path / "plan.json")["checks"]["base_trajectory"][
+        "worst"
+    ] == pytest.approx(0.5 - 1e-5, abs=1e-6)
 
 
 # ------------------------------------------------------------------------ more wrong plans
@@ -258,12 +281,15 @@ def test_json_report(good, tmp_path, capsys):
 
 
 # ------------------------------------------------------------------------- unreadable files
-@pytest.mark.parametrize("content, problem", [
-    ("{", "not JSON"),
-    ("[1, 2]", "not a plan file"),
-    ('{"format": "aerial-pnp/scene@1"}', "format"),
-    ('{"format": "aerial-pnp/plan@1"}', "scene"),
-])
+@pytest.mark.parametrize(
+    "content, problem",
+    [
+        ("{", "not JSON"),
+        ("[1, 2]", "not a plan file"),
+        ('{"format": "aerial-pnp/scene@1"}', "format"),
+        ('{"format": "aerial-pnp/plan@1"}', "scene"),
+    ],
+)
 def test_an_unreadable_file_exits_2_with_one_line(tmp_path, capsys, content, problem):
     path = tmp_path / "plan.json"
     path.write_text(content)
@@ -291,15 +317,23 @@ def test_the_installed_command(good, tmp_path):
     ok = write(tmp_path, good, "good.json")
     d = copy.deepcopy(good)
     t0, t1 = arm_window(d)
-    d["samples"]["base_yaw"] = [y + (math.radians(30.0) if t0 <= t <= t1 else 0.0)
-                                for t, y in zip(d["samples"]["t"], d["samples"]["base_yaw"])]
+    d["samples"]["base_yaw"] = [
+        y + (math.radians(30.0) if t0 <= t <= t1 else 0.0)
+        for t, y in zip(d["samples"]["t"], d["samples"]["base_yaw"])
+    ]
     bad = write(tmp_path, d, "yawed.json")
     broken = tmp_path / "broken.json"
     broken.write_text("{")
-    runs = {name: subprocess.run([str(AERIAL_PNP), "verify", str(path)], capture_output=True, text=True, timeout=120)
-            for name, path in (("good", ok), ("yawed", bad), ("broken", broken))}
+    runs = {
+        name: subprocess.run(
+            [str(AERIAL_PNP), "verify", str(path)], capture_output=True, text=True, timeout=120
+        )
+        for name, path in (("good", ok), ("yawed", bad), ("broken", broken))
+    }
     assert runs["good"].returncode == 0, runs["good"].stderr
-    assert runs["yawed"].returncode == 3 and "  yaw: worst 29.99 deg" in runs["yawed"].stdout, runs["yawed"].stdout
+    assert runs["yawed"].returncode == 3 and "  yaw: worst 29.99 deg" in runs["yawed"].stdout, runs[
+        "yawed"
+    ].stdout
     assert runs["broken"].returncode == 2 and "broken.json" in runs["broken"].stderr
 
 

@@ -45,21 +45,60 @@ def installed(tmp_path_factory) -> SimpleNamespace:
             src.mkdir(exist_ok=True)
             shutil.copy2(path, src / name)
     t0 = time.perf_counter()
-    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "--no-index", "-q",
-          "-w", root / "dist", src])
+    _run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "--no-index",
+            "-q",
+            "-w",
+            root / "dist",
+            src,
+        ]
+    )
     (wheel,) = (root / "dist").glob("aerial_pnp_studio-*.whl")
     venv = root / "venv"
     _run([sys.executable, "-m", "venv", "--without-pip", venv])
     python = venv / "bin" / "python"
-    purelib = Path(_run([python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"]).stdout.strip())
-    (purelib / "_project_dependencies.pth").write_text(sysconfig.get_paths()["purelib"] + "\n", encoding="utf-8")
-    _run([sys.executable, "-m", "pip", "--python", python, "install", "--no-deps", "--no-index", "-q", wheel])
+    purelib = Path(
+        _run(
+            [python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"]
+        ).stdout.strip()
+    )
+    (purelib / "_project_dependencies.pth").write_text(
+        sysconfig.get_paths()["purelib"] + "\n", encoding="utf-8"
+    )
+    _run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "--python",
+            python,
+            "install",
+            "--no-deps",
+            "--no-index",
+            "-q",
+            wheel,
+        ]
+    )
     elsewhere = root / "elsewhere"
     elsewhere.mkdir()
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
     env["AERIAL_PNP_SCENES"] = str(root / "user-scenes")
-    return SimpleNamespace(bin=venv / "bin", python=python, purelib=purelib, cwd=elsewhere, env=env,
-                           wheel=wheel, install_s=time.perf_counter() - t0)
+    return SimpleNamespace(
+        bin=venv / "bin",
+        python=python,
+        purelib=purelib,
+        cwd=elsewhere,
+        env=env,
+        wheel=wheel,
+        install_s=time.perf_counter() - t0,
+    )
 
 
 def _cli(installed, *args) -> subprocess.CompletedProcess:
@@ -72,16 +111,25 @@ def test_the_wheel_holds_the_scenes(installed):
     names = zipfile.ZipFile(installed.wheel).namelist()
     bundled = sorted(p.name for p in (REPO / "scenes").glob("*.json"))
     assert bundled and all(f"planner_core/scenes/{n}" in names for n in bundled)
-    meshes = sorted(p.relative_to(REPO / "scenes").as_posix() for p in (REPO / "scenes").rglob("*.stl"))
+    meshes = sorted(
+        p.relative_to(REPO / "scenes").as_posix() for p in (REPO / "scenes").rglob("*.stl")
+    )
     assert "meshes/rack.stl" in meshes and all(f"planner_core/scenes/{n}" in names for n in meshes)
     assert not any(n.startswith(("scenes/", "tests/")) for n in names)
     assert installed.install_s < 30
 
 
 def test_the_installed_package_is_imported_not_the_tree(installed):
-    r = _run([installed.python, "-c", "import planner_core, studio, planner_core.bundled as b; "
-              "print(planner_core.__file__); print(studio.__file__); print(b.bundled_scenes_dir())"],
-             cwd=installed.cwd, env=installed.env)
+    r = _run(
+        [
+            installed.python,
+            "-c",
+            "import planner_core, studio, planner_core.bundled as b; "
+            "print(planner_core.__file__); print(studio.__file__); print(b.bundled_scenes_dir())",
+        ],
+        cwd=installed.cwd,
+        env=installed.env,
+    )
     lines = [Path(x) for x in r.stdout.split()]
     assert all(p.is_relative_to(installed.purelib) for p in lines), r.stdout
     assert lines[2] == installed.purelib / "planner_core" / "scenes"
@@ -104,9 +152,17 @@ def test_version_check_and_plan_a_bundled_scene_from_another_folder(installed):
 def test_the_studio_serves_its_default_scene_from_another_folder(installed):
     import threading
 
-    proc = subprocess.Popen([str(installed.bin / "aerial-pnp"), "studio", "--port", "0"], cwd=installed.cwd,
-                            env=installed.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    timer = threading.Timer(60, proc.kill)  # a studio that never says it serves fails the test, not the suite
+    proc = subprocess.Popen(
+        [str(installed.bin / "aerial-pnp"), "studio", "--port", "0"],
+        cwd=installed.cwd,
+        env=installed.env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    timer = threading.Timer(
+        60, proc.kill
+    )  # a studio that never says it serves fails the test, not the suite
     timer.start()
     scene = installed.purelib / "planner_core" / "scenes" / "aerial_transport.json"
     seen = []

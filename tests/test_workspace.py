@@ -5,7 +5,6 @@ from __future__ import annotations
 import functools
 import json
 import math
-import time
 
 import numpy as np
 import pytest
@@ -39,7 +38,9 @@ def tilted(tilt: float, azimuth: float) -> np.ndarray:
     """Tilt by ``tilt`` about the horizontal axis at ``azimuth``, written independently of the module."""
     from scipy.spatial.transform import Rotation
 
-    return Rotation.from_rotvec(tilt * np.array([math.cos(azimuth), math.sin(azimuth), 0.0])).as_matrix()
+    return Rotation.from_rotvec(
+        tilt * np.array([math.cos(azimuth), math.sin(azimuth), 0.0])
+    ).as_matrix()
 
 
 def module_rings(tilt: float) -> tuple[tuple[float, int], ...]:
@@ -51,7 +52,9 @@ def reachable_everywhere(points: np.ndarray, tilt: float = TILT, rings=None) -> 
     """Each point, rotated back into the arm frame level and at each ring's tilt towards its
     number of evenly spaced azimuths (by default the module's rings), has an IK solution."""
     ok = np.ones(len(points), dtype=bool)
-    rots = [np.eye(3)] + [tilted(t, 2 * math.pi * k / n) for t, n in (rings or module_rings(tilt)) for k in range(n)]
+    rots = [np.eye(3)] + [
+        tilted(t, 2 * math.pi * k / n) for t, n in (rings or module_rings(tilt)) for k in range(n)
+    ]
     for R in rots:
         p_D = (R_D_B.T @ (R.T @ points.T - np.array(ARM.p_C_B)[:, None])).T
         _, good = ARM.ik_many(p_D)
@@ -154,8 +157,10 @@ def cache_dir(tmp_path, monkeypatch):
 def _cold(monkeypatch=None, fail=False):
     """W_R through the disk cache but not the in-process one; with ``fail`` a recomputation raises."""
     if fail:
+
         def no(*a):
             raise AssertionError("recomputed although a valid cache file exists")
+
         monkeypatch.setattr(ws, "_revised_from_scratch", no)
     return ws._compute_revised_workspace.__wrapped__(ARM, TILT, ws.LATTICE_PER_AXIS)
 
