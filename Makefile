@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: run test bench setup chromium
+.PHONY: run test lint bench setup chromium
 
 $(BIN)/.installed: pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -19,7 +19,14 @@ chromium:
 run: setup
 	$(BIN)/aerial-pnp studio
 
-test: setup chromium
+# lint and types first (about 40 s on a fresh clone): pyflakes, pycodestyle at 100 columns, import
+# order; mypy strict on the planning library, the defaults on the studio
+lint: setup
+	$(BIN)/ruff check planner_core studio tests scripts scripts/fuzz
+	$(BIN)/mypy --strict -p planner_core
+	$(BIN)/mypy -p studio
+
+test: setup chromium lint
 	$(BIN)/python -m pytest -q
 
 bench: setup

@@ -2,13 +2,16 @@
 
 Conventions, stated once for the whole package:
 
-- World frame z-up; gravity is ``-g e_3``. Paper coordinates (z along gravity) are read with z negated.
+- World frame z-up; gravity is ``-g e_3``. Paper coordinates (z along gravity) are read with z
+  negated.
 - SI units: metres, seconds, radians in code (degrees only in files people edit, e.g. ``yaw_deg``).
 - A half-space row ``(a, b)`` means ``a . x <= b``; a polyhedron is ``A x <= b``.
 - Quaternions, where any appear, are ``wxyz``.
 
 This package never imports viser or the studio.
 """
+
+from typing import Any
 
 __version__ = "0.1.0"
 
@@ -27,7 +30,7 @@ _PUBLIC = {
 __all__ = sorted(_PUBLIC)
 
 
-def __getattr__(name: str):
+def __getattr__(name: str) -> Any:
     """``from planner_core import plan, load_scene, ...`` without importing the solvers until used
     (``aerial-pnp check`` and ``schema`` stay quick)."""
     if name in _PUBLIC:

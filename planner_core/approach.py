@@ -9,8 +9,8 @@ and the arm must avoid them (Sec. V-C).
 
 Geometry of one task, for a *base choice* (offset ``f``, yaw ``psi``, direction rank):
 
-- base grasp position ``p_G = p_Bf + R_psi (f * h)`` [m], ``h = (w_max - w_min) / 2``: any ``|f_k| < 1``
-  keeps the object inside ``W_R`` (``f = 0``: the paper's ``p_Bf``);
+- base grasp position ``p_G = p_Bf + R_psi (f * h)`` [m], ``h = (w_max - w_min) / 2``: any
+  ``|f_k| < 1`` keeps the object inside ``W_R`` (``f = 0``: the paper's ``p_Bf``);
 - approach direction ``d`` (unit, pointing from ``p_G`` to where the base comes from) and hover
   point ``p_H = p_G + s d``: the nearest point along ``d`` where the flying sphere is clear again;
 - the base flies straight from ``p_H`` to ``p_G`` inside the **tube** ``{p : -e <= u.(p - p_G) <=
@@ -20,26 +20,34 @@ Geometry of one task, for a *base choice* (offset ``f``, yaw ``psi``, direction 
 The shape must be clear wherever the base may be in the tube. The robot with the arm retracted is
 rigid in the yaw frame; its convex hull ``S`` holds a level cylinder of radius
 ``r_S + (t/2) sin(theta_max)`` and half thickness ``t/2 + r_S sin(theta_max)`` (every disk tilted by
-at most ``theta_max``, the tilt the base's acceleration limits allow, lies in it) and the gripper triangle at the top point. For a
-convex set of base positions with vertices ``c_j`` (the tube is a box) the swept set is
-``conv(S + c_j)``. The disk and the polyhedron are swept apart (the robot is their union, not their
-hull), so two convex hulls and a GJK distance per obstacle decide a whole approach, conservatively; the reach itself (the arm moving)
-is the collision loop's work, and the verifier checks every sample exactly.
+at most ``theta_max``, the tilt the base's acceleration limits allow, lies in it) and the gripper
+triangle at the top point. For a convex set of base positions with vertices ``c_j`` (the tube is a
+box) the swept set is ``conv(S + c_j)``. The disk and the polyhedron are swept apart (the robot is
+their union, not their hull), so two convex hulls and a GJK distance per obstacle decide a whole
+approach, conservatively; the reach itself (the arm moving) is the collision loop's work, and the
+verifier checks every sample exactly.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import fcl
 import numpy as np
+from numpy.typing import NDArray
 from scipy.spatial import ConvexHull
 
-from .errors import Margin, PlanningError
+from .errors import Margin, PlanningError, point_words
 from .frames import yaw_matrix
 from .grasp import grasp_base_position
 from .grid import box_arrays, box_distances
+
+if TYPE_CHECKING:
+    from .params import Params
+    from .scene import Obstacle, Scene, Task
 
 DISK_SIDES = 16
 """Sides of the polygon circumscribing the rotor disk in the swept-shape check."""
@@ -72,7 +80,7 @@ class BaseChoice:
     direction_rank: int = 0
     reason: str = "default"
 
-    def describe(self) -> dict:
+    def describe(self) -> dict[str, Any]:
         return {
             "offset": list(self.offset),
             "yaw_deg": None if self.yaw is None else math.degrees(self.yaw),
@@ -98,7 +106,7 @@ class Approach:
     tried: tuple[str, ...] = field(default_factory=tuple)  # why earlier directions were refused
 
 
-def robot_parts(yaw: float, p_top: np.ndarray, params) -> tuple[np.ndarray, np.ndarray]:
+def robot_parts(yaw: float, p_top: np.ndarray, params: Params) -> tuple[np.ndarray, np.ndarray]:
     """Two point sets (k, 3) [m], relative to the base, whose convex hulls hold the robot near a
     task with the arm retracted at ``p_top`` (yaw frame): the rotor disk, as a circumscribed polygon
     at the top and bottom of a level cylinder thick enough for every tilt up to
@@ -106,7 +114,8 @@ def robot_parts(yaw: float, p_top: np.ndarray, params) -> tuple[np.ndarray, np.n
     ``l_C`` about and below the EE). Their union, not their hull, is the robot."""
     R = yaw_matrix(yaw)
     ang = yaw + 2.0 * math.pi * np.arange(DISK_SIDES) / DISK_SIDES
-    # A disk tilted by theta reaches r cos(theta) + (t/2) sin(theta) sideways, r sin(theta) + (t/2) cos(theta) up.
+    # A disk tilted by theta reaches r cos(theta) + (t/2) sin(theta) sideways,
+    # r sin(theta) + (t/2) cos(theta) up.
     tilt = params.tilt_bound
     r = (params.r_S + 0.5 * params.rotor_thickness * math.sin(tilt)) / math.cos(
         math.pi / DISK_SIDES
@@ -138,10 +147,10 @@ def _convex(points: np.ndarray) -> fcl.CollisionObject:
 
 def swept_clearance(
     corners: np.ndarray,
-    parts,
-    obstacles,
+    parts: Sequence[np.ndarray],
+    obstacles: Sequence[Obstacle],
     enough: float = math.inf,
-    bounds=None,
+    bounds: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> tuple[float, str | None]:
     """Smallest distance [m] between the robot swept over the convex hull of the base positions
     ``corners`` (k, 3) (convex ``parts``: point sets relative to the base; the sweep of each is
@@ -188,7 +197,7 @@ def swept_clearance(
     return best, name
 
 
-def _box_bounds(obstacles) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _box_bounds(obstacles: Sequence[Obstacle]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Centres (M, 3) [m] and world bounding boxes ``lo``, ``hi`` (M, 3) [m] of the boxes."""
     b = box_arrays(obstacles)
     return b.C, b.lo, b.hi
@@ -256,13 +265,13 @@ def direction_candidates(
 
 
 def find_approach(
-    scene,
+    scene: Scene,
     task_index: int,
     p_G: np.ndarray,
     yaw: float,
     other: np.ndarray | None,
-    p_top,
-    params,
+    p_top: np.ndarray,
+    params: Params,
     r_clear: float | Margin,
     rank: int = 0,
     what: str = "approach",
@@ -273,9 +282,9 @@ def find_approach(
     every obstacle (the flying sphere with the corridor's margins; a ``Margin`` says of what), the
     swept shape along the tube ``SWEEP_MARGIN`` clear, the retracted arm's no deeper than
     ``ARM_DODGE`` into an obstacle other than those of ``at_grasp`` (they meet the shape at the
-    grasp pose itself, the collision stage's matter). Raises ``PlanningError("grasp")`` when there is none, naming the obstacle that stopped
-    the best direction and by how much (the swept shape's clearance, or the clearest hover point's
-    against ``r_clear``)."""
+    grasp pose itself, the collision stage's matter). Raises ``PlanningError("grasp")`` when there
+    is none, naming the obstacle that stopped the best direction and by how much (the swept shape's
+    clearance, or the clearest hover point's against ``r_clear``)."""
     task = scene.tasks[task_index]
     lo = np.asarray(scene.bounds.min, float) + params.r_S
     hi = np.asarray(scene.bounds.max, float) - params.r_S
@@ -283,9 +292,9 @@ def find_approach(
     obstacles = list(boxes_in)
     bounds = _box_bounds(boxes_in)
     if at_grasp:
-        arm = np.array([ob.name not in at_grasp for ob in obstacles], dtype=bool)
-        arm_obstacles = [ob for ob, keep in zip(obstacles, arm) if keep]
-        arm_bounds = tuple(x[arm] for x in bounds)
+        arm_keep = np.array([ob.name not in at_grasp for ob in obstacles], dtype=bool)
+        arm_obstacles = [ob for ob, keep in zip(obstacles, arm_keep) if keep]
+        arm_bounds = (bounds[0][arm_keep], bounds[1][arm_keep], bounds[2][arm_keep])
     else:
         arm_obstacles, arm_bounds = obstacles, bounds
     shape = robot_parts(yaw, p_top, params)
@@ -297,8 +306,8 @@ def find_approach(
     need = float(r_clear)
     reach = (steps[-1] if len(steps) else 0.0) + need
     near = np.flatnonzero(np.all((lo_box <= p_G + reach) & (hi_box >= p_G - reach), axis=1))
-    b = box_arrays(boxes_in)
-    centres, halves, yaws = b.C[near], b.H[near], b.yaw[near]
+    boxes = box_arrays(boxes_in)
+    centres, halves, yaws = boxes.C[near], boxes.H[near], boxes.yaw[near]
     tried: list[str] = []
     nearest: tuple[float, str | None, str] = (math.inf, None, "")
     best_hover: tuple[float, np.ndarray | None, str | None] = (
@@ -310,18 +319,20 @@ def find_approach(
     for d in direction_candidates(p_G, other, params.approach_elevation):
         cand = p_G[None, :] + steps[:, None] * d[None, :]
         inside = np.all((cand >= lo) & (cand <= hi), axis=1)
-        dist = box_distances(cand, centres, halves, yaws)
-        clear = dist.min(axis=1, initial=math.inf)
+        dists = box_distances(cand, centres, halves, yaws)
+        clear = dists.min(axis=1, initial=math.inf)
         ok = np.flatnonzero(inside & (clear >= need))
         if not len(ok):
-            tried.append(f"{_fmt(d)}: no hover point within {params.hover_distance_max:.2f} m")
+            tried.append(
+                f"{point_words(d)}: no hover point within {params.hover_distance_max:.2f} m"
+            )
             if inside.any():
                 k = int(np.flatnonzero(inside)[np.argmax(clear[inside])])
                 if clear[k] > best_hover[0]:
                     best_hover = (
                         float(clear[k]),
                         cand[k].copy(),
-                        obstacles[int(near[np.argmin(dist[k])])].name,
+                        obstacles[int(near[np.argmin(dists[k])])].name,
                     )
             continue
         k = int(ok[0])
@@ -335,7 +346,7 @@ def find_approach(
         if disk < SWEEP_MARGIN or arm < -ARM_DODGE:
             dist, name = (disk, disk_name) if disk < SWEEP_MARGIN else (arm, arm_name)
             part = "rotor disk" if disk < SWEEP_MARGIN else "retracted arm"
-            tried.append(f"{_fmt(d)}: the {part} meets {name!r} on the way ({dist:.3f} m)")
+            tried.append(f"{point_words(d)}: the {part} meets {name!r} on the way ({dist:.3f} m)")
             if dist < nearest[0]:
                 nearest = (dist, name, part)
             continue
@@ -343,7 +354,7 @@ def find_approach(
             valid += 1
             continue
         return Approach(p_G.copy(), cand[k].copy(), d.copy(), s, A, b, disk, arm, tuple(tried))
-    label = f"the {task.kind} at {_fmt(task.position)} (task {task_index})"
+    label = f"the {task.kind} at {point_words(task.position)} (task {task_index})"
     if rank and valid:
         raise PlanningError(
             "grasp",
@@ -364,20 +375,25 @@ def find_approach(
         else:
             bound = f"keeps only {dist:.3f} m of the {SWEEP_MARGIN:.3f} m it must"
         why = (
-            f"the robot's real shape (rotor disk and arm) meets obstacle {obstacle!r} from every direction "
+            f"the robot's real shape (rotor disk and arm) meets obstacle {obstacle!r} "
+            f"from every direction "
             f"before the flying sphere is clear (at best the swept {part} {bound})"
         )
     elif best_hover[1] is not None:
         obstacle = best_hover[2]
         why = (
-            f"no point within {params.hover_distance_max:.2f} m of the base position {_fmt(p_G)} in any direction "
-            f"leaves the flying sphere clear: the clearest, {_fmt(best_hover[1])}, is {best_hover[0]:.3f} m from "
+            f"no point within {params.hover_distance_max:.2f} m of the base position "
+            f"{point_words(p_G)} in any direction "
+            f"leaves the flying sphere clear: the clearest, {point_words(best_hover[1])}, "
+            f"is {best_hover[0]:.3f} m from "
             f"obstacle {obstacle!r}, short of {hover} by {need - best_hover[0]:.3f} m"
         )
     else:
         why = (
-            f"no point within {params.hover_distance_max:.2f} m of the base position {_fmt(p_G)} in any direction "
-            f"lies in the room {_fmt(lo - params.r_S)} .. {_fmt(hi + params.r_S)} at least r_S "
+            f"no point within {params.hover_distance_max:.2f} m of the base position "
+            f"{point_words(p_G)} in any direction "
+            f"lies in the room {point_words(lo - params.r_S)} .. {point_words(hi + params.r_S)} "
+            f"at least r_S "
             f"{params.r_S:.3f} m from its walls"
         )
     raise PlanningError(
@@ -391,17 +407,18 @@ def find_approach(
 
 
 def base_grasp_position(
-    p_O: np.ndarray, yaw: float, w_min: np.ndarray, w_max: np.ndarray, offset
+    p_O: np.ndarray, yaw: float, w_min: np.ndarray, w_max: np.ndarray, offset: Sequence[float]
 ) -> np.ndarray:
     """``p_G = p_Bf + R_psi (f * h)`` [m]: a base position from which the object still lies in
     ``W_R`` when every ``|f_k| < 1``."""
     h = 0.5 * (np.asarray(w_max, float) - np.asarray(w_min, float))
-    return grasp_base_position(p_O, yaw, w_min, w_max) + yaw_matrix(yaw) @ (
+    p_G: NDArray[np.float64] = grasp_base_position(p_O, yaw, w_min, w_max) + yaw_matrix(yaw) @ (
         np.asarray(offset, float) * h
     )
+    return p_G
 
 
-def helper_choices(task, params, first: BaseChoice) -> list[BaseChoice]:
+def helper_choices(task: Task, params: Params, first: BaseChoice) -> list[BaseChoice]:
     """The other base choices the base-helps step tries for a task, in order: the next approach
     directions; other yaws within the task's tolerance; other base positions inside the
     manipulation polyhedron (0.6 of its half extents along and between the yaw frame's axes).
@@ -424,9 +441,6 @@ def helper_choices(task, params, first: BaseChoice) -> list[BaseChoice]:
         (f, -f, 0),
         (-f, -f, 0),
     ):
-        out.append(BaseChoice(tuple(float(x) for x in off), first.yaw, 0, "another base position"))
+        offset = (float(off[0]), float(off[1]), float(off[2]))
+        out.append(BaseChoice(offset, first.yaw, 0, "another base position"))
     return out[: params.base_helps_candidates]
-
-
-def _fmt(p) -> str:
-    return "[" + ", ".join(f"{float(x):.2f}" for x in p) + "]"

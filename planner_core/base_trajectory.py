@@ -1,7 +1,8 @@
-"""Base trajectory (paper Sec. IV, after Gao et al. 2018): a piecewise Bezier in the corridor, as QPs,
-timed as fast as its limits allow.
+"""Base trajectory (paper Sec. IV, after Gao et al. 2018): a piecewise Bezier in the corridor, as
+QPs, timed as fast as its limits allow.
 
-The whole task is flown as *legs* between rests: start -> the base position of task 0 -> ... -> end.
+The whole task is flown as *legs* between rests: start -> the base position of task 0 -> ... ->
+end.
 The base is at rest at ``p_Bf`` during each grip, so consecutive legs share nothing but a point at
 rest and each leg is its own (smaller) QP. A leg is a chain of cells, one or more Bezier segments
 each:
@@ -46,10 +47,12 @@ failure names the constraint family that makes it infeasible.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
 
 from . import bezier
 from .errors import PlanningError
@@ -81,8 +84,8 @@ MIN_SEGMENT_S = 0.05
 class Cell:
     """One segment's safe set ``A p <= b`` and what it is for."""
 
-    A: np.ndarray
-    b: np.ndarray
+    A: NDArray[np.float64]
+    b: NDArray[np.float64]
     kind: str  # "moving", "approach" or "manipulation"
     task: int | None = None  # the task index of a manipulation or approach cell
 
@@ -95,16 +98,18 @@ class Leg:
     the time allocation.
     """
 
-    p_start: np.ndarray
-    p_end: np.ndarray
+    p_start: NDArray[np.float64]
+    p_end: NDArray[np.float64]
     cells: tuple[Cell, ...]
-    path: np.ndarray
+    path: NDArray[np.float64]
     fixed_durations: dict[int, float] = field(default_factory=dict)
     """Cell index -> duration that the search never changes (one segment)."""
     min_durations: dict[int, float] = field(default_factory=dict)
-    """Cell index -> shortest duration [s] (the approach and departure tubes last at least a reach)."""
-    via: dict[int, np.ndarray] = field(default_factory=dict)
-    """Cell index -> the point [m] its first segment starts at (a task's hover point begins its tube)."""
+    """Cell index -> shortest duration [s] (the approach and departure tubes last at least a
+    reach)."""
+    via: dict[int, NDArray[np.float64]] = field(default_factory=dict)
+    """Cell index -> the point [m] its first segment starts at (a task's hover point begins its
+    tube)."""
 
 
 @dataclass(frozen=True)
@@ -132,15 +137,13 @@ class SpeedProfile:
     ``ramp_end`` / ``brake_start`` [s] each segment's change from accelerating to cruising and from
     cruising to braking (relative to its start)."""
 
-    t: np.ndarray
-    w: np.ndarray
-    ramp_end: np.ndarray
-    brake_start: np.ndarray
+    t: NDArray[np.float64]
+    w: NDArray[np.float64]
+    ramp_end: NDArray[np.float64]
+    brake_start: NDArray[np.float64]
 
 
-def speed_profile(
-    path: np.ndarray, v: np.ndarray, a: np.ndarray, corner: bool = True
-) -> SpeedProfile:
+def speed_profile(path: ArrayLike, v: ArrayLike, a: ArrayLike, corner: bool = True) -> SpeedProfile:
     """Fastest rest-to-rest traversal of ``path`` (m+1, 3) [m] when segment ``j`` may be flown at
     speed ``v[j]`` [m/s] and accelerate at ``a[j]`` [m/s^2] (``axis_limits`` turns per-axis limits
     into these). Vertex speeds are capped by both neighbours' ``v`` and, where the path turns by
@@ -176,7 +179,9 @@ def speed_profile(
     return SpeedProfile(np.concatenate([[0.0], np.cumsum(dur)]), w, ramp, brake)
 
 
-def axis_limits(path: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def axis_limits(
+    path: ArrayLike, v: ArrayLike, a: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Per-segment speed and acceleration [m/s, m/s^2] along ``path`` that keep every axis within
     the per-axis limits ``v``, ``a``: along a unit direction ``u`` the box allows ``v / max|u_i|``
     (up to sqrt 3 times more along a diagonal)."""
@@ -189,7 +194,8 @@ def axis_limits(path: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple[np.ndar
 
 def tilt_limited_acceleration(params: Params) -> float:
     """Per-axis acceleration [m/s^2] that keeps the flatness attitude within ``tilt_max``:
-    ``tan(tilt) = |a_xy| / (g + a_z) <= sqrt 2 a / (g - a)``, so ``a = g tan(theta) / (sqrt 2 + tan(theta))``."""
+    ``tan(tilt) = |a_xy| / (g + a_z) <= sqrt 2 a / (g - a)``, so
+    ``a = g tan(theta) / (sqrt 2 + tan(theta))``."""
     tan = math.tan(params.tilt_max)
     return params.gravity * tan / (math.sqrt(2.0) + tan)
 
@@ -199,7 +205,17 @@ class _LegQP:
     constraint family. ``cells[k]`` is segment ``k``'s cell; ``via`` maps a segment to the point
     it starts at."""
 
-    def __init__(self, p_start, p_end, cells, durations, v_lim, a_lim, via, params: Params):
+    def __init__(
+        self,
+        p_start: NDArray[np.float64],
+        p_end: NDArray[np.float64],
+        cells: Sequence[Cell],
+        durations: NDArray[np.float64],
+        v_lim: NDArray[np.float64],
+        a_lim: NDArray[np.float64],
+        via: dict[int, NDArray[np.float64]],
+        params: Params,
+    ) -> None:
         n = params.base_degree
         n1 = n + 1
         K = len(cells)
@@ -211,7 +227,7 @@ class _LegQP:
         V = bezier.hull_matrix(n - 1, LIMIT_PIECES) @ D1
         Acc = bezier.hull_matrix(n - 2, LIMIT_PIECES) @ D2
 
-        def var(k, ax):
+        def var(k: int, ax: int) -> NDArray[np.int_]:
             return (k * 3 + ax) * n1 + np.arange(n1)
 
         # Cost: jerk Hessian per segment and axis; P is 2x the quadratic form (OSQP's 1/2).
@@ -300,27 +316,28 @@ class _LegQP:
 
     def solve(self, relax: str | None = None, scale: float = 1.0) -> QPResult:
         """Solve; ``scale`` ``alpha`` solves the same leg flown ``alpha`` times slower instead: the
-        velocity rows' bounds grow by ``alpha``, the acceleration rows' by ``alpha^2``, and since the
-        continuity and rest rows are homogeneous and the jerk cost only scales by ``alpha^-5``, the
-        control points that solve it are those of the QP built at ``alpha`` times the durations."""
-        l, u = self.l.copy(), self.u.copy()
+        velocity rows' bounds grow by ``alpha``, the acceleration rows' by ``alpha^2``, and since
+        the continuity and rest rows are homogeneous and the jerk cost only scales by ``alpha^-5``,
+        the control points that solve it are those of the QP built at ``alpha`` times the
+        durations."""
+        lo, u = self.l.copy(), self.u.copy()
         if scale != 1.0:
             for family, f in (("velocity", scale), ("acceleration", scale * scale)):
                 m = self.family == family
-                l[m] *= f
+                lo[m] *= f
                 u[m] *= f
         if relax is not None:
             m = self.family == relax
-            l[m], u[m] = -np.inf, np.inf
-            return solve_qp(self.P, self.q, self.A, l, u, solver=self.solver)
+            lo[m], u[m] = -np.inf, np.inf
+            return solve_qp(self.P, self.q, self.A, lo, u, solver=self.solver)
         if self.solver != "clarabel":
-            return solve_qp(self.P, self.q, self.A, l, u, solver=self.solver)
+            return solve_qp(self.P, self.q, self.A, lo, u, solver=self.solver)
         if self._clarabel is None:  # set up once, re-solved at each time scaling
-            self._clarabel = ClarabelQP(self.P, self.q, self.A, l, u)
+            self._clarabel = ClarabelQP(self.P, self.q, self.A, lo, u)
             return self._clarabel.solve()
-        return self._clarabel.solve(l=l, u=u)
+        return self._clarabel.solve(l=lo, u=u)
 
-    def usage(self, x: np.ndarray, scale: float = 1.0) -> float:
+    def usage(self, x: NDArray[np.float64], scale: float = 1.0) -> float:
         """The slowest uniform time scaling of the solution ``x`` (solved at ``scale``) that keeps
         its limit rows within their bounds, as a factor of ``scale``: at most 1, and less when no
         limit is active (the same control points then fly the leg faster, exactly)."""
@@ -333,7 +350,9 @@ class _LegQP:
                 worst = max(worst, float(np.max(np.abs(ax[m]) / bound)) ** (1.0 / power))
         return worst
 
-    def curve(self, x: np.ndarray, t0: float, durations: np.ndarray) -> PiecewiseBezier:
+    def curve(
+        self, x: NDArray[np.float64], t0: float, durations: NDArray[np.float64]
+    ) -> PiecewiseBezier:
         ctrl = x.reshape(self.K, 3, self.n + 1).transpose(0, 2, 1)
         return PiecewiseBezier(t0 + np.concatenate([[0.0], np.cumsum(durations)]), ctrl)
 
@@ -343,14 +362,14 @@ class _Profile:
     """A leg cut into segments: each segment's cell index, its duration at scaling 1, whether the
     scaling applies to it, its shortest duration and its limits."""
 
-    cell: np.ndarray
-    base: np.ndarray
-    variable: np.ndarray
-    minimum: np.ndarray
-    v_lim: np.ndarray
-    a_lim: np.ndarray
+    cell: NDArray[np.int_]
+    base: NDArray[np.float64]
+    variable: NDArray[np.bool_]
+    minimum: NDArray[np.float64]
+    v_lim: NDArray[np.float64]
+    a_lim: NDArray[np.float64]
 
-    def durations(self, alpha: float) -> np.ndarray:
+    def durations(self, alpha: float) -> NDArray[np.float64]:
         return np.where(self.variable, np.maximum(alpha * self.base, self.minimum), self.base)
 
     def uniform(self, alpha: float) -> bool:
@@ -361,8 +380,8 @@ class _Profile:
 def _profile(leg: Leg, params: Params) -> _Profile:
     """Durations at the time-optimal speed profile of the path (``speed_profile``), with moving
     cells split where the profile changes from accelerating to cruising to braking (when both
-    pieces last at least ``MIN_PIECE_S``) and into pieces of at most ``MAX_PIECE_S``. Cells and path
-    segments correspond in order, fixed cells aside."""
+    pieces last at least ``MIN_PIECE_S``) and into pieces of at most ``MAX_PIECE_S``. Cells and
+    path segments correspond in order, fixed cells aside."""
     f = params.speed_fraction
     v_tube = min(f * params.base_v_max, TUBE_EE_SHARE * params.ee_v_max)
     a_tube = min(
@@ -432,7 +451,7 @@ def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution
     first = {int(i): k for k, i in reversed(list(enumerate(prof.cell)))}
     via = {first[i]: p for i, p in leg.via.items() if i in first}
     iters, ms, solves, longest = 0, 0.0, 0, 0.0
-    qp = None
+    qp: _LegQP | None = None
     # Built once at the profile's durations: a scaling of all of them is a change of bounds only.
     shared = (
         _LegQP(leg.p_start, leg.p_end, cells, prof.base, prof.v_lim, prof.a_lim, via, params)
@@ -440,7 +459,7 @@ def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution
         else None
     )
 
-    def attempt(alpha: float):
+    def attempt(alpha: float) -> tuple[PiecewiseBezier, float] | None:
         """(curve, the scaling it flies at) or None."""
         nonlocal iters, ms, solves, qp, longest
         durations = prof.durations(alpha)
@@ -462,12 +481,14 @@ def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution
         solves += 1
         if not res.ok:
             return None
+        x = res.x
+        assert x is not None  # an accepted result has its solution
         # Where no limit is active the same control points fly faster: shrink for free.
         if qp is shared:
-            shrink = max(qp.usage(res.x, scale), float(np.max(prof.minimum / (alpha * prof.base))))
+            shrink = max(qp.usage(x, scale), float(np.max(prof.minimum / (alpha * prof.base))))
             if shrink < 1.0:
                 alpha, durations = alpha * shrink, alpha * shrink * prof.base
-        return qp.curve(res.x, 0.0, durations), alpha
+        return qp.curve(x, 0.0, durations), alpha
 
     alpha, lo, best = FIRST_SCALING, 1.0, None
     for _ in range(params.time_retries + 1):
@@ -495,25 +516,28 @@ def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution
             hi,
             longest,
         )
+    assert qp is not None  # attempt() ran at least once (time_retries >= 0)
     raise _infeasible(qp, leg_name, params)
 
 
 def _infeasible(qp: _LegQP, leg_name: str, params: Params) -> PlanningError:
-    """Which family makes the longest allocation infeasible: the first whose removal lets it solve."""
+    """Which family makes the longest allocation infeasible: the first whose removal lets it
+    solve."""
     culprit = None
     for family in ("approach", "manipulation", "corridor", "acceleration", "velocity"):
         if np.any(qp.family == family) and qp.solve(relax=family).ok:
             culprit = family
             break
-    what = {
-        "manipulation": "the manipulation polyhedron (the base cannot come to rest at the grasp position "
-        "inside the workspace box in the reach time)",
-        "approach": "the straight approach or departure tube of a task (the base cannot fly it from the "
-        "corridor in the time allocated)",
+    reasons: dict[str | None, str] = {
+        "manipulation": "the manipulation polyhedron (the base cannot come to rest at the grasp "
+        "position inside the workspace box in the reach time)",
+        "approach": "the straight approach or departure tube of a task (the base cannot fly it "
+        "from the corridor in the time allocated)",
         "corridor": "the corridor polyhedra (too thin an overlap or too little room)",
         "acceleration": "the acceleration limits",
         "velocity": "the velocity limits",
-    }.get(culprit, "the combination of corridor, limits and endpoints")
+    }
+    what = reasons.get(culprit, "the combination of corridor, limits and endpoints")
     return PlanningError(
         "base_trajectory",
         f"no feasible base trajectory for {leg_name} after {params.time_retries} longer "
@@ -536,19 +560,21 @@ def check_duration(t_end: float, params: Params, leg_name: str) -> None:
         )
 
 
-def smoothstep5(x: np.ndarray) -> np.ndarray:
+def smoothstep5(x: NDArray[np.float64]) -> NDArray[np.float64]:
     """Quintic 0 -> 1 with zero first and second derivatives at both ends."""
     x = np.clip(x, 0.0, 1.0)
-    return x**3 * (10 - 15 * x + 6 * x**2)
+    y: NDArray[np.float64] = x**3 * (10 - 15 * x + 6 * x**2)
+    return y
 
 
 @dataclass(frozen=True)
 class YawProfile:
-    """Piecewise yaw: constant pieces joined by quintic transitions; ``(t0, t1, psi0, psi1)`` rows."""
+    """Piecewise yaw: constant pieces joined by quintic transitions; ``(t0, t1, psi0, psi1)``
+    rows."""
 
-    pieces: np.ndarray  # (m, 4)
+    pieces: NDArray[np.float64]  # (m, 4)
 
-    def __call__(self, t, order: int = 0) -> np.ndarray:
+    def __call__(self, t: ArrayLike, order: int = 0) -> NDArray[np.float64]:
         """Yaw [rad] (``order`` 0) or its first or second time derivative at ``t``."""
         t = np.atleast_1d(np.asarray(t, float))
         out = np.full(t.shape, self.pieces[0, 2] if order == 0 else 0.0)

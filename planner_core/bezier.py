@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 import operator
 from functools import lru_cache
+from typing import SupportsIndex
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -56,7 +57,7 @@ _FIT_RCOND = 1e-12
 # --- argument checks ---------------------------------------------------------------------------
 
 
-def _check_int(value, name: str, minimum: int) -> int:
+def _check_int(value: SupportsIndex, name: str, minimum: int) -> int:
     # bool is an int subclass; a degree of True is always a mistake.
     if isinstance(value, bool):
         raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
@@ -79,7 +80,8 @@ def _check_tau(tau: ArrayLike, name: str = "tau") -> NDArray[np.float64]:
     if not np.all((t >= -TAU_TOL) & (t <= 1.0 + TAU_TOL)):
         bad = t[~((t >= -TAU_TOL) & (t <= 1.0 + TAU_TOL))][0]
         raise ValueError(f"{name} must lie in [0, 1], got {bad!r}")
-    return np.clip(t, 0.0, 1.0)
+    clipped: NDArray[np.float64] = np.clip(t, 0.0, 1.0)
+    return clipped
 
 
 def _check_ctrl(ctrl: ArrayLike) -> NDArray[np.float64]:
@@ -170,11 +172,13 @@ def bernstein(n: int, tau: ArrayLike) -> NDArray[np.float64]:
     n = _check_int(n, "n", 0)
     t = _check_tau(tau)[:, None]
     i = np.arange(n + 1)
-    return _pascal(n)[n] * t**i * (1.0 - t) ** (n - i)
+    B: NDArray[np.float64] = _pascal(n)[n] * t**i * (1.0 - t) ** (n - i)
+    return B
 
 
 def evaluate(ctrl: ArrayLike, tau: ArrayLike) -> NDArray[np.float64]:
-    """Points ``p(tau_j) = sum_i c_i b_{i,n}(tau_j)``, shape ``(m, d)``; scalar ``tau`` gives ``(1, d)``.
+    """Points ``p(tau_j) = sum_i c_i b_{i,n}(tau_j)``, shape ``(m, d)``; scalar ``tau`` gives
+    ``(1, d)``.
 
     ``ctrl`` is ``(n + 1, d)`` in the curve's units; for the k-th time derivative of a segment of
     duration ``s`` [s] use ``evaluate(derivative(ctrl, k), t / s) / s**k``.
@@ -184,7 +188,8 @@ def evaluate(ctrl: ArrayLike, tau: ArrayLike) -> NDArray[np.float64]:
 
 
 def derivative_matrix(n: int, k: int = 1) -> NDArray[np.float64]:
-    """Linear map from the control points of a degree-``n`` curve to those of its k-th tau-derivative.
+    """Linear map from the control points of a degree-``n`` curve to those of its k-th
+    tau-derivative.
 
     Lemma 1, applied ``k`` times: ``c_i^(j) = (n - j + 1) (c_{i+1}^(j-1) - c_i^(j-1))``, so the
     result ``D`` has shape ``(n - k + 1, n + 1)`` and ``derivative(ctrl, k) == D @ ctrl``.
@@ -195,9 +200,11 @@ def derivative_matrix(n: int, k: int = 1) -> NDArray[np.float64]:
 
 
 def derivative(ctrl: ArrayLike, k: int = 1) -> NDArray[np.float64]:
-    """Control points of ``d^k p / dtau^k``, shape ``(n - k + 1, d)``; ``(1, d)`` zeros if ``k > n``.
+    """Control points of ``d^k p / dtau^k``, shape ``(n - k + 1, d)``; ``(1, d)`` zeros if
+    ``k > n``.
 
-    Units are the curve's; divide by ``s^k`` for the time derivative of a segment of duration ``s`` [s].
+    Units are the curve's; divide by ``s^k`` for the time derivative of a segment of duration
+    ``s`` [s].
     """
     c = _check_ctrl(ctrl)
     return derivative_matrix(c.shape[0] - 1, k) @ c
@@ -235,7 +242,8 @@ def cost_hessian(n: int, k: int, s: float = 1.0) -> NDArray[np.float64]:
         int_0^s ||d^k p / dt^k||^2 dt = sum over axes a of  c_a^T H c_a,
 
     ``H = s^(1 - 2k) D_k^T G_{n-k} D_k`` with ``D_k = derivative_matrix(n, k)`` and the Bernstein
-    Gram matrix ``G_m[i, j] = int_0^1 b_{i,m} b_{j,m} dtau = C(m,i) C(m,j) / ((2m + 1) C(2m, i+j))``.
+    Gram matrix
+    ``G_m[i, j] = int_0^1 b_{i,m} b_{j,m} dtau = C(m,i) C(m,j) / ((2m + 1) C(2m, i+j))``.
     Exact up to rounding. ``k = 3`` is jerk, ``k = 4`` snap; ``k > n`` gives zeros. Units: the
     curve's squared per [s^(2k-1)], e.g. [m^2 / s^5] for jerk of a position. Returns a new array.
     """
@@ -281,13 +289,16 @@ def fit_matrix(tau: ArrayLike, n: int) -> NDArray[np.float64]:
     U, sv, Vt = np.linalg.svd(B, full_matrices=False)
     if sv[-1] <= _FIT_RCOND * sv[0]:
         raise ValueError(
-            f"fitting degree {n} needs at least {n + 1} distinct tau; the samples are (nearly) degenerate"
+            f"fitting degree {n} needs at least {n + 1} distinct tau; "
+            f"the samples are (nearly) degenerate"
         )
-    return (Vt.T / sv) @ U.T
+    F: NDArray[np.float64] = (Vt.T / sv) @ U.T
+    return F
 
 
 def fit(tau: ArrayLike, values: ArrayLike, n: int) -> NDArray[np.float64]:
-    """Control points (n + 1, d) of the degree-``n`` Bezier closest to ``values`` (m, d) at ``tau`` (m,).
+    """Control points (n + 1, d) of the degree-``n`` Bezier closest to ``values`` (m, d) at
+    ``tau`` (m,).
 
     Least squares in the sample values' units; exact when the samples lie on such a curve.
     """
@@ -299,4 +310,5 @@ def fit(tau: ArrayLike, values: ArrayLike, n: int) -> NDArray[np.float64]:
         raise ValueError(
             f"tau and values need the same number of samples, got {t.shape[0]} and {v.shape[0]}"
         )
-    return fit_matrix(t, n) @ v
+    ctrl: NDArray[np.float64] = fit_matrix(t, n) @ v
+    return ctrl

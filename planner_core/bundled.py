@@ -32,7 +32,7 @@ def bundled_scene(name: str) -> Path | None:
     return path if path.is_file() else None
 
 
-def resolve_scene(arg: str | os.PathLike) -> Path:
+def resolve_scene(arg: str | os.PathLike[str]) -> Path:
     """What a scene argument of the command line means: the file ``arg`` when it exists, else the
     bundled scene of that name (a bare name, no folder), else ``arg`` as given (the loader then
     names it as unreadable)."""

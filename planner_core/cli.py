@@ -11,11 +11,16 @@ import argparse
 import json
 import logging
 import sys
+from typing import TYPE_CHECKING, Any, Callable, Iterable, NoReturn, Sequence, TextIO
 
 from . import __version__
 from .bundled import bundled_scenes_dir, resolve_scene
 from .errors import AerialPnPError, OutputError, SceneError
 from .output import TERMINATED_EXIT, Terminated
+
+if TYPE_CHECKING:
+    from .plan import Plan
+    from .suite import SuiteOutcome
 
 EXIT_OK, EXIT_INVALID, EXIT_FAILED = 0, 2, 3
 SCENES_DIR = bundled_scenes_dir()
@@ -30,18 +35,18 @@ def _err(msg: str) -> None:
     print(f"aerial-pnp: {msg}", file=sys.stderr)
 
 
-class _StderrHandler(logging.StreamHandler):
+class _StderrHandler(logging.StreamHandler[TextIO]):
     """Writes to ``sys.stderr`` as it is at each record (tests and callers may redirect it)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         super().__init__(sys.stderr)
 
     @property
-    def stream(self):
+    def stream(self) -> TextIO:
         return sys.stderr
 
     @stream.setter
-    def stream(self, value) -> None:
+    def stream(self, value: TextIO) -> None:
         pass
 
 
@@ -65,12 +70,12 @@ def configure_logging(verbose: int = 0, quiet: bool = False) -> None:
         logging.getLogger(name).setLevel(level)
 
 
-def show_progress(args) -> bool:
+def show_progress(args: argparse.Namespace) -> bool:
     """Whether the command may draw a progress bar (``planner_core.progress``): not under ``-q``."""
     return not getattr(args, "quiet", False)
 
 
-def cmd_workspace(args) -> int:
+def cmd_workspace(args: argparse.Namespace) -> int:
     import math
 
     from . import delta, workspace
@@ -81,7 +86,9 @@ def cmd_workspace(args) -> int:
     if args.json:
         print(json.dumps(d, indent=2))
     else:
-        f = lambda v: "[" + ", ".join(f"{x:+.4f}" for x in v) + "]"  # noqa: E731
+        f: Callable[[Iterable[float]], str] = (  # noqa: E731
+            lambda v: "[" + ", ".join(f"{x:+.4f}" for x in v) + "]"
+        )
         print(
             f"revised workspace of the {'arm in ' + args.arm if args.arm else 'default Delta arm'} "
             f"at roll/pitch +/-{args.tilt_deg:g} deg (body frame, z up, m)"
@@ -90,19 +97,20 @@ def cmd_workspace(args) -> int:
         print(f"  w_max   {f(d['w_max'])}")
         print(f"  volume  {d['volume']:.6f} m^3")
         print(
-            f"  verified by exact IK on the lattice at every tilt extreme: {'yes' if d['verified'] else 'NO'}"
+            "  verified by exact IK on the lattice at every tilt extreme: "
+            f"{'yes' if d['verified'] else 'NO'}"
         )
     return EXIT_OK if ws.verified else EXIT_FAILED
 
 
-def cmd_schema(args) -> int:
+def cmd_schema(args: argparse.Namespace) -> int:
     from .scene import scene_json_schema
 
     print(json.dumps(scene_json_schema(), indent=2))
     return EXIT_OK
 
 
-def cmd_check(args) -> int:
+def cmd_check(args: argparse.Namespace) -> int:
     from .scene import load_scene
 
     scene = load_scene(resolve_scene(args.scene))
@@ -113,8 +121,8 @@ def cmd_check(args) -> int:
     return EXIT_OK
 
 
-def _summary(plan) -> str:
-    lines = []
+def _summary(plan: Plan) -> str:
+    lines: list[str] = []
     sc = plan.scene
     head = f"{sc.title or 'scene'}: {plan.status.upper()}"
     if plan.failure:
@@ -140,7 +148,8 @@ def _summary(plan) -> str:
         }[m.collision_free]
         lines.append(
             f"  task {m.index} {m.kind} at [{', '.join(f'{x:.2f}' for x in m.position)}]: "
-            f"t_B {m.t_B:.2f} s, t_G {m.t_G:.2f} s, {m.collision_iterations} collision iterations, {state}"
+            f"t_B {m.t_B:.2f} s, t_G {m.t_G:.2f} s, {m.collision_iterations} collision iterations, "
+            f"{state}"
         )
         for st in m.collision_stretches:
             lines.append(
@@ -150,7 +159,8 @@ def _summary(plan) -> str:
         if m.approach_direction is not None:
             bc = m.base_choice
             lines.append(
-                f"    near the task (real shape) from t = {m.t_approach:.2f} s to {m.t_depart:.2f} s; "
+                f"    near the task (real shape) from t = {m.t_approach:.2f} s "
+                f"to {m.t_depart:.2f} s; "
                 f"approach from [{', '.join(f'{x:.2f}' for x in m.approach_direction)}], "
                 f"base at [{', '.join(f'{x:.2f}' for x in m.base_position)}]; "
                 f"base choice: {bc.get('reason', 'default')}"
@@ -199,7 +209,7 @@ def _write_output(option: str, out: str, data: str | bytes) -> None:
         raise OutputError(option, out, f"cannot be written: {e.strerror or e}") from None
 
 
-def cmd_plan(args) -> int:
+def cmd_plan(args: argparse.Namespace) -> int:
     from .output import STDOUT, check_output_path, terminate_cleanly
 
     # The output path is checked before any work; with ``--out -`` the plan goes to standard
@@ -232,7 +242,8 @@ def cmd_plan(args) -> int:
     if out is not None and out != STDOUT:
         print(f"  plan written to {out}", file=say)
     if args.no_avoidance:
-        # The comparison run is for looking at the collision it leaves; it "succeeds" when it planned.
+        # The comparison run is for looking at the collision it leaves; it "succeeds" when it
+        # planned.
         return (
             EXIT_OK
             if p.base is not None
@@ -243,7 +254,7 @@ def cmd_plan(args) -> int:
     return EXIT_OK if p.ok else EXIT_FAILED
 
 
-def _bench_entry(runs) -> dict:
+def _bench_entry(runs: list[Plan]) -> dict[str, Any]:
     """The report of one scene's warm runs: median stage timings and the last run's figures."""
     import statistics
 
@@ -272,7 +283,7 @@ def _bench_entry(runs) -> dict:
     }
 
 
-def cmd_bench(args) -> int:
+def cmd_bench(args: argparse.Namespace) -> int:
     from .pipeline import plan as run_plan
     from .pipeline import warm_up
     from .progress import Progress
@@ -283,12 +294,12 @@ def cmd_bench(args) -> int:
     ]
     scenes = [(path, load_scene(path)) for path in paths]  # every scene valid before any run
     warm_up()
-    report = {"scenes": {}}
+    report: dict[str, dict[str, dict[str, Any]]] = {"scenes": {}}
     with Progress(len(paths) * (args.runs + 1), "bench", enabled=show_progress(args)) as bar:
         for path, scene in scenes:
             run_plan(scene)  # warm: caches, compiled code
             bar.step(f"{path.stem} warm-up")
-            runs = []
+            runs: list[Plan] = []
             for i in range(args.runs):
                 runs.append(run_plan(scene))
                 bar.step(f"{path.stem} run {i + 1}/{args.runs}")
@@ -306,9 +317,9 @@ def cmd_bench(args) -> int:
     return EXIT_OK
 
 
-def _export_outputs(args) -> tuple[str | None, str | None]:
-    """``--csv`` and ``--mcap`` checked before any work (``output.check_output_path``): at least one,
-    at most one on standard output, never the same file, the MCAP never to a terminal."""
+def _export_outputs(args: argparse.Namespace) -> tuple[str | None, str | None]:
+    """``--csv`` and ``--mcap`` checked before any work (``output.check_output_path``): at least
+    one, at most one on standard output, never the same file, the MCAP never to a terminal."""
     import os
 
     from .output import STDOUT, check_output_path
@@ -338,7 +349,7 @@ def _export_outputs(args) -> tuple[str | None, str | None]:
     return csv, mcap
 
 
-def cmd_export(args) -> int:
+def cmd_export(args: argparse.Namespace) -> int:
     from .export import csv_text, read_plan_file
     from .output import STDOUT, terminate_cleanly
 
@@ -357,18 +368,20 @@ def cmd_export(args) -> int:
 
             log_file = mcap_bytes(plan, str(args.plan))
         if table is not None:
+            assert csv is not None  # the table is made only for a --csv
             _write_output("--csv", csv, table[0])
             print(f"{args.csv}: {table[1]} rows at 100 Hz", file=say)
         if mcap is not None:
             _write_output("--mcap", mcap, log_file[0])
             print(
-                f"{args.mcap}: {log_file[1]} messages on {len(TOPICS)} channels (MCAP, Foxglove schemas)",
+                f"{args.mcap}: {log_file[1]} messages on {len(TOPICS)} channels "
+                "(MCAP, Foxglove schemas)",
                 file=say,
             )
     return EXIT_OK
 
 
-def cmd_verify(args) -> int:
+def cmd_verify(args: argparse.Namespace) -> int:
     from .scene import load_scene
     from .verify import CHECK_UNITS, verify_plan_file
 
@@ -398,9 +411,9 @@ def cmd_verify(args) -> int:
     return EXIT_FAILED
 
 
-def _suite_text(outcome) -> str:
+def _suite_text(outcome: SuiteOutcome) -> str:
     """The suite's figures in a few lines (``results.json`` and ``report.html`` have them all)."""
-    lines = []
+    lines: list[str] = []
     for name, f in outcome.summary["configurations"].items():
         pm, fl, br, mc, ci = (
             f[k]
@@ -412,25 +425,29 @@ def _suite_text(outcome) -> str:
                 "collision_iterations",
             )
         )
-        num = lambda x, fmt: "-" if x is None else fmt.format(x)  # noqa: E731
+        num: Callable[[Any, str], str] = lambda x, fmt: "-" if x is None else fmt.format(x)  # noqa: E731
         lines.append(
-            f"{name}: {f['ok']}/{f['records']} verified ({num(f['success_rate'] and 100 * f['success_rate'], '{:.1f}')} %); "
+            f"{name}: {f['ok']}/{f['records']} verified "
+            f"({num(f['success_rate'] and 100 * f['success_rate'], '{:.1f}')} %); "
             f"planning p50 {num(pm['p50'], '{:.0f}')} ms, p95 {num(pm['p95'], '{:.0f}')} ms, max "
-            f"{num(pm['max'], '{:.0f}')} ms; flight p50 {num(fl['p50'], '{:.2f}')} s, flight/bound p50 "
+            f"{num(pm['max'], '{:.0f}')} ms; flight p50 {num(fl['p50'], '{:.2f}')} s, "
+            f"flight/bound p50 "
             f"{num(br['p50'], '{:.3f}')}, p95 {num(br['p95'], '{:.3f}')}; min clearance "
-            f"{num(mc['min'], '{:.3f}')} m; collision iterations p50 {num(ci['p50'], '{:.0f}')}, max "
+            f"{num(mc['min'], '{:.3f}')} m; collision iterations p50 "
+            f"{num(ci['p50'], '{:.0f}')}, max "
             f"{num(ci['max'], '{:.0f}')}"
         )
         for cause, c in f["failures_by_cause"].items():
             lines.append(f"  failed {c}x at {cause}")
     lines.append(
-        f"{outcome.computed} planned now, {outcome.reused} from the journal, in {outcome.wall_s:.1f} s; "
+        f"{outcome.computed} planned now, {outcome.reused} from the journal, "
+        f"in {outcome.wall_s:.1f} s; "
         f"wrote {outcome.results} and {outcome.report}"
     )
     return "\n".join(lines)
 
 
-def cmd_suite(args) -> int:
+def cmd_suite(args: argparse.Namespace) -> int:
     import os
 
     # One BLAS thread per planning process, as a Dask nanny gives its workers: on a shared 2-core
@@ -465,7 +482,7 @@ def cmd_suite(args) -> int:
     return EXIT_FAILED if outcome.errors else EXIT_OK
 
 
-def _dask_logging(args) -> None:
+def _dask_logging(args: argparse.Namespace) -> None:
     """Dask's loggers at WARNING (INFO with ``-vv``): it sets them to INFO when imported, and its
     cluster's start and stop would fill standard error."""
     try:
@@ -479,13 +496,18 @@ def _dask_logging(args) -> None:
         logging.getLogger(name).setLevel(level)
 
 
-def _suite_parser(sub) -> None:
+def _suite_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """``aerial-pnp suite``: bad options are one line on standard error and exit 2."""
     from .suite import ABLATIONS, MAX_SCENES, NO_SWITCH, parse_ablations, parse_sweep
     from .suite_journal import SuiteError
 
-    def typed(kind, lo=None, hi=None, what="value"):
-        def parse(text):
+    def typed(
+        kind: Callable[[str], float],
+        lo: float | None = None,
+        hi: float | None = None,
+        what: str = "value",
+    ) -> Callable[[str], float]:
+        def parse(text: str) -> float:
             try:
                 v = kind(text)
             except ValueError:
@@ -498,8 +520,8 @@ def _suite_parser(sub) -> None:
 
         return parse
 
-    def from_suite(fn):
-        def parse(text):
+    def from_suite(fn: Callable[[str], object]) -> Callable[[str], object]:
+        def parse(text: str) -> object:
             try:
                 return fn(text)
             except SuiteError as e:
@@ -510,10 +532,11 @@ def _suite_parser(sub) -> None:
     su = sub.add_parser(
         "suite",
         help="plan many generated scenes (and scene files), verify each, report the figures",
-        description="Plan N seeded generated scenes (planner_core/scenegen.py) and any SCENE files, each verified; "
-        "write DIR/scenes/*.json, DIR/results.json, DIR/report.html and the resumable DIR/journal.jsonl (a rerun "
-        "with the same --out plans only what is missing). Exit 0 done, 2 bad input, 3 when records could not be "
-        "computed on the cluster (rerun to retry them). See docs/suite.md.",
+        description="Plan N seeded generated scenes (planner_core/scenegen.py) and any SCENE "
+        "files, each verified; write DIR/scenes/*.json, DIR/results.json, DIR/report.html and the "
+        "resumable DIR/journal.jsonl (a rerun with the same --out plans only what is missing). "
+        "Exit 0 done, 2 bad input, 3 when records could not be computed on the cluster (rerun to "
+        "retry them). See docs/suite.md.",
     )
     su.add_argument(
         "scenes",
@@ -581,21 +604,25 @@ def _suite_parser(sub) -> None:
     )
     su.set_defaults(func=cmd_suite)
 
-    def one_line(message: str):
+    def one_line(message: str) -> NoReturn:
         _err(f"suite: {message} (see aerial-pnp suite --help)")
         raise SystemExit(EXIT_INVALID)
 
-    def known_only(args=None, namespace=None):  # an unknown option is this parser's one line too
+    def known_only(
+        args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
+    ) -> tuple[argparse.Namespace, list[str]]:  # an unknown option is this parser's one line too
         ns, extra = parse_known(args, namespace)
         if extra:
             one_line(f"unrecognized arguments: {' '.join(extra)}")
         return ns, extra
 
     parse_known = su.parse_known_args
-    su.error, su.parse_known_args = one_line, known_only
+    # Replaced on this one parser object (typeshed types them as methods, one of them overloaded).
+    setattr(su, "error", one_line)
+    setattr(su, "parse_known_args", known_only)
 
 
-def cmd_reproduce(args) -> int:
+def cmd_reproduce(args: argparse.Namespace) -> int:
     from .output import STDOUT, check_output_path, terminate_cleanly
     from .pipeline import warm_up
     from .progress import Progress
@@ -622,7 +649,9 @@ def cmd_reproduce(args) -> int:
     return EXIT_OK if ok else EXIT_FAILED
 
 
-def build_parser(extra=None) -> argparse.ArgumentParser:
+def build_parser(
+    extra: Callable[[argparse._SubParsersAction[argparse.ArgumentParser]], None] | None = None,
+) -> argparse.ArgumentParser:
     """The parser of the planning commands; ``extra(sub)`` may add more subcommands (the studio's
     front end adds ``studio`` and ``screenshot``: this package never imports it)."""
     p = argparse.ArgumentParser(
@@ -666,8 +695,8 @@ def build_parser(extra=None) -> argparse.ArgumentParser:
     pl.add_argument(
         "--no-base-helps",
         action="store_true",
-        help="leave the base at p_Bf with the first valid approach and the task's yaw, even when the "
-        "arm alone cannot clear an obstacle (the paper's limit)",
+        help="leave the base at p_Bf with the first valid approach and the task's yaw, even when "
+        "the arm alone cannot clear an obstacle (the paper's limit)",
     )
     pl.set_defaults(func=cmd_plan)
 
@@ -690,14 +719,15 @@ def build_parser(extra=None) -> argparse.ArgumentParser:
         "--mcap",
         metavar="FILE",
         help="the MCAP file to write: poses over time, paths, obstacles and "
-        "corridor as Foxglove messages (docs/plan-format.md); '-': standard output (not a terminal)",
+        "corridor as Foxglove messages (docs/plan-format.md); '-': standard output "
+        "(not a terminal)",
     )
     e.add_argument(
         "--frame",
         choices=("enu", "ned"),
         default=None,
-        help="of the CSV: enu (default): the world frame as it is, z up (x east, y north); ned: x north, "
-        "y east, z down, yaw from north clockwise (PX4)",
+        help="of the CSV: enu (default): the world frame as it is, z up (x east, y north); "
+        "ned: x north, y east, z down, yaw from north clockwise (PX4)",
     )
     e.add_argument(
         "--comment",
@@ -740,7 +770,7 @@ def build_parser(extra=None) -> argparse.ArgumentParser:
     return p
 
 
-def _add_verbosity(parser: argparse.ArgumentParser, default) -> None:
+def _add_verbosity(parser: argparse.ArgumentParser, default: str | None) -> None:
     """``-v``/``-q`` on ``parser``; a subcommand's copy has no default of its own (``SUPPRESS``), so
     that it never overrides the flags given before the subcommand."""
     parser.add_argument(
@@ -759,14 +789,18 @@ def _add_verbosity(parser: argparse.ArgumentParser, default) -> None:
     )
 
 
-def main(argv: list[str] | None = None, extra=None) -> int:
+def main(
+    argv: list[str] | None = None,
+    extra: Callable[[argparse._SubParsersAction[argparse.ArgumentParser]], None] | None = None,
+) -> int:
     args = build_parser(extra).parse_args(argv)
     configure_logging(args.verbose, args.quiet)
     for stream in (sys.stdout, sys.stderr):  # a name no terminal can show is escaped, never a crash
         if hasattr(stream, "reconfigure"):
             stream.reconfigure(errors="backslashreplace")
     try:
-        return args.func(args)
+        code: int = args.func(args)
+        return code
     except (SceneError, OutputError) as e:
         _err(str(e))
         return EXIT_INVALID

@@ -1,4 +1,5 @@
-"""Collision avoidance for the arm (paper Sec. V-C): shape polyhedron, local map, GJK, pinhole mirrors.
+"""Collision avoidance for the arm (paper Sec. V-C): shape polyhedron, local map, GJK, pinhole
+mirrors.
 
 - **Shape polyhedron** (z-up, READING-NOTES 6): upper vertices on the rotor disk,
   ``p_U,i = p_B + R_psi [r_S cos phi_i, r_S sin phi_i, 0]``; lower vertices around the open
@@ -12,23 +13,33 @@
   compiled cull over all pairs (``collision_kernel``): bounding boxes, then separating axes. A pair
   whose projections on some axis are apart by more than ``SEPARATION_EPS`` cannot meet, so GJK only
   sees the pairs that may (on example 1, about 450 of 5,300 bounding-box candidates per plan).
-- **Pinhole mapping**: for each obstacle ``i`` the colliding samples form an interval with end points
-  ``T_L``, ``T_R`` (EE positions); pinhole ``p_P = (T_L + T_R) / 2``; mirror ``p_M = 2 p_P - O_i``;
-  weight ``lambda_i += alpha ||T_L - T_R||``. A one-sample interval has ``T_L = T_R``; its step is
-  floored at the distance between samples so that the loop always makes progress.
+- **Pinhole mapping**: for each obstacle ``i`` the colliding samples form an interval with end
+  points ``T_L``, ``T_R`` (EE positions); pinhole ``p_P = (T_L + T_R) / 2``; mirror
+  ``p_M = 2 p_P - O_i``; weight ``lambda_i += alpha ||T_L - T_R||``. A one-sample interval has
+  ``T_L = T_R``; its step is floored at the distance between samples so that the loop always
+  makes progress.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import fcl
 import numpy as np
+from numpy.typing import NDArray
 
 from .collision_kernel import may_meet
 from .frames import yaw_matrix
 from .grid import box_arrays
+
+if TYPE_CHECKING:
+    from .ee_trajectory import EEQP
+    from .params import Params
+    from .scene import Obstacle
+    from .trajectory import PiecewiseBezier
 
 _PHI = np.array([2.0 * i * math.pi / 3.0 for i in range(3)])
 # Frustum faces over vertices 0-2 (upper) and 3-5 (lower), outward for a lower triangle below.
@@ -54,10 +65,13 @@ def shape_vertices(
     ang = yaw[:, None] + _PHI[None, :]
     up = np.stack([r_S * np.cos(ang), r_S * np.sin(ang), np.zeros_like(ang)], axis=2)
     low = np.stack([l_C * np.cos(ang), l_C * np.sin(ang), np.full_like(ang, -l_C)], axis=2)
-    return np.concatenate([p_B[:, None, :] + up, p_E[:, None, :] + low], axis=1)
+    verts: NDArray[np.float64] = np.concatenate(
+        [p_B[:, None, :] + up, p_E[:, None, :] + low], axis=1
+    )
+    return verts
 
 
-def local_obstacles(obstacles, points: np.ndarray, margin: float) -> list[int]:
+def local_obstacles(obstacles: Sequence[Obstacle], points: np.ndarray, margin: float) -> list[int]:
     """Indices of the obstacles that meet the local map box: the bounding box of ``points`` (m, 3)
     [m] grown by ``margin`` [m]. The paper's box (eq. box) spans the base at ``t_B`` and the object
     grown by ``l_S``; the shape polyhedron reaches ``r_S`` beyond the base, so the pipeline passes
@@ -73,7 +87,7 @@ def local_obstacles(obstacles, points: np.ndarray, margin: float) -> list[int]:
 class ObstacleSet:
     """fcl boxes for a subset of the scene's obstacles, built once per plan."""
 
-    def __init__(self, obstacles, indices: list[int]):
+    def __init__(self, obstacles: Sequence[Obstacle], indices: list[int]) -> None:
         self.obstacles = [obstacles[i] for i in indices]
         self.names = [ob.name for ob in self.obstacles]
         self.centers = np.array([ob.center for ob in self.obstacles], float).reshape(-1, 3)
@@ -82,7 +96,7 @@ class ObstacleSet:
         # Per box: its axes (rows, world frame) and corners (8, 3), for the separating-axis cull.
         self.axes = np.zeros((len(self.obstacles), 3, 3))
         self.corners = np.zeros((len(self.obstacles), 8, 3))
-        self.objects = []
+        self.objects: list[fcl.CollisionObject] = []
         for k, ob in enumerate(self.obstacles):
             R = yaw_matrix(ob.yaw)
             self.axes[k] = R.T
@@ -98,9 +112,10 @@ class ObstacleSet:
 
 
 def colliding(verts: np.ndarray, obs: ObstacleSet) -> np.ndarray:
-    """(m, k) bool: sample ``j``'s shape polyhedron (vertices ``verts[j]``) meets obstacle ``i`` (GJK)."""
+    """(m, k) bool: sample ``j``'s shape polyhedron (vertices ``verts[j]``) meets obstacle ``i``
+    (GJK)."""
     m = verts.shape[0]
-    hit = np.zeros((m, len(obs)), bool)
+    hit: NDArray[np.bool_] = np.zeros((m, len(obs)), bool)
     if m == 0 or len(obs) == 0:
         return hit
     may = may_meet(
@@ -127,18 +142,18 @@ class CollisionInterval:
     obstacle_index: int  # index into the ObstacleSet
     i0: int
     i1: int  # inclusive
-    T_L: np.ndarray
-    T_R: np.ndarray
+    T_L: NDArray[np.float64]
+    T_R: NDArray[np.float64]
     length: float  # EE arc length over the run [m]
 
     @property
-    def pinhole(self) -> np.ndarray:
+    def pinhole(self) -> NDArray[np.float64]:
         return 0.5 * (self.T_L + self.T_R)
 
 
 def intervals(hit: np.ndarray, p_E: np.ndarray, obs: ObstacleSet) -> list[CollisionInterval]:
     """Collision intervals per obstacle from the (m, k) hit table and EE samples (m, 3)."""
-    out = []
+    out: list[CollisionInterval] = []
     seg = np.linalg.norm(np.diff(p_E, axis=0), axis=1)
     for i in range(hit.shape[1]):
         h = hit[:, i].astype(np.int8)
@@ -163,7 +178,8 @@ def intervals(hit: np.ndarray, p_E: np.ndarray, obs: ObstacleSet) -> list[Collis
 
 def mirror_point(iv: CollisionInterval, obs: ObstacleSet) -> np.ndarray:
     """``p_M = 2 p_P - O_i``: the obstacle centre reflected through the pinhole."""
-    return 2.0 * iv.pinhole - obs.centers[iv.obstacle_index]
+    p_M: NDArray[np.float64] = 2.0 * iv.pinhole - obs.centers[iv.obstacle_index]
+    return p_M
 
 
 @dataclass(frozen=True)
@@ -181,11 +197,14 @@ class LoopResult:
     check_ms: float
     infeasible_family: str | None = None
     history: tuple[float, ...] = ()  # collision length per iteration [m]
-    stretches: tuple[dict, ...] = ()
-    """The best trajectory's collision intervals: obstacle, t_start, t_end [s], length [m], T_L, T_R."""
+    stretches: tuple[dict[str, Any], ...] = ()
+    """The best trajectory's collision intervals: obstacle, t_start, t_end [s], length [m], T_L,
+    T_R."""
 
 
-def collision_loop(qp, base, obs: ObstacleSet, params, avoidance: bool = True) -> LoopResult:
+def collision_loop(
+    qp: EEQP, base: PiecewiseBezier, obs: ObstacleSet, params: Params, avoidance: bool = True
+) -> LoopResult:
     """Iterate QP and collision check (Sec. V-C) until the arm is collision-free or the cap.
 
     ``qp`` is an ``ee_trajectory.EEQP``; ``base`` the base trajectory (the real one, not the fit).
@@ -204,9 +223,19 @@ def collision_loop(qp, base, obs: ObstacleSet, params, avoidance: bool = True) -
     step = float(np.max(np.linalg.norm(np.diff(p_B, axis=0), axis=1), initial=0.0))
     weights: dict[str, float] = {}
     mirrors: dict[str, np.ndarray] = {}
-    best = None
+    # control points, collision length, colliding names, score, stretches
+    best: (
+        tuple[
+            np.ndarray,
+            float,
+            tuple[str, ...],
+            tuple[int, float],
+            tuple[dict[str, Any], ...],
+        ]
+        | None
+    ) = None
     qp_ms = check_ms = 0.0
-    history = []
+    history: list[float] = []
     cap = params.collision_max_iterations if avoidance else 1
     it = 0
     for it in range(1, cap + 1):
@@ -266,6 +295,7 @@ def collision_loop(qp, base, obs: ObstacleSet, params, avoidance: bool = True) -
             weights[name] = weights.get(name, 0.0) + params.alpha * d
         order = sorted(weights)
         qp.set_collision_terms([weights[k] for k in order], [mirrors[k] for k in order])
+    assert best is not None  # the first iteration returns or sets it (cap >= 1)
     ctrl, length, names, score, stretches = best
     order = sorted(weights)
     return LoopResult(
@@ -274,7 +304,7 @@ def collision_loop(qp, base, obs: ObstacleSet, params, avoidance: bool = True) -
         score[0] == 0,
         length,
         names,
-        tuple(tuple(float(x) for x in mirrors[k]) for k in order),
+        tuple((float(mirrors[k][0]), float(mirrors[k][1]), float(mirrors[k][2])) for k in order),
         tuple(weights[k] for k in order),
         qp_ms,
         check_ms,

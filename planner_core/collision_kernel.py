@@ -18,14 +18,22 @@ import math
 
 import numpy as np
 from numba import njit
+from numpy.typing import NDArray
 
 __all__ = ["may_meet", "warm_up"]
 
 
 @njit(cache=True, error_model="numpy")
-def _apart(ax, ay, az, verts, corners, eps):
-    """True when the projections on the axis ``(ax, ay, az)`` are more than ``eps`` [m] apart. A zero
-    axis (a cross of parallel directions) never separates."""
+def _apart(
+    ax: float,
+    ay: float,
+    az: float,
+    verts: NDArray[np.float64],
+    corners: NDArray[np.float64],
+    eps: float,
+) -> bool:
+    """True when the projections on the axis ``(ax, ay, az)`` are more than ``eps`` [m] apart. A
+    zero axis (a cross of parallel directions) never separates."""
     n = math.sqrt(ax * ax + ay * ay + az * az)
     if n < 1e-12:
         return False
@@ -42,7 +50,14 @@ def _apart(ax, ay, az, verts, corners, eps):
 
 
 @njit(cache=True, error_model="numpy")
-def may_meet(verts, lo, hi, corners, axes, eps):
+def may_meet(
+    verts: NDArray[np.float64],
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+    corners: NDArray[np.float64],
+    axes: NDArray[np.float64],
+    eps: float,
+) -> NDArray[np.bool_]:
     """(m, k) bool: frustum ``verts[j]`` (m, 6, 3; upper triangle first) may meet box ``i`` given by
     its bounding box ``lo[i]``, ``hi[i]`` (k, 3), its ``corners[i]`` (k, 8, 3) and its axes
     ``axes[i]`` (k, 3, 3, rows) [m]: no axis of the separating set shows a gap above ``eps``."""

@@ -74,7 +74,7 @@ from typing import Sequence
 import numpy as np
 
 from .corridor_kernel import cells, overlap_radii
-from .errors import PlanningError
+from .errors import PlanningError, point_words
 from .polytope import Polytope
 
 __all__ = [
@@ -171,14 +171,15 @@ def decompose(
 
     d = float(robot_radius) + 0.5 * math.sqrt(3.0) * float(voxel)
     clearance = (
-        f"{d:.3f} m (robot radius {robot_radius:.3f} m + {d - robot_radius:.3f} m for the spacing of the "
+        f"{d:.3f} m (robot radius {robot_radius:.3f} m + {d - robot_radius:.3f} m for the spacing "
+        "of the "
         "obstacle points)"
     )
     if not np.all(hi - lo > 2 * robot_radius):
         a = int(np.argmin(hi - lo))
         raise PlanningError(
             "corridor",
-            f"the room {_fmt(lo)} .. {_fmt(hi)} is {hi[a] - lo[a]:.3f} m wide along "
+            f"the room {point_words(lo)} .. {point_words(hi)} is {hi[a] - lo[a]:.3f} m wide along "
             f"{'xyz'[a]}, no wider than the robot's {2 * robot_radius:.3f} m (twice its radius "
             f"{robot_radius:.3f} m)",
             details={"bounds_min": lo.tolist(), "bounds_max": hi.tolist()},
@@ -194,7 +195,8 @@ def decompose(
     r_end = np.zeros(n_cells)
 
     def build(idx: np.ndarray) -> tuple[np.ndarray, ...]:
-        """The cells ``idx`` packed as ``(A, b, off, deficit, worst)`` (``corridor_kernel.cells``)."""
+        """The cells ``idx`` packed as ``(A, b, off, deficit, worst)``
+        (``corridor_kernel.cells``)."""
         return cells(
             obs,
             ends[0][idx],
@@ -242,18 +244,22 @@ def decompose(
             names = [n for n, _, _ in near if n is not None]
             bound = ", ".join(
                 (
-                    f'"{n}" {dist:.3f} m away (at {_fmt(q)})'
+                    f'"{n}" {dist:.3f} m away (at {point_words(q)})'
                     if n is not None
-                    else f"an obstacle point {dist:.3f} m away (at {_fmt(q)})"
+                    else f"an obstacle point {dist:.3f} m away (at {point_words(q)})"
                 )
                 for n, dist, q in near
             )
             raise PlanningError(
                 "corridor",
-                f"the corridor is too narrow at {_fmt(p)} (path point {i + 1}, where cells {i} and {i + 1} meet): "
-                f"they share a ball of radius {max(radii[i], 0.0):.3f} m, not the {overlap_radius:.3f} m "
-                f"(corridor_overlap_radius) the trajectory needs, and widening it there would come {short:.3f} m "
-                f"closer than the clearance {clearance} to {bound or 'the room'}; the point needs about "
+                f"the corridor is too narrow at {point_words(p)} (path point {i + 1}, "
+                f"where cells {i} and {i + 1} meet): "
+                f"they share a ball of radius {max(radii[i], 0.0):.3f} m, not the "
+                f"{overlap_radius:.3f} m "
+                f"(corridor_overlap_radius) the trajectory needs, and widening it there would come "
+                f"{short:.3f} m "
+                f"closer than the clearance {clearance} to {bound or 'the room'}; the point needs "
+                f"about "
                 f"{d + overlap_radius:.3f} m",
                 point=tuple(float(x) for x in p),
                 obstacle=names[0] if names else None,
@@ -276,8 +282,8 @@ def decompose(
         deficit[i : i + 2], worst[i : i + 2] = ndef, nworst
         repaired[i] = repaired[i + 1] = True
         # only the overlaps of the two new cells change
-        near = [j for j in (i - 1, i, i + 1) if 0 <= j < n_cells - 1]
-        for j, r in zip(near, overlaps(near)):
+        changed = [j for j in (i - 1, i, i + 1) if 0 <= j < n_cells - 1]
+        for j, r in zip(changed, overlaps(changed)):
             radii[j] = r
             if r < overlap_radius - tol and j not in pending:
                 pending.append(j)
@@ -343,10 +349,6 @@ def nearest_obstacles(
     return out
 
 
-def _fmt(p) -> str:
-    return "[" + ", ".join(f"{float(x):.2f}" for x in p) + "]"
-
-
 # --------------------------------------------------------------------------- manipulation stage
 def manipulation_polytope(
     p_O: np.ndarray, yaw: float, w_min: np.ndarray, w_max: np.ndarray
@@ -398,4 +400,5 @@ def surface_points(points: np.ndarray, voxel: float) -> np.ndarray:
     inner = occ[i - 1, j, k] & occ[i + 1, j, k]
     inner &= occ[i, j - 1, k] & occ[i, j + 1, k]
     inner &= occ[i, j, k - 1] & occ[i, j, k + 1]
-    return pts[~inner]
+    surface: np.ndarray = pts[~inner]
+    return surface

@@ -32,8 +32,9 @@ import math
 
 import numpy as np
 from numba import njit
+from numpy.typing import NDArray
 
-from .point_blocks import blocks, order, reach
+from .point_blocks import Blocks, blocks, order, reach
 from .polytope_kernel import chebyshev, prune_rows
 
 __all__ = ["cells", "overlap_radii", "protected_closest", "warm_up"]
@@ -47,12 +48,14 @@ BLOCK_EDGE = (
 # --------------------------------------------------------------------------- small geometry
 # Scalar code on 3-vectors (no array expressions or BLAS): compiles fast, runs as fast.
 @njit(cache=True, error_model="numpy")
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+def _dot(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+    return float(a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
 
 
 @njit(cache=True, error_model="numpy")
-def _comb(s, a, t, b):
+def _comb(
+    s: float, a: NDArray[np.float64], t: float, b: NDArray[np.float64]
+) -> NDArray[np.float64]:
     """``s a + t b``."""
     out = np.empty(3)
     for c in range(3):
@@ -61,7 +64,7 @@ def _comb(s, a, t, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _cross(a, b):
+def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
     out = np.empty(3)
     out[0], out[1], out[2] = (
         a[1] * b[2] - a[2] * b[1],
@@ -72,7 +75,7 @@ def _cross(a, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _perpendicular(u):
+def _perpendicular(u: NDArray[np.float64]) -> NDArray[np.float64]:
     """A unit vector perpendicular to unit ``u``, horizontal when ``u`` is not vertical."""
     w = np.empty(3)
     w[0], w[1], w[2] = -u[1], u[0], 0.0  # e_z x u
@@ -82,7 +85,9 @@ def _perpendicular(u):
 
 
 @njit(cache=True, error_model="numpy")
-def _closest_on_ball(q, centre, rad):
+def _closest_on_ball(
+    q: NDArray[np.float64], centre: NDArray[np.float64], rad: float
+) -> tuple[NDArray[np.float64], float]:
     diff = _comb(1.0, q, -1.0, centre)
     dist = math.sqrt(_dot(diff, diff))
     if dist <= rad:
@@ -91,7 +96,9 @@ def _closest_on_ball(q, centre, rad):
 
 
 @njit(cache=True, error_model="numpy")
-def protected_closest(a, ra, b, rb, q):
+def protected_closest(
+    a: NDArray[np.float64], ra: float, b: NDArray[np.float64], rb: float, q: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], float]:
     """Closest point of ``K = conv(B(a, ra) ∪ B(b, rb))`` to ``q`` and the distance [m] (``q``
     itself and 0 when inside).
 
@@ -125,13 +132,17 @@ def protected_closest(a, ra, b, rb, q):
 
 
 @njit(cache=True, error_model="numpy")
-def _support(n, p1, ra, p2, rb):
+def _support(
+    n: NDArray[np.float64], p1: NDArray[np.float64], ra: float, p2: NDArray[np.float64], rb: float
+) -> float:
     """``max_{x in K} n . x`` for a unit ``n``, ``K = conv(B(p1, ra) ∪ B(p2, rb))``."""
     return max(_dot(n, p1) + ra, _dot(n, p2) + rb)
 
 
 @njit(cache=True, error_model="numpy")
-def _rows(a, b, c, e):
+def _rows(
+    a: NDArray[np.float64], b: NDArray[np.float64], c: NDArray[np.float64], e: NDArray[np.float64]
+) -> NDArray[np.float64]:
     """The ``(4, 3)`` array of rows ``a, b, c, e``."""
     out = np.empty((4, 3))
     for k in range(3):
@@ -141,14 +152,16 @@ def _rows(a, b, c, e):
 
 # --------------------------------------------------------------------------- cutting
 @njit(cache=True, error_model="numpy", inline="always")  # per point: no call
-def _first(m1, i1, m2, i2):
+def _first(m1: float, i1: int, m2: float, i2: int) -> bool:
     """Whether ``(m1, i1)`` comes first: the smaller value, ties to the smaller index (the
     order of a scan of the points in their original order)."""
     return m1 < m2 or (m1 == m2 and i1 < i2)
 
 
 @njit(cache=True, error_model="numpy", inline="always")  # per point: no call
-def _local(P, t, fr, lim):
+def _local(
+    P: NDArray[np.float64], t: int, fr: NDArray[np.float64], lim: NDArray[np.float64]
+) -> tuple[float, float, float, bool]:
     """Point ``t`` of ``P`` in the box frame ``fr`` (rows: centre, u, eb, ec) and whether it
     lies in the box of half sizes ``lim``."""
     x0, x1, x2 = P[0, t] - fr[0, 0], P[1, t] - fr[0, 1], P[2, t] - fr[0, 2]
@@ -159,7 +172,18 @@ def _local(P, t, fr, lim):
 
 
 @njit(cache=True, error_model="numpy")
-def _expand(j, blk, fr, lim, ell, plane, S, idx, n, k):
+def _expand(
+    j: int,
+    blk: Blocks,
+    fr: NDArray[np.float64],
+    lim: NDArray[np.float64],
+    ell: tuple[float, float, float, float, float],
+    plane: tuple[float, float, float, float],
+    S: NDArray[np.float64],
+    idx: NDArray[np.int64],
+    n: int,
+    k: int,
+) -> tuple[int, int]:
     """Append the points of block ``j`` inside the enlarged box (and strictly on the kept side
     of ``plane = (ct, cy, cz, bound)`` in the box frame) to the alive points ``S``, ``idx``
     (``n`` of them, the first in cutting order at ``k``) with their squared metric; returns the
@@ -182,7 +206,16 @@ def _expand(j, blk, fr, lim, ell, plane, S, idx, n, k):
 
 
 @njit(cache=True, error_model="numpy")
-def _short_axes(blk, fr, lim, r1, cand, BT, BR, LB):
+def _short_axes(
+    blk: Blocks,
+    fr: NDArray[np.float64],
+    lim: NDArray[np.float64],
+    r1: float,
+    cand: NDArray[np.int64],
+    BT: NDArray[np.float64],
+    BR: NDArray[np.float64],
+    LB: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], float, float]:
     """Step 2 of ``corridor.py``: the ellipsoid's second axis ``e2`` and semi-axes ``r2``, ``r3``
     from the points of the blocks ``cand`` (those meeting the slab ``|t| < r1``).
 
@@ -241,7 +274,17 @@ def _short_axes(blk, fr, lim, r1, cand, BT, BR, LB):
 
 
 @njit(cache=True, error_model="numpy")
-def _plane(q, centre, axes, inv, p1, ra, p2, rb, d):
+def _plane(
+    q: NDArray[np.float64],
+    centre: NDArray[np.float64],
+    axes: NDArray[np.float64],
+    inv: NDArray[np.float64],
+    p1: NDArray[np.float64],
+    ra: float,
+    p2: NDArray[np.float64],
+    rb: float,
+    d: float,
+) -> tuple[NDArray[np.float64], float, float]:
     """Step 3's plane for the obstacle point ``q``: ``(n, b, clear)``, ``n . x <= b`` keeping
     ``clear`` (``d`` unless the protected set is nearer) from ``q``. ``axes`` rows: the
     ellipsoid's axes ``u, e2, e3``; ``inv``: their ``1/r^2``."""
@@ -269,13 +312,29 @@ def _plane(q, centre, axes, inv, p1, ra, p2, rb, d):
 
 @njit(cache=True, error_model="numpy")
 def _cut_one(
-    obs, blk, p1, p2, ra, rb, local_box, d, room_A, room_b, S, idx, U, LB, out_A, out_b, o
-):
+    obs: NDArray[np.float64],
+    blk: Blocks,
+    p1: NDArray[np.float64],
+    p2: NDArray[np.float64],
+    ra: float,
+    rb: float,
+    local_box: float,
+    d: float,
+    room_A: NDArray[np.float64],
+    room_b: NDArray[np.float64],
+    S: NDArray[np.float64],
+    idx: NDArray[np.int64],
+    U: NDArray[np.int64],
+    LB: NDArray[np.float64],
+    out_A: NDArray[np.float64],
+    out_b: NDArray[np.float64],
+    o: int,
+) -> tuple[int, float]:
     """One cell into ``out_A[o:]``, ``out_b[o:]`` (room enough); returns ``(rows, deficit)``.
 
     The same planes as a scan of every point would give, found with the blocks ``blk`` of
-    ``point_blocks.blocks``: a block is looked into only when a bound on its points says it may hold the
-    point sought (the limiting point of an axis, the next point in cutting order) or when a
+    ``point_blocks.blocks``: a block is looked into only when a bound on its points says it may
+    hold the point sought (the limiting point of an axis, the next point in cutting order) or when a
     cutting plane passes through its ball; a block wholly beyond a plane is dropped at once.
     Ties go to the point first in the original order, as in a scan. ``S`` ``(4, N)``, ``idx``
     ``(N,)``, ``U`` and ``LB`` ``(nb,)`` are scratch.
@@ -425,7 +484,25 @@ def _cut_one(
 
 
 @njit(cache=True, error_model="numpy")
-def cells(obs, P1, P2, RA, RB, local_box, d, room_lo, room_hi, prune, edge=BLOCK_EDGE):
+def cells(
+    obs: NDArray[np.float64],
+    P1: NDArray[np.float64],
+    P2: NDArray[np.float64],
+    RA: NDArray[np.float64],
+    RB: NDArray[np.float64],
+    local_box: float,
+    d: float,
+    room_lo: NDArray[np.float64],
+    room_hi: NDArray[np.float64],
+    prune: bool,
+    edge: float = BLOCK_EDGE,
+) -> tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.int64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+]:
     """Cells of the segments ``P1[s] P2[s]`` ``(k, 3)`` [m] among the points ``obs`` ``(N, 3)``
     (protected balls of radii ``RA[s]``, ``RB[s]`` at the ends) in the room ``room_lo <= x <=
     room_hi`` (already shrunk by the robot radius): returns ``(A, b, off, deficit, worst)``,
@@ -500,7 +577,13 @@ def cells(obs, P1, P2, RA, RB, local_box, d, room_lo, room_hi, prune, edge=BLOCK
 
 # --------------------------------------------------------------------------- overlap
 @njit(cache=True, error_model="numpy")
-def overlap_radii(A, b, off, pairs, points):
+def overlap_radii(
+    A: NDArray[np.float64],
+    b: NDArray[np.float64],
+    off: NDArray[np.int64],
+    pairs: NDArray[np.int64],
+    points: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """For each ``i`` in ``pairs``: the Chebyshev ball of cell ``i`` ∩ cell ``i + 1``, started at
     ``points[i]``. Returns ``(radius (len,), ok (len,))``."""
     rad = np.empty(pairs.size)

@@ -47,6 +47,7 @@ from types import SimpleNamespace
 from typing import Any, Iterator
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from planner_core.errors import PlanningError, SceneError
 
@@ -106,31 +107,40 @@ class DeltaArm:
 
     # ----------------------------------------------------------------- frames
     @property
-    def p_C(self) -> np.ndarray:
+    def p_C(self) -> NDArray[np.float64]:
         """``p_C^B`` as an array, shape (3,) [m]."""
         return np.array(self.p_C_B)
 
-    def to_body(self, p_D: np.ndarray) -> np.ndarray:
+    def to_body(self, p_D: ArrayLike) -> NDArray[np.float64]:
         """Arm frame to body frame: ``p^B = R_D^B p^D + p_C^B``; shape (3,) or (N, 3) [m]."""
-        return np.asarray(p_D, dtype=float) @ R_D_B.T + self.p_C
+        p_B: NDArray[np.float64] = np.asarray(p_D, dtype=float) @ R_D_B.T + self.p_C
+        return p_B
 
-    def to_arm(self, p_B: np.ndarray) -> np.ndarray:
+    def to_arm(self, p_B: ArrayLike) -> NDArray[np.float64]:
         """Body frame to arm frame: ``p^D = R_D^B^T (p^B - p_C^B)``; shape (3,) or (N, 3) [m]."""
-        return (np.asarray(p_B, dtype=float) - self.p_C) @ R_D_B
+        p_D: NDArray[np.float64] = (np.asarray(p_B, dtype=float) - self.p_C) @ R_D_B
+        return p_D
 
     # ------------------------------------------------------------- kinematics
-    def elbows(self, Q: np.ndarray) -> np.ndarray:
-        """Shifted elbow points ``h_i(q_i)`` in D, shape (N, 3 chains, 3) for ``Q`` of shape (N, 3)."""
+    def elbows(self, Q: ArrayLike) -> NDArray[np.float64]:
+        """Shifted elbow points ``h_i(q_i)`` in D, shape (N, 3 chains, 3) for ``Q`` of shape
+        (N, 3)."""
         Q = np.asarray(Q, dtype=float)
         radial = self.r_F - self.r_M + self.l_U * np.cos(Q)  # (N, 3)
-        return radial[..., None] * CHAIN_DIRS + (self.l_U * np.sin(Q))[..., None] * _E_Z
+        H: NDArray[np.float64] = (
+            radial[..., None] * CHAIN_DIRS + (self.l_U * np.sin(Q))[..., None] * _E_Z
+        )
+        return H
 
-    def within_limits(self, Q: np.ndarray) -> np.ndarray:
+    def within_limits(self, Q: ArrayLike) -> NDArray[np.bool_]:
         """Mask of rows of ``Q`` (N, 3) [rad] with every joint inside ``[q_min, q_max]``."""
         Q = np.asarray(Q, dtype=float)
-        return np.all((Q >= self.q_min - _LIMIT_TOL) & (Q <= self.q_max + _LIMIT_TOL), axis=-1)
+        inside: NDArray[np.bool_] = np.all(
+            (Q >= self.q_min - _LIMIT_TOL) & (Q <= self.q_max + _LIMIT_TOL), axis=-1
+        )
+        return inside
 
-    def fk_many(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def fk_many(self, Q: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """Forward kinematics of many joint vectors.
 
         ``Q`` (N, 3) [rad] -> ``(P, ok)``: ``P`` (N, 3) the tip positions ``p_E^D`` [m], ``ok``
@@ -164,7 +174,7 @@ class DeltaArm:
         P[~ok] = np.nan
         return P, ok
 
-    def fk(self, q: np.ndarray) -> np.ndarray:
+    def fk(self, q: ArrayLike) -> NDArray[np.float64]:
         """Forward kinematics of one joint vector ``q`` (3,) [rad] -> ``p_E^D`` (3,) [m].
 
         Raises ``PlanningError(stage="workspace")`` when ``q`` is outside the joint limits, the
@@ -175,22 +185,25 @@ class DeltaArm:
         if not ok[0]:
             raise PlanningError(
                 "workspace",
-                f"joint vector q = {np.round(np.degrees(q), 4).tolist()} deg is not a valid configuration: "
-                f"outside the limits [{math.degrees(self.q_min):.2f}, {math.degrees(self.q_max):.2f}] deg, "
+                f"joint vector q = {np.round(np.degrees(q), 4).tolist()} deg is not a valid "
+                f"configuration: "
+                f"outside the limits [{math.degrees(self.q_min):.2f}, "
+                f"{math.degrees(self.q_max):.2f}] deg, "
                 f"unassembled, or outside the working mode",
             )
-        return P[0]
+        p_E: NDArray[np.float64] = P[0]
+        return p_E
 
-    def ik_many(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def ik_many(self, P: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """Exact inverse kinematics of many tip positions.
 
         ``P`` (N, 3) positions ``p_E^D`` [m] -> ``(Q, ok)``: ``Q`` (N, 3) [rad], ``ok`` (N,) bool.
         Per chain, with ``s``, ``w``, ``t`` the platform joint's coordinates along ``u_i``, ``v_i``
         and ``e_z`` relative to the shoulder, the constraint reads ``A cos q + B sin q = C`` with
-        ``A = s``, ``B = t``, ``C = (s^2 + w^2 + t^2 + l_U^2 - l_L^2) / (2 l_U)``; the elbow-out root
-        is ``q = atan2(B, A) - acos(C / sqrt(A^2 + B^2))`` (evaluated through its cosine and sine,
-        without inverse trigonometry but one ``atan2``). A row is ``ok`` when every chain has a
-        root, every joint is within limits and the platform lies below the elbow plane (the
+        ``A = s``, ``B = t``, ``C = (s^2 + w^2 + t^2 + l_U^2 - l_L^2) / (2 l_U)``; the elbow-out
+        root is ``q = atan2(B, A) - acos(C / sqrt(A^2 + B^2))`` (evaluated through its cosine and
+        sine, without inverse trigonometry but one ``atan2``). A row is ``ok`` when every chain has
+        a root, every joint is within limits and the platform lies below the elbow plane (the
         branch ``fk`` takes); other rows of ``Q`` are NaN.
         """
         P = np.atleast_2d(np.asarray(P, dtype=float))
@@ -220,7 +233,7 @@ class DeltaArm:
         Q[~ok] = np.nan
         return Q, ok
 
-    def ik(self, p: np.ndarray) -> np.ndarray:
+    def ik(self, p: ArrayLike) -> NDArray[np.float64]:
         """Inverse kinematics of one tip position ``p_E^D`` (3,) [m] -> ``q`` (3,) [rad].
 
         Raises ``PlanningError(stage="workspace")`` naming the cause when ``p`` is unreachable.
@@ -231,22 +244,24 @@ class DeltaArm:
             raise PlanningError(
                 "workspace", self._why_unreachable(p), point=tuple(float(x) for x in p)
             )
-        return Q[0]
+        q: NDArray[np.float64] = Q[0]
+        return q
 
-    def fk_body_many(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``fk_many`` with the tip in the body frame: ``Q`` (N, 3) [rad] -> ``(P^B (N, 3) [m], ok)``."""
+    def fk_body_many(self, Q: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """``fk_many`` with the tip in the body frame: ``Q`` (N, 3) [rad] ->
+        ``(P^B (N, 3) [m], ok)``."""
         P, ok = self.fk_many(Q)
         return self.to_body(P), ok
 
-    def fk_body(self, q: np.ndarray) -> np.ndarray:
+    def fk_body(self, q: ArrayLike) -> NDArray[np.float64]:
         """Forward kinematics to the body frame: ``q`` (3,) [rad] -> ``p_E^B`` (3,) [m]."""
         return self.to_body(self.fk(q))
 
-    def ik_body_many(self, P_B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def ik_body_many(self, P_B: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """``ik_many`` of tip positions in the body frame ``P_B`` (N, 3) [m] -> ``(Q, ok)``."""
         return self.ik_many(self.to_arm(np.atleast_2d(np.asarray(P_B, dtype=float))))
 
-    def ik_body(self, p_B: np.ndarray) -> np.ndarray:
+    def ik_body(self, p_B: ArrayLike) -> NDArray[np.float64]:
         """Inverse kinematics of one tip position in the body frame ``p_E^B`` (3,) [m] -> ``q``."""
         p_B = _vec3(p_B, "p_B")
         try:
@@ -259,16 +274,19 @@ class DeltaArm:
             ) from None
 
     # ---------------------------------------------------------------- helpers
-    def _elbow_out(self, Q: np.ndarray, platform: np.ndarray) -> np.ndarray:
+    def _elbow_out(
+        self, Q: NDArray[np.float64], platform: NDArray[np.float64]
+    ) -> NDArray[np.bool_]:
         """Mask: every chain elbow-out, i.e. the platform joint, seen from the shoulder in the
         chain's vertical plane, lies at a larger angle than the upper arm: cross(U, T) > 0."""
         s = platform @ CHAIN_DIRS.T - (self.r_F - self.r_M)
         t = platform[:, 2:3]
         with np.errstate(invalid="ignore"):
             cross = np.cos(Q) * t - np.sin(Q) * s
-            return np.all(cross > _MODE_TOL, axis=1)
+            out: NDArray[np.bool_] = np.all(cross > _MODE_TOL, axis=1)
+            return out
 
-    def _why_unreachable(self, p: np.ndarray) -> str:
+    def _why_unreachable(self, p: NDArray[np.float64]) -> str:
         if not np.isfinite(p).all():
             return f"point p_E^D = {p.tolist()} is not finite"
         M = p - self.l_g * _E_Z
@@ -281,16 +299,23 @@ class DeltaArm:
         for i in range(3):
             if not abs(C[i]) <= rho[i]:
                 side = "too far" if C[i] < 0 else "too close"
-                return f"{where} is out of reach of chain {i + 1} ({side} for l_U = {self.l_U}, l_L = {self.l_L} m)"
+                return (
+                    f"{where} is out of reach of chain {i + 1} "
+                    f"({side} for l_U = {self.l_U}, l_L = {self.l_L} m)"
+                )
         q = np.arctan2(t, s) - np.arctan2(np.sqrt(np.maximum(rho * rho - C * C, 0.0)), C)
         q = (q + math.pi) % (2.0 * math.pi) - math.pi
         for i in range(3):
             if not self.q_min - _LIMIT_TOL <= q[i] <= self.q_max + _LIMIT_TOL:
                 return (
-                    f"{where} needs q_{i + 1} = {math.degrees(q[i]):.2f} deg, outside the joint limits "
+                    f"{where} needs q_{i + 1} = {math.degrees(q[i]):.2f} deg, outside the joint "
+                    f"limits "
                     f"[{math.degrees(self.q_min):.2f}, {math.degrees(self.q_max):.2f}] deg"
                 )
-        return f"{where} would put the platform above the plane of the elbows (outside the working mode)"
+        return (
+            f"{where} would put the platform above the plane of the elbows "
+            f"(outside the working mode)"
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """The arm as in its JSON file: lengths [m], ``p_C_B`` [m], joint limits in degrees."""
@@ -325,7 +350,7 @@ def _problems(arm: Any) -> Iterator[tuple[str, str]]:
         yield "r_M", f"the platform ({arm.r_M} m) must be smaller than the base (r_F = {arm.r_F} m)"
 
 
-def _vec3(x: Any, name: str) -> np.ndarray:
+def _vec3(x: ArrayLike, name: str) -> NDArray[np.float64]:
     a = np.asarray(x, dtype=float)
     if a.shape != (3,):
         raise ValueError(f"{name} must have shape (3,), got {a.shape}")

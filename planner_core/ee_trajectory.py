@@ -22,16 +22,18 @@ QP over the control points ``c_i`` [m] (``n_E + 1`` per axis):
 Normalising the jerk term makes the collision weights mean the same for every degree and
 duration (the raw jerk Hessian of a degree-10 curve has entries of order 1e5, which no weight on
 the paper's scale could move); with alpha = 3 the loop clears an obstacle in a few iterations.
-Only ``q`` and the Hessian's diagonal change between iterations. Solved by Clarabel (docs/deviations.md,
-"Base QP solver").
+Only ``q`` and the Hessian's diagonal change between iterations. Solved by Clarabel
+(docs/deviations.md, "Base QP solver").
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
 
 from . import bezier
 from .errors import PlanningError
@@ -51,7 +53,14 @@ acceleration by ``step * dt / 6`` (0.017 m/s^2 at this step and 10 ms, a third o
 ``ACCELERATION_AGREEMENT_TOL``)."""
 
 
-def top_point(w_min: np.ndarray, w_max: np.ndarray, tilt_margin: float = 0.03) -> np.ndarray:
+class YawFunction(Protocol):
+    """Yaw [rad] (``order`` 0) or its ``order``-th time derivative at times ``t`` [s], e.g.
+    ``base_trajectory.YawProfile``."""
+
+    def __call__(self, t: ArrayLike, order: int = 0) -> NDArray[np.float64]: ...
+
+
+def top_point(w_min: ArrayLike, w_max: ArrayLike, tilt_margin: float = 0.03) -> NDArray[np.float64]:
     """``p_top^B`` [m]: the retracted EE position in the body frame while flying (eq. p_top_B with
     the top read physically as ``w_z,max``, READING-NOTES 2), lowered by ``tilt_margin`` so that the
     point stays inside the revised box when the base is tilted by a few degrees at ``t_B``, and the
@@ -62,12 +71,21 @@ def top_point(w_min: np.ndarray, w_max: np.ndarray, tilt_margin: float = 0.03) -
     )
 
 
-def ee_flight_states(pB, vB, aB, psi, dpsi, ddpsi, p_top):
-    """EE position, velocity, acceleration (m, 3) while flying: ``p_E = p_B + R_psi p_top``, so with
-    ``o = R_psi p_top``, ``v = v_B + psi' e3 x o`` and ``a = a_B + psi'' e3 x o - psi'^2 o_xy``.
+def ee_flight_states(
+    pB: NDArray[np.float64],
+    vB: NDArray[np.float64],
+    aB: NDArray[np.float64],
+    psi: NDArray[np.float64],
+    dpsi: NDArray[np.float64],
+    ddpsi: NDArray[np.float64],
+    p_top: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """EE position, velocity, acceleration (m, 3) while flying: ``p_E = p_B + R_psi p_top``, so
+    with ``o = R_psi p_top``, ``v = v_B + psi' e3 x o`` and
+    ``a = a_B + psi'' e3 x o - psi'^2 o_xy``.
 
-    The paper writes ``p_B + R_B p_top`` with the full flatness attitude (eq. p_e_tb). We hold the EE
-    at the top point in the *yaw* frame instead (the arm levels it under the tilting base): the
+    The paper writes ``p_B + R_B p_top`` with the full flatness attitude (eq. p_e_tb). We hold the
+    EE at the top point in the *yaw* frame instead (the arm levels it under the tilting base): the
     flatness tilt rate jumps wherever the base's jerk does, and the rigid model handed the reach an
     initial EE velocity up to 0.3 m/s off the base's, which made it infeasible. The IK of the real
     attitude still decides reachability (``W_R`` is inside every tilted workspace), and the
@@ -85,8 +103,8 @@ def ee_flight_states(pB, vB, aB, psi, dpsi, ddpsi, p_top):
 
 
 def initial_condition(
-    base: PiecewiseBezier, yaw_fn, t: float, p_top: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    base: PiecewiseBezier, yaw_fn: YawFunction, t: float, p_top: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """EE position, velocity and acceleration at ``t`` (Sec. V-A), exactly (``ee_flight_states``);
     the paper's differences would approximate the same quantities."""
     tt = np.array([t])
@@ -104,7 +122,7 @@ def initial_condition(
 
 def fit_base(
     base: PiecewiseBezier, t0: float, t1: float, n: int, samples: int = 64
-) -> tuple[np.ndarray, float]:
+) -> tuple[NDArray[np.float64], float]:
     """Least-squares degree-``n`` fit of the base on ``[t0, t1]`` and its largest error [m] over a
     denser check (per axis, the quantity the geometric box is shrunk by)."""
     tau = np.linspace(0.0, 1.0, samples)
@@ -120,27 +138,27 @@ class EEProblem:
 
     t0: float
     t1: float
-    p0: np.ndarray
-    v0: np.ndarray
-    a0: np.ndarray
-    p1: np.ndarray
-    v1: np.ndarray
-    a1: np.ndarray
-    base_ctrl: np.ndarray
+    p0: NDArray[np.float64]
+    v0: NDArray[np.float64]
+    a0: NDArray[np.float64]
+    p1: NDArray[np.float64]
+    v1: NDArray[np.float64]
+    a1: NDArray[np.float64]
+    base_ctrl: NDArray[np.float64]
     fit_error: float
     yaw: float
-    p_O: np.ndarray
+    p_O: NDArray[np.float64]
     approach: bool
-    w_min: np.ndarray
-    w_max: np.ndarray
+    w_min: NDArray[np.float64]
+    w_max: NDArray[np.float64]
     cone_time: float | None = None
     """How long [s] the EE stays in the grasp cone next to the object (None: the last
     ``1 - tau_C`` of the window, as the paper's fraction)."""
-    j0: np.ndarray | None = None
+    j0: NDArray[np.float64] | None = None
     """Jerk [m/s^3] of the motion before ``t0`` (None: free): the window's jerk starts within
     ``JERK_STEP`` of it per axis. The pipeline gives zero at the object (the grip holds still) and
     the base's where the arm hands over to flight."""
-    j1: np.ndarray | None = None
+    j1: NDArray[np.float64] | None = None
     """Jerk [m/s^3] of the motion after ``t1``, likewise."""
 
     @property
@@ -171,18 +189,20 @@ class EEQP:
         H = bezier.cost_hessian(n, 3, 1.0)
         self._H = 2.0 * H / np.mean(np.diag(H))
         self.lambdas: list[float] = []
-        self.mirrors: list[np.ndarray] = []
+        self.mirrors: list[NDArray[np.float64]] = []
         # Rows by family, built as dense blocks (variables axis-major: x's n+1 control points,
         # then y's, then z's); kron(I_3, M) applies M to every axis.
         I3 = np.eye(3)
-        blocks: list[np.ndarray] = []
-        lo: list[np.ndarray] = []
-        hi: list[np.ndarray] = []
+        blocks: list[NDArray[np.floating[Any]]] = []
+        lo: list[NDArray[np.float64]] = []
+        hi: list[NDArray[np.float64]] = []
         fam: list[str] = []
 
-        def add(rows: np.ndarray, l, u, family: str):
+        def add(
+            rows: NDArray[np.floating[Any]], lower: ArrayLike, u: ArrayLike, family: str
+        ) -> None:
             blocks.append(rows)
-            lo.append(np.broadcast_to(np.asarray(l, float), len(rows)))
+            lo.append(np.broadcast_to(np.asarray(lower, float), len(rows)))
             hi.append(np.broadcast_to(np.asarray(u, float), len(rows)))
             fam.extend([family] * len(rows))
 
@@ -252,28 +272,29 @@ class EEQP:
         self._l, self._u = self.l - As, self.u - As
         self._qp = ClarabelQP(self._P(), self._q_shifted(), self.A, self._l, self._u)
         self._pending = False  # collision terms changed since the last solve
-        self._last: tuple[QPResult, np.ndarray | None] | None = None
+        self._last: tuple[QPResult, NDArray[np.float64] | None] | None = None
 
     def _P(self) -> sp.csc_matrix:
         lam = float(sum(self.lambdas))
         blk = self._H + 2.0 * lam * np.eye(self.n + 1)
         return sp.csc_matrix(sp.block_diag([blk] * 3))
 
-    def _q(self) -> np.ndarray:
+    def _q(self) -> NDArray[np.float64]:
         q = np.zeros(3 * (self.n + 1))
         for lam, pm in zip(self.lambdas, self.mirrors):
             q -= 2.0 * lam * np.repeat(pm, self.n + 1)
         return q
 
-    def _q_shifted(self) -> np.ndarray:
-        return self._q() + self._P() @ self._shift
+    def _q_shifted(self) -> NDArray[np.float64]:
+        q: NDArray[np.float64] = self._q() + self._P() @ self._shift
+        return q
 
-    def set_collision_terms(self, lambdas: list[float], mirrors: list[np.ndarray]) -> None:
+    def set_collision_terms(self, lambdas: list[float], mirrors: list[NDArray[np.float64]]) -> None:
         """Replace the collision term's weights and mirror points for the next ``solve``."""
         self.lambdas, self.mirrors = list(lambdas), [np.asarray(m, float) for m in mirrors]
         self._pending = True
 
-    def solve(self) -> tuple[QPResult, np.ndarray | None]:
+    def solve(self) -> tuple[QPResult, NDArray[np.float64] | None]:
         """Solve (the result is kept until the collision terms change: a second call is free)."""
         if self._last is None or self._pending:
             res = (
@@ -285,7 +306,7 @@ class EEQP:
             self._last = (res, (res.x + self._shift).reshape(3, self.n + 1).T if res.ok else None)
         return self._last
 
-    def curve(self, ctrl: np.ndarray) -> PiecewiseBezier:
+    def curve(self, ctrl: NDArray[np.float64]) -> PiecewiseBezier:
         return PiecewiseBezier(np.array([self.prob.t0, self.prob.t1]), ctrl[None])
 
     def diagnose(self) -> str | None:
@@ -295,9 +316,9 @@ class EEQP:
             if not m.any():
                 continue
             As = self.A @ self._shift
-            l, u = self.l - As, self.u - As
-            l[m], u[m] = -np.inf, np.inf
-            if solve_clarabel(self._P(), self._q_shifted(), self.A, l, u).ok:
+            lo, u = self.l - As, self.u - As
+            lo[m], u[m] = -np.inf, np.inf
+            if solve_clarabel(self._P(), self._q_shifted(), self.A, lo, u).ok:
                 return family
         return None
 
@@ -305,7 +326,8 @@ class EEQP:
 FAMILY_WORDS = {
     "cone": "the grasp cone (the approach cannot stay inside it)",
     "jerk_step": "the bound on the EE's jerk step where the arm meets the grip or the flight",
-    "geometric": "geometric feasibility (the EE cannot stay inside the revised workspace relative to the base)",
+    "geometric": "geometric feasibility (the EE cannot stay inside the revised workspace relative "
+    "to the base)",
     "acceleration": "the EE acceleration limits",
     "velocity": "the EE velocity limits",
     None: "the combination of endpoints, limits, workspace and cone",

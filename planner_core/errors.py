@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any, Iterable, Sequence
 
 
 class AerialPnPError(Exception):
@@ -125,8 +125,9 @@ class Margin:
         )
 
 
-def point_words(p: Sequence[float], digits: int = 2) -> str:
-    """A point [m] for a message: ``[0.50, -1.20, 1.00]`` (``digits`` decimals)."""
+def point_words(p: Iterable[float], digits: int = 2) -> str:
+    """A point [m] (a sequence or an array) for a message: ``[0.50, -1.20, 1.00]`` (``digits``
+    decimals)."""
     return "[" + ", ".join(f"{float(x):.{digits}f}" for x in p) + "]"
 
 
@@ -137,7 +138,8 @@ def names_list(names: Sequence[str], shown: int = 6) -> str:
 
 
 class PlanningError(AerialPnPError):
-    """Raised inside the pipeline; ``plan()`` turns it into a failed ``Plan`` carrying ``failure``."""
+    """Raised inside the pipeline; ``plan()`` turns it into a failed ``Plan`` carrying
+    ``failure``."""
 
     def __init__(self, stage: str, reason: str, **kw: Any):
         assert stage in STAGES, stage

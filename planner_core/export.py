@@ -3,12 +3,13 @@
 Frame and units: the world frame z-up, read as ENU (x east, y north, z up), or NED with
 ``frame="ned"`` (x north, y east, z down; yaw from north, clockwise seen from above); SI units.
 Columns, in this order (docs/plan-format.md, "The CSV table"): ``t`` [s]; base ``px py pz`` [m],
-``vx vy vz`` [m/s], ``ax ay az`` [m/s^2], ``yaw`` [rad]; EE ``ee_px ..``, ``ee_vx ..``, ``ee_ax ..``;
-joint angles ``q1 q2 q3`` [rad] (body frame: the same in both frames); then, appended so that
-readers of the first 23 columns keep working, ``yaw_rate`` [rad/s], ``phase`` (a code of
-``PHASE_CODES``) and ``gripper`` (1 closed, 0 open). The plan's samples are at ``dt <= 0.01 s``;
-rows are taken at exactly every 0.01 s by linear interpolation, the last at the first tick at or
-after the end (the final rest state); ``phase`` is that of the last sample at or before the row.
+``vx vy vz`` [m/s], ``ax ay az`` [m/s^2], ``yaw`` [rad]; EE ``ee_px ..``, ``ee_vx ..``,
+``ee_ax ..``; joint angles ``q1 q2 q3`` [rad] (body frame: the same in both frames); then,
+appended so that readers of the first 23 columns keep working, ``yaw_rate`` [rad/s], ``phase`` (a
+code of ``PHASE_CODES``) and ``gripper`` (1 closed, 0 open). The plan's samples are at
+``dt <= 0.01 s``; rows are taken at exactly every 0.01 s by linear interpolation, the last at the
+first tick at or after the end (the final rest state); ``phase`` is that of the last sample at or
+before the row.
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ from __future__ import annotations
 import csv
 import io
 import math
+import os
+from typing import Any
 
 import numpy as np
 
@@ -67,7 +70,7 @@ YAW, YAW_RATE, PHASE, GRIPPER = 10, 23, 24, 25
 """Column indices of the table."""
 
 
-def _phase_codes(s: dict, t: np.ndarray, tt: np.ndarray) -> np.ndarray:
+def _phase_codes(s: dict[str, Any], t: np.ndarray, tt: np.ndarray) -> np.ndarray:
     """The phase code of the last sample at or before each row time (-1 where none is stated)."""
     names = s.get("phase")
     if not isinstance(names, list) or len(names) != len(t):
@@ -80,12 +83,12 @@ def _phase_codes(s: dict, t: np.ndarray, tt: np.ndarray) -> np.ndarray:
     return codes[i]
 
 
-def gripper_command(d: dict, tt: np.ndarray) -> np.ndarray:
+def gripper_command(d: dict[str, Any], tt: np.ndarray) -> np.ndarray:
     """1 (closed) or 0 (open) at each time ``tt`` [s]: each task's kind takes effect at its ``t_G``
     (the EE at the object, the grip starts): a pick closes, a place opens. Before the first task
     the gripper is open, or closed when the first task is a place (the robot starts holding it)."""
     ms = [m for m in (d.get("manipulations") or []) if isinstance(m, dict)]
-    events = []
+    events: list[tuple[float, float]] = []
     for m in ms:
         try:
             events.append((float(m["t_G"]), 1.0 if m.get("kind") == "pick" else 0.0))
@@ -100,10 +103,11 @@ def gripper_command(d: dict, tt: np.ndarray) -> np.ndarray:
 
 
 def table_from_plan_dict(
-    d: dict, rate_hz: float = 100.0, source: str = "<plan>", frame: str = "enu"
+    d: dict[str, Any], rate_hz: float = 100.0, source: str = "<plan>", frame: str = "enu"
 ) -> np.ndarray:
     """(rows, 26) array at ``rate_hz`` from a plan file's decoded JSON, in ``frame`` (``FRAMES``);
-    rows at exact ticks, the last one at or just after the plan's end (holding its final rest state)."""
+    rows at exact ticks, the last one at or just after the plan's end (holding its final rest
+    state)."""
     if frame not in FRAMES:
         raise ValueError(f"frame {frame!r}: one of {', '.join(FRAMES)}")
     s = d.get("samples") if isinstance(d, dict) else None
@@ -173,9 +177,10 @@ def table_to_csv(table: np.ndarray, frame: str = "enu", comment: bool = False) -
     return buf.getvalue()
 
 
-def read_plan_file(plan_path) -> dict:
+def read_plan_file(plan_path: str | os.PathLike[str]) -> dict[str, Any]:
     """The decoded plan file (``jsonfile.read_json``: a regular file of at most
-    ``limits.MAX_PLAN_BYTES``); ``SceneError`` naming the file when it cannot be read or is no plan."""
+    ``limits.MAX_PLAN_BYTES``); ``SceneError`` naming the file when it cannot be read or is no
+    plan."""
     source = str(plan_path)
     try:
         d = read_json(plan_path, MAX_PLAN_BYTES, "plan")
@@ -187,11 +192,11 @@ def read_plan_file(plan_path) -> dict:
 
 
 def csv_text(
-    plan_path,
+    plan_path: str | os.PathLike[str],
     rate_hz: float = 100.0,
     frame: str = "enu",
     comment: bool = False,
-    plan: dict | None = None,
+    plan: dict[str, Any] | None = None,
 ) -> tuple[str, int]:
     """A plan file's CSV table as text, and its row count; ``plan``: the file already read
     (``read_plan_file``), ``plan_path`` then only names it in messages."""
@@ -201,7 +206,11 @@ def csv_text(
 
 
 def export_csv(
-    plan_path, csv_path, rate_hz: float = 100.0, frame: str = "enu", comment: bool = False
+    plan_path: str | os.PathLike[str],
+    csv_path: str | os.PathLike[str],
+    rate_hz: float = 100.0,
+    frame: str = "enu",
+    comment: bool = False,
 ) -> int:
     """Read a plan file and write its CSV table atomically (``output.atomic_write_text``); returns
     the row count."""

@@ -8,25 +8,34 @@ no arm motion can avoid it, and the plan says which obstacle (READING-NOTES 12).
 
 from __future__ import annotations
 
-import numpy as np
+from typing import TYPE_CHECKING
 
-from .errors import PlanningError
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import PlanningError, point_words
 from .frames import yaw_matrix
 from .grid import box_arrays, box_distances
 from .scene import Obstacle, Scene
+
+if TYPE_CHECKING:
+    from .params import Params
 
 NEAR_MARGIN = 1e-3
 """Growth [m] of the shape polyhedron's bounding box when picking the boxes GJK looks at."""
 
 
 def grasp_base_position(
-    p_O: np.ndarray, yaw: float, w_min: np.ndarray, w_max: np.ndarray
-) -> np.ndarray:
+    p_O: ArrayLike, yaw: float, w_min: ArrayLike, w_max: ArrayLike
+) -> NDArray[np.float64]:
     """``p_Bf`` [m] for an object at ``p_O`` [m] grasped at yaw ``yaw`` [rad]."""
-    return np.asarray(p_O, float) - 0.5 * yaw_matrix(yaw) @ (np.asarray(w_min) + np.asarray(w_max))
+    p_Bf: NDArray[np.float64] = np.asarray(p_O, float) - 0.5 * yaw_matrix(yaw) @ (
+        np.asarray(w_min) + np.asarray(w_max)
+    )
+    return p_Bf
 
 
-def box_distance(p: np.ndarray, ob: Obstacle) -> float:
+def box_distance(p: ArrayLike, ob: Obstacle) -> float:
     """Euclidean distance [m] from point ``p`` to the (yawed) box ``ob``; negative depth inside."""
     c, s = np.cos(ob.yaw), np.sin(ob.yaw)
     d = np.asarray(p, float) - np.asarray(ob.center)
@@ -40,8 +49,8 @@ def box_distance(p: np.ndarray, ob: Obstacle) -> float:
 def check_grasp_clearance(
     scene: Scene,
     task_index: int,
-    p_G: np.ndarray,
-    params,
+    p_G: NDArray[np.float64],
+    params: Params,
     yaw: float | None = None,
 ) -> tuple[str, ...]:
     """Fail clearly when the base grasp position ``p_G`` [m] lies outside the room; return the
@@ -54,14 +63,14 @@ def check_grasp_clearance(
 
     task = scene.tasks[task_index]
     yaw = task.yaw if yaw is None else yaw
-    what = f"the {task.kind} at {_fmt(task.position)} (task {task_index})"
+    what = f"the {task.kind} at {point_words(task.position)} (task {task_index})"
     lo, hi = np.asarray(scene.bounds.min), np.asarray(scene.bounds.max)
     if np.any(p_G < lo) or np.any(p_G > hi):
         out = float(np.max(np.maximum(lo - p_G, p_G - hi)))
         raise PlanningError(
             "grasp",
-            f"the base position {_fmt(p_G)} for {what} is outside the room {_fmt(lo)} .. "
-            f"{_fmt(hi)} (by {out:.3f} m)",
+            f"the base position {point_words(p_G)} for {what} is outside the room "
+            f"{point_words(lo)} .. {point_words(hi)} (by {out:.3f} m)",
             task=task_index,
             point=tuple(float(x) for x in p_G),
         )
@@ -76,7 +85,7 @@ def check_grasp_clearance(
         ob = obstacles[i]
         raise PlanningError(
             "grasp",
-            f"the base position {_fmt(p_G)} for {what} is inside obstacle {ob.name!r} "
+            f"the base position {point_words(p_G)} for {what} is inside obstacle {ob.name!r} "
             f"({depth[i]:.3f} m deep)",
             obstacle=ob.name,
             task=task_index,
@@ -95,7 +104,3 @@ def check_grasp_clearance(
     return tuple(
         dict.fromkeys(n for n, h in zip(obs.names, hit) if h)
     )  # a mesh's boxes: its name once
-
-
-def _fmt(p) -> str:
-    return "[" + ", ".join(f"{float(x):.2f}" for x in p) + "]"

@@ -32,11 +32,13 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 from numba import njit
+from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage
 
-from planner_core.errors import PlanningError
+from planner_core.errors import PlanningError, point_words
 
-# Overlap tolerance [m]: a box must reach this far into a cell to occupy it (face contact does not).
+# Overlap tolerance [m]: a box must reach this far into a cell to occupy it (face contact does
+# not).
 _TOUCH_EPS = 1e-9
 
 
@@ -60,7 +62,9 @@ class OccupancyGrid:
     box_centers: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     box_half: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     box_yaw: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+    _cache: dict[str | tuple[str, float], NDArray[Any]] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
 
     # ----------------------------------------------------------------- geometry of the grid
     @property
@@ -70,7 +74,8 @@ class OccupancyGrid:
 
     @property
     def upper(self) -> np.ndarray:
-        """Upper corner of the last cell, ``origin + shape * resolution`` [m] (>= ``bounds_max``)."""
+        """Upper corner of the last cell, ``origin + shape * resolution`` [m] (>=
+        ``bounds_max``)."""
         return self.origin + np.asarray(self.shape, dtype=float) * self.resolution
 
     @property
@@ -78,12 +83,12 @@ class OccupancyGrid:
         """Half the cell's space diagonal, ``resolution * sqrt(3) / 2`` [m]."""
         return self.resolution * math.sqrt(3.0) / 2.0
 
-    def contains(self, p: Sequence[float]) -> bool:
+    def contains(self, p: ArrayLike) -> bool:
         """True when world point ``p`` [m] lies inside the planning bounds (closed box)."""
         q = np.asarray(p, dtype=float)
         return bool(np.all(q >= self.origin - 1e-9) and np.all(q <= self.bounds_max + 1e-9))
 
-    def index_of(self, p: Sequence[float], clip: bool = False) -> tuple[int, int, int]:
+    def index_of(self, p: ArrayLike, clip: bool = False) -> tuple[int, int, int]:
         """Cell index of world point ``p`` [m].
 
         A point outside the bounds raises ``PlanningError("grid", ...)`` unless ``clip`` is set, in
@@ -94,7 +99,8 @@ class OccupancyGrid:
             out = float(np.max(np.maximum(self.origin - q, q - self.bounds_max)))
             raise PlanningError(
                 "grid",
-                f"point {_fmt(q)} is outside the room {_fmt(self.origin)} .. {_fmt(self.bounds_max)} (by {out:.3f} m)",
+                f"point {point_words(q)} is outside the room {point_words(self.origin)} .. "
+                f"{point_words(self.bounds_max)} (by {out:.3f} m)",
                 point=tuple(float(x) for x in q),
                 details={"outside_by": out},
             )
@@ -158,11 +164,11 @@ class OccupancyGrid:
         return out
 
     def surface_points(self, spacing: float) -> np.ndarray:
-        """(N, 3) points [m] on the obstacle boxes' faces, on a square lattice of at most ``spacing``
-        per face (edges included). Every point of a box's surface lies within ``spacing / sqrt(2)``
-        of one of them: the margin a consumer adds when it treats the points as the obstacles.
-        Box by box in order, per box the faces ``-x, +x, -y, +y, -z, +z`` of its own frame
-        (``surface_point_owners`` says whose each point is)."""
+        """(N, 3) points [m] on the obstacle boxes' faces, on a square lattice of at most
+        ``spacing`` per face (edges included). Every point of a box's surface lies within
+        ``spacing / sqrt(2)`` of one of them: the margin a consumer adds when it treats the points
+        as the obstacles. Box by box in order, per box the faces ``-x, +x, -y, +y, -z, +z`` of its
+        own frame (``surface_point_owners`` says whose each point is)."""
         key = ("surface_points", float(spacing))
         pts = self._cache.get(key)
         if pts is not None:
@@ -189,7 +195,8 @@ class OccupancyGrid:
         return self._cache[("surface_point_owners", float(spacing))]
 
     def _lattice_counts(self, spacing: float) -> np.ndarray:
-        """(M, 3) int64: the lattice points along each edge of each box, ``max(2, ceil(2 h / spacing) + 1)``."""
+        """(M, 3) int64: the lattice points along each edge of each box,
+        ``max(2, ceil(2 h / spacing) + 1)``."""
         if not len(self.box_half):
             return np.zeros((0, 3), np.int64)
         return np.maximum(2, np.ceil(2.0 * self.box_half / spacing).astype(np.int64) + 1)
@@ -199,7 +206,7 @@ class OccupancyGrid:
         """(P, M) Euclidean distance [m] from each point (P, 3) to each obstacle box (0 inside)."""
         return box_distances(points, self.box_centers, self.box_half, self.box_yaw)
 
-    def signed_distance(self, p: Sequence[float], i: int) -> float:
+    def signed_distance(self, p: ArrayLike, i: int) -> float:
         """Signed distance [m] from world point ``p`` to obstacle box ``i``: the Euclidean
         distance outside, minus the depth inside."""
         one = slice(i, i + 1)
@@ -213,7 +220,7 @@ class OccupancyGrid:
             )[0, 0]
         )
 
-    def nearest_obstacle(self, p: Sequence[float]) -> tuple[int, float]:
+    def nearest_obstacle(self, p: ArrayLike) -> tuple[int, float]:
         """(index, distance [m]) of the obstacle box nearest to world point ``p``; the distance is
         to the true box surface (0 inside). ``(-1, inf)`` when the scene has no obstacles."""
         d = self.obstacle_distances(np.asarray(p, dtype=float).reshape(1, 3))[0]
@@ -259,7 +266,9 @@ def build_grid(
         )
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)):
         raise PlanningError(
-            "grid", f"the bounds must satisfy min < max on every axis, got {_fmt(lo)} .. {_fmt(hi)}"
+            "grid",
+            "the bounds must satisfy min < max on every axis, got "
+            f"{point_words(lo)} .. {point_words(hi)}",
         )
 
     shape_f = np.maximum(np.ceil((hi - lo) / res - 1e-9), 1.0)
@@ -334,7 +343,8 @@ def _rasterise_box(
 ) -> tuple[tuple[slice, slice, slice], np.ndarray] | None:
     """Cells of the box's bounding-box block that overlap the yawed box (separating axes).
 
-    Returns the block's slices and its (ni, nj, nk) bool mask, or None when the box misses the grid.
+    Returns the block's slices and its (ni, nj, nk) bool mask, or None when the box misses the
+    grid.
     """
     cy, sy = math.cos(yaw), math.sin(yaw)
     acy, asy = abs(cy), abs(sy)
@@ -349,7 +359,8 @@ def _rasterise_box(
     ys = lo[1] + (np.arange(i0[1], i1[1]) + 0.5) * res - c[1]
     zs = lo[2] + (np.arange(i0[2], i1[2]) + 0.5) * res - c[2]
     dx, dy = xs[:, None], ys[None, :]
-    # Separating axes in the xy plane: world x and y (the cell's faces), box u and v (the box's faces).
+    # Separating axes in the xy plane: world x and y (the cell's faces), box u and v (the box's
+    # faces).
     cell_on_uv = hc * (acy + asy)  # half extent of a cell projected on u or v
     xy = (
         (np.abs(dx) < ext[0] + hc - _TOUCH_EPS)
@@ -368,7 +379,17 @@ def _rasterise_box(
 # The loops over the boxes (numba, ``cache=True``): per box only the cells of its bounding block,
 # with the same arithmetic as ``_rasterise_box`` (kept as the readable reference, and for tests).
 @njit(cache=True, error_model="numpy")
-def _rasterise_kernel(lo, res, shape, C, H, yaw, eps, occupied, owner):
+def _rasterise_kernel(
+    lo: NDArray[np.float64],
+    res: float,
+    shape: NDArray[np.int64],
+    C: NDArray[np.float64],
+    H: NDArray[np.float64],
+    yaw: NDArray[np.float64],
+    eps: float,
+    occupied: NDArray[np.bool_],
+    owner: NDArray[np.int32],
+) -> None:
     """Mark in ``occupied`` every cell that overlaps a box with positive volume (separating axes
     x, y, z, u, v; a reach of less than ``eps`` [m] into a cell does not count), and set
     ``owner`` of a cell to the first box that does."""
@@ -405,7 +426,16 @@ def _rasterise_kernel(lo, res, shape, C, H, yaw, eps, occupied, owner):
 
 
 @njit(cache=True, error_model="numpy")
-def _inflate_kernel(lo, res, shape, C, H, yaw, radius, out):
+def _inflate_kernel(
+    lo: NDArray[np.float64],
+    res: float,
+    shape: NDArray[np.int64],
+    C: NDArray[np.float64],
+    H: NDArray[np.float64],
+    yaw: NDArray[np.float64],
+    radius: float,
+    out: NDArray[np.bool_],
+) -> None:
     """Set ``out`` where a cell's centre lies within ``radius`` [m] of a box (inside included)."""
     r2 = radius * radius
     for n in range(C.shape[0]):
@@ -434,7 +464,14 @@ def _inflate_kernel(lo, res, shape, C, H, yaw, radius, out):
 
 
 @njit(cache=True, error_model="numpy")
-def _surface_kernel(C, H, yaw, counts, start, out):
+def _surface_kernel(
+    C: NDArray[np.float64],
+    H: NDArray[np.float64],
+    yaw: NDArray[np.float64],
+    counts: NDArray[np.int64],
+    start: NDArray[np.int64],
+    out: NDArray[np.float64],
+) -> None:
     """Fill ``out[start[n]:start[n + 1]]`` with box ``n``'s face lattice: per face (axis ``a``,
     sign), the points ``lin_b[p] , lin_d[q]`` row-major, ``lin`` spaced as ``np.linspace(-h, h,
     count)``, turned by the box's yaw and moved to its centre."""
@@ -479,10 +516,6 @@ class _WarmBox:
     yaw: float = 0.3
 
 
-def _fmt(p: Iterable[float]) -> str:
-    return "[" + ", ".join(f"{float(x):.2f}" for x in p) + "]"
-
-
 def box_distances(
     points: np.ndarray, centers: np.ndarray, half: np.ndarray, yaw: np.ndarray, signed: bool = False
 ) -> np.ndarray:
@@ -498,7 +531,7 @@ def box_distances(
     v = -s * rel[..., 0] + c * rel[..., 1]
     local = np.stack([u, v, rel[..., 2]], axis=-1)
     q = np.abs(local) - np.asarray(half, float).reshape(-1, 3)[None, :, :]
-    out = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
+    out: NDArray[np.float64] = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
     return out + np.minimum(q.max(axis=-1), 0.0) if signed else out
 
 
@@ -575,9 +608,16 @@ def nearest_box_distances(
     )
     box_lo, box_hi = centers - ext, centers + ext
 
-    def gaps(lo, hi, blo, bhi):  # Euclidean gaps between axis-aligned boxes, 0 where they overlap
+    def gaps(
+        lo: NDArray[np.float64],
+        hi: NDArray[np.float64],
+        blo: NDArray[np.float64],
+        bhi: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        # Euclidean gaps between axis-aligned boxes, 0 where they overlap
         g = np.maximum(np.maximum(blo - hi, lo - bhi), 0.0)
-        return np.sqrt((g * g).sum(axis=-1))
+        gap: NDArray[np.float64] = np.sqrt((g * g).sum(axis=-1))
+        return gap
 
     def measure(rows: np.ndarray, cols: np.ndarray) -> None:
         if not len(rows):
@@ -632,4 +672,7 @@ def box_distances_pairs(
         [c * rel[:, 0] + s * rel[:, 1], -s * rel[:, 0] + c * rel[:, 1], rel[:, 2]], axis=1
     )
     q = np.abs(local) - half
-    return np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(q.max(axis=1), 0.0)
+    sd: NDArray[np.float64] = np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(
+        q.max(axis=1), 0.0
+    )
+    return sd

@@ -35,7 +35,8 @@ class _Refused:
 def _parse_int(s: str) -> Any:
     if len(s.lstrip("-")) > MAX_INT_DIGITS:
         return _Refused(
-            f"an integer of {len(s.lstrip('-')):,} digits is beyond the limit of {MAX_INT_DIGITS} digits"
+            f"an integer of {len(s.lstrip('-')):,} digits is beyond the limit of "
+            f"{MAX_INT_DIGITS} digits"
         )
     return int(s)
 
@@ -57,7 +58,7 @@ def field_key(key: str) -> str:
     return key if len(key) <= 60 else key[:57] + "..."
 
 
-def field_path(parts: tuple) -> str:
+def field_path(parts: tuple[str | int, ...]) -> str:
     """``("tasks", 1, "position")`` -> ``tasks[1].position`` (keys as ``field_key`` shows them)."""
     out = ""
     for p in parts:
@@ -77,7 +78,7 @@ def printable(s: str, limit: int = 60) -> str:
 def check_decoded(data: Any, source: str, max_items: int | None = None) -> None:
     """Walk decoded JSON (iteratively: depth costs no stack) and raise ``SceneError`` at the first
     value beyond the limits: nesting, refused numbers, lone surrogates, too many items."""
-    stack: list[tuple[Any, tuple, int]] = [(data, (), 1)]
+    stack: list[tuple[Any, tuple[str | int, ...], int]] = [(data, (), 1)]
     while stack:
         value, path, depth = stack.pop()
         if isinstance(value, (dict, list)):
@@ -117,8 +118,9 @@ def check_decoded(data: Any, source: str, max_items: int | None = None) -> None:
             raise SceneError(source, field_path(path), value.problem)
 
 
-def read_text(path: str | os.PathLike, max_bytes: int, what: str = "file") -> str:
-    """The UTF-8 text of the regular file at ``path``, at most ``max_bytes`` (see the module docstring)."""
+def read_text(path: str | os.PathLike[str], max_bytes: int, what: str = "file") -> str:
+    """The UTF-8 text of the regular file at ``path``, at most ``max_bytes`` (see the module
+    docstring)."""
     source = str(path)
     try:
         # O_NONBLOCK: opening a named pipe must not wait for a writer; fstat then refuses it.
@@ -204,7 +206,7 @@ def decode_json(
 
 
 def read_json(
-    path: str | os.PathLike,
+    path: str | os.PathLike[str],
     max_bytes: int,
     what: str = "file",
     max_items: int | None = None,

@@ -34,7 +34,8 @@ room within 1 km of the origin."""
 MAX_SIZE = 2_000.0
 """Largest edge of an obstacle box [m] (the widest room)."""
 MAX_YAW_DEG = 3_600.0
-"""Largest magnitude of a yaw in a file [deg] (ten turns); the loader normalises yaws into (-180, 180]."""
+"""Largest magnitude of a yaw in a file [deg] (ten turns); the loader normalises yaws into
+(-180, 180]."""
 MIN_RESOLUTION = 0.01
 """Finest occupancy grid cell [m] (the robot's sphere is 0.5 m; the coarsest cell is 1 m)."""
 MAX_GRID_CELLS = 4_000_000

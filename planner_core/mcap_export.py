@@ -33,9 +33,11 @@ import json
 import logging
 import math
 import os
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from . import __version__
 from .errors import SceneError
@@ -251,19 +253,23 @@ def _time(ns: int) -> dict[str, int]:
     return {"sec": ns // _NS, "nsec": ns % _NS}
 
 
-def _xyz(p) -> dict[str, float]:
+_Vector = Sequence[float] | NDArray[np.float64]
+"""A point, vector or quaternion: a sequence of numbers or an array."""
+
+
+def _xyz(p: _Vector) -> dict[str, float]:
     return {"x": float(p[0]), "y": float(p[1]), "z": float(p[2])}
 
 
-def _quat(q) -> dict[str, float]:
+def _quat(q: _Vector) -> dict[str, float]:
     return {"x": float(q[0]), "y": float(q[1]), "z": float(q[2]), "w": float(q[3])}
 
 
-def _pose(p, q=(0.0, 0.0, 0.0, 1.0)) -> dict[str, Any]:
+def _pose(p: _Vector, q: _Vector = (0.0, 0.0, 0.0, 1.0)) -> dict[str, Any]:
     return {"position": _xyz(p), "orientation": _quat(q)}
 
 
-def _color(c) -> dict[str, float]:
+def _color(c: Sequence[float]) -> dict[str, float]:
     return dict(zip("rgba", map(float, c)))
 
 
@@ -279,10 +285,10 @@ def _entity(
     eid: str,
     lifetime_ns: int = 0,
     metadata: dict[str, str] | None = None,
-    **primitives: list,
+    **primitives: list[dict[str, Any]],
 ) -> dict[str, Any]:
     """A ``SceneEntity`` in ``world``, every primitive list present (empty unless given)."""
-    e = {
+    e: dict[str, Any] = {
         "timestamp": _time(ns),
         "frame_id": FRAME,
         "id": eid,
@@ -330,7 +336,7 @@ def _array(source: str, where: str, value: Any, n: int | None, width: int | None
     return a
 
 
-def _samples(d: dict, source: str) -> dict[str, np.ndarray]:
+def _samples(d: dict[str, Any], source: str) -> dict[str, np.ndarray]:
     """The samples the export needs, checked: ``t`` [s] (from >= 0, increasing), ``base_position``,
     ``ee_position`` [m], ``base_yaw`` [rad], ``R_B`` (n, 3, 3)."""
     s = d.get("samples")
@@ -357,7 +363,7 @@ def _samples(d: dict, source: str) -> dict[str, np.ndarray]:
     return out
 
 
-def _gravity(d: dict) -> float:
+def _gravity(d: dict[str, Any]) -> float:
     """The plan's ``params.gravity`` [m/s^2] where it states a usable one, else the default."""
     g = (d.get("params") or {}).get("gravity") if isinstance(d.get("params"), dict) else None
     if isinstance(g, (int, float)) and not isinstance(g, bool) and math.isfinite(g) and g > 0:
@@ -378,7 +384,9 @@ def _quaternions(R: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------- the messages
 
 
-def _mesh_entity(scene: dict, i: int, o: dict, source: str) -> dict | None:
+def _mesh_entity(
+    scene: dict[str, Any], i: int, o: dict[str, Any], source: str
+) -> dict[str, Any] | None:
     """The entity of a mesh obstacle: its triangles in the world and a label; ``None`` (with a
     warning) when its file cannot be read, holds another mesh than the plan's, or its pose is not
     numbers."""
@@ -402,7 +410,8 @@ def _mesh_entity(scene: dict, i: int, o: dict, source: str) -> dict | None:
             raise ValueError
     except (KeyError, TypeError, ValueError):
         log.warning(
-            "%s: scene.obstacles[%d]: not a mesh obstacle (name, mesh, position, yaw_deg, scale): not exported",
+            "%s: scene.obstacles[%d]: not a mesh obstacle (name, mesh, position, yaw_deg, scale): "
+            "not exported",
             source,
             i,
         )
@@ -414,7 +423,8 @@ def _mesh_entity(scene: dict, i: int, o: dict, source: str) -> dict | None:
         return None
     if o.get("digest") not in (None, g.digest):
         log.warning(
-            "%s: scene.obstacles[%d]: %s holds another mesh than the plan's (its digest differs): not exported",
+            "%s: scene.obstacles[%d]: %s holds another mesh than the plan's (its digest differs): "
+            "not exported",
             source,
             i,
             path,
@@ -452,11 +462,12 @@ def _mesh_entity(scene: dict, i: int, o: dict, source: str) -> dict | None:
     )
 
 
-def _obstacle_entities(d: dict, source: str) -> list[dict]:
+def _obstacle_entities(d: dict[str, Any], source: str) -> list[dict[str, Any]]:
     """One entity per obstacle of the plan's scene: a box as a cube, a mesh as its triangles
     (``_mesh_entity``), each with a label; what is neither is skipped with a warning."""
-    scene = d.get("scene") if isinstance(d.get("scene"), dict) else {}
-    out = []
+    scene_value = d.get("scene")
+    scene: dict[str, Any] = scene_value if isinstance(scene_value, dict) else {}
+    out: list[dict[str, Any]] = []
     for i, o in enumerate(scene.get("obstacles") or []):
         if isinstance(o, dict) and "mesh" in o:
             e = _mesh_entity(scene, i, o, source)
@@ -508,12 +519,12 @@ def _obstacle_entities(d: dict, source: str) -> list[dict]:
     return out
 
 
-def _astar_entities(d: dict, source: str) -> list[dict]:
+def _astar_entities(d: dict[str, Any], source: str) -> list[dict[str, Any]]:
     """The pruned A* polyline of each leg, as a line strip."""
     paths = d.get("paths") or []
     if not isinstance(paths, list):
         raise SceneError(source, "paths", "not a list of polylines")
-    out = []
+    out: list[dict[str, Any]] = []
     for i, leg in enumerate(paths):
         pts = _array(source, f"paths[{i}]", leg, None, 3)
         out.append(
@@ -538,14 +549,16 @@ def _astar_entities(d: dict, source: str) -> list[dict]:
     return out
 
 
-def _corridor_entities(d: dict, source: str, smp: dict[str, np.ndarray]) -> list[tuple[int, dict]]:
+def _corridor_entities(
+    d: dict[str, Any], source: str, smp: dict[str, np.ndarray]
+) -> list[tuple[int, dict[str, Any]]]:
     """``(t_start [ns], entity)`` for each corridor span: its mesh and its window as lifetime."""
     from .polytope import Polytope
 
     spans = d.get("corridor") or []
     if not isinstance(spans, list):
         raise SceneError(source, "corridor", "not a list of spans")
-    out = []
+    out: list[tuple[int, dict[str, Any]]] = []
     for i, c in enumerate(spans):
         where = f"corridor[{i}]"
         if not isinstance(c, dict):
@@ -596,7 +609,9 @@ def _corridor_entities(d: dict, source: str, smp: dict[str, np.ndarray]) -> list
     return out
 
 
-def mcap_messages(d: dict, source: str = "<plan>") -> list[tuple[str, int, dict]]:
+def mcap_messages(
+    d: dict[str, Any], source: str = "<plan>"
+) -> list[tuple[str, int, dict[str, Any]]]:
     """``(topic, time [ns], message)`` of a plan file's decoded JSON, in time order (``TOPICS``)."""
     smp = _samples(d, source)
     ns = [stamp(t) for t in smp["t"]]
@@ -605,7 +620,7 @@ def mcap_messages(d: dict, source: str = "<plan>") -> list[tuple[str, int, dict]
     rel = np.einsum(
         "nji,nj->ni", smp["R_B"], pe - pb
     )  # R_B^T (p_E - p_B): the EE in the base frame
-    msgs: list[tuple[str, int, dict]] = [
+    msgs: list[tuple[str, int, dict[str, Any]]] = [
         (
             "/paths/base",
             0,
@@ -667,9 +682,10 @@ def mcap_messages(d: dict, source: str = "<plan>") -> list[tuple[str, int, dict]
     return msgs
 
 
-def mcap_bytes(d: dict, source: str = "<plan>") -> tuple[bytes, int]:
+def mcap_bytes(d: dict[str, Any], source: str = "<plan>") -> tuple[bytes, int]:
     """The MCAP file of a plan file's decoded JSON (zstd chunks, with a summary and indexes), and
-    its message count. Metadata record ``aerial-pnp``: the exporter, the plan's status, frame and time."""
+    its message count. Metadata record ``aerial-pnp``: the exporter, the plan's status, frame and
+    time."""
     from mcap.writer import Writer
 
     msgs = mcap_messages(d, source)
@@ -703,5 +719,5 @@ def mcap_bytes(d: dict, source: str = "<plan>") -> tuple[bytes, int]:
             sequence=seq,
             data=json.dumps(m, separators=(",", ":"), allow_nan=False).encode(),
         )
-    w.finish()
+    w.finish()  # type: ignore[no-untyped-call]  # mcap leaves ``Writer.finish`` unannotated
     return buf.getvalue(), len(msgs)

@@ -10,7 +10,8 @@ The cover. At the scene's grid resolution ``h`` [m] the scaled mesh ``s * v`` is
 lattice of its own frame, ``n_a = max(1, ceil(e_a / h - TOUCH))`` cells along each axis over its
 extent ``e`` and centred on its bounding box, so a mesh box whose edges are multiples of ``h`` is
 covered by itself (a mesh at most ``TOUCH h`` wider than its lattice is clipped to it, and the
-boxes on the lattice's faces reach out to the mesh's bounding box again). A cell is in the cover when
+boxes on the lattice's faces reach out to the mesh's bounding box again). A cell is in the cover
+when
 
 - a triangle meets it (the separating-axis test of Akenine-Moeller, 13 axes): a solid mesh's
   triangles against the cell shrunk by ``TOUCH * h``, so that a face lying in a cell's face selects
@@ -46,9 +47,11 @@ import stat
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numba import njit
+from numpy.typing import ArrayLike, NDArray
 
 from . import limits
 
@@ -61,8 +64,10 @@ coordinates (1e-7 m at 2 m), so that a face on a cell boundary selects one cell,
 _FILE_CACHE = 16
 _COVER_CACHE = 64
 _lock = threading.Lock()  # the studio validates scenes from several threads
-_files: OrderedDict[tuple, "MeshGeometry"] = OrderedDict()
-_covers: OrderedDict[tuple, "Cover"] = OrderedDict()
+_files: OrderedDict[tuple[str, int, int, int], MeshGeometry] = OrderedDict()
+"""Meshes read, by (path, size [bytes], modification time [ns], inode)."""
+_covers: OrderedDict[tuple[str, tuple[float, ...], float, bool, int], Cover] = OrderedDict()
+"""Covers made, by (digest, scale, h [m], solid, max_boxes)."""
 
 
 class MeshError(ValueError):
@@ -82,31 +87,36 @@ class MeshGeometry:
     of the arrays, which names the geometry in scene digests and plan files. Equal when their
     digests are (pickles keep the arrays: the studio's planning process gets them whole)."""
 
-    vertices: np.ndarray
-    faces: np.ndarray
+    vertices: NDArray[np.float64]
+    faces: NDArray[np.int64]
     closed: bool
     digest: str
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for a in (self.vertices, self.faces):
             a.setflags(write=False)
 
-    def __setstate__(self, state):  # unpickled arrays are writable: freeze them again
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        # unpickled arrays are writable: freeze them again
         self.__dict__.update(state)
         self.__post_init__()
 
-    def __eq__(self, other) -> bool:
+    def __eq__(self, other: object) -> bool:
         return isinstance(other, MeshGeometry) and other.digest == self.digest
 
     def __hash__(self) -> int:
         return hash(self.digest)
 
     def __repr__(self) -> str:
-        return f"MeshGeometry({len(self.vertices)} vertices, {len(self.faces)} faces, {self.digest[:12]})"
+        return (
+            f"MeshGeometry({len(self.vertices)} vertices, {len(self.faces)} faces, "
+            f"{self.digest[:12]})"
+        )
 
 
-def geometry_digest(vertices: np.ndarray, faces: np.ndarray) -> str:
-    """SHA-256 (hex) of float64 ``vertices`` and int64 ``faces``, little-endian, with their shapes."""
+def geometry_digest(vertices: ArrayLike, faces: ArrayLike) -> str:
+    """SHA-256 (hex) of float64 ``vertices`` and int64 ``faces``, little-endian, with their
+    shapes."""
     h = hashlib.sha256(b"aerial-pnp mesh 1;")
     for a, dt in ((vertices, "<f8"), (faces, "<i8")):
         a = np.ascontiguousarray(a, dtype=dt)
@@ -115,7 +125,7 @@ def geometry_digest(vertices: np.ndarray, faces: np.ndarray) -> str:
     return h.hexdigest()
 
 
-def make_geometry(vertices, faces) -> MeshGeometry:
+def make_geometry(vertices: ArrayLike, faces: ArrayLike) -> MeshGeometry:
     """A ``MeshGeometry`` of arrays already in memory (a plan's embedded mesh, tests): the same
     checks as a file's but the file's own (``MeshError``)."""
     V = np.array(vertices, dtype=np.float64)
@@ -145,7 +155,7 @@ def make_geometry(vertices, faces) -> MeshGeometry:
     return MeshGeometry(V, F, closed and problem is None, geometry_digest(V, F))
 
 
-def _edge_keys(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _edge_keys(F: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Each face's three edges as one integer each: (directed ``a n + b``, undirected
     ``min n + max``), ``n`` above every vertex index (a 1-d sort, not one of rows)."""
     n = int(F.max()) + 1
@@ -153,7 +163,7 @@ def _edge_keys(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return a * n + b, np.minimum(a, b) * n + np.maximum(a, b)
 
 
-def _closed(F: np.ndarray) -> tuple[bool, str | None]:
+def _closed(F: NDArray[np.int64]) -> tuple[bool, str | None]:
     """(every edge in exactly two faces, None or why the orientation is inconsistent)."""
     directed, undirected = _edge_keys(F)
     _, counts = np.unique(undirected, return_counts=True)
@@ -162,12 +172,13 @@ def _closed(F: np.ndarray) -> tuple[bool, str | None]:
     if len(np.unique(directed)) != len(directed):  # an edge run the same way by both its faces
         return (
             True,
-            "its faces are not consistently oriented (an edge runs the same way in both of its faces)",
+            "its faces are not consistently oriented "
+            "(an edge runs the same way in both of its faces)",
         )
     return True, None
 
 
-def open_edges(F: np.ndarray) -> tuple[int, int]:
+def open_edges(F: NDArray[np.int64]) -> tuple[int, int]:
     """(edges in one face only, edges in more than two) of the faces ``F`` (m, 3)."""
     _, counts = np.unique(_edge_keys(F)[1], return_counts=True)
     return int((counts == 1).sum()), int((counts > 2).sum())
@@ -184,7 +195,7 @@ def closed_problem(geometry: MeshGeometry) -> str:
     return _closed(geometry.faces)[1] or "not watertight"
 
 
-def _signed_volume(V: np.ndarray, F: np.ndarray) -> float:
+def _signed_volume(V: NDArray[np.float64], F: NDArray[np.int64]) -> float:
     """Signed volume [m^3] of a closed mesh, ``sum det(v0, v1, v2) / 6`` (positive when outward)."""
     a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
     return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
@@ -266,13 +277,15 @@ class Cover:
     """Boxes of the mesh frame whose union holds the scaled mesh: centres (k, 3) and full edge
     lengths (k, 3) [m]; ``cells`` the lattice's cell count, ``occupied`` how many it covers."""
 
-    centers: np.ndarray
-    sizes: np.ndarray
+    centers: NDArray[np.float64]
+    sizes: NDArray[np.float64]
     cells: int
     occupied: int
 
 
-def lattice(geometry: MeshGeometry, scale: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+def lattice(
+    geometry: MeshGeometry, scale: NDArray[np.float64], h: float
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """The cover lattice of the mesh scaled by ``scale`` (3,) at ``h`` [m]: its lower corner (3,)
     [m] and cells per axis (3,) int64, centred on the scaled mesh's bounding box."""
     V = geometry.vertices * scale
@@ -281,7 +294,7 @@ def lattice(geometry: MeshGeometry, scale: np.ndarray, h: float) -> tuple[np.nda
     return 0.5 * (lo + hi) - 0.5 * n * h, n
 
 
-def cover_tests(geometry: MeshGeometry, scale: np.ndarray, h: float) -> int:
+def cover_tests(geometry: MeshGeometry, scale: NDArray[np.float64], h: float) -> int:
     """Triangle-cell tests the cover costs: the cells of each triangle's bounding block (the
     limit ``limits.MAX_COVER_TESTS`` bounds the voxelisation's time)."""
     origin, n = lattice(geometry, scale, h)
@@ -292,7 +305,11 @@ def cover_tests(geometry: MeshGeometry, scale: np.ndarray, h: float) -> int:
 
 
 def cover(
-    geometry: MeshGeometry, scale, h: float, solid: bool, max_boxes: int = limits.MAX_COVER_BOXES
+    geometry: MeshGeometry,
+    scale: ArrayLike,
+    h: float,
+    solid: bool,
+    max_boxes: int = limits.MAX_COVER_BOXES,
 ) -> Cover:
     """The cover of the mesh scaled by ``scale`` (3,) at resolution ``h`` [m] (module docstring),
     at most ``max_boxes + 1`` boxes (more means: beyond the limit). Solid meshes must be closed."""
@@ -333,17 +350,33 @@ def cover(
     return c
 
 
-def world_vertices(geometry: MeshGeometry, position, yaw: float, scale) -> np.ndarray:
+def world_vertices(
+    geometry: MeshGeometry, position: ArrayLike, yaw: float, scale: ArrayLike
+) -> NDArray[np.float64]:
     """(n, 3) [m]: ``position + R_z(yaw) (scale * v)`` for the mesh's vertices."""
-    V = geometry.vertices * np.asarray(scale, float).reshape(3)
+    V = geometry.vertices * np.asarray(scale, np.float64).reshape(3)
     c, s = math.cos(yaw), math.sin(yaw)
     return np.stack(
         [c * V[:, 0] - s * V[:, 1], s * V[:, 0] + c * V[:, 1], V[:, 2]], axis=1
-    ) + np.asarray(position, float)
+    ) + np.asarray(position, np.float64)
 
 
 @njit(cache=True)
-def _tri_box(c0, c1, c2, hb, a0, a1, a2, b0, b1, b2, d0, d1, d2) -> bool:
+def _tri_box(
+    c0: float,
+    c1: float,
+    c2: float,
+    hb: float,
+    a0: float,
+    a1: float,
+    a2: float,
+    b0: float,
+    b1: float,
+    b2: float,
+    d0: float,
+    d1: float,
+    d2: float,
+) -> bool:
     """Whether the triangle (a, b, d) meets the cube of centre c and half edge ``hb`` (closed:
     touching counts), by the 13 separating axes of Akenine-Moeller."""
     a0, a1, a2 = a0 - c0, a1 - c1, a2 - c2
@@ -387,9 +420,17 @@ def _tri_box(c0, c1, c2, hb, a0, a1, a2, b0, b1, b2, d0, d1, d2) -> bool:
 
 
 @njit(cache=True)
-def _surface_cells(V, F, origin, h, hb, occ):
+def _surface_cells(
+    V: NDArray[np.float64],
+    F: NDArray[np.int64],
+    origin: NDArray[np.float64],
+    h: float,
+    hb: float,
+    occ: NDArray[np.bool_],
+) -> None:
     """Set ``occ`` at every cell (centre ``origin + (i + 1/2) h``) the cube of half edge ``hb``
-    about whose centre meets a triangle; only the cells of each triangle's bounding block are tried."""
+    about whose centre meets a triangle; only the cells of each triangle's bounding block are
+    tried."""
     n = occ.shape
     g = abs(hb - 0.5 * h)
     for t in range(F.shape[0]):
@@ -434,7 +475,18 @@ _RAY_OFFSET = (0.41421356e-6, 0.73205081e-6)
 
 
 @njit(cache=True)
-def _column_hits(V, F, origin, h, n0, n1, count, zs, signs, start):
+def _column_hits(
+    V: NDArray[np.float64],
+    F: NDArray[np.int64],
+    origin: NDArray[np.float64],
+    h: float,
+    n0: int,
+    n1: int,
+    count: NDArray[np.int64],
+    zs: NDArray[np.float64],
+    signs: NDArray[np.int64],
+    start: NDArray[np.int64],
+) -> None:
     """One pass over the triangles: for each column ``(i, j)`` whose ray (x, y) lies in a
     triangle's projection, the crossing's height and sign (+1 for a face whose normal points up).
     ``count`` only counts them when ``zs`` is empty; otherwise fills from ``start``."""
@@ -471,7 +523,13 @@ def _column_hits(V, F, origin, h, n0, n1, count, zs, signs, start):
 
 
 @njit(cache=True)
-def _fill_inside(V, F, origin, h, occ):
+def _fill_inside(
+    V: NDArray[np.float64],
+    F: NDArray[np.int64],
+    origin: NDArray[np.float64],
+    h: float,
+    occ: NDArray[np.bool_],
+) -> None:
     """Set ``occ`` at every cell whose centre has a non-zero winding number: the signed crossings
     of the column's vertical ray above it (the faces' outward normals up +1, down -1)."""
     n0, n1, n2 = occ.shape
@@ -508,9 +566,9 @@ def _fill_inside(V, F, origin, h, occ):
 
 
 @njit(cache=True)
-def _merge(occ, cap):
-    """Greedy boxes over ``occ``: from each cell not yet covered, the run along x, then as many rows
-    along y, then as many layers along z as are wholly occupied and not yet covered. Returns
+def _merge(occ: NDArray[np.bool_], cap: int) -> tuple[NDArray[np.int64], int]:
+    """Greedy boxes over ``occ``: from each cell not yet covered, the run along x, then as many
+    rows along y, then as many layers along z as are wholly occupied and not yet covered. Returns
     ``(boxes (cap, 6) int64 [i0, j0, k0, i1, j1, k1) half-open, count)``; stops at ``cap``."""
     n0, n1, n2 = occ.shape
     used = np.zeros(occ.shape, np.bool_)

@@ -32,6 +32,7 @@ import threading
 import time
 from contextlib import contextmanager
 from pathlib import Path
+from types import FrameType
 from typing import Iterator, Sequence
 
 from .errors import OutputError
@@ -50,7 +51,7 @@ class Terminated(BaseException):
     ``KeyboardInterrupt``: no ``except Exception`` in the planner swallows it)."""
 
 
-def _raise_terminated(signum, frame) -> None:
+def _raise_terminated(signum: int, frame: FrameType | None) -> None:
     raise Terminated(signum)
 
 
@@ -84,8 +85,9 @@ def _signals_blocked() -> Iterator[None]:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
-def _temporary_pattern(name: str) -> re.Pattern:
-    # Our own names (8 random characters), and those of ``tempfile.mkstemp`` that earlier versions used.
+def _temporary_pattern(name: str) -> re.Pattern[str]:
+    # Our own names (8 random characters), and those of ``tempfile.mkstemp`` that earlier versions
+    # used.
     return re.compile(r"\." + re.escape(name) + r"\.[a-z0-9_]{8}\.tmp")
 
 
@@ -131,7 +133,7 @@ def _shown(path: str) -> str:
     return path if path and path.isprintable() and path.strip() == path else repr(path)
 
 
-def check_output_path(option: str, out: str, inputs: Sequence[str | os.PathLike] = ()) -> str:
+def check_output_path(option: str, out: str, inputs: Sequence[str | os.PathLike[str]] = ()) -> str:
     """``out`` if the command may write there (see the module docstring), else ``OutputError``
     naming ``option`` (``--out``), the path and the problem."""
     if out == STDOUT:
@@ -155,7 +157,8 @@ def check_output_path(option: str, out: str, inputs: Sequence[str | os.PathLike]
     if st is not None:
         if not stat.S_ISREG(st.st_mode):
             raise refuse(
-                "exists and is not a regular file (a device, a pipe or a socket); it is not replaced"
+                "exists and is not a regular file (a device, a pipe or a socket); "
+                "it is not replaced"
             )
         for src in inputs:
             try:
@@ -193,14 +196,14 @@ def check_output_path(option: str, out: str, inputs: Sequence[str | os.PathLike]
     return out
 
 
-def atomic_write_text(path: str | os.PathLike, text: str) -> None:
+def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` (UTF-8) to ``path`` atomically, through a symlink, with the old file's mode
     (or ``0o666`` less the umask); creates missing folders. See the module docstring."""
     # as a file opened in text mode writes it: "\n" becomes the platform's line separator
     atomic_write_bytes(path, text.replace("\n", os.linesep).encode("utf-8"))
 
 
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     """``atomic_write_text`` for binary files (an MCAP log): ``data`` as it is."""
     link = Path(path)
     target = Path(os.path.realpath(link))
@@ -240,7 +243,8 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
 
 
 def _fsync_folder(folder: Path) -> None:
-    """Make the rename itself durable (best effort: not every file system lets a folder be synced)."""
+    """Make the rename itself durable (best effort: not every file system lets a folder be
+    synced)."""
     try:
         fd = os.open(folder, os.O_RDONLY)
     except OSError:

@@ -8,7 +8,7 @@ A scene's ``params`` object overrides any subset of these fields by name.
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -24,7 +24,7 @@ def _f(
     gt: float | None = 0.0,
     ge: float | None = None,
     le: float | None = None,
-):
+) -> Any:  # a field default, as pydantic's own ``Field`` is typed
     return Field(
         default,
         description=desc,
@@ -93,8 +93,8 @@ class Params(BaseModel):
     )
     approach_elevation_deg: float = _f(
         20.0,
-        "Elevation above the horizontal of a side approach: the base comes in along its flight direction, "
-        "raised by this angle [deg] (docs/deviations.md, 'Near a task')",
+        "Elevation above the horizontal of a side approach: the base comes in along its flight "
+        "direction, raised by this angle [deg] (docs/deviations.md, 'Near a task')",
         ge=0.0,
         le=90.0,
     )
@@ -130,7 +130,8 @@ class Params(BaseModel):
     # Workspace (Sec. III-B)
     workspace: Literal["arm", "paper"] = Field(
         "arm",
-        description="'arm': revised workspace computed from the default Delta arm; 'paper': the paper's w_min, w_max",
+        description="'arm': revised workspace computed from the default Delta arm; "
+        "'paper': the paper's w_min, w_max",
     )
     tilt_max_deg: float = _f(
         8.0, "Roll and pitch bound used for the tilted workspaces [deg]", le=30.0
@@ -144,7 +145,8 @@ class Params(BaseModel):
         10,
         ge=5,
         le=14,
-        description="Degree n_E of the end-effector Bezier (rest at both ends fixes 6 of its control points: a low degree leaves the reach little freedom)",
+        description="Degree n_E of the end-effector Bezier (rest at both ends fixes 6 of its "
+        "control points: a low degree leaves the reach little freedom)",
     )
     base_qp_solver: Literal["clarabel", "osqp"] = Field(
         "clarabel",
@@ -157,8 +159,9 @@ class Params(BaseModel):
         le=1.0,
         strict=True,
         allow_inf_nan=False,
-        description="Fraction of the base's velocity and acceleration limits a flight may use: 1 flies as fast as "
-        "the limits allow, 0.6 gives gentle flights (the planner's style before 2026-12-15)",
+        description="Fraction of the base's velocity and acceleration limits a flight may use: "
+        "1 flies as fast as the limits allow, 0.6 gives gentle flights (the planner's style "
+        "before 2026-12-15)",
     )
     time_retries: int = Field(
         6,
@@ -187,7 +190,7 @@ class Params(BaseModel):
 
     @model_validator(mode="before")
     @classmethod
-    def _renamed(cls, data):
+    def _renamed(cls, data: Any) -> Any:
         # ``time_alloc_fraction`` (the trapezoid's share of the limits) became ``speed_fraction``:
         # the same number asks for the same gentleness, so old scene files keep their meaning.
         if isinstance(data, dict) and "time_alloc_fraction" in data:
@@ -235,7 +238,8 @@ class Params(BaseModel):
         return math.radians(self.tilt_max_deg)
 
     def reach_time(self, travel: float) -> float:
-        """Duration [s] of the reach ``t_G - t_B`` (and of the retract) for an arm travel of ``travel`` [m].
+        """Duration [s] of the reach ``t_G - t_B`` (and of the retract) for an arm travel of
+        ``travel`` [m].
 
         The paper's ``2 v_Emax / a_Emax`` (0.5 s) is kept as the lower bound. Limits imposed on
         Bezier control points are conservative: from rest to rest under them a 0.1 m reach at

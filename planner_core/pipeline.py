@@ -10,14 +10,16 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from . import corridor as corridor_mod
-from .approach import BaseChoice, base_grasp_position, find_approach, helper_choices
+from .approach import Approach, BaseChoice, base_grasp_position, find_approach, helper_choices
 from .base_trajectory import Cell, Leg, YawProfile, check_duration, solve_leg
 from .collision import (
     LoopResult,
@@ -50,6 +52,12 @@ from .search import plan_legs
 from .trajectory import PiecewiseBezier
 from .workspace import revised_workspace
 
+if TYPE_CHECKING:
+    from .corridor import CorridorCell
+    from .grid import OccupancyGrid
+    from .polytope import Polytope
+    from .workspace import RevisedWorkspace
+
 CORRIDOR_POINT_SPACING = 0.5
 """Spacing of the obstacle face points the corridor sees, in grid cells. 0.5 gives a 3.5 cm margin;
 1.0 quarters the points but doubles the margin (7.1 cm), which narrows the passages the A* must
@@ -57,12 +65,12 @@ find and made the path stage slower on the paper scenes than the corridor saved.
 
 
 class _Timer:
-    def __init__(self):
+    def __init__(self) -> None:
         self.ms: dict[str, float] = {}
         self.current: list[str] = []
 
     @contextmanager
-    def stage(self, name: str):
+    def stage(self, name: str) -> Iterator[None]:
         t0 = time.perf_counter()
         self.current.append(name)
         try:
@@ -70,9 +78,6 @@ class _Timer:
         finally:
             self.ms[name] = self.ms.get(name, 0.0) + (time.perf_counter() - t0) * 1e3
         self.current.pop()
-
-
-_fmt = point_words
 
 
 def plan(
@@ -114,7 +119,8 @@ def _base_helps(scene: Scene, params: Params, first: Plan, cache: PlanCache) -> 
     task's ``yaw_tolerance_deg``. Among the candidates that verify, the one with the largest
     clearance near the task wins; each task that fails is helped in turn, keeping earlier choices.
     Returns the plan (the first one, its reason extended, when nothing helps) and the tries."""
-    result, choices, tries = first, {}, 0
+    choices: dict[int, BaseChoice] = {}
+    result, tries = first, 0
     helped: set[int] = set()
     while (
         result.failure is not None
@@ -125,10 +131,11 @@ def _base_helps(scene: Scene, params: Params, first: Plan, cache: PlanCache) -> 
         if k in helped or not 0 <= k < len(scene.tasks):
             break
         if result.failure.details.get("under_the_gripper") and scene.tasks[k].yaw_tolerance == 0.0:
-            break  # the gripper itself meets it at the object: no base position or approach can help
+            # the gripper itself meets it at the object: no base position or approach can help
+            break
         helped.add(k)
-        verified: list[tuple[float, Plan, dict]] = []
-        moved_on: list[tuple[Plan, dict]] = []  # task k fixed, a later one fails
+        verified: list[tuple[float, Plan, dict[int, BaseChoice]]] = []
+        moved_on: list[tuple[Plan, dict[int, BaseChoice]]] = []  # task k fixed, a later one fails
         for cand in helper_choices(scene.tasks[k], params, choices.get(k, BaseChoice())):
             trial = {**choices, k: replace(cand, reason=f"base helps: {cand.reason}")}
             attempt = _attempt(scene, params, True, trial, cache)
@@ -142,7 +149,8 @@ def _base_helps(scene: Scene, params: Params, first: Plan, cache: PlanCache) -> 
         if verified:
             clear, best, choices = max(verified, key=lambda c: c[0])
             note = (
-                f"{len(verified)} of {tries} candidates verified; this one keeps the largest clearance near "
+                f"{len(verified)} of {tries} candidates verified; "
+                f"this one keeps the largest clearance near "
                 f"the task ({clear:.3f} m)"
             )
         elif moved_on:
@@ -153,13 +161,17 @@ def _base_helps(scene: Scene, params: Params, first: Plan, cache: PlanCache) -> 
                 result.failure,
                 reason=result.failure.reason
                 + (
-                    f"; the base-helps step tried {tries} other base positions, approaches and yaws: none verified"
+                    f"; the base-helps step tried {tries} other base positions, approaches and "
+                    f"yaws: none verified"
                 ),
                 details={**result.failure.details, "base_helps_tried": tries},
             )
             return replace(result, status="failed", failure=failure), tries
         mans = list(best.manipulations)
-        why = f"{mans[k].base_choice.get('reason', '')}, because with the paper's choice: {result.failure.reason}"
+        why = (
+            f"{mans[k].base_choice.get('reason', '')}, "
+            f"because with the paper's choice: {result.failure.reason}"
+        )
         mans[k] = replace(
             mans[k],
             base_choice={
@@ -174,7 +186,7 @@ def _base_helps(scene: Scene, params: Params, first: Plan, cache: PlanCache) -> 
 
 
 def _near_task_clearance(p: Plan) -> float:
-    v = p.verification or {}
+    v: Mapping[str, Any] = p.verification or {}
     by = v.get("min_clearance_by_phase") or {}
     c = by.get("near_task", v.get("min_clearance_m"))
     return math.inf if c is None else float(c)
@@ -231,7 +243,9 @@ def _attempt(
     )
 
 
-def _failing_task(verification: dict, manipulations) -> int | None:
+def _failing_task(
+    verification: Mapping[str, Any], manipulations: Sequence[Manipulation]
+) -> int | None:
     """The task whose near-task window holds the verifier's worst collision, if it is there."""
     c = verification["checks"].get("collision", {})
     t = c.get("at_t")
@@ -253,9 +267,9 @@ class _Grasps:
 
     yaws: tuple[float, ...]
     positions: tuple[np.ndarray, ...]
-    blocked: tuple[list[str], ...]
-    ins: tuple[Any, ...]
-    outs: tuple[Any, ...]
+    blocked: tuple[tuple[str, ...], ...]
+    ins: tuple[Approach, ...]
+    outs: tuple[Approach, ...]
 
 
 @dataclass(frozen=True)
@@ -266,7 +280,7 @@ class _Paths:
     waypoints: np.ndarray
     grid_stats: dict[str, Any]
     paths: tuple[np.ndarray, ...]
-    grid: Any  # grid.OccupancyGrid
+    grid: OccupancyGrid
     free: np.ndarray
 
 
@@ -296,10 +310,10 @@ class _Arm:
 class _Progress:
     """What the stages have produced so far, each stage's own result (a failed plan keeps them)."""
 
-    workspace: Any = None  # workspace.RevisedWorkspace
+    workspace: RevisedWorkspace | None = None
     grasps: _Grasps | None = None
     paths: _Paths | None = None
-    leg_cells: tuple[list, ...] | None = None
+    leg_cells: tuple[list[CorridorCell], ...] | None = None
     base: _Base | None = None
     arm: _Arm | None = None
     samples: Samples | None = None
@@ -344,9 +358,10 @@ def _run(
         done.workspace = ws = revised_workspace(params)
         w_min, w_max = np.asarray(ws.w_min, float), np.asarray(ws.w_max, float)
 
-    # The corridor treats the obstacles as points on their faces, ``h`` apart; any face point is within
-    # ``margin = h / sqrt(2)`` of one, so the flying sphere needs ``r_S + margin`` of clearance from
-    # the points everywhere: the A* inflation and the hover points use the same radius.
+    # The corridor treats the obstacles as points on their faces, ``h`` apart; any face point is
+    # within ``margin = h / sqrt(2)`` of one, so the flying sphere needs ``r_S + margin`` of
+    # clearance from the points everywhere: the A* inflation and the hover points use the same
+    # radius.
     h = CORRIDOR_POINT_SPACING * scene.resolution
     margin = h / np.sqrt(2.0)
     r_fly = params.r_S + margin
@@ -358,7 +373,8 @@ def _run(
             ("the corridor overlap radius", params.corridor_overlap_radius),
         )
     )
-    labels = ["start"] + [f"the {t.kind} at {_fmt(t.position)}" for t in scene.tasks] + ["end"]
+    tasks = [f"the {t.kind} at {point_words(t.position)}" for t in scene.tasks]
+    labels = ["start", *tasks, "end"]
     with timer.stage("grasp"):
         done.grasps = g = _grasp_stage(scene, params, choices, w_min, w_max, clearance)
     rests = np.array([scene.start, *g.positions, scene.end], float)  # the base is at rest here
@@ -422,13 +438,18 @@ def _run(
 
 
 def _grasp_stage(
-    scene: Scene, params: Params, choices: dict[int, BaseChoice], w_min, w_max, clearance: Margin
+    scene: Scene,
+    params: Params,
+    choices: dict[int, BaseChoice],
+    w_min: NDArray[np.float64],
+    w_max: NDArray[np.float64],
+    clearance: Margin,
 ) -> _Grasps:
     """Near a task the robot is its real shape (approach.py): the flight ends at a hover point where
     the sphere is clear, and the base flies straight in from there (docs/deviations.md)."""
     p_top = top_point(w_min, w_max)
-    yaws = [choices.get(i, BaseChoice()).yaw for i in range(len(scene.tasks))]
-    yaws = [t.yaw if y is None else y for t, y in zip(scene.tasks, yaws)]
+    chosen = [choices.get(i, BaseChoice()).yaw for i in range(len(scene.tasks))]
+    yaws = [t.yaw if y is None else y for t, y in zip(scene.tasks, chosen)]
     grasp = [
         base_grasp_position(
             np.asarray(t.position), yaws[i], w_min, w_max, choices.get(i, BaseChoice()).offset
@@ -438,7 +459,9 @@ def _grasp_stage(
     rests = [np.asarray(scene.start, float)] + grasp + [np.asarray(scene.end, float)]
     # The hover point is an A* waypoint: clear of the inflated grid by a cell more.
     r_hover = Margin(clearance.parts + (("a grid cell", scene.resolution),))
-    ins, outs, blocked = [], [], []
+    ins: list[Approach] = []
+    outs: list[Approach] = []
+    blocked: list[tuple[str, ...]] = []
     for i in range(len(scene.tasks)):
         blocked.append(check_grasp_clearance(scene, i, grasp[i], params, yaws[i]))
         rank = choices.get(i, BaseChoice()).direction_rank
@@ -484,8 +507,8 @@ def _grasp_stage(
 def _search_space(
     scene: Scene, params: Params, timer: _Timer, g: _Grasps, rests: np.ndarray, r_fly: float
 ) -> _Paths:
-    """The A* legs' ends (start -> hover of task 0, departure point of task i -> hover of task i + 1,
-    ...), the grid and its free space; no paths yet."""
+    """The A* legs' ends (start -> hover of task 0, departure point of task i -> hover of task
+    i + 1, ...), the grid and its free space; no paths yet."""
     n = len(scene.tasks)
     leg_ends = [
         (rests[0] if i == 0 else g.outs[i - 1].p_H, rests[-1] if i == n else g.ins[i].p_H)
@@ -504,7 +527,7 @@ def _search_legs(
     """One A* path per leg between consecutive pairs of ``sp.waypoints``."""
     grid, free, n = sp.grid, sp.free, len(sp.waypoints) // 2 - 1
     free_key = digest(free, grid.origin, grid.resolution)
-    paths = []
+    paths: list[np.ndarray] = []
     for li in range(n + 1):
         a, b = sp.waypoints[2 * li], sp.waypoints[2 * li + 1]
         la = labels[li] if li == 0 else f"the departure from {labels[li]}"
@@ -532,21 +555,30 @@ def _corridor_stage(
     h: float,
     margin: float,
     cache: PlanCache,
-) -> tuple[list, ...]:
+) -> tuple[list[CorridorCell], ...]:
     """The corridor cells of every leg (``corridor.decompose``); a cell too thin for the robot's
     sphere fails the stage, naming the leg and the place."""
     obstacle_points = pa.grid.surface_points(h)
     owners = pa.grid.surface_point_owners(h)  # so that a failure can name the obstacles
     points_key = digest(obstacle_points, owners, pa.grid.obstacle_names)
-    leg_cells = []
+    leg_cells: list[list[CorridorCell]] = []
     for li, path in enumerate(pa.paths):
         if len(path) < 2 or np.linalg.norm(path[-1] - path[0]) < 1e-9:
             leg_cells.append([])
             continue
         # decompose() adds sqrt(3)/2 * voxel to the radius: pass the voxel that makes it ``margin``.
         voxel = 2.0 * margin / np.sqrt(3.0)
-        args = (path, obstacle_points, scene.bounds.min, scene.bounds.max, params.r_S, voxel)
-        kw = {
+        # Any: the room's bounds are tuples, which corridor.decompose takes though its annotation
+        # says np.ndarray
+        args: tuple[Any, ...] = (
+            path,
+            obstacle_points,
+            scene.bounds.min,
+            scene.bounds.max,
+            params.r_S,
+            voxel,
+        )
+        kw: dict[str, Any] = {
             "local_box": params.corridor_local_box,
             "overlap_radius": params.corridor_overlap_radius,
             "point_owner": owners,
@@ -565,7 +597,7 @@ def _corridor_stage(
                 raise PlanningError(
                     "corridor",
                     f"the corridor around {labels[li]} -> {labels[li + 1]} is too thin for the "
-                    f"robot sphere near {_fmt(c.segment[0])} (short by {c.deficit:.3f} m)",
+                    f"robot sphere near {point_words(c.segment[0])} (short by {c.deficit:.3f} m)",
                     point=tuple(c.segment[0]),
                 )
         leg_cells.append(cells)
@@ -579,12 +611,13 @@ WINDOW_GROWTH = 1.2
 """Factor by which an arm window grows when its QP is infeasible, its retracted stretch touches
 something, or the collision loop could not clear it."""
 QUICK_LOOP_ITERATIONS = 6
-"""Collision-loop iterations an arm window shorter than its tube gets before a longer one is tried."""
+"""Collision-loop iterations an arm window shorter than its tube gets before a longer one is
+tried."""
 
 
 def warm_up() -> None:
-    """Load every compiled kernel (the grid, the A*, the corridor, the collision cull) from numba's cache, or compile it once, so
-    the first plan after start-up does not pay for it."""
+    """Load every compiled kernel (the grid, the A*, the corridor, the collision cull) from numba's
+    cache, or compile it once, so the first plan after start-up does not pay for it."""
     from . import collision_kernel, corridor_kernel, grid, search
 
     grid.warm_up()
@@ -599,11 +632,11 @@ travel, it sets ``Params.reach_time``)."""
 
 
 def _free_space(
-    scene: Scene, params: Params, grid, waypoints: np.ndarray, r_fly: float
+    scene: Scene, params: Params, grid: OccupancyGrid, waypoints: np.ndarray, r_fly: float
 ) -> np.ndarray:
     """Cells the A* may use: clear of every box by ``r_fly`` plus the corridor overlap radius (so
     consecutive cells can share a ball), and of the room's walls, floor and ceiling by ``r_S``."""
-    free = ~grid.inflate_exact(r_fly + params.corridor_overlap_radius)
+    free: NDArray[np.bool_] = ~grid.inflate_exact(r_fly + params.corridor_overlap_radius)
     centres = [
         grid.origin[a] + (np.arange(grid.shape[a]) + 0.5) * grid.resolution for a in range(3)
     ]
@@ -612,12 +645,12 @@ def _free_space(
         idx = [slice(None)] * 3
         idx[a] = (centres[a] < lo[a] + params.r_S) | (centres[a] > hi[a] - params.r_S)
         free[tuple(idx)] = False
-    for w, name in ((scene.start, "start"), (scene.end, "end")):
-        w = np.asarray(w, float)
+    for rest, name in ((scene.start, "start"), (scene.end, "end")):
+        w = np.asarray(rest, float)
         if np.any(w < lo + params.r_S - 1e-9) or np.any(w > hi - params.r_S + 1e-9):
             raise PlanningError(
                 "path",
-                f"the {name} {_fmt(w)} is closer than the robot radius "
+                f"the {name} {point_words(w)} is closer than the robot radius "
                 f"{params.r_S:.2f} m to the room's walls, floor or ceiling",
                 point=tuple(float(x) for x in w),
             )
@@ -631,16 +664,16 @@ def _free_space(
 
 
 def _plan_base(
-    scene,
-    params,
-    rests,
-    paths,
-    leg_cells,
-    manip,
-    labels,
-    reach,
+    scene: Scene,
+    params: Params,
+    rests: NDArray[np.float64],
+    paths: tuple[np.ndarray, ...],
+    leg_cells: tuple[list[CorridorCell], ...],
+    manip: list[Polytope],
+    labels: list[str],
+    reach: float,
     g: _Grasps,
-    choices,
+    choices: dict[int, BaseChoice],
     cache: PlanCache,
 ) -> _Base:
     """One QP per leg, joined by the holds at the grasps (Sec. IV, docs/deviations.md): returns the
@@ -813,26 +846,37 @@ def _dedupe(polyline: np.ndarray) -> np.ndarray:
 
 
 def _plan_arm(
-    scene, params, flight: _Base, w_min, w_max, avoidance, blocked, cache: PlanCache
+    scene: Scene,
+    params: Params,
+    flight: _Base,
+    w_min: NDArray[np.float64],
+    w_max: NDArray[np.float64],
+    avoidance: bool,
+    blocked: list[tuple[str, ...]],
+    cache: PlanCache,
 ) -> _Arm:
     """Reach and retract of every manipulation: EE QP plus the collision loop (Sec. V).
 
     ``blocked[i]`` names the obstacles the shape polyhedron meets at task ``i``'s grasp pose: no
     iteration can clear those, so that task gets one QP and a failure that says why."""
     p_top = top_point(w_min, w_max)
-    # A window shorter than its tube gets a few collision-loop iterations, the whole tube all of them.
+    # A window shorter than its tube gets a few collision-loop iterations, the whole tube all of
+    # them.
     quick = params.model_copy(
         update={
             "collision_max_iterations": min(QUICK_LOOP_ITERATIONS, params.collision_max_iterations)
         }
     )
     base, yaw = flight.curve, flight.yaw
-    pieces = []
-    done = []
-    failure = None
+    pieces: list[tuple[float, float, PiecewiseBezier]] = []
+    done: list[Manipulation] = []
+    failure: Failure | None = None
     for m in flight.manipulations:
+        # set for every manipulation by ``_plan_base``
+        assert m.t_approach is not None and m.t_depart is not None
         t_rel = m.t_G + m.t_grip
-        # Everything the shape can touch: the base over the reach and the retract, the object, + l_S + r_S.
+        # Everything the shape can touch: the base over the reach and the retract, the object,
+        # + l_S + r_S.
         window = np.concatenate(
             [np.linspace(m.t_approach, m.t_G, 50), np.linspace(t_rel, m.t_depart, 50)]
         )
@@ -842,8 +886,12 @@ def _plan_arm(
         )
         obs = ObstacleSet(boxes, local)
         stats: dict[str, Any] = {"local_map": list(dict.fromkeys(obs.names))}
-        total_len, colliding, mirrors, iters, free, stretches = 0.0, set(), [], 0, True, []
-        times, cones = {}, {}
+        total_len, iters, free = 0.0, 0, True
+        colliding: set[str] = set()
+        mirrors: list[tuple[float, float, float]] = []
+        stretches: list[dict[str, Any]] = []
+        times: dict[str, tuple[float, float]] = {}
+        cones: dict[str, float] = {}
         for phase in ("reach", "retract"):
             key = _arm_key(
                 phase, base, yaw, m, obs, params, w_min, w_max, avoidance, blocked[m.index]
@@ -867,7 +915,7 @@ def _plan_arm(
             )
             res = ph.loop
             times[phase], cones[phase] = (ph.t0, ph.t1), ph.cone_time
-            what = f"the {phase} of the {m.kind} at {_fmt(m.position)} (task {m.index})"
+            what = f"the {phase} of the {m.kind} at {point_words(m.position)} (task {m.index})"
             pieces.append((ph.t0, ph.t1, ph.curve))
             iters += res.iterations
             total_len += res.collision_length
@@ -888,7 +936,8 @@ def _plan_arm(
             if not res.collision_free and avoidance and failure is None:
                 worst = (blocked[m.index] or res.colliding or (None,))[0]
                 why = (
-                    f"at the grasp pose itself the arm's shape polyhedron overlaps {worst!r}, so no arm motion "
+                    f"at the grasp pose itself the arm's shape polyhedron overlaps {worst!r}, "
+                    f"so no arm motion "
                     f"can avoid it"
                     if blocked[m.index]
                     else f"after {res.iterations} collision-loop iterations"
@@ -899,7 +948,7 @@ def _plan_arm(
                     f"{res.collision_length:.3f} m during {what}: {why}",
                     obstacle=worst,
                     task=m.index,
-                    point=tuple(float(x) for x in m.position),
+                    point=(float(m.position[0]), float(m.position[1]), float(m.position[2])),
                     details={
                         "colliding": list(res.colliding),
                         "under_the_gripper": _under_gripper(scene, m, params),
@@ -939,20 +988,23 @@ class _ArmPhase:
 
 def _arm_phase(
     phase: str,
-    base,
-    yaw,
+    base: PiecewiseBezier,
+    yaw: YawProfile,
     m: Manipulation,
     obs: ObstacleSet,
     params: Params,
     quick: Params,
-    w_min,
-    w_max,
-    p_top,
+    w_min: NDArray[np.float64],
+    w_max: NDArray[np.float64],
+    p_top: NDArray[np.float64],
     loop_avoid: bool,
 ) -> _ArmPhase:
     """The reach (``phase == "reach"``) or the retract of manipulation ``m``: the shortest window
     whose EE QP is feasible and whose collision loop clears it (Sec. V). Reads the base and its yaw
     over the phase's tube only (``_arm_key`` lists what it reads)."""
+    # set for every manipulation by ``_plan_base``
+    assert m.t_approach is not None and m.t_depart is not None
+    assert m.t_cone_reach is not None and m.t_cone_retract is not None
     reach = phase == "reach"
     t_rel = m.t_G + m.t_grip
     longest = (m.t_G - m.t_approach) if reach else (m.t_depart - t_rel)
@@ -963,7 +1015,7 @@ def _arm_phase(
     cone_most = (m.t_G - m.t_cone_reach) if reach else (m.t_cone_retract - t_rel)
     cone_least = (1.0 - params.tau_C) * params.reach_time(0.0)
 
-    def problem(s):
+    def problem(s: float) -> EEProblem:
         t0, t1 = (m.t_G - s, m.t_G) if reach else (t_rel, t_rel + s)
         if reach:
             p0, v0, a0 = initial_condition(base, yaw, t0, p_top)
@@ -1009,9 +1061,9 @@ def _arm_phase(
             break
         lo = bound
     # Windows from FIRST_WINDOW times that bound, growing, up to the whole tube: the first whose QP
-    # is feasible (and, when the approach's sweep of the retracted arm dipped into an obstacle, whose
-    # retracted stretch before it touches nothing), and that the collision loop clears in a few
-    # iterations; the whole tube gets all of them.
+    # is feasible (and, when the approach's sweep of the retracted arm dipped into an obstacle,
+    # whose retracted stretch before it touches nothing), and that the collision loop clears in a
+    # few iterations; the whole tube gets all of them.
     s = min(max(FIRST_WINDOW * lo, params.reach_time(0.0) * 0.5), longest)
     while True:
         last = s >= longest
@@ -1035,7 +1087,7 @@ def _arm_phase(
                 break
         s = min(WINDOW_GROWTH * s, longest)
     if res.ctrl is None:
-        what = f"the {phase} of the {m.kind} at {_fmt(m.position)} (task {m.index})"
+        what = f"the {phase} of the {m.kind} at {point_words(m.position)} (task {m.index})"
         raise PlanningError(
             "ee_trajectory",
             f"no feasible end-effector trajectory for {what}: infeasible "
@@ -1044,12 +1096,15 @@ def _arm_phase(
             point=tuple(m.position),
             details={"family": res.infeasible_family},
         )
+    assert qp.prob.cone_time is not None  # ``problem`` sets it
     return _ArmPhase(
         qp.prob.t0, qp.prob.t1, qp.curve(res.ctrl), res, qp.prob.cone_time, qp.prob.fit_error
     )
 
 
-def _window(curve: PiecewiseBezier, t0: float, t1: float) -> tuple:
+def _window(
+    curve: PiecewiseBezier, t0: float, t1: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """The knots and control points of the segments of ``curve`` that meet ``[t0, t1]``: all that
     evaluating it there reads."""
     k = np.flatnonzero((curve.knots[1:] >= t0) & (curve.knots[:-1] <= t1))
@@ -1058,18 +1113,21 @@ def _window(curve: PiecewiseBezier, t0: float, t1: float) -> tuple:
 
 def _arm_key(
     phase: str,
-    base,
-    yaw,
+    base: PiecewiseBezier,
+    yaw: YawProfile,
     m: Manipulation,
     obs: ObstacleSet,
     params: Params,
-    w_min,
-    w_max,
+    w_min: NDArray[np.float64],
+    w_max: NDArray[np.float64],
     avoidance: bool,
-    blocked: list[str],
+    blocked: tuple[str, ...],
 ) -> bytes:
     """What ``_arm_phase`` reads: the base and the yaw over the phase's tube, the manipulation's
-    times, pose and sweep for this phase, the local obstacles, the parameters, the revised workspace."""
+    times, pose and sweep for this phase, the local obstacles, the parameters, the revised
+    workspace."""
+    # set for every manipulation by ``_plan_base``
+    assert m.t_approach is not None and m.t_depart is not None
     reach = phase == "reach"
     t0, t1 = (m.t_approach, m.t_G) if reach else (m.t_G + m.t_grip, m.t_depart)
     p = yaw.pieces
@@ -1100,9 +1158,18 @@ def _arm_key(
     )
 
 
-def _retracted_clear(base, yaw: float, t0: float, t1: float, obs, params, p_top) -> bool:
+def _retracted_clear(
+    base: PiecewiseBezier,
+    yaw: float,
+    t0: float,
+    t1: float,
+    obs: ObstacleSet,
+    params: Params,
+    p_top: NDArray[np.float64],
+) -> bool:
     """Whether the shape polyhedron with the arm retracted (the EE at ``p_top`` in the yaw frame)
-    meets no obstacle while the base flies ``[t0, t1]`` [s], sampled every ``collision_sample_dt``."""
+    meets no obstacle while the base flies ``[t0, t1]`` [s], sampled every
+    ``collision_sample_dt``."""
     if t1 <= t0:
         return True
     ts = np.linspace(t0, t1, max(2, int(math.ceil((t1 - t0) / params.collision_sample_dt)) + 1))
@@ -1111,7 +1178,7 @@ def _retracted_clear(base, yaw: float, t0: float, t1: float, obs, params, p_top)
     return not colliding(shape_vertices(p_B, p_E, yaw, params.r_S, params.l_C), obs).any()
 
 
-def _under_gripper(scene, m, params) -> list[str]:
+def _under_gripper(scene: Scene, m: Manipulation, params: Params) -> list[str]:
     """Obstacles that reach into the open gripper at the object itself (a point of the gripper
     triangle, or the object, inside them): no base position helps against those."""
     from .grasp import box_distance
@@ -1130,9 +1197,18 @@ def _under_gripper(scene, m, params) -> list[str]:
     )
 
 
-def _samples(params, base, yaw, manipulations, pieces, w_min, w_max) -> Samples:
-    """The plan every ``sample_dt``: base from its curve, EE from the arm's curves while manipulating
-    and at the top point (rigid in the body frame) while flying, joint angles by exact IK."""
+def _samples(
+    params: Params,
+    base: PiecewiseBezier,
+    yaw: YawProfile,
+    manipulations: Sequence[Manipulation],
+    pieces: Sequence[tuple[float, float, PiecewiseBezier]],
+    w_min: NDArray[np.float64],
+    w_max: NDArray[np.float64],
+) -> Samples:
+    """The plan every ``sample_dt``: base from its curve, EE from the arm's curves while
+    manipulating and at the top point (rigid in the body frame) while flying, joint angles by exact
+    IK."""
     dt = params.sample_dt
     n = int(np.floor(base.t_end / dt + 1e-9)) + 1
     ts = np.arange(n) * dt

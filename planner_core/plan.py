@@ -12,11 +12,13 @@ from __future__ import annotations
 import enum
 import json
 import math
-from collections.abc import Mapping
+import os
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NoReturn, Self
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .errors import Failure, SceneError
 from .output import atomic_write_text
@@ -63,17 +65,17 @@ def _read_only(a: np.ndarray | None) -> np.ndarray | None:
     return a
 
 
-class Record(dict):
+class Record(dict[str, Any]):
     """A read-only dict whose keys are also attributes (``r["ok"]`` is ``r.ok``): nested dicts
     become records, arrays read-only. A dict everywhere one is expected (``isinstance``, JSON,
     ``{**r}``); only changing it raises ``TypeError``. ``to_dict`` gives a plain, mutable copy."""
 
     __slots__ = ()
 
-    def __init__(self, items: Mapping[str, Any] = ()):
+    def __init__(self, items: Mapping[str, Any] | Iterable[tuple[str, Any]] = ()) -> None:
         super().__init__({k: _frozen_value(v) for k, v in dict(items).items()})
 
-    def _read_only(self, *args, **kwargs):
+    def _read_only(self, *args: Any, **kwargs: Any) -> NoReturn:
         raise TypeError(f"{type(self).__name__} is read-only (a plan's accounts do not change)")
 
     __setitem__ = __delitem__ = __ior__ = _read_only
@@ -88,13 +90,13 @@ class Record(dict):
     def __setattr__(self, key: str, value: Any) -> None:
         raise AttributeError(f"{type(self).__name__} is read-only")
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[type[Record], tuple[dict[str, Any]]]:
         return type(self), (self.to_dict(),)
 
-    def __copy__(self):
+    def __copy__(self) -> Self:
         return self
 
-    def __deepcopy__(self, memo):
+    def __deepcopy__(self, memo: dict[int, Any]) -> Self:
         return self
 
     def __repr__(self) -> str:
@@ -103,14 +105,15 @@ class Record(dict):
     def to_dict(self) -> dict[str, Any]:
         """A plain, mutable copy (nested records too)."""
 
-        def thaw(x):
+        def thaw(x: Any) -> Any:
             if isinstance(x, Record):
                 return {k: thaw(v) for k, v in x.items()}
             if isinstance(x, list):
                 return [thaw(v) for v in x]
             return x
 
-        return thaw(self)
+        thawed: dict[str, Any] = thaw(self)
+        return thawed
 
 
 class Check(Record):
@@ -125,7 +128,7 @@ class Verification(Record):
 
     __slots__ = ()
 
-    def __init__(self, items: Mapping[str, Any] = ()):
+    def __init__(self, items: Mapping[str, Any] | Iterable[tuple[str, Any]] = ()) -> None:
         items = dict(items)
         items["checks"] = Record(
             {
@@ -163,7 +166,7 @@ def json_safe(x: Any) -> Any:
     return x
 
 
-def _list(a) -> list[float] | None:
+def _list(a: NDArray[np.float64] | None) -> list[float] | None:
     return None if a is None else [float(x) for x in a]
 
 
@@ -224,7 +227,8 @@ class Manipulation:
     depart_direction: np.ndarray | None = None
     base_choice: dict[str, Any] = field(default_factory=dict)
     t_cone_reach: float | None = None
-    """From here to ``t_G`` [s] the EE stays in the grasp cone (None: ``t_B + tau_C (t_G - t_B)``)."""
+    """From here to ``t_G`` [s] the EE stays in the grasp cone
+    (None: ``t_B + tau_C (t_G - t_B)``)."""
     t_cone_retract: float | None = None
     """From ``t_G + t_grip`` to here [s] the EE stays in the grasp cone on the way out."""
     collision_iterations: int = 0
@@ -233,7 +237,8 @@ class Manipulation:
     colliding_obstacles: tuple[str, ...] = ()
     mirror_points: tuple[tuple[float, float, float], ...] = ()
     collision_stretches: tuple[dict[str, Any], ...] = ()
-    """What still collides in the final trajectory: obstacle, t_start, t_end [s], length_m, T_L, T_R."""
+    """What still collides in the final trajectory: obstacle, t_start, t_end [s], length_m, T_L,
+    T_R."""
     ee_stats: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -319,10 +324,11 @@ class Samples:
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {"dt": self.dt}
         for k in SAMPLE_KEYS:
-            v = getattr(self, k)
+            v: NDArray[Any] | None = getattr(self, k)
             if v is not None:
                 d[k] = (
-                    np.where(np.isfinite(v), np.round(v, 7), None).tolist()
+                    # numpy's stubs take no None (the object scalar) as a branch of ``where``
+                    np.where(np.isfinite(v), np.round(v, 7), None).tolist()  # type: ignore[call-overload]
                     if k == "joint_angles"
                     else np.round(v, 7).tolist()
                 )
@@ -351,7 +357,8 @@ class Plan:
     samples: Samples | None = None
     verification: Verification | None = None
     quality: dict[str, Any] | None = None
-    """Flight time against the time-optimal bound and the limits used (``quality.flight_quality``)."""
+    """Flight time against the time-optimal bound and the limits used
+    (``quality.flight_quality``)."""
     no_avoidance: bool = False
 
     def __post_init__(self) -> None:
@@ -370,8 +377,9 @@ class Plan:
     def to_dict(self) -> dict[str, Any]:
         p = self.params.model_dump(mode="json")
         if self.w_min is not None:
+            assert self.w_max is not None  # set together (``pipeline``)
             p["w_min"], p["w_max"] = self.w_min.tolist(), self.w_max.tolist()
-        return json_safe(
+        d: dict[str, Any] = json_safe(
             {
                 "format": PLAN_FORMAT,
                 "status": self.status,
@@ -393,8 +401,9 @@ class Plan:
                 "no_avoidance": self.no_avoidance,
             }
         )
+        return d
 
-    def save(self, path) -> None:
+    def save(self, path: str | os.PathLike[str]) -> None:
         """Write the plan file atomically (``output.atomic_write_text``)."""
         atomic_write_text(path, plan_json(self.to_dict()))
 
@@ -414,7 +423,7 @@ def refused_plan_dict(error: SceneError, no_avoidance: bool = False) -> dict[str
         str(error),
         details={"file": error.source, "field": error.location, "problem": error.problem},
     )
-    return json_safe(
+    d: dict[str, Any] = json_safe(
         {
             "format": PLAN_FORMAT,
             "status": "failed",
@@ -434,3 +443,4 @@ def refused_plan_dict(error: SceneError, no_avoidance: bool = False) -> dict[str
             "no_avoidance": no_avoidance,
         }
     )
+    return d

@@ -41,7 +41,7 @@ T = TypeVar("T")
 CACHED_STAGES = ("path", "corridor", "leg", "arm")
 
 
-def _feed(h, x: Any) -> None:
+def _feed(h: hashlib.blake2b, x: Any) -> None:
     """Feed ``x`` into the hash ``h`` unambiguously (type tags and lengths before contents)."""
     if isinstance(x, np.ndarray):
         a = np.ascontiguousarray(x)
@@ -93,17 +93,19 @@ class PlanCache:
     max_entries: int = 64
     hits: dict[str, int] = field(default_factory=lambda: dict.fromkeys(CACHED_STAGES, 0))
     misses: dict[str, int] = field(default_factory=lambda: dict.fromkeys(CACHED_STAGES, 0))
-    _store: dict[str, OrderedDict] = field(
+    _store: dict[str, OrderedDict[bytes, Any]] = field(
         default_factory=lambda: {s: OrderedDict() for s in CACHED_STAGES}
     )
 
     def get(self, stage: str, key: bytes, compute: Callable[[], T]) -> T:
-        """The result stored under ``key`` for ``stage``, else ``compute()`` (stored when it returns)."""
+        """The result stored under ``key`` for ``stage``, else ``compute()`` (stored when it
+        returns)."""
         store = self._store[stage]
         if key in store:
             store.move_to_end(key)
             self.hits[stage] += 1
-            return store[key]
+            hit: T = store[key]  # stored by ``compute`` of the same stage and key
+            return hit
         self.misses[stage] += 1
         value = compute()
         if self.max_entries > 0:

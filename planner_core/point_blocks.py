@@ -6,15 +6,28 @@ bound on its box (``corridor_kernel`` does). Coordinates in [m].
 from __future__ import annotations
 
 import math
+from typing import TypeAlias
 
 import numpy as np
 from numba import njit
+from numpy.typing import NDArray
 
-__all__ = ["blocks", "reach", "order"]
+__all__ = ["Blocks", "blocks", "reach", "order"]
+
+Blocks: TypeAlias = tuple[
+    NDArray[np.float64],
+    NDArray[np.int64],
+    NDArray[np.int64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+]
+"""What ``blocks`` returns: ``(P, orig, start, centre, half)``."""
 
 
 @njit(cache=True, error_model="numpy")
-def blocks(obs, lo, hi, edge):
+def blocks(
+    obs: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64], edge: float
+) -> Blocks:
     """The points sorted into the cubes of a grid over the box ``lo``, ``hi`` [m] (points outside
     go to its border cubes), of edge about ``edge`` [m] (at most 64 per axis): returns ``(P (3,
     N) sorted coordinates, orig (N,) their indices in obs, start (nb + 1,), centre (nb, 3), half
@@ -73,13 +86,14 @@ def blocks(obs, lo, hi, edge):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def reach(half, j, v):
-    """``max |v . (x - centre[j])|`` over block ``j``'s box: how far its points reach along ``v``."""
-    return abs(v[0]) * half[j, 0] + abs(v[1]) * half[j, 1] + abs(v[2]) * half[j, 2]
+def reach(half: NDArray[np.float64], j: int, v: NDArray[np.float64]) -> float:
+    """``max |v . (x - centre[j])|`` over block ``j``'s box: how far its points reach along
+    ``v``."""
+    return float(abs(v[0]) * half[j, 0] + abs(v[1]) * half[j, 1] + abs(v[2]) * half[j, 2])
 
 
 @njit(cache=True, error_model="numpy")
-def order(vals, n):
+def order(vals: NDArray[np.float64], n: int) -> NDArray[np.int64]:
     """Indices that sort ``vals[:n]`` ascending (heap sort: a few lines that compile fast, where
     ``np.argsort`` takes seconds to compile)."""
     idx = np.arange(n)
@@ -93,7 +107,7 @@ def order(vals, n):
 
 
 @njit(cache=True, error_model="numpy")
-def _sift(vals, idx, root, size):
+def _sift(vals: NDArray[np.float64], idx: NDArray[np.int64], root: int, size: int) -> None:
     while True:
         child = 2 * root + 1
         if child >= size:

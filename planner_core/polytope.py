@@ -97,7 +97,7 @@ class Polytope:
         Positive inside a half-space. Zero rows give ``b_i`` (their truth value's sign).
         """
         pts, single = _as_points(p)
-        r = (self.b[None, :] - pts @ self.A.T) / self._safe_norms()[None, :]
+        r: np.ndarray = (self.b[None, :] - pts @ self.A.T) / self._safe_norms()[None, :]
         return r[0] if single else r
 
     def contains(self, p: np.ndarray, tol: float = 1e-9) -> bool | np.ndarray:
@@ -192,7 +192,9 @@ class Polytope:
             raise ValueError("polytope contains arbitrarily large balls (unbounded)")
         if res.status != 0:
             raise ValueError(f"Chebyshev LP failed: {res.message}")
-        return np.asarray(res.x[:3], dtype=float), float(res.x[3])
+        x = res.x
+        assert x is not None  # status 0: HiGHS found the optimum
+        return np.asarray(x[:3], dtype=float), float(x[3])
 
     # ----------------------------------------------------------------- vertices, mesh
     def vertices(self, interior_point: np.ndarray | None = None, tol: float = 1e-9) -> np.ndarray:

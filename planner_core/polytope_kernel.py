@@ -19,6 +19,7 @@ import math
 
 import numpy as np
 from numba import njit
+from numpy.typing import NDArray
 
 __all__ = ["prune_rows", "chebyshev"]
 
@@ -32,7 +33,7 @@ _SAME_TOL = 1e-9  # vertices closer than this in every coordinate are one [m]
 # Scalar code only (no array expressions, fancy indexing or BLAS): it compiles in a fraction of
 # the time and runs as fast on these tens of rows.
 @njit(cache=True, error_model="numpy")
-def _vertices(A, b, m):
+def _vertices(A: NDArray[np.float64], b: NDArray[np.float64], m: int) -> NDArray[np.float64]:
     """Vertices ``(v, 3)`` of ``{x : A[:m] x <= b[:m]}`` by every triple of planes (distinct
     within ``_SAME_TOL``): ``x = (b_i a_j x a_k + b_j a_k x a_i + b_k a_i x a_j) / det``."""
     C = np.zeros((m, m, 3))  # C[i, j] = a_i x a_j
@@ -87,7 +88,7 @@ def _vertices(A, b, m):
 
 
 @njit(cache=True, error_model="numpy")
-def _bounded(A, m):
+def _bounded(A: NDArray[np.float64], m: int) -> bool:
     """Whether the normals ``A[:m]`` leave no direction ``y != 0`` with ``A y <= 0`` (a recession
     direction would be an edge ``a_i x a_j`` of the cone, so every such cross is tried)."""
     if m < 4:
@@ -113,7 +114,9 @@ def _bounded(A, m):
 
 
 @njit(cache=True, error_model="numpy")
-def prune_rows(A, b, lo, hi, keep):
+def prune_rows(
+    A: NDArray[np.float64], b: NDArray[np.float64], lo: int, hi: int, keep: NDArray[np.bool_]
+) -> bool:
     """Clear ``keep[r]`` for the rows ``lo <= r < hi`` of ``A x <= b`` that support no facet
     (and all but the first of identical rows); returns whether it pruned. A set that is empty,
     flat or degenerate (fewer than four vertices, or a row tight at every vertex), or whose
@@ -179,7 +182,7 @@ def prune_rows(A, b, lo, hi, keep):
 
 # --------------------------------------------------------------------------- Chebyshev ball
 @njit(cache=True, error_model="numpy")
-def _solve(M, x, n):
+def _solve(M: NDArray[np.float64], x: NDArray[np.float64], n: int) -> bool:
     """``M[:n, :n] y = x[:n]`` in place (``x`` becomes ``y``; ``M`` is overwritten) by Gaussian
     elimination with partial pivoting; False when a pivot is below 1e-14 (singular)."""
     for c in range(n):
@@ -207,7 +210,15 @@ def _solve(M, x, n):
 
 
 @njit(cache=True, error_model="numpy")
-def _step(A, b, z, dv, W, nw, i):
+def _step(
+    A: NDArray[np.float64],
+    b: NDArray[np.float64],
+    z: NDArray[np.float64],
+    dv: NDArray[np.float64],
+    W: NDArray[np.int64],
+    nw: int,
+    i: int,
+) -> float:
     """How far ``z`` may move along ``dv`` before row ``i`` blocks (inf: never, or in ``W``)."""
     gd = A[i, 0] * dv[0] + A[i, 1] * dv[1] + A[i, 2] * dv[2] + dv[3]
     if gd <= 1e-12:
@@ -215,11 +226,13 @@ def _step(A, b, z, dv, W, nw, i):
     for t in range(nw):
         if W[t] == i:
             return np.inf
-    return max(b[i] - (A[i, 0] * z[0] + A[i, 1] * z[1] + A[i, 2] * z[2] + z[3]), 0.0) / gd
+    return float(max(b[i] - (A[i, 0] * z[0] + A[i, 1] * z[1] + A[i, 2] * z[2] + z[3]), 0.0) / gd)
 
 
 @njit(cache=True, error_model="numpy")
-def chebyshev(A, b, start, max_iter=200):
+def chebyshev(
+    A: NDArray[np.float64], b: NDArray[np.float64], start: NDArray[np.float64], max_iter: int = 200
+) -> tuple[NDArray[np.float64], float, bool]:
     """Largest ball in ``{x : A x <= b}`` (unit rows): ``(centre, radius, ok)``; ``ok`` False when
     the method gives up (unbounded or lost to round-off, a singular working set, the cap).
 

@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
 
 _SETTINGS = dict(
     verbose=False,
@@ -19,7 +21,8 @@ _SETTINGS = dict(
     eps_rel=1e-6,
     polishing=True,
     max_iter=20000,
-    # Ruiz scaling and adaptive rho help; check_dualgap stays on (flat directions of min-jerk costs).
+    # Ruiz scaling and adaptive rho help; check_dualgap stays on (flat directions of min-jerk
+    # costs).
     scaling=10,
     adaptive_rho=True,
 )
@@ -28,7 +31,7 @@ _SETTINGS = dict(
 @dataclass(frozen=True)
 class QPResult:
     ok: bool
-    x: np.ndarray | None
+    x: NDArray[np.float64] | None
     status: str
     iterations: int
     solve_ms: float
@@ -36,14 +39,16 @@ class QPResult:
     polished: bool
 
 
-def _violation(A: sp.csc_matrix, x: np.ndarray, l: np.ndarray, u: np.ndarray) -> float:
+def _violation(
+    A: sp.csc_matrix, x: NDArray[np.float64], lo: NDArray[np.float64], u: NDArray[np.float64]
+) -> float:
     ax = A @ x
-    return float(max(np.max(ax - u, initial=0.0), np.max(l - ax, initial=0.0)))
+    return float(max(np.max(ax - u, initial=0.0), np.max(lo - ax, initial=0.0)))
 
 
 def _same_pattern(P: sp.spmatrix, old: sp.csc_matrix, who: str) -> sp.csc_matrix:
     """The upper triangle of ``P`` (sorted CSC), which must have ``old``'s sparsity pattern."""
-    Pu = sp.triu(sp.csc_matrix(P), format="csc")
+    Pu: sp.csc_matrix = sp.triu(sp.csc_matrix(P), format="csc")
     Pu.sort_indices()
     if Pu.nnz != old.nnz or not (
         np.array_equal(Pu.indices, old.indices) and np.array_equal(Pu.indptr, old.indptr)
@@ -59,17 +64,17 @@ class QP:
     def __init__(
         self,
         P: sp.spmatrix,
-        q: np.ndarray,
+        q: ArrayLike,
         A: sp.spmatrix,
-        l: np.ndarray,
-        u: np.ndarray,
+        lo: ArrayLike,
+        u: ArrayLike,
         feas_tol: float = 1e-6,
-        **settings,
-    ):
-        self.P = sp.triu(sp.csc_matrix(P), format="csc")
+        **settings: float,
+    ) -> None:
+        self.P: sp.csc_matrix = sp.triu(sp.csc_matrix(P), format="csc")
         self.P.sort_indices()
         self.A = sp.csc_matrix(A)
-        self.l, self.u = np.asarray(l, float), np.asarray(u, float)
+        self.l, self.u = np.asarray(lo, float), np.asarray(u, float)
         self.feas_tol = feas_tol
         self._q = np.asarray(q, float)
         import osqp  # only when asked for: its import costs about 20 ms of a cold start
@@ -77,8 +82,8 @@ class QP:
         self._solver = osqp.OSQP()
         self._solver.setup(self.P, self._q, self.A, self.l, self.u, **{**_SETTINGS, **settings})
 
-    def update(self, q: np.ndarray | None = None, P: sp.spmatrix | None = None) -> None:
-        kw = {}
+    def update(self, q: ArrayLike | None = None, P: sp.spmatrix | None = None) -> None:
+        kw: dict[str, NDArray[Any]] = {}
         if q is not None:
             self._q = np.asarray(q, float)
             kw["q"] = self._q
@@ -134,10 +139,13 @@ class QP:
 REFINE = False
 
 
-def _bound_pattern(l: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rows that are equalities, have a finite upper bound, have a finite lower bound (not equal)."""
-    eq = np.isfinite(l) & (l == u)
-    return eq, ~eq & np.isfinite(u), ~eq & np.isfinite(l)
+def _bound_pattern(
+    lo: NDArray[np.float64], u: NDArray[np.float64]
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_]]:
+    """Rows that are equalities, have a finite upper bound, have a finite lower bound (not
+    equal)."""
+    eq = np.isfinite(lo) & (lo == u)
+    return eq, ~eq & np.isfinite(u), ~eq & np.isfinite(lo)
 
 
 class ClarabelQP:
@@ -154,9 +162,17 @@ class ClarabelQP:
     nor with an infeasibility certificate (InsufficientProgress on a feasible 0.6 s reach, for
     one) is repeated with it."""
 
-    def __init__(self, P, q, A, l, u, feas_tol: float = 1e-6):
+    def __init__(
+        self,
+        P: sp.spmatrix,
+        q: ArrayLike,
+        A: sp.csc_matrix,
+        lo: ArrayLike,
+        u: ArrayLike,
+        feas_tol: float = 1e-6,
+    ) -> None:
         self.A = sp.csc_matrix(A)
-        self.l, self.u = np.asarray(l, float), np.asarray(u, float)
+        self.l, self.u = np.asarray(lo, float), np.asarray(u, float)
         self.feas_tol = feas_tol
         self._pattern = eq, up, dn = _bound_pattern(self.l, self.u)
         rows = np.concatenate([np.flatnonzero(eq), np.flatnonzero(up), np.flatnonzero(dn)])
@@ -165,16 +181,16 @@ class ClarabelQP:
         M.data *= np.repeat(sign, np.diff(M.indptr))
         self._M = M.tocsc()
         self._cones = (int(eq.sum()), int(up.sum() + dn.sum()))
-        self._P = sp.triu(sp.csc_matrix(P), format="csc")
+        self._P: sp.csc_matrix = sp.triu(sp.csc_matrix(P), format="csc")
         self._P.sort_indices()
         self._q = np.asarray(q, float)
-        self._solver = None
+        self._solver: Any = None  # a clarabel.DefaultSolver (clarabel is untyped)
 
-    def _rhs(self) -> np.ndarray:
+    def _rhs(self) -> NDArray[np.float64]:
         eq, up, dn = self._pattern
         return np.concatenate([self.u[eq], self.u[up], -self.l[dn]])
 
-    def _new_solver(self, refine: bool):
+    def _new_solver(self, refine: bool) -> Any:  # a clarabel.DefaultSolver (clarabel is untyped)
         import clarabel
 
         st = clarabel.DefaultSettings()
@@ -188,19 +204,19 @@ class ClarabelQP:
 
     def solve(
         self,
-        l: np.ndarray | None = None,
-        u: np.ndarray | None = None,
-        q: np.ndarray | None = None,
+        l: ArrayLike | None = None,  # noqa: E741  OSQP's name; callers pass ``l=``
+        u: ArrayLike | None = None,
+        q: ArrayLike | None = None,
         P: sp.spmatrix | None = None,
     ) -> QPResult:
         t0 = time.perf_counter()
-        update: dict[str, np.ndarray] = {}
+        update: dict[str, NDArray[np.float64] | sp.csc_matrix] = {}
         if l is not None or u is not None:
-            l = self.l if l is None else np.asarray(l, float)
-            u = self.u if u is None else np.asarray(u, float)
-            if not all(np.array_equal(a, b) for a, b in zip(_bound_pattern(l, u), self._pattern)):
-                return ClarabelQP(self._P, self._q, self.A, l, u, self.feas_tol).solve()
-            self.l, self.u = l, u
+            lo = self.l if l is None else np.asarray(l, float)
+            hi = self.u if u is None else np.asarray(u, float)
+            if not all(np.array_equal(a, b) for a, b in zip(_bound_pattern(lo, hi), self._pattern)):
+                return ClarabelQP(self._P, self._q, self.A, lo, hi, self.feas_tol).solve()
+            self.l, self.u = lo, hi
             update["b"] = self._rhs()
         if q is not None:
             self._q = np.asarray(q, float)
@@ -239,15 +255,31 @@ class ClarabelQP:
         )
 
 
-def solve_clarabel(P, q, A, l, u, feas_tol: float = 1e-6) -> QPResult:
+def solve_clarabel(
+    P: sp.spmatrix,
+    q: ArrayLike,
+    A: sp.csc_matrix,
+    lo: ArrayLike,
+    u: ArrayLike,
+    feas_tol: float = 1e-6,
+) -> QPResult:
     """Set up and solve once with Clarabel (``ClarabelQP``)."""
-    return ClarabelQP(P, q, A, l, u, feas_tol).solve()
+    return ClarabelQP(P, q, A, lo, u, feas_tol).solve()
 
 
-def solve_qp(P, q, A, l, u, feas_tol: float = 1e-6, solver: str = "osqp", **settings) -> QPResult:
+def solve_qp(
+    P: sp.spmatrix,
+    q: ArrayLike,
+    A: sp.csc_matrix,
+    lo: ArrayLike,
+    u: ArrayLike,
+    feas_tol: float = 1e-6,
+    solver: str = "osqp",
+    **settings: float,
+) -> QPResult:
     """Set up and solve once, with ``solver`` "osqp" (default) or "clarabel"."""
     if solver == "clarabel":
-        return solve_clarabel(P, q, A, l, u, feas_tol)
+        return solve_clarabel(P, q, A, lo, u, feas_tol)
     if solver != "osqp":
         raise ValueError(f"unknown QP solver {solver!r}")
-    return QP(P, q, A, l, u, feas_tol=feas_tol, **settings).solve()
+    return QP(P, q, A, lo, u, feas_tol=feas_tol, **settings).solve()

@@ -1,4 +1,5 @@
-"""How good a flight is: its duration against the time-optimal bound, and how much of each limit it uses.
+"""How good a flight is: its duration against the time-optimal bound, and how much of each limit it
+uses.
 
 For a rest-to-rest motion over a displacement ``d`` [m] along one axis with per-axis limits ``v``
 [m/s] and ``a`` [m/s^2], no trajectory is faster than the bang-coast-bang profile:
@@ -16,9 +17,15 @@ in the way, or with smooth jerk).
 from __future__ import annotations
 
 import math
-from typing import Any
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:
+    from .params import Params
+    from .plan import Manipulation, Samples
 
 
 def axis_bound(d: float, v: float, a: float) -> float:
@@ -30,9 +37,10 @@ def axis_bound(d: float, v: float, a: float) -> float:
 
 
 def axis_bound_from(d: float, v0: float, v: float, a: float) -> float:
-    """Shortest time [s] to move ``d`` [m] along one axis starting at speed ``v0`` [m/s] (``|v0| <= v``)
-    and ending at rest, under ``v``, ``a``: brake first if moving away or too fast to stop in
-    ``d``, then the rest-to-rest bound for what is left, else accelerate, cruise and brake."""
+    """Shortest time [s] to move ``d`` [m] along one axis starting at speed ``v0`` [m/s]
+    (``|v0| <= v``) and ending at rest, under ``v``, ``a``: brake first if moving away or too fast
+    to stop in ``d``, then the rest-to-rest bound for what is left, else accelerate, cruise and
+    brake."""
     d, v0 = float(d), float(v0)
     if d < 0.0:
         d, v0 = -d, -v0
@@ -45,7 +53,13 @@ def axis_bound_from(d: float, v0: float, v: float, a: float) -> float:
     return (peak - v0) / a + peak / a + (cruise / peak if peak > 0 else 0.0)
 
 
-def arm_bound(p, v, target, v_max: float, a_max: float) -> float:
+def arm_bound(
+    p: NDArray[np.float64],
+    v: NDArray[np.float64],
+    target: NDArray[np.float64] | Sequence[float],
+    v_max: float,
+    a_max: float,
+) -> float:
     """Per-axis lower bound [s] on an arm motion from ``p`` [m] moving at ``v`` [m/s] to rest at
     ``target`` under ``v_max``, ``a_max`` (``axis_bound_from``, the largest axis); a retract is that
     motion backwards in time, its end velocity reversed."""
@@ -54,12 +68,24 @@ def arm_bound(p, v, target, v_max: float, a_max: float) -> float:
     )
 
 
-def rest_to_rest_bound(p0, p1, v: float, a: float) -> float:
-    """Lower bound [s] on any rest-to-rest motion from ``p0`` to ``p1`` [m] under per-axis limits."""
+def rest_to_rest_bound(
+    p0: NDArray[np.float64] | Sequence[float],
+    p1: NDArray[np.float64] | Sequence[float],
+    v: float,
+    a: float,
+) -> float:
+    """Lower bound [s] on any rest-to-rest motion from ``p0`` to ``p1`` [m] under per-axis
+    limits."""
     return max(axis_bound(x1 - x0, v, a) for x0, x1 in zip(p0, p1))
 
 
-def flight_quality(samples, manipulations, params, start, end) -> dict[str, Any]:
+def flight_quality(
+    samples: Samples,
+    manipulations: Sequence[Manipulation],
+    params: Params,
+    start: ArrayLike,
+    end: ArrayLike,
+) -> dict[str, Any]:
     """The plan's ``quality``: ``flight_s`` (duration without the grips), ``bound_s`` (the summed
     rest-to-rest bounds), ``bound_ratio`` and per leg its span [s], bound [s] and the peak fraction
     of the base's velocity and acceleration limits it uses (largest per-axis magnitude over the
@@ -75,7 +101,7 @@ def flight_quality(samples, manipulations, params, start, end) -> dict[str, Any]
     bounds_t = (
         [0.0] + [x for m in manipulations for x in (m.t_G, m.t_G + m.t_grip)] + [float(t[-1])]
     )
-    legs = []
+    legs: list[dict[str, Any]] = []
     for i in range(len(rests) - 1):
         t0, t1 = bounds_t[2 * i], bounds_t[2 * i + 1]
         sel = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
@@ -93,7 +119,7 @@ def flight_quality(samples, manipulations, params, start, end) -> dict[str, Any]
                 ),
             }
         )
-    arm = []
+    arm: list[dict[str, Any]] = []
     for m in manipulations:
         sel = ((t >= m.t_B) & (t <= m.t_G)) | ((t >= m.t_G + m.t_grip) & (t <= m.t_retracted))
         reach, retract = m.t_G - m.t_B, m.t_retracted - m.t_G - m.t_grip
@@ -126,7 +152,13 @@ def flight_quality(samples, manipulations, params, start, end) -> dict[str, Any]
     }
 
 
-def _ee_bound(samples, t_at: float, target, sign: float, params) -> float | None:
+def _ee_bound(
+    samples: Samples,
+    t_at: float,
+    target: NDArray[np.float64],
+    sign: float,
+    params: Params,
+) -> float | None:
     """Per-axis lower bound [s] on an arm motion between the EE's state at ``t_at`` (the sample
     nearest it; velocity times ``sign``) and rest at ``target``, under the EE's limits."""
     if samples.ee_position is None or samples.ee_velocity is None:
@@ -136,7 +168,7 @@ def _ee_bound(samples, t_at: float, target, sign: float, params) -> float | None
     return arm_bound(p, v, target, params.ee_v_max, params.ee_a_max)
 
 
-def _peak(x, sel: np.ndarray, limit: float) -> float | None:
+def _peak(x: NDArray[np.float64] | None, sel: NDArray[np.bool_], limit: float) -> float | None:
     if x is None or not sel.any():
         return None
     return float(np.abs(np.asarray(x)[sel]).max() / limit)

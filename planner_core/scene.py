@@ -20,9 +20,10 @@ from __future__ import annotations
 import json
 import math
 import os
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Final, Iterable, Literal, cast
 
 import numpy as np
+from numpy.typing import NDArray
 from pydantic import (
     AfterValidator,
     BaseModel,
@@ -46,7 +47,7 @@ from .limits import MAX_GRID_CELLS
 from .output import atomic_write_text
 from .params import Params
 
-SCENE_FORMAT = "aerial-pnp/scene@1"
+SCENE_FORMAT: Final = "aerial-pnp/scene@1"
 __all__ = [
     "MAX_GRID_CELLS",
     "SCENE_FORMAT",
@@ -63,6 +64,7 @@ __all__ = [
     "scene_json_schema",
     "scene_to_dict",
     "normalise_yaw_deg",
+    "SceneError",  # re-exported: the verifier imports it from here (its import whitelist)
 ]
 
 
@@ -100,7 +102,8 @@ PathText = Annotated[
 
 
 def _scale(value: Any) -> float | tuple[float, float, float]:
-    """A mesh's ``scale`` as given: one factor or three (per axis), each a number in (0, MAX_MESH_SCALE]."""
+    """A mesh's ``scale`` as given: one factor or three (per axis), each a number in
+    (0, MAX_MESH_SCALE]."""
     many = isinstance(value, (list, tuple))
     items = list(value) if many else [value]
     ok = (not many or len(items) == 3) and all(
@@ -116,7 +119,7 @@ def _scale(value: Any) -> float | tuple[float, float, float]:
             f"must be a number or three numbers, each more than 0 and at most "
             f"{limits.MAX_MESH_SCALE:,.0f} (got {_shown(value)})",
         )
-    return tuple(float(x) for x in items) if many else float(value)
+    return (float(items[0]), float(items[1]), float(items[2])) if many else float(value)
 
 
 _FACTOR_SCHEMA = {"type": "number", "exclusiveMinimum": 0, "maximum": limits.MAX_MESH_SCALE}
@@ -159,7 +162,7 @@ class Bounds(_Model):
 
 
 class Task(_Model):
-    """A pick or a place: the end-effector reaches ``position`` [m] with the base at yaw ``yaw_deg``."""
+    """A pick or a place: the end-effector reaches ``position`` [m] with the base at yaw ``yaw_deg``."""  # noqa: E501 (one line: the JSON Schema's description)
 
     kind: Literal["pick", "place"]
     position: Vec3
@@ -183,7 +186,7 @@ class Task(_Model):
 
 
 class Obstacle(_Model):
-    """A box obstacle: ``center`` [m], full edge lengths ``size`` [m], rotated by ``yaw_deg`` about z."""
+    """A box obstacle: ``center`` [m], full edge lengths ``size`` [m], rotated by ``yaw_deg`` about z."""  # noqa: E501 (one line: the JSON Schema's description)
 
     name: Name
     center: Vec3
@@ -235,14 +238,15 @@ class MeshObstacle(_Model):
         return math.radians(self.yaw_deg)
 
     @property
-    def scale3(self) -> np.ndarray:
+    def scale3(self) -> NDArray[np.float64]:
         """The scale per axis of the file's frame (3,)."""
         return np.broadcast_to(np.asarray(self.scale, float), (3,)).copy()
 
-    def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
+    def _bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         if self.geometry is None:
             raise ValueError(
-                f"mesh obstacle {self.name!r}: its mesh was not read (build scenes with parse_scene)"
+                f"mesh obstacle {self.name!r}: its mesh was not read "
+                "(build scenes with parse_scene)"
             )
         V = self.geometry.vertices * self.scale3
         return V.min(axis=0), V.max(axis=0)
@@ -261,11 +265,13 @@ class MeshObstacle(_Model):
     def size(self) -> tuple[float, float, float]:
         """The edges [m] of that bounding box (the mesh frame's axes, turned by ``yaw``)."""
         lo, hi = self._bounds()
-        return tuple(float(x) for x in hi - lo)
+        d = hi - lo
+        return (float(d[0]), float(d[1]), float(d[2]))
 
-    def world_vertices(self) -> np.ndarray:
+    def world_vertices(self) -> NDArray[np.float64]:
         """(n, 3) [m]: the mesh's vertices in the world, ``position + R_z(yaw) (scale * v)``."""
         self._bounds()
+        assert self.geometry is not None  # _bounds raised otherwise
         return meshes.world_vertices(self.geometry, self.position, self.yaw, self.scale3)
 
 
@@ -288,19 +294,19 @@ def _resolve(folder: str, ref: str) -> str:
     return os.path.abspath(os.path.join(folder, os.path.expanduser(ref)))
 
 
-def _mesh_folder(base_dir: str | os.PathLike, mesh_dir: str | None) -> str:
+def _mesh_folder(base_dir: str | os.PathLike[str], mesh_dir: str | None) -> str:
     """The absolute folder of a scene's relative mesh references: ``mesh_dir`` (relative to
     ``base_dir``, the scene file's folder), or ``base_dir`` itself when the scene gives none."""
     base = os.fspath(base_dir)
     return os.path.abspath(os.path.join(base, os.path.expanduser(mesh_dir)) if mesh_dir else base)
 
 
-def mesh_path(ref: str, mesh_dir: str | None, base_dir: str | os.PathLike) -> str:
+def mesh_path(ref: str, mesh_dir: str | None, base_dir: str | os.PathLike[str]) -> str:
     """The absolute path of a scene's mesh reference ``ref`` (``_mesh_folder``)."""
     return _resolve(_mesh_folder(base_dir, mesh_dir), ref)
 
 
-def _read_meshes(data: dict, base_dir: str) -> dict:
+def _read_meshes(data: dict[str, Any], base_dir: str) -> dict[str, Any]:
     """``data`` with every mesh obstacle's ``geometry`` and ``digest`` (read, checked) and the
     absolute ``mesh_dir`` (when a reference is relative, or ``mesh_dir`` was given). What is not of
     the right type is left alone: the fields' own validation names it."""
@@ -329,7 +335,7 @@ def _read_meshes(data: dict, base_dir: str) -> dict:
     return d
 
 
-def _read_one(i: int, o: dict, folder: str) -> dict[str, Any]:
+def _read_one(i: int, o: dict[str, Any], folder: str) -> dict[str, Any]:
     """The ``geometry`` and ``digest`` of obstacle ``i`` (a dict with a ``mesh`` string)."""
     path = _resolve(folder, o["mesh"])
     try:
@@ -352,7 +358,7 @@ def _read_one(i: int, o: dict, folder: str) -> dict[str, Any]:
 
 
 class Scene(_Model):
-    """A whole planning problem. ``end`` defaults to ``start``; ``params`` overrides ``Params`` fields."""
+    """A whole planning problem. ``end`` defaults to ``start``; ``params`` overrides ``Params`` fields."""  # noqa: E501 (one line: the JSON Schema's description)
 
     format: Literal["aerial-pnp/scene@1"] = SCENE_FORMAT
     title: Title = ""
@@ -369,7 +375,9 @@ class Scene(_Model):
     """The folder [absolute once loaded] that relative mesh references are resolved against: given
     in a file, relative to the file's folder; by default the file's folder itself."""
     params: dict[str, Any] = Field(default_factory=dict)
-    _boxes: tuple | None = PrivateAttr(default=None)
+    _boxes: tuple[tuple[Obstacle | MeshObstacle, ...], float, tuple[Obstacle, ...]] | None = (
+        PrivateAttr(default=None)
+    )
     """(obstacles, resolution, planning boxes): kept with what they were made of, so that a
     ``model_copy(update=...)`` with other obstacles makes its own."""
 
@@ -404,7 +412,8 @@ class Scene(_Model):
         if cells > MAX_GRID_CELLS:
             raise FieldProblem(
                 "resolution",
-                f"a grid of {cells:,} cells at {self.resolution} m exceeds the cap of {MAX_GRID_CELLS:,}; "
+                f"a grid of {cells:,} cells at {self.resolution} m exceeds the cap of "
+                f"{MAX_GRID_CELLS:,}; "
                 "use a coarser resolution or smaller bounds",
             )
         seen: dict[str, int] = {}
@@ -422,7 +431,7 @@ class Scene(_Model):
         """Every box obstacle, and each mesh obstacle's cover boxes in its place (named after it,
         turned by its yaw), within the mesh limits (docs/scene-format.md, "Limits")."""
         if not any(isinstance(o, MeshObstacle) for o in self.obstacles):
-            return self.obstacles
+            return cast("tuple[Obstacle, ...]", self.obstacles)  # no mesh: boxes only
         faces, tests, seen = 0, 0, set()
         out: list[Obstacle] = []
         for i, o in enumerate(self.obstacles):
@@ -447,7 +456,8 @@ class Scene(_Model):
                 raise FieldProblem(
                     f"obstacles[{i}].mesh",
                     f"covering the mesh at {self.resolution:g} m takes a "
-                    f"lattice of {cells:,} cells, beyond the cap of {MAX_GRID_CELLS:,}; use a coarser "
+                    f"lattice of {cells:,} cells, beyond the cap of {MAX_GRID_CELLS:,}; "
+                    "use a coarser "
                     "resolution or a smaller scale",
                 )
             key = (o.geometry.digest, tuple(scale))
@@ -471,7 +481,8 @@ class Scene(_Model):
                 raise FieldProblem(
                     f"obstacles[{i}].mesh",
                     f"the obstacles and the boxes that cover the meshes at "
-                    f"{self.resolution:g} m are more than {limits.MAX_COVER_BOXES:,}; use a coarser "
+                    f"{self.resolution:g} m are more than {limits.MAX_COVER_BOXES:,}; "
+                    "use a coarser "
                     "resolution or simpler meshes",
                 )
             cy, sy = math.cos(o.yaw), math.sin(o.yaw)
@@ -488,8 +499,8 @@ class Scene(_Model):
             out += [
                 Obstacle.model_construct(
                     name=o.name,
-                    center=tuple(float(x) for x in w),
-                    size=tuple(float(x) for x in e),
+                    center=(float(w[0]), float(w[1]), float(w[2])),
+                    size=(float(e[0]), float(e[1]), float(e[2])),
                     yaw_deg=o.yaw_deg,
                     kind=o.kind,
                 )
@@ -527,8 +538,10 @@ class Scene(_Model):
                 f"obstacles[{i}].size"
                 if isinstance(self.obstacles[i], Obstacle)
                 else f"obstacles[{i}].mesh",
-                f"the obstacles' faces make {points:,} corridor points at resolution {self.resolution:g} m "
-                f"({k:,} of them on this box), beyond the limit of {limits.MAX_SURFACE_POINTS:,}; use smaller "
+                f"the obstacles' faces make {points:,} corridor points at resolution "
+                f"{self.resolution:g} m "
+                f"({k:,} of them on this box), beyond the limit of "
+                f"{limits.MAX_SURFACE_POINTS:,}; use smaller "
                 "boxes (only what lies in the room matters) or a coarser resolution",
             )
         try:
@@ -554,8 +567,10 @@ class Scene(_Model):
                 "obstacles",
                 f"{len(boxes):,} obstacle boxes against the at least "
                 f"{(fly + work) / params.sample_dt:,.0f} "
-                f"samples of the plan make {pairs:,.0f} sample-obstacle pairs for the verifier, beyond the limit of "
-                f"{limits.MAX_SAMPLE_OBSTACLE_PAIRS:,}; use fewer obstacles (or fewer or shorter tasks)",
+                f"samples of the plan make {pairs:,.0f} sample-obstacle pairs for the verifier, "
+                "beyond the limit of "
+                f"{limits.MAX_SAMPLE_OBSTACLE_PAIRS:,}; use fewer obstacles "
+                "(or fewer or shorter tasks)",
             )
         if fly + work > longest:
             where = (
@@ -565,9 +580,11 @@ class Scene(_Model):
             )
             raise FieldProblem(
                 where,
-                f"the plan would last at least {fly + work:,.0f} s ({tour:,.0f} m of straight flight at "
+                f"the plan would last at least {fly + work:,.0f} s "
+                f"({tour:,.0f} m of straight flight at "
                 f"{params.base_v_max:g} m/s, {len(self.tasks)} tasks of at least "
-                f"{params.t_grip + 2.0 * params.reach_time(0.0):.2f} s each), beyond the limit of {longest:,.0f} s "
+                f"{params.t_grip + 2.0 * params.reach_time(0.0):.2f} s each), "
+                f"beyond the limit of {longest:,.0f} s "
                 f"({limits.MAX_PLAN_DURATION:,.0f} s and {limits.MAX_PLAN_SAMPLES:,} samples of "
                 f"{params.sample_dt:g} s)",
             )
@@ -587,14 +604,16 @@ class Scene(_Model):
         # Validate the merged whole: model_copy(update=...) would let unconverted values through.
         return Params.model_validate({**base.model_dump(), **self.params})
 
-    def obstacle(self, name: str) -> Obstacle:
+    def obstacle(self, name: str) -> Obstacle | MeshObstacle:
         for o in self.obstacles:
             if o.name == name:
                 return o
         raise KeyError(name)
 
 
-def _obstacle_index(obstacles: tuple, boxes: tuple) -> list[int]:
+def _obstacle_index(
+    obstacles: tuple[Obstacle | MeshObstacle, ...], boxes: tuple[Obstacle, ...]
+) -> list[int]:
     """For each of ``boxes`` (``Scene.planning_boxes``) the index of the obstacle it stands for."""
     if boxes is obstacles:
         return list(range(len(obstacles)))
@@ -610,11 +629,11 @@ def _shown(value: Any) -> str:
     return r if len(r) <= 60 else r[:57] + "..."
 
 
-def _fmt(p) -> str:
+def _fmt(p: Iterable[float]) -> str:
     return "[" + ", ".join(f"{float(x):.3g}" for x in p) + "]"
 
 
-def _loc_str(loc: tuple) -> str:
+def _loc_str(loc: tuple[int | str, ...]) -> str:
     out = ""
     for part in loc:
         if isinstance(part, int):
@@ -666,7 +685,7 @@ def _first_error(e: ValidationError) -> tuple[str, str]:
 
 
 def parse_scene(
-    data: Any, source: str = "<scene>", base_dir: str | os.PathLike | None = None
+    data: Any, source: str = "<scene>", base_dir: str | os.PathLike[str] | None = None
 ) -> Scene:
     """Validate a decoded JSON object into a ``Scene``; raise ``SceneError`` naming the field.
 
@@ -695,7 +714,7 @@ def parse_scene(
         raise SceneError(source, loc, problem) from None
 
 
-def load_scene(path: str | os.PathLike) -> Scene:
+def load_scene(path: str | os.PathLike[str]) -> Scene:
     """Read and validate a scene file (at most ``limits.MAX_SCENE_BYTES``, a regular file)."""
     data = read_json(
         path, limits.MAX_SCENE_BYTES, "scene", check=False
@@ -706,7 +725,8 @@ def load_scene(path: str | os.PathLike) -> Scene:
 def scene_to_dict(scene: Scene) -> dict[str, Any]:
     """The scene as JSON data that validates again anywhere on this machine: mesh references as
     given, with the absolute ``mesh_dir`` they are resolved in and each mesh's ``digest`` (the
-    plan file embeds this; a studio edit validates it again). ``save_scene`` writes it for a file."""
+    plan file embeds this; a studio edit validates it again). ``save_scene`` writes it for a
+    file."""
     d = scene.model_dump(mode="json")
     for t in d.get(
         "tasks", []
@@ -726,7 +746,7 @@ def scene_to_dict(scene: Scene) -> dict[str, Any]:
     return d
 
 
-def save_scene(scene: Scene, path: str | os.PathLike) -> None:
+def save_scene(scene: Scene, path: str | os.PathLike[str]) -> None:
     """Save a scene as indented JSON, atomically. Mesh references are written as given; ``mesh_dir``
     only when the meshes' folder is not the file's own (then relative to it), and no ``digest``: a
     scene file follows its mesh files."""

@@ -2,8 +2,8 @@
 pillars and clutter near the objects, at a chosen density in [0, 1].
 
 ``generate_scene(seed, index)`` is a function of its arguments alone: the random generator is
-``numpy.random.default_rng(SeedSequence([seed, index]))``, so scene ``index`` of a seed is the same
-whether a suite asks for 4 scenes or 200, and on every machine. Every scene is valid by
+``numpy.random.default_rng(SeedSequence([seed, index]))``, so scene ``index`` of a seed is the
+same whether a suite asks for 4 scenes or 200, and on every machine. Every scene is valid by
 construction, checked with the distances the planner itself uses (``grid.box_distances``):
 
 - it passes ``scene.parse_scene`` (bounds, limits, parameters);
@@ -31,9 +31,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Iterable
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from . import limits
 from .grid import box_distances
@@ -51,13 +52,15 @@ ROOM_WIDTH_LIMITS = (4.0, 20.0)
 RESOLUTION = 0.1
 """Grid cell [m], as in the bundled scenes."""
 TASK_WALL_INSET = 1.0
-"""Horizontal distance [m] of each object from the walls (the base and its hover point need room)."""
+"""Horizontal distance [m] of each object from the walls (the base and its hover point need
+room)."""
 TASK_SPACING = 1.6
 """Least horizontal distance [m] between two objects (their supports and clutter do not meet)."""
 OBJECT_Z = (0.6, 1.3)
 """Height range of the objects [m] (a low table to a high shelf top)."""
 SUPPORT_GAP = 0.08
-"""Object above its support's top [m]: the open gripper reaches ``l_C`` (0.06 m) below the object."""
+"""Object above its support's top [m]: the open gripper reaches ``l_C`` (0.06 m) below the
+object."""
 SUPPORT_EDGE = (0.5, 0.9)
 """Support (table) footprint edges [m]."""
 SUPPORT_INSET = 0.1
@@ -67,7 +70,8 @@ CLUTTER_MAX = 6
 CLUTTER_EDGE = (0.04, 0.14)
 """Clutter footprint edges [m]."""
 CLUTTER_TOP = 0.25
-"""Highest clutter top above its object [m]: well below the rotor disk at the grasp (about 0.45 m)."""
+"""Highest clutter top above its object [m]: well below the rotor disk at the grasp (about
+0.45 m)."""
 CLUTTER_REACH = 0.55
 """Farthest clutter centre from its object, horizontally [m]."""
 BASE_HEIGHT_MIN = 0.40
@@ -90,6 +94,8 @@ START_Z = (1.2, 2.2)
 """Height range of the start and the end [m]."""
 PLACEMENT_TRIES = 60
 """Draws per box (or per task, start, end) before it is left out."""
+_Footprint = tuple[NDArray[np.float64], NDArray[np.float64], float]
+"""A yawed rectangle: centre xy [m], half edges [m], yaw [rad]."""
 
 
 @dataclass(frozen=True)
@@ -138,16 +144,18 @@ def clearance_problems(
     Y = np.radians([o.yaw_deg for o in obs])
     need = fly_clearance(params, scene.resolution)
     lo, hi = np.asarray(scene.bounds.min), np.asarray(scene.bounds.max)
-    for name, p in (("start", scene.start), ("end", scene.end)):
-        d = box_distances(np.asarray(p)[None], C, H, Y)[0]
+    for name, rest in (("start", scene.start), ("end", scene.end)):
+        d = box_distances(np.asarray(rest)[None], C, H, Y)[0]
         if d.min() < need - 1e-9:
             out.append(
-                f"{name} is {d.min():.3f} m from {obs[int(d.argmin())].name}, less than {need:.3f} m"
+                f"{name} is {d.min():.3f} m from {obs[int(d.argmin())].name}, "
+                f"less than {need:.3f} m"
             )
-        wall = min(np.min(np.asarray(p) - lo), np.min(hi - np.asarray(p)))
+        wall = min(np.min(np.asarray(rest) - lo), np.min(hi - np.asarray(rest)))
         if wall < params.r_S + scene.resolution - 1e-9:
             out.append(
-                f"{name} is {wall:.3f} m from a wall, less than {params.r_S + scene.resolution:.3f} m"
+                f"{name} is {wall:.3f} m from a wall, "
+                f"less than {params.r_S + scene.resolution:.3f} m"
             )
     top, bottom = C[:, 2] + H[:, 2], C[:, 2] - H[:, 2]
     for i, t in enumerate(scene.tasks):
@@ -158,6 +166,7 @@ def clearance_problems(
         # The binding height of a box is its highest one inside the cone (the cone widens upwards).
         z = np.minimum(top, p[2] + BASE_HEIGHT_MIN) - p[2]
         inside = (z >= -params.l_C) & (bottom - p[2] <= z)
+        k: int | np.intp  # an index of ``obs``, here and in the furniture loop below
         for k in np.flatnonzero(inside):
             q = np.array([p[0], p[1], p[2] + z[k]])
             dk = box_distances(q[None], C[k : k + 1], H[k : k + 1], Y[k : k + 1])[0, 0]
@@ -178,7 +187,8 @@ def clearance_problems(
             )
             if dk < FURNITURE_CLEAR - 1e-9:
                 out.append(
-                    f"task {i}: {obs[k].name} is {dk:.3f} m from the task, less than {FURNITURE_CLEAR} m"
+                    f"task {i}: {obs[k].name} is {dk:.3f} m from the task, "
+                    f"less than {FURNITURE_CLEAR} m"
                 )
     return out
 
@@ -191,14 +201,18 @@ class _Builder:
         self.rng, self.params = rng, params
         self.half = (0.5 * width[0], 0.5 * width[1])
         self.boxes: list[dict[str, Any]] = []
-        self.footprints: list[
-            tuple[np.ndarray, np.ndarray, float]
-        ] = []  # centre xy, half xy, yaw of supports, furniture
+        self.footprints: list[_Footprint] = []  # centre xy, half xy, yaw of supports, furniture
 
     def add(
-        self, name: str, center, size, yaw_deg: float, kind: str, footprint: bool = False
-    ) -> dict:
-        box = {
+        self,
+        name: str,
+        center: Iterable[float],
+        size: Iterable[float],
+        yaw_deg: float,
+        kind: str,
+        footprint: bool = False,
+    ) -> dict[str, Any]:
+        box: dict[str, Any] = {
             "name": name,
             "center": [_mm(x) for x in center],
             "size": [_mm(x) for x in size],
@@ -216,22 +230,26 @@ class _Builder:
             )
         return box
 
-    def arrays(self, boxes=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def arrays(
+        self, boxes: list[dict[str, Any]] | None = None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         boxes = self.boxes if boxes is None else boxes
         C = np.array([b["center"] for b in boxes], float).reshape(-1, 3)
         H = 0.5 * np.array([b["size"] for b in boxes], float).reshape(-1, 3)
         return C, H, np.radians([b["yaw_deg"] for b in boxes]).reshape(-1)
 
-    def free_footprint(self, c, half, yaw_deg: float) -> bool:
+    def free_footprint(self, c: ArrayLike, half: ArrayLike, yaw_deg: float) -> bool:
         """No overlap (with ``FURNITURE_GAP``) with a support's or a furniture's footprint."""
-        a = (
+        a: _Footprint = (
             np.asarray(c, float)[:2],
             np.asarray(half, float)[:2] + FURNITURE_GAP,
             math.radians(yaw_deg),
         )
         return not any(_rectangles_overlap(a, b) for b in self.footprints)
 
-    def inside_room(self, c, half, yaw_deg: float, inset: float = 0.0) -> bool:
+    def inside_room(
+        self, c: NDArray[np.float64], half: NDArray[np.float64], yaw_deg: float, inset: float = 0.0
+    ) -> bool:
         ext = _extent(half, yaw_deg)
         return all(abs(c[a]) + ext[a] <= self.half[a] - inset + 1e-9 for a in range(2))
 
@@ -240,13 +258,13 @@ def _mm(x: float) -> float:
     return round(float(x), 3) + 0.0  # millimetres in the file; no -0.0
 
 
-def _extent(half, yaw_deg: float) -> np.ndarray:
+def _extent(half: NDArray[np.float64], yaw_deg: float) -> NDArray[np.float64]:
     """Half extent along x and y [m] of a footprint of half edges ``half`` at ``yaw_deg``."""
     c, s = abs(math.cos(math.radians(yaw_deg))), abs(math.sin(math.radians(yaw_deg)))
     return np.array([c * half[0] + s * half[1], s * half[0] + c * half[1]])
 
 
-def _rectangles_overlap(a, b) -> bool:
+def _rectangles_overlap(a: _Footprint, b: _Footprint) -> bool:
     """Separating-axis test of two yawed rectangles ``(centre xy, half edges, yaw [rad])``."""
     (ca, ha, ya), (cb, hb, yb) = a, b
     axes_a = np.array([[math.cos(ya), math.sin(ya)], [-math.sin(ya), math.cos(ya)]])
@@ -260,7 +278,8 @@ def _rectangles_overlap(a, b) -> bool:
     return True
 
 
-def _place_tasks(b: _Builder, count: int) -> list[np.ndarray]:
+def _place_tasks(b: _Builder, count: int) -> list[NDArray[np.float64]]:
+    objects: list[NDArray[np.float64]]
     rng, objects = b.rng, []
     for _ in range(count):
         for _ in range(PLACEMENT_TRIES):
@@ -271,7 +290,7 @@ def _place_tasks(b: _Builder, count: int) -> list[np.ndarray]:
     return objects
 
 
-def _support(b: _Builder, i: int, p: np.ndarray) -> dict:
+def _support(b: _Builder, i: int, p: NDArray[np.float64]) -> dict[str, Any]:
     """A table under the object, its top ``SUPPORT_GAP`` below it, the object within its top."""
     rng = b.rng
     for _ in range(PLACEMENT_TRIES):
@@ -290,7 +309,8 @@ def _support(b: _Builder, i: int, p: np.ndarray) -> dict:
                 "support",
                 footprint=True,
             )
-    # Beyond hope of a yawed table: an axis-aligned one centred under the object always fits the room.
+    # Beyond hope of a yawed table: an axis-aligned one centred under the object always fits the
+    # room.
     height = p[2] - SUPPORT_GAP
     return b.add(
         f"table-{i + 1}",
@@ -302,7 +322,9 @@ def _support(b: _Builder, i: int, p: np.ndarray) -> dict:
     )
 
 
-def _clutter(b: _Builder, i: int, p: np.ndarray, table: dict, count: int, squeeze: float) -> int:
+def _clutter(
+    b: _Builder, i: int, p: NDArray[np.float64], table: dict[str, Any], count: int, squeeze: float
+) -> int:
     """Up to ``count`` small boxes on the object's table, outside its shape cone shrunk by
     ``1 - squeeze``."""
     rng, made = b.rng, 0
@@ -324,7 +346,7 @@ def _clutter(b: _Builder, i: int, p: np.ndarray, table: dict, count: int, squeez
             # standing on the table: its centre over the table top
             if box_distances(np.array([[c[0], c[1], Ct[0, 2]]]), Ct, Ht, Yt)[0, 0] > 0.0:
                 continue
-            box = {
+            box: dict[str, Any] = {
                 "center": [_mm(x) for x in c],
                 "size": [_mm(edge[0]), _mm(edge[1]), _mm(height)],
                 "yaw_deg": round(yaw, 1),
@@ -342,12 +364,14 @@ def _clutter(b: _Builder, i: int, p: np.ndarray, table: dict, count: int, squeez
     return made
 
 
-def _far_from(b: _Builder, boxes: list[dict], points: np.ndarray, clear: float) -> bool:
+def _far_from(
+    b: _Builder, boxes: list[dict[str, Any]], points: NDArray[np.float64], clear: float
+) -> bool:
     C, H, Y = b.arrays(boxes)
     return bool(box_distances(points, C, H, Y).min() >= clear)
 
 
-def _rest(b: _Builder, need: float) -> np.ndarray | None:
+def _rest(b: _Builder, need: float) -> NDArray[np.float64] | None:
     """A start or end: ``need`` from every box, ``r_S`` and a cell from the walls."""
     rng, wall = b.rng, b.params.r_S + RESOLUTION
     for _ in range(PLACEMENT_TRIES * 4):
@@ -360,7 +384,12 @@ def _rest(b: _Builder, need: float) -> np.ndarray | None:
 
 
 def _furniture(
-    b: _Builder, kind: str, k: int, protected: np.ndarray, rests: np.ndarray, need: float
+    b: _Builder,
+    kind: str,
+    k: int,
+    protected: NDArray[np.float64],
+    rests: NDArray[np.float64],
+    need: float,
 ) -> bool:
     """One screen, shelf or pillar (named ``kind-k``) clear of the tasks and the rests."""
     rng = b.rng
@@ -386,7 +415,8 @@ def _furniture(
             parts = [
                 (f"screen-{k}", (xy[0], xy[1], 0.5 * height), (length, 0.05, height), yaw, "screen")
             ]
-        else:  # a shelf against a wall: two sides and three or four boards, its length along the wall
+        else:  # a shelf against a wall: two sides and three or four boards, its length along
+            # the wall
             length, depth, height = rng.uniform(1.0, 2.0), 0.35, rng.uniform(1.4, 2.0)
             wall = int(rng.integers(4))  # +y, +x, -y, -x
             normal = (1, 0, 1, 0)[wall]  # the axis the wall is normal to
@@ -430,7 +460,7 @@ def _furniture(
                 )
         if not b.inside_room(xy, half, yaw) or not b.free_footprint(xy, half, yaw):
             continue
-        boxes = [
+        boxes: list[dict[str, Any]] = [
             {"center": [_mm(x) for x in c_], "size": [_mm(x) for x in s_], "yaw_deg": round(y_, 1)}
             for _, c_, s_, y_, _ in parts
         ]
@@ -463,7 +493,8 @@ def generate_scene(
         raise ValueError(f"density {density} is not within [0, 1]")
     if room is not None and not ROOM_WIDTH_LIMITS[0] <= room <= ROOM_WIDTH_LIMITS[1]:
         raise ValueError(
-            f"room width {room} m is not within {ROOM_WIDTH_LIMITS[0]:g} to {ROOM_WIDTH_LIMITS[1]:g} m"
+            f"room width {room} m is not within {ROOM_WIDTH_LIMITS[0]:g} to "
+            f"{ROOM_WIDTH_LIMITS[1]:g} m"
         )
     if not 1 <= max_tasks <= 4:
         raise ValueError(f"max_tasks {max_tasks} is not within 1 to 4")
@@ -473,7 +504,7 @@ def generate_scene(
     # not reshuffle what the others produce.
     d = round(float(rng.uniform(0.0, 1.0)), 2)
     d = d if density is None else float(density)
-    width = tuple(_mm(rng.uniform(*ROOM_WIDTH)) for _ in range(2))
+    width: tuple[float, float] = (_mm(rng.uniform(*ROOM_WIDTH)), _mm(rng.uniform(*ROOM_WIDTH)))
     width = width if room is None else (_mm(room), _mm(room))
     b = _Builder(rng, width, params)
     n_tasks = int(rng.integers(1, max_tasks + 1))
@@ -527,8 +558,10 @@ def generate_scene(
         "format": SCENE_FORMAT,
         "title": f"Generated scene {index} (seed {seed}, density {d:.2f})",
         "description": (
-            f"{GENERATOR}: {counts['tasks']} task(s) ({counts['picks']} pick, {counts['places']} place), "
-            f"{counts['screens']} screen(s), {counts['shelves']} shelf(s), {counts['pillars']} pillar(s), "
+            f"{GENERATOR}: {counts['tasks']} task(s) ({counts['picks']} pick, "
+            f"{counts['places']} place), "
+            f"{counts['screens']} screen(s), {counts['shelves']} shelf(s), "
+            f"{counts['pillars']} pillar(s), "
             f"{clutter} clutter box(es) near the objects, in a {width[0]:g} m x {width[1]:g} m x "
             f"{ROOM_HEIGHT:g} m room."
         ),

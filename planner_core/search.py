@@ -20,18 +20,20 @@ first real query does not pay the compile (about 1.5 s, 0.25 s from the on-disk 
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Literal, Sequence, overload
 
 import numpy as np
 from numba import njit
+from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage
 
 from planner_core.errors import Margin, PlanningError, names_list, point_words
 from planner_core.grid import OccupancyGrid
 
 
-def _neighbour_table() -> tuple[np.ndarray, np.ndarray]:
-    offs, costs = [], []
+def _neighbour_table() -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    offs: list[tuple[int, int, int]] = []
+    costs: list[float] = []
     for dx in (-1, 0, 1):
         for dy in (-1, 0, 1):
             for dz in (-1, 0, 1):
@@ -53,12 +55,19 @@ _OFFSETS, _COSTS = _neighbour_table()
 
 
 @njit(cache=True, inline="always")
-def _before(hf, hh, a, b):
-    return hf[a] < hf[b] or (hf[a] == hf[b] and hh[a] < hh[b])
+def _before(hf: NDArray[np.float64], hh: NDArray[np.float64], a: int, b: int) -> bool:
+    return bool(hf[a] < hf[b] or (hf[a] == hf[b] and hh[a] < hh[b]))
 
 
 @njit(cache=True, inline="always")
-def _swap(hn, hf, hh, pos, a, b):
+def _swap(
+    hn: NDArray[np.int64],
+    hf: NDArray[np.float64],
+    hh: NDArray[np.float64],
+    pos: NDArray[np.int64],
+    a: int,
+    b: int,
+) -> None:
     na = hn[a]
     nb = hn[b]
     hn[a] = nb
@@ -74,7 +83,13 @@ def _swap(hn, hf, hh, pos, a, b):
 
 
 @njit(cache=True)
-def _sift_up(hn, hf, hh, pos, t):
+def _sift_up(
+    hn: NDArray[np.int64],
+    hf: NDArray[np.float64],
+    hh: NDArray[np.float64],
+    pos: NDArray[np.int64],
+    t: int,
+) -> None:
     while t > 0:
         p = (t - 1) >> 1
         if _before(hf, hh, t, p):
@@ -85,7 +100,14 @@ def _sift_up(hn, hf, hh, pos, t):
 
 
 @njit(cache=True)
-def _sift_down(hn, hf, hh, pos, t, size):
+def _sift_down(
+    hn: NDArray[np.int64],
+    hf: NDArray[np.float64],
+    hh: NDArray[np.float64],
+    pos: NDArray[np.int64],
+    t: int,
+    size: int,
+) -> None:
     while True:
         c = 2 * t + 1
         if c >= size:
@@ -103,7 +125,9 @@ def _sift_down(hn, hf, hh, pos, t, size):
 
 
 @njit(cache=True)
-def _move_allowed(free, i, j, k, dx, dy, dz, corner_cutting):
+def _move_allowed(
+    free: NDArray[np.bool_], i: int, j: int, k: int, dx: int, dy: int, dz: int, corner_cutting: bool
+) -> bool:
     if corner_cutting:
         return True
     # Every cell of the cube spanned by the move (the target is checked by the caller).
@@ -124,8 +148,20 @@ def _move_allowed(free, i, j, k, dx, dy, dz, corner_cutting):
 
 
 @njit(cache=True)
-def _astar_kernel(free, si, sj, sk, gi, gj, gk, offsets, costs, corner_cutting):
-    """Returns ((k, 3) int64 path, number of expanded nodes); the path is empty when none exists."""
+def _astar_kernel(
+    free: NDArray[np.bool_],
+    si: int,
+    sj: int,
+    sk: int,
+    gi: int,
+    gj: int,
+    gk: int,
+    offsets: NDArray[np.int64],
+    costs: NDArray[np.float64],
+    corner_cutting: bool,
+) -> tuple[NDArray[np.int64], int]:
+    """Returns ((k, 3) int64 path, number of expanded nodes); the path is empty when none
+    exists."""
     nx, ny, nz = free.shape
     n = nx * ny * nz
     g = np.full(n, np.inf)
@@ -224,20 +260,37 @@ def _astar_kernel(free, si, sj, sk, gi, gj, gk, offsets, costs, corner_cutting):
     return path, expanded
 
 
-def _check_cell(free: np.ndarray, idx: Sequence[int], what: str) -> tuple[int, int, int]:
+def _check_cell(free: NDArray[np.bool_], idx: Sequence[int], what: str) -> tuple[int, int, int]:
     t = tuple(int(v) for v in idx)
     if len(t) != 3 or not all(0 <= t[d] < free.shape[d] for d in range(3)):
         raise ValueError(f"astar: {what} cell {t} is outside the grid of shape {free.shape}")
-    return t  # type: ignore[return-value]
+    return t[0], t[1], t[2]
 
 
+@overload
 def astar(
-    free: np.ndarray,
+    free: NDArray[np.bool_],
+    start: Sequence[int],
+    goal: Sequence[int],
+    corner_cutting: bool = False,
+    return_expanded: Literal[False] = False,
+) -> NDArray[np.int64] | None: ...
+@overload
+def astar(
+    free: NDArray[np.bool_],
+    start: Sequence[int],
+    goal: Sequence[int],
+    corner_cutting: bool = False,
+    *,
+    return_expanded: Literal[True],
+) -> tuple[NDArray[np.int64] | None, int]: ...
+def astar(
+    free: NDArray[np.bool_],
     start: Sequence[int],
     goal: Sequence[int],
     corner_cutting: bool = False,
     return_expanded: bool = False,
-):
+) -> NDArray[np.int64] | None | tuple[NDArray[np.int64] | None, int]:
     """Minimal-cost 26-connected path on ``free`` from cell ``start`` to cell ``goal``.
 
     Returns a (k, 3) int64 array of cell indices, ``start`` first and ``goal`` last, or None when
@@ -258,8 +311,9 @@ def astar(
     return (out, int(expanded)) if return_expanded else out
 
 
-def path_cost(path_idx: np.ndarray) -> float:
-    """Length of a cell path in cells (sum of the step lengths); multiply by the resolution for metres."""
+def path_cost(path_idx: ArrayLike) -> float:
+    """Length of a cell path in cells (sum of the step lengths); multiply by the resolution for
+    metres."""
     p = np.asarray(path_idx, dtype=float)
     if len(p) < 2:
         return 0.0
@@ -269,7 +323,7 @@ def path_cost(path_idx: np.ndarray) -> float:
 # --------------------------------------------------------------------------- pruning
 
 
-def prune_path(points: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+def prune_path(points: ArrayLike, tol: float = 1e-9) -> NDArray[np.float64]:
     """Keep only the corner points of a polyline (k, 3): start, end and every point where the
     direction changes. Repeated consecutive points are dropped. ``tol`` bounds the sine of the
     turn angle treated as straight."""
@@ -300,7 +354,9 @@ def prune_path(points: np.ndarray, tol: float = 1e-9) -> np.ndarray:
 
 
 @njit(cache=True)
-def _segment_free(free, ax, ay, az, bx, by, bz):
+def _segment_free(
+    free: NDArray[np.bool_], ax: float, ay: float, az: float, bx: float, by: float, bz: float
+) -> bool:
     """True when every cell touched by the segment a-b (continuous cell coordinates, cell (i,j,k)
     spanning [i, i+1) etc.) is free. Conservative: samples every 1/4 cell and checks all cells
     meeting a cube of half edge 1/8 around each sample, whose union covers the segment."""
@@ -336,7 +392,7 @@ def _segment_free(free, ax, ay, az, bx, by, bz):
 
 
 @njit(cache=True)
-def _shortcut_kernel(free, path):
+def _shortcut_kernel(free: NDArray[np.bool_], path: NDArray[np.int64]) -> NDArray[np.int64]:
     n = path.shape[0]
     keep = np.empty(n, np.int64)
     m = 0
@@ -365,7 +421,7 @@ def _shortcut_kernel(free, path):
     return out
 
 
-def shortcut(free: np.ndarray, path_idx: np.ndarray) -> np.ndarray:
+def shortcut(free: NDArray[np.bool_], path_idx: ArrayLike) -> NDArray[np.int64]:
     """Line-of-sight shortcut of a cell path (k, 3): greedily joins each kept cell to the farthest
     later cell whose straight centre-to-centre segment touches only free cells. Returns the kept
     cells (m, 3), first and last included. Consecutive A* cells (without corner cutting) always
@@ -373,7 +429,8 @@ def shortcut(free: np.ndarray, path_idx: np.ndarray) -> np.ndarray:
     p = np.ascontiguousarray(path_idx, dtype=np.int64).reshape(-1, 3)
     if len(p) <= 2:
         return p.copy()
-    return _shortcut_kernel(np.ascontiguousarray(free, dtype=np.bool_), p)
+    kept: NDArray[np.int64] = _shortcut_kernel(np.ascontiguousarray(free, dtype=np.bool_), p)
+    return kept
 
 
 # --------------------------------------------------------------------------- legs
@@ -381,13 +438,13 @@ def shortcut(free: np.ndarray, path_idx: np.ndarray) -> np.ndarray:
 
 def plan_legs(
     grid: OccupancyGrid,
-    free_inflated: np.ndarray,
+    free_inflated: NDArray[np.bool_],
     waypoints: Sequence[Sequence[float]],
     labels: Sequence[str],
     robot_radius: float | Margin | None = None,
     use_shortcut: bool = True,
     corner_cutting: bool = False,
-) -> list[np.ndarray]:
+) -> list[NDArray[np.float64]]:
     """A path for each consecutive pair of ``waypoints`` (world points [m]).
 
     ``free_inflated`` is the (nx, ny, nz) free-space mask the search runs on (True = free), e.g.
@@ -411,8 +468,8 @@ def plan_legs(
             f"plan_legs: free mask of shape {free_inflated.shape} for a grid of shape {grid.shape}"
         )
     free = np.ascontiguousarray(free_inflated, dtype=np.bool_)
-    cells = [None] * len(pts)
-    legs: list[np.ndarray] = []
+    cells: list[tuple[int, int, int] | None] = [None] * len(pts)
+    legs: list[NDArray[np.float64]] = []
     for leg in range(len(pts) - 1):
         a, b = leg, leg + 1
         for w in (a, b):
@@ -420,7 +477,9 @@ def plan_legs(
                 cells[w] = _waypoint_cell(
                     grid, free, pts[w], labels[a], labels[b], labels[w], leg, robot_radius
                 )
-        path = astar(free, cells[a], cells[b], corner_cutting=corner_cutting)
+        ca, cb = cells[a], cells[b]
+        assert ca is not None and cb is not None  # both ends' cells were set just above
+        path = astar(free, ca, cb, corner_cutting=corner_cutting)
         if path is None:
             raise _disconnected_error(grid, free, pts, cells, labels, a, b, leg, robot_radius)
         if use_shortcut:
@@ -434,9 +493,10 @@ def plan_legs(
     return legs
 
 
-def _where(label: str, p: np.ndarray) -> str:
-    """A waypoint in a message: its label and, unless the label holds them, its coordinates [m]."""
-    return label if "[" in label else f"{label} {_fmt(p)}"
+def _where(label: str, p: NDArray[np.float64]) -> str:
+    """A waypoint in a message: its label and, unless the label holds them, its coordinates
+    [m]."""
+    return label if "[" in label else f"{label} {point_words(p)}"
 
 
 def _margin_words(robot_radius: float | Margin | None) -> str:
@@ -445,8 +505,8 @@ def _margin_words(robot_radius: float | Margin | None) -> str:
 
 def _waypoint_cell(
     grid: OccupancyGrid,
-    free: np.ndarray,
-    p: np.ndarray,
+    free: NDArray[np.bool_],
+    p: NDArray[np.float64],
     la: str,
     lb: str,
     lw: str,
@@ -462,7 +522,8 @@ def _waypoint_cell(
         out = float(np.max(np.maximum(lo - p, p - hi)))
         raise PlanningError(
             "path",
-            f"{head}: {where} is outside the room {_fmt(lo)} .. {_fmt(hi)} (by {out:.3f} m)",
+            f"{head}: {where} is outside the room {point_words(lo)} .. {point_words(hi)} "
+            f"(by {out:.3f} m)",
             point=point,
             details={**details, "outside_by": out},
         )
@@ -475,7 +536,8 @@ def _waypoint_cell(
             why = f'{where} is inside obstacle "{name}" ({-dist:.3f} m deep)'
         else:
             why = (
-                f'{where} is {dist:.3f} m from obstacle "{name}", in a {grid.resolution:g} m grid cell the '
+                f'{where} is {dist:.3f} m from obstacle "{name}", in a {grid.resolution:g} m grid '
+                "cell the "
                 "obstacle overlaps (the search runs on whole cells)"
             )
         raise PlanningError(
@@ -496,10 +558,13 @@ def _waypoint_cell(
                     f'{where} is {dist:.3f} m from obstacle "{name}", closer than '
                     f"{_margin_words(robot_radius)}{short}"
                 )
-            else:  # blocked by the cell-centre inflation, which can reach up to half a cell further
+            else:  # blocked by the cell-centre inflation, which can reach up to half a cell
+                # further
                 why = (
-                    f'{where} is {dist:.3f} m from obstacle "{name}", clear of {_margin_words(robot_radius)}, but '
-                    f"the centre of its {grid.resolution:g} m grid cell is not (the search runs on cell centres): "
+                    f'{where} is {dist:.3f} m from obstacle "{name}", clear of '
+                    f"{_margin_words(robot_radius)}, but "
+                    f"the centre of its {grid.resolution:g} m grid cell is not (the search runs on "
+                    f"cell centres): "
                     f"move it up to {grid.half_diagonal:.3f} m further away"
                 )
             raise PlanningError(
@@ -524,10 +589,10 @@ def _waypoint_cell(
 
 def _disconnected_error(
     grid: OccupancyGrid,
-    free: np.ndarray,
-    pts,
-    cells,
-    labels,
+    free: NDArray[np.bool_],
+    pts: Sequence[NDArray[np.float64]],
+    cells: Sequence[tuple[int, int, int] | None],
+    labels: Sequence[str],
     a: int,
     b: int,
     leg: int,
@@ -543,7 +608,8 @@ def _disconnected_error(
     ):  # joined only through diagonal gaps a move may not squeeze through (no corner cutting)
         return PlanningError(
             "path",
-            f"{head}: the free space{radius} joins {_where(labels[a], pts[a])} and {_where(labels[b], pts[b])} "
+            f"{head}: the free space{radius} joins {_where(labels[a], pts[a])} and "
+            f"{_where(labels[b], pts[b])} "
             f"only through diagonal gaps narrower than a {grid.resolution:g} m cell",
             point=tuple(float(x) for x in pts[b]),
             details={"leg": leg},
@@ -567,8 +633,10 @@ def _disconnected_error(
         else (pts[enclosed], pts[enclosed])
     )
     why = (
-        f"{_where(labels[enclosed], pts[enclosed])} is enclosed{by}{radius}: its free region ({int(region.sum())} "
-        f"cells, from {_fmt(lo)} to {_fmt(hi)}) is not connected to {_where(labels[other], pts[other])}"
+        f"{_where(labels[enclosed], pts[enclosed])} is enclosed{by}{radius}: its free region "
+        f"({int(region.sum())} "
+        f"cells, from {point_words(lo)} to {point_words(hi)}) is not connected to "
+        f"{_where(labels[other], pts[other])}"
     )
     return PlanningError(
         "path",
@@ -584,9 +652,10 @@ def _disconnected_error(
 
 
 def _enclosing_obstacles(
-    grid: OccupancyGrid, free: np.ndarray, region: np.ndarray, limit: int = 50
+    grid: OccupancyGrid, free: NDArray[np.bool_], region: NDArray[np.bool_], limit: int = 50
 ) -> list[str]:
-    """Names of the obstacles nearest to the blocked cells around ``region``, most frequent first."""
+    """Names of the obstacles nearest to the blocked cells around ``region``, most frequent
+    first."""
     if len(grid.obstacle_names) == 0:
         return []
     rim = ndimage.binary_dilation(region, structure=np.ones((3, 3, 3), dtype=bool)) & ~free
@@ -612,7 +681,5 @@ def warm_up() -> int:
     free[1, 1, 1] = False
     for cc in (False, True):
         p = astar(free, (0, 0, 0), (2, 2, 2), corner_cutting=cc)
+    assert p is not None  # the corners of the grid are joined around its blocked centre
     return len(shortcut(free, p))
-
-
-_fmt = point_words

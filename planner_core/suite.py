@@ -27,7 +27,8 @@ import uuid
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable
+from types import FrameType
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator, TypedDict
 
 from . import __version__
 from .errors import SceneError
@@ -37,14 +38,31 @@ from .scene import load_scene, parse_scene, save_scene, scene_to_dict
 from .scenegen import GENERATOR, ROOM_WIDTH_LIMITS, generate_scene
 from .suite_journal import Journal, SuiteError, check_results_file, checksum, write_results
 
+if TYPE_CHECKING:
+    from distributed import LocalCluster
+
+    from .errors import Failure
+    from .plan import Plan
+
 log = logging.getLogger(__name__)
 
-ABLATIONS = {"avoidance": {"avoidance": False}, "base-helps": {"base_helps": False}}
+
+class PlanSwitches(TypedDict, total=False):
+    """Keyword arguments of ``pipeline.plan`` that an ablation sets."""
+
+    avoidance: bool
+    base_helps: bool
+
+
+ABLATIONS: dict[str, PlanSwitches] = {
+    "avoidance": {"avoidance": False},
+    "base-helps": {"base_helps": False},
+}
 """What ``--ablate NAME`` switches off: keyword arguments of ``pipeline.plan``."""
 NO_SWITCH = {
     "shape-model": "the planner has no switch for its near-task shape model (rotor disk plus shape "
-    "polyhedron instead of the flying sphere): neither pipeline.plan nor Params offers one, so it cannot "
-    "be ablated without changing the planner"
+    "polyhedron instead of the flying sphere): neither pipeline.plan nor Params offers one, so it "
+    "cannot be ablated without changing the planner"
 }
 MAX_SCENES = 100_000
 MAX_RECORDS = 1_000_000
@@ -76,7 +94,7 @@ class SuiteOptions:
     seed: int = 0
     scenes: tuple[str, ...] = ()
     ablate: tuple[str, ...] = ()
-    sweeps: tuple[tuple[str, tuple], ...] = ()
+    sweeps: tuple[tuple[str, tuple[Any, ...]], ...] = ()
     workers: int | None = None
     scheduler: str | None = None
     density: float | None = None
@@ -117,7 +135,7 @@ def parse_ablations(text: str) -> tuple[str, ...]:
     return tuple(names)
 
 
-def parse_sweep(text: str) -> tuple[str, tuple]:
+def parse_sweep(text: str) -> tuple[str, tuple[Any, ...]]:
     """``r_S=0.4,0.5`` -> ``("r_S", (0.4, 0.5))``, each value of the parameter's type and within its
     range (``Params``); ``SuiteError`` naming the problem otherwise."""
     name, eq, values = text.partition("=")
@@ -135,7 +153,7 @@ def parse_sweep(text: str) -> tuple[str, tuple]:
             "r_S, base_v_max, alpha)",
         )
     kind = fields[name].annotation
-    out = []
+    out: list[Any] = []
     for raw in (v.strip() for v in values.split(",")):
         try:
             value: Any = int(raw) if kind is int else float(raw) if kind is float else raw
@@ -165,7 +183,7 @@ def _validation_words(e: Exception) -> str:
 
 
 def configurations(
-    ablate: Iterable[str], sweeps: Iterable[tuple[str, tuple]]
+    ablate: Iterable[str], sweeps: Iterable[tuple[str, tuple[Any, ...]]]
 ) -> list[Configuration]:
     """The full planner and each ablation, at every point of the sweeps' cartesian product; each
     point validated as a whole (``Params``: ``base_a_max`` below ``gravity`` and the like)."""
@@ -204,11 +222,12 @@ def identity(opts: SuiteOptions) -> dict[str, Any]:
 
 
 def _scenes(opts: SuiteOptions) -> list[dict[str, Any]]:
-    """Every scene of the suite, generated or read, as ``{"id", "scene", "meta", "source", "file"}``;
-    a file that does not validate stops everything (``SceneError``) before any planning."""
+    """Every scene of the suite, generated or read, as ``{"id", "scene", "meta", "source",
+    "file"}``; a file that does not validate stops everything (``SceneError``) before any
+    planning."""
     from .bundled import resolve_scene
 
-    out = []
+    out: list[dict[str, Any]] = []
     for i in range(opts.n):
         g = generate_scene(
             opts.seed, i, density=opts.density, room=opts.room, max_tasks=opts.max_tasks
@@ -241,10 +260,10 @@ def _scenes(opts: SuiteOptions) -> list[dict[str, Any]]:
     return out
 
 
-def work_items(scenes: list[dict], configs: list[Configuration]) -> list[dict[str, Any]]:
+def work_items(scenes: list[dict[str, Any]], configs: list[Configuration]) -> list[dict[str, Any]]:
     """One item per scene and configuration, in that order; each scene validated with each
     configuration's overrides before any work (a sweep value a scene cannot take is bad input)."""
-    items = []
+    items: list[dict[str, Any]] = []
     for s in scenes:
         base = scene_to_dict(s["scene"])
         for c in configs:
@@ -313,10 +332,10 @@ def _r(x: Any, digits: int = STATS_DIGITS) -> Any:
     return None if x is None else round(float(x), digits)
 
 
-def record_of(item: dict[str, Any], p) -> dict[str, Any]:
+def record_of(item: dict[str, Any], p: Plan) -> dict[str, Any]:
     """The record of plan ``p`` of ``item`` (JSON-ready; SI units: s, m; ms in ``timing``)."""
     q = p.quality or {}
-    v = p.verification or {}
+    v: dict[str, Any] = p.verification or {}
     f = p.failure
     mans = p.manipulations
     helped = sum(str(m.base_choice.get("reason", "")).startswith("base helps") for m in mans)
@@ -402,7 +421,7 @@ _CAUSES = {
 }
 
 
-def failure_cause(f) -> str:
+def failure_cause(f: Failure) -> str:
     """A short cause category of failure ``f`` within its stage, for the histogram."""
     if f.details.get("internal"):
         return "internal error"
@@ -418,7 +437,7 @@ def failure_cause(f) -> str:
 
 # --------------------------------------------------------------------------- running
 @contextmanager
-def _interrupts_noted():
+def _interrupts_noted() -> Iterator[Callable[[], BaseException | None]]:
     """Within the block, note SIGTERM and SIGINT (and let the handlers already installed act on
     them: ``output.terminate_cleanly``'s raises ``Terminated``, Python's raises
     ``KeyboardInterrupt``). Yields a function returning the exception to raise for a signal that
@@ -429,9 +448,11 @@ def _interrupts_noted():
     if threading.current_thread() is not threading.main_thread():
         yield lambda: None
         return
-    olds = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT)}
+    olds: dict[int, Callable[[int, FrameType | None], Any] | int | None] = {
+        sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT)
+    }
 
-    def noted(signum, frame):
+    def noted(signum: int, frame: FrameType | None) -> None:
         seen.append(signum)
         old = olds[signum]
         if callable(old):
@@ -459,7 +480,7 @@ def _interrupts_noted():
                 signal.signal(sig, old)
 
 
-def _serial(items: list[dict], on_record: Callable[[dict], None]) -> list[str]:
+def _serial(items: list[dict[str, Any]], on_record: Callable[[dict[str, Any]], None]) -> list[str]:
     _warm()
     with _interrupts_noted() as interrupted:
         for item in items:
@@ -472,7 +493,8 @@ def _serial(items: list[dict], on_record: Callable[[dict], None]) -> list[str]:
 
 
 def _reachable(address: str) -> None:
-    """Refuse at once (``SuiteError``) a scheduler nobody listens at, rather than wait for a timeout."""
+    """Refuse at once (``SuiteError``) a scheduler nobody listens at, rather than wait for a
+    timeout."""
     if not address.startswith("tcp://"):
         raise SuiteError("--scheduler", f"{address!r}: give tcp://HOST:PORT")
     host, _, port = address[len("tcp://") :].rpartition(":")
@@ -485,7 +507,7 @@ def _reachable(address: str) -> None:
         raise SuiteError("--scheduler", f"{address}: cannot connect: {e.strerror or e}") from None
 
 
-def local_cluster(workers: int):
+def local_cluster(workers: int) -> LocalCluster:
     """A Dask ``LocalCluster`` of ``workers`` processes (one thread each) bound to 127.0.0.1 only,
     no dashboard; close it (or use it as a context manager)."""
     import dask
@@ -494,7 +516,7 @@ def local_cluster(workers: int):
     # The workers' statistical profiler samples the running task's stack every 10 ms: on the
     # planner's deep Python stacks that made each plan about 25 % slower than in one process.
     with dask.config.set({"distributed.worker.profile.enabled": False}):
-        return LocalCluster(
+        return LocalCluster(  # type: ignore[no-untyped-call]  # distributed leaves it unannotated
             n_workers=workers,
             threads_per_worker=1,
             processes=True,
@@ -506,7 +528,10 @@ def local_cluster(workers: int):
 
 
 def _dask(
-    items: list[dict], on_record: Callable[[dict], None], workers: int | None, scheduler: str | None
+    items: list[dict[str, Any]],
+    on_record: Callable[[dict[str, Any]], None],
+    workers: int | None,
+    scheduler: str | None,
 ) -> list[str]:
     """Plan ``items`` on Dask: a local cluster of ``workers`` started and stopped here, or the
     cluster at ``scheduler``. At most a few items per worker thread are in flight (memory stays
@@ -522,7 +547,10 @@ def _dask(
     cluster = None if scheduler is not None else local_cluster(workers or 1)
     try:
         try:
-            client = Client(scheduler if cluster is None else cluster, timeout="30s")
+            # distributed leaves Client, nthreads, as_completed and add unannotated
+            client = Client(  # type: ignore[no-untyped-call]
+                scheduler if cluster is None else cluster, timeout="30s"
+            )
         except (OSError, TimeoutError) as e:
             raise SuiteError("--scheduler", f"{scheduler}: {e}") from None
         with client:
@@ -548,16 +576,16 @@ def _dask(
                     "--scheduler",
                     f"workers run another planner version ({wrong}); this is {__version__}",
                 )
-            threads = max(1, sum(client.nthreads().values()))
+            threads = max(1, sum(client.nthreads().values()))  # type: ignore[no-untyped-call]
             todo = iter(items)
-            pending = as_completed()
+            pending = as_completed()  # type: ignore[no-untyped-call]
             for item in itertools.islice(todo, 2 * threads + 2):
-                pending.add(
+                pending.add(  # type: ignore[no-untyped-call]
                     client.submit(
                         plan_record, item, key=f"suite-{item['key']}", pure=False, retries=1
                     )
                 )
-            errors = []
+            errors: list[str] = []
             for fut in pending:
                 try:
                     on_record(fut.result())
@@ -569,7 +597,7 @@ def _dask(
                     fut.release()
                 nxt = next(todo, None)
                 if nxt is not None:
-                    pending.add(
+                    pending.add(  # type: ignore[no-untyped-call]
                         client.submit(
                             plan_record, nxt, key=f"suite-{nxt['key']}", pure=False, retries=1
                         )
@@ -580,8 +608,9 @@ def _dask(
             cluster.close()
 
 
-def _write_scenes(folder: Path, scenes: list[dict]) -> None:
-    """The generated scenes as ordinary scene files (rewritten only when different), for the studio."""
+def _write_scenes(folder: Path, scenes: list[dict[str, Any]]) -> None:
+    """The generated scenes as ordinary scene files (rewritten only when different), for the
+    studio."""
     import json
 
     (folder / "scenes").mkdir(exist_ok=True)
@@ -599,7 +628,8 @@ def _write_scenes(folder: Path, scenes: list[dict]) -> None:
 
 
 def check_out_folder(out: str) -> Path:
-    """``--out DIR``: a folder that exists or can be made (its parent exists), and we may write in."""
+    """``--out DIR``: a folder that exists or can be made (its parent exists), and we may write
+    in."""
     from .output import check_output_path
 
     if not out:
@@ -616,7 +646,8 @@ def check_out_folder(out: str) -> Path:
 
 
 def run_suite(opts: SuiteOptions) -> SuiteOutcome:
-    """Everything of ``aerial-pnp suite``: validate, plan what the journal lacks, write the files."""
+    """Everything of ``aerial-pnp suite``: validate, plan what the journal lacks, write the
+    files."""
     from .progress import Progress
     from .suite_report import write_report
     from .suite_summary import summarise
@@ -635,7 +666,7 @@ def run_suite(opts: SuiteOptions) -> SuiteOutcome:
     items = work_items(scenes, configs)
     folder = check_out_folder(str(opts.out))
     ident = identity(opts)
-    notes = []
+    notes: list[str] = []
     t0, load0 = time.perf_counter(), os.getloadavg()
     check_results_file(
         folder, ident, move=False
@@ -660,7 +691,7 @@ def run_suite(opts: SuiteOptions) -> SuiteOutcome:
         with Progress(len(items), "suite", enabled=opts.progress) as bar:
             bar.done = reused
 
-            def on_record(rec: dict) -> None:
+            def on_record(rec: dict[str, Any]) -> None:
                 journal.append(rec["key"], rec)
                 bar.step(f"{rec['scene']} {rec['configuration']}: {rec['status']}")
 

@@ -69,7 +69,7 @@ def _aside(path: Path) -> Path:
     return path.with_name(f"{path.name}.corrupt-{n}")
 
 
-def _identity_difference(theirs: dict, ours: dict) -> str:
+def _identity_difference(theirs: dict[str, Any], ours: dict[str, Any]) -> str:
     keys = sorted(set(theirs) | set(ours))
     return ", ".join(
         f"{k} {theirs.get(k)!r} (this run: {ours.get(k)!r})"
@@ -85,7 +85,7 @@ class Journal:
     def __init__(self, folder: Path, identity: dict[str, Any]):
         self.folder, self.identity = Path(folder), identity
         self.path = self.folder / JOURNAL_NAME
-        self.records: dict[str, dict] = {}
+        self.records: dict[str, dict[str, Any]] = {}
         self.notes: list[str] = []
         self._fd: int | None = None
         self._lock: int | None = None
@@ -111,7 +111,7 @@ class Journal:
             raise
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         if self._fd is not None:
             os.close(self._fd)
             self._fd = None
@@ -119,7 +119,7 @@ class Journal:
             os.close(self._lock)  # closing releases the flock
             self._lock = None
 
-    def _header(self) -> dict:
+    def _header(self) -> dict[str, Any]:
         body = {"format": JOURNAL_FORMAT, "identity": self.identity}
         return {**body, "sha256": checksum(body)}
 
@@ -137,8 +137,8 @@ class Journal:
         header = self._read_header(lines[0] if lines else tail)
         if tail and lines:
             self.notes.append(
-                f"{self.path}: dropped an unfinished last line ({len(tail)} bytes, a run killed while "
-                "writing it); that record is computed again"
+                f"{self.path}: dropped an unfinished last line ({len(tail)} bytes, a run killed "
+                "while writing it); that record is computed again"
             )
             with open(self.path, "r+b") as f:
                 f.truncate(len(data) - len(tail))
@@ -178,7 +178,7 @@ class Journal:
                 f"{len(kept)} record(s) that verify are kept, the rest computed again"
             )
 
-    def _read_header(self, raw: bytes) -> dict:
+    def _read_header(self, raw: bytes) -> dict[str, Any]:
         where = str(self.path)
         try:
             head = json.loads(raw.decode("utf-8"))
@@ -201,7 +201,8 @@ class Journal:
                 "its header fails its checksum (corrupted): nothing in it is trusted; move it "
                 "away (the suite then starts afresh) or choose another --out",
             )
-        return head["identity"]
+        identity: dict[str, Any] = head["identity"]
+        return identity
 
     def _read_record(self, raw: bytes) -> str | None:
         """Keep the record on line ``raw`` if it verifies; else say why not."""
@@ -228,8 +229,9 @@ class Journal:
         return None
 
     # ---------------------------------------------------------------- writing
-    def append(self, key: str, record: dict) -> None:
-        """One line, written in one ``write`` and fsync'd: after this returns the record survives a crash."""
+    def append(self, key: str, record: dict[str, Any]) -> None:
+        """One line, written in one ``write`` and fsync'd: after this returns the record survives a
+        crash."""
         line = (
             canonical(
                 {"key": key, "record": record, "sha256": checksum({"key": key, "record": record})}
@@ -269,8 +271,8 @@ def check_results_file(folder: Path, identity: dict[str, Any], move: bool = True
         aside = _aside(path)
         os.replace(path, aside)
         return (
-            f"{where}: fails its checksum (corrupted or edited), not trusted: kept as {aside.name}, rewritten "
-            "from the journal"
+            f"{where}: fails its checksum (corrupted or edited), not trusted: kept as "
+            f"{aside.name}, rewritten from the journal"
         )
     if data.get("identity") != identity:
         raise SuiteError(

@@ -9,7 +9,7 @@ from __future__ import annotations
 import html
 import math
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -19,14 +19,18 @@ from .suite_summary import DENSITY_BINS, planning_ms
 COLOURS = ("#1f6fb4", "#d62728", "#2a9d3a", "#9467bd", "#e07b00", "#8c564b", "#17becf", "#7f7f7f")
 W, H, PAD_L, PAD_B, PAD_T, PAD_R = 460, 260, 56, 40, 28, 12
 
-_CSS = """
-body{font:14px/1.45 system-ui,sans-serif;margin:24px auto;max-width:1000px;color:#222;padding:0 12px}
-h1{font-size:22px}h2{font-size:17px;margin-top:28px;border-bottom:1px solid #ddd}
-table{border-collapse:collapse;margin:8px 0;font-size:13px}td,th{border:1px solid #ddd;padding:3px 7px;text-align:right}
-th{background:#f4f4f4}td.l,th.l{text-align:left}.charts{display:flex;flex-wrap:wrap;gap:12px}
-svg{background:#fff;border:1px solid #e4e4e4}svg text{font:11px system-ui,sans-serif;fill:#333}
-.note{color:#555;font-size:13px}code{background:#f4f4f4;padding:0 3px}
-"""
+_CSS = (
+    "\n"
+    "body{font:14px/1.45 system-ui,sans-serif;margin:24px auto;max-width:1000px;color:#222;"
+    "padding:0 12px}\n"
+    "h1{font-size:22px}h2{font-size:17px;margin-top:28px;border-bottom:1px solid #ddd}\n"
+    "table{border-collapse:collapse;margin:8px 0;font-size:13px}"
+    "td,th{border:1px solid #ddd;padding:3px 7px;text-align:right}\n"
+    "th{background:#f4f4f4}td.l,th.l{text-align:left}.charts{display:flex;flex-wrap:wrap;gap:12px}\n"
+    "svg{background:#fff;border:1px solid #e4e4e4}"
+    "svg text{font:11px system-ui,sans-serif;fill:#333}\n"
+    ".note{color:#555;font-size:13px}code{background:#f4f4f4;padding:0 3px}\n"
+)
 
 
 def _e(x: Any) -> str:
@@ -60,25 +64,27 @@ class _Chart:
     def __init__(
         self,
         title: str,
-        xlim,
-        ylim,
+        xlim: tuple[float, float],
+        ylim: tuple[float, float],
         xlabel: str,
         ylabel: str,
         logy: bool = False,
-        xticks=None,
+        xticks: Sequence[float] | None = None,
         xlabels: Sequence[str] | None = None,
-    ):
+    ) -> None:
         self.logy = logy
         self.x0, self.x1 = xlim
         y0, y1 = ylim
         self.y0, self.y1 = (math.log10(y0), math.log10(y1)) if logy else (y0, y1)
         self.parts = [
-            f'<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" viewBox="0 0 {W} {H}">',
+            f'<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" '
+            f'viewBox="0 0 {W} {H}">',
             f'<text x="{W / 2}" y="16" text-anchor="middle" font-weight="bold">{_e(title)}</text>',
         ]
         px0, px1, py0, py1 = PAD_L, W - PAD_R, H - PAD_B, PAD_T
         self.parts.append(
-            f'<rect x="{px0}" y="{py1}" width="{px1 - px0}" height="{py0 - py1}" fill="none" stroke="#999"/>'
+            f'<rect x="{px0}" y="{py1}" width="{px1 - px0}" height="{py0 - py1}" fill="none" '
+            'stroke="#999"/>'
         )
         if logy:
             yt = [
@@ -116,21 +122,27 @@ class _Chart:
         v = math.log10(max(y, 10.0**self.y0)) if self.logy else y
         return (H - PAD_B) - (v - self.y0) / ((self.y1 - self.y0) or 1.0) * (H - PAD_B - PAD_T)
 
-    def line(self, pts, colour: str, label: str | None = None, k: int = 0) -> None:
-        pts = [(x, y) for x, y in pts if y is not None]
-        if pts:
-            d = " ".join(f"{self.fx(x):.1f},{self.fy(y):.1f}" for x, y in pts)
+    def line(
+        self,
+        pts: Iterable[tuple[float, float | None]],
+        colour: str,
+        label: str | None = None,
+        k: int = 0,
+    ) -> None:
+        kept = [(x, y) for x, y in pts if y is not None]
+        if kept:
+            d = " ".join(f"{self.fx(x):.1f},{self.fy(y):.1f}" for x, y in kept)
             self.parts.append(
                 f'<polyline points="{d}" fill="none" stroke="{colour}" stroke-width="2"/>'
             )
             self.parts += [
                 f'<circle cx="{self.fx(x):.1f}" cy="{self.fy(y):.1f}" r="3" fill="{colour}"/>'
-                for x, y in pts
+                for x, y in kept
             ]
         if label:
             self.legend(label, colour, k)
 
-    def dots(self, pts, colour: str) -> None:
+    def dots(self, pts: Iterable[tuple[float, float | None]], colour: str) -> None:
         self.parts += [
             f'<circle cx="{self.fx(x):.1f}" cy="{self.fy(y):.1f}" r="2.2" fill="{colour}" '
             'fill-opacity="0.45"/>'
@@ -139,7 +151,12 @@ class _Chart:
         ]
 
     def bars(
-        self, edges, counts, colour: str, width_frac: float = 1.0, offset: float = 0.0
+        self,
+        edges: Sequence[float],
+        counts: Sequence[float],
+        colour: str,
+        width_frac: float = 1.0,
+        offset: float = 0.0,
     ) -> None:
         for a, b, c in zip(edges[:-1], edges[1:], counts):
             if c <= 0:
@@ -154,7 +171,8 @@ class _Chart:
             )
 
     legend_low = False
-    """Legend in the lower left corner (where a success rate near 1 leaves room) instead of the upper."""
+    """Legend in the lower left corner (where a success rate near 1 leaves room) instead of the
+    upper."""
 
     def legend(self, label: str, colour: str, k: int) -> None:
         y = (H - PAD_B - 10 - 14 * k) if self.legend_low else PAD_T + 12 + 14 * k
@@ -175,7 +193,8 @@ def _hbar(title: str, items: list[tuple[str, int]], colour: str = COLOURS[1]) ->
     h = PAD_T + row * len(items) + 10
     top = max(c for _, c in items)
     out = [
-        f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{h}" viewBox="0 0 {width} {h}">',
+        f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{h}" '
+        f'viewBox="0 0 {width} {h}">',
         f'<text x="{width / 2}" y="16" text-anchor="middle" font-weight="bold">{_e(title)}</text>',
     ]
     for i, (label, c) in enumerate(items):
@@ -189,14 +208,14 @@ def _hbar(title: str, items: list[tuple[str, int]], colour: str = COLOURS[1]) ->
     return "".join(out) + "</svg>"
 
 
-def _by_conf(records: list[dict]) -> dict[str, list[dict]]:
-    out: dict[str, list[dict]] = {}
+def _by_conf(records: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
+    out: dict[str, list[dict[str, Any]]] = {}
     for r in records:
         out.setdefault(r["configuration"], []).append(r)
     return out
 
 
-def _density_charts(summary: dict, by_conf: dict[str, list[dict]]) -> list[str]:
+def _density_charts(summary: dict[str, Any], by_conf: dict[str, list[dict[str, Any]]]) -> list[str]:
     mids = [0.5 * (a + b) for a, b in zip(DENSITY_BINS[:-1], DENSITY_BINS[1:])]
     labels = [f"{a:.1f}-{b:.1f}" for a, b in zip(DENSITY_BINS[:-1], DENSITY_BINS[1:])]
     confs = summary["configurations"]
@@ -219,7 +238,7 @@ def _density_charts(summary: dict, by_conf: dict[str, list[dict]]) -> list[str]:
             name,
             k,
         )
-    times = [planning_ms(r) for recs in by_conf.values() for r in recs if planning_ms(r)]
+    times = [t for recs in by_conf.values() for r in recs if (t := planning_ms(r))]
     lo, hi = max(min(times, default=10.0) / 1.5, 1.0), max(max(times, default=1000.0) * 1.5, 10.0)
     tc = _Chart(
         "Planning time against clutter density",
@@ -243,8 +262,9 @@ def _density_charts(summary: dict, by_conf: dict[str, list[dict]]) -> list[str]:
     return [ch.svg(), tc.svg()]
 
 
-def _histograms(by_conf: dict[str, list[dict]]) -> list[str]:
-    specs = [
+def _histograms(by_conf: dict[str, list[dict[str, Any]]]) -> list[str]:
+    # (title, the value of a record (JSON), x label, log bins, plans that verify only)
+    specs: list[tuple[str, Callable[[dict[str, Any]], Any], str, bool, bool]] = [
         ("Planning time", lambda r: planning_ms(r), "planning time [ms] (log bins)", True, False),
         (
             "Flight time over the time-optimal bound",
@@ -263,7 +283,7 @@ def _histograms(by_conf: dict[str, list[dict]]) -> list[str]:
         ),
     ]
     integer = {"Collision-loop iterations per scene"}
-    out = []
+    out: list[str] = []
     n_conf = max(len(by_conf), 1)
     for title, get, xlabel, logx, ok_only in specs:
         vals = {
@@ -311,7 +331,7 @@ def _histograms(by_conf: dict[str, list[dict]]) -> list[str]:
     return out
 
 
-def _summary_table(summary: dict) -> str:
+def _summary_table(summary: dict[str, Any]) -> str:
     head = (
         "configuration",
         "records",
@@ -341,7 +361,8 @@ def _summary_table(summary: dict) -> str:
             name,
             f["records"],
             f"{f['ok']} ({_num(f['success_rate'] and 100 * f['success_rate'], '{:.1f}')} %)",
-            f"{_num(pm['p50'], '{:.0f}')} / {_num(pm['p95'], '{:.0f}')} / {_num(pm['max'], '{:.0f}')}",
+            f"{_num(pm['p50'], '{:.0f}')} / {_num(pm['p95'], '{:.0f}')} / "
+            f"{_num(pm['max'], '{:.0f}')}",
             _num(fl["p50"], "{:.2f}"),
             f"{_num(br['p50'], '{:.3f}')} / {_num(br['p95'], '{:.3f}')}",
             f"{_num(mc['min'], '{:.3f}')} / {_num(mc['p50'], '{:.3f}')}",
@@ -359,36 +380,40 @@ def _summary_table(summary: dict) -> str:
     return "<table>" + "".join(rows) + "</table>"
 
 
-def _against_table(summary: dict) -> str:
+def _against_table(summary: dict[str, Any]) -> str:
     a = summary.get("against_full") or {}
     if not a:
         return ""
     rows = [
-        "<tr><th class='l'>ablation</th><th class='l'>against</th><th>scenes</th><th>both verify</th>"
+        "<tr><th class='l'>ablation</th><th class='l'>against</th><th>scenes</th>"
+        "<th>both verify</th>"
         "<th>only the full planner</th><th>only the ablation</th><th>neither</th></tr>"
     ]
     for name, c in a.items():
         rows.append(
-            f"<tr><td class='l'>{_e(name)}</td><td class='l'>{_e(c['against'])}</td><td>{c['scenes']}</td>"
+            f"<tr><td class='l'>{_e(name)}</td><td class='l'>{_e(c['against'])}</td>"
+            f"<td>{c['scenes']}</td>"
             f"<td>{c['both_ok']}</td><td>{c['only_full_ok']}</td><td>{c['only_ablated_ok']}</td>"
             f"<td>{c['both_failed']}</td></tr>"
         )
     return "<h2>Ablations on the same scenes</h2><table>" + "".join(rows) + "</table>"
 
 
-def _failures_table(records: list[dict], limit: int = 300) -> str:
+def _failures_table(records: list[dict[str, Any]], limit: int = 300) -> str:
     bad = [r for r in records if r["failure"]]
     if not bad:
         return "<p>Every plan verified.</p>"
     rows = [
-        "<tr><th class='l'>scene</th><th class='l'>configuration</th><th class='l'>stage: cause</th>"
+        "<tr><th class='l'>scene</th><th class='l'>configuration</th>"
+        "<th class='l'>stage: cause</th>"
         "<th class='l'>reason</th></tr>"
     ]
     for r in bad[:limit]:
         f = r["failure"]
         rows.append(
             f"<tr><td class='l'><a href='{_e(r['file'])}'>{_e(r['scene'])}</a></td>"
-            f"<td class='l'>{_e(r['configuration'])}</td><td class='l'>{_e(f['stage'] + ': ' + f['cause'])}</td>"
+            f"<td class='l'>{_e(r['configuration'])}</td>"
+            f"<td class='l'>{_e(f['stage'] + ': ' + f['cause'])}</td>"
             f"<td class='l'>{_e(f['reason'])}</td></tr>"
         )
     more = (
@@ -419,17 +444,24 @@ def report_html(content: dict[str, Any]) -> str:
         (r["file"] for r in records if r["failure"]),
         records[0]["file"] if records else "scenes/...",
     )
+    files = (
+        " and " + str(len(suite["scene_files"])) + " scene file(s)" if suite["scene_files"] else ""
+    )
     parts = [
-        "<!doctype html><html lang='en'><head><meta charset='utf-8'><title>aerial-pnp suite</title>",
+        "<!doctype html><html lang='en'><head><meta charset='utf-8'>"
+        "<title>aerial-pnp suite</title>",
         f"<style>{_CSS}</style></head><body>",
-        f"<h1>Scene suite: {suite['n']} generated scene(s) (seed {suite['seed']})"
-        f"{' and ' + str(len(suite['scene_files'])) + ' scene file(s)' if suite['scene_files'] else ''}</h1>",
-        f"<p class='note'>{len(records)} records, {len(summary['configurations'])} configuration(s); this run "
-        f"planned {run['computed']} and reused {run['reused']} from the journal in {run['wall_s']:.1f} s on {_e(where)}; "
+        f"<h1>Scene suite: {suite['n']} generated scene(s) (seed {suite['seed']}){files}</h1>",
+        f"<p class='note'>{len(records)} records, {len(summary['configurations'])} "
+        "configuration(s); this run "
+        f"planned {run['computed']} and reused {run['reused']} from the journal in "
+        f"{run['wall_s']:.1f} s on {_e(where)}; "
         f"{m['cpus']} cores, load average {m['load_average_start'][0]:.2f} at the start and "
         f"{m['load_average_end'][0]:.2f} at the end (other work shares the machine); planner "
-        f"{_e(content['identity']['planner'])}, Python {_e(m['python'])}. Success means the independent "
-        "verifier passed the plan. Planning times are wall-clock per plan, verification included.</p>",
+        f"{_e(content['identity']['planner'])}, Python {_e(m['python'])}. Success means the "
+        "independent "
+        "verifier passed the plan. Planning times are wall-clock per plan, verification "
+        "included.</p>",
         "<h2>Summary</h2>",
         _summary_table(summary),
         _against_table(summary),
@@ -441,8 +473,10 @@ def report_html(content: dict[str, Any]) -> str:
         "<h2>Distributions</h2><div class='charts'>" + "".join(_histograms(by_conf)) + "</div>",
         "<h2>Every failure</h2>",
         _failures_table(records),
-        f"<p class='note'>Each scene is an ordinary scene file beside this page: <code>aerial-pnp studio "
-        f"{_e(example)}</code> opens it in the studio, <code>aerial-pnp plan {_e(example)}</code> plans it again "
+        "<p class='note'>Each scene is an ordinary scene file beside this page: "
+        "<code>aerial-pnp studio "
+        f"{_e(example)}</code> opens it in the studio, <code>aerial-pnp plan {_e(example)}</code> "
+        "plans it again "
         "(a record's <code>params</code> are its sweep overrides).</p>",
         "</body></html>\n",
     ]

@@ -7,9 +7,12 @@ numpy's default (linear interpolation between order statistics)."""
 from __future__ import annotations
 
 from collections import Counter
-from typing import Any, Iterable
+from typing import TYPE_CHECKING, Any, Iterable, Sequence
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .suite import Configuration
 
 DENSITY_BINS = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)
 """Edges of the clutter-density bins of the plots and ``by_density`` (the last bin holds 1.0)."""
@@ -19,7 +22,9 @@ def _r(x: Any, digits: int = 6) -> Any:
     return None if x is None else round(float(x), digits)
 
 
-def percentiles(values: Iterable[float | None], qs=(50, 95)) -> dict[str, float | None]:
+def percentiles(
+    values: Iterable[float | None], qs: tuple[int, ...] = (50, 95)
+) -> dict[str, float | None]:
     """``p50``, ``p95``, ``max``, ``mean`` and ``n`` of the values that are not None."""
     v = np.asarray([x for x in values if x is not None], float)
     if not len(v):
@@ -39,11 +44,11 @@ def density_bin(d: float | None) -> int | None:
     return min(int(np.searchsorted(DENSITY_BINS, d, side="right")) - 1, len(DENSITY_BINS) - 2)
 
 
-def planning_ms(rec: dict) -> float | None:
+def planning_ms(rec: dict[str, Any]) -> float | None:
     return (rec.get("timing") or {}).get("planning_ms")
 
 
-def _one(recs: list[dict]) -> dict[str, Any]:
+def _one(recs: list[dict[str, Any]]) -> dict[str, Any]:
     ok = [r for r in recs if r["status"] == "ok"]
     fails = [r["failure"] for r in recs if r["failure"]]
     by_density = []
@@ -82,14 +87,14 @@ def _one(recs: list[dict]) -> dict[str, Any]:
     }
 
 
-def summarise(records: list[dict], configs) -> dict[str, Any]:
+def summarise(records: list[dict[str, Any]], configs: Sequence[Configuration]) -> dict[str, Any]:
     """``{"configurations": {name: figures}, "overall": figures of all records,
     "against_full": {name: outcome counts on the scenes both planned}}``."""
-    by_conf: dict[str, list[dict]] = {c.name: [] for c in configs}
+    by_conf: dict[str, list[dict[str, Any]]] = {c.name: [] for c in configs}
     for r in records:
         by_conf.setdefault(r["configuration"], []).append(r)
-    out = {"configurations": {name: _one(recs) for name, recs in by_conf.items()}}
-    against = {}
+    out: dict[str, Any] = {"configurations": {name: _one(recs) for name, recs in by_conf.items()}}
+    against: dict[str, dict[str, Any]] = {}
     for c in configs:
         if c.ablation is None:
             continue

@@ -1,4 +1,5 @@
-"""Piecewise Bezier trajectories in time (paper Sec. II-C, IV): the shape every planned curve has.
+"""Piecewise Bezier trajectories in time (paper Sec. II-C, IV): the shape every planned curve
+has.
 
 Segment ``k`` covers ``[t_k, t_{k+1}]`` with duration ``s_k``; its position is
 ``p(t) = sum_i c_{k,i} b_{i,n}(tau)``, ``tau = (t - t_k) / s_k``, control points in metres.
@@ -7,21 +8,23 @@ A time derivative of order ``r`` is the tau-derivative divided by ``s_k^r``.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from . import bezier
 
 
 @dataclass(frozen=True)
 class PiecewiseBezier:
-    knots: np.ndarray
+    knots: NDArray[np.float64]
     """Segment boundary times, shape (K+1,), increasing [s]."""
-    ctrl: np.ndarray
+    ctrl: NDArray[np.float64]
     """Control points, shape (K, n+1, 3) [m]."""
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         knots = np.asarray(self.knots, float)
         ctrl = np.asarray(self.ctrl, float)
         if ctrl.ndim != 3 or ctrl.shape[0] != knots.shape[0] - 1:
@@ -37,7 +40,7 @@ class PiecewiseBezier:
 
     @property
     def degree(self) -> int:
-        return self.ctrl.shape[1] - 1
+        return int(self.ctrl.shape[1]) - 1
 
     @property
     def t_start(self) -> float:
@@ -48,15 +51,16 @@ class PiecewiseBezier:
         return float(self.knots[-1])
 
     @property
-    def durations(self) -> np.ndarray:
+    def durations(self) -> NDArray[np.float64]:
         return np.diff(self.knots)
 
-    def segment_of(self, t: np.ndarray) -> np.ndarray:
+    def segment_of(self, t: ArrayLike) -> NDArray[np.intp]:
         """Index of the segment holding each time (clamped to the ends)."""
         k = np.searchsorted(self.knots, np.asarray(t, float), side="right") - 1
-        return np.clip(k, 0, len(self.knots) - 2)
+        seg: NDArray[np.intp] = np.clip(k, 0, len(self.knots) - 2)
+        return seg
 
-    def evaluate(self, t, order: int = 0) -> np.ndarray:
+    def evaluate(self, t: ArrayLike, order: int = 0) -> NDArray[np.float64]:
         """Position (order 0) or its ``order``-th time derivative at times ``t``, shape (m, 3)."""
         t = np.atleast_1d(np.asarray(t, float))
         n = self.degree
@@ -73,7 +77,9 @@ class PiecewiseBezier:
             out[m] = bezier.bernstein(c.shape[0] - 1, tau) @ c
         return out
 
-    def evaluate_many(self, t, orders=(0, 1, 2)) -> list[np.ndarray]:
+    def evaluate_many(
+        self, t: ArrayLike, orders: Sequence[int] = (0, 1, 2)
+    ) -> list[NDArray[np.float64]]:
         """``[evaluate(t, r) for r in orders]`` with one pass over the segments (the plan samples
         position, velocity and acceleration at thousands of times)."""
         t = np.atleast_1d(np.asarray(t, float))
@@ -110,7 +116,7 @@ class PiecewiseBezier:
         return PiecewiseBezier(knots, np.concatenate([p.ctrl for p in parts]))
 
     @staticmethod
-    def hold(p: np.ndarray, t0: float, t1: float, degree: int) -> "PiecewiseBezier":
+    def hold(p: ArrayLike, t0: float, t1: float, degree: int) -> "PiecewiseBezier":
         """A segment that stays at ``p`` over ``[t0, t1]``."""
         return PiecewiseBezier(
             np.array([t0, t1]), np.tile(np.asarray(p, float), (1, degree + 1, 1))

@@ -3,7 +3,8 @@
 - Linux and other Unix: ``$XDG_DATA_HOME/aerial-pnp`` (an absolute ``XDG_DATA_HOME`` only, as the
   XDG spec says), else ``~/.local/share/aerial-pnp``;
 - macOS: ``~/Library/Application Support/aerial-pnp``;
-- Windows: ``%APPDATA%\\aerial-pnp`` (the roaming profile), else ``~\\AppData\\Roaming\\aerial-pnp``.
+- Windows: ``%APPDATA%\\aerial-pnp`` (the roaming profile), else
+  ``~\\AppData\\Roaming\\aerial-pnp``.
 
 Earlier versions kept everything in ``~/.aerial-pnp``. ``user_data_dir()`` moves that folder to
 the new place the first time it is asked (one rename: nothing copied, nothing half-moved) and logs
@@ -26,7 +27,7 @@ log = logging.getLogger(__name__)
 _said: set[str] = set()
 
 
-def _once(message: str, *args) -> None:
+def _once(message: str, *args: object) -> None:
     text = message % args
     if text not in _said:
         _said.add(text)
@@ -36,7 +37,7 @@ def _once(message: str, *args) -> None:
 def platform_data_dir(
     platform: str | None = None,
     env: Mapping[str, str] | None = None,
-    home: str | os.PathLike | None = None,
+    home: str | os.PathLike[str] | None = None,
 ) -> Path:
     """Where the platform keeps an application's user data (see the module docstring); the
     arguments default to this machine's ``sys.platform``, ``os.environ`` and home folder."""
@@ -51,7 +52,12 @@ def platform_data_dir(
 
 
 def _platform_folder(
-    platform, env, home, windows: tuple[str, str], mac: str, xdg: tuple[str, str]
+    platform: str | None,
+    env: Mapping[str, str] | None,
+    home: str | os.PathLike[str] | None,
+    windows: tuple[str, str],
+    mac: str,
+    xdg: tuple[str, str],
 ) -> Path:
     """``APP_NAME`` in the platform's folder of one kind: on Windows the variable ``windows[0]`` or
     ``home/windows[1]``; on macOS ``home/mac``; elsewhere the XDG variable ``xdg[0]`` when absolute,
@@ -69,7 +75,7 @@ def _platform_folder(
     return base / APP_NAME
 
 
-def legacy_data_dir(home: str | os.PathLike | None = None) -> Path:
+def legacy_data_dir(home: str | os.PathLike[str] | None = None) -> Path:
     """The folder of earlier versions, ``~/.aerial-pnp``."""
     return (Path.home() if home is None else Path(home)) / LEGACY_NAME
 
@@ -77,7 +83,7 @@ def legacy_data_dir(home: str | os.PathLike | None = None) -> Path:
 def user_data_dir(
     platform: str | None = None,
     env: Mapping[str, str] | None = None,
-    home: str | os.PathLike | None = None,
+    home: str | os.PathLike[str] | None = None,
 ) -> Path:
     """The user's data folder, after moving an existing ``~/.aerial-pnp`` there once (see the
     module docstring). The folder itself is not created: the first write does that."""
@@ -116,11 +122,12 @@ CACHE_ENV = "AERIAL_PNP_CACHE"
 def user_cache_dir(
     platform: str | None = None,
     env: Mapping[str, str] | None = None,
-    home: str | os.PathLike | None = None,
+    home: str | os.PathLike[str] | None = None,
 ) -> Path | None:
-    """Where results worth keeping between runs go (they can always be recomputed): ``$AERIAL_PNP_CACHE``
-    when set (``off`` or empty: no cache, ``None``), else the platform's cache folder
-    (``$XDG_CACHE_HOME`` or ``~/.cache``; ``~/Library/Caches``; ``%LOCALAPPDATA%``) ``/aerial-pnp``."""
+    """Where results worth keeping between runs go (they can always be recomputed):
+    ``$AERIAL_PNP_CACHE`` when set (``off`` or empty: no cache, ``None``), else the platform's cache
+    folder (``$XDG_CACHE_HOME`` or ``~/.cache``; ``~/Library/Caches``; ``%LOCALAPPDATA%``)
+    ``/aerial-pnp``."""
     env = os.environ if env is None else env
     if CACHE_ENV in env:
         value = env[CACHE_ENV].strip()

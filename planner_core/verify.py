@@ -160,11 +160,11 @@ over the near-task samples (not the flying ones, so that both minima are exact).
 first (a run of equal disks, as in a hover, is computed once), in each box's frame:
 
 D1. every (sample, obstacle) pair the broad phase keeps, numpy: ``U`` = signed distance of the
-    disk's centre and of its closest point to the box's centre; ``L`` = the largest of the centre's distance minus
-    ``sqrt(r_S^2 + (thickness/2)^2)``, the gap between the disk's exact bounding box in the box
-    frame (half width ``r_S sqrt(1 - n_k^2) + (thickness/2) |n_k|`` along box axis ``k``, for the
-    disk axis ``n``; tighter than the world bounding boxes for a yawed box) and the box, and the
-    gap along ``n``;
+    disk's centre and of its closest point to the box's centre; ``L`` = the largest of the
+    centre's distance minus ``sqrt(r_S^2 + (thickness/2)^2)``, the gap between the disk's exact
+    bounding box in the box frame (half width ``r_S sqrt(1 - n_k^2) + (thickness/2) |n_k|`` along
+    box axis ``k``, for the disk axis ``n``; tighter than the world bounding boxes for a yawed box)
+    and the box, and the gap along ``n``;
 D2. the pairs with ``L < max(best, -tol)``: alternating projections (the box's closest point to a
     disk point, then the disk's closest point to that, the disk being a circle times a segment):
     ``U`` = signed distance of each disk point and of the disk's support point towards the box,
@@ -181,9 +181,10 @@ D3. python-fcl (``fcl.Cylinder`` posed by ``disk_rotation``, along its local z, 
 Then the polyhedron:
 
 1. every (sample, obstacle) pair the broad phase keeps, numpy: ``U`` = signed distance of the
-   vertices' centroid (a point of the polyhedron); ``L`` = the larger of that minus the vertices' radius about the
-   centroid and the gap between the world bounding boxes (signed: minus the smallest overlap
-   when they overlap; a translation by it separates the boxes, hence the shapes);
+   vertices' centroid (a point of the polyhedron); ``L`` = the larger of that minus the vertices'
+   radius about the centroid and the gap between the world bounding boxes (signed: minus the
+   smallest overlap when they overlap; a translation by it separates the boxes, hence the
+   shapes);
 2. the pairs with ``L < max(best, -tol)``, numpy: ``U`` = smallest signed distance of a vertex,
    ``L`` = the gap of the polyhedron's bounding box in the obstacle's frame; then, for the pairs
    still in play, ``L`` = the largest gap over every axis of the separating-axis theorem (face
@@ -193,12 +194,13 @@ Then the polyhedron:
    ``[L, U]``), in increasing ``L`` while ``L < best`` (branch and bound), which settles the
    minimum where the closest features are not on a separating axis (a corner against an edge).
 
-Every pair left out has ``L >= best`` and ``L >= -tol`` (or a gap beyond the horizon): ``min_clearance_m`` and both
-``min_clearance_by_phase`` values are the exact minima over their samples and every obstacle (no
-prefilter cap), and every contact is found. A grip repeats one shape: fcl results are cached per
-(obstacle, vertices). Mesh obstacles come after the boxes, from the minima the boxes left, in
-branch and bound by bounding box (``verify_mesh``): the minima stay exact over both. ``min_clearance_m`` is ``None`` when the scene has no obstacles (the
-collision check then passes with worst ``None``): the report stays JSON-safe.
+Every pair left out has ``L >= best`` and ``L >= -tol`` (or a gap beyond the horizon):
+``min_clearance_m`` and both ``min_clearance_by_phase`` values are the exact minima over their
+samples and every obstacle (no prefilter cap), and every contact is found. A grip repeats one
+shape: fcl results are cached per (obstacle, vertices). Mesh obstacles come after the boxes, from
+the minima the boxes left, in branch and bound by bounding box (``verify_mesh``): the minima stay
+exact over both. ``min_clearance_m`` is ``None`` when the scene has no obstacles (the collision
+check then passes with worst ``None``): the report stays JSON-safe.
 """
 
 from __future__ import annotations
@@ -208,7 +210,7 @@ import math
 import os
 from stat import S_ISREG
 from types import SimpleNamespace
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Iterable, Iterator, Sequence
 
 import fcl
 import numpy as np
@@ -216,6 +218,9 @@ import numpy as np
 from planner_core.delta import DEFAULT_ARM, DeltaArm
 from planner_core.scene import Scene, SceneError, load_scene, parse_scene
 from planner_core.verify_mesh import MeshSet, shape_distances, sphere_distances
+
+if TYPE_CHECKING:
+    from planner_core.params import Params
 
 CHECK_NAMES = (
     "sample_step",
@@ -264,7 +269,8 @@ CHECK_UNITS = {
     "grasp_cone": "deg",
     "collision": "m",
 }
-"""The unit of each check's ``worst`` ("tolerances": the error as a multiple of its tolerance, minus 1)."""
+"""The unit of each check's ``worst`` ("tolerances": the error as a multiple of its tolerance,
+minus 1)."""
 
 MAX_SAMPLE_DT = 0.01
 """Largest allowed step between samples [s]."""
@@ -289,7 +295,8 @@ ACCELERATION_AGREEMENT_TOL = 0.05
 DERIVED_VELOCITY_TOL = 1e-4
 """Allowance of a velocity derived from the positions over its limit: their rounding [m/s]."""
 DERIVED_ACCELERATION_TOL = 1e-2
-"""Allowance of an acceleration derived from the positions over its limit: their rounding [m/s^2]."""
+"""Allowance of an acceleration derived from the positions over its limit: their rounding
+[m/s^2]."""
 REST_POSITION_TOL = 1e-4
 """Largest distance of the base from the scene's start and end [m]."""
 REST_SPEED_TOL = 1e-3
@@ -301,18 +308,21 @@ TASK_POSITION_TOL = 1e-6
 YAW_TOL = 1e-4
 """Largest difference of the sampled yaw from the manipulation's near its task [rad]."""
 DERIVED_TILT_TOL = math.radians(0.1)
-"""Allowance of a tilt from the positions' second differences over its bound: their rounding [rad]."""
+"""Allowance of a tilt from the positions' second differences over its bound: their rounding
+[rad]."""
 RETRACTED_TOL = 1e-4
 """Largest distance of the end-effector from its retracted point while the arm does not work [m]."""
 TOP_POINT_DROP = 0.03
 """The retracted point lies this far below the revised workspace's top (docs/deviations.md) [m]."""
 CONE_APEX_RADIUS = 1e-3
-"""Within this distance of the object the cone's angle is not measured (the EE is at the object) [m]."""
+"""Within this distance of the object the cone's angle is not measured (the EE is at the object)
+[m]."""
 
 MANIPULATION_PHASES = frozenset({"reaching", "gripping", "retracting"})
 """Phases in which the arm moves: the end-effector checks apply to them."""
 NEAR_TASK_PHASES = MANIPULATION_PHASES | {"approaching", "departing"}
-"""Phases in which the robot is its real shape (rotor disk and shape polyhedron) for the collision check."""
+"""Phases in which the robot is its real shape (rotor disk and shape polyhedron) for the collision
+check."""
 DISK_EXACT_TOL = 1e-10
 """Bounds of a rotor disk's distance this close together [m] settle it without fcl."""
 DISK_ITERATIONS = 8
@@ -322,7 +332,8 @@ FCL_BATCH = 8
 CULL_GROUP = 64
 """Consecutive samples of one phase whose joint bounding box the broad phase tests first."""
 CULL_NEAREST = 3
-"""Obstacles per group (the nearest by bounding box) whose exact distances give the broad phase's horizon."""
+"""Obstacles per group (the nearest by bounding box) whose exact distances give the broad phase's
+horizon."""
 CULL_SLACK = 1e-9
 """Allowance [m] on the horizon for the rounding of bounding-box gaps (about 1e-12 m at coordinates
 of a few km)."""
@@ -377,12 +388,13 @@ def flatness_attitude(acceleration: np.ndarray, yaw: np.ndarray, gravity: float)
 
 def thrust_axis(acceleration: np.ndarray, gravity: float) -> np.ndarray:
     """Thrust directions ``r3 = (a + g e3) / ||a + g e3||`` (N, 3) of base accelerations (N, 3)
-    [m/s^2] (z-up, gravity ``-g e3``; ``e3`` in free fall): the body z axis, the rotor disk's axis."""
+    [m/s^2] (z-up, gravity ``-g e3``; ``e3`` in free fall): the body z axis, the rotor disk's
+    axis."""
     a = np.atleast_2d(np.asarray(acceleration, float))
     f = a + np.array([0.0, 0.0, gravity])
     n = np.sqrt((f * f).sum(axis=1))
     free_fall = n <= 1e-9
-    axis = f / np.where(free_fall, 1.0, n)[:, None]
+    axis: np.ndarray = f / np.where(free_fall, 1.0, n)[:, None]
     axis[free_fall] = [0.0, 0.0, 1.0]
     return axis
 
@@ -400,6 +412,10 @@ def disk_rotation(axis: np.ndarray) -> np.ndarray:
     )
 
 
+_Values = np.ndarray | float
+"""An array or a number (the arguments of ``_box_sdf`` broadcast together)."""
+
+
 def point_box_signed_distance(
     points: np.ndarray, center: np.ndarray, half: np.ndarray, yaw: float
 ) -> np.ndarray:
@@ -410,16 +426,26 @@ def point_box_signed_distance(
     return _box_sdf(d[..., 0], d[..., 1], d[..., 2], math.cos(yaw), math.sin(yaw), h[0], h[1], h[2])
 
 
-def _box_sdf(dx, dy, dz, cos, sin, hx, hy, hz) -> np.ndarray:
+def _box_sdf(
+    dx: _Values,
+    dy: _Values,
+    dz: _Values,
+    cos: _Values,
+    sin: _Values,
+    hx: _Values,
+    hy: _Values,
+    hz: _Values,
+) -> np.ndarray:
     """Signed distance of the offsets ``(dx, dy, dz) = p - c`` [m] to boxes of half edges
     ``(hx, hy, hz)`` turned by ``(cos, sin)`` of their yaw; every argument broadcasts."""
     qx = np.abs(cos * dx + sin * dy) - hx  # |R^T (p - c)| - h, per axis
     qy = np.abs(cos * dy - sin * dx) - hy
     qz = np.abs(dz) - hz
     ox, oy, oz = np.maximum(qx, 0.0), np.maximum(qy, 0.0), np.maximum(qz, 0.0)
-    return np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(
+    sdf: np.ndarray = np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(
         np.maximum(np.maximum(qx, qy), qz), 0.0
     )
+    return sdf
 
 
 def _box_frame_bounds(
@@ -468,10 +494,10 @@ def _separating_axes_lower(
     """A lower bound (c,) [m] on the signed distance of the pairs of ``_box_frame_bounds``: the
     largest projection gap over the remaining axes of the separating-axis theorem for the
     polyhedron and the box (the box's axes, including the polyhedron's top/bottom normal e_z, are
-    ``_box_frame_bounds``' part): the three side normals ``(L_i - U_i) x (U_j - U_i)``, ``j = i + 1``;
-    the horizontal normals of the triangle edges, ``(U_j - U_i) x e_z``; and the lateral edges
-    ``L_i - U_i`` crossed with each box axis. Over all these axes the largest (negative) gap of
-    overlapping shapes is minus their penetration depth, exactly."""
+    ``_box_frame_bounds``' part): the three side normals ``(L_i - U_i) x (U_j - U_i)``,
+    ``j = i + 1``; the horizontal normals of the triangle edges, ``(U_j - U_i) x e_z``; and the
+    lateral edges ``L_i - U_i`` crossed with each box axis. Over all these axes the largest
+    (negative) gap of overlapping shapes is minus their penetration depth, exactly."""
     Vx, Vy, Vz = V[..., 0], V[..., 1], V[..., 2]
     c, s = cos[:, None], sin[:, None]
     nxt = [1, 2, 0]
@@ -507,7 +533,8 @@ def _separating_axes_lower(
         + np.abs(nz) * H[:, 2:3]
     )
     gap = np.maximum(centre - radius - proj.max(axis=2), proj.min(axis=2) - centre - radius)
-    return np.where(ok, gap, -np.inf).max(axis=1)
+    lower: np.ndarray = np.where(ok, gap, -np.inf).max(axis=1)
+    return lower
 
 
 def shape_polyhedron_vertices(
@@ -526,53 +553,65 @@ def shape_polyhedron_vertices(
 
 
 # Rotor disks against boxes, in each box's frame (the box centred at 0, half edges ``H``). Points
-# and axes are triples of arrays (x, y, z components) that broadcast together: ``l`` the disk's
+# and axes are triples of arrays (x, y, z components) that broadcast together: ``lc`` the disk's
 # centre (the base), ``nb`` its unit axis, ``r`` its radius, ``ht`` its half thickness.
-def _disk_half_width(cn, r: float, ht: float):
+_Triple = Sequence[np.ndarray]
+"""The x, y and z components of points or axes, arrays that broadcast together."""
+
+
+def _disk_half_width(cn: np.ndarray, r: float, ht: float) -> np.ndarray:
     """Half width [m] of a disk's projection onto a unit axis at cosine ``cn`` with its axis."""
-    return r * np.sqrt(np.maximum(1.0 - cn * cn, 0.0)) + ht * np.abs(cn)
+    width: np.ndarray = r * np.sqrt(np.maximum(1.0 - cn * cn, 0.0)) + ht * np.abs(cn)
+    return width
 
 
-def _local_sdf(x, H):
+def _local_sdf(x: _Triple, H: _Triple) -> np.ndarray:
     """Signed distance [m] of the points ``x`` to the boxes."""
     return _box_sdf(x[0], x[1], x[2], 1.0, 0.0, H[0], H[1], H[2])
 
 
-def _disk_gap(l, nb, H, u, r: float, ht: float):
+def _disk_gap(lc: _Triple, nb: _Triple, H: _Triple, u: _Triple, r: float, ht: float) -> np.ndarray:
     """Gap [m] between the projections of disk and box onto the unit axis ``u`` (negative: their
     overlap): a lower bound on the signed distance (a translation by it along ``u`` separates)."""
-    centre = u[0] * l[0] + u[1] * l[1] + u[2] * l[2]
+    centre = u[0] * lc[0] + u[1] * lc[1] + u[2] * lc[2]
     cn = u[0] * nb[0] + u[1] * nb[1] + u[2] * nb[2]
-    return (
+    gap: np.ndarray = (
         np.abs(centre)
         - _disk_half_width(cn, r, ht)
         - (np.abs(u[0]) * H[0] + np.abs(u[1]) * H[1] + np.abs(u[2]) * H[2])
     )
+    return gap
 
 
-def _disk_closest(l, nb, y, r: float, ht: float):
+def _disk_closest(
+    lc: _Triple, nb: _Triple, y: _Triple, r: float, ht: float
+) -> tuple[np.ndarray, ...]:
     """The disk's closest points to the points ``y``: the disk is a product of a circle and a
     segment along the axis, so it is clamped radially to ``r`` and axially to ``ht``."""
-    w = (y[0] - l[0], y[1] - l[1], y[2] - l[2])
+    w = (y[0] - lc[0], y[1] - lc[1], y[2] - lc[2])
     z = w[0] * nb[0] + w[1] * nb[1] + w[2] * nb[2]
     q = (w[0] - z * nb[0], w[1] - z * nb[1], w[2] - z * nb[2])
     rho = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2])
     f = np.minimum(1.0, r / np.maximum(rho, 1e-300))
     zc = np.minimum(np.maximum(z, -ht), ht)
-    return tuple(l[a] + f * q[a] + zc * nb[a] for a in range(3))
+    return tuple(lc[a] + f * q[a] + zc * nb[a] for a in range(3))
 
 
-def _disk_support(l, nb, v, r: float, ht: float):
+def _disk_support(
+    lc: _Triple, nb: _Triple, v: _Triple, r: float, ht: float
+) -> tuple[np.ndarray, ...]:
     """The disk's points furthest along the directions ``v``."""
     cn = v[0] * nb[0] + v[1] * nb[1] + v[2] * nb[2]
     q = (v[0] - cn * nb[0], v[1] - cn * nb[1], v[2] - cn * nb[2])
     qn = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2])
     f = np.where(qn > 1e-12, r / np.maximum(qn, 1e-300), 0.0)
     e = ht * np.sign(cn)
-    return tuple(l[a] + f * q[a] + e * nb[a] for a in range(3))
+    return tuple(lc[a] + f * q[a] + e * nb[a] for a in range(3))
 
 
-def _disk_initial_bounds(l, nb, H, r: float, ht: float):
+def _disk_initial_bounds(
+    lc: _Triple, nb: _Triple, H: _Triple, r: float, ht: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Bounds ``lower <= signed distance <= upper`` [m] of disks and boxes. ``upper``: the signed
     distance of the disk's centre and of its closest point to the box's centre (points of the
     disk; the second finds most contacts). ``lower``: the largest of the centre's distance minus
@@ -580,44 +619,46 @@ def _disk_initial_bounds(l, nb, H, r: float, ht: float):
     exact bounding box in the box frame: half width ``r sqrt(1 - n_k^2) + ht |n_k|`` on axis
     ``k``), combined into their Euclidean norm when one is positive; and the gap along the disk's
     axis."""
-    centre = _local_sdf(l, H)
-    g = [np.abs(l[a]) - H[a] - _disk_half_width(nb[a], r, ht) for a in range(3)]
+    centre = _local_sdf(lc, H)
+    g = [np.abs(lc[a]) - H[a] - _disk_half_width(nb[a], r, ht) for a in range(3)]
     sep = (g[0] > 0.0) | (g[1] > 0.0) | (g[2] > 0.0)
     box_gap = np.where(
         sep,
         np.sqrt(sum(np.maximum(x, 0.0) ** 2 for x in g)),
         np.maximum(np.maximum(g[0], g[1]), g[2]),
     )
-    axis_gap = _disk_gap(l, nb, H, nb, r, ht)
+    axis_gap = _disk_gap(lc, nb, H, nb, r, ht)
     zero = np.zeros_like(centre)
-    inner = _local_sdf(_disk_closest(l, nb, (zero, zero, zero), r, ht), H)
+    inner = _local_sdf(_disk_closest(lc, nb, (zero, zero, zero), r, ht), H)
     return np.maximum(np.maximum(centre - math.hypot(r, ht), box_gap), axis_gap), np.minimum(
         centre, inner
     )
 
 
-def _disk_alternate(l, nb, H, x, r: float, ht: float, iterations: int):
+def _disk_alternate(
+    lc: _Triple, nb: _Triple, H: _Triple, x: _Triple, r: float, ht: float, iterations: int
+) -> tuple[np.ndarray, np.ndarray]:
     """Bounds ``(lower, upper)`` [m] of disks and boxes by alternating projections from the
     points ``x``: each round takes the box's closest point ``y`` to ``x`` and the disk's closest
     point to ``y`` as the new ``x``. ``upper``: the signed distance of ``x`` and of the disk's
     support point towards the box (both points of the disk); ``lower``: the gap along ``x - y``,
     which tends to the distance as the rounds converge to the closest points."""
-    lower = np.full(np.broadcast(l[0], H[0]).shape, -np.inf)
+    lower = np.full(np.broadcast(lc[0], H[0]).shape, -np.inf)
     upper = np.full_like(lower, np.inf)
     for _ in range(iterations):
         y = tuple(np.minimum(np.maximum(x[a], -H[a]), H[a]) for a in range(3))
-        x = _disk_closest(l, nb, y, r, ht)
+        x = _disk_closest(lc, nb, y, r, ht)
         y = tuple(np.minimum(np.maximum(x[a], -H[a]), H[a]) for a in range(3))
         d = (x[0] - y[0], x[1] - y[1], x[2] - y[2])
         norm = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
         outside = norm > 1e-12
         inv = 1.0 / np.where(outside, norm, 1.0)
         u = (d[0] * inv, d[1] * inv, d[2] * inv)
-        s = _disk_support(l, nb, (-u[0], -u[1], -u[2]), r, ht)
+        s = _disk_support(lc, nb, (-u[0], -u[1], -u[2]), r, ht)
         upper = np.minimum(
             upper, np.minimum(_local_sdf(x, H), np.where(outside, _local_sdf(s, H), np.inf))
         )
-        lower = np.maximum(lower, np.where(outside, _disk_gap(l, nb, H, u, r, ht), -np.inf))
+        lower = np.maximum(lower, np.where(outside, _disk_gap(lc, nb, H, u, r, ht), -np.inf))
         if (upper - lower <= DISK_EXACT_TOL).all():
             break
     return lower, upper
@@ -650,7 +691,8 @@ def _all_finite(t: np.ndarray, **arrays: np.ndarray) -> None:
 
 
 def _nonfinite_samples(t: np.ndarray, **arrays: np.ndarray) -> dict[str, Any] | None:
-    """A failed check naming the first non-finite sample of ``arrays``, or ``None`` when all are finite."""
+    """A failed check naming the first non-finite sample of ``arrays``, or ``None`` when all are
+    finite."""
     for name, a in arrays.items():
         if a.size == 0:  # no samples of this kind (e.g. no manipulation): nothing to be non-finite
             continue
@@ -737,7 +779,15 @@ def _base_in_corridor(
     return _check(ok, best[k], t[k], detail)
 
 
-def _geometric_feasibility(t, p_B, p_E, manipulations, w_min, w_max, tol) -> dict[str, Any]:
+def _geometric_feasibility(
+    t: np.ndarray,
+    p_B: np.ndarray,
+    p_E: np.ndarray,
+    manipulations: Sequence[Any],
+    w_min: np.ndarray,
+    w_max: np.ndarray,
+    tol: float,
+) -> dict[str, Any]:
     worst, at_t, where = -math.inf, None, ""
     n_bad, n_in = 0, 0
     for m in manipulations:
@@ -760,7 +810,15 @@ def _geometric_feasibility(t, p_B, p_E, manipulations, w_min, w_max, tol) -> dic
     return _check(n_bad == 0, worst, at_t, detail)
 
 
-def _reachability(t, p_B, a_B, yaw_B, p_E, arm: DeltaArm, gravity: float) -> dict[str, Any]:
+def _reachability(
+    t: np.ndarray,
+    p_B: np.ndarray,
+    a_B: np.ndarray,
+    yaw_B: np.ndarray,
+    p_E: np.ndarray,
+    arm: DeltaArm,
+    gravity: float,
+) -> dict[str, Any]:
     R_B = flatness_attitude(a_B, yaw_B, gravity)
     body = np.einsum("nji,nj->ni", R_B, p_E - p_B)  # rows: R_B^T (p_E - p_B)
     _, ok = arm.ik_body_many(body)
@@ -778,11 +836,21 @@ def _reachability(t, p_B, a_B, yaw_B, p_E, arm: DeltaArm, gravity: float) -> dic
     )
 
 
-def _grasp_hold(t, p_E, v_E, manipulations, k, L, R, v_mean) -> dict[str, Any]:
-    """``v_mean`` (len(k), 3): the mean velocities from the positions over the stencils ``L, k, R``;
-    a sample's speed is the larger of its stated one and that, where its stencil is in the window."""
+def _grasp_hold(
+    t: np.ndarray,
+    p_E: np.ndarray,
+    v_E: np.ndarray,
+    manipulations: Sequence[Any],
+    k: np.ndarray,
+    L: np.ndarray,
+    R: np.ndarray,
+    v_mean: np.ndarray,
+) -> dict[str, Any]:
+    """``v_mean`` (len(k), 3): the mean velocities from the positions over the stencils
+    ``L, k, R``; a sample's speed is the larger of its stated one and that, where its stencil is in
+    the window."""
     worst, at_t, where, n_bad = -math.inf, None, "", 0
-    empty = []
+    empty: list[int] = []
     derived = np.zeros(len(t))
     for m in manipulations:
         sel = _window(t, m.t_G, m.t_G + m.t_grip)
@@ -799,7 +867,10 @@ def _grasp_hold(t, p_E, v_E, manipulations, k, L, R, v_mean) -> dict[str, Any]:
         j = int(np.argmax(excess))
         if excess[j] > worst:
             worst, at_t = float(excess[j]), float(t[sel][j])
-            where = f"task {m.index}: max |p_E - p_O| = {err.max():.3g} m, max |v_E| = {speed.max():.3g} m/s"
+            where = (
+                f"task {m.index}: max |p_E - p_O| = {err.max():.3g} m, "
+                f"max |v_E| = {speed.max():.3g} m/s"
+            )
     if not manipulations:
         return _check(True, 0.0, None, "no manipulations")
     if at_t is None:
@@ -815,10 +886,11 @@ def _grasp_hold(t, p_E, v_E, manipulations, k, L, R, v_mean) -> dict[str, Any]:
     return _check(n_bad == 0 and not empty, worst, at_t, detail)
 
 
-def _cone_windows(m, tau_C: float, least: float) -> tuple[tuple[str, float, float], ...]:
+def _cone_windows(m: Any, tau_C: float, least: float) -> tuple[tuple[str, float, float], ...]:
     """The approach and departure cone windows [s] of manipulation ``m``: from its stated
     ``t_cone_reach`` to ``t_G`` and from ``t_G + t_grip`` to ``t_cone_retract`` (else the fractions
-    ``tau_C`` of the reach and retract), never shorter than ``least`` [s] nor than the arm's window."""
+    ``tau_C`` of the reach and retract), never shorter than ``least`` [s] nor than the arm's
+    window."""
     t_open = m.t_G + m.t_grip
     lo = getattr(m, "t_cone_reach", None)
     hi = getattr(m, "t_cone_retract", None)
@@ -830,7 +902,13 @@ def _cone_windows(m, tau_C: float, least: float) -> tuple[tuple[str, float, floa
 
 
 def _grasp_cone(
-    t, p_E, manipulations, gamma: float, tau_C: float, tol: float, least: float
+    t: np.ndarray,
+    p_E: np.ndarray,
+    manipulations: Sequence[Any],
+    gamma: float,
+    tau_C: float,
+    tol: float,
+    least: float,
 ) -> dict[str, Any]:
     tan_g = math.tan(gamma)
     worst, at_t, where, n_bad, n_in, deepest = -math.inf, None, "", 0, 0, None
@@ -866,7 +944,8 @@ def _grasp_cone(
             n_bad == 0, None, None, f"every cone sample within {CONE_APEX_RADIUS:g} m of the object"
         )
     detail = (
-        f"max angle off the vertical {math.degrees(worst + gamma):.2f} deg at t = {at_t:.3f} s ({where}; "
+        f"max angle off the vertical {math.degrees(worst + gamma):.2f} deg "
+        f"at t = {at_t:.3f} s ({where}; "
         f"gamma = {math.degrees(gamma):.1f} deg: margin {-math.degrees(worst):.2f} deg)"
     )
     if n_bad:
@@ -916,17 +995,21 @@ def _aabb_gaps(
     """Euclidean gaps [m] between axis-aligned boxes ``lo``, ``hi`` (..., 3) and ``box_lo``,
     ``box_hi`` (..., 3) (broadcasting; 0 where they overlap): at most the distance of any shapes
     inside them."""
-    s = None
+    s: np.ndarray | None = None
     for a in range(3):
         g = np.subtract(box_lo[..., a], hi[..., a])
         np.maximum(g, lo[..., a] - box_hi[..., a], out=g)
         np.maximum(g, 0.0, out=g)
         np.multiply(g, g, out=g)
         s = g if s is None else np.add(s, g, out=s)
-    return np.sqrt(s, out=s)
+    assert s is not None  # the sum over the three axes
+    gaps: np.ndarray = np.sqrt(s, out=s)
+    return gaps
 
 
-def _group_gaps(glo: np.ndarray, ghi: np.ndarray, boxes: _Boxes):
+def _group_gaps(
+    glo: np.ndarray, ghi: np.ndarray, boxes: _Boxes
+) -> Iterator[tuple[int, np.ndarray]]:
     """The gaps (g, n) [m] of ``g`` group bounding boxes to every obstacle's, a block of groups at a
     time: yields ``(first group, gaps)`` with at most ``BROAD_BLOCK`` gaps each."""
     step = max(1, BROAD_BLOCK // max(len(boxes), 1))
@@ -941,7 +1024,7 @@ def _group_gaps(glo: np.ndarray, ghi: np.ndarray, boxes: _Boxes):
 
 def _candidate_pairs(
     p: np.ndarray, lo: np.ndarray, hi: np.ndarray, reach: float, boxes: _Boxes, cull: bool
-):
+) -> Iterator[tuple[np.ndarray, np.ndarray]]:
     """The broad phase of one phase's samples: the robot of sample ``k`` lies within ``reach`` [m]
     of the box ``lo[k] .. hi[k]`` (a point and ``r_S`` for the sphere; the exact bounding box of
     rotor disk and shape polyhedron, and 0, near a task), and ``p[k]`` is a point of it (the base).
@@ -957,7 +1040,7 @@ def _candidate_pairs(
     starts = np.arange(0, m, CULL_GROUP)
     sizes = np.diff(np.append(starts, m))
     glo, ghi = np.minimum.reduceat(lo, starts, axis=0), np.maximum.reduceat(hi, starts, axis=0)
-    blocks = _group_gaps(glo, ghi, boxes)
+    blocks: Iterable[tuple[int, np.ndarray]] = _group_gaps(glo, ghi, boxes)
     if len(glo) * n <= BROAD_BLOCK:  # one block: computed once for both passes
         blocks = list(blocks)
     if cull:
@@ -1147,10 +1230,10 @@ def _disk_distances(
     # Stage D1, every pair, in each box's frame.
     d = P[uk] - C[js_all]
     c, s = cos[js_all], sin[js_all]
-    l = (c * d[:, 0] + s * d[:, 1], c * d[:, 1] - s * d[:, 0], d[:, 2])
+    lc = (c * d[:, 0] + s * d[:, 1], c * d[:, 1] - s * d[:, 0], d[:, 2])
     nb = (c * N[uk, 0] + s * N[uk, 1], c * N[uk, 1] - s * N[uk, 0], N[uk, 2])
     Hb = (H[js_all, 0], H[js_all, 1], H[js_all, 2])
-    lower0, upper0 = _disk_initial_bounds(l, nb, Hb, r, ht)
+    lower0, upper0 = _disk_initial_bounds(lc, nb, Hb, r, ht)
     best = min(best, float(upper0.min(initial=math.inf)))
     dd = upper0.copy()
     stats["disk_pairs"] += int(upper0.size)
@@ -1159,8 +1242,8 @@ def _disk_distances(
     stats["disk_refined"] += int(len(sel))
     if len(sel):
         ks, js = uk[sel], js_all[sel]
-        l, nb, Hb = (tuple(x[sel] for x in v) for v in (l, nb, Hb))
-        lo, up = _disk_alternate(l, nb, Hb, l, r, ht, DISK_ITERATIONS)
+        lc, nb, Hb = (tuple(x[sel] for x in v) for v in (lc, nb, Hb))
+        lo, up = _disk_alternate(lc, nb, Hb, lc, r, ht, DISK_ITERATIONS)
         lower, upper = np.maximum(lower0[sel], lo), np.minimum(upper0[sel], up)
         dd[sel] = upper
         best = min(best, float(upper.min()))
@@ -1198,7 +1281,7 @@ def _disk_distances(
             q = points - C[j]
             x = (cos[j] * q[:, 0] + sin[j] * q[:, 1], cos[j] * q[:, 1] - sin[j] * q[:, 0], q[:, 2])
             lo, up = _disk_alternate(
-                tuple(c[batch] for c in l),
+                tuple(c[batch] for c in lc),
                 tuple(c[batch] for c in nb),
                 tuple(c[batch] for c in Hb),
                 x,
@@ -1231,7 +1314,7 @@ class _Minimum:
     """The smallest signed distance over pairs seen chunk by chunk, and its pair: the first in
     (sample, obstacle) order among equal values, whatever the order of the chunks."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.value, self.k, self.j, self.model = math.inf, -1, -1, ""
 
     def add(self, value: np.ndarray, k: np.ndarray, j: np.ndarray, model: np.ndarray | str) -> None:
@@ -1260,13 +1343,13 @@ def _is_mesh(o: Any) -> bool:
 
 
 def _collision(
-    t,
-    p_B,
-    p_E,
-    axis,
-    near,
-    yaw_near,
-    obstacles,
+    t: np.ndarray,
+    p_B: np.ndarray,
+    p_E: np.ndarray,
+    axis: np.ndarray,
+    near: np.ndarray,
+    yaw_near: np.ndarray,
+    obstacles: list[Any],
     r_S: float,
     l_C: float,
     thickness: float,
@@ -1348,16 +1431,17 @@ def _collision(
         mesh_index = np.flatnonzero(is_mesh)
         mset = MeshSet([obstacles[i] for i in mesh_index])
         rotations = np.array([disk_rotation(n) for n in axis]) if len(idx) else None
-        for j, where_j in enumerate(mesh_index):
+        for jm, where_j in enumerate(mesh_index):
             if len(fly):
-                k, d = sphere_distances(mset, j, p_B[fly], r_S, minima["flying"].value, tol, stats)
+                k, d = sphere_distances(mset, jm, p_B[fly], r_S, minima["flying"].value, tol, stats)
                 minima["flying"].add(d, fly[k], np.full(len(k), where_j), "sphere")
                 row_hit[fly[k[d < -tol]]] = True
                 hit_obstacle[where_j] |= bool((d < -tol).any())
             if len(idx):
+                assert rotations is not None  # computed when there are near samples
                 k, dd, dp = shape_distances(
                     mset,
-                    j,
+                    jm,
                     P,
                     axis,
                     V,
@@ -1384,13 +1468,13 @@ def _collision(
         if mn.k >= 0:
             by_phase[name] = mn.value
     worst_min = min(minima.values(), key=lambda mn: (mn.value, mn.k, mn.j))
-    worst, k, j, model = worst_min.value, worst_min.k, worst_min.j, worst_min.model
+    worst, k_min, j_min, model = worst_min.value, worst_min.k, worst_min.j, worst_min.model
     names = [o.name for o in obstacles]
     phases = "; by phase: " + ", ".join(
         f"{name} {'-' if v is None else f'{v:.4f} m'}" for name, v in by_phase.items()
     )
     queries = f"; {stats['fcl_queries']} fcl distance queries"
-    if k < 0:  # every obstacle beyond every horizon: a mesh far from every sample
+    if k_min < 0:  # every obstacle beyond every horizon: a mesh far from every sample
         return (
             _check(True, None, None, f"free: no obstacle near the robot{phases}{queries}"),
             None,
@@ -1398,16 +1482,19 @@ def _collision(
             stats,
         )
     if not row_hit.any():
-        detail = f"free: min clearance {worst:.4f} m to '{names[j]}' ({model}) at t = {t[k]:.3f} s{phases}{queries}"
-        return _check(True, worst, t[k], detail), worst, by_phase, stats
-    hit = [names[i] for i in np.flatnonzero(hit_obstacle)]
+        detail = (
+            f"free: min clearance {worst:.4f} m to '{names[j_min]}' ({model}) "
+            f"at t = {t[k_min]:.3f} s{phases}{queries}"
+        )
+        return _check(True, worst, t[k_min], detail), worst, by_phase, stats
+    hit_names = [names[i] for i in np.flatnonzero(hit_obstacle)]
     rows = np.flatnonzero(row_hit)
     detail = (
-        f"collision with '{names[j]}' ({model}): depth {-worst:.4f} m at t = {t[k]:.3f} s; "
+        f"collision with '{names[j_min]}' ({model}): depth {-worst:.4f} m at t = {t[k_min]:.3f} s; "
         f"{len(rows)} colliding samples from t = {t[rows[0]]:.3f} s to {t[rows[-1]]:.3f} s; "
-        f"obstacles hit: {', '.join(hit)}{phases}{queries}"
+        f"obstacles hit: {', '.join(hit_names)}{phases}{queries}"
     )
-    return _check(False, worst, t[k], detail), worst, by_phase, stats
+    return _check(False, worst, t[k_min], detail), worst, by_phase, stats
 
 
 # ------------------------------------------------------------------ the plan's own statements
@@ -1494,7 +1581,7 @@ def _curve_arrays(curve: Any) -> tuple[np.ndarray, np.ndarray] | str:
 
 def _base_trajectory(
     t: np.ndarray, p_B: np.ndarray, curve: Any
-) -> tuple[dict[str, Any], tuple | None]:
+) -> tuple[dict[str, Any], tuple[np.ndarray, ...] | None]:
     """The ``base_trajectory`` check and, when the curve is sound, the curve resampled at the
     sample times, the midpoints between them and its knots: ``(t, position, velocity,
     acceleration)``."""
@@ -1517,13 +1604,17 @@ def _base_trajectory(
     span_ok = abs(t[0] - knots[0]) <= TIME_TOL and abs(t[-1] - knots[-1]) <= TIME_TOL
     n_bad = int((err > TRAJECTORY_TOL).sum())
     detail = (
-        f"{len(knots) - 1} segments of degree {ctrl.shape[1] - 1}: max distance of a base sample from the "
+        f"{len(knots) - 1} segments of degree {ctrl.shape[1] - 1}: "
+        f"max distance of a base sample from the "
         f"curve {err[k]:.3g} m at t = {t[k]:.3f} s (tolerance {TRAJECTORY_TOL:g} m)"
     )
     if n_bad:
         detail += f"; {n_bad} samples off the curve"
     if not span_ok:
-        detail += f"; the samples span [{t[0]:.6g}, {t[-1]:.6g}] s, the curve [{knots[0]:.6g}, {knots[-1]:.6g}] s"
+        detail += (
+            f"; the samples span [{t[0]:.6g}, {t[-1]:.6g}] s, "
+            f"the curve [{knots[0]:.6g}, {knots[-1]:.6g}] s"
+        )
     return _check(n_bad == 0 and span_ok, err[k] - TRAJECTORY_TOL, t[k], detail), fine
 
 
@@ -1589,7 +1680,8 @@ def _derivative_agreement(
     n_bad = int((ratio > 1.0).sum())
     detail = (
         f"stated {body} velocity against the positions' derivative: max {ev[iv]:.3g} m/s off at "
-        f"t = {t[k[iv]]:.3f} s (tolerance {VELOCITY_AGREEMENT_TOL:g}); acceleration against their second "
+        f"t = {t[k[iv]]:.3f} s (tolerance {VELOCITY_AGREEMENT_TOL:g}); "
+        f"acceleration against their second "
         f"derivative: max {ea[ia]:.3g} m/s^2 off at t = {t[k[ia]]:.3f} s (tolerance "
         f"{ACCELERATION_AGREEMENT_TOL:g})"
     )
@@ -1607,9 +1699,9 @@ def _limits(
     unit: str,
     scope: str,
 ) -> dict[str, Any]:
-    """Per axis ``|value| <= limit + allowance`` for each source ``(label, times (k,), values (k, 3),
-    allowance)``: the stated samples, the values derived from the positions, the plan's curve.
-    worst = the largest ``|component| - limit``."""
+    """Per axis ``|value| <= limit + allowance`` for each source ``(label, times (k,),
+    values (k, 3), allowance)``: the stated samples, the values derived from the positions, the
+    plan's curve. worst = the largest ``|component| - limit``."""
     worst, at_t, where, counts = -math.inf, None, "", []
     for label, times, values, allowance in sources:
         if not len(values):
@@ -1621,7 +1713,10 @@ def _limits(
             counts.append(f"{n_bad} {label}")
         if mag[k, axis] - limit > worst:
             worst, at_t = float(mag[k, axis] - limit), float(times[k])
-            where = f"max |{what}_{'xyz'[axis]}| = {mag[k, axis]:.4g} {unit} at t = {times[k]:.3f} s ({label})"
+            where = (
+                f"max |{what}_{'xyz'[axis]}| = {mag[k, axis]:.4g} {unit} "
+                f"at t = {times[k]:.3f} s ({label})"
+            )
     if at_t is None:
         return _check(True, -limit, None, f"no {scope} samples")
     detail = f"{where}; limit {limit:g} {unit}" + (
@@ -1631,9 +1726,9 @@ def _limits(
 
 
 def _start_end(
-    t: np.ndarray, p_B: np.ndarray, v_B: np.ndarray, a_B: np.ndarray, scene
+    t: np.ndarray, p_B: np.ndarray, v_B: np.ndarray, a_B: np.ndarray, scene: Scene
 ) -> dict[str, Any]:
-    items = []  # (error / tolerance, time, what)
+    items: list[tuple[float, float, str]] = []  # (error / tolerance, time, what)
     for name, i, j, target in (
         ("start", 0, 1, scene.start),
         ("end", len(t) - 1, len(t) - 2, scene.end),
@@ -1667,7 +1762,8 @@ def _start_end(
     worst = max(items, key=lambda x: x[0])
     bad = [what for r, _, what in items if r > 1.0]
     detail = (
-        f"at rest at the scene's start and end (tolerances {REST_POSITION_TOL:g} m, {REST_SPEED_TOL:g} m/s, "
+        f"at rest at the scene's start and end "
+        f"(tolerances {REST_POSITION_TOL:g} m, {REST_SPEED_TOL:g} m/s, "
         f"{REST_ACCELERATION_TOL:g} m/s^2): " + ("; ".join(bad) if bad else f"worst {worst[2]}")
     )
     return _check(not bad, worst[0] - 1.0, worst[1], detail)
@@ -1678,8 +1774,8 @@ def _tasks(
     p_B: np.ndarray,
     phase: tuple[str, ...],
     manipulations: Sequence[Any],
-    scene,
-    params,
+    scene: Scene,
+    params: Params,
 ) -> dict[str, Any]:
     tasks = list(scene.tasks)
     problems: list[tuple[float | None, str]] = []
@@ -1689,7 +1785,9 @@ def _tasks(
     windows = []
     previous = -math.inf
     for i, m in enumerate(manipulations):
-        times = {name: getattr(m, name, None) for name in ("t_B", "t_G", "t_grip", "t_retracted")}
+        times: dict[str, Any] = {
+            name: getattr(m, name, None) for name in ("t_B", "t_G", "t_grip", "t_retracted")
+        }
         if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in times.values()):
             problems.append((None, f"manipulation {i}: its times are not all finite numbers"))
             continue
@@ -1720,7 +1818,8 @@ def _tasks(
             problems.append(
                 (
                     t_G,
-                    f"manipulation {i} grips for {t_grip:.3f} s, the gripper needs {params.t_grip:g} s",
+                    f"manipulation {i} grips for {t_grip:.3f} s, "
+                    f"the gripper needs {params.t_grip:g} s",
                 )
             )
         if t_B < t[0] - TIME_TOL or t_ret > t[-1] + TIME_TOL:
@@ -1738,7 +1837,8 @@ def _tasks(
                     (
                         float(t[near][j]),
                         f"manipulation {i}: its near-task window reaches {dist[j]:.3f} m "
-                        f"from the grasp position (hover_distance_max {params.hover_distance_max:g} m)",
+                        f"from the grasp position "
+                        f"(hover_distance_max {params.hover_distance_max:g} m)",
                     )
                 )
     if len(phase) == len(t):
@@ -1771,7 +1871,16 @@ def _tasks(
     )
 
 
-def _grip_base_at_rest(t, v_B, k, L, R, v_mean, fine, manipulations) -> dict[str, Any]:
+def _grip_base_at_rest(
+    t: np.ndarray,
+    v_B: np.ndarray,
+    k: np.ndarray,
+    L: np.ndarray,
+    R: np.ndarray,
+    v_mean: np.ndarray,
+    fine: tuple[np.ndarray, ...] | None,
+    manipulations: Sequence[Any],
+) -> dict[str, Any]:
     """The base's speed over each grip window: stated, the mean over each stencil ``L, k, R``
     inside the window (from the positions) and the curve's, within ``REST_SPEED_TOL``."""
     worst, at_t, where, n_bad = -math.inf, None, "", 0
@@ -1803,7 +1912,9 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
     return (np.asarray(angle, float) + math.pi) % (2.0 * math.pi) - math.pi
 
 
-def _yaw(t: np.ndarray, yaw_B: np.ndarray, manipulations: Sequence[Any], scene) -> dict[str, Any]:
+def _yaw(
+    t: np.ndarray, yaw_B: np.ndarray, manipulations: Sequence[Any], scene: Scene
+) -> dict[str, Any]:
     tasks = list(scene.tasks)
     worst, at_t, where, bad = -math.inf, None, "", []
     for i, m in enumerate(manipulations):
@@ -1813,10 +1924,14 @@ def _yaw(t: np.ndarray, yaw_B: np.ndarray, manipulations: Sequence[Any], scene) 
             j = int(np.argmax(dev))
             if dev[j] - YAW_TOL > worst:
                 worst, at_t = float(dev[j] - YAW_TOL), float(t[sel][j])
-                where = f"task {m.index}: the base's yaw {math.degrees(dev[j]):.3g} deg off the manipulation's"
+                where = (
+                    f"task {m.index}: the base's yaw {math.degrees(dev[j]):.3g} deg "
+                    f"off the manipulation's"
+                )
             if dev[j] > YAW_TOL:
                 bad.append(
-                    f"task {m.index}: {int((dev > YAW_TOL).sum())} samples off the manipulation's yaw"
+                    f"task {m.index}: {int((dev > YAW_TOL).sum())} samples "
+                    f"off the manipulation's yaw"
                 )
         index = int(m.index) if isinstance(m.index, (int, np.integer)) else -1
         task = tasks[index] if 0 <= index < len(tasks) else None
@@ -1825,7 +1940,8 @@ def _yaw(t: np.ndarray, yaw_B: np.ndarray, manipulations: Sequence[Any], scene) 
             if dev - task.yaw_tolerance > worst:
                 worst, at_t = dev - task.yaw_tolerance, m.t_B
                 where = (
-                    f"task {m.index}: the manipulation's yaw {math.degrees(dev):.3g} deg off the task's "
+                    f"task {m.index}: the manipulation's yaw {math.degrees(dev):.3g} deg "
+                    f"off the task's "
                     f"(tolerance {task.yaw_tolerance_deg:g} deg)"
                 )
             if dev > task.yaw_tolerance + 1e-9:
@@ -1833,7 +1949,8 @@ def _yaw(t: np.ndarray, yaw_B: np.ndarray, manipulations: Sequence[Any], scene) 
     if at_t is None:
         return _check(True, None, None, "no manipulations")
     detail = (
-        f"worst {where} at t = {at_t:.3f} s (the samples within {math.degrees(YAW_TOL):.2g} deg of it near "
+        f"worst {where} at t = {at_t:.3f} s "
+        f"(the samples within {math.degrees(YAW_TOL):.2g} deg of it near "
         "the task)" + (f"; {'; '.join(bad)}" if bad else "")
     )
     return _check(not bad, math.degrees(worst), at_t, detail)
@@ -1861,7 +1978,8 @@ def _tilt(
     if at_t is None:
         return _check(True, None, None, "no samples while the arm works")
     detail = (
-        f"{where} while the arm works; bound {math.degrees(bound):g} deg (tilt_max_deg, the revised "
+        f"{where} while the arm works; "
+        f"bound {math.degrees(bound):g} deg (tilt_max_deg, the revised "
         "workspace's)" + (f"; over it: {', '.join(counts)}" if counts else "")
     )
     return _check(not counts, math.degrees(worst), at_t, detail)
@@ -1882,7 +2000,14 @@ def _yaw_frame_points(yaw: np.ndarray, p: np.ndarray) -> np.ndarray:
     return np.stack([c * p[0] - s * p[1], s * p[0] + c * p[1], np.full_like(yaw, p[2])], axis=1)
 
 
-def _arm_retracted(t, p_B, p_E, yaw_B, free, p_top) -> dict[str, Any]:
+def _arm_retracted(
+    t: np.ndarray,
+    p_B: np.ndarray,
+    p_E: np.ndarray,
+    yaw_B: np.ndarray,
+    free: np.ndarray,
+    p_top: np.ndarray,
+) -> dict[str, Any]:
     if not free.any():
         return _check(True, None, None, "the arm works at every sample")
     err = np.sqrt(
@@ -1899,11 +2024,21 @@ def _arm_retracted(t, p_B, p_E, yaw_B, free, p_top) -> dict[str, Any]:
     return _check(n_bad == 0, err[j] - RETRACTED_TOL, tj, detail)
 
 
-def _gripper_in_sphere(t, p_B, p_E, yaw_B, free, r_S, l_C, tol) -> dict[str, Any]:
+def _gripper_in_sphere(
+    t: np.ndarray,
+    p_B: np.ndarray,
+    p_E: np.ndarray,
+    yaw_B: np.ndarray,
+    free: np.ndarray,
+    r_S: float,
+    l_C: float,
+    tol: float,
+) -> dict[str, Any]:
     if not free.any():
         return _check(True, None, None, "the arm works at every sample")
-    # The open gripper's vertices about the base: d + l_C R_psi [cos phi_i, sin phi_i, -1], d = p_E - p_B;
-    # their squared distance is |d|^2 + 2 l_C^2 + 2 l_C (u . [cos phi_i, sin phi_i] - d_z), u = R_psi^T d.
+    # The open gripper's vertices about the base: d + l_C R_psi [cos phi_i, sin phi_i, -1],
+    # d = p_E - p_B; their squared distance is
+    # |d|^2 + 2 l_C^2 + 2 l_C (u . [cos phi_i, sin phi_i] - d_z), u = R_psi^T d.
     d = p_E[free] - p_B[free]
     c, s = np.cos(yaw_B[free]), np.sin(yaw_B[free])
     ux, uy = c * d[:, 0] + s * d[:, 1], c * d[:, 1] - s * d[:, 0]
@@ -1915,7 +2050,8 @@ def _gripper_in_sphere(t, p_B, p_E, yaw_B, free, r_S, l_C, tol) -> dict[str, Any
     n_bad = int((reach > r_S + tol).sum())
     tj = float(t[free][j])
     detail = (
-        f"the open gripper reaches {reach[j]:.4f} m from the base at t = {tj:.3f} s (the flying sphere: "
+        f"the open gripper reaches {reach[j]:.4f} m from the base at t = {tj:.3f} s "
+        f"(the flying sphere: "
         f"{r_S:g} m)" + (f"; {n_bad} samples outside the sphere" if n_bad else "")
     )
     return _check(n_bad == 0, reach[j] - r_S, tj, detail)
@@ -1923,13 +2059,13 @@ def _gripper_in_sphere(t, p_B, p_E, yaw_B, free, r_S, l_C, tol) -> dict[str, Any
 
 # ------------------------------------------------------------------------------ verify
 def verify(
-    scene,
-    params,
-    w_min,
-    w_max,
-    samples,
-    manipulations,
-    corridor,
+    scene: Scene,
+    params: Params,
+    w_min: np.ndarray | Sequence[float],
+    w_max: np.ndarray | Sequence[float],
+    samples: Any,
+    manipulations: Sequence[Any],
+    corridor: Sequence[Any],
     arm: DeltaArm = DEFAULT_ARM,
     tol: float = 1e-6,
     base_trajectory: Any = None,
@@ -1957,7 +2093,7 @@ def verify(
     t = np.asarray(samples.t, float).reshape(-1)
     m = len(t)
     if m and not np.isfinite(t).all():
-        checks = {
+        checks: dict[str, dict[str, Any]] = {
             name: _check(False, None, None, "the sample times are not all finite")
             for name in CHECK_NAMES
         }
@@ -2012,7 +2148,7 @@ def verify(
 
     # What the plan states is checked against what the verifier derives: the base curve from its
     # control points, every derivative from the sampled positions.
-    checks: dict[str, dict[str, Any]] = {}
+    checks = {}
     checks["sample_step"] = _sample_step(t)
     bad_position = nonfinite(t, base_position=p_B)
     checks["base_trajectory"], fine = (
@@ -2214,7 +2350,8 @@ def _report(
 
 # ------------------------------------------------------------------------- the plan file
 PLAN_FORMAT = "aerial-pnp/plan@1"
-"""The plan file's ``format`` (docs/plan-format.md); written again here, as everything the verifier reads."""
+"""The plan file's ``format`` (docs/plan-format.md); written again here, as everything the verifier
+reads."""
 _TIME_FIELDS = ("t_B", "t_G", "t_grip", "t_retracted")
 _OPTIONAL_TIME_FIELDS = ("t_approach", "t_depart", "t_cone_reach", "t_cone_retract")
 
@@ -2223,7 +2360,7 @@ class PlanFileError(SceneError):
     """A plan file that cannot be read or is not in the documented format (exit code 2). Its
     message names the file, the field and what is wrong."""
 
-    def __init__(self, source: str | os.PathLike, location: str, problem: str):
+    def __init__(self, source: str | os.PathLike[str], location: str, problem: str) -> None:
         super().__init__(os.fspath(source), location, problem)
 
 
@@ -2233,7 +2370,7 @@ that the verifier stays independent of the planner's modules)."""
 
 
 def read_plan_file(
-    path: str | os.PathLike, scene: Scene | str | os.PathLike | None = None
+    path: str | os.PathLike[str], scene: Scene | str | os.PathLike[str] | None = None
 ) -> SimpleNamespace:
     """What ``verify`` needs from a plan file (``aerial-pnp/plan@1``, docs/plan-format.md), read
     from the file alone: ``scene`` (the one it embeds, its mesh files where its ``mesh_dir`` says,
@@ -2290,7 +2427,8 @@ def read_plan_file(
         params = scene.planner_params()
     except Exception as e:  # a scene whose parameters no longer validate
         raise PlanFileError(path, "scene.params", f"invalid parameters: {e}") from None
-    stated = d.get("params") if isinstance(d.get("params"), dict) else {}
+    stated_value = d.get("params")
+    stated: dict[str, Any] = stated_value if isinstance(stated_value, dict) else {}
     w_min, w_max = (
         _numbers(path, f"params.{key}", stated.get(key), (3,)) for key in ("w_min", "w_max")
     )
@@ -2312,8 +2450,8 @@ def read_plan_file(
 
 
 def verify_plan_file(
-    path: str | os.PathLike,
-    scene: Scene | str | os.PathLike | None = None,
+    path: str | os.PathLike[str],
+    scene: Scene | str | os.PathLike[str] | None = None,
     arm: DeltaArm = DEFAULT_ARM,
 ) -> dict[str, Any]:
     """``verify`` a plan file on its own (``read_plan_file``): the report of ``verify``, the base
@@ -2336,7 +2474,7 @@ def verify_plan_file(
         raise PlanFileError(path, "samples", str(e)) from None
 
 
-def _list(path, key: str, d: dict) -> list:
+def _list(path: str | os.PathLike[str], key: str, d: dict[str, Any]) -> list[dict[str, Any]]:
     value = d.get(key)
     if value is None:
         return []
@@ -2345,7 +2483,12 @@ def _list(path, key: str, d: dict) -> list:
     return value
 
 
-def _numbers(path, where: str, value: Any, shape: tuple[int, ...] | None = None) -> np.ndarray:
+def _numbers(
+    path: str | os.PathLike[str],
+    where: str,
+    value: Any,
+    shape: tuple[int, ...] | None = None,
+) -> np.ndarray:
     """``value`` as a float array (``null`` inside it: NaN, which fails the checks that read it)."""
     if isinstance(value, (str, bool, dict)) or value is None:
         raise PlanFileError(
@@ -2364,7 +2507,7 @@ def _numbers(path, where: str, value: Any, shape: tuple[int, ...] | None = None)
     return a
 
 
-def _read_samples(path, s: Any) -> SimpleNamespace:
+def _read_samples(path: str | os.PathLike[str], s: Any) -> SimpleNamespace:
     if s is None:
         empty = np.zeros((0, 3))
         return SimpleNamespace(
@@ -2382,7 +2525,10 @@ def _read_samples(path, s: Any) -> SimpleNamespace:
         raise PlanFileError(path, "samples", "not an object")
     t = _numbers(path, "samples.t", s.get("t"), (-1,))
     m = len(t)
-    out = {"t": t, "base_yaw": _numbers(path, "samples.base_yaw", s.get("base_yaw"), (m,))}
+    out: dict[str, np.ndarray | tuple[str, ...] | None] = {
+        "t": t,
+        "base_yaw": _numbers(path, "samples.base_yaw", s.get("base_yaw"), (m,)),
+    }
     for key in ("base_position", "base_velocity", "base_acceleration"):
         out[key] = _numbers(path, f"samples.{key}", s.get(key), (m, 3))
     ee = [
@@ -2405,7 +2551,7 @@ def _read_samples(path, s: Any) -> SimpleNamespace:
     return SimpleNamespace(**out)
 
 
-def _read_manipulation(path, i: int, m: dict) -> SimpleNamespace:
+def _read_manipulation(path: str | os.PathLike[str], i: int, m: dict[str, Any]) -> SimpleNamespace:
     where = f"manipulations[{i}]"
     index = m.get("index")
     if not isinstance(index, int) or isinstance(index, bool):
@@ -2431,7 +2577,7 @@ def _read_manipulation(path, i: int, m: dict) -> SimpleNamespace:
     return SimpleNamespace(**fields)
 
 
-def _read_span(path, i: int, c: dict) -> SimpleNamespace:
+def _read_span(path: str | os.PathLike[str], i: int, c: dict[str, Any]) -> SimpleNamespace:
     where = f"corridor[{i}]"
     A = _numbers(path, f"{where}.A", c.get("A"), (-1, 3)) if c.get("A") != [] else np.zeros((0, 3))
     b = _numbers(path, f"{where}.b", c.get("b"), (len(A),)) if c.get("b") != [] else np.zeros(0)

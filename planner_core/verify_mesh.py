@@ -65,7 +65,7 @@ class MeshSet:
         self.lo = np.array([W.min(axis=0) for W in self.W]).reshape(-1, 3)
         self.hi = np.array([W.max(axis=0) for W in self.W]).reshape(-1, 3)
         self._fcl: dict[int, fcl.CollisionObject] = {}
-        self._rays: dict[int, tuple] = {}
+        self._rays: dict[int, tuple[np.ndarray, ...]] = {}
 
     def __len__(self) -> int:
         return len(self.names)
@@ -141,9 +141,11 @@ def _depth(a: fcl.CollisionObject, b: fcl.CollisionObject) -> float | None:
 
 
 def _gaps(lo: np.ndarray, hi: np.ndarray, mlo: np.ndarray, mhi: np.ndarray) -> np.ndarray:
-    """Euclidean gaps [m] between the boxes ``lo``, ``hi`` (k, 3) and one box ``mlo``, ``mhi`` (3,)."""
+    """Euclidean gaps [m] between the boxes ``lo``, ``hi`` (k, 3) and one box ``mlo``, ``mhi``
+    (3,)."""
     g = np.maximum(np.maximum(mlo - hi, lo - mhi), 0.0)
-    return np.sqrt((g * g).sum(axis=1))
+    gaps: np.ndarray = np.sqrt((g * g).sum(axis=1))
+    return gaps
 
 
 def sphere_distances(

@@ -91,7 +91,8 @@ def rot_y(a: float) -> np.ndarray:
 
 def tilt_rotation(theta: float, phi: float) -> np.ndarray:
     """``R_{theta,phi} = R_y(theta) R_x(phi)``: pitch ``theta``, roll ``phi`` [rad]."""
-    return rot_y(theta) @ rot_x(phi)
+    R: np.ndarray = rot_y(theta) @ rot_x(phi)
+    return R
 
 
 def axis_tilt(tilt: float, azimuth: float) -> np.ndarray:
@@ -100,7 +101,8 @@ def axis_tilt(tilt: float, azimuth: float) -> np.ndarray:
     paper's roll and pitch alone."""
     k = np.array([math.cos(azimuth), math.sin(azimuth), 0.0])
     K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + math.sin(tilt) * K + (1.0 - math.cos(tilt)) * (K @ K)
+    R: np.ndarray = np.eye(3) + math.sin(tilt) * K + (1.0 - math.cos(tilt)) * (K @ K)
+    return R
 
 
 def tilt_ring(tilt: float, n: int = TILT_AZIMUTHS) -> tuple[np.ndarray, ...]:
@@ -213,12 +215,13 @@ def largest_cuboid(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray
         bounds=[(None, None)] * 3 + [(0.0, None)],
         method="highs",
     )
-    if lp.status != 0 or lp.x[3] <= 1e-9:
+    lp_x = lp.x  # None only when HiGHS fails (status != 0)
+    if lp.status != 0 or lp_x is None or lp_x[3] <= 1e-9:
         raise PlanningError(
             "workspace",
             "the intersection of the tilted workspaces W_I holds no box; reduce tilt_max",
         )
-    x = np.concatenate([lp.x[:3], np.full(3, 0.5 * lp.x[3])])
+    x = np.concatenate([lp_x[:3], np.full(3, 0.5 * lp_x[3])])
 
     def barrier(x: np.ndarray, t: float) -> float:
         s = b - G @ x
@@ -282,7 +285,9 @@ def unreachable_points(arm: DeltaArm, points: np.ndarray, tilt_max: float) -> np
     points = np.asarray(points, dtype=float)
     rotated = np.concatenate([points @ R for R in attitudes(tilt_max)])
     _, ok = arm.ik_body_many(rotated)
-    return ~ok.reshape(-1, len(points)).all(axis=0)
+    # ``all(axis=0)`` of a 2-D array is an array (the stubs also allow a scalar)
+    mask: np.ndarray = ~np.asarray(ok.reshape(-1, len(points)).all(axis=0))
+    return mask
 
 
 def box_passes(
@@ -294,7 +299,8 @@ def box_passes(
     tilt_max: float,
     n: int = LATTICE_PER_AXIS,
 ) -> bool:
-    """The box ``[w_min, w_max]`` lies in ``A p <= b`` and every point of its lattice is reachable."""
+    """The box ``[w_min, w_max]`` lies in ``A p <= b`` and every point of its lattice is
+    reachable."""
     c, h = 0.5 * (w_min + w_max), 0.5 * (w_max - w_min)
     if np.any(A @ c + np.abs(A) @ h > b + 1e-12):
         return False
@@ -422,12 +428,14 @@ class RevisedWorkspace:
     @property
     def centre(self) -> np.ndarray:
         """Centre of the cuboid (3,) [m]."""
-        return 0.5 * (self.w_min + self.w_max)
+        c: np.ndarray = 0.5 * (self.w_min + self.w_max)
+        return c
 
     @property
     def size(self) -> np.ndarray:
         """Edge lengths of the cuboid (3,) [m]."""
-        return self.w_max - self.w_min
+        size: np.ndarray = self.w_max - self.w_min
+        return size
 
     def corners(self) -> np.ndarray:
         """The eight corners (8, 3) [m]."""
@@ -527,7 +535,8 @@ def _revised_from_scratch(
     if scale == 0.0:
         raise PlanningError(
             "workspace",
-            f"no verified revised workspace: even the box shrunk to {MIN_SCALE:g} of the largest cuboid of W_I "
+            f"no verified revised workspace: even the box shrunk to {MIN_SCALE:g} of the largest "
+            f"cuboid of W_I "
             f"has {n_bad} unreachable lattice points (tilt_max = {math.degrees(tilt_max):.1f} deg)",
         )
     h = scale * h0
@@ -625,8 +634,9 @@ def _cache_path(key: str) -> Path | None:
 
 
 def _load_cached(key: str, arm: DeltaArm) -> RevisedWorkspace | None:
-    """The cached W_R for ``key`` after its lattice passed again, else ``None`` (missing, unreadable,
-    another key, or a box that no longer passes: then it is recomputed and the file replaced)."""
+    """The cached W_R for ``key`` after its lattice passed again, else ``None`` (missing,
+    unreadable, another key, or a box that no longer passes: then it is recomputed and the file
+    replaced)."""
     path = _cache_path(key)
     if path is None or not path.is_file():
         return None
@@ -639,7 +649,9 @@ def _load_cached(key: str, arm: DeltaArm) -> RevisedWorkspace | None:
         names = {fl.name for fl in fields(RevisedWorkspace)}
         if set(meta) | set(arrays) != names:
             raise ValueError("fields differ from RevisedWorkspace's")
-        ws = RevisedWorkspace(**dict(zip(_ARRAYS, _frozen(*arrays.values()))), **meta)
+        # the arrays and the JSON fields, splatted into fields of several types
+        frozen: dict[str, Any] = dict(zip(_ARRAYS, _frozen(*arrays.values())))
+        ws = RevisedWorkspace(**frozen, **meta)
     except (OSError, ValueError, KeyError, TypeError, json.JSONDecodeError) as e:
         log.warning("ignoring the cached revised workspace %s: %s", path, e)
         return None

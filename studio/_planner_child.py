@@ -52,7 +52,7 @@ def main() -> int:
             return 0
         scene, kwargs = msg
         try:
-            answer = ("ok", plan(scene, cache=cache, **kwargs))
+            answer: tuple[str, object] = ("ok", plan(scene, cache=cache, **kwargs))
         except Exception as e:  # noqa: BLE001 - reported to the studio in words
             answer = ("error", f"{type(e).__name__}: {e}")
         try:

@@ -22,7 +22,7 @@ import socket
 import sys
 import threading
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 from planner_core.plan import Plan
 from planner_core.scene import Scene
@@ -38,6 +38,9 @@ from .planning import Planner, Planning, Plans
 from .render import Renderer
 from .session import Session, Snapshot
 from .view import View
+
+if TYPE_CHECKING:
+    import viser
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
@@ -92,7 +95,7 @@ class StudioServer:
         self.plans = Plans()
         self.handled = Handled()  # browser events handled, by kind (the soak and tests wait on it)
         self.notifier = Notifier()
-        self.server = None
+        self.server: viser.ViserServer | None = None
         self.port: int | None = None
         self.host: str | None = None
         self.renderer: Renderer | None = None
@@ -102,7 +105,8 @@ class StudioServer:
 
     # ================================================================= lifecycle
     def start(self, host: str = "127.0.0.1", port: int = 8080) -> int:
-        """Serve on ``host:port`` (0 picks a free port); return the port. ``PortBusyError`` if taken."""
+        """Serve on ``host:port`` (0 picks a free port); return the port. ``PortBusyError`` if
+        taken."""
         import viser
 
         check_port_free(host, port)
@@ -205,6 +209,13 @@ class StudioServer:
 
         return self.renderer is not None and self.renderer.wait_drawn(want, self._stop, timeout)
 
+    def wait_synced(self, timeout: float = 60.0) -> bool:
+        """Block until every change recorded so far (an edit's scene, fields, status) was drawn
+        and sent to the browsers; plans still on the way are not waited for."""
+        return self.renderer is not None and self.renderer.wait_drawn(
+            lambda: 0, self._stop, timeout
+        )
+
     # ================================================================= actions of the sidebar
     def set_toggle(self, key: str, on: bool) -> None:
         """Show or hide a layer; turning the no-avoidance comparison on plans it."""
@@ -232,13 +243,14 @@ class StudioServer:
         ``ValueError`` when there is no plan to export."""
         return exports.export(self.plans.exported(), kind)
 
-    def download(self, kind: str, client) -> None:
+    def download(self, kind: str, client: viser.ClientHandle | None) -> None:
         try:
             name, data = self.export(kind)
         except Exception as e:  # noqa: BLE001 - said on the page, never a traceback
             self.notify("Export", f"export failed: {e}", 6.0, color="red")
             return
         target = client if client is not None else self.server
+        assert target is not None  # the studio serves (``start``)
         target.send_file_download(name, data, save_immediately=True)
 
     def notify(
@@ -348,7 +360,7 @@ class StudioServer:
 def warn_if_public(host: str) -> None:
     if host not in LOOPBACK:
         print(
-            f"aerial-pnp studio: WARNING: serving on {host}: anyone who can reach this machine can view and "
-            f"edit the scene (there is no login). Use --host 127.0.0.1 to keep it local.",
+            f"aerial-pnp studio: WARNING: serving on {host}: anyone who can reach this machine can "
+            f"view and edit the scene (there is no login). Use --host 127.0.0.1 to keep it local.",
             file=sys.stderr,
         )

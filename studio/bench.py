@@ -189,7 +189,8 @@ def run_benchmark(
 
 def format_table(figures: list[SceneFigures]) -> str:
     head = (
-        f"{'scene':22} {'dragged':10} {'edit p50':>9} {'edit p95':>9} {'drag p50':>9} {'drag p95':>9} "
+        f"{'scene':22} {'dragged':10} {'edit p50':>9} {'edit p95':>9} {'drag p50':>9} "
+        f"{'drag p95':>9} "
         f"{'replans/s':>9} {'plan p50':>9} {'draw p50':>9}  verdict"
     )
     lines = [

@@ -99,8 +99,11 @@ def barrier(client, timeout: float = 30.0) -> None:
 
 
 PANEL_VALUE_JS = """([label, value]) => {
-  const xp = `//label[normalize-space()='${label}']/ancestor::div[contains(@class,'mantine-Flex-root')][1]//input`;
-  const el = document.evaluate(xp, document, null, XPathResult.FIRST_ORDERED_NODE_TYPE, null).singleNodeValue;
+  const xp = `//label[normalize-space()='${label}']` +
+    `/ancestor::div[contains(@class,'mantine-Flex-root')][1]//input`;
+  const el = document.evaluate(
+    xp, document, null, XPathResult.FIRST_ORDERED_NODE_TYPE, null
+  ).singleNodeValue;
   return el !== null && el.value === value;
 }"""
 

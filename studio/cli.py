@@ -1,4 +1,5 @@
-"""The ``aerial-pnp`` console script: the planning commands of ``planner_core.cli`` plus the studio's."""
+"""The ``aerial-pnp`` console script: the planning commands of ``planner_core.cli`` plus the
+studio's."""
 
 from __future__ import annotations
 

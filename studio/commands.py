@@ -1,5 +1,6 @@
-"""The studio's subcommands of ``aerial-pnp``: ``studio``, ``screenshot`` and ``demos`` (``register(sub)`` is
-called by ``studio.cli`` with the argparse subparsers). Exit codes: 0 ok, 2 bad input, 3 plan failed."""
+"""The studio's subcommands of ``aerial-pnp``: ``studio``, ``screenshot`` and ``demos``
+(``register(sub)`` is called by ``studio.cli`` with the argparse subparsers). Exit codes: 0 ok,
+2 bad input, 3 plan failed."""
 
 from __future__ import annotations
 

@@ -53,7 +53,11 @@ def bind(gui: Gui, st: StudioServer) -> None:
     _bind_params(gui, st, on)
     _bind_views(gui, st, on)
     for kind, button in gui.exports.items():
-        on(button.on_click, lambda e, kind=kind: st.download(kind, e.client))
+
+        def download(e: Any, kind: str = kind) -> None:
+            st.download(kind, e.client)
+
+        on(button.on_click, download)
 
 
 def _bind_timeline(gui: Gui, st: StudioServer, on) -> None:

@@ -98,7 +98,8 @@ DEMO_STEPS = len(PAPER_SCENES) + 2
 
 
 def make_demos(out: str | Path = "static", browser_obj=None, step=lambda what: None) -> DemoResult:
-    """Write every demo file into ``out``; see the module docstring. ``step(name)`` after each file."""
+    """Write every demo file into ``out``; see the module docstring. ``step(name)`` after each
+    file."""
     from .screenshot import take_screenshot
 
     out = Path(out)

@@ -36,7 +36,8 @@ class EditError(ValueError):
 
 @dataclass(frozen=True)
 class Target:
-    """What an edit name refers to: ``kind`` in start/end/task/obstacle, ``index`` for the last two."""
+    """What an edit name refers to: ``kind`` in start/end/task/obstacle, ``index`` for the last
+    two."""
 
     name: str
     kind: str
@@ -85,6 +86,7 @@ def position_of(scene: Scene, name: str) -> np.ndarray:
         return np.array(scene.start, float)
     if t.kind == "end":
         return np.array(scene.end, float)
+    assert t.index is not None  # a task or an obstacle has one
     if t.kind == "task":
         return np.array(scene.tasks[t.index].position, float)
     return np.array(scene.obstacles[t.index].center, float)
@@ -93,13 +95,15 @@ def position_of(scene: Scene, name: str) -> np.ndarray:
 def yaw_deg_of(scene: Scene, name: str) -> float:
     t = resolve(scene, name)
     if t.kind == "task":
+        assert t.index is not None
         return float(scene.tasks[t.index].yaw_deg)
     if t.kind == "obstacle":
+        assert t.index is not None
         return float(scene.obstacles[t.index].yaw_deg)
     return 0.0
 
 
-def _vec3(xyz: Sequence[float], what: str) -> list[float]:
+def _vec3(xyz: Sequence[float] | np.ndarray, what: str) -> list[float]:
     try:
         v = [float(x) for x in xyz]
     except (TypeError, ValueError):
@@ -126,7 +130,9 @@ def _yaw(yaw_deg: Any, name: str) -> float:
     return round(normalise_yaw_deg(y), 6)
 
 
-def move(scene: Scene, name: str, xyz: Sequence[float], yaw_deg: float | None = None) -> Scene:
+def move(
+    scene: Scene, name: str, xyz: Sequence[float] | np.ndarray, yaw_deg: float | None = None
+) -> Scene:
     """``scene`` with ``name`` moved to ``xyz`` [m] (and turned to ``yaw_deg`` where it has a yaw).
 
     Raises ``EditError`` for an unknown name or bad numbers, ``SceneError`` when the edited scene
@@ -145,6 +151,7 @@ def move(scene: Scene, name: str, xyz: Sequence[float], yaw_deg: float | None = 
         d[key][t.index]["yaw_deg"] = _yaw(yaw_deg, name)
     if t.kind != "obstacle":
         return _reparse(d)
+    assert t.index is not None  # an obstacle has one
     new = _place_mesh(d, t.index, p) if "mesh" in d["obstacles"][t.index] else _reparse(d)
     return room.check_in_room(scene, new, name, "center", EDIT_SOURCE)
 
@@ -196,7 +203,8 @@ def add_obstacle(
     size: Sequence[float] = DEFAULT_OBSTACLE_SIZE,
     kind: str = "obstacle",
 ) -> tuple[Scene, str]:
-    """``scene`` with a new box obstacle (at the room's centre unless ``center`` is given) and its name."""
+    """``scene`` with a new box obstacle (at the room's centre unless ``center`` is given) and its
+    name."""
     lo, hi = np.array(scene.bounds.min), np.array(scene.bounds.max)
     c = (
         _vec3(center, "the centre")
@@ -229,10 +237,16 @@ def duplicate_obstacle(
     t = resolve(scene, name)
     if t.kind != "obstacle":
         raise EditError(f"{name!r} is not an obstacle; only obstacles can be duplicated")
+    assert t.index is not None  # an obstacle has one
     o = scene.obstacles[t.index]
     if offset is None:
         sx, sy = max(o.size[0], 0.1) + 0.1, max(o.size[1], 0.1) + 0.1
-        shifts = [(sx, 0.0, 0.0), (-sx, 0.0, 0.0), (0.0, sy, 0.0), (0.0, -sy, 0.0)]
+        shifts: list[tuple[float, ...]] = [
+            (sx, 0.0, 0.0),
+            (-sx, 0.0, 0.0),
+            (0.0, sy, 0.0),
+            (0.0, -sy, 0.0),
+        ]
     else:
         shifts = [tuple(_vec3(offset, "the offset"))]
     new = _fresh_name(scene, o.name)

@@ -31,7 +31,8 @@ RECORDED_LAYERS = (
     "robot",
     "violations",
 )
-"""What a reviewer needs; the translucent polyhedra are left out (big and slow in software WebGL)."""
+"""What a reviewer needs; the translucent polyhedra are left out (big and slow in software
+WebGL)."""
 
 
 def plan_json(plan: Plan) -> str:

@@ -34,7 +34,8 @@ def obstacle_box_edges(o) -> np.ndarray:
 
 
 def points_in_obstacles(points: np.ndarray, obstacles: Iterable, margin: float = 0.0) -> np.ndarray:
-    """For points (n, 3): the index of an obstacle box (inflated by ``margin``) each lies in, or -1."""
+    """For points (n, 3): the index of an obstacle box (inflated by ``margin``) each lies in, or
+    -1."""
     pts = np.atleast_2d(np.asarray(points, float))
     out = np.full(len(pts), -1)
     for k, o in enumerate(obstacles):

@@ -125,9 +125,9 @@ class PanelSync:
                 if button.visible != f.autosave_found:
                     button.visible = f.autosave_found
         if Change.FIELDS in changes:
-            names = [o.name for o in f.scene.obstacles] or ["(none)"]
+            obstacle_names = [o.name for o in f.scene.obstacles] or ["(none)"]
             cur = g.edit.obstacle.value
-            select_obstacle(g, f.scene, cur if cur in names else names[0])
+            select_obstacle(g, f.scene, cur if cur in obstacle_names else obstacle_names[0])
 
     def _status(self, f: Frame) -> None:
         s = self.gui.status

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -45,6 +45,9 @@ from .palette import shade, solid_colors
 from .plan_layers import PlanLayers
 from .retained import Batch, MeshCache, _Node
 from .robot import CollisionModel, RobotPose, rotation_to_wxyz
+
+if TYPE_CHECKING:
+    import viser
 
 
 @dataclass(frozen=True)
@@ -95,7 +98,7 @@ def default_toggles(scene: Scene) -> dict[str, bool]:
 class LayerDrawer(PlanLayers):
     """Retained drawing into ``scene_api`` (``server.scene``); see the module docstring."""
 
-    def __init__(self, scene_api):
+    def __init__(self, scene_api: viser.SceneApi) -> None:
         self.api = scene_api
         self.roots: dict[str, Any] = {}
         self._nodes: dict[str, dict[str, _Node]] = {}
@@ -241,7 +244,8 @@ class LayerDrawer(PlanLayers):
 
     # ------------------------------------------------------------------ plan
     def draw_failure(self, failure: Failure | None, scene: Scene) -> None:
-        """The offending point of a failed plan (the obstacle and task are highlighted by draw_scene)."""
+        """The offending point of a failed plan (the obstacle and task are highlighted by
+        draw_scene)."""
         with self.layer("failure") as L:
             if failure is None:
                 return
@@ -332,9 +336,10 @@ class LayerDrawer(PlanLayers):
 
     def draw_collision_model(self, model: CollisionModel | None, dimmed: bool = False) -> None:
         """The robot as the verifier checks it now (``robot.collision_model``): the translucent
-        sphere of radius ``r_S`` about the base while flying; near a task the rotor disk (a cylinder
-        ``r_S`` x ``rotor_thickness`` centred on the base, tilted with the flatness attitude) and the
-        shape polyhedron. Crossing ``t_approach`` or ``t_depart`` swaps the nodes."""
+        sphere of radius ``r_S`` about the base while flying; near a task the rotor disk (a
+        cylinder ``r_S`` x ``rotor_thickness`` centred on the base, tilted with the flatness
+        attitude) and the shape polyhedron. Crossing ``t_approach`` or ``t_depart`` swaps the
+        nodes."""
         c = shade(dimmed)
         op = P.DIM_OPACITY if dimmed else 1.0
         with self.layer("collision_model") as L:
@@ -366,6 +371,7 @@ class LayerDrawer(PlanLayers):
                 cast_shadow=False,
                 receive_shadow=False,
             )
+            assert model.shape_vertices is not None and model.shape_faces is not None  # "shape"
             L.mesh(
                 "polyhedron",
                 model.shape_vertices,

@@ -57,8 +57,8 @@ GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
 
 @dataclass(frozen=True)
 class Range:
-    """A parameter's documented range, read from its ``Params`` field (``ge``/``gt``, ``le``/``lt``);
-    None where it has no bound."""
+    """A parameter's documented range, read from its ``Params`` field (``ge``/``gt``,
+    ``le``/``lt``); None where it has no bound."""
 
     lo: float | None = None
     lo_open: bool = False  # ``gt``: the bound itself is outside

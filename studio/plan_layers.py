@@ -50,7 +50,8 @@ def decimate(n: int, keep: np.ndarray | None = None, limit: int = MAX_LINE_POINT
 def speed_colors(
     v: np.ndarray, lo: np.ndarray, hi: np.ndarray, v_ref: float | None = None
 ) -> np.ndarray:
-    """Per-vertex colours (m-1, 2, 3) of a polyline from speeds ``|v|`` (m,), slow ``lo`` to fast ``hi``."""
+    """Per-vertex colours (m-1, 2, 3) of a polyline from speeds ``|v|`` (m,), slow ``lo`` to fast
+    ``hi``."""
     s = np.linalg.norm(np.asarray(v, float), axis=1)
     ref = v_ref if v_ref else max(float(s.max()) if len(s) else 0.0, 1e-6)
     c = P.ramp(lo, hi, s / ref)
@@ -66,6 +67,7 @@ def collision_stretches(
     A cheap drawing aid for the studio (points in boxes), only inside ``windows`` (a mask of the
     samples of the reach and retract); the planner's GJK check is the authority."""
     s = plan.samples
+    assert s is not None  # ``windows`` is a mask of the samples
     idx = np.flatnonzero(windows)
     if len(idx) < 2 or not plan.scene.obstacles:
         return np.zeros((0, 2, 3))
@@ -229,22 +231,24 @@ class PlanLayers:
                 way_in, way_out = approach_arrows(m)
                 ins.append(way_in)
                 outs.append(way_out)
-                if getattr(m, "hover_point", None) is not None:
+                hover = getattr(m, "hover_point", None)
+                if hover is not None:
                     L.sphere(
                         f"hover{k}",
                         radius=0.045,
                         color=_t(c(P.APPROACH)),
-                        position=tuple(float(x) for x in m.hover_point),
+                        position=tuple(float(x) for x in hover),
                         cast_shadow=False,
                         receive_shadow=False,
                     )
-                if getattr(m, "depart_point", None) is not None:
+                depart = getattr(m, "depart_point", None)
+                if depart is not None:
                     L.sphere(
                         f"depart{k}",
                         radius=0.075,
                         color=_t(c(P.DEPART)),
                         wireframe=True,
-                        position=tuple(float(x) for x in m.depart_point),
+                        position=tuple(float(x) for x in depart),
                         cast_shadow=False,
                         receive_shadow=False,
                     )
@@ -260,9 +264,9 @@ class PlanLayers:
         s = plan.samples
         with self.layer("collision") as L:
             if s is not None and s.ee_position is not None and len(s.t) >= 2:
-                stretches = collision_stretches(
-                    plan, np.asarray(s.ee_position), manipulation_mask(plan)
-                )
+                windows = manipulation_mask(plan)
+                assert windows is not None  # the plan has samples
+                stretches = collision_stretches(plan, np.asarray(s.ee_position), windows)
                 if len(stretches):
                     L.lines(
                         "stretches",
@@ -288,10 +292,11 @@ class PlanLayers:
     def draw_no_avoidance(self, plan: Plan | None) -> None:
         """The end-effector trajectory planned without the collision loop, for comparison (grey),
         and where it collides: the planner's ``collision_stretches`` of each manipulation, thick
-        red from ``T_L`` to ``T_R`` along the trajectory, their ends marked, and the obstacle named."""
+        red from ``T_L`` to ``T_R`` along the trajectory, their ends marked, and the obstacle
+        named."""
         with self.layer("no_avoidance") as L:
             s = getattr(plan, "samples", None) if plan is not None else None
-            if s is None or s.ee_position is None:
+            if plan is None or s is None or s.ee_position is None:
                 return
             ee = np.asarray(s.ee_position)
             finite = np.all(np.isfinite(ee), axis=1)
@@ -299,7 +304,9 @@ class PlanLayers:
             if len(idx) >= 2:
                 seg = np.stack([ee[idx[:-1]], ee[idx[1:]]], axis=1)[np.diff(idx) == 1]
                 L.lines("line", seg, solid_colors(len(seg), P.NO_AVOIDANCE), thickness=0.02)
-            hits, ends, named = [], [], {}  # named: obstacle -> (where to label it, the time spans)
+            # named: obstacle -> (where to label it, the time spans)
+            hits, ends = [], []
+            named: dict[str, tuple[np.ndarray, list[str]]] = {}
             for st in (
                 x for m in plan.manipulations for x in getattr(m, "collision_stretches", ())
             ):

@@ -37,7 +37,8 @@ class PlanOutcome:
 @dataclass(frozen=True)
 class PlanJob:
     """What the worker plans: the scene, whether to plan the no-avoidance comparison too, whether
-    to skip the cache (Replan) and whether to keep the plan in it (not a drag's intermediate state)."""
+    to skip the cache (Replan) and whether to keep the plan in it (not a drag's intermediate
+    state)."""
 
     scene: Scene
     no_avoidance: bool

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -227,7 +228,8 @@ def plot_specs(plan: Plan) -> list[Chart]:
             e = np.full(len(t), np.nan)
             e[fin] = clearance(plan.scene, ee[fin])
             c.lines.append(Line("end-effector", e, AXIS_COLORS[0]))
-        # in contact: the base sphere anywhere, the end-effector while manipulating (as the verifier)
+        # in contact: the base sphere anywhere, the end-effector while manipulating (as the
+        # verifier)
         lows = np.vstack([c.lines[0].y] + ([np.where(man, c.lines[1].y, np.inf)] if has_ee else []))
         low = np.min(np.where(np.isfinite(lows), lows, np.inf), axis=0)
         over = low < -1e-6
@@ -268,7 +270,7 @@ def uplot_args(chart: Chart, t_cursor: float | None) -> dict:
         x = np.concatenate([x[:k], [tc, tc], x[k:]])
         ys = [np.concatenate([y[:k], [_interp(x, y, k, tc)] * 2, y[k:]]) for y in ys]
         cur = np.concatenate([cur[:k], [lo, hi], cur[k:]])
-    series = [{"label": "t [s]"}]
+    series: list[dict[str, Any]] = [{"label": "t [s]"}]
     for ln in chart.lines:
         sd: dict = {"label": ln.label, "stroke": ln.color, "width": ln.width}
         if ln.dash:
@@ -303,7 +305,7 @@ def _interp(x: np.ndarray, y: np.ndarray, k: int, tc: float) -> float:
 def violation_points(plan: Plan) -> list[tuple[str, np.ndarray, float]]:
     """``(check name, position [m], t [s])`` of every failed verifier check with a time: on the
     end-effector trajectory for the arm's checks, on the base trajectory for the others."""
-    v = plan.verification or {}
+    v: dict[str, Any] = plan.verification or {}
     s = plan.samples
     if s is None or len(s.t) == 0:
         return []

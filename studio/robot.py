@@ -111,16 +111,18 @@ def _state(plan: Plan, t: float, arm=DEFAULT_ARM):
     or None), or None when the plan has no base trajectory."""
     i = sample_index(plan, t)
     g = float(getattr(plan.params, "gravity", 9.81))
+    base = getattr(plan, "base", None)
     if i is not None:
         s = plan.samples
+        assert s is not None  # a sample index comes from the samples
         p_B = np.asarray(s.base_position[i], float)
         a_B = np.asarray(s.base_acceleration[i], float)
         yaw = float(s.base_yaw[i])
         t = float(min(max(t, 0.0), s.t[-1]))
-    elif getattr(plan, "base", None) is not None:
-        t = float(min(max(t, 0.0), plan.base.t_end))
-        p_B = np.asarray(plan.base.evaluate(np.array([t]))[0], float)
-        a_B = np.asarray(plan.base.evaluate(np.array([t]), 2)[0], float)
+    elif base is not None:
+        t = float(min(max(t, 0.0), base.t_end))
+        p_B = np.asarray(base.evaluate(np.array([t]))[0], float)
+        a_B = np.asarray(base.evaluate(np.array([t]), 2)[0], float)
         yaw = 0.0
     else:
         return None
@@ -128,7 +130,7 @@ def _state(plan: Plan, t: float, arm=DEFAULT_ARM):
     if not np.all(np.isfinite(R)):
         R = np.eye(3)
     ee = None
-    if i is not None and plan.samples.ee_position is not None:
+    if i is not None and plan.samples is not None and plan.samples.ee_position is not None:
         ee = np.asarray(plan.samples.ee_position[i], float)
         if not np.all(np.isfinite(ee)):
             ee = None
@@ -151,7 +153,7 @@ def collision_model(plan: Plan | None, t: float) -> CollisionModel | None:
     params = plan.params
     r_S = float(getattr(params, "r_S", 0.5))
     thickness = float(getattr(params, "rotor_thickness", 0.10))
-    t_model = float(plan.samples.t[i]) if i is not None else t
+    t_model = float(plan.samples.t[i]) if i is not None and plan.samples is not None else t
     if model_at(plan, t) == "sphere":
         return CollisionModel(t_model, "sphere", None, p_B, R, r_S, thickness, None, None)
     m = near_task_at(
@@ -175,7 +177,12 @@ def robot_pose(plan: Plan | None, t: float, arm=DEFAULT_ARM) -> RobotPose | None
     params = plan.params
 
     q = None
-    if ee_known and i is not None and plan.samples.joint_angles is not None:
+    if (
+        ee_known
+        and i is not None
+        and plan.samples is not None
+        and plan.samples.joint_angles is not None
+    ):
         q = np.asarray(plan.samples.joint_angles[i], float)
         if not np.all(np.isfinite(q)):
             q = None
@@ -189,7 +196,7 @@ def robot_pose(plan: Plan | None, t: float, arm=DEFAULT_ARM) -> RobotPose | None
 
     u = _chain_dirs(arm)
     shoulders_D = arm.r_F * u
-    if ik_ok:
+    if q is not None:  # ik_ok
         elbows_D = (arm.r_F + arm.l_U * np.cos(q))[:, None] * u + (arm.l_U * np.sin(q))[
             :, None
         ] * _E_Z
@@ -242,7 +249,8 @@ def robot_pose(plan: Plan | None, t: float, arm=DEFAULT_ARM) -> RobotPose | None
 
 
 def _holding(plan: Plan, t: float) -> bool:
-    """Whether the gripper holds the object at ``t``: after a pick's grip and before the next place."""
+    """Whether the gripper holds the object at ``t``: after a pick's grip and before the next
+    place."""
     holding = False
     for m in sorted(getattr(plan, "manipulations", ()), key=lambda m: m.t_G):
         if t >= m.t_G + m.t_grip:
@@ -266,5 +274,5 @@ def rotation_to_wxyz(R: np.ndarray) -> np.ndarray:
     else:
         s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
         q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
-    q = np.array(q)
-    return q / np.linalg.norm(q)
+    wxyz = np.array(q)
+    return wxyz / np.linalg.norm(wxyz)

@@ -10,13 +10,13 @@ import math
 import numpy as np
 
 from planner_core.errors import SceneError
-from planner_core.scene import Obstacle, Scene
+from planner_core.scene import MeshObstacle, Obstacle, Scene
 
 TOLERANCE_M = 1e-9
 """Reaching out of the room by less than this [m] is inside (rounding of typed values)."""
 
 
-def box_extent(o: Obstacle) -> tuple[np.ndarray, np.ndarray]:
+def box_extent(o: Obstacle | MeshObstacle) -> tuple[np.ndarray, np.ndarray]:
     """The lowest and highest corner [m] of obstacle ``o``'s box turned by its yaw (its
     axis-aligned bounding box)."""
     c, h = np.array(o.center, float), np.array(o.size, float) / 2.0
@@ -25,7 +25,7 @@ def box_extent(o: Obstacle) -> tuple[np.ndarray, np.ndarray]:
     return c - e, c + e
 
 
-def _protrusion(scene: Scene, o: Obstacle) -> np.ndarray:
+def _protrusion(scene: Scene, o: Obstacle | MeshObstacle) -> np.ndarray:
     """How far [m] the box of ``o`` reaches out of ``scene``'s room, per axis (0 inside)."""
     lo, hi = box_extent(o)
     return np.maximum(
@@ -55,6 +55,7 @@ def check_in_room(
             source,
             f"obstacles[{i}].{what}",
             f"{name!r} would reach {'xyz'[k]} {lo[k]:.4g} .. {hi[k]:.4g} m, out of the room's "
-            f"{b.min[k]:g} .. {b.max[k]:g} m by {out[k]:.4g} m; the whole box must stay inside the room",
+            f"{b.min[k]:g} .. {b.max[k]:g} m by {out[k]:.4g} m; the whole box must stay inside "
+            "the room",
         )
     return after

@@ -13,6 +13,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Sequence
 
 from planner_core.errors import SceneError
 from planner_core.scene import Scene
@@ -53,7 +54,7 @@ def check_edits(scene: Scene, edits: list[tuple[str, tuple[float, float, float]]
 def take_screenshot(
     scene: Scene,
     out: str | Path,
-    edits: list[str] = (),
+    edits: Sequence[str] = (),
     time_s: float | None = None,
     size: str | tuple[int, int] = (1280, 800),
     scene_path: str | Path | None = None,

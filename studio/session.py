@@ -279,7 +279,7 @@ class Session:
         self.refusals += 1
         self._changed(Change.STATUS)
 
-    # ------------------------------------------------------------------ autosaves of earlier sessions
+    # -------------------------------------------------------------- autosaves of earlier sessions
     def _find_crashed(self) -> list[tuple[Path, Scene]]:
         try:
             files.set_aside_autosave(self.scenes_dir)

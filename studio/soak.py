@@ -153,7 +153,8 @@ class Soak:
         if isinstance(handled, Exception):
             self.fig.driver_errors += 1
             self._note(
-                f"edit {self.fig.edits} ({self._doing}) in a page failed: {type(handled).__name__}: {handled}"
+                f"edit {self.fig.edits} ({self._doing}) in a page failed: "
+                f"{type(handled).__name__}: {handled}"
             )
             return
         if not handled:
@@ -165,7 +166,8 @@ class Soak:
         if kind == "invalid" and (self.st.scene is not before or not refused):
             self.fig.invalid_accepted += 1
             self._note(
-                f"edit {self.fig.edits} ({self._doing}) was not refused: refusal {self.st.refusal!r}, "
+                f"edit {self.fig.edits} ({self._doing}) was not refused: "
+                f"refusal {self.st.refusal!r}, "
                 f"scene {'changed' if self.st.scene is not before else 'kept'}"
             )
 
@@ -181,7 +183,8 @@ class Soak:
         return self.st.handled.wait_total(n, "gui", timeout=EVENT_DEADLINE_S)
 
     def _click(self, page, name: str) -> bool:
-        # dispatched to the button itself: new plans re-flow the sidebar, a click by position may miss
+        # dispatched to the button itself: new plans re-flow the sidebar, a click by position may
+        # miss
         self._doing = f"clicking {name!r}"
         return self._gui(
             lambda: page.get_by_role("button", name=name, exact=True).first.dispatch_event("click")
@@ -206,7 +209,10 @@ class Soak:
             if text != shown and float(text) != held:
                 break
             text = draw()
-        self._doing = f"typing {text} into {label!r} (input {nth}; the page showed {shown}, the studio held {held})"
+        self._doing = (
+            f"typing {text} into {label!r} (input {nth}; the page showed {shown}, "
+            f"the studio held {held})"
+        )
         if self._gui(lambda: box.fill(text)):
             return True
         self._doing += f"; the page shows {box.input_value()} now"
@@ -217,8 +223,6 @@ class Soak:
         holds it and, when the dropdown has a callback (``counted``), until that ran."""
         from .browser import barrier
 
-        if handle.value == option:
-            return True
         self._doing = f"choosing {option!r} in {label!r}"
         # An obstacle just added (in another page) is in the scene before the render thread puts
         # it in the dropdown's options, and those reach this page later still: a person picks
@@ -226,9 +230,19 @@ class Soak:
         if not _until(lambda: option in tuple(handle.options)):
             self._doing += f"; never among the studio's options {tuple(handle.options)}"
             return False
+        # The studio's pick and fields of an edit not drawn yet would land on the open list
+        # (the search text reset, the option gone): the page must first have all of it.
+        if not self.st.wait_synced(EVENT_DEADLINE_S):
+            self._doing += "; the studio never drew the edits before it"
+            return False
         barrier(client)
+        # Only now: the edits before may have picked it (a removed obstacle's pick falls to the
+        # first), and picking what the page already shows deselects it, with no event.
+        if handle.value == option:
+            return True
         box = _input(page, label)
         box.fill(option)  # the dropdown is searchable: the option is the one left
+
         def click() -> None:
             page.get_by_role("option", name=option, exact=True).first.dispatch_event("click")
 
@@ -266,8 +280,10 @@ class Soak:
             return None  # nothing to grab on this page's canvas
         ends, pose = self.st.handled.total("drag_end"), _pose(client)
         self._doing = f"dragging {name!r}"
-        mouse_drag(page, *pts, steps=DRAG_STEPS)
-        # A press that missed the arrows turns the camera instead (a gizmo being dragged holds it still).
+        start, end = pts  # page pixels where the drag starts and ends
+        mouse_drag(page, start, end, steps=DRAG_STEPS)
+        # A press that missed the arrows turns the camera instead (a gizmo being dragged holds it
+        # still).
         turned = lambda: float(np.abs(_pose(client) - pose).max()) > 1e-3  # noqa: E731
         if not _until(lambda: self.st.handled.total("drag_end") > ends or turned()):
             return False

@@ -51,7 +51,8 @@ def look_wxyz(direction: np.ndarray) -> tuple[float, float, float, float]:
 
 
 def set_up(server, scene: Scene) -> None:
-    """Z up, a hemisphere light and a sun instead of the environment map, the camera on ``scene``."""
+    """Z up, a hemisphere light and a sun instead of the environment map, the camera on
+    ``scene``."""
     sc = server.scene
     sc.set_up_direction("+z")
     sc.configure_environment_map(None)

@@ -66,7 +66,8 @@ def _m(x) -> str:
 
 def base_choice_words(m) -> str:
     """One manipulation's base choice: why (``"default"`` or the base-helps step's sentence), the
-    offset and yaw when they are not the default, and the clearances of the swept ways in and out."""
+    offset and yaw when they are not the default, and the clearances of the swept ways in and
+    out."""
     bc = getattr(m, "base_choice", None) or {}
     reason = str(bc.get("reason") or "default")
     out = f"task-{m.index} ({m.kind}): {reason}"
@@ -96,8 +97,8 @@ def clearance_words(verification) -> str | None:
     if not isinstance(by, dict):
         return None
     return (
-        f"**Min clearance:** flying (sphere) {_m(by.get('flying'))} · near task (rotor disk + shape "
-        f"polyhedron) {_m(by.get('near_task'))}"
+        f"**Min clearance:** flying (sphere) {_m(by.get('flying'))} · near task (rotor disk "
+        f"+ shape polyhedron) {_m(by.get('near_task'))}"
     )
 
 
@@ -135,6 +136,7 @@ def details_markdown(
         )
     else:
         f = plan.failure
+        assert f is not None  # a plan that is not ok carries its failure
         out.append(f"**Plan {counter}: FAILED** at stage **{f.stage}** ({stage_words(f.stage)}).")
         out.append(f"Cause: {f.reason}")
         where = []
@@ -191,21 +193,22 @@ def details_markdown(
     else:
         out.append("**Verifier:** not run" + ("" if plan.ok else " (the plan failed before it)"))
     if no_avoidance is not None:
-        free = [m.collision_free for m in no_avoidance.manipulations]
+        frees = [m.collision_free for m in no_avoidance.manipulations]
         hits = [
             f"{st['obstacle']} ({float(st['length_m']):.2f} m at t {float(st['t_start']):.2f} s)"
             for m in no_avoidance.manipulations
             for st in getattr(m, "collision_stretches", ())
         ]
-        if free and all(x is True for x in free):
+        if frees and all(x is True for x in frees):
             words = "collision-free"
-        elif any(x is False for x in free) or hits:
+        elif any(x is False for x in frees) or hits:
             words = "collides (grey line, red stretches)" + (": " + ", ".join(hits) if hits else "")
         else:
             words = "drawn in grey"
         out.append("**Without avoidance:** " + words)
     if plan.samples is not None and plan.samples.ee_position is None:
         out.append(
-            "_The end-effector trajectory is not in this plan yet: the arm is drawn at its rest point._"
+            "_The end-effector trajectory is not in this plan yet: the arm is drawn at its rest "
+            "point._"
         )
     return "\n\n".join(out)

@@ -40,7 +40,7 @@ def phase_at(plan: Plan | None, t: float) -> str:
         return "flying"
     i = sample_index(plan, t)
     s = plan.samples
-    if i is not None and s.phase and len(s.phase) == len(s.t):
+    if i is not None and s is not None and s.phase and len(s.phase) == len(s.t):
         return str(s.phase[i])
     for m in getattr(plan, "manipulations", ()):
         if m.t_B <= t < m.t_G:
@@ -65,7 +65,7 @@ def near_task_window(m) -> tuple[float, float]:
 def model_time(plan: Plan, t: float) -> float:
     """The time [s] whose robot is drawn at ``t``: the sample at or before it, else ``t``."""
     i = sample_index(plan, t)
-    return float(plan.samples.t[i]) if i is not None else float(t)
+    return float(plan.samples.t[i]) if i is not None and plan.samples is not None else float(t)
 
 
 def near_task_at(plan: Plan | None, t: float):
@@ -90,7 +90,13 @@ def model_at(plan: Plan | None, t: float) -> str:
         return "shape"
     i = sample_index(plan, t)
     s = getattr(plan, "samples", None)
-    if i is not None and s.phase and len(s.phase) == len(s.t) and s.phase[i] in NEAR_TASK_PHASES:
+    if (
+        i is not None
+        and s is not None
+        and s.phase
+        and len(s.phase) == len(s.t)
+        and s.phase[i] in NEAR_TASK_PHASES
+    ):
         return "shape"
     return "sphere"
 

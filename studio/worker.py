@@ -18,7 +18,10 @@ import time
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Generic, TypeVar
+from typing import TYPE_CHECKING, Any, Callable, Generic, TypeVar
+
+if TYPE_CHECKING:
+    from planner_core.plan import Plan
 
 J = TypeVar("J")
 R = TypeVar("R")
@@ -133,6 +136,7 @@ class LatestWorker(Generic[J, R]):
                 if self._stop:
                     return
                 job, self._pending = self._pending, None
+                assert job is not None  # the wait above ends on a job or on stop
                 self._running = job
             started = time.perf_counter()
             value, error = None, None
@@ -179,7 +183,7 @@ class PlannerProcess:
         self._proc: subprocess.Popen | None = None
         self._restarts = 0
         self._max_restarts = max_restarts
-        self._in_process = None
+        self._in_process: Callable[..., Plan] | None = None
         self._closed = False
         self._start()
 
@@ -255,6 +259,7 @@ class PlannerProcess:
         p, self._proc = self._proc, None
         if p is None:
             return
+        assert p.stdin is not None and p.stdout is not None  # both are pipes (``_start``)
         try:
             p.stdin.close()
         except OSError:

@@ -1,4 +1,5 @@
-"""Run the command line in-process for the tests: ``run_cli(argv) -> (exit code, stdout, stderr)``."""
+"""Run the command line in-process for the tests: ``run_cli(argv) -> (exit code, stdout,
+stderr)``."""
 
 from __future__ import annotations
 

@@ -85,7 +85,8 @@ def message_problems(rc: int, stdout: str, stderr: str, path: Path) -> list[str]
 
 
 def load_problem(path: Path) -> list[str]:
-    """The loader's own error for ``path`` must carry the file, and a field unless the file as a whole is wrong."""
+    """The loader's own error for ``path`` must carry the file, and a field unless the file as a
+    whole is wrong."""
     from planner_core.scene import load_scene
 
     try:
@@ -134,7 +135,8 @@ def run_check(path: Path) -> Outcome:
 
 
 def plan_file_problems(d: dict, rc: int) -> tuple[list[str], bool]:
-    """What is wrong with a plan file's dict after exit ``rc``; and whether the verifier disagrees."""
+    """What is wrong with a plan file's dict after exit ``rc``; and whether the verifier
+    disagrees."""
     bad = []
     status = d.get("status")
     failure = d.get("failure")
@@ -181,7 +183,8 @@ def verify_plan_dict(d: dict) -> dict:
 
 
 def _verify_plan_dict_here(d: dict) -> dict:
-    """The same without ``verify_plan_file``: the samples, manipulations and corridor of the file."""
+    """The same without ``verify_plan_file``: the samples, manipulations and corridor of the
+    file."""
     from planner_core.scene import parse_scene
     from planner_core.verify import verify
 
@@ -258,7 +261,8 @@ def _verify_plan_dict_here(d: dict) -> dict:
 
 
 def run_plan_in_process(scene_dict: dict, fast_base_helps: bool = False) -> Outcome:
-    """``pipeline.plan`` on a valid scene, its plan file's text as ``Plan.save`` writes it, read back."""
+    """``pipeline.plan`` on a valid scene, its plan file's text as ``Plan.save`` writes it, read
+    back."""
     import time
 
     from planner_core.pipeline import plan

@@ -1,4 +1,5 @@
-"""Near a task: hover points, approach tubes and the swept robot shape (planner_core/approach.py)."""
+"""Near a task: hover points, approach tubes and the swept robot shape
+(planner_core/approach.py)."""
 
 from __future__ import annotations
 
@@ -156,7 +157,8 @@ def test_without_the_disk_a_rotor_strike_passes(monkeypatch):
 
 
 def test_the_retracted_arm_may_graze_but_not_plough():
-    # A block 2 cm into the retracted arm's way leaves the direction to the collision loop; 6 cm does not.
+    # A block 2 cm into the retracted arm's way leaves the direction to the collision loop; 6 cm
+    # does not.
     for depth, refused in ((ARM_DODGE - 0.01, False), (ARM_DODGE + 0.03, True)):
         top = 1.5 - 0.49 + depth  # the retracted gripper's bottom is 0.49 m below the base
         s = _scene([_box("crate", (-0.25, 0.0, top - 0.1), (0.2, 0.5, 0.2))])
@@ -202,9 +204,9 @@ def test_a_shaft_without_a_hover_point_names_the_clearest_and_the_margin():
     f = e.value.failure
     assert f.obstacle in {w["name"] for w in walls}
     assert re.search(
-        r"the clearest, \[[-0-9., ]+\], is 0\.\d{3} m from obstacle '(wall-[ewns]|lid)', short of the "
-        r"clearance of 0\.685 m the path keeps \(r_S 0\.500 m \+ the corridor's margins 0\.185 m\) by "
-        r"0\.\d{3} m",
+        r"the clearest, \[[-0-9., ]+\], is 0\.\d{3} m from obstacle '(wall-[ewns]|lid)', "
+        r"short of the clearance of 0\.685 m the path keeps \(r_S 0\.500 m \+ the corridor's "
+        r"margins 0\.185 m\) by 0\.\d{3} m",
         f.reason,
     ), f.reason
     assert "of the base position [0.00, 0.00, 1.50]" in f.reason

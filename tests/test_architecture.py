@@ -23,7 +23,8 @@ def test_planner_core_sources_import_no_viser_or_studio():
 
 def test_planning_a_scene_loads_no_viser():
     code = (
-        "import sys; from planner_core.pipeline import plan; from planner_core.scene import load_scene; "
+        "import sys; from planner_core.pipeline import plan; "
+        "from planner_core.scene import load_scene; "
         f"plan(load_scene({str(CORE.parent / 'scenes' / 'aerial_retrieval.json')!r})); "
         "bad = [m for m in sys.modules if m.split('.')[0] in ('viser', 'studio')]; print(bad); "
         "sys.exit(1 if bad else 0)"

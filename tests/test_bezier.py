@@ -282,7 +282,8 @@ def test_hessian_matches_numeric_integral(c, k, s):
 
 @pytest.mark.parametrize("n,k,s", [(5, 3, 1.0), (7, 3, 2.5), (7, 4, 0.4), (9, 4, 3.0), (4, 0, 2.0)])
 def test_hessian_of_a_monomial_in_closed_form(n, k, s):
-    # p(t) = t^n on [0, s] has control points s^n e_n, and int (d^k t^n)^2 = perm(n,k)^2 s^(2m+1) / (2m+1).
+    # p(t) = t^n on [0, s] has control points s^n e_n, and int (d^k t^n)^2 = perm(n,k)^2 s^(2m+1) /
+    # (2m+1).
     c = s**n * np.eye(n + 1)[:, [n]]
     m = n - k
     expected = math.perm(n, k) ** 2 * s ** (2 * m + 1) / (2 * m + 1)

@@ -58,7 +58,8 @@ def _covered_scene() -> dict:
 
 
 def _walled_scene() -> dict:
-    """A pick whose area is walled in (floor to ceiling), the grasp pose itself clear of the walls."""
+    """A pick whose area is walled in (floor to ceiling), the grasp pose itself clear of the
+    walls."""
     return {
         "title": "walled in",
         "bounds": {"min": [-3.0, -3.0, 0.0], "max": [3.0, 3.0, 3.0]},

@@ -44,7 +44,7 @@ class _Tty(io.StringIO):
         return True
 
 
-# --------------------------------------------------------------------------- version, bundled scenes
+# -------------------------------------------------------------------------- version, bundled scenes
 
 
 def test_version(capsys):

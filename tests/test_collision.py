@@ -57,7 +57,8 @@ def test_gjk_against_boxes():
 
 
 def _fcl_only(verts, obs):
-    """The hit table by GJK on every pair, no cull: the reference the culled ``colliding`` must match."""
+    """The hit table by GJK on every pair, no cull: the reference the culled ``colliding`` must
+    match."""
     hit = np.zeros((len(verts), len(obs)), bool)
     for j, v in enumerate(verts):
         shape = fcl.CollisionObject(fcl.Convex(v, len(collision._FACES), collision._FACES_FLAT))
@@ -99,7 +100,8 @@ def test_the_separating_axis_cull_never_changes_what_gjk_finds(boxes, seed):
 
 
 def test_the_cull_leaves_gjk_only_the_pairs_that_may_meet(monkeypatch):
-    # A yawed slab beside the arm: its world bounding box overlaps every sample's, its own axes do not.
+    # A yawed slab beside the arm: its world bounding box overlaps every sample's, its own axes do
+    # not.
     obs = ObstacleSet([box("slab", (1.4, 0.0, 1.0), (0.05, 3.0, 2.0), 45.0)], [0])
     pB = np.column_stack([np.zeros(30), np.linspace(-0.5, 0.5, 30), np.full(30, 1.6)])
     verts = shape_vertices(pB, pB - [0.0, 0.0, 0.5], 0.0, P.r_S, P.l_C)

@@ -247,7 +247,10 @@ def test_unrepairable_overlap_names_the_path_point():
         "meet): they share a ball of radius "
     )
     assert "not the 0.050 m (corridor_overlap_radius)" in f.reason
-    clearance = f"the clearance {0.2 + HALF_DIAG:.3f} m (robot radius 0.200 m + {HALF_DIAG:.3f} m for the spacing"
+    clearance = (
+        f"the clearance {0.2 + HALF_DIAG:.3f} m (robot radius 0.200 m + {HALF_DIAG:.3f} m for "
+        "the spacing"
+    )
     assert clearance in f.reason
     assert "an obstacle point 0.300 m away (at [" in f.reason and f.obstacle is None
     # a smaller required ball is fine

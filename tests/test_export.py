@@ -18,7 +18,10 @@ from planner_core.plan import PLAN_FORMAT
 REPO = Path(__file__).resolve().parent.parent
 RETRIEVAL = REPO / "scenes" / "aerial_retrieval.json"
 CONSOLE = REPO / ".venv" / "bin" / "aerial-pnp"
-LEGACY_HEADER = "t,px,py,pz,vx,vy,vz,ax,ay,az,yaw,ee_px,ee_py,ee_pz,ee_vx,ee_vy,ee_vz,ee_ax,ee_ay,ee_az,q1,q2,q3"
+LEGACY_HEADER = (
+    "t,px,py,pz,vx,vy,vz,ax,ay,az,yaw,"
+    "ee_px,ee_py,ee_pz,ee_vx,ee_vy,ee_vz,ee_ax,ee_ay,ee_az,q1,q2,q3"
+)
 HEADER = (
     LEGACY_HEADER + ",yaw_rate,phase,gripper"
 )  # appended: the first 23 columns keep their places
@@ -49,7 +52,8 @@ def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
 
 
 def _synthetic_plan(duration: float, dt: float = 0.005) -> dict:
-    """A plan file's minimum for export: samples of linear functions of t, so interpolation is exact."""
+    """A plan file's minimum for export: samples of linear functions of t, so interpolation is
+    exact."""
     t = np.append(np.arange(0.0, duration - 1e-9, dt), duration)
     col = lambda k: np.column_stack([k * t, k * t + 1.0, -k * t]).tolist()  # noqa: E731
     return {
@@ -156,7 +160,7 @@ def test_export_synthetic_plan_file(tmp_path):
     assert "11 rows" in stdout
 
 
-# --------------------------------------------------------------------------- the appended columns, the frame
+# ------------------------------------------------------------------ the appended columns, the frame
 
 
 def test_phase_and_gripper_follow_the_plan(exported, plan_file):

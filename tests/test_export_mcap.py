@@ -189,7 +189,7 @@ def test_metadata_names_the_exporter_frame_and_time(content):
     assert "world: z up" in meta.metadata["frame"] and "ns from 0" in meta.metadata["time"]
 
 
-# --------------------------------------------------------------------------- content against the plan
+# ------------------------------------------------------------------------- content against the plan
 
 
 def test_poses_are_the_samples_with_the_flatness_attitude(content, plan):
@@ -277,7 +277,7 @@ def test_corridor_spans_are_closed_meshes_of_their_half_spaces_shown_over_their_
         assert dict(item.values() for item in e["metadata"])["kind"] == span["kind"]
 
 
-# --------------------------------------------------------------------------- other plans, other outputs
+# ----------------------------------------------------------------------- other plans, other outputs
 
 
 def _synthetic_plan(with_acceleration: bool) -> dict:

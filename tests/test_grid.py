@@ -251,7 +251,8 @@ def test_compiled_rasterisation_equals_the_box_by_box_reference(seed):
 
 @pytest.mark.parametrize("radius", [0.0, 0.07, 0.3, 0.62])
 def test_exact_inflation_equals_the_distance_to_every_box(radius):
-    """A cell is inflated exactly when its centre lies within ``radius`` of some box (or is occupied)."""
+    """A cell is inflated exactly when its centre lies within ``radius`` of some box (or is
+    occupied)."""
     from planner_core.grid import box_distances
 
     boxes = _random_boxes(7, 12)

@@ -181,7 +181,7 @@ def test_an_unknown_key_with_a_form_feed_stays_on_one_line(tmp_path):
     _refused(_write(tmp_path, d), "\\x0cormat", "unknown field")
 
 
-# --------------------------------------------------------------------------- finding 4: what the planner cannot afford
+# -------------------------------------------------------- finding 4: what the planner cannot afford
 
 
 @pytest.mark.parametrize(
@@ -458,7 +458,7 @@ def test_bytes_in_memory_are_decoded_within_the_same_limits():
     assert decode_json('{"a": [1, 2.5]}', "<upload>", 100) == {"a": [1, 2.5]}
 
 
-# --------------------------------------------------------------------------- finding 4: 10,000 obstacles
+# ---------------------------------------------------------------------- finding 4: 10,000 obstacles
 def _clutter(n: int) -> dict:
     import importlib.util
 

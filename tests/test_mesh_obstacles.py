@@ -38,7 +38,8 @@ W_MIN, W_MAX = np.array(WS.w_min, float), np.array(WS.w_max, float)
 
 
 def write_mesh(path: Path, mesh: trimesh.Trimesh) -> Path:
-    """``mesh`` (z up) written to ``path``, its format by suffix; a GLB turned to glTF's y up first."""
+    """``mesh`` (z up) written to ``path``, its format by suffix; a GLB turned to glTF's y up
+    first."""
     if path.suffix == ".glb":
         mesh = mesh.copy()
         mesh.vertices = np.stack(
@@ -82,7 +83,8 @@ def path_at(p, n: int = 400) -> np.ndarray:
 
 
 def in_boxes(points: np.ndarray, boxes, tol: float) -> np.ndarray:
-    """(k,) bool: each point (k, 3) in some box (objects with center, size, yaw), grown by ``tol``."""
+    """(k,) bool: each point (k, 3) in some box (objects with center, size, yaw), grown by
+    ``tol``."""
     out = np.zeros(len(points), dtype=bool)
     for b in boxes:
         c, s = math.cos(b.yaw), math.sin(b.yaw)
@@ -111,7 +113,8 @@ def surface_distance(mesh: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
 @pytest.mark.parametrize("suffix, yaw_deg", [(".obj", 0.0), (".obj", 30.0)])
 def test_a_mesh_box_of_whole_cells_plans_exactly_as_the_box(tmp_path, suffix, yaw_deg):
     """Edges that are multiples of the grid's cell (OBJ keeps every digit): the cover is the box
-    itself, so the plan is the box's, sample for sample, at any yaw (the cover is in the mesh's frame)."""
+    itself, so the plan is the box's, sample for sample, at any yaw (the cover is in the mesh's
+    frame)."""
     box, mesh = swapped(tmp_path / f"screen{suffix}", "screen-1", yaw_deg=yaw_deg)
     scene = parse_scene(mesh)
     assert len(scene.planning_boxes()) == len(scene.obstacles)  # one box covers the mesh
@@ -226,7 +229,8 @@ def test_a_box_mesh_is_its_own_cover_and_a_surface_covers_only_its_surface():
 
 
 def test_the_cover_of_a_yawed_scaled_mesh_holds_its_world_vertices(tmp_path):
-    """The world boxes: the cover turned by the yaw and moved to the position, named after the mesh."""
+    """The world boxes: the cover turned by the yaw and moved to the position, named after the
+    mesh."""
     path = write_mesh(
         tmp_path / "thing.obj", trimesh.creation.icosphere(subdivisions=2, radius=0.3)
     )
@@ -364,7 +368,8 @@ def test_a_mesh_too_large_for_the_room_or_its_cover_is_refused(tmp_path, monkeyp
 
 
 def test_a_changed_mesh_file_is_refused_by_its_digest(tmp_path):
-    """A scene (or plan) that states the mesh's digest is refused once the file holds another mesh."""
+    """A scene (or plan) that states the mesh's digest is refused once the file holds another
+    mesh."""
     path = box_mesh(tmp_path / "crate.obj", (0.4, 0.4, 0.4))
     scene = _scene_with(tmp_path, mesh="crate.obj", position=[1.5, 1.5, 0.2])
     stated = scene_to_dict(load_scene(scene))
@@ -621,7 +626,7 @@ def test_the_rack_mesh_is_the_scripts_and_the_mcap_draws_it(tmp_path):
     assert len((tmp_path / "rack.csv").read_text().splitlines()) > 100
 
 
-# --------------------------------------------------------------------------- digests and the plan cache
+# ----------------------------------------------------------------------- digests and the plan cache
 def _moved(scene, **change):
     d = scene_to_dict(scene)
     d["obstacles"][0].update(change)
@@ -629,8 +634,9 @@ def _moved(scene, **change):
 
 
 def test_the_digest_of_a_mesh_obstacle_sees_its_file_pose_and_scale(tmp_path):
-    """``plan_cache.digest`` (which reads ``model_dump_json``) of the obstacle changes when it moves,
-    turns, scales or its file holds another mesh under the same reference; not when nothing changes."""
+    """``plan_cache.digest`` (which reads ``model_dump_json``) of the obstacle changes when it
+    moves, turns, scales or its file holds another mesh under the same reference; not when
+    nothing changes."""
     scene = load_scene(RACK)
     (tmp_path / "meshes").mkdir()
     write_mesh(
@@ -673,7 +679,8 @@ def test_moving_the_mesh_misses_the_plan_cache_and_plans_as_from_scratch():
 
 
 def test_a_mesh_scene_pickles_with_its_geometry_and_cover():
-    """The studio's planning process gets the scene pickled: the geometry and the cover come whole."""
+    """The studio's planning process gets the scene pickled: the geometry and the cover come
+    whole."""
     scene = load_scene(RACK)
     again = pickle.loads(pickle.dumps(scene))
     assert again == scene and again.planning_boxes() == scene.planning_boxes()

@@ -62,7 +62,7 @@ def _empty_room(tmp_path: Path) -> Path:
     return p
 
 
-# --------------------------------------------------------------------------- refused before planning
+# -------------------------------------------------------------------------- refused before planning
 
 
 def _refused(tmp_path, out: str, *words: str, scene: Path | None = None):

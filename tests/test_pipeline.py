@@ -57,7 +57,8 @@ def test_rest_at_start_and_end_and_at_the_grasp(paper_plan):
         ts = np.linspace(m.t_G, m.t_G + m.t_grip, 100)
         local = (m.position - base.evaluate(ts)) @ yaw_matrix(m.yaw)
         assert np.all(local >= paper_plan.w_min - 1e-6) and np.all(local <= paper_plan.w_max + 1e-6)
-        # ... and on the straight line from the hover point before it, from the departure point after.
+        # ... and on the straight line from the hover point before it, from the departure point
+        # after.
         for t0, t1, p_far in (
             (m.t_approach, m.t_G, m.hover_point),
             (m.t_G + m.t_grip, m.t_depart, m.depart_point),
@@ -187,7 +188,8 @@ def test_the_yawed_scene_file_plans():
 
 # ----------------------------------------------------------------- near a task: the real shape
 def _sphere_overlap(p, scene, r_S):
-    """How deep the flying sphere at ``p`` would reach into the nearest obstacle [m] (positive: overlap)."""
+    """How deep the flying sphere at ``p`` would reach into the nearest obstacle [m] (positive:
+    overlap)."""
     from planner_core.grasp import box_distance
 
     return max(r_S - box_distance(p, ob) for ob in scene.obstacles)

@@ -17,18 +17,18 @@ def _box_qp(seed: int, n: int = 6):
     P = R @ R.T + 0.1 * np.eye(n)
     q = rng.normal(size=n)
     A = np.vstack([np.eye(n), rng.normal(size=(3, n)), np.ones((1, n))])
-    l = np.concatenate([-np.ones(n), -np.full(3, np.inf), [0.5]])
+    lo = np.concatenate([-np.ones(n), -np.full(3, np.inf), [0.5]])
     u = np.concatenate([np.ones(n), np.ones(3), [0.5]])  # the last row an equality
-    return sp.csc_matrix(P), q, sp.csc_matrix(A), l, u
+    return sp.csc_matrix(P), q, sp.csc_matrix(A), lo, u
 
 
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 10_000), scale=st.floats(0.5, 3.0))
 def test_resolving_with_new_bounds_is_a_fresh_solve(seed, scale):
-    P, q, A, l, u = _box_qp(seed)
-    qp = ClarabelQP(P, q, A, l, u)
+    P, q, A, lo, u = _box_qp(seed)
+    qp = ClarabelQP(P, q, A, lo, u)
     assert qp.solve().ok
-    l2, u2 = l.copy(), u.copy()
+    l2, u2 = lo.copy(), u.copy()
     l2[:6] *= scale
     u2[:6] *= scale
     again, fresh = qp.solve(l=l2, u=u2), solve_clarabel(P, q, A, l2, u2)
@@ -38,11 +38,11 @@ def test_resolving_with_new_bounds_is_a_fresh_solve(seed, scale):
 
 
 def test_resolving_with_a_new_linear_term_and_hessian_is_a_fresh_solve():
-    P, q, A, l, u = _box_qp(3)
-    qp = ClarabelQP(P, q, A, l, u)
+    P, q, A, lo, u = _box_qp(3)
+    qp = ClarabelQP(P, q, A, lo, u)
     qp.solve()
     P2 = sp.csc_matrix(P.toarray() + 2.0 * np.eye(6))
-    again, fresh = qp.solve(q=-q, P=P2), solve_clarabel(P2, -q, A, l, u)
+    again, fresh = qp.solve(q=-q, P=P2), solve_clarabel(P2, -q, A, lo, u)
     assert again.ok and fresh.ok
     np.testing.assert_allclose(again.x, fresh.x, atol=1e-6)
     with pytest.raises(ValueError, match="sparsity pattern"):
@@ -50,9 +50,9 @@ def test_resolving_with_a_new_linear_term_and_hessian_is_a_fresh_solve():
 
 
 def test_a_new_pattern_of_bounds_is_set_up_again():
-    P, q, A, l, u = _box_qp(5)
-    qp = ClarabelQP(P, q, A, l, u)
-    l2 = l.copy()
+    P, q, A, lo, u = _box_qp(5)
+    qp = ClarabelQP(P, q, A, lo, u)
+    l2 = lo.copy()
     l2[6] = -5.0  # an infinite bound becomes finite: other rows for the solver
     again, fresh = qp.solve(l=l2, u=u), solve_clarabel(P, q, A, l2, u)
     assert again.ok and fresh.ok
@@ -61,9 +61,9 @@ def test_a_new_pattern_of_bounds_is_set_up_again():
 
 @pytest.mark.parametrize("solver", ["clarabel", "osqp"])
 def test_an_infeasible_problem_is_never_accepted(solver):
-    P, q, A, l, u = _box_qp(7)
+    P, q, A, lo, u = _box_qp(7)
     u = u.copy()
-    l = l.copy()
-    l[-1] = u[-1] = 10.0  # sum of six entries in [-1, 1] cannot be 10
-    r = solve_qp(P, q, A, l, u, solver=solver)
+    lo = lo.copy()
+    lo[-1] = u[-1] = 10.0  # sum of six entries in [-1, 1] cannot be 10
+    r = solve_qp(P, q, A, lo, u, solver=solver)
     assert not r.ok and r.x is None

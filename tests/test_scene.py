@@ -41,7 +41,8 @@ def _base() -> dict:
 
 
 def _check(tmp_path: Path, capsys, content, name: str = "bad.json") -> tuple[int, str, str, Path]:
-    """Write ``content`` (a dict as JSON, or raw text) to ``tmp_path/name`` and run ``check`` on it."""
+    """Write ``content`` (a dict as JSON, or raw text) to ``tmp_path/name`` and run ``check`` on
+    it."""
     path = tmp_path / name
     path.write_text(content if isinstance(content, str) else json.dumps(content), encoding="utf-8")
     rc = main(["check", str(path)])
@@ -200,7 +201,8 @@ def test_check_rejects_bad_scene(case, tmp_path, capsys):
 
 @pytest.mark.parametrize("literal", ["NaN", "Infinity", "-Infinity", "1e999"])
 def test_check_rejects_non_finite_numbers(literal, tmp_path, capsys):
-    # JSON as Python reads it: NaN / Infinity literals, and overflowing numbers, become non-finite floats.
+    # JSON as Python reads it: NaN / Infinity literals, and overflowing numbers, become non-finite
+    # floats.
     d = _base()
     d["start"] = "@"
     text = json.dumps(d, indent=2).replace('"@"', f"[0.0, 0.0, {literal}]")

@@ -39,7 +39,8 @@ def test_every_scene_loads_and_keeps_its_distances(tmp_path, seed, index):
     assert scene == g.scene and 1 <= len(scene.tasks) <= 4
     p = Params()
     C, H, Y = _arrays(scene)
-    # start and end: the waypoint clearance of the path search (r_S + lattice margin + overlap + a cell)
+    # start and end: the waypoint clearance of the path search (r_S + lattice margin + overlap + a
+    # cell)
     need = p.r_S + 0.05 / np.sqrt(2) + p.corridor_overlap_radius + scene.resolution
     assert fly_clearance(p) == pytest.approx(need)
     for q in (scene.start, scene.end):

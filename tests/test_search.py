@@ -1,4 +1,5 @@
-"""Tests of planner_core.search: A* optimality, pruning, shortcuts, legs and their error messages."""
+"""Tests of planner_core.search: A* optimality, pruning, shortcuts, legs and their error
+messages."""
 
 from __future__ import annotations
 
@@ -69,7 +70,8 @@ def _check_path(free, path, start, goal, corner_cutting):
 
 
 def test_warm_up_runs():
-    # The shortcut of a path around the blocked centre of a 3x3x3 grid keeps its ends and the corner it needs.
+    # The shortcut of a path around the blocked centre of a 3x3x3 grid keeps its ends and the corner
+    # it needs.
     assert 2 <= warm_up() <= 4
 
 
@@ -237,8 +239,8 @@ def test_error_goal_within_the_robot_radius(room):
     c = f.details["clearance"]
     assert 0.0 < c < R and f.details["required"] == R
     assert (
-        f'is {c:.3f} m from obstacle "pillar", closer than the robot radius 0.300 m, {R - c:.3f} m short'
-        in f.reason
+        f'is {c:.3f} m from obstacle "pillar", closer than the robot radius 0.300 m, '
+        f"{R - c:.3f} m short" in f.reason
     )
     assert f.reason.startswith("no path from start to the pick at")
 
@@ -289,8 +291,9 @@ def test_error_start_inside_an_obstacle_and_bad_arguments(room):
 
 
 def test_error_blocked_by_the_cell_centre_inflation_beyond_the_radius():
-    # The box reaches 2 cm into cell 10 (centre 1.05 m); cell 13 (centre 1.35 m) is inflated by r = 0.3 m,
-    # although the point 1.39 m lies 0.37 m from the box: the message must not claim "within".
+    # The box reaches 2 cm into cell 10 (centre 1.05 m); cell 13 (centre 1.35 m) is inflated by
+    # r = 0.3 m, although the point 1.39 m lies 0.37 m from the box: the message must not claim
+    # "within".
     g = build_grid((0, 0, 0), (2, 1, 1), 0.1, [box("slab", (0.51, 0.5, 0.5), (1.02, 1.0, 1.0))])
     with pytest.raises(PlanningError) as e:
         plan_legs(
@@ -301,8 +304,8 @@ def test_error_blocked_by_the_cell_centre_inflation_beyond_the_radius():
             robot_radius=0.3,
         )
     assert (
-        'end [1.39, 0.50, 0.50] is 0.370 m from obstacle "slab", clear of the robot radius 0.300 m, but the centre '
-        "of its 0.1 m grid cell is not"
+        'end [1.39, 0.50, 0.50] is 0.370 m from obstacle "slab", clear of the robot radius '
+        "0.300 m, but the centre of its 0.1 m grid cell is not"
     ) in str(e.value)
 
 
@@ -332,8 +335,9 @@ def test_a_margin_says_what_it_is_made_of():
     reason = f.reason
     assert "0.570711" not in reason and "0.620711" not in reason
     assert (
-        'the hover point above the pick [2.00, 1.00, 1.55] is 0.350 m from obstacle "crate", closer than the '
-        "clearance of 0.621 m the path keeps (the robot's sphere r_S 0.500 m + half the diagonal of the 0.1 m "
-        "face-point lattice 0.071 m + the corridor overlap radius 0.050 m), 0.271 m short"
+        'the hover point above the pick [2.00, 1.00, 1.55] is 0.350 m from obstacle "crate", '
+        "closer than the clearance of 0.621 m the path keeps (the robot's sphere r_S 0.500 m + "
+        "half the diagonal of the 0.1 m face-point lattice 0.071 m + the corridor overlap radius "
+        "0.050 m), 0.271 m short"
     ) in reason, reason
     assert f.obstacle == "crate" and f.details["required"] == pytest.approx(margin.total)

@@ -63,7 +63,8 @@ def _wait_page_value(page, label: str, want, timeout: float = 20.0) -> str:
 
 
 def _traj_render(studio, client, helpers) -> np.ndarray:
-    """A full-size render with the translucent polyhedra hidden, so the lines show their own colours."""
+    """A full-size render with the translucent polyhedra hidden, so the lines show their own
+    colours."""
     hidden = [
         k
         for k in ("corridor", "manipulation", "approach_tubes", "collision_model")

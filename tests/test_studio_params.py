@@ -54,7 +54,8 @@ def test_set_param_validates_and_keeps_defaults_out_of_the_file(simple_scene):
 
 
 def test_every_number_out_of_its_documented_range_is_refused_naming_the_range(simple_scene):
-    """The ranges are Params' own (read from its fields, never written again here or in the studio)."""
+    """The ranges are Params' own (read from its fields, never written again here or in the
+    studio)."""
     checked = 0
     for s in parameters.param_specs():
         if s.kind not in ("float", "int"):

@@ -1,5 +1,6 @@
 """``aerial-pnp screenshot`` end to end in headless Chromium: an edit through the drag code path,
-the replan, the capture at a given time and size, and exit code 3 with the failure in the picture."""
+the replan, the capture at a given time and size, and exit code 3 with the failure in the
+picture."""
 
 from __future__ import annotations
 

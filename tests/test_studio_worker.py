@@ -1,4 +1,5 @@
-"""The planning worker (studio.worker): latest wins, never a queue, results in order, errors as data."""
+"""The planning worker (studio.worker): latest wins, never a queue, results in order, errors as
+data."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
-"""``aerial-pnp suite`` (planner_core/suite.py, suite_journal.py, suite_summary.py, suite_report.py):
-the records and the summary, the report, resuming after a kill, refusing corrupted or foreign
-files, the Dask paths (a real 2-worker local cluster, an existing cluster), parameter sweeps and
-bad options. Tiny rooms and at most two tasks keep it quick."""
+"""``aerial-pnp suite`` (planner_core/suite.py, suite_journal.py, suite_summary.py,
+suite_report.py): the records and the summary, the report, resuming after a kill, refusing
+corrupted or foreign files, the Dask paths (a real 2-worker local cluster, an existing cluster),
+parameter sweeps and bad options. Tiny rooms and at most two tasks keep it quick."""
 
 from __future__ import annotations
 
@@ -27,7 +27,8 @@ REPO = Path(__file__).resolve().parent.parent
 
 
 def suite(argv: list[str], capsys, quiet: bool = True) -> tuple[int, str, str]:
-    """Exit code, standard output and standard error of ``aerial-pnp [-q] suite ARGV`` in this process."""
+    """Exit code, standard output and standard error of ``aerial-pnp [-q] suite ARGV`` in this
+    process."""
     from planner_core.cli import configure_logging
 
     capsys.readouterr()
@@ -46,7 +47,8 @@ def results(folder: Path) -> dict:
 
 
 def strip(records: list[dict]) -> list[dict]:
-    """Records without their timing (wall-clock times, worker, run): what must not depend on where they ran."""
+    """Records without their timing (wall-clock times, worker, run): what must not depend on where
+    they ran."""
     return [{k: v for k, v in r.items() if k != "timing"} for r in records]
 
 
@@ -104,7 +106,7 @@ def args_of(folder: Path, simple_scene_path) -> list[str]:
     ]
 
 
-# --------------------------------------------------------------------------- records, summary, report
+# ------------------------------------------------------------------------- records, summary, report
 def test_a_small_suite_writes_its_records_summary_and_report(serial):
     data = results(serial)
     recs = data["records"]
@@ -279,8 +281,9 @@ def test_a_killed_suite_resumes_without_planning_again(serial, tmp_path, capsys,
 
 
 def test_a_signal_the_planner_swallows_still_stops_the_suite():
-    """A handler's exception raised inside compiled code comes out as a SystemError that the pipeline
-    reports as a failure: ``_interrupts_noted`` remembers the signal so the suite raises it anyway."""
+    """A handler's exception raised inside compiled code comes out as a SystemError that the
+    pipeline reports as a failure: ``_interrupts_noted`` remembers the signal so the suite raises
+    it anyway."""
     from planner_core.output import Terminated, terminate_cleanly
     from planner_core.suite import _interrupts_noted
 

@@ -229,11 +229,11 @@ def near_task(plan: NS, before: float, after: float) -> NS:
 
 
 def displace(plan: NS, t0: float, t1: float, offset, base: bool = True, ee: bool = True) -> NS:
-    """Move the base and (or) the end-effector by ``offset * b(s)``, ``b = 256 f^4``, ``f = s (1 - s)``
-    over ``s = (t - t0) / (t1 - t0)`` in [0, 1] (a smooth bump, 1 at its middle, its jerk 0 at
-    both ends; peak speed 3.8 |offset| / T, peak acceleration 32 |offset| / T^2), their stated
-    velocities and accelerations with it: an edit every difference agrees with. The base's curve
-    is dropped (the samples alone are the plan)."""
+    """Move the base and (or) the end-effector by ``offset * b(s)``, ``b = 256 f^4``,
+    ``f = s (1 - s)`` over ``s = (t - t0) / (t1 - t0)`` in [0, 1] (a smooth bump, 1 at its
+    middle, its jerk 0 at both ends; peak speed 3.8 |offset| / T, peak acceleration
+    32 |offset| / T^2), their stated velocities and accelerations with it: an edit every
+    difference agrees with. The base's curve is dropped (the samples alone are the plan)."""
     s = plan.samples
     T = t1 - t0
     u = np.clip((s.t - t0) / T, 0.0, 1.0)
@@ -293,7 +293,8 @@ def test_valid_plan_passes_every_check():
 
 
 def test_workspace_of_the_fixture_is_reachable():
-    """The fixture's EE targets (the top point and the object) lie in the verified revised workspace."""
+    """The fixture's EE targets (the top point and the object) lie in the verified revised
+    workspace."""
     assert WS.verified
     assert np.all(DEFAULT_ARM.ik_body_many(np.array([TOP, OBJ_BODY]))[1])
 
@@ -348,7 +349,8 @@ def grip_only(plan: NS) -> NS:
 
 
 def grip_polyhedron() -> np.ndarray:
-    """The shape polyhedron while gripping, by hand: upper vertices about the base, lower about the EE."""
+    """The shape polyhedron while gripping, by hand: upper vertices about the base, lower about the
+    EE."""
     ang = YAW + 2.0 * np.pi * np.arange(3) / 3.0
     ring = np.stack([np.cos(ang), np.sin(ang), np.zeros(3)], axis=1)
     return np.vstack([P_BF + PARAMS.r_S * ring, P_O + PARAMS.l_C * ring + [0.0, 0.0, -PARAMS.l_C]])
@@ -424,7 +426,8 @@ def test_obstacle_inside_the_polyhedron_without_a_vertex_in_it_fails_collision(p
     assert failing(report) == {"collision"}
     c = report["checks"]["collision"]
     assert "'rod'" in c["detail"] and "polyhedron" in c["detail"] and c["worst"] < -0.1
-    # Penetration depth, independently: the origin's distance to the Minkowski difference's boundary.
+    # Penetration depth, independently: the origin's distance to the Minkowski difference's
+    # boundary.
     corners = np.array(
         [centre + np.array(sg) * [0.01, 0.1, 0.01] for sg in itertools.product((-1, 1), repeat=3)]
     )
@@ -738,7 +741,8 @@ def base_at(plan: NS, t: float) -> np.ndarray:
 
 def strut() -> dict:
     """A 4 cm box level with the passing base, 0.45 m from it across the way in, a face towards it:
-    inside the rotor disk, 0.18 m beyond the polyhedron's rotor edge (0.25 m from the base there)."""
+    inside the rotor disk, 0.18 m beyond the polyhedron's rotor edge (0.25 m from the base
+    there)."""
     return {
         "name": "strut",
         "center": list(base_at(SIDE, T_PASS) + 0.45 * BETWEEN),
@@ -878,7 +882,8 @@ def test_the_disk_tilts_with_the_sampled_acceleration(plan, side):
 
 
 def test_approaching_and_departing_are_not_manipulation_phases(plan):
-    """The arm is retracted on the way in and out: the EE limits do not apply there (the base's do)."""
+    """The arm is retracted on the way in and out: the EE limits do not apply there (the base's
+    do)."""
     plan = near_task(plan, 3.5, 0.4)
     m, s = plan.manipulations[0], plan.samples
     for t in (m.t_B - 0.5, m.t_retracted + 0.2):
@@ -1061,8 +1066,9 @@ def test_min_clearance_by_phase_without_obstacles_or_samples(plan):
 
 
 def test_old_style_manipulations_verify_as_before():
-    """No ``t_approach`` / ``t_depart`` (older plan files, hand-built objects), both ``None``, or the
-    dataclass with its defaults: the same report; the real shape over ``[t_B, t_retracted]`` only."""
+    """No ``t_approach`` / ``t_depart`` (older plan files, hand-built objects), both ``None``, or
+    the dataclass with its defaults: the same report; the real shape over
+    ``[t_B, t_retracted]`` only."""
     from planner_core.plan import Manipulation
 
     m = VALID.manipulations[0]
@@ -1138,7 +1144,8 @@ def test_fcl_cylinder_lies_along_its_local_z():
 
 
 def disk_distance(p, axis, centre, half, yaw) -> tuple[float, dict]:
-    """The verifier's signed distance [m] of one rotor disk (centre ``p``, axis ``axis``) to one box."""
+    """The verifier's signed distance [m] of one rotor disk (centre ``p``, axis ``axis``) to one
+    box."""
     from collections import defaultdict
 
     stats = defaultdict(int)
@@ -1230,7 +1237,8 @@ def reference_depth(p, n, centre, half, yaw) -> float:
 def test_rotor_disk_distance_matches_an_independent_computation():
     """Disks tilted up to 17 deg against yawed boxes: separated, the verifier's distance is the
     smallest box distance over the disk's points; overlapping, minus the penetration depth (which
-    fcl's EPA gives). Some of these need fcl, clamped and refined (its GJK alone is up to 1e-4 m off)."""
+    fcl's EPA gives). Some of these need fcl, clamped and refined (its GJK alone is up to 1e-4 m
+    off)."""
     rng = np.random.default_rng(7)
     separated = overlapping = queries = 0
     while separated < 12 or overlapping < 4:

@@ -312,7 +312,8 @@ def test_a_missing_file_exits_2(tmp_path, capsys):
 
 # --------------------------------------------------------------------------- the command
 def test_the_installed_command(good, tmp_path):
-    """One real process of ``aerial-pnp verify``: the good plan (0), the yawed one (3), a broken file (2)."""
+    """One real process of ``aerial-pnp verify``: the good plan (0), the yawed one (3), a broken
+    file (2)."""
     assert AERIAL_PNP.exists(), AERIAL_PNP
     ok = write(tmp_path, good, "good.json")
     d = copy.deepcopy(good)

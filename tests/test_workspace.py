@@ -35,7 +35,8 @@ def rotation(theta: float, phi: float) -> np.ndarray:
 
 
 def tilted(tilt: float, azimuth: float) -> np.ndarray:
-    """Tilt by ``tilt`` about the horizontal axis at ``azimuth``, written independently of the module."""
+    """Tilt by ``tilt`` about the horizontal axis at ``azimuth``, written independently of the
+    module."""
     from scipy.spatial.transform import Rotation
 
     return Rotation.from_rotvec(
@@ -44,7 +45,8 @@ def tilted(tilt: float, azimuth: float) -> np.ndarray:
 
 
 def module_rings(tilt: float) -> tuple[tuple[float, int], ...]:
-    """The rings of tilt the module checks (``(tilt, azimuths)``): 5 % beyond the bound, and half."""
+    """The rings of tilt the module checks (``(tilt, azimuths)``): 5 % beyond the bound, and
+    half."""
     return ((ws.TILT_MARGIN * tilt, ws.TILT_AZIMUTHS), (0.5 * tilt, ws.TILT_AZIMUTHS // 2))
 
 
@@ -155,7 +157,8 @@ def cache_dir(tmp_path, monkeypatch):
 
 
 def _cold(monkeypatch=None, fail=False):
-    """W_R through the disk cache but not the in-process one; with ``fail`` a recomputation raises."""
+    """W_R through the disk cache but not the in-process one; with ``fail`` a recomputation
+    raises."""
     if fail:
 
         def no(*a):
@@ -283,7 +286,8 @@ def polyhedron_and_samples():
 @settings(max_examples=100, deadline=None)
 @given(st.integers(0, 10**9), st.floats(-TILT, TILT), st.booleans())
 def test_tilted_workspace_contains_tilted_samples(index, angle, pitch):
-    """A sampled arm point, carried into the yaw-aligned frame at a tilt, satisfies that tilt's rows."""
+    """A sampled arm point, carried into the yaw-aligned frame at a tilt, satisfies that tilt's
+    rows."""
     (A_W, b_W), samples = polyhedron_and_samples()
     p_D = samples[index % len(samples)]
     theta, phi = (angle, 0.0) if pitch else (0.0, angle)
