@@ -15,14 +15,13 @@ from typing import TYPE_CHECKING, Any, Callable, Iterable, NoReturn, Sequence, T
 
 from . import __version__
 from .bundled import bundled_scenes_dir, resolve_scene
-from .errors import AerialPnPError, OutputError, SceneError
+from .errors import EXIT_FAILED, EXIT_INVALID, EXIT_OK, AerialPnPError, OutputError, SceneError
 from .output import TERMINATED_EXIT, Terminated
 
 if TYPE_CHECKING:
     from .plan import Plan
     from .suite import SuiteOutcome
 
-EXIT_OK, EXIT_INVALID, EXIT_FAILED = 0, 2, 3
 SCENES_DIR = bundled_scenes_dir()
 PAPER_SCENES = ("collision_avoidance", "aerial_retrieval", "aerial_transport")
 DEFAULT_SCENE = SCENES_DIR / "aerial_transport.json"

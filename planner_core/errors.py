@@ -50,6 +50,10 @@ class OutputError(AerialPnPError):
         super().__init__(f"{option} {path}: {problem}")
 
 
+# The exit codes of every command (the CLI, the studio's commands, the demos, the screenshot):
+# done; invalid input (the message names the file, the field and the problem); planned but failed.
+EXIT_OK, EXIT_INVALID, EXIT_FAILED = 0, 2, 3
+
 # Stage names, written once: the plan file, the studio and the tests use these strings.
 STAGES = (
     "scene",

@@ -9,9 +9,9 @@ import sys
 import time
 
 from planner_core.bundled import bundled_scenes_dir, resolve_scene
+from planner_core.errors import EXIT_INVALID, EXIT_OK
 
 DEFAULT_SCENE = bundled_scenes_dir() / "aerial_transport.json"
-EXIT_OK, EXIT_INVALID, EXIT_FAILED = 0, 2, 3
 
 
 def _err(msg: str) -> None:

@@ -16,9 +16,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from planner_core.errors import EXIT_FAILED, EXIT_INVALID, EXIT_OK
+
 from . import browser, exports, files
 
-EXIT_OK, EXIT_INVALID, EXIT_FAILED = 0, 2, 3
 SHOT_SCENE = "aerial_transport.json"
 PAPER_SCENES = ("aerial_retrieval.json", "aerial_transport.json", "collision_avoidance.json")
 SHOT_TIME_S = 20.0

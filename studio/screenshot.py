@@ -15,12 +15,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
-from planner_core.errors import SceneError
+from planner_core.errors import EXIT_FAILED, EXIT_INVALID, EXIT_OK, SceneError
 from planner_core.scene import Scene
 
 from . import browser, editing
-
-EXIT_OK, EXIT_INVALID, EXIT_FAILED = 0, 2, 3
 
 
 @dataclass

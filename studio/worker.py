@@ -145,7 +145,12 @@ class LatestWorker(Generic[J, R]):
                 value = self._fn(job.payload)
             except Exception as e:  # the planner should never raise; if it does, say so on the page
                 error = f"{type(e).__name__}: {e}"
-                traceback.print_exc()
+                with self._cond:
+                    stopping = self._stop
+                # A call in flight when the studio stops fails as its planning process is closed:
+                # nobody will see its result, and a traceback on the way out is only noise.
+                if not stopping:
+                    traceback.print_exc()
             result = Result(job, value, error, started, time.perf_counter())
             deliver = False
             with self._cond:

@@ -42,3 +42,20 @@ def test_the_package_exposes_the_entry_point():
     from planner_core.pipeline import plan
 
     assert isinstance(plan(scene), planner_core.Plan)
+
+
+def test_exit_codes_and_point_words_have_one_home():
+    """errors.py defines the exit codes and the point format of messages; nothing else does."""
+    homes: dict[str, list[str]] = {"EXIT_OK": [], "_fmt": []}
+    for path in [*CORE.glob("*.py"), *(CORE.parent / "studio").glob("*.py")]:
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Assign):
+                for t in node.targets:
+                    for n in ast.walk(t):
+                        if isinstance(n, ast.Name) and n.id == "EXIT_OK":
+                            homes["EXIT_OK"].append(path.name)
+            elif isinstance(node, ast.FunctionDef) and node.name == "_fmt":
+                body = ast.unparse(node)
+                if "for x in p" in body and ":.2f" in body:  # a copy of errors.point_words
+                    homes["_fmt"].append(path.name)
+    assert homes == {"EXIT_OK": ["errors.py"], "_fmt": []}, homes

@@ -125,6 +125,35 @@ def test_stop_ends_the_thread_and_wait_idle_returns():
     assert w.wait_idle(timeout=0.5) is False
 
 
+def test_a_call_that_fails_because_the_studio_stops_prints_no_traceback(capfd):
+    """A plan in flight at a stop fails as its planning process closes; only then it is quiet."""
+    started, release = threading.Event(), threading.Event()
+
+    def fn(x):
+        started.set()
+        release.wait(10)
+        raise RuntimeError("the planning process died")
+
+    w = LatestWorker(fn, lambda r: None)
+    w.submit(1)
+    assert w.wait_idle(timeout=0.01) is False and started.wait(10)
+    release.set()
+    assert w.wait_idle(timeout=10)
+    assert "Traceback" in capfd.readouterr().err, "a failure while running is reported"
+    started.clear()
+    release.clear()
+    w.submit(2)
+    assert started.wait(10)
+    stopper = threading.Thread(target=w.stop)
+    stopper.start()
+    while not w._stop:  # stop() sets it at once, then joins the thread
+        time.sleep(0.001)
+    release.set()
+    stopper.join(10)
+    assert not w._thread.is_alive()
+    assert "Traceback" not in capfd.readouterr().err
+
+
 @pytest.mark.parametrize("n", [1, 2])
 def test_planner_process_plans_like_the_function(simple_scene, n):
     from planner_core.pipeline import plan
