@@ -116,6 +116,10 @@ def clearance_certificate(polytope: Polytope, points: np.ndarray) -> float:
 
 
 # --------------------------------------------------------------------------- decomposition
+_OVERLAP_TOL = 1e-9
+"""Slack [m] on the overlap radius and on deficit growth: below it a difference is LP round-off."""
+
+
 def decompose(
     path: np.ndarray,
     obstacle_points: np.ndarray,
@@ -145,7 +149,46 @@ def decompose(
     or more from every obstacle point and ``robot_radius - deficit`` inside the room (see the
     module docstring). Raises ``PlanningError("corridor", ..., point=...)`` when an overlap
     cannot be repaired without losing clearance. Raises ``ValueError`` for malformed input.
+
+    Steps: validate the input, check the room can hold the robot, build every cell (compiled),
+    measure and repair the overlaps, then wrap the packed rows as ``CorridorCell`` records.
     """
+    path, obs, lo, hi = _validated_inputs(
+        path,
+        obstacle_points,
+        bounds_min,
+        bounds_max,
+        robot_radius,
+        voxel,
+        local_box,
+        overlap_radius,
+        point_owner,
+    )
+    d = float(robot_radius) + 0.5 * math.sqrt(3.0) * float(voxel)
+    # worded before the room check, so that any failure comes in the same order as ever
+    clearance = _clearance_words(d, robot_radius)
+    _check_room_width(lo, hi, robot_radius)
+    builder = _CellBuilder.for_path(path, obs, lo, hi, robot_radius, d, local_box, prune)
+    packed = builder.build(np.arange(builder.n_cells))
+    narrow = _NarrowPassage(d, clearance, overlap_radius, builder.obs, point_owner, obstacle_names)
+    radii, repaired = _repair_overlaps(builder, packed, path, overlap_radius, narrow)
+    return _corridor_cells(path, packed, radii, repaired)
+
+
+def _validated_inputs(
+    path: np.ndarray,
+    obstacle_points: np.ndarray,
+    bounds_min: np.ndarray,
+    bounds_max: np.ndarray,
+    robot_radius: float,
+    voxel: float,
+    local_box: float,
+    overlap_radius: float,
+    point_owner: np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(path (k, 3), obstacle points (N, 3), bounds_min (3,), bounds_max (3,))`` as float
+    arrays [m], or ``ValueError`` for malformed input (checked in this order, so the first
+    problem is the one named). An empty obstacle set of any shape becomes ``(0, 3)``."""
     path = np.asarray(path, dtype=float)
     if path.ndim != 2 or path.shape[1] != 3 or path.shape[0] < 2:
         raise ValueError(f"path must have shape (k, 3) with k >= 2, got {path.shape}")
@@ -166,15 +209,26 @@ def decompose(
         )
     if robot_radius < 0 or voxel < 0 or overlap_radius < 0:
         raise ValueError("robot_radius, voxel and overlap_radius must be non-negative")
+    # the protected ball about a shared path point must fit inside the local box
     if local_box <= overlap_radius:
         raise ValueError("local_box must exceed overlap_radius")
+    return path, obs, lo, hi
 
-    d = float(robot_radius) + 0.5 * math.sqrt(3.0) * float(voxel)
-    clearance = (
+
+def _clearance_words(d: float, robot_radius: float) -> str:
+    """The clearance ``d = robot_radius + sqrt(3)/2 voxel`` [m] and what it is made of, for the
+    narrow-overlap message: the voxel term is the spacing of the obstacle points."""
+    return (
         f"{d:.3f} m (robot radius {robot_radius:.3f} m + {d - robot_radius:.3f} m for the spacing "
         "of the "
         "obstacle points)"
     )
+
+
+def _check_room_width(lo: np.ndarray, hi: np.ndarray, robot_radius: float) -> None:
+    """``PlanningError("corridor", ...)`` unless the room ``lo .. hi`` [m] is wider than the
+    robot's diameter ``2 robot_radius`` along every axis: the room's faces are shrunk by the
+    radius, so otherwise no robot-centre position is left. Names the narrowest axis."""
     if not np.all(hi - lo > 2 * robot_radius):
         a = int(np.argmin(hi - lo))
         raise PlanningError(
@@ -185,36 +239,24 @@ def decompose(
             details={"bounds_min": lo.tolist(), "bounds_max": hi.tolist()},
         )
 
-    n_cells = path.shape[0] - 1
-    # the kernels take writable C arrays (numba compiles, and caches, one version per array kind)
-    ends = (np.array(path[:-1], order="C"), np.array(path[1:], order="C"))
-    if not (obs.flags.c_contiguous and obs.flags.writeable):
-        obs = np.array(obs, order="C")
-    # ball radius protected at the start / end of each cell (0: the bare segment)
-    r_start = np.zeros(n_cells)
-    r_end = np.zeros(n_cells)
 
-    def build(idx: np.ndarray) -> tuple[np.ndarray, ...]:
-        """The cells ``idx`` packed as ``(A, b, off, deficit, worst)``
-        (``corridor_kernel.cells``)."""
-        return cells(
-            obs,
-            ends[0][idx],
-            ends[1][idx],
-            r_start[idx],
-            r_end[idx],
-            float(local_box),
-            d,
-            lo + robot_radius,
-            hi - robot_radius,
-            bool(prune),
-        )
+@dataclass(eq=False)
+class _PackedCells:
+    """Cells packed as ``corridor_kernel.cells`` returns them: cell ``i`` is the rows
+    ``A[off[i]:off[i + 1]] x <= b[off[i]:off[i + 1]]`` [m]; ``deficit`` [m] per cell, and
+    ``worst`` [m], the least margin of the cell's segment (``< 0``: the segment is not inside)."""
 
-    A, b, off, deficit, worst = build(np.arange(n_cells))
+    A: np.ndarray
+    b: np.ndarray
+    off: np.ndarray
+    deficit: np.ndarray
+    worst: np.ndarray
 
-    def overlaps(pairs: list[int]) -> list[float]:
-        """Chebyshev radius of cell ``i`` ∩ cell ``i + 1`` for each ``i`` of ``pairs``."""
-        rad, ok = overlap_radii(A, b, off, np.asarray(pairs, np.int64), ends[1])
+    def overlaps(self, pairs: list[int], starts: np.ndarray) -> list[float]:
+        """Chebyshev radius [m] of cell ``i`` ∩ cell ``i + 1`` for each ``i`` of ``pairs``, the
+        LP started at ``starts[i]`` (the shared path point, inside both)."""
+        A, b, off = self.A, self.b, self.off
+        rad, ok = overlap_radii(A, b, off, np.asarray(pairs, np.int64), starts)
         for t in np.flatnonzero(~ok):  # the active-set method gave up: HiGHS decides
             i = pairs[t]
             rad[t] = Polytope(A[off[i] : off[i + 2]], b[off[i] : off[i + 2]]).chebyshev_ball(
@@ -222,13 +264,118 @@ def decompose(
             )[1]
         return [float(r) for r in rad]
 
+    def splice(self, i: int, new: _PackedCells) -> None:
+        """Replace cells ``i`` and ``i + 1`` by the two cells of ``new``; the offsets of the
+        later cells move by the change in the pair's row count."""
+        A, b, off = self.A, self.b, self.off
+        self.A = np.concatenate([A[: off[i]], new.A, A[off[i + 2] :]])
+        self.b = np.concatenate([b[: off[i]], new.b, b[off[i + 2] :]])
+        self.off = np.concatenate(
+            [
+                off[: i + 1],
+                off[i] + new.off[1:],
+                off[i + 3 :] + (new.off[2] - (off[i + 2] - off[i])),
+            ]
+        )
+        self.deficit[i : i + 2], self.worst[i : i + 2] = new.deficit, new.worst
+
+
+@dataclass(frozen=True, eq=False)
+class _CellBuilder:
+    """Everything ``corridor_kernel.cells`` needs but the choice of cells. ``ends``: the
+    segments' start and end points [m]; ``r_start`` / ``r_end`` [m]: the radius of the ball
+    protected at each cell's start / end (0: the bare segment; raised by the overlap repair);
+    ``room_lo`` / ``room_hi`` [m]: the room shrunk by the robot radius; ``d`` [m]: the
+    clearance."""
+
+    obs: np.ndarray
+    ends: tuple[np.ndarray, np.ndarray]
+    r_start: np.ndarray
+    r_end: np.ndarray
+    local_box: float
+    d: float
+    room_lo: np.ndarray
+    room_hi: np.ndarray
+    prune: bool
+
+    @classmethod
+    def for_path(
+        cls,
+        path: np.ndarray,
+        obs: np.ndarray,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        robot_radius: float,
+        d: float,
+        local_box: float,
+        prune: bool,
+    ) -> _CellBuilder:
+        """The builder for the ``k - 1`` segments of ``path`` (validated), no ball protected."""
+        n_cells = path.shape[0] - 1
+        # the kernels take writable C arrays (numba compiles, and caches, one version per array
+        # kind)
+        ends = (np.array(path[:-1], order="C"), np.array(path[1:], order="C"))
+        if not (obs.flags.c_contiguous and obs.flags.writeable):
+            obs = np.array(obs, order="C")
+        return cls(
+            obs=obs,
+            ends=ends,
+            r_start=np.zeros(n_cells),
+            r_end=np.zeros(n_cells),
+            local_box=float(local_box),
+            d=d,
+            room_lo=lo + robot_radius,
+            room_hi=hi - robot_radius,
+            prune=bool(prune),
+        )
+
+    @property
+    def n_cells(self) -> int:
+        """Number of cells (path segments)."""
+        return len(self.ends[0])
+
+    def build(self, idx: np.ndarray) -> _PackedCells:
+        """The cells ``idx``, packed (``corridor_kernel.cells``), with the current protected
+        balls."""
+        A, b, off, deficit, worst = cells(
+            self.obs,
+            self.ends[0][idx],
+            self.ends[1][idx],
+            self.r_start[idx],
+            self.r_end[idx],
+            self.local_box,
+            self.d,
+            self.room_lo,
+            self.room_hi,
+            self.prune,
+        )
+        return _PackedCells(A, b, off, deficit, worst)
+
+
+def _repair_overlaps(
+    builder: _CellBuilder,
+    packed: _PackedCells,
+    path: np.ndarray,
+    overlap_radius: float,
+    narrow: _NarrowPassage,
+) -> tuple[list[float], list[bool]]:
+    """Measure every overlap and repair the thin ones in place; returns the final overlap radii
+    [m] (``k - 2``) and which cells were rebuilt.
+
+    A pair ``(i, i + 1)`` whose Chebyshev radius is below ``overlap_radius`` is rebuilt with the
+    ball ``B(path[i + 1], overlap_radius)`` protected in both cells; the repair is refused
+    (``narrow.overlap_error``) if either cell's deficit grows. Pairs are handled first in, first
+    out; a rebuild changes the overlaps of pairs ``i - 1 .. i + 1`` only, which are re-measured
+    and queued again if thin (each pair's balls are raised once, so the loop ends)."""
+    n_cells = builder.n_cells
+    r_start, r_end = builder.r_start, builder.r_end
+    tol = _OVERLAP_TOL
     repaired = [False] * n_cells
-    radii = overlaps(list(range(n_cells - 1)))
-    tol = 1e-9
+    radii = packed.overlaps(list(range(n_cells - 1)), builder.ends[1])
     pending = [i for i in range(n_cells - 1) if radii[i] < overlap_radius - tol]
     while pending:
         i = pending.pop(0)
-        if radii[i] >= overlap_radius - tol:
+        if radii[i] >= overlap_radius - tol:  # widened meanwhile by a neighbour's repair
             continue
         p = path[i + 1]
         if r_end[i] >= overlap_radius and r_start[i + 1] >= overlap_radius:  # pragma: no cover
@@ -237,57 +384,84 @@ def decompose(
             )
         r_end[i] = overlap_radius
         r_start[i + 1] = overlap_radius
-        nA, nb, noff, ndef, nworst = build(np.array([i, i + 1]))
+        new = builder.build(np.array([i, i + 1]))
+        ndef, deficit = new.deficit, packed.deficit
         if ndef[0] > deficit[i] + tol or ndef[1] > deficit[i + 1] + tol:
             short = max(ndef[0] - deficit[i], ndef[1] - deficit[i + 1])
-            near = nearest_obstacles(p, obs, point_owner, obstacle_names)
-            names = [n for n, _, _ in near if n is not None]
-            bound = ", ".join(
-                (
-                    f'"{n}" {dist:.3f} m away (at {point_words(q)})'
-                    if n is not None
-                    else f"an obstacle point {dist:.3f} m away (at {point_words(q)})"
-                )
-                for n, dist, q in near
-            )
-            raise PlanningError(
-                "corridor",
-                f"the corridor is too narrow at {point_words(p)} (path point {i + 1}, "
-                f"where cells {i} and {i + 1} meet): "
-                f"they share a ball of radius {max(radii[i], 0.0):.3f} m, not the "
-                f"{overlap_radius:.3f} m "
-                f"(corridor_overlap_radius) the trajectory needs, and widening it there would come "
-                f"{short:.3f} m "
-                f"closer than the clearance {clearance} to {bound or 'the room'}; the point needs "
-                f"about "
-                f"{d + overlap_radius:.3f} m",
-                point=tuple(float(x) for x in p),
-                obstacle=names[0] if names else None,
-                details={
-                    "cells": [i, i + 1],
-                    "overlap_radius": float(radii[i]),
-                    "required": float(overlap_radius),
-                    "clearance_shortfall": float(short),
-                    "clearance": d,
-                    "obstacles": names,
-                    "nearest_points": [[float(x) for x in q] for _, _, q in near],
-                },
-            )
-        # splice the two new cells into the packed rows
-        A = np.concatenate([A[: off[i]], nA, A[off[i + 2] :]])
-        b = np.concatenate([b[: off[i]], nb, b[off[i + 2] :]])
-        off = np.concatenate(
-            [off[: i + 1], off[i] + noff[1:], off[i + 3 :] + (noff[2] - (off[i + 2] - off[i]))]
-        )
-        deficit[i : i + 2], worst[i : i + 2] = ndef, nworst
+            raise narrow.overlap_error(i, p, radii[i], short)
+        packed.splice(i, new)
         repaired[i] = repaired[i + 1] = True
         # only the overlaps of the two new cells change
         changed = [j for j in (i - 1, i, i + 1) if 0 <= j < n_cells - 1]
-        for j, r in zip(changed, overlaps(changed)):
+        for j, r in zip(changed, packed.overlaps(changed, builder.ends[1])):
             radii[j] = r
             if r < overlap_radius - tol and j not in pending:
                 pending.append(j)
+    return radii, repaired
 
+
+@dataclass(frozen=True, eq=False)
+class _NarrowPassage:
+    """What the unrepairable-overlap failure reports: the clearance ``d`` [m] and its wording,
+    the required ``overlap_radius`` [m], and the obstacle points (with their owners and names)
+    to name those nearest the narrow place."""
+
+    d: float
+    clearance: str
+    overlap_radius: float
+    obs: np.ndarray
+    point_owner: np.ndarray | None
+    obstacle_names: Sequence[str]
+
+    def overlap_error(self, i: int, p: np.ndarray, radius: float, short: float) -> PlanningError:
+        """The failure for path point ``p`` = ``path[i + 1]``, where cells ``i`` and ``i + 1``
+        share a ball of only ``radius`` [m] and widening it to ``overlap_radius`` would lose
+        ``short`` [m] of clearance. Names the nearest obstacles (or obstacle points); the point
+        needs about ``d + overlap_radius`` [m] of free space around it."""
+        d, overlap_radius = self.d, self.overlap_radius
+        near = nearest_obstacles(p, self.obs, self.point_owner, self.obstacle_names)
+        names = [n for n, _, _ in near if n is not None]
+        bound = ", ".join(
+            (
+                f'"{n}" {dist:.3f} m away (at {point_words(q)})'
+                if n is not None
+                else f"an obstacle point {dist:.3f} m away (at {point_words(q)})"
+            )
+            for n, dist, q in near
+        )
+        return PlanningError(
+            "corridor",
+            f"the corridor is too narrow at {point_words(p)} (path point {i + 1}, "
+            f"where cells {i} and {i + 1} meet): "
+            f"they share a ball of radius {max(radius, 0.0):.3f} m, not the "
+            f"{overlap_radius:.3f} m "
+            f"(corridor_overlap_radius) the trajectory needs, and widening it there would come "
+            f"{short:.3f} m "
+            f"closer than the clearance {self.clearance} to {bound or 'the room'}; the point needs "
+            f"about "
+            f"{d + overlap_radius:.3f} m",
+            point=tuple(float(x) for x in p),
+            obstacle=names[0] if names else None,
+            details={
+                "cells": [i, i + 1],
+                "overlap_radius": float(radius),
+                "required": float(overlap_radius),
+                "clearance_shortfall": float(short),
+                "clearance": d,
+                "obstacles": names,
+                "nearest_points": [[float(x) for x in q] for _, _, q in near],
+            },
+        )
+
+
+def _corridor_cells(
+    path: np.ndarray, packed: _PackedCells, radii: list[float], repaired: list[bool]
+) -> list[CorridorCell]:
+    """The ``CorridorCell`` records, in path order: each cell's rows, its read-only segment, its
+    deficit, the overlap radius with the next cell and whether it was rebuilt. Fails if a cell
+    lost its segment (``worst < 0``: a kernel bug, never expected)."""
+    n_cells = len(repaired)
+    A, b, off, deficit, worst = packed.A, packed.b, packed.off, packed.deficit, packed.worst
     out: list[CorridorCell] = []
     for i in range(n_cells):
         if worst[i] < -1e-9:  # pragma: no cover - guaranteed by construction; guard against bugs

@@ -210,7 +210,7 @@ import math
 import os
 from stat import S_ISREG
 from types import SimpleNamespace
-from typing import TYPE_CHECKING, Any, Iterable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator, Sequence
 
 import fcl
 import numpy as np
@@ -1342,6 +1342,57 @@ def _is_mesh(o: Any) -> bool:
     return getattr(o, "geometry", None) is not None
 
 
+_COLLISION_STATS = (
+    "candidates",
+    "pairs",
+    "refined",
+    "separating_axes",
+    "disk_pairs",
+    "disk_refined",
+    "fcl_collide",
+    "fcl_queries",
+    "mesh_pairs",
+)
+"""The collision check's statistics (all counts), in the order it reports them."""
+
+
+class _Contacts:
+    """What the collision check gathers over the obstacles: ``stats`` (counts), ``row_hit`` (m,)
+    (samples in contact: signed distance below ``-tol``), ``hit_obstacle`` (n,) (obstacles in
+    contact) and the least signed distance [m] of each phase, ``minima`` (``flying``: the sphere,
+    ``near_task``: the real shape)."""
+
+    def __init__(self, m: int, n: int) -> None:
+        self.stats = dict.fromkeys(_COLLISION_STATS, 0)
+        self.row_hit = np.zeros(m, dtype=bool)
+        self.hit_obstacle = np.zeros(n, dtype=bool)
+        self.minima = {"flying": _Minimum(), "near_task": _Minimum()}
+
+
+class _NearShape:
+    """The real shape at the near-task samples ``idx`` (k,): base positions ``P`` (k, 3) [m], the
+    shape polyhedron's vertices ``V`` (k, 6, 3) [m], the rotor disk's half thickness ``ht`` [m]
+    and the bounding box ``[lo, hi]`` (k, 3) [m] of disk and polyhedron together."""
+
+    def __init__(
+        self,
+        p_B: np.ndarray,
+        p_E: np.ndarray,
+        axis: np.ndarray,
+        yaw_near: np.ndarray,
+        idx: np.ndarray,
+        r_S: float,
+        l_C: float,
+        thickness: float,
+    ) -> None:
+        self.P = P = p_B[idx]
+        self.V = V = shape_polyhedron_vertices(P, p_E[idx], yaw_near[idx], r_S, l_C)
+        self.ht = 0.5 * thickness
+        half = _disk_half_width(axis, r_S, self.ht)  # the disk's exact bounding box about the base
+        self.lo = np.minimum(P - half, V.min(axis=1))
+        self.hi = np.maximum(P + half, V.max(axis=1))
+
+
 def _collision(
     t: np.ndarray,
     p_B: np.ndarray,
@@ -1360,110 +1411,144 @@ def _collision(
     refined, fcl queries). ``axis`` (k, 3): the thrust axes of the ``near`` samples. The pairs go
     through the broad phase (``_candidate_pairs``; every pair when ``cull`` is False) and then the
     exact distances, a chunk at a time; mesh obstacles are measured to the mesh itself, after the
-    boxes (``verify_mesh``: branch and bound by bounding box from the minimum the boxes left)."""
-    stats = dict.fromkeys(
-        (
-            "candidates",
-            "pairs",
-            "refined",
-            "separating_axes",
-            "disk_pairs",
-            "disk_refined",
-            "fcl_collide",
-            "fcl_queries",
-            "mesh_pairs",
-        ),
-        0,
-    )
+    boxes (``verify_mesh``: branch and bound by bounding box from the minimum the boxes left).
+
+    The steps: the boxes (``_box_contacts``), the meshes (``_mesh_contacts``), the verdict
+    (``_collision_verdict``)."""
+    found = _Contacts(len(t), len(obstacles))
     by_phase: dict[str, float | None] = {"flying": None, "near_task": None}
     if not obstacles:
-        return _check(True, None, None, "no obstacles"), None, by_phase, stats
+        return _check(True, None, None, "no obstacles"), None, by_phase, found.stats
     is_mesh = np.array([_is_mesh(o) for o in obstacles], dtype=bool)
-    box_index = np.flatnonzero(~is_mesh)  # the boxes' places among the obstacles
-    box_list = [obstacles[i] for i in box_index]
-    row_hit = np.zeros(len(t), dtype=bool)  # samples in contact
-    hit_obstacle = np.zeros(len(obstacles), dtype=bool)
-    minima = {"flying": _Minimum(), "near_task": _Minimum()}
     fly = np.flatnonzero(~near)
     idx = np.flatnonzero(near)
-    if len(idx):
-        P = p_B[idx]
-        V = shape_polyhedron_vertices(P, p_E[idx], yaw_near[idx], r_S, l_C)  # (k, 6, 3)
-        ht = 0.5 * thickness
-        half = _disk_half_width(axis, r_S, ht)  # the disk's exact bounding box about the base
-        lo, hi = np.minimum(P - half, V.min(axis=1)), np.maximum(P + half, V.max(axis=1))
-    if box_list:
-        # Boxes listed more than once (same centre, size and yaw) are measured once, as their first
-        # listing: equal distances, so the first in obstacle order is the one a tie names anyway.
-        first = _first_listings(box_list) if cull else np.arange(len(box_list))
-        rep = np.unique(first)  # the boxes measured, in obstacle order
-        boxes = _Boxes([box_list[i] for i in rep])
-        where = box_index[rep]  # each measured box's index among the obstacles
-        box_hit = np.zeros(len(boxes), dtype=bool)  # measured boxes in contact
-        if len(fly):  # sphere: exact, numpy
-            p = p_B[fly]
-            for k, j in _candidate_pairs(p, p, p, r_S, boxes, cull):
-                stats["candidates"] += len(k)
-                d = _sdf_pairs(p[k], boxes, j) - r_S
-                minima["flying"].add(d, fly[k], where[j], "sphere")
-                hit = d < -tol
-                row_hit[fly[k[hit]]], box_hit[j[hit]] = True, True
-        if len(
-            idx
-        ):  # the real shape: the smaller of the rotor disk's and the shape polyhedron's distance
-            # ``best`` runs over the near samples only, so that the near-task minimum is exact too.
-            best = math.inf
-            for k, j in _candidate_pairs(P, lo, hi, 0.0, boxes, cull):
-                stats["candidates"] += len(k)
-                dd, best = _disk_distances(P, axis, boxes, k, j, r_S, ht, best, tol, stats)
-                dp, best_p = _polyhedron_distances(V, boxes, k, j, best, tol, stats)
-                best = min(best, best_p)
-                d = np.minimum(dd, dp)
-                minima["near_task"].add(
-                    d, idx[k], where[j], np.where(dd <= dp, "rotor disk", "shape polyhedron")
-                )
-                hit = d < -tol
-                row_hit[idx[k[hit]]], box_hit[j[hit]] = True, True
-        hit_obstacle[box_index] = box_hit[
-            np.searchsorted(rep, first)
-        ]  # every listing of a box in contact
-    if is_mesh.any():
+    shape = _NearShape(p_B, p_E, axis, yaw_near, idx, r_S, l_C, thickness) if len(idx) else None
+    box_index = np.flatnonzero(~is_mesh)  # the boxes' places among the obstacles
+    if len(box_index):
+        _box_contacts(obstacles, box_index, p_B, axis, fly, idx, shape, r_S, tol, cull, found)
+    if is_mesh.any():  # after the boxes: the minima so far bound the meshes' search
         mesh_index = np.flatnonzero(is_mesh)
-        mset = MeshSet([obstacles[i] for i in mesh_index])
-        rotations = np.array([disk_rotation(n) for n in axis]) if len(idx) else None
-        for jm, where_j in enumerate(mesh_index):
-            if len(fly):
-                k, d = sphere_distances(mset, jm, p_B[fly], r_S, minima["flying"].value, tol, stats)
-                minima["flying"].add(d, fly[k], np.full(len(k), where_j), "sphere")
-                row_hit[fly[k[d < -tol]]] = True
-                hit_obstacle[where_j] |= bool((d < -tol).any())
-            if len(idx):
-                assert rotations is not None  # computed when there are near samples
-                k, dd, dp = shape_distances(
-                    mset,
-                    jm,
-                    P,
-                    axis,
-                    V,
-                    rotations,
-                    lo,
-                    hi,
-                    r_S,
-                    ht,
-                    _PRISM_FACES,
-                    minima["near_task"].value,
-                    tol,
-                    stats,
-                )
-                d = np.minimum(dd, dp)
-                minima["near_task"].add(
-                    d,
-                    idx[k],
-                    np.full(len(k), where_j),
-                    np.where(dd <= dp, "rotor disk", "shape polyhedron"),
-                )
-                row_hit[idx[k[d < -tol]]] = True
-                hit_obstacle[where_j] |= bool((d < -tol).any())
+        _mesh_contacts(obstacles, mesh_index, p_B, axis, fly, idx, shape, r_S, tol, found)
+    check, clearance = _collision_verdict(t, obstacles, found, by_phase)
+    return check, clearance, by_phase, found.stats
+
+
+def _box_contacts(
+    obstacles: list[Any],
+    box_index: np.ndarray,
+    p_B: np.ndarray,
+    axis: np.ndarray,
+    fly: np.ndarray,
+    idx: np.ndarray,
+    shape: _NearShape | None,
+    r_S: float,
+    tol: float,
+    cull: bool,
+    found: _Contacts,
+) -> None:
+    """The signed distances [m] to the box obstacles ``box_index``, into ``found``: of the
+    sphere of radius ``r_S`` about the base at the flying samples ``fly`` (exact: the box's signed
+    distance field minus ``r_S``) and of the real shape at the near samples ``idx`` (the smaller
+    of the rotor disk's and the shape polyhedron's distance)."""
+    box_list = [obstacles[i] for i in box_index]
+    # Boxes listed more than once (same centre, size and yaw) are measured once, as their first
+    # listing: equal distances, so the first in obstacle order is the one a tie names anyway.
+    first = _first_listings(box_list) if cull else np.arange(len(box_list))
+    rep = np.unique(first)  # the boxes measured, in obstacle order
+    boxes = _Boxes([box_list[i] for i in rep])
+    where = box_index[rep]  # each measured box's index among the obstacles
+    box_hit = np.zeros(len(boxes), dtype=bool)  # measured boxes in contact
+    stats, row_hit = found.stats, found.row_hit
+    if len(fly):  # sphere: exact, numpy
+        p = p_B[fly]
+        for k, j in _candidate_pairs(p, p, p, r_S, boxes, cull):
+            stats["candidates"] += len(k)
+            d = _sdf_pairs(p[k], boxes, j) - r_S
+            found.minima["flying"].add(d, fly[k], where[j], "sphere")
+            hit = d < -tol
+            row_hit[fly[k[hit]]], box_hit[j[hit]] = True, True
+    if shape is not None:
+        # ``best`` runs over the near samples only, so that the near-task minimum is exact too.
+        best = math.inf
+        P, V = shape.P, shape.V
+        for k, j in _candidate_pairs(P, shape.lo, shape.hi, 0.0, boxes, cull):
+            stats["candidates"] += len(k)
+            dd, best = _disk_distances(P, axis, boxes, k, j, r_S, shape.ht, best, tol, stats)
+            dp, best_p = _polyhedron_distances(V, boxes, k, j, best, tol, stats)
+            best = min(best, best_p)
+            d = np.minimum(dd, dp)
+            found.minima["near_task"].add(
+                d, idx[k], where[j], np.where(dd <= dp, "rotor disk", "shape polyhedron")
+            )
+            hit = d < -tol
+            row_hit[idx[k[hit]]], box_hit[j[hit]] = True, True
+    # every listing of a box in contact
+    found.hit_obstacle[box_index] = box_hit[np.searchsorted(rep, first)]
+
+
+def _mesh_contacts(
+    obstacles: list[Any],
+    mesh_index: np.ndarray,
+    p_B: np.ndarray,
+    axis: np.ndarray,
+    fly: np.ndarray,
+    idx: np.ndarray,
+    shape: _NearShape | None,
+    r_S: float,
+    tol: float,
+    found: _Contacts,
+) -> None:
+    """The signed distances [m] to the mesh obstacles ``mesh_index``, into ``found``, measured
+    to the mesh itself with fcl (``sphere_distances``, ``shape_distances``), each search bounded
+    by the phase's minimum so far."""
+    mset = MeshSet([obstacles[i] for i in mesh_index])
+    rotations = np.array([disk_rotation(n) for n in axis]) if len(idx) else None
+    fl, nt = found.minima["flying"], found.minima["near_task"]
+    for jm, where_j in enumerate(mesh_index):
+        if len(fly):
+            k, d = sphere_distances(mset, jm, p_B[fly], r_S, fl.value, tol, found.stats)
+            fl.add(d, fly[k], np.full(len(k), where_j), "sphere")
+            found.row_hit[fly[k[d < -tol]]] = True
+            found.hit_obstacle[where_j] |= bool((d < -tol).any())
+        if shape is not None:
+            assert rotations is not None  # computed when there are near samples
+            k, dd, dp = shape_distances(
+                mset,
+                jm,
+                shape.P,
+                axis,
+                shape.V,
+                rotations,
+                shape.lo,
+                shape.hi,
+                r_S,
+                shape.ht,
+                _PRISM_FACES,
+                nt.value,
+                tol,
+                found.stats,
+            )
+            d = np.minimum(dd, dp)
+            nt.add(
+                d,
+                idx[k],
+                np.full(len(k), where_j),
+                np.where(dd <= dp, "rotor disk", "shape polyhedron"),
+            )
+            found.row_hit[idx[k[d < -tol]]] = True
+            found.hit_obstacle[where_j] |= bool((d < -tol).any())
+
+
+def _collision_verdict(
+    t: np.ndarray,
+    obstacles: list[Any],
+    found: _Contacts,
+    by_phase: dict[str, float | None],
+) -> tuple[dict[str, Any], float | None]:
+    """The collision check and ``min_clearance_m`` [m] from what was ``found``; fills ``by_phase``
+    with each phase's least signed distance [m] (``None``: no pair of that phase measured). Fails
+    when some sample is in contact (signed distance below ``-tol``), naming the deepest."""
+    minima = found.minima
     for name, mn in minima.items():
         if mn.k >= 0:
             by_phase[name] = mn.value
@@ -1473,28 +1558,23 @@ def _collision(
     phases = "; by phase: " + ", ".join(
         f"{name} {'-' if v is None else f'{v:.4f} m'}" for name, v in by_phase.items()
     )
-    queries = f"; {stats['fcl_queries']} fcl distance queries"
+    queries = f"; {found.stats['fcl_queries']} fcl distance queries"
     if k_min < 0:  # every obstacle beyond every horizon: a mesh far from every sample
-        return (
-            _check(True, None, None, f"free: no obstacle near the robot{phases}{queries}"),
-            None,
-            by_phase,
-            stats,
-        )
-    if not row_hit.any():
+        return _check(True, None, None, f"free: no obstacle near the robot{phases}{queries}"), None
+    if not found.row_hit.any():
         detail = (
             f"free: min clearance {worst:.4f} m to '{names[j_min]}' ({model}) "
             f"at t = {t[k_min]:.3f} s{phases}{queries}"
         )
-        return _check(True, worst, t[k_min], detail), worst, by_phase, stats
-    hit_names = [names[i] for i in np.flatnonzero(hit_obstacle)]
-    rows = np.flatnonzero(row_hit)
+        return _check(True, worst, t[k_min], detail), worst
+    hit_names = [names[i] for i in np.flatnonzero(found.hit_obstacle)]
+    rows = np.flatnonzero(found.row_hit)
     detail = (
         f"collision with '{names[j_min]}' ({model}): depth {-worst:.4f} m at t = {t[k_min]:.3f} s; "
         f"{len(rows)} colliding samples from t = {t[rows[0]]:.3f} s to {t[rows[-1]]:.3f} s; "
         f"obstacles hit: {', '.join(hit_names)}{phases}{queries}"
     )
-    return _check(False, worst, t[k_min], detail), worst, by_phase, stats
+    return _check(False, worst, t[k_min], detail), worst
 
 
 # ------------------------------------------------------------------ the plan's own statements
@@ -2086,244 +2166,478 @@ def verify(
     ``None`` (not given: the check ``base_trajectory`` passes, saying so). ``tol`` is the tolerance
     of the limit, workspace, corridor, cone, sphere and collision checks.
 
+    The steps: the sample arrays are read (``_SampleArrays``; a wrong shape raises ``ValueError``);
+    without samples, or with a non-finite sample time, every check fails; otherwise what the checks
+    share is derived once (``_Context``), each check of ``_CHECKS`` runs in turn and the collision
+    check (``_check_collision``) last.
+
     Returns ``{"ok", "checks": {name: {"ok", "worst", "at_t", "detail"}}, "min_clearance_m",
     "min_clearance_by_phase": {"flying", "near_task"}}``, JSON-safe; ``ok`` is the conjunction of
     the checks' ``ok``.
     """
     t = np.asarray(samples.t, float).reshape(-1)
-    m = len(t)
-    if m and not np.isfinite(t).all():
-        checks: dict[str, dict[str, Any]] = {
-            name: _check(False, None, None, "the sample times are not all finite")
-            for name in CHECK_NAMES
-        }
-        return _report(checks, None, None)
-    p_B = _array(samples.base_position, (3,), "base_position", m)
-    v_B = _array(samples.base_velocity, (3,), "base_velocity", m)
-    a_B = _array(samples.base_acceleration, (3,), "base_acceleration", m)
-    yaw_B = _array(samples.base_yaw, (), "base_yaw", m)
-    has_ee = getattr(samples, "ee_position", None) is not None
-    if has_ee:
-        p_E = _array(samples.ee_position, (3,), "ee_position", m)
-        v_E = _array(samples.ee_velocity, (3,), "ee_velocity", m)
-        a_E = _array(samples.ee_acceleration, (3,), "ee_acceleration", m)
+    if len(t) and not np.isfinite(t).all():
+        return _report(_all_fail("the sample times are not all finite"), None, None)
+    arrays = _SampleArrays(t, samples)
     manipulations = list(manipulations)
     corridor = list(corridor)
-    if m == 0:
-        checks = {
-            name: _check(False, None, None, "the plan has no samples") for name in CHECK_NAMES
-        }
-        return _report(checks, None, None)
-    w_min = np.asarray(w_min, float)
-    w_max = np.asarray(w_max, float)
+    if len(t) == 0:
+        return _report(_all_fail("the plan has no samples"), None, None)
+    c = _Context(
+        scene,
+        params,
+        w_min,
+        w_max,
+        arrays,
+        samples,
+        manipulations,
+        corridor,
+        arm,
+        tol,
+        base_trajectory,
+    )
+    checks = {name: step(c) for name, step in _CHECKS}
+    checks["collision"], clearance, by_phase = _check_collision(c)
+    return _report(checks, clearance, by_phase)
 
-    # Manipulation samples (the arm moves) and near-task samples (the real shape), by phase label
-    # or by time; a near-task sample's yaw is its task's. ``arm`` is by time only: a label cannot
-    # excuse the end-effector from being retracted.
-    phase = tuple(getattr(samples, "phase", ()) or ())
+
+def _all_fail(detail: str) -> dict[str, dict[str, Any]]:
+    """Every check failed, for the same reason (a plan the checks cannot read at all)."""
+    return {name: _check(False, None, None, detail) for name in CHECK_NAMES}
+
+
+class _SampleArrays:
+    """The plan's samples as float arrays of checked shapes (``ValueError`` otherwise): ``t`` (m,)
+    [s]; ``p_B``, ``v_B``, ``a_B`` (m, 3) [m, m/s, m/s^2]; ``yaw_B`` (m,) [rad]; ``ee``: the
+    end-effector's ``(p_E, v_E, a_E)`` (m, 3) each, or ``None`` when the plan has none."""
+
+    def __init__(self, t: np.ndarray, samples: Any) -> None:
+        m = len(t)
+        self.t = t
+        self.p_B = _array(samples.base_position, (3,), "base_position", m)
+        self.v_B = _array(samples.base_velocity, (3,), "base_velocity", m)
+        self.a_B = _array(samples.base_acceleration, (3,), "base_acceleration", m)
+        self.yaw_B = _array(samples.base_yaw, (), "base_yaw", m)
+        self.ee: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        if getattr(samples, "ee_position", None) is not None:
+            self.ee = (
+                _array(samples.ee_position, (3,), "ee_position", m),
+                _array(samples.ee_velocity, (3,), "ee_velocity", m),
+                _array(samples.ee_acceleration, (3,), "ee_acceleration", m),
+            )
+
+
+class _Context(_SampleArrays):
+    """What the checks share, derived once from a plan with m >= 1 samples of finite times.
+
+    Besides the inputs and the arrays of ``_SampleArrays``: ``phase`` (the labels, or empty);
+    the masks (m,) ``manip`` (the arm moves), ``arm_t`` (inside some ``[t_B, t_retracted]``, by
+    time only) and ``near`` (the real shape counts), with ``yaw_near`` (m,) [rad] the yaw of the
+    shape there; ``nonfinite`` (see ``_nonfinite_samples``); the base curve's check and its
+    resampling ``fine`` (``_base_trajectory``); the difference stencils ``k``, ``L``, ``R`` and
+    the derivatives from the positions, ``vB_fd``, ``vB_mean``, ``aB_fd`` and (with end-effector
+    samples) ``vE_fd``, ``vE_mean``, ``aE_fd`` (see ``_differences``).
+    """
+
+    def __init__(
+        self,
+        scene: Scene,
+        params: Params,
+        w_min: np.ndarray | Sequence[float],
+        w_max: np.ndarray | Sequence[float],
+        arrays: _SampleArrays,
+        samples: Any,
+        manipulations: list[Any],
+        corridor: list[Any],
+        arm: DeltaArm,
+        tol: float,
+        base_trajectory: Any,
+    ) -> None:
+        self.t, self.p_B, self.v_B, self.a_B = arrays.t, arrays.p_B, arrays.v_B, arrays.a_B
+        self.yaw_B, self.ee = arrays.yaw_B, arrays.ee
+        self.m = len(self.t)
+        self.scene, self.params, self.arm, self.tol = scene, params, arm, tol
+        self.manipulations, self.corridor = manipulations, corridor
+        self.w_min = np.asarray(w_min, float)
+        self.w_max = np.asarray(w_max, float)
+        self.phase = tuple(getattr(samples, "phase", ()) or ())
+        self.manip, self.near, self.arm_t, self.yaw_near = _sample_masks(
+            self.t, self.yaw_B, self.phase, manipulations
+        )
+        # A non-finite input fails every check that reads it (NaN would pass a comparison
+        # silently); when every input is finite (as it should be) none needs looking at again.
+        every = (self.p_B, self.v_B, self.a_B, self.yaw_B, self.yaw_near) + (self.ee or ())
+        self.nonfinite: Callable[..., dict[str, Any] | None] = (
+            _nonfinite_samples if not all(np.isfinite(a).all() for a in every) else _all_finite
+        )
+        # What the plan states is checked against what the verifier derives: the base curve from
+        # its control points, every derivative from the sampled positions.
+        bad_position = self.nonfinite(self.t, base_position=self.p_B)
+        self.base_trajectory_check: dict[str, Any]
+        self.fine: tuple[np.ndarray, ...] | None
+        self.base_trajectory_check, self.fine = (
+            (bad_position, None)
+            if bad_position is not None
+            else _base_trajectory(self.t, self.p_B, base_trajectory)
+        )
+        self.k, self.L, self.R = _stencils(self.t)
+        self.vB_fd, self.vB_mean, self.aB_fd = _differences(
+            self.t, self.p_B, self.k, self.L, self.R
+        )
+        if self.ee is not None:
+            self.vE_fd, self.vE_mean, self.aE_fd = _differences(
+                self.t, self.ee[0], self.k, self.L, self.R
+            )
+
+
+def _sample_masks(
+    t: np.ndarray, yaw_B: np.ndarray, phase: tuple[str, ...], manipulations: Sequence[Any]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(manip, near, arm_t, yaw_near)``: the manipulation samples (the arm moves) and the
+    near-task samples (the real shape), by phase label or by time, the samples inside some
+    ``[t_B, t_retracted]`` and the yaw [rad] of each sample's shape (a near-task sample's is its
+    task's). ``arm_t`` is by time only: a label cannot excuse the end-effector from being
+    retracted."""
+    m = len(t)
     manip, near = np.zeros(m, dtype=bool), np.zeros(m, dtype=bool)
     if len(phase) == m:
         manip |= np.array([ph in MANIPULATION_PHASES for ph in phase], dtype=bool)
         near |= np.array([ph in NEAR_TASK_PHASES for ph in phase], dtype=bool)
-    arm_t = np.zeros(m, dtype=bool)
-    for mp in manipulations:
-        arm_t |= _window(t, mp.t_B, mp.t_retracted)
+    arm_t = _arm_mask(t, manipulations)
     manip |= arm_t
     yaw_near = yaw_B.copy()
     assigned = np.zeros(m, dtype=bool)
     for window in (
         lambda mp: (mp.t_B, mp.t_retracted),
         _near_task_window,
-    ):  # the arm's windows first
+    ):  # the arm's windows first: a sample in two windows takes the arm's task's yaw
         for mp in manipulations:
             sel = _window(t, *window(mp)) & ~assigned
             yaw_near[sel] = mp.yaw
             assigned |= sel
     near |= assigned | manip
+    return manip, near, arm_t, yaw_near
 
-    # A non-finite input fails every check that reads it (NaN would pass a comparison silently);
-    # when every input is finite (as it should be) none needs looking at again.
-    arrays = (p_B, v_B, a_B, yaw_B, yaw_near) + ((p_E, v_E, a_E) if has_ee else ())
-    nonfinite = _nonfinite_samples if not all(np.isfinite(a).all() for a in arrays) else _all_finite
 
-    # What the plan states is checked against what the verifier derives: the base curve from its
-    # control points, every derivative from the sampled positions.
-    checks = {}
-    checks["sample_step"] = _sample_step(t)
-    bad_position = nonfinite(t, base_position=p_B)
-    checks["base_trajectory"], fine = (
-        (bad_position, None)
-        if bad_position is not None
-        else _base_trajectory(t, p_B, base_trajectory)
-    )
-    k, L, R = _stencils(t)
-    vB_fd, vB_mean, aB_fd = _differences(t, p_B, k, L, R)
-    checks["base_derivatives"] = nonfinite(
-        t, base_position=p_B, base_velocity=v_B, base_acceleration=a_B
-    ) or _derivative_agreement(t, k, vB_fd, aB_fd, v_B, a_B, "base")
+def _arm_mask(t: np.ndarray, manipulations: Sequence[Any]) -> np.ndarray:
+    """The times of ``t`` inside some manipulation's ``[t_B, t_retracted]`` (± ``TIME_TOL``)."""
+    arm = np.zeros(len(t), dtype=bool)
+    for mp in manipulations:
+        arm |= _window(t, mp.t_B, mp.t_retracted)
+    return arm
+
+
+# ------------------------------------------------------------------- the checks, one by one
+def _check_sample_step(c: _Context) -> dict[str, Any]:
+    """Every step ``t[i+1] - t[i]`` is positive and at most ``MAX_SAMPLE_DT`` [s]."""
+    return _sample_step(c.t)
+
+
+def _check_base_trajectory(c: _Context) -> dict[str, Any]:
+    """The base samples lie on the plan's own Bézier curve (within ``TRAJECTORY_TOL`` [m]) over
+    the same span; derived with the context (``_base_trajectory``), as later checks read the
+    curve."""
+    return c.base_trajectory_check
+
+
+def _check_base_derivatives(c: _Context) -> dict[str, Any]:
+    """The stated base velocity and acceleration agree with the parabola through three sampled
+    positions (``_derivative_agreement``)."""
+    return c.nonfinite(
+        c.t, base_position=c.p_B, base_velocity=c.v_B, base_acceleration=c.a_B
+    ) or _derivative_agreement(c.t, c.k, c.vB_fd, c.aB_fd, c.v_B, c.a_B, "base")
+
+
+def _check_start_end(c: _Context) -> dict[str, Any]:
+    """The plan starts and ends at the scene's start and end, at rest (``_start_end``); only the
+    samples near either end need be finite."""
+    m = c.m
     ends = [0, 1, m - 2, m - 1] if m > 1 else [0]  # (a short last step: the one before too)
     ends = sorted(set(ends + ([2, m - 3] if m > 5 else [])))
-    checks["start_end"] = nonfinite(
-        t[ends], base_position=p_B[ends], base_velocity=v_B[ends], base_acceleration=a_B[ends]
-    ) or _start_end(t, p_B, v_B, a_B, scene)
-    checks["tasks"] = nonfinite(t, base_position=p_B) or _tasks(
-        t, p_B, phase, manipulations, scene, params
+    return c.nonfinite(
+        c.t[ends],
+        base_position=c.p_B[ends],
+        base_velocity=c.v_B[ends],
+        base_acceleration=c.a_B[ends],
+    ) or _start_end(c.t, c.p_B, c.v_B, c.a_B, c.scene)
+
+
+def _check_tasks(c: _Context) -> dict[str, Any]:
+    """Every task of the scene is manipulated once, in a sound order and timing (``_tasks``)."""
+    return c.nonfinite(c.t, base_position=c.p_B) or _tasks(
+        c.t, c.p_B, c.phase, c.manipulations, c.scene, c.params
     )
-    checks["base_in_corridor"] = nonfinite(t, base_position=p_B) or _base_in_corridor(
-        t, p_B, corridor, tol
-    )
-    curve = [] if fine is None else [("curve", fine[0], fine[2], tol)]
-    checks["base_velocity"] = nonfinite(t, base_velocity=v_B, base_position=p_B) or _limits(
+
+
+def _check_base_in_corridor(c: _Context) -> dict[str, Any]:
+    """Each base sample lies in its corridor span's polytope ``A p <= b + tol`` [m]."""
+    return c.nonfinite(c.t, base_position=c.p_B) or _base_in_corridor(c.t, c.p_B, c.corridor, c.tol)
+
+
+def _check_base_velocity(c: _Context) -> dict[str, Any]:
+    """``|v_B| <= base_v_max`` [m/s]: stated (+ tol), the mean velocities between sampled positions
+    (+ ``DERIVED_VELOCITY_TOL``) and the curve's (+ tol)."""
+    fine = c.fine
+    curve = [] if fine is None else [("curve", fine[0], fine[2], c.tol)]
+    return c.nonfinite(c.t, base_velocity=c.v_B, base_position=c.p_B) or _limits(
         [
-            ("stated", t, v_B, tol),
-            ("from the positions", t[k], vB_mean, DERIVED_VELOCITY_TOL),
+            ("stated", c.t, c.v_B, c.tol),
+            ("from the positions", c.t[c.k], c.vB_mean, DERIVED_VELOCITY_TOL),
             *curve,
         ],
-        params.base_v_max,
+        c.params.base_v_max,
         "v",
         "m/s",
         "",
     )
-    curve = [] if fine is None else [("curve", fine[0], fine[3], tol)]
-    checks["base_acceleration"] = nonfinite(t, base_acceleration=a_B, base_position=p_B) or _limits(
+
+
+def _check_base_acceleration(c: _Context) -> dict[str, Any]:
+    """``|a_B| <= base_a_max`` [m/s^2]: stated (+ tol), the second divided differences of the
+    positions (+ ``DERIVED_ACCELERATION_TOL``) and the curve's (+ tol)."""
+    fine = c.fine
+    curve = [] if fine is None else [("curve", fine[0], fine[3], c.tol)]
+    return c.nonfinite(c.t, base_acceleration=c.a_B, base_position=c.p_B) or _limits(
         [
-            ("stated", t, a_B, tol),
-            ("from the positions", t[k], aB_fd, DERIVED_ACCELERATION_TOL),
+            ("stated", c.t, c.a_B, c.tol),
+            ("from the positions", c.t[c.k], c.aB_fd, DERIVED_ACCELERATION_TOL),
             *curve,
         ],
-        params.base_a_max,
+        c.params.base_a_max,
         "a",
         "m/s^2",
         "",
     )
-    mk = manip[k]
-    if has_ee:
-        vE_fd, vE_mean, aE_fd = _differences(t, p_E, k, L, R)
-        checks["ee_derivatives"] = nonfinite(
-            t, ee_position=p_E, ee_velocity=v_E, ee_acceleration=a_E
-        ) or _derivative_agreement(t, k, vE_fd, aE_fd, v_E, a_E, "end-effector")
-        tm = t[manip]
-        checks["ee_velocity"] = nonfinite(
-            tm, ee_velocity=v_E[manip], ee_position=p_E[manip]
-        ) or _limits(
-            [
-                ("stated", tm, v_E[manip], tol),
-                ("from the positions", t[k][mk], vE_mean[mk], DERIVED_VELOCITY_TOL),
-            ],
-            params.ee_v_max,
-            "v_E",
-            "m/s",
-            "manipulation",
-        )
-        checks["ee_acceleration"] = nonfinite(
-            tm, ee_acceleration=a_E[manip], ee_position=p_E[manip]
-        ) or _limits(
-            [
-                ("stated", tm, a_E[manip], tol),
-                ("from the positions", t[k][mk], aE_fd[mk], DERIVED_ACCELERATION_TOL),
-            ],
-            params.ee_a_max,
-            "a_E",
-            "m/s^2",
-            "manipulation",
-        )
-    else:
-        for name in ("ee_derivatives", "ee_velocity", "ee_acceleration"):
-            checks[name] = _missing_ee(manipulations)
-    grip = np.zeros(m, dtype=bool)
-    for mp in manipulations:
-        grip |= _window(t, mp.t_G - MIN_STENCIL_STEP, mp.t_G + mp.t_grip + MIN_STENCIL_STEP)
-    checks["grip_base_at_rest"] = nonfinite(
-        t[grip], base_position=p_B[grip], base_velocity=v_B[grip]
-    ) or _grip_base_at_rest(t, v_B, k, L, R, vB_mean, fine, manipulations)
-    checks["yaw"] = nonfinite(t, base_yaw=yaw_B) or _yaw(t, yaw_B, manipulations, scene)
+
+
+def _check_ee_derivatives(c: _Context) -> dict[str, Any]:
+    """The stated end-effector velocity and acceleration agree with the parabola through three
+    sampled positions (``_derivative_agreement``)."""
+    if c.ee is None:
+        return _missing_ee(c.manipulations)
+    p_E, v_E, a_E = c.ee
+    return c.nonfinite(
+        c.t, ee_position=p_E, ee_velocity=v_E, ee_acceleration=a_E
+    ) or _derivative_agreement(c.t, c.k, c.vE_fd, c.aE_fd, v_E, a_E, "end-effector")
+
+
+def _check_ee_velocity(c: _Context) -> dict[str, Any]:
+    """``|v_E| <= ee_v_max`` [m/s] on the manipulation samples: stated (+ tol) and the mean
+    velocities between sampled positions (+ ``DERIVED_VELOCITY_TOL``)."""
+    if c.ee is None:
+        return _missing_ee(c.manipulations)
+    p_E, v_E, _ = c.ee
+    manip, mk = c.manip, c.manip[c.k]
+    tm = c.t[manip]
+    return c.nonfinite(tm, ee_velocity=v_E[manip], ee_position=p_E[manip]) or _limits(
+        [
+            ("stated", tm, v_E[manip], c.tol),
+            ("from the positions", c.t[c.k][mk], c.vE_mean[mk], DERIVED_VELOCITY_TOL),
+        ],
+        c.params.ee_v_max,
+        "v_E",
+        "m/s",
+        "manipulation",
+    )
+
+
+def _check_ee_acceleration(c: _Context) -> dict[str, Any]:
+    """``|a_E| <= ee_a_max`` [m/s^2] on the manipulation samples: stated (+ tol) and the second
+    divided differences of the positions (+ ``DERIVED_ACCELERATION_TOL``)."""
+    if c.ee is None:
+        return _missing_ee(c.manipulations)
+    p_E, _, a_E = c.ee
+    manip, mk = c.manip, c.manip[c.k]
+    tm = c.t[manip]
+    return c.nonfinite(tm, ee_acceleration=a_E[manip], ee_position=p_E[manip]) or _limits(
+        [
+            ("stated", tm, a_E[manip], c.tol),
+            ("from the positions", c.t[c.k][mk], c.aE_fd[mk], DERIVED_ACCELERATION_TOL),
+        ],
+        c.params.ee_a_max,
+        "a_E",
+        "m/s^2",
+        "manipulation",
+    )
+
+
+def _check_grip_base_at_rest(c: _Context) -> dict[str, Any]:
+    """The base is at rest through each grip ``[t_G, t_G + t_grip]`` (``_grip_base_at_rest``);
+    the samples within ``MIN_STENCIL_STEP`` of it must be finite, as its differences read them."""
+    grip = np.zeros(c.m, dtype=bool)
+    for mp in c.manipulations:
+        grip |= _window(c.t, mp.t_G - MIN_STENCIL_STEP, mp.t_G + mp.t_grip + MIN_STENCIL_STEP)
+    return c.nonfinite(
+        c.t[grip], base_position=c.p_B[grip], base_velocity=c.v_B[grip]
+    ) or _grip_base_at_rest(c.t, c.v_B, c.k, c.L, c.R, c.vB_mean, c.fine, c.manipulations)
+
+
+def _check_yaw(c: _Context) -> dict[str, Any]:
+    """The base yaw [rad] holds each task's yaw while the arm works (``_yaw``)."""
+    return c.nonfinite(c.t, base_yaw=c.yaw_B) or _yaw(c.t, c.yaw_B, c.manipulations, c.scene)
+
+
+def _check_tilt(c: _Context) -> dict[str, Any]:
+    """The thrust axis ``a_B + g e_z`` tilts at most ``tilt_max`` [rad] from vertical on the
+    manipulation samples: the stated accelerations (+ tol), the positions' second differences
+    (+ ``DERIVED_TILT_TOL``) and the curve's inside the arm's windows (+ tol)."""
+    fine, manip, mk = c.fine, c.manip, c.manip[c.k]
+    curve = []
     if fine is not None:
-        arm_f = np.zeros(len(fine[0]), dtype=bool)
-        for mp in manipulations:
-            arm_f |= _window(fine[0], mp.t_B, mp.t_retracted)
-        curve = [("curve", fine[0][arm_f], fine[3][arm_f], tol)]
-    else:
-        curve = []
-    checks["tilt"] = nonfinite(
-        t[manip], base_acceleration=a_B[manip], base_position=p_B[manip]
+        arm_f = _arm_mask(fine[0], c.manipulations)
+        curve = [("curve", fine[0][arm_f], fine[3][arm_f], c.tol)]
+    return c.nonfinite(
+        c.t[manip], base_acceleration=c.a_B[manip], base_position=c.p_B[manip]
     ) or _tilt(
         [
-            ("stated", t[manip], a_B[manip], tol),
-            ("from the positions", t[k][mk], aB_fd[mk], DERIVED_TILT_TOL),
+            ("stated", c.t[manip], c.a_B[manip], c.tol),
+            ("from the positions", c.t[c.k][mk], c.aB_fd[mk], DERIVED_TILT_TOL),
             *curve,
         ],
-        params.tilt_max,
-        params.gravity,
+        c.params.tilt_max,
+        c.params.gravity,
     )
-    if has_ee:
-        free = ~arm_t
-        tf = t[free]
-        bad = nonfinite(tf, base_position=p_B[free], ee_position=p_E[free], base_yaw=yaw_B[free])
-        checks["arm_retracted"] = bad or _arm_retracted(
-            t, p_B, p_E, yaw_B, free, top_point(w_min, w_max)
-        )
-        checks["gripper_in_sphere"] = bad or _gripper_in_sphere(
-            t, p_B, p_E, yaw_B, free, params.r_S, params.l_C, tol
-        )
-        tm = t[manip]
-        checks["geometric_feasibility"] = nonfinite(
-            tm, base_position=p_B[manip], ee_position=p_E[manip]
-        ) or _geometric_feasibility(t, p_B, p_E, manipulations, w_min, w_max, tol)
-        checks["reachability"] = nonfinite(
-            t, base_position=p_B, base_acceleration=a_B, base_yaw=yaw_B, ee_position=p_E
-        ) or _reachability(t, p_B, a_B, yaw_B, p_E, arm, params.gravity)
-        checks["grasp_hold"] = nonfinite(
-            tm, ee_position=p_E[manip], ee_velocity=v_E[manip]
-        ) or _grasp_hold(t, p_E, v_E, manipulations, k, L, R, vE_mean)
-        checks["grasp_cone"] = nonfinite(tm, ee_position=p_E[manip]) or _grasp_cone(
-            t,
-            p_E,
-            manipulations,
-            params.grasp_cone,
-            params.tau_C,
-            tol,
-            (1.0 - params.tau_C) * 2.0 * params.ee_v_max / params.ee_a_max,
-        )
-    else:
-        for name in (
-            "arm_retracted",
-            "gripper_in_sphere",
-            "geometric_feasibility",
-            "reachability",
-            "grasp_hold",
-            "grasp_cone",
-        ):
-            checks[name] = _missing_ee(manipulations)
-    tn = t[near]
-    bad_input = nonfinite(t, base_position=p_B) or nonfinite(
-        tn,
-        base_acceleration=a_B[near],
-        yaw=yaw_near[near],
-        **({"ee_position": p_E[near]} if has_ee else {}),
+
+
+def _nonfinite_free(c: _Context, p_E: np.ndarray) -> dict[str, Any] | None:
+    """``nonfinite`` over the samples outside every arm window (where the arm must be folded)."""
+    free = ~c.arm_t
+    return c.nonfinite(
+        c.t[free], base_position=c.p_B[free], ee_position=p_E[free], base_yaw=c.yaw_B[free]
     )
-    clearance, by_phase = None, None
-    if bad_input is not None and scene.obstacles:
-        checks["collision"] = bad_input
-    elif has_ee or not near.any():
-        checks["collision"], clearance, by_phase, _ = _collision(
-            t,
-            p_B,
-            p_E if has_ee else p_B,
-            thrust_axis(a_B[near], params.gravity),
-            near,
-            yaw_near,
-            list(scene.obstacles),
-            params.r_S,
-            params.l_C,
-            params.rotor_thickness,
-            tol,
-            BROAD_PHASE,
-        )
-    else:
-        checks["collision"] = _check(
-            False, None, None, "no end-effector samples for the shape polyhedron"
-        )
-    return _report(checks, clearance, by_phase)
+
+
+def _check_arm_retracted(c: _Context) -> dict[str, Any]:
+    """Outside the arm's windows the end-effector is at its top point (``_arm_retracted``) [m]."""
+    if c.ee is None:
+        return _missing_ee(c.manipulations)
+    p_E = c.ee[0]
+    return _nonfinite_free(c, p_E) or _arm_retracted(
+        c.t, c.p_B, p_E, c.yaw_B, ~c.arm_t, top_point(c.w_min, c.w_max)
+    )
+
+
+def _check_gripper_in_sphere(c: _Context) -> dict[str, Any]:
+    """Outside the arm's windows the gripper stays in the sphere of radius ``r_S`` [m] that stands
+    for the robot (``_gripper_in_sphere``)."""
+    if c.ee is None:
+        return _missing_ee(c.manipulations)
+    p_E = c.ee[0]
+    return _nonfinite_free(c, p_E) or _gripper_in_sphere(
+        c.t, c.p_B, p_E, c.yaw_B, ~c.arm_t, c.params.r_S, c.params.l_C, c.tol
+    )
+
+
+def _check_geometric_feasibility(c: _Context) -> dict[str, Any]:
+    """On the manipulation samples ``p_E - p_B``, in the yaw-aligned body frame, lies in the box
+    ``[w_min, w_max]`` [m] (``_geometric_feasibility``)."""
+    if c.ee is None:
+        return _missing_ee(c.manipulations)
+    p_E, manip = c.ee[0], c.manip
+    return c.nonfinite(
+        c.t[manip], base_position=c.p_B[manip], ee_position=p_E[manip]
+    ) or _geometric_feasibility(c.t, c.p_B, p_E, c.manipulations, c.w_min, c.w_max, c.tol)
+
+
+def _check_reachability(c: _Context) -> dict[str, Any]:
+    """Every end-effector sample is reachable by the Delta arm on the tilted base
+    (``_reachability``)."""
+    if c.ee is None:
+        return _missing_ee(c.manipulations)
+    p_E = c.ee[0]
+    return c.nonfinite(
+        c.t, base_position=c.p_B, base_acceleration=c.a_B, base_yaw=c.yaw_B, ee_position=p_E
+    ) or _reachability(c.t, c.p_B, c.a_B, c.yaw_B, p_E, c.arm, c.params.gravity)
+
+
+def _check_grasp_hold(c: _Context) -> dict[str, Any]:
+    """The end-effector holds still at the task through each grip (``_grasp_hold``)."""
+    if c.ee is None:
+        return _missing_ee(c.manipulations)
+    p_E, v_E, _ = c.ee
+    manip = c.manip
+    return c.nonfinite(c.t[manip], ee_position=p_E[manip], ee_velocity=v_E[manip]) or _grasp_hold(
+        c.t, p_E, v_E, c.manipulations, c.k, c.L, c.R, c.vE_mean
+    )
+
+
+def _check_grasp_cone(c: _Context) -> dict[str, Any]:
+    """The end-effector approaches and leaves each task inside its grasp cone [deg]
+    (``_grasp_cone``); the least cone segment lasts ``(1 - tau_C) 2 v_E,max / a_E,max`` [s]."""
+    if c.ee is None:
+        return _missing_ee(c.manipulations)
+    p_E, manip, params = c.ee[0], c.manip, c.params
+    return c.nonfinite(c.t[manip], ee_position=p_E[manip]) or _grasp_cone(
+        c.t,
+        p_E,
+        c.manipulations,
+        params.grasp_cone,
+        params.tau_C,
+        c.tol,
+        (1.0 - params.tau_C) * 2.0 * params.ee_v_max / params.ee_a_max,
+    )
+
+
+def _check_collision(
+    c: _Context,
+) -> tuple[dict[str, Any], float | None, dict[str, float | None] | None]:
+    """The robot's shape keeps at least ``-tol`` [m] from every obstacle (``_collision``): the
+    sphere of radius ``r_S`` while flying, the shape polyhedron near a task. Also returns the
+    least clearance [m], overall and by phase (``None`` when not measured)."""
+    near, params = c.near, c.params
+    p_E = None if c.ee is None else c.ee[0]
+    bad_input = c.nonfinite(c.t, base_position=c.p_B) or c.nonfinite(
+        c.t[near],
+        base_acceleration=c.a_B[near],
+        yaw=c.yaw_near[near],
+        **({} if p_E is None else {"ee_position": p_E[near]}),
+    )
+    if bad_input is not None and c.scene.obstacles:
+        return bad_input, None, None
+    if p_E is None and near.any():  # near a task the polyhedron needs the end-effector
+        detail = "no end-effector samples for the shape polyhedron"
+        return _check(False, None, None, detail), None, None
+    check, clearance, by_phase, _ = _collision(
+        c.t,
+        c.p_B,
+        c.p_B if p_E is None else p_E,
+        thrust_axis(c.a_B[near], params.gravity),
+        near,
+        c.yaw_near,
+        list(c.scene.obstacles),
+        params.r_S,
+        params.l_C,
+        params.rotor_thickness,
+        c.tol,
+        BROAD_PHASE,
+    )
+    return check, clearance, by_phase
+
+
+_CHECKS: tuple[tuple[str, Callable[[_Context], dict[str, Any]]], ...] = (
+    ("sample_step", _check_sample_step),
+    ("base_trajectory", _check_base_trajectory),
+    ("base_derivatives", _check_base_derivatives),
+    ("start_end", _check_start_end),
+    ("tasks", _check_tasks),
+    ("base_in_corridor", _check_base_in_corridor),
+    ("base_velocity", _check_base_velocity),
+    ("base_acceleration", _check_base_acceleration),
+    ("ee_derivatives", _check_ee_derivatives),
+    ("ee_velocity", _check_ee_velocity),
+    ("ee_acceleration", _check_ee_acceleration),
+    ("grip_base_at_rest", _check_grip_base_at_rest),
+    ("yaw", _check_yaw),
+    ("tilt", _check_tilt),
+    ("arm_retracted", _check_arm_retracted),
+    ("gripper_in_sphere", _check_gripper_in_sphere),
+    ("geometric_feasibility", _check_geometric_feasibility),
+    ("reachability", _check_reachability),
+    ("grasp_hold", _check_grasp_hold),
+    ("grasp_cone", _check_grasp_cone),
+)
+"""Every check but ``collision`` (``_check_collision``, which also measures the clearance), in the
+order they run; the report lists them in the order of ``CHECK_NAMES``."""
 
 
 def _near_task_window(m: Any) -> tuple[float, float]:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import math
 import re
-import time
 
 import numpy as np
 import pytest
@@ -363,16 +362,17 @@ def test_surface_points_leaves_non_grid_points_alone():
     np.testing.assert_array_equal(surface_points(pts, VOXEL), pts)
 
 
-def test_decompose_is_fast(room_points):
+def test_decompose_gives_the_same_cells_every_time(room_points):
+    """Repeated on one input, bit for bit (its speed is a benchmark's figure, `aerial-pnp bench`
+    and the peers' side-by-side timing, not a timed test that flakes under load)."""
     surf = surface_points(room_points, VOXEL)
-    decompose(ROOM_PATH, surf, ROOM_LO, ROOM_HI, 0.3, VOXEL)
-    times = []
-    for _ in range(5):
-        t0 = time.perf_counter()
-        decompose(ROOM_PATH, surf, ROOM_LO, ROOM_HI, 0.3, VOXEL)
-        times.append(time.perf_counter() - t0)
-    # a few ms on an idle machine; generous so that a loaded CI machine does not flake
-    assert min(times) < 0.08
+    first = decompose(ROOM_PATH, surf, ROOM_LO, ROOM_HI, 0.3, VOXEL)
+    for _ in range(3):
+        again = decompose(ROOM_PATH, surf, ROOM_LO, ROOM_HI, 0.3, VOXEL)
+        assert len(again) == len(first)
+        for a, b in zip(first, again):
+            pa, pb = a.polytope, b.polytope
+            assert pa.A.tobytes() == pb.A.tobytes() and pa.b.tobytes() == pb.b.tobytes()
 
 
 @settings(max_examples=40, deadline=None)

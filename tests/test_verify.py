@@ -18,7 +18,6 @@ import copy
 import itertools
 import json
 import math
-import time
 from pathlib import Path
 from types import SimpleNamespace as NS
 
@@ -1329,7 +1328,10 @@ def test_verifier_imports_only_what_it_may():
     assert _imports(verify_mesh.__file__) <= {"__future__", "math", "typing", "numpy", "fcl"}
 
 
-def test_sixty_second_plan_with_ten_obstacles_is_fast():
+def test_a_sixty_second_plan_with_ten_obstacles_verifies():
+    """6001 samples among 10 obstacles. Its speed (about 10 ms here on a quiet machine) is a
+    benchmark's figure (`aerial-pnp bench`, the verify stage), not a timed test: a 100 ms bound
+    failed at load 9 on two cores, before and after the verifier's split alike."""
     plan = build(t_fly=55.0, t_after=2.4)  # 6001 samples
     assert len(plan.samples.t) > 6000
     extra = [bump(0.01)] + [
@@ -1342,14 +1344,8 @@ def test_sixty_second_plan_with_ten_obstacles_is_fast():
     ]
     plan.scene = scene_with(*extra)
     assert len(plan.scene.obstacles) == 10
-    run(plan)  # warm up
-    best = math.inf
-    for _ in range(3):
-        t0 = time.perf_counter()
-        report = run(plan)
-        best = min(best, time.perf_counter() - t0)
+    report = run(plan)
     assert report["ok"], failing(report)
-    assert best < 0.1, f"{best * 1e3:.1f} ms"  # about 10 ms on the reference machine; loose for CI
 
 
 def test_the_cone_window_is_the_plans_but_never_shorter_than_the_papers_share():

@@ -13,7 +13,6 @@ from __future__ import annotations
 import copy
 import math
 import re
-import time
 from types import SimpleNamespace as NS
 from unittest import mock
 
@@ -209,7 +208,6 @@ def test_far_obstacles_are_culled_and_near_ones_kept():
         )
     )
     near = np.zeros(m, dtype=bool)
-    t0 = time.perf_counter()
     check, clearance, by_phase, stats = verify_mod._collision(
         t,
         p_B,
@@ -224,8 +222,6 @@ def test_far_obstacles_are_culled_and_near_ones_kept():
         1e-6,
         True,
     )
-    seconds = time.perf_counter() - t0
     assert check["ok"] and abs(clearance - 0.05) < 1e-12
     assert "'lamp' (sphere)" in check["detail"] and by_phase["flying"] == clearance
-    assert stats["candidates"] < 0.001 * m * len(boxes), stats
-    assert seconds < 2.0, seconds
+    assert stats["candidates"] < 0.001 * m * len(boxes), stats  # the cost, counted not timed
