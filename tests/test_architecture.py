@@ -29,7 +29,8 @@ def test_planning_a_scene_loads_no_viser():
         "bad = [m for m in sys.modules if m.split('.')[0] in ('viser', 'studio')]; print(bad); "
         "sys.exit(1 if bad else 0)"
     )
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    # a deadline: in a fresh clone this may be the first plan, compiling every numba kernel
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
 
 

@@ -28,7 +28,9 @@ SOURCES = ("pyproject.toml", "README.md", "planner_core", "studio", "scenes")
 
 
 def _run(cmd, **kw) -> subprocess.CompletedProcess:
-    r = subprocess.run([str(c) for c in cmd], capture_output=True, text=True, timeout=120, **kw)
+    # A deadline, not a speed test: an installed wheel compiles every numba kernel on its first
+    # plan (tens of seconds of CPU), which took over 120 s at load 10 on two cores.
+    r = subprocess.run([str(c) for c in cmd], capture_output=True, text=True, timeout=600, **kw)
     assert r.returncode == 0, f"{cmd}: exit {r.returncode}\n{r.stdout}\n{r.stderr}"
     return r
 
