@@ -168,19 +168,21 @@ def _base_helps(scene: Scene, params: Params, first: Plan, cache: PlanCache) -> 
             )
             return replace(result, status="failed", failure=failure), tries
         mans = list(best.manipulations)
-        why = (
-            f"{mans[k].base_choice.get('reason', '')}, "
-            f"because with the paper's choice: {result.failure.reason}"
-        )
-        mans[k] = replace(
-            mans[k],
-            base_choice={
-                **mans[k].base_choice,
-                "reason": why,
-                "note": note,
-                "candidates_tried": tries,
-            },
-        )
+        # An attempt that failed at an earlier task (moved_on) has no manipulation k to annotate.
+        if k < len(mans):
+            why = (
+                f"{mans[k].base_choice.get('reason', '')}, "
+                f"because with the paper's choice: {result.failure.reason}"
+            )
+            mans[k] = replace(
+                mans[k],
+                base_choice={
+                    **mans[k].base_choice,
+                    "reason": why,
+                    "note": note,
+                    "candidates_tried": tries,
+                },
+            )
         result = replace(best, manipulations=tuple(mans))
     return result, tries
 

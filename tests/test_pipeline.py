@@ -376,3 +376,15 @@ def test_a_signal_inside_compiled_code_stops_the_plan(monkeypatch):
     monkeypatch.setattr(pl, "plan_legs", lambda *a, **k: 1 / 0)  # a bug still becomes a failed plan
     p = plan(load_scene(SCENES / "aerial_retrieval.json"))
     assert not p.ok and "internal error" in p.failure.reason
+
+
+def test_base_helps_moving_on_from_an_attempt_that_failed_at_an_earlier_task():
+    """Found by scripts/fuzz: a base-helps attempt for task k that failed at an earlier task has
+    no manipulation k; annotating it raised IndexError instead of returning the plan."""
+    from pathlib import Path
+
+    from planner_core.scene import load_scene
+
+    scene = load_scene(Path(__file__).parent / "regressions" / "base_helps_moved_on.json")
+    p = plan(scene)
+    assert p.status in ("ok", "failed") and (p.ok or p.failure is not None)
