@@ -81,13 +81,6 @@ def _input(page, label: str, nth: int = 0):
     ).nth(nth)
 
 
-def _number(text: str) -> float | None:
-    try:
-        return float(text)
-    except ValueError:
-        return None
-
-
 def _pose(client) -> np.ndarray:
     """The client's camera as seven numbers: position [m] and orientation ``wxyz``."""
     return np.concatenate(
@@ -196,14 +189,16 @@ class Soak:
         for an unchanged field and calls nothing for a value it has already."""
         from .browser import barrier
 
+        # The studio may write the field (a pick, an undo, an edit in another page) while the value
+        # is typed: that update would overwrite it on the page and nothing would be sent. A person
+        # sees it land first: wait until every recorded change is drawn, then for this page.
+        if not self.st.wait_synced(EVENT_DEADLINE_S):
+            self._doing = f"typing into {label!r}; the studio never drew the edits before it"
+            return False
+        barrier(client)
         box = _input(page, label, nth)
         shown = box.input_value()
         held = handle.value[nth] if isinstance(handle.value, tuple) else handle.value
-        if _number(shown) is None or abs(_number(shown) - held) > 1e-9:
-            # The studio wrote the field since (a pick, an undo): a value typed while that update
-            # lands may be overwritten on the page and never sent. A person sees it land first.
-            barrier(client)
-            shown = box.input_value()
         text = draw()
         for _ in range(20):
             if text != shown and float(text) != held:
