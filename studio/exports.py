@@ -106,6 +106,5 @@ def record_html(
 def write_recording(plan: Plan, path: str | Path, rate_hz: float = RECORDING_HZ) -> int:
     """Write the recording atomically; return its size in bytes."""
     html = record_html(plan, rate_hz)
-    atomic_write_text(path, html)
-    Path(path).chmod(0o644)  # a file to publish (the temporary file it was renamed from is 0600)
+    atomic_write_text(path, html)  # mode 0o666 less the umask, like any file a program writes
     return len(html.encode("utf-8"))

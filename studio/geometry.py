@@ -33,6 +33,35 @@ def obstacle_box_edges(o) -> np.ndarray:
     return e @ Rz.T + np.asarray(o.center, float)
 
 
+def mesh_feature_edges(
+    vertices: np.ndarray, faces: np.ndarray, angle_deg: float = 20.0
+) -> np.ndarray:
+    """The edges (k, 2, 3) of a triangle mesh worth drawing: those on its border (in one face) and
+    those whose two faces meet at more than ``angle_deg`` [deg] (a flat face's diagonals are
+    not drawn), in the vertices' frame."""
+    V, F = np.asarray(vertices, float), np.asarray(faces, np.int64)
+    if len(F) == 0:
+        return np.zeros((0, 2, 3))
+    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    e = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    face = np.tile(np.arange(len(F)), 3)
+    order = np.lexsort((e[:, 1], e[:, 0]))
+    e, face = e[order], face[order]
+    first = np.ones(len(e), bool)
+    first[1:] = np.any(e[1:] != e[:-1], axis=1)
+    start = np.flatnonzero(first)
+    count = np.diff(np.append(start, len(e)))
+    # an edge in two faces: its dihedral from their normals; in one (or more than two): drawn
+    pair = count == 2
+    cos_limit = math.cos(math.radians(angle_deg))
+    a, b = face[start[pair]], face[start[pair] + 1]
+    sharp = np.ones(len(start), bool)
+    sharp[pair] = np.einsum("ij,ij->i", n[a], n[b]) < cos_limit
+    keep = e[start[sharp]]
+    return np.stack([V[keep[:, 0]], V[keep[:, 1]]], axis=1)
+
+
 def points_in_obstacles(points: np.ndarray, obstacles: Iterable, margin: float = 0.0) -> np.ndarray:
     """For points (n, 3): the index of an obstacle box (inflated by ``margin``) each lies in, or
     -1."""

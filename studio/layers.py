@@ -35,11 +35,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from planner_core.errors import Failure
-from planner_core.scene import Scene
+from planner_core.scene import MeshObstacle, Scene
 
 from . import palette as P
 from .editing import yaw_to_wxyz
-from .geometry import box_edges, cylinder_mesh, disk_mesh, obstacle_box_edges
+from .geometry import (
+    box_edges,
+    cylinder_mesh,
+    disk_mesh,
+    mesh_feature_edges,
+    obstacle_box_edges,
+)
 from .palette import rgb_tuple as _t
 from .palette import shade, solid_colors
 from .plan_layers import PlanLayers
@@ -103,6 +109,8 @@ class LayerDrawer(PlanLayers):
         self.roots: dict[str, Any] = {}
         self._nodes: dict[str, dict[str, _Node]] = {}
         self._meshes = MeshCache()
+        # (digest, scale) -> scaled vertices, faces, feature edges of a mesh obstacle
+        self._mesh_shapes: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         for top in ("/scene", "/plan", "/robot"):
             self.api.add_frame(top, show_axes=False)
         for spec in LAYERS:
@@ -169,23 +177,57 @@ class LayerDrawer(PlanLayers):
                 bad = o.name == highlight
                 color = P.FAILURE if bad else P.OBSTACLE.get(o.kind, P.OBSTACLE["obstacle"])
                 opacity = 0.55 if (o.kind == "screen" and not bad) else None
-                L.box(
-                    key,
-                    color=_t(color),
-                    dimensions=tuple(float(x) for x in o.size),
-                    position=tuple(o.center),
-                    wxyz=yaw_to_wxyz(o.yaw),
-                    opacity=opacity,
-                    cast_shadow=False,
-                    receive_shadow=False,
-                )
-                e = obstacle_box_edges(o)
+                # box edges are drawn in the world, a mesh's in its frame (said every time: the
+                # node may have been a mesh's)
+                pose: dict[str, Any] = {"position": (0.0, 0.0, 0.0), "wxyz": (1.0, 0.0, 0.0, 0.0)}
+                if isinstance(o, MeshObstacle):
+                    e, pose = self._draw_mesh_obstacle(L, key, o, color, opacity)
+                else:
+                    L.box(
+                        key,
+                        color=_t(color),
+                        dimensions=tuple(float(x) for x in o.size),
+                        position=tuple(o.center),
+                        wxyz=yaw_to_wxyz(o.yaw),
+                        opacity=opacity,
+                        cast_shadow=False,
+                        receive_shadow=False,
+                    )
+                    e = obstacle_box_edges(o)
                 L.lines(
                     key + "_edges",
                     e,
                     solid_colors(len(e), P.FAILURE if bad else P.dim(color, -0.35)),
                     thickness=0.02 if bad else 0.006,
+                    **pose,
                 )
+
+    def _draw_mesh_obstacle(
+        self, L: Batch, key: str, o: MeshObstacle, color, opacity: float | None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """The mesh itself, in its own frame placed at ``position`` and turned by ``yaw`` (a drag
+        sends only the new pose); returns its feature edges [m, its frame] to outline it, and that
+        pose."""
+        assert o.geometry is not None  # a validated scene has read every mesh
+        ck = (o.geometry.digest, tuple(o.scale3))
+        if ck not in self._mesh_shapes:  # scaled vertices, faces and edges, once per mesh
+            v = o.geometry.vertices * o.scale3
+            self._mesh_shapes[ck] = (v, o.geometry.faces, mesh_feature_edges(v, o.geometry.faces))
+        v, f, edges = self._mesh_shapes[ck]
+        pose = {"position": tuple(o.position), "wxyz": yaw_to_wxyz(o.yaw)}
+        L.mesh(
+            key,
+            v,
+            f,
+            color=_t(color),
+            opacity=opacity,
+            flat_shading=True,
+            side="double",  # an open (surface-only) mesh is seen from both sides
+            cast_shadow=False,
+            receive_shadow=False,
+            **pose,
+        )
+        return edges, pose
 
     def _draw_tasks(self, scene: Scene, highlight: int | None) -> None:
         with self.layer("tasks") as L:

@@ -380,6 +380,52 @@ def test_drawer_removes_what_is_gone_and_marks_failures(drawer, simple_scene, fa
     assert drawer.node_names("base") == [] and drawer.node_names("corridor") == []
 
 
+def test_a_mesh_obstacle_is_drawn_as_its_mesh_and_a_drag_moves_it_in_place(drawer):
+    from planner_core.meshes import world_vertices
+
+    scene = files.read_scene(files.BUNDLED_DIR / "rack_pick.json")
+    rack = scene.obstacle("rack")
+    drawer.draw_scene(scene)
+    node = drawer.handle("obstacles", "o0")
+    assert type(node).__name__ == "MeshHandle", "a mesh obstacle is drawn as a mesh, not a box"
+    assert np.array_equal(node.faces, rack.geometry.faces)
+    # the node's vertices in its pose are the mesh's in the world
+    c, s = math.cos(rack.yaw), math.sin(rack.yaw)
+    drawn = np.asarray(node.vertices, float) @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]).T
+    world = world_vertices(rack.geometry, rack.position, rack.yaw, rack.scale3)
+    assert np.allclose(drawn + np.asarray(node.position), world, atol=1e-5)
+    edges = drawer.handle("obstacles", "o0_edges")
+    moved = editing.move(scene, "rack", editing.position_of(scene, "rack") + (0.5, 0.0, 0.0))
+    drawer.draw_scene(moved)
+    assert drawer.handle("obstacles", "o0") is node, "a moved mesh is updated, not re-created"
+    assert np.allclose(node.position, moved.obstacle("rack").position)
+    assert drawer.handle("obstacles", "o0_edges") is edges
+    assert np.allclose(edges.position, node.position), "its outline moves with it"
+    # the same node turned back into a box: its edges are in the world again
+    # the same node name now a box's: box edges are in the world, so the outline's pose is reset
+    boxed, _ = editing.add_obstacle(editing.remove_obstacle(scene, "rack"), (0.0, 1.0, 1.0))
+    drawer.draw_scene(boxed)
+    assert type(drawer.handle("obstacles", "o0")).__name__ == "BoxHandle"
+    assert np.allclose(drawer.handle("obstacles", "o0_edges").position, 0.0)
+
+
+def test_mesh_feature_edges_outline_a_box_mesh_without_its_diagonals():
+    import trimesh
+
+    m = trimesh.creation.box(extents=(1.0, 2.0, 3.0))
+    e = geometry.mesh_feature_edges(m.vertices, m.faces)
+    assert e.shape == (12, 2, 3), "a box's 12 edges, none of the 6 face diagonals"
+    lengths = sorted(np.round(np.linalg.norm(e[:, 1] - e[:, 0], axis=1), 9))
+    assert lengths == [1.0] * 4 + [2.0] * 4 + [3.0] * 4
+    # an open mesh: its border is drawn; a smooth one: only its sharp edges
+    square = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float)
+    half = geometry.mesh_feature_edges(square, np.array([[0, 1, 2], [0, 2, 3]]))
+    assert len(half) == 4, "a square of two triangles: its border, not the shared diagonal"
+    ball = trimesh.creation.icosphere(subdivisions=3)
+    assert len(geometry.mesh_feature_edges(ball.vertices, ball.faces)) == 0
+    assert geometry.mesh_feature_edges(np.zeros((0, 3)), np.zeros((0, 3), int)).shape == (0, 2, 3)
+
+
 def test_the_drawn_collision_model_switches_across_the_window(drawer, ok_plan):
     m = ok_plan.manipulations[0]
     before, inside = _across(ok_plan, m.t_approach)
