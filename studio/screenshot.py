@@ -124,10 +124,12 @@ def take_screenshot(
 
 
 def cmd_screenshot(args) -> int:
+    from planner_core.bundled import resolve_scene
     from planner_core.scene import load_scene
 
+    path = resolve_scene(args.scene)  # a file, or a bundled scene's name as every command takes
     try:
-        scene = load_scene(args.scene)
+        scene = load_scene(path)
     except SceneError as e:
         print(f"aerial-pnp screenshot: {e}", file=sys.stderr)
         return EXIT_INVALID
@@ -137,7 +139,7 @@ def cmd_screenshot(args) -> int:
         args.edit or [],
         args.time,
         args.size,
-        scene_path=args.scene,
+        scene_path=path,
         gizmos=args.gizmos,
     )
     stream = sys.stdout if res.code == EXIT_OK else sys.stderr

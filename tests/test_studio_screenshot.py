@@ -63,3 +63,28 @@ def test_screenshot_in_process_exit_0(browser, simple_scene, tmp_path):
     )
     assert res.code == 0, res.message
     assert res.status.startswith("ok") and _png(out).shape == (480, 640, 3)
+
+
+def test_screenshot_takes_a_bundled_scenes_name_like_every_command(monkeypatch, capsys):
+    """``aerial-pnp screenshot rack_pick`` reads the bundled scene (it said "cannot read file")."""
+    import argparse
+
+    from planner_core.bundled import bundled_scenes_dir
+    from studio import screenshot
+
+    seen = {}
+
+    def fake(scene, out, edits, time_s, size, scene_path=None, gizmos=False):
+        seen.update(scene=scene, path=scene_path)
+        return screenshot.ShotResult(0, "wrote x", out, "ok")
+
+    monkeypatch.setattr(screenshot, "take_screenshot", fake)
+    args = argparse.Namespace(
+        scene="rack_pick", out="x.png", edit=None, time=None, size="10x10", gizmos=False
+    )
+    assert screenshot.cmd_screenshot(args) == 0
+    assert seen["path"] == bundled_scenes_dir() / "rack_pick.json"
+    assert seen["scene"].obstacle("rack").geometry is not None
+    args.scene = "no_such_scene"
+    assert screenshot.cmd_screenshot(args) == 2
+    assert "no_such_scene" in capsys.readouterr().err
