@@ -98,7 +98,7 @@ pairs within its horizon (the minimum clearance), so its cost grows with the obs
 robot (a box listed twice is measured once). This bounds its worst case, distinct boxes stacked
 along the whole flight, every one within the horizon of every sample: about 0.25 us per flying
 pair and up to 7 us per near-task pair (the separating axes), so 25 s to about 10 min at this
-limit, in at most about 0.3 GB (it holds ``verify.PAIR_CHUNK`` pairs at once)."""
+limit, in at most about 0.3 GB (it holds ``verify_broad_phase.PAIR_CHUNK`` pairs at once)."""
 MAX_GRASP_DISTANCE = 2.0
 """Farthest the base may be from the object it grasps [m] (the arm reaches 0.6 m): the straight
 tour's lower bound on the flight subtracts it at each task."""

@@ -133,66 +133,18 @@ largest error as a multiple of its tolerance, minus 1 ("tolerances"):
   worst sample. The report's ``min_clearance_by_phase`` holds the minimum over the flying and over
   the near-task samples (``None`` for a phase without samples, or without obstacles).
 
-Broad phase. Cost grows with the obstacles near the robot, not with all of them, and the result
-is the same as over every pair. Per phase (flying, near-task), each sample's robot lies in a
-known axis-aligned box: the base point grown by ``r_S`` for the sphere; for the real shape the
-rotor disk's exact bounding box about the base (half width ``r_S sqrt(1 - n_a^2) + (thickness/2)
-|n_a|`` along world axis ``a``) joined with the polyhedron's vertices'. The Euclidean gap ``g``
-between that box and an obstacle's world bounding box is at most their signed distance whenever
-``g > 0``. The horizon is ``h = max(U, 0) + CULL_SLACK`` (1e-9 m, the rounding of the gaps), with
-``U`` an upper bound of the phase's minimum: the exact distance from the base (a point of every
-model) to the ``CULL_NEAREST`` obstacles nearest each group of ``CULL_GROUP`` consecutive samples
-by gap, less ``r_S`` for the sphere. A pair with ``g > h`` (less ``r_S`` for the sphere) then has a
-distance above ``h``: above the phase's minimum and above 0, so it changes neither
-``min_clearance_by_phase``, nor the worst pair, nor any contact, and is left out. Groups are
-culled first by the gap of their joint box (at most every member's), then each sample; a box listed
-more than once (same centre, size and yaw: a stack of copies) is measured once, as its first
-listing, which is the one a tie names anyway, and every listing counts as hit. What stays
-is measured exactly, below, in chunks of at most ``PAIR_CHUNK`` pairs (the branch and bound's
-``best`` carried from chunk to chunk, ties of the minimum broken by sample then obstacle order),
-so memory is bounded too. ``tests/test_verify_broad_phase.py`` checks the report equals the one
-over every pair on random scenes and plans.
-
-Collision distances. The sphere's signed distance is exact, in numpy (signed point-to-box distance
-of the base minus ``r_S``). The real shape's is found in stages, each pruning with bounds
-``L <= signed distance <= U`` (negative = penetration); ``best`` is the smallest ``U`` known so far
-over the near-task samples (not the flying ones, so that both minima are exact). The rotor disk
-first (a run of equal disks, as in a hover, is computed once), in each box's frame:
-
-D1. every (sample, obstacle) pair the broad phase keeps, numpy: ``U`` = signed distance of the
-    disk's centre and of its closest point to the box's centre; ``L`` = the largest of the
-    centre's distance minus ``sqrt(r_S^2 + (thickness/2)^2)``, the gap between the disk's exact
-    bounding box in the box frame (half width ``r_S sqrt(1 - n_k^2) + (thickness/2) |n_k|`` along
-    box axis ``k``, for the disk axis ``n``; tighter than the world bounding boxes for a yawed box)
-    and the box, and the gap along ``n``;
-D2. the pairs with ``L < max(best, -tol)``: alternating projections (the box's closest point to a
-    disk point, then the disk's closest point to that, the disk being a circle times a segment):
-    ``U`` = signed distance of each disk point and of the disk's support point towards the box,
-    ``L`` = the gap along the line between the two closest points, which becomes the distance as
-    they converge; bounds closer than ``DISK_EXACT_TOL`` settle the pair;
-D3. python-fcl (``fcl.Cylinder`` posed by ``disk_rotation``, along its local z, against
-    ``fcl.Box``), in batches of increasing ``L`` while ``L < best``, then for every pair still
-    undecided with ``L < -tol <= U``: ``fcl.collide`` decides contact where the bounds leave it
-    open, the signed distance (GJK / EPA) is clamped into ``[L, U]``, and its closest point starts
-    more alternating projections that tighten ``[L, U]`` (fcl's GJK on a cylinder stopped up to
-    1.5e-4 m off in trials; so bounded, distances agree with an independent optimisation to 1e-7 m
-    and penetration depths to 1e-6 m).
-
-Then the polyhedron:
-
-1. every (sample, obstacle) pair the broad phase keeps, numpy: ``U`` = signed distance of the
-   vertices' centroid (a point of the polyhedron); ``L`` = the larger of that minus the vertices'
-   radius about the centroid and the gap between the world bounding boxes (signed: minus the
-   smallest overlap when they overlap; a translation by it separates the boxes, hence the
-   shapes);
-2. the pairs with ``L < max(best, -tol)``, numpy: ``U`` = smallest signed distance of a vertex,
-   ``L`` = the gap of the polyhedron's bounding box in the obstacle's frame; then, for the pairs
-   still in play, ``L`` = the largest gap over every axis of the separating-axis theorem (face
-   normals of both, cross products of their edges). For an overlapping pair that is minus the
-   exact penetration depth, so contacts are decided and measured here;
-3. python-fcl's signed distance (``fcl.Convex`` vs ``fcl.Box``, GJK / EPA, clamped into
-   ``[L, U]``), in increasing ``L`` while ``L < best`` (branch and bound), which settles the
-   minimum where the closest features are not on a separating axis (a corner against an edge).
+Collision distances, in four modules of their own (sharing no code with the planner's collision
+loop either): the broad phase (``verify_broad_phase``) keeps the (sample, obstacle) pairs whose
+bounding boxes are near enough to change a phase's minimum or touch, and hands them over in chunks
+of bounded size (the branch and bound's ``best`` carried from chunk to chunk, ties of the minimum
+broken by sample then obstacle order); a box listed more than once (same centre, size and yaw: a
+stack of copies) is measured once, as its first listing, which is the one a tie names anyway, and
+every listing counts as hit. The sphere's signed distance is exact, in numpy (``verify_distance``:
+signed point-to-box distance of the base minus ``r_S``); the real shape's is found in stages, each
+pruning with bounds ``L <= signed distance <= U`` (negative = penetration), ``best`` the smallest
+``U`` known so far over the near-task samples (not the flying ones, so that both minima are exact):
+the rotor disk first (``verify_disk``, stages D1 to D3), then the polyhedron (``verify_distance``,
+stages 1 to 3).
 
 Every pair left out has ``L >= best`` and ``L >= -tol`` (or a gap beyond the horizon):
 ``min_clearance_m`` and both ``min_clearance_by_phase`` values are the exact minima over their
@@ -210,13 +162,26 @@ import math
 import os
 from stat import S_ISREG
 from types import SimpleNamespace
-from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
-import fcl
 import numpy as np
 
 from planner_core.delta import DEFAULT_ARM, DeltaArm
 from planner_core.scene import Scene, SceneError, load_scene, parse_scene
+from planner_core.verify_broad_phase import candidate_pairs
+from planner_core.verify_disk import disk_distances, disk_half_width, disk_rotation
+from planner_core.verify_distance import (
+    PHI,
+    PRISM_FACES,
+    Boxes,
+    polyhedron_distances,
+    sdf_pairs,
+    shape_polyhedron_vertices,
+    yaw_rotation,
+)
+from planner_core.verify_distance import (
+    point_box_signed_distance as point_box_signed_distance,  # re-exported: studio.plots, tests
+)
 from planner_core.verify_mesh import MeshSet, shape_distances, sphere_distances
 
 if TYPE_CHECKING:
@@ -323,46 +288,11 @@ MANIPULATION_PHASES = frozenset({"reaching", "gripping", "retracting"})
 NEAR_TASK_PHASES = MANIPULATION_PHASES | {"approaching", "departing"}
 """Phases in which the robot is its real shape (rotor disk and shape polyhedron) for the collision
 check."""
-DISK_EXACT_TOL = 1e-10
-"""Bounds of a rotor disk's distance this close together [m] settle it without fcl."""
-DISK_ITERATIONS = 8
-"""Alternating projections between a rotor disk and a box, for the pairs that may matter."""
-FCL_BATCH = 8
-"""Rotor-disk pairs settled by fcl per round of the branch and bound."""
-CULL_GROUP = 64
-"""Consecutive samples of one phase whose joint bounding box the broad phase tests first."""
-CULL_NEAREST = 3
-"""Obstacles per group (the nearest by bounding box) whose exact distances give the broad phase's
-horizon."""
-CULL_SLACK = 1e-9
-"""Allowance [m] on the horizon for the rounding of bounding-box gaps (about 1e-12 m at coordinates
-of a few km)."""
-BROAD_BLOCK = 4_000_000
-"""Most (group, obstacle) gaps the broad phase holds at once."""
-PAIR_CHUNK = 200_000
-"""Most (sample, obstacle) pairs the exact distances hold at once (about 1 kB each at the peak):
-memory stays bounded however many obstacles crowd the robot."""
 BROAD_PHASE = True
 """Whether ``verify`` culls pairs by the broad phase (the tests turn it off to compare)."""
 
-_PHI = 2.0 * np.pi * np.arange(3) / 3.0
-# Faces of the shape polyhedron, outward, as fcl wants them: [3, i, j, k, ...]. Vertices 0..2 are
-# the upper triangle, 3..5 the lower one, both in counter-clockwise order seen from above.
-_PRISM_TRIANGLES = [(0, 1, 2), (3, 5, 4)] + [
-    tri
-    for i in range(3)
-    for tri in ((i, 3 + i, (i + 1) % 3), ((i + 1) % 3, 3 + i, 3 + (i + 1) % 3))
-]
-_PRISM_FACES = [x for tri in _PRISM_TRIANGLES for x in (3, *tri)]
-
 
 # ----------------------------------------------------------------------------- geometry
-def yaw_rotation(psi: float) -> np.ndarray:
-    """``R_psi`` (3, 3): rotation by ``psi`` [rad] about z."""
-    c, s = math.cos(psi), math.sin(psi)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def flatness_attitude(acceleration: np.ndarray, yaw: np.ndarray, gravity: float) -> np.ndarray:
     """Body attitudes ``R_B = [r1 r2 r3]`` (N, 3, 3) from base accelerations (N, 3) [m/s^2] and
     yaws (N,) [rad] by differential flatness (z-up, gravity ``-g e3``): ``r3 = (a + g e3) /
@@ -397,271 +327,6 @@ def thrust_axis(acceleration: np.ndarray, gravity: float) -> np.ndarray:
     axis: np.ndarray = f / np.where(free_fall, 1.0, n)[:, None]
     axis[free_fall] = [0.0, 0.0, 1.0]
     return axis
-
-
-def disk_rotation(axis: np.ndarray) -> np.ndarray:
-    """A rotation (3, 3) whose third column is the unit ``axis`` (3,): the smallest turn from
-    ``e_z`` to it. fcl's ``Cylinder`` lies along its local z, so ``fcl.Transform(disk_rotation(n),
-    p)`` poses a rotor disk about ``p`` normal to ``n``."""
-    x, y, z = (float(v) for v in axis)
-    if z <= -1.0 + 1e-12:
-        return np.diag([1.0, -1.0, -1.0])
-    k = 1.0 / (1.0 + z)
-    return np.array(
-        [[1.0 - k * x * x, -k * x * y, x], [-k * x * y, 1.0 - k * y * y, y], [-x, -y, z]]
-    )
-
-
-_Values = np.ndarray | float
-"""An array or a number (the arguments of ``_box_sdf`` broadcast together)."""
-
-
-def point_box_signed_distance(
-    points: np.ndarray, center: np.ndarray, half: np.ndarray, yaw: float
-) -> np.ndarray:
-    """Signed distance [m] of points (..., 3) to the box ``center`` (3,), half edges ``half`` (3,),
-    rotated by ``yaw`` [rad] about z: the Euclidean distance outside, minus the depth inside."""
-    d = np.asarray(points, float) - np.asarray(center, float)
-    h = np.asarray(half, float)
-    return _box_sdf(d[..., 0], d[..., 1], d[..., 2], math.cos(yaw), math.sin(yaw), h[0], h[1], h[2])
-
-
-def _box_sdf(
-    dx: _Values,
-    dy: _Values,
-    dz: _Values,
-    cos: _Values,
-    sin: _Values,
-    hx: _Values,
-    hy: _Values,
-    hz: _Values,
-) -> np.ndarray:
-    """Signed distance of the offsets ``(dx, dy, dz) = p - c`` [m] to boxes of half edges
-    ``(hx, hy, hz)`` turned by ``(cos, sin)`` of their yaw; every argument broadcasts."""
-    qx = np.abs(cos * dx + sin * dy) - hx  # |R^T (p - c)| - h, per axis
-    qy = np.abs(cos * dy - sin * dx) - hy
-    qz = np.abs(dz) - hz
-    ox, oy, oz = np.maximum(qx, 0.0), np.maximum(qy, 0.0), np.maximum(qz, 0.0)
-    sdf: np.ndarray = np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(
-        np.maximum(np.maximum(qx, qy), qz), 0.0
-    )
-    return sdf
-
-
-def _box_frame_bounds(
-    V: np.ndarray,
-    C: np.ndarray,
-    H: np.ndarray,
-    cos: np.ndarray,
-    sin: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds ``lower <= signed distance <= upper`` [m] of c (polyhedron, box) pairs: vertices
-    ``V`` (c, 6, 3), and per pair a box: centre ``C`` (c, 3), half edges ``H`` (c, 3), yaw
-    ``cos``, ``sin`` (c,).
-
-    ``upper``: the smallest signed point-to-box distance of a vertex (a vertex at depth ``d`` needs
-    a translation of at least ``d`` to leave the box). ``lower``: the gaps along the box's three
-    axes between the projection intervals (negative: their overlap; a translation by the overlap
-    along an axis separates the shapes), combined into the Euclidean gap of the polyhedron's
-    bounding box in the box frame when one is positive, their largest otherwise.
-    """
-    Vx, Vy, Vz = V[..., 0], V[..., 1], V[..., 2]  # (c, 6) each
-    c, s = cos[:, None], sin[:, None]
-    dx, dy, dz = Vx - C[:, 0:1], Vy - C[:, 1:2], Vz - C[:, 2:3]
-    lx, ly, lz = c * dx + s * dy, c * dy - s * dx, dz  # vertices in the box frame
-    hx, hy, hz = H[:, 0:1], H[:, 1:2], H[:, 2:3]
-    qx, qy, qz = np.abs(lx) - hx, np.abs(ly) - hy, np.abs(lz) - hz
-    ox, oy, oz = np.maximum(qx, 0.0), np.maximum(qy, 0.0), np.maximum(qz, 0.0)
-    upper = (
-        np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(np.maximum(np.maximum(qx, qy), qz), 0.0)
-    ).min(axis=1)
-    gx = np.maximum(lx.min(axis=1) - H[:, 0], -H[:, 0] - lx.max(axis=1))
-    gy = np.maximum(ly.min(axis=1) - H[:, 1], -H[:, 1] - ly.max(axis=1))
-    gz = np.maximum(lz.min(axis=1) - H[:, 2], -H[:, 2] - lz.max(axis=1))
-    sep = (gx > 0.0) | (gy > 0.0) | (gz > 0.0)
-    px, py, pz = np.maximum(gx, 0.0), np.maximum(gy, 0.0), np.maximum(gz, 0.0)
-    lower = np.where(sep, np.sqrt(px * px + py * py + pz * pz), np.maximum(np.maximum(gx, gy), gz))
-    return lower, upper
-
-
-def _separating_axes_lower(
-    V: np.ndarray,
-    C: np.ndarray,
-    H: np.ndarray,
-    cos: np.ndarray,
-    sin: np.ndarray,
-) -> np.ndarray:
-    """A lower bound (c,) [m] on the signed distance of the pairs of ``_box_frame_bounds``: the
-    largest projection gap over the remaining axes of the separating-axis theorem for the
-    polyhedron and the box (the box's axes, including the polyhedron's top/bottom normal e_z, are
-    ``_box_frame_bounds``' part): the three side normals ``(L_i - U_i) x (U_j - U_i)``,
-    ``j = i + 1``; the horizontal normals of the triangle edges, ``(U_j - U_i) x e_z``; and the
-    lateral edges ``L_i - U_i`` crossed with each box axis. Over all these axes the largest
-    (negative) gap of overlapping shapes is minus their penetration depth, exactly."""
-    Vx, Vy, Vz = V[..., 0], V[..., 1], V[..., 2]
-    c, s = cos[:, None], sin[:, None]
-    nxt = [1, 2, 0]
-    ax, ay, az = (
-        Vx[:, 3:6] - Vx[:, 0:3],
-        Vy[:, 3:6] - Vy[:, 0:3],
-        Vz[:, 3:6] - Vz[:, 0:3],
-    )  # lateral edges
-    bx, by, bz = (
-        Vx[:, nxt] - Vx[:, 0:3],
-        Vy[:, nxt] - Vy[:, 0:3],
-        Vz[:, nxt] - Vz[:, 0:3],
-    )  # top edges
-    zero = np.zeros_like(ax)
-    cc, ss = np.broadcast_to(c, ax.shape), np.broadcast_to(s, ax.shape)
-    parts = [
-        (ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx),
-        (by, -bx, zero),
-        (-az * ss, az * cc, ax * ss - ay * cc),  # lateral x box x axis [c, s, 0]
-        (-az * cc, -az * ss, ax * cc + ay * ss),  # lateral x box y axis [-s, c, 0]
-        (ay, -ax, zero),
-    ]  # lateral x e_z
-    nx, ny, nz = (np.concatenate([q[i] for q in parts], axis=1) for i in range(3))  # (c, 15)
-    norm = np.sqrt(nx * nx + ny * ny + nz * nz)
-    ok = norm > 1e-9
-    inv = 1.0 / np.where(ok, norm, 1.0)
-    nx, ny, nz = nx * inv, ny * inv, nz * inv
-    proj = np.matmul(np.stack([nx, ny, nz], axis=2), V.transpose(0, 2, 1))  # (c, 15, 6)
-    centre = nx * C[:, 0:1] + ny * C[:, 1:2] + nz * C[:, 2:3]
-    radius = (
-        np.abs(nx * c + ny * s) * H[:, 0:1]
-        + np.abs(ny * c - nx * s) * H[:, 1:2]
-        + np.abs(nz) * H[:, 2:3]
-    )
-    gap = np.maximum(centre - radius - proj.max(axis=2), proj.min(axis=2) - centre - radius)
-    lower: np.ndarray = np.where(ok, gap, -np.inf).max(axis=1)
-    return lower
-
-
-def shape_polyhedron_vertices(
-    p_B: np.ndarray, p_E: np.ndarray, yaw: np.ndarray, r_S: float, l_C: float
-) -> np.ndarray:
-    """Vertices (N, 6, 3) [m] of the shape polyhedron: the upper triangle (rotor disk of radius
-    ``r_S`` about the base ``p_B``) then the lower one (``l_C`` about and ``l_C`` below the
-    end-effector ``p_E``), both turned by ``yaw`` (N,) [rad]."""
-    p_B = np.atleast_2d(p_B)
-    p_E = np.atleast_2d(p_E)
-    ang = np.asarray(yaw, float)[:, None] + _PHI[None, :]  # (N, 3)
-    ring = np.stack([np.cos(ang), np.sin(ang), np.zeros_like(ang)], axis=2)  # (N, 3, 3)
-    upper = p_B[:, None, :] + r_S * ring
-    lower = p_E[:, None, :] + l_C * ring + np.array([0.0, 0.0, -l_C])
-    return np.concatenate([upper, lower], axis=1)
-
-
-# Rotor disks against boxes, in each box's frame (the box centred at 0, half edges ``H``). Points
-# and axes are triples of arrays (x, y, z components) that broadcast together: ``lc`` the disk's
-# centre (the base), ``nb`` its unit axis, ``r`` its radius, ``ht`` its half thickness.
-_Triple = Sequence[np.ndarray]
-"""The x, y and z components of points or axes, arrays that broadcast together."""
-
-
-def _disk_half_width(cn: np.ndarray, r: float, ht: float) -> np.ndarray:
-    """Half width [m] of a disk's projection onto a unit axis at cosine ``cn`` with its axis."""
-    width: np.ndarray = r * np.sqrt(np.maximum(1.0 - cn * cn, 0.0)) + ht * np.abs(cn)
-    return width
-
-
-def _local_sdf(x: _Triple, H: _Triple) -> np.ndarray:
-    """Signed distance [m] of the points ``x`` to the boxes."""
-    return _box_sdf(x[0], x[1], x[2], 1.0, 0.0, H[0], H[1], H[2])
-
-
-def _disk_gap(lc: _Triple, nb: _Triple, H: _Triple, u: _Triple, r: float, ht: float) -> np.ndarray:
-    """Gap [m] between the projections of disk and box onto the unit axis ``u`` (negative: their
-    overlap): a lower bound on the signed distance (a translation by it along ``u`` separates)."""
-    centre = u[0] * lc[0] + u[1] * lc[1] + u[2] * lc[2]
-    cn = u[0] * nb[0] + u[1] * nb[1] + u[2] * nb[2]
-    gap: np.ndarray = (
-        np.abs(centre)
-        - _disk_half_width(cn, r, ht)
-        - (np.abs(u[0]) * H[0] + np.abs(u[1]) * H[1] + np.abs(u[2]) * H[2])
-    )
-    return gap
-
-
-def _disk_closest(
-    lc: _Triple, nb: _Triple, y: _Triple, r: float, ht: float
-) -> tuple[np.ndarray, ...]:
-    """The disk's closest points to the points ``y``: the disk is a product of a circle and a
-    segment along the axis, so it is clamped radially to ``r`` and axially to ``ht``."""
-    w = (y[0] - lc[0], y[1] - lc[1], y[2] - lc[2])
-    z = w[0] * nb[0] + w[1] * nb[1] + w[2] * nb[2]
-    q = (w[0] - z * nb[0], w[1] - z * nb[1], w[2] - z * nb[2])
-    rho = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2])
-    f = np.minimum(1.0, r / np.maximum(rho, 1e-300))
-    zc = np.minimum(np.maximum(z, -ht), ht)
-    return tuple(lc[a] + f * q[a] + zc * nb[a] for a in range(3))
-
-
-def _disk_support(
-    lc: _Triple, nb: _Triple, v: _Triple, r: float, ht: float
-) -> tuple[np.ndarray, ...]:
-    """The disk's points furthest along the directions ``v``."""
-    cn = v[0] * nb[0] + v[1] * nb[1] + v[2] * nb[2]
-    q = (v[0] - cn * nb[0], v[1] - cn * nb[1], v[2] - cn * nb[2])
-    qn = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2])
-    f = np.where(qn > 1e-12, r / np.maximum(qn, 1e-300), 0.0)
-    e = ht * np.sign(cn)
-    return tuple(lc[a] + f * q[a] + e * nb[a] for a in range(3))
-
-
-def _disk_initial_bounds(
-    lc: _Triple, nb: _Triple, H: _Triple, r: float, ht: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds ``lower <= signed distance <= upper`` [m] of disks and boxes. ``upper``: the signed
-    distance of the disk's centre and of its closest point to the box's centre (points of the
-    disk; the second finds most contacts). ``lower``: the largest of the centre's distance minus
-    the disk's radius about it, ``sqrt(r^2 + ht^2)``; the gaps along the box's axes (the disk's
-    exact bounding box in the box frame: half width ``r sqrt(1 - n_k^2) + ht |n_k|`` on axis
-    ``k``), combined into their Euclidean norm when one is positive; and the gap along the disk's
-    axis."""
-    centre = _local_sdf(lc, H)
-    g = [np.abs(lc[a]) - H[a] - _disk_half_width(nb[a], r, ht) for a in range(3)]
-    sep = (g[0] > 0.0) | (g[1] > 0.0) | (g[2] > 0.0)
-    box_gap = np.where(
-        sep,
-        np.sqrt(sum(np.maximum(x, 0.0) ** 2 for x in g)),
-        np.maximum(np.maximum(g[0], g[1]), g[2]),
-    )
-    axis_gap = _disk_gap(lc, nb, H, nb, r, ht)
-    zero = np.zeros_like(centre)
-    inner = _local_sdf(_disk_closest(lc, nb, (zero, zero, zero), r, ht), H)
-    return np.maximum(np.maximum(centre - math.hypot(r, ht), box_gap), axis_gap), np.minimum(
-        centre, inner
-    )
-
-
-def _disk_alternate(
-    lc: _Triple, nb: _Triple, H: _Triple, x: _Triple, r: float, ht: float, iterations: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds ``(lower, upper)`` [m] of disks and boxes by alternating projections from the
-    points ``x``: each round takes the box's closest point ``y`` to ``x`` and the disk's closest
-    point to ``y`` as the new ``x``. ``upper``: the signed distance of ``x`` and of the disk's
-    support point towards the box (both points of the disk); ``lower``: the gap along ``x - y``,
-    which tends to the distance as the rounds converge to the closest points."""
-    lower = np.full(np.broadcast(lc[0], H[0]).shape, -np.inf)
-    upper = np.full_like(lower, np.inf)
-    for _ in range(iterations):
-        y = tuple(np.minimum(np.maximum(x[a], -H[a]), H[a]) for a in range(3))
-        x = _disk_closest(lc, nb, y, r, ht)
-        y = tuple(np.minimum(np.maximum(x[a], -H[a]), H[a]) for a in range(3))
-        d = (x[0] - y[0], x[1] - y[1], x[2] - y[2])
-        norm = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-        outside = norm > 1e-12
-        inv = 1.0 / np.where(outside, norm, 1.0)
-        u = (d[0] * inv, d[1] * inv, d[2] * inv)
-        s = _disk_support(lc, nb, (-u[0], -u[1], -u[2]), r, ht)
-        upper = np.minimum(
-            upper, np.minimum(_local_sdf(x, H), np.where(outside, _local_sdf(s, H), np.inf))
-        )
-        lower = np.maximum(lower, np.where(outside, _disk_gap(lc, nb, H, u, r, ht), -np.inf))
-        if (upper - lower <= DISK_EXACT_TOL).all():
-            break
-    return lower, upper
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -953,363 +618,6 @@ def _grasp_cone(
     return _check(n_bad == 0, math.degrees(worst), at_t, detail)
 
 
-class _Boxes:
-    """The obstacles as arrays: centres ``C`` (n, 3), half edges ``H`` (n, 3), yaws and their
-    cosines and sines (n,), world bounding boxes ``lo``, ``hi`` (n, 3), and fcl objects made when
-    first asked for."""
-
-    def __init__(self, obstacles: Sequence[Any]):
-        self.names = [o.name for o in obstacles]
-        self.C = np.array([o.center for o in obstacles], float).reshape(-1, 3)
-        self.H = 0.5 * np.array([o.size for o in obstacles], float).reshape(-1, 3)
-        self.yaw = np.array([o.yaw for o in obstacles], float)
-        self.cos, self.sin = np.cos(self.yaw), np.sin(self.yaw)
-        ac, as_ = np.abs(self.cos), np.abs(self.sin)
-        ext = np.stack(
-            [
-                ac * self.H[:, 0] + as_ * self.H[:, 1],
-                as_ * self.H[:, 0] + ac * self.H[:, 1],
-                self.H[:, 2],
-            ],
-            axis=1,
-        )  # half extents of the world bounding boxes
-        self.lo, self.hi = self.C - ext, self.C + ext
-        self._fcl: dict[int, fcl.CollisionObject] = {}
-
-    def __len__(self) -> int:
-        return len(self.names)
-
-    def fcl(self, j: int) -> fcl.CollisionObject:
-        obj = self._fcl.get(j)
-        if obj is None:
-            obj = fcl.CollisionObject(
-                fcl.Box(*(2.0 * self.H[j])), fcl.Transform(yaw_rotation(self.yaw[j]), self.C[j])
-            )
-            self._fcl[j] = obj
-        return obj
-
-
-def _aabb_gaps(
-    lo: np.ndarray, hi: np.ndarray, box_lo: np.ndarray, box_hi: np.ndarray
-) -> np.ndarray:
-    """Euclidean gaps [m] between axis-aligned boxes ``lo``, ``hi`` (..., 3) and ``box_lo``,
-    ``box_hi`` (..., 3) (broadcasting; 0 where they overlap): at most the distance of any shapes
-    inside them."""
-    s: np.ndarray | None = None
-    for a in range(3):
-        g = np.subtract(box_lo[..., a], hi[..., a])
-        np.maximum(g, lo[..., a] - box_hi[..., a], out=g)
-        np.maximum(g, 0.0, out=g)
-        np.multiply(g, g, out=g)
-        s = g if s is None else np.add(s, g, out=s)
-    assert s is not None  # the sum over the three axes
-    gaps: np.ndarray = np.sqrt(s, out=s)
-    return gaps
-
-
-def _group_gaps(
-    glo: np.ndarray, ghi: np.ndarray, boxes: _Boxes
-) -> Iterator[tuple[int, np.ndarray]]:
-    """The gaps (g, n) [m] of ``g`` group bounding boxes to every obstacle's, a block of groups at a
-    time: yields ``(first group, gaps)`` with at most ``BROAD_BLOCK`` gaps each."""
-    step = max(1, BROAD_BLOCK // max(len(boxes), 1))
-    for g0 in range(0, len(glo), step):
-        yield (
-            g0,
-            _aabb_gaps(
-                glo[g0 : g0 + step, None], ghi[g0 : g0 + step, None], boxes.lo[None], boxes.hi[None]
-            ),
-        )
-
-
-def _candidate_pairs(
-    p: np.ndarray, lo: np.ndarray, hi: np.ndarray, reach: float, boxes: _Boxes, cull: bool
-) -> Iterator[tuple[np.ndarray, np.ndarray]]:
-    """The broad phase of one phase's samples: the robot of sample ``k`` lies within ``reach`` [m]
-    of the box ``lo[k] .. hi[k]`` (a point and ``r_S`` for the sphere; the exact bounding box of
-    rotor disk and shape polyhedron, and 0, near a task), and ``p[k]`` is a point of it (the base).
-
-    The horizon ``h = max(U, 0) + CULL_SLACK`` with ``U`` an upper bound of the phase's minimum
-    signed distance: the distance from the base to the nearest few obstacles of each group of
-    ``CULL_GROUP`` consecutive samples (by bounding-box gap), less ``reach``. A pair whose gap,
-    less ``reach``, exceeds ``h`` has a signed distance above ``h``, so above the phase's minimum
-    and above 0 (no contact): it cannot change the minimum, its place or any collision, and is
-    left out (groups first, by their joint bounding box, then samples). ``cull=False`` keeps every
-    pair (``h`` infinite). Yields chunks ``(k, j)`` of at most about ``PAIR_CHUNK`` pairs."""
-    m, n = len(p), len(boxes)
-    starts = np.arange(0, m, CULL_GROUP)
-    sizes = np.diff(np.append(starts, m))
-    glo, ghi = np.minimum.reduceat(lo, starts, axis=0), np.maximum.reduceat(hi, starts, axis=0)
-    blocks: Iterable[tuple[int, np.ndarray]] = _group_gaps(glo, ghi, boxes)
-    if len(glo) * n <= BROAD_BLOCK:  # one block: computed once for both passes
-        blocks = list(blocks)
-    if cull:
-        upper = math.inf
-        near = min(CULL_NEAREST, n)
-        for g0, gaps in blocks if isinstance(blocks, list) else _group_gaps(glo, ghi, boxes):
-            js = (
-                np.argpartition(gaps, near - 1, axis=1)[:, :near]
-                if near < n
-                else np.broadcast_to(np.arange(n), (len(gaps), n))
-            )
-            g = g0 + np.arange(len(gaps))
-            k = np.repeat(
-                starts[g], sizes[g]
-            )  # every sample of the groups, against their nearest boxes
-            k = k + np.arange(len(k)) - np.repeat(np.cumsum(sizes[g]) - sizes[g], sizes[g])
-            jj = np.repeat(js, sizes[g], axis=0)  # (samples, near)
-            d = _sdf_pairs(p[k][:, None, :], boxes, jj)
-            upper = min(upper, float(d.min()) - reach)
-        limit = max(upper, 0.0) + CULL_SLACK + reach
-    else:
-        limit = math.inf
-    pending_k: list[np.ndarray] = []
-    pending_j: list[np.ndarray] = []
-    count = 0
-    for g0, gaps in blocks:
-        gi, gj = np.nonzero(gaps <= limit)
-        gi += g0
-        # (group, obstacle) pairs into (sample, obstacle) pairs, at most about PAIR_CHUNK at once
-        cut = np.searchsorted(
-            np.cumsum(sizes[gi]), np.arange(PAIR_CHUNK, int(sizes[gi].sum()), PAIR_CHUNK)
-        )
-        for part_i, part_j in zip(np.split(gi, cut), np.split(gj, cut)):
-            cnt = sizes[part_i]
-            kk = (
-                np.repeat(starts[part_i], cnt)
-                + np.arange(int(cnt.sum()))
-                - np.repeat(np.cumsum(cnt) - cnt, cnt)
-            )
-            jj = np.repeat(part_j, cnt)
-            keep = _aabb_gaps(lo[kk], hi[kk], boxes.lo[jj], boxes.hi[jj]) <= limit
-            pending_k.append(kk[keep])
-            pending_j.append(jj[keep])
-            count += int(keep.sum())
-            if count >= PAIR_CHUNK:
-                yield np.concatenate(pending_k), np.concatenate(pending_j)
-                pending_k, pending_j, count = [], [], 0
-    if count:
-        yield np.concatenate(pending_k), np.concatenate(pending_j)
-
-
-def _sdf_pairs(P: np.ndarray, boxes: _Boxes, j: np.ndarray) -> np.ndarray:
-    """Signed distances [m] of the points ``P`` (..., 3) to the boxes ``j`` (...) (broadcasting)."""
-    d = P - boxes.C[j]
-    return _box_sdf(
-        d[..., 0],
-        d[..., 1],
-        d[..., 2],
-        boxes.cos[j],
-        boxes.sin[j],
-        boxes.H[j, 0],
-        boxes.H[j, 1],
-        boxes.H[j, 2],
-    )
-
-
-def _polyhedron_distances(
-    V: np.ndarray,
-    boxes: _Boxes,
-    pk: np.ndarray,
-    pj: np.ndarray,
-    best: float,
-    tol: float,
-    stats: dict[str, int],
-) -> tuple[np.ndarray, float]:
-    """Signed distances (c,) [m] of the pairs ``(pk, pj)`` of shape polyhedra (vertices ``V``
-    (k, 6, 3)) and boxes, exact wherever they may be below ``best`` (a distance known to be
-    reached) or below ``-tol`` (upper bounds elsewhere), and the new ``best``: stages 1 to 3 of the
-    module docstring."""
-    C, H, cos, sin = boxes.C, boxes.H, boxes.cos, boxes.sin
-    # Stage 1, every pair: the centroid is a point of the polyhedron (upper bound) and the
-    # polyhedron lies within ``rad`` of it (lower bound) ...
-    centroid = V.mean(axis=1)
-    rad = np.sqrt(((V - centroid[:, None, :]) ** 2).sum(axis=2)).max(axis=1)
-    upper0 = _sdf_pairs(centroid[pk], boxes, pj)
-    # ... and its world bounding box keeps the gap to the box's world bounding box (signed: minus
-    # the smallest overlap when they overlap).
-    v_lo, v_hi = V.min(axis=1)[pk], V.max(axis=1)[pk]
-    g = [np.maximum(v_lo[:, a] - boxes.hi[pj, a], boxes.lo[pj, a] - v_hi[:, a]) for a in range(3)]
-    sep = (g[0] > 0.0) | (g[1] > 0.0) | (g[2] > 0.0)
-    gap = np.where(
-        sep,
-        np.sqrt(sum(np.maximum(x, 0.0) ** 2 for x in g)),
-        np.maximum(np.maximum(g[0], g[1]), g[2]),
-    )
-    lower0 = np.maximum(upper0 - rad[pk], gap)
-    best = min(best, float(upper0.min(initial=math.inf)))
-    dm = upper0.copy()
-    stats["pairs"] += int(upper0.size)
-    # Stage 2, pairs that may matter for the minimum or may touch: tighter numpy bounds.
-    sel = np.flatnonzero(lower0 < max(best, -tol))
-    stats["refined"] += int(len(sel))
-    if not len(sel):
-        return dm, best
-    ks, js = pk[sel], pj[sel]
-    lower, upper = _box_frame_bounds(V[ks], C[js], H[js], cos[js], sin[js])
-    lower = np.maximum(lower, lower0[sel])
-    upper = np.minimum(upper, upper0[sel])
-    dm[sel] = upper
-    best = min(best, float(upper.min()))
-    sat = np.flatnonzero(lower < max(best, -tol))  # still in play: every separating axis
-    if len(sat):
-        lower[sat] = np.maximum(
-            lower[sat],
-            _separating_axes_lower(V[ks[sat]], C[js[sat]], H[js[sat]], cos[js[sat]], sin[js[sat]]),
-        )
-    stats["separating_axes"] += int(len(sat))
-    # With every axis, a negative bound is minus the exact penetration depth: those pairs are
-    # decided (and their depth known) without fcl.
-    decided = np.zeros(len(sel), dtype=bool)
-    decided[sat] = True
-    overlap = decided & (lower < 0.0)
-    dm[sel[overlap]] = lower[overlap]
-    # Stage 3, fcl's signed distance (GJK / EPA), clamped to the exact bounds.
-    request = fcl.DistanceRequest(enable_signed_distance=True)
-    convex: dict[int, fcl.CollisionObject] = {}
-    cache: dict[tuple[int, bytes], float] = {}
-    known = np.zeros(len(sel), dtype=bool)
-
-    def compute(i: int) -> float:
-        k, j = int(ks[i]), int(js[i])
-        key = (j, np.round(V[k], 12).tobytes())  # the grip repeats one shape many times
-        dist = cache.get(key)
-        if dist is None:
-            obj = convex.get(k)
-            if obj is None:
-                obj = fcl.CollisionObject(
-                    fcl.Convex(V[k], len(_PRISM_TRIANGLES), _PRISM_FACES), fcl.Transform()
-                )
-                convex[k] = obj
-            dist = float(fcl.distance(obj, boxes.fcl(j), request, fcl.DistanceResult()))
-            stats["fcl_queries"] += 1
-            cache[key] = dist
-        dist = min(max(dist, float(lower[i])), float(upper[i]))
-        dm[sel[i]] = dist
-        known[i] = True
-        return dist
-
-    # Branch and bound for the minimum: a pair whose lower bound reaches the best known distance
-    # cannot lower it.
-    for i in np.argsort(lower, kind="stable"):
-        if lower[i] >= best:
-            break
-        best = min(best, compute(int(i)))
-    # Every pair that may touch and is not decided by its bounds: decide it (a guard: the
-    # separating axes above have decided all of them).
-    for i in np.flatnonzero((lower < -tol) & (upper >= -tol) & ~known & ~decided):
-        compute(int(i))
-    return dm, best
-
-
-def _disk_distances(
-    P: np.ndarray,
-    N: np.ndarray,
-    boxes: _Boxes,
-    pk: np.ndarray,
-    pj: np.ndarray,
-    r: float,
-    ht: float,
-    best: float,
-    tol: float,
-    stats: dict[str, int],
-) -> tuple[np.ndarray, float]:
-    """Signed distances (c,) [m] of the pairs ``(pk, pj)`` of rotor disks (centres ``P`` (k, 3),
-    unit axes ``N`` (k, 3), radius ``r``, half thickness ``ht``) and boxes, exact wherever they may
-    be below ``best`` or below ``-tol`` (upper bounds elsewhere), and the new ``best``: stages D1 to
-    D3 of the module docstring."""
-    # A hover repeats one disk many times: a run of equal disks once, and each of its pairs once.
-    key = np.round(np.hstack([P, N]), 12)
-    disk = np.cumsum(np.concatenate([[True], (key[1:] != key[:-1]).any(axis=1)])) - 1
-    pair, inverse = np.unique(disk[pk] * len(boxes) + pj, return_inverse=True)
-    first = (
-        np.searchsorted(disk, np.arange(disk[-1] + 1)) if len(disk) else disk
-    )  # a sample of each disk
-    uk, js_all = first[pair // len(boxes)], pair % len(boxes)
-    C, H, cos, sin = boxes.C, boxes.H, boxes.cos, boxes.sin
-    # Stage D1, every pair, in each box's frame.
-    d = P[uk] - C[js_all]
-    c, s = cos[js_all], sin[js_all]
-    lc = (c * d[:, 0] + s * d[:, 1], c * d[:, 1] - s * d[:, 0], d[:, 2])
-    nb = (c * N[uk, 0] + s * N[uk, 1], c * N[uk, 1] - s * N[uk, 0], N[uk, 2])
-    Hb = (H[js_all, 0], H[js_all, 1], H[js_all, 2])
-    lower0, upper0 = _disk_initial_bounds(lc, nb, Hb, r, ht)
-    best = min(best, float(upper0.min(initial=math.inf)))
-    dd = upper0.copy()
-    stats["disk_pairs"] += int(upper0.size)
-    # Stage D2, the pairs that may matter: more rounds of alternating projections.
-    sel = np.flatnonzero(lower0 < max(best, -tol))
-    stats["disk_refined"] += int(len(sel))
-    if len(sel):
-        ks, js = uk[sel], js_all[sel]
-        lc, nb, Hb = (tuple(x[sel] for x in v) for v in (lc, nb, Hb))
-        lo, up = _disk_alternate(lc, nb, Hb, lc, r, ht, DISK_ITERATIONS)
-        lower, upper = np.maximum(lower0[sel], lo), np.minimum(upper0[sel], up)
-        dd[sel] = upper
-        best = min(best, float(upper.min()))
-        known = upper - lower <= DISK_EXACT_TOL  # settled: the upper bound is the distance
-        # Stage D3, fcl: contact by ``collide`` where the bounds leave it open, the distance by
-        # GJK / EPA (its closest point starts more alternating projections), clamped to the bounds.
-        request = fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=True)
-        disks: dict[int, fcl.CollisionObject] = {}
-
-        def settle(batch: np.ndarray) -> None:
-            lo_b, hi_b = lower[batch].copy(), upper[batch].copy()
-            found, points = np.empty(len(batch)), np.empty((len(batch), 3))
-            for b, i in enumerate(batch):
-                k, j = int(ks[i]), int(js[i])
-                obj = disks.get(k)
-                if obj is None:
-                    obj = fcl.CollisionObject(
-                        fcl.Cylinder(r, 2.0 * ht), fcl.Transform(disk_rotation(N[k]), P[k])
-                    )
-                    disks[k] = obj
-                if lo_b[b] < 0.0 <= hi_b[b]:
-                    hit = (
-                        fcl.collide(
-                            obj, boxes.fcl(j), fcl.CollisionRequest(), fcl.CollisionResult()
-                        )
-                        > 0
-                    )
-                    stats["fcl_collide"] += 1
-                    lo_b[b], hi_b[b] = (lo_b[b], min(hi_b[b], 0.0)) if hit else (0.0, hi_b[b])
-                result = fcl.DistanceResult()
-                found[b] = fcl.distance(obj, boxes.fcl(j), request, result)
-                points[b] = result.nearest_points[0]
-                stats["fcl_queries"] += 1
-            j = js[batch]
-            q = points - C[j]
-            x = (cos[j] * q[:, 0] + sin[j] * q[:, 1], cos[j] * q[:, 1] - sin[j] * q[:, 0], q[:, 2])
-            lo, up = _disk_alternate(
-                tuple(c[batch] for c in lc),
-                tuple(c[batch] for c in nb),
-                tuple(c[batch] for c in Hb),
-                x,
-                r,
-                ht,
-                DISK_ITERATIONS,
-            )
-            lo_b, hi_b = np.maximum(lo_b, lo), np.minimum(hi_b, up)
-            lower[batch], upper[batch] = lo_b, hi_b
-            # (Should rounding cross the bounds, the upper one wins: a distance the disk reaches.)
-            dd[sel[batch]] = np.minimum(np.maximum(found, lo_b), hi_b)
-            known[batch] = True
-
-        # Branch and bound for the minimum, a batch at a time in increasing lower bound.
-        while True:
-            open_ = np.flatnonzero(~known & (lower < best))
-            if not len(open_):
-                break
-            batch = open_[np.argsort(lower[open_], kind="stable")[:FCL_BATCH]]
-            settle(batch)
-            best = min(best, float(dd[sel[batch]].min()))
-        # Every pair that may touch and is not settled: settle it.
-        open_ = np.flatnonzero(~known & (lower < -tol) & (upper >= -tol))
-        if len(open_):
-            settle(open_)
-    return dd[inverse], best
-
-
 class _Minimum:
     """The smallest signed distance over pairs seen chunk by chunk, and its pair: the first in
     (sample, obstacle) order among equal values, whatever the order of the chunks."""
@@ -1388,7 +696,7 @@ class _NearShape:
         self.P = P = p_B[idx]
         self.V = V = shape_polyhedron_vertices(P, p_E[idx], yaw_near[idx], r_S, l_C)
         self.ht = 0.5 * thickness
-        half = _disk_half_width(axis, r_S, self.ht)  # the disk's exact bounding box about the base
+        half = disk_half_width(axis, r_S, self.ht)  # the disk's exact bounding box about the base
         self.lo = np.minimum(P - half, V.min(axis=1))
         self.hi = np.maximum(P + half, V.max(axis=1))
 
@@ -1409,7 +717,7 @@ def _collision(
 ) -> tuple[dict[str, Any], float | None, dict[str, float | None], dict[str, int]]:
     """The collision check, ``min_clearance_m``, ``min_clearance_by_phase`` and statistics (pairs
     refined, fcl queries). ``axis`` (k, 3): the thrust axes of the ``near`` samples. The pairs go
-    through the broad phase (``_candidate_pairs``; every pair when ``cull`` is False) and then the
+    through the broad phase (``candidate_pairs``; every pair when ``cull`` is False) and then the
     exact distances, a chunk at a time; mesh obstacles are measured to the mesh itself, after the
     boxes (``verify_mesh``: branch and bound by bounding box from the minimum the boxes left).
 
@@ -1455,35 +763,53 @@ def _box_contacts(
     # listing: equal distances, so the first in obstacle order is the one a tie names anyway.
     first = _first_listings(box_list) if cull else np.arange(len(box_list))
     rep = np.unique(first)  # the boxes measured, in obstacle order
-    boxes = _Boxes([box_list[i] for i in rep])
+    boxes = Boxes([box_list[i] for i in rep])
     where = box_index[rep]  # each measured box's index among the obstacles
     box_hit = np.zeros(len(boxes), dtype=bool)  # measured boxes in contact
     stats, row_hit = found.stats, found.row_hit
     if len(fly):  # sphere: exact, numpy
         p = p_B[fly]
-        for k, j in _candidate_pairs(p, p, p, r_S, boxes, cull):
+        for k, j in candidate_pairs(p, p, p, r_S, boxes, cull):
             stats["candidates"] += len(k)
-            d = _sdf_pairs(p[k], boxes, j) - r_S
+            d = sdf_pairs(p[k], boxes, j) - r_S
             found.minima["flying"].add(d, fly[k], where[j], "sphere")
             hit = d < -tol
             row_hit[fly[k[hit]]], box_hit[j[hit]] = True, True
     if shape is not None:
-        # ``best`` runs over the near samples only, so that the near-task minimum is exact too.
-        best = math.inf
-        P, V = shape.P, shape.V
-        for k, j in _candidate_pairs(P, shape.lo, shape.hi, 0.0, boxes, cull):
-            stats["candidates"] += len(k)
-            dd, best = _disk_distances(P, axis, boxes, k, j, r_S, shape.ht, best, tol, stats)
-            dp, best_p = _polyhedron_distances(V, boxes, k, j, best, tol, stats)
-            best = min(best, best_p)
-            d = np.minimum(dd, dp)
-            found.minima["near_task"].add(
-                d, idx[k], where[j], np.where(dd <= dp, "rotor disk", "shape polyhedron")
-            )
-            hit = d < -tol
-            row_hit[idx[k[hit]]], box_hit[j[hit]] = True, True
+        _shape_box_contacts(boxes, where, axis, idx, shape, r_S, tol, cull, found, box_hit)
     # every listing of a box in contact
     found.hit_obstacle[box_index] = box_hit[np.searchsorted(rep, first)]
+
+
+def _shape_box_contacts(
+    boxes: Boxes,
+    where: np.ndarray,
+    axis: np.ndarray,
+    idx: np.ndarray,
+    shape: _NearShape,
+    r_S: float,
+    tol: float,
+    cull: bool,
+    found: _Contacts,
+    box_hit: np.ndarray,
+) -> None:
+    """The real shape's signed distances [m] to the ``boxes`` (their indices among the obstacles
+    ``where``) at the near samples ``idx``: the smaller of the rotor disk's (``disk_distances``)
+    and the shape polyhedron's (``polyhedron_distances``), into ``found`` and ``box_hit``."""
+    # ``best`` runs over the near samples only, so that the near-task minimum is exact too.
+    best = math.inf
+    P, V = shape.P, shape.V
+    for k, j in candidate_pairs(P, shape.lo, shape.hi, 0.0, boxes, cull):
+        found.stats["candidates"] += len(k)
+        dd, best = disk_distances(P, axis, boxes, k, j, r_S, shape.ht, best, tol, found.stats)
+        dp, best_p = polyhedron_distances(V, boxes, k, j, best, tol, found.stats)
+        best = min(best, best_p)
+        d = np.minimum(dd, dp)
+        found.minima["near_task"].add(
+            d, idx[k], where[j], np.where(dd <= dp, "rotor disk", "shape polyhedron")
+        )
+        hit = d < -tol
+        found.row_hit[idx[k[hit]]], box_hit[j[hit]] = True, True
 
 
 def _mesh_contacts(
@@ -1503,7 +829,7 @@ def _mesh_contacts(
     by the phase's minimum so far."""
     mset = MeshSet([obstacles[i] for i in mesh_index])
     rotations = np.array([disk_rotation(n) for n in axis]) if len(idx) else None
-    fl, nt = found.minima["flying"], found.minima["near_task"]
+    fl = found.minima["flying"]
     for jm, where_j in enumerate(mesh_index):
         if len(fly):
             k, d = sphere_distances(mset, jm, p_B[fly], r_S, fl.value, tol, found.stats)
@@ -1512,31 +838,45 @@ def _mesh_contacts(
             found.hit_obstacle[where_j] |= bool((d < -tol).any())
         if shape is not None:
             assert rotations is not None  # computed when there are near samples
-            k, dd, dp = shape_distances(
-                mset,
-                jm,
-                shape.P,
-                axis,
-                shape.V,
-                rotations,
-                shape.lo,
-                shape.hi,
-                r_S,
-                shape.ht,
-                _PRISM_FACES,
-                nt.value,
-                tol,
-                found.stats,
-            )
-            d = np.minimum(dd, dp)
-            nt.add(
-                d,
-                idx[k],
-                np.full(len(k), where_j),
-                np.where(dd <= dp, "rotor disk", "shape polyhedron"),
-            )
-            found.row_hit[idx[k[d < -tol]]] = True
-            found.hit_obstacle[where_j] |= bool((d < -tol).any())
+            _shape_mesh_contacts(mset, jm, where_j, axis, rotations, idx, shape, r_S, tol, found)
+
+
+def _shape_mesh_contacts(
+    mset: MeshSet,
+    jm: int,
+    where_j: int,
+    axis: np.ndarray,
+    rotations: np.ndarray,
+    idx: np.ndarray,
+    shape: _NearShape,
+    r_S: float,
+    tol: float,
+    found: _Contacts,
+) -> None:
+    """The real shape's signed distances [m] to mesh ``jm`` of ``mset`` (obstacle ``where_j``) at
+    the near samples ``idx`` (rotor disks posed by ``rotations``), into ``found``."""
+    nt = found.minima["near_task"]
+    k, dd, dp = shape_distances(
+        mset,
+        jm,
+        shape.P,
+        axis,
+        shape.V,
+        rotations,
+        shape.lo,
+        shape.hi,
+        r_S,
+        shape.ht,
+        PRISM_FACES,
+        nt.value,
+        tol,
+        found.stats,
+    )
+    d = np.minimum(dd, dp)
+    model = np.where(dd <= dp, "rotor disk", "shape polyhedron")
+    nt.add(d, idx[k], np.full(len(k), where_j), model)
+    found.row_hit[idx[k[d < -tol]]] = True
+    found.hit_obstacle[where_j] |= bool((d < -tol).any())
 
 
 def _collision_verdict(
@@ -1849,6 +1189,10 @@ def _start_end(
     return _check(not bad, worst[0] - 1.0, worst[1], detail)
 
 
+_Problem = tuple[float | None, str]
+"""A problem of the ``tasks`` check: its time [s] (``None``: none in particular) and what it is."""
+
+
 def _tasks(
     t: np.ndarray,
     p_B: np.ndarray,
@@ -1857,12 +1201,16 @@ def _tasks(
     scene: Scene,
     params: Params,
 ) -> dict[str, Any]:
+    """The check ``tasks`` (module docstring): one manipulation per task, in order, of its kind
+    and at its position (``_task_identity``), its times in order, long enough to grip and within
+    the samples (``_task_times``), its near-task window near the grasp (``_task_reach``), and no
+    sample labelled near a task outside every window (``_unwindowed_labels``)."""
     tasks = list(scene.tasks)
-    problems: list[tuple[float | None, str]] = []
+    problems: list[_Problem] = []
     if len(manipulations) != len(tasks):
         problems.append((None, f"{len(manipulations)} manipulations for {len(tasks)} tasks"))
     reach = params.hover_distance_max + math.sqrt(3.0) * params.approach_tube_halfwidth
-    windows = []
+    windows: list[tuple[float, float]] = []
     previous = -math.inf
     for i, m in enumerate(manipulations):
         times: dict[str, Any] = {
@@ -1872,68 +1220,13 @@ def _tasks(
             problems.append((None, f"manipulation {i}: its times are not all finite numbers"))
             continue
         t_B, t_G, t_grip, t_ret = (float(v) for v in times.values())
-        if m.index != i:
-            problems.append(
-                (t_B, f"manipulation {i} is for task {m.index} (one per task, in order)")
-            )
-        task = tasks[i] if i < len(tasks) else None
-        if task is not None:
-            if m.kind != task.kind:
-                problems.append((t_B, f"manipulation {i} is a {m.kind}, task {i} a {task.kind}"))
-            dist = float(
-                np.linalg.norm(np.asarray(m.position, float) - np.asarray(task.position, float))
-            )
-            if not dist <= TASK_POSITION_TOL:
-                problems.append((t_G, f"manipulation {i} is {dist:.3g} m from its task's position"))
-        if not (previous - TIME_TOL <= t_B <= t_G + TIME_TOL and t_G + t_grip <= t_ret + TIME_TOL):
-            problems.append(
-                (
-                    t_B,
-                    f"manipulation {i}: its times are out of order (t_B {t_B:.3f}, t_G {t_G:.3f}, "
-                    f"t_grip {t_grip:.3f}, t_retracted {t_ret:.3f} s, the last one before "
-                    f"{previous:.3f} s)",
-                )
-            )
-        if t_grip < params.t_grip - TIME_TOL:
-            problems.append(
-                (
-                    t_G,
-                    f"manipulation {i} grips for {t_grip:.3f} s, "
-                    f"the gripper needs {params.t_grip:g} s",
-                )
-            )
-        if t_B < t[0] - TIME_TOL or t_ret > t[-1] + TIME_TOL:
-            problems.append((t_B, f"manipulation {i} lies outside the samples"))
+        problems += _task_identity(i, m, tasks[i] if i < len(tasks) else None, t_B, t_G)
+        problems += _task_times(i, t, (t_B, t_G, t_grip, t_ret), previous, params)
         previous = t_ret
         lo, hi = _near_task_window(m)
         windows.append((lo, hi))
-        near = _window(t, lo, hi)
-        k_G = int(np.searchsorted(t, t_G - TIME_TOL))
-        if near.any() and k_G < len(t):
-            dist = np.linalg.norm(p_B[near] - p_B[k_G], axis=1)
-            j = int(np.argmax(dist))
-            if not dist[j] <= reach:
-                problems.append(
-                    (
-                        float(t[near][j]),
-                        f"manipulation {i}: its near-task window reaches {dist[j]:.3f} m "
-                        f"from the grasp position "
-                        f"(hover_distance_max {params.hover_distance_max:g} m)",
-                    )
-                )
-    if len(phase) == len(t):
-        labelled = np.array([ph in NEAR_TASK_PHASES for ph in phase], dtype=bool)
-        for lo, hi in windows:
-            labelled &= ~_window(t, lo, hi)
-        if labelled.any():
-            k = int(np.argmax(labelled))
-            problems.append(
-                (
-                    float(t[k]),
-                    f"{int(labelled.sum())} samples labelled '{phase[k]}' outside every "
-                    f"manipulation's window, first at t = {t[k]:.3f} s",
-                )
-            )
+        problems += _task_reach(i, t, p_B, _window(t, lo, hi), t_G, reach, params)
+    problems += _unwindowed_labels(t, phase, windows)
     if not problems:
         return _check(
             True,
@@ -1949,6 +1242,106 @@ def _tasks(
         "; ".join(what for _, what in problems[:4])
         + (f"; and {len(problems) - 4} more" if len(problems) > 4 else ""),
     )
+
+
+def _task_identity(i: int, m: Any, task: Any, t_B: float, t_G: float) -> list[_Problem]:
+    """Manipulation ``i`` is for task ``i``, of the scene ``task``'s kind and within
+    ``TASK_POSITION_TOL`` [m] of its position (``task`` ``None``: a manipulation too many)."""
+    problems: list[_Problem] = []
+    if m.index != i:
+        problems.append((t_B, f"manipulation {i} is for task {m.index} (one per task, in order)"))
+    if task is not None:
+        if m.kind != task.kind:
+            problems.append((t_B, f"manipulation {i} is a {m.kind}, task {i} a {task.kind}"))
+        dist = float(
+            np.linalg.norm(np.asarray(m.position, float) - np.asarray(task.position, float))
+        )
+        if not dist <= TASK_POSITION_TOL:
+            problems.append((t_G, f"manipulation {i} is {dist:.3g} m from its task's position"))
+    return problems
+
+
+def _task_times(
+    i: int,
+    t: np.ndarray,
+    times: tuple[float, float, float, float],
+    previous: float,
+    params: Params,
+) -> list[_Problem]:
+    """Manipulation ``i``'s ``(t_B, t_G, t_grip, t_retracted)`` [s]: in order after the previous
+    manipulation's ``t_retracted`` (``previous``), ``t_grip`` at least the gripper's, within the
+    sample times ``t`` (all within ``TIME_TOL``)."""
+    t_B, t_G, t_grip, t_ret = times
+    problems: list[_Problem] = []
+    if not (previous - TIME_TOL <= t_B <= t_G + TIME_TOL and t_G + t_grip <= t_ret + TIME_TOL):
+        problems.append(
+            (
+                t_B,
+                f"manipulation {i}: its times are out of order (t_B {t_B:.3f}, t_G {t_G:.3f}, "
+                f"t_grip {t_grip:.3f}, t_retracted {t_ret:.3f} s, the last one before "
+                f"{previous:.3f} s)",
+            )
+        )
+    if t_grip < params.t_grip - TIME_TOL:
+        problems.append(
+            (
+                t_G,
+                f"manipulation {i} grips for {t_grip:.3f} s, the gripper needs {params.t_grip:g} s",
+            )
+        )
+    if t_B < t[0] - TIME_TOL or t_ret > t[-1] + TIME_TOL:
+        problems.append((t_B, f"manipulation {i} lies outside the samples"))
+    return problems
+
+
+def _task_reach(
+    i: int,
+    t: np.ndarray,
+    p_B: np.ndarray,
+    near: np.ndarray,
+    t_G: float,
+    reach: float,
+    params: Params,
+) -> list[_Problem]:
+    """Manipulation ``i``'s near-task samples ``near`` (m,) keep the base within ``reach`` [m]
+    of its grasp position (the base at the first sample from ``t_G``)."""
+    k_G = int(np.searchsorted(t, t_G - TIME_TOL))
+    if not near.any() or k_G >= len(t):
+        return []
+    dist = np.linalg.norm(p_B[near] - p_B[k_G], axis=1)
+    j = int(np.argmax(dist))
+    if dist[j] <= reach:
+        return []
+    return [
+        (
+            float(t[near][j]),
+            f"manipulation {i}: its near-task window reaches {dist[j]:.3f} m "
+            f"from the grasp position "
+            f"(hover_distance_max {params.hover_distance_max:g} m)",
+        )
+    ]
+
+
+def _unwindowed_labels(
+    t: np.ndarray, phase: tuple[str, ...], windows: list[tuple[float, float]]
+) -> list[_Problem]:
+    """No sample labelled with a manipulation or near-task phase lies outside every manipulation's
+    near-task window (``windows``, [s])."""
+    if len(phase) != len(t):
+        return []
+    labelled = np.array([ph in NEAR_TASK_PHASES for ph in phase], dtype=bool)
+    for lo, hi in windows:
+        labelled &= ~_window(t, lo, hi)
+    if not labelled.any():
+        return []
+    k = int(np.argmax(labelled))
+    return [
+        (
+            float(t[k]),
+            f"{int(labelled.sum())} samples labelled '{phase[k]}' outside every "
+            f"manipulation's window, first at t = {t[k]:.3f} s",
+        )
+    ]
 
 
 def _grip_base_at_rest(
@@ -2122,7 +1515,7 @@ def _gripper_in_sphere(
     d = p_E[free] - p_B[free]
     c, s = np.cos(yaw_B[free]), np.sin(yaw_B[free])
     ux, uy = c * d[:, 0] + s * d[:, 1], c * d[:, 1] - s * d[:, 0]
-    along = np.max(ux[:, None] * np.cos(_PHI) + uy[:, None] * np.sin(_PHI), axis=1)
+    along = np.max(ux[:, None] * np.cos(PHI) + uy[:, None] * np.sin(PHI), axis=1)
     reach = np.sqrt(
         np.maximum((d * d).sum(axis=1) + 2.0 * l_C * l_C + 2.0 * l_C * (along - d[:, 2]), 0.0)
     )
@@ -2183,19 +1576,8 @@ def verify(
     corridor = list(corridor)
     if len(t) == 0:
         return _report(_all_fail("the plan has no samples"), None, None)
-    c = _Context(
-        scene,
-        params,
-        w_min,
-        w_max,
-        arrays,
-        samples,
-        manipulations,
-        corridor,
-        arm,
-        tol,
-        base_trajectory,
-    )
+    inputs = (scene, params, w_min, w_max, arrays, samples, manipulations, corridor)
+    c = _Context(*inputs, arm, tol, base_trajectory)
     checks = {name: step(c) for name, step in _CHECKS}
     checks["collision"], clearance, by_phase = _check_collision(c)
     return _report(checks, clearance, by_phase)
@@ -2424,39 +1806,39 @@ def _check_ee_derivatives(c: _Context) -> dict[str, Any]:
 def _check_ee_velocity(c: _Context) -> dict[str, Any]:
     """``|v_E| <= ee_v_max`` [m/s] on the manipulation samples: stated (+ tol) and the mean
     velocities between sampled positions (+ ``DERIVED_VELOCITY_TOL``)."""
-    if c.ee is None:
-        return _missing_ee(c.manipulations)
-    p_E, v_E, _ = c.ee
-    manip, mk = c.manip, c.manip[c.k]
-    tm = c.t[manip]
-    return c.nonfinite(tm, ee_velocity=v_E[manip], ee_position=p_E[manip]) or _limits(
-        [
-            ("stated", tm, v_E[manip], c.tol),
-            ("from the positions", c.t[c.k][mk], c.vE_mean[mk], DERIVED_VELOCITY_TOL),
-        ],
-        c.params.ee_v_max,
-        "v_E",
-        "m/s",
-        "manipulation",
-    )
+    return _ee_limit(c, "velocity")
 
 
 def _check_ee_acceleration(c: _Context) -> dict[str, Any]:
     """``|a_E| <= ee_a_max`` [m/s^2] on the manipulation samples: stated (+ tol) and the second
     divided differences of the positions (+ ``DERIVED_ACCELERATION_TOL``)."""
+    return _ee_limit(c, "acceleration")
+
+
+def _ee_limit(c: _Context, quantity: str) -> dict[str, Any]:
+    """The end-effector's ``quantity`` ("velocity": ``|v_E| <= ee_v_max`` [m/s], the positions'
+    mean velocities + ``DERIVED_VELOCITY_TOL``; "acceleration": ``|a_E| <= ee_a_max`` [m/s^2], their
+    second divided differences + ``DERIVED_ACCELERATION_TOL``) per axis on the manipulation
+    samples, stated (+ tol) and from the positions."""
     if c.ee is None:
         return _missing_ee(c.manipulations)
-    p_E, _, a_E = c.ee
+    if quantity == "velocity":
+        stated, derived, allowance = c.ee[1], c.vE_mean, DERIVED_VELOCITY_TOL
+        limit, what, unit = c.params.ee_v_max, "v_E", "m/s"
+    else:
+        stated, derived, allowance = c.ee[2], c.aE_fd, DERIVED_ACCELERATION_TOL
+        limit, what, unit = c.params.ee_a_max, "a_E", "m/s^2"
     manip, mk = c.manip, c.manip[c.k]
     tm = c.t[manip]
-    return c.nonfinite(tm, ee_acceleration=a_E[manip], ee_position=p_E[manip]) or _limits(
+    stated_values = {f"ee_{quantity}": stated[manip]}
+    return c.nonfinite(tm, **stated_values, ee_position=c.ee[0][manip]) or _limits(
         [
-            ("stated", tm, a_E[manip], c.tol),
-            ("from the positions", c.t[c.k][mk], c.aE_fd[mk], DERIVED_ACCELERATION_TOL),
+            ("stated", tm, stated[manip], c.tol),
+            ("from the positions", c.t[c.k][mk], derived[mk], allowance),
         ],
-        c.params.ee_a_max,
-        "a_E",
-        "m/s^2",
+        limit,
+        what,
+        unit,
         "manipulation",
     )
 
@@ -2697,6 +2079,37 @@ def read_plan_file(
     Raises ``PlanFileError`` (a ``SceneError``) for a file that cannot be read, is not JSON, is not
     a plan file or holds a field of the wrong type or shape; a plan that is merely wrong reads fine
     and fails ``verify``. A plan without samples or manipulations reads as empty ones."""
+    d = _read_plan_json(path)
+    scene = _plan_scene(path, d, scene)
+    try:
+        params = scene.planner_params()
+    except Exception as e:  # a scene whose parameters no longer validate
+        raise PlanFileError(path, "scene.params", f"invalid parameters: {e}") from None
+    stated_value = d.get("params")
+    stated: dict[str, Any] = stated_value if isinstance(stated_value, dict) else {}
+    w_min, w_max = (
+        _numbers(path, f"params.{key}", stated.get(key), (3,)) for key in ("w_min", "w_max")
+    )
+    curve = d.get("base_trajectory")
+    if curve is not None and not isinstance(curve, dict):
+        raise PlanFileError(path, "base_trajectory", "not an object with knots and control_points")
+    return SimpleNamespace(
+        scene=scene,
+        params=params,
+        w_min=w_min,
+        w_max=w_max,
+        samples=_read_samples(path, d.get("samples")),
+        manipulations=[
+            _read_manipulation(path, i, m) for i, m in enumerate(_list(path, "manipulations", d))
+        ],
+        corridor=[_read_span(path, i, c) for i, c in enumerate(_list(path, "corridor", d))],
+        base_trajectory={} if curve is None else curve,
+    )
+
+
+def _read_plan_json(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The plan file's JSON object, of the plan format; ``PlanFileError`` for anything else (not a
+    regular file, larger than ``MAX_PLAN_FILE_BYTES``, unreadable, not text, not JSON)."""
     try:
         info = os.stat(path)
         if not S_ISREG(info.st_mode):  # /dev/zero, a pipe, a folder: never read without end
@@ -2725,6 +2138,16 @@ def read_plan_file(
         raise PlanFileError(
             path, "format", f"{d.get('format')!r}: not a plan file ({PLAN_FORMAT!r})"
         )
+    return d
+
+
+def _plan_scene(
+    path: str | os.PathLike[str],
+    d: dict[str, Any],
+    scene: Scene | str | os.PathLike[str] | None,
+) -> Scene:
+    """The scene to verify the plan ``d`` against: ``scene`` (a ``Scene`` or a scene file) or, when
+    ``None``, the one the plan embeds."""
     if scene is None:
         if not isinstance(d.get("scene"), dict):
             raise PlanFileError(
@@ -2732,35 +2155,10 @@ def read_plan_file(
             )
         # A mesh reference resolves in the scene's ``mesh_dir`` (absolute in the plans this planner
         # writes), else beside the plan file.
-        scene = parse_scene(
+        return parse_scene(
             d["scene"], f"{os.fspath(path)}: scene", os.path.dirname(os.path.abspath(path))
         )
-    elif not isinstance(scene, Scene):
-        scene = load_scene(scene)
-    try:
-        params = scene.planner_params()
-    except Exception as e:  # a scene whose parameters no longer validate
-        raise PlanFileError(path, "scene.params", f"invalid parameters: {e}") from None
-    stated_value = d.get("params")
-    stated: dict[str, Any] = stated_value if isinstance(stated_value, dict) else {}
-    w_min, w_max = (
-        _numbers(path, f"params.{key}", stated.get(key), (3,)) for key in ("w_min", "w_max")
-    )
-    curve = d.get("base_trajectory")
-    if curve is not None and not isinstance(curve, dict):
-        raise PlanFileError(path, "base_trajectory", "not an object with knots and control_points")
-    return SimpleNamespace(
-        scene=scene,
-        params=params,
-        w_min=w_min,
-        w_max=w_max,
-        samples=_read_samples(path, d.get("samples")),
-        manipulations=[
-            _read_manipulation(path, i, m) for i, m in enumerate(_list(path, "manipulations", d))
-        ],
-        corridor=[_read_span(path, i, c) for i, c in enumerate(_list(path, "corridor", d))],
-        base_trajectory={} if curve is None else curve,
-    )
+    return scene if isinstance(scene, Scene) else load_scene(scene)
 
 
 def verify_plan_file(

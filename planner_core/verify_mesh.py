@@ -81,6 +81,16 @@ class MeshSet:
             self._fcl[j] = obj
         return obj
 
+    def contains(self, j: int, point: np.ndarray) -> bool:
+        """Whether the point (3,) [m] lies inside solid mesh ``j`` (within its bounding box first,
+        then by ``inside``)."""
+        return bool(
+            self.solid[j]
+            and np.all(point >= self.lo[j])
+            and np.all(point <= self.hi[j])
+            and self.inside(j, point[None])[0]
+        )
+
     def inside(self, j: int, points: np.ndarray) -> np.ndarray:
         """(k,) bool: the points (k, 3) [m] inside solid mesh ``j`` (non-zero winding number)."""
         pts = np.atleast_2d(np.asarray(points, float))
@@ -164,12 +174,7 @@ def sphere_distances(
         point.setTranslation(P[k].astype(float))
         d = float(fcl.distance(meshes.fcl(j), point, fcl.DistanceRequest(), fcl.DistanceResult()))
         stats["fcl_queries"] += 1
-        if (
-            meshes.solid[j]
-            and np.all(P[k] >= meshes.lo[j])
-            and np.all(P[k] <= meshes.hi[j])
-            and meshes.inside(j, P[k : k + 1])[0]
-        ):
+        if meshes.contains(j, P[k]):
             d = -d
         ks.append(int(k))
         ds.append(d - r)
@@ -218,12 +223,7 @@ def shape_distances(
             d = float(fcl.distance(mesh, obj, request, fcl.DistanceResult()))
             stats["fcl_queries"] += 1
             if inside is None:
-                inside = bool(
-                    meshes.solid[j]
-                    and np.all(P[k] >= meshes.lo[j])
-                    and np.all(P[k] <= meshes.hi[j])
-                    and meshes.inside(j, P[k : k + 1])[0]
-                )
+                inside = meshes.contains(j, P[k])
             out.append(-d if inside else d)
         ks.append(int(k))
         dd.append(out[0])

@@ -25,8 +25,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.optimize import minimize
 from scipy.spatial import ConvexHull
+from test_verify_disk import disk_distance, reference_distance
 
 import planner_core.verify as verify_mod
 from planner_core.delta import DEFAULT_ARM
@@ -1097,191 +1097,7 @@ def test_old_style_manipulations_verify_as_before():
     )  # the last hover
 
 
-def test_fcl_cylinder_lies_along_its_local_z():
-    """``disk_rotation`` turns e_z onto the axis; so posed, fcl's ``Cylinder(radius, length)`` is a
-    disk normal to the axis: boxes 1 cm off its face (along the axis) and 1 cm off its rim (across)
-    are 1 cm away in fcl and in the verifier. Were the cylinder along its local x or y, the first
-    box would be deep inside."""
-    import fcl
-
-    r, th = PARAMS.r_S, PARAMS.rotor_thickness
-    p = np.array([1.0, 2.0, 3.0])
-    for axis in (
-        [0.0, 0.0, 1.0],
-        [1.0, 0.0, 0.0],
-        [0.3, -0.2, 0.9],
-        [0.0, 0.0, -1.0],
-        [0.0, 1e-9, -1.0],
-    ):
-        n = np.array(axis) / np.linalg.norm(axis)
-        R = verify_mod.disk_rotation(n)
-        assert np.allclose(R.T @ R, np.eye(3), atol=1e-9) and np.linalg.det(R) == pytest.approx(1.0)
-        assert np.allclose(R[:, 2], n, atol=1e-9)
-        disk = fcl.CollisionObject(fcl.Cylinder(r, th), fcl.Transform(R, p))
-        for offset, direction in ((th / 2 + 0.01 + 0.05, R[:, 2]), (r + 0.01 + 0.05, R[:, 0])):
-            centre = p + offset * direction
-            box = fcl.CollisionObject(fcl.Box(0.1, 0.1, 0.1), fcl.Transform(R, centre))
-            assert fcl.distance(
-                disk, box, fcl.DistanceRequest(), fcl.DistanceResult()
-            ) == pytest.approx(0.01, abs=1e-6)
-    # the verifier, against a box yawed in the world (its boxes turn about z only)
-    n = np.array([0.1, 0.05, 1.0]) / np.linalg.norm([0.1, 0.05, 1.0])
-    R = verify_mod.disk_rotation(n)
-    yaw = math.atan2(R[1, 0], R[0, 0])
-    level = verify_mod.disk_rotation([0.0, 0.0, 1.0])
-    assert np.allclose(level, np.eye(3))
-    d, _ = disk_distance(p, [0.0, 0.0, 1.0], p + [0.0, 0.0, th / 2 + 0.01 + 0.05], [0.05] * 3, yaw)
-    assert d == pytest.approx(0.01, abs=1e-9)
-    d, _ = disk_distance(
-        p,
-        [0.0, 0.0, 1.0],
-        p + (r + 0.01 + 0.05) * np.array([math.cos(yaw), math.sin(yaw), 0.0]),
-        [0.05] * 3,
-        yaw,
-    )
-    assert d == pytest.approx(0.01, abs=1e-9)
-
-
-def disk_distance(p, axis, centre, half, yaw) -> tuple[float, dict]:
-    """The verifier's signed distance [m] of one rotor disk (centre ``p``, axis ``axis``) to one
-    box."""
-    from collections import defaultdict
-
-    stats = defaultdict(int)
-    boxes = verify_mod._Boxes(
-        [
-            NS(
-                name="box",
-                center=np.asarray(centre, float),
-                size=2.0 * np.asarray(half, float),
-                yaw=yaw,
-            )
-        ]
-    )
-    axis = np.asarray(axis, float) / np.linalg.norm(axis)
-    one = np.zeros(1, dtype=np.int64)
-    d, _ = verify_mod._disk_distances(
-        np.atleast_2d(np.asarray(p, float)),
-        axis[None],
-        boxes,
-        one,
-        one,
-        PARAMS.r_S,
-        PARAMS.rotor_thickness / 2,
-        math.inf,
-        1e-6,
-        stats,
-    )
-    return float(d[0]), stats
-
-
-def reference_distance(p, n, centre, half, yaw) -> float:
-    """Smallest box distance over the disk's points: a grid in (radius, angle, height), then a local
-    optimisation from its best point."""
-    r, ht = PARAMS.r_S, PARAMS.rotor_thickness / 2
-    R = verify_mod.disk_rotation(n)
-
-    def points(q):
-        return (
-            p
-            + np.stack(
-                [q[..., 0] * np.cos(q[..., 1]), q[..., 0] * np.sin(q[..., 1]), q[..., 2]], -1
-            )
-            @ R.T
-        )
-
-    grid = np.stack(
-        np.meshgrid(
-            np.linspace(0, r, 11),
-            np.linspace(0, 2 * np.pi, 360, endpoint=False),
-            np.linspace(-ht, ht, 5),
-            indexing="ij",
-        ),
-        -1,
-    ).reshape(-1, 3)
-    d = point_box_signed_distance(points(grid), centre, half, yaw)
-    res = minimize(
-        lambda q: float(point_box_signed_distance(points(q), centre, half, yaw)),
-        grid[np.argmin(d)],
-        method="L-BFGS-B",
-        bounds=[(0, r), (None, None), (-ht, ht)],
-        options={"ftol": 1e-15, "gtol": 1e-13},
-    )
-    return min(float(res.fun), float(d.min()))
-
-
-def reference_depth(p, n, centre, half, yaw) -> float:
-    """Minus the penetration depth: the smallest overlap of the projections of disk and box over
-    all directions (their support functions), by Nelder-Mead from the box's axes and the disk's."""
-    r, ht = PARAMS.r_S, PARAMS.rotor_thickness / 2
-    Rb = rot_z(yaw)
-
-    def overlap(u):
-        u = u / np.linalg.norm(u)
-        cn = n @ u
-        return (
-            r * math.sqrt(max(0.0, 1.0 - cn * cn))
-            + ht * abs(cn)
-            + np.abs(Rb.T @ u) @ half
-            - abs((centre - p) @ u)
-        )
-
-    starts = [*Rb.T, n, Rb.T[0] + Rb.T[2], Rb.T[1] + Rb.T[2], Rb.T[0] + Rb.T[1]]
-    return -min(
-        minimize(overlap, u0, method="Nelder-Mead", options={"xatol": 1e-11, "fatol": 1e-13}).fun
-        for u0 in starts
-    )
-
-
-def test_rotor_disk_distance_matches_an_independent_computation():
-    """Disks tilted up to 17 deg against yawed boxes: separated, the verifier's distance is the
-    smallest box distance over the disk's points; overlapping, minus the penetration depth (which
-    fcl's EPA gives). Some of these need fcl, clamped and refined (its GJK alone is up to 1e-4 m
-    off)."""
-    rng = np.random.default_rng(7)
-    separated = overlapping = queries = 0
-    while separated < 12 or overlapping < 4:
-        tilt, azimuth = rng.uniform(0.0, 0.3), rng.uniform(0.0, 2 * np.pi)
-        n = np.array(
-            [math.sin(tilt) * math.cos(azimuth), math.sin(tilt) * math.sin(azimuth), math.cos(tilt)]
-        )
-        half, yaw, centre = (
-            rng.uniform(0.02, 0.4, 3),
-            rng.uniform(-3.0, 3.0),
-            rng.normal(size=3) * 0.5,
-        )
-        d, stats = disk_distance(np.zeros(3), n, centre, half, yaw)
-        if d > 1e-4 and separated < 12:
-            separated += 1
-            queries += stats["fcl_queries"]
-            assert d == pytest.approx(
-                reference_distance(np.zeros(3), n, centre, half, yaw), abs=1e-7
-            )
-        elif d < -1e-4 and overlapping < 4:
-            overlapping += 1
-            assert d == pytest.approx(reference_depth(np.zeros(3), n, centre, half, yaw), abs=2e-6)
-    assert queries > 0  # fcl settled some
-
-
 # ------------------------------------------------------------------------ pieces
-def test_point_box_signed_distance_of_a_yawed_box():
-    c, half, yaw = (
-        np.array([1.0, 2.0, 0.5]),
-        np.array([0.5, 0.1, 0.5]),
-        math.pi / 2,
-    )  # long side along y
-    pts = np.array(
-        [
-            [1.0, 2.0 + 0.5 + 0.3, 0.5],  # 0.3 beyond the long side's end
-            [1.0 + 0.1 + 0.2, 2.0, 0.5],  # 0.2 beyond the thin side
-            [1.0, 2.0, 0.5],  # centre: depth 0.1
-            [1.3, 2.8, 1.4],
-        ]
-    )  # corner region: (0.2, 0.3, 0.4)
-    d = point_box_signed_distance(pts, c, half, yaw)
-    assert np.allclose(d, [0.3, 0.2, -0.1, math.sqrt(0.04 + 0.09 + 0.16)])
-
-
 @settings(max_examples=60, deadline=None)
 @given(st.tuples(*[st.floats(-5.0, 5.0)] * 3), st.floats(-math.pi, math.pi))
 def test_flatness_attitude_is_a_rotation_with_thrust_along_r3_and_the_heading_of_yaw(a, yaw):
@@ -1304,6 +1120,9 @@ def _imports(path: str) -> set[str]:
 
 
 def test_verifier_imports_only_what_it_may():
+    import planner_core.verify_broad_phase as verify_broad_phase
+    import planner_core.verify_disk as verify_disk
+    import planner_core.verify_distance as verify_distance
     import planner_core.verify_mesh as verify_mesh
 
     allowed = {
@@ -1321,11 +1140,19 @@ def test_verifier_imports_only_what_it_may():
         "planner_core.params",
         "planner_core.delta",
         "planner_core.verify_mesh",
+        "planner_core.verify_distance",
+        "planner_core.verify_disk",
+        "planner_core.verify_broad_phase",
     }
     seen = _imports(verify_mod.__file__)
     assert seen <= allowed, seen - allowed
     # its mesh distances: the scene's geometry measured with fcl, nothing of the planner's cover
     assert _imports(verify_mesh.__file__) <= {"__future__", "math", "typing", "numpy", "fcl"}
+    # its box distances and broad phase: numpy and fcl, and one another, nothing of the planner's
+    geometry = {"__future__", "math", "typing", "numpy", "fcl"}
+    assert _imports(verify_distance.__file__) <= geometry
+    assert _imports(verify_disk.__file__) <= geometry | {"planner_core.verify_distance"}
+    assert _imports(verify_broad_phase.__file__) <= geometry | {"planner_core.verify_distance"}
 
 
 def test_a_sixty_second_plan_with_ten_obstacles_verifies():

@@ -1,4 +1,4 @@
-"""The verifier's broad phase (planner_core.verify, "Broad phase"): culling pairs by bounding boxes
+"""The verifier's broad phase (planner_core.verify_broad_phase): culling pairs by bounding boxes
 changes nothing in the report, and cost follows the obstacles near the robot.
 
 The reference is the same verifier over every (sample, obstacle) pair (``cull=False``, or
@@ -22,6 +22,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import planner_core.verify as verify_mod
+import planner_core.verify_broad_phase as broad_phase
 from planner_core.params import Params
 
 PARAMS = Params()
@@ -124,8 +125,8 @@ def _run_collision(data, cull: bool):
 def test_culled_collision_check_equals_the_check_over_every_pair(data, sizes):
     group, chunk = sizes
     with (
-        mock.patch.object(verify_mod, "CULL_GROUP", group),
-        mock.patch.object(verify_mod, "PAIR_CHUNK", chunk),
+        mock.patch.object(broad_phase, "CULL_GROUP", group),
+        mock.patch.object(broad_phase, "PAIR_CHUNK", chunk),
     ):
         culled = _run_collision(data, True)
     full = _run_collision(data, False)
