@@ -102,6 +102,118 @@ def clearance_words(verification) -> str | None:
     )
 
 
+# ----------------------------------------------------------------------------- the panel's sections
+DIMMED_LAST_GOOD = "The last good plan stays on screen, dimmed."
+DIMMED_FAILED = "No good plan yet: what the planner computed before failing is drawn dimmed."
+NO_EE_YET = (
+    "_The end-effector trajectory is not in this plan yet: the arm is drawn at its rest point._"
+)
+
+
+def refused_words(refused: str) -> str:
+    """The refused edit's reason, and that the scene stayed as it was."""
+    return f"**Edit refused:** {refused}  \nThe scene was kept as it was.\n"
+
+
+def headline_words(plan: Plan, counter: int) -> str:
+    """An ok plan's headline: its duration [s], the flight time [s] against the time-optimal
+    bound when the quality figures have one, and how many manipulations."""
+    q = plan.quality or {}
+    ratio = (
+        f" ({q['flight_s']:.1f} s flying, {q['bound_ratio']:.2f} x the time-optimal bound)"
+        if q.get("bound_ratio")
+        else ""
+    )
+    return (
+        f"**Plan {counter}: ok**, {plan.duration:.2f} s in all{ratio}, "
+        f"{len(plan.manipulations)} manipulation(s)."
+    )
+
+
+def failure_words(plan: Plan, counter: int, shown_is_last_good: bool) -> list[str]:
+    """A failed plan's paragraphs: the headline with the stage, the cause, what it offended
+    (drawn red) when known, and which plan is drawn dimmed."""
+    f = plan.failure
+    assert f is not None  # a plan that is not ok carries its failure
+    out = [
+        f"**Plan {counter}: FAILED** at stage **{f.stage}** ({stage_words(f.stage)}).",
+        f"Cause: {f.reason}",
+    ]
+    where = []
+    if f.obstacle:
+        where.append(f"obstacle **{f.obstacle}** (red)")
+    if f.task is not None:
+        where.append(f"task **task-{f.task}** (red ring)")
+    if f.point is not None:
+        where.append("point [" + ", ".join(f"{float(x):.2f}" for x in f.point) + "] (red ball)")
+    if where:
+        out.append("Offending: " + "; ".join(where) + ".")
+    out.append(DIMMED_LAST_GOOD if shown_is_last_good else DIMMED_FAILED)
+    return out
+
+
+def timings_words(t: dict[str, float]) -> str:
+    """The time of each stage [ms], in the pipeline's order (``STAGES``), then any other timing,
+    then the total."""
+    keys = [k for k in STAGES if k in t] + [k for k in t if k not in STAGES and k != "total"]
+    rows = " · ".join(f"{k} {t[k]:.1f}" for k in keys)
+    return f"**Timings [ms]:** {rows}" + (f" · **total {t['total']:.1f}**" if "total" in t else "")
+
+
+def collision_loop_words(plan: Plan) -> str:
+    """Each manipulation's collision loop: its iterations, whether it ended collision-free and
+    the obstacles it fought."""
+    parts = []
+    for m in plan.manipulations:
+        free = {True: "collision-free", False: "still colliding", None: "not checked"}[
+            m.collision_free
+        ]
+        s = f"task-{m.index} ({m.kind}): {m.collision_iterations} iteration(s), {free}"
+        if m.colliding_obstacles:
+            s += f", fought {', '.join(m.colliding_obstacles)}"
+        parts.append(s)
+    return "**Collision loop:** " + "; ".join(parts)
+
+
+def verifier_words(plan: Plan) -> list[str]:
+    """The verifier's verdict, the checks it passed (by name) and those it failed (a line each,
+    with their figures), then the minimum clearance by phase; or that it did not run."""
+    v = plan.verification
+    if v is None:
+        return ["**Verifier:** not run" + ("" if plan.ok else " (the plan failed before it)")]
+    checks = v.get("checks", {}) if isinstance(v, dict) else {}
+    head = "passed" if v.get("ok") else "FAILED"
+    good = [k for k, c in checks.items() if (c.get("ok") if isinstance(c, dict) else c)]
+    bad = [_fmt_check(k, c) for k, c in checks.items() if k not in good]
+    text = f"**Verifier: {head}**" + (
+        f" ({len(good)} of {len(checks)} checks passed)" if checks else ""
+    )
+    if good:
+        text += ": ✓ " + " · ✓ ".join(good)
+    if bad:
+        text += "\n" + "\n".join(bad)
+    clear = clearance_words(v)
+    return [text, clear] if clear else [text]
+
+
+def without_avoidance_words(no_avoidance: Plan) -> str:
+    """The plan made without collision avoidance: collision-free, or where it collides (each
+    stretch's obstacle, length [m] and start time [s])."""
+    frees = [m.collision_free for m in no_avoidance.manipulations]
+    hits = [
+        f"{st['obstacle']} ({float(st['length_m']):.2f} m at t {float(st['t_start']):.2f} s)"
+        for m in no_avoidance.manipulations
+        for st in getattr(m, "collision_stretches", ())
+    ]
+    if frees and all(x is True for x in frees):
+        words = "collision-free"
+    elif any(x is False for x in frees) or hits:
+        words = "collides (grey line, red stretches)" + (": " + ", ".join(hits) if hits else "")
+    else:
+        words = "drawn in grey"
+    return "**Without avoidance:** " + words
+
+
 def details_markdown(
     plan: Plan | None,
     counter: int,
@@ -109,106 +221,33 @@ def details_markdown(
     shown_is_last_good: bool = False,
     error: str | None = None,
     refused: str | None = None,
-    no_avoidance=None,
+    no_avoidance: Plan | None = None,
 ) -> str:
-    """The status panel in Markdown."""
-    out: list[str] = []
-    if refused:
-        out.append(f"**Edit refused:** {refused}  \nThe scene was kept as it was.\n")
+    """The status panel in Markdown, its sections joined by a blank line: a refused edit first;
+    then the planner's error, or ``Planning...``, or the plan's headline (or failure), timings,
+    collision loop and base choice, verifier, the plan without avoidance (``no_avoidance``) and
+    a note when the end-effector trajectory is missing."""
+    out = [refused_words(refused)] if refused else []
     if error is not None:
         out.append(f"**Planner error** (a bug, please report): `{error}`")
         if shown_is_last_good:
-            out.append("The last good plan stays on screen, dimmed.")
+            out.append(DIMMED_LAST_GOOD)
         return "\n\n".join(out)
     if plan is None:
-        out.append("Planning...")
-        return "\n\n".join(out)
+        return "\n\n".join([*out, "Planning..."])
     if plan.ok:
-        q = plan.quality or {}
-        ratio = (
-            f" ({q['flight_s']:.1f} s flying, {q['bound_ratio']:.2f} x the time-optimal bound)"
-            if q.get("bound_ratio")
-            else ""
-        )
-        out.append(
-            f"**Plan {counter}: ok**, {plan.duration:.2f} s in all{ratio}, "
-            f"{len(plan.manipulations)} manipulation(s)."
-        )
+        out.append(headline_words(plan, counter))
     else:
-        f = plan.failure
-        assert f is not None  # a plan that is not ok carries its failure
-        out.append(f"**Plan {counter}: FAILED** at stage **{f.stage}** ({stage_words(f.stage)}).")
-        out.append(f"Cause: {f.reason}")
-        where = []
-        if f.obstacle:
-            where.append(f"obstacle **{f.obstacle}** (red)")
-        if f.task is not None:
-            where.append(f"task **task-{f.task}** (red ring)")
-        if f.point is not None:
-            where.append("point [" + ", ".join(f"{float(x):.2f}" for x in f.point) + "] (red ball)")
-        if where:
-            out.append("Offending: " + "; ".join(where) + ".")
-        out.append(
-            "The last good plan stays on screen, dimmed."
-            if shown_is_last_good
-            else "No good plan yet: what the planner computed before failing is drawn dimmed."
-        )
-    t = plan.timings_ms
-    keys = [k for k in STAGES if k in t] + [k for k in t if k not in STAGES and k != "total"]
-    rows = " · ".join(f"{k} {t[k]:.1f}" for k in keys)
-    out.append(
-        f"**Timings [ms]:** {rows}" + (f" · **total {t['total']:.1f}**" if "total" in t else "")
-    )
+        out += failure_words(plan, counter, shown_is_last_good)
+    out.append(timings_words(plan.timings_ms))
     if plan.manipulations:
-        parts = []
-        for m in plan.manipulations:
-            free = {True: "collision-free", False: "still colliding", None: "not checked"}[
-                m.collision_free
-            ]
-            s = f"task-{m.index} ({m.kind}): {m.collision_iterations} iteration(s), {free}"
-            if m.colliding_obstacles:
-                s += f", fought {', '.join(m.colliding_obstacles)}"
-            parts.append(s)
-        out.append("**Collision loop:** " + "; ".join(parts))
+        out.append(collision_loop_words(plan))
         out.append(
             "**Base choice:** " + "; ".join(base_choice_words(m) for m in plan.manipulations)
         )
-    if plan.verification is not None:
-        v = plan.verification
-        checks = v.get("checks", {}) if isinstance(v, dict) else {}
-        head = "passed" if v.get("ok") else "FAILED"
-        good = [k for k, c in checks.items() if (c.get("ok") if isinstance(c, dict) else c)]
-        bad = [_fmt_check(k, c) for k, c in checks.items() if k not in good]
-        text = f"**Verifier: {head}**" + (
-            f" ({len(good)} of {len(checks)} checks passed)" if checks else ""
-        )
-        if good:
-            text += ": ✓ " + " · ✓ ".join(good)
-        if bad:
-            text += "\n" + "\n".join(bad)
-        out.append(text)
-        clear = clearance_words(v)
-        if clear:
-            out.append(clear)
-    else:
-        out.append("**Verifier:** not run" + ("" if plan.ok else " (the plan failed before it)"))
+    out += verifier_words(plan)
     if no_avoidance is not None:
-        frees = [m.collision_free for m in no_avoidance.manipulations]
-        hits = [
-            f"{st['obstacle']} ({float(st['length_m']):.2f} m at t {float(st['t_start']):.2f} s)"
-            for m in no_avoidance.manipulations
-            for st in getattr(m, "collision_stretches", ())
-        ]
-        if frees and all(x is True for x in frees):
-            words = "collision-free"
-        elif any(x is False for x in frees) or hits:
-            words = "collides (grey line, red stretches)" + (": " + ", ".join(hits) if hits else "")
-        else:
-            words = "drawn in grey"
-        out.append("**Without avoidance:** " + words)
+        out.append(without_avoidance_words(no_avoidance))
     if plan.samples is not None and plan.samples.ee_position is None:
-        out.append(
-            "_The end-effector trajectory is not in this plan yet: the arm is drawn at its rest "
-            "point._"
-        )
+        out.append(NO_EE_YET)
     return "\n\n".join(out)
