@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any, Callable
 
-from . import editing, parameters
+from . import camera, editing, parameters
 from .gui import Gui, from_python
 from .gui_sync import select_obstacle, show_obstacle_fields
 
@@ -52,6 +52,7 @@ def bind(gui: Gui, st: StudioServer) -> None:
     _bind_files(gui, st, on)
     _bind_params(gui, st, on)
     _bind_views(gui, st, on)
+    _bind_camera(gui, st, on)
     for kind, button in gui.exports.items():
 
         def download(e: Any, kind: str = kind) -> None:
@@ -199,3 +200,52 @@ def _bind_views(gui: Gui, st: StudioServer, on) -> None:
         st.gizmos.set_visible(view.show_gizmos)
 
     on(lay.gizmos.on_update, gizmos)
+
+
+def _cameras_of(st: StudioServer, client: Any) -> list[Any]:
+    """The camera of the browser that clicked, or every browser's for a value set from Python."""
+    if client is not None:
+        return [client.camera]
+    return [c.camera for c in st.server.get_clients().values()] if st.server else []
+
+
+def _bind_camera(gui: Gui, st: StudioServer, on) -> camera.Follower:
+    """The *Camera* folder: a preset or *Focus selection* moves the camera of the browser that
+    clicked (and stops following the robot); *Follow robot* moves every browser's camera along
+    the timeline (``View.add_time_listener``)."""
+    cam = gui.camera
+    follower = camera.Follower(
+        lambda: st.server.get_clients().values() if st.server else (),
+        st.shown_plan,
+        lambda: st.view.timeline.t,
+    )
+    st.view.add_time_listener(follower.at_time)
+    on(cam.follow.on_update, lambda e: follower.set_on(bool(e.target.value)))
+
+    def stop_following() -> None:
+        if cam.follow.value:
+            cam.follow.value = False  # its callback stops the follower
+
+    def to_preset(e) -> None:
+        stop_following()
+        for c in _cameras_of(st, e.client):
+            v = camera.view_of(c)
+            fov, aspect = (v[2], v[3]) if v is not None else (camera.FOV, camera.ASPECT)
+            camera.apply(c, camera.preset(st.scene, str(e.target.value), fov, aspect))
+
+    def focus_selection(e) -> None:
+        name = gui.edit.obstacle.value
+        try:
+            o = st.scene.obstacle(name)
+        except KeyError:
+            st.notify("Camera", "no obstacle is picked in Edit to focus on", 4.0)
+            return
+        stop_following()
+        for c in _cameras_of(st, e.client):
+            v = camera.view_of(c)
+            if v is not None:
+                camera.apply(c, camera.focus(v[0], v[1], o.center, o.size, v[2], v[3]))
+
+    on(cam.presets.on_click, to_preset)
+    on(cam.focus.on_click, focus_selection)
+    return follower

@@ -15,7 +15,8 @@ from typing import Any
 from planner_core.scene import Scene
 
 from . import parameters
-from .layers import LAYERS
+from .camera import PRESETS
+from .layers import LABELS, LAYERS
 from .timeline import SPEEDS
 
 Handle = Any  # a viser GUI handle (viser's handle classes are generic and private)
@@ -99,9 +100,16 @@ class PlotsPanel:
 
 @dataclass(frozen=True)
 class LayersPanel:
-    checkboxes: dict[str, Handle]  # layer key -> its checkbox
+    checkboxes: dict[str, Handle]  # layer key -> its checkbox (``LABELS`` too)
     speed_color: Handle
     gizmos: Handle
+
+
+@dataclass(frozen=True)
+class CameraPanel:
+    presets: Handle  # a button group: ``camera.PRESETS``
+    follow: Handle  # checkbox: the camera follows the robot along the timeline
+    focus: Handle  # button: look at the obstacle picked in *Edit*
 
 
 @dataclass(frozen=True)
@@ -126,6 +134,8 @@ class Gui:
     plots: PlotsPanel
     layers: LayersPanel
     commands: Commands
+    camera: CameraPanel
+    legend: Handle  # the legend's markdown (``legend.Legend`` writes it)
 
 
 def build_status(
@@ -251,9 +261,34 @@ def build_plots(gui) -> PlotsPanel:
         return PlotsPanel(folder, gui.add_checkbox("Show plots", True))
 
 
+def build_camera(gui) -> CameraPanel:
+    with gui.add_folder("Camera"):
+        return CameraPanel(
+            gui.add_button_group(
+                "View", PRESETS, hint="top, side or three-quarter view of the room"
+            ),
+            gui.add_checkbox(
+                "Follow robot",
+                False,
+                hint="the camera looks at the robot as the timeline plays or is scrubbed "
+                "(orbit and zoom as you like)",
+            ),
+            gui.add_button("Focus selection", hint="look at the obstacle picked in Edit"),
+        )
+
+
+def build_legend(gui) -> Handle:
+    """The legend's panel, empty until ``legend.Legend`` writes it."""
+    with gui.add_folder("Legend"):
+        return gui.add_markdown("")
+
+
 def build_layers(gui, toggles: dict[str, bool], show_gizmos: bool) -> LayersPanel:
     with gui.add_folder("Layers", expand_by_default=False):
         boxes = {spec.key: gui.add_checkbox(spec.label, toggles[spec.key]) for spec in LAYERS}
+        boxes[LABELS.key] = gui.add_checkbox(
+            LABELS.label, toggles.get(LABELS.key, LABELS.default), hint="names in the 3D view"
+        )
         return LayersPanel(
             boxes,
             gui.add_checkbox("Speed as colour", True),
@@ -286,7 +321,8 @@ def build_gui(
     toggles: dict[str, bool],
     show_gizmos: bool,
 ) -> Gui:
-    """The whole sidebar, top to bottom, in the order ``docs/studio.md`` describes it."""
+    """The whole sidebar, top to bottom, in the order ``docs/studio.md`` describes it (the
+    camera and the legend after the plots, the legend just above the layers' toggles)."""
     status = build_status(gui, title, status_text, autosave_found, scenes_dir)
     timeline = build_timeline(gui)
     edit = build_edit(gui, scene)
@@ -294,5 +330,19 @@ def build_gui(
     params = build_params(gui, scene)
     exports = build_exports(gui)
     plots = build_plots(gui)
+    camera = build_camera(gui)
+    legend = build_legend(gui)
     layers = build_layers(gui, toggles, show_gizmos)
-    return Gui(status, timeline, edit, files, params, exports, plots, layers, build_commands(gui))
+    return Gui(
+        status,
+        timeline,
+        edit,
+        files,
+        params,
+        exports,
+        plots,
+        layers,
+        build_commands(gui),
+        camera,
+        legend,
+    )

@@ -7,7 +7,8 @@ render thread) wraps the calls in ``server.atomic()`` and flushes once.
 
 Node names (the layers' roots):
 
-- ``/scene/room``, ``/scene/obstacles``, ``/scene/tasks``, ``/scene/start_end``
+- ``/scene/room`` (with the axes triad at its corner), ``/scene/obstacles``, ``/scene/tasks``,
+  ``/scene/start_end``, ``/scene/labels`` (the names of obstacles, tasks, start and end)
 - ``/plan/path``, ``/plan/corridor``, ``/plan/manipulation``, ``/plan/approach`` (hover and
   depart points, the ways in and out), ``/plan/approach_tubes``, ``/plan/base``, ``/plan/ee``,
   ``/plan/collision``, ``/plan/no_avoidance``, ``/plan/failure``
@@ -30,11 +31,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
 from planner_core.errors import Failure
+from planner_core.plan import Plan
 from planner_core.scene import MeshObstacle, Scene
 
 from . import palette as P
@@ -51,6 +53,7 @@ from .palette import shade, solid_colors
 from .plan_layers import PlanLayers
 from .retained import Batch, MeshCache, _Node
 from .robot import CollisionModel, RobotPose, rotation_to_wxyz
+from .scene_labels import draw_labels, draw_triad
 
 if TYPE_CHECKING:
     import viser
@@ -85,6 +88,9 @@ LAYERS: tuple[LayerSpec, ...] = (
     LayerSpec("violations", "Verifier violations (red markers)", "/plan/violations"),
 )
 LAYER_KEYS = tuple(s.key for s in LAYERS)
+LABELS = LayerSpec("labels", "Labels", "/scene/labels")
+"""The names of the obstacles, tasks, start and end in the 3D view: a layer of its own, toggled
+like the others but kept out of ``LAYERS`` (the drawing layers of a plan)."""
 DEFAULT_TOGGLES = {s.key: s.default for s in LAYERS}
 FAILURE_ROOT = "/plan/failure"
 NO_AVOIDANCE_HINT = "--no-avoidance"
@@ -113,20 +119,26 @@ class LayerDrawer(PlanLayers):
         self._mesh_shapes: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         for top in ("/scene", "/plan", "/robot"):
             self.api.add_frame(top, show_axes=False)
-        for spec in LAYERS:
+        for spec in LAYERS + (LABELS,):
             self.roots[spec.key] = self.api.add_frame(
                 spec.root, show_axes=False, visible=spec.default
             )
             self._nodes[spec.key] = {}
         self.roots["failure"] = self.api.add_frame(FAILURE_ROOT, show_axes=False)
         self._nodes["failure"] = {}
+        self.plan_listeners: list[Callable[[Plan | None], None]] = []
+        """Called with each plan drawn (None when cleared), e.g. the legend's speed bars."""
 
     # ------------------------------------------------------------------ plumbing
     def set_visible(self, key: str, visible: bool) -> None:
         self.roots[key].visible = bool(visible)
 
     def _root_path(self, key: str) -> str:
-        return FAILURE_ROOT if key == "failure" else next(s.root for s in LAYERS if s.key == key)
+        return (
+            FAILURE_ROOT
+            if key == "failure"
+            else next(s.root for s in LAYERS + (LABELS,) if s.key == key)
+        )
 
     def layer(self, key: str) -> Batch:
         return Batch(self.api, self._nodes, key, self._root_path(key))
@@ -146,6 +158,19 @@ class LayerDrawer(PlanLayers):
         self._draw_obstacles(scene, highlight_obstacle)
         self._draw_tasks(scene, highlight_task)
         self._draw_start_end(scene)
+        with self.layer("labels") as L:
+            draw_labels(L, scene)
+
+    def draw_plan(self, plan: Plan, dimmed: bool = False, speed_as_color: bool = True) -> None:
+        """``PlanLayers.draw_plan``, then the plan listeners."""
+        super().draw_plan(plan, dimmed, speed_as_color)
+        for fn in self.plan_listeners:
+            fn(plan)
+
+    def clear_plan(self) -> None:
+        super().clear_plan()
+        for fn in self.plan_listeners:
+            fn(None)
 
     def _draw_room(self, scene: Scene) -> None:
         lo, hi = np.array(scene.bounds.min), np.array(scene.bounds.max)
@@ -169,6 +194,7 @@ class LayerDrawer(PlanLayers):
                     position=((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2] + 1e-3),
                 ),
             )
+            draw_triad(L, lo)
 
     def _draw_obstacles(self, scene: Scene, highlight: str | None) -> None:
         with self.layer("obstacles") as L:

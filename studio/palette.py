@@ -8,6 +8,7 @@ ramp, the collision model yellow, failures and collisions pure red.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -95,3 +96,77 @@ def shade(dimmed: bool) -> Callable[[np.ndarray], np.ndarray]:
 def solid_colors(n_segments: int, color: np.ndarray) -> np.ndarray:
     """Per-vertex colours (n, 2, 3) uint8 of ``n_segments`` line segments in one ``color``."""
     return np.broadcast_to(u8(color), (n_segments, 2, 3)).copy()
+
+
+# ----------------------------------------------------------------------------- the legend
+AXIS_X, AXIS_Y, AXIS_Z = rgb(215, 85, 70), rgb(60, 160, 60), rgb(70, 130, 230)
+"""The axes triad at the room's corner (kept off the failure red and the speed ramps, which the
+browser tests classify)."""
+
+
+@dataclass(frozen=True)
+class Swatch:
+    """One line of the legend: what layer ``layer`` draws in ``colors`` (one, or a few drawn
+    side by side), as ``look`` ("line", "ball", "ring", "box", "translucent", "text"), called
+    ``words`` for people, and what it means."""
+
+    layer: str
+    colors: tuple[np.ndarray, ...]
+    look: str
+    words: str
+    meaning: str
+
+
+LEGEND: tuple[Swatch, ...] = (
+    Swatch("room", (ROOM_EDGES,), "line", "grey lines", "room bounds and floor grid"),
+    Swatch(
+        "room",
+        (AXIS_X, AXIS_Y, AXIS_Z),
+        "line",
+        "red, green, blue",
+        "x, y, z axes at the room's corner",
+    ),
+    Swatch("obstacles", (OBSTACLE["obstacle"],), "box", "grey-brown box", "obstacle"),
+    Swatch("obstacles", (OBSTACLE["screen"],), "translucent", "blue-grey pane", "screen"),
+    Swatch("obstacles", (OBSTACLE["support"],), "box", "brown box", "support"),
+    Swatch("tasks", (OBJECT,), "box", "orange box", "object to pick"),
+    Swatch("tasks", (TARGET,), "box", "green pad", "target to place on"),
+    Swatch("tasks", (YAW_ARROW,), "line", "black arrow", "the base's yaw at the task"),
+    Swatch("start_end", (START,), "ball", "blue ball", "start"),
+    Swatch("start_end", (END,), "ring", "grey ring", "end"),
+    Swatch("path", (PATH,), "line", "dark grey line", "A* path (dots: its waypoints)"),
+    Swatch("corridor", (CORRIDOR,), "translucent", "teal", "safe flight corridor"),
+    Swatch("manipulation", (MANIPULATION,), "translucent", "violet", "manipulation polyhedra"),
+    Swatch("approach", (APPROACH,), "ball", "lime ball, arrow", "hover point, the way in"),
+    Swatch("approach", (DEPART,), "ring", "dark green ring, arrow", "depart point, the way out"),
+    Swatch("approach_tubes", (APPROACH,), "translucent", "lime", "approach tubes"),
+    Swatch("base", (BASE_SLOW, BASE_FAST), "line", "blue to magenta", "base trajectory"),
+    Swatch("ee", (EE_SLOW, EE_FAST), "line", "orange to yellow", "end-effector trajectory"),
+    Swatch(
+        "collision_model",
+        (SHAPE,),
+        "translucent",
+        "yellow",
+        "collision model now (sphere r_S, or rotor disk + shape)",
+    ),
+    Swatch("collision", (COLLISION,), "line", "red line", "arm meets an obstacle"),
+    Swatch("collision", (MIRROR,), "ball", "pink", "mirror points, avoided obstacles"),
+    Swatch("no_avoidance", (NO_AVOIDANCE,), "line", "grey line", "end-effector, no avoidance"),
+    Swatch("no_avoidance", (COLLISION,), "line", "red line", "where it hits (labelled)"),
+    Swatch("robot", (BODY, ROTOR_DISK), "box", "dark body, blue disk", "robot, rotor disk"),
+    Swatch("robot", (GRIPPER, GRIPPER_CLOSED), "line", "gold / red-orange", "gripper open / shut"),
+    Swatch("violations", (FAILURE,), "ball", "red ball", "failed verifier check (named)"),
+    Swatch("labels", (), "text", "labels", "names of obstacles and tasks"),
+)
+"""The legend, top to bottom (``studio.legend`` writes it for the visible layers)."""
+
+SPEED_RAMPS: tuple[tuple[str, np.ndarray, np.ndarray], ...] = (
+    ("base", BASE_SLOW, BASE_FAST),
+    ("ee", EE_SLOW, EE_FAST),
+)
+"""The layers coloured by speed (*Speed as colour*): their slow and fast colours."""
+
+
+def hex_color(color) -> str:
+    """``#rrggbb`` of an RGB colour."""
+    return "#" + "".join(f"{int(x):02x}" for x in np.asarray(color).reshape(3))

@@ -1,5 +1,6 @@
-"""What the page shows of a plan, shared by every browser: the layer toggles, speed as colour,
-the gizmos and plots switches, and the timeline with its player thread.
+"""What the page shows of a plan, shared by every browser: the layer toggles (the labels too),
+speed as colour, the legend, the gizmos and plots switches, and the timeline with its player
+thread (and whoever follows its time: ``add_time_listener``, e.g. the camera following the robot).
 
 A toggle's visibility is set at once (a layer's root frame, no redraw); everything else is
 recorded as a ``Change`` for the renderer. A layer nobody set by hand follows the scene's
@@ -16,7 +17,8 @@ from planner_core.scene import Scene
 
 from .changes import Change
 from .gui import Gui, set_value
-from .layers import LayerDrawer, default_toggles
+from .layers import LABELS, LayerDrawer, default_toggles
+from .legend import Legend
 from .timeline import Timeline
 
 PLAYER_HZ = 30.0
@@ -32,7 +34,11 @@ class View:
         gizmos: bool,
         changed: Callable[[Change], None],
     ):
-        self.toggles: dict[str, bool] = dict(default_toggles(scene), **(toggles or {}))
+        self.toggles: dict[str, bool] = {
+            **default_toggles(scene),
+            LABELS.key: LABELS.default,
+            **(toggles or {}),
+        }
         # Toggles set by hand (or passed in) stay; the others follow the scene's defaults.
         self._toggles_set: set[str] = set(toggles or {})
         self.speed_as_color = True
@@ -43,12 +49,27 @@ class View:
         self._lock = threading.Lock()
         self._drawer: LayerDrawer | None = None
         self._gui: Gui | None = None
+        self.legend: Legend | None = None
+        self._time_listeners: list[Callable[[float, bool], None]] = []
 
     def attach(self, drawer: LayerDrawer, gui: Gui | None) -> None:
-        """The layers and the panel to keep in step (once the server is up)."""
+        """The layers and the panel to keep in step (once the server is up); the legend follows
+        the toggles from here and the plans from the drawer."""
         self._drawer, self._gui = drawer, gui
         for key, on in self.toggles.items():
             drawer.set_visible(key, on)
+        if gui is not None:
+            self.legend = Legend(gui.legend, self.toggles, self.speed_as_color)
+            drawer.plan_listeners.append(self.legend.set_plan)
+
+    def add_time_listener(self, fn: Callable[[float, bool], None]) -> None:
+        """``fn(t, playing)`` after each move of the time (a scrub, a typed time, a player
+        tick), on the thread that moved it."""
+        self._time_listeners.append(fn)
+
+    def _time_moved(self) -> None:
+        for fn in self._time_listeners:
+            fn(self.timeline.t, self.timeline.playing)
 
     # ------------------------------------------------------------------ time
     def set_time(self, t: float, gui: bool = True) -> float:
@@ -57,6 +78,7 @@ class View:
         if gui and self._gui is not None:
             set_value(self._gui.timeline.time, round(t, 2))
         self._changed(Change.TIME)
+        self._time_moved()
         return t
 
     def play(self, on: bool = True) -> None:
@@ -76,6 +98,7 @@ class View:
             if not self.timeline.tick():
                 continue
             self._changed(Change.TIME)
+            self._time_moved()
             now = time.monotonic()
             if now - last_gui > SLIDER_EVERY_S and self._gui is not None:
                 last_gui = now
@@ -100,6 +123,7 @@ class View:
             self._drawer.set_visible(key, bool(on))
         if self._gui is not None:
             set_value(self._gui.layers.checkboxes.get(key), bool(on))
+        self._legend_layers()
         if was != bool(on):
             self._changed(
                 Change.STATUS
@@ -115,7 +139,14 @@ class View:
 
     def set_speed_as_color(self, on: bool) -> None:
         self.speed_as_color = bool(on)
+        self._legend_layers()
         self._changed(Change.COLORS)
+
+    def _legend_layers(self) -> None:
+        if self.legend is not None:
+            with self._lock:
+                toggles = dict(self.toggles)
+            self.legend.set_layers(toggles, self.speed_as_color)
 
     def set_show_plots(self, on: bool) -> None:
         self.show_plots = bool(on)
