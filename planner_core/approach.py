@@ -264,6 +264,134 @@ def direction_candidates(
     return out
 
 
+@dataclass(frozen=True)
+class _Surroundings:
+    """What one task's approaches are checked against: the room shrunk by ``r_S`` (``lo``, ``hi``
+    [m]), the obstacles (a mesh as its cover of boxes) with their ``_box_bounds``, those the
+    retracted arm must keep from (all but the ones it meets at the grasp pose) with theirs, and the
+    boxes that can stop a hover point (indices ``near`` into ``obstacles``; centres, half sizes
+    [m], yaws [rad])."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    obstacles: list[Obstacle]
+    bounds: tuple[np.ndarray, np.ndarray, np.ndarray]
+    arm_obstacles: list[Obstacle]
+    arm_bounds: tuple[np.ndarray, np.ndarray, np.ndarray]
+    near: np.ndarray
+    centres: np.ndarray
+    halves: np.ndarray
+    yaws: np.ndarray
+
+
+@dataclass
+class _Refusals:
+    """Why the directions tried so far were refused: one line each (``tried``); the swept part
+    that came nearest an obstacle, ``(distance [m], obstacle, part)``; the clearest hover point of
+    the directions without one, ``(clearance [m], point [m], obstacle)``; and how many valid
+    directions were passed over for the rank asked."""
+
+    tried: list[str] = field(default_factory=list)
+    nearest: tuple[float, str | None, str] = (math.inf, None, "")
+    best_hover: tuple[float, np.ndarray | None, str | None] = (-math.inf, None, None)
+    valid: int = 0
+
+
+def _surroundings(
+    scene: Scene,
+    params: Params,
+    p_G: np.ndarray,
+    reach: float,
+    at_grasp: tuple[str, ...],
+) -> _Surroundings:
+    """The obstacles of ``scene`` as ``find_approach`` looks at them from ``p_G``. Every hover point
+    lies within ``reach - r_clear`` of ``p_G``: a box whose bounding box keeps more than ``r_clear``
+    from that cube (half side ``reach`` [m] in all) cannot stop one, so only the others are
+    ``near``."""
+    lo = np.asarray(scene.bounds.min, float) + params.r_S
+    hi = np.asarray(scene.bounds.max, float) - params.r_S
+    boxes_in = scene.planning_boxes()  # a mesh as its cover of boxes, each named after it
+    obstacles = list(boxes_in)
+    bounds = _box_bounds(boxes_in)
+    if at_grasp:
+        arm_keep = np.array([ob.name not in at_grasp for ob in obstacles], dtype=bool)
+        arm_obstacles = [ob for ob, keep in zip(obstacles, arm_keep) if keep]
+        arm_bounds = (bounds[0][arm_keep], bounds[1][arm_keep], bounds[2][arm_keep])
+    else:
+        arm_obstacles, arm_bounds = obstacles, bounds
+    _, lo_box, hi_box = bounds
+    near = np.flatnonzero(np.all((lo_box <= p_G + reach) & (hi_box >= p_G - reach), axis=1))
+    boxes = box_arrays(boxes_in)
+    centres, halves, yaws = boxes.C[near], boxes.H[near], boxes.yaw[near]
+    return _Surroundings(
+        lo, hi, obstacles, bounds, arm_obstacles, arm_bounds, near, centres, halves, yaws
+    )
+
+
+def _hover_point(
+    env: _Surroundings,
+    p_G: np.ndarray,
+    d: np.ndarray,
+    steps: np.ndarray,
+    need: float,
+    params: Params,
+    refusals: _Refusals,
+) -> tuple[float, np.ndarray] | None:
+    """The nearest hover point ``p_H = p_G + s d`` over ``steps`` (s [m]) inside the room and
+    ``need`` [m] from every obstacle, as ``(s, p_H)``; ``None`` when there is none (then the
+    refusal is recorded, with the clearest point inside the room as the best hover so far)."""
+    cand = p_G[None, :] + steps[:, None] * d[None, :]
+    inside = np.all((cand >= env.lo) & (cand <= env.hi), axis=1)
+    dists = box_distances(cand, env.centres, env.halves, env.yaws)
+    clear = dists.min(axis=1, initial=math.inf)
+    ok = np.flatnonzero(inside & (clear >= need))
+    if len(ok):
+        k = int(ok[0])
+        return float(steps[k]), cand[k].copy()
+    refusals.tried.append(
+        f"{point_words(d)}: no hover point within {params.hover_distance_max:.2f} m"
+    )
+    if inside.any():
+        k = int(np.flatnonzero(inside)[np.argmax(clear[inside])])
+        if clear[k] > refusals.best_hover[0]:
+            refusals.best_hover = (
+                float(clear[k]),
+                cand[k].copy(),
+                env.obstacles[int(env.near[np.argmin(dists[k])])].name,
+            )
+    return None
+
+
+def _swept_clear(
+    env: _Surroundings,
+    p_G: np.ndarray,
+    d: np.ndarray,
+    s: float,
+    shape: tuple[np.ndarray, np.ndarray],
+    delta: float,
+    refusals: _Refusals,
+) -> tuple[float, float] | None:
+    """The clearances [m] of the rotor disk and of the retracted arm swept along the tube of length
+    ``s`` and half width ``delta`` [m], ``(disk, arm)``, when the disk keeps ``SWEEP_MARGIN`` and
+    the arm reaches no deeper than ``ARM_DODGE``; else ``None`` (the refusal recorded, and the part
+    as the nearest when it came nearer than any before)."""
+    corners = tube_corners(p_G, d, s, delta)
+    disk, disk_name = swept_clearance(
+        corners, shape[:1], env.obstacles, CLEARANCE_ENOUGH, env.bounds
+    )
+    arm, arm_name = swept_clearance(
+        corners, shape[1:], env.arm_obstacles, CLEARANCE_ENOUGH, env.arm_bounds
+    )
+    if disk >= SWEEP_MARGIN and arm >= -ARM_DODGE:
+        return disk, arm
+    dist, name = (disk, disk_name) if disk < SWEEP_MARGIN else (arm, arm_name)
+    part = "rotor disk" if disk < SWEEP_MARGIN else "retracted arm"
+    refusals.tried.append(f"{point_words(d)}: the {part} meets {name!r} on the way ({dist:.3f} m)")
+    if dist < refusals.nearest[0]:
+        refusals.nearest = (dist, name, part)
+    return None
+
+
 def find_approach(
     scene: Scene,
     task_index: int,
@@ -286,117 +414,53 @@ def find_approach(
     is none, naming the obstacle that stopped the best direction and by how much (the swept shape's
     clearance, or the clearest hover point's against ``r_clear``)."""
     task = scene.tasks[task_index]
-    lo = np.asarray(scene.bounds.min, float) + params.r_S
-    hi = np.asarray(scene.bounds.max, float) - params.r_S
-    boxes_in = scene.planning_boxes()  # a mesh as its cover of boxes, each named after it
-    obstacles = list(boxes_in)
-    bounds = _box_bounds(boxes_in)
-    if at_grasp:
-        arm_keep = np.array([ob.name not in at_grasp for ob in obstacles], dtype=bool)
-        arm_obstacles = [ob for ob, keep in zip(obstacles, arm_keep) if keep]
-        arm_bounds = (bounds[0][arm_keep], bounds[1][arm_keep], bounds[2][arm_keep])
-    else:
-        arm_obstacles, arm_bounds = obstacles, bounds
-    shape = robot_parts(yaw, p_top, params)
-    delta = params.approach_tube_halfwidth
-    steps = np.arange(HOVER_MIN, params.hover_distance_max + 1e-9, HOVER_STEP)
-    # Every hover point lies within ``steps[-1]`` of ``p_G``: a box whose bounding box keeps more
-    # than ``r_clear`` from that cube cannot stop one, so only the others are measured.
-    _, lo_box, hi_box = bounds
+    steps = np.arange(HOVER_MIN, params.hover_distance_max + 1e-9, HOVER_STEP)  # s [m]
     need = float(r_clear)
     reach = (steps[-1] if len(steps) else 0.0) + need
-    near = np.flatnonzero(np.all((lo_box <= p_G + reach) & (hi_box >= p_G - reach), axis=1))
-    boxes = box_arrays(boxes_in)
-    centres, halves, yaws = boxes.C[near], boxes.H[near], boxes.yaw[near]
-    tried: list[str] = []
-    nearest: tuple[float, str | None, str] = (math.inf, None, "")
-    best_hover: tuple[float, np.ndarray | None, str | None] = (
-        -math.inf,
-        None,
-        None,
-    )  # the clearest blocked one
-    valid = 0
+    env = _surroundings(scene, params, p_G, reach, at_grasp)
+    shape = robot_parts(yaw, p_top, params)
+    delta = params.approach_tube_halfwidth
+    refusals = _Refusals()
     for d in direction_candidates(p_G, other, params.approach_elevation):
-        cand = p_G[None, :] + steps[:, None] * d[None, :]
-        inside = np.all((cand >= lo) & (cand <= hi), axis=1)
-        dists = box_distances(cand, centres, halves, yaws)
-        clear = dists.min(axis=1, initial=math.inf)
-        ok = np.flatnonzero(inside & (clear >= need))
-        if not len(ok):
-            tried.append(
-                f"{point_words(d)}: no hover point within {params.hover_distance_max:.2f} m"
-            )
-            if inside.any():
-                k = int(np.flatnonzero(inside)[np.argmax(clear[inside])])
-                if clear[k] > best_hover[0]:
-                    best_hover = (
-                        float(clear[k]),
-                        cand[k].copy(),
-                        obstacles[int(near[np.argmin(dists[k])])].name,
-                    )
+        hover = _hover_point(env, p_G, d, steps, need, params, refusals)
+        if hover is None:
             continue
-        k = int(ok[0])
-        s = float(steps[k])
+        s, p_H = hover
+        swept = _swept_clear(env, p_G, d, s, shape, delta, refusals)
+        if swept is None:
+            continue
+        if refusals.valid < rank:
+            refusals.valid += 1
+            continue
         A, b = tube(p_G, d, s, delta)
-        corners = tube_corners(p_G, d, s, delta)
-        disk, disk_name = swept_clearance(corners, shape[:1], obstacles, CLEARANCE_ENOUGH, bounds)
-        arm, arm_name = swept_clearance(
-            corners, shape[1:], arm_obstacles, CLEARANCE_ENOUGH, arm_bounds
-        )
-        if disk < SWEEP_MARGIN or arm < -ARM_DODGE:
-            dist, name = (disk, disk_name) if disk < SWEEP_MARGIN else (arm, arm_name)
-            part = "rotor disk" if disk < SWEEP_MARGIN else "retracted arm"
-            tried.append(f"{point_words(d)}: the {part} meets {name!r} on the way ({dist:.3f} m)")
-            if dist < nearest[0]:
-                nearest = (dist, name, part)
-            continue
-        if valid < rank:
-            valid += 1
-            continue
-        return Approach(p_G.copy(), cand[k].copy(), d.copy(), s, A, b, disk, arm, tuple(tried))
+        return Approach(p_G.copy(), p_H, d.copy(), s, A, b, *swept, tuple(refusals.tried))
+    raise _no_approach(task, task_index, p_G, params, r_clear, rank, what, env, refusals)
+
+
+def _no_approach(
+    task: Task,
+    task_index: int,
+    p_G: np.ndarray,
+    params: Params,
+    r_clear: float | Margin,
+    rank: int,
+    what: str,
+    env: _Surroundings,
+    refusals: _Refusals,
+) -> PlanningError:
+    """The error ``find_approach`` raises when no direction gives the ``rank``-th way: fewer valid
+    ways than asked for, or why none is valid (``_why_none``)."""
     label = f"the {task.kind} at {point_words(task.position)} (task {task_index})"
-    if rank and valid:
-        raise PlanningError(
+    tried = refusals.tried
+    if rank and refusals.valid:
+        return PlanningError(
             "grasp",
-            f"{label} has only {valid} way(s) to {what} (asked for another)",
+            f"{label} has only {refusals.valid} way(s) to {what} (asked for another)",
             task=task_index,
             details={"tried": tried},
         )
-    obstacle = nearest[1]
-    hover = Margin.of(r_clear, "the hover clearance").describe()
-    if obstacle:
-        dist, _, part = nearest
-        if part == "retracted arm":
-            bound = (
-                f"reaches {-dist:.3f} m into it, more than the {ARM_DODGE:.3f} m the arm can dodge"
-            )
-        elif dist < 0.0:
-            bound = f"overlaps it by {-dist:.3f} m, where it must keep {SWEEP_MARGIN:.3f} m clear"
-        else:
-            bound = f"keeps only {dist:.3f} m of the {SWEEP_MARGIN:.3f} m it must"
-        why = (
-            f"the robot's real shape (rotor disk and arm) meets obstacle {obstacle!r} "
-            f"from every direction "
-            f"before the flying sphere is clear (at best the swept {part} {bound})"
-        )
-    elif best_hover[1] is not None:
-        obstacle = best_hover[2]
-        why = (
-            f"no point within {params.hover_distance_max:.2f} m of the base position "
-            f"{point_words(p_G)} in any direction "
-            f"leaves the flying sphere clear: the clearest, {point_words(best_hover[1])}, "
-            f"is {best_hover[0]:.3f} m from "
-            f"obstacle {obstacle!r}, short of {hover} by {need - best_hover[0]:.3f} m"
-        )
-    else:
-        why = (
-            f"no point within {params.hover_distance_max:.2f} m of the base position "
-            f"{point_words(p_G)} in any direction "
-            f"lies in the room {point_words(lo - params.r_S)} .. {point_words(hi + params.r_S)} "
-            f"at least r_S "
-            f"{params.r_S:.3f} m from its walls"
-        )
-    raise PlanningError(
+    obstacle, why = _why_none(p_G, params, r_clear, env, refusals)
+    return PlanningError(
         "grasp",
         f"no way to {what} {label}: {why} ({len(tried)} directions tried)",
         obstacle=obstacle,
@@ -404,6 +468,53 @@ def find_approach(
         point=tuple(float(x) for x in p_G),
         details={"tried": tried},
     )
+
+
+def _why_none(
+    p_G: np.ndarray,
+    params: Params,
+    r_clear: float | Margin,
+    env: _Surroundings,
+    refusals: _Refusals,
+) -> tuple[str | None, str]:
+    """The obstacle to name and why no direction is valid, best reason first: the swept shape met
+    an obstacle (the nearest meeting and by how much); no hover point is clear of ``r_clear`` [m]
+    (the clearest and its shortfall); no point along any direction lies in the room at all."""
+    obstacle = refusals.nearest[1]
+    if obstacle:
+        dist, _, part = refusals.nearest
+        return obstacle, (
+            f"the robot's real shape (rotor disk and arm) meets obstacle {obstacle!r} "
+            f"from every direction "
+            f"before the flying sphere is clear "
+            f"(at best the swept {part} {_swept_bound(dist, part)})"
+        )
+    clearest, point, name = refusals.best_hover
+    if point is not None:
+        hover = Margin.of(r_clear, "the hover clearance").describe()
+        return name, (
+            f"no point within {params.hover_distance_max:.2f} m of the base position "
+            f"{point_words(p_G)} in any direction "
+            f"leaves the flying sphere clear: the clearest, {point_words(point)}, "
+            f"is {clearest:.3f} m from "
+            f"obstacle {name!r}, short of {hover} by {float(r_clear) - clearest:.3f} m"
+        )
+    return obstacle, (
+        f"no point within {params.hover_distance_max:.2f} m of the base position "
+        f"{point_words(p_G)} in any direction "
+        f"lies in the room {point_words(env.lo - params.r_S)} .. "
+        f"{point_words(env.hi + params.r_S)} at least r_S "
+        f"{params.r_S:.3f} m from its walls"
+    )
+
+
+def _swept_bound(dist: float, part: str) -> str:
+    """How far [m] the swept ``part`` that came nearest is from what it must keep."""
+    if part == "retracted arm":
+        return f"reaches {-dist:.3f} m into it, more than the {ARM_DODGE:.3f} m the arm can dodge"
+    if dist < 0.0:
+        return f"overlaps it by {-dist:.3f} m, where it must keep {SWEEP_MARGIN:.3f} m clear"
+    return f"keeps only {dist:.3f} m of the {SWEEP_MARGIN:.3f} m it must"
 
 
 def base_grasp_position(

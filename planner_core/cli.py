@@ -19,8 +19,11 @@ from .errors import EXIT_FAILED, EXIT_INVALID, EXIT_OK, AerialPnPError, OutputEr
 from .output import TERMINATED_EXIT, Terminated
 
 if TYPE_CHECKING:
-    from .plan import Plan
+    from .plan import Manipulation, Plan, Verification
     from .suite import SuiteOutcome
+
+    Subcommands = argparse._SubParsersAction[argparse.ArgumentParser]
+    """What ``add_subparsers`` returns: each ``_<command>_parser`` adds its command to it."""
 
 SCENES_DIR = bundled_scenes_dir()
 PAPER_SCENES = ("collision_avoidance", "aerial_retrieval", "aerial_transport")
@@ -102,11 +105,28 @@ def cmd_workspace(args: argparse.Namespace) -> int:
     return EXIT_OK if ws.verified else EXIT_FAILED
 
 
+def _workspace_parser(sub: Subcommands) -> None:
+    """``aerial-pnp workspace``."""
+    w = sub.add_parser("workspace", help="compute and verify the Delta arm's revised workspace")
+    w.add_argument(
+        "--arm", help="arm dimensions as JSON (see docs/delta-arm.md); default: the built-in arm"
+    )
+    w.add_argument("--tilt-deg", type=float, default=8.0, help="roll/pitch bound [deg] (default 8)")
+    w.add_argument("--json", action="store_true", help="print JSON")
+    w.set_defaults(func=cmd_workspace)
+
+
 def cmd_schema(args: argparse.Namespace) -> int:
     from .scene import scene_json_schema
 
     print(json.dumps(scene_json_schema(), indent=2))
     return EXIT_OK
+
+
+def _schema_parser(sub: Subcommands) -> None:
+    """``aerial-pnp schema``."""
+    s = sub.add_parser("schema", help="print the scene file's JSON Schema")
+    s.set_defaults(func=cmd_schema)
 
 
 def cmd_check(args: argparse.Namespace) -> int:
@@ -118,6 +138,13 @@ def cmd_check(args: argparse.Namespace) -> int:
         f"{scene.grid_cells():,} grid cells)"
     )
     return EXIT_OK
+
+
+def _check_parser(sub: Subcommands) -> None:
+    """``aerial-pnp check``."""
+    c = sub.add_parser("check", help="validate a scene file (exit 0 valid, 2 invalid)")
+    c.add_argument("scene")
+    c.set_defaults(func=cmd_check)
 
 
 def _summary(plan: Plan) -> str:
@@ -139,50 +166,56 @@ def _summary(plan: Plan) -> str:
             f"ratio {q['bound_ratio']:.2f}"
         )
     for m in plan.manipulations:
-        state = {
-            True: "collision-free",
-            False: f"COLLIDES over {m.collision_length_m:.3f} m with "
-            + ", ".join(m.colliding_obstacles),
-            None: "not planned",
-        }[m.collision_free]
-        lines.append(
-            f"  task {m.index} {m.kind} at [{', '.join(f'{x:.2f}' for x in m.position)}]: "
-            f"t_B {m.t_B:.2f} s, t_G {m.t_G:.2f} s, {m.collision_iterations} collision iterations, "
-            f"{state}"
-        )
-        for st in m.collision_stretches:
-            lines.append(
-                f"    collision stretch: {st['length_m']:.3f} m against {st['obstacle']!r} "
-                f"from t = {st['t_start']:.2f} s to {st['t_end']:.2f} s"
-            )
-        if m.approach_direction is not None:
-            bc = m.base_choice
-            lines.append(
-                f"    near the task (real shape) from t = {m.t_approach:.2f} s "
-                f"to {m.t_depart:.2f} s; "
-                f"approach from [{', '.join(f'{x:.2f}' for x in m.approach_direction)}], "
-                f"base at [{', '.join(f'{x:.2f}' for x in m.base_position)}]; "
-                f"base choice: {bc.get('reason', 'default')}"
-            )
+        lines.extend(_manipulation_lines(m))
     if plan.verification is not None:
-        v = plan.verification
-        bad = [k for k, c in v["checks"].items() if not c["ok"]]
-        by = v.get("min_clearance_by_phase") or {}
-        phases = ", ".join(
-            f"{k.replace('_', ' ')} {c:.3f} m" for k, c in by.items() if c is not None
-        )
-        clear = (
-            "no obstacles"
-            if v.get("min_clearance_m") is None
-            else (
-                f"min clearance {v['min_clearance_m']:.3f} m" + (f" ({phases})" if phases else "")
-            )
-        )
-        lines.append(
-            f"  verifier: {'all checks pass' if v['ok'] else 'FAILED ' + ', '.join(bad)}; {clear}"
-        )
+        lines.append(_verifier_line(plan.verification))
     lines.append("  timings [ms]: " + ", ".join(f"{k} {v:.1f}" for k, v in plan.timings_ms.items()))
     return "\n".join(lines)
+
+
+def _manipulation_lines(m: Manipulation) -> list[str]:
+    """A task's lines of the summary: its timing [s] and collision state, each collision stretch
+    the plan leaves, and the near-task window with the approach and the base choice."""
+    state = {
+        True: "collision-free",
+        False: f"COLLIDES over {m.collision_length_m:.3f} m with "
+        + ", ".join(m.colliding_obstacles),
+        None: "not planned",
+    }[m.collision_free]
+    lines = [
+        f"  task {m.index} {m.kind} at [{', '.join(f'{x:.2f}' for x in m.position)}]: "
+        f"t_B {m.t_B:.2f} s, t_G {m.t_G:.2f} s, {m.collision_iterations} collision iterations, "
+        f"{state}"
+    ]
+    for st in m.collision_stretches:
+        lines.append(
+            f"    collision stretch: {st['length_m']:.3f} m against {st['obstacle']!r} "
+            f"from t = {st['t_start']:.2f} s to {st['t_end']:.2f} s"
+        )
+    if m.approach_direction is not None:
+        bc = m.base_choice
+        lines.append(
+            f"    near the task (real shape) from t = {m.t_approach:.2f} s "
+            f"to {m.t_depart:.2f} s; "
+            f"approach from [{', '.join(f'{x:.2f}' for x in m.approach_direction)}], "
+            f"base at [{', '.join(f'{x:.2f}' for x in m.base_position)}]; "
+            f"base choice: {bc.get('reason', 'default')}"
+        )
+    return lines
+
+
+def _verifier_line(v: Verification) -> str:
+    """The summary's line of the verifier's report: the checks that fail, and the smallest
+    clearance [m] overall and by phase."""
+    bad = [k for k, c in v["checks"].items() if not c["ok"]]
+    by = v.get("min_clearance_by_phase") or {}
+    phases = ", ".join(f"{k.replace('_', ' ')} {c:.3f} m" for k, c in by.items() if c is not None)
+    clear = (
+        "no obstacles"
+        if v.get("min_clearance_m") is None
+        else (f"min clearance {v['min_clearance_m']:.3f} m" + (f" ({phases})" if phases else ""))
+    )
+    return f"  verifier: {'all checks pass' if v['ok'] else 'FAILED ' + ', '.join(bad)}; {clear}"
 
 
 def _write_output(option: str, out: str, data: str | bytes) -> None:
@@ -253,6 +286,31 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return EXIT_OK if p.ok else EXIT_FAILED
 
 
+def _plan_parser(sub: Subcommands) -> None:
+    """``aerial-pnp plan``."""
+    pl = sub.add_parser(
+        "plan", help="plan a scene (exit 0 planned, 2 invalid input, 3 planning failed)"
+    )
+    pl.add_argument("scene")
+    pl.add_argument(
+        "--out",
+        help="write the plan as JSON (aerial-pnp/plan@1, docs/plan-format.md); '-': to "
+        "standard output (the summary then goes to standard error)",
+    )
+    pl.add_argument(
+        "--no-avoidance",
+        action="store_true",
+        help="one EE QP without the collision loop; report the collision it leaves",
+    )
+    pl.add_argument(
+        "--no-base-helps",
+        action="store_true",
+        help="leave the base at p_Bf with the first valid approach and the task's yaw, even when "
+        "the arm alone cannot clear an obstacle (the paper's limit)",
+    )
+    pl.set_defaults(func=cmd_plan)
+
+
 def _bench_entry(runs: list[Plan]) -> dict[str, Any]:
     """The report of one scene's warm runs: median stage timings and the last run's figures."""
     import statistics
@@ -314,6 +372,17 @@ def cmd_bench(args: argparse.Namespace) -> int:
                 + f"; {r['collision_iterations']} collision iterations"
             )
     return EXIT_OK
+
+
+def _bench_parser(sub: Subcommands) -> None:
+    """``aerial-pnp bench``."""
+    b = sub.add_parser(
+        "bench", help="median stage timings over warm runs (default: the paper scenes)"
+    )
+    b.add_argument("scenes", nargs="*")
+    b.add_argument("--runs", type=int, default=20)
+    b.add_argument("--json", action="store_true")
+    b.set_defaults(func=cmd_bench)
 
 
 def _export_outputs(args: argparse.Namespace) -> tuple[str | None, str | None]:
@@ -380,6 +449,38 @@ def cmd_export(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _export_parser(sub: Subcommands) -> None:
+    """``aerial-pnp export``; ``usage_error``: its parser's ``error``, for the checks of the
+    outputs that argparse cannot make (``_export_outputs``)."""
+    e = sub.add_parser(
+        "export",
+        help="export a plan file: a 100 Hz CSV table for a flight stack, an MCAP file "
+        "for a log viewer (Foxglove)",
+    )
+    e.add_argument("plan")
+    e.add_argument("--csv", metavar="FILE", help="the CSV file to write; '-': standard output")
+    e.add_argument(
+        "--mcap",
+        metavar="FILE",
+        help="the MCAP file to write: poses over time, paths, obstacles and "
+        "corridor as Foxglove messages (docs/plan-format.md); '-': standard output "
+        "(not a terminal)",
+    )
+    e.add_argument(
+        "--frame",
+        choices=("enu", "ned"),
+        default=None,
+        help="of the CSV: enu (default): the world frame as it is, z up (x east, y north); "
+        "ned: x north, y east, z down, yaw from north clockwise (PX4)",
+    )
+    e.add_argument(
+        "--comment",
+        action="store_true",
+        help="begin the CSV with '#' lines stating the frame, the units and the codes",
+    )
+    e.set_defaults(func=cmd_export, usage_error=e.error)
+
+
 def cmd_verify(args: argparse.Namespace) -> int:
     from .scene import load_scene
     from .verify import CHECK_UNITS, verify_plan_file
@@ -408,6 +509,19 @@ def cmd_verify(args: argparse.Namespace) -> int:
         at = "" if c["at_t"] is None else f" at t = {c['at_t']:.3f} s"
         print(f"  {name}: worst {worst}{at}: {c['detail']}")
     return EXIT_FAILED
+
+
+def _verify_parser(sub: Subcommands) -> None:
+    """``aerial-pnp verify``."""
+    v = sub.add_parser(
+        "verify", help="verify a plan file on its own (exit 0 verified, 2 unreadable, 3 rejected)"
+    )
+    v.add_argument("plan")
+    v.add_argument(
+        "--scene", help="verify against this scene file instead of the one the plan embeds"
+    )
+    v.add_argument("--json", action="store_true", help="print the verifier's report as JSON")
+    v.set_defaults(func=cmd_verify)
 
 
 def _suite_text(outcome: SuiteOutcome) -> str:
@@ -495,39 +609,41 @@ def _dask_logging(args: argparse.Namespace) -> None:
         logging.getLogger(name).setLevel(level)
 
 
-def _suite_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """``aerial-pnp suite``: bad options are one line on standard error and exit 2."""
-    from .suite import ABLATIONS, MAX_SCENES, NO_SWITCH, parse_ablations, parse_sweep
+def _typed(
+    kind: Callable[[str], float], lo: float | None = None, hi: float | None = None
+) -> Callable[[str], float]:
+    """An argparse ``type``: ``kind`` (``int`` or ``float``) of the text, within ``lo`` to ``hi``
+    (NaN never is), else an ``ArgumentTypeError`` saying which."""
+
+    def parse(text: str) -> float:
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not {'an integer' if kind is int else 'a number'}"
+            )
+        if v != v or (lo is not None and v < lo) or (hi is not None and v > hi):
+            raise argparse.ArgumentTypeError(f"{text} is not within {lo} to {hi}")
+        return v
+
+    return parse
+
+
+def _from_suite(fn: Callable[[str], object]) -> Callable[[str], object]:
+    """An argparse ``type`` of a parser of ``suite.py``: its ``SuiteError`` as argparse's error."""
     from .suite_journal import SuiteError
 
-    def typed(
-        kind: Callable[[str], float],
-        lo: float | None = None,
-        hi: float | None = None,
-        what: str = "value",
-    ) -> Callable[[str], float]:
-        def parse(text: str) -> float:
-            try:
-                v = kind(text)
-            except ValueError:
-                raise argparse.ArgumentTypeError(
-                    f"{text!r} is not {'an integer' if kind is int else 'a number'}"
-                )
-            if v != v or (lo is not None and v < lo) or (hi is not None and v > hi):
-                raise argparse.ArgumentTypeError(f"{text} is not within {lo} to {hi}")
-            return v
+    def parse(text: str) -> object:
+        try:
+            return fn(text)
+        except SuiteError as e:
+            raise argparse.ArgumentTypeError(e.problem)
 
-        return parse
+    return parse
 
-    def from_suite(fn: Callable[[str], object]) -> Callable[[str], object]:
-        def parse(text: str) -> object:
-            try:
-                return fn(text)
-            except SuiteError as e:
-                raise argparse.ArgumentTypeError(e.problem)
 
-        return parse
-
+def _suite_parser(sub: Subcommands) -> None:
+    """``aerial-pnp suite``: bad options are one line on standard error and exit 2."""
     su = sub.add_parser(
         "suite",
         help="plan many generated scenes (and scene files), verify each, report the figures",
@@ -537,6 +653,18 @@ def _suite_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> N
         "Exit 0 done, 2 bad input, 3 when records could not be computed on the cluster (rerun to "
         "retry them). See docs/suite.md.",
     )
+    _suite_inputs(su)
+    _suite_variants(su)
+    _suite_cluster(su)
+    _suite_generator(su)
+    su.set_defaults(func=cmd_suite)
+    _one_line_errors(su)
+
+
+def _suite_inputs(su: argparse.ArgumentParser) -> None:
+    """What the suite plans and where it writes: scene files, ``--n``, ``--seed``, ``--out``."""
+    from .suite import MAX_SCENES
+
     su.add_argument(
         "scenes",
         nargs="*",
@@ -544,17 +672,24 @@ def _suite_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> N
         help="scene files (or bundled scene names) to plan too",
     )
     su.add_argument(
-        "--n", type=typed(int, 0, MAX_SCENES), default=0, help="generated scenes (default 0)"
+        "--n", type=_typed(int, 0, MAX_SCENES), default=0, help="generated scenes (default 0)"
     )
     su.add_argument(
-        "--seed", type=typed(int, 0, 2**63 - 1), default=0, help="generator seed (default 0)"
+        "--seed", type=_typed(int, 0, 2**63 - 1), default=0, help="generator seed (default 0)"
     )
     su.add_argument(
         "--out", required=True, metavar="DIR", help="output folder (made if its parent exists)"
     )
+
+
+def _suite_variants(su: argparse.ArgumentParser) -> None:
+    """The configurations every scene is planned in besides the default: ``--ablate``,
+    ``--sweep``."""
+    from .suite import ABLATIONS, NO_SWITCH, parse_ablations, parse_sweep
+
     su.add_argument(
         "--ablate",
-        type=from_suite(parse_ablations),
+        type=_from_suite(parse_ablations),
         default=(),
         metavar="LIST",
         help=f"also plan every scene without: {', '.join(ABLATIONS)} (comma-separated). "
@@ -562,17 +697,22 @@ def _suite_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> N
     )
     su.add_argument(
         "--sweep",
-        type=from_suite(parse_sweep),
+        type=_from_suite(parse_sweep),
         action="append",
         default=[],
         metavar="NAME=V1,V2",
         help="plan every scene at each value of planner parameter NAME (repeatable: the cartesian "
         "product), a params override checked against planner_core/params.py before any work",
     )
+
+
+def _suite_cluster(su: argparse.ArgumentParser) -> None:
+    """Where the suite plans, one or the other: ``--workers`` (a local Dask cluster) or
+    ``--scheduler`` (an existing one); neither: in this process."""
     where = su.add_mutually_exclusive_group()
     where.add_argument(
         "--workers",
-        type=typed(int, 1, 256),
+        type=_typed(int, 1, 256),
         default=None,
         help="plan on a local Dask cluster of this many processes (127.0.0.1 only), started and "
         "stopped here",
@@ -583,25 +723,34 @@ def _suite_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> N
         default=None,
         help="plan on the existing Dask cluster at this scheduler address",
     )
+
+
+def _suite_generator(su: argparse.ArgumentParser) -> None:
+    """The generated scenes' knobs: ``--density``, ``--room`` [m], ``--max-tasks``."""
     su.add_argument(
         "--density",
-        type=typed(float, 0.0, 1.0),
+        type=_typed(float, 0.0, 1.0),
         default=None,
         help="clutter density of every generated scene, 0 to 1 (default: drawn per scene)",
     )
     su.add_argument(
         "--room",
-        type=typed(float, 4.0, 20.0),
+        type=_typed(float, 4.0, 20.0),
         default=None,
         help="room width along x and y [m], 4 to 20 (default: drawn per scene from 5 to 8)",
     )
     su.add_argument(
         "--max-tasks",
-        type=typed(int, 1, 4),
+        type=_typed(int, 1, 4),
         default=4,
         help="most tasks per generated scene, 1 to 4",
     )
-    su.set_defaults(func=cmd_suite)
+
+
+def _one_line_errors(su: argparse.ArgumentParser) -> None:
+    """Every usage error of ``su``, an unknown option too, as one line on standard error and exit
+    2 (argparse's own would print the usage first, and leave unknown options to the main
+    parser)."""
 
     def one_line(message: str) -> NoReturn:
         _err(f"suite: {message} (see aerial-pnp suite --help)")
@@ -648,105 +797,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return EXIT_OK if ok else EXIT_FAILED
 
 
-def build_parser(
-    extra: Callable[[argparse._SubParsersAction[argparse.ArgumentParser]], None] | None = None,
-) -> argparse.ArgumentParser:
-    """The parser of the planning commands; ``extra(sub)`` may add more subcommands (the studio's
-    front end adds ``studio`` and ``screenshot``: this package never imports it)."""
-    p = argparse.ArgumentParser(
-        prog="aerial-pnp", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    p.add_argument("--version", action="version", version=f"aerial-pnp {__version__}")
-    _add_verbosity(p, None)
-    sub = p.add_subparsers(dest="command", required=True)
-    if extra is not None:
-        extra(sub)
-
-    w = sub.add_parser("workspace", help="compute and verify the Delta arm's revised workspace")
-    w.add_argument(
-        "--arm", help="arm dimensions as JSON (see docs/delta-arm.md); default: the built-in arm"
-    )
-    w.add_argument("--tilt-deg", type=float, default=8.0, help="roll/pitch bound [deg] (default 8)")
-    w.add_argument("--json", action="store_true", help="print JSON")
-    w.set_defaults(func=cmd_workspace)
-
-    s = sub.add_parser("schema", help="print the scene file's JSON Schema")
-    s.set_defaults(func=cmd_schema)
-
-    c = sub.add_parser("check", help="validate a scene file (exit 0 valid, 2 invalid)")
-    c.add_argument("scene")
-    c.set_defaults(func=cmd_check)
-
-    pl = sub.add_parser(
-        "plan", help="plan a scene (exit 0 planned, 2 invalid input, 3 planning failed)"
-    )
-    pl.add_argument("scene")
-    pl.add_argument(
-        "--out",
-        help="write the plan as JSON (aerial-pnp/plan@1, docs/plan-format.md); '-': to "
-        "standard output (the summary then goes to standard error)",
-    )
-    pl.add_argument(
-        "--no-avoidance",
-        action="store_true",
-        help="one EE QP without the collision loop; report the collision it leaves",
-    )
-    pl.add_argument(
-        "--no-base-helps",
-        action="store_true",
-        help="leave the base at p_Bf with the first valid approach and the task's yaw, even when "
-        "the arm alone cannot clear an obstacle (the paper's limit)",
-    )
-    pl.set_defaults(func=cmd_plan)
-
-    b = sub.add_parser(
-        "bench", help="median stage timings over warm runs (default: the paper scenes)"
-    )
-    b.add_argument("scenes", nargs="*")
-    b.add_argument("--runs", type=int, default=20)
-    b.add_argument("--json", action="store_true")
-    b.set_defaults(func=cmd_bench)
-
-    e = sub.add_parser(
-        "export",
-        help="export a plan file: a 100 Hz CSV table for a flight stack, an MCAP file "
-        "for a log viewer (Foxglove)",
-    )
-    e.add_argument("plan")
-    e.add_argument("--csv", metavar="FILE", help="the CSV file to write; '-': standard output")
-    e.add_argument(
-        "--mcap",
-        metavar="FILE",
-        help="the MCAP file to write: poses over time, paths, obstacles and "
-        "corridor as Foxglove messages (docs/plan-format.md); '-': standard output "
-        "(not a terminal)",
-    )
-    e.add_argument(
-        "--frame",
-        choices=("enu", "ned"),
-        default=None,
-        help="of the CSV: enu (default): the world frame as it is, z up (x east, y north); "
-        "ned: x north, y east, z down, yaw from north clockwise (PX4)",
-    )
-    e.add_argument(
-        "--comment",
-        action="store_true",
-        help="begin the CSV with '#' lines stating the frame, the units and the codes",
-    )
-    e.set_defaults(func=cmd_export, usage_error=e.error)
-
-    v = sub.add_parser(
-        "verify", help="verify a plan file on its own (exit 0 verified, 2 unreadable, 3 rejected)"
-    )
-    v.add_argument("plan")
-    v.add_argument(
-        "--scene", help="verify against this scene file instead of the one the plan embeds"
-    )
-    v.add_argument("--json", action="store_true", help="print the verifier's report as JSON")
-    v.set_defaults(func=cmd_verify)
-
-    _suite_parser(sub)
-
+def _reproduce_parser(sub: Subcommands) -> None:
+    """``aerial-pnp reproduce``."""
     r = sub.add_parser(
         "reproduce",
         help="plan the paper's examples and write our figures next to the paper's "
@@ -764,6 +816,34 @@ def build_parser(
         "--runs", type=int, default=9, help="warm timed runs per example (default 9; medians)"
     )
     r.set_defaults(func=cmd_reproduce)
+
+
+def build_parser(
+    extra: Callable[[argparse._SubParsersAction[argparse.ArgumentParser]], None] | None = None,
+) -> argparse.ArgumentParser:
+    """The parser of the planning commands; ``extra(sub)`` may add more subcommands (the studio's
+    front end adds ``studio`` and ``screenshot``: this package never imports it). The commands
+    are listed in this order in ``--help``: ``extra``'s first."""
+    p = argparse.ArgumentParser(
+        prog="aerial-pnp", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("--version", action="version", version=f"aerial-pnp {__version__}")
+    _add_verbosity(p, None)
+    sub = p.add_subparsers(dest="command", required=True)
+    if extra is not None:
+        extra(sub)
+    for add_command in (
+        _workspace_parser,
+        _schema_parser,
+        _check_parser,
+        _plan_parser,
+        _bench_parser,
+        _export_parser,
+        _verify_parser,
+        _suite_parser,
+        _reproduce_parser,
+    ):
+        add_command(sub)
     for command in sub.choices.values():  # ``aerial-pnp plan -v`` as well as ``aerial-pnp -v plan``
         _add_verbosity(command, argparse.SUPPRESS)
     return p
