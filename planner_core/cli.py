@@ -394,10 +394,12 @@ def _export_outputs(args: argparse.Namespace) -> tuple[str | None, str | None]:
 
     if args.csv is None and args.mcap is None:
         args.usage_error("give --csv FILE, --mcap FILE or both")
-    if args.csv is None and (args.frame is not None or args.comment):
+    if args.csv is None and (args.frame is not None or args.comment or args.no_comment):
         args.usage_error(
-            "--frame and --comment apply to --csv only (the MCAP is in the world frame, z up)"
+            "--frame and --no-comment apply to --csv only (the MCAP is in the world frame, z up)"
         )
+    if args.comment and args.no_comment:
+        args.usage_error("--comment and --no-comment: give one (the comment lines are the default)")
     if args.csv == STDOUT and args.mcap == STDOUT:
         raise OutputError(
             "--mcap", STDOUT, "--csv already writes to standard output; give a file name"
@@ -429,7 +431,9 @@ def cmd_export(args: argparse.Namespace) -> int:
         table = (
             None
             if csv is None
-            else csv_text(args.plan, frame=args.frame or "enu", comment=args.comment, plan=plan)
+            else csv_text(
+                args.plan, frame=args.frame or "enu", comment=not args.no_comment, plan=plan
+            )
         )
         if mcap is not None:
             from .mcap_export import TOPICS, mcap_bytes
@@ -474,10 +478,13 @@ def _export_parser(sub: Subcommands) -> None:
         "ned: x north, y east, z down, yaw from north clockwise (PX4)",
     )
     e.add_argument(
-        "--comment",
+        "--no-comment",
         action="store_true",
-        help="begin the CSV with '#' lines stating the frame, the units and the codes",
+        help="leave out the '#' lines the CSV begins with (its frame, units and codes): row 0 is "
+        "then the header",
     )
+    # the default since the CSV states its frame; still taken so older command lines keep working
+    e.add_argument("--comment", action="store_true", help=argparse.SUPPRESS)
     e.set_defaults(func=cmd_export, usage_error=e.error)
 
 

@@ -162,9 +162,10 @@ def header_comment(frame: str = "enu") -> str:
     )
 
 
-def table_to_csv(table: np.ndarray, frame: str = "enu", comment: bool = False) -> str:
+def table_to_csv(table: np.ndarray, frame: str = "enu", comment: bool = True) -> str:
     """The table as CSV: the header row (``COLUMNS``), then one row per tick; ``phase`` and
-    ``gripper`` as integers. ``comment``: ``header_comment(frame)`` first."""
+    ``gripper`` as integers. ``comment`` (the default): ``header_comment(frame)`` first, so the
+    file states its frame; without it, row 0 is the header."""
     buf = io.StringIO()
     if comment:
         buf.write(header_comment(frame))
@@ -195,7 +196,7 @@ def csv_text(
     plan_path: str | os.PathLike[str],
     rate_hz: float = 100.0,
     frame: str = "enu",
-    comment: bool = False,
+    comment: bool = True,
     plan: dict[str, Any] | None = None,
 ) -> tuple[str, int]:
     """A plan file's CSV table as text, and its row count; ``plan``: the file already read
@@ -210,7 +211,7 @@ def export_csv(
     csv_path: str | os.PathLike[str],
     rate_hz: float = 100.0,
     frame: str = "enu",
-    comment: bool = False,
+    comment: bool = True,
 ) -> int:
     """Read a plan file and write its CSV table atomically (``output.atomic_write_text``); returns
     the row count."""

@@ -68,7 +68,9 @@ def register(sub) -> None:
     from .screenshot import cmd_screenshot
 
     s = sub.add_parser("studio", help="serve the interactive studio in the browser (viser)")
-    s.add_argument("scene", nargs="?", help="scene file (default: scenes/aerial_transport.json)")
+    s.add_argument(
+        "scene", nargs="?", help="scene file or bundled scene name (default: aerial_transport)"
+    )
     s.add_argument(
         "--host",
         default="127.0.0.1",
@@ -87,7 +89,7 @@ def register(sub) -> None:
     s.set_defaults(func=cmd_studio)
 
     sh = sub.add_parser("screenshot", help="capture the studio page in headless Chromium")
-    sh.add_argument("scene", help="scene file")
+    sh.add_argument("scene", help="scene file or bundled scene name")
     sh.add_argument("--out", required=True, help="PNG file to write")
     sh.add_argument(
         "--edit",

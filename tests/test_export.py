@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import io
 import json
 import subprocess
 from pathlib import Path
@@ -11,7 +13,7 @@ import numpy as np
 import pytest
 from cli_run import run_cli
 
-from planner_core.cli import EXIT_INVALID, EXIT_OK
+from planner_core.cli import EXIT_INVALID, EXIT_OK, main
 from planner_core.export import COLUMNS, PHASE_CODES, table_from_plan_dict
 from planner_core.plan import PLAN_FORMAT
 
@@ -47,7 +49,7 @@ def exported(plan_file, tmp_path_factory):
 
 def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
     with path.open(encoding="utf-8", newline="") as f:
-        rows = list(csv.reader(f))
+        rows = list(csv.reader(ln for ln in f if not ln.startswith("#")))
     return rows[0], np.array(rows[1:], dtype=float)
 
 
@@ -80,9 +82,11 @@ def test_export_exits_0_and_writes_the_header(exported):
     rc, stdout, stderr, csv_path = exported
     assert rc == EXIT_OK, stderr
     assert stderr == ""
-    assert csv_path.read_text(encoding="utf-8").splitlines()[0] == HEADER
+    lines = csv_path.read_text(encoding="utf-8").splitlines()
+    assert lines[0].startswith("# aerial-pnp plan table; frame ENU: world frame z-up, x east")
+    assert lines[1].startswith("# units: s, m") and lines[2] == HEADER, "the file states its frame"
     assert ",".join(COLUMNS) == HEADER
-    n = len(csv_path.read_text(encoding="utf-8").splitlines()) - 1
+    n = len(lines) - 3
     assert stdout.strip() == f"{csv_path}: {n} rows at 100 Hz"
 
 
@@ -154,7 +158,7 @@ def test_export_synthetic_plan_file(tmp_path):
     out = tmp_path / "p.csv"
     rc, stdout, _ = _run(["export", str(plan), "--csv", str(out)])
     assert rc == EXIT_OK
-    lines = out.read_text(encoding="utf-8").splitlines()
+    lines = [ln for ln in out.read_text(encoding="utf-8").splitlines() if not ln.startswith("#")]
     assert lines[0] == HEADER
     assert [ln.split(",")[0] for ln in lines[1:]] == [f"{0.01 * k:.6f}" for k in range(11)]
     assert "11 rows" in stdout
@@ -230,7 +234,8 @@ def test_ned_swaps_x_and_y_negates_z_and_turns_the_yaw():
 def test_cli_frame_and_comment(tmp_path):
     plan = tmp_path / "p.json"
     plan.write_text(json.dumps(_synthetic_plan(0.1)), encoding="utf-8")
-    rc, stdout, stderr = _run(["export", str(plan), "--csv", "-", "--frame", "ned", "--comment"])
+    rc, stdout, stderr = _run(["export", str(plan), "--csv", "-", "--frame", "ned"])
+    stdout_ned = stdout
     assert rc == EXIT_OK and "11 rows" in stderr
     lines = stdout.splitlines()
     assert lines[0].startswith("# aerial-pnp plan table; frame NED: x north, y east, z down")
@@ -238,8 +243,14 @@ def test_cli_frame_and_comment(tmp_path):
     rows = list(csv.reader(ln for ln in lines if not ln.startswith("#")))
     assert [float(x) for x in rows[1][1:4]] == [1.0, 0.0, 0.0]  # ENU (0, 1, 0) is NED (1, 0, 0)
     assert [float(x) for x in rows[2][1:4]] == [1.01, 0.01, 0.01]  # ENU (0.01, 1.01, -0.01)
-    rc, stdout, _ = _run(["export", str(plan), "--csv", "-"])
-    assert stdout.splitlines()[0] == HEADER  # no comment unless asked: row 0 stays the header
+    rc, stdout, _ = _run(["export", str(plan), "--csv", "-", "--no-comment"])
+    assert rc == EXIT_OK and stdout.splitlines()[0] == HEADER  # asked: row 0 is the header
+    rc, old_style, _ = _run(["export", str(plan), "--csv", "-", "--frame", "ned", "--comment"])
+    assert rc == EXIT_OK and old_style == stdout_ned, "--comment (older command lines): the default"
+    err = io.StringIO()
+    with pytest.raises(SystemExit) as usage, contextlib.redirect_stderr(err):  # argparse's
+        main(["export", str(plan), "--mcap", str(tmp_path / "x.mcap"), "--no-comment"])
+    assert usage.value.code == 2 and "--no-comment apply to --csv only" in err.getvalue()
 
 
 # --------------------------------------------------------------------------- bad input

@@ -105,7 +105,9 @@ def test_server_exports_json_csv_and_html(studio):
     d = json.loads(data)
     assert d["format"] == "aerial-pnp/plan@1" and d["status"] == "ok"
     name, data = studio.export("csv")
-    rows = list(csv.reader(io.StringIO(data.decode())))
+    text = data.decode()
+    assert text.startswith("# aerial-pnp plan table; frame ENU"), "the file states its frame"
+    rows = list(csv.reader(ln for ln in io.StringIO(text) if not ln.startswith("#")))
     assert tuple(rows[0]) == tuple(COLUMNS)
     t = np.array([float(r[0]) for r in rows[1:]])
     assert np.allclose(np.diff(t), 0.01) and t[-1] >= studio.plan.duration - 1e-9
