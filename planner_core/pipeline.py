@@ -12,7 +12,7 @@ import math
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from . import corridor as corridor_mod
 from .approach import Approach, BaseChoice, base_grasp_position, find_approach, helper_choices
-from .base_trajectory import Cell, Leg, YawProfile, check_duration, solve_leg
+from .base_trajectory import Cell, Leg, LegSolution, YawProfile, check_duration, solve_leg
 from .collision import (
     LoopResult,
     ObstacleSet,
@@ -122,72 +122,123 @@ def _base_helps(scene: Scene, params: Params, first: Plan, cache: PlanCache) -> 
     choices: dict[int, BaseChoice] = {}
     result, tries = first, 0
     helped: set[int] = set()
-    while (
-        result.failure is not None
-        and result.failure.stage in _HELPABLE
-        and result.failure.task is not None
-    ):
-        k = result.failure.task
-        if k in helped or not 0 <= k < len(scene.tasks):
-            break
-        if result.failure.details.get("under_the_gripper") and scene.tasks[k].yaw_tolerance == 0.0:
-            # the gripper itself meets it at the object: no base position or approach can help
-            break
+    while (k := _task_to_help(scene, result, helped)) is not None:
+        assert result.failure is not None  # ``_task_to_help`` found a failed task
         helped.add(k)
-        verified: list[tuple[float, Plan, dict[int, BaseChoice]]] = []
-        moved_on: list[tuple[Plan, dict[int, BaseChoice]]] = []  # task k fixed, a later one fails
-        for cand in helper_choices(scene.tasks[k], params, choices.get(k, BaseChoice())):
-            trial = {**choices, k: replace(cand, reason=f"base helps: {cand.reason}")}
-            attempt = _attempt(scene, params, True, trial, cache)
-            tries += 1
-            if attempt.failure is None:
-                verified.append((_near_task_clearance(attempt), attempt, trial))
-                if len(verified) >= 3:
-                    break
-            elif attempt.failure.task is not None and attempt.failure.task != k:
-                moved_on.append((attempt, trial))
-        if verified:
-            clear, best, choices = max(verified, key=lambda c: c[0])
-            note = (
-                f"{len(verified)} of {tries} candidates verified; "
-                f"this one keeps the largest clearance near "
-                f"the task ({clear:.3f} m)"
-            )
-        elif moved_on:
-            best, choices = moved_on[0]
-            note = f"task {k} clears; another task still fails"
-        else:
-            failure = replace(
-                result.failure,
-                reason=result.failure.reason
-                + (
-                    f"; the base-helps step tried {tries} other base positions, approaches and "
-                    f"yaws: none verified"
-                ),
-                details={**result.failure.details, "base_helps_tried": tries},
-            )
-            return replace(result, status="failed", failure=failure), tries
-        mans = list(best.manipulations)
-        # An attempt that failed at an earlier task (moved_on) has no manipulation k to annotate.
-        if k < len(mans):
-            why = (
-                f"{mans[k].base_choice.get('reason', '')}, "
-                f"because with the paper's choice: {result.failure.reason}"
-            )
-            mans[k] = replace(
-                mans[k],
-                base_choice={
-                    **mans[k].base_choice,
-                    "reason": why,
-                    "note": note,
-                    "candidates_tried": tries,
-                },
-            )
-        result = replace(best, manipulations=tuple(mans))
+        trials = _try_candidates(scene, params, k, choices, cache, tries)
+        tries = trials.tries
+        if not trials.verified and not trials.moved_on:
+            return _nothing_helped(result, result.failure, tries), tries
+        best, choices, note = _best_candidate(k, trials)
+        result = _explain_choice(best, k, result.failure.reason, note, tries)
     return result, tries
 
 
+def _task_to_help(scene: Scene, result: Plan, helped: set[int]) -> int | None:
+    """The task whose failure the base-helps step takes on next, or None to stop: the plan did not
+    fail at a task of a helpable stage, that task was helped already (or is not a task), or an
+    obstacle reaches into the open gripper at the object itself while the yaw is fixed."""
+    f = result.failure
+    if f is None or f.stage not in _HELPABLE or f.task is None:
+        return None
+    k = f.task
+    if k in helped or not 0 <= k < len(scene.tasks):
+        return None
+    if f.details.get("under_the_gripper") and scene.tasks[k].yaw_tolerance == 0.0:
+        # the gripper itself meets it at the object: no base position or approach can help
+        return None
+    return k
+
+
+@dataclass(frozen=True)
+class _Trials:
+    """The base-helps candidates tried for one task (``_try_candidates``): the plans that verified
+    with their clearance near the task [m] and choices, those where the task cleared but a later
+    one failed, and the tries so far (over every task helped)."""
+
+    verified: tuple[tuple[float, Plan, dict[int, BaseChoice]], ...]
+    moved_on: tuple[tuple[Plan, dict[int, BaseChoice]], ...]  # task k fixed, a later one fails
+    tries: int
+
+
+def _try_candidates(
+    scene: Scene,
+    params: Params,
+    k: int,
+    choices: dict[int, BaseChoice],
+    cache: PlanCache,
+    tries: int,
+) -> _Trials:
+    """Plan with each of ``helper_choices`` for task ``k`` (earlier tasks keep ``choices``), until
+    three verify."""
+    verified: list[tuple[float, Plan, dict[int, BaseChoice]]] = []
+    moved_on: list[tuple[Plan, dict[int, BaseChoice]]] = []
+    for cand in helper_choices(scene.tasks[k], params, choices.get(k, BaseChoice())):
+        trial = {**choices, k: replace(cand, reason=f"base helps: {cand.reason}")}
+        attempt = _attempt(scene, params, True, trial, cache)
+        tries += 1
+        if attempt.failure is None:
+            verified.append((_near_task_clearance(attempt), attempt, trial))
+            if len(verified) >= 3:
+                break
+        elif attempt.failure.task is not None and attempt.failure.task != k:
+            moved_on.append((attempt, trial))
+    return _Trials(tuple(verified), tuple(moved_on), tries)
+
+
+def _best_candidate(k: int, trials: _Trials) -> tuple[Plan, dict[int, BaseChoice], str]:
+    """The candidate kept for task ``k``, its choices and a note why: the verified one with the
+    largest clearance near the task, else the first that moved on to a later task."""
+    if trials.verified:
+        clear, best, choices = max(trials.verified, key=lambda c: c[0])
+        note = (
+            f"{len(trials.verified)} of {trials.tries} candidates verified; "
+            f"this one keeps the largest clearance near "
+            f"the task ({clear:.3f} m)"
+        )
+        return best, choices, note
+    best, choices = trials.moved_on[0]
+    return best, choices, f"task {k} clears; another task still fails"
+
+
+def _nothing_helped(result: Plan, failure: Failure, tries: int) -> Plan:
+    """``result`` failed, its reason extended with the candidates tried in vain."""
+    failure = replace(
+        failure,
+        reason=failure.reason
+        + (
+            f"; the base-helps step tried {tries} other base positions, approaches and "
+            f"yaws: none verified"
+        ),
+        details={**failure.details, "base_helps_tried": tries},
+    )
+    return replace(result, status="failed", failure=failure)
+
+
+def _explain_choice(best: Plan, k: int, paper_reason: str, note: str, tries: int) -> Plan:
+    """``best`` with its manipulation ``k`` saying why the base moved (``paper_reason``: the failure
+    with the paper's choice), the ``note`` and the tries."""
+    mans = list(best.manipulations)
+    # An attempt that failed at an earlier task (moved_on) has no manipulation k to annotate.
+    if k < len(mans):
+        why = (
+            f"{mans[k].base_choice.get('reason', '')}, "
+            f"because with the paper's choice: {paper_reason}"
+        )
+        mans[k] = replace(
+            mans[k],
+            base_choice={
+                **mans[k].base_choice,
+                "reason": why,
+                "note": note,
+                "candidates_tried": tries,
+            },
+        )
+    return replace(best, manipulations=tuple(mans))
+
+
 def _near_task_clearance(p: Plan) -> float:
+    """The verifier's smallest clearance [m] near a task (else over the whole plan; inf if none)."""
     v: Mapping[str, Any] = p.verification or {}
     by = v.get("min_clearance_by_phase") or {}
     c = by.get("near_task", v.get("min_clearance_m"))
@@ -197,6 +248,8 @@ def _near_task_clearance(p: Plan) -> float:
 def _attempt(
     scene: Scene, params: Params, avoidance: bool, choices: dict[int, BaseChoice], cache: PlanCache
 ) -> Plan:
+    """One plan of ``scene`` with the base ``choices``: the stages (``_run``) and the first failure,
+    be it a stage's, a bug's (``_internal_failure``), the collision loop's or the verifier's."""
     timer = _Timer()
     done = _Progress()
     t_all = time.perf_counter()
@@ -205,35 +258,14 @@ def _attempt(
         _run(scene, params, timer, done, avoidance, choices, cache)
     except PlanningError as e:
         failure = e.failure
-    except (
-        Exception
-    ) as e:  # a bug must not take the studio down: report it as a failure of its stage
-        cause = e.__cause__ or e.__context__
-        if isinstance(cause, BaseException) and not isinstance(cause, Exception):
-            # Ctrl-C or a SIGTERM handler's exit that surfaced in compiled code as a SystemError: it
-            # must stop the command, not become a failed plan.
-            raise cause from None
-        stage = timer.current[-1] if timer.current and timer.current[-1] in STAGES else "verify"
-        failure = Failure(
-            stage,
-            f"internal error in stage '{stage}': {type(e).__name__}: {e} "
-            "(please report it with the scene file)",
-            details={"internal": True},
-        )
+    except Exception as e:  # a bug must not take the studio down: a failure of its stage
+        failure = _internal_failure(e, timer)
     timer.ms["total"] = (time.perf_counter() - t_all) * 1e3
     verification = done.verification
     if failure is None and done.arm is not None and done.arm.failure is not None:
         failure = done.arm.failure  # the loop's own account names the obstacle and stretch
     if failure is None and verification is not None and not verification.ok:
-        bad = verification.failed
-        details = "; ".join(f"{k}: {verification.checks[k].get('detail', '')}" for k in bad)
-        task = _failing_task(verification, done.manipulations)
-        failure = Failure(
-            "verify",
-            "the independent verifier rejected the plan: " + details,
-            task=task,
-            details={"failed_checks": bad},
-        )
+        failure = _rejection(verification, done.manipulations)
     return Plan(
         status="failed" if failure else "ok",
         failure=failure,
@@ -242,6 +274,37 @@ def _attempt(
         timings_ms=timer.ms,
         no_avoidance=not avoidance,
         **done.plan_fields(),
+    )
+
+
+def _internal_failure(e: Exception, timer: _Timer) -> Failure:
+    """A bug ``e`` as a failure of the stage it happened in (the innermost timed one; "verify" when
+    none is a planning stage). An interrupt that surfaced as ``e``'s cause is raised again."""
+    cause = e.__cause__ or e.__context__
+    if isinstance(cause, BaseException) and not isinstance(cause, Exception):
+        # Ctrl-C or a SIGTERM handler's exit that surfaced in compiled code as a SystemError: it
+        # must stop the command, not become a failed plan.
+        raise cause from None
+    stage = timer.current[-1] if timer.current and timer.current[-1] in STAGES else "verify"
+    return Failure(
+        stage,
+        f"internal error in stage '{stage}': {type(e).__name__}: {e} "
+        "(please report it with the scene file)",
+        details={"internal": True},
+    )
+
+
+def _rejection(verification: Verification, manipulations: Sequence[Manipulation]) -> Failure:
+    """The verifier's rejection as a failure: its failed checks in words, and the task whose window
+    holds the worst collision, if one does."""
+    bad = verification.failed
+    details = "; ".join(f"{k}: {verification.checks[k].get('detail', '')}" for k in bad)
+    task = _failing_task(verification, manipulations)
+    return Failure(
+        "verify",
+        "the independent verifier rejected the plan: " + details,
+        task=task,
+        details={"failed_checks": bad},
     )
 
 
@@ -359,15 +422,58 @@ def _run(
     with timer.stage("workspace"):
         done.workspace = ws = revised_workspace(params)
         w_min, w_max = np.asarray(ws.w_min, float), np.asarray(ws.w_max, float)
+    fly = _fly_margins(scene, params)
+    tasks = [f"the {t.kind} at {point_words(t.position)}" for t in scene.tasks]
+    labels = ["start", *tasks, "end"]
+    with timer.stage("grasp"):
+        done.grasps = g = _grasp_stage(scene, params, choices, w_min, w_max, fly.clearance)
+    rests = np.array([scene.start, *g.positions, scene.end], float)  # the base is at rest here
+    with timer.stage("path"):
+        # The legs' ends and the grid are kept if the search fails.
+        done.paths = sp = _search_space(scene, params, timer, g, rests, fly.r_fly)
+        done.paths = replace(sp, paths=_search_legs(sp, labels, fly.clearance, cache))
+    with timer.stage("corridor"):
+        done.leg_cells = cells = _corridor_stage(scene, params, done.paths, labels, fly, cache)
+        manip = _manipulation_polytopes(scene, g, w_min, w_max)
+    with timer.stage("base_trajectory"):
+        reach = params.reach_time(_reach_travel(w_min, w_max))
+        route = _Route(
+            scene, params, rests, done.paths.paths, cells, manip, labels, reach, g, choices
+        )
+        done.base = base = _plan_base(route, cache)
+    with timer.stage("ee_trajectory"):
+        done.arm = arm = _plan_arm(
+            scene, params, base, w_min, w_max, avoidance, list(g.blocked), cache
+        )
+    with timer.stage("samples"):
+        done.samples = samples = _samples(
+            params, base.curve, base.yaw, arm.manipulations, arm.pieces, w_min, w_max
+        )
+        done.quality = flight_quality(samples, arm.manipulations, params, scene.start, scene.end)
+    with timer.stage("verify"):
+        done.verification = _verify_stage(scene, params, w_min, w_max, samples, base, arm)
 
-    # The corridor treats the obstacles as points on their faces, ``h`` apart; any face point is
-    # within ``margin = h / sqrt(2)`` of one, so the flying sphere needs ``r_S + margin`` of
-    # clearance from the points everywhere: the A* inflation and the hover points use the same
-    # radius.
+
+@dataclass(frozen=True)
+class _FlyMargins:
+    """The clearances of the flight (``_fly_margins``): the face-point spacing ``h`` [m], the
+    ``margin = h / sqrt(2)`` [m] it costs, the radius ``r_fly = r_S + margin`` [m] the A* and the
+    hover points keep, and what the A* keeps from every box, in parts."""
+
+    h: float
+    margin: float
+    r_fly: float
+    clearance: Margin
+
+
+def _fly_margins(scene: Scene, params: Params) -> _FlyMargins:
+    """The corridor treats the obstacles as points on their faces, ``h`` apart; any face point is
+    within ``margin = h / sqrt(2)`` of one, so the flying sphere needs ``r_S + margin`` of clearance
+    from the points everywhere: the A* inflation and the hover points use the same radius."""
     h = CORRIDOR_POINT_SPACING * scene.resolution
     margin = h / np.sqrt(2.0)
     r_fly = params.r_S + margin
-    # What the A* keeps from every box, in parts, so that a failure can say why it is not r_S.
+    # In parts, so that a failure can say why it is not r_S.
     clearance = Margin(
         (
             ("the robot's sphere r_S", params.r_S),
@@ -375,68 +481,53 @@ def _run(
             ("the corridor overlap radius", params.corridor_overlap_radius),
         )
     )
-    tasks = [f"the {t.kind} at {point_words(t.position)}" for t in scene.tasks]
-    labels = ["start", *tasks, "end"]
-    with timer.stage("grasp"):
-        done.grasps = g = _grasp_stage(scene, params, choices, w_min, w_max, clearance)
-    rests = np.array([scene.start, *g.positions, scene.end], float)  # the base is at rest here
-    with timer.stage("path"):
-        done.paths = _search_space(
-            scene, params, timer, g, rests, r_fly
-        )  # kept if the search fails
-        done.paths = replace(done.paths, paths=_search_legs(done.paths, labels, clearance, cache))
-    with timer.stage("corridor"):
-        done.leg_cells = _corridor_stage(scene, params, done.paths, labels, h, margin, cache)
-        manip = [
-            corridor_mod.manipulation_polytope(np.asarray(t.position), g.yaws[i], w_min, w_max)
-            for i, t in enumerate(scene.tasks)
-        ]
-    with timer.stage("base_trajectory"):
-        # The arm travels from its top point to the workspace centre relative to the base, and the
-        # base comes in while it does: the EE's travel in the world is about the sum.
-        travel = (
-            float(np.linalg.norm(top_point(w_min, w_max) - 0.5 * (w_min + w_max)))
-            + REACH_BASE_TRAVEL
-        )
-        done.base = base = _plan_base(
+    return _FlyMargins(h, margin, r_fly, clearance)
+
+
+def _manipulation_polytopes(
+    scene: Scene, g: _Grasps, w_min: NDArray[np.float64], w_max: NDArray[np.float64]
+) -> list[Polytope]:
+    """Per task, the base positions [m] from which the EE reaches the object at the task's yaw
+    (``corridor.manipulation_polytope``): the base holds inside it during the grip."""
+    return [
+        corridor_mod.manipulation_polytope(np.asarray(t.position), g.yaws[i], w_min, w_max)
+        for i, t in enumerate(scene.tasks)
+    ]
+
+
+def _reach_travel(w_min: NDArray[np.float64], w_max: NDArray[np.float64]) -> float:
+    """The EE's travel in the world over a reach [m]: the arm travels from its top point to the
+    workspace centre relative to the base, and the base comes in while it does (about the sum)."""
+    return (
+        float(np.linalg.norm(top_point(w_min, w_max) - 0.5 * (w_min + w_max))) + REACH_BASE_TRAVEL
+    )
+
+
+def _verify_stage(
+    scene: Scene,
+    params: Params,
+    w_min: NDArray[np.float64],
+    w_max: NDArray[np.float64],
+    samples: Samples,
+    base: _Base,
+    arm: _Arm,
+) -> Verification:
+    """The independent verifier (``verify.verify``) on the samples, the manipulations, the corridor
+    spans and the base curve."""
+    from .verify import verify
+
+    return Verification(
+        verify(
             scene,
             params,
-            rests,
-            done.paths.paths,
-            done.leg_cells,
-            manip,
-            labels,
-            params.reach_time(travel),
-            g,
-            choices,
-            cache,
+            w_min,
+            w_max,
+            samples,
+            arm.manipulations,
+            base.spans,
+            base_trajectory=base.curve,
         )
-    with timer.stage("ee_trajectory"):
-        done.arm = arm = _plan_arm(
-            scene, params, base, w_min, w_max, avoidance, list(g.blocked), cache
-        )
-    with timer.stage("samples"):
-        done.samples = _samples(
-            params, base.curve, base.yaw, arm.manipulations, arm.pieces, w_min, w_max
-        )
-        done.quality = flight_quality(
-            done.samples, arm.manipulations, params, scene.start, scene.end
-        )
-    with timer.stage("verify"):
-        from .verify import verify
-
-        done.verification = Verification(
-            verify(
-                scene,
-                params,
-                w_min,
-                w_max,
-                done.samples,
-                arm.manipulations,
-                base.spans,
-                base_trajectory=base.curve,
-            )
-        )
+    )
 
 
 def _grasp_stage(
@@ -467,43 +558,48 @@ def _grasp_stage(
     for i in range(len(scene.tasks)):
         blocked.append(check_grasp_clearance(scene, i, grasp[i], params, yaws[i]))
         rank = choices.get(i, BaseChoice()).direction_rank
-        ins.append(
-            find_approach(
-                scene,
-                i,
-                grasp[i],
-                yaws[i],
-                rests[i],
-                p_top,
-                params,
-                r_hover,
-                rank,
-                "approach",
-                blocked[i],
-            )
-        )
+        way = _GraspPose(i, grasp[i], yaws[i], p_top, r_hover, blocked[i])
+        ins.append(_way(scene, params, way, rests[i], rank, "approach"))
         # Coming from and going to the same place (start == end, say): the same way out.
         same = rank == 0 and np.allclose(
             rests[i + 2][:2] - grasp[i][:2], rests[i][:2] - grasp[i][:2]
         )
-        outs.append(
-            ins[i]
-            if same
-            else find_approach(
-                scene,
-                i,
-                grasp[i],
-                yaws[i],
-                rests[i + 2],
-                p_top,
-                params,
-                r_hover,
-                0,
-                "leave",
-                blocked[i],
-            )
-        )
+        outs.append(ins[i] if same else _way(scene, params, way, rests[i + 2], 0, "leave"))
     return _Grasps(tuple(yaws), tuple(grasp), tuple(blocked), tuple(ins), tuple(outs))
+
+
+@dataclass(frozen=True)
+class _GraspPose:
+    """Task ``index``'s grasp pose as ``_way`` reads it: the base grasp position [m], the yaw [rad],
+    the EE's top point in the body frame [m], the hover points' clearance and the obstacles the
+    arm's shape meets there."""
+
+    index: int
+    position: NDArray[np.float64]
+    yaw: float
+    p_top: NDArray[np.float64]
+    r_hover: Margin
+    blocked: tuple[str, ...]
+
+
+def _way(
+    scene: Scene, params: Params, pose: _GraspPose, rest: NDArray[np.float64], rank: int, what: str
+) -> Approach:
+    """The straight way into (``what == "approach"``, from ``rest``) or out of (``"leave"``, towards
+    ``rest``) the grasp pose, the ``rank``-th clear direction (``approach.find_approach``)."""
+    return find_approach(
+        scene,
+        pose.index,
+        pose.position,
+        pose.yaw,
+        rest,
+        pose.p_top,
+        params,
+        pose.r_hover,
+        rank,
+        what,
+        pose.blocked,
+    )
 
 
 def _search_space(
@@ -554,46 +650,18 @@ def _corridor_stage(
     params: Params,
     pa: _Paths,
     labels: list[str],
-    h: float,
-    margin: float,
+    fly: _FlyMargins,
     cache: PlanCache,
 ) -> tuple[list[CorridorCell], ...]:
     """The corridor cells of every leg (``corridor.decompose``); a cell too thin for the robot's
     sphere fails the stage, naming the leg and the place."""
-    obstacle_points = pa.grid.surface_points(h)
-    owners = pa.grid.surface_point_owners(h)  # so that a failure can name the obstacles
-    points_key = digest(obstacle_points, owners, pa.grid.obstacle_names)
+    faces = _face_points(pa.grid, fly.h)
     leg_cells: list[list[CorridorCell]] = []
     for li, path in enumerate(pa.paths):
         if len(path) < 2 or np.linalg.norm(path[-1] - path[0]) < 1e-9:
             leg_cells.append([])
             continue
-        # decompose() adds sqrt(3)/2 * voxel to the radius: pass the voxel that makes it ``margin``.
-        voxel = 2.0 * margin / np.sqrt(3.0)
-        # Any: the room's bounds are tuples, which corridor.decompose takes though its annotation
-        # says np.ndarray
-        args: tuple[Any, ...] = (
-            path,
-            obstacle_points,
-            scene.bounds.min,
-            scene.bounds.max,
-            params.r_S,
-            voxel,
-        )
-        kw: dict[str, Any] = {
-            "local_box": params.corridor_local_box,
-            "overlap_radius": params.corridor_overlap_radius,
-            "point_owner": owners,
-            "obstacle_names": tuple(pa.grid.obstacle_names),
-        }
-        key = digest(
-            "corridor",
-            path,
-            points_key,
-            *args[2:],
-            {k: v for k, v in kw.items() if k not in ("point_owner", "obstacle_names")},
-        )
-        cells = cache.get("corridor", key, lambda: corridor_mod.decompose(*args, **kw))
+        cells = _leg_corridor(scene, params, path, faces, fly.margin, cache)
         for c in cells:
             if c.deficit > 1e-9:
                 raise PlanningError(
@@ -604,6 +672,64 @@ def _corridor_stage(
                 )
         leg_cells.append(cells)
     return tuple(leg_cells)
+
+
+@dataclass(frozen=True)
+class _FacePoints:
+    """The obstacles as the corridor sees them: points on their faces ``h`` apart [m], the box each
+    belongs to (so that a failure can name the obstacles), the boxes' names, and a digest of all
+    three for the corridor's cache key."""
+
+    points: np.ndarray
+    owners: np.ndarray
+    names: tuple[str, ...]
+    key: bytes
+
+
+def _face_points(grid: OccupancyGrid, h: float) -> _FacePoints:
+    """The face points of ``grid``'s obstacles, ``h`` [m] apart (``grid.surface_points``)."""
+    points = grid.surface_points(h)
+    owners = grid.surface_point_owners(h)
+    key = digest(points, owners, grid.obstacle_names)
+    return _FacePoints(points, owners, tuple(grid.obstacle_names), key)
+
+
+def _leg_corridor(
+    scene: Scene,
+    params: Params,
+    path: np.ndarray,
+    faces: _FacePoints,
+    margin: float,
+    cache: PlanCache,
+) -> list[CorridorCell]:
+    """The corridor cells around one leg's A* ``path`` (``corridor.decompose``), through the cache
+    under everything ``decompose`` reads but the owners and names (they only word a failure)."""
+    # decompose() adds sqrt(3)/2 * voxel to the radius: pass the voxel that makes it ``margin``.
+    voxel = 2.0 * margin / np.sqrt(3.0)
+    # Any: the room's bounds are tuples, which corridor.decompose takes though its annotation
+    # says np.ndarray
+    args: tuple[Any, ...] = (
+        path,
+        faces.points,
+        scene.bounds.min,
+        scene.bounds.max,
+        params.r_S,
+        voxel,
+    )
+    kw: dict[str, Any] = {
+        "local_box": params.corridor_local_box,
+        "overlap_radius": params.corridor_overlap_radius,
+        "point_owner": faces.owners,
+        "obstacle_names": faces.names,
+    }
+    key = digest(
+        "corridor",
+        path,
+        faces.key,
+        *args[2:],
+        {k: v for k, v in kw.items() if k not in ("point_owner", "obstacle_names")},
+    )
+    return cache.get("corridor", key, lambda: corridor_mod.decompose(*args, **kw))
 
 
 FIRST_WINDOW = 1.3
@@ -665,19 +791,54 @@ def _free_space(
     return free
 
 
-def _plan_base(
-    scene: Scene,
-    params: Params,
-    rests: NDArray[np.float64],
-    paths: tuple[np.ndarray, ...],
-    leg_cells: tuple[list[CorridorCell], ...],
-    manip: list[Polytope],
-    labels: list[str],
-    reach: float,
-    g: _Grasps,
-    choices: dict[int, BaseChoice],
-    cache: PlanCache,
-) -> _Base:
+@dataclass(frozen=True)
+class _Route:
+    """What the base trajectory flies through (``_plan_base``): the rests [m] (start, the base grasp
+    positions, end), each leg's A* path [m], corridor cells and label, each task's manipulation
+    polyhedron, ways in and out and base choice, and the shortest reach [s]. Leg ``li`` runs from
+    rest ``li`` to rest ``li + 1``: out of task ``li - 1``, into task ``li``."""
+
+    scene: Scene
+    params: Params
+    rests: NDArray[np.float64]
+    paths: tuple[np.ndarray, ...]
+    leg_cells: tuple[list[CorridorCell], ...]
+    manip: list[Polytope]
+    labels: list[str]
+    reach: float
+    g: _Grasps
+    choices: dict[int, BaseChoice]
+
+    def prev_task(self, li: int) -> int | None:
+        """The task leg ``li`` leaves, if any."""
+        return li - 1 if li >= 1 else None
+
+    def next_task(self, li: int) -> int | None:
+        """The task leg ``li`` flies to, if any."""
+        return li if li < len(self.scene.tasks) else None
+
+    def leg_name(self, li: int) -> str:
+        """Leg ``li`` in words (failures quote it)."""
+        return f"{self.labels[li]} -> {self.labels[li + 1]}"
+
+
+@dataclass(frozen=True)
+class _Flown:
+    """The base's flight so far, leg by leg (``_plan_base``): where it ends in time ``t`` [s] and
+    its yaw there [rad], the curve's parts, the corridor spans with their times, the manipulations
+    (their retract still open), the yaw turns ``(t0, t1, psi0, psi1)`` [s, rad], and per task the
+    time [s] the base leaves its departure tube, known once the leg after it is flown."""
+
+    t: float
+    yaw: float
+    parts: tuple[PiecewiseBezier, ...] = ()
+    spans: tuple[CorridorSpan, ...] = ()
+    manipulations: tuple[Manipulation, ...] = ()
+    yaw_pieces: tuple[tuple[float, float, float, float], ...] = ()
+    t_depart: Mapping[int, float] = field(default_factory=dict)
+
+
+def _plan_base(route: _Route, cache: PlanCache) -> _Base:
     """One QP per leg, joined by the holds at the grasps (Sec. IV, docs/deviations.md): returns the
     base curve, its yaw profile, the corridor spans with their times and the manipulations' timing.
 
@@ -687,141 +848,196 @@ def _plan_base(
     flown while the arm retracts. So the arm works over the whole window in which the robot is its
     real shape, ``[t_approach, t_depart] = [t_B, t_retracted]``; the grasp cone holds over the last
     ``(1 - tau_C) reach`` seconds of the reach (``t_cone_reach``) and the first of the retract."""
-    t = 0.0
-    parts: list[PiecewiseBezier] = []
-    spans: list[CorridorSpan] = []
-    manipulations: list[Manipulation] = []
-    yaw_pieces: list[tuple[float, float, float, float]] = []
-    yaws, ins, outs = g.yaws, g.ins, g.outs
-    yaw_now = yaws[0] if yaws else 0.0
-    pending: dict[int, float] = {}  # task -> t_depart, filled by the leg after it
-    for li in range(len(paths)):
-        cells: list[Cell] = []
-        minimum: dict[int, float] = {}
-        via: dict[int, np.ndarray] = {}
-        prev_task = li - 1 if li >= 1 else None
-        next_task = li if li < len(scene.tasks) else None
-        polyline = [np.asarray(p, float) for p in paths[li]]
-        if prev_task is not None:  # the way out while the arm retracts, in the departure tube
-            minimum[len(cells)] = reach
-            cells.append(Cell(outs[prev_task].A, outs[prev_task].b, "approach", prev_task))
-            via[len(cells)] = outs[prev_task].p_H
-            polyline = [rests[li]] + polyline
-        cells += [Cell(c.polytope.A, c.polytope.b, "moving") for c in leg_cells[li]]
-        if next_task is not None:  # the way in while the arm reaches, in the approach tube
-            minimum[len(cells)] = reach
-            via[len(cells)] = ins[next_task].p_H
-            cells.append(Cell(ins[next_task].A, ins[next_task].b, "approach", next_task))
-            polyline = polyline + [rests[li + 1]]
-        if not cells:  # start == end with nothing to do
+    g = route.g
+    flown = _Flown(t=0.0, yaw=g.yaws[0] if g.yaws else 0.0)
+    for li in range(len(route.paths)):
+        leg = _leg(route, li)
+        if leg is None:  # start == end with nothing to do
             continue
-        leg = Leg(
-            rests[li],
-            rests[li + 1],
-            tuple(cells),
-            _dedupe(np.array(polyline)),
-            min_durations=minimum,
-            via={k: v for k, v in via.items() if k < len(cells)},
+        sol = _solved_leg(leg, route.params, route.leg_name(li), flown.t, cache)
+        curve = sol.curve.shifted(flown.t)
+        flown = _fly_leg(route, flown, li, leg, sol, curve)
+        k = route.next_task(li)
+        if k is not None:
+            flown = _at_task(route, flown, li, k, float(curve.knots[-2]))
+    return _finish_base(route, flown)
+
+
+def _leg(route: _Route, li: int) -> Leg | None:
+    """Leg ``li`` from rest to rest as ``solve_leg`` takes it (None when it has no cell): the
+    departure tube of the task before it, the corridor's moving cells around the A* path, the
+    approach tube of the task after it; each tube lasts at least ``reach`` [s] and starts at its
+    hover point."""
+    prev_task, next_task = route.prev_task(li), route.next_task(li)
+    rests, reach = route.rests, route.reach
+    cells: list[Cell] = []
+    minimum: dict[int, float] = {}
+    via: dict[int, np.ndarray] = {}
+    polyline = [np.asarray(p, float) for p in route.paths[li]]
+    if prev_task is not None:  # the way out while the arm retracts, in the departure tube
+        out = route.g.outs[prev_task]
+        minimum[len(cells)] = reach
+        cells.append(Cell(out.A, out.b, "approach", prev_task))
+        via[len(cells)] = out.p_H
+        polyline = [rests[li]] + polyline
+    cells += [Cell(c.polytope.A, c.polytope.b, "moving") for c in route.leg_cells[li]]
+    if next_task is not None:  # the way in while the arm reaches, in the approach tube
+        way_in = route.g.ins[next_task]
+        minimum[len(cells)] = reach
+        via[len(cells)] = way_in.p_H
+        cells.append(Cell(way_in.A, way_in.b, "approach", next_task))
+        polyline = polyline + [rests[li + 1]]
+    if not cells:
+        return None
+    return Leg(
+        rests[li],
+        rests[li + 1],
+        tuple(cells),
+        _dedupe(np.array(polyline)),
+        min_durations=minimum,
+        via={k: v for k, v in via.items() if k < len(cells)},
+    )
+
+
+def _solved_leg(leg: Leg, params: Params, name: str, t: float, cache: PlanCache) -> LegSolution:
+    """``solve_leg`` through the cache: solved from ``t = 0`` and kept so, flown from ``t`` [s] (the
+    same solution whenever the leg starts), so the plan's length limit is checked at ``t``."""
+    sol = cache.get("leg", _leg_key(leg, params, name), lambda: solve_leg(leg, params, 0.0, name))
+    check_duration(t + sol.longest_tried, params, name)
+    return sol
+
+
+def _fly_leg(
+    route: _Route, flown: _Flown, li: int, leg: Leg, sol: LegSolution, curve: PiecewiseBezier
+) -> _Flown:
+    """``flown`` followed by leg ``li`` (``curve``: its solution ``sol`` flown from ``flown.t``):
+    its cells' spans, its yaw turn (over the moving cells only: the yaw is constant near a task, and
+    a leg without a moving cell cannot turn) and the departure time of the task before it."""
+    prev_task, next_task = route.prev_task(li), route.next_task(li)
+    spans = (*flown.spans, *_leg_spans(leg, sol, curve, li))
+    i0 = 1 if prev_task is not None else 0
+    i1 = len(sol.cells) - (1 if next_task is not None else 0)
+    yaw_next = route.g.yaws[next_task] if next_task is not None else flown.yaw
+    yaw_target = flown.yaw + wrap_angle(yaw_next - flown.yaw)
+    yaw_pieces = flown.yaw_pieces
+    if i1 > i0:
+        turn = (float(curve.knots[i0]), float(curve.knots[i1]), flown.yaw, yaw_target)
+        yaw_pieces = (*yaw_pieces, turn)
+    elif abs(yaw_target - flown.yaw) > 1e-12:
+        raise PlanningError(
+            "base_trajectory",
+            f"no moving stage between {route.labels[li]} and {route.labels[li + 1]} "
+            "to turn the base's yaw in",
+            task=next_task,
         )
-        name = f"{labels[li]} -> {labels[li + 1]}"
-        # Solved from t = 0 and kept so; flown from t (the same solution whenever the leg starts).
-        sol = cache.get(
-            "leg", _leg_key(leg, params, name), lambda: solve_leg(leg, params, 0.0, name)
+    t_depart = dict(flown.t_depart)
+    if prev_task is not None:
+        t_depart[prev_task] = float(curve.knots[1])
+    return replace(
+        flown,
+        t=curve.t_end,
+        yaw=yaw_target,
+        parts=(*flown.parts, curve),
+        spans=spans,
+        yaw_pieces=yaw_pieces,
+        t_depart=t_depart,
+    )
+
+
+def _leg_spans(
+    leg: Leg, sol: LegSolution, curve: PiecewiseBezier, li: int
+) -> tuple[CorridorSpan, ...]:
+    """One span per cell of leg ``li`` over all its segments of ``curve`` (a moving cell may hold an
+    accelerate, a cruise and a brake segment)."""
+    owner = np.asarray(sol.cell_of_segment)
+    spans: list[CorridorSpan] = []
+    for k, cell in enumerate(leg.cells):
+        segs = np.flatnonzero(owner == k)
+        spans.append(
+            CorridorSpan(
+                cell.A,
+                cell.b,
+                float(curve.knots[segs[0]]),
+                float(curve.knots[segs[-1] + 1]),
+                cell.kind,
+                li,
+                cell.task,
+            )
         )
-        check_duration(t + sol.longest_tried, params, name)
-        curve = sol.curve.shifted(t)
-        parts.append(curve)
-        # One span per cell over all its segments (a moving cell may hold an accelerate, a cruise
-        # and a brake segment).
-        owner = np.asarray(sol.cell_of_segment)
-        for k, cell in enumerate(cells):
-            segs = np.flatnonzero(owner == k)
-            spans.append(
-                CorridorSpan(
-                    cell.A,
-                    cell.b,
-                    float(curve.knots[segs[0]]),
-                    float(curve.knots[segs[-1] + 1]),
-                    cell.kind,
-                    li,
-                    cell.task,
-                )
-            )
-        # Yaw turns smoothly over the moving cells only; constant near a task.
-        i0 = 1 if prev_task is not None else 0
-        i1 = len(sol.cells) - (1 if next_task is not None else 0)
-        yaw_next = yaws[next_task] if next_task is not None else yaw_now
-        yaw_target = yaw_now + wrap_angle(yaw_next - yaw_now)
-        if i1 > i0:
-            yaw_pieces.append((float(curve.knots[i0]), float(curve.knots[i1]), yaw_now, yaw_target))
-        elif abs(yaw_target - yaw_now) > 1e-12:
-            raise PlanningError(
-                "base_trajectory",
-                f"no moving stage between {labels[li]} and {labels[li + 1]} "
-                "to turn the base's yaw in",
-                task=next_task,
-            )
-        yaw_now = yaw_target
-        if prev_task is not None:
-            pending[prev_task] = float(curve.knots[1])
-        t = curve.t_end
-        if next_task is not None:
-            task = scene.tasks[next_task]
-            t_G = t
-            parts.append(
-                PiecewiseBezier.hold(rests[li + 1], t_G, t_G + params.t_grip, params.base_degree)
-            )
-            spans.append(
-                CorridorSpan(
-                    manip[next_task].A,
-                    manip[next_task].b,
-                    t_G,
-                    t_G + params.t_grip,
-                    "manipulation",
-                    li,
-                    next_task,
-                )
-            )
-            t = t_G + params.t_grip
-            choice = choices.get(next_task, BaseChoice())
-            manipulations.append(
-                Manipulation(
-                    index=next_task,
-                    kind=task.kind,
-                    position=np.asarray(task.position, float),
-                    yaw=yaws[next_task],
-                    base_position=rests[li + 1],
-                    t_B=float(curve.knots[-2]),
-                    t_G=t_G,
-                    t_grip=params.t_grip,
-                    t_retracted=math.nan,
-                    t_approach=float(curve.knots[-2]),
-                    t_cone_reach=t_G - (1.0 - params.tau_C) * reach,
-                    t_cone_retract=t + (1.0 - params.tau_C) * reach,
-                    hover_point=ins[next_task].p_H,
-                    depart_point=outs[next_task].p_H,
-                    approach_direction=ins[next_task].direction,
-                    depart_direction=outs[next_task].direction,
-                    base_choice={
-                        **choice.describe(),
-                        "base_position": [float(x) for x in rests[li + 1]],
-                        "approach_direction": [float(x) for x in ins[next_task].direction],
-                        "approach_clearance_m": ins[next_task].clearance,
-                        "depart_clearance_m": outs[next_task].clearance,
-                        "approach_arm_sweep_m": ins[next_task].arm_clearance,
-                        "depart_arm_sweep_m": outs[next_task].arm_clearance,
-                    },
-                )
-            )
-    # The retract lasts the flight out along the departure tube, known from the next leg.
+    return tuple(spans)
+
+
+def _at_task(route: _Route, flown: _Flown, li: int, k: int, t_approach: float) -> _Flown:
+    """``flown`` followed by the hold at task ``k``'s grasp position for ``t_grip`` [s] (its span
+    the manipulation polyhedron), and the manipulation, entered into its approach tube at
+    ``t_approach`` [s]."""
+    params, rest, manip = route.params, route.rests[li + 1], route.manip[k]
+    t_G = flown.t
+    hold = PiecewiseBezier.hold(rest, t_G, t_G + params.t_grip, params.base_degree)
+    span = CorridorSpan(manip.A, manip.b, t_G, t_G + params.t_grip, "manipulation", li, k)
+    t = t_G + params.t_grip
+    m = _manipulation(route, k, rest, t_approach, t_G, t)
+    return replace(
+        flown,
+        t=t,
+        parts=(*flown.parts, hold),
+        spans=(*flown.spans, span),
+        manipulations=(*flown.manipulations, m),
+    )
+
+
+def _manipulation(
+    route: _Route, k: int, rest: NDArray[np.float64], t_approach: float, t_G: float, t: float
+) -> Manipulation:
+    """Task ``k`` as the base flies it: into its approach tube at ``t_approach`` [s], at rest at
+    ``rest`` [m] over the grip ``[t_G, t]`` [s], the grasp cone ``(1 - tau_C) reach`` [s] either
+    side of the grip; ``t_retracted`` is set once the leg after it is flown (``_finish_base``)."""
+    params, reach, g = route.params, route.reach, route.g
+    task, way_in, way_out = route.scene.tasks[k], g.ins[k], g.outs[k]
+    return Manipulation(
+        index=k,
+        kind=task.kind,
+        position=np.asarray(task.position, float),
+        yaw=g.yaws[k],
+        base_position=rest,
+        t_B=t_approach,
+        t_G=t_G,
+        t_grip=params.t_grip,
+        t_retracted=math.nan,
+        t_approach=t_approach,
+        t_cone_reach=t_G - (1.0 - params.tau_C) * reach,
+        t_cone_retract=t + (1.0 - params.tau_C) * reach,
+        hover_point=way_in.p_H,
+        depart_point=way_out.p_H,
+        approach_direction=way_in.direction,
+        depart_direction=way_out.direction,
+        base_choice={
+            **route.choices.get(k, BaseChoice()).describe(),
+            "base_position": [float(x) for x in rest],
+            "approach_direction": [float(x) for x in way_in.direction],
+            "approach_clearance_m": way_in.clearance,
+            "depart_clearance_m": way_out.clearance,
+            "approach_arm_sweep_m": way_in.arm_clearance,
+            "depart_arm_sweep_m": way_out.arm_clearance,
+        },
+    )
+
+
+def _finish_base(route: _Route, flown: _Flown) -> _Base:
+    """The base of the whole flight: its curve (a hold at the start when it never moves), its yaw
+    profile, and the manipulations with their retract, which lasts the flight out along the
+    departure tube (known from the next leg)."""
     manipulations = [
-        replace(m, t_retracted=pending[m.index], t_depart=pending[m.index]) for m in manipulations
+        replace(m, t_retracted=flown.t_depart[m.index], t_depart=flown.t_depart[m.index])
+        for m in flown.manipulations
     ]
+    parts = list(flown.parts)
     if not parts:
-        parts.append(PiecewiseBezier.hold(rests[0], 0.0, 1.0, params.base_degree))
+        parts.append(PiecewiseBezier.hold(route.rests[0], 0.0, 1.0, route.params.base_degree))
     base = PiecewiseBezier.concatenate(parts)
-    yaw = YawProfile(np.array(yaw_pieces if yaw_pieces else [(0.0, 0.0, yaw_now, yaw_now)], float))
-    return _Base(base, yaw, tuple(spans), tuple(manipulations))
+    turns = flown.yaw_pieces if flown.yaw_pieces else ((0.0, 0.0, flown.yaw, flown.yaw),)
+    yaw = YawProfile(np.array(turns, float))
+    return _Base(base, yaw, flown.spans, tuple(manipulations))
 
 
 def _leg_key(leg: Leg, params: Params, name: str) -> bytes:
@@ -841,6 +1057,7 @@ def _leg_key(leg: Leg, params: Params, name: str) -> bytes:
 
 
 def _dedupe(polyline: np.ndarray) -> np.ndarray:
+    """``polyline`` without repeated points (at least its first two)."""
     keep = [0] + [
         i for i in range(1, len(polyline)) if np.linalg.norm(polyline[i] - polyline[i - 1]) > 1e-9
     ]
@@ -869,111 +1086,172 @@ def _plan_arm(
             "collision_max_iterations": min(QUICK_LOOP_ITERATIONS, params.collision_max_iterations)
         }
     )
-    base, yaw = flight.curve, flight.yaw
+    arm_in = _ArmInputs(flight.curve, flight.yaw, params, quick, w_min, w_max, p_top, avoidance)
     pieces: list[tuple[float, float, PiecewiseBezier]] = []
     done: list[Manipulation] = []
     failure: Failure | None = None
     for m in flight.manipulations:
-        # set for every manipulation by ``_plan_base``
-        assert m.t_approach is not None and m.t_depart is not None
-        t_rel = m.t_G + m.t_grip
-        # Everything the shape can touch: the base over the reach and the retract, the object,
-        # + l_S + r_S.
-        window = np.concatenate(
-            [np.linspace(m.t_approach, m.t_G, 50), np.linspace(t_rel, m.t_depart, 50)]
-        )
-        boxes = scene.planning_boxes()  # a mesh as its cover of boxes, each named after it
-        local = local_obstacles(
-            boxes, np.vstack([base.evaluate(window), m.position[None]]), params.l_S + params.r_S
-        )
-        obs = ObstacleSet(boxes, local)
-        stats: dict[str, Any] = {"local_map": list(dict.fromkeys(obs.names))}
-        total_len, iters, free = 0.0, 0, True
-        colliding: set[str] = set()
-        mirrors: list[tuple[float, float, float]] = []
-        stretches: list[dict[str, Any]] = []
-        times: dict[str, tuple[float, float]] = {}
-        cones: dict[str, float] = {}
+        obs = _arm_obstacles(scene, params, flight.curve, m)
+        phases: list[_ArmPhase] = []
         for phase in ("reach", "retract"):
-            key = _arm_key(
-                phase, base, yaw, m, obs, params, w_min, w_max, avoidance, blocked[m.index]
-            )
-            ph = cache.get(
-                "arm",
-                key,
-                lambda: _arm_phase(
-                    phase,
-                    base,
-                    yaw,
-                    m,
-                    obs,
-                    params,
-                    quick,
-                    w_min,
-                    w_max,
-                    p_top,
-                    avoidance and not blocked[m.index],
-                ),
-            )
-            res = ph.loop
-            times[phase], cones[phase] = (ph.t0, ph.t1), ph.cone_time
-            what = f"the {phase} of the {m.kind} at {point_words(m.position)} (task {m.index})"
+            ph = _cached_phase(arm_in, phase, m, obs, blocked[m.index], cache)
             pieces.append((ph.t0, ph.t1, ph.curve))
-            iters += res.iterations
-            total_len += res.collision_length
-            colliding |= set(res.colliding)
-            mirrors += list(res.mirrors)
-            stretches += list(res.stretches)
-            free &= res.collision_free
-            stats[phase] = {
-                "iterations": res.iterations,
-                "qp_ms": round(res.qp_ms, 3),
-                "check_ms": round(res.check_ms, 3),
-                "fit_error_m": ph.fit_error,
-                "collision_length_m": res.collision_length,
-                "colliding": list(res.colliding),
-                "lambdas": list(res.lambdas),
-                "history_m": list(res.history),
-            }
-            if not res.collision_free and avoidance and failure is None:
-                worst = (blocked[m.index] or res.colliding or (None,))[0]
-                why = (
-                    f"at the grasp pose itself the arm's shape polyhedron overlaps {worst!r}, "
-                    f"so no arm motion "
-                    f"can avoid it"
-                    if blocked[m.index]
-                    else f"after {res.iterations} collision-loop iterations"
-                )
-                failure = Failure(
-                    "collision",
-                    f"the arm collides with obstacle {worst!r} over "
-                    f"{res.collision_length:.3f} m during {what}: {why}",
-                    obstacle=worst,
-                    task=m.index,
-                    point=(float(m.position[0]), float(m.position[1]), float(m.position[2])),
-                    details={
-                        "colliding": list(res.colliding),
-                        "under_the_gripper": _under_gripper(scene, m, params),
-                    },
-                )
-        (t_B, _), (_, t_ret) = times["reach"], times["retract"]
-        done.append(
-            replace(
-                m,
-                t_B=t_B,
-                t_retracted=t_ret,
-                t_cone_reach=m.t_G - cones["reach"],
-                t_cone_retract=t_rel + cones["retract"],
-                collision_iterations=iters,
-                collision_free=free,
-                collision_length_m=total_len,
-                colliding_obstacles=tuple(sorted(colliding)),
-                mirror_points=tuple(mirrors),
-                collision_stretches=tuple(stretches),
-                ee_stats=stats,
-            )
-        )
+            phases.append(ph)
+            if not ph.loop.collision_free and avoidance and failure is None:
+                failure = _collision_failure(scene, params, m, phase, ph.loop, blocked[m.index])
+        done.append(_with_arm(m, obs, phases[0], phases[1]))
     return _Arm(tuple(done), tuple(pieces), failure)
+
+
+@dataclass(frozen=True)
+class _ArmInputs:
+    """What every reach and retract reads besides its manipulation (``_plan_arm``): the base curve
+    and its yaw, the parameters (``quick``: with the few collision-loop iterations a window shorter
+    than its tube gets), the revised workspace [m], the EE's top point in the body frame [m], and
+    whether the collision loop avoids obstacles."""
+
+    base: PiecewiseBezier
+    yaw: YawProfile
+    params: Params
+    quick: Params
+    w_min: NDArray[np.float64]
+    w_max: NDArray[np.float64]
+    p_top: NDArray[np.float64]
+    avoidance: bool
+
+
+def _cached_phase(
+    a: _ArmInputs,
+    phase: str,
+    m: Manipulation,
+    obs: ObstacleSet,
+    blocked: tuple[str, ...],
+    cache: PlanCache,
+) -> _ArmPhase:
+    """The ``phase`` of ``m`` (``_arm_phase``) through the cache, under ``_arm_key``; no collision
+    loop can clear a ``blocked`` grasp pose, so it gets one QP."""
+    key = _arm_key(phase, a.base, a.yaw, m, obs, a.params, a.w_min, a.w_max, a.avoidance, blocked)
+    return cache.get(
+        "arm",
+        key,
+        lambda: _arm_phase(
+            phase,
+            a.base,
+            a.yaw,
+            m,
+            obs,
+            a.params,
+            a.quick,
+            a.w_min,
+            a.w_max,
+            a.p_top,
+            a.avoidance and not blocked,
+        ),
+    )
+
+
+def _arm_obstacles(
+    scene: Scene, params: Params, base: PiecewiseBezier, m: Manipulation
+) -> ObstacleSet:
+    """Everything the arm's shape can touch during ``m``: the boxes within ``l_S + r_S`` [m] of the
+    base over the reach and the retract, or of the object (a mesh as its cover of boxes, each named
+    after it)."""
+    # set for every manipulation by ``_plan_base``
+    assert m.t_approach is not None and m.t_depart is not None
+    t_rel = m.t_G + m.t_grip
+    window = np.concatenate(
+        [np.linspace(m.t_approach, m.t_G, 50), np.linspace(t_rel, m.t_depart, 50)]
+    )
+    boxes = scene.planning_boxes()
+    local = local_obstacles(
+        boxes, np.vstack([base.evaluate(window), m.position[None]]), params.l_S + params.r_S
+    )
+    return ObstacleSet(boxes, local)
+
+
+def _collision_failure(
+    scene: Scene,
+    params: Params,
+    m: Manipulation,
+    phase: str,
+    res: LoopResult,
+    blocked: tuple[str, ...],
+) -> Failure:
+    """The collision the loop left in the ``phase`` of ``m``, naming the worst obstacle and why no
+    arm motion avoided it (``blocked``: what the shape meets at the grasp pose itself)."""
+    worst = (blocked or res.colliding or (None,))[0]
+    why = (
+        f"at the grasp pose itself the arm's shape polyhedron overlaps {worst!r}, "
+        f"so no arm motion "
+        f"can avoid it"
+        if blocked
+        else f"after {res.iterations} collision-loop iterations"
+    )
+    what = f"the {phase} of the {m.kind} at {point_words(m.position)} (task {m.index})"
+    return Failure(
+        "collision",
+        f"the arm collides with obstacle {worst!r} over "
+        f"{res.collision_length:.3f} m during {what}: {why}",
+        obstacle=worst,
+        task=m.index,
+        point=(float(m.position[0]), float(m.position[1]), float(m.position[2])),
+        details={
+            "colliding": list(res.colliding),
+            "under_the_gripper": _under_gripper(scene, m, params),
+        },
+    )
+
+
+def _with_arm(
+    m: Manipulation, obs: ObstacleSet, reach: _ArmPhase, retract: _ArmPhase
+) -> Manipulation:
+    """``m`` with its arm timing (the reach from ``t_B``, retracted at ``t_retracted``, the grasp
+    cone's times [s]) and the collision loop's account of both phases, summed."""
+    stats: dict[str, Any] = {"local_map": list(dict.fromkeys(obs.names))}
+    total_len, iters, free = 0.0, 0, True
+    met: set[str] = set()
+    mirrors: list[tuple[float, float, float]] = []
+    stretches: list[dict[str, Any]] = []
+    for phase, ph in (("reach", reach), ("retract", retract)):
+        res = ph.loop
+        iters += res.iterations
+        total_len += res.collision_length
+        met |= set(res.colliding)
+        mirrors += list(res.mirrors)
+        stretches += list(res.stretches)
+        free &= res.collision_free
+        stats[phase] = _phase_stats(ph)
+    return replace(
+        m,
+        t_B=reach.t0,
+        t_retracted=retract.t1,
+        t_cone_reach=m.t_G - reach.cone_time,
+        t_cone_retract=m.t_G + m.t_grip + retract.cone_time,
+        collision_iterations=iters,
+        collision_free=free,
+        collision_length_m=total_len,
+        colliding_obstacles=tuple(sorted(met)),
+        mirror_points=tuple(mirrors),
+        collision_stretches=tuple(stretches),
+        ee_stats=stats,
+    )
+
+
+def _phase_stats(ph: _ArmPhase) -> dict[str, Any]:
+    """One phase's account in the plan file: the loop's iterations and timings [ms], the fit error
+    of the base [m], the collision length [m], the obstacles met, the multipliers and the history
+    of the collision length [m]."""
+    res = ph.loop
+    return {
+        "iterations": res.iterations,
+        "qp_ms": round(res.qp_ms, 3),
+        "check_ms": round(res.check_ms, 3),
+        "fit_error_m": ph.fit_error,
+        "collision_length_m": res.collision_length,
+        "colliding": list(res.colliding),
+        "lambdas": list(res.lambdas),
+        "history_m": list(res.history),
+    }
 
 
 @dataclass(frozen=True)
@@ -1004,90 +1282,8 @@ def _arm_phase(
     """The reach (``phase == "reach"``) or the retract of manipulation ``m``: the shortest window
     whose EE QP is feasible and whose collision loop clears it (Sec. V). Reads the base and its yaw
     over the phase's tube only (``_arm_key`` lists what it reads)."""
-    # set for every manipulation by ``_plan_base``
-    assert m.t_approach is not None and m.t_depart is not None
-    assert m.t_cone_reach is not None and m.t_cone_retract is not None
-    reach = phase == "reach"
-    t_rel = m.t_G + m.t_grip
-    longest = (m.t_G - m.t_approach) if reach else (m.t_depart - t_rel)
-    sweep = m.base_choice.get("approach_arm_sweep_m" if reach else "depart_arm_sweep_m", 0.0)
-    # The cone holds over the last (1 - tau_C) of the window, never longer than it would over a
-    # reach of the formula's length (``_plan_base`` set that), nor shorter than the paper's
-    # shortest reach gives it.
-    cone_most = (m.t_G - m.t_cone_reach) if reach else (m.t_cone_retract - t_rel)
-    cone_least = (1.0 - params.tau_C) * params.reach_time(0.0)
-
-    def problem(s: float) -> EEProblem:
-        t0, t1 = (m.t_G - s, m.t_G) if reach else (t_rel, t_rel + s)
-        if reach:
-            p0, v0, a0 = initial_condition(base, yaw, t0, p_top)
-            p1, v1, a1 = m.position, np.zeros(3), np.zeros(3)
-        else:
-            p0, v0, a0 = m.position, np.zeros(3), np.zeros(3)
-            p1, v1, a1 = initial_condition(base, yaw, t1, p_top)
-        c_B, fit_err = fit_base(base, t0, t1, params.ee_degree)
-        # The yaw is constant near a task, so the EE's jerk while flying is the base's.
-        j_fly = base.evaluate([t0 if reach else t1], 3)[0]
-        return EEProblem(
-            t0,
-            t1,
-            np.asarray(p0),
-            np.asarray(v0),
-            np.asarray(a0),
-            np.asarray(p1),
-            np.asarray(v1),
-            np.asarray(a1),
-            c_B,
-            fit_err,
-            m.yaw,
-            m.position,
-            reach,
-            w_min,
-            w_max,
-            cone_time=min(max((1.0 - params.tau_C) * s, cone_least), cone_most, s),
-            j0=j_fly if reach else np.zeros(3),
-            j1=np.zeros(3) if reach else j_fly,
-        )
-
-    # The arm works over the last part of the tube, retracted before it. No window is shorter than
-    # the EE's own per-axis bound from where it starts: the bound at the longest window that equals
-    # its bound (from the whole tube down, a few steps).
-    lo = longest
-    for _ in range(6):
-        t_move = m.t_G - lo if reach else t_rel + lo
-        p_move, v_move, _ = initial_condition(base, yaw, t_move, p_top)
-        bound = arm_bound(
-            p_move, v_move if reach else -v_move, m.position, params.ee_v_max, params.ee_a_max
-        )
-        if bound >= 0.98 * lo:
-            break
-        lo = bound
-    # Windows from FIRST_WINDOW times that bound, growing, up to the whole tube: the first whose QP
-    # is feasible (and, when the approach's sweep of the retracted arm dipped into an obstacle,
-    # whose retracted stretch before it touches nothing), and that the collision loop clears in a
-    # few iterations; the whole tube gets all of them.
-    s = min(max(FIRST_WINDOW * lo, params.reach_time(0.0) * 0.5), longest)
-    while True:
-        last = s >= longest
-        if not last and sweep < 0.0:
-            t0, t1 = (m.t_approach, m.t_G - s) if reach else (t_rel + s, m.t_depart)
-            if not _retracted_clear(base, m.yaw, t0, t1, obs, params, p_top):
-                s = min(WINDOW_GROWTH * s, longest)
-                continue
-        try:
-            qp = EEQP(problem(s), params)
-        except PlanningError:
-            if last:
-                raise
-            s = min(WINDOW_GROWTH * s, longest)
-            continue
-        if last or qp.solve()[0].ok:
-            res = collision_loop(
-                qp, base, obs, params if last or not loop_avoid else quick, loop_avoid
-            )
-            if last or not loop_avoid or (res.ctrl is not None and res.collision_free):
-                break
-        s = min(WINDOW_GROWTH * s, longest)
+    tube = _phase_tube(phase, base, yaw, m, obs, params, w_min, w_max, p_top)
+    qp, res = _clear_window(tube, quick, loop_avoid)
     if res.ctrl is None:
         what = f"the {phase} of the {m.kind} at {point_words(m.position)} (task {m.index})"
         raise PlanningError(
@@ -1098,10 +1294,157 @@ def _arm_phase(
             point=tuple(m.position),
             details={"family": res.infeasible_family},
         )
-    assert qp.prob.cone_time is not None  # ``problem`` sets it
+    assert qp.prob.cone_time is not None  # ``_ee_problem`` sets it
     return _ArmPhase(
         qp.prob.t0, qp.prob.t1, qp.curve(res.ctrl), res, qp.prob.cone_time, qp.prob.fit_error
     )
+
+
+@dataclass(frozen=True)
+class _PhaseTube:
+    """One reach (``reach``) or retract of ``m`` as its window search reads it (``_arm_phase``),
+    with what follows from it: the release time ``t_rel = t_G + t_grip`` [s], the whole tube's
+    duration ``longest`` [s] (the longest window), the sweep [m] of the retracted arm along the way
+    in or out (negative: it dipped into an obstacle), and the longest and shortest time [s] the
+    grasp cone may hold."""
+
+    reach: bool
+    m: Manipulation
+    base: PiecewiseBezier
+    yaw: YawProfile
+    obs: ObstacleSet
+    params: Params
+    w_min: NDArray[np.float64]
+    w_max: NDArray[np.float64]
+    p_top: NDArray[np.float64]
+    t_rel: float
+    longest: float
+    sweep: float
+    cone_most: float
+    cone_least: float
+
+
+def _phase_tube(
+    phase: str,
+    base: PiecewiseBezier,
+    yaw: YawProfile,
+    m: Manipulation,
+    obs: ObstacleSet,
+    params: Params,
+    w_min: NDArray[np.float64],
+    w_max: NDArray[np.float64],
+    p_top: NDArray[np.float64],
+) -> _PhaseTube:
+    """The ``phase`` of ``m`` (see ``_PhaseTube``). The cone holds over the last ``(1 - tau_C)`` of
+    the window, never longer than it would over a reach of the formula's length (``_plan_base``
+    set that), nor shorter than the paper's shortest reach gives it."""
+    # set for every manipulation by ``_plan_base``
+    assert m.t_approach is not None and m.t_depart is not None
+    assert m.t_cone_reach is not None and m.t_cone_retract is not None
+    reach = phase == "reach"
+    t_rel = m.t_G + m.t_grip
+    return _PhaseTube(
+        reach,
+        m,
+        base,
+        yaw,
+        obs,
+        params,
+        w_min,
+        w_max,
+        p_top,
+        t_rel,
+        longest=(m.t_G - m.t_approach) if reach else (m.t_depart - t_rel),
+        sweep=m.base_choice.get("approach_arm_sweep_m" if reach else "depart_arm_sweep_m", 0.0),
+        cone_most=(m.t_G - m.t_cone_reach) if reach else (m.t_cone_retract - t_rel),
+        cone_least=(1.0 - params.tau_C) * params.reach_time(0.0),
+    )
+
+
+def _ee_problem(tube: _PhaseTube, s: float) -> EEProblem:
+    """The EE QP of the window of ``s`` [s] that ends at the grasp (reach) or starts at the release
+    (retract): from or to the EE's top point on the flying base, at rest at the object, the base
+    fitted over the window, the EE's jerk while flying the base's (the yaw is constant near a
+    task)."""
+    m, base, params, reach = tube.m, tube.base, tube.params, tube.reach
+    t0, t1 = (m.t_G - s, m.t_G) if reach else (tube.t_rel, tube.t_rel + s)
+    if reach:
+        p0, v0, a0 = initial_condition(base, tube.yaw, t0, tube.p_top)
+        p1, v1, a1 = m.position, np.zeros(3), np.zeros(3)
+    else:
+        p0, v0, a0 = m.position, np.zeros(3), np.zeros(3)
+        p1, v1, a1 = initial_condition(base, tube.yaw, t1, tube.p_top)
+    c_B, fit_err = fit_base(base, t0, t1, params.ee_degree)
+    j_fly = base.evaluate([t0 if reach else t1], 3)[0]
+    return EEProblem(
+        t0,
+        t1,
+        np.asarray(p0),
+        np.asarray(v0),
+        np.asarray(a0),
+        np.asarray(p1),
+        np.asarray(v1),
+        np.asarray(a1),
+        c_B,
+        fit_err,
+        m.yaw,
+        m.position,
+        reach,
+        tube.w_min,
+        tube.w_max,
+        cone_time=min(max((1.0 - params.tau_C) * s, tube.cone_least), tube.cone_most, s),
+        j0=j_fly if reach else np.zeros(3),
+        j1=np.zeros(3) if reach else j_fly,
+    )
+
+
+def _shortest_window(tube: _PhaseTube) -> float:
+    """The arm works over the last part of the tube, retracted before it. No window [s] is shorter
+    than the EE's own per-axis bound from where it starts: the bound at the longest window that
+    equals its bound (from the whole tube down, a few steps)."""
+    m, params, reach = tube.m, tube.params, tube.reach
+    lo = tube.longest
+    for _ in range(6):
+        t_move = m.t_G - lo if reach else tube.t_rel + lo
+        p_move, v_move, _ = initial_condition(tube.base, tube.yaw, t_move, tube.p_top)
+        bound = arm_bound(
+            p_move, v_move if reach else -v_move, m.position, params.ee_v_max, params.ee_a_max
+        )
+        if bound >= 0.98 * lo:
+            break
+        lo = bound
+    return lo
+
+
+def _clear_window(tube: _PhaseTube, quick: Params, loop_avoid: bool) -> tuple[EEQP, LoopResult]:
+    """Windows from ``FIRST_WINDOW`` times the shortest, growing by ``WINDOW_GROWTH``, up to the
+    whole tube: the first whose QP is feasible (and, when the approach's sweep of the retracted arm
+    dipped into an obstacle, whose retracted stretch before it touches nothing), and that the
+    collision loop clears in a few iterations (``quick``); the whole tube gets all of them."""
+    m, params, longest = tube.m, tube.params, tube.longest
+    assert m.t_approach is not None and m.t_depart is not None  # set by ``_plan_base``
+    s = min(max(FIRST_WINDOW * _shortest_window(tube), params.reach_time(0.0) * 0.5), longest)
+    while True:
+        last = s >= longest
+        if not last and tube.sweep < 0.0:
+            t0, t1 = (m.t_approach, m.t_G - s) if tube.reach else (tube.t_rel + s, m.t_depart)
+            if not _retracted_clear(tube.base, m.yaw, t0, t1, tube.obs, params, tube.p_top):
+                s = min(WINDOW_GROWTH * s, longest)
+                continue
+        try:
+            qp = EEQP(_ee_problem(tube, s), params)
+        except PlanningError:
+            if last:
+                raise
+            s = min(WINDOW_GROWTH * s, longest)
+            continue
+        if last or qp.solve()[0].ok:
+            res = collision_loop(
+                qp, tube.base, tube.obs, params if last or not loop_avoid else quick, loop_avoid
+            )
+            if last or not loop_avoid or (res.ctrl is not None and res.collision_free):
+                return qp, res
+        s = min(WINDOW_GROWTH * s, longest)
 
 
 def _window(
