@@ -5,7 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-CORE = Path(__file__).resolve().parent.parent / "planner_core"
+REPO = Path(__file__).resolve().parent.parent
+CORE = REPO / "planner_core"
 
 
 def test_planner_core_sources_import_no_viser_or_studio():
@@ -60,3 +61,21 @@ def test_exit_codes_and_point_words_have_one_home():
                 if "for x in p" in body and ":.2f" in body:  # a copy of errors.point_words
                     homes["_fmt"].append(path.name)
     assert homes == {"EXIT_OK": ["errors.py"], "_fmt": []}, homes
+
+
+def test_docs_architecture_names_every_module_and_only_modules_that_exist():
+    """``docs/architecture.md`` is the map of the code: each module of the two packages has its
+    row, and every module a row names exists."""
+    import re
+
+    text = (REPO / "docs" / "architecture.md").read_text(encoding="utf-8")
+    named = set(re.findall(r"`([a-z_]+\.py)`", text))
+    have = {
+        p.name
+        for pkg in ("planner_core", "studio")
+        for p in (REPO / pkg).glob("*.py")
+        if p.name != "__init__.py"
+    }
+    assert not have - named, f"modules without a row in the map: {sorted(have - named)}"
+    elsewhere = {p.name for d in ("tests", "scripts") for p in (REPO / d).glob("*.py")}
+    assert not named - have - elsewhere, f"named but missing: {sorted(named - have - elsewhere)}"
