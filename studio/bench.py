@@ -66,6 +66,99 @@ def _drag_target(scene) -> str:
     return scene.obstacles[0].name if scene.obstacles else ("task-0" if scene.tasks else "end")
 
 
+@dataclass(frozen=True)
+class _Drag:
+    """What the benchmark drags: the edit target ``name``, its position ``p0`` [m] and yaw [deg]
+    (None when it has none)."""
+
+    name: str
+    p0: np.ndarray
+    yaw: float | None
+
+
+def _warm_up(studio, scene) -> _Drag:
+    """The drag target of ``scene`` (``_drag_target``), after one edit putting it where it is
+    (warms up the edit path)."""
+    from . import editing
+
+    name = _drag_target(scene)
+    p0 = editing.position_of(scene, name)
+    yaw = editing.yaw_deg_of(scene, name) if editing.resolve(scene, name).has_yaw else None
+    studio.apply_edit(name, p0, yaw, phase="end")
+    studio.wait_drawn(timeout=60)
+    return _Drag(name, p0, yaw)
+
+
+def _single_edits(studio, drag: _Drag, edits: int, amplitude: float) -> list[float]:
+    """Latencies [ms] of ``edits`` single edits (a drag of one step: start, update ... end) of
+    ``amplitude / 2`` [m] either side, the planner idle before each."""
+    single = []
+    for k in range(edits):
+        dx = amplitude * (1 if k % 2 else -1) * 0.5
+        studio.apply_edit(drag.name, drag.p0 + [dx, 0.0, 0.0], drag.yaw, phase="end")
+        studio.wait_drawn(timeout=60)
+        single.append((studio.drawn[-1].flushed - studio.drawn[-1].submitted) * 1e3)
+    return single
+
+
+def _continuous_drag(
+    studio, drag: _Drag, drag_seconds: float, amplitude: float
+) -> tuple[float, float]:
+    """A drag of ``drag_seconds`` [s] at ``DRAG_EVENT_HZ``, moving the target along x by
+    ``amplitude sin(pi t)`` [m], then its release; the start and end [s, perf_counter]."""
+    t_start = time.perf_counter()
+    period = 1.0 / DRAG_EVENT_HZ
+    k = 0
+    studio.apply_edit(drag.name, drag.p0, drag.yaw, phase="start")
+    while True:
+        now = time.perf_counter()
+        if now - t_start >= drag_seconds:
+            break
+        s = math.sin(2.0 * math.pi * (now - t_start) / 2.0)
+        studio.apply_edit(
+            drag.name, drag.p0 + [amplitude * s, 0.0, 0.0], drag.yaw, phase="update", submitted=now
+        )
+        k += 1
+        time.sleep(max(0.0, t_start + k * period - time.perf_counter()))
+    t_end = time.perf_counter()
+    studio.apply_edit(drag.name, drag.p0, drag.yaw, phase="end", submitted=t_end)
+    studio.wait_drawn(timeout=60)
+    return t_start, t_end
+
+
+def _figures(
+    path: Path,
+    studio,
+    name: str,
+    single: list[float],
+    n_before: int,
+    edits: int,
+    drag: tuple[float, float],
+    with_browser: bool,
+) -> SceneFigures:
+    """The figures from the single edits' latencies ``single`` [ms] and the plans drawn from
+    ``studio.drawn[n_before]`` on during the ``drag`` (start, end [s])."""
+    t_start, t_end = drag
+    during = [d for d in studio.drawn[n_before:] if d.flushed <= t_end]
+    drag_lat = [(d.flushed - d.submitted) * 1e3 for d in during]
+    last = studio.drawn[-1]
+    drawn_all = studio.drawn[n_before - edits :]
+    return SceneFigures(
+        scene=path.stem,
+        target=name,
+        plans_ok=all(d.ok for d in drawn_all),
+        single_p50_ms=_pct(single, 50),
+        single_p95_ms=_pct(single, 95),
+        drag_p50_ms=_pct(drag_lat, 50),
+        drag_p95_ms=_pct(drag_lat, 95),
+        drag_rate_hz=len(during) / (t_end - t_start),
+        drag_end_ms=(last.flushed - last.submitted) * 1e3,
+        plan_p50_ms=_pct([d.planned_ms for d in drawn_all], 50),
+        draw_p50_ms=_pct([(d.flushed - d.planned) * 1e3 for d in drawn_all], 50),
+        with_browser=with_browser,
+    )
+
+
 def bench_scene(
     path: Path,
     *,
@@ -78,7 +171,6 @@ def bench_scene(
     of ``drag_seconds`` at ``DRAG_EVENT_HZ`` moving the target by up to ``amplitude`` [m]."""
     from planner_core.scene import load_scene
 
-    from . import editing
     from .app import StudioServer
     from .browser import open_studio
 
@@ -91,58 +183,11 @@ def bench_scene(
             raise RuntimeError(f"{path}: the first plan was not drawn")
         if browser_page is not None:
             page, _client = open_studio(browser_page, studio, 1024, 700)
-        name = _drag_target(scene)
-        p0 = editing.position_of(scene, name)
-        yaw = editing.yaw_deg_of(scene, name) if editing.resolve(scene, name).has_yaw else None
-        studio.apply_edit(name, p0, yaw, phase="end")  # warm-up
-        studio.wait_drawn(timeout=60)
-
-        # single edits (a drag of one step: start, update ... end), the planner idle before each
-        single = []
-        for k in range(edits):
-            dx = amplitude * (1 if k % 2 else -1) * 0.5
-            studio.apply_edit(name, p0 + [dx, 0.0, 0.0], yaw, phase="end")
-            studio.wait_drawn(timeout=60)
-            single.append((studio.drawn[-1].flushed - studio.drawn[-1].submitted) * 1e3)
-
-        # continuous drag
+        drag = _warm_up(studio, scene)
+        single = _single_edits(studio, drag, edits, amplitude)
         n_before = len(studio.drawn)
-        t_start = time.perf_counter()
-        period = 1.0 / DRAG_EVENT_HZ
-        k = 0
-        studio.apply_edit(name, p0, yaw, phase="start")
-        while True:
-            now = time.perf_counter()
-            if now - t_start >= drag_seconds:
-                break
-            s = math.sin(2.0 * math.pi * (now - t_start) / 2.0)
-            studio.apply_edit(
-                name, p0 + [amplitude * s, 0.0, 0.0], yaw, phase="update", submitted=now
-            )
-            k += 1
-            time.sleep(max(0.0, t_start + k * period - time.perf_counter()))
-        t_end = time.perf_counter()
-        studio.apply_edit(name, p0, yaw, phase="end", submitted=t_end)
-        studio.wait_drawn(timeout=60)
-        during = [d for d in studio.drawn[n_before:] if d.flushed <= t_end]
-        drag_lat = [(d.flushed - d.submitted) * 1e3 for d in during]
-        last = studio.drawn[-1]
-        drawn_all = studio.drawn[n_before - edits :]
-        ok = all(d.ok for d in drawn_all)
-        return SceneFigures(
-            scene=path.stem,
-            target=name,
-            plans_ok=ok,
-            single_p50_ms=_pct(single, 50),
-            single_p95_ms=_pct(single, 95),
-            drag_p50_ms=_pct(drag_lat, 50),
-            drag_p95_ms=_pct(drag_lat, 95),
-            drag_rate_hz=len(during) / (t_end - t_start),
-            drag_end_ms=(last.flushed - last.submitted) * 1e3,
-            plan_p50_ms=_pct([d.planned_ms for d in drawn_all], 50),
-            draw_p50_ms=_pct([(d.flushed - d.planned) * 1e3 for d in drawn_all], 50),
-            with_browser=page is not None,
-        )
+        window = _continuous_drag(studio, drag, drag_seconds, amplitude)
+        return _figures(path, studio, drag.name, single, n_before, edits, window, page is not None)
     finally:
         if page is not None:
             page.close()

@@ -1,6 +1,7 @@
 """Edits of a scene: every edit builds a *new* ``Scene`` from ``scene_to_dict(scene)`` and validates
 it again with ``parse_scene``, so an invalid edit raises ``SceneError`` and the caller keeps the
-scene it had. Also the undo history and the transform gizmos that turn drags into edits.
+scene it had. Also the transform gizmos that turn drags into edits; the undo history is
+``history.History`` (importable from here too).
 
 Edit targets are named as on the command line (``--edit NAME=x,y,z``):
 
@@ -17,7 +18,7 @@ import math
 import re
 import threading
 from dataclasses import dataclass
-from typing import Any, Callable, Generic, Sequence, TypeVar
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -25,6 +26,7 @@ from planner_core.errors import SceneError
 from planner_core.scene import Scene, normalise_yaw_deg, parse_scene, scene_to_dict
 
 from . import room
+from .history import History as History  # re-exported: the studio imports it from here
 
 EDIT_SOURCE = "<edit>"
 DEFAULT_OBSTACLE_SIZE = (0.4, 0.4, 0.4)
@@ -282,51 +284,6 @@ def parse_edit_arg(text: str) -> tuple[str, tuple[float, float, float]]:
     if not all(math.isfinite(x) for x in xyz):
         raise EditError(f"edit {text!r}: the numbers must be finite")
     return name, xyz  # type: ignore[return-value]
-
-
-T = TypeVar("T")
-
-
-class History(Generic[T]):
-    """Undo/redo stacks of states (bounded; the studio keeps snapshots: a scene and its file). A
-    drag counts as one step: the caller pushes the state from before the gesture once, at its
-    start."""
-
-    def __init__(self, limit: int = 200):
-        self._undo: list[T] = []
-        self._redo: list[T] = []
-        self._limit = limit
-        self._lock = threading.Lock()
-
-    def push(self, before: T) -> None:
-        with self._lock:
-            if self._undo and self._undo[-1] == before:
-                return
-            self._undo.append(before)
-            del self._undo[: -self._limit]
-            self._redo.clear()
-
-    def undo(self, current: T) -> T | None:
-        with self._lock:
-            if not self._undo:
-                return None
-            self._redo.append(current)
-            return self._undo.pop()
-
-    def redo(self, current: T) -> T | None:
-        with self._lock:
-            if not self._redo:
-                return None
-            self._undo.append(current)
-            return self._redo.pop()
-
-    @property
-    def can_undo(self) -> bool:
-        return bool(self._undo)
-
-    @property
-    def can_redo(self) -> bool:
-        return bool(self._redo)
 
 
 # ----------------------------------------------------------------------------- gizmos

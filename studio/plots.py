@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -134,119 +134,132 @@ def clearance(scene, points: np.ndarray) -> np.ndarray:
     return d
 
 
+ChartBuilder = Callable[[Plan, np.ndarray, np.ndarray], Chart | None]
+"""One chart of a plan from its sample times ``t`` [s] and the mask of the manipulation windows
+(``manipulation_windows``); None when the plan has nothing for that chart."""
+
+
+@dataclass(frozen=True)
+class LimitPlot:
+    """A ``_limit_chart`` of the samples' ``field`` against ``params.<limit>`` [``unit``]. An
+    end-effector plot (``ee``) is drawn only with end-effector samples, and its limit applies
+    while manipulating only."""
+
+    key: str
+    title: str
+    field: str
+    limit: str
+    unit: str
+    ee: bool = False
+
+    def __call__(self, plan: Plan, t: np.ndarray, man: np.ndarray) -> Chart | None:
+        s = plan.samples
+        assert s is not None  # plot_specs draws only plans with samples
+        if self.ee and s.ee_position is None:
+            return None
+        mask = man if self.ee else np.ones(len(t), bool)
+        v = np.asarray(getattr(s, self.field))
+        return _limit_chart(
+            self.key, self.title, t, v, mask, getattr(plan.params, self.limit), self.unit
+        )
+
+
+def _workspace_chart(plan: Plan, t: np.ndarray, man: np.ndarray) -> Chart | None:
+    """The end-effector relative to the base in the task's yaw frame (``ee_in_task_frame``)
+    against ``w_min <= rel <= w_max`` [m], which applies during the manipulations."""
+    s = plan.samples
+    assert s is not None  # plot_specs draws only plans with samples
+    if s.ee_position is None or plan.w_min is None or not plan.manipulations:
+        return None
+    rel = ee_in_task_frame(
+        plan,
+        t,
+        np.asarray(s.base_position),
+        np.asarray(s.ee_position),
+        np.asarray(s.base_yaw),
+    )
+    c = Chart("workspace", "EE - base in the task's yaw frame vs w_min, w_max [m]", t)
+    lo, hi = np.asarray(plan.w_min, float), np.asarray(plan.w_max, float)
+    over = np.zeros(len(t), bool)
+    for i, a in enumerate("xyz"):
+        c.lines.append(Line(a, rel[:, i], AXIS_COLORS[i]))
+    for i, a in enumerate("xyz"):  # the bounds apply during the manipulations
+        bad_i = man & ((rel[:, i] < lo[i] - 1e-6) | (rel[:, i] > hi[i] + 1e-6))
+        over |= bad_i
+        col = LIMIT_BAD if bad_i.any() else AXIS_COLORS[i]
+        c.lines.append(Line(f"w_min {a}", np.full(len(t), lo[i]), col, 1.0, (6.0, 4.0), "limit"))
+        c.lines.append(Line(f"w_max {a}", np.full(len(t), hi[i]), col, 1.0, (6.0, 4.0), "limit"))
+    worst = np.where(
+        over,
+        rel[np.arange(len(t)), np.argmax(np.maximum(lo - rel, rel - hi), axis=1)],
+        np.nan,
+    )
+    c.lines.append(Line("outside", worst, OVER, 0.0, None, "over"))
+    c.violated = bool(over.any())
+    return c
+
+
+def _clearance_chart(plan: Plan, t: np.ndarray, man: np.ndarray) -> Chart | None:
+    """The clearance [m] of the base sphere (``clearance - r_S``) and of the end-effector to the
+    nearest obstacle, against zero; None in a scene without obstacles."""
+    s = plan.samples
+    assert s is not None  # plot_specs draws only plans with samples
+    if not plan.scene.obstacles:
+        return None
+    has_ee = s.ee_position is not None
+    c = Chart("clearance", "Clearance to the nearest obstacle [m]", t)
+    base = clearance(plan.scene, np.asarray(s.base_position)) - plan.params.r_S
+    c.lines.append(Line("base sphere (r_S)", base, AXIS_COLORS[2]))
+    if has_ee:
+        ee = np.asarray(s.ee_position)
+        fin = np.all(np.isfinite(ee), axis=1)
+        e = np.full(len(t), np.nan)
+        e[fin] = clearance(plan.scene, ee[fin])
+        c.lines.append(Line("end-effector", e, AXIS_COLORS[0]))
+    # in contact: the base sphere anywhere, the end-effector while manipulating (as the verifier)
+    lows = np.vstack([c.lines[0].y] + ([np.where(man, c.lines[1].y, np.inf)] if has_ee else []))
+    low = np.min(np.where(np.isfinite(lows), lows, np.inf), axis=0)
+    over = low < -1e-6
+    c.violated = bool(over.any())
+    zero_color = LIMIT_BAD if c.violated else LIMIT_OK
+    c.lines.append(Line("zero", np.zeros(len(t)), zero_color, 1.5, (6.0, 4.0), "limit"))
+    c.lines.append(Line("in contact", np.where(over, low, np.nan), OVER, 0.0, None, "over"))
+    return c
+
+
+CHARTS: tuple[ChartBuilder, ...] = (
+    LimitPlot("base_velocity", "Base velocity", "base_velocity", "base_v_max", "m/s"),
+    LimitPlot("base_acceleration", "Base acceleration", "base_acceleration", "base_a_max", "m/s^2"),
+    LimitPlot(
+        "ee_velocity",
+        "EE velocity (limit while manipulating)",
+        "ee_velocity",
+        "ee_v_max",
+        "m/s",
+        ee=True,
+    ),
+    LimitPlot(
+        "ee_acceleration",
+        "EE acceleration (limit while manipulating)",
+        "ee_acceleration",
+        "ee_a_max",
+        "m/s^2",
+        ee=True,
+    ),
+    _workspace_chart,
+    _clearance_chart,
+)
+"""The charts ``plot_specs`` draws, in order."""
+
+
 def plot_specs(plan: Plan) -> list[Chart]:
-    """The charts of ``plan`` (none without samples)."""
+    """The charts of ``plan`` (none without samples): each of ``CHARTS`` the plan has data for."""
     s = plan.samples
     if s is None or len(s.t) < 2:
         return []
     t = np.asarray(s.t, float)
-    p = plan.params
-    every = np.ones(len(t), bool)
     man = manipulation_windows(plan, t)
-    charts = [
-        _limit_chart(
-            "base_velocity",
-            "Base velocity",
-            t,
-            np.asarray(s.base_velocity),
-            every,
-            p.base_v_max,
-            "m/s",
-        ),
-        _limit_chart(
-            "base_acceleration",
-            "Base acceleration",
-            t,
-            np.asarray(s.base_acceleration),
-            every,
-            p.base_a_max,
-            "m/s^2",
-        ),
-    ]
-    has_ee = s.ee_position is not None
-    if has_ee:
-        charts.append(
-            _limit_chart(
-                "ee_velocity",
-                "EE velocity (limit while manipulating)",
-                t,
-                np.asarray(s.ee_velocity),
-                man,
-                p.ee_v_max,
-                "m/s",
-            )
-        )
-        charts.append(
-            _limit_chart(
-                "ee_acceleration",
-                "EE acceleration (limit while manipulating)",
-                t,
-                np.asarray(s.ee_acceleration),
-                man,
-                p.ee_a_max,
-                "m/s^2",
-            )
-        )
-        if plan.w_min is not None and plan.manipulations:
-            rel = ee_in_task_frame(
-                plan,
-                t,
-                np.asarray(s.base_position),
-                np.asarray(s.ee_position),
-                np.asarray(s.base_yaw),
-            )
-            c = Chart("workspace", "EE - base in the task's yaw frame vs w_min, w_max [m]", t)
-            lo, hi = np.asarray(plan.w_min, float), np.asarray(plan.w_max, float)
-            over = np.zeros(len(t), bool)
-            for i, a in enumerate("xyz"):
-                c.lines.append(Line(a, rel[:, i], AXIS_COLORS[i]))
-            for i, a in enumerate("xyz"):  # the bounds apply during the manipulations
-                bad_i = man & ((rel[:, i] < lo[i] - 1e-6) | (rel[:, i] > hi[i] + 1e-6))
-                over |= bad_i
-                col = LIMIT_BAD if bad_i.any() else AXIS_COLORS[i]
-                c.lines.append(
-                    Line(f"w_min {a}", np.full(len(t), lo[i]), col, 1.0, (6.0, 4.0), "limit")
-                )
-                c.lines.append(
-                    Line(f"w_max {a}", np.full(len(t), hi[i]), col, 1.0, (6.0, 4.0), "limit")
-                )
-            worst = np.where(
-                over,
-                rel[np.arange(len(t)), np.argmax(np.maximum(lo - rel, rel - hi), axis=1)],
-                np.nan,
-            )
-            c.lines.append(Line("outside", worst, OVER, 0.0, None, "over"))
-            c.violated = bool(over.any())
-            charts.append(c)
-    if plan.scene.obstacles:
-        c = Chart("clearance", "Clearance to the nearest obstacle [m]", t)
-        base = clearance(plan.scene, np.asarray(s.base_position)) - p.r_S
-        c.lines.append(Line("base sphere (r_S)", base, AXIS_COLORS[2]))
-        if has_ee:
-            ee = np.asarray(s.ee_position)
-            fin = np.all(np.isfinite(ee), axis=1)
-            e = np.full(len(t), np.nan)
-            e[fin] = clearance(plan.scene, ee[fin])
-            c.lines.append(Line("end-effector", e, AXIS_COLORS[0]))
-        # in contact: the base sphere anywhere, the end-effector while manipulating (as the
-        # verifier)
-        lows = np.vstack([c.lines[0].y] + ([np.where(man, c.lines[1].y, np.inf)] if has_ee else []))
-        low = np.min(np.where(np.isfinite(lows), lows, np.inf), axis=0)
-        over = low < -1e-6
-        c.violated = bool(over.any())
-        c.lines.append(
-            Line(
-                "zero",
-                np.zeros(len(t)),
-                LIMIT_BAD if c.violated else LIMIT_OK,
-                1.5,
-                (6.0, 4.0),
-                "limit",
-            )
-        )
-        c.lines.append(Line("in contact", np.where(over, low, np.nan), OVER, 0.0, None, "over"))
-        charts.append(c)
-    return charts
+    return [c for build in CHARTS if (c := build(plan, t, man)) is not None]
 
 
 def uplot_args(chart: Chart, t_cursor: float | None) -> dict:

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -166,6 +167,74 @@ def collision_model(plan: Plan | None, t: float) -> CollisionModel | None:
     )
 
 
+class _ArmPoints(NamedTuple):
+    """The arm's points in the arm frame D [m] (z down): the chains' outward directions ``u``
+    (3, 3), shoulders, elbows and platform joints (3, 3) each, the platform centre ``p_M`` and
+    the end-effector ``p_E`` (3,)."""
+
+    u: np.ndarray
+    shoulders: np.ndarray
+    elbows: np.ndarray
+    joints: np.ndarray
+    platform: np.ndarray
+    tip: np.ndarray
+
+
+def _joint_angles(
+    plan: Plan, i: int | None, ee_known: bool, p_E_B: np.ndarray, arm=DEFAULT_ARM
+) -> np.ndarray | None:
+    """The joint angles [rad] drawn: the plan's sample ``i`` when it has them (and a known
+    end-effector), else the exact IK of ``p_E_B`` (the end-effector in the body frame [m]);
+    None when it has no solution."""
+    s = plan.samples
+    if ee_known and i is not None and s is not None and s.joint_angles is not None:
+        q = np.asarray(s.joint_angles[i], float)
+        if np.all(np.isfinite(q)):
+            return q
+    Q, ok = arm.ik_body_many(p_E_B[None])
+    return Q[0] if ok[0] else None
+
+
+def _arm_points(arm, q: np.ndarray | None, p_E_B: np.ndarray) -> _ArmPoints:
+    """The arm's points in D from the joint angles ``q`` (the module docstring's formulas); with
+    no angles (``q`` None) the elbows sit halfway to the joints: the arm drawn straight down to
+    the point it cannot reach."""
+    u = _chain_dirs(arm)
+    shoulders = arm.r_F * u
+    p_E_D = arm.to_arm(p_E_B[None])[0]
+    if q is not None:
+        elbows = (arm.r_F + arm.l_U * np.cos(q))[:, None] * u + (arm.l_U * np.sin(q))[
+            :, None
+        ] * _E_Z
+    else:
+        elbows = shoulders + 0.5 * (p_E_D - arm.l_g * _E_Z + arm.r_M * u - shoulders)
+    platform = p_E_D - arm.l_g * _E_Z
+    return _ArmPoints(u, shoulders, elbows, platform + arm.r_M * u, platform, p_E_D)
+
+
+def _edges(P: np.ndarray) -> np.ndarray:
+    """The closed polygon through the points ``P`` (k, 3) as k segments (k, 2, 3)."""
+    return np.stack([P, np.roll(P, -1, axis=0)], axis=1)
+
+
+def _gripper(
+    plan: Plan, t: float, phase: str, M: np.ndarray, tip: np.ndarray, side: np.ndarray
+) -> np.ndarray:
+    """The gripper's segments (4, 2, 3) [m, world] from the platform centre ``M`` to the ``tip``:
+    its axis, two jaws ``jaw`` either side along ``side`` (the body's x axis) and the bar across;
+    closed while gripping or holding the object."""
+    closed = phase == "gripping" or _holding(plan, t)
+    jaw = 0.012 if closed else 0.035
+    return np.array(
+        [
+            [M, tip],
+            [M + jaw * side, tip + jaw * side],
+            [M - jaw * side, tip - jaw * side],
+            [M + jaw * side, M - jaw * side],
+        ]
+    )
+
+
 def robot_pose(plan: Plan | None, t: float, arm=DEFAULT_ARM) -> RobotPose | None:
     """The robot at time ``t`` [s] of ``plan``; None when the plan has no base trajectory."""
     if plan is None:
@@ -174,62 +243,24 @@ def robot_pose(plan: Plan | None, t: float, arm=DEFAULT_ARM) -> RobotPose | None
     if st is None:
         return None
     t, i, p_B, R, yaw, ee, ee_known = st
-    params = plan.params
-
-    q = None
-    if (
-        ee_known
-        and i is not None
-        and plan.samples is not None
-        and plan.samples.joint_angles is not None
-    ):
-        q = np.asarray(plan.samples.joint_angles[i], float)
-        if not np.all(np.isfinite(q)):
-            q = None
-    if q is None:
-        Q, ok = arm.ik_body_many((R.T @ (ee - p_B))[None])
-        q = Q[0] if ok[0] else None
-    ik_ok = q is not None
+    p_E_B = R.T @ (ee - p_B)
+    q = _joint_angles(plan, i, ee_known, p_E_B, arm)
+    a = _arm_points(arm, q, p_E_B)
 
     def world(p_D: np.ndarray) -> np.ndarray:
         return p_B + arm.to_body(np.atleast_2d(p_D)) @ R.T
 
-    u = _chain_dirs(arm)
-    shoulders_D = arm.r_F * u
-    if q is not None:  # ik_ok
-        elbows_D = (arm.r_F + arm.l_U * np.cos(q))[:, None] * u + (arm.l_U * np.sin(q))[
-            :, None
-        ] * _E_Z
-        p_E_D = arm.to_arm((R.T @ (ee - p_B))[None])[0]
-    else:  # draw the arm straight down to the point it cannot reach
-        p_E_D = arm.to_arm((R.T @ (ee - p_B))[None])[0]
-        elbows_D = shoulders_D + 0.5 * (p_E_D - arm.l_g * _E_Z + arm.r_M * u - shoulders_D)
-    platform_D = p_E_D - arm.l_g * _E_Z
-    joints_D = platform_D + arm.r_M * u
-    S, E, J = world(shoulders_D), world(elbows_D), world(joints_D)
-    M, tip = world(platform_D[None])[0], world(p_E_D[None])[0]
-    upper = np.stack([S, E], axis=1)
+    S, J = world(a.shoulders), world(a.joints)
     # parallelogram: two bars, offset across the chain's plane
-    perp = np.cross(_E_Z, u) * 0.018
+    perp = np.cross(_E_Z, a.u) * 0.018
     lower = np.concatenate(
         [
-            np.stack([world(elbows_D + perp), world(joints_D + perp)], axis=1),
-            np.stack([world(elbows_D - perp), world(joints_D - perp)], axis=1),
+            np.stack([world(a.elbows + perp), world(a.joints + perp)], axis=1),
+            np.stack([world(a.elbows - perp), world(a.joints - perp)], axis=1),
         ]
     )
-    tri = lambda P: np.stack([P, np.roll(P, -1, axis=0)], axis=1)  # noqa: E731
     phase = phase_at(plan, t)
-    closed = phase == "gripping" or _holding(plan, t)
-    jaw = 0.012 if closed else 0.035
-    side = R[:, 0]  # the body's x axis
-    gripper = np.array(
-        [
-            [M, tip],
-            [M + jaw * side, tip + jaw * side],
-            [M - jaw * side, tip - jaw * side],
-            [M + jaw * side, M - jaw * side],
-        ]
-    )
+    M, tip = world(a.platform[None])[0], world(a.tip[None])[0]
     return RobotPose(
         t=t,
         phase=phase,
@@ -238,13 +269,13 @@ def robot_pose(plan: Plan | None, t: float, arm=DEFAULT_ARM) -> RobotPose | None
         yaw=yaw,
         ee=ee,
         ee_known=ee_known,
-        ik_ok=ik_ok,
-        upper_links=upper,
+        ik_ok=q is not None,
+        upper_links=np.stack([S, world(a.elbows)], axis=1),
         lower_links=lower,
-        platform=tri(J),
-        gripper=gripper,
-        base_plate=tri(S),
-        rotor_radius=float(getattr(params, "r_S", 0.5)),
+        platform=_edges(J),
+        gripper=_gripper(plan, t, phase, M, tip, R[:, 0]),
+        base_plate=_edges(S),
+        rotor_radius=float(getattr(plan.params, "r_S", 0.5)),
     )
 
 

@@ -49,6 +49,82 @@ def check_edits(scene: Scene, edits: list[tuple[str, tuple[float, float, float]]
     return scene
 
 
+@dataclass
+class _Shot:
+    """One picture to take: the file ``out``, its ``size`` (width, height) [px], the timeline's
+    time ``time_s`` [s] (None: where the studio puts it), the wait ``timeout`` [s] of each step,
+    and the ``marks`` of the steps done [s since ``clock``, a ``perf_counter``]."""
+
+    out: Path
+    size: tuple[int, int]
+    time_s: float | None
+    timeout: float
+    clock: float
+    marks: dict[str, float] = field(default_factory=dict)
+
+    def mark(self, step: str) -> None:
+        self.marks[step] = time.perf_counter() - self.clock
+
+
+def _read_input(
+    scene: Scene, edits: Sequence[str], time_s: float | None, size: str | tuple[int, int]
+) -> tuple[tuple[int, int], list[tuple[str, tuple[float, float, float]]]]:
+    """The picture's ``(width, height)`` [px] and the parsed ``edits``, checked against
+    ``scene``; ``EditError`` or ``SceneError`` for bad input (before any server starts)."""
+    w, h = parse_size(size) if isinstance(size, str) else (int(size[0]), int(size[1]))
+    parsed = [editing.parse_edit_arg(e) for e in edits]
+    check_edits(scene, parsed)
+    if time_s is not None and not (
+        time_s == time_s and abs(time_s) != float("inf") and time_s >= 0
+    ):
+        raise editing.EditError(f"--time {time_s} must be a finite, non-negative number of seconds")
+    return (w, h), parsed
+
+
+def _capture(studio, b, shot: _Shot) -> None:
+    """The page of ``studio`` in browser ``b``, written to ``shot.out`` once it shows the latest
+    plan (its status and plan counter) and every scene update has arrived."""
+    page, client = browser.open_studio(b, studio, *shot.size)
+    try:
+        shot.mark("page_loaded")
+        studio.wait_drawn(timeout=shot.timeout)
+        browser.wait_panel_value(page, "Status", studio.status_text, shot.timeout)
+        browser.wait_panel_value(page, "Plans drawn", str(studio.plan_counter), shot.timeout)
+        browser.barrier(client)
+        page.screenshot(path=str(shot.out))
+    finally:
+        page.close()
+
+
+def _replan_and_capture(
+    studio, parsed: list[tuple[str, tuple[float, float, float]]], shot: _Shot, browser_obj
+) -> ShotResult:
+    """On a started ``studio``: wait for the first plan, apply the ``parsed`` edits as a gizmo
+    drag would, wait for the replan, set the timeline's time and take the picture."""
+    if not studio.wait_drawn(timeout=shot.timeout):
+        return ShotResult(EXIT_FAILED, "the first plan did not arrive in time")
+    shot.mark("first_plan")
+    for name, xyz in parsed:
+        if not studio.apply_edit(name, xyz, phase="end"):
+            return ShotResult(EXIT_INVALID, f"edit {name}={xyz} refused: {studio.refusal}")
+    if not studio.wait_drawn(timeout=shot.timeout):
+        return ShotResult(EXIT_FAILED, "the replan did not arrive in time")
+    shot.mark("replanned")
+    if shot.time_s is not None:
+        studio.set_time(shot.time_s)
+    browser.with_browser(lambda b: _capture(studio, b, shot), browser_obj)
+    shot.mark("captured")
+    p = studio.plan
+    ok = p is not None and p.ok and studio.planner_error is None
+    return ShotResult(
+        EXIT_OK if ok else EXIT_FAILED,
+        f"wrote {shot.out}",
+        shot.out,
+        studio.status_text,
+        shot.marks,
+    )
+
+
 def take_screenshot(
     scene: Scene,
     out: str | Path,
@@ -65,60 +141,20 @@ def take_screenshot(
     from .app import StudioServer
 
     clock = time.perf_counter()
-    marks: dict[str, float] = {}
     try:
-        w, h = parse_size(size) if isinstance(size, str) else (int(size[0]), int(size[1]))
-        parsed = [editing.parse_edit_arg(e) for e in edits]
-        check_edits(scene, parsed)
-        if time_s is not None and not (
-            time_s == time_s and abs(time_s) != float("inf") and time_s >= 0
-        ):
-            raise editing.EditError(
-                f"--time {time_s} must be a finite, non-negative number of seconds"
-            )
+        wh, parsed = _read_input(scene, edits, time_s, size)
     except (editing.EditError, SceneError) as e:
         return ShotResult(EXIT_INVALID, str(e))
     try:
         browser.check_browser()
     except browser.BrowserMissing as e:
         return ShotResult(EXIT_INVALID, str(e))
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-
+    shot = _Shot(Path(out), wh, time_s, timeout, clock)
+    shot.out.parent.mkdir(parents=True, exist_ok=True)
     studio = StudioServer(scene, scene_path, gizmos=gizmos, autosave=False)
     studio.start("127.0.0.1", 0)
     try:
-        if not studio.wait_drawn(timeout=timeout):
-            return ShotResult(EXIT_FAILED, "the first plan did not arrive in time")
-        marks["first_plan"] = time.perf_counter() - clock
-        for name, xyz in parsed:
-            if not studio.apply_edit(name, xyz, phase="end"):
-                return ShotResult(EXIT_INVALID, f"edit {name}={xyz} refused: {studio.refusal}")
-        if not studio.wait_drawn(timeout=timeout):
-            return ShotResult(EXIT_FAILED, "the replan did not arrive in time")
-        marks["replanned"] = time.perf_counter() - clock
-        if time_s is not None:
-            studio.set_time(time_s)
-
-        def capture(b) -> None:
-            page, client = browser.open_studio(b, studio, w, h)
-            try:
-                marks["page_loaded"] = time.perf_counter() - clock
-                studio.wait_drawn(timeout=timeout)
-                browser.wait_panel_value(page, "Status", studio.status_text, timeout)
-                browser.wait_panel_value(page, "Plans drawn", str(studio.plan_counter), timeout)
-                browser.barrier(client)
-                page.screenshot(path=str(out))
-            finally:
-                page.close()
-
-        browser.with_browser(capture, browser_obj)
-        marks["captured"] = time.perf_counter() - clock
-        p = studio.plan
-        ok = p is not None and p.ok and studio.planner_error is None
-        return ShotResult(
-            EXIT_OK if ok else EXIT_FAILED, f"wrote {out}", out, studio.status_text, marks
-        )
+        return _replan_and_capture(studio, parsed, shot, browser_obj)
     finally:
         studio.stop()
 
