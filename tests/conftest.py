@@ -11,6 +11,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from deadlines import FIRST_PLAN_DEADLINE_S
 
 CHROMIUM = Path("/usr/lib/chromium/chromium")
 
@@ -131,7 +132,7 @@ def studio(simple_scene, simple_scene_path, tmp_path_factory):
 
     st = StudioServer(simple_scene, simple_scene_path, scenes_dir=tmp_path_factory.mktemp("user"))
     st.start("127.0.0.1", 0)
-    assert st.wait_drawn(timeout=120), "the first plan was not drawn"
+    assert st.wait_drawn(timeout=FIRST_PLAN_DEADLINE_S), "the first plan was not drawn"
     yield st
     st.stop()
 

@@ -9,6 +9,7 @@ import json
 import os
 
 import pytest
+from deadlines import FIRST_PLAN_DEADLINE_S
 
 from planner_core.errors import SceneError
 from planner_core.scene import load_scene, save_scene
@@ -66,7 +67,7 @@ def local_studio(simple_scene, tmp_path):
     save_scene(simple_scene, path)
     st = StudioServer(simple_scene, path, planner_process=False, scenes_dir=tmp_path / "user")
     st.start("127.0.0.1", 0)
-    assert st.wait_drawn(timeout=120)
+    assert st.wait_drawn(timeout=FIRST_PLAN_DEADLINE_S)
     yield st
     st.stop()
 
@@ -163,7 +164,7 @@ def test_open_refuses_a_bad_file_and_is_undoable(local_studio, tmp_path):
     plan0 = st.plan
     other = files.BUNDLED_DIR / "collision_avoidance.json"
     assert st.open_file(other)
-    assert st.wait_drawn(timeout=120)
+    assert st.wait_drawn(timeout=FIRST_PLAN_DEADLINE_S)
     assert st.scene_path == other and not st.unsaved and st.plan.scene == st.scene
     assert st.undo()
     assert st.snapshot() == before
@@ -182,7 +183,7 @@ def test_the_autosave_is_offered_on_the_next_start(simple_scene, tmp_path):
     st = StudioServer(simple_scene, None, planner_process=False, scenes_dir=folder)
     st.start("127.0.0.1", 0)
     try:
-        assert st.wait_drawn(timeout=120)
+        assert st.wait_drawn(timeout=FIRST_PLAN_DEADLINE_S)
         assert (
             st.autosave_found == edited
             and st.gui.status.restore.visible
