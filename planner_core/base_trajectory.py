@@ -200,6 +200,144 @@ def tilt_limited_acceleration(params: Params) -> float:
     return params.gravity * tan / (math.sqrt(2.0) + tan)
 
 
+def _var(n1: int, k: int, ax: int) -> NDArray[np.int_]:
+    """Columns of segment ``k``'s control points along axis ``ax`` (variables ordered segment, then
+    axis, then control point; ``n1 = n + 1`` points per axis)."""
+    return (k * 3 + ax) * n1 + np.arange(n1)
+
+
+def _jerk_cost(n: int, durations: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Dense cost matrix: per segment and axis the exact jerk Hessian over ``s_k`` [s]
+    (``bezier.cost_hessian``), twice the quadratic form (the solvers minimise ``x^T P x / 2``)."""
+    n1, K = n + 1, len(durations)
+    P = np.zeros((K * 3 * n1, K * 3 * n1))
+    for k in range(K):
+        H = 2.0 * bezier.cost_hessian(n, 3, float(durations[k]))
+        for ax in range(3):
+            i = (k * 3 + ax) * n1
+            P[i : i + n1, i : i + n1] = H
+    return P
+
+
+def _cell_family(cell: Cell) -> str:
+    """The constraint family of a cell's containment rows."""
+    return {"moving": "corridor", "approach": "approach"}.get(cell.kind, "manipulation")
+
+
+def _inequalities(
+    n: int,
+    cells: Sequence[Cell],
+    durations: NDArray[np.float64],
+    v_lim: NDArray[np.float64],
+    a_lim: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], list[str]]:
+    """Rows ``lo <= G x <= hi`` and their families, one block per segment ``k`` (variables ordered
+    axis-major, then control point): containment ``A_k c_{k,i} <= b_k`` as ``kron(A_k, I)``, then
+    the velocity and acceleration pieces per axis, ``|H_v D1 c / s_k| <= v_k`` and
+    ``|H_a D2 c / s_k^2| <= a_k`` as ``kron(I_3, H D / s_k^r)``. Assembled dense (a few hundred
+    thousand entries) and converted once: many small scipy.sparse blocks cost more than the
+    solve."""
+    n1 = n + 1
+    V = bezier.hull_matrix(n - 1, LIMIT_PIECES) @ bezier.derivative_matrix(n, 1)
+    Acc = bezier.hull_matrix(n - 2, LIMIT_PIECES) @ bezier.derivative_matrix(n, 2)
+    I3, In = np.eye(3), np.eye(n1)
+    G = np.zeros((sum(len(c.b) * n1 + 3 * (len(V) + len(Acc)) for c in cells), len(cells) * 3 * n1))
+    lo: list[NDArray[np.float64]] = []
+    hi: list[NDArray[np.float64]] = []
+    fam: list[str] = []
+    r = 0
+    for k, cell in enumerate(cells):
+        s = float(durations[k])
+        blk = np.vstack([np.kron(cell.A, In), np.kron(I3, V / s), np.kron(I3, Acc / s**2)])
+        G[r : r + len(blk), k * 3 * n1 : (k + 1) * 3 * n1] = blk
+        r += len(blk)
+        n_cell, n_v, n_a = len(cell.b) * n1, 3 * len(V), 3 * len(Acc)
+        lo += [np.full(n_cell, -np.inf), np.full(n_v, -v_lim[k]), np.full(n_a, -a_lim[k])]
+        hi += [np.repeat(cell.b, n1), np.full(n_v, v_lim[k]), np.full(n_a, a_lim[k])]
+        fam += [_cell_family(cell)] * n_cell + ["velocity"] * n_v + ["acceleration"] * n_a
+    return G, np.concatenate(lo), np.concatenate(hi), fam
+
+
+@dataclass
+class _Equalities:
+    """Equality rows ``E x = rhs`` filled one at a time, each tagged with its family."""
+
+    E: NDArray[np.float64]
+    rhs: NDArray[np.float64]
+    family: list[str] = field(default_factory=list)
+    r: int = 0
+
+    def add(
+        self,
+        terms: Sequence[tuple[NDArray[np.int_] | int, NDArray[np.float64] | float]],
+        value: float,
+        family: str,
+    ) -> None:
+        """Row ``sum_j coefs_j . x[cols_j] = value`` for the ``(cols, coefs)`` of ``terms``."""
+        for cols, coefs in terms:
+            self.E[self.r, cols] = coefs
+        self.rhs[self.r] = value
+        self.family.append(family)
+        self.r += 1
+
+
+def _equalities(
+    n: int,
+    p_start: NDArray[np.float64],
+    p_end: NDArray[np.float64],
+    durations: NDArray[np.float64],
+    via: dict[int, NDArray[np.float64]],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], list[str]]:
+    """Rows ``E x = rhs`` and their families: rest at both ends with the positions given and each
+    via point ("endpoints"), then ``p``, ``v``, ``a`` continuous at every joint ("continuity")."""
+    K = len(durations)
+    n_rows = 9 * (K - 1) + 18 + 3 * len(via)
+    rows = _Equalities(np.zeros((n_rows, K * 3 * (n + 1))), np.zeros(n_rows))
+    _rest_rows(rows, n, p_start, p_end, durations)
+    for k, point in via.items():
+        for ax in range(3):
+            rows.add([(_var(n + 1, k, ax)[0], 1.0)], float(point[ax]), "endpoints")
+    _continuity_rows(rows, n, durations)
+    return rows.E[: rows.r], rows.rhs[: rows.r], rows.family
+
+
+def _rest_rows(
+    rows: _Equalities,
+    n: int,
+    p_start: NDArray[np.float64],
+    p_end: NDArray[np.float64],
+    durations: NDArray[np.float64],
+) -> None:
+    """Per axis: ``p = p_start``, ``v = a = 0`` at the leg's start, then likewise at its end."""
+    n1, K = n + 1, len(durations)
+    D1, D2 = bezier.derivative_matrix(n, 1), bezier.derivative_matrix(n, 2)
+    s0, sK = float(durations[0]), float(durations[-1])
+    for ax in range(3):
+        for k, coefs, val in (
+            (0, (np.eye(n1)[0], D1[0] / s0, D2[0] / s0**2), p_start[ax]),
+            (K - 1, (np.eye(n1)[-1], D1[-1] / sK, D2[-1] / sK**2), p_end[ax]),
+        ):
+            for i, c in enumerate(coefs):
+                rows.add([(_var(n1, k, ax), c)], val if i == 0 else 0.0, "endpoints")
+
+
+def _continuity_rows(rows: _Equalities, n: int, durations: NDArray[np.float64]) -> None:
+    """Per joint and axis: position, velocity and acceleration of segment ``k`` at its end equal
+    those of segment ``k + 1`` at its start (each derivative over its own duration)."""
+    n1 = n + 1
+    D1, D2 = bezier.derivative_matrix(n, 1), bezier.derivative_matrix(n, 2)
+    for k in range(len(durations) - 1):
+        sa, sb = float(durations[k]), float(durations[k + 1])
+        for ax in range(3):
+            a, b = _var(n1, k, ax), _var(n1, k + 1, ax)
+            for left, right in (
+                (np.eye(n1)[-1], np.eye(n1)[0]),
+                (D1[-1] / sa, D1[0] / sb),
+                (D2[-1] / sa**2, D2[0] / sb**2),
+            ):
+                rows.add([(a, left), (b, -right)], 0.0, "continuity")
+
+
 class _LegQP:
     """The sparse QP of one leg for given durations and per-segment limits; rows grouped by
     constraint family. ``cells[k]`` is segment ``k``'s cell; ``via`` maps a segment to the point
@@ -217,100 +355,15 @@ class _LegQP:
         params: Params,
     ) -> None:
         n = params.base_degree
-        n1 = n + 1
-        K = len(cells)
-        self.n, self.K = n, K
+        self.n, self.K = n, len(cells)
         self.solver = params.base_qp_solver
-        nv = K * 3 * n1
-        D1 = bezier.derivative_matrix(n, 1)
-        D2 = bezier.derivative_matrix(n, 2)
-        V = bezier.hull_matrix(n - 1, LIMIT_PIECES) @ D1
-        Acc = bezier.hull_matrix(n - 2, LIMIT_PIECES) @ D2
-
-        def var(k: int, ax: int) -> NDArray[np.int_]:
-            return (k * 3 + ax) * n1 + np.arange(n1)
-
-        # Cost: jerk Hessian per segment and axis; P is 2x the quadratic form (OSQP's 1/2).
-        P = np.zeros((nv, nv))
-        for k in range(K):
-            H = 2.0 * bezier.cost_hessian(n, 3, float(durations[k]))
-            for ax in range(3):
-                i = (k * 3 + ax) * n1
-                P[i : i + n1, i : i + n1] = H
-        self.P = sp.csc_matrix(P)
-        self.q = np.zeros(nv)
-
-        # Per segment, one block of inequality rows (variables ordered axis-major, then control
-        # point): every control point in its cell, kron(A_k, I); velocity and acceleration pieces
-        # per axis, kron(I_3, H D / s^r). Assembled dense (a few hundred thousand entries) and
-        # converted once: many small scipy.sparse blocks cost more than the solve.
-        I3, In = np.eye(3), np.eye(n1)
-        lo, hi, fam = [], [], []
-        n_rows = sum(len(c.b) * n1 + 3 * (len(V) + len(Acc)) for c in cells)
-        ineq = np.zeros((n_rows, nv))
-        r = 0
-        for k, cell in enumerate(cells):
-            s = float(durations[k])
-            m = len(cell.b)
-            cols = slice(k * 3 * n1, (k + 1) * 3 * n1)
-            blk = np.vstack([np.kron(cell.A, In), np.kron(I3, V / s), np.kron(I3, Acc / s**2)])
-            ineq[r : r + len(blk), cols] = blk
-            r += len(blk)
-            lo += [
-                np.full(m * n1, -np.inf),
-                np.full(3 * len(V), -v_lim[k]),
-                np.full(3 * len(Acc), -a_lim[k]),
-            ]
-            hi += [
-                np.repeat(cell.b, n1),
-                np.full(3 * len(V), v_lim[k]),
-                np.full(3 * len(Acc), a_lim[k]),
-            ]
-            fam += (
-                [{"moving": "corridor", "approach": "approach"}.get(cell.kind, "manipulation")]
-                * (m * n1)
-                + ["velocity"] * (3 * len(V))
-                + ["acceleration"] * (3 * len(Acc))
-            )
-
-        # Equalities: rest at both ends with positions given; p, v, a continuous at each joint.
-        eq = np.zeros((9 * (K - 1) + 18 + 3 * len(via), nv))
-        rhs = np.zeros(len(eq))
-        efam: list[str] = []
-        r = 0
-        s0, sK = float(durations[0]), float(durations[-1])
-        for ax in range(3):
-            for k, coefs, val in (
-                (0, (np.eye(n1)[0], D1[0] / s0, D2[0] / s0**2), p_start[ax]),
-                (K - 1, (np.eye(n1)[-1], D1[-1] / sK, D2[-1] / sK**2), p_end[ax]),
-            ):
-                for i, c in enumerate(coefs):
-                    eq[r, var(k, ax)] = c
-                    rhs[r] = val if i == 0 else 0.0
-                    efam.append("endpoints")
-                    r += 1
-        for k, point in via.items():
-            for ax in range(3):
-                eq[r, var(k, ax)[0]] = 1.0
-                rhs[r] = float(point[ax])
-                efam.append("endpoints")
-                r += 1
-        for k in range(K - 1):
-            sa, sb = float(durations[k]), float(durations[k + 1])
-            for ax in range(3):
-                a, b = var(k, ax), var(k + 1, ax)
-                for left, right in (
-                    (np.eye(n1)[-1], np.eye(n1)[0]),
-                    (D1[-1] / sa, D1[0] / sb),
-                    (D2[-1] / sa**2, D2[0] / sb**2),
-                ):
-                    eq[r, a] = left
-                    eq[r, b] = -right
-                    efam.append("continuity")
-                    r += 1
-        self.A = sp.csc_matrix(np.vstack([ineq, eq[:r]]))
-        self.l = np.concatenate(lo + [rhs[:r]])
-        self.u = np.concatenate(hi + [rhs[:r]])
+        self.P = sp.csc_matrix(_jerk_cost(n, durations))
+        self.q = np.zeros(self.K * 3 * (n + 1))
+        G, lo, hi, fam = _inequalities(n, cells, durations, v_lim, a_lim)
+        E, rhs, efam = _equalities(n, p_start, p_end, durations, via)
+        self.A: sp.csc_matrix = sp.csc_matrix(np.vstack([G, E]))
+        self.l = np.concatenate([lo, rhs])
+        self.u = np.concatenate([hi, rhs])
         self.family = np.array(fam + efam)
         self._clarabel: ClarabelQP | None = None
 
@@ -377,60 +430,84 @@ class _Profile:
         return bool(self.variable.all() and np.all(alpha * self.base >= self.minimum - 1e-12))
 
 
-def _profile(leg: Leg, params: Params) -> _Profile:
-    """Durations at the time-optimal speed profile of the path (``speed_profile``), with moving
-    cells split where the profile changes from accelerating to cruising to braking (when both
-    pieces last at least ``MIN_PIECE_S``) and into pieces of at most ``MAX_PIECE_S``. Cells and
-    path segments correspond in order, fixed cells aside."""
+def _cell_limits(leg: Leg, params: Params) -> list[tuple[float, float]]:
+    """Per cell the speed and acceleration limits [m/s, m/s^2] per axis: ``speed_fraction`` of the
+    base's, and in an approach tube also at most ``TUBE_EE_SHARE`` of the EE's and (acceleration)
+    ``tilt_limited_acceleration``."""
     f = params.speed_fraction
     v_tube = min(f * params.base_v_max, TUBE_EE_SHARE * params.ee_v_max)
     a_tube = min(
         f * params.base_a_max, tilt_limited_acceleration(params), TUBE_EE_SHARE * params.ee_a_max
     )
-    limits = [
+    return [
         (v_tube, a_tube) if c.kind == "approach" else (f * params.base_v_max, f * params.base_a_max)
         for c in leg.cells
     ]
+
+
+def _path_profile(
+    leg: Leg, path: NDArray[np.float64], limits: list[tuple[float, float]]
+) -> SpeedProfile | None:
+    """The speed profile of the leg's path (None without a path segment), path segment ``j``
+    under the limits of the ``j``-th cell whose duration is not fixed (the last cell's beyond)."""
     free = [i for i in range(len(leg.cells)) if i not in leg.fixed_durations]
+    n_seg = max(len(path) - 1, 0)
+    if not n_seg:
+        return None
+    per_seg = [limits[free[j]] if j < len(free) else limits[-1] for j in range(n_seg)]
+    v, a = axis_limits(path, np.array([x[0] for x in per_seg]), np.array([x[1] for x in per_seg]))
+    return speed_profile(path, v, a)
+
+
+def _moving_pieces(span: float, ramp_end: float, brake_start: float) -> list[float]:
+    """Durations [s] a moving cell flown in ``span`` is cut into: at the profile's changes from
+    accelerating to cruising and from cruising to braking where both sides last at least
+    ``MIN_PIECE_S``, then each piece into equal parts of at most ``MAX_PIECE_S``."""
+    cuts = (
+        [0.0]
+        + [x for x in (ramp_end, brake_start) if MIN_PIECE_S <= x <= span - MIN_PIECE_S]
+        + [span]
+    )
+    cuts = [
+        x
+        for k, x in enumerate(cuts)
+        if k == 0 or x - cuts[k - 1] >= MIN_PIECE_S or k == len(cuts) - 1
+    ]
+    pieces: list[float] = []
+    for u0, u1 in zip(cuts, cuts[1:]):
+        k = max(1, math.ceil((u1 - u0) / MAX_PIECE_S - 1e-9))
+        pieces += [(u1 - u0) / k] * k
+    return pieces
+
+
+def _cell_pieces(
+    leg: Leg, i: int, prof: SpeedProfile | None, j: int, n_seg: int
+) -> tuple[list[float], bool, int]:
+    """Cell ``i``'s segment durations [s] at scaling 1, whether the scaling applies to them, and
+    the path segment of the next cell (``j`` that of this one when its duration is not fixed)."""
+    if i in leg.fixed_durations:
+        return [float(leg.fixed_durations[i])], False, j
+    if prof is None or j >= n_seg:
+        return [1.0], True, j
+    span = float(prof.t[j + 1] - prof.t[j])
+    if leg.cells[i].kind != "moving":
+        return [span], True, j + 1
+    return _moving_pieces(span, float(prof.ramp_end[j]), float(prof.brake_start[j])), True, j + 1
+
+
+def _profile(leg: Leg, params: Params) -> _Profile:
+    """Durations at the time-optimal speed profile of the path (``speed_profile``), with moving
+    cells split where the profile changes from accelerating to cruising to braking (when both
+    pieces last at least ``MIN_PIECE_S``) and into pieces of at most ``MAX_PIECE_S``. Cells and
+    path segments correspond in order, fixed cells aside."""
+    limits = _cell_limits(leg, params)
     path = np.asarray(leg.path, float)
     n_seg = max(len(path) - 1, 0)
-    prof = None
-    if n_seg:
-        per_seg = [limits[free[j]] if j < len(free) else limits[-1] for j in range(n_seg)]
-        v, a = axis_limits(
-            path, np.array([x[0] for x in per_seg]), np.array([x[1] for x in per_seg])
-        )
-        prof = speed_profile(path, v, a)
+    prof = _path_profile(leg, path, limits)
     cell, base, variable, minimum, v_lim, a_lim = [], [], [], [], [], []
     j = 0  # path segment of the next cell that is not fixed
-    for i, c in enumerate(leg.cells):
-        if i in leg.fixed_durations:
-            pieces, var = [float(leg.fixed_durations[i])], False
-        elif prof is not None and j < n_seg:
-            span = float(prof.t[j + 1] - prof.t[j])
-            pieces, var = [span], True
-            if c.kind == "moving":
-                cuts = (
-                    [0.0]
-                    + [
-                        x
-                        for x in (float(prof.ramp_end[j]), float(prof.brake_start[j]))
-                        if MIN_PIECE_S <= x <= span - MIN_PIECE_S
-                    ]
-                    + [span]
-                )
-                cuts = [
-                    x
-                    for k, x in enumerate(cuts)
-                    if k == 0 or x - cuts[k - 1] >= MIN_PIECE_S or k == len(cuts) - 1
-                ]
-                pieces = []
-                for u0, u1 in zip(cuts, cuts[1:]):
-                    k = max(1, math.ceil((u1 - u0) / MAX_PIECE_S - 1e-9))
-                    pieces += [(u1 - u0) / k] * k
-            j += 1
-        else:
-            pieces, var = [1.0], True
+    for i in range(len(leg.cells)):
+        pieces, var, j = _cell_pieces(leg, i, prof, j, n_seg)
         least = leg.min_durations.get(i, 0.0) if len(pieces) == 1 else 0.0
         for d in pieces:
             cell.append(i)
@@ -442,82 +519,135 @@ def _profile(leg: Leg, params: Params) -> _Profile:
     return _Profile(*(np.array(x) for x in (cell, base, variable, minimum, v_lim, a_lim)))
 
 
-def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution:
-    """Solve one leg at the shortest time scaling whose QP is feasible (to ``TIME_TOLERANCE``),
-    starting at ``t0`` [s]. The leg is solved from 0 and shifted to ``t0``: the solution does not
-    depend on when the leg is flown, only on the plan's length limit (``longest_tried``)."""
-    prof = _profile(leg, params)
-    cells = tuple(leg.cells[i] for i in prof.cell)
-    first = {int(i): k for k, i in reversed(list(enumerate(prof.cell)))}
-    via = {first[i]: p for i, p in leg.via.items() if i in first}
-    iters, ms, solves, longest = 0, 0.0, 0, 0.0
-    qp: _LegQP | None = None
-    # Built once at the profile's durations: a scaling of all of them is a change of bounds only.
-    shared = (
-        _LegQP(leg.p_start, leg.p_end, cells, prof.base, prof.v_lim, prof.a_lim, via, params)
-        if prof.uniform(1.0)
-        else None
-    )
+@dataclass
+class _LegSearch:
+    """The solves of one leg's time-scaling search and what they cost: ``qp`` the last QP solved
+    (the one a failure diagnoses), ``longest`` the longest leg duration [s] tried."""
 
-    def attempt(alpha: float) -> tuple[PiecewiseBezier, float] | None:
-        """(curve, the scaling it flies at) or None."""
-        nonlocal iters, ms, solves, qp, longest
+    leg: Leg
+    prof: _Profile
+    params: Params
+    t0: float
+    leg_name: str
+    cells: tuple[Cell, ...]
+    via: dict[int, NDArray[np.float64]]
+    shared: _LegQP | None
+    qp: _LegQP | None = None
+    iters: int = 0
+    ms: float = 0.0
+    solves: int = 0
+    longest: float = 0.0
+
+    @classmethod
+    def start(cls, leg: Leg, params: Params, t0: float, leg_name: str) -> _LegSearch:
+        """The leg cut into segments (``_profile``); its QP built once at the profile's durations
+        when every segment scales (a scaling of all of them is then a change of bounds only)."""
+        prof = _profile(leg, params)
+        cells = tuple(leg.cells[i] for i in prof.cell)
+        first = {int(i): k for k, i in reversed(list(enumerate(prof.cell)))}
+        via = {first[i]: p for i, p in leg.via.items() if i in first}
+        shared = (
+            _LegQP(leg.p_start, leg.p_end, cells, prof.base, prof.v_lim, prof.a_lim, via, params)
+            if prof.uniform(1.0)
+            else None
+        )
+        return cls(leg, prof, params, t0, leg_name, cells, via, shared)
+
+    def attempt(self, alpha: float) -> tuple[PiecewiseBezier, float] | None:
+        """Solve at scaling ``alpha``: (curve, the scaling it flies at) or None when infeasible.
+        Raises when the plan would get too long (``check_duration``)."""
+        prof = self.prof
         durations = prof.durations(alpha)
-        longest = max(longest, float(durations.sum()))
-        check_duration(t0 + float(durations.sum()), params, leg_name)
-        if shared is not None and prof.uniform(alpha):
-            qp, scale = shared, alpha
+        self.longest = max(self.longest, float(durations.sum()))
+        check_duration(self.t0 + float(durations.sum()), self.params, self.leg_name)
+        if self.shared is not None and prof.uniform(alpha):
+            qp, scale = self.shared, alpha
             durations = alpha * prof.base
         else:
-            qp, scale = (
-                _LegQP(
-                    leg.p_start, leg.p_end, cells, durations, prof.v_lim, prof.a_lim, via, params
-                ),
-                1.0,
-            )
+            qp, scale = self._qp(durations), 1.0
+        self.qp = qp
         res = qp.solve(scale=scale)
-        iters += res.iterations
-        ms += res.solve_ms
-        solves += 1
+        self.iters += res.iterations
+        self.ms += res.solve_ms
+        self.solves += 1
         if not res.ok:
             return None
         x = res.x
         assert x is not None  # an accepted result has its solution
         # Where no limit is active the same control points fly faster: shrink for free.
-        if qp is shared:
+        if qp is self.shared:
             shrink = max(qp.usage(x, scale), float(np.max(prof.minimum / (alpha * prof.base))))
             if shrink < 1.0:
                 alpha, durations = alpha * shrink, alpha * shrink * prof.base
         return qp.curve(x, 0.0, durations), alpha
 
-    alpha, lo, best = FIRST_SCALING, 1.0, None
-    for _ in range(params.time_retries + 1):
-        best = attempt(alpha)
-        if best is not None:
-            break
-        lo, alpha = alpha, alpha * params.time_growth
-    if best is not None:
-        hi = best[1]
-        lo = min(lo, hi)
-        while hi / lo > TIME_TOLERANCE:
-            mid = math.sqrt(lo * hi)
-            found = attempt(mid)
-            if found is None:
-                lo = mid
-            else:
-                best, hi = found, found[1]
-        return LegSolution(
-            best[0].shifted(t0),
-            cells,
-            tuple(int(i) for i in prof.cell),
-            solves - 1,
-            iters,
-            ms,
-            hi,
-            longest,
+    def _qp(self, durations: NDArray[np.float64]) -> _LegQP:
+        """The leg's QP built at ``durations`` [s]."""
+        leg, prof = self.leg, self.prof
+        return _LegQP(
+            leg.p_start,
+            leg.p_end,
+            self.cells,
+            durations,
+            prof.v_lim,
+            prof.a_lim,
+            self.via,
+            self.params,
         )
-    assert qp is not None  # attempt() ran at least once (time_retries >= 0)
-    raise _infeasible(qp, leg_name, params)
+
+
+def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution:
+    """Solve one leg at the shortest time scaling whose QP is feasible (to ``TIME_TOLERANCE``),
+    starting at ``t0`` [s]. The leg is solved from 0 and shifted to ``t0``: the solution does not
+    depend on when the leg is flown, only on the plan's length limit (``longest_tried``).
+
+    The scaling grows from ``FIRST_SCALING`` by ``time_growth`` until a solve is feasible (at most
+    ``time_retries`` times; else the failure names the family to blame), then is bisected."""
+    search = _LegSearch.start(leg, params, t0, leg_name)
+    lo, best = _grow(search)
+    if best is None:
+        assert search.qp is not None  # attempt() ran at least once (time_retries >= 0)
+        raise _infeasible(search.qp, leg_name, params)
+    best, hi = _bisect(search, lo, best)
+    return LegSolution(
+        best[0].shifted(t0),
+        search.cells,
+        tuple(int(i) for i in search.prof.cell),
+        search.solves - 1,
+        search.iters,
+        search.ms,
+        hi,
+        search.longest,
+    )
+
+
+def _grow(search: _LegSearch) -> tuple[float, tuple[PiecewiseBezier, float] | None]:
+    """Grow the scaling until a solve is feasible: the largest infeasible scaling (1 when the
+    first solve is feasible) and the feasible solution, or None after ``time_retries`` growths."""
+    alpha, lo = FIRST_SCALING, 1.0
+    for _ in range(search.params.time_retries + 1):
+        best = search.attempt(alpha)
+        if best is not None:
+            return lo, best
+        lo, alpha = alpha, alpha * search.params.time_growth
+    return lo, None
+
+
+def _bisect(
+    search: _LegSearch, lo: float, best: tuple[PiecewiseBezier, float]
+) -> tuple[tuple[PiecewiseBezier, float], float]:
+    """Bisect (geometrically) between the infeasible scaling ``lo`` and the feasible ``best``
+    until they are within ``TIME_TOLERANCE``: the fastest solution found and its scaling."""
+    hi = best[1]
+    lo = min(lo, hi)
+    while hi / lo > TIME_TOLERANCE:
+        mid = math.sqrt(lo * hi)
+        found = search.attempt(mid)
+        if found is None:
+            lo = mid
+        else:
+            best, hi = found, found[1]
+    return best, hi
 
 
 def _infeasible(qp: _LegQP, leg_name: str, params: Params) -> PlanningError:

@@ -23,14 +23,16 @@ mirrors.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import fcl
 import numpy as np
 from numpy.typing import NDArray
 
+from . import bezier
 from .collision_kernel import may_meet
 from .frames import yaw_matrix
 from .grid import box_arrays
@@ -202,112 +204,169 @@ class LoopResult:
     T_R."""
 
 
+@dataclass(frozen=True)
+class _Window:
+    """The samples the loop checks over the reach or retract window: times ``ts`` [s] at most
+    ``collision_sample_dt`` apart, the base there ``p_B`` (m, 3) [m], the Bernstein matrix ``B``
+    that maps EE control points to the EE there, and ``step`` [m], the longest base move between
+    samples (the floor of a weight step)."""
+
+    ts: NDArray[np.float64]
+    p_B: NDArray[np.float64]
+    B: NDArray[np.float64]
+    step: float
+
+    @classmethod
+    def of(cls, qp: EEQP, base: PiecewiseBezier, params: Params) -> _Window:
+        prob = qp.prob
+        n_s = max(2, int(math.ceil(prob.duration / params.collision_sample_dt)) + 1)
+        ts = np.linspace(prob.t0, prob.t1, n_s)
+        tau = (ts - prob.t0) / prob.duration
+        p_B = base.evaluate(ts)
+        step = float(np.max(np.linalg.norm(np.diff(p_B, axis=0), axis=1), initial=0.0))
+        return cls(ts, p_B, bezier.bernstein(qp.n, tau), step)
+
+
+@dataclass(frozen=True)
+class _Best:
+    """The best trajectory so far: control points, collision length [m], colliding obstacles,
+    score (colliding samples, then length: a lone sample has length 0) and its stretches."""
+
+    ctrl: NDArray[np.float64]
+    length: float
+    names: tuple[str, ...]
+    score: tuple[int, float]
+    stretches: tuple[dict[str, Any], ...]
+
+
+@dataclass
+class _LoopState:
+    """What the loop accumulates: the collision term per obstacle (weight ``lambda_i`` and mirror
+    point ``p_M,i``), the best trajectory, the time spent [ms] and the length per iteration."""
+
+    weights: dict[str, float] = field(default_factory=dict)
+    mirrors: dict[str, NDArray[np.float64]] = field(default_factory=dict)
+    best: _Best | None = None
+    qp_ms: float = 0.0
+    check_ms: float = 0.0
+    history: list[float] = field(default_factory=list)
+
+    def check(
+        self, window: _Window, ctrl: NDArray[np.float64], qp: EEQP, obs: ObstacleSet, params: Params
+    ) -> list[CollisionInterval]:
+        """GJK of the shape polyhedron at every sample of the EE curve ``ctrl``; keep it when it
+        beats the best; its collision intervals."""
+        t0 = time.perf_counter()
+        p_E = window.B @ ctrl
+        verts = shape_vertices(window.p_B, p_E, qp.prob.yaw, params.r_S, params.l_C)
+        hit = colliding(verts, obs)
+        ivs = intervals(hit, p_E, obs)
+        self.check_ms += (time.perf_counter() - t0) * 1e3
+        length = float(sum(iv.length for iv in ivs))
+        self.history.append(length)
+        names = tuple(sorted({iv.obstacle for iv in ivs}))
+        score = (int(hit.any(axis=1).sum()), length)
+        if self.best is None or score < self.best.score:
+            self.best = _Best(ctrl, length, names, score, _stretches(ivs, window.ts))
+        return ivs
+
+    def update(
+        self, ivs: list[CollisionInterval], obs: ObstacleSet, step: float, params: Params
+    ) -> None:
+        """Pinhole mapping, one update per obstacle from its longest interval this iteration:
+        ``p_M = 2 p_P - O_i``, ``lambda_i += alpha max(||T_L - T_R||, step, 1 mm)``."""
+        longest: dict[str, CollisionInterval] = {}
+        for iv in ivs:
+            if iv.obstacle not in longest or iv.length > longest[iv.obstacle].length:
+                longest[iv.obstacle] = iv
+        for name, iv in longest.items():
+            self.mirrors[name] = mirror_point(iv, obs)
+            d = max(float(np.linalg.norm(iv.T_L - iv.T_R)), step, 1e-3)
+            self.weights[name] = self.weights.get(name, 0.0) + params.alpha * d
+
+    def terms(self) -> tuple[list[float], list[NDArray[np.float64]]]:
+        """Weights and mirror points in the order of the obstacles' names."""
+        order = sorted(self.weights)
+        return [self.weights[k] for k in order], [self.mirrors[k] for k in order]
+
+
+def _stretches(ivs: list[CollisionInterval], ts: NDArray[np.float64]) -> tuple[dict[str, Any], ...]:
+    """The intervals as records: obstacle, t_start, t_end [s], length [m], T_L, T_R."""
+    return tuple(
+        {
+            "obstacle": iv.obstacle,
+            "t_start": float(ts[iv.i0]),
+            "t_end": float(ts[iv.i1]),
+            "length_m": iv.length,
+            "T_L": iv.T_L.tolist(),
+            "T_R": iv.T_R.tolist(),
+        }
+        for iv in ivs
+    )
+
+
 def collision_loop(
     qp: EEQP, base: PiecewiseBezier, obs: ObstacleSet, params: Params, avoidance: bool = True
 ) -> LoopResult:
     """Iterate QP and collision check (Sec. V-C) until the arm is collision-free or the cap.
 
     ``qp`` is an ``ee_trajectory.EEQP``; ``base`` the base trajectory (the real one, not the fit).
-    With ``avoidance=False`` the QP runs once and the collisions it leaves are reported.
+    With ``avoidance=False`` the QP runs once and the collisions it leaves are reported. Each
+    iteration: solve; GJK at every sample; stop when clear; else move each colliding obstacle's
+    mirror point and raise its weight (``_LoopState.update``). The best iterate is returned.
     """
-    import time
-
-    prob = qp.prob
-    n_s = max(2, int(math.ceil(prob.duration / params.collision_sample_dt)) + 1)
-    ts = np.linspace(prob.t0, prob.t1, n_s)
-    tau = (ts - prob.t0) / prob.duration
-    p_B = base.evaluate(ts)
-    from . import bezier
-
-    B = bezier.bernstein(qp.n, tau)
-    step = float(np.max(np.linalg.norm(np.diff(p_B, axis=0), axis=1), initial=0.0))
-    weights: dict[str, float] = {}
-    mirrors: dict[str, np.ndarray] = {}
-    # control points, collision length, colliding names, score, stretches
-    best: (
-        tuple[
-            np.ndarray,
-            float,
-            tuple[str, ...],
-            tuple[int, float],
-            tuple[dict[str, Any], ...],
-        ]
-        | None
-    ) = None
-    qp_ms = check_ms = 0.0
-    history: list[float] = []
+    window = _Window.of(qp, base, params)
+    state = _LoopState()
     cap = params.collision_max_iterations if avoidance else 1
     it = 0
     for it in range(1, cap + 1):
         res, ctrl = qp.solve()
-        qp_ms += res.solve_ms
+        state.qp_ms += res.solve_ms
         if ctrl is None:
             fam = qp.diagnose()
-            if best is not None:
+            if state.best is not None:
                 break
-            return LoopResult(
-                None,
-                it,
-                False,
-                math.inf,
-                (),
-                (),
-                (),
-                qp_ms,
-                check_ms,
-                infeasible_family=fam or "combined",
-            )
-        t0 = time.perf_counter()
-        p_E = B @ ctrl
-        hit = colliding(shape_vertices(p_B, p_E, prob.yaw, params.r_S, params.l_C), obs)
-        ivs = intervals(hit, p_E, obs)
-        check_ms += (time.perf_counter() - t0) * 1e3
-        length = float(sum(iv.length for iv in ivs))
-        history.append(length)
-        names = tuple(sorted({iv.obstacle for iv in ivs}))
-        score = (
-            int(hit.any(axis=1).sum()),
-            length,
-        )  # colliding samples first: a lone sample has length 0
-        if best is None or score < best[3]:
-            stretches = tuple(
-                {
-                    "obstacle": iv.obstacle,
-                    "t_start": float(ts[iv.i0]),
-                    "t_end": float(ts[iv.i1]),
-                    "length_m": iv.length,
-                    "T_L": iv.T_L.tolist(),
-                    "T_R": iv.T_R.tolist(),
-                }
-                for iv in ivs
-            )
-            best = (ctrl, length, names, score, stretches)
+            return _no_solution(state, it, fam or "combined")
+        ivs = state.check(window, ctrl, qp, obs, params)
         if not ivs or not avoidance:
             break
-        # One update per obstacle, from its longest interval this iteration.
-        longest: dict[str, CollisionInterval] = {}
-        for iv in ivs:
-            if iv.obstacle not in longest or iv.length > longest[iv.obstacle].length:
-                longest[iv.obstacle] = iv
-        for name, iv in longest.items():
-            mirrors[name] = mirror_point(iv, obs)
-            d = max(float(np.linalg.norm(iv.T_L - iv.T_R)), step, 1e-3)
-            weights[name] = weights.get(name, 0.0) + params.alpha * d
-        order = sorted(weights)
-        qp.set_collision_terms([weights[k] for k in order], [mirrors[k] for k in order])
-    assert best is not None  # the first iteration returns or sets it (cap >= 1)
-    ctrl, length, names, score, stretches = best
-    order = sorted(weights)
+        state.update(ivs, obs, window.step, params)
+        qp.set_collision_terms(*state.terms())
+    return _result(state, it)
+
+
+def _no_solution(state: _LoopState, iterations: int, family: str) -> LoopResult:
+    """The outcome when the first QP of the loop is infeasible: ``family`` is to blame
+    (``EEQP.diagnose``; "combined" when no single family is)."""
     return LoopResult(
-        ctrl,
-        it,
-        score[0] == 0,
-        length,
-        names,
-        tuple((float(mirrors[k][0]), float(mirrors[k][1]), float(mirrors[k][2])) for k in order),
-        tuple(weights[k] for k in order),
-        qp_ms,
-        check_ms,
-        history=tuple(history),
-        stretches=stretches,
+        None,
+        iterations,
+        False,
+        math.inf,
+        (),
+        (),
+        (),
+        state.qp_ms,
+        state.check_ms,
+        infeasible_family=family,
+    )
+
+
+def _result(state: _LoopState, iterations: int) -> LoopResult:
+    """The loop's outcome: its best iterate and the collision terms it ended with."""
+    best = state.best
+    assert best is not None  # the first iteration returns or sets it (cap >= 1)
+    weights, mirrors = state.terms()
+    return LoopResult(
+        best.ctrl,
+        iterations,
+        best.score[0] == 0,
+        best.length,
+        best.names,
+        tuple((float(m[0]), float(m[1]), float(m[2])) for m in mirrors),
+        tuple(weights),
+        state.qp_ms,
+        state.check_ms,
+        history=tuple(state.history),
+        stretches=best.stretches,
     )

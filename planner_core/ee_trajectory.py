@@ -28,7 +28,7 @@ Only ``q`` and the Hessian's diagonal change between iterations. Solved by Clara
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
@@ -176,6 +176,125 @@ class EEProblem:
         return 1.0 - share if self.approach else share
 
 
+@dataclass
+class _Rows:
+    """Constraint rows ``lo <= G c <= hi`` of the EE QP collected by family, as dense blocks
+    (variables axis-major: x's ``n + 1`` control points, then y's, then z's; ``kron(I_3, M)``
+    applies ``M`` to every axis)."""
+
+    blocks: list[NDArray[np.floating[Any]]] = field(default_factory=list)
+    lo: list[NDArray[np.float64]] = field(default_factory=list)
+    hi: list[NDArray[np.float64]] = field(default_factory=list)
+    family: list[str] = field(default_factory=list)
+
+    def add(
+        self, rows: NDArray[np.floating[Any]], lower: ArrayLike, u: ArrayLike, family: str
+    ) -> None:
+        self.blocks.append(rows)
+        self.lo.append(np.broadcast_to(np.asarray(lower, float), len(rows)))
+        self.hi.append(np.broadcast_to(np.asarray(u, float), len(rows)))
+        self.family.extend([family] * len(rows))
+
+    def assemble(
+        self, n_vars: int
+    ) -> tuple[sp.csc_matrix, NDArray[np.float64], NDArray[np.float64], NDArray[np.str_]]:
+        """``(G, lo, hi, family)`` of all rows so far (sparse ``G``; no rows: a 0 x ``n_vars``)."""
+        G = sp.csc_matrix(np.vstack(self.blocks)) if self.blocks else sp.csc_matrix((0, n_vars))
+        lo = np.concatenate(self.lo) if self.lo else np.zeros(0)
+        hi = np.concatenate(self.hi) if self.hi else np.zeros(0)
+        return G, lo, hi, np.array(self.family)
+
+
+def _endpoint_rows(rows: _Rows, prob: EEProblem, n: int) -> None:
+    """``c_0 = p_0``, ``D1 c / s_E = v_0``, ``D2 c / s_E^2 = a_0`` and likewise at the end."""
+    n1, s = n + 1, prob.duration
+    D1, D2 = bezier.derivative_matrix(n, 1), bezier.derivative_matrix(n, 2)
+    E = np.vstack(
+        [np.eye(n1)[0], D1[0] / s, D2[0] / s**2, np.eye(n1)[-1], D1[-1] / s, D2[-1] / s**2]
+    )
+    vals = np.stack([prob.p0, prob.v0, prob.a0, prob.p1, prob.v1, prob.a1])  # (6, 3)
+    rows.add(np.kron(np.eye(3), E), vals.T.ravel(), vals.T.ravel(), "endpoints")
+
+
+def _jerk_step_rows(rows: _Rows, prob: EEProblem, n: int) -> None:
+    """``|D3 c / s_E^3 - j| <= JERK_STEP`` per axis at each end whose neighbouring jerk ``j``
+    [m/s^3] is given (``prob.j0``, ``prob.j1``)."""
+    s = prob.duration
+    D3 = bezier.derivative_matrix(n, 3)
+    for jerk, row in ((prob.j0, D3[0]), (prob.j1, D3[-1])):
+        if jerk is not None:
+            # Rows of unit norm: the raw ones (entries ~ n^3 / s^3) slow ADMM tenfold.
+            k = float(np.linalg.norm(row)) / s**3
+            j = np.asarray(jerk, float)
+            rows.add(
+                np.kron(np.eye(3), row[None] / (s**3 * k)),
+                (j - JERK_STEP) / k,
+                (j + JERK_STEP) / k,
+                "jerk_step",
+            )
+
+
+def _limit_rows(rows: _Rows, prob: EEProblem, n: int, params: Params, family: str) -> None:
+    """``|H_v D1 c / s_E| <= v_Emax`` ("velocity") or ``|H_a D2 c / s_E^2| <= a_Emax``
+    ("acceleration") per axis, on the control points of the derivative curve's ``LIMIT_PIECES``
+    de Casteljau pieces: sufficient like the paper's bound on its own control points, and much
+    closer to the curve."""
+    order, limit = (1, params.ee_v_max) if family == "velocity" else (2, params.ee_a_max)
+    M = bezier.hull_matrix(n - order, LIMIT_PIECES) @ bezier.derivative_matrix(n, order)
+    rows.add(np.kron(np.eye(3), M / prob.duration**order), -limit, limit, family)
+
+
+def _geometric_rows(rows: _Rows, prob: EEProblem, n: int, Rt: NDArray[np.float64]) -> None:
+    """``w_min + e <= R_psi^T (c_i - c_B,i) <= w_max - e``: row ``(r, i)`` is ``R^T[r] . c_i``
+    for control point ``i`` and local axis ``r``, its bounds offset by ``R^T[r] . c_B,i``."""
+    n1 = n + 1
+    lo_box = np.asarray(prob.w_min) + prob.fit_error
+    hi_box = np.asarray(prob.w_max) - prob.fit_error
+    if np.any(lo_box > hi_box):
+        raise PlanningError("ee_trajectory", "the base fit error exceeds the revised workspace box")
+    G = np.kron(Rt, np.eye(n1))  # rows (r, i)
+    off = (prob.base_ctrl @ Rt.T).T.ravel()  # (r, i): R^T[r] . c_B,i
+    rows.add(G, np.repeat(lo_box, n1) + off, np.repeat(hi_box, n1) + off, "geometric")
+
+
+def _cone_rows(
+    rows: _Rows, prob: EEProblem, n: int, Rt: NDArray[np.float64], params: Params
+) -> None:
+    """Grasp cone: ``g . (d_j - p_O) <= 0`` for the four planes ``g = +-R^T[ax] - tan(gamma)
+    R^T[z]`` (``ax`` = x, y) and every control point ``d_j`` of the sub-curve next to the object
+    (de Casteljau split at ``prob.cone_split(tau_C)``)."""
+    n1 = n + 1
+    L, Rm = bezier.split_matrices(n, prob.cone_split(params.tau_C))
+    S = Rm if prob.approach else L
+    tg = np.tan(params.grasp_cone)
+    # The three sub-curve points at the object equal p_O (rest there): rows 0 <= 0 that only make
+    # the problem degenerate for the solver's polishing step.
+    S = S[: n1 - 3] if prob.approach else S[3:]
+    g = np.array([sign * Rt[ax] - tg * Rt[2] for ax in (0, 1) for sign in (1.0, -1.0)])
+    rows.add(
+        np.vstack([np.kron(gk, S) for gk in g]), -np.inf, np.repeat(g @ prob.p_O, len(S)), "cone"
+    )
+
+
+def _constraint_rows(prob: EEProblem, params: Params, families: tuple[str, ...]) -> _Rows:
+    """The rows of the selected families, in the order of ``FAMILIES``."""
+    n = params.ee_degree
+    rows = _Rows()
+    if "endpoints" in families:
+        _endpoint_rows(rows, prob, n)
+    if "jerk_step" in families:
+        _jerk_step_rows(rows, prob, n)
+    for family in ("velocity", "acceleration"):
+        if family in families:
+            _limit_rows(rows, prob, n, params, family)
+    Rt = yaw_matrix(prob.yaw).T
+    if "geometric" in families:
+        _geometric_rows(rows, prob, n, Rt)
+    if "cone" in families:
+        _cone_rows(rows, prob, n, Rt, params)
+    return rows
+
+
 class EEQP:
     """The end-effector QP of one ``EEProblem``; ``families`` selects the constraint families
     (all by default; tests drop one at a time to show each one matters)."""
@@ -183,91 +302,16 @@ class EEQP:
     def __init__(self, prob: EEProblem, params: Params, families: tuple[str, ...] = FAMILIES):
         n = params.ee_degree
         self.n, self.prob, self.params = n, prob, params
-        n1 = n + 1
-        s = prob.duration
-        D1, D2 = bezier.derivative_matrix(n, 1), bezier.derivative_matrix(n, 2)
         H = bezier.cost_hessian(n, 3, 1.0)
         self._H = 2.0 * H / np.mean(np.diag(H))
         self.lambdas: list[float] = []
         self.mirrors: list[NDArray[np.float64]] = []
-        # Rows by family, built as dense blocks (variables axis-major: x's n+1 control points,
-        # then y's, then z's); kron(I_3, M) applies M to every axis.
-        I3 = np.eye(3)
-        blocks: list[NDArray[np.floating[Any]]] = []
-        lo: list[NDArray[np.float64]] = []
-        hi: list[NDArray[np.float64]] = []
-        fam: list[str] = []
-
-        def add(
-            rows: NDArray[np.floating[Any]], lower: ArrayLike, u: ArrayLike, family: str
-        ) -> None:
-            blocks.append(rows)
-            lo.append(np.broadcast_to(np.asarray(lower, float), len(rows)))
-            hi.append(np.broadcast_to(np.asarray(u, float), len(rows)))
-            fam.extend([family] * len(rows))
-
-        if "endpoints" in families:
-            E = np.vstack(
-                [np.eye(n1)[0], D1[0] / s, D2[0] / s**2, np.eye(n1)[-1], D1[-1] / s, D2[-1] / s**2]
-            )
-            vals = np.stack([prob.p0, prob.v0, prob.a0, prob.p1, prob.v1, prob.a1])  # (6, 3)
-            add(np.kron(I3, E), vals.T.ravel(), vals.T.ravel(), "endpoints")
-        if "jerk_step" in families:
-            D3 = bezier.derivative_matrix(n, 3)
-            for jerk, row in ((prob.j0, D3[0]), (prob.j1, D3[-1])):
-                if jerk is not None:
-                    # Rows of unit norm: the raw ones (entries ~ n^3 / s^3) slow ADMM tenfold.
-                    k = float(np.linalg.norm(row)) / s**3
-                    j = np.asarray(jerk, float)
-                    add(
-                        np.kron(I3, row[None] / (s**3 * k)),
-                        (j - JERK_STEP) / k,
-                        (j + JERK_STEP) / k,
-                        "jerk_step",
-                    )
-        # Limits on the control points of the derivative curves' de Casteljau pieces: sufficient
-        # like the paper's bound on their own control points, and much closer to the curve.
-        if "velocity" in families:
-            V = bezier.hull_matrix(n - 1, LIMIT_PIECES) @ D1
-            add(np.kron(I3, V / s), -params.ee_v_max, params.ee_v_max, "velocity")
-        if "acceleration" in families:
-            Acc = bezier.hull_matrix(n - 2, LIMIT_PIECES) @ D2
-            add(np.kron(I3, Acc / s**2), -params.ee_a_max, params.ee_a_max, "acceleration")
-        Rt = yaw_matrix(prob.yaw).T
-        if "geometric" in families:
-            lo_box = np.asarray(prob.w_min) + prob.fit_error
-            hi_box = np.asarray(prob.w_max) - prob.fit_error
-            if np.any(lo_box > hi_box):
-                raise PlanningError(
-                    "ee_trajectory", "the base fit error exceeds the revised workspace box"
-                )
-            # Row (i, r): R^T[r] . c_i, for control point i and local axis r.
-            G = np.kron(Rt, np.eye(n1))  # rows (r, i)
-            off = (prob.base_ctrl @ Rt.T).T.ravel()  # (r, i): R^T[r] . c_B,i
-            add(G, np.repeat(lo_box, n1) + off, np.repeat(hi_box, n1) + off, "geometric")
-        if "cone" in families:
-            L, Rm = bezier.split_matrices(n, prob.cone_split(params.tau_C))
-            S = Rm if prob.approach else L
-            tg = np.tan(params.grasp_cone)
-            # The three sub-curve points at the object equal p_O (rest there): rows 0 <= 0 that
-            # only make the problem degenerate for the solver's polishing step.
-            S = S[: n1 - 3] if prob.approach else S[3:]
-            g = np.array(
-                [sign * Rt[ax] - tg * Rt[2] for ax in (0, 1) for sign in (1.0, -1.0)]
-            )  # g . (d - p_O) <= 0
-            add(
-                np.vstack([np.kron(gk, S) for gk in g]),
-                -np.inf,
-                np.repeat(g @ prob.p_O, len(S)),
-                "cone",
-            )
-        self.A = sp.csc_matrix(np.vstack(blocks)) if blocks else sp.csc_matrix((0, 3 * n1))
-        self.l = np.concatenate(lo) if lo else np.zeros(0)
-        self.u = np.concatenate(hi) if hi else np.zeros(0)
-        self.family = np.array(fam)
+        self.A, self.l, self.u, self.family = _constraint_rows(prob, params, families).assemble(
+            3 * (n + 1)
+        )
         # The solver works on y = c - p_O: centred on the object the numbers are centimetres,
         # not metres of world position, and OSQP needs 75-150 iterations instead of 7,000.
-        self._shift = np.repeat(np.asarray(prob.p_O, float), n1)
+        self._shift = np.repeat(np.asarray(prob.p_O, float), n + 1)
         As = self.A @ self._shift
         self._l, self._u = self.l - As, self.u - As
         self._qp = ClarabelQP(self._P(), self._q_shifted(), self.A, self._l, self._u)

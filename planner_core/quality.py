@@ -101,45 +101,13 @@ def flight_quality(
     bounds_t = (
         [0.0] + [x for m in manipulations for x in (m.t_G, m.t_G + m.t_grip)] + [float(t[-1])]
     )
-    legs: list[dict[str, Any]] = []
-    for i in range(len(rests) - 1):
-        t0, t1 = bounds_t[2 * i], bounds_t[2 * i + 1]
-        sel = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
-        bound = rest_to_rest_bound(rests[i], rests[i + 1], params.base_v_max, params.base_a_max)
-        legs.append(
-            {
-                "t_start": t0,
-                "t_end": t1,
-                "duration_s": t1 - t0,
-                "bound_s": bound,
-                "ratio": (t1 - t0) / bound if bound > 0 else None,
-                "peak_velocity_fraction": _peak(samples.base_velocity, sel, params.base_v_max),
-                "peak_acceleration_fraction": _peak(
-                    samples.base_acceleration, sel, params.base_a_max
-                ),
-            }
+    legs = [
+        _leg_quality(
+            samples, t, bounds_t[2 * i], bounds_t[2 * i + 1], rests[i], rests[i + 1], params
         )
-    arm: list[dict[str, Any]] = []
-    for m in manipulations:
-        sel = ((t >= m.t_B) & (t <= m.t_G)) | ((t >= m.t_G + m.t_grip) & (t <= m.t_retracted))
-        reach, retract = m.t_G - m.t_B, m.t_retracted - m.t_G - m.t_grip
-        # The reach starts moving with the base and ends at rest at the object; the retract is the
-        # same motion backwards in time (from its end state, velocity reversed).
-        reach_bound = _ee_bound(samples, m.t_B, m.position, 1.0, params)
-        retract_bound = _ee_bound(samples, m.t_retracted, m.position, -1.0, params)
-        arm.append(
-            {
-                "task": m.index,
-                "reach_s": reach,
-                "retract_s": retract,
-                "reach_bound_s": reach_bound,
-                "retract_bound_s": retract_bound,
-                "reach_ratio": reach / reach_bound if reach_bound else None,
-                "retract_ratio": retract / retract_bound if retract_bound else None,
-                "peak_velocity_fraction": _peak(samples.ee_velocity, sel, params.ee_v_max),
-                "peak_acceleration_fraction": _peak(samples.ee_acceleration, sel, params.ee_a_max),
-            }
-        )
+        for i in range(len(rests) - 1)
+    ]
+    arm = [_arm_quality(samples, t, m, params) for m in manipulations]
     flight = sum(leg["duration_s"] for leg in legs)
     bound = sum(leg["bound_s"] for leg in legs)
     return {
@@ -149,6 +117,54 @@ def flight_quality(
         "duration_s": float(t[-1]),
         "legs": legs,
         "arm": arm,
+    }
+
+
+def _leg_quality(
+    samples: Samples,
+    t: NDArray[np.float64],
+    t0: float,
+    t1: float,
+    p0: NDArray[np.float64],
+    p1: NDArray[np.float64],
+    params: Params,
+) -> dict[str, Any]:
+    """One leg's entry of ``quality["legs"]``: the flight from rest at ``p0`` at ``t0`` [s] to
+    rest at ``p1`` at ``t1``, against its rest-to-rest bound and the base's limits."""
+    sel = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
+    bound = rest_to_rest_bound(p0, p1, params.base_v_max, params.base_a_max)
+    return {
+        "t_start": t0,
+        "t_end": t1,
+        "duration_s": t1 - t0,
+        "bound_s": bound,
+        "ratio": (t1 - t0) / bound if bound > 0 else None,
+        "peak_velocity_fraction": _peak(samples.base_velocity, sel, params.base_v_max),
+        "peak_acceleration_fraction": _peak(samples.base_acceleration, sel, params.base_a_max),
+    }
+
+
+def _arm_quality(
+    samples: Samples, t: NDArray[np.float64], m: Manipulation, params: Params
+) -> dict[str, Any]:
+    """One manipulation's entry of ``quality["arm"]``: its reach and retract against their
+    bounds and the EE's limits."""
+    sel = ((t >= m.t_B) & (t <= m.t_G)) | ((t >= m.t_G + m.t_grip) & (t <= m.t_retracted))
+    reach, retract = m.t_G - m.t_B, m.t_retracted - m.t_G - m.t_grip
+    # The reach starts moving with the base and ends at rest at the object; the retract is the
+    # same motion backwards in time (from its end state, velocity reversed).
+    reach_bound = _ee_bound(samples, m.t_B, m.position, 1.0, params)
+    retract_bound = _ee_bound(samples, m.t_retracted, m.position, -1.0, params)
+    return {
+        "task": m.index,
+        "reach_s": reach,
+        "retract_s": retract,
+        "reach_bound_s": reach_bound,
+        "retract_bound_s": retract_bound,
+        "reach_ratio": reach / reach_bound if reach_bound else None,
+        "retract_ratio": retract / retract_bound if retract_bound else None,
+        "peak_velocity_fraction": _peak(samples.ee_velocity, sel, params.ee_v_max),
+        "peak_acceleration_fraction": _peak(samples.ee_acceleration, sel, params.ee_a_max),
     }
 
 

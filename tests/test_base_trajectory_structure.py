@@ -1,0 +1,132 @@
+"""Tests of the steps the base trajectory is made of: the QP's cost, inequality and equality
+blocks, the cut of a moving cell into pieces, and the time-scaling search (grow, then bisect)."""
+
+from __future__ import annotations
+
+import ast
+import inspect
+
+import numpy as np
+import pytest
+
+from planner_core import base_trajectory
+from planner_core.base_trajectory import (
+    FIRST_SCALING,
+    MAX_PIECE_S,
+    TIME_TOLERANCE,
+    Cell,
+    Leg,
+    _bisect,
+    _equalities,
+    _grow,
+    _inequalities,
+    _jerk_cost,
+    _LegQP,
+    _LegSearch,
+    _moving_pieces,
+)
+from planner_core.params import Params
+from planner_core.polytope import Polytope
+
+P = Params()
+N = P.base_degree
+A0, A1 = np.array([0.0, 0.0, 1.0]), np.array([2.0, 0.0, 1.0])
+
+
+def _cell(lo: list[float], hi: list[float], kind: str = "moving") -> Cell:
+    poly = Polytope.box(np.asarray(lo, float), np.asarray(hi, float))
+    return Cell(poly.A, poly.b, kind)
+
+
+CELLS = (_cell([-1, -1, 0], [1.5, 1, 2]), _cell([0.5, -1, 0], [3, 1, 2], "approach"))
+
+
+def test_the_cost_is_one_jerk_hessian_block_per_segment_and_axis():
+    P_ = _jerk_cost(N, np.array([1.0, 2.0]))
+    n1 = N + 1
+    assert P_.shape == (6 * n1, 6 * n1)
+    np.testing.assert_array_equal(P_[:n1, :n1], P_[2 * n1 : 3 * n1, 2 * n1 : 3 * n1])
+    # jerk over twice the time: 2^-5 of the cost
+    np.testing.assert_allclose(P_[3 * n1 : 4 * n1, 3 * n1 : 4 * n1], P_[:n1, :n1] / 32)
+    assert not P_[:n1, n1:].any()
+
+
+def test_inequality_rows_come_per_segment_containment_then_limits():
+    G, lo, hi, fam = _inequalities(N, CELLS, np.array([1.0, 1.0]), np.full(2, 2.0), np.full(2, 3.0))
+    assert G.shape[0] == len(lo) == len(hi) == len(fam) and G.shape[1] == 6 * (N + 1)
+    firsts = [f for k, f in enumerate(fam) if k == 0 or fam[k - 1] != f]
+    assert firsts == [
+        "corridor",
+        "velocity",
+        "acceleration",
+        "approach",
+        "velocity",
+        "acceleration",
+    ]
+    vel = np.array(fam) == "velocity"
+    assert np.all(hi[vel] == 2.0) and np.all(lo[vel] == -2.0)
+    assert np.all(np.isinf(lo[np.array(fam) == "corridor"]))
+
+
+def test_equality_rows_hold_the_rests_the_via_points_and_the_joints():
+    via = {1: np.array([0.9, 0.1, 1.2])}
+    E, rhs, fam = _equalities(N, A0, A1, np.array([1.0, 1.5]), via)
+    assert E.shape == (18 + 3 + 9, 6 * (N + 1))
+    assert fam == ["endpoints"] * 21 + ["continuity"] * 9
+    assert rhs[[0, 3, 6]].tolist() == [A0[0], A1[0], A0[1]]
+    np.testing.assert_array_equal(rhs[18:21], via[1])
+    assert not rhs[21:].any()
+
+
+def test_the_leg_qp_stacks_inequalities_over_equalities():
+    durations = np.array([1.0, 1.0])
+    qp = _LegQP(A0, A1, CELLS, durations, np.full(2, 2.0), np.full(2, 3.0), {}, P)
+    G, *_ = _inequalities(N, CELLS, durations, np.full(2, 2.0), np.full(2, 3.0))
+    E, *_ = _equalities(N, A0, A1, durations, {})
+    np.testing.assert_array_equal(qp.A.toarray(), np.vstack([G, E]))
+    assert qp.P.shape == (qp.A.shape[1],) * 2 and len(qp.family) == qp.A.shape[0]
+
+
+def test_a_moving_cell_is_cut_at_the_profile_changes_and_into_short_pieces():
+    assert _moving_pieces(10.0, 1.0, 9.0) == [1.0, 4.0, 4.0, 1.0]
+    assert _moving_pieces(0.5, 0.1, 0.4) == [0.5]  # too short to cut
+    pieces = _moving_pieces(3 * MAX_PIECE_S + 0.1, 0.0, 3 * MAX_PIECE_S + 0.1)
+    assert len(pieces) == 4 and max(pieces) <= MAX_PIECE_S
+
+
+def test_the_search_grows_then_bisects_to_the_tolerance():
+    room = _cell([-10, -10, 0], [10, 10, 10])
+    leg = Leg(A0, A1, (room,), np.array([A0, A1]))
+    search = _LegSearch.start(leg, P, 0.0, "hop")
+    assert search.shared is not None  # one moving cell: every segment scales
+    lo, best = _grow(search)
+    assert best is not None and lo == 1.0 and search.solves == 1
+    assert best[1] <= FIRST_SCALING  # flown at its limits: shrunk for free
+    tried: list[float] = []
+    attempt = search.attempt
+    search.attempt = lambda alpha: tried.append(alpha) or attempt(alpha)  # type: ignore[method-assign]
+    found, hi = _bisect(search, lo, best)
+    # Each try is the geometric mean of the bracket; it stops within the tolerance.
+    assert tried[0] == pytest.approx(np.sqrt(lo * best[1])) and len(tried) >= 1
+    assert 1.0 < hi <= best[1] and found[1] == hi
+    assert hi / max(x for x in [lo, *tried] if x < hi) <= TIME_TOLERANCE
+    assert found[0].t_end == pytest.approx(float((hi * search.prof.base).sum()))
+
+
+def test_a_corridor_too_thin_fails_after_every_growth():
+    cells = (_cell([-0.1, -0.1, 0.9], [0.5, 0.1, 1.1]), _cell([1.5, -0.1, 0.9], [2.1, 0.1, 1.1]))
+    leg = Leg(A0, A1, cells, np.array([A0, [1.0, 0.0, 1.0], A1]))
+    search = _LegSearch.start(leg, P.model_copy(update={"time_retries": 2}), 0.0, "thin")
+    lo, best = _grow(search)
+    assert best is None and search.solves == 3 and search.qp is not None
+    assert lo == pytest.approx(FIRST_SCALING * P.time_growth**2)
+
+
+def test_no_function_of_base_trajectory_py_is_over_50_lines():
+    tree = ast.parse(inspect.getsource(base_trajectory))
+    long = [
+        (f.name, f.end_lineno - f.lineno + 1)
+        for f in ast.walk(tree)
+        if isinstance(f, ast.FunctionDef) and f.end_lineno - f.lineno + 1 > 50
+    ]
+    assert long == []
