@@ -92,6 +92,39 @@ def simple_scene():
 
 
 @pytest.fixture(scope="session")
+def ok_plan(simple_scene):
+    """The simple scene's plan (plans are immutable: one for the whole session)."""
+    from planner_core.pipeline import plan
+
+    p = plan(simple_scene)
+    assert p.ok, p.failure
+    return p
+
+
+@pytest.fixture(scope="session")
+def failed_plan(simple_scene):
+    """The simple scene with its block moved onto the way: a failed plan."""
+    from planner_core.pipeline import plan
+    from studio import editing
+
+    p = plan(editing.move(simple_scene, "block", (2.0, 0.0, 1.5)))
+    assert not p.ok
+    return p
+
+
+@pytest.fixture(scope="module")
+def drawer():
+    """The studio's layer drawer against a real viser server with no browser."""
+    import viser
+
+    from studio import layers
+
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield layers.LayerDrawer(srv.scene)
+    srv.stop()
+
+
+@pytest.fixture(scope="session")
 def simple_scene_path(tmp_path_factory, simple_scene) -> Path:
     from planner_core.scene import save_scene
 

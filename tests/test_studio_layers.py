@@ -26,15 +26,6 @@ from studio.timeline import (
 
 
 @pytest.fixture(scope="module")
-def ok_plan(simple_scene):
-    from planner_core.pipeline import plan
-
-    p = plan(simple_scene)
-    assert p.ok, p.failure
-    return p
-
-
-@pytest.fixture(scope="module")
 def example1():
     """The paper's example 1 (``scenes/collision_avoidance.json``), planned with and without the
     collision loop."""
@@ -44,15 +35,6 @@ def example1():
     p, na = plan(scene), plan(scene, avoidance=False)
     assert p.ok, p.failure
     return p, na
-
-
-@pytest.fixture(scope="module")
-def failed_plan(simple_scene):
-    from planner_core.pipeline import plan
-
-    p = plan(editing.move(simple_scene, "block", (2.0, 0.0, 1.5)))
-    assert not p.ok
-    return p
 
 
 # ----------------------------------------------------------------------------- robot
@@ -325,15 +307,6 @@ def test_merge_meshes_offsets_faces():
 
 
 # ----------------------------------------------------------------------------- drawer
-@pytest.fixture(scope="module")
-def drawer():
-    import viser
-
-    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    yield layers.LayerDrawer(srv.scene)
-    srv.stop()
-
-
 def test_drawer_fills_every_layer_and_updates_in_place(drawer, simple_scene, ok_plan):
     drawer.draw_scene(simple_scene)
     drawer.draw_plan(ok_plan)

@@ -10,29 +10,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from studio import camera, layers, legend, palette, scene_labels, stage
+from studio import camera, legend, palette, scene_labels, stage
 from studio.layers import LABELS, LAYER_KEYS
 from studio.plan_layers import decimate, speed_colors
 
 ALL_ON = {**{k: True for k in LAYER_KEYS}, LABELS.key: True}
-
-
-@pytest.fixture(scope="module")
-def ok_plan(simple_scene):
-    from planner_core.pipeline import plan
-
-    p = plan(simple_scene)
-    assert p.ok, p.failure
-    return p
-
-
-@pytest.fixture(scope="module")
-def drawer():
-    import viser
-
-    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    yield layers.LayerDrawer(srv.scene)
-    srv.stop()
 
 
 # ----------------------------------------------------------------------------- the table

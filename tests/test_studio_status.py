@@ -8,32 +8,12 @@ import ast
 from dataclasses import replace
 from pathlib import Path
 
-import pytest
-
-from studio import editing, status
+from studio import status
 
 STUDIO = Path(__file__).resolve().parent.parent / "studio"
 SPLIT_MODULES = ("status.py", "soak.py", "soak_edits.py")
 MAX_FUNCTION_LINES = 50
 MAX_MODULE_LINES = 400
-
-
-@pytest.fixture(scope="module")
-def ok_plan(simple_scene):
-    from planner_core.pipeline import plan
-
-    p = plan(simple_scene)
-    assert p.ok, p.failure
-    return p
-
-
-@pytest.fixture(scope="module")
-def failed_plan(simple_scene):
-    from planner_core.pipeline import plan
-
-    p = plan(editing.move(simple_scene, "block", (2.0, 0.0, 1.5)))
-    assert not p.ok
-    return p
 
 
 def test_the_panel_of_an_ok_plan_is_its_sections_in_order(ok_plan):
