@@ -331,7 +331,8 @@ def test_csv_and_mcap_in_one_run(plan_file, tmp_path):
     csv, mc = tmp_path / "p.csv", tmp_path / "p.mcap"
     rc, stdout, stderr = _run(["export", str(plan_file), "--csv", str(csv), "--mcap", str(mc)])
     assert rc == EXIT_OK, stderr
-    assert csv.read_text(encoding="utf-8").startswith("t,px,py,pz,")
+    lines = csv.read_text(encoding="utf-8").splitlines()
+    assert lines[0].startswith("# aerial-pnp plan table") and lines[2].startswith("t,px,py,pz,")
     assert mc.read_bytes().startswith(b"\x89MCAP0\r\n")
     assert [line.split(":")[0] for line in stdout.splitlines()] == [str(csv), str(mc)]
 

@@ -209,7 +209,8 @@ def test_export_csv_dash_writes_the_table_to_stdout(tmp_path):
     assert _run(["plan", str(scene), "--out", str(plan)])[0] == EXIT_OK
     rc, stdout, stderr = _run(["export", str(plan), "--csv", "-"])
     assert rc == EXIT_OK
-    assert stdout.startswith("t,px,py,pz,") and "rows at 100 Hz" in stderr
+    assert stdout.startswith("# aerial-pnp plan table") and "rows at 100 Hz" in stderr
+    assert stdout.splitlines()[2].startswith("t,px,py,pz,")
 
 
 def test_a_refused_scene_replaces_an_older_plan(tmp_path):
