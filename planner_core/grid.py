@@ -260,36 +260,7 @@ def build_grid(
     lo = np.asarray(bounds_min, dtype=float).reshape(3)
     hi = np.asarray(bounds_max, dtype=float).reshape(3)
     res = float(resolution)
-    if not (math.isfinite(res) and res > 0.0):
-        raise PlanningError(
-            "grid", f"the grid resolution must be a positive number of metres, got {resolution!r}"
-        )
-    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)):
-        raise PlanningError(
-            "grid",
-            "the bounds must satisfy min < max on every axis, got "
-            f"{point_words(lo)} .. {point_words(hi)}",
-        )
-
-    shape_f = np.maximum(np.ceil((hi - lo) / res - 1e-9), 1.0)
-    cells = float(np.prod(shape_f))
-    if cells > max_cells:
-        suggest = res * (cells / max_cells) ** (1.0 / 3.0)
-        suggest = math.ceil(suggest * 100.0) / 100.0  # round up to the centimetre
-        raise PlanningError(
-            "grid",
-            f"the occupancy grid would have {int(cells):,} cells "
-            f"({int(shape_f[0])} x {int(shape_f[1])} x {int(shape_f[2])} at {res:g} m), "
-            f"more than the cap of {max_cells:,}; use a coarser resolution (about {suggest:.2f} m "
-            f"or more) or smaller bounds",
-            details={
-                "cells": int(cells),
-                "max_cells": int(max_cells),
-                "suggested_resolution": suggest,
-            },
-        )
-    shape = (int(shape_f[0]), int(shape_f[1]), int(shape_f[2]))
-
+    shape = _grid_shape(lo, hi, resolution, max_cells)
     obstacles = obstacles if isinstance(obstacles, tuple) else list(obstacles)
     m = len(obstacles)
     names = tuple(str(o.name) for o in obstacles)
@@ -319,6 +290,44 @@ def build_grid(
         box_half=half,
         box_yaw=yaw,
     )
+
+
+def _grid_shape(
+    lo: NDArray[np.float64], hi: NDArray[np.float64], resolution: float, max_cells: int
+) -> tuple[int, int, int]:
+    """Cells per axis of a grid over ``[lo, hi]`` [m] at ``resolution`` [m]: ``ceil((hi - lo) /
+    resolution)``, at least 1. ``PlanningError("grid", ...)`` for a resolution that is not a
+    positive number, bounds not ``lo < hi`` on every axis, or more than ``max_cells`` cells (its
+    ``details`` suggest a resolution, rounded up to the centimetre, that fits)."""
+    res = float(resolution)
+    if not (math.isfinite(res) and res > 0.0):
+        raise PlanningError(
+            "grid", f"the grid resolution must be a positive number of metres, got {resolution!r}"
+        )
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)):
+        raise PlanningError(
+            "grid",
+            "the bounds must satisfy min < max on every axis, got "
+            f"{point_words(lo)} .. {point_words(hi)}",
+        )
+    shape_f = np.maximum(np.ceil((hi - lo) / res - 1e-9), 1.0)
+    cells = float(np.prod(shape_f))
+    if cells > max_cells:
+        suggest = res * (cells / max_cells) ** (1.0 / 3.0)
+        suggest = math.ceil(suggest * 100.0) / 100.0  # round up to the centimetre
+        raise PlanningError(
+            "grid",
+            f"the occupancy grid would have {int(cells):,} cells "
+            f"({int(shape_f[0])} x {int(shape_f[1])} x {int(shape_f[2])} at {res:g} m), "
+            f"more than the cap of {max_cells:,}; use a coarser resolution (about {suggest:.2f} m "
+            f"or more) or smaller bounds",
+            details={
+                "cells": int(cells),
+                "max_cells": int(max_cells),
+                "suggested_resolution": suggest,
+            },
+        )
+    return (int(shape_f[0]), int(shape_f[1]), int(shape_f[2]))
 
 
 def grid_from_scene(scene: Any, max_cells: int = 4_000_000) -> OccupancyGrid:
@@ -598,31 +607,60 @@ def nearest_box_distances(
     half = np.asarray(half, float).reshape(-1, 3)
     yaw = np.asarray(yaw, float).reshape(-1)
     m, n = len(pts), len(centers)
-    best = np.full(m, np.inf)
-    which = np.full(m, -1, np.int64)
     if n == 0 or m == 0:
-        return best, which
-    ca, sa = np.abs(np.cos(yaw)), np.abs(np.sin(yaw))
-    ext = np.stack(
-        [ca * half[:, 0] + sa * half[:, 1], sa * half[:, 0] + ca * half[:, 1], half[:, 2]], axis=1
-    )
-    box_lo, box_hi = centers - ext, centers + ext
+        return np.full(m, np.inf), np.full(m, -1, np.int64)
+    search = _NearestSearch(pts, centers, half, yaw)
+    groups = len(search.starts)
+    step = max(1, 4_000_000 // n)  # groups per chunk: at most 4e6 group-box gaps at a time
+    for g0 in range(0, groups, step):
+        search.chunk(g0, min(g0 + step, groups))
+    return search.best, search.which
 
-    def gaps(
-        lo: NDArray[np.float64],
-        hi: NDArray[np.float64],
-        blo: NDArray[np.float64],
-        bhi: NDArray[np.float64],
-    ) -> NDArray[np.float64]:
-        # Euclidean gaps between axis-aligned boxes, 0 where they overlap
-        g = np.maximum(np.maximum(blo - hi, lo - bhi), 0.0)
-        gap: NDArray[np.float64] = np.sqrt((g * g).sum(axis=-1))
-        return gap
 
-    def measure(rows: np.ndarray, cols: np.ndarray) -> None:
+def _aabb_gaps(
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+    blo: NDArray[np.float64],
+    bhi: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Euclidean gaps [m] between axis-aligned boxes ``[lo, hi]`` and ``[blo, bhi]`` (broadcast
+    over the leading axes), 0 where they overlap."""
+    g = np.maximum(np.maximum(blo - hi, lo - bhi), 0.0)
+    gap: NDArray[np.float64] = np.sqrt((g * g).sum(axis=-1))
+    return gap
+
+
+class _NearestSearch:
+    """The state of ``nearest_box_distances``: the points (m, 3), the boxes and their axis-aligned
+    bounds, the groups of ``NEAREST_GROUP`` consecutive points and their bounding boxes, and per
+    point the best distance [m] and box index found so far."""
+
+    def __init__(
+        self, pts: np.ndarray, centers: np.ndarray, half: np.ndarray, yaw: np.ndarray
+    ) -> None:
+        self.pts, self.centers, self.half, self.yaw = pts, centers, half, yaw
+        self.best = np.full(len(pts), np.inf)
+        self.which = np.full(len(pts), -1, np.int64)
+        ca, sa = np.abs(np.cos(yaw)), np.abs(np.sin(yaw))
+        ext = np.stack(
+            [ca * half[:, 0] + sa * half[:, 1], sa * half[:, 0] + ca * half[:, 1], half[:, 2]],
+            axis=1,
+        )
+        self.box_lo, self.box_hi = centers - ext, centers + ext
+        m = len(pts)
+        self.starts = np.arange(0, m, NEAREST_GROUP)  # the groups' first points
+        self.sizes = np.diff(np.append(self.starts, m))
+        self.member = np.repeat(np.arange(len(self.starts)), self.sizes)  # each point's group
+        self.glo = np.minimum.reduceat(pts, self.starts, axis=0)  # each group's bounding box
+        self.ghi = np.maximum.reduceat(pts, self.starts, axis=0)
+
+    def measure(self, rows: np.ndarray, cols: np.ndarray) -> None:
+        """Exact distances of the pairs (point ``rows[i]``, box ``cols[i]``), kept where better
+        (smaller, or equal from a box listed earlier)."""
         if not len(rows):
             return
-        d = box_distances_pairs(pts[rows], centers[cols], half[cols], yaw[cols])
+        best, which = self.best, self.which
+        d = box_distances_pairs(self.pts[rows], self.centers[cols], self.half[cols], self.yaw[cols])
         order = np.lexsort((cols, d, rows))  # per point: the smallest distance, then the first box
         rows, cols, d = rows[order], cols[order], d[order]
         first = np.concatenate([[True], rows[1:] != rows[:-1]])
@@ -630,14 +668,13 @@ def nearest_box_distances(
         better = (v < best[r]) | ((v == best[r]) & (c < which[r]))
         best[r[better]], which[r[better]] = v[better], c[better]
 
-    starts = np.arange(0, m, NEAREST_GROUP)
-    sizes = np.diff(np.append(starts, m))
-    member = np.repeat(np.arange(len(starts)), sizes)
-    glo, ghi = np.minimum.reduceat(pts, starts, axis=0), np.maximum.reduceat(pts, starts, axis=0)
-    step = max(1, 4_000_000 // n)
-    for g0 in range(0, len(starts), step):
-        g1 = min(g0 + step, len(starts))
-        G = gaps(glo[g0:g1, None], ghi[g0:g1, None], box_lo[None], box_hi[None])  # (groups, n)
+    def chunk(self, g0: int, g1: int) -> None:
+        """The groups ``g0:g1`` (of ``NEAREST_GROUP`` consecutive points each): the
+        ``NEAREST_FIRST`` boxes nearest each group's bounding box first, then every box whose
+        bounding box lies within the group's, then the point's, upper bound ``max(U, 0)``."""
+        pts, m, n = self.pts, len(self.pts), len(self.centers)
+        starts, sizes, member, glo, ghi = self.starts, self.sizes, self.member, self.glo, self.ghi
+        G = _aabb_gaps(glo[g0:g1, None], ghi[g0:g1, None], self.box_lo[None], self.box_hi[None])
         k = min(NEAREST_FIRST, n)
         first = (
             np.argpartition(G, k - 1, axis=1)[:, :k]
@@ -645,8 +682,8 @@ def nearest_box_distances(
             else np.broadcast_to(np.arange(n), (g1 - g0, n))
         )
         rows = np.arange(starts[g0], starts[g1] if g1 < len(starts) else m)
-        measure(np.repeat(rows, k), first[member[rows] - g0].ravel())
-        limit = np.maximum(best[rows], 0.0)
+        self.measure(np.repeat(rows, k), first[member[rows] - g0].ravel())
+        limit = np.maximum(self.best[rows], 0.0)
         group_limit = np.maximum.reduceat(limit, starts[g0:g1] - starts[g0])
         gi, gj = np.nonzero(G <= group_limit[:, None] + 1e-9)
         cnt = sizes[g0 + gi]
@@ -656,9 +693,9 @@ def nearest_box_distances(
             - np.repeat(np.cumsum(cnt) - cnt, cnt)
         )
         jj = np.repeat(gj, cnt)
-        keep = gaps(pts[rr], pts[rr], box_lo[jj], box_hi[jj]) <= np.maximum(best[rr], 0.0) + 1e-9
-        measure(rr[keep], jj[keep])
-    return best, which
+        gap = _aabb_gaps(pts[rr], pts[rr], self.box_lo[jj], self.box_hi[jj])
+        keep = gap <= np.maximum(self.best[rr], 0.0) + 1e-9
+        self.measure(rr[keep], jj[keep])
 
 
 def box_distances_pairs(

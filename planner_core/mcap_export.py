@@ -384,13 +384,71 @@ def _quaternions(R: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------- the messages
 
 
+def _label(at: Any, name: str) -> dict[str, Any]:
+    """A white billboard label ``name`` at the point ``at`` [m]."""
+    return {
+        "pose": _pose(at),
+        "billboard": True,
+        "font_size": 14.0,
+        "scale_invariant": True,
+        "color": _color((1, 1, 1, 1)),
+        "text": name,
+    }
+
+
+def _triangles(points: np.ndarray, faces: np.ndarray, color: Any) -> dict[str, Any]:
+    """A triangle list of the world ``points`` (n, 3) [m] and ``faces`` (m, 3), in one colour."""
+    return {
+        "pose": _pose((0, 0, 0)),
+        "points": [_xyz(p) for p in points],
+        "color": _color(color),
+        "colors": [],
+        "indices": faces.reshape(-1).tolist(),
+    }
+
+
 def _mesh_entity(
     scene: dict[str, Any], i: int, o: dict[str, Any], source: str
 ) -> dict[str, Any] | None:
     """The entity of a mesh obstacle: its triangles in the world and a label; ``None`` (with a
     warning) when its file cannot be read, holds another mesh than the plan's, or its pose is not
     numbers."""
-    from .meshes import MeshError, read_mesh, world_vertices
+    from .meshes import world_vertices
+
+    fields = _mesh_fields(scene, o, source)
+    if fields is None:
+        log.warning(
+            "%s: scene.obstacles[%d]: not a mesh obstacle (name, mesh, position, yaw_deg, scale): "
+            "not exported",
+            source,
+            i,
+        )
+        return None
+    path, position, yaw, name, kind, scale = fields
+    g = _read_plan_mesh(source, i, o, path)
+    if g is None:
+        return None
+    W = world_vertices(g, position, yaw, scale)
+    label = [
+        0.5 * (W[:, 0].min() + W[:, 0].max()),
+        0.5 * (W[:, 1].min() + W[:, 1].max()),
+        W[:, 2].max() + 0.1,
+    ]
+    return _entity(
+        0,
+        f"obstacle/{name}",
+        metadata={"name": name, "kind": str(kind), "mesh": str(o["mesh"])},
+        triangles=[_triangles(W, g.faces, OBSTACLE_COLORS.get(kind, _OTHER_COLOR))],
+        texts=[_label(label, name)],
+    )
+
+
+def _mesh_fields(
+    scene: dict[str, Any], o: dict[str, Any], source: str
+) -> tuple[str, np.ndarray, float, str, Any, np.ndarray] | None:
+    """A mesh obstacle's file path (resolved as the scene does, against ``mesh_dir`` and the plan
+    file's folder), position [m], yaw [rad], name, kind and scale (3,); ``None`` if one is not
+    of its kind."""
     from .scene import mesh_path
 
     try:
@@ -409,13 +467,15 @@ def _mesh_entity(
         if position.shape != (3,) or not (np.all(np.isfinite(position)) and np.all(scale > 0)):
             raise ValueError
     except (KeyError, TypeError, ValueError):
-        log.warning(
-            "%s: scene.obstacles[%d]: not a mesh obstacle (name, mesh, position, yaw_deg, scale): "
-            "not exported",
-            source,
-            i,
-        )
         return None
+    return path, position, yaw, name, kind, scale
+
+
+def _read_plan_mesh(source: str, i: int, o: dict[str, Any], path: str) -> Any:
+    """The mesh at ``path`` if it reads and is the plan's (its ``digest``, when given, agrees);
+    else ``None``, with a warning."""
+    from .meshes import MeshError, read_mesh
+
     try:
         g = read_mesh(path)
     except MeshError as e:
@@ -430,36 +490,7 @@ def _mesh_entity(
             path,
         )
         return None
-    W = world_vertices(g, position, yaw, scale)
-    label = [
-        0.5 * (W[:, 0].min() + W[:, 0].max()),
-        0.5 * (W[:, 1].min() + W[:, 1].max()),
-        W[:, 2].max() + 0.1,
-    ]
-    return _entity(
-        0,
-        f"obstacle/{name}",
-        metadata={"name": name, "kind": str(kind), "mesh": str(o["mesh"])},
-        triangles=[
-            {
-                "pose": _pose((0, 0, 0)),
-                "points": [_xyz(p) for p in W],
-                "color": _color(OBSTACLE_COLORS.get(kind, _OTHER_COLOR)),
-                "colors": [],
-                "indices": g.faces.reshape(-1).tolist(),
-            }
-        ],
-        texts=[
-            {
-                "pose": _pose(label),
-                "billboard": True,
-                "font_size": 14.0,
-                "scale_invariant": True,
-                "color": _color((1, 1, 1, 1)),
-                "text": name,
-            }
-        ],
-    )
+    return g
 
 
 def _obstacle_entities(d: dict[str, Any], source: str) -> list[dict[str, Any]]:
@@ -471,52 +502,47 @@ def _obstacle_entities(d: dict[str, Any], source: str) -> list[dict[str, Any]]:
     for i, o in enumerate(scene.get("obstacles") or []):
         if isinstance(o, dict) and "mesh" in o:
             e = _mesh_entity(scene, i, o, source)
-            if e is not None:
-                out.append(e)
-            continue
-        try:
-            center, size = np.asarray(o["center"], float), np.asarray(o["size"], float)
-            yaw, name, kind = (
-                math.radians(float(o.get("yaw_deg", 0.0))),
-                str(o["name"]),
-                o.get("kind", "obstacle"),
-            )
-            if center.shape != (3,) or size.shape != (3,):
-                raise ValueError
-        except (KeyError, TypeError, ValueError):
-            log.warning(
-                "%s: scene.obstacles[%d]: not a box (name, center, size, yaw_deg): not exported",
-                source,
-                i,
-            )
-            continue
-        q = _yaw_quat(np.array([yaw]))[0]
-        label = center + [0.0, 0.0, size[2] / 2 + 0.1]
-        out.append(
-            _entity(
-                0,
-                f"obstacle/{name}",
-                metadata={"name": name, "kind": str(kind)},
-                cubes=[
-                    {
-                        "pose": _pose(center, q),
-                        "size": _xyz(size),
-                        "color": _color(OBSTACLE_COLORS.get(kind, _OTHER_COLOR)),
-                    }
-                ],
-                texts=[
-                    {
-                        "pose": _pose(label),
-                        "billboard": True,
-                        "font_size": 14.0,
-                        "scale_invariant": True,
-                        "color": _color((1, 1, 1, 1)),
-                        "text": name,
-                    }
-                ],
-            )
-        )
+        else:
+            e = _box_entity(i, o, source)
+        if e is not None:
+            out.append(e)
     return out
+
+
+def _box_entity(i: int, o: Any, source: str) -> dict[str, Any] | None:
+    """The entity of a box obstacle: a cube turned by its yaw about z and a label 0.1 m above
+    its top; ``None`` (with a warning) when it is not a box."""
+    try:
+        center, size = np.asarray(o["center"], float), np.asarray(o["size"], float)
+        yaw, name, kind = (
+            math.radians(float(o.get("yaw_deg", 0.0))),
+            str(o["name"]),
+            o.get("kind", "obstacle"),
+        )
+        if center.shape != (3,) or size.shape != (3,):
+            raise ValueError
+    except (KeyError, TypeError, ValueError):
+        log.warning(
+            "%s: scene.obstacles[%d]: not a box (name, center, size, yaw_deg): not exported",
+            source,
+            i,
+        )
+        return None
+    q = _yaw_quat(np.array([yaw]))[0]
+    label = center + [0.0, 0.0, size[2] / 2 + 0.1]
+    return _entity(
+        0,
+        f"obstacle/{name}",
+        metadata={"name": name, "kind": str(kind)},
+        cubes=[
+            {
+                "pose": _pose(center, q),
+                "size": _xyz(size),
+                "color": _color(OBSTACLE_COLORS.get(kind, _OTHER_COLOR)),
+            }
+        ],
+        texts=[_label(label, name)],
+    )
 
 
 def _astar_entities(d: dict[str, Any], source: str) -> list[dict[str, Any]]:
@@ -565,14 +591,7 @@ def _corridor_entities(
             raise SceneError(source, where, "not an object")
         A = _array(source, f"{where}.A", c.get("A"), None, 3)
         b = _array(source, f"{where}.b", c.get("b"), len(A), None)
-        try:
-            t0, t1 = float(c["t_start"]), float(c["t_end"])
-        except (KeyError, TypeError, ValueError):
-            raise SceneError(source, where, "t_start and t_end must be numbers") from None
-        if not (math.isfinite(t0) and math.isfinite(t1) and 0 <= t0 <= t1):
-            raise SceneError(
-                source, where, f"window [{t0}, {t1}] s: finite, from 0 or later, in order"
-            )
+        t0, t1 = _window(source, where, c)
         # The base samples of the span's window lie in it (the verifier checks so): their mean is a
         # free interior point for qhull, which saves the Chebyshev LP.
         inside = smp["base_position"][(smp["t"] >= t0) & (smp["t"] <= t1)]
@@ -586,27 +605,22 @@ def _corridor_entities(
         meta.update({k: str(c[k]) for k in ("leg", "task") if c.get(k) is not None})
         ns0 = stamp(t0)
         # lifetime 0 would mean "for good": a span of no duration still lasts 1 ns
-        out.append(
-            (
-                ns0,
-                _entity(
-                    ns0,
-                    f"corridor/{i}",
-                    max(stamp(t1) - ns0, 1),
-                    meta,
-                    triangles=[
-                        {
-                            "pose": _pose((0, 0, 0)),
-                            "points": [_xyz(p) for p in v],
-                            "color": _color(CORRIDOR_COLORS.get(kind, _OTHER_COLOR)),
-                            "colors": [],
-                            "indices": faces.reshape(-1).tolist(),
-                        }
-                    ],
-                ),
-            )
-        )
+        triangles = _triangles(v, faces, CORRIDOR_COLORS.get(kind, _OTHER_COLOR))
+        entity = _entity(ns0, f"corridor/{i}", max(stamp(t1) - ns0, 1), meta, triangles=[triangles])
+        out.append((ns0, entity))
     return out
+
+
+def _window(source: str, where: str, c: dict[str, Any]) -> tuple[float, float]:
+    """A corridor span's window ``(t_start, t_end)`` [s]: finite numbers, ``0 <= t_start <=
+    t_end``, else ``SceneError`` at ``where``."""
+    try:
+        t0, t1 = float(c["t_start"]), float(c["t_end"])
+    except (KeyError, TypeError, ValueError):
+        raise SceneError(source, where, "t_start and t_end must be numbers") from None
+    if not (math.isfinite(t0) and math.isfinite(t1) and 0 <= t0 <= t1):
+        raise SceneError(source, where, f"window [{t0}, {t1}] s: finite, from 0 or later, in order")
+    return t0, t1
 
 
 def mcap_messages(
@@ -614,31 +628,11 @@ def mcap_messages(
 ) -> list[tuple[str, int, dict[str, Any]]]:
     """``(topic, time [ns], message)`` of a plan file's decoded JSON, in time order (``TOPICS``)."""
     smp = _samples(d, source)
-    ns = [stamp(t) for t in smp["t"]]
     q = _quaternions(smp["R_B"])
     pb, pe = smp["base_position"], smp["ee_position"]
-    rel = np.einsum(
-        "nji,nj->ni", smp["R_B"], pe - pb
-    )  # R_B^T (p_E - p_B): the EE in the base frame
     msgs: list[tuple[str, int, dict[str, Any]]] = [
-        (
-            "/paths/base",
-            0,
-            {
-                "timestamp": _time(0),
-                "frame_id": FRAME,
-                "poses": [_pose(p, r) for p, r in zip(pb, q)],
-            },
-        ),
-        (
-            "/paths/ee",
-            0,
-            {
-                "timestamp": _time(0),
-                "frame_id": FRAME,
-                "poses": [_pose(p, r) for p, r in zip(pe, q)],
-            },
-        ),
+        ("/paths/base", 0, _path_message(pb, q)),
+        ("/paths/ee", 0, _path_message(pe, q)),
         ("/scene/obstacles", 0, {"deletions": [], "entities": _obstacle_entities(d, source)}),
         ("/scene/astar", 0, {"deletions": [], "entities": _astar_entities(d, source)}),
     ]
@@ -646,7 +640,26 @@ def mcap_messages(
     forever = [{**e, "timestamp": _time(0), "lifetime": _time(0)} for _, e in corridor]
     msgs.append(("/scene/corridor_all", 0, {"deletions": [], "entities": forever}))
     msgs += [("/scene/corridor", t, {"deletions": [], "entities": [e]}) for t, e in corridor]
-    for k, t in enumerate(ns):
+    msgs += _sample_messages(smp, q)
+    msgs.sort(key=lambda m: m[1])  # stable: at equal times the order above
+    return msgs
+
+
+def _path_message(p: np.ndarray, q: np.ndarray) -> dict[str, Any]:
+    """A whole path at time 0: the poses of positions ``p`` (n, 3) [m] and rotations ``q``
+    (n, 4) ``xyzw``."""
+    return {"timestamp": _time(0), "frame_id": FRAME, "poses": [_pose(a, r) for a, r in zip(p, q)]}
+
+
+def _sample_messages(
+    smp: dict[str, np.ndarray], q: np.ndarray
+) -> list[tuple[str, int, dict[str, Any]]]:
+    """Per sample: the base's and the EE's pose in the world, and the transforms world -> base
+    -> EE (the EE in the base frame: ``R_B^T (p_E - p_B)``, its rotation the identity)."""
+    pb, pe = smp["base_position"], smp["ee_position"]
+    rel = np.einsum("nji,nj->ni", smp["R_B"], pe - pb)  # R_B^T (p_E - p_B)
+    msgs: list[tuple[str, int, dict[str, Any]]] = []
+    for k, t in enumerate(stamp(t) for t in smp["t"]):
         stamp_k = _time(t)
         msgs.append(
             ("/base/pose", t, {"timestamp": stamp_k, "frame_id": FRAME, "pose": _pose(pb[k], q[k])})
@@ -654,31 +667,21 @@ def mcap_messages(
         msgs.append(
             ("/ee/pose", t, {"timestamp": stamp_k, "frame_id": FRAME, "pose": _pose(pe[k], q[k])})
         )
-        msgs.append(
-            (
-                "/tf",
-                t,
-                {
-                    "transforms": [
-                        {
-                            "timestamp": stamp_k,
-                            "parent_frame_id": FRAME,
-                            "child_frame_id": BASE_FRAME,
-                            "translation": _xyz(pb[k]),
-                            "rotation": _quat(q[k]),
-                        },
-                        {
-                            "timestamp": stamp_k,
-                            "parent_frame_id": BASE_FRAME,
-                            "child_frame_id": EE_FRAME,
-                            "translation": _xyz(rel[k]),
-                            "rotation": _quat((0.0, 0.0, 0.0, 1.0)),
-                        },
-                    ]
-                },
-            )
-        )
-    msgs.sort(key=lambda m: m[1])  # stable: at equal times the order above
+        base = {
+            "timestamp": stamp_k,
+            "parent_frame_id": FRAME,
+            "child_frame_id": BASE_FRAME,
+            "translation": _xyz(pb[k]),
+            "rotation": _quat(q[k]),
+        }
+        ee = {
+            "timestamp": stamp_k,
+            "parent_frame_id": BASE_FRAME,
+            "child_frame_id": EE_FRAME,
+            "translation": _xyz(rel[k]),
+            "rotation": _quat((0.0, 0.0, 0.0, 1.0)),
+        }
+        msgs.append(("/tf", t, {"transforms": [base, ee]}))
     return msgs
 
 

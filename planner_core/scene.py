@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from dataclasses import dataclass, field
 from typing import Annotated, Any, Final, Iterable, Literal, cast
 
 import numpy as np
@@ -432,7 +433,7 @@ class Scene(_Model):
         turned by its yaw), within the mesh limits (docs/scene-format.md, "Limits")."""
         if not any(isinstance(o, MeshObstacle) for o in self.obstacles):
             return cast("tuple[Obstacle, ...]", self.obstacles)  # no mesh: boxes only
-        faces, tests, seen = 0, 0, set()
+        budget = _CoverBudget(self.resolution)
         out: list[Obstacle] = []
         for i, o in enumerate(self.obstacles):
             if not isinstance(o, MeshObstacle):
@@ -442,70 +443,8 @@ class Scene(_Model):
                 raise FieldProblem(
                     f"obstacles[{i}].mesh", "the mesh was not read (a scene is made by parse_scene)"
                 )
-            faces += len(o.geometry.faces)
-            if faces > limits.MAX_SCENE_MESH_FACES:
-                raise FieldProblem(
-                    f"obstacles[{i}].mesh",
-                    f"the mesh obstacles have {faces:,} triangles together, "
-                    f"beyond the limit of {limits.MAX_SCENE_MESH_FACES:,}",
-                )
-            scale = o.scale3
-            _, n = meshes.lattice(o.geometry, scale, self.resolution)
-            cells = int(np.prod(n))
-            if cells > MAX_GRID_CELLS:
-                raise FieldProblem(
-                    f"obstacles[{i}].mesh",
-                    f"covering the mesh at {self.resolution:g} m takes a "
-                    f"lattice of {cells:,} cells, beyond the cap of {MAX_GRID_CELLS:,}; "
-                    "use a coarser "
-                    "resolution or a smaller scale",
-                )
-            key = (o.geometry.digest, tuple(scale))
-            if (
-                key not in seen
-            ):  # a cover already made is kept (meshes.cover): it costs nothing again
-                seen.add(key)
-                tests += meshes.cover_tests(o.geometry, scale, self.resolution)
-                if tests > limits.MAX_COVER_TESTS:
-                    raise FieldProblem(
-                        f"obstacles[{i}].mesh",
-                        f"covering the meshes at {self.resolution:g} m "
-                        f"takes {tests:,} triangle-cell tests, beyond the limit of "
-                        f"{limits.MAX_COVER_TESTS:,}; use a coarser resolution or simpler meshes",
-                    )
-            room = limits.MAX_COVER_BOXES - len(out)
-            c = meshes.cover(
-                o.geometry, scale, self.resolution, o.solid
-            )  # (one cap: the cover is kept)
-            if len(c.centers) > room:
-                raise FieldProblem(
-                    f"obstacles[{i}].mesh",
-                    f"the obstacles and the boxes that cover the meshes at "
-                    f"{self.resolution:g} m are more than {limits.MAX_COVER_BOXES:,}; "
-                    "use a coarser "
-                    "resolution or simpler meshes",
-                )
-            cy, sy = math.cos(o.yaw), math.sin(o.yaw)
-            p = np.asarray(o.position, float)
-            world = p + np.stack(
-                [
-                    cy * c.centers[:, 0] - sy * c.centers[:, 1],
-                    sy * c.centers[:, 0] + cy * c.centers[:, 1],
-                    c.centers[:, 2],
-                ],
-                axis=1,
-            )
-            # Built without validation: the numbers are the cover's, the limits were checked above.
-            out += [
-                Obstacle.model_construct(
-                    name=o.name,
-                    center=(float(w[0]), float(w[1]), float(w[2])),
-                    size=(float(e[0]), float(e[1]), float(e[2])),
-                    yaw_deg=o.yaw_deg,
-                    kind=o.kind,
-                )
-                for w, e in zip(world, c.sizes)
-            ]
+            budget.charge(i, o.geometry, o.scale3)
+            out += _placed_cover(i, o, o.geometry, self.resolution, len(out))
         return tuple(out)
 
     def planning_boxes(self) -> tuple[Obstacle, ...]:
@@ -521,29 +460,8 @@ class Scene(_Model):
         """What the planner's memory and time grow with, beyond the per-field limits: the covers of
         the meshes, the points on the boxes' faces and the plan's length (docs/scene-format.md,
         "Limits")."""
-        points, worst = 0, (0, -1)
-        spacing = limits.CORRIDOR_POINT_SPACING * self.resolution
         boxes = self.planning_boxes()
-        index = _obstacle_index(self.obstacles, boxes)
-        for i, o in enumerate(boxes):
-            n = [
-                max(2, math.ceil(s / spacing) + 1) for s in o.size
-            ]  # as grid.surface_points lays them
-            k = 2 * (n[0] * n[1] + n[1] * n[2] + n[0] * n[2])
-            points += k
-            worst = max(worst, (k, index[i]))
-        if points > limits.MAX_SURFACE_POINTS:
-            k, i = worst
-            raise FieldProblem(
-                f"obstacles[{i}].size"
-                if isinstance(self.obstacles[i], Obstacle)
-                else f"obstacles[{i}].mesh",
-                f"the obstacles' faces make {points:,} corridor points at resolution "
-                f"{self.resolution:g} m "
-                f"({k:,} of them on this box), beyond the limit of "
-                f"{limits.MAX_SURFACE_POINTS:,}; use smaller "
-                "boxes (only what lies in the room matters) or a coarser resolution",
-            )
+        _check_surface_points(self, boxes)
         try:
             params = Params(**self.params)
         except ValidationError as e:
@@ -551,43 +469,7 @@ class Scene(_Model):
             raise FieldProblem(f"params.{loc}" if loc else "params", problem) from None
         except TypeError as e:  # params that is not a mapping of names
             raise FieldProblem("params", str(e)) from None
-        # A lower bound of the plan's duration: the straight tour at full speed (less the base's
-        # distance from each object), and each task's grip, reach and retract.
-        stops = [self.start] + [t.position for t in self.tasks] + [self.end]
-        tour = sum(
-            max(0.0, math.dist(a, b) - limits.MAX_GRASP_DISTANCE * ((i > 0) + (i < len(stops) - 2)))
-            for i, (a, b) in enumerate(zip(stops, stops[1:]))
-        )
-        fly = tour / params.base_v_max
-        work = len(self.tasks) * (params.t_grip + 2.0 * params.reach_time(0.0))
-        longest = min(limits.MAX_PLAN_DURATION, limits.MAX_PLAN_SAMPLES * params.sample_dt)
-        pairs = (fly + work) / params.sample_dt * len(boxes)  # a mesh counts as its cover's boxes
-        if fly + work <= longest and pairs > limits.MAX_SAMPLE_OBSTACLE_PAIRS:
-            raise FieldProblem(
-                "obstacles",
-                f"{len(boxes):,} obstacle boxes against the at least "
-                f"{(fly + work) / params.sample_dt:,.0f} "
-                f"samples of the plan make {pairs:,.0f} sample-obstacle pairs for the verifier, "
-                "beyond the limit of "
-                f"{limits.MAX_SAMPLE_OBSTACLE_PAIRS:,}; use fewer obstacles "
-                "(or fewer or shorter tasks)",
-            )
-        if fly + work > longest:
-            where = (
-                "params.base_v_max"
-                if fly >= work
-                else ("params.t_grip" if "t_grip" in self.params else "tasks")
-            )
-            raise FieldProblem(
-                where,
-                f"the plan would last at least {fly + work:,.0f} s "
-                f"({tour:,.0f} m of straight flight at "
-                f"{params.base_v_max:g} m/s, {len(self.tasks)} tasks of at least "
-                f"{params.t_grip + 2.0 * params.reach_time(0.0):.2f} s each), "
-                f"beyond the limit of {longest:,.0f} s "
-                f"({limits.MAX_PLAN_DURATION:,.0f} s and {limits.MAX_PLAN_SAMPLES:,} samples of "
-                f"{params.sample_dt:g} s)",
-            )
+        _check_duration(self, params, len(boxes))
 
     def grid_cells(self) -> int:
         n = [
@@ -609,6 +491,149 @@ class Scene(_Model):
             if o.name == name:
                 return o
         raise KeyError(name)
+
+
+@dataclass
+class _CoverBudget:
+    """What the mesh obstacles seen so far take of the mesh limits at ``resolution`` [m]: their
+    triangles, and the triangle-cell tests of the covers made (one per mesh and scale: a cover
+    already made is kept by ``meshes.cover`` and costs nothing again)."""
+
+    resolution: float
+    faces: int = 0
+    tests: int = 0
+    seen: set[tuple[str, tuple[float, ...]]] = field(default_factory=set)
+
+    def charge(self, i: int, geometry: meshes.MeshGeometry, scale: NDArray[np.float64]) -> None:
+        """Add obstacle ``i``'s mesh; a ``FieldProblem`` at ``obstacles[i].mesh`` past a limit."""
+        h = self.resolution
+        self.faces += len(geometry.faces)
+        if self.faces > limits.MAX_SCENE_MESH_FACES:
+            raise FieldProblem(
+                f"obstacles[{i}].mesh",
+                f"the mesh obstacles have {self.faces:,} triangles together, "
+                f"beyond the limit of {limits.MAX_SCENE_MESH_FACES:,}",
+            )
+        _, n = meshes.lattice(geometry, scale, h)
+        cells = int(np.prod(n))
+        if cells > MAX_GRID_CELLS:
+            raise FieldProblem(
+                f"obstacles[{i}].mesh",
+                f"covering the mesh at {h:g} m takes a lattice of {cells:,} cells, beyond the cap "
+                f"of {MAX_GRID_CELLS:,}; use a coarser resolution or a smaller scale",
+            )
+        key = (geometry.digest, tuple(scale))
+        if key in self.seen:
+            return
+        self.seen.add(key)
+        self.tests += meshes.cover_tests(geometry, scale, h)
+        if self.tests > limits.MAX_COVER_TESTS:
+            raise FieldProblem(
+                f"obstacles[{i}].mesh",
+                f"covering the meshes at {h:g} m takes {self.tests:,} triangle-cell tests, "
+                f"beyond the limit of {limits.MAX_COVER_TESTS:,}; use a coarser resolution or "
+                "simpler meshes",
+            )
+
+
+def _placed_cover(
+    i: int, o: MeshObstacle, geometry: meshes.MeshGeometry, resolution: float, before: int
+) -> list[Obstacle]:
+    """Mesh obstacle ``i``'s cover boxes in the world: turned by its yaw about z, moved to its
+    position, named after it; a ``FieldProblem`` if with the ``before`` boxes already made they
+    pass ``MAX_COVER_BOXES`` (one cap: the cover is kept)."""
+    c = meshes.cover(geometry, o.scale3, resolution, o.solid)
+    if len(c.centers) > limits.MAX_COVER_BOXES - before:
+        raise FieldProblem(
+            f"obstacles[{i}].mesh",
+            f"the obstacles and the boxes that cover the meshes at {resolution:g} m are more "
+            f"than {limits.MAX_COVER_BOXES:,}; use a coarser resolution or simpler meshes",
+        )
+    cy, sy = math.cos(o.yaw), math.sin(o.yaw)
+    p = np.asarray(o.position, float)
+    world = p + np.stack(
+        [
+            cy * c.centers[:, 0] - sy * c.centers[:, 1],
+            sy * c.centers[:, 0] + cy * c.centers[:, 1],
+            c.centers[:, 2],
+        ],
+        axis=1,
+    )
+    # Built without validation: the numbers are the cover's, the limits were checked before.
+    return [
+        Obstacle.model_construct(
+            name=o.name,
+            center=(float(w[0]), float(w[1]), float(w[2])),
+            size=(float(e[0]), float(e[1]), float(e[2])),
+            yaw_deg=o.yaw_deg,
+            kind=o.kind,
+        )
+        for w, e in zip(world, c.sizes)
+    ]
+
+
+def _check_surface_points(scene: Scene, boxes: tuple[Obstacle, ...]) -> None:
+    """The corridor points on the faces of the planning ``boxes`` (as ``grid.surface_points`` lays
+    them, ``CORRIDOR_POINT_SPACING`` cells apart) within ``MAX_SURFACE_POINTS``; the
+    ``FieldProblem`` names the obstacle with the most."""
+    points, worst = 0, (0, -1)
+    spacing = limits.CORRIDOR_POINT_SPACING * scene.resolution
+    index = _obstacle_index(scene.obstacles, boxes)
+    for i, o in enumerate(boxes):
+        n = [max(2, math.ceil(s / spacing) + 1) for s in o.size]
+        k = 2 * (n[0] * n[1] + n[1] * n[2] + n[0] * n[2])
+        points += k
+        worst = max(worst, (k, index[i]))
+    if points > limits.MAX_SURFACE_POINTS:
+        k, i = worst
+        raise FieldProblem(
+            f"obstacles[{i}].size"
+            if isinstance(scene.obstacles[i], Obstacle)
+            else f"obstacles[{i}].mesh",
+            f"the obstacles' faces make {points:,} corridor points at resolution "
+            f"{scene.resolution:g} m ({k:,} of them on this box), beyond the limit of "
+            f"{limits.MAX_SURFACE_POINTS:,}; use smaller boxes (only what lies in the room "
+            "matters) or a coarser resolution",
+        )
+
+
+def _check_duration(scene: Scene, params: Params, n_boxes: int) -> None:
+    """A lower bound of the plan's duration [s] within ``MAX_PLAN_DURATION`` and
+    ``MAX_PLAN_SAMPLES``, and its samples against the ``n_boxes`` planning boxes within
+    ``MAX_SAMPLE_OBSTACLE_PAIRS``. The bound: the straight tour at ``base_v_max`` (less
+    ``MAX_GRASP_DISTANCE`` at each end at an object) and each task's grip, reach and retract."""
+    stops = [scene.start] + [t.position for t in scene.tasks] + [scene.end]
+    tour = sum(
+        max(0.0, math.dist(a, b) - limits.MAX_GRASP_DISTANCE * ((i > 0) + (i < len(stops) - 2)))
+        for i, (a, b) in enumerate(zip(stops, stops[1:]))
+    )
+    fly = tour / params.base_v_max
+    task_s = params.t_grip + 2.0 * params.reach_time(0.0)
+    work = len(scene.tasks) * task_s
+    longest = min(limits.MAX_PLAN_DURATION, limits.MAX_PLAN_SAMPLES * params.sample_dt)
+    samples = (fly + work) / params.sample_dt
+    pairs = samples * n_boxes  # a mesh counts as its cover's boxes
+    if fly + work <= longest and pairs > limits.MAX_SAMPLE_OBSTACLE_PAIRS:
+        raise FieldProblem(
+            "obstacles",
+            f"{n_boxes:,} obstacle boxes against the at least {samples:,.0f} samples of the plan "
+            f"make {pairs:,.0f} sample-obstacle pairs for the verifier, beyond the limit of "
+            f"{limits.MAX_SAMPLE_OBSTACLE_PAIRS:,}; use fewer obstacles (or fewer or shorter "
+            "tasks)",
+        )
+    if fly + work > longest:
+        where = (
+            "params.base_v_max"
+            if fly >= work
+            else ("params.t_grip" if "t_grip" in scene.params else "tasks")
+        )
+        raise FieldProblem(
+            where,
+            f"the plan would last at least {fly + work:,.0f} s ({tour:,.0f} m of straight flight "
+            f"at {params.base_v_max:g} m/s, {len(scene.tasks)} tasks of at least {task_s:.2f} s "
+            f"each), beyond the limit of {longest:,.0f} s ({limits.MAX_PLAN_DURATION:,.0f} s and "
+            f"{limits.MAX_PLAN_SAMPLES:,} samples of {params.sample_dt:g} s)",
+        )
 
 
 def _obstacle_index(

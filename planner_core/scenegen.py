@@ -139,57 +139,105 @@ def clearance_problems(
     out: list[str] = []
     if not obs:
         return out
-    C = np.array([o.center for o in obs], float)
-    H = 0.5 * np.array([o.size for o in obs], float)
-    Y = np.radians([o.yaw_deg for o in obs])
-    need = fly_clearance(params, scene.resolution)
-    lo, hi = np.asarray(scene.bounds.min), np.asarray(scene.bounds.max)
+    boxes = _SceneBoxes(
+        obs,
+        np.array([o.center for o in obs], float),
+        0.5 * np.array([o.size for o in obs], float),
+        np.radians([o.yaw_deg for o in obs]),
+    )
     for name, rest in (("start", scene.start), ("end", scene.end)):
-        d = box_distances(np.asarray(rest)[None], C, H, Y)[0]
-        if d.min() < need - 1e-9:
-            out.append(
-                f"{name} is {d.min():.3f} m from {obs[int(d.argmin())].name}, "
-                f"less than {need:.3f} m"
-            )
-        wall = min(np.min(np.asarray(rest) - lo), np.min(hi - np.asarray(rest)))
-        if wall < params.r_S + scene.resolution - 1e-9:
-            out.append(
-                f"{name} is {wall:.3f} m from a wall, "
-                f"less than {params.r_S + scene.resolution:.3f} m"
-            )
-    top, bottom = C[:, 2] + H[:, 2], C[:, 2] - H[:, 2]
+        out += _rest_problems(scene, params, boxes, name, np.asarray(rest))
     for i, t in enumerate(scene.tasks):
         p = np.asarray(t.position, float)
-        d = box_distances(p[None], C, H, Y)[0]
-        if d.min() < params.l_C + 0.01 - 1e-9:
-            out.append(f"task {i}: {obs[int(d.argmin())].name} is {d.min():.3f} m from the object")
-        # The binding height of a box is its highest one inside the cone (the cone widens upwards).
-        z = np.minimum(top, p[2] + BASE_HEIGHT_MIN) - p[2]
-        inside = (z >= -params.l_C) & (bottom - p[2] <= z)
-        k: int | np.intp  # an index of ``obs``, here and in the furniture loop below
-        for k in np.flatnonzero(inside):
-            q = np.array([p[0], p[1], p[2] + z[k]])
-            dk = box_distances(q[None], C[k : k + 1], H[k : k + 1], Y[k : k + 1])[0, 0]
-            if dk < (1.0 - squeeze) * shape_cone(z[k], params) + SHAPE_MARGIN - 1e-9:
-                out.append(
-                    f"task {i}: {obs[k].name} enters the shape cone ({dk:.3f} m from the object's "
-                    f"vertical at {z[k]:+.3f} m)"
-                )
-        base = p + np.array([0.0, 0.0, BASE_HEIGHT_MIN])
-        furniture = [
-            k
-            for k, o in enumerate(obs)
-            if o.kind == "screen" or o.name.startswith(("pillar", "shelf"))
-        ]
-        for k in furniture:
-            dk = min(
-                box_distances(np.array([p, base]), C[k : k + 1], H[k : k + 1], Y[k : k + 1])[:, 0]
+        out += _object_problems(params, boxes, i, p)
+        out += _cone_problems(params, boxes, i, p, squeeze)
+        out += _furniture_problems(boxes, i, p)
+    return out
+
+
+@dataclass(frozen=True)
+class _SceneBoxes:
+    """A scene's box obstacles as arrays: centres [m] (n, 3), half sizes [m] (n, 3), yaws [rad]."""
+
+    obs: tuple[Any, ...]
+    C: NDArray[np.float64]
+    H: NDArray[np.float64]
+    Y: NDArray[np.float64]
+
+    def distance(self, points: NDArray[np.float64], k: int | np.intp) -> NDArray[np.float64]:
+        """Distances [m] of ``points`` (m, 3) from box ``k`` alone, shape (m,)."""
+        return box_distances(points, self.C[k : k + 1], self.H[k : k + 1], self.Y[k : k + 1])[:, 0]
+
+
+def _rest_problems(
+    scene: Scene, params: Params, boxes: _SceneBoxes, name: str, rest: NDArray[np.float64]
+) -> list[str]:
+    """``start`` or ``end`` (``name``) nearer than ``fly_clearance`` to a box, or nearer than
+    ``r_S`` plus a cell to a wall."""
+    out: list[str] = []
+    need = fly_clearance(params, scene.resolution)
+    lo, hi = np.asarray(scene.bounds.min), np.asarray(scene.bounds.max)
+    d = box_distances(rest[None], boxes.C, boxes.H, boxes.Y)[0]
+    if d.min() < need - 1e-9:
+        out.append(
+            f"{name} is {d.min():.3f} m from {boxes.obs[int(d.argmin())].name}, "
+            f"less than {need:.3f} m"
+        )
+    wall = min(np.min(rest - lo), np.min(hi - rest))
+    if wall < params.r_S + scene.resolution - 1e-9:
+        out.append(
+            f"{name} is {wall:.3f} m from a wall, less than {params.r_S + scene.resolution:.3f} m"
+        )
+    return out
+
+
+def _object_problems(
+    params: Params, boxes: _SceneBoxes, i: int, p: NDArray[np.float64]
+) -> list[str]:
+    """The nearest box to task ``i``'s object ``p`` nearer than ``l_C`` + 1 cm (open gripper)."""
+    d = box_distances(p[None], boxes.C, boxes.H, boxes.Y)[0]
+    if d.min() < params.l_C + 0.01 - 1e-9:
+        return [f"task {i}: {boxes.obs[int(d.argmin())].name} is {d.min():.3f} m from the object"]
+    return []
+
+
+def _cone_problems(
+    params: Params, boxes: _SceneBoxes, i: int, p: NDArray[np.float64], squeeze: float
+) -> list[str]:
+    """Boxes inside task ``i``'s shape cone shrunk by ``1 - squeeze`` (plus ``SHAPE_MARGIN``)."""
+    out: list[str] = []
+    top, bottom = boxes.C[:, 2] + boxes.H[:, 2], boxes.C[:, 2] - boxes.H[:, 2]
+    # The binding height of a box is its highest one inside the cone (the cone widens upwards).
+    z = np.minimum(top, p[2] + BASE_HEIGHT_MIN) - p[2]
+    inside = (z >= -params.l_C) & (bottom - p[2] <= z)
+    for k in np.flatnonzero(inside):
+        q = np.array([p[0], p[1], p[2] + z[k]])
+        dk = boxes.distance(q[None], k)[0]
+        if dk < (1.0 - squeeze) * shape_cone(z[k], params) + SHAPE_MARGIN - 1e-9:
+            out.append(
+                f"task {i}: {boxes.obs[k].name} enters the shape cone ({dk:.3f} m from the "
+                f"object's vertical at {z[k]:+.3f} m)"
             )
-            if dk < FURNITURE_CLEAR - 1e-9:
-                out.append(
-                    f"task {i}: {obs[k].name} is {dk:.3f} m from the task, "
-                    f"less than {FURNITURE_CLEAR} m"
-                )
+    return out
+
+
+def _furniture_problems(boxes: _SceneBoxes, i: int, p: NDArray[np.float64]) -> list[str]:
+    """Screens, shelves and pillars nearer than ``FURNITURE_CLEAR`` to task ``i``'s object ``p``
+    or to the base ``BASE_HEIGHT_MIN`` above it."""
+    out: list[str] = []
+    base = p + np.array([0.0, 0.0, BASE_HEIGHT_MIN])
+    furniture = [
+        k
+        for k, o in enumerate(boxes.obs)
+        if o.kind == "screen" or o.name.startswith(("pillar", "shelf"))
+    ]
+    for k in furniture:
+        dk = min(boxes.distance(np.array([p, base]), k))
+        if dk < FURNITURE_CLEAR - 1e-9:
+            out.append(
+                f"task {i}: {boxes.obs[k].name} is {dk:.3f} m from the task, "
+                f"less than {FURNITURE_CLEAR} m"
+            )
     return out
 
 
@@ -383,6 +431,90 @@ def _rest(b: _Builder, need: float) -> NDArray[np.float64] | None:
     return None
 
 
+_Part = tuple[str, tuple[float, float, float], tuple[float, float, float], float, str]
+"""One box of a piece of furniture: name, centre [m], size [m], yaw [deg], kind."""
+_Piece = tuple[NDArray[np.float64], NDArray[np.float64], float, list[_Part]]
+"""A drawn piece of furniture: footprint centre xy [m], half edges [m], yaw [deg]; its boxes."""
+
+
+def _pillar(b: _Builder, k: int) -> _Piece:
+    """A square pillar, floor to ceiling, at any yaw and place."""
+    rng = b.rng
+    e = rng.uniform(0.2, 0.4)
+    half, yaw = np.array([0.5 * e, 0.5 * e]), rng.uniform(-180.0, 180.0)
+    xy = np.array([rng.uniform(-h, h) for h in b.half])
+    return (
+        xy,
+        half,
+        yaw,
+        [(f"pillar-{k}", (xy[0], xy[1], 0.5 * ROOM_HEIGHT), (e, e, ROOM_HEIGHT), yaw, "obstacle")],
+    )
+
+
+def _screen(b: _Builder, k: int) -> _Piece:
+    """A thin standing screen (5 cm), 1.2 m to 3 m long (at most half the room), 1.6 m to 2.2 m
+    high, at any yaw and place."""
+    rng = b.rng
+    length = rng.uniform(1.2, max(1.2, min(3.0, 0.5 * min(2 * h for h in b.half))))
+    height = rng.uniform(1.6, 2.2)
+    half, yaw = np.array([0.5 * length, 0.025]), rng.uniform(-180.0, 180.0)
+    xy = np.array([rng.uniform(-h, h) for h in b.half])
+    return (
+        xy,
+        half,
+        yaw,
+        [(f"screen-{k}", (xy[0], xy[1], 0.5 * height), (length, 0.05, height), yaw, "screen")],
+    )
+
+
+def _shelf(b: _Builder, k: int) -> _Piece:
+    """A shelf against a wall: two sides and three or four boards, its length along the wall."""
+    rng = b.rng
+    length, depth, height = rng.uniform(1.0, 2.0), 0.35, rng.uniform(1.4, 2.0)
+    wall = int(rng.integers(4))  # +y, +x, -y, -x
+    normal = (1, 0, 1, 0)[wall]  # the axis the wall is normal to
+    sign = 1.0 if wall < 2 else -1.0
+    along = np.array([1.0, 0.0]) if normal == 1 else np.array([0.0, 1.0])
+    xy = np.zeros(2)
+    xy[normal] = sign * (b.half[normal] - 0.5 * depth - 0.02)
+    xy[1 - normal] = rng.uniform(-1.0, 1.0) * max(0.0, b.half[1 - normal] - 0.5 * length - 0.05)
+    half = (
+        np.array([0.5 * length, 0.5 * depth])
+        if normal == 1
+        else np.array([0.5 * depth, 0.5 * length])
+    )
+    part_yaw = 0.0 if normal == 1 else 90.0  # the boards' length along the wall
+    parts: list[_Part] = []
+    for side in (-1, 1):
+        off = side * (0.5 * length - 0.015) * along
+        parts.append(
+            (
+                f"shelf-{k}-side-{'ab'[side > 0]}",
+                (xy[0] + off[0], xy[1] + off[1], 0.5 * height),
+                (0.03, depth, height),
+                part_yaw,
+                "obstacle",
+            )
+        )
+    boards = int(rng.integers(3, 5))
+    for j in range(boards):
+        z = 0.1 + j * (height - 0.12) / (boards - 1)
+        parts.append(
+            (
+                f"shelf-{k}-board-{j + 1}",
+                (xy[0], xy[1], z),
+                (length - 0.06, depth, 0.03),
+                part_yaw,
+                "obstacle",
+            )
+        )
+    return xy, half, 0.0, parts  # the footprint's yaw is 0: in world axes
+
+
+_PIECES = {"pillar": _pillar, "screen": _screen, "shelf": _shelf}
+"""The drawing of one piece of furniture, by kind."""
+
+
 def _furniture(
     b: _Builder,
     kind: str,
@@ -391,73 +523,11 @@ def _furniture(
     rests: NDArray[np.float64],
     need: float,
 ) -> bool:
-    """One screen, shelf or pillar (named ``kind-k``) clear of the tasks and the rests."""
-    rng = b.rng
+    """One screen, shelf or pillar (named ``kind-k``) clear of the tasks and the rests: drawn
+    up to ``PLACEMENT_TRIES`` times until it lies in the room, off every footprint, at least
+    ``FURNITURE_CLEAR`` from the ``protected`` points and ``need`` from the ``rests``."""
     for _ in range(PLACEMENT_TRIES):
-        if kind == "pillar":
-            e = rng.uniform(0.2, 0.4)
-            half, yaw = np.array([0.5 * e, 0.5 * e]), rng.uniform(-180.0, 180.0)
-            xy = np.array([rng.uniform(-h, h) for h in b.half])
-            parts = [
-                (
-                    f"pillar-{k}",
-                    (xy[0], xy[1], 0.5 * ROOM_HEIGHT),
-                    (e, e, ROOM_HEIGHT),
-                    yaw,
-                    "obstacle",
-                )
-            ]
-        elif kind == "screen":
-            length = rng.uniform(1.2, max(1.2, min(3.0, 0.5 * min(2 * h for h in b.half))))
-            height = rng.uniform(1.6, 2.2)
-            half, yaw = np.array([0.5 * length, 0.025]), rng.uniform(-180.0, 180.0)
-            xy = np.array([rng.uniform(-h, h) for h in b.half])
-            parts = [
-                (f"screen-{k}", (xy[0], xy[1], 0.5 * height), (length, 0.05, height), yaw, "screen")
-            ]
-        else:  # a shelf against a wall: two sides and three or four boards, its length along
-            # the wall
-            length, depth, height = rng.uniform(1.0, 2.0), 0.35, rng.uniform(1.4, 2.0)
-            wall = int(rng.integers(4))  # +y, +x, -y, -x
-            normal = (1, 0, 1, 0)[wall]  # the axis the wall is normal to
-            sign = 1.0 if wall < 2 else -1.0
-            along = np.array([1.0, 0.0]) if normal == 1 else np.array([0.0, 1.0])
-            xy = np.zeros(2)
-            xy[normal] = sign * (b.half[normal] - 0.5 * depth - 0.02)
-            xy[1 - normal] = rng.uniform(-1.0, 1.0) * max(
-                0.0, b.half[1 - normal] - 0.5 * length - 0.05
-            )
-            yaw = 0.0  # of the footprint, in world axes
-            half = (
-                np.array([0.5 * length, 0.5 * depth])
-                if normal == 1
-                else np.array([0.5 * depth, 0.5 * length])
-            )
-            part_yaw = 0.0 if normal == 1 else 90.0  # the boards' length along the wall
-            parts = []
-            for side in (-1, 1):
-                off = side * (0.5 * length - 0.015) * along
-                parts.append(
-                    (
-                        f"shelf-{k}-side-{'ab'[side > 0]}",
-                        (xy[0] + off[0], xy[1] + off[1], 0.5 * height),
-                        (0.03, depth, height),
-                        part_yaw,
-                        "obstacle",
-                    )
-                )
-            boards = int(rng.integers(3, 5))
-            for j in range(boards):
-                z = 0.1 + j * (height - 0.12) / (boards - 1)
-                parts.append(
-                    (
-                        f"shelf-{k}-board-{j + 1}",
-                        (xy[0], xy[1], z),
-                        (length - 0.06, depth, 0.03),
-                        part_yaw,
-                        "obstacle",
-                    )
-                )
+        xy, half, yaw, parts = _PIECES[kind](b, k)
         if not b.inside_room(xy, half, yaw) or not b.free_footprint(xy, half, yaw):
             continue
         boxes: list[dict[str, Any]] = [
@@ -475,6 +545,123 @@ def _furniture(
     return False
 
 
+def _check_arguments(
+    seed: int, index: int, density: float | None, room: float | None, max_tasks: int
+) -> None:
+    """``generate_scene``'s arguments within range, else ``ValueError``."""
+    if not (isinstance(seed, int) and seed >= 0 and isinstance(index, int) and index >= 0):
+        raise ValueError("seed and index must be integers >= 0")
+    if density is not None and not 0.0 <= density <= 1.0:
+        raise ValueError(f"density {density} is not within [0, 1]")
+    if room is not None and not ROOM_WIDTH_LIMITS[0] <= room <= ROOM_WIDTH_LIMITS[1]:
+        raise ValueError(
+            f"room width {room} m is not within {ROOM_WIDTH_LIMITS[0]:g} to "
+            f"{ROOM_WIDTH_LIMITS[1]:g} m"
+        )
+    if not 1 <= max_tasks <= 4:
+        raise ValueError(f"max_tasks {max_tasks} is not within 1 to 4")
+
+
+def _tasks(rng: np.random.Generator, objects: list[NDArray[np.float64]]) -> list[dict[str, Any]]:
+    """The tasks at the objects, alternately picks and places, each at a drawn yaw [deg] and
+    yaw tolerance (0 or 30 deg)."""
+    tasks = []
+    for i, p in enumerate(objects):
+        kind = "pick" if i % 2 == 0 else "place"
+        yaw = round(float(rng.uniform(-180.0, 180.0)), 1) + 0.0
+        tol = float(rng.choice([0.0, 30.0]))
+        task: dict[str, Any] = {
+            "kind": kind,
+            "position": [float(x) for x in p],
+            "yaw_deg": yaw,
+            "name": f"{kind}-{i + 1}",
+        }
+        if tol:
+            task["yaw_tolerance_deg"] = tol
+        tasks.append(task)
+    return tasks
+
+
+def _supports_and_clutter(b: _Builder, objects: list[NDArray[np.float64]], d: float) -> int:
+    """A table under each object, then ``Binomial(CLUTTER_MAX, d)`` clutter boxes on each (the
+    shape cone shrunk by ``1 - CLUTTER_SQUEEZE d``); the number of clutter boxes made."""
+    tables = [_support(b, i, p) for i, p in enumerate(objects)]
+    return sum(
+        _clutter(b, i, p, tables[i], int(b.rng.binomial(CLUTTER_MAX, d)), CLUTTER_SQUEEZE * d)
+        for i, p in enumerate(objects)
+    )
+
+
+def _start_end(
+    b: _Builder, need: float, seed: int, index: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The start and the end (the start itself half of the time), ``need`` from every box."""
+    start = _rest(b, need)
+    end = start if b.rng.uniform() < 0.5 else _rest(b, need)
+    if start is None or end is None:  # the clutter left no room: place it before the clutter
+        raise RuntimeError(f"seed {seed}, scene {index}: no clear start found (a generator bug)")
+    return start, end
+
+
+def _room_furniture(
+    b: _Builder,
+    d: float,
+    objects: list[NDArray[np.float64]],
+    rests: NDArray[np.float64],
+    need: float,
+) -> dict[str, int]:
+    """``Binomial(cap, d)`` tries at each kind of furniture, clear of each object and of the base
+    ``BASE_HEIGHT_MIN`` above it; the counts made, by kind."""
+    protected = np.array(
+        [q for p in objects for q in (p, p + np.array([0.0, 0.0, BASE_HEIGHT_MIN]))]
+    ).reshape(-1, 3)
+    counts = {"screens": 0, "shelves": 0, "pillars": 0}
+    for kind, key, cap in (
+        ("screen", "screens", SCREENS_MAX),
+        ("shelf", "shelves", SHELVES_MAX),
+        ("pillar", "pillars", PILLARS_MAX),
+    ):
+        for _ in range(int(b.rng.binomial(cap, d))):
+            counts[key] += _furniture(b, kind, counts[key] + 1, protected, rests, need)
+    return counts
+
+
+def _scene_data(
+    seed: int,
+    index: int,
+    d: float,
+    b: _Builder,
+    counts: dict[str, int],
+    tasks: list[dict[str, Any]],
+    rests: tuple[NDArray[np.float64], NDArray[np.float64]],
+) -> dict[str, Any]:
+    """The scene file's content (``aerial-pnp/scene@1``): the title and description say what
+    was made."""
+    width = (2.0 * b.half[0], 2.0 * b.half[1])
+    return {
+        "format": SCENE_FORMAT,
+        "title": f"Generated scene {index} (seed {seed}, density {d:.2f})",
+        "description": (
+            f"{GENERATOR}: {counts['tasks']} task(s) ({counts['picks']} pick, "
+            f"{counts['places']} place), "
+            f"{counts['screens']} screen(s), {counts['shelves']} shelf(s), "
+            f"{counts['pillars']} pillar(s), "
+            f"{counts['clutter']} clutter box(es) near the objects, in a {width[0]:g} m x "
+            f"{width[1]:g} m x {ROOM_HEIGHT:g} m room."
+        ),
+        "bounds": {
+            "min": [-0.5 * width[0], -0.5 * width[1], 0.0],
+            "max": [0.5 * width[0], 0.5 * width[1], ROOM_HEIGHT],
+        },
+        "resolution": RESOLUTION,
+        "start": [float(x) for x in rests[0]],
+        "end": [float(x) for x in rests[1]],
+        "tasks": tasks,
+        "obstacles": b.boxes,
+        "params": {},
+    }
+
+
 def generate_scene(
     seed: int,
     index: int = 0,
@@ -487,17 +674,7 @@ def generate_scene(
     ``room`` the width along x and y [m] (None: drawn from ``ROOM_WIDTH`` per axis), one to
     ``max_tasks`` (1 to 4) tasks, alternately picks and places, at any yaw. Raises ``ValueError``
     for arguments out of range; the scene returned always satisfies ``clearance_problems``."""
-    if not (isinstance(seed, int) and seed >= 0 and isinstance(index, int) and index >= 0):
-        raise ValueError("seed and index must be integers >= 0")
-    if density is not None and not 0.0 <= density <= 1.0:
-        raise ValueError(f"density {density} is not within [0, 1]")
-    if room is not None and not ROOM_WIDTH_LIMITS[0] <= room <= ROOM_WIDTH_LIMITS[1]:
-        raise ValueError(
-            f"room width {room} m is not within {ROOM_WIDTH_LIMITS[0]:g} to "
-            f"{ROOM_WIDTH_LIMITS[1]:g} m"
-        )
-    if not 1 <= max_tasks <= 4:
-        raise ValueError(f"max_tasks {max_tasks} is not within 1 to 4")
+    _check_arguments(seed, index, density, room, max_tasks)
     rng = np.random.default_rng(np.random.SeedSequence([seed, index]))
     params = Params()
     # Draw every number in a fixed order whatever the options, so that changing one option does
@@ -507,46 +684,12 @@ def generate_scene(
     width: tuple[float, float] = (_mm(rng.uniform(*ROOM_WIDTH)), _mm(rng.uniform(*ROOM_WIDTH)))
     width = width if room is None else (_mm(room), _mm(room))
     b = _Builder(rng, width, params)
-    n_tasks = int(rng.integers(1, max_tasks + 1))
-    objects = _place_tasks(b, n_tasks)
-    tasks = []
-    for i, p in enumerate(objects):
-        kind = "pick" if i % 2 == 0 else "place"
-        yaw = round(float(rng.uniform(-180.0, 180.0)), 1) + 0.0
-        tol = float(rng.choice([0.0, 30.0]))
-        task = {
-            "kind": kind,
-            "position": [float(x) for x in p],
-            "yaw_deg": yaw,
-            "name": f"{kind}-{i + 1}",
-        }
-        if tol:
-            task["yaw_tolerance_deg"] = tol
-        tasks.append(task)
-    tables = [_support(b, i, p) for i, p in enumerate(objects)]
-    clutter = sum(
-        _clutter(b, i, p, tables[i], int(rng.binomial(CLUTTER_MAX, d)), CLUTTER_SQUEEZE * d)
-        for i, p in enumerate(objects)
-    )
+    objects = _place_tasks(b, int(rng.integers(1, max_tasks + 1)))
+    tasks = _tasks(rng, objects)
+    clutter = _supports_and_clutter(b, objects, d)
     need = fly_clearance(params)
-    start = _rest(b, need)
-    end = start if rng.uniform() < 0.5 else _rest(b, need)
-    if (
-        start is None or end is None
-    ):  # the clutter left no room for a start: place it before the clutter
-        raise RuntimeError(f"seed {seed}, scene {index}: no clear start found (a generator bug)")
-    rests = np.array([start, end])
-    protected = np.array(
-        [q for p in objects for q in (p, p + np.array([0.0, 0.0, BASE_HEIGHT_MIN]))]
-    ).reshape(-1, 3)
-    counts = {"screens": 0, "shelves": 0, "pillars": 0}
-    for kind, key, cap in (
-        ("screen", "screens", SCREENS_MAX),
-        ("shelf", "shelves", SHELVES_MAX),
-        ("pillar", "pillars", PILLARS_MAX),
-    ):
-        for _ in range(int(rng.binomial(cap, d))):
-            counts[key] += _furniture(b, kind, counts[key] + 1, protected, rests, need)
+    rests = _start_end(b, need, seed, index)
+    counts = _room_furniture(b, d, objects, np.array(rests), need)
     counts.update(
         tasks=len(tasks),
         picks=sum(t["kind"] == "pick" for t in tasks),
@@ -554,28 +697,7 @@ def generate_scene(
         clutter=clutter,
         obstacles=len(b.boxes),
     )
-    data = {
-        "format": SCENE_FORMAT,
-        "title": f"Generated scene {index} (seed {seed}, density {d:.2f})",
-        "description": (
-            f"{GENERATOR}: {counts['tasks']} task(s) ({counts['picks']} pick, "
-            f"{counts['places']} place), "
-            f"{counts['screens']} screen(s), {counts['shelves']} shelf(s), "
-            f"{counts['pillars']} pillar(s), "
-            f"{clutter} clutter box(es) near the objects, in a {width[0]:g} m x {width[1]:g} m x "
-            f"{ROOM_HEIGHT:g} m room."
-        ),
-        "bounds": {
-            "min": [-0.5 * width[0], -0.5 * width[1], 0.0],
-            "max": [0.5 * width[0], 0.5 * width[1], ROOM_HEIGHT],
-        },
-        "resolution": RESOLUTION,
-        "start": [float(x) for x in start],
-        "end": [float(x) for x in end],
-        "tasks": tasks,
-        "obstacles": b.boxes,
-        "params": {},
-    }
+    data = _scene_data(seed, index, d, b, counts, tasks, rests)
     scene = parse_scene(data, f"<{GENERATOR} seed {seed} scene {index}>")
     problems = clearance_problems(scene, params)
     if problems:  # a broken promise is the generator's bug, never a scene handed on

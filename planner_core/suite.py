@@ -538,7 +538,7 @@ def _dask(
     flat for any N); results are handed to ``on_record`` as they finish. Returns the errors of
     items that failed on the cluster (their records are missing: a rerun tries them again)."""
     try:
-        from distributed import Client, as_completed
+        from distributed import Client
     except ImportError:
         raise SuiteError(
             "--workers" if scheduler is None else "--scheduler",
@@ -554,58 +554,63 @@ def _dask(
         except (OSError, TimeoutError) as e:
             raise SuiteError("--scheduler", f"{scheduler}: {e}") from None
         with client:
-            try:
-                client.wait_for_workers(1, timeout=60)
-            except TimeoutError:
-                raise SuiteError(
-                    "--scheduler", f"{scheduler}: no worker joined within 60 s"
-                ) from None
-            try:
-                versions = client.run(_warm)
-            except (
-                Exception
-            ) as e:  # what a worker without this package raises depends on where it fails
-                raise SuiteError(
-                    "--scheduler",
-                    f"the workers cannot import planner_core ({e}): install this package "
-                    "on every worker",
-                ) from None
-            wrong = {a: v for a, v in versions.items() if v != __version__}
-            if wrong:
-                raise SuiteError(
-                    "--scheduler",
-                    f"workers run another planner version ({wrong}); this is {__version__}",
-                )
-            threads = max(1, sum(client.nthreads().values()))  # type: ignore[no-untyped-call]
-            todo = iter(items)
-            pending = as_completed()  # type: ignore[no-untyped-call]
-            for item in itertools.islice(todo, 2 * threads + 2):
-                pending.add(  # type: ignore[no-untyped-call]
-                    client.submit(
-                        plan_record, item, key=f"suite-{item['key']}", pure=False, retries=1
-                    )
-                )
-            errors: list[str] = []
-            for fut in pending:
-                try:
-                    on_record(fut.result())
-                except (
-                    Exception
-                ) as e:  # a worker lost, a bug on the worker: the record stays missing
-                    errors.append(f"{fut.key}: {type(e).__name__}: {e}")
-                finally:
-                    fut.release()
-                nxt = next(todo, None)
-                if nxt is not None:
-                    pending.add(  # type: ignore[no-untyped-call]
-                        client.submit(
-                            plan_record, nxt, key=f"suite-{nxt['key']}", pure=False, retries=1
-                        )
-                    )
-            return errors
+            _check_workers(client, scheduler)
+            return _stream(client, items, on_record)
     finally:
         if cluster is not None:
             cluster.close()
+
+
+def _check_workers(client: Any, scheduler: str | None) -> None:
+    """A worker joins within 60 s, and every worker imports this package at this version."""
+    try:
+        client.wait_for_workers(1, timeout=60)
+    except TimeoutError:
+        raise SuiteError("--scheduler", f"{scheduler}: no worker joined within 60 s") from None
+    try:
+        versions = client.run(_warm)
+    except Exception as e:  # what a worker without this package raises depends on where it fails
+        raise SuiteError(
+            "--scheduler",
+            f"the workers cannot import planner_core ({e}): install this package on every worker",
+        ) from None
+    wrong = {a: v for a, v in versions.items() if v != __version__}
+    if wrong:
+        raise SuiteError(
+            "--scheduler",
+            f"workers run another planner version ({wrong}); this is {__version__}",
+        )
+
+
+def _stream(
+    client: Any, items: list[dict[str, Any]], on_record: Callable[[dict[str, Any]], None]
+) -> list[str]:
+    """Submit ``items`` keeping ``2 threads + 2`` in flight, one more as each finishes; hand each
+    result to ``on_record``. The errors of the items that failed, as ``key: Type: message``."""
+    from distributed import as_completed
+
+    def submit(item: dict[str, Any]) -> None:
+        pending.add(  # type: ignore[no-untyped-call]
+            client.submit(plan_record, item, key=f"suite-{item['key']}", pure=False, retries=1)
+        )
+
+    threads = max(1, sum(client.nthreads().values()))
+    todo = iter(items)
+    pending = as_completed()  # type: ignore[no-untyped-call]
+    for item in itertools.islice(todo, 2 * threads + 2):
+        submit(item)
+    errors: list[str] = []
+    for fut in pending:
+        try:
+            on_record(fut.result())
+        except Exception as e:  # a worker lost, a bug on the worker: the record stays missing
+            errors.append(f"{fut.key}: {type(e).__name__}: {e}")
+        finally:
+            fut.release()
+        nxt = next(todo, None)
+        if nxt is not None:
+            submit(nxt)
+    return errors
 
 
 def _write_scenes(folder: Path, scenes: list[dict[str, Any]]) -> None:
@@ -648,10 +653,49 @@ def check_out_folder(out: str) -> Path:
 def run_suite(opts: SuiteOptions) -> SuiteOutcome:
     """Everything of ``aerial-pnp suite``: validate, plan what the journal lacks, write the
     files."""
-    from .progress import Progress
     from .suite_report import write_report
     from .suite_summary import summarise
 
+    _check_options(opts)
+    configs = configurations(opts.ablate, opts.sweeps)
+    scenes = _scenes(opts)
+    items = work_items(scenes, configs)
+    folder = check_out_folder(str(opts.out))
+    ident = identity(opts)
+    t0, load0 = time.perf_counter(), os.getloadavg()
+    # a foreign results.json: refused before the journal is made
+    check_results_file(folder, ident, move=False)
+    done = _plan_missing(opts, folder, ident, scenes, items)
+    wall = time.perf_counter() - t0
+    summary = summarise(done.records, configs)
+    run = {
+        "wall_s": round(wall, 3),
+        "computed": done.computed,
+        "reused": done.reused,
+        "missing": len(items) - len(done.records),
+        "workers": opts.workers,
+        "scheduler": opts.scheduler,
+        "run": RUN_ID,
+        "errors": done.errors[:50],
+    }
+    content = {
+        "identity": ident,
+        "suite": _suite_options(opts, configs),
+        "machine": _machine(load0),
+        "run": run,
+        "summary": summary,
+        "records": done.records,
+    }
+    results = write_results(folder, content)
+    report = write_report(folder, content)
+    return SuiteOutcome(
+        results, report, summary, done.computed, done.reused, wall, done.notes, done.errors
+    )
+
+
+def _check_options(opts: SuiteOptions) -> None:
+    """What ``run_suite`` refuses before any work: nothing to plan, a room width out of
+    ``ROOM_WIDTH_LIMITS`` [m], a scheduler that cannot be reached."""
     if opts.n == 0 and not opts.scenes:
         raise SuiteError("suite", "nothing to plan: give --n N (generated scenes) or scene files")
     if opts.room is not None and not ROOM_WIDTH_LIMITS[0] <= opts.room <= ROOM_WIDTH_LIMITS[1]:
@@ -661,16 +705,33 @@ def run_suite(opts: SuiteOptions) -> SuiteOutcome:
         )
     if opts.scheduler is not None:
         _reachable(opts.scheduler)  # before any work, like every other option
-    configs = configurations(opts.ablate, opts.sweeps)
-    scenes = _scenes(opts)
-    items = work_items(scenes, configs)
-    folder = check_out_folder(str(opts.out))
-    ident = identity(opts)
+
+
+@dataclass(frozen=True)
+class _Planned:
+    """What the journal holds after a run: the records of the items (in their order), how many
+    were planned now and how many reused, the errors of the items that failed on the cluster and
+    the notes (a journal or results file moved aside)."""
+
+    records: list[dict[str, Any]]
+    computed: int
+    reused: int
+    errors: list[str]
+    notes: list[str]
+
+
+def _plan_missing(
+    opts: SuiteOptions,
+    folder: Path,
+    ident: dict[str, Any],
+    scenes: list[dict[str, Any]],
+    items: list[dict[str, Any]],
+) -> _Planned:
+    """Plan the ``items`` the journal in ``folder`` lacks (serially, or on Dask with
+    ``--workers``/``--scheduler``), each record journalled as it comes, with a progress bar."""
+    from .progress import Progress
+
     notes: list[str] = []
-    t0, load0 = time.perf_counter(), os.getloadavg()
-    check_results_file(
-        folder, ident, move=False
-    )  # a foreign results.json: refused before the journal is made
     with Journal(folder, ident) as journal:
         notes += journal.notes
         note = check_results_file(folder, ident)
@@ -700,9 +761,13 @@ def run_suite(opts: SuiteOptions) -> SuiteOutcome:
             else:
                 errors = _dask(todo, on_record, opts.workers, opts.scheduler)
         records = [journal.records[it["key"]] for it in items if it["key"] in journal.records]
-    wall = time.perf_counter() - t0
-    summary = summarise(records, configs)
-    machine = {
+    return _Planned(records, len(todo) - len(errors), reused, errors, notes)
+
+
+def _machine(load0: tuple[float, float, float]) -> dict[str, Any]:
+    """The machine a run took place on: CPUs, load averages at the start (``load0``) and end,
+    Python, platform and host name."""
+    return {
         "cpus": os.cpu_count(),
         "load_average_start": [round(x, 2) for x in load0],
         "load_average_end": [round(x, 2) for x in os.getloadavg()],
@@ -710,17 +775,12 @@ def run_suite(opts: SuiteOptions) -> SuiteOutcome:
         "platform": platform.platform(),
         "host": socket.gethostname(),
     }
-    run = {
-        "wall_s": round(wall, 3),
-        "computed": len(todo) - len(errors),
-        "reused": reused,
-        "missing": len(items) - len(records),
-        "workers": opts.workers,
-        "scheduler": opts.scheduler,
-        "run": RUN_ID,
-        "errors": errors[:50],
-    }
-    suite = {
+
+
+def _suite_options(opts: SuiteOptions, configs: list[Configuration]) -> dict[str, Any]:
+    """The options that make the suite (its scenes and configurations), as the results state
+    them."""
+    return {
         "n": opts.n,
         "seed": opts.seed,
         "scene_files": list(opts.scenes),
@@ -731,16 +791,3 @@ def run_suite(opts: SuiteOptions) -> SuiteOutcome:
         "room_m": opts.room,
         "max_tasks": opts.max_tasks,
     }
-    content = {
-        "identity": ident,
-        "suite": suite,
-        "machine": machine,
-        "run": run,
-        "summary": summary,
-        "records": records,
-    }
-    results = write_results(folder, content)
-    report = write_report(folder, content)
-    return SuiteOutcome(
-        results, report, summary, len(todo) - len(errors), reused, wall, notes, errors
-    )
