@@ -54,7 +54,8 @@ PRISM_FACES = [x for tri in PRISM_TRIANGLES for x in (3, *tri)]
 
 
 def yaw_rotation(psi: float) -> np.ndarray:
-    """``R_psi`` (3, 3): rotation by ``psi`` [rad] about z."""
+    """``R_psi`` (3, 3): rotation by ``psi`` [rad] about z. The verifier's own copy of
+    ``frames.yaw_matrix``, on purpose: it shares no code with the planner it checks."""
     c, s = math.cos(psi), math.sin(psi)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 

@@ -8,6 +8,8 @@ from typing import Iterable
 
 import numpy as np
 
+from planner_core.frames import yaw_matrix
+
 
 def segments_of(polyline: np.ndarray) -> np.ndarray:
     """Consecutive points (m, 3) -> segments (m-1, 2, 3)."""
@@ -27,10 +29,7 @@ def box_edges(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
 def obstacle_box_edges(o) -> np.ndarray:
     """Edges (12, 2, 3) of a yawed box obstacle, in the world frame."""
     h = 0.5 * np.asarray(o.size, float)
-    e = box_edges(-h, h)
-    c, s = math.cos(o.yaw), math.sin(o.yaw)
-    Rz = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
-    return e @ Rz.T + np.asarray(o.center, float)
+    return box_edges(-h, h) @ yaw_matrix(o.yaw).T + np.asarray(o.center, float)
 
 
 def mesh_feature_edges(

@@ -23,6 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from planner_core.collision import shape_vertices
 from planner_core.delta import DEFAULT_ARM
 from planner_core.frames import flatness_attitude
 from planner_core.plan import Plan
@@ -91,12 +92,9 @@ def rest_point_body(plan: Plan, arm=DEFAULT_ARM) -> np.ndarray:
 def shape_polyhedron(
     p_B: np.ndarray, p_E: np.ndarray, yaw: float, r_S: float, l_C: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices (6, 3) and outward faces (8, 3) of the shape polyhedron."""
-    ang = yaw + np.array([0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0])
-    ring = np.stack([np.cos(ang), np.sin(ang), np.zeros(3)], axis=1)
-    up = np.asarray(p_B, float) + r_S * ring
-    low = np.asarray(p_E, float) + l_C * ring - [0.0, 0.0, l_C]
-    v = np.vstack([up, low])
+    """Vertices (6, 3) and outward faces (8, 3) of the shape polyhedron: the planner's vertices
+    (``collision.shape_vertices``), with faces for drawing."""
+    v = shape_vertices(np.asarray(p_B, float), np.asarray(p_E, float), yaw, r_S, l_C)[0]
     faces = np.array(
         [[0, 1, 2], [3, 5, 4], [0, 3, 4], [0, 4, 1], [1, 4, 5], [1, 5, 2], [2, 5, 3], [2, 3, 0]]
     )
