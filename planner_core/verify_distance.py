@@ -346,12 +346,10 @@ def _fcl_distances(
     js: np.ndarray,
     lower: np.ndarray,
     upper: np.ndarray,
-    decided: np.ndarray,
     best: float,
-    tol: float,
 ) -> tuple[dict[int, float], float]:
     """Stage 3: fcl's distances of the pairs ``(ks, js)``, clamped to their bounds, where they may
-    lower ``best`` (branch and bound, in increasing ``lower``) or may touch undecided; returns
+    lower ``best`` (branch and bound, in increasing ``lower``); returns
     ``({pair: distance}, best)``."""
     done: dict[int, float] = {}
 
@@ -366,12 +364,8 @@ def _fcl_distances(
         if lower[i] >= best:
             break
         best = min(best, compute(int(i)))
-    known = np.zeros(len(ks), dtype=bool)
-    known[list(done)] = True
-    # Every pair that may touch and is not decided by its bounds: decide it (a guard: the
-    # separating axes have decided all of them).
-    for i in np.flatnonzero((lower < -tol) & (upper >= -tol) & ~known & ~decided):
-        compute(int(i))
+    # No pair may touch undecided: one with ``lower < -tol`` had it below ``max(best, -tol)`` before
+    # stage 2's separating axes (which only raise it), so it went through them and is ``decided``.
     return done, best
 
 
@@ -407,7 +401,7 @@ def polyhedron_distances(
     overlap = decided & (lower < 0.0)
     dm[sel[overlap]] = lower[overlap]
     queries = _ConvexQueries(V, boxes, stats)
-    done, best = _fcl_distances(queries, ks, js, lower, upper, decided, best, tol)
+    done, best = _fcl_distances(queries, ks, js, lower, upper, best)
     for i, dist in done.items():
         dm[sel[i]] = dist
     return dm, best
