@@ -18,7 +18,7 @@ from unittest import mock
 
 import numpy as np
 import test_verify as tv  # the synthetic valid plan and its scene
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import planner_core.verify as verify_mod
@@ -144,6 +144,7 @@ def _verify_plan(plan, cull: bool) -> dict:
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(0, 2**32 - 1), st.integers(1, 30), st.sampled_from([0.0, 0.3, 1.0]))
+@example(385, 6, 0.0)  # its boxes once reached above the room
 def test_culled_verifier_report_equals_the_unculled_one(seed, count, near_window):
     """The synthetic plan of test_verify (a flight, a pick, a hover) among random boxes along its
     way: every check's verdict, worst and time, the minimum and the phase minima are the same with
@@ -162,7 +163,9 @@ def test_culled_verifier_report_equals_the_unculled_one(seed, count, near_window
         extra.append(
             {
                 "name": f"x{i}",
-                "center": [float(c) for c in np.clip(centre, [-4.9, -4.9, 0.1], 4.9)],
+                # inside the fixture's room, -5 .. 5 m by 0 .. 4 m (z above 4 made an invalid
+                # scene: seed 385, count 6)
+                "center": [float(c) for c in np.clip(centre, [-4.9, -4.9, 0.1], [4.9, 4.9, 3.9])],
                 "size": [float(x) for x in rng.uniform(0.03, 0.6, 3)],
                 "yaw_deg": float(rng.uniform(-180.0, 180.0)),
             }
