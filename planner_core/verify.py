@@ -1759,35 +1759,39 @@ def _check_base_in_corridor(c: _Context) -> dict[str, Any]:
 def _check_base_velocity(c: _Context) -> dict[str, Any]:
     """``|v_B| <= base_v_max`` [m/s]: stated (+ tol), the mean velocities between sampled positions
     (+ ``DERIVED_VELOCITY_TOL``) and the curve's (+ tol)."""
-    fine = c.fine
-    curve = [] if fine is None else [("curve", fine[0], fine[2], c.tol)]
-    return c.nonfinite(c.t, base_velocity=c.v_B, base_position=c.p_B) or _limits(
-        [
-            ("stated", c.t, c.v_B, c.tol),
-            ("from the positions", c.t[c.k], c.vB_mean, DERIVED_VELOCITY_TOL),
-            *curve,
-        ],
-        c.params.base_v_max,
-        "v",
-        "m/s",
-        "",
-    )
+    return _base_limit(c, "velocity")
 
 
 def _check_base_acceleration(c: _Context) -> dict[str, Any]:
     """``|a_B| <= base_a_max`` [m/s^2]: stated (+ tol), the second divided differences of the
     positions (+ ``DERIVED_ACCELERATION_TOL``) and the curve's (+ tol)."""
+    return _base_limit(c, "acceleration")
+
+
+def _base_limit(c: _Context, quantity: str) -> dict[str, Any]:
+    """The base's ``quantity`` ("velocity": ``|v_B| <= base_v_max`` [m/s], the positions' mean
+    velocities + ``DERIVED_VELOCITY_TOL``, the curve's first derivative; "acceleration":
+    ``|a_B| <= base_a_max`` [m/s^2], their second divided differences +
+    ``DERIVED_ACCELERATION_TOL``, the curve's second) on every sample, stated (+ tol), from the
+    positions and from the curve (+ tol)."""
+    if quantity == "velocity":
+        stated, derived, allowance, order = c.v_B, c.vB_mean, DERIVED_VELOCITY_TOL, 2
+        limit, what, unit = c.params.base_v_max, "v", "m/s"
+    else:
+        stated, derived, allowance, order = c.a_B, c.aB_fd, DERIVED_ACCELERATION_TOL, 3
+        limit, what, unit = c.params.base_a_max, "a", "m/s^2"
     fine = c.fine
-    curve = [] if fine is None else [("curve", fine[0], fine[3], c.tol)]
-    return c.nonfinite(c.t, base_acceleration=c.a_B, base_position=c.p_B) or _limits(
+    curve = [] if fine is None else [("curve", fine[0], fine[order], c.tol)]
+    stated_values = {f"base_{quantity}": stated}
+    return c.nonfinite(c.t, **stated_values, base_position=c.p_B) or _limits(
         [
-            ("stated", c.t, c.a_B, c.tol),
-            ("from the positions", c.t[c.k], c.aB_fd, DERIVED_ACCELERATION_TOL),
+            ("stated", c.t, stated, c.tol),
+            ("from the positions", c.t[c.k], derived, allowance),
             *curve,
         ],
-        c.params.base_a_max,
-        "a",
-        "m/s^2",
+        limit,
+        what,
+        unit,
         "",
     )
 
