@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Callable
 from planner_core.plan import Plan
 from planner_core.scene import Scene
 
-from . import controls, exports, stage
+from . import controls, exports, files, stage
 from .changes import Change, Handled, Pending
 from .editing import Gizmos
 from .gui import Gui, build_gui
@@ -35,7 +35,10 @@ from .gui_sync import PanelSync, PlotPanel
 from .layers import LayerDrawer
 from .notify import Notifier, quiet_aborted_handshakes
 from .planning import Planner, Planning, Plans
+from .recorded import Opener, RecordedPlan
 from .render import Renderer
+from .scene_layers import Highlight
+from .selection import gizmo_scale
 from .session import Session, Snapshot
 from .view import View
 
@@ -80,11 +83,13 @@ class StudioServer:
         planner_process: bool = True,
         scenes_dir: str | Path | None = None,
         autosave: bool = True,
+        recorded: RecordedPlan | None = None,
     ):
         """``planner`` defaults to ``planner_core.pipeline.plan`` (the command line's entry point),
         run in a child process unless ``planner_process`` is False. ``scenes_dir``: the user folder
         of saves and the autosave (default ``studio.files.user_scenes_dir()``); ``autosave`` False
-        writes nothing there unless asked (screenshots, demos)."""
+        writes nothing there unless asked (screenshots, demos). ``recorded``: a plan read from a
+        file (``studio.recorded``, on ``scene``), shown as it is instead of planning ``scene``."""
         self.verbose = verbose
         self.pending = Pending()
         self.session = Session(
@@ -95,6 +100,7 @@ class StudioServer:
         self.plans = Plans()
         self.handled = Handled()  # browser events handled, by kind (the soak and tests wait on it)
         self.notifier = Notifier()
+        self.recorded = Opener(self.session, self._show_recorded, recorded)
         self.server: viser.ViserServer | None = None
         self.port: int | None = None
         self.host: str | None = None
@@ -129,7 +135,9 @@ class StudioServer:
         server.gui.configure_theme(control_width="large", show_share_button=False, show_logo=False)
         server.gui.main_panel.dock_right()  # a sidebar: the canvas keeps the rest of the page
         drawer = LayerDrawer(server.scene)
-        gizmos = Gizmos(server.scene, self._drag)
+        # the selection's gizmo and its outline (hidden together by *Edit gizmos*)
+        gizmos = Gizmos(server.scene, self._drag, gizmo_scale, self.session.selection.current)
+        gizmos.on_sync = Highlight(server.scene, Gizmos.ROOT + "/selection", drawer).draw
         gizmos.set_visible(self.view.show_gizmos)
         s = self.session
         self.gui = gui = build_gui(
@@ -150,21 +158,27 @@ class StudioServer:
             self.pending,
             drawer,
             gizmos,
-            PanelSync(gui, s.file_choices),
+            PanelSync(
+                gui, files.OpenFiles(s.file_choices, lambda: s.scene_path, self.recorded.file_label)
+            ),
             PlotPanel(server, gui.plots.folder),
             s,
             self.plans,
             self.view,
         )
+        self.renderer.panel.selection = s.selection
         controls.bind(gui, self)
-        self.pending.mark(Change.SCENE | Change.FIELDS)
+        self.pending.mark(Change.SCENE | Change.FIELDS | Change.FILES)
         for target, name in ((self.renderer.loop, "render"), (self.view.player_loop, "player")):
             th = threading.Thread(
                 target=target, args=(self._stop,), name=f"studio-{name}", daemon=True
             )
             th.start()
             self._threads.append(th)
-        self._submit(self.scene)
+        if self.recorded.opened is not None:  # --plan: the recorded plan, not planned again
+            self._show_recorded(self.recorded.opened)
+        else:
+            self._submit(self.scene)
         return self.port
 
     def stop(self) -> None:
@@ -196,6 +210,12 @@ class StudioServer:
             scene, bool(self.view.toggles.get("no_avoidance")), submitted, force, **meta
         )
 
+    def _show_recorded(self, plan: Plan) -> int:
+        """Show a recorded plan: the layers follow its scene, and it is delivered as a plan (the
+        no-avoidance comparison planned while that layer is on)."""
+        self.view.follow_scene_defaults(plan.scene)
+        return self.planning.show(plan, bool(self.view.toggles.get("no_avoidance")))
+
     def replan(self) -> int:
         """Plan the current scene again (the GUI's Replan button), never from the plan cache."""
         return self._submit(self.scene, force=True)
@@ -220,7 +240,11 @@ class StudioServer:
     def set_toggle(self, key: str, on: bool) -> None:
         """Show or hide a layer; turning the no-avoidance comparison on plans it."""
         if self.view.set_toggle(key, on) and key == "no_avoidance" and on:
-            self._submit(self.scene)
+            shown = self.plans.latest
+            if isinstance(shown, RecordedPlan) and shown.scene is self.scene:
+                self._show_recorded(shown)  # the comparison alone: the recorded plan stays
+            else:
+                self._submit(self.scene)
 
     def restore_autosave(self) -> bool:
         """Open the newest autosave an earlier session left (the buttons follow on the page)."""
@@ -345,6 +369,13 @@ class StudioServer:
 
     def new_scene(self) -> None:
         self.session.new_scene()
+
+    def open_plan(self, path: str | Path) -> bool:
+        """Show a plan file as recorded (``recorded.Opener``); False, said why, when refused."""
+        return self.recorded.open_file(path)
+
+    def open_plan_upload(self, name: str, content: bytes) -> bool:
+        return self.recorded.open_upload(name, content)
 
     def save(self, save_as: str | None = None) -> str:
         return self.session.save(save_as)

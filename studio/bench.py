@@ -268,7 +268,15 @@ def main(argv: list[str] | None = None) -> int:
         "--no-browser", action="store_true", help="do not connect a headless Chromium page"
     )
     ap.add_argument("--json", action="store_true", help="print the figures as JSON as well")
+    ap.add_argument(
+        "--page",
+        action="store_true",
+        help="measure the page's speed instead (first load, opening a scene, a parameter edit's "
+        "redraw; studio.bench_page)",
+    )
     a = ap.parse_args(argv)
+    if a.page:
+        return _page(a.json)
     figs = run_benchmark(
         a.scenes, edits=a.edits, drag_seconds=a.drag_seconds, browser=not a.no_browser
     )
@@ -277,6 +285,17 @@ def main(argv: list[str] | None = None) -> int:
 
         print(json.dumps([asdict(f) | {"meets_targets": f.meets_targets} for f in figs], indent=2))
     return 0 if all(f.meets_targets for f in figs) else 1
+
+
+def _page(as_json: bool) -> int:
+    from .bench_page import run_page_benchmark
+
+    figs = run_page_benchmark()
+    if as_json:
+        import json
+
+        print(json.dumps(asdict(figs) | {"medians": figs.medians()}, indent=2))
+    return 0 if figs.meets_targets else 1
 
 
 if __name__ == "__main__":

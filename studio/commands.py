@@ -18,15 +18,28 @@ def _err(msg: str) -> None:
     print(f"aerial-pnp studio: {msg}", file=sys.stderr)
 
 
+def _load(args):
+    """``(scene, its file or None, the recorded plan or None)`` of the command's arguments: the
+    scene file (default ``DEFAULT_SCENE``), or with ``--plan`` the plan file and its scene.
+    ``SceneError`` naming the file when it cannot be read."""
+    from planner_core.scene import load_scene
+
+    from .recorded import read_plan
+
+    if getattr(args, "plan", None):
+        recorded = read_plan(args.plan)
+        return recorded.scene, None, recorded
+    path = resolve_scene(args.scene) if args.scene else DEFAULT_SCENE
+    return load_scene(path), path, None
+
+
 def cmd_studio(args) -> int:
     from planner_core.errors import SceneError
-    from planner_core.scene import load_scene
 
     from .app import PortBusyError, StudioServer, warn_if_public
 
-    path = resolve_scene(args.scene) if args.scene else DEFAULT_SCENE
     try:
-        scene = load_scene(path)
+        scene, path, recorded = _load(args)
     except SceneError as e:
         _err(str(e))
         return EXIT_INVALID
@@ -43,7 +56,7 @@ def cmd_studio(args) -> int:
     # cleanly (under Python's default handler it would escape as exit 130).
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
-    studio = StudioServer(scene, path, scenes_dir=args.scenes_dir)
+    studio = StudioServer(scene, path, scenes_dir=args.scenes_dir, recorded=recorded)
     try:
         try:
             studio.start(args.host, args.port)
@@ -53,7 +66,8 @@ def cmd_studio(args) -> int:
         except OSError as e:
             _err(f"cannot serve on {args.host}:{args.port}: {e}")
             return EXIT_INVALID
-        print(f"aerial-pnp studio: {path} on {studio.url} (Ctrl-C stops)", flush=True)
+        shown = path if recorded is None else f"recorded plan {args.plan}"
+        print(f"aerial-pnp studio: {shown} on {studio.url} (Ctrl-C stops)", flush=True)
         while True:
             time.sleep(0.5)
     except KeyboardInterrupt:
@@ -68,8 +82,15 @@ def register(sub) -> None:
     from .screenshot import cmd_screenshot
 
     s = sub.add_parser("studio", help="serve the interactive studio in the browser (viser)")
-    s.add_argument(
+    what = s.add_mutually_exclusive_group()
+    what.add_argument(
         "scene", nargs="?", help="scene file or bundled scene name (default: aerial_transport)"
+    )
+    what.add_argument(
+        "--plan",
+        metavar="PLAN.json",
+        help="show a plan file (aerial-pnp/plan@1) as it was planned, read-only until you edit "
+        "(an edit replans from its scene); not with SCENE",
     )
     s.add_argument(
         "--host",

@@ -11,9 +11,10 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any, Callable
 
-from . import camera, editing, parameters
+from . import camera, editing, edits_tasks, parameters
+from .edits_tasks import snap
 from .gui import Gui, from_python
-from .gui_sync import select_obstacle, show_obstacle_fields
+from .selection import default_selection, pick
 
 if TYPE_CHECKING:
     from .app import StudioServer
@@ -89,48 +90,159 @@ def _bind_edit(gui: Gui, st: StudioServer, on) -> None:
     ):
         on(redo, lambda _e: session.redo())
     on(ed.replan.on_click, lambda _e: st.replan())
+    _bind_selection(gui, st, on)
+    _bind_fields(gui, st, on)
+    _bind_obstacles(gui, st, on)
+    _bind_tasks(gui, st, on)
+    _bind_room(gui, st, on)
 
-    def picked(e) -> None:
+
+def _selected(st: StudioServer) -> str | None:
+    return st.session.selection.current(st.session.scene)
+
+
+def _edit_selected(st: StudioServer, e: Any, make, what: str) -> None:
+    """A typed value ``e`` (not one set from Python) as the edit ``make(scene, name, value)`` of
+    the selection; nothing when nothing is selected. Values typed into one field of one item
+    (by its place: a name typed key by key renames it at each key) are one undo step."""
+    name = _selected(st)
+    if from_python(e) or name is None:
+        return
+    value, key = e.target.value, f"{what}:{editing.edit_names(st.session.scene).index(name)}"
+    _said(st, st.session.edit(lambda s: make(s, name, value), what, coalesce=key))
+
+
+def _bind_selection(gui: Gui, st: StudioServer, on) -> None:
+    """A click on an item selects it; a click on empty space (``selection.pick`` finds nothing
+    under the ray: the item's own click comes separately), Escape or "(none)" deselects."""
+    session, sel = st.session, st.session.selection
+
+    def picked(name: str, _client: Any) -> None:
+        try:
+            sel.select(session.scene, name)
+        finally:
+            st.handled.add("pick")
+
+    st.drawer.on_pick = picked
+    if st.server is not None:
+
+        def clicked(e: Any) -> None:
+            try:
+                if pick(session.scene, e.ray_origin, e.ray_direction) is None:
+                    sel.clear()
+            finally:
+                st.handled.add("click")
+
+        st.server.scene.on_click()(clicked)
+    on(gui.commands.deselect.on_trigger, lambda _e: sel.clear())
+
+    def chosen(e: Any) -> None:
         if not from_python(e):
-            show_obstacle_fields(gui, session.scene, e.target.value)
+            sel.select(session.scene, e.target.value)
 
-    def size(e) -> None:
-        if not from_python(e):
-            name = ed.obstacle.value
-            _said(st, session.edit(lambda s: editing.resize(s, name, e.target.value), "resize"))
+    on(gui.edit.selected.on_update, chosen)
 
-    def yaw(e) -> None:
-        if not from_python(e):
-            name = ed.obstacle.value
-            _said(st, session.edit(lambda s: editing.set_yaw(s, name, e.target.value), "yaw"))
 
-    on(ed.obstacle.on_update, picked)
-    on(ed.size.on_update, size)
-    on(ed.yaw.on_update, yaw)
+def _bind_fields(gui: Gui, st: StudioServer, on) -> None:
+    ed = gui.edit
 
-    def add_and_select(make, what: str) -> None:
-        """An edit that makes an obstacle (``make(scene) -> (scene, name)``), then picks it."""
-        made: dict[str, str] = {}
+    def position(s, name: str, xyz) -> Any:
+        return editing.move(s, name, snap([round(float(x), 3) for x in xyz], st.session.snap_step))
 
-        def fn(s):
-            s2, made["name"] = make(s)
-            return s2
+    on(ed.position.on_update, lambda e: _edit_selected(st, e, position, "position"))
+    on(ed.size.on_update, lambda e: _edit_selected(st, e, editing.resize, "resize"))
+    on(ed.yaw.on_update, lambda e: _edit_selected(st, e, editing.set_yaw, "yaw"))
+    on(ed.name.on_update, lambda e: _edit_selected(st, e, edits_tasks.rename, "rename"))
+    on(ed.kind.on_update, lambda e: _edit_selected(st, e, edits_tasks.set_task_kind, "kind"))
 
-        if _said(st, session.edit(fn, what)):
-            select_obstacle(gui, session.scene, made["name"])
 
-    on(ed.add.on_click, lambda _e: add_and_select(editing.add_obstacle, "add"))
+def _add_and_select(st: StudioServer, make, what: str) -> None:
+    """An edit that makes an item (``make(scene) -> (scene, edit name)``), then selects it."""
+    made: dict[str, str] = {}
+
+    def fn(s):
+        s2, made["name"] = make(s)
+        return s2
+
+    if _said(st, st.session.edit(fn, what)):
+        st.session.selection.select(st.session.scene, made["name"])
+
+
+def _bind_obstacles(gui: Gui, st: StudioServer, on) -> None:
+    ed, session = gui.edit, st.session
+    on(ed.add.on_click, lambda _e: _add_and_select(st, editing.add_obstacle, "add"))
 
     def duplicate(_e) -> None:
-        name = ed.obstacle.value
-        add_and_select(lambda s: editing.duplicate_obstacle(s, name), "duplicate")
+        name = _selected(st)
+        if name is not None:
+            _add_and_select(st, lambda s: editing.duplicate_obstacle(s, name), "duplicate")
 
     def remove(_e) -> None:
-        name = ed.obstacle.value
-        _said(st, session.edit(lambda s: editing.remove_obstacle(s, name), "remove"))
+        """The selection falls to the first obstacle left, as the panel's list always did."""
+        name = _selected(st)
+        if name is not None and _said(
+            st, session.edit(lambda s: editing.remove_obstacle(s, name), "remove")
+        ):
+            session.selection.select(session.scene, default_selection(session.scene))
 
     on(ed.duplicate.on_click, duplicate)
     on(ed.remove.on_click, remove)
+
+
+def _bind_tasks(gui: Gui, st: StudioServer, on) -> None:
+    ed, session = gui.edit, st.session
+    for button, kind in ((ed.add_pick, "pick"), (ed.add_place, "place")):
+        on(
+            button.on_click,
+            lambda _e, kind=kind: _add_and_select(
+                st, lambda s: edits_tasks.add_task(s, kind), f"add {kind}"
+            ),
+        )
+
+    def remove(_e) -> None:
+        name = _selected(st)
+        if name is not None and _said(
+            st, session.edit(lambda s: edits_tasks.remove_task(s, name), "remove task")
+        ):
+            session.selection.clear()
+
+    on(ed.remove_task.on_click, remove)
+    for button, delta in ((ed.task_up, -1), (ed.task_down, 1)):
+
+        def move(_e, delta: int = delta) -> None:
+            name = _selected(st)
+            if name is not None:
+                _add_and_select(st, lambda s: edits_tasks.move_task(s, name, delta), "reorder")
+
+        on(button.on_click, move)
+
+
+def _bind_room(gui: Gui, st: StudioServer, on) -> None:
+    """The room's bounds (a typed min with the max in force, and the other way round) and the
+    snap grid."""
+    ed, session = gui.edit, st.session
+
+    def bounds(e, lo: bool) -> None:
+        if from_python(e):
+            return
+        v = e.target.value
+
+        def fn(s):
+            b = s.bounds
+            return (
+                edits_tasks.set_bounds(s, v, b.max) if lo else edits_tasks.set_bounds(s, b.min, v)
+            )
+
+        _said(st, session.edit(fn, "bounds"))
+
+    on(ed.bounds_min.on_update, lambda e: bounds(e, True))
+    on(ed.bounds_max.on_update, lambda e: bounds(e, False))
+
+    def snap_step(e) -> None:
+        v = e.target.value
+        session.snap_step = float(v) if isinstance(v, (int, float)) and v > 0 else 0.0
+
+    on(ed.snap.on_update, snap_step)
 
 
 def _bind_files(gui: Gui, st: StudioServer, on) -> None:
@@ -159,6 +271,12 @@ def _bind_files(gui: Gui, st: StudioServer, on) -> None:
         _said(st, session.open_upload(up.name, up.content))
 
     on(f.upload.on_upload, upload)
+
+    def upload_plan(e) -> None:
+        up = e.target.value
+        _said(st, st.open_plan_upload(up.name, up.content))
+
+    on(f.upload_plan.on_upload, upload_plan)
 
 
 def _bind_params(gui: Gui, st: StudioServer, on) -> None:

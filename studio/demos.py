@@ -1,7 +1,8 @@
 """``aerial-pnp demos [--out static]``: the reviewers' files, made in one go.
 
-- ``<scene>.html`` for each bundled scene: a self-contained recording of its plan (the robot's
-  motion at ``exports.RECORDING_HZ``), which plays offline from ``file://``;
+- ``<scene>.html`` for each paper scene: a self-contained recording of its plan (the robot's
+  motion at ``exports.RECORDING_HZ``), which plays offline from ``file://`` and explains itself
+  (``recording``: the scene's title and description, the legend, the phase over the robot);
 - ``studio.png``: the studio page on the aerial transport scene;
 - ``plots.png``: the studio's plots panel (velocities, accelerations, workspace, clearance).
 
@@ -18,7 +19,7 @@ from pathlib import Path
 
 from planner_core.errors import EXIT_FAILED, EXIT_INVALID, EXIT_OK
 
-from . import browser, exports, files
+from . import browser, files, recording
 
 SHOT_SCENE = "aerial_transport.json"
 PAPER_SCENES = ("aerial_retrieval.json", "aerial_transport.json", "collision_avoidance.json")
@@ -46,7 +47,7 @@ def make_recordings(out: Path, step=lambda what: None) -> DemoResult:
                 "recorded anyway"
             )
         target = out / f"{path.stem}.html"
-        size = exports.write_recording(p, target)
+        size = recording.write_recording(p, target)
         res.written.append(target)
         res.messages.append(f"wrote {target} ({size / 1e6:.1f} MB, {p.duration:.1f} s of flight)")
         step(target.name)

@@ -89,20 +89,16 @@ def position_of(scene: Scene, name: str) -> np.ndarray:
     if t.kind == "end":
         return np.array(scene.end, float)
     assert t.index is not None  # a task or an obstacle has one
-    if t.kind == "task":
-        return np.array(scene.tasks[t.index].position, float)
-    return np.array(scene.obstacles[t.index].center, float)
+    p = scene.tasks[t.index].position if t.kind == "task" else scene.obstacles[t.index].center
+    return np.array(p, float)
 
 
 def yaw_deg_of(scene: Scene, name: str) -> float:
     t = resolve(scene, name)
-    if t.kind == "task":
-        assert t.index is not None
-        return float(scene.tasks[t.index].yaw_deg)
-    if t.kind == "obstacle":
-        assert t.index is not None
-        return float(scene.obstacles[t.index].yaw_deg)
-    return 0.0
+    if t.index is None:  # start and end have no yaw
+        return 0.0
+    items = scene.tasks if t.kind == "task" else scene.obstacles
+    return float(items[t.index].yaw_deg)
 
 
 def _vec3(xyz: Sequence[float] | np.ndarray, what: str) -> list[float]:
@@ -306,59 +302,77 @@ GizmoCallback = Callable[[str, str, np.ndarray, float | None, Any], None]
 
 
 class Gizmos:
-    """Transform gizmos on start, end, every task and every obstacle, kept in step with the scene.
+    """The transform gizmo of the selected target (``selected(scene)``: an edit name or None;
+    without it, one per target), in step with the scene; ``on_sync(scene, name)`` draws what goes
+    with it (the highlight, under ``ROOT``: *Edit gizmos* hides both). ``scale`` [m], or a function
+    of the scene.
 
     A gizmo drag calls ``on_drag(name, phase, position, yaw_deg, client)``; the studio turns it
     into an edit. Gizmos being dragged are never moved from Python (that would fight the mouse)."""
 
     ROOT = "/gizmos"
 
-    def __init__(self, scene_api, on_drag: GizmoCallback, scale: float = 0.3):
+    def __init__(
+        self,
+        scene_api,
+        on_drag: GizmoCallback,
+        scale: float | Callable[[Scene], float] = 0.3,
+        selected: Callable[[Scene], str | None] | None = None,
+        on_sync: Callable[[Scene, str | None], None] | None = None,
+    ):
         self._api = scene_api
         self._on_drag = on_drag
         self._scale = scale
+        self._selected, self.on_sync = selected, on_sync
         self._handles: dict[str, Any] = {}  # edit name -> handle
-        self._yawable: dict[str, bool] = {}
+        self._made: dict[str, tuple[bool, float]] = {}  # edit name -> (has a yaw, scale)
         self.dragging: set[str] = set()
         self._lock = threading.RLock()
         self.root = scene_api.add_frame(self.ROOT, show_axes=False)
 
-    def node_name(self, name: str) -> str:
-        return f"{self.ROOT}/{_node_key(name)}"
-
     def handle(self, name: str):
         return self._handles.get(name)
 
+    def names(self) -> list[str]:
+        return sorted(self._handles)
+
     def sync(self, scene: Scene, force: bool = False) -> None:
-        """Create, move or remove gizmos so that there is one per edit target of ``scene``."""
+        """Create, move or remove gizmos so that the selection (or every target) has one."""
         with self._lock:
-            wanted = edit_names(scene)
+            sel = self._selected(scene) if self._selected is not None else None
+            wanted = edit_names(scene) if self._selected is None else [sel] if sel else []
             for name in list(self._handles):
                 if name not in wanted:
                     self._handles.pop(name).remove()
+                    self._made.pop(name, None)
                     self.dragging.discard(name)
             for name in wanted:
-                t = resolve(scene, name)
-                pos = position_of(scene, name)
-                wxyz = yaw_to_wxyz(math.radians(yaw_deg_of(scene, name)))
-                h = self._handles.get(name)
-                if h is None or self._yawable.get(name) != t.has_yaw:
-                    if h is not None:
-                        h.remove()
-                    h = self._make(name, t, pos, wxyz)
-                    self._handles[name] = h
-                    self._yawable[name] = t.has_yaw
-                elif force or name not in self.dragging:
-                    if not np.allclose(h.position, pos, atol=1e-9):
-                        h.position = pos
-                    if t.has_yaw and not np.allclose(h.wxyz, wxyz, atol=1e-9):
-                        h.wxyz = wxyz
+                self._sync_one(scene, name, force)
+            if self.on_sync is not None:
+                self.on_sync(scene, sel)
 
-    def _make(self, name: str, t: Target, pos: np.ndarray, wxyz) -> Any:
+    def _sync_one(self, scene: Scene, name: str, force: bool) -> None:
+        t = resolve(scene, name)
+        pos = position_of(scene, name)
+        wxyz = yaw_to_wxyz(math.radians(yaw_deg_of(scene, name)))
+        scale = self._scale(scene) if callable(self._scale) else self._scale
+        h = self._handles.get(name)
+        if h is None or (self._made.get(name) != (t.has_yaw, scale) and name not in self.dragging):
+            if h is not None:
+                h.remove()
+            self._handles[name] = self._make(name, t, pos, wxyz, scale)
+            self._made[name] = (t.has_yaw, scale)
+        elif force or name not in self.dragging:
+            if not np.allclose(h.position, pos, atol=1e-9):
+                h.position = pos
+            if t.has_yaw and not np.allclose(h.wxyz, wxyz, atol=1e-9):
+                h.wxyz = wxyz
+
+    def _make(self, name: str, t: Target, pos: np.ndarray, wxyz, scale: float) -> Any:
         # Translation on all axes; yaw only (rotation about z) where the target has one.
         h = self._api.add_transform_controls(
-            self.node_name(name),
-            scale=self._scale if t.kind != "obstacle" else self._scale * 1.2,
+            f"{self.ROOT}/{_node_key(name)}",
+            scale=scale,
             disable_rotations=not t.has_yaw,
             depth_test=False,
             line_width=3.0,

@@ -12,11 +12,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
-
 from planner_core.export import table_from_plan_dict, table_to_csv
 from planner_core.plan import Plan
-from planner_core.scene import atomic_write_text
 
 RECORDING_HZ = 8.0
 RECORDED_LAYERS = (
@@ -69,42 +66,15 @@ def export(plan: Plan | None, kind: str) -> tuple[str, bytes]:
 def record_html(
     plan: Plan, rate_hz: float = RECORDING_HZ, layers: tuple[str, ...] = RECORDED_LAYERS
 ) -> str:
-    """A self-contained HTML page replaying ``plan`` (the robot moving along it) in real time."""
-    import viser
+    """A self-contained HTML page replaying ``plan`` (the robot moving along it) in real time,
+    which says what it shows: ``recording.record_html``."""
+    from .recording import record_html as record  # recording imports this module
 
-    from .layers import LAYERS, LayerDrawer
-    from .plots import violation_points
-    from .robot import robot_pose
-    from .stage import quiet, set_up
-    from .timeline import duration_of
-
-    with quiet():
-        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    try:
-        set_up(server, plan.scene)
-        sc = server.scene
-        drawer = LayerDrawer(sc)
-        for spec in LAYERS:
-            drawer.set_visible(spec.key, spec.key in layers)
-        drawer.draw_scene(plan.scene)
-        drawer.draw_plan(plan, dimmed=not plan.ok)
-        drawer.draw_violations(violation_points(plan))
-        duration = duration_of(plan)
-        drawer.draw_robot(robot_pose(plan, 0.0))
-        rec = server.get_scene_serializer()
-        n = max(1, int(np.ceil(duration * rate_hz)))
-        for k in range(1, n + 1):
-            rec.insert_sleep(1.0 / rate_hz)
-            drawer.draw_robot(robot_pose(plan, min(k / rate_hz, duration)))
-        rec.insert_sleep(1.0)  # a moment at the end before the player loops
-        return rec.as_html()
-    finally:
-        with quiet():
-            server.stop()
+    return record(plan, rate_hz, layers)
 
 
 def write_recording(plan: Plan, path: str | Path, rate_hz: float = RECORDING_HZ) -> int:
-    """Write the recording atomically; return its size in bytes."""
-    html = record_html(plan, rate_hz)
-    atomic_write_text(path, html)  # mode 0o666 less the umask, like any file a program writes
-    return len(html.encode("utf-8"))
+    """Write the recording atomically; return its size in bytes (``recording.write_recording``)."""
+    from .recording import write_recording as write
+
+    return write(plan, path, rate_hz)

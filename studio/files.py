@@ -14,7 +14,9 @@ import json
 import os
 import re
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable, Iterator
 
 from planner_core.bundled import bundled_scenes_dir
 from planner_core.errors import SceneError
@@ -80,6 +82,65 @@ def save_target(path: Path | None, folder: Path, save_as: str | None = None) -> 
     if is_bundled(path):
         return folder / Path(path).name
     return Path(path)
+
+
+NO_FILE = "(no file)"
+"""The File list's entry for a scene that has no file (new, uploaded, a recorded plan's)."""
+
+
+@dataclass(frozen=True)
+class FileList:
+    """What the File list shows: the names it offers (iterating gives them), ``current`` the entry
+    of the open file (offered first, in brackets, when it is in neither folder or there is none),
+    and ``moved``: whether the open file changed since the list was last made (only then is the
+    list set to it, so that a file chosen but not yet opened is not taken back by an edit)."""
+
+    names: tuple[str, ...]
+    current: str
+    moved: bool = True
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.names)
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return a == b or a.resolve() == b.resolve()
+    except OSError:
+        return False
+
+
+def open_entry(choices: dict[str, Path], path: Path | None, none_label: str = NO_FILE) -> str:
+    """The File list's entry of the open file ``path``: its name in ``choices``, else its file
+    name in brackets, else ``none_label`` when the scene has no file."""
+    if path is None:
+        return none_label
+    for name, p in choices.items():
+        if _same_file(p, Path(path)):
+            return name
+    return f"({Path(path).name})"
+
+
+class OpenFiles:
+    """Makes the ``FileList`` of the File list each time it is called (the render thread): the
+    ``choices()`` of the session, the open file ``open_path()``, and ``none_label()`` for a scene
+    with no file."""
+
+    def __init__(
+        self,
+        choices: Callable[[], dict[str, Path]],
+        open_path: Callable[[], Path | None],
+        none_label: Callable[[], str] = lambda: NO_FILE,
+    ):
+        self._choices, self._open_path, self._none_label = choices, open_path, none_label
+        self._last: str | None = None
+
+    def __call__(self) -> FileList:
+        choices = self._choices()
+        current = open_entry(choices, self._open_path(), self._none_label())
+        names = tuple(choices) if current in choices else (current, *choices)
+        moved, self._last = current != self._last, current
+        return FileList(names, current, moved)
 
 
 def write_scene(scene: Scene, path: Path) -> None:

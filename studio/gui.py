@@ -16,7 +16,11 @@ from planner_core.scene import Scene
 
 from . import parameters
 from .camera import PRESETS
+from .gui_edit import DEFAULT_OBSTACLE_FIELDS as DEFAULT_OBSTACLE_FIELDS  # noqa: F401
+from .gui_edit import EditPanel, build_edit
+from .gui_edit import yaw_field as yaw_field  # noqa: F401
 from .layers import LABELS, LAYERS
+from .status_bar import bar_html
 from .timeline import SPEEDS
 
 Handle = Any  # a viser GUI handle (viser's handle classes are generic and private)
@@ -25,7 +29,6 @@ EXPORTS = (
     ("csv", "Download table (CSV, 100 Hz)"),
     ("html", "Download recording (HTML)"),
 )
-DEFAULT_OBSTACLE_FIELDS = ((0.4, 0.4, 0.4), 0.0)
 
 
 def set_value(handle: Handle | None, value: Any) -> None:
@@ -51,6 +54,7 @@ class StatusPanel:
     status: Handle
     counter: Handle
     details: Handle
+    bar: Handle = None  # the status bar pinned at the top (``status_bar.bar_html``)
 
 
 @dataclass(frozen=True)
@@ -63,24 +67,12 @@ class TimelinePanel:
 
 
 @dataclass(frozen=True)
-class EditPanel:
-    undo: Handle
-    redo: Handle
-    replan: Handle
-    obstacle: Handle
-    size: Handle
-    yaw: Handle
-    add: Handle
-    duplicate: Handle
-    remove: Handle
-
-
-@dataclass(frozen=True)
 class FilesPanel:
     file: Handle
     open: Handle
     new: Handle
     upload: Handle
+    upload_plan: Handle  # a plan file, shown as recorded (``studio.recorded``)
     save: Handle
     save_name: Handle
     save_as: Handle
@@ -96,6 +88,7 @@ class ParamsPanel:
 class PlotsPanel:
     folder: Handle
     show: Handle
+    popout: Handle = None  # checkbox: the charts in a wide floating window (``gui_sync.PlotPanel``)
 
 
 @dataclass(frozen=True)
@@ -121,6 +114,7 @@ class Commands:
     redo_shift: Handle
     save: Handle
     play: Handle
+    deselect: Handle  # Escape
 
 
 @dataclass(frozen=True)
@@ -141,6 +135,7 @@ class Gui:
 def build_status(
     gui, title: str, status_text: str, autosave_found: bool, scenes_dir: Path
 ) -> StatusPanel:
+    bar = gui.add_html(bar_html(None, 0))  # first: it sticks to the top of the sidebar
     t = gui.add_markdown(title_markdown(title))
     restore = gui.add_button(
         "Restore autosave",
@@ -162,6 +157,7 @@ def build_status(
             gui.add_text("Status", status_text, disabled=True),
             gui.add_number("Plans drawn", 0, disabled=True),
             gui.add_markdown("Planning..."),
+            bar,
         )
 
 
@@ -182,38 +178,6 @@ def build_timeline(gui) -> TimelinePanel:
         )
 
 
-def build_edit(gui, scene: Scene) -> EditPanel:
-    names = [o.name for o in scene.obstacles] or ["(none)"]
-    o0 = scene.obstacles[0] if scene.obstacles else None
-    size, yaw = (tuple(o0.size), float(o0.yaw_deg)) if o0 else DEFAULT_OBSTACLE_FIELDS
-    with gui.add_folder("Edit"):
-        return EditPanel(
-            gui.add_button("Undo"),
-            gui.add_button("Redo"),
-            gui.add_button("Replan"),
-            gui.add_dropdown("Obstacle", names, initial_value=names[0]),
-            gui.add_vector3("Size [m]", size, step=0.05, min=(0.01, 0.01, 0.01)),
-            yaw_field(gui, yaw),
-            gui.add_button("Add obstacle"),
-            gui.add_button("Duplicate obstacle"),
-            gui.add_button("Remove obstacle", color="red"),
-        )
-
-
-YAW_STEP_DEG = 5.0
-"""The yaw field's arrows turn by this [deg]; it shows and takes tenths of a degree."""
-
-
-def yaw_field(gui, yaw: float) -> Handle:
-    # viser derives the decimals shown (and kept from typing) from the step: 5 would round
-    # -105.5 to -105. One decimal, with arrows that still step by 5.
-    h = gui.add_number(
-        "Yaw [deg]", yaw, step=YAW_STEP_DEG, hint="turned about z; normalised into (-180, 180]"
-    )
-    h.precision = 1
-    return h
-
-
 def build_files(gui, file_names: tuple[str, ...], scenes_dir: Path, stem: str) -> FilesPanel:
     names = file_names or ("(none)",)
     with gui.add_folder("Scene files", expand_by_default=False):
@@ -222,6 +186,12 @@ def build_files(gui, file_names: tuple[str, ...], scenes_dir: Path, stem: str) -
             gui.add_button("Open", hint="open the chosen file (undo goes back)"),
             gui.add_button("New empty scene"),
             gui.add_upload_button("Open from computer...", mime_type="application/json"),
+            gui.add_upload_button(
+                "Open plan from computer...",
+                mime_type="application/json",
+                hint="a plan file (Download plan, aerial-pnp plan --out), shown as it was "
+                "planned; read-only until you edit, which replans from its scene",
+            ),
             gui.add_button("Save scene", hint=f"bundled scenes are saved into {scenes_dir}"),
             gui.add_text("Save as name", stem),
             gui.add_button("Save as", hint=f"into {scenes_dir}"),
@@ -258,7 +228,16 @@ def build_exports(gui) -> dict[str, Handle]:
 
 def build_plots(gui) -> PlotsPanel:
     with gui.add_folder("Plots", expand_by_default=False) as folder:
-        return PlotsPanel(folder, gui.add_checkbox("Show plots", True))
+        return PlotsPanel(
+            folder,
+            gui.add_checkbox("Show plots", True),
+            gui.add_checkbox(
+                "Pop out plots",
+                False,
+                hint="the charts in a wide window of their own over the 3D view (drag it by its "
+                "title; untick to bring them back here)",
+            ),
+        )
 
 
 def build_camera(gui) -> CameraPanel:
@@ -305,6 +284,7 @@ def build_commands(gui) -> Commands:
             "Save scene", description="save the scene", hotkey="S", modifier="cmd/ctrl"
         ),
         gui.add_command("Play / pause", description="the timeline", hotkey="P", modifier="alt"),
+        gui.add_command("Deselect", description="clear the selection", hotkey="escape"),
     )
 
 

@@ -9,9 +9,11 @@ Node names (the layers' roots):
 
 - ``/scene/room`` (with the axes triad at its corner), ``/scene/obstacles``, ``/scene/tasks``,
   ``/scene/start_end``, ``/scene/labels`` (the names of obstacles, tasks, start and end)
-- ``/plan/path``, ``/plan/corridor``, ``/plan/manipulation``, ``/plan/approach`` (hover and
-  depart points, the ways in and out), ``/plan/approach_tubes``, ``/plan/base``, ``/plan/ee``,
-  ``/plan/collision``, ``/plan/no_avoidance``, ``/plan/failure``
+- ``/plan/path``, ``/plan/corridor`` (its cells' edges), ``/plan/corridor_faces``,
+  ``/plan/manipulation``, ``/plan/approach`` (hover and depart points, the ways in and out),
+  ``/plan/approach_tubes``, ``/plan/base``, ``/plan/ee``,
+  ``/plan/collision``, ``/plan/no_avoidance``, ``/plan/ghost`` (the plan drawn before, faint),
+  ``/plan/failure``
 - ``/robot/vehicle`` (body, rotor disk, arm, gripper), ``/robot/collision_model`` (the verifier's
   model now: the flying sphere, or the rotor disk and the shape polyhedron near a task)
 
@@ -66,6 +68,12 @@ LAYERS: tuple[LayerSpec, ...] = (
     LayerSpec("start_end", "Start and end", "/scene/start_end"),
     LayerSpec("path", "A* path", "/plan/path"),
     LayerSpec("corridor", "Moving-stage corridor", "/plan/corridor"),
+    LayerSpec(
+        "corridor_faces",
+        "Corridor faces (translucent; slow without a GPU)",
+        "/plan/corridor_faces",
+        default=False,
+    ),
     LayerSpec("manipulation", "Manipulation polyhedra", "/plan/manipulation"),
     LayerSpec("approach", "Approach: hover points and directions", "/plan/approach"),
     LayerSpec(
@@ -76,6 +84,7 @@ LAYERS: tuple[LayerSpec, ...] = (
     LayerSpec("collision_model", "Collision model (now)", "/robot/collision_model"),
     LayerSpec("collision", "Collision stretches and mirror points", "/plan/collision"),
     LayerSpec("no_avoidance", "No-avoidance trajectory", "/plan/no_avoidance", default=False),
+    LayerSpec("ghost", "Previous plan (ghost)", "/plan/ghost"),
     LayerSpec("robot", "Robot (body, rotor disk, arm, gripper)", "/robot/vehicle"),
     LayerSpec("violations", "Verifier violations (red markers)", "/plan/violations"),
 )

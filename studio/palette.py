@@ -47,8 +47,10 @@ APPROACH_OPACITY = 0.22
 BASE_SLOW, BASE_FAST = rgb(30, 60, 235), rgb(235, 30, 150)
 EE_SLOW, EE_FAST = rgb(245, 110, 0), rgb(240, 210, 0)
 NO_AVOIDANCE = rgb(120, 120, 120)
+GHOST_BASE, GHOST_EE = rgb(140, 190, 215), rgb(225, 185, 175)  # the previous plan, faint
 
 FAILURE = rgb(230, 0, 0)
+SELECTION = rgb(0, 200, 255)  # the selected item's outline (cyan: no layer draws it)
 COLLISION = rgb(230, 0, 0)
 MIRROR = rgb(255, 0, 170)
 
@@ -129,13 +131,21 @@ LEGEND: tuple[Swatch, ...] = (
     Swatch("obstacles", (OBSTACLE["obstacle"],), "box", "grey-brown box", "obstacle"),
     Swatch("obstacles", (OBSTACLE["screen"],), "translucent", "blue-grey pane", "screen"),
     Swatch("obstacles", (OBSTACLE["support"],), "box", "brown box", "support"),
+    Swatch(
+        "obstacles",
+        (SELECTION,),
+        "line",
+        "cyan outline",
+        "the selected item (click one; Escape deselects)",
+    ),
     Swatch("tasks", (OBJECT,), "box", "orange box", "object to pick"),
     Swatch("tasks", (TARGET,), "box", "green pad", "target to place on"),
     Swatch("tasks", (YAW_ARROW,), "line", "black arrow", "the base's yaw at the task"),
     Swatch("start_end", (START,), "ball", "blue ball", "start"),
     Swatch("start_end", (END,), "ring", "grey ring", "end"),
     Swatch("path", (PATH,), "line", "dark grey line", "A* path (dots: its waypoints)"),
-    Swatch("corridor", (CORRIDOR,), "translucent", "teal", "safe flight corridor"),
+    Swatch("corridor", (CORRIDOR,), "line", "teal lines", "safe flight corridor (cell edges)"),
+    Swatch("corridor_faces", (CORRIDOR,), "translucent", "teal", "safe flight corridor's faces"),
     Swatch("manipulation", (MANIPULATION,), "translucent", "violet", "manipulation polyhedra"),
     Swatch("approach", (APPROACH,), "ball", "lime ball, arrow", "hover point, the way in"),
     Swatch("approach", (DEPART,), "ring", "dark green ring, arrow", "depart point, the way out"),
@@ -153,6 +163,8 @@ LEGEND: tuple[Swatch, ...] = (
     Swatch("collision", (MIRROR,), "ball", "pink", "mirror points, avoided obstacles"),
     Swatch("no_avoidance", (NO_AVOIDANCE,), "line", "grey line", "end-effector, no avoidance"),
     Swatch("no_avoidance", (COLLISION,), "line", "red line", "where it hits (labelled)"),
+    Swatch("ghost", (GHOST_BASE,), "line", "pale blue line", "previous plan's base trajectory"),
+    Swatch("ghost", (GHOST_EE,), "line", "pale salmon line", "previous plan's end-effector"),
     Swatch("robot", (BODY, ROTOR_DISK), "box", "dark body, blue disk", "robot, rotor disk"),
     Swatch("robot", (GRIPPER, GRIPPER_CLOSED), "line", "gold / red-orange", "gripper open / shut"),
     Swatch("violations", (FAILURE,), "ball", "red ball", "failed verifier check (named)"),

@@ -16,6 +16,7 @@ from . import palette as P
 from .geometry import (
     arrow_segments,
     merge_meshes,
+    mesh_feature_edges,
     obstacle_box_edges,
     points_in_obstacles,
     segments_of,
@@ -31,6 +32,10 @@ CORRIDOR_KINDS = (
     ("approach", "approach_tubes", P.APPROACH, P.APPROACH_OPACITY),
 )
 """Corridor spans by ``kind``: the layer that draws them, its colour and opacity."""
+CORRIDOR_EDGE_PX = 1.5
+"""The moving-stage corridor's cell edges, in screen pixels: its translucent faces (the layer
+``corridor_faces``, off by default) are overdrawn once per overlapping cell, which costs two thirds
+of a frame in software WebGL (measured: 600 of 900 ms at 1280 x 800 under load, 330 ms quiet)."""
 
 
 def decimate(n: int, keep: np.ndarray | None = None, limit: int = MAX_LINE_POINTS) -> np.ndarray:
@@ -114,6 +119,7 @@ class PlanLayers:
         for key in (
             "path",
             "corridor",
+            "corridor_faces",
             "manipulation",
             "approach",
             "approach_tubes",
@@ -151,20 +157,14 @@ class PlanLayers:
                 )
 
     def _draw_corridor(self, plan: Plan, dimmed: bool) -> None:
-        """The corridor polyhedra: one batched (merged) mesh per kind, duplicates drawn once."""
+        """The corridor polyhedra: one batched (merged) mesh per kind, duplicates drawn once; the
+        moving stage's cells as their edges, their faces in a layer of their own."""
         c, op = shade(dimmed), P.DIM_OPACITY if dimmed else 1.0
         for kind, key, color, opacity in CORRIDOR_KINDS:
-            seen, meshes = set(), []
-            for span in plan.corridor:
-                if span.kind != kind:
-                    continue
-                k = span.A.tobytes() + span.b.tobytes()
-                if k in seen:
-                    continue
-                seen.add(k)
-                m = self._meshes.mesh(span.A, span.b)
-                if m is not None:
-                    meshes.append(m)
+            meshes = self._span_meshes(plan, kind)
+            if kind == "moving":
+                self._draw_cell_edges(meshes, c(color))
+                key = "corridor_faces"
             merged = merge_meshes(meshes)
             with self.layer(key) as L:
                 if (
@@ -181,6 +181,34 @@ class PlanLayers:
                         cast_shadow=False,
                         receive_shadow=False,
                     )
+
+    def _span_meshes(self, plan: Plan, kind: str) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The meshes of ``plan``'s corridor spans of ``kind``, each polyhedron once."""
+        seen, meshes = set(), []
+        for span in plan.corridor:
+            if span.kind != kind:
+                continue
+            k = span.A.tobytes() + span.b.tobytes()
+            if k in seen:
+                continue
+            seen.add(k)
+            m = self._meshes.mesh(span.A, span.b)
+            if m is not None:
+                meshes.append(m)
+        return meshes
+
+    def _draw_cell_edges(self, meshes: list[tuple[np.ndarray, np.ndarray]], color) -> None:
+        """The edges of the corridor's cells (a flat face's diagonals left out), thin lines."""
+        with self.layer("corridor") as L:
+            if meshes:
+                e = np.concatenate([mesh_feature_edges(v, f) for v, f in meshes])
+                L.lines(
+                    "edges",
+                    e,
+                    solid_colors(len(e), color),
+                    thickness=CORRIDOR_EDGE_PX,
+                    thickness_units="screen",
+                )
 
     def _draw_base(self, plan: Plan, dimmed: bool, speed_as_color: bool) -> None:
         c, s = shade(dimmed), plan.samples
@@ -288,6 +316,24 @@ class PlanLayers:
             if boxes:
                 e = np.concatenate(boxes)
                 L.lines("obstacles", e, solid_colors(len(e), c(P.MIRROR)), thickness=0.012)
+
+    def draw_ghost(self, plan: Plan | None) -> None:
+        """The plan drawn before the one shown (``Plans.previous``), faint: its base trajectory
+        and its end-effector's manipulation windows, thin and in one pale colour each (nothing
+        when there is none)."""
+        with self.layer("ghost") as L:
+            s = getattr(plan, "samples", None)
+            if plan is None or s is None or len(s.t) < 2:
+                return
+            base = segments_of(np.asarray(s.base_position)[decimate(len(s.t))])
+            L.lines("base", base, solid_colors(len(base), P.GHOST_BASE), thickness=0.015)
+            if s.ee_position is None:
+                return
+            ee = np.asarray(s.ee_position)
+            idx = np.flatnonzero(manipulation_mask(plan) & np.all(np.isfinite(ee), axis=1))
+            seg = np.stack([ee[idx[:-1]], ee[idx[1:]]], axis=1)[np.diff(idx) == 1]
+            if len(seg):
+                L.lines("ee", seg, solid_colors(len(seg), P.GHOST_EE), thickness=0.012)
 
     def draw_no_avoidance(self, plan: Plan | None) -> None:
         """The end-effector trajectory planned without the collision loop, for comparison (grey),

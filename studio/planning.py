@@ -44,6 +44,8 @@ class PlanJob:
     no_avoidance: bool
     force: bool
     keep: bool
+    recorded: Plan | None = None
+    """A plan read from a file (``studio.recorded``): delivered as it is, never planned."""
 
 
 PlanResult = Result[PlanJob, PlanOutcome]
@@ -106,7 +108,21 @@ class Planning:
         job = PlanJob(scene, bool(no_avoidance), force, meta.get("phase") != "update")
         return self.worker.submit(job, submitted=submitted, **meta)
 
+    def show(self, recorded: Plan, no_avoidance: bool = False, **meta) -> int:
+        """Deliver ``recorded`` (a plan read from a file, on its scene) as the newest result, by
+        the way every plan takes (latest wins: an edit after it replaces it); ``no_avoidance``:
+        with its scene planned without the collision loop, the only planning done."""
+        assert self.worker is not None, "start() first"
+        job = PlanJob(recorded.scene, bool(no_avoidance), False, True, recorded)
+        return self.worker.submit(job, **meta)
+
     def _plan(self, job: PlanJob) -> PlanOutcome:  # the worker thread
+        if job.recorded is not None:
+            assert self._planner is not None
+            compare = job.no_avoidance and job.recorded.base is not None
+            return PlanOutcome(
+                job.recorded, self._planner(job.scene, avoidance=False) if compare else None
+            )
         key = (scene_key(job.scene), job.no_avoidance)
         if not job.force:
             with self._cache_lock:
@@ -129,6 +145,12 @@ class Planning:
         return out
 
 
+def _final(result: PlanResult) -> bool:
+    """Whether ``result`` is of an edit's final state (not a drag's intermediate one)."""
+    job = getattr(getattr(result, "job", None), "payload", None)
+    return bool(getattr(job, "keep", True))
+
+
 class Plans:
     """The plans drawn so far (written by the render thread, read by anyone)."""
 
@@ -139,6 +161,8 @@ class Plans:
         self.no_avoidance: Plan | None = None
         self.error: str | None = None  # the planner raised (the message), until the next plan
         self.counter = 0  # number of plans drawn
+        self.previous: Plan | None = None  # the ok plan shown before ``good`` (the ghost)
+        self._settled: Plan | None = None  # the last ok plan of an edit's final state
 
     def take(self, result: PlanResult) -> None:
         with self._lock:
@@ -150,8 +174,20 @@ class Plans:
                 self.latest = p
                 if p.ok:
                     self.good = p
+                    self._settle(p, _final(result))
                 self.no_avoidance = result.value.no_avoidance
             self.counter += 1
+
+    def _settle(self, p: Plan, final: bool) -> None:
+        """``previous`` is the ok plan of the last edit's final state before ``p``: during a drag
+        (``final`` False) it stays the plan from before the drag began; the same plan drawn again
+        (from the cache) changes nothing."""
+        if p is self._settled:
+            return
+        if self._settled is not None:
+            self.previous = self._settled
+        if final:
+            self._settled = p
 
     def shown(self) -> Plan | None:
         """The plan on screen: the latest one, or the last good one when the latest failed."""

@@ -59,6 +59,15 @@ class Renderer:
         self.drawn_generation = 0
         self._drawing = False  # a pass is drawing changes it took from ``pending``
         self._scene_drawn: tuple | None = None
+        panel.previous = lambda: plans.previous  # the status bar's change line
+        popout = panel.gui.plots.popout
+        if popout is not None:  # records it; the next pass moves the charts
+            popout.on_update(lambda e: self._pop_out(bool(e.target.value)))
+
+    def _pop_out(self, on: bool) -> None:
+        """*Pop out plots* (a viser callback): where the charts go, drawn by the next pass."""
+        self.charts.pop_out(on)
+        self._pending.mark(Change.PLOTS)
 
     # ------------------------------------------------------------------ thread
     def loop(self, stop: threading.Event) -> None:
@@ -171,6 +180,7 @@ class Renderer:
             d.clear_plan()
         d.draw_failure(f.failure, f.scene)
         d.draw_no_avoidance(f.no_avoidance)
+        d.draw_ghost(self._plans.previous)
         self._view.timeline.set_duration(duration_of(shown))
         plotted = f.plotted
         d.draw_violations(plots.violation_points(plotted) if plotted is not None else [])

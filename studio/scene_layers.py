@@ -2,33 +2,60 @@
 meshes, outlined; the one a failure names in red), the tasks (object or target with its yaw
 arrow), the start and end, and the labels. ``SceneLayers`` is a part of ``layers.LayerDrawer``;
 every ``_draw_*`` replaces its layer's content (``retained.Batch``).
+
+The obstacles, tasks, start and end take clicks (``SceneLayers.on_pick``), all but the selection,
+whose gizmo sits inside it; ``Highlight`` outlines the selection (``palette.SELECTION``).
 """
 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
+from planner_core.frames import yaw_matrix
 from planner_core.scene import MeshObstacle, Scene
 
 from . import palette as P
-from .editing import yaw_to_wxyz
+from .editing import position_of, resolve, yaw_to_wxyz
 from .geometry import box_edges, mesh_feature_edges, obstacle_box_edges
 from .palette import rgb_tuple as _t
 from .palette import solid_colors
 from .retained import Batch
 from .scene_labels import draw_labels, draw_triad
+from .selection import TASK_PICK_RADIUS
 
 if TYPE_CHECKING:
     import viser
 
 
+PickCallback = Callable[[str, Any], None]
+"""``(edit name, client)``: a click on a drawn item (``SceneLayers.on_pick``)."""
+
+
+CLICK_LAYERS = ("obstacles", "tasks", "start_end")
+"""The layers whose items take clicks."""
+
+
+@dataclass
+class _Clicks:
+    """The clickable nodes by path: the item each stands for, its handle, the handles whose click
+    callback is registered, and the selection (which takes none)."""
+
+    names: dict[str, str] = field(default_factory=dict)
+    handles: dict[str, Any] = field(default_factory=dict)
+    bound: dict[str, Any] = field(default_factory=dict)
+    selected: str | None = None
+
+
 class SceneLayers:
-    """The scene's ``draw_*`` methods of ``layers.LayerDrawer``."""
+    """The scene's ``draw_*`` methods of ``layers.LayerDrawer``. The obstacles, tasks, start and
+    end are clickable: a click calls ``on_pick(edit name, client)``."""
 
     api: viser.SceneApi
+    on_pick: PickCallback | None = None
     # (digest, scale) -> scaled vertices, faces, feature edges of a mesh obstacle
     _mesh_shapes: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]]
 
@@ -44,6 +71,50 @@ class SceneLayers:
         self._draw_start_end(scene)
         with self.layer("labels") as L:
             draw_labels(L, scene)
+
+    def _clicks(self) -> _Clicks:
+        c = self.__dict__.get("_click_state")
+        if c is None:
+            c = self.__dict__["_click_state"] = _Clicks()
+        return c
+
+    def _clickable(self, handle: Any, name: str) -> None:
+        """A click on the node ``handle`` picks ``name`` (looked up at click time: a node kept
+        across edits may stand for another item by then), unless ``name`` is the selection."""
+        c = self._clicks()
+        c.names[handle.name], c.handles[handle.name] = name, handle
+        self._bind_click(c, handle.name)
+
+    def set_selected(self, name: str | None) -> None:
+        """The selection's own node takes no clicks, so that its gizmo (inside it, drawn over it)
+        gets the mouse; the others take them. Called by the render thread with each gizmo sync."""
+        c = self._clicks()
+        c.selected = name
+        nodes = getattr(self, "_nodes", {})
+        alive = {
+            n.handle.name: n.handle for key in CLICK_LAYERS for n in nodes.get(key, {}).values()
+        }
+        for path in list(c.handles):
+            if alive.get(path) is not c.handles[path]:  # removed with its layer's batch
+                for d in (c.names, c.handles, c.bound):
+                    d.pop(path, None)
+            else:
+                self._bind_click(c, path)
+
+    def _bind_click(self, c: _Clicks, path: str) -> None:
+        h = c.handles[path]
+        wanted, bound = c.names[path] != c.selected, path in c.bound and c.bound[path] is h
+        if wanted and not bound:
+            h.on_click(lambda event, path=path: self._clicked(path, event))
+            c.bound[path] = h
+        elif not wanted and bound:
+            h.remove_click_callback("all")
+            del c.bound[path]
+
+    def _clicked(self, path: str, event: Any) -> None:
+        name = self._clicks().names.get(path)
+        if self.on_pick is not None and name is not None:
+            self.on_pick(name, event.client)
 
     def _draw_room(self, scene: Scene) -> None:
         lo, hi = np.array(scene.bounds.min), np.array(scene.bounds.max)
@@ -82,7 +153,7 @@ class SceneLayers:
                 if isinstance(o, MeshObstacle):
                     e, pose = self._draw_mesh_obstacle(L, key, o, color, opacity)
                 else:
-                    L.box(
+                    h = L.box(
                         key,
                         color=_t(color),
                         dimensions=tuple(float(x) for x in o.size),
@@ -93,6 +164,7 @@ class SceneLayers:
                         receive_shadow=False,
                     )
                     e = obstacle_box_edges(o)
+                    self._clickable(h, o.name)
                 L.lines(
                     key + "_edges",
                     e,
@@ -114,7 +186,7 @@ class SceneLayers:
             self._mesh_shapes[ck] = (v, o.geometry.faces, mesh_feature_edges(v, o.geometry.faces))
         v, f, edges = self._mesh_shapes[ck]
         pose = {"position": tuple(o.position), "wxyz": yaw_to_wxyz(o.yaw)}
-        L.mesh(
+        h = L.mesh(
             key,
             v,
             f,
@@ -126,6 +198,7 @@ class SceneLayers:
             receive_shadow=False,
             **pose,
         )
+        self._clickable(h, o.name)
         return edges, pose
 
     def _draw_tasks(self, scene: Scene, highlight: int | None) -> None:
@@ -134,7 +207,7 @@ class SceneLayers:
                 key = f"task{i}"
                 p = np.array(t.position, float)
                 if t.kind == "pick":
-                    L.box(
+                    h = L.box(
                         key + "_pick",
                         color=_t(P.OBJECT),
                         dimensions=(0.1, 0.06, 0.06),
@@ -143,7 +216,7 @@ class SceneLayers:
                         cast_shadow=False,
                     )
                 else:
-                    L.box(
+                    h = L.box(
                         key + "_place",
                         color=_t(P.TARGET),
                         dimensions=(0.16, 0.12, 0.012),
@@ -152,6 +225,7 @@ class SceneLayers:
                         opacity=0.8,
                         cast_shadow=False,
                     )
+                self._clickable(h, f"task-{i}")
                 d = np.array([math.cos(t.yaw), math.sin(t.yaw), 0.0])
                 tip = p + 0.3 * d
                 side = np.array([-d[1], d[0], 0.0])
@@ -174,11 +248,56 @@ class SceneLayers:
 
     def _draw_start_end(self, scene: Scene) -> None:
         with self.layer("start_end") as L:
-            L.sphere(
+            h = L.sphere(
                 "start",
                 radius=0.07,
                 color=_t(P.START),
                 position=tuple(scene.start),
                 cast_shadow=False,
             )
-            L.sphere("end", radius=0.09, color=_t(P.END), wireframe=True, position=tuple(scene.end))
+            self._clickable(h, "start")
+            h = L.sphere(
+                "end", radius=0.09, color=_t(P.END), wireframe=True, position=tuple(scene.end)
+            )
+            self._clickable(h, "end")
+
+
+class Highlight:
+    """The selection's outline (``palette.SELECTION``) under ``root``: the box of a selected
+    obstacle grown by ``GROW`` [m], a cube about a selected task, start or end. ``draw`` is the
+    gizmos' ``on_sync`` (the render thread); it tells ``layers`` the selection too
+    (``SceneLayers.set_selected``)."""
+
+    GROW = 0.03
+
+    def __init__(
+        self, api: viser.SceneApi, root: str = "/gizmos/selection", layers: Any | None = None
+    ):
+        self.api, self.root, self.layers = api, root, layers
+        self._nodes: dict[str, dict] = {"selection": {}}
+        api.add_frame(root, show_axes=False)
+
+    def node_names(self) -> list[str]:
+        return sorted(self._nodes["selection"])
+
+    def draw(self, scene: Scene, name: str | None) -> None:
+        if self.layers is not None:
+            self.layers.set_selected(name)
+        with Batch(self.api, self._nodes, "selection", self.root) as L:
+            if name is None:
+                return
+            edges = selection_edges(scene, name, self.GROW)
+            L.lines("outline", edges, solid_colors(len(edges), P.SELECTION), thickness=0.025)
+
+
+def selection_edges(scene: Scene, name: str, grow: float) -> np.ndarray:
+    """The outline's edges (12, 2, 3) [m] of the item ``name`` of ``scene``."""
+    t = resolve(scene, name)
+    if t.kind == "obstacle":
+        assert t.index is not None  # an obstacle has one
+        o = scene.obstacles[t.index]
+        h = 0.5 * np.asarray(o.size, float) + grow
+        return box_edges(-h, h) @ yaw_matrix(o.yaw).T + np.asarray(o.center, float)
+    h = np.full(3, TASK_PICK_RADIUS)
+    p = position_of(scene, name)
+    return box_edges(p - h, p + h)

@@ -23,6 +23,8 @@ from planner_core.scene import Scene
 from . import editing, files
 from .changes import Change
 from .editing import EditError, History
+from .edits_tasks import snap
+from .selection import Selection, default_selection
 
 log = logging.getLogger(__name__)
 
@@ -73,13 +75,24 @@ class Session:
         self._edit_lock = threading.RLock()
         self._last_edit: tuple[str | None, float] = (None, 0.0)
         self._drag_before: dict[str, Scene] = {}
+        # What the Edit panel edits and the gizmo sits on (every browser shares it); it follows
+        # each accepted scene (``_accept``) and marks the gizmo and fields to redraw.
+        self.selection = Selection(
+            default_selection(scene), lambda: changed(Change.GIZMOS | Change.FIELDS)
+        )
+        self.snap_step = 0.0
+        """Dragged and typed positions are rounded to this grid [m] (0: off; ``snap``)."""
 
     # ------------------------------------------------------------------ edits
     def drag(
         self, name: str, phase: str, position: np.ndarray, yaw_deg: float | None, _client
     ) -> bool:
-        """A gizmo's event (``editing.GizmoCallback``, through the server); False when refused."""
-        return self.apply_edit(name, position, yaw_deg, phase=phase)
+        """A gizmo's event (``editing.GizmoCallback``, through the server), snapped to the grid;
+        False when refused. At the release the gizmo is put on the position kept."""
+        ok = self.apply_edit(name, snap(position, self.snap_step), yaw_deg, phase=phase)
+        if phase == "end" and self.snap_step > 0:
+            self._changed(Change.GIZMOS)
+        return ok
 
     def apply_edit(
         self,
@@ -100,6 +113,7 @@ class Session:
             cur = self.scene
             if phase == "start":
                 self._drag_before[name] = cur
+                self.selection.select(cur, name)  # what is dragged (or edited) is selected
                 return True
             try:
                 new = editing.move(cur, name, xyz, yaw_deg)
@@ -117,6 +131,7 @@ class Session:
                 self._drag_before.setdefault(name, cur)
                 if new == cur:
                     return True
+            self.selection.select(new, name)
             self._accept(new, t0, phase)
             return True
 
@@ -188,7 +203,8 @@ class Session:
         obstacles_changed = [o.name for o in new.obstacles] != [
             o.name for o in self.scene.obstacles
         ]
-        self.scene = new
+        old, self.scene = self.scene, new
+        self.selection.follow(old, new)
         self.refusal = None
         fields = Change.FIELDS if obstacles_changed or phase == "end" else Change.NONE
         self._changed(Change.SCENE | Change.TITLE | fields)
@@ -278,6 +294,30 @@ class Session:
         self.refusal = str(e)
         self.refusals += 1
         self._changed(Change.STATUS)
+
+    # ------------------------------------------------------------------ recorded plans
+    def open_recorded(self, scene: Scene, show: Callable[[], object]) -> None:
+        """Make ``scene`` (a recorded plan's) the working scene without planning it: ``show()``
+        delivers the recorded plan instead, inside the edit lock, so that an edit right after
+        it is planned after it. The scene has no file (Save writes it into the user folder);
+        undo goes back to the scene before, and the first edit plans the edited scene."""
+        with self._edit_lock:
+            if self.snapshot() != Snapshot(scene, None):
+                self.history.push(self.snapshot())
+            self._last_edit = (None, 0.0)
+            self.scene_path = None
+            self.scene = scene
+            self.refusal = None
+            self._changed(
+                Change.SCENE | Change.TITLE | Change.FIELDS | Change.PARAMS | Change.FILES
+            )
+            show()
+            self._write_autosave()
+
+    def refuse_file(self, e: SceneError) -> None:
+        """A file that could not be opened (a plan file): its message; the scene stays."""
+        with self._edit_lock:
+            self._refuse_file(e)
 
     # -------------------------------------------------------------- autosaves of earlier sessions
     def _find_crashed(self) -> list[tuple[Path, Scene]]:

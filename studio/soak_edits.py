@@ -1,6 +1,7 @@
 """The edits of a studio soak (``studio.soak``), made in one browser page as a person makes them:
 gizmo drags with the mouse, typed sizes, yaws and parameters, invalid values, a bad upload,
-dropdown picks and button clicks (Undo, Redo, Open, add, duplicate and remove an obstacle). Each
+dropdown picks and button clicks (Undo, Redo, Open, add, duplicate and remove an obstacle; what
+the Edit folder edits is chosen in its Selected dropdown first). Each
 waits until the studio has handled its event (``StudioServer.handled``), never for its plan, and
 never longer than ``EVENT_DEADLINE_S``."""
 
@@ -61,6 +62,9 @@ def _pose(client) -> np.ndarray:
     )
 
 
+CLICK_UNLESS_DISABLED_JS = "(b) => { if (b.disabled) return false; b.click(); return true; }"
+
+
 def _fmt(v: float, decimals: int) -> str:
     """A number as a person types it (never an exponent: the page's fields do not take one)."""
     return f"{v:.{decimals}f}".rstrip("0").rstrip(".") if decimals else f"{v:.0f}"
@@ -85,13 +89,18 @@ class Edits:
         act()
         return self.st.handled.wait_total(n, "gui", timeout=EVENT_DEADLINE_S)
 
-    def _click(self, page, name: str) -> bool:
-        # dispatched to the button itself: new plans re-flow the sidebar, a click by position may
-        # miss
+    def _click(self, page, name: str) -> bool | None:
+        """Click the button ``name``; None when the page shows it disabled (the selection is
+        shared: another page may have selected what the button does not apply to, and a person
+        sees a disabled button and clicks nothing)."""
+        # clicked in the page itself: new plans re-flow the sidebar, a click by position may miss;
+        # the disabled test and the click in one step, so that no update comes between them
         self._doing = f"clicking {name!r}"
-        return self._gui(
-            lambda: page.get_by_role("button", name=name, exact=True).first.dispatch_event("click")
-        )
+        button = page.get_by_role("button", name=name, exact=True).first
+        n = self.st.handled.total("gui")
+        if not button.evaluate(CLICK_UNLESS_DISABLED_JS):
+            return None
+        return self.st.handled.wait_total(n, "gui", timeout=EVENT_DEADLINE_S)
 
     def _type(self, page, client, label: str, draw, handle, nth: int = 0) -> bool:
         """Type a value ``draw()`` into the field ``label`` (its ``nth`` input). Drawn again while
@@ -156,32 +165,34 @@ class Edits:
         click()
         return _until(lambda: handle.value == option)
 
+    def _select(self, page, client, name: str) -> bool:
+        """Select ``name`` in the Edit folder's Selected dropdown (only the selection has a gizmo,
+        and the fields and buttons edit it)."""
+        return self._choose(page, client, "Selected", name, self.st.gui.edit.selected, True)
+
     def _obstacle(self, page, client) -> str | None:
-        name = self.rng.choice([o.name for o in self.st.scene.obstacles])
-        return (
-            name
-            if self._choose(page, client, "Obstacle", name, self.st.gui.edit.obstacle, True)
-            else None
-        )
+        names = [o.name for o in self.st.scene.obstacles]
+        if not names:
+            return None
+        name = self.rng.choice(names)
+        return name if self._select(page, client, name) else None
 
     def _move(self, page, client) -> bool | None:
         from .browser import barrier, gizmo_drag_points, mouse_drag
         from .editing import edit_names
 
-        names = edit_names(self.st.scene)
-        self.rng.shuffle(names)
-        for name in names:
-            g = self.st.gizmos.handle(name)
-            pts = g and gizmo_drag_points(
-                page,
-                client,
-                g,
-                self.rng.randrange(3),
-                self.rng.choice((-1, 1)) * self.rng.uniform(0.15, 0.5),
-            )
-            if pts:
-                break
-        else:
+        name = self.rng.choice(edit_names(self.st.scene))
+        if not self._select(page, client, name):
+            return False
+        g = self.st.gizmos.handle(name)
+        pts = g and gizmo_drag_points(
+            page,
+            client,
+            g,
+            self.rng.randrange(3),
+            self.rng.choice((-1, 1)) * self.rng.uniform(0.15, 0.5),
+        )
+        if not pts:
             return None  # nothing to grab on this page's canvas
         ends, pose = self.st.handled.total("drag_end"), _pose(client)
         self._doing = f"dragging {name!r}"
@@ -271,7 +282,7 @@ class Edits:
             self.st.gui.params.fields[name],
         )
 
-    def _open(self, page, client) -> bool:
+    def _open(self, page, client) -> bool | None:
         from .files import bundled_scenes
 
         choice = f"bundled/{self.rng.choice(bundled_scenes()).name}"
@@ -279,17 +290,21 @@ class Edits:
             page, client, "File", choice, self.st.gui.files.file, False
         ) and self._click(page, "Open")
 
-    def _undo(self, page, client) -> bool:
+    def _undo(self, page, client) -> bool | None:
         return self._click(page, "Undo")
 
-    def _redo(self, page, client) -> bool:
+    def _redo(self, page, client) -> bool | None:
         return self._click(page, "Redo")
 
-    def _add(self, page, client) -> bool:
+    def _add(self, page, client) -> bool | None:
         return self._click(page, "Add obstacle")
 
-    def _duplicate(self, page, client) -> bool:
+    def _duplicate(self, page, client) -> bool | None:
+        if self._obstacle(page, client) is None:
+            return None if not self.st.scene.obstacles else False
         return self._click(page, "Duplicate obstacle")
 
-    def _remove(self, page, client) -> bool:
+    def _remove(self, page, client) -> bool | None:
+        if self._obstacle(page, client) is None:
+            return None if not self.st.scene.obstacles else False
         return self._click(page, "Remove obstacle")

@@ -9,6 +9,8 @@ from typing import Any
 from planner_core.errors import STAGES
 from planner_core.plan import Plan
 
+from .status_bar import margin_rows, margins
+
 STAGE_WORDS = {
     "scene": "reading the scene",
     "workspace": "the arm's workspace",
@@ -184,14 +186,18 @@ def verifier_words(plan: Plan) -> list[str]:
     checks = v.get("checks", {}) if isinstance(v, dict) else {}
     head = "passed" if v.get("ok") else "FAILED"
     good = [k for k, c in checks.items() if (c.get("ok") if isinstance(c, dict) else c)]
-    bad = [_fmt_check(k, c) for k, c in checks.items() if k not in good]
     text = f"**Verifier: {head}**" + (
         f" ({len(good)} of {len(checks)} checks passed)" if checks else ""
     )
-    if good:
-        text += ": ✓ " + " · ✓ ".join(good)
-    if bad:
-        text += "\n" + "\n".join(bad)
+    rated = {m.name for m in margins(plan)}  # a line each: worst / limit (margin)
+    if [k for k in good if k not in rated]:
+        text += ": ✓ " + " · ✓ ".join(k for k in good if k not in rated)
+    if rated:
+        text += "; each check's worst value against its limit:"
+    bad = [_fmt_check(k, c) for k, c in checks.items() if k not in good and k not in rated]
+    lines = margin_rows(plan) + bad
+    if lines:
+        text += "\n" + "\n".join(lines)
     clear = clearance_words(v)
     return [text, clear] if clear else [text]
 

@@ -259,7 +259,22 @@ def calibrate(studio, client, colors: dict) -> dict:
     """How the browser shows each colour of ``colors`` on a line: viser's renderer maps the colours
     of lines (unlit) through its colour pipeline, so the tests compare pixels against these.
 
-    Draws a thick bar per colour 1.5 m in front of the camera, renders, reads the bar centres."""
+    Draws a thick bar per colour 1.5 m in front of the camera, renders with every layer and the
+    gizmos hidden (a corridor edge nearer than the bars, or a gizmo, would cross them), reads the
+    bar centres."""
+    shown = {k: on for k, on in studio.toggles.items() if on}
+    for k in shown:
+        studio.set_toggle(k, False)
+    studio.gizmos.set_visible(False)  # drawn over everything: the selection's may cross a bar
+    try:
+        return _calibrate(studio, client, colors)
+    finally:
+        studio.gizmos.set_visible(studio.view.show_gizmos)
+        for k in shown:
+            studio.set_toggle(k, True)
+
+
+def _calibrate(studio, client, colors: dict) -> dict:
     cam = client.camera
     R = wxyz_to_matrix(cam.wxyz)
     ahead = np.asarray(cam.position, float) + 1.5 * R[:, 2]

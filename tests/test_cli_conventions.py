@@ -182,7 +182,7 @@ def test_demos_report_each_file_to_the_bar(monkeypatch, tmp_path):
 
     steps = []
     monkeypatch.setattr(
-        demos.exports, "write_recording", lambda p, target: target.write_text("x") or 1
+        demos.recording, "write_recording", lambda p, target: target.write_text("x") or 1
     )
     monkeypatch.setattr(
         demos.browser,

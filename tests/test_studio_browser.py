@@ -37,6 +37,7 @@ def shown(studio, page_client, helpers):
             "ee_fast": P.EE_FAST,
             "dim_base_slow": P.dim(P.BASE_SLOW),
             "dim_base_fast": P.dim(P.BASE_FAST),
+            "corridor": P.CORRIDOR,
         },
     )
 
@@ -62,13 +63,13 @@ def _wait_page_value(page, label: str, want, timeout: float = 20.0) -> str:
     raise AssertionError(f"the page's {label!r} shows {v!r}")
 
 
-def _traj_render(studio, client, helpers) -> np.ndarray:
-    """A full-size render with the translucent polyhedra hidden, so the lines show their own
-    colours."""
+def _traj_render(studio, client, helpers, keep: tuple[str, ...] = ()) -> np.ndarray:
+    """A full-size render with the corridor and the translucent polyhedra hidden (but ``keep``),
+    so the lines show their own colours."""
     hidden = [
         k
-        for k in ("corridor", "manipulation", "approach_tubes", "collision_model")
-        if studio.toggles[k]
+        for k in ("corridor", "corridor_faces", "manipulation", "approach_tubes", "collision_model")
+        if studio.toggles[k] and k not in keep
     ]
     for k in hidden:
         studio.set_toggle(k, False)
@@ -94,18 +95,27 @@ def test_page_loads_and_draws_the_plan(studio, page_client, helpers, shown):
     img = _traj_render(studio, client, helpers)
     base = helpers.ramp_mask(img, shown["base_slow"], shown["base_fast"], tol=25)
     ee = helpers.ramp_mask(img, shown["ee_slow"], shown["ee_fast"], tol=25)
-    barrier(client)
-    teal = helpers.corridor_mask(helpers.render(client))
     assert base.sum() > 100, f"base trajectory pixels: {base.sum()}"
     assert ee.sum() > 40, f"end-effector trajectory pixels: {ee.sum()}"
-    assert teal.sum() > 2000, f"corridor pixels: {teal.sum()}"
-    # the teal really is the corridor layer: it goes with the toggle
+    # the corridor's cell edges, in their own colour: they go with the toggle
+    with_edges = _traj_render(studio, client, helpers, keep=("corridor",))
+    edges = helpers.color_mask(with_edges, shown["corridor"], tol=30).sum()
+    without = helpers.color_mask(img, shown["corridor"], tol=30).sum()
+    assert edges > 150 and without < 0.3 * edges, (edges, without)
+    # its translucent faces (off by default): a teal tint that goes with their toggle (the edges
+    # hidden: drawn over white they tint their neighbours too)
     studio.set_toggle("corridor", False)
+    studio.set_toggle("corridor_faces", True)
     try:
+        barrier(client)
+        teal = helpers.corridor_mask(helpers.render(client))
+        studio.set_toggle("corridor_faces", False)
         barrier(client)
         off = helpers.corridor_mask(helpers.render(client))
     finally:
+        studio.set_toggle("corridor_faces", False)
         studio.set_toggle("corridor", True)
+    assert teal.sum() > 2000, f"corridor pixels: {teal.sum()}"
     assert off.sum() < 0.3 * teal.sum(), (off.sum(), teal.sum())
 
 

@@ -1,6 +1,7 @@
 """``aerial-pnp demos``: the command writes the three paper scenes' recordings and the README
 images; each recording is small, opens in headless Chromium from ``file://`` with the network
-cut off, draws (canvas pixels not blank) and plays (the robot moves)."""
+cut off, draws (canvas pixels not blank), plays (the robot moves) and shows the scene's title,
+description and legend."""
 
 from __future__ import annotations
 
@@ -11,6 +12,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from page_waits import offline, went_online
+
+from studio.files import BUNDLED_DIR, read_scene
+from studio.recording import OVERLAY_ID
 
 REPO = Path(__file__).resolve().parent.parent
 CLI = [sys.executable, "-c", "import sys; from studio.cli import main; sys.exit(main())"]
@@ -72,16 +77,7 @@ def test_the_command_writes_every_demo_file(demos):
 def test_a_recording_plays_offline_from_a_file(demos, browser, name):
     out, _ = demos
     page = browser.new_page(viewport={"width": 640, "height": 480})
-    requests = []
-
-    def only_files(route):
-        requests.append(route.request.url)
-        if route.request.url.startswith(("file:", "data:", "blob:")):
-            route.continue_()
-        else:
-            route.abort()
-
-    page.route("**/*", only_files)
+    requests = offline(page)
     try:
         page.goto((out / name).as_uri())
         page.add_style_tag(content=".mantine-Notifications-root{display:none !important}")
@@ -91,9 +87,12 @@ def test_a_recording_plays_offline_from_a_file(demos, browser, name):
         b = _until(
             lambda: _moved(a, _png(canvas.screenshot())), "the robot to move in the playback"
         )
+        panel = page.locator(f"#{OVERLAY_ID}")  # the recording says what it shows
+        scene = read_scene(BUNDLED_DIR / name.replace(".html", ".json"))
+        assert panel.locator("summary").inner_text().strip() == scene.title
+        assert panel.get_by_text(scene.description[:40]).is_visible()
+        assert panel.get_by_text("base trajectory").first.is_visible()
     finally:
         page.close()
     del b  # drawn, then moved: both waits above are the checks
-    assert not [u for u in requests if not u.startswith(("file:", "data:", "blob:"))], (
-        "it reached the network"
-    )
+    assert not went_online(requests), "it reached the network"

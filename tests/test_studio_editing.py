@@ -313,3 +313,79 @@ def test_a_mesh_obstacle_moves_by_its_frame_and_its_size_is_refused_in_words(hel
         editing.move(s, "crate", (2.9, 0.25, 1.0))
     s2, copy = editing.duplicate_obstacle(s, "crate")
     assert np.allclose(np.array(s2.obstacle(copy).center) - crate.center, (0.6, 0.0, 0.0))
+
+
+# ----------------------------------------------------------------------------- edits_tasks
+def test_rename_validates_the_name_like_a_scene_file(scene):
+    from studio import edits_tasks as E
+
+    new = E.rename(scene, "block", "  crate ")
+    assert [o.name for o in new.obstacles] == ["crate", "start"] and scene.obstacles[
+        0
+    ].name == "block"
+    _roundtrip_ok(new)
+    two, _ = editing.add_obstacle(scene)
+    with pytest.raises(SceneError, match=r"obstacles\[2\].name.*duplicate name 'block'"):
+        E.rename(two, "box-1", "block")
+    for bad, words in (("", "empty"), ("end", "start, end or a task"), ("task-7", "a task")):
+        with pytest.raises(EditError, match=words):
+            E.rename(scene, "block", bad)
+    with pytest.raises(EditError, match="not an obstacle"):
+        E.rename(scene, "task-0", "x")
+
+
+def test_tasks_are_added_removed_reordered_and_rekinded(scene):
+    from studio import edits_tasks as E
+
+    s1, name = E.add_task(scene, "pick")
+    assert name == "task-2" and s1.tasks[2].kind == "pick" and len(scene.tasks) == 2
+    assert s1.tasks[2].position == (0.0, 0.0, 1.5), "at the room's centre"
+    s2, name = E.add_task(scene, "place", (1.0, -1.0, 0.5))
+    assert s2.tasks[2].position == (1.0, -1.0, 0.5)
+    with pytest.raises(EditError, match="pick or a place"):
+        E.add_task(scene, "drop")
+    with pytest.raises(SceneError, match=r"tasks\[2\].position.*outside bounds"):
+        E.add_task(scene, "pick", (9.0, 0.0, 1.0))
+    up, name = E.move_task(scene, "task-1", -1)
+    assert name == "task-0" and [t.kind for t in up.tasks] == ["place", "pick"]
+    down, name = E.move_task(up, "task-0", 1)
+    assert name == "task-1" and down == scene
+    with pytest.raises(EditError, match="first task already"):
+        E.move_task(scene, "task-0", -1)
+    with pytest.raises(EditError, match="last task already"):
+        E.move_task(scene, "task-1", 1)
+    gone = E.remove_task(scene, "task-0")
+    assert [t.name for t in gone.tasks] == ["target"]
+    assert E.set_task_kind(scene, "task-1", "pick").tasks[1].kind == "pick"
+    with pytest.raises(EditError, match="not a task"):
+        E.remove_task(scene, "block")
+    with pytest.raises(EditError, match="no task 'task-5'"):
+        E.move_task(scene, "task-5", 1)
+
+
+def test_bounds_edits_leave_nothing_outside(scene):
+    from studio import edits_tasks as E
+
+    big = E.set_bounds(scene, (-4.0, -4.0, 0.0), (4.0, 4.0, 3.5))
+    assert big.bounds.min == (-4.0, -4.0, 0.0) and big.bounds.max == (4.0, 4.0, 3.5)
+    _roundtrip_ok(big)
+    with pytest.raises(SceneError, match=r"tasks\[0\].position.*outside bounds"):
+        E.set_bounds(scene, (-3.0, -3.0, 0.0), (1.9, 3.0, 3.0))
+    with pytest.raises(SceneError, match="'block' would reach z"):
+        E.set_bounds(scene, (-3.0, -3.0, 0.0), (3.0, 3.0, 1.9))  # the block's top is at 2.0
+    with pytest.raises(SceneError, match="must exceed min"):
+        E.set_bounds(scene, (-3.0, -3.0, 0.0), (3.0, 3.0, -1.0))
+    with pytest.raises(EditError, match="three finite numbers"):
+        E.set_bounds(scene, (-3.0, -3.0, float("nan")), (3.0, 3.0, 3.0))
+
+
+def test_snap_rounds_to_the_grid():
+    from studio.edits_tasks import snap
+
+    assert snap((0.123, 0.151, -0.04), 0.1) == [0.1, 0.2, 0.0]
+    assert snap((0.3, 0.7, 1.26), 0.25) == [0.25, 0.75, 1.25]
+    assert snap((0.1234, 1.0, 2.0), 0) == [0.1234, 1.0, 2.0], "0 is off"
+    assert snap((0.1234, 1.0, 2.0), float("nan")) == [0.1234, 1.0, 2.0]
+    assert str(snap((-0.04, 0.0, 0.0), 0.1)[0]) == "0.0", "never -0.0"
+    with pytest.raises(EditError):
+        snap((1.0, 2.0), 0.1)

@@ -1,7 +1,8 @@
 """Scene files (studio.files and the server's open/save/autosave): the user folder and its
 overrides, bundled scenes never overwritten, atomic saves (a write that raises half-way leaves the
 old file and the unsaved state), refused files leave the scene untouched, undoable opens, the
-autosave written after each edit and offered on the next start."""
+autosave written after each edit and offered on the next start, and the File list's entry of the
+open file."""
 
 from __future__ import annotations
 
@@ -250,3 +251,18 @@ def test_an_autosave_set_aside_twice_is_kept_once_and_a_broken_one_is_left_alone
     s = _session(simple_scene, folder)
     assert s.autosave_found == edited and s.restore_autosave() and s.autosave_found is None
     assert broken.read_text() == "{ not json", "a file that does not validate is never deleted"
+
+
+def test_the_file_list_offers_the_open_file(tmp_path):
+    choices = {"bundled/a.json": tmp_path / "a.json", "mine/b.json": tmp_path / "b.json"}
+    assert files.open_entry(choices, tmp_path / "b.json") == "mine/b.json"
+    assert files.open_entry(choices, tmp_path / "x" / "c.json") == "(c.json)"
+    assert files.open_entry(choices, None) == files.NO_FILE
+    where: list = [tmp_path / "a.json"]
+    lister = files.OpenFiles(lambda: choices, lambda: where[0], lambda: "(plan p.json)")
+    first = lister()
+    assert first.current == "bundled/a.json" and first.moved and tuple(first) == tuple(choices)
+    assert not lister().moved, "the same open file: the list is not set again"
+    where[0] = None
+    none = lister()
+    assert none.moved and none.current == "(plan p.json)" and none.names[0] == "(plan p.json)"

@@ -319,6 +319,7 @@ def test_drawer_fills_every_layer_and_updates_in_place(drawer, simple_scene, ok_
         "start_end",
         "path",
         "corridor",
+        "corridor_faces",
         "manipulation",
         "approach",
         "approach_tubes",
@@ -508,6 +509,7 @@ def test_layer_toggles_cover_the_issue(drawer):
         "start_end",
         "path",
         "corridor",
+        "corridor_faces",
         "manipulation",
         "approach",
         "approach_tubes",
@@ -518,8 +520,11 @@ def test_layer_toggles_cover_the_issue(drawer):
         "no_avoidance",
         "robot",
         "violations",
+        "ghost",
     } == keys
     assert layers.DEFAULT_TOGGLES["no_avoidance"] is False
+    assert layers.DEFAULT_TOGGLES["corridor_faces"] is False, "slow in software WebGL"
+    assert layers.DEFAULT_TOGGLES["ghost"] is True, "the previous plan shows after an edit"
     assert layers.DEFAULT_TOGGLES["approach"] and layers.DEFAULT_TOGGLES["collision_model"]
     labels = {s.key: s.label for s in layers.LAYERS}
     assert labels["approach"] == "Approach: hover points and directions"
@@ -528,3 +533,70 @@ def test_layer_toggles_cover_the_issue(drawer):
     assert drawer.roots["corridor"].visible is False
     drawer.set_visible("corridor", True)
     assert math.isfinite(1.0)
+
+
+# ----------------------------------------------------------------------------- the ghost
+def test_the_ghost_draws_the_previous_plan_faint_and_nothing_without_one(drawer, ok_plan):
+    drawer.draw_ghost(ok_plan)
+    assert drawer.node_names("ghost") == ["base", "ee"]
+    base = drawer.handle("ghost", "base")
+    assert np.all(base.colors == palette.GHOST_BASE) and base.thickness < 0.04, "thinner"
+    s = ok_plan.samples
+    assert np.allclose(base.points[0, 0], s.base_position[0])
+    assert np.allclose(base.points[-1, 1], s.base_position[-1])
+    ee = drawer.handle("ghost", "ee")
+    assert np.all(ee.colors == palette.GHOST_EE)
+    inside = plan_layers.manipulation_mask(ok_plan)
+    assert len(ee.points) <= int(inside.sum()), "the end-effector only where the arm moves"
+    assert drawer.roots["ghost"].visible is layers.DEFAULT_TOGGLES["ghost"]
+    drawer.draw_ghost(None)
+    assert drawer.node_names("ghost") == []
+
+
+def _result(plan, keep=True):
+    from types import SimpleNamespace
+
+    job = SimpleNamespace(payload=SimpleNamespace(keep=keep))
+    return SimpleNamespace(error=None, value=SimpleNamespace(plan=plan, no_avoidance=None), job=job)
+
+
+def test_the_previous_plan_is_the_one_before_the_last_edit(ok_plan, failed_plan):
+    from dataclasses import replace
+
+    from studio.planning import Plans
+
+    a, b, c = ok_plan, replace(ok_plan), replace(ok_plan)
+    plans = Plans()
+    plans.take(_result(a))
+    assert plans.previous is None, "no previous plan before the first edit"
+    plans.take(_result(b, keep=False))  # a drag's intermediate states
+    plans.take(_result(replace(ok_plan), keep=False))
+    assert plans.previous is a, "during a drag the ghost is the plan from before it"
+    plans.take(_result(b))  # the drag's final state
+    assert plans.previous is a
+    plans.take(_result(b))  # the same plan again (the plan cache)
+    assert plans.previous is a
+    plans.take(_result(failed_plan))  # a failed plan changes neither
+    assert plans.previous is a and plans.shown() is b
+    plans.take(_result(c))
+    assert plans.previous is b
+    plans.take(_result(a))  # undo: the cached plan comes back
+    assert plans.previous is c
+
+
+def test_the_corridor_is_its_cells_edges_and_its_faces_a_layer_of_their_own(drawer, ok_plan):
+    """The moving-stage cells: thin screen-space edges (no face diagonals) in ``corridor``, the
+    translucent mesh in ``corridor_faces``, both from the same polyhedra."""
+    drawer.draw_plan(ok_plan)
+    edges = drawer.handle("corridor", "edges")
+    assert edges is not None and drawer.node_names("corridor") == ["edges"]
+    assert edges.thickness_units == "screen"
+    pts = np.asarray(edges.points)
+    assert pts.ndim == 3 and pts.shape[1:] == (2, 3) and len(pts) >= 12
+    faces = drawer.handle("corridor_faces", "mesh")
+    V = np.asarray(faces.vertices)
+    # every edge joins two vertices of the faces' mesh, and there are fewer edges than triangle
+    # sides (the diagonals of flat faces are left out)
+    for p in pts.reshape(-1, 3)[:60]:
+        assert np.min(np.linalg.norm(V - p, axis=1)) < 1e-5
+    assert len(pts) < 3 * len(np.asarray(faces.faces))

@@ -28,7 +28,8 @@ def test_the_legend_table_names_every_layer_once_in_its_own_colours():
             assert c.dtype == np.uint8 and c.shape == (3,)
     by_layer = {w.layer: w for w in palette.LEGEND}
     assert np.array_equal(by_layer["corridor"].colors[0], palette.CORRIDOR)
-    assert by_layer["corridor"].words == "teal" and "corridor" in by_layer["corridor"].meaning
+    assert by_layer["corridor"].words == "teal lines" and "corridor" in by_layer["corridor"].meaning
+    assert by_layer["corridor_faces"].look == "translucent"
     assert np.array_equal(by_layer["path"].colors[0], palette.PATH)
     ramps = {layer: (lo, hi) for layer, lo, hi in palette.SPEED_RAMPS}
     assert np.array_equal(ramps["base"][0], palette.BASE_SLOW)
@@ -40,12 +41,12 @@ def test_the_legend_lists_only_the_visible_layers():
     speeds = legend.Speeds(1.234, 0.5)
     lines = legend.legend_lines(ALL_ON, speeds)
     assert "dark grey line: A* path (dots: its waypoints)" in lines
-    assert "teal: safe flight corridor" in lines
+    assert "teal lines: safe flight corridor (cell edges)" in lines
     assert "labels: names of obstacles and tasks" in lines
-    off = dict(ALL_ON, path=False, corridor=False)
+    off = dict(ALL_ON, path=False, corridor=False, corridor_faces=False)
     lines_off = legend.legend_lines(off, speeds)
     assert not any("A* path" in x or "corridor" in x for x in lines_off)
-    assert len(lines_off) == len(lines) - 2
+    assert len(lines_off) == len(lines) - 3
     assert legend.legend_lines({}, speeds) == ["(no layer shown)"]
     md = legend.legend_markdown(off, speeds)
     assert f'id="{legend.LEGEND_ID}"' in md

@@ -7,19 +7,16 @@ Save with its confirmation toast, and typed sizes, yaws and parameters checked l
 from __future__ import annotations
 
 import json
-import time
 
 import numpy as np
 import pytest
+from page_waits import DEADLINE_S, panel_input, until
 
 from planner_core.scene import load_scene
 from studio import files, parameters
 from studio.browser import barrier, open_studio, show_toasts
 
 VIEW = (1000, 900)
-DEADLINE_S = 90.0
-"""How long a wait may last before it fails: a deadline, not a pause (each wait returns as soon as
-its condition holds). Generous: under load a software-WebGL page takes seconds per frame."""
 
 
 @pytest.fixture(scope="module")
@@ -30,21 +27,7 @@ def page_client(browser, studio):
     page.close()
 
 
-def _input(page, label: str, nth: int = 0):
-    return page.locator(
-        f"xpath=//label[normalize-space()='{label}']/ancestor::div[contains(@class,"
-        f"'mantine-Flex-root')][1]//input"
-    ).nth(nth)
-
-
-def _until(cond, timeout: float = DEADLINE_S, what: str = "condition"):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        v = cond()
-        if v:
-            return v
-        time.sleep(0.05)
-    raise AssertionError(f"timed out waiting for {what}")
+_input, _until = panel_input, until
 
 
 def _open_folder(page, name: str) -> None:
@@ -234,7 +217,10 @@ def test_typed_values_are_checked_like_a_scene_file_and_refusals_shown(studio, p
     page, client = page_client
     _settle(studio, client)
     scene0 = studio.scene
+    studio.session.selection.select(studio.scene, "block")  # the Edit fields edit the selection
+    _settle(studio, client)
     yaw = _input(page, "Yaw [deg]")
+    _until(yaw.is_enabled, what="the yaw field enabled for the selected block")
     yaw.fill("-105.5")
     _until(
         lambda: studio.scene.obstacle("block").yaw_deg == -105.5,

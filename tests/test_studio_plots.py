@@ -4,6 +4,7 @@ verifier's failed checks as 3D markers, and the JSON, CSV and HTML exports of th
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import io
@@ -139,3 +140,87 @@ def test_the_studio_command_takes_a_scenes_folder():
     assert args.scenes_dir == "/tmp/x"
     args = core_cli.build_parser(extra=_register).parse_args(["demos"])
     assert args.out == "static"
+
+
+# ----------------------------------------------------------------------------- pop-out
+class _Gui:
+    """Enough of viser's GUI API for ``PlotPanel``: containers as contexts, charts, panels."""
+
+    def __init__(self):
+        self.inside: list[object] = []
+        self.panels: list[_Window] = []
+
+    def add_uplot(self, aspect, visible, **args):
+        return _Chart(self.inside[-1], aspect, visible)
+
+    def add_panel(self):
+        self.panels.append(_Window(self))
+        return self.panels[-1]
+
+
+class _Container:
+    def __init__(self, gui):
+        self.gui = gui
+
+    def __enter__(self):
+        self.gui.inside.append(self)
+
+    def __exit__(self, *exc):
+        self.gui.inside.pop()
+
+
+class _Window:
+    def __init__(self, gui):
+        self.gui, self.tabs, self.placed, self.removed = gui, [], None, False
+
+    def add_tab(self, label):
+        self.tabs.append((label, _Container(self.gui)))
+        return self.tabs[-1][1]
+
+    def float(self, **where):
+        self.placed = where
+
+    def remove(self):
+        self.removed = True
+
+
+class _Chart:
+    def __init__(self, home, aspect, visible):
+        self.home, self.aspect, self.visible, self.removed = home, aspect, visible, False
+
+    def remove(self):
+        self.removed = True
+
+
+class _Server:
+    def __init__(self):
+        self.gui = _Gui()
+
+    def atomic(self):
+        return contextlib.nullcontext()
+
+
+def test_the_plots_pop_out_into_a_wide_window_and_come_back(plan):
+    from studio.gui_sync import ASPECTS, POPOUT_SIZE, PlotPanel
+
+    server = _Server()
+    folder = _Container(server.gui)
+    panel = PlotPanel(server, folder)
+    panel.set_plan(plan)
+    panel.draw(1.0, force=True, playing=False, show=True)
+    first = dict(panel.handles)
+    assert len(first) == 6 and all(h.home is folder for h in first.values())
+    assert {h.aspect for h in first.values()} == {ASPECTS[0]}
+    panel.pop_out(True)
+    panel.draw(1.0, force=True, playing=False, show=True)
+    (window,) = server.gui.panels
+    ((label, tab),) = window.tabs
+    assert label == "Plots" and all(h.removed for h in first.values())
+    assert all(h.home is tab and h.aspect == ASPECTS[1] for h in panel.handles.values())
+    assert window.placed["width"] == POPOUT_SIZE[0] and ASPECTS[1] > ASPECTS[0], "wider"
+    panel.draw(2.0, force=False, playing=False, show=True)
+    assert len(server.gui.panels) == 1, "the window is made once"
+    panel.pop_out(False)
+    panel.draw(2.0, force=True, playing=False, show=True)
+    assert window.removed and panel.window is None
+    assert all(h.home is folder for h in panel.handles.values())

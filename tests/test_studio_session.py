@@ -67,3 +67,42 @@ def test_a_refused_drag_end_puts_the_gizmos_back_and_replans_the_kept_scene(sess
         and planned[-1] == (kept, "end")
     )
     assert s.undo() and s.scene.obstacle("block").center == (0.0, 0.0, 1.4)
+
+
+def test_the_selection_follows_the_edits_undo_and_redo(session, simple_scene):
+    from studio import edits_tasks
+
+    s, marks, _ = session
+    assert s.selection.name == "block", "a studio starts with its first obstacle selected"
+    assert s.apply_edit("start", (-2.0, 0.5, 1.5)) and s.selection.name == "start", (
+        "what is dragged is selected"
+    )
+    assert Change.GIZMOS in marks[-2] and Change.FIELDS in marks[-2]
+    assert s.edit(lambda sc: editing.add_obstacle(sc)[0]) and s.selection.name == "box-1", (
+        "an added obstacle is selected"
+    )
+    assert s.edit(lambda sc: edits_tasks.rename(sc, "box-1", "crate"))
+    assert s.selection.name == "crate", "a renamed obstacle stays selected"
+    assert s.undo() and s.selection.name == "box-1", "undoing the rename goes back to its name"
+    assert s.undo() and s.selection.name is None, "an undo that removes the selection deselects"
+    assert s.redo() and s.selection.name == "box-1"
+    assert s.edit(lambda sc: editing.remove_obstacle(sc, "box-1")) and s.selection.name is None
+    assert s.selection.select(s.scene, "task-0") and s.selection.name == "task-0"
+    assert s.edit(lambda sc: edits_tasks.remove_task(sc, "task-0")) and s.selection.name is None
+
+
+def test_a_drag_snaps_to_the_grid_and_puts_the_gizmo_on_the_snapped_point(session):
+    import numpy as np
+
+    s, marks, _ = session
+    s.snap_step = 0.25
+    assert s.drag("block", "start", np.array([0.0, 0.0, 1.4]), None, None)
+    assert s.drag("block", "update", np.array([0.13, -0.4, 1.4]), None, None)
+    assert s.scene.obstacle("block").center == (0.25, -0.5, 1.5)
+    marks.clear()
+    assert s.drag("block", "end", np.array([0.3, -0.38, 1.37]), None, None)
+    assert s.scene.obstacle("block").center == (0.25, -0.5, 1.25)
+    assert Change.GIZMOS in marks[-1], "the gizmo is put on the snapped position at the release"
+    s.snap_step = 0.0
+    assert s.drag("start", "end", np.array([-2.013, 0.0, 1.5]), None, None)
+    assert s.scene.start == (-2.013, 0.0, 1.5), "no grid: the position as dragged"
