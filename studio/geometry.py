@@ -26,6 +26,30 @@ def box_edges(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.array([[corners[i], corners[j]] for i, j in edges])
 
 
+def floor_grid(
+    lo: np.ndarray, hi: np.ndarray, cell: float = 0.5, section: float = 1.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """The floor's grid lines (k, 2, 3) at height ``lo[2]``: every ``cell`` [m] from the room's
+    corner, and apart those on a multiple of ``section`` [m] (drawn stronger), each line across the
+    whole room."""
+    cells: list[tuple[np.ndarray, np.ndarray]] = []
+    sections: list[tuple[np.ndarray, np.ndarray]] = []
+    for axis in (0, 1):
+        other = 1 - axis
+        n = int(math.floor((hi[axis] - lo[axis]) / cell + 1e-9))
+        for k in range(n + 1):
+            v = lo[axis] + k * cell
+            a, b = np.array(lo, float), np.array(lo, float)
+            a[axis] = b[axis] = v
+            b[other] = hi[other]
+            on_section = abs((k * cell / section) - round(k * cell / section)) < 1e-9
+            (sections if on_section else cells).append((a, b))
+    return (
+        np.array(cells, float).reshape(-1, 2, 3),
+        np.array(sections, float).reshape(-1, 2, 3),
+    )
+
+
 def obstacle_box_edges(o) -> np.ndarray:
     """Edges (12, 2, 3) of a yawed box obstacle, in the world frame."""
     h = 0.5 * np.asarray(o.size, float)

@@ -20,12 +20,14 @@ from planner_core.scene import MeshObstacle, Scene
 
 from . import palette as P
 from .editing import position_of, resolve, yaw_to_wxyz
-from .geometry import box_edges, mesh_feature_edges, obstacle_box_edges
+from .geometry import box_edges, floor_grid, mesh_feature_edges, obstacle_box_edges
 from .palette import rgb_tuple as _t
 from .palette import solid_colors
 from .retained import Batch
 from .scene_labels import draw_labels, draw_triad
 from .selection import TASK_PICK_RADIUS
+
+GRID = (P.GRID_CELL, P.GRID_SECTION)  # the floor grid: every 0.5 m, every 1 m
 
 if TYPE_CHECKING:
     import viser
@@ -121,23 +123,17 @@ class SceneLayers:
         with self.layer("room") as L:
             e = box_edges(lo, hi)
             L.lines("edges", e, solid_colors(len(e), P.ROOM_EDGES), thickness=0.012)
-            key = (tuple(lo), tuple(hi))
-            L.raw(
-                f"grid_{abs(hash(key))}",
-                "grid",
-                lambda path: self.api.add_grid(
-                    path,
-                    width=float(hi[0] - lo[0]),
-                    height=float(hi[1] - lo[1]),
-                    plane="xy",
-                    cell_size=0.5,
-                    section_size=1.0,
-                    cell_color=_t(P.GRID_CELL),
-                    section_color=_t(P.GRID_SECTION),
-                    shadow_opacity=0.0,
-                    position=((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2] + 1e-3),
-                ),
-            )
+            # lines, not viser's grid: its shader covers the floor's pixels in every frame, about
+            # 100 ms of a software-WebGL frame at 1280 x 800
+            for name, segs, color in zip(("grid", "grid_sections"), floor_grid(lo, hi), GRID):
+                if len(segs):
+                    L.lines(
+                        name,
+                        segs + [0.0, 0.0, 1e-3],
+                        solid_colors(len(segs), color),
+                        thickness=1.0,
+                        thickness_units="screen",
+                    )
             draw_triad(L, lo)
 
     def _draw_obstacles(self, scene: Scene, highlight: str | None) -> None:

@@ -50,6 +50,9 @@ class Soak(Edits):
 
     def __init__(self, studio, browser, clients: int, rng: random.Random, size=PAGE_SIZE):
         self.st, self.browser, self.rng, self.size = studio, browser, rng, size
+        # the kinds of edit from a generator of their own: ``rng`` also draws inside the edits, as
+        # many times as the pages' state asks, so a seed gives the same kinds in every run
+        self.kinds = random.Random(rng.random())
         self.pages: list[tuple[Any, Any]] = [self._new_page() for _ in range(clients)]
         self.fig = SoakFigures(clients, 0)
         self._doing = ""
@@ -74,7 +77,7 @@ class Soak(Edits):
     # ------------------------------------------------------------------ one edit
     def edit(self) -> None:
         """One random edit in one random page (a move that grabbed nothing is not counted)."""
-        kind = self.rng.choices(list(KINDS), weights=list(KINDS.values()))[0]
+        kind = self.kinds.choices(list(KINDS), weights=list(KINDS.values()))[0]
         n = len(self.st.scene.obstacles)
         if (kind in ("resize", "yaw", "duplicate", "remove") and n == 0) or (
             kind == "remove" and n < 2

@@ -600,3 +600,31 @@ def test_the_corridor_is_its_cells_edges_and_its_faces_a_layer_of_their_own(draw
     for p in pts.reshape(-1, 3)[:60]:
         assert np.min(np.linalg.norm(V - p, axis=1)) < 1e-5
     assert len(pts) < 3 * len(np.asarray(faces.faces))
+
+
+def test_the_floor_grid_is_lines_across_the_room_every_cell_and_stronger_every_section():
+    lo, hi = np.array([-3.0, -2.0, 0.5]), np.array([3.0, 2.0, 3.0])
+    cells, sections = geometry.floor_grid(lo, hi, cell=0.5, section=1.0)
+    # x = -3 .. 3 every 0.5 m: 13 lines, 7 on whole metres; y = -2 .. 2: 9 lines, 5 on whole metres
+    assert len(sections) == 7 + 5 and len(cells) == 6 + 4
+    both = np.concatenate([cells, sections])
+    assert np.allclose(both[..., 2], lo[2]), "on the floor"
+    for a, b in both:
+        axis = 0 if np.isclose(a[0], b[0]) else 1  # the coordinate the line keeps
+        assert np.isclose(abs(b[1 - axis] - a[1 - axis]), hi[1 - axis] - lo[1 - axis])
+    assert {round(float(a[0]), 6) for a, b in sections if np.isclose(a[0], b[0])} == {
+        -3.0,
+        -2.0,
+        -1.0,
+        0.0,
+        1.0,
+        2.0,
+        3.0,
+    }
+
+
+def test_the_room_draws_its_grid_as_lines(drawer, ok_plan):
+    drawer.draw_scene(ok_plan.scene)
+    names = drawer.node_names("room")
+    assert "grid" in names and "grid_sections" in names
+    assert drawer.handle("room", "grid").thickness_units == "screen"
