@@ -197,6 +197,17 @@ class CorridorSpan:
         }
 
 
+MANIPULATION_ARRAYS: tuple[str, ...] = (
+    "position",
+    "base_position",
+    "hover_point",
+    "depart_point",
+    "approach_direction",
+    "depart_direction",
+)
+"""The fields of a ``Manipulation`` that are 3-vectors [m or unit] (frozen numpy arrays)."""
+
+
 @dataclass(frozen=True)
 class Manipulation:
     """One pick or place: the timing of reach ``[t_B, t_G]``, grip ``[t_G, t_G + t_grip]`` and
@@ -244,17 +255,7 @@ class Manipulation:
     def __post_init__(self) -> None:
         _freeze_fields(
             self,
-            (
-                "position",
-                "base_position",
-                "hover_point",
-                "depart_point",
-                "approach_direction",
-                "depart_direction",
-                "base_choice",
-                "collision_stretches",
-                "ee_stats",
-            ),
+            MANIPULATION_ARRAYS + ("base_choice", "collision_stretches", "ee_stats"),
         )
 
     def to_dict(self) -> dict[str, Any]:

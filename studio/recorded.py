@@ -24,6 +24,7 @@ from planner_core.errors import Failure, SceneError
 from planner_core.jsonfile import decode_json, read_text
 from planner_core.limits import MAX_PLAN_BYTES
 from planner_core.plan import (
+    MANIPULATION_ARRAYS,
     PLAN_FORMAT,
     CorridorSpan,
     Manipulation,
@@ -188,16 +189,6 @@ def _span(c: dict[str, Any]) -> CorridorSpan:
         int(c["leg"]),
         c.get("task"),
     )
-
-
-MANIPULATION_ARRAYS = (
-    "position",
-    "base_position",
-    "hover_point",
-    "depart_point",
-    "approach_direction",
-    "depart_direction",
-)
 
 
 def _manipulation(m: dict[str, Any]) -> Manipulation:
