@@ -297,7 +297,12 @@ def uplot_args(chart: Chart, t_cursor: float | None) -> dict:
         "data": data,
         "series": tuple(series),
         "title": chart.title + ("  (VIOLATED)" if chart.violated else ""),
-        "scales": {"x": {"time": False}, "y": {"auto": False, "range": (lo, hi)}},
+        # both ranges explicit: a chart the page keeps across plans must not keep the x range
+        # of an earlier plan (seen after an Open and its undo: the old duration, the cursor off)
+        "scales": {
+            "x": {"time": False, "auto": False, "range": (float(t[0]), float(t[-1]))},
+            "y": {"auto": False, "range": (lo, hi)},
+        },
     }
 
 

@@ -99,6 +99,15 @@ def test_the_cursor_is_a_vertical_series_at_the_time(plan):
     assert len(a["series"]) == len(a["data"]) and a["scales"]["x"]["time"] is False
 
 
+def test_the_x_range_is_the_plans_own(plan):
+    """Stated, not left to the page: a chart the page keeps across plans kept an earlier plan's
+    x range (after an Open and its undo the cursor sat at the old duration's fraction)."""
+    for c in plots.plot_specs(plan):
+        x = plots.uplot_args(c, 1.0)["scales"]["x"]
+        assert x["auto"] is False
+        assert x["range"] == (float(plan.samples.t[0]), float(plan.samples.t[-1]))
+
+
 def test_server_exports_json_csv_and_html(studio):
     assert studio.wait_drawn(timeout=60)
     name, data = studio.export("json")
