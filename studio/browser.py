@@ -98,6 +98,33 @@ def barrier(client, timeout: float = 30.0) -> None:
     client.get_render(8, 8, timeout=timeout)
 
 
+PANEL_SYNC_ID = "aerial-pnp-panel-sync"
+PANEL_SYNC_JS = """([id, n]) => {
+  const e = document.getElementById(id);
+  return e !== null && e.dataset.n === String(n);
+}"""
+_panel_markers: dict[int, tuple[Any, int]] = {}  # client id -> (its marker, the last number sent)
+
+
+def panel_barrier(page, client, timeout: float = 30.0) -> None:
+    """Return once ``page`` (the page of ``client``) has applied every message sent to it before
+    this call: a numbered marker, an empty element of that client's own sidebar, is sent behind
+    them and waited for in the page's DOM. viser applies a connection's messages in order and
+    commits a batch's panel updates together, so the panel shows everything before the marker.
+    About one frame, where ``barrier`` (a render of the scene) costs three: for the panel's
+    state; what must be drawn in the canvas needs ``barrier``."""
+    marker, n = _panel_markers.get(client.client_id, (None, 0))
+    n += 1
+    html = f'<span id="{PANEL_SYNC_ID}" data-n="{n}"></span>'
+    if marker is None:
+        marker = client.gui.add_html(html)
+    else:
+        marker.content = html
+    _panel_markers[client.client_id] = (marker, n)
+    client.flush()
+    page.wait_for_function(PANEL_SYNC_JS, arg=[PANEL_SYNC_ID, n], timeout=timeout * 1000)
+
+
 PANEL_VALUE_JS = """([label, value]) => {
   const xp = `//label[normalize-space()='${label}']` +
     `/ancestor::div[contains(@class,'mantine-Flex-root')][1]//input`;

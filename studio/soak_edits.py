@@ -106,7 +106,7 @@ class Edits:
         """Type a value ``draw()`` into the field ``label`` (its ``nth`` input). Drawn again while
         it equals what the page shows or what the studio's ``handle`` holds: viser sends no event
         for an unchanged field and calls nothing for a value it has already."""
-        from .browser import barrier
+        from .browser import panel_barrier
 
         # The studio may write the field (a pick, an undo, an edit in another page) while the value
         # is typed: that update would overwrite it on the page and nothing would be sent. A person
@@ -114,7 +114,7 @@ class Edits:
         if not self.st.wait_synced(EVENT_DEADLINE_S):
             self._doing = f"typing into {label!r}; the studio never drew the edits before it"
             return False
-        barrier(client, timeout=EVENT_DEADLINE_S)  # a software-WebGL frame: slow when busy
+        panel_barrier(page, client, timeout=EVENT_DEADLINE_S)
         box = _input(page, label, nth)
         shown = box.input_value()
         held = handle.value[nth] if isinstance(handle.value, tuple) else handle.value
@@ -135,7 +135,7 @@ class Edits:
     def _choose(self, page, client, label: str, option: str, handle, counted: bool) -> bool:
         """Pick ``option`` in the dropdown ``label`` of the page; wait until the studio's ``handle``
         holds it and, when the dropdown has a callback (``counted``), until that ran."""
-        from .browser import barrier
+        from .browser import panel_barrier
 
         self._doing = f"choosing {option!r} in {label!r}"
         # An obstacle just added (in another page) is in the scene before the render thread puts
@@ -149,7 +149,7 @@ class Edits:
         if not self.st.wait_synced(EVENT_DEADLINE_S):
             self._doing += "; the studio never drew the edits before it"
             return False
-        barrier(client, timeout=EVENT_DEADLINE_S)  # a software-WebGL frame: slow when busy
+        panel_barrier(page, client, timeout=EVENT_DEADLINE_S)
         # Only now: the edits before may have picked it (a removed obstacle's pick falls to the
         # first), and picking what the page already shows deselects it, with no event.
         if handle.value == option:
