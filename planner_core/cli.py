@@ -593,6 +593,8 @@ def cmd_suite(args: argparse.Namespace) -> int:
         room=args.room,
         max_tasks=args.max_tasks,
         progress=show_progress(args),
+        peers=args.peer,
+        peer_budget_s=args.peer_time,
     )
     with terminate_cleanly():  # SIGTERM: the journal keeps every finished record, exit 143
         outcome = run_suite(opts)
@@ -662,6 +664,7 @@ def _suite_parser(sub: Subcommands) -> None:
     )
     _suite_inputs(su)
     _suite_variants(su)
+    _suite_peers(su)
     _suite_cluster(su)
     _suite_generator(su)
     su.set_defaults(func=cmd_suite)
@@ -710,6 +713,29 @@ def _suite_variants(su: argparse.ArgumentParser) -> None:
         metavar="NAME=V1,V2",
         help="plan every scene at each value of planner parameter NAME (repeatable: the cartesian "
         "product), a params override checked against planner_core/params.py before any work",
+    )
+
+
+def _suite_peers(su: argparse.ArgumentParser) -> None:
+    """The peers planned on the same scenes: ``--peer``, and their time budget ``--peer-time``."""
+    from .peer_ompl import DEFAULT_BUDGET_S, INSTALL
+    from .suite import parse_peers
+
+    su.add_argument(
+        "--peer",
+        type=_from_suite(parse_peers),
+        default=(),
+        metavar="LIST",
+        help="also plan every scene with a configuration-space peer (comma-separated): ompl "
+        "(= ompl:rrtconnect, RRT-Connect) or ompl:bitstar (BIT*); records under planner "
+        f"'ompl', side by side with ours in the report. Needs OMPL: {INSTALL}",
+    )
+    su.add_argument(
+        "--peer-time",
+        type=_typed(float, 0.1, 3600.0),
+        default=DEFAULT_BUDGET_S,
+        metavar="S",
+        help=f"planning time a peer may spend on one scene [s] (default {DEFAULT_BUDGET_S:g})",
     )
 
 

@@ -74,14 +74,17 @@ RECORD_FORMAT = "aerial-pnp/suite-record@1"
 @dataclass(frozen=True)
 class Configuration:
     """One way of planning every scene: ``ablation`` (None: the full planner) and parameter
-    overrides ``params`` (a sweep point)."""
+    overrides ``params`` (a sweep point); ``planner`` "ours" or a peer (``ompl:rrtconnect``,
+    ``ompl:bitstar``: ``peer_ompl``), which plans with the full problem, never an ablation."""
 
     ablation: str | None = None
     params: tuple[tuple[str, Any], ...] = ()
+    planner: str = "ours"
 
     @property
     def name(self) -> str:
-        head = "full" if self.ablation is None else f"no-{self.ablation}"
+        head = self.planner if self.planner != "ours" else "full"
+        head = head if self.ablation is None else f"no-{self.ablation}"
         return head + "".join(f" {k}={v}" for k, v in self.params)
 
 
@@ -101,6 +104,8 @@ class SuiteOptions:
     room: float | None = None
     max_tasks: int = 4
     progress: bool = True
+    peers: tuple[str, ...] = ()
+    peer_budget_s: float = 10.0
 
 
 @dataclass
@@ -182,11 +187,34 @@ def _validation_words(e: Exception) -> str:
     return str(getattr(e, "problem", e))
 
 
+def parse_peers(text: str) -> tuple[str, ...]:
+    """``ompl``, ``ompl:rrtconnect,ompl:bitstar`` -> the peers' names (``ompl`` alone is
+    ``ompl:rrtconnect``), checked (``SuiteError`` naming the bad one)."""
+    from .peer_ompl import PEERS
+
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    choices = ", ".join(["ompl"] + [f"ompl:{p}" for p in PEERS])
+    if not names:
+        raise SuiteError("--peer", f"give one or more of {choices}")
+    out = []
+    for name in names:
+        full = f"ompl:{PEERS[0]}" if name == "ompl" else name
+        if not full.startswith("ompl:") or full[5:] not in PEERS:
+            raise SuiteError("--peer", f"{name!r} is not a peer; choose from {choices}")
+        if full in out:
+            raise SuiteError("--peer", f"{text!r} names {full} twice")
+        out.append(full)
+    return tuple(out)
+
+
 def configurations(
-    ablate: Iterable[str], sweeps: Iterable[tuple[str, tuple[Any, ...]]]
+    ablate: Iterable[str],
+    sweeps: Iterable[tuple[str, tuple[Any, ...]]],
+    peers: Iterable[str] = (),
 ) -> list[Configuration]:
-    """The full planner and each ablation, at every point of the sweeps' cartesian product; each
-    point validated as a whole (``Params``: ``base_a_max`` below ``gravity`` and the like)."""
+    """The full planner, each ablation and each peer, at every point of the sweeps' cartesian
+    product; each point validated as a whole (``Params``: ``base_a_max`` below ``gravity`` and
+    the like)."""
     sweeps = list(sweeps)
     names = [n for n, _ in sweeps]
     if len(set(names)) != len(names):
@@ -203,7 +231,13 @@ def configurations(
             raise SuiteError(
                 "--sweep", " ".join(f"{k}={v}" for k, v in point) + f": {_validation_words(e)}"
             ) from None
-    return [Configuration(ab, point) for point in points for ab in (None, *ablate)]
+    peers = tuple(peers)
+    return [
+        c
+        for point in points
+        for c in [Configuration(ab, point) for ab in (None, *ablate)]
+        + [Configuration(None, point, peer) for peer in peers]
+    ]
 
 
 # --------------------------------------------------------------------------- the work
@@ -260,9 +294,13 @@ def _scenes(opts: SuiteOptions) -> list[dict[str, Any]]:
     return out
 
 
-def work_items(scenes: list[dict[str, Any]], configs: list[Configuration]) -> list[dict[str, Any]]:
+def work_items(
+    scenes: list[dict[str, Any]], configs: list[Configuration], peer_budget_s: float = 10.0
+) -> list[dict[str, Any]]:
     """One item per scene and configuration, in that order; each scene validated with each
-    configuration's overrides before any work (a sweep value a scene cannot take is bad input)."""
+    configuration's overrides before any work (a sweep value a scene cannot take is bad input).
+    A peer's key holds its name, OMPL's version and its time budget [s] too (ours stay as they
+    were: a journal of ours is resumed as it is)."""
     items: list[dict[str, Any]] = []
     for s in scenes:
         base = scene_to_dict(s["scene"])
@@ -275,9 +313,10 @@ def work_items(scenes: list[dict[str, Any]], configs: list[Configuration]) -> li
                 raise SuiteError(
                     f"--sweep {where}", f"{s['id']}: {e.location}: {e.problem}"
                 ) from None
-            key = checksum(
-                {"id": s["id"], "scene": d, "ablation": c.ablation, "planner": __version__}
-            )[:24]
+            what = {"id": s["id"], "scene": d, "ablation": c.ablation, "planner": __version__}
+            if c.planner != "ours":
+                what |= {"peer": c.planner, "ompl": _ompl_version(), "budget_s": peer_budget_s}
+            key = checksum(what)[:24]
             items.append(
                 {
                     "key": key,
@@ -289,6 +328,8 @@ def work_items(scenes: list[dict[str, Any]], configs: list[Configuration]) -> li
                     "ablation": c.ablation,
                     "params": dict(c.params),
                     "scene": d,
+                    "planner": c.planner,
+                    "peer_budget_s": peer_budget_s,
                 }
             )
     if len(items) > MAX_RECORDS:
@@ -298,6 +339,15 @@ def work_items(scenes: list[dict[str, Any]], configs: list[Configuration]) -> li
             f"beyond the limit of {MAX_RECORDS:,}",
         )
     return items
+
+
+def _ompl_version() -> str | None:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("ompl")
+    except PackageNotFoundError:
+        return None
 
 
 _WARM = False
@@ -324,6 +374,10 @@ def plan_record(item: dict[str, Any]) -> dict[str, Any]:
 
     _warm()
     scene = parse_scene(item["scene"], item["scene_id"])
+    if item.get("planner", "ours") != "ours":
+        from .peer_ompl import peer_record
+
+        return peer_record(item, scene)
     p = plan(scene, **ABLATIONS.get(item["ablation"] or "", {}))
     return record_of(item, p)
 
@@ -657,9 +711,9 @@ def run_suite(opts: SuiteOptions) -> SuiteOutcome:
     from .suite_summary import summarise
 
     _check_options(opts)
-    configs = configurations(opts.ablate, opts.sweeps)
+    configs = configurations(opts.ablate, opts.sweeps, opts.peers)
     scenes = _scenes(opts)
-    items = work_items(scenes, configs)
+    items = work_items(scenes, configs, opts.peer_budget_s)
     folder = check_out_folder(str(opts.out))
     ident = identity(opts)
     t0, load0 = time.perf_counter(), os.getloadavg()
@@ -703,6 +757,15 @@ def _check_options(opts: SuiteOptions) -> None:
             "--room",
             f"{opts.room:g} m is not within {ROOM_WIDTH_LIMITS[0]:g} to {ROOM_WIDTH_LIMITS[1]:g} m",
         )
+    if opts.peers:
+        from .peer_ompl import PeerUnavailable, ompl_modules
+
+        try:
+            ompl_modules()
+        except PeerUnavailable as e:
+            raise SuiteError("--peer", e.problem) from None
+    if not 0.1 <= opts.peer_budget_s <= 3600.0:
+        raise SuiteError("--peer-time", f"{opts.peer_budget_s:g} s is not within 0.1 to 3600 s")
     if opts.scheduler is not None:
         _reachable(opts.scheduler)  # before any work, like every other option
 
@@ -779,7 +842,8 @@ def _machine(load0: tuple[float, float, float]) -> dict[str, Any]:
 
 def _suite_options(opts: SuiteOptions, configs: list[Configuration]) -> dict[str, Any]:
     """The options that make the suite (its scenes and configurations), as the results state
-    them."""
+    them; with peers, which and their time budget [s] too."""
+    peers = {"peers": list(opts.peers), "peer_budget_s": opts.peer_budget_s} if opts.peers else {}
     return {
         "n": opts.n,
         "seed": opts.seed,
@@ -790,4 +854,5 @@ def _suite_options(opts: SuiteOptions, configs: list[Configuration]) -> dict[str
         "density": opts.density,
         "room_m": opts.room,
         "max_tasks": opts.max_tasks,
+        **peers,
     }

@@ -399,6 +399,51 @@ def _against_table(summary: dict[str, Any]) -> str:
     return "<h2>Ablations on the same scenes</h2><table>" + "".join(rows) + "</table>"
 
 
+def _peer_table(summary: dict[str, Any]) -> str:
+    """Each peer against our planner on the same scenes: outcomes, and on the scenes both
+    verified the medians (ours / the peer's) and how often the peer did better."""
+    a = summary.get("against_ours") or {}
+    if not a:
+        return ""
+    head = (
+        "peer",
+        "against",
+        "scenes",
+        "both verify",
+        "only ours",
+        "only the peer",
+        "neither",
+        "planning p50 [ms] ours / peer",
+        "flight p50 [s] ours / peer",
+        "clearance p50 [m] ours / peer",
+        "peer faster / shorter / clearer",
+    )
+    rows = ["<tr>" + "".join(f"<th>{_e(h)}</th>" for h in head) + "</tr>"]
+    for name, c in a.items():
+        pm, fl, cl = c["planning_ms_p50"], c["flight_s_p50"], c["min_clearance_m_p50"]
+        cells = [
+            name,
+            c["against"],
+            c["scenes"],
+            c["both_ok"],
+            c["only_ours_ok"],
+            c["only_peer_ok"],
+            c["both_failed"],
+            f"{_num(pm[0], '{:.0f}')} / {_num(pm[1], '{:.0f}')}",
+            f"{_num(fl[0], '{:.2f}')} / {_num(fl[1], '{:.2f}')}",
+            f"{_num(cl[0], '{:.3f}')} / {_num(cl[1], '{:.3f}')}",
+            f"{c['peer_planned_faster']} / {c['peer_flew_shorter']} / "
+            f"{c['peer_kept_more_clearance']} of {c['both_ok']}",
+        ]
+        rows.append("<tr>" + "".join(f"<td>{_e(x)}</td>" for x in cells) + "</tr>")
+    return (
+        "<h2>Peers against our planner on the same scenes</h2>"
+        "<p class='note'>The figures on the scenes both verified. A peer is checked by the same "
+        "verifier but for the checks of our planner's method (docs/suite.md, Peer).</p>"
+        "<table>" + "".join(rows) + "</table>"
+    )
+
+
 def _failures_table(records: list[dict[str, Any]], limit: int = 300) -> str:
     bad = [r for r in records if r["failure"]]
     if not bad:
@@ -465,6 +510,7 @@ def report_html(content: dict[str, Any]) -> str:
         "<h2>Summary</h2>",
         _summary_table(summary),
         _against_table(summary),
+        _peer_table(summary),
         "<h2>Against clutter density</h2>" if densities else "",
         "<div class='charts'>" + "".join(_density_charts(summary, by_conf)) + "</div>",
         "<h2>Failures by stage and cause</h2>",

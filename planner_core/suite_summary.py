@@ -1,8 +1,8 @@
 """The suite's figures from its records: per configuration the success rate, the failures by
 stage and cause, planning time, flight time and its ratio to the time-optimal bound, clearance,
-collision-loop iterations, the same against clutter density, and each ablation against the full
-planner on the same scenes. Seconds, metres; planning time in milliseconds. Percentiles are
-numpy's default (linear interpolation between order statistics)."""
+collision-loop iterations, the same against clutter density, each ablation against the full
+planner and each peer against ours on the same scenes. Seconds, metres; planning time in
+milliseconds. Percentiles are numpy's default (linear interpolation between order statistics)."""
 
 from __future__ import annotations
 
@@ -88,15 +88,16 @@ def _one(recs: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def summarise(records: list[dict[str, Any]], configs: Sequence[Configuration]) -> dict[str, Any]:
-    """``{"configurations": {name: figures}, "overall": figures of all records,
-    "against_full": {name: outcome counts on the scenes both planned}}``."""
+    """``{"configurations": {name: figures}, "against_full": {name: outcome counts on the scenes
+    both planned}, "against_ours": {peer: the same and the figures on the scenes both verified}}``
+    (``against_ours``: ``peer_against_ours``)."""
     by_conf: dict[str, list[dict[str, Any]]] = {c.name: [] for c in configs}
     for r in records:
         by_conf.setdefault(r["configuration"], []).append(r)
     out: dict[str, Any] = {"configurations": {name: _one(recs) for name, recs in by_conf.items()}}
     against: dict[str, dict[str, Any]] = {}
     for c in configs:
-        if c.ablation is None:
+        if c.ablation is None or c.planner != "ours":
             continue
         full_name = type(c)(None, c.params).name
         full = {r["scene"]: r["status"] == "ok" for r in by_conf.get(full_name, [])}
@@ -111,4 +112,48 @@ def summarise(records: list[dict[str, Any]], configs: Sequence[Configuration]) -
             "both_failed": sum(not full[s] and not mine[s] for s in both),
         }
     out["against_full"] = against
+    out["against_ours"] = {
+        c.name: peer_against_ours(by_conf.get(type(c)(None, c.params).name, []), by_conf[c.name])
+        | {"against": type(c)(None, c.params).name}
+        for c in configs
+        if c.planner != "ours"
+    }
     return out
+
+
+def peer_against_ours(ours: list[dict[str, Any]], peer: list[dict[str, Any]]) -> dict[str, Any]:
+    """A peer against our planner on the scenes both planned: how many both, only ours, only the
+    peer or neither verified; on the scenes both verified, the medians of planning time [ms],
+    flight time [s] and clearance [m] of each (``[ours, peer]``) and on how many scenes the peer
+    did better (planned faster, flew shorter, kept more clearance)."""
+    a = {r["scene"]: r for r in ours}
+    b = {r["scene"]: r for r in peer}
+    both = sorted(set(a) & set(b))
+    ok = [s for s in both if a[s]["status"] == "ok" and b[s]["status"] == "ok"]
+
+    def pair(get: Any) -> list[float | None]:
+        return [percentiles(get(x[s]) for s in ok)["p50"] for x in (a, b)]
+
+    def peer_better(get: Any, lower: bool) -> int:
+        vals = [(get(a[s]), get(b[s])) for s in ok]
+        return sum(x is not None and y is not None and (y < x if lower else y > x) for x, y in vals)
+
+    def clearance(r: dict[str, Any]) -> Any:
+        return r.get("min_clearance_m")
+
+    def flight(r: dict[str, Any]) -> Any:
+        return r.get("flight_s")
+
+    return {
+        "scenes": len(both),
+        "both_ok": len(ok),
+        "only_ours_ok": sum(a[s]["status"] == "ok" and b[s]["status"] != "ok" for s in both),
+        "only_peer_ok": sum(b[s]["status"] == "ok" and a[s]["status"] != "ok" for s in both),
+        "both_failed": sum(a[s]["status"] != "ok" and b[s]["status"] != "ok" for s in both),
+        "planning_ms_p50": pair(planning_ms),
+        "flight_s_p50": pair(flight),
+        "min_clearance_m_p50": pair(clearance),
+        "peer_planned_faster": peer_better(planning_ms, True),
+        "peer_flew_shorter": peer_better(flight, True),
+        "peer_kept_more_clearance": peer_better(clearance, False),
+    }

@@ -574,6 +574,67 @@ def test_bad_options_are_one_line_and_exit_2_before_any_work(tmp_path, capsys, a
     assert not (tmp_path / "d").exists()  # refused before any work: not even the folder was made
 
 
+# --------------------------------------------------------------------------- the OMPL peer
+def test_a_peer_plans_the_same_scenes_side_by_side_and_resumes_apart(serial, tmp_path, capsys):
+    """``--peer ompl``: the peer's records beside ours in the same results.json (planner "ompl",
+    its own keys in the same journal), both in the report's tables; a rerun plans nothing, one
+    without ``--peer`` keeps ours alone, and the peer's records come back from the journal."""
+    pytest.importorskip("ompl")
+    folder = tmp_path / "peer"
+    argv = ["--n", "2", "--seed", SEED, "--out", str(folder), *SMALL]
+    rc, out, err = suite([*argv, "--peer", "ompl"], capsys)
+    assert rc == EXIT_OK, err
+    data = results(folder)
+    recs = data["records"]
+    assert [(r["scene"], r["configuration"], r["planner"]) for r in recs] == [
+        (s, c, p)
+        for s in ("gen-00000", "gen-00001")
+        for c, p in (("full", "ours"), ("ompl:rrtconnect", "ompl"))
+    ]
+    assert strip(recs[0::2]) == strip(results(serial)["records"][0:4:2])  # ours as ever
+    peer = recs[1::2]
+    assert all(r["status"] == "ok" and r["verified"] for r in peer), [r["failure"] for r in peer]
+    assert len({r["key"] for r in recs}) == 4 and len(journal_lines(folder)) == 5
+    s = data["summary"]
+    assert set(s["configurations"]) == {"full", "ompl:rrtconnect"}
+    vs = s["against_ours"]["ompl:rrtconnect"]
+    assert vs["scenes"] == 2 and vs["both_ok"] == 2 and vs["against"] == "full"
+    assert vs["flight_s_p50"][1] == pytest.approx(np.median([r["flight_s"] for r in peer]))
+    page = (folder / "report.html").read_text(encoding="utf-8")
+    assert "Peers against our planner on the same scenes" in page and "ompl:rrtconnect" in page
+    assert data["suite"]["peers"] == ["ompl:rrtconnect"]
+    rc, out, err = suite([*argv, "--peer", "ompl"], capsys)
+    assert rc == EXIT_OK and "0 planned now, 4 from the journal" in out, out + err
+    rc, out, err = suite(argv, capsys)  # ours alone: the peer's records stay in the journal
+    assert rc == EXIT_OK and "0 planned now, 2 from the journal" in out, out + err
+    assert [r["planner"] for r in results(folder)["records"]] == ["ours", "ours"]
+    rc, out, err = suite([*argv, "--peer", "ompl"], capsys)
+    assert rc == EXIT_OK and "0 planned now, 4 from the journal" in out, out + err
+    assert results(folder)["records"] == recs  # the same records, timings too
+
+
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--peer", "prm"], "'prm' is not a peer; choose from ompl, ompl:rrtconnect, ompl:bitstar"),
+        (["--peer", "ompl,ompl:rrtconnect"], "names ompl:rrtconnect twice"),
+        (["--peer", "ompl", "--peer-time", "0"], "argument --peer-time: 0 is not within"),
+    ],
+)
+def test_bad_peer_options_are_one_line(tmp_path, capsys, argv, words):
+    rc, out, err = suite(["--n", "1", "--out", str(tmp_path / "d"), *argv], capsys)
+    assert rc == EXIT_INVALID and words in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "d").exists()
+
+
+def test_a_peer_without_ompl_says_what_to_install(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ompl", None)  # what ``import ompl`` meets without it
+    rc, out, err = suite(["--n", "1", "--out", str(tmp_path / "d"), "--peer", "ompl"], capsys)
+    assert rc == EXIT_INVALID and len(err.strip().splitlines()) == 1, err
+    assert "install ompl (pip install 'aerial-pnp-studio[peers]')" in err
+    assert not (tmp_path / "d").exists()  # refused before any work
+
+
 # --------------------------------------------------------------------------- aerial-pnp reproduce
 def test_reproduce_writes_the_paper_side_by_side_for_one_example(tmp_path, capsys):
     out = tmp_path / "reproduction.md"
