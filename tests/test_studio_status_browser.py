@@ -9,6 +9,7 @@ deadline."""
 from __future__ import annotations
 
 import pytest
+from page_waits import until
 
 from studio import palette as P
 from studio import status_bar
@@ -160,10 +161,9 @@ def test_after_an_edit_the_bar_says_the_change_and_the_ghost_follows_its_toggle(
         base = _ghost_pixels(studio, client, helpers, shown)  # no ghost yet: what else matches
         before, counter = studio.plan, studio.plan_counter
         assert "vs previous: none yet" in _bar(page, counter)["text"]
-        n = studio.handled.total()
         _type_param(page, "base_v_max [m/s]", "0.3")  # slower: the flight takes longer
-        assert studio.handled.wait_total(n, timeout=DEADLINE_S), "the typed value was not handled"
-        assert studio.scene.params.get("base_v_max") == 0.3
+        # each keystroke is an event ("0" is refused, "0." too): wait for the value itself
+        until(lambda: studio.scene.params.get("base_v_max") == 0.3, what="the typed value")
         assert studio.wait_drawn(timeout=DEADLINE_S)
         after = studio.plan
         bar = _bar(page, studio.plan_counter)
