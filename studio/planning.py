@@ -46,6 +46,9 @@ class PlanJob:
     keep: bool
     recorded: Plan | None = None
     """A plan read from a file (``studio.recorded``): delivered as it is, never planned."""
+    opened: bool = False
+    """The first plan of another document (an Open, a New, a recorded plan, an undo back across
+    one): the ghost and the change line start afresh rather than compare two scenes."""
 
 
 PlanResult = Result[PlanJob, PlanOutcome]
@@ -105,7 +108,8 @@ class Planning:
         """Plan ``scene`` (latest wins). ``force``: never from the plan cache. Plans of a drag's
         intermediate states (``phase="update"``) are not kept in the cache."""
         assert self.worker is not None, "start() first"
-        job = PlanJob(scene, bool(no_avoidance), force, meta.get("phase") != "update")
+        phase = meta.get("phase")
+        job = PlanJob(scene, bool(no_avoidance), force, phase != "update", opened=phase == "open")
         return self.worker.submit(job, submitted=submitted, **meta)
 
     def show(self, recorded: Plan, no_avoidance: bool = False, **meta) -> int:
@@ -113,7 +117,7 @@ class Planning:
         the way every plan takes (latest wins: an edit after it replaces it); ``no_avoidance``:
         with its scene planned without the collision loop, the only planning done."""
         assert self.worker is not None, "start() first"
-        job = PlanJob(recorded.scene, bool(no_avoidance), False, True, recorded)
+        job = PlanJob(recorded.scene, bool(no_avoidance), False, True, recorded, opened=True)
         return self.worker.submit(job, **meta)
 
     def _plan(self, job: PlanJob) -> PlanOutcome:  # the worker thread
@@ -145,10 +149,18 @@ class Planning:
         return out
 
 
+def _job(result: PlanResult) -> object:
+    return getattr(getattr(result, "job", None), "payload", None)
+
+
 def _final(result: PlanResult) -> bool:
     """Whether ``result`` is of an edit's final state (not a drag's intermediate one)."""
-    job = getattr(getattr(result, "job", None), "payload", None)
-    return bool(getattr(job, "keep", True))
+    return bool(getattr(_job(result), "keep", True))
+
+
+def _opened(result: PlanResult) -> bool:
+    """Whether ``result`` is the first plan of another document (``PlanJob.opened``)."""
+    return bool(getattr(_job(result), "opened", False))
 
 
 class Plans:
@@ -174,14 +186,18 @@ class Plans:
                 self.latest = p
                 if p.ok:
                     self.good = p
-                    self._settle(p, _final(result))
+                    self._settle(p, _final(result), _opened(result))
                 self.no_avoidance = result.value.no_avoidance
             self.counter += 1
 
-    def _settle(self, p: Plan, final: bool) -> None:
+    def _settle(self, p: Plan, final: bool, opened: bool = False) -> None:
         """``previous`` is the ok plan of the last edit's final state before ``p``: during a drag
         (``final`` False) it stays the plan from before the drag began; the same plan drawn again
-        (from the cache) changes nothing."""
+        (from the cache) changes nothing; the first plan of another document (``opened``) has
+        none."""
+        if opened:
+            self.previous, self._settled = None, p
+            return
         if p is self._settled:
             return
         if self._settled is not None:

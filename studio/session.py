@@ -194,22 +194,24 @@ class Session:
         self._last_edit = (None, 0.0)
         path_changed = s.path != self.scene_path
         self.scene_path = s.path
-        self._accept(s.scene, time.perf_counter(), "end")
+        self._accept(s.scene, time.perf_counter(), "open" if path_changed else "end")
         if path_changed:
             self._changed(Change.TITLE)
         return True
 
     def _accept(self, new: Scene, t0: float, phase: str) -> None:
+        """``phase``: a drag's "start"/"update"/"end", or "open" (final too: another document)."""
+        final = phase in ("end", "open")
         obstacles_changed = [o.name for o in new.obstacles] != [
             o.name for o in self.scene.obstacles
         ]
         old, self.scene = self.scene, new
         self.selection.follow(old, new)
         self.refusal = None
-        fields = Change.FIELDS if obstacles_changed or phase == "end" else Change.NONE
+        fields = Change.FIELDS if obstacles_changed or final else Change.NONE
         self._changed(Change.SCENE | Change.TITLE | fields)
         self._plan(new, t0, phase)
-        if phase == "end":
+        if final:
             self._write_autosave()
 
     def refuse(self, e: Exception) -> None:
@@ -265,7 +267,7 @@ class Session:
             self.scene_path = Path(path) if path is not None else None
             if path is not None:
                 self._on_disk[Path(path)] = scene
-            self._accept(scene, time.perf_counter(), "end")
+            self._accept(scene, time.perf_counter(), "open")
             self._changed(Change.TITLE | Change.PARAMS)
 
     def open_file(self, path: str | Path) -> bool:

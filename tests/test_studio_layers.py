@@ -553,10 +553,10 @@ def test_the_ghost_draws_the_previous_plan_faint_and_nothing_without_one(drawer,
     assert drawer.node_names("ghost") == []
 
 
-def _result(plan, keep=True):
+def _result(plan, keep=True, opened=False):
     from types import SimpleNamespace
 
-    job = SimpleNamespace(payload=SimpleNamespace(keep=keep))
+    job = SimpleNamespace(payload=SimpleNamespace(keep=keep, opened=opened))
     return SimpleNamespace(error=None, value=SimpleNamespace(plan=plan, no_avoidance=None), job=job)
 
 
@@ -582,6 +582,11 @@ def test_the_previous_plan_is_the_one_before_the_last_edit(ok_plan, failed_plan)
     assert plans.previous is b
     plans.take(_result(a))  # undo: the cached plan comes back
     assert plans.previous is c
+    d = replace(ok_plan)
+    plans.take(_result(d, opened=True))  # another file opened: nothing to compare it with
+    assert plans.previous is None
+    plans.take(_result(b))  # its first edit compares with its first plan
+    assert plans.previous is d
 
 
 def test_the_corridor_is_its_cells_edges_and_its_faces_a_layer_of_their_own(drawer, ok_plan):

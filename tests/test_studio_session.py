@@ -106,3 +106,23 @@ def test_a_drag_snaps_to_the_grid_and_puts_the_gizmo_on_the_snapped_point(sessio
     s.snap_step = 0.0
     assert s.drag("start", "end", np.array([-2.013, 0.0, 1.5]), None, None)
     assert s.scene.start == (-2.013, 0.0, 1.5), "no grid: the position as dragged"
+
+
+def test_another_document_is_planned_as_opened_and_an_edit_is_not(session, simple_scene, tmp_path):
+    """An Open (and an undo back across it) starts another document: its plan is an "open", a
+    final state whose ghost and change line start afresh (``planning.PlanJob.opened``)."""
+    from studio.planning import PlanJob, Planning
+
+    s, _, planned = session
+    other = simple_scene.model_copy(update={"title": "another file"})
+    s.open_scene(other, tmp_path / "other.json")
+    assert planned[-1] == (other, "open")
+    assert s.apply_edit("start", (-2.0, 0.5, 1.5)) and planned[-1][1] == "end"
+    assert s.undo() and planned[-1][1] == "end", "an undo within the document"
+    assert s.undo() and planned[-1] == (simple_scene, "open"), "an undo back to the first file"
+    jobs: list[PlanJob] = []
+    p = Planning(planner=lambda scene: None)
+    p.worker = type("W", (), {"submit": lambda self, job, **kw: jobs.append(job) or 1})()
+    p.submit(simple_scene, False, phase="open")
+    p.submit(simple_scene, False, phase="end")
+    assert [j.opened for j in jobs] == [True, False] and all(j.keep for j in jobs)
