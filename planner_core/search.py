@@ -20,6 +20,7 @@ first real query does not pay the compile (about 1.5 s, 0.25 s from the on-disk 
 from __future__ import annotations
 
 import math
+import threading
 from typing import Literal, Sequence, overload
 
 import numpy as np
@@ -52,37 +53,12 @@ _OFFSETS, _COSTS = _neighbour_table()
 # hh[t] = h; pos[node] is the node's position, -1 when not in the heap. A node is pushed once and
 # its key lowered in place (decrease-key), so the heap never holds more than the grid's cells.
 # Ties on f go to the smaller h (the deeper node), which shortens searches in open space.
+# The helpers are inlined into the kernel: a call per heap step that passes the arrays costs a
+# reference-count update per array, which was half of the search's time. They move a hole rather
+# than swap entries (the same layout, half the writes).
 
 
 @njit(cache=True, inline="always")
-def _before(hf: NDArray[np.float64], hh: NDArray[np.float64], a: int, b: int) -> bool:
-    return bool(hf[a] < hf[b] or (hf[a] == hf[b] and hh[a] < hh[b]))
-
-
-@njit(cache=True, inline="always")
-def _swap(
-    hn: NDArray[np.int64],
-    hf: NDArray[np.float64],
-    hh: NDArray[np.float64],
-    pos: NDArray[np.int64],
-    a: int,
-    b: int,
-) -> None:
-    na = hn[a]
-    nb = hn[b]
-    hn[a] = nb
-    hn[b] = na
-    pos[nb] = a
-    pos[na] = b
-    tf = hf[a]
-    hf[a] = hf[b]
-    hf[b] = tf
-    th = hh[a]
-    hh[a] = hh[b]
-    hh[b] = th
-
-
-@njit(cache=True)
 def _sift_up(
     hn: NDArray[np.int64],
     hf: NDArray[np.float64],
@@ -90,16 +66,22 @@ def _sift_up(
     pos: NDArray[np.int64],
     t: int,
 ) -> None:
+    """Move the entry at ``t`` up while it goes before its parent: parents move down into the
+    hole, the entry is written once where it stops (the layout swapping would leave)."""
+    node, f, h = hn[t], hf[t], hh[t]
     while t > 0:
         p = (t - 1) >> 1
-        if _before(hf, hh, t, p):
-            _swap(hn, hf, hh, pos, t, p)
+        if f < hf[p] or (f == hf[p] and h < hh[p]):
+            hn[t], hf[t], hh[t] = hn[p], hf[p], hh[p]
+            pos[hn[t]] = t
             t = p
         else:
             break
+    hn[t], hf[t], hh[t] = node, f, h
+    pos[node] = t
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _sift_down(
     hn: NDArray[np.int64],
     hf: NDArray[np.float64],
@@ -108,17 +90,23 @@ def _sift_down(
     t: int,
     size: int,
 ) -> None:
+    """Move the entry at ``t`` down while its first child (the one going before the other) goes
+    before it, children moving up into the hole (see ``_sift_up``)."""
+    node, f, h = hn[t], hf[t], hh[t]
     while True:
         c = 2 * t + 1
         if c >= size:
             break
-        if c + 1 < size and _before(hf, hh, c + 1, c):
+        if c + 1 < size and (hf[c + 1] < hf[c] or (hf[c + 1] == hf[c] and hh[c + 1] < hh[c])):
             c += 1
-        if _before(hf, hh, c, t):
-            _swap(hn, hf, hh, pos, t, c)
+        if hf[c] < f or (hf[c] == f and hh[c] < h):
+            hn[t], hf[t], hh[t] = hn[c], hf[c], hh[c]
+            pos[hn[t]] = t
             t = c
         else:
             break
+    hn[t], hf[t], hh[t] = node, f, h
+    pos[node] = t
 
 
 # --------------------------------------------------------------------------- A*
@@ -159,24 +147,34 @@ def _astar_kernel(
     offsets: NDArray[np.int64],
     costs: NDArray[np.float64],
     corner_cutting: bool,
+    work: NDArray[np.int64],
+    g: NDArray[np.float64],
+    hf: NDArray[np.float64],
+    hh: NDArray[np.float64],
 ) -> tuple[NDArray[np.int64], int]:
     """Returns ((k, 3) int64 path, number of expanded nodes); the path is empty when none
-    exists."""
+    exists, and the count is -1 when the heap (``len(hf)`` entries) overflowed: nothing is
+    returned then and the caller searches again with a larger heap.
+
+    The work arrays (``_Work``) are the caller's, for reuse across searches: ``work`` (4, n)
+    holds per cell the parent, the heap position (-1 unseen, -2 closed) and, in its third and
+    fourth rows, the cells touched and the heap's nodes; ``g`` (n,) the costs. They must come in
+    with ``g`` all inf and positions all -1, and are left so (only the touched cells are reset).
+    """
     nx, ny, nz = free.shape
-    n = nx * ny * nz
-    g = np.full(n, np.inf)
-    parent = np.full(n, -1, np.int64)
-    pos = np.full(n, -1, np.int64)  # heap position; -2 once closed
-    cap = min(n, 1 << 16)
-    hn = np.empty(cap, np.int64)
-    hf = np.empty(cap, np.float64)
-    hh = np.empty(cap, np.float64)
-    size = 0
+    parent = work[0]
+    pos = work[1]
+    touched = work[2]
+    hn = work[3]
+    cap = hf.shape[0]
+    n_touched = 0
 
     start = (si * ny + sj) * nz + sk
     goal = (gi * ny + gj) * nz + gk
     h0 = math.sqrt(float((si - gi) ** 2 + (sj - gj) ** 2 + (sk - gk) ** 2))
     g[start] = 0.0
+    touched[0] = start
+    n_touched = 1
     hn[0] = start
     hf[0] = h0
     hh[0] = h0
@@ -221,20 +219,17 @@ def _astar_kernel(
                 continue
             if not _move_allowed(free, i, j, k, dx, dy, dz, corner_cutting):
                 continue
+            t = pos[nb]
+            if t == -1 and g[nb] == np.inf:
+                touched[n_touched] = nb
+                n_touched += 1
             g[nb] = ng
             parent[nb] = node
             h = math.sqrt(float((a - gi) ** 2 + (b - gj) ** 2 + (c - gk) ** 2))
-            t = pos[nb]
             if t < 0:
-                if size == hn.shape[0]:  # grow by doubling (never beyond n)
-                    cap = min(n, 2 * size)
-                    hn2 = np.empty(cap, np.int64)
-                    hf2 = np.empty(cap, np.float64)
-                    hh2 = np.empty(cap, np.float64)
-                    hn2[:size] = hn[:size]
-                    hf2[:size] = hf[:size]
-                    hh2[:size] = hh[:size]
-                    hn, hf, hh = hn2, hf2, hh2
+                if size == cap:  # the heap is full: give up, the caller grows it
+                    expanded = -1
+                    break
                 t = size
                 size += 1
                 hn[t] = nb
@@ -242,9 +237,18 @@ def _astar_kernel(
             hf[t] = ng + h
             hh[t] = h
             _sift_up(hn, hf, hh, pos, t)
+        if expanded < 0:
+            break
+    path = _trace(parent, start, goal, ny, nz) if found else np.zeros((0, 3), np.int64)
+    for q in range(n_touched):
+        g[touched[q]] = np.inf
+        pos[touched[q]] = -1
+    return path, expanded
 
-    if not found:
-        return np.zeros((0, 3), np.int64), expanded
+
+@njit(cache=True)
+def _trace(parent: NDArray[np.int64], start: int, goal: int, ny: int, nz: int) -> NDArray[np.int64]:
+    """The (k, 3) cells from ``start`` to ``goal`` along ``parent`` (flat indices)."""
     length = 1
     node = goal
     while node != start:
@@ -257,7 +261,59 @@ def _astar_kernel(
         path[t, 1] = (node // nz) % ny
         path[t, 2] = node % nz
         node = parent[node]
-    return path, expanded
+    return path
+
+
+class _Work:
+    """The A* kernel's work arrays for grids of ``n`` cells (``_astar_kernel``), kept per thread
+    between searches: allocating and filling them for a paper scene's grid (110,000 cells) cost
+    about 1 ms a search, as much as 2,000 expansions. Grids above ``_KEEP_CELLS`` cells get fresh
+    arrays, dropped after the search (40 bytes a cell)."""
+
+    def __init__(self, n: int, heap: int) -> None:
+        self.n = n
+        self.work = np.full((4, n), -1, np.int64)
+        self.g = np.full(n, np.inf)
+        self.hf = np.empty(heap, np.float64)
+        self.hh = np.empty(heap, np.float64)
+
+
+_KEEP_CELLS = 1 << 19
+_kept = threading.local()
+
+
+def _work_arrays(n: int) -> _Work:
+    """The thread's kept work arrays when they are for ``n`` cells, else new ones (kept in their
+    place when ``n <= _KEEP_CELLS``)."""
+    w: _Work | None = getattr(_kept, "work", None)
+    if w is not None and w.n == n:
+        return w
+    w = _Work(n, min(n, 1 << 14))
+    if n <= _KEEP_CELLS:
+        _kept.work = w
+    return w
+
+
+def _search(
+    free: NDArray[np.bool_],
+    s: tuple[int, int, int],
+    t: tuple[int, int, int],
+    corner_cutting: bool,
+    work: _Work | None = None,
+) -> tuple[NDArray[np.int64], int]:
+    """``_astar_kernel`` on ``work`` (the thread's kept arrays by default); a search that fills
+    the heap is run again with a heap four times larger (never beyond the grid's cells), which
+    returns the same path."""
+    w = _work_arrays(free.size) if work is None else work
+    while True:
+        path, expanded = _astar_kernel(
+            free, *s, *t, _OFFSETS, _COSTS, corner_cutting, w.work, w.g, w.hf, w.hh
+        )
+        if expanded >= 0:
+            return path, int(expanded)
+        heap = min(w.n, 4 * len(w.hf))
+        assert heap > len(w.hf), "a heap of every cell cannot overflow"
+        w.hf, w.hh = np.empty(heap, np.float64), np.empty(heap, np.float64)
 
 
 def _check_cell(free: NDArray[np.bool_], idx: Sequence[int], what: str) -> tuple[int, int, int]:
@@ -304,9 +360,7 @@ def astar(
     t = _check_cell(f, goal, "goal")
     if not (f[s] and f[t]):
         return (None, 0) if return_expanded else None
-    path, expanded = _astar_kernel(
-        f, s[0], s[1], s[2], t[0], t[1], t[2], _OFFSETS, _COSTS, bool(corner_cutting)
-    )
+    path, expanded = _search(f, s, t, bool(corner_cutting))
     out = path if path.shape[0] > 0 else None
     return (out, int(expanded)) if return_expanded else out
 

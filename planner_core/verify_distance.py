@@ -162,6 +162,24 @@ def shape_polyhedron_vertices(
     return np.concatenate([upper, lower], axis=1)
 
 
+def _least(x: np.ndarray) -> np.ndarray:
+    """The minimum of ``x`` (..., n) over its last axis, a column at a time: numpy's reduction
+    over a short last axis runs a loop per row (a third of the collision check's time at 2,000
+    pairs of 6 vertices); a minimum is exact, so the order does not change it."""
+    out = x[..., 0].copy()
+    for i in range(1, x.shape[-1]):
+        np.minimum(out, x[..., i], out=out)
+    return out
+
+
+def _most(x: np.ndarray) -> np.ndarray:
+    """The maximum of ``x`` (..., n) over its last axis, a column at a time (see ``_least``)."""
+    out = x[..., 0].copy()
+    for i in range(1, x.shape[-1]):
+        np.maximum(out, x[..., i], out=out)
+    return out
+
+
 def _box_frame_bounds(
     V: np.ndarray,
     C: np.ndarray,
@@ -186,12 +204,12 @@ def _box_frame_bounds(
     hx, hy, hz = H[:, 0:1], H[:, 1:2], H[:, 2:3]
     qx, qy, qz = np.abs(lx) - hx, np.abs(ly) - hy, np.abs(lz) - hz
     ox, oy, oz = np.maximum(qx, 0.0), np.maximum(qy, 0.0), np.maximum(qz, 0.0)
-    upper = (
+    upper = _least(
         np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(np.maximum(np.maximum(qx, qy), qz), 0.0)
-    ).min(axis=1)
-    gx = np.maximum(lx.min(axis=1) - H[:, 0], -H[:, 0] - lx.max(axis=1))
-    gy = np.maximum(ly.min(axis=1) - H[:, 1], -H[:, 1] - ly.max(axis=1))
-    gz = np.maximum(lz.min(axis=1) - H[:, 2], -H[:, 2] - lz.max(axis=1))
+    )
+    gx = np.maximum(_least(lx) - H[:, 0], -H[:, 0] - _most(lx))
+    gy = np.maximum(_least(ly) - H[:, 1], -H[:, 1] - _most(ly))
+    gz = np.maximum(_least(lz) - H[:, 2], -H[:, 2] - _most(lz))
     sep = (gx > 0.0) | (gy > 0.0) | (gz > 0.0)
     px, py, pz = np.maximum(gx, 0.0), np.maximum(gy, 0.0), np.maximum(gz, 0.0)
     lower = np.where(sep, np.sqrt(px * px + py * py + pz * pz), np.maximum(np.maximum(gx, gy), gz))
@@ -256,8 +274,8 @@ def _separating_axes_lower(
         + np.abs(ny * c - nx * s) * H[:, 1:2]
         + np.abs(nz) * H[:, 2:3]
     )
-    gap = np.maximum(centre - radius - proj.max(axis=2), proj.min(axis=2) - centre - radius)
-    lower: np.ndarray = np.where(ok, gap, -np.inf).max(axis=1)
+    gap = np.maximum(centre - radius - _most(proj), _least(proj) - centre - radius)
+    lower: np.ndarray = _most(np.where(ok, gap, -np.inf))
     return lower
 
 
@@ -269,9 +287,10 @@ def _coarse_bounds(
     ``rad`` of it) and the gap of the world bounding boxes (signed: minus the smallest overlap when
     they overlap)."""
     centroid = V.mean(axis=1)
-    rad = np.sqrt(((V - centroid[:, None, :]) ** 2).sum(axis=2)).max(axis=1)
+    rad = _most(np.sqrt(((V - centroid[:, None, :]) ** 2).sum(axis=2)))
     upper = sdf_pairs(centroid[pk], boxes, pj)
-    v_lo, v_hi = V.min(axis=1)[pk], V.max(axis=1)[pk]
+    Vt = V.transpose(0, 2, 1)  # (k, 3, 6)
+    v_lo, v_hi = _least(Vt)[pk], _most(Vt)[pk]
     g = [np.maximum(v_lo[:, a] - boxes.hi[pj, a], boxes.lo[pj, a] - v_hi[:, a]) for a in range(3)]
     sep = (g[0] > 0.0) | (g[1] > 0.0) | (g[2] > 0.0)
     gap = np.where(

@@ -341,3 +341,153 @@ def test_a_margin_says_what_it_is_made_of():
         "0.050 m), 0.271 m short"
     ) in reason, reason
     assert f.obstacle == "crate" and f.details["required"] == pytest.approx(margin.total)
+
+
+# --------------------------------------------------------------------------- the kernel's order
+
+
+def _reference_astar(free, s, t, corner_cutting):
+    """The search the kernel implements, in plain python: the indexed binary heap keyed on
+    ``(g + h, h)`` with decrease-key, the moves in ``OFFSETS`` order, the Euclidean heuristic.
+    Returns ``(path or None, expanded nodes)``; equal-cost paths are many on a 26-connected grid,
+    so agreeing with it cell for cell pins the kernel's order of expansion and its ties."""
+    hn, hf, hh, pos, g, parent = [], [], [], {}, {s: 0.0}, {}
+
+    def before(a, b):
+        return hf[a] < hf[b] or (hf[a] == hf[b] and hh[a] < hh[b])
+
+    def swap(a, b):
+        hn[a], hn[b], hf[a], hf[b], hh[a], hh[b] = hn[b], hn[a], hf[b], hf[a], hh[b], hh[a]
+        pos[hn[a]], pos[hn[b]] = a, b
+
+    def sift(i, down):
+        while True:
+            if down:
+                c = 2 * i + 1
+                if c >= len(hn):
+                    return
+                c += int(c + 1 < len(hn) and before(c + 1, c))
+                a, b = c, i
+            else:
+                if i == 0:
+                    return
+                a, b = i, (i - 1) >> 1
+            if not before(a, b):
+                return
+            swap(a, b)
+            i = a if down else b
+
+    def h(c):
+        return math.sqrt(float(sum((c[i] - t[i]) ** 2 for i in range(3))))
+
+    hn, hf, hh, pos[s] = [s], [h(s)], [h(s)], 0
+    expanded = 0
+    while hn:
+        node = hn[0]
+        pos[node] = -2
+        last = (hn.pop(), hf.pop(), hh.pop())
+        if hn:
+            hn[0], hf[0], hh[0] = last
+            pos[last[0]] = 0
+            sift(0, True)
+        expanded += 1
+        if node == t:
+            path = [t]
+            while path[-1] != s:
+                path.append(parent[path[-1]])
+            return np.array(path[::-1]), expanded
+        for d in OFFSETS:
+            q = tuple(node[i] + d[i] for i in range(3))
+            if pos.get(q, -1) == -2 or not _move_ok(free, node, d, corner_cutting):
+                continue
+            ng = g[node] + math.sqrt(float(d[0] ** 2 + d[1] ** 2 + d[2] ** 2))
+            if ng >= g.get(q, math.inf):
+                continue
+            g[q], parent[q] = ng, node
+            i = pos.get(q, -1)
+            if i < 0:
+                i, pos[q] = len(hn), len(hn)
+                hn.append(q), hf.append(0.0), hh.append(0.0)
+            hf[i], hh[i] = ng + h(q), h(q)
+            sift(i, False)
+    return None, expanded
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    shape=st.tuples(st.integers(1, 9), st.integers(1, 9), st.integers(1, 6)),
+    density=st.floats(0.0, 0.5),
+    seed=st.integers(0, 2**31 - 1),
+    corner_cutting=st.booleans(),
+)
+def test_astar_expands_as_the_reference_search(shape, density, seed, corner_cutting):
+    """The compiled kernel (reused work arrays, inlined heap) returns the reference search's path,
+    cell for cell, after as many expansions; searches on other grids in between change nothing."""
+    rng = np.random.default_rng(seed)
+    free = rng.random(shape) >= density
+    cells = np.argwhere(free)
+    if len(cells) < 1:
+        return
+    s, t = (tuple(int(x) for x in cells[i]) for i in rng.integers(0, len(cells), 2))
+    astar(rng.random((4, 5, 3)) > 0.3, (0, 0, 0), (3, 4, 2))  # other work arrays in between
+    ref, expanded = _reference_astar(free, s, t, corner_cutting)
+    got, n = astar(free, s, t, corner_cutting=corner_cutting, return_expanded=True)
+    assert n == expanded
+    assert (got is None) if ref is None else np.array_equal(got, ref)
+
+
+def _room_free():
+    grid = build_grid(
+        (0.0, 0.0, 0.0),
+        (4.0, 3.6, 2.0),
+        0.1,
+        [
+            box("wall", (2.0, 1.0, 1.0), (0.2, 2.0, 2.0)),
+            box("pillar", (1.0, 2.5, 1.0), (0.4, 0.4, 2.0), yaw=0.4),
+            box("shelf", (3.0, 2.4, 1.2), (1.0, 0.3, 0.1)),
+        ],
+    )
+    return ~grid.inflate(0.25)
+
+
+def test_astar_matches_the_reference_on_a_room_and_restarts_a_full_heap():
+    """On a room-sized grid (thousands of expansions) the kernel agrees with the reference search;
+    a heap too small for the open list makes the search start again with a larger one, and it
+    returns the same path after as many expansions, leaving the work arrays clean (every cost
+    infinite, every heap position -1) for the next search."""
+    from planner_core.search import _search, _Work
+
+    free = _room_free()
+    s, t = (2, 2, 10), (37, 33, 9)
+    assert free[s] and free[t]
+    ref, expanded = _reference_astar(free, s, t, False)
+    assert ref is not None and expanded > 1000
+    got, n = astar(free, s, t, return_expanded=True)
+    assert n == expanded and np.array_equal(got, ref)
+    small = _Work(free.size, 2)
+    path, n_small = _search(np.ascontiguousarray(free), s, t, False, small)
+    assert len(small.hf) > 2  # it grew
+    assert n_small == expanded and np.array_equal(path, ref)
+    assert np.isinf(small.g).all() and (small.work[1] == -1).all()
+
+
+def test_the_work_arrays_are_kept_per_thread_for_grids_up_to_the_limit():
+    """A thread's searches on grids of one size share their work arrays (one size kept at a time);
+    a grid above ``_KEEP_CELLS`` gets its own, not kept; another thread has its own."""
+    import threading
+
+    from planner_core.search import _KEEP_CELLS, _work_arrays
+
+    w = _work_arrays(1000)
+    assert _work_arrays(1000) is w
+    big = _work_arrays(_KEEP_CELLS + 1)
+    assert _work_arrays(_KEEP_CELLS + 1) is not big
+    assert _work_arrays(1000) is w  # the big grid's arrays did not displace the kept ones
+    w2 = _work_arrays(2000)
+    assert _work_arrays(2000) is w2 and _work_arrays(1000) is not w  # one size kept at a time
+    here = _work_arrays(1000)
+    there: list[object] = []
+    worker = threading.Thread(target=lambda: there.append(_work_arrays(1000)))
+    worker.start()
+    worker.join()
+    assert there[0] is not here and _work_arrays(1000) is here

@@ -11,6 +11,8 @@ from types import SimpleNamespace as NS
 import fcl
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from planner_core.verify_distance import (
     PRISM_TRIANGLES,
@@ -120,3 +122,25 @@ def test_polyhedron_distances_agree_with_fcl_and_lie_within_the_bounds():
         assert d.min() == pytest.approx(ref.min(), abs=1e-6)
         assert np.all(d >= ref - 1e-6)  # elsewhere an upper bound: never below the distance
         assert np.array_equal(d < -1e-4, ref < -1e-4)  # every contact (but grazing ones) found
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    shape=st.tuples(st.integers(1, 7), st.integers(1, 4), st.integers(1, 16)),
+    seed=st.integers(0, 2**31 - 1),
+    specials=st.booleans(),
+)
+def test_least_and_most_are_numpys_minimum_and_maximum_over_the_last_axis(shape, seed, specials):
+    """The column-at-a-time reductions of the bounds give numpy's ``min``/``max`` over the last
+    axis exactly (values, infinities, NaN), on contiguous arrays and on transposed views."""
+    from planner_core.verify_distance import _least, _most
+
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=shape)
+    if specials:
+        flat = x.reshape(-1)
+        picks = rng.integers(0, flat.size, 3)
+        flat[picks] = [np.inf, -np.inf, np.nan][: len(picks)]
+    for a in (x, x.transpose(0, 2, 1)):
+        np.testing.assert_array_equal(_least(a), a.min(axis=-1))
+        np.testing.assert_array_equal(_most(a), a.max(axis=-1))
