@@ -1,10 +1,11 @@
 """Benchmark of the studio's edit loop: how long from a drag event to the new plan's scene update
 flushed to the clients, and how many replans per second reach the page during a continuous drag.
 
-Targets (issue 5): p95 latency at most 150 ms on the paper scenes; at least 10 replans per second
-during a drag. The events go through ``StudioServer.apply_edit``, the code path of a gizmo drag
-(``phase`` "update" while moving, "end" at release); a headless Chromium page is connected when
-one is available, so the flush really goes to a client.
+Targets (issue 12): p95 latency at most 100 ms on the paper scenes; at least 20 replans per second
+during a drag; the final plan after the release within 100 ms. The events go through
+``StudioServer.apply_edit``, the code path of a gizmo drag (``phase`` "update" while moving, "end"
+at release); a headless Chromium page is connected when one is available, so the flush really goes
+to a client.
 
 ``run_benchmark()`` returns the figures and prints a table; ``main(argv)`` is a command line
 (``python -m studio.bench [SCENE ...]``) the ``aerial-pnp`` CLI can wire to a subcommand.
@@ -26,8 +27,9 @@ from planner_core.bundled import bundled_scenes_dir
 
 PAPER_SCENES = ("collision_avoidance", "aerial_retrieval", "aerial_transport")
 SCENES_DIR = bundled_scenes_dir()
-TARGET_P95_MS = 150.0
-TARGET_RATE_HZ = 10.0
+TARGET_P95_MS = 100.0
+TARGET_RATE_HZ = 20.0
+TARGET_END_MS = 100.0  # from the release to the final plan flushed
 DRAG_EVENT_HZ = 20.0  # viser's client throttles gizmo updates to one per 50 ms
 
 
@@ -52,6 +54,7 @@ class SceneFigures:
             self.single_p95_ms <= TARGET_P95_MS
             and self.drag_p95_ms <= TARGET_P95_MS
             and self.drag_rate_hz >= TARGET_RATE_HZ
+            and self.drag_end_ms <= TARGET_END_MS
         )
 
 
@@ -236,11 +239,12 @@ def format_table(figures: list[SceneFigures]) -> str:
     head = (
         f"{'scene':22} {'dragged':10} {'edit p50':>9} {'edit p95':>9} {'drag p50':>9} "
         f"{'drag p95':>9} "
-        f"{'replans/s':>9} {'plan p50':>9} {'draw p50':>9}  verdict"
+        f"{'replans/s':>9} {'end':>7} {'plan p50':>9} {'draw p50':>9}  verdict"
     )
     lines = [
         "studio edit loop: drag event -> new plan flushed to the clients [ms]; "
-        f"targets: p95 <= {TARGET_P95_MS:.0f} ms, >= {TARGET_RATE_HZ:.0f} replans/s",
+        f"targets: p95 <= {TARGET_P95_MS:.0f} ms, >= {TARGET_RATE_HZ:.0f} replans/s, "
+        f"release -> final plan <= {TARGET_END_MS:.0f} ms",
         head,
     ]
     for f in figures:
@@ -249,7 +253,8 @@ def format_table(figures: list[SceneFigures]) -> str:
             verdict += " (some plans failed)"
         lines.append(
             f"{f.scene:22} {f.target:10} {f.single_p50_ms:9.1f} {f.single_p95_ms:9.1f} "
-            f"{f.drag_p50_ms:9.1f} {f.drag_p95_ms:9.1f} {f.drag_rate_hz:9.1f} {f.plan_p50_ms:9.1f} "
+            f"{f.drag_p50_ms:9.1f} {f.drag_p95_ms:9.1f} {f.drag_rate_hz:9.1f} {f.drag_end_ms:7.1f} "
+            f"{f.plan_p50_ms:9.1f} "
             f"{f.draw_p50_ms:9.1f}  {verdict}"
         )
     if figures and not figures[0].with_browser:
