@@ -36,8 +36,10 @@ Timing (``solve_leg``): the durations start from the time-optimal speed profile 
 (``speed_profile``: bang-coast-bang at the limits, per axis, so faster along diagonals, slower
 where the path turns) and are scaled by one factor ``alpha`` per leg. Scaling every duration by
 ``alpha`` only scales the limit rows' bounds (by ``alpha``, ``alpha^2``), so the QP is built once
-and solved for each scaling: grown by ``time_growth`` until feasible (at most ``time_retries``
-times), then bisected to within ``TIME_TOLERANCE`` of the shortest feasible scaling; after each
+and solved for each scaling: first at the probe (``probe_scaling``, the result whenever the
+bracket ``[1, FIRST_SCALING]`` is feasible throughout: one solve on most legs), else grown until
+feasible (at most ``time_retries`` times), then bisected to within ``TIME_TOLERANCE`` of the
+shortest feasible scaling; after each
 feasible solve, the same control points are flown as fast as their limit rows allow (exact, free).
 A moving path segment is split at the profile's accelerate/cruise/brake changes and into pieces
 of at most ``MAX_PIECE_S``, so a long stretch gets a cruise. When no scaling is feasible, the
@@ -59,6 +61,7 @@ from .errors import PlanningError
 from .limits import MAX_PLAN_DURATION, MAX_PLAN_SAMPLES
 from .params import Params
 from .qp import ClarabelQP, QPResult, solve_qp
+from .qp_reduced import ReducedQP
 from .trajectory import PiecewiseBezier
 
 LIMIT_PIECES = 2
@@ -72,8 +75,15 @@ TUBE_EE_SHARE = 0.7
 """Share of the end-effector's velocity and acceleration limits the base may use in a tube: the EE
 moves with the base there, and the other share is left to the arm's own reach relative to it."""
 FIRST_SCALING = 1.1
-"""The first scaling tried: the profile itself (1) is the time-optimal bound of a straight leg,
-which no smooth curve flies, so it is taken as infeasible without a solve."""
+"""The bracket the search starts from, ``[1, FIRST_SCALING]``: the profile itself (1) is the
+time-optimal bound of a straight leg, which no smooth curve flies, so it is taken as infeasible
+without a solve. The first solve is at the scaling the bisection of that bracket ends on when
+every solve in it is feasible (``probe_scaling``): on most legs it is, and that one solve is the
+search."""
+STEP_AFTER_PROBE = 1.1
+"""When the probe is infeasible the next two tries are each this many times the last, then each
+grows by ``time_growth`` (the hard legs of the paper scenes need 1.06 to 1.15 times the profile:
+a small step leaves a small bracket to bisect)."""
 MIN_PIECE_S = 0.3
 """Shortest piece [s] a moving cell is cut into at a change of the speed profile."""
 MIN_SEGMENT_S = 0.05
@@ -365,7 +375,7 @@ class _LegQP:
         self.l = np.concatenate([lo, rhs])
         self.u = np.concatenate([hi, rhs])
         self.family = np.array(fam + efam)
-        self._clarabel: ClarabelQP | None = None
+        self._clarabel: ClarabelQP | ReducedQP | None = None
 
     def solve(self, relax: str | None = None, scale: float = 1.0) -> QPResult:
         """Solve; ``scale`` ``alpha`` solves the same leg flown ``alpha`` times slower instead: the
@@ -385,8 +395,15 @@ class _LegQP:
             return solve_qp(self.P, self.q, self.A, lo, u, solver=self.solver)
         if self.solver != "clarabel":
             return solve_qp(self.P, self.q, self.A, lo, u, solver=self.solver)
-        if self._clarabel is None:  # set up once, re-solved at each time scaling
+        # The first solve goes to the problem as it is: most legs need no other (the probe). A
+        # second one sets up the reduced problem (``ReducedQP``: continuity and rests
+        # substituted out, 25 % cheaper per solve, about 3 ms to set up), re-solved at each
+        # further scaling with new bounds only.
+        if self._clarabel is None:
             self._clarabel = ClarabelQP(self.P, self.q, self.A, lo, u)
+            return self._clarabel.solve()
+        if not isinstance(self._clarabel, ReducedQP):
+            self._clarabel = ReducedQP(self.P, self.q, self.A, lo, u)
             return self._clarabel.solve()
         return self._clarabel.solve(l=lo, u=u)
 
@@ -601,8 +618,9 @@ def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution
     starting at ``t0`` [s]. The leg is solved from 0 and shifted to ``t0``: the solution does not
     depend on when the leg is flown, only on the plan's length limit (``longest_tried``).
 
-    The scaling grows from ``FIRST_SCALING`` by ``time_growth`` until a solve is feasible (at most
-    ``time_retries`` times; else the failure names the family to blame), then is bisected."""
+    The scaling starts at the probe (``probe_scaling``) and grows until a solve is feasible (at most
+    ``time_retries`` times after the first growth; else the failure names the family to blame),
+    then is bisected."""
     search = _LegSearch.start(leg, params, t0, leg_name)
     lo, best = _grow(search)
     if best is None:
@@ -621,15 +639,27 @@ def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution
     )
 
 
+def probe_scaling() -> float:
+    """The scaling the geometric bisection of ``[1, FIRST_SCALING]`` ends on when every try is
+    feasible (1.1 -> 1.049 -> 1.024): what the search returns then, found with one solve."""
+    hi = FIRST_SCALING
+    while hi > TIME_TOLERANCE:
+        hi = math.sqrt(hi)
+    return hi
+
+
 def _grow(search: _LegSearch) -> tuple[float, tuple[PiecewiseBezier, float] | None]:
-    """Grow the scaling until a solve is feasible: the largest infeasible scaling (1 when the
-    first solve is feasible) and the feasible solution, or None after ``time_retries`` growths."""
-    alpha, lo = FIRST_SCALING, 1.0
-    for _ in range(search.params.time_retries + 1):
+    """Try the probe (``probe_scaling``), then grow by ``STEP_AFTER_PROBE`` twice and by
+    ``time_growth`` until a solve is feasible: the largest infeasible scaling (1 when the probe is
+    feasible) and the feasible solution, or None after ``time_retries`` growths by
+    ``time_growth``."""
+    alpha, lo = probe_scaling(), 1.0
+    steps = [STEP_AFTER_PROBE] * 2 + [search.params.time_growth] * search.params.time_retries
+    for step in [*steps, 0.0]:
         best = search.attempt(alpha)
         if best is not None:
             return lo, best
-        lo, alpha = alpha, alpha * search.params.time_growth
+        lo, alpha = alpha, alpha * step
     return lo, None
 
 

@@ -39,7 +39,8 @@ from . import bezier
 from .errors import PlanningError
 from .frames import yaw_matrix
 from .params import Params
-from .qp import ClarabelQP, QPResult, solve_clarabel
+from .qp import QPResult
+from .qp_reduced import ReducedQP, solve_reduced
 from .trajectory import PiecewiseBezier
 
 FAMILIES = ("endpoints", "jerk_step", "velocity", "acceleration", "geometric", "cone")
@@ -314,7 +315,16 @@ class EEQP:
         self._shift = np.repeat(np.asarray(prob.p_O, float), n + 1)
         As = self.A @ self._shift
         self._l, self._u = self.l - As, self.u - As
-        self._qp = ClarabelQP(self._P(), self._q_shifted(), self.A, self._l, self._u)
+        # The collision terms add ``2 lambda I`` to the Hessian: a shift the reduced problem
+        # updates in place (``ReducedQP``, ``shifts=True``).
+        self._qp = ReducedQP(
+            np.asarray(np.kron(np.eye(3), self._H), np.float64),
+            self._q_shifted(),
+            self.A,
+            self._l,
+            self._u,
+            shifts=True,
+        )
         self._pending = False  # collision terms changed since the last solve
         self._last: tuple[QPResult, NDArray[np.float64] | None] | None = None
 
@@ -330,7 +340,11 @@ class EEQP:
         return q
 
     def _q_shifted(self) -> NDArray[np.float64]:
-        q: NDArray[np.float64] = self._q() + self._P() @ self._shift
+        """The linear term for ``y = c - p_O``: ``q + P p_O`` (``P`` block diagonal, without
+        building it)."""
+        n1, lam = self.n + 1, float(sum(self.lambdas))
+        Hs = (self._H @ self._shift.reshape(3, n1).T).T.ravel()
+        q: NDArray[np.float64] = self._q() + Hs + 2.0 * lam * self._shift
         return q
 
     def set_collision_terms(self, lambdas: list[float], mirrors: list[NDArray[np.float64]]) -> None:
@@ -342,7 +356,7 @@ class EEQP:
         """Solve (the result is kept until the collision terms change: a second call is free)."""
         if self._last is None or self._pending:
             res = (
-                self._qp.solve(q=self._q_shifted(), P=self._P())
+                self._qp.solve(q=self._q_shifted(), shift=2.0 * float(sum(self.lambdas)))
                 if self._pending
                 else self._qp.solve()
             )
@@ -362,7 +376,7 @@ class EEQP:
             As = self.A @ self._shift
             lo, u = self.l - As, self.u - As
             lo[m], u[m] = -np.inf, np.inf
-            if solve_clarabel(self._P(), self._q_shifted(), self.A, lo, u).ok:
+            if solve_reduced(self._P(), self._q_shifted(), self.A, lo, u).ok:
                 return family
         return None
 

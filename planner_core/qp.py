@@ -28,6 +28,10 @@ _SETTINGS = dict(
 )
 
 
+Matrix = sp.csc_matrix | sp.csr_matrix | NDArray[np.float64]
+"""A constraint or cost matrix as the wrappers take it: sparse, or dense for a small problem."""
+
+
 @dataclass(frozen=True)
 class QPResult:
     ok: bool
@@ -40,7 +44,10 @@ class QPResult:
 
 
 def _violation(
-    A: sp.csc_matrix, x: NDArray[np.float64], lo: NDArray[np.float64], u: NDArray[np.float64]
+    A: Matrix,
+    x: NDArray[np.float64],
+    lo: NDArray[np.float64],
+    u: NDArray[np.float64],
 ) -> float:
     ax = A @ x
     return float(max(np.max(ax - u, initial=0.0), np.max(lo - ax, initial=0.0)))
@@ -164,24 +171,32 @@ class ClarabelQP:
 
     def __init__(
         self,
-        P: sp.spmatrix,
+        P: sp.spmatrix | NDArray[np.float64],
         q: ArrayLike,
-        A: sp.csc_matrix,
+        A: Matrix,
         lo: ArrayLike,
         u: ArrayLike,
         feas_tol: float = 1e-6,
     ) -> None:
-        self.A = sp.csc_matrix(A)
         self.l, self.u = np.asarray(lo, float), np.asarray(u, float)
         self.feas_tol = feas_tol
         self._pattern = eq, up, dn = _bound_pattern(self.l, self.u)
         rows = np.concatenate([np.flatnonzero(eq), np.flatnonzero(up), np.flatnonzero(dn)])
         sign = np.concatenate([np.ones(int(eq.sum() + up.sum())), -np.ones(int(dn.sum()))])
-        M = sp.csr_matrix(A)[rows]
-        M.data *= np.repeat(sign, np.diff(M.indptr))
-        self._M = M.tocsc()
+        if isinstance(A, np.ndarray):  # a small problem given dense: one conversion
+            self.A: sp.csc_matrix | NDArray[np.float64] = A
+            self._M = sp.csc_matrix(A[rows] * sign[:, None])
+        else:
+            self.A = sp.csc_matrix(A)
+            M = sp.csr_matrix(A)[rows]
+            M.data *= np.repeat(sign, np.diff(M.indptr))
+            self._M = M.tocsc()
         self._cones = (int(eq.sum()), int(up.sum() + dn.sum()))
-        self._P: sp.csc_matrix = sp.triu(sp.csc_matrix(P), format="csc")
+        self._P: sp.csc_matrix = (
+            sp.csc_matrix(np.triu(P))
+            if isinstance(P, np.ndarray)
+            else sp.triu(sp.csc_matrix(P), format="csc")
+        )
         self._P.sort_indices()
         self._q = np.asarray(q, float)
         self._solver: Any = None  # a clarabel.DefaultSolver (clarabel is untyped)
@@ -208,7 +223,11 @@ class ClarabelQP:
         u: ArrayLike | None = None,
         q: ArrayLike | None = None,
         P: sp.spmatrix | None = None,
+        P_data: NDArray[np.float64] | None = None,
     ) -> QPResult:
+        """Solve, after changing the bounds (same pattern of finite and equal ones: else set up
+        again), ``q``, or the values of ``P``: as a matrix of the same pattern (``P``) or as the
+        values of its upper triangle in the stored (CSC) order (``P_data``, no matrix built)."""
         t0 = time.perf_counter()
         update: dict[str, NDArray[np.float64] | sp.csc_matrix] = {}
         if l is not None or u is not None:
@@ -218,6 +237,18 @@ class ClarabelQP:
                 return ClarabelQP(self._P, self._q, self.A, lo, hi, self.feas_tol).solve()
             self.l, self.u = lo, hi
             update["b"] = self._rhs()
+        update.update(self._cost_update(q, P, P_data))
+        if self._solver is None:
+            self._solver = self._new_solver(refine=False)
+        elif update:
+            self._solver.update(**update)
+        return self._run(t0)
+
+    def _cost_update(
+        self, q: ArrayLike | None, P: sp.spmatrix | None, P_data: NDArray[np.float64] | None
+    ) -> dict[str, NDArray[np.float64] | sp.csc_matrix]:
+        """Take the new ``q`` and ``P`` (a matrix, or its stored values): the solver's update."""
+        update: dict[str, NDArray[np.float64] | sp.csc_matrix] = {}
         if q is not None:
             self._q = np.asarray(q, float)
             update["q"] = self._q
@@ -225,10 +256,16 @@ class ClarabelQP:
             Pu = _same_pattern(P, self._P, "ClarabelQP.solve")
             self._P = Pu
             update["P"] = Pu
-        if self._solver is None:
-            self._solver = self._new_solver(refine=False)
-        elif update:
-            self._solver.update(**update)
+        if P_data is not None:
+            if len(P_data) != self._P.nnz:
+                raise ValueError("ClarabelQP.solve: P_data must have one value per stored entry")
+            self._P.data[:] = P_data
+            update["P"] = self._P.data.copy()
+        return update
+
+    def _run(self, t0: float) -> QPResult:
+        """Solve the set-up problem (again with iterative refinement when the first answer is
+        neither accepted nor a certificate of infeasibility)."""
         iterations = 0
         for solver in (self._solver, None):
             sol = (solver or self._new_solver(refine=True)).solve()

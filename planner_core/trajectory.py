@@ -60,46 +60,34 @@ class PiecewiseBezier:
         seg: NDArray[np.intp] = np.clip(k, 0, len(self.knots) - 2)
         return seg
 
+    def _derivative_ctrl(self, order: int) -> NDArray[np.float64]:
+        """Control points of every segment's ``order``-th time derivative, (K, n - order + 1, 3)."""
+        if not order:
+            return self.ctrl
+        D = bezier.derivative_matrix(self.degree, order)
+        c: NDArray[np.float64] = np.einsum("ij,kjd->kid", D, self.ctrl)
+        return c / (self.durations**order)[:, None, None]
+
     def evaluate(self, t: ArrayLike, order: int = 0) -> NDArray[np.float64]:
         """Position (order 0) or its ``order``-th time derivative at times ``t``, shape (m, 3)."""
-        t = np.atleast_1d(np.asarray(t, float))
-        n = self.degree
-        out = np.zeros((t.size, 3))
-        if order > n:
-            return out
-        seg = self.segment_of(t)
-        s = self.durations
-        D = bezier.derivative_matrix(n, order) if order else None
-        for k in np.unique(seg):
-            m = seg == k
-            tau = np.clip((t[m] - self.knots[k]) / s[k], 0.0, 1.0)
-            c = self.ctrl[k] if D is None else (D @ self.ctrl[k]) / s[k] ** order
-            out[m] = bezier.bernstein(c.shape[0] - 1, tau) @ c
-        return out
+        return self.evaluate_many(t, (order,))[0]
 
     def evaluate_many(
         self, t: ArrayLike, orders: Sequence[int] = (0, 1, 2)
     ) -> list[NDArray[np.float64]]:
-        """``[evaluate(t, r) for r in orders]`` with one pass over the segments (the plan samples
-        position, velocity and acceleration at thousands of times)."""
+        """``[evaluate(t, r) for r in orders]``, each as one vectorised pass over all times (no loop
+        over the segments: the plan samples thousands of times, the arm's search single ones)."""
         t = np.atleast_1d(np.asarray(t, float))
         n = self.degree
-        outs = [np.zeros((t.size, 3)) for _ in orders]
         seg = self.segment_of(t)
-        s = self.durations
-        mats = [bezier.derivative_matrix(n, r) if 0 < r <= n else None for r in orders]
-        order_idx = np.argsort(seg, kind="stable")
-        bounds = np.searchsorted(seg[order_idx], np.arange(len(s) + 1))
-        for k in range(len(s)):
-            idx = order_idx[bounds[k] : bounds[k + 1]]
-            if idx.size == 0:
+        tau = np.clip((t - self.knots[seg]) / self.durations[seg], 0.0, 1.0)
+        outs = []
+        for r in orders:
+            if r > n:
+                outs.append(np.zeros((t.size, 3)))
                 continue
-            tau = np.clip((t[idx] - self.knots[k]) / s[k], 0.0, 1.0)
-            for out, r, D in zip(outs, orders, mats):
-                if r > n:
-                    continue
-                c = self.ctrl[k] if D is None else (D @ self.ctrl[k]) / s[k] ** r
-                out[idx] = bezier.bernstein(c.shape[0] - 1, tau) @ c
+            B = bezier.bernstein(n - r, tau)
+            outs.append(np.einsum("mi,mid->md", B, self._derivative_ctrl(r)[seg]))
         return outs
 
     def shifted(self, dt: float) -> "PiecewiseBezier":

@@ -1,5 +1,6 @@
 """Tests of the steps the base trajectory is made of: the QP's cost, inequality and equality
-blocks, the cut of a moving cell into pieces, and the time-scaling search (grow, then bisect)."""
+blocks, the cut of a moving cell into pieces, and the time-scaling search (probe, grow, then
+bisect)."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from planner_core import base_trajectory
 from planner_core.base_trajectory import (
     FIRST_SCALING,
     MAX_PIECE_S,
+    STEP_AFTER_PROBE,
     TIME_TOLERANCE,
     Cell,
     Leg,
@@ -24,9 +26,12 @@ from planner_core.base_trajectory import (
     _LegQP,
     _LegSearch,
     _moving_pieces,
+    probe_scaling,
 )
 from planner_core.params import Params
 from planner_core.polytope import Polytope
+from planner_core.qp import ClarabelQP
+from planner_core.qp_reduced import ReducedQP
 
 P = Params()
 N = P.base_degree
@@ -94,17 +99,50 @@ def test_a_moving_cell_is_cut_at_the_profile_changes_and_into_short_pieces():
     assert len(pieces) == 4 and max(pieces) <= MAX_PIECE_S
 
 
-def test_the_search_grows_then_bisects_to_the_tolerance():
+def _tries(search: _LegSearch) -> list[float]:
+    """Record the scalings ``search`` solves at."""
+    tried: list[float] = []
+    attempt = search.attempt
+    search.attempt = lambda alpha: tried.append(alpha) or attempt(alpha)  # type: ignore[method-assign]
+    return tried
+
+
+def test_the_probe_is_where_an_all_feasible_bisection_of_the_first_bracket_ends():
+    hi, lo = FIRST_SCALING, 1.0
+    while hi / lo > TIME_TOLERANCE:
+        hi = np.sqrt(lo * hi)
+    assert probe_scaling() == pytest.approx(hi) and 1.0 < probe_scaling() <= TIME_TOLERANCE
+
+
+def test_a_leg_feasible_at_the_probe_is_solved_once():
+    # A turn: the speed profile brakes for the corner, so the QP is feasible at the probe.
+    room = _cell([-10, -10, 0], [10, 10, 10])
+    path = np.array([A0, [2.0, 0.0, 1.0], [2.0, 2.0, 1.0]])
+    leg = Leg(A0, path[-1], (room, room), path)
+    search = _LegSearch.start(leg, P, 0.0, "turn")
+    tried = _tries(search)
+    lo, best = _grow(search)
+    assert tried == [probe_scaling()] and lo == 1.0 and best is not None and search.solves == 1
+    found, hi = _bisect(search, lo, best)
+    assert tried == [probe_scaling()] and found is best and hi == best[1], "nothing left to try"
+    # Every limit exact: the true curve, not only its control points.
+    t = np.linspace(found[0].t_start, found[0].t_end, 4001)
+    assert np.abs(found[0].evaluate(t, 1)).max() <= P.base_v_max + 1e-6
+    assert np.abs(found[0].evaluate(t, 2)).max() <= P.base_a_max + 1e-6
+
+
+def test_the_search_probes_grows_then_bisects_to_the_tolerance():
     room = _cell([-10, -10, 0], [10, 10, 10])
     leg = Leg(A0, A1, (room,), np.array([A0, A1]))
     search = _LegSearch.start(leg, P, 0.0, "hop")
     assert search.shared is not None  # one moving cell: every segment scales
+    tried = _tries(search)
     lo, best = _grow(search)
-    assert best is not None and lo == 1.0 and search.solves == 1
-    assert best[1] <= FIRST_SCALING  # flown at its limits: shrunk for free
-    tried: list[float] = []
-    attempt = search.attempt
-    search.attempt = lambda alpha: tried.append(alpha) or attempt(alpha)  # type: ignore[method-assign]
+    # A straight rest-to-rest hop cannot fly its own profile: the probe fails, the next is larger.
+    assert tried == [probe_scaling(), pytest.approx(probe_scaling() * STEP_AFTER_PROBE)]
+    assert best is not None and lo == probe_scaling() and search.solves == 2
+    assert best[1] <= tried[-1]  # flown at its limits: shrunk for free
+    del tried[:]
     found, hi = _bisect(search, lo, best)
     # Each try is the geometric mean of the bracket; it stops within the tolerance.
     assert tried[0] == pytest.approx(np.sqrt(lo * best[1])) and len(tried) >= 1
@@ -118,8 +156,9 @@ def test_a_corridor_too_thin_fails_after_every_growth():
     leg = Leg(A0, A1, cells, np.array([A0, [1.0, 0.0, 1.0], A1]))
     search = _LegSearch.start(leg, P.model_copy(update={"time_retries": 2}), 0.0, "thin")
     lo, best = _grow(search)
-    assert best is None and search.solves == 3 and search.qp is not None
-    assert lo == pytest.approx(FIRST_SCALING * P.time_growth**2)
+    # the probe, two steps after it, then the retries
+    assert best is None and search.solves == 5 and search.qp is not None
+    assert lo == pytest.approx(probe_scaling() * STEP_AFTER_PROBE**2 * P.time_growth**2)
 
 
 def test_no_function_of_base_trajectory_py_is_over_50_lines():
@@ -130,3 +169,15 @@ def test_no_function_of_base_trajectory_py_is_over_50_lines():
         if isinstance(f, ast.FunctionDef) and f.end_lineno - f.lineno + 1 > 50
     ]
     assert long == []
+
+
+def test_a_leg_solved_more_than_once_is_solved_reduced_from_its_second_solve():
+    room = _cell([-10, -10, 0], [10, 10, 10])
+    hop = _LegSearch.start(Leg(A0, A1, (room,), np.array([A0, A1])), P, 0.0, "hop")
+    _grow(hop)  # the probe fails, the next try solves
+    assert hop.solves == 2 and isinstance(hop.shared._clarabel, ReducedQP)
+    assert hop.shared._clarabel.variables < hop.shared.A.shape[1]  # continuity substituted out
+    path = np.array([A0, [2.0, 0.0, 1.0], [2.0, 2.0, 1.0]])
+    turn = _LegSearch.start(Leg(A0, path[-1], (room, room), path), P, 0.0, "turn")
+    _grow(turn)  # one solve: no reduced set-up paid for
+    assert turn.solves == 1 and isinstance(turn.shared._clarabel, ClarabelQP)

@@ -1,0 +1,70 @@
+"""Piecewise Bezier trajectories: evaluating at any times (vectorised over segments) agrees with
+evaluating each segment's own Bezier; derivatives are the tau-derivatives over the duration."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planner_core import bezier
+from planner_core.trajectory import PiecewiseBezier
+
+
+def _curve(seed: int, k: int, n: int) -> PiecewiseBezier:
+    rng = np.random.default_rng(seed)
+    knots = np.concatenate([[rng.uniform(-2, 2)], rng.uniform(0.05, 3.0, k)]).cumsum()
+    return PiecewiseBezier(knots, rng.normal(size=(k, n + 1, 3)))
+
+
+def _reference(curve: PiecewiseBezier, t: np.ndarray, order: int) -> np.ndarray:
+    """Segment by segment, with the Bezier toolkit."""
+    out = np.zeros((len(t), 3))
+    seg = curve.segment_of(t)
+    for j, (tj, k) in enumerate(zip(t, seg)):
+        s = curve.knots[k + 1] - curve.knots[k]
+        tau = np.clip((tj - curve.knots[k]) / s, 0.0, 1.0)
+        c = bezier.derivative(curve.ctrl[k], order) if order else curve.ctrl[k]
+        out[j] = bezier.evaluate(c, tau)[0] / s**order
+    return out
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 10_000),
+    k=st.integers(1, 6),
+    n=st.integers(1, 9),
+    order=st.integers(0, 4),
+)
+def test_evaluating_agrees_with_each_segment_on_its_own(seed, k, n, order):
+    curve = _curve(seed, k, n)
+    rng = np.random.default_rng(seed + 1)
+    # inside, on every knot, and beyond both ends (clamped to the end segments)
+    t = np.concatenate(
+        [rng.uniform(curve.t_start, curve.t_end, 30), curve.knots, [curve.t_start - 1.0]]
+    )
+    got = curve.evaluate(t, order)
+    assert got.shape == (len(t), 3)
+    np.testing.assert_allclose(got, _reference(curve, t, order), rtol=1e-10, atol=1e-9)
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 10_000), k=st.integers(1, 5), n=st.integers(2, 8))
+def test_evaluate_many_is_evaluate_per_order(seed, k, n):
+    curve = _curve(seed, k, n)
+    t = np.linspace(curve.t_start, curve.t_end, 57)
+    orders = (0, 1, 2, n + 1)
+    for r, got in zip(orders, curve.evaluate_many(t, orders)):
+        np.testing.assert_array_equal(got, curve.evaluate(t, r))
+    assert not curve.evaluate(t, n + 1).any()  # beyond the degree: zero
+
+
+def test_a_scalar_time_gives_one_row():
+    curve = _curve(3, 2, 5)
+    assert curve.evaluate(curve.t_start + 0.01).shape == (1, 3)
+    np.testing.assert_allclose(curve.evaluate(curve.t_start)[0], curve.ctrl[0, 0])
+    np.testing.assert_allclose(curve.evaluate(curve.t_end)[0], curve.ctrl[-1, -1])
+
+
+def test_knots_must_increase():
+    with pytest.raises(ValueError, match="increase"):
+        PiecewiseBezier(np.array([0.0, 1.0, 1.0]), np.zeros((2, 4, 3)))
