@@ -38,3 +38,12 @@ def yaw_matrix(psi: float) -> NDArray[np.float64]:
     """``R_psi``, rotation about z by ``psi`` [rad]."""
     c, s = math.cos(psi), math.sin(psi)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def yaw_matrices(psi: ArrayLike) -> NDArray[np.float64]:
+    """``R_psi`` for each yaw of ``psi`` (N,) [rad]: (N, 3, 3)."""
+    psi = np.asarray(psi, float)
+    c, s = np.cos(psi), np.sin(psi)
+    R = np.zeros((len(psi), 3, 3))
+    R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -s, s, c, 1.0
+    return R

@@ -41,7 +41,7 @@ from numpy.typing import NDArray
 
 from . import __version__
 from .errors import SceneError
-from .frames import flatness_attitude
+from .frames import flatness_attitude, yaw_matrices
 from .plan import PLAN_FORMAT
 
 log = logging.getLogger(__name__)
@@ -356,10 +356,7 @@ def _samples(d: dict[str, Any], source: str) -> dict[str, np.ndarray]:
         acc = _array(source, "samples.base_acceleration", s["base_acceleration"], n, 3)
         out["R_B"] = flatness_attitude(acc, out["base_yaw"], _gravity(d))
     else:  # another planner's plan without accelerations: the yaw is all that is known
-        c, sn = np.cos(out["base_yaw"]), np.sin(out["base_yaw"])
-        R = np.zeros((n, 3, 3))
-        R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -sn, sn, c, 1.0
-        out["R_B"] = R
+        out["R_B"] = yaw_matrices(out["base_yaw"])
     return out
 
 

@@ -47,7 +47,8 @@ from numpy.typing import NDArray
 
 from .delta import DEFAULT_ARM
 from .errors import SceneError
-from .peer_ompl_shape import ShapeChecker, yaw_rotations
+from .frames import yaw_matrix
+from .peer_ompl_shape import ShapeChecker
 from .peer_ompl_timing import EELine, Hold, JointLine, Piece, sample, starts
 from .peer_ompl_verify import verify_peer
 from .plan import Manipulation, Phase, Samples
@@ -225,7 +226,7 @@ def _grasps(P: _Problem, index: int) -> list[_Grasp]:
     heights = [min(P.w_min[2] + 0.01 + d, P.w_max[2] - 0.01) for d in PRE_GRASP_M]
     out: list[_Grasp] = []
     for psi, z_pre, e_G in itertools.product(yaws, heights, _offsets(P)):
-        R = yaw_rotations(np.array([psi]))[0]
+        R = yaw_matrix(psi)
         e_pre = np.array([e_G[0], e_G[1], z_pre])
         base = p_O - R @ e_G
         line = e_pre + np.linspace(0.0, 1.0, REACH_POINTS)[:, None] * (e_G - e_pre)
@@ -376,7 +377,7 @@ def _flight(P: _Problem, Q: F64) -> list[Piece]:
 
 def _task_pieces(P: _Problem, g: _Grasp) -> list[Piece]:
     """Reach straight down to the object, grip, retract the same way (the base at rest)."""
-    R = yaw_rotations(np.array([g.yaw]))[0]
+    R = yaw_matrix(g.yaw)
     above, at = g.base + R @ g.e_pre, np.asarray(P.scene.tasks[g.index].position, float)
     tp = P.timing_params
     return [

@@ -38,6 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .delta import DEFAULT_ARM, DeltaArm
+from .frames import yaw_matrices
 
 if TYPE_CHECKING:
     from .params import Params
@@ -47,14 +48,6 @@ F64 = NDArray[np.float64]
 PHI = 2.0 * np.pi * np.arange(3) / 3.0
 """Angles of the shape polyhedron's vertices about the base and the end-effector [rad]."""
 W_TOL = 1e-9
-
-
-def yaw_rotations(psi: F64) -> F64:
-    """``R_psi`` for each yaw of ``psi`` (N,) [rad]: (N, 3, 3)."""
-    c, s = np.cos(psi), np.sin(psi)
-    R = np.zeros((len(psi), 3, 3))
-    R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -s, s, c, 1.0
-    return R
 
 
 @dataclass(frozen=True)
@@ -118,7 +111,7 @@ class ShapeChecker:
     def vertices(self, Q: F64, e_B: F64) -> F64:
         """The shape polyhedron's six vertices (N, 6, 3) [m] for arm points ``e_B`` (N, 3)."""
         p_B, psi = Q[:, :3], Q[:, 3]
-        p_E = p_B + np.einsum("nij,nj->ni", yaw_rotations(psi), e_B)
+        p_E = p_B + np.einsum("nij,nj->ni", yaw_matrices(psi), e_B)
         ang = psi[:, None] + PHI[None, :]
         ring = np.stack([np.cos(ang), np.sin(ang), np.zeros_like(ang)], axis=2)
         upper = p_B[:, None, :] + self.r_S * ring

@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Protocol, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from .peer_ompl_shape import yaw_rotations
+from .frames import yaw_matrices
 from .plan import Phase, Samples
 
 if TYPE_CHECKING:
@@ -143,7 +143,7 @@ class JointLine:
     def _rel(self, s: F64) -> F64:
         q = self.q0 + np.asarray(s)[:, None] * self.dq
         e_B, _ = self.arm.fk_body_many(q[:, 4:7])
-        rel: F64 = np.einsum("nij,nj->ni", yaw_rotations(q[:, 3]), e_B)
+        rel: F64 = np.einsum("nij,nj->ni", yaw_matrices(q[:, 3]), e_B)
         return rel
 
     def _rel_derivatives(self, s: F64) -> tuple[F64, F64, F64]:

@@ -17,9 +17,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner_core.bundled import resolve_scene
+from planner_core.frames import yaw_matrices
 from planner_core.params import Params
 from planner_core.peer_ompl import PEERS, PeerUnavailable, ompl_modules, plan_peer
-from planner_core.peer_ompl_shape import ShapeChecker, yaw_rotations
+from planner_core.peer_ompl_shape import ShapeChecker
 from planner_core.peer_ompl_timing import Profile
 from planner_core.peer_ompl_verify import NOT_APPLICABLE, verify_peer
 from planner_core.plan import Phase
@@ -28,6 +29,10 @@ from planner_core.scenegen import generate_scene
 from planner_core.workspace import revised_workspace
 
 pytest.importorskip("ompl")  # the test extra has it; a plain install says what to install
+BUDGET_S = 60.0
+"""A scene's time budget in these tests: a deadline, not a pace (RRT-Connect stops at its first
+solution, BIT* refines as long again), wide enough for a loaded machine; 10 s once failed a
+BIT* plan of bin_pick while two busy loops and browser tests shared the 2 cores."""
 
 
 def open_room():
@@ -36,7 +41,7 @@ def open_room():
 
 @pytest.fixture(scope="module")
 def open_plan():
-    p = plan_peer(open_room(), "rrtconnect", 10.0)
+    p = plan_peer(open_room(), "rrtconnect", BUDGET_S)
     assert p.status == "ok", p.failure
     return p
 
@@ -66,7 +71,7 @@ def test_the_peer_solves_an_open_room_and_its_plan_verifies(open_plan):
 @pytest.mark.parametrize("planner", PEERS)
 def test_the_peer_solves_a_bundled_scene_and_its_plan_verifies(planner):
     scene = load_scene(resolve_scene("bin_pick"))
-    p = plan_peer(scene, planner, 10.0)
+    p = plan_peer(scene, planner, BUDGET_S)
     assert_verified(p, scene)
     assert [leg["to"] for leg in p.stats["legs"]] == ["task 0", "task 1", "the end"]
 
@@ -146,7 +151,7 @@ def test_a_configuration_the_checker_passes_is_clear_by_its_margin(seed):
     Q = np.column_stack([p_B, yaw, q_arm])
     valid = _CHECKER.valid(Q) & ok
     assert 0 < valid.sum() < 400  # both kinds met: the law is not vacuous
-    p_E = p_B + np.einsum("nij,nj->ni", yaw_rotations(yaw), e_B)
+    p_E = p_B + np.einsum("nij,nj->ni", yaw_matrices(yaw), e_B)
     n = int(valid.sum())
     check, clearance, _, _ = V._collision(
         np.arange(n, dtype=float),
