@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import os
 import time
+import weakref
 from pathlib import Path
 from typing import Any
 
@@ -103,7 +104,9 @@ PANEL_SYNC_JS = """([id, n]) => {
   const e = document.getElementById(id);
   return e !== null && e.dataset.n === String(n);
 }"""
-_panel_markers: dict[int, tuple[Any, int]] = {}  # client id -> (its marker, the last number sent)
+# client -> (its marker, the last number sent); by the handle, not its id: another studio in the
+# same process numbers its clients from the start again
+_panel_markers: weakref.WeakKeyDictionary[Any, tuple[Any, int]] = weakref.WeakKeyDictionary()
 
 
 def panel_barrier(page, client, timeout: float = 30.0) -> None:
@@ -113,14 +116,14 @@ def panel_barrier(page, client, timeout: float = 30.0) -> None:
     commits a batch's panel updates together, so the panel shows everything before the marker.
     About one frame, where ``barrier`` (a render of the scene) costs three: for the panel's
     state; what must be drawn in the canvas needs ``barrier``."""
-    marker, n = _panel_markers.get(client.client_id, (None, 0))
+    marker, n = _panel_markers.get(client, (None, 0))
     n += 1
     html = f'<span id="{PANEL_SYNC_ID}" data-n="{n}"></span>'
     if marker is None:
         marker = client.gui.add_html(html)
     else:
         marker.content = html
-    _panel_markers[client.client_id] = (marker, n)
+    _panel_markers[client] = (marker, n)
     client.flush()
     page.wait_for_function(PANEL_SYNC_JS, arg=[PANEL_SYNC_ID, n], timeout=timeout * 1000)
 
