@@ -662,13 +662,34 @@ def _suite_parser(sub: Subcommands) -> None:
         "Exit 0 done, 2 bad input, 3 when records could not be computed on the cluster (rerun to "
         "retry them). See docs/suite.md.",
     )
-    _suite_inputs(su)
-    _suite_variants(su)
-    _suite_peers(su)
-    _suite_cluster(su)
-    _suite_generator(su)
     su.set_defaults(func=cmd_suite)
+    _options_on_first_use(
+        su, (_suite_inputs, _suite_variants, _suite_peers, _suite_cluster, _suite_generator)
+    )
     _one_line_errors(su)
+
+
+def _options_on_first_use(
+    parser: argparse.ArgumentParser, adders: Iterable[Callable[[argparse.ArgumentParser], None]]
+) -> None:
+    """Add ``parser``'s options only when it parses or shows its help: they name constants of
+    ``suite`` and ``peer_ompl``, whose imports (scenes, the generator, numba) every other command
+    would pay at start-up."""
+    pending = list(adders)
+
+    def add_pending() -> None:
+        while pending:
+            pending.pop(0)(parser)
+
+    for name in ("parse_known_args", "format_help", "format_usage"):
+        method = getattr(parser, name)
+
+        def on_first_use(*args: Any, _method: Callable[..., Any] = method, **kw: Any) -> Any:
+            add_pending()
+            return _method(*args, **kw)
+
+        # Replaced on this one parser object, as ``_one_line_errors`` does.
+        setattr(parser, name, on_first_use)
 
 
 def _suite_inputs(su: argparse.ArgumentParser) -> None:

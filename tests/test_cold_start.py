@@ -1,0 +1,85 @@
+"""A cold command imports only what it uses (issue 12, "cold start").
+
+Each check runs in a fresh interpreter, so that what another test imported does not count. A
+heavy import that comes back at module level (scipy.spatial 0.1-0.2 s, scipy.ndimage 0.05 s, the
+suite's scene generator) fails here, not only in a benchmark.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from planner_core import cli
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def _loaded_after(code: str, watched: tuple[str, ...]) -> list[str]:
+    """The modules of ``watched`` that a fresh interpreter holds after running ``code``."""
+    probe = f"{code}\nimport sys\nprint(' '.join(m for m in {watched!r} if m in sys.modules))"
+    r = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, cwd=REPO, timeout=600
+    )
+    assert r.returncode == 0, r.stderr
+    return r.stdout.split()
+
+
+HEAVY_UNUSED = ("scipy.spatial", "scipy.ndimage", "scipy.optimize", "trimesh", "osqp")
+"""Libraries the planner needs only on some paths (a convex hull, a failed search's explanation,
+a mesh obstacle, the osqp solver): importing the planner must not load them."""
+
+
+def test_importing_the_planner_loads_no_library_it_uses_only_sometimes():
+    code = "import planner_core.scene, planner_core.pipeline, planner_core.verify"
+    assert _loaded_after(code, HEAVY_UNUSED) == []
+
+
+def test_parsing_a_plan_command_imports_neither_the_suite_nor_the_planner():
+    watched = (
+        "numpy",
+        "numba",
+        "pydantic",
+        "planner_core.suite",
+        "planner_core.scenegen",
+        "planner_core.peer_ompl",
+        "planner_core.scene",
+    )
+    code = (
+        "from planner_core import cli\n"
+        "args = cli.build_parser().parse_args(['plan', 'scenes/aerial_transport.json'])\n"
+        "assert args.func is cli.cmd_plan"
+    )
+    assert _loaded_after(code, watched) == []
+
+
+def test_the_suite_options_are_there_when_the_suite_command_is_parsed():
+    args = cli.build_parser().parse_args(
+        ["suite", "--out", "x", "--n", "3", "--ablate", "avoidance", "--peer-time", "2"]
+    )
+    assert (args.n, args.ablate, args.peer_time, args.func) == (
+        3,
+        ("avoidance",),
+        2.0,
+        cli.cmd_suite,
+    )
+
+
+@pytest.mark.parametrize("show", ["format_help", "format_usage"])
+def test_the_suite_help_lists_its_options_before_any_parse(show):
+    sub = next(a for a in cli.build_parser()._actions if a.dest == "command")
+    text = getattr(sub.choices["suite"], show)()
+    assert "--peer-time" in text and "--max-tasks" in text
+
+
+def test_a_bad_suite_option_is_still_one_line(capsys):
+    with pytest.raises(SystemExit) as e:
+        cli.build_parser().parse_args(["suite", "--out", "x", "--n", "many"])
+    assert e.value.code == cli.EXIT_INVALID
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        "aerial-pnp: suite: argument --n: 'many' is not an integer (see aerial-pnp suite --help)"
+    ]
