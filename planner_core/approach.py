@@ -38,7 +38,6 @@ from typing import TYPE_CHECKING, Any
 import fcl
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import ConvexHull
 
 from .errors import Margin, PlanningError, point_words
 from .frames import yaw_matrix
@@ -134,6 +133,8 @@ def robot_parts(yaw: float, p_top: np.ndarray, params: Params) -> tuple[np.ndarr
 
 def _convex(points: np.ndarray) -> fcl.CollisionObject:
     """The convex hull of ``points`` as an fcl object (faces outward, as fcl wants them)."""
+    from scipy.spatial import ConvexHull  # 0.2 s to import: only when a hull is made
+
     hull = ConvexHull(points)
     remap = np.full(len(points), -1, dtype=np.int64)
     remap[hull.vertices] = np.arange(len(hull.vertices))

@@ -33,7 +33,6 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
-from scipy import ndimage
 
 from planner_core.errors import PlanningError, point_words
 
@@ -131,6 +130,8 @@ class OccupancyGrid:
             if not self.occupied.any():
                 d = np.full(self.shape, np.inf)
             else:
+                from scipy import ndimage  # 0.05 s to import: only when a field is asked for
+
                 d = ndimage.distance_transform_edt(~self.occupied, sampling=self.resolution)
             d.setflags(write=False)
             self._cache["distance_field"] = d

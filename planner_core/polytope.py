@@ -18,7 +18,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
 
 __all__ = ["Polytope"]
 
@@ -213,6 +212,8 @@ class Polytope:
         self, interior_point: np.ndarray | None, tol: float
     ) -> tuple[np.ndarray, np.ndarray]:
         """``vertices()`` for unit rows, and the interior point qhull was given."""
+        from scipy.spatial import QhullError  # scipy.spatial costs 0.2 s to import: only here
+
         if self.n_rows < 4:
             raise ValueError("a bounded polytope in R^3 needs at least 4 half-spaces")
         hint = (
@@ -232,6 +233,8 @@ class Polytope:
             raise ValueError(f"half-space intersection failed: {str(exc).splitlines()[0]}") from exc
 
     def _vertices_from(self, x0: np.ndarray, tol: float) -> np.ndarray:
+        from scipy.spatial import HalfspaceIntersection
+
         halfspaces = np.hstack([self.A, -self.b[:, None]])
         pts = HalfspaceIntersection(halfspaces, x0).intersections
         if not np.all(np.isfinite(pts)) or np.abs(pts).max(initial=0.0) > 1e9:
@@ -248,6 +251,8 @@ class Polytope:
     def mesh(self, interior_point: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """A triangle mesh of the boundary for drawing: ``(vertices (k, 3), faces (f, 3) int)``,
         every triangle ordered counter-clockwise seen from outside (normal pointing outward)."""
+        from scipy.spatial import ConvexHull
+
         v = self.vertices(interior_point)
         hull = ConvexHull(v)
         v = v[hull.vertices]

@@ -26,7 +26,6 @@ from typing import Literal, Sequence, overload
 import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
-from scipy import ndimage
 
 from planner_core.errors import Margin, PlanningError, names_list, point_words
 from planner_core.grid import OccupancyGrid
@@ -655,6 +654,8 @@ def _disconnected_error(
     """Explain a failed search: which end is walled in, where, and by which obstacles."""
     head = f"no path from {labels[a]} to {labels[b]}"
     radius = "" if robot_radius is None else f" keeping {_margin_words(robot_radius)}"
+    from scipy import ndimage  # only when a search fails
+
     comp, _ = ndimage.label(free, structure=np.ones((3, 3, 3), dtype=bool))
     ca, cb = comp[cells[a]], comp[cells[b]]
     if (
@@ -712,6 +713,8 @@ def _enclosing_obstacles(
     first."""
     if len(grid.obstacle_names) == 0:
         return []
+    from scipy import ndimage
+
     rim = ndimage.binary_dilation(region, structure=np.ones((3, 3, 3), dtype=bool)) & ~free
     idx = np.argwhere(rim)
     if len(idx) == 0:

@@ -48,7 +48,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
 
 from planner_core.delta import DEFAULT_ARM, R_D_B, DeltaArm
 from planner_core.errors import PlanningError
@@ -153,6 +152,8 @@ def workspace_polyhedron(
     arm: DeltaArm, n: int = GRID_PER_JOINT, angle: float = MERGE_ANGLE
 ) -> tuple[np.ndarray, np.ndarray]:
     """Convex polyhedron ``A_D p^D <= b_D`` approximating W in the arm frame D [m]."""
+    from scipy.spatial import ConvexHull, QhullError  # 0.2 s to import: only when not cached
+
     pts = sample_workspace(arm, n)
     if len(pts) < 4:
         raise PlanningError(
