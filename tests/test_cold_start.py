@@ -38,6 +38,13 @@ def test_importing_the_planner_loads_no_library_it_uses_only_sometimes():
     assert _loaded_after(code, HEAVY_UNUSED) == []
 
 
+def test_checking_a_scene_of_boxes_loads_neither_numba_nor_scipy():
+    """``aerial-pnp check`` (and the studio's scene validation): a mesh obstacle's cover needs
+    the compiled kernels (``mesh_kernel``), boxes do not."""
+    code = "from planner_core.scene import load_scene\nload_scene('scenes/aerial_transport.json')"
+    assert _loaded_after(code, ("numba", "scipy", "fcl", "trimesh")) == []
+
+
 def test_parsing_a_plan_command_imports_neither_the_suite_nor_the_planner():
     watched = (
         "numpy",
