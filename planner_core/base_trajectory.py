@@ -57,6 +57,7 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from . import bezier
+from .base_qp import Chain, ReducedLegQP
 from .errors import PlanningError
 from .limits import MAX_PLAN_DURATION, MAX_PLAN_SAMPLES
 from .params import Params
@@ -548,8 +549,10 @@ class _LegSearch:
     leg_name: str
     cells: tuple[Cell, ...]
     via: dict[int, NDArray[np.float64]]
-    shared: _LegQP | None
-    qp: _LegQP | None = None
+    shared: _LegQP | ReducedLegQP | None
+    qp: _LegQP | ReducedLegQP | None = None
+    last: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    """The durations [s] of the last solve (what a failure diagnoses)."""
     iters: int = 0
     ms: float = 0.0
     solves: int = 0
@@ -563,12 +566,10 @@ class _LegSearch:
         cells = tuple(leg.cells[i] for i in prof.cell)
         first = {int(i): k for k, i in reversed(list(enumerate(prof.cell)))}
         via = {first[i]: p for i, p in leg.via.items() if i in first}
-        shared = (
-            _LegQP(leg.p_start, leg.p_end, cells, prof.base, prof.v_lim, prof.a_lim, via, params)
-            if prof.uniform(1.0)
-            else None
-        )
-        return cls(leg, prof, params, t0, leg_name, cells, via, shared)
+        search = cls(leg, prof, params, t0, leg_name, cells, via, None)
+        if prof.uniform(1.0):
+            search.shared = search._qp(prof.base)
+        return search
 
     def attempt(self, alpha: float) -> tuple[PiecewiseBezier, float] | None:
         """Solve at scaling ``alpha``: (curve, the scaling it flies at) or None when infeasible.
@@ -582,7 +583,7 @@ class _LegSearch:
             durations = alpha * prof.base
         else:
             qp, scale = self._qp(durations), 1.0
-        self.qp = qp
+        self.qp, self.last = qp, durations
         res = qp.solve(scale=scale)
         self.iters += res.iterations
         self.ms += res.solve_ms
@@ -598,8 +599,26 @@ class _LegSearch:
                 alpha, durations = alpha * shrink, alpha * shrink * prof.base
         return qp.curve(x, 0.0, durations), alpha
 
-    def _qp(self, durations: NDArray[np.float64]) -> _LegQP:
-        """The leg's QP built at ``durations`` [s]."""
+    def _qp(self, durations: NDArray[np.float64]) -> _LegQP | ReducedLegQP:
+        """The leg's QP built at ``durations`` [s]: in reduced form for Clarabel (``base_qp``),
+        whole for OSQP or when its equalities cannot be put so."""
+        leg, prof = self.leg, self.prof
+        n = self.params.base_degree
+        chain = Chain.of(n, durations, leg.p_start, leg.p_end, self.via)
+        if self.params.base_qp_solver == "clarabel" and chain is not None:
+            return ReducedLegQP(
+                chain,
+                [(c.A, c.b) for c in self.cells],
+                durations,
+                prof.v_lim,
+                prof.a_lim,
+                (leg.p_start, leg.p_end, self.via),
+                LIMIT_PIECES,
+            )
+        return self._full_qp(durations)
+
+    def _full_qp(self, durations: NDArray[np.float64]) -> _LegQP:
+        """The leg's whole QP (every control point, equality rows) built at ``durations`` [s]."""
         leg, prof = self.leg, self.prof
         return _LegQP(
             leg.p_start,
@@ -611,6 +630,11 @@ class _LegSearch:
             self.via,
             self.params,
         )
+
+    def diagnosis_qp(self) -> _LegQP:
+        """The whole QP at the last durations tried (the longest), whose families
+        ``_infeasible`` relaxes one at a time."""
+        return self._full_qp(self.last)
 
 
 def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution:
@@ -625,7 +649,7 @@ def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution
     lo, best = _grow(search)
     if best is None:
         assert search.qp is not None  # attempt() ran at least once (time_retries >= 0)
-        raise _infeasible(search.qp, leg_name, params)
+        raise _infeasible(search.diagnosis_qp(), leg_name, params)
     best, hi = _bisect(search, lo, best)
     return LegSolution(
         best[0].shifted(t0),

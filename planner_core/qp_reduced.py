@@ -231,9 +231,15 @@ class _DistinctRows:
     elimination the derivative bounds at a leg's rest ends become 0, and the limit rows that two
     neighbouring segments or de Casteljau pieces share become copies: 15 to 20 % of the rows.
     ``bounds`` maps the bounds of all rows to those of the kept ones and says whether a zero row's
-    bounds exclude it (the problem is then infeasible)."""
+    bounds exclude it (the problem is then infeasible).
 
-    def __init__(self, G: sp.csr_matrix | NDArray[np.float64]) -> None:
+    Each group is kept as its first row, or with ``largest`` as its row of the largest
+    coefficients: every other row of the group is then at most as large a multiple of it, so no
+    row is violated by more than the solver's answer violates the kept one (with the first row
+    kept, a row ten times it is violated ten times as much, and a feasible answer can fail the
+    check of the original rows)."""
+
+    def __init__(self, G: sp.csr_matrix | NDArray[np.float64], largest: bool = False) -> None:
         scale, first = _row_scale_and_first(G)
         self.zero = scale <= 1e-12 * max(1.0, float(scale.max(initial=0.0)))
         self.rows = np.flatnonzero(~self.zero)
@@ -254,6 +260,11 @@ class _DistinctRows:
         self.group = np.empty(len(order), int)
         self.group[order] = rank[run]
         first_of = self.rows[np.sort(first_pos)]
+        if largest:  # per group (in the groups' order) its member of the largest |factor|
+            size = np.abs(factor[self.rows])
+            pick = np.lexsort((np.arange(len(order)), -size, self.group))
+            starts = np.flatnonzero(np.r_[True, np.diff(self.group[pick]) != 0])
+            first_of = self.rows[pick[starts]]
         # The solver sees each group's first row as it is (scaling rows would scale the meaning
         # of its tolerances); row i is ``ratio_i`` times it.
         self.ratio = factor[self.rows] / factor[first_of][self.group]

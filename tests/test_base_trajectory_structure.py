@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from planner_core import base_trajectory
+from planner_core.base_qp import ReducedLegQP
 from planner_core.base_trajectory import (
     FIRST_SCALING,
     MAX_PIECE_S,
@@ -30,10 +31,9 @@ from planner_core.base_trajectory import (
 )
 from planner_core.params import Params
 from planner_core.polytope import Polytope
-from planner_core.qp import ClarabelQP
-from planner_core.qp_reduced import ReducedQP
 
 P = Params()
+P_OSQP = P.model_copy(update={"base_qp_solver": "osqp"})
 N = P.base_degree
 A0, A1 = np.array([0.0, 0.0, 1.0]), np.array([2.0, 0.0, 1.0])
 
@@ -171,13 +171,16 @@ def test_no_function_of_base_trajectory_py_is_over_50_lines():
     assert long == []
 
 
-def test_a_leg_solved_more_than_once_is_solved_reduced_from_its_second_solve():
+def test_a_leg_is_solved_reduced_and_set_up_once_for_all_its_scalings():
     room = _cell([-10, -10, 0], [10, 10, 10])
     hop = _LegSearch.start(Leg(A0, A1, (room,), np.array([A0, A1])), P, 0.0, "hop")
-    _grow(hop)  # the probe fails, the next try solves
-    assert hop.solves == 2 and isinstance(hop.shared._clarabel, ReducedQP)
-    assert hop.shared._clarabel.variables < hop.shared.A.shape[1]  # continuity substituted out
-    path = np.array([A0, [2.0, 0.0, 1.0], [2.0, 2.0, 1.0]])
-    turn = _LegSearch.start(Leg(A0, path[-1], (room, room), path), P, 0.0, "turn")
-    _grow(turn)  # one solve: no reduced set-up paid for
-    assert turn.solves == 1 and isinstance(turn.shared._clarabel, ClarabelQP)
+    assert isinstance(hop.shared, ReducedLegQP)
+    n1 = P.base_degree + 1
+    assert hop.shared.variables < 3 * n1 * hop.shared.K  # rests and continuity substituted out
+    lo, best = _grow(hop)  # the probe fails, the next try solves
+    inner = hop.shared._inner
+    assert hop.solves == 2 and best is not None and inner is not None
+    _bisect(hop, lo, best)
+    assert hop.solves > 2 and hop.shared._inner is inner  # one Clarabel set-up for every scaling
+    osqp = _LegSearch.start(Leg(A0, A1, (room,), np.array([A0, A1])), P_OSQP, 0.0, "hop")
+    assert isinstance(osqp.shared, _LegQP)  # OSQP solves the whole problem
