@@ -59,8 +59,8 @@ class Chain:
         via: Mapping[int, NDArray[np.float64]],
     ) -> Chain | None:
         """The chain of a leg of ``len(durations)`` segments of degree ``n``; None when its
-        equalities cannot be put so (a degree below 5, or a via point at the leg's first
-        segment, where ``p_start`` fixes the same point)."""
+        equalities cannot be put so (a degree below 5, a via point at the leg's first segment,
+        where ``p_start`` fixes the same point, or no point left free)."""
         n1, K = n + 1, len(durations)
         if n < 5 or K == 0 or any(k <= 0 or k >= K for k in via):
             return None
@@ -68,8 +68,11 @@ class Chain:
         fixed.update({(K - 1) * n1 + i: p_end for i in range(n - 2, n1)})
         fixed.update({(k - 1) * n1 + n: p for k, p in via.items()})
         free = [k * n1 + i for k in range(K) for i in range(3, n1) if k * n1 + i not in fixed]
+        if not free:
+            return None
         T, x0 = np.zeros((K * n1, len(free))), np.zeros((K * n1, 3))
         T[free, np.arange(len(free))] = 1.0
+        x0[free] = _straight(n, durations, p_start, p_end)[free]
         for g, p in fixed.items():
             x0[g] = np.asarray(p, float)
         for k in range(1, K):
@@ -82,12 +85,30 @@ class Chain:
             x0[k * n1 : k * n1 + 3] = J @ x0[prev]
         return Chain(T, x0)
 
+    @property
+    def free(self) -> int:
+        """How many free values per axis (``F``)."""
+        return int(self.T.shape[1])
+
     def points(self, y: NDArray[np.float64], K: int) -> NDArray[np.float64]:
         """The control points (K, 3, n + 1) [m] of the free values ``y`` (3 F, axis-major)."""
         F = self.T.shape[1]
         x = self.x0 + self.T @ y.reshape(3, F).T  # (K (n + 1), 3)
         out: NDArray[np.float64] = x.reshape(K, -1, 3).transpose(0, 2, 1)
         return out
+
+
+def _straight(
+    n: int, durations: NDArray[np.float64], p_start: NDArray[np.float64], p_end: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Every control point (K (n + 1), 3) [m] on the straight line from ``p_start`` to ``p_end``,
+    at its share of the leg's time: where the free values are counted from. Any origin gives the
+    same problem; this one keeps the solver's objective small (counted from zero, its constant
+    part is the jerk of points jumping to the origin, and Clarabel's relative gap tolerance on
+    that large an objective leaves the jerk 1e-5 above its optimum)."""
+    knots = np.concatenate([[0.0], np.cumsum(durations)])
+    t = (knots[:-1, None] + durations[:, None] * np.arange(n + 1) / n).ravel() / knots[-1]
+    return np.asarray(p_start, float) + t[:, None] * (np.asarray(p_end, float) - p_start)
 
 
 @dataclass(frozen=True)
