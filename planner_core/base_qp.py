@@ -108,7 +108,8 @@ def _straight(
     that large an objective leaves the jerk 1e-5 above its optimum)."""
     knots = np.concatenate([[0.0], np.cumsum(durations)])
     t = (knots[:-1, None] + durations[:, None] * np.arange(n + 1) / n).ravel() / knots[-1]
-    return np.asarray(p_start, float) + t[:, None] * (np.asarray(p_end, float) - p_start)
+    line: NDArray[np.float64] = p_start + t[:, None] * (np.asarray(p_end, float) - p_start)
+    return line
 
 
 @dataclass(frozen=True)
