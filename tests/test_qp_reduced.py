@@ -3,6 +3,7 @@ without variables dropped and copies merged, a Hessian shift updated in place; i
 full problem solves, and falls back to the full problem when the rows cannot be eliminated."""
 
 import numpy as np
+import pytest
 import scipy.sparse as sp
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
@@ -157,6 +158,34 @@ def test_distinct_rows_keep_the_same_feasible_set(seed):
     lk, hk, violated = rows.bounds(lo, hi)
     assert not violated
     M = rows.matrix.toarray()
+    for y in rng.normal(scale=2.0, size=(200, 5)):
+        full = bool(np.all((G @ y >= lo - 1e-9) & (G @ y <= hi + 1e-9)))
+        kept = bool(np.all((M @ y >= lk - 1e-9) & (M @ y <= hk + 1e-9)))
+        assert full == kept
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 10_000), dense=st.booleans())
+def test_distinct_rows_kept_as_their_largest_member(seed, dense):
+    """With ``largest`` the same feasible set, and each group kept as its row of the largest
+    coefficients: no row of the group is a larger multiple of the kept one, so an answer that
+    violates the kept row by ``e`` violates none of the group by more."""
+    rng = np.random.default_rng(seed)
+    base = rng.normal(size=(6, 5))
+    factors = rng.choice([-3.0, -1.0, 0.5, 2.0], size=8)
+    picks = rng.integers(0, 6, size=8)
+    G = np.vstack([base, factors[:, None] * base[picks], np.zeros((2, 5))])
+    lo, hi = -rng.uniform(1, 3, len(G)), rng.uniform(1, 3, len(G))
+    first = _DistinctRows(G if dense else sp.csr_matrix(G))
+    rows = _DistinctRows(G if dense else sp.csr_matrix(G), largest=True)
+    assert rows.matrix.shape[0] == first.matrix.shape[0] == 6
+    assert np.all(np.abs(rows.ratio) <= 1.0 + 1e-12)
+    assert np.array_equal(rows.group, first.group)  # the groups, in the same order
+    M = rows.matrix if dense else rows.matrix.toarray()
+    for g in range(6):  # the kept row is the group's largest
+        members = G[rows.rows[rows.group == g]]
+        assert np.abs(M[g]).max() == pytest.approx(np.abs(members).max())
+    lk, hk, _ = rows.bounds(lo, hi)
     for y in rng.normal(scale=2.0, size=(200, 5)):
         full = bool(np.all((G @ y >= lo - 1e-9) & (G @ y <= hi + 1e-9)))
         kept = bool(np.all((M @ y >= lk - 1e-9) & (M @ y <= hk + 1e-9)))
