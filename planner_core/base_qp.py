@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,6 +39,10 @@ from .trajectory import PiecewiseBezier
 FEAS_TOL = 1e-6
 """Largest violation [m, m/s, m/s^2] of any original row an accepted answer may have (as
 ``ClarabelQP``)."""
+SUPPORT_SHARE = 1e-3
+"""The rows an infeasibility certificate rests on: those whose weight in it is at least this
+share of the largest (an interior-point certificate weighs every row a little; 40 to 60 of a
+leg's 450 to 750 rows carry it)."""
 
 
 @dataclass(frozen=True)
@@ -195,6 +199,56 @@ def reduced_cost(
     return np.kron(np.eye(3), Pr), q
 
 
+TEST_ITERATIONS = 40
+"""Most interior-point iterations of an infeasibility test (``_InfeasibilityTest``, which proves
+in 10 or 11 on the scenes' legs): one that runs out says nothing."""
+
+
+class _InfeasibilityTest:
+    """A cheap proof that a leg's QP is infeasible at a time scaling: the rows the last
+    certificate of infeasibility rests on (``SUPPORT_SHARE``), as a feasibility problem in their
+    variables alone (no cost). They are a subset of the rows, so their problem is a relaxation
+    of the leg's: when it is infeasible, so is the leg's (the answer is still a QP's, an LP of 30
+    to 90 rows instead of a QP of hundreds, set up once per certificate and re-solved with new
+    bounds, proving in 10 or 11 iterations what the whole problem proves in 14 to 23); when it
+    is not, nothing is known and the whole problem is solved. Feasible at one scaling, it is
+    feasible at every longer one (the limits only widen), so it is not tried there."""
+
+    def __init__(self) -> None:
+        self.rows: NDArray[np.int_] | None = None
+        self.qp: ClarabelQP | None = None
+        self.feasible_from = math.inf
+
+    def learn(self, certificate: NDArray[np.float64]) -> None:
+        """Rest the test on the rows of a new certificate (weights per row of the problem)."""
+        top = float(certificate.max(initial=0.0))
+        if top > 0.0:
+            self.rows, self.qp = np.flatnonzero(certificate >= SUPPORT_SHARE * top), None
+            self.feasible_from = math.inf
+
+    def proves(
+        self, M: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64], scale: float
+    ) -> tuple[bool, int]:
+        """Whether the rows of ``M`` (``lo <= M y <= hi`` at ``scale``) are proved infeasible,
+        and the iterations it took (0: not tried)."""
+        rows = self.rows
+        if rows is None or scale >= self.feasible_from:
+            return False, 0
+        if self.qp is None:
+            sub = M[rows]
+            sub = sub[:, np.any(sub != 0, axis=0)]
+            n = sub.shape[1]
+            self.qp = ClarabelQP(
+                np.zeros((n, n)), np.zeros(n), sub, lo[rows], hi[rows], FEAS_TOL, TEST_ITERATIONS
+            )
+            res = self.qp.solve()
+        else:
+            res = self.qp.solve(l=lo[rows], u=hi[rows])
+        if res.ok:
+            self.feasible_from = min(self.feasible_from, scale)
+        return res.status == "PrimalInfeasible", res.iterations
+
+
 class ReducedLegQP:
     """One leg's QP at the durations ``durations`` [s], in the free values of its ``Chain``, set
     up once and solved at any time scaling ``alpha`` (the same leg flown ``alpha`` times slower:
@@ -222,6 +276,7 @@ class ReducedLegQP:
         self._distinct = _DistinctRows(self.rows.G, largest=True)
         self._P, self._q = reduced_cost(chain, self.durations)
         self._inner: ClarabelQP | None = None
+        self._test = _InfeasibilityTest()
 
     @property
     def variables(self) -> int:
@@ -230,16 +285,25 @@ class ReducedLegQP:
 
     def solve(self, scale: float = 1.0) -> QPResult:
         """Solve at the time scaling ``scale``: the result's ``x`` is every control point (segment,
-        axis, point), accepted only when every original row holds to ``FEAS_TOL``."""
+        axis, point), accepted only when every original row holds to ``FEAS_TOL``. Once a solve
+        was infeasible, the rows of its certificate are tried alone first
+        (``_InfeasibilityTest``): what they prove infeasible is not solved whole."""
         t0 = time.perf_counter()
         lo, hi, violated = self._distinct.bounds(*self.rows.bounds(scale))
         if violated:  # a row without variables out of its bounds: infeasible at every scaling
             return QPResult(False, None, "PrimalInfeasible", 0, 0.0, np.inf, False)
+        proof, tested = self._test.proves(np.asarray(self._distinct.matrix), lo, hi, scale)
+        if proof:
+            ms = (time.perf_counter() - t0) * 1e3
+            return QPResult(False, None, "PrimalInfeasible", tested, ms, np.inf, False)
         if self._inner is None:
             self._inner = ClarabelQP(self._P, self._q, self._distinct.matrix, lo, hi, FEAS_TOL)
             res = self._inner.solve()
         else:
             res = self._inner.solve(l=lo, u=hi)
+        if res.certificate is not None:
+            self._test.learn(res.certificate)
+        res = replace(res, iterations=res.iterations + tested)
         x, viol = None, np.inf
         if res.x is not None:
             x = self.chain.points(res.x, self.K).ravel()

@@ -41,6 +41,10 @@ class QPResult:
     solve_ms: float
     max_violation: float
     polished: bool
+    certificate: NDArray[np.float64] | None = None
+    """After a PrimalInfeasible solve by ``ClarabelQP``: per row of ``A`` the weight of the row
+    in Clarabel's certificate of infeasibility (``|z|`` summed over the row's cone entries), the
+    rows that prove it; None otherwise."""
 
 
 def _violation(
@@ -190,11 +194,16 @@ class ClarabelQP:
         lo: ArrayLike,
         u: ArrayLike,
         feas_tol: float = 1e-6,
+        max_iter: int | None = None,
     ) -> None:
         self.l, self.u = np.asarray(lo, float), np.asarray(u, float)
         self.feas_tol = feas_tol
+        self.max_iter = max_iter
+        """At most this many iterations per solve, and no second try with refinement (a quick
+        test that may end undecided); None: Clarabel's limit, and the second try."""
         self._pattern = eq, up, dn = _bound_pattern(self.l, self.u)
         rows = np.concatenate([np.flatnonzero(eq), np.flatnonzero(up), np.flatnonzero(dn)])
+        self._rows = rows  # the row of A of each cone entry
         sign = np.concatenate([np.ones(int(eq.sum() + up.sum())), -np.ones(int(dn.sum()))])
         if isinstance(A, np.ndarray):  # a small problem given dense: one conversion
             self.A: sp.csc_matrix | NDArray[np.float64] = A
@@ -229,6 +238,8 @@ class ClarabelQP:
         # (measured on the paper scenes' legs), at the same accuracy (violation ~1e-13).
         st.equilibrate_enable = False
         st.iterative_refinement_enable = refine
+        if self.max_iter is not None:
+            st.max_iter = self.max_iter
         cones = [clarabel.ZeroConeT(self._cones[0]), clarabel.NonnegativeConeT(self._cones[1])]
         return clarabel.DefaultSolver(self._P, self._q, self._M, self._rhs(), cones, st)
 
@@ -249,7 +260,8 @@ class ClarabelQP:
             lo = self.l if l is None else np.asarray(l, float)
             hi = self.u if u is None else np.asarray(u, float)
             if not all(np.array_equal(a, b) for a, b in zip(_bound_pattern(lo, hi), self._pattern)):
-                return ClarabelQP(self._P, self._q, self.A, lo, hi, self.feas_tol).solve()
+                fresh = ClarabelQP(self._P, self._q, self.A, lo, hi, self.feas_tol, self.max_iter)
+                return fresh.solve()
             self.l, self.u = lo, hi
             update["b"] = self._rhs()
         update.update(self._cost_update(q, P, P_data))
@@ -282,7 +294,7 @@ class ClarabelQP:
         """Solve the set-up problem (again with iterative refinement when the first answer is
         neither accepted nor a certificate of infeasibility)."""
         iterations = 0
-        for solver in (self._solver, None):
+        for solver in (self._solver, None) if self.max_iter is None else (self._solver,):
             sol = (solver or self._new_solver(refine=True)).solve()
             iterations += int(sol.iterations)
             status = str(sol.status)
@@ -296,6 +308,10 @@ class ClarabelQP:
             if ok or status in ("PrimalInfeasible", "DualInfeasible"):
                 break
         ms = (time.perf_counter() - t0) * 1e3
+        certificate = None
+        if status == "PrimalInfeasible":
+            certificate = np.zeros(len(self.l))
+            np.add.at(certificate, self._rows, np.abs(np.asarray(sol.z, float)))
         return QPResult(
             ok=ok,
             x=x if ok else None,
@@ -304,6 +320,7 @@ class ClarabelQP:
             solve_ms=ms,
             max_violation=viol,
             polished=False,
+            certificate=certificate,
         )
 
 

@@ -190,3 +190,37 @@ def test_a_failure_is_diagnosed_at_the_longest_durations_tried():
     assert np.allclose(qp.P.toarray(), _jerk_cost(P.base_degree, search.last))
     assert float(search.last.sum()) == pytest.approx(search.longest)
     assert float(search.last.sum()) > float(search.prof.base.sum())
+
+
+HOP = Leg(
+    np.array([0.0, 0.0, 1.0]),
+    np.array([2.0, 0.0, 1.0]),
+    (_box([-10, -10, 0], [10, 10, 10]),),
+    np.array([[0.0, 0.0, 1.0], [2.0, 0.0, 1.0]]),
+)
+
+
+def test_the_infeasibility_test_proves_with_the_certificates_rows_alone():
+    """A straight hop cannot fly its own profile: infeasible at 1, so at 1.01 too, which the
+    rows of the first certificate prove alone (a small QP) before any whole solve."""
+    _, red, _ = _leg_qps(HOP)
+    first = red.solve(1.0)
+    assert first.status == "PrimalInfeasible"
+    assert red._test.rows is not None and 0 < len(red._test.rows) < red._distinct.matrix.shape[0]
+    assert red._inner is not None
+    bounds_at_1 = red._inner.u.copy()
+    proved = red.solve(1.01)
+    assert not proved.ok and proved.status == "PrimalInfeasible"
+    assert red._test.qp is not None and red._test.qp.A.shape[0] == len(red._test.rows)
+    assert red._test.qp._P.nnz == 0  # a feasibility problem
+    assert np.array_equal(red._inner.u, bounds_at_1)  # the whole problem was not solved again
+
+
+@pytest.mark.parametrize("leg", [HOP, L_TURN])
+def test_the_infeasibility_test_never_refuses_a_feasible_scaling(leg):
+    """Solves with the test (a QP solved at many scalings in turn) and fresh ones agree at every
+    scaling, from the infeasible to the feasible side and back."""
+    _, red, _ = _leg_qps(leg)
+    for alpha in (1.0, 1.02, 1.05, 1.08, 1.1, 1.15, 1.3, 1.04, 1.01, 1.12, 1.06):
+        plain = _leg_qps(leg)[1].solve(alpha)
+        assert red.solve(alpha).ok == plain.ok, alpha
