@@ -15,10 +15,17 @@ free ones, ``x = x0 + T y`` (``Chain``):
 
 The solver sees the cost ``T^T P T`` (per axis the same, so ``kron(I_3, .)``) and the inequality
 rows ``G T``, built segment by segment (``kron(A_k, T_k)``, ``kron(I_3, H D T_k / s^r)``), rows
-without variables dropped and copies merged (``qp_reduced._DistinctRows``). A time scaling
-changes only the limit rows' bounds, so Clarabel is set up once per leg and re-solved with new
-bounds. Every answer is checked against every row of the original problem, equalities included,
-evaluated on the control points (no matrix of the original problem is built).
+without variables dropped and copies merged (``qp_reduced._DistinctRows``, each group kept as
+its largest row, so that no merged row is violated by more than the kept one). The free values
+are counted from the straight line between the leg's ends (``_straight``): any origin gives the
+same problem, this one a small objective, which Clarabel's relative tolerances need. A time
+scaling changes only the limit rows' bounds, so Clarabel is set up once per leg and re-solved
+with new bounds. Every answer is checked against every row of the original problem, equalities
+included, evaluated on the control points (no matrix of the original problem is built).
+
+After an infeasible solve, the rows its certificate rests on are tried alone first at the next
+scaling (``_InfeasibilityTest``): a relaxation of the leg's problem, so what it proves
+infeasible is, in a tenth of the time of the whole solve.
 """
 
 from __future__ import annotations

@@ -36,8 +36,9 @@ Timing (``solve_leg``): the durations start from the time-optimal speed profile 
 (``speed_profile``: bang-coast-bang at the limits, per axis, so faster along diagonals, slower
 where the path turns) and are scaled by one factor ``alpha`` per leg. Scaling every duration by
 ``alpha`` only scales the limit rows' bounds (by ``alpha``, ``alpha^2``), so the QP is built once
-and solved for each scaling: first at the probe (``probe_scaling``, the result whenever the
-bracket ``[1, FIRST_SCALING]`` is feasible throughout: one solve on most legs), else grown until
+(in reduced form, ``base_qp``) and solved for each scaling: first at the probe
+(``probe_scaling``, the result whenever the bracket ``[1, FIRST_SCALING]`` is feasible
+throughout: one solve on most legs), else grown until
 feasible (at most ``time_retries`` times), then bisected to within ``TIME_TOLERANCE`` of the
 shortest feasible scaling; after each
 feasible solve, the same control points are flown as fast as their limit rows allow (exact, free).
@@ -350,9 +351,11 @@ def _continuity_rows(rows: _Equalities, n: int, durations: NDArray[np.float64]) 
 
 
 class _LegQP:
-    """The sparse QP of one leg for given durations and per-segment limits; rows grouped by
-    constraint family. ``cells[k]`` is segment ``k``'s cell; ``via`` maps a segment to the point
-    it starts at."""
+    """The sparse QP of one leg for given durations and per-segment limits, over every control
+    point with its equality rows; rows grouped by constraint family. ``cells[k]`` is segment
+    ``k``'s cell; ``via`` maps a segment to the point it starts at. The search solves the leg
+    in reduced form (``base_qp.ReducedLegQP``); this whole problem serves OSQP, the legs whose
+    equalities have no chain, and the diagnosis of a failure (``_infeasible``)."""
 
     def __init__(
         self,
