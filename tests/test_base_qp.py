@@ -224,3 +224,16 @@ def test_the_infeasibility_test_never_refuses_a_feasible_scaling(leg):
     for alpha in (1.0, 1.02, 1.05, 1.08, 1.1, 1.15, 1.3, 1.04, 1.01, 1.12, 1.06):
         plain = _leg_qps(leg)[1].solve(alpha)
         assert red.solve(alpha).ok == plain.ok, alpha
+
+
+def test_no_function_of_base_qp_py_is_over_50_lines():
+    import ast
+    import inspect
+
+    tree = ast.parse(inspect.getsource(base_qp))
+    long = [
+        (f.name, f.end_lineno - f.lineno + 1)
+        for f in ast.walk(tree)
+        if isinstance(f, ast.FunctionDef) and f.end_lineno - f.lineno + 1 > 50
+    ]
+    assert long == []
