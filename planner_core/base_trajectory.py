@@ -36,8 +36,9 @@ Timing (``solve_leg``): the durations start from the time-optimal speed profile 
 (``speed_profile``: bang-coast-bang at the limits, per axis, so faster along diagonals, slower
 where the path turns) and are scaled by one factor ``alpha`` per leg. Scaling every duration by
 ``alpha`` only scales the limit rows' bounds (by ``alpha``, ``alpha^2``), so the QP is built once
-and solved for each scaling: first at the probe (``probe_scaling``, the result whenever the
-bracket ``[1, FIRST_SCALING]`` is feasible throughout: one solve on most legs), else grown until
+(in reduced form, ``base_qp``) and solved for each scaling: first at the probe
+(``probe_scaling``, the result whenever the bracket ``[1, FIRST_SCALING]`` is feasible
+throughout: one solve on most legs), else grown until
 feasible (at most ``time_retries`` times), then bisected to within ``TIME_TOLERANCE`` of the
 shortest feasible scaling; after each
 feasible solve, the same control points are flown as fast as their limit rows allow (exact, free).
@@ -57,6 +58,7 @@ import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from . import bezier
+from .base_qp import Chain, ReducedLegQP
 from .errors import PlanningError
 from .limits import MAX_PLAN_DURATION, MAX_PLAN_SAMPLES
 from .params import Params
@@ -349,9 +351,11 @@ def _continuity_rows(rows: _Equalities, n: int, durations: NDArray[np.float64]) 
 
 
 class _LegQP:
-    """The sparse QP of one leg for given durations and per-segment limits; rows grouped by
-    constraint family. ``cells[k]`` is segment ``k``'s cell; ``via`` maps a segment to the point
-    it starts at."""
+    """The sparse QP of one leg for given durations and per-segment limits, over every control
+    point with its equality rows; rows grouped by constraint family. ``cells[k]`` is segment
+    ``k``'s cell; ``via`` maps a segment to the point it starts at. The search solves the leg
+    in reduced form (``base_qp.ReducedLegQP``); this whole problem serves OSQP, the legs whose
+    equalities have no chain, and the diagnosis of a failure (``_infeasible``)."""
 
     def __init__(
         self,
@@ -548,8 +552,10 @@ class _LegSearch:
     leg_name: str
     cells: tuple[Cell, ...]
     via: dict[int, NDArray[np.float64]]
-    shared: _LegQP | None
-    qp: _LegQP | None = None
+    shared: _LegQP | ReducedLegQP | None
+    qp: _LegQP | ReducedLegQP | None = None
+    last: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    """The durations [s] of the last solve (what a failure diagnoses)."""
     iters: int = 0
     ms: float = 0.0
     solves: int = 0
@@ -563,12 +569,10 @@ class _LegSearch:
         cells = tuple(leg.cells[i] for i in prof.cell)
         first = {int(i): k for k, i in reversed(list(enumerate(prof.cell)))}
         via = {first[i]: p for i, p in leg.via.items() if i in first}
-        shared = (
-            _LegQP(leg.p_start, leg.p_end, cells, prof.base, prof.v_lim, prof.a_lim, via, params)
-            if prof.uniform(1.0)
-            else None
-        )
-        return cls(leg, prof, params, t0, leg_name, cells, via, shared)
+        search = cls(leg, prof, params, t0, leg_name, cells, via, None)
+        if prof.uniform(1.0):
+            search.shared = search._qp(prof.base)
+        return search
 
     def attempt(self, alpha: float) -> tuple[PiecewiseBezier, float] | None:
         """Solve at scaling ``alpha``: (curve, the scaling it flies at) or None when infeasible.
@@ -582,7 +586,7 @@ class _LegSearch:
             durations = alpha * prof.base
         else:
             qp, scale = self._qp(durations), 1.0
-        self.qp = qp
+        self.qp, self.last = qp, durations
         res = qp.solve(scale=scale)
         self.iters += res.iterations
         self.ms += res.solve_ms
@@ -598,8 +602,26 @@ class _LegSearch:
                 alpha, durations = alpha * shrink, alpha * shrink * prof.base
         return qp.curve(x, 0.0, durations), alpha
 
-    def _qp(self, durations: NDArray[np.float64]) -> _LegQP:
-        """The leg's QP built at ``durations`` [s]."""
+    def _qp(self, durations: NDArray[np.float64]) -> _LegQP | ReducedLegQP:
+        """The leg's QP built at ``durations`` [s]: in reduced form for Clarabel (``base_qp``),
+        whole for OSQP or when its equalities cannot be put so."""
+        leg, prof = self.leg, self.prof
+        n = self.params.base_degree
+        chain = Chain.of(n, durations, leg.p_start, leg.p_end, self.via)
+        if self.params.base_qp_solver == "clarabel" and chain is not None:
+            return ReducedLegQP(
+                chain,
+                [(c.A, c.b) for c in self.cells],
+                durations,
+                prof.v_lim,
+                prof.a_lim,
+                (leg.p_start, leg.p_end, self.via),
+                LIMIT_PIECES,
+            )
+        return self._full_qp(durations)
+
+    def _full_qp(self, durations: NDArray[np.float64]) -> _LegQP:
+        """The leg's whole QP (every control point, equality rows) built at ``durations`` [s]."""
         leg, prof = self.leg, self.prof
         return _LegQP(
             leg.p_start,
@@ -611,6 +633,11 @@ class _LegSearch:
             self.via,
             self.params,
         )
+
+    def diagnosis_qp(self) -> _LegQP:
+        """The whole QP at the last durations tried (the longest), whose families
+        ``_infeasible`` relaxes one at a time."""
+        return self._full_qp(self.last)
 
 
 def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution:
@@ -625,7 +652,7 @@ def solve_leg(leg: Leg, params: Params, t0: float, leg_name: str) -> LegSolution
     lo, best = _grow(search)
     if best is None:
         assert search.qp is not None  # attempt() ran at least once (time_retries >= 0)
-        raise _infeasible(search.qp, leg_name, params)
+        raise _infeasible(search.diagnosis_qp(), leg_name, params)
     best, hi = _bisect(search, lo, best)
     return LegSolution(
         best[0].shifted(t0),
