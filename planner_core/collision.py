@@ -9,10 +9,11 @@ mirrors.
 - **Local map** (eq. box, grown): only obstacles meeting the bounding box of the base over the
   reach (or retract) and the object, grown by ``l_S + r_S`` (the paper's ``l_S`` alone left out
   obstacles the rotor triangle, ``r_S`` from the base, can touch).
-- **GJK**: python-fcl (libccd) ``collide`` of the frustum against each local box. Before it, a
-  compiled cull over all pairs (``collision_kernel``): bounding boxes, then separating axes. A pair
-  whose projections on some axis are apart by more than ``SEPARATION_EPS`` cannot meet, so GJK only
-  sees the pairs that may (on example 1, about 450 of 5,300 bounding-box candidates per plan).
+- **GJK**: a compiled separating-axis test over all pairs (``collision_kernel``): bounding boxes,
+  then the full set of axes. A pair whose projections on some axis are apart by more than
+  ``SEPARATION_EPS`` cannot meet; one whose projections overlap by more than it on every axis
+  meets. Only the pairs in between (touching within the tolerance, rare) go to python-fcl's
+  (libccd) GJK ``collide``; the hit table is the one GJK gives on every pair (property tests).
 - **Pinhole mapping**: for each obstacle ``i`` the colliding samples form an interval with end
   points ``T_L``, ``T_R`` (EE positions); pinhole ``p_P = (T_L + T_R) / 2``; mirror
   ``p_M = 2 p_P - O_i``; weight ``lambda_i += alpha ||T_L - T_R||``. A one-sample interval has
@@ -33,7 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import bezier
-from .collision_kernel import may_meet
+from .collision_kernel import OVERLAP, TOUCH, classify
 from .frames import yaw_matrix
 from .grid import box_arrays
 
@@ -114,13 +115,13 @@ class ObstacleSet:
 
 
 def colliding(verts: np.ndarray, obs: ObstacleSet) -> np.ndarray:
-    """(m, k) bool: sample ``j``'s shape polyhedron (vertices ``verts[j]``) meets obstacle ``i``
-    (GJK)."""
+    """(m, k) bool: sample ``j``'s shape polyhedron (vertices ``verts[j]``) meets obstacle ``i``.
+    The compiled separating-axis test decides the pairs that are apart or overlap by more than
+    ``SEPARATION_EPS`` on every axis; GJK (fcl) the pairs that touch within it."""
     m = verts.shape[0]
-    hit: NDArray[np.bool_] = np.zeros((m, len(obs)), bool)
     if m == 0 or len(obs) == 0:
-        return hit
-    may = may_meet(
+        return np.zeros((m, len(obs)), bool)
+    cls = classify(
         np.ascontiguousarray(verts, float),
         obs.aabb_lo,
         obs.aabb_hi,
@@ -128,12 +129,16 @@ def colliding(verts: np.ndarray, obs: ObstacleSet) -> np.ndarray:
         obs.axes,
         SEPARATION_EPS,
     )
-    for j, i in zip(*np.nonzero(may)):
-        shape = fcl.Convex(verts[j], len(_FACES), _FACES_FLAT)
-        res = fcl.CollisionResult()
-        if fcl.collide(fcl.CollisionObject(shape), obs.objects[i], fcl.CollisionRequest(), res):
-            hit[j, i] = True
+    hit: NDArray[np.bool_] = cls == OVERLAP
+    for j, i in zip(*np.nonzero(cls == TOUCH)):
+        hit[j, i] = _gjk(verts[j], obs.objects[i])
     return hit
+
+
+def _gjk(verts: NDArray[np.float64], box: fcl.CollisionObject) -> bool:
+    """Whether the shape polyhedron of vertices ``verts`` (6, 3) meets ``box`` (fcl's GJK)."""
+    shape = fcl.CollisionObject(fcl.Convex(verts, len(_FACES), _FACES_FLAT))
+    return bool(fcl.collide(shape, box, fcl.CollisionRequest(), fcl.CollisionResult()))
 
 
 @dataclass(frozen=True)

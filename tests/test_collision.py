@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner_core import collision
+from planner_core import collision, collision_kernel
 from planner_core.collision import (
     ObstacleSet,
     colliding,
@@ -97,6 +97,50 @@ def test_the_separating_axis_cull_never_changes_what_gjk_finds(boxes, seed):
     pE = pB + rng.uniform([-0.1, -0.1, -0.6], [0.1, 0.1, -0.35], (40, 3))
     verts = shape_vertices(pB, pE, rng.uniform(-np.pi, np.pi, 40), P.r_S, P.l_C)
     assert np.array_equal(colliding(verts, obs), _fcl_only(verts, obs))
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.tuples(_coord, _coord, _coord, st.floats(0.02, 0.6), st.floats(0.02, 0.6)),
+    st.floats(0.02, 0.6),
+    st.floats(-180, 180),
+    st.integers(0, 2**31 - 1),
+)
+def test_the_separating_axis_classes_agree_with_gjk_pair_by_pair(xyzab, c, yaw_deg, seed):
+    """Every pair the kernel calls apart GJK calls apart, every pair it calls overlapping GJK calls
+    colliding: only the pairs that touch within ``SEPARATION_EPS`` need GJK."""
+    x, y, z, a, b = xyzab
+    obs = ObstacleSet([box("b", (x, y, z), (a, b, c), yaw_deg)], [0])
+    rng = np.random.default_rng(seed)
+    pB = rng.uniform(-0.6, 0.6, (60, 3)) + [0.0, 0.0, 0.5]
+    pE = pB + rng.uniform([-0.1, -0.1, -0.6], [0.1, 0.1, -0.35], (60, 3))
+    verts = shape_vertices(pB, pE, rng.uniform(-np.pi, np.pi, 60), P.r_S, P.l_C)
+    cls = collision_kernel.classify(
+        verts, obs.aabb_lo, obs.aabb_hi, obs.corners, obs.axes, collision.SEPARATION_EPS
+    )[:, 0]
+    gjk = _fcl_only(verts, obs)[:, 0]
+    assert not gjk[cls == collision_kernel.APART].any()
+    assert gjk[cls == collision_kernel.OVERLAP].all()
+
+
+def test_gjk_decides_only_the_pairs_that_touch(monkeypatch):
+    # The gripper deep inside a block at every sample: a hit each time, and no GJK call.
+    obs = ObstacleSet([box("block", (0.0, 0.0, 1.0), (1.0, 1.0, 0.4))], [0])
+    pB = np.column_stack([np.linspace(-0.2, 0.2, 20), np.zeros(20), np.full(20, 1.5)])
+    verts = shape_vertices(pB, pB - [0.0, 0.0, 0.4], 0.0, P.r_S, P.l_C)
+    calls = []
+    real = fcl.collide
+    monkeypatch.setattr(collision.fcl, "collide", lambda *a: calls.append(1) or real(*a))
+    assert colliding(verts, obs).all()
+    assert not calls
+    # Touching within the tolerance (the gripper's lowest point on the block's top): GJK decides.
+    verts = verts.copy()
+    verts[:, 3:, 2] = 1.2 - 0.5e-6  # the gripper's triangle half a micrometre into the top face
+    cls = collision_kernel.classify(
+        verts, obs.aabb_lo, obs.aabb_hi, obs.corners, obs.axes, collision.SEPARATION_EPS
+    )
+    assert (cls == collision_kernel.TOUCH).all()
+    assert colliding(verts, obs).all() and len(calls) == len(verts)
 
 
 def test_the_cull_leaves_gjk_only_the_pairs_that_may_meet(monkeypatch):
