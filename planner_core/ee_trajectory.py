@@ -29,6 +29,7 @@ Only ``q`` and the Hessian's diagonal change between iterations. Solved by Clara
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any, Protocol
 
 import numpy as np
@@ -109,10 +110,11 @@ def initial_condition(
     """EE position, velocity and acceleration at ``t`` (Sec. V-A), exactly (``ee_flight_states``);
     the paper's differences would approximate the same quantities."""
     tt = np.array([t])
+    pB, vB, aB = base.evaluate_many(tt, (0, 1, 2))
     p, v, a = ee_flight_states(
-        base.evaluate(tt),
-        base.evaluate(tt, 1),
-        base.evaluate(tt, 2),
+        pB,
+        vB,
+        aB,
         yaw_fn(tt),
         yaw_fn(tt, 1),
         yaw_fn(tt, 2),
@@ -206,6 +208,34 @@ class _Rows:
         return G, lo, hi, np.array(self.family)
 
 
+def _per_axis(M: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``kron(I_3, M)``: ``M`` applied to every axis's control points (blocks on the diagonal)."""
+    r, c = M.shape
+    out = np.zeros((3 * r, 3 * c))
+    for a in range(3):
+        out[a * r : (a + 1) * r, a * c : (a + 1) * c] = M
+    return out
+
+
+def _kron_identity(R: NDArray[np.float64], n1: int) -> NDArray[np.float64]:
+    """``kron(R, I_n1)``: row ``(r, i)``, column ``(a, i)`` holds ``R[r, a]``."""
+    out = np.zeros((R.shape[0] * n1, R.shape[1] * n1))
+    i = np.arange(n1)
+    for r in range(R.shape[0]):
+        for a in range(R.shape[1]):
+            out[r * n1 + i, a * n1 + i] = R[r, a]
+    return out
+
+
+@lru_cache(maxsize=None)
+def _limit_matrix(n: int, order: int) -> NDArray[np.float64]:
+    """The control points of the ``LIMIT_PIECES`` de Casteljau pieces of the ``order``-th
+    tau-derivative of a degree-``n`` curve from its own (read-only)."""
+    M = bezier.hull_matrix(n - order, LIMIT_PIECES) @ bezier.derivative_matrix(n, order)
+    M.setflags(write=False)
+    return M
+
+
 def _endpoint_rows(rows: _Rows, prob: EEProblem, n: int) -> None:
     """``c_0 = p_0``, ``D1 c / s_E = v_0``, ``D2 c / s_E^2 = a_0`` and likewise at the end."""
     n1, s = n + 1, prob.duration
@@ -214,7 +244,7 @@ def _endpoint_rows(rows: _Rows, prob: EEProblem, n: int) -> None:
         [np.eye(n1)[0], D1[0] / s, D2[0] / s**2, np.eye(n1)[-1], D1[-1] / s, D2[-1] / s**2]
     )
     vals = np.stack([prob.p0, prob.v0, prob.a0, prob.p1, prob.v1, prob.a1])  # (6, 3)
-    rows.add(np.kron(np.eye(3), E), vals.T.ravel(), vals.T.ravel(), "endpoints")
+    rows.add(_per_axis(E), vals.T.ravel(), vals.T.ravel(), "endpoints")
 
 
 def _jerk_step_rows(rows: _Rows, prob: EEProblem, n: int) -> None:
@@ -228,7 +258,7 @@ def _jerk_step_rows(rows: _Rows, prob: EEProblem, n: int) -> None:
             k = float(np.linalg.norm(row)) / s**3
             j = np.asarray(jerk, float)
             rows.add(
-                np.kron(np.eye(3), row[None] / (s**3 * k)),
+                _per_axis(row[None] / (s**3 * k)),
                 (j - JERK_STEP) / k,
                 (j + JERK_STEP) / k,
                 "jerk_step",
@@ -241,8 +271,8 @@ def _limit_rows(rows: _Rows, prob: EEProblem, n: int, params: Params, family: st
     de Casteljau pieces: sufficient like the paper's bound on its own control points, and much
     closer to the curve."""
     order, limit = (1, params.ee_v_max) if family == "velocity" else (2, params.ee_a_max)
-    M = bezier.hull_matrix(n - order, LIMIT_PIECES) @ bezier.derivative_matrix(n, order)
-    rows.add(np.kron(np.eye(3), M / prob.duration**order), -limit, limit, family)
+    M = _limit_matrix(n, order)
+    rows.add(_per_axis(M / prob.duration**order), -limit, limit, family)
 
 
 def _geometric_rows(rows: _Rows, prob: EEProblem, n: int, Rt: NDArray[np.float64]) -> None:
@@ -253,7 +283,7 @@ def _geometric_rows(rows: _Rows, prob: EEProblem, n: int, Rt: NDArray[np.float64
     hi_box = np.asarray(prob.w_max) - prob.fit_error
     if np.any(lo_box > hi_box):
         raise PlanningError("ee_trajectory", "the base fit error exceeds the revised workspace box")
-    G = np.kron(Rt, np.eye(n1))  # rows (r, i)
+    G = _kron_identity(Rt, n1)  # rows (r, i)
     off = (prob.base_ctrl @ Rt.T).T.ravel()  # (r, i): R^T[r] . c_B,i
     rows.add(G, np.repeat(lo_box, n1) + off, np.repeat(hi_box, n1) + off, "geometric")
 
@@ -273,7 +303,10 @@ def _cone_rows(
     S = S[: n1 - 3] if prob.approach else S[3:]
     g = np.array([sign * Rt[ax] - tg * Rt[2] for ax in (0, 1) for sign in (1.0, -1.0)])
     rows.add(
-        np.vstack([np.kron(gk, S) for gk in g]), -np.inf, np.repeat(g @ prob.p_O, len(S)), "cone"
+        np.vstack([np.hstack([gk[a] * S for a in range(3)]) for gk in g]),
+        -np.inf,
+        np.repeat(g @ prob.p_O, len(S)),
+        "cone",
     )
 
 
