@@ -311,19 +311,28 @@ def _stretches(ivs: list[CollisionInterval], ts: NDArray[np.float64]) -> tuple[d
 
 
 def collision_loop(
-    qp: EEQP, base: PiecewiseBezier, obs: ObstacleSet, params: Params, avoidance: bool = True
+    qp: EEQP,
+    base: PiecewiseBezier,
+    obs: ObstacleSet,
+    params: Params,
+    avoidance: bool = True,
+    give_up: bool = False,
 ) -> LoopResult:
     """Iterate QP and collision check (Sec. V-C) until the arm is collision-free or the cap.
 
     ``qp`` is an ``ee_trajectory.EEQP``; ``base`` the base trajectory (the real one, not the fit).
     With ``avoidance=False`` the QP runs once and the collisions it leaves are reported. Each
     iteration: solve; GJK at every sample; stop when clear; else move each colliding obstacle's
-    mirror point and raise its weight (``_LoopState.update``). The best iterate is returned.
+    mirror point and raise its weight (``_LoopState.update``). The best iterate is returned. With
+    ``give_up`` (a window the caller may replace by a longer one) the loop also stops when an
+    iteration collides over the same samples as the one before without beating the best: raising
+    the weights moved nothing that matters (``_stuck``).
     """
     window = _Window.of(qp, base, params)
     state = _LoopState()
     cap = params.collision_max_iterations if avoidance else 1
     it = 0
+    before: list[CollisionInterval] = []
     for it in range(1, cap + 1):
         res, ctrl = qp.solve()
         state.qp_ms += res.solve_ms
@@ -332,12 +341,21 @@ def collision_loop(
             if state.best is not None:
                 break
             return _no_solution(state, it, fam or "combined")
+        best = state.best
         ivs = state.check(window, ctrl, qp, obs, params)
-        if not ivs or not avoidance:
+        if not ivs or not avoidance or (give_up and _stuck(ivs, before, best is state.best)):
             break
+        before = ivs
         state.update(ivs, obs, window.step, params)
         qp.set_collision_terms(*state.terms())
     return _result(state, it)
+
+
+def _stuck(ivs: list[CollisionInterval], before: list[CollisionInterval], kept: bool) -> bool:
+    """Whether the loop makes no progress: this iteration's intervals ``ivs`` are the previous
+    iteration's ``before`` (obstacle and samples) and the best iterate was ``kept``."""
+    runs = [(iv.obstacle, iv.i0, iv.i1) for iv in ivs]
+    return kept and runs == [(iv.obstacle, iv.i0, iv.i1) for iv in before]
 
 
 def _no_solution(state: _LoopState, iterations: int, family: str) -> LoopResult:

@@ -1440,7 +1440,12 @@ def _clear_window(tube: _PhaseTube, quick: Params, loop_avoid: bool) -> tuple[EE
             continue
         if last or qp.solve()[0].ok:
             res = collision_loop(
-                qp, tube.base, tube.obs, params if last or not loop_avoid else quick, loop_avoid
+                qp,
+                tube.base,
+                tube.obs,
+                params if last or not loop_avoid else quick,
+                loop_avoid,
+                give_up=not last,
             )
             if last or not loop_avoid or (res.ctrl is not None and res.collision_free):
                 return qp, res

@@ -256,3 +256,27 @@ def test_loop_reports_an_unavoidable_obstacle():
     )
     assert not res.collision_free and res.colliding == ("slab",) and res.iterations == 5
     assert res.ctrl is not None  # the best attempt is kept
+
+
+def test_a_loop_that_may_give_up_stops_when_the_same_samples_collide_again():
+    prob, base = reach_problem()
+    obs = ObstacleSet([box("slab", (0.0, 0.0, 1.1), (0.4, 0.4, 0.04))], [0])
+    params = P.model_copy(update={"collision_max_iterations": 12})
+    fams = ("endpoints", "velocity", "acceleration")
+    full = collision_loop(EEQP(prob, params, fams), base, obs, params)
+    quick = collision_loop(EEQP(prob, params, fams), base, obs, params, give_up=True)
+    assert full.iterations == 12 and quick.iterations < 12
+    # What it gives up on is no worse than the best the full loop found, and still the slab.
+    assert not quick.collision_free and quick.colliding == full.colliding
+    assert quick.collision_length == full.collision_length and np.array_equal(quick.ctrl, full.ctrl)
+
+
+def test_a_loop_that_may_give_up_still_clears_what_it_can():
+    prob, base = reach_problem()
+    obs = ObstacleSet([box("post", (0.25, -0.07, 1.05), (0.06, 0.06, 0.3))], [0])
+    params = P.model_copy(update={"collision_max_iterations": 40, "r_S": 0.1})
+    fams = ("endpoints", "velocity", "acceleration")
+    full = collision_loop(EEQP(prob, params, fams), base, obs, params)
+    quick = collision_loop(EEQP(prob, params, fams), base, obs, params, give_up=True)
+    assert quick.collision_free and quick.history == full.history
+    assert np.array_equal(quick.ctrl, full.ctrl)
