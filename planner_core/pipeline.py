@@ -1282,7 +1282,10 @@ def _arm_phase(
     """The reach (``phase == "reach"``) or the retract of manipulation ``m``: the shortest window
     whose EE QP is feasible and whose collision loop clears it (Sec. V). Reads the base and its yaw
     over the phase's tube only (``_arm_key`` lists what it reads)."""
-    tube = _phase_tube(phase, base, yaw, m, obs, params, w_min, w_max, p_top)
+    assert m.t_approach is not None and m.t_depart is not None  # set by ``_plan_base``
+    span = (m.t_approach, m.t_G) if phase == "reach" else (m.t_G + m.t_grip, m.t_depart)
+    near = _segments_near(base, *span)
+    tube = _phase_tube(phase, near, yaw, m, obs, params, w_min, w_max, p_top)
     qp, res = _clear_window(tube, quick, loop_avoid)
     if res.ctrl is None:
         what = f"the {phase} of the {m.kind} at {point_words(m.position)} (task {m.index})"
@@ -1418,25 +1421,22 @@ def _shortest_window(tube: _PhaseTube) -> float:
 
 def _clear_window(tube: _PhaseTube, quick: Params, loop_avoid: bool) -> tuple[EEQP, LoopResult]:
     """Windows from ``FIRST_WINDOW`` times the shortest, growing by ``WINDOW_GROWTH``, up to the
-    whole tube: the first whose QP is feasible (and, when the approach's sweep of the retracted arm
-    dipped into an obstacle, whose retracted stretch before it touches nothing), and that the
-    collision loop clears in a few iterations (``quick``); the whole tube gets all of them."""
-    m, params, longest = tube.m, tube.params, tube.longest
-    assert m.t_approach is not None and m.t_depart is not None  # set by ``_plan_base``
-    s = min(max(FIRST_WINDOW * _shortest_window(tube), params.reach_time(0.0) * 0.5), longest)
-    while True:
-        last = s >= longest
-        if not last and tube.sweep < 0.0:
-            t0, t1 = (m.t_approach, m.t_G - s) if tube.reach else (tube.t_rel + s, m.t_depart)
-            if not _retracted_clear(tube.base, m.yaw, t0, t1, tube.obs, params, tube.p_top):
-                s = min(WINDOW_GROWTH * s, longest)
-                continue
+    whole tube (``_candidate_windows``): the first whose QP is feasible (and, when the approach's
+    sweep of the retracted arm dipped into an obstacle, whose retracted stretch before it touches
+    nothing), and that the collision loop clears in a few iterations (``quick``, giving up when
+    stuck); the whole tube gets all of them."""
+    params = tube.params
+    windows = _candidate_windows(tube)
+    clear = _RetractedStretches(tube, windows[:-1]) if tube.sweep < 0.0 else None
+    for k, s in enumerate(windows):
+        last = k == len(windows) - 1
+        if not last and clear is not None and not clear(k):
+            continue
         try:
             qp = EEQP(_ee_problem(tube, s), params)
         except PlanningError:
             if last:
                 raise
-            s = min(WINDOW_GROWTH * s, longest)
             continue
         if last or qp.solve()[0].ok:
             res = collision_loop(
@@ -1449,7 +1449,44 @@ def _clear_window(tube: _PhaseTube, quick: Params, loop_avoid: bool) -> tuple[EE
             )
             if last or not loop_avoid or (res.ctrl is not None and res.collision_free):
                 return qp, res
+    raise AssertionError("unreachable: the last window always returns")
+
+
+def _candidate_windows(tube: _PhaseTube) -> list[float]:
+    """The windows [s] ``_clear_window`` tries, in order: from ``FIRST_WINDOW`` times the shortest
+    (at least half the paper's reach time) growing by ``WINDOW_GROWTH`` to the whole tube, the
+    last."""
+    longest = tube.longest
+    s = min(max(FIRST_WINDOW * _shortest_window(tube), tube.params.reach_time(0.0) * 0.5), longest)
+    out = [s]
+    while s < longest:
         s = min(WINDOW_GROWTH * s, longest)
+        out.append(s)
+    return out
+
+
+class _RetractedStretches:
+    """Whether the retracted stretch before window ``k`` of ``windows`` [s] (the base flying with
+    the arm retracted, from the tube's start to the window's, or from its end to the tube's)
+    touches nothing (``_retracted_clear``): the first window alone, the others all at once when
+    it is asked about the second (one evaluation of the base, one collision check)."""
+
+    def __init__(self, tube: _PhaseTube, windows: list[float]) -> None:
+        m = tube.m
+        assert m.t_approach is not None and m.t_depart is not None  # set by ``_plan_base``
+        self.tube = tube
+        self.spans = [
+            (m.t_approach, m.t_G - s) if tube.reach else (tube.t_rel + s, m.t_depart)
+            for s in windows
+        ]
+        self.flags: list[bool] = []
+
+    def __call__(self, k: int) -> bool:
+        t = self.tube
+        while k >= len(self.flags):
+            todo = self.spans[len(self.flags) :] if self.flags else self.spans[:1]
+            self.flags += _retracted_clear_many(t.base, t.m.yaw, todo, t.obs, t.params, t.p_top)
+        return self.flags[k]
 
 
 def _window(
@@ -1459,6 +1496,18 @@ def _window(
     evaluating it there reads."""
     k = np.flatnonzero((curve.knots[1:] >= t0) & (curve.knots[:-1] <= t1))
     return curve.knots[k], curve.knots[k + 1], curve.ctrl[k]
+
+
+def _segments_near(curve: PiecewiseBezier, t0: float, t1: float) -> PiecewiseBezier:
+    """The segments of ``curve`` that meet ``[t0, t1]`` [s], and one more on either side so that a
+    time rounded just past the span's ends finds its own segment: at every time of the span the
+    same values as ``curve``, bit for bit, at the cost of a few segments instead of the whole
+    plan's (each evaluation differentiates all the segments it has)."""
+    k = np.flatnonzero((curve.knots[1:] >= t0) & (curve.knots[:-1] <= t1))
+    if not len(k):
+        return curve
+    lo, hi = max(int(k[0]) - 1, 0), min(int(k[-1]) + 1, len(curve.ctrl) - 1)
+    return PiecewiseBezier(curve.knots[lo : hi + 2], curve.ctrl[lo : hi + 1])
 
 
 def _arm_key(
@@ -1520,12 +1569,34 @@ def _retracted_clear(
     """Whether the shape polyhedron with the arm retracted (the EE at ``p_top`` in the yaw frame)
     meets no obstacle while the base flies ``[t0, t1]`` [s], sampled every
     ``collision_sample_dt``."""
-    if t1 <= t0:
-        return True
-    ts = np.linspace(t0, t1, max(2, int(math.ceil((t1 - t0) / params.collision_sample_dt)) + 1))
-    p_B = base.evaluate(ts)
+    return _retracted_clear_many(base, yaw, [(t0, t1)], obs, params, p_top)[0]
+
+
+def _retracted_clear_many(
+    base: PiecewiseBezier,
+    yaw: float,
+    spans: Sequence[tuple[float, float]],
+    obs: ObstacleSet,
+    params: Params,
+    p_top: NDArray[np.float64],
+) -> list[bool]:
+    """``_retracted_clear`` of each span ``(t0, t1)`` [s], with one evaluation of the base and one
+    collision check over all their samples (each sample's answer is the one it gets alone)."""
+    ts = [
+        np.linspace(t0, t1, max(2, int(math.ceil((t1 - t0) / params.collision_sample_dt)) + 1))
+        if t1 > t0
+        else np.zeros(0)
+        for t0, t1 in spans
+    ]
+    every = np.concatenate(ts)
+    if not len(every):
+        return [True] * len(spans)
+    p_B = base.evaluate(every)
     p_E = p_B + yaw_matrix(yaw) @ np.asarray(p_top, float)
-    return not colliding(shape_vertices(p_B, p_E, yaw, params.r_S, params.l_C), obs).any()
+    verts = shape_vertices(p_B, p_E, yaw, params.r_S, params.l_C)
+    hit: NDArray[np.bool_] = np.asarray(colliding(verts, obs).any(axis=1))
+    ends = np.cumsum([len(t) for t in ts])
+    return [not hit[e - len(t) : e].any() for t, e in zip(ts, ends)]
 
 
 def _under_gripper(scene: Scene, m: Manipulation, params: Params) -> list[str]:
