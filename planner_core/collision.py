@@ -27,6 +27,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
 import fcl
@@ -88,7 +89,9 @@ def local_obstacles(obstacles: Sequence[Obstacle], points: np.ndarray, margin: f
 
 
 class ObstacleSet:
-    """fcl boxes for a subset of the scene's obstacles, built once per plan."""
+    """A subset of the scene's obstacles as the collision check reads them: bounding boxes, axes
+    and corners for the compiled test, fcl boxes (built on first use: only pairs that touch within
+    ``SEPARATION_EPS`` need them)."""
 
     def __init__(self, obstacles: Sequence[Obstacle], indices: list[int]) -> None:
         self.obstacles = [obstacles[i] for i in indices]
@@ -99,7 +102,6 @@ class ObstacleSet:
         # Per box: its axes (rows, world frame) and corners (8, 3), for the separating-axis cull.
         self.axes = np.zeros((len(self.obstacles), 3, 3))
         self.corners = np.zeros((len(self.obstacles), 8, 3))
-        self.objects: list[fcl.CollisionObject] = []
         for k, ob in enumerate(self.obstacles):
             R = yaw_matrix(ob.yaw)
             self.axes[k] = R.T
@@ -107,8 +109,17 @@ class ObstacleSet:
                 np.asarray(ob.center, float)
                 + (_CORNER_SIGNS * (0.5 * np.asarray(ob.size, float))) @ R.T
             )
-            tf = fcl.Transform(R, np.asarray(ob.center, float))
-            self.objects.append(fcl.CollisionObject(fcl.Box(*map(float, ob.size)), tf))
+
+    @cached_property
+    def objects(self) -> list[fcl.CollisionObject]:
+        """The boxes as fcl objects (GJK's)."""
+        return [
+            fcl.CollisionObject(
+                fcl.Box(*map(float, ob.size)),
+                fcl.Transform(yaw_matrix(ob.yaw), np.asarray(ob.center, float)),
+            )
+            for ob in self.obstacles
+        ]
 
     def __len__(self) -> int:
         return len(self.obstacles)

@@ -111,16 +111,34 @@ def initial_condition(
     the paper's differences would approximate the same quantities."""
     tt = np.array([t])
     pB, vB, aB = base.evaluate_many(tt, (0, 1, 2))
-    p, v, a = ee_flight_states(
-        pB,
-        vB,
-        aB,
-        yaw_fn(tt),
-        yaw_fn(tt, 1),
-        yaw_fn(tt, 2),
-        p_top,
+    return _flight_state(
+        pB[0], vB[0], aB[0], yaw_fn(tt)[0], yaw_fn(tt, 1)[0], yaw_fn(tt, 2)[0], p_top
     )
-    return p[0], v[0], a[0]
+
+
+def _flight_state(
+    pB: NDArray[np.float64],
+    vB: NDArray[np.float64],
+    aB: NDArray[np.float64],
+    psi: np.float64,
+    dpsi: np.float64,
+    ddpsi: np.float64,
+    p_top: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """``ee_flight_states`` of one sample (base position, velocity, acceleration (3,), yaw and its
+    derivatives), the same operations on scalars: the same values, bit for bit, without the
+    array set-up."""
+    c, s = np.cos(psi), np.sin(psi)
+    ox, oy = c * p_top[0] - s * p_top[1], s * p_top[0] + c * p_top[1]
+    p = pB + np.array([ox, oy, p_top[2]])
+    v = vB + np.array([dpsi * -oy, dpsi * ox, dpsi * 0.0])
+    sq = dpsi * dpsi  # what ``dpsi**2`` computes on an array (a square, not ``pow``)
+    a = (
+        aB
+        + np.array([ddpsi * -oy, ddpsi * ox, ddpsi * 0.0])
+        - np.array([sq * ox, sq * oy, sq * 0.0])
+    )
+    return p, v, a
 
 
 def fit_base(
@@ -128,11 +146,25 @@ def fit_base(
 ) -> tuple[NDArray[np.float64], float]:
     """Least-squares degree-``n`` fit of the base on ``[t0, t1]`` and its largest error [m] over a
     denser check (per axis, the quantity the geometric box is shrunk by)."""
-    tau = np.linspace(0.0, 1.0, samples)
-    ctrl = bezier.fit(tau, base.evaluate(t0 + tau * (t1 - t0)), n)
-    chk = np.linspace(0.0, 1.0, 4 * samples + 1)
-    err = np.abs(bezier.evaluate(ctrl, chk) - base.evaluate(t0 + chk * (t1 - t0)))
+    tau, chk, F, B = _fit_matrices(n, samples)
+    ctrl = F @ base.evaluate(t0 + tau * (t1 - t0))
+    err = np.abs(B @ ctrl - base.evaluate(t0 + chk * (t1 - t0)))
     return ctrl, float(err.max())
+
+
+@lru_cache(maxsize=None)
+def _fit_matrices(
+    n: int, samples: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """What ``fit_base`` reads that depends on the degree ``n`` and ``samples`` alone: the fitting
+    times, the check's, the least-squares map (``bezier.fit_matrix``) and the Bernstein basis at the
+    check's times (read-only)."""
+    tau = np.linspace(0.0, 1.0, samples)
+    chk = np.linspace(0.0, 1.0, 4 * samples + 1)
+    out = (tau, chk, bezier.fit_matrix(tau, n), bezier.bernstein(n, chk))
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
 @dataclass(frozen=True)

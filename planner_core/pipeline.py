@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from . import corridor as corridor_mod
 from .approach import Approach, BaseChoice, base_grasp_position, find_approach, helper_choices
@@ -34,6 +34,7 @@ from .ee_trajectory import (
     EEQP,
     FAMILY_WORDS,
     EEProblem,
+    YawFunction,
     ee_flight_states,
     fit_base,
     initial_condition,
@@ -1163,8 +1164,9 @@ def _arm_obstacles(
         [np.linspace(m.t_approach, m.t_G, 50), np.linspace(t_rel, m.t_depart, 50)]
     )
     boxes = scene.planning_boxes()
+    near = _segments_near(base, m.t_approach, m.t_depart)  # the same values, fewer segments
     local = local_obstacles(
-        boxes, np.vstack([base.evaluate(window), m.position[None]]), params.l_S + params.r_S
+        boxes, np.vstack([near.evaluate(window), m.position[None]]), params.l_S + params.r_S
     )
     return ObstacleSet(boxes, local)
 
@@ -1284,8 +1286,8 @@ def _arm_phase(
     over the phase's tube only (``_arm_key`` lists what it reads)."""
     assert m.t_approach is not None and m.t_depart is not None  # set by ``_plan_base``
     span = (m.t_approach, m.t_G) if phase == "reach" else (m.t_G + m.t_grip, m.t_depart)
-    near = _segments_near(base, *span)
-    tube = _phase_tube(phase, near, yaw, m, obs, params, w_min, w_max, p_top)
+    near, steady = _segments_near(base, *span), _yaw_near(yaw, span[0])
+    tube = _phase_tube(phase, near, steady, m, obs, params, w_min, w_max, p_top)
     qp, res = _clear_window(tube, quick, loop_avoid)
     if res.ctrl is None:
         what = f"the {phase} of the {m.kind} at {point_words(m.position)} (task {m.index})"
@@ -1314,7 +1316,7 @@ class _PhaseTube:
     reach: bool
     m: Manipulation
     base: PiecewiseBezier
-    yaw: YawProfile
+    yaw: YawFunction
     obs: ObstacleSet
     params: Params
     w_min: NDArray[np.float64]
@@ -1330,7 +1332,7 @@ class _PhaseTube:
 def _phase_tube(
     phase: str,
     base: PiecewiseBezier,
-    yaw: YawProfile,
+    yaw: YawFunction,
     m: Manipulation,
     obs: ObstacleSet,
     params: Params,
@@ -1508,6 +1510,39 @@ def _segments_near(curve: PiecewiseBezier, t0: float, t1: float) -> PiecewiseBez
         return curve
     lo, hi = max(int(k[0]) - 1, 0), min(int(k[-1]) + 1, len(curve.ctrl) - 1)
     return PiecewiseBezier(curve.knots[lo : hi + 2], curve.ctrl[lo : hi + 1])
+
+
+@dataclass(frozen=True)
+class _SteadyYaw:
+    """A yaw profile seen from a time at which no piece turns (``_yaw_near``): over
+    ``[lo, hi)`` [s] it holds the yaw [rad] and its first and second derivatives ``values``, the
+    ones the profile gives at every time there, bit for bit; at other times it asks the profile."""
+
+    profile: YawProfile
+    lo: float
+    hi: float
+    values: tuple[float, float, float]
+
+    def __call__(self, t: ArrayLike, order: int = 0) -> NDArray[np.float64]:
+        tt = np.atleast_1d(np.asarray(t, float))
+        if tt.size and (tt.min() < self.lo or tt.max() >= self.hi):
+            return self.profile(tt, order)
+        return np.full(tt.shape, self.values[order])
+
+
+def _yaw_near(yaw: YawProfile, t0: float) -> YawFunction:
+    """``yaw`` near ``t0`` [s]: a ``_SteadyYaw`` from the end of the last piece that ended by then
+    (each ended piece gives its end value at every later time) to the start of the next piece,
+    when no piece turns at ``t0``; else ``yaw`` itself."""
+    starts, ends = yaw.pieces[:, 0], yaw.pieces[:, 1]
+    begun = starts <= t0
+    if np.any(begun & (ends > t0)):
+        return yaw
+    lo = float(ends[begun].max(initial=-np.inf))
+    hi = float(starts[~begun].min(initial=np.inf))
+    tt = np.array([t0])
+    v = tuple(float(yaw(tt, order)[0]) for order in range(3))
+    return _SteadyYaw(yaw, lo, hi, (v[0], v[1], v[2]))
 
 
 def _arm_key(

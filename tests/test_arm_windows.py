@@ -12,6 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner_core import pipeline
+from planner_core.base_trajectory import YawProfile
 from planner_core.ee_trajectory import top_point
 from planner_core.pipeline import plan
 from planner_core.scene import load_scene
@@ -78,3 +79,30 @@ def test_the_windows_grow_from_the_first_to_the_whole_tube(example_1, monkeypatc
     assert w[0] == pytest.approx(pipeline.FIRST_WINDOW * 0.35)
     assert np.allclose(np.array(w[1:-1]) / w[:-2], pipeline.WINDOW_GROWTH)
     assert w[-1] == tube.longest and w[-2] < tube.longest
+
+
+_piece = st.tuples(
+    st.floats(0.0, 20.0), st.one_of(st.just(0.0), st.floats(0.05, 3.0)), st.floats(-3.0, 3.0)
+)
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.lists(_piece, min_size=1, max_size=4), st.floats(0.0, 25.0), st.floats(0.0, 3.0))
+def test_a_steady_yaw_is_the_profile_bit_for_bit(pieces, t0, length):
+    rows, psi = [], 0.0
+    for start, turn, to in sorted(pieces):
+        rows.append((start, start + turn, psi, to))
+        psi = to
+    yaw = YawProfile(np.array(rows))
+    near = pipeline._yaw_near(yaw, t0)
+    # the span, a rounding before it, and the ends and starts of pieces within it
+    ts = np.r_[np.linspace(t0, t0 + length, 41), np.nextafter(t0, -np.inf)]
+    edges = np.array(rows)[:, :2].ravel()
+    ts = np.r_[ts, edges[(edges >= t0) & (edges <= t0 + length)]]
+    for order in range(3):
+        for t in (ts, ts[:1], ts[1:2]):
+            assert np.array_equal(near(t, order), yaw(t, order))
+            assert np.array_equal(np.signbit(near(t, order)), np.signbit(yaw(t, order)))
+    # steady unless a piece turns at t0
+    turning = any(a <= t0 < b for a, b, _, _ in rows)
+    assert isinstance(near, pipeline._SteadyYaw) == (not turning)

@@ -6,6 +6,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from planner_core import bezier
 from planner_core.ee_trajectory import EEQP, FAMILIES, EEProblem, fit_base, top_point
@@ -183,3 +185,23 @@ def test_fit_base_is_exact_for_a_bezier_of_that_degree():
 def test_top_point_is_inside_the_box():
     p = top_point(W_MIN, W_MAX)
     assert np.all(p >= W_MIN) and np.all(p <= W_MAX) and p[2] < W_MAX[2]
+
+
+_vec = st.lists(st.floats(-20.0, 20.0), min_size=3, max_size=3)
+_ang = st.one_of(st.just(0.0), st.just(-0.0), st.floats(-7.0, 7.0))
+
+
+@settings(max_examples=200, deadline=None)
+@given(_vec, _vec, _vec, _ang, _ang, _ang, st.lists(st.floats(-0.5, 0.5), min_size=3, max_size=3))
+def test_one_flight_state_is_the_vectorised_one_bit_for_bit(pB, vB, aB, psi, dpsi, ddpsi, p_top):
+    """``initial_condition`` reads one sample through ``_flight_state``; the plan's samples read
+    thousands through ``ee_flight_states``: the two agree to the last bit (and sign of zero)."""
+    from planner_core.ee_trajectory import _flight_state, ee_flight_states
+
+    pB, vB, aB, top = (np.array(x, float) for x in (pB, vB, aB, p_top))
+    many = ee_flight_states(
+        pB[None], vB[None], aB[None], np.array([psi]), np.array([dpsi]), np.array([ddpsi]), top
+    )
+    one = _flight_state(pB, vB, aB, np.float64(psi), np.float64(dpsi), np.float64(ddpsi), top)
+    for a, b in zip(many, one):
+        assert np.array_equal(a[0], b) and np.array_equal(np.signbit(a[0]), np.signbit(b))
