@@ -361,6 +361,18 @@ def _constraint_rows(prob: EEProblem, params: Params, families: tuple[str, ...])
     return rows
 
 
+@lru_cache(maxsize=None)
+def _jerk_hessian(n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The normalised jerk Hessian of a degree-``n`` axis (``2 H / mean(diag H)``, see the module
+    docstring) and the same for the three axes, ``kron(I_3, .)`` (read-only)."""
+    H = bezier.cost_hessian(n, 3, 1.0)
+    Hn = 2.0 * H / np.mean(np.diag(H))
+    H3 = np.asarray(np.kron(np.eye(3), Hn), np.float64)
+    Hn.setflags(write=False)
+    H3.setflags(write=False)
+    return Hn, H3
+
+
 class EEQP:
     """The end-effector QP of one ``EEProblem``; ``families`` selects the constraint families
     (all by default; tests drop one at a time to show each one matters)."""
@@ -368,8 +380,7 @@ class EEQP:
     def __init__(self, prob: EEProblem, params: Params, families: tuple[str, ...] = FAMILIES):
         n = params.ee_degree
         self.n, self.prob, self.params = n, prob, params
-        H = bezier.cost_hessian(n, 3, 1.0)
-        self._H = 2.0 * H / np.mean(np.diag(H))
+        self._H, H3 = _jerk_hessian(n)
         self.lambdas: list[float] = []
         self.mirrors: list[NDArray[np.float64]] = []
         self.A, self.l, self.u, self.family = _constraint_rows(prob, params, families).assemble(
@@ -383,7 +394,7 @@ class EEQP:
         # The collision terms add ``2 lambda I`` to the Hessian: a shift the reduced problem
         # updates in place (``ReducedQP``, ``shifts=True``).
         self._qp = ReducedQP(
-            np.asarray(np.kron(np.eye(3), self._H), np.float64),
+            H3,
             self._q_shifted(),
             self.A,
             self._l,
