@@ -77,15 +77,14 @@ def _frustum_axes(
 
 
 @njit(cache=True, error_model="numpy")
-def _bounds_apart(v: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64]) -> bool:
-    """Whether the frustum's bounding box misses the box's ``[lo, hi]`` (world axes)."""
+def _bounds(v: NDArray[np.float64], box: NDArray[np.float64]) -> None:
+    """The frustum's bounding box (world axes) of vertices ``v`` (6, 3) into ``box`` (2, 3: lower,
+    upper corner), in place."""
     for c in range(3):
         lo_v, hi_v = math.inf, -math.inf
         for q in range(6):
             lo_v, hi_v = min(lo_v, v[q, c]), max(hi_v, v[q, c])
-        if lo_v > hi[c] or hi_v < lo[c]:
-            return True
-    return False
+        box[0, c], box[1, c] = lo_v, hi_v
 
 
 @njit(cache=True, error_model="numpy")
@@ -143,13 +142,23 @@ def classify(
     out = np.zeros((m, k), np.int8)
     edges = np.empty((6, 3))
     side = np.empty((3, 3))
+    box = np.empty((2, 3))
     for j in range(m):
         v = verts[j]
-        _frustum_axes(v, edges, side)
+        _bounds(v, box)
         solid = v[0, 2] - v[3, 2] > 1e-9  # the gripper's triangle below the rotor's
+        axes_made = False
         for i in range(k):
-            if _bounds_apart(v, lo[i], hi[i]):
+            apart = False
+            for c in range(3):
+                if box[0, c] > hi[i, c] or box[1, c] < lo[i, c]:
+                    apart = True
+                    break
+            if apart:
                 continue
+            if not axes_made:  # the frustum's own axes, once per sample that needs them
+                _frustum_axes(v, edges, side)
+                axes_made = True
             worst = _largest_gap(v, corners[i], axes[i], edges, side, eps)
             if worst > eps:
                 continue
