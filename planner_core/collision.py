@@ -63,9 +63,11 @@ tolerance, so a pair the cull drops is one fcl would also call apart."""
 def shape_vertices(
     p_B: np.ndarray, p_E: np.ndarray, yaw: np.ndarray | float, r_S: float, l_C: float
 ) -> np.ndarray:
-    """Vertices (m, 6, 3) [m] of the shape polyhedron for bases ``p_B`` and EEs ``p_E`` (m, 3)."""
+    """Vertices (m, 6, 3) [m] of the shape polyhedron for bases ``p_B`` and EEs ``p_E`` (m, 3).
+    One ``yaw`` [rad] for all (a float) turns the triangles once, not once per sample."""
     p_B, p_E = np.atleast_2d(p_B), np.atleast_2d(p_E)
-    yaw = np.broadcast_to(np.asarray(yaw, float), (p_B.shape[0],))
+    yaw = np.asarray(yaw, float)
+    yaw = yaw.reshape(1) if yaw.ndim == 0 else np.broadcast_to(yaw, (p_B.shape[0],))
     ang = yaw[:, None] + _PHI[None, :]
     up = np.stack([r_S * np.cos(ang), r_S * np.sin(ang), np.zeros_like(ang)], axis=2)
     low = np.stack([l_C * np.cos(ang), l_C * np.sin(ang), np.full_like(ang, -l_C)], axis=2)

@@ -280,3 +280,14 @@ def test_a_loop_that_may_give_up_still_clears_what_it_can():
     quick = collision_loop(EEQP(prob, params, fams), base, obs, params, give_up=True)
     assert quick.collision_free and quick.history == full.history
     assert np.array_equal(quick.ctrl, full.ctrl)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-7.0, 7.0), st.integers(1, 300), st.integers(0, 2**31 - 1))
+def test_one_yaw_for_all_samples_gives_the_vertices_of_a_yaw_per_sample(yaw, m, seed):
+    rng = np.random.default_rng(seed)
+    pB = rng.uniform(-3.0, 3.0, (m, 3))
+    pE = pB + rng.uniform(-0.5, 0.5, (m, 3))
+    once = shape_vertices(pB, pE, yaw, P.r_S, P.l_C)
+    each = shape_vertices(pB, pE, np.full(m, yaw), P.r_S, P.l_C)
+    assert once.shape == (m, 6, 3) and np.array_equal(once, each)
