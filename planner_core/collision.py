@@ -9,10 +9,11 @@ mirrors.
 - **Local map** (eq. box, grown): only obstacles meeting the bounding box of the base over the
   reach (or retract) and the object, grown by ``l_S + r_S`` (the paper's ``l_S`` alone left out
   obstacles the rotor triangle, ``r_S`` from the base, can touch).
-- **GJK**: python-fcl (libccd) ``collide`` of the frustum against each local box. Before it, a
-  compiled cull over all pairs (``collision_kernel``): bounding boxes, then separating axes. A pair
-  whose projections on some axis are apart by more than ``SEPARATION_EPS`` cannot meet, so GJK only
-  sees the pairs that may (on example 1, about 450 of 5,300 bounding-box candidates per plan).
+- **GJK**: a compiled separating-axis test over all pairs (``collision_kernel``): bounding boxes,
+  then the full set of axes. A pair whose projections on some axis are apart by more than
+  ``SEPARATION_EPS`` cannot meet; one whose projections overlap by more than it on every axis
+  meets. Only the pairs in between (touching within the tolerance, rare) go to python-fcl's
+  (libccd) GJK ``collide``; the hit table is the one GJK gives on every pair (property tests).
 - **Pinhole mapping**: for each obstacle ``i`` the colliding samples form an interval with end
   points ``T_L``, ``T_R`` (EE positions); pinhole ``p_P = (T_L + T_R) / 2``; mirror
   ``p_M = 2 p_P - O_i``; weight ``lambda_i += alpha ||T_L - T_R||``. A one-sample interval has
@@ -26,6 +27,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
 import fcl
@@ -33,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import bezier
-from .collision_kernel import may_meet
+from .collision_kernel import OVERLAP, TOUCH, classify
 from .frames import yaw_matrix
 from .grid import box_arrays
 
@@ -61,9 +63,11 @@ tolerance, so a pair the cull drops is one fcl would also call apart."""
 def shape_vertices(
     p_B: np.ndarray, p_E: np.ndarray, yaw: np.ndarray | float, r_S: float, l_C: float
 ) -> np.ndarray:
-    """Vertices (m, 6, 3) [m] of the shape polyhedron for bases ``p_B`` and EEs ``p_E`` (m, 3)."""
+    """Vertices (m, 6, 3) [m] of the shape polyhedron for bases ``p_B`` and EEs ``p_E`` (m, 3).
+    One ``yaw`` [rad] for all (a float) turns the triangles once, not once per sample."""
     p_B, p_E = np.atleast_2d(p_B), np.atleast_2d(p_E)
-    yaw = np.broadcast_to(np.asarray(yaw, float), (p_B.shape[0],))
+    yaw = np.asarray(yaw, float)
+    yaw = yaw.reshape(1) if yaw.ndim == 0 else np.broadcast_to(yaw, (p_B.shape[0],))
     ang = yaw[:, None] + _PHI[None, :]
     up = np.stack([r_S * np.cos(ang), r_S * np.sin(ang), np.zeros_like(ang)], axis=2)
     low = np.stack([l_C * np.cos(ang), l_C * np.sin(ang), np.full_like(ang, -l_C)], axis=2)
@@ -87,7 +91,9 @@ def local_obstacles(obstacles: Sequence[Obstacle], points: np.ndarray, margin: f
 
 
 class ObstacleSet:
-    """fcl boxes for a subset of the scene's obstacles, built once per plan."""
+    """A subset of the scene's obstacles as the collision check reads them: bounding boxes, axes
+    and corners for the compiled test, fcl boxes (built on first use: only pairs that touch within
+    ``SEPARATION_EPS`` need them)."""
 
     def __init__(self, obstacles: Sequence[Obstacle], indices: list[int]) -> None:
         self.obstacles = [obstacles[i] for i in indices]
@@ -98,7 +104,6 @@ class ObstacleSet:
         # Per box: its axes (rows, world frame) and corners (8, 3), for the separating-axis cull.
         self.axes = np.zeros((len(self.obstacles), 3, 3))
         self.corners = np.zeros((len(self.obstacles), 8, 3))
-        self.objects: list[fcl.CollisionObject] = []
         for k, ob in enumerate(self.obstacles):
             R = yaw_matrix(ob.yaw)
             self.axes[k] = R.T
@@ -106,21 +111,30 @@ class ObstacleSet:
                 np.asarray(ob.center, float)
                 + (_CORNER_SIGNS * (0.5 * np.asarray(ob.size, float))) @ R.T
             )
-            tf = fcl.Transform(R, np.asarray(ob.center, float))
-            self.objects.append(fcl.CollisionObject(fcl.Box(*map(float, ob.size)), tf))
+
+    @cached_property
+    def objects(self) -> list[fcl.CollisionObject]:
+        """The boxes as fcl objects (GJK's)."""
+        return [
+            fcl.CollisionObject(
+                fcl.Box(*map(float, ob.size)),
+                fcl.Transform(yaw_matrix(ob.yaw), np.asarray(ob.center, float)),
+            )
+            for ob in self.obstacles
+        ]
 
     def __len__(self) -> int:
         return len(self.obstacles)
 
 
 def colliding(verts: np.ndarray, obs: ObstacleSet) -> np.ndarray:
-    """(m, k) bool: sample ``j``'s shape polyhedron (vertices ``verts[j]``) meets obstacle ``i``
-    (GJK)."""
+    """(m, k) bool: sample ``j``'s shape polyhedron (vertices ``verts[j]``) meets obstacle ``i``.
+    The compiled separating-axis test decides the pairs that are apart or overlap by more than
+    ``SEPARATION_EPS`` on every axis; GJK (fcl) the pairs that touch within it."""
     m = verts.shape[0]
-    hit: NDArray[np.bool_] = np.zeros((m, len(obs)), bool)
     if m == 0 or len(obs) == 0:
-        return hit
-    may = may_meet(
+        return np.zeros((m, len(obs)), bool)
+    cls = classify(
         np.ascontiguousarray(verts, float),
         obs.aabb_lo,
         obs.aabb_hi,
@@ -128,12 +142,16 @@ def colliding(verts: np.ndarray, obs: ObstacleSet) -> np.ndarray:
         obs.axes,
         SEPARATION_EPS,
     )
-    for j, i in zip(*np.nonzero(may)):
-        shape = fcl.Convex(verts[j], len(_FACES), _FACES_FLAT)
-        res = fcl.CollisionResult()
-        if fcl.collide(fcl.CollisionObject(shape), obs.objects[i], fcl.CollisionRequest(), res):
-            hit[j, i] = True
+    hit: NDArray[np.bool_] = cls == OVERLAP
+    for j, i in zip(*np.nonzero(cls == TOUCH)):
+        hit[j, i] = _gjk(verts[j], obs.objects[i])
     return hit
+
+
+def _gjk(verts: NDArray[np.float64], box: fcl.CollisionObject) -> bool:
+    """Whether the shape polyhedron of vertices ``verts`` (6, 3) meets ``box`` (fcl's GJK)."""
+    shape = fcl.CollisionObject(fcl.Convex(verts, len(_FACES), _FACES_FLAT))
+    return bool(fcl.collide(shape, box, fcl.CollisionRequest(), fcl.CollisionResult()))
 
 
 @dataclass(frozen=True)
@@ -306,19 +324,28 @@ def _stretches(ivs: list[CollisionInterval], ts: NDArray[np.float64]) -> tuple[d
 
 
 def collision_loop(
-    qp: EEQP, base: PiecewiseBezier, obs: ObstacleSet, params: Params, avoidance: bool = True
+    qp: EEQP,
+    base: PiecewiseBezier,
+    obs: ObstacleSet,
+    params: Params,
+    avoidance: bool = True,
+    give_up: bool = False,
 ) -> LoopResult:
     """Iterate QP and collision check (Sec. V-C) until the arm is collision-free or the cap.
 
     ``qp`` is an ``ee_trajectory.EEQP``; ``base`` the base trajectory (the real one, not the fit).
     With ``avoidance=False`` the QP runs once and the collisions it leaves are reported. Each
     iteration: solve; GJK at every sample; stop when clear; else move each colliding obstacle's
-    mirror point and raise its weight (``_LoopState.update``). The best iterate is returned.
+    mirror point and raise its weight (``_LoopState.update``). The best iterate is returned. With
+    ``give_up`` (a window the caller may replace by a longer one) the loop also stops when an
+    iteration collides over the same samples as the one before without beating the best: raising
+    the weights moved nothing that matters (``_stuck``).
     """
     window = _Window.of(qp, base, params)
     state = _LoopState()
     cap = params.collision_max_iterations if avoidance else 1
     it = 0
+    before: list[CollisionInterval] = []
     for it in range(1, cap + 1):
         res, ctrl = qp.solve()
         state.qp_ms += res.solve_ms
@@ -327,12 +354,21 @@ def collision_loop(
             if state.best is not None:
                 break
             return _no_solution(state, it, fam or "combined")
+        best = state.best
         ivs = state.check(window, ctrl, qp, obs, params)
-        if not ivs or not avoidance:
+        if not ivs or not avoidance or (give_up and _stuck(ivs, before, best is state.best)):
             break
+        before = ivs
         state.update(ivs, obs, window.step, params)
         qp.set_collision_terms(*state.terms())
     return _result(state, it)
+
+
+def _stuck(ivs: list[CollisionInterval], before: list[CollisionInterval], kept: bool) -> bool:
+    """Whether the loop makes no progress: this iteration's intervals ``ivs`` are the previous
+    iteration's ``before`` (obstacle and samples) and the best iterate was ``kept``."""
+    runs = [(iv.obstacle, iv.i0, iv.i1) for iv in ivs]
+    return kept and runs == [(iv.obstacle, iv.i0, iv.i1) for iv in before]
 
 
 def _no_solution(state: _LoopState, iterations: int, family: str) -> LoopResult:

@@ -29,6 +29,7 @@ Only ``q`` and the Hessian's diagonal change between iterations. Solved by Clara
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any, Protocol
 
 import numpy as np
@@ -109,16 +110,35 @@ def initial_condition(
     """EE position, velocity and acceleration at ``t`` (Sec. V-A), exactly (``ee_flight_states``);
     the paper's differences would approximate the same quantities."""
     tt = np.array([t])
-    p, v, a = ee_flight_states(
-        base.evaluate(tt),
-        base.evaluate(tt, 1),
-        base.evaluate(tt, 2),
-        yaw_fn(tt),
-        yaw_fn(tt, 1),
-        yaw_fn(tt, 2),
-        p_top,
+    pB, vB, aB = base.evaluate_many(tt, (0, 1, 2))
+    return _flight_state(
+        pB[0], vB[0], aB[0], yaw_fn(tt)[0], yaw_fn(tt, 1)[0], yaw_fn(tt, 2)[0], p_top
     )
-    return p[0], v[0], a[0]
+
+
+def _flight_state(
+    pB: NDArray[np.float64],
+    vB: NDArray[np.float64],
+    aB: NDArray[np.float64],
+    psi: np.float64,
+    dpsi: np.float64,
+    ddpsi: np.float64,
+    p_top: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """``ee_flight_states`` of one sample (base position, velocity, acceleration (3,), yaw and its
+    derivatives), the same operations on scalars: the same values, bit for bit, without the
+    array set-up."""
+    c, s = np.cos(psi), np.sin(psi)
+    ox, oy = c * p_top[0] - s * p_top[1], s * p_top[0] + c * p_top[1]
+    p = pB + np.array([ox, oy, p_top[2]])
+    v = vB + np.array([dpsi * -oy, dpsi * ox, dpsi * 0.0])
+    sq = dpsi * dpsi  # what ``dpsi**2`` computes on an array (a square, not ``pow``)
+    a = (
+        aB
+        + np.array([ddpsi * -oy, ddpsi * ox, ddpsi * 0.0])
+        - np.array([sq * ox, sq * oy, sq * 0.0])
+    )
+    return p, v, a
 
 
 def fit_base(
@@ -126,11 +146,25 @@ def fit_base(
 ) -> tuple[NDArray[np.float64], float]:
     """Least-squares degree-``n`` fit of the base on ``[t0, t1]`` and its largest error [m] over a
     denser check (per axis, the quantity the geometric box is shrunk by)."""
-    tau = np.linspace(0.0, 1.0, samples)
-    ctrl = bezier.fit(tau, base.evaluate(t0 + tau * (t1 - t0)), n)
-    chk = np.linspace(0.0, 1.0, 4 * samples + 1)
-    err = np.abs(bezier.evaluate(ctrl, chk) - base.evaluate(t0 + chk * (t1 - t0)))
+    tau, chk, F, B = _fit_matrices(n, samples)
+    ctrl = F @ base.evaluate(t0 + tau * (t1 - t0))
+    err = np.abs(B @ ctrl - base.evaluate(t0 + chk * (t1 - t0)))
     return ctrl, float(err.max())
+
+
+@lru_cache(maxsize=None)
+def _fit_matrices(
+    n: int, samples: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """What ``fit_base`` reads that depends on the degree ``n`` and ``samples`` alone: the fitting
+    times, the check's, the least-squares map (``bezier.fit_matrix``) and the Bernstein basis at the
+    check's times (read-only)."""
+    tau = np.linspace(0.0, 1.0, samples)
+    chk = np.linspace(0.0, 1.0, 4 * samples + 1)
+    out = (tau, chk, bezier.fit_matrix(tau, n), bezier.bernstein(n, chk))
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
 @dataclass(frozen=True)
@@ -206,6 +240,34 @@ class _Rows:
         return G, lo, hi, np.array(self.family)
 
 
+def _per_axis(M: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``kron(I_3, M)``: ``M`` applied to every axis's control points (blocks on the diagonal)."""
+    r, c = M.shape
+    out = np.zeros((3 * r, 3 * c))
+    for a in range(3):
+        out[a * r : (a + 1) * r, a * c : (a + 1) * c] = M
+    return out
+
+
+def _kron_identity(R: NDArray[np.float64], n1: int) -> NDArray[np.float64]:
+    """``kron(R, I_n1)``: row ``(r, i)``, column ``(a, i)`` holds ``R[r, a]``."""
+    out = np.zeros((R.shape[0] * n1, R.shape[1] * n1))
+    i = np.arange(n1)
+    for r in range(R.shape[0]):
+        for a in range(R.shape[1]):
+            out[r * n1 + i, a * n1 + i] = R[r, a]
+    return out
+
+
+@lru_cache(maxsize=None)
+def _limit_matrix(n: int, order: int) -> NDArray[np.float64]:
+    """The control points of the ``LIMIT_PIECES`` de Casteljau pieces of the ``order``-th
+    tau-derivative of a degree-``n`` curve from its own (read-only)."""
+    M = bezier.hull_matrix(n - order, LIMIT_PIECES) @ bezier.derivative_matrix(n, order)
+    M.setflags(write=False)
+    return M
+
+
 def _endpoint_rows(rows: _Rows, prob: EEProblem, n: int) -> None:
     """``c_0 = p_0``, ``D1 c / s_E = v_0``, ``D2 c / s_E^2 = a_0`` and likewise at the end."""
     n1, s = n + 1, prob.duration
@@ -214,7 +276,7 @@ def _endpoint_rows(rows: _Rows, prob: EEProblem, n: int) -> None:
         [np.eye(n1)[0], D1[0] / s, D2[0] / s**2, np.eye(n1)[-1], D1[-1] / s, D2[-1] / s**2]
     )
     vals = np.stack([prob.p0, prob.v0, prob.a0, prob.p1, prob.v1, prob.a1])  # (6, 3)
-    rows.add(np.kron(np.eye(3), E), vals.T.ravel(), vals.T.ravel(), "endpoints")
+    rows.add(_per_axis(E), vals.T.ravel(), vals.T.ravel(), "endpoints")
 
 
 def _jerk_step_rows(rows: _Rows, prob: EEProblem, n: int) -> None:
@@ -228,7 +290,7 @@ def _jerk_step_rows(rows: _Rows, prob: EEProblem, n: int) -> None:
             k = float(np.linalg.norm(row)) / s**3
             j = np.asarray(jerk, float)
             rows.add(
-                np.kron(np.eye(3), row[None] / (s**3 * k)),
+                _per_axis(row[None] / (s**3 * k)),
                 (j - JERK_STEP) / k,
                 (j + JERK_STEP) / k,
                 "jerk_step",
@@ -241,8 +303,8 @@ def _limit_rows(rows: _Rows, prob: EEProblem, n: int, params: Params, family: st
     de Casteljau pieces: sufficient like the paper's bound on its own control points, and much
     closer to the curve."""
     order, limit = (1, params.ee_v_max) if family == "velocity" else (2, params.ee_a_max)
-    M = bezier.hull_matrix(n - order, LIMIT_PIECES) @ bezier.derivative_matrix(n, order)
-    rows.add(np.kron(np.eye(3), M / prob.duration**order), -limit, limit, family)
+    M = _limit_matrix(n, order)
+    rows.add(_per_axis(M / prob.duration**order), -limit, limit, family)
 
 
 def _geometric_rows(rows: _Rows, prob: EEProblem, n: int, Rt: NDArray[np.float64]) -> None:
@@ -253,7 +315,7 @@ def _geometric_rows(rows: _Rows, prob: EEProblem, n: int, Rt: NDArray[np.float64
     hi_box = np.asarray(prob.w_max) - prob.fit_error
     if np.any(lo_box > hi_box):
         raise PlanningError("ee_trajectory", "the base fit error exceeds the revised workspace box")
-    G = np.kron(Rt, np.eye(n1))  # rows (r, i)
+    G = _kron_identity(Rt, n1)  # rows (r, i)
     off = (prob.base_ctrl @ Rt.T).T.ravel()  # (r, i): R^T[r] . c_B,i
     rows.add(G, np.repeat(lo_box, n1) + off, np.repeat(hi_box, n1) + off, "geometric")
 
@@ -273,7 +335,10 @@ def _cone_rows(
     S = S[: n1 - 3] if prob.approach else S[3:]
     g = np.array([sign * Rt[ax] - tg * Rt[2] for ax in (0, 1) for sign in (1.0, -1.0)])
     rows.add(
-        np.vstack([np.kron(gk, S) for gk in g]), -np.inf, np.repeat(g @ prob.p_O, len(S)), "cone"
+        np.vstack([np.hstack([gk[a] * S for a in range(3)]) for gk in g]),
+        -np.inf,
+        np.repeat(g @ prob.p_O, len(S)),
+        "cone",
     )
 
 
@@ -296,6 +361,18 @@ def _constraint_rows(prob: EEProblem, params: Params, families: tuple[str, ...])
     return rows
 
 
+@lru_cache(maxsize=None)
+def _jerk_hessian(n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The normalised jerk Hessian of a degree-``n`` axis (``2 H / mean(diag H)``, see the module
+    docstring) and the same for the three axes, ``kron(I_3, .)`` (read-only)."""
+    H = bezier.cost_hessian(n, 3, 1.0)
+    Hn = 2.0 * H / np.mean(np.diag(H))
+    H3 = np.asarray(np.kron(np.eye(3), Hn), np.float64)
+    Hn.setflags(write=False)
+    H3.setflags(write=False)
+    return Hn, H3
+
+
 class EEQP:
     """The end-effector QP of one ``EEProblem``; ``families`` selects the constraint families
     (all by default; tests drop one at a time to show each one matters)."""
@@ -303,8 +380,7 @@ class EEQP:
     def __init__(self, prob: EEProblem, params: Params, families: tuple[str, ...] = FAMILIES):
         n = params.ee_degree
         self.n, self.prob, self.params = n, prob, params
-        H = bezier.cost_hessian(n, 3, 1.0)
-        self._H = 2.0 * H / np.mean(np.diag(H))
+        self._H, H3 = _jerk_hessian(n)
         self.lambdas: list[float] = []
         self.mirrors: list[NDArray[np.float64]] = []
         self.A, self.l, self.u, self.family = _constraint_rows(prob, params, families).assemble(
@@ -318,7 +394,7 @@ class EEQP:
         # The collision terms add ``2 lambda I`` to the Hessian: a shift the reduced problem
         # updates in place (``ReducedQP``, ``shifts=True``).
         self._qp = ReducedQP(
-            np.asarray(np.kron(np.eye(3), self._H), np.float64),
+            H3,
             self._q_shifted(),
             self.A,
             self._l,
