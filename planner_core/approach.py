@@ -31,7 +31,7 @@ verifier checks every sample exactly.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -406,35 +406,86 @@ def find_approach(
     at_grasp: tuple[str, ...] = (),
 ) -> Approach:
     """The ``rank``-th valid straight way between ``p_G`` and a hover point (see the module
-    docstring): the hover point inside the room (``r_S`` from its walls) and ``r_clear`` [m] from
-    every obstacle (the flying sphere with the corridor's margins; a ``Margin`` says of what), the
-    swept shape along the tube ``SWEEP_MARGIN`` clear, the retracted arm's no deeper than
-    ``ARM_DODGE`` into an obstacle other than those of ``at_grasp`` (they meet the shape at the
-    grasp pose itself, the collision stage's matter). Raises ``PlanningError("grasp")`` when there
-    is none, naming the obstacle that stopped the best direction and by how much (the swept shape's
-    clearance, or the clearest hover point's against ``r_clear``)."""
+    docstring; ``params.approach_order`` orders the ways, ``_ranked``): the hover point inside the
+    room (``r_S`` from its walls) and ``r_clear`` [m] from every obstacle (the flying sphere with
+    the corridor's margins; a ``Margin`` says of what), the swept shape along the tube
+    ``SWEEP_MARGIN`` clear, the retracted arm's no deeper than ``ARM_DODGE`` into an obstacle other
+    than those of ``at_grasp`` (they meet the shape at the grasp pose itself, the collision stage's
+    matter). Raises ``PlanningError("grasp")`` when there is none, naming the obstacle that stopped
+    the best direction and by how much (the swept shape's clearance, or the clearest hover point's
+    against ``r_clear``)."""
     task = scene.tasks[task_index]
     steps = np.arange(HOVER_MIN, params.hover_distance_max + 1e-9, HOVER_STEP)  # s [m]
     need = float(r_clear)
     reach = (steps[-1] if len(steps) else 0.0) + need
     env = _surroundings(scene, params, p_G, reach, at_grasp)
     shape = robot_parts(yaw, p_top, params)
-    delta = params.approach_tube_halfwidth
     refusals = _Refusals()
+    ways = _ways(env, p_G, other, steps, need, shape, params, refusals)
+    way = _ranked(ways, rank, params, refusals)
+    if way is None:
+        raise _no_approach(task, task_index, p_G, params, r_clear, rank, what, env, refusals)
+    return way.approach(p_G, params.approach_tube_halfwidth)
+
+
+def _ways(
+    env: _Surroundings,
+    p_G: np.ndarray,
+    other: np.ndarray | None,
+    steps: np.ndarray,
+    need: float,
+    shape: tuple[np.ndarray, np.ndarray],
+    params: Params,
+    refusals: _Refusals,
+) -> Iterator[_Way]:
+    """The valid ways in, in the order of ``direction_candidates`` (each refusal recorded)."""
     for d in direction_candidates(p_G, other, params.approach_elevation):
         hover = _hover_point(env, p_G, d, steps, need, params, refusals)
         if hover is None:
             continue
         s, p_H = hover
-        swept = _swept_clear(env, p_G, d, s, shape, delta, refusals)
-        if swept is None:
-            continue
-        if refusals.valid < rank:
+        swept = _swept_clear(env, p_G, d, s, shape, params.approach_tube_halfwidth, refusals)
+        if swept is not None:
+            yield _Way(d, s, p_H, swept, tuple(refusals.tried))
+
+
+def _ranked(ways: Iterator[_Way], rank: int, params: Params, refusals: _Refusals) -> _Way | None:
+    """The ``rank``-th of ``ways`` (0: the first). With ``approach_order`` "arm_clear" the ways on
+    which the retracted arm keeps clear come first and those where it must dodge an obstacle after
+    them: a dodge needs a longer arm window and leaves the arm a margin of millimetres, where the
+    paper measured 1 cm of base tracking error while manipulating (Sec. VI)."""
+    dodging: list[_Way] = []
+    for way in ways:
+        if params.approach_order == "arm_clear" and way.swept[1] < 0.0:
+            dodging.append(way)
+            refusals.tried.append(
+                f"{point_words(way.d)}: the retracted arm reaches {-way.swept[1]:.3f} m into an "
+                "obstacle on the way (passed over for a way on which it keeps clear)"
+            )
+        elif refusals.valid < rank:
             refusals.valid += 1
-            continue
-        A, b = tube(p_G, d, s, delta)
-        return Approach(p_G.copy(), p_H, d.copy(), s, A, b, *swept, tuple(refusals.tried))
-    raise _no_approach(task, task_index, p_G, params, r_clear, rank, what, env, refusals)
+        else:
+            return way
+    if rank - refusals.valid < len(dodging):
+        return dodging[rank - refusals.valid]
+    refusals.valid += len(dodging)
+    return None
+
+
+@dataclass(frozen=True)
+class _Way:
+    """A valid direction ``d`` of ``find_approach``: its length ``s`` and hover point ``p_H`` [m],
+    the swept clearances ``(disk, arm)`` [m], and why the directions before it were refused."""
+
+    d: np.ndarray
+    s: float
+    p_H: np.ndarray
+    swept: tuple[float, float]
+    tried: tuple[str, ...]
+
+    def approach(self, p_G: np.ndarray, delta: float) -> Approach:
+        A, b = tube(p_G, self.d, self.s, delta)
+        return Approach(p_G.copy(), self.p_H, self.d.copy(), self.s, A, b, *self.swept, self.tried)
 
 
 def _no_approach(

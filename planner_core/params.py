@@ -98,6 +98,14 @@ class Params(BaseModel):
         ge=0.0,
         le=90.0,
     )
+    approach_order: Literal["arm_clear", "flight"] = Field(
+        "arm_clear",
+        description="Order of the valid approach directions: 'arm_clear' tries first those along "
+        "which the retracted arm keeps clear of every obstacle (in the order of 'flight'), then "
+        "those where the arm must dodge; 'flight': along the flight direction first, straight up, "
+        "then the compass directions, as the paper's example 1 comes in to show the arm's "
+        "collision avoidance (docs/deviations.md, 'Near a task')",
+    )
     hover_distance_max: float = _f(
         1.5,
         "Furthest the hover point (where the robot model switches from the "

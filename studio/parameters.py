@@ -32,6 +32,7 @@ GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
         "Near a task",
         (
             "rotor_thickness",
+            "approach_order",
             "approach_elevation_deg",
             "hover_distance_max",
             "approach_tube_halfwidth",

@@ -210,3 +210,39 @@ def test_a_shaft_without_a_hover_point_names_the_clearest_and_the_margin():
         f.reason,
     ), f.reason
     assert "of the base position [0.00, 0.00, 1.50]" in f.reason
+
+
+def test_ways_on_which_the_retracted_arm_keeps_clear_come_before_a_dodge():
+    """Example 1's object behind a low ledge: along the flight direction the retracted arm reaches
+    2.5 cm into the ledge (a dodge for the collision loop), straight down from above it keeps clear.
+    ``arm_clear`` (the default) ranks every clear way first, ``flight`` keeps the candidates'
+    order; both offer the same ways."""
+    from planner_core.bundled import bundled_scenes_dir
+    from planner_core.ee_trajectory import top_point
+    from planner_core.pipeline import plan
+    from planner_core.scene import load_scene
+
+    scene = load_scene(bundled_scenes_dir() / "collision_avoidance.json")
+    p = plan(scene)
+    p_G, p_top = p.manipulations[0].base_position, top_point(p.w_min, p.w_max)
+
+    def ways(order):  # every valid way, by rank, until there is none
+        out = []
+        while True:
+            try:
+                a = find_approach(
+                    scene, 0, p_G, 0.0, np.asarray(scene.start), p_top,
+                    Params(approach_order=order), 0.685, len(out),
+                )  # fmt: skip
+            except PlanningError as e:
+                assert "way(s) to approach" in e.failure.reason
+                return out
+            out.append((tuple(np.round(a.direction, 6)), a.arm_clearance))
+
+    paper, clear = ways("flight"), ways("arm_clear")
+    assert paper[0][1] < 0.0 and paper[1][1] >= 0.0  # the flight direction dips, up is clear
+    assert np.allclose(clear[0][0], [0, 0, 1])
+    flags = [c >= 0.0 for _, c in clear]
+    assert flags == sorted(flags, reverse=True) and flags[0] and not flags[-1]  # clear, dodges
+    assert sorted(paper) == sorted(clear)  # the same ways, in another order
+    assert [w for w in paper if w[1] < 0.0] == [w for w in clear if w[1] < 0.0]

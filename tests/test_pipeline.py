@@ -388,3 +388,27 @@ def test_base_helps_moving_on_from_an_attempt_that_failed_at_an_earlier_task():
     scene = load_scene(Path(__file__).parent / "regressions" / "base_helps_moved_on.json")
     p = plan(scene)
     assert p.status in ("ok", "failed") and (p.ok or p.failure is not None)
+
+
+def test_example_1_from_above_keeps_the_arm_clear_and_reaches_near_its_bound():
+    """Example 1 asks for the paper's way in (``approach_order`` "flight": the arm dodges the
+    ledge). The planner's default comes straight down from above instead, where the retracted arm
+    keeps clear: the reach and retract within 1.3 times the EE's own bound (issue 11), the flight
+    no longer, a wider margin near the task."""
+    scene = load_scene(SCENES / "collision_avoidance.json")
+    paper = plan(scene)
+    d = scene_to_dict(scene)
+    d["params"] = {**d["params"], "approach_order": "arm_clear"}
+    clear = plan(parse_scene(d))
+    assert paper.ok and clear.ok, (paper.failure, clear.failure)
+    (a,), (b,) = paper.manipulations, clear.manipulations
+    assert a.base_choice["approach_arm_sweep_m"] < 0.0 <= b.base_choice["approach_arm_sweep_m"]
+    assert np.allclose(b.approach_direction, [0.0, 0.0, 1.0])
+    (arm,) = clear.quality["arm"]
+    assert max(arm["reach_ratio"], arm["retract_ratio"]) <= 1.3
+    assert clear.quality["flight_s"] <= paper.quality["flight_s"]
+    near = "near_task"
+    assert (
+        clear.verification["min_clearance_by_phase"][near]
+        > paper.verification["min_clearance_by_phase"][near]
+    )
