@@ -135,9 +135,10 @@ class DeltaArm:
     def within_limits(self, Q: ArrayLike) -> NDArray[np.bool_]:
         """Mask of rows of ``Q`` (N, 3) [rad] with every joint inside ``[q_min, q_max]``."""
         Q = np.asarray(Q, dtype=float)
-        inside: NDArray[np.bool_] = np.all(
-            (Q >= self.q_min - _LIMIT_TOL) & (Q <= self.q_max + _LIMIT_TOL), axis=-1
-        )
+        each = (Q >= self.q_min - _LIMIT_TOL) & (Q <= self.q_max + _LIMIT_TOL)
+        if each.ndim == 2 and each.shape[1] == 3:
+            return _rows_all(each)
+        inside: NDArray[np.bool_] = np.all(each, axis=-1)
         return inside
 
     def fk_many(self, Q: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
@@ -204,10 +205,11 @@ class DeltaArm:
         root is ``q = atan2(B, A) - acos(C / sqrt(A^2 + B^2))`` (evaluated through its cosine and
         sine, without inverse trigonometry but one ``atan2``). A row is ``ok`` when every chain has
         a root, every joint is within limits and the platform lies below the elbow plane (the
-        branch ``fk`` takes); other rows of ``Q`` are NaN.
+        branch ``fk`` takes); other rows of ``Q`` are NaN. Written on (N, 3) arrays of the three
+        chains (no (N, 3, 3) stacks, no reductions over a short axis).
         """
         P = np.atleast_2d(np.asarray(P, dtype=float))
-        finite = np.isfinite(P).all(axis=1)
+        finite = _rows_all(np.isfinite(P))
         M = np.where(finite[:, None], P, 0.0) - self.l_g * _E_Z  # platform centre, (N, 3)
         s = M @ CHAIN_DIRS.T - (self.r_F - self.r_M)  # (N, 3 chains)
         w = M @ _CHAIN_PERP.T
@@ -222,14 +224,8 @@ class DeltaArm:
         cos_q = (s * C + t * S) / rho2
         sin_q = (t * C - s * S) / rho2
         Q = np.arctan2(sin_q, cos_q)  # in (-pi, pi]
-        ok = np.all(reach, axis=1) & finite & self.within_limits(Q)
-        # Branch of fk: the platform must lie below the plane of the shifted elbows.
-        H = (self.r_F - self.r_M + self.l_U * cos_q)[..., None] * CHAIN_DIRS + (self.l_U * sin_q)[
-            ..., None
-        ] * _E_Z
-        n = np.cross(H[:, 1] - H[:, 0], H[:, 2] - H[:, 0])
-        n *= np.where(n[:, 2] < 0.0, -1.0, 1.0)[:, None]
-        ok &= np.einsum("ij,ij->i", M - H[:, 0], n) > _MODE_TOL
+        ok = _rows_all(reach) & finite & self.within_limits(Q)
+        ok &= self._below_elbows(M, cos_q, sin_q)
         Q[~ok] = np.nan
         return Q, ok
 
@@ -274,6 +270,24 @@ class DeltaArm:
             ) from None
 
     # ---------------------------------------------------------------- helpers
+    def _below_elbows(
+        self, M: NDArray[np.float64], cos_q: NDArray[np.float64], sin_q: NDArray[np.float64]
+    ) -> NDArray[np.bool_]:
+        """Mask: the platform centres ``M`` (N, 3) lie below the plane of the shifted elbows
+        ``h_i`` of the joint angles given by ``cos_q``, ``sin_q`` (N, 3) (the branch ``fk`` takes):
+        ``(M - h_1) . n > 0`` with ``n = (h_2 - h_1) x (h_3 - h_1)`` turned to point down (+z of
+        D). Per chain column, as ``elbows`` and ``np.cross`` would compute it."""
+        radial = self.r_F - self.r_M + self.l_U * cos_q  # (N, 3 chains)
+        lift = self.l_U * sin_q
+        h = [radial * CHAIN_DIRS[:, a] + lift * _E_Z[a] for a in range(3)]  # (N, 3) per axis
+        d = [x[:, 1] - x[:, 0] for x in h]  # h_2 - h_1, per axis
+        e = [x[:, 2] - x[:, 0] for x in h]  # h_3 - h_1
+        n = _cross_columns(d, e)
+        flip = np.where(n[2] < 0.0, -1.0, 1.0)
+        v = [(M[:, a] - h[a][:, 0]) * (n[a] * flip) for a in range(3)]
+        below: NDArray[np.bool_] = (v[0] + v[2]) + v[1] > _MODE_TOL  # einsum's order of the sum
+        return below
+
     def _elbow_out(
         self, Q: NDArray[np.float64], platform: NDArray[np.float64]
     ) -> NDArray[np.bool_]:
@@ -348,6 +362,21 @@ def _problems(arm: Any) -> Iterator[tuple[str, str]]:
         )
     if arm.r_M >= arm.r_F:
         yield "r_M", f"the platform ({arm.r_M} m) must be smaller than the base (r_F = {arm.r_F} m)"
+
+
+def _rows_all(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """``mask.all(axis=1)`` of an (N, 3) mask, a column at a time (numpy's reduction over a short
+    last axis runs a loop per row)."""
+    out: NDArray[np.bool_] = mask[:, 0] & mask[:, 1] & mask[:, 2]
+    return out
+
+
+def _cross_columns(
+    a: list[NDArray[np.float64]], b: list[NDArray[np.float64]]
+) -> list[NDArray[np.float64]]:
+    """``np.cross`` of vectors given as their three component arrays ``a``, ``b`` (the same
+    products and differences, so the same bits), as component arrays."""
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
 def _vec3(x: ArrayLike, name: str) -> NDArray[np.float64]:

@@ -930,12 +930,46 @@ def bezier_evaluate(
     ``tau = (t - t_k) / s_k``, ``B_{i,n}(tau) = C(n, i) tau^i (1 - tau)^(n-i)``; in powers of tau
     its coefficients are ``a_j = sum_{i <= j} C(n, j) C(j, i) (-1)^(j-i) c_i`` (Horner's scheme
     evaluates them), and a time derivative of order ``r`` is the tau-derivative over ``s_k^r``.
-    Written out again here: the verifier shares no code with the planner's Bezier toolkit."""
+    Written out again here: the verifier shares no code with the planner's Bezier toolkit.
+
+    Computed axis-major, (3, m), so that each step of Horner's scheme is one pass over m numbers
+    (an (m, 3) array times tau (m, 1) loops over rows of 3); the same operations, so the same bits.
+    """
     knots = np.asarray(knots, float)
     ctrl = np.asarray(control_points, float)
     t = np.atleast_1d(np.asarray(t, float))
     n = ctrl.shape[1] - 1
     s = np.diff(knots)
+    power = np.einsum("ji,kic->kjc", _power_basis(n), ctrl)  # (K, n+1, 3): coefficients of tau^j
+    seg = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(s) - 1)
+    spread = _spreader(seg, len(s))
+    tau = np.clip((t - spread(knots[:-1])) / spread(s), 0.0, 1.0)
+    outs = []
+    for r in orders:
+        if r > n:
+            outs.append(np.zeros((len(t), 3)))
+            continue
+        falling = np.array([math.perm(j, r) for j in range(r, n + 1)], float)
+        coef = power[:, r:] * falling[None, :, None] / (s**r)[:, None, None]  # (K, n-r+1, 3)
+        per_sample = spread(np.ascontiguousarray(coef.transpose(1, 2, 0)))  # (n-r+1, 3, m)
+        acc = per_sample[-1].copy()
+        for j in range(n - r - 1, -1, -1):
+            acc *= tau
+            acc += per_sample[j]
+        outs.append(np.ascontiguousarray(acc.T))
+    return outs
+
+
+_POWER_BASES: dict[int, np.ndarray] = {}
+"""``_power_basis`` of each degree asked for (read-only)."""
+
+
+def _power_basis(n: int) -> np.ndarray:
+    """``M`` (n+1, n+1): the power coefficients ``a = M c`` of a degree-``n`` Bezier curve of
+    control points ``c``, ``M[j, i] = C(n, j) C(j, i) (-1)^(j-i)`` for ``i <= j``. Read-only,
+    made once per degree."""
+    if n in _POWER_BASES:
+        return _POWER_BASES[n]
     M = np.array(
         [
             [
@@ -946,23 +980,19 @@ def bezier_evaluate(
         ],
         float,
     )
-    power = np.einsum("ji,kic->kjc", M, ctrl)  # (K, n+1, 3): coefficients of tau^j
-    seg = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(s) - 1)
-    tau = np.clip((t - knots[seg]) / s[seg], 0.0, 1.0)[:, None]
-    outs = []
-    for r in orders:
-        if r > n:
-            outs.append(np.zeros((len(t), 3)))
-            continue
-        falling = np.array([math.perm(j, r) for j in range(r, n + 1)], float)
-        coef = power[:, r:] * falling[None, :, None] / (s**r)[:, None, None]  # (K, n-r+1, 3)
-        per_sample = coef[seg]  # (m, n-r+1, 3)
-        acc = per_sample[:, -1].copy()
-        for j in range(n - r - 1, -1, -1):
-            acc *= tau
-            acc += per_sample[:, j]
-        outs.append(acc)
-    return outs
+    M.setflags(write=False)
+    _POWER_BASES[n] = M
+    return M
+
+
+def _spreader(seg: np.ndarray, k: int) -> Callable[[np.ndarray], np.ndarray]:
+    """``x -> x[..., seg]``: per-segment values (..., k) spread to the samples of the segments
+    ``seg`` (m,). For times in order (``seg`` not decreasing) each segment's value is repeated over
+    its run of samples (a copy, cheaper than gathering); otherwise gathered."""
+    if len(seg) < 2 or bool((seg[1:] >= seg[:-1]).all()):
+        counts = np.bincount(seg, minlength=k)
+        return lambda x: np.repeat(x, counts, axis=-1)
+    return lambda x: np.take(x, seg, axis=-1)
 
 
 def _curve_arrays(curve: Any) -> tuple[np.ndarray, np.ndarray] | str:
@@ -1063,21 +1093,34 @@ def _differences(
     the velocity and the acceleration of any twice differentiable curve through the samples
     somewhere in ``[t_L, t_R]`` (mean value theorem, per axis): their maxima never exceed the
     curve's."""
+    # Axis-major, (3, m): each operation is one pass over the samples (an (m, 3) array against
+    # steps (m, 1) loops over rows of 3); the same operations, so the same bits.
+    q = np.ascontiguousarray(p.T)
     if (
         len(k) == len(t) - 2 > 0 and (L == k - 1).all() and (R == k + 1).all()
     ):  # (then k is 1 .. m-2)
-        steps = np.diff(t)[:, None]  # the usual stencils: slices, no copies
-        dp = np.diff(p, axis=0) / steps
-        h1, h2, left, right = steps[:-1], steps[1:], dp[:-1], dp[1:]
+        steps = np.diff(t)  # the usual stencils: slices, no copies
+        dp = np.diff(q, axis=1) / steps
+        h1, h2, left, right = steps[:-1], steps[1:], dp[:, :-1], dp[:, 1:]
         span = h1 + h2
-        return (h2 * left + h1 * right) / span, (p[2:] - p[:-2]) / span, 2.0 * (right - left) / span
-    h1, h2 = (t[k] - t[L])[:, None], (t[R] - t[k])[:, None]
-    left, right = (p[k] - p[L]) / h1, (p[R] - p[k]) / h2
-    return (
+        return _rows(
+            (h2 * left + h1 * right) / span,
+            (q[:, 2:] - q[:, :-2]) / span,
+            2.0 * (right - left) / span,
+        )
+    h1, h2 = t[k] - t[L], t[R] - t[k]
+    qk, qL, qR = (np.take(q, i, axis=1) for i in (k, L, R))
+    left, right = (qk - qL) / h1, (qR - qk) / h2
+    return _rows(
         (h2 * left + h1 * right) / (h1 + h2),
-        (p[R] - p[L]) / (h1 + h2),
+        (qR - qL) / (h1 + h2),
         2.0 * (right - left) / (h1 + h2),
     )
+
+
+def _rows(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Axis-major arrays (3, k) back as the (k, 3) C-ordered arrays the checks read."""
+    return np.ascontiguousarray(a.T), np.ascontiguousarray(b.T), np.ascontiguousarray(c.T)
 
 
 def _derivative_agreement(
