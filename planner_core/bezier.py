@@ -36,6 +36,8 @@ from numpy.typing import ArrayLike, NDArray
 __all__ = [
     "TAU_TOL",
     "bernstein",
+    "bernstein_powers",
+    "bernstein_of_powers",
     "evaluate",
     "derivative_matrix",
     "derivative",
@@ -173,6 +175,29 @@ def bernstein(n: int, tau: ArrayLike) -> NDArray[np.float64]:
     t = _check_tau(tau)[:, None]
     i = np.arange(n + 1)
     B: NDArray[np.float64] = _pascal(n)[n] * t**i * (1.0 - t) ** (n - i)
+    return B
+
+
+def bernstein_powers(top: int, tau: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(tau^i, (1 - tau)^i)`` for ``i = 0 .. top``, each ``(m, top + 1)``: the powers every
+    Bernstein basis of degree at most ``top`` at ``tau`` is made of, computed once for all of them
+    (``bernstein_of_powers``). ``tau`` as for ``bernstein``."""
+    top = _check_int(top, "top", 0)
+    t = _check_tau(tau)[:, None]
+    i = np.arange(top + 1)
+    return t**i, (1.0 - t) ** i
+
+
+def bernstein_of_powers(
+    n: int, powers: tuple[NDArray[np.float64], NDArray[np.float64]]
+) -> NDArray[np.float64]:
+    """``bernstein(n, tau)`` from ``bernstein_powers(top, tau)`` with ``top >= n``: the same
+    products of the same powers, so the same bits, without computing the powers again."""
+    n = _check_int(n, "n", 0)
+    up, down = powers
+    if n >= up.shape[1]:
+        raise ValueError(f"n = {n} needs powers up to {n}, got up to {up.shape[1] - 1}")
+    B: NDArray[np.float64] = _pascal(n)[n] * up[:, : n + 1] * down[:, n::-1]
     return B
 
 

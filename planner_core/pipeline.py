@@ -49,7 +49,7 @@ from .plan_cache import NO_CACHE, PlanCache, digest, frozen
 from .quality import arm_bound, flight_quality
 from .scene import Scene
 from .search import plan_legs
-from .trajectory import PiecewiseBezier
+from .trajectory import PiecewiseBezier, evaluate_pieces
 from .workspace import revised_workspace
 
 if TYPE_CHECKING:
@@ -1564,16 +1564,20 @@ def _samples(
     p_top = top_point(w_min, w_max)
     g = params.gravity
     pE, vE, aE = ee_flight_states(pB, vB, aB, psi, yaw(ts, 1), yaw(ts, 2), p_top)
-    phase = np.full(len(ts), Phase.FLYING, dtype=object)
+    phase = np.zeros(len(ts), dtype=np.intp)  # indices into _SAMPLE_PHASES
     for m in manipulations:
         grip = (ts >= m.t_G) & (ts <= m.t_G + m.t_grip)
         pE[grip], vE[grip], aE[grip] = m.position, 0.0, 0.0
-        phase[(ts >= m.t_B) & (ts < m.t_G)] = Phase.REACHING
-        phase[grip] = Phase.GRIPPING
-        phase[(ts > m.t_G + m.t_grip) & (ts <= m.t_retracted)] = Phase.RETRACTING
-    for t0, t1, curve in pieces:
-        sel = (ts >= t0) & (ts <= t1)
-        pE[sel], vE[sel], aE[sel] = curve.evaluate_many(ts[sel], (0, 1, 2))
+        phase[(ts >= m.t_B) & (ts < m.t_G)] = 1
+        phase[grip] = 2
+        phase[(ts > m.t_G + m.t_grip) & (ts <= m.t_retracted)] = 3
+    owner = np.full(len(ts), -1, dtype=np.intp)  # the arm's piece of each sample (a later wins)
+    for i, (t0, t1, _) in enumerate(pieces):
+        owner[(ts >= t0) & (ts <= t1)] = i
+    sel = owner >= 0
+    if sel.any():  # every piece in one pass, each value its own curve's
+        curves = [curve for _, _, curve in pieces]
+        pE[sel], vE[sel], aE[sel] = evaluate_pieces(curves, owner[sel], ts[sel], (0, 1, 2))
     R = flatness_attitude(aB, psi, g)
     local = np.einsum("mji,mj->mi", R, pE - pB)  # R_B^T (p_E - p_B)
     Q, ok = DEFAULT_ARM.ik_body_many(local)
@@ -1589,5 +1593,11 @@ def _samples(
         ee_velocity=vE,
         ee_acceleration=aE,
         joint_angles=Q,
-        phase=tuple(phase),
+        phase=tuple(_SAMPLE_PHASES[phase].tolist()),
     )
+
+
+_SAMPLE_PHASES = np.array(
+    [Phase.FLYING, Phase.REACHING, Phase.GRIPPING, Phase.RETRACTING], dtype=object
+)
+"""The phases a sample holds, by the index ``_samples`` gives them."""

@@ -8,7 +8,7 @@ A time derivative of order ``r`` is the tau-derivative divided by ``s_k^r``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -76,18 +76,24 @@ class PiecewiseBezier:
         self, t: ArrayLike, orders: Sequence[int] = (0, 1, 2)
     ) -> list[NDArray[np.float64]]:
         """``[evaluate(t, r) for r in orders]``, each as one vectorised pass over all times (no loop
-        over the segments: the plan samples thousands of times, the arm's search single ones)."""
+        over the segments: the plan samples thousands of times, the arm's search single ones). The
+        powers of tau are computed once for every order (``bezier.bernstein_powers``) and, for times
+        in order, each segment's control points repeated over its run of samples rather than
+        gathered: the same values as a basis and a gather per order, bit for bit."""
         t = np.atleast_1d(np.asarray(t, float))
         n = self.degree
         seg = self.segment_of(t)
         tau = np.clip((t - self.knots[seg]) / self.durations[seg], 0.0, 1.0)
+        top = max((n - r for r in orders if r <= n), default=0)
+        powers = bezier.bernstein_powers(top, tau)  # once for every order
+        spread = _spreader(seg, len(self.knots) - 1)
         outs = []
         for r in orders:
             if r > n:
                 outs.append(np.zeros((t.size, 3)))
                 continue
-            B = bezier.bernstein(n - r, tau)
-            outs.append(np.einsum("mi,mid->md", B, self._derivative_ctrl(r)[seg]))
+            B = bezier.bernstein_of_powers(n - r, powers)
+            outs.append(np.einsum("mi,mid->md", B, spread(self._derivative_ctrl(r))))
         return outs
 
     def shifted(self, dt: float) -> "PiecewiseBezier":
@@ -109,3 +115,70 @@ class PiecewiseBezier:
         return PiecewiseBezier(
             np.array([t0, t1]), np.tile(np.asarray(p, float), (1, degree + 1, 1))
         )
+
+
+def _spreader(
+    seg: NDArray[np.intp], k: int
+) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
+    """``x -> x[seg]`` for per-segment arrays ``x`` (k, ...) and the segments ``seg`` (m,) of the
+    times: when ``seg`` does not decrease (times in order) each segment's row is repeated over its
+    run of samples (``np.repeat``, about half the time of a gather), otherwise gathered."""
+    if len(seg) < 2 or bool((seg[1:] >= seg[:-1]).all()):
+        counts = np.bincount(seg, minlength=k)
+        return lambda x: np.repeat(x, counts, axis=0)
+    return lambda x: x[seg]
+
+
+def evaluate_pieces(
+    curves: Sequence[PiecewiseBezier],
+    owner: NDArray[np.intp],
+    t: ArrayLike,
+    orders: Sequence[int] = (0, 1, 2),
+) -> list[NDArray[np.float64]]:
+    """``curves[owner[i]].evaluate(t[i], r)`` at every time ``t[i]`` (m,) [s] for each order ``r``,
+    each (m, 3): curves of one degree in one pass (one basis and one product per order for all of
+    them, not one per curve; the arm's pieces of a plan). Every value is the one its own curve's
+    ``evaluate_many`` gives, bit for bit (the same segment, tau and products per sample). Curves
+    of different degrees are evaluated one by one."""
+    t = np.atleast_1d(np.asarray(t, float))
+    owner = np.asarray(owner, dtype=np.intp).reshape(-1)
+    if len(owner) != len(t) or (len(t) and not 0 <= owner.min() <= owner.max() < len(curves)):
+        raise ValueError(
+            f"evaluate_pieces: {len(t)} times need as many owners in [0, {len(curves)})"
+        )
+    if len({c.degree for c in curves}) > 1:
+        return _evaluate_one_by_one(curves, owner, t, orders)
+    n = curves[0].degree if curves else 0
+    seg, tau = np.zeros(len(t), dtype=np.intp), np.zeros(len(t))
+    offset = 0
+    for i, c in enumerate(curves):
+        mine = owner == i
+        s = c.segment_of(t[mine])
+        tau[mine] = np.clip((t[mine] - c.knots[s]) / c.durations[s], 0.0, 1.0)
+        seg[mine] = s + offset
+        offset += len(c.knots) - 1
+    powers = bezier.bernstein_powers(max((n - r for r in orders if r <= n), default=0), tau)
+    outs = []
+    for r in orders:
+        if r > n:
+            outs.append(np.zeros((t.size, 3)))
+            continue
+        ctrl = np.concatenate([c._derivative_ctrl(r) for c in curves])
+        B = bezier.bernstein_of_powers(n - r, powers)
+        outs.append(np.einsum("mi,mid->md", B, ctrl[seg]))
+    return outs
+
+
+def _evaluate_one_by_one(
+    curves: Sequence[PiecewiseBezier],
+    owner: NDArray[np.intp],
+    t: NDArray[np.float64],
+    orders: Sequence[int],
+) -> list[NDArray[np.float64]]:
+    """``evaluate_pieces`` a curve at a time (``evaluate_many`` on each curve's own times)."""
+    outs = [np.zeros((t.size, 3)) for _ in orders]
+    for i, c in enumerate(curves):
+        mine = owner == i
+        for out, values in zip(outs, c.evaluate_many(t[mine], orders)):
+            out[mine] = values
+    return outs
