@@ -98,8 +98,8 @@ def box_sdf(
 
 class Boxes:
     """The obstacles as arrays: centres ``C`` (n, 3), half edges ``H`` (n, 3), yaws and their
-    cosines and sines (n,), world bounding boxes ``lo``, ``hi`` (n, 3), and fcl objects made when
-    first asked for."""
+    cosines and sines (n,), world bounding boxes ``lo``, ``hi`` (n, 3), the same four axis-major
+    (``CT``, ``HT``, ``loT``, ``hiT``, (3, n)), and fcl objects made when first asked for."""
 
     def __init__(self, obstacles: Sequence[Any]):
         self.names = [o.name for o in obstacles]
@@ -117,6 +117,9 @@ class Boxes:
             axis=1,
         )  # half extents of the world bounding boxes
         self.lo, self.hi = self.C - ext, self.C + ext
+        # Axis-major copies (3, n): a gather of one axis's values is a 1-D take.
+        self.CT, self.HT = np.ascontiguousarray(self.C.T), np.ascontiguousarray(self.H.T)
+        self.loT, self.hiT = np.ascontiguousarray(self.lo.T), np.ascontiguousarray(self.hi.T)
         self._fcl: dict[int, fcl.CollisionObject] = {}
 
     def __len__(self) -> int:
@@ -134,16 +137,16 @@ class Boxes:
 
 def sdf_pairs(P: np.ndarray, boxes: Boxes, j: np.ndarray) -> np.ndarray:
     """Signed distances [m] of the points ``P`` (..., 3) to the boxes ``j`` (...) (broadcasting)."""
-    d = P - boxes.C[j]
+    C, H = boxes.CT, boxes.HT  # per axis: 1-D gathers, the same differences as ``P - C[j]``
     return box_sdf(
-        d[..., 0],
-        d[..., 1],
-        d[..., 2],
+        P[..., 0] - C[0][j],
+        P[..., 1] - C[1][j],
+        P[..., 2] - C[2][j],
         boxes.cos[j],
         boxes.sin[j],
-        boxes.H[j, 0],
-        boxes.H[j, 1],
-        boxes.H[j, 2],
+        H[0][j],
+        H[1][j],
+        H[2][j],
     )
 
 
@@ -180,36 +183,51 @@ def _most(x: np.ndarray) -> np.ndarray:
     return out
 
 
+def _least_rows(x: np.ndarray) -> np.ndarray:
+    """The minimum of an axis-major ``x`` (n, ...) over its first axis (exact in any order)."""
+    out: np.ndarray = np.minimum.reduce(x, axis=0)
+    return out
+
+
+def _most_rows(x: np.ndarray) -> np.ndarray:
+    """The maximum of an axis-major ``x`` (n, ...) over its first axis (exact in any order)."""
+    out: np.ndarray = np.maximum.reduce(x, axis=0)
+    return out
+
+
 def _box_frame_bounds(
-    V: np.ndarray,
+    W: np.ndarray,
     C: np.ndarray,
     H: np.ndarray,
     cos: np.ndarray,
     sin: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Bounds ``lower <= signed distance <= upper`` [m] of c (polyhedron, box) pairs: vertices
-    ``V`` (c, 6, 3), and per pair a box: centre ``C`` (c, 3), half edges ``H`` (c, 3), yaw
-    ``cos``, ``sin`` (c,).
+    ``W`` (3, 6, c) (axis-major: axis, vertex, pair), and per pair a box: centre ``C`` (3, c),
+    half edges ``H`` (3, c), yaw ``cos``, ``sin`` (c,).
 
     ``upper``: the smallest signed point-to-box distance of a vertex (a vertex at depth ``d`` needs
     a translation of at least ``d`` to leave the box). ``lower``: the gaps along the box's three
     axes between the projection intervals (negative: their overlap; a translation by the overlap
     along an axis separates the shapes), combined into the Euclidean gap of the polyhedron's
     bounding box in the box frame when one is positive, their largest otherwise.
+
+    Axis-major so that every operation is one pass over the pairs (per-pair values against
+    (c, 6) rows loop over rows of 6); the same operations as pair-major, so the same bits.
     """
-    Vx, Vy, Vz = V[..., 0], V[..., 1], V[..., 2]  # (c, 6) each
-    c, s = cos[:, None], sin[:, None]
-    dx, dy, dz = Vx - C[:, 0:1], Vy - C[:, 1:2], Vz - C[:, 2:3]
+    Vx, Vy, Vz = W[0], W[1], W[2]  # (6, c) each
+    c, s = cos, sin
+    dx, dy, dz = Vx - C[0], Vy - C[1], Vz - C[2]
     lx, ly, lz = c * dx + s * dy, c * dy - s * dx, dz  # vertices in the box frame
-    hx, hy, hz = H[:, 0:1], H[:, 1:2], H[:, 2:3]
+    hx, hy, hz = H[0], H[1], H[2]
     qx, qy, qz = np.abs(lx) - hx, np.abs(ly) - hy, np.abs(lz) - hz
     ox, oy, oz = np.maximum(qx, 0.0), np.maximum(qy, 0.0), np.maximum(qz, 0.0)
-    upper = _least(
+    upper = _least_rows(
         np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(np.maximum(np.maximum(qx, qy), qz), 0.0)
     )
-    gx = np.maximum(_least(lx) - H[:, 0], -H[:, 0] - _most(lx))
-    gy = np.maximum(_least(ly) - H[:, 1], -H[:, 1] - _most(ly))
-    gz = np.maximum(_least(lz) - H[:, 2], -H[:, 2] - _most(lz))
+    gx = np.maximum(_least_rows(lx) - hx, -hx - _most_rows(lx))
+    gy = np.maximum(_least_rows(ly) - hy, -hy - _most_rows(ly))
+    gz = np.maximum(_least_rows(lz) - hz, -hz - _most_rows(lz))
     sep = (gx > 0.0) | (gy > 0.0) | (gz > 0.0)
     px, py, pz = np.maximum(gx, 0.0), np.maximum(gy, 0.0), np.maximum(gz, 0.0)
     lower = np.where(sep, np.sqrt(px * px + py * py + pz * pz), np.maximum(np.maximum(gx, gy), gz))
@@ -217,26 +235,17 @@ def _box_frame_bounds(
 
 
 def _separating_axes(
-    V: np.ndarray, cos: np.ndarray, sin: np.ndarray
+    W: np.ndarray, cos: np.ndarray, sin: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The unit axes ``(nx, ny, nz)`` (c, 15) of ``_separating_axes_lower`` for polyhedra ``V``
-    (c, 6, 3) and boxes of yaw ``cos``, ``sin`` (c,), and which of them are axes at all (``ok``:
-    the cross product of parallel edges is none)."""
-    Vx, Vy, Vz = V[..., 0], V[..., 1], V[..., 2]
-    c, s = cos[:, None], sin[:, None]
+    """The unit axes ``(nx, ny, nz)`` (15, c) of ``_separating_axes_lower`` for polyhedra ``W``
+    (3, 6, c) (axis-major) and boxes of yaw ``cos``, ``sin`` (c,), and which of them are axes at
+    all (``ok``: the cross product of parallel edges is none)."""
+    Vx, Vy, Vz = W[0], W[1], W[2]
     nxt = [1, 2, 0]
-    ax, ay, az = (
-        Vx[:, 3:6] - Vx[:, 0:3],
-        Vy[:, 3:6] - Vy[:, 0:3],
-        Vz[:, 3:6] - Vz[:, 0:3],
-    )  # lateral edges
-    bx, by, bz = (
-        Vx[:, nxt] - Vx[:, 0:3],
-        Vy[:, nxt] - Vy[:, 0:3],
-        Vz[:, nxt] - Vz[:, 0:3],
-    )  # top edges
+    ax, ay, az = (Vx[3:6] - Vx[0:3], Vy[3:6] - Vy[0:3], Vz[3:6] - Vz[0:3])  # lateral edges
+    bx, by, bz = (Vx[nxt] - Vx[0:3], Vy[nxt] - Vy[0:3], Vz[nxt] - Vz[0:3])  # top edges
     zero = np.zeros_like(ax)
-    cc, ss = np.broadcast_to(c, ax.shape), np.broadcast_to(s, ax.shape)
+    cc, ss = np.broadcast_to(cos, ax.shape), np.broadcast_to(sin, ax.shape)
     parts = [
         (ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx),
         (by, -bx, zero),
@@ -244,7 +253,7 @@ def _separating_axes(
         (-az * cc, -az * ss, ax * cc + ay * ss),  # lateral x box y axis [-s, c, 0]
         (ay, -ax, zero),
     ]  # lateral x e_z
-    nx, ny, nz = (np.concatenate([q[i] for q in parts], axis=1) for i in range(3))  # (c, 15)
+    nx, ny, nz = (np.concatenate([q[i] for q in parts], axis=0) for i in range(3))  # (15, c)
     norm = np.sqrt(nx * nx + ny * ny + nz * nz)
     ok = norm > 1e-9
     inv = 1.0 / np.where(ok, norm, 1.0)
@@ -253,45 +262,57 @@ def _separating_axes(
 
 def _separating_axes_lower(
     V: np.ndarray,
+    W: np.ndarray,
     C: np.ndarray,
     H: np.ndarray,
     cos: np.ndarray,
     sin: np.ndarray,
 ) -> np.ndarray:
-    """A lower bound (c,) [m] on the signed distance of the pairs of ``_box_frame_bounds``: the
-    largest projection gap over the remaining axes of the separating-axis theorem for the
-    polyhedron and the box (the box's axes, including the polyhedron's top/bottom normal e_z, are
-    ``_box_frame_bounds``' part): the three side normals ``(L_i - U_i) x (U_j - U_i)``,
-    ``j = i + 1``; the horizontal normals of the triangle edges, ``(U_j - U_i) x e_z``; and the
-    lateral edges ``L_i - U_i`` crossed with each box axis. Over all these axes the largest
-    (negative) gap of overlapping shapes is minus their penetration depth, exactly."""
-    nx, ny, nz, ok = _separating_axes(V, cos, sin)
-    c, s = cos[:, None], sin[:, None]
-    proj = np.matmul(np.stack([nx, ny, nz], axis=2), V.transpose(0, 2, 1))  # (c, 15, 6)
-    centre = nx * C[:, 0:1] + ny * C[:, 1:2] + nz * C[:, 2:3]
-    radius = (
-        np.abs(nx * c + ny * s) * H[:, 0:1]
-        + np.abs(ny * c - nx * s) * H[:, 1:2]
-        + np.abs(nz) * H[:, 2:3]
-    )
-    gap = np.maximum(centre - radius - _most(proj), _least(proj) - centre - radius)
-    lower: np.ndarray = _most(np.where(ok, gap, -np.inf))
+    """A lower bound (c,) [m] on the signed distance of the pairs of ``_box_frame_bounds``
+    (vertices ``V`` (c, 6, 3) and the same axis-major, ``W`` (3, 6, c); boxes ``C``, ``H`` (3, c),
+    ``cos``, ``sin`` (c,)): the largest projection gap over the remaining axes of the
+    separating-axis theorem for the polyhedron and the box (the box's axes, including the
+    polyhedron's top/bottom normal e_z, are ``_box_frame_bounds``' part): the three side normals
+    ``(L_i - U_i) x (U_j - U_i)``, ``j = i + 1``; the horizontal normals of the triangle edges,
+    ``(U_j - U_i) x e_z``; and the lateral edges ``L_i - U_i`` crossed with each box axis. Over all
+    these axes the largest (negative) gap of overlapping shapes is minus their penetration depth,
+    exactly."""
+    nx, ny, nz, ok = _separating_axes(W, cos, sin)
+    c, s = cos, sin
+    # The projections by the same matrix product as ever (BLAS: its rounding is its own).
+    proj = np.matmul(np.stack([nx.T, ny.T, nz.T], axis=2), V.transpose(0, 2, 1))  # (c, 15, 6)
+    p_lo, p_hi = np.ascontiguousarray(_least(proj).T), np.ascontiguousarray(_most(proj).T)
+    centre = nx * C[0] + ny * C[1] + nz * C[2]
+    radius = np.abs(nx * c + ny * s) * H[0] + np.abs(ny * c - nx * s) * H[1] + np.abs(nz) * H[2]
+    gap = np.maximum(centre - radius - p_hi, p_lo - centre - radius)
+    lower: np.ndarray = _most_rows(np.where(ok, gap, -np.inf))
     return lower
 
 
 def _coarse_bounds(
-    V: np.ndarray, boxes: Boxes, pk: np.ndarray, pj: np.ndarray
+    W: np.ndarray, boxes: Boxes, pk: np.ndarray, pj: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Stage 1: bounds ``(lower, upper)`` [m] of every pair ``(pk, pj)`` of polyhedra ``V`` and
-    boxes, from the centroid (a point of the polyhedron: ``upper``; the polyhedron lies within
-    ``rad`` of it) and the gap of the world bounding boxes (signed: minus the smallest overlap when
-    they overlap)."""
-    centroid = V.mean(axis=1)
-    rad = _most(np.sqrt(((V - centroid[:, None, :]) ** 2).sum(axis=2)))
-    upper = sdf_pairs(centroid[pk], boxes, pj)
-    Vt = V.transpose(0, 2, 1)  # (k, 3, 6)
-    v_lo, v_hi = _least(Vt)[pk], _most(Vt)[pk]
-    g = [np.maximum(v_lo[:, a] - boxes.hi[pj, a], boxes.lo[pj, a] - v_hi[:, a]) for a in range(3)]
+    """Stage 1: bounds ``(lower, upper)`` [m] of every pair ``(pk, pj)`` of polyhedra ``W``
+    (3, 6, k) (axis-major) and boxes, from the centroid (a point of the polyhedron: ``upper``; the
+    polyhedron lies within ``rad`` of it) and the gap of the world bounding boxes (signed: minus
+    the smallest overlap when they overlap)."""
+    centroid = W.mean(axis=1)  # (3, k)
+    sq = (W - centroid[:, None, :]) ** 2
+    rad = _most_rows(np.sqrt(sq[0] + sq[1] + sq[2]))
+    cp = np.take(centroid, pk, axis=1)
+    upper = box_sdf(
+        cp[0] - boxes.CT[0][pj],
+        cp[1] - boxes.CT[1][pj],
+        cp[2] - boxes.CT[2][pj],
+        boxes.cos[pj],
+        boxes.sin[pj],
+        boxes.HT[0][pj],
+        boxes.HT[1][pj],
+        boxes.HT[2][pj],
+    )
+    v_lo = np.take(_least_rows(W.transpose(1, 0, 2)), pk, axis=1)  # (3, c)
+    v_hi = np.take(_most_rows(W.transpose(1, 0, 2)), pk, axis=1)
+    g = [np.maximum(v_lo[a] - boxes.hiT[a][pj], boxes.loT[a][pj] - v_hi[a]) for a in range(3)]
     sep = (g[0] > 0.0) | (g[1] > 0.0) | (g[2] > 0.0)
     gap = np.where(
         sep,
@@ -303,6 +324,7 @@ def _coarse_bounds(
 
 def _fine_bounds(
     V: np.ndarray,
+    W: np.ndarray,
     boxes: Boxes,
     ks: np.ndarray,
     js: np.ndarray,
@@ -312,20 +334,31 @@ def _fine_bounds(
     tol: float,
     stats: dict[str, int],
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """Stage 2 for the pairs ``(ks, js)`` whose stage-1 bounds ``lower0``, ``upper0`` leave them in
-    play: ``(lower, upper, decided, best)``, the bounds in the box frame, then every separating
-    axis for the pairs still below ``max(best, -tol)`` (``decided``: their negative ``lower`` is
-    minus the exact penetration depth)."""
-    C, H, cos, sin = boxes.C, boxes.H, boxes.cos, boxes.sin
-    lower, upper = _box_frame_bounds(V[ks], C[js], H[js], cos[js], sin[js])
+    """Stage 2 for the pairs ``(ks, js)`` (polyhedra ``V`` (k, 6, 3), axis-major ``W``
+    (3, 6, k)) whose stage-1 bounds ``lower0``, ``upper0`` leave them in play: ``(lower, upper,
+    decided, best)``, the bounds in the box frame, then every separating axis for the pairs still
+    below ``max(best, -tol)`` (``decided``: their negative ``lower`` is minus the exact
+    penetration depth)."""
+    CT, HT, cos, sin = boxes.CT, boxes.HT, boxes.cos, boxes.sin
+    lower, upper = _box_frame_bounds(
+        np.take(W, ks, axis=2), np.take(CT, js, axis=1), np.take(HT, js, axis=1), cos[js], sin[js]
+    )
     lower = np.maximum(lower, lower0)
     upper = np.minimum(upper, upper0)
     best = min(best, float(upper.min()))
     sat = np.flatnonzero(lower < max(best, -tol))  # still in play: every separating axis
     if len(sat):
+        k, j = ks[sat], js[sat]
         lower[sat] = np.maximum(
             lower[sat],
-            _separating_axes_lower(V[ks[sat]], C[js[sat]], H[js[sat]], cos[js[sat]], sin[js[sat]]),
+            _separating_axes_lower(
+                V[k],
+                np.take(W, k, axis=2),
+                np.take(CT, j, axis=1),
+                np.take(HT, j, axis=1),
+                cos[j],
+                sin[j],
+            ),
         )
     stats["separating_axes"] += int(len(sat))
     decided = np.zeros(len(ks), dtype=bool)
@@ -401,7 +434,8 @@ def polyhedron_distances(
     (k, 6, 3)) and boxes, exact wherever they may be below ``best`` (a distance known to be
     reached) or below ``-tol`` (upper bounds elsewhere), and the new ``best``: stages 1 to 3 of the
     module docstring."""
-    lower0, upper0 = _coarse_bounds(V, boxes, pk, pj)
+    W = np.ascontiguousarray(V.transpose(2, 1, 0))  # axis-major (3, 6, k): see _box_frame_bounds
+    lower0, upper0 = _coarse_bounds(W, boxes, pk, pj)
     best = min(best, float(upper0.min(initial=math.inf)))
     dm = upper0.copy()
     stats["pairs"] += int(upper0.size)
@@ -412,7 +446,7 @@ def polyhedron_distances(
         return dm, best
     ks, js = pk[sel], pj[sel]
     lower, upper, decided, best = _fine_bounds(
-        V, boxes, ks, js, lower0[sel], upper0[sel], best, tol, stats
+        V, W, boxes, ks, js, lower0[sel], upper0[sel], best, tol, stats
     )
     dm[sel] = upper
     # With every axis, a negative bound is minus the exact penetration depth: those pairs are
