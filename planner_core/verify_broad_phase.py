@@ -109,8 +109,8 @@ def _horizon_upper(
         )
         g = g0 + np.arange(len(gaps))
         k = _members(starts[g], sizes[g])  # every sample of the groups, against their nearest boxes
-        jj = np.repeat(js, sizes[g], axis=0)  # (samples, near)
-        d = sdf_pairs(p[k][:, None, :], boxes, jj)
+        jj = np.repeat(js, sizes[g], axis=0).T  # (near, samples): rows as long as the samples
+        d = sdf_pairs(p[k], boxes, jj)
         upper = min(upper, float(d.min()) - reach)
     return upper
 

@@ -173,7 +173,6 @@ def _disk_alternate(
     return lower, upper
 
 
-
 def _distinct_pairs(
     P: np.ndarray, N: np.ndarray, pk: np.ndarray, pj: np.ndarray, n: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -194,11 +193,13 @@ def _box_frames(
 ) -> tuple[_Triple, _Triple, _Triple]:
     """The disks ``uk`` (centres ``P``, axes ``N``) in the frames of the boxes ``uj``: centres
     ``lc``, axes ``nb`` and the boxes' half edges, as triples."""
-    d = P[uk] - boxes.C[uj]
+    # 1-D gathers per axis (the same differences as ``P[uk] - C[uj]``)
+    d = [np.take(P[:, a], uk) - boxes.CT[a][uj] for a in range(3)]
+    n = [np.take(N[:, a], uk) for a in range(3)]
     c, s = boxes.cos[uj], boxes.sin[uj]
-    lc = (c * d[:, 0] + s * d[:, 1], c * d[:, 1] - s * d[:, 0], d[:, 2])
-    nb = (c * N[uk, 0] + s * N[uk, 1], c * N[uk, 1] - s * N[uk, 0], N[uk, 2])
-    return lc, nb, (boxes.H[uj, 0], boxes.H[uj, 1], boxes.H[uj, 2])
+    lc = (c * d[0] + s * d[1], c * d[1] - s * d[0], d[2])
+    nb = (c * n[0] + s * n[1], c * n[1] - s * n[0], n[2])
+    return lc, nb, (boxes.HT[0][uj], boxes.HT[1][uj], boxes.HT[2][uj])
 
 
 class _Refinement:
