@@ -322,9 +322,10 @@ def thrust_axis(acceleration: np.ndarray, gravity: float) -> np.ndarray:
     axis."""
     a = np.atleast_2d(np.asarray(acceleration, float))
     f = a + np.array([0.0, 0.0, gravity])
-    n = np.sqrt((f * f).sum(axis=1))
+    n = _norm3(f)
     free_fall = n <= 1e-9
-    axis: np.ndarray = f / np.where(free_fall, 1.0, n)[:, None]
+    scale = np.where(free_fall, 1.0, n)
+    axis: np.ndarray = np.stack([f[:, 0] / scale, f[:, 1] / scale, f[:, 2] / scale], axis=1)
     axis[free_fall] = [0.0, 0.0, 1.0]
     return axis
 
@@ -341,6 +342,31 @@ def _check(ok: bool, worst: float | None, at_t: float | None, detail: str) -> di
 
 def _window(t: np.ndarray, lo: float, hi: float) -> np.ndarray:
     return (t >= lo - TIME_TOL) & (t <= hi + TIME_TOL)
+
+
+# Row-wise reductions of (m, 3) arrays, a column at a time: numpy's reduction over a short last
+# axis runs a loop per row. Its sum adds a row's three in order, ((x0 + x1) + x2), as these do, and
+# a maximum or a logical "or" is exact in any order: the same bits.
+def _sum3(x: np.ndarray) -> np.ndarray:
+    """``x.sum(axis=1)`` of an (m, 3) array."""
+    out: np.ndarray = (x[:, 0] + x[:, 1]) + x[:, 2]
+    return out
+
+
+def _norm3(x: np.ndarray) -> np.ndarray:
+    """``np.linalg.norm(x, axis=1)`` of an (m, 3) array."""
+    return np.sqrt(_sum3(x * x))
+
+
+def _max3(x: np.ndarray) -> np.ndarray:
+    """``x.max(axis=1)`` of an (m, 3) array."""
+    return np.maximum(np.maximum(x[:, 0], x[:, 1]), x[:, 2])
+
+
+def _any3(x: np.ndarray) -> np.ndarray:
+    """``x.any(axis=1)`` of an (m, 3) boolean array."""
+    out: np.ndarray = x[:, 0] | x[:, 1] | x[:, 2]
+    return out
 
 
 def _array(x: Any, shape_tail: tuple[int, ...], name: str, m: int) -> np.ndarray:
@@ -414,7 +440,8 @@ def _base_in_corridor(
     def violation(A: np.ndarray, b: np.ndarray, P: np.ndarray) -> np.ndarray:
         if len(b) == 0:
             return np.full(len(P), -np.inf)
-        v = (P @ A.T - b).max(axis=1)
+        # the largest row per sample, over contiguous rows (exact in any order)
+        v = np.maximum.reduce(np.ascontiguousarray((P @ A.T - b).T), axis=0)
         return np.where(np.isnan(v), np.inf, v)
 
     order = np.argsort(t, kind="stable")
@@ -462,7 +489,7 @@ def _geometric_feasibility(
         local = (p_E[sel] - p_B[sel]) @ yaw_rotation(m.yaw)  # rows: R_psi^T (p_E - p_B)
         excess = np.maximum(w_min - local, local - w_max)  # (k, 3)
         n_in += int(sel.sum())
-        n_bad += int((excess.max(axis=1) > tol).sum())
+        n_bad += int((_max3(excess) > tol).sum())
         k, axis = np.unravel_index(int(np.argmax(excess)), excess.shape)
         if excess[k, axis] > worst:
             worst, at_t = float(excess[k, axis]), float(t[sel][k])
@@ -524,9 +551,9 @@ def _grasp_hold(
             continue
         inside = sel[L] & sel[R]
         derived[:] = 0.0
-        derived[k[inside]] = np.linalg.norm(v_mean[inside], axis=1)
-        err = np.linalg.norm(p_E[sel] - np.asarray(m.position, float), axis=1)
-        speed = np.maximum(np.linalg.norm(v_E[sel], axis=1), derived[sel])
+        derived[k[inside]] = _norm3(v_mean[inside])
+        err = _norm3(p_E[sel] - np.asarray(m.position, float))
+        speed = np.maximum(_norm3(v_E[sel]), derived[sel])
         excess = np.maximum(err - HOLD_POSITION_TOL, speed - HOLD_SPEED_TOL)
         n_bad += int((excess > 0.0).sum())
         j = int(np.argmax(excess))
@@ -594,7 +621,7 @@ def _grasp_cone(
                 deepest = f"first outside at t = {t[sel][int(np.argmax(bad))]:.3f} s"
             # The margin is an angle: off the axis, per axis of the yaw frame; at the apex (within
             # CONE_APEX_RADIUS of the object) it is not defined, and the metric test alone decides.
-            far = np.sqrt((local * local).sum(axis=1)) >= CONE_APEX_RADIUS
+            far = np.sqrt(_sum3(local * local)) >= CONE_APEX_RADIUS
             if not far.any():
                 continue
             angle = np.where(far, np.arctan2(side, local[:, 2]), -np.inf)
@@ -1049,7 +1076,7 @@ def _base_trajectory(
     t_f = np.union1d(np.concatenate([t, 0.5 * (t[1:] + t[:-1])]), knots)
     fine = (t_f, *bezier_evaluate(knots, ctrl, t_f, (0, 1, 2)))
     at_samples = fine[1][np.searchsorted(t_f, t)]
-    err = np.sqrt(((at_samples - p_B) ** 2).sum(axis=1))
+    err = np.sqrt(_sum3((at_samples - p_B) ** 2))
     k = int(np.argmax(err))
     span_ok = abs(t[0] - knots[0]) <= TIME_TOL and abs(t[-1] - knots[-1]) <= TIME_TOL
     n_bad = int((err > TRAJECTORY_TOL).sum())
@@ -1136,8 +1163,8 @@ def _derivative_agreement(
         return _check(False, None, None, "the sample times do not increase: no differences")
     if not len(k):
         return _check(True, None, None, f"{len(t)} samples: too few for differences")
-    ev = np.sqrt(((v[k] - v_fd) ** 2).sum(axis=1))
-    ea = np.sqrt(((a[k] - a_fd) ** 2).sum(axis=1))
+    ev = np.sqrt(_sum3((v[k] - v_fd) ** 2))
+    ea = np.sqrt(_sum3((a[k] - a_fd) ** 2))
     ratio = np.maximum(ev / VELOCITY_AGREEMENT_TOL, ea / ACCELERATION_AGREEMENT_TOL)
     i, iv, ia = int(np.argmax(ratio)), int(np.argmax(ev)), int(np.argmax(ea))
     n_bad = int((ratio > 1.0).sum())
@@ -1171,7 +1198,7 @@ def _limits(
             continue
         mag = np.abs(values)
         k, axis = np.unravel_index(int(np.argmax(mag)), mag.shape)
-        n_bad = int((mag > limit + allowance).any(axis=1).sum())
+        n_bad = int(_any3(mag > limit + allowance).sum())
         if n_bad:
             counts.append(f"{n_bad} {label}")
         if mag[k, axis] - limit > worst:
@@ -1351,7 +1378,7 @@ def _task_reach(
     k_G = int(np.searchsorted(t, t_G - TIME_TOL))
     if not near.any() or k_G >= len(t):
         return []
-    dist = np.linalg.norm(p_B[near] - p_B[k_G], axis=1)
+    dist = _norm3(p_B[near] - p_B[k_G])
     j = int(np.argmax(dist))
     if dist[j] <= reach:
         return []
@@ -1410,7 +1437,7 @@ def _grip_base_at_rest(
             sel = np.flatnonzero(_window(first, lo, hi) & _window(last, lo, hi))
             if not len(sel):
                 continue
-            speed = np.sqrt((v[sel] ** 2).sum(axis=1))
+            speed = np.sqrt(_sum3(v[sel] ** 2))
             j = int(np.argmax(speed))
             n_bad += int((speed > REST_SPEED_TOL).sum())
             if speed[j] - REST_SPEED_TOL > worst:
@@ -1526,9 +1553,7 @@ def _arm_retracted(
 ) -> dict[str, Any]:
     if not free.any():
         return _check(True, None, None, "the arm works at every sample")
-    err = np.sqrt(
-        ((p_E[free] - p_B[free] - _yaw_frame_points(yaw_B[free], p_top)) ** 2).sum(axis=1)
-    )
+    err = np.sqrt(_sum3((p_E[free] - p_B[free] - _yaw_frame_points(yaw_B[free], p_top)) ** 2))
     j = int(np.argmax(err))
     n_bad = int((err > RETRACTED_TOL).sum())
     tj = float(t[free][j])
@@ -1558,10 +1583,9 @@ def _gripper_in_sphere(
     d = p_E[free] - p_B[free]
     c, s = np.cos(yaw_B[free]), np.sin(yaw_B[free])
     ux, uy = c * d[:, 0] + s * d[:, 1], c * d[:, 1] - s * d[:, 0]
-    along = np.max(ux[:, None] * np.cos(PHI) + uy[:, None] * np.sin(PHI), axis=1)
-    reach = np.sqrt(
-        np.maximum((d * d).sum(axis=1) + 2.0 * l_C * l_C + 2.0 * l_C * (along - d[:, 2]), 0.0)
-    )
+    cos_phi, sin_phi = np.cos(PHI), np.sin(PHI)
+    along = _max3(ux[:, None] * cos_phi + uy[:, None] * sin_phi)
+    reach = np.sqrt(np.maximum(_sum3(d * d) + 2.0 * l_C * l_C + 2.0 * l_C * (along - d[:, 2]), 0.0))
     j = int(np.argmax(reach))
     n_bad = int((reach > r_S + tol).sum())
     tj = float(t[free][j])
