@@ -1399,7 +1399,7 @@ def _unwindowed_labels(
     near-task window (``windows``, [s])."""
     if len(phase) != len(t):
         return []
-    labelled = np.array([ph in NEAR_TASK_PHASES for ph in phase], dtype=bool)
+    labelled = _label_flags(phase)[1]
     for lo, hi in windows:
         labelled &= ~_window(t, lo, hi)
     if not labelled.any():
@@ -1750,8 +1750,9 @@ def _sample_masks(
     m = len(t)
     manip, near = np.zeros(m, dtype=bool), np.zeros(m, dtype=bool)
     if len(phase) == m:
-        manip |= np.array([ph in MANIPULATION_PHASES for ph in phase], dtype=bool)
-        near |= np.array([ph in NEAR_TASK_PHASES for ph in phase], dtype=bool)
+        labelled_manip, labelled_near = _label_flags(phase)
+        manip |= labelled_manip
+        near |= labelled_near
     arm_t = _arm_mask(t, manipulations)
     manip |= arm_t
     yaw_near = yaw_B.copy()
@@ -1766,6 +1767,15 @@ def _sample_masks(
             assigned |= sel
     near |= assigned | manip
     return manip, near, arm_t, yaw_near
+
+
+def _label_flags(phase: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Which labels of ``phase`` are manipulation phases and which near-task phases, as masks.
+    A plan's labels take a few distinct values: each is looked up once, and the masks made by a
+    dictionary lookup per sample (``map``, in C) rather than set lookups in a Python loop."""
+    code = {ph: (ph in MANIPULATION_PHASES) | 2 * (ph in NEAR_TASK_PHASES) for ph in set(phase)}
+    flags = np.fromiter(map(code.__getitem__, phase), dtype=np.int8, count=len(phase))
+    return (flags & 1) > 0, (flags & 2) > 0
 
 
 def _arm_mask(t: np.ndarray, manipulations: Sequence[Any]) -> np.ndarray:
