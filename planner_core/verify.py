@@ -668,8 +668,8 @@ def _first_listings(obstacles: Sequence[Any]) -> np.ndarray:
     key = np.array([[*o.center, *o.size, o.yaw] for o in obstacles], float).reshape(
         len(obstacles), 7
     )
-    _, index, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    return index[inverse.reshape(-1)]
+    first: dict[tuple[float, ...], int] = {}  # equal rows (as floats compare) share their first
+    return np.array([first.setdefault(tuple(row), i) for i, row in enumerate(key.tolist())], int)
 
 
 def _is_mesh(o: Any) -> bool:
@@ -706,8 +706,9 @@ class _Contacts:
 
 class _NearShape:
     """The real shape at the near-task samples ``idx`` (k,): base positions ``P`` (k, 3) [m], the
-    shape polyhedron's vertices ``V`` (k, 6, 3) [m], the rotor disk's half thickness ``ht`` [m]
-    and the bounding box ``[lo, hi]`` (k, 3) [m] of disk and polyhedron together."""
+    shape polyhedron's vertices ``V`` (k, 6, 3) [m] and the same axis-major ``W`` (3, 6, k), the
+    rotor disk's half thickness ``ht`` [m] and the bounding box ``[lo, hi]`` (k, 3) [m] of disk and
+    polyhedron together."""
 
     def __init__(
         self,
@@ -722,10 +723,12 @@ class _NearShape:
     ) -> None:
         self.P = P = p_B[idx]
         self.V = V = shape_polyhedron_vertices(P, p_E[idx], yaw_near[idx], r_S, l_C)
+        self.W = W = np.ascontiguousarray(V.transpose(2, 1, 0))
         self.ht = 0.5 * thickness
         half = disk_half_width(axis, r_S, self.ht)  # the disk's exact bounding box about the base
-        self.lo = np.minimum(P - half, V.min(axis=1))
-        self.hi = np.maximum(P + half, V.max(axis=1))
+        # over the vertices, axis-major (a minimum is exact in any order)
+        self.lo = np.minimum(P - half, np.minimum.reduce(W, axis=1).T)
+        self.hi = np.maximum(P + half, np.maximum.reduce(W, axis=1).T)
 
 
 def _collision(
@@ -829,7 +832,7 @@ def _shape_box_contacts(
     for k, j in candidate_pairs(P, shape.lo, shape.hi, 0.0, boxes, cull):
         found.stats["candidates"] += len(k)
         dd, best = disk_distances(P, axis, boxes, k, j, r_S, shape.ht, best, tol, found.stats)
-        dp, best_p = polyhedron_distances(V, boxes, k, j, best, tol, found.stats)
+        dp, best_p = polyhedron_distances(V, boxes, k, j, best, tol, found.stats, shape.W)
         best = min(best, best_p)
         d = np.minimum(dd, dp)
         found.minima["near_task"].add(

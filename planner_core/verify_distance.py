@@ -429,12 +429,14 @@ def polyhedron_distances(
     best: float,
     tol: float,
     stats: dict[str, int],
+    W: np.ndarray | None = None,
 ) -> tuple[np.ndarray, float]:
     """Signed distances (c,) [m] of the pairs ``(pk, pj)`` of shape polyhedra (vertices ``V``
-    (k, 6, 3)) and boxes, exact wherever they may be below ``best`` (a distance known to be
-    reached) or below ``-tol`` (upper bounds elsewhere), and the new ``best``: stages 1 to 3 of the
-    module docstring."""
-    W = np.ascontiguousarray(V.transpose(2, 1, 0))  # axis-major (3, 6, k): see _box_frame_bounds
+    (k, 6, 3); ``W`` the same axis-major, (3, 6, k), when the caller has it) and boxes, exact
+    wherever they may be below ``best`` (a distance known to be reached) or below ``-tol`` (upper
+    bounds elsewhere), and the new ``best``: stages 1 to 3 of the module docstring."""
+    if W is None:  # axis-major (3, 6, k): see _box_frame_bounds
+        W = np.ascontiguousarray(V.transpose(2, 1, 0))
     lower0, upper0 = _coarse_bounds(W, boxes, pk, pj)
     best = min(best, float(upper0.min(initial=math.inf)))
     dm = upper0.copy()
