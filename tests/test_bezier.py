@@ -386,3 +386,28 @@ def test_hull_rows_bound_the_curve_and_tighten_with_pieces(seed, m, pieces):
     assert (
         np.abs(rows).max() <= np.abs(ctrl).max() + 1e-12
     )  # and never looser than the control points
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    top=st.integers(0, 12),
+    extra=st.integers(0, 3),
+    seed=st.integers(0, 10_000),
+    m=st.integers(1, 300),
+)
+def test_a_basis_from_shared_powers_is_the_basis_bit_for_bit(top, extra, seed, m):
+    """bernstein_powers once for every degree up to ``top`` gives each degree's basis exactly as
+    bernstein does (the same powers, the same products): evaluate_many relies on it."""
+    rng = np.random.default_rng(seed)
+    tau = np.concatenate([rng.random(m), [0.0, 1.0, 1e-300, 1.0 - 1e-16]])
+    powers = bz.bernstein_powers(top + extra, tau)
+    for n in range(top + 1):
+        np.testing.assert_array_equal(bz.bernstein_of_powers(n, powers), bz.bernstein(n, tau))
+
+
+def test_a_basis_needs_its_powers():
+    powers = bz.bernstein_powers(3, [0.2, 0.7])
+    with pytest.raises(ValueError, match="needs powers up to 4"):
+        bz.bernstein_of_powers(4, powers)
+    with pytest.raises(ValueError, match="tau must lie in"):
+        bz.bernstein_powers(3, [1.5])

@@ -269,3 +269,46 @@ def test_load_arm_rejects_bad_files(tmp_path):
     assert "invalid JSON" in e.value.problem and e.value.location.startswith("line 1")
     with pytest.raises(SceneError, match="JSON object"):
         load_arm(write(tmp_path, "[1, 2, 3]"))
+
+
+def _ik_reference(arm: DeltaArm, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``ik_many`` as first written, on (N, 3, 3) stacks with np.cross and einsum: the chain-column
+    version must give the same bits."""
+    finite = np.isfinite(P).all(axis=1)
+    M = np.where(finite[:, None], P, 0.0) - arm.l_g * np.array([0.0, 0.0, 1.0])
+    perp = np.cross(np.array([0.0, 0.0, 1.0]), CHAIN_DIRS)
+    s = M @ CHAIN_DIRS.T - (arm.r_F - arm.r_M)
+    w = M @ perp.T
+    t = np.repeat(M[:, 2:3], 3, axis=1)
+    rho2 = s * s + t * t
+    C = (rho2 + w * w + arm.l_U**2 - arm.l_L**2) / (2.0 * arm.l_U)
+    disc = rho2 - C * C
+    reach = (disc >= 0.0) & (rho2 > 0.0)
+    S = np.sqrt(np.where(reach, disc, 0.0))
+    rho2 = np.where(reach, rho2, 1.0)
+    cos_q, sin_q = (s * C + t * S) / rho2, (t * C - s * S) / rho2
+    Q = np.arctan2(sin_q, cos_q)
+    inside = np.all((Q >= arm.q_min - 1e-9) & (Q <= arm.q_max + 1e-9), axis=-1)
+    ok = np.all(reach, axis=1) & finite & inside
+    H = (arm.r_F - arm.r_M + arm.l_U * cos_q)[..., None] * CHAIN_DIRS + (arm.l_U * sin_q)[
+        ..., None
+    ] * np.array([0.0, 0.0, 1.0])
+    n = np.cross(H[:, 1] - H[:, 0], H[:, 2] - H[:, 0])
+    n *= np.where(n[:, 2] < 0.0, -1.0, 1.0)[:, None]
+    ok &= np.einsum("ij,ij->i", M - H[:, 0], n) > 1e-12
+    Q[~ok] = np.nan
+    return Q, ok
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(1, 3000), spread=st.floats(0.01, 0.6))
+def test_ik_many_on_chain_columns_is_the_stacked_formula_bit_for_bit(seed, n, spread):
+    rng = np.random.default_rng(seed)
+    P = ARM.fk_many(rng.uniform(ARM.q_min, ARM.q_max, (n, 3)))[0]  # reachable, mostly
+    P = np.where(np.isnan(P), 0.0, P) + rng.normal(0.0, spread, (n, 3)) * (rng.random((n, 1)) < 0.3)
+    P[rng.random(n) < 0.02] = np.nan
+    Q, ok = ARM.ik_many(P)
+    Q_ref, ok_ref = _ik_reference(ARM, P)
+    np.testing.assert_array_equal(ok, ok_ref)
+    np.testing.assert_array_equal(Q, Q_ref)
+    assert n < 50 or ok.mean() > 0.5  # most points are reached: the roots are compared too
