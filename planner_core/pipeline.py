@@ -1564,20 +1564,7 @@ def _samples(
     p_top = top_point(w_min, w_max)
     g = params.gravity
     pE, vE, aE = ee_flight_states(pB, vB, aB, psi, yaw(ts, 1), yaw(ts, 2), p_top)
-    phase = np.zeros(len(ts), dtype=np.intp)  # indices into _SAMPLE_PHASES
-    for m in manipulations:
-        grip = (ts >= m.t_G) & (ts <= m.t_G + m.t_grip)
-        pE[grip], vE[grip], aE[grip] = m.position, 0.0, 0.0
-        phase[(ts >= m.t_B) & (ts < m.t_G)] = 1
-        phase[grip] = 2
-        phase[(ts > m.t_G + m.t_grip) & (ts <= m.t_retracted)] = 3
-    owner = np.full(len(ts), -1, dtype=np.intp)  # the arm's piece of each sample (a later wins)
-    for i, (t0, t1, _) in enumerate(pieces):
-        owner[(ts >= t0) & (ts <= t1)] = i
-    sel = owner >= 0
-    if sel.any():  # every piece in one pass, each value its own curve's
-        curves = [curve for _, _, curve in pieces]
-        pE[sel], vE[sel], aE[sel] = evaluate_pieces(curves, owner[sel], ts[sel], (0, 1, 2))
+    phase = _arm_samples(ts, manipulations, pieces, pE, vE, aE)
     R = flatness_attitude(aB, psi, g)
     local = np.einsum("mji,mj->mi", R, pE - pB)  # R_B^T (p_E - p_B)
     Q, ok = DEFAULT_ARM.ik_body_many(local)
@@ -1595,6 +1582,35 @@ def _samples(
         joint_angles=Q,
         phase=tuple(_SAMPLE_PHASES[phase].tolist()),
     )
+
+
+def _arm_samples(
+    ts: NDArray[np.float64],
+    manipulations: Sequence[Manipulation],
+    pieces: Sequence[tuple[float, float, PiecewiseBezier]],
+    pE: NDArray[np.float64],
+    vE: NDArray[np.float64],
+    aE: NDArray[np.float64],
+) -> NDArray[np.intp]:
+    """The EE states (m, 3) ``pE``, ``vE``, ``aE`` at the times ``ts`` where the arm works, in
+    place: held at the object through each grip, from the arm's curves over their pieces (every
+    piece in one pass, each value its own curve's; where two pieces share a time the later
+    wins). Returns each sample's phase as an index into ``_SAMPLE_PHASES``."""
+    phase = np.zeros(len(ts), dtype=np.intp)
+    for m in manipulations:
+        grip = (ts >= m.t_G) & (ts <= m.t_G + m.t_grip)
+        pE[grip], vE[grip], aE[grip] = m.position, 0.0, 0.0
+        phase[(ts >= m.t_B) & (ts < m.t_G)] = 1
+        phase[grip] = 2
+        phase[(ts > m.t_G + m.t_grip) & (ts <= m.t_retracted)] = 3
+    owner = np.full(len(ts), -1, dtype=np.intp)  # the arm's piece of each sample
+    for i, (t0, t1, _) in enumerate(pieces):
+        owner[(ts >= t0) & (ts <= t1)] = i
+    sel = owner >= 0
+    if sel.any():
+        curves = [curve for _, _, curve in pieces]
+        pE[sel], vE[sel], aE[sel] = evaluate_pieces(curves, owner[sel], ts[sel], (0, 1, 2))
+    return phase
 
 
 _SAMPLE_PHASES = np.array(
