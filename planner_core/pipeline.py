@@ -1585,7 +1585,7 @@ def _samples(
 
 
 def _arm_samples(
-    ts: NDArray[np.float64],
+    ts: NDArray[np.floating[Any]],
     manipulations: Sequence[Manipulation],
     pieces: Sequence[tuple[float, float, PiecewiseBezier]],
     pE: NDArray[np.float64],

@@ -355,12 +355,14 @@ def _sum3(x: np.ndarray) -> np.ndarray:
 
 def _norm3(x: np.ndarray) -> np.ndarray:
     """``np.linalg.norm(x, axis=1)`` of an (m, 3) array."""
-    return np.sqrt(_sum3(x * x))
+    out: np.ndarray = np.sqrt(_sum3(x * x))
+    return out
 
 
 def _max3(x: np.ndarray) -> np.ndarray:
     """``x.max(axis=1)`` of an (m, 3) array."""
-    return np.maximum(np.maximum(x[:, 0], x[:, 1]), x[:, 2])
+    out: np.ndarray = np.maximum(np.maximum(x[:, 0], x[:, 1]), x[:, 2])
+    return out
 
 
 def _any3(x: np.ndarray) -> np.ndarray:
