@@ -316,6 +316,23 @@ def flatness_attitude(acceleration: np.ndarray, yaw: np.ndarray, gravity: float)
     return R
 
 
+def _body_points(
+    acceleration: np.ndarray, yaw: np.ndarray, d: np.ndarray, gravity: float
+) -> np.ndarray:
+    """``R_B^T d`` (N, 3) for offsets ``d`` (N, 3) [m] in the world, ``R_B`` the attitudes of
+    ``flatness_attitude``: each body axis dotted with ``d``, summed from zero in axis order, as
+    ``np.einsum("nji,nj->ni", R_B, d)`` does (the same bits), without building the (N, 3, 3)."""
+    x, y, z = thrust_axis(np.atleast_2d(np.asarray(acceleration, float)), gravity).T
+    yaw = np.broadcast_to(np.asarray(yaw, float), x.shape)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    ux, uy, uz = -z * sy, z * cy, x * sy - y * cy  # r3 x r_g
+    m = np.sqrt(ux * ux + uy * uy + uz * uz)
+    ux, uy, uz = ux / m, uy / m, uz / m
+    axes = ((uy * z - uz * y, uz * x - ux * z, ux * y - uy * x), (ux, uy, uz), (x, y, z))
+    d0, d1, d2 = d[:, 0], d[:, 1], d[:, 2]
+    return np.stack([((0.0 + r[0] * d0) + r[1] * d1) + r[2] * d2 for r in axes], axis=1)
+
+
 def thrust_axis(acceleration: np.ndarray, gravity: float) -> np.ndarray:
     """Thrust directions ``r3 = (a + g e3) / ||a + g e3||`` (N, 3) of base accelerations (N, 3)
     [m/s^2] (z-up, gravity ``-g e3``; ``e3`` in free fall): the body z axis, the rotor disk's
@@ -513,8 +530,7 @@ def _reachability(
     arm: DeltaArm,
     gravity: float,
 ) -> dict[str, Any]:
-    R_B = flatness_attitude(a_B, yaw_B, gravity)
-    body = np.einsum("nji,nj->ni", R_B, p_E - p_B)  # rows: R_B^T (p_E - p_B)
+    body = _body_points(a_B, yaw_B, p_E - p_B, gravity)  # rows: R_B^T (p_E - p_B)
     _, ok = arm.ik_body_many(body)
     bad = ~np.asarray(ok, bool)
     n_bad = int(bad.sum())

@@ -184,3 +184,20 @@ def test_the_polyhedron_box_frame_bounds_axis_major_are_pair_major_bit_for_bit(s
     )
     for g, want in zip(got, _box_frame_pair_major(Vv, C, H, np.cos(yaw), np.sin(yaw))):
         np.testing.assert_array_equal(g, want)
+
+
+@PROPERTY
+@given(seed=st.integers(0, 10_000), m=st.integers(1, 500), zeros=st.booleans())
+def test_body_points_are_the_attitudes_product_bit_for_bit(seed, m, zeros):
+    """Reachability's ``R_B^T d`` without the (m, 3, 3) attitudes: einsum's sum from zero in
+    axis order, signs of zero included (a level hover with the arm straight below)."""
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(m, 3)) * (0.0 if zeros else 3.0)
+    yaw = np.zeros(m) if zeros else rng.uniform(-math.pi, math.pi, m)
+    d = rng.normal(size=(m, 3)) * 0.3
+    if zeros:
+        d[:, :2] = rng.choice([0.0, -0.0], size=(m, 2))
+    want = np.einsum("nji,nj->ni", V.flatness_attitude(a, yaw, 9.81), d)
+    got = V._body_points(a, yaw, d, 9.81)
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(np.signbit(got), np.signbit(want))
