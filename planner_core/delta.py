@@ -150,27 +150,28 @@ class DeltaArm:
         every chain elbow-out); other rows of ``P`` are NaN.
         """
         Q_in = np.atleast_2d(np.asarray(Q, dtype=float))
-        finite = np.isfinite(Q_in).all(axis=1)
+        finite = _rows_all(np.isfinite(Q_in))
         Q = np.where(finite[:, None], Q_in, 0.0)
-        H = self.elbows(Q)  # (N, 3, 3)
+        # The shifted elbows per axis, (N, 3 chains) each, as ``elbows`` computes them.
+        radial = self.r_F - self.r_M + self.l_U * np.cos(Q)
+        lift = self.l_U * np.sin(Q)
+        h = [radial * CHAIN_DIRS[:, k] + lift * _E_Z[k] for k in range(3)]
         # Circumcentre of the three shifted elbows, via the plane they span.
-        a = H[:, 1] - H[:, 0]
-        b = H[:, 2] - H[:, 0]
-        n = np.cross(a, b)
-        nn = np.einsum("ij,ij->i", n, n)
-        aa = np.einsum("ij,ij->i", a, a)
-        bb = np.einsum("ij,ij->i", b, b)
+        a = [x[:, 1] - x[:, 0] for x in h]
+        b = [x[:, 2] - x[:, 0] for x in h]
+        n = _cross_columns(a, b)
+        nn, aa, bb = _dot_columns(n, n), _dot_columns(a, a), _dot_columns(b, b)
         with np.errstate(invalid="ignore", divide="ignore"):
-            centre = H[:, 0] + (np.cross(n, a) * bb[:, None] + np.cross(b, n) * aa[:, None]) / (
-                2.0 * nn[:, None]
-            )
-            R2 = np.einsum("ij,ij->i", centre - H[:, 0], centre - H[:, 0])
-            depth2 = self.l_L**2 - R2
-            normal = n / np.sqrt(nn)[:, None]
-            normal *= np.where(normal[:, 2] < 0.0, -1.0, 1.0)[:, None]  # point down (+z of D)
-            platform = centre + np.sqrt(np.where(depth2 >= 0.0, depth2, np.nan))[:, None] * normal
+            na, bn = _cross_columns(n, a), _cross_columns(b, n)
+            centre = [x[:, 0] + (na[k] * bb + bn[k] * aa) / (2.0 * nn) for k, x in enumerate(h)]
+            off = [centre[k] - h[k][:, 0] for k in range(3)]
+            depth2 = self.l_L**2 - _dot_columns(off, off)
+            root, norm = np.sqrt(np.where(depth2 >= 0.0, depth2, np.nan)), np.sqrt(nn)
+            normal = [n[k] / norm for k in range(3)]
+            down = np.where(normal[2] < 0.0, -1.0, 1.0)  # the normal points down (+z of D)
+            platform = np.stack([centre[k] + root * (normal[k] * down) for k in range(3)], axis=1)
         P = platform + self.l_g * _E_Z
-        ok = finite & np.isfinite(P).all(axis=1) & (depth2 > _MODE_TOL) & self.within_limits(Q)
+        ok = finite & _rows_all(np.isfinite(P)) & (depth2 > _MODE_TOL) & self.within_limits(Q)
         ok &= self._elbow_out(Q, platform)
         P[~ok] = np.nan
         return P, ok
@@ -377,6 +378,14 @@ def _cross_columns(
     """``np.cross`` of vectors given as their three component arrays ``a``, ``b`` (the same
     products and differences, so the same bits), as component arrays."""
     return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _dot_columns(a: list[NDArray[np.float64]], b: list[NDArray[np.float64]]) -> NDArray[np.float64]:
+    """``np.einsum("ij,ij->i", a, b)`` of vectors given as component arrays, in einsum's order of
+    the sum for three terms, ``(a_0 b_0 + a_2 b_2) + a_1 b_1``: the same bits (einsum starts from
+    +0, which only the sign of a zero sum could tell; here every use is a squared norm)."""
+    out: NDArray[np.float64] = (a[0] * b[0] + a[2] * b[2]) + a[1] * b[1]
+    return out
 
 
 def _vec3(x: ArrayLike, name: str) -> NDArray[np.float64]:

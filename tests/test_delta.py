@@ -312,3 +312,39 @@ def test_ik_many_on_chain_columns_is_the_stacked_formula_bit_for_bit(seed, n, sp
     np.testing.assert_array_equal(ok, ok_ref)
     np.testing.assert_array_equal(Q, Q_ref)
     assert n < 50 or ok.mean() > 0.5  # most points are reached: the roots are compared too
+
+
+def _fk_reference(arm: DeltaArm, Q_in: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``fk_many`` as first written, on (N, 3, 3) elbow stacks with np.cross and einsum."""
+    finite = np.isfinite(Q_in).all(axis=1)
+    Q = np.where(finite[:, None], Q_in, 0.0)
+    H = arm.elbows(Q)
+    a, b = H[:, 1] - H[:, 0], H[:, 2] - H[:, 0]
+    n = np.cross(a, b)
+    nn, aa, bb = (np.einsum("ij,ij->i", x, x) for x in (n, a, b))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        centre = H[:, 0] + (np.cross(n, a) * bb[:, None] + np.cross(b, n) * aa[:, None]) / (
+            2.0 * nn[:, None]
+        )
+        depth2 = arm.l_L**2 - np.einsum("ij,ij->i", centre - H[:, 0], centre - H[:, 0])
+        normal = n / np.sqrt(nn)[:, None]
+        normal *= np.where(normal[:, 2] < 0.0, -1.0, 1.0)[:, None]
+        platform = centre + np.sqrt(np.where(depth2 >= 0.0, depth2, np.nan))[:, None] * normal
+    P = platform + arm.l_g * np.array([0.0, 0.0, 1.0])
+    ok = finite & np.isfinite(P).all(axis=1) & (depth2 > 1e-12) & arm.within_limits(Q)
+    ok &= arm._elbow_out(Q, platform)
+    P[~ok] = np.nan
+    return P, ok
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(1, 3000))
+def test_fk_many_on_chain_columns_is_the_stacked_formula_bit_for_bit(seed, n):
+    rng = np.random.default_rng(seed)
+    Q = rng.uniform(ARM.q_min - 0.3, ARM.q_max + 0.3, (n, 3))
+    Q[rng.random(n) < 0.02] = np.inf
+    P, ok = ARM.fk_many(Q)
+    P_ref, ok_ref = _fk_reference(ARM, Q)
+    np.testing.assert_array_equal(ok, ok_ref)
+    np.testing.assert_array_equal(P, P_ref)
+    np.testing.assert_array_equal(np.signbit(P), np.signbit(P_ref))
