@@ -64,6 +64,24 @@ def aabb_gaps(lo: np.ndarray, hi: np.ndarray, box_lo: np.ndarray, box_hi: np.nda
     return gaps
 
 
+def _pair_gaps(
+    lo: np.ndarray, hi: np.ndarray, boxes: Boxes, k: np.ndarray, j: np.ndarray
+) -> np.ndarray:
+    """``aabb_gaps(lo[k], hi[k], boxes.lo[j], boxes.hi[j])`` [m] for the pairs ``(k, j)``, with
+    ``lo``, ``hi`` axis-major (3, m): 1-D gathers per axis, the same operations in the same
+    order, so the same bits."""
+    s: np.ndarray | None = None
+    for a in range(3):
+        g = np.subtract(boxes.loT[a][j], hi[a][k])
+        np.maximum(g, lo[a][k] - boxes.hiT[a][j], out=g)
+        np.maximum(g, 0.0, out=g)
+        np.multiply(g, g, out=g)
+        s = g if s is None else np.add(s, g, out=s)
+    assert s is not None  # the sum over the three axes
+    gaps: np.ndarray = np.sqrt(s, out=s)
+    return gaps
+
+
 def _group_gaps(glo: np.ndarray, ghi: np.ndarray, boxes: Boxes) -> Iterator[tuple[int, np.ndarray]]:
     """The gaps (g, n) [m] of ``g`` group bounding boxes to every obstacle's, a block of groups at a
     time: yields ``(first group, gaps)`` with at most ``BROAD_BLOCK`` gaps each."""
@@ -124,9 +142,9 @@ def _pairs_within(
     boxes: Boxes,
     limit: float,
 ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
-    """The (sample, obstacle) pairs whose bounding boxes (``lo``, ``hi``; the obstacles') are at
-    most ``limit`` [m] apart, their groups' (``blocks``) first: chunks ``(k, j)`` of at most about
-    ``PAIR_CHUNK`` pairs."""
+    """The (sample, obstacle) pairs whose bounding boxes (``lo``, ``hi``, axis-major (3, m); the
+    obstacles') are at most ``limit`` [m] apart, their groups' (``blocks``) first: chunks
+    ``(k, j)`` of at most about ``PAIR_CHUNK`` pairs."""
     pending_k: list[np.ndarray] = []
     pending_j: list[np.ndarray] = []
     count = 0
@@ -141,7 +159,7 @@ def _pairs_within(
             cnt = sizes[part_i]
             kk = _members(starts[part_i], cnt)
             jj = np.repeat(part_j, cnt)
-            keep = aabb_gaps(lo[kk], hi[kk], boxes.lo[jj], boxes.hi[jj]) <= limit
+            keep = _pair_gaps(lo, hi, boxes, kk, jj) <= limit
             pending_k.append(kk[keep])
             pending_j.append(jj[keep])
             count += int(keep.sum())
@@ -179,4 +197,5 @@ def candidate_pairs(
         limit = max(upper, 0.0) + CULL_SLACK + reach
     else:
         limit = math.inf
-    yield from _pairs_within(blocks, starts, sizes, lo, hi, boxes, limit)
+    lo_t, hi_t = np.ascontiguousarray(lo.T), np.ascontiguousarray(hi.T)  # for _pair_gaps
+    yield from _pairs_within(blocks, starts, sizes, lo_t, hi_t, boxes, limit)

@@ -180,7 +180,11 @@ def _distinct_pairs(
     and each of its pairs with the ``n`` boxes once. Returns ``(uk, uj, inverse)``: a sample of
     each distinct pair, its box, and the distinct pair of each pair ``(pk, pj)``."""
     key = np.round(np.hstack([P, N]), 12)
-    disk = np.cumsum(np.concatenate([[True], (key[1:] != key[:-1]).any(axis=1)])) - 1
+    change = key[1:] != key[:-1]
+    new_disk = (
+        change[:, 0] | change[:, 1] | change[:, 2] | change[:, 3] | change[:, 4] | change[:, 5]
+    )
+    disk = np.cumsum(np.concatenate([[True], new_disk])) - 1
     pair, inverse = np.unique(disk[pk] * n + pj, return_inverse=True)
     first = (
         np.searchsorted(disk, np.arange(disk[-1] + 1)) if len(disk) else disk
