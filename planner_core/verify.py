@@ -316,15 +316,33 @@ def flatness_attitude(acceleration: np.ndarray, yaw: np.ndarray, gravity: float)
     return R
 
 
+def _body_points(
+    acceleration: np.ndarray, yaw: np.ndarray, d: np.ndarray, gravity: float
+) -> np.ndarray:
+    """``R_B^T d`` (N, 3) for offsets ``d`` (N, 3) [m] in the world, ``R_B`` the attitudes of
+    ``flatness_attitude``: each body axis dotted with ``d``, summed from zero in axis order, as
+    ``np.einsum("nji,nj->ni", R_B, d)`` does (the same bits), without building the (N, 3, 3)."""
+    x, y, z = thrust_axis(np.atleast_2d(np.asarray(acceleration, float)), gravity).T
+    yaw = np.broadcast_to(np.asarray(yaw, float), x.shape)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    ux, uy, uz = -z * sy, z * cy, x * sy - y * cy  # r3 x r_g
+    m = np.sqrt(ux * ux + uy * uy + uz * uz)
+    ux, uy, uz = ux / m, uy / m, uz / m
+    axes = ((uy * z - uz * y, uz * x - ux * z, ux * y - uy * x), (ux, uy, uz), (x, y, z))
+    d0, d1, d2 = d[:, 0], d[:, 1], d[:, 2]
+    return np.stack([((0.0 + r[0] * d0) + r[1] * d1) + r[2] * d2 for r in axes], axis=1)
+
+
 def thrust_axis(acceleration: np.ndarray, gravity: float) -> np.ndarray:
     """Thrust directions ``r3 = (a + g e3) / ||a + g e3||`` (N, 3) of base accelerations (N, 3)
     [m/s^2] (z-up, gravity ``-g e3``; ``e3`` in free fall): the body z axis, the rotor disk's
     axis."""
     a = np.atleast_2d(np.asarray(acceleration, float))
     f = a + np.array([0.0, 0.0, gravity])
-    n = np.sqrt((f * f).sum(axis=1))
+    n = _norm3(f)
     free_fall = n <= 1e-9
-    axis: np.ndarray = f / np.where(free_fall, 1.0, n)[:, None]
+    scale = np.where(free_fall, 1.0, n)
+    axis: np.ndarray = np.stack([f[:, 0] / scale, f[:, 1] / scale, f[:, 2] / scale], axis=1)
     axis[free_fall] = [0.0, 0.0, 1.0]
     return axis
 
@@ -341,6 +359,33 @@ def _check(ok: bool, worst: float | None, at_t: float | None, detail: str) -> di
 
 def _window(t: np.ndarray, lo: float, hi: float) -> np.ndarray:
     return (t >= lo - TIME_TOL) & (t <= hi + TIME_TOL)
+
+
+# Row-wise reductions of (m, 3) arrays, a column at a time: numpy's reduction over a short last
+# axis runs a loop per row. Its sum adds a row's three in order, ((x0 + x1) + x2), as these do, and
+# a maximum or a logical "or" is exact in any order: the same bits.
+def _sum3(x: np.ndarray) -> np.ndarray:
+    """``x.sum(axis=1)`` of an (m, 3) array."""
+    out: np.ndarray = (x[:, 0] + x[:, 1]) + x[:, 2]
+    return out
+
+
+def _norm3(x: np.ndarray) -> np.ndarray:
+    """``np.linalg.norm(x, axis=1)`` of an (m, 3) array."""
+    out: np.ndarray = np.sqrt(_sum3(x * x))
+    return out
+
+
+def _max3(x: np.ndarray) -> np.ndarray:
+    """``x.max(axis=1)`` of an (m, 3) array."""
+    out: np.ndarray = np.maximum(np.maximum(x[:, 0], x[:, 1]), x[:, 2])
+    return out
+
+
+def _any3(x: np.ndarray) -> np.ndarray:
+    """``x.any(axis=1)`` of an (m, 3) boolean array."""
+    out: np.ndarray = x[:, 0] | x[:, 1] | x[:, 2]
+    return out
 
 
 def _array(x: Any, shape_tail: tuple[int, ...], name: str, m: int) -> np.ndarray:
@@ -414,7 +459,8 @@ def _base_in_corridor(
     def violation(A: np.ndarray, b: np.ndarray, P: np.ndarray) -> np.ndarray:
         if len(b) == 0:
             return np.full(len(P), -np.inf)
-        v = (P @ A.T - b).max(axis=1)
+        # the largest row per sample, over contiguous rows (exact in any order)
+        v = np.maximum.reduce(np.ascontiguousarray((P @ A.T - b).T), axis=0)
         return np.where(np.isnan(v), np.inf, v)
 
     order = np.argsort(t, kind="stable")
@@ -462,7 +508,7 @@ def _geometric_feasibility(
         local = (p_E[sel] - p_B[sel]) @ yaw_rotation(m.yaw)  # rows: R_psi^T (p_E - p_B)
         excess = np.maximum(w_min - local, local - w_max)  # (k, 3)
         n_in += int(sel.sum())
-        n_bad += int((excess.max(axis=1) > tol).sum())
+        n_bad += int((_max3(excess) > tol).sum())
         k, axis = np.unravel_index(int(np.argmax(excess)), excess.shape)
         if excess[k, axis] > worst:
             worst, at_t = float(excess[k, axis]), float(t[sel][k])
@@ -484,8 +530,7 @@ def _reachability(
     arm: DeltaArm,
     gravity: float,
 ) -> dict[str, Any]:
-    R_B = flatness_attitude(a_B, yaw_B, gravity)
-    body = np.einsum("nji,nj->ni", R_B, p_E - p_B)  # rows: R_B^T (p_E - p_B)
+    body = _body_points(a_B, yaw_B, p_E - p_B, gravity)  # rows: R_B^T (p_E - p_B)
     _, ok = arm.ik_body_many(body)
     bad = ~np.asarray(ok, bool)
     n_bad = int(bad.sum())
@@ -524,9 +569,9 @@ def _grasp_hold(
             continue
         inside = sel[L] & sel[R]
         derived[:] = 0.0
-        derived[k[inside]] = np.linalg.norm(v_mean[inside], axis=1)
-        err = np.linalg.norm(p_E[sel] - np.asarray(m.position, float), axis=1)
-        speed = np.maximum(np.linalg.norm(v_E[sel], axis=1), derived[sel])
+        derived[k[inside]] = _norm3(v_mean[inside])
+        err = _norm3(p_E[sel] - np.asarray(m.position, float))
+        speed = np.maximum(_norm3(v_E[sel]), derived[sel])
         excess = np.maximum(err - HOLD_POSITION_TOL, speed - HOLD_SPEED_TOL)
         n_bad += int((excess > 0.0).sum())
         j = int(np.argmax(excess))
@@ -594,7 +639,7 @@ def _grasp_cone(
                 deepest = f"first outside at t = {t[sel][int(np.argmax(bad))]:.3f} s"
             # The margin is an angle: off the axis, per axis of the yaw frame; at the apex (within
             # CONE_APEX_RADIUS of the object) it is not defined, and the metric test alone decides.
-            far = np.sqrt((local * local).sum(axis=1)) >= CONE_APEX_RADIUS
+            far = np.sqrt(_sum3(local * local)) >= CONE_APEX_RADIUS
             if not far.any():
                 continue
             angle = np.where(far, np.arctan2(side, local[:, 2]), -np.inf)
@@ -641,8 +686,8 @@ def _first_listings(obstacles: Sequence[Any]) -> np.ndarray:
     key = np.array([[*o.center, *o.size, o.yaw] for o in obstacles], float).reshape(
         len(obstacles), 7
     )
-    _, index, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    return index[inverse.reshape(-1)]
+    first: dict[tuple[float, ...], int] = {}  # equal rows (as floats compare) share their first
+    return np.array([first.setdefault(tuple(row), i) for i, row in enumerate(key.tolist())], int)
 
 
 def _is_mesh(o: Any) -> bool:
@@ -679,8 +724,9 @@ class _Contacts:
 
 class _NearShape:
     """The real shape at the near-task samples ``idx`` (k,): base positions ``P`` (k, 3) [m], the
-    shape polyhedron's vertices ``V`` (k, 6, 3) [m], the rotor disk's half thickness ``ht`` [m]
-    and the bounding box ``[lo, hi]`` (k, 3) [m] of disk and polyhedron together."""
+    shape polyhedron's vertices ``V`` (k, 6, 3) [m] and the same axis-major ``W`` (3, 6, k), the
+    rotor disk's half thickness ``ht`` [m] and the bounding box ``[lo, hi]`` (k, 3) [m] of disk and
+    polyhedron together."""
 
     def __init__(
         self,
@@ -695,10 +741,12 @@ class _NearShape:
     ) -> None:
         self.P = P = p_B[idx]
         self.V = V = shape_polyhedron_vertices(P, p_E[idx], yaw_near[idx], r_S, l_C)
+        self.W = W = np.ascontiguousarray(V.transpose(2, 1, 0))
         self.ht = 0.5 * thickness
         half = disk_half_width(axis, r_S, self.ht)  # the disk's exact bounding box about the base
-        self.lo = np.minimum(P - half, V.min(axis=1))
-        self.hi = np.maximum(P + half, V.max(axis=1))
+        # over the vertices, axis-major (a minimum is exact in any order)
+        self.lo = np.minimum(P - half, np.minimum.reduce(W, axis=1).T)
+        self.hi = np.maximum(P + half, np.maximum.reduce(W, axis=1).T)
 
 
 def _collision(
@@ -802,7 +850,7 @@ def _shape_box_contacts(
     for k, j in candidate_pairs(P, shape.lo, shape.hi, 0.0, boxes, cull):
         found.stats["candidates"] += len(k)
         dd, best = disk_distances(P, axis, boxes, k, j, r_S, shape.ht, best, tol, found.stats)
-        dp, best_p = polyhedron_distances(V, boxes, k, j, best, tol, found.stats)
+        dp, best_p = polyhedron_distances(V, boxes, k, j, best, tol, found.stats, shape.W)
         best = min(best, best_p)
         d = np.minimum(dd, dp)
         found.minima["near_task"].add(
@@ -930,12 +978,46 @@ def bezier_evaluate(
     ``tau = (t - t_k) / s_k``, ``B_{i,n}(tau) = C(n, i) tau^i (1 - tau)^(n-i)``; in powers of tau
     its coefficients are ``a_j = sum_{i <= j} C(n, j) C(j, i) (-1)^(j-i) c_i`` (Horner's scheme
     evaluates them), and a time derivative of order ``r`` is the tau-derivative over ``s_k^r``.
-    Written out again here: the verifier shares no code with the planner's Bezier toolkit."""
+    Written out again here: the verifier shares no code with the planner's Bezier toolkit.
+
+    Computed axis-major, (3, m), so that each step of Horner's scheme is one pass over m numbers
+    (an (m, 3) array times tau (m, 1) loops over rows of 3); the same operations, so the same bits.
+    """
     knots = np.asarray(knots, float)
     ctrl = np.asarray(control_points, float)
     t = np.atleast_1d(np.asarray(t, float))
     n = ctrl.shape[1] - 1
     s = np.diff(knots)
+    power = np.einsum("ji,kic->kjc", _power_basis(n), ctrl)  # (K, n+1, 3): coefficients of tau^j
+    seg = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(s) - 1)
+    spread = _spreader(seg, len(s))
+    tau = np.clip((t - spread(knots[:-1])) / spread(s), 0.0, 1.0)
+    outs = []
+    for r in orders:
+        if r > n:
+            outs.append(np.zeros((len(t), 3)))
+            continue
+        falling = np.array([math.perm(j, r) for j in range(r, n + 1)], float)
+        coef = power[:, r:] * falling[None, :, None] / (s**r)[:, None, None]  # (K, n-r+1, 3)
+        per_sample = spread(np.ascontiguousarray(coef.transpose(1, 2, 0)))  # (n-r+1, 3, m)
+        acc = per_sample[-1].copy()
+        for j in range(n - r - 1, -1, -1):
+            acc *= tau
+            acc += per_sample[j]
+        outs.append(np.ascontiguousarray(acc.T))
+    return outs
+
+
+_POWER_BASES: dict[int, np.ndarray] = {}
+"""``_power_basis`` of each degree asked for (read-only)."""
+
+
+def _power_basis(n: int) -> np.ndarray:
+    """``M`` (n+1, n+1): the power coefficients ``a = M c`` of a degree-``n`` Bezier curve of
+    control points ``c``, ``M[j, i] = C(n, j) C(j, i) (-1)^(j-i)`` for ``i <= j``. Read-only,
+    made once per degree."""
+    if n in _POWER_BASES:
+        return _POWER_BASES[n]
     M = np.array(
         [
             [
@@ -946,23 +1028,19 @@ def bezier_evaluate(
         ],
         float,
     )
-    power = np.einsum("ji,kic->kjc", M, ctrl)  # (K, n+1, 3): coefficients of tau^j
-    seg = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(s) - 1)
-    tau = np.clip((t - knots[seg]) / s[seg], 0.0, 1.0)[:, None]
-    outs = []
-    for r in orders:
-        if r > n:
-            outs.append(np.zeros((len(t), 3)))
-            continue
-        falling = np.array([math.perm(j, r) for j in range(r, n + 1)], float)
-        coef = power[:, r:] * falling[None, :, None] / (s**r)[:, None, None]  # (K, n-r+1, 3)
-        per_sample = coef[seg]  # (m, n-r+1, 3)
-        acc = per_sample[:, -1].copy()
-        for j in range(n - r - 1, -1, -1):
-            acc *= tau
-            acc += per_sample[:, j]
-        outs.append(acc)
-    return outs
+    M.setflags(write=False)
+    _POWER_BASES[n] = M
+    return M
+
+
+def _spreader(seg: np.ndarray, k: int) -> Callable[[np.ndarray], np.ndarray]:
+    """``x -> x[..., seg]``: per-segment values (..., k) spread to the samples of the segments
+    ``seg`` (m,). For times in order (``seg`` not decreasing) each segment's value is repeated over
+    its run of samples (a copy, cheaper than gathering); otherwise gathered."""
+    if len(seg) < 2 or bool((seg[1:] >= seg[:-1]).all()):
+        counts = np.bincount(seg, minlength=k)
+        return lambda x: np.repeat(x, counts, axis=-1)
+    return lambda x: np.take(x, seg, axis=-1)
 
 
 def _curve_arrays(curve: Any) -> tuple[np.ndarray, np.ndarray] | str:
@@ -1019,7 +1097,7 @@ def _base_trajectory(
     t_f = np.union1d(np.concatenate([t, 0.5 * (t[1:] + t[:-1])]), knots)
     fine = (t_f, *bezier_evaluate(knots, ctrl, t_f, (0, 1, 2)))
     at_samples = fine[1][np.searchsorted(t_f, t)]
-    err = np.sqrt(((at_samples - p_B) ** 2).sum(axis=1))
+    err = np.sqrt(_sum3((at_samples - p_B) ** 2))
     k = int(np.argmax(err))
     span_ok = abs(t[0] - knots[0]) <= TIME_TOL and abs(t[-1] - knots[-1]) <= TIME_TOL
     n_bad = int((err > TRAJECTORY_TOL).sum())
@@ -1063,21 +1141,34 @@ def _differences(
     the velocity and the acceleration of any twice differentiable curve through the samples
     somewhere in ``[t_L, t_R]`` (mean value theorem, per axis): their maxima never exceed the
     curve's."""
+    # Axis-major, (3, m): each operation is one pass over the samples (an (m, 3) array against
+    # steps (m, 1) loops over rows of 3); the same operations, so the same bits.
+    q = np.ascontiguousarray(p.T)
     if (
         len(k) == len(t) - 2 > 0 and (L == k - 1).all() and (R == k + 1).all()
     ):  # (then k is 1 .. m-2)
-        steps = np.diff(t)[:, None]  # the usual stencils: slices, no copies
-        dp = np.diff(p, axis=0) / steps
-        h1, h2, left, right = steps[:-1], steps[1:], dp[:-1], dp[1:]
+        steps = np.diff(t)  # the usual stencils: slices, no copies
+        dp = np.diff(q, axis=1) / steps
+        h1, h2, left, right = steps[:-1], steps[1:], dp[:, :-1], dp[:, 1:]
         span = h1 + h2
-        return (h2 * left + h1 * right) / span, (p[2:] - p[:-2]) / span, 2.0 * (right - left) / span
-    h1, h2 = (t[k] - t[L])[:, None], (t[R] - t[k])[:, None]
-    left, right = (p[k] - p[L]) / h1, (p[R] - p[k]) / h2
-    return (
+        return _rows(
+            (h2 * left + h1 * right) / span,
+            (q[:, 2:] - q[:, :-2]) / span,
+            2.0 * (right - left) / span,
+        )
+    h1, h2 = t[k] - t[L], t[R] - t[k]
+    qk, qL, qR = (np.take(q, i, axis=1) for i in (k, L, R))
+    left, right = (qk - qL) / h1, (qR - qk) / h2
+    return _rows(
         (h2 * left + h1 * right) / (h1 + h2),
-        (p[R] - p[L]) / (h1 + h2),
+        (qR - qL) / (h1 + h2),
         2.0 * (right - left) / (h1 + h2),
     )
+
+
+def _rows(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Axis-major arrays (3, k) back as the (k, 3) C-ordered arrays the checks read."""
+    return np.ascontiguousarray(a.T), np.ascontiguousarray(b.T), np.ascontiguousarray(c.T)
 
 
 def _derivative_agreement(
@@ -1093,8 +1184,8 @@ def _derivative_agreement(
         return _check(False, None, None, "the sample times do not increase: no differences")
     if not len(k):
         return _check(True, None, None, f"{len(t)} samples: too few for differences")
-    ev = np.sqrt(((v[k] - v_fd) ** 2).sum(axis=1))
-    ea = np.sqrt(((a[k] - a_fd) ** 2).sum(axis=1))
+    ev = np.sqrt(_sum3((v[k] - v_fd) ** 2))
+    ea = np.sqrt(_sum3((a[k] - a_fd) ** 2))
     ratio = np.maximum(ev / VELOCITY_AGREEMENT_TOL, ea / ACCELERATION_AGREEMENT_TOL)
     i, iv, ia = int(np.argmax(ratio)), int(np.argmax(ev)), int(np.argmax(ea))
     n_bad = int((ratio > 1.0).sum())
@@ -1128,7 +1219,7 @@ def _limits(
             continue
         mag = np.abs(values)
         k, axis = np.unravel_index(int(np.argmax(mag)), mag.shape)
-        n_bad = int((mag > limit + allowance).any(axis=1).sum())
+        n_bad = int(_any3(mag > limit + allowance).sum())
         if n_bad:
             counts.append(f"{n_bad} {label}")
         if mag[k, axis] - limit > worst:
@@ -1308,7 +1399,7 @@ def _task_reach(
     k_G = int(np.searchsorted(t, t_G - TIME_TOL))
     if not near.any() or k_G >= len(t):
         return []
-    dist = np.linalg.norm(p_B[near] - p_B[k_G], axis=1)
+    dist = _norm3(p_B[near] - p_B[k_G])
     j = int(np.argmax(dist))
     if dist[j] <= reach:
         return []
@@ -1329,7 +1420,7 @@ def _unwindowed_labels(
     near-task window (``windows``, [s])."""
     if len(phase) != len(t):
         return []
-    labelled = np.array([ph in NEAR_TASK_PHASES for ph in phase], dtype=bool)
+    labelled = _label_flags(phase)[1]
     for lo, hi in windows:
         labelled &= ~_window(t, lo, hi)
     if not labelled.any():
@@ -1367,7 +1458,7 @@ def _grip_base_at_rest(
             sel = np.flatnonzero(_window(first, lo, hi) & _window(last, lo, hi))
             if not len(sel):
                 continue
-            speed = np.sqrt((v[sel] ** 2).sum(axis=1))
+            speed = np.sqrt(_sum3(v[sel] ** 2))
             j = int(np.argmax(speed))
             n_bad += int((speed > REST_SPEED_TOL).sum())
             if speed[j] - REST_SPEED_TOL > worst:
@@ -1483,9 +1574,7 @@ def _arm_retracted(
 ) -> dict[str, Any]:
     if not free.any():
         return _check(True, None, None, "the arm works at every sample")
-    err = np.sqrt(
-        ((p_E[free] - p_B[free] - _yaw_frame_points(yaw_B[free], p_top)) ** 2).sum(axis=1)
-    )
+    err = np.sqrt(_sum3((p_E[free] - p_B[free] - _yaw_frame_points(yaw_B[free], p_top)) ** 2))
     j = int(np.argmax(err))
     n_bad = int((err > RETRACTED_TOL).sum())
     tj = float(t[free][j])
@@ -1515,10 +1604,9 @@ def _gripper_in_sphere(
     d = p_E[free] - p_B[free]
     c, s = np.cos(yaw_B[free]), np.sin(yaw_B[free])
     ux, uy = c * d[:, 0] + s * d[:, 1], c * d[:, 1] - s * d[:, 0]
-    along = np.max(ux[:, None] * np.cos(PHI) + uy[:, None] * np.sin(PHI), axis=1)
-    reach = np.sqrt(
-        np.maximum((d * d).sum(axis=1) + 2.0 * l_C * l_C + 2.0 * l_C * (along - d[:, 2]), 0.0)
-    )
+    cos_phi, sin_phi = np.cos(PHI), np.sin(PHI)
+    along = _max3(ux[:, None] * cos_phi + uy[:, None] * sin_phi)
+    reach = np.sqrt(np.maximum(_sum3(d * d) + 2.0 * l_C * l_C + 2.0 * l_C * (along - d[:, 2]), 0.0))
     j = int(np.argmax(reach))
     n_bad = int((reach > r_S + tol).sum())
     tj = float(t[free][j])
@@ -1683,8 +1771,9 @@ def _sample_masks(
     m = len(t)
     manip, near = np.zeros(m, dtype=bool), np.zeros(m, dtype=bool)
     if len(phase) == m:
-        manip |= np.array([ph in MANIPULATION_PHASES for ph in phase], dtype=bool)
-        near |= np.array([ph in NEAR_TASK_PHASES for ph in phase], dtype=bool)
+        labelled_manip, labelled_near = _label_flags(phase)
+        manip |= labelled_manip
+        near |= labelled_near
     arm_t = _arm_mask(t, manipulations)
     manip |= arm_t
     yaw_near = yaw_B.copy()
@@ -1699,6 +1788,15 @@ def _sample_masks(
             assigned |= sel
     near |= assigned | manip
     return manip, near, arm_t, yaw_near
+
+
+def _label_flags(phase: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Which labels of ``phase`` are manipulation phases and which near-task phases, as masks.
+    A plan's labels take a few distinct values: each is looked up once, and the masks made by a
+    dictionary lookup per sample (``map``, in C) rather than set lookups in a Python loop."""
+    code = {ph: (ph in MANIPULATION_PHASES) | 2 * (ph in NEAR_TASK_PHASES) for ph in set(phase)}
+    flags = np.fromiter(map(code.__getitem__, phase), dtype=np.int8, count=len(phase))
+    return (flags & 1) > 0, (flags & 2) > 0
 
 
 def _arm_mask(t: np.ndarray, manipulations: Sequence[Any]) -> np.ndarray:
