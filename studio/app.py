@@ -81,12 +81,14 @@ class StudioServer:
         gizmos: bool = True,
         verbose: bool = False,
         planner_process: bool = True,
+        planners: int = 1,
         scenes_dir: str | Path | None = None,
         autosave: bool = True,
         recorded: RecordedPlan | None = None,
     ):
         """``planner`` defaults to ``planner_core.pipeline.plan`` (the command line's entry point),
-        run in a child process unless ``planner_process`` is False. ``scenes_dir``: the user folder
+        run in a child process unless ``planner_process`` is False; ``planners`` such processes
+        plan at once (``studio.planning.Planning``). ``scenes_dir``: the user folder
         of saves and the autosave (default ``studio.files.user_scenes_dir()``); ``autosave`` False
         writes nothing there unless asked (screenshots, demos). ``recorded``: a plan read from a
         file (``studio.recorded``, on ``scene``), shown as it is instead of planning ``scene``."""
@@ -96,7 +98,7 @@ class StudioServer:
             scene, scene_path, scenes_dir, autosave, self.pending.mark, self._plan
         )
         self.view = View(scene, toggles, gizmos, self.pending.mark)
-        self.planning = Planning(planner, in_process=not planner_process)
+        self.planning = Planning(planner, in_process=not planner_process, planners=planners)
         self.plans = Plans()
         self.handled = Handled()  # browser events handled, by kind (the soak and tests wait on it)
         self.notifier = Notifier()

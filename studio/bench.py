@@ -169,16 +169,18 @@ def bench_scene(
     drag_seconds: float = 4.0,
     amplitude: float = 0.03,
     browser_page=None,
+    planners: int = 1,
 ) -> SceneFigures:
     """Figures of one scene: ``edits`` single edits with the planner idle, then a continuous drag
-    of ``drag_seconds`` at ``DRAG_EVENT_HZ`` moving the target by up to ``amplitude`` [m]."""
+    of ``drag_seconds`` at ``DRAG_EVENT_HZ`` moving the target by up to ``amplitude`` [m], with
+    ``planners`` planning processes."""
     from planner_core.scene import load_scene
 
     from .app import StudioServer
     from .browser import open_studio
 
     scene = load_scene(path)
-    studio = StudioServer(scene, path)
+    studio = StudioServer(scene, path, planners=planners)
     studio.start("127.0.0.1", 0)
     page = None
     try:
@@ -204,6 +206,7 @@ def run_benchmark(
     drag_seconds: float = 4.0,
     browser: bool = True,
     out: Callable[[str], None] = print,
+    planners: int = 1,
 ) -> list[SceneFigures]:
     """Benchmark ``scenes`` (default: the three paper scenes) and print a table with ``out``."""
     paths = (
@@ -225,7 +228,11 @@ def run_benchmark(
             out(f"(no browser connected: {e})")
     try:
         for p in paths:
-            figures.append(bench_scene(p, edits=edits, drag_seconds=drag_seconds, browser_page=b))
+            figures.append(
+                bench_scene(
+                    p, edits=edits, drag_seconds=drag_seconds, browser_page=b, planners=planners
+                )
+            )
     finally:
         if b is not None:
             b.close()
@@ -274,6 +281,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--json", action="store_true", help="print the figures as JSON as well")
     ap.add_argument(
+        "--planners", type=int, default=1, help="planning processes of the studio (default 1)"
+    )
+    ap.add_argument(
         "--page",
         action="store_true",
         help="measure the page's speed instead (first load, opening a scene, a parameter edit's "
@@ -283,7 +293,11 @@ def main(argv: list[str] | None = None) -> int:
     if a.page:
         return _page(a.json)
     figs = run_benchmark(
-        a.scenes, edits=a.edits, drag_seconds=a.drag_seconds, browser=not a.no_browser
+        a.scenes,
+        edits=a.edits,
+        drag_seconds=a.drag_seconds,
+        browser=not a.no_browser,
+        planners=a.planners,
     )
     if a.json:
         import json

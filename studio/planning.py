@@ -1,9 +1,10 @@
 """The planning service of the studio: scenes in, plans out, latest wins.
 
-``Planning.submit`` hands a scene to one ``worker.LatestWorker`` thread, which plans it with
-``planner_core.pipeline.plan`` in a child process (``worker.PlannerProcess``) or from the plan
-cache, and passes each result to ``on_result`` (the renderer). ``Plans`` is what the renderer
-made of the results: the latest plan, the last good one, the no-avoidance comparison.
+``Planning.submit`` hands a scene to a ``worker.LatestWorker``, whose threads plan it with
+``planner_core.pipeline.plan`` in a child process (``worker.PlannerProcess``; one per thread,
+``worker.PlannerPool``, with ``planners`` above 1) or from the plan cache, and pass each result
+to ``on_result`` (the renderer). ``Plans`` is what the renderer made of the results: the latest
+plan, the last good one, the no-avoidance comparison.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from planner_core.pipeline import plan as plan_scene
 from planner_core.plan import Plan
 from planner_core.scene import Scene, scene_to_dict
 
-from .worker import LatestWorker, PlannerProcess, Result
+from .worker import LatestWorker, PlannerPool, PlannerProcess, Result
 
 PLAN_CACHE_SIZE = 64
 """Plans kept by scene (about 1 MB each; the final states of edits, not a drag's intermediate
@@ -60,12 +61,16 @@ def scene_key(scene: Scene) -> str:
 
 class Planning:
     """``planner`` defaults to ``planner_core.pipeline.plan`` (the command line's entry point), run
-    in a child process unless ``in_process``. ``start(on_result)`` starts the worker."""
+    in a child process unless ``in_process``; ``planners`` child processes plan at once (a new
+    scene starts as soon as one is free). ``start(on_result)`` starts the worker."""
 
-    def __init__(self, planner: Planner | None = None, in_process: bool = False):
+    def __init__(self, planner: Planner | None = None, in_process: bool = False, planners: int = 1):
+        if planners < 1:
+            raise ValueError(f"planners must be at least 1, not {planners}")
         self._planner = planner
         self._use_process = planner is None and not in_process
-        self._process: PlannerProcess | None = None
+        self._planners = planners if self._use_process else 1
+        self._process: PlannerProcess | PlannerPool | None = None
         self._cache: collections.OrderedDict[tuple[str, bool], PlanOutcome] = (
             collections.OrderedDict()
         )
@@ -75,16 +80,24 @@ class Planning:
     def start(self, on_result: Callable[[PlanResult], None]) -> None:
         if self._planner is None:
             if self._use_process:
-                self._process = PlannerProcess()
+                n = self._planners
+                self._process = PlannerPool(n) if n > 1 else PlannerProcess()
                 self._planner = self._process
             else:
                 self._planner = plan_scene
-        self.worker = LatestWorker(self._plan, on_result)
+        self.worker = LatestWorker(self._plan, on_result, threads=self._planners)
 
     @property
     def child_pid(self) -> int | None:
-        """The process id of the planning process now (None when planning in this process)."""
+        """The process id of the (first) planning process now (None when planning in this
+        process)."""
         return self._process.pid if self._process is not None else None
+
+    @property
+    def child_pids(self) -> list[int | None]:
+        """The ids of every planning process (empty when planning in this process)."""
+        p = self._process
+        return p.pids if isinstance(p, PlannerPool) else ([p.pid] if p is not None else [])
 
     def stop(self) -> None:
         if self.worker is not None:
@@ -106,10 +119,14 @@ class Planning:
         **meta,
     ) -> int:
         """Plan ``scene`` (latest wins). ``force``: never from the plan cache. Plans of a drag's
-        intermediate states (``phase="update"``) are not kept in the cache."""
+        intermediate states (``phase="update"``) are not kept in the cache, and the no-avoidance
+        comparison waits for the drag's end: it is a second whole plan (40 to 50 ms on example
+        1), and while dragging the page is better served by twice the plans of the scene itself
+        (its layer is empty meanwhile, never a comparison of an earlier state)."""
         assert self.worker is not None, "start() first"
         phase = meta.get("phase")
-        job = PlanJob(scene, bool(no_avoidance), force, phase != "update", opened=phase == "open")
+        compare = bool(no_avoidance) and phase != "update"
+        job = PlanJob(scene, compare, force, phase != "update", opened=phase == "open")
         return self.worker.submit(job, submitted=submitted, **meta)
 
     def show(self, recorded: Plan, no_avoidance: bool = False, **meta) -> int:

@@ -1,16 +1,20 @@
-"""One planning thread with a latest-wins mailbox.
+"""Planning threads with a latest-wins mailbox.
 
 Each ``submit`` bumps a generation counter and *replaces* the pending job: there is never a queue.
-The thread always takes the newest pending job, plans it, and hands the result to ``on_result``
-(in the worker thread). A result is delivered only if no newer generation has been delivered
-already, so the drawing code never goes back in time. During a continuous drag this plans the
-first scene, then the latest scene at the moment that plan finished, and so on: the page gets a
-new plan as fast as the planner can make them, and the last one is always the final state.
+A free thread always takes the newest pending job, plans it, and hands the result to
+``on_result`` (in that thread, one delivery at a time). A result is delivered only if no newer
+generation has been delivered already, so the drawing code never goes back in time. During a
+continuous drag one thread plans the first scene, then the latest scene at the moment that plan
+finished, and so on: the page gets a new plan as fast as the planner can make them, and the last
+one is always the final state. With two threads (two planning processes, ``PlannerPool``) a new
+scene starts as soon as either is free: on two cores about twice the plans a second, and an edit
+waits for at most half a plan before its own starts.
 """
 
 from __future__ import annotations
 
 import os
+import queue
 import subprocess
 import sys
 import threading
@@ -53,22 +57,33 @@ class Result(Generic[J, R]):
 
 
 class LatestWorker(Generic[J, R]):
-    """Runs ``fn(payload)`` on one thread for the newest submitted payload only."""
+    """Runs ``fn(payload)`` on ``threads`` threads for the newest submitted payload only."""
 
     def __init__(
-        self, fn: Callable[[J], R], on_result: Callable[[Result[J, R]], None], name: str = "planner"
+        self,
+        fn: Callable[[J], R],
+        on_result: Callable[[Result[J, R]], None],
+        name: str = "planner",
+        threads: int = 1,
     ):
+        if threads < 1:
+            raise ValueError(f"threads must be at least 1, not {threads}")
         self._fn = fn
         self._on_result = on_result
         self._cond = threading.Condition()
+        self._deliver = threading.Lock()  # one ``on_result`` at a time, newest generation only
         self._pending: Job[J] | None = None
         self._generation = 0
         self._delivered = 0
-        self._running: Job[J] | None = None
+        self._running: set[int] = set()  # generations being planned
         self._stop = False
         self.calls = 0  # how many times ``fn`` ran (for tests and the benchmark)
-        self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
-        self._thread.start()
+        self._threads = [
+            threading.Thread(target=self._loop, name=f"{name}-{k}", daemon=True)
+            for k in range(threads)
+        ]
+        for t in self._threads:
+            t.start()
 
     # ------------------------------------------------------------------ API
     def submit(self, payload: J, *, submitted: float | None = None, **meta: Any) -> int:
@@ -100,17 +115,13 @@ class LatestWorker(Generic[J, R]):
 
     def idle(self) -> bool:
         with self._cond:
-            return self._pending is None and self._running is None
+            return self._pending is None and not self._running
 
     def wait_idle(self, timeout: float | None = None) -> bool:
         """Block until nothing is pending or running and the newest result was delivered."""
         deadline = None if timeout is None else time.monotonic() + timeout
         with self._cond:
-            while (
-                self._pending is not None
-                or self._running is not None
-                or self._delivered < self._generation
-            ):
+            while self._pending is not None or self._running or self._delivered < self._generation:
                 if self._stop:
                     return False
                 left = None if deadline is None else deadline - time.monotonic()
@@ -124,24 +135,30 @@ class LatestWorker(Generic[J, R]):
             self._stop = True
             self._pending = None
             self._cond.notify_all()
-        if threading.current_thread() is not self._thread:
-            self._thread.join(timeout)
+        for t in self._threads:
+            if threading.current_thread() is not t:
+                t.join(timeout)
 
     # ------------------------------------------------------------------ thread
+    def _next(self) -> Job[J] | None:
+        """The newest pending job, once there is one (None: stopping)."""
+        with self._cond:
+            while self._pending is None and not self._stop:
+                self._cond.wait()
+            if self._stop:
+                return None
+            job, self._pending = self._pending, None
+            assert job is not None  # the wait above ends on a job or on stop
+            self._running.add(job.generation)
+            return job
+
     def _loop(self) -> None:
-        while True:
-            with self._cond:
-                while self._pending is None and not self._stop:
-                    self._cond.wait()
-                if self._stop:
-                    return
-                job, self._pending = self._pending, None
-                assert job is not None  # the wait above ends on a job or on stop
-                self._running = job
+        while (job := self._next()) is not None:
             started = time.perf_counter()
             value, error = None, None
             try:
-                self.calls += 1
+                with self._cond:
+                    self.calls += 1
                 value = self._fn(job.payload)
             except Exception as e:  # the planner should never raise; if it does, say so on the page
                 error = f"{type(e).__name__}: {e}"
@@ -151,11 +168,16 @@ class LatestWorker(Generic[J, R]):
                 # nobody will see its result, and a traceback on the way out is only noise.
                 if not stopping:
                     traceback.print_exc()
-            result = Result(job, value, error, started, time.perf_counter())
-            deliver = False
+            self._hand_over(Result(job, value, error, started, time.perf_counter()))
+
+    def _hand_over(self, result: Result[J, R]) -> None:
+        """Deliver ``result`` unless a newer generation was delivered (or we are stopping), then
+        mark its job done. A thread that finishes an older job while another draws a newer one
+        waits for the drawing and then drops its result."""
+        generation = result.job.generation
+        with self._deliver:
             with self._cond:
-                if job.generation > self._delivered and not self._stop:
-                    deliver = True
+                deliver = generation > self._delivered and not self._stop
             if deliver:
                 try:
                     self._on_result(result)
@@ -163,8 +185,8 @@ class LatestWorker(Generic[J, R]):
                     traceback.print_exc()
             with self._cond:
                 if deliver:
-                    self._delivered = max(self._delivered, job.generation)
-                self._running = None
+                    self._delivered = max(self._delivered, generation)
+                self._running.discard(generation)
                 self._cond.notify_all()
 
 
@@ -276,3 +298,40 @@ class PlannerProcess:
             p.wait(timeout=5)
         with self._lock:  # a call in flight has read the end of the child's output by now
             p.stdout.close()
+
+
+class PlannerPool:
+    """``n`` planning processes called like one (``PlannerProcess``): each call takes a free one,
+    so ``n`` calls run at once, one per process, each process with its own plan cache (plans
+    are the same whichever process makes them: the cache is exact)."""
+
+    def __init__(self, n: int, max_restarts: int = 3):
+        if n < 1:
+            raise ValueError(f"a pool needs at least 1 planning process, not {n}")
+        self._procs = [PlannerProcess(max_restarts) for _ in range(n)]
+        self._free: queue.SimpleQueue[PlannerProcess] = queue.SimpleQueue()
+        for p in self._procs:
+            self._free.put(p)
+
+    def __len__(self) -> int:
+        return len(self._procs)
+
+    def __call__(self, scene, **kwargs):
+        proc = self._free.get()  # at most ``n`` callers (the worker's threads): never waits long
+        try:
+            return proc(scene, **kwargs)
+        finally:
+            self._free.put(proc)
+
+    @property
+    def pid(self) -> int | None:
+        """The first process's id (None when it is not running)."""
+        return self._procs[0].pid
+
+    @property
+    def pids(self) -> list[int | None]:
+        return [p.pid for p in self._procs]
+
+    def close(self) -> None:
+        for p in self._procs:
+            p.close()

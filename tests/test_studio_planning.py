@@ -49,6 +49,21 @@ def test_the_cache_serves_a_known_scene_and_replan_skips_it(simple_scene):
         p.stop()
 
 
+def test_a_drag_plans_the_no_avoidance_comparison_only_at_its_end(simple_scene):
+    calls: list = []
+    p = Planning(_planner(calls))
+    p.start(lambda r: None)
+    try:
+        moved = simple_scene.model_copy(update={"start": (-2.0, 0.4, 1.5)})
+        during = _run(p, moved, no_avoidance=True, phase="update")
+        assert during.no_avoidance is None and calls == [(moved.start, True)]
+        end = _run(p, moved, no_avoidance=True, phase="end")
+        assert end.no_avoidance.avoidance is False
+        assert calls[-2:] == [(moved.start, True), (moved.start, False)]
+    finally:
+        p.stop()
+
+
 def test_plans_keep_the_last_good_plan_on_screen():
     ok, bad = SimpleNamespace(ok=True), SimpleNamespace(ok=False)
     plans = Plans()

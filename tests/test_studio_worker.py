@@ -120,7 +120,7 @@ def test_submit_records_the_event_time_and_meta():
 def test_stop_ends_the_thread_and_wait_idle_returns():
     w = LatestWorker(lambda x: x, lambda r: None)
     w.stop()
-    assert not w._thread.is_alive()
+    assert not any(t.is_alive() for t in w._threads)
     w.submit(1)
     assert w.wait_idle(timeout=0.5) is False
 
@@ -150,7 +150,7 @@ def test_a_call_that_fails_because_the_studio_stops_prints_no_traceback(capfd):
         time.sleep(0.001)
     release.set()
     stopper.join(10)
-    assert not w._thread.is_alive()
+    assert not any(t.is_alive() for t in w._threads)
     assert "Traceback" not in capfd.readouterr().err
 
 
@@ -170,3 +170,80 @@ def test_planner_process_plans_like_the_function(simple_scene, n):
         assert na.no_avoidance
     finally:
         proc.close()
+
+
+def test_two_threads_plan_two_scenes_at_once_and_never_deliver_backwards():
+    """With two threads the second job starts while the first runs (each blocks until both are in
+    flight); the newer one finishes first and is delivered, the older one is then dropped; the
+    deliveries never overlap."""
+    both = threading.Barrier(2, timeout=5)
+    order: list[str] = []
+    drawing = threading.Lock()
+    overlapped = []
+
+    def fn(x):
+        both.wait()  # both jobs in flight at once, or the barrier breaks
+        if x == "old":
+            time.sleep(0.2)  # the older scene takes longer
+        return x
+
+    def on_result(r):
+        if not drawing.acquire(blocking=False):
+            overlapped.append(r.value)
+            return
+        try:
+            order.append(r.value)
+        finally:
+            drawing.release()
+
+    w = LatestWorker(fn, on_result, threads=2)
+    try:
+        w.submit("old")
+        deadline = time.monotonic() + 5
+        while w.pending and time.monotonic() < deadline:  # taken by the first thread
+            time.sleep(0.005)
+        w.submit("new")
+        assert w.wait_idle(timeout=10)
+        assert order == ["new"] and not overlapped and w.calls == 2
+        assert w.delivered == w.generation == 2
+    finally:
+        w.stop()
+    with pytest.raises(ValueError, match="at least 1"):
+        LatestWorker(fn, on_result, threads=0)
+
+
+def test_a_burst_on_two_threads_ends_on_the_newest_in_increasing_generations():
+    rec = Recorder(delay=0.03)
+    w = LatestWorker(rec.fn, rec.on_result, threads=2)
+    try:
+        for k in range(60):
+            w.submit(k)
+            time.sleep(0.005)
+        assert w.wait_idle(timeout=10)
+        gens = [r.generation for r in rec.results]
+        assert gens == sorted(gens) and len(set(gens)) == len(gens)
+        assert rec.results[-1].value == 590
+    finally:
+        w.stop()
+
+
+def test_a_pool_of_two_processes_plans_at_once_like_the_function(simple_scene):
+    from planner_core.pipeline import plan
+    from studio.worker import PlannerPool
+
+    pool = PlannerPool(2)
+    try:
+        assert len(pool) == 2 and len(set(pool.pids)) == 2
+        out: list = []
+        calls = [threading.Thread(target=lambda: out.append(pool(simple_scene))) for _ in range(3)]
+        for t in calls:
+            t.start()
+        for t in calls:
+            t.join(120)
+        q = plan(simple_scene)
+        assert len(out) == 3
+        assert all(p.ok and abs(p.duration - q.duration) < 1e-9 for p in out)
+    finally:
+        pool.close()
+    with pytest.raises(ValueError, match="at least 1"):
+        PlannerPool(0)
