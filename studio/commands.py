@@ -46,6 +46,9 @@ def cmd_studio(args) -> int:
     if not 0 <= args.port <= 65535:
         _err(f"--port {args.port} is not a port number (0 to 65535)")
         return EXIT_INVALID
+    if not 1 <= args.planners <= 16:
+        _err(f"--planners {args.planners} is not from 1 to 16")
+        return EXIT_INVALID
     warn_if_public(args.host)
 
     def _interrupt(signum, frame):
@@ -56,7 +59,9 @@ def cmd_studio(args) -> int:
     # cleanly (under Python's default handler it would escape as exit 130).
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
-    studio = StudioServer(scene, path, scenes_dir=args.scenes_dir, recorded=recorded)
+    studio = StudioServer(
+        scene, path, scenes_dir=args.scenes_dir, recorded=recorded, planners=args.planners
+    )
     try:
         try:
             studio.start(args.host, args.port)
@@ -99,6 +104,14 @@ def register(sub) -> None:
     )
     s.add_argument(
         "--port", type=int, default=8080, help="port (default 8080; a busy port is an error)"
+    )
+    s.add_argument(
+        "--planners",
+        type=int,
+        default=1,
+        metavar="N",
+        help="planning processes working at once during a drag (default 1; 2 pays only with "
+        "cores to spare: on two cores shared with the browser it is slower, docs/performance.md)",
     )
     s.add_argument(
         "--scenes-dir",

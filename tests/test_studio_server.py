@@ -454,3 +454,15 @@ def test_an_aborted_connection_logs_nothing_and_other_handshake_failures_still_d
             WEBSOCKETS_LOGGER, logging.ERROR, __file__, 1, ABORTED_HANDSHAKE, None, None
         )
     )
+
+
+@pytest.mark.parametrize("n", ["0", "17"])
+def test_studio_refuses_a_number_of_planners_out_of_range(n):
+    r = subprocess.run(
+        CLI + ["studio", "--planners", n, "--port", "0"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 2 and f"--planners {n} is not from 1 to 16" in r.stderr, r.stderr
