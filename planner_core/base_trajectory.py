@@ -757,25 +757,63 @@ def smoothstep5(x: NDArray[np.float64]) -> NDArray[np.float64]:
 @dataclass(frozen=True)
 class YawProfile:
     """Piecewise yaw: constant pieces joined by quintic transitions; ``(t0, t1, psi0, psi1)``
-    rows."""
+    rows. At a time ``t`` the last row with ``t >= t0`` decides (before every row: the first
+    row's ``psi0``); a row with ``t1 <= t0`` is a step to ``psi1``."""
 
     pieces: NDArray[np.float64]  # (m, 4)
+    _cols: tuple[NDArray[np.float64], ...] = field(init=False, repr=False, compare=False)
+    """Per row, made once (``_yaw_columns``)."""
+    _sorted: bool = field(init=False, repr=False, compare=False)
+    """Whether the rows' ``t0`` never decrease (then a binary search finds a time's row)."""
+
+    def __post_init__(self) -> None:
+        cols = _yaw_columns(np.asarray(self.pieces, float).reshape(-1, 4))
+        object.__setattr__(self, "_cols", cols)
+        object.__setattr__(self, "_sorted", bool(np.all(np.diff(cols[0]) >= 0)))
 
     def __call__(self, t: ArrayLike, order: int = 0) -> NDArray[np.float64]:
         """Yaw [rad] (``order`` 0) or its first or second time derivative at ``t``."""
+        return self.orders(t, (order,))[0]
+
+    def orders(self, t: ArrayLike, orders: Sequence[int] = (0, 1, 2)) -> list[NDArray[np.float64]]:
+        """``[self(t, r) for r in orders]`` with the row of each time found once, in one pass over
+        the times (no loop over the rows): the same values bit for bit (the same operations on the
+        same numbers as the row's own formula)."""
         t = np.atleast_1d(np.asarray(t, float))
-        out = np.full(t.shape, self.pieces[0, 2] if order == 0 else 0.0)
-        for t0, t1, p0, p1 in self.pieces:
-            m = t >= t0
-            if t1 <= t0:
-                out[m] = p1 if order == 0 else 0.0
-                continue
-            d = t1 - t0
-            x = np.clip((t[m] - t0) / d, 0.0, 1.0)
+        t0s, p0s, rises, rises30, rises60, ds, d2s, steps, p1s = self._cols
+        if self._sorted:
+            j = np.searchsorted(t0s, t, side="right") - 1
+            has = j >= 0
+            j = np.maximum(j, 0)
+            has &= t >= t0s[j]  # NaN begins no row
+        else:
+            begun = t[..., None] >= t0s
+            has = np.asarray(begun.any(axis=-1))
+            j = len(t0s) - 1 - np.argmax(begun[..., ::-1], axis=-1)
+        step, d = steps[j] > 0, ds[j]
+        x = np.clip((t - t0s[j]) / d, 0.0, 1.0)
+        still = ~has | step
+        outs = []
+        for order in orders:
             if order == 0:
-                out[m] = p0 + (p1 - p0) * smoothstep5(x)
+                v = np.where(step, p1s[j], p0s[j] + rises[j] * smoothstep5(x))
+                out = np.where(has, v, self.pieces[0, 2])
             elif order == 1:
-                out[m] = (p1 - p0) * 30 * x**2 * (1 - x) ** 2 / d
+                out = np.where(still, 0.0, rises30[j] * x**2 * (1 - x) ** 2 / d)
             else:
-                out[m] = (p1 - p0) * 60 * x * (1 - x) * (1 - 2 * x) / d**2
-        return out
+                out = np.where(still, 0.0, rises60[j] * x * (1 - x) * (1 - 2 * x) / d2s[j])
+            outs.append(out)
+        return outs
+
+
+def _yaw_columns(pieces: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
+    """For rows ``(t0, t1, psi0, psi1)``: ``t0, psi0, psi1 - psi0, 30 (psi1 - psi0),
+    60 (psi1 - psi0), d, d**2, step, psi1`` with ``d = t1 - t0`` (1 on a step, ``t1 <= t0``),
+    step 1 on a step (else 0), each made by the operations ``YawProfile``'s formula applies to
+    the row's numbers."""
+    rows = []
+    for t0, t1, p0, p1 in pieces:
+        d = t1 - t0 if t1 > t0 else np.float64(1.0)
+        rise = p1 - p0
+        rows.append((t0, p0, rise, rise * 30, rise * 60, d, d**2, t1 <= t0, p1))
+    return tuple(c.copy() for c in np.array(rows, float).reshape(-1, 9).T)

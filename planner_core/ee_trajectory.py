@@ -94,14 +94,16 @@ def ee_flight_states(
     verifier checks it (docs/deviations.md)."""
     c, s = np.cos(psi), np.sin(psi)
     ox, oy = c * p_top[0] - s * p_top[1], s * p_top[0] + c * p_top[1]
-    o = np.stack([ox, oy, np.full_like(psi, p_top[2])], axis=1)
-    perp = np.stack([-oy, ox, np.zeros_like(psi)], axis=1)  # e3 x o
-    flat = np.stack([ox, oy, np.zeros_like(psi)], axis=1)
-    return (
-        pB + o,
-        vB + dpsi[:, None] * perp,
-        aB + ddpsi[:, None] * perp - (dpsi**2)[:, None] * flat,
-    )
+    # a column at a time (numpy loops per row on (m, 3) against (m, 1)), each element the same
+    # operations on the same numbers as the rows ``o``, ``perp = e3 x o = (-oy, ox, 0)`` and
+    # ``flat = (ox, oy, 0)`` would give
+    sq, zero = dpsi**2, np.zeros_like(psi)
+    p, v, a = np.empty_like(pB), np.empty_like(vB), np.empty_like(aB)
+    for i, (o_i, perp_i, flat_i) in enumerate(((ox, -oy, ox), (oy, ox, oy), (None, zero, zero))):
+        p[:, i] = pB[:, i] + (p_top[2] if o_i is None else o_i)
+        v[:, i] = vB[:, i] + dpsi * perp_i
+        a[:, i] = aB[:, i] + ddpsi * perp_i - sq * flat_i
+    return p, v, a
 
 
 def initial_condition(

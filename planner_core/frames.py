@@ -22,16 +22,40 @@ def flatness_attitude(acc: ArrayLike, yaw: ArrayLike, g: float) -> NDArray[np.fl
 
     ``r3 = (a + g e3)/||a + g e3||``, ``r2 = r3 x r_g / ||r3 x r_g||`` with
     ``r_g = [cos psi, sin psi, 0]``, ``r1 = r2 x r3`` (Mellinger and Kumar 2011; paper eq. r3,
-    r1_r2)."""
-    acc = np.atleast_2d(acc)
-    yaw = np.atleast_1d(yaw)
-    f = acc + np.array([0.0, 0.0, g])
-    r3 = f / np.linalg.norm(f, axis=1, keepdims=True)
-    rg = np.stack([np.cos(yaw), np.sin(yaw), np.zeros_like(yaw)], axis=1)
-    r2 = np.cross(r3, rg)
-    r2 /= np.linalg.norm(r2, axis=1, keepdims=True)
-    r1 = np.cross(r2, r3)
-    return np.stack([r1, r2, r3], axis=2)
+    r1_r2).
+
+    Computed a component at a time on (m,) columns (numpy loops per row over short (m, 3) axes),
+    with the operations of ``np.linalg.norm`` and ``np.cross`` in their order: the same bits."""
+    acc = np.atleast_2d(np.asarray(acc, float))
+    yaw = np.atleast_1d(np.asarray(yaw, float))
+    f = (acc[:, 0] + 0.0, acc[:, 1] + 0.0, acc[:, 2] + g)
+    r3 = _unit(f)
+    zero = np.zeros_like(yaw)
+    r2 = _unit(_cross(r3, (np.cos(yaw), np.sin(yaw), zero)))
+    r1 = _cross(r2, r3)
+    R = np.empty((len(yaw), 3, 3))
+    for col, r in enumerate((r1, r2, r3)):
+        for row in range(3):
+            R[:, row, col] = r[row]
+    return R
+
+
+_Vec = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
+
+
+def _unit(v: _Vec) -> _Vec:
+    """``v / ||v||`` of the rows of the columns ``v`` (as ``np.linalg.norm`` sums: in order)."""
+    n = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    return v[0] / n, v[1] / n, v[2] / n
+
+
+def _cross(a: _Vec, b: _Vec) -> _Vec:
+    """``np.cross`` of the rows of the columns ``a`` and ``b``, in its order of operations."""
+    return (
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    )
 
 
 def yaw_matrix(psi: float) -> NDArray[np.float64]:

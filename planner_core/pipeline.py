@@ -1541,7 +1541,7 @@ def _yaw_near(yaw: YawProfile, t0: float) -> YawFunction:
     lo = float(ends[begun].max(initial=-np.inf))
     hi = float(starts[~begun].min(initial=np.inf))
     tt = np.array([t0])
-    v = tuple(float(yaw(tt, order)[0]) for order in range(3))
+    v = tuple(float(y[0]) for y in yaw.orders(tt, (0, 1, 2)))
     return _SteadyYaw(yaw, lo, hi, (v[0], v[1], v[2]))
 
 
@@ -1671,10 +1671,10 @@ def _samples(
     if ts[-1] < base.t_end - 1e-9:
         ts = np.append(ts, base.t_end)
     pB, vB, aB = base.evaluate_many(ts, (0, 1, 2))
-    psi = yaw(ts)
+    psi, dpsi, ddpsi = yaw.orders(ts, (0, 1, 2))
     p_top = top_point(w_min, w_max)
     g = params.gravity
-    pE, vE, aE = ee_flight_states(pB, vB, aB, psi, yaw(ts, 1), yaw(ts, 2), p_top)
+    pE, vE, aE = ee_flight_states(pB, vB, aB, psi, dpsi, ddpsi, p_top)
     phase = _arm_samples(ts, manipulations, pieces, pE, vE, aE)
     R = flatness_attitude(aB, psi, g)
     local = np.einsum("mji,mj->mi", R, pE - pB)  # R_B^T (p_E - p_B)

@@ -9,7 +9,7 @@ A time derivative of order ``r`` is the tau-derivative divided by ``s_k^r``.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -23,6 +23,11 @@ class PiecewiseBezier:
     """Segment boundary times, shape (K+1,), increasing [s]."""
     ctrl: NDArray[np.float64]
     """Control points, shape (K, n+1, 3) [m]."""
+    _derivatives: dict[int, NDArray[np.float64]] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
+    """The derivatives' control points by order, made on first use (``_derivative_ctrl``): the
+    curve never changes, so neither do they."""
 
     def __post_init__(self) -> None:
         knots = np.asarray(self.knots, float)
@@ -61,12 +66,17 @@ class PiecewiseBezier:
         return seg
 
     def _derivative_ctrl(self, order: int) -> NDArray[np.float64]:
-        """Control points of every segment's ``order``-th time derivative, (K, n - order + 1, 3)."""
+        """Control points of every segment's ``order``-th time derivative, (K, n - order + 1, 3),
+        read-only: computed once per curve and order (every evaluation reads them)."""
         if not order:
             return self.ctrl
-        D = bezier.derivative_matrix(self.degree, order)
-        c: NDArray[np.float64] = np.einsum("ij,kjd->kid", D, self.ctrl)
-        return c / (self.durations**order)[:, None, None]
+        c = self._derivatives.get(order)
+        if c is None:
+            D = bezier.derivative_matrix(self.degree, order)
+            c = np.einsum("ij,kjd->kid", D, self.ctrl) / (self.durations**order)[:, None, None]
+            c.setflags(write=False)
+            self._derivatives[order] = c  # two threads at once store the same values
+        return c
 
     def evaluate(self, t: ArrayLike, order: int = 0) -> NDArray[np.float64]:
         """Position (order 0) or its ``order``-th time derivative at times ``t``, shape (m, 3)."""

@@ -128,3 +128,17 @@ def test_pieces_need_an_owner_per_time():
         evaluate_pieces([curve], np.array([0, 1]), np.array([0.0, 0.1]))
     with pytest.raises(ValueError, match="as many owners"):
         evaluate_pieces([curve], np.array([0]), np.array([0.0, 0.1]))
+
+
+def test_derivative_control_points_are_made_once_per_curve_and_read_only():
+    curve = _curve(3, 4, 7)
+    first = curve._derivative_ctrl(2)
+    assert curve._derivative_ctrl(2) is first  # cached: every evaluation reads them
+    assert not first.flags.writeable
+    D = bezier.derivative_matrix(7, 2)
+    want = np.einsum("ij,kjd->kid", D, curve.ctrl) / (curve.durations**2)[:, None, None]
+    np.testing.assert_array_equal(first, want)
+    # a curve made of other control points makes its own
+    other = PiecewiseBezier(curve.knots, curve.ctrl * 2.0)
+    np.testing.assert_array_equal(other._derivative_ctrl(2), 2.0 * want)
+    assert curve.shifted(1.0)._derivative_ctrl(2) is not first
