@@ -106,3 +106,52 @@ def test_a_steady_yaw_is_the_profile_bit_for_bit(pieces, t0, length):
     # steady unless a piece turns at t0
     turning = any(a <= t0 < b for a, b, _, _ in rows)
     assert isinstance(near, pipeline._SteadyYaw) == (not turning)
+
+
+def _example_1_tube(p, phase):
+    """The tube ``_arm_phase`` searches for ``phase`` of example 1's pick."""
+    m = p.manipulations[0]
+    obs = pipeline._arm_obstacles(p.scene, p.params, p.base, m)
+    span = (m.t_approach, m.t_G) if phase == "reach" else (m.t_G + m.t_grip, m.t_depart)
+    s = p.samples
+    near_task = (s.t >= m.t_approach - 0.1) & (s.t <= m.t_depart + 0.1)
+    assert np.ptp(s.base_yaw[near_task]) == 0.0  # the yaw holds near a task
+    psi = s.base_yaw[near_task][0]
+    steady = YawProfile(np.array([[0.0, 0.0, psi, psi]]))
+    near = pipeline._segments_near(p.base, *span)
+    p_top = top_point(p.w_min, p.w_max)
+    return pipeline._phase_tube(phase, near, steady, m, obs, p.params, p.w_min, p.w_max, p_top)
+
+
+def test_the_escape_time_is_the_time_to_leave_the_dip_from_rest():
+    tube = pipeline._PhaseTube(
+        True, None, None, None, None, pipeline.Params(ee_a_max=2.0), None, None, None, 0.0,
+        longest=1.0, sweep=-0.025, cone_most=1.0, cone_least=0.1,
+    )  # fmt: skip
+    assert pipeline._escape_time(tube) == pytest.approx(np.sqrt(2 * 0.025 / 2.0))
+    clear = pipeline.replace(tube, sweep=0.01)
+    assert pipeline._escape_time(clear) == 0.0
+
+
+@pytest.mark.parametrize("phase", ["reach", "retract"])
+def test_a_window_whose_retracted_arm_touches_within_the_escape_time_is_skipped(example_1, phase):
+    """Example 1: the 0.945 s window's retracted stretch before it is clear, but the retracted arm
+    touches the ledge 0.13 s into it, within the 0.16 s the EE needs to leave the dip; the collision
+    loop cannot clear that window (checked here), so the search skips it and the 1.134 s window,
+    whose arm touches 0.31 s in, is the first it builds a QP for, as before."""
+    p = example_1
+    tube = _example_1_tube(p, phase)
+    windows = pipeline._candidate_windows(tube)
+    flags = [pipeline._RetractedStretches(tube, windows[:-1])(k) for k in range(len(windows) - 1)]
+    stuck, winner = windows.index(next(s for s in windows if s > 0.9)), flags.index(True)
+    assert windows[stuck] == pytest.approx(0.945, abs=1e-3) and winner == stuck + 1
+    m = tube.m
+    before = (m.t_approach, m.t_G - windows[stuck]) if tube.reach else None
+    before = before or (tube.t_rel + windows[stuck], m.t_depart)
+    assert pipeline._retracted_clear(tube.base, m.yaw, *before, tube.obs, p.params, tube.p_top)
+    quick = p.params.model_copy(update={"collision_max_iterations": pipeline.QUICK_LOOP_ITERATIONS})
+    qp = pipeline.EEQP(pipeline._ee_problem(tube, windows[stuck]), p.params)
+    res = pipeline.collision_loop(qp, tube.base, tube.obs, quick, True, give_up=True)
+    assert res.ctrl is not None and not res.collision_free
+    t0, t1, _ = p.ee_pieces[0 if tube.reach else 1]
+    assert t1 - t0 == pytest.approx(windows[winner], abs=1e-9)  # the plan flies that window
