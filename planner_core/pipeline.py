@@ -1503,8 +1503,10 @@ def _escape_time(tube: _PhaseTube) -> float:
     at rest relative to the base under the EE's per-axis acceleration bound:
     ``sqrt(2 depth / a_max)``. A window whose retracted arm touches an obstacle sooner after its
     start (before its end) did not clear in the collision loop on any plan measured (the nearest
-    that cleared touched 0.31 s in, against at most 0.16 s for this time; docs/performance.md),
-    so ``_clear_window`` skips it without building its QP."""
+    that cleared touched 0.31 s in; this time is at most 0.17 s, the depth being at most
+    ``approach.ARM_DODGE``; docs/performance.md), so ``_clear_window`` skips it without building
+    its QP. A heuristic, not a bound: the arm need not leave by the whole depth at the first
+    touch."""
     depth = max(-tube.sweep, 0.0)
     return math.sqrt(2.0 * depth / tube.params.ee_a_max)
 
