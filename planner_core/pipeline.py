@@ -1470,19 +1470,15 @@ def _candidate_windows(tube: _PhaseTube) -> list[float]:
 class _RetractedStretches:
     """Whether the retracted stretch before window ``k`` of ``windows`` [s] (the base flying with
     the arm retracted, from the tube's start to the window's, or from its end to the tube's)
-    touches nothing (``_retracted_clear``), and neither does the retracted arm over the window's
-    first ``_escape_time`` (the end's, for a retract): the first window alone, the others all at
-    once when it is asked about the second (one evaluation of the base, one collision check)."""
+    touches nothing (``_retracted_clear``): the first window alone, the others all at once when
+    it is asked about the second (one evaluation of the base, one collision check)."""
 
     def __init__(self, tube: _PhaseTube, windows: list[float]) -> None:
         m = tube.m
         assert m.t_approach is not None and m.t_depart is not None  # set by ``_plan_base``
         self.tube = tube
-        lead = _escape_time(tube)
         self.spans = [
-            ((m.t_approach, m.t_G - s), (m.t_G - s, m.t_G - s + min(lead, s)))
-            if tube.reach
-            else ((tube.t_rel + s, m.t_depart), (tube.t_rel + s - min(lead, s), tube.t_rel + s))
+            (m.t_approach, m.t_G - s) if tube.reach else (tube.t_rel + s, m.t_depart)
             for s in windows
         ]
         self.flags: list[bool] = []
@@ -1491,24 +1487,8 @@ class _RetractedStretches:
         t = self.tube
         while k >= len(self.flags):
             todo = self.spans[len(self.flags) :] if self.flags else self.spans[:1]
-            spans = [span for pair in todo for span in pair]
-            clear = _retracted_clear_many(t.base, t.m.yaw, spans, t.obs, t.params, t.p_top)
-            self.flags += [a and b for a, b in zip(clear[::2], clear[1::2])]
+            self.flags += _retracted_clear_many(t.base, t.m.yaw, todo, t.obs, t.params, t.p_top)
         return self.flags[k]
-
-
-def _escape_time(tube: _PhaseTube) -> float:
-    """The time [s] the EE needs to leave the retracted path by the depth ``-sweep`` [m] that the
-    retracted arm dips into an obstacle on the way in or out, starting (reach) or ending (retract)
-    at rest relative to the base under the EE's per-axis acceleration bound:
-    ``sqrt(2 depth / a_max)``. A window whose retracted arm touches an obstacle sooner after its
-    start (before its end) did not clear in the collision loop on any plan measured (the nearest
-    that cleared touched 0.31 s in; this time is at most 0.17 s, the depth being at most
-    ``approach.ARM_DODGE``; docs/performance.md), so ``_clear_window`` skips it without building
-    its QP. A heuristic, not a bound: the arm need not leave by the whole depth at the first
-    touch."""
-    depth = max(-tube.sweep, 0.0)
-    return math.sqrt(2.0 * depth / tube.params.ee_a_max)
 
 
 def _window(
