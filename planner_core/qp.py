@@ -70,6 +70,50 @@ def dense_csr(D: NDArray[np.float64]) -> sp.csr_matrix:
     return sp.csr_matrix((D.ravel()[idx], cols, indptr), shape=(m, n))
 
 
+@dataclass(frozen=True)
+class CscArrays:
+    """A matrix in compressed sparse column form as plain arrays: what Clarabel reads of a matrix
+    (``data``, ``indices``, ``indptr``, ``shape``, ``nnz`` and the two format flags), built from a
+    dense array without scipy.sparse (each of its operations costs 30-100 us however small, and
+    its import 0.1 s of a cold start). Row indices sorted within each column, no explicit
+    zeros."""
+
+    data: NDArray[np.float64]
+    indices: NDArray[np.int64]
+    indptr: NDArray[np.int64]
+    shape: tuple[int, int]
+    has_canonical_format = True
+    has_sorted_indices = True
+
+    @property
+    def nnz(self) -> int:
+        return len(self.data)
+
+    @staticmethod
+    def of_dense(D: NDArray[np.float64]) -> CscArrays:
+        """The nonzeros of the dense ``D`` (what ``scipy.sparse.csc_matrix(D)`` holds)."""
+        m, n = D.shape
+        Dt = np.ascontiguousarray(np.asarray(D, np.float64).T)
+        nz = Dt != 0
+        idx = np.flatnonzero(nz)
+        indptr = np.zeros(n + 1, np.int64)
+        np.cumsum(np.count_nonzero(nz, axis=1), out=indptr[1:])
+        return CscArrays(Dt.ravel()[idx], idx % max(m, 1), indptr, (m, n))
+
+    def with_data(self, data: NDArray[np.float64]) -> CscArrays:
+        """The same pattern with the values ``data`` (one per stored entry)."""
+        if len(data) != self.nnz:
+            raise ValueError("CscArrays.with_data: one value per stored entry")
+        return CscArrays(np.asarray(data, np.float64), self.indices, self.indptr, self.shape)
+
+    def same_pattern(self, other: CscArrays) -> bool:
+        return (
+            self.shape == other.shape
+            and np.array_equal(self.indptr, other.indptr)
+            and np.array_equal(self.indices, other.indices)
+        )
+
+
 def _same_pattern(P: sp.spmatrix, old: sp.csc_matrix, who: str) -> sp.csc_matrix:
     """The upper triangle of ``P`` (sorted CSC), which must have ``old``'s sparsity pattern."""
     Pu: sp.csc_matrix = sp.triu(sp.csc_matrix(P), format="csc")
@@ -172,6 +216,18 @@ def _bound_pattern(
     return eq, ~eq & np.isfinite(u), ~eq & np.isfinite(lo)
 
 
+def _upper_csc(P: sp.spmatrix | NDArray[np.float64] | CscArrays) -> CscArrays | sp.csc_matrix:
+    """The upper triangle of ``P`` in sorted CSC form: arrays when ``P`` is dense (or already
+    arrays, copied), a scipy matrix when it is one."""
+    if isinstance(P, CscArrays):
+        return P.with_data(P.data.copy())
+    if isinstance(P, np.ndarray):
+        return CscArrays.of_dense(np.triu(P))
+    Pu: sp.csc_matrix = sp.triu(sp.csc_matrix(P), format="csc")
+    Pu.sort_indices()
+    return Pu
+
+
 class ClarabelQP:
     """The problem (OSQP's form) for the interior-point solver Clarabel, set up once: rows with
     ``l == u`` go to the zero cone, finite bounds to the nonnegative cone. ``solve`` may change
@@ -188,7 +244,7 @@ class ClarabelQP:
 
     def __init__(
         self,
-        P: sp.spmatrix | NDArray[np.float64],
+        P: sp.spmatrix | NDArray[np.float64] | CscArrays,
         q: ArrayLike,
         A: Matrix,
         lo: ArrayLike,
@@ -205,23 +261,17 @@ class ClarabelQP:
         rows = np.concatenate([np.flatnonzero(eq), np.flatnonzero(up), np.flatnonzero(dn)])
         self._rows = rows  # the row of A of each cone entry
         sign = np.concatenate([np.ones(int(eq.sum() + up.sum())), -np.ones(int(dn.sum()))])
-        if isinstance(A, np.ndarray):  # a small problem given dense: one conversion
+        self._M: CscArrays | sp.csc_matrix
+        if isinstance(A, np.ndarray):  # given dense: its CSC arrays built directly
             self.A: sp.csc_matrix | NDArray[np.float64] = A
-            M0 = dense_csr(A)[rows]
-            M0.data *= np.repeat(sign, np.diff(M0.indptr))
-            self._M = M0.tocsc()
+            self._M = CscArrays.of_dense(A[rows] * sign[:, None])
         else:
             self.A = sp.csc_matrix(A)
             M = sp.csr_matrix(A)[rows]
             M.data *= np.repeat(sign, np.diff(M.indptr))
             self._M = M.tocsc()
         self._cones = (int(eq.sum()), int(up.sum() + dn.sum()))
-        self._P: sp.csc_matrix = (
-            dense_csr(np.triu(P)).tocsc()
-            if isinstance(P, np.ndarray)
-            else sp.triu(sp.csc_matrix(P), format="csc")
-        )
-        self._P.sort_indices()
+        self._P: CscArrays | sp.csc_matrix = _upper_csc(P)
         self._q = np.asarray(q, float)
         self._solver: Any = None  # a clarabel.DefaultSolver (clarabel is untyped)
 
