@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -224,6 +225,31 @@ def _row_scale_and_first(
     return scale, first
 
 
+@lru_cache(maxsize=None)
+def _directions(n: int) -> NDArray[np.float64]:
+    """Three fixed random directions in ``n`` variables (n, 3), the same for every set-up
+    (read-only)."""
+    R = np.random.default_rng(0).normal(size=(n, 3))
+    R.setflags(write=False)
+    return R
+
+
+def _equal_key_runs(keys: NDArray[np.float64]) -> tuple[NDArray[np.int_], NDArray[np.bool_]]:
+    """An order of the rows of ``keys`` (m, 3) in which equal rows are neighbours, ties in row
+    order, and where in it each run of equal rows begins. Sorted by the first key alone unless
+    two different rows share it (then by all three): the same runs as a sort by all three."""
+    order = np.argsort(keys[:, 0], kind="stable")
+    sk = keys[order]
+    same = np.all(sk[1:] == sk[:-1], axis=1)
+    if np.any((sk[1:, 0] == sk[:-1, 0]) & ~same):
+        order = np.lexsort(keys.T[::-1])
+        sk = keys[order]
+        same = np.all(sk[1:] == sk[:-1], axis=1)
+    new = np.ones(len(order), bool)
+    new[1:] = ~same
+    return order, new
+
+
 class _DistinctRows:
     """The rows of ``G`` (reduced inequality rows ``lo <= G y <= hi``) as the solver needs them:
     rows that are multiples of one another once (found by their scaled forms: largest coefficient
@@ -247,12 +273,8 @@ class _DistinctRows:
         # Equal scaled rows have equal projections on three fixed random directions; distinct
         # ones (almost surely) do not. A wrong merge could only make ``ReducedQP``'s check of
         # the original rows reject a solution, never accept a wrong one.
-        R = np.random.default_rng(0).normal(size=(G.shape[1], 3))
-        keys = np.round((G @ R)[self.rows] / factor[self.rows, None], 9)
-        order = np.lexsort(keys.T[::-1])  # stable: each run of equal keys in row order
-        sk = keys[order]
-        new = np.ones(len(order), bool)
-        new[1:] = np.any(sk[1:] != sk[:-1], axis=1)
+        keys = np.round((G @ _directions(G.shape[1]))[self.rows] / factor[self.rows, None], 9)
+        order, new = _equal_key_runs(keys)
         run = np.cumsum(new) - 1
         first_pos = order[np.flatnonzero(new)]  # each run's first row (index into self.rows)
         rank = np.empty(len(first_pos), int)
@@ -261,8 +283,8 @@ class _DistinctRows:
         self.group[order] = rank[run]
         first_of = self.rows[np.sort(first_pos)]
         if largest:  # per group (in the groups' order) its member of the largest |factor|
-            size = np.abs(factor[self.rows])
-            pick = np.lexsort((np.arange(len(order)), -size, self.group))
+            by_size = np.argsort(-np.abs(factor[self.rows]), kind="stable")  # ties: row order
+            pick = by_size[np.argsort(self.group[by_size], kind="stable")]
             starts = np.flatnonzero(np.r_[True, np.diff(self.group[pick]) != 0])
             first_of = self.rows[pick[starts]]
         # The solver sees each group's first row as it is (scaling rows would scale the meaning

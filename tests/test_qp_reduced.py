@@ -9,7 +9,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from planner_core.qp import solve_clarabel
-from planner_core.qp_reduced import Elimination, ReducedQP, _DistinctRows
+from planner_core.qp_reduced import Elimination, ReducedQP, _DistinctRows, _equal_key_runs
 
 
 def _chain_qp(seed: int, k: int = 4, n1: int = 8):
@@ -212,3 +212,19 @@ def test_rows_that_fix_their_variables_leave_the_others_free_as_they_are():
     Z = el.Z.toarray()
     np.testing.assert_array_equal(Z, np.eye(11)[:, 3:8])  # a selection of the free ones
     np.testing.assert_allclose(E @ (el.X @ rhs), rhs, atol=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), m=st.integers(0, 40))
+def test_equal_key_runs_are_the_classes_of_equal_keys(seed, m):
+    """The runs of ``_equal_key_runs`` are exactly the classes of equal key rows, each run in
+    row order: also when distinct rows share their first key (the sort by all three keys)."""
+    rng = np.random.default_rng(seed)
+    keys = rng.integers(0, 3, size=(m, 3)).astype(float)  # many ties, some in the first key only
+    order, new = _equal_key_runs(keys)
+    assert sorted(order.tolist()) == list(range(m)) and len(new) == m
+    runs = np.split(order, np.flatnonzero(new)[1:]) if m else []
+    classes: dict[tuple[float, ...], list[int]] = {}
+    for i, k in enumerate(map(tuple, keys)):
+        classes.setdefault(k, []).append(i)
+    assert sorted(r.tolist() for r in runs) == sorted(classes.values())
