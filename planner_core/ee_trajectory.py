@@ -377,7 +377,16 @@ class EEQP:
     """The end-effector QP of one ``EEProblem``; ``families`` selects the constraint families
     (all by default; tests drop one at a time to show each one matters)."""
 
-    def __init__(self, prob: EEProblem, params: Params, families: tuple[str, ...] = FAMILIES):
+    def __init__(
+        self,
+        prob: EEProblem,
+        params: Params,
+        families: tuple[str, ...] = FAMILIES,
+        reuse: EEQP | None = None,
+    ):
+        """``reuse``: an EEQP of the same phase (a shorter window of the arm) whose solver set-up
+        this one takes when the patterns of their matrices agree (only values change with the
+        window's length): ``reuse`` then sets up again if it is solved again."""
         n = params.ee_degree
         self.n, self.prob, self.params = n, prob, params
         self._H, H3 = _jerk_hessian(n)
@@ -401,6 +410,8 @@ class EEQP:
             self._u,
             shifts=True,
         )
+        if reuse is not None:
+            self._qp.adopt_solver(reuse._qp)
         self._pending = False  # collision terms changed since the last solve
         self._last: tuple[QPResult, NDArray[np.float64] | None] | None = None
 

@@ -1430,12 +1430,13 @@ def _clear_window(tube: _PhaseTube, quick: Params, loop_avoid: bool) -> tuple[EE
     params = tube.params
     windows = _candidate_windows(tube)
     clear = _RetractedStretches(tube, windows[:-1]) if tube.sweep < 0.0 else None
+    qp: EEQP | None = None  # the last window's, whose solver set-up the next one takes
     for k, s in enumerate(windows):
         last = k == len(windows) - 1
         if not last and clear is not None and not clear(k):
             continue
         try:
-            qp = EEQP(_ee_problem(tube, s), params)
+            qp = EEQP(_ee_problem(tube, s), params, reuse=qp)
         except PlanningError:
             if last:
                 raise

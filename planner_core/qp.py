@@ -106,15 +106,8 @@ class CscArrays:
             raise ValueError("CscArrays.with_data: one value per stored entry")
         return CscArrays(np.asarray(data, np.float64), self.indices, self.indptr, self.shape)
 
-    def same_pattern(self, other: CscArrays) -> bool:
-        return (
-            self.shape == other.shape
-            and np.array_equal(self.indptr, other.indptr)
-            and np.array_equal(self.indices, other.indices)
-        )
 
-
-def _same_pattern(P: sp.spmatrix, old: sp.csc_matrix, who: str) -> sp.csc_matrix:
+def _same_pattern(P: sp.spmatrix, old: CscArrays | sp.csc_matrix, who: str) -> sp.csc_matrix:
     """The upper triangle of ``P`` (sorted CSC), which must have ``old``'s sparsity pattern."""
     Pu: sp.csc_matrix = sp.triu(sp.csc_matrix(P), format="csc")
     Pu.sort_indices()
@@ -216,6 +209,15 @@ def _bound_pattern(
     return eq, ~eq & np.isfinite(u), ~eq & np.isfinite(lo)
 
 
+def _same_csc(a: CscArrays | sp.csc_matrix, b: CscArrays | sp.csc_matrix) -> bool:
+    """Whether two CSC matrices (arrays or scipy's) have the same shape and stored entries."""
+    return (
+        tuple(a.shape) == tuple(b.shape)
+        and np.array_equal(a.indptr, b.indptr)
+        and np.array_equal(a.indices, b.indices)
+    )
+
+
 def _upper_csc(P: sp.spmatrix | NDArray[np.float64] | CscArrays) -> CscArrays | sp.csc_matrix:
     """The upper triangle of ``P`` in sorted CSC form: arrays when ``P`` is dense (or already
     arrays, copied), a scipy matrix when it is one."""
@@ -274,6 +276,26 @@ class ClarabelQP:
         self._P: CscArrays | sp.csc_matrix = _upper_csc(P)
         self._q = np.asarray(q, float)
         self._solver: Any = None  # a clarabel.DefaultSolver (clarabel is untyped)
+        self._adopted = False  # the solver was set up for another problem (``adopt_solver``)
+
+    def adopt_solver(self, donor: ClarabelQP) -> bool:
+        """Take ``donor``'s Clarabel set-up (its symbolic factorisation, about as costly as a
+        solve) when this problem has the same cones and the same patterns of ``P`` and of the
+        solver's rows: every value of this problem goes to the solver as an update at the next
+        solve, and the donor sets up again if it is solved again. False, nothing taken, when
+        they differ. The answers are those of a set-up of this problem (no equilibration, so
+        nothing of the donor's values stays in the solver)."""
+        s = donor._solver
+        if (
+            s is None
+            or self._solver is not None
+            or (self.max_iter, self._cones) != (donor.max_iter, donor._cones)
+            or not (_same_csc(self._P, donor._P) and _same_csc(self._M, donor._M))
+            or not s.is_data_update_allowed()
+        ):
+            return False
+        donor._solver, self._solver, self._adopted = None, s, True
+        return True
 
     def _rhs(self) -> NDArray[np.float64]:
         eq, up, dn = self._pattern
@@ -315,6 +337,9 @@ class ClarabelQP:
             self.l, self.u = lo, hi
             update["b"] = self._rhs()
         update.update(self._cost_update(q, P, P_data))
+        if self._adopted:  # a donor's set-up: every value of this problem
+            update = dict(P=self._P.data.copy(), q=self._q, A=self._M.data.copy(), b=self._rhs())
+            self._adopted = False
         if self._solver is None:
             self._solver = self._new_solver(refine=False)
         elif update:

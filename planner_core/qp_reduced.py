@@ -20,7 +20,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
-from .qp import ClarabelQP, Matrix, QPResult, _violation
+from .qp import ClarabelQP, CscArrays, Matrix, QPResult, _violation
 
 
 @dataclass(frozen=True)
@@ -200,9 +200,12 @@ class _Shifted:
         v: NDArray[np.float64] = self._p + mu * self._i
         return v
 
-    def matrix(self, mu: float) -> sp.csc_matrix:
+    def matrix(self, mu: float) -> CscArrays:
+        """The upper triangle at ``mu`` as CSC arrays (the entries are listed in that order)."""
         n = int(max(self.rows.max(initial=-1), self.cols.max(initial=-1))) + 1
-        return sp.csc_matrix((self.values(mu), (self.rows, self.cols)), shape=(n, n))
+        indptr = np.zeros(n + 1, np.int64)
+        np.cumsum(np.bincount(self.cols, minlength=n), out=indptr[1:])
+        return CscArrays(self.values(mu), self.rows.astype(np.int64), indptr, (n, n))
 
 
 def _row_scale_and_first(
@@ -396,6 +399,11 @@ class ReducedQP:
     def variables(self) -> int:
         """How many variables the solver sees."""
         return int(self._inner.A.shape[1])
+
+    def adopt_solver(self, donor: ReducedQP) -> bool:
+        """Take ``donor``'s Clarabel set-up when the solver's problems have the same patterns
+        (``ClarabelQP.adopt_solver``: an arm window grown, new values only)."""
+        return self._inner.adopt_solver(donor._inner)
 
     def _reduced_bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64], bool]:
         """The bounds of the solver's rows, and whether a row without variables is violated."""
