@@ -7,12 +7,11 @@ import numpy as np
 import scipy.sparse as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_ee_trajectory import P_O, problem
 
 from planner_core.ee_trajectory import EEQP
 from planner_core.params import Params
 from planner_core.qp import ClarabelQP, CscArrays
-
-from test_ee_trajectory import P_O, problem
 
 P = Params()
 
