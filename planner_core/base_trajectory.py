@@ -52,9 +52,9 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from . import bezier
@@ -65,6 +65,9 @@ from .params import Params
 from .qp import ClarabelQP, QPResult, solve_qp
 from .qp_reduced import ReducedQP
 from .trajectory import PiecewiseBezier
+
+if TYPE_CHECKING:  # the full problem only, imported there
+    import scipy.sparse as sp
 
 LIMIT_PIECES = 2
 """De Casteljau pieces whose control points bound each derivative curve (1: the curve's own)."""
@@ -371,6 +374,8 @@ class _LegQP:
         n = params.base_degree
         self.n, self.K = n, len(cells)
         self.solver = params.base_qp_solver
+        import scipy.sparse as sp  # the full problem only (``base_qp`` builds no sparse matrix)
+
         self.P = sp.csc_matrix(_jerk_cost(n, durations))
         self.q = np.zeros(self.K * 3 * (n + 1))
         G, lo, hi, fam = _inequalities(n, cells, durations, v_lim, a_lim)

@@ -33,7 +33,6 @@ from functools import lru_cache
 from typing import Any, Protocol
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from . import bezier
@@ -232,12 +231,21 @@ class _Rows:
 
     def assemble(
         self, n_vars: int
-    ) -> tuple[sp.csc_matrix, NDArray[np.float64], NDArray[np.float64], NDArray[np.str_]]:
-        """``(G, lo, hi, family)`` of all rows so far (sparse ``G``; no rows: a 0 x ``n_vars``)."""
-        G = sp.csc_matrix(np.vstack(self.blocks)) if self.blocks else sp.csc_matrix((0, n_vars))
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.str_]]:
+        """``(G, lo, hi, family)`` of all rows so far (dense ``G``; no rows: a 0 x ``n_vars``)."""
+        G = np.vstack(self.blocks).astype(np.float64) if self.blocks else np.zeros((0, n_vars))
         lo = np.concatenate(self.lo) if self.lo else np.zeros(0)
         hi = np.concatenate(self.hi) if self.hi else np.zeros(0)
         return G, lo, hi, np.array(self.family)
+
+
+def _column_products(A: NDArray[np.float64], x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``A x`` summed column after column from 0, the order of a CSC product (the rows' bounds
+    as they were when ``A`` was sparse, to the bit; a BLAS product sums in its own order)."""
+    if A.size == 0:
+        return np.zeros(len(A))
+    out: NDArray[np.float64] = 0.0 + np.cumsum(A * x, axis=1)[:, -1]
+    return out
 
 
 def _per_axis(M: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -398,7 +406,7 @@ class EEQP:
         # The solver works on y = c - p_O: centred on the object the numbers are centimetres,
         # not metres of world position, and OSQP needs 75-150 iterations instead of 7,000.
         self._shift = np.repeat(np.asarray(prob.p_O, float), n + 1)
-        As = self.A @ self._shift
+        As = _column_products(self.A, self._shift)
         self._l, self._u = self.l - As, self.u - As
         # The collision terms add ``2 lambda I`` to the Hessian: a shift the reduced problem
         # updates in place (``ReducedQP``, ``shifts=True``).
@@ -415,10 +423,9 @@ class EEQP:
         self._pending = False  # collision terms changed since the last solve
         self._last: tuple[QPResult, NDArray[np.float64] | None] | None = None
 
-    def _P(self) -> sp.csc_matrix:
+    def _P(self) -> NDArray[np.float64]:
         lam = float(sum(self.lambdas))
-        blk = self._H + 2.0 * lam * np.eye(self.n + 1)
-        return sp.csc_matrix(sp.block_diag([blk] * 3))
+        return _per_axis(self._H + 2.0 * lam * np.eye(self.n + 1))
 
     def _q(self) -> NDArray[np.float64]:
         q = np.zeros(3 * (self.n + 1))
@@ -460,7 +467,7 @@ class EEQP:
             m = self.family == family
             if not m.any():
                 continue
-            As = self.A @ self._shift
+            As = _column_products(self.A, self._shift)
             lo, u = self.l - As, self.u - As
             lo[m], u[m] = -np.inf, np.inf
             if solve_reduced(self._P(), self._q_shifted(), self.A, lo, u).ok:

@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:  # scipy.sparse only where a sparse problem needs it: 0.1 s of a cold start
+    import scipy.sparse as sp
 
 _SETTINGS = dict(
     verbose=False,
@@ -28,8 +30,10 @@ _SETTINGS = dict(
 )
 
 
-Matrix = sp.csc_matrix | sp.csr_matrix | NDArray[np.float64]
-"""A constraint or cost matrix as the wrappers take it: sparse, or dense for a small problem."""
+if TYPE_CHECKING:
+    Matrix = sp.csc_matrix | sp.csr_matrix | NDArray[np.float64]
+    """A constraint or cost matrix as the wrappers take it: sparse, or dense for a small
+    problem."""
 
 
 @dataclass(frozen=True)
@@ -60,6 +64,8 @@ def _violation(
 def dense_csr(D: NDArray[np.float64]) -> sp.csr_matrix:
     """The CSR matrix of the nonzeros of the dense ``D`` (what ``sp.csr_matrix(D)`` gives, sorted
     indices, in a third of its time: one pass over a boolean mask)."""
+    import scipy.sparse as sp  # a sparse problem only
+
     D = np.ascontiguousarray(D, dtype=np.float64)
     m, n = D.shape
     nz = D != 0
@@ -109,6 +115,8 @@ class CscArrays:
 
 def _same_pattern(P: sp.spmatrix, old: CscArrays | sp.csc_matrix, who: str) -> sp.csc_matrix:
     """The upper triangle of ``P`` (sorted CSC), which must have ``old``'s sparsity pattern."""
+    import scipy.sparse as sp  # a sparse problem only
+
     Pu: sp.csc_matrix = sp.triu(sp.csc_matrix(P), format="csc")
     Pu.sort_indices()
     if Pu.nnz != old.nnz or not (
@@ -132,6 +140,8 @@ class QP:
         feas_tol: float = 1e-6,
         **settings: float,
     ) -> None:
+        import scipy.sparse as sp
+
         self.P: sp.csc_matrix = sp.triu(sp.csc_matrix(P), format="csc")
         self.P.sort_indices()
         self.A = sp.csc_matrix(A)
@@ -225,6 +235,8 @@ def _upper_csc(P: sp.spmatrix | NDArray[np.float64] | CscArrays) -> CscArrays | 
         return P.with_data(P.data.copy())
     if isinstance(P, np.ndarray):
         return CscArrays.of_dense(np.triu(P))
+    import scipy.sparse as sp  # a sparse problem only
+
     Pu: sp.csc_matrix = sp.triu(sp.csc_matrix(P), format="csc")
     Pu.sort_indices()
     return Pu
@@ -268,6 +280,8 @@ class ClarabelQP:
             self.A: sp.csc_matrix | NDArray[np.float64] = A
             self._M = CscArrays.of_dense(A[rows] * sign[:, None])
         else:
+            import scipy.sparse as sp  # a sparse problem only
+
             self.A = sp.csc_matrix(A)
             M = sp.csr_matrix(A)[rows]
             M.data *= np.repeat(sign, np.diff(M.indptr))

@@ -14,13 +14,17 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
-from .qp import ClarabelQP, CscArrays, Matrix, QPResult, _violation
+from .qp import ClarabelQP, CscArrays, QPResult, _violation
+
+if TYPE_CHECKING:  # scipy.sparse only where a sparse problem needs it: 0.1 s of a cold start
+    import scipy.sparse as sp
+
+    from .qp import Matrix
 
 
 @dataclass(frozen=True)
@@ -40,8 +44,27 @@ class Elimination:
     Z: sp.csc_matrix
     X: sp.csr_matrix
 
+    def particular(self, rhs: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``X rhs``, a solution of the rows."""
+        x: NDArray[np.float64] = self.X @ rhs
+        return x
+
+    def expand(self, y: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``Z y``."""
+        x: NDArray[np.float64] = self.Z @ y
+        return x
+
+    def project(self, g: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``Z^T g``."""
+        out: NDArray[np.float64] = self.Z.T @ g
+        return out
+
+    def dense_Z(self) -> NDArray[np.float64]:
+        Zd: NDArray[np.float64] = self.Z.toarray()
+        return Zd
+
     @staticmethod
-    def of(E: NDArray[np.float64]) -> Elimination | None:
+    def of(E: NDArray[np.float64]) -> Elimination | FixedValues | None:
         """The elimination of the rows ``E`` (dense, m x N), or None when they are rank deficient
         (a redundant or contradictory row) or leave no variable free."""
         m, N = E.shape
@@ -54,6 +77,8 @@ class Elimination:
         parts = [_eliminate_blocks(E, rows, cols) for rows, cols in blocks]
         if any(p is None for p in parts):
             return None
+        import scipy.sparse as sp  # a sparse problem only
+
         pivots = np.concatenate([p[0].ravel() for p in parts if p is not None])
         free = np.setdiff1d(np.arange(N), pivots)
         col_of = np.full(N, -1)
@@ -79,7 +104,7 @@ class Elimination:
         return Elimination(Z, X)  # ``ReducedQP`` checks every original row of its solutions
 
 
-def _fixed_values(E: NDArray[np.float64], used: NDArray[np.int_]) -> Elimination | None:
+def _fixed_values(E: NDArray[np.float64], used: NDArray[np.int_]) -> FixedValues | None:
     """The elimination when the rows fix the values of the variables they touch (as many of them
     as rows: the endpoint rows of a reach): ``x_used = E_used^-1 rhs``, the others free; None when
     ``E_used`` is singular."""
@@ -92,15 +117,69 @@ def _fixed_values(E: NDArray[np.float64], used: NDArray[np.int_]) -> Elimination
             return None
     if not np.all(np.isfinite(inv)) or np.abs(EB @ inv - np.eye(m)).max() > 1e-9:
         return None
-    free = np.setdiff1d(np.arange(N), used)
-    Z = sp.csc_matrix((np.ones(N - m), (free, np.arange(N - m))), shape=(N, N - m))
-    X = sp.csr_matrix((inv.ravel(), (np.repeat(used, m), np.tile(np.arange(m), m))), shape=(N, m))
-    return Elimination(Z, X)
+    return FixedValues(
+        np.setdiff1d(np.arange(N), used), np.asarray(used), np.asarray(inv, float), N
+    )
+
+
+@dataclass(frozen=True)
+class FixedValues:
+    """``Elimination``'s ``x = X rhs + Z y`` when the rows fix the variables ``used`` (``x_used =
+    inv rhs``) and leave the others, ``free``, to ``y``: ``Z`` selects, ``X`` is ``inv`` on the used
+    rows. Applied with numpy alone (scipy.sparse's operations cost 30-100 us each at any size, and
+    its import 0.1 s of a cold start), summing in the order scipy's CSC and CSR products do, so the
+    same bits come out."""
+
+    free: NDArray[np.int_]
+    used: NDArray[np.int_]
+    inv: NDArray[np.float64]
+    size: int
+    """``N``, the variables of the problem."""
+
+    def particular(self, rhs: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``X rhs``: each used variable's products summed left to right from 0 (a CSR row)."""
+        x = np.zeros(self.size)
+        if len(self.used):
+            x[self.used] = 0.0 + np.cumsum(self.inv * rhs, axis=1)[:, -1]
+        return x
+
+    def expand(self, y: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``Z y``."""
+        x = np.zeros(self.size)
+        x[self.free] += y
+        return x
+
+    def project(self, g: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``Z^T g``."""
+        out: NDArray[np.float64] = 0.0 + g[self.free]
+        return out
+
+    def dense_Z(self) -> NDArray[np.float64]:
+        Z = np.zeros((self.size, len(self.free)))
+        Z[self.free, np.arange(len(self.free))] = 1.0
+        return Z
+
+    @property
+    def Z(self) -> sp.csc_matrix:
+        """``Z`` as a scipy matrix (the sparse path and the tests)."""
+        import scipy.sparse as sp
+
+        k = len(self.free)
+        return sp.csc_matrix((np.ones(k), (self.free, np.arange(k))), shape=(self.size, k))
+
+    @property
+    def X(self) -> sp.csr_matrix:
+        import scipy.sparse as sp
+
+        m = len(self.used)
+        rows, cols = np.repeat(self.used, m), np.tile(np.arange(m), m)
+        return sp.csr_matrix((self.inv.ravel(), (rows, cols)), shape=(self.size, m))
 
 
 def _blocks_by_shape(E: NDArray[np.float64]) -> list[tuple[NDArray[np.int_], NDArray[np.int_]]]:
     """The independent blocks of ``E``'s rows (rows sharing a variable, transitively), grouped by
     their shape: per group the rows (b, r) and the variables (b, c) of its ``b`` blocks."""
+    import scipy.sparse as sp
     from scipy.sparse.csgraph import connected_components
 
     m, N = E.shape
@@ -167,12 +246,14 @@ def _full_symmetric(P: Any, dense: bool = False) -> Any:
     array when ``dense``."""
     if dense:
         Pd: NDArray[np.float64] = (
-            np.asarray(P, np.float64) if isinstance(P, np.ndarray) else sp.csc_matrix(P).toarray()
+            np.asarray(P, np.float64) if isinstance(P, np.ndarray) else P.toarray()
         )
         if np.any(np.tril(Pd, -1)):
             return Pd
         whole: NDArray[np.float64] = np.triu(Pd) + np.triu(Pd, 1).T
         return whole
+    import scipy.sparse as sp  # a sparse problem only
+
     Pc = sp.csc_matrix(P)
     cols = np.repeat(np.arange(Pc.shape[1]), np.diff(Pc.indptr))
     if np.any(Pc.indices > cols):
@@ -315,6 +396,8 @@ def _plus_identity(P: Any, mu: float) -> Any:
         return P
     if isinstance(P, np.ndarray):
         return P + mu * np.eye(P.shape[0])
+    import scipy.sparse as sp
+
     return (P + mu * sp.eye(P.shape[0])).tocsc()
 
 
@@ -343,11 +426,13 @@ class ReducedQP:
         shifts: bool = False,
     ) -> None:
         dense = A.shape[0] * A.shape[1] <= DENSE_SIZE
-        self.A: sp.csr_matrix | NDArray[np.float64] = (
-            (np.asarray(A, float) if isinstance(A, np.ndarray) else A.toarray())
-            if dense
-            else sp.csr_matrix(A)
-        )
+        self.A: sp.csr_matrix | NDArray[np.float64]
+        if dense:
+            self.A = np.asarray(A, float) if isinstance(A, np.ndarray) else A.toarray()
+        else:
+            import scipy.sparse as sp  # a sparse problem only
+
+            self.A = sp.csr_matrix(A)
         self.l, self.u = np.asarray(lo, float), np.asarray(u, float)
         self.feas_tol = feas_tol
         self._eq = np.isfinite(self.l) & (self.l == self.u)
@@ -362,7 +447,7 @@ class ReducedQP:
         if self.elimination is None:
             self._inner = ClarabelQP(self._P, self._q, self.A, self.l, self.u, self.feas_tol)
             return
-        self._x0: NDArray[np.float64] = self.elimination.X @ self.u[self._eq]
+        self._x0: NDArray[np.float64] = self.elimination.particular(self.u[self._eq])
         Pr, G = self._reduced_matrices(shifts)
         self._rows = _DistinctRows(G)
         lo_r, hi_r, self._constant_violated = self._reduced_bounds()
@@ -382,14 +467,16 @@ class ReducedQP:
         problem (a reach: 33 variables, 300 rows) goes through dense arrays: each scipy.sparse
         operation costs 30-100 us however small, a dense one of this size a few."""
         assert self.elimination is not None
-        Z = self.elimination.Z
         A_in = self.A[~self._eq]
         self._A_in: NDArray[np.float64] | sp.csr_matrix = A_in
         if isinstance(A_in, np.ndarray) and isinstance(self._P, np.ndarray):
-            Zd = Z.toarray()
+            Zd = self.elimination.dense_Z()
             Pr_d = Zd.T @ self._P @ Zd
             self._shifted = _Shifted(Pr_d, Zd.T @ Zd) if shifts else None
             return Pr_d, A_in @ Zd
+        import scipy.sparse as sp
+
+        Z = self.elimination.Z
         Pr = (Z.T @ (self._P @ Z)).tocsc()
         ZtZ = (Z.T @ Z).toarray() if shifts else None
         self._shifted = _Shifted(Pr.toarray(), ZtZ) if ZtZ is not None else None
@@ -413,7 +500,7 @@ class ReducedQP:
     def _reduced_q(self) -> NDArray[np.float64]:
         assert self.elimination is not None
         g = self._q + self._P @ self._x0 + self._shift * self._x0
-        qr: NDArray[np.float64] = self.elimination.Z.T @ g
+        qr: NDArray[np.float64] = self.elimination.project(g)
         return qr
 
     def solve(
@@ -435,7 +522,7 @@ class ReducedQP:
         moved = not np.array_equal(new_u[self._eq], self.u[self._eq])
         self.l, self.u = new_l, new_u
         if moved:
-            self._x0 = self.elimination.X @ self.u[self._eq]
+            self._x0 = self.elimination.particular(self.u[self._eq])
         if l is not None or u is not None or moved:
             kw["l"], kw["u"], self._constant_violated = self._reduced_bounds()
         if P is not None or (shift is not None and self._shifted is None):
@@ -481,7 +568,7 @@ class ReducedQP:
         x = None
         viol = np.inf
         if res.x is not None:
-            x = self._x0 + self.elimination.Z @ res.x
+            x = self._x0 + self.elimination.expand(res.x)
             viol = _violation(self.A, x, self.l, self.u)
         ok = bool(res.ok and viol <= self.feas_tol)
         return QPResult(
@@ -496,9 +583,9 @@ class ReducedQP:
 
 
 def solve_reduced(
-    P: sp.spmatrix,
+    P: sp.spmatrix | NDArray[np.float64],
     q: ArrayLike,
-    A: sp.csc_matrix,
+    A: Matrix,
     lo: ArrayLike,
     u: ArrayLike,
     feas_tol: float = 1e-6,

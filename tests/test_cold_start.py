@@ -90,3 +90,30 @@ def test_a_bad_suite_option_is_still_one_line(capsys):
     assert err == [
         "aerial-pnp: suite: argument --n: 'many' is not an integer (see aerial-pnp suite --help)"
     ]
+
+
+def test_importing_the_planner_loads_no_sparse_matrices():
+    """scipy.sparse (about 0.1 s of a cold start) is for the sparse QP paths only."""
+    code = "import planner_core.scene, planner_core.pipeline, planner_core.verify"
+    assert _loaded_after(code, ("scipy.sparse",)) == []
+
+
+def test_the_plans_qps_are_set_up_and_solved_without_sparse_matrices():
+    """A base leg (time scalings, infeasibility tests) and an EE window with a collision term:
+    their matrices go to Clarabel as plain CSC arrays. (A whole plan still loads scipy.sparse
+    through scipy.spatial, which the approach's convex hulls import.)"""
+    code = (
+        "import sys\n"
+        "sys.path.insert(0, 'tests')\n"
+        "from test_base_qp import L_TURN, P as BP\n"
+        "from test_ee_trajectory import P_O, problem, P\n"
+        "from planner_core.base_trajectory import solve_leg\n"
+        "from planner_core.ee_trajectory import EEQP\n"
+        "solve_leg(L_TURN, BP, 0.0, 'turn')\n"
+        "qp = EEQP(problem(), P)\n"
+        "assert qp.solve()[0].ok\n"
+        "qp.set_collision_terms([1.0], [P_O + 0.1])\n"
+        "assert qp.solve()[0].ok\n"
+        "assert EEQP(problem(duration=1.3), P, reuse=qp).solve()[0].ok"
+    )
+    assert _loaded_after(code, ("scipy.sparse", "scipy")) == []

@@ -72,7 +72,7 @@ def test_the_jerk_step_rows_exist_only_for_a_given_neighbouring_jerk():
     _jerk_step_rows(rows, _problem(j1=np.array([1.0, 2.0, 3.0])), N)
     G, lo, hi, _ = rows.assemble(3 * N1)
     assert G.shape == (3, 3 * N1)
-    np.testing.assert_allclose(np.linalg.norm(G.toarray(), axis=1), 1.0)  # unit rows
+    np.testing.assert_allclose(np.linalg.norm(G, axis=1), 1.0)  # unit rows
     # scaled with the rows: G c = D3[-1] . c / (s^3 k) within (j -+ JERK_STEP) / k
     k = float(np.linalg.norm(bezier.derivative_matrix(N, 3)[-1])) / 2.0**3
     np.testing.assert_allclose(lo * k, [1.0 - JERK_STEP, 2.0 - JERK_STEP, 3.0 - JERK_STEP])

@@ -9,7 +9,13 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from planner_core.qp import solve_clarabel
-from planner_core.qp_reduced import Elimination, ReducedQP, _DistinctRows, _equal_key_runs
+from planner_core.qp_reduced import (
+    Elimination,
+    FixedValues,
+    ReducedQP,
+    _DistinctRows,
+    _equal_key_runs,
+)
 
 
 def _chain_qp(seed: int, k: int = 4, n1: int = 8):
@@ -228,3 +234,27 @@ def test_equal_key_runs_are_the_classes_of_equal_keys(seed, m):
     for i, k in enumerate(map(tuple, keys)):
         classes.setdefault(k, []).append(i)
     assert sorted(r.tolist() for r in runs) == sorted(classes.values())
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), k=st.integers(1, 4))
+def test_fixed_values_apply_as_scipys_products_to_the_bit(seed, k):
+    """``FixedValues`` (numpy alone) gives what its scipy matrices give, bit for bit: ``X rhs``,
+    ``Z y``, ``Z^T g`` and the dense ``Z``; zeros of either sign among the values."""
+    rng = np.random.default_rng(seed)
+    N = 3 * k + 5
+    used = np.sort(rng.choice(N, size=3 * k, replace=False))
+    E = np.zeros((3 * k, N))
+    E[:, used] = rng.normal(size=(3 * k, 3 * k)) + 4.0 * np.eye(3 * k)
+    el = Elimination.of(E)
+    assert isinstance(el, FixedValues)
+    rhs, y, g = rng.normal(size=3 * k), rng.normal(size=N - 3 * k), rng.normal(size=N)
+    rhs[rng.random(3 * k) < 0.3], g[rng.random(N) < 0.3] = 0.0, -0.0
+    Z, X = el.Z, el.X
+    for got, ref in (
+        (el.particular(rhs), X @ rhs),
+        (el.expand(y), Z @ y),
+        (el.project(g), Z.T @ g),
+        (el.dense_Z(), Z.toarray()),
+    ):
+        assert got.tobytes() == np.asarray(ref).tobytes()

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_ee_trajectory import P_O, problem
 
-from planner_core.ee_trajectory import EEQP
+from planner_core.ee_trajectory import EEQP, _column_products
 from planner_core.params import Params
 from planner_core.qp import ClarabelQP, CscArrays
 
@@ -81,3 +81,16 @@ def test_csc_arrays_hold_what_scipy_holds(seed, m, n):
     assert got.shape == ref.shape and got.nnz == ref.nnz
     assert np.array_equal(got.indptr, ref.indptr) and np.array_equal(got.indices, ref.indices)
     assert np.array_equal(got.data, ref.data)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), m=st.integers(0, 30), n=st.integers(1, 40))
+def test_the_ee_rows_offsets_are_scipys_product_to_the_bit(seed, m, n):
+    """The EE QP's rows are dense now; their offsets ``A p_O`` are summed in the order of the CSC
+    product they came from, so the bounds are the same bits."""
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(m, n)) * (rng.random((m, n)) < 0.5)
+    x = rng.normal(size=n)
+    x[rng.random(n) < 0.2] = -0.0
+    ref = sp.csc_matrix(A) @ x
+    assert _column_products(A, x).tobytes() == np.asarray(ref, float).tobytes()
