@@ -100,11 +100,34 @@ class CscArrays:
         """The nonzeros of the dense ``D`` (what ``scipy.sparse.csc_matrix(D)`` holds)."""
         m, n = D.shape
         Dt = np.ascontiguousarray(np.asarray(D, np.float64).T)
-        nz = Dt != 0
-        idx = np.flatnonzero(nz)
+        idx = np.flatnonzero(Dt != 0)
         indptr = np.zeros(n + 1, np.int64)
-        np.cumsum(np.count_nonzero(nz, axis=1), out=indptr[1:])
+        np.cumsum(np.bincount(idx // max(m, 1), minlength=n), out=indptr[1:])
         return CscArrays(Dt.ravel()[idx], idx % max(m, 1), indptr, (m, n))
+
+    @staticmethod
+    def of_rows(
+        A: NDArray[np.float64], rows: NDArray[np.int_], sign: NDArray[np.float64]
+    ) -> CscArrays:
+        """``of_dense(A[rows] * sign[:, None])`` without building that array (a leg's rows are
+        4 % nonzero, and the limit rows come twice, once per bound): the nonzeros of ``A`` row by
+        row, taken for each selected row, then ordered by column (stable, so by row within
+        one)."""
+        m, n = A.shape
+        flat = np.flatnonzero(A != 0)  # row-major; a 2-D ``np.nonzero`` costs 7 times as much
+        r, c = flat // max(n, 1), flat % max(n, 1)
+        start = np.zeros(m + 1, np.int64)
+        np.cumsum(np.bincount(r, minlength=m), out=start[1:])
+        count = start[1:][rows] - start[:-1][rows]
+        k = np.repeat(np.arange(len(rows)), count)  # the selected row of each entry
+        first = np.cumsum(count) - count
+        src = np.repeat(start[:-1][rows] - first, count) + np.arange(len(k))
+        col = c[src]
+        order = np.argsort(col, kind="stable")
+        indptr = np.zeros(n + 1, np.int64)
+        np.cumsum(np.bincount(col, minlength=n), out=indptr[1:])
+        data = A.ravel()[flat[src]] * sign[k]
+        return CscArrays(data[order], k[order].astype(np.int64), indptr, (len(rows), n))
 
     def with_data(self, data: NDArray[np.float64]) -> CscArrays:
         """The same pattern with the values ``data`` (one per stored entry)."""
@@ -278,7 +301,7 @@ class ClarabelQP:
         self._M: CscArrays | sp.csc_matrix
         if isinstance(A, np.ndarray):  # given dense: its CSC arrays built directly
             self.A: sp.csc_matrix | NDArray[np.float64] = A
-            self._M = CscArrays.of_dense(A[rows] * sign[:, None])
+            self._M = CscArrays.of_rows(A, rows, sign)
         else:
             import scipy.sparse as sp  # a sparse problem only
 

@@ -94,3 +94,18 @@ def test_the_ee_rows_offsets_are_scipys_product_to_the_bit(seed, m, n):
     x[rng.random(n) < 0.2] = -0.0
     ref = sp.csc_matrix(A) @ x
     assert _column_products(A, x).tobytes() == np.asarray(ref, float).tobytes()
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), m=st.integers(0, 12), n=st.integers(1, 9))
+def test_csc_arrays_of_selected_rows_are_those_of_the_selection(seed, m, n):
+    """``of_rows``: rows picked (some twice, some not), each times its sign, as ``of_dense`` of
+    that array would hold them, bit for bit."""
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(m, n)) * (rng.random((m, n)) < 0.4)
+    rows = rng.integers(0, m, size=rng.integers(0, 2 * m + 1)) if m else np.zeros(0, int)
+    sign = rng.choice([1.0, -1.0], size=len(rows))
+    got, ref = CscArrays.of_rows(A, rows, sign), CscArrays.of_dense(A[rows] * sign[:, None])
+    assert got.shape == ref.shape
+    for a, b in ((got.data, ref.data), (got.indices, ref.indices), (got.indptr, ref.indptr)):
+        assert a.tobytes() == b.tobytes()
