@@ -270,7 +270,9 @@ class ClarabelQP:
     ``l == u`` go to the zero cone, finite bounds to the nonnegative cone. ``solve`` may change
     the bounds (with the same pattern of finite and equal ones), ``q`` and the values of ``P``
     (same pattern): Clarabel then keeps its setup (a leg solved at several time scalings, the
-    collision loop's iterations), which costs about as much as a solve.
+    collision loop's iterations), which costs about as much as a solve. Another problem of the
+    same patterns (an arm window grown) can take that set-up over (``adopt_solver``). Dense
+    matrices go to Clarabel as ``CscArrays``, built without scipy.sparse.
 
     A result is accepted when Solved, or AlmostSolved (the reduced tolerances Clarabel falls back
     to near the edge of feasibility), and our own check of every constraint passes. Solves run
