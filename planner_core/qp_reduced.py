@@ -6,7 +6,8 @@ see: the variables the equalities leave free (``Elimination``: continuity at a l
 rests and a reach's fixed endpoint values hold by construction), the inequality rows once
 (``_DistinctRows``: rows without variables dropped, copies merged) and, for the collision loop, a
 Hessian shift updated in place (``_Shifted``). Answers are checked against every row of the
-original problem.
+original problem. A small problem (a reach) is built with numpy alone (``FixedValues``: its
+endpoint rows fix the variables they touch), without importing scipy.sparse.
 """
 
 from __future__ import annotations
