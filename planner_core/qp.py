@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:  # scipy.sparse only where a sparse problem needs it: 0.1 s of a cold start
+    import scipy.sparse as sp
 
 _SETTINGS = dict(
     verbose=False,
@@ -28,8 +30,10 @@ _SETTINGS = dict(
 )
 
 
-Matrix = sp.csc_matrix | sp.csr_matrix | NDArray[np.float64]
-"""A constraint or cost matrix as the wrappers take it: sparse, or dense for a small problem."""
+if TYPE_CHECKING:
+    Matrix = sp.csc_matrix | sp.csr_matrix | NDArray[np.float64]
+    """A constraint or cost matrix as the wrappers take it: sparse, or dense for a small
+    problem."""
 
 
 @dataclass(frozen=True)
@@ -60,6 +64,8 @@ def _violation(
 def dense_csr(D: NDArray[np.float64]) -> sp.csr_matrix:
     """The CSR matrix of the nonzeros of the dense ``D`` (what ``sp.csr_matrix(D)`` gives, sorted
     indices, in a third of its time: one pass over a boolean mask)."""
+    import scipy.sparse as sp  # a sparse problem only
+
     D = np.ascontiguousarray(D, dtype=np.float64)
     m, n = D.shape
     nz = D != 0
@@ -70,8 +76,70 @@ def dense_csr(D: NDArray[np.float64]) -> sp.csr_matrix:
     return sp.csr_matrix((D.ravel()[idx], cols, indptr), shape=(m, n))
 
 
-def _same_pattern(P: sp.spmatrix, old: sp.csc_matrix, who: str) -> sp.csc_matrix:
+@dataclass(frozen=True)
+class CscArrays:
+    """A matrix in compressed sparse column form as plain arrays: what Clarabel reads of a matrix
+    (``data``, ``indices``, ``indptr``, ``shape``, ``nnz`` and the two format flags), built from a
+    dense array without scipy.sparse (each of its operations costs 30-100 us however small, and
+    its import 0.1 s of a cold start). Row indices sorted within each column, no explicit
+    zeros."""
+
+    data: NDArray[np.float64]
+    indices: NDArray[np.int64]
+    indptr: NDArray[np.int64]
+    shape: tuple[int, int]
+    has_canonical_format = True
+    has_sorted_indices = True
+
+    @property
+    def nnz(self) -> int:
+        return len(self.data)
+
+    @staticmethod
+    def of_dense(D: NDArray[np.float64]) -> CscArrays:
+        """The nonzeros of the dense ``D`` (what ``scipy.sparse.csc_matrix(D)`` holds)."""
+        m, n = D.shape
+        Dt = np.ascontiguousarray(np.asarray(D, np.float64).T)
+        idx = np.flatnonzero(Dt != 0)
+        indptr = np.zeros(n + 1, np.int64)
+        np.cumsum(np.bincount(idx // max(m, 1), minlength=n), out=indptr[1:])
+        return CscArrays(Dt.ravel()[idx], idx % max(m, 1), indptr, (m, n))
+
+    @staticmethod
+    def of_rows(
+        A: NDArray[np.float64], rows: NDArray[np.int_], sign: NDArray[np.float64]
+    ) -> CscArrays:
+        """``of_dense(A[rows] * sign[:, None])`` without building that array (a leg's rows are
+        4 % nonzero, and the limit rows come twice, once per bound): the nonzeros of ``A`` row by
+        row, taken for each selected row, then ordered by column (stable, so by row within
+        one)."""
+        m, n = A.shape
+        flat = np.flatnonzero(A != 0)  # row-major; a 2-D ``np.nonzero`` costs 7 times as much
+        r, c = flat // max(n, 1), flat % max(n, 1)
+        start = np.zeros(m + 1, np.int64)
+        np.cumsum(np.bincount(r, minlength=m), out=start[1:])
+        count = start[1:][rows] - start[:-1][rows]
+        k = np.repeat(np.arange(len(rows)), count)  # the selected row of each entry
+        first = np.cumsum(count) - count
+        src = np.repeat(start[:-1][rows] - first, count) + np.arange(len(k))
+        col = c[src]
+        order = np.argsort(col, kind="stable")
+        indptr = np.zeros(n + 1, np.int64)
+        np.cumsum(np.bincount(col, minlength=n), out=indptr[1:])
+        data = A.ravel()[flat[src]] * sign[k]
+        return CscArrays(data[order], k[order].astype(np.int64), indptr, (len(rows), n))
+
+    def with_data(self, data: NDArray[np.float64]) -> CscArrays:
+        """The same pattern with the values ``data`` (one per stored entry)."""
+        if len(data) != self.nnz:
+            raise ValueError("CscArrays.with_data: one value per stored entry")
+        return CscArrays(np.asarray(data, np.float64), self.indices, self.indptr, self.shape)
+
+
+def _same_pattern(P: sp.spmatrix, old: CscArrays | sp.csc_matrix, who: str) -> sp.csc_matrix:
     """The upper triangle of ``P`` (sorted CSC), which must have ``old``'s sparsity pattern."""
+    import scipy.sparse as sp  # a sparse problem only
+
     Pu: sp.csc_matrix = sp.triu(sp.csc_matrix(P), format="csc")
     Pu.sort_indices()
     if Pu.nnz != old.nnz or not (
@@ -95,6 +163,8 @@ class QP:
         feas_tol: float = 1e-6,
         **settings: float,
     ) -> None:
+        import scipy.sparse as sp
+
         self.P: sp.csc_matrix = sp.triu(sp.csc_matrix(P), format="csc")
         self.P.sort_indices()
         self.A = sp.csc_matrix(A)
@@ -172,12 +242,37 @@ def _bound_pattern(
     return eq, ~eq & np.isfinite(u), ~eq & np.isfinite(lo)
 
 
+def _same_csc(a: CscArrays | sp.csc_matrix, b: CscArrays | sp.csc_matrix) -> bool:
+    """Whether two CSC matrices (arrays or scipy's) have the same shape and stored entries."""
+    return (
+        tuple(a.shape) == tuple(b.shape)
+        and np.array_equal(a.indptr, b.indptr)
+        and np.array_equal(a.indices, b.indices)
+    )
+
+
+def _upper_csc(P: sp.spmatrix | NDArray[np.float64] | CscArrays) -> CscArrays | sp.csc_matrix:
+    """The upper triangle of ``P`` in sorted CSC form: arrays when ``P`` is dense (or already
+    arrays, copied), a scipy matrix when it is one."""
+    if isinstance(P, CscArrays):
+        return P.with_data(P.data.copy())
+    if isinstance(P, np.ndarray):
+        return CscArrays.of_dense(np.triu(P))
+    import scipy.sparse as sp  # a sparse problem only
+
+    Pu: sp.csc_matrix = sp.triu(sp.csc_matrix(P), format="csc")
+    Pu.sort_indices()
+    return Pu
+
+
 class ClarabelQP:
     """The problem (OSQP's form) for the interior-point solver Clarabel, set up once: rows with
     ``l == u`` go to the zero cone, finite bounds to the nonnegative cone. ``solve`` may change
     the bounds (with the same pattern of finite and equal ones), ``q`` and the values of ``P``
     (same pattern): Clarabel then keeps its setup (a leg solved at several time scalings, the
-    collision loop's iterations), which costs about as much as a solve.
+    collision loop's iterations), which costs about as much as a solve. Another problem of the
+    same patterns (an arm window grown) can take that set-up over (``adopt_solver``). Dense
+    matrices go to Clarabel as ``CscArrays``, built without scipy.sparse.
 
     A result is accepted when Solved, or AlmostSolved (the reduced tolerances Clarabel falls back
     to near the edge of feasibility), and our own check of every constraint passes. Solves run
@@ -188,7 +283,7 @@ class ClarabelQP:
 
     def __init__(
         self,
-        P: sp.spmatrix | NDArray[np.float64],
+        P: sp.spmatrix | NDArray[np.float64] | CscArrays,
         q: ArrayLike,
         A: Matrix,
         lo: ArrayLike,
@@ -205,25 +300,41 @@ class ClarabelQP:
         rows = np.concatenate([np.flatnonzero(eq), np.flatnonzero(up), np.flatnonzero(dn)])
         self._rows = rows  # the row of A of each cone entry
         sign = np.concatenate([np.ones(int(eq.sum() + up.sum())), -np.ones(int(dn.sum()))])
-        if isinstance(A, np.ndarray):  # a small problem given dense: one conversion
+        self._M: CscArrays | sp.csc_matrix
+        if isinstance(A, np.ndarray):  # given dense: its CSC arrays built directly
             self.A: sp.csc_matrix | NDArray[np.float64] = A
-            M0 = dense_csr(A)[rows]
-            M0.data *= np.repeat(sign, np.diff(M0.indptr))
-            self._M = M0.tocsc()
+            self._M = CscArrays.of_rows(A, rows, sign)
         else:
+            import scipy.sparse as sp  # a sparse problem only
+
             self.A = sp.csc_matrix(A)
             M = sp.csr_matrix(A)[rows]
             M.data *= np.repeat(sign, np.diff(M.indptr))
             self._M = M.tocsc()
         self._cones = (int(eq.sum()), int(up.sum() + dn.sum()))
-        self._P: sp.csc_matrix = (
-            dense_csr(np.triu(P)).tocsc()
-            if isinstance(P, np.ndarray)
-            else sp.triu(sp.csc_matrix(P), format="csc")
-        )
-        self._P.sort_indices()
+        self._P: CscArrays | sp.csc_matrix = _upper_csc(P)
         self._q = np.asarray(q, float)
         self._solver: Any = None  # a clarabel.DefaultSolver (clarabel is untyped)
+        self._adopted = False  # the solver was set up for another problem (``adopt_solver``)
+
+    def adopt_solver(self, donor: ClarabelQP) -> bool:
+        """Take ``donor``'s Clarabel set-up (its symbolic factorisation, about as costly as a
+        solve) when this problem has the same cones and the same patterns of ``P`` and of the
+        solver's rows: every value of this problem goes to the solver as an update at the next
+        solve, and the donor sets up again if it is solved again. False, nothing taken, when
+        they differ. The answers are those of a set-up of this problem (no equilibration, so
+        nothing of the donor's values stays in the solver)."""
+        s = donor._solver
+        if (
+            s is None
+            or self._solver is not None
+            or (self.max_iter, self._cones) != (donor.max_iter, donor._cones)
+            or not (_same_csc(self._P, donor._P) and _same_csc(self._M, donor._M))
+            or not s.is_data_update_allowed()
+        ):
+            return False
+        donor._solver, self._solver, self._adopted = None, s, True
+        return True
 
     def _rhs(self) -> NDArray[np.float64]:
         eq, up, dn = self._pattern
@@ -265,6 +376,9 @@ class ClarabelQP:
             self.l, self.u = lo, hi
             update["b"] = self._rhs()
         update.update(self._cost_update(q, P, P_data))
+        if self._adopted:  # a donor's set-up: every value of this problem
+            update = dict(P=self._P.data.copy(), q=self._q, A=self._M.data.copy(), b=self._rhs())
+            self._adopted = False
         if self._solver is None:
             self._solver = self._new_solver(refine=False)
         elif update:

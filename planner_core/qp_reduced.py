@@ -6,20 +6,26 @@ see: the variables the equalities leave free (``Elimination``: continuity at a l
 rests and a reach's fixed endpoint values hold by construction), the inequality rows once
 (``_DistinctRows``: rows without variables dropped, copies merged) and, for the collision loop, a
 Hessian shift updated in place (``_Shifted``). Answers are checked against every row of the
-original problem.
+original problem. A small problem (a reach) is built with numpy alone (``FixedValues``: its
+endpoint rows fix the variables they touch), without importing scipy.sparse.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any
+from functools import lru_cache
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
-from .qp import ClarabelQP, Matrix, QPResult, _violation
+from .qp import ClarabelQP, CscArrays, QPResult, _violation
+
+if TYPE_CHECKING:  # scipy.sparse only where a sparse problem needs it: 0.1 s of a cold start
+    import scipy.sparse as sp
+
+    from .qp import Matrix
 
 
 @dataclass(frozen=True)
@@ -39,8 +45,27 @@ class Elimination:
     Z: sp.csc_matrix
     X: sp.csr_matrix
 
+    def particular(self, rhs: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``X rhs``, a solution of the rows."""
+        x: NDArray[np.float64] = self.X @ rhs
+        return x
+
+    def expand(self, y: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``Z y``."""
+        x: NDArray[np.float64] = self.Z @ y
+        return x
+
+    def project(self, g: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``Z^T g``."""
+        out: NDArray[np.float64] = self.Z.T @ g
+        return out
+
+    def dense_Z(self) -> NDArray[np.float64]:
+        Zd: NDArray[np.float64] = self.Z.toarray()
+        return Zd
+
     @staticmethod
-    def of(E: NDArray[np.float64]) -> Elimination | None:
+    def of(E: NDArray[np.float64]) -> Elimination | FixedValues | None:
         """The elimination of the rows ``E`` (dense, m x N), or None when they are rank deficient
         (a redundant or contradictory row) or leave no variable free."""
         m, N = E.shape
@@ -53,6 +78,8 @@ class Elimination:
         parts = [_eliminate_blocks(E, rows, cols) for rows, cols in blocks]
         if any(p is None for p in parts):
             return None
+        import scipy.sparse as sp  # a sparse problem only
+
         pivots = np.concatenate([p[0].ravel() for p in parts if p is not None])
         free = np.setdiff1d(np.arange(N), pivots)
         col_of = np.full(N, -1)
@@ -78,7 +105,7 @@ class Elimination:
         return Elimination(Z, X)  # ``ReducedQP`` checks every original row of its solutions
 
 
-def _fixed_values(E: NDArray[np.float64], used: NDArray[np.int_]) -> Elimination | None:
+def _fixed_values(E: NDArray[np.float64], used: NDArray[np.int_]) -> FixedValues | None:
     """The elimination when the rows fix the values of the variables they touch (as many of them
     as rows: the endpoint rows of a reach): ``x_used = E_used^-1 rhs``, the others free; None when
     ``E_used`` is singular."""
@@ -91,15 +118,69 @@ def _fixed_values(E: NDArray[np.float64], used: NDArray[np.int_]) -> Elimination
             return None
     if not np.all(np.isfinite(inv)) or np.abs(EB @ inv - np.eye(m)).max() > 1e-9:
         return None
-    free = np.setdiff1d(np.arange(N), used)
-    Z = sp.csc_matrix((np.ones(N - m), (free, np.arange(N - m))), shape=(N, N - m))
-    X = sp.csr_matrix((inv.ravel(), (np.repeat(used, m), np.tile(np.arange(m), m))), shape=(N, m))
-    return Elimination(Z, X)
+    return FixedValues(
+        np.setdiff1d(np.arange(N), used), np.asarray(used), np.asarray(inv, float), N
+    )
+
+
+@dataclass(frozen=True)
+class FixedValues:
+    """``Elimination``'s ``x = X rhs + Z y`` when the rows fix the variables ``used`` (``x_used =
+    inv rhs``) and leave the others, ``free``, to ``y``: ``Z`` selects, ``X`` is ``inv`` on the used
+    rows. Applied with numpy alone (scipy.sparse's operations cost 30-100 us each at any size, and
+    its import 0.1 s of a cold start), summing in the order scipy's CSC and CSR products do, so the
+    same bits come out."""
+
+    free: NDArray[np.int_]
+    used: NDArray[np.int_]
+    inv: NDArray[np.float64]
+    size: int
+    """``N``, the variables of the problem."""
+
+    def particular(self, rhs: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``X rhs``: each used variable's products summed left to right from 0 (a CSR row)."""
+        x = np.zeros(self.size)
+        if len(self.used):
+            x[self.used] = 0.0 + np.cumsum(self.inv * rhs, axis=1)[:, -1]
+        return x
+
+    def expand(self, y: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``Z y``."""
+        x = np.zeros(self.size)
+        x[self.free] += y
+        return x
+
+    def project(self, g: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``Z^T g``."""
+        out: NDArray[np.float64] = 0.0 + g[self.free]
+        return out
+
+    def dense_Z(self) -> NDArray[np.float64]:
+        Z = np.zeros((self.size, len(self.free)))
+        Z[self.free, np.arange(len(self.free))] = 1.0
+        return Z
+
+    @property
+    def Z(self) -> sp.csc_matrix:
+        """``Z`` as a scipy matrix (the sparse path and the tests)."""
+        import scipy.sparse as sp
+
+        k = len(self.free)
+        return sp.csc_matrix((np.ones(k), (self.free, np.arange(k))), shape=(self.size, k))
+
+    @property
+    def X(self) -> sp.csr_matrix:
+        import scipy.sparse as sp
+
+        m = len(self.used)
+        rows, cols = np.repeat(self.used, m), np.tile(np.arange(m), m)
+        return sp.csr_matrix((self.inv.ravel(), (rows, cols)), shape=(self.size, m))
 
 
 def _blocks_by_shape(E: NDArray[np.float64]) -> list[tuple[NDArray[np.int_], NDArray[np.int_]]]:
     """The independent blocks of ``E``'s rows (rows sharing a variable, transitively), grouped by
     their shape: per group the rows (b, r) and the variables (b, c) of its ``b`` blocks."""
+    import scipy.sparse as sp
     from scipy.sparse.csgraph import connected_components
 
     m, N = E.shape
@@ -166,12 +247,14 @@ def _full_symmetric(P: Any, dense: bool = False) -> Any:
     array when ``dense``."""
     if dense:
         Pd: NDArray[np.float64] = (
-            np.asarray(P, np.float64) if isinstance(P, np.ndarray) else sp.csc_matrix(P).toarray()
+            np.asarray(P, np.float64) if isinstance(P, np.ndarray) else P.toarray()
         )
         if np.any(np.tril(Pd, -1)):
             return Pd
         whole: NDArray[np.float64] = np.triu(Pd) + np.triu(Pd, 1).T
         return whole
+    import scipy.sparse as sp  # a sparse problem only
+
     Pc = sp.csc_matrix(P)
     cols = np.repeat(np.arange(Pc.shape[1]), np.diff(Pc.indptr))
     if np.any(Pc.indices > cols):
@@ -199,9 +282,12 @@ class _Shifted:
         v: NDArray[np.float64] = self._p + mu * self._i
         return v
 
-    def matrix(self, mu: float) -> sp.csc_matrix:
+    def matrix(self, mu: float) -> CscArrays:
+        """The upper triangle at ``mu`` as CSC arrays (the entries are listed in that order)."""
         n = int(max(self.rows.max(initial=-1), self.cols.max(initial=-1))) + 1
-        return sp.csc_matrix((self.values(mu), (self.rows, self.cols)), shape=(n, n))
+        indptr = np.zeros(n + 1, np.int64)
+        np.cumsum(np.bincount(self.cols, minlength=n), out=indptr[1:])
+        return CscArrays(self.values(mu), self.rows.astype(np.int64), indptr, (n, n))
 
 
 def _row_scale_and_first(
@@ -222,6 +308,31 @@ def _row_scale_and_first(
         scale[nonempty] = np.maximum.reduceat(np.abs(G.data), starts)
         first[nonempty] = G.data[starts]
     return scale, first
+
+
+@lru_cache(maxsize=None)
+def _directions(n: int) -> NDArray[np.float64]:
+    """Three fixed random directions in ``n`` variables (n, 3), the same for every set-up
+    (read-only)."""
+    R = np.random.default_rng(0).normal(size=(n, 3))
+    R.setflags(write=False)
+    return R
+
+
+def _equal_key_runs(keys: NDArray[np.float64]) -> tuple[NDArray[np.int_], NDArray[np.bool_]]:
+    """An order of the rows of ``keys`` (m, 3) in which equal rows are neighbours, ties in row
+    order, and where in it each run of equal rows begins. Sorted by the first key alone unless
+    two different rows share it (then by all three): the same runs as a sort by all three."""
+    order = np.argsort(keys[:, 0], kind="stable")
+    sk = keys[order]
+    same = np.all(sk[1:] == sk[:-1], axis=1)
+    if np.any((sk[1:, 0] == sk[:-1, 0]) & ~same):
+        order = np.lexsort(keys.T[::-1])
+        sk = keys[order]
+        same = np.all(sk[1:] == sk[:-1], axis=1)
+    new = np.ones(len(order), bool)
+    new[1:] = ~same
+    return order, new
 
 
 class _DistinctRows:
@@ -247,12 +358,8 @@ class _DistinctRows:
         # Equal scaled rows have equal projections on three fixed random directions; distinct
         # ones (almost surely) do not. A wrong merge could only make ``ReducedQP``'s check of
         # the original rows reject a solution, never accept a wrong one.
-        R = np.random.default_rng(0).normal(size=(G.shape[1], 3))
-        keys = np.round((G @ R)[self.rows] / factor[self.rows, None], 9)
-        order = np.lexsort(keys.T[::-1])  # stable: each run of equal keys in row order
-        sk = keys[order]
-        new = np.ones(len(order), bool)
-        new[1:] = np.any(sk[1:] != sk[:-1], axis=1)
+        keys = np.round((G @ _directions(G.shape[1]))[self.rows] / factor[self.rows, None], 9)
+        order, new = _equal_key_runs(keys)
         run = np.cumsum(new) - 1
         first_pos = order[np.flatnonzero(new)]  # each run's first row (index into self.rows)
         rank = np.empty(len(first_pos), int)
@@ -261,8 +368,8 @@ class _DistinctRows:
         self.group[order] = rank[run]
         first_of = self.rows[np.sort(first_pos)]
         if largest:  # per group (in the groups' order) its member of the largest |factor|
-            size = np.abs(factor[self.rows])
-            pick = np.lexsort((np.arange(len(order)), -size, self.group))
+            by_size = np.argsort(-np.abs(factor[self.rows]), kind="stable")  # ties: row order
+            pick = by_size[np.argsort(self.group[by_size], kind="stable")]
             starts = np.flatnonzero(np.r_[True, np.diff(self.group[pick]) != 0])
             first_of = self.rows[pick[starts]]
         # The solver sees each group's first row as it is (scaling rows would scale the meaning
@@ -290,6 +397,8 @@ def _plus_identity(P: Any, mu: float) -> Any:
         return P
     if isinstance(P, np.ndarray):
         return P + mu * np.eye(P.shape[0])
+    import scipy.sparse as sp
+
     return (P + mu * sp.eye(P.shape[0])).tocsc()
 
 
@@ -318,11 +427,13 @@ class ReducedQP:
         shifts: bool = False,
     ) -> None:
         dense = A.shape[0] * A.shape[1] <= DENSE_SIZE
-        self.A: sp.csr_matrix | NDArray[np.float64] = (
-            (np.asarray(A, float) if isinstance(A, np.ndarray) else A.toarray())
-            if dense
-            else sp.csr_matrix(A)
-        )
+        self.A: sp.csr_matrix | NDArray[np.float64]
+        if dense:
+            self.A = np.asarray(A, float) if isinstance(A, np.ndarray) else A.toarray()
+        else:
+            import scipy.sparse as sp  # a sparse problem only
+
+            self.A = sp.csr_matrix(A)
         self.l, self.u = np.asarray(lo, float), np.asarray(u, float)
         self.feas_tol = feas_tol
         self._eq = np.isfinite(self.l) & (self.l == self.u)
@@ -337,7 +448,7 @@ class ReducedQP:
         if self.elimination is None:
             self._inner = ClarabelQP(self._P, self._q, self.A, self.l, self.u, self.feas_tol)
             return
-        self._x0: NDArray[np.float64] = self.elimination.X @ self.u[self._eq]
+        self._x0: NDArray[np.float64] = self.elimination.particular(self.u[self._eq])
         Pr, G = self._reduced_matrices(shifts)
         self._rows = _DistinctRows(G)
         lo_r, hi_r, self._constant_violated = self._reduced_bounds()
@@ -357,14 +468,16 @@ class ReducedQP:
         problem (a reach: 33 variables, 300 rows) goes through dense arrays: each scipy.sparse
         operation costs 30-100 us however small, a dense one of this size a few."""
         assert self.elimination is not None
-        Z = self.elimination.Z
         A_in = self.A[~self._eq]
         self._A_in: NDArray[np.float64] | sp.csr_matrix = A_in
         if isinstance(A_in, np.ndarray) and isinstance(self._P, np.ndarray):
-            Zd = Z.toarray()
+            Zd = self.elimination.dense_Z()
             Pr_d = Zd.T @ self._P @ Zd
             self._shifted = _Shifted(Pr_d, Zd.T @ Zd) if shifts else None
             return Pr_d, A_in @ Zd
+        import scipy.sparse as sp
+
+        Z = self.elimination.Z
         Pr = (Z.T @ (self._P @ Z)).tocsc()
         ZtZ = (Z.T @ Z).toarray() if shifts else None
         self._shifted = _Shifted(Pr.toarray(), ZtZ) if ZtZ is not None else None
@@ -375,6 +488,11 @@ class ReducedQP:
         """How many variables the solver sees."""
         return int(self._inner.A.shape[1])
 
+    def adopt_solver(self, donor: ReducedQP) -> bool:
+        """Take ``donor``'s Clarabel set-up when the solver's problems have the same patterns
+        (``ClarabelQP.adopt_solver``: an arm window grown, new values only)."""
+        return self._inner.adopt_solver(donor._inner)
+
     def _reduced_bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64], bool]:
         """The bounds of the solver's rows, and whether a row without variables is violated."""
         off = self._A_in @ self._x0
@@ -383,7 +501,7 @@ class ReducedQP:
     def _reduced_q(self) -> NDArray[np.float64]:
         assert self.elimination is not None
         g = self._q + self._P @ self._x0 + self._shift * self._x0
-        qr: NDArray[np.float64] = self.elimination.Z.T @ g
+        qr: NDArray[np.float64] = self.elimination.project(g)
         return qr
 
     def solve(
@@ -405,7 +523,7 @@ class ReducedQP:
         moved = not np.array_equal(new_u[self._eq], self.u[self._eq])
         self.l, self.u = new_l, new_u
         if moved:
-            self._x0 = self.elimination.X @ self.u[self._eq]
+            self._x0 = self.elimination.particular(self.u[self._eq])
         if l is not None or u is not None or moved:
             kw["l"], kw["u"], self._constant_violated = self._reduced_bounds()
         if P is not None or (shift is not None and self._shifted is None):
@@ -451,7 +569,7 @@ class ReducedQP:
         x = None
         viol = np.inf
         if res.x is not None:
-            x = self._x0 + self.elimination.Z @ res.x
+            x = self._x0 + self.elimination.expand(res.x)
             viol = _violation(self.A, x, self.l, self.u)
         ok = bool(res.ok and viol <= self.feas_tol)
         return QPResult(
@@ -466,9 +584,9 @@ class ReducedQP:
 
 
 def solve_reduced(
-    P: sp.spmatrix,
+    P: sp.spmatrix | NDArray[np.float64],
     q: ArrayLike,
-    A: sp.csc_matrix,
+    A: Matrix,
     lo: ArrayLike,
     u: ArrayLike,
     feas_tol: float = 1e-6,
