@@ -167,6 +167,10 @@ def classify(
 
 
 def warm_up() -> None:
-    """Load (or, the first time on a machine, compile) the kernel."""
+    """Load (or, the first time on a machine, compile) the kernel, for the arrays a plan passes:
+    the obstacles' bounds are read-only (``grid.box_arrays``), and numba compiles another kernel
+    for writable ones."""
     v = np.zeros((1, 6, 3))
-    classify(v, np.zeros((1, 3)), np.ones((1, 3)), np.zeros((1, 8, 3)), np.eye(3)[None], 1e-6)
+    lo, hi = np.zeros((1, 3)), np.ones((1, 3))
+    lo.flags.writeable = hi.flags.writeable = False
+    classify(v, lo, hi, np.zeros((1, 8, 3)), np.eye(3)[None], 1e-6)

@@ -117,3 +117,39 @@ def test_the_plans_qps_are_set_up_and_solved_without_sparse_matrices():
         "assert EEQP(problem(duration=1.3), P, reuse=qp).solve()[0].ok"
     )
     assert _loaded_after(code, ("scipy.sparse", "scipy")) == []
+
+
+_NEW_KERNELS = """
+import sys
+from numba.core.registry import CPUDispatcher
+from planner_core import pipeline
+from planner_core.bundled import bundled_scenes_dir
+from planner_core.scene import load_scene
+
+def signatures():
+    return {
+        (name, k, sig)
+        for name, mod in list(sys.modules.items()) if name.startswith("planner_core.")
+        for k, v in vars(mod).items() if isinstance(v, CPUDispatcher)
+        for sig in v.signatures
+    }
+
+pipeline.warm_up()
+warm = signatures()
+for n in ("collision_avoidance", "aerial_transport", "bin_pick"):
+    assert pipeline.plan(load_scene(bundled_scenes_dir() / f"{n}.json")).ok
+print(len(warm), sorted(f"{name}.{k}" for name, k, _ in signatures() - warm))
+"""
+
+
+def test_the_warm_up_loads_every_kernel_a_plan_of_boxes_calls():
+    """``pipeline.warm_up`` (the studio's planning process runs it while the page loads) loads each
+    compiled kernel for the very argument types a plan passes: numba compiles, or loads from its
+    cache, one kernel per type signature (a read-only array is another type), so a kernel warmed
+    for other types costs the first edit its load anyway."""
+    r = subprocess.run(
+        [sys.executable, "-c", _NEW_KERNELS], capture_output=True, text=True, cwd=REPO, timeout=600
+    )
+    assert r.returncode == 0, r.stderr
+    count, new = r.stdout.split(" ", 1)
+    assert int(count) > 5 and new.strip() == "[]", new
