@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import bezier
-from .qp import ClarabelQP, QPResult
+from .qp import ClarabelQP, QPResult, checked
 from .qp_reduced import _DistinctRows
 from .trajectory import PiecewiseBezier
 
@@ -315,16 +315,7 @@ class ReducedLegQP:
         if res.x is not None:
             x = self.chain.points(res.x, self.K).ravel()
             viol = self.violation(x, scale)
-        ok = bool(res.ok and viol <= FEAS_TOL)
-        return QPResult(
-            ok=ok,
-            x=x if ok else None,
-            status=res.status,
-            iterations=res.iterations,
-            solve_ms=(time.perf_counter() - t0) * 1e3,
-            max_violation=viol,
-            polished=False,
-        )
+        return checked(res, x, viol, FEAS_TOL, t0)
 
     def _limit_values(
         self, ctrl: NDArray[np.float64]

@@ -51,6 +51,29 @@ class QPResult:
     rows that prove it; None otherwise."""
 
 
+def checked(
+    res: QPResult,
+    x: NDArray[np.float64] | None,
+    violation: float,
+    feas_tol: float,
+    t0: float,
+) -> QPResult:
+    """The answer of a solve in other variables (a reduced problem's), ``x`` mapped back to the
+    original ones with its ``violation`` [row units] of every original row: ok only when the solve
+    was and the violation is within ``feas_tol``; the time [ms] counted from ``t0``
+    (``time.perf_counter``)."""
+    ok = bool(res.ok and violation <= feas_tol)
+    return QPResult(
+        ok=ok,
+        x=x if ok else None,
+        status=res.status,
+        iterations=res.iterations,
+        solve_ms=(time.perf_counter() - t0) * 1e3,
+        max_violation=violation,
+        polished=False,
+    )
+
+
 def _violation(
     A: Matrix,
     x: NDArray[np.float64],

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .qp import ClarabelQP, CscArrays, QPResult, _violation
+from .qp import ClarabelQP, CscArrays, QPResult, _violation, checked
 
 if TYPE_CHECKING:  # scipy.sparse only where a sparse problem needs it: 0.1 s of a cold start
     import scipy.sparse as sp
@@ -571,16 +571,7 @@ class ReducedQP:
         if res.x is not None:
             x = self._x0 + self.elimination.expand(res.x)
             viol = _violation(self.A, x, self.l, self.u)
-        ok = bool(res.ok and viol <= self.feas_tol)
-        return QPResult(
-            ok=ok,
-            x=x if ok else None,
-            status=res.status,
-            iterations=res.iterations,
-            solve_ms=(time.perf_counter() - t0) * 1e3,
-            max_violation=viol,
-            polished=False,
-        )
+        return checked(res, x, viol, self.feas_tol, t0)
 
 
 def solve_reduced(
