@@ -84,21 +84,6 @@ def _violation(
     return float(max(np.max(ax - u, initial=0.0), np.max(lo - ax, initial=0.0)))
 
 
-def dense_csr(D: NDArray[np.float64]) -> sp.csr_matrix:
-    """The CSR matrix of the nonzeros of the dense ``D`` (what ``sp.csr_matrix(D)`` gives, sorted
-    indices, in a third of its time: one pass over a boolean mask)."""
-    import scipy.sparse as sp  # a sparse problem only
-
-    D = np.ascontiguousarray(D, dtype=np.float64)
-    m, n = D.shape
-    nz = D != 0
-    idx = np.flatnonzero(nz)
-    indptr = np.zeros(m + 1, np.int32 if idx.size < 2**31 else np.int64)
-    np.cumsum(np.count_nonzero(nz, axis=1), out=indptr[1:])
-    cols = (idx % max(n, 1)).astype(indptr.dtype)
-    return sp.csr_matrix((D.ravel()[idx], cols, indptr), shape=(m, n))
-
-
 @dataclass(frozen=True)
 class CscArrays:
     """A matrix in compressed sparse column form as plain arrays: what Clarabel reads of a matrix

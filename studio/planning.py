@@ -93,12 +93,6 @@ class Planning:
         process)."""
         return self._process.pid if self._process is not None else None
 
-    @property
-    def child_pids(self) -> list[int | None]:
-        """The ids of every planning process (empty when planning in this process)."""
-        p = self._process
-        return p.pids if isinstance(p, PlannerPool) else ([p.pid] if p is not None else [])
-
     def stop(self) -> None:
         if self.worker is not None:
             self.worker.stop()

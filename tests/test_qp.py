@@ -8,7 +8,7 @@ import scipy.sparse as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner_core.qp import ClarabelQP, dense_csr, solve_clarabel, solve_qp
+from planner_core.qp import ClarabelQP, solve_clarabel, solve_qp
 
 
 def _box_qp(seed: int, n: int = 6):
@@ -67,20 +67,3 @@ def test_an_infeasible_problem_is_never_accepted(solver):
     lo[-1] = u[-1] = 10.0  # sum of six entries in [-1, 1] cannot be 10
     r = solve_qp(P, q, A, lo, u, solver=solver)
     assert not r.ok and r.x is None
-
-
-@settings(max_examples=40, deadline=None)
-@given(
-    rows=st.integers(0, 30),
-    cols=st.integers(0, 12),
-    density=st.floats(0.0, 1.0),
-    seed=st.integers(0, 10_000),
-)
-def test_dense_csr_is_scipys_conversion(rows, cols, density, seed):
-    rng = np.random.default_rng(seed)
-    D = rng.normal(size=(rows, cols))
-    D[rng.random(D.shape) >= density] = 0.0
-    got, want = dense_csr(D), sp.csr_matrix(D)
-    assert got.shape == want.shape and got.has_sorted_indices
-    assert np.array_equal(got.indptr, want.indptr) and np.array_equal(got.indices, want.indices)
-    assert np.array_equal(got.data, want.data)
